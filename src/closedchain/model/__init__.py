@@ -1,0 +1,6 @@
+"""Mechanism models: kinematics and dynamics, no controllers."""
+
+from .arm import TwoLinkArm
+from .fivebar import FiveBar
+
+__all__ = ["FiveBar", "TwoLinkArm"]

@@ -1,0 +1,134 @@
+"""Array back-ends so that each model equation is written once.
+
+The model functions are written with the operations below, so the same code
+gives numbers (numpy), CasADi symbolic graphs (for the controller's Lie
+derivatives and for code generation) and sympy expressions (for checking the
+paper's printed closed forms). :func:`ops_for` picks the back-end from the
+type of the arguments. CasADi and sympy are imported only when such an
+argument is actually passed.
+"""
+
+from __future__ import annotations
+
+import functools
+import sys
+
+import numpy as np
+
+
+class NumpyOps:
+    """Plain floating-point evaluation; vectors are 1-D arrays of shape (n,)."""
+
+    sin = staticmethod(np.sin)
+    cos = staticmethod(np.cos)
+    sqrt = staticmethod(np.sqrt)
+    arccos = staticmethod(np.arccos)
+    arctan2 = staticmethod(np.arctan2)
+
+    @staticmethod
+    def matrix(rows):
+        return np.array(rows, dtype=float)
+
+    @staticmethod
+    def vector(items):
+        return np.array(items, dtype=float)
+
+    @staticmethod
+    def hstack(blocks):
+        return np.hstack(blocks)
+
+    @staticmethod
+    def vstack(blocks):
+        return np.vstack(blocks)
+
+
+class CasadiOps:
+    """CasADi SX/MX graphs; vectors are column matrices of shape (n, 1)."""
+
+    def __init__(self):
+        import casadi
+
+        self._ca = casadi
+        self.sin = casadi.sin
+        self.cos = casadi.cos
+        self.sqrt = casadi.sqrt
+        self.arccos = casadi.acos
+        self.arctan2 = casadi.atan2
+
+    def matrix(self, rows):
+        return self._ca.vertcat(*[self._ca.horzcat(*row) for row in rows])
+
+    def vector(self, items):
+        return self._ca.vertcat(*items)
+
+    def hstack(self, blocks):
+        return self._ca.horzcat(*blocks)
+
+    def vstack(self, blocks):
+        return self._ca.vertcat(*blocks)
+
+
+class SympyOps:
+    """sympy expressions; vectors are column ``Matrix`` objects of shape (n, 1)."""
+
+    def __init__(self):
+        import sympy
+
+        self._sp = sympy
+        self.sin = sympy.sin
+        self.cos = sympy.cos
+        self.sqrt = sympy.sqrt
+        self.arccos = sympy.acos
+        self.arctan2 = sympy.atan2
+
+    def matrix(self, rows):
+        return self._sp.Matrix(rows)
+
+    def vector(self, items):
+        return self._sp.Matrix(items)
+
+    def hstack(self, blocks):
+        return self._sp.Matrix.hstack(*blocks)
+
+    def vstack(self, blocks):
+        return self._sp.Matrix.vstack(*blocks)
+
+
+NUMPY = NumpyOps()
+
+
+@functools.cache
+def _casadi_ops() -> CasadiOps:
+    return CasadiOps()
+
+
+@functools.cache
+def _sympy_ops() -> SympyOps:
+    return SympyOps()
+
+
+def _is_casadi(value) -> bool:
+    casadi = sys.modules.get("casadi")
+    return casadi is not None and isinstance(value, (casadi.SX, casadi.MX))
+
+
+def _is_sympy(value) -> bool:
+    sympy = sys.modules.get("sympy")
+    return sympy is not None and isinstance(value, (sympy.Basic, sympy.MatrixBase))
+
+
+def is_symbolic(value) -> bool:
+    """True for CasADi SX/MX and sympy objects (no shape checks apply to them)."""
+    return _is_casadi(value) or _is_sympy(value)
+
+
+def ops_for(*values):
+    """Back-end for the given arguments: CasADi, sympy or numpy (the default)."""
+    for value in values:
+        items = value if isinstance(value, (tuple, list)) else (value,)
+        for item in items:
+            if _is_casadi(item):
+                return _casadi_ops()
+            if _is_sympy(item):
+                return _sympy_ops()
+    return NUMPY

@@ -1,0 +1,216 @@
+"""The paper's mechanism: two planar 2-R arms holding a point mass (a five-bar).
+
+Yun & Kumar (1991), Section II, for arbitrary link lengths. Left arm: base at
+(0, 0), joints theta1 (absolute) and theta2 (elbow, relative). Right arm: base
+at (l0, 0), joints theta3, theta4. Both tips hold the object (mass m) through
+revolute pairs, so the tips coincide at the object position p. Links are
+massless; gravity g acts along -y.
+
+The independent coordinates are the left-arm angles ``theta_L = (theta1,
+theta2)``; the right-arm angles follow from the loop closure. Every method
+accepts numpy arrays (shape-checked) or CasADi/sympy symbols (not checked), so
+each equation below exists once and serves numbers, code generation and the
+symbolic checks alike. Units: m, kg, s, rad, N, N m.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._checks import as_vector, non_negative, positive
+from ..errors import ParameterError, SingularConfigurationError
+from ._ops import is_symbolic, ops_for
+from .arm import TwoLinkArm
+
+__all__ = ["FiveBar"]
+
+
+def _inv2(matrix):
+    """Inverse of a 2x2 matrix by the adjugate (same code for all back-ends)."""
+    ops = ops_for(matrix)
+    a, b, c, d = matrix[0, 0], matrix[0, 1], matrix[1, 0], matrix[1, 1]
+    det = a * d - b * c
+    return ops.matrix([[d / det, -b / det], [-c / det, a / det]])
+
+
+def _vec(value, size, name):
+    return value if is_symbolic(value) else as_vector(value, size, name)
+
+
+@dataclass(frozen=True)
+class FiveBar:
+    """Parameters of the dual-arm five-bar linkage (frozen).
+
+    base_separation: l0, distance from the left base (0, 0) to the right base (l0, 0), m.
+    left_links: (l1, l2), m.  right_links: (l3, l4), m.
+    object_mass: m, kg.  gravity: g >= 0, m/s^2, acting along -y.
+    elbow_signs: signs of theta2 and theta4 (assembly mode); the default
+        (-1, 1) puts both elbows up and out.
+    """
+
+    base_separation: float = 1.0
+    left_links: tuple[float, float] = (1.0, 1.0)
+    right_links: tuple[float, float] = (1.0, 1.0)
+    object_mass: float = 10.0
+    gravity: float = 9.81
+    elbow_signs: tuple[int, int] = (-1, 1)
+    left_arm: TwoLinkArm = field(init=False, repr=False, compare=False)
+    right_arm: TwoLinkArm = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        l0 = positive(self.base_separation, "base_separation", "m")
+        mass = positive(self.object_mass, "object_mass", "kg")
+        gravity = non_negative(self.gravity, "gravity", "m/s^2")
+        signs = self.elbow_signs
+        if isinstance(signs, (str, bytes)) or np.ndim(signs) != 1 or len(signs) != 2:
+            raise ParameterError(f"elbow_signs = {signs!r}: expected two signs, each -1 or 1")
+        for sign in signs:
+            if isinstance(sign, bool) or sign not in (-1, 1):
+                raise ParameterError(f"elbow_signs = {list(signs)!r}: expected each to be -1 or 1")
+        names = {"left_links": ("l1", "l2"), "right_links": ("l3", "l4")}
+        links = {}
+        for key, symbols in names.items():
+            value = getattr(self, key)
+            if isinstance(value, (str, bytes)) or np.ndim(value) != 1 or len(value) != 2:
+                raise ParameterError(f"{key} = {value!r}: expected two positive lengths (m)")
+            links[key] = tuple(
+                positive(length, f"{key} ({symbol})", "m") for length, symbol in zip(value, symbols)
+            )
+        for name, value in (
+            ("base_separation", l0), ("object_mass", mass), ("gravity", gravity),
+            ("elbow_signs", (int(signs[0]), int(signs[1]))), *links.items(),
+        ):
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "left_arm", TwoLinkArm(
+            (0.0, 0.0), self.left_links, self.elbow_signs[0], name="left arm"))
+        object.__setattr__(self, "right_arm", TwoLinkArm(
+            (l0, 0.0), self.right_links, self.elbow_signs[1], name="right arm"))
+
+    # ------------------------------------------------------------ kinematics
+    def object_position(self, theta_L):
+        """Object position p (2,) m = left-arm tip for theta_L = (theta1, theta2) (2,) rad."""
+        return self.left_arm.forward_kinematics(_vec(theta_L, 2, "theta_L"))
+
+    def right_angles(self, theta_L):
+        """Loop closure: (theta3, theta4) (2,) rad putting the right tip on the left tip."""
+        return self.right_arm.inverse_kinematics(self.object_position(theta_L))
+
+    def inverse_kinematics(self, point):
+        """Chain inverse kinematics: object position (2,) m -> (theta1..theta4) (4,) rad.
+
+        Raises :class:`UnreachableError` naming the point and the arm's reach.
+        """
+        if not is_symbolic(point):
+            point = as_vector(point, 2, "object position")
+            self.right_arm.check_reachable(point, what="object position")
+        theta_L = self.left_arm.inverse_kinematics(point)
+        theta_R = self.right_arm.inverse_kinematics(point)
+        return ops_for(point).vstack([theta_L, theta_R]) if is_symbolic(point) else np.concatenate(
+            [theta_L, theta_R])
+
+    def Gamma1(self, theta_L):
+        """Left-arm Jacobian Gamma1 (2, 2) m/rad (paper Section II)."""
+        return self.left_arm.jacobian(_vec(theta_L, 2, "theta_L"))
+
+    def Gamma2(self, theta_L):
+        """Right-arm Jacobian Gamma2 (2, 2) m/rad at the closure of theta_L (paper Section II)."""
+        return self.right_arm.jacobian(self.right_angles(theta_L))
+
+    def Gamma1_dot(self, theta_L, theta_L_dot):
+        """d/dt Gamma1 (2, 2) m/(rad s)."""
+        return self.left_arm.jacobian_rate(_vec(theta_L, 2, "theta_L"),
+                                           _vec(theta_L_dot, 2, "theta_L_dot"))
+
+    def right_rates(self, theta_L, theta_L_dot):
+        """(theta3_dot, theta4_dot) (2,) rad/s from equal tip velocities Gamma2 w_R = Gamma1 w_L."""
+        theta_L_dot = _vec(theta_L_dot, 2, "theta_L_dot")
+        return _inv2(self.Gamma2(theta_L)) @ (self.Gamma1(theta_L) @ theta_L_dot)
+
+    def object_velocity(self, theta_L, theta_L_dot):
+        """Object velocity p_dot (2,) m/s = Gamma1 theta_L_dot."""
+        return self.Gamma1(theta_L) @ _vec(theta_L_dot, 2, "theta_L_dot")
+
+    # -------------------------------------------------------------- dynamics
+    def H(self, theta_L):
+        """Inertia matrix H = m Gamma1^T Gamma1 (2, 2) kg m^2, eq. (1)."""
+        gamma1 = self.Gamma1(theta_L)
+        return self.object_mass * (gamma1.T @ gamma1)
+
+    def C(self, theta_L, theta_L_dot):
+        """Coriolis/centrifugal vector C = m Gamma1^T Gamma1_dot theta_L_dot (2,) N m, eq. (1)."""
+        theta_L_dot = _vec(theta_L_dot, 2, "theta_L_dot")
+        return self.object_mass * (
+            self.Gamma1(theta_L).T @ (self.Gamma1_dot(theta_L, theta_L_dot) @ theta_L_dot))
+
+    def G(self, theta_L):
+        """Gravity vector G = m Gamma1^T (0, g) (2,) N m, eq. (1)."""
+        gamma1 = self.Gamma1(theta_L)
+        weight = self.object_mass * self.gravity
+        return ops_for(gamma1).vector([gamma1[1, 0] * weight, gamma1[1, 1] * weight])
+
+    def A(self, theta_L):
+        """A = [H^-1, H^-1 Gamma1^T Gamma2^-T] (2, 4), rad/(s^2 N m), eq. (4)."""
+        h_inv = _inv2(self.H(theta_L))
+        coupling = h_inv @ (self.Gamma1(theta_L).T @ _inv2(self.Gamma2(theta_L)).T)
+        return ops_for(h_inv).hstack([h_inv, coupling])
+
+    def B(self, theta_L, theta_L_dot):
+        """B = -H^-1 (C + G) (2,) rad/s^2, eq. (4)."""
+        return -(_inv2(self.H(theta_L)) @ (self.C(theta_L, theta_L_dot) + self.G(theta_L)))
+
+    def D(self, theta_L):
+        """D = [Gamma1^-T, -Gamma2^-T] (2, 4) 1/m: interaction force F_I = D tau, eq. (6)."""
+        left = _inv2(self.Gamma1(theta_L)).T
+        right = _inv2(self.Gamma2(theta_L)).T
+        return ops_for(left).hstack([left, -right])
+
+    def joint_acceleration(self, theta_L, theta_L_dot, tau):
+        """theta_L_ddot = A tau + B (2,) rad/s^2 for torques tau (4,) N m, eq. (4)."""
+        tau = _vec(tau, 4, "tau")
+        return self.A(theta_L) @ tau + self.B(theta_L, theta_L_dot)
+
+    def arm_forces(self, theta_L, tau):
+        """Forces on the object (F1, F2), each (2,) N, from arm statics, eqs. (2)-(3).
+
+        F1 = Gamma1^-T tau_L (left arm), F2 = Gamma2^-T tau_R (right arm), with
+        tau = (tau1, tau2, tau3, tau4) (4,) N m.
+        """
+        tau = _vec(tau, 4, "tau")
+        force_1 = _inv2(self.Gamma1(theta_L)).T @ tau[0:2]
+        force_2 = _inv2(self.Gamma2(theta_L)).T @ tau[2:4]
+        return force_1, force_2
+
+    def interaction_force(self, theta_L, tau):
+        """F_I = F1 - F2 = D tau (2,) N, eqs. (5)-(6)."""
+        return self.D(theta_L) @ _vec(tau, 4, "tau")
+
+    def object_acceleration(self, theta_L, tau):
+        """p_ddot (2,) m/s^2 from Newton's law for the object, eq. (7): m p'' = F1 + F2 - m g e_y."""
+        force_1, force_2 = self.arm_forces(theta_L, tau)
+        total = (force_1 + force_2) / self.object_mass
+        return ops_for(total).vector([total[0], total[1] - self.gravity])
+
+    def mechanical_energy(self, theta_L, theta_L_dot) -> float:
+        """Kinetic plus potential energy of the object, J (numeric only)."""
+        p = self.object_position(theta_L)
+        v = self.object_velocity(theta_L, theta_L_dot)
+        return float(0.5 * self.object_mass * v @ v + self.object_mass * self.gravity * p[1])
+
+    def equilibrium_torques(self, theta_L, interaction_force, *, cond_limit: float = 1e10):
+        """Static torques (4,) N m holding the object at rest with F_I = ``interaction_force``.
+
+        Solves [A; D] tau = [-B(theta_L, 0); F_I] (numeric only).
+        """
+        theta_L = as_vector(theta_L, 2, "theta_L")
+        force = as_vector(interaction_force, 2, "interaction_force")
+        phi = np.vstack([self.A(theta_L), self.D(theta_L)])
+        cond = np.linalg.cond(phi)
+        if not cond < cond_limit:
+            raise SingularConfigurationError(
+                f"configuration theta_L = ({theta_L[0]:.6g}, {theta_L[1]:.6g}) rad is singular "
+                f"(cond [A; D] = {cond:.3g}); no static torques exist"
+            )
+        rhs = np.concatenate([-self.B(theta_L, np.zeros(2)), force])
+        return np.linalg.solve(phi, rhs)

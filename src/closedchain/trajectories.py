@@ -1,0 +1,179 @@
+"""Cartesian object trajectories with position, velocity, acceleration and jerk.
+
+A trajectory is any object with ``sample(t) -> TrajectorySample`` (t in s) and
+``distance_to_path(p, duration)`` (m). Three are provided: :class:`Line`,
+:class:`Circle` and :class:`CallableTrajectory` (a user's function). They sit
+below the controllers and know nothing about arms.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+import numpy as np
+
+from ._checks import as_vector, positive
+from .errors import ParameterError, ShapeError
+
+__all__ = [
+    "TrajectorySample", "Trajectory", "Line", "Circle", "CallableTrajectory",
+]
+
+
+@dataclass(frozen=True)
+class TrajectorySample:
+    """Desired object motion at one instant: each field (2,) in m, m/s, m/s^2, m/s^3."""
+
+    position: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    jerk: np.ndarray
+
+
+class Trajectory(Protocol):
+    def sample(self, t: float) -> TrajectorySample: ...
+
+    def distance_to_path(self, point, duration: float) -> float: ...
+
+
+def _polyline_distance(point: np.ndarray, vertices: np.ndarray) -> float:
+    """Distance (m) from ``point`` (2,) to the polyline through ``vertices`` (k, 2)."""
+    if len(vertices) == 1:
+        return float(np.linalg.norm(point - vertices[0]))
+    starts, ends = vertices[:-1], vertices[1:]
+    segment = ends - starts
+    length_sq = np.einsum("ij,ij->i", segment, segment)
+    safe = np.where(length_sq > 0.0, length_sq, 1.0)
+    s = np.clip(np.einsum("ij,ij->i", point - starts, segment) / safe, 0.0, 1.0)
+    nearest = starts + s[:, None] * segment
+    return float(np.min(np.linalg.norm(point - nearest, axis=1)))
+
+
+@dataclass(frozen=True)
+class Line:
+    """Straight line from ``start`` to ``end`` (m) in ``duration`` s, then at rest at ``end``.
+
+    profile: "constant" (constant velocity from t = 0, the default; the velocity
+    jumps at t = 0 and t = duration) or "minimum_jerk" (s = 10 r^3 - 15 r^4 + 6 r^5,
+    r = t / duration: starts and ends at rest).
+    """
+
+    start: tuple[float, float]
+    end: tuple[float, float]
+    duration: float = 1.0
+    profile: str = "constant"
+
+    PROFILES = ("constant", "minimum_jerk")
+
+    def __post_init__(self):
+        object.__setattr__(self, "start", tuple(as_vector(self.start, 2, "start").tolist()))
+        object.__setattr__(self, "end", tuple(as_vector(self.end, 2, "end").tolist()))
+        object.__setattr__(self, "duration", positive(self.duration, "duration", "s"))
+        if self.profile not in self.PROFILES:
+            raise ParameterError(
+                f"profile = {self.profile!r}: expected one of {', '.join(self.PROFILES)}")
+
+    def _scalar(self, t: float) -> tuple[float, float, float, float]:
+        """Path parameter s in [0, 1] and its derivatives (1/s, 1/s^2, 1/s^3)."""
+        big_t = self.duration
+        if t >= big_t:
+            return 1.0, 0.0, 0.0, 0.0
+        if t <= 0.0 and self.profile == "minimum_jerk":
+            return 0.0, 0.0, 0.0, 0.0
+        r = max(t, 0.0) / big_t
+        if self.profile == "constant":
+            return r, 1.0 / big_t, 0.0, 0.0
+        s = 10 * r**3 - 15 * r**4 + 6 * r**5
+        ds = (30 * r**2 - 60 * r**3 + 30 * r**4) / big_t
+        dds = (60 * r - 180 * r**2 + 120 * r**3) / big_t**2
+        ddds = (60 - 360 * r + 360 * r**2) / big_t**3
+        return s, ds, dds, ddds
+
+    def sample(self, t: float) -> TrajectorySample:
+        start, delta = np.asarray(self.start), np.subtract(self.end, self.start)
+        s, ds, dds, ddds = self._scalar(float(t))
+        return TrajectorySample(start + s * delta, ds * delta, dds * delta, ddds * delta)
+
+    def distance_to_path(self, point, duration: float = math.inf) -> float:
+        """Distance (m) from ``point`` (2,) to the segment start-end."""
+        return _polyline_distance(np.asarray(point, float), np.array([self.start, self.end]))
+
+
+@dataclass(frozen=True)
+class Circle:
+    """Circle of ``center`` (m) and ``radius`` (m), traced once per ``period`` s.
+
+    Angle phi(t) = start_angle + direction * 2 pi t / period (rad); direction
+    +1 is counter-clockwise (the default), -1 clockwise. The motion continues
+    periodically after one period.
+    """
+
+    center: tuple[float, float]
+    radius: float
+    period: float
+    start_angle: float = 0.0
+    direction: int = 1
+
+    def __post_init__(self):
+        object.__setattr__(self, "center", tuple(as_vector(self.center, 2, "center").tolist()))
+        object.__setattr__(self, "radius", positive(self.radius, "radius", "m"))
+        object.__setattr__(self, "period", positive(self.period, "period", "s"))
+        angle = as_vector([self.start_angle], 1, "start_angle")[0]
+        object.__setattr__(self, "start_angle", float(angle))
+        if isinstance(self.direction, bool) or self.direction not in (-1, 1):
+            raise ParameterError(
+                f"direction = {self.direction!r}: expected 1 (counter-clockwise) or -1 (clockwise)")
+
+    def sample(self, t: float) -> TrajectorySample:
+        omega = self.direction * 2.0 * math.pi / self.period
+        phi = self.start_angle + omega * float(t)
+        radial = np.array([math.cos(phi), math.sin(phi)])
+        tangent = np.array([-math.sin(phi), math.cos(phi)])
+        r = self.radius
+        return TrajectorySample(
+            np.asarray(self.center) + r * radial,
+            r * omega * tangent,
+            -r * omega**2 * radial,
+            -r * omega**3 * tangent,
+        )
+
+    def distance_to_path(self, point, duration: float = math.inf) -> float:
+        """Distance (m) from ``point`` (2,) to the circle (if traced for >= one period)."""
+        if duration < self.period:
+            times = np.linspace(0.0, duration, 2001)
+            return _polyline_distance(np.asarray(point, float),
+                                      np.array([self.sample(t).position for t in times]))
+        return abs(float(np.hypot(*np.subtract(point, self.center))) - self.radius)
+
+
+@dataclass(frozen=True)
+class CallableTrajectory:
+    """A user's trajectory: ``function(t) -> (p, v, a, j)``, each array-like (2,).
+
+    The geometric path used for metrics is the polyline of ``path_samples``
+    samples of ``p`` over the run's duration.
+    """
+
+    function: Callable[[float], tuple]
+    path_samples: int = 2001
+
+    def __post_init__(self):
+        if not callable(self.function):
+            raise ParameterError(f"function = {self.function!r}: expected a callable of t")
+
+    def sample(self, t: float) -> TrajectorySample:
+        values = self.function(float(t))
+        if not isinstance(values, (tuple, list)) or len(values) != 4:
+            raise ShapeError(
+                f"trajectory function at t = {t:g} s returned {type(values).__name__}; "
+                "expected a tuple (position, velocity, acceleration, jerk)")
+        names = ("position", "velocity", "acceleration", "jerk")
+        return TrajectorySample(*(as_vector(v, 2, f"trajectory {n} at t = {t:g} s")
+                                  for v, n in zip(values, names)))
+
+    def distance_to_path(self, point, duration: float) -> float:
+        times = np.linspace(0.0, duration, self.path_samples)
+        return _polyline_distance(np.asarray(point, float),
+                                  np.array([self.sample(t).position for t in times]))
