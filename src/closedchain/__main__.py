@@ -1,0 +1,7 @@
+"""``python -m closedchain`` runs the command line."""
+
+import sys
+
+from .interfaces.cli import main
+
+sys.exit(main())

@@ -1,0 +1,104 @@
+"""Scalar metrics of a closed-loop run (the content of ``metrics.json``).
+
+All lengths in m, forces in N, torques in N m, times in s. Thresholds are the
+module constants below; "settling" means the first sample time after which the
+error stays below the threshold until the end of the run.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..simulation import SimulationResult
+from ..trajectories import Trajectory
+
+__all__ = ["run_metrics", "settling_time", "saturation_intervals", "POSITION_TOLERANCE"]
+
+POSITION_TOLERANCE = 1e-3      # m: "on the desired position / on the path"
+TRACKING_AFTER = 0.5           # s: tracking statistics after the transient
+FORCE_AFTER = (0.1, 0.5)       # s: interaction-force statistics after these times
+SATURATION_SLACK = 1e-9        # N m: |tau| >= limit - slack counts as saturated
+
+
+def settling_time(time: np.ndarray, error: np.ndarray, tolerance: float) -> float | None:
+    """First time after which ``error`` stays below ``tolerance``; None if it ends above."""
+    above = np.flatnonzero(error >= tolerance)
+    if len(above) == 0:
+        return float(time[0])
+    if above[-1] == len(error) - 1:
+        return None
+    return float(time[above[-1] + 1])
+
+
+def saturation_intervals(time: np.ndarray, saturated: np.ndarray, period: float) -> list[list[float]]:
+    """[[start, end], ...] (s) of the runs of True in ``saturated`` (n,), each sample covering ``period``."""
+    intervals, start = [], None
+    for t, flag in zip(time, saturated):
+        if flag and start is None:
+            start = t
+        elif not flag and start is not None:
+            intervals.append([float(start), float(t)])
+            start = None
+    if start is not None:
+        intervals.append([float(start), float(time[-1] + period)])
+    return intervals
+
+
+def _stat(values: np.ndarray, mask: np.ndarray, kind: str) -> float | None:
+    selected = values[mask]
+    if len(selected) == 0:
+        return None
+    return float(np.sqrt(np.mean(selected**2)) if kind == "rms" else np.max(selected))
+
+
+def run_metrics(result: SimulationResult, trajectory: Trajectory, duration: float) -> dict:
+    """Metrics of ``result`` for the desired ``trajectory`` over ``duration`` s (a JSON-ready dict).
+
+    Keys: status, message, settle_time_position_s, settle_time_path_s,
+    tracking_rms_after_0.5s_m, tracking_max_after_0.5s_m,
+    force_error_max_after_0.1s_N, force_error_max_after_0.5s_N,
+    force_error_max_N, peak_torque_Nm (4), saturation (per joint: saturated,
+    first_s, total_s, intervals_s), max_condition_number, final_position_error_m.
+    Statistics that need samples a failed run does not have are None (null).
+    """
+    time = result.time
+    error = result.position_error
+    path_error = np.array([trajectory.distance_to_path(p, duration) for p in result.position])
+    force_error = result.force_error
+    complete = result.success
+    after = time >= TRACKING_AFTER - 1e-12
+    metrics = {
+        "status": result.status,
+        "message": result.message,
+        "samples": int(len(time)),
+        "settle_time_position_s": settling_time(time, error, POSITION_TOLERANCE) if complete else None,
+        "settle_time_path_s": settling_time(time, path_error, POSITION_TOLERANCE) if complete else None,
+        "tracking_rms_after_0.5s_m": _stat(error, after, "rms"),
+        "tracking_max_after_0.5s_m": _stat(error, after, "max"),
+        "final_position_error_m": float(error[-1]) if len(error) else None,
+    }
+    for start in FORCE_AFTER:
+        metrics[f"force_error_max_after_{start:g}s_N"] = _stat(
+            force_error, time >= start - 1e-12, "max")
+    metrics["force_error_max_N"] = _stat(force_error, np.ones_like(time, bool), "max")
+    metrics["peak_torque_Nm"] = [float(v) for v in np.max(np.abs(result.torque), axis=0)] if len(
+        time) else None
+    saturated = np.abs(result.torque) >= result.torque_limit - SATURATION_SLACK
+    saturation = {}
+    for joint in range(4):
+        intervals = saturation_intervals(time, saturated[:, joint], result.control_period) if len(
+            time) else []
+        saturation[f"tau{joint + 1}"] = {
+            "saturated": bool(intervals),
+            "first_s": intervals[0][0] if intervals else None,
+            "total_s": float(sum(b - a for a, b in intervals)),
+            "intervals_s": intervals,
+        }
+    metrics["saturation"] = saturation
+    metrics["max_condition_number"] = float(np.max(result.condition_number)) if len(time) else None
+    for key, value in metrics.items():
+        if isinstance(value, float) and not math.isfinite(value):
+            raise ValueError(f"metric {key} is not finite ({value})")
+    return metrics
