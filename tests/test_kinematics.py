@@ -201,9 +201,13 @@ def test_inverse_kinematics_derivatives_recover_the_joint_curve(tip_derivatives)
     """From the tip's p, p', p'', p''' (exact, by sympy) the arm returns q, q', q'', q'''.
 
     Three 2x2 solves with cond(Gamma) <~ 40 (|sin q2| > 0.3, l1/l2 in [1/4, 4]):
-    each result is exact to ~cond * eps ~ 1e-14 relative to its right-hand side,
-    whose size is bounded by scale = (1 + |w| + |a| + |j|)^3; atol 1e-11 * scale
-    is > 100x that, and any wrong factor (e.g. 1 instead of 2 Gamma' q'') is O(1).
+    each result is exact to ~cond * eps ~ 1e-14 relative to its right-hand side.
+    Those right-hand sides are bounded by a few times
+    scale = 1 + |j| + |w| |a| + |w|^3 (the terms of the jerk equation
+    j = Gamma q3 + 2 Gamma' q2 + Gamma'' q1 with q1, q2, q3 = q', q'', q'''),
+    so atol 1e-11 * scale is > 100x the expected error (measured worst ~1e-12
+    against atol ~5e-10), and any wrong factor (e.g. 1 instead of 2 Gamma' q'')
+    is O(1).
     """
     rng = np.random.default_rng(8)
     for _ in range(100):
@@ -213,7 +217,8 @@ def test_inverse_kinematics_derivatives_recover_the_joint_curve(tip_derivatives)
         p, v, acc, jerk = (np.asarray(x, float).ravel() for x in
                            tip_derivatives(*arm.links, *arm.base, q0, w, a, j))
         q, q_dot, q_ddot, q_dddot = arm.inverse_kinematics_derivatives(p, v, acc, jerk)
-        scale = (1.0 + np.abs(w).max() + np.abs(a).max() + np.abs(j).max()) ** 3
+        wm, am, jm = np.abs(w).max(), np.abs(a).max(), np.abs(j).max()
+        scale = 1.0 + jm + wm * am + wm**3
         np.testing.assert_allclose(wrap(q - q0), 0.0, atol=1e-11)
         np.testing.assert_allclose(q_dot, w, rtol=0, atol=1e-11 * scale)
         np.testing.assert_allclose(q_ddot, a, rtol=0, atol=1e-11 * scale)

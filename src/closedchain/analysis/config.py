@@ -56,7 +56,7 @@ CHOICES = {("simulation", "initial_torques"): ("equilibrium", "zero"),
            ("trajectory", "profile"): Line.PROFILES}
 POSITIVE = {("controller", "nominal_mass"): "kg", ("controller", "force_gain"): "1/s",
             ("simulation", "duration"): "s", ("simulation", "control_period"): "s",
-            ("simulation", "torque_limit"): "N m", ("simulation", "rk4_substeps"): ""}
+            ("simulation", "torque_limit"): "N m", ("simulation", "rk4_substeps"): "steps"}
 
 
 def _is_number(value) -> bool:
@@ -159,11 +159,15 @@ def _build(name: str, tables: dict, fail) -> Scenario:
         fail(f"[trajectory] {error}")
     sim = tables["simulation"]
     default_duration = trajectory.duration if kind == "line" else trajectory.period
+    duration = float(sim.get("duration", default_duration))
+    if sim.get("control_period", 1e-3) > duration:
+        fail(f"[simulation] control_period = {sim.get('control_period', 1e-3)!r}: expected at "
+             f"most the duration {duration:g} s")
     return Scenario(
         name=name,
         trajectory=trajectory,
         initial_position=tuple(sim.get("initial_position", trajectory.sample(0.0).position.tolist())),
-        duration=float(sim.get("duration", default_duration)),
+        duration=duration,
         mechanism=mechanism,
         nominal_mass=float(controller.get("nominal_mass", mechanism.object_mass)),
         outer_loop=outer,

@@ -82,7 +82,8 @@ def check_scenario(scenario: Scenario, *, cond_limit: float = DEFAULT_COND_LIMIT
     configuration) <= ``cond_limit``. Messages name the time and the point.
     """
     model = scenario.controller_model()
-    model.inverse_kinematics(scenario.initial_position)  # names point and reach if unreachable
+    for arm in (model.left_arm, model.right_arm):
+        arm.check_reachable(scenario.initial_position, what="initial_position")
     _check_conditioning(model, np.asarray(scenario.initial_position, float), "initial_position",
                         cond_limit)
     for t in _path_times(scenario):

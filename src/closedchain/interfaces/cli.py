@@ -99,7 +99,10 @@ def _simulate(args) -> int:
         def progress(done, total):
             bar.total = total
             bar.update(done - bar.n)
-        run = run_scenario(scenario, progress=progress)
+        try:
+            run = run_scenario(scenario, progress=progress)
+        except ClosedChainError as error:
+            raise type(error)(f"{args.config}: {error}") from None
     with staged_output(args.out) as folder:
         write_run(folder, run)
         run_overview(run, folder / "overview.png", f"{scenario.name}")

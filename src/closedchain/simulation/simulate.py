@@ -16,7 +16,7 @@ import numpy as np
 
 from .._checks import as_vector, positive
 from ..control import TrajectoryForceController
-from ..errors import ClosedChainError, ParameterError
+from ..errors import ClosedChainError, ParameterError, UnreachableError
 from .plant import ReducedPlant
 from .result import SimulationResult
 
@@ -86,9 +86,14 @@ def simulate(plant: ReducedPlant, controller: TrajectoryForceController, *, init
         t = k * control_period
         try:
             if not np.all(np.isfinite(state)):
-                raise FloatingPointError(f"t = {t:.6g} s: the plant state became non-finite")
+                raise FloatingPointError(
+                    f"t = {t:.6g} s: the plant state became non-finite during the last control "
+                    "period (an arm passed a stretched or folded pose between samples)")
+            try:
+                theta_right = model.right_angles(state[0:2])   # the closure still exists?
+            except UnreachableError as error:
+                raise UnreachableError(f"t = {t:.6g} s: the plant left the closure: {error}") from None
             output = controller.evaluate(t, np.concatenate([state, tau]))
-            theta_right = model.right_angles(state[0:2])
             force_left, force_right = model.arm_forces(state[0:2], tau)
         except (ClosedChainError, FloatingPointError) as error:
             status, message = "failed", str(error)

@@ -1,0 +1,138 @@
+"""Every bad input gets one clear line, exit status 2 and no output (issue: "Bad input")."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from importlib import resources
+from pathlib import Path
+
+import pytest
+
+from closedchain.interfaces.cli import main
+
+PAPER_LINE = (resources.files("closedchain") / "scenarios" / "paper_line.toml").read_text()
+
+
+def _scenario(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "scenario.toml"
+    path.write_text(text)
+    return path
+
+
+def _edit(key_line: str, replacement: str) -> str:
+    assert key_line in PAPER_LINE, key_line
+    return PAPER_LINE.replace(key_line, replacement)
+
+
+def _run(tmp_path: Path, text: str, capsys) -> tuple[int, str]:
+    out = tmp_path / "out"
+    code = main(["simulate", str(_scenario(tmp_path, text)), "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert not out.exists(), "bad input must leave no partial output"
+    assert [p.name for p in tmp_path.iterdir()] == ["scenario.toml"], "no staging left behind"
+    return code, err
+
+
+CASES = [
+    # (description, edited text, words the one-line message must contain)
+    ("unknown key", _edit("gravity = 9.81", "gravity = 9.81\ngravityy = 1.0"),
+     ["[mechanism] gravityy", "unknown key"]),
+    ("unknown table", PAPER_LINE + "\n[plant]\nmass = 1.0\n", ["'plant'", "unknown table"]),
+    ("wrong type", _edit("object_mass = 10.0", 'object_mass = "heavy"'),
+     ["[mechanism] object_mass", "'heavy'", "number"]),
+    ("bool is not a number", _edit("force_gain = 300.0", "force_gain = true"),
+     ["[controller] force_gain", "True"]),
+    ("pair of three", _edit("left_links = [1.0, 1.0]", "left_links = [1.0, 1.0, 1.0]"),
+     ["[mechanism] left_links", "two finite numbers"]),
+    ("NaN", _edit("object_mass = 10.0", "object_mass = nan"),
+     ["[mechanism] object_mass", "nan", "finite"]),
+    ("non-positive mass", _edit("object_mass = 10.0", "object_mass = -1.0"),
+     ["object_mass", "-1.0", "positive", "kg"]),
+    ("zero length", _edit("right_links = [1.0, 1.0]", "right_links = [1.0, 0.0]"),
+     ["right_links", "0.0", "positive"]),
+    ("negative gravity", _edit("gravity = 9.81", "gravity = -9.81"),
+     ["gravity", "-9.81", "non-negative"]),
+    ("elbow sign", _edit("elbow_signs = [-1, 1]", "elbow_signs = [-1, 2]"),
+     ["[mechanism] elbow_signs", "-1 or 1"]),
+    ("non-positive nominal mass", _edit("nominal_mass = 10.0", "nominal_mass = 0.0"),
+     ["[controller] nominal_mass", "positive"]),
+    ("unstable poles", _edit("[-10.0, 0.0], [-86.67, 50.0], [-86.67, -50.0]",
+                             "[-10.0, 0.0], [86.67, 50.0], [86.67, -50.0]"),
+     ["position_poles", "negative real part"]),
+    ("unknown trajectory kind", _edit('kind = "line"', 'kind = "spiral"'),
+     ["[trajectory] kind", "'spiral'", "'line'"]),
+    ("circle key on a line", _edit("profile = \"constant\"", "profile = \"constant\"\nradius = 1.0"),
+     ["[trajectory] radius", "kind = 'line'"]),
+    ("missing end", _edit("end = [0.9, 0.1]\n", ""), ["[trajectory] end", "missing"]),
+    ("unknown profile", _edit('profile = "constant"', 'profile = "fast"'),
+     ["[trajectory] profile", "'fast'"]),
+    ("non-positive duration", _edit("duration = 1.0\nprofile", "duration = -1.0\nprofile"),
+     ["duration", "-1.0", "positive"]),
+    ("zero control period", _edit("control_period = 0.001", "control_period = 0.0"),
+     ["[simulation] control_period", "positive"]),
+    ("control period longer than run", _edit("control_period = 0.001", "control_period = 2.0"),
+     ["[simulation] control_period = 2.0", "at most the duration 1 s"]),
+    ("zero substeps", _edit("rk4_substeps = 4", "rk4_substeps = 0"),
+     ["[simulation] rk4_substeps", "positive number (steps)"]),
+    ("initial torques keyword", _edit('initial_torques = "equilibrium"', 'initial_torques = "hot"'),
+     ["[simulation] initial_torques", "'hot'", "'equilibrium'"]),
+    ("unreachable start", _edit("initial_position = [0.05, 0.05]", "initial_position = [3.0, 0.0]"),
+     ["scenario.toml: initial_position (3, 0) m", "reaches only distances", "between 0 and 2 m"]),
+    ("unreachable path", _edit("end = [0.9, 0.1]", "end = [2.5, 0.1]"),
+     ["desired path at t =", "reaches only distances"]),
+    ("singular start (left arm stretched)",
+     _edit("initial_position = [0.05, 0.05]", "initial_position = [1.9999999999, 0.0]"),
+     ["initial_position", "singular", "cond(Phi)"]),
+    ("torques beyond the limit", _edit("torque_limit = 150.0", "torque_limit = 10.0"),
+     ["initial torque", "exceeds torque_limit 10 N m"]),
+]
+
+
+@pytest.mark.parametrize("text, words", [c[1:] for c in CASES], ids=[c[0] for c in CASES])
+def test_bad_scenario_gets_one_clear_line(tmp_path, capsys, text, words):
+    code, err = _run(tmp_path, text, capsys)
+    assert code == 2
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith("error: ")
+    for word in words:
+        assert word in err, f"{word!r} not in {err!r}"
+
+
+def test_missing_and_malformed_files(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["simulate", str(tmp_path / "nope.toml"), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "nope.toml: no such scenario file" in err and len(err.splitlines()) == 1
+    bad = _scenario(tmp_path, "[mechanism\nobject_mass = 1")
+    assert main(["simulate", str(bad), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "not valid TOML" in err and len(err.splitlines()) == 1
+    assert not out.exists()
+
+
+def test_exit_status_of_the_installed_command(tmp_path):
+    """The console script itself (not only main()) exits with 2 and prints no traceback."""
+    path = _scenario(tmp_path, _edit("object_mass = 10.0", "object_mass = 0"))
+    completed = subprocess.run(
+        [sys.executable, "-m", "closedchain", "simulate", str(path), "--out",
+         str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
+    assert completed.returncode == 2
+    assert "Traceback" not in completed.stderr
+    assert completed.stderr.strip().splitlines()[-1].startswith("error: ")
+    assert "scenario.toml: [mechanism] object_mass = 0: expected a positive number (kg)" in completed.stderr
+    assert not (tmp_path / "out").exists()
+
+
+def test_api_boundary_errors_name_the_shape():
+    from closedchain import FiveBar, ShapeError, UnreachableError
+
+    model = FiveBar()
+    with pytest.raises(ShapeError, match=r"theta_L: expected shape \(2,\), got \(3,\)"):
+        model.H([0.1, 0.2, 0.3])
+    with pytest.raises(ShapeError, match=r"tau: expected shape \(4,\), got \(2,\)"):
+        model.interaction_force([0.1, -2.0], [1.0, 2.0])
+    with pytest.raises(ShapeError, match="finite"):
+        model.A([float("nan"), 1.0])
+    with pytest.raises(UnreachableError, match="object position"):
+        model.inverse_kinematics([5.0, 5.0])

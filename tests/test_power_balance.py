@@ -1,0 +1,193 @@
+"""Power balance of the five-bar: actuator power = d/dt (kinetic + potential energy of the object).
+
+Links are massless and the joints frictionless, so the only energy store is
+the object: E = 1/2 m |p'|^2 + m g p_y. The arms transmit power without loss,
+tau_L . w_L = F1 . p' and tau_R . w_R = F2 . p' (statics tau = Gamma^T F and
+p' = Gamma w), and Newton gives (F1 + F2) . p' = (m p'' + m g e_y) . p' = dE/dt.
+So P = tau . (w_L, w_R) = dE/dt must hold for any torques, at any state; the
+checks below test the reduced dynamics (eq. (4)), the closure rates and the
+simulator together.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from _random_states import ELBOW_SETS, LINK_SETS, make_model, sample_state
+from closedchain import Circle, FiveBar, ReducedPlant, TrajectoryForceController, simulate
+
+
+# ------------------------------------------------------------- pointwise
+def _pointwise_cases():
+    rng = np.random.default_rng(77)
+    for lengths in LINK_SETS:
+        for signs in ELBOW_SETS:
+            model = make_model(lengths, signs)
+            for _ in range(5):
+                theta_L, _, w_L, _ = sample_state(model, rng)
+                yield model, theta_L, w_L, rng.uniform(-60.0, 60.0, 4)
+
+
+CASES = list(_pointwise_cases())
+
+
+def _power_terms(model, theta_L, w_L, tau):
+    """Actuator power, dE/dt via p'' = Gamma1 theta'' + Gamma1' theta', and a size scale (W)."""
+    w_R = model.right_rates(theta_L, w_L)
+    acc_L = model.joint_acceleration(theta_L, w_L, tau)
+    gamma1 = model.Gamma1(theta_L)
+    v = gamma1 @ w_L
+    a = gamma1 @ acc_L + model.Gamma1_dot(theta_L, w_L) @ w_L
+    m, g = model.object_mass, model.gravity
+    power = tau[:2] @ w_L + tau[2:] @ w_R
+    energy_rate = m * (v @ a) + m * g * v[1]
+    scale = (np.abs(tau[:2] * w_L).sum() + np.abs(tau[2:] * w_R).sum()
+             + m * np.abs(v * a).sum() + m * g * abs(v[1]))
+    return power, energy_rate, scale, acc_L
+
+
+def test_power_balance_pointwise():
+    """tau . w = m p' . p'' + m g p'_y at 60 random states, torques, lengths, modes.
+
+    Tolerance 1e-10 of the sum of the magnitudes of the terms: each side is a
+    few products computed from 2x2 solves with cond <~ 1e2 (|sin theta2|,
+    |sin theta4| > 0.2), so the rounding is ~1e2 * eps ~ 2e-14 of that scale.
+    Measured worst ~4e-15. Dropping the Coriolis term, using a wrong Gamma2 or
+    a wrong coupling block of A breaks the balance at O(1e-2) or more.
+    """
+    worst = 0.0
+    for model, theta_L, w_L, tau in CASES:
+        power, energy_rate, scale, _ = _power_terms(model, theta_L, w_L, tau)
+        assert abs(power - energy_rate) <= 1e-10 * scale, (model, theta_L, w_L, tau)
+        worst = max(worst, abs(power - energy_rate) / scale)
+    assert worst < 1e-10
+
+
+def test_power_balance_pointwise_against_energy_finite_difference():
+    """Same balance with dE/dt from a central difference of FiveBar.mechanical_energy.
+
+    Along (theta_L + s w_L, w_L + s theta_L''), h = 1e-6 s. E ~ 150 J (potential),
+    so rounding is ~eps * 150 / 1e-6 ~ 3e-8 W; truncation h^2/6 |E'''| < 1e-8 W.
+    atol 1e-6 W + rtol 1e-8 of the scale: > 10x the expected error.
+    """
+    h = 1e-6
+    for model, theta_L, w_L, tau in CASES:
+        power, _, scale, acc_L = _power_terms(model, theta_L, w_L, tau)
+        e_plus = model.mechanical_energy(theta_L + h * w_L, w_L + h * acc_L)
+        e_minus = model.mechanical_energy(theta_L - h * w_L, w_L - h * acc_L)
+        assert (e_plus - e_minus) / (2 * h) == pytest.approx(power, rel=0, abs=1e-6 + 1e-8 * scale)
+
+
+def test_energy_is_kinetic_plus_potential():
+    # at rest the energy is m g y; 1e-12 J: a product of O(1..100) numbers.
+    model = FiveBar()
+    theta_L = np.array([1.0, -1.2])
+    y = np.sin(1.0) + np.sin(-0.2)
+    assert model.mechanical_energy(theta_L, np.zeros(2)) == pytest.approx(10.0 * 9.81 * y, abs=1e-12)
+
+
+# -------------------------------------------------------- closed-loop run
+PERIOD = 1e-3
+
+
+@pytest.fixture(scope="module")
+def run():
+    """The paper's circle scenario (Section IV, simulation 2), first second."""
+    model = FiveBar()
+    result = simulate(ReducedPlant(FiveBar(), torque_limit=150.0),
+                      TrajectoryForceController(FiveBar(), Circle((0.5, 1.55), 0.25, 2.0)),
+                      initial_position=(0.8, 1.55), duration=1.0, control_period=PERIOD,
+                      rk4_substeps=4)
+    assert result.success, result.message
+    theta_L, w_L = result.theta[:, :2], result.theta_dot
+    w_R = np.array([model.right_rates(t, w) for t, w in zip(theta_L, w_L)])
+    omega = np.hstack([w_L, w_R])
+    power = np.einsum("ij,ij->i", result.torque, omega)
+    energy = np.array([model.mechanical_energy(t, w) for t, w in zip(theta_L, w_L)])
+    # joint accelerations at the samples (left from eq. (4), right from the tip closure)
+    acc_L = np.array([model.joint_acceleration(t, w, tau)
+                      for t, w, tau in zip(theta_L, w_L, result.torque)])
+    acc_R = []
+    for theta, w, wr, al in zip(result.theta, w_L, w_R, acc_L):
+        tip_acc = model.Gamma1(theta[:2]) @ al + model.Gamma1_dot(theta[:2], w) @ w
+        right = model.right_arm
+        acc_R.append(np.linalg.solve(right.jacobian(theta[2:]),
+                                     tip_acc - right.jacobian_rate(theta[2:], wr) @ wr))
+    omega_dot = np.hstack([acc_L, np.array(acc_R)])
+    return dict(result=result, model=model, omega=omega, omega_dot=omega_dot, power=power,
+                energy=energy)
+
+
+def test_run_arrays(run):
+    result = run["result"]
+    n = int(round(1.0 / PERIOD)) + 1
+    assert result.time.shape == (n,)
+    assert result.theta.shape == (n, 4) and result.theta_dot.shape == (n, 2)
+    assert result.torque.shape == (n, 4)
+    np.testing.assert_allclose(np.diff(result.time), PERIOD, rtol=1e-9)
+    assert np.abs(result.torque).max() <= 150.0
+    # the logged right-arm angles are the closure of the left ones (1e-12 m: FK rounding)
+    model = run["model"]
+    for theta in result.theta[::50]:
+        np.testing.assert_allclose(model.right_arm.forward_kinematics(theta[2:]),
+                                   model.left_arm.forward_kinematics(theta[:2]), atol=1e-12)
+
+
+def _work(time, power):
+    return np.concatenate([[0.0], np.cumsum(0.5 * (power[1:] + power[:-1]) * np.diff(time))])
+
+
+def test_work_equals_energy_change_trapezoid(run):
+    """W(t) = integral of tau . w by the trapezoid rule = E(t) - E(0), at every sample.
+
+    The trapezoid error on one period is -(h^3/12) P''; P = tau . w is smooth
+    inside a period (tau linear there, or clipped) but P'' is large in the first
+    periods, where the torque rates reach ~8e4 N m/s (the object starts off the
+    path and the integrators saturate at 150 N m). The leading Euler-Maclaurin
+    term, h^2/12 sum_k |P'(t_k+1 -) - P'(t_k +)|, evaluates to ~3e-3 J for this
+    run and is an upper estimate of the error; the measured worst is 1.4e-3 J
+    for a total work of ~3.1 J and |P| up to ~250 W. Tolerance: 1e-3 of the
+    largest |W| plus 1e-3 J (~4.1e-3 J). A mistake in the dynamics at the 1e-3
+    level would already change W by ~5e-2 J (integral of |P| is ~52 J).
+    """
+    result = run["result"]
+    work = _work(result.time, run["power"])
+    change = run["energy"] - run["energy"][0]
+    tolerance = 1e-3 * np.abs(work).max() + 1e-3
+    error = np.abs(work - change)
+    assert error.max() <= tolerance, (error.max(), tolerance)
+    assert abs(work[-1]) > 1.0    # the run does real work: the check is not vacuous
+
+
+def test_work_equals_energy_change_with_end_corrections(run):
+    """Per period, the Euler-Maclaurin-corrected trapezoid closes the balance to 1e-8 J.
+
+    On [t_k, t_k+1] where no torque enters or leaves saturation, tau is linear
+    with slope (tau_k+1 - tau_k)/h and P' = tau' . w + tau . w' is known at both
+    ends (w' from eq. (4) and the closure), so
+        int P = h/2 (P_k + P_k+1) - h^2/12 (P'(t_k+1 -) - P'(t_k +)) + O(h^5 P'''').
+    The remaining terms (the next Euler-Maclaurin term h^4/720 [P'''], RK4's
+    local error with 4 substeps of 0.25 ms) measure <= ~1e-9 J per period even
+    in the first periods (u ~ 8e4 N m/s). Tolerance 1e-8 J per period: a
+    relative inconsistency of ~1e-7 between the plant's accelerations and the
+    energy (~0.05 J of work per period) would exceed it.
+    Periods where a torque reaches or leaves the 150 N m limit have a kink of
+    tau inside and are left out (4 such periods in this run; at most 10 allowed).
+    """
+    result = run["result"]
+    tau, omega, omega_dot, power = result.torque, run["omega"], run["omega_dot"], run["power"]
+    h = np.diff(result.time)
+    slope = np.diff(tau, axis=0) / h[:, None]
+    dp_start = np.einsum("ij,ij->i", slope, omega[:-1]) + np.einsum("ij,ij->i", tau[:-1],
+                                                                     omega_dot[:-1])
+    dp_end = np.einsum("ij,ij->i", slope, omega[1:]) + np.einsum("ij,ij->i", tau[1:], omega_dot[1:])
+    integral = 0.5 * h * (power[1:] + power[:-1]) - h**2 / 12.0 * (dp_end - dp_start)
+    residual = integral - np.diff(run["energy"])
+    at_limit = np.abs(tau) >= result.torque_limit - 1e-9
+    kink = np.any(at_limit[1:] != at_limit[:-1], axis=1)
+    assert kink.sum() <= 10
+    assert np.abs(residual[~kink]).max() <= 1e-8, np.abs(residual[~kink]).max()
+    # the correction matters: without it, the first periods miss by > 1e-5 J
+    plain = 0.5 * h * (power[1:] + power[:-1]) - np.diff(run["energy"])
+    assert np.abs(plain[~kink]).max() > 1e-5
