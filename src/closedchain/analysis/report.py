@@ -38,10 +38,16 @@ def _s(value) -> str:
     return "never" if value is None else f"{value:.3f}"
 
 
+def _cell(text: str) -> str:
+    """Table-cell text: a literal '|' (as in |p - p_d|) would end the cell."""
+    return text.replace("|", "\\|")
+
+
 def _claims_table(claims: list[Claim]) -> list[str]:
     lines = ["| id | where | the paper says | measured | verdict |", "|---|---|---|---|---|"]
     for c in claims:
-        lines.append(f"| {c.id} | {c.source} | {c.text} | {c.measured} | **{c.verdict}** |")
+        lines.append(f"| {c.id} | {c.source} | {_cell(c.text)} | {_cell(c.measured)} | "
+                     f"**{c.verdict}** |")
     lines += ["", "Why, claim by claim:", ""]
     lines += [f"- **{c.id}** ({c.verdict}): {c.explanation}" for c in claims]
     return lines
