@@ -227,7 +227,7 @@ def test_inverse_kinematics_derivatives_recover_the_joint_curve(tip_derivatives)
 
 def test_inverse_kinematics_derivatives_refuse_a_singular_pose():
     arm = TwoLinkArm(links=(1.0, 1.0))
-    # 1e-6 inside the outer reach: the elbow is ~2e-3 rad from stretched, cond ~ 2e3 > 1e3.
+    # 1e-6 inside the outer reach: the elbow is ~2.8e-3 rad from stretched, cond ~1.8e3 > 1e3.
     p = np.array([2.0 * (1 - 1e-6), 0.0])
     with pytest.raises(SingularConfigurationError, match="condition number"):
         arm.inverse_kinematics_derivatives(p, np.zeros(2), np.zeros(2), np.zeros(2),

@@ -105,6 +105,12 @@ def test_mass_claims(reproduction):
     assert 0.035 <= worst["line"] <= 0.055          # regression (45 mm at 30 kg)
     assert worst["circle"] > 0.25                   # tracking lost at +200 % with saturation
     assert 0.018 <= c["M-2"]["values"]["tracking_m"] <= 0.026   # regression (21.9 mm)
+    # Independent reason for the growth: the quasi-static offset (k2/k0) g |m/m_nom - 1| of a
+    # loop without integral action. The measured RMS follows it for every mass within a
+    # constant factor (1.13-1.16 measured; the path's motion adds to the static offset).
+    ratios = c["M-1"]["values"]["line_rms_over_predicted"]
+    assert len(ratios) == 7 and all(1.0 <= r <= 1.35 for r in ratios)
+    assert max(ratios) / min(ratios) < 1.1
     assert c["M-3"]["values"]["grows_with_heavier"] is True
     # The force channel is exact whatever the mass: without torque limit the force error only
     # comes from the 1 ms hold (< 1 N), while the saturated runs see ~100 N.

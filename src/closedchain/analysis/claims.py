@@ -229,6 +229,14 @@ def _mass_claims(rep: Reproduction) -> list[Claim]:
     grows_heavier = all(b > a for a, b in zip(early, early[1:]))
     light_early = [r["force_error_max_first_0.1s_N"] for r in lighter]
     unlimited = max(r["unlimited_force_error_max_N"] for p in rows for r in rows[p])
+    scenario = rep.runs["line"].scenario
+    k0, _, k2 = scenario.outer_loop.position_gains
+    gravity = scenario.mechanism.gravity
+    # Quasi-static offset: the estimate of the acceleration is off by (m/m_nom - 1) g in
+    # Cartesian terms, and the loop settles where k0 e = k2 x (that error).
+    predicted = [k2 / k0 * gravity * abs(r["plant_mass_kg"] / scenario.nominal_mass - 1.0)
+                 for r in rows["line"]]
+    ratios = [r["tracking_rms_after_0.5s_m"] / p for r, p in zip(rows["line"], predicted)]
     return [
         Claim("M-1", "Sec. IV.C",
               "With the actual mass 10 % to 200 % different from the nominal, trajectory "
@@ -237,12 +245,16 @@ def _mass_claims(rep: Reproduction) -> list[Claim]:
               f"(line / circle) at +/-10 %, up to {1e3 * worst['line']:.0f} / "
               f"{1e3 * worst['circle']:.0f} mm over {PAPER_MASSES[0]:g}-{PAPER_MASSES[-1]:g} kg",
               _verdict(max(worst.values()) < INSENSITIVE),
-              "The error grows about linearly with the mass error: the controller's estimate of "
-              "the acceleration (A_nominal tau + B) is off by (1 - m/m_nominal) A tau, and the "
-              "position loop has no integral action, so a steady offset of about "
-              "(k2/k0) x (acceleration error) remains. At +200 % on the circle the torque limit "
-              "is reached repeatedly and tracking is lost.",
-              {"worst_tracking_m": worst, "ten_percent_tracking_m": ten}),
+              "The error grows linearly with the mass error: the controller's estimate of the "
+              "acceleration, A_nominal tau + B, is off by (m/m_nominal - 1) A_plant tau, about "
+              "(m/m_nominal - 1) g in Cartesian terms, and the position loop has no integral "
+              "action, so it settles at an offset of about (k2/k0) g |m/m_nominal - 1| "
+              f"({1e3 * k2 / k0 * gravity:.0f} mm per 100 %). On the line the RMS error after "
+              f"0.5 s is {min(ratios):.2f}-{max(ratios):.2f} times this prediction for every "
+              "mass. At +200 % on the circle the torque limit is reached repeatedly and "
+              "tracking is lost.",
+              {"worst_tracking_m": worst, "ten_percent_tracking_m": ten,
+               "line_predicted_offset_m": predicted, "line_rms_over_predicted": ratios}),
         Claim("M-2", "Sec. IV.C, Fig. 16",
               "With 100 % mass error the difference between commanded and actual circle is "
               "insignificant.",
