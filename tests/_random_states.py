@@ -14,6 +14,7 @@ import math
 import numpy as np
 
 from closedchain import FiveBar
+from closedchain.errors import UnreachableError
 
 #: (l0, l1, l2, l3, l4) in m: the paper's equal lengths and two unequal sets.
 LINK_SETS = (
@@ -110,3 +111,23 @@ def sample_state(model: FiveBar, rng: np.random.Generator, *, min_sin=0.2, max_r
     w_L = rng.uniform(-max_rate, max_rate, 2)
     w_R = np.linalg.solve(jac(right, theta_R), jac(left, theta_L) @ w_L)
     return theta_L, theta_R, w_L, w_R
+
+
+def extended_states(model, rng, n):
+    """n dynamically extended states x (8,) for linearization tests: closure reachable, |sin theta2|, |sin theta4| > 0.2,
+    rates in [-2, 2] rad/s, torques in [-100, 100] N m; theta2 has the model's left elbow sign."""
+    states = []
+    while len(states) < n:
+        theta = np.array([rng.uniform(-np.pi, np.pi),
+                          model.elbow_signs[0] * rng.uniform(0.0, np.pi)])
+        if abs(np.sin(theta[1])) <= 0.2:
+            continue
+        try:
+            theta_right = model.right_angles(theta)
+        except UnreachableError:  # sampling only: the package's closure decides reachability
+            continue
+        if abs(np.sin(theta_right[1])) <= 0.2:
+            continue
+        assert np.sign(theta_right[1]) == model.elbow_signs[1]
+        states.append(np.concatenate([theta, rng.uniform(-2, 2, 2), rng.uniform(-100, 100, 4)]))
+    return states

@@ -24,7 +24,7 @@ import pytest
 
 from closedchain import FiveBar, LinearizingFeedback, io_linearize
 from closedchain.control.lie import lie_derivative
-from closedchain.errors import UnreachableError
+from _random_states import extended_states
 
 TEXTBOOK_TOL = 1e-13
 
@@ -202,24 +202,6 @@ MODELS = [
 ]
 
 
-def _fivebar_states(model, rng, n):
-    """States x (8,) with the closure reachable and |sin theta2|, |sin theta4| > 0.2."""
-    states = []
-    while len(states) < n:
-        theta = np.array([rng.uniform(-np.pi, np.pi),
-                          model.elbow_signs[0] * rng.uniform(0.0, np.pi)])
-        if abs(np.sin(theta[1])) <= 0.2:
-            continue
-        try:
-            theta_right = model.right_angles(theta)
-        except UnreachableError:
-            continue
-        if abs(np.sin(theta_right[1])) <= 0.2:
-            continue
-        states.append(np.concatenate([theta, rng.uniform(-2, 2, 2), rng.uniform(-100, 100, 4)]))
-    return states
-
-
 @pytest.mark.parametrize("model", MODELS, ids=["paper", "short-3kg", "long-25kg"])
 def test_fivebar_relative_degrees(model):
     # Paper eq. (11): theta1, theta2 need three derivatives before u = tau_dot
@@ -233,7 +215,7 @@ def test_fivebar_phi_is_A_over_D(model):
     # max|Phi|: see the module docstring (a few ulps of the largest entry).
     lin = LinearizingFeedback(model)
     rng = np.random.default_rng(18)
-    for x in _fivebar_states(model, rng, 25):
+    for x in extended_states(model, rng, 25):
         expected = np.vstack([model.A(x[0:2]), model.D(x[0:2])])
         phi = lin.Phi(x)
         assert phi.shape == (4, 4)
@@ -249,7 +231,7 @@ def test_fivebar_normal_coordinates(model):
     # scale is that sum, not |theta''| (which may cancel): 1e-12 of it.
     lin = LinearizingFeedback(model)
     rng = np.random.default_rng(19)
-    for x in _fivebar_states(model, rng, 25):
+    for x in extended_states(model, rng, 25):
         theta, theta_dot, tau = x[0:2], x[2:4], x[4:8]
         acc = model.joint_acceleration(theta, theta_dot, tau)
         force = model.interaction_force(theta, tau)

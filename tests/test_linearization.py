@@ -35,7 +35,8 @@ import numpy as np
 import pytest
 
 from closedchain import FiveBar, LinearizingFeedback
-from closedchain.errors import UnreachableError
+
+from _random_states import extended_states as random_states
 
 #: (model, number of states); 4 x 60 = 240 random states in total.
 CASES = [
@@ -49,26 +50,6 @@ IDS = ["paper-10kg", "short-3kg-(1,-1)", "long-25kg-(1,1)", "long-10kg-(-1,1)"]
 
 EPS = 5e-5            # s, finite-difference step along the flow
 FD_RTOL = 1e-8        # relative to |v_i| + |b_i|, see the module docstring
-
-
-def random_states(model, rng, n):
-    """n states x (8,): closure reachable, |sin theta2|, |sin theta4| > 0.2,
-    rates in [-2, 2] rad/s, torques in [-100, 100] N m; theta2 has the model's left elbow sign."""
-    states = []
-    while len(states) < n:
-        theta = np.array([rng.uniform(-np.pi, np.pi),
-                          model.elbow_signs[0] * rng.uniform(0.0, np.pi)])
-        if abs(np.sin(theta[1])) <= 0.2:
-            continue
-        try:
-            theta_right = model.right_angles(theta)
-        except UnreachableError:
-            continue
-        if abs(np.sin(theta_right[1])) <= 0.2:
-            continue
-        assert np.sign(theta_right[1]) == model.elbow_signs[1]
-        states.append(np.concatenate([theta, rng.uniform(-2, 2, 2), rng.uniform(-100, 100, 4)]))
-    return states
 
 
 def random_v(rng):
