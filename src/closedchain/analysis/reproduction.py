@@ -10,6 +10,8 @@ of the paper are then evaluated by :mod:`.claims`.
 from __future__ import annotations
 
 import dataclasses
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from importlib import resources
 from typing import Callable
@@ -110,14 +112,30 @@ def early_force_error(run: ScenarioRun, until: float = 0.1) -> float:
     return float(np.max(result.force_error[result.time < until]))
 
 
-def run_reproduction(*, progress: Callable[[str, int, int], None] | None = None) -> Reproduction:
-    """Run every scenario of :func:`planned_scenarios`; ``progress(name, done, total)``."""
+def run_reproduction(*, workers: int | None = None,
+                     progress: Callable[[str, int, int], None] | None = None) -> Reproduction:
+    """Run every scenario of :func:`planned_scenarios`; ``progress(name, done, total)``.
+
+    workers: processes to use (default: one per CPU core; 1 runs in this process).
+    The runs are independent and deterministic, so the result does not depend on it.
+    """
     plan = planned_scenarios()
-    runs = {}
-    for index, (name, scenario) in enumerate(plan.items()):
-        if progress is not None:
-            progress(name, index, len(plan))
-        runs[name] = run_scenario(scenario)
+    workers = (os.cpu_count() or 1) if workers is None else workers
+    if workers < 1:
+        raise ValueError(f"workers = {workers}: expected at least 1")
+    runs: dict[str, ScenarioRun] = {}
     if progress is not None:
-        progress("done", len(plan), len(plan))
-    return Reproduction(runs)
+        progress("starting", 0, len(plan))
+    if workers == 1:
+        for name, scenario in plan.items():
+            runs[name] = run_scenario(scenario)
+            if progress is not None:
+                progress(name, len(runs), len(plan))
+    else:
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = {pool.submit(run_scenario, scenario): name for name, scenario in plan.items()}
+            for future in as_completed(futures):
+                runs[futures[future]] = future.result()
+                if progress is not None:
+                    progress(futures[future], len(runs), len(plan))
+    return Reproduction({name: runs[name] for name in plan})

@@ -21,7 +21,7 @@ from ..analysis.config import load_scenario
 from ..analysis.report import claims_json, render_report
 from ..analysis.reproduction import run_reproduction
 from ..analysis.scenario import run_scenario
-from ..errors import ClosedChainError
+from ..errors import ClosedChainError, ParameterError
 from .output import staged_output, write_json, write_run
 from .plots import paper_figures, run_overview
 
@@ -39,6 +39,8 @@ def _parser() -> argparse.ArgumentParser:
     reproduce = commands.add_parser("reproduce", help="run the paper's Section IV and write a report")
     reproduce.add_argument("--out", required=True, type=Path, help="output folder")
     reproduce.add_argument("--quiet", action="store_true", help="no progress bar")
+    reproduce.add_argument("--jobs", type=int, default=None,
+                           help="processes (default: one per CPU core)")
     simulate = commands.add_parser("simulate", help="run a scenario file (TOML)")
     simulate.add_argument("config", type=Path, help="scenario file (TOML)")
     simulate.add_argument("--out", required=True, type=Path, help="output folder")
@@ -52,6 +54,8 @@ def _versions() -> dict[str, str]:
 
 
 def _reproduce(args) -> int:
+    if args.jobs is not None and args.jobs < 1:
+        raise ParameterError(f"--jobs {args.jobs}: expected at least 1")
     start = time.perf_counter()
     with tqdm(total=1, desc="reproduce", unit="run", disable=args.quiet, file=sys.stderr) as bar:
         def progress(name, done, total):
@@ -59,7 +63,7 @@ def _reproduce(args) -> int:
             bar.n = done
             bar.set_postfix_str(name)
             bar.refresh()
-        reproduction = run_reproduction(progress=progress)
+        reproduction = run_reproduction(workers=args.jobs, progress=progress)
     claims = evaluate_claims(reproduction)
     with staged_output(args.out) as folder:
         for name, run in reproduction.runs.items():
