@@ -41,9 +41,10 @@ def _circle_run(initial_torques, plant_mass=10.0, duration=0.5):
     if key not in _RUNS:
         model = FiveBar()
         controller = TrajectoryForceController(model, CIRCLE)
-        plant = ReducedPlant(replace(model, object_mass=plant_mass), torque_limit=NO_LIMIT)
+        plant = ReducedPlant(replace(model, object_mass=plant_mass), torque_limit=NO_LIMIT,
+                             substeps=1)
         result = simulate(plant, controller, initial_position=CIRCLE_START, duration=duration,
-                          control_period=H, initial_torques=initial_torques, rk4_substeps=1)
+                          control_period=H, initial_torques=initial_torques)
         assert result.success, result.message
         _RUNS[key] = (plant, controller, result)
     return _RUNS[key]
@@ -77,7 +78,7 @@ def _designed_joint_error(plant, controller, result):
 
 def _simulated_joint_error(controller, result):
     rows = np.array([controller.joint_reference(t)[0] for t in result.time])   # (n, 4, 2)
-    return rows[:, 0, :] - result.theta[:, 0:2], rows[:, 1, :] - result.theta_dot
+    return rows[:, 0, :] - result.theta[:, 0:2], rows[:, 1, :] - result.theta_dot[:, 0:2]
 
 
 @pytest.mark.parametrize("initial_torques", ["zero", "equilibrium"])
@@ -126,9 +127,9 @@ def test_force_held_from_equilibrium():
     bound = H * np.abs(result.torque_rate).max() / (2.0 * K_F)
     assert error.max() <= bound, (error.max(), bound)
     early = result.time <= 0.1
-    coarse = simulate(ReducedPlant(FiveBar(), torque_limit=NO_LIMIT), controller,
+    coarse = simulate(ReducedPlant(FiveBar(), torque_limit=NO_LIMIT, substeps=1), controller,
                       initial_position=CIRCLE_START, duration=0.1, control_period=2 * H,
-                      initial_torques="equilibrium", rk4_substeps=1)
+                      initial_torques="equilibrium")
     assert coarse.success, coarse.message
     coarse_error = np.abs(coarse.interaction_force - coarse.interaction_force_desired).max()
     assert 1.7 < coarse_error / error[early].max() < 2.3, coarse_error / error[early].max()
@@ -171,13 +172,12 @@ def test_position_channel_feels_the_wrong_plant_mass():
 def test_rk4_matches_solve_ivp_on_paper_line(torque_limit, tolerance):
     model = FiveBar()
     controller = TrajectoryForceController(model, Line((0.1, 0.1), (0.9, 0.1), 1.0))
-    plant = ReducedPlant(model, torque_limit=torque_limit)
     runs = {}
     for method, substeps in (("solve_ivp", 4), ("rk4", 4), ("rk4", 2)):
+        plant = ReducedPlant(model, torque_limit=torque_limit, substeps=substeps, method=method)
         runs[method, substeps] = simulate(
             plant, controller, initial_position=(0.05, 0.05), duration=0.3,
-            control_period=1e-3, initial_torques="equilibrium", rk4_substeps=substeps,
-            method=method)
+            control_period=1e-3, initial_torques="equilibrium")
         assert runs[method, substeps].success, runs[method, substeps].message
     reference = runs["solve_ivp", 4].position
     error_4 = np.abs(runs["rk4", 4].position - reference).max()

@@ -28,13 +28,13 @@ def test_backends_agree_and_rk4_converges_to_solve_ivp():
     state = np.array([*theta, 0.4, -0.3])
     tau = model.equilibrium_torques(theta, [1.0, 1.5]) + np.array([5.0, -3.0, 2.0, 1.0])
     u = np.array([200.0, -100.0, 50.0, 80.0])
-    reference, _ = ReducedPlant(model).advance(state, tau, u, 0.05, method="solve_ivp")
+    reference, _ = ReducedPlant(model, method="solve_ivp").advance(state, tau, u, 0.05)
     errors = []
     for substeps in (5, 10, 20):
-        fast, tau_fast = ReducedPlant(model, backend="casadi").advance(state, tau, u, 0.05,
-                                                                      substeps=substeps)
-        slow, tau_slow = ReducedPlant(model, backend="numpy").advance(state, tau, u, 0.05,
-                                                                     substeps=substeps)
+        fast, tau_fast = ReducedPlant(model, substeps=substeps,
+                                      backend="casadi").advance(state, tau, u, 0.05)
+        slow, tau_slow = ReducedPlant(model, substeps=substeps,
+                                      backend="numpy").advance(state, tau, u, 0.05)
         # Same equations, same arithmetic order up to rounding: agree to ~1e-12.
         np.testing.assert_allclose(fast, slow, rtol=1e-11, atol=1e-12)
         np.testing.assert_allclose(tau_fast, tau_slow)
@@ -49,7 +49,7 @@ def test_closed_loop_rk4_and_solve_ivp_agree():
     kwargs = dict(initial_position=(0.8, 1.55), duration=0.2, control_period=1e-3)
     for limit, tolerance in ((1e9, 1e-9), (150.0, 1e-6)):
         rk4 = simulate(ReducedPlant(model, torque_limit=limit), controller, **kwargs)
-        ivp = simulate(ReducedPlant(model, torque_limit=limit), controller, method="solve_ivp",
+        ivp = simulate(ReducedPlant(model, torque_limit=limit, method="solve_ivp"), controller,
                        **kwargs)
         assert rk4.success and ivp.success
         # Smooth inputs (no limit): RK4 with h = 0.25 ms on dynamics of ~100 rad/s has a local

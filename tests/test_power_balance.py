@@ -97,10 +97,9 @@ def run():
     model = FiveBar()
     result = simulate(ReducedPlant(FiveBar(), torque_limit=150.0),
                       TrajectoryForceController(FiveBar(), Circle((0.5, 1.55), 0.25, 2.0)),
-                      initial_position=(0.8, 1.55), duration=1.0, control_period=PERIOD,
-                      rk4_substeps=4)
+                      initial_position=(0.8, 1.55), duration=1.0, control_period=PERIOD)
     assert result.success, result.message
-    theta_L, w_L = result.theta[:, :2], result.theta_dot
+    theta_L, w_L = result.theta[:, :2], result.theta_dot[:, :2]
     w_R = np.array([model.right_rates(t, w) for t, w in zip(theta_L, w_L)])
     omega = np.hstack([w_L, w_R])
     power = np.einsum("ij,ij->i", result.torque, omega)
@@ -123,7 +122,7 @@ def test_run_arrays(run):
     result = run["result"]
     n = int(round(1.0 / PERIOD)) + 1
     assert result.time.shape == (n,)
-    assert result.theta.shape == (n, 4) and result.theta_dot.shape == (n, 2)
+    assert result.theta.shape == (n, 4) and result.theta_dot.shape == (n, 4)
     assert result.torque.shape == (n, 4)
     np.testing.assert_allclose(np.diff(result.time), PERIOD, rtol=1e-9)
     assert np.abs(result.torque).max() <= 150.0

@@ -66,7 +66,9 @@ class Scenario:
         controller = TrajectoryForceController(
             self.controller_model(), self.trajectory, outer_loop=self.outer_loop,
             force_setpoint=ConstantForce(self.force_setpoint))
-        return ReducedPlant(self.mechanism, torque_limit=self.torque_limit), controller
+        plant = ReducedPlant(self.mechanism, torque_limit=self.torque_limit,
+                             substeps=self.rk4_substeps, method=self.method)
+        return plant, controller
 
 
 def _path_times(scenario: Scenario) -> np.ndarray:
@@ -122,9 +124,7 @@ def run_scenario(scenario: Scenario, *,
     plant, controller = scenario.build()
     result = simulate(plant, controller, initial_position=scenario.initial_position,
                       duration=scenario.duration, control_period=scenario.control_period,
-                      initial_torques=scenario.initial_torques,
-                      rk4_substeps=scenario.rk4_substeps, method=scenario.method,
-                      progress=progress)
+                      initial_torques=scenario.initial_torques, progress=progress)
     return ScenarioRun(scenario, result, run_metrics(result, scenario.trajectory, scenario.duration))
 
 

@@ -1,8 +1,9 @@
 """Plants and the sampled-data closed loop."""
 
-from .plant import ReducedPlant, rk4_period
+from .plant import (Observation, Plant, ReducedPlant, ReducedPlantData, rk4_period,
+                    saturated_torque)
 from .result import TIMESERIES_COLUMNS, SimulationResult
-from .simulate import initial_state, simulate
+from .simulate import starting_torques, simulate
 
-__all__ = ["ReducedPlant", "SimulationResult", "TIMESERIES_COLUMNS", "initial_state",
-           "rk4_period", "simulate"]
+__all__ = ["Observation", "Plant", "ReducedPlant", "ReducedPlantData", "SimulationResult",
+           "TIMESERIES_COLUMNS", "starting_torques", "rk4_period", "saturated_torque", "simulate"]

@@ -28,7 +28,8 @@ class SimulationResult:
     (n, 2) m/s; theta (n, 4) rad; theta_dot (n, 2) rad/s (left arm); torque (n, 4)
     N m; torque_rate (n, 4) N m/s (u applied after the sample); force_left,
     force_right, interaction_force, interaction_force_desired (n, 2) N;
-    condition_number (n,) of Phi. ``status`` is "success" or "failed"; on
+    condition_number (n,) of Phi; closure_error (n,) m, the distance between the right
+    tip and the object (zero for the reduced model). ``status`` is "success" or "failed"; on
     failure ``message`` says why and the arrays stop at the last good sample.
     """
 
@@ -46,8 +47,10 @@ class SimulationResult:
     interaction_force: np.ndarray
     interaction_force_desired: np.ndarray
     condition_number: np.ndarray
+    closure_error: np.ndarray
     torque_limit: float
     control_period: float
+    reports_closure: bool = False
     status: str = "success"
     message: str = ""
 
@@ -65,18 +68,25 @@ class SimulationResult:
         """|F_I - F_I,d| (n,) N."""
         return np.linalg.norm(self.interaction_force - self.interaction_force_desired, axis=1)
 
+    @property
+    def columns(self) -> list[str]:
+        """Column names of :meth:`table`: :data:`TIMESERIES_COLUMNS`, plus ``closure_error``
+        (m) for plants that enforce the closure numerically (the engines)."""
+        return TIMESERIES_COLUMNS + (["closure_error"] if self.reports_closure else [])
+
     def table(self) -> np.ndarray:
-        """The rows of ``timeseries.csv`` as an (n, 25) array in :data:`TIMESERIES_COLUMNS` order."""
-        return np.column_stack([
-            self.time, self.position, self.position_desired, self.velocity,
-            self.velocity_desired, self.theta, self.torque, self.force_left,
-            self.force_right, self.interaction_force, self.interaction_force_desired,
-        ])
+        """The rows of ``timeseries.csv`` as an (n, len(columns)) array in :attr:`columns` order."""
+        blocks = [self.time, self.position, self.position_desired, self.velocity,
+                  self.velocity_desired, self.theta, self.torque, self.force_left,
+                  self.force_right, self.interaction_force, self.interaction_force_desired]
+        if self.reports_closure:
+            blocks.append(self.closure_error)
+        return np.column_stack(blocks)
 
     def write_csv(self, path: str | os.PathLike) -> None:
-        """Write ``timeseries.csv`` (header :data:`TIMESERIES_COLUMNS`, SI units)."""
+        """Write ``timeseries.csv`` (header :attr:`columns`, SI units)."""
         table = self.table()
         if not np.all(np.isfinite(table)):
             raise ValueError("refusing to write non-finite values to timeseries.csv")
-        np.savetxt(path, table, delimiter=",", header=",".join(TIMESERIES_COLUMNS),
+        np.savetxt(path, table, delimiter=",", header=",".join(self.columns),
                    comments="", fmt="%.10g")
