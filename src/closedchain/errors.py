@@ -14,6 +14,7 @@ __all__ = [
     "UnreachableError",
     "SingularConfigurationError",
     "ConfigError",
+    "MissingDependencyError",
 ]
 
 
@@ -39,3 +40,7 @@ class SingularConfigurationError(ClosedChainError, RuntimeError):
 
 class ConfigError(ClosedChainError, ValueError):
     """A scenario file has an unknown key, a wrong type or a bad value."""
+
+
+class MissingDependencyError(ClosedChainError, ImportError):
+    """An optional extra (MuJoCo, Pinocchio) is needed but not installed; says how to install it."""

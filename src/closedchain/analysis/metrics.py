@@ -60,7 +60,8 @@ def run_metrics(result: SimulationResult, trajectory: Trajectory, duration: floa
     tracking_rms_after_0.5s_m, tracking_max_after_0.5s_m,
     force_error_max_after_0.1s_N, force_error_max_after_0.5s_N,
     force_error_max_N, peak_torque_Nm (4), saturation (per joint: saturated,
-    first_s, total_s, intervals_s), max_condition_number, final_position_error_m.
+    first_s, total_s, intervals_s), max_condition_number, max_closure_error_m
+    (0 for the reduced model), final_position_error_m.
     Statistics that need samples a failed run does not have are None (null).
     """
     time = result.time
@@ -98,6 +99,7 @@ def run_metrics(result: SimulationResult, trajectory: Trajectory, duration: floa
         }
     metrics["saturation"] = saturation
     metrics["max_condition_number"] = float(np.max(result.condition_number)) if len(time) else None
+    metrics["max_closure_error_m"] = float(np.max(result.closure_error)) if len(time) else None
     for key, value in metrics.items():
         if isinstance(value, float) and not math.isfinite(value):
             raise ValueError(f"metric {key} is not finite ({value})")

@@ -10,8 +10,6 @@ of the paper are then evaluated by :mod:`.claims`.
 from __future__ import annotations
 
 import dataclasses
-import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from importlib import resources
 from typing import Callable
@@ -19,7 +17,8 @@ from typing import Callable
 import numpy as np
 
 from .config import load_scenario
-from .scenario import Scenario, ScenarioRun, run_scenario
+from .batch import run_many
+from .scenario import Scenario, ScenarioRun
 
 __all__ = ["PAPER_MASSES", "Reproduction", "paper_scenarios", "planned_scenarios",
            "run_reproduction", "UNLIMITED_TORQUE"]
@@ -114,28 +113,6 @@ def early_force_error(run: ScenarioRun, until: float = 0.1) -> float:
 
 def run_reproduction(*, workers: int | None = None,
                      progress: Callable[[str, int, int], None] | None = None) -> Reproduction:
-    """Run every scenario of :func:`planned_scenarios`; ``progress(name, done, total)``.
-
-    workers: processes to use (default: one per CPU core; 1 runs in this process).
-    The runs are independent and deterministic, so the result does not depend on it.
-    """
-    plan = planned_scenarios()
-    workers = (os.cpu_count() or 1) if workers is None else workers
-    if workers < 1:
-        raise ValueError(f"workers = {workers}: expected at least 1")
-    runs: dict[str, ScenarioRun] = {}
-    if progress is not None:
-        progress("starting", 0, len(plan))
-    if workers == 1:
-        for name, scenario in plan.items():
-            runs[name] = run_scenario(scenario)
-            if progress is not None:
-                progress(name, len(runs), len(plan))
-    else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(run_scenario, scenario): name for name, scenario in plan.items()}
-            for future in as_completed(futures):
-                runs[futures[future]] = future.result()
-                if progress is not None:
-                    progress(futures[future], len(runs), len(plan))
-    return Reproduction({name: runs[name] for name in plan})
+    """Run every scenario of :func:`planned_scenarios` (see :func:`.batch.run_many`)."""
+    jobs = {name: (scenario, {}) for name, scenario in planned_scenarios().items()}
+    return Reproduction(run_many(jobs, workers=workers, progress=progress))

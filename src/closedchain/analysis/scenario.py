@@ -19,7 +19,8 @@ from ..control import ConstantForce, OuterLoop, TrajectoryForceController
 from ..control.controller import DEFAULT_COND_LIMIT
 from ..errors import SingularConfigurationError, UnreachableError
 from ..model import FiveBar
-from ..simulation import ReducedPlant, SimulationResult, simulate
+from ..simulation import Plant, SimulationResult, simulate
+from ..simulation.plants import make_plant
 from ..trajectories import Circle, Line, Trajectory
 from .metrics import run_metrics
 
@@ -61,14 +62,16 @@ class Scenario:
         return dataclasses.replace(
             self, name=name, mechanism=dataclasses.replace(self.mechanism, object_mass=mass))
 
-    def build(self) -> tuple[ReducedPlant, TrajectoryForceController]:
-        """(plant, controller) for this scenario."""
+    def build(self, *, plant: str = "reduced",
+              link_mass: float = 1e-3) -> tuple[Plant, TrajectoryForceController]:
+        """(plant, controller) for this scenario; ``plant`` is "reduced", "mujoco" or
+        "pinocchio", ``link_mass`` (kg per link) applies to the engines."""
         controller = TrajectoryForceController(
             self.controller_model(), self.trajectory, outer_loop=self.outer_loop,
             force_setpoint=ConstantForce(self.force_setpoint))
-        plant = ReducedPlant(self.mechanism, torque_limit=self.torque_limit,
-                             substeps=self.rk4_substeps, method=self.method)
-        return plant, controller
+        return make_plant(plant, self.mechanism, torque_limit=self.torque_limit,
+                          link_mass=link_mass, substeps=self.rk4_substeps,
+                          method=self.method), controller
 
 
 def _path_times(scenario: Scenario) -> np.ndarray:
@@ -115,17 +118,20 @@ class ScenarioRun:
     scenario: Scenario
     result: SimulationResult
     metrics: dict
+    plant: str = "reduced"
 
 
-def run_scenario(scenario: Scenario, *,
+def run_scenario(scenario: Scenario, *, plant: str = "reduced", link_mass: float = 1e-3,
                  progress: Callable[[int, int], None] | None = None) -> ScenarioRun:
-    """Check, build and simulate ``scenario``; returns its :class:`ScenarioRun`."""
+    """Check, build and simulate ``scenario`` on ``plant``; returns its :class:`ScenarioRun`."""
     check_scenario(scenario)
-    plant, controller = scenario.build()
-    result = simulate(plant, controller, initial_position=scenario.initial_position,
+    engine, controller = scenario.build(plant=plant, link_mass=link_mass)
+    result = simulate(engine, controller, initial_position=scenario.initial_position,
                       duration=scenario.duration, control_period=scenario.control_period,
                       initial_torques=scenario.initial_torques, progress=progress)
-    return ScenarioRun(scenario, result, run_metrics(result, scenario.trajectory, scenario.duration))
+    metrics = run_metrics(result, scenario.trajectory, scenario.duration)
+    return ScenarioRun(scenario, result, {**metrics, "plant": plant, "link_mass_kg": (
+        link_mass if plant != "reduced" else 0.0)}, plant=plant)
 
 
 def describe_trajectory(trajectory: Trajectory) -> dict:

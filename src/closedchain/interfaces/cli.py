@@ -1,4 +1,4 @@
-"""Command line: ``closedchain reproduce`` and ``closedchain simulate``.
+"""Command line: ``closedchain reproduce | simulate | validate | animate``.
 
 Exit status: 0 success; 2 bad input (one line on stderr naming the value; no
 output written); 1 a run that started but failed (its results are written,
@@ -21,9 +21,13 @@ from ..analysis.config import load_scenario
 from ..analysis.report import claims_json, render_report
 from ..analysis.reproduction import run_reproduction
 from ..analysis.scenario import run_scenario
+from ..analysis.validation import ENGINE_LINK_MASS, available_plants, run_validation
+from ..analysis.validation_report import render_validation
+from ..simulation.plants import PLANTS
 from ..errors import ClosedChainError, ParameterError
+from .animate import animate_run
 from .output import staged_output, write_json, write_run
-from .plots import paper_figures, run_overview
+from .plots import paper_figures, run_overview, validation_figures
 
 __all__ = ["main"]
 
@@ -44,7 +48,23 @@ def _parser() -> argparse.ArgumentParser:
     simulate = commands.add_parser("simulate", help="run a scenario file (TOML)")
     simulate.add_argument("config", type=Path, help="scenario file (TOML)")
     simulate.add_argument("--out", required=True, type=Path, help="output folder")
+    simulate.add_argument("--plant", choices=PLANTS, default="reduced",
+                          help="the plant: the reduced model (default) or a physics engine")
+    simulate.add_argument("--link-mass", type=float, default=ENGINE_LINK_MASS,
+                          help="mass of each link on the engines, kg (default 1e-3)")
     simulate.add_argument("--quiet", action="store_true", help="no progress bar")
+    validate = commands.add_parser(
+        "validate", help="the paper's paths on every plant; agreement table and link-mass study")
+    validate.add_argument("--out", required=True, type=Path, help="output folder")
+    validate.add_argument("--jobs", type=int, default=None,
+                          help="processes (default: one per CPU core)")
+    validate.add_argument("--quiet", action="store_true", help="no progress bar")
+    animate = commands.add_parser("animate", help="a GIF of a run folder")
+    animate.add_argument("run_dir", type=Path, help="folder with timeseries.csv (and metrics.json)")
+    animate.add_argument("--out", required=True, type=Path, help="output file, .gif")
+    animate.add_argument("--fps", type=int, default=20, help="frames per second (default 20)")
+    animate.add_argument("--speed", type=float, default=0.5,
+                         help="simulated seconds per second of GIF (default 0.5)")
     return parser
 
 
@@ -53,16 +73,28 @@ def _versions() -> dict[str, str]:
     return {name: metadata.version(name) for name in names}
 
 
+def _run_bar(description: str, quiet: bool):
+    """A tqdm bar and a ``progress(name, done, total)`` callback that drives it."""
+    bar = tqdm(total=1, desc=description, unit="run", disable=quiet, file=sys.stderr)
+
+    def progress(name, done, total):
+        bar.total = total
+        bar.n = done
+        bar.set_postfix_str(name)
+        bar.refresh()
+    return bar, progress
+
+
+def _check_jobs(jobs) -> None:
+    if jobs is not None and jobs < 1:
+        raise ParameterError(f"--jobs {jobs}: expected at least 1")
+
+
 def _reproduce(args) -> int:
-    if args.jobs is not None and args.jobs < 1:
-        raise ParameterError(f"--jobs {args.jobs}: expected at least 1")
+    _check_jobs(args.jobs)
     start = time.perf_counter()
-    with tqdm(total=1, desc="reproduce", unit="run", disable=args.quiet, file=sys.stderr) as bar:
-        def progress(name, done, total):
-            bar.total = total
-            bar.n = done
-            bar.set_postfix_str(name)
-            bar.refresh()
+    bar, progress = _run_bar("reproduce", args.quiet)
+    with bar:
         reproduction = run_reproduction(workers=args.jobs, progress=progress)
     claims = evaluate_claims(reproduction)
     with staged_output(args.out) as folder:
@@ -87,7 +119,11 @@ def _reproduce(args) -> int:
 
 
 def _write_mass_csv(path: Path, reproduction) -> None:
-    rows = reproduction.mass_rows("line") + reproduction.mass_rows("circle")
+    _write_rows(path, reproduction.mass_rows("line") + reproduction.mass_rows("circle"))
+
+
+def _write_rows(path: Path, rows: list[dict]) -> None:
+    """A CSV of dict rows (lists joined by spaces); SI units as named in the keys."""
     with path.open("w", newline="", encoding="utf-8") as handle:
         writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
         writer.writeheader()
@@ -96,7 +132,44 @@ def _write_mass_csv(path: Path, reproduction) -> None:
                              for k, v in row.items()})
 
 
+def _validate(args) -> int:
+    _check_jobs(args.jobs)
+    start = time.perf_counter()
+    plants = available_plants()
+    missing = [kind for kind in PLANTS if kind not in plants]
+    for kind in missing:
+        print(f"note: {kind} is not installed (pip install 'closedchain[{kind}]'); its runs are "
+              "skipped", file=sys.stderr)
+    bar, progress = _run_bar("validate", args.quiet)
+    with bar:
+        validation = run_validation(plants=plants, workers=args.jobs, progress=progress)
+    with staged_output(args.out) as folder:
+        for name, run in validation.runs.items():
+            write_run(folder / name, run)
+        figures_folder = folder / "figures"
+        figures_folder.mkdir()
+        figures = [(f"figures/{name}", caption)
+                   for name, caption in validation_figures(validation, figures_folder)]
+        _write_rows(folder / "agreement.csv", validation.agreement_rows())
+        if validation.link_masses:
+            _write_rows(folder / "link_mass.csv", validation.link_mass_rows())
+        (folder / "validation.md").write_text(render_validation(
+            validation, figures=figures, missing=missing,
+            elapsed_s=time.perf_counter() - start), encoding="utf-8")
+    print(f"wrote {args.out}/validation.md ({len(validation.runs)} runs on "
+          f"{', '.join(validation.plants)}) in {time.perf_counter() - start:.1f} s")
+    return 1 if any(not run.result.success for run in validation.runs.values()) else 0
+
+
+def _animate(args) -> int:
+    frames = animate_run(args.run_dir, args.out, fps=args.fps, speed=args.speed)
+    print(f"wrote {args.out} ({frames} frames)")
+    return 0
+
+
 def _simulate(args) -> int:
+    if not (args.link_mass >= 0 and args.link_mass < float("inf")):
+        raise ParameterError(f"--link-mass {args.link_mass}: expected a non-negative number (kg)")
     scenario = load_scenario(args.config)
     with tqdm(total=1, desc=scenario.name, unit="sample", disable=args.quiet,
               file=sys.stderr, mininterval=0.2) as bar:
@@ -104,7 +177,8 @@ def _simulate(args) -> int:
             bar.total = total
             bar.update(done - bar.n)
         try:
-            run = run_scenario(scenario, progress=progress)
+            run = run_scenario(scenario, plant=args.plant, link_mass=args.link_mass,
+                               progress=progress)
         except ClosedChainError as error:
             raise type(error)(f"{args.config}: {error}") from None
     with staged_output(args.out) as folder:
@@ -124,7 +198,8 @@ def _simulate(args) -> int:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``closedchain`` command; returns the exit status."""
     args = _parser().parse_args(argv)
-    handler = {"reproduce": _reproduce, "simulate": _simulate}[args.command]
+    handler = {"reproduce": _reproduce, "simulate": _simulate, "validate": _validate,
+               "animate": _animate}[args.command]
     try:
         return handler(args)
     except ClosedChainError as error:

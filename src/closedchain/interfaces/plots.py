@@ -16,7 +16,7 @@ from ..analysis.reproduction import PAPER_MASSES, Reproduction
 from ..analysis.scenario import ScenarioRun
 
 __all__ = ["paper_figures", "plot_forces", "plot_path", "plot_torques", "plot_velocity",
-           "run_overview"]
+           "run_overview", "validation_figures"]
 
 DESIRED = dict(color="black", lw=1.4, label="desired")
 ACTUAL = dict(color="tab:red", lw=1.4, ls=":", label="actual")
@@ -177,4 +177,58 @@ def paper_figures(rep: Reproduction, folder: Path) -> list[tuple[str, str]]:
         name = f"{path}_overview.png"
         run_overview(rep.runs[path], folder / name, f"Paper's {path}: overview")
         figures.append((name, f"The {path} at a glance"))
+    return figures
+
+
+def validation_figures(validation, folder: Path) -> list[tuple[str, str]]:
+    """Overlay of the plants per path and the link-mass study; returns (file name, caption)."""
+    folder = Path(folder)
+    figures = []
+    for path in ("line", "circle"):
+        fig = Figure(figsize=(13, 4))
+        track, force, closure = fig.subplots(1, 3)
+        reference = validation.runs[f"{path}_reduced"].result
+        for plant in validation.plants:
+            result = validation.runs[f"{path}_{plant}"].result
+            n = min(len(result.time), len(reference.time))
+            track.semilogy(result.time, np.maximum(result.position_error, 1e-12), label=plant)
+            force.plot(result.time, result.interaction_force[:, 0], label=f"{plant} F_Ix")
+            force.plot(result.time, result.interaction_force[:, 1], ls="--", label=f"{plant} F_Iy")
+            if plant != "reduced":
+                closure.semilogy(result.time[:n], np.maximum(np.linalg.norm(
+                    result.position[:n] - reference.position[:n], axis=1), 1e-15),
+                    label=f"{plant}: |p - p_reduced|")
+                closure.semilogy(result.time, np.maximum(result.closure_error, 1e-15), ls=":",
+                                 label=f"{plant}: closure error")
+        track.set_ylabel("|p - p_d| (m)")
+        force.set_ylabel("interaction force (N)")
+        force.set_ylim(-1.0, 3.5)
+        closure.set_ylabel("m")
+        for ax in (track, force, closure):
+            ax.set_xlabel("t (s)")
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize="x-small")
+        fig.suptitle(f"Paper's {path} on every plant")
+        figures.append((_save(fig, folder, f"overlay_{path}.png"),
+                        f"The {path}: tracking error, interaction forces and engine differences"))
+    if validation.link_masses:
+        rows = validation.link_mass_rows()
+        fig = Figure(figsize=(11, 4))
+        left, right = fig.subplots(1, 2)
+        for path, marker in (("line", "o"), ("circle", "s")):
+            mine = [r for r in rows if r["path"] == path]
+            mass = [r["link_mass_kg"] for r in mine]
+            left.loglog(mass, [r["tracking_rms_after_0.5s_m"] for r in mine], marker + "-",
+                        label=path)
+            right.loglog(mass, [r["force_error_max_after_0.5s_N"] for r in mine], marker + "-",
+                         label=path)
+        left.set_ylabel("RMS |p - p_d| after 0.5 s (m)")
+        right.set_ylabel("max |F_I - F_I,d| after 0.5 s (N)")
+        for ax in (left, right):
+            ax.set_xlabel("mass of each link in MuJoCo (kg); the controller assumes 0")
+            ax.grid(alpha=0.3, which="both")
+            ax.legend(fontsize="small")
+        fig.suptitle("How far the massless-link assumption carries")
+        figures.append((_save(fig, folder, "link_mass_study.png"),
+                        "Tracking and force errors against link mass (MuJoCo)"))
     return figures

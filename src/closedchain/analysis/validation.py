@@ -1,0 +1,110 @@
+"""The paper's controller on independent engines: agreement table and link-mass study.
+
+:func:`run_validation` runs the paper's line and circle on every available
+plant (the reduced model, MuJoCo, Pinocchio) with 1e-3 kg links, and the
+link-mass study: the controller keeps assuming massless links while MuJoCo's
+links weigh :data:`LINK_MASSES` kg each. Differences are taken against the
+reduced-model run of the same path, sample by sample.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .batch import run_many
+from .reproduction import paper_scenarios, saturated_joints
+from .scenario import ScenarioRun
+
+__all__ = ["ENGINE_LINK_MASS", "LINK_MASSES", "Validation", "available_plants", "run_validation"]
+
+ENGINE_LINK_MASS = 1e-3                       # kg per link for the agreement runs
+LINK_MASSES = (1e-3, 0.1, 0.5, 1.0, 2.0)      # kg per link for the MuJoCo study
+PATHS = ("line", "circle")
+_MODULES = {"mujoco": "mujoco", "pinocchio": "pinocchio"}
+
+
+def available_plants() -> tuple[str, ...]:
+    """The reduced model and the engines whose Python package is installed."""
+    return ("reduced",) + tuple(kind for kind, module in _MODULES.items()
+                                if importlib.util.find_spec(module) is not None)
+
+
+@dataclass(frozen=True)
+class Validation:
+    """Runs by name: ``{path}_{plant}`` and ``{path}_mujoco_links_{mass}kg``."""
+
+    runs: dict[str, ScenarioRun]
+    plants: tuple[str, ...]
+    link_masses: tuple[float, ...]
+
+    def agreement_rows(self) -> list[dict]:
+        """One row per path and plant: differences to the reduced model and run metrics."""
+        rows = []
+        for path in PATHS:
+            reference = self.runs[f"{path}_reduced"].result
+            for plant in self.plants:
+                run = self.runs[f"{path}_{plant}"]
+                rows.append({"path": path, "plant": plant, **_differences(run, reference),
+                             "max_closure_error_m": run.metrics["max_closure_error_m"],
+                             "peak_torque_Nm": run.metrics["peak_torque_Nm"],
+                             "saturated_joints": saturated_joints(run),
+                             "tracking_max_after_0.5s_m": run.metrics["tracking_max_after_0.5s_m"],
+                             "status": run.metrics["status"]})
+        return rows
+
+    def link_mass_rows(self) -> list[dict]:
+        """One row per path and MuJoCo link mass: tracking and force errors, as the controller sees them."""
+        rows = []
+        for path in PATHS:
+            reference = self.runs[f"{path}_reduced"].result
+            for mass in self.link_masses:
+                run = self.runs[_link_run(path, mass)]
+                m = run.metrics
+                rows.append({"path": path, "link_mass_kg": mass,
+                             "tracking_rms_after_0.5s_m": m["tracking_rms_after_0.5s_m"],
+                             "tracking_max_after_0.5s_m": m["tracking_max_after_0.5s_m"],
+                             "force_error_max_after_0.1s_N": m["force_error_max_after_0.1s_N"],
+                             "force_error_max_after_0.5s_N": m["force_error_max_after_0.5s_N"],
+                             "max_closure_error_m": m["max_closure_error_m"],
+                             "saturated_joints": saturated_joints(run),
+                             **_differences(run, reference), "status": m["status"]})
+        return rows
+
+
+def _link_run(path: str, mass: float) -> str:
+    return f"{path}_mujoco_links_{mass:g}kg"
+
+
+def _differences(run: ScenarioRun, reference) -> dict:
+    """Position and interaction-force differences to ``reference`` over the common samples."""
+    result = run.result
+    n = min(len(result.time), len(reference.time))
+    time = result.time[:n]
+    position = np.linalg.norm(result.position[:n] - reference.position[:n], axis=1)
+    force = np.linalg.norm(result.interaction_force[:n] - reference.interaction_force[:n], axis=1)
+    late, settled = time >= 0.5 - 1e-12, time >= 0.1 - 1e-12
+    return {"position_difference_max_m": float(position.max()),
+            "position_difference_after_0.5s_m": float(position[late].max()) if late.any() else None,
+            "force_difference_after_0.1s_N": float(force[settled].max()) if settled.any() else None}
+
+
+def run_validation(*, plants: tuple[str, ...] | None = None,
+                   link_masses: tuple[float, ...] | None = LINK_MASSES, workers: int | None = None,
+                   progress: Callable[[str, int, int], None] | None = None) -> Validation:
+    """Run the agreement runs on ``plants`` (default: all installed) and, when MuJoCo is
+    among them, the link-mass study over ``link_masses`` (None or () to skip)."""
+    plants = available_plants() if plants is None else tuple(plants)
+    if "reduced" not in plants:
+        plants = ("reduced",) + plants
+    scenarios = paper_scenarios()
+    jobs = {f"{path}_{plant}": (scenarios[path], {"plant": plant, "link_mass": ENGINE_LINK_MASS})
+            for path in PATHS for plant in plants}
+    masses = tuple(link_masses or ()) if "mujoco" in plants else ()
+    for path in PATHS:
+        for mass in masses:
+            jobs[_link_run(path, mass)] = (scenarios[path], {"plant": "mujoco", "link_mass": mass})
+    return Validation(run_many(jobs, workers=workers, progress=progress), plants, masses)

@@ -1,0 +1,81 @@
+"""simulate's outputs, animate, and the message for a missing optional engine."""
+
+from __future__ import annotations
+
+import builtins
+import json
+from importlib import resources
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from closedchain.errors import MissingDependencyError
+from closedchain.interfaces.cli import main
+from closedchain.model import FiveBar
+from closedchain.simulation import TIMESERIES_COLUMNS
+from closedchain.simulation.plants import make_plant
+
+PAPER_CIRCLE = resources.files("closedchain") / "scenarios" / "paper_circle.toml"
+
+
+@pytest.fixture(scope="module")
+def short_run(tmp_path_factory):
+    """The paper's circle, shortened to 0.3 s, simulated on the reduced plant."""
+    folder = tmp_path_factory.mktemp("run")
+    config = folder / "short.toml"
+    config.write_text(PAPER_CIRCLE.read_text().replace("duration = 2.0", "duration = 0.3"))
+    out = folder / "out"
+    assert main(["simulate", str(config), "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def test_simulate_writes_the_documented_files(short_run):
+    with open(short_run / "timeseries.csv") as handle:
+        assert handle.readline().strip() == ",".join(TIMESERIES_COLUMNS)  # no closure column
+    table = np.loadtxt(short_run / "timeseries.csv", delimiter=",", skiprows=1)
+    assert table.shape == (301, 25)
+    np.testing.assert_allclose(table[:, 0], np.arange(301) * 1e-3, atol=1e-12)
+    # The recorded interaction force is F1 - F2 of the recorded arm forces.
+    np.testing.assert_allclose(table[:, 21:23], table[:, 17:19] - table[:, 19:21], atol=1e-8)
+    metrics = json.loads((short_run / "metrics.json").read_text())
+    assert metrics["status"] == "success" and metrics["plant"] == "reduced"
+    assert metrics["scenario"]["mechanism"]["elbow_signs"] == [-1, 1]
+    assert (short_run / "overview.png").stat().st_size > 10_000
+
+
+def test_animate_draws_a_gif(short_run, tmp_path, capsys):
+    gif = tmp_path / "run.gif"
+    assert main(["animate", str(short_run), "--out", str(gif), "--fps", "10", "--speed", "0.5"]) == 0
+    with Image.open(gif) as image:
+        assert image.n_frames == 7          # 0.3 s at 0.05 s of simulated time per frame
+        assert image.size[0] > 300
+    assert main(["animate", str(tmp_path), "--out", str(tmp_path / "x.gif")]) == 2
+    assert "no timeseries.csv" in capsys.readouterr().err
+    assert main(["animate", str(short_run), "--out", str(tmp_path / "x.mp4")]) == 2
+    assert "ending in .gif" in capsys.readouterr().err
+    assert not (tmp_path / "x.gif").exists()
+
+
+def test_missing_engine_says_how_to_install(monkeypatch):
+    real_import = builtins.__import__
+
+    def no_engines(name, *args, **kwargs):
+        if name in ("mujoco", "pinocchio"):
+            raise ImportError(name)
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_engines)
+    for kind, package in (("mujoco", "MuJoCo"), ("pinocchio", "Pinocchio")):
+        with pytest.raises(MissingDependencyError,
+                           match=rf"{package} is not installed: pip install 'closedchain\[{kind}\]'"):
+            make_plant(kind, FiveBar())
+
+
+def test_bad_plant_options(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["simulate", str(PAPER_CIRCLE), "--out", str(out), "--link-mass", "-1"]) == 2
+    assert "--link-mass -1" in capsys.readouterr().err
+    assert main(["reproduce", "--out", str(out), "--jobs", "0"]) == 2
+    assert "--jobs 0" in capsys.readouterr().err
+    assert not out.exists()
