@@ -14,7 +14,7 @@ from typing import Callable
 import numpy as np
 
 from .._checks import as_vector
-from ..errors import SingularConfigurationError
+from ..errors import ClosedChainError, SingularConfigurationError
 from ..model import FiveBar
 from ..trajectories import Trajectory, TrajectorySample
 from .linearizing import STATE_SIZE, LinearizingFeedback
@@ -104,8 +104,10 @@ class TrajectoryForceController:
         phi, drift, z = self.linearization.evaluate(x)
         cond = float(np.linalg.cond(phi))
         if not cond < self.cond_limit:
-            theta = np.concatenate([x[0:2], self.model.right_angles(x[0:2])]) if np.all(
-                np.isfinite(x)) else x[0:2]
+            try:
+                theta = np.concatenate([x[0:2], self.model.right_angles(x[0:2])])
+            except ClosedChainError:   # the closure itself is lost: name the left arm only
+                theta = x[0:2]
             raise SingularConfigurationError(
                 f"t = {t:.6g} s: decoupling matrix Phi is singular at theta = "
                 f"({', '.join(f'{a:.6g}' for a in theta)}) rad: cond(Phi) = {cond:.3g} > "
