@@ -56,6 +56,14 @@ class Validation:
                              "status": run.metrics["status"]})
         return rows
 
+    def engine_rows(self) -> list[dict]:
+        """MuJoCo against Pinocchio (when both ran): two engines, two ways to close the loop."""
+        if not {"mujoco", "pinocchio"} <= set(self.plants):
+            return []
+        return [{"path": path, "plants": "mujoco vs pinocchio",
+                 **_differences(self.runs[f"{path}_mujoco"], self.runs[f"{path}_pinocchio"].result)}
+                for path in PATHS]
+
     def link_mass_rows(self) -> list[dict]:
         """One row per path and MuJoCo link mass: tracking and force errors, as the controller sees them."""
         rows = []

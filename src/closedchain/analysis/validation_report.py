@@ -42,6 +42,15 @@ def render_validation(validation: Validation, *, figures: list[tuple[str, str]],
             f"{_num(r['position_difference_after_0.5s_m'], 1e6)} | "
             f"{_num(r['force_difference_after_0.1s_N'])} | {_num(r['max_closure_error_m'], 1e6)} | "
             f"{', '.join(f'{v:.1f}' for v in r['peak_torque_Nm'])} | {r['saturated_joints']} |")
+    engines = validation.engine_rows()
+    if engines:
+        lines += ["", "The two engines against each other (same 1e-3 kg links, so the link-mass "
+                  "effect cancels and what remains is how each engine closes the loop):", "",
+                  "| path | plants | max position diff um | position diff after 0.5 s um | "
+                  "F_I diff after 0.1 s N |", "|---|---|---|---|---|"]
+        lines += [f"| {r['path']} | {r['plants']} | {_num(r['position_difference_max_m'], 1e6)} | "
+                  f"{_num(r['position_difference_after_0.5s_m'], 1e6)} | "
+                  f"{_num(r['force_difference_after_0.1s_N'])} |" for r in engines]
     if validation.link_masses:
         lines += [
             "",
