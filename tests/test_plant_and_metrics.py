@@ -99,3 +99,24 @@ def test_initial_state_options():
     tau = model.equilibrium_torques(theta, (1.0, 1.5))
     np.testing.assert_allclose(model.joint_acceleration(theta, np.zeros(2), tau), 0.0, atol=1e-9)
     np.testing.assert_allclose(model.interaction_force(theta, tau), [1.0, 1.5], atol=1e-9)
+
+
+@pytest.mark.parametrize("delay_periods", [0.0, 2.0, 0.5, 1.5])
+def test_input_delay_applies_each_command_later(delay_periods):
+    """Without saturation the torque state integrates exactly the delayed, held torque rates:
+    tau[k+1] - tau[k] = h (f u[k-m-1] + (1 - f) u[k-m]) for a delay (m + f) h."""
+    model = FiveBar()
+    h = 1e-3
+    controller = TrajectoryForceController(model, Circle((0.5, 1.55), 0.25, 2.0))
+    result = simulate(ReducedPlant(model, torque_limit=1e9), controller,
+                      initial_position=(0.8, 1.55), duration=0.05, control_period=h,
+                      input_delay=delay_periods * h)
+    assert result.success
+    whole, fraction = int(delay_periods), delay_periods % 1.0
+    u = np.vstack([np.zeros((whole + 1, 4)), result.torque_rate])   # commands before t = 0: 0
+    k = np.arange(len(result.time) - 1)
+    expected = h * (fraction * u[k] + (1.0 - fraction) * u[k + 1])
+    np.testing.assert_allclose(np.diff(result.torque, axis=0), expected, rtol=1e-9, atol=1e-9)
+    with pytest.raises(ParameterError, match="input_delay = -0.001"):
+        simulate(ReducedPlant(model), controller, initial_position=(0.8, 1.55), duration=0.01,
+                 input_delay=-1e-3)

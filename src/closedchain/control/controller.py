@@ -9,7 +9,7 @@ the outer loop (:mod:`.outer_loop`) produces v; the linearizing feedback
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Protocol
 
 import numpy as np
 
@@ -20,7 +20,8 @@ from ..trajectories import Trajectory, TrajectorySample
 from .linearizing import STATE_SIZE, LinearizingFeedback
 from .outer_loop import OuterLoop
 
-__all__ = ["ConstantForce", "ControlOutput", "TrajectoryForceController", "DEFAULT_COND_LIMIT"]
+__all__ = ["ConstantForce", "ControlOutput", "Controller", "TrajectoryForceController",
+           "DEFAULT_COND_LIMIT"]
 
 #: Largest condition number of Phi accepted before the controller refuses to
 #: act. The paper's paths stay below ~2e2 (the line's start, a near-folded left
@@ -45,20 +46,43 @@ class ConstantForce:
 
 @dataclass(frozen=True)
 class ControlOutput:
-    """One evaluation of the controller.
+    """One evaluation of a controller (any controller the simulator runs).
 
-    u: torque rates (4,) N m/s.  v: outer-loop input (4,).  z: normal coordinates (8,), eq. (17).
-    theta_desired: theta_d and its three derivatives, (4, 2).  reference: the Cartesian sample.
-    force_desired: F_I,d (2,) N.  condition_number: cond(Phi).
+    reference: the desired Cartesian sample.  force_desired: F_I,d (2,) N.
+    Exactly one actuation: ``u``, torque rates (4,) N m/s, integrated by the
+    plant's torque states (the paper's dynamic extension), or ``torque``,
+    torques (4,) N m that replace the torque state at once (computed-torque
+    style controllers; held over the period, clipped at the limit).
+    condition_number: of the matrix the law inverts (cond(Phi) for the paper's).
+    The paper's controller also reports v (4,), z (8,, eq. (17)) and
+    theta_desired (4, 2): theta_d and its three derivatives.
     """
 
-    u: np.ndarray
-    v: np.ndarray
-    z: np.ndarray
-    theta_desired: np.ndarray
     reference: TrajectorySample
     force_desired: np.ndarray
-    condition_number: float
+    u: np.ndarray | None = None
+    torque: np.ndarray | None = None
+    condition_number: float = 1.0
+    v: np.ndarray | None = None
+    z: np.ndarray | None = None
+    theta_desired: np.ndarray | None = None
+
+    def __post_init__(self):
+        if (self.u is None) == (self.torque is None):
+            raise ValueError("a ControlOutput carries exactly one of u (torque rates) or torque")
+
+
+class Controller(Protocol):
+    """What :func:`closedchain.simulate` runs: ``evaluate(t, x) -> ControlOutput``.
+
+    x = [theta1, theta2, theta1_dot, theta2_dot, tau1..tau4] (8,): the measured
+    left-arm state and the plant's present torque state. ``force_setpoint(t)``
+    gives (F_I,d, dF_I,d/dt) (the simulator uses it for the initial torques).
+    """
+
+    force_setpoint: Callable[[float], tuple]
+
+    def evaluate(self, t: float, x) -> ControlOutput: ...
 
 
 def _wrap(angle: np.ndarray) -> np.ndarray:
@@ -122,7 +146,8 @@ class TrajectoryForceController:
             self.outer_loop.force_input(z[6:8], force_d, force_d_dot),
         ])
         u = np.linalg.solve(phi, v - drift)
-        return ControlOutput(u, v, z, theta_d, sample, force_d, cond)
+        return ControlOutput(sample, force_d, u=u, condition_number=cond, v=v, z=z,
+                             theta_desired=theta_d)
 
     def __call__(self, t: float, x) -> np.ndarray:
         """Torque rates u (4,) N m/s at time t (s) and state x (8,)."""

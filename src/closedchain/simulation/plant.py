@@ -81,7 +81,11 @@ class Observation:
 
 
 class Plant(Protocol):
-    """A plant the sampled-data loop can drive (model constant, data mutable)."""
+    """A plant the sampled-data loop can drive (model constant, data mutable).
+
+    The data returned by ``reset`` has a writable attribute ``tau`` (4,) N m, the
+    torque state; a torque-commanding controller's torque is written there.
+    """
 
     model: "FiveBar"        # nominal geometry: initial configuration, drawing
     torque_limit: float     # N m, every joint

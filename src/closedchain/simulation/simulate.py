@@ -1,8 +1,12 @@
 """Sampled-data closed loop: controller every control period, plant in between.
 
-:func:`simulate` is the one entry point, for any :class:`~.plant.Plant`. Each
-control period it observes the plant, evaluates the controller once, holds the
-torque rate u (zero-order hold) and steps the plant. Failures (singular
+:func:`simulate` is the one entry point, for any :class:`~.plant.Plant` and any
+:class:`~closedchain.control.Controller`. Each control period it observes the
+plant, evaluates the controller once and holds its command (zero-order hold):
+a torque rate u integrated by the plant's saturating torque states, or a torque
+that replaces the torque state (clipped at the limit). An optional pure input
+delay applies each command ``input_delay`` s after it was computed (before the
+first command arrives, the initial torques are held). Failures (singular
 configuration, an object leaving the reach of an arm, a non-finite state) end
 the run early and are carried in the result's ``status`` and ``message``: the
 arrays then hold the samples before the failure.
@@ -15,7 +19,7 @@ from typing import Callable
 import numpy as np
 
 from .._checks import as_vector, positive
-from ..control import TrajectoryForceController
+from ..control import Controller
 from ..errors import ClosedChainError, ParameterError
 from .plant import Plant
 from .result import SimulationResult
@@ -28,7 +32,7 @@ _FIELDS = ("time", "position", "position_desired", "velocity", "velocity_desired
            "interaction_force_desired", "condition_number", "closure_error")
 
 
-def starting_torques(plant: Plant, controller: TrajectoryForceController, theta_L,
+def starting_torques(plant: Plant, controller: Controller, theta_L,
                     choice="equilibrium") -> np.ndarray:
     """Torque state (4,) N m at the start, object at rest with left-arm angles ``theta_L``.
 
@@ -55,13 +59,14 @@ def starting_torques(plant: Plant, controller: TrajectoryForceController, theta_
     return tau
 
 
-def simulate(plant: Plant, controller: TrajectoryForceController, *, initial_position,
-             duration: float, control_period: float = 1e-3, initial_torques="equilibrium",
+def simulate(plant: Plant, controller: Controller, *, initial_position, duration: float,
+             control_period: float = 1e-3, initial_torques="equilibrium", input_delay: float = 0.0,
              progress: Callable[[int, int], None] | None = None) -> SimulationResult:
     """Run the closed loop from rest at ``initial_position`` (2,) m for ``duration`` s.
 
     control_period: s between controller evaluations (zero-order hold).
     initial_torques: see :func:`starting_torques`.
+    input_delay: s (>= 0) between computing a command and applying it.
     progress: optional callback ``progress(done, total)`` in control samples.
     Bad arguments (and an unreachable or singular start) raise before the run.
     """
@@ -70,11 +75,18 @@ def simulate(plant: Plant, controller: TrajectoryForceController, *, initial_pos
     if control_period > duration:
         raise ParameterError(
             f"control_period = {control_period:g} s: expected at most the duration {duration:g} s")
+    if isinstance(input_delay, bool) or not (np.isfinite(input_delay) and input_delay >= 0):
+        raise ParameterError(f"input_delay = {input_delay!r}: expected a non-negative number (s)")
     theta = plant.model.inverse_kinematics(as_vector(initial_position, 2, "initial_position"))
     tau = starting_torques(plant, controller, theta[0:2], initial_torques)
     controller.evaluate(0.0, np.concatenate([theta[0:2], np.zeros(2), tau]))  # singular start
     data = plant.reset(theta[0:2], tau)
     steps = int(round(duration / control_period))
+    # A delay of whole periods shifts the commands; the remainder splits each period in two.
+    whole, remainder = divmod(float(input_delay), control_period)
+    if control_period - remainder < 1e-12 * control_period:
+        whole, remainder = whole + 1, 0.0
+    queue = [("u", np.zeros(4))] * (int(whole) + 1)   # the command in force, then the pending
     rows: dict[str, list] = {key: [] for key in _FIELDS}
     status, message = "success", ""
     for k in range(steps + 1):
@@ -89,11 +101,12 @@ def simulate(plant: Plant, controller: TrajectoryForceController, *, initial_pos
         except ClosedChainError as error:
             status, message = "failed", str(error)
             break
+        rate = output.u if output.u is not None else np.zeros(4)
         for key, value in (
             ("time", t), ("position", seen.position), ("position_desired", output.reference.position),
             ("velocity", seen.velocity), ("velocity_desired", output.reference.velocity),
             ("theta", seen.theta), ("theta_dot", seen.theta_dot), ("torque", seen.torque),
-            ("torque_rate", output.u), ("force_left", seen.force_left),
+            ("torque_rate", rate), ("force_left", seen.force_left),
             ("force_right", seen.force_right),
             ("interaction_force", seen.force_left - seen.force_right),
             ("interaction_force_desired", output.force_desired),
@@ -102,10 +115,26 @@ def simulate(plant: Plant, controller: TrajectoryForceController, *, initial_pos
             rows[key].append(value)
         if progress is not None:
             progress(k + 1, steps + 1)
-        if k < steps:
-            plant.step(data, output.u, control_period)
+        if k == steps:
+            break
+        queue.append(("u", output.u) if output.u is not None else ("torque", output.torque))
+        if remainder > 0.0:
+            _apply(plant, data, queue[0], remainder)
+            queue.pop(0)
+            _apply(plant, data, queue[0], control_period - remainder)
+        else:
+            queue.pop(0)
+            _apply(plant, data, queue[0], control_period)
     arrays = {key: np.array(value) for key, value in rows.items()}
     return SimulationResult(**arrays, torque_limit=plant.torque_limit,
                             control_period=control_period, reports_closure=plant.reports_closure,
                             status=status, message=message)
 
+
+def _apply(plant: Plant, data, command: tuple[str, np.ndarray], duration: float) -> None:
+    """Step ``plant`` for ``duration`` s under a torque-rate or a torque command."""
+    kind, value = command
+    if kind == "torque":
+        data.tau = np.clip(np.asarray(value, float), -plant.torque_limit, plant.torque_limit)
+        value = np.zeros(4)
+    plant.step(data, value, duration)
