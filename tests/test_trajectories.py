@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from closedchain import CallableTrajectory, Circle, Line, ParameterError, ShapeError
+from closedchain import CallableTrajectory, Circle, FigureEight, Line, ParameterError, ShapeError
 
 # Central differences with step H have truncation error ~ H^2/6 |f'''| and
 # rounding ~ eps |f| / H; with H = 1e-5 s and derivatives of order 1-1e3 in SI
@@ -22,6 +22,7 @@ TRAJECTORIES = [
     Line((0.2, 0.5), (0.7, 1.3), 1.7, "minimum_jerk"),
     Circle((0.5, 1.55), 0.25, 2.0),
     Circle((0.3, 1.2), 0.1, 0.7, start_angle=1.0, direction=-1),
+    FigureEight((0.5, 1.2), 0.45, 0.3, 3.0),
 ]
 
 
@@ -79,3 +80,14 @@ def test_callable_trajectory_and_errors():
         Circle((0, 0), -1, 1.0)
     with pytest.raises(ParameterError, match="direction = 0"):
         Circle((0, 0), 1, 1.0, direction=0)
+
+
+def test_figure_eight_geometry():
+    eight = FigureEight((0.5, 1.2), 0.45, 0.3, 3.0)
+    np.testing.assert_allclose(eight.sample(0.0).position, [0.5, 1.2])
+    np.testing.assert_allclose(eight.sample(0.75).position, [0.95, 1.2], atol=1e-12)  # quarter
+    np.testing.assert_allclose(eight.sample(3.0).position, [0.5, 1.2], atol=1e-12)   # closed
+    assert eight.distance_to_path([0.5, 1.2]) < 1e-9
+    top = [0.5 + 0.45 * np.sin(np.pi / 4), 1.5]          # where sin(2 w t) = 1
+    # 2001 polyline samples: chord sag ~ (curve length / 2000)^2 / (8 R) << 1e-4 m.
+    assert eight.distance_to_path([top[0], 1.7]) == pytest.approx(0.2, abs=1e-4)

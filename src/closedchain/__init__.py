@@ -16,10 +16,11 @@ from .errors import (ClosedChainError, ConfigError, ParameterError, ShapeError,
                      SingularConfigurationError, UnreachableError)
 from .model import FiveBar, TwoLinkArm
 from .simulation import ReducedPlant, SimulationResult, simulate
-from .trajectories import CallableTrajectory, Circle, Line
+from .trajectories import CallableTrajectory, Circle, FigureEight, Line
 
 __all__ = [
-    "CallableTrajectory", "Circle", "ClosedChainError", "ConfigError", "ConstantForce", "FiveBar",
+    "CallableTrajectory", "Circle", "ClosedChainError", "ConfigError", "ConstantForce", "FigureEight",
+    "FiveBar",
     "Line", "LinearizingFeedback", "OuterLoop", "ParameterError", "ReducedPlant", "ShapeError",
     "SimulationResult", "SingularConfigurationError", "TrajectoryForceController", "TwoLinkArm",
     "UnreachableError", "io_linearize", "simulate",

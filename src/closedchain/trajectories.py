@@ -18,7 +18,7 @@ from ._checks import as_vector, positive
 from .errors import ParameterError, ShapeError
 
 __all__ = [
-    "TrajectorySample", "Trajectory", "Line", "Circle", "CallableTrajectory",
+    "TrajectorySample", "Trajectory", "Line", "Circle", "FigureEight", "CallableTrajectory",
 ]
 
 
@@ -146,6 +146,44 @@ class Circle:
             return _polyline_distance(np.asarray(point, float),
                                       np.array([self.sample(t).position for t in times]))
         return abs(float(np.hypot(*np.subtract(point, self.center))) - self.radius)
+
+
+@dataclass(frozen=True)
+class FigureEight:
+    """A figure-eight (1:2 Lissajous curve) through ``center`` (m), traced once per ``period`` s.
+
+    p(t) = center + (half_width sin(w t), half_height sin(2 w t)), w = 2 pi / period;
+    it starts at the centre moving along +x and up, and repeats after one period.
+    """
+
+    center: tuple[float, float]
+    half_width: float
+    half_height: float
+    period: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "center", tuple(as_vector(self.center, 2, "center").tolist()))
+        object.__setattr__(self, "half_width", positive(self.half_width, "half_width", "m"))
+        object.__setattr__(self, "half_height", positive(self.half_height, "half_height", "m"))
+        object.__setattr__(self, "period", positive(self.period, "period", "s"))
+
+    def sample(self, t: float) -> TrajectorySample:
+        w = 2.0 * math.pi / self.period
+        a, b = self.half_width, self.half_height
+        s1, c1 = math.sin(w * t), math.cos(w * t)
+        s2, c2 = math.sin(2 * w * t), math.cos(2 * w * t)
+        return TrajectorySample(
+            np.asarray(self.center) + np.array([a * s1, b * s2]),
+            np.array([a * w * c1, 2 * b * w * c2]),
+            np.array([-a * w**2 * s1, -4 * b * w**2 * s2]),
+            np.array([-a * w**3 * c1, -8 * b * w**3 * c2]),
+        )
+
+    def distance_to_path(self, point, duration: float = math.inf) -> float:
+        """Distance (m) from ``point`` to the curve (polyline of 2001 samples over a period)."""
+        times = np.linspace(0.0, min(duration, self.period), 2001)
+        return _polyline_distance(np.asarray(point, float),
+                                  np.array([self.sample(t).position for t in times]))
 
 
 @dataclass(frozen=True)
