@@ -8,17 +8,29 @@ from typing import Callable
 
 from .scenario import Scenario, ScenarioRun, run_scenario
 
-__all__ = ["run_many"]
+__all__ = ["run_many", "run_many_calls"]
 
 
-def _run(job: tuple[Scenario, dict]) -> ScenarioRun:
+def _call(job):
+    function, argument = job
+    return function(argument)
+
+
+def _scenario_job(job: tuple[Scenario, dict]) -> ScenarioRun:
     scenario, options = job
     return run_scenario(scenario, **options)
 
 
 def run_many(jobs: dict[str, tuple[Scenario, dict]], *, workers: int | None = None,
              progress: Callable[[str, int, int], None] | None = None) -> dict[str, ScenarioRun]:
-    """Run ``jobs`` (name -> (scenario, run_scenario options)); results in the jobs' order.
+    """Run scenario ``jobs`` (name -> (scenario, run_scenario options)); see :func:`run_many_calls`."""
+    return run_many_calls({name: (_scenario_job, job) for name, job in jobs.items()},
+                          workers=workers, progress=progress)
+
+
+def run_many_calls(jobs: dict[str, tuple[Callable, object]], *, workers: int | None = None,
+                   progress: Callable[[str, int, int], None] | None = None) -> dict:
+    """Evaluate ``jobs`` (name -> (module-level function, argument)); results in the jobs' order.
 
     workers: processes (default one per CPU core; 1 runs in this process). Runs are
     independent and deterministic, so the results do not depend on it.
@@ -32,12 +44,12 @@ def run_many(jobs: dict[str, tuple[Scenario, dict]], *, workers: int | None = No
         progress("starting", 0, len(jobs))
     if workers == 1:
         for name, job in jobs.items():
-            runs[name] = _run(job)
+            runs[name] = _call(job)
             if progress is not None:
                 progress(name, len(runs), len(jobs))
     else:
         with ProcessPoolExecutor(max_workers=workers) as pool:
-            futures = {pool.submit(_run, job): name for name, job in jobs.items()}
+            futures = {pool.submit(_call, job): name for name, job in jobs.items()}
             for future in as_completed(futures):
                 runs[futures[future]] = future.result()
                 if progress is not None:

@@ -87,7 +87,8 @@ from .._checks import as_vector
 from ..errors import ParameterError, ShapeError, SingularConfigurationError
 from ..model import FiveBar
 from ..model.fivebar import _inv2
-from .controller import DEFAULT_COND_LIMIT, ConstantForce, TrajectoryForceController
+from .controller import (DEFAULT_COND_LIMIT, ConstantForce, ControlOutput,
+                         TrajectoryForceController)
 from .linearizing import STATE_SIZE, LinearizingFeedback, extended_dynamics
 from .outer_loop import OuterLoop
 
@@ -111,7 +112,7 @@ class CompilationWarning(UserWarning):
 
 
 # ============================================================ symbolic graph
-def _householder_solve(matrix: ca.SX, rhs: ca.SX) -> tuple[ca.SX, ca.SX]:
+def householder_solve(matrix: ca.SX, rhs: ca.SX) -> tuple[ca.SX, ca.SX]:
     """Solve ``matrix @ x = rhs`` (n x n, n) by Householder QR; returns (x, R).
 
     Each reflector ``I - 2 v v^T / (v^T v)`` with ``v = a + sign(a_0) |a| e_0``
@@ -145,7 +146,7 @@ def _householder_solve(matrix: ca.SX, rhs: ca.SX) -> tuple[ca.SX, ca.SX]:
     return ca.vertcat(*solution), r
 
 
-def _frobenius_condition(r: ca.SX) -> ca.SX:
+def frobenius_condition(r: ca.SX) -> ca.SX:
     """||R||_F ||R^-1||_F for an upper-triangular R (n x n): cond_2 <= value <= n cond_2."""
     n = r.shape[0]
     inverse = [[None] * n for _ in range(n)]
@@ -226,8 +227,8 @@ def law_expressions(model: FiveBar, outer_loop: OuterLoop, x: ca.SX, reference: 
     error_ddot = q_ddot - z[[2, 5]]
     v = ca.vertcat(outer_loop.position_input(error, error_dot, error_ddot, q_dddot),
                    outer_loop.force_input(z[6:8], force[0:2], force[2:4]))
-    u, r = _householder_solve(phi, v - drift)
-    return {"u": u, "v": v, "z": z, "cond_phi": _frobenius_condition(r),
+    u, r = householder_solve(phi, v - drift)
+    return {"u": u, "v": v, "z": z, "cond_phi": frobenius_condition(r),
             "cond_gamma": _condition_2x2(gamma)}
 
 
@@ -291,9 +292,9 @@ def simplify_trigonometry(function: ca.Function) -> ca.Function:
         return False
 
     def sincos(node: _Node) -> tuple:
-        key = node.value.element_hash()
+        key = node.value.element_hash()     # node address: kept alive by the memo entry
         if key in memo:
-            return memo[key]
+            return memo[key][1]
         op, args = node.op, node.args
         if op == ca.OP_ACOS:
             c = args[0].value
@@ -313,7 +314,7 @@ def simplify_trigonometry(function: ca.Function) -> ca.Function:
                 result = (sa * cb - ca_ * sb, ca_ * cb + sa * sb)
         else:
             result = (ca.sin(node.value), ca.cos(node.value))
-        memo[key] = result
+        memo[key] = (node.value, result)
         return result
 
     for k in range(function.n_instructions()):
@@ -638,7 +639,7 @@ def _vm_fast(function: ca.Function) -> Callable:
         converted = []
         for (rows, cols), value in zip(outputs, values):
             array = np.asarray(value, dtype=float)
-            converted.append(float(array) if rows == cols == 1 else
+            converted.append(float(array.reshape(())) if rows == cols == 1 else
                              array.ravel() if cols == 1 else np.ascontiguousarray(array.T))
         return converted[0] if len(converted) == 1 else tuple(converted)
 
@@ -829,7 +830,7 @@ def _linearization(model: FiveBar) -> LinearizingFeedback:
 
 @dataclass(frozen=True)
 class CompiledController:
-    """Drop-in compiled twin of :class:`TrajectoryForceController`: ``u = controller(t, x)``.
+    """Drop-in compiled twin of :class:`TrajectoryForceController`: ``controller(t, x)``, ``evaluate``.
 
     The trajectory and force set-point are sampled in Python at ``t``; the law
     is compiled. Where the cheap conditioning bounds flag a problem the
@@ -860,20 +861,33 @@ class CompiledController:
         return cls(controller.model, controller.trajectory, controller.outer_loop,
                    controller.force_setpoint, controller.cond_limit, backend)
 
-    def inputs(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """(reference (8,), force (4,)) of the law at time ``t`` (s)."""
-        force_d, force_d_dot = self.force_setpoint(t)
-        return (_reference_vector(self.trajectory.sample(t)),
-                np.concatenate([np.asarray(force_d, float), np.asarray(force_d_dot, float)]))
+    def inputs(self, t: float) -> tuple[np.ndarray, np.ndarray, object, np.ndarray]:
+        """(reference (8,), force (4,), the trajectory sample, F_d (2,)) at time ``t`` (s)."""
+        sample = self.trajectory.sample(t)
+        force_d, force_d_dot = (np.asarray(f, dtype=float) for f in self.force_setpoint(t))
+        return (_reference_vector(sample), np.concatenate([force_d, force_d_dot]), sample,
+                force_d)
+
+    def _checked(self, t: float, x, reference, force) -> tuple[np.ndarray, float]:
+        u, cond_phi, cond_gamma = self.law.evaluate(x, reference, force)
+        if not (cond_phi < self.cond_limit and cond_gamma < self.cond_limit):
+            self.reference_controller.evaluate(t, x)     # raises the reference's error
+            if not np.all(np.isfinite(u)):
+                raise SingularConfigurationError(
+                    f"t = {t:.6g} s: compiled law gave u = {u.tolist()}")
+        return u, cond_phi
+
+    def evaluate(self, t: float, x) -> ControlOutput:
+        """The :class:`~closedchain.control.Controller` protocol, for :func:`closedchain.simulate`.
+
+        ``condition_number`` is the bound ``||Phi||_F ||Phi^-1||_F`` (between
+        cond_2(Phi) and 4 cond_2(Phi)); v, z and theta_desired are not reported.
+        """
+        reference, force, sample, force_d = self.inputs(t)
+        u, cond_phi = self._checked(t, x, reference, force)
+        return ControlOutput(sample, force_d, u=u, condition_number=cond_phi)
 
     def __call__(self, t: float, x) -> np.ndarray:
         """Torque rates u (4,) N m/s at time t (s) and state x (8,)."""
-        reference, force = self.inputs(t)
-        u, cond_phi, cond_gamma = self.law.evaluate(x, reference, force)
-        if cond_phi < self.cond_limit and cond_gamma < self.cond_limit:
-            return u
-        self.reference_controller.evaluate(t, x)     # raises the reference's error
-        if not np.all(np.isfinite(u)):
-            raise SingularConfigurationError(f"t = {t:.6g} s: compiled law gave u = {u.tolist()}")
-        return u
-
+        reference, force, _, _ = self.inputs(t)
+        return self._checked(t, x, reference, force)[0]

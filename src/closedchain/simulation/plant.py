@@ -209,25 +209,39 @@ class ReducedPlant:
         """Advance ``data`` by one control period of held ``u`` (4,) N m/s."""
         data.state, data.tau = self.advance(data.state, data.tau, u, period)
 
+    def _outputs(self, state, tau):
+        """(theta_R, theta_R_dot, p, p_dot, F1, F2), each (2,): what observe reports."""
+        model = self.model
+        theta_L, theta_L_dot = state[0:2], state[2:4]
+        force_left, force_right = model.arm_forces(theta_L, tau)
+        return (model.right_angles(theta_L), model.right_rates(theta_L, theta_L_dot),
+                model.object_position(theta_L), model.object_velocity(theta_L, theta_L_dot),
+                force_left, force_right)
+
+    def _outputs_function(self) -> ca.Function:
+        if "outputs" not in self._compiled:
+            state, tau = ca.SX.sym("s", 4), ca.SX.sym("tau", 4)
+            self._compiled["outputs"] = ca.Function("outputs", [state, tau],
+                                                    [ca.vertcat(*self._outputs(state, tau))])
+        return self._compiled["outputs"]
+
     def observe(self, data: ReducedPlantData) -> Observation:
         """Joint angles and rates of both arms, object motion and F1, F2 = Gamma^-T tau."""
-        model, state, tau = self.model, data.state, data.tau
+        state, tau = data.state, data.tau
         if not np.all(np.isfinite(state)):
             raise FloatingPointError(
                 "the plant state became non-finite during the last control period (an arm "
                 "passed a stretched or folded pose between samples)")
-        theta_L, theta_L_dot = state[0:2], state[2:4]
-        try:
-            theta_R = model.right_angles(theta_L)   # the closure still exists?
-        except UnreachableError as error:
-            raise UnreachableError(f"the plant left the closure: {error}") from None
-        force_left, force_right = model.arm_forces(theta_L, tau)
+        if self.backend == "casadi":
+            values = np.split(self._outputs_function()(state, tau).full().ravel(), 6)
+        if self.backend != "casadi" or not all(np.all(np.isfinite(v)) for v in values):
+            try:   # numpy path: the closure check names the point and the reach
+                values = self._outputs(state, tau)
+            except UnreachableError as error:
+                raise UnreachableError(f"the plant left the closure: {error}") from None
+        theta_R, theta_R_dot, position, velocity, force_left, force_right = values
         return Observation(
-            theta=np.concatenate([theta_L, theta_R]),
-            theta_dot=np.concatenate([theta_L_dot, model.right_rates(theta_L, theta_L_dot)]),
-            torque=tau.copy(),
-            position=model.object_position(theta_L),
-            velocity=model.object_velocity(theta_L, theta_L_dot),
-            force_left=force_left,
-            force_right=force_right,
-        )
+            theta=np.concatenate([state[0:2], theta_R]),
+            theta_dot=np.concatenate([state[2:4], theta_R_dot]),
+            torque=tau.copy(), position=position, velocity=velocity,
+            force_left=force_left, force_right=force_right)

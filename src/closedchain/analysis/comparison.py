@@ -1,0 +1,228 @@
+"""The paper's controller against the alternatives it argues against.
+
+Every controller runs on the same reduced plant, the same paths, the same
+torque limit and the same reference trajectory; :func:`run_comparison` sweeps
+
+* nominal conditions on three paths (the paper's line and circle, and a
+  figure-eight nobody was tuned on),
+* the plant's object mass (:data:`MASSES`) against a nominal 10 kg,
+* sampled data and delay: control periods :data:`PERIODS` x input delays
+  :data:`DELAYS` on the circle, for the stability map.
+
+A case is *stable* when the run completes, the tracking error after 0.5 s
+stays below :data:`TRACKING_LIMIT` and, for controllers that control the
+interaction force, the force error after 0.5 s stays below :data:`FORCE_LIMIT`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from ..control import ConstantForce, TrajectoryForceController
+from ..simulation import ReducedPlant, simulate
+from ..trajectories import FigureEight
+from .batch import run_many_calls
+from .metrics import SATURATION_SLACK, run_metrics
+from .reproduction import paper_scenarios
+from .scenario import Scenario, check_scenario
+
+__all__ = ["Case", "CaseResult", "CONTROLLERS", "Comparison", "plan_cases", "run_case",
+           "run_comparison", "paths"]
+
+MASSES = (1.0, 5.0, 10.0, 15.0, 20.0, 30.0)          # kg, plant; the controllers assume 10 kg
+PERIODS = (0.5e-3, 1e-3, 2e-3, 5e-3, 10e-3, 20e-3)   # s
+DELAYS = (0.0, 1e-3, 2e-3, 5e-3)                     # s
+TRACKING_LIMIT = 0.05                                # m, after 0.5 s
+FORCE_LIMIT = 1.0                                    # N, after 0.5 s
+MAX_PLANT_STEP = 0.25e-3                             # s: RK4 step of the plant, whatever the period
+
+
+def _paper(model, trajectory, force_setpoint):
+    return TrajectoryForceController(model, trajectory, force_setpoint=force_setpoint)
+
+
+def _baseline(name):
+    def build(model, trajectory, force_setpoint):
+        from ..control import baselines
+        return getattr(baselines, name)(model, trajectory, force_setpoint=force_setpoint)
+    return build
+
+
+#: name -> (label, builder(model, trajectory, force_setpoint), controls the force?)
+CONTROLLERS: dict[str, tuple[str, Callable, bool]] = {
+    "paper": ("paper: linearizing feedback + force integrators", _paper, True),
+    "min_norm": ("computed torque, minimum-norm distribution", _baseline("MinimumNormComputedTorque"),
+                 False),
+    "algebraic": ("computed torque, algebraic force distribution",
+                  _baseline("AlgebraicForceDistribution"), True),
+    "leader_follower": ("leader-follower (master/slave)", _baseline("LeaderFollower"), True),
+    "qp": ("optimal load distribution (QP)", _baseline("OptimalLoadDistribution"), True),
+    "lqr": ("LQR at one operating point", _baseline("OperatingPointLQR"), True),
+}
+
+
+def paths() -> dict[str, Scenario]:
+    """The three paths: the paper's line and circle, and a figure-eight (start on it, at rest)."""
+    base = paper_scenarios()
+    eight = FigureEight((0.5, 1.1), 0.5, 0.35, 3.0)
+    base["figure_eight"] = dataclasses.replace(
+        base["circle"], name="figure_eight", trajectory=eight,
+        initial_position=tuple(eight.sample(0.0).position.tolist()), duration=3.0)
+    return base
+
+
+@dataclass(frozen=True)
+class Case:
+    """One run: controller x path x condition (plant mass, control period, input delay)."""
+
+    controller: str
+    path: str
+    condition: str = "nominal"      # "nominal", "mass" or "timing"
+    plant_mass: float = 10.0
+    control_period: float = 1e-3
+    input_delay: float = 0.0
+
+    @property
+    def name(self) -> str:
+        return (f"{self.controller}_{self.path}_{self.condition}_m{self.plant_mass:g}"
+                f"_T{1e3 * self.control_period:g}ms_d{1e3 * self.input_delay:g}ms")
+
+
+@dataclass(frozen=True)
+class CaseResult:
+    """Metrics of a case (JSON-ready), its stability and, for nominal cases, the run's arrays."""
+
+    case: Case
+    metrics: dict
+    stable: bool
+    result: object | None = None
+
+
+class _Timed:
+    """Wraps a controller and records the wall time of each ``evaluate``."""
+
+    def __init__(self, inner):
+        self.inner, self.force_setpoint, self.seconds = inner, inner.force_setpoint, []
+
+    def evaluate(self, t, x):
+        start = time.perf_counter()
+        try:
+            return self.inner.evaluate(t, x)
+        finally:
+            self.seconds.append(time.perf_counter() - start)
+
+
+def run_case(case: Case) -> CaseResult:
+    """Build and simulate one case on the reduced plant; compute its metrics."""
+    scenario = paths()[case.path]
+    label, build, controls_force = CONTROLLERS[case.controller]
+    check_scenario(scenario)
+    model = scenario.controller_model()
+    controller = _Timed(build(model, scenario.trajectory, ConstantForce(scenario.force_setpoint)))
+    plant = ReducedPlant(dataclasses.replace(scenario.mechanism, object_mass=case.plant_mass),
+                         torque_limit=scenario.torque_limit,
+                         substeps=max(1, math.ceil(case.control_period / MAX_PLANT_STEP - 1e-9)))
+    result = simulate(plant, controller, initial_position=scenario.initial_position,
+                      duration=scenario.duration, control_period=case.control_period,
+                      initial_torques="equilibrium", input_delay=case.input_delay)
+    metrics = run_metrics(result, scenario.trajectory, scenario.duration)
+    time_grid, torque = result.time, result.torque
+    saturated = np.any(np.abs(torque) >= result.torque_limit - SATURATION_SLACK, axis=1)
+    after = time_grid >= 0.1 - 1e-12
+    force_error = result.force_error
+    metrics.update({
+        "controller": case.controller, "path": case.path, "condition": case.condition,
+        "plant_mass_kg": case.plant_mass, "control_period_s": case.control_period,
+        "input_delay_s": case.input_delay,
+        "force_rms_after_0.1s_N": float(np.sqrt(np.mean(force_error[after] ** 2)))
+        if after.any() else None,
+        "peak_torque_max_Nm": float(np.max(np.abs(torque))) if len(torque) else None,
+        "time_at_limit_s": float(np.count_nonzero(saturated) * case.control_period),
+        "torque_squared_integral_N2m2s": float(np.sum(torque**2) * case.control_period),
+        "step_time_median_s": float(np.median(controller.seconds)),
+    })
+    stable = bool(
+        result.success
+        and metrics["tracking_max_after_0.5s_m"] is not None
+        and metrics["tracking_max_after_0.5s_m"] < TRACKING_LIMIT
+        and (not controls_force or metrics["force_error_max_after_0.5s_N"] < FORCE_LIMIT))
+    metrics["stable"] = stable
+    return CaseResult(case, metrics, stable, result if case.condition == "nominal" else None)
+
+
+def plan_cases(*, controllers=tuple(CONTROLLERS), masses=MASSES, periods=PERIODS,
+               delays=DELAYS) -> list[Case]:
+    """Nominal cases on every path, the mass sweep on every path, the timing grid on the circle."""
+    cases = []
+    for controller in controllers:
+        for path in ("line", "circle", "figure_eight"):
+            cases.append(Case(controller, path))
+            cases += [Case(controller, path, "mass", plant_mass=m) for m in masses if m != 10.0]
+        cases += [Case(controller, "circle", "timing", control_period=p, input_delay=d)
+                  for p in periods for d in delays if (p, d) != (1e-3, 0.0)]
+    return cases
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """All case results, with the tables the report needs."""
+
+    results: list[CaseResult]
+
+    def find(self, controller: str, path: str, *, plant_mass=10.0, control_period=1e-3,
+             input_delay=0.0) -> CaseResult:
+        for r in self.results:
+            c = r.case
+            if (c.controller, c.path) == (controller, path) and math.isclose(
+                    c.plant_mass, plant_mass) and math.isclose(
+                    c.control_period, control_period) and math.isclose(c.input_delay, input_delay):
+                return r
+        raise KeyError((controller, path, plant_mass, control_period, input_delay))
+
+    @property
+    def controllers(self) -> list[str]:
+        return list(dict.fromkeys(r.case.controller for r in self.results))
+
+    def rows(self) -> list[dict]:
+        """comparison.csv: one row per controller x path x condition."""
+        return [r.metrics for r in self.results]
+
+    def stability(self, controller: str) -> tuple[list[float], list[float], np.ndarray]:
+        """(periods, delays, stable[period, delay]) on the circle; nominal included."""
+        periods = sorted({r.case.control_period for r in self.results
+                          if r.case.controller == controller and r.case.path == "circle"
+                          and r.case.plant_mass == 10.0})
+        delays = sorted({r.case.input_delay for r in self.results
+                         if r.case.controller == controller and r.case.path == "circle"
+                         and r.case.plant_mass == 10.0})
+        grid = np.zeros((len(periods), len(delays)), bool)
+        for i, p in enumerate(periods):
+            for j, d in enumerate(delays):
+                try:
+                    grid[i, j] = self.find(controller, "circle", control_period=p,
+                                           input_delay=d).stable
+                except KeyError:
+                    grid[i, j] = False
+        return periods, delays, grid
+
+    def largest_stable(self, controller: str) -> tuple[float | None, float | None]:
+        """(largest period stable with no delay, largest delay stable at 1 ms), s."""
+        periods, delays, grid = self.stability(controller)
+        no_delay = [p for i, p in enumerate(periods) if grid[i, delays.index(0.0)]]
+        at_1ms = [d for j, d in enumerate(delays) if grid[periods.index(1e-3), j]]
+        return (max(no_delay) if no_delay else None, max(at_1ms) if at_1ms else None)
+
+
+def run_comparison(*, cases: list[Case] | None = None, workers: int | None = None,
+                   progress: Callable[[str, int, int], None] | None = None) -> Comparison:
+    """Run ``cases`` (default :func:`plan_cases`) in parallel; see :mod:`.batch`."""
+    cases = plan_cases() if cases is None else cases
+    calls = {case.name: (run_case, case) for case in cases}
+    results = run_many_calls(calls, workers=workers, progress=progress)
+    return Comparison(list(results.values()))

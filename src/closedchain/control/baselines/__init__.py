@@ -1,0 +1,68 @@
+"""Baseline controllers the paper argues against (Yun & Kumar 1991, Sections I.B and III).
+
+All follow the :class:`~closedchain.control.Controller` protocol and take the
+same leading arguments as the paper's controller, ``(model, trajectory,
+force_setpoint=ConstantForce(), ...)``, with keyword options. They use the
+paper's joint reference (left-arm inverse kinematics of the object path) and
+command torques (``ControlOutput.torque``) that replace the plant's torque
+state at each sample.
+
+========================  =============================================================
+name                      law
+========================  =============================================================
+``paper``                 :class:`~closedchain.TrajectoryForceController` (as built)
+``minimum_norm``          :class:`MinimumNormController`: computed torque, tau = A^+ (a - B)
+``algebraic_force``       :class:`AlgebraicForceController`: [A; D] tau = [a - B; F_I,d]
+``leader_follower``       :class:`LeaderFollowerController`: master/slave with impedance
+``optimal_load``          :class:`OptimalLoadController`: QP, least sum of squared torques
+``optimal_load_minimax``  :class:`OptimalLoadController` (objective="max_abs")
+``lqr``                   :class:`LQRController`: LQR on the linearisation at one point
+========================  =============================================================
+
+Gains are matched as :mod:`._common` explains (error poles -10 and -86.67 1/s
+for the second-order laws, against the paper's -10 and -86.67 +/- 50j).
+"""
+
+from __future__ import annotations
+
+from functools import partial
+
+from ..controller import TrajectoryForceController
+from ._common import DEFAULT_PD_POLES, PAPER_TORQUE_LIMIT, ComputedTorqueBase, pd_gains
+from .computed_torque import AlgebraicForceController, MinimumNormController, least_norm_torques
+from .leader_follower import LeaderFollowerController
+from .lqr import LQRController, linearize
+from .optimal import (InfeasibleLoadDistributionError, OptimalLoadController, SolverStats,
+                      load_distribution_qp)
+
+__all__ = [
+    "BASELINES", "DEFAULT_PD_POLES", "PAPER_TORQUE_LIMIT", "AlgebraicForceController",
+    "ComputedTorqueBase", "InfeasibleLoadDistributionError", "LQRController",
+    "LeaderFollowerController", "MinimumNormController", "OptimalLoadController", "SolverStats",
+    "least_norm_torques", "linearize", "load_distribution_qp", "make_controller", "pd_gains",
+]
+
+#: Controller factories by name: each is called as ``factory(model, trajectory, **options)``.
+BASELINES = {
+    "paper": TrajectoryForceController,
+    "minimum_norm": MinimumNormController,
+    "algebraic_force": AlgebraicForceController,
+    "leader_follower": LeaderFollowerController,
+    "optimal_load": OptimalLoadController,
+    "optimal_load_minimax": partial(OptimalLoadController, objective="max_abs"),
+    "lqr": LQRController,
+}
+
+
+def make_controller(name: str, model, trajectory, **options):
+    """The controller ``name`` (a key of :data:`BASELINES`) for ``model`` and ``trajectory``.
+
+    ``options`` are the controller's keyword options (``force_setpoint``,
+    ``position_poles``, ``torque_limit``, ...). Raises ``ParameterError`` for an
+    unknown name.
+    """
+    from ...errors import ParameterError
+
+    if name not in BASELINES:
+        raise ParameterError(f"controller = {name!r}: expected one of {', '.join(BASELINES)}")
+    return BASELINES[name](model, trajectory, **options)
