@@ -5,7 +5,7 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 OUT ?= results/reproduction
 
-.PHONY: reproduce test clean
+.PHONY: reproduce test bench clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -18,6 +18,10 @@ reproduce: $(STAMP)
 
 test: $(STAMP)
 	$(PY) -m pytest -q
+
+bench: $(STAMP)
+	$(PY) benchmarks/bench_compiled.py
+	$(PY) benchmarks/bench_plants.py
 
 clean:
 	rm -rf $(VENV) results

@@ -10,19 +10,20 @@ simulation -> control -> model):
 * simulation: :class:`ReducedPlant`, :func:`simulate`, :class:`SimulationResult`
 """
 
-from .control import (ConstantForce, LinearizingFeedback, OuterLoop, TrajectoryForceController,
+from .control import (CompiledController, CompiledLaw, ConstantForce, LinearizingFeedback, OuterLoop, TrajectoryForceController,
                       io_linearize)
 from .errors import (ClosedChainError, ConfigError, ParameterError, ShapeError,
                      SingularConfigurationError, UnreachableError)
 from .model import FiveBar, TwoLinkArm
-from .simulation import ReducedPlant, SimulationResult, simulate
+from .simulation import (CompiledClosedLoop, ReducedPlant, SimulationResult, simulate,
+                         simulate_compiled)
 from .trajectories import CallableTrajectory, Circle, FigureEight, Line
 
 __all__ = [
-    "CallableTrajectory", "Circle", "ClosedChainError", "ConfigError", "ConstantForce", "FigureEight",
+    "CallableTrajectory", "CompiledClosedLoop", "CompiledController", "CompiledLaw", "Circle", "ClosedChainError", "ConfigError", "ConstantForce", "FigureEight",
     "FiveBar",
     "Line", "LinearizingFeedback", "OuterLoop", "ParameterError", "ReducedPlant", "ShapeError",
     "SimulationResult", "SingularConfigurationError", "TrajectoryForceController", "TwoLinkArm",
-    "UnreachableError", "io_linearize", "simulate",
+    "UnreachableError", "io_linearize", "simulate", "simulate_compiled",
 ]
 __version__ = "0.1.0"

@@ -24,7 +24,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..control import ConstantForce, TrajectoryForceController
+from ..control import ConstantForce
 from ..simulation import ReducedPlant, simulate
 from ..trajectories import FigureEight
 from .batch import run_many_calls
@@ -43,28 +43,24 @@ FORCE_LIMIT = 1.0                                    # N, after 0.5 s
 MAX_PLANT_STEP = 0.25e-3                             # s: RK4 step of the plant, whatever the period
 
 
-def _paper(model, trajectory, force_setpoint):
-    return TrajectoryForceController(model, trajectory, force_setpoint=force_setpoint)
-
-
-def _baseline(name):
-    def build(model, trajectory, force_setpoint):
-        from ..control import baselines
-        return getattr(baselines, name)(model, trajectory, force_setpoint=force_setpoint)
-    return build
-
-
-#: name -> (label, builder(model, trajectory, force_setpoint), controls the force?)
-CONTROLLERS: dict[str, tuple[str, Callable, bool]] = {
-    "paper": ("paper: linearizing feedback + force integrators", _paper, True),
-    "min_norm": ("computed torque, minimum-norm distribution", _baseline("MinimumNormComputedTorque"),
-                 False),
-    "algebraic": ("computed torque, algebraic force distribution",
-                  _baseline("AlgebraicForceDistribution"), True),
-    "leader_follower": ("leader-follower (master/slave)", _baseline("LeaderFollower"), True),
-    "qp": ("optimal load distribution (QP)", _baseline("OptimalLoadDistribution"), True),
-    "lqr": ("LQR at one operating point", _baseline("OperatingPointLQR"), True),
+#: name (a key of closedchain.control.baselines.BASELINES) -> (label, controls the force?)
+CONTROLLERS: dict[str, tuple[str, bool]] = {
+    "paper": ("paper: linearizing feedback + force integrators", True),
+    "minimum_norm": ("computed torque, minimum-norm distribution (no force control)", False),
+    "algebraic_force": ("computed torque, algebraic force distribution", True),
+    "leader_follower": ("leader-follower (master/slave), impedance follower", True),
+    "optimal_load": ("optimal load distribution: QP, least squared torques", True),
+    "optimal_load_minimax": ("optimal load distribution: QP, least largest torque", True),
+    "lqr": ("LQR designed at one operating point", True),
 }
+#: Variants run in nominal conditions only (to keep the sweep's size).
+NOMINAL_ONLY = ("optimal_load_minimax",)
+
+
+def _build(name: str, model, trajectory, force_setpoint, torque_limit):
+    from ..control.baselines import make_controller
+    return make_controller(name, model, trajectory, force_setpoint=force_setpoint,
+                           torque_limit=torque_limit)
 
 
 def paths() -> dict[str, Scenario]:
@@ -121,10 +117,11 @@ class _Timed:
 def run_case(case: Case) -> CaseResult:
     """Build and simulate one case on the reduced plant; compute its metrics."""
     scenario = paths()[case.path]
-    label, build, controls_force = CONTROLLERS[case.controller]
+    _, controls_force = CONTROLLERS[case.controller]
     check_scenario(scenario)
     model = scenario.controller_model()
-    controller = _Timed(build(model, scenario.trajectory, ConstantForce(scenario.force_setpoint)))
+    controller = _Timed(_build(case.controller, model, scenario.trajectory,
+                               ConstantForce(scenario.force_setpoint), scenario.torque_limit))
     plant = ReducedPlant(dataclasses.replace(scenario.mechanism, object_mass=case.plant_mass),
                          torque_limit=scenario.torque_limit,
                          substeps=max(1, math.ceil(case.control_period / MAX_PLANT_STEP - 1e-9)))
@@ -161,8 +158,10 @@ def plan_cases(*, controllers=tuple(CONTROLLERS), masses=MASSES, periods=PERIODS
     """Nominal cases on every path, the mass sweep on every path, the timing grid on the circle."""
     cases = []
     for controller in controllers:
+        cases += [Case(controller, path) for path in ("line", "circle", "figure_eight")]
+        if controller in NOMINAL_ONLY:
+            continue
         for path in ("line", "circle", "figure_eight"):
-            cases.append(Case(controller, path))
             cases += [Case(controller, path, "mass", plant_mass=m) for m in masses if m != 10.0]
         cases += [Case(controller, "circle", "timing", control_period=p, input_delay=d)
                   for p in periods for d in delays if (p, d) != (1e-3, 0.0)]

@@ -1,4 +1,4 @@
-"""Command line: ``closedchain reproduce | simulate | validate | animate``.
+"""Command line: ``closedchain reproduce | simulate | validate | compare | animate``.
 
 Exit status: 0 success; 2 bad input (one line on stderr naming the value; no
 output written); 1 a run that started but failed (its results are written,
@@ -17,6 +17,8 @@ from pathlib import Path
 from tqdm import tqdm
 
 from ..analysis.claims import evaluate_claims
+from ..analysis.comparison import plan_cases, run_comparison
+from ..analysis.comparison_report import comparison_claims, render_comparison
 from ..analysis.config import load_scenario
 from ..analysis.report import claims_json, render_report
 from ..analysis.reproduction import run_reproduction
@@ -26,6 +28,7 @@ from ..analysis.validation_report import render_validation
 from ..simulation.plants import PLANTS
 from ..errors import ClosedChainError, ParameterError
 from .animate import animate_run
+from .comparison_plots import comparison_figures
 from .output import staged_output, write_json, write_run
 from .plots import paper_figures, run_overview, validation_figures
 
@@ -59,6 +62,14 @@ def _parser() -> argparse.ArgumentParser:
     validate.add_argument("--jobs", type=int, default=None,
                           help="processes (default: one per CPU core)")
     validate.add_argument("--quiet", action="store_true", help="no progress bar")
+    compare = commands.add_parser(
+        "compare", help="the paper's controller against the baselines it argues against")
+    compare.add_argument("--out", required=True, type=Path, help="output folder")
+    compare.add_argument("--quick", action="store_true",
+                         help="a smaller grid (masses 1, 20 kg; periods 1, 5, 20 ms; delays 0, 2 ms)")
+    compare.add_argument("--jobs", type=int, default=None,
+                         help="processes (default: one per CPU core)")
+    compare.add_argument("--quiet", action="store_true", help="no progress bar")
     animate = commands.add_parser("animate", help="a GIF of a run folder")
     animate.add_argument("run_dir", type=Path, help="folder with timeseries.csv (and metrics.json)")
     animate.add_argument("--out", required=True, type=Path, help="output file, .gif")
@@ -161,6 +172,32 @@ def _validate(args) -> int:
     return 1 if any(not run.result.success for run in validation.runs.values()) else 0
 
 
+def _compare(args) -> int:
+    _check_jobs(args.jobs)
+    start = time.perf_counter()
+    grid = dict(masses=(1.0, 20.0), periods=(1e-3, 5e-3, 20e-3), delays=(0.0, 2e-3)) if \
+        args.quick else {}
+    bar, progress = _run_bar("compare", args.quiet)
+    with bar:
+        comparison = run_comparison(cases=plan_cases(**grid), workers=args.jobs, progress=progress)
+    claims = comparison_claims(comparison)
+    with staged_output(args.out) as folder:
+        figures_folder = folder / "figures"
+        figures_folder.mkdir()
+        figures = [(f"figures/{name}", caption)
+                   for name, caption in comparison_figures(comparison, figures_folder)]
+        _write_rows(folder / "comparison.csv", [
+            {k: v for k, v in row.items() if k not in ("saturation", "message")}
+            for row in comparison.rows()])
+        write_json(folder / "comparison_claims.json", claims_json(claims))
+        (folder / "comparison.md").write_text(render_comparison(
+            comparison, claims, figures=figures, elapsed_s=time.perf_counter() - start),
+            encoding="utf-8")
+    print(f"wrote {args.out}/comparison.md ({len(comparison.results)} runs) in "
+          f"{time.perf_counter() - start:.0f} s")
+    return 0
+
+
 def _animate(args) -> int:
     frames = animate_run(args.run_dir, args.out, fps=args.fps, speed=args.speed)
     print(f"wrote {args.out} ({frames} frames)")
@@ -199,7 +236,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``closedchain`` command; returns the exit status."""
     args = _parser().parse_args(argv)
     handler = {"reproduce": _reproduce, "simulate": _simulate, "validate": _validate,
-               "animate": _animate}[args.command]
+               "compare": _compare, "animate": _animate}[args.command]
     try:
         return handler(args)
     except ClosedChainError as error:

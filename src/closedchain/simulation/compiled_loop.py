@@ -154,8 +154,8 @@ class CompiledClosedLoop:
     substeps are compiled in). controller: a :class:`TrajectoryForceController`
     (its nominal model, outer loop and cond limit). control_period: s.
     backend: "auto", "c" or "vm" (see :func:`closedchain.control.compiled.build_library`).
-    A rollout of ``n`` samples is compiled on first use for that ``n`` (~0.5 s,
-    then cached on disk).
+    A rollout of ``n`` samples is compiled on first use for that ``n`` (~0.8 s,
+    then cached on disk). No input delay (``simulate``'s ``input_delay`` = 0).
     """
 
     plant: ReducedPlant
@@ -170,21 +170,23 @@ class CompiledClosedLoop:
         if not isinstance(self.plant, ReducedPlant):
             raise ParameterError(f"plant = {type(self.plant).__name__}: the compiled closed "
                                  "loop needs a ReducedPlant")
+        if not isinstance(self.controller, TrajectoryForceController):
+            raise ParameterError(f"controller = {type(self.controller).__name__}: the compiled "
+                                 "closed loop compiles a TrajectoryForceController")
         object.__setattr__(self, "control_period",
                            positive(self.control_period, "control_period", "s"))
         object.__setattr__(self, "step", step_function(self.plant, self.controller,
                                                        self.control_period))
 
-    def library(self, samples: int) -> Library:
-        """The compiled ``rollout`` of ``samples`` control samples and ``start`` (built on first use)."""
+    def library(self, samples: int | None) -> Library:
+        """The compiled ``rollout`` of ``samples`` control samples (None: ``start``), built on first use."""
         if samples not in self._libraries:
-            rollout = self.step.mapaccum("rollout", samples)
-            self._libraries[samples] = build_library([start_function(self.plant), rollout],
-                                                     backend=self.backend)
+            function = (start_function(self.plant) if samples is None else
+                        self.step.mapaccum("rollout", samples))
+            self._libraries[samples] = build_library([function], backend=self.backend)
         return self._libraries[samples]
 
-    def initial_state(self, initial_position, initial_torques="equilibrium",
-                      samples: int | None = None) -> np.ndarray:
+    def initial_state(self, initial_position, initial_torques="equilibrium") -> np.ndarray:
         """x0 (8,) of :func:`closedchain.simulate`: at rest at ``initial_position`` (2,) m.
 
         Raises as the reference does (unreachable start, singular equilibrium,
@@ -200,8 +202,7 @@ class CompiledClosedLoop:
         plant.model.right_arm.check_reachable(position, what="object position")
         plant.model.left_arm.check_reachable(position)
         force_d, _ = controller.force_setpoint(0.0)
-        library = self.library(samples if samples is not None else 1)
-        x0, cond = library.fast["start"](position, np.asarray(force_d, dtype=float))
+        x0, cond = self.library(None).fast["start"](position, np.asarray(force_d, dtype=float))
         if not cond < EQUILIBRIUM_COND_LIMIT:   # the reference decides (and raises)
             theta = plant.model.inverse_kinematics(position)
             x0[4:8] = starting_torques(plant, controller, theta[0:2], initial_torques)
@@ -255,7 +256,7 @@ class CompiledClosedLoop:
             raise ParameterError(
                 f"control_period = {period:g} s: expected at most the duration {duration:g} s")
         samples = int(round(duration / period)) + 1
-        x0 = self.initial_state(initial_position, initial_torques, samples)
+        x0 = self.initial_state(initial_position, initial_torques)
         references, forces = self.table(samples)
         run = self.rollout(x0, references, forces)
         suspects = self._suspects(run, references)

@@ -25,6 +25,7 @@ for the second-order laws, against the paper's -10 and -86.67 +/- 50j).
 
 from __future__ import annotations
 
+import dataclasses
 from functools import partial
 
 from ..controller import TrajectoryForceController
@@ -40,6 +41,7 @@ __all__ = [
     "ComputedTorqueBase", "InfeasibleLoadDistributionError", "LQRController",
     "LeaderFollowerController", "MinimumNormController", "OptimalLoadController", "SolverStats",
     "least_norm_torques", "linearize", "load_distribution_qp", "make_controller", "pd_gains",
+    "uses_torque_limit",
 ]
 
 #: Controller factories by name: each is called as ``factory(model, trajectory, **options)``.
@@ -54,15 +56,27 @@ BASELINES = {
 }
 
 
-def make_controller(name: str, model, trajectory, **options):
+def uses_torque_limit(name: str) -> bool:
+    """Whether the controller ``name`` takes the actuator limit (the QP and the leader-follower)."""
+    factory = BASELINES[name]
+    cls = getattr(factory, "func", factory)
+    return dataclasses.is_dataclass(cls) and any(
+        f.name == "torque_limit" and f.init for f in dataclasses.fields(cls))
+
+
+def make_controller(name: str, model, trajectory, *, torque_limit: float | None = None, **options):
     """The controller ``name`` (a key of :data:`BASELINES`) for ``model`` and ``trajectory``.
 
-    ``options`` are the controller's keyword options (``force_setpoint``,
-    ``position_poles``, ``torque_limit``, ...). Raises ``ParameterError`` for an
-    unknown name.
+    torque_limit: N m, the plant's actuator limit, passed on to the controllers
+    that use it (:func:`uses_torque_limit`) and ignored by the others (which
+    leave the clipping to the plant); None keeps their default (150 N m).
+    ``options`` are the controller's own keyword options (``force_setpoint``,
+    ``position_poles``, ...). Raises ``ParameterError`` for an unknown name.
     """
     from ...errors import ParameterError
 
     if name not in BASELINES:
         raise ParameterError(f"controller = {name!r}: expected one of {', '.join(BASELINES)}")
+    if torque_limit is not None and uses_torque_limit(name):
+        options["torque_limit"] = torque_limit
     return BASELINES[name](model, trajectory, **options)

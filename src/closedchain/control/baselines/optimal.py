@@ -14,8 +14,9 @@ The band ``F_I,d(t) +/- force_tolerance`` stands for "no crushing, no
 slipping": squeeze no harder than F_d + dF and no softer than F_d - dF
 (componentwise). Minimising s^2 over s >= 0 is minimising s; the tiny
 ``eps = 1e-8`` term makes the cost strictly convex (the solver needs it) and
-picks, among torques of equal largest magnitude, the least-norm ones; it moves
-the optimal s by under eps |tau|^2 / (2 s), about 1e-5 N m here.
+picks, among torques of equal largest magnitude, the least-norm ones; it can
+move the optimal s by at most about eps |tau|^2 / (2 s) (1e-5 N m here; measured
+against an LP: 1e-11 N m).
 
 When no torques within the limits give ``a_cmd`` (the demand saturates), the
 sample is re-solved with the motion equation as a heavy penalty,

@@ -1,0 +1,230 @@
+"""Compilation of CasADi functions to a cached shared library, or the VM fallback."""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib.machinery
+import importlib.util
+import os
+import platform
+import shlex
+import shutil
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import time
+import warnings
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Sequence
+
+import casadi as ca
+import numpy as np
+
+from ...errors import ParameterError, ShapeError
+from ._wrapper import _WRAPPER_HEAD, _binding, _wrapper_source
+
+DEFAULT_FLAGS = ("-O2", "-march=native")
+#: Flags always added: position-independent code, only the API exported (so
+#: the generated helpers inline), math that never sets errno (sqrt inlines).
+_BASE_FLAGS = ("-shared", "-fPIC", "-fvisibility=hidden", "-DGCC_HASCLASSVISIBILITY",
+               "-fno-math-errno")
+BACKENDS = ("auto", "c", "vm")
+
+
+class CompilationWarning(UserWarning):
+    """The compiled path is unavailable (no C compiler or headers); a slower fallback is used."""
+
+
+def cache_dir() -> Path:
+    """Folder of compiled libraries: $CLOSEDCHAIN_CACHE_DIR, $XDG_CACHE_HOME/closedchain or ~/.cache/closedchain."""
+    if os.environ.get("CLOSEDCHAIN_CACHE_DIR"):
+        return Path(os.environ["CLOSEDCHAIN_CACHE_DIR"])
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "closedchain"
+
+
+def _compiler() -> str | None:
+    for candidate in filter(None, (os.environ.get("CC"), "cc", "gcc", "clang")):
+        path = shutil.which(shlex.split(candidate)[0]) if candidate.strip() else None
+        if path:
+            return candidate if os.environ.get("CC") == candidate else path
+    return None
+
+
+@functools.cache
+def _compiler_identity(compiler: str) -> str:
+    try:
+        return subprocess.run([*shlex.split(compiler), "--version"], capture_output=True,
+                              text=True, timeout=30).stdout.splitlines()[0]
+    except (OSError, subprocess.SubprocessError, IndexError):
+        return compiler
+
+
+@functools.cache
+def _cpu_identity() -> str:
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+        lines = [line for line in text.splitlines() if line.startswith(("model name", "flags"))]
+        return "\n".join(dict.fromkeys(lines))
+    except OSError:
+        return platform.processor() or platform.machine()
+
+
+def _flags() -> tuple[str, ...]:
+    return tuple(shlex.split(os.environ["CLOSEDCHAIN_CFLAGS"])) if os.environ.get(
+        "CLOSEDCHAIN_CFLAGS") else DEFAULT_FLAGS
+
+
+
+@dataclass
+class Library:
+    """CasADi functions compiled into one shared library, or their VM fallback.
+
+    kind: "c-extension" (CPython wrapper, fastest calls), "c" (library loaded
+    with ``casadi.external`` only) or "vm" (CasADi's virtual machine).
+    functions: name -> ca.Function (external or the original SX/MX one).
+    fast: name -> callable taking numpy arrays and returning numpy arrays
+    (outputs of several columns as (columns, rows) arrays, 1x1 outputs as float).
+    path: the shared library (None for "vm"). compile_seconds: code
+    generation plus compilation this time (0 when found in the cache).
+    flags: compiler flags used. message: why a fallback was taken.
+    cached: the library was found in the cache folder (not compiled now).
+    """
+
+    kind: str
+    functions: dict
+    fast: dict
+    path: Path | None = None
+    compile_seconds: float = 0.0
+    flags: tuple[str, ...] = ()
+    message: str = ""
+    cached: bool = False
+
+
+def _vm_fast(function: ca.Function) -> Callable:
+    outputs = [function.size_out(i) for i in range(function.n_out())]
+
+    def call(*args):
+        values = function(*[np.asarray(a, dtype=float).reshape(-1, order="C")
+                            if function.size_in(i)[1] == 1 else
+                            np.asarray(a, dtype=float).reshape(function.size_in(i)[::-1]).T
+                            for i, a in enumerate(args)])
+        values = values if isinstance(values, (list, tuple)) else [values]
+        converted = []
+        for (rows, cols), value in zip(outputs, values):
+            array = np.asarray(value, dtype=float)
+            converted.append(float(array.reshape(())) if rows == cols == 1 else
+                             array.ravel() if cols == 1 else np.ascontiguousarray(array.T))
+        return converted[0] if len(converted) == 1 else tuple(converted)
+
+    return call
+
+
+def _vm_library(functions: Sequence[ca.Function], message: str) -> Library:
+    return Library("vm", {f.name(): f for f in functions},
+                   {f.name(): _vm_fast(f) for f in functions}, message=message)
+
+
+def _load_extension(module: str, path: Path):
+    loader = importlib.machinery.ExtensionFileLoader(module, str(path))
+    spec = importlib.util.spec_from_file_location(module, str(path), loader=loader)
+    extension = importlib.util.module_from_spec(spec)
+    loader.exec_module(extension)
+    extension._configure(ShapeError)
+    return extension
+
+
+def _compile(compiler: str, flags: Sequence[str], source: Path, target: Path,
+             include: Sequence[str]) -> subprocess.CompletedProcess:
+    command = [*shlex.split(compiler), *_BASE_FLAGS, *flags,
+               *[f"-I{path}" for path in include], str(source), "-o", str(target), "-lm"]
+    return subprocess.run(command, capture_output=True, text=True)
+
+
+_LOADED: dict[Path, Library] = {}
+
+
+def build_library(functions: Sequence[ca.Function], *, backend: str = "auto",
+                  flags: Sequence[str] | None = None, directory: str | os.PathLike | None = None,
+                  extension: bool = True) -> Library:
+    """Generate C for ``functions``, compile it (or reuse the cache) and load it.
+
+    backend: "auto" (C if a compiler works, else the VM with a
+    :class:`CompilationWarning`), "c" (raise if compilation fails) or "vm".
+    flags: optimisation flags (default ``$CLOSEDCHAIN_CFLAGS`` or :data:`DEFAULT_FLAGS`).
+    directory: cache folder (default :func:`cache_dir`).
+    extension: also build the CPython wrapper (needs Python and numpy headers).
+    """
+    if backend not in BACKENDS:
+        raise ParameterError(f"backend = {backend!r}: expected one of {', '.join(BACKENDS)}")
+    functions = list(functions)
+    if backend == "vm":
+        return _vm_library(functions, "backend='vm' requested")
+    compiler = _compiler()
+    if compiler is None:
+        message = ("no C compiler found ($CC, cc, gcc, clang): the compiled control law and "
+                   "closed loop run on CasADi's virtual machine instead (same numbers, ~10x "
+                   "slower); install gcc to compile them")
+        if backend == "c":
+            raise RuntimeError(message)
+        warnings.warn(message, CompilationWarning, stacklevel=2)
+        return _vm_library(functions, message)
+    flags = tuple(flags) if flags is not None else _flags()
+    started = time.perf_counter()
+    generator = ca.CodeGenerator("closedchain_generated", {"with_header": False})
+    for function in functions:
+        generator.add(function)
+    generated = generator.dump()
+    bindings = [_binding(function) for function in functions]
+    identity = "\n".join([generated, compiler, _compiler_identity(compiler), " ".join(flags),
+                          " ".join(_BASE_FLAGS), sys.version, np.__version__,
+                          _cpu_identity() if any("native" in flag for flag in flags) else ""])
+    digest = hashlib.sha256(identity.encode()).hexdigest()[:20]
+    module = f"_closedchain_{digest}"
+    folder = Path(directory) if directory is not None else cache_dir()
+    folder.mkdir(parents=True, exist_ok=True)
+    attempts = []
+    if extension:
+        include = [sysconfig.get_paths()["include"], np.get_include()]
+        source = _WRAPPER_HEAD + generated + _wrapper_source(bindings, module)
+        attempts.append(("c-extension", folder / f"{module}.so", source, include))
+    attempts.append(("c", folder / f"{module}_plain.so", generated, []))
+    errors = []
+    for kind, target, source, include in attempts:
+        cached = target.exists()
+        if target in _LOADED:
+            return _LOADED[target]
+        if not cached:
+            with tempfile.TemporaryDirectory(dir=folder) as scratch:
+                source_path = Path(scratch) / f"{module}.c"
+                source_path.write_text(source)
+                partial = Path(scratch) / target.name
+                process = _compile(compiler, flags, source_path, partial, include)
+                if process.returncode != 0:
+                    errors.append(f"{kind}: {process.stderr.strip()[-600:]}")
+                    continue
+                os.replace(partial, target)   # atomic: concurrent builders agree
+                shutil.copyfile(source_path, target.with_suffix(".c"))
+        elapsed = 0.0 if cached else time.perf_counter() - started
+        external = {f.name(): ca.external(f.name(), str(target)) for f in functions}
+        if kind == "c-extension":
+            loaded = _load_extension(module, target)
+            fast = {f.name(): getattr(loaded, f.name()) for f in functions}
+        else:
+            fast = {f.name(): _vm_fast(external[f.name()]) for f in functions}
+        library = Library(kind, external, fast, target, elapsed, flags,
+                          "; ".join(errors), cached)
+        if errors and kind == "c":
+            warnings.warn("the CPython wrapper did not compile (Python or numpy headers "
+                          "missing?); calls go through casadi.external (slower): "
+                          + errors[-1], CompilationWarning, stacklevel=2)
+        _LOADED[target] = library
+        return library
+    message = "compilation failed: " + " | ".join(errors)
+    if backend == "c":
+        raise RuntimeError(message)
+    warnings.warn(message + "; using CasADi's virtual machine", CompilationWarning, stacklevel=2)
+    return _vm_library(functions, message)

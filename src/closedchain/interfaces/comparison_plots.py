@@ -1,0 +1,83 @@
+"""Figures of the controller comparison (matplotlib, no display needed)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from ..analysis.comparison import NOMINAL_ONLY, Comparison
+
+__all__ = ["comparison_figures"]
+
+PATHS = ("line", "circle", "figure_eight")
+
+
+def _save(fig: Figure, folder: Path, name: str) -> str:
+    fig.tight_layout()
+    fig.savefig(folder / name, dpi=100)
+    return name
+
+
+def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, str]]:
+    """Errors over time per path, the stability map, mass robustness; (file, caption) pairs."""
+    folder = Path(folder)
+    figures = []
+    names = comparison.controllers
+    for path in PATHS:
+        fig = Figure(figsize=(12, 4))
+        track, force = fig.subplots(1, 2)
+        for name in names:
+            result = comparison.find(name, path).result
+            track.semilogy(result.time, np.maximum(result.position_error, 1e-9), label=name)
+            force.semilogy(result.time, np.maximum(result.force_error, 1e-6), label=name)
+        track.set_ylabel("|p - p_d| (m)")
+        force.set_ylabel("|F_I - F_I,d| (N)")
+        for ax in (track, force):
+            ax.set_xlabel("t (s)")
+            ax.grid(alpha=0.3, which="both")
+            ax.legend(fontsize="x-small")
+        fig.suptitle(f"All controllers on the {path.replace('_', '-')}")
+        figures.append((_save(fig, folder, f"errors_{path}.png"),
+                        f"Tracking and interaction-force errors, {path.replace('_', '-')}"))
+    swept = [name for name in names if name not in NOMINAL_ONLY]
+    fig = Figure(figsize=(3.0 * len(swept), 3.4))
+    axes = np.atleast_1d(fig.subplots(1, len(swept)))
+    for ax, name in zip(axes, swept):
+        periods, delays, grid = comparison.stability(name)
+        ax.imshow(grid, cmap="RdYlGn", vmin=0, vmax=1, origin="lower", aspect="auto")
+        ax.set_xticks(range(len(delays)), [f"{1e3 * d:g}" for d in delays])
+        ax.set_yticks(range(len(periods)), [f"{1e3 * p:g}" for p in periods])
+        ax.set_xlabel("input delay (ms)")
+        ax.set_title(name, fontsize="small")
+    axes[0].set_ylabel("control period (ms)")
+    fig.suptitle("Stability map on the circle (green: stable)")
+    figures.append((_save(fig, folder, "stability_map.png"),
+                    "Stability map: control period x input delay (green: stable)"))
+    masses = sorted({r.case.plant_mass for r in comparison.results})
+    fig = Figure(figsize=(12, 7))
+    axes = fig.subplots(2, len(PATHS))
+    for column, path in enumerate(PATHS):
+        for name in swept:
+            track, force = [], []
+            for mass in masses:
+                try:
+                    m = comparison.find(name, path, plant_mass=mass).metrics
+                except KeyError:
+                    track.append(np.nan), force.append(np.nan)
+                    continue
+                track.append(m["tracking_max_after_0.5s_m"] or np.nan)
+                force.append(m["force_error_max_after_0.5s_N"] or np.nan)
+            axes[0, column].semilogy(masses, track, "o-", label=name)
+            axes[1, column].semilogy(masses, force, "o-", label=name)
+        axes[0, column].set_title(path.replace("_", "-"))
+        axes[0, column].set_ylabel("max tracking error after 0.5 s (m)")
+        axes[1, column].set_ylabel("max force error after 0.5 s (N)")
+        for ax in axes[:, column]:
+            ax.set_xlabel("plant object mass (kg); controllers assume 10 kg")
+            ax.grid(alpha=0.3, which="both")
+    axes[0, 0].legend(fontsize="x-small")
+    figures.append((_save(fig, folder, "mass_robustness.png"),
+                    "Robustness to the object mass"))
+    return figures
