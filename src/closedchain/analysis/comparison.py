@@ -10,8 +10,13 @@ torque limit and the same reference trajectory; :func:`run_comparison` sweeps
   :data:`DELAYS` on the circle, for the stability map.
 
 A case is *stable* when the run completes, the tracking error after 0.5 s
-stays below :data:`TRACKING_LIMIT` and, for controllers that control the
-interaction force, the force error after 0.5 s stays below :data:`FORCE_LIMIT`.
+stays below :data:`TRACKING_LIMIT` and the interaction-force error after 0.5 s
+stays below :data:`FORCE_LIMIT` more than the same controller's on the same
+path in nominal conditions (1 ms, no delay, exact mass). For the laws that hold
+F_I,d (the paper's, algebraic distribution) that is "force error under 1 N";
+for those that do not aim at F_I,d exactly (minimum norm: no force control; the
+QP: a band; LQR: a linear model) it asks that sampling and delay do not make
+their force behaviour more than 1 N worse.
 """
 
 from __future__ import annotations
@@ -43,15 +48,15 @@ FORCE_LIMIT = 1.0                                    # N, after 0.5 s
 MAX_PLANT_STEP = 0.25e-3                             # s: RK4 step of the plant, whatever the period
 
 
-#: name (a key of closedchain.control.baselines.BASELINES) -> (label, controls the force?)
-CONTROLLERS: dict[str, tuple[str, bool]] = {
-    "paper": ("paper: linearizing feedback + force integrators", True),
-    "minimum_norm": ("computed torque, minimum-norm distribution (no force control)", False),
-    "algebraic_force": ("computed torque, algebraic force distribution", True),
-    "leader_follower": ("leader-follower (master/slave), impedance follower", True),
-    "optimal_load": ("optimal load distribution: QP, least squared torques", True),
-    "optimal_load_minimax": ("optimal load distribution: QP, least largest torque", True),
-    "lqr": ("LQR designed at one operating point", True),
+#: name (a key of closedchain.control.baselines.BASELINES) -> label
+CONTROLLERS: dict[str, str] = {
+    "paper": "paper: linearizing feedback + force integrators",
+    "minimum_norm": "computed torque, minimum-norm distribution (no force control)",
+    "algebraic_force": "computed torque, algebraic force distribution",
+    "leader_follower": "leader-follower (master/slave), impedance follower",
+    "optimal_load": "optimal load distribution: QP, least squared torques",
+    "optimal_load_minimax": "optimal load distribution: QP, least largest torque",
+    "lqr": "LQR designed at one operating point",
 }
 #: Variants run in nominal conditions only (to keep the sweep's size).
 NOMINAL_ONLY = ("optimal_load_minimax",)
@@ -92,11 +97,10 @@ class Case:
 
 @dataclass(frozen=True)
 class CaseResult:
-    """Metrics of a case (JSON-ready), its stability and, for nominal cases, the run's arrays."""
+    """Metrics of a case (JSON-ready) and, for nominal cases, the run's arrays."""
 
     case: Case
     metrics: dict
-    stable: bool
     result: object | None = None
 
 
@@ -117,7 +121,6 @@ class _Timed:
 def run_case(case: Case) -> CaseResult:
     """Build and simulate one case on the reduced plant; compute its metrics."""
     scenario = paths()[case.path]
-    _, controls_force = CONTROLLERS[case.controller]
     check_scenario(scenario)
     model = scenario.controller_model()
     controller = _Timed(_build(case.controller, model, scenario.trajectory,
@@ -144,13 +147,7 @@ def run_case(case: Case) -> CaseResult:
         "torque_squared_integral_N2m2s": float(np.sum(torque**2) * case.control_period),
         "step_time_median_s": float(np.median(controller.seconds)),
     })
-    stable = bool(
-        result.success
-        and metrics["tracking_max_after_0.5s_m"] is not None
-        and metrics["tracking_max_after_0.5s_m"] < TRACKING_LIMIT
-        and (not controls_force or metrics["force_error_max_after_0.5s_N"] < FORCE_LIMIT))
-    metrics["stable"] = stable
-    return CaseResult(case, metrics, stable, result if case.condition == "nominal" else None)
+    return CaseResult(case, metrics, result if case.condition == "nominal" else None)
 
 
 def plan_cases(*, controllers=tuple(CONTROLLERS), masses=MASSES, periods=PERIODS,
@@ -184,13 +181,23 @@ class Comparison:
                 return r
         raise KeyError((controller, path, plant_mass, control_period, input_delay))
 
+    def stable(self, result: CaseResult) -> bool:
+        """The stability criterion of the module docstring."""
+        m = result.metrics
+        if m["status"] != "success" or m["tracking_max_after_0.5s_m"] is None:
+            return False
+        nominal = self.find(result.case.controller, result.case.path).metrics
+        return bool(m["tracking_max_after_0.5s_m"] < TRACKING_LIMIT and
+                    m["force_error_max_after_0.5s_N"] <
+                    nominal["force_error_max_after_0.5s_N"] + FORCE_LIMIT)
+
     @property
     def controllers(self) -> list[str]:
         return list(dict.fromkeys(r.case.controller for r in self.results))
 
     def rows(self) -> list[dict]:
         """comparison.csv: one row per controller x path x condition."""
-        return [r.metrics for r in self.results]
+        return [{**r.metrics, "stable": self.stable(r)} for r in self.results]
 
     def stability(self, controller: str) -> tuple[list[float], list[float], np.ndarray]:
         """(periods, delays, stable[period, delay]) on the circle; nominal included."""
@@ -204,8 +211,8 @@ class Comparison:
         for i, p in enumerate(periods):
             for j, d in enumerate(delays):
                 try:
-                    grid[i, j] = self.find(controller, "circle", control_period=p,
-                                           input_delay=d).stable
+                    grid[i, j] = self.stable(self.find(controller, "circle", control_period=p,
+                                                       input_delay=d))
                 except KeyError:
                     grid[i, j] = False
         return periods, delays, grid

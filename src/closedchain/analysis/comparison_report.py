@@ -9,10 +9,31 @@ from .claims import FAILS, HOLDS, Claim
 from .comparison import (CONTROLLERS, DELAYS, FORCE_LIMIT, NOMINAL_ONLY, PERIODS, TRACKING_LIMIT,
                          Comparison)
 
-__all__ = ["comparison_claims", "render_comparison"]
+__all__ = ["comparison_claims", "force_loop_stable", "render_comparison"]
+
+
+def force_loop_stable(gain: float, period: float, delay: float) -> bool:
+    """Whether the paper's force channel alone, sampled and delayed, is stable.
+
+    After the linearization F_I' = v_F with v_F = -k_F e_F computed every h s,
+    held, and applied d = (m + f) h later (m whole periods, 0 <= f < 1):
+    e_(k+1) = e_k - k_F h (f e_(k-m-1) + (1 - f) e_(k-m)), whose characteristic
+    polynomial is z^(m+2) - z^(m+1) + k_F h (1 - f) z + k_F h f. Stable when all
+    its roots lie inside the unit circle (without delay: k_F h < 2).
+    """
+    whole, fraction = divmod(delay / period, 1.0)
+    if 1.0 - fraction < 1e-9:
+        whole, fraction = whole + 1.0, 0.0
+    m = int(round(whole))
+    coefficients = np.zeros(m + 3)
+    coefficients[0], coefficients[1] = 1.0, -1.0
+    coefficients[m + 1] += gain * period * (1.0 - fraction)
+    coefficients[m + 2] += gain * period * fraction
+    return bool(np.max(np.abs(np.roots(coefficients))) < 1.0)
 
 PATHS = ("line", "circle", "figure_eight")
-LARGE_FORCE = 1.0      # N: RMS |F_I - F_I,d| above this counts as "large or arbitrary"
+LARGE_FORCE = 0.5      # N: RMS |F_I - F_I,d| above this (over a quarter of |F_I,d| = 1.8 N)
+                       # counts as "large or arbitrary"
 DEGRADES = 3.0         # x: LQR's error away from its operating point vs the paper's
 
 
@@ -21,81 +42,111 @@ def _fmt(value, scale=1.0, digits=3) -> str:
 
 
 def comparison_claims(comparison: Comparison) -> list[Claim]:
-    """The paper's claims about the alternatives (Sections I.B, III, V), measured."""
-    present = set(comparison.controllers)
+    """The paper's claims about the alternatives (Sections I.B, III, V), measured.
+
+    A claim whose runs are not all in ``comparison`` is skipped.
+    """
     claims = []
-
-    def nominal(controller, path):
-        return comparison.find(controller, path).metrics
-
-    if "minimum_norm" in present:
-        rms = [nominal("minimum_norm", p)["force_rms_after_0.1s_N"] for p in PATHS]
-        paper = [nominal("paper", p)["force_rms_after_0.1s_N"] for p in PATHS]
-        claims.append(Claim(
-            "A-1", "Sec. I.B", "When the trajectory errors determine the force distribution, "
-            "large internal forces can result.",
-            f"minimum-norm computed torque: RMS |F_I - F_I,d| after 0.1 s = "
-            f"{', '.join(f'{v:.2f}' for v in rms)} N (line, circle, figure-eight); the paper's "
-            f"controller: {', '.join(f'{v:.4f}' for v in paper)} N",
-            HOLDS if min(rms) > LARGE_FORCE else FAILS,
-            f"Criterion: RMS force error above {LARGE_FORCE:g} N on every path. The minimum-norm "
-            "torques leave the squeeze to whatever the pseudo-inverse gives.",
-            {"min_norm_force_rms_N": rms, "paper_force_rms_N": paper}))
-    if "leader_follower" in present:
-        rms = [nominal("leader_follower", p)["force_rms_after_0.1s_N"] for p in PATHS]
-        claims.append(Claim(
-            "A-2", "Sec. I.B", "This is also true when the arms are a master (leader) and a "
-            "slave (follower): large or arbitrary internal forces.",
-            f"leader-follower: RMS |F_I - F_I,d| after 0.1 s = "
-            f"{', '.join(f'{v:.3f}' for v in rms)} N",
-            HOLDS if min(rms) > LARGE_FORCE else FAILS,
-            f"Criterion: RMS force error above {LARGE_FORCE:g} N on every path.",
-            {"leader_follower_force_rms_N": rms}))
-    if "optimal_load" in present:
-        qp = np.median([nominal("optimal_load", p)["step_time_median_s"] for p in PATHS])
-        paper = np.median([nominal("paper", p)["step_time_median_s"] for p in PATHS])
-        claims.append(Claim(
-            "A-3", "Sec. I.B", "Optimal load distribution (a linear program in [18]) is "
-            "computationally prohibitive.",
-            f"QP load distribution: {1e6 * qp:.0f} us per control step against {1e6 * paper:.0f} us "
-            f"for the paper's controller ({qp / paper:.2f}x)",
-            HOLDS if qp > 1e-3 else FAILS,
-            "Criterion: more than the 1 ms control period on this machine. A modern QP "
-            "solver makes the optimisation affordable at 1 kHz; the claim is of its time.",
-            {"qp_step_s": float(qp), "paper_step_s": float(paper)}))
-    if "lqr" in present:
-        lqr = {p: nominal("lqr", p)["tracking_max_after_0.5s_m"] for p in PATHS}
-        paper = {p: nominal("paper", p)["tracking_max_after_0.5s_m"] for p in PATHS}
-        ratio = {p: lqr[p] / paper[p] for p in PATHS}
-        claims.append(Claim(
-            "A-4", "Sec. III", "Linearization about an operating point [11] leads to "
-            "unacceptable performance at points far away from the operating point.",
-            f"max tracking error after 0.5 s, LQR / paper: "
-            f"{', '.join(f'{p}: {1e3 * lqr[p]:.2f} / {1e3 * paper[p]:.2f} mm' for p in PATHS)}",
-            HOLDS if ratio["figure_eight"] > DEGRADES else FAILS,
-            f"Criterion: on the figure-eight (the largest excursion from the operating point) "
-            f"the LQR's error is more than {DEGRADES:g}x the paper's.",
-            {"lqr_tracking_m": lqr, "paper_tracking_m": paper}))
-    if "algebraic_force" in present:
-        paper_period, paper_delay = comparison.largest_stable("paper")
-        alg_period, alg_delay = comparison.largest_stable("algebraic_force")
-        paper_cells = int(comparison.stability("paper")[2].sum())
-        alg_cells = int(comparison.stability("algebraic_force")[2].sum())
-        claims.append(Claim(
-            "A-5", "Sec. I.B, III, V", "The first-order force loop with integrators alleviates "
-            "the instability that sampling delay causes in algebraic force distribution.",
-            f"stable cells of the period x delay map: paper {paper_cells}, algebraic {alg_cells}; "
-            f"largest stable period without delay {_fmt(paper_period, 1e3)} vs "
-            f"{_fmt(alg_period, 1e3)} ms; largest stable delay at 1 ms {_fmt(paper_delay, 1e3)} vs "
-            f"{_fmt(alg_delay, 1e3)} ms",
-            HOLDS if paper_cells > alg_cells else FAILS,
-            "Criterion: the paper's controller is stable in more cells of the map than the "
-            f"algebraic distribution (stable: tracking < {100 * TRACKING_LIMIT:g} cm and force "
-            f"error < {FORCE_LIMIT:g} N after 0.5 s).",
-            {"paper_cells": paper_cells, "algebraic_cells": alg_cells,
-             "paper_largest": [paper_period, paper_delay],
-             "algebraic_largest": [alg_period, alg_delay]}))
+    for evaluate in (_claim_minimum_norm, _claim_leader_follower, _claim_qp, _claim_lqr,
+                     _claim_delay):
+        try:
+            claims.append(evaluate(comparison))
+        except KeyError:
+            continue
     return claims
+
+
+def _nominal(comparison, controller, path):
+    return comparison.find(controller, path).metrics
+
+
+def _claim_minimum_norm(comparison: Comparison) -> Claim:
+    rms = [_nominal(comparison, "minimum_norm", p)["force_rms_after_0.1s_N"] for p in PATHS]
+    paper = [_nominal(comparison, "paper", p)["force_rms_after_0.1s_N"] for p in PATHS]
+    return Claim(
+        "A-1", "Sec. I.B", "When the trajectory errors determine the force distribution, "
+        "large internal forces can result.",
+        f"minimum-norm computed torque: RMS |F_I - F_I,d| after 0.1 s = "
+        f"{', '.join(f'{v:.2f}' for v in rms)} N (line, circle, figure-eight); the paper's "
+        f"controller: {', '.join(f'{v:.4f}' for v in paper)} N",
+        HOLDS if min(rms) > LARGE_FORCE else FAILS,
+        f"Criterion: RMS force error above {LARGE_FORCE:g} N (over a quarter of |F_I,d|) on "
+        "every path. The minimum-norm torques leave the squeeze to whatever the "
+        "pseudo-inverse gives.",
+        {"min_norm_force_rms_N": rms, "paper_force_rms_N": paper})
+
+
+def _claim_leader_follower(comparison: Comparison) -> Claim:
+    rms = [_nominal(comparison, "leader_follower", p)["force_rms_after_0.1s_N"] for p in PATHS]
+    return Claim(
+        "A-2", "Sec. I.B", "This is also true when the arms are a master (leader) and a "
+        "slave (follower): large or arbitrary internal forces.",
+        f"leader-follower: RMS |F_I - F_I,d| after 0.1 s = "
+        f"{', '.join(f'{v:.3f}' for v in rms)} N",
+        HOLDS if min(rms) > LARGE_FORCE else FAILS,
+        f"Criterion: RMS force error above {LARGE_FORCE:g} N on every path. The follower's "
+        "impedance turns every tracking error into squeeze: F_I = F_I,d + m (p'' - a_d) "
+        "- 2 K e_p - 2 B e_v.",
+        {"leader_follower_force_rms_N": rms})
+
+
+def _claim_qp(comparison: Comparison) -> Claim:
+    qp = np.median([_nominal(comparison, "optimal_load", p)["step_time_median_s"] for p in PATHS])
+    paper = np.median([_nominal(comparison, "paper", p)["step_time_median_s"] for p in PATHS])
+    return Claim(
+        "A-3", "Sec. I.B", "Optimal load distribution (a linear program in [18]) is "
+        "computationally prohibitive.",
+        f"QP load distribution: {1e6 * qp:.0f} us per control step against {1e6 * paper:.0f} us "
+        f"for the paper's controller ({qp / paper:.2f}x)",
+        HOLDS if qp > 1e-3 else FAILS,
+        "Criterion: more than the 1 ms control period on this machine. A modern QP "
+        "solver makes the optimisation affordable at 1 kHz; the claim is of its time.",
+        {"qp_step_s": float(qp), "paper_step_s": float(paper)})
+
+
+def _claim_lqr(comparison: Comparison) -> Claim:
+    lqr = {p: _nominal(comparison, "lqr", p)["tracking_max_after_0.5s_m"] for p in PATHS}
+    paper = {p: _nominal(comparison, "paper", p)["tracking_max_after_0.5s_m"] for p in PATHS}
+    ratio = {p: lqr[p] / paper[p] for p in PATHS}
+    return Claim(
+        "A-4", "Sec. III", "Linearization about an operating point [11] leads to "
+        "unacceptable performance at points far away from the operating point.",
+        f"max tracking error after 0.5 s, LQR / paper: "
+        f"{', '.join(f'{p}: {1e3 * lqr[p]:.2f} / {1e3 * paper[p]:.2f} mm' for p in PATHS)}",
+        HOLDS if ratio["figure_eight"] > DEGRADES else FAILS,
+        f"Criterion: on the figure-eight (the largest excursion from the operating point) "
+        f"the LQR's error is more than {DEGRADES:g}x the paper's.",
+        {"lqr_tracking_m": lqr, "paper_tracking_m": paper})
+
+
+def _claim_delay(comparison: Comparison) -> Claim:
+    paper_period, paper_delay = comparison.largest_stable("paper")
+    alg_period, alg_delay = comparison.largest_stable("algebraic_force")
+    paper_cells = int(comparison.stability("paper")[2].sum())
+    alg_cells = int(comparison.stability("algebraic_force")[2].sum())
+    periods, delays, grid = comparison.stability("paper")
+    predicted = np.array([[force_loop_stable(300.0, p, d) for d in delays] for p in periods])
+    agree = int(np.sum(predicted == grid))
+    return Claim(
+        "A-5", "Sec. I.B, III, V", "The first-order force loop with integrators alleviates "
+        "the instability that sampling delay causes in algebraic force distribution.",
+        f"stable cells of the period x delay map: paper {paper_cells}, algebraic {alg_cells}; "
+        f"largest stable period without delay {_fmt(paper_period, 1e3)} vs "
+        f"{_fmt(alg_period, 1e3)} ms; largest stable delay at 1 ms {_fmt(paper_delay, 1e3)} vs "
+        f"{_fmt(alg_delay, 1e3)} ms",
+        HOLDS if paper_cells > alg_cells else FAILS,
+        "Criterion: the paper's controller is stable in more cells of the map than the "
+        "algebraic distribution. It is the other way round: the integrator closes a loop "
+        "of crossover k_F = 300 1/s around the force, and a sampled, delayed first-order "
+        "loop is unstable once k_F h > 2 (h > 6.7 ms) or k_F d > pi/2 (d > 5.2 ms). The "
+        "force channel alone, e(k+1) = e(k) - k_F h (delayed e), predicts "
+        f"{agree} of the {grid.size} cells of the paper's measured map. Algebraic "
+        "distribution solves for the force at each sample and has no such loop: a delay "
+        "only makes its force lag. A lower force gain would widen the paper's region.",
+        {"paper_cells": paper_cells, "algebraic_cells": alg_cells,
+         "paper_largest": [paper_period, paper_delay],
+         "algebraic_largest": [alg_period, alg_delay],
+         "predicted_cells_agreeing": agree, "cells": int(grid.size)})
 
 
 def render_comparison(comparison: Comparison, claims: list[Claim], *,
@@ -112,7 +163,10 @@ def render_comparison(comparison: Comparison, claims: list[Claim], *,
              "|---|---|---|---|---|---|---|---|---|---|"]
     for name in comparison.controllers:
         for path in PATHS:
-            m = comparison.find(name, path).metrics
+            try:
+                m = comparison.find(name, path).metrics
+            except KeyError:
+                continue
             lines.append(
                 f"| {name} | {path} | {_fmt(m['tracking_max_after_0.5s_m'], 1e3)} | "
                 f"{_fmt(m['tracking_rms_after_0.5s_m'], 1e3)} | {_fmt(m['force_rms_after_0.1s_N'])} | "
@@ -120,12 +174,14 @@ def render_comparison(comparison: Comparison, claims: list[Claim], *,
                 f"{_fmt(m['time_at_limit_s'])} | {_fmt(m['torque_squared_integral_N2m2s'])} | "
                 f"{_fmt(m['step_time_median_s'], 1e6)} |")
     lines += ["", "Controllers:", ""]
-    lines += [f"- `{name}`: {CONTROLLERS[name][0]}" for name in comparison.controllers]
+    lines += [f"- `{name}`: {CONTROLLERS[name]}" for name in comparison.controllers]
     lines += ["", "The laws, their gains and how they were matched to the paper's bandwidth are "
               "documented in `closedchain.control.baselines`."]
     lines += ["", "## Stability map (circle): control period x input delay", "",
               f"Stable = the run completes, tracking error after 0.5 s < {100 * TRACKING_LIMIT:g} cm "
-              f"and (for force-controlling laws) force error after 0.5 s < {FORCE_LIMIT:g} N.", "",
+              f"and force error after 0.5 s less than {FORCE_LIMIT:g} N above the same "
+              "controller's in nominal conditions (for the laws that hold F_I,d: force error "
+              f"< {FORCE_LIMIT:g} N).", "",
               "| controller | largest stable period (no delay) ms | largest stable delay (1 ms) ms |"
               " map (rows: periods ms; columns: delays ms; S stable, . not) |",
               "|---|---|---|---|"]

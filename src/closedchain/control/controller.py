@@ -21,7 +21,7 @@ from .linearizing import STATE_SIZE, LinearizingFeedback
 from .outer_loop import OuterLoop
 
 __all__ = ["ConstantForce", "ControlOutput", "Controller", "TrajectoryForceController",
-           "DEFAULT_COND_LIMIT"]
+           "DEFAULT_COND_LIMIT", "joint_reference"]
 
 #: Largest condition number of Phi accepted before the controller refuses to
 #: act. The paper's paths stay below ~2e2 (the line's start, a near-folded left
@@ -85,6 +85,17 @@ class Controller(Protocol):
     def evaluate(self, t: float, x) -> ControlOutput: ...
 
 
+def joint_reference(model: FiveBar, trajectory: Trajectory, t: float, *,
+                    cond_limit: float = DEFAULT_COND_LIMIT) -> tuple[np.ndarray, TrajectorySample]:
+    """The desired joint motion at t (s): theta_d and its first three derivatives as rows of a
+    (4, 2) array (rad, rad/s, rad/s^2, rad/s^3), from the left arm's inverse kinematics of the
+    Cartesian sample of ``trajectory`` (also returned). Every controller here uses it."""
+    sample = trajectory.sample(t)
+    rows = model.left_arm.inverse_kinematics_derivatives(
+        sample.position, sample.velocity, sample.acceleration, sample.jerk, cond_limit=cond_limit)
+    return np.array(rows), sample
+
+
 def _wrap(angle: np.ndarray) -> np.ndarray:
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
 
@@ -112,11 +123,7 @@ class TrajectoryForceController:
 
     def joint_reference(self, t: float) -> tuple[np.ndarray, TrajectorySample]:
         """theta_d and its first three derivatives as rows of a (4, 2) array, and the Cartesian sample."""
-        sample = self.trajectory.sample(t)
-        rows = self.model.left_arm.inverse_kinematics_derivatives(
-            sample.position, sample.velocity, sample.acceleration, sample.jerk,
-            cond_limit=self.cond_limit)
-        return np.array(rows), sample
+        return joint_reference(self.model, self.trajectory, t, cond_limit=self.cond_limit)
 
     def evaluate(self, t: float, x) -> ControlOutput:
         """Full controller output at time ``t`` (s) and state ``x`` (8,) (rad, rad/s, N m).

@@ -96,6 +96,16 @@ def _run_bar(description: str, quiet: bool):
     return bar, progress
 
 
+def _write_runs_and_figures(folder: Path, runs: dict, draw, study) -> list[tuple[str, str]]:
+    """One folder per run, then ``draw(study, folder/figures)``; returns (path, caption) pairs
+    relative to ``folder``, as the reports link them."""
+    for name, run in runs.items():
+        write_run(folder / name, run)
+    figures_folder = folder / "figures"
+    figures_folder.mkdir()
+    return [(f"figures/{name}", caption) for name, caption in draw(study, figures_folder)]
+
+
 def _check_jobs(jobs) -> None:
     if jobs is not None and jobs < 1:
         raise ParameterError(f"--jobs {jobs}: expected at least 1")
@@ -109,12 +119,7 @@ def _reproduce(args) -> int:
         reproduction = run_reproduction(workers=args.jobs, progress=progress)
     claims = evaluate_claims(reproduction)
     with staged_output(args.out) as folder:
-        for name, run in reproduction.runs.items():
-            write_run(folder / name, run)
-        figures_folder = folder / "figures"
-        figures_folder.mkdir()
-        figures = [(f"figures/{name}", caption)
-                   for name, caption in paper_figures(reproduction, figures_folder)]
+        figures = _write_runs_and_figures(folder, reproduction.runs, paper_figures, reproduction)
         write_json(folder / "claims.json", claims_json(claims))
         _write_mass_csv(folder / "mass_study.csv", reproduction)
         report = render_report(reproduction, claims, figures=figures,
@@ -155,12 +160,7 @@ def _validate(args) -> int:
     with bar:
         validation = run_validation(plants=plants, workers=args.jobs, progress=progress)
     with staged_output(args.out) as folder:
-        for name, run in validation.runs.items():
-            write_run(folder / name, run)
-        figures_folder = folder / "figures"
-        figures_folder.mkdir()
-        figures = [(f"figures/{name}", caption)
-                   for name, caption in validation_figures(validation, figures_folder)]
+        figures = _write_runs_and_figures(folder, validation.runs, validation_figures, validation)
         _write_rows(folder / "agreement.csv", validation.agreement_rows())
         if validation.link_masses:
             _write_rows(folder / "link_mass.csv", validation.link_mass_rows())
@@ -182,10 +182,7 @@ def _compare(args) -> int:
         comparison = run_comparison(cases=plan_cases(**grid), workers=args.jobs, progress=progress)
     claims = comparison_claims(comparison)
     with staged_output(args.out) as folder:
-        figures_folder = folder / "figures"
-        figures_folder.mkdir()
-        figures = [(f"figures/{name}", caption)
-                   for name, caption in comparison_figures(comparison, figures_folder)]
+        figures = _write_runs_and_figures(folder, {}, comparison_figures, comparison)
         _write_rows(folder / "comparison.csv", [
             {k: v for k, v in row.items() if k not in ("saturation", "message")}
             for row in comparison.rows()])

@@ -29,7 +29,10 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
         fig = Figure(figsize=(12, 4))
         track, force = fig.subplots(1, 2)
         for name in names:
-            result = comparison.find(name, path).result
+            try:
+                result = comparison.find(name, path).result
+            except KeyError:
+                continue
             track.semilogy(result.time, np.maximum(result.position_error, 1e-9), label=name)
             force.semilogy(result.time, np.maximum(result.force_error, 1e-6), label=name)
         track.set_ylabel("|p - p_d| (m)")

@@ -42,6 +42,7 @@ __all__ = ["Observation", "Plant", "ReducedPlant", "ReducedPlantData", "rk4_peri
 BACKENDS = ("casadi", "numpy")
 METHODS = ("rk4", "solve_ivp")
 IVP_RTOL, IVP_ATOL = 1e-10, 1e-12
+UNROLL_LIMIT = 8        # RK4 steps per period compiled as one unrolled graph
 
 
 def saturated_torque(tau0, u, elapsed, limit):
@@ -167,12 +168,27 @@ class ReducedPlant:
         return saturated_torque(tau0, u, elapsed, self.torque_limit)
 
     def _rk4_function(self, period: float, substeps: int) -> ca.Function:
+        """One compiled call for a control period: unrolled for a few RK4 steps, a
+        CasADi ``mapaccum`` of one step beyond :data:`UNROLL_LIMIT` (building a long
+        unrolled graph would cost more than it saves)."""
         key = (period, substeps)
         if key not in self._compiled:
             state, tau0, u = ca.SX.sym("s", 4), ca.SX.sym("tau", 4), ca.SX.sym("u", 4)
-            final = rk4_period(self.derivative, state, lambda s: self.torque_at(tau0, u, s),
-                               period, substeps)
-            self._compiled[key] = ca.Function("rk4_period", [state, tau0, u], [final])
+            if substeps <= UNROLL_LIMIT:
+                final = rk4_period(self.derivative, state, lambda s: self.torque_at(tau0, u, s),
+                                   period, substeps)
+                self._compiled[key] = ca.Function("rk4_period", [state, tau0, u], [final])
+            else:
+                start, h = ca.SX.sym("start"), period / substeps
+                one = rk4_period(self.derivative, state,
+                                 lambda s: self.torque_at(tau0, u, start + s), h, 1)
+                step = ca.Function("rk4_step", [state, tau0, u, start], [one])
+                chain = step.mapaccum("rk4_steps", substeps)
+                starts = ca.DM([[i * h for i in range(substeps)]])
+                self._compiled[key] = ca.Function(
+                    "rk4_period", [state, tau0, u],
+                    [chain(state, ca.repmat(tau0, 1, substeps), ca.repmat(u, 1, substeps),
+                           starts)[:, -1]])
         return self._compiled[key]
 
     def advance(self, state, tau, u, period: float):

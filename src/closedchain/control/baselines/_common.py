@@ -36,7 +36,7 @@ from ..._checks import as_vector
 from ...errors import ClosedChainError, ParameterError, SingularConfigurationError
 from ...model import FiveBar
 from ...trajectories import Trajectory, TrajectorySample
-from ..controller import DEFAULT_COND_LIMIT, ConstantForce
+from ..controller import DEFAULT_COND_LIMIT, ConstantForce, joint_reference
 
 __all__ = ["DEFAULT_PD_POLES", "PAPER_TORQUE_LIMIT", "ComputedTorqueBase", "condition_number",
            "pd_gains", "raise_singular", "wrap"]
@@ -136,11 +136,7 @@ class ComputedTorqueBase:
 
     def joint_reference(self, t: float) -> tuple[np.ndarray, TrajectorySample]:
         """theta_d and its first three derivatives as rows of a (4, 2) array, and the sample."""
-        sample = self.trajectory.sample(t)
-        rows = self.model.left_arm.inverse_kinematics_derivatives(
-            sample.position, sample.velocity, sample.acceleration, sample.jerk,
-            cond_limit=self.cond_limit)
-        return np.array(rows), sample
+        return joint_reference(self.model, self.trajectory, t, cond_limit=self.cond_limit)
 
     def acceleration_command(self, theta_d: np.ndarray, x: np.ndarray) -> np.ndarray:
         """a_cmd = theta_d'' + Kd (theta_d' - theta') + Kp wrap(theta_d - theta) (2,) rad/s^2."""

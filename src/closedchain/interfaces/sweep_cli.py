@@ -1,0 +1,135 @@
+"""``closedchain sweep CONFIG.toml --n N --out DIR``: a Monte Carlo sweep of a scenario.
+
+Writes, all-or-nothing (see :func:`.output.staged_output`):
+
+* ``DIR/sweep.csv``: one row per run, the columns of
+  :data:`closedchain.analysis.sweep.COLUMNS` (SI units; NaN where a failed run
+  has no samples);
+* ``DIR/summary.json``: percentiles of each metric over the successful runs,
+  failure rate, failing run indices and messages, seed, scheduler, wall time;
+* ``DIR/figures/sweep.png``: histograms with percentiles (see :mod:`.sweep_plots`);
+* ``DIR/sweep.md``: a short report.
+
+``--scheduler``: "local" (default: a Dask LocalCluster, one single-threaded
+worker process per core), "none" (in this process) or the address of an
+existing Dask scheduler. The same ``--seed`` gives the same rows on any of them.
+Exit status: 0 all runs succeeded, 1 some runs failed (listed), 2 bad input
+(:class:`~closedchain.errors.ConfigError`, raised to the caller).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+import time
+from pathlib import Path
+
+from tqdm import tqdm
+
+from ..analysis.scenario import scenario_json
+from ..analysis.sweep import COLUMNS, METRICS, PERCENTILES, load_sweep, run_sweep, summarize
+from ..errors import ConfigError
+from .output import staged_output, write_json
+from .sweep_plots import sweep_figure
+
+__all__ = ["add_sweep_parser", "run_sweep_command", "write_csv"]
+
+
+def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
+    """Add the ``sweep`` subcommand to an ``add_subparsers()`` object; returns its parser."""
+    sweep = subparsers.add_parser(
+        "sweep", help="Monte Carlo sweep of a scenario file with a [sweep] table")
+    sweep.add_argument("config", type=Path, help="scenario file (TOML) with a [sweep] table")
+    sweep.add_argument("--n", type=int, required=True, help="number of rollouts")
+    sweep.add_argument("--out", required=True, type=Path, help="output folder")
+    sweep.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    sweep.add_argument("--scheduler", default="local",
+                       help="'local' (default: a local Dask cluster, one worker per core), "
+                            "'none' (in this process) or a Dask scheduler address")
+    sweep.add_argument("--workers", type=int, default=None,
+                       help="workers of the local cluster (default: one per CPU core)")
+    sweep.add_argument("--quiet", action="store_true", help="no progress bar")
+    return sweep
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    """sweep.csv: the columns of COLUMNS; floats with repr precision, NaN as 'nan'."""
+    with Path(path).open("w", newline="", encoding="utf-8") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(COLUMNS))
+        writer.writeheader()
+        for row in rows:
+            writer.writerow({k: repr(v) if isinstance(v, float) else v for k, v in row.items()})
+
+
+def _json_ready(value):
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _json_ready(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_json_ready(v) for v in value]
+    return value
+
+
+def _report(name: str, summary: dict, args, elapsed: float) -> str:
+    lines = [f"# Monte Carlo sweep: {name}", "",
+             f"{summary['runs']} rollouts, seed {args.seed}, scheduler `{args.scheduler}`, "
+             f"{elapsed:.1f} s wall time.", "",
+             f"Failure rate: {100 * summary['failure_rate']:.2f} % ({summary['failures']} runs).",
+             "", "![histograms](figures/sweep.png)", "",
+             "Percentiles over the successful runs (SI units):", "",
+             "| metric | " + " | ".join(f"p{q}" for q in PERCENTILES) + " | max |",
+             "|---|" + "---|" * (len(PERCENTILES) + 1)]
+    for metric in METRICS:
+        values = summary["percentiles_over_successful_runs"][metric]
+        cells = ([f"{values[f'p{q}']:.4g}" for q in PERCENTILES] + [f"{values['max']:.4g}"]
+                 if values else ["-"] * (len(PERCENTILES) + 1))
+        lines.append(f"| {metric} | " + " | ".join(cells) + " |")
+    if summary["failures"]:
+        lines += ["", "Failing runs (index: message; all in summary.json):", ""]
+        for run, message in list(summary["failing_messages"].items())[:50]:
+            lines.append(f"- {run}: {message}")
+    lines += ["", "Columns of sweep.csv:", ""]
+    lines += [f"- `{column}`: {meaning}" for column, meaning in COLUMNS.items()]
+    return "\n".join(lines) + "\n"
+
+
+def run_sweep_command(args) -> int:
+    """Run the ``sweep`` subcommand; returns the exit status (ConfigError on bad input)."""
+    if isinstance(args.n, bool) or not isinstance(args.n, int) or args.n < 1:
+        raise ConfigError(f"--n {args.n!r}: expected a positive integer")
+    workers = getattr(args, "workers", None)
+    if workers is not None and workers < 1:
+        raise ConfigError(f"--workers {workers!r}: expected at least 1")
+    if not isinstance(args.scheduler, str) or not args.scheduler:
+        raise ConfigError(f"--scheduler {args.scheduler!r}: expected 'local', 'none' or an address")
+    if args.out.exists() and not args.out.is_dir():
+        raise ConfigError(f"--out {args.out}: exists and is not a folder")
+    scenario, spec = load_sweep(args.config)
+    start = time.perf_counter()
+    with tqdm(total=args.n, desc=f"sweep {scenario.name}", unit="run", disable=args.quiet,
+              file=sys.stderr, mininterval=0.2) as bar:
+        def progress(done, total):
+            bar.update(done - bar.n)
+        rows = run_sweep(scenario, spec, args.n, seed=args.seed, scheduler=args.scheduler,
+                         workers=workers, progress=progress)
+    elapsed = time.perf_counter() - start
+    summary = summarize(rows)
+    with staged_output(args.out) as folder:
+        write_csv(folder / "sweep.csv", rows)
+        write_json(folder / "summary.json", _json_ready({
+            **summary, "seed": args.seed, "scheduler": args.scheduler,
+            "wall_time_s": elapsed, "columns": COLUMNS, "scenario": scenario_json(scenario)}))
+        sweep_figure(rows, summary, folder / "figures" / "sweep.png", scenario.name)
+        (folder / "sweep.md").write_text(_report(scenario.name, summary, args, elapsed),
+                                         encoding="utf-8")
+    print(f"wrote {args.out}/sweep.md ({summary['runs']} runs, {summary['failures']} failed) "
+          f"in {elapsed:.1f} s")
+    if summary["failures"]:
+        shown = ", ".join(map(str, summary["failing_runs"][:20]))
+        print(f"error: {summary['failures']} runs failed: {shown}"
+              f"{' ...' if summary['failures'] > 20 else ''}", file=sys.stderr)
+        return 1
+    return 0

@@ -1,0 +1,84 @@
+"""The comparison study: the numbers behind the verdicts of comparison.md.
+
+A subset of the full study's cases (the full grid takes ~9 minutes): every
+number asserted here is one a verdict rests on. Independent reasons: the
+sampled, delayed force loop's characteristic polynomial (A-5), and the
+structure of each law (no force control in the minimum-norm law, squeeze
+driven by tracking errors in leader-follower).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from closedchain.analysis.comparison import Case, run_comparison
+from closedchain.analysis.comparison_report import (LARGE_FORCE, comparison_claims,
+                                                    force_loop_stable, render_comparison)
+
+PATHS = ("line", "circle", "figure_eight")
+TIMING = [(10e-3, 0.0), (10e-3, 2e-3), (1e-3, 5e-3), (5e-3, 2e-3)]
+
+
+@pytest.fixture(scope="module")
+def comparison():
+    cases = [Case(name, path) for name in ("paper", "minimum_norm", "leader_follower")
+             for path in PATHS]
+    cases += [Case("lqr", "figure_eight"), Case("algebraic_force", "circle")]
+    cases += [Case("paper", "circle", "timing", control_period=p, input_delay=d) for p, d in TIMING]
+    cases += [Case("algebraic_force", "circle", "timing", control_period=p, input_delay=d)
+              for p, d in TIMING[:1] + TIMING[2:3]]
+    return run_comparison(cases=cases)
+
+
+def test_force_loop_prediction_is_the_textbook_result():
+    k = 300.0
+    # No delay: e(k+1) = (1 - k h) e(k) is stable iff k h < 2.
+    assert force_loop_stable(k, 6.6e-3, 0.0) and not force_loop_stable(k, 6.8e-3, 0.0)
+    # Small period: the continuous delay margin k (d + h/2) < pi/2, i.e. d < 5.2 ms.
+    h = 1e-4
+    assert force_loop_stable(k, h, math.pi / (2 * k) - h / 2 - 2e-4)
+    assert not force_loop_stable(k, h, math.pi / (2 * k) - h / 2 + 2e-4)
+
+
+def test_minimum_norm_and_leader_follower_leave_the_squeeze_uncontrolled(comparison):
+    for path in PATHS:
+        paper = comparison.find("paper", path).metrics["force_rms_after_0.1s_N"]
+        assert paper < 0.01                                   # the paper's holds F_I,d
+        for name in ("minimum_norm", "leader_follower"):
+            rms = comparison.find(name, path).metrics["force_rms_after_0.1s_N"]
+            assert rms > LARGE_FORCE, (name, path, rms)
+    # Tracking is comparable: the difference is in the force, not in the motion.
+    for name in ("minimum_norm", "leader_follower"):
+        ratio = (comparison.find(name, "circle").metrics["tracking_max_after_0.5s_m"] /
+                 comparison.find("paper", "circle").metrics["tracking_max_after_0.5s_m"])
+        assert 0.5 < ratio < 2.0
+
+
+def test_lqr_degrades_away_from_its_operating_point(comparison):
+    lqr = comparison.find("lqr", "figure_eight").metrics["tracking_max_after_0.5s_m"]
+    paper = comparison.find("paper", "figure_eight").metrics["tracking_max_after_0.5s_m"]
+    assert lqr / paper > 3.0     # measured 5.3
+
+
+def test_stability_follows_the_force_loop_not_the_claim(comparison):
+    for period, delay in TIMING:
+        case = comparison.find("paper", "circle", control_period=period, input_delay=delay)
+        assert comparison.stable(case) == force_loop_stable(300.0, period, delay), (period, delay)
+    # Where the paper's force loop is unstable, algebraic distribution is not.
+    for period, delay in TIMING[:1] + TIMING[2:3]:
+        assert not comparison.stable(comparison.find("paper", "circle", control_period=period,
+                                                     input_delay=delay))
+        assert comparison.stable(comparison.find("algebraic_force", "circle",
+                                                 control_period=period, input_delay=delay))
+
+
+def test_report_renders_with_verdicts(comparison):
+    claims = {c.id: c for c in comparison_claims(comparison)}
+    assert claims["A-1"].verdict == "holds" and claims["A-2"].verdict == "holds"
+    assert "A-4" not in claims          # its LQR runs on the line and circle are not in the subset
+    text = render_comparison(comparison, list(claims.values()), figures=[], elapsed_s=1.0)
+    assert "| A-1 |" in text and "Stability map" in text
+    assert np.isfinite(comparison.find("paper", "circle").metrics["step_time_median_s"])
