@@ -1,7 +1,9 @@
 """The paper's controller against the alternatives it argues against.
 
 Every controller runs on the same reduced plant, the same paths, the same
-torque limit and the same reference trajectory; :func:`run_comparison` sweeps
+torque limit and the same reference trajectory (and, where MuJoCo is
+installed, once more on the MuJoCo plant in nominal conditions);
+:func:`run_comparison` sweeps
 
 * nominal conditions on three paths (the paper's line and circle, and a
   figure-eight nobody was tuned on),
@@ -22,6 +24,7 @@ their force behaviour more than 1 N worse.
 from __future__ import annotations
 
 import dataclasses
+import importlib.util
 import math
 import time
 from dataclasses import dataclass
@@ -30,7 +33,8 @@ from typing import Callable
 import numpy as np
 
 from ..control import ConstantForce
-from ..simulation import ReducedPlant, simulate
+from ..simulation import simulate
+from ..simulation.plants import make_plant
 from ..trajectories import FigureEight
 from .batch import run_many_calls
 from .metrics import SATURATION_SLACK, run_metrics
@@ -88,11 +92,12 @@ class Case:
     plant_mass: float = 10.0
     control_period: float = 1e-3
     input_delay: float = 0.0
+    plant: str = "reduced"          # or "mujoco" (1e-3 kg links)
 
     @property
     def name(self) -> str:
         return (f"{self.controller}_{self.path}_{self.condition}_m{self.plant_mass:g}"
-                f"_T{1e3 * self.control_period:g}ms_d{1e3 * self.input_delay:g}ms")
+                f"_T{1e3 * self.control_period:g}ms_d{1e3 * self.input_delay:g}ms_{self.plant}")
 
 
 @dataclass(frozen=True)
@@ -119,15 +124,16 @@ class _Timed:
 
 
 def run_case(case: Case) -> CaseResult:
-    """Build and simulate one case on the reduced plant; compute its metrics."""
+    """Build and simulate one case on its plant; compute its metrics."""
     scenario = paths()[case.path]
     check_scenario(scenario)
     model = scenario.controller_model()
     controller = _Timed(_build(case.controller, model, scenario.trajectory,
                                ConstantForce(scenario.force_setpoint), scenario.torque_limit))
-    plant = ReducedPlant(dataclasses.replace(scenario.mechanism, object_mass=case.plant_mass),
-                         torque_limit=scenario.torque_limit,
-                         substeps=max(1, math.ceil(case.control_period / MAX_PLANT_STEP - 1e-9)))
+    plant = make_plant(case.plant,
+                       dataclasses.replace(scenario.mechanism, object_mass=case.plant_mass),
+                       torque_limit=scenario.torque_limit,
+                       substeps=max(1, math.ceil(case.control_period / MAX_PLANT_STEP - 1e-9)))
     result = simulate(plant, controller, initial_position=scenario.initial_position,
                       duration=scenario.duration, control_period=case.control_period,
                       initial_torques="equilibrium", input_delay=case.input_delay)
@@ -139,7 +145,7 @@ def run_case(case: Case) -> CaseResult:
     metrics.update({
         "controller": case.controller, "path": case.path, "condition": case.condition,
         "plant_mass_kg": case.plant_mass, "control_period_s": case.control_period,
-        "input_delay_s": case.input_delay,
+        "input_delay_s": case.input_delay, "plant": case.plant,
         "force_rms_after_0.1s_N": float(np.sqrt(np.mean(force_error[after] ** 2)))
         if after.any() else None,
         "peak_torque_max_Nm": float(np.max(np.abs(torque))) if len(torque) else None,
@@ -151,11 +157,15 @@ def run_case(case: Case) -> CaseResult:
 
 
 def plan_cases(*, controllers=tuple(CONTROLLERS), masses=MASSES, periods=PERIODS,
-               delays=DELAYS) -> list[Case]:
-    """Nominal cases on every path, the mass sweep on every path, the timing grid on the circle."""
+               delays=DELAYS, engines: tuple[str, ...] | None = None) -> list[Case]:
+    """Nominal cases on every path (on the reduced plant and on ``engines``, default MuJoCo
+    when installed), the mass sweep on every path, the timing grid on the circle."""
+    if engines is None:
+        engines = ("mujoco",) if importlib.util.find_spec("mujoco") is not None else ()
     cases = []
     for controller in controllers:
-        cases += [Case(controller, path) for path in ("line", "circle", "figure_eight")]
+        cases += [Case(controller, path, plant=plant) for plant in ("reduced", *engines)
+                  for path in ("line", "circle", "figure_eight")]
         if controller in NOMINAL_ONLY:
             continue
         for path in ("line", "circle", "figure_eight"):
@@ -172,10 +182,10 @@ class Comparison:
     results: list[CaseResult]
 
     def find(self, controller: str, path: str, *, plant_mass=10.0, control_period=1e-3,
-             input_delay=0.0) -> CaseResult:
+             input_delay=0.0, plant="reduced") -> CaseResult:
         for r in self.results:
             c = r.case
-            if (c.controller, c.path) == (controller, path) and math.isclose(
+            if (c.controller, c.path, c.plant) == (controller, path, plant) and math.isclose(
                     c.plant_mass, plant_mass) and math.isclose(
                     c.control_period, control_period) and math.isclose(c.input_delay, input_delay):
                 return r

@@ -154,7 +154,7 @@ def render_comparison(comparison: Comparison, claims: list[Claim], *,
     """The whole ``comparison.md``."""
     lines = ["# The paper's controller against the alternatives", "",
              f"Made by `closedchain compare` in {elapsed_s:.0f} s: {len(comparison.results)} runs on "
-             "the reduced plant (150 N m limit, 1 ms control period unless stated), the same "
+             "the reduced plant and, nominal only, on MuJoCo (150 N m limit, 1 ms control period unless stated), the same "
              "reference trajectories and force set-point (1.0, 1.5) N for every controller.", "",
              "## Nominal conditions", "",
              "| controller | path | max err after 0.5 s mm | RMS err after 0.5 s mm | RMS F_I err "
@@ -173,6 +173,19 @@ def render_comparison(comparison: Comparison, claims: list[Claim], *,
                 f"{_fmt(m['force_error_max_after_0.1s_N'])} | {_fmt(m['peak_torque_max_Nm'])} | "
                 f"{_fmt(m['time_at_limit_s'])} | {_fmt(m['torque_squared_integral_N2m2s'])} | "
                 f"{_fmt(m['step_time_median_s'], 1e6)} |")
+    engine_rows = [r for r in comparison.results if r.case.plant != "reduced"]
+    if engine_rows:
+        lines += ["", "The same on MuJoCo (1e-3 kg links; F_I from the engine's constraint "
+                  "force):", "",
+                  "| controller | path | max err after 0.5 s mm | RMS F_I err after 0.1 s N | "
+                  "max F_I err after 0.1 s N | max closure error um |", "|---|---|---|---|---|---|"]
+        for r in engine_rows:
+            m = r.metrics
+            lines.append(
+                f"| {r.case.controller} | {r.case.path} | "
+                f"{_fmt(m['tracking_max_after_0.5s_m'], 1e3)} | {_fmt(m['force_rms_after_0.1s_N'])} | "
+                f"{_fmt(m['force_error_max_after_0.1s_N'])} | "
+                f"{_fmt(m['max_closure_error_m'], 1e6)} |")
     lines += ["", "Controllers:", ""]
     lines += [f"- `{name}`: {CONTROLLERS[name]}" for name in comparison.controllers]
     lines += ["", "The laws, their gains and how they were matched to the paper's bandwidth are "
