@@ -31,7 +31,8 @@ cheap tests (non-finite, conditioning bounds, reach band) flag are re-checked
 with the reference plant and controller. A start that cannot be held
 (unreachable, torques over the limit) counts as a failed run at t = 0.
 
-Per-run metrics (SI units; NaN where a failed run has no samples there):
+Per-run metrics (SI units; NaN in memory, an empty cell in sweep.csv, where a failed run has
+no samples there):
 see :data:`COLUMNS`.
 """
 
@@ -76,7 +77,7 @@ COLUMNS = {
     "angle_noise_std_rad": "std of the noise on the measured left-arm angles (rad)",
     "rate_noise_std_rad_s": "std of the noise on the measured left-arm rates (rad/s)",
     "samples": "control samples run before the end or the failure",
-    "failure_time_s": "time of the failure (s); NaN for a success",
+    "failure_time_s": "time of the failure (s); empty for a success",
     "tracking_rms_after_0.5s_m": "RMS of |p - p_d| over t >= 0.5 s (m)",
     "tracking_max_after_0.5s_m": "max of |p - p_d| over t >= 0.5 s (m)",
     "force_error_max_after_0.1s_N": "max of |F_I - F_I,d| over t >= 0.1 s (N)",
@@ -441,9 +442,10 @@ def _row(params: RunParameters, spec: SweepSpec) -> dict:
             **{name: math.nan for name in METRICS}, "message": ""}
 
 
-def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int) -> dict:
+def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
+            engine: "_Engine | None" = None) -> dict:
     """One rollout's row of :data:`COLUMNS`."""
-    engine = _engine(scenario)
+    engine = engine or _engine(scenario)
     params = sample_run(spec, scenario, seed, index)
     row = _row(params, spec)
     period, samples = params.control_period, params.samples
@@ -515,7 +517,8 @@ def _first_failure(engine, params, states, u, cond, observed, references):
 
 def run_chunk(scenario: Scenario, spec: SweepSpec, seed: int, indices: Sequence[int]) -> list[dict]:
     """Rows of the runs ``indices`` (the unit of work sent to a worker)."""
-    return [run_one(scenario, spec, seed, int(i)) for i in indices]
+    engine = _engine(scenario)
+    return [run_one(scenario, spec, seed, int(i), engine=engine) for i in indices]
 
 
 def chunks(n: int, size: int = DEFAULT_CHUNK) -> list[range]:
@@ -567,11 +570,16 @@ def _run_dask(scenario, spec, seed, parts, n, scheduler, workers, progress) -> l
         raise ConfigError("--scheduler: Dask is not installed (pip install 'dask[distributed]'); "
                           "use --scheduler none") from None
     import os
+
+    import dask
     cluster = None
     if scheduler == "local":
         count = workers or os.cpu_count() or 1
-        cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
-                               dashboard_address=None)
+        # Dask's statistical profiler samples the worker threads every 10 ms; on these
+        # short Python-heavy tasks it costs ~40 % of the throughput, so it is off here.
+        with dask.config.set({"distributed.worker.profile.enabled": False}):
+            cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
         client = Client(cluster)
     else:
         try:

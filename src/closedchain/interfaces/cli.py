@@ -1,4 +1,4 @@
-"""Command line: ``closedchain reproduce | simulate | validate | compare | animate``.
+"""Command line: ``closedchain reproduce | simulate | validate | compare | animate | sweep``.
 
 Exit status: 0 success; 2 bad input (one line on stderr naming the value; no
 output written); 1 a run that started but failed (its results are written,
@@ -31,6 +31,7 @@ from .animate import animate_run
 from .comparison_plots import comparison_figures
 from .output import staged_output, write_json, write_run
 from .plots import paper_figures, run_overview, validation_figures
+from .sweep_cli import add_sweep_parser, run_sweep_command
 
 __all__ = ["main"]
 
@@ -76,6 +77,7 @@ def _parser() -> argparse.ArgumentParser:
     animate.add_argument("--fps", type=int, default=20, help="frames per second (default 20)")
     animate.add_argument("--speed", type=float, default=0.5,
                          help="simulated seconds per second of GIF (default 0.5)")
+    add_sweep_parser(commands)
     return parser
 
 
@@ -233,7 +235,7 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``closedchain`` command; returns the exit status."""
     args = _parser().parse_args(argv)
     handler = {"reproduce": _reproduce, "simulate": _simulate, "validate": _validate,
-               "compare": _compare, "animate": _animate}[args.command]
+               "compare": _compare, "animate": _animate, "sweep": run_sweep_command}[args.command]
     try:
         return handler(args)
     except ClosedChainError as error:

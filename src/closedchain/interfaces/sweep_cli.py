@@ -3,7 +3,7 @@
 Writes, all-or-nothing (see :func:`.output.staged_output`):
 
 * ``DIR/sweep.csv``: one row per run, the columns of
-  :data:`closedchain.analysis.sweep.COLUMNS` (SI units; NaN where a failed run
+  :data:`closedchain.analysis.sweep.COLUMNS` (SI units; an empty cell where a failed run
   has no samples);
 * ``DIR/summary.json``: percentiles of each metric over the successful runs,
   failure rate, failing run indices and messages, seed, scheduler, wall time;
@@ -55,12 +55,15 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
-    """sweep.csv: the columns of COLUMNS; floats with repr precision, NaN as 'nan'."""
+    """sweep.csv: the columns of COLUMNS; floats with repr precision. A value a run does not
+    have (the failure time of a success, metrics of a run that failed early) is an empty
+    cell, never a NaN."""
     with Path(path).open("w", newline="", encoding="utf-8") as handle:
         writer = csv.DictWriter(handle, fieldnames=list(COLUMNS))
         writer.writeheader()
         for row in rows:
-            writer.writerow({k: repr(v) if isinstance(v, float) else v for k, v in row.items()})
+            writer.writerow({k: ("" if v != v else repr(v)) if isinstance(v, float) else v
+                             for k, v in row.items()})
 
 
 def _json_ready(value):

@@ -1,0 +1,170 @@
+"""Monte Carlo sweep: [sweep] parsing, per-index sampling, compiled vs reference, Dask vs in-process."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import tomllib
+from importlib import resources
+
+import numpy as np
+import pytest
+
+from closedchain.analysis.metrics import run_metrics
+from closedchain.analysis.sweep import (COLUMNS, load_sweep, parse_sweep, run_chunk, run_sweep,
+                                        sample_run, summarize)
+from closedchain.errors import ConfigError
+from closedchain.interfaces.sweep_cli import add_sweep_parser, run_sweep_command
+from closedchain.simulation import simulate
+
+SWEEP_LINE = resources.files("closedchain") / "scenarios" / "sweep_line.toml"
+
+
+def _document(duration: float = 0.2, **sweep) -> dict:
+    """sweep_line.toml with a shorter run and the [sweep] entries given (TOML values)."""
+    document = tomllib.loads(SWEEP_LINE.read_text())
+    document["simulation"]["duration"] = duration
+    if sweep:
+        document["sweep"] = sweep
+    return document
+
+
+def _same(a: dict, b: dict) -> bool:
+    return all(a[k] == b[k] or (isinstance(a[k], float) and math.isnan(a[k]) and math.isnan(b[k]))
+               for k in COLUMNS)
+
+
+def test_shipped_sweep_file_parses():
+    scenario, spec = load_sweep(SWEEP_LINE)
+    assert scenario.duration == 1.0 and scenario.nominal_mass == 10.0
+    assert spec.object_mass.kind == "uniform" and spec.control_period.kind == "choice"
+    assert spec.periods() == (0.001, 0.002) and spec.angle_std > 0 and spec.rate_std > 0
+
+
+@pytest.mark.parametrize("sweep, fragment", [
+    ({"mass": 1.0}, "[sweep] mass: unknown key"),
+    ({"object_mass": {"gauss": [1, 2]}}, "[sweep] object_mass"),
+    ({"object_mass": {"uniform": [15.0, 5.0]}}, "low <= high"),
+    ({"object_mass": {"normal": [10.0, 1.0]}}, "non-positive"),
+    ({"object_mass": {"choice": [10.0, -1.0]}}, "positive"),
+    ({"initial_position": {"normal": [[0.05], 0.01]}}, "[sweep] initial_position.normal"),
+    ({"control_period": {"choice": [0.001, 0.5]}}, "at most the duration"),
+    ({"sensor_noise": {"angle_std": -1.0}}, "sensor_noise.angle_std = -1.0"),
+    ({"sensor_noise": {"position_std": 1.0}}, "sensor_noise.position_std"),
+])
+def test_bad_sweep_tables_raise_one_line_config_errors(sweep, fragment):
+    with pytest.raises(ConfigError) as error:
+        parse_sweep(_document(**sweep), source="s.toml")
+    assert fragment in str(error.value) and "\n" not in str(error.value)
+
+
+def test_missing_sweep_table_is_an_error():
+    document = _document()
+    del document["sweep"]
+    with pytest.raises(ConfigError, match=r"\[sweep\] missing"):
+        parse_sweep(document)
+
+
+def test_sampling_depends_only_on_seed_and_index():
+    scenario, spec = parse_sweep(_document())
+    a, b = sample_run(spec, scenario, 7, 3), sample_run(spec, scenario, 7, 3)
+    assert a.object_mass == b.object_mass and np.array_equal(a.noise, b.noise)
+    assert sample_run(spec, scenario, 8, 3).object_mass != a.object_mass
+    whole = run_chunk(scenario, spec, 7, range(6))
+    split = run_chunk(scenario, spec, 7, [3, 4, 5]) + run_chunk(scenario, spec, 7, [0, 1, 2])
+    split.sort(key=lambda row: row["run"])
+    assert all(_same(x, y) for x, y in zip(whole, split))
+
+
+@pytest.mark.parametrize("mass", [10.0, 13.0])
+def test_compiled_sweep_run_matches_the_reference_simulation(mass):
+    """No noise, fixed parameters: the row equals simulate() + run_metrics() of that plant."""
+    scenario, spec = parse_sweep(_document(
+        duration=0.6, object_mass=mass, initial_position=[0.06, 0.04],
+        force_setpoint=[1.2, 1.4], control_period=0.002), source="fixed")
+    row = run_sweep(scenario, spec, 1, scheduler="none")[0]
+    reference = scenario.with_plant_mass(mass, "ref")
+    reference = type(reference)(**{**reference.__dict__, "initial_position": (0.06, 0.04),
+                                   "force_setpoint": (1.2, 1.4), "control_period": 0.002})
+    plant, controller = reference.build()
+    result = simulate(plant, controller, initial_position=(0.06, 0.04), duration=0.6,
+                      control_period=0.002)
+    metrics = run_metrics(result, reference.trajectory, 0.6)
+    assert row["status"] == metrics["status"] == "success" and row["samples"] == 301
+    for key in ("tracking_rms_after_0.5s_m", "tracking_max_after_0.5s_m",
+                "force_error_max_after_0.1s_N"):
+        assert row[key] == pytest.approx(metrics[key], rel=1e-7, abs=1e-12), key
+    assert row["peak_torque_Nm"] == pytest.approx(max(metrics["peak_torque_Nm"]), rel=1e-9)
+
+
+def test_sensor_noise_changes_the_run():
+    quiet, _ = parse_sweep(_document(object_mass=12.0), source="q")
+    _, noisy_spec = parse_sweep(_document(object_mass=12.0, sensor_noise={"angle_std": 1e-3}))
+    _, quiet_spec = parse_sweep(_document(object_mass=12.0))
+    a = run_sweep(quiet, quiet_spec, 1, scheduler="none")[0]
+    b = run_sweep(quiet, noisy_spec, 1, scheduler="none")[0]
+    assert a["force_error_max_after_0.1s_N"] != b["force_error_max_after_0.1s_N"]
+
+
+def test_failing_runs_are_rows_and_listed():
+    scenario, spec = parse_sweep(_document(initial_position={"choice": [[0.05, 0.05],
+                                                                        [5.0, 5.0]]}))
+    rows = run_sweep(scenario, spec, 8, seed=2, scheduler="none")
+    summary = summarize(rows)
+    failed = [row["run"] for row in rows if row["status"] == "failed"]
+    assert failed and summary["failing_runs"] == failed
+    assert all(rows[i]["message"].startswith("start:") for i in failed)
+    assert summary["failure_rate"] == len(failed) / 8
+
+
+def test_local_dask_cluster_gives_the_in_process_rows():
+    pytest.importorskip("distributed")
+    scenario, spec = parse_sweep(_document(duration=0.2), source="eq")
+    here = run_sweep(scenario, spec, 20, seed=11, scheduler="none", chunk_size=5)
+    dask = run_sweep(scenario, spec, 20, seed=11, scheduler="local", workers=2, chunk_size=3)
+    assert [row["run"] for row in dask] == list(range(20))
+    assert all(_same(a, b) for a, b in zip(here, dask))
+
+
+def test_existing_scheduler_address_gives_the_in_process_rows():
+    distributed = pytest.importorskip("distributed")
+    scenario, spec = parse_sweep(_document(duration=0.2), source="eq")
+    here = run_sweep(scenario, spec, 8, seed=5, scheduler="none")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1,
+                                  dashboard_address=None) as cluster:
+        remote = run_sweep(scenario, spec, 8, seed=5, scheduler=cluster.scheduler_address,
+                           chunk_size=2)
+        assert len(cluster.scheduler.workers) == 2     # the sweep left the cluster running
+    assert all(_same(a, b) for a, b in zip(here, remote))
+
+
+def _args(*argv):
+    parser = argparse.ArgumentParser()
+    add_sweep_parser(parser.add_subparsers(dest="command"))
+    return parser.parse_args(["sweep", *argv])
+
+
+def test_command_writes_table_summary_figure_and_report(tmp_path):
+    config = tmp_path / "short.toml"
+    config.write_text(SWEEP_LINE.read_text().replace("duration = 1.0\ncontrol", "duration = 0.2\ncontrol"))
+    out = tmp_path / "out"
+    assert run_sweep_command(_args(str(config), "--n", "6", "--out", str(out), "--seed", "3",
+                                   "--scheduler", "none", "--quiet")) == 0
+    with open(out / "sweep.csv") as handle:
+        assert handle.readline().strip() == ",".join(COLUMNS)
+        assert len(handle.readlines()) == 6
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["runs"] == 6 and summary["failure_rate"] == 0.0 and summary["seed"] == 3
+    assert (out / "figures" / "sweep.png").stat().st_size > 1000
+    assert "Failure rate" in (out / "sweep.md").read_text()
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["--n", "0"], "--n 0"),
+    (["--n", "3", "--workers", "0"], "--workers 0"),
+])
+def test_command_bad_arguments_raise_config_error(tmp_path, argv, fragment):
+    with pytest.raises(ConfigError, match=fragment):
+        run_sweep_command(_args(str(SWEEP_LINE), "--out", str(tmp_path / "o"), *argv))
+    assert not (tmp_path / "o").exists()
