@@ -1,0 +1,271 @@
+"""The compiled rollout of a sweep: plant mass and sensor noise as runtime inputs.
+
+See :mod:`.sweep` (Engine) for what it does and how failures are detected.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from types import SimpleNamespace
+from typing import Sequence
+
+import casadi as ca
+import numpy as np
+
+from ..control import ConstantForce, TrajectoryForceController
+from ..control.compiled import (build_library, frobenius_condition, householder_solve,
+                                law_expressions, simplify_trigonometry)
+from ..errors import ClosedChainError, ParameterError
+from ..model.arm import REACH_MARGIN
+from ..simulation.compiled_loop import EQUILIBRIUM_COND_LIMIT, reference_table
+from ..simulation.plant import ReducedPlant, ReducedPlantData, rk4_period
+from ..simulation.simulate import starting_torques
+from .metrics import FORCE_AFTER, TRACKING_AFTER
+from .scenario import Scenario
+from .sweep_spec import METRICS, RunParameters, SweepSpec, sample_run
+
+__all__ = ["run_chunk", "run_one", "sweep_start_function", "sweep_step_function"]
+
+
+def _symbolic_plant(plant: ReducedPlant, mass) -> ReducedPlant:
+    """``plant`` with its model's object mass replaced by the SX symbol ``mass`` (graph use only)."""
+    model = dataclasses.replace(plant.model)
+    object.__setattr__(model, "object_mass", mass)
+    symbolic = object.__new__(ReducedPlant)
+    for name in ("torque_limit", "substeps", "method", "backend"):
+        object.__setattr__(symbolic, name, getattr(plant, name))
+    object.__setattr__(symbolic, "model", model)
+    object.__setattr__(symbolic, "_compiled", {})
+    return symbolic
+
+
+def sweep_step_function(plant: ReducedPlant, controller: TrajectoryForceController,
+                        period: float) -> ca.Function:
+    """``step(x (8), reference (8), force (4), p (5)) -> (x_next, u, cond, observed)``.
+
+    As :func:`closedchain.simulation.compiled_loop.step_function`, with
+    ``p = [plant object mass (kg), noise on theta_L (2) rad, on theta_L_dot (2) rad/s]``:
+    the law sees ``x + [noise, 0]``, the plant integrates with that mass.
+    """
+    mass = ca.SX.sym("mass")
+    splant = _symbolic_plant(plant, mass)
+    measured = ca.SX.sym("measured", 8)
+    x, reference = ca.SX.sym("x", 8), ca.SX.sym("reference", 8)
+    force, noise = ca.SX.sym("force", 4), ca.SX.sym("noise", 4)
+    law = law_expressions(controller.model, controller.outer_loop, measured, reference, force)
+    law_function = ca.Function("law", [measured, reference, force],
+                               [law["u"], ca.vertcat(law["cond_phi"], law["cond_gamma"])])
+    u, cond = law_function(ca.vertcat(x[0:4] + noise, x[4:8]), reference, force)
+    tau = x[4:8]
+    final = rk4_period(splant.derivative, x[0:4], lambda s: splant.torque_at(tau, u, s),
+                       period, splant.substeps)
+    x_next = ca.vertcat(final, splant.torque_at(tau, u, period))
+    model = splant.model
+    theta_L, theta_L_dot = x[0:2], x[2:4]
+    force_left, force_right = model.arm_forces(theta_L, tau)
+    observed = ca.vertcat(model.right_angles(theta_L), model.right_rates(theta_L, theta_L_dot),
+                          model.object_position(theta_L),
+                          model.object_velocity(theta_L, theta_L_dot), force_left, force_right)
+    function = ca.Function("step", [x, reference, force, ca.vertcat(mass, noise)],
+                           [x_next, u, cond, observed], ["x", "reference", "force", "p"],
+                           ["x_next", "u", "cond", "observed"], {"cse": True})
+    return simplify_trigonometry(function)
+
+
+def sweep_start_function(plant: ReducedPlant) -> ca.Function:
+    """``start(p (2), F_d (2), mass) -> (x0 (8), cond)``: as compiled_loop.start_function, mass
+    a runtime input (the equilibrium torques depend on the plant's object mass)."""
+    mass = ca.SX.sym("mass")
+    model = _symbolic_plant(plant, mass).model
+    p, force = ca.SX.sym("p", 2), ca.SX.sym("force", 2)
+    q = model.left_arm.inverse_kinematics(p)
+    theta_L = ca.vertcat(ca.atan2(ca.sin(q[0]), ca.cos(q[0])), q[1])
+    zero = ca.SX.zeros(2)
+    phi = ca.vertcat(model.A(theta_L), model.D(theta_L))
+    tau, r = householder_solve(phi, ca.vertcat(-model.B(theta_L, zero), force))
+    function = ca.Function("start", [p, force, mass], [ca.vertcat(theta_L, zero, tau),
+                                                       frobenius_condition(r)],
+                           ["p", "force", "mass"], ["x0", "cond"], {"cse": True})
+    return simplify_trigonometry(function)
+
+
+@dataclass
+class _Engine:
+    """Compiled rollouts and reference tables of one scenario (per process)."""
+
+    scenario: Scenario
+    plant: ReducedPlant = field(init=False)
+    controller: TrajectoryForceController = field(init=False)
+    _rollouts: dict = field(default_factory=dict)
+    _tables: dict = field(default_factory=dict)
+    _models: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        self.plant, self.controller = self.scenario.build()
+
+    def start(self):
+        if None not in self._rollouts:
+            self._rollouts[None] = build_library(
+                [sweep_start_function(self.plant)]).fast["start"]
+        return self._rollouts[None]
+
+    def initial_state(self, mass: float, position, force) -> np.ndarray:
+        """x0 (8,): at rest at ``position`` held with F_I = ``force`` by the plant of ``mass``;
+        raises as simulate() does."""
+        plant = self.plant                  # reach and torque limit do not depend on the mass
+        plant.model.right_arm.check_reachable(position, what="object position")
+        plant.model.left_arm.check_reachable(position)
+        x0, cond = self.start()(position, force, mass)
+        if not cond < EQUILIBRIUM_COND_LIMIT:          # the reference decides (and raises)
+            plant = self.reference_plant(mass)
+            theta = plant.model.inverse_kinematics(position)
+            x0[4:8] = starting_torques(plant, SimpleNamespace(
+                force_setpoint=ConstantForce(tuple(map(float, force)))), theta[0:2])
+        worst = int(np.argmax(np.abs(x0[4:8])))
+        if not abs(x0[4 + worst]) <= plant.torque_limit:
+            raise ParameterError(
+                f"initial torque tau{worst + 1} = {x0[4 + worst]:.6g} N m exceeds torque_limit "
+                f"{plant.torque_limit:.6g} N m: the actuators cannot hold the object at the start")
+        return x0
+
+    def rollout(self, period: float, samples: int):
+        key = (period, samples)
+        if key not in self._rollouts:
+            step = sweep_step_function(self.plant, self.controller, period)
+            library = build_library([step.mapaccum("rollout", samples)])
+            self._rollouts[key] = library.fast["rollout"]
+        return self._rollouts[key]
+
+    def table(self, period: float, samples: int):
+        key = (period, samples)
+        if key not in self._tables:
+            references, forces = reference_table(self.controller, np.arange(samples) * period)
+            self._tables[key] = references
+        return self._tables[key]
+
+    def reference_plant(self, mass: float) -> ReducedPlant:
+        """The numeric plant with object mass ``mass`` (for the start and the checks)."""
+        plant = self._models.get(mass)
+        if plant is None:
+            if len(self._models) > 64:
+                self._models.clear()
+            model = dataclasses.replace(self.plant.model, object_mass=mass)
+            plant = self._models[mass] = dataclasses.replace(self.plant, model=model)
+        return plant
+
+    def reference_controller(self, force) -> TrajectoryForceController:
+        """The controller with set-point ``force`` (built only when a sample needs checking)."""
+        return dataclasses.replace(self.controller,
+                                   force_setpoint=ConstantForce(tuple(map(float, force))))
+
+
+_ENGINES: dict = {}
+
+
+def _engine(scenario: Scenario) -> _Engine:
+    key = repr(scenario)
+    if key not in _ENGINES:
+        if len(_ENGINES) >= 8:
+            _ENGINES.clear()
+        _ENGINES[key] = _Engine(scenario)
+    return _ENGINES[key]
+
+
+def _near_reach(arm, points: np.ndarray) -> np.ndarray:
+    inner, outer = arm.reach
+    distance = np.hypot(points[:, 0] - arm.base[0], points[:, 1] - arm.base[1])
+    band = max(1e-9 * outer, 10 * REACH_MARGIN * outer)
+    with np.errstate(invalid="ignore"):
+        return ~((distance > inner + band) & (distance < outer - band))
+
+
+def _row(params: RunParameters, spec: SweepSpec) -> dict:
+    return {"run": params.index, "status": "success", "object_mass_kg": params.object_mass,
+            "initial_x_m": float(params.initial_position[0]),
+            "initial_y_m": float(params.initial_position[1]),
+            "force_setpoint_x_N": float(params.force_setpoint[0]),
+            "force_setpoint_y_N": float(params.force_setpoint[1]),
+            "control_period_s": params.control_period, "angle_noise_std_rad": spec.angle_std,
+            "rate_noise_std_rad_s": spec.rate_std, "samples": 0, "failure_time_s": math.nan,
+            **{name: math.nan for name in METRICS}, "message": ""}
+
+
+def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
+            engine: "_Engine | None" = None) -> dict:
+    """One rollout's row of :data:`COLUMNS`."""
+    engine = engine or _engine(scenario)
+    params = sample_run(spec, scenario, seed, index)
+    row = _row(params, spec)
+    period, samples = params.control_period, params.samples
+    references = engine.table(period, samples)
+    try:                                            # the start: as simulate() checks it
+        x0 = engine.initial_state(params.object_mass, params.initial_position, params.force_setpoint)
+    except (ClosedChainError, FloatingPointError) as error:
+        row.update(status="failed", failure_time_s=0.0, message=f"start: {error}")
+        return row
+    forces = np.zeros((samples, 4))
+    forces[:, 0:2] = params.force_setpoint
+    p = np.empty((samples, 5))
+    p[:, 0] = params.object_mass
+    p[:, 1:5] = params.noise
+    after, u, cond, observed = engine.rollout(period, samples)(x0, references, forces, p)
+    states = np.empty_like(after)
+    states[0], states[1:] = x0, after[:-1]
+    end, message = _first_failure(engine, params, states, u, cond, observed, references)
+    row["samples"] = int(end)
+    if message:
+        row.update(status="failed", failure_time_s=end * period, message=message)
+    time = np.arange(end) * period
+    position_error = np.linalg.norm(observed[:end, 4:6] - references[:end, 0:2], axis=1)
+    force_error = np.linalg.norm(observed[:end, 8:10] - observed[:end, 10:12]
+                                 - forces[:end, 0:2], axis=1)
+    after_tracking = time >= TRACKING_AFTER - 1e-12
+    after_force = time >= FORCE_AFTER[0] - 1e-12
+    if after_tracking.any():
+        row["tracking_rms_after_0.5s_m"] = float(np.sqrt(np.mean(position_error[after_tracking]**2)))
+        row["tracking_max_after_0.5s_m"] = float(np.max(position_error[after_tracking]))
+    if after_force.any():
+        row["force_error_max_after_0.1s_N"] = float(np.max(force_error[after_force]))
+    if end:
+        row["peak_torque_Nm"] = float(np.max(np.abs(states[:end, 4:8])))
+    return row
+
+
+def _first_failure(engine, params, states, u, cond, observed, references):
+    """(good samples, message), as CompiledClosedLoop: cheap flags, then the reference checks."""
+    nominal = engine.controller
+    limit = nominal.cond_limit
+    finite = (np.isfinite(states).all(axis=1) & np.isfinite(observed).all(axis=1)
+              & np.isfinite(u).all(axis=1) & np.isfinite(cond).all(axis=1))
+    flagged = ~finite | ~(cond[:, 0] < limit) | ~(cond[:, 1] < (1.0 - 1e-6) * limit)
+    flagged |= _near_reach(engine.plant.model.right_arm, observed[:, 4:6])
+    flagged |= _near_reach(nominal.model.left_arm, references[:, 0:2])
+    controller = None
+    suspects = np.flatnonzero(flagged)
+    plant = engine.reference_plant(params.object_mass) if len(suspects) else None
+    for k in suspects:
+        t = k * params.control_period
+        data = ReducedPlantData(states[k, 0:4].copy(), states[k, 4:8].copy())
+        try:
+            seen = plant.observe(data)
+        except (ClosedChainError, FloatingPointError) as error:
+            return int(k), f"t = {t:.6g} s: {error}"
+        measured = np.array(seen.controller_state, float)
+        measured[0:4] += params.noise[k]
+        if controller is None:
+            controller = engine.reference_controller(params.force_setpoint)
+        try:
+            controller.evaluate(t, measured)
+        except ClosedChainError as error:
+            return int(k), str(error)
+        except FloatingPointError as error:
+            return int(k), f"t = {t:.6g} s: {error}"
+    return len(states), ""
+
+
+def run_chunk(scenario: Scenario, spec: SweepSpec, seed: int, indices: Sequence[int]) -> list[dict]:
+    """Rows of the runs ``indices`` (the unit of work sent to a worker)."""
+    engine = _engine(scenario)
+    return [run_one(scenario, spec, seed, int(i), engine=engine) for i in indices]

@@ -1,0 +1,233 @@
+"""Sweep files: the ``[sweep]`` table of distributions, and per-run sampling.
+
+See :mod:`.sweep` for the file format and the sampling rule.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ConfigError
+from .config import parse_scenario
+from .scenario import Scenario
+
+__all__ = ["COLUMNS", "DEFAULT_CHUNK", "Distribution", "METRICS", "PERCENTILES",
+           "RunParameters", "SweepSpec", "load_sweep", "parse_sweep", "sample_run"]
+
+#: Columns of sweep.csv, in order, with their meaning (SI units).
+COLUMNS = {
+    "run": "run index (0 .. n-1); with the seed it determines every sampled value",
+    "status": "'success' or 'failed'",
+    "object_mass_kg": "plant object mass (kg)",
+    "initial_x_m": "initial object position x (m)",
+    "initial_y_m": "initial object position y (m)",
+    "force_setpoint_x_N": "interaction force set-point x (N)",
+    "force_setpoint_y_N": "interaction force set-point y (N)",
+    "control_period_s": "control period (s)",
+    "angle_noise_std_rad": "std of the noise on the measured left-arm angles (rad)",
+    "rate_noise_std_rad_s": "std of the noise on the measured left-arm rates (rad/s)",
+    "samples": "control samples run before the end or the failure",
+    "failure_time_s": "time of the failure (s); empty for a success",
+    "tracking_rms_after_0.5s_m": "RMS of |p - p_d| over t >= 0.5 s (m)",
+    "tracking_max_after_0.5s_m": "max of |p - p_d| over t >= 0.5 s (m)",
+    "force_error_max_after_0.1s_N": "max of |F_I - F_I,d| over t >= 0.1 s (N)",
+    "peak_torque_Nm": "max over joints and samples of |tau| (N m)",
+    "message": "the failure message ('' for a success)",
+}
+METRICS = ("tracking_rms_after_0.5s_m", "tracking_max_after_0.5s_m",
+           "force_error_max_after_0.1s_N", "peak_torque_Nm")
+PERCENTILES = (5, 25, 50, 75, 95, 99)
+DEFAULT_CHUNK = 250
+
+_PAIR_KEYS = ("initial_position", "force_setpoint")
+_SCALAR_KEYS = ("object_mass", "control_period")
+_POSITIVE = {"object_mass": "kg", "control_period": "s"}
+_KINDS = ("uniform", "normal", "choice")
+
+
+# ----------------------------------------------------------------- specification
+@dataclass(frozen=True)
+class Distribution:
+    """One sampled parameter: kind "constant" | "uniform" | "normal" | "choice".
+
+    args: constant: (value,); uniform: (low, high); normal: (mean, std);
+    choice: the tuple of values. Values are floats or (2,) tuples (``size`` 2).
+    """
+
+    kind: str
+    args: tuple
+    size: int = 1
+
+    def sample(self, rng: np.random.Generator):
+        """A float (size 1) or a (2,) array."""
+        if self.kind == "constant":
+            value = np.asarray(self.args[0], float)
+        elif self.kind == "uniform":
+            value = rng.uniform(np.asarray(self.args[0], float), np.asarray(self.args[1], float),
+                                size=self.size)
+        elif self.kind == "normal":
+            value = rng.normal(np.asarray(self.args[0], float), np.asarray(self.args[1], float),
+                               size=self.size)
+        else:
+            value = np.asarray(self.args[int(rng.integers(len(self.args)))], float)
+        return float(np.reshape(value, -1)[0]) if self.size == 1 else np.reshape(value, 2).copy()
+
+
+@dataclass(frozen=True)
+class SweepSpec:
+    """The distributions of a sweep (see the module docstring)."""
+
+    object_mass: Distribution
+    initial_position: Distribution
+    force_setpoint: Distribution
+    control_period: Distribution
+    angle_std: float = 0.0
+    rate_std: float = 0.0
+
+    def periods(self) -> tuple[float, ...]:
+        """Every control period the sweep can draw (for compiling ahead)."""
+        d = self.control_period
+        if d.kind in ("constant", "choice"):
+            return tuple(float(v) for v in d.args)
+        return ()
+
+
+def _number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _value(where: str, value, size: int):
+    """A float (size 1) or a (2,) tuple; ``size`` 2 also accepts a number (both entries)."""
+    if _number(value):
+        return float(value) if size == 1 else (float(value), float(value))
+    if size == 2 and isinstance(value, list) and len(value) == 2 and all(map(_number, value)):
+        return tuple(float(v) for v in value)
+    raise ConfigError(f"{where} = {value!r}: expected "
+                      f"{'a finite number' if size == 1 else 'a number or a pair of numbers'}")
+
+
+def _distribution(where: str, key: str, value, size: int) -> Distribution:
+    if not isinstance(value, dict):
+        if size == 2 and not (isinstance(value, list) and len(value) == 2):
+            raise ConfigError(f"{where} = {value!r}: expected a pair [x, y] or a table such as "
+                              "{uniform = [low, high]}")
+        dist = Distribution("constant", (_value(where, value, size),), size)
+    else:
+        if len(value) != 1 or next(iter(value)) not in _KINDS:
+            raise ConfigError(f"{where} = {value!r}: expected one key of "
+                              f"{', '.join(_KINDS)} (e.g. {{uniform = [low, high]}})")
+        kind, args = next(iter(value.items()))
+        if not isinstance(args, list) or (kind != "choice" and len(args) != 2) or not args:
+            raise ConfigError(f"{where}.{kind} = {args!r}: expected "
+                              f"{'a non-empty list of values' if kind == 'choice' else '[a, b]'}")
+        parsed = tuple(_value(f"{where}.{kind}", a, size) for a in args)
+        if kind == "uniform" and not np.all(np.asarray(parsed[0]) <= np.asarray(parsed[1])):
+            raise ConfigError(f"{where}.uniform = {args!r}: expected low <= high")
+        if kind == "normal" and not np.all(np.asarray(parsed[1]) >= 0):
+            raise ConfigError(f"{where}.normal = {args!r}: expected a non-negative std")
+        dist = Distribution(kind, parsed, size)
+    if key in _POSITIVE:
+        support = dist.args if dist.kind in ("constant", "choice", "uniform") else None
+        if support is None:
+            raise ConfigError(f"{where} = {value!r}: a normal distribution can draw a non-positive "
+                              f"value; use uniform or choice ({_POSITIVE[key]})")
+        if not all(np.all(np.asarray(v) > 0) for v in support):
+            raise ConfigError(f"{where} = {value!r}: expected positive values ({_POSITIVE[key]})")
+    return dist
+
+
+def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, SweepSpec]:
+    """(scenario, sweep spec) of a parsed TOML document holding a ``[sweep]`` table."""
+    document = dict(document)
+    table = document.pop("sweep", None)
+    scenario = parse_scenario(document, source=source)
+    if table is None:
+        raise ConfigError(f"{source}: [sweep] missing; a sweep file needs a [sweep] table")
+    if not isinstance(table, dict):
+        raise ConfigError(f"{source}: [sweep] must be a table, got {table!r}")
+    known = _SCALAR_KEYS + _PAIR_KEYS + ("sensor_noise",)
+    for key in table:
+        if key not in known:
+            raise ConfigError(f"{source}: [sweep] {key}: unknown key; expected one of "
+                              f"{', '.join(known)}")
+    defaults = {"object_mass": scenario.mechanism.object_mass,
+                "control_period": scenario.control_period,
+                "initial_position": list(scenario.initial_position),
+                "force_setpoint": list(scenario.force_setpoint)}
+    dists = {}
+    for key in _SCALAR_KEYS + _PAIR_KEYS:
+        try:
+            dists[key] = _distribution(f"[sweep] {key}", key, table.get(key, defaults[key]),
+                                       2 if key in _PAIR_KEYS else 1)
+        except ConfigError as error:
+            raise ConfigError(f"{source}: {error}") from None
+    noise = table.get("sensor_noise", {})
+    if not isinstance(noise, dict):
+        raise ConfigError(f"{source}: [sweep] sensor_noise = {noise!r}: expected a table "
+                          "{angle_std = rad, rate_std = rad/s}")
+    for key, value in noise.items():
+        if key not in ("angle_std", "rate_std"):
+            raise ConfigError(f"{source}: [sweep] sensor_noise.{key}: unknown key; expected "
+                              "angle_std or rate_std")
+        if not (_number(value) and value >= 0):
+            raise ConfigError(f"{source}: [sweep] sensor_noise.{key} = {value!r}: expected a "
+                              "non-negative number")
+    spec = SweepSpec(angle_std=float(noise.get("angle_std", 0.0)),
+                     rate_std=float(noise.get("rate_std", 0.0)), **dists)
+    if scenario.method != "rk4":
+        raise ConfigError(f"{source}: [simulation] integrator = {scenario.method!r}: the sweep "
+                          "runs the compiled loop, which needs 'rk4'")
+    if scenario.initial_torques != "equilibrium":
+        raise ConfigError(f"{source}: [simulation] initial_torques = "
+                          f"{scenario.initial_torques!r}: the sweep supports 'equilibrium' only")
+    for period in spec.periods():
+        if period > scenario.duration:
+            raise ConfigError(f"{source}: [sweep] control_period = {period!r}: expected at most "
+                              f"the duration {scenario.duration:g} s")
+    return scenario, spec
+
+
+def load_sweep(path) -> tuple[Scenario, SweepSpec]:
+    """Read a sweep file; :class:`ConfigError` for a missing or malformed file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such sweep file")
+    try:
+        document = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        raise ConfigError(f"{path}: not valid TOML: {error}") from None
+    return parse_sweep(document, source=str(path))
+
+
+# ----------------------------------------------------------------- sampling
+@dataclass(frozen=True)
+class RunParameters:
+    """The sampled values of one run (SI units) and its noise sequence (samples, 4)."""
+
+    index: int
+    object_mass: float
+    initial_position: np.ndarray
+    force_setpoint: np.ndarray
+    control_period: float
+    samples: int
+    noise: np.ndarray
+
+
+def sample_run(spec: SweepSpec, scenario: Scenario, seed: int, index: int) -> RunParameters:
+    """Run ``index``'s parameters: from ``default_rng([seed, index])`` only."""
+    rng = np.random.default_rng([int(seed), int(index)])
+    mass = spec.object_mass.sample(rng)
+    position = spec.initial_position.sample(rng)
+    force = spec.force_setpoint.sample(rng)
+    period = spec.control_period.sample(rng)
+    samples = int(round(scenario.duration / period)) + 1
+    noise = np.zeros((samples, 4))
+    if spec.angle_std > 0 or spec.rate_std > 0:
+        noise = rng.standard_normal((samples, 4)) * np.array(
+            [spec.angle_std, spec.angle_std, spec.rate_std, spec.rate_std])
+    return RunParameters(int(index), mass, position, force, period, samples, noise)
