@@ -32,7 +32,7 @@ from ..model import FiveBar
 from ..trajectories import Circle, Line
 from .scenario import Scenario
 
-__all__ = ["load_scenario", "parse_scenario"]
+__all__ = ["load_scenario", "parse_scenario", "read_toml"]
 
 _NUMBER, _PAIR, _INT, _STRING, _POLES, _SIGNS = "number", "pair", "integer", "string", "poles", "signs"
 
@@ -180,13 +180,17 @@ def _build(name: str, tables: dict, fail) -> Scenario:
     )
 
 
-def load_scenario(path) -> Scenario:
-    """Read and validate a scenario file; :class:`ConfigError` for a missing or malformed file."""
+def read_toml(path, what: str = "scenario file") -> dict:
+    """The parsed TOML document at ``path``; :class:`ConfigError` if missing or malformed."""
     path = Path(path)
     if not path.is_file():
-        raise ConfigError(f"{path}: no such scenario file")
+        raise ConfigError(f"{path}: no such {what}")
     try:
-        document = tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
         raise ConfigError(f"{path}: not valid TOML: {error}") from None
-    return parse_scenario(document, source=str(path))
+
+
+def load_scenario(path) -> Scenario:
+    """Read and validate a scenario file; :class:`ConfigError` for a missing or malformed file."""
+    return parse_scenario(read_toml(path), source=str(path))

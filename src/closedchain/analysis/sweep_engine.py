@@ -62,12 +62,7 @@ def sweep_step_function(plant: ReducedPlant, controller: TrajectoryForceControll
     final = rk4_period(splant.derivative, x[0:4], lambda s: splant.torque_at(tau, u, s),
                        period, splant.substeps)
     x_next = ca.vertcat(final, splant.torque_at(tau, u, period))
-    model = splant.model
-    theta_L, theta_L_dot = x[0:2], x[2:4]
-    force_left, force_right = model.arm_forces(theta_L, tau)
-    observed = ca.vertcat(model.right_angles(theta_L), model.right_rates(theta_L, theta_L_dot),
-                          model.object_position(theta_L),
-                          model.object_velocity(theta_L, theta_L_dot), force_left, force_right)
+    observed = ca.vertcat(*splant.outputs(x[0:4], tau))
     function = ca.Function("step", [x, reference, force, ca.vertcat(mass, noise)],
                            [x_next, u, cond, observed], ["x", "reference", "force", "p"],
                            ["x_next", "u", "cond", "observed"], {"cse": True})

@@ -6,14 +6,12 @@ See :mod:`.sweep` for the file format and the sampling rule.
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import ConfigError
-from .config import parse_scenario
+from .config import parse_scenario, read_toml
 from .scenario import Scenario
 
 __all__ = ["COLUMNS", "DEFAULT_CHUNK", "Distribution", "METRICS", "PERCENTILES",
@@ -194,14 +192,7 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
 
 def load_sweep(path) -> tuple[Scenario, SweepSpec]:
     """Read a sweep file; :class:`ConfigError` for a missing or malformed file."""
-    path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: no such sweep file")
-    try:
-        document = tomllib.loads(path.read_text(encoding="utf-8"))
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
-        raise ConfigError(f"{path}: not valid TOML: {error}") from None
-    return parse_sweep(document, source=str(path))
+    return parse_sweep(read_toml(path, "sweep file"), source=str(path))
 
 
 # ----------------------------------------------------------------- sampling

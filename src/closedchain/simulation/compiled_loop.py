@@ -75,12 +75,7 @@ def step_function(plant: ReducedPlant, controller: TrajectoryForceController,
     final = rk4_period(plant.derivative, state, lambda s: plant.torque_at(tau, u, s),
                        control_period, plant.substeps)
     x_next = ca.vertcat(final, plant.torque_at(tau, u, control_period))
-    model = plant.model
-    theta_L, theta_L_dot = x[0:2], x[2:4]
-    force_left, force_right = model.arm_forces(theta_L, tau)
-    observed = ca.vertcat(model.right_angles(theta_L), model.right_rates(theta_L, theta_L_dot),
-                          model.object_position(theta_L), model.object_velocity(theta_L, theta_L_dot),
-                          force_left, force_right)
+    observed = ca.vertcat(*plant.outputs(x[0:4], tau))
     function = ca.Function("step", [x, reference, force],
                            [x_next, u, ca.vertcat(law["cond_phi"], law["cond_gamma"]), observed],
                            ["x", "reference", "force"], ["x_next", "u", "cond", "observed"],
@@ -250,7 +245,7 @@ class CompiledClosedLoop:
         for ``condition_number``); bad arguments and an unreachable or singular
         start raise before the run, as there.
         """
-        plant, controller, period = self.plant, self.controller, self.control_period
+        controller, period = self.controller, self.control_period
         duration = positive(duration, "duration", "s")
         if period > duration:
             raise ParameterError(

@@ -225,8 +225,9 @@ class ReducedPlant:
         """Advance ``data`` by one control period of held ``u`` (4,) N m/s."""
         data.state, data.tau = self.advance(data.state, data.tau, u, period)
 
-    def _outputs(self, state, tau):
-        """(theta_R, theta_R_dot, p, p_dot, F1, F2), each (2,): what observe reports."""
+    def outputs(self, state, tau):
+        """(theta_R, theta_R_dot, p, p_dot, F1, F2), each (2,): what observe reports, for a
+        mechanical state (4,) and torques (4,); numpy or CasADi (the compiled loops use it)."""
         model = self.model
         theta_L, theta_L_dot = state[0:2], state[2:4]
         force_left, force_right = model.arm_forces(theta_L, tau)
@@ -238,7 +239,7 @@ class ReducedPlant:
         if "outputs" not in self._compiled:
             state, tau = ca.SX.sym("s", 4), ca.SX.sym("tau", 4)
             self._compiled["outputs"] = ca.Function("outputs", [state, tau],
-                                                    [ca.vertcat(*self._outputs(state, tau))])
+                                                    [ca.vertcat(*self.outputs(state, tau))])
         return self._compiled["outputs"]
 
     def observe(self, data: ReducedPlantData) -> Observation:
@@ -252,7 +253,7 @@ class ReducedPlant:
             values = np.split(self._outputs_function()(state, tau).full().ravel(), 6)
         if self.backend != "casadi" or not all(np.all(np.isfinite(v)) for v in values):
             try:   # numpy path: the closure check names the point and the reach
-                values = self._outputs(state, tau)
+                values = self.outputs(state, tau)
             except UnreachableError as error:
                 raise UnreachableError(f"the plant left the closure: {error}") from None
         theta_R, theta_R_dot, position, velocity, force_left, force_right = values
