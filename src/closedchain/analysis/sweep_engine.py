@@ -15,11 +15,11 @@ import casadi as ca
 import numpy as np
 
 from ..control import ConstantForce, TrajectoryForceController
-from ..control.compiled import (build_library, frobenius_condition, householder_solve,
-                                law_expressions, simplify_trigonometry)
+from ..control.compiled import build_library, law_expressions, simplify_trigonometry
 from ..errors import ClosedChainError, ParameterError
 from ..model.arm import REACH_MARGIN
-from ..simulation.compiled_loop import EQUILIBRIUM_COND_LIMIT, reference_table
+from ..simulation.compiled_loop import (EQUILIBRIUM_COND_LIMIT, reference_table,
+                                        start_expressions)
 from ..simulation.plant import ReducedPlant, ReducedPlantData, rk4_period
 from ..simulation.simulate import starting_torques
 from .metrics import FORCE_AFTER, TRACKING_AFTER
@@ -75,14 +75,9 @@ def sweep_start_function(plant: ReducedPlant) -> ca.Function:
     mass = ca.SX.sym("mass")
     model = _symbolic_plant(plant, mass).model
     p, force = ca.SX.sym("p", 2), ca.SX.sym("force", 2)
-    q = model.left_arm.inverse_kinematics(p)
-    theta_L = ca.vertcat(ca.atan2(ca.sin(q[0]), ca.cos(q[0])), q[1])
-    zero = ca.SX.zeros(2)
-    phi = ca.vertcat(model.A(theta_L), model.D(theta_L))
-    tau, r = householder_solve(phi, ca.vertcat(-model.B(theta_L, zero), force))
-    function = ca.Function("start", [p, force, mass], [ca.vertcat(theta_L, zero, tau),
-                                                       frobenius_condition(r)],
-                           ["p", "force", "mass"], ["x0", "cond"], {"cse": True})
+    x0, cond = start_expressions(model, p, force)
+    function = ca.Function("start", [p, force, mass], [x0, cond], ["p", "force", "mass"],
+                           ["x0", "cond"], {"cse": True})
     return simplify_trigonometry(function)
 
 

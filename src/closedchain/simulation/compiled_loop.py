@@ -52,7 +52,8 @@ from .plant import ReducedPlant, ReducedPlantData, rk4_period
 from .result import SimulationResult
 from .simulate import starting_torques
 
-__all__ = ["CompiledClosedLoop", "reference_table", "simulate_compiled", "step_function"]
+__all__ = ["CompiledClosedLoop", "reference_table", "simulate_compiled", "start_expressions",
+           "step_function"]
 
 #: FiveBar.equilibrium_torques' default limit on cond([A; D]).
 EQUILIBRIUM_COND_LIMIT = 1e10
@@ -91,17 +92,22 @@ def start_function(plant: ReducedPlant) -> ca.Function:
     :meth:`FiveBar.equilibrium_torques` ([A; D] tau = [-B(theta_L, 0); F_d]) by
     Householder QR; ``cond`` bounds cond_2([A; D]) as ``cond_phi`` does.
     """
-    model = plant.model
     p, force = ca.SX.sym("p", 2), ca.SX.sym("force", 2)
+    x0, cond = start_expressions(plant.model, p, force)
+    function = ca.Function("start", [p, force], [x0, cond], ["p", "force"], ["x0", "cond"],
+                           {"cse": True})
+    return simplify_trigonometry(function)
+
+
+def start_expressions(model, p: ca.SX, force: ca.SX) -> tuple[ca.SX, ca.SX]:
+    """Symbolic (x0 (8), cond) of :func:`start_function` for ``model`` (whose parameters may
+    themselves be symbols, as in the sweep's runtime object mass)."""
     q = model.left_arm.inverse_kinematics(p)
     theta_L = ca.vertcat(ca.atan2(ca.sin(q[0]), ca.cos(q[0])), q[1])
     zero = ca.SX.zeros(2)
     phi = ca.vertcat(model.A(theta_L), model.D(theta_L))
     tau, r = householder_solve(phi, ca.vertcat(-model.B(theta_L, zero), force))
-    function = ca.Function("start", [p, force], [ca.vertcat(theta_L, zero, tau),
-                                                 frobenius_condition(r)],
-                           ["p", "force"], ["x0", "cond"], {"cse": True})
-    return simplify_trigonometry(function)
+    return ca.vertcat(theta_L, zero, tau), frobenius_condition(r)
 
 
 def reference_table(controller: TrajectoryForceController, times) -> tuple[np.ndarray, np.ndarray]:
