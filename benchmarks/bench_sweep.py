@@ -1,15 +1,20 @@
 """Benchmark: the Monte Carlo sweep of ``sweep_line.toml`` (1 s of the paper's line per rollout).
 
-Run ``python benchmarks/bench_sweep.py [--n 10000] [--workers 2] [--out FILE]``.
-Measures, in this one run on this machine:
+Run ``python benchmarks/bench_sweep.py [--n 10000] [--workers 2] [--repeat 3] [--out FILE]``.
+Measures, side by side in this one run on this machine (medians of ``--repeat``):
 
-* ``in_process``: ``run_sweep(..., scheduler="none")`` of ``--n-serial`` rollouts
-  (rollouts warm: compiled/loaded before the clock starts), time per rollout;
+* ``in_process``: rollouts in this process, warm (compiled or loaded before the
+  clock starts), time per rollout, for the summary rollout the sweep uses and,
+  as the baseline, the full-output rollout with the metrics in numpy
+  (``run_one(..., full_outputs=True)``, what every run did before);
 * ``local_cluster``: ``run_sweep(..., scheduler="local", workers=W)`` of ``--n``
   rollouts, wall time from the call to the sorted rows, cluster start-up,
-  compilation/loading on the workers and shut-down included (the target of
-  the issue: 10 000 rollouts <= 8 s on 2 cores);
-* the same, split: cluster start + warm-up vs the rollouts alone.
+  loading of the compiled rollouts on the workers and shut-down included (the
+  target of the issue: 10 000 rollouts <= 8 s on 2 cores);
+* the same, split once: cluster start + warm-up vs the rollouts alone;
+* ``cli``: ``closedchain sweep sweep_line.toml --n N --out DIR --quiet`` as a new
+  process, end to end (Python start, imports, the sweep, sweep.csv, summary.json,
+  the figure and the report).
 
 The sampled parameters are those of the shipped file (mass U(5, 15) kg, start
 N((0.05, 0.05), 0.01) m, set-point U, period 1 or 2 ms, sensor noise). Prints
@@ -22,11 +27,49 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
+import subprocess
+import sys
+import tempfile
 import time
 from importlib import resources
 from pathlib import Path
 
 from closedchain.analysis import sweep
+from closedchain.analysis.sweep_engine import run_one
+
+SWEEP_FILE = resources.files("closedchain") / "scenarios" / "sweep_line.toml"
+
+
+def _median_time(function, repeat: int) -> float:
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        function()
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
+
+
+def _split(scenario, spec, n: int, workers: int) -> tuple[float, float]:
+    """(start-up + warm-up, rollouts) of one local-cluster sweep, timed apart."""
+    import dask
+    from distributed import Client, LocalCluster, as_completed
+    start = time.perf_counter()
+    with dask.config.set(sweep.LOCAL_CLUSTER_CONFIG):
+        cluster = LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None)
+    client = Client(cluster)
+    client.run(sweep._warm, scenario, spec)
+    startup = time.perf_counter() - start
+    start = time.perf_counter()
+    scattered = client.scatter([scenario, spec], broadcast=True)
+    futures = [client.submit(sweep.run_chunk, scattered[0], scattered[1], 0, list(part),
+                             pure=False) for part in sweep.chunks(n)]
+    for future in as_completed(futures):
+        future.result()
+    rollouts = time.perf_counter() - start
+    client.close()
+    cluster.close()
+    return startup, rollouts
 
 
 def main() -> None:
@@ -34,49 +77,45 @@ def main() -> None:
     parser.add_argument("--n", type=int, default=10_000, help="rollouts on the cluster")
     parser.add_argument("--n-serial", type=int, default=1000, help="rollouts in process")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    parser.add_argument("--repeat", type=int, default=3, help="runs per median")
     parser.add_argument("--out", type=Path, default=Path(__file__).with_name("sweep_results.json"))
     args = parser.parse_args()
-    scenario, spec = sweep.load_sweep(resources.files("closedchain") / "scenarios" /
-                                      "sweep_line.toml")
+    scenario, spec = sweep.load_sweep(SWEEP_FILE)
     sweep._warm(scenario, spec)   # compile (or load from the disk cache) before timing
-    start = time.perf_counter()
-    sweep.run_sweep(scenario, spec, args.n_serial, scheduler="none")
-    serial = time.perf_counter() - start
-
-    from distributed import Client, LocalCluster, as_completed
-    import dask
-    start = time.perf_counter()
-    rows = sweep.run_sweep(scenario, spec, args.n, scheduler="local", workers=args.workers)
-    total = time.perf_counter() - start
-    assert len(rows) == args.n
-
-    start = time.perf_counter()           # the same again, start-up timed apart
-    with dask.config.set({"distributed.worker.profile.enabled": False}):
-        cluster = LocalCluster(n_workers=args.workers, threads_per_worker=1,
-                               dashboard_address=None)
-    client = Client(cluster)
-    client.run(sweep._warm, scenario, spec)
-    startup = time.perf_counter() - start
-    start = time.perf_counter()
-    futures = [client.submit(sweep.run_chunk, scenario, spec, 0, list(part), pure=False)
-               for part in sweep.chunks(args.n)]
-    for future in as_completed(futures):
-        future.result()
-    rollouts = time.perf_counter() - start
-    client.close()
-    cluster.close()
+    run_one(scenario, spec, 0, 0, full_outputs=True)          # and the full rollouts
+    run_one(scenario, spec, 0, 1, full_outputs=True)
+    summary = _median_time(lambda: sweep.run_sweep(scenario, spec, args.n_serial,
+                                                   scheduler="none"), args.repeat)
+    full = _median_time(lambda: [run_one(scenario, spec, 0, i, full_outputs=True)
+                                 for i in range(args.n_serial)], args.repeat)
+    rows = []
+    total = _median_time(lambda: rows.append(sweep.run_sweep(
+        scenario, spec, args.n, scheduler="local", workers=args.workers)), args.repeat)
+    assert all(len(r) == args.n for r in rows)
+    startup, rollouts = _split(scenario, spec, args.n, args.workers)
+    command = [sys.executable, "-m", "closedchain", "sweep", str(SWEEP_FILE), "--n", str(args.n),
+               "--workers", str(args.workers), "--quiet"]
+    with tempfile.TemporaryDirectory() as scratch:
+        def cli():
+            subprocess.run(command + ["--out", str(Path(scratch) / "out")], check=True,
+                           capture_output=True)
+        cli_total = _median_time(cli, args.repeat)
 
     results = {
-        "n": args.n, "workers": args.workers, "cpu_count": os.cpu_count(),
+        "n": args.n, "workers": args.workers, "cpu_count": os.cpu_count(), "repeat": args.repeat,
         "load_average": os.getloadavg(),
-        "in_process_s_per_rollout": serial / args.n_serial,
+        "in_process_summary_rollout_ms": 1e3 * summary / args.n_serial,
+        "in_process_full_rollout_ms (baseline)": 1e3 * full / args.n_serial,
+        "summary_speedup_over_full": full / summary,
         "local_cluster_total_s": total,
         "local_cluster_startup_and_warm_s": startup,
         "local_cluster_rollouts_only_s": rollouts,
+        "parallel_efficiency": (summary / args.n_serial * args.n) / (args.workers * rollouts),
+        "cli_end_to_end_s": cli_total,
         "target_s": 8.0,
     }
     for key, value in results.items():
-        print(f"{key:36s} {value}")
+        print(f"{key:40s} {value:.4g}" if isinstance(value, float) else f"{key:40s} {value}")
     args.out.write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
 
 

@@ -192,3 +192,24 @@ def test_kkt_detects_a_wrong_model():
     wrong = heavier.joint_acceleration(theta_L, w_L, tau)
     assert np.abs(wrong - q_ddot[:2]).max() > 1e-3 * (1.0 + np.abs(q_ddot).max())
     assert math.isfinite(float(np.abs(wrong).max()))
+
+
+def test_symbolic_object_mass_gives_the_numeric_model():
+    """FiveBar(object_mass=SX symbol), as the sweep builds its plant: substituting a mass
+    gives the numeric model of that mass (same expressions, so to rounding: 1e-12)."""
+    import dataclasses
+    from closedchain.errors import ParameterError
+    mass = ca.SX.sym("m")
+    rng = np.random.default_rng(12)
+    for lengths in LINK_SETS:
+        numeric = make_model(lengths, mass=7.5)
+        symbolic = dataclasses.replace(numeric, object_mass=mass)
+        theta, _, theta_dot, _ = sample_state(numeric, rng)
+        tau = rng.normal(0.0, 20.0, 4)
+        f = ca.Function("f", [mass], [symbolic.joint_acceleration(
+            ca.SX(theta), ca.SX(theta_dot), ca.SX(tau))])
+        np.testing.assert_allclose(np.asarray(f(7.5)).ravel(),
+                                   numeric.joint_acceleration(theta, theta_dot, tau),
+                                   rtol=1e-12, atol=1e-12)
+    with pytest.raises(ParameterError, match="object_mass = -1"):
+        dataclasses.replace(numeric, object_mass=-1.0)

@@ -12,8 +12,10 @@ import numpy as np
 import pytest
 
 from closedchain.analysis.metrics import run_metrics
-from closedchain.analysis.sweep import (COLUMNS, load_sweep, parse_sweep, run_chunk, run_sweep,
-                                        sample_run, summarize)
+from closedchain.analysis.sweep import (COLUMNS, METRICS, load_sweep, parse_sweep, run_chunk,
+                                        run_sweep, sample_run, summarize)
+from closedchain.analysis.sweep_engine import (SUMMARY, _engine, run_one, sweep_step_function,
+                                               sweep_summary_step_function)
 from closedchain.errors import ConfigError
 from closedchain.interfaces.sweep_cli import add_sweep_parser, run_sweep_command
 from closedchain.simulation import simulate
@@ -39,7 +41,9 @@ def test_shipped_sweep_file_parses():
     scenario, spec = load_sweep(SWEEP_LINE)
     assert scenario.duration == 1.0 and scenario.nominal_mass == 10.0
     assert spec.object_mass.kind == "uniform" and spec.control_period.kind == "choice"
-    assert spec.periods() == (0.001, 0.002) and spec.angle_std > 0 and spec.rate_std > 0
+    assert spec.periods() == (0.001, 0.002)
+    assert spec.angle_std.kind == "constant" and spec.angle_std.args[0] > 0
+    assert spec.rate_std.kind == "uniform" and spec.rate_std.args[0] > 0
 
 
 @pytest.mark.parametrize("sweep, fragment", [
@@ -52,6 +56,9 @@ def test_shipped_sweep_file_parses():
     ({"control_period": {"choice": [0.001, 0.5]}}, "at most the duration"),
     ({"sensor_noise": {"angle_std": -1.0}}, "sensor_noise.angle_std = -1.0"),
     ({"sensor_noise": {"position_std": 1.0}}, "sensor_noise.position_std"),
+    ({"sensor_noise": {"rate_std": {"normal": [1e-3, 1e-4]}}}, "can draw a negative"),
+    ({"sensor_noise": {"rate_std": {"uniform": [-1e-3, 1e-3]}}}, "non-negative values (rad/s)"),
+    ({"sensor_noise": 1e-3}, "expected a table"),
 ])
 def test_bad_sweep_tables_raise_one_line_config_errors(sweep, fragment):
     with pytest.raises(ConfigError) as error:
@@ -105,6 +112,99 @@ def test_sensor_noise_changes_the_run():
     a = run_sweep(quiet, quiet_spec, 1, scheduler="none")[0]
     b = run_sweep(quiet, noisy_spec, 1, scheduler="none")[0]
     assert a["force_error_max_after_0.1s_N"] != b["force_error_max_after_0.1s_N"]
+
+
+def test_noise_stds_are_drawn_per_run_and_recorded():
+    """Each run draws its stds once; the noise it adds has that std (2002 draws per column
+    pair: std of the sample std ~1.6 %, so 10 % is over 6 sigma)."""
+    scenario, spec = parse_sweep(_document(duration=1.0, control_period=0.001, sensor_noise={
+        "angle_std": {"choice": [0.0, 1e-4]}, "rate_std": {"uniform": [1e-3, 2e-3]}}))
+    drawn = [sample_run(spec, scenario, 4, i) for i in range(12)]
+    assert {p.angle_std for p in drawn} == {0.0, 1e-4}
+    for params in drawn:
+        assert 1e-3 <= params.rate_std <= 2e-3
+        assert np.std(params.noise[:, 2:4]) == pytest.approx(params.rate_std, rel=0.1)
+        assert np.std(params.noise[:, 0:2]) == pytest.approx(params.angle_std, rel=0.1, abs=0)
+    row = run_one(scenario, spec, 4, 3)
+    assert row["angle_noise_std_rad"] == drawn[3].angle_std
+    assert row["rate_noise_std_rad_s"] == drawn[3].rate_std
+
+
+def _metrics_agree(a: dict, b: dict) -> None:
+    """Summary rollout (sums in C, in sample order) vs numpy metrics (pairwise sums): the
+    same values up to summation order, ~1e-15 relative measured; 1e-9 is the issue's bar."""
+    assert (a["status"], a["samples"], a["message"]) == (b["status"], b["samples"], b["message"])
+    for key in METRICS:
+        if math.isnan(b[key]):
+            assert math.isnan(a[key]), key
+        else:
+            assert a[key] == pytest.approx(b[key], rel=1e-9, abs=0), key
+
+
+def test_summary_rollout_gives_the_full_rollout_rows():
+    """The shipped distributions (mass, start, set-point, 1 or 2 ms, noise), 16 runs."""
+    scenario, spec = parse_sweep(_document(duration=0.6, sensor_noise={
+        "angle_std": 1e-4, "rate_std": {"uniform": [5e-4, 2e-3]}}))
+    for index in range(16):
+        _metrics_agree(run_one(scenario, spec, 1, index),
+                       run_one(scenario, spec, 1, index, full_outputs=True))
+
+
+def test_a_run_failing_midway_is_flagged_and_checked_in_full():
+    """A line leaving the workspace: the summary flags it, the full rollout and the reference
+    checks find the failure (the plant leaves the closure at t = 0.791 s, before the
+    desired point leaves the left arm's reach at 2 m)."""
+    document = _document(duration=1.0, object_mass=10.0, control_period=0.001)
+    document["trajectory"]["end"] = [2.5, 0.1]
+    scenario, spec = parse_sweep(document)
+    row = run_one(scenario, spec, 0, 0)
+    _metrics_agree(row, run_one(scenario, spec, 0, 0, full_outputs=True))
+    assert row["status"] == "failed" and "left the closure" in row["message"]
+    assert 0.5 < row["failure_time_s"] < 1.0
+    params = sample_run(spec, scenario, 0, 0)
+    engine = _engine(scenario)
+    references, windows = engine.table(params.control_period, params.samples)
+    x0 = engine.initial_state(params.object_mass, params.initial_position, params.force_setpoint)
+    forces = np.zeros((params.samples, 4))
+    forces[:, 0:2] = params.force_setpoint
+    p = np.column_stack([np.full(params.samples, params.object_mass), params.noise])
+    acc0 = np.concatenate([x0, [0.0, 0.0, 0.0, 0.0, math.inf]])
+    final = engine.summary(params.control_period, params.samples)(
+        acc0, references, forces, p, windows)[-1]
+    assert final[8 + SUMMARY.index("first_flagged_sample")] <= row["samples"]
+
+
+def test_summary_step_accumulates_the_metrics_and_flags():
+    """One summary step against one full step at a start state: the accumulators follow
+    the definitions (numpy on the full step's outputs); a NaN state and a desired point
+    beyond the left arm's reach each set the first flagged sample to k."""
+    scenario, spec = parse_sweep(_document())
+    engine = _engine(scenario)
+    plant, controller = engine.plant, engine.controller
+    full = sweep_step_function(plant, controller, 0.001)
+    summary = sweep_summary_step_function(plant, controller, 0.001)
+    x = engine.initial_state(11.0, np.array([0.06, 0.05]), np.array([1.0, 1.5]))
+    x[2:4] = [0.3, -0.2]                                     # moving, so errors are non-zero
+    reference = np.array([0.1, 0.1, 0.8, 0.0, 0.0, 0.0, 0.0, 0.0])
+    force, p = np.array([1.0, 1.5, 0.0, 0.0]), np.array([11.0, 1e-4, -1e-4, 1e-3, 0.0])
+    x_next, u, cond, observed = (np.asarray(v).ravel() for v in full(x, reference, force, p))
+    tracking = np.linalg.norm(observed[4:6] - reference[0:2])
+    force_error = np.linalg.norm(observed[8:10] - observed[10:12] - force[0:2])
+    before = np.array([2e-6, 1e-3, 0.5, 100.0, math.inf])
+    after = np.asarray(summary(np.concatenate([x, before]), reference, force, p,
+                               [7.0, 1.0, 1.0])).ravel()
+    np.testing.assert_allclose(after[0:8], x_next, rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(after[8:12], [2e-6 + tracking**2, max(1e-3, tracking),
+                                             max(0.5, force_error), 100.0], rtol=1e-12)
+    assert after[12] == math.inf
+    outside = np.asarray(summary(np.concatenate([x, before]), reference, force, p,
+                                 [7.0, 0.0, 0.0])).ravel()
+    np.testing.assert_array_equal(outside[8:11], before[0:3])    # outside both windows
+    for bad_x, bad_reference in ((np.where(np.arange(8) == 2, np.nan, x), reference),
+                                 (x, np.concatenate([[3.0, 0.0], reference[2:]]))):
+        flagged = np.asarray(summary(np.concatenate([bad_x, before]), bad_reference, force, p,
+                                     [7.0, 1.0, 1.0])).ravel()
+        assert flagged[12] == 7.0
 
 
 def test_failing_runs_are_rows_and_listed():

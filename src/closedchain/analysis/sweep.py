@@ -7,18 +7,20 @@ A sweep file is a scenario file (see :mod:`.config`) with one more table::
     initial_position = {normal = [[0.05, 0.05], 0.01]}     # m: mean (2,), std (scalar or (2,))
     force_setpoint = {uniform = [[0.5, 1.0], [1.5, 2.0]]}  # N: low (2,), high (2,)
     control_period = {choice = [0.001, 0.002]}             # s
-    sensor_noise = {angle_std = 1e-4, rate_std = 1e-3}     # rad, rad/s on theta_L, theta_L_dot
+    sensor_noise = {angle_std = 1e-4, rate_std = {uniform = [0.0, 2e-3]}}  # rad, rad/s
 
 Every key is optional (a missing one keeps the scenario's value). A value is a
 constant (a number, or a pair for the two 2-vectors) or a one-key table:
 ``uniform = [low, high]``, ``normal = [mean, std]`` or ``choice = [v1, v2, ...]``
 (for the pairs, low/high/mean/std may each be a number or a pair).
 ``sensor_noise`` is white Gaussian noise added to the measured left-arm angles
-and rates the controller sees at each sample (the plant itself is noise-free).
+(std ``angle_std``) and rates (std ``rate_std``) the controller sees at each
+sample; the plant itself is noise-free. Each std is drawn once per run (a
+constant or a uniform/choice distribution, >= 0).
 
 Sampling: run ``i`` of seed ``s`` draws from ``numpy.random.default_rng([s, i])``
-in a fixed order (mass, initial position, set-point, period, then the noise
-sequence), so a run's parameters and metrics do not depend on how the runs are
+in a fixed order (mass, initial position, set-point, period, angle std, rate
+std, then the noise sequence; a constant draws nothing), so a run's parameters and metrics do not depend on how the runs are
 split into chunks or on which worker runs them.
 
 Engine: one CasADi rollout per control period and number of samples, compiled
@@ -48,9 +50,19 @@ from .sweep_engine import _engine, run_chunk, run_one
 from .sweep_spec import (COLUMNS, DEFAULT_CHUNK, METRICS, PERCENTILES, Distribution,
                          RunParameters, SweepSpec, load_sweep, parse_sweep, sample_run)
 
-__all__ = ["COLUMNS", "METRICS", "PERCENTILES", "Distribution", "RunParameters", "SweepSpec",
+__all__ = ["COLUMNS", "LOCAL_CLUSTER_CONFIG", "METRICS", "PERCENTILES", "Distribution", "RunParameters", "SweepSpec",
            "chunks", "load_sweep", "parse_sweep", "run_chunk", "run_one", "run_sweep",
            "sample_run", "summarize"]
+
+
+#: Dask settings of the local cluster the sweep starts (measured, bench_sweep.py): the
+#: statistical profiler samples the worker threads every 10 ms and cost ~40 % of the
+#: throughput; the event-loop tick and the system and memory monitors at their default
+#: 20 ms / 500 ms / 100 ms intervals cost another ~5 %. The memory limit still applies.
+LOCAL_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False,
+                        "distributed.admin.tick.interval": "500ms",
+                        "distributed.admin.system-monitor.interval": "5s",
+                        "distributed.worker.memory.monitor-interval": "1s"}
 
 
 def chunks(n: int, size: int = DEFAULT_CHUNK) -> list[range]:
@@ -59,12 +71,13 @@ def chunks(n: int, size: int = DEFAULT_CHUNK) -> list[range]:
 
 
 def _warm(scenario: Scenario, spec: SweepSpec) -> int:
-    """Compile (or load) the rollouts of the known periods in this process; returns their count."""
+    """Compile (or load) the summary rollouts of the known periods in this process; returns
+    their count. (The full rollout, needed only by flagged runs, is built on first use.)"""
     engine = _engine(scenario)
     engine.start()
     for period in spec.periods():
         samples = int(round(scenario.duration / period)) + 1
-        engine.rollout(period, samples)
+        engine.summary(period, samples)
         engine.table(period, samples)
     return len(spec.periods())
 
@@ -107,9 +120,7 @@ def _run_dask(scenario, spec, seed, parts, n, scheduler, workers, progress) -> l
     cluster = None
     if scheduler == "local":
         count = workers or os.cpu_count() or 1
-        # Dask's statistical profiler samples the worker threads every 10 ms; on these
-        # short Python-heavy tasks it costs ~40 % of the throughput, so it is off here.
-        with dask.config.set({"distributed.worker.profile.enabled": False}):
+        with dask.config.set(LOCAL_CLUSTER_CONFIG):
             cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
                                    dashboard_address=None)
         client = Client(cluster)

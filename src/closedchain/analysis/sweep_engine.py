@@ -1,6 +1,15 @@
-"""The compiled rollout of a sweep: plant mass and sensor noise as runtime inputs.
+"""The compiled rollouts of a sweep: plant mass and sensor noise as runtime inputs.
 
 See :mod:`.sweep` (Engine) for what it does and how failures are detected.
+Two rollouts are compiled per control period and run length, from one step:
+
+* the SUMMARY rollout carries the run's metrics and its first flagged sample
+  in the accumulator (:data:`SUMMARY`), so a run returns 13 numbers and the
+  metrics cost no Python; every run calls it first;
+* the FULL rollout returns every sample (x, u, cond, observed); a run the
+  summary flags anywhere (non-finite, conditioning bound, reach band) is run
+  again with it and checked sample by sample against the reference plant and
+  controller, exactly as :class:`~closedchain.simulation.CompiledClosedLoop` does.
 """
 
 from __future__ import annotations
@@ -26,19 +35,20 @@ from .metrics import FORCE_AFTER, TRACKING_AFTER
 from .scenario import Scenario
 from .sweep_spec import METRICS, RunParameters, SweepSpec, sample_run
 
-__all__ = ["run_chunk", "run_one", "sweep_start_function", "sweep_step_function"]
+__all__ = ["SUMMARY", "run_chunk", "run_one", "sweep_start_function", "sweep_step_function",
+           "sweep_summary_step_function"]
+
+#: The summary rollout's accumulator after the state x (8), in order.
+SUMMARY = ("tracking_sum_sq_m2",      # sum of |p - p_d|^2 over the tracking window (m^2)
+           "tracking_max_m",          # max of |p - p_d| over the tracking window (m)
+           "force_error_max_N",       # max of |F_I - F_I,d| over the force window (N)
+           "torque_peak_Nm",          # max of |tau| over joints and samples (N m)
+           "first_flagged_sample")    # index of the first flagged sample; +inf if none
 
 
-def _symbolic_plant(plant: ReducedPlant, mass) -> ReducedPlant:
-    """``plant`` with its model's object mass replaced by the SX symbol ``mass`` (graph use only)."""
-    model = dataclasses.replace(plant.model)
-    object.__setattr__(model, "object_mass", mass)
-    symbolic = object.__new__(ReducedPlant)
-    for name in ("torque_limit", "substeps", "method", "backend"):
-        object.__setattr__(symbolic, name, getattr(plant, name))
-    object.__setattr__(symbolic, "model", model)
-    object.__setattr__(symbolic, "_compiled", {})
-    return symbolic
+def _with_mass(plant: ReducedPlant, mass) -> ReducedPlant:
+    """``plant`` with object mass ``mass`` (a number or an SX symbol: FiveBar accepts both)."""
+    return dataclasses.replace(plant, model=dataclasses.replace(plant.model, object_mass=mass))
 
 
 def sweep_step_function(plant: ReducedPlant, controller: TrajectoryForceController,
@@ -50,7 +60,7 @@ def sweep_step_function(plant: ReducedPlant, controller: TrajectoryForceControll
     the law sees ``x + [noise, 0]``, the plant integrates with that mass.
     """
     mass = ca.SX.sym("mass")
-    splant = _symbolic_plant(plant, mass)
+    splant = _with_mass(plant, mass)
     measured = ca.SX.sym("measured", 8)
     x, reference = ca.SX.sym("x", 8), ca.SX.sym("reference", 8)
     force, noise = ca.SX.sym("force", 4), ca.SX.sym("noise", 4)
@@ -73,12 +83,54 @@ def sweep_start_function(plant: ReducedPlant) -> ca.Function:
     """``start(p (2), F_d (2), mass) -> (x0 (8), cond)``: as compiled_loop.start_function, mass
     a runtime input (the equilibrium torques depend on the plant's object mass)."""
     mass = ca.SX.sym("mass")
-    model = _symbolic_plant(plant, mass).model
+    model = _with_mass(plant, mass).model
     p, force = ca.SX.sym("p", 2), ca.SX.sym("force", 2)
     x0, cond = start_expressions(model, p, force)
     function = ca.Function("start", [p, force, mass], [x0, cond], ["p", "force", "mass"],
                            ["x0", "cond"], {"cse": True})
     return simplify_trigonometry(function)
+
+
+def _inside_reach(arm, point) -> ca.SX:
+    """1 where ``point`` (SX 2) is clear of the reach band of :func:`_near_reach`, else 0."""
+    inner, outer = arm.reach
+    band = max(1e-9 * outer, 10 * REACH_MARGIN * outer)
+    distance = ca.sqrt((point[0] - arm.base[0])**2 + (point[1] - arm.base[1])**2)
+    return ca.logic_and(distance > inner + band, distance < outer - band)
+
+
+def sweep_summary_step_function(plant: ReducedPlant, controller: TrajectoryForceController,
+                                period: float) -> ca.Function:
+    """``summary_step(acc (13), reference (8), force (4), p (5), window (3)) -> acc_next (13)``.
+
+    ``acc = [x (8), SUMMARY (5)]``; ``window = [k, 1 if t_k >= 0.5 s, 1 if t_k >= 0.1 s]``
+    (the metrics' windows of :mod:`.metrics`). One :func:`sweep_step_function` step
+    from ``x``, plus the metrics at sample k and the flag of the cheap tests of
+    :func:`_first_failure` (a NaN anywhere fails every comparison, so it flags).
+    """
+    step = sweep_step_function(plant, controller, period)
+    acc = ca.SX.sym("acc", 8 + len(SUMMARY))
+    reference, force = ca.SX.sym("reference", 8), ca.SX.sym("force", 4)
+    p, window = ca.SX.sym("p", 5), ca.SX.sym("window", 3)
+    x, (sum_sq, track_max, force_max, peak, first) = acc[0:8], ca.vertsplit(acc[8:], 1)
+    x_next, u, cond, observed = step(x, reference, force, p)
+    tracking = ca.norm_2(observed[4:6] - reference[0:2])
+    force_error = ca.norm_2(observed[8:10] - observed[10:12] - force[0:2])
+    limit = controller.cond_limit
+    clear = ca.logic_and(ca.sum1(ca.fabs(ca.vertcat(x, observed, u, cond))) < ca.inf,
+                         ca.logic_and(cond[0] < limit, cond[1] < (1.0 - 1e-6) * limit))
+    clear = ca.logic_and(clear, ca.logic_and(_inside_reach(plant.model.right_arm, observed[4:6]),
+                                             _inside_reach(controller.model.left_arm,
+                                                           reference[0:2])))
+    acc_next = ca.vertcat(
+        x_next,
+        sum_sq + ca.if_else(window[1], tracking**2, 0.0),
+        ca.if_else(window[1], ca.fmax(track_max, tracking), track_max),
+        ca.if_else(window[2], ca.fmax(force_max, force_error), force_max),
+        ca.fmax(peak, ca.mmax(ca.fabs(x[4:8]))),
+        ca.if_else(clear, first, ca.fmin(first, window[0])))
+    return ca.Function("summary_step", [acc, reference, force, p, window], [acc_next],
+                       ["acc", "reference", "force", "p", "window"], ["acc_next"], {"cse": True})
 
 
 @dataclass
@@ -121,18 +173,32 @@ class _Engine:
         return x0
 
     def rollout(self, period: float, samples: int):
-        key = (period, samples)
+        """The FULL rollout: (x0, references, forces, p) -> (x_next, u, cond, observed) rows."""
+        key = ("full", period, samples)
         if key not in self._rollouts:
             step = sweep_step_function(self.plant, self.controller, period)
             library = build_library([step.mapaccum("rollout", samples)])
             self._rollouts[key] = library.fast["rollout"]
         return self._rollouts[key]
 
+    def summary(self, period: float, samples: int):
+        """The SUMMARY rollout: (acc0, references, forces, p, windows) -> acc rows (N, 13)."""
+        key = ("summary", period, samples)
+        if key not in self._rollouts:
+            step = sweep_summary_step_function(self.plant, self.controller, period)
+            library = build_library([step.mapaccum("summary", samples)])
+            self._rollouts[key] = library.fast["summary"]
+        return self._rollouts[key]
+
     def table(self, period: float, samples: int):
+        """(references (N, 8), windows (N, 3) = [k, tracking window, force window])."""
         key = (period, samples)
         if key not in self._tables:
-            references, forces = reference_table(self.controller, np.arange(samples) * period)
-            self._tables[key] = references
+            time = np.arange(samples) * period
+            references, _ = reference_table(self.controller, time)
+            windows = np.column_stack([np.arange(samples), time >= TRACKING_AFTER - 1e-12,
+                                       time >= FORCE_AFTER[0] - 1e-12]).astype(float)
+            self._tables[key] = references, windows
         return self._tables[key]
 
     def reference_plant(self, mass: float) -> ReducedPlant:
@@ -171,25 +237,30 @@ def _near_reach(arm, points: np.ndarray) -> np.ndarray:
         return ~((distance > inner + band) & (distance < outer - band))
 
 
-def _row(params: RunParameters, spec: SweepSpec) -> dict:
+def _row(params: RunParameters) -> dict:
     return {"run": params.index, "status": "success", "object_mass_kg": params.object_mass,
             "initial_x_m": float(params.initial_position[0]),
             "initial_y_m": float(params.initial_position[1]),
             "force_setpoint_x_N": float(params.force_setpoint[0]),
             "force_setpoint_y_N": float(params.force_setpoint[1]),
-            "control_period_s": params.control_period, "angle_noise_std_rad": spec.angle_std,
-            "rate_noise_std_rad_s": spec.rate_std, "samples": 0, "failure_time_s": math.nan,
+            "control_period_s": params.control_period, "angle_noise_std_rad": params.angle_std,
+            "rate_noise_std_rad_s": params.rate_std, "samples": 0, "failure_time_s": math.nan,
             **{name: math.nan for name in METRICS}, "message": ""}
 
 
 def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
-            engine: "_Engine | None" = None) -> dict:
-    """One rollout's row of :data:`COLUMNS`."""
+            engine: "_Engine | None" = None, full_outputs: bool = False) -> dict:
+    """One rollout's row of :data:`COLUMNS`.
+
+    The summary rollout decides a run nothing flags; ``full_outputs=True`` always
+    takes the full rollout and numpy metrics (the reference the summary is tested
+    against).
+    """
     engine = engine or _engine(scenario)
     params = sample_run(spec, scenario, seed, index)
-    row = _row(params, spec)
+    row = _row(params)
     period, samples = params.control_period, params.samples
-    references = engine.table(period, samples)
+    references, windows = engine.table(period, samples)
     try:                                            # the start: as simulate() checks it
         x0 = engine.initial_state(params.object_mass, params.initial_position, params.force_setpoint)
     except (ClosedChainError, FloatingPointError) as error:
@@ -200,6 +271,18 @@ def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
     p = np.empty((samples, 5))
     p[:, 0] = params.object_mass
     p[:, 1:5] = params.noise
+    if not full_outputs:
+        acc0 = np.concatenate([x0, [0.0, 0.0, 0.0, 0.0, math.inf]])
+        final = engine.summary(period, samples)(acc0, references, forces, p, windows)[-1]
+        if final[12] == math.inf:                   # no sample flagged: the summary is the row
+            sum_sq, track_max, force_max, peak = final[8:12]
+            tracked, forced = windows[:, 1].sum(), windows[:, 2].sum()
+            row.update({"samples": samples, "peak_torque_Nm": float(peak),
+                        "tracking_rms_after_0.5s_m":
+                            float(math.sqrt(sum_sq / tracked)) if tracked else math.nan,
+                        "tracking_max_after_0.5s_m": float(track_max) if tracked else math.nan,
+                        "force_error_max_after_0.1s_N": float(force_max) if forced else math.nan})
+            return row
     after, u, cond, observed = engine.rollout(period, samples)(x0, references, forces, p)
     states = np.empty_like(after)
     states[0], states[1:] = x0, after[:-1]

@@ -44,7 +44,10 @@ DEFAULT_CHUNK = 250
 
 _PAIR_KEYS = ("initial_position", "force_setpoint")
 _SCALAR_KEYS = ("object_mass", "control_period")
-_POSITIVE = {"object_mass": "kg", "control_period": "s"}
+_NOISE_KEYS = ("angle_std", "rate_std")
+#: Keys whose every draw must be > 0 (strict) or >= 0, with their units.
+_BOUNDED = {"object_mass": ("kg", True), "control_period": ("s", True),
+            "angle_std": ("rad", False), "rate_std": ("rad/s", False)}
 _KINDS = ("uniform", "normal", "choice")
 
 
@@ -84,8 +87,8 @@ class SweepSpec:
     initial_position: Distribution
     force_setpoint: Distribution
     control_period: Distribution
-    angle_std: float = 0.0
-    rate_std: float = 0.0
+    angle_std: Distribution = Distribution("constant", (0.0,))
+    rate_std: Distribution = Distribution("constant", (0.0,))
 
     def periods(self) -> tuple[float, ...]:
         """Every control period the sweep can draw (for compiling ahead)."""
@@ -129,13 +132,16 @@ def _distribution(where: str, key: str, value, size: int) -> Distribution:
         if kind == "normal" and not np.all(np.asarray(parsed[1]) >= 0):
             raise ConfigError(f"{where}.normal = {args!r}: expected a non-negative std")
         dist = Distribution(kind, parsed, size)
-    if key in _POSITIVE:
+    if key in _BOUNDED:
+        unit, strict = _BOUNDED[key]
+        sign = "positive" if strict else "non-negative"
         support = dist.args if dist.kind in ("constant", "choice", "uniform") else None
         if support is None:
-            raise ConfigError(f"{where} = {value!r}: a normal distribution can draw a non-positive "
-                              f"value; use uniform or choice ({_POSITIVE[key]})")
-        if not all(np.all(np.asarray(v) > 0) for v in support):
-            raise ConfigError(f"{where} = {value!r}: expected positive values ({_POSITIVE[key]})")
+            raise ConfigError(f"{where} = {value!r}: a normal distribution can draw a "
+                              f"{'non-positive' if strict else 'negative'} value; use uniform or "
+                              f"choice ({unit})")
+        if not all(np.all(np.asarray(v) > 0 if strict else np.asarray(v) >= 0) for v in support):
+            raise ConfigError(f"{where} = {value!r}: expected {sign} values ({unit})")
     return dist
 
 
@@ -168,15 +174,17 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
     if not isinstance(noise, dict):
         raise ConfigError(f"{source}: [sweep] sensor_noise = {noise!r}: expected a table "
                           "{angle_std = rad, rate_std = rad/s}")
-    for key, value in noise.items():
-        if key not in ("angle_std", "rate_std"):
+    for key in noise:
+        if key not in _NOISE_KEYS:
             raise ConfigError(f"{source}: [sweep] sensor_noise.{key}: unknown key; expected "
                               "angle_std or rate_std")
-        if not (_number(value) and value >= 0):
-            raise ConfigError(f"{source}: [sweep] sensor_noise.{key} = {value!r}: expected a "
-                              "non-negative number")
-    spec = SweepSpec(angle_std=float(noise.get("angle_std", 0.0)),
-                     rate_std=float(noise.get("rate_std", 0.0)), **dists)
+    for key in _NOISE_KEYS:
+        try:
+            dists[key] = _distribution(f"[sweep] sensor_noise.{key}", key,
+                                       noise.get(key, 0.0), 1)
+        except ConfigError as error:
+            raise ConfigError(f"{source}: {error}") from None
+    spec = SweepSpec(**dists)
     if scenario.method != "rk4":
         raise ConfigError(f"{source}: [simulation] integrator = {scenario.method!r}: the sweep "
                           "runs the compiled loop, which needs 'rk4'")
@@ -198,7 +206,8 @@ def load_sweep(path) -> tuple[Scenario, SweepSpec]:
 # ----------------------------------------------------------------- sampling
 @dataclass(frozen=True)
 class RunParameters:
-    """The sampled values of one run (SI units) and its noise sequence (samples, 4)."""
+    """The sampled values of one run (SI units) and its noise sequence (samples, 4):
+    columns theta1, theta2 (rad), theta1_dot, theta2_dot (rad/s)."""
 
     index: int
     object_mass: float
@@ -206,6 +215,8 @@ class RunParameters:
     force_setpoint: np.ndarray
     control_period: float
     samples: int
+    angle_std: float
+    rate_std: float
     noise: np.ndarray
 
 
@@ -216,9 +227,11 @@ def sample_run(spec: SweepSpec, scenario: Scenario, seed: int, index: int) -> Ru
     position = spec.initial_position.sample(rng)
     force = spec.force_setpoint.sample(rng)
     period = spec.control_period.sample(rng)
+    angle_std, rate_std = spec.angle_std.sample(rng), spec.rate_std.sample(rng)
     samples = int(round(scenario.duration / period)) + 1
     noise = np.zeros((samples, 4))
-    if spec.angle_std > 0 or spec.rate_std > 0:
+    if angle_std > 0 or rate_std > 0:
         noise = rng.standard_normal((samples, 4)) * np.array(
-            [spec.angle_std, spec.angle_std, spec.rate_std, spec.rate_std])
-    return RunParameters(int(index), mass, position, force, period, samples, noise)
+            [angle_std, angle_std, rate_std, rate_std])
+    return RunParameters(int(index), mass, position, force, period, samples, angle_std, rate_std,
+                         noise)

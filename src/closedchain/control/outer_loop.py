@@ -14,7 +14,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import control
 import numpy as np
 
 from ..errors import ParameterError
@@ -45,6 +44,9 @@ def triple_integrator_gains(poles) -> np.ndarray:
     if not np.allclose(np.sort_complex(poles), np.sort_complex(poles.conj())):
         raise ParameterError(
             f"position_poles = {[complex(p) for p in poles]}: complex poles must come in conjugate pairs")
+    import control  # imported here: python-control takes ~1 s to import (it loads
+    #                 matplotlib.pyplot and scipy.signal), and a built OuterLoop, e.g. one
+    #                 unpickled on a sweep worker, never needs it again
     gain = control.place(TRIPLE_INTEGRATOR_A, TRIPLE_INTEGRATOR_B, poles)
     return np.asarray(gain, dtype=float).ravel()
 

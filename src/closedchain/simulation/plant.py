@@ -30,7 +30,6 @@ from typing import Protocol
 
 import casadi as ca
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from .._checks import as_vector
 from ..errors import ParameterError, UnreachableError
@@ -206,6 +205,7 @@ class ReducedPlant:
                 final = rk4_period(self.derivative, state,
                                    lambda s: self.torque_at(tau, u, s), period, self.substeps)
         else:
+            from scipy.integrate import solve_ivp  # here: 0.3 s to import, rk4 needs none
             solution = solve_ivp(
                 lambda s, y: self.derivative(y, self.torque_at(tau, u, s)),
                 (0.0, period), state, method="DOP853", rtol=IVP_RTOL, atol=IVP_ATOL)

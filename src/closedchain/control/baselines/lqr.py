@@ -43,7 +43,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import casadi as ca
-import control
 import numpy as np
 
 from ..._checks import as_vector
@@ -147,6 +146,7 @@ class LQRController(ComputedTorqueBase):
             metric = 0.5 * (metric + metric.T)
             q_matrix = np.block([[self.kp**2 * metric, np.zeros((2, 2))],
                                  [np.zeros((2, 2)), velocity_weight * metric]])
+        import control  # here, not at the top: see closedchain.control.outer_loop
         gain, _, poles = control.lqr(a_lin, b_lin, q_matrix, r_matrix)
         for name, value in (("theta0", theta0), ("tau0", tau0), ("force0", force0),
                             ("a_lin", a_lin), ("b_lin", b_lin),
