@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 
 from closedchain.analysis.metrics import run_metrics
-from closedchain.analysis.sweep import (COLUMNS, METRICS, load_sweep, parse_sweep, run_chunk,
-                                        run_sweep, sample_run, summarize)
+from closedchain.analysis.sweep import (COLUMNS, METRICS, explained_variance, load_sweep,
+                                        parse_sweep, run_chunk, run_sweep, sample_run,
+                                        sensitivity, summarize)
 from closedchain.analysis.sweep_engine import (SUMMARY, _engine, run_one, sweep_step_function,
                                                sweep_summary_step_function)
 from closedchain.errors import ConfigError
@@ -207,6 +208,44 @@ def test_summary_step_accumulates_the_metrics_and_flags():
         assert flagged[12] == 7.0
 
 
+def test_explained_variance_sees_dependences_a_correlation_misses():
+    """S1 = Var(E[y|x]) / Var(y) on known cases (x ~ U, n = 5000, 20 quantile bins):
+    * y = |x - 10|, x ~ U(5, 15): no correlation, but y is a function of x; the only loss
+      is the spread inside a bin, (0.5^2 / 12) / (25 / 12) = 1 %, so S1 ~ 0.99;
+    * y = x + N(0, 0.2^2), x ~ U(0, 1): S1 = (1/12) / (1/12 + 0.04) = 0.676 (+ the
+      floor 0.004, - the 0.2 % bin loss); the sampling spread is ~0.01, so +/- 0.03;
+    * y independent of x: S1 ~ floor = 19/4999 (spread ~0.0012), below 3 floors;
+    * two-valued x with y set by it: exactly 1."""
+    rng = np.random.default_rng(3)
+    x = rng.uniform(5.0, 15.0, 5000)
+    v_shape, floor = explained_variance(x, np.abs(x - 10.0))
+    assert abs(np.corrcoef(x, np.abs(x - 10.0))[0, 1]) < 0.05 and v_shape > 0.98
+    assert floor == pytest.approx(19 / 4999)
+    u = rng.uniform(0.0, 1.0, 5000)
+    assert explained_variance(u, u + rng.normal(0.0, 0.2, 5000))[0] == pytest.approx(0.676,
+                                                                                       abs=0.03)
+    independent, floor = explained_variance(x, rng.normal(size=5000))
+    assert independent < 3 * floor
+    period = rng.choice([0.001, 0.002], 5000)
+    assert explained_variance(period, np.where(period > 0.0015, 3.0, 1.0))[0] == pytest.approx(
+        1.0, rel=1e-12)
+
+
+def test_sensitivity_leaves_out_constant_parameters_and_metrics():
+    rows = [{"status": "success", **{p: 1.0 for p in COLUMNS if p.endswith(("_m", "_N", "_s",
+                                                                            "_kg", "_rad"))}}
+            for _ in range(200)]
+    rng = np.random.default_rng(0)
+    for row in rows:
+        row["object_mass_kg"] = rng.uniform(5.0, 15.0)
+        row["tracking_rms_after_0.5s_m"] = abs(row["object_mass_kg"] - 10.0)
+        row["peak_torque_Nm"] = 150.0
+    table = sensitivity(rows + [{"status": "failed", "object_mass_kg": 99.0}])
+    assert list(table) == ["object_mass_kg"]
+    assert table["object_mass_kg"]["tracking_rms_after_0.5s_m"] > 0.9
+    assert table["object_mass_kg"]["peak_torque_Nm"] is None
+
+
 def test_failing_runs_are_rows_and_listed():
     scenario, spec = parse_sweep(_document(initial_position={"choice": [[0.05, 0.05],
                                                                         [5.0, 5.0]]}))
@@ -257,6 +296,8 @@ def test_command_writes_table_summary_figure_and_report(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["runs"] == 6 and summary["failure_rate"] == 0.0 and summary["seed"] == 3
     assert (out / "figures" / "sweep.png").stat().st_size > 1000
+    assert (out / "figures" / "sensitivity.png").stat().st_size > 1000
+    assert set(summary["sensitivity_over_successful_runs"]) >= {"object_mass_kg"}
     assert "Failure rate" in (out / "sweep.md").read_text()
 
 

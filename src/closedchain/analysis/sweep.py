@@ -50,9 +50,10 @@ from .sweep_engine import _engine, run_chunk, run_one
 from .sweep_spec import (COLUMNS, DEFAULT_CHUNK, METRICS, PERCENTILES, Distribution,
                          RunParameters, SweepSpec, load_sweep, parse_sweep, sample_run)
 
-__all__ = ["COLUMNS", "LOCAL_CLUSTER_CONFIG", "METRICS", "PERCENTILES", "Distribution", "RunParameters", "SweepSpec",
-           "chunks", "load_sweep", "parse_sweep", "run_chunk", "run_one", "run_sweep",
-           "sample_run", "summarize"]
+__all__ = ["COLUMNS", "LOCAL_CLUSTER_CONFIG", "METRICS", "PARAMETERS", "PERCENTILES",
+           "SENSITIVITY_BINS", "Distribution", "RunParameters", "SweepSpec", "chunks",
+           "explained_variance", "load_sweep", "parse_sweep", "run_chunk", "run_one", "run_sweep",
+           "sample_run", "sensitivity", "summarize"]
 
 
 #: Dask settings of the local cluster the sweep starts (measured, bench_sweep.py): the
@@ -146,6 +147,66 @@ def _run_dask(scenario, spec, seed, parts, n, scheduler, workers, progress) -> l
     return rows
 
 
+#: The sampled parameters of a row (columns of COLUMNS a [sweep] table can vary).
+PARAMETERS = ("object_mass_kg", "initial_x_m", "initial_y_m", "force_setpoint_x_N",
+              "force_setpoint_y_N", "control_period_s", "angle_noise_std_rad",
+              "rate_noise_std_rad_s")
+
+
+#: Most bins of :func:`sensitivity`'s estimate (fewer for few runs: >= 10 runs per bin).
+SENSITIVITY_BINS = 20
+
+
+def _bins(x: np.ndarray) -> np.ndarray:
+    """Bin label of each x: one bin per value for a parameter with few distinct values,
+    else equal-count (quantile) bins: at most SENSITIVITY_BINS, at least 3 (so a V-shaped
+    dependence shows), ~10 runs or more each."""
+    count = int(min(SENSITIVITY_BINS, max(3, len(x) // 10)))
+    unique = np.unique(x)
+    if len(unique) <= count:
+        return np.searchsorted(unique, x)
+    edges = np.quantile(x, np.linspace(0.0, 1.0, count + 1)[1:-1])
+    return np.searchsorted(edges, x, side="right")
+
+
+def explained_variance(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
+    """(S1, floor): the fraction of Var(y) explained by x alone, Var(E[y | x]) / Var(y),
+    estimated by binning x (:func:`_bins`); and its value expected for a y that does not
+    depend on x at all, (bins - 1) / (n - 1). Unlike a (rank) correlation it sees
+    dependences that are not monotonic (the tracking offset grows with |m - m_nominal|)."""
+    labels = _bins(x)
+    counts = np.bincount(labels)
+    used = counts > 0
+    means = np.bincount(labels, weights=y)[used] / counts[used]
+    between = float(np.sum(counts[used] * (means - y.mean())**2)) / len(y)
+    return between / float(np.var(y)), (used.sum() - 1) / (len(y) - 1)
+
+
+def sensitivity(rows: Iterable[dict]) -> dict:
+    """First-order sensitivity of each metric to each sampled parameter over the
+    successful runs: ``{parameter: {metric: S1}}``, S1 in [0, 1] from
+    :func:`explained_variance`; ``"floor"`` per parameter is the S1 of a metric that
+    does not depend on it. Parameters constant over the runs are left out; S1 is None
+    where fewer than 3 runs have the metric or the metric is constant.
+    """
+    good = [row for row in rows if row["status"] == "success"]
+    table = {}
+    for parameter in PARAMETERS:
+        x = np.array([row[parameter] for row in good], float)
+        if len(x) < 3 or np.ptp(x) == 0.0:
+            continue
+        table[parameter] = {}
+        for metric in METRICS:
+            y = np.array([row[metric] for row in good], float)
+            keep = np.isfinite(y)
+            if keep.sum() < 3 or np.ptp(x[keep]) == 0.0 or np.ptp(y[keep]) == 0.0:
+                table[parameter][metric] = None
+                continue
+            table[parameter][metric], floor = explained_variance(x[keep], y[keep])
+            table[parameter]["floor"] = max(floor, table[parameter].get("floor", 0.0))
+    return table
+
+
 def summarize(rows: Iterable[dict]) -> dict:
     """Percentiles of each metric over the successful runs, failure rate, failing runs."""
     rows = list(rows)
@@ -165,4 +226,5 @@ def summarize(rows: Iterable[dict]) -> dict:
         "failing_runs": [row["run"] for row in failed],
         "failing_messages": {str(row["run"]): row["message"] for row in failed},
         "percentiles_over_successful_runs": percentiles,
+        "sensitivity_over_successful_runs": sensitivity(rows),
     }

@@ -5,9 +5,12 @@ Writes, all-or-nothing (see :func:`.output.staged_output`):
 * ``DIR/sweep.csv``: one row per run, the columns of
   :data:`closedchain.analysis.sweep.COLUMNS` (SI units; an empty cell where a failed run
   has no samples);
-* ``DIR/summary.json``: percentiles of each metric over the successful runs,
-  failure rate, failing run indices and messages, seed, scheduler, wall time;
-* ``DIR/figures/sweep.png``: histograms with percentiles (see :mod:`.sweep_plots`);
+* ``DIR/summary.json``: percentiles of each metric over the successful runs, their
+  first-order sensitivities to the sampled parameters, failure rate, failing run
+  indices and messages, seed, scheduler, wall time;
+* ``DIR/figures/sweep.png``: histograms with percentiles, failure rate;
+  ``DIR/figures/sensitivity.png``: first-order sensitivities of the metrics to the
+  sampled parameters and the strongest dependences (see :mod:`.sweep_plots`);
 * ``DIR/sweep.md``: a short report.
 
 ``--scheduler``: "local" (default: a Dask LocalCluster, one single-threaded
@@ -32,7 +35,7 @@ from ..analysis.scenario import scenario_json
 from ..analysis.sweep import COLUMNS, METRICS, PERCENTILES, load_sweep, run_sweep, summarize
 from ..errors import ConfigError
 from .output import staged_output, write_json
-from .sweep_plots import sweep_figure
+from .sweep_plots import sensitivity_figure, sweep_figure
 
 __all__ = ["add_sweep_parser", "run_sweep_command", "write_csv"]
 
@@ -90,6 +93,19 @@ def _report(name: str, summary: dict, args, elapsed: float) -> str:
         cells = ([f"{values[f'p{q}']:.4g}" for q in PERCENTILES] + [f"{values['max']:.4g}"]
                  if values else ["-"] * (len(PERCENTILES) + 1))
         lines.append(f"| {metric} | " + " | ".join(cells) + " |")
+    correlation = summary["sensitivity_over_successful_runs"]
+    if correlation:
+        floor = max(values.get("floor", 0.0) for values in correlation.values())
+        lines += ["", "First-order sensitivity S1 of each metric to each sampled parameter: the "
+                  "share of the metric's variance explained by that parameter alone (binned "
+                  f"estimate over the successful runs; a parameter it does not depend on "
+                  f"gives about {floor:.3f}):", "",
+                  "![sensitivity](figures/sensitivity.png)", "",
+                  "| parameter | " + " | ".join(METRICS) + " |",
+                  "|---|" + "---|" * len(METRICS)]
+        for parameter, values in correlation.items():
+            lines.append(f"| {parameter} | " + " | ".join(
+                "-" if values[m] is None else f"{values[m]:.3f}" for m in METRICS) + " |")
     if summary["failures"]:
         lines += ["", "Failing runs (index: message; all in summary.json):", ""]
         for run, message in list(summary["failing_messages"].items())[:50]:
@@ -126,6 +142,7 @@ def run_sweep_command(args) -> int:
             **summary, "seed": args.seed, "scheduler": args.scheduler,
             "wall_time_s": elapsed, "columns": COLUMNS, "scenario": scenario_json(scenario)}))
         sweep_figure(rows, summary, folder / "figures" / "sweep.png", scenario.name)
+        sensitivity_figure(rows, summary, folder / "figures" / "sensitivity.png", scenario.name)
         (folder / "sweep.md").write_text(_report(scenario.name, summary, args, elapsed),
                                          encoding="utf-8")
     print(f"wrote {args.out}/sweep.md ({summary['runs']} runs, {summary['failures']} failed) "

@@ -1,4 +1,6 @@
-"""Summary figure of a Monte Carlo sweep: histograms with percentile marks, failure rate."""
+"""Figures of a Monte Carlo sweep: histograms with percentile marks and the failure rate
+(:func:`sweep_figure`); first-order sensitivities and the strongest dependences
+(:func:`sensitivity_figure`)."""
 
 from __future__ import annotations
 
@@ -9,7 +11,7 @@ from matplotlib.figure import Figure
 
 from ..analysis.sweep import METRICS
 
-__all__ = ["sweep_figure"]
+__all__ = ["sensitivity_figure", "sweep_figure"]
 
 _LABELS = {
     "tracking_rms_after_0.5s_m": ("tracking RMS after 0.5 s", "mm", 1e3),
@@ -18,6 +20,16 @@ _LABELS = {
     "peak_torque_Nm": ("peak |torque|", "N m", 1.0),
 }
 _MARKS = (50, 95, 99)
+_PARAMETER_LABELS = {
+    "object_mass_kg": ("object mass", "kg", 1.0),
+    "initial_x_m": ("initial x", "mm", 1e3),
+    "initial_y_m": ("initial y", "mm", 1e3),
+    "force_setpoint_x_N": ("set-point F_Ix", "N", 1.0),
+    "force_setpoint_y_N": ("set-point F_Iy", "N", 1.0),
+    "control_period_s": ("control period", "ms", 1e3),
+    "angle_noise_std_rad": ("angle noise std", "mrad", 1e3),
+    "rate_noise_std_rad_s": ("rate noise std", "mrad/s", 1e3),
+}
 
 
 def sweep_figure(rows: list[dict], summary: dict, path: Path, title: str = "sweep") -> Path:
@@ -50,6 +62,67 @@ def sweep_figure(rows: list[dict], summary: dict, path: Path, title: str = "swee
     figure.suptitle(f"{title}: {summary['runs']} runs, failure rate "
                     f"{100 * summary['failure_rate']:.2f} % ({summary['failures']})"
                     + (f"; failing runs {listed}" if failing else ""), fontsize=11)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    figure.savefig(path, dpi=110)
+    return path
+
+
+def sensitivity_figure(rows: list[dict], summary: dict, path: Path,
+                       title: str = "sweep") -> Path:
+    """Write a PNG: left, the first-order sensitivity S1 (share of the variance explained)
+    of each metric to each sampled parameter (``summary["sensitivity_over_successful_runs"]``);
+    right, each metric against the parameter that explains most of it, successful runs."""
+    correlation = summary["sensitivity_over_successful_runs"]
+    parameters = list(correlation)
+    figure = Figure(figsize=(14, 7), layout="constrained")
+    axes = figure.subplot_mosaic([["heat", "m0", "m1"], ["heat", "m2", "m3"]],
+                                 width_ratios=[1.1, 1, 1])
+    heat = axes["heat"]
+    if parameters:
+        rho = np.array([[np.nan if correlation[p][m] is None else correlation[p][m]
+                         for m in METRICS] for p in parameters])
+        image = heat.imshow(rho, cmap="viridis", vmin=0.0, vmax=1.0, aspect="auto")
+        for (i, j), value in np.ndenumerate(rho):
+            heat.text(j, i, "-" if np.isnan(value) else f"{value:.2f}", ha="center",
+                      va="center", fontsize=9, color="black" if value > 0.6 else "white")
+        heat.set_xticks(range(len(METRICS)), [_LABELS[m][0] for m in METRICS], rotation=30,
+                        ha="right", fontsize=8)
+        heat.set_yticks(range(len(parameters)), [_PARAMETER_LABELS[p][0] for p in parameters],
+                        fontsize=9)
+        floor = max(correlation[p].get("floor", 0.0) for p in parameters)
+        figure.colorbar(image, ax=heat, shrink=0.6,
+                        label=f"S1, share of variance explained (noise floor {floor:.3f})")
+    else:
+        heat.text(0.5, 0.5, "no parameter varies", ha="center", va="center",
+                  transform=heat.transAxes)
+    heat.set_title("first-order sensitivity, successful runs", fontsize=10)
+    good = [row for row in rows if row["status"] == "success"]
+    for k, metric in enumerate(METRICS):
+        ax = axes[f"m{k}"]
+        label, unit, scale = _LABELS[metric]
+        ranked = [(correlation[p][metric], p) for p in parameters
+                  if correlation[p][metric] is not None]
+        if not ranked or not good:
+            values = np.array([row[metric] for row in good], float) * scale
+            values = values[np.isfinite(values)]
+            text = (f"constant over the runs:\n{values[0]:.4g} {unit}"
+                    if len(values) and np.ptp(values) == 0.0 else "no varying parameter")
+            ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes)
+            ax.set_axis_off()
+            ax.set_title(label, fontsize=9)
+            continue
+        strength, parameter = max(ranked)
+        p_label, p_unit, p_scale = _PARAMETER_LABELS[parameter]
+        x = np.array([row[parameter] for row in good], float) * p_scale
+        y = np.array([row[metric] for row in good], float) * scale
+        ax.scatter(x, y, s=4, alpha=0.35, color="#4c72b0", rasterized=True, linewidths=0)
+        ax.set_xlabel(f"{p_label} ({p_unit})")
+        ax.set_ylabel(f"{label} ({unit})")
+        ax.set_title(f"S1 = {strength:.2f}", fontsize=9)
+        ax.grid(alpha=0.3)
+    figure.suptitle(f"{title}: what the metrics depend on ({len(good)} successful runs)",
+                    fontsize=11)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=110)
