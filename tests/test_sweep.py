@@ -170,8 +170,8 @@ def test_a_run_failing_midway_is_flagged_and_checked_in_full():
     forces[:, 0:2] = params.force_setpoint
     p = np.column_stack([np.full(params.samples, params.object_mass), params.noise])
     acc0 = np.concatenate([x0, [0.0, 0.0, 0.0, 0.0, math.inf]])
-    final = engine.summary(params.control_period, params.samples)(
-        acc0, references, forces, p, windows)[-1]
+    final = np.ravel(engine.summary(params.control_period, params.samples)(
+        acc0, references, forces, p, windows))
     assert final[8 + SUMMARY.index("first_flagged_sample")] <= row["samples"]
 
 
@@ -244,6 +244,36 @@ def test_sensitivity_leaves_out_constant_parameters_and_metrics():
     assert list(table) == ["object_mass_kg"]
     assert table["object_mass_kg"]["tracking_rms_after_0.5s_m"] > 0.9
     assert table["object_mass_kg"]["peak_torque_Nm"] is None
+
+
+def test_noise_that_breaks_the_closure_fails_runs_not_the_sweep():
+    """1 rad of angle noise: the measured left-arm angles soon admit no closure, Phi is
+    not finite; each run must end as a failed row naming the singular Phi (numpy's SVD
+    of a NaN matrix raised LinAlgError out of run_one before)."""
+    scenario, spec = parse_sweep(_document(sensor_noise={"angle_std": 1.0}))
+    rows = run_sweep(scenario, spec, 4, seed=11, scheduler="none")
+    assert [row["status"] for row in rows] == ["failed"] * 4
+    assert all("Phi is singular" in row["message"] for row in rows)
+
+
+def test_nan_flags_survive_fast_math(tmp_path):
+    """The summary's NaN test is a comparison in C: built with -ffast-math, which lets the
+    compiler assume no NaN, it must still flag a NaN state (the build appends
+    -fno-finite-math-only after the user's flags)."""
+    from closedchain.control.compiled import build_library
+    scenario, _ = parse_sweep(_document())
+    engine = _engine(scenario)
+    step = sweep_summary_step_function(engine.plant, engine.controller, 0.001)
+    library = build_library([step], backend="c", flags=("-O2", "-ffast-math"),
+                            directory=tmp_path)
+    x = engine.initial_state(10.0, np.array([0.05, 0.05]), np.array([1.0, 1.5]))
+    x[5] = np.nan
+    reference = np.array([0.1, 0.1, 0.8, 0.0, 0.0, 0.0, 0.0, 0.0])
+    after = np.ravel(library.fast["summary_step"](
+        np.concatenate([x, [0.0, 0.0, 0.0, 0.0, math.inf]]), reference,
+        np.array([1.0, 1.5, 0.0, 0.0]), np.array([10.0, 0.0, 0.0, 0.0, 0.0]),
+        np.array([5.0, 1.0, 1.0])))
+    assert after[12] == 5.0
 
 
 def test_failing_runs_are_rows_and_listed():

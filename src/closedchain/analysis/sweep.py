@@ -20,22 +20,25 @@ constant or a uniform/choice distribution, >= 0).
 
 Sampling: run ``i`` of seed ``s`` draws from ``numpy.random.default_rng([s, i])``
 in a fixed order (mass, initial position, set-point, period, angle std, rate
-std, then the noise sequence; a constant draws nothing), so a run's parameters and metrics do not depend on how the runs are
-split into chunks or on which worker runs them.
+std, then the noise sequence; a constant draws nothing), so a run's parameters
+and metrics do not depend on how the runs are split into chunks or on which
+worker runs them.
 
-Engine: one CasADi rollout per control period and number of samples, compiled
-with the plant's object mass and the sensor noise as RUNTIME inputs (so one
+Engine (:mod:`.sweep_engine`): per control period and number of samples, a
+summary rollout (a CasADi ``fold`` that returns the run's metrics and its
+first flagged sample) and a full rollout (every sample), both compiled with
+the plant's object mass and the sensor noise as RUNTIME inputs (so one
 compilation per period serves every mass; cached in-process and on disk).
 The controller keeps its nominal model (the scenario's ``nominal_mass``); the
 force set-point enters through the per-sample force table. Failure detection
-is that of :class:`~closedchain.simulation.CompiledClosedLoop`: samples the
-cheap tests (non-finite, conditioning bounds, reach band) flag are re-checked
-with the reference plant and controller. A start that cannot be held
-(unreachable, torques over the limit) counts as a failed run at t = 0.
+is that of :class:`~closedchain.simulation.CompiledClosedLoop`: a run the
+cheap tests (non-finite, conditioning bounds, reach band) flag anywhere is
+re-run in full and its flagged samples re-checked with the reference plant
+and controller. A start that cannot be held (unreachable, torques over the
+limit) counts as a failed run at t = 0.
 
-Per-run metrics (SI units; NaN in memory, an empty cell in sweep.csv, where a failed run has
-no samples there):
-see :data:`COLUMNS`.
+Per-run metrics (SI units; NaN in memory, an empty cell in sweep.csv, where a
+failed run has no samples there): see :data:`COLUMNS`.
 """
 
 from __future__ import annotations
@@ -44,7 +47,7 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from ..errors import ConfigError
+from ..errors import ConfigError, ParameterError
 from .scenario import Scenario
 from .sweep_engine import _engine, run_chunk, run_one
 from .sweep_spec import (COLUMNS, DEFAULT_CHUNK, METRICS, PERCENTILES, Distribution,
@@ -160,7 +163,7 @@ SENSITIVITY_BINS = 20
 def _bins(x: np.ndarray) -> np.ndarray:
     """Bin label of each x: one bin per value for a parameter with few distinct values,
     else equal-count (quantile) bins: at most SENSITIVITY_BINS, at least 3 (so a V-shaped
-    dependence shows), ~10 runs or more each."""
+    dependence shows), and ~10 runs or more each where there are 30 runs or more."""
     count = int(min(SENSITIVITY_BINS, max(3, len(x) // 10)))
     unique = np.unique(x)
     if len(unique) <= count:
@@ -171,15 +174,22 @@ def _bins(x: np.ndarray) -> np.ndarray:
 
 def explained_variance(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     """(S1, floor): the fraction of Var(y) explained by x alone, Var(E[y | x]) / Var(y),
-    estimated by binning x (:func:`_bins`); and its value expected for a y that does not
-    depend on x at all, (bins - 1) / (n - 1). Unlike a (rank) correlation it sees
-    dependences that are not monotonic (the tracking offset grows with |m - m_nominal|)."""
+    in [0, 1], estimated by binning x (:func:`_bins`); and its value expected for a y
+    that does not depend on x at all, (bins - 1) / (n - 1). Unlike a (rank) correlation
+    it sees dependences that are not monotonic (the tracking offset grows with
+    |m - m_nominal|). x, y: (n,) finite, n >= 2, y not constant."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    if x.ndim != 1 or x.shape != y.shape or len(x) < 2:
+        raise ParameterError(f"explained_variance: expected x and y of one shape (n,), n >= 2; "
+                             f"got {x.shape} and {y.shape}")
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))) or np.ptp(y) == 0.0:
+        raise ParameterError("explained_variance: expected finite x and y and a y that varies")
     labels = _bins(x)
     counts = np.bincount(labels)
     used = counts > 0
     means = np.bincount(labels, weights=y)[used] / counts[used]
     between = float(np.sum(counts[used] * (means - y.mean())**2)) / len(y)
-    return between / float(np.var(y)), (used.sum() - 1) / (len(y) - 1)
+    return min(1.0, between / float(np.var(y))), (used.sum() - 1) / (len(y) - 1)
 
 
 def sensitivity(rows: Iterable[dict]) -> dict:
@@ -187,7 +197,8 @@ def sensitivity(rows: Iterable[dict]) -> dict:
     successful runs: ``{parameter: {metric: S1}}``, S1 in [0, 1] from
     :func:`explained_variance`; ``"floor"`` per parameter is the S1 of a metric that
     does not depend on it. Parameters constant over the runs are left out; S1 is None
-    where fewer than 3 runs have the metric or the metric is constant.
+    where fewer than 3 runs have the metric, or the metric or the parameter is constant
+    over the runs that have it.
     """
     good = [row for row in rows if row["status"] == "success"]
     table = {}

@@ -182,12 +182,11 @@ class _Engine:
         return self._rollouts[key]
 
     def summary(self, period: float, samples: int):
-        """The SUMMARY rollout: (acc0, references, forces, p, windows) -> acc rows (N, 13)."""
+        """The SUMMARY rollout: (acc0, references, forces, p, windows) -> final acc (13,)."""
         key = ("summary", period, samples)
         if key not in self._rollouts:
-            step = sweep_summary_step_function(self.plant, self.controller, period)
-            library = build_library([step.mapaccum("summary", samples)])
-            self._rollouts[key] = library.fast["summary"]
+            folded = sweep_summary_step_function(self.plant, self.controller, period).fold(samples)
+            self._rollouts[key] = build_library([folded]).fast[folded.name()]
         return self._rollouts[key]
 
     def table(self, period: float, samples: int):
@@ -273,7 +272,7 @@ def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
     p[:, 1:5] = params.noise
     if not full_outputs:
         acc0 = np.concatenate([x0, [0.0, 0.0, 0.0, 0.0, math.inf]])
-        final = engine.summary(period, samples)(acc0, references, forces, p, windows)[-1]
+        final = np.ravel(engine.summary(period, samples)(acc0, references, forces, p, windows))
         if final[12] == math.inf:                   # no sample flagged: the summary is the row
             sum_sq, track_max, force_max, peak = final[8:12]
             tracked, forced = windows[:, 1].sum(), windows[:, 2].sum()
@@ -323,7 +322,7 @@ def _first_failure(engine, params, states, u, cond, observed, references):
         data = ReducedPlantData(states[k, 0:4].copy(), states[k, 4:8].copy())
         try:
             seen = plant.observe(data)
-        except (ClosedChainError, FloatingPointError) as error:
+        except (ClosedChainError, FloatingPointError, np.linalg.LinAlgError) as error:
             return int(k), f"t = {t:.6g} s: {error}"
         measured = np.array(seen.controller_state, float)
         measured[0:4] += params.noise[k]
@@ -333,7 +332,7 @@ def _first_failure(engine, params, states, u, cond, observed, references):
             controller.evaluate(t, measured)
         except ClosedChainError as error:
             return int(k), str(error)
-        except FloatingPointError as error:
+        except (FloatingPointError, np.linalg.LinAlgError) as error:
             return int(k), f"t = {t:.6g} s: {error}"
     return len(states), ""
 

@@ -117,6 +117,9 @@ def _distribution(where: str, key: str, value, size: int) -> Distribution:
         if size == 2 and not (isinstance(value, list) and len(value) == 2):
             raise ConfigError(f"{where} = {value!r}: expected a pair [x, y] or a table such as "
                               "{uniform = [low, high]}")
+        if size == 1 and not _number(value):
+            raise ConfigError(f"{where} = {value!r}: expected a finite number or a table such "
+                              "as {uniform = [low, high]}")
         dist = Distribution("constant", (_value(where, value, size),), size)
     else:
         if len(value) != 1 or next(iter(value)) not in _KINDS:
@@ -126,7 +129,7 @@ def _distribution(where: str, key: str, value, size: int) -> Distribution:
         if not isinstance(args, list) or (kind != "choice" and len(args) != 2) or not args:
             raise ConfigError(f"{where}.{kind} = {args!r}: expected "
                               f"{'a non-empty list of values' if kind == 'choice' else '[a, b]'}")
-        parsed = tuple(_value(f"{where}.{kind}", a, size) for a in args)
+        parsed = tuple(_value(f"{where}.{kind}[{i}]", a, size) for i, a in enumerate(args))
         if kind == "uniform" and not np.all(np.asarray(parsed[0]) <= np.asarray(parsed[1])):
             raise ConfigError(f"{where}.uniform = {args!r}: expected low <= high")
         if kind == "normal" and not np.all(np.asarray(parsed[1]) >= 0):

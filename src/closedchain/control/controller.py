@@ -21,7 +21,7 @@ from .linearizing import STATE_SIZE, LinearizingFeedback
 from .outer_loop import OuterLoop
 
 __all__ = ["ConstantForce", "ControlOutput", "Controller", "TrajectoryForceController",
-           "DEFAULT_COND_LIMIT", "joint_reference"]
+           "DEFAULT_COND_LIMIT", "condition_number", "joint_reference"]
 
 #: Largest condition number of Phi accepted before the controller refuses to
 #: act. The paper's paths stay below ~2e2 (the line's start, a near-folded left
@@ -100,6 +100,16 @@ def _wrap(angle: np.ndarray) -> np.ndarray:
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
 
 
+def condition_number(matrix) -> float:
+    """2-norm condition number sigma_max / sigma_min of ``matrix`` (n, n); inf for a
+    non-finite or singular matrix (where numpy's SVD would raise or divide by zero)."""
+    matrix = np.asarray(matrix, dtype=float)
+    if not np.all(np.isfinite(matrix)):
+        return float("inf")
+    singular = np.linalg.svd(matrix, compute_uv=False)
+    return float(singular[0] / singular[-1]) if singular[-1] > 0.0 else float("inf")
+
+
 @dataclass(frozen=True)
 class TrajectoryForceController:
     """u = alpha(x) + beta(x) v with v from pole placement, for a Cartesian path and a force set-point.
@@ -133,16 +143,19 @@ class TrajectoryForceController:
         """
         x = as_vector(x, STATE_SIZE, "x")
         phi, drift, z = self.linearization.evaluate(x)
-        cond = float(np.linalg.cond(phi))
+        cond = condition_number(phi)
         if not cond < self.cond_limit:
+            closed = True
             try:
                 theta = np.concatenate([x[0:2], self.model.right_angles(x[0:2])])
             except ClosedChainError:   # the closure itself is lost: name the left arm only
-                theta = x[0:2]
+                theta, closed = x[0:2], False
+            why = ("an arm is stretched or folded" if closed and np.all(np.isfinite(phi)) else
+                   "Phi is not finite: the right arm cannot reach these left-arm angles' tip")
             raise SingularConfigurationError(
                 f"t = {t:.6g} s: decoupling matrix Phi is singular at theta = "
                 f"({', '.join(f'{a:.6g}' for a in theta)}) rad: cond(Phi) = {cond:.3g} > "
-                f"limit {self.cond_limit:.3g} (an arm is stretched or folded)")
+                f"limit {self.cond_limit:.3g} ({why})")
         theta_d, sample = self.joint_reference(t)
         error = _wrap(theta_d[0] - z[[0, 3]])
         error_dot = theta_d[1] - z[[1, 4]]

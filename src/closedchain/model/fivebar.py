@@ -46,7 +46,8 @@ class FiveBar:
     base_separation: l0, distance from the left base (0, 0) to the right base (l0, 0), m.
     left_links: (l1, l2), m.  right_links: (l3, l4), m.
     object_mass: m, kg; a positive number, or a CasADi/sympy symbol to build
-        graphs in which the mass is a runtime input (the sweep's plant does).
+        graphs in which the mass is a runtime input (the sweep's plant does; the
+        model's methods then take arguments of that back-end).
     gravity: g >= 0, m/s^2, acting along -y.
     elbow_signs: signs of theta2 and theta4 (assembly mode); the default
         (-1, 1) puts both elbows up and out.
@@ -63,8 +64,11 @@ class FiveBar:
 
     def __post_init__(self):
         l0 = positive(self.base_separation, "base_separation", "m")
-        mass = (self.object_mass if is_symbolic(self.object_mass)
-                else positive(self.object_mass, "object_mass", "kg"))
+        mass = self.object_mass
+        if not is_symbolic(mass):
+            mass = positive(mass, "object_mass", "kg")
+        elif mass.is_constant():          # SX(3.0), sympy.Integer(3): a number in disguise
+            positive(float(mass), "object_mass", "kg")
         gravity = non_negative(self.gravity, "gravity", "m/s^2")
         signs = self.elbow_signs
         if isinstance(signs, (str, bytes)) or np.ndim(signs) != 1 or len(signs) != 2:

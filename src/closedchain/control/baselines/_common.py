@@ -36,7 +36,7 @@ from ..._checks import as_vector
 from ...errors import ClosedChainError, ParameterError, SingularConfigurationError
 from ...model import FiveBar
 from ...trajectories import Trajectory, TrajectorySample
-from ..controller import DEFAULT_COND_LIMIT, ConstantForce, joint_reference
+from ..controller import DEFAULT_COND_LIMIT, ConstantForce, condition_number, joint_reference
 
 __all__ = ["DEFAULT_PD_POLES", "PAPER_TORQUE_LIMIT", "ComputedTorqueBase", "condition_number",
            "pd_gains", "raise_singular", "wrap"]
@@ -68,15 +68,6 @@ def pd_gains(poles) -> tuple[float, float]:
 def wrap(angle):
     """Angle(s) wrapped to [-pi, pi) rad (the same wrap as the paper's controller)."""
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
-
-
-def condition_number(matrix) -> float:
-    """2-norm condition number sigma_max / sigma_min; inf for a non-finite matrix."""
-    matrix = np.asarray(matrix, dtype=float)
-    if not np.all(np.isfinite(matrix)):
-        return float("inf")
-    singular = np.linalg.svd(matrix, compute_uv=False)
-    return float(singular[0] / singular[-1]) if singular[-1] > 0.0 else float("inf")
 
 
 def raise_singular(t: float, what: str, cond: float, limit: float, model: FiveBar, theta_L):

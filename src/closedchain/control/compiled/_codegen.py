@@ -31,6 +31,9 @@ DEFAULT_FLAGS = ("-O2", "-march=native")
 #: the generated helpers inline), math that never sets errno (sqrt inlines).
 _BASE_FLAGS = ("-shared", "-fPIC", "-fvisibility=hidden", "-DGCC_HASCLASSVISIBILITY",
                "-fno-math-errno")
+#: Flags added AFTER the user's: the failure flags of the compiled loops test for NaN
+#: and inf by comparisons, which -ffast-math (-ffinite-math-only) would fold away.
+_FINAL_FLAGS = ("-fno-finite-math-only",)
 BACKENDS = ("auto", "c", "vm")
 
 
@@ -139,7 +142,7 @@ def _load_extension(module: str, path: Path):
 
 def _compile(compiler: str, flags: Sequence[str], source: Path, target: Path,
              include: Sequence[str]) -> subprocess.CompletedProcess:
-    command = [*shlex.split(compiler), *_BASE_FLAGS, *flags,
+    command = [*shlex.split(compiler), *_BASE_FLAGS, *flags, *_FINAL_FLAGS,
                *[f"-I{path}" for path in include], str(source), "-o", str(target), "-lm"]
     return subprocess.run(command, capture_output=True, text=True)
 
@@ -180,7 +183,7 @@ def build_library(functions: Sequence[ca.Function], *, backend: str = "auto",
     generated = generator.dump()
     bindings = [_binding(function) for function in functions]
     identity = "\n".join([generated, compiler, _compiler_identity(compiler), " ".join(flags),
-                          " ".join(_BASE_FLAGS), sys.version, np.__version__,
+                          " ".join(_BASE_FLAGS + _FINAL_FLAGS), sys.version, np.__version__,
                           _cpu_identity() if any("native" in flag for flag in flags) else ""])
     digest = hashlib.sha256(identity.encode()).hexdigest()[:20]
     module = f"_closedchain_{digest}"
