@@ -10,7 +10,7 @@ OUT ?= results/reproduction
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test,mujoco,pinocchio]'
+	$(PY) -m pip install --quiet -e '.[test,mujoco,pinocchio,parquet]'
 	touch $(STAMP)
 
 reproduce: $(STAMP)

@@ -331,6 +331,45 @@ def test_command_writes_table_summary_figure_and_report(tmp_path):
     assert "Failure rate" in (out / "sweep.md").read_text()
 
 
+def test_parquet_table_holds_the_rows_with_nulls_and_units(tmp_path):
+    """--table parquet: the same rows as the in-process sweep, typed; a failed run's
+    missing metrics are null (not NaN); each field carries its COLUMNS description."""
+    pq = pytest.importorskip("pyarrow.parquet")
+    config = tmp_path / "short.toml"
+    text = SWEEP_LINE.read_text().replace("duration = 1.0\ncontrol", "duration = 0.2\ncontrol")
+    config.write_text(text.replace("initial_position = {normal = [[0.05, 0.05], 0.01]}",
+                                   "initial_position = {choice = [[0.05, 0.05], [5.0, 5.0]]}"))
+    out = tmp_path / "out"
+    status = run_sweep_command(_args(str(config), "--n", "8", "--out", str(out), "--seed", "2",
+                                     "--scheduler", "none", "--quiet", "--table", "parquet"))
+    table = pq.read_table(out / "sweep.parquet")
+    assert not (out / "sweep.csv").exists() and table.column_names == list(COLUMNS)
+    assert str(table.schema.field("run").type) == "int64"
+    assert table.schema.field("object_mass_kg").metadata[b"description"] == \
+        COLUMNS["object_mass_kg"].encode()
+    scenario, spec = load_sweep(config)
+    expected = run_sweep(scenario, spec, 8, seed=2, scheduler="none")
+    got = table.to_pylist()
+    failed = [row["run"] for row in expected if row["status"] == "failed"]
+    assert failed and status == 1 and len(got) == 8
+    for a, b in zip(got, expected):
+        for key in COLUMNS:
+            if isinstance(b[key], float) and math.isnan(b[key]):
+                assert a[key] is None, key
+            else:
+                assert a[key] == b[key], key
+
+
+def test_parquet_without_pyarrow_is_refused_before_the_sweep(tmp_path, monkeypatch):
+    import sys
+    from closedchain.errors import MissingDependencyError
+    monkeypatch.setitem(sys.modules, "pyarrow", None)          # import pyarrow -> ImportError
+    with pytest.raises(MissingDependencyError, match=r"pip install 'closedchain\[parquet\]'"):
+        run_sweep_command(_args(str(SWEEP_LINE), "--n", "3", "--out", str(tmp_path / "o"),
+                                "--table", "parquet", "--scheduler", "none", "--quiet"))
+    assert not (tmp_path / "o").exists()
+
+
 @pytest.mark.parametrize("argv, fragment", [
     (["--n", "0"], "--n 0"),
     (["--n", "3", "--workers", "0"], "--workers 0"),

@@ -4,7 +4,9 @@ Writes, all-or-nothing (see :func:`.output.staged_output`):
 
 * ``DIR/sweep.csv``: one row per run, the columns of
   :data:`closedchain.analysis.sweep.COLUMNS` (SI units; an empty cell where a failed run
-  has no samples);
+  has no samples); with ``--table parquet``, ``DIR/sweep.parquet`` instead (typed
+  columns, null for an empty cell, each column's meaning and unit in its field
+  metadata; needs pyarrow: ``pip install 'closedchain[parquet]'``);
 * ``DIR/summary.json``: percentiles of each metric over the successful runs, their
   first-order sensitivities to the sampled parameters, failure rate, failing run
   indices and messages, seed, scheduler, wall time;
@@ -33,11 +35,17 @@ from tqdm import tqdm
 
 from ..analysis.scenario import scenario_json
 from ..analysis.sweep import COLUMNS, METRICS, PERCENTILES, load_sweep, run_sweep, summarize
-from ..errors import ConfigError
+from ..errors import ConfigError, MissingDependencyError
 from .output import staged_output, write_json
 from .sweep_plots import sensitivity_figure, sweep_figure
 
-__all__ = ["add_sweep_parser", "run_sweep_command", "write_csv"]
+__all__ = ["TABLE_FORMATS", "add_sweep_parser", "run_sweep_command", "write_csv",
+           "write_parquet"]
+
+TABLE_FORMATS = ("csv", "parquet")
+#: Columns of the per-run table that are not float64 (SI units, see COLUMNS).
+_INTEGER_COLUMNS = ("run", "samples")
+_TEXT_COLUMNS = ("status", "message")
 
 
 def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
@@ -53,6 +61,8 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
                             "'none' (in this process) or a Dask scheduler address")
     sweep.add_argument("--workers", type=int, default=None,
                        help="workers of the local cluster (default: one per CPU core)")
+    sweep.add_argument("--table", choices=TABLE_FORMATS, default="csv",
+                       help="per-run table: sweep.csv (default) or sweep.parquet (needs pyarrow)")
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     return sweep
 
@@ -67,6 +77,33 @@ def write_csv(path: Path, rows: list[dict]) -> None:
         for row in rows:
             writer.writerow({k: ("" if v != v else repr(v)) if isinstance(v, float) else v
                              for k, v in row.items()})
+
+
+def _pyarrow():
+    try:
+        import pyarrow
+        import pyarrow.parquet
+    except ImportError:
+        raise MissingDependencyError("--table parquet: pyarrow is not installed: "
+                                     "pip install 'closedchain[parquet]'") from None
+    return pyarrow
+
+
+def write_parquet(path: Path, rows: list[dict]) -> None:
+    """sweep.parquet: the columns of COLUMNS, int64 (run, samples), string (status,
+    message) or float64 (SI units); null where sweep.csv has an empty cell, never NaN.
+    Each field's metadata holds its COLUMNS description (meaning and unit)."""
+    pa = _pyarrow()
+    fields, arrays = [], []
+    for name, meaning in COLUMNS.items():
+        kind = (pa.int64() if name in _INTEGER_COLUMNS else
+                pa.string() if name in _TEXT_COLUMNS else pa.float64())
+        values = [row[name] for row in rows]
+        if kind == pa.float64():
+            values = [None if value != value else float(value) for value in values]
+        fields.append(pa.field(name, kind, metadata={"description": meaning}))
+        arrays.append(pa.array(values, type=kind))
+    pa.parquet.write_table(pa.Table.from_arrays(arrays, schema=pa.schema(fields)), str(path))
 
 
 def _json_ready(value):
@@ -110,7 +147,7 @@ def _report(name: str, summary: dict, args, elapsed: float) -> str:
         lines += ["", "Failing runs (index: message; all in summary.json):", ""]
         for run, message in list(summary["failing_messages"].items())[:50]:
             lines.append(f"- {run}: {message}")
-    lines += ["", "Columns of sweep.csv:", ""]
+    lines += ["", f"Columns of sweep.{getattr(args, 'table', 'csv')} (SI units):", ""]
     lines += [f"- `{column}`: {meaning}" for column, meaning in COLUMNS.items()]
     return "\n".join(lines) + "\n"
 
@@ -126,6 +163,11 @@ def run_sweep_command(args) -> int:
         raise ConfigError(f"--scheduler {args.scheduler!r}: expected 'local', 'none' or an address")
     if args.out.exists() and not args.out.is_dir():
         raise ConfigError(f"--out {args.out}: exists and is not a folder")
+    table = getattr(args, "table", "csv")
+    if table not in TABLE_FORMATS:
+        raise ConfigError(f"--table {table!r}: expected one of {', '.join(TABLE_FORMATS)}")
+    if table == "parquet":
+        _pyarrow()                                  # before the sweep, not after it
     scenario, spec = load_sweep(args.config)
     start = time.perf_counter()
     with tqdm(total=args.n, desc=f"sweep {scenario.name}", unit="run", disable=args.quiet,
@@ -137,7 +179,10 @@ def run_sweep_command(args) -> int:
     elapsed = time.perf_counter() - start
     summary = summarize(rows)
     with staged_output(args.out) as folder:
-        write_csv(folder / "sweep.csv", rows)
+        if table == "parquet":
+            write_parquet(folder / "sweep.parquet", rows)
+        else:
+            write_csv(folder / "sweep.csv", rows)
         write_json(folder / "summary.json", _json_ready({
             **summary, "seed": args.seed, "scheduler": args.scheduler,
             "wall_time_s": elapsed, "columns": COLUMNS, "scenario": scenario_json(scenario)}))
