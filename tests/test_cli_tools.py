@@ -44,6 +44,40 @@ def test_simulate_writes_the_documented_files(short_run):
     assert (short_run / "overview.png").stat().st_size > 10_000
 
 
+def test_timeseries_columns_hold_what_their_names_say(short_run):
+    """Each named column of timeseries.csv against an independent formula (not the
+    result object that wrote it); the file is written with %.10g, so ~1e-9:
+    * x, y: the left arm's tip l1 (cos t1, sin t1) + l2 (cos(t1+t2), sin(t1+t2)), and
+      the right arm's from its base (1, 0) with theta3, theta4 (the closure);
+    * x_d, y_d, vx_d, vy_d: the circle c + r (cos wt, sin wt), w = 2 pi / 2 s;
+    * vx, vy: central differences of x, y (truncation h^2 |p^(3)| / 6 and the 1e-10
+      rounding of x over 2h: well under 0.2 % of the peak speed);
+    * FIx_d, FIy_d: the file's set-point (1.0, 1.5) N; |tau| <= the 150 N m limit."""
+    import csv
+    with open(short_run / "timeseries.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    c = {name: np.array([float(row[name]) for row in rows]) for name in rows[0]}
+    t1, t2, t3, t4 = c["theta1"], c["theta2"], c["theta3"], c["theta4"]
+    left = np.stack([np.cos(t1) + np.cos(t1 + t2), np.sin(t1) + np.sin(t1 + t2)], axis=1)
+    right = np.stack([1.0 + np.cos(t3) + np.cos(t3 + t4), np.sin(t3) + np.sin(t3 + t4)], axis=1)
+    xy = np.stack([c["x"], c["y"]], axis=1)
+    np.testing.assert_allclose(xy, left, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(xy, right, rtol=1e-9, atol=1e-8)
+    w = 2.0 * np.pi / 2.0
+    t = c["t"]
+    np.testing.assert_allclose(c["x_d"], 0.5 + 0.25 * np.cos(w * t), atol=1e-9)
+    np.testing.assert_allclose(c["y_d"], 1.55 + 0.25 * np.sin(w * t), atol=1e-9)
+    np.testing.assert_allclose(c["vx_d"], -0.25 * w * np.sin(w * t), atol=1e-9)
+    np.testing.assert_allclose(c["vy_d"], 0.25 * w * np.cos(w * t), atol=1e-9)
+    h = t[1] - t[0]
+    for name, position in (("vx", c["x"]), ("vy", c["y"])):
+        central = (position[2:] - position[:-2]) / (2 * h)
+        np.testing.assert_allclose(c[name][1:-1], central, atol=2e-3 * np.abs(central).max())
+    np.testing.assert_array_equal(c["FIx_d"], 1.0)
+    np.testing.assert_array_equal(c["FIy_d"], 1.5)
+    assert max(np.abs(c[f"tau{i}"]).max() for i in range(1, 5)) <= 150.0
+
+
 def test_animate_draws_a_gif(short_run, tmp_path, capsys):
     gif = tmp_path / "run.gif"
     assert main(["animate", str(short_run), "--out", str(gif), "--fps", "10", "--speed", "0.5"]) == 0

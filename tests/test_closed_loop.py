@@ -189,3 +189,47 @@ def test_rk4_matches_solve_ivp_on_paper_line(torque_limit, tolerance):
         assert 8.0 < error_2 / error_4 < 32.0, error_2 / error_4
     else:
         assert np.abs(runs["rk4", 4].torque).max() == pytest.approx(150.0)  # saturation was hit
+
+
+def test_controller_settings_of_a_scenario_file_take_effect(tmp_path):
+    """A file's [controller] values reach the controller the scenario builds: the poles
+    (the companion matrix of the built gains has them, to 1e-9), the nominal mass, and
+    k_F and F_d: from zero torques the force error follows -F_d exp(-k_F t) within
+    the zero-order-hold budget k_F h / 2 of F_d (see test_force_error_decays_with_k_F),
+    with k_F = 100 1/s and F_d = (2, -1) N instead of the paper's 300 and (1, 1.5), the
+    torque limit lifted (saturation, not the law, would shape the transient)."""
+    from importlib import resources
+
+    from closedchain.analysis.config import load_scenario
+    text = (resources.files("closedchain") / "scenarios" / "paper_circle.toml").read_text()
+    for old, new in (("nominal_mass = 10.0", "nominal_mass = 9.0"),
+                     ("position_poles = [[-10.0, 0.0], [-86.67, 50.0], [-86.67, -50.0]]",
+                      "position_poles = [[-5.0, 0.0], [-40.0, 30.0], [-40.0, -30.0]]"),
+                     ("force_gain = 300.0", "force_gain = 100.0"),
+                     ("force_setpoint = [1.0, 1.5]", "force_setpoint = [2.0, -1.0]"),
+                     ("duration = 2.0\ncontrol", "duration = 0.1\ncontrol"),
+                     ('initial_torques = "equilibrium"', 'initial_torques = "zero"'),
+                     ("object_mass = 10.0", "object_mass = 9.0"),
+                     ("torque_limit = 150.0", "torque_limit = 1e9")):   # no saturation
+        assert old in text, old
+        text = text.replace(old, new)
+    path = tmp_path / "custom.toml"
+    path.write_text(text)
+    scenario = load_scenario(path)
+    plant, controller = scenario.build()
+    assert controller.model.object_mass == 9.0 and plant.model.object_mass == 9.0
+    k0, k1, k2 = controller.outer_loop.position_gains
+    companion = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-k0, -k1, -k2]])
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(companion)),
+                               np.sort_complex(np.array([-40 - 30j, -40 + 30j, -5.0])),
+                               rtol=1e-9)
+    result = simulate(plant, controller, initial_position=scenario.initial_position,
+                      duration=scenario.duration, control_period=scenario.control_period,
+                      initial_torques="zero")
+    assert result.success, result.message
+    setpoint, gain, h = np.array([2.0, -1.0]), 100.0, scenario.control_period
+    np.testing.assert_allclose(result.interaction_force_desired, np.tile(setpoint, (101, 1)))
+    error = result.interaction_force - setpoint
+    expected = -setpoint * np.exp(-gain * result.time)[:, None]
+    assert np.all(np.abs(error - expected) <= 0.5 * gain * h * np.abs(setpoint)), (
+        np.abs(error - expected).max(axis=0))

@@ -115,6 +115,28 @@ def test_sensor_noise_changes_the_run():
     assert a["force_error_max_after_0.1s_N"] != b["force_error_max_after_0.1s_N"]
 
 
+@pytest.mark.parametrize("noise", [[2e-3, -1e-3, 0.0, 0.0], [0.0, 0.0, 0.05, -0.03]],
+                         ids=["angles", "rates"])
+def test_the_step_law_sees_the_noisy_measurement(noise):
+    """The compiled step's u against the numpy controller evaluated at the measured state
+    x + [noise on theta_L (2), on theta_L_dot (2), 0 (4)] (same law, two implementations:
+    1e-9 relative, the issue's bar); and the noise changes u (so it is not dropped)."""
+    scenario, spec = parse_sweep(_document())
+    engine = _engine(scenario)
+    step = sweep_step_function(engine.plant, engine.controller, 0.001)
+    references, _ = engine.table(0.001, 201)
+    k = 40
+    x = engine.initial_state(10.0, np.array([0.05, 0.05]), np.array(scenario.force_setpoint))
+    x[2:4] = [0.4, -0.3]
+    force = np.array([*scenario.force_setpoint, 0.0, 0.0])
+    u = np.ravel(step(x, references[k], force, [10.0, *noise])[1])
+    measured = x + np.concatenate([noise, np.zeros(4)])
+    expected = engine.controller.evaluate(k * 0.001, measured).u
+    np.testing.assert_allclose(u, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
+    quiet = np.ravel(step(x, references[k], force, [10.0, 0.0, 0.0, 0.0, 0.0])[1])
+    assert np.abs(u - quiet).max() > 1e-3 * np.abs(quiet).max()
+
+
 def test_noise_stds_are_drawn_per_run_and_recorded():
     """Each run draws its stds once; the noise it adds has that std (2002 draws per column
     pair: std of the sample std ~1.6 %, so 10 % is over 6 sigma)."""
@@ -305,6 +327,7 @@ def test_existing_scheduler_address_gives_the_in_process_rows():
         remote = run_sweep(scenario, spec, 8, seed=5, scheduler=cluster.scheduler_address,
                            chunk_size=2)
         assert len(cluster.scheduler.workers) == 2     # the sweep left the cluster running
+    assert [row["run"] for row in remote] == list(range(8))
     assert all(_same(a, b) for a, b in zip(here, remote))
 
 

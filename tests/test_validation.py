@@ -86,10 +86,15 @@ def test_link_mass_study(validation):
         force = np.array([float(r["force_error_max_after_0.5s_N"]) for r in mine])
         assert np.all(np.diff(mass) > 0)
         assert np.all(np.diff(tracking) > 0) and np.all(np.diff(force) > 0), (tracking, force)
-        # At 1e-3 kg the study is the agreement run: the same tracking as the reduced model.
+        # At 1e-3 kg the study's run IS the MuJoCo agreement run (same scenario, engine and
+        # link mass, run separately): the same numbers to the CSV's printing precision;
+        # and it tracks as the reduced model does (the 8 um gap of the agreement table is
+        # < 1 % of the ~1 mm tracking error, so 5 %).
+        engine = next(r for r in agreement if r["path"] == path and r["plant"] == "mujoco")
         reduced = next(r for r in agreement if r["path"] == path and r["plant"] == "reduced")
-        assert tracking[0] == pytest.approx(
-            float(mine[0]["tracking_rms_after_0.5s_m"]), rel=1e-12)
+        for key in ("tracking_max_after_0.5s_m", "position_difference_after_0.5s_m",
+                    "force_difference_after_0.1s_N"):
+            assert float(mine[0][key]) == pytest.approx(float(engine[key]), rel=1e-9), key
         assert float(reduced["tracking_max_after_0.5s_m"]) == pytest.approx(
             float(mine[0]["tracking_max_after_0.5s_m"]), rel=0.05)
         # Beyond ~0.1 kg the unmodelled link weight dominates and the errors grow linearly
