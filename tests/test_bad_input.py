@@ -86,6 +86,20 @@ CASES = [
      ["initial_position", "singular", "cond(Phi)"]),
     ("torques beyond the limit", _edit("torque_limit = 150.0", "torque_limit = 10.0"),
      ["initial torque", "exceeds torque_limit 10 N m"]),
+    ("absurd mass", _edit("object_mass = 10.0", "object_mass = 1e308"),
+     ["[mechanism] object_mass = 1e+308", "magnitude 1e-12 to 1e+12"]),
+    ("underflowing period", _edit("control_period = 0.001", "control_period = 1e-320"),
+     ["[simulation] control_period", "magnitude 1e-12"]),
+    ("400-digit integer", _edit("torque_limit = 150.0", "torque_limit = " + "9" * 400),
+     ["[simulation] torque_limit", "finite number"]),
+    ("duration not a whole number of periods",
+     _edit("duration = 1.0\ncontrol", "duration = 1.0004\ncontrol"),
+     ["[simulation] duration = 1.0004", "whole number of control periods", "e.g. 1 s"]),
+    ("absurd substeps", _edit("rk4_substeps = 4", "rk4_substeps = 1000000000"),
+     ["[simulation] rk4_substeps = 1000000000", "at most 1000"]),
+    ("repeated poles are placed, unstable ones refused",
+     _edit("[-10.0, 0.0], [-86.67, 50.0], [-86.67, -50.0]", "[-10.0, 0.0], [-10.0, 0.0], [10.0, 0.0]"),
+     ["position_poles", "negative real part"]),
 ]
 
 
@@ -99,6 +113,14 @@ def test_bad_scenario_gets_one_clear_line(tmp_path, capsys, text, words):
         assert word in err, f"{word!r} not in {err!r}"
 
 
+def test_a_byte_order_mark_is_not_an_error(tmp_path):
+    """Editors on Windows may start a UTF-8 file with a BOM; TOML itself does not allow it."""
+    from closedchain.analysis.config import load_scenario
+    path = tmp_path / "bom.toml"
+    path.write_text("\ufeff" + PAPER_LINE, encoding="utf-8")
+    assert load_scenario(path).trajectory.end == (0.9, 0.1)
+
+
 def test_missing_and_malformed_files(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["simulate", str(tmp_path / "nope.toml"), "--out", str(out), "--quiet"]) == 2
@@ -109,6 +131,54 @@ def test_missing_and_malformed_files(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "not valid TOML" in err and len(err.splitlines()) == 1
     assert not out.exists()
+
+
+@pytest.mark.parametrize("command", ["simulate", "reproduce", "validate", "compare", "sweep",
+                                     "animate"])
+def test_an_unwritable_out_is_refused_before_any_work(tmp_path, capsys, monkeypatch, command):
+    """--out under a file, or an existing file where a folder goes: one line, exit 2,
+    checked before the run (reproduce would otherwise run for ~20 s, compare ~9 min):
+    every command's work function is replaced by one that fails the test if called."""
+    import closedchain.interfaces.cli as cli
+    import closedchain.interfaces.sweep_cli as sweep_cli
+
+    def work(*args, **kwargs):
+        raise AssertionError("the command started its work before checking --out")
+    for module, name in ((cli, "run_reproduction"), (cli, "run_validation"),
+                         (cli, "run_comparison"), (cli, "run_scenario"), (cli, "animate_run"),
+                         (sweep_cli, "run_sweep"), (cli, "load_scenario"),
+                         (sweep_cli, "load_sweep")):
+        monkeypatch.setattr(module, name, work)
+    blocker = tmp_path / "afile"
+    blocker.write_text("not a folder")
+    scenario = _scenario(tmp_path, PAPER_LINE)
+    sweep = resources.files("closedchain") / "scenarios" / "sweep_line.toml"
+    first = {"simulate": [str(scenario)], "sweep": [str(sweep), "--n", "2"],
+             "animate": [str(tmp_path)]}.get(command, [])
+    for out, words in ((blocker / "sub", "is a file, not a folder"),
+                       (blocker, "exists and is not a folder")):
+        if command == "animate":
+            out, words = (blocker / "x.gif", "is a file, not a folder") if words.startswith(
+                "is") else (tmp_path, "exists and is a folder")
+        assert main([command, *first, "--out", str(out)]) == 2
+        err = capsys.readouterr().err.strip()
+        assert err.startswith("error: --out") and words in err and len(err.splitlines()) == 1, err
+    assert blocker.read_text() == "not a folder"
+
+
+def test_sweep_refuses_a_fixed_path_that_leaves_the_workspace(tmp_path, capsys):
+    """A desired point out of reach is bad input for every run: exit 2, nothing written
+    (not 10 000 failed runs)."""
+    text = (resources.files("closedchain") / "scenarios" / "sweep_line.toml").read_text()
+    path = _scenario(tmp_path, text.replace("end = [0.9, 0.1]", "end = [3.0, 0.1]"))
+    out = tmp_path / "out"
+    assert main(["sweep", str(path), "--n", "4", "--out", str(out), "--scheduler", "none",
+                 "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "desired path at t =" in err and "reaches only distances" in err
+    assert len(err.splitlines()) == 1 and not out.exists()
+    assert main(["sweep", str(path), "--n", "4", "--out", str(out), "--seed", "-1"]) == 2
+    assert "--seed -1: expected a non-negative integer" in capsys.readouterr().err
 
 
 def test_exit_status_of_the_installed_command(tmp_path):

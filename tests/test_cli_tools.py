@@ -88,6 +88,22 @@ def test_animate_draws_a_gif(short_run, tmp_path, capsys):
     assert "no timeseries.csv" in capsys.readouterr().err
     assert main(["animate", str(short_run), "--out", str(tmp_path / "x.mp4")]) == 2
     assert "ending in .gif" in capsys.readouterr().err
+    # 0.3 s at --speed 1e-6 would be 3e6 frames: refused, not drawn until memory runs out
+    assert main(["animate", str(short_run), "--out", str(tmp_path / "x.gif"), "--speed",
+                 "1e-6"]) == 2
+    assert "expected at most 5000" in capsys.readouterr().err
+    assert main(["animate", str(short_run), "--out", str(tmp_path / "x.gif"), "--fps",
+                 "100000"]) == 2
+    assert "1 to 100 frames per second" in capsys.readouterr().err
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    lines = (short_run / "timeseries.csv").read_text().splitlines()
+    (broken / "timeseries.csv").write_text("\n".join([lines[0], lines[2], lines[1], *lines[3:]]))
+    assert main(["animate", str(broken), "--out", str(tmp_path / "x.gif")]) == 2
+    assert "column t must increase" in capsys.readouterr().err
+    (broken / "timeseries.csv").write_bytes(b"t,x\n\xff\xfe")
+    assert main(["animate", str(broken), "--out", str(tmp_path / "x.gif")]) == 2
+    assert "not UTF-8" in capsys.readouterr().err
     assert not (tmp_path / "x.gif").exists()
 
 

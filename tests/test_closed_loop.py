@@ -233,3 +233,13 @@ def test_controller_settings_of_a_scenario_file_take_effect(tmp_path):
     expected = -setpoint * np.exp(-gain * result.time)[:, None]
     assert np.all(np.abs(error - expected) <= 0.5 * gain * h * np.abs(setpoint)), (
         np.abs(error - expected).max(axis=0))
+
+
+@pytest.mark.parametrize("spread", [0.0, 1e-8, 1e-6, 1e-3])
+def test_repeated_and_nearly_repeated_poles_are_placed(spread):
+    """(s + 10)^3 = s^3 + 30 s^2 + 300 s + 1000: k = (1000, 300, 30) for a triple pole at
+    -10, and within spread^2-sized terms for poles spread apart (scipy's robust place
+    refuses the first and, unchecked, returned k0 = -400 for a 1e-8 spread)."""
+    gains = OuterLoop(position_poles=(-10.0, -10.0 - spread, -10.0 + spread)).position_gains
+    np.testing.assert_allclose(gains, [1000.0 - 10.0 * spread**2, 300.0 - spread**2, 30.0],
+                               rtol=1e-9)

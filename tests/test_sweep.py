@@ -60,6 +60,9 @@ def test_shipped_sweep_file_parses():
     ({"sensor_noise": {"rate_std": {"normal": [1e-3, 1e-4]}}}, "can draw a negative"),
     ({"sensor_noise": {"rate_std": {"uniform": [-1e-3, 1e-3]}}}, "non-negative values (rad/s)"),
     ({"sensor_noise": 1e-3}, "expected a table"),
+    ({"force_setpoint": {"uniform": [[0.0, 0.0], [1e308, 1e308]]}}, "magnitude 1e-12 to 1e+12"),
+    ({"sensor_noise": {"angle_std": 1e308}}, "sensor_noise.angle_std = 1e+308"),
+    ({"control_period": {"uniform": [0.001, 5.0]}}, "at most the duration"),
 ])
 def test_bad_sweep_tables_raise_one_line_config_errors(sweep, fragment):
     with pytest.raises(ConfigError) as error:

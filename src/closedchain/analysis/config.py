@@ -22,7 +22,6 @@ one-line message names the file, the key and the value.
 
 from __future__ import annotations
 
-import math
 import tomllib
 from pathlib import Path
 
@@ -59,26 +58,43 @@ POSITIVE = {("controller", "nominal_mass"): "kg", ("controller", "force_gain"): 
             ("simulation", "torque_limit"): "N m", ("simulation", "rk4_substeps"): "steps"}
 
 
-def _is_number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+#: Magnitudes a number in a scenario file may have, zero apart (SI units): beyond them a
+#: value is a typo (1e308 kg, a 1e-320 s period) and would only overflow or underflow
+#: deep inside numpy. 1e-12 s is far below any control period, 1e12 above any gain.
+MAGNITUDE = (1e-12, 1e12)
+#: Most RK4 steps per control period (the compiled loop unrolls or maps them).
+MAX_SUBSTEPS = 1000
+
+
+def is_number(value) -> bool:
+    """True for an int or float a scenario file accepts: finite, 0 or of magnitude
+    MAGNITUDE (bools, huge integers and NaN are not numbers here)."""
+    if not isinstance(value, (int, float)) or isinstance(value, bool):
+        return False
+    try:
+        magnitude = abs(float(value))
+    except OverflowError:                          # a 400-digit TOML integer
+        return False
+    return magnitude == 0.0 or MAGNITUDE[0] <= magnitude <= MAGNITUDE[1]
 
 
 def _check_type(where: str, value, kind: str) -> None:
     expected = {
-        _NUMBER: "a finite number",
-        _PAIR: "an array of two finite numbers",
+        _NUMBER: f"a finite number (0, or of magnitude {MAGNITUDE[0]:g} to {MAGNITUDE[1]:g})",
+        _PAIR: f"an array of two finite numbers (each 0, or of magnitude {MAGNITUDE[0]:g} to "
+               f"{MAGNITUDE[1]:g})",
         _INT: "an integer",
         _STRING: "a string",
         _POLES: "an array of three [re, im] pairs",
         _SIGNS: "an array of two signs (-1 or 1)",
     }[kind]
     ok = {
-        _NUMBER: lambda: _is_number(value),
-        _PAIR: lambda: isinstance(value, list) and len(value) == 2 and all(map(_is_number, value)),
+        _NUMBER: lambda: is_number(value),
+        _PAIR: lambda: isinstance(value, list) and len(value) == 2 and all(map(is_number, value)),
         _INT: lambda: isinstance(value, int) and not isinstance(value, bool),
         _STRING: lambda: isinstance(value, str),
         _POLES: lambda: isinstance(value, list) and len(value) == 3 and all(
-            isinstance(p, list) and len(p) == 2 and all(map(_is_number, p)) for p in value),
+            isinstance(p, list) and len(p) == 2 and all(map(is_number, p)) for p in value),
         _SIGNS: lambda: isinstance(value, list) and len(value) == 2 and all(
             isinstance(s, int) and not isinstance(s, bool) and s in (-1, 1) for s in value),
     }[kind]()
@@ -160,9 +176,17 @@ def _build(name: str, tables: dict, fail) -> Scenario:
     sim = tables["simulation"]
     default_duration = trajectory.duration if kind == "line" else trajectory.period
     duration = float(sim.get("duration", default_duration))
-    if sim.get("control_period", 1e-3) > duration:
-        fail(f"[simulation] control_period = {sim.get('control_period', 1e-3)!r}: expected at "
-             f"most the duration {duration:g} s")
+    period = float(sim.get("control_period", 1e-3))
+    if period > duration:
+        fail(f"[simulation] control_period = {period!r}: expected at most the duration "
+             f"{duration:g} s")
+    periods = duration / period
+    if abs(periods - round(periods)) > 1e-9 * periods:
+        fail(f"[simulation] duration = {duration!r}: expected a whole number of control periods "
+             f"({period:g} s), e.g. {round(periods) * period:.12g} s")
+    if int(sim.get("rk4_substeps", 4)) > MAX_SUBSTEPS:
+        fail(f"[simulation] rk4_substeps = {sim['rk4_substeps']!r}: expected at most "
+             f"{MAX_SUBSTEPS}")
     return Scenario(
         name=name,
         trajectory=trajectory,
@@ -186,7 +210,7 @@ def read_toml(path, what: str = "scenario file") -> dict:
     if not path.is_file():
         raise ConfigError(f"{path}: no such {what}")
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8-sig"))   # a BOM is not an error
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
         raise ConfigError(f"{path}: not valid TOML: {error}") from None
 

@@ -16,7 +16,7 @@ from typing import Callable
 import numpy as np
 
 from ..control import ConstantForce, OuterLoop, TrajectoryForceController
-from ..control.controller import DEFAULT_COND_LIMIT
+from ..control.controller import DEFAULT_COND_LIMIT, condition_number
 from ..errors import SingularConfigurationError, UnreachableError
 from ..model import FiveBar
 from ..simulation import Plant, SimulationResult, simulate
@@ -24,8 +24,8 @@ from ..simulation.plants import make_plant
 from ..trajectories import Circle, Line, Trajectory
 from .metrics import run_metrics
 
-__all__ = ["Scenario", "ScenarioRun", "check_scenario", "describe_trajectory", "run_scenario",
-           "scenario_json"]
+__all__ = ["Scenario", "ScenarioRun", "check_path", "check_scenario", "check_start",
+           "describe_trajectory", "run_scenario", "scenario_json"]
 
 
 @dataclass(frozen=True)
@@ -86,11 +86,21 @@ def check_scenario(scenario: Scenario, *, cond_limit: float = DEFAULT_COND_LIMIT
     reach and against cond(Phi) at rest (which depends only on the
     configuration) <= ``cond_limit``. Messages name the time and the point.
     """
+    check_start(scenario, scenario.initial_position, cond_limit=cond_limit)
+    check_path(scenario, cond_limit=cond_limit)
+
+
+def check_start(scenario: Scenario, position, *, cond_limit: float = DEFAULT_COND_LIMIT) -> None:
+    """Raise if the object position ``position`` (2,) m is unreachable or singular at rest."""
     model = scenario.controller_model()
     for arm in (model.left_arm, model.right_arm):
-        arm.check_reachable(scenario.initial_position, what="initial_position")
-    _check_conditioning(model, np.asarray(scenario.initial_position, float), "initial_position",
-                        cond_limit)
+        arm.check_reachable(position, what="initial_position")
+    _check_conditioning(model, np.asarray(position, float), "initial_position", cond_limit)
+
+
+def check_path(scenario: Scenario, *, cond_limit: float = DEFAULT_COND_LIMIT) -> None:
+    """Raise if a desired point at a control sample is unreachable or singular at rest."""
+    model = scenario.controller_model()
     for t in _path_times(scenario):
         point = scenario.trajectory.sample(t).position
         try:
@@ -103,7 +113,7 @@ def check_scenario(scenario: Scenario, *, cond_limit: float = DEFAULT_COND_LIMIT
 def _check_conditioning(model: FiveBar, point: np.ndarray, what: str, cond_limit: float) -> None:
     theta = model.inverse_kinematics(point)
     phi = np.vstack([model.A(theta[0:2]), model.D(theta[0:2])])
-    cond = float(np.linalg.cond(phi))
+    cond = condition_number(phi)
     if not cond < cond_limit:
         raise SingularConfigurationError(
             f"{what} ({point[0]:.6g}, {point[1]:.6g}) m is a singular configuration: theta = "

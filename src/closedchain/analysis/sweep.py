@@ -48,7 +48,7 @@ from typing import Callable, Iterable
 import numpy as np
 
 from ..errors import ConfigError, ParameterError
-from .scenario import Scenario
+from .scenario import Scenario, check_path, check_start
 from .sweep_engine import _engine, run_chunk, run_one
 from .sweep_spec import (COLUMNS, DEFAULT_CHUNK, METRICS, PERCENTILES, Distribution,
                          RunParameters, SweepSpec, load_sweep, parse_sweep, sample_run)
@@ -67,6 +67,10 @@ LOCAL_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False,
                         "distributed.admin.tick.interval": "500ms",
                         "distributed.admin.system-monitor.interval": "5s",
                         "distributed.worker.memory.monitor-interval": "1s"}
+
+
+#: Most runs of one sweep (the rows are held in memory: ~1 kB each).
+MAX_RUNS = 10**8
 
 
 def chunks(n: int, size: int = DEFAULT_CHUNK) -> list[range]:
@@ -96,8 +100,13 @@ def run_sweep(scenario: Scenario, spec: SweepSpec, n: int, *, seed: int = 0,
     ``workers`` single-threaded processes, default one per core) or the address
     of an existing Dask scheduler ("tcp://host:8786"). progress(done, total) in runs.
     """
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise ConfigError(f"--n {n!r}: expected a positive integer")
+    if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_RUNS:
+        raise ConfigError(f"--n {n!r}: expected a positive integer, at most {MAX_RUNS:.0e}")
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise ConfigError(f"--seed {seed!r}: expected a non-negative integer")
+    check_path(scenario)                 # the fixed desired path: bad input, not n failed runs
+    if spec.initial_position.kind == "constant":
+        check_start(scenario, spec.initial_position.args[0])
     parts = chunks(n, chunk_size)
     rows: list[dict] = []
     if scheduler in (None, "none"):

@@ -5,13 +5,12 @@ See :mod:`.sweep` for the file format and the sampling rule.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import ConfigError
-from .config import parse_scenario, read_toml
+from .config import MAGNITUDE, is_number, parse_scenario, read_toml
 from .scenario import Scenario
 
 __all__ = ["COLUMNS", "DEFAULT_CHUNK", "Distribution", "METRICS", "PERCENTILES",
@@ -98,18 +97,15 @@ class SweepSpec:
         return ()
 
 
-def _number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-
-
 def _value(where: str, value, size: int):
     """A float (size 1) or a (2,) tuple; ``size`` 2 also accepts a number (both entries)."""
-    if _number(value):
+    if is_number(value):
         return float(value) if size == 1 else (float(value), float(value))
-    if size == 2 and isinstance(value, list) and len(value) == 2 and all(map(_number, value)):
+    if size == 2 and isinstance(value, list) and len(value) == 2 and all(map(is_number, value)):
         return tuple(float(v) for v in value)
     raise ConfigError(f"{where} = {value!r}: expected "
-                      f"{'a finite number' if size == 1 else 'a number or a pair of numbers'}")
+                      f"{'a finite number' if size == 1 else 'a number or a pair of numbers'} "
+                      f"(0, or of magnitude {MAGNITUDE[0]:g} to {MAGNITUDE[1]:g})")
 
 
 def _distribution(where: str, key: str, value, size: int) -> Distribution:
@@ -117,7 +113,7 @@ def _distribution(where: str, key: str, value, size: int) -> Distribution:
         if size == 2 and not (isinstance(value, list) and len(value) == 2):
             raise ConfigError(f"{where} = {value!r}: expected a pair [x, y] or a table such as "
                               "{uniform = [low, high]}")
-        if size == 1 and not _number(value):
+        if size == 1 and not is_number(value):
             raise ConfigError(f"{where} = {value!r}: expected a finite number or a table such "
                               "as {uniform = [low, high]}")
         dist = Distribution("constant", (_value(where, value, size),), size)
@@ -194,7 +190,8 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
     if scenario.initial_torques != "equilibrium":
         raise ConfigError(f"{source}: [simulation] initial_torques = "
                           f"{scenario.initial_torques!r}: the sweep supports 'equilibrium' only")
-    for period in spec.periods():
+    d = spec.control_period
+    for period in (d.args if d.kind in ("constant", "choice", "uniform") else ()):
         if period > scenario.duration:
             raise ConfigError(f"{source}: [sweep] control_period = {period!r}: expected at most "
                               f"the duration {scenario.duration:g} s")

@@ -33,7 +33,11 @@ def triple_integrator_gains(poles) -> np.ndarray:
     """Gains (k0, k1, k2) placing the closed-loop poles of a triple integrator.
 
     ``poles``: three complex numbers (1/s) in the open left half-plane, complex
-    ones in conjugate pairs. Uses ``control.place`` on (A, B) of eq. (19).
+    ones in conjugate pairs, repeated ones allowed. Uses ``control.place`` on (A, B) of
+    eq. (19), and ``control.acker`` (Ackermann's formula: the unique gain of a
+    single-input system) where place's robust method refuses repeated poles or
+    returns a gain whose closed loop misses the poles (it does for poles 1e-6 apart).
+    The gain is checked: s^3 + k2 s^2 + k1 s + k0 must be prod (s - p_i) to 1e-9.
     """
     poles = np.asarray(poles, dtype=complex)
     if poles.shape != (3,):
@@ -47,8 +51,22 @@ def triple_integrator_gains(poles) -> np.ndarray:
     import control  # imported here: python-control takes ~1 s to import (it loads
     #                 matplotlib.pyplot and scipy.signal), and a built OuterLoop, e.g. one
     #                 unpickled on a sweep worker, never needs it again
-    gain = control.place(TRIPLE_INTEGRATOR_A, TRIPLE_INTEGRATOR_B, poles)
-    return np.asarray(gain, dtype=float).ravel()
+    wanted = np.real(np.poly(poles))[:0:-1]            # (k0, k1, k2) of prod (s - p_i)
+
+    def placed(method):
+        try:
+            gain = np.asarray(method(TRIPLE_INTEGRATOR_A, TRIPLE_INTEGRATOR_B, poles),
+                              dtype=float).ravel()
+        except ValueError:                              # place: repeated poles
+            return None
+        return gain if np.allclose(gain, wanted, rtol=1e-9, atol=0.0) else None
+
+    gain = placed(control.place)
+    gain = placed(control.acker) if gain is None else gain
+    if gain is None:
+        raise ParameterError(f"position_poles = {[complex(p) for p in poles]}: pole placement "
+                             "failed to reach these poles to 1e-9 (badly scaled?)")
+    return gain
 
 
 @dataclass(frozen=True)

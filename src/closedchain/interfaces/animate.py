@@ -22,6 +22,11 @@ from ..simulation import TIMESERIES_COLUMNS
 __all__ = ["animate_run", "read_run"]
 
 
+#: Limits of a GIF: frames per second, and frames in all (~10 MB, a few minutes to draw).
+MAX_FPS = 100
+MAX_FRAMES = 5000
+
+
 def read_run(run_dir: Path) -> tuple[dict[str, np.ndarray], FiveBar, str]:
     """(columns by name, mechanism, note) of a run folder; ConfigError for what is missing."""
     run_dir = Path(run_dir)
@@ -29,8 +34,11 @@ def read_run(run_dir: Path) -> tuple[dict[str, np.ndarray], FiveBar, str]:
     if not csv.is_file():
         raise ConfigError(f"{run_dir}: no timeseries.csv (expected a run folder written by "
                           "closedchain simulate or reproduce)")
-    with csv.open(encoding="utf-8") as handle:
-        header = handle.readline().strip().split(",")
+    try:
+        with csv.open(encoding="utf-8") as handle:
+            header = handle.readline().strip().split(",")
+    except UnicodeDecodeError:
+        raise ConfigError(f"{csv}: not UTF-8 text (expected the CSV closedchain writes)") from None
     missing = [c for c in TIMESERIES_COLUMNS if c not in header]
     if missing:
         raise ConfigError(f"{csv}: missing columns {', '.join(missing)}")
@@ -40,6 +48,8 @@ def read_run(run_dir: Path) -> tuple[dict[str, np.ndarray], FiveBar, str]:
         raise ConfigError(f"{csv}: not a numeric table ({error})") from None
     if table.shape[0] < 2 or not np.all(np.isfinite(table)):
         raise ConfigError(f"{csv}: expected at least two rows of finite numbers")
+    if not np.all(np.diff(table[:, header.index("t")]) > 0):
+        raise ConfigError(f"{csv}: column t must increase from row to row")
     columns = {name: table[:, i] for i, name in enumerate(header)}
     note = ""
     metrics = run_dir / "metrics.json"
@@ -59,10 +69,16 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
     out = Path(out)
     if out.suffix.lower() != ".gif":
         raise ConfigError(f"--out {out}: expected a file name ending in .gif")
-    if not (fps > 0 and speed > 0):
-        raise ConfigError(f"--fps {fps} / --speed {speed}: expected positive numbers")
+    if not (1 <= fps <= MAX_FPS and speed > 0):
+        raise ConfigError(f"--fps {fps} / --speed {speed}: expected 1 to {MAX_FPS} frames per "
+                          "second and a positive speed")
     columns, model, _ = read_run(run_dir)
     time = columns["t"]
+    count = (time[-1] - time[0]) * fps / speed
+    if count > MAX_FRAMES:
+        raise ConfigError(f"--fps {fps} / --speed {speed:g}: {count:.3g} frames for "
+                          f"{time[-1] - time[0]:g} s of run; expected at most {MAX_FRAMES} "
+                          "(raise --speed or lower --fps)")
     frame_times = np.arange(time[0], time[-1] + 1e-12, speed / fps)
     frames = np.searchsorted(time, frame_times).clip(0, len(time) - 1)
     theta = np.column_stack([columns[f"theta{i}"] for i in range(1, 5)])

@@ -29,7 +29,7 @@ from ..simulation.plants import PLANTS
 from ..errors import ClosedChainError, ParameterError
 from .animate import animate_run
 from .comparison_plots import comparison_figures
-from .output import staged_output, write_json, write_run
+from .output import check_output, staged_output, write_json, write_run
 from .plots import paper_figures, run_overview, validation_figures
 from .sweep_cli import add_sweep_parser, run_sweep_command
 
@@ -204,8 +204,9 @@ def _animate(args) -> int:
 
 
 def _simulate(args) -> int:
-    if not (args.link_mass >= 0 and args.link_mass < float("inf")):
-        raise ParameterError(f"--link-mass {args.link_mass}: expected a non-negative number (kg)")
+    if not (1e-6 <= args.link_mass <= 1e3):
+        raise ParameterError(f"--link-mass {args.link_mass}: expected 1e-6 to 1e3 kg per link "
+                             "(the engines need a positive mass)")
     scenario = load_scenario(args.config)
     with tqdm(total=1, desc=scenario.name, unit="sample", disable=args.quiet,
               file=sys.stderr, mininterval=0.2) as bar:
@@ -225,7 +226,9 @@ def _simulate(args) -> int:
               file=sys.stderr)
         return 1
     m = run.metrics
-    print(f"wrote {args.out}: on path from t = {m['settle_time_path_s']} s, max tracking error "
+    settle = m["settle_time_path_s"]
+    settle = "never (within the run)" if settle is None else f"t = {settle} s"
+    print(f"wrote {args.out}: on path from {settle}, max tracking error "
           f"after 0.5 s {m['tracking_max_after_0.5s_m']} m, max force error after 0.1 s "
           f"{m['force_error_max_after_0.1s_N']} N")
     return 0
@@ -237,11 +240,10 @@ def main(argv: list[str] | None = None) -> int:
     handler = {"reproduce": _reproduce, "simulate": _simulate, "validate": _validate,
                "compare": _compare, "animate": _animate, "sweep": run_sweep_command}[args.command]
     try:
+        if getattr(args, "out", None) is not None:      # before any work, not after it
+            check_output(args.out, is_file=args.command == "animate")
         return handler(args)
     except ClosedChainError as error:
-        print(f"error: {error}", file=sys.stderr)
-        return 2
-    except NotADirectoryError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
 

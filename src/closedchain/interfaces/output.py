@@ -8,23 +8,44 @@ from __future__ import annotations
 
 import contextlib
 import json
+import os
 import shutil
 import tempfile
 from pathlib import Path
 
 from ..analysis.scenario import ScenarioRun, scenario_json
+from ..errors import ConfigError
 
-__all__ = ["staged_output", "write_json", "write_run"]
+__all__ = ["check_output", "staged_output", "write_json", "write_run"]
+
+
+def check_output(target: Path, *, is_file: bool = False) -> None:
+    """Raise :class:`ConfigError` (one line) BEFORE any work if ``--out target`` cannot be
+    written: an existing file where a folder goes (or the reverse), or no writable
+    folder to create it in (a parent that is a file, a read-only place)."""
+    target = Path(target)
+    if target.exists() and (target.is_dir() if is_file else not target.is_dir()):
+        raise ConfigError(f"--out {target}: exists and is {'a folder' if is_file else 'not a folder'}"
+                          f"; expected {'a file path' if is_file else 'a folder'}")
+    parent = target.parent.resolve()
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ConfigError(f"--out {target}: {parent} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise ConfigError(f"--out {target}: cannot write in {parent}")
 
 
 @contextlib.contextmanager
 def staged_output(target: Path):
     """Yield a staging folder; on success its entries replace those of ``target``."""
     target = Path(target)
-    if target.exists() and not target.is_dir():
-        raise NotADirectoryError(f"--out {target}: exists and is not a folder")
+    check_output(target)
     target.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{target.name}-", dir=target.parent))
+    umask = os.umask(0)
+    os.umask(umask)
+    staging.chmod(0o777 & ~umask)           # mkdtemp makes it 0700; the result is not secret
     try:
         yield staging
         if not target.exists():

@@ -36,7 +36,7 @@ from tqdm import tqdm
 from ..analysis.scenario import scenario_json
 from ..analysis.sweep import COLUMNS, METRICS, PERCENTILES, load_sweep, run_sweep, summarize
 from ..errors import ConfigError, MissingDependencyError
-from .output import staged_output, write_json
+from .output import check_output, staged_output, write_json
 from .sweep_plots import sensitivity_figure, sweep_figure
 
 __all__ = ["TABLE_FORMATS", "add_sweep_parser", "run_sweep_command", "write_csv",
@@ -161,8 +161,7 @@ def run_sweep_command(args) -> int:
         raise ConfigError(f"--workers {workers!r}: expected at least 1")
     if not isinstance(args.scheduler, str) or not args.scheduler:
         raise ConfigError(f"--scheduler {args.scheduler!r}: expected 'local', 'none' or an address")
-    if args.out.exists() and not args.out.is_dir():
-        raise ConfigError(f"--out {args.out}: exists and is not a folder")
+    check_output(args.out)
     table = getattr(args, "table", "csv")
     if table not in TABLE_FORMATS:
         raise ConfigError(f"--table {table!r}: expected one of {', '.join(TABLE_FORMATS)}")
