@@ -360,8 +360,12 @@ def test_lqr_refuses_a_singular_operating_point():
 def test_make_controller_passes_the_torque_limit_where_used():
     assert make_controller("optimal_load", MODEL, CIRCLE, torque_limit=80.0).torque_limit == 80.0
     assert make_controller("leader_follower", MODEL, CIRCLE, torque_limit=80.0).torque_limit == 80.0
-    make_controller("minimum_norm", MODEL, CIRCLE, torque_limit=80.0)    # ignored: plant clips
-    make_controller("paper", MODEL, CIRCLE, torque_limit=80.0)
+    # ignored where the law has no use for it (the plant clips): accepted, right class
+    from closedchain import TrajectoryForceController
+    assert type(make_controller("minimum_norm", MODEL, CIRCLE, torque_limit=80.0)) is \
+        MinimumNormController
+    assert type(make_controller("paper", MODEL, CIRCLE, torque_limit=80.0)) is \
+        TrajectoryForceController
 
 
 def test_bad_options_raise():
