@@ -129,3 +129,35 @@ def test_bad_plant_options(tmp_path, capsys):
     assert main(["reproduce", "--out", str(out), "--jobs", "0"]) == 2
     assert "--jobs 0" in capsys.readouterr().err
     assert not out.exists()
+
+
+def test_a_run_failing_midway_writes_what_it_has_and_exits_1(tmp_path, capsys):
+    """k_F h = 10 > 2: the force loop of the sampled controller diverges (the stability
+    limit the comparison measured); the run ends at a singular configuration. Exit 1, one
+    line on stderr, timeseries.csv up to the failure, the failure in metrics.json."""
+    config = tmp_path / "unstable.toml"
+    config.write_text(PAPER_CIRCLE.read_text().replace("force_gain = 300.0",
+                                                       "force_gain = 10000.0"))
+    out = tmp_path / "out"
+    assert main(["simulate", str(config), "--out", str(out), "--quiet"]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: ") and "written to" in err[0]
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["status"] == "failed" and metrics["message"] in err[0]
+    table = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1, ndmin=2)
+    assert 1 <= len(table) < 2001 and np.all(np.isfinite(table))
+
+
+def test_simulate_on_mujoco_from_the_command_line(tmp_path):
+    pytest.importorskip("mujoco")
+    config = tmp_path / "short.toml"
+    config.write_text(PAPER_CIRCLE.read_text().replace("duration = 2.0", "duration = 0.05"))
+    out = tmp_path / "out"
+    assert main(["simulate", str(config), "--plant", "mujoco", "--out", str(out), "--quiet"]) == 0
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["plant"] == "mujoco" and metrics["status"] == "success"
+    with open(out / "timeseries.csv") as handle:
+        header = handle.readline().strip().split(",")
+    assert header == [*TIMESERIES_COLUMNS, "closure_error"]
+    table = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
+    assert table.shape == (51, len(header)) and table[:, -1].max() < 1e-5   # closed: < 10 um
