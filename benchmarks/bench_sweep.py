@@ -3,8 +3,9 @@
 Run ``python benchmarks/bench_sweep.py [--n 10000] [--workers 2] [--repeat 3] [--out FILE]``.
 Measures, side by side in this one run on this machine (medians of ``--repeat``):
 
-* ``in_process``: rollouts in this process, warm (compiled or loaded before the
-  clock starts), time per rollout, for the summary rollout the sweep uses and,
+* ``in_process``: rollouts in this process (``run_chunk``: no up-front path check),
+  warm (compiled or loaded before the clock starts), time per rollout, for the
+  summary rollout the sweep uses and,
   as the baseline, the full-output rollout with the metrics in numpy
   (``run_one(..., full_outputs=True)``, what every run did before);
 * ``local_cluster``: ``run_sweep(..., scheduler="local", workers=W)`` of ``--n``
@@ -84,8 +85,8 @@ def main() -> None:
     sweep._warm(scenario, spec)   # compile (or load from the disk cache) before timing
     run_one(scenario, spec, 0, 0, full_outputs=True)          # and the full rollouts
     run_one(scenario, spec, 0, 1, full_outputs=True)
-    summary = _median_time(lambda: sweep.run_sweep(scenario, spec, args.n_serial,
-                                                   scheduler="none"), args.repeat)
+    summary = _median_time(lambda: sweep.run_chunk(scenario, spec, 0, range(args.n_serial)),
+                           args.repeat)
     full = _median_time(lambda: [run_one(scenario, spec, 0, i, full_outputs=True)
                                  for i in range(args.n_serial)], args.repeat)
     rows = []
