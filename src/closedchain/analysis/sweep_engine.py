@@ -26,8 +26,8 @@ import numpy as np
 from ..control import ConstantForce, TrajectoryForceController
 from ..control.compiled import build_library, law_expressions, simplify_trigonometry
 from ..errors import ClosedChainError, ParameterError
-from ..model.arm import REACH_MARGIN
-from ..simulation.compiled_loop import (EQUILIBRIUM_COND_LIMIT, reference_table,
+from ..simulation.compiled_loop import (COND_SLACK, EQUILIBRIUM_COND_LIMIT, reach_clearance,
+                                        reference_table, suspect_samples,
                                         start_expressions)
 from ..simulation.plant import ReducedPlant, ReducedPlantData, rk4_period
 from ..simulation.simulate import starting_torques
@@ -92,11 +92,10 @@ def sweep_start_function(plant: ReducedPlant) -> ca.Function:
 
 
 def _inside_reach(arm, point) -> ca.SX:
-    """1 where ``point`` (SX 2) is clear of the reach band of :func:`_near_reach`, else 0."""
-    inner, outer = arm.reach
-    band = max(1e-9 * outer, 10 * REACH_MARGIN * outer)
+    """1 where ``point`` (SX 2) is within :func:`reach_clearance` of ``arm``, else 0."""
+    low, high = reach_clearance(arm)
     distance = ca.sqrt((point[0] - arm.base[0])**2 + (point[1] - arm.base[1])**2)
-    return ca.logic_and(distance > inner + band, distance < outer - band)
+    return ca.logic_and(distance > low, distance < high)
 
 
 def sweep_summary_step_function(plant: ReducedPlant, controller: TrajectoryForceController,
@@ -106,7 +105,8 @@ def sweep_summary_step_function(plant: ReducedPlant, controller: TrajectoryForce
     ``acc = [x (8), SUMMARY (5)]``; ``window = [k, 1 if t_k >= 0.5 s, 1 if t_k >= 0.1 s]``
     (the metrics' windows of :mod:`.metrics`). One :func:`sweep_step_function` step
     from ``x``, plus the metrics at sample k and the flag of the cheap tests of
-    :func:`_first_failure` (a NaN anywhere fails every comparison, so it flags).
+    :func:`~closedchain.simulation.compiled_loop.suspect_samples` (a NaN anywhere fails
+    every comparison, so it flags).
     """
     step = sweep_step_function(plant, controller, period)
     acc = ca.SX.sym("acc", 8 + len(SUMMARY))
@@ -118,7 +118,7 @@ def sweep_summary_step_function(plant: ReducedPlant, controller: TrajectoryForce
     force_error = ca.norm_2(observed[8:10] - observed[10:12] - force[0:2])
     limit = controller.cond_limit
     clear = ca.logic_and(ca.sum1(ca.fabs(ca.vertcat(x, observed, u, cond))) < ca.inf,
-                         ca.logic_and(cond[0] < limit, cond[1] < (1.0 - 1e-6) * limit))
+                         ca.logic_and(cond[0] < limit, cond[1] < (1.0 - COND_SLACK) * limit))
     clear = ca.logic_and(clear, ca.logic_and(_inside_reach(plant.model.right_arm, observed[4:6]),
                                              _inside_reach(controller.model.left_arm,
                                                            reference[0:2])))
@@ -228,14 +228,6 @@ def _engine(scenario: Scenario) -> _Engine:
     return _ENGINES[key]
 
 
-def _near_reach(arm, points: np.ndarray) -> np.ndarray:
-    inner, outer = arm.reach
-    distance = np.hypot(points[:, 0] - arm.base[0], points[:, 1] - arm.base[1])
-    band = max(1e-9 * outer, 10 * REACH_MARGIN * outer)
-    with np.errstate(invalid="ignore"):
-        return ~((distance > inner + band) & (distance < outer - band))
-
-
 def _row(params: RunParameters) -> dict:
     return {"run": params.index, "status": "success", "object_mass_kg": params.object_mass,
             "initial_x_m": float(params.initial_position[0]),
@@ -307,22 +299,16 @@ def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
 
 def _first_failure(engine, params, states, u, cond, observed, references):
     """(good samples, message), as CompiledClosedLoop: cheap flags, then the reference checks."""
-    nominal = engine.controller
-    limit = nominal.cond_limit
-    finite = (np.isfinite(states).all(axis=1) & np.isfinite(observed).all(axis=1)
-              & np.isfinite(u).all(axis=1) & np.isfinite(cond).all(axis=1))
-    flagged = ~finite | ~(cond[:, 0] < limit) | ~(cond[:, 1] < (1.0 - 1e-6) * limit)
-    flagged |= _near_reach(engine.plant.model.right_arm, observed[:, 4:6])
-    flagged |= _near_reach(nominal.model.left_arm, references[:, 0:2])
+    suspects = suspect_samples(engine.plant, engine.controller, states, u, cond, observed,
+                               references)
     controller = None
-    suspects = np.flatnonzero(flagged)
     plant = engine.reference_plant(params.object_mass) if len(suspects) else None
     for k in suspects:
         t = k * params.control_period
         data = ReducedPlantData(states[k, 0:4].copy(), states[k, 4:8].copy())
         try:
             seen = plant.observe(data)
-        except (ClosedChainError, FloatingPointError, np.linalg.LinAlgError) as error:
+        except (ClosedChainError, FloatingPointError) as error:
             return int(k), f"t = {t:.6g} s: {error}"
         measured = np.array(seen.controller_state, float)
         measured[0:4] += params.noise[k]
@@ -332,7 +318,7 @@ def _first_failure(engine, params, states, u, cond, observed, references):
             controller.evaluate(t, measured)
         except ClosedChainError as error:
             return int(k), str(error)
-        except (FloatingPointError, np.linalg.LinAlgError) as error:
+        except FloatingPointError as error:
             return int(k), f"t = {t:.6g} s: {error}"
     return len(states), ""
 

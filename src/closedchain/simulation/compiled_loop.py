@@ -52,8 +52,12 @@ from .plant import ReducedPlant, ReducedPlantData, rk4_period
 from .result import SimulationResult
 from .simulate import starting_torques
 
-__all__ = ["CompiledClosedLoop", "reference_table", "simulate_compiled", "start_expressions",
-           "step_function"]
+__all__ = ["COND_SLACK", "CompiledClosedLoop", "reach_clearance", "reference_table",
+           "simulate_compiled", "start_expressions", "step_function", "suspect_samples"]
+
+#: The law's closed-form cond(Gamma) may exceed the reference's SVD value by rounding:
+#: a sample is suspect from (1 - COND_SLACK) x the limit on.
+COND_SLACK = 1e-6
 
 #: FiveBar.equilibrium_torques' default limit on cond([A; D]).
 EQUILIBRIUM_COND_LIMIT = 1e10
@@ -269,14 +273,8 @@ class CompiledClosedLoop:
     # ----------------------------------------------------------- internals
     def _suspects(self, run: Rollout, references: np.ndarray) -> np.ndarray:
         """Samples the cheap tests cannot clear (a superset of the reference's failures)."""
-        limit = self.controller.cond_limit
-        slack = 1.0 - 1e-6                  # closed-form vs SVD condition numbers
-        finite = (np.isfinite(run.states).all(axis=1) & np.isfinite(run.observed).all(axis=1)
-                  & np.isfinite(run.u).all(axis=1) & np.isfinite(run.cond).all(axis=1))
-        flagged = ~finite | ~(run.cond[:, 0] < limit) | ~(run.cond[:, 1] < slack * limit)
-        flagged |= _near_reach(self.plant.model.right_arm, run.observed[:, 4:6])
-        flagged |= _near_reach(self.controller.model.left_arm, references[:, 0:2])
-        return np.flatnonzero(flagged)
+        return suspect_samples(self.plant, self.controller, run.states, run.u, run.cond,
+                               run.observed, references)
 
     def _first_failure(self, run: Rollout, suspects: np.ndarray) -> tuple[int, str]:
         """(number of good samples, message): the reference plant's and controller's checks
@@ -319,13 +317,35 @@ class CompiledClosedLoop:
             message=message)
 
 
-def _near_reach(arm, points: np.ndarray) -> np.ndarray:
-    """Points (n, 2) m closer than 1e-9 x the outer reach to the edge of ``arm``'s annulus, or outside."""
+def reach_clearance(arm) -> tuple[float, float]:
+    """(low, high) m: distances from ``arm``'s base clear of its reach annulus's edges by
+    max(1e-9, 10 REACH_MARGIN) x the outer reach; a point outside is suspect."""
     inner, outer = arm.reach
-    distance = np.hypot(points[:, 0] - arm.base[0], points[:, 1] - arm.base[1])
     band = max(1e-9 * outer, 10 * REACH_MARGIN * outer)
+    return inner + band, outer - band
+
+
+def suspect_samples(plant: ReducedPlant, controller: TrajectoryForceController, states, u, cond,
+                    observed, references) -> np.ndarray:
+    """Indices of the samples the cheap tests cannot clear (a superset of the reference's
+    failures): a non-finite value, a conditioning bound at the limit (COND_SLACK), the
+    object or the desired point near the edge of reach. Rows of (n, 8), (n, 4), (n, 2),
+    (n, 12), (n, 8) arrays, as a rollout returns them."""
+    limit = controller.cond_limit
+    finite = (np.isfinite(states).all(axis=1) & np.isfinite(observed).all(axis=1)
+              & np.isfinite(u).all(axis=1) & np.isfinite(cond).all(axis=1))
+    flagged = ~finite | ~(cond[:, 0] < limit) | ~(cond[:, 1] < (1.0 - COND_SLACK) * limit)
+    flagged |= _near_reach(plant.model.right_arm, observed[:, 4:6])
+    flagged |= _near_reach(controller.model.left_arm, references[:, 0:2])
+    return np.flatnonzero(flagged)
+
+
+def _near_reach(arm, points: np.ndarray) -> np.ndarray:
+    """Points (n, 2) m outside :func:`reach_clearance` of ``arm`` (or not finite)."""
+    low, high = reach_clearance(arm)
+    distance = np.hypot(points[:, 0] - arm.base[0], points[:, 1] - arm.base[1])
     with np.errstate(invalid="ignore"):
-        return ~((distance > inner + band) & (distance < outer - band))
+        return ~((distance > low) & (distance < high))
 
 
 _LOOPS: dict = {}
