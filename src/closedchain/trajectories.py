@@ -19,17 +19,33 @@ from .errors import ParameterError, ShapeError
 
 __all__ = [
     "TrajectorySample", "Trajectory", "Line", "Circle", "FigureEight", "CallableTrajectory",
+    "Hold", "Turning", "profile_value",
 ]
 
 
 @dataclass(frozen=True)
 class TrajectorySample:
-    """Desired object motion at one instant: each field (2,) in m, m/s, m/s^2, m/s^3."""
+    """Desired object motion at one instant: position and its first three derivatives,
+    each (2,) in m, m/s, m/s^2, m/s^3, and the object angle and its derivatives (rad,
+    rad/s, rad/s^2, rad/s^3; zero for paths that do not turn)."""
 
     position: np.ndarray
     velocity: np.ndarray
     acceleration: np.ndarray
     jerk: np.ndarray
+    angle: float = 0.0
+    angular_velocity: float = 0.0
+    angular_acceleration: float = 0.0
+    angular_jerk: float = 0.0
+
+    def pose_jet(self, size: int) -> np.ndarray:
+        """The pose and its first three time derivatives as rows (4, size): the position,
+        with the angle appended for a rigid object's 3-coordinate pose."""
+        rows = np.array([self.position, self.velocity, self.acceleration, self.jerk], float)
+        if size == 2:
+            return rows
+        angles = [self.angle, self.angular_velocity, self.angular_acceleration, self.angular_jerk]
+        return np.column_stack([rows, angles])
 
 
 class Trajectory(Protocol):
@@ -51,6 +67,29 @@ def _polyline_distance(point: np.ndarray, vertices: np.ndarray) -> float:
     return float(np.min(np.linalg.norm(point - nearest, axis=1)))
 
 
+PROFILES = ("constant", "minimum_jerk")
+
+
+def profile_value(t: float, duration: float, profile: str) -> tuple[float, float, float, float]:
+    """Path parameter s(t) in [0, 1] and its derivatives (1/s, 1/s^2, 1/s^3) over ``duration``.
+
+    "constant": s = t / duration (the velocity jumps at 0 and at the end); "minimum_jerk":
+    s = 10 r^3 - 15 r^4 + 6 r^5, r = t / duration (at rest at both ends). s = 1 from the end on.
+    """
+    if t >= duration:
+        return 1.0, 0.0, 0.0, 0.0
+    if t <= 0.0 and profile == "minimum_jerk":
+        return 0.0, 0.0, 0.0, 0.0
+    r = max(t, 0.0) / duration
+    if profile == "constant":
+        return r, 1.0 / duration, 0.0, 0.0
+    s = 10 * r**3 - 15 * r**4 + 6 * r**5
+    ds = (30 * r**2 - 60 * r**3 + 30 * r**4) / duration
+    dds = (60 * r - 180 * r**2 + 120 * r**3) / duration**2
+    ddds = (60 - 360 * r + 360 * r**2) / duration**3
+    return s, ds, dds, ddds
+
+
 @dataclass(frozen=True)
 class Line:
     """Straight line from ``start`` to ``end`` (m) in ``duration`` s, then at rest at ``end``.
@@ -65,7 +104,7 @@ class Line:
     duration: float = 1.0
     profile: str = "constant"
 
-    PROFILES = ("constant", "minimum_jerk")
+    PROFILES = PROFILES
 
     def __post_init__(self):
         object.__setattr__(self, "start", tuple(as_vector(self.start, 2, "start").tolist()))
@@ -75,25 +114,9 @@ class Line:
             raise ParameterError(
                 f"profile = {self.profile!r}: expected one of {', '.join(self.PROFILES)}")
 
-    def _scalar(self, t: float) -> tuple[float, float, float, float]:
-        """Path parameter s in [0, 1] and its derivatives (1/s, 1/s^2, 1/s^3)."""
-        big_t = self.duration
-        if t >= big_t:
-            return 1.0, 0.0, 0.0, 0.0
-        if t <= 0.0 and self.profile == "minimum_jerk":
-            return 0.0, 0.0, 0.0, 0.0
-        r = max(t, 0.0) / big_t
-        if self.profile == "constant":
-            return r, 1.0 / big_t, 0.0, 0.0
-        s = 10 * r**3 - 15 * r**4 + 6 * r**5
-        ds = (30 * r**2 - 60 * r**3 + 30 * r**4) / big_t
-        dds = (60 * r - 180 * r**2 + 120 * r**3) / big_t**2
-        ddds = (60 - 360 * r + 360 * r**2) / big_t**3
-        return s, ds, dds, ddds
-
     def sample(self, t: float) -> TrajectorySample:
         start, delta = np.asarray(self.start), np.subtract(self.end, self.start)
-        s, ds, dds, ddds = self._scalar(float(t))
+        s, ds, dds, ddds = profile_value(float(t), self.duration, self.profile)
         return TrajectorySample(start + s * delta, ds * delta, dds * delta, ddds * delta)
 
     def distance_to_path(self, point, duration: float = math.inf) -> float:
@@ -184,6 +207,56 @@ class FigureEight:
         times = np.linspace(0.0, min(duration, self.period), 2001)
         return _polyline_distance(np.asarray(point, float),
                                   np.array([self.sample(t).position for t in times]))
+
+
+@dataclass(frozen=True)
+class Hold:
+    """The object held at rest at ``point`` (m): zero velocity, acceleration and jerk."""
+
+    point: tuple[float, float]
+
+    def __post_init__(self):
+        object.__setattr__(self, "point", tuple(as_vector(self.point, 2, "point").tolist()))
+
+    def sample(self, t: float) -> TrajectorySample:
+        zero = np.zeros(2)
+        return TrajectorySample(np.asarray(self.point), zero, zero, zero)
+
+    def distance_to_path(self, point, duration: float = math.inf) -> float:
+        return float(np.hypot(*np.subtract(point, self.point)))
+
+
+@dataclass(frozen=True)
+class Turning:
+    """A position trajectory ``path`` while the object turns from ``start_angle`` to
+    ``end_angle`` (rad) over ``duration`` s with ``profile`` ("minimum_jerk", the default,
+    or "constant"), then holds ``end_angle``. For rigid objects (3-coordinate poses)."""
+
+    path: object
+    start_angle: float = 0.0
+    end_angle: float = 0.0
+    duration: float = 1.0
+    profile: str = "minimum_jerk"
+
+    def __post_init__(self):
+        if not hasattr(self.path, "sample"):
+            raise ParameterError(f"path = {self.path!r}: expected a trajectory (Line, Circle, ...)")
+        for key in ("start_angle", "end_angle"):
+            object.__setattr__(self, key, float(as_vector([getattr(self, key)], 1, key)[0]))
+        object.__setattr__(self, "duration", positive(self.duration, "duration", "s"))
+        if self.profile not in PROFILES:
+            raise ParameterError(
+                f"profile = {self.profile!r}: expected one of {', '.join(PROFILES)}")
+
+    def sample(self, t: float) -> TrajectorySample:
+        inner = self.path.sample(t)
+        s, ds, dds, ddds = profile_value(float(t), self.duration, self.profile)
+        turn = self.end_angle - self.start_angle
+        return TrajectorySample(inner.position, inner.velocity, inner.acceleration, inner.jerk,
+                                self.start_angle + s * turn, ds * turn, dds * turn, ddds * turn)
+
+    def distance_to_path(self, point, duration: float = math.inf) -> float:
+        return self.path.distance_to_path(point, duration)
 
 
 @dataclass(frozen=True)

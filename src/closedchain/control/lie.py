@@ -23,8 +23,12 @@ __all__ = ["IOLinearization", "io_linearize", "lie_derivative"]
 
 
 def lie_derivative(scalar: ca.SX, vector_field: ca.SX, x: ca.SX) -> ca.SX:
-    """L_v s = (d s / d x) v for a scalar or row of scalars ``s`` (paper, Section III)."""
-    return ca.jacobian(scalar, x) @ vector_field
+    """L_v s = (d s / d x) v for a scalar or column ``s`` (paper, Section III).
+
+    A forward-mode directional derivative (``casadi.jtimes``): the same values as the
+    full Jacobian times ``v`` in about half the operations of the generated code.
+    """
+    return ca.jtimes(scalar, x, vector_field)
 
 
 @dataclass(frozen=True)
@@ -64,7 +68,7 @@ def io_linearize(f: ca.SX, g: ca.SX, h: ca.SX, x: ca.SX) -> IOLinearization:
         current = h[i]
         for rho in range(1, n + 1):
             coordinates.append(current)
-            decoupling_row = lie_derivative(current, g, x)
+            decoupling_row = ca.jacobian(current, x) @ g        # L_g, one row per input
             next_derivative = lie_derivative(current, f, x)
             if ca.sparsify(decoupling_row).nnz() > 0:
                 degrees.append(rho)

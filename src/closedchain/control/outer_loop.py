@@ -18,7 +18,7 @@ import numpy as np
 
 from ..errors import ParameterError
 
-__all__ = ["OuterLoop", "PAPER_POSITION_POLES", "triple_integrator_gains"]
+__all__ = ["ChannelGains", "OuterLoop", "outer_inputs", "PAPER_POSITION_POLES", "triple_integrator_gains"]
 
 #: Paper Section IV.B: -10 and -86.67 +/- 50j (the scanned text drops the minus sign).
 PAPER_POSITION_POLES = (-10.0 + 0j, -86.67 + 50j, -86.67 - 50j)
@@ -70,30 +70,111 @@ def triple_integrator_gains(poles) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class OuterLoop:
-    """Pole-placement gains of the outer loop (frozen).
+class ChannelGains:
+    """Per-channel gains: k0, k1, k2 (n_third,) of the third-order channels (motion, then
+    self-motion) and k_F (n_internal,) 1/s of the internal-force channels."""
 
-    position_poles: three poles (1/s) of each joint's error dynamics.
-    force_gain: k_F (1/s) of each force channel; the force error decays as exp(-k_F t).
+    k0: np.ndarray
+    k1: np.ndarray
+    k2: np.ndarray
+    force: np.ndarray
+
+
+def _pole_sets(poles, name: str) -> tuple[tuple[complex, ...], ...]:
+    """One set of three poles, or one set per channel, as a tuple of 3-tuples."""
+    if len(poles) and all(np.ndim(p) == 0 for p in poles):
+        return (tuple(complex(p) for p in poles),)
+    sets = tuple(tuple(complex(p) for p in entry) for entry in poles)
+    if not sets:
+        raise ParameterError(f"{name} = {poles!r}: expected three poles or one set per channel")
+    return sets
+
+
+def _positive_gain(value, name: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+            or not np.isfinite(value) or value <= 0:
+        raise ParameterError(f"{name} = {value!r}: expected a positive number (1/s)")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class OuterLoop:
+    """Pole-placement gains of the outer loop (frozen), one set per output channel.
+
+    position_poles: three poles (1/s) shared by every motion channel's error dynamics, or
+    one set of three per motion channel. force_gain: k_F (1/s) of every internal-force
+    channel (the error decays as exp(-k_F t)), or one per channel. self_motion_poles: as
+    position_poles for the self-motion channels (None: the position poles).
     """
 
-    position_poles: tuple[complex, ...] = PAPER_POSITION_POLES
-    force_gain: float = PAPER_FORCE_GAIN
+    position_poles: tuple = PAPER_POSITION_POLES
+    force_gain: float | tuple = PAPER_FORCE_GAIN
+    self_motion_poles: tuple | None = None
     position_gains: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        object.__setattr__(self, "position_poles", tuple(complex(p) for p in self.position_poles))
-        gains = triple_integrator_gains(self.position_poles)
-        if isinstance(self.force_gain, bool) or not np.isfinite(self.force_gain) or self.force_gain <= 0:
-            raise ParameterError(f"force_gain = {self.force_gain!r}: expected a positive number (1/s)")
-        object.__setattr__(self, "force_gain", float(self.force_gain))
-        object.__setattr__(self, "position_gains", gains)
+        sets = _pole_sets(self.position_poles, "position_poles")
+        object.__setattr__(self, "position_poles", sets[0] if len(sets) == 1 else sets)
+        gains = [triple_integrator_gains(p) for p in sets]
+        if self.self_motion_poles is not None:
+            motion = _pole_sets(self.self_motion_poles, "self_motion_poles")
+            object.__setattr__(self, "self_motion_poles", motion[0] if len(motion) == 1 else motion)
+            for poles in motion:
+                triple_integrator_gains(poles)
+        if np.ndim(self.force_gain) == 0:
+            object.__setattr__(self, "force_gain", _positive_gain(self.force_gain, "force_gain"))
+        else:
+            object.__setattr__(self, "force_gain", tuple(
+                _positive_gain(k, "force_gain") for k in self.force_gain))
+        object.__setattr__(self, "position_gains", gains[0] if len(gains) == 1 else np.array(gains))
+
+    def channel_gains(self, motion: int, internal: int, self_motion: int = 0) -> ChannelGains:
+        """Gains of ``motion`` motion, ``internal`` internal and ``self_motion`` self-motion
+        channels; a shared setting applies to every channel of its kind, per-channel
+        settings must match the count (ParameterError otherwise)."""
+        def expand(sets, count, name):
+            sets = _pole_sets(sets, name)
+            if len(sets) == 1:
+                sets = sets * count
+            if len(sets) != count:
+                raise ParameterError(f"{name}: {len(sets)} pole sets for {count} channels")
+            return [triple_integrator_gains(p) for p in sets]
+        third = expand(self.position_poles, motion, "position_poles")
+        if self_motion:
+            third += expand(self.self_motion_poles if self.self_motion_poles is not None
+                            else self.position_poles, self_motion, "self_motion_poles")
+        force = (np.full(internal, self.force_gain) if np.ndim(self.force_gain) == 0
+                 else np.asarray(self.force_gain, float))
+        if force.shape != (internal,):
+            raise ParameterError(f"force_gain: {force.size} gains for {internal} internal channels")
+        k = np.array(third).reshape(-1, 3)
+        return ChannelGains(k[:, 0], k[:, 1], k[:, 2], force)
 
     def position_input(self, error, error_dot, error_ddot, reference_dddot) -> np.ndarray:
         """v_pos (2,) rad/s^3 from the joint errors e, e', e'' and theta_d''' (each (2,))."""
-        k0, k1, k2 = self.position_gains
+        k0, k1, k2 = np.reshape(self.position_gains, (-1, 3))[0]
         return reference_dddot + k2 * error_ddot + k1 * error_dot + k0 * error
 
     def force_input(self, force, force_desired, force_desired_dot) -> np.ndarray:
         """v_F (2,) N/s = F_d' + k_F (F_d - F_I)."""
         return force_desired_dot + self.force_gain * (force_desired - force)
+
+
+def outer_inputs(gains: ChannelGains, error, error_dot, error_ddot, reference_dddot, internal,
+                 internal_desired, internal_desired_dot):
+    """v of every channel (numpy arrays or CasADi columns), Section IV.B per channel:
+
+    third-order channels: v = y_d''' + k2 e'' + k1 e' + k0 e with e = y_d - y;
+    internal-force channels: v_F = t_d' + k_F (t_d - t).
+
+    Returns (v_third, v_F); the caller places them in output order.
+    """
+    def times(k, value):
+        if isinstance(value, np.ndarray):
+            return k * value
+        import casadi as ca
+        return ca.DM(k) * value
+    v_third = (reference_dddot + times(gains.k2, error_ddot) + times(gains.k1, error_dot)
+               + times(gains.k0, error))
+    v_force = internal_desired_dot + times(gains.force, internal_desired - internal)
+    return v_third, v_force

@@ -41,6 +41,23 @@ class NumpyOps:
     def vstack(blocks):
         return np.vstack(blocks)
 
+    @staticmethod
+    def concat(vectors):
+        """One vector from several (1-D arrays or scalars)."""
+        return np.concatenate([np.atleast_1d(v) for v in vectors])
+
+    @staticmethod
+    def zeros(rows, cols=None):
+        return np.zeros(rows) if cols is None else np.zeros((rows, cols))
+
+    @staticmethod
+    def solve(matrix, rhs):
+        return np.linalg.solve(matrix, rhs)
+
+    @staticmethod
+    def fabs(value):
+        return np.abs(value)
+
 
 class CasadiOps:
     """CasADi SX/MX graphs; vectors are column matrices of shape (n, 1)."""
@@ -56,16 +73,30 @@ class CasadiOps:
         self.arctan2 = casadi.atan2
 
     def matrix(self, rows):
-        return self._ca.vertcat(*[self._ca.horzcat(*row) for row in rows])
+        return self._ca.SX(self._ca.vertcat(*[self._ca.horzcat(*row) for row in rows]))
 
     def vector(self, items):
-        return self._ca.vertcat(*items)
+        return self._ca.SX(self._ca.vertcat(*items))
 
     def hstack(self, blocks):
         return self._ca.horzcat(*blocks)
 
     def vstack(self, blocks):
         return self._ca.vertcat(*blocks)
+
+    def concat(self, vectors):
+        return self._ca.vertcat(*vectors)
+
+    def zeros(self, rows, cols=None):
+        return self._ca.SX(rows, 1 if cols is None else cols)
+
+    def solve(self, matrix, rhs):
+        """Householder QR solve written out in the graph (see :func:`._linalg.householder_solve`)."""
+        from ._linalg import householder_solve
+        return householder_solve(matrix, rhs)[0]
+
+    def fabs(self, value):
+        return self._ca.fabs(value)
 
 
 class SympyOps:
@@ -92,6 +123,19 @@ class SympyOps:
 
     def vstack(self, blocks):
         return self._sp.Matrix.vstack(*blocks)
+
+    def concat(self, vectors):
+        return self._sp.Matrix.vstack(*[v if isinstance(v, self._sp.MatrixBase)
+                                        else self._sp.Matrix([v]) for v in vectors])
+
+    def zeros(self, rows, cols=None):
+        return self._sp.zeros(rows, 1 if cols is None else cols)
+
+    def solve(self, matrix, rhs):
+        return matrix.LUsolve(rhs)
+
+    def fabs(self, value):
+        return self._sp.Abs(value)
 
 
 NUMPY = NumpyOps()

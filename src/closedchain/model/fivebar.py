@@ -95,6 +95,22 @@ class FiveBar:
         object.__setattr__(self, "right_arm", TwoLinkArm(
             (l0, 0.0), self.right_links, self.elbow_signs[1], name="right arm"))
 
+    def mechanism(self) -> "Mechanism":
+        """This five-bar as a general :class:`~closedchain.model.Mechanism` (the paper's preset).
+
+        Arms ``left`` (base (0, 0), links l1, l2) and ``right`` (base (l0, 0), links l3, l4),
+        massless, elbows ``elbow_signs``; a point object of ``object_mass`` held by two pins;
+        the reduced plant's coordinates are the left arm's joints (theta1, theta2), as in
+        the paper. Joint order theta1..theta4 = left.1, left.2, right.1, right.2.
+        """
+        from .mechanism import Arm, Grasp, Link, Mechanism, PointObject
+        arms = (Arm("left", tuple(Link(length) for length in self.left_links), (0.0, 0.0),
+                    elbow=self.elbow_signs[0]),
+                Arm("right", tuple(Link(length) for length in self.right_links),
+                    (self.base_separation, 0.0), elbow=self.elbow_signs[1]))
+        return Mechanism(arms, PointObject(self.object_mass), (Grasp("left"), Grasp("right")),
+                         gravity=self.gravity, coordinates="left", name="five-bar")
+
     # ------------------------------------------------------------ kinematics
     def object_position(self, theta_L):
         """Object position p (2,) m = left-arm tip for theta_L = (theta1, theta2) (2,) rad."""

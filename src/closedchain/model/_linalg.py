@@ -1,0 +1,98 @@
+"""Small dense linear algebra written once for every back-end (numpy, CasADi SX, sympy).
+
+* :func:`inverse_small` - the adjugate inverse of a 1x1, 2x2 or 3x3 matrix: exact,
+  branch-free, and cheap in a generated graph (no pivoting is needed to *write* it;
+  callers check conditioning where it matters).
+* :func:`householder_solve` - ``A x = b`` by Householder QR on CasADi SX, for the
+  larger systems in the generated code (backward stable like LAPACK's LU; CasADi's own
+  symbolic ``solve`` uses Gram-Schmidt and loses ~cond^2 * 1e-16).
+* :func:`frobenius_condition` - ``||R||_F ||R^-1||_F`` of the triangular factor, a
+  cheap bound on the 2-norm condition number: ``cond_2 <= value <= n cond_2``.
+"""
+
+from __future__ import annotations
+
+from ._ops import ops_for
+
+__all__ = ["frobenius_condition", "householder_solve", "inverse_small", "solve_small"]
+
+
+def inverse_small(matrix):
+    """Inverse of an n x n matrix, n <= 3, by the adjugate (numpy, CasADi or sympy)."""
+    ops = ops_for(matrix)
+    n = matrix.shape[0]
+    m = [[matrix[i, j] for j in range(n)] for i in range(n)]
+    if n == 1:
+        return ops.matrix([[1.0 / m[0][0]]])
+    if n == 2:
+        det = m[0][0] * m[1][1] - m[0][1] * m[1][0]
+        return ops.matrix([[m[1][1] / det, -m[0][1] / det], [-m[1][0] / det, m[0][0] / det]])
+    if n == 3:
+        cof = [[m[(i + 1) % 3][(j + 1) % 3] * m[(i + 2) % 3][(j + 2) % 3]
+                - m[(i + 1) % 3][(j + 2) % 3] * m[(i + 2) % 3][(j + 1) % 3]
+                for j in range(3)] for i in range(3)]
+        det = m[0][0] * cof[0][0] + m[0][1] * cof[0][1] + m[0][2] * cof[0][2]
+        return ops.matrix([[cof[j][i] / det for j in range(3)] for i in range(3)])
+    raise ValueError(f"inverse_small: {n}x{n} matrix; use solve_small for n > 3")
+
+
+def solve_small(matrix, rhs):
+    """``matrix^-1 rhs``: the adjugate for n <= 3, else the back-end's solve (Householder on
+    CasADi, LAPACK on numpy, LU on sympy)."""
+    if matrix.shape[0] <= 3:
+        return inverse_small(matrix) @ rhs
+    return ops_for(matrix).solve(matrix, rhs)
+
+
+def householder_solve(matrix, rhs):
+    """Solve ``matrix @ x = rhs`` (n x n, n x k) by Householder QR on CasADi SX; returns (x, R).
+
+    Each reflector ``I - 2 v v^T / (v^T v)`` with ``v = a + sign(a_0) |a| e_0``
+    zeroes a column below the diagonal; ``rhs`` is reflected along (never Q).
+    """
+    import casadi as ca
+
+    n = matrix.shape[0]
+    columns = rhs.shape[1] if len(rhs.shape) > 1 else 1
+    rows = [[matrix[i, j] for j in range(n)] for i in range(n)]
+    y = [[rhs[i, c] for c in range(columns)] for i in range(n)]
+    for k in range(n - 1):
+        column = [rows[i][k] for i in range(k, n)]
+        norm = ca.sqrt(sum(c * c for c in column))
+        v = [column[0] + ca.if_else(column[0] >= 0, norm, -norm)] + column[1:]
+        scale = 2.0 / sum(c * c for c in v)
+        for j in range(k, n):
+            dot = sum(v[i - k] * rows[i][j] for i in range(k, n)) * scale
+            for i in range(k, n):
+                rows[i][j] = rows[i][j] - v[i - k] * dot
+        for c in range(columns):
+            dot = sum(v[i - k] * y[i][c] for i in range(k, n)) * scale
+            for i in range(k, n):
+                y[i][c] = y[i][c] - v[i - k] * dot
+    solution = [[None] * columns for _ in range(n)]
+    for c in range(columns):
+        for i in reversed(range(n)):
+            acc = y[i][c]
+            for j in range(i + 1, n):
+                acc = acc - rows[i][j] * solution[j][c]
+            solution[i][c] = acc / rows[i][i]
+    r = ca.SX(n, n)
+    for i in range(n):
+        for j in range(i, n):
+            r[i, j] = rows[i][j]
+    return ca.vertcat(*[ca.horzcat(*row) for row in solution]), r
+
+
+def frobenius_condition(r):
+    """||R||_F ||R^-1||_F for an upper-triangular SX R (n x n): cond_2 <= value <= n cond_2."""
+    import casadi as ca
+
+    n = r.shape[0]
+    inverse = [[None] * n for _ in range(n)]
+    for j in range(n):
+        inverse[j][j] = 1.0 / r[j, j]
+        for i in reversed(range(j)):
+            acc = sum(r[i, k] * inverse[k][j] for k in range(i + 1, j + 1))
+            inverse[i][j] = -acc / r[i, i]
+    inv_sq = sum(inverse[i][j] * inverse[i][j] for j in range(n) for i in range(j + 1))
+    return ca.sqrt(ca.sumsqr(r) * inv_sq)

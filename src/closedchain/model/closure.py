@@ -1,0 +1,308 @@
+"""Loop closure of a planar chain: inverse kinematics, the object pose, the plant's chart.
+
+Inverse kinematics of one arm (:func:`arm_inverse_kinematics`). An arm grasping with
+c constraints (2 for a pin, 3 for a rigid grasp) keeps exactly c *free* joints; its
+self-motion joints have given values. Fixing a joint merges its two links into one
+rigid piece, so the free joints always form a 2-R chain (pin: the tip reaches a point)
+or a 2-R chain followed by a wrist (rigid: the tip reaches a pose), solved in closed
+form. With ``s1`` the vector from the first free joint's axis to the second's (first
+free link's frame) and ``s2`` from the second to the target point (the tip, or for a
+rigid grasp the third free joint's axis), lengths L1, L2 and angles gamma1, gamma2 in
+their frames, and d the target relative to the first free axis:
+
+    cos psi = (|d|^2 - L1^2 - L2^2) / (2 L1 L2),  psi = elbow * acos(cos psi)
+    A1 = atan2(d_y, d_x) - atan2(L2 sin psi, L1 + L2 cos psi)
+
+``A1`` is the world angle of ``s1`` and ``A1 + psi`` that of ``s2``: ``elbow`` is the
+sign of the angle psi between the two segments (for a 2-R arm, of its elbow angle q2).
+The paper's 2-R arm (s1 = (l1, 0), s2 = (l2, 0)) gives its printed formula.
+
+The plant's chart (:class:`Chart`): the independent coordinates it integrates - the
+object pose and the self-motion joints, or (``Mechanism.coordinates = arm``) that arm's
+joints, from which the pose follows by forward kinematics. Everything else follows by
+the closure. Numeric calls check reach and raise :class:`UnreachableError` naming the
+arm and the point; symbolic calls are not checked.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import UnreachableError
+from ._linalg import inverse_small
+from ._ops import NUMPY, is_symbolic, ops_for
+from .mechanism import Arm, GraspKind, Mechanism, PointObject
+from .planar import ArmState, grasp_point_terms, rotate
+
+__all__ = ["Chart", "REACH_MARGIN", "arm_inverse_kinematics", "free_joints",
+           "pose_from_joints", "pose_rates_from_joints"]
+
+#: Relative margin inside the reachable annulus below which the inverse kinematics
+#: reports a point as unreachable instead of returning a stretched/folded pose.
+REACH_MARGIN = 1e-12
+
+
+def free_joints(mechanism: Mechanism, arm: Arm) -> list[int]:
+    """0-based indices (along ``arm``) of the joints that are not self-motion coordinates."""
+    fixed = {int(j.split(".")[1]) - 1 for j in mechanism.self_motion if j.split(".")[0] == arm.name}
+    return [k for k in range(arm.joint_count) if k not in fixed]
+
+
+def _segment(arm: Arm, q, start: int, stop: int, ops):
+    """Vector (link ``start``'s frame) from joint ``start``'s axis to joint ``stop``'s axis
+    (``stop = n``: the tip) and the angle sum of the joints strictly between."""
+    x, y, angle = 0.0, 0.0, 0.0
+    for k in range(start, stop):
+        if k > start:
+            angle = angle + q[k] + arm.joint_offsets[k]
+        length = arm.links[k].length
+        if isinstance(angle, float) and angle == 0.0:
+            x, y = x + length, y
+        else:
+            x, y = x + length * ops.cos(angle), y + length * ops.sin(angle)
+    return (x, y), angle
+
+
+def _polar(vector, ops):
+    x, y = vector
+    if not (is_symbolic(x) or is_symbolic(y)) and y == 0.0 and x > 0.0:
+        return float(x), 0.0                       # a straight link: no sqrt or atan2
+    return ops.sqrt(x * x + y * y), ops.arctan2(y, x)
+
+
+def _two_link(arm: Arm, origin, target, s1, s2, ops, what: str, axis: int):
+    """(A1, psi): world angle of segment 1 and the elbow angle, see the module docstring."""
+    (l1, g1), (l2, g2) = _polar(s1, ops), _polar(s2, ops)
+    dx, dy = target[0] - origin[0], target[1] - origin[1]
+    if not any(is_symbolic(v) for v in (dx, dy, l1, l2)):
+        r = float(np.hypot(dx, dy))
+        inner, outer = abs(l1 - l2), l1 + l2
+        margin = REACH_MARGIN * outer
+        if not (inner + margin < r < outer - margin):
+            place = "base" if axis == 0 else f"joint {axis + 1} axis"
+            raise UnreachableError(
+                f"{what} ({target[0]:.6g}, {target[1]:.6g}) m is at distance {r:.6g} m from "
+                f"the {arm.name} {place} ({float(origin[0]):.6g}, {float(origin[1]):.6g}); the "
+                f"{arm.name} arm reaches only distances strictly between {inner:.6g} and "
+                f"{outer:.6g} m")
+    cos_psi = (dx * dx + dy * dy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+    psi = arm.elbow * ops.arccos(cos_psi)
+    a1 = ops.arctan2(dy, dx) - ops.arctan2(l2 * ops.sin(psi), l1 + l2 * ops.cos(psi))
+    return a1, psi, g1, g2
+
+
+def arm_inverse_kinematics(arm: Arm, kind: GraspKind, target, free: list[int], fixed,
+                           *, what: str = "grasp point"):
+    """Joint angles (n,) of ``arm`` putting its tip at ``target`` (position (2,), plus the
+    tip angle for a rigid grasp), with the joints not in ``free`` at ``fixed`` (a sequence
+    over all n joints whose free entries are ignored). Numpy, CasADi or sympy."""
+    ops = ops_for(target, fixed)
+    n = arm.joint_count
+    q = [fixed[k] if k not in free else None for k in range(n)]
+    j1, j2 = free[0], free[1]
+    before = arm.base_angle
+    origin = arm.base
+    for k in range(j1):
+        before = before + q[k] + arm.joint_offsets[k]
+        length = arm.links[k].length
+        origin = (origin[0] + length * ops.cos(before), origin[1] + length * ops.sin(before))
+    s1, delta12 = _segment(arm, q, j1, j2, ops)
+    if kind is GraspKind.PIN:
+        point = (target[0], target[1])
+        s2, _ = _segment(arm, q, j2, n, ops)
+    else:
+        j3 = free[2]
+        after = 0.0
+        for k in range(j3 + 1, n):
+            after = after + q[k] + arm.joint_offsets[k]
+        theta3 = target[2] - after                  # absolute angle of link j3
+        s3, _ = _segment(arm, q, j3, n, ops)
+        reach = rotate(ops, ops.cos(theta3), ops.sin(theta3), s3)
+        point = (target[0] - reach[0], target[1] - reach[1])
+        s2, delta23 = _segment(arm, q, j2, j3, ops)
+    a1, psi, g1, g2 = _two_link(arm, origin, point, s1, s2, ops, what, j1)
+    theta1 = a1 - g1
+    q[j1] = theta1 - before - arm.joint_offsets[j1]
+    q[j2] = psi + g1 - g2 - delta12 - arm.joint_offsets[j2]
+    if kind is GraspKind.RIGID:
+        theta2 = theta1 + delta12 + q[j2] + arm.joint_offsets[j2]
+        q[j3] = theta3 - theta2 - delta23 - arm.joint_offsets[j3]
+    if ops is NUMPY:
+        q = [float(np.angle(np.exp(1j * v))) if k in free else float(v) for k, v in enumerate(q)]
+    return q
+
+
+def _pose_arm(mechanism: Mechanism) -> str | None:
+    """The arm whose grasp alone fixes the object pose, if any (the chart's arm first)."""
+    if mechanism.coordinates is not None:
+        return mechanism.coordinates
+    for grasp in mechanism.grasps:
+        if grasp.kind.constraints == mechanism.object.pose_size:
+            return grasp.arm
+    return None
+
+
+def _pin_pair(mechanism: Mechanism):
+    first = mechanism.grasps[0]
+    second = next(g for g in mechanism.grasps[1:] if g.point != first.point)
+    return first, second
+
+
+def pose_from_joints(mechanism: Mechanism, q):
+    """Object pose (2 or 3 entries, a list) from all joint angles q (n_q,), by forward
+    kinematics of the arm whose grasp fixes the pose, or of two pin grasps (rigid object
+    held by pins: the angle of the line between the two tips)."""
+    ops = ops_for(q)
+    states = {}
+
+    def state(name):
+        if name not in states:
+            states[name] = ArmState(mechanism.arm(name), q[mechanism.joint_slice(name)])
+        return states[name]
+
+    name = _pose_arm(mechanism)
+    if name is not None:
+        st, grasp = state(name), mechanism.grasp_of(name)
+        if isinstance(mechanism.object, PointObject):
+            return [st.tip[0], st.tip[1]]
+        angle = st.tip_angle - grasp.angle
+        r = rotate(ops, ops.cos(angle), ops.sin(angle), grasp.point)
+        return [st.tip[0] - r[0], st.tip[1] - r[1], angle]
+    first, second = _pin_pair(mechanism)
+    t1, t2 = state(first.arm).tip, state(second.arm).tip
+    body = (second.point[0] - first.point[0], second.point[1] - first.point[1])
+    angle = ops.arctan2(t2[1] - t1[1], t2[0] - t1[0]) - float(np.arctan2(body[1], body[0]))
+    r = rotate(ops, ops.cos(angle), ops.sin(angle), first.point)
+    return [t1[0] - r[0], t1[1] - r[1], angle]
+
+
+def pose_rates_from_joints(mechanism: Mechanism, q, q_dot, pose):
+    """d/dt of :func:`pose_from_joints` for joint rates q_dot (n_q,), given the pose."""
+    ops = ops_for(q, q_dot)
+
+    def tip_velocity(name):
+        sl = mechanism.joint_slice(name)
+        st = ArmState(mechanism.arm(name), q[sl])
+        jac = st.tip_jacobian(GraspKind.RIGID)
+        rates = q_dot[sl]
+        return [sum(row[k] * rates[k] for k in range(st.arm.joint_count)) for row in jac]
+
+    name = _pose_arm(mechanism)
+    if name is not None:
+        v = tip_velocity(name)
+        if isinstance(mechanism.object, PointObject):
+            return [v[0], v[1]]
+        r = rotate(ops, ops.cos(pose[2]), ops.sin(pose[2]), mechanism.grasp_of(name).point)
+        return [v[0] + v[2] * r[1], v[1] - v[2] * r[0], v[2]]
+    first, second = _pin_pair(mechanism)
+    v1, v2 = tip_velocity(first.arm), tip_velocity(second.arm)
+    st1 = ArmState(mechanism.arm(first.arm), q[mechanism.joint_slice(first.arm)])
+    st2 = ArmState(mechanism.arm(second.arm), q[mechanism.joint_slice(second.arm)])
+    d = (st2.tip[0] - st1.tip[0], st2.tip[1] - st1.tip[1])
+    dd = (v2[0] - v1[0], v2[1] - v1[1])
+    omega = (d[0] * dd[1] - d[1] * dd[0]) / (d[0] * d[0] + d[1] * d[1])
+    r = rotate(ops, ops.cos(pose[2]), ops.sin(pose[2]), first.point)
+    return [v1[0] + omega * r[1], v1[1] - omega * r[0], omega]
+
+
+class Chart:
+    """The reduced plant's independent coordinates s (size: the mobility) and the closure.
+
+    Layout: the object pose then the self-motion joints (``Mechanism.coordinates`` None),
+    or the chart arm's joints then the other arms' self-motion joints. :attr:`names`
+    names each entry (``x``, ``y``, ``angle`` or ``arm.k``).
+    """
+
+    def __init__(self, mechanism: Mechanism):
+        self.mechanism = mechanism
+        self.arm = mechanism.coordinates
+        motion = [j for j in mechanism.self_motion]
+        if self.arm is None:
+            pose_names = ["x", "y", "angle"][:mechanism.object.pose_size]
+            self.names = tuple(pose_names + motion)
+        else:
+            arm = mechanism.arm(self.arm)
+            self.names = tuple([f"{arm.name}.{k + 1}" for k in range(arm.joint_count)] + motion)
+        self.size = len(self.names)
+        self.motion_indices = [mechanism.joint_index(j) for j in motion]
+        self.free = {a.name: free_joints(mechanism, a) for a in mechanism.arms}
+
+    def configuration(self, s, *, what: str = "object pose"):
+        """(q (n_q) list, pose list) of the chain at chart coordinates s (size,)."""
+        mech = self.mechanism
+        ops = ops_for(s)
+        q = [None] * mech.joint_count
+        offset = 0
+        if self.arm is None:
+            pose = [s[i] for i in range(mech.object.pose_size)]
+            offset = len(pose)
+        else:
+            sl = mech.joint_slice(self.arm)
+            for k in range(sl.start, sl.stop):
+                q[k] = s[offset]
+                offset += 1
+            pose = pose_from_joints(mech, q)
+        for i, index in enumerate(self.motion_indices):
+            q[index] = s[offset + i]
+        for arm in mech.arms:
+            if arm.name == self.arm:
+                continue
+            sl = mech.joint_slice(arm.name)
+            grasp = mech.grasp_of(arm.name)
+            target, _, _ = grasp_point_terms(mech.object, grasp, pose, [0.0] * mech.object.pose_size, ops)
+            fixed = [q[k] if q[k] is not None else 0.0 for k in range(sl.start, sl.stop)]
+            solved = arm_inverse_kinematics(arm, grasp.kind, target, self.free[arm.name], fixed,
+                                            what=what)
+            q[sl] = solved
+        return q, pose
+
+    def rates(self, q, pose, s_dot):
+        """(q_dot (n_q) list, pose_dot list) for chart rates s_dot at the configuration."""
+        mech = self.mechanism
+        ops = ops_for(s_dot, q)
+        q_dot = [None] * mech.joint_count
+        offset = 0
+        if self.arm is None:
+            pose_dot = [s_dot[i] for i in range(mech.object.pose_size)]
+            offset = len(pose_dot)
+        else:
+            sl = mech.joint_slice(self.arm)
+            for k in range(sl.start, sl.stop):
+                q_dot[k] = s_dot[offset]
+                offset += 1
+            pose_dot = pose_rates_from_joints(mech, q, q_dot, pose)
+        for i, index in enumerate(self.motion_indices):
+            q_dot[index] = s_dot[offset + i]
+        for arm in mech.arms:
+            if arm.name == self.arm:
+                continue
+            sl = mech.joint_slice(arm.name)
+            grasp = mech.grasp_of(arm.name)
+            _, g_t, _ = grasp_point_terms(mech.object, grasp, pose, pose_dot, ops)
+            st = ArmState(arm, q[sl])
+            jac = st.tip_jacobian(grasp.kind)
+            free = self.free[arm.name]
+            twist = [sum(g_t[r][c] * pose_dot[c] for c in range(mech.object.pose_size))
+                     for r in range(len(jac))]
+            for k in range(arm.joint_count):
+                if k not in free:
+                    twist = [twist[r] - jac[r][k] * q_dot[sl.start + k] for r in range(len(jac))]
+            inverse = inverse_small(ops.matrix([[jac[r][k] for k in free]
+                                                for r in range(len(jac))]))
+            solved = inverse @ ops.vector(twist)
+            for i, k in enumerate(free):
+                q_dot[sl.start + k] = solved[i]
+        return q_dot, pose_dot
+
+    def from_configuration(self, q, pose) -> list:
+        """Chart coordinates s of a configuration (q, pose): the inverse of :meth:`configuration`."""
+        if self.arm is None:
+            head = list(pose)
+        else:
+            head = [q[k] for k in range(*self.mechanism.joint_slice(self.arm).indices(len(q)))]
+        return head + [q[k] for k in self.motion_indices]
+
+    def acceleration(self, q_ddot, pose_ddot) -> list:
+        """Chart accelerations s'' from all joints' q'' and the object's x_o''."""
+        return self.from_configuration(q_ddot, pose_ddot)
+

@@ -1,0 +1,182 @@
+"""The grasp matrix and the coordinates of the internal (squeezing) wrenches.
+
+The grasp wrenches stacked grasp by grasp, ``w = (w_1, ..., w_N)`` (n_c,), act on the
+object through the grasp matrix G (pose size x n_c): the generalized force is ``G w``
+(:func:`grasp_matrix`; per grasp the transpose of ``d target / d x_o`` of
+:func:`.planar.grasp_point_terms`). Wrenches in the null space of G squeeze the object
+without moving it: the internal wrenches, n_c - pose size of them. Their coordinates
+``t = E(x_o) w`` (:func:`internal_matrix`) depend on a chosen basis; two are offered,
+:class:`InternalForces`:
+
+``paper``
+    Differences of consecutive grasp wrenches, ``t = (w_1 - w_2, w_2 - w_3, ...)``: for
+    two pins on a point object exactly the paper's interaction force ``F_I = F1 - F2``
+    (eq. (5)), in N. It needs grasps of one kind whose differences count the internal
+    wrenches (pins on a point object, rigid grasps on a rigid one). Physically, for a
+    point object ``F1 - F2`` is twice the squeeze (with equal shares of the load it is
+    all squeeze); with separated rigid grasps the difference also carries the part of
+    the load that the grasps share unequally.
+
+``virtual_linkage`` (Williams & Khatib, "The virtual linkage", IROS 1993)
+    The object is replaced by a triangulated linkage of virtual members between the
+    grasp points ((0,1) for two grasps, a triangle for three, each further point tied
+    to the two before it: 2N - 3 members). A member's *tension* (N) is positive when the
+    arms pull its ends apart and negative when they squeeze; the tensions are the
+    least-squares member forces of the grasp forces, ``t = (N_f^T N_f)^-1 N_f^T f``
+    (N_f: the member patterns, unit forces -e at one end and +e at the other), so a pure
+    squeeze along a member reads exactly. Each rigid grasp adds its *internal moment*
+    (N m): the grasp's moment itself, so with zero internal coordinates the load is
+    carried by forces alone. Needs distinct grasp points (a rigid object).
+
+Both definitions are injective on the null space of G, so ``[G; E]`` is invertible and
+:func:`internal_basis` gives the internal wrench of any coordinates t.
+"""
+
+from __future__ import annotations
+
+from enum import Enum
+
+import numpy as np
+
+from ..errors import ParameterError
+from ._ops import ops_for
+from .mechanism import GraspKind, Mechanism, PointObject
+from .planar import grasp_point_terms, rotate
+
+__all__ = ["InternalForces", "check_internal_definition", "grasp_matrix", "internal_basis",
+           "internal_matrix", "internal_names", "members"]
+
+
+class InternalForces(str, Enum):
+    """Choice of internal-wrench coordinates (see the module docstring)."""
+
+    PAPER = "paper"
+    VIRTUAL_LINKAGE = "virtual_linkage"
+
+
+def members(count: int) -> list[tuple[int, int]]:
+    """The virtual linkage's members between ``count`` grasp points (2 count - 3 pairs)."""
+    pairs = [(0, 1)]
+    for k in range(2, count):
+        pairs += [(k - 2, k), (k - 1, k)] if k > 2 else [(1, 2), (0, 2)]
+    return pairs
+
+
+def check_internal_definition(mechanism: Mechanism, definition) -> "InternalForces":
+    """The definition as an :class:`InternalForces`, or a ParameterError saying why it does
+    not apply to ``mechanism``."""
+    try:
+        definition = InternalForces(definition)
+    except ValueError:
+        raise ParameterError(f"internal_forces = {definition!r}: expected one of "
+                             f"{', '.join(repr(d.value) for d in InternalForces)}") from None
+    grasps = mechanism.grasps
+    if definition is InternalForces.PAPER:
+        kinds = {g.kind for g in grasps}
+        width = grasps[0].kind.constraints
+        if len(grasps) < 2 or len(kinds) != 1 or width * (len(grasps) - 1) != \
+                mechanism.internal_count:
+            raise ParameterError(
+                "internal_forces = 'paper': the differences of consecutive grasp wrenches "
+                f"count {width * (len(grasps) - 1)}, but this chain has "
+                f"{mechanism.internal_count} internal wrench coordinates (it needs grasps of "
+                "one kind: pins on a point object or rigid grasps on a rigid one); use "
+                "'virtual_linkage'")
+    else:
+        points = [g.point for g in grasps]
+        if isinstance(mechanism.object, PointObject) or len(set(points)) != len(points):
+            raise ParameterError(
+                "internal_forces = 'virtual_linkage': it needs distinct grasp points on a "
+                f"rigid object (got {'a point object' if isinstance(mechanism.object, PointObject) else points}); "
+                "use 'paper'")
+    return definition
+
+
+def internal_names(mechanism: Mechanism, definition) -> tuple[str, ...]:
+    """Names of the internal coordinates, with their units in the docs: forces N, moments N m."""
+    definition = check_internal_definition(mechanism, definition)
+    grasps = mechanism.grasps
+    if definition is InternalForces.PAPER:
+        axes = ("x", "y", "m")[:grasps[0].kind.constraints]
+        if len(grasps) == 2:
+            return tuple("FI" + a if a != "m" else "MI" for a in axes)
+        return tuple(f"FI{k + 1}" + a if a != "m" else f"MI{k + 1}"
+                     for k in range(len(grasps) - 1) for a in axes)
+    names = [f"tension.{grasps[i].arm}-{grasps[j].arm}" for i, j in members(len(grasps))]
+    return tuple(names + [f"moment.{g.arm}" for g in grasps if g.kind is GraspKind.RIGID])
+
+
+def grasp_matrix(mechanism: Mechanism, pose):
+    """G (pose size x n_c) at the object ``pose``: generalized force = G w. Any back-end."""
+    ops = ops_for(pose)
+    blocks = []
+    for grasp in mechanism.grasps:
+        _, g_t, _ = grasp_point_terms(mechanism.object, grasp, pose, [0.0] * mechanism.object.pose_size, ops)
+        blocks.append(ops.matrix(g_t).T)
+    return ops.hstack(blocks)
+
+
+def _offsets(mechanism: Mechanism) -> list[int]:
+    starts, start = [], 0
+    for grasp in mechanism.grasps:
+        starts.append(start)
+        start += grasp.kind.constraints
+    return starts
+
+
+def internal_matrix(mechanism: Mechanism, definition, pose):
+    """E (n_int x n_c) at the object ``pose``: internal coordinates t = E w. Any back-end."""
+    definition = check_internal_definition(mechanism, definition)
+    ops = ops_for(pose)
+    n_c, grasps, starts = mechanism.constraint_count, mechanism.grasps, _offsets(mechanism)
+    rows = []
+    if definition is InternalForces.PAPER:
+        width = grasps[0].kind.constraints
+        for k in range(len(grasps) - 1):
+            for a in range(width):
+                row = [0.0] * n_c
+                row[starts[k] + a], row[starts[k + 1] + a] = 1.0, -1.0
+                rows.append(row)
+        return ops.matrix(rows)
+    pairs = members(len(grasps))
+    body = [_unit(grasps[j].point, grasps[i].point) for i, j in pairs]
+    patterns = np.zeros((2 * len(grasps), len(pairs)))
+    for m, ((i, j), e) in enumerate(zip(pairs, body)):
+        patterns[2 * i:2 * i + 2, m], patterns[2 * j:2 * j + 2, m] = -e, e
+    scale = np.linalg.inv(patterns.T @ patterns)      # rotation invariant: a constant
+    c, s = ops.cos(pose[2]), ops.sin(pose[2])
+    world = [rotate(ops, c, s, e) for e in body]
+    for m in range(len(pairs)):
+        row = [0.0] * n_c
+        for k, (i, j) in enumerate(pairs):
+            if scale[m, k] == 0.0:
+                continue
+            for end, sign in ((i, -1.0), (j, 1.0)):
+                for a in range(2):
+                    row[starts[end] + a] = row[starts[end] + a] + scale[m, k] * sign * world[k][a]
+        rows.append(row)
+    for k, grasp in enumerate(grasps):
+        if grasp.kind is GraspKind.RIGID:
+            row = [0.0] * n_c
+            row[starts[k] + 2] = 1.0
+            rows.append(row)
+    return ops.matrix(rows)
+
+
+def _unit(to_point, from_point) -> np.ndarray:
+    d = np.subtract(to_point, from_point)
+    return d / np.linalg.norm(d)
+
+
+def internal_basis(mechanism: Mechanism, definition, pose) -> np.ndarray:
+    """N (n_c x n_int), numeric: G N = 0 and E N = I, so ``N t`` is the internal wrench
+    with coordinates t. Raises ParameterError where [G; E] is singular (degenerate grasps)."""
+    pose = np.asarray(pose, dtype=float)
+    stacked = np.vstack([grasp_matrix(mechanism, pose), internal_matrix(mechanism, definition,
+                                                                        pose)])
+    cond = np.linalg.cond(stacked)
+    if not cond < 1e12:
+        raise ParameterError(f"grasps: the grasp matrix and the internal coordinates are "
+                             f"degenerate at pose {pose.tolist()} (cond {cond:.3g})")
+    inverse = np.linalg.inv(stacked)
+    return inverse[:, mechanism.object.pose_size:]
