@@ -3,27 +3,36 @@
 The public API, layer by layer (imports flow one way: interfaces -> analysis ->
 simulation -> control -> model):
 
-* model: :class:`FiveBar`, :class:`TwoLinkArm`
-* trajectories: :class:`Line`, :class:`Circle`, :class:`CallableTrajectory`
-* control: :func:`io_linearize`, :class:`LinearizingFeedback`, :class:`OuterLoop`,
-  :class:`TrajectoryForceController`, :class:`ConstantForce`
-* simulation: :class:`ReducedPlant`, :func:`simulate`, :class:`SimulationResult`
+* model: :class:`Mechanism` (:class:`Arm`, :class:`Link`, :class:`PointObject`,
+  :class:`RigidObject`, :class:`Grasp`), :func:`constrained_dynamics`; the paper's
+  :class:`FiveBar` preset (closed forms) and :class:`TwoLinkArm`
+* trajectories: :class:`Line`, :class:`Circle`, :class:`FigureEight`, :class:`Hold`,
+  :class:`Turning`, :class:`CallableTrajectory`
+* control: :func:`io_linearize`, :class:`ExtendedSystem`, :class:`LinearizingFeedback`,
+  :class:`OuterLoop`, :class:`TrajectoryForceController`, :class:`ConstantForce`,
+  :class:`CompiledLaw`, :class:`CompiledController`
+* simulation: :class:`ReducedPlant`, :func:`simulate`, :class:`SimulationResult`,
+  :class:`CompiledClosedLoop`, :func:`simulate_compiled`
 """
 
-from .control import (CompiledController, CompiledLaw, ConstantForce, LinearizingFeedback, OuterLoop, TrajectoryForceController,
+from .control import (CompiledController, CompiledLaw, ConstantForce, ConstantSetpoint,
+                      ExtendedSystem, LinearizingFeedback, OuterLoop, TrajectoryForceController,
                       io_linearize)
 from .errors import (ClosedChainError, ConfigError, ParameterError, ShapeError,
                      SingularConfigurationError, UnreachableError)
-from .model import FiveBar, TwoLinkArm
+from .model import (Arm, FiveBar, Grasp, GraspKind, Link, Mechanism, PointObject, RigidObject,
+                    TwoLinkArm, constrained_dynamics)
 from .simulation import (CompiledClosedLoop, ReducedPlant, SimulationResult, simulate,
                          simulate_compiled)
-from .trajectories import CallableTrajectory, Circle, FigureEight, Line
+from .trajectories import CallableTrajectory, Circle, FigureEight, Hold, Line, Turning
 
 __all__ = [
-    "CallableTrajectory", "CompiledClosedLoop", "CompiledController", "CompiledLaw", "Circle", "ClosedChainError", "ConfigError", "ConstantForce", "FigureEight",
-    "FiveBar",
-    "Line", "LinearizingFeedback", "OuterLoop", "ParameterError", "ReducedPlant", "ShapeError",
-    "SimulationResult", "SingularConfigurationError", "TrajectoryForceController", "TwoLinkArm",
-    "UnreachableError", "io_linearize", "simulate", "simulate_compiled",
+    "Arm", "CallableTrajectory", "Circle", "ClosedChainError", "CompiledClosedLoop",
+    "CompiledController", "CompiledLaw", "ConfigError", "ConstantForce", "ConstantSetpoint",
+    "ExtendedSystem", "FigureEight", "FiveBar", "Grasp", "GraspKind", "Hold", "Line",
+    "LinearizingFeedback", "Link", "Mechanism", "OuterLoop", "ParameterError", "PointObject",
+    "ReducedPlant", "RigidObject", "ShapeError", "SimulationResult",
+    "SingularConfigurationError", "TrajectoryForceController", "Turning", "TwoLinkArm",
+    "UnreachableError", "constrained_dynamics", "io_linearize", "simulate", "simulate_compiled",
 ]
 __version__ = "0.1.0"

@@ -1,13 +1,18 @@
 """Controllers: the general linearization routine, the paper's feedback and outer loop."""
 
 from .compiled import CompiledController, CompiledLaw
-from .controller import ConstantForce, ControlOutput, Controller, TrajectoryForceController
+from .controller import (ConstantForce, ControlOutput, Controller, TrajectoryForceController,
+                         condition_number)
+from .feedback import LinearizingFeedback
 from .lie import IOLinearization, io_linearize, lie_derivative
-from .linearizing import LinearizingFeedback, extended_dynamics
 from .outer_loop import OuterLoop, triple_integrator_gains
+from .outputs import Channel, ChannelKind, ExtendedSystem, StateLayout, as_mechanism
+from .reference import ChannelReference, ConstantSetpoint, ReferenceGenerator
 
 __all__ = [
-    "CompiledController", "CompiledLaw", "ConstantForce", "ControlOutput", "Controller", "IOLinearization", "LinearizingFeedback", "OuterLoop",
-    "TrajectoryForceController", "extended_dynamics", "io_linearize", "lie_derivative",
-    "triple_integrator_gains",
+    "Channel", "ChannelKind", "ChannelReference", "CompiledController", "CompiledLaw",
+    "ConstantForce", "ConstantSetpoint", "ControlOutput", "Controller", "ExtendedSystem",
+    "IOLinearization", "LinearizingFeedback", "OuterLoop", "ReferenceGenerator", "StateLayout",
+    "TrajectoryForceController", "as_mechanism", "condition_number", "io_linearize",
+    "lie_derivative", "triple_integrator_gains",
 ]

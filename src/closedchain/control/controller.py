@@ -1,9 +1,10 @@
-"""The paper's controller: linearizing feedback plus the linear outer loop.
+"""The paper's controller for any planar chain: linearizing feedback plus the outer loop.
 
-Yun & Kumar (1991), Fig. 3: the Cartesian object trajectory is turned into
-theta_d and its first three derivatives by the left arm's inverse kinematics;
-the outer loop (:mod:`.outer_loop`) produces v; the linearizing feedback
-(:mod:`.linearizing`) turns v into the torque rates u = tau_dot.
+Yun & Kumar (1991), Fig. 3, generalized: the task (object path, internal-force set-point,
+self-motion set-point) gives the desired outputs (:mod:`.reference`); the outer loop
+(:mod:`.outer_loop`) places each channel's poles; the linearizing feedback
+(:mod:`.feedback`) turns v into the torque rates u = tau_dot. The controller's model is
+its own :class:`~closedchain.model.Mechanism` (nominal masses), apart from the plant's.
 """
 
 from __future__ import annotations
@@ -14,48 +15,33 @@ from typing import Callable, Protocol
 import numpy as np
 
 from .._checks import as_vector
-from ..errors import ClosedChainError, SingularConfigurationError
-from ..model import FiveBar
+from ..errors import ParameterError, SingularConfigurationError
 from ..trajectories import Trajectory, TrajectorySample
-from .linearizing import STATE_SIZE, LinearizingFeedback
-from .outer_loop import OuterLoop
+from .feedback import LinearizingFeedback
+from .outer_loop import ChannelGains, OuterLoop, outer_inputs
+from .outputs import ChannelKind, ExtendedSystem, as_mechanism
+from .reference import ChannelReference, ConstantForce, ConstantSetpoint, ReferenceGenerator
 
-__all__ = ["ConstantForce", "ControlOutput", "Controller", "TrajectoryForceController",
-           "DEFAULT_COND_LIMIT", "condition_number", "joint_reference"]
+__all__ = ["ConstantForce", "ControlOutput", "Controller", "DEFAULT_COND_LIMIT", "TrajectoryForceController",
+           "condition_number", "rank_loss"]
 
-#: Largest condition number of Phi accepted before the controller refuses to
-#: act. The paper's paths stay below ~2e2 (the line's start, a near-folded left
-#: elbow, is the worst); cond ~ 1e6 means an elbow within ~1e-4 rad of
-#: stretched/folded, where the torques needed grow without bound.
+#: Largest condition number of Phi accepted before the controller refuses to act. The
+#: paper's paths stay below ~2e2 (the line's start, a near-folded left elbow, is the
+#: worst); cond ~ 1e6 means an arm within ~1e-4 rad of stretched/folded.
 DEFAULT_COND_LIMIT = 1e6
-
-
-@dataclass(frozen=True)
-class ConstantForce:
-    """Constant interaction-force set-point F_I,d (2,) N (default: the paper's (1.0, 1.5))."""
-
-    value: tuple[float, float] = (1.0, 1.5)
-
-    def __post_init__(self):
-        object.__setattr__(self, "value", tuple(as_vector(self.value, 2, "force_setpoint").tolist()))
-
-    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """(F_I,d (2,) N, dF_I,d/dt (2,) N/s) at time t (s)."""
-        return np.asarray(self.value), np.zeros(2)
 
 
 @dataclass(frozen=True)
 class ControlOutput:
     """One evaluation of a controller (any controller the simulator runs).
 
-    reference: the desired Cartesian sample.  force_desired: F_I,d (2,) N.
-    Exactly one actuation: ``u``, torque rates (4,) N m/s, integrated by the
-    plant's torque states (the paper's dynamic extension), or ``torque``,
-    torques (4,) N m that replace the torque state at once (computed-torque
-    style controllers; held over the period, clipped at the limit).
-    condition_number: of the matrix the law inverts (cond(Phi) for the paper's).
-    The paper's controller also reports v (4,), z (8,, eq. (17)) and
-    theta_desired (4, 2): theta_d and its three derivatives.
+    reference: the desired trajectory sample. force_desired: t_d (n_int,) N, N m.
+    Exactly one actuation: ``u``, torque rates (n_q,) N m/s, integrated by the plant's
+    torque states (the dynamic extension), or ``torque``, torques (n_q,) N m that replace
+    the torque state at once (computed-torque style controllers; held over the period,
+    clipped at the limit). condition_number: of the matrix the law inverts (cond(Phi)).
+    The paper's controller also reports v (n_q,), z (the normal coordinates) and
+    outputs_desired (4, n_third): y_d and its three derivatives.
     """
 
     reference: TrajectorySample
@@ -65,7 +51,7 @@ class ControlOutput:
     condition_number: float = 1.0
     v: np.ndarray | None = None
     z: np.ndarray | None = None
-    theta_desired: np.ndarray | None = None
+    outputs_desired: np.ndarray | None = None
 
     def __post_init__(self):
         if (self.u is None) == (self.torque is None):
@@ -73,31 +59,13 @@ class ControlOutput:
 
 
 class Controller(Protocol):
-    """What :func:`closedchain.simulate` runs: ``evaluate(t, x) -> ControlOutput``.
-
-    x = [theta1, theta2, theta1_dot, theta2_dot, tau1..tau4] (8,): the measured
-    left-arm state and the plant's present torque state. ``force_setpoint(t)``
-    gives (F_I,d, dF_I,d/dt) (the simulator uses it for the initial torques).
-    """
+    """What :func:`closedchain.simulate` runs: ``evaluate(t, x) -> ControlOutput`` with
+    x = [q, q_dot, tau] (3 n_q,): the measured joints and the plant's torque state.
+    ``force_setpoint(t)`` gives (t_d, t_d') (the simulator uses it for the start torques)."""
 
     force_setpoint: Callable[[float], tuple]
 
     def evaluate(self, t: float, x) -> ControlOutput: ...
-
-
-def joint_reference(model: FiveBar, trajectory: Trajectory, t: float, *,
-                    cond_limit: float = DEFAULT_COND_LIMIT) -> tuple[np.ndarray, TrajectorySample]:
-    """The desired joint motion at t (s): theta_d and its first three derivatives as rows of a
-    (4, 2) array (rad, rad/s, rad/s^2, rad/s^3), from the left arm's inverse kinematics of the
-    Cartesian sample of ``trajectory`` (also returned). Every controller here uses it."""
-    sample = trajectory.sample(t)
-    rows = model.left_arm.inverse_kinematics_derivatives(
-        sample.position, sample.velocity, sample.acceleration, sample.jerk, cond_limit=cond_limit)
-    return np.array(rows), sample
-
-
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def condition_number(matrix) -> float:
@@ -110,65 +78,139 @@ def condition_number(matrix) -> float:
     return float(singular[0] / singular[-1]) if singular[-1] > 0.0 else float("inf")
 
 
+def rank_loss(matrix, names) -> list[str]:
+    """The outputs that lose rank in ``matrix`` (rows = outputs): those whose share of the
+    left singular vector of the smallest singular value exceeds 1/sqrt(2 n)."""
+    matrix = np.asarray(matrix, dtype=float)
+    if not np.all(np.isfinite(matrix)):
+        return list(names)
+    left, _, _ = np.linalg.svd(matrix)
+    weights = np.abs(left[:, -1])
+    return [name for name, w in zip(names, weights) if w > 1.0 / np.sqrt(2 * len(names))]
+
+
+def _wrap(angle):
+    return (angle + np.pi) % (2.0 * np.pi) - np.pi
+
+
 @dataclass(frozen=True)
 class TrajectoryForceController:
-    """u = alpha(x) + beta(x) v with v from pole placement, for a Cartesian path and a force set-point.
+    """u = alpha(x) + beta(x) v with v from pole placement, for an object path, an
+    internal-force set-point and (redundant chains) self-motion set-points.
 
-    model: the controller's nominal FiveBar (its object mass may differ from the plant's).
-    trajectory: desired object motion (see :mod:`closedchain.trajectories`).
-    outer_loop: poles and force gain (default: the paper's).
-    force_setpoint: callable t -> (F_I,d, dF_I,d/dt), each (2,) (default: ConstantForce()).
+    model: the controller's nominal Mechanism (or the paper's FiveBar preset).
+    trajectory: the object's desired motion (:mod:`closedchain.trajectories`).
+    outer_loop: poles and force gains (default: the paper's, shared by every channel).
+    force_setpoint: t -> (t_d, t_d') with one value per internal coordinate (default the
+    paper's (1.0, 1.5) N). self_motion_setpoint: a ConstantSetpoint (or callable t ->
+    (4, n_self)) for the self-motion joints; required where the chain has them.
+    motion, internal_forces: see :class:`~.outputs.ExtendedSystem`.
     cond_limit: the largest cond(Phi) accepted, see :data:`DEFAULT_COND_LIMIT`.
     """
 
-    model: FiveBar
+    model: object
     trajectory: Trajectory
     outer_loop: OuterLoop = field(default_factory=OuterLoop)
-    force_setpoint: Callable[[float], tuple] = field(default_factory=ConstantForce)
+    force_setpoint: Callable = field(default_factory=ConstantForce)
+    self_motion_setpoint: Callable | None = None
+    motion: str | None = None
+    internal_forces: str | None = None
     cond_limit: float = DEFAULT_COND_LIMIT
     linearization: LinearizingFeedback = field(init=False, repr=False, compare=False)
+    gains: ChannelGains = field(init=False, repr=False, compare=False)
+    reference: ReferenceGenerator = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        object.__setattr__(self, "linearization", LinearizingFeedback(self.model))
+        object.__setattr__(self, "model", as_mechanism(self.model))
+        if not hasattr(self.trajectory, "sample"):
+            raise ParameterError(f"trajectory = {self.trajectory!r}: expected a trajectory "
+                                 "(an object with sample(t))")
+        if not isinstance(self.outer_loop, OuterLoop):
+            raise ParameterError(f"outer_loop = {self.outer_loop!r}: expected an OuterLoop")
+        if not callable(self.force_setpoint):
+            raise ParameterError(f"force_setpoint = {self.force_setpoint!r}: expected a "
+                                 "ConstantForce or a callable t -> (t_d, t_d')")
+        system = ExtendedSystem(self.model, self.motion, self.internal_forces)
+        linearization = LinearizingFeedback(system)
+        names = [c.name for c in system.channels if c.kind is ChannelKind.INTERNAL]
+        force, _ = self.force_setpoint(0.0)
+        if np.shape(force) != (len(names),):
+            raise ParameterError(
+                f"force_setpoint = {np.asarray(force).tolist()}: expected {len(names)} values, "
+                f"one per internal coordinate ({', '.join(names)})")
+        setpoint = self.self_motion_setpoint
+        joints = system.mechanism.self_motion
+        if joints and setpoint is None:
+            raise ParameterError(f"self_motion_setpoint: missing; expected angles (rad) for "
+                                 f"{', '.join(joints)}")
+        if setpoint is not None and not callable(setpoint):
+            setpoint = ConstantSetpoint(setpoint)
+            object.__setattr__(self, "self_motion_setpoint", setpoint)
+        if joints and np.shape(setpoint(0.0)) != (4, len(joints)):
+            raise ParameterError(f"self_motion_setpoint: expected {len(joints)} angles for "
+                                 f"{', '.join(joints)}")
+        gains = self.outer_loop.channel_gains(system.count(ChannelKind.MOTION), len(names),
+                                              system.count(ChannelKind.SELF_MOTION))
+        object.__setattr__(self, "motion", system.motion)
+        object.__setattr__(self, "internal_forces", system.internal_forces)
+        object.__setattr__(self, "linearization", linearization)
+        object.__setattr__(self, "gains", gains)
+        object.__setattr__(self, "reference", ReferenceGenerator(
+            system, self.trajectory, self.force_setpoint, setpoint, self.cond_limit))
 
-    def joint_reference(self, t: float) -> tuple[np.ndarray, TrajectorySample]:
-        """theta_d and its first three derivatives as rows of a (4, 2) array, and the Cartesian sample."""
-        return joint_reference(self.model, self.trajectory, t, cond_limit=self.cond_limit)
+    @property
+    def system(self) -> ExtendedSystem:
+        return self.linearization.system
 
-    def evaluate(self, t: float, x) -> ControlOutput:
-        """Full controller output at time ``t`` (s) and state ``x`` (8,) (rad, rad/s, N m).
+    @property
+    def state_size(self) -> int:
+        return self.system.layout.size
 
-        Raises :class:`SingularConfigurationError` naming t, the configuration
-        and cond(Phi) when cond(Phi) exceeds ``cond_limit``.
-        """
-        x = as_vector(x, STATE_SIZE, "x")
-        phi, drift, z = self.linearization.evaluate(x)
+    def check_conditioning(self, t: float, x, phi) -> float:
+        """cond(Phi), raising SingularConfigurationError (time, configuration, cond, and the
+        outputs that lose rank) when it is not below ``cond_limit``."""
         cond = condition_number(phi)
         if not cond < self.cond_limit:
-            closed = True
-            try:
-                theta = np.concatenate([x[0:2], self.model.right_angles(x[0:2])])
-            except ClosedChainError:   # the closure itself is lost: name the left arm only
-                theta, closed = x[0:2], False
-            why = ("an arm is stretched or folded" if closed and np.all(np.isfinite(phi)) else
-                   "Phi is not finite: the right arm cannot reach these left-arm angles' tip")
+            q = x[self.system.layout.q]
+            names = [c.name for c in self.system.channels]
+            why = ("Phi is not finite: the closure is lost" if not np.all(np.isfinite(phi))
+                   else "an arm is stretched or folded")
             raise SingularConfigurationError(
                 f"t = {t:.6g} s: decoupling matrix Phi is singular at theta = "
-                f"({', '.join(f'{a:.6g}' for a in theta)}) rad: cond(Phi) = {cond:.3g} > "
-                f"limit {self.cond_limit:.3g} ({why})")
-        theta_d, sample = self.joint_reference(t)
-        error = _wrap(theta_d[0] - z[[0, 3]])
-        error_dot = theta_d[1] - z[[1, 4]]
-        error_ddot = theta_d[2] - z[[2, 5]]
-        force_d, force_d_dot = (np.asarray(f, float) for f in self.force_setpoint(t))
-        v = np.concatenate([
-            self.outer_loop.position_input(error, error_dot, error_ddot, theta_d[3]),
-            self.outer_loop.force_input(z[6:8], force_d, force_d_dot),
-        ])
-        u = np.linalg.solve(phi, v - drift)
-        return ControlOutput(sample, force_d, u=u, condition_number=cond, v=v, z=z,
-                             theta_desired=theta_d)
+                f"({', '.join(f'{a:.6g}' for a in q)}) rad: cond(Phi) = {cond:.3g} > limit "
+                f"{self.cond_limit:.3g} ({why}; outputs losing rank: "
+                f"{', '.join(rank_loss(phi, names))})")
+        return cond
+
+    def law(self, x, reference: ChannelReference, phi, drift, z) -> tuple[np.ndarray, np.ndarray]:
+        """(u, v): eq. (14) with the outer loop of Section IV.B, at the state x."""
+        system, layout = self.system, self.linearization.layout
+        angular = np.array([system.channels[i].angular for i in system.third_order])
+        y = z[layout.third]                                   # (n_third, 3): y, y', y''
+        error = reference.third[0] - y[:, 0]
+        error = np.where(angular, _wrap(error), error)
+        v_third, v_force = outer_inputs(
+            self.gains, error, reference.third[1] - y[:, 1], reference.third[2] - y[:, 2],
+            reference.third[3], z[layout.internal], reference.internal[0], reference.internal[1])
+        v = np.empty(len(drift))
+        v[system.third_order] = v_third
+        v[system.internal] = v_force
+        return np.linalg.solve(phi, v - drift), v
+
+    def evaluate(self, t: float, x) -> ControlOutput:
+        """Controller output at time t (s) and state x (3 n_q,) = [q, q_dot, tau].
+
+        Raises :class:`SingularConfigurationError` naming t, the configuration, cond(Phi)
+        and the outputs losing rank when cond(Phi) exceeds ``cond_limit``.
+        """
+        x = as_vector(x, self.state_size, "x")
+        phi, drift, z = self.linearization.evaluate(x)
+        cond = self.check_conditioning(t, x, phi)
+        reference = self.reference.sample(t)
+        u, v = self.law(x, reference, phi, drift, z)
+        return ControlOutput(reference.sample, reference.internal[0], u=u, condition_number=cond,
+                             v=v, z=z, outputs_desired=reference.third)
 
     def __call__(self, t: float, x) -> np.ndarray:
-        """Torque rates u (4,) N m/s at time t (s) and state x (8,)."""
+        """Torque rates u (n_q,) N m/s at time t (s) and state x (3 n_q,)."""
         return self.evaluate(t, x).u

@@ -1,6 +1,23 @@
-"""Mechanism models: kinematics and dynamics, no controllers."""
+"""Mechanism models: kinematics and dynamics, no controllers.
+
+* :mod:`.mechanism` - a planar closed chain as data (arms, object, grasps);
+* :mod:`.planar`, :mod:`.closure`, :mod:`.dynamics`, :mod:`.internal`, :mod:`.statics` -
+  its kinematics, closure, constrained dynamics, internal wrenches and static torques;
+* :class:`FiveBar`, :class:`TwoLinkArm` - the paper's mechanism in closed form (eqs.
+  (1)-(7)), kept as the reference the general model is tested against; ``FiveBar(...).
+  mechanism()`` is its general description.
+"""
 
 from .arm import TwoLinkArm
+from .closure import Chart
+from .dynamics import chain_dynamics, constrained_dynamics
 from .fivebar import FiveBar
+from .internal import InternalForces, grasp_matrix, internal_matrix, internal_names
+from .mechanism import (Arm, Grasp, GraspKind, JointRef, Link, Mechanism, PointObject,
+                        RigidObject, as_mechanism)
+from .statics import assemble, static_torques
 
-__all__ = ["FiveBar", "TwoLinkArm"]
+__all__ = ["Arm", "Chart", "FiveBar", "Grasp", "GraspKind", "InternalForces", "JointRef", "Link",
+           "Mechanism", "PointObject", "RigidObject", "TwoLinkArm", "as_mechanism", "assemble",
+           "chain_dynamics", "constrained_dynamics", "grasp_matrix", "internal_matrix",
+           "internal_names", "static_torques"]

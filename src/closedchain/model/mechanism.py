@@ -39,7 +39,7 @@ from ..errors import ParameterError
 from ._ops import is_symbolic
 
 __all__ = ["Arm", "Grasp", "GraspKind", "JointRef", "Link", "Mechanism", "PointObject",
-           "RigidObject"]
+           "RigidObject", "as_mechanism"]
 
 
 class GraspKind(str, Enum):
@@ -370,3 +370,13 @@ class Mechanism:
     def joint_names(self) -> tuple[str, ...]:
         """Names of q's entries in order: ``arm.k``."""
         return tuple(f"{a.name}.{k + 1}" for a in self.arms for k in range(a.joint_count))
+
+
+def as_mechanism(model) -> Mechanism:
+    """A :class:`Mechanism` from a Mechanism or the paper's :class:`~.fivebar.FiveBar` preset."""
+    if isinstance(model, Mechanism):
+        return model
+    from .fivebar import FiveBar
+    if isinstance(model, FiveBar):
+        return model.mechanism()
+    raise ParameterError(f"model = {model!r}: expected a Mechanism or a FiveBar")

@@ -1,10 +1,11 @@
 """Plants and the sampled-data closed loop."""
 
 from .compiled_loop import CompiledClosedLoop, simulate_compiled
-from .plant import (Observation, Plant, ReducedPlant, ReducedPlantData, rk4_period,
-                    saturated_torque)
-from .result import TIMESERIES_COLUMNS, SimulationResult
-from .simulate import starting_torques, simulate
+from .plant import Observation, Plant, rk4_period, saturated_torque
+from .reduced_plant import ReducedPlant, ReducedPlantData
+from .result import RunLayout, SimulationResult, timeseries_columns
+from .simulate import simulate, start_state, start_torques
 
-__all__ = ["CompiledClosedLoop", "Observation", "Plant", "ReducedPlant", "ReducedPlantData", "SimulationResult",
-           "TIMESERIES_COLUMNS", "starting_torques", "rk4_period", "saturated_torque", "simulate", "simulate_compiled"]
+__all__ = ["CompiledClosedLoop", "Observation", "Plant", "ReducedPlant", "ReducedPlantData",
+           "RunLayout", "SimulationResult", "rk4_period", "saturated_torque", "simulate",
+           "simulate_compiled", "start_state", "start_torques", "timeseries_columns"]

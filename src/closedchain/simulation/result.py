@@ -1,4 +1,4 @@
-"""Result of a closed-loop run: time-major arrays, a status, and the CSV writer."""
+"""Result of a closed-loop run of any chain: time-major arrays, their names, the CSV writer."""
 
 from __future__ import annotations
 
@@ -7,48 +7,73 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["SimulationResult", "TIMESERIES_COLUMNS"]
+__all__ = ["RunLayout", "SimulationResult", "timeseries_columns"]
 
-#: Columns of ``timeseries.csv``, one row per control sample, SI units:
-#: t [s]; x, y, x_d, y_d [m]; vx, vy, vx_d, vy_d [m/s]; theta1..4 [rad];
-#: tau1..4 [N m] (the saturated torque state = applied torque);
-#: F1x, F1y (left arm on object), F2x, F2y (right arm on object),
-#: FIx, FIy = F1 - F2 and the set-point FIx_d, FIy_d [N].
-TIMESERIES_COLUMNS = (
-    "t,x,y,x_d,y_d,vx,vy,vx_d,vy_d,theta1,theta2,theta3,theta4,tau1,tau2,tau3,tau4,"
-    "F1x,F1y,F2x,F2y,FIx,FIy,FIx_d,FIy_d"
-).split(",")
+
+@dataclass(frozen=True)
+class RunLayout:
+    """Names of a run's columns: the object pose coordinates (``x``, ``y`` [, ``angle``]),
+    the joints (theta1..theta_n in :attr:`Mechanism.joint_names` order), the grasp wrenches
+    (``F<k>x``, ``F<k>y`` [, ``M<k>``] for grasp k from 1) and the internal coordinates."""
+
+    pose: tuple[str, ...]
+    joints: tuple[str, ...]
+    wrenches: tuple[str, ...]
+    internal: tuple[str, ...]
+
+    @classmethod
+    def of(cls, mechanism, internal_names) -> "RunLayout":
+        pose = ("x", "y", "angle")[:mechanism.object.pose_size]
+        wrenches = []
+        for k, grasp in enumerate(mechanism.grasps, start=1):
+            wrenches += [f"F{k}x", f"F{k}y"] + ([f"M{k}"] if grasp.kind.constraints == 3 else [])
+        return cls(pose, tuple(mechanism.joint_names), tuple(wrenches), tuple(internal_names))
+
+
+def timeseries_columns(layout: RunLayout, *, closure: bool = False) -> list[str]:
+    """Columns of ``timeseries.csv``, one row per control sample, SI units:
+    t [s]; pose x, y [m] (angle [rad]) and the desired pose (``_d``); velocity vx, vy [m/s]
+    (omega [rad/s]) and the desired one; theta1..theta_n [rad]; tau1..tau_n [N m] (the
+    saturated torque state = applied torque); per grasp k the arm's wrench on the object
+    F<k>x, F<k>y [N] (M<k> [N m] for a rigid grasp); the internal coordinates [N, N m] and
+    their set-points (``_d``); closure_error [m] for engines."""
+    rates = ("vx", "vy", "omega")[:len(layout.pose)]
+    joints = [f"theta{k + 1}" for k in range(len(layout.joints))]
+    torques = [f"tau{k + 1}" for k in range(len(layout.joints))]
+    return (["t", *layout.pose, *(f"{p}_d" for p in layout.pose), *rates,
+             *(f"{r}_d" for r in rates), *joints, *torques, *layout.wrenches, *layout.internal,
+             *(f"{i}_d" for i in layout.internal)] + (["closure_error"] if closure else []))
 
 
 @dataclass(frozen=True)
 class SimulationResult:
     """A closed-loop run; every array is time-major with ``n`` rows (one per control sample).
 
-    time (n,) s; position, position_desired (n, 2) m; velocity, velocity_desired
-    (n, 2) m/s; theta (n, 4) rad; theta_dot (n, 2) rad/s (left arm); torque (n, 4)
-    N m; torque_rate (n, 4) N m/s (u applied after the sample); force_left,
-    force_right, interaction_force, interaction_force_desired (n, 2) N;
-    condition_number (n,) of Phi; closure_error (n,) m, the distance between the right
-    tip and the object (zero for the reduced model). ``status`` is "success" or "failed"; on
-    failure ``message`` says why and the arrays stop at the last good sample.
+    time (n,) s; pose, pose_desired (n, pose size) m [rad]; pose_rate, pose_rate_desired
+    (n, pose size) m/s [rad/s]; theta, theta_dot (n, n_q) rad, rad/s (all joints);
+    torque (n, n_q) N m; torque_rate (n, n_q) N m/s (u applied after the sample);
+    wrenches (n, n_c) N [N m]; internal, internal_desired (n, n_int) N [N m];
+    condition_number (n,) of Phi; closure_error (n,) m (zero for the reduced plant).
+    ``status`` is "success" or "failed"; on failure ``message`` says why and the arrays
+    stop at the last good sample.
     """
 
     time: np.ndarray
-    position: np.ndarray
-    position_desired: np.ndarray
-    velocity: np.ndarray
-    velocity_desired: np.ndarray
+    pose: np.ndarray
+    pose_desired: np.ndarray
+    pose_rate: np.ndarray
+    pose_rate_desired: np.ndarray
     theta: np.ndarray
     theta_dot: np.ndarray
     torque: np.ndarray
     torque_rate: np.ndarray
-    force_left: np.ndarray
-    force_right: np.ndarray
-    interaction_force: np.ndarray
-    interaction_force_desired: np.ndarray
+    wrenches: np.ndarray
+    internal: np.ndarray
+    internal_desired: np.ndarray
     condition_number: np.ndarray
     closure_error: np.ndarray
-    torque_limit: float
+    layout: RunLayout
+    torque_limit: float | tuple
     control_period: float
     reports_closure: bool = False
     status: str = "success"
@@ -58,27 +83,76 @@ class SimulationResult:
     def success(self) -> bool:
         return self.status == "success"
 
+    # the paper's names
+    @property
+    def position(self) -> np.ndarray:
+        """Object position p (n, 2) m."""
+        return self.pose[:, 0:2]
+
+    @property
+    def position_desired(self) -> np.ndarray:
+        return self.pose_desired[:, 0:2]
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return self.pose_rate[:, 0:2]
+
+    @property
+    def velocity_desired(self) -> np.ndarray:
+        return self.pose_rate_desired[:, 0:2]
+
+    @property
+    def interaction_force(self) -> np.ndarray:
+        """The internal coordinates (n, n_int): the paper's F_I = F1 - F2 for its five-bar."""
+        return self.internal
+
+    @property
+    def interaction_force_desired(self) -> np.ndarray:
+        return self.internal_desired
+
+    def grasp_wrench(self, k: int) -> np.ndarray:
+        """Wrench of grasp k (0-based) on the object, (n, 2 or 3)."""
+        names = self.layout.wrenches
+        columns = [i for i, name in enumerate(names) if name[1:].rstrip("xy") == str(k + 1)]
+        return self.wrenches[:, columns]
+
+    @property
+    def force_left(self) -> np.ndarray:
+        """F1 (n, 2): grasp 1's force (the paper's left arm)."""
+        return self.grasp_wrench(0)[:, 0:2]
+
+    @property
+    def force_right(self) -> np.ndarray:
+        """F2 (n, 2): grasp 2's force (the paper's right arm)."""
+        return self.grasp_wrench(1)[:, 0:2]
+
     @property
     def position_error(self) -> np.ndarray:
         """|p - p_d| (n,) m."""
         return np.linalg.norm(self.position - self.position_desired, axis=1)
 
     @property
+    def angle_error(self) -> np.ndarray:
+        """|angle - angle_d| wrapped (n,) rad; zeros for a point object."""
+        if self.pose.shape[1] < 3:
+            return np.zeros(len(self.time))
+        return np.abs(np.angle(np.exp(1j * (self.pose[:, 2] - self.pose_desired[:, 2]))))
+
+    @property
     def force_error(self) -> np.ndarray:
-        """|F_I - F_I,d| (n,) N."""
-        return np.linalg.norm(self.interaction_force - self.interaction_force_desired, axis=1)
+        """|t - t_d| (n,) N (N m mixed for internal moments: the Euclidean norm)."""
+        return np.linalg.norm(self.internal - self.internal_desired, axis=1)
 
     @property
     def columns(self) -> list[str]:
-        """Column names of :meth:`table`: :data:`TIMESERIES_COLUMNS`, plus ``closure_error``
-        (m) for plants that enforce the closure numerically (the engines)."""
-        return TIMESERIES_COLUMNS + (["closure_error"] if self.reports_closure else [])
+        """Column names of :meth:`table` (see :func:`timeseries_columns`)."""
+        return timeseries_columns(self.layout, closure=self.reports_closure)
 
     def table(self) -> np.ndarray:
         """The rows of ``timeseries.csv`` as an (n, len(columns)) array in :attr:`columns` order."""
-        blocks = [self.time, self.position, self.position_desired, self.velocity,
-                  self.velocity_desired, self.theta, self.torque, self.force_left,
-                  self.force_right, self.interaction_force, self.interaction_force_desired]
+        blocks = [self.time, self.pose, self.pose_desired, self.pose_rate,
+                  self.pose_rate_desired, self.theta, self.torque, self.wrenches, self.internal,
+                  self.internal_desired]
         if self.reports_closure:
             blocks.append(self.closure_error)
         return np.column_stack(blocks)

@@ -1,15 +1,14 @@
-"""Sampled-data closed loop: controller every control period, plant in between.
+"""Sampled-data closed loop of any chain: controller every control period, plant in between.
 
-:func:`simulate` is the one entry point, for any :class:`~.plant.Plant` and any
-:class:`~closedchain.control.Controller`. Each control period it observes the
-plant, evaluates the controller once and holds its command (zero-order hold):
-a torque rate u integrated by the plant's saturating torque states, or a torque
-that replaces the torque state (clipped at the limit). An optional pure input
-delay applies each command ``input_delay`` s after it was computed (before the
-first command arrives, the initial torques are held). Failures (singular
-configuration, an object leaving the reach of an arm, a non-finite state) end
-the run early and are carried in the result's ``status`` and ``message``: the
-arrays then hold the samples before the failure.
+:func:`simulate` is the one entry point, for any plant and any controller. Each
+control period it observes the plant, evaluates the controller once and holds its
+command (zero-order hold): a torque rate u integrated by the plant's saturating torque
+states, or a torque that replaces the torque state (clipped at the limit). An optional
+pure input delay applies each command ``input_delay`` s after it was computed (before the
+first command arrives, the start torques are held). Failures (singular configuration, an
+object leaving the reach of an arm, a non-finite state) end the run early and are
+carried in the result's ``status`` and ``message``: the arrays then hold the samples
+before the failure.
 """
 
 from __future__ import annotations
@@ -19,54 +18,67 @@ from typing import Callable
 import numpy as np
 
 from .._checks import as_vector, positive
-from ..control import Controller
 from ..errors import ClosedChainError, ParameterError
-from .plant import Plant
-from .result import SimulationResult
+from ..model.internal import internal_matrix, internal_names
+from ..model.statics import assemble, static_torques
+from .result import RunLayout, SimulationResult
 
-__all__ = ["simulate", "starting_torques"]
+__all__ = ["INITIAL_TORQUES", "simulate", "start_state", "start_torques"]
 
 INITIAL_TORQUES = ("equilibrium", "zero")
-_FIELDS = ("time", "position", "position_desired", "velocity", "velocity_desired", "theta",
-           "theta_dot", "torque", "torque_rate", "force_left", "force_right", "interaction_force",
-           "interaction_force_desired", "condition_number", "closure_error")
 
 
-def starting_torques(plant: Plant, controller: Controller, theta_L,
-                    choice="equilibrium") -> np.ndarray:
-    """Torque state (4,) N m at the start, object at rest with left-arm angles ``theta_L``.
+def _definition(controller, mechanism):
+    from ..control.outputs import _default_internal
+    definition = getattr(controller, "internal_forces", None)
+    return definition if definition is not None else _default_internal(mechanism)
 
-    choice: "equilibrium" (the static torques of the plant's model holding the
-    object with F_I = the set-point at t = 0), "zero", or an array (4,) N m.
+
+def start_torques(plant, controller, q, pose, choice="equilibrium") -> np.ndarray:
+    """Torque state (n_q,) N m at the start, the chain at rest at (q, pose).
+
+    choice: "equilibrium" (the static torques of the PLANT's model holding the object with
+    the controller's internal set-point at t = 0), "zero", or an array (n_q,) N m.
     Raises when the torques exceed the torque limit.
     """
+    mechanism = plant.model
+    n = mechanism.joint_count
     if isinstance(choice, str):
         if choice == "equilibrium":
             force_d, _ = controller.force_setpoint(0.0)
-            tau = plant.model.equilibrium_torques(theta_L, force_d)
+            tau = static_torques(mechanism, q, pose, force_d, _definition(controller, mechanism))
         elif choice == "zero":
-            tau = np.zeros(4)
+            tau = np.zeros(n)
         else:
             raise ParameterError(f"initial_torques = {choice!r}: expected "
-                                 f"{' or '.join(map(repr, INITIAL_TORQUES))} or four torques (N m)")
+                                 f"{' or '.join(map(repr, INITIAL_TORQUES))} or {n} torques (N m)")
     else:
-        tau = as_vector(choice, 4, "initial_torques")
-    worst = int(np.argmax(np.abs(tau)))
-    if abs(tau[worst]) > plant.torque_limit:
+        tau = as_vector(choice, n, "initial_torques")
+    limits = np.broadcast_to(np.asarray(plant.torque_limit, dtype=float), (n,))
+    worst = int(np.argmax(np.abs(tau) / limits))
+    if abs(tau[worst]) > limits[worst]:
         raise ParameterError(
             f"initial torque tau{worst + 1} = {tau[worst]:.6g} N m exceeds torque_limit "
-            f"{plant.torque_limit:.6g} N m: the actuators cannot hold the object at the start")
+            f"{limits[worst]:.6g} N m: the actuators cannot hold the object at the start")
     return tau
 
 
-def simulate(plant: Plant, controller: Controller, *, initial_position, duration: float,
-             control_period: float = 1e-3, initial_torques="equilibrium", input_delay: float = 0.0,
-             progress: Callable[[int, int], None] | None = None) -> SimulationResult:
-    """Run the closed loop from rest at ``initial_position`` (2,) m for ``duration`` s.
+def start_state(plant, controller, initial_pose, *, self_motion=(), initial_torques="equilibrium"):
+    """(q, pose, tau) of a start at rest with the object at ``initial_pose`` (2 or 3 values)."""
+    q, pose = assemble(plant.model, initial_pose, self_motion, what="initial_position")
+    return q, pose, start_torques(plant, controller, q, pose, initial_torques)
+
+
+def simulate(plant, controller, *, initial_position, duration: float,
+                   control_period: float = 1e-3, initial_torques="equilibrium",
+                   self_motion=(), input_delay: float = 0.0,
+                   progress: Callable[[int, int], None] | None = None) -> SimulationResult:
+    """Run the closed loop from rest with the object at ``initial_position`` (its pose:
+    2 values, or 3 for a rigid object; m, rad) for ``duration`` s.
 
     control_period: s between controller evaluations (zero-order hold).
-    initial_torques: see :func:`starting_torques`.
-    input_delay: s (>= 0) between computing a command and applying it.
+    initial_torques: see :func:`start_torques`. self_motion: start angles (rad) of the
+    self-motion joints. input_delay: s (>= 0) between computing a command and applying it.
     progress: optional callback ``progress(done, total)`` in control samples.
     Bad arguments (and an unreachable or singular start) raise before the run.
     """
@@ -77,18 +89,23 @@ def simulate(plant: Plant, controller: Controller, *, initial_position, duration
             f"control_period = {control_period:g} s: expected at most the duration {duration:g} s")
     if isinstance(input_delay, bool) or not (np.isfinite(input_delay) and input_delay >= 0):
         raise ParameterError(f"input_delay = {input_delay!r}: expected a non-negative number (s)")
-    theta = plant.model.inverse_kinematics(as_vector(initial_position, 2, "initial_position"))
-    tau = starting_torques(plant, controller, theta[0:2], initial_torques)
-    controller.evaluate(0.0, np.concatenate([theta[0:2], np.zeros(2), tau]))  # singular start
-    data = plant.reset(theta[0:2], tau)
+    mechanism = plant.model
+    n = mechanism.joint_count
+    q0, pose0, tau = start_state(plant, controller, initial_position, self_motion=self_motion,
+                                 initial_torques=initial_torques)
+    controller.evaluate(0.0, np.concatenate([q0, np.zeros(n), tau]))   # a singular start raises
+    data = plant.reset(q0, pose0, tau)
+    definition = _definition(controller, mechanism)
+    layout = RunLayout.of(mechanism, internal_names(mechanism, definition))
     steps = int(round(duration / control_period))
     # A delay of whole periods shifts the commands; the remainder splits each period in two.
     whole, remainder = divmod(float(input_delay), control_period)
     if control_period - remainder < 1e-12 * control_period:
         whole, remainder = whole + 1, 0.0
-    queue = [("u", np.zeros(4))] * (int(whole) + 1)   # the command in force, then the pending
+    queue = [("u", np.zeros(n))] * (int(whole) + 1)   # the command in force, then the pending
     rows: dict[str, list] = {key: [] for key in _FIELDS}
     status, message = "success", ""
+    size = mechanism.object.pose_size
     for k in range(steps + 1):
         t = k * control_period
         try:
@@ -101,15 +118,15 @@ def simulate(plant: Plant, controller: Controller, *, initial_position, duration
         except ClosedChainError as error:
             status, message = "failed", str(error)
             break
-        rate = output.u if output.u is not None else np.zeros(4)
+        jet = output.reference.pose_jet(size)
+        rate = output.u if output.u is not None else np.zeros(n)
+        internal = internal_matrix(mechanism, definition, seen.pose) @ seen.wrenches
         for key, value in (
-            ("time", t), ("position", seen.position), ("position_desired", output.reference.position),
-            ("velocity", seen.velocity), ("velocity_desired", output.reference.velocity),
+            ("time", t), ("pose", seen.pose), ("pose_desired", jet[0]),
+            ("pose_rate", seen.pose_dot), ("pose_rate_desired", jet[1]),
             ("theta", seen.theta), ("theta_dot", seen.theta_dot), ("torque", seen.torque),
-            ("torque_rate", rate), ("force_left", seen.force_left),
-            ("force_right", seen.force_right),
-            ("interaction_force", seen.force_left - seen.force_right),
-            ("interaction_force_desired", output.force_desired),
+            ("torque_rate", rate), ("wrenches", seen.wrenches), ("internal", internal),
+            ("internal_desired", output.force_desired),
             ("condition_number", output.condition_number), ("closure_error", seen.closure_error),
         ):
             rows[key].append(value)
@@ -125,16 +142,33 @@ def simulate(plant: Plant, controller: Controller, *, initial_position, duration
         else:
             queue.pop(0)
             _apply(plant, data, queue[0], control_period)
-    arrays = {key: np.array(value) for key, value in rows.items()}
-    return SimulationResult(**arrays, torque_limit=plant.torque_limit,
-                            control_period=control_period, reports_closure=plant.reports_closure,
-                            status=status, message=message)
+    arrays = {key: _stack(value, key, n, size, layout) for key, value in rows.items()}
+    return SimulationResult(**arrays, layout=layout, torque_limit=plant.torque_limit,
+                       control_period=control_period, reports_closure=plant.reports_closure,
+                       status=status, message=message)
 
 
-def _apply(plant: Plant, data, command: tuple[str, np.ndarray], duration: float) -> None:
+_FIELDS = ("time", "pose", "pose_desired", "pose_rate", "pose_rate_desired", "theta",
+           "theta_dot", "torque", "torque_rate", "wrenches", "internal", "internal_desired",
+           "condition_number", "closure_error")
+
+
+def _stack(values, key, n, size, layout):
+    """Rows as an array; an empty run keeps its column count."""
+    if values:
+        return np.array(values, dtype=float)
+    width = {"time": None, "condition_number": None, "closure_error": None,
+             "pose": size, "pose_desired": size, "pose_rate": size, "pose_rate_desired": size,
+             "wrenches": len(layout.wrenches), "internal": len(layout.internal),
+             "internal_desired": len(layout.internal)}.get(key, n)
+    return np.zeros(0) if width is None else np.zeros((0, width))
+
+
+def _apply(plant, data, command: tuple[str, np.ndarray], duration: float) -> None:
     """Step ``plant`` for ``duration`` s under a torque-rate or a torque command."""
     kind, value = command
     if kind == "torque":
-        data.tau = np.clip(np.asarray(value, float), -plant.torque_limit, plant.torque_limit)
-        value = np.zeros(4)
+        limit = np.asarray(plant.torque_limit, dtype=float)
+        data.tau = np.clip(np.asarray(value, float), -limit, limit)
+        value = np.zeros(len(data.tau))
     plant.step(data, value, duration)

@@ -81,6 +81,15 @@ def _flags() -> tuple[str, ...]:
         "CLOSEDCHAIN_CFLAGS") else DEFAULT_FLAGS
 
 
+def compiler_info() -> dict:
+    """What compiles the generated code here: {"compiler": path or None, "version": its
+    first ``--version`` line, "flags": the flags used, "cpu": the CPU model name}."""
+    compiler = _compiler()
+    cpu = (_cpu_identity().splitlines() or [""])[0].split(":")[-1].strip()
+    return {"compiler": compiler, "version": _compiler_identity(compiler) if compiler else "none",
+            "flags": list(_flags()), "cpu": cpu}
+
+
 
 @dataclass
 class Library:

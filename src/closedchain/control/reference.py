@@ -1,0 +1,157 @@
+"""Desired outputs and their derivatives from a task: object path, squeeze, self-motion.
+
+Yun & Kumar (1991), Fig. 3: the Cartesian task is turned into the desired outputs. For
+the object's pose as motion output this is the trajectory itself; for an arm's joints
+(the paper's theta1, theta2) it is that arm's inverse kinematics
+(:func:`closedchain.model.closure.arm_inverse_kinematics`) of the grasp pose the object's
+desired pose demands, differentiated three times by forward-mode AD along the jet
+``(p, p', p'', p''')``: ``d/dt e(z) = (de/dz) z'`` with ``z' = (p', p'', p''', 0)``, exact
+for the first three derivatives (one equation, not a second hand-written chain).
+
+A reference sample (:class:`ChannelReference`) holds the third-order channels' y_d and
+its three derivatives and the internal channels' t_d and t_d'; :meth:`vector` flattens
+it into the compiled law's input ``[y_d, y_d', y_d'', y_d''', t_d, t_d']``.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass, field
+from typing import Callable
+
+import casadi as ca
+import numpy as np
+
+from .._checks import as_vector
+from ..errors import ParameterError, SingularConfigurationError
+from ..model._ops import ops_for
+from ..model.closure import arm_inverse_kinematics
+from ..model.mechanism import Mechanism
+from ..model.planar import ArmState, grasp_point_terms
+from ..trajectories import Trajectory, TrajectorySample
+from .outputs import ChannelKind, ExtendedSystem
+
+__all__ = ["ChannelReference", "ConstantForce", "ConstantSetpoint", "ReferenceGenerator",
+           "arm_reference_function"]
+
+
+@dataclass(frozen=True)
+class ConstantForce:
+    """Constant internal-force set-point t_d (N, or N m for internal moments); the default is
+    the paper's F_I,d = (1.0, 1.5) N."""
+
+    value: tuple[float, ...] = (1.0, 1.5)
+
+    def __post_init__(self):
+        values = np.atleast_1d(np.asarray(self.value, dtype=float)) if not isinstance(
+            self.value, (str, bytes)) else None
+        if values is None or values.ndim != 1 or values.size == 0:
+            raise ParameterError(f"force_setpoint = {self.value!r}: expected a sequence of "
+                                 "numbers (N, N m)")
+        object.__setattr__(self, "value", tuple(as_vector(values, values.size,
+                                                          "force_setpoint").tolist()))
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(t_d, dt_d/dt) at time t (s), each (n_int,)."""
+        value = np.asarray(self.value)
+        return value, np.zeros_like(value)
+
+
+@dataclass(frozen=True)
+class ConstantSetpoint:
+    """Constant self-motion joint angles (rad), one per self-motion joint."""
+
+    value: tuple[float, ...] = ()
+
+    def __post_init__(self):
+        values = np.atleast_1d(np.asarray(self.value, dtype=float))
+        object.__setattr__(self, "value", tuple(as_vector(values, values.size,
+                                                          "self_motion_setpoint").tolist()))
+
+    def __call__(self, t: float) -> np.ndarray:
+        """(4, n_self) rows: angles, rates, accelerations, jerks."""
+        rows = np.zeros((4, len(self.value)))
+        rows[0] = self.value
+        return rows
+
+
+@dataclass(frozen=True)
+class ChannelReference:
+    """Desired outputs at one instant. third (4, n_third): y_d and its first three
+    derivatives of the third-order channels (motion, then self-motion); internal (2,
+    n_internal): t_d, t_d'; sample: the task's trajectory sample; cond: condition number
+    of the map from the pose to the outputs (the motion arm's tip Jacobian; 1 for the
+    pose itself)."""
+
+    third: np.ndarray
+    internal: np.ndarray
+    sample: TrajectorySample
+    cond: float = 1.0
+
+    def vector(self) -> np.ndarray:
+        """[y_d, y_d', y_d'', y_d''', t_d, t_d'] flattened: the compiled law's reference input."""
+        return np.concatenate([self.third.ravel(), self.internal.ravel()])
+
+
+@functools.lru_cache(maxsize=32)
+def arm_reference_function(mechanism: Mechanism, arm_name: str) -> ca.Function:
+    """``reference(jet (4 pose size)) -> (joints (4, n_arm), jacobian (c, n_arm))``: the arm's
+    joint angles and three derivatives for a pose jet, and its tip Jacobian there."""
+    arm = mechanism.arm(arm_name)
+    grasp = mechanism.grasp_of(arm_name)
+    size = mechanism.object.pose_size
+    jet = ca.SX.sym("jet", 4 * size)
+    rates = ca.vertcat(jet[size:], ca.SX(size, 1))
+    pose = [jet[i] for i in range(size)]
+    target, _, _ = grasp_point_terms(mechanism.object, grasp, pose, [0.0] * size, ops_for(jet))
+    joints = arm_inverse_kinematics(arm, grasp.kind, target, list(range(arm.joint_count)),
+                                    [0.0] * arm.joint_count, what="desired pose")
+    rows = [ca.vertcat(*joints)]
+    for _ in range(3):
+        rows.append(ca.jtimes(rows[-1], jet, rates))
+    jacobian = ArmState(arm, joints).tip_jacobian(grasp.kind)
+    jacobian = ca.vertcat(*[ca.horzcat(*row) for row in jacobian])
+    return ca.Function("arm_reference", [jet], [ca.horzcat(*rows).T, jacobian], {"cse": True})
+
+
+@dataclass(frozen=True)
+class ReferenceGenerator:
+    """The desired outputs of ``system`` for a task (see the module docstring).
+
+    trajectory: the object's desired motion. force_setpoint: t -> (t_d, t_d') (n_int,).
+    self_motion_setpoint: t -> (4, n_self) rows, or None for a chain without self-motion.
+    cond_limit: the largest condition number of the reference map accepted.
+    """
+
+    system: ExtendedSystem
+    trajectory: Trajectory
+    force_setpoint: Callable = field(default_factory=ConstantForce)
+    self_motion_setpoint: Callable | None = None
+    cond_limit: float = 1e6
+
+    def sample(self, t: float) -> ChannelReference:
+        """The reference at time t (s); raises SingularConfigurationError where the motion
+        arm's desired pose is singular (cond of its tip Jacobian over ``cond_limit``)."""
+        system = self.system
+        sample = self.trajectory.sample(t)
+        jet = sample.pose_jet(system.mechanism.object.pose_size)
+        cond = 1.0
+        if system.motion == "object":
+            motion = jet
+        else:
+            rows, jacobian = arm_reference_function(system.mechanism, system.motion)(jet.ravel())
+            motion = np.asarray(rows)
+            singular = np.linalg.svd(np.asarray(jacobian), compute_uv=False)
+            cond = float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")
+            if not cond < self.cond_limit:
+                raise SingularConfigurationError(
+                    f"t = {t:.6g} s: the {system.motion} arm's desired pose is singular: joints "
+                    f"({', '.join(f'{a:.6g}' for a in motion[0])}) rad, cond = {cond:.3g} > "
+                    f"{self.cond_limit:.3g} (arm stretched or folded)")
+            motion = motion.copy()
+            motion[0] = np.angle(np.exp(1j * motion[0]))      # angles wrapped to (-pi, pi]
+        blocks = [motion]
+        if system.count(ChannelKind.SELF_MOTION):
+            blocks.append(np.asarray(self.self_motion_setpoint(t), dtype=float))
+        force, force_dot = (np.asarray(f, dtype=float) for f in self.force_setpoint(t))
+        return ChannelReference(np.hstack(blocks), np.vstack([force, force_dot]), sample, cond)

@@ -1,0 +1,209 @@
+"""One control period of the closed loop as a CasADi function: the compiled loop's and the
+sweep's single step, from the same code the numpy loop runs.
+
+    step(x, reference, p) -> (x_next, u, cond_phi, observed)
+
+* ``x = [s (2 mobility), tau (n_q)]``: the reduced plant's chart state and torque state
+  (:class:`StepLayout` names every slice);
+* ``reference``: the law's reference input (:func:`closedchain.control.compiled.reference_size`);
+* ``p = [plant object mass (kg), noise on q (n_q) rad, noise on q_dot (n_q) rad/s]``: the
+  sweep's runtime parameters; the compiled loop passes the plant's mass and no noise;
+* ``observed = [q, q_dot, pose, pose_dot, wrenches]`` at x: what
+  :meth:`ReducedPlant.observe` reports, from the plant's own :meth:`~ReducedPlant.outputs`;
+* u from :func:`closedchain.control.compiled.law_expressions` at the measured state
+  ``[q + noise, q_dot + noise, tau]``; the chart state advanced by the plant's own
+  :func:`~.plant.rk4_period` with ``plant.derivative`` and ``plant.torque_at`` (u held);
+  the torque state by ``plant.torque_at(tau, u, period)``.
+
+:func:`start_function` gives x0 of a start at rest, and :func:`first_failure` decides, with
+the reference plant and controller, where a rollout stopped being valid.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..control.compiled import law_expressions, reference_size, simplify_trigonometry
+from ..errors import ClosedChainError, ParameterError
+from ..model._linalg import frobenius_condition, householder_solve
+from ..model.closure import Chart
+from ..model.statics import static_system, static_target
+from .plant import rk4_period
+from .reduced_plant import ReducedPlant, ReducedPlantData
+
+__all__ = ["COND_SLACK", "StepLayout", "first_failure", "start_function", "step_function",
+           "suspect_samples", "with_object_mass"]
+
+#: The compiled cond_phi bound may exceed the reference's SVD value by rounding: a sample
+#: is suspect from (1 - COND_SLACK) x the limit on.
+COND_SLACK = 1e-6
+
+
+@dataclass(frozen=True)
+class StepLayout:
+    """Named slices of the step function's vectors for a plant (see the module docstring)."""
+
+    mobility: int
+    joints: int
+    pose: int
+    constraints: int
+
+    @classmethod
+    def of(cls, plant: ReducedPlant) -> "StepLayout":
+        mech = plant.model
+        return cls(plant.chart.size, mech.joint_count, mech.object.pose_size,
+                   mech.constraint_count)
+
+    @property
+    def chart(self) -> slice:
+        return slice(0, 2 * self.mobility)
+
+    @property
+    def tau(self) -> slice:
+        return slice(2 * self.mobility, 2 * self.mobility + self.joints)
+
+    @property
+    def state(self) -> int:
+        return 2 * self.mobility + self.joints
+
+    # observed = [q, q_dot, pose, pose_dot, wrenches]
+    @property
+    def q(self) -> slice:
+        return slice(0, self.joints)
+
+    @property
+    def q_dot(self) -> slice:
+        return slice(self.joints, 2 * self.joints)
+
+    @property
+    def pose_slice(self) -> slice:
+        return slice(2 * self.joints, 2 * self.joints + self.pose)
+
+    @property
+    def pose_dot(self) -> slice:
+        return slice(2 * self.joints + self.pose, 2 * self.joints + 2 * self.pose)
+
+    @property
+    def wrenches(self) -> slice:
+        start = 2 * self.joints + 2 * self.pose
+        return slice(start, start + self.constraints)
+
+    @property
+    def observed(self) -> int:
+        return 2 * self.joints + 2 * self.pose + self.constraints
+
+    @property
+    def parameters(self) -> int:
+        """p = [object mass, noise on q (n_q), noise on q_dot (n_q)]."""
+        return 1 + 2 * self.joints
+
+    def parameters_of(self, mass: float, noise=None) -> np.ndarray:
+        """p for a plant of object ``mass`` and measurement ``noise`` (2 n_q,) (default 0)."""
+        p = np.zeros(self.parameters)
+        p[0] = mass
+        if noise is not None:
+            p[1:] = noise
+        return p
+
+
+def with_object_mass(plant: ReducedPlant, mass) -> ReducedPlant:
+    """``plant`` with its object's mass replaced (a number or a CasADi symbol)."""
+    mech = plant.model
+    return dataclasses.replace(plant, model=dataclasses.replace(
+        mech, object=dataclasses.replace(mech.object, mass=mass)))
+
+
+def step_expressions(plant: ReducedPlant, controller, period: float, x, reference, p) -> dict:
+    """The symbolic step (see the module docstring): x_next, u, cond_phi, observed."""
+    layout = StepLayout.of(plant)
+    splant = with_object_mass(plant, p[0])
+    state, tau = x[layout.chart], x[layout.tau]
+    q, q_dot, pose, pose_dot, wrenches = splant.outputs(state, tau)
+    n = layout.joints
+    measured = ca.vertcat(q + p[1:1 + n], q_dot + p[1 + n:1 + 2 * n], tau)
+    law = law_expressions(controller, measured, reference)
+    u, cond_phi = law["u"], law["cond_phi"]
+    final = rk4_period(splant.derivative, state, lambda s: splant.torque_at(tau, u, s),
+                       period, splant.substeps)
+    return {"x_next": ca.vertcat(final, splant.torque_at(tau, u, period)), "u": u,
+            "cond_phi": cond_phi, "observed": ca.vertcat(q, q_dot, pose, pose_dot, wrenches)}
+
+
+def step_function(plant: ReducedPlant, controller, period: float, *,
+                  simplify: bool = True) -> ca.Function:
+    """``step(x, reference, p) -> (x_next, u, cond_phi, observed)`` (module docstring)."""
+    if plant.method != "rk4":
+        raise ParameterError(f"compiled closed loop: plant method = {plant.method!r}; "
+                             "only 'rk4' is compiled")
+    layout = StepLayout.of(plant)
+    x = ca.SX.sym("x", layout.state)
+    reference = ca.SX.sym("reference", reference_size(controller))
+    p = ca.SX.sym("p", layout.parameters)
+    out = step_expressions(plant, controller, period, x, reference, p)
+    function = ca.Function("step", [x, reference, p],
+                           [out["x_next"], out["u"], out["cond_phi"], out["observed"]],
+                           ["x", "reference", "p"], ["x_next", "u", "cond", "observed"],
+                           {"cse": True})
+    return simplify_trigonometry(function) if simplify else function
+
+
+def start_function(plant: ReducedPlant, controller) -> ca.Function:
+    """``start(pose, self_motion, t_d, mass) -> (x0, cond)``: the chain at rest with the object
+    at ``pose``, the self-motion joints at their angles, held by the static torques of the
+    plant (of object ``mass``) with internal coordinates t_d (:func:`~closedchain.model.
+    statics.static_system`, solved by Householder QR; ``cond`` bounds cond_2 of its matrix
+    as cond_phi does)."""
+    mech = plant.model
+    mass = ca.SX.sym("mass")
+    smech = with_object_mass(plant, mass).model
+    pose = ca.SX.sym("pose", mech.object.pose_size)
+    motion = ca.SX.sym("self_motion", len(mech.self_motion))
+    force = ca.SX.sym("force", mech.internal_count)
+    object_chart = Chart(dataclasses.replace(smech, coordinates=None))
+    q, _ = object_chart.configuration(ca.vertcat(pose, motion), what="initial_position")
+    columns, offset = static_system(smech, ca.vertcat(*q), pose, controller.internal_forces)
+    tau, r = householder_solve(columns, static_target(smech, force) - offset)
+    chart = plant.chart.from_configuration(q, [pose[i] for i in range(pose.shape[0])])
+    x0 = ca.vertcat(*chart, ca.SX.zeros(plant.chart.size), tau)
+    function = ca.Function("start", [pose, motion, force, mass], [x0, frobenius_condition(r)],
+                           ["pose", "self_motion", "force", "mass"], ["x0", "cond"], {"cse": True})
+    return simplify_trigonometry(function)
+
+
+def suspect_samples(controller, u, cond, states, observed) -> np.ndarray:
+    """Indices of the samples the cheap tests cannot clear (a superset of the reference's
+    failures): a non-finite value, or the conditioning bound at the limit (COND_SLACK).
+    Near an arm's edge of reach the decoupling matrix is singular long before the
+    closure fails, so the conditioning test covers reach too."""
+    finite = (np.isfinite(states).all(axis=1) & np.isfinite(observed).all(axis=1)
+              & np.isfinite(u).all(axis=1) & np.isfinite(cond).ravel())
+    flagged = ~finite | ~(cond.ravel() < (1.0 - COND_SLACK) * controller.cond_limit)
+    return np.flatnonzero(flagged)
+
+
+def first_failure(plant: ReducedPlant, controller, states, suspects, period: float,
+                  noise=None) -> tuple[int, str]:
+    """(number of good samples, message): the reference plant's and controller's checks at
+    each suspect sample in turn (the measured state with ``noise`` (n, 2 n_q) added)."""
+    layout = StepLayout.of(plant)
+    for k in suspects:
+        t = k * period
+        data = ReducedPlantData(states[k, layout.chart].copy(), states[k, layout.tau].copy())
+        try:
+            seen = plant.observe(data)
+        except (ClosedChainError, FloatingPointError) as error:
+            return int(k), f"t = {t:.6g} s: {error}"
+        measured = seen.controller_state.copy()
+        if noise is not None:
+            measured[:2 * layout.joints] += noise[k]
+        try:
+            controller.evaluate(t, measured)
+        except ClosedChainError as error:
+            return int(k), str(error)
+        except FloatingPointError as error:
+            return int(k), f"t = {t:.6g} s: {error}"
+    return len(states), ""

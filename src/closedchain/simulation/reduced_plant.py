@@ -1,0 +1,221 @@
+"""The reduced closed-chain plant of any planar mechanism, with saturating torque integrators.
+
+The plant has its OWN :class:`~closedchain.model.Mechanism` (its masses may differ from
+the controller's nominal ones). Its mechanical state is the chart coordinates and rates
+``s = (c, c_dot)`` of :class:`~closedchain.model.closure.Chart` (the mobility's
+independent coordinates: the object pose and self-motion joints, or the paper's left-arm
+joints); every other joint follows from the closure, which therefore holds by
+construction. The torque state ``tau`` (n_q,) N m is the dynamic extension's integrator;
+the input is its rate ``u`` (n_q,) N m/s, held over a control period (zero-order hold),
+and the state saturates at +/- ``torque_limit``: exactly ``clip(tau_k + u s, -limit,
+limit)`` for a held ``u`` (:func:`~.plant.saturated_torque`), so it never winds up.
+
+Integration of ``s' = (c_dot, c_ddot)`` with c_ddot from
+:func:`~closedchain.model.dynamics.chain_dynamics` over one control period: fixed-step
+RK4 with ``substeps`` steps (one compiled CasADi function made from the same model
+equations, or those equations on numpy with ``backend="numpy"``), or scipy's adaptive
+``solve_ivp`` (DOP853, rtol 1e-10, atol 1e-12) as a continuous-time reference.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .._checks import as_vector
+from ..errors import ParameterError, UnreachableError
+from ..model._ops import ops_for
+from ..model.closure import Chart
+from ..model.dynamics import chain_dynamics
+from ..model.mechanism import as_mechanism
+from .plant import (BACKENDS, IVP_ATOL, IVP_RTOL, METHODS, UNROLL_LIMIT, Observation, rk4_period,
+                    saturated_torque)
+
+__all__ = ["ReducedPlant", "ReducedPlantData"]
+
+
+@dataclass
+class ReducedPlantData:
+    """Mutable data of a :class:`ReducedPlant`: s = (c, c_dot) (2 mobility,), tau (n_q,)."""
+
+    state: np.ndarray
+    tau: np.ndarray
+
+
+def _torque_limit(limit, joints: int):
+    values = np.atleast_1d(np.asarray(limit, dtype=float)) if not isinstance(limit, (bool, str)) \
+        else np.array([np.nan])
+    if values.shape not in ((1,), (joints,)) or not np.all(np.isfinite(values)) or \
+            not np.all(values > 0):
+        raise ParameterError(f"torque_limit = {limit!r}: expected a positive number (N m) or "
+                             f"one per joint ({joints})")
+    return float(values[0]) if values.shape == (1,) else tuple(values.tolist())
+
+
+@dataclass(frozen=True)
+class ReducedPlant:
+    """Reduced plant of any planar chain (see the module docstring).
+
+    model: the plant's own Mechanism (a FiveBar is turned into its preset).
+    torque_limit: N m, one for every joint or one per joint. substeps: RK4 steps per
+    control period. method: "rk4" or "solve_ivp". backend: "casadi" (compiled RK4,
+    default) or "numpy".
+    """
+
+    model: object
+    torque_limit: float | tuple = 150.0
+    substeps: int = 4
+    method: str = "rk4"
+    backend: str = "casadi"
+    reports_closure = False
+    chart: Chart = field(init=False, repr=False, compare=False)
+    _compiled: dict = field(init=False, repr=False, compare=False, default_factory=dict)
+
+    def __post_init__(self):
+        mechanism = as_mechanism(self.model)
+        object.__setattr__(self, "model", mechanism)
+        object.__setattr__(self, "torque_limit", _torque_limit(self.torque_limit,
+                                                               mechanism.joint_count))
+        if self.backend not in BACKENDS:
+            raise ParameterError(f"backend = {self.backend!r}: expected one of {', '.join(BACKENDS)}")
+        if self.method not in METHODS:
+            raise ParameterError(f"method = {self.method!r}: expected one of {', '.join(METHODS)}")
+        substeps = self.substeps
+        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+            raise ParameterError(f"rk4_substeps = {substeps!r}: expected a positive integer")
+        object.__setattr__(self, "chart", Chart(mechanism))
+
+    @property
+    def limits(self):
+        """The torque limit as numpy (n_q,) or a scalar."""
+        return np.asarray(self.torque_limit, dtype=float)
+
+    @property
+    def mobility(self) -> int:
+        return self.chart.size
+
+    # ------------------------------------------------------------ equations
+    def configuration(self, state):
+        """(q, q_dot, pose, pose_dot) as back-end vectors at the mechanical state (2 mobility,)."""
+        ops = ops_for(state)
+        m = self.chart.size
+        q, pose = self.chart.configuration(state[0:m], what="the plant's object pose")
+        q_dot, pose_dot = self.chart.rates(q, pose, state[m:2 * m])
+        return (ops.vector(q), ops.vector(q_dot), ops.vector(pose), ops.vector(pose_dot))
+
+    def derivative(self, state, tau):
+        """s' = (c_dot, c_ddot) (2 mobility,) for the state s and torques tau (n_q,)."""
+        ops = ops_for(state, tau)
+        q, q_dot, pose, pose_dot = self.configuration(state)
+        motion = chain_dynamics(self.model, q, q_dot, pose, pose_dot, tau)
+        size = self.model.object.pose_size
+        accel = self.chart.acceleration([motion.q_ddot[k] for k in range(self.model.joint_count)],
+                                        [motion.pose_ddot[k] for k in range(size)])
+        return ops.concat([state[self.chart.size:], ops.vector(accel)])
+
+    def outputs(self, state, tau):
+        """(q, q_dot, pose, pose_dot, wrenches) at the state: what :meth:`observe` reports."""
+        ops = ops_for(state, tau)
+        q, q_dot, pose, pose_dot = self.configuration(state)
+        motion = chain_dynamics(self.model, q, q_dot, pose, pose_dot, tau)
+        return q, q_dot, pose, pose_dot, ops.concat(list(motion.wrenches))
+
+    def torque_at(self, tau0, u, elapsed):
+        """Torque state after ``elapsed`` s of held ``u``: see :func:`~.plant.saturated_torque`."""
+        limit = self.limits if isinstance(tau0, np.ndarray) else ca.DM(self.limits)
+        return saturated_torque(tau0, u, elapsed, limit)
+
+    # ------------------------------------------------------------ compiled
+    def _symbols(self):
+        return (ca.SX.sym("s", 2 * self.chart.size), ca.SX.sym("tau", self.model.joint_count),
+                ca.SX.sym("u", self.model.joint_count))
+
+    def _rk4_function(self, period: float, substeps: int) -> ca.Function:
+        """One compiled call per control period: unrolled up to :data:`UNROLL_LIMIT` RK4
+        steps, a ``mapaccum`` of one step beyond."""
+        key = (period, substeps)
+        if key not in self._compiled:
+            state, tau0, u = self._symbols()
+            if substeps <= UNROLL_LIMIT:
+                final = rk4_period(self.derivative, state, lambda s: self.torque_at(tau0, u, s),
+                                   period, substeps)
+                self._compiled[key] = ca.Function("rk4_period", [state, tau0, u], [final],
+                                                  {"cse": True})
+            else:
+                start, h = ca.SX.sym("start"), period / substeps
+                one = rk4_period(self.derivative, state,
+                                 lambda s: self.torque_at(tau0, u, start + s), h, 1)
+                step = ca.Function("rk4_step", [state, tau0, u, start], [one], {"cse": True})
+                chain = step.mapaccum("rk4_steps", substeps)
+                starts = ca.DM([[i * h for i in range(substeps)]])
+                self._compiled[key] = ca.Function(
+                    "rk4_period", [state, tau0, u],
+                    [chain(state, ca.repmat(tau0, 1, substeps), ca.repmat(u, 1, substeps),
+                           starts)[:, -1]])
+        return self._compiled[key]
+
+    def _outputs_function(self) -> ca.Function:
+        if "outputs" not in self._compiled:
+            state, tau, _ = self._symbols()
+            self._compiled["outputs"] = ca.Function("outputs", [state, tau],
+                                                    [ca.vertcat(*self.outputs(state, tau))],
+                                                    {"cse": True})
+        return self._compiled["outputs"]
+
+    def advance(self, state, tau, u, period: float):
+        """State after one control period of held ``u``: returns (s, tau)."""
+        n, m = self.model.joint_count, self.chart.size
+        state = as_vector(state, 2 * m, "plant state")
+        tau = as_vector(tau, n, "torque state")
+        u = as_vector(u, n, "u")
+        if self.method == "rk4":
+            if self.backend == "casadi":
+                final = np.asarray(self._rk4_function(period, self.substeps)(state, tau, u)).ravel()
+            else:
+                final = rk4_period(self.derivative, state,
+                                   lambda s: self.torque_at(tau, u, s), period, self.substeps)
+        else:
+            from scipy.integrate import solve_ivp  # here: 0.3 s to import, rk4 needs none
+            solution = solve_ivp(
+                lambda s, y: self.derivative(y, self.torque_at(tau, u, s)),
+                (0.0, period), state, method="DOP853", rtol=IVP_RTOL, atol=IVP_ATOL)
+            if not solution.success:
+                raise FloatingPointError(f"solve_ivp failed: {solution.message}")
+            final = solution.y[:, -1]
+        return final, self.torque_at(tau, u, period)
+
+    # ------------------------------------------------------------ Plant protocol
+    def reset(self, q, pose, tau) -> ReducedPlantData:
+        """Data of the chain at rest in the configuration (q (n_q,), pose), torques tau (n_q,)."""
+        chart = self.chart.from_configuration(list(as_vector(q, self.model.joint_count, "q")),
+                                              list(np.asarray(pose, dtype=float)))
+        return ReducedPlantData(np.concatenate([chart, np.zeros(self.chart.size)]),
+                              as_vector(tau, self.model.joint_count, "tau").copy())
+
+    def step(self, data: ReducedPlantData, u, period: float) -> None:
+        """Advance ``data`` by one control period of held ``u`` (n_q,) N m/s."""
+        data.state, data.tau = self.advance(data.state, data.tau, u, period)
+
+    def observe(self, data: ReducedPlantData) -> Observation:
+        """All joints, the object's motion and the grasp wrenches at the data's state."""
+        state, tau = data.state, data.tau
+        if not np.all(np.isfinite(state)):
+            raise FloatingPointError(
+                "the plant state became non-finite during the last control period (an arm "
+                "passed a stretched or folded pose between samples)")
+        n, size = self.model.joint_count, self.model.object.pose_size
+        values = None
+        if self.backend == "casadi":
+            flat = self._outputs_function()(state, tau).full().ravel()
+            if np.all(np.isfinite(flat)):
+                cuts = np.cumsum([n, n, size, size])
+                values = np.split(flat, cuts)
+        if values is None:
+            try:   # numpy path: the closure check names the arm, the point and the reach
+                values = [np.asarray(v, dtype=float) for v in self.outputs(state, tau)]
+            except UnreachableError as error:
+                raise UnreachableError(f"the plant left the closure: {error}") from None
+        q, q_dot, pose, pose_dot, wrenches = values
+        return Observation(q, q_dot, tau.copy(), pose, pose_dot, wrenches)
