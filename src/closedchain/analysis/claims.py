@@ -13,7 +13,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from ..control import LinearizingFeedback
+from ..model import Chart, FiveBar
 from ..control.outer_loop import TRIPLE_INTEGRATOR_A, TRIPLE_INTEGRATOR_B
 from .reproduction import PAPER_MASSES, Reproduction, early_force_error, saturated_joints
 
@@ -67,12 +67,12 @@ def third_order_deviation(run, duration: float = 1.0) -> float:
     _, controller = scenario.build()
     gains = controller.outer_loop.position_gains
     closed = TRIPLE_INTEGRATOR_A - TRIPLE_INTEGRATOR_B @ gains[None, :]
-    reference0, _ = controller.joint_reference(0.0)
+    reference0 = controller.reference.sample(0.0).third
     initial = np.array([reference0[0] - result.theta[0, :2], reference0[1], reference0[2]])
     mask = result.time <= duration
     simulated, linear = [], []
     for t, theta in zip(result.time[mask], result.theta[mask, :2]):
-        reference, _ = controller.joint_reference(t)
+        reference = controller.reference.sample(t).third
         simulated.append(reference[0] - theta)
         linear.append((scipy.linalg.expm(closed * t) @ initial)[0])
     simulated, linear = np.array(simulated), np.array(linear)
@@ -87,10 +87,14 @@ def evaluate_claims(reproduction: Reproduction) -> list[Claim]:
 
 def _section_three(rep: Reproduction) -> list[Claim]:
     scenario = rep.runs["line"].scenario
-    feedback = LinearizingFeedback(scenario.controller_model())
-    theta = np.array(scenario.controller_model().inverse_kinematics((0.5, 1.2))[0:2])
-    x = np.concatenate([theta, [0.3, -0.2], [20.0, 40.0, -20.0, -40.0]])
-    model = scenario.controller_model()
+    mechanism = scenario.controller_model()
+    feedback = scenario.controller().linearization
+    model = FiveBar.from_mechanism(mechanism)         # the paper's closed forms, eqs. (4), (6)
+    chart = Chart(mechanism)
+    q, pose = chart.configuration(np.array(model.inverse_kinematics((0.5, 1.2))[0:2]))
+    q_dot, _ = chart.rates(q, pose, np.array([0.3, -0.2]))
+    x = np.concatenate([q, q_dot, [20.0, 40.0, -20.0, -40.0]])
+    theta = np.array(q[0:2])
     gap = float(np.max(np.abs(feedback.Phi(x) - np.vstack([model.A(theta), model.D(theta)]))))
     printed = np.poly([10.0, 86.67 + 50j, 86.67 - 50j]).real
     printed_roots = np.roots(printed)

@@ -1,207 +1,301 @@
-"""Scenario files (TOML) -> :class:`~.scenario.Scenario`, with one-line errors.
+"""Scenario files (TOML) <-> :class:`~.scenario.Scenario`, with one-line errors.
 
-Tables and keys (SI units; every key optional unless marked *):
+Tables and keys (SI units: m, kg, s, rad, N, N m; every key optional unless marked *):
 
-    name = "..."                                     # optional label
-    [mechanism]  base_separation, left_links = [l1, l2], right_links = [l3, l4],
-                 object_mass (the PLANT's), gravity, elbow_signs = [s2, s4]
-    [controller] nominal_mass, position_poles = [[re, im], ...], force_gain,
-                 force_setpoint = [FIx, FIy]
-    [trajectory] kind* = "line" | "circle"
-                 line:   start*, end*, duration*, profile = "constant" | "minimum_jerk"
-                 circle: center*, radius*, period*, start_angle, direction = 1 | -1
-    [simulation] initial_position, duration, control_period, torque_limit,
-                 initial_torques = "equilibrium" | "zero", rk4_substeps,
-                 integrator = "rk4" | "solve_ivp"
+    name = "..."
+    [[arm]]      name*, links* = [{length*, mass, com = [x, y], inertia}, ...], base = [x, y],
+                 base_angle, joint_offsets = [...], joint_limits = [[lo, hi], ...], elbow = 1 | -1
+    [object]     kind = "point" | "rigid", mass*, inertia (rigid*), com = [x, y]
+    [[grasp]]    arm*, point = [x, y] (object frame), kind = "pin" | "rigid", angle
+    [mechanism]  gravity, self_motion = ["arm.k", ...], coordinates = "arm" (the reduced
+                 plant integrates that arm's joints; default: the object pose)
+                 -- or, without [[arm]], the paper's five-bar: base_separation, left_links =
+                 [l1, l2], right_links = [l3, l4], object_mass, gravity, elbow_signs = [s2, s4]
+    [controller] nominal_mass, nominal_inertia, links = "plant" | "massless",
+                 position_poles = [[re, im], ...] (or one such list per motion channel),
+                 self_motion_poles, force_gain (or one per internal channel),
+                 force_setpoint = [...] (one per internal coordinate),
+                 internal_forces = "paper" | "virtual_linkage", motion = "object" | "arm",
+                 self_motion_setpoint = [...]
+    [trajectory] kind* = "line" (start*, end*, duration*, profile) | "circle" (center*,
+                 radius*, period*, start_angle, direction) | "figure_eight" (center*,
+                 half_width*, half_height*, period*) | "hold" (point*, duration);
+                 [trajectory.rotation] end_angle*, duration*, start_angle, profile (rigid objects)
+    [simulation] initial_position = [x, y (, angle)], initial_self_motion = [...], duration,
+                 control_period, torque_limit (or one per joint), initial_torques =
+                 "equilibrium" | "zero", rk4_substeps, integrator = "rk4" | "solve_ivp"
+    [sweep]      read by ``closedchain sweep`` only (see :mod:`.sweep`)
 
-Defaults are the paper's (Section IV); a missing initial_position starts on
-the path, a missing duration is the line's duration or one circle period.
-Unknown keys, wrong types and bad values raise :class:`ConfigError` whose
-one-line message names the file, the key and the value.
+Defaults are the paper's (Section IV): the five-bar, its poles, k_F = 300 1/s and F_I,d =
+(1.0, 1.5) N; a missing initial_position starts on the path, a missing duration is the
+line's duration or one period. Unknown keys, wrong types and bad values raise
+:class:`ConfigError` whose one-line message names the file, the key and the value. A
+scenario round-trips: ``parse_scenario(scenario_document(s)) == s``.
 """
 
 from __future__ import annotations
 
+import math
 import tomllib
 from pathlib import Path
+
+from pydantic import ValidationError
 
 from ..control import OuterLoop
 from ..errors import ClosedChainError, ConfigError
 from ..model import FiveBar
-from ..trajectories import Circle, Line
+from ..model.mechanism import (Arm, Grasp, GraspKind, Link, Mechanism, PointObject,
+                               RigidObject)
+from ..trajectories import Circle, FigureEight, Hold, Line, Turning
+from .schema import MAGNITUDE, MAX_SUBSTEPS, ScenarioFile, first_error, is_number
 from .scenario import Scenario
 
-__all__ = ["load_scenario", "parse_scenario", "read_toml"]
+__all__ = ["MAGNITUDE", "MAX_SUBSTEPS", "dump_scenario", "is_number", "load_scenario",
+           "parse_scenario", "read_toml", "scenario_document"]
 
-_NUMBER, _PAIR, _INT, _STRING, _POLES, _SIGNS = "number", "pair", "integer", "string", "poles", "signs"
-
-SCHEMA = {
-    "mechanism": {"base_separation": _NUMBER, "left_links": _PAIR, "right_links": _PAIR,
-                  "object_mass": _NUMBER, "gravity": _NUMBER, "elbow_signs": _SIGNS},
-    "controller": {"nominal_mass": _NUMBER, "position_poles": _POLES, "force_gain": _NUMBER,
-                   "force_setpoint": _PAIR},
-    "trajectory": {"kind": _STRING, "start": _PAIR, "end": _PAIR, "duration": _NUMBER,
-                   "profile": _STRING, "center": _PAIR, "radius": _NUMBER, "period": _NUMBER,
-                   "start_angle": _NUMBER, "direction": _INT},
-    "simulation": {"initial_position": _PAIR, "duration": _NUMBER, "control_period": _NUMBER,
-                   "torque_limit": _NUMBER, "initial_torques": _STRING, "rk4_substeps": _INT,
-                   "integrator": _STRING},
-}
-TRAJECTORY_KEYS = {"line": ({"start", "end", "duration"}, {"profile"}),
-                   "circle": ({"center", "radius", "period"}, {"start_angle", "direction"})}
-CHOICES = {("simulation", "initial_torques"): ("equilibrium", "zero"),
-           ("simulation", "integrator"): ("rk4", "solve_ivp"),
-           ("trajectory", "kind"): tuple(TRAJECTORY_KEYS),
-           ("trajectory", "profile"): Line.PROFILES}
-POSITIVE = {("controller", "nominal_mass"): "kg", ("controller", "force_gain"): "1/s",
-            ("simulation", "duration"): "s", ("simulation", "control_period"): "s",
-            ("simulation", "torque_limit"): "N m", ("simulation", "rk4_substeps"): "steps"}
-
-
-#: Magnitudes a number in a scenario file may have, zero apart (SI units): beyond them a
-#: value is a typo (1e308 kg, a 1e-320 s period) and would only overflow or underflow
-#: deep inside numpy. 1e-12 s is far below any control period, 1e12 above any gain.
-MAGNITUDE = (1e-12, 1e12)
-#: Most RK4 steps per control period (the compiled loop unrolls or maps them).
-MAX_SUBSTEPS = 1000
-
-
-def is_number(value) -> bool:
-    """True for an int or float a scenario file accepts: finite, 0 or of magnitude
-    MAGNITUDE (bools, huge integers and NaN are not numbers here)."""
-    if not isinstance(value, (int, float)) or isinstance(value, bool):
-        return False
-    try:
-        magnitude = abs(float(value))
-    except OverflowError:                          # a 400-digit TOML integer
-        return False
-    return magnitude == 0.0 or MAGNITUDE[0] <= magnitude <= MAGNITUDE[1]
-
-
-def _check_type(where: str, value, kind: str) -> None:
-    expected = {
-        _NUMBER: f"a finite number (0, or of magnitude {MAGNITUDE[0]:g} to {MAGNITUDE[1]:g})",
-        _PAIR: f"an array of two finite numbers (each 0, or of magnitude {MAGNITUDE[0]:g} to "
-               f"{MAGNITUDE[1]:g})",
-        _INT: "an integer",
-        _STRING: "a string",
-        _POLES: "an array of three [re, im] pairs",
-        _SIGNS: "an array of two signs (-1 or 1)",
-    }[kind]
-    ok = {
-        _NUMBER: lambda: is_number(value),
-        _PAIR: lambda: isinstance(value, list) and len(value) == 2 and all(map(is_number, value)),
-        _INT: lambda: isinstance(value, int) and not isinstance(value, bool),
-        _STRING: lambda: isinstance(value, str),
-        _POLES: lambda: isinstance(value, list) and len(value) == 3 and all(
-            isinstance(p, list) and len(p) == 2 and all(map(is_number, p)) for p in value),
-        _SIGNS: lambda: isinstance(value, list) and len(value) == 2 and all(
-            isinstance(s, int) and not isinstance(s, bool) and s in (-1, 1) for s in value),
-    }[kind]()
-    if not ok:
-        raise ConfigError(f"{where} = {value!r}: expected {expected}")
+_PRESET_KEYS = ("base_separation", "left_links", "right_links", "object_mass", "elbow_signs")
 
 
 def parse_scenario(document: dict, *, source: str = "<config>") -> Scenario:
     """Validate a parsed TOML ``document`` and build its :class:`Scenario`."""
-    def fail(message: str):
-        raise ConfigError(f"{source}: {message}")
-
-    for key in document:
-        if key != "name" and key not in SCHEMA:
-            fail(f"unknown table or key {key!r}; expected name or one of "
-                 f"{', '.join(f'[{t}]' for t in SCHEMA)}")
-    if "name" in document and not isinstance(document["name"], str):
-        fail(f"name = {document['name']!r}: expected a string")
-    tables = {}
-    for table, keys in SCHEMA.items():
-        values = document.get(table, {})
-        if not isinstance(values, dict):
-            fail(f"[{table}] must be a table, got {values!r}")
-        for key, value in values.items():
-            where = f"[{table}] {key}"
-            if key not in keys:
-                fail(f"{where}: unknown key; expected one of {', '.join(keys)}")
-            try:
-                _check_type(where, value, keys[key])
-            except ConfigError as error:
-                fail(str(error))
-            if (table, key) in CHOICES and value not in CHOICES[(table, key)]:
-                fail(f"{where} = {value!r}: expected one of "
-                     f"{', '.join(map(repr, CHOICES[(table, key)]))}")
-            if (table, key) in POSITIVE and not value > 0:
-                unit = POSITIVE[(table, key)]
-                fail(f"{where} = {value!r}: expected a positive number{f' ({unit})' if unit else ''}")
-        tables[table] = values
     try:
-        return _build(document.get("name", Path(source).stem), tables, fail)
-    except ConfigError:
-        raise
+        spec = ScenarioFile.model_validate(document)
+    except ValidationError as error:
+        raise ConfigError(f"{source}: {first_error(error, document)}") from None
+    name = spec.name if spec.name is not None else Path(source).stem
+    where = "[mechanism]"
+    try:
+        mechanism = _mechanism(spec)
+        where = "[controller]"
+        outer = _outer_loop(spec.controller)
+        where = "[trajectory]"
+        trajectory, default_duration = _trajectory(spec.trajectory)
+        where = "[simulation]"
+        return _scenario(spec, name, mechanism, outer, trajectory, default_duration)
+    except ConfigError as error:
+        raise ConfigError(f"{source}: {error}") from None
     except ClosedChainError as error:
-        fail(str(error))
+        raise ConfigError(f"{source}: {where} {error}") from None
 
 
-def _build(name: str, tables: dict, fail) -> Scenario:
-    mechanism_values = tables["mechanism"]
-    try:
-        mechanism = FiveBar(**{k: tuple(v) if isinstance(v, list) else v
-                               for k, v in mechanism_values.items()})
-    except ClosedChainError as error:
-        fail(f"[mechanism] {error}")
-    controller = tables["controller"]
-    try:
-        outer = OuterLoop(**({"position_poles": tuple(complex(re, im) for re, im in
-                                                      controller["position_poles"])}
-                             if "position_poles" in controller else {}),
-                          **({"force_gain": float(controller["force_gain"])}
-                             if "force_gain" in controller else {}))
-    except ClosedChainError as error:
-        fail(f"[controller] {error}")
-    trajectory_values = dict(tables["trajectory"])
-    if "kind" not in trajectory_values:
-        fail("[trajectory] kind: missing; expected 'line' or 'circle'")
-    kind = trajectory_values.pop("kind")
-    required, optional = TRAJECTORY_KEYS[kind]
-    for key in trajectory_values:
-        if key not in required | optional:
-            fail(f"[trajectory] {key}: not a key of kind = {kind!r}; expected "
-                 f"{', '.join(sorted(required | optional))}")
-    for key in sorted(required - set(trajectory_values)):
-        fail(f"[trajectory] {key}: missing; kind = {kind!r} needs {', '.join(sorted(required))}")
-    try:
-        trajectory = (Line if kind == "line" else Circle)(**{
-            k: tuple(v) if isinstance(v, list) else v for k, v in trajectory_values.items()})
-    except ClosedChainError as error:
-        fail(f"[trajectory] {error}")
-    sim = tables["simulation"]
-    default_duration = trajectory.duration if kind == "line" else trajectory.period
-    duration = float(sim.get("duration", default_duration))
-    period = float(sim.get("control_period", 1e-3))
+def _mechanism(spec: ScenarioFile) -> Mechanism:
+    table = spec.mechanism
+    preset = {k: getattr(table, k) for k in _PRESET_KEYS if getattr(table, k) is not None}
+    if not spec.arm:
+        if spec.object is not None or spec.grasp:
+            raise ConfigError("[object] and [[grasp]] need [[arm]] tables")
+        five = FiveBar(**{k: tuple(v) if isinstance(v, list) else v for k, v in preset.items()},
+                       gravity=table.gravity)
+        return five.mechanism()
+    if preset:
+        raise ConfigError(f"[mechanism] {', '.join(preset)}: the five-bar preset's keys cannot "
+                          "go with [[arm]] tables")
+    if spec.object is None:
+        raise ConfigError("[object]: missing (the mechanism has [[arm]] tables)")
+    arms = tuple(Arm(a.name, tuple(Link(k.length, k.mass, None if k.com is None else tuple(k.com),
+                                        k.inertia) for k in a.links),
+                     tuple(a.base), a.base_angle,
+                     None if a.joint_offsets is None else tuple(a.joint_offsets),
+                     None if a.joint_limits is None else tuple(map(tuple, a.joint_limits)),
+                     a.elbow) for a in spec.arm)
+    obj = spec.object
+    if obj.kind == "point":
+        if obj.inertia is not None or obj.com != [0.0, 0.0]:
+            raise ConfigError("[object] inertia, com: a point object has neither")
+        body = PointObject(obj.mass)
+    else:
+        if obj.inertia is None:
+            raise ConfigError("[object] inertia: missing; a rigid object needs it (kg m^2)")
+        body = RigidObject(obj.mass, obj.inertia, tuple(obj.com))
+    grasps = tuple(Grasp(g.arm, tuple(g.point), GraspKind(g.kind), g.angle) for g in spec.grasp)
+    return Mechanism(arms, body, grasps, gravity=table.gravity,
+                     self_motion=tuple(table.self_motion), coordinates=table.coordinates,
+                     name=spec.name or "mechanism")
+
+
+def _poles(value):
+    if value is None:
+        return None
+    if value and isinstance(value[0][0], list):
+        return tuple(tuple(complex(re, im) for re, im in channel) for channel in value)
+    return tuple(complex(re, im) for re, im in value)
+
+
+def _outer_loop(table) -> OuterLoop:
+    options = {}
+    if table.position_poles is not None:
+        options["position_poles"] = _poles(table.position_poles)
+    if table.self_motion_poles is not None:
+        options["self_motion_poles"] = _poles(table.self_motion_poles)
+    if table.force_gain is not None:
+        options["force_gain"] = (table.force_gain if not isinstance(table.force_gain, list)
+                                 else tuple(table.force_gain))
+    return OuterLoop(**options)
+
+
+def _trajectory(table):
+    kind = table.kind
+    if kind == "line":
+        path, duration = Line(tuple(table.start), tuple(table.end), table.duration,
+                              table.profile), table.duration
+    elif kind == "circle":
+        path, duration = Circle(tuple(table.center), table.radius, table.period,
+                                table.start_angle, table.direction), table.period
+    elif kind == "figure_eight":
+        path, duration = FigureEight(tuple(table.center), table.half_width, table.half_height,
+                                     table.period), table.period
+    else:
+        path, duration = Hold(tuple(table.point)), table.duration
+    if table.rotation is not None:
+        rotation = table.rotation
+        path = Turning(path, rotation.start_angle, rotation.end_angle, rotation.duration,
+                       rotation.profile)
+    return path, duration
+
+
+def _scenario(spec, name, mechanism, outer, trajectory, default_duration) -> Scenario:
+    sim, controller = spec.simulation, spec.controller
+    duration = float(sim.duration if sim.duration is not None else default_duration)
+    period = float(sim.control_period)
     if period > duration:
-        fail(f"[simulation] control_period = {period!r}: expected at most the duration "
-             f"{duration:g} s")
+        raise ConfigError(f"[simulation] control_period = {period!r}: expected at most the "
+                          f"duration {duration:g} s")
     periods = duration / period
     if abs(periods - round(periods)) > 1e-9 * periods:
-        fail(f"[simulation] duration = {duration!r}: expected a whole number of control periods "
-             f"({period:g} s), e.g. {round(periods) * period:.12g} s")
-    if int(sim.get("rk4_substeps", 4)) > MAX_SUBSTEPS:
-        fail(f"[simulation] rk4_substeps = {sim['rk4_substeps']!r}: expected at most "
-             f"{MAX_SUBSTEPS}")
-    return Scenario(
-        name=name,
-        trajectory=trajectory,
-        initial_position=tuple(sim.get("initial_position", trajectory.sample(0.0).position.tolist())),
-        duration=duration,
-        mechanism=mechanism,
-        nominal_mass=float(controller.get("nominal_mass", mechanism.object_mass)),
-        outer_loop=outer,
-        force_setpoint=tuple(controller.get("force_setpoint", (1.0, 1.5))),
-        control_period=float(sim.get("control_period", 1e-3)),
-        torque_limit=float(sim.get("torque_limit", 150.0)),
-        initial_torques=sim.get("initial_torques", "equilibrium"),
-        rk4_substeps=int(sim.get("rk4_substeps", 4)),
-        method=sim.get("integrator", "rk4"),
-    )
+        raise ConfigError(f"[simulation] duration = {duration!r}: expected a whole number of "
+                          f"control periods ({period:g} s), e.g. {round(periods) * period:.12g} s")
+    size = mechanism.object.pose_size
+    start = (sim.initial_position if sim.initial_position is not None
+             else trajectory.sample(0.0).pose_jet(size)[0].tolist())
+    if len(start) != size:
+        raise ConfigError(f"[simulation] initial_position = {start!r}: expected {size} values "
+                          f"(the object's pose: {'x, y, angle' if size == 3 else 'x, y'})")
+    motion = tuple(sim.initial_self_motion or ())
+    if len(motion) != len(mechanism.self_motion):
+        raise ConfigError(f"[simulation] initial_self_motion = {list(motion)!r}: expected "
+                          f"{len(mechanism.self_motion)} angles (rad) for "
+                          f"{', '.join(mechanism.self_motion) or 'no self-motion joints'}")
+    scenario = Scenario(
+        name=name, trajectory=trajectory, initial_position=tuple(float(v) for v in start),
+        duration=duration, mechanism=mechanism, nominal_mass=controller.nominal_mass,
+        nominal_inertia=controller.nominal_inertia, controller_links=controller.links,
+        outer_loop=outer, force_setpoint=tuple(controller.force_setpoint or (1.0, 1.5)),
+        internal_forces=controller.internal_forces, motion=controller.motion,
+        initial_self_motion=motion,
+        self_motion_setpoint=(None if controller.self_motion_setpoint is None
+                              else tuple(controller.self_motion_setpoint)),
+        control_period=period,
+        torque_limit=(sim.torque_limit if not isinstance(sim.torque_limit, list)
+                      else tuple(sim.torque_limit)),
+        initial_torques=sim.initial_torques, rk4_substeps=sim.rk4_substeps, method=sim.integrator)
+    try:
+        scenario.controller()        # outputs, counts, set-point sizes: the controller's checks
+    except ClosedChainError as error:
+        raise ConfigError(f"[controller] {error}") from None
+    return scenario
+
+
+# ----------------------------------------------------------------------- writing
+def _trajectory_document(trajectory) -> dict:
+    rotation = None
+    if isinstance(trajectory, Turning):
+        rotation = {"start_angle": trajectory.start_angle, "end_angle": trajectory.end_angle,
+                    "duration": trajectory.duration, "profile": trajectory.profile}
+        trajectory = trajectory.path
+    if isinstance(trajectory, Line):
+        table = {"kind": "line", "start": list(trajectory.start), "end": list(trajectory.end),
+                 "duration": trajectory.duration, "profile": trajectory.profile}
+    elif isinstance(trajectory, Circle):
+        table = {"kind": "circle", "center": list(trajectory.center), "radius": trajectory.radius,
+                 "period": trajectory.period, "start_angle": trajectory.start_angle,
+                 "direction": trajectory.direction}
+    elif isinstance(trajectory, FigureEight):
+        table = {"kind": "figure_eight", "center": list(trajectory.center),
+                 "half_width": trajectory.half_width, "half_height": trajectory.half_height,
+                 "period": trajectory.period}
+    elif isinstance(trajectory, Hold):
+        table = {"kind": "hold", "point": list(trajectory.point)}
+    else:
+        raise ConfigError(f"trajectory {type(trajectory).__name__}: not expressible in a "
+                          "scenario file (a Python callable)")
+    return {**table, **({"rotation": rotation} if rotation else {})}
+
+
+def _mechanism_document(mechanism: Mechanism) -> dict:
+    arms = [{"name": a.name, "base": list(a.base), "base_angle": a.base_angle,
+             "elbow": a.elbow, "joint_offsets": list(a.joint_offsets),
+             "links": [{"length": k.length, "mass": k.mass, "com": list(k.com),
+                        "inertia": k.inertia} for k in a.links],
+             **({"joint_limits": [list(j) for j in a.joint_limits]} if a.joint_limits else {})}
+            for a in mechanism.arms]
+    obj = mechanism.object
+    body = ({"kind": "point", "mass": obj.mass} if isinstance(obj, PointObject) else
+            {"kind": "rigid", "mass": obj.mass, "inertia": obj.inertia, "com": list(obj.com)})
+    grasps = [{"arm": g.arm, "point": list(g.point), "kind": g.kind.value, "angle": g.angle}
+              for g in mechanism.grasps]
+    table = {"gravity": mechanism.gravity, "self_motion": list(mechanism.self_motion)}
+    if mechanism.coordinates is not None:
+        table["coordinates"] = mechanism.coordinates
+    return {"mechanism": table, "arm": arms, "object": body, "grasp": grasps}
+
+
+def _poles_document(poles) -> list:
+    if poles and not isinstance(poles[0], complex):
+        return [_poles_document(channel) for channel in poles]
+    return [[p.real, p.imag] for p in poles]
+
+
+def scenario_document(scenario: Scenario) -> dict:
+    """The scenario as a TOML-ready document (SI units): what :func:`parse_scenario` reads
+    back to an equal scenario; also stored beside every run's metrics."""
+    loop = scenario.outer_loop
+    controller = {"links": scenario.controller_links,
+                  "position_poles": _poles_document(loop.position_poles),
+                  "force_gain": (loop.force_gain if not isinstance(loop.force_gain, tuple)
+                                 else list(loop.force_gain)),
+                  "force_setpoint": list(scenario.force_setpoint)}
+    optional = {"nominal_mass": scenario.nominal_mass, "nominal_inertia": scenario.nominal_inertia,
+                "internal_forces": getattr(scenario.internal_forces, "value",
+                                           scenario.internal_forces),
+                "motion": scenario.motion,
+                "self_motion_setpoint": (None if scenario.self_motion_setpoint is None
+                                         else list(scenario.self_motion_setpoint))}
+    if loop.self_motion_poles is not None:
+        optional["self_motion_poles"] = _poles_document(loop.self_motion_poles)
+    controller.update({k: v for k, v in optional.items() if v is not None})
+    simulation = {"initial_position": list(scenario.initial_position),
+                  "duration": scenario.duration, "control_period": scenario.control_period,
+                  "torque_limit": (scenario.torque_limit if not isinstance(scenario.torque_limit,
+                                                                           tuple)
+                                   else list(scenario.torque_limit)),
+                  "initial_torques": scenario.initial_torques,
+                  "rk4_substeps": scenario.rk4_substeps, "integrator": scenario.method}
+    if scenario.initial_self_motion:
+        simulation["initial_self_motion"] = list(scenario.initial_self_motion)
+    return {"name": scenario.name, **_mechanism_document(scenario.mechanism),
+            "controller": controller, "trajectory": _trajectory_document(scenario.trajectory),
+            "simulation": simulation}
+
+
+def dump_scenario(scenario: Scenario) -> str:
+    """The scenario as TOML text (see :func:`scenario_document`)."""
+    import tomli_w
+    document = scenario_document(scenario)
+    for value in _numbers(document):
+        if not math.isfinite(value):
+            raise ConfigError(f"scenario {scenario.name!r}: a value is not finite ({value})")
+    return tomli_w.dumps(document)
+
+
+def _numbers(value):
+    if isinstance(value, dict):
+        for item in value.values():
+            yield from _numbers(item)
+    elif isinstance(value, list):
+        for item in value:
+            yield from _numbers(item)
+    elif isinstance(value, float):
+        yield value
 
 
 def read_toml(path, what: str = "scenario file") -> dict:

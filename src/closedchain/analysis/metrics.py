@@ -59,9 +59,10 @@ def run_metrics(result: SimulationResult, trajectory: Trajectory, duration: floa
     Keys: status, message, settle_time_position_s, settle_time_path_s,
     tracking_rms_after_0.5s_m, tracking_max_after_0.5s_m,
     force_error_max_after_0.1s_N, force_error_max_after_0.5s_N,
-    force_error_max_N, peak_torque_Nm (4), saturation (per joint: saturated,
-    first_s, total_s, intervals_s), max_condition_number, max_closure_error_m
-    (0 for the reduced model), final_position_error_m.
+    force_error_max_N, peak_torque_Nm (n_q), saturation (per joint: saturated,
+    first_s, total_s, intervals_s), angle_error_max_after_0.5s_rad (rigid objects),
+    max_condition_number, max_closure_error_m (0 for the reduced model),
+    final_position_error_m. Force errors are |t - t_d| of the internal coordinates.
     Statistics that need samples a failed run does not have are None (null).
     """
     time = result.time
@@ -88,7 +89,7 @@ def run_metrics(result: SimulationResult, trajectory: Trajectory, duration: floa
         time) else None
     saturated = np.abs(result.torque) >= result.torque_limit - SATURATION_SLACK
     saturation = {}
-    for joint in range(4):
+    for joint in range(result.torque.shape[1]):
         intervals = saturation_intervals(time, saturated[:, joint], result.control_period) if len(
             time) else []
         saturation[f"tau{joint + 1}"] = {
@@ -98,6 +99,8 @@ def run_metrics(result: SimulationResult, trajectory: Trajectory, duration: floa
             "intervals_s": intervals,
         }
     metrics["saturation"] = saturation
+    if result.pose.shape[1] == 3:
+        metrics["angle_error_max_after_0.5s_rad"] = _stat(result.angle_error, after, "max")
     metrics["max_condition_number"] = float(np.max(result.condition_number)) if len(time) else None
     metrics["max_closure_error_m"] = float(np.max(result.closure_error)) if len(time) else None
     for key, value in metrics.items():

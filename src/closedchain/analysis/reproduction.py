@@ -53,9 +53,10 @@ def planned_scenarios() -> dict[str, Scenario]:
                                          torque_limit=UNLIMITED_TORQUE)
     for signs in ASSEMBLY_MODES[1:]:
         name = f"line_elbows_{signs[0]:+d}{signs[1]:+d}"
-        plan[name] = dataclasses.replace(
-            base["line"], name=name,
-            mechanism=dataclasses.replace(base["line"].mechanism, elbow_signs=signs))
+        mechanism = base["line"].mechanism
+        plan[name] = dataclasses.replace(base["line"], name=name, mechanism=dataclasses.replace(
+            mechanism, arms=tuple(dataclasses.replace(arm, elbow=sign)
+                                  for arm, sign in zip(mechanism.arms, signs))))
     return plan
 
 

@@ -1,77 +1,143 @@
 """A complete simulation scenario: plant, controller, task and run settings.
 
-A :class:`Scenario` is what a TOML file describes (see :mod:`.config`). It
-keeps the plant's model (``mechanism``) apart from the controller's model,
-which is the same mechanism with ``nominal_mass`` as the object mass.
-:func:`check_scenario` rejects a task the chain cannot do (unreachable or
-singular points of the path, the start), before anything runs.
+A :class:`Scenario` is what a TOML file describes (see :mod:`.config`). It keeps the
+plant's model (``mechanism``) apart from the controller's model
+(:meth:`Scenario.controller_model`: the same mechanism with the nominal object mass and
+inertia, and massless links if the controller ignores them). :func:`check_scenario`
+rejects a task the chain cannot do (unreachable or singular points of the path, the
+start), before anything runs.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
 
 from ..control import ConstantForce, OuterLoop, TrajectoryForceController
-from ..control.controller import DEFAULT_COND_LIMIT, condition_number
-from ..errors import SingularConfigurationError, UnreachableError
-from ..model import FiveBar
+from ..control.controller import DEFAULT_COND_LIMIT, condition_number, rank_loss
+from ..control.outputs import ChannelKind
+from ..errors import ParameterError, SingularConfigurationError, UnreachableError
+from ..model import FiveBar, Mechanism
+from ..model.mechanism import RigidObject
+from ..model.statics import assemble
 from ..simulation import Plant, SimulationResult, simulate
 from ..simulation.plants import make_plant
-from ..trajectories import Circle, Line, Trajectory
+from ..trajectories import Trajectory
 from .metrics import run_metrics
 
-__all__ = ["Scenario", "ScenarioRun", "check_path", "check_scenario", "check_start",
-           "describe_trajectory", "run_scenario", "scenario_json"]
+__all__ = ["CONTROLLER_LINKS", "Scenario", "ScenarioRun", "check_path", "check_scenario",
+           "check_start", "run_scenario"]
+
+#: How the controller's model treats the links: "plant" - as the plant's description has
+#: them; "massless" - the paper's massless-link approximation.
+CONTROLLER_LINKS = ("plant", "massless")
+
+
+def _paper_mechanism() -> Mechanism:
+    return FiveBar().mechanism()
 
 
 @dataclass(frozen=True)
 class Scenario:
     """Everything one closed-loop run needs (frozen). Units: SI.
 
-    mechanism: the PLANT's FiveBar. nominal_mass: the controller's object mass (kg).
-    outer_loop: poles and force gain. force_setpoint: F_I,d (2,) N.
-    trajectory: desired object motion. initial_position: object start (2,) m, at rest.
-    duration, control_period: s. torque_limit: N m. initial_torques: "equilibrium" or "zero".
-    rk4_substeps: RK4 steps per control period. method: "rk4" or "solve_ivp".
+    mechanism: the PLANT's Mechanism. nominal_mass, nominal_inertia: the controller's
+    object mass (kg) and inertia (kg m^2; rigid objects), None for the plant's.
+    controller_links: see :data:`CONTROLLER_LINKS`. outer_loop: poles and force gains.
+    force_setpoint: t_d (n_int,) N [N m]. internal_forces: "paper" | "virtual_linkage" |
+    None (the default for the chain). motion: "object" | an arm | None (the chain's
+    default). initial_self_motion: start angles of the self-motion joints (rad);
+    self_motion_setpoint: their set-points (None: hold the start). trajectory: desired
+    object motion. initial_position: the object's start pose (2 or 3), at rest.
+    duration, control_period: s. torque_limit: N m (one, or one per joint).
+    initial_torques: "equilibrium" or "zero". rk4_substeps: RK4 steps per control
+    period. method: "rk4" or "solve_ivp".
     """
 
     name: str
     trajectory: Trajectory
-    initial_position: tuple[float, float]
+    initial_position: tuple
     duration: float
-    mechanism: FiveBar = field(default_factory=FiveBar)
-    nominal_mass: float = 10.0
+    mechanism: Mechanism = field(default_factory=_paper_mechanism)
+    nominal_mass: float | None = None
+    nominal_inertia: float | None = None
+    controller_links: str = "plant"
     outer_loop: OuterLoop = field(default_factory=OuterLoop)
-    force_setpoint: tuple[float, float] = (1.0, 1.5)
+    force_setpoint: tuple = (1.0, 1.5)
+    internal_forces: str | None = None
+    motion: str | None = None
+    initial_self_motion: tuple = ()
+    self_motion_setpoint: tuple | None = None
     control_period: float = 1e-3
-    torque_limit: float = 150.0
+    torque_limit: float | tuple = 150.0
     initial_torques: str = "equilibrium"
     rk4_substeps: int = 4
     method: str = "rk4"
 
-    def controller_model(self) -> FiveBar:
-        """The controller's nominal model: the mechanism with ``nominal_mass``."""
-        return dataclasses.replace(self.mechanism, object_mass=self.nominal_mass)
+    def __post_init__(self):
+        if self.controller_links not in CONTROLLER_LINKS:
+            raise ParameterError(f"controller links = {self.controller_links!r}: expected one "
+                                 f"of {', '.join(map(repr, CONTROLLER_LINKS))}")
+
+    def controller_model(self) -> Mechanism:
+        """The controller's nominal model: the plant's mechanism with the nominal object mass
+        (and inertia), and massless links where ``controller_links`` says so."""
+        mech = self.mechanism
+        obj = mech.object
+        changes = {}
+        if self.nominal_mass is not None:
+            changes["mass"] = self.nominal_mass
+        if self.nominal_inertia is not None:
+            if not isinstance(obj, RigidObject):
+                raise ParameterError(f"nominal_inertia = {self.nominal_inertia!r}: the object is "
+                                     "a point mass (no inertia)")
+            changes["inertia"] = self.nominal_inertia
+        model = dataclasses.replace(mech, object=dataclasses.replace(obj, **changes))
+        if self.controller_links == "massless":
+            model = dataclasses.replace(model, arms=tuple(
+                dataclasses.replace(arm, links=tuple(
+                    dataclasses.replace(link, mass=0.0, inertia=0.0) for link in arm.links))
+                for arm in model.arms))
+        return model
 
     def with_plant_mass(self, mass: float, name: str) -> "Scenario":
-        """The same scenario with the plant's object mass changed (the controller keeps its own)."""
-        return dataclasses.replace(
-            self, name=name, mechanism=dataclasses.replace(self.mechanism, object_mass=mass))
+        """The same scenario with the plant's object mass changed (the controller keeps its
+        own: the nominal mass, or the plant's original one)."""
+        obj = self.mechanism.object
+        nominal = self.nominal_mass if self.nominal_mass is not None else obj.mass
+        plant = dataclasses.replace(self.mechanism, object=dataclasses.replace(obj, mass=mass))
+        return dataclasses.replace(self, name=name, mechanism=plant, nominal_mass=nominal)
+
+    def controller(self) -> TrajectoryForceController:
+        """The scenario's controller (its own nominal model); built once per scenario (the
+        controller is immutable, so runs of one scenario share it)."""
+        return _controller(self)
+
+    def _build_controller(self) -> TrajectoryForceController:
+        setpoint = (self.self_motion_setpoint if self.self_motion_setpoint is not None
+                    else (self.initial_self_motion or None))
+        return TrajectoryForceController(
+            self.controller_model(), self.trajectory, outer_loop=self.outer_loop,
+            force_setpoint=ConstantForce(self.force_setpoint), self_motion_setpoint=setpoint,
+            motion=self.motion, internal_forces=self.internal_forces)
 
     def build(self, *, plant: str = "reduced",
               link_mass: float = 1e-3) -> tuple[Plant, TrajectoryForceController]:
-        """(plant, controller) for this scenario; ``plant`` is "reduced", "mujoco" or
-        "pinocchio", ``link_mass`` (kg per link) applies to the engines."""
-        controller = TrajectoryForceController(
-            self.controller_model(), self.trajectory, outer_loop=self.outer_loop,
-            force_setpoint=ConstantForce(self.force_setpoint))
+        """(plant, controller); ``plant`` is "reduced", "mujoco" or "pinocchio";
+        ``link_mass`` (kg) is what the engines give links that are massless in the
+        description."""
         return make_plant(plant, self.mechanism, torque_limit=self.torque_limit,
                           link_mass=link_mass, substeps=self.rk4_substeps,
-                          method=self.method), controller
+                          method=self.method), self.controller()
+
+
+@functools.lru_cache(maxsize=64)
+def _controller(scenario: Scenario) -> TrajectoryForceController:
+    return scenario._build_controller()
 
 
 def _path_times(scenario: Scenario) -> np.ndarray:
@@ -82,43 +148,57 @@ def _path_times(scenario: Scenario) -> np.ndarray:
 def check_scenario(scenario: Scenario, *, cond_limit: float = DEFAULT_COND_LIMIT) -> None:
     """Raise before running if the start or any desired point is unreachable or singular.
 
-    Every control sample of the desired path is checked against both arms'
-    reach and against cond(Phi) at rest (which depends only on the
-    configuration) <= ``cond_limit``. Messages name the time and the point.
+    Every control sample of the desired path is checked: every arm reaches its grasp, the
+    controller's reference exists (an arm whose joints are the motion outputs is not
+    singular there), and cond(Phi) at rest (a property of the configuration) stays below
+    ``cond_limit``. Messages name the time and the point.
     """
-    check_start(scenario, scenario.initial_position, cond_limit=cond_limit)
-    check_path(scenario, cond_limit=cond_limit)
+    controller = scenario.controller()
+    check_start(scenario, scenario.initial_position, controller=controller,
+                cond_limit=cond_limit)
+    check_path(scenario, controller=controller, cond_limit=cond_limit)
 
 
-def check_start(scenario: Scenario, position, *, cond_limit: float = DEFAULT_COND_LIMIT) -> None:
-    """Raise if the object position ``position`` (2,) m is unreachable or singular at rest."""
-    model = scenario.controller_model()
-    for arm in (model.left_arm, model.right_arm):
-        arm.check_reachable(position, what="initial_position")
-    _check_conditioning(model, np.asarray(position, float), "initial_position", cond_limit)
+def check_start(scenario: Scenario, position, *, controller=None,
+                cond_limit: float = DEFAULT_COND_LIMIT) -> None:
+    """Raise if the start pose ``position`` is unreachable or singular at rest."""
+    controller = controller or scenario.controller()
+    q, pose = assemble(scenario.controller_model(), position, scenario.initial_self_motion,
+                       what="initial_position")
+    _check_conditioning(controller, q, pose, "initial_position", cond_limit)
 
 
-def check_path(scenario: Scenario, *, cond_limit: float = DEFAULT_COND_LIMIT) -> None:
-    """Raise if a desired point at a control sample is unreachable or singular at rest."""
-    model = scenario.controller_model()
+def check_path(scenario: Scenario, *, controller=None,
+               cond_limit: float = DEFAULT_COND_LIMIT) -> None:
+    """Raise if a desired pose at a control sample is unreachable or singular at rest."""
+    controller = controller or scenario.controller()
+    model = controller.system.mechanism
+    size = model.object.pose_size
+    motion = controller.system.count(ChannelKind.MOTION)
     for t in _path_times(scenario):
-        point = scenario.trajectory.sample(t).position
         try:
-            model.inverse_kinematics(point)
+            reference = controller.reference.sample(t)
+            q, pose = assemble(model, reference.sample.pose_jet(size)[0],
+                               reference.third[0, motion:], what="desired pose")
         except UnreachableError as error:
             raise UnreachableError(f"desired path at t = {t:.6g} s: {error}") from None
-        _check_conditioning(model, point, f"desired path at t = {t:.6g} s", cond_limit)
+        except SingularConfigurationError as error:
+            raise SingularConfigurationError(f"desired path at t = {t:.6g} s: {error}") from None
+        _check_conditioning(controller, q, pose, f"desired path at t = {t:.6g} s", cond_limit)
 
 
-def _check_conditioning(model: FiveBar, point: np.ndarray, what: str, cond_limit: float) -> None:
-    theta = model.inverse_kinematics(point)
-    phi = np.vstack([model.A(theta[0:2]), model.D(theta[0:2])])
+def _check_conditioning(controller, q, pose, what: str, cond_limit: float) -> None:
+    n = len(q)
+    state = np.concatenate([q, np.zeros(n), np.zeros(n)])
+    phi = controller.linearization.Phi(state)
     cond = condition_number(phi)
     if not cond < cond_limit:
+        names = [c.name for c in controller.system.channels]
         raise SingularConfigurationError(
-            f"{what} ({point[0]:.6g}, {point[1]:.6g}) m is a singular configuration: theta = "
-            f"({', '.join(f'{a:.6g}' for a in theta)}) rad, cond(Phi) = {cond:.3g} > "
-            f"{cond_limit:.3g} (an arm is stretched or folded)")
+            f"{what} ({', '.join(f'{v:.6g}' for v in pose)}) is a singular configuration: "
+            f"theta = ({', '.join(f'{a:.6g}' for a in q)}) rad, cond(Phi) = {cond:.3g} > "
+            f"{cond_limit:.3g} (an arm is stretched or folded; outputs losing rank: "
+            f"{', '.join(rank_loss(phi, names))})")
 
 
 @dataclass(frozen=True)
@@ -138,46 +218,8 @@ def run_scenario(scenario: Scenario, *, plant: str = "reduced", link_mass: float
     engine, controller = scenario.build(plant=plant, link_mass=link_mass)
     result = simulate(engine, controller, initial_position=scenario.initial_position,
                       duration=scenario.duration, control_period=scenario.control_period,
-                      initial_torques=scenario.initial_torques, progress=progress)
+                      initial_torques=scenario.initial_torques,
+                      self_motion=scenario.initial_self_motion, progress=progress)
     metrics = run_metrics(result, scenario.trajectory, scenario.duration)
     return ScenarioRun(scenario, result, {**metrics, "plant": plant, "link_mass_kg": (
         link_mass if plant != "reduced" else 0.0)}, plant=plant)
-
-
-def describe_trajectory(trajectory: Trajectory) -> dict:
-    """JSON-ready description of a Line or Circle (for metrics.json and reports)."""
-    if isinstance(trajectory, Line):
-        return {"kind": "line", "start": list(trajectory.start), "end": list(trajectory.end),
-                "duration": trajectory.duration, "profile": trajectory.profile}
-    if isinstance(trajectory, Circle):
-        return {"kind": "circle", "center": list(trajectory.center), "radius": trajectory.radius,
-                "period": trajectory.period, "start_angle": trajectory.start_angle,
-                "direction": trajectory.direction}
-    return {"kind": type(trajectory).__name__}
-
-
-def scenario_json(scenario: Scenario) -> dict:
-    """JSON-ready description of a scenario (SI units), stored beside its metrics."""
-    mechanism = scenario.mechanism
-    return {
-        "name": scenario.name,
-        "mechanism": {
-            "base_separation": mechanism.base_separation,
-            "left_links": list(mechanism.left_links), "right_links": list(mechanism.right_links),
-            "object_mass": mechanism.object_mass, "gravity": mechanism.gravity,
-            "elbow_signs": list(mechanism.elbow_signs),
-        },
-        "controller": {
-            "nominal_mass": scenario.nominal_mass,
-            "position_poles": [[p.real, p.imag] for p in scenario.outer_loop.position_poles],
-            "force_gain": scenario.outer_loop.force_gain,
-            "force_setpoint": list(scenario.force_setpoint),
-        },
-        "trajectory": describe_trajectory(scenario.trajectory),
-        "simulation": {
-            "initial_position": list(scenario.initial_position), "duration": scenario.duration,
-            "control_period": scenario.control_period, "torque_limit": scenario.torque_limit,
-            "initial_torques": scenario.initial_torques, "rk4_substeps": scenario.rk4_substeps,
-            "integrator": scenario.method,
-        },
-    }

@@ -13,8 +13,8 @@ Every key is optional (a missing one keeps the scenario's value). A value is a
 constant (a number, or a pair for the two 2-vectors) or a one-key table:
 ``uniform = [low, high]``, ``normal = [mean, std]`` or ``choice = [v1, v2, ...]``
 (for the pairs, low/high/mean/std may each be a number or a pair).
-``sensor_noise`` is white Gaussian noise added to the measured left-arm angles
-(std ``angle_std``) and rates (std ``rate_std``) the controller sees at each
+``sensor_noise`` is white Gaussian noise added to every measured joint angle
+(std ``angle_std``) and rate (std ``rate_std``) the controller sees at each
 sample; the plant itself is noise-free. Each std is drawn once per run (a
 constant or a uniform/choice distribution, >= 0).
 
@@ -38,7 +38,7 @@ and controller. A start that cannot be held (unreachable, torques over the
 limit) counts as a failed run at t = 0.
 
 Per-run metrics (SI units; NaN in memory, an empty cell in sweep.csv, where a
-failed run has no samples there): see :data:`COLUMNS`.
+failed run has no samples there): see :func:`columns`.
 """
 
 from __future__ import annotations
@@ -50,10 +50,12 @@ import numpy as np
 from ..errors import ConfigError, ParameterError
 from .scenario import Scenario, check_path, check_start
 from .sweep_engine import _engine, run_chunk, run_one
-from .sweep_spec import (COLUMNS, DEFAULT_CHUNK, METRICS, PERCENTILES, Distribution,
-                         RunParameters, SweepSpec, load_sweep, parse_sweep, sample_run)
+from .sweep_spec import (DEFAULT_CHUNK, METRICS, PERCENTILES, Distribution, RunParameters,
+                         SweepSpec, columns, load_sweep, parameter_columns, parse_sweep,
+                         sample_run)
 
-__all__ = ["COLUMNS", "LOCAL_CLUSTER_CONFIG", "METRICS", "PARAMETERS", "PERCENTILES",
+__all__ = ["LOCAL_CLUSTER_CONFIG", "METRICS", "NOT_PARAMETERS", "PERCENTILES", "columns",
+           "parameter_columns",
            "SENSITIVITY_BINS", "Distribution", "RunParameters", "SweepSpec", "chunks",
            "explained_variance", "load_sweep", "parse_sweep", "run_chunk", "run_one", "run_sweep",
            "sample_run", "sensitivity", "summarize"]
@@ -159,10 +161,8 @@ def _run_dask(scenario, spec, seed, parts, n, scheduler, workers, progress) -> l
     return rows
 
 
-#: The sampled parameters of a row (columns of COLUMNS a [sweep] table can vary).
-PARAMETERS = ("object_mass_kg", "initial_x_m", "initial_y_m", "force_setpoint_x_N",
-              "force_setpoint_y_N", "control_period_s", "angle_noise_std_rad",
-              "rate_noise_std_rad_s")
+#: Columns of a row that are not sampled parameters.
+NOT_PARAMETERS = ("run", "status", "samples", "failure_time_s", "message", *METRICS)
 
 
 #: Most bins of :func:`sensitivity`'s estimate (fewer for few runs: >= 10 runs per bin).
@@ -209,9 +209,11 @@ def sensitivity(rows: Iterable[dict]) -> dict:
     where fewer than 3 runs have the metric, or the metric or the parameter is constant
     over the runs that have it.
     """
+    rows = list(rows)
     good = [row for row in rows if row["status"] == "success"]
     table = {}
-    for parameter in PARAMETERS:
+    parameters = [key for key in (rows[0] if rows else {}) if key not in NOT_PARAMETERS]
+    for parameter in parameters:
         x = np.array([row[parameter] for row in good], float)
         if len(x) < 3 or np.ptp(x) == 0.0:
             continue

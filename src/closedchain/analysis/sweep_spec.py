@@ -13,29 +13,49 @@ from ..errors import ConfigError
 from .config import MAGNITUDE, is_number, parse_scenario, read_toml
 from .scenario import Scenario
 
-__all__ = ["COLUMNS", "DEFAULT_CHUNK", "Distribution", "METRICS", "PERCENTILES",
-           "RunParameters", "SweepSpec", "load_sweep", "parse_sweep", "sample_run"]
+__all__ = ["DEFAULT_CHUNK", "Distribution", "METRICS", "PERCENTILES", "RunParameters",
+           "SweepSpec", "columns", "load_sweep", "parameter_columns", "parse_sweep",
+           "sample_run"]
 
-#: Columns of sweep.csv, in order, with their meaning (SI units).
-COLUMNS = {
-    "run": "run index (0 .. n-1); with the seed it determines every sampled value",
-    "status": "'success' or 'failed'",
-    "object_mass_kg": "plant object mass (kg)",
-    "initial_x_m": "initial object position x (m)",
-    "initial_y_m": "initial object position y (m)",
-    "force_setpoint_x_N": "interaction force set-point x (N)",
-    "force_setpoint_y_N": "interaction force set-point y (N)",
-    "control_period_s": "control period (s)",
-    "angle_noise_std_rad": "std of the noise on the measured left-arm angles (rad)",
-    "rate_noise_std_rad_s": "std of the noise on the measured left-arm rates (rad/s)",
-    "samples": "control samples run before the end or the failure",
-    "failure_time_s": "time of the failure (s); empty for a success",
+#: The per-run metrics of sweep.csv, with their meaning (SI units).
+_METRIC_COLUMNS = {
     "tracking_rms_after_0.5s_m": "RMS of |p - p_d| over t >= 0.5 s (m)",
     "tracking_max_after_0.5s_m": "max of |p - p_d| over t >= 0.5 s (m)",
-    "force_error_max_after_0.1s_N": "max of |F_I - F_I,d| over t >= 0.1 s (N)",
+    "force_error_max_after_0.1s_N": "max of |t - t_d| (internal coordinates) over t >= 0.1 s (N)",
     "peak_torque_Nm": "max over joints and samples of |tau| (N m)",
-    "message": "the failure message ('' for a success)",
 }
+
+
+def _pose_names(scenario: Scenario) -> list[tuple[str, str]]:
+    return [("x", "m"), ("y", "m"), ("angle", "rad")][:scenario.mechanism.object.pose_size]
+
+
+def _internal_columns(scenario: Scenario) -> list[tuple[str, str]]:
+    return [(f"force_setpoint_{c.name}_{c.unit.replace(' ', '')}", c.unit)
+            for c in scenario.controller().system.channels if c.kind.value == "internal"]
+
+
+def parameter_columns(scenario: Scenario) -> tuple[str, ...]:
+    """The sampled parameters of a row (the columns a [sweep] table can vary)."""
+    pose = [f"initial_{name}_{unit}" for name, unit in _pose_names(scenario)]
+    return ("object_mass_kg", *pose, *(name for name, _ in _internal_columns(scenario)),
+            "control_period_s", "angle_noise_std_rad", "rate_noise_std_rad_s")
+
+
+def columns(scenario: Scenario) -> dict[str, str]:
+    """Columns of sweep.csv for ``scenario``, in order, with their meaning (SI units)."""
+    pose = {f"initial_{name}_{unit}": f"initial object pose {name} ({unit})"
+            for name, unit in _pose_names(scenario)}
+    internal = {name: f"internal-force set-point {name.split('_')[2]} ({unit})"
+                for name, unit in _internal_columns(scenario)}
+    return {"run": "run index (0 .. n-1); with the seed it determines every sampled value",
+            "status": "'success' or 'failed'", "object_mass_kg": "plant object mass (kg)",
+            **pose, **internal, "control_period_s": "control period (s)",
+            "angle_noise_std_rad": "std of the noise on every measured joint angle (rad)",
+            "rate_noise_std_rad_s": "std of the noise on every measured joint rate (rad/s)",
+            "samples": "control samples run before the end or the failure",
+            "failure_time_s": "time of the failure (s); empty for a success",
+            **_METRIC_COLUMNS, "message": "the failure message ('' for a success)"}
 METRICS = ("tracking_rms_after_0.5s_m", "tracking_max_after_0.5s_m",
            "force_error_max_after_0.1s_N", "peak_torque_Nm")
 PERCENTILES = (5, 25, 50, 75, 95, 99)
@@ -64,7 +84,7 @@ class Distribution:
     size: int = 1
 
     def sample(self, rng: np.random.Generator):
-        """A float (size 1) or a (2,) array."""
+        """A float (size 1) or a (size,) array."""
         if self.kind == "constant":
             value = np.asarray(self.args[0], float)
         elif self.kind == "uniform":
@@ -75,7 +95,8 @@ class Distribution:
                                size=self.size)
         else:
             value = np.asarray(self.args[int(rng.integers(len(self.args)))], float)
-        return float(np.reshape(value, -1)[0]) if self.size == 1 else np.reshape(value, 2).copy()
+        return (float(np.reshape(value, -1)[0]) if self.size == 1 else
+                np.broadcast_to(value, (self.size,)).astype(float).copy())
 
 
 @dataclass(frozen=True)
@@ -98,20 +119,20 @@ class SweepSpec:
 
 
 def _value(where: str, value, size: int):
-    """A float (size 1) or a (2,) tuple; ``size`` 2 also accepts a number (both entries)."""
+    """A float (size 1) or a (size,) tuple; a vector also accepts a number (every entry)."""
     if is_number(value):
-        return float(value) if size == 1 else (float(value), float(value))
-    if size == 2 and isinstance(value, list) and len(value) == 2 and all(map(is_number, value)):
+        return float(value) if size == 1 else (float(value),) * size
+    if size > 1 and isinstance(value, list) and len(value) == size and all(map(is_number, value)):
         return tuple(float(v) for v in value)
     raise ConfigError(f"{where} = {value!r}: expected "
-                      f"{'a finite number' if size == 1 else 'a number or a pair of numbers'} "
+                      f"{'a finite number' if size == 1 else f'a number or {size} numbers'} "
                       f"(0, or of magnitude {MAGNITUDE[0]:g} to {MAGNITUDE[1]:g})")
 
 
 def _distribution(where: str, key: str, value, size: int) -> Distribution:
     if not isinstance(value, dict):
-        if size == 2 and not (isinstance(value, list) and len(value) == 2):
-            raise ConfigError(f"{where} = {value!r}: expected a pair [x, y] or a table such as "
+        if size > 1 and not (isinstance(value, list) and len(value) == size):
+            raise ConfigError(f"{where} = {value!r}: expected {size} values or a table such as "
                               "{uniform = [low, high]}")
         if size == 1 and not is_number(value):
             raise ConfigError(f"{where} = {value!r}: expected a finite number or a table such "
@@ -158,15 +179,16 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
         if key not in known:
             raise ConfigError(f"{source}: [sweep] {key}: unknown key; expected one of "
                               f"{', '.join(known)}")
-    defaults = {"object_mass": scenario.mechanism.object_mass,
+    defaults = {"object_mass": scenario.mechanism.object.mass,
                 "control_period": scenario.control_period,
                 "initial_position": list(scenario.initial_position),
                 "force_setpoint": list(scenario.force_setpoint)}
     dists = {}
     for key in _SCALAR_KEYS + _PAIR_KEYS:
         try:
-            dists[key] = _distribution(f"[sweep] {key}", key, table.get(key, defaults[key]),
-                                       2 if key in _PAIR_KEYS else 1)
+            size = {"initial_position": len(scenario.initial_position),
+                    "force_setpoint": len(scenario.force_setpoint)}.get(key, 1)
+            dists[key] = _distribution(f"[sweep] {key}", key, table.get(key, defaults[key]), size)
         except ConfigError as error:
             raise ConfigError(f"{source}: {error}") from None
     noise = table.get("sensor_noise", {})
@@ -206,8 +228,8 @@ def load_sweep(path) -> tuple[Scenario, SweepSpec]:
 # ----------------------------------------------------------------- sampling
 @dataclass(frozen=True)
 class RunParameters:
-    """The sampled values of one run (SI units) and its noise sequence (samples, 4):
-    columns theta1, theta2 (rad), theta1_dot, theta2_dot (rad/s)."""
+    """The sampled values of one run (SI units) and its noise sequence (samples, 2 n_q):
+    every joint angle (rad), then every joint rate (rad/s), as the controller measures them."""
 
     index: int
     object_mass: float
@@ -229,9 +251,10 @@ def sample_run(spec: SweepSpec, scenario: Scenario, seed: int, index: int) -> Ru
     period = spec.control_period.sample(rng)
     angle_std, rate_std = spec.angle_std.sample(rng), spec.rate_std.sample(rng)
     samples = int(round(scenario.duration / period)) + 1
-    noise = np.zeros((samples, 4))
+    joints = scenario.mechanism.joint_count
+    noise = np.zeros((samples, 2 * joints))
     if angle_std > 0 or rate_std > 0:
-        noise = rng.standard_normal((samples, 4)) * np.array(
-            [angle_std, angle_std, rate_std, rate_std])
+        noise = rng.standard_normal((samples, 2 * joints)) * np.repeat([angle_std, rate_std],
+                                                                        joints)
     return RunParameters(int(index), mass, position, force, period, samples, angle_std, rate_std,
                          noise)

@@ -95,6 +95,25 @@ class FiveBar:
         object.__setattr__(self, "right_arm", TwoLinkArm(
             (l0, 0.0), self.right_links, self.elbow_signs[1], name="right arm"))
 
+    @classmethod
+    def from_mechanism(cls, mechanism) -> "FiveBar":
+        """The closed-form five-bar of a Mechanism that is one (the inverse of
+        :meth:`mechanism`); ParameterError for any other chain."""
+        arms = mechanism.arms
+        simple = (len(arms) == 2 and all(a.joint_count == 2 and a.base_angle == 0.0 and
+                                         a.joint_offsets == (0.0, 0.0) and a.base[1] == 0.0
+                                         for a in arms) and arms[0].base == (0.0, 0.0)
+                  and all(g.kind.value == "pin" for g in mechanism.grasps)
+                  and type(mechanism.object).__name__ == "PointObject"
+                  and all(k.mass == 0.0 and k.inertia == 0.0 for a in arms for k in a.links))
+        if not simple:
+            raise ParameterError(f"mechanism {mechanism.name!r}: not the paper's five-bar (two "
+                                 "massless 2-R arms on the x axis, pins on a point object)")
+        left, right = arms
+        return cls(right.base[0], tuple(k.length for k in left.links),
+                   tuple(k.length for k in right.links), mechanism.object.mass,
+                   mechanism.gravity, (left.elbow, right.elbow))
+
     def mechanism(self) -> "Mechanism":
         """This five-bar as a general :class:`~closedchain.model.Mechanism` (the paper's preset).
 

@@ -233,7 +233,7 @@ class Mechanism:
     gravity: float = 9.81
     self_motion: tuple[str, ...] = ()
     coordinates: str | None = None
-    name: str = "mechanism"
+    name: str = field(default="mechanism", compare=False)
     _index: dict = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):

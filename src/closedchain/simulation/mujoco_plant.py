@@ -1,86 +1,63 @@
-"""The five-bar as a MuJoCo model: an independent plant with links of small mass.
+"""Any planar closed chain as a MuJoCo model: an independent plant.
 
-:func:`fivebar_mjcf` writes the MJCF of any :class:`~closedchain.model.FiveBar`;
-:class:`MujocoPlant` drives it through the :class:`~.plant.Plant` protocol, so
-:func:`~.simulate.simulate` runs the paper's controller on MuJoCo exactly as on
-the reduced model. MuJoCo is an optional extra, imported lazily: this module
-imports without it, and constructing a :class:`MujocoPlant` without it raises
-an ImportError saying how to install it.
+:func:`mechanism_mjcf` writes the MJCF (a string, no assets) of any
+:class:`~closedchain.model.Mechanism`; :class:`MujocoPlant` drives it through the
+:class:`~.plant.Plant` protocol. MuJoCo is an optional extra, imported lazily: this
+module imports without it, and constructing a plant without it raises a
+MissingDependencyError (an ImportError) saying how to install it.
 
-The model (plane x-y, gravity (0, -g, 0), every joint a hinge about z)::
+Model (plane x-y, gravity (0, -g, 0), no contacts, no damping, no joint limits)::
 
-    world ── left_link1 (hinge theta1 at (0, 0, 0))
-               └─ left_link2 (hinge theta2 at the left elbow)
-                    └─ object (hinge "object" at the left tip; point mass m)
-          ── right_link1 (hinge theta3 at (l0, 0, 0))
-               └─ right_link2 (hinge theta4 at the right elbow; site right_tip)
-    equality connect: object origin == right tip (the loop closure)
+    world ── {arm}.1 (hinge {arm}.1 at (base, 0), turned by base_angle + offset_1)
+               └─ {arm}.2 (hinge at (l_1, 0, 0) of link 1, turned by offset_2) ... site {arm}.tip
+          ── object (slide object.x, slide object.y [, hinge object.angle]),
+               sites object@{arm} at each grasp point, turned by the grasp angle (rigid)
+    equality per grasp: connect (pin) / weld (rigid) between site object@{arm} (site1)
+               and site {arm}.tip (site2)
 
-The joints (theta1, theta2, theta3, theta4, phi) hold the paper's angles (theta1,
-theta3 absolute from +x, theta2, theta4 relative elbow angles), and phi the
-object's rotation relative to left link 2, which nothing drives (the object is
-a point mass with a tiny inertia, pivoting freely); in qpos/qvel MuJoCo
-orders them by the tree, (theta1, theta2, phi, theta3, theta4):
-:meth:`MujocoPlant.joint_addresses` gives the addresses. Each link carries
-``link_mass`` at its centre with the inertia of a thin rod, m l^2/12 about z
-(1e-2 of that about the rod's axis, for a valid inertia); the object carries
-``object_mass`` at the tip with inertia 1e-8 ``object_mass`` kg m^2 (radius of
-gyration 0.1 mm). No damping, no joint limits, no contacts (contype =
-conaffinity = 0, contacts disabled). Four motors (gear 1, ctrlrange +/- the
-torque limit) act on the arm joints. The bodies are written at a closed
-reference pose (the joint ``ref``), so qpos0 satisfies the closure and the
-compiler's anchor of the connect constraint on the right link is the right tip.
+Every joint angle is the model's relative angle q (joint names ``arm.k``), and the object
+joints are its pose (x, y[, angle]) exactly, so qpos = (q, pose) up to MuJoCo's tree
+order (:attr:`MujocoPlant.qpos_addresses`). Links are the plant's mechanism's
+(:func:`~._engine_common.engine_mechanism`: massless links get ``link_mass``): an
+``inertial`` element each (inertia I about z, I about y, 1e-2 I about the link axis), and
+``inertiafromgeom="false"``, so the (visual, contact-free) geoms carry no mass.
 
-Solver settings, and why. Measured with the paper's controller on the line
-(1 s) and the circle (2 s), control period 1 ms, links of 1 g, against
-:class:`~.plant.ReducedPlant` (RK4, 4 substeps); "dp" is the largest object
-position difference after 0.5 s, "dF" the largest interaction-force difference
-after 0.1 s, "closure" the largest distance between right tip and object:
+Why a free object with every grasp an equality (rather than the object hanging from the
+first arm's tip): all grasps are treated alike, so every wrench is read the same way, from
+its own constraint rows, and nothing depends on the grasp order; a point object needs no
+fictitious rotational inertia (it has no hinge), a rigid object's pose is its joints. A
+planar weld constrains 6 directions of which 3 (z, rotations about x, y) are identically
+zero rows, a connect 3 of which 1; with MuJoCo's regularisation (R > 0) those rows carry
+exactly zero force, and Newton solves the rest (checked in tests/test_mujoco_plant.py).
+Site semantics (``site1``/``site2``) make the constraint "the two frames coincide",
+independent of the compile pose (q = 0, the object at the origin).
 
-* ``timestep = 1e-4`` s, ``integrator = "RK4"``: ten MuJoCo steps per control
-  period. dp = 8.1e-6 m (line), 3.2e-6 m (circle); dF = 0.098 N, 0.0096 N.
-  Both are the links' mass, not the integration: they scale linearly with
-  ``link_mass`` (8.1e-7 m, 0.0097 N on the line at 1e-4 kg; 8.1e-5 m, 0.97 N
-  at 1e-2 kg) and do not change at timestep 5e-5 s. ``implicitfast`` (half the
-  cost) leaves dp = 1.4e-5 m on the circle, so RK4.
-* Connect ``solref = (2 timestep, 1)``: the stiffest reference MuJoCo accepts
-  (it raises timeconst to 2 timestep otherwise), critically damped: drift is
-  pulled back with a 0.2 ms time constant.
-* Connect ``solimp = (0.9999, 0.9999, 0.001, 0.5, 2)``: impedance d = 0.9999,
-  MuJoCo's maximum, at every violation. At an instant the solver then delivers
-  all but 3e-5..5e-5 of the rigid constraint force (measured against the
-  rigid KKT solution of the same model), and the closure error stays below
-  5.1e-7 m on both paths (1.3e-7 m at timestep 5e-5 s; it grows as 1/link_mass,
-  since the regularization scales with the light right arm's inverse inertia:
-  5e-6 m at 1e-4 kg). MuJoCo's defaults, solimp (0.9, 0.95, ...) and solref
-  (0.02, 1), lose 2.5 % of the static force, and in the loop the closure opens
-  by 1.5 m on the line: useless for force control.
-* ``solver = "Newton"``, ``iterations = 100``, ``tolerance = 1e-12``: with only
-  the three equality rows the constraint problem is quadratic and Newton
-  solves it in one iteration; the tight tolerance costs nothing.
+Solver settings, and why (measured on the paper's five-bar with 1e-3 kg links, as in
+the five-bar-only version of this plant):
 
-Cost: one control period (ten RK4 steps) takes ~0.15 ms, one readout ~0.03 ms
-(Xeon core); the controller costs more than either.
+* ``timestep = 1e-4`` s, ``integrator = "RK4"``: ten steps per 1 ms control period;
+* equality ``solref = (2 timestep, 1)``: the stiffest reference MuJoCo accepts, critically
+  damped (drift pulled back with a 0.2 ms time constant);
+* ``solimp = (0.9999, 0.9999, 0.001, 0.5, 2)``: impedance d = 0.9999, MuJoCo's maximum, at
+  every violation: at an instant all but ~(1 - d) of the rigid constraint force is
+  delivered, at rest exactly all of it (the closure then opens by ~(1 - d) a0 / (d k), a0
+  the unconstrained acceleration, k = 1 / timeconst^2: ~0.1 um on the five-bar). MuJoCo's
+  defaults lose 2.5 % of the force and open the closure by metres in the loop;
+* ``solver = "Newton"``, ``iterations = 100``, ``tolerance = 1e-12``, dense Jacobians.
 
-Torque within a control period: the torque state is the controller's dynamic
-extension, tau(s) = :func:`~.plant.saturated_torque` (tau_k, u, s, limit) for
-s in [0, period]. Before each MuJoCo step the motors get tau at the MIDPOINT
-of that step (held over the RK4 stages): for the linear ramp this applies the
-exact impulse of the step, so the torque enters with second-order accuracy
-(with the torque at each step's start, the half-step lag leaves dp = 1.3e-6 m
-on the line that no longer shrinks with the link mass). The period is split into
-ceil(period / timestep) equal steps: if the period is not a multiple of the
-timestep, the MuJoCo model's timestep is shortened to period / n.
+Torque within a control period: before each MuJoCo step the motors get the torque state at
+the MIDPOINT of that step, :func:`~._engine_common.midpoint_torques` (the exact impulse of
+the ramp). The period is split into ceil(period / timestep) equal steps.
 
-Readout (:meth:`MujocoPlant.observe`): the motors are set to the torque state at
-the sample and ``mj_forward`` + ``mj_rnePostConstraint`` make every derived
-quantity consistent with the current state and that torque. F2 (right arm on
-the object) is ``efc_force`` of the connect rows: the constraint is r =
-anchor(object) - anchor(right tip), its Jacobian J_object - J_right, so the
-force on the object (body1) is +efc_force, in world coordinates. F1 = m a + m g
-e_y - F2 (Newton for the object), with a the object's acceleration from MuJoCo
-(``mj_objectAcceleration``, which reports a - gravity, i.e. a + g e_y, at the
-object's origin). Planar: x, y components.
+Readout (:meth:`MujocoPlant.observe`): ``mj_forward`` at the torque state, then per grasp
+the generalized force its constraint rows put on the object's joints,
+``Q = J_obj^T efc_force`` (J_obj: the rows' ``efc_J`` columns of the object's dofs). The
+constraint is site1 (object) - site2 (tip), so Q is the force/moment of the ARM ON THE
+OBJECT: (fx, fy) along the world slides, and about the object hinge the moment about the
+frame origin, ``(R r) x f + m``. The wrench reported is (fx, fy) for a pin and (fx, fy,
+m) for a rigid grasp, m about the grasp point (world frame). This needs no knowledge of
+how MuJoCo parametrises the weld's rotation rows (a half-angle quaternion error).
+closure_error: :func:`~._engine_common.closure_residual` of the sites' frames.
 """
 
 from __future__ import annotations
@@ -92,132 +69,146 @@ from typing import Any
 import numpy as np
 
 from .._checks import as_vector, positive
-from ..errors import MissingDependencyError, ParameterError
-from ..model import FiveBar
+from ..errors import ParameterError
+from ..model.mechanism import GraspKind, RigidObject
+from ._engine_common import (DEFAULT_LINK_MASS, _INSTALL, closure_residual, engine_mechanism,
+                             import_engine, midpoint_torques, quaternion_z, start_state,
+                             step_count)
+from ._engine_common import torque_limit as _limit
 from .plant import Observation, saturated_torque
 
-__all__ = ["MujocoPlant", "MujocoPlantData", "fivebar_mjcf", "INSTALL_MESSAGE"]
+__all__ = ["INSTALL_MESSAGE", "INTEGRATORS", "MujocoPlant", "MujocoPlantData", "RIGID_SOLIMP",
+           "mechanism_mjcf"]
 
-INSTALL_MESSAGE = "MuJoCo is not installed: pip install 'closedchain[mujoco]'"
-
+INSTALL_MESSAGE = _INSTALL["mujoco"]
 INTEGRATORS = ("RK4", "implicitfast", "implicit", "Euler")
 #: Near-rigid impedance: MuJoCo's largest d (0.9999) at every violation.
 RIGID_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
-#: Object inertia per kg of object mass, kg m^2 / kg (radius of gyration 0.1 mm).
+#: A point object's (unused: it has no hinge) inertia per kg, kg m^2 / kg: MuJoCo rejects
+#: moving bodies whose inertia is below mjMINVAL.
 OBJECT_GYRATION2 = 1e-8
-#: Inertia of a link about its own axis, relative to m l^2 / 12 (thin rod).
+#: Inertia of a link about its own axis relative to that about z (a valid inertia; unused
+#: in the plane).
 ROD_AXIAL = 1e-2
+#: Inertia floor of a link with mass but no inertia, relative to m l^2 (MuJoCo's check again;
+#: changes the dynamics by that relative amount).
+INERTIA_FLOOR = 1e-12
 
 
-def _mujoco():
-    """The mujoco module, or an ImportError (MissingDependencyError) saying how to install it."""
-    try:
-        import mujoco
-    except ImportError:
-        raise MissingDependencyError(INSTALL_MESSAGE) from None
-    return mujoco
-
-
-def reference_pose(model: FiveBar, samples: int = 96) -> np.ndarray:
-    """A closed pose (theta1..theta4) (4,) rad far from singular: the MJCF's qpos0.
-
-    Searches object positions on a polar grid of the left arm's angles (with the
-    model's left elbow sign) for the one maximizing min(|sin theta2|, |sin theta4|).
-    Raises :class:`ParameterError` when the two arms reach no common point.
-    """
-    (l1, l2), (l3, l4), l0 = model.left_links, model.right_links, model.base_separation
-    t1 = np.linspace(-math.pi, math.pi, 2 * samples, endpoint=False)
-    t2 = model.elbow_signs[0] * np.linspace(0.02, math.pi - 0.02, samples)
-    t1, t2 = (a.ravel() for a in np.meshgrid(t1, t2))
-    x = l1 * np.cos(t1) + l2 * np.cos(t1 + t2)
-    y = l1 * np.sin(t1) + l2 * np.sin(t1 + t2)
-    cos4 = ((x - l0) ** 2 + y**2 - l3**2 - l4**2) / (2.0 * l3 * l4)
-    score = np.minimum(np.abs(np.sin(t2)), np.sqrt(np.clip(1.0 - cos4**2, 0.0, None)))
-    score[np.abs(cos4) >= 1.0] = -1.0
-    best = int(np.argmax(score))
-    if not score[best] > 1e-3:
-        raise ParameterError(
-            f"the arms reach no common point (base_separation {l0:g} m, left links "
-            f"{l1:g} + {l2:g} m, right links {l3:g} + {l4:g} m): the five-bar cannot close")
-    theta_L = np.array([t1[best], t2[best]])
-    return np.concatenate([theta_L, model.right_angles(theta_L)])
-
-
-def _f(value: float) -> str:
+def _f(value) -> str:
     return repr(float(value))
 
 
-def _quat_z(angle: float) -> str:
-    return f"{_f(math.cos(angle / 2))} 0 0 {_f(math.sin(angle / 2))}"
+def _vec(*values) -> str:
+    return " ".join(_f(v) for v in values)
 
 
-def _link(name, joint, pos, angle, length, mass, inner="", rgba="0.3 0.5 0.8 1"):
-    izz = mass * length**2 / 12.0
-    return (
-        f'<body name="{name}" pos="{pos}" quat="{_quat_z(angle)}">'
-        f'<joint name="{joint}" ref="{_f(angle)}"/>'
-        f'<inertial pos="{_f(length / 2)} 0 0" mass="{_f(mass)}" '
-        f'diaginertia="{_f(ROD_AXIAL * izz)} {_f(izz)} {_f(izz)}"/>'
-        f'<geom type="capsule" fromto="0 0 0 {_f(length)} 0 0" size="0.02" rgba="{rgba}"/>'
-        f"{inner}</body>")
+def _quat(angle: float) -> str:
+    return _vec(*quaternion_z(angle))
 
 
-def fivebar_mjcf(model: FiveBar, *, link_mass: float = 1e-3, torque_limit: float = 150.0,
-                 timestep: float = 1e-4, integrator: str = "RK4", solref=None,
-                 solimp=RIGID_SOLIMP, iterations: int = 100, tolerance: float = 1e-12) -> str:
-    """MJCF (a string, no assets) of the five-bar ``model`` with links of ``link_mass`` kg.
+def _link_inertial(link) -> str:
+    izz = max(float(link.inertia), INERTIA_FLOOR * float(link.mass) * link.length**2)
+    return (f'<inertial pos="{_vec(*link.com, 0.0)}" mass="{_f(link.mass)}" '
+            f'diaginertia="{_vec(ROD_AXIAL * izz, izz, izz)}"/>')
 
-    torque_limit: ctrlrange +/- N m of the four motors.  timestep: s.
-    integrator: one of RK4, implicitfast, implicit, Euler.  solref: (timeconst s,
-    dampratio) of the closure (default (2 timestep, 1)).  solimp: its impedance
-    (default near-rigid, :data:`RIGID_SOLIMP`).  iterations, tolerance: the
-    Newton solver's. See the module docstring for the layout and the defaults.
+
+def _arm_xml(arm) -> str:
+    opening = ""
+    for k, link in enumerate(arm.links):
+        name = f"{arm.name}.{k + 1}"
+        if k == 0:
+            pos, angle = (*arm.base, 0.0), arm.base_angle + arm.joint_offsets[0]
+        else:
+            pos, angle = (arm.links[k - 1].length, 0.0, 0.0), arm.joint_offsets[k]
+        opening += (f'<body name="{name}" pos="{_vec(*pos)}" quat="{_quat(angle)}">'
+                    f'<joint name="{name}" type="hinge" axis="0 0 1"/>{_link_inertial(link)}'
+                    f'<geom type="capsule" fromto="0 0 0 {_f(link.length)} 0 0" '
+                    f'size="{_f(0.02 * link.length)}"/>')
+    tip = f'<site name="{arm.name}.tip" pos="{_f(arm.links[-1].length)} 0 0"/>'
+    return opening + tip + "</body>" * arm.joint_count
+
+
+def _object_xml(mechanism) -> str:
+    obj = mechanism.object
+    joints = ('<joint name="object.x" type="slide" axis="1 0 0"/>'
+              '<joint name="object.y" type="slide" axis="0 1 0"/>')
+    if isinstance(obj, RigidObject):
+        joints += '<joint name="object.angle" type="hinge" axis="0 0 1"/>'
+        inertial = (f'<inertial pos="{_vec(*obj.com, 0.0)}" mass="{_f(obj.mass)}" '
+                    f'diaginertia="{_vec(obj.inertia / 2, obj.inertia / 2, obj.inertia)}"/>')
+    else:
+        small = OBJECT_GYRATION2 * obj.mass
+        inertial = (f'<inertial pos="0 0 0" mass="{_f(obj.mass)}" '
+                    f'diaginertia="{_vec(small, small, small)}"/>')
+    sites = "".join(
+        f'<site name="object@{g.arm}" pos="{_vec(*g.point, 0.0)}" '
+        f'quat="{_quat(g.angle if g.kind is GraspKind.RIGID else 0.0)}"/>'
+        for g in mechanism.grasps)
+    return (f'<body name="object" pos="0 0 0">{joints}{inertial}'
+            f'<geom type="sphere" size="0.02"/>{sites}</body>')
+
+
+def mechanism_mjcf(model, *, link_mass: float = DEFAULT_LINK_MASS, torque_limit=150.0,
+                   timestep: float = 1e-4, integrator: str = "RK4", solref=None,
+                   solimp=RIGID_SOLIMP, iterations: int = 100, tolerance: float = 1e-12) -> str:
+    """MJCF (a string, no assets) of ``model`` (a Mechanism or a FiveBar), massless links
+    given ``link_mass`` kg (see the module docstring for the layout and the defaults).
+
+    torque_limit: ctrlrange +/- N m of the motors (one, or one per joint). timestep: s.
+    integrator: one of :data:`INTEGRATORS`. solref: (timeconst s, dampratio) of the grasp
+    equalities (default (2 timestep, 1)); solimp: their impedance (5 numbers).
+    iterations, tolerance: the Newton solver's.
     """
-    link_mass = positive(link_mass, "link_mass", "kg")
-    torque_limit = positive(torque_limit, "torque_limit", "N m")
+    mechanism = engine_mechanism(model, link_mass)
+    limits = np.broadcast_to(np.asarray(_limit(torque_limit, mechanism.joint_count), float),
+                             (mechanism.joint_count,))
     timestep = positive(timestep, "timestep", "s")
     if integrator not in INTEGRATORS:
         raise ParameterError(f"integrator = {integrator!r}: expected one of {', '.join(INTEGRATORS)}")
-    solref = (2.0 * timestep, 1.0) if solref is None else tuple(float(v) for v in solref)
-    solimp = tuple(float(v) for v in solimp)
-    if len(solref) != 2 or len(solimp) != 5:
-        raise ParameterError(f"solref = {solref!r}, solimp = {solimp!r}: expected 2 and 5 numbers")
-    theta = reference_pose(model)
-    (l1, l2), (l3, l4) = model.left_links, model.right_links
-    m_obj = model.object_mass
-    i_obj = OBJECT_GYRATION2 * m_obj
-    obj = (f'<body name="object" pos="{_f(l2)} 0 0"><joint name="object" ref="0"/>'
-           f'<inertial pos="0 0 0" mass="{_f(m_obj)}" diaginertia="{_f(i_obj)} {_f(i_obj)} '
-           f'{_f(i_obj)}"/><geom type="sphere" size="0.05" rgba="0.9 0.3 0.2 1"/>'
-           f'<site name="object" size="0.01"/></body>')
-    left = _link("left_link1", "theta1", "0 0 0", theta[0], l1, link_mass,
-                 _link("left_link2", "theta2", f"{_f(l1)} 0 0", theta[1], l2, link_mass, obj))
-    tip = f'<site name="right_tip" pos="{_f(l4)} 0 0" size="0.01"/>'
-    right = _link("right_link1", "theta3", f"{_f(model.base_separation)} 0 0", theta[2], l3,
-                  link_mass, _link("right_link2", "theta4", f"{_f(l3)} 0 0", theta[3], l4,
-                                   link_mass, tip, "0.3 0.8 0.5 1"), "0.3 0.8 0.5 1")
+    solref = (2.0 * timestep, 1.0) if solref is None else _numbers(solref, "solref", 2)
+    solimp = _numbers(solimp, "solimp", 5)
+    if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) \
+            or iterations < 1:
+        raise ParameterError(f"iterations = {iterations!r}: expected a positive integer")
+    tolerance = positive(tolerance, "tolerance", "")
+    impedance = f'solref="{_vec(*solref)}" solimp="{_vec(*solimp)}"'
+    equalities = "".join(
+        f'<{"weld" if g.kind is GraspKind.RIGID else "connect"} name="grasp.{g.arm}" '
+        f'site1="object@{g.arm}" site2="{g.arm}.tip" {impedance}/>' for g in mechanism.grasps)
     motors = "".join(
-        f'<motor name="tau{i + 1}" joint="theta{i + 1}" gear="1" ctrllimited="true" '
-        f'ctrlrange="{_f(-torque_limit)} {_f(torque_limit)}"/>' for i in range(4))
+        f'<motor name="{name}" joint="{name}" gear="1" ctrllimited="true" '
+        f'ctrlrange="{_vec(-limit, limit)}"/>'
+        for name, limit in zip(mechanism.joint_names, limits))
     return (
-        '<mujoco model="closedchain_fivebar">'
-        '<compiler angle="radian" autolimits="true"/>'
+        f'<mujoco model="{_safe(mechanism.name)}">'
+        '<compiler angle="radian" inertiafromgeom="false" autolimits="true"/>'
         f'<option timestep="{_f(timestep)}" integrator="{integrator}" '
-        f'gravity="0 {_f(-model.gravity)} 0" solver="Newton" iterations="{int(iterations)}" '
-        f'tolerance="{_f(tolerance)}"><flag contact="disable"/></option>'
-        '<default><joint type="hinge" axis="0 0 1" damping="0" armature="0" limited="false"/>'
-        '<geom contype="0" conaffinity="0" group="1"/></default>'
-        f"<worldbody>{left}{right}</worldbody>"
-        '<equality><connect name="closure" body1="object" body2="right_link2" anchor="0 0 0" '
-        f'solref="{_f(solref[0])} {_f(solref[1])}" '
-        f'solimp="{" ".join(_f(v) for v in solimp)}"/></equality>'
-        f"<actuator>{motors}</actuator>"
-        "</mujoco>")
+        f'gravity="0 {_f(-mechanism.gravity)} 0" solver="Newton" iterations="{int(iterations)}" '
+        f'tolerance="{_f(tolerance)}" jacobian="dense"><flag contact="disable"/></option>'
+        '<default><joint damping="0" armature="0" limited="false"/>'
+        '<geom contype="0" conaffinity="0" group="1" mass="0"/></default>'
+        f'<worldbody>{"".join(_arm_xml(a) for a in mechanism.arms)}{_object_xml(mechanism)}'
+        f'</worldbody><equality>{equalities}</equality><actuator>{motors}</actuator></mujoco>')
+
+
+def _safe(name: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_ " else "_" for c in str(name))
+
+
+def _numbers(value, name: str, size: int) -> tuple:
+    try:
+        numbers = tuple(float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ParameterError(f"{name} = {value!r}: expected {size} numbers") from None
+    if len(numbers) != size or not all(math.isfinite(v) for v in numbers):
+        raise ParameterError(f"{name} = {value!r}: expected {size} finite numbers")
+    return numbers
 
 
 @dataclass
 class MujocoPlantData:
-    """Mutable data of a :class:`MujocoPlant`: the MjData and the torque state tau (4,) N m.
+    """Mutable data of a :class:`MujocoPlant`: the MjData and the torque state tau (n_q,) N m.
 
     failure: why the last step could not be completed ("" while all is well).
     """
@@ -229,18 +220,17 @@ class MujocoPlantData:
 
 @dataclass(frozen=True)
 class MujocoPlant:
-    """The five-bar simulated by MuJoCo, with the saturating torque states of the dynamic extension.
+    """A planar closed chain simulated by MuJoCo, with the saturating torque states.
 
-    model: the mechanism (the object's mass may differ from the controller's).
-    torque_limit: N m, every joint.  link_mass: kg per link (the paper's links are
-    massless; 1e-3 kg against a 10 kg object perturbs the dynamics by ~1e-4).
-    timestep, integrator, solref, solimp, iterations, tolerance: MuJoCo's, see
-    :func:`fivebar_mjcf` and the module docstring.
+    model: the Mechanism (or FiveBar); the plant simulates, and keeps as ``model``, its
+    :func:`~._engine_common.engine_mechanism` (massless links given ``link_mass`` kg).
+    torque_limit: N m, one for every joint or one per joint. timestep, integrator, solref,
+    solimp, iterations, tolerance: MuJoCo's, see :func:`mechanism_mjcf`.
     """
 
-    model: FiveBar
-    torque_limit: float = 150.0
-    link_mass: float = 1e-3
+    model: object
+    torque_limit: float | tuple = 150.0
+    link_mass: float = DEFAULT_LINK_MASS
     timestep: float = 1e-4
     integrator: str = "RK4"
     solref: tuple | None = None
@@ -252,134 +242,135 @@ class MujocoPlant:
     _ids: dict = field(init=False, repr=False, compare=False, default_factory=dict)
 
     def __post_init__(self):
-        mujoco = _mujoco()
-        limit = self.torque_limit
-        if isinstance(limit, bool) or not isinstance(limit, (int, float)) or not limit > 0:
-            raise ParameterError(f"torque_limit = {limit!r}: expected a positive number (N m)")
-        object.__setattr__(self, "torque_limit", float(limit))
-        for name in ("solref", "solimp"):
-            value = getattr(self, name)
-            if value is not None:
-                try:
-                    object.__setattr__(self, name, tuple(float(v) for v in value))
-                except (TypeError, ValueError):
-                    raise ParameterError(f"{name} = {value!r}: expected numbers") from None
-        iterations = self.iterations
-        if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
-            raise ParameterError(f"iterations = {iterations!r}: expected a positive integer")
-        mj_model = mujoco.MjModel.from_xml_string(self.mjcf())
-        object.__setattr__(self, "mj_model", mj_model)
-        obj = mujoco.mjtObj
-        self._ids.update(
-            object_body=mujoco.mj_name2id(mj_model, obj.mjOBJ_BODY, "object"),
-            object_site=mujoco.mj_name2id(mj_model, obj.mjOBJ_SITE, "object"),
-            tip_site=mujoco.mj_name2id(mj_model, obj.mjOBJ_SITE, "right_tip"),
-            closure=mujoco.mj_name2id(mj_model, obj.mjOBJ_EQUALITY, "closure"),
-        )
-        joints = [mujoco.mj_name2id(mj_model, obj.mjOBJ_JOINT, name)
-                  for name in ("theta1", "theta2", "theta3", "theta4", "object")]
-        # qpos/qvel addresses of (theta1..theta4, phi): the tree puts phi after theta2.
-        self._ids["qpos"] = np.array([mj_model.jnt_qposadr[j] for j in joints])
-        self._ids["dof"] = np.array([mj_model.jnt_dofadr[j] for j in joints])
+        mujoco = import_engine("mujoco")
+        mechanism = engine_mechanism(self.model, self.link_mass)
+        object.__setattr__(self, "model", mechanism)
+        object.__setattr__(self, "torque_limit", _limit(self.torque_limit, mechanism.joint_count))
+        m = mujoco.MjModel.from_xml_string(self.mjcf())
+        object.__setattr__(self, "mj_model", m)
+        kind = mujoco.mjtObj
 
-    def joint_addresses(self) -> tuple[np.ndarray, np.ndarray]:
-        """qpos and qvel indices (5,) each of (theta1, theta2, theta3, theta4, phi)."""
-        return self._ids["qpos"].copy(), self._ids["dof"].copy()
+        def ident(what, name):
+            return mujoco.mj_name2id(m, getattr(kind, what), name)
+
+        size = mechanism.object.pose_size
+        joints = [ident("mjOBJ_JOINT", n) for n in mechanism.joint_names]
+        pose_joints = [ident("mjOBJ_JOINT", n) for n in ("object.x", "object.y",
+                                                        "object.angle")[:size]]
+        grasps = mechanism.grasps
+        self._ids.update(
+            qpos=np.array([m.jnt_qposadr[j] for j in joints]),
+            dof=np.array([m.jnt_dofadr[j] for j in joints]),
+            pose_qpos=np.array([m.jnt_qposadr[j] for j in pose_joints]),
+            pose_dof=np.array([m.jnt_dofadr[j] for j in pose_joints]),
+            object_body=ident("mjOBJ_BODY", "object"),
+            equality=[ident("mjOBJ_EQUALITY", f"grasp.{g.arm}") for g in grasps],
+            tip_site=[ident("mjOBJ_SITE", f"{g.arm}.tip") for g in grasps],
+            frame_site=[ident("mjOBJ_SITE", f"object@{g.arm}") for g in grasps],
+            actuators=np.array([ident("mjOBJ_ACTUATOR", n) for n in mechanism.joint_names]))
 
     def mjcf(self) -> str:
         """The MJCF this plant simulates."""
-        return fivebar_mjcf(self.model, link_mass=self.link_mass, torque_limit=self.torque_limit,
-                            timestep=self.timestep, integrator=self.integrator,
-                            solref=self.solref, solimp=self.solimp, iterations=self.iterations,
-                            tolerance=self.tolerance)
+        return mechanism_mjcf(self.model, link_mass=self.link_mass, torque_limit=self.torque_limit,
+                              timestep=self.timestep, integrator=self.integrator,
+                              solref=self.solref, solimp=self.solimp, iterations=self.iterations,
+                              tolerance=self.tolerance)
+
+    @property
+    def qpos_addresses(self) -> tuple[np.ndarray, np.ndarray]:
+        """qpos indices of (q (n_q,), pose): MuJoCo's tree order mapped to the model's."""
+        return self._ids["qpos"].copy(), self._ids["pose_qpos"].copy()
+
+    @property
+    def dof_addresses(self) -> tuple[np.ndarray, np.ndarray]:
+        """qvel / qacc indices of (q_dot (n_q,), pose_dot)."""
+        return self._ids["dof"].copy(), self._ids["pose_dof"].copy()
 
     # ------------------------------------------------------------ Plant protocol
-    def reset(self, theta_L, tau) -> MujocoPlantData:
-        """Data at rest with left-arm angles ``theta_L`` (2,) rad, torques ``tau`` (4,) N m.
-
-        qpos = (theta_L, the right angles closing the chain, phi = 0), qvel = 0.
-        """
-        mujoco = _mujoco()
-        theta_L = as_vector(theta_L, 2, "theta_L")
-        tau = as_vector(tau, 4, "tau").copy()
+    def reset(self, q, pose, tau) -> MujocoPlantData:
+        """Data at rest at the closed configuration (q (n_q,), pose), torques tau (n_q,) N m."""
+        mujoco = import_engine("mujoco")
+        q, pose, tau = start_state(self.model, q, pose, tau)
         data = mujoco.MjData(self.mj_model)
-        data.qpos[self._ids["qpos"]] = np.concatenate(
-            [theta_L, self.model.right_angles(theta_L), [0.0]])
+        data.qpos[self._ids["qpos"]] = q
+        data.qpos[self._ids["pose_qpos"]] = pose
         data.qvel[:] = 0.0
-        data.ctrl[:] = tau
+        data.ctrl[self._ids["actuators"]] = tau
         mujoco.mj_forward(self.mj_model, data)
         return MujocoPlantData(data, tau)
 
-    def substeps(self, period: float) -> int:
-        """MuJoCo steps per control period: ceil(period / timestep) (each period / n s)."""
-        return max(1, math.ceil(period / self.timestep - 1e-9))
-
     def step(self, data: MujocoPlantData, u, period: float) -> None:
-        """Advance by one control period of held torque rate ``u`` (4,) N m/s.
-
-        MuJoCo step i (of n, h = period / n) applies tau((i + 1/2) h), the torque
-        state at its midpoint; afterwards data.tau = tau(period).
-        """
+        """Advance by one control period of held torque rate ``u`` (n_q,) N m/s: MuJoCo step
+        i (of n, h = period / n) applies the torque state at its midpoint; afterwards
+        data.tau = tau(period)."""
         if data.failure:
             return
-        mujoco = _mujoco()
-        u = as_vector(u, 4, "u")
+        mujoco = import_engine("mujoco")
+        u = as_vector(u, self.model.joint_count, "u")
         m, d = self.mj_model, data.mjdata
-        n = self.substeps(period)
-        h = period / n
-        if m.opt.timestep != h:
-            m.opt.timestep = h
+        n = step_count(period, self.timestep)
+        m.opt.timestep = period / n      # every step sets it: plants may share the model
         warnings = mujoco.mjtWarning
         bad = (warnings.mjWARN_BADQACC, warnings.mjWARN_BADQVEL, warnings.mjWARN_BADQPOS)
         before = [d.warning[w].number for w in bad]
-        midpoints = ((np.arange(n) + 0.5) * h)[:, None]
-        for torque in saturated_torque(data.tau, u, midpoints, self.torque_limit):
-            d.ctrl[:] = torque
+        actuators = self._ids["actuators"]
+        for torque in midpoint_torques(data.tau, u, period, n, self.torque_limit):
+            d.ctrl[actuators] = torque
             mujoco.mj_step(m, d)
         if [d.warning[w].number for w in bad] != before or not (
                 np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
             data.failure = ("MuJoCo's state became non-finite or unstable during the last "
                             "control period (an arm passed a stretched or folded pose?)")
-        data.tau = saturated_torque(data.tau, u, period, self.torque_limit)
+        data.tau = saturated_torque(data.tau, u, period, np.asarray(self.torque_limit, float))
 
-    def observe(self, data: MujocoPlantData) -> Observation:
-        """Joint angles/rates from qpos/qvel, object motion, F2 from the closure's constraint force,
-        F1 = m a + m g e_y - F2, and the closure error |right tip - object| (m)."""
+    def _forward(self, data: MujocoPlantData) -> None:
         if data.failure:
             raise FloatingPointError(data.failure)
-        mujoco = _mujoco()
-        m, d, ids = self.mj_model, data.mjdata, self._ids
-        d.ctrl[:] = data.tau
-        mujoco.mj_forward(m, d)
-        mujoco.mj_rnePostConstraint(m, d)
-        motion = np.zeros(6)
-        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, ids["object_body"], motion, 0)
-        velocity = motion[3:5].copy()
-        mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_BODY, ids["object_body"], motion, 0)
-        specific = motion[3:5]          # a - gravity = a + g e_y (what an accelerometer reads)
-        force_right = self.closure_force(data)
-        mass = float(m.body_mass[ids["object_body"]])
-        tip, obj = d.site_xpos[ids["tip_site"]], d.site_xpos[ids["object_site"]]
+        mujoco = import_engine("mujoco")
+        data.mjdata.ctrl[self._ids["actuators"]] = data.tau
+        mujoco.mj_forward(self.mj_model, data.mjdata)
+
+    def observe(self, data: MujocoPlantData) -> Observation:
+        """Joints, the object's pose and rate, the grasp wrenches (arm on object, world) and
+        the closure residual, consistent with the state and the torque state."""
+        self._forward(data)
+        d, ids = data.mjdata, self._ids
         return Observation(
-            theta=d.qpos[ids["qpos"][0:4]],
-            theta_dot=d.qvel[ids["dof"][0:4]],
-            torque=data.tau.copy(),
-            position=d.xpos[ids["object_body"], 0:2].copy(),
-            velocity=velocity,
-            force_left=mass * specific - force_right,
-            force_right=force_right,
-            closure_error=float(np.linalg.norm(tip - obj)),
-        )
+            theta=d.qpos[ids["qpos"]].copy(), theta_dot=d.qvel[ids["dof"]].copy(),
+            torque=data.tau.copy(), pose=d.qpos[ids["pose_qpos"]].copy(),
+            pose_dot=d.qvel[ids["pose_dof"]].copy(),
+            wrenches=np.concatenate(self._wrenches(d)), closure_error=self._closure(d))
 
-    def closure_force(self, data: MujocoPlantData) -> np.ndarray:
-        """F2 (2,) N, the right arm's force on the object: efc_force of the closure's rows.
+    def accelerations(self, data: MujocoPlantData) -> tuple[np.ndarray, np.ndarray]:
+        """(q_ddot (n_q,), pose_ddot) MuJoCo computes at the data's state and torque state."""
+        self._forward(data)
+        qacc = data.mjdata.qacc
+        return qacc[self._ids["dof"]].copy(), qacc[self._ids["pose_dof"]].copy()
 
-        Reads the current constraint solution (call after mj_forward).
-        """
-        mujoco = _mujoco()
-        d = data.mjdata
-        rows = np.flatnonzero((d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY)
-                              & (d.efc_id == self._ids["closure"]))
-        if rows.size != 3:
-            raise RuntimeError(f"expected 3 constraint rows for the closure, found {rows.size}")
-        return d.efc_force[rows[0:2]].copy()
+    def _wrenches(self, d) -> list[np.ndarray]:
+        mujoco = import_engine("mujoco")
+        m, ids = self.mj_model, self._ids
+        jac = d.efc_J[:d.nefc * m.nv].reshape(d.nefc, m.nv)
+        equality = d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+        origin = d.xpos[ids["object_body"], 0:2]
+        out = []
+        for grasp, eq, site in zip(self.model.grasps, ids["equality"], ids["frame_site"]):
+            rows = np.flatnonzero(equality & (d.efc_id == eq))
+            force = jac[rows][:, ids["pose_dof"]].T @ d.efc_force[rows]
+            if grasp.kind is GraspKind.RIGID:
+                lever = d.site_xpos[site, 0:2] - origin
+                moment = force[2] - (lever[0] * force[1] - lever[1] * force[0])
+                out.append(np.array([force[0], force[1], moment]))
+            else:
+                out.append(force[0:2].copy())
+        return out
+
+    def _closure(self, d) -> float:
+        ids = self._ids
+
+        def frame(site):
+            rotation = d.site_xmat[site]
+            return d.site_xpos[site, 0:2], math.atan2(rotation[3], rotation[0])
+
+        return closure_residual(self.model, [frame(s) for s in ids["tip_site"]],
+                                [frame(s) for s in ids["frame_site"]])

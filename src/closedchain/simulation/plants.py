@@ -9,7 +9,8 @@ from __future__ import annotations
 
 from ..errors import MissingDependencyError, ParameterError
 from ..model import FiveBar
-from .plant import Plant, ReducedPlant
+from .plant import Plant
+from .reduced_plant import ReducedPlant
 
 __all__ = ["PLANTS", "make_plant"]
 

@@ -7,7 +7,26 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["RunLayout", "SimulationResult", "timeseries_columns"]
+__all__ = ["RunLayout", "SimulationResult", "force_error", "timeseries_columns",
+           "tracking_error"]
+
+
+def tracking_error(position, desired):
+    """|p - p_d| (m): rows of (n, 2) numpy arrays, or one CasADi 2-vector (the compiled
+    summary's metric; one definition for both)."""
+    if isinstance(position, np.ndarray):
+        return np.linalg.norm(position - desired, axis=-1)
+    import casadi as ca
+    return ca.norm_2(position - desired)
+
+
+def force_error(internal, desired):
+    """|t - t_d| (N; N m mixed in for internal moments): rows of (n, n_int) numpy arrays, or
+    CasADi vectors."""
+    if isinstance(internal, np.ndarray):
+        return np.linalg.norm(internal - desired, axis=-1)
+    import casadi as ca
+    return ca.norm_2(internal - desired)
 
 
 @dataclass(frozen=True)
@@ -129,7 +148,7 @@ class SimulationResult:
     @property
     def position_error(self) -> np.ndarray:
         """|p - p_d| (n,) m."""
-        return np.linalg.norm(self.position - self.position_desired, axis=1)
+        return tracking_error(self.position, self.position_desired)
 
     @property
     def angle_error(self) -> np.ndarray:
@@ -141,7 +160,7 @@ class SimulationResult:
     @property
     def force_error(self) -> np.ndarray:
         """|t - t_d| (n,) N (N m mixed for internal moments: the Euclidean norm)."""
-        return np.linalg.norm(self.internal - self.internal_desired, axis=1)
+        return force_error(self.internal, self.internal_desired)
 
     @property
     def columns(self) -> list[str]:
