@@ -1,12 +1,18 @@
 """Baseline controllers: each does what its law says, and each drives the plant on an easy case.
 
-The unit tests evaluate a law at states sampled by ``_random_states`` (left
-elbow and closure away from singular poses, |sin theta2|, |sin theta4| > 0.2)
-and check the law's defining property with the model's own A, B, D, eq. (4)
-and (6). Equalities solved by LAPACK hold to a few ulps times the condition
-number of the matrix solved (cond <= ~1e3 at these states), hence rtol 1e-9
-relative to the largest term. The QP is checked against closed forms and
-against scipy's independent solvers.
+Paper's five-bar. The unit tests evaluate a law at states sampled by ``_random_states``
+(left elbow and closure away from singular poses, |sin theta2|, |sin theta4| > 0.2),
+completed to the general state x = [q (4), q_dot (4), tau (4)] by the FiveBar's closed
+forms, and check the law's defining property with the FiveBar's own closed-form A, B, D,
+eq. (4) and (6) (the laws use the general model's CasADi map: two implementations).
+Equalities solved by LAPACK hold to a few ulps times the condition number of the matrix
+solved (cond <= ~1e3 at these states), hence rtol 1e-9 relative to the largest term. The
+QP is checked against closed forms and against scipy's independent solvers.
+
+Any chain. On two 3-R arms rigidly holding a box (``_mechanisms.CASES['dual_arm_box']``:
+heavy links, a rigid object, internal force and moment), every law is checked against
+the independent KKT model of ``_kkt_reference`` and run in closed loop; leader-follower
+refuses the chains it does not apply to.
 """
 
 from __future__ import annotations
@@ -27,7 +33,27 @@ CIRCLE = Circle((0.5, 1.4), 0.15, 2.0)   # the easy case: starts at (0.65, 1.4)
 START = CIRCLE.sample(0.0).position
 FORCE_D = np.array([1.0, 1.5])           # N, ConstantForce() default
 MODEL = FiveBar()
-STATES = extended_states(MODEL, np.random.default_rng(7), 6)
+LEFT = MODEL.mechanism().joint_slice("left")      # theta1, theta2 in q
+N_Q = 4
+
+
+def full_state(short):
+    """The general state [q, q_dot, tau] (12,) of a five-bar state [theta_L, theta_L', tau]
+    (8,), the right arm by the FiveBar's closed-form closure."""
+    theta, rates, tau = short[0:2], short[2:4], short[4:8]
+    return np.concatenate([theta, MODEL.right_angles(theta), rates,
+                           MODEL.right_rates(theta, rates), tau])
+
+
+def theta_of(x):
+    return x[LEFT]
+
+
+def rates_of(x):
+    return x[N_Q:2 * N_Q][LEFT]
+
+
+STATES = [full_state(x) for x in extended_states(MODEL, np.random.default_rng(7), 6)]
 
 
 def _near_path_states():
@@ -40,10 +66,10 @@ def _near_path_states():
     probe = MinimumNormController(MODEL, CIRCLE)
     states = []
     for t in 0.25 * np.arange(8):
-        theta_d, _ = probe.joint_reference(t)
-        states.append((float(t), np.concatenate([theta_d[0] + rng.normal(0, 3e-3, 2),
-                                                 theta_d[1] + rng.normal(0, 3e-2, 2),
-                                                 rng.uniform(-100, 100, 4)])))
+        theta_d = probe.reference.sample(t).third
+        states.append((float(t), full_state(np.concatenate([
+            theta_d[0] + rng.normal(0, 3e-3, 2), theta_d[1] + rng.normal(0, 3e-2, 2),
+            rng.uniform(-100, 100, 4)]))))
     return states
 
 
@@ -52,9 +78,9 @@ NEAR_PATH = _near_path_states()
 
 def _pd_command(controller, t, x):
     """a_cmd recomputed here from the PD law and the controller's gains (2,) rad/s^2."""
-    theta_d, _ = controller.joint_reference(t)
-    error = (theta_d[0] - x[0:2] + np.pi) % (2 * np.pi) - np.pi
-    return theta_d[2] + controller.kd * (theta_d[1] - x[2:4]) + controller.kp * error
+    theta_d = controller.reference.sample(t).third
+    error = (theta_d[0] - theta_of(x) + np.pi) % (2 * np.pi) - np.pi
+    return theta_d[2] + controller.kd * (theta_d[1] - rates_of(x)) + controller.kp * error
 
 
 def _scale(*arrays):
@@ -84,22 +110,22 @@ def test_minimum_norm_torques_have_least_norm(weights):
         t = 0.1 * k
         tau = controller.evaluate(t, x).torque
         a_cmd = _pd_command(controller, t, x)
-        acceleration = MODEL.joint_acceleration(x[0:2], x[2:4], tau)
-        np.testing.assert_allclose(acceleration, a_cmd, rtol=0, atol=1e-9 * _scale(a_cmd, MODEL.B(x[0:2], x[2:4])))
-        null = null_space(MODEL.A(x[0:2]))                 # (4, 2): same acceleration
+        acceleration = MODEL.joint_acceleration(theta_of(x), rates_of(x), tau)
+        np.testing.assert_allclose(acceleration, a_cmd, rtol=0, atol=1e-9 * _scale(a_cmd, MODEL.B(theta_of(x), rates_of(x))))
+        null = null_space(MODEL.A(theta_of(x)))                 # (4, 2): same acceleration
         # Optimality: the W-gradient is orthogonal to every direction keeping the acceleration.
         assert np.max(np.abs(null.T @ w @ tau)) < 1e-9 * np.linalg.norm(w @ tau)
         for z in rng.normal(size=(5, 2)):
             other = tau + null @ z * 0.1 * np.linalg.norm(tau)
-            np.testing.assert_allclose(MODEL.joint_acceleration(x[0:2], x[2:4], other),
+            np.testing.assert_allclose(MODEL.joint_acceleration(theta_of(x), rates_of(x), other),
                                        acceleration, atol=1e-9 * _scale(a_cmd, acceleration))
             assert other @ w @ other > tau @ w @ tau
     # Unweighted: the textbook pseudo-inverse.
     if weights == (1.0, 1.0, 1.0, 1.0):
         x = STATES[0]
-        rhs = _pd_command(controller, 0.0, x) - MODEL.B(x[0:2], x[2:4])
+        rhs = _pd_command(controller, 0.0, x) - MODEL.B(theta_of(x), rates_of(x))
         np.testing.assert_allclose(controller.evaluate(0.0, x).torque,
-                                   np.linalg.pinv(MODEL.A(x[0:2])) @ rhs, rtol=1e-9)
+                                   np.linalg.pinv(MODEL.A(theta_of(x))) @ rhs, rtol=1e-9)
 
 
 # -------------------------------------------------- 3. algebraic forces
@@ -112,9 +138,9 @@ def test_algebraic_distribution_gives_acceleration_and_force():
         t = 0.13 * k
         output = controller.evaluate(t, x)
         a_cmd = _pd_command(controller, t, x)
-        np.testing.assert_allclose(MODEL.joint_acceleration(x[0:2], x[2:4], output.torque), a_cmd,
-                                   rtol=0, atol=1e-9 * _scale(a_cmd, MODEL.B(x[0:2], x[2:4])))
-        np.testing.assert_allclose(MODEL.interaction_force(x[0:2], output.torque), setpoint(t)[0],
+        np.testing.assert_allclose(MODEL.joint_acceleration(theta_of(x), rates_of(x), output.torque), a_cmd,
+                                   rtol=0, atol=1e-9 * _scale(a_cmd, MODEL.B(theta_of(x), rates_of(x))))
+        np.testing.assert_allclose(MODEL.interaction_force(theta_of(x), output.torque), setpoint(t)[0],
                                    rtol=0, atol=1e-9 * _scale(output.torque))
         np.testing.assert_allclose(output.force_desired, setpoint(t)[0])
 
@@ -123,17 +149,19 @@ def test_algebraic_distribution_gives_acceleration_and_force():
 def test_leader_follower_law():
     """Unclipped: theta'' = a_cmd, F2 = F2_cmd, and F_I = F_d + m (p'' - a_d) - 2 K e - 2 B e'."""
     controller = LeaderFollowerController(MODEL, CIRCLE, torque_limit=None)
+    assert (controller.leader, controller.followers) == ("left", ("right",))
     assert controller.stiffness == pytest.approx(5.0 * 866.7)
     assert controller.damping == pytest.approx(5.0 * 96.67)
     for k, x in enumerate(STATES):
         t = 0.1 * k
         tau = controller.evaluate(t, x).torque
-        theta, rates = x[0:2], x[2:4]
+        theta, rates = theta_of(x), rates_of(x)
         a_cmd = _pd_command(controller, t, x)
         np.testing.assert_allclose(MODEL.joint_acceleration(theta, rates, tau), a_cmd, rtol=0,
                                    atol=1e-9 * _scale(a_cmd, MODEL.B(theta, rates)))
         _, force_right = MODEL.arm_forces(theta, tau)
-        np.testing.assert_allclose(force_right, controller.follower_force(t, x), rtol=1e-9)
+        np.testing.assert_allclose(force_right, controller.follower_wrenches(t, x)[0],
+                                   rtol=1e-9)
         sample = CIRCLE.sample(t)
         p, v = MODEL.object_position(theta), MODEL.object_velocity(theta, rates)
         p_ddot = MODEL.object_acceleration(theta, tau)
@@ -147,19 +175,20 @@ def test_leader_follower_law():
 def test_leader_follower_clips_the_follower_and_the_leader_compensates():
     controller = LeaderFollowerController(MODEL, CIRCLE, torque_limit=20.0)
     x = STATES[1].copy()
-    x[2:4] = 0.0
+    x[N_Q:2 * N_Q] = 0.0
     tau = controller.evaluate(0.0, x).torque
     unclipped = LeaderFollowerController(MODEL, CIRCLE, torque_limit=None).evaluate(0.0, x).torque
     assert np.max(np.abs(unclipped[2:4])) > 20.0                  # the limit is active ...
     assert np.max(np.abs(tau[2:4])) <= 20.0 + 1e-12
     a_cmd = _pd_command(controller, 0.0, x)                      # ... yet the motion is kept
-    np.testing.assert_allclose(MODEL.joint_acceleration(x[0:2], x[2:4], tau), a_cmd, rtol=1e-9)
+    np.testing.assert_allclose(MODEL.joint_acceleration(theta_of(x), rates_of(x), tau), a_cmd,
+                               rtol=1e-9)
 
 
 # ----------------------------------------------- 5. optimal distribution
 def _qp_data(controller, t, x):
-    a_matrix, d_matrix = MODEL.A(x[0:2]), MODEL.D(x[0:2])
-    rhs = _pd_command(controller, t, x) - MODEL.B(x[0:2], x[2:4])
+    a_matrix, d_matrix = MODEL.A(theta_of(x)), MODEL.D(theta_of(x))
+    rhs = _pd_command(controller, t, x) - MODEL.B(theta_of(x), rates_of(x))
     return a_matrix, d_matrix, rhs
 
 
@@ -263,13 +292,13 @@ def test_qp_minimax_matches_a_linear_program():
 
 def test_qp_relaxes_an_infeasible_demand_within_limits_and_band():
     t, x = NEAR_PATH[2]
-    x = x.copy()
-    x[0] += 0.1                                        # 0.1 rad off: Kp e ~ 87 rad/s^2
+    x = full_state(np.concatenate([theta_of(x) + [0.1, 0.0], rates_of(x), x[2 * N_Q:]]))
+    # 0.1 rad off in theta1 (the closure redone): Kp e ~ 87 rad/s^2
     controller = OptimalLoadController(MODEL, CIRCLE, torque_limit=50.0)
     tau = controller.evaluate(t, x).torque
     assert controller.stats.relaxed == 1
     assert np.all(np.abs(tau) <= 50.0 + 1e-9)
-    assert np.all(np.abs(MODEL.interaction_force(x[0:2], tau) - FORCE_D) <= 5.0 + 1e-6)
+    assert np.all(np.abs(MODEL.interaction_force(theta_of(x), tau) - FORCE_D) <= 5.0 + 1e-6)
     # Closer to the demanded acceleration than clipping the minimum-norm torques.
     a_matrix, _, rhs = _qp_data(controller, t, x)
     clipped = np.clip(MinimumNormController(MODEL, CIRCLE).evaluate(t, x).torque, -50, 50)
@@ -280,7 +309,9 @@ def test_qp_relaxes_an_infeasible_demand_within_limits_and_band():
 # ------------------------------------------------------------------ 6. LQR
 def test_lqr_linearization_and_closed_loop():
     controller = LQRController(MODEL, CIRCLE)
-    theta0, tau0 = controller.theta0, controller.tau0
+    theta0, tau0 = controller.y0, controller.tau0                # the left arm's joints
+    np.testing.assert_allclose(controller.q0, np.r_[theta0, MODEL.right_angles(theta0)],
+                               atol=1e-12)
     np.testing.assert_allclose(MODEL.object_position(theta0), CIRCLE.sample(1.0).position,
                                atol=1e-12)                      # half the period
     # The operating point is an equilibrium with the force set-point.
@@ -317,14 +348,14 @@ def test_lqr_feedforward_is_exact_at_the_operating_point():
     point = np.array([0.35, 1.4])
     stay = CallableTrajectory(lambda t: (point, np.zeros(2), np.zeros(2), np.zeros(2)))
     controller = LQRController(MODEL, stay, operating_point=point)
-    x = np.concatenate([controller.theta0, np.zeros(6)])
+    x = full_state(np.concatenate([controller.y0, np.zeros(6)]))
     np.testing.assert_allclose(controller.evaluate(0.3, x).torque, controller.tau0, atol=1e-9)
     # Off the point, the linear model's torques differ from the true static ones (its premise).
     other = np.array([0.6, 1.5])
     moved = CallableTrajectory(lambda t: (other, np.zeros(2), np.zeros(2), np.zeros(2)))
     controller = LQRController(MODEL, moved, operating_point=point)
     theta = MODEL.left_arm.inverse_kinematics(other)
-    x = np.concatenate([theta, np.zeros(6)])
+    x = full_state(np.concatenate([theta, np.zeros(6)]))
     static = MODEL.equilibrium_torques(theta, FORCE_D)
     difference = np.abs(controller.evaluate(0.0, x).torque - static)
     assert 0.1 < difference.max() < 0.5 * np.abs(static).max()
@@ -332,19 +363,19 @@ def test_lqr_feedforward_is_exact_at_the_operating_point():
 
 # ------------------------------------------------------- singular configurations
 def _stretched(arm):
-    """A state (8,) at rest with the left or the right arm nearly stretched (cond > 1e6)."""
+    """A state (12,) at rest with the left or the right arm nearly stretched (cond > 1e6)."""
     if arm == "left":                             # theta2 = -1e-5 rad: cond(A) ~ 8e10
         theta = np.array([np.pi / 3, -1e-5])
     else:                                         # object 4e-12 m inside the right arm's reach:
         phi = 2 * np.pi / 3                       # theta4 = 4e-6 rad, cond(Gamma2) ~ 1.2e6
         point = np.array([1.0, 0.0]) + (2.0 - 4e-12) * np.array([np.cos(phi), np.sin(phi)])
         theta = MODEL.left_arm.inverse_kinematics(point)
-    return np.concatenate([theta, np.zeros(6)])
+    return full_state(np.concatenate([theta, np.zeros(6)]))
 
 
 @pytest.mark.parametrize("name, arm, matrix", [
     ("minimum_norm", "left", "A"), ("algebraic_force", "left", "Phi"),
-    ("optimal_load", "left", "A"), ("leader_follower", "right", "Gamma2")])
+    ("optimal_load", "left", "A"), ("leader_follower", "right", "J_right")])
 def test_singular_configuration_raises_naming_t_and_cond(name, arm, matrix):
     controller = make_controller(name, MODEL, CIRCLE)
     with pytest.raises(SingularConfigurationError, match=rf"t = 0\.25 s: {matrix} is singular.*"
@@ -354,7 +385,8 @@ def test_singular_configuration_raises_naming_t_and_cond(name, arm, matrix):
 
 def test_lqr_refuses_a_singular_operating_point():
     with pytest.raises(SingularConfigurationError):
-        LQRController(MODEL, CIRCLE, operating_point=MODEL.object_position(_stretched("left")[0:2]))
+        LQRController(MODEL, CIRCLE,
+                      operating_point=MODEL.object_position(theta_of(_stretched("left"))))
 
 
 def test_make_controller_passes_the_torque_limit_where_used():
@@ -373,6 +405,10 @@ def test_bad_options_raise():
         OptimalLoadController(MODEL, CIRCLE, objective="median")
     with pytest.raises(ParameterError):
         MinimumNormController(MODEL, CIRCLE, torque_weights=(1, 1, 0, 1))
+    with pytest.raises(ParameterError):
+        MinimumNormController(MODEL, CIRCLE, torque_weights=(1, 1, 1))      # one per joint
+    with pytest.raises(ParameterError):
+        AlgebraicForceController(MODEL, CIRCLE, force_setpoint=lambda t: (np.ones(3), np.zeros(3)))
     with pytest.raises(ParameterError):
         LQRController(MODEL, CIRCLE, position_poles=(-10 + 30j, -10 - 30j))   # zeta 0.32
     with pytest.raises(ParameterError):

@@ -14,9 +14,11 @@ import math
 import numpy as np
 import pytest
 
-from closedchain.analysis.comparison import Case, run_comparison
-from closedchain.analysis.comparison_report import (LARGE_FORCE, comparison_claims,
-                                                    force_loop_stable, render_comparison)
+from closedchain.analysis.comparison import (CONTROLLERS, Case, build_controller, paths,
+                                             run_comparison)
+from closedchain.analysis.comparison_report import (LARGE_FORCE, comparison_claims, force_gains,
+                                                    force_loop_stable, force_loops_stable,
+                                                    render_comparison)
 
 PATHS = ("line", "circle", "figure_eight")
 TIMING = [(10e-3, 0.0), (10e-3, 2e-3), (1e-3, 5e-3), (5e-3, 2e-3)]
@@ -43,6 +45,20 @@ def test_force_loop_prediction_is_the_textbook_result():
     assert not force_loop_stable(k, h, math.pi / (2 * k) - h / 2 + 2e-4)
 
 
+def test_every_controller_is_built_on_the_papers_channels():
+    """The study's controllers share the scenario's model, reference and channels: for the
+    paper's five-bar theta1, theta2 (the left arm) and F_I = (FIx, FIy)."""
+    scenario = paths()["circle"]
+    for name in CONTROLLERS:
+        controller = build_controller(name, scenario)
+        assert [c.name for c in controller.system.channels] == ["left.1", "left.2", "FIx", "FIy"]
+        assert controller.system.mechanism == scenario.controller_model()
+        np.testing.assert_allclose(controller.reference.sample(0.3).third,
+                                   scenario.controller().reference.sample(0.3).third, rtol=1e-12)
+    assert force_gains("circle") == (300.0, 300.0)
+    assert build_controller("optimal_load", scenario).torque_limit == scenario.torque_limit
+
+
 def test_minimum_norm_and_leader_follower_leave_the_squeeze_uncontrolled(comparison):
     for path in PATHS:
         paper = comparison.find("paper", path).metrics["force_rms_after_0.1s_N"]
@@ -66,7 +82,8 @@ def test_lqr_degrades_away_from_its_operating_point(comparison):
 def test_stability_follows_the_force_loop_not_the_claim(comparison):
     for period, delay in TIMING:
         case = comparison.find("paper", "circle", control_period=period, input_delay=delay)
-        assert comparison.stable(case) == force_loop_stable(300.0, period, delay), (period, delay)
+        assert comparison.stable(case) == force_loops_stable(force_gains(), period, delay), (
+            period, delay)
     # Where the paper's force loop is unstable, algebraic distribution is not.
     for period, delay in TIMING[:1] + TIMING[2:3]:
         assert not comparison.stable(comparison.find("paper", "circle", control_period=period,
@@ -80,5 +97,17 @@ def test_report_renders_with_verdicts(comparison):
     assert claims["A-1"].verdict == "holds" and claims["A-2"].verdict == "holds"
     assert "A-4" not in claims          # its LQR runs on the line and circle are not in the subset
     text = render_comparison(comparison, list(claims.values()), figures=[], elapsed_s=1.0)
-    assert "| A-1 |" in text and "Stability map" in text
+    assert "| A-1 |" in text and "Stability map" in text and "set-point (1, 1.5)" in text
     assert np.isfinite(comparison.find("paper", "circle").metrics["step_time_median_s"])
+    rows = comparison.rows()
+    assert len(rows) == len(comparison.results) and all("stable" in row for row in rows)
+
+
+def test_figures_are_written(comparison, tmp_path):
+    pytest.importorskip("matplotlib")
+    from closedchain.interfaces.comparison_plots import comparison_figures
+    figures = comparison_figures(comparison, tmp_path)
+    assert [name for name, _ in figures] == ["errors_line.png", "errors_circle.png",
+                                             "errors_figure_eight.png", "stability_map.png",
+                                             "mass_robustness.png"]
+    assert all((tmp_path / name).stat().st_size > 1000 for name, _ in figures)

@@ -1,23 +1,25 @@
-"""The MuJoCo plant: its MJCF, its dynamics against the reduced model, its force readout, the loop.
+"""The MuJoCo plant of any planar chain: its MJCF, its start, its wrench readout, its
+dynamics against the reduced model, and the paper's loop.
 
-MuJoCo's five-bar has links of small mass (``link_mass`` per link, a thin rod)
-where the paper's links are massless, and it closes the loop with a soft
-(near-rigid) connect constraint. Every comparison with the reduced model
-therefore carries two errors, each checked separately below:
+MuJoCo closes every grasp with a soft (near-rigid) equality, so each comparison with the
+reduced model (``ReducedPlant`` of the SAME mechanism the engine simulates, link masses
+included: exact physics on both sides) carries the constraint's softness:
 
-* the links' mass: linear in ``link_mass`` (checked by running at 1e-3 and
-  1e-2 kg, and 1e-4 kg for the loop), ~1e-4 relative at 1e-3 kg against the 10 kg
-  object;
-* the constraint's softness: impedance d = 0.9999 leaves ~(1 - d) = 1e-4 of
-  the constraint force unsolved at an instant, and the closure drifts by
-  ~0.5 um on the paper's paths.
+* at an instant the solver delivers all but ~(1 - d) = 1e-4 of the rigid constraint force
+  (up to ~4x that where MuJoCo's diagonal estimate of the Delassus matrix, taken at the
+  compile pose q = 0, is off): seen on the first samples after a reset, before the
+  constraint has taken up its deflection (time constant 5 timesteps = 0.5 ms);
+* once settled, the force is the rigid one up to the constraint's lag and RK4's error on
+  the stiff constraint mode (module docstring of mujoco_plant: < 1e-4 relative here);
+* the closure opens by the deflection: < 1 um (largest on the five-bar's 1 g links).
 
-Kinematics for the checks come from tests/_random_states.py (written without
-the package's kinematics) where it matters which convention MuJoCo follows.
+Kinematics and dynamics for the checks come from closedchain.model (verified against an
+independent KKT model and Pinocchio in test_chain_dynamics_independent.py).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 import subprocess
 import sys
@@ -27,339 +29,333 @@ import pytest
 
 mujoco = pytest.importorskip("mujoco")
 
-from closedchain import (Circle, FiveBar, Line, ReducedPlant,  # noqa: E402
-                         TrajectoryForceController, simulate)
+from _mechanisms import CASES  # noqa: E402
+
+from closedchain import FiveBar, Line, ReducedPlant, TrajectoryForceController, simulate  # noqa: E402
+from closedchain.errors import ParameterError  # noqa: E402
+from closedchain.model.closure import Chart  # noqa: E402
+from closedchain.model.dynamics import constrained_dynamics  # noqa: E402
+from closedchain.model.internal import check_internal_definition, grasp_matrix  # noqa: E402
+from closedchain.model.mechanism import GraspKind, RigidObject  # noqa: E402
+from closedchain.model.planar import ArmState, object_terms  # noqa: E402
+from closedchain.model.statics import static_torques  # noqa: E402
 from closedchain.simulation.mujoco_plant import (INSTALL_MESSAGE, MujocoPlant,  # noqa: E402
-                                                 fivebar_mjcf)
+                                                 mechanism_mjcf)
+from closedchain.simulation.plant import saturated_torque  # noqa: E402
+from closedchain.simulation.plants import make_plant  # noqa: E402
 
-from _random_states import ELBOW_SETS, LINK_SETS, jac, make_model, sample_state, tip  # noqa: E402
+#: Torque-rate scale per case for the open-loop runs (1 = a gravity torque per 0.1 s):
+#: smaller where the chain is small or the trunk heavy, so 100 ms moves the object by
+#: ~1 % of the reach, far from any singular pose.
+RATE_FACTOR = {"three_finger_disc": 0.1, "biped_stance": 0.3}
+OPEN_LOOP_STEPS = 100        # 1 ms periods
+LIMIT = 1e4                  # N m: no torque saturates in the open-loop runs
 
-FORCE_SETPOINT = np.array([1.0, 1.5])   # N, the paper's F_I,d (ConstantForce default)
+
+def wrap(angle):
+    return (np.asarray(angle, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def full_inertia(m, d) -> np.ndarray:
-    """MuJoCo's joint-space mass matrix (nv, nv) (mj_fullM's signature changed in 3.x)."""
-    dense = np.zeros((m.nv, m.nv))
+def definition(mechanism) -> str:
+    """'paper' where it applies (grasps of one kind), else 'virtual_linkage'."""
     try:
-        mujoco.mj_fullM(m, d, dense)
-    except TypeError:   # MuJoCo < 3.3: mj_fullM(m, dst, M)
-        mujoco.mj_fullM(m, dense, d.qM)
-    return dense
+        check_internal_definition(mechanism, "paper")
+        return "paper"
+    except ParameterError:
+        return "virtual_linkage"
 
 
-def set_state(plant: MujocoPlant, d, theta_L, theta_R, w_L, w_R, phi=0.0):
-    """Put the closed-chain state into MjData (phi_dot keeps the object's absolute angle fixed)."""
-    qpos, qvel = plant.joint_addresses()
-    d.qpos[qpos] = [*theta_L, *theta_R, phi]
-    d.qvel[qvel] = [*w_L, *w_R, -(w_L[0] + w_L[1])]
+@functools.lru_cache(maxsize=None)
+def plant_of(name: str) -> MujocoPlant:
+    return MujocoPlant(CASES[name][0](), torque_limit=LIMIT)
 
 
-# --------------------------------------------------------------------------- MJCF
-@pytest.mark.parametrize("lengths", LINK_SETS)
-@pytest.mark.parametrize("elbows", ELBOW_SETS)
-def test_mjcf_compiles_and_the_start_is_closed(lengths, elbows):
-    """Every link set and assembly mode compiles; qpos0 and the reset state are closed to 1e-12 m.
+def start(name: str):
+    """(mechanism, q, pose, tau): the case's start at rest; tau the static torques of the
+    plant's own mechanism (link-mass floor included) with internal coordinates 1 N (N m)."""
+    mech = plant_of(name).model
+    q, pose = (np.array(v, dtype=float) for v in Chart(mech).configuration(CASES[name][1]))
+    tau = static_torques(mech, q, pose, np.ones(mech.internal_count), definition(mech))
+    return mech, q, pose, tau
 
-    Both are computed in double precision from the same lengths (written with
-    repr, so the MJCF carries them exactly): the closure then holds to rounding,
-    ~1e-15 m. The joints follow the paper's convention: the elbow and tip
-    positions MuJoCo computes equal an independent forward kinematics.
-    """
-    model = make_model(lengths, elbows)
-    xml = fivebar_mjcf(model)
-    m = mujoco.MjModel.from_xml_string(xml)
-    assert (m.nq, m.nv, m.nu, m.neq) == (5, 5, 4, 1)
+
+def torque_rate(name: str, mech) -> np.ndarray:
+    """A fixed torque rate u (n_q,) N m/s, seeded per case."""
+    length = np.mean([link.length for arm in mech.arms for link in arm.links])
+    total = mech.object.mass + sum(link.mass for arm in mech.arms for link in arm.links)
+    scale = RATE_FACTOR.get(name, 1.0) * mech.gravity * total * length / mech.joint_count / 0.1
+    rng = np.random.default_rng(sorted(CASES).index(name))
+    return scale * rng.standard_normal(mech.joint_count)
+
+
+def run(plant, q, pose, tau, u, steps=OPEN_LOOP_STEPS):
+    data = plant.reset(q, pose, tau)
+    seen = [plant.observe(data)]
+    for _ in range(steps):
+        plant.step(data, u, 1e-3)
+        seen.append(plant.observe(data))
+    return seen
+
+
+@functools.lru_cache(maxsize=None)
+def open_loop(name: str):
+    """(engine, reduced) observations of the same 100 ms open-loop run."""
+    mech, q, pose, tau = start(name)
+    u = torque_rate(name, mech)
+    reduced = ReducedPlant(mech, torque_limit=LIMIT, substeps=10)   # RK4 at 0.1 ms
+    return run(plant_of(name), q, pose, tau, u), run(reduced, q, pose, tau, u)
+
+
+def worst(a, b, get, wrapped=False) -> float:
+    return max(float(np.max(np.abs(wrap(get(x) - get(y)) if wrapped else get(x) - get(y))))
+               for x, y in zip(a, b))
+
+
+# ------------------------------------------------------------------------------ MJCF
+@pytest.mark.parametrize("name", list(CASES))
+def test_mjcf_layout_and_masses(name):
+    """One hinge per joint, slides (and a hinge) for the object, one equality per grasp
+    (weld for rigid, connect for pin), one motor per joint; the bodies carry exactly the
+    plant's mechanism's masses (the geoms none); contacts off."""
+    plant = plant_of(name)
+    mech, m = plant.model, plant.mj_model
+    size = mech.object.pose_size
+    assert (m.nq, m.nv, m.nu, m.neq) == (mech.joint_count + size,) * 2 + (
+        mech.joint_count, len(mech.grasps))
+    kinds = [mujoco.mjtEq.mjEQ_WELD if g.kind is GraspKind.RIGID else mujoco.mjtEq.mjEQ_CONNECT
+             for g in mech.grasps]
+    assert list(m.eq_type) == kinds
+    assert np.all(m.eq_objtype == mujoco.mjtObj.mjOBJ_SITE)
     assert np.all(m.geom_contype == 0) and np.all(m.geom_conaffinity == 0)
     assert np.all(m.dof_damping == 0) and not np.any(m.jnt_limited)
-    assert np.allclose(m.opt.gravity, [0.0, -model.gravity, 0.0])
-    assert np.allclose(m.actuator_ctrlrange, [[-150.0, 150.0]] * 4)
-    plant = MujocoPlant(model)
-    d = mujoco.MjData(plant.mj_model)
-    mujoco.mj_forward(plant.mj_model, d)            # qpos0: the MJCF's reference pose
-    tip_id, obj_id = (mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, n)
-                      for n in ("right_tip", "object"))
-    assert np.linalg.norm(d.site_xpos[tip_id] - d.site_xpos[obj_id]) < 1e-12
+    np.testing.assert_allclose(m.opt.gravity, [0.0, -mech.gravity, 0.0])
+    np.testing.assert_allclose(m.actuator_ctrlrange, [[-LIMIT, LIMIT]] * mech.joint_count)
+    links = sum(link.mass for arm in mech.arms for link in arm.links)
+    assert np.sum(m.body_mass) == pytest.approx(links + mech.object.mass, rel=1e-14)
+    for arm in mech.arms:
+        for k, link in enumerate(arm.links):
+            body = m.body(f"{arm.name}.{k + 1}").id
+            assert m.body_mass[body] == link.mass
+            np.testing.assert_allclose(m.body_ipos[body][:2], link.com, atol=1e-15)
+            assert m.body_inertia[body][2] == pytest.approx(link.inertia, rel=1e-12)
 
-    rng = np.random.default_rng(7)
-    l0 = model.base_separation
-    for _ in range(3):
-        theta_L, theta_R, _, _ = sample_state(model, rng)
-        data = plant.reset(theta_L, np.zeros(4))
-        seen = plant.observe(data)
-        assert seen.closure_error < 1e-12
-        np.testing.assert_allclose(seen.theta, [*theta_L, *theta_R], atol=1e-12)
-        np.testing.assert_allclose(seen.theta_dot, 0.0)
-        np.testing.assert_allclose(seen.position, tip((0, 0), model.left_links, theta_L),
-                                   atol=1e-12)
-        xpos = data.mjdata.xpos
-        elbow_l = tip((0, 0), (model.left_links[0], 0.0), theta_L)
-        elbow_r = tip((l0, 0), (model.right_links[0], 0.0), theta_R)
-        np.testing.assert_allclose(xpos[m.body("left_link2").id, 0:2], elbow_l, atol=1e-12)
-        np.testing.assert_allclose(xpos[m.body("right_link2").id, 0:2], elbow_r, atol=1e-12)
-        np.testing.assert_allclose(d.site_xpos[tip_id, 2], 0.0)
+
+def test_massless_links_get_the_link_mass_floor():
+    """The five-bar's massless links become 1 g thin rods (the plant's model says so); heavy
+    links keep their own mass."""
+    five = MujocoPlant(FiveBar(), link_mass=1e-3).model
+    for arm in five.arms:
+        for link in arm.links:
+            assert link.mass == 1e-3
+            assert link.inertia == pytest.approx(1e-3 * link.length**2 / 12.0, rel=1e-15)
+            assert link.com == (link.length / 2.0, 0.0)
+    heavy = plant_of("heavy_five_bar").model
+    assert heavy == CASES["heavy_five_bar"][0]()
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_reset_is_the_given_configuration_at_rest(name):
+    """qpos = (q, pose) exactly, qvel = 0; the tips and grasp frames MuJoCo computes are the
+    model's forward kinematics (a few rounded products of lengths <= 1 m: 1e-12 m), so
+    the closure holds to rounding."""
+    plant = plant_of(name)
+    mech, q, pose, tau = start(name)
+    data = plant.reset(q, pose, tau)
+    seen = plant.observe(data)
+    np.testing.assert_array_equal(seen.theta, q)
+    np.testing.assert_array_equal(seen.pose, pose)
+    assert not np.any(seen.theta_dot) and not np.any(seen.pose_dot)
+    np.testing.assert_array_equal(seen.torque, tau)
+    assert seen.closure_error < 1e-12
+    d, m = data.mjdata, plant.mj_model
+    for arm in mech.arms:
+        st = ArmState(arm, q[mech.joint_slice(arm.name)])
+        site = m.site(f"{arm.name}.tip").id
+        np.testing.assert_allclose(d.site_xpos[site][:2], st.tip, atol=1e-12)
+        assert d.site_xpos[site][2] == 0.0
+        xmat = d.site_xmat[site]
+        assert math.atan2(xmat[3], xmat[0]) == pytest.approx(float(wrap(st.tip_angle)), abs=1e-12)
+
+
+def test_reset_rejects_an_open_configuration():
+    mech, q, pose, tau = start("dual_arm_box")
+    with pytest.raises(ParameterError, match="does not close the chain"):
+        plant_of("dual_arm_box").reset(q + 1e-3, pose, tau)
 
 
 def test_missing_mujoco_gives_one_line_import_error():
-    """Without mujoco the module still imports; constructing the plant says how to install it."""
-    code = (
-        "import sys; sys.modules['mujoco'] = None\n"
-        "from closedchain import FiveBar\n"
-        "from closedchain.simulation.mujoco_plant import MujocoPlant, fivebar_mjcf\n"
-        "assert 'connect' in fivebar_mjcf(FiveBar())\n"
-        "try:\n    MujocoPlant(FiveBar())\n"
-        "except ImportError as error:\n    print(error)\n")
+    """Without mujoco the module imports and writes MJCF; building the plant says how to
+    install it."""
+    code = ("import sys; sys.modules['mujoco'] = None\n"
+            "from closedchain import FiveBar\n"
+            "from closedchain.simulation.mujoco_plant import MujocoPlant, mechanism_mjcf\n"
+            "assert 'connect' in mechanism_mjcf(FiveBar())\n"
+            "try:\n    MujocoPlant(FiveBar())\n"
+            "except ImportError as error:\n    print(error)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == INSTALL_MESSAGE
+    with pytest.raises(ParameterError, match="integrator"):
+        mechanism_mjcf(FiveBar(), integrator="Verlet")
 
 
-# ------------------------------------------------------------------------ dynamics
-def _closure_map(model: FiveBar, plant: MujocoPlant, theta_L, w_L):
-    """S = dq/dtheta_L (nv, 2) and S_dot theta_L_dot (nv,) over MuJoCo's dofs.
-
-    Rows theta1, theta2: identity. Rows theta3, theta4: Gamma2^-1 Gamma1 (equal tip
-    velocities). Row phi: (-1, -1), the object keeping its absolute angle (a point
-    mass's rotation carries no energy, so this choice removes the object's tiny
-    inertia exactly). S_dot w: the right arm's joint accelerations at theta_L_ddot =
-    0, from Gamma2 a_R + Gamma2_dot w_R = Gamma1_dot w_L.
-    """
-    _, qvel = plant.joint_addresses()
-    theta_R = model.right_angles(theta_L)
-    w_R = model.right_rates(theta_L, w_L)
-    gamma1, gamma2 = model.Gamma1(theta_L), model.Gamma2(theta_L)
-    nv = plant.mj_model.nv
-    S = np.zeros((nv, 2))
-    S[qvel[0:2]] = np.eye(2)
-    S[qvel[2:4]] = np.linalg.solve(gamma2, gamma1)
-    S[qvel[4]] = -1.0
-    sdot_w = np.zeros(nv)
-    sdot_w[qvel[2:4]] = np.linalg.solve(
-        gamma2, model.Gamma1_dot(theta_L, w_L) @ w_L
-        - model.right_arm.jacobian_rate(theta_R, w_R) @ w_R)
-    return S, sdot_w, theta_R, w_R
-
-
-def _reduced_from_mujoco(model, link_mass, theta_L, w_L):
-    """(H, C + G) of MuJoCo's model mapped through the closure: S^T M S, S^T (bias + M S_dot w)."""
-    plant = MujocoPlant(model, link_mass=link_mass)
-    S, sdot_w, theta_R, w_R = _closure_map(model, plant, theta_L, w_L)
-    d = mujoco.MjData(plant.mj_model)
-    set_state(plant, d, theta_L, theta_R, w_L, w_R, phi=0.3)
-    mujoco.mj_forward(plant.mj_model, d)
-    M = full_inertia(plant.mj_model, d)
-    return S.T @ M @ S, S.T @ (d.qfrc_bias + M @ sdot_w), S, sdot_w
-
-
-def _link_bounds(model, S, sdot_w, w_L, plant):
-    """Bounds per kg of link mass on |Delta H|_2 and |Delta (C + G)| from the links.
-
-    For an arm with joints q (S_a = dq/dtheta_L, (2, 2)) and reach L_a = la + lb,
-    a point of either link moves at most |q_dot|_1 L_a <= sqrt(2) L_a |S_a| per
-    unit |theta_L_dot|, and the rod's rotation adds at most 1/12 of that energy:
-    each link adds at most (13/12) 2 L_a^2 |S_a|^2 to |H|. Its generalized
-    inertia force is bounded by that speed factor times its largest acceleration
-    at theta_L_ddot = 0, L_a (sqrt(2) |S_dot w| + 2 |q_dot|^2), and its weight by
-    g sqrt(2) L_a |S_a|.
-    """
-    qvel = plant.joint_addresses()[1]
-    bound_h = bound_cg = 0.0
-    for rows, links in ((qvel[0:2], model.left_links), (qvel[2:4], model.right_links)):
-        reach, s_a = sum(links), np.linalg.norm(S[rows], 2)
-        q_dot, q_ddot = S[rows] @ w_L, sdot_w[rows]
-        speed = math.sqrt(2.0) * reach * s_a
-        bound_h += 2 * (13 / 12) * speed**2
-        bound_cg += 2 * ((13 / 12) * speed * reach * (math.sqrt(2.0) * np.linalg.norm(q_ddot)
-                                                      + 2.0 * np.linalg.norm(q_dot) ** 2)
-                         + model.gravity * speed)
-    return bound_h, bound_cg
-
-
-@pytest.mark.parametrize("lengths", LINK_SETS)
-def test_mass_matrix_and_bias_match_the_reduced_model(lengths):
-    """S^T M S and S^T (bias + M S_dot w) from MuJoCo equal FiveBar's H and C + G up to the links.
-
-    MuJoCo's M and bias are linear in the link masses (their inertias scale with
-    them), so the discrepancy e(m_l) = a m_l + e0 with e0 the massless-link
-    mismatch. Measured: e(1e-2) = 10 e(1e-3) to ~1e-13 (relative 1e-11), i.e.
-    e0 ~ 1e-14: MuJoCo's massless limit IS the reduced model, and all of the
-    discrepancy is the links. Its size is below the (loose, rigorous) bound of
-    :func:`_link_bounds` times link_mass: measured 0.5-10 % of the bound,
-    |Delta H| up to 5e-3 kg m^2 at 1e-3 kg against H ~ 10-50 kg m^2. The
-    intercept tolerance 1e-10 (relative to 1 + |H|) leaves room for rounding in
-    the 10x extrapolation; rtol 1e-6 on the linearity likewise.
-    """
-    rng = np.random.default_rng(11)
-    model = make_model(lengths)
-    for _ in range(4):
-        theta_L, _, w_L, _ = sample_state(model, rng)   # |sin theta2|, |sin theta4| > 0.2
-        h_red = model.H(theta_L)
-        cg_red = model.C(theta_L, w_L) + model.G(theta_L)
-        errors = {}
-        for link_mass in (1e-3, 1e-2):
-            h_mj, cg_mj, S, sdot_w = _reduced_from_mujoco(model, link_mass, theta_L, w_L)
-            errors[link_mass] = (h_mj - h_red, cg_mj - cg_red)
-            bound_h, bound_cg = _link_bounds(model, S, sdot_w, w_L, MujocoPlant(model))
-            assert np.linalg.norm(h_mj - h_red, 2) <= link_mass * bound_h
-            assert np.linalg.norm(cg_mj - cg_red) <= link_mass * bound_cg
-        for small, large, scale in zip(errors[1e-3], errors[1e-2], (h_red, cg_red)):
-            assert np.linalg.norm(small) > 0.0                      # the links are there...
-            intercept = (10.0 * small - large) / 9.0                # ...and nothing else
-            assert np.max(np.abs(intercept)) < 1e-10 * (1.0 + np.max(np.abs(scale)))
-            np.testing.assert_allclose(large, 10.0 * small, rtol=1e-6, atol=1e-12)
-
-
-# ---------------------------------------------------------------------- force readout
-def _rigid_force(plant: MujocoPlant, d) -> np.ndarray:
-    """F on the object (2,) of a RIGID closure with MuJoCo's own M, bias and torques, at rest.
-
-    KKT of M qacc + bias = qfrc_actuator + J^T f, J qacc = 0 (J_dot q_dot = 0 at rest),
-    J = J_object - J_right tip (x, y rows), independent of MuJoCo's constraint solver.
-    """
-    m = plant.mj_model
-    point = d.site_xpos[m.site("object").id]
-    j_obj, j_tip = np.zeros((3, m.nv)), np.zeros((3, m.nv))
-    mujoco.mj_jac(m, d, j_obj, None, point, m.body("object").id)
-    mujoco.mj_jac(m, d, j_tip, None, point, m.body("right_link2").id)
-    J = (j_obj - j_tip)[0:2]
-    kkt = np.block([[full_inertia(m, d), -J.T], [J, np.zeros((2, 2))]])
-    rhs = np.concatenate([d.qfrc_actuator - d.qfrc_bias, np.zeros(2)])
-    return np.linalg.solve(kkt, rhs)[m.nv:]
-
-
-@pytest.mark.parametrize("point", [(0.5, 1.2), (0.3, 0.6), (0.8, 1.55)])
-def test_static_force_readout(point):
-    """At the static torques of the reduced model, MuJoCo's F2 and F1 - F2 are the reduced model's.
-
-    Three sources, separated (link_mass 1e-3 kg):
-    * softness: efc_force vs the rigid KKT force of the same MuJoCo model, within
-      3e-4 |F| (impedance 0.9999 leaves at most ~1e-4 unsolved; measured 3e-5 to
-      5e-5 |F|, independent of the link mass);
-    * the links' weight, which the reduced model's torques do not carry: rigid
-      KKT F2 minus Gamma2^-T tau_R is linear in link_mass (measured x9.98..x10.01
-      from 1e-3 to 1e-2 kg; +/- 2 % allowed, the links also accelerate a little,
-      a second-order term);
-    * so at 1e-3 kg: |F2 - Gamma2^-T tau_R| and |F1 - F2 - F_I,d| within 0.03 N
-      (measured <= 0.012 N: each link weighs 0.01 N, passed through Gamma^-T, plus
-      5e-5 of ~50 N).
-    """
-    model = FiveBar()
-    theta_L = model.inverse_kinematics(point)[0:2]
-    tau = model.equilibrium_torques(theta_L, FORCE_SETPOINT)
-    _, force_2 = model.arm_forces(theta_L, tau)
-    link_errors = {}
-    for link_mass in (1e-3, 1e-2):
-        plant = MujocoPlant(model, link_mass=link_mass)
-        data = plant.reset(theta_L, tau)
+# ------------------------------------------------------------------- wrench readout
+@pytest.mark.parametrize("name", list(CASES))
+def test_wrenches_balance_the_object_with_mujocos_acceleration(name):
+    """Sign and frame of the readout: sum_i G_i w_i = M_o x_o'' + h_o (the model's grasp
+    matrix and object terms) with x_o'' MuJoCo's own object acceleration, at moving states
+    and arbitrary torques. The object's joints carry no actuator, so this is MuJoCo's
+    equation of motion for them read through our wrenches: rounding only (1e-9 relative
+    to the largest generalized force). Also: a connect row along z and a weld's z, x-
+    and y-rotation rows carry exactly zero force, and a pin on a rigid object transmits
+    no moment (its generalized force about the object hinge is (R r) x f)."""
+    plant = plant_of(name)
+    mech, q, pose, _ = start(name)
+    chart, rng = Chart(mech), np.random.default_rng(3)
+    for _ in range(3):
+        rates = rng.standard_normal(chart.size)
+        q_dot, pose_dot = (np.array(v, dtype=float) for v in chart.rates(q, pose, rates))
+        data = plant.reset(q, pose, 5.0 * rng.standard_normal(mech.joint_count))
+        (_, pose_q), (dofs, pose_dofs) = plant.qpos_addresses, plant.dof_addresses
+        data.mjdata.qvel[dofs], data.mjdata.qvel[pose_dofs] = q_dot, pose_dot
         seen = plant.observe(data)
-        rigid = _rigid_force(plant, data.mjdata)
-        assert np.linalg.norm(seen.force_right - rigid) < 3e-4 * np.linalg.norm(rigid)
-        link_errors[link_mass] = rigid - force_2
-        if link_mass == 1e-3:
-            assert np.linalg.norm(seen.force_right - force_2) < 0.03
-            assert np.linalg.norm(seen.force_left - seen.force_right - FORCE_SETPOINT) < 0.03
-    ratio = np.linalg.norm(link_errors[1e-2]) / np.linalg.norm(link_errors[1e-3])
-    assert 9.8 < ratio < 10.2
-
-
-def test_object_force_balance_uses_mujocos_acceleration():
-    """F1 + F2 - m g e_y = m a with a = Gamma1 theta_ddot + Gamma1_dot theta_dot from MuJoCo's qacc.
-
-    Checks the sign of the gravity offset in mj_objectAcceleration (it reports a -
-    gravity) at moving states with arbitrary torques: agreement to 1e-9 relative.
-    """
-    rng = np.random.default_rng(5)
-    model = FiveBar()
-    plant = MujocoPlant(model)
-    qvel = plant.joint_addresses()[1]
-    for _ in range(5):
-        theta_L, theta_R, w_L, w_R = sample_state(model, rng)
-        data = plant.reset(theta_L, rng.uniform(-50, 50, 4))
-        set_state(plant, data.mjdata, theta_L, theta_R, w_L, w_R)
-        seen = plant.observe(data)
+        _, accel = plant.accelerations(data)
+        m_o, h_o = object_terms(mech.object, pose, pose_dot, mech.gravity)
+        newton = np.asarray(m_o) @ accel + np.asarray(h_o)
+        balance = np.asarray(grasp_matrix(mech, pose)) @ seen.wrenches
+        np.testing.assert_allclose(balance, newton, atol=1e-9 * (1 + np.abs(newton).max()))
         d = data.mjdata
-        accel = jac(model.left_links, theta_L) @ d.qacc[qvel[0:2]] + model.Gamma1_dot(
-            theta_L, w_L) @ w_L
-        newton = (seen.force_left + seen.force_right) / model.object_mass - [0.0, model.gravity]
-        np.testing.assert_allclose(newton, accel, rtol=1e-9, atol=1e-9 * np.abs(accel).max())
-        np.testing.assert_allclose(seen.velocity, jac(model.left_links, theta_L) @ w_L, atol=1e-12)
+        rows = d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+        for k, grasp in enumerate(mech.grasps):
+            force = d.efc_force[rows & (d.efc_id == k)]
+            idle = [2, 3, 4] if grasp.kind is GraspKind.RIGID else [2]
+            assert np.all(force[idle] == 0.0), force
+            if isinstance(mech.object, RigidObject) and grasp.kind is GraspKind.PIN:
+                jac = d.efc_J[:d.nefc * plant.mj_model.nv].reshape(d.nefc, -1)
+                general = jac[rows & (d.efc_id == k)][:, pose_dofs].T @ force
+                lever = d.site_xpos[plant.mj_model.site(f"object@{grasp.arm}").id][:2] - pose[:2]
+                assert general[2] == pytest.approx(lever[0] * general[1] - lever[1] * general[0],
+                                                   abs=1e-12 * (1 + abs(general).max()))
 
 
-# ------------------------------------------------------------------------ closed loop
-_RUNS: dict = {}
+@pytest.mark.parametrize("name", list(CASES))
+def test_static_hold(name):
+    """At the static torques of the plant's mechanism the wrenches are the model's
+    constrained_dynamics wrenches and nothing moves.
+
+    At the reset: within 1e-3 of the largest wrench (the impedance's ~1e-4 at an instant,
+    times up to ~4 for MuJoCo's diagonal estimate; measured 1.9e-5 (heavy five-bar) to
+    3.6e-4 (biped)). After 10 ms (20 time constants) at u = 0: within 1e-6 (measured
+    <= 1.1e-7, the five-bar); the object has moved < 1e-8 m and the joints < 1e-6 m / the
+    shortest link (both the closure's deflection, measured 3e-9 m and 4e-7 m/m);
+    accelerations < 1e-5 g / shortest link (measured <= 6e-8 of it)."""
+    plant = plant_of(name)
+    mech, q, pose, tau = start(name)
+    _, expected = constrained_dynamics(mech, q, np.zeros_like(q), tau)
+    expected = np.concatenate(expected)
+    scale = np.abs(expected).max()
+    shortest = min(link.length for arm in mech.arms for link in arm.links)
+    data = plant.reset(q, pose, tau)
+    assert np.abs(plant.observe(data).wrenches - expected).max() < 1e-3 * scale
+    for _ in range(10):
+        plant.step(data, np.zeros_like(tau), 1e-3)
+    seen = plant.observe(data)
+    assert np.abs(seen.wrenches - expected).max() < 1e-6 * scale
+    assert np.abs(seen.pose - pose).max() < 1e-8
+    assert np.abs(seen.theta - q).max() * shortest < 1e-6
+    for accel in plant.accelerations(data):
+        assert np.abs(accel).max() < 1e-5 * mech.gravity / shortest
 
 
-def _run(plant_name, case, link_mass=1e-3):
-    key = (plant_name, case, link_mass)
-    if key not in _RUNS:
-        model = FiveBar()
-        trajectory, start, duration = {
-            "line": (Line((0.1, 0.1), (0.9, 0.1), 1.0), (0.05, 0.05), 1.0),
-            "circle": (Circle((0.5, 1.55), 0.25, 2.0), (0.8, 1.55), 2.0),
-        }[case]
-        plant = (ReducedPlant(model, torque_limit=150.0) if plant_name == "reduced"
-                 else MujocoPlant(model, torque_limit=150.0, link_mass=link_mass))
-        _RUNS[key] = simulate(plant, TrajectoryForceController(model, trajectory),
-                              initial_position=start, duration=duration, control_period=1e-3)
-    return _RUNS[key]
+# ----------------------------------------------------------------- open loop
+@pytest.mark.parametrize("name", list(CASES))
+def test_open_loop_matches_the_reduced_plant(name):
+    """100 ms of a fixed torque rate from rest: MuJoCo follows the reduced plant of the same
+    mechanism (RK4 at 0.1 ms on both; the object moves 0.9-24 mm, the wrenches change by
+    0.07-140 N, joints reach 0.5-6 rad/s).
 
-
-def _differences(case, link_mass=1e-3):
-    engine, reduced = _run("mujoco", case, link_mass), _run("reduced", case)
-    t = engine.time
-    position = np.linalg.norm(engine.position - reduced.position, axis=1)
-    force = np.linalg.norm(engine.interaction_force - reduced.interaction_force, axis=1)
-    return engine, position[t >= 0.5].max(), force[t >= 0.1].max()
-
-
-@pytest.mark.parametrize("case", ["line", "circle"])
-def test_closed_loop_matches_the_reduced_plant(case, tmp_path):
-    """The paper's loop on MuJoCo (1 g links) follows the reduced plant.
-
-    Measured (link_mass 1e-3 kg, RK4, h = 0.1 ms): position difference after
-    0.5 s 8.1e-6 m (line) and 3.2e-6 m (circle); interaction-force difference
-    after 0.1 s 0.098 N and 0.0096 N; closure error <= 5.1e-7 m. The position
-    and force differences are the links' mass: they scale linearly with it
-    (8.1e-7 m and 0.0097 N on the line at 1e-4 kg, checked below) and do not
-    change when the MuJoCo step is halved. Tolerances: 1e-5 m after 0.5 s, when
-    the start transient (joint 1 saturated at 150 N m, 8e-5 m apart) has decayed;
-    0.5 N after 0.1 s, when the force loop (300 1/s) has settled; 1e-5 m on the
-    closure, twenty times the soft constraint's measured drift.
+    Wrenches: within 1e-4 of the largest after 5 ms (10 constraint time constants; measured
+    2.7e-5 of it on the redundant box at 6 rad/s - the RK4 error on the stiff constraint
+    mode ~ (timestep / timeconst)^4 |q'|^2 - and <= 1.2e-6 elsewhere), within 1e-3 from the
+    reset on (the first samples' impedance deficit, as in test_static_hold; measured
+    <= 3e-4, the biped). Object pose: < 1e-7 m (measured
+    <= 1.3e-8 m). Joints (wrapped: the reduced plant's inverse kinematics wraps them):
+    < 5e-6 rad (measured 1e-6 rad on the five-bar, whose 1 g links follow the deflected
+    closure, <= 1.2e-7 rad elsewhere). Closure: < 1e-6 m (measured 8e-7 m on the five-bar's
+    light arms, <= 3e-8 m elsewhere) and > 0 (it is enforced numerically).
     """
-    engine, position, force = _differences(case)
-    assert engine.success, engine.message
-    assert engine.reports_closure and engine.closure_error.shape == engine.time.shape
-    assert position < 1e-5
-    assert force < 0.5
-    assert np.max(engine.closure_error) < 1e-5
-    assert np.max(engine.closure_error) > 0.0             # enforced numerically, so not exact
-
-    path = tmp_path / "timeseries.csv"
-    engine.write_csv(path)
-    header = path.read_text().splitlines()[0].split(",")
-    assert header[-1] == "closure_error"
-    table = np.loadtxt(path, delimiter=",", skiprows=1)
-    np.testing.assert_allclose(table[:, -1], engine.closure_error, rtol=1e-9, atol=1e-18)
-    reduced_header = _run("reduced", case).columns
-    assert "closure_error" not in reduced_header
+    engine, reduced = open_loop(name)
+    scale = max(np.abs(o.wrenches).max() for o in reduced)
+    assert worst(engine[5:], reduced[5:], lambda o: o.wrenches) < 1e-4 * scale
+    assert worst(engine, reduced, lambda o: o.wrenches) < 1e-3 * scale
+    assert worst(engine, reduced, lambda o: o.pose) < 1e-7
+    assert worst(engine, reduced, lambda o: o.theta, wrapped=True) < 5e-6
+    closure = [o.closure_error for o in engine]
+    assert 0.0 < max(closure) < 1e-6
+    moved = max(np.abs(o.pose - reduced[0].pose).max() for o in reduced)
+    assert moved > 5e-4       # the comparison is not of two resting chains
 
 
-def test_closed_loop_difference_is_the_links_mass():
-    """Ten times lighter links, ten times closer to the reduced plant (line, to +/- 30 %)."""
-    _, position_3, force_3 = _differences("line", 1e-3)
-    _, position_4, force_4 = _differences("line", 1e-4)
-    assert 7.0 < position_3 / position_4 < 13.0
-    assert 7.0 < force_3 / force_4 < 13.0
+def test_step_integrates_and_saturates_the_torque_state():
+    """The torque state is the saturating integrator exactly, per joint limit."""
+    mech, q, pose, tau = start("dual_arm_box")
+    limits = tuple(float(v) for v in np.linspace(20.0, 30.0, mech.joint_count))
+    plant = MujocoPlant(mech, torque_limit=limits)
+    data = plant.reset(q, pose, tau)
+    u = np.array([1e6, -1e6, 0.0, 2e3, -2e3, 0.0])
+    plant.step(data, u, 1e-3)
+    np.testing.assert_array_equal(data.tau, saturated_torque(tau, u, 1e-3, np.array(limits)))
+    assert data.tau[0] == limits[0] and data.tau[1] == -limits[1]
+    np.testing.assert_array_equal(plant.observe(data).torque, data.tau)
+    np.testing.assert_allclose(data.mjdata.ctrl, data.tau)     # the observed state's torque
 
 
 def test_an_unstable_step_is_reported_not_reset_silently(tmp_path, monkeypatch):
-    """MuJoCo resets the data when the state blows up (|qvel| > 1e10); the plant reports it instead."""
+    """MuJoCo resets the data when the state blows up (|qvel| > 1e10); the plant reports it."""
     monkeypatch.chdir(tmp_path)     # MuJoCo writes its warning to MUJOCO_LOG.TXT in the cwd
-    model = FiveBar()
-    plant = MujocoPlant(model)
-    theta_L = model.inverse_kinematics((0.5, 1.2))[0:2]
-    data = plant.reset(theta_L, model.equilibrium_torques(theta_L, FORCE_SETPOINT))
+    plant = plant_of("five_bar")
+    _, q, pose, tau = start("five_bar")
+    data = plant.reset(q, pose, tau)
     plant.step(data, np.zeros(4), 1e-3)
-    plant.observe(data)                                     # a healthy period reads fine
-    data.mjdata.qvel[plant.joint_addresses()[1][0]] = 1e11
+    plant.observe(data)
+    data.mjdata.qvel[plant.dof_addresses[0][0]] = 1e11
     plant.step(data, np.zeros(4), 1e-3)
     with pytest.raises(FloatingPointError, match="unstable"):
         plant.observe(data)
+
+
+# ------------------------------------------------------------------------ closed loop
+@functools.lru_cache(maxsize=None)
+def paper_line(kind: str, link_mass: float = 1e-3):
+    """The paper's line for 0.2 s on a plant of the paper's five-bar (controller: massless
+    links, as in the paper)."""
+    plant = make_plant(kind, FiveBar(), torque_limit=150.0, link_mass=link_mass)
+    controller = TrajectoryForceController(FiveBar(), Line((0.1, 0.1), (0.9, 0.1), 1.0))
+    return simulate(plant, controller, initial_position=(0.05, 0.05), duration=0.2,
+                    control_period=1e-3)
+
+
+def test_closed_loop_follows_the_reduced_plant():
+    """The paper's controller on MuJoCo (1 g links) follows the reduced plant.
+
+    The controller's model has massless links, so the links' mass is unmodelled load:
+    measured after 0.1 s (the saturated start transient has passed) 7e-5 m of position and
+    0.047 N of F_I (the old five-bar validation: 8 um after 0.5 s, 0.1 N). Tolerances 2e-4 m
+    and 0.1 N. Ten times lighter links bring both ~10x closer (measured 8.5x: the soft
+    closure adds ~1 um at 0.1 g); 5x to 15x allowed. Closure < 1e-5 m (measured 1.8e-6 m at
+    1 g, 1.8e-5 m at 0.1 g: the deflection grows as 1 / link mass).
+    """
+    engine, reduced = paper_line("mujoco"), paper_line("reduced")
+    assert engine.success, engine.message
+    assert engine.reports_closure and not reduced.reports_closure
+    late = engine.time >= 0.1
+    gaps = {}
+    for mass in (1e-3, 1e-4):
+        run_ = paper_line("mujoco", mass)
+        position = np.linalg.norm(run_.position - reduced.position, axis=1)[late].max()
+        force = np.linalg.norm(run_.interaction_force - reduced.interaction_force,
+                               axis=1)[late].max()
+        gaps[mass] = (position, force)
+    assert gaps[1e-3][0] < 2e-4 and gaps[1e-3][1] < 0.1
+    ratio = np.array(gaps[1e-3]) / np.array(gaps[1e-4])
+    assert np.all((ratio > 5.0) & (ratio < 15.0)), ratio
+    assert 0.0 < engine.closure_error.max() < 1e-5

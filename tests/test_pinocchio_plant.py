@@ -1,22 +1,18 @@
-"""The Pinocchio plant: model construction, constrained dynamics, and the closed loop.
+"""The Pinocchio plant of any planar chain: its model, its start, the sign and frame of its
+contact forces, its dynamics against the reduced model and against MuJoCo, the quaternion
+conventions of the two engines, and the paper's loop.
 
-Pinocchio simulates the five-bar as a tree (left arm carrying the object, right
-arm) closed by a rigid point constraint, with thin-rod links of small mass
-``link_mass``; the reduced model (FiveBar, eq. (4)) has massless links. The two
-must therefore agree up to terms of first order in link_mass / object_mass,
-which is what the tolerances below scale with.
-
-Scale of the link-mass terms: a link adds at most m_l l^2 to the joint-space
-inertia and m_l g l to the gravity torques, against m l^2 and m g l from the
-object (m = object_mass), i.e. a relative m_l / m. Mapping joint torques through
-the arm Jacobians amplifies this by at most cond(Gamma)^2 ~ 1 / sin^2(elbow)
-<= 25 for the sampled states (|sin theta2|, |sin theta4| > 0.2). The bound used
-is 50 m_l / m relative, twice that; the measured worst case over the 48 states
-is 16 m_l / m for accelerations and 6.2 m_l / m for F2.
+Pinocchio closes every grasp with a RIGID constraint (proximal algorithm, converged to
+1e-10 N) and integrates by RK4 at 0.25 ms with a Baumgarte correction, so it follows the
+reduced plant of the same mechanism (link masses included) to RK4's truncation error; the
+MuJoCo comparisons carry MuJoCo's soft constraint (see test_mujoco_plant.py).
 """
 
 from __future__ import annotations
 
+import functools
+import importlib.util
+import math
 import sys
 
 import numpy as np
@@ -24,293 +20,354 @@ import pytest
 
 pin = pytest.importorskip("pinocchio")
 
-from _random_states import ELBOW_SETS, LINK_SETS, make_model, sample_state  # noqa: E402
+from _mechanisms import CASES  # noqa: E402
 
-from closedchain import (Circle, FiveBar, Line, ReducedPlant,  # noqa: E402
-                         TrajectoryForceController, simulate)
-from closedchain.simulation.pinocchio_plant import (  # noqa: E402
-    OBJECT_FRAME, RIGHT_TIP_FRAME, PinocchioPlant, closure_constraint, fivebar_pinocchio_model)
+from closedchain import FiveBar, Line, ReducedPlant, TrajectoryForceController, simulate  # noqa: E402
+from closedchain.errors import ParameterError  # noqa: E402
+from closedchain.model.closure import Chart  # noqa: E402
+from closedchain.model.dynamics import constrained_dynamics  # noqa: E402
+from closedchain.model.internal import check_internal_definition, grasp_matrix  # noqa: E402
+from closedchain.model.mechanism import GraspKind, RigidObject  # noqa: E402
+from closedchain.model.planar import ArmState, object_terms  # noqa: E402
+from closedchain.model.statics import static_torques  # noqa: E402
+from closedchain.simulation._engine_common import quaternion_z  # noqa: E402
+from closedchain.simulation.pinocchio_plant import (PinocchioPlant,  # noqa: E402
+                                                    mechanism_pinocchio_model)
 from closedchain.simulation.plant import saturated_torque  # noqa: E402
+from closedchain.simulation.plants import make_plant  # noqa: E402
 
-#: Relative first-order link-mass bound (see the module docstring): |error| <= K m_l / m * scale.
-K_LINK = 50.0
-LINK_MASSES = (1e-3, 1e-2)
-STATES_PER_CASE = 4      # 3 link sets x 4 assembly modes x 4 = 48 states
-
-
-def _states(model, rng, n):
-    """n random consistent states (q (4,), v (4,)) and torques (4,) in [-100, 100] N m."""
-    for _ in range(n):
-        theta_L, theta_R, w_L, w_R = sample_state(model, rng)
-        yield (np.concatenate([theta_L, theta_R]), np.concatenate([w_L, w_R]),
-               rng.uniform(-100.0, 100.0, 4))
+#: As in test_mujoco_plant.py: torque-rate scale per case (1 = a gravity torque per 0.1 s).
+RATE_FACTOR = {"three_finger_disc": 0.1, "biped_stance": 0.3}
+OPEN_LOOP_STEPS = 100
+LIMIT = 1e4
 
 
-def _at(plant, q, v, tau):
-    """Plant data placed at an arbitrary consistent state (q, v) with torque state tau."""
-    data = plant.reset(q[0:2], tau)
-    data.q, data.v = q.copy(), v.copy()
-    return data
+def wrap(angle):
+    return (np.asarray(angle, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
 
 
-# ----------------------------------------------------------------- the model
-@pytest.mark.parametrize("lengths", LINK_SETS)
-@pytest.mark.parametrize("elbows", ELBOW_SETS)
-def test_model_builds_and_matches_forward_kinematics(lengths, elbows):
-    model = make_model(lengths, elbows)
-    plant = PinocchioPlant(model)
-    robot = fivebar_pinocchio_model(model)
-    assert (robot.nq, robot.nv) == (4, 4)
-    assert [robot.names[i] for i in range(1, 5)] == ["theta1", "theta2", "theta3", "theta4"]
-    assert list(robot.idx_qs[1:5]) == [0, 1, 2, 3]
-    # Mass: four links of 1e-3 kg plus the object.
-    assert sum(inertia.mass for inertia in robot.inertias) == pytest.approx(
-        model.object_mass + 4e-3, rel=1e-14)
-    np.testing.assert_array_equal(robot.gravity.linear, [0.0, -model.gravity, 0.0])
+def definition(mechanism) -> str:
+    try:
+        check_internal_definition(mechanism, "paper")
+        return "paper"
+    except ParameterError:
+        return "virtual_linkage"
 
-    theta_L = model.inverse_kinematics(_point(model))[0:2]
-    data = plant.reset(theta_L, np.zeros(4))
-    theta = model.inverse_kinematics(model.object_position(theta_L))
-    np.testing.assert_array_equal(data.q[0:2], theta_L)      # the given angles, exactly
-    np.testing.assert_array_equal(data.q[2:4], theta[2:4])   # the right arm by the chain's IK
-    np.testing.assert_allclose(theta[0:2], theta_L, rtol=0, atol=1e-12)   # IK round trip
-    np.testing.assert_array_equal(data.v, np.zeros(4))
+
+@functools.lru_cache(maxsize=None)
+def plant_of(name: str, kind: str = "pinocchio"):
+    if kind == "mujoco":
+        from closedchain.simulation.mujoco_plant import MujocoPlant
+        return MujocoPlant(CASES[name][0](), torque_limit=LIMIT)
+    return PinocchioPlant(CASES[name][0](), torque_limit=LIMIT)
+
+
+def start(name: str):
+    """(mechanism, q, pose, tau): at rest at the case's chart point, static torques of the
+    plant's mechanism with internal coordinates 1 N (N m)."""
+    mech = plant_of(name).model
+    q, pose = (np.array(v, dtype=float) for v in Chart(mech).configuration(CASES[name][1]))
+    tau = static_torques(mech, q, pose, np.ones(mech.internal_count), definition(mech))
+    return mech, q, pose, tau
+
+
+def torque_rate(name: str, mech) -> np.ndarray:
+    length = np.mean([link.length for arm in mech.arms for link in arm.links])
+    total = mech.object.mass + sum(link.mass for arm in mech.arms for link in arm.links)
+    scale = RATE_FACTOR.get(name, 1.0) * mech.gravity * total * length / mech.joint_count / 0.1
+    return scale * np.random.default_rng(sorted(CASES).index(name)).standard_normal(
+        mech.joint_count)
+
+
+def run(plant, q, pose, tau, u, steps=OPEN_LOOP_STEPS):
+    data = plant.reset(q, pose, tau)
+    seen = [plant.observe(data)]
+    for _ in range(steps):
+        plant.step(data, u, 1e-3)
+        seen.append(plant.observe(data))
+    return seen
+
+
+@functools.lru_cache(maxsize=None)
+def open_loop(name: str, kind: str):
+    """Observations of the case's 100 ms open-loop run on ``kind``."""
+    mech, q, pose, tau = start(name)
+    plant = (ReducedPlant(mech, torque_limit=LIMIT, substeps=10) if kind == "reduced"
+             else plant_of(name, kind))
+    return run(plant, q, pose, tau, torque_rate(name, mech))
+
+
+def worst(a, b, get, wrapped=False) -> float:
+    return max(float(np.max(np.abs(wrap(get(x) - get(y)) if wrapped else get(x) - get(y))))
+               for x, y in zip(a, b))
+
+
+def moving_states(name, count=3, seed=3):
+    """(q, q_dot, pose, pose_dot, tau) consistent moving states at the case's start."""
+    mech, q, pose, _ = start(name)
+    chart, rng = Chart(mech), np.random.default_rng(seed)
+    for _ in range(count):
+        q_dot, pose_dot = (np.array(v, dtype=float)
+                           for v in chart.rates(q, pose, rng.standard_normal(chart.size)))
+        yield q, q_dot, pose, pose_dot, 5.0 * rng.standard_normal(mech.joint_count)
+
+
+# ----------------------------------------------------------------------------- model
+@pytest.mark.parametrize("name", list(CASES))
+def test_model_layout_and_masses(name):
+    """Joints arm.k in the model's order, then the object's (x, y[, angle]); q = v = (q,
+    pose) in size; frames for every tip and grasp point; the bodies carry exactly the plant
+    mechanism's masses; gravity along -y."""
+    plant = plant_of(name)
+    mech, robot = plant.model, plant.pinocchio_model
+    size = mech.object.pose_size
+    names = list(mech.joint_names) + ["object.x", "object.y", "object.angle"][:size]
+    assert [robot.names[i] for i in range(1, robot.njoints)] == names
+    assert robot.nq == robot.nv == mech.joint_count + size
+    assert list(robot.idx_qs[1:]) == list(range(robot.nq))
+    for grasp in mech.grasps:
+        assert robot.existFrame(f"{grasp.arm}.tip") and robot.existFrame(f"object@{grasp.arm}")
+    links = sum(link.mass for arm in mech.arms for link in arm.links)
+    assert sum(i.mass for i in robot.inertias) == pytest.approx(links + mech.object.mass,
+                                                                rel=1e-14)
+    np.testing.assert_array_equal(robot.gravity.linear, [0.0, -mech.gravity, 0.0])
+    kinds = [pin.ContactType.CONTACT_6D if g.kind is GraspKind.RIGID
+             else pin.ContactType.CONTACT_3D for g in mech.grasps]
+    assert [c.type for c in plant.constraint_models] == kinds
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_reset_is_the_given_configuration_at_rest(name):
+    """q = (q, pose) exactly, v = 0; Pinocchio's tip frames are the model's forward
+    kinematics (rounding of lengths <= 1 m: 1e-12 m), so the closure holds to rounding."""
+    plant = plant_of(name)
+    mech, q, pose, tau = start(name)
+    data = plant.reset(q, pose, tau)
+    np.testing.assert_array_equal(data.q, np.r_[q, pose])
+    assert not np.any(data.v)
     seen = plant.observe(data)
-    # The IK closes the loop up to rounding (~1e-16 m on lengths ~1 m).
+    np.testing.assert_array_equal(seen.theta, q)
+    np.testing.assert_array_equal(seen.pose, pose)
     assert seen.closure_error < 1e-12
-
-    pdata = robot.createData()
-    pin.forwardKinematics(robot, pdata, data.q)
-    pin.updateFramePlacements(robot, pdata)
-    left = model.left_arm.joint_positions(theta[0:2])     # base, elbow, tip
-    right = model.right_arm.joint_positions(theta[2:4])
-    world = {"elbow L": pdata.oMi[2].translation, "elbow R": pdata.oMi[4].translation,
-             "base R": pdata.oMi[3].translation,
-             "object": pdata.oMf[robot.getFrameId(OBJECT_FRAME)].translation,
-             "tip R": pdata.oMf[robot.getFrameId(RIGHT_TIP_FRAME)].translation}
-    expected = {"elbow L": left[1], "elbow R": right[1], "base R": right[0], "object": left[2],
-                "tip R": right[2]}
-    for name, position in world.items():
-        # A few rounded products of lengths ~1 m: agreement to 1e-12 m.
-        np.testing.assert_allclose(position[0:2], expected[name], rtol=0, atol=1e-12, err_msg=name)
-        assert position[2] == 0.0
-    np.testing.assert_allclose(seen.position, left[2], rtol=0, atol=1e-12)
+    robot = plant.pinocchio_model
+    check = robot.createData()
+    pin.framesForwardKinematics(robot, check, data.q)
+    for arm in mech.arms:
+        st = ArmState(arm, q[mech.joint_slice(arm.name)])
+        frame = check.oMf[robot.getFrameId(f"{arm.name}.tip")]
+        np.testing.assert_allclose(frame.translation, [*st.tip, 0.0], atol=1e-12)
+        rotation = frame.rotation
+        assert math.atan2(rotation[1, 0], rotation[0, 0]) == pytest.approx(
+            float(wrap(st.tip_angle)), abs=1e-12)
 
 
-def _point(model):
-    """A reachable object position well inside both arms' reach (the arms' common mid-reach)."""
-    l0 = model.base_separation
-    (l1, l2), (l3, l4) = model.left_links, model.right_links
-    r_left, r_right = 0.5 * (abs(l1 - l2) + l1 + l2), 0.5 * (abs(l3 - l4) + l3 + l4)
-    # Intersection (upper) of the circles of radius r_left about (0, 0) and r_right about (l0, 0).
-    x = (r_left**2 - r_right**2 + l0**2) / (2.0 * l0)
-    return np.array([x, np.sqrt(r_left**2 - x**2)])
-
-
-# ---------------------------------------------------- constrained dynamics
-def test_constraint_force_acts_on_the_object_in_world_axes():
-    """Pinocchio's own equations of motion fix the sign and frame of contact_force.
-
-    M a + nle - tau = J_obj^T f - J_tip^T f (x-y rows of the LOCAL_WORLD_ALIGNED point
-    Jacobians) holds with f = the plant's F2: the constraint pushes the object with +F2
-    and the right tip with -F2, in world axes. With reference_frame LOCAL the same force
-    comes back in the object frame, rotated by theta1 + theta2.
-    """
-    model = make_model(LINK_SETS[1], (-1, 1))
-    plant = PinocchioPlant(model)
-    robot = fivebar_pinocchio_model(model)
-    local = pin.StdVec_RigidConstraintModel()
-    local.append(closure_constraint(robot, reference_frame="LOCAL"))
-    local_datas = pin.StdVec_RigidConstraintData()
-    local_datas.append(local[0].createData())
-    local_data = robot.createData()
-    pin.initConstraintDynamics(robot, local_data, local, local_datas)
-    rng = np.random.default_rng(3)
-    for q, v, tau in _states(model, rng, 5):
-        data = _at(plant, q, v, tau)
-        a, force = plant.constrained_dynamics(data, q, v, tau)
-        check = robot.createData()
-        mass_matrix = pin.crba(robot, check, q)
-        mass_matrix = np.triu(mass_matrix) + np.triu(mass_matrix, 1).T
-        nle = pin.nonLinearEffects(robot, check, q, v)
-        pin.computeJointJacobians(robot, check, q)
-        pin.updateFramePlacements(robot, check)
-        world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        j_obj = pin.getFrameJacobian(robot, check, robot.getFrameId(OBJECT_FRAME), world)[0:2]
-        j_tip = pin.getFrameJacobian(robot, check, robot.getFrameId(RIGHT_TIP_FRAME), world)[0:2]
-        residual = mass_matrix @ a + nle - tau - (j_obj - j_tip).T @ force
-        # Rounding of terms up to ~|tau| = 100 N m and a proximal solution converged to
-        # 1e-10 N: 1e-8 N m.
-        np.testing.assert_allclose(residual, 0.0, atol=1e-8)
-
-        settings = pin.ProximalSettings(1e-10, 1e-10, 1e-8, 10)
-        a_local = pin.constraintDynamics(robot, local_data, q, v, tau, local, local_datas,
-                                         settings).copy()
-        np.testing.assert_allclose(a_local, a, rtol=1e-9, atol=1e-9)
-        rotation = check.oMf[robot.getFrameId(OBJECT_FRAME)].rotation
-        np.testing.assert_allclose(rotation[0:2, 0:2].T @ force,
-                                   local_datas[0].contact_force.linear[0:2], rtol=1e-9, atol=1e-9)
-        assert local_datas[0].contact_force.linear[2] == 0.0   # the redundant z row
-
-
-@pytest.mark.parametrize("lengths", LINK_SETS)
-def test_constrained_dynamics_match_reduced_model_to_first_order_in_link_mass(lengths):
-    """Accelerations and F2 agree with eq. (4) and arm statics up to O(link_mass).
-
-    Bound: K_LINK m_l / m relative (module docstring), on the scales |theta_L_ddot| +
-    g / l_min (link gravity gives errors ~ m_l g / (m l) even at zero acceleration) and
-    |F2| + m g. Linear scaling: going from m_l = 1e-3 to 1e-2 multiplies the error by 10,
-    up to the second-order terms (K m_l / m <= 0.05 relative); measured 9.86 to 10.02.
-    """
-    rng = np.random.default_rng(11)
-    for elbows in ELBOW_SETS:
-        model = make_model(lengths, elbows)
-        plants = {m_l: PinocchioPlant(model, link_mass=m_l) for m_l in LINK_MASSES}
-        for q, v, tau in _states(model, rng, STATES_PER_CASE):
-            theta_L, w_L = q[0:2], v[0:2]
-            a_ref = model.joint_acceleration(theta_L, w_L, tau)
-            f1_ref, f2_ref = model.arm_forces(theta_L, tau)
-            scale_a = np.linalg.norm(a_ref) + model.gravity / min(lengths)
-            scale_f = np.linalg.norm(f2_ref) + model.object_mass * model.gravity
-            errors = {}
-            for m_l, plant in plants.items():
-                data = _at(plant, q, v, tau)
-                a, force = plant.constrained_dynamics(data, q, v, tau)
-                bound = K_LINK * m_l / model.object_mass
-                error_a = np.linalg.norm(a[0:2] - a_ref)
-                error_f = np.linalg.norm(force - f2_ref)
-                assert error_a < bound * scale_a, (m_l, error_a, scale_a)
-                assert error_f < bound * scale_f, (m_l, error_f, scale_f)
-                # F1 = m a_obj + m g e_y - F2 from Pinocchio's object acceleration: same order.
-                seen = plant.observe(data)
-                f1_error = np.linalg.norm(seen.force_left - f1_ref)
-                assert f1_error < bound * (np.linalg.norm(f1_ref) + scale_f), (m_l, f1_error)
-                np.testing.assert_allclose(seen.force_right, force, rtol=0, atol=1e-9)
-                errors[m_l] = (error_a, error_f)
-            ratio = np.array(errors[1e-2]) / np.array(errors[1e-3])
-            assert np.all((ratio > 9.0) & (ratio < 11.0)), ratio
-
-
-def test_observation_kinematics_and_newton():
-    """observe(): joint state as stored, object motion equals FiveBar's, F1 + F2 = m (a + g e_y)."""
-    model = FiveBar()
-    plant = PinocchioPlant(model)
-    rng = np.random.default_rng(5)
-    for q, v, tau in _states(model, rng, 5):
-        data = _at(plant, q, v, tau)
-        seen = plant.observe(data)
-        np.testing.assert_array_equal(seen.theta, q)
-        np.testing.assert_array_equal(seen.theta_dot, v)
-        np.testing.assert_array_equal(seen.torque, tau)
-        # Exact kinematics in both: rounding only.
-        np.testing.assert_allclose(seen.position, model.object_position(q[0:2]), atol=1e-12)
-        np.testing.assert_allclose(seen.velocity, model.object_velocity(q[0:2], v[0:2]),
-                                   atol=1e-12)
-        a, force = plant.constrained_dynamics(data, q, v, tau)
-        gamma = model.Gamma1(q[0:2])
-        p_ddot = gamma @ a[0:2] + model.Gamma1_dot(q[0:2], v[0:2]) @ v[0:2]
-        np.testing.assert_allclose(seen.force_left + seen.force_right,
-                                   model.object_mass * (p_ddot + [0.0, model.gravity]),
-                                   rtol=1e-10, atol=1e-9)
-        assert seen.closure_error < 1e-12
-
-
-def test_step_integrates_and_saturates_the_torque_state():
-    model = FiveBar()
-    plant = PinocchioPlant(model, torque_limit=150.0)
-    theta = model.inverse_kinematics([0.5, 1.2])[0:2]
-    tau0 = model.equilibrium_torques(theta, [1.0, 1.5])
-    data = plant.reset(theta, tau0)
-    # Static torques hold the object: after 0.1 s at u = 0 it has moved by only the
-    # link-mass effects (the links' weight, ~1e-2 N, is not in the reduced model's
-    # equilibrium): ~ g m_l / m t^2 / 2 ~ 5e-6 m; bound 1e-4 m.
-    for _ in range(100):
-        plant.step(data, np.zeros(4), 1e-3)
-    np.testing.assert_array_equal(data.tau, tau0)
-    assert np.linalg.norm(plant.observe(data).position - [0.5, 1.2]) < 1e-4
-    u = np.array([1e6, -1e6, 2e3, -2e3])
-    before = data.tau.copy()
-    plant.step(data, u, 1e-3)
-    np.testing.assert_array_equal(data.tau, saturated_torque(before, u, 1e-3, 150.0))
-    assert data.tau[0] == 150.0 and data.tau[1] == -150.0
-
-
-def test_missing_pinocchio_raises_import_error(monkeypatch):
-    monkeypatch.setitem(sys.modules, "pinocchio", None)   # makes `import pinocchio` fail
+def test_reset_rejects_an_open_configuration_and_a_missing_pinocchio(monkeypatch):
+    mech, q, pose, tau = start("three_finger_disc")
+    with pytest.raises(ParameterError, match="does not close the chain"):
+        plant_of("three_finger_disc").reset(q, pose + 1e-4, tau)
+    monkeypatch.setitem(sys.modules, "pinocchio", None)     # `import pinocchio` fails
     with pytest.raises(ImportError, match=r"Pinocchio is not installed: pip install "
                                           r"'closedchain\[pinocchio\]'"):
         PinocchioPlant(FiveBar())
+    with pytest.raises(ImportError, match="Pinocchio is not installed"):
+        make_plant("pinocchio", FiveBar())
 
 
-# ------------------------------------------------------------- closed loop
-_RUNS: dict = {}
-
-LINE = (Line((0.1, 0.1), (0.9, 0.1), 1.0), (0.05, 0.05), 1.0)
-CIRCLE = (Circle((0.5, 1.55), 0.25, 2.0), (0.8, 1.55), 2.0)
-
-
-def _run(case, plant_kind, link_mass=1e-3):
-    key = (case, plant_kind, link_mass)
-    if key not in _RUNS:
-        trajectory, start, duration = {"line": LINE, "circle": CIRCLE}[case]
-        model = FiveBar()
-        plant = (PinocchioPlant(model, torque_limit=150.0, link_mass=link_mass)
-                 if plant_kind == "pinocchio" else ReducedPlant(model, torque_limit=150.0))
-        _RUNS[key] = simulate(plant, TrajectoryForceController(model, trajectory),
-                              initial_position=start, duration=duration, control_period=1e-3)
-    return _RUNS[key]
-
-
-@pytest.mark.parametrize("case", ["line", "circle"])
-def test_closed_loop_matches_reduced_plant(case):
-    """The paper's runs on Pinocchio agree with the reduced plant.
-
-    The controller's model has massless links; the plant's links (1e-3 kg each) add
-    unmodelled inertia and weight, which the loop (no integral action) leaves as a small
-    offset. Measured: line 8.1e-6 m (at t = 1 s, the line's stop) and 0.098 N; circle
-    3.2e-6 m and 0.0096 N; closure error 4e-12 m (line), 5e-13 m (circle). These scale
-    linearly with the link mass (next test), so they are the links' physics, not integration
-    error. Tolerances: 1e-5 m after 0.5 s, 0.5 N after the 0.1 s force transient, 1e-5 m
-    closure (Baumgarte w = 100 rad/s holds it ~6 orders below).
-    """
-    pinocchio_run, reduced_run = _run(case, "pinocchio"), _run(case, "reduced")
-    assert pinocchio_run.success and reduced_run.success
-    assert pinocchio_run.reports_closure and not reduced_run.reports_closure
-    t = pinocchio_run.time
-    np.testing.assert_array_equal(t, reduced_run.time)
-    position_gap = np.linalg.norm(pinocchio_run.position - reduced_run.position, axis=1)
-    force_gap = np.linalg.norm(pinocchio_run.interaction_force - reduced_run.interaction_force,
-                               axis=1)
-    assert position_gap[t >= 0.5].max() < 1e-5
-    assert force_gap[t >= 0.1].max() < 0.5
-    assert pinocchio_run.closure_error.max() < 1e-5
-    # Both plants still do what the paper claims: on the path, forces at the set-point.
-    assert pinocchio_run.position_error[t >= 0.5].max() < 1e-3
-    assert pinocchio_run.force_error[t >= 0.1].max() < 0.5
+# -------------------------------------------------------------- contact forces
+@pytest.mark.parametrize("name", list(CASES))
+def test_contact_forces_are_the_arms_wrenches_on_the_object(name):
+    """Sign and frame of the readout, by Pinocchio's own equations of motion:
+    M a + nle - tau = sum_c (J_obj,c - J_tip,c)^T f_c with J the LOCAL_WORLD_ALIGNED 6-D
+    frame Jacobians of the grasp frame (object) and the tip frame, f_c the stacked contact
+    force (3-D pin: linear; 6-D rigid: linear and angular): f_c acts ON THE OBJECT at the
+    grasp point, world axes, and -f_c on the tip. And through the model's grasp matrix:
+    sum_i G_i w_i = M_o x_o'' + h_o. Moving states, arbitrary torques; rounding and the
+    proximal tolerance (1e-10 N) on terms <= ~100: 1e-8."""
+    plant = plant_of(name)
+    mech, robot = plant.model, plant.pinocchio_model
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    n = mech.joint_count
+    for q, q_dot, pose, pose_dot, tau in moving_states(name):
+        data = plant.reset(q, pose, tau)
+        data.v = np.r_[q_dot, pose_dot]
+        seen = plant.observe(data)
+        a = np.concatenate(plant.accelerations(data))
+        check = robot.createData()
+        mass_matrix = pin.crba(robot, check, data.q)
+        mass_matrix = np.triu(mass_matrix) + np.triu(mass_matrix, 1).T
+        residual = mass_matrix @ a + pin.nonLinearEffects(robot, check, data.q, data.v)
+        residual -= np.r_[tau, np.zeros(robot.nv - n)]
+        pin.computeJointJacobians(robot, check, data.q)
+        pin.updateFramePlacements(robot, check)
+        for grasp, constraint in zip(mech.grasps, data.constraint_datas):
+            rows = slice(0, 6) if grasp.kind is GraspKind.RIGID else slice(0, 3)
+            force = constraint.contact_force.vector[rows]
+            j_obj = pin.getFrameJacobian(robot, check, robot.getFrameId(f"object@{grasp.arm}"),
+                                         lwa)
+            j_tip = pin.getFrameJacobian(robot, check, robot.getFrameId(f"{grasp.arm}.tip"), lwa)
+            residual -= (j_obj[rows] - j_tip[rows]).T @ force
+        np.testing.assert_allclose(residual, 0.0, atol=1e-8)
+        m_o, h_o = object_terms(mech.object, pose, pose_dot, mech.gravity)
+        newton = np.asarray(m_o) @ a[n:] + np.asarray(h_o)
+        np.testing.assert_allclose(np.asarray(grasp_matrix(mech, pose)) @ seen.wrenches, newton,
+                                   atol=1e-8 * (1 + np.abs(newton).max()))
 
 
-def test_closed_loop_gap_scales_with_link_mass():
-    """Line run with 1e-4 kg links: the gap to the reduced plant shrinks 10x (measured 9.99x)."""
-    reduced = _run("line", "reduced")
-    gaps = []
-    for link_mass in (1e-3, 1e-4):
-        run = _run("line", "pinocchio", link_mass)
-        assert run.success
-        gaps.append(np.linalg.norm(run.position - reduced.position, axis=1)[run.time >= 0.5].max())
-    # First order in m_l / m ~ 1e-4: the ratio is 10 to well within 10 %.
-    assert 9.0 < gaps[0] / gaps[1] < 11.0, gaps
+@pytest.mark.parametrize("name", list(CASES))
+def test_static_hold(name):
+    """At the static torques the wrenches are the model's constrained_dynamics wrenches
+    (1e-10 of the largest: the proximal tolerance and rounding, measured <= 2.6e-13) and
+    the accelerations vanish (< 1e-9 g / shortest link; measured <= 3.2e-12 of it); after
+    20 ms at u = 0 nothing has moved by more than 1e-12 (m, rad)."""
+    plant = plant_of(name)
+    mech, q, pose, tau = start(name)
+    _, expected = constrained_dynamics(mech, q, np.zeros_like(q), tau)
+    expected = np.concatenate(expected)
+    shortest = min(link.length for arm in mech.arms for link in arm.links)
+    data = plant.reset(q, pose, tau)
+    assert np.abs(plant.observe(data).wrenches - expected).max() < 1e-10 * np.abs(expected).max()
+    for accel in plant.accelerations(data):
+        assert np.abs(accel).max() < 1e-9 * mech.gravity / shortest
+    for _ in range(20):
+        plant.step(data, np.zeros_like(tau), 1e-3)
+    assert np.abs(data.q - np.r_[q, pose]).max() < 1e-12
 
 
-def test_write_csv_has_closure_error_column(tmp_path):
-    run = _run("circle", "pinocchio")
-    path = tmp_path / "timeseries.csv"
-    run.write_csv(path)
-    with open(path) as handle:
-        header = handle.readline().strip().split(",")
-    assert header[-1] == "closure_error"
-    assert header == run.columns
-    table = np.loadtxt(path, delimiter=",", skiprows=1)
-    assert table.shape == (len(run.time), len(header))
-    # Written with %.10g: ten significant digits.
-    np.testing.assert_allclose(table[:, -1], run.closure_error, rtol=1e-9, atol=0)
-    assert np.all(table[:, -1] < 1e-5)
+@pytest.mark.parametrize("name", list(CASES))
+def test_open_loop_matches_the_reduced_plant(name):
+    """100 ms of a fixed torque rate from rest (the runs of test_mujoco_plant.py): Pinocchio
+    (RK4 0.25 ms, rigid constraints) follows the reduced plant (RK4 0.1 ms) to the RK4
+    truncation error. Measured: wrenches <= 8e-9 of the largest (the redundant box at
+    6 rad/s; <= 3.1e-10 elsewhere), pose <= 9e-13 m, joints <= 9e-12 rad, closure
+    <= 4.3e-12 m (Baumgarte). Tolerances: 1e-7 relative, 1e-10 m, 1e-9 rad, 1e-10 m:
+    between 12x and 100x the measured, still 6 orders below the motion."""
+    engine, reduced = open_loop(name, "pinocchio"), open_loop(name, "reduced")
+    scale = max(np.abs(o.wrenches).max() for o in reduced)
+    assert worst(engine, reduced, lambda o: o.wrenches) < 1e-7 * scale
+    assert worst(engine, reduced, lambda o: o.pose) < 1e-10
+    assert worst(engine, reduced, lambda o: o.theta, wrapped=True) < 1e-9
+    assert max(o.closure_error for o in engine) < 1e-10
+    assert max(np.abs(o.pose - reduced[0].pose).max() for o in reduced) > 5e-4
+
+
+@pytest.mark.parametrize("name", list(CASES))
+def test_mujoco_and_pinocchio_agree(name):
+    """The two engines report the same wrenches (same sign, same frame, moment about the
+    grasp point): on the open-loop runs after 5 ms within 1e-4 of the largest (MuJoCo's
+    soft constraint, test_mujoco_plant.py; measured <= 2.7e-5), and at rest after 10 ms
+    within 1e-6 (measured <= 1.1e-7)."""
+    pytest.importorskip("mujoco")
+    engine, reference = open_loop(name, "mujoco"), open_loop(name, "pinocchio")
+    scale = max(np.abs(o.wrenches).max() for o in reference)
+    assert worst(engine[5:], reference[5:], lambda o: o.wrenches) < 1e-4 * scale
+    mech, q, pose, tau = start(name)
+    held = []
+    for kind in ("mujoco", "pinocchio"):
+        plant = plant_of(name, kind)
+        data = plant.reset(q, pose, tau)
+        for _ in range(10):
+            plant.step(data, np.zeros_like(tau), 1e-3)
+        held.append(plant.observe(data).wrenches)
+    assert np.abs(held[0] - held[1]).max() < 1e-6 * np.abs(held[1]).max()
+
+
+def _rz(angle):
+    c, s = math.cos(angle), math.sin(angle)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def test_quaternion_order_mujoco_wxyz_pinocchio_xyzw():
+    """A body turned by 0.7 rad about z through the quaternion the MJCF writer uses: MuJoCo
+    reads it (w, x, y, z) and reports that rotation; Pinocchio's XYZQUAT and coefficient
+    vectors are (x, y, z, w): the reordered quaternion gives the same matrix, the one
+    passed unchanged another rotation. And in the plants: the box's right grasp frame
+    (grasp angle pi, object turned 0.1 rad) is the same rotation in both engines."""
+    mujoco = pytest.importorskip("mujoco")
+    angle = 0.7
+    w, x, y, z = quaternion_z(angle)
+    m = mujoco.MjModel.from_xml_string(
+        f'<mujoco><worldbody><body name="b" quat="{w!r} {x!r} {y!r} {z!r}">'
+        '<geom type="sphere" size="0.1"/></body></worldbody></mujoco>')
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    np.testing.assert_allclose(d.xquat[1], [w, x, y, z], atol=1e-15)
+    np.testing.assert_allclose(d.xmat[1].reshape(3, 3), _rz(angle), atol=1e-15)
+    wxyz = d.xquat[1]
+    xyzw = np.r_[wxyz[1:], wxyz[0]]
+    np.testing.assert_allclose(pin.XYZQUATToSE3(np.r_[0.0, 0.0, 0.0, xyzw]).rotation,
+                               _rz(angle), atol=1e-15)
+    np.testing.assert_allclose(pin.Quaternion(*wxyz).toRotationMatrix(), _rz(angle), atol=1e-15)
+    np.testing.assert_allclose(pin.Quaternion(wxyz).coeffs(), wxyz)   # a vector is (x,y,z,w)
+    wrong = pin.XYZQUATToSE3(np.r_[0.0, 0.0, 0.0, wxyz]).rotation
+    assert np.abs(wrong - _rz(angle)).max() > 0.5
+
+    mech, q, pose, tau = start("dual_arm_box")
+    assert pose[2] == pytest.approx(0.1)
+    mj_plant, pin_plant = plant_of("dual_arm_box", "mujoco"), plant_of("dual_arm_box")
+    mj_data = mj_plant.reset(q, pose, tau)
+    robot = pin_plant.pinocchio_model
+    check = robot.createData()
+    pin.framesForwardKinematics(robot, check, pin_plant.reset(q, pose, tau).q)
+    for grasp in mech.grasps:
+        expected = _rz(pose[2] + grasp.angle)
+        site = mj_plant.mj_model.site(f"object@{grasp.arm}").id
+        np.testing.assert_allclose(mj_data.mjdata.site_xmat[site].reshape(3, 3), expected,
+                                   atol=1e-12)
+        np.testing.assert_allclose(check.oMf[robot.getFrameId(f"object@{grasp.arm}")].rotation,
+                                   expected, atol=1e-12)
+    assert mech.grasps[1].angle == pytest.approx(math.pi)
+
+
+def test_step_integrates_and_saturates_the_torque_state():
+    """The torque state is the saturating integrator exactly; a period that is not a
+    multiple of the timestep is split into equal steps (0.6 ms: three of 0.2 ms)."""
+    mech, q, pose, tau = start("biped_stance")
+    plant = PinocchioPlant(mech, torque_limit=80.0)
+    data = plant.reset(q, pose, tau)
+    u = np.array([1e6, -1e6, 0.0, 2e3, -2e3, 0.0])
+    plant.step(data, u, 6e-4)
+    np.testing.assert_array_equal(data.tau, saturated_torque(tau, u, 6e-4, 80.0))
+    assert data.tau[0] == 80.0 and data.tau[1] == -80.0
+    assert plant.observe(data).closure_error < 1e-10
+
+
+def test_mechanism_pinocchio_model_gives_massless_links_the_floor():
+    robot = mechanism_pinocchio_model(FiveBar(), link_mass=2e-3)
+    assert [robot.inertias[i].mass for i in range(1, 5)] == [2e-3] * 4
+    assert robot.inertias[6].mass == 10.0                     # object on object.y
+    assert isinstance(CASES["three_finger_disc"][0]().object, RigidObject)
+
+
+# ------------------------------------------------------------------------ closed loop
+@functools.lru_cache(maxsize=None)
+def paper_line(kind: str, link_mass: float = 1e-3):
+    plant = make_plant(kind, FiveBar(), torque_limit=150.0, link_mass=link_mass)
+    controller = TrajectoryForceController(FiveBar(), Line((0.1, 0.1), (0.9, 0.1), 1.0))
+    return simulate(plant, controller, initial_position=(0.05, 0.05), duration=0.2,
+                    control_period=1e-3)
+
+
+def test_closed_loop_follows_the_reduced_plant():
+    """The paper's controller (massless links) on Pinocchio (1 g links): after 0.1 s within
+    2e-4 m and 0.1 N of F_I of the reduced plant (measured 7e-5 m, 0.047 N: the links'
+    unmodelled mass), ten times closer at 0.1 g (measured 10.0x; 8x-12x allowed: the rigid
+    closure adds nothing), closure < 1e-10 m (measured 5e-12 m). MuJoCo, when installed,
+    runs the same loop within 1e-5 m and 1e-3 N of Pinocchio (its soft closure; measured
+    6.3e-7 m, 2.7e-6 N)."""
+    engine, reduced = paper_line("pinocchio"), paper_line("reduced")
+    assert engine.success, engine.message
+    late = engine.time >= 0.1
+
+    def gaps(run_, other):
+        return (np.linalg.norm(run_.position - other.position, axis=1)[late].max(),
+                np.linalg.norm(run_.interaction_force - other.interaction_force,
+                               axis=1)[late].max())
+
+    heavy, light = gaps(engine, reduced), gaps(paper_line("pinocchio", 1e-4), reduced)
+    assert heavy[0] < 2e-4 and heavy[1] < 0.1
+    ratio = np.array(heavy) / np.array(light)
+    assert np.all((ratio > 8.0) & (ratio < 12.0)), ratio
+    assert engine.closure_error.max() < 1e-10
+    if importlib.util.find_spec("mujoco") is not None:
+        position, force = gaps(paper_line("mujoco"), engine)
+        assert position < 1e-5 and force < 1e-3

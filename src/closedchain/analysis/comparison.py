@@ -3,7 +3,9 @@
 Every controller runs on the same reduced plant, the same paths, the same
 torque limit and the same reference trajectory (and, where MuJoCo is
 installed, once more on the MuJoCo plant in nominal conditions);
-:func:`run_comparison` sweeps
+each path is a :class:`~.scenario.Scenario` (its mechanism, the controllers' nominal
+model, set-points and run settings), every controller is built from it by
+:func:`build_controller`. :func:`run_comparison` sweeps
 
 * nominal conditions on three paths (the paper's line and circle, and a
   figure-eight nobody was tuned on),
@@ -24,6 +26,7 @@ their force behaviour more than 1 N worse.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib.util
 import math
 import time
@@ -41,9 +44,10 @@ from .metrics import SATURATION_SLACK, run_metrics
 from .reproduction import paper_scenarios
 from .scenario import Scenario, check_scenario
 
-__all__ = ["Case", "CaseResult", "CONTROLLERS", "Comparison", "plan_cases", "run_case",
-           "run_comparison", "paths"]
+__all__ = ["Case", "CaseResult", "CONTROLLERS", "Comparison", "build_controller", "plan_cases",
+           "run_case", "run_comparison", "paths"]
 
+NOMINAL_MASS = 10.0                                  # kg: the paper's scenarios' nominal mass
 MASSES = (1.0, 5.0, 10.0, 15.0, 20.0, 30.0)          # kg, plant; the controllers assume 10 kg
 PERIODS = (0.5e-3, 1e-3, 2e-3, 5e-3, 10e-3, 20e-3)   # s
 DELAYS = (0.0, 1e-3, 2e-3, 5e-3)                     # s
@@ -66,20 +70,42 @@ CONTROLLERS: dict[str, str] = {
 NOMINAL_ONLY = ("optimal_load_minimax",)
 
 
-def _build(name: str, model, trajectory, force_setpoint, torque_limit):
+def build_controller(name: str, scenario: Scenario):
+    """The controller ``name`` (a key of :data:`CONTROLLERS`) for ``scenario``: its nominal
+    model, trajectory, force and self-motion set-points, channels and torque limit (the
+    paper's controller is the scenario's own, with its outer loop)."""
+    if name == "paper":
+        return scenario.controller()
     from ..control.baselines import make_controller
-    return make_controller(name, model, trajectory, force_setpoint=force_setpoint,
-                           torque_limit=torque_limit)
+    setpoint = (scenario.self_motion_setpoint if scenario.self_motion_setpoint is not None
+                else (scenario.initial_self_motion or None))
+    return make_controller(name, scenario.controller_model(), scenario.trajectory,
+                           torque_limit=scenario.torque_limit,
+                           force_setpoint=ConstantForce(scenario.force_setpoint),
+                           self_motion_setpoint=setpoint, motion=scenario.motion,
+                           internal_forces=scenario.internal_forces)
 
 
+@functools.lru_cache(maxsize=None)
 def paths() -> dict[str, Scenario]:
-    """The three paths: the paper's line and circle, and a figure-eight (start on it, at rest)."""
+    """The three paths: the paper's line and circle, and a figure-eight (start on it, at rest).
+    Cached: treat the returned scenarios as read-only."""
     base = paper_scenarios()
     eight = FigureEight((0.5, 1.1), 0.5, 0.35, 3.0)
     base["figure_eight"] = dataclasses.replace(
         base["circle"], name="figure_eight", trajectory=eight,
-        initial_position=tuple(eight.sample(0.0).position.tolist()), duration=3.0)
+        initial_position=tuple(eight.sample(0.0).pose_jet(
+            base["circle"].mechanism.object.pose_size)[0].tolist()), duration=3.0)
     return base
+
+
+@functools.lru_cache(maxsize=None)
+def _checked(path: str) -> Scenario:
+    """The path's scenario, checked once per process (reach and conditioning of every
+    desired sample: the same for every controller)."""
+    scenario = paths()[path]
+    check_scenario(scenario)
+    return scenario
 
 
 @dataclass(frozen=True)
@@ -89,7 +115,7 @@ class Case:
     controller: str
     path: str
     condition: str = "nominal"      # "nominal", "mass" or "timing"
-    plant_mass: float = 10.0
+    plant_mass: float = NOMINAL_MASS
     control_period: float = 1e-3
     input_delay: float = 0.0
     plant: str = "reduced"          # or "mujoco" (1e-3 kg links)
@@ -110,10 +136,14 @@ class CaseResult:
 
 
 class _Timed:
-    """Wraps a controller and records the wall time of each ``evaluate``."""
+    """Wraps a controller and records the wall time of each ``evaluate``; every other
+    attribute (force_setpoint, internal_forces, ...) is the controller's."""
 
     def __init__(self, inner):
-        self.inner, self.force_setpoint, self.seconds = inner, inner.force_setpoint, []
+        self.inner, self.seconds = inner, []
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
 
     def evaluate(self, t, x):
         start = time.perf_counter()
@@ -125,21 +155,20 @@ class _Timed:
 
 def run_case(case: Case) -> CaseResult:
     """Build and simulate one case on its plant; compute its metrics."""
-    scenario = paths()[case.path]
-    check_scenario(scenario)
-    model = scenario.controller_model()
-    controller = _Timed(_build(case.controller, model, scenario.trajectory,
-                               ConstantForce(scenario.force_setpoint), scenario.torque_limit))
-    plant = make_plant(case.plant,
-                       dataclasses.replace(scenario.mechanism, object_mass=case.plant_mass),
-                       torque_limit=scenario.torque_limit,
-                       substeps=max(1, math.ceil(case.control_period / MAX_PLANT_STEP - 1e-9)))
+    scenario = _checked(case.path)
+    controller = _Timed(build_controller(case.controller, scenario))
+    plant_scenario = scenario.with_plant_mass(case.plant_mass, scenario.name)
+    plant = make_plant(case.plant, plant_scenario.mechanism, torque_limit=scenario.torque_limit,
+                       substeps=max(1, math.ceil(case.control_period / MAX_PLANT_STEP - 1e-9)),
+                       method=scenario.method)
     result = simulate(plant, controller, initial_position=scenario.initial_position,
                       duration=scenario.duration, control_period=case.control_period,
-                      initial_torques="equilibrium", input_delay=case.input_delay)
+                      initial_torques=scenario.initial_torques,
+                      self_motion=scenario.initial_self_motion, input_delay=case.input_delay)
     metrics = run_metrics(result, scenario.trajectory, scenario.duration)
     time_grid, torque = result.time, result.torque
-    saturated = np.any(np.abs(torque) >= result.torque_limit - SATURATION_SLACK, axis=1)
+    limit = np.asarray(result.torque_limit, dtype=float)
+    saturated = np.any(np.abs(torque) >= limit - SATURATION_SLACK, axis=1)
     after = time_grid >= 0.1 - 1e-12
     force_error = result.force_error
     metrics.update({
@@ -169,7 +198,8 @@ def plan_cases(*, controllers=tuple(CONTROLLERS), masses=MASSES, periods=PERIODS
         if controller in NOMINAL_ONLY:
             continue
         for path in ("line", "circle", "figure_eight"):
-            cases += [Case(controller, path, "mass", plant_mass=m) for m in masses if m != 10.0]
+            cases += [Case(controller, path, "mass", plant_mass=m) for m in masses
+                      if m != NOMINAL_MASS]
         cases += [Case(controller, "circle", "timing", control_period=p, input_delay=d)
                   for p in periods for d in delays if (p, d) != (1e-3, 0.0)]
     return cases
@@ -181,8 +211,8 @@ class Comparison:
 
     results: list[CaseResult]
 
-    def find(self, controller: str, path: str, *, plant_mass=10.0, control_period=1e-3,
-             input_delay=0.0, plant="reduced") -> CaseResult:
+    def find(self, controller: str, path: str, *, plant_mass=NOMINAL_MASS,
+             control_period=1e-3, input_delay=0.0, plant="reduced") -> CaseResult:
         for r in self.results:
             c = r.case
             if (c.controller, c.path, c.plant) == (controller, path, plant) and math.isclose(
@@ -213,10 +243,10 @@ class Comparison:
         """(periods, delays, stable[period, delay]) on the circle; nominal included."""
         periods = sorted({r.case.control_period for r in self.results
                           if r.case.controller == controller and r.case.path == "circle"
-                          and r.case.plant_mass == 10.0})
+                          and r.case.plant_mass == NOMINAL_MASS})
         delays = sorted({r.case.input_delay for r in self.results
                          if r.case.controller == controller and r.case.path == "circle"
-                         and r.case.plant_mass == 10.0})
+                         and r.case.plant_mass == NOMINAL_MASS})
         grid = np.zeros((len(periods), len(delays)), bool)
         for i, p in enumerate(periods):
             for j, d in enumerate(delays):

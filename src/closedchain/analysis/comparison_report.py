@@ -7,9 +7,10 @@ import numpy as np
 
 from .claims import FAILS, HOLDS, Claim
 from .comparison import (CONTROLLERS, DELAYS, FORCE_LIMIT, NOMINAL_ONLY, PERIODS, TRACKING_LIMIT,
-                         Comparison)
+                         Comparison, paths)
 
-__all__ = ["comparison_claims", "force_loop_stable", "render_comparison"]
+__all__ = ["comparison_claims", "force_gains", "force_loop_stable", "force_loops_stable",
+           "render_comparison"]
 
 
 def force_loop_stable(gain: float, period: float, delay: float) -> bool:
@@ -31,6 +32,20 @@ def force_loop_stable(gain: float, period: float, delay: float) -> bool:
     coefficients[m + 2] += gain * period * fraction
     return bool(np.max(np.abs(np.roots(coefficients))) < 1.0)
 
+
+def force_gains(path: str = "circle") -> tuple[float, ...]:
+    """k_F (1/s) of each internal-force channel of the paper's controller on ``path``."""
+    scenario = paths()[path]
+    count = len(scenario.controller().system.internal)
+    gain = scenario.outer_loop.force_gain
+    return tuple(float(k) for k in (np.full(count, gain) if np.ndim(gain) == 0 else gain))
+
+
+def force_loops_stable(gains, period: float, delay: float) -> bool:
+    """Whether every force channel (one gain each, :func:`force_loop_stable`) is stable:
+    after the linearization the channels are decoupled, so the map is their intersection."""
+    return all(force_loop_stable(k, period, delay) for k in dict.fromkeys(gains))
+
 PATHS = ("line", "circle", "figure_eight")
 LARGE_FORCE = 0.5      # N: RMS |F_I - F_I,d| above this (over a quarter of |F_I,d| = 1.8 N)
                        # counts as "large or arbitrary"
@@ -39,6 +54,10 @@ DEGRADES = 3.0         # x: LQR's error away from its operating point vs the pap
 
 def _fmt(value, scale=1.0, digits=3) -> str:
     return "n/a" if value is None else f"{value * scale:.{digits}g}"
+
+
+def _limit(value) -> str:
+    return f"{value:g}" if np.ndim(value) == 0 else "/".join(f"{v:g}" for v in value)
 
 
 def comparison_claims(comparison: Comparison) -> list[Claim]:
@@ -125,7 +144,8 @@ def _claim_delay(comparison: Comparison) -> Claim:
     paper_cells = int(comparison.stability("paper")[2].sum())
     alg_cells = int(comparison.stability("algebraic_force")[2].sum())
     periods, delays, grid = comparison.stability("paper")
-    predicted = np.array([[force_loop_stable(300.0, p, d) for d in delays] for p in periods])
+    gains = force_gains("circle")
+    predicted = np.array([[force_loops_stable(gains, p, d) for d in delays] for p in periods])
     agree = int(np.sum(predicted == grid))
     return Claim(
         "A-5", "Sec. I.B, III, V", "The first-order force loop with integrators alleviates "
@@ -137,8 +157,9 @@ def _claim_delay(comparison: Comparison) -> Claim:
         HOLDS if paper_cells > alg_cells else FAILS,
         "Criterion: the paper's controller is stable in more cells of the map than the "
         "algebraic distribution. It is the other way round: the integrator closes a loop "
-        "of crossover k_F = 300 1/s around the force, and a sampled, delayed first-order "
-        "loop is unstable once k_F h > 2 (h > 6.7 ms) or k_F d > pi/2 (d > 5.2 ms). The "
+        f"of crossover k_F = {max(gains):g} 1/s around the force, and a sampled, delayed "
+        f"first-order loop is unstable once k_F h > 2 (h > {2e3 / max(gains):.2g} ms) or "
+        f"k_F d > pi/2 (d > {1e3 * np.pi / (2 * max(gains)):.2g} ms). The "
         "force channel alone, e(k+1) = e(k) - k_F h (delayed e), predicts "
         f"{agree} of the {grid.size} cells of the paper's measured map. Algebraic "
         "distribution solves for the force at each sample and has no such loop: a delay "
@@ -146,16 +167,19 @@ def _claim_delay(comparison: Comparison) -> Claim:
         {"paper_cells": paper_cells, "algebraic_cells": alg_cells,
          "paper_largest": [paper_period, paper_delay],
          "algebraic_largest": [alg_period, alg_delay],
-         "predicted_cells_agreeing": agree, "cells": int(grid.size)})
+         "predicted_cells_agreeing": agree, "cells": int(grid.size), "force_gains": list(gains)})
 
 
 def render_comparison(comparison: Comparison, claims: list[Claim], *,
                       figures: list[tuple[str, str]], elapsed_s: float) -> str:
     """The whole ``comparison.md``."""
+    base = paths()["circle"]
     lines = ["# The paper's controller against the alternatives", "",
              f"Made by `closedchain compare` in {elapsed_s:.0f} s: {len(comparison.results)} runs on "
-             "the reduced plant and, nominal only, on MuJoCo (150 N m limit, 1 ms control period unless stated), the same "
-             "reference trajectories and force set-point (1.0, 1.5) N for every controller.", "",
+             f"the reduced plant and, nominal only, on MuJoCo ({_limit(base.torque_limit)} N m "
+             "limit, 1 ms control period unless stated), the same reference trajectories and "
+             f"internal-force set-point ({', '.join(f'{v:g}' for v in base.force_setpoint)}) "
+             "for every controller.", "",
              "## Nominal conditions", "",
              "| controller | path | max err after 0.5 s mm | RMS err after 0.5 s mm | RMS F_I err "
              "after 0.1 s N | max F_I err after 0.1 s N | peak torque N m | time at limit s | "

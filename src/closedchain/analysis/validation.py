@@ -1,10 +1,12 @@
-"""The paper's controller on independent engines: agreement table and link-mass study.
+"""The controller on independent engines: agreement tables and the link-mass studies.
 
-:func:`run_validation` runs the paper's line and circle on every available
-plant (the reduced model, MuJoCo, Pinocchio) with 1e-3 kg links, and the
-link-mass study: the controller keeps assuming massless links while MuJoCo's
-links weigh :data:`LINK_MASSES` kg each. Differences are taken against the
-reduced-model run of the same path, sample by sample.
+:func:`run_validation` runs scenarios (default: the paper's line and circle) on every
+available plant (the reduced model, MuJoCo, Pinocchio; massless links of a description get
+1e-3 kg on the engines), and, for the paper's paths, two link-mass studies: the controller
+keeps assuming massless links while MuJoCo's links weigh :data:`LINK_MASSES` kg each; and
+the heavy-link five-bar (``heavy_five_bar.toml``) on MuJoCo with a massless-link controller
+against a link-mass-aware one. Differences are taken against the reduced-model run of the
+same scenario, sample by sample.
 """
 
 from __future__ import annotations
@@ -15,15 +17,30 @@ from typing import Callable
 
 import numpy as np
 
+import dataclasses
+from importlib import resources
+
 from .batch import run_many
+from .config import load_scenario
 from .reproduction import paper_scenarios, saturated_joints
-from .scenario import ScenarioRun
+from .scenario import Scenario, ScenarioRun
 
-__all__ = ["ENGINE_LINK_MASS", "LINK_MASSES", "Validation", "available_plants", "run_validation"]
+__all__ = ["ENGINE_LINK_MASS", "LINK_MASSES", "Validation", "available_plants",
+           "heavy_scenarios", "run_validation"]
 
-ENGINE_LINK_MASS = 1e-3                       # kg per link for the agreement runs
+ENGINE_LINK_MASS = 1e-3                       # kg per massless link for the agreement runs
 LINK_MASSES = (1e-3, 0.1, 0.5, 1.0, 2.0)      # kg per link for the MuJoCo study
 PATHS = ("line", "circle")
+#: The heavy-link study's controllers: the paper's massless-link model, and the plant's.
+HEAVY_CONTROLLERS = ("massless", "plant")
+
+
+def heavy_scenarios() -> dict[str, Scenario]:
+    """The heavy-link five-bar with each controller of :data:`HEAVY_CONTROLLERS`."""
+    scenario = load_scenario(resources.files("closedchain") / "scenarios" / "heavy_five_bar.toml")
+    return {f"heavy_{links}": dataclasses.replace(scenario, name=f"heavy_{links}",
+                                                  controller_links=links)
+            for links in HEAVY_CONTROLLERS}
 _MODULES = {"mujoco": "mujoco", "pinocchio": "pinocchio"}
 
 
@@ -35,16 +52,19 @@ def available_plants() -> tuple[str, ...]:
 
 @dataclass(frozen=True)
 class Validation:
-    """Runs by name: ``{path}_{plant}`` and ``{path}_mujoco_links_{mass}kg``."""
+    """Runs by name: ``{scenario}_{plant}``, ``{path}_mujoco_links_{mass}kg`` and
+    ``heavy_{controller}_{plant}``."""
 
     runs: dict[str, ScenarioRun]
     plants: tuple[str, ...]
     link_masses: tuple[float, ...]
+    names: tuple[str, ...] = PATHS
+    heavy: bool = False
 
     def agreement_rows(self) -> list[dict]:
-        """One row per path and plant: differences to the reduced model and run metrics."""
+        """One row per scenario and plant: differences to the reduced model and run metrics."""
         rows = []
-        for path in PATHS:
+        for path in self.names:
             reference = self.runs[f"{path}_reduced"].result
             for plant in self.plants:
                 run = self.runs[f"{path}_{plant}"]
@@ -62,7 +82,26 @@ class Validation:
             return []
         return [{"path": path, "plants": "mujoco vs pinocchio",
                  **_differences(self.runs[f"{path}_mujoco"], self.runs[f"{path}_pinocchio"].result)}
-                for path in PATHS]
+                for path in self.names]
+
+    def heavy_rows(self) -> list[dict]:
+        """The heavy-link five-bar: each controller on each plant (the massless-link model
+        against the link-mass-aware one)."""
+        rows = []
+        for links in HEAVY_CONTROLLERS if self.heavy else ():
+            for plant in self.plants:
+                run = self.runs.get(f"heavy_{links}_{plant}")
+                if run is None:
+                    continue
+                m = run.metrics
+                rows.append({"controller_links": links, "plant": plant,
+                             "tracking_rms_after_0.5s_m": m["tracking_rms_after_0.5s_m"],
+                             "tracking_max_after_0.5s_m": m["tracking_max_after_0.5s_m"],
+                             "force_error_max_after_0.1s_N": m["force_error_max_after_0.1s_N"],
+                             "force_error_max_after_0.5s_N": m["force_error_max_after_0.5s_N"],
+                             "max_closure_error_m": m["max_closure_error_m"],
+                             "status": m["status"]})
+        return rows
 
     def link_mass_rows(self) -> list[dict]:
         """One row per path and MuJoCo link mass: tracking and force errors, as the controller sees them."""
@@ -100,19 +139,31 @@ def _differences(run: ScenarioRun, reference) -> dict:
             "force_difference_after_0.1s_N": float(force[settled].max()) if settled.any() else None}
 
 
-def run_validation(*, plants: tuple[str, ...] | None = None,
-                   link_masses: tuple[float, ...] | None = LINK_MASSES, workers: int | None = None,
+def run_validation(scenarios: dict[str, Scenario] | None = None, *,
+                   plants: tuple[str, ...] | None = None,
+                   link_masses: tuple[float, ...] | None = LINK_MASSES, heavy: bool = True,
+                   workers: int | None = None,
                    progress: Callable[[str, int, int], None] | None = None) -> Validation:
-    """Run the agreement runs on ``plants`` (default: all installed) and, when MuJoCo is
-    among them, the link-mass study over ``link_masses`` (None or () to skip)."""
+    """Run ``scenarios`` (name -> Scenario; default: the paper's line and circle) on ``plants``
+    (default: all installed). For the default scenarios, when MuJoCo is among the plants,
+    also the link-mass study over ``link_masses`` (None or () to skip) and, with ``heavy``,
+    the heavy-link five-bar with both controllers on every plant."""
     plants = available_plants() if plants is None else tuple(plants)
     if "reduced" not in plants:
         plants = ("reduced",) + plants
-    scenarios = paper_scenarios()
-    jobs = {f"{path}_{plant}": (scenarios[path], {"plant": plant, "link_mass": ENGINE_LINK_MASS})
-            for path in PATHS for plant in plants}
-    masses = tuple(link_masses or ()) if "mujoco" in plants else ()
-    for path in PATHS:
+    default = scenarios is None
+    scenarios = paper_scenarios() if default else dict(scenarios)
+    jobs = {f"{name}_{plant}": (scenario, {"plant": plant, "link_mass": ENGINE_LINK_MASS})
+            for name, scenario in scenarios.items() for plant in plants}
+    masses = tuple(link_masses or ()) if default and "mujoco" in plants else ()
+    for path in PATHS if masses else ():
         for mass in masses:
             jobs[_link_run(path, mass)] = (scenarios[path], {"plant": "mujoco", "link_mass": mass})
-    return Validation(run_many(jobs, workers=workers, progress=progress), plants, masses)
+    heavy = bool(heavy and default)
+    if heavy:
+        for name, scenario in heavy_scenarios().items():
+            for plant in plants:
+                jobs[f"{name}_{plant}"] = (scenario, {"plant": plant,
+                                                      "link_mass": ENGINE_LINK_MASS})
+    return Validation(run_many(jobs, workers=workers, progress=progress), plants, masses,
+                      tuple(scenarios), heavy)

@@ -15,15 +15,16 @@ def render_validation(validation: Validation, *, figures: list[tuple[str, str]],
                       missing: list[str], elapsed_s: float) -> str:
     """The whole ``validation.md`` as a string; ``missing``: engines not installed."""
     lines = [
-        "# The paper's controller on independent engines",
+        "# The controller on independent engines",
         "",
-        f"Made by `closedchain validate` in {elapsed_s:.1f} s. The controller is the paper's "
-        "(massless links, exact object mass); each plant closes the loop its own way: the "
-        "reduced model by construction, MuJoCo by a soft `connect` equality made near-rigid, "
-        "Pinocchio by rigid constraint dynamics. On the engines F1, F2 and F_I come from the "
-        "engine's constraint force and the object's acceleration, not from D tau. Engine links "
-        f"weigh {ENGINE_LINK_MASS:g} kg each. Differences are to the reduced-model run, sample "
-        "by sample.",
+        f"Made by `closedchain validate` in {elapsed_s:.1f} s, scenarios "
+        f"{', '.join(validation.names)}. The controller is each scenario's own (its nominal "
+        "model); each plant closes the loop its own way: the reduced model by construction "
+        "(the closure solved in closed form), MuJoCo by near-rigid `connect`/`weld` "
+        "equalities, Pinocchio by rigid constraint dynamics. On the engines the grasp "
+        "wrenches and the internal forces come from the engine's constraint forces, not from "
+        f"the model. Links that are massless in a description weigh {ENGINE_LINK_MASS:g} kg "
+        "on the engines. Differences are to the reduced-model run, sample by sample.",
         "",
     ]
     if missing:
@@ -32,8 +33,9 @@ def render_validation(validation: Validation, *, figures: list[tuple[str, str]],
     lines += [
         "## Agreement",
         "",
-        "| path | plant | max position diff mm | position diff after 0.5 s um | "
-        "F_I diff after 0.1 s N | max closure error um | peak torques N m | saturated joints |",
+        "| scenario | plant | max position diff mm | position diff after 0.5 s um | "
+        "internal-force diff after 0.1 s N | max closure error um | peak torques N m | "
+        "saturated joints |",
         "|---|---|---|---|---|---|---|---|",
     ]
     for r in validation.agreement_rows():
@@ -71,6 +73,20 @@ def render_validation(validation: Validation, *, figures: list[tuple[str, str]],
                 f"{_num(r['force_error_max_after_0.1s_N'])} | "
                 f"{_num(r['force_error_max_after_0.5s_N'])} | {r['saturated_joints']} | "
                 f"{r['status']} |")
+    heavy = validation.heavy_rows()
+    if heavy:
+        lines += [
+            "", "## Heavy links: the massless-link controller against a link-mass-aware one",
+            "", "The paper's five-bar and circle with 2.0/1.0 kg (left) and 1.5/0.5 kg (right) "
+            "links (`heavy_five_bar.toml`), the same plant for both controllers:", "",
+            "| controller's links | plant | RMS tracking err after 0.5 s mm | max tracking err "
+            "after 0.5 s mm | max F_I err after 0.1 s N | max F_I err after 0.5 s N | status |",
+            "|---|---|---|---|---|---|---|"]
+        lines += [f"| {r['controller_links']} | {r['plant']} | "
+                  f"{_num(r['tracking_rms_after_0.5s_m'], 1e3)} | "
+                  f"{_num(r['tracking_max_after_0.5s_m'], 1e3)} | "
+                  f"{_num(r['force_error_max_after_0.1s_N'])} | "
+                  f"{_num(r['force_error_max_after_0.5s_N'])} | {r['status']} |" for r in heavy]
     lines += ["", "## Figures", ""]
     lines += [f"![{caption}]({name})\n\n*{caption}*\n" for name, caption in figures]
     lines += ["Files: one folder per run (`timeseries.csv` with a `closure_error` column on the "

@@ -1,9 +1,10 @@
-"""``closedchain animate``: a GIF of a run from its ``timeseries.csv``.
+"""``closedchain animate``: a GIF of a run of any mechanism from its ``timeseries.csv``.
 
-Draws both arms (from theta1..theta4 and the link lengths), the object, the
-desired path and the forces F1, F2 of the arms on the object. The lengths come
-from the run's ``metrics.json`` (``scenario.mechanism``) when it is there, the
-paper's 1 m links otherwise. matplotlib with Pillow; no display needed.
+Draws every arm (from theta1..theta_n and the mechanism), the object (a dot, or the
+polygon of a rigid object's grasp points), the desired path and each grasp's force on the
+object as an arrow at its grasp point (scale stated in the frame). The mechanism comes
+from the run's ``metrics.json`` (its ``scenario``, which round-trips through the scenario
+file format), the paper's five-bar otherwise. matplotlib with Pillow; no display needed.
 """
 
 from __future__ import annotations
@@ -15,9 +16,12 @@ import numpy as np
 from matplotlib.animation import FuncAnimation, PillowWriter
 from matplotlib.figure import Figure
 
-from ..errors import ConfigError
+from ..analysis.config import parse_scenario
+from ..errors import ClosedChainError, ConfigError
 from ..model import FiveBar
-from ..simulation import TIMESERIES_COLUMNS
+from ..model.mechanism import Mechanism
+from ..model.planar import grasp_point_terms
+from .drawing import ARM_COLORS, arm_points, object_outline, scene_limits
 
 __all__ = ["animate_run", "read_run"]
 
@@ -27,7 +31,7 @@ MAX_FPS = 100
 MAX_FRAMES = 5000
 
 
-def read_run(run_dir: Path) -> tuple[dict[str, np.ndarray], FiveBar, str]:
+def read_run(run_dir: Path) -> tuple[dict[str, np.ndarray], Mechanism, str]:
     """(columns by name, mechanism, note) of a run folder; ConfigError for what is missing."""
     run_dir = Path(run_dir)
     csv = run_dir / "timeseries.csv"
@@ -39,7 +43,7 @@ def read_run(run_dir: Path) -> tuple[dict[str, np.ndarray], FiveBar, str]:
             header = handle.readline().strip().split(",")
     except UnicodeDecodeError:
         raise ConfigError(f"{csv}: not UTF-8 text (expected the CSV closedchain writes)") from None
-    missing = [c for c in TIMESERIES_COLUMNS if c not in header]
+    missing = [c for c in ("t", "x", "y", "x_d", "y_d", "theta1", "F1x", "F1y") if c not in header]
     if missing:
         raise ConfigError(f"{csv}: missing columns {', '.join(missing)}")
     try:
@@ -54,10 +58,14 @@ def read_run(run_dir: Path) -> tuple[dict[str, np.ndarray], FiveBar, str]:
     note = ""
     metrics = run_dir / "metrics.json"
     try:
-        mechanism = json.loads(metrics.read_text())["scenario"]["mechanism"]
-        model = FiveBar(**{k: tuple(v) if isinstance(v, list) else v for k, v in mechanism.items()})
-    except (OSError, KeyError, ValueError, TypeError):
-        model, note = FiveBar(), "no usable metrics.json: drawn with the paper's 1 m links"
+        model = parse_scenario(json.loads(metrics.read_text())["scenario"],
+                               source=str(metrics)).mechanism
+    except (OSError, KeyError, ValueError, TypeError, ClosedChainError):
+        model, note = FiveBar().mechanism(), "no usable metrics.json: drawn as the paper's five-bar"
+    joints = sum(1 for name in columns if name.startswith("theta"))
+    if joints != model.joint_count:
+        raise ConfigError(f"{csv}: {joints} joint columns, but the mechanism of {metrics.name} "
+                          f"has {model.joint_count} joints")
     return columns, model, note
 
 
@@ -81,25 +89,28 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
                           "(raise --speed or lower --fps)")
     frame_times = np.arange(time[0], time[-1] + 1e-12, speed / fps)
     frames = np.searchsorted(time, frame_times).clip(0, len(time) - 1)
-    theta = np.column_stack([columns[f"theta{i}"] for i in range(1, 5)])
-    force_1 = np.column_stack([columns["F1x"], columns["F1y"]])
-    force_2 = np.column_stack([columns["F2x"], columns["F2y"]])
-    scale = 0.3 / max(1e-9, float(np.percentile(np.linalg.norm(force_1, axis=1), 90)))
+    theta = np.column_stack([columns[f"theta{i + 1}"] for i in range(model.joint_count)])
+    pose_names = ("x", "y", "angle")[:model.object.pose_size]
+    pose = np.column_stack([columns[n] for n in pose_names])
+    forces = [np.column_stack([columns[f"F{k + 1}x"], columns[f"F{k + 1}y"]])
+              for k in range(len(model.grasps))]
+    low, high = scene_limits(model, theta[frames])
+    span = float(np.max(high - low))
+    largest = max(1e-9, max(float(np.percentile(np.linalg.norm(f, axis=1), 95)) for f in forces))
+    scale = 0.25 * span / largest                      # m of arrow per N
 
-    fig = Figure(figsize=(6, 6))
+    fig = Figure(figsize=(6.4, 6.4))
     ax = fig.add_subplot()
     ax.plot(columns["x_d"], columns["y_d"], color="0.6", lw=1.0, label="desired path")
     trace, = ax.plot([], [], color="tab:red", lw=1.2, label="object")
-    left, = ax.plot([], [], "-o", color="tab:blue", lw=2.5, ms=5)
-    right, = ax.plot([], [], "-o", color="tab:green", lw=2.5, ms=5)
-    body, = ax.plot([], [], "o", color="black", ms=9)
+    lines = [ax.plot([], [], "-o", color=ARM_COLORS[i % len(ARM_COLORS)], lw=2.5, ms=5,
+                     label=arm.name)[0] for i, arm in enumerate(model.arms)]
+    body, = ax.plot([], [], "-o" if model.object.pose_size == 2 else "-", color="black", ms=9,
+                    lw=2.0)
     arrows = [ax.quiver([0], [0], [0], [0], angles="xy", scale_units="xy", scale=1.0,
-                        color=c, width=0.006) for c in ("tab:blue", "tab:green")]
-    label = ax.text(0.02, 0.97, "", transform=ax.transAxes, va="top", fontsize="small")
-    points = np.concatenate([arm.joint_positions(theta[k, cols]) for k in frames
-                             for arm, cols in ((model.left_arm, slice(0, 2)),
-                                               (model.right_arm, slice(2, 4)))])
-    low, high = points.min(axis=0) - 0.2, points.max(axis=0) + 0.4
+                        color=ARM_COLORS[i % len(ARM_COLORS)], width=0.006, zorder=5)
+              for i in range(len(forces))]
+    label = ax.text(0.02, 0.98, "", transform=ax.transAxes, va="top", fontsize="small")
     ax.set_xlim(low[0], high[0])
     ax.set_ylim(low[1], high[1])
     ax.set_aspect("equal")
@@ -107,22 +118,25 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
     ax.legend(loc="lower right", fontsize="small")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
+    internal = [name for name in columns if name.endswith("_d") and name[:-2] in columns
+                and name[:-2] not in ("x", "y", "angle", "vx", "vy", "omega")]
+    failed = _failed(run_dir)
 
     def draw(index):
         k = frames[index]
-        for line, arm, q in ((left, model.left_arm, theta[k, 0:2]),
-                             (right, model.right_arm, theta[k, 2:4])):
-            points = arm.joint_positions(q)
+        for line, points in zip(lines, arm_points(model, theta[k])):
             line.set_data(points[:, 0], points[:, 1])
-        p = np.array([columns["x"][k], columns["y"][k]])
-        body.set_data([p[0]], [p[1]])
+        outline = object_outline(model, pose[k])
+        body.set_data(outline[:, 0], outline[:, 1])
         trace.set_data(columns["x"][: k + 1], columns["y"][: k + 1])
-        for arrow, force in zip(arrows, (force_1[k], force_2[k])):
-            arrow.set_offsets(p)
-            arrow.set_UVC(force[0] * scale, force[1] * scale)
-        label.set_text(f"t = {time[k]:.3f} s   F_I = ({columns['FIx'][k]:.2f}, "
-                       f"{columns['FIy'][k]:.2f}) N\narrows: F1 (blue), F2 (green)")
-        return [left, right, body, trace, label, *arrows]
+        for arrow, grasp, force in zip(arrows, model.grasps, forces):
+            point, _, _ = grasp_point_terms(model.object, grasp, pose[k], [0.0] * len(pose[k]))
+            arrow.set_offsets(np.array(point[0:2], dtype=float))
+            arrow.set_UVC(force[k, 0] * scale, force[k, 1] * scale)
+        values = ", ".join(f"{name[:-2]} {columns[name[:-2]][k]:.2f}" for name in internal[:3])
+        label.set_text(f"t = {time[k]:.3f} s{'  (FAILED run)' if failed else ''}\n{values}\n"
+                       f"arrows: grasp forces on the object, 1 N = {scale * 1e3:.3g} mm")
+        return [*lines, body, trace, label, *arrows]
 
     animation = FuncAnimation(fig, draw, frames=len(frames), blit=False)
     out.parent.mkdir(parents=True, exist_ok=True)
@@ -133,3 +147,10 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
     finally:
         partial.unlink(missing_ok=True)
     return len(frames)
+
+
+def _failed(run_dir: Path) -> bool:
+    try:
+        return json.loads((Path(run_dir) / "metrics.json").read_text())["status"] != "success"
+    except (OSError, KeyError, ValueError, TypeError):
+        return False

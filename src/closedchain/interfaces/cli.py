@@ -14,24 +14,14 @@ import time
 from importlib import metadata
 from pathlib import Path
 
-from tqdm import tqdm
-
-from ..analysis.claims import evaluate_claims
-from ..analysis.comparison import plan_cases, run_comparison
-from ..analysis.comparison_report import comparison_claims, render_comparison
-from ..analysis.config import load_scenario
-from ..analysis.report import claims_json, render_report
-from ..analysis.reproduction import run_reproduction
-from ..analysis.scenario import run_scenario
-from ..analysis.validation import ENGINE_LINK_MASS, available_plants, run_validation
-from ..analysis.validation_report import render_validation
-from ..simulation.plants import PLANTS
 from ..errors import ClosedChainError, ParameterError
-from .animate import animate_run
-from .comparison_plots import comparison_figures
 from .output import check_output, staged_output, write_json, write_run
-from .plots import paper_figures, run_overview, validation_figures
 from .sweep_cli import add_sweep_parser, run_sweep_command
+
+#: The plants a run can use (closedchain.simulation.plants.PLANTS; written here so that
+#: ``--help`` needs no numerical import). ENGINE_LINK_MASS: analysis.validation's default.
+PLANTS = ("reduced", "mujoco", "pinocchio")
+ENGINE_LINK_MASS = 1e-3
 
 __all__ = ["main"]
 
@@ -58,7 +48,10 @@ def _parser() -> argparse.ArgumentParser:
                           help="mass of each link on the engines, kg (default 1e-3)")
     simulate.add_argument("--quiet", action="store_true", help="no progress bar")
     validate = commands.add_parser(
-        "validate", help="the paper's paths on every plant; agreement table and link-mass study")
+        "validate", help="scenarios on every plant (default: the paper's paths, with the "
+                         "link-mass studies); agreement tables")
+    validate.add_argument("scenarios", nargs="*", type=Path,
+                          help="scenario files (TOML); none: the paper's line and circle")
     validate.add_argument("--out", required=True, type=Path, help="output folder")
     validate.add_argument("--jobs", type=int, default=None,
                           help="processes (default: one per CPU core)")
@@ -88,6 +81,7 @@ def _versions() -> dict[str, str]:
 
 def _run_bar(description: str, quiet: bool):
     """A tqdm bar and a ``progress(name, done, total)`` callback that drives it."""
+    from tqdm import tqdm
     bar = tqdm(total=1, desc=description, unit="run", disable=quiet, file=sys.stderr)
 
     def progress(name, done, total):
@@ -114,6 +108,10 @@ def _check_jobs(jobs) -> None:
 
 
 def _reproduce(args) -> int:
+    from ..analysis.claims import evaluate_claims
+    from ..analysis.report import claims_json, render_report
+    from ..analysis.reproduction import run_reproduction
+    from .plots import paper_figures
     _check_jobs(args.jobs)
     start = time.perf_counter()
     bar, progress = _run_bar("reproduce", args.quiet)
@@ -151,6 +149,9 @@ def _write_rows(path: Path, rows: list[dict]) -> None:
 
 
 def _validate(args) -> int:
+    from ..analysis.validation import available_plants, run_validation
+    from ..analysis.validation_report import render_validation
+    from .plots import validation_figures
     _check_jobs(args.jobs)
     start = time.perf_counter()
     plants = available_plants()
@@ -158,14 +159,31 @@ def _validate(args) -> int:
     for kind in missing:
         print(f"note: {kind} is not installed (pip install 'closedchain[{kind}]'); its runs are "
               "skipped", file=sys.stderr)
+    scenarios = None
+    if args.scenarios:
+        from ..analysis.config import load_scenario
+        from ..analysis.scenario import check_scenario
+        scenarios = {}
+        for path in args.scenarios:
+            scenario = load_scenario(path)
+            try:
+                check_scenario(scenario)               # bad input before any run
+            except ClosedChainError as error:
+                raise type(error)(f"{path}: {error}") from None
+            if scenario.name in scenarios:
+                raise ParameterError(f"{path}: scenario name {scenario.name!r} given twice")
+            scenarios[scenario.name] = scenario
     bar, progress = _run_bar("validate", args.quiet)
     with bar:
-        validation = run_validation(plants=plants, workers=args.jobs, progress=progress)
+        validation = run_validation(scenarios, plants=plants, workers=args.jobs,
+                                    progress=progress)
     with staged_output(args.out) as folder:
         figures = _write_runs_and_figures(folder, validation.runs, validation_figures, validation)
         _write_rows(folder / "agreement.csv", validation.agreement_rows())
         if validation.link_masses:
             _write_rows(folder / "link_mass.csv", validation.link_mass_rows())
+        if validation.heavy_rows():
+            _write_rows(folder / "heavy_links.csv", validation.heavy_rows())
         (folder / "validation.md").write_text(render_validation(
             validation, figures=figures, missing=missing,
             elapsed_s=time.perf_counter() - start), encoding="utf-8")
@@ -175,6 +193,10 @@ def _validate(args) -> int:
 
 
 def _compare(args) -> int:
+    from ..analysis.comparison import plan_cases, run_comparison
+    from ..analysis.comparison_report import comparison_claims, render_comparison
+    from ..analysis.report import claims_json
+    from .comparison_plots import comparison_figures
     _check_jobs(args.jobs)
     start = time.perf_counter()
     grid = dict(masses=(1.0, 20.0), periods=(1e-3, 5e-3, 20e-3), delays=(0.0, 2e-3)) if \
@@ -198,6 +220,7 @@ def _compare(args) -> int:
 
 
 def _animate(args) -> int:
+    from .animate import animate_run
     frames = animate_run(args.run_dir, args.out, fps=args.fps, speed=args.speed)
     print(f"wrote {args.out} ({frames} frames)")
     return 0
@@ -207,7 +230,20 @@ def _simulate(args) -> int:
     if not (1e-6 <= args.link_mass <= 1e3):
         raise ParameterError(f"--link-mass {args.link_mass}: expected 1e-6 to 1e3 kg per link "
                              "(the engines need a positive mass)")
-    scenario = load_scenario(args.config)
+    from tqdm import tqdm
+
+    from ..analysis.config import parse_scenario, read_toml
+    from ..analysis.scenario import check_scenario, run_scenario
+    from .plots import run_overview
+    document = read_toml(args.config)
+    scenario = parse_scenario(document, source=str(args.config))
+    try:
+        check_scenario(scenario)                 # before anything starts: one line, no bar
+    except ClosedChainError as error:
+        raise type(error)(f"{args.config}: {error}") from None
+    if "sweep" in document:
+        print(f"note: {args.config}: its [sweep] table is for `closedchain sweep`; simulate "
+              "runs the scenario once with the values of the other tables", file=sys.stderr)
     with tqdm(total=1, desc=scenario.name, unit="sample", disable=args.quiet,
               file=sys.stderr, mininterval=0.2) as bar:
         def progress(done, total):
@@ -226,12 +262,22 @@ def _simulate(args) -> int:
               file=sys.stderr)
         return 1
     m = run.metrics
-    settle = m["settle_time_path_s"]
-    settle = "never (within the run)" if settle is None else f"t = {settle} s"
-    print(f"wrote {args.out}: on path from {settle}, max tracking error "
-          f"after 0.5 s {m['tracking_max_after_0.5s_m']} m, max force error after 0.1 s "
-          f"{m['force_error_max_after_0.1s_N']} N")
+    print(f"wrote {args.out}: {_summary(m)}")
     return 0
+
+
+def _quantity(value, unit: str) -> str:
+    return "n/a (the run is shorter)" if value is None else f"{value:.3g} {unit}"
+
+
+def _summary(metrics: dict) -> str:
+    """The one-line summary of a run's metrics, numbers to 3 significant digits."""
+    settle = metrics["settle_time_path_s"]
+    settle = ("never settles on the path within the run" if settle is None else
+              f"on the path (1 mm) from t = {settle:.3g} s")
+    return (f"{settle}; max tracking error after 0.5 s "
+            f"{_quantity(metrics['tracking_max_after_0.5s_m'], 'm')}, max internal-force error "
+            f"after 0.1 s {_quantity(metrics['force_error_max_after_0.1s_N'], 'N')}")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -20,6 +20,13 @@ def _save(fig: Figure, folder: Path, name: str) -> str:
     return name
 
 
+def _force_label(internal) -> str:
+    """|t - t_d| of the run's internal coordinates, named from its layout."""
+    names = ", ".join(internal) or "t"
+    unit = "N m" if any(n.startswith(("MI", "moment.")) for n in internal) else "N"
+    return f"|({names}) - set-point| ({unit})"
+
+
 def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, str]]:
     """Errors over time per path, the stability map, mass robustness; (file, caption) pairs."""
     folder = Path(folder)
@@ -28,15 +35,17 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
     for path in PATHS:
         fig = Figure(figsize=(12, 4))
         track, force = fig.subplots(1, 2)
+        internal = ()
         for name in names:
             try:
                 result = comparison.find(name, path).result
             except KeyError:
                 continue
+            internal = result.layout.internal
             track.semilogy(result.time, np.maximum(result.position_error, 1e-9), label=name)
             force.semilogy(result.time, np.maximum(result.force_error, 1e-6), label=name)
         track.set_ylabel("|p - p_d| (m)")
-        force.set_ylabel("|F_I - F_I,d| (N)")
+        force.set_ylabel(_force_label(internal))
         for ax in (track, force):
             ax.set_xlabel("t (s)")
             ax.grid(alpha=0.3, which="both")

@@ -13,10 +13,11 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from ..analysis.scenario import ScenarioRun, scenario_json
+from ..analysis.config import scenario_document
+from ..analysis.scenario import ScenarioRun
 from ..errors import ConfigError
 
-__all__ = ["check_output", "staged_output", "write_json", "write_run"]
+__all__ = ["check_output", "scenario_json", "staged_output", "write_json", "write_run"]
 
 
 def check_output(target: Path, *, is_file: bool = False) -> None:
@@ -73,3 +74,12 @@ def write_run(folder: Path, run: ScenarioRun) -> None:
     folder.mkdir(parents=True, exist_ok=True)
     run.result.write_csv(folder / "timeseries.csv")
     write_json(folder / "metrics.json", {**run.metrics, "scenario": scenario_json(run.scenario)})
+
+
+def scenario_json(scenario) -> dict:
+    """The scenario as its file's document (it round-trips), or its name and why not where a
+    part of it (a Python callable trajectory) has no file form."""
+    try:
+        return scenario_document(scenario)
+    except ConfigError as error:
+        return {"name": scenario.name, "note": str(error)}

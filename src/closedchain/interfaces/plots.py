@@ -14,9 +14,11 @@ from matplotlib.figure import Figure
 
 from ..analysis.reproduction import PAPER_MASSES, Reproduction
 from ..analysis.scenario import ScenarioRun
+from ..analysis.metrics import POSITION_TOLERANCE
+from .drawing import arm_points, object_outline
 
-__all__ = ["paper_figures", "plot_forces", "plot_path", "plot_torques", "plot_velocity",
-           "run_overview", "validation_figures"]
+__all__ = ["paper_figures", "plot_errors", "plot_forces", "plot_path", "plot_torques",
+           "plot_velocity", "run_overview", "validation_figures"]
 
 DESIRED = dict(color="black", lw=1.4, label="desired")
 ACTUAL = dict(color="tab:red", lw=1.4, ls=":", label="actual")
@@ -30,11 +32,12 @@ def plot_path(ax, run: ScenarioRun, *, draw_linkage: bool = True) -> None:
     ax.plot(*result.position[0], "o", color="tab:red", ms=4, label="start")
     if draw_linkage:
         model = run.scenario.mechanism
-        for index, shade in ((0, 0.75), (-1, 0.45)):
-            theta = result.theta[index]
-            for arm, q in ((model.left_arm, theta[0:2]), (model.right_arm, theta[2:4])):
-                points = arm.joint_positions(q)
-                ax.plot(points[:, 0], points[:, 1], "-o", color=str(shade), lw=1.0, ms=3, zorder=0)
+        for index, shade, when in ((0, 0.75, "t = 0"), (-1, 0.45, f"t = {result.time[-1]:g} s")):
+            for k, points in enumerate(arm_points(model, result.theta[index])):
+                ax.plot(points[:, 0], points[:, 1], "-o", color=str(shade), lw=1.0, ms=3,
+                        zorder=0, label=f"linkage at {when}" if k == 0 else None)
+            outline = object_outline(model, result.pose[index])
+            ax.plot(outline[:, 0], outline[:, 1], "-", color=str(shade), lw=1.6, zorder=0)
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
@@ -51,34 +54,55 @@ def plot_velocity(ax, run: ScenarioRun, component: int) -> None:
     ax.legend(loc="best", fontsize="small")
 
 
-def plot_torques(ax, run: ScenarioRun, arm: str) -> None:
-    """Joint torques of the left (tau1, tau2) or right (tau3, tau4) arm, with the limits."""
-    result = run.result
-    joints = (0, 1) if arm == "left" else (2, 3)
-    for joint, color in zip(joints, ("tab:blue", "tab:orange")):
-        ax.plot(result.time, result.torque[:, joint], color=color, lw=1.2, label=f"tau{joint + 1}")
-    if result.torque_limit < 1e6:
+def plot_torques(ax, run: ScenarioRun, arm: str | None = None) -> None:
+    """Joint torques of one arm (by name; None: every joint), with the limits."""
+    result, mechanism = run.result, run.scenario.mechanism
+    sl = mechanism.joint_slice(arm) if arm is not None else slice(0, mechanism.joint_count)
+    colors = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
+              "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
+    for joint in range(sl.start, sl.stop):
+        ax.plot(result.time, result.torque[:, joint], color=colors[joint % len(colors)], lw=1.2,
+                label=f"tau{joint + 1} ({mechanism.joint_names[joint]})")
+    limit = float(np.max(result.torque_limit))
+    if limit < 1e6:
         for sign in (1, -1):
-            ax.axhline(sign * result.torque_limit, color="gray", ls="--", lw=0.8)
+            ax.axhline(sign * limit, color="gray", ls="--", lw=0.8)
     ax.set_xlabel("t (s)")
     ax.set_ylabel("torque (N m)")
     ax.legend(loc="best", fontsize="small")
 
 
 def plot_forces(ax, run: ScenarioRun, *, zoom: bool = True) -> None:
-    """Interaction forces F_Ix, F_Iy against their set-points (zoomed to the set-points)."""
+    """Internal-force coordinates (the paper's F_Ix, F_Iy) against their set-points; with
+    ``zoom`` the axis is cut to the set-points and says so in its label."""
     result = run.result
-    for axis, color in ((0, "tab:blue"), (1, "tab:green")):
+    colors = ("tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:red", "tab:brown")
+    for axis, name in enumerate(result.layout.internal):
+        color = colors[axis % len(colors)]
         ax.plot(result.time, result.interaction_force_desired[:, axis], color=color, lw=1.0,
-                ls="--", label=f"F_I{'xy'[axis]} desired")
-        ax.plot(result.time, result.interaction_force[:, axis], color=color, lw=1.2,
-                label=f"F_I{'xy'[axis]}")
-    if zoom:
+                ls="--", label=f"{name} desired")
+        ax.plot(result.time, result.interaction_force[:, axis], color=color, lw=1.2, label=name)
+    label = "internal force (N, N m)"
+    if zoom and len(result.time):
         desired = result.interaction_force_desired
         span = max(1.0, float(np.ptp(desired)) + 1.0)
         ax.set_ylim(float(desired.min()) - span, float(desired.max()) + span)
+        label += " - zoomed to the set-points"
     ax.set_xlabel("t (s)")
-    ax.set_ylabel("interaction force (N)")
+    ax.set_ylabel(label)
+    ax.legend(loc="best", fontsize="small")
+
+
+def plot_errors(ax, run: ScenarioRun) -> None:
+    """Tracking error |p - p_d| and internal-force error |t - t_d| against time (log)."""
+    result = run.result
+    ax.semilogy(result.time, np.maximum(result.position_error, 1e-12), color="tab:red",
+                label="|p - p_d| (m)")
+    ax.semilogy(result.time, np.maximum(result.force_error, 1e-12), color="tab:blue",
+                label="|t - t_d| (N)")
+    ax.axhline(POSITION_TOLERANCE, color="gray", ls=":", lw=0.8, label="1 mm")
+    ax.set_xlabel("t (s)")
+    ax.set_ylabel("error")
     ax.legend(loc="best", fontsize="small")
 
 
@@ -104,9 +128,11 @@ def run_overview(run: ScenarioRun, path: Path, title: str) -> None:
     plot_path(axes[0, 0], run)
     plot_velocity(axes[0, 1], run, 0)
     plot_velocity(axes[0, 2], run, 1)
-    plot_torques(axes[1, 0], run, "left")
-    plot_torques(axes[1, 1], run, "right")
-    plot_forces(axes[1, 2], run)
+    plot_torques(axes[1, 0], run)
+    plot_forces(axes[1, 1], run, zoom=False)
+    plot_errors(axes[1, 2], run)
+    if not run.result.success:
+        title = f"{title} - FAILED: {run.result.message[:90]}"
     for ax in axes.flat:
         ax.grid(alpha=0.3)
     fig.suptitle(title)
@@ -184,7 +210,7 @@ def validation_figures(validation, folder: Path) -> list[tuple[str, str]]:
     """Overlay of the plants per path and the link-mass study; returns (file name, caption)."""
     folder = Path(folder)
     figures = []
-    for path in ("line", "circle"):
+    for path in validation.names:
         fig = Figure(figsize=(13, 4))
         track, force, closure = fig.subplots(1, 3)
         reference = validation.runs[f"{path}_reduced"].result
@@ -192,8 +218,9 @@ def validation_figures(validation, folder: Path) -> list[tuple[str, str]]:
             result = validation.runs[f"{path}_{plant}"].result
             n = min(len(result.time), len(reference.time))
             track.semilogy(result.time, np.maximum(result.position_error, 1e-12), label=plant)
-            force.plot(result.time, result.interaction_force[:, 0], label=f"{plant} F_Ix")
-            force.plot(result.time, result.interaction_force[:, 1], ls="--", label=f"{plant} F_Iy")
+            for axis, name in enumerate(result.layout.internal[:2]):
+                force.plot(result.time, result.interaction_force[:, axis],
+                           ls="-" if axis == 0 else "--", label=f"{plant} {name}")
             if plant != "reduced":
                 closure.semilogy(result.time[:n], np.maximum(np.linalg.norm(
                     result.position[:n] - reference.position[:n], axis=1), 1e-15),
@@ -201,16 +228,15 @@ def validation_figures(validation, folder: Path) -> list[tuple[str, str]]:
                 closure.semilogy(result.time, np.maximum(result.closure_error, 1e-15), ls=":",
                                  label=f"{plant}: closure error")
         track.set_ylabel("|p - p_d| (m)")
-        force.set_ylabel("interaction force (N)")
-        force.set_ylim(-1.0, 3.5)
+        force.set_ylabel("internal force (N)")
         closure.set_ylabel("m")
         for ax in (track, force, closure):
             ax.set_xlabel("t (s)")
             ax.grid(alpha=0.3)
             ax.legend(fontsize="x-small")
-        fig.suptitle(f"Paper's {path} on every plant")
+        fig.suptitle(f"{path} on every plant")
         figures.append((_save(fig, folder, f"overlay_{path}.png"),
-                        f"The {path}: tracking error, interaction forces and engine differences"))
+                        f"{path}: tracking error, internal forces and engine differences"))
     if validation.link_masses:
         rows = validation.link_mass_rows()
         fig = Figure(figsize=(11, 4))

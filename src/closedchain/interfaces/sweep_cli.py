@@ -3,7 +3,7 @@
 Writes, all-or-nothing (see :func:`.output.staged_output`):
 
 * ``DIR/sweep.csv``: one row per run, the columns of
-  :data:`closedchain.analysis.sweep.COLUMNS` (SI units; an empty cell where a failed run
+  :func:`closedchain.analysis.sweep.columns` (SI units; an empty cell where a failed run
   has no samples); with ``--table parquet``, ``DIR/sweep.parquet`` instead (typed
   columns, null for an empty cell, each column's meaning and unit in its field
   metadata; needs pyarrow: ``pip install 'closedchain[parquet]'``);
@@ -33,8 +33,8 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from ..analysis.scenario import scenario_json
-from ..analysis.sweep import COLUMNS, METRICS, PERCENTILES, load_sweep, run_sweep, summarize
+from .output import scenario_json
+from ..analysis.sweep import METRICS, PERCENTILES, columns, load_sweep, run_sweep, summarize
 from ..errors import ConfigError, MissingDependencyError
 from .output import check_output, staged_output, write_json
 from .sweep_plots import sensitivity_figure, sweep_figure
@@ -43,7 +43,7 @@ __all__ = ["TABLE_FORMATS", "add_sweep_parser", "run_sweep_command", "write_csv"
            "write_parquet"]
 
 TABLE_FORMATS = ("csv", "parquet")
-#: Columns of the per-run table that are not float64 (SI units, see COLUMNS).
+#: Columns of the per-run table that are not float64 (SI units, see ``columns``).
 _INTEGER_COLUMNS = ("run", "samples")
 _TEXT_COLUMNS = ("status", "message")
 
@@ -67,12 +67,12 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
     return sweep
 
 
-def write_csv(path: Path, rows: list[dict]) -> None:
-    """sweep.csv: the columns of COLUMNS; floats with repr precision. A value a run does not
-    have (the failure time of a success, metrics of a run that failed early) is an empty
-    cell, never a NaN."""
+def write_csv(path: Path, rows: list[dict], names: dict) -> None:
+    """sweep.csv: the columns ``names`` (:func:`~closedchain.analysis.sweep.columns`); floats
+    with repr precision. A value a run does not have (the failure time of a success, metrics
+    of a run that failed early) is an empty cell, never a NaN."""
     with Path(path).open("w", newline="", encoding="utf-8") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(COLUMNS))
+        writer = csv.DictWriter(handle, fieldnames=list(names))
         writer.writeheader()
         for row in rows:
             writer.writerow({k: ("" if v != v else repr(v)) if isinstance(v, float) else v
@@ -89,13 +89,13 @@ def _pyarrow():
     return pyarrow
 
 
-def write_parquet(path: Path, rows: list[dict]) -> None:
-    """sweep.parquet: the columns of COLUMNS, int64 (run, samples), string (status,
-    message) or float64 (SI units); null where sweep.csv has an empty cell, never NaN.
-    Each field's metadata holds its COLUMNS description (meaning and unit)."""
+def write_parquet(path: Path, rows: list[dict], names: dict) -> None:
+    """sweep.parquet: the columns ``names``, int64 (run, samples), string (status, message)
+    or float64 (SI units); null where sweep.csv has an empty cell, never NaN. Each field's
+    metadata holds its description (meaning and unit)."""
     pa = _pyarrow()
     fields, arrays = [], []
-    for name, meaning in COLUMNS.items():
+    for name, meaning in names.items():
         kind = (pa.int64() if name in _INTEGER_COLUMNS else
                 pa.string() if name in _TEXT_COLUMNS else pa.float64())
         values = [row[name] for row in rows]
@@ -116,7 +116,7 @@ def _json_ready(value):
     return value
 
 
-def _report(name: str, summary: dict, args, elapsed: float) -> str:
+def _report(name: str, summary: dict, args, elapsed: float, names: dict) -> str:
     lines = [f"# Monte Carlo sweep: {name}", "",
              f"{summary['runs']} rollouts, seed {args.seed}, scheduler `{args.scheduler}`, "
              f"{elapsed:.1f} s wall time.", "",
@@ -148,7 +148,7 @@ def _report(name: str, summary: dict, args, elapsed: float) -> str:
         for run, message in list(summary["failing_messages"].items())[:50]:
             lines.append(f"- {run}: {message}")
     lines += ["", f"Columns of sweep.{getattr(args, 'table', 'csv')} (SI units):", ""]
-    lines += [f"- `{column}`: {meaning}" for column, meaning in COLUMNS.items()]
+    lines += [f"- `{column}`: {meaning}" for column, meaning in names.items()]
     return "\n".join(lines) + "\n"
 
 
@@ -177,17 +177,18 @@ def run_sweep_command(args) -> int:
                          workers=workers, progress=progress)
     elapsed = time.perf_counter() - start
     summary = summarize(rows)
+    names = columns(scenario)
     with staged_output(args.out) as folder:
         if table == "parquet":
-            write_parquet(folder / "sweep.parquet", rows)
+            write_parquet(folder / "sweep.parquet", rows, names)
         else:
-            write_csv(folder / "sweep.csv", rows)
+            write_csv(folder / "sweep.csv", rows, names)
         write_json(folder / "summary.json", _json_ready({
             **summary, "seed": args.seed, "scheduler": args.scheduler,
-            "wall_time_s": elapsed, "columns": COLUMNS, "scenario": scenario_json(scenario)}))
+            "wall_time_s": elapsed, "columns": names, "scenario": scenario_json(scenario)}))
         sweep_figure(rows, summary, folder / "figures" / "sweep.png", scenario.name)
         sensitivity_figure(rows, summary, folder / "figures" / "sensitivity.png", scenario.name)
-        (folder / "sweep.md").write_text(_report(scenario.name, summary, args, elapsed),
+        (folder / "sweep.md").write_text(_report(scenario.name, summary, args, elapsed, names),
                                          encoding="utf-8")
     print(f"wrote {args.out}/sweep.md ({summary['runs']} runs, {summary['failures']} failed) "
           f"in {elapsed:.1f} s")

@@ -35,8 +35,9 @@ __all__ = ["DEFAULT_LINK_MASS", "RESET_TOLERANCE", "closure_residual", "engine_m
 #: kg given to each massless link by default (1e-3 kg against the paper's 10 kg object).
 DEFAULT_LINK_MASS = 1e-3
 #: Largest closure residual (relative to the mechanism's largest reach) accepted at reset:
-#: the start must be a closed configuration (Chart / assemble give ~1e-16).
-RESET_TOLERANCE = 1e-9
+#: the start must be a closed configuration (Chart / assemble give ~1e-16; an engine's own
+#: observed state ~1e-7 m).
+RESET_TOLERANCE = 1e-6
 
 _INSTALL = {"mujoco": "MuJoCo is not installed: pip install 'closedchain[mujoco]'",
             "pinocchio": "Pinocchio is not installed: pip install 'closedchain[pinocchio]'"}
@@ -136,8 +137,7 @@ def model_residual(mechanism: Mechanism, q, pose) -> float:
         st = ArmState(mechanism.arm(grasp.arm), q[mechanism.joint_slice(grasp.arm)])
         tips.append((st.tip, st.tip_angle))
         target, _, _ = grasp_point_terms(mechanism.object, grasp, pose, zero)
-        angle = target[2] if grasp.kind is GraspKind.RIGID else 0.0
-        frames.append((target[0:2], angle if grasp.kind is GraspKind.RIGID else st.tip_angle))
+        frames.append((target[0:2], target[2] if grasp.kind is GraspKind.RIGID else 0.0))
     return closure_residual(mechanism, tips, frames)
 
 

@@ -127,8 +127,12 @@ def step_expressions(plant: ReducedPlant, controller, period: float, x, referenc
     measured = ca.vertcat(q + p[1:1 + n], q_dot + p[1 + n:1 + 2 * n], tau)
     law = law_expressions(controller, measured, reference)
     u, cond_phi = law["u"], law["cond_phi"]
-    final = rk4_period(splant.derivative, state, lambda s: splant.torque_at(tau, u, s),
-                       period, splant.substeps)
+    s_sym, tau_sym, mass = (ca.SX.sym("s", state.shape[0]), ca.SX.sym("tau", n),
+                            ca.SX.sym("mass"))
+    derivative = ca.Function("derivative", [s_sym, tau_sym, mass],
+                             [with_object_mass(plant, mass).derivative(s_sym, tau_sym)])
+    final = rk4_period(lambda s, t: derivative(s, t, p[0]), state,
+                       lambda s: splant.torque_at(tau, u, s), period, splant.substeps)
     return {"x_next": ca.vertcat(final, splant.torque_at(tau, u, period)), "u": u,
             "cond_phi": cond_phi, "observed": ca.vertcat(q, q_dot, pose, pose_dot, wrenches)}
 

@@ -32,17 +32,23 @@ exactly zero force, and Newton solves the rest (checked in tests/test_mujoco_pla
 Site semantics (``site1``/``site2``) make the constraint "the two frames coincide",
 independent of the compile pose (q = 0, the object at the origin).
 
-Solver settings, and why (measured on the paper's five-bar with 1e-3 kg links, as in
-the five-bar-only version of this plant):
+Solver settings, and why (measured against the Pinocchio plant, itself within 1e-6 N of
+the reduced model, on 100 ms open-loop runs of every mechanism of tests/_mechanisms.py):
 
 * ``timestep = 1e-4`` s, ``integrator = "RK4"``: ten steps per 1 ms control period;
-* equality ``solref = (2 timestep, 1)``: the stiffest reference MuJoCo accepts, critically
-  damped (drift pulled back with a 0.2 ms time constant);
 * ``solimp = (0.9999, 0.9999, 0.001, 0.5, 2)``: impedance d = 0.9999, MuJoCo's maximum, at
   every violation: at an instant all but ~(1 - d) of the rigid constraint force is
-  delivered, at rest exactly all of it (the closure then opens by ~(1 - d) a0 / (d k), a0
-  the unconstrained acceleration, k = 1 / timeconst^2: ~0.1 um on the five-bar). MuJoCo's
-  defaults lose 2.5 % of the force and open the closure by metres in the loop;
+  delivered (measured: up to 4e-4 of it on the first sample after a reset, until the
+  constraint has taken up its deflection), once settled all of it. MuJoCo's defaults
+  (0.9, 0.95, ...) lose 2.5 % of the force and open the closure by metres in the loop;
+* equality ``solref = (5 timestep, 1)``, critically damped. Two errors pull in opposite
+  directions: RK4's truncation error on the stiff constraint mode, fed by the
+  velocity-product term J' q' of the reference acceleration, scales as (timestep /
+  timeconst)^4 |q'|^2 (the five-bar-only plant's (2 timestep, 1) left 0.047 N of 13 N on
+  the redundant box at 9 rad/s; 5 timestep: 1e-3 N), and the constraint's lag grows as
+  timeconst^2 (biped: 1e-5 N at 5 timestep, 5e-4 N at 10). At 5 timestep the wrenches
+  agree within 2e-5 N on the other mechanisms and the closure stays below 1 um (0.6 um on
+  the five-bar's 1 g links, whose tips the constraint carries);
 * ``solver = "Newton"``, ``iterations = 100``, ``tolerance = 1e-12``, dense Jacobians.
 
 Torque within a control period: before each MuJoCo step the motors get the torque state at
@@ -82,6 +88,8 @@ __all__ = ["INSTALL_MESSAGE", "INTEGRATORS", "MujocoPlant", "MujocoPlantData", "
 
 INSTALL_MESSAGE = _INSTALL["mujoco"]
 INTEGRATORS = ("RK4", "implicitfast", "implicit", "Euler")
+#: Default time constant of the grasp equalities, in timesteps (module docstring).
+SOLREF_STEPS = 5.0
 #: Near-rigid impedance: MuJoCo's largest d (0.9999) at every violation.
 RIGID_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
 #: A point object's (unused: it has no hinge) inertia per kg, kg m^2 / kg: MuJoCo rejects
@@ -157,7 +165,7 @@ def mechanism_mjcf(model, *, link_mass: float = DEFAULT_LINK_MASS, torque_limit=
 
     torque_limit: ctrlrange +/- N m of the motors (one, or one per joint). timestep: s.
     integrator: one of :data:`INTEGRATORS`. solref: (timeconst s, dampratio) of the grasp
-    equalities (default (2 timestep, 1)); solimp: their impedance (5 numbers).
+    equalities (default (5 timestep, 1)); solimp: their impedance (5 numbers).
     iterations, tolerance: the Newton solver's.
     """
     mechanism = engine_mechanism(model, link_mass)
@@ -166,7 +174,7 @@ def mechanism_mjcf(model, *, link_mass: float = DEFAULT_LINK_MASS, torque_limit=
     timestep = positive(timestep, "timestep", "s")
     if integrator not in INTEGRATORS:
         raise ParameterError(f"integrator = {integrator!r}: expected one of {', '.join(INTEGRATORS)}")
-    solref = (2.0 * timestep, 1.0) if solref is None else _numbers(solref, "solref", 2)
+    solref = (SOLREF_STEPS * timestep, 1.0) if solref is None else _numbers(solref, "solref", 2)
     solimp = _numbers(solimp, "solimp", 5)
     if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) \
             or iterations < 1:

@@ -1,42 +1,53 @@
 """Choosing a plant by name: the reduced model or an independent physics engine.
 
-The engines are optional extras, imported only when asked for; a missing one
-gives a :class:`~closedchain.errors.MissingDependencyError` that says how to
-install it.
+The engines are optional extras, imported only when asked for; a missing one gives a
+:class:`~closedchain.errors.MissingDependencyError` that says how to install it. An
+engine cannot hold massless links: it simulates :func:`engine_mechanism` of the
+mechanism (massless links get ``link_mass`` kg as thin uniform rods) and reports that
+mechanism as its ``model``.
 """
 
 from __future__ import annotations
 
-from ..errors import MissingDependencyError, ParameterError
-from ..model import FiveBar
+import importlib.util
+
+from ..errors import ParameterError
+from ._engine_common import DEFAULT_LINK_MASS, engine_mechanism, import_engine
 from .plant import Plant
 from .reduced_plant import ReducedPlant
 
-__all__ = ["PLANTS", "make_plant"]
+__all__ = ["DEFAULT_LINK_MASS", "ENGINES", "PLANTS", "engine_available", "engine_mechanism",
+           "make_plant"]
 
 PLANTS = ("reduced", "mujoco", "pinocchio")
-_EXTRAS = {"mujoco": ("mujoco", "MuJoCo"), "pinocchio": ("pinocchio", "Pinocchio")}
+ENGINES = PLANTS[1:]
 
 
-def make_plant(kind: str, model: FiveBar, *, torque_limit: float = 150.0,
-               link_mass: float = 1e-3, substeps: int = 4, method: str = "rk4") -> Plant:
-    """A plant of ``kind`` ("reduced", "mujoco" or "pinocchio") for the mechanism ``model``.
+def engine_available(kind: str) -> bool:
+    """True when the engine ``kind`` ("mujoco" or "pinocchio") is installed (not imported)."""
+    if kind not in ENGINES:
+        raise ParameterError(f"engine = {kind!r}: expected one of {', '.join(ENGINES)}")
+    return importlib.util.find_spec(kind) is not None
 
-    link_mass (kg per link) applies to the engines (the reduced model's links are
-    massless); substeps and method to the reduced model.
+
+def make_plant(kind: str, mechanism, *, torque_limit=150.0, link_mass: float = DEFAULT_LINK_MASS,
+               substeps: int = 4, method: str = "rk4") -> Plant:
+    """A plant of ``kind`` ("reduced", "mujoco" or "pinocchio") for ``mechanism`` (a
+    Mechanism or a FiveBar).
+
+    torque_limit: N m, one or one per joint. link_mass: kg given by the engines to links
+    of zero mass (the reduced model ignores it). substeps, method: the reduced model's RK4
+    steps per control period and integrator (the engines take their own step sizes:
+    MuJoCo 1e-4 s, Pinocchio at most 2.5e-4 s).
     """
     if kind == "reduced":
-        return ReducedPlant(model, torque_limit=torque_limit, substeps=substeps, method=method)
-    if kind not in _EXTRAS:
+        return ReducedPlant(mechanism, torque_limit=torque_limit, substeps=substeps,
+                            method=method)
+    if kind not in ENGINES:
         raise ParameterError(f"plant = {kind!r}: expected one of {', '.join(PLANTS)}")
-    module, name = _EXTRAS[kind]
-    try:
-        __import__(module)
-    except ImportError:
-        raise MissingDependencyError(
-            f"{name} is not installed: pip install 'closedchain[{kind}]'") from None
+    import_engine(kind)      # MissingDependencyError with the install line
     if kind == "mujoco":
         from .mujoco_plant import MujocoPlant
-        return MujocoPlant(model, torque_limit=torque_limit, link_mass=link_mass)
+        return MujocoPlant(mechanism, torque_limit=torque_limit, link_mass=link_mass)
     from .pinocchio_plant import PinocchioPlant
-    return PinocchioPlant(model, torque_limit=torque_limit, link_mass=link_mass)
+    return PinocchioPlant(mechanism, torque_limit=torque_limit, link_mass=link_mass)

@@ -132,20 +132,31 @@ class ReducedPlant:
         return (ca.SX.sym("s", 2 * self.chart.size), ca.SX.sym("tau", self.model.joint_count),
                 ca.SX.sym("u", self.model.joint_count))
 
+    def derivative_function(self) -> ca.Function:
+        """:meth:`derivative` as one CasADi function ``f(s, tau)``: built once, then called
+        at every RK4 stage (building the graph 16 times in Python would cost seconds)."""
+        if "derivative" not in self._compiled:
+            state, tau, _ = self._symbols()
+            self._compiled["derivative"] = ca.Function("derivative", [state, tau],
+                                                       [self.derivative(state, tau)],
+                                                       {"cse": True})
+        return self._compiled["derivative"]
+
     def _rk4_function(self, period: float, substeps: int) -> ca.Function:
         """One compiled call per control period: unrolled up to :data:`UNROLL_LIMIT` RK4
         steps, a ``mapaccum`` of one step beyond."""
         key = (period, substeps)
         if key not in self._compiled:
             state, tau0, u = self._symbols()
+            derivative = self.derivative_function()
             if substeps <= UNROLL_LIMIT:
-                final = rk4_period(self.derivative, state, lambda s: self.torque_at(tau0, u, s),
+                final = rk4_period(derivative, state, lambda s: self.torque_at(tau0, u, s),
                                    period, substeps)
                 self._compiled[key] = ca.Function("rk4_period", [state, tau0, u], [final],
                                                   {"cse": True})
             else:
                 start, h = ca.SX.sym("start"), period / substeps
-                one = rk4_period(self.derivative, state,
+                one = rk4_period(derivative, state,
                                  lambda s: self.torque_at(tau0, u, start + s), h, 1)
                 step = ca.Function("rk4_step", [state, tau0, u, start], [one], {"cse": True})
                 chain = step.mapaccum("rk4_steps", substeps)

@@ -1,14 +1,29 @@
-"""Shared pieces of the baseline controllers: PD gains, joint reference, singularity checks.
+"""Shared pieces of the baseline controllers: PD gains, the channel map, singularity checks.
 
-Every baseline uses the paper's joint reference (Yun & Kumar 1991, Fig. 3):
-the desired object motion ``p_d, v_d, a_d, j_d`` turned into ``theta_d`` and
-its first three derivatives by the left arm's inverse kinematics, exactly as
-:meth:`closedchain.TrajectoryForceController.joint_reference` does.
+Every baseline works on the channels of :class:`~closedchain.control.outputs.ExtendedSystem`,
+the same as the paper's controller: the *motion* outputs (the object pose, or the joints
+of an arm whose grasp fixes it: the paper's theta1, theta2), the *self-motion* joints of
+redundant chains, and the *internal* wrench coordinates t (the paper's F_I = F1 - F2).
+The desired outputs come from the same :class:`~closedchain.control.reference.ReferenceGenerator`
+(Yun & Kumar 1991, Fig. 3: for the paper's five-bar the left arm's inverse kinematics of
+the object path). The state is the paper's controller's, ``x = [q, q_dot, tau]`` (all
+joints measured; the torque state is not used by the torque-commanding laws).
+
+The channel map (:class:`ChannelMap`): one CasADi function per controller, built from
+:func:`closedchain.model.dynamics.chain_dynamics` (never re-derived by hand). At a
+state it gives the third-order outputs y (motion, then self-motion) and their rates y',
+and, since the accelerations and the grasp wrenches are affine in the torques,
+
+    y'' = A tau + B,          t = E(x_o) w = D tau + d0,
+
+with A = dy''/dtau, B = y''(tau = 0), D = dt/dtau and d0 = t(tau = 0) (CasADi's exact
+derivatives of the affine map). For the paper's five-bar these are its eq. (4)
+``theta_L'' = A tau + B`` and eq. (6) ``F_I = D tau`` (d0 = 0: massless links).
 
 Fair tuning (the same convergence where it is meaningful). The paper's
 position loop is a triple integrator with error poles ``-10`` and
 ``-86.67 +/- 50j`` (:data:`~closedchain.control.outer_loop.PAPER_POSITION_POLES`).
-A computed-torque law commands the acceleration, so its joint error obeys a
+A computed-torque law commands the acceleration, so each channel's error obeys a
 second-order equation ``e'' + Kd e' + Kp e = 0``. The default places its two
 poles at ``-10`` and ``-86.67`` (:data:`DEFAULT_PD_POLES`): ``Kp = 866.7 1/s^2``,
 ``Kd = 96.67 1/s``. It keeps the paper's dominant pole, which sets how fast an
@@ -28,24 +43,27 @@ model error is compared, also run ``position_poles=(-86.67+50j, -86.67-50j)``.
 from __future__ import annotations
 
 from dataclasses import KW_ONLY, dataclass, field
-from typing import Callable
+from typing import Callable, NamedTuple
 
+import casadi as ca
 import numpy as np
 
 from ..._checks import as_vector
-from ...errors import ClosedChainError, ParameterError, SingularConfigurationError
-from ...model import FiveBar
-from ...trajectories import Trajectory, TrajectorySample
-from ..controller import DEFAULT_COND_LIMIT, ConstantForce, condition_number, joint_reference
+from ...errors import ParameterError, SingularConfigurationError
+from ...model.internal import internal_matrix
+from ...trajectories import Trajectory
+from ..controller import DEFAULT_COND_LIMIT, ConstantForce, condition_number
+from ..outputs import ChannelKind, ExtendedSystem, as_mechanism
+from ..reference import ChannelReference, ConstantSetpoint, ReferenceGenerator
 
-__all__ = ["DEFAULT_PD_POLES", "PAPER_TORQUE_LIMIT", "ComputedTorqueBase", "condition_number",
-           "pd_gains", "raise_singular", "wrap"]
+__all__ = ["ChannelMap", "ChannelValues", "DEFAULT_PD_POLES", "PAPER_TORQUE_LIMIT",
+           "ComputedTorqueBase", "condition_number", "pd_gains", "raise_singular",
+           "third_order", "torque_limits", "wrap"]
 
-#: Poles (1/s) of each joint's error under the computed-torque baselines (see module doc).
+#: Poles (1/s) of each channel's error under the computed-torque baselines (see module doc).
 DEFAULT_PD_POLES = (-10.0, -86.67)
 #: The paper's actuator limit, N m, on every joint (Section IV).
 PAPER_TORQUE_LIMIT = 150.0
-STATE_SIZE = 8
 
 
 def pd_gains(poles) -> tuple[float, float]:
@@ -70,15 +88,11 @@ def wrap(angle):
     return (angle + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def raise_singular(t: float, what: str, cond: float, limit: float, model: FiveBar, theta_L):
-    """Raise :class:`SingularConfigurationError` naming t, the configuration and cond(what)."""
-    try:
-        theta = np.concatenate([theta_L, model.right_angles(theta_L)])
-    except ClosedChainError:   # the closure itself is lost: name the left arm only
-        theta = np.asarray(theta_L)
+def raise_singular(t: float, what: str, cond: float, limit: float, q):
+    """Raise :class:`SingularConfigurationError` naming t, the joints and cond(what)."""
     raise SingularConfigurationError(
         f"t = {t:.6g} s: {what} is singular at theta = "
-        f"({', '.join(f'{a:.6g}' for a in theta)}) rad: cond({what}) = {cond:.3g} > "
+        f"({', '.join(f'{a:.6g}' for a in np.asarray(q))}) rad: cond({what}) = {cond:.3g} > "
         f"limit {limit:.3g} (an arm is stretched or folded)")
 
 
@@ -89,57 +103,162 @@ def positive_option(value, name: str, unit: str) -> float:
     return float(value)
 
 
+def torque_limits(value, joints: int):
+    """A torque limit (N m): None, one positive number, or one per joint (a tuple)."""
+    if value is None:
+        return None
+    if np.ndim(value) == 0:
+        return positive_option(value, "torque_limit", "N m")
+    values = tuple(positive_option(v, "torque_limit", "N m") for v in value)
+    if len(values) != joints:
+        raise ParameterError(f"torque_limit = {list(values)}: expected one number or one per "
+                             f"joint ({joints})")
+    return values
+
+
+def third_order(system: ExtendedSystem, q, pose):
+    """The third-order outputs (motion, then self-motion) as a selection of a joint vector
+    and a pose vector: applied to positions, rates or accelerations alike."""
+    mech = system.mechanism
+    head = pose if system.motion == "object" else q[mech.joint_slice(system.motion)]
+    return ca.vertcat(head, *[q[mech.joint_index(j)] for j in mech.self_motion])
+
+
+class ChannelValues(NamedTuple):
+    """The channel map at one state: y, y' (n_third,), A (n_third, n_q), B (n_third,),
+    D (n_int, n_q), d0 (n_int,) (see the module docstring)."""
+
+    y: np.ndarray
+    y_dot: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+    D: np.ndarray
+    offset: np.ndarray
+
+
+class ChannelMap:
+    """``values(x) -> ChannelValues`` of an :class:`ExtendedSystem`: one CasADi function
+    (one flat output: a call costs a single conversion to numpy)."""
+
+    def __init__(self, system: ExtendedSystem):
+        self.system = system
+        x = ca.SX.sym("x", system.layout.size)
+        q, q_dot, tau, pose, pose_dot, motion = system.motion_terms(x)
+        accel = third_order(system, motion.q_ddot, motion.pose_ddot)
+        internal = internal_matrix(system.mechanism, system.internal_forces, pose) @ ca.vertcat(
+            *motion.wrenches)
+        zero = ca.SX.zeros(tau.shape[0])
+        parts = [third_order(system, q, pose), third_order(system, q_dot, pose_dot),
+                 ca.jacobian(accel, tau), ca.substitute(accel, tau, zero),
+                 ca.jacobian(internal, tau), ca.substitute(internal, tau, zero)]
+        self.shapes = [p.shape for p in parts]
+        self.function = ca.Function("channel_map", [x], [ca.vertcat(*[ca.vec(p) for p in parts])],
+                                    {"cse": True})
+
+    def values(self, x) -> ChannelValues:
+        flat = self.function(x).full().ravel()
+        out, start = [], 0
+        for rows, cols in self.shapes:
+            block = flat[start:start + rows * cols]
+            out.append(block.reshape(cols, rows).T if cols > 1 else block)
+            start += rows * cols
+        return ChannelValues(*out)
+
+
 @dataclass(frozen=True)
 class ComputedTorqueBase:
     """Fields and helpers shared by the torque-commanding baselines (frozen).
 
-    model: the controller's nominal :class:`FiveBar`.  trajectory: desired object motion.
-    force_setpoint: callable t -> (F_I,d (2,) N, dF_I,d/dt (2,) N/s).
-    position_poles: the two poles (1/s) of each joint's error, see the module doc.
+    model: the controller's nominal Mechanism (or the paper's FiveBar preset).
+    trajectory: desired object motion. force_setpoint: callable t -> (t_d, t_d'), one
+    value per internal coordinate (default the paper's (1.0, 1.5) N).
+    self_motion_setpoint: angles (rad) or a callable t -> (4, n_self) for the self-motion
+    joints (required where the chain has them). motion, internal_forces: the channels,
+    as for :class:`~closedchain.control.outputs.ExtendedSystem`.
+    position_poles: the two poles (1/s) of each channel's error, see the module doc.
     cond_limit: the largest condition number accepted of the matrix a law
-        inverts (and of the desired left-arm Jacobian), default 1e6.
+        inverts (and of the motion arm's desired tip Jacobian), default 1e6.
     """
 
-    model: FiveBar
+    model: object
     trajectory: Trajectory
     _: KW_ONLY
     force_setpoint: Callable[[float], tuple] = field(default_factory=ConstantForce)
+    self_motion_setpoint: object = None
+    motion: str | None = None
+    internal_forces: str | None = None
     position_poles: tuple = DEFAULT_PD_POLES
     cond_limit: float = DEFAULT_COND_LIMIT
+    system: ExtendedSystem = field(init=False, repr=False, compare=False)
+    reference: ReferenceGenerator = field(init=False, repr=False, compare=False)
+    channel_map: ChannelMap = field(init=False, repr=False, compare=False)
     kp: float = field(init=False, repr=False, compare=False)
     kd: float = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        if not isinstance(self.model, FiveBar):
-            raise ParameterError(f"model = {self.model!r}: expected a FiveBar")
+        model = as_mechanism(self.model)
         if not callable(getattr(self.trajectory, "sample", None)):
             raise ParameterError(f"trajectory = {self.trajectory!r}: expected an object with "
                                  "sample(t)")
         if not callable(self.force_setpoint):
             raise ParameterError(f"force_setpoint = {self.force_setpoint!r}: expected a "
-                                 "callable of t")
+                                 "ConstantForce or a callable t -> (t_d, t_d')")
         kp, kd = pd_gains(self.position_poles)
         object.__setattr__(self, "position_poles", tuple(
             complex(p) if complex(p).imag else float(complex(p).real) for p in self.position_poles))
         object.__setattr__(self, "cond_limit", positive_option(self.cond_limit, "cond_limit", "-"))
-        object.__setattr__(self, "kp", kp)
-        object.__setattr__(self, "kd", kd)
+        system = ExtendedSystem(model, self.motion, self.internal_forces)
+        names = [c.name for c in system.channels if c.kind is ChannelKind.INTERNAL]
+        force, _ = self.force_setpoint(0.0)
+        if np.shape(force) != (len(names),):
+            raise ParameterError(
+                f"force_setpoint = {np.asarray(force).tolist()}: expected {len(names)} values, "
+                f"one per internal coordinate ({', '.join(names)})")
+        joints, setpoint = system.mechanism.self_motion, self.self_motion_setpoint
+        if joints and setpoint is None:
+            raise ParameterError(f"self_motion_setpoint: missing; expected angles (rad) for "
+                                 f"{', '.join(joints)}")
+        if setpoint is not None and not callable(setpoint):
+            setpoint = ConstantSetpoint(setpoint)
+        if joints and np.shape(setpoint(0.0)) != (4, len(joints)):
+            raise ParameterError(f"self_motion_setpoint: expected {len(joints)} angles for "
+                                 f"{', '.join(joints)}")
+        for name, value in (("model", system.mechanism), ("self_motion_setpoint", setpoint),
+                            ("motion", system.motion), ("internal_forces", system.internal_forces),
+                            ("system", system), ("kp", kp), ("kd", kd),
+                            ("reference", ReferenceGenerator(system, self.trajectory,
+                                                             self.force_setpoint, setpoint,
+                                                             self.cond_limit)),
+                            ("channel_map", ChannelMap(system))):
+            object.__setattr__(self, name, value)
 
-    def joint_reference(self, t: float) -> tuple[np.ndarray, TrajectorySample]:
-        """theta_d and its first three derivatives as rows of a (4, 2) array, and the sample."""
-        return joint_reference(self.model, self.trajectory, t, cond_limit=self.cond_limit)
+    @property
+    def state_size(self) -> int:
+        return self.system.layout.size
 
-    def acceleration_command(self, theta_d: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """a_cmd = theta_d'' + Kd (theta_d' - theta') + Kp wrap(theta_d - theta) (2,) rad/s^2."""
-        return theta_d[2] + self.kd * (theta_d[1] - x[2:4]) + self.kp * wrap(theta_d[0] - x[0:2])
+    @property
+    def angular(self) -> np.ndarray:
+        """Which third-order channels are angles (their errors are wrapped)."""
+        return np.array([self.system.channels[i].angular for i in self.system.third_order])
+
+    def acceleration_command(self, reference: ChannelReference, values: ChannelValues) -> np.ndarray:
+        """a_cmd = y_d'' + Kd (y_d' - y') + Kp e, e = y_d - y (angles wrapped), (n_third,)."""
+        error = reference.third[0] - values.y
+        error = np.where(self.angular, wrap(error), error)
+        return reference.third[2] + self.kd * (reference.third[1] - values.y_dot) + self.kp * error
 
     def force_desired(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(t_d, t_d') (n_int,) at t."""
+        n = self.system.count(ChannelKind.INTERNAL)
         force, rate = self.force_setpoint(t)
-        return as_vector(force, 2, "force set-point"), as_vector(rate, 2, "force set-point rate")
+        return as_vector(force, n, "force set-point"), as_vector(rate, n, "force set-point rate")
 
     def _state(self, x) -> np.ndarray:
-        return as_vector(x, STATE_SIZE, "x")
+        return as_vector(x, self.state_size, "x")
+
+    def _joints(self, x) -> np.ndarray:
+        return x[self.system.layout.q]
 
     def __call__(self, t: float, x) -> np.ndarray:
-        """Torques (4,) N m at time t (s) and state x (8,)."""
+        """Torques (n_q,) N m at time t (s) and state x (3 n_q,)."""
         return self.evaluate(t, x).torque

@@ -1,25 +1,32 @@
-"""Leader-follower (master/slave) control of the two arms (baseline 4).
+"""Leader-follower (master/slave) control of a closed chain (baseline 4).
 
-The law, per control sample (nominal model, SI units; ``p = fk(theta_L)``,
-``v = Gamma1 theta_L'`` the object's position and velocity, which on the
-rigid chain are also the follower's tip motion):
+The law, per control sample (nominal model, SI units). One arm, the *leader*, tracks the
+path by computed torque; every other arm, a *follower*, is compliant about its grasp's
+DESIRED motion (the shared plan), pushing for the internal-force set-point.
 
-Follower (right arm), compliant about the LEADER'S DESIRED tip motion
-``p_d, v_d, a_d`` (the shared plan), pushing for the force set-point:
+Followers (each arm f != leader): with g_f, g_f' the grasp point's position (and, for a
+rigid grasp, the tip angle it demands) and rate of the measured object pose, g_f,d and
+g_f,d' those of the desired pose,
 
-    F2_cmd = K (p_d - p) + Bd (v_d - v) + (m/2) (a_d + g e_y) - F_I,d / 2
-    tau_R  = clip(Gamma2^T F2_cmd, -limit, limit),   F2 = Gamma2^-T tau_R
+    w_f,cmd = K (g_f,d - g_f) + Bd (g_f,d' - g_f') + w_f,plan
+    tau_f   = clip(J_f^T w_f,cmd + h_f, -limit, limit)
 
-Leader (left arm), computed torque on its own dynamics, eq. (1), given the
-follower's force F2 (which it would measure with a wrist sensor; here it
-is computed from the follower's clipped torque):
+with J_f the follower's tip Jacobian and h_f its own links' bias (gravity and velocity
+products; zero for the paper's massless links, where then ``w_f = J_f^-T tau_f =
+w_f,cmd``). The planned wrenches share the object's planned load and carry the
+set-point: ``[G; E] w_plan = [M_o a_d + h_o; t_d]`` at the desired pose (G the grasp
+matrix, E the internal coordinates, ``t = E w``). For the paper's five-bar this is
+``F2,plan = (m/2)(a_d + g e_y) - F_I,d / 2``.
 
-    tau_L = H a_cmd + C + G - Gamma1^T F2,
-    a_cmd = theta_d'' + Kd (theta_d' - theta') + Kp (theta_d - theta).
+Leader: computed torque on the channels (the motion outputs of the paper's controller:
+for the five-bar its own joints theta1, theta2), given the followers' torques,
 
-Then ``theta_L'' = A tau + B = a_cmd`` exactly for the nominal model, and
-the interaction force follows from Newton's law for the object, eq. (7),
-``F1 + F2 = m (p'' + g e_y)``:
+    A_L tau_L = a_cmd - B - A_F tau_F,    a_cmd = y_d'' + Kd (y_d' - y') + Kp (y_d - y),
+
+(A = [A_L, A_F] of ``y'' = A tau + B``, :mod:`._common`), so ``y'' = a_cmd`` exactly for
+the nominal model; for the paper's five-bar this is ``tau_L = H a_cmd + C + G - Gamma1^T
+F2``: the leader compensates the follower's force, which it would measure with a wrist
+sensor. The internal force follows from the object's equation: for the five-bar
 
     F_I = F1 - F2 = F_I,d + m (p'' - a_d) - 2 K (p_d - p) - 2 Bd (v_d - v).
 
@@ -28,96 +35,213 @@ go straight into squeezing, with gain 2K: the paper's criticism that in
 master/slave schemes "the trajectory errors determine the force distribution"
 (Section I.B), made concrete. In a rigid chain an impedance about the
 leader's *measured* tip would be void (the tips coincide), hence the desired
-motion. The term (m/2)(a_d + g e_y) is the follower's half share of the
-object's planned inertial and gravity load; without it ``F_I`` would also
-deviate by ``m a_d`` on the path.
+motion. Without the load share (``load_share=False``: ``[G; E] w_plan = [0; t_d]``)
+the internal force would also deviate by the planned load on the path.
 
 Gains. The leader's PD gains are the baselines' common ones (error poles -10,
--86.67 1/s). The follower's impedance defaults to ``K = (m/2) Kp = 4333 N/m``
-and ``Bd = (m/2) Kd = 483 N s/m`` (for m = 10 kg): the impedance that would
-give half the object, pushed alone, the same error poles -10 and -86.67.
+-86.67 1/s). The follower's impedance defaults to ``K = (m/N) Kp`` and ``Bd = (m/N) Kd``
+(N arms; for the paper's m = 10 kg, N = 2: 4333 N/m and 483 N s/m): the impedance that
+would give its share of the object, pushed alone, the same error poles -10 and -86.67;
+a rigid grasp's angle gets ``(I/m)`` times these (N m/rad, N m s/rad).
+
+Where it carries over. It needs an arm whose joints alone fix the object pose (a pin on
+a point object, a rigid grasp on a rigid object: the leader, whose computed torque is
+then a square system) and no self-motion joints (a leader's computed torque fixes only
+the pose, and a follower's impedance at its tip leaves a redundant arm's self-motion
+uncontrolled). So it runs on the paper's five-bar, a five-bar with heavy links, two or
+more arms rigidly holding a box, a legged stance; it does not on fingers with pins on a
+rigid body (no finger fixes the body's angle) or on redundant arms: construction raises
+a one-line ParameterError naming the mechanism and the reason.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import casadi as ca
 import numpy as np
 
+from ...errors import ParameterError
+from ...model._ops import ops_for
+from ...model.closure import pose_from_joints, pose_rates_from_joints
+from ...model.internal import grasp_matrix, internal_matrix
+from ...model.mechanism import RigidObject
+from ...model.planar import ArmState, grasp_point_terms, object_terms
 from ..controller import ControlOutput
 from ._common import (PAPER_TORQUE_LIMIT, ComputedTorqueBase, condition_number, positive_option,
-                      raise_singular)
+                      raise_singular, torque_limits, wrap)
 
-__all__ = ["LeaderFollowerController"]
+__all__ = ["LeaderFollowerController", "leader_arm"]
+
+
+def leader_arm(mechanism, preferred: str | None = None) -> str:
+    """The leader: ``preferred``, else the chain's chart arm, else the first arm whose grasp
+    alone fixes the object pose. Raises ParameterError where leader-follower does not apply."""
+    where = f"leader_follower: mechanism {mechanism.name!r}"
+    if mechanism.self_motion:
+        raise ParameterError(f"{where} has self-motion joints ({', '.join(mechanism.self_motion)}):"
+                             " a leader fixes only the pose and a follower's tip impedance leaves"
+                             " a redundant arm's self-motion uncontrolled")
+    size = mechanism.object.pose_size
+    candidates = [g.arm for g in mechanism.grasps if g.kind.constraints == size]
+    if preferred is not None:
+        if preferred not in candidates:
+            raise ParameterError(f"leader = {preferred!r}: expected an arm whose grasp alone fixes "
+                                 f"the object pose ({', '.join(candidates) or 'none in ' + where})")
+        return preferred
+    if not candidates:
+        raise ParameterError(f"{where} has no arm whose joints alone fix the object pose (its "
+                             "grasps are pins on a rigid object): no arm can lead the path alone")
+    return mechanism.coordinates if mechanism.coordinates in candidates else candidates[0]
+
+
+def _offsets(mechanism) -> dict[str, slice]:
+    out, start = {}, 0
+    for grasp in mechanism.grasps:
+        out[grasp.arm] = slice(start, start + grasp.kind.constraints)
+        start += grasp.kind.constraints
+    return out
+
+
+def _functions(mechanism, definition, followers):
+    """(measured(x) -> per follower J, h, g, g'; plan(pose, pose_dot, accel) -> per follower
+    g_d, g_d', then S = [G; E] and the load M_o a + h_o), CasADi."""
+    n, size = mechanism.joint_count, mechanism.object.pose_size
+    x = ca.SX.sym("x", 3 * n)
+    ops = ops_for(x)
+    q, q_dot = x[0:n], x[n:2 * n]
+    pose = ca.vertcat(*pose_from_joints(mechanism, q))
+    pose_dot = ca.vertcat(*pose_rates_from_joints(mechanism, q, q_dot, pose))
+    jet = ca.SX.sym("jet", 3 * size)
+    pose_d, rate_d, accel_d = jet[0:size], jet[size:2 * size], jet[2 * size:]
+    measured, planned = [], []
+    for name in followers:
+        sl, grasp = mechanism.joint_slice(name), mechanism.grasp_of(name)
+        st = ArmState(mechanism.arm(name), q[sl], q_dot[sl])
+        _, bias = st.dynamics_terms(mechanism.gravity)
+        for p, p_dot, out in ((pose, pose_dot, measured), (pose_d, rate_d, planned)):
+            target, g_t, _ = grasp_point_terms(mechanism.object, grasp, p, p_dot, ops)
+            out += [ca.vertcat(*target), ops.matrix(g_t) @ p_dot]
+        measured[-2:-2] = [ops.matrix(st.tip_jacobian(grasp.kind)), ops.vector(bias)]
+    m_o, h_o = object_terms(mechanism.object, pose_d, rate_d, mechanism.gravity, ops)
+    stack = ca.vertcat(grasp_matrix(mechanism, pose_d), internal_matrix(mechanism, definition,
+                                                                       pose_d))
+    planned += [stack, ops.matrix(m_o) @ accel_d + ops.vector(h_o)]
+    return (ca.Function("followers", [x], measured, {"cse": True}),
+            ca.Function("plan", [jet], planned, {"cse": True}))
 
 
 @dataclass(frozen=True, kw_only=True)
 class LeaderFollowerController(ComputedTorqueBase):
-    """Leader (left arm) tracks the path by computed torque; follower (right arm) is compliant.
+    """Leader tracks the path by computed torque; followers are compliant (module doc).
 
-    follower_stiffness: K (N/m), default (m/2) Kp.  follower_damping: Bd (N s/m),
-        default (m/2) Kd (m: the nominal object mass).
-    load_share: include the follower's share (m/2)(a_d + g e_y) of the planned
-        load (default True; False keeps only the push -F_I,d/2).
-    torque_limit: N m, the follower's torques are clipped there before the leader
-        compensates (set it to the plant's limit); None: no clipping.
-    ``condition_number`` is cond(Gamma2), inverted to get F2 from tau_R.
+    leader: the leading arm's name (default: see :func:`leader_arm`; the paper's left arm).
+    follower_stiffness: K (N/m), default (m/N) Kp.  follower_damping: Bd (N s/m),
+        default (m/N) Kd (m: the nominal object mass, N: the number of arms).
+    load_share: include the followers' planned share of the object's load (default
+        True; False keeps only the internal-force push).
+    torque_limit: N m (one, or one per joint), the followers' torques are clipped there
+        before the leader compensates (set it to the plant's limit); None: no clipping.
+    ``condition_number`` is the largest of cond(J_f) (the follower tip Jacobians,
+    Gamma2 for the five-bar) and cond(A_L) (the leader's block of A).
     Other options as in :class:`~._common.ComputedTorqueBase`.
     """
 
+    leader: str | None = None
     follower_stiffness: float | None = None
     follower_damping: float | None = None
     load_share: bool = True
-    torque_limit: float | None = PAPER_TORQUE_LIMIT
+    torque_limit: float | tuple | None = PAPER_TORQUE_LIMIT
+    followers: tuple = field(init=False, repr=False, compare=False)
     stiffness: float = field(init=False, repr=False, compare=False)
     damping: float = field(init=False, repr=False, compare=False)
+    _terms: tuple = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         super().__post_init__()
-        half_mass = 0.5 * self.model.object_mass
-        stiffness = (half_mass * self.kp if self.follower_stiffness is None else
+        mech = self.system.mechanism
+        leader = leader_arm(mech, self.leader)
+        share = mech.object.mass / len(mech.arms)
+        stiffness = (share * self.kp if self.follower_stiffness is None else
                      positive_option(self.follower_stiffness, "follower_stiffness", "N/m"))
-        damping = (half_mass * self.kd if self.follower_damping is None else
+        damping = (share * self.kd if self.follower_damping is None else
                    positive_option(self.follower_damping, "follower_damping", "N s/m"))
-        if self.torque_limit is not None:
-            object.__setattr__(self, "torque_limit",
-                               positive_option(self.torque_limit, "torque_limit", "N m"))
-        object.__setattr__(self, "load_share", bool(self.load_share))
-        object.__setattr__(self, "stiffness", stiffness)
-        object.__setattr__(self, "damping", damping)
+        followers = tuple(a.name for a in mech.arms if a.name != leader)
+        for name, value in (("leader", leader), ("followers", followers),
+                            ("torque_limit", torque_limits(self.torque_limit, mech.joint_count)),
+                            ("load_share", bool(self.load_share)), ("stiffness", stiffness),
+                            ("damping", damping),
+                            ("_terms", _functions(mech, self.system.internal_forces, followers))):
+            object.__setattr__(self, name, value)
 
-    def follower_force(self, t: float, x, sample=None) -> np.ndarray:
-        """F2_cmd (2,) N, the force the follower is commanded to exert on the object."""
-        x = self._state(x)
-        sample = self.trajectory.sample(t) if sample is None else sample
-        model = self.model
-        p = model.object_position(x[0:2])
-        v = model.object_velocity(x[0:2], x[2:4])
-        force_d, _ = self.force_desired(t)
-        push = -0.5 * force_d
-        if self.load_share:
-            push = push + 0.5 * model.object_mass * (
-                sample.acceleration + np.array([0.0, model.gravity]))
-        return self.stiffness * (sample.position - p) + self.damping * (sample.velocity - v) + push
+    def _gains(self, name: str) -> tuple[np.ndarray, np.ndarray]:
+        """Per-coordinate stiffness and damping of follower ``name``'s grasp."""
+        mech = self.system.mechanism
+        scale = [1.0, 1.0]
+        if mech.grasp_of(name).kind.constraints == 3:
+            obj = mech.object
+            scale.append(obj.inertia / obj.mass if isinstance(obj, RigidObject) else 1.0)
+        scale = np.array(scale)
+        return self.stiffness * scale, self.damping * scale
+
+    def follower_wrenches(self, t: float, x, reference=None) -> list[np.ndarray]:
+        """w_f,cmd per follower (:attr:`followers` order): the wrench (N [, N m]) each is
+        commanded to exert on the object."""
+        return self._follower_commands(t, self._state(x), reference)[0]
+
+    def _follower_commands(self, t, x, reference=None):
+        measured_fn, plan_fn = self._terms
+        reference = self.reference.sample(t) if reference is None else reference
+        size = self.system.mechanism.object.pose_size
+        jet = reference.sample.pose_jet(size)
+        measured = [np.asarray(v, float) for v in measured_fn(x)]
+        planned = [np.asarray(v, float) for v in plan_fn(jet[0:3].ravel())]
+        stack, load = planned[-2], planned[-1].ravel()
+        force_d = reference.internal[0]
+        plan = np.linalg.solve(stack, np.concatenate([load if self.load_share else
+                                                      np.zeros_like(load), force_d]))
+        offsets = _offsets(self.system.mechanism)
+        wrenches, jacobians, biases = [], [], []
+        for k, name in enumerate(self.followers):
+            jac, bias, target, rate = measured[4 * k:4 * k + 4]
+            target_d, rate_d = planned[2 * k].ravel(), planned[2 * k + 1].ravel()
+            error = target_d - target.ravel()
+            if len(error) == 3:
+                error[2] = wrap(error[2])
+            stiffness, damping = self._gains(name)
+            wrenches.append(stiffness * error + damping * (rate_d - rate.ravel())
+                            + plan[offsets[name]])
+            jacobians.append(jac)
+            biases.append(bias.ravel())
+        return wrenches, jacobians, biases
 
     def evaluate(self, t: float, x) -> ControlOutput:
-        """Torques (4,) N m at time ``t`` (s) and state ``x`` (8,) (rad, rad/s, N m)."""
+        """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m)."""
         x = self._state(x)
-        model = self.model
-        theta, theta_dot = x[0:2], x[2:4]
-        with np.errstate(all="ignore"):
-            gamma2 = model.Gamma2(theta)
-        cond = condition_number(gamma2)
-        if not cond < self.cond_limit:
-            raise_singular(t, "Gamma2", cond, self.cond_limit, model, theta)
-        theta_d, sample = self.joint_reference(t)
-        tau_right = gamma2.T @ self.follower_force(t, x, sample)
-        if self.torque_limit is not None:
-            tau_right = np.clip(tau_right, -self.torque_limit, self.torque_limit)
-        force_right = np.linalg.solve(gamma2.T, tau_right)
-        tau_left = (model.H(theta) @ self.acceleration_command(theta_d, x)
-                    + model.C(theta, theta_dot) + model.G(theta)
-                    - model.Gamma1(theta).T @ force_right)
-        force_d, _ = self.force_desired(t)
-        return ControlOutput(sample, force_d, torque=np.concatenate([tau_left, tau_right]),
-                             condition_number=cond, theta_desired=theta_d)
+        mech = self.system.mechanism
+        q = self._joints(x)
+        reference = self.reference.sample(t)
+        wrenches, jacobians, biases = self._follower_commands(t, x, reference)
+        conds = []
+        for name, jac in zip(self.followers, jacobians):
+            conds.append(condition_number(jac))
+            if not conds[-1] < self.cond_limit:
+                raise_singular(t, f"J_{name}", conds[-1], self.cond_limit, q)
+        values = self.channel_map.values(x)
+        tau = np.zeros(mech.joint_count)
+        limit = None if self.torque_limit is None else np.broadcast_to(
+            np.asarray(self.torque_limit, float), (mech.joint_count,))
+        for name, jac, bias, wrench in zip(self.followers, jacobians, biases, wrenches):
+            sl = mech.joint_slice(name)
+            tau[sl] = jac.T @ wrench + bias
+            if limit is not None:
+                tau[sl] = np.clip(tau[sl], -limit[sl], limit[sl])
+        lead = mech.joint_slice(self.leader)
+        a_leader = values.A[:, lead]
+        conds.append(condition_number(a_leader))
+        if not conds[-1] < self.cond_limit:
+            raise_singular(t, f"A_{self.leader}", conds[-1], self.cond_limit, q)
+        rhs = self.acceleration_command(reference, values) - values.B - values.A @ tau
+        tau[lead] = np.linalg.solve(a_leader, rhs)
+        return ControlOutput(reference.sample, reference.internal[0], torque=tau,
+                             condition_number=max(conds), outputs_desired=reference.third)

@@ -1,27 +1,31 @@
 """Linear state feedback designed at one operating point (LQR; baseline 6, the paper's ref. [11]).
 
-Design (once, at construction). The operating point is the object at rest at
-``p0`` (default: the path's position at half its duration or period), with
-left-arm angles ``theta0`` and the static torques ``tau0`` holding it with
-``F_I = F_I,d`` (:meth:`FiveBar.equilibrium_torques`). With ``s = (theta_L,
-theta_L')`` and the torques as input, eq. (4) linearised there is
+Design (once, at construction). The operating point is the object at rest at the pose
+``p0`` (default: the path's pose at half its duration or period), the self-motion joints
+at their set-point, all joints ``q0`` from the closure, and the static torques ``tau0``
+holding it there with ``t = t_d`` (:func:`closedchain.model.statics.static_torques`; for
+the paper's five-bar :meth:`FiveBar.equilibrium_torques`). The state is that of the
+third-order channels, ``s = (y, y')`` (m = n_third coordinates: the paper's theta_L, or
+the object pose and the self-motion joints), which are the chain's independent
+coordinates (:class:`~closedchain.model.closure.Chart`: the other joints follow from the
+closure). With the torques as input, ``y'' = A(s) tau + B(s)`` linearised there is
 
-    ds' = A_lin ds + B_lin dtau,   A_lin = [[0, I], [J_theta, J_rate]],  B_lin = [[0], [A0]]
-    dF_I = D_theta dtheta + D0 dtau
+    ds' = A_lin ds + B_lin dtau,   A_lin = [[0, I], [J_y, J_rate]],  B_lin = [[0], [A0]]
+    dt  = D_y dy + D0 dtau
 
-(J_theta: the gravity stiffness d(A tau0 + B)/d theta; J_rate = 0 since C is
-quadratic in the rates; exact derivatives by CasADi from the model's own
-A, B, D). ``control.lqr`` gives K (4 x 4) for ``dtau = -K ds`` minimising
-``int ds^T Q ds + dtau^T R dtau``; the redundancy (4 torques, 2 accelerations)
-is resolved by R.
+(J_y: the gravity stiffness d(A tau0 + B)/dy; J_rate = 0 since the velocity terms are
+quadratic; exact derivatives by CasADi of :func:`~closedchain.model.dynamics.chain_dynamics`
+through the chart). ``control.lqr`` gives K (n_q x 2m) for ``dtau = -K ds`` minimising
+``int ds^T Q ds + dtau^T R dtau``; the redundancy (n_q torques, m accelerations) is
+resolved by R.
 
 Weights (matched to the computed-torque baselines' bandwidth). ``R = I``
 (1/(N m)^2): plain torque deviations. ``Q = blockdiag(Kp^2 M, (Kd^2 - 2 Kp) M)``,
 ``M = (A0 R^-1 A0^T)^-1``, with Kp, Kd of the baselines' PD law (poles -10
 and -86.67 1/s by default). Because torques act only through ``u = A0 dtau``,
 the optimal torques cost ``u^T M u``, and for the double integrator
-``theta'' = u`` (J_theta = 0) this Q makes the LQR closed loop exactly
-``s^2 + Kd s + Kp`` on each joint (from ``Delta(s) Delta(-s) = s^4 + (2 Kp -
+``y'' = u`` (J_y = 0) this Q makes the LQR closed loop exactly
+``s^2 + Kd s + Kp`` on each channel (from ``Delta(s) Delta(-s) = s^4 + (2 Kp -
 Kd^2) s^2 + Kp^2``). The gravity stiffness moves the poles a little;
 :attr:`LQRController.closed_loop_poles` reports them. Needs ``Kd^2 >= 2 Kp``
 (damping ratio >= 0.707). Both Q and R can be given instead.
@@ -29,17 +33,21 @@ Kd^2) s^2 + Kp^2``). The gravity stiffness moves the poles a little;
 Law (each sample, constant matrices):
 
     tau = tau_ff(t) + K (s_d - s),
-    tau_ff = tau0 + Phi0^-1 [theta_d'' - J_theta dtheta_d;  F_I,d(t) - F_I0 - D_theta dtheta_d]
+    tau_ff = tau0 + Phi0^-1 [y_d'' - J_y dy_d - J_rate y_d';  t_d(t) - t0 - D_y dy_d]
 
-with ``dtheta_d = theta_d - theta0`` and ``Phi0 = [A0; D0]``: the torques that
-make the *linear* model follow the reference with the force set-point (the
-forces "predicted from the model", as in [11]). Away from ``p0`` the true
-gravity, inertia and force map differ from the linear ones, which the paper
-says degrades performance (Section III). ``condition_number`` is cond(Phi0).
+with ``dy_d = y_d - y0`` and ``Phi0 = [A0; D0]`` (square: the channel counts add up to
+n_q): the torques that make the *linear* model follow the reference with the force
+set-point (the forces "predicted from the model", as in [11]). Away from ``p0`` the true
+gravity, inertia and force map differ from the linear ones, which the paper says
+degrades performance (Section III). ``condition_number`` is cond(Phi0).
+
+It carries over to any chain whose operating point is not singular (the linearisation
+needs only the chart and the chain's dynamics).
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -47,26 +55,53 @@ import numpy as np
 
 from ..._checks import as_vector
 from ...errors import ParameterError
+from ...model._ops import ops_for
+from ...model.closure import Chart
+from ...model.dynamics import chain_dynamics
+from ...model.internal import internal_matrix
+from ...model.statics import assemble, static_torques
 from ..controller import ControlOutput
 from ._common import ComputedTorqueBase, condition_number, raise_singular, wrap
 
 __all__ = ["LQRController", "linearize"]
 
 
-def linearize(model, theta0, tau0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(A_lin (4, 4), B_lin (4, 4), D_theta (2, 2), D0 (2, 4)) of eq. (4) and (6) at rest.
+def _chart(system) -> Chart:
+    """The chart whose coordinates are the system's third-order outputs."""
+    mech = system.mechanism
+    coordinates = None if system.motion == "object" else system.motion
+    if mech.coordinates != coordinates:
+        mech = dataclasses.replace(mech, coordinates=coordinates)
+    chart = Chart(mech)
+    assert list(chart.names) == [system.channels[i].name for i in system.third_order]
+    return chart
 
-    At ``s = (theta0, 0)`` and torques ``tau0`` (4,): d s'/d s, d s'/d tau, and
-    d F_I / d theta_L, d F_I / d tau, by CasADi differentiation of the model.
+
+def linearize(system, y0, tau0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(A_lin (2m, 2m), B_lin (2m, n_q), D_y (n_int, m), D0 (n_int, n_q)) at rest.
+
+    ``system``: an :class:`~closedchain.control.outputs.ExtendedSystem`; at ``s = (y0, 0)``
+    (y0 (m,) its third-order outputs) and torques tau0 (n_q,): d s'/d s, d s'/d tau, and
+    d t / d y, d t / d tau, by CasADi differentiation of the model.
     """
-    s, tau = ca.SX.sym("s", 4), ca.SX.sym("tau", 4)
-    rate = ca.vertcat(s[2:4], model.joint_acceleration(s[0:2], s[2:4], tau))
-    force = model.interaction_force(s[0:2], tau)
+    chart = _chart(system)
+    mech = chart.mechanism
+    m, n, size = chart.size, mech.joint_count, mech.object.pose_size
+    s, tau = ca.SX.sym("s", 2 * m), ca.SX.sym("tau", n)
+    ops = ops_for(s)
+    q, pose = chart.configuration(s[0:m])
+    q_dot, pose_dot = chart.rates(q, pose, s[m:])
+    q, q_dot, pose, pose_dot = (ops.vector(v) for v in (q, q_dot, pose, pose_dot))
+    motion = chain_dynamics(mech, q, q_dot, pose, pose_dot, tau)
+    accel = chart.acceleration([motion.q_ddot[k] for k in range(n)],
+                               [motion.pose_ddot[k] for k in range(size)])
+    rate = ca.vertcat(s[m:], ops.vector(accel))
+    force = internal_matrix(mech, system.internal_forces, pose) @ ca.vertcat(*motion.wrenches)
     function = ca.Function("linearization", [s, tau], [
-        ca.jacobian(rate, s), ca.jacobian(rate, tau), ca.jacobian(force, s)[:, 0:2],
+        ca.jacobian(rate, s), ca.jacobian(rate, tau), ca.jacobian(force, s)[:, 0:m],
         ca.jacobian(force, tau)])
-    point = np.concatenate([as_vector(theta0, 2, "theta0"), np.zeros(2)])
-    return tuple(np.asarray(m, float) for m in function(point, as_vector(tau0, 4, "tau0")))
+    point = np.concatenate([as_vector(y0, m, "y0"), np.zeros(m)])
+    return tuple(np.asarray(v, float) for v in function(point, as_vector(tau0, n, "tau0")))
 
 
 def _weight(value, name, shape):
@@ -82,21 +117,25 @@ def _weight(value, name, shape):
 class LQRController(ComputedTorqueBase):
     """LQR state feedback on the model linearised at one operating point (see the module doc).
 
-    operating_point: object position p0 (2,) m at rest; default: the path's
-        position at ``operating_time``.
+    operating_point: the object's pose p0 at rest (2 values, or 3 for a rigid object);
+        default: the path's pose at ``operating_time``.
     operating_time: s; default half the trajectory's ``duration`` or ``period``
-        attribute (0 if it has neither).
-    state_weight: Q (4, 4) on (theta1, theta2, theta1', theta2'); default as in the module doc.
-    input_weight: R (4, 4) on the torques; default I.
+        attribute (0 if it has neither). The self-motion set-point and t_d are taken there.
+    state_weight: Q (2m, 2m) on (y, y') of the m third-order channels; default as in the
+        module doc. input_weight: R (n_q, n_q) on the torques; default I.
     Other options (position_poles, used for the default Q) as in
-    :class:`~._common.ComputedTorqueBase`.
+    :class:`~._common.ComputedTorqueBase`. After construction: y0, q0, pose0, tau0,
+    force0, a_lin, b_lin, force_jacobian (D_y), phi0, q_matrix, r_matrix, gain (K),
+    closed_loop_poles, phi0_condition.
     """
 
     operating_point: tuple | None = None
     operating_time: float | None = None
     state_weight: np.ndarray | None = field(default=None, compare=False)
     input_weight: np.ndarray | None = field(default=None, compare=False)
-    theta0: np.ndarray = field(init=False, repr=False, compare=False)
+    y0: np.ndarray = field(init=False, repr=False, compare=False)
+    q0: np.ndarray = field(init=False, repr=False, compare=False)
+    pose0: np.ndarray = field(init=False, repr=False, compare=False)
     tau0: np.ndarray = field(init=False, repr=False, compare=False)
     force0: np.ndarray = field(init=False, repr=False, compare=False)
     a_lin: np.ndarray = field(init=False, repr=False, compare=False)
@@ -111,31 +150,37 @@ class LQRController(ComputedTorqueBase):
 
     def __post_init__(self):
         super().__post_init__()
+        system = self.system
+        mech = system.mechanism
+        size, n = mech.object.pose_size, mech.joint_count
         time_op = self.operating_time
         if self.operating_point is None:
             if time_op is None:
                 span = getattr(self.trajectory, "duration", None) or getattr(
                     self.trajectory, "period", None) or 0.0
                 time_op = 0.5 * float(span)
-            point = self.trajectory.sample(float(time_op)).position
+            pose = self.trajectory.sample(float(time_op)).pose_jet(size)[0]
         else:
-            point = as_vector(self.operating_point, 2, "operating_point")
-            object.__setattr__(self, "operating_point", tuple(point.tolist()))
+            pose = as_vector(self.operating_point, size, "operating_point")
+            object.__setattr__(self, "operating_point", tuple(pose.tolist()))
         time_op = 0.0 if time_op is None else float(time_op)
         object.__setattr__(self, "operating_time", time_op)
-        model = self.model
-        theta0 = model.left_arm.inverse_kinematics(point)
+        angles = self.self_motion_setpoint(time_op)[0] if mech.self_motion else ()
+        q0, pose0 = assemble(mech, pose, angles, what="operating_point")
         force0, _ = self.force_desired(time_op)
-        tau0 = model.equilibrium_torques(theta0, force0, cond_limit=self.cond_limit)
-        a_lin, b_lin, force_jacobian, d0 = linearize(model, theta0, tau0)
-        a0 = b_lin[2:4]
+        tau0 = static_torques(mech, q0, pose0, force0, system.internal_forces,
+                              cond_limit=self.cond_limit)
+        y0 = self.channel_map.values(np.concatenate([q0, np.zeros(n), tau0])).y
+        a_lin, b_lin, force_jacobian, d0 = linearize(system, y0, tau0)
+        m = len(y0)
+        a0 = b_lin[m:]
         phi0 = np.vstack([a0, d0])
         cond = condition_number(phi0)
         if not cond < self.cond_limit:
-            raise_singular(time_op, "Phi0 (operating point)", cond, self.cond_limit, model, theta0)
-        r_matrix = _weight(self.input_weight, "input_weight", (4, 4))
-        r_matrix = np.eye(4) if r_matrix is None else r_matrix
-        q_matrix = _weight(self.state_weight, "state_weight", (4, 4))
+            raise_singular(time_op, "Phi0 (operating point)", cond, self.cond_limit, q0)
+        r_matrix = _weight(self.input_weight, "input_weight", (n, n))
+        r_matrix = np.eye(n) if r_matrix is None else r_matrix
+        q_matrix = _weight(self.state_weight, "state_weight", (2 * m, 2 * m))
         if q_matrix is None:
             velocity_weight = self.kd**2 - 2.0 * self.kp
             if velocity_weight < 0.0:
@@ -144,33 +189,40 @@ class LQRController(ComputedTorqueBase):
                     "Kd^2 >= 2 Kp (damping ratio >= 0.707); give state_weight instead")
             metric = np.linalg.inv(a0 @ np.linalg.solve(r_matrix, a0.T))
             metric = 0.5 * (metric + metric.T)
-            q_matrix = np.block([[self.kp**2 * metric, np.zeros((2, 2))],
-                                 [np.zeros((2, 2)), velocity_weight * metric]])
+            q_matrix = np.block([[self.kp**2 * metric, np.zeros((m, m))],
+                                 [np.zeros((m, m)), velocity_weight * metric]])
         import control  # here, not at the top: see closedchain.control.outer_loop
         gain, _, poles = control.lqr(a_lin, b_lin, q_matrix, r_matrix)
-        for name, value in (("theta0", theta0), ("tau0", tau0), ("force0", force0),
-                            ("a_lin", a_lin), ("b_lin", b_lin),
-                            ("force_jacobian", force_jacobian), ("phi0", phi0),
-                            ("q_matrix", q_matrix), ("r_matrix", r_matrix),
+        for name, value in (("y0", y0), ("q0", q0), ("pose0", np.asarray(pose0, float)),
+                            ("tau0", tau0), ("force0", force0), ("a_lin", a_lin),
+                            ("b_lin", b_lin), ("force_jacobian", force_jacobian),
+                            ("phi0", phi0), ("q_matrix", q_matrix), ("r_matrix", r_matrix),
                             ("gain", np.asarray(gain, float)),
                             ("closed_loop_poles", np.asarray(poles)), ("phi0_condition", cond)):
             object.__setattr__(self, name, value)
 
-    def feedforward(self, t: float, theta_d: np.ndarray) -> np.ndarray:
-        """tau_ff (4,) N m: the linear model's torques for the reference and force set-point."""
-        delta = wrap(theta_d[0] - self.theta0)
-        stiffness, rate_gain = self.a_lin[2:4, 0:2], self.a_lin[2:4, 2:4]
+    def _delta(self, value, reference):
+        delta = value - reference
+        return np.where(self.angular, wrap(delta), delta)
+
+    def feedforward(self, t: float, outputs_desired: np.ndarray) -> np.ndarray:
+        """tau_ff (n_q,) N m: the linear model's torques for the reference (4, m) rows and
+        the force set-point at t."""
+        m = len(self.y0)
+        delta = self._delta(outputs_desired[0], self.y0)
+        stiffness, rate_gain = self.a_lin[m:, 0:m], self.a_lin[m:, m:]
         force_d, _ = self.force_desired(t)
-        rhs = np.concatenate([theta_d[2] - stiffness @ delta - rate_gain @ theta_d[1],
+        rhs = np.concatenate([outputs_desired[2] - stiffness @ delta - rate_gain @ outputs_desired[1],
                               force_d - self.force0 - self.force_jacobian @ delta])
         return self.tau0 + np.linalg.solve(self.phi0, rhs)
 
     def evaluate(self, t: float, x) -> ControlOutput:
-        """Torques (4,) N m at time ``t`` (s) and state ``x`` (8,) (rad, rad/s, N m)."""
+        """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m)."""
         x = self._state(x)
-        theta_d, sample = self.joint_reference(t)
-        error = np.concatenate([wrap(theta_d[0] - x[0:2]), theta_d[1] - x[2:4]])
-        tau = self.feedforward(t, theta_d) + self.gain @ error
-        force_d, _ = self.force_desired(t)
-        return ControlOutput(sample, force_d, torque=tau, condition_number=self.phi0_condition,
-                             theta_desired=theta_d)
+        values = self.channel_map.values(x)
+        reference = self.reference.sample(t)
+        desired = reference.third
+        error = np.concatenate([self._delta(desired[0], values.y), desired[1] - values.y_dot])
+        tau = self.feedforward(t, desired) + self.gain @ error
+        return ControlOutput(reference.sample, reference.internal[0], torque=tau,
+                             condition_number=self.phi0_condition, outputs_desired=desired)

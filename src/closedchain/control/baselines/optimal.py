@@ -1,17 +1,20 @@
 """Optimal load distribution by a quadratic program at each sample (baseline 5).
 
 At each control sample, with ``r = a_cmd - B`` (the PD acceleration command of
-:mod:`._common` less the drift of eq. (4)), the torques solve
+:mod:`._common` less the drift of ``y'' = A tau + B``; the paper's eq. (4) for its
+five-bar), the torques solve
 
     objective "sum_squares":  min_tau  1/2 tau^T W tau,      W = diag(torque_weights)
     objective "max_abs":      min_(tau, s)  s   (as  1/2 s^2 + 1/2 eps tau^T W tau)
-    subject to   A tau = r                         (motion equation, eq. (4))
-                 -limit <= tau_i <= limit          (actuator limits)
-                 F_d - dF <= D tau <= F_d + dF     (interaction-force band, eq. (6))
-                 -s <= tau_i <= s                  ("max_abs" only)
+    subject to   A tau = r                              (motion equation)
+                 -limit_i <= tau_i <= limit_i           (actuator limits)
+                 t_d - dt <= D tau + d0 <= t_d + dt     (internal-force band; eq. (6))
+                 -s <= tau_i <= s                       ("max_abs" only)
 
-The band ``F_I,d(t) +/- force_tolerance`` stands for "no crushing, no
-slipping": squeeze no harder than F_d + dF and no softer than F_d - dF
+for any chain: n_q torques, one equation per third-order channel (motion and
+self-motion), one band per internal coordinate (the paper's F_I = F1 - F2; N, or N m for
+internal moments). The band ``t_d(t) +/- force_tolerance`` stands for "no crushing, no
+slipping": squeeze no harder than t_d + dt and no softer than t_d - dt
 (componentwise). Minimising s^2 over s >= 0 is minimising s; the tiny
 ``eps = 1e-8`` term makes the cost strictly convex (the solver needs it) and
 picks, among torques of equal largest magnitude, the least-norm ones; it can
@@ -27,7 +30,7 @@ limits and band are incompatible the controller raises
 :class:`InfeasibleLoadDistributionError`.
 
 Solver: qpsolvers with ``quadprog`` by default (Goldfarb-Idnani dual active
-set, dense: exact to rounding on a 4- or 5-variable problem, a small wheel
+set, dense: exact to rounding on problems of a few variables, a small wheel
 with numpy as its only dependency); ``solver`` picks any qpsolvers back-end.
 The solver's own time and the whole call's time per sample are recorded in
 :attr:`OptimalLoadController.stats`.
@@ -43,9 +46,9 @@ import numpy as np
 
 from ...errors import ClosedChainError, MissingDependencyError, ParameterError
 from ..controller import ControlOutput
-from ._common import (PAPER_TORQUE_LIMIT, ComputedTorqueBase, condition_number, positive_option,
-                      raise_singular)
-from .computed_torque import _weights
+from ._common import (PAPER_TORQUE_LIMIT, ComputedTorqueBase, condition_number, raise_singular,
+                      torque_limits)
+from .computed_torque import torque_weights
 
 __all__ = ["InfeasibleLoadDistributionError", "OBJECTIVES", "OptimalLoadController",
            "SolverStats", "load_distribution_qp"]
@@ -101,20 +104,20 @@ class SolverStats:
 
 
 def load_distribution_qp(a_matrix, rhs, d_matrix, force_low, force_high, torque_limit, *,
-                         weights=(1.0, 1.0, 1.0, 1.0), objective="sum_squares",
-                         soft_motion=False):
+                         weights=None, objective="sum_squares", soft_motion=False):
     """The QP of the module doc as qpsolvers arrays: (P, q, G, h, A_eq, b_eq, lb, ub).
 
-    a_matrix (2, 4), rhs (2,), d_matrix (2, 4), force_low/force_high (2,) N or
-    None (no band), torque_limit N m or None. Variables: tau (4,) and, for
-    "max_abs", s (the last one). soft_motion: the motion equation goes into the
-    cost with weight rho instead of being an equality.
+    a_matrix (m, n), rhs (m,), d_matrix (k, n), force_low/force_high (k,) bounds on
+    ``d_matrix tau`` (the band less d0) or None (no band), torque_limit N m (one, or (n,))
+    or None. Variables: tau (n,) and, for "max_abs", s (the last one). soft_motion: the
+    motion equation goes into the cost with weight rho instead of being an equality.
     """
     a_matrix, rhs, d_matrix = (np.asarray(v, float) for v in (a_matrix, rhs, d_matrix))
-    w = np.asarray(weights, float)
+    joints = a_matrix.shape[1]
+    w = np.ones(joints) if weights is None else np.asarray(weights, float)
     minimax = objective == "max_abs"
-    n = 5 if minimax else 4
-    pad = np.zeros((a_matrix.shape[0], n - 4))
+    n = joints + 1 if minimax else joints
+    pad = np.zeros((a_matrix.shape[0], n - joints))
     if minimax:
         p_matrix = np.diag(np.concatenate([MINIMAX_EPSILON * w, [1.0]]))
     else:
@@ -122,14 +125,14 @@ def load_distribution_qp(a_matrix, rhs, d_matrix, force_low, force_high, torque_
     q = np.zeros(n)
     inequality_rows, inequality_rhs = [], []
     if force_low is not None:
-        d_full = np.hstack([d_matrix, pad])
+        d_full = np.hstack([d_matrix, np.zeros((d_matrix.shape[0], n - joints))])
         inequality_rows += [d_full, -d_full]
         inequality_rhs += [np.asarray(force_high, float), -np.asarray(force_low, float)]
     if minimax:
-        eye = np.eye(4)
-        column = -np.ones((4, 1))
+        eye = np.eye(joints)
+        column = -np.ones((joints, 1))
         inequality_rows += [np.hstack([eye, column]), np.hstack([-eye, column])]
-        inequality_rhs += [np.zeros(4), np.zeros(4)]
+        inequality_rhs += [np.zeros(joints), np.zeros(joints)]
     g_matrix = np.vstack(inequality_rows) if inequality_rows else None
     h = np.concatenate(inequality_rhs) if inequality_rows else None
     a_eq = np.hstack([a_matrix, pad])
@@ -143,8 +146,9 @@ def load_distribution_qp(a_matrix, rhs, d_matrix, force_low, force_high, torque_
     if torque_limit is None:      # for "max_abs", -s <= tau_i <= s already gives s >= 0
         lb = ub = None
     else:
-        lb = np.concatenate([np.full(4, -torque_limit), [0.0] * (n - 4)])
-        ub = np.full(n, float(torque_limit))
+        limit = np.broadcast_to(np.asarray(torque_limit, float), (joints,))
+        lb = np.concatenate([-limit, [0.0] * (n - joints)])
+        ub = np.concatenate([limit, [float(limit.max())] * (n - joints)])
     return p_matrix, q, g_matrix, h, a_eq, b_eq, lb, ub
 
 
@@ -153,9 +157,11 @@ class OptimalLoadController(ComputedTorqueBase):
     """Computed torque whose torques solve a QP at each sample (see the module doc).
 
     objective: "sum_squares" (default) or "max_abs" (the largest |tau_i|).
-    torque_limit: N m, the actuator limit in the constraints (set it to the plant's).
-    force_tolerance: (2,) N, half-widths of the band about F_I,d(t); None: no band.
-    torque_weights: (4,) positive, W = diag(torque_weights).
+    torque_limit: N m, one or one per joint, the actuator limit in the constraints (set it
+    to the plant's); None: no limit.
+    force_tolerance: half-width(s) of the band about t_d(t): one number for every internal
+    coordinate or one per coordinate (N, N m for moments); None: no band.
+    torque_weights: (n_q,) positive, W = diag(torque_weights) (default all ones).
     solver: a qpsolvers back-end name (default "quadprog").
     ``condition_number`` is cond(A W^-1/2) (A must have full row rank for the
     equality to be solvable). ``stats`` holds the per-sample solver times.
@@ -163,9 +169,9 @@ class OptimalLoadController(ComputedTorqueBase):
     """
 
     objective: str = "sum_squares"
-    torque_limit: float | None = PAPER_TORQUE_LIMIT
-    force_tolerance: tuple | None = (5.0, 5.0)
-    torque_weights: tuple = (1.0, 1.0, 1.0, 1.0)
+    torque_limit: float | tuple | None = PAPER_TORQUE_LIMIT
+    force_tolerance: float | tuple | None = 5.0
+    torque_weights: tuple | None = None
     solver: str = "quadprog"
     stats: SolverStats = field(default_factory=SolverStats, repr=False, compare=False)
 
@@ -174,16 +180,20 @@ class OptimalLoadController(ComputedTorqueBase):
         if self.objective not in OBJECTIVES:
             raise ParameterError(f"objective = {self.objective!r}: expected one of "
                                  f"{', '.join(OBJECTIVES)}")
-        if self.torque_limit is not None:
-            object.__setattr__(self, "torque_limit",
-                               positive_option(self.torque_limit, "torque_limit", "N m"))
+        joints = self.system.mechanism.joint_count
+        object.__setattr__(self, "torque_limit", torque_limits(self.torque_limit, joints))
         if self.force_tolerance is not None:
-            tolerance = np.asarray(self.force_tolerance, dtype=float)
-            if tolerance.shape != (2,) or not np.all(np.isfinite(tolerance)) or np.any(tolerance < 0):
-                raise ParameterError(f"force_tolerance = {self.force_tolerance!r}: expected two "
-                                     "non-negative half-widths (N) or None")
+            count = self.system.mechanism.internal_count
+            tolerance = np.atleast_1d(np.asarray(self.force_tolerance, dtype=float)) if not \
+                isinstance(self.force_tolerance, (str, bytes, bool)) else np.array([np.nan])
+            if tolerance.shape == (1,):
+                tolerance = np.full(count, tolerance[0])
+            if tolerance.shape != (count,) or not np.all(np.isfinite(tolerance)) or \
+                    np.any(tolerance < 0):
+                raise ParameterError(f"force_tolerance = {self.force_tolerance!r}: expected one "
+                                     f"non-negative half-width or {count} (N, N m), or None")
             object.__setattr__(self, "force_tolerance", tuple(tolerance.tolist()))
-        object.__setattr__(self, "torque_weights", _weights(self.torque_weights))
+        object.__setattr__(self, "torque_weights", torque_weights(self.torque_weights, joints))
         qpsolvers = _qpsolvers()
         if self.solver not in qpsolvers.available_solvers:
             raise MissingDependencyError(
@@ -192,25 +202,29 @@ class OptimalLoadController(ComputedTorqueBase):
                 f"pip install 'qpsolvers[{self.solver}]'")
 
     def band(self, t: float):
-        """(F_low, F_high) (2,) N of the interaction-force band at t, or (None, None)."""
+        """(t_low, t_high) (n_int,) of the internal-force band at t, or (None, None)."""
         if self.force_tolerance is None:
             return None, None
         force_d, _ = self.force_desired(t)
         tolerance = np.asarray(self.force_tolerance)
         return force_d - tolerance, force_d + tolerance
 
-    def solve(self, t: float, a_matrix, rhs, d_matrix) -> np.ndarray:
-        """Torques (4,) N m of the QP for A = a_matrix, r = rhs, D = d_matrix at time t."""
+    def solve(self, t: float, a_matrix, rhs, d_matrix, offset=None) -> np.ndarray:
+        """Torques (n_q,) N m of the QP for A = a_matrix, r = rhs, D = d_matrix and d0 =
+        offset (default zero) at time t."""
         low, high = self.band(t)
+        if low is not None and offset is not None:
+            low, high = low - offset, high - offset
         tau = self._solve_once(a_matrix, rhs, d_matrix, low, high, soft=False)
         if tau is None:
             self.stats.relaxed += 1
             tau = self._solve_once(a_matrix, rhs, d_matrix, low, high, soft=True)
             if tau is None:
+                shift = 0.0 if offset is None else offset
                 raise InfeasibleLoadDistributionError(
                     f"t = {t:.6g} s: no torques within +/-{self.torque_limit} N m keep the "
-                    f"interaction force in [{low}, {high}] N")
-        return tau[:4]
+                    f"internal force in [{low + shift}, {high + shift}]")
+        return tau[:a_matrix.shape[1]]
 
     def _solve_once(self, a_matrix, rhs, d_matrix, low, high, *, soft):
         qpsolvers = _qpsolvers()
@@ -228,17 +242,15 @@ class OptimalLoadController(ComputedTorqueBase):
         return np.asarray(solution.x, float)
 
     def evaluate(self, t: float, x) -> ControlOutput:
-        """Torques (4,) N m at time ``t`` (s) and state ``x`` (8,) (rad, rad/s, N m)."""
+        """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m)."""
         x = self._state(x)
-        theta, theta_dot = x[0:2], x[2:4]
-        with np.errstate(all="ignore"):
-            a_matrix, d_matrix = self.model.A(theta), self.model.D(theta)
-        cond = condition_number(a_matrix / np.sqrt(np.asarray(self.torque_weights)))
-        if not cond < self.cond_limit or not np.all(np.isfinite(d_matrix)):
-            raise_singular(t, "A", cond, self.cond_limit, self.model, theta)
-        theta_d, sample = self.joint_reference(t)
-        rhs = self.acceleration_command(theta_d, x) - self.model.B(theta, theta_dot)
-        tau = self.solve(t, a_matrix, rhs, d_matrix)
-        force_d, _ = self.force_desired(t)
-        return ControlOutput(sample, force_d, torque=tau, condition_number=cond,
-                             theta_desired=theta_d)
+        values = self.channel_map.values(x)
+        cond = condition_number(values.A / np.sqrt(np.asarray(self.torque_weights)))
+        if not cond < self.cond_limit or not np.all(np.isfinite(values.D)) or \
+                not np.all(np.isfinite(values.offset)):
+            raise_singular(t, "A", cond, self.cond_limit, self._joints(x))
+        reference = self.reference.sample(t)
+        rhs = self.acceleration_command(reference, values) - values.B
+        tau = self.solve(t, values.A, rhs, values.D, values.offset)
+        return ControlOutput(reference.sample, reference.internal[0], torque=tau,
+                             condition_number=cond, outputs_desired=reference.third)

@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 
 from ...errors import ParameterError, ShapeError
-from ._wrapper import _WRAPPER_HEAD, _binding, _wrapper_source
+from ._wrapper import _WRAPPER_HEAD, Scan, _binding, _wrapper_source
 
 DEFAULT_FLAGS = ("-O2", "-march=native")
 #: Flags always added: position-independent code, only the API exported (so
@@ -99,7 +99,8 @@ class Library:
     with ``casadi.external`` only) or "vm" (CasADi's virtual machine).
     functions: name -> ca.Function (external or the original SX/MX one).
     fast: name -> callable taking numpy arrays and returning numpy arrays
-    (outputs of several columns as (columns, rows) arrays, 1x1 outputs as float).
+    (outputs of several columns as (columns, rows) arrays, 1x1 outputs as float), and
+    each :class:`Scan`'s name -> its runtime-length loop (see :class:`Scan`).
     path: the shared library (None for "vm"). compile_seconds: code
     generation plus compilation this time (0 when found in the cache).
     flags: compiler flags used. message: why a fallback was taken.
@@ -135,9 +136,48 @@ def _vm_fast(function: ca.Function) -> Callable:
     return call
 
 
-def _vm_library(functions: Sequence[ca.Function], message: str) -> Library:
-    return Library("vm", {f.name(): f for f in functions},
-                   {f.name(): _vm_fast(f) for f in functions}, message=message)
+def _vm_scan(function: ca.Function, keep: bool) -> Callable:
+    """A :class:`Scan` without the C wrapper: CasADi's ``mapaccum`` / ``fold`` of
+    ``function``, built once per run length (no compilation: it loops over ``function``,
+    compiled or not, in CasADi's virtual machine)."""
+    built: dict[int, Callable] = {}
+    sizes = [function.numel_in(i) for i in range(function.n_in())]
+
+    def call(acc0, *sequences):
+        sequences = [np.asarray(s, dtype=float).reshape(-1, size)
+                     for s, size in zip(sequences, sizes[1:])]
+        n = sequences[0].shape[0] if sequences else 0
+        if any(s.shape[0] != n for s in sequences):
+            raise ShapeError(f"{function.name()} scan: inputs of different sample counts")
+        if n == 0:
+            acc0 = np.asarray(acc0, dtype=float).ravel().copy()
+            if not keep:
+                return acc0
+            return tuple(np.zeros((0, function.numel_out(i))) for i in range(function.n_out()))
+        if n not in built:
+            if len(built) > 16:
+                built.clear()
+            looped = function.mapaccum(f"{function.name()}_scan", n) if keep else \
+                function.fold(n)
+            built[n] = looped
+        values = built[n](np.asarray(acc0, dtype=float).ravel(), *[s.T for s in sequences])
+        values = values if isinstance(values, (list, tuple)) else [values]
+        if not keep:
+            return np.asarray(values[0], dtype=float).ravel()
+        return tuple(np.ascontiguousarray(np.asarray(v, dtype=float).T) for v in values)
+
+    return call
+
+
+def _scans(functions: dict, scans: Sequence[Scan]) -> dict:
+    return {scan.name: _vm_scan(functions[scan.function], scan.keep) for scan in scans}
+
+
+def _vm_library(functions: Sequence[ca.Function], message: str,
+                scans: Sequence[Scan] = ()) -> Library:
+    by_name = {f.name(): f for f in functions}
+    return Library("vm", by_name, {**{f.name(): _vm_fast(f) for f in functions},
+                                   **_scans(by_name, scans)}, message=message)
 
 
 def _load_extension(module: str, path: Path):
@@ -161,7 +201,7 @@ _LOADED: dict[Path, Library] = {}
 
 def build_library(functions: Sequence[ca.Function], *, backend: str = "auto",
                   flags: Sequence[str] | None = None, directory: str | os.PathLike | None = None,
-                  extension: bool = True) -> Library:
+                  extension: bool = True, scans: Sequence[Scan] = ()) -> Library:
     """Generate C for ``functions``, compile it (or reuse the cache) and load it.
 
     backend: "auto" (C if a compiler works, else the VM with a
@@ -169,12 +209,14 @@ def build_library(functions: Sequence[ca.Function], *, backend: str = "auto",
     flags: optimisation flags (default ``$CLOSEDCHAIN_CFLAGS`` or :data:`DEFAULT_FLAGS`).
     directory: cache folder (default :func:`cache_dir`).
     extension: also build the CPython wrapper (needs Python and numpy headers).
+    scans: runtime-length loops over some of the functions (:class:`Scan`), in C in the
+    CPython wrapper, else CasADi's ``mapaccum``/``fold`` per run length.
     """
     if backend not in BACKENDS:
         raise ParameterError(f"backend = {backend!r}: expected one of {', '.join(BACKENDS)}")
-    functions = list(functions)
+    functions, scans = list(functions), tuple(scans)
     if backend == "vm":
-        return _vm_library(functions, "backend='vm' requested")
+        return _vm_library(functions, "backend='vm' requested", scans)
     compiler = _compiler()
     if compiler is None:
         message = ("no C compiler found ($CC, cc, gcc, clang): the compiled control law and "
@@ -183,7 +225,7 @@ def build_library(functions: Sequence[ca.Function], *, backend: str = "auto",
         if backend == "c":
             raise RuntimeError(message)
         warnings.warn(message, CompilationWarning, stacklevel=2)
-        return _vm_library(functions, message)
+        return _vm_library(functions, message, scans)
     flags = tuple(flags) if flags is not None else _flags()
     started = time.perf_counter()
     generator = ca.CodeGenerator("closedchain_generated", {"with_header": False})
@@ -191,7 +233,8 @@ def build_library(functions: Sequence[ca.Function], *, backend: str = "auto",
         generator.add(function)
     generated = generator.dump()
     bindings = [_binding(function) for function in functions]
-    identity = "\n".join([generated, compiler, _compiler_identity(compiler), " ".join(flags),
+    wrapper = _WRAPPER_HEAD + _wrapper_source(bindings, "_closedchain_MODULE", scans)
+    identity = "\n".join([generated, wrapper, compiler, _compiler_identity(compiler), " ".join(flags),
                           " ".join(_BASE_FLAGS + _FINAL_FLAGS), sys.version, np.__version__,
                           _cpu_identity() if any("native" in flag for flag in flags) else ""])
     digest = hashlib.sha256(identity.encode()).hexdigest()[:20]
@@ -201,7 +244,7 @@ def build_library(functions: Sequence[ca.Function], *, backend: str = "auto",
     attempts = []
     if extension:
         include = [sysconfig.get_paths()["include"], np.get_include()]
-        source = _WRAPPER_HEAD + generated + _wrapper_source(bindings, module)
+        source = _WRAPPER_HEAD + generated + _wrapper_source(bindings, module, scans)
         attempts.append(("c-extension", folder / f"{module}.so", source, include))
     attempts.append(("c", folder / f"{module}_plain.so", generated, []))
     errors = []
@@ -224,9 +267,11 @@ def build_library(functions: Sequence[ca.Function], *, backend: str = "auto",
         external = {f.name(): ca.external(f.name(), str(target)) for f in functions}
         if kind == "c-extension":
             loaded = _load_extension(module, target)
-            fast = {f.name(): getattr(loaded, f.name()) for f in functions}
+            fast = {name: getattr(loaded, name)
+                    for name in [*external, *(scan.name for scan in scans)]}
         else:
-            fast = {f.name(): _vm_fast(external[f.name()]) for f in functions}
+            fast = {**{name: _vm_fast(f) for name, f in external.items()},
+                    **_scans(external, scans)}
         library = Library(kind, external, fast, target, elapsed, flags,
                           "; ".join(errors), cached)
         if errors and kind == "c":
@@ -239,4 +284,4 @@ def build_library(functions: Sequence[ca.Function], *, backend: str = "auto",
     if backend == "c":
         raise RuntimeError(message)
     warnings.warn(message + "; using CasADi's virtual machine", CompilationWarning, stacklevel=2)
-    return _vm_library(functions, message)
+    return _vm_library(functions, message, scans)

@@ -1,4 +1,13 @@
-"""C sources of the generated CPython wrapper around CasADi-generated functions."""
+"""C sources of the generated CPython wrapper around CasADi-generated functions.
+
+Two kinds of entry: a plain call of one generated function (``METH_FASTCALL``, numpy in,
+numpy out), and a *scan*: a loop in C over ``n`` samples of a function
+``f(acc, in_1, ..., in_m) -> (acc_next, out_1, ..., out_k)`` whose length ``n`` is read
+from its inputs at run time (``mapaccum`` and ``fold`` fix ``n`` in the generated code, so
+every new run length would compile again). A scan keeps every sample's outputs (like
+``mapaccum``: ``acc`` after each step, (n, rows) arrays) or only the final accumulator
+(like ``fold``).
+"""
 
 from __future__ import annotations
 
@@ -20,6 +29,20 @@ class _Binding:
     sz_iw: int
     sz_w: int
     release_gil: bool
+
+
+@dataclass(frozen=True)
+class Scan:
+    """A runtime-length loop over the library function ``function`` (see the module
+    docstring), exposed as ``name``: ``name(acc0, seq_1 (n, size_1), ..., seq_m (n, size_m))``
+    returns ``(acc (n, state), out_1 (n, rows_1), ...)`` (every step's accumulator after
+    the step, then every output; ``keep=True``) or the final accumulator (state,)
+    (``keep=False``). The first input and output of ``function`` are the accumulator and
+    must have the same size."""
+
+    name: str
+    function: str
+    keep: bool = True
 
 
 _WRAPPER_HEAD = r"""
@@ -53,6 +76,31 @@ static const double* cc_input(PyObject* obj, Py_ssize_t n, PyObject** keep,
     *keep = NULL;
     return NULL;
   }
+  return (const double*)PyArray_DATA(a);
+}
+
+static const double* cc_sequence(PyObject* obj, Py_ssize_t size, PyObject** keep,
+                                 const char* fname, int index, Py_ssize_t* count) {
+  PyArrayObject* a;
+  *keep = NULL;
+  if (PyArray_Check(obj) && PyArray_TYPE((PyArrayObject*)obj) == NPY_DOUBLE
+      && PyArray_IS_C_CONTIGUOUS((PyArrayObject*)obj)) {
+    a = (PyArrayObject*)obj;
+  } else {
+    a = (PyArrayObject*)PyArray_FROMANY(obj, NPY_DOUBLE, 0, 0, NPY_ARRAY_IN_ARRAY);
+    if (!a) return NULL;
+    *keep = (PyObject*)a;
+  }
+  if (PyArray_NDIM(a) > 2 || (PyArray_NDIM(a) == 2 && PyArray_DIM(a, 1) != size)
+      || (size > 0 && PyArray_SIZE(a) % size != 0)) {
+    PyErr_Format(cc_shape_error ? cc_shape_error : PyExc_ValueError,
+                 "%s: argument %d has %zd values, expected (samples, %zd)", fname, index,
+                 (Py_ssize_t)PyArray_SIZE(a), size);
+    Py_XDECREF(*keep);
+    *keep = NULL;
+    return NULL;
+  }
+  *count = size > 0 ? PyArray_SIZE(a) / size : 0;
   return (const double*)PyArray_DATA(a);
 }
 
@@ -123,6 +171,94 @@ done:
 }}
 """
 
+_WRAPPER_SCAN = r"""
+static PyObject* cc_py_{scan}(PyObject* self, PyObject* const* args, Py_ssize_t nargs) {{
+  const casadi_real* arg[{sz_arg}];
+  casadi_real* res[{sz_res}];
+  casadi_int* iw = NULL;
+  casadi_real* w = NULL;
+  casadi_real* scratch = NULL;
+  const casadi_real* seq[{n_in}];
+  PyObject* keep[{n_in}] = {{0}};
+  PyObject* out[{n_out}] = {{0}};
+  PyObject* result = NULL;
+  Py_ssize_t n = -1, t;
+  int i, status = 0;
+  static const Py_ssize_t in_size[{n_in}] = {{{in_sizes}}};
+  static const Py_ssize_t out_size[{n_out}] = {{{out_sizes}}};
+  if (nargs != {n_in}) {{
+    PyErr_Format(PyExc_TypeError, "{scan}() takes {n_in} arguments (%zd given)", nargs);
+    return NULL;
+  }}
+  for (i = 0; i < {sz_arg}; ++i) arg[i] = 0;
+  for (i = 0; i < {sz_res}; ++i) res[i] = 0;
+  seq[0] = cc_input(args[0], in_size[0], &keep[0], "{scan}", 0);
+  if (!seq[0]) goto done;
+  for (i = 1; i < {n_in}; ++i) {{
+    Py_ssize_t count;
+    seq[i] = cc_sequence(args[i], in_size[i], &keep[i], "{scan}", i, &count);
+    if (!seq[i]) goto done;
+    if (n >= 0 && count != n) {{
+      PyErr_Format(cc_shape_error ? cc_shape_error : PyExc_ValueError,
+                   "{scan}: argument %d has %zd samples, argument 1 has %zd", i, count, n);
+      goto done;
+    }}
+    n = count;
+  }}
+  if (n < 0) n = 0;
+  for (i = 0; i < {n_out}; ++i) {{
+    npy_intp dims[2];
+    if ({keep_all} || i == 0) {{
+      dims[0] = {keep_all} ? n : out_size[i]; dims[1] = out_size[i];
+      out[i] = PyArray_SimpleNew({keep_all} ? 2 : 1, dims, NPY_DOUBLE);
+      if (!out[i]) goto done;
+    }}
+  }}
+  iw = (casadi_int*)malloc(sizeof(casadi_int) * {sz_iw_1});
+  w = (casadi_real*)malloc(sizeof(casadi_real) * {sz_w_1});
+  scratch = (casadi_real*)malloc(sizeof(casadi_real) * {scratch_1});
+  if (!iw || !w || !scratch) {{ PyErr_NoMemory(); goto done; }}
+  Py_BEGIN_ALLOW_THREADS
+  {{
+    casadi_real* acc_out = (casadi_real*)PyArray_DATA((PyArrayObject*)out[0]);
+    casadi_real* ping = scratch + {scratch_outputs};
+    const casadi_real* acc = seq[0];
+    for (t = 0; t < n && !status; ++t) {{
+      casadi_real* next;
+      Py_ssize_t offset = 0;
+      for (i = 1; i < {n_in}; ++i) arg[i] = seq[i] + t * in_size[i];
+      arg[0] = acc;
+      if ({keep_all}) {{
+        next = acc_out + t * out_size[0];
+        for (i = 1; i < {n_out}; ++i)
+          res[i] = (casadi_real*)PyArray_DATA((PyArrayObject*)out[i]) + t * out_size[i];
+      }} else {{
+        next = (t == n - 1) ? acc_out : ping + (t % 2) * out_size[0];
+        for (i = 1; i < {n_out}; ++i) {{ res[i] = scratch + offset; offset += out_size[i]; }}
+      }}
+      res[0] = next;
+      status = {name}(arg, res, iw, w, 0);
+      acc = next;
+    }}
+    if (!{keep_all} && n == 0)
+      for (t = 0; t < out_size[0]; ++t) acc_out[t] = seq[0][t];
+  }}
+  Py_END_ALLOW_THREADS
+  if (status) {{ PyErr_Format(PyExc_RuntimeError, "{scan}: generated code returned %d", status); goto done; }}
+  if (!{keep_all}) {{ result = out[0]; out[0] = NULL; }}
+  else {{
+    result = PyTuple_New({n_out});
+    if (!result) goto done;
+    for (i = 0; i < {n_out}; ++i) {{ PyTuple_SET_ITEM(result, i, out[i]); out[i] = NULL; }}
+  }}
+done:
+  free(iw); free(w); free(scratch);
+  for (i = 0; i < {n_in}; ++i) Py_XDECREF(keep[i]);
+  for (i = 0; i < {n_out}; ++i) Py_XDECREF(out[i]);
+  return result;
+}}
+"""
+
 _WRAPPER_MODULE = r"""
 static PyMethodDef cc_methods[] = {{
   {{"_configure", (PyCFunction)cc_configure, METH_O, "set the shape error class"}},
@@ -158,7 +294,25 @@ def _binding(function: ca.Function) -> _Binding:
         or not function.is_a("SXFunction"))
 
 
-def _wrapper_source(bindings: Sequence[_Binding], module: str) -> str:
+def _scan_source(scan: Scan, b: _Binding) -> str:
+    sizes_in = [r * c for r, c in b.inputs]
+    sizes_out = [r * c for r, c in b.outputs]
+    if not sizes_in or not sizes_out or sizes_in[0] != sizes_out[0]:
+        raise ValueError(f"scan {scan.name}: {b.name}'s first input and output (the "
+                         "accumulator) must have the same size")
+    if len(sizes_in) < 2:
+        raise ValueError(f"scan {scan.name}: {b.name} needs a per-sample input")
+    extra = sum(sizes_out[1:])
+    return _WRAPPER_SCAN.format(
+        scan=scan.name, name=b.name, sz_arg=max(b.sz_arg, 1), sz_res=max(b.sz_res, 1),
+        sz_iw_1=max(b.sz_iw, 1), sz_w_1=max(b.sz_w, 1), n_in=len(sizes_in),
+        n_out=len(sizes_out), in_sizes=", ".join(map(str, sizes_in)),
+        out_sizes=", ".join(map(str, sizes_out)), keep_all=int(scan.keep),
+        scratch_outputs=extra, scratch_1=max(extra + 2 * sizes_out[0], 1))
+
+
+def _wrapper_source(bindings: Sequence[_Binding], module: str,
+                    scans: Sequence[Scan] = ()) -> str:
     parts = [_WRAPPER_COMMON]
     for b in bindings:
         heap = int(b.sz_w > _STACK_LIMIT or b.sz_iw > _STACK_LIMIT)
@@ -172,8 +326,12 @@ def _wrapper_source(bindings: Sequence[_Binding], module: str) -> str:
             out_cols=", ".join(str(c) for _, c in b.outputs),
             gil_release="Py_BEGIN_ALLOW_THREADS" if b.release_gil else "",
             gil_acquire="Py_END_ALLOW_THREADS" if b.release_gil else ""))
+    by_name = {b.name: b for b in bindings}
+    for scan in scans:
+        parts.append(_scan_source(scan, by_name[scan.function]))
+    names = [b.name for b in bindings] + [scan.name for scan in scans]
     entries = "\n".join(
-        f'  {{"{b.name}", (PyCFunction)(void(*)(void))cc_py_{b.name}, METH_FASTCALL, '
-        f'"generated {b.name}"}},' for b in bindings)
+        f'  {{"{name}", (PyCFunction)(void(*)(void))cc_py_{name}, METH_FASTCALL, '
+        f'"generated {name}"}},' for name in names)
     parts.append(_WRAPPER_MODULE.format(entries=entries, module=module))
     return "".join(parts)
