@@ -44,7 +44,7 @@ CASES = [
     ("bool is not a number", _edit("force_gain = 300.0", "force_gain = true"),
      ["[controller] force_gain", "True"]),
     ("pair of three", _edit("left_links = [1.0, 1.0]", "left_links = [1.0, 1.0, 1.0]"),
-     ["[mechanism] left_links", "two finite numbers"]),
+     ["[mechanism] left_links", "at most 2 values"]),
     ("NaN", _edit("object_mass = 10.0", "object_mass = nan"),
      ["[mechanism] object_mass", "nan", "finite"]),
     ("non-positive mass", _edit("object_mass = 10.0", "object_mass = -1.0"),
@@ -74,7 +74,7 @@ CASES = [
     ("control period longer than run", _edit("control_period = 0.001", "control_period = 2.0"),
      ["[simulation] control_period = 2.0", "at most the duration 1 s"]),
     ("zero substeps", _edit("rk4_substeps = 4", "rk4_substeps = 0"),
-     ["[simulation] rk4_substeps", "positive number (steps)"]),
+     ["[simulation] rk4_substeps", "integer >= 1 (steps)"]),
     ("initial torques keyword", _edit('initial_torques = "equilibrium"', 'initial_torques = "hot"'),
      ["[simulation] initial_torques", "'hot'", "'equilibrium'"]),
     ("unreachable start", _edit("initial_position = [0.05, 0.05]", "initial_position = [3.0, 0.0]"),
@@ -96,7 +96,7 @@ CASES = [
      _edit("duration = 1.0\ncontrol", "duration = 1.0004\ncontrol"),
      ["[simulation] duration = 1.0004", "whole number of control periods", "e.g. 1 s"]),
     ("absurd substeps", _edit("rk4_substeps = 4", "rk4_substeps = 1000000000"),
-     ["[simulation] rk4_substeps = 1000000000", "at most 1000"]),
+     ["[simulation] rk4_substeps = 1000000000", "integer <= 1000"]),
     ("repeated poles are placed, unstable ones refused",
      _edit("[-10.0, 0.0], [-86.67, 50.0], [-86.67, -50.0]", "[-10.0, 0.0], [-10.0, 0.0], [10.0, 0.0]"),
      ["position_poles", "negative real part"]),
@@ -139,14 +139,21 @@ def test_an_unwritable_out_is_refused_before_any_work(tmp_path, capsys, monkeypa
     """--out under a file, or an existing file where a folder goes: one line, exit 2,
     checked before the run (reproduce would otherwise run for ~20 s, compare ~9 min):
     every command's work function is replaced by one that fails the test if called."""
-    import closedchain.interfaces.cli as cli
+    import closedchain.analysis.comparison as comparison
+    import closedchain.analysis.config as config
+    import closedchain.analysis.reproduction as reproduction
+    import closedchain.analysis.scenario as scenario_module
+    import closedchain.analysis.validation as validation
+    import closedchain.interfaces.animate as animate
     import closedchain.interfaces.sweep_cli as sweep_cli
 
     def work(*args, **kwargs):
         raise AssertionError("the command started its work before checking --out")
-    for module, name in ((cli, "run_reproduction"), (cli, "run_validation"),
-                         (cli, "run_comparison"), (cli, "run_scenario"), (cli, "animate_run"),
-                         (sweep_cli, "run_sweep"), (cli, "load_scenario"),
+    # the CLI imports its work functions when a command runs: patch them where they live
+    for module, name in ((reproduction, "run_reproduction"), (validation, "run_validation"),
+                         (comparison, "run_comparison"), (scenario_module, "run_scenario"),
+                         (animate, "animate_run"), (sweep_cli, "run_sweep"),
+                         (config, "load_scenario"), (config, "read_toml"),
                          (sweep_cli, "load_sweep")):
         monkeypatch.setattr(module, name, work)
     blocker = tmp_path / "afile"

@@ -13,7 +13,7 @@ from PIL import Image
 from closedchain.errors import MissingDependencyError
 from closedchain.interfaces.cli import main
 from closedchain.model import FiveBar
-from closedchain.simulation import TIMESERIES_COLUMNS
+from closedchain.simulation import RunLayout, timeseries_columns
 from closedchain.simulation.plants import make_plant
 
 PAPER_CIRCLE = resources.files("closedchain") / "scenarios" / "paper_circle.toml"
@@ -30,9 +30,17 @@ def short_run(tmp_path_factory):
     return out
 
 
+#: The paper's five-bar columns, as the README documents them (and as they were before the
+#: general model: the generalization must not rename them).
+PAPER_COLUMNS = ("t,x,y,x_d,y_d,vx,vy,vx_d,vy_d,theta1,theta2,theta3,theta4,tau1,tau2,tau3,tau4,"
+                 "F1x,F1y,F2x,F2y,FIx,FIy,FIx_d,FIy_d").split(",")
+
+
 def test_simulate_writes_the_documented_files(short_run):
+    mechanism = FiveBar().mechanism()
+    assert timeseries_columns(RunLayout.of(mechanism, ("FIx", "FIy"))) == PAPER_COLUMNS
     with open(short_run / "timeseries.csv") as handle:
-        assert handle.readline().strip() == ",".join(TIMESERIES_COLUMNS)  # no closure column
+        assert handle.readline().strip() == ",".join(PAPER_COLUMNS)  # no closure column
     table = np.loadtxt(short_run / "timeseries.csv", delimiter=",", skiprows=1)
     assert table.shape == (301, 25)
     np.testing.assert_allclose(table[:, 0], np.arange(301) * 1e-3, atol=1e-12)
@@ -40,7 +48,7 @@ def test_simulate_writes_the_documented_files(short_run):
     np.testing.assert_allclose(table[:, 21:23], table[:, 17:19] - table[:, 19:21], atol=1e-8)
     metrics = json.loads((short_run / "metrics.json").read_text())
     assert metrics["status"] == "success" and metrics["plant"] == "reduced"
-    assert metrics["scenario"]["mechanism"]["elbow_signs"] == [-1, 1]
+    assert [arm["elbow"] for arm in metrics["scenario"]["arm"]] == [-1, 1]
     assert (short_run / "overview.png").stat().st_size > 10_000
 
 
@@ -158,6 +166,6 @@ def test_simulate_on_mujoco_from_the_command_line(tmp_path):
     assert metrics["plant"] == "mujoco" and metrics["status"] == "success"
     with open(out / "timeseries.csv") as handle:
         header = handle.readline().strip().split(",")
-    assert header == [*TIMESERIES_COLUMNS, "closure_error"]
+    assert header == [*PAPER_COLUMNS, "closure_error"]
     table = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
     assert table.shape == (51, len(header)) and table[:, -1].max() < 1e-5   # closed: < 10 um

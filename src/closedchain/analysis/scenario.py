@@ -19,7 +19,6 @@ import numpy as np
 
 from ..control import ConstantForce, OuterLoop, TrajectoryForceController
 from ..control.controller import DEFAULT_COND_LIMIT, condition_number, rank_loss
-from ..control.outputs import ChannelKind
 from ..errors import ParameterError, SingularConfigurationError, UnreachableError
 from ..model import FiveBar, Mechanism
 from ..model.mechanism import RigidObject
@@ -174,12 +173,13 @@ def check_path(scenario: Scenario, *, controller=None,
     controller = controller or scenario.controller()
     model = controller.system.mechanism
     size = model.object.pose_size
-    motion = controller.system.count(ChannelKind.MOTION)
+    setpoint = controller.reference.self_motion_setpoint
     for t in _path_times(scenario):
         try:
-            reference = controller.reference.sample(t)
-            q, pose = assemble(model, reference.sample.pose_jet(size)[0],
-                               reference.third[0, motion:], what="desired pose")
+            angles = np.asarray(setpoint(t))[0] if setpoint is not None else ()
+            q, pose = assemble(model, scenario.trajectory.sample(t).pose_jet(size)[0], angles,
+                               what="desired pose")
+            controller.reference.sample(t)
         except UnreachableError as error:
             raise UnreachableError(f"desired path at t = {t:.6g} s: {error}") from None
         except SingularConfigurationError as error:

@@ -223,6 +223,22 @@ def _where(location: tuple) -> str:
     return " ".join([str(head), *words])
 
 
+#: Units of the keys, for the messages (SI).
+UNITS = {"mass": "kg", "object_mass": "kg", "nominal_mass": "kg", "inertia": "kg m^2",
+         "nominal_inertia": "kg m^2", "length": "m", "base_separation": "m", "left_links": "m",
+         "right_links": "m", "radius": "m", "half_width": "m", "half_height": "m",
+         "duration": "s", "period": "s", "control_period": "s", "gravity": "m/s^2",
+         "force_gain": "1/s", "torque_limit": "N m", "rk4_substeps": "steps", "base": "m",
+         "point": "m", "com": "m", "start": "m", "end": "m", "center": "m",
+         "initial_position": "m, rad", "base_angle": "rad", "angle": "rad",
+         "start_angle": "rad", "end_angle": "rad", "force_setpoint": "N, N m"}
+
+
+def _unit(location) -> str:
+    keys = [p for p in location if isinstance(p, str) and p in UNITS]
+    return f" ({UNITS[keys[-1]]})" if keys else ""
+
+
 _TYPES = {"int_type": "an integer", "int_from_float": "an integer", "float_type": "a number",
           "list_type": "an array", "string_type": "a string", "model_type": "a table",
           "model_attributes_type": "a table", "dict_type": "a table", "bool_type": "a boolean"}
@@ -238,8 +254,10 @@ def first_error(error: ValidationError, document: dict) -> str:
     ctx = item.get("ctx", {})
     if kind == "extra_forbidden":
         if len([p for p in location if not _is_tag(p)]) == 1:
-            return (f"{where}: unknown table or key; expected name or one of "
+            return (f"unknown table or key {where!r}; expected name or one of "
                     f"{', '.join(f'[{t}]' for t in sorted(_TABLES))}")
+        if location and location[0] == "trajectory" and len(location) > 1:
+            return f"{where}: not a key of kind = {location[1]!r}"
         return f"{where}: unknown key"
     if kind == "missing":
         return f"{where}: missing"
@@ -263,5 +281,8 @@ def first_error(error: ValidationError, document: dict) -> str:
         message = f"expected an integer {'>=' if kind == 'greater_than_equal' else '<='} {bound}"
     elif not message.startswith("expected"):
         message = "expected " + message[0].lower() + message[1:]
+    if message.startswith(("expected a positive", "expected a non-negative",
+                           "expected a finite", "expected a number", "expected an integer")):
+        message += _unit(location)
     shown = value if not isinstance(value, dict) else "{...}"
     return f"{where} = {shown!r}: {message}"

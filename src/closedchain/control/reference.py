@@ -129,6 +129,17 @@ class ReferenceGenerator:
     self_motion_setpoint: Callable | None = None
     cond_limit: float = 1e6
 
+    def _unreachable(self, t: float, pose) -> None:
+        """Raise the numeric inverse kinematics' UnreachableError for the desired pose."""
+        mechanism = self.system.mechanism
+        arm, grasp = mechanism.arm(self.system.motion), mechanism.grasp_of(self.system.motion)
+        target, _, _ = grasp_point_terms(mechanism.object, grasp, list(pose), [0.0] * len(pose))
+        arm_inverse_kinematics(arm, grasp.kind, [float(v) for v in target],
+                               list(range(arm.joint_count)), [0.0] * arm.joint_count,
+                               what=f"desired pose at t = {t:.6g} s")
+        raise SingularConfigurationError(f"t = {t:.6g} s: the {arm.name} arm's desired pose "
+                                         "gives non-finite joint angles")
+
     def sample(self, t: float) -> ChannelReference:
         """The reference at time t (s); raises SingularConfigurationError where the motion
         arm's desired pose is singular (cond of its tip Jacobian over ``cond_limit``)."""
@@ -141,6 +152,8 @@ class ReferenceGenerator:
         else:
             rows, jacobian = arm_reference_function(system.mechanism, system.motion)(jet.ravel())
             motion = np.asarray(rows)
+            if not (np.all(np.isfinite(motion)) and np.all(np.isfinite(np.asarray(jacobian)))):
+                self._unreachable(t, jet[0])
             singular = np.linalg.svd(np.asarray(jacobian), compute_uv=False)
             cond = float(singular[0] / singular[-1]) if singular[-1] > 0 else float("inf")
             if not cond < self.cond_limit:

@@ -40,15 +40,17 @@ the reduced model, on 100 ms open-loop runs of every mechanism of tests/_mechani
   every violation: at an instant all but ~(1 - d) of the rigid constraint force is
   delivered (measured: up to 4e-4 of it on the first sample after a reset, until the
   constraint has taken up its deflection), once settled all of it. MuJoCo's defaults
-  (0.9, 0.95, ...) lose 2.5 % of the force and open the closure by metres in the loop;
+  (0.9, 0.95, ...) lost 2.5 % of the force and opened the closure by metres in the
+  paper's loop (five-bar-only version of this plant);
 * equality ``solref = (5 timestep, 1)``, critically damped. Two errors pull in opposite
   directions: RK4's truncation error on the stiff constraint mode, fed by the
   velocity-product term J' q' of the reference acceleration, scales as (timestep /
   timeconst)^4 |q'|^2 (the five-bar-only plant's (2 timestep, 1) left 0.047 N of 13 N on
   the redundant box at 9 rad/s; 5 timestep: 1e-3 N), and the constraint's lag grows as
   timeconst^2 (biped: 1e-5 N at 5 timestep, 5e-4 N at 10). At 5 timestep the wrenches
-  agree within 2e-5 N on the other mechanisms and the closure stays below 1 um (0.6 um on
-  the five-bar's 1 g links, whose tips the constraint carries);
+  agree within 3.2e-5 N (1.2e-6 of the largest) on the other mechanisms, and the closure
+  stays below 1 um (0.8 um on the five-bar's 1 g links, whose tips the constraint
+  carries; 1.8 um in the paper's loop, through its saturated start);
 * ``solver = "Newton"``, ``iterations = 100``, ``tolerance = 1e-12``, dense Jacobians.
 
 Torque within a control period: before each MuJoCo step the motors get the torque state at
@@ -296,7 +298,9 @@ class MujocoPlant:
 
     # ------------------------------------------------------------ Plant protocol
     def reset(self, q, pose, tau) -> MujocoPlantData:
-        """Data at rest at the closed configuration (q (n_q,), pose), torques tau (n_q,) N m."""
+        """Data at rest at the closed configuration (q (n_q,), pose), torques tau (n_q,) N m.
+        ParameterError where (q, pose) does not close the chain (residual over 1e-6 of the
+        largest reach)."""
         mujoco = import_engine("mujoco")
         q, pose, tau = start_state(self.model, q, pose, tau)
         data = mujoco.MjData(self.mj_model)

@@ -25,16 +25,17 @@ the chain is one tree plus a rigid constraint per grasp:
   (origin at the grasp point, world axes): CONTACT_3D for a pin, CONTACT_6D for a rigid
   grasp. ``contact_force`` is then the wrench the constraint applies on joint 1's body -
   the ARM'S wrench ON THE OBJECT at the grasp point, world frame: (fx, fy) for a pin,
-  (fx, fy, moment about the grasp point) for a rigid grasp (tests/_kkt_reference.py checks
-  this against the equations of motion; tests/test_pinocchio_plant.py against MuJoCo).
+  (fx, fy, moment about the grasp point) for a rigid grasp (tests/test_pinocchio_plant.py
+  checks this against Pinocchio's own equations of motion and against MuJoCo).
 
 * Redundant rows: all joints turn about z and every point has z = 0, so a pin's z row and
   a rigid grasp's f_z, m_x, m_y rows are identically zero and the Delassus matrix is
   singular. The proximal algorithm (``ProximalSettings(mu > 0)``) factors G + mu I and
   iterates lambda_{k+1} = (G + mu I)^-1 (rhs + mu lambda_k): the zero rows stay exactly 0,
   the others converge with the factor mu / (sigma + mu) per iteration (sigma the smallest
-  non-zero eigenvalue of G); with mu = 1e-8 two iterations reach rounding, and the fixed
-  point is the exact rigid solution. Stop: lambda changes by < 1e-10 N, or 10 iterations.
+  non-zero eigenvalue of G); with mu = 1e-8 two or three iterations reach the stop
+  (measured on every test mechanism), and the fixed point is the exact rigid solution.
+  Stop: lambda changes by < 1e-10 N, or 10 iterations.
 
 * Integration: classical RK4 (:func:`~.plant.rk4_period`), ceil(period / ``timestep``)
   equal steps per control period (2.5e-4 s: four per 1 ms period), every stage one
@@ -238,7 +239,9 @@ class PinocchioPlant:
 
     # ------------------------------------------------------------ Plant protocol
     def reset(self, q, pose, tau) -> PinocchioPlantData:
-        """Data at rest at the closed configuration (q (n_q,), pose), torques tau (n_q,) N m."""
+        """Data at rest at the closed configuration (q (n_q,), pose), torques tau (n_q,) N m.
+        ParameterError where (q, pose) does not close the chain (residual over 1e-6 of the
+        largest reach)."""
         q, pose, tau = start_state(self.model, q, pose, tau)
         full = np.concatenate([q, pose])
         return PinocchioPlantData(full, np.zeros(len(full)), tau, *self.new_workspace())
