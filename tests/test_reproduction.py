@@ -17,7 +17,7 @@ import pytest
 
 from closedchain.analysis.claims import FORCE_HELD, VIRTUALLY_ZERO
 from closedchain.interfaces.cli import main
-from closedchain.simulation import TIMESERIES_COLUMNS
+from test_cli_tools import PAPER_COLUMNS
 
 
 @pytest.fixture(scope="session")
@@ -34,7 +34,7 @@ def test_files_written(reproduction):
     assert len(runs) >= 2 + 2 * 7
     for run in runs:
         with open(run / "timeseries.csv") as handle:
-            assert handle.readline().strip() == ",".join(TIMESERIES_COLUMNS)
+            assert handle.readline().strip() == ",".join(PAPER_COLUMNS)
         table = np.loadtxt(run / "timeseries.csv", delimiter=",", skiprows=1)
         assert table.shape[1] == 25 and np.all(np.isfinite(table))
         metrics = json.loads((run / "metrics.json").read_text())

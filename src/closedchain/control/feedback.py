@@ -15,6 +15,7 @@ import casadi as ca
 import numpy as np
 
 from .._checks import as_vector
+from ..model._numeric import FastFunction
 from ..errors import ParameterError
 from .lie import IOLinearization, io_linearize
 from .outputs import ChannelKind, ExtendedSystem
@@ -50,7 +51,7 @@ class LinearizingFeedback:
     system: ExtendedSystem
     symbolic: IOLinearization = field(init=False, repr=False, compare=False)
     layout: NormalLayout = field(init=False, repr=False, compare=False)
-    _evaluate: ca.Function = field(init=False, repr=False, compare=False)
+    _evaluate: FastFunction = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         system = self.system if isinstance(self.system, ExtendedSystem) else ExtendedSystem(
@@ -72,7 +73,7 @@ class LinearizingFeedback:
                                                       derived.normal_coordinates],
                                ["x"], ["Phi", "drift", "z"], {"cse": True})
         object.__setattr__(self, "symbolic", derived)
-        object.__setattr__(self, "_evaluate", evaluate)
+        object.__setattr__(self, "_evaluate", FastFunction(evaluate))
 
     @property
     def relative_degrees(self) -> tuple[int, ...]:
@@ -87,7 +88,7 @@ class LinearizingFeedback:
         """(Phi (n_q, n_q), drift b (n_q,), z = T(x)) at the state x (3 n_q,), in one call."""
         x = as_vector(x, self.state_size, "x")
         phi, drift, z = self._evaluate(x)
-        return np.asarray(phi), np.asarray(drift).ravel(), np.asarray(z).ravel()
+        return np.atleast_2d(phi), np.atleast_1d(drift), np.atleast_1d(z)
 
     def Phi(self, x) -> np.ndarray:
         """Decoupling matrix Phi (n_q, n_q), eq. (13); [A; D] for the paper's five-bar."""

@@ -24,6 +24,7 @@ import numpy as np
 
 from .._checks import as_vector
 from ..errors import ParameterError, SingularConfigurationError
+from ..model._numeric import FastFunction
 from ..model._ops import ops_for
 from ..model.closure import arm_inverse_kinematics
 from ..model.mechanism import Mechanism
@@ -94,6 +95,11 @@ class ChannelReference:
 
 
 @functools.lru_cache(maxsize=32)
+def _fast_arm_reference(mechanism: Mechanism, arm_name: str) -> FastFunction:
+    return FastFunction(arm_reference_function(mechanism, arm_name))
+
+
+@functools.lru_cache(maxsize=32)
 def arm_reference_function(mechanism: Mechanism, arm_name: str) -> ca.Function:
     """``reference(jet (4 pose size)) -> (joints (4, n_arm), jacobian (c, n_arm))``: the arm's
     joint angles and three derivatives for a pose jet, and its tip Jacobian there."""
@@ -150,8 +156,8 @@ class ReferenceGenerator:
         if system.motion == "object":
             motion = jet
         else:
-            rows, jacobian = arm_reference_function(system.mechanism, system.motion)(jet.ravel())
-            motion = np.asarray(rows)
+            rows, jacobian = _fast_arm_reference(system.mechanism, system.motion)(jet.ravel())
+            motion = np.atleast_2d(rows)
             if not (np.all(np.isfinite(motion)) and np.all(np.isfinite(np.asarray(jacobian)))):
                 self._unreachable(t, jet[0])
             singular = np.linalg.svd(np.asarray(jacobian), compute_uv=False)

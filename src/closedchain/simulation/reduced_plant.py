@@ -26,6 +26,7 @@ import numpy as np
 
 from .._checks import as_vector
 from ..errors import ParameterError, UnreachableError
+from ..model._numeric import FastFunction
 from ..model._ops import ops_for
 from ..model.closure import Chart
 from ..model.dynamics import chain_dynamics
@@ -175,6 +176,13 @@ class ReducedPlant:
                                                     {"cse": True})
         return self._compiled["outputs"]
 
+    def _fast(self, key, build) -> FastFunction:
+        """The numeric evaluator of a compiled-once function (see :class:`FastFunction`)."""
+        key = ("fast", key)
+        if key not in self._compiled:
+            self._compiled[key] = FastFunction(build())
+        return self._compiled[key]
+
     def advance(self, state, tau, u, period: float):
         """State after one control period of held ``u``: returns (s, tau)."""
         n, m = self.model.joint_count, self.chart.size
@@ -183,7 +191,8 @@ class ReducedPlant:
         u = as_vector(u, n, "u")
         if self.method == "rk4":
             if self.backend == "casadi":
-                final = np.asarray(self._rk4_function(period, self.substeps)(state, tau, u)).ravel()
+                final = self._fast(("rk4", period, self.substeps),
+                                   lambda: self._rk4_function(period, self.substeps))(state, tau, u)[0]
             else:
                 final = rk4_period(self.derivative, state,
                                    lambda s: self.torque_at(tau, u, s), period, self.substeps)
@@ -219,7 +228,7 @@ class ReducedPlant:
         n, size = self.model.joint_count, self.model.object.pose_size
         values = None
         if self.backend == "casadi":
-            flat = self._outputs_function()(state, tau).full().ravel()
+            flat = self._fast("outputs", self._outputs_function)(state, tau)[0]
             if np.all(np.isfinite(flat)):
                 cuts = np.cumsum([n, n, size, size])
                 values = np.split(flat, cuts)

@@ -1,0 +1,62 @@
+"""Numeric evaluation of CasADi functions at low call overhead.
+
+The reference paths (the controller's linearization, the reduced plant's RK4 period and
+outputs, the reference's inverse kinematics) evaluate CasADi functions built from the
+model once per sample. A plain ``function(numpy, ...)`` call converts every argument to a
+CasADi DM and every result back, which costs several times the evaluation itself;
+:class:`FastFunction` binds numpy buffers once through CasADi's ``Function.buffer`` API and
+only copies values in and out (same numbers: it is the same function, evaluated by
+CasADi's virtual machine).
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["FastFunction"]
+
+
+class FastFunction:
+    """``FastFunction(function)(*arrays) -> tuple of numpy arrays`` (one per output).
+
+    Inputs are flattened column-major (CasADi's order; vectors as they are); outputs come
+    back dense with their CasADi shapes, vectors as (n,) and scalars as floats. Not
+    re-entrant (one set of buffers per instance); pickles as its CasADi function.
+    """
+
+    def __init__(self, function: ca.Function):
+        self.function = function
+        dense = all(function.sparsity_out(i).is_dense() for i in range(function.n_out()))
+        if not dense:
+            symbols = [ca.MX.sym(function.name_in(i), function.sparsity_in(i))
+                       for i in range(function.n_in())]
+            outputs = function(*symbols)
+            outputs = outputs if isinstance(outputs, (list, tuple)) else [outputs]
+            function = ca.Function(f"{function.name()}_dense", symbols,
+                                   [ca.densify(o) for o in outputs])
+        self._inputs = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
+        self._outputs = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
+        self._shapes = [function.size_out(i) for i in range(function.n_out())]
+        self._buffer, self._trigger = function.buffer()
+        for i, array in enumerate(self._inputs):
+            self._buffer.set_arg(i, memoryview(array))
+        for i, array in enumerate(self._outputs):
+            self._buffer.set_res(i, memoryview(array))
+
+    def __reduce__(self):
+        return (FastFunction, (self.function,))
+
+    def __call__(self, *args) -> tuple:
+        for target, value in zip(self._inputs, args):
+            target[:] = np.ravel(np.asarray(value, dtype=float), order="F")
+        self._trigger()
+        results = []
+        for (rows, cols), array in zip(self._shapes, self._outputs):
+            if rows * cols == 1:
+                results.append(float(array[0]))
+            elif cols == 1:
+                results.append(array.copy())
+            else:
+                results.append(array.reshape((rows, cols), order="F").copy())
+        return tuple(results)
