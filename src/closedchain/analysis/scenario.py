@@ -15,6 +15,7 @@ import functools
 from dataclasses import dataclass, field
 from typing import Callable
 
+import casadi as ca
 import numpy as np
 
 from ..control import ConstantForce, OuterLoop, TrajectoryForceController
@@ -22,6 +23,7 @@ from ..control.controller import DEFAULT_COND_LIMIT, condition_number, rank_loss
 from ..errors import ParameterError, SingularConfigurationError, UnreachableError
 from ..model import FiveBar, Mechanism
 from ..model.mechanism import RigidObject
+from ..model.closure import Chart
 from ..model.statics import assemble
 from ..simulation import Plant, SimulationResult, simulate
 from ..simulation.plants import make_plant
@@ -169,22 +171,83 @@ def check_start(scenario: Scenario, position, *, controller=None,
 
 def check_path(scenario: Scenario, *, controller=None,
                cond_limit: float = DEFAULT_COND_LIMIT) -> None:
-    """Raise if a desired pose at a control sample is unreachable or singular at rest."""
+    """Raise if a desired pose at a control sample is unreachable or singular at rest.
+
+    Every sample is screened at once (:func:`_rest_function` mapped over the path: the
+    closure and Phi at rest, then a stacked SVD); the first sample it flags is checked
+    again one at a time, whose error (naming the arm, the point and the time) is raised.
+    """
     controller = controller or scenario.controller()
     model = controller.system.mechanism
     size = model.object.pose_size
     setpoint = controller.reference.self_motion_setpoint
-    for t in _path_times(scenario):
-        try:
-            angles = np.asarray(setpoint(t))[0] if setpoint is not None else ()
-            q, pose = assemble(model, scenario.trajectory.sample(t).pose_jet(size)[0], angles,
-                               what="desired pose")
-            controller.reference.sample(t)
-        except UnreachableError as error:
-            raise UnreachableError(f"desired path at t = {t:.6g} s: {error}") from None
-        except SingularConfigurationError as error:
-            raise SingularConfigurationError(f"desired path at t = {t:.6g} s: {error}") from None
+    times = _path_times(scenario)
+    poses = np.array([scenario.trajectory.sample(t).pose_jet(size)[0] for t in times])
+    angles = (np.array([np.asarray(setpoint(t))[0] for t in times]) if setpoint is not None
+              else np.zeros((len(times), 0)))
+    q, phi = _rest_function(controller).map(len(times))(poses.T, angles.T)
+    q = np.asarray(q).T
+    phi = np.asarray(phi).reshape(model.joint_count, len(times), model.joint_count,
+                                  order="F").transpose(1, 0, 2)
+    finite = np.isfinite(q).all(axis=1) & np.isfinite(phi).all(axis=(1, 2))
+    cond = np.full(len(times), np.inf)
+    cond[finite] = np.linalg.cond(phi[finite])
+    flagged = np.flatnonzero(~(cond < 0.5 * cond_limit))
+    for k in flagged:
+        _check_sample(scenario, controller, times[k], poses[k], angles[k], cond_limit)
+    if controller.system.motion != "object":         # the motion arm's own reference
+        for t in times[np.flatnonzero(_reference_suspects(controller, times, cond_limit))]:
+            _check_sample(scenario, controller, t, None, None, cond_limit)
+
+
+def _check_sample(scenario, controller, t, pose, angles, cond_limit) -> None:
+    """The one-sample check of the desired path at t (raises with the reference's message)."""
+    model = controller.system.mechanism
+    try:
+        if pose is not None:
+            q, pose = assemble(model, pose, angles, what="desired pose")
+        controller.reference.sample(t)
+    except UnreachableError as error:
+        raise UnreachableError(f"desired path at t = {t:.6g} s: {error}") from None
+    except SingularConfigurationError as error:
+        raise SingularConfigurationError(f"desired path at t = {t:.6g} s: {error}") from None
+    if pose is not None:
         _check_conditioning(controller, q, pose, f"desired path at t = {t:.6g} s", cond_limit)
+
+
+@functools.lru_cache(maxsize=64)
+def _rest_function(controller) -> ca.Function:
+    """``rest(pose, self_motion) -> (q, Phi at rest)`` of the controller's model: the closure
+    by the object chart (every arm's closed-form inverse kinematics) and the decoupling
+    matrix at zero rates and torques (at rest it depends on the configuration only)."""
+    model = controller.system.mechanism
+    pose = ca.SX.sym("pose", model.object.pose_size)
+    angles = ca.SX.sym("self_motion", len(model.self_motion))
+    chart = Chart(dataclasses.replace(model, coordinates=None))
+    q, _ = chart.configuration(ca.vertcat(pose, angles))
+    q = ca.vertcat(*q)
+    n = model.joint_count
+    symbolic = controller.linearization.symbolic
+    phi = ca.Function("phi", [symbolic.x], [symbolic.Phi])(ca.vertcat(q, ca.SX.zeros(2 * n)))
+    return ca.Function("rest", [pose, angles], [q, ca.densify(phi)])
+
+
+def _reference_suspects(controller, times, cond_limit) -> np.ndarray:
+    """Samples whose arm-joint reference is not finite or near singular (a cheap screen)."""
+    from ..control.reference import arm_reference_function
+    model = controller.system.mechanism
+    size = model.object.pose_size
+    jets = np.array([controller.trajectory.sample(t).pose_jet(size).ravel() for t in times])
+    rows, jacobian = arm_reference_function(model, controller.system.motion).map(len(times))(
+        jets.T)
+    rows, jacobian = np.asarray(rows), np.asarray(jacobian)
+    c = jacobian.shape[0]
+    stacked = jacobian.reshape(c, len(times), -1, order="F").transpose(1, 0, 2)
+    finite = np.isfinite(rows).reshape(rows.shape[0], len(times), -1, order="F").all(
+        axis=(0, 2)) & np.isfinite(stacked).all(axis=(1, 2))
+    cond = np.full(len(times), np.inf)
+    cond[finite] = np.linalg.cond(stacked[finite])
+    return ~(cond < 0.5 * cond_limit)
 
 
 def _check_conditioning(controller, q, pose, what: str, cond_limit: float) -> None:
