@@ -36,7 +36,7 @@ def force_loop_stable(gain: float, period: float, delay: float) -> bool:
 def force_gains(path: str = "circle") -> tuple[float, ...]:
     """k_F (1/s) of each internal-force channel of the paper's controller on ``path``."""
     scenario = paths()[path]
-    count = len(scenario.controller().system.internal)
+    count = scenario.mechanism.internal_count
     gain = scenario.outer_loop.force_gain
     return tuple(float(k) for k in (np.full(count, gain) if np.ndim(gain) == 0 else gain))
 

@@ -72,7 +72,7 @@ def run_metrics(result: SimulationResult, trajectory: Trajectory, duration: floa
     complete = result.success
     after = time >= TRACKING_AFTER - 1e-12
     metrics = {
-        "status": result.status,
+        "status": result.status.value,
         "message": result.message,
         "samples": int(len(time)),
         "settle_time_position_s": settling_time(time, error, POSITION_TOLERANCE) if complete else None,

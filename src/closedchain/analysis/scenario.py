@@ -284,5 +284,7 @@ def run_scenario(scenario: Scenario, *, plant: str = "reduced", link_mass: float
                       initial_torques=scenario.initial_torques,
                       self_motion=scenario.initial_self_motion, progress=progress)
     metrics = run_metrics(result, scenario.trajectory, scenario.duration)
+    degrees = dict(zip((c.name for c in controller.system.channels),
+                       controller.linearization.relative_degrees))
     return ScenarioRun(scenario, result, {**metrics, "plant": plant, "link_mass_kg": (
-        link_mass if plant != "reduced" else 0.0)}, plant=plant)
+        link_mass if plant != "reduced" else 0.0), "relative_degrees": degrees}, plant=plant)

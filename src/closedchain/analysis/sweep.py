@@ -24,15 +24,15 @@ std, then the noise sequence; a constant draws nothing), so a run's parameters
 and metrics do not depend on how the runs are split into chunks or on which
 worker runs them.
 
-Engine (:mod:`.sweep_engine`): per control period and number of samples, a
-summary rollout (a CasADi ``fold`` that returns the run's metrics and its
-first flagged sample) and a full rollout (every sample), both compiled with
-the plant's object mass and the sensor noise as RUNTIME inputs (so one
-compilation per period serves every mass; cached in-process and on disk).
+Engine (:mod:`.sweep_engine`): a summary rollout (a fold that returns the run's
+metrics and its first flagged sample) and a full rollout (every sample), both
+compiled with the plant's object mass, the control period and the sensor noise
+as RUNTIME inputs and a runtime run length (so one compilation serves every
+mass, period and duration; cached in-process and on disk).
 The controller keeps its nominal model (the scenario's ``nominal_mass``); the
 force set-point enters through the per-sample force table. Failure detection
 is that of :class:`~closedchain.simulation.CompiledClosedLoop`: a run the
-cheap tests (non-finite, conditioning bounds, reach band) flag anywhere is
+cheap tests (non-finite, conditioning bound) flag anywhere is
 re-run in full and its flagged samples re-checked with the reference plant
 and controller. A start that cannot be held (unreachable, torques over the
 limit) counts as a failed run at t = 0.
@@ -81,14 +81,13 @@ def chunks(n: int, size: int = DEFAULT_CHUNK) -> list[range]:
 
 
 def _warm(scenario: Scenario, spec: SweepSpec) -> int:
-    """Compile (or load) the summary rollouts of the known periods in this process; returns
-    their count. (The full rollout, needed only by flagged runs, is built on first use.)"""
+    """Compile (or load) the summary rollout (one for every period and run length) and
+    tabulate the references of the known periods in this process; returns their count.
+    (The full rollout, needed only by flagged runs, is built on first use.)"""
     engine = _engine(scenario)
-    engine.start()
+    engine.summary()
     for period in spec.periods():
-        samples = int(round(scenario.duration / period)) + 1
-        engine.summary(period, samples)
-        engine.table(period, samples)
+        engine.table(period, int(round(scenario.duration / period)) + 1)
     return len(spec.periods())
 
 

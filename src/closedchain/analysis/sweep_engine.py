@@ -2,14 +2,18 @@
 
 See :mod:`.sweep` for what it does and how failures are detected. Both rollouts are made
 from the one step of :func:`closedchain.simulation.compiled_step.step_function` (the
-compiled closed loop's own), per control period and run length:
+compiled closed loop's own; the plant mass, the control period and the noise are its
+runtime inputs), each compiled ONCE per scenario for every period and run length
+(runtime-length scans, :class:`~closedchain.control.compiled.Scan`):
 
-* the SUMMARY rollout (a CasADi ``fold``) carries the run's metrics and its first flagged
-  sample in the accumulator (:data:`SUMMARY`), so a run returns a handful of numbers and
-  the metrics cost no Python; every run calls it first;
-* the FULL rollout returns every sample (x, u, cond, observed); a run the summary flags
-  anywhere (non-finite, conditioning bound) is run again with it and checked sample by
-  sample against the reference plant and controller by the compiled loop's own
+* the SUMMARY rollout (a fold) carries the run's metrics and its first flagged sample in
+  the accumulator (:data:`SUMMARY`), so a run returns a handful of numbers and the
+  metrics cost no Python; every run calls it first;
+* the FULL rollout (the compiled loop's own library,
+  :func:`~closedchain.simulation.compiled_step.step_library`) returns every sample (x, u,
+  cond, observed); a run the summary flags anywhere (non-finite, conditioning bound) is
+  run again with it and checked sample by sample against the reference plant and
+  controller by the compiled loop's own
   :func:`~closedchain.simulation.compiled_step.first_failure`.
 """
 
@@ -24,16 +28,14 @@ import casadi as ca
 import numpy as np
 
 from ..control import ConstantForce, TrajectoryForceController
-from ..control.compiled import build_library
+from ..control.compiled import Scan, build_library, optimize
 from ..errors import ClosedChainError
-from ..model.internal import internal_matrix
-from ..model.statics import STATIC_COND_LIMIT, assemble
 from ..simulation.compiled_loop import reference_table
-from ..simulation.compiled_step import (COND_SLACK, StepLayout, first_failure, start_function,
-                                        step_function, suspect_samples, with_object_mass)
+from ..simulation.compiled_step import (COND_SLACK, StepLayout, compiled_start, first_failure,
+                                        start_function, step_function, step_library,
+                                        suspect_samples, with_object_mass)
 from ..simulation.reduced_plant import ReducedPlant
 from ..simulation.result import force_error, tracking_error
-from ..simulation.simulate import start_state, start_torques
 from .metrics import FORCE_AFTER, TRACKING_AFTER
 from .scenario import Scenario
 from .sweep_spec import METRICS, RunParameters, SweepSpec, parameter_columns, sample_run
@@ -49,19 +51,20 @@ SUMMARY = ("tracking_sum_sq_m2",      # sum of |p - p_d|^2 over the tracking win
 
 
 def summary_step_function(plant: ReducedPlant, controller: TrajectoryForceController,
-                          period: float) -> ca.Function:
+                          *, step: ca.Function | None = None) -> ca.Function:
     """``summary_step(acc, reference, desired (2), p, window (3)) -> acc_next``.
 
     ``acc = [x, SUMMARY]``; ``desired`` the desired object position (m) for the tracking
-    metric; ``window = [k, 1 if t_k >= 0.5 s, 1 if t_k >= 0.1 s]`` (the metrics' windows of
-    :mod:`.metrics`). One step of the compiled loop's step function from ``x``, plus the
+    metric; ``p`` the step's (mass, period, noise); ``window = [k, 1 if t_k >= 0.5 s, 1 if
+    t_k >= 0.1 s]`` (the metrics' windows of :mod:`.metrics`). One step of the compiled
+    loop's step function from ``x`` (``step``, default :func:`step_function`), plus the
     metrics at sample k (:func:`~closedchain.simulation.result.tracking_error`,
-    :func:`~closedchain.simulation.result.force_error`) and the flag of
-    :func:`~closedchain.simulation.compiled_step.suspect_samples` (a NaN anywhere fails
-    every comparison, so it flags).
+    :func:`~closedchain.simulation.result.force_error` of the step's observed internal
+    coordinates) and the flag of :func:`~closedchain.simulation.compiled_step.suspect_samples`
+    (a NaN anywhere fails every comparison, so it flags).
     """
     layout = StepLayout.of(plant)
-    step = step_function(plant, controller, period)
+    step = step if step is not None else step_function(plant, controller)
     acc = ca.SX.sym("acc", layout.state + len(SUMMARY))
     reference = ca.SX.sym("reference", step.size1_in(1))
     desired, p, window = ca.SX.sym("desired", 2), ca.SX.sym("p", layout.parameters), \
@@ -69,12 +72,10 @@ def summary_step_function(plant: ReducedPlant, controller: TrajectoryForceContro
     x, (sum_sq, track_max, force_max, peak, first) = acc[0:layout.state], \
         ca.vertsplit(acc[layout.state:], 1)
     x_next, u, cond, observed = step(x, reference, p)
-    pose, wrenches = observed[layout.pose_slice], observed[layout.wrenches]
-    tracking = tracking_error(pose[0:2], desired)
-    system = controller.system
-    start = 4 * len(system.third_order)
-    internal = internal_matrix(plant.model, controller.internal_forces, pose) @ wrenches
-    force = force_error(internal, reference[start:start + len(system.internal)])
+    tracking = tracking_error(observed[layout.pose_slice][0:2], desired)
+    start = 4 * len(controller.system.third_order)
+    force = force_error(observed[layout.internal_slice],
+                        reference[start:start + layout.internal])
     values = ca.vertcat(x, observed, u, cond)
     clear = ca.logic_and(ca.sum1(ca.fabs(values)) < ca.inf,
                          cond < (1.0 - COND_SLACK) * controller.cond_limit)
@@ -85,9 +86,11 @@ def summary_step_function(plant: ReducedPlant, controller: TrajectoryForceContro
         ca.if_else(window[2], ca.fmax(force_max, force), force_max),
         ca.fmax(peak, ca.mmax(ca.fabs(x[layout.tau]))),
         ca.if_else(clear, first, ca.fmin(first, window[0])))
-    return ca.Function("summary_step", [acc, reference, desired, p, window], [acc_next],
-                       ["acc", "reference", "desired", "p", "window"], ["acc_next"],
-                       {"cse": True})
+    # built without CSE and then rewritten: inlining the step rebuilds its nodes, and
+    # CasADi folds its reciprocal products back into divisions on the way
+    function = ca.Function("summary_step", [acc, reference, desired, p, window], [acc_next],
+                           ["acc", "reference", "desired", "p", "window"], ["acc_next"])
+    return optimize(function)
 
 
 @dataclass
@@ -106,51 +109,46 @@ class _Engine:
         self.plant, self.controller = self.scenario.build()
         self.layout = StepLayout.of(self.plant)
 
+    def summary_library(self):
+        """The SUMMARY rollout ``summary(acc0, references, desired, p, windows) -> acc``
+        and ``start``, compiled once for every period and run length."""
+        if "summary" not in self._rollouts:
+            step = step_function(self.plant, self.controller)
+            self._rollouts["summary"] = build_library(
+                [summary_step_function(self.plant, self.controller, step=step),
+                 start_function(self.plant, self.controller)],
+                scans=[Scan("summary", "summary_step", keep=False)])
+        return self._rollouts["summary"]
+
     def start(self):
-        if None not in self._rollouts:
-            self._rollouts[None] = build_library(
-                [start_function(self.plant, self.controller)]).fast["start"]
-        return self._rollouts[None]
+        return self.summary_library().fast["start"]
 
     def initial_state(self, mass: float, pose, force) -> np.ndarray:
         """x0: at rest at ``pose`` held with internal coordinates ``force`` by the plant of
         ``mass``; raises as simulate() does."""
-        scenario = self.scenario
-        motion = np.asarray(scenario.initial_self_motion, dtype=float)
-        q, pose = assemble(self.plant.model, pose, motion, what="initial_position")
-        x0, cond = self.start()(pose, motion, np.asarray(force, float), float(mass))
-        if not (cond < STATIC_COND_LIMIT and np.all(np.isfinite(x0))):   # the reference decides
-            plant = self.reference_plant(mass)
-            q, pose, tau = start_state(plant, self.reference_controller(force), pose,
-                                       self_motion=motion)
-            data = plant.reset(q, pose, tau)
-            return np.concatenate([data.state, data.tau])
-        start_torques(self.plant, self.controller, q, pose, x0[self.layout.tau])   # the limits
-        return x0
+        return compiled_start(self.start(), self.reference_plant(mass),
+                              lambda: self.reference_controller(force), pose,
+                              self.scenario.initial_self_motion, force)
 
-    def rollout(self, period: float, samples: int):
-        """The FULL rollout: (x0, references, p) -> (x_next, u, cond, observed) rows."""
-        key = ("full", period, samples)
-        if key not in self._rollouts:
-            step = step_function(self.plant, self.controller, period)
-            self._rollouts[key] = build_library([step.mapaccum("rollout", samples)]).fast[
-                "rollout"]
-        return self._rollouts[key]
+    def rollout(self):
+        """The FULL rollout: (x0, references, p) -> (x after each step, u, cond, observed)
+        (the compiled loop's library, built on first use)."""
+        if "full" not in self._rollouts:
+            self._rollouts["full"] = step_library(self.plant, self.controller)
+        return self._rollouts["full"].fast["rollout"]
 
-    def summary(self, period: float, samples: int):
+    def summary(self):
         """The SUMMARY rollout: (acc0, references, desired, p, windows) -> the final acc."""
-        key = ("summary", period, samples)
-        if key not in self._rollouts:
-            folded = summary_step_function(self.plant, self.controller, period).fold(samples)
-            self._rollouts[key] = build_library([folded]).fast[folded.name()]
-        return self._rollouts[key]
+        return self.summary_library().fast["summary"]
 
     def table(self, period: float, samples: int):
         """(references (N, size), desired positions (N, 2), windows (N, 3))."""
         key = (period, samples)
         if key not in self._tables:
             time = np.arange(samples) * period
-            references, poses, _ = reference_table(self.controller, time)
+            references, poses, _, refused = reference_table(self.controller, time)
+            if refused is not None:          # run_sweep checks the path before any run
+                raise refused
             windows = np.column_stack([np.arange(samples), time >= TRACKING_AFTER - 1e-12,
                                        time >= FORCE_AFTER[0] - 1e-12]).astype(float)
             self._tables[key] = references, np.ascontiguousarray(poses[:, 0, 0:2]), windows
@@ -221,12 +219,10 @@ def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
     except (ClosedChainError, FloatingPointError) as error:
         row.update(status="failed", failure_time_s=0.0, message=f"start: {error}")
         return row
-    p = np.empty((samples, engine.layout.parameters))
-    p[:, 0] = params.object_mass
-    p[:, 1:] = params.noise
+    p = engine.layout.parameters_of(params.object_mass, period, params.noise, samples)
     if not full_outputs:
         acc0 = np.concatenate([x0, [0.0, 0.0, 0.0, 0.0, math.inf]])
-        final = np.ravel(engine.summary(period, samples)(acc0, references, desired, p, windows))
+        final = engine.summary()(acc0, references, desired, p, windows)
         sum_sq, track_max, force_max, peak, first = final[engine.layout.state:]
         if first == math.inf:                       # no sample flagged: the summary is the row
             tracked, forced = windows[:, 1].sum(), windows[:, 2].sum()
@@ -236,7 +232,7 @@ def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
                         "tracking_max_after_0.5s_m": float(track_max) if tracked else math.nan,
                         "force_error_max_after_0.1s_N": float(force_max) if forced else math.nan})
             return row
-    after, u, cond, observed = engine.rollout(period, samples)(x0, references, p)
+    after, u, cond, observed = engine.rollout()(x0, references, p)
     states = np.empty_like(after)
     states[0], states[1:] = x0, after[:-1]
     cond = np.ravel(cond)
@@ -255,13 +251,10 @@ def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
 def _numpy_metrics(row, engine, observed, states, desired, references, time) -> None:
     """The summary's metrics from every sample (the full rollout's path)."""
     layout, controller = engine.layout, engine.controller
-    pose, wrenches = observed[:, layout.pose_slice], observed[:, layout.wrenches]
     start = 4 * len(controller.system.third_order)
-    count = len(controller.system.internal)
-    internal = np.array([internal_matrix(engine.plant.model, controller.internal_forces, q) @ w
-                         for q, w in zip(pose, wrenches)]).reshape(len(time), count)
-    tracking = tracking_error(pose[:, 0:2], desired)
-    force = force_error(internal, references[:, start:start + count])
+    tracking = tracking_error(observed[:, layout.pose_slice][:, 0:2], desired)
+    force = force_error(observed[:, layout.internal_slice],
+                        references[:, start:start + layout.internal])
     after_tracking = time >= TRACKING_AFTER - 1e-12
     after_force = time >= FORCE_AFTER[0] - 1e-12
     if after_tracking.any():

@@ -23,7 +23,7 @@ def _save(fig: Figure, folder: Path, name: str) -> str:
 def _force_label(internal) -> str:
     """|t - t_d| of the run's internal coordinates, named from its layout."""
     names = ", ".join(internal) or "t"
-    unit = "N m" if any(n.startswith(("MI", "moment.")) for n in internal) else "N"
+    unit = "N, N m" if any(n.startswith(("MI", "moment.")) for n in internal) else "N"
     return f"|({names}) - set-point| ({unit})"
 
 

@@ -2,11 +2,12 @@
 
 :func:`~.compiled_step.step_function` writes one control period of :func:`closedchain.simulate`
 on a :class:`~.reduced_plant.ReducedPlant` as a CasADi SX function from the same code the
-numpy loop runs; ``step.mapaccum`` rolls it out over all samples of a run, so 1 s at
-1 kHz is ONE call into generated C (:class:`CompiledClosedLoop`). The trigonometric
-simplification and the compilation are those of :mod:`closedchain.control.compiled`.
+numpy loop runs; a runtime-length scan in C (:func:`~.compiled_step.step_library`) rolls it
+out over all samples of a run, so 1 s at 1 kHz is ONE call into generated C
+(:class:`CompiledClosedLoop`), and one compilation serves every duration and period. The
+graph rewriting and the compilation are those of :mod:`closedchain.control.compiled`.
 The reference (the controller's own generator, sampled in Python) is tabulated once per
-(trajectory, set-points, duration) and reused.
+(trajectory, set-points, period, duration) and reused.
 
 :meth:`CompiledClosedLoop.simulate` returns the same :class:`~.result.SimulationResult`
 as :func:`closedchain.simulate` (agreement ~1e-13 relative), with two documented
@@ -27,35 +28,40 @@ import numpy as np
 
 from .._checks import positive
 from ..control import TrajectoryForceController
-from ..control.compiled import Library, build_library
-from ..errors import ParameterError
-from ..model.internal import internal_matrix, internal_names
-from ..model.statics import STATIC_COND_LIMIT, assemble
-from .compiled_step import StepLayout, first_failure, start_function, step_function, suspect_samples
-from .reduced_plant import ReducedPlant
+from ..control.compiled import Library
+from ..errors import ClosedChainError, ParameterError
+from ..model.internal import internal_names
+from .compiled_step import (StepLayout, _hashable, compiled_start, first_failure, step_library,
+                            suspect_samples)
+from .reduced_plant import ReducedPlant, ReducedPlantData
 from .result import RunLayout, SimulationResult
-from .simulate import start_state, start_torques
+from .simulate import start_state
 
 __all__ = ["CompiledClosedLoop", "Rollout", "reference_table", "simulate_compiled"]
 
 
-def reference_table(controller, times) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(references (n, reference size), desired pose jets (n, 2, pose size): pose and rate,
-    internal set-points (n, n_int)) of the controller's task at ``times`` (s)."""
-    size = controller.system.mechanism.object.pose_size
-    samples = [controller.reference.sample(t) for t in times]
-    references = np.array([s.vector() for s in samples])
-    poses = np.array([s.sample.pose_jet(size)[0:2] for s in samples])
-    internal = np.array([s.internal[0] for s in samples])
-    return references, poses, internal
-
-
-def _hashable(value) -> bool:
-    try:
-        hash(value)
-    except TypeError:
-        return False
-    return True
+def reference_table(controller, times) -> tuple:
+    """(references (k, reference size), desired pose jets (k, 2, pose size): pose and rate,
+    internal set-points (k, n_int), error) of the controller's task at ``times`` (s): k =
+    len(times), error None, or k the first sample whose reference the controller's own
+    generator refuses (a desired pose out of reach or singular) and ``error`` its
+    :class:`~closedchain.errors.ClosedChainError` (the reference run fails there)."""
+    mech = controller.system.mechanism
+    size = mech.object.pose_size
+    samples, error = [], None
+    for t in times:
+        try:
+            samples.append(controller.reference.sample(t))
+        except ClosedChainError as failure:
+            error = failure
+            break
+    width = 4 * len(controller.system.third_order) + 2 * len(controller.system.internal)
+    references = np.array([s.vector() for s in samples]).reshape(len(samples), width)
+    poses = np.array([s.sample.pose_jet(size)[0:2] for s in samples]).reshape(
+        len(samples), 2, size)
+    internal = np.array([s.internal[0] for s in samples]).reshape(
+        len(samples), len(controller.system.internal))
+    return references, poses, internal, error
 
 
 @dataclass(frozen=True)
@@ -79,18 +85,18 @@ class CompiledClosedLoop:
 
     plant: a :class:`ReducedPlant` (method "rk4"; its model, torque limit and substeps
     are compiled in). controller: a :class:`TrajectoryForceController` (its nominal model,
-    gains and cond limit). control_period: s. backend: "auto", "c" or "vm". A rollout of
-    ``n`` samples is compiled on first use for that ``n`` (then cached on disk). No input
-    delay (``simulate``'s ``input_delay`` = 0).
+    gains and cond limit). control_period: s. backend: "auto", "c" or "vm". The step is
+    compiled once (cached in this process and on disk) for every run length and period
+    (:func:`~.compiled_step.step_library`). No input delay (``simulate``'s
+    ``input_delay`` = 0).
     """
 
     plant: ReducedPlant
     controller: TrajectoryForceController
     control_period: float = 1e-3
     backend: str = "auto"
-    step: ca.Function = field(init=False, repr=False, compare=False)
     layout: StepLayout = field(init=False, repr=False, compare=False)
-    _libraries: dict = field(init=False, repr=False, compare=False, default_factory=dict)
+    library: Library = field(init=False, repr=False, compare=False)
     _tables: dict = field(init=False, repr=False, compare=False, default_factory=dict)
 
     def __post_init__(self):
@@ -103,16 +109,13 @@ class CompiledClosedLoop:
         object.__setattr__(self, "control_period",
                            positive(self.control_period, "control_period", "s"))
         object.__setattr__(self, "layout", StepLayout.of(self.plant))
-        object.__setattr__(self, "step", step_function(self.plant, self.controller,
-                                                       self.control_period))
+        object.__setattr__(self, "library", step_library(self.plant, self.controller,
+                                                         backend=self.backend))
 
-    def library(self, samples: int | None) -> Library:
-        """The compiled ``rollout`` of ``samples`` control samples (None: ``start``)."""
-        if samples not in self._libraries:
-            function = (start_function(self.plant, self.controller) if samples is None else
-                        self.step.mapaccum("rollout", samples))
-            self._libraries[samples] = build_library([function], backend=self.backend)
-        return self._libraries[samples]
+    @property
+    def step(self) -> ca.Function:
+        """The step function (as compiled: ``casadi.external``, or the SX function on the VM)."""
+        return self.library.functions["step"]
 
     def initial_state(self, initial_position, initial_torques="equilibrium",
                       self_motion=()) -> np.ndarray:
@@ -127,16 +130,9 @@ class CompiledClosedLoop:
             return self._chart_state(*start_state(plant, controller, initial_position,
                                                   self_motion=self_motion,
                                                   initial_torques=initial_torques))
-        mech = plant.model
-        q, pose = assemble(mech, initial_position, self_motion, what="initial_position")
-        motion = np.asarray(self_motion, dtype=float).reshape(len(mech.self_motion))
         force_d, _ = controller.force_setpoint(0.0)
-        x0, cond = self.library(None).fast["start"](pose, motion, np.asarray(force_d, float),
-                                                    float(mech.object.mass))
-        if not (cond < STATIC_COND_LIMIT and np.all(np.isfinite(x0))):   # the reference decides
-            return self._chart_state(*start_state(plant, controller, pose, self_motion=motion))
-        start_torques(plant, controller, q, pose, x0[self.layout.tau])      # the torque limits
-        return x0
+        return compiled_start(self.library.fast["start"], plant, lambda: controller,
+                              initial_position, self_motion, force_d)
 
     def _chart_state(self, q, pose, tau) -> np.ndarray:
         data = self.plant.reset(q, pose, tau)
@@ -144,29 +140,29 @@ class CompiledClosedLoop:
 
     def rollout(self, x0, references, parameters) -> Rollout:
         """Run ``len(references)`` samples from x0 in one call; references (n, reference
-        size), parameters (n, 1 + 2 n_q) (mass, noise) per sample. No failure checks."""
+        size), parameters (n, 2 + 2 n_q) per sample (mass, period, noise: see
+        :class:`~.compiled_step.StepLayout`). No failure checks."""
         references = np.ascontiguousarray(references, dtype=float)
         parameters = np.ascontiguousarray(parameters, dtype=float)
-        samples = references.shape[0]
         x0 = np.ascontiguousarray(x0, dtype=float)
-        after, u, cond, observed = self.library(samples).fast["rollout"](x0, references,
-                                                                          parameters)
+        after, u, cond, observed = self.library.fast["rollout"](x0, references, parameters)
         states = np.empty_like(after)
         states[0] = x0
         states[1:] = after[:-1]
         return Rollout(states, u, np.ravel(cond), observed, after[-1].copy())
 
     def table(self, samples: int):
-        """Reference table of ``samples`` samples (cached per trajectory and set-points)."""
+        """:func:`reference_table` of ``samples`` samples (cached per trajectory, set-points
+        and length)."""
         controller = self.controller
         key = (controller.trajectory, controller.force_setpoint,
-               controller.self_motion_setpoint, samples)
+               controller.self_motion_setpoint, self.control_period, samples)
         times = np.arange(samples) * self.control_period
         if not _hashable(key):
             return reference_table(controller, times)
         if key not in self._tables:
             tables = reference_table(controller, times)
-            for table in tables:
+            for table in tables[:3]:
                 table.setflags(write=False)
             self._tables[key] = tables
         return self._tables[key]
@@ -183,18 +179,30 @@ class CompiledClosedLoop:
                 f"control_period = {period:g} s: expected at most the duration {duration:g} s")
         samples = int(round(duration / period)) + 1
         x0 = self.initial_state(initial_position, initial_torques, self_motion)
-        references, poses, internal_d = self.table(samples)
-        parameters = np.tile(self.layout.parameters_of(self.plant.model.object.mass),
-                             (samples, 1))
+        references, poses, internal_d, refused = self.table(samples)
+        layout = self.layout
+        if refused is not None and len(references) == 0:    # the reference's start error
+            controller.evaluate(0.0, self._measured(x0))
+        parameters = layout.parameters_of(self.plant.model.object.mass, period,
+                                          samples=len(references))
         run = self.rollout(x0, references, parameters)
         suspects = suspect_samples(controller, run.u, run.cond, run.states, run.observed)
         if len(suspects) and suspects[0] == 0:          # the reference's singular-start error
-            layout = self.layout
-            controller.evaluate(0.0, np.concatenate([run.observed[0, layout.q],
-                                                     run.observed[0, layout.q_dot],
-                                                     x0[layout.tau]]))
-        end, message = first_failure(self.plant, controller, run.states, suspects, period)
+            controller.evaluate(0.0, self._measured(x0))
+        states = run.states
+        if refused is not None:      # the samples up to the refused one, then that one
+            states = np.vstack([run.states, run.final])
+            suspects = np.append(suspects, len(references))
+        end, message = first_failure(self.plant, controller, states, suspects, period)
+        if refused is not None and end == len(states):      # (the checks agree: not reached)
+            end, message = len(references), str(refused)
         return self._result(run, poses, internal_d, end, message, exact_condition)
+
+    def _measured(self, x0) -> np.ndarray:
+        """The controller's state [q, q_dot, tau] at the chart state x0."""
+        seen = self.plant.observe(ReducedPlantData(x0[self.layout.chart].copy(),
+                                                   x0[self.layout.tau].copy()))
+        return seen.controller_state
 
     def _result(self, run: Rollout, poses, internal_d, end: int, message: str,
                 exact_condition: bool) -> SimulationResult:
@@ -202,8 +210,7 @@ class CompiledClosedLoop:
         observed, states = run.observed[:end], run.states[:end]
         definition = self.controller.internal_forces
         pose, wrenches = observed[:, layout.pose_slice], observed[:, layout.wrenches]
-        internal = np.array([internal_matrix(mech, definition, p) @ w
-                             for p, w in zip(pose, wrenches)]).reshape(end, mech.internal_count)
+        internal = observed[:, layout.internal_slice]
         if exact_condition:
             condition = np.array([np.linalg.cond(self.controller.linearization.Phi(x)) for x in
                                   np.column_stack([observed[:, layout.q], observed[:, layout.q_dot],
@@ -215,7 +222,7 @@ class CompiledClosedLoop:
             pose_desired=poses[:end, 0].copy(), pose_rate=observed[:, layout.pose_dot].copy(),
             pose_rate_desired=poses[:end, 1].copy(), theta=observed[:, layout.q].copy(),
             theta_dot=observed[:, layout.q_dot].copy(), torque=states[:, layout.tau].copy(),
-            torque_rate=run.u[:end].copy(), wrenches=wrenches.copy(), internal=internal,
+            torque_rate=run.u[:end].copy(), wrenches=wrenches.copy(), internal=internal.copy(),
             internal_desired=internal_d[:end].copy(), condition_number=condition,
             closure_error=np.zeros(end),
             layout=RunLayout.of(mech, internal_names(mech, definition)),

@@ -6,37 +6,49 @@ sweep's single step, from the same code the numpy loop runs.
 * ``x = [s (2 mobility), tau (n_q)]``: the reduced plant's chart state and torque state
   (:class:`StepLayout` names every slice);
 * ``reference``: the law's reference input (:func:`closedchain.control.compiled.reference_size`);
-* ``p = [plant object mass (kg), noise on q (n_q) rad, noise on q_dot (n_q) rad/s]``: the
-  sweep's runtime parameters; the compiled loop passes the plant's mass and no noise;
-* ``observed = [q, q_dot, pose, pose_dot, wrenches]`` at x: what
-  :meth:`ReducedPlant.observe` reports, from the plant's own :meth:`~ReducedPlant.outputs`;
+* ``p = [plant object mass (kg), control period (s), noise on q (n_q) rad, noise on q_dot
+  (n_q) rad/s]``: runtime parameters, so that one compiled step serves every mass and
+  every period of a sweep (the compiled loop passes the plant's mass, its period and no
+  noise); the RK4 substeps stay compiled in;
+* ``observed = [q, q_dot, pose, pose_dot, wrenches, internal]`` at x: what
+  :meth:`ReducedPlant.observe` reports, from the plant's own :meth:`~ReducedPlant.outputs`,
+  and the internal coordinates ``t = E(pose) w`` that :func:`closedchain.simulate` records;
 * u from :func:`closedchain.control.compiled.law_expressions` at the measured state
   ``[q + noise, q_dot + noise, tau]``; the chart state advanced by the plant's own
   :func:`~.plant.rk4_period` with ``plant.derivative`` and ``plant.torque_at`` (u held);
   the torque state by ``plant.torque_at(tau, u, period)``.
 
-:func:`start_function` gives x0 of a start at rest, and :func:`first_failure` decides, with
-the reference plant and controller, where a rollout stopped being valid.
+:func:`step_library` compiles the step with its runtime-length rollout (a
+:class:`~closedchain.control.compiled.Scan`: one compilation serves every run length) and
+:func:`start_function` (x0 of a start at rest); :func:`first_failure` decides, with the
+reference plant and controller, where a rollout stopped being valid.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass
+from typing import Callable
 
 import casadi as ca
 import numpy as np
 
-from ..control.compiled import law_expressions, reference_size, simplify_trigonometry
+from ..control.compiled import (Library, Scan, build_library, law_expressions, optimize,
+                                reference_size)
+from .._checks import as_vector
 from ..errors import ClosedChainError, ParameterError
 from ..model._linalg import frobenius_condition, householder_solve
 from ..model.closure import Chart
-from ..model.statics import static_system, static_target
+from ..model.internal import internal_matrix
+from ..model.mechanism import Mechanism
+from ..model.statics import STATIC_COND_LIMIT, static_system, static_target
 from .plant import rk4_period
 from .reduced_plant import ReducedPlant, ReducedPlantData
+from .simulate import start_state, start_torques
 
-__all__ = ["COND_SLACK", "StepLayout", "first_failure", "start_function", "step_function",
-           "suspect_samples", "with_object_mass"]
+__all__ = ["COND_SLACK", "StepLayout", "compiled_start", "first_failure", "start_function",
+           "step_function", "step_library", "suspect_samples", "with_object_mass"]
 
 #: The compiled cond_phi bound may exceed the reference's SVD value by rounding: a sample
 #: is suspect from (1 - COND_SLACK) x the limit on.
@@ -51,12 +63,13 @@ class StepLayout:
     joints: int
     pose: int
     constraints: int
+    internal: int
 
     @classmethod
     def of(cls, plant: ReducedPlant) -> "StepLayout":
         mech = plant.model
         return cls(plant.chart.size, mech.joint_count, mech.object.pose_size,
-                   mech.constraint_count)
+                   mech.constraint_count, mech.internal_count)
 
     @property
     def chart(self) -> slice:
@@ -70,7 +83,7 @@ class StepLayout:
     def state(self) -> int:
         return 2 * self.mobility + self.joints
 
-    # observed = [q, q_dot, pose, pose_dot, wrenches]
+    # observed = [q, q_dot, pose, pose_dot, wrenches, internal]
     @property
     def q(self) -> slice:
         return slice(0, self.joints)
@@ -93,20 +106,30 @@ class StepLayout:
         return slice(start, start + self.constraints)
 
     @property
+    def internal_slice(self) -> slice:
+        start = 2 * self.joints + 2 * self.pose + self.constraints
+        return slice(start, start + self.internal)
+
+    @property
     def observed(self) -> int:
-        return 2 * self.joints + 2 * self.pose + self.constraints
+        return 2 * self.joints + 2 * self.pose + self.constraints + self.internal
+
+    # p = [mass, period, noise on q (n_q), noise on q_dot (n_q)]
+    @property
+    def noise(self) -> slice:
+        return slice(2, 2 + 2 * self.joints)
 
     @property
     def parameters(self) -> int:
-        """p = [object mass, noise on q (n_q), noise on q_dot (n_q)]."""
-        return 1 + 2 * self.joints
+        return 2 + 2 * self.joints
 
-    def parameters_of(self, mass: float, noise=None) -> np.ndarray:
-        """p for a plant of object ``mass`` and measurement ``noise`` (2 n_q,) (default 0)."""
-        p = np.zeros(self.parameters)
-        p[0] = mass
+    def parameters_of(self, mass: float, period: float, noise=None, samples: int = 1):
+        """p (samples, parameters) for a plant of object ``mass`` (kg), a control ``period``
+        (s) and measurement ``noise`` ((samples, 2 n_q) or (2 n_q,); default 0)."""
+        p = np.zeros((samples, self.parameters))
+        p[:, 0], p[:, 1] = mass, period
         if noise is not None:
-            p[1:] = noise
+            p[:, self.noise] = noise
         return p
 
 
@@ -117,29 +140,34 @@ def with_object_mass(plant: ReducedPlant, mass) -> ReducedPlant:
         mech, object=dataclasses.replace(mech.object, mass=mass)))
 
 
-def step_expressions(plant: ReducedPlant, controller, period: float, x, reference, p) -> dict:
+def step_expressions(plant: ReducedPlant, controller, x, reference, p) -> dict:
     """The symbolic step (see the module docstring): x_next, u, cond_phi, observed."""
     layout = StepLayout.of(plant)
     splant = with_object_mass(plant, p[0])
+    period = p[1]
     state, tau = x[layout.chart], x[layout.tau]
     q, q_dot, pose, pose_dot, wrenches = splant.outputs(state, tau)
+    internal = internal_matrix(splant.model, controller.internal_forces, pose) @ wrenches
     n = layout.joints
-    measured = ca.vertcat(q + p[1:1 + n], q_dot + p[1 + n:1 + 2 * n], tau)
+    noise = p[layout.noise]
+    measured = ca.vertcat(q + noise[0:n], q_dot + noise[n:2 * n], tau)
     law = law_expressions(controller, measured, reference)
-    u, cond_phi = law["u"], law["cond_phi"]
-    s_sym, tau_sym, mass = (ca.SX.sym("s", state.shape[0]), ca.SX.sym("tau", n),
-                            ca.SX.sym("mass"))
+    u = law["u"]
+    # the plant's right-hand side as one function, inlined at each RK4 stage (building its
+    # graph 4 x substeps times in Python would cost seconds for a large chain)
+    s_sym, tau_sym, mass = ca.SX.sym("s", state.shape[0]), ca.SX.sym("tau", n), ca.SX.sym("m")
     derivative = ca.Function("derivative", [s_sym, tau_sym, mass],
                              [with_object_mass(plant, mass).derivative(s_sym, tau_sym)])
     final = rk4_period(lambda s, t: derivative(s, t, p[0]), state,
                        lambda s: splant.torque_at(tau, u, s), period, splant.substeps)
     return {"x_next": ca.vertcat(final, splant.torque_at(tau, u, period)), "u": u,
-            "cond_phi": cond_phi, "observed": ca.vertcat(q, q_dot, pose, pose_dot, wrenches)}
+            "cond_phi": law["cond_phi"],
+            "observed": ca.vertcat(q, q_dot, pose, pose_dot, wrenches, internal)}
 
 
-def step_function(plant: ReducedPlant, controller, period: float, *,
-                  simplify: bool = True) -> ca.Function:
-    """``step(x, reference, p) -> (x_next, u, cond_phi, observed)`` (module docstring)."""
+def step_function(plant: ReducedPlant, controller, *, simplify: bool = True) -> ca.Function:
+    """``step(x, reference, p) -> (x_next, u, cond_phi, observed)`` (module docstring);
+    ``simplify=False`` skips :func:`~closedchain.control.compiled.optimize` (CSE only)."""
     if plant.method != "rk4":
         raise ParameterError(f"compiled closed loop: plant method = {plant.method!r}; "
                              "only 'rk4' is compiled")
@@ -147,12 +175,12 @@ def step_function(plant: ReducedPlant, controller, period: float, *,
     x = ca.SX.sym("x", layout.state)
     reference = ca.SX.sym("reference", reference_size(controller))
     p = ca.SX.sym("p", layout.parameters)
-    out = step_expressions(plant, controller, period, x, reference, p)
+    out = step_expressions(plant, controller, x, reference, p)
     function = ca.Function("step", [x, reference, p],
                            [out["x_next"], out["u"], out["cond_phi"], out["observed"]],
                            ["x", "reference", "p"], ["x_next", "u", "cond", "observed"],
                            {"cse": True})
-    return simplify_trigonometry(function) if simplify else function
+    return optimize(function) if simplify else function
 
 
 def start_function(plant: ReducedPlant, controller) -> ca.Function:
@@ -175,7 +203,64 @@ def start_function(plant: ReducedPlant, controller) -> ca.Function:
     x0 = ca.vertcat(*chart, ca.SX.zeros(plant.chart.size), tau)
     function = ca.Function("start", [pose, motion, force, mass], [x0, frobenius_condition(r)],
                            ["pose", "self_motion", "force", "mass"], ["x0", "cond"], {"cse": True})
-    return simplify_trigonometry(function)
+    return optimize(function)
+
+
+@functools.lru_cache(maxsize=32)
+def _object_chart(mechanism: Mechanism) -> Chart:
+    """The chart of the object pose (and self-motion joints) of ``mechanism``."""
+    return Chart(dataclasses.replace(mechanism, coordinates=None)
+                 if mechanism.coordinates is not None else mechanism)
+
+
+def compiled_start(start: Callable, plant: ReducedPlant, controller: Callable, pose,
+                   self_motion, force) -> np.ndarray:
+    """x0 (state,) of a start at rest at ``pose`` held by the plant's static torques with
+    internal set-point ``force``, from the compiled ``start``; raises as
+    :func:`~.simulate.start_state` does (an unreachable pose, singular statics, torques
+    over the limit). ``plant``: the numeric plant (its object mass is the start's);
+    ``controller()``: the reference controller with set-point ``force``, built only where
+    the reference must decide (an ill-conditioned start)."""
+    mech = plant.model
+    pose = as_vector(pose, mech.object.pose_size, "initial_position")
+    motion = as_vector(self_motion, len(mech.self_motion), "self_motion start")
+    _object_chart(mech).configuration(np.concatenate([pose, motion]),
+                                      what="initial_position")   # unreachable: raises here
+    x0, cond = start(pose, motion, np.asarray(force, float), float(mech.object.mass))
+    if not (cond < STATIC_COND_LIMIT and np.all(np.isfinite(x0))):   # the reference decides
+        q, pose, tau = start_state(plant, controller(), pose, self_motion=motion)
+        data = plant.reset(q, pose, tau)
+        return np.concatenate([data.state, data.tau])
+    start_torques(plant, None, None, None, x0[StepLayout.of(plant).tau])   # the limits
+    return x0
+
+
+def _hashable(value) -> bool:
+    try:
+        hash(value)
+    except TypeError:
+        return False
+    return True
+
+
+_LIBRARIES: dict = {}
+
+
+def step_library(plant: ReducedPlant, controller, *, backend: str = "auto") -> Library:
+    """The compiled ``step``, ``start`` and the rollout scan ``rollout(x0, references (n,
+    ·), p (n, ·)) -> (x after each step (n, state), u (n, n_q), cond (n, 1), observed (n,
+    ·))`` of ``plant`` and ``controller``: one compilation (cached in this process and on
+    disk) for every run length, period, plant mass and noise."""
+    key = (plant, controller, backend)
+    if _hashable(key) and key in _LIBRARIES:
+        return _LIBRARIES[key]
+    library = build_library([step_function(plant, controller), start_function(plant, controller)],
+                            backend=backend, scans=[Scan("rollout", "step")])
+    if _hashable(key):
+        if len(_LIBRARIES) >= 32:
+            _LIBRARIES.clear()
+        _LIBRARIES[key] = library
+    return library
 
 
 def suspect_samples(controller, u, cond, states, observed) -> np.ndarray:
@@ -183,9 +268,10 @@ def suspect_samples(controller, u, cond, states, observed) -> np.ndarray:
     failures): a non-finite value, or the conditioning bound at the limit (COND_SLACK).
     Near an arm's edge of reach the decoupling matrix is singular long before the
     closure fails, so the conditioning test covers reach too."""
+    cond = np.ravel(cond)
     finite = (np.isfinite(states).all(axis=1) & np.isfinite(observed).all(axis=1)
-              & np.isfinite(u).all(axis=1) & np.isfinite(cond).ravel())
-    flagged = ~finite | ~(cond.ravel() < (1.0 - COND_SLACK) * controller.cond_limit)
+              & np.isfinite(u).all(axis=1) & np.isfinite(cond))
+    flagged = ~finite | ~(cond < (1.0 - COND_SLACK) * controller.cond_limit)
     return np.flatnonzero(flagged)
 
 

@@ -5,10 +5,24 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass
 
+from enum import Enum
+
 import numpy as np
 
-__all__ = ["RunLayout", "SimulationResult", "force_error", "timeseries_columns",
+__all__ = ["RunLayout", "RunStatus", "SimulationResult", "force_error", "timeseries_columns",
            "tracking_error"]
+
+
+class RunStatus(str, Enum):
+    """How a run ended (a str, so ``status == "success"`` reads as before; ``.value`` is what
+    metrics.json and the tables hold). SUCCESS: it ran to the end; FAILED: it could not go
+    on (a singular decoupling matrix, a lost closure, a non-finite state)."""
+
+    SUCCESS = "success"
+    FAILED = "failed"
+
+    def __str__(self) -> str:
+        return self.value
 
 
 def tracking_error(position, desired):
@@ -73,7 +87,7 @@ class SimulationResult:
     torque (n, n_q) N m; torque_rate (n, n_q) N m/s (u applied after the sample);
     wrenches (n, n_c) N [N m]; internal, internal_desired (n, n_int) N [N m];
     condition_number (n,) of Phi; closure_error (n,) m (zero for the reduced plant).
-    ``status`` is "success" or "failed"; on failure ``message`` says why and the arrays
+    ``status`` is a :class:`RunStatus`; on failure ``message`` says why and the arrays
     stop at the last good sample.
     """
 
@@ -95,12 +109,15 @@ class SimulationResult:
     torque_limit: float | tuple
     control_period: float
     reports_closure: bool = False
-    status: str = "success"
+    status: RunStatus = RunStatus.SUCCESS
     message: str = ""
 
     @property
     def success(self) -> bool:
-        return self.status == "success"
+        return self.status == RunStatus.SUCCESS
+
+    def __post_init__(self):
+        object.__setattr__(self, "status", RunStatus(self.status))
 
     # the paper's names
     @property

@@ -21,7 +21,7 @@ from .._checks import as_vector, positive
 from ..errors import ClosedChainError, ParameterError
 from ..model.internal import internal_matrix, internal_names
 from ..model.statics import assemble, static_torques
-from .result import RunLayout, SimulationResult
+from .result import RunLayout, RunStatus, SimulationResult
 
 __all__ = ["INITIAL_TORQUES", "simulate", "start_state", "start_torques"]
 
@@ -104,19 +104,19 @@ def simulate(plant, controller, *, initial_position, duration: float,
         whole, remainder = whole + 1, 0.0
     queue = [("u", np.zeros(n))] * (int(whole) + 1)   # the command in force, then the pending
     rows: dict[str, list] = {key: [] for key in _FIELDS}
-    status, message = "success", ""
+    status, message = RunStatus.SUCCESS, ""
     size = mechanism.object.pose_size
     for k in range(steps + 1):
         t = k * control_period
         try:
             seen = plant.observe(data)
         except (ClosedChainError, FloatingPointError) as error:
-            status, message = "failed", f"t = {t:.6g} s: {error}"
+            status, message = RunStatus.FAILED, f"t = {t:.6g} s: {error}"
             break
         try:
             output = controller.evaluate(t, seen.controller_state)   # its errors name t
         except ClosedChainError as error:
-            status, message = "failed", str(error)
+            status, message = RunStatus.FAILED, str(error)
             break
         jet = output.reference.pose_jet(size)
         rate = output.u if output.u is not None else np.zeros(n)

@@ -35,14 +35,15 @@ exactly when the reference would: when ``cond_phi`` exceeds the limit, it decide
 the reference's SVD (rare, slow path). The reference's own singular checks (an arm's
 desired pose) happen where the reference is sampled, in Python.
 
-Before code generation the graph is simplified (:func:`simplify_trigonometry`):
-common subexpressions are merged (CasADi ``cse``) and ``sin``/``cos`` of
-``acos``/``atan2`` results (and of their sums and differences) are replaced by
-the algebraic identities ``cos(acos c) = c``, ``sin(acos c) = sqrt((1-c)(1+c))``,
-``(sin, cos)(atan2(y, x)) = (y, x) / hypot(x, y)`` and the angle-sum formulas.
-That is a generic rewrite of whatever graph the model produces (no model equation is
-restated); in the plant's step it removes the closure's inverse-kinematics angles
-entirely (they only ever enter through sines and cosines).
+Before code generation the graph is rewritten (:func:`optimize`, one walk over its
+instructions; every rule a generic identity of real arithmetic, no model equation
+restated): ``sin``/``cos`` of ``acos``/``atan2`` results (and of their sums and
+differences) become algebraic (``cos(acos c) = c``, ``sin(acos c) = sqrt((1-c)(1+c))``,
+``(sin, cos)(atan2(y, x)) = (y, x) / hypot(x, y)``, the angle-sum formulas:
+:func:`simplify_trigonometry` alone; in the plant's step it removes the closure's
+inverse-kinematics angles entirely), divisions that share a denominator become one
+reciprocal and products, the operands of + and * are put in a canonical order, and
+common subexpressions are merged (CasADi ``cse``).
 
 Compilation (:func:`build_library`): ``cc -O2 -march=native`` (override with
 ``$CLOSEDCHAIN_CFLAGS``; the compiler is ``$CC`` or the first of cc, gcc,
@@ -54,22 +55,32 @@ rollout, ~100x per call from Python) after a :class:`CompilationWarning`; withou
 Python or numpy headers the library is loaded with ``casadi.external`` only (same
 numbers, ~35 us per call from Python). Delete the cache folder to reclaim its space.
 
+Loops: a :class:`Scan` is a runtime-length loop in C over one library function ``f(acc,
+in...) -> (acc_next, out...)`` (every step's outputs, like ``mapaccum``, or the final
+accumulator, like ``fold``, but with the length read from the inputs at run time), so
+one compilation serves every run length; without the C wrapper it falls back to CasADi's
+``mapaccum``/``fold`` built per length.
+
 Layout (private modules, each re-exported here): ``_symbolic`` (the law's SX graph),
-``_trig`` (:func:`simplify_trigonometry`), ``_opcount`` (:func:`operation_count`),
-``_wrapper`` (the generated CPython wrapper's C sources), ``_codegen`` (compiler,
-flags, cache, :class:`Library`, VM fallback, :func:`build_library`,
-:func:`compiler_info`) and ``_law`` (:class:`CompiledLaw`, :class:`CompiledController`).
+``_rewrite`` (:func:`optimize`) and ``_trig`` (its trig rules, :func:`simplify_trigonometry`),
+``_opcount`` (:func:`operation_count`), ``_wrapper`` (the generated CPython wrapper's C
+sources, :class:`Scan`), ``_codegen`` (compiler, flags, cache, :class:`Library`, VM
+fallback, :func:`build_library`, :func:`compiler_info`) and ``_law``
+(:class:`CompiledLaw`, :class:`CompiledController`).
 """
 
 from ._codegen import (BACKENDS, DEFAULT_FLAGS, CompilationWarning, Library, build_library,
                        cache_dir, compiler_info)
 from ._law import CompiledController, CompiledLaw
 from ._opcount import operation_count
+from ._rewrite import RULES, optimize
 from ._symbolic import law_expressions, law_function, reference_size, wrap_angle
 from ._trig import simplify_trigonometry
+from ._wrapper import Scan
 
 __all__ = [
     "BACKENDS", "CompilationWarning", "CompiledController", "CompiledLaw", "DEFAULT_FLAGS",
-    "Library", "build_library", "cache_dir", "compiler_info", "law_expressions", "law_function",
-    "operation_count", "reference_size", "simplify_trigonometry", "wrap_angle",
+    "Library", "RULES", "Scan", "build_library", "cache_dir", "compiler_info",
+    "law_expressions", "law_function", "operation_count", "optimize", "reference_size",
+    "simplify_trigonometry", "wrap_angle",
 ]

@@ -13,7 +13,7 @@ import numpy as np
 
 from ...model._linalg import frobenius_condition, householder_solve
 from ..outer_loop import outer_inputs
-from ._trig import simplify_trigonometry
+from ._rewrite import optimize
 
 __all__ = ["law_expressions", "law_function", "reference_size", "wrap_angle"]
 
@@ -63,10 +63,10 @@ def law_expressions(controller, x: ca.SX, reference: ca.SX) -> dict:
 
 def law_function(controller, *, simplify: bool = True, name: str = "law") -> ca.Function:
     """``law(x (3 n_q), reference) -> (u (n_q), cond_phi)`` as a CasADi SX function;
-    ``simplify=False`` skips :func:`simplify_trigonometry` (CSE only)."""
+    ``simplify=False`` skips :func:`~._rewrite.optimize` (CSE only)."""
     x = ca.SX.sym("x", controller.state_size)
     reference = ca.SX.sym("reference", reference_size(controller))
     out = law_expressions(controller, x, reference)
     function = ca.Function(name, [x, reference], [out["u"], out["cond_phi"]],
                            ["x", "reference"], ["u", "cond_phi"], {"cse": True})
-    return simplify_trigonometry(function) if simplify else function
+    return optimize(function) if simplify else function
