@@ -131,3 +131,23 @@ def extended_states(model, rng, n):
         assert np.sign(theta_right[1]) == model.elbow_signs[1]
         states.append(np.concatenate([theta, rng.uniform(-2, 2, 2), rng.uniform(-100, 100, 4)]))
     return states
+
+
+def full_state(model, x) -> np.ndarray:
+    """The general controller's state [q (4), q_dot (4), tau (4)] of a five-bar state
+    x = (theta_L, w_L, tau) (8,) of :func:`extended_states`: the right arm by
+    :func:`circle_ik` (elbow sign model.elbow_signs[1]) and equal tip velocities
+    J_R w_R = J_L w_L, without the package's kinematics."""
+    x = np.asarray(x, dtype=float)
+    theta_L, w_L, tau = x[0:2], x[2:4], x[4:8]
+    point = tip((0.0, 0.0), model.left_links, theta_L)
+    theta_R = circle_ik((model.base_separation, 0.0), model.right_links, point,
+                        model.elbow_signs[1])
+    w_R = np.linalg.solve(jac(model.right_links, theta_R), jac(model.left_links, theta_L) @ w_L)
+    return np.concatenate([theta_L, theta_R, w_L, w_R, tau])
+
+
+def full_states(model, rng, n):
+    """n states [q, q_dot, tau] (12,) of the general controller: :func:`extended_states`
+    completed by :func:`full_state`."""
+    return [full_state(model, x) for x in extended_states(model, rng, n)]

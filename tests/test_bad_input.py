@@ -213,3 +213,68 @@ def test_api_boundary_errors_name_the_shape():
         model.A([float("nan"), 1.0])
     with pytest.raises(UnreachableError, match="object position"):
         model.inverse_kinematics([5.0, 5.0])
+
+
+BOX = (resources.files("closedchain") / "scenarios" / "dual_arm_box.toml").read_text()
+
+
+def _box(old: str, new: str) -> str:
+    assert old in BOX, old
+    return BOX.replace(old, new, 1)
+
+
+MECHANISM_CASES = [
+    # (description, edited box scenario, words the one-line message must contain)
+    ("grasp names no arm", _box('arm = "right"\npoint', 'arm = "middle"\npoint'),
+     ["grasp arm = 'middle'", "one of the arms"]),
+    ("arm holds nothing", _box('[[grasp]]\narm = "right"', '[[graspx]]\narm = "right"'),
+     ["graspx", "unknown table"]),
+    ("negative link mass", _box("{ length = 0.5, mass = 1.0,", "{ length = 0.5, mass = -1.0,"),
+     ["[arm 1] links 1 mass = -1.0", "non-negative", "kg"]),
+    ("zero length", _box("{ length = 0.2, mass", "{ length = 0.0, mass"),
+     ["[arm 1] links 3 length = 0.0", "positive", "m"]),
+    ("inertia not positive", _box("inertia = 0.028333", "inertia = -0.1"),
+     ["[object] inertia = -0.1", "positive"]),
+    ("rigid object without inertia", _box("inertia = 0.028333", ""),
+     ["[object] inertia", "missing"]),
+    ("too few joints for a rigid grasp", _box(
+        "    { length = 0.2, mass = 1.0, inertia = 0.003333 },\n]\n\n[[arm]]",
+        "]\n\n[[arm]]"), ["arm 'left' has 2 joint(s)", "rigid grasp constrains 3"]),
+    ("a self-motion joint the chain does not have", _box(
+        "gravity = 9.81", 'gravity = 9.81\nself_motion = ["left.1"]'),
+     ["self_motion = ['left.1']", "expected 0 self-motion joint(s)"]),
+    ("unreachable grasp at the start", _box("initial_position = [-0.01, 0.59, 0.02]",
+                                            "initial_position = [0.0, 1.6, 0.0]"),
+     ["initial_position", "left arm reaches only distances"]),
+    ("set-point of the wrong size", _box("force_setpoint = [-20.0, 0.0, 0.0]",
+                                         "force_setpoint = [-20.0, 0.0]"),
+     ["[controller]", "expected 3 values", "tension.left-right"]),
+    ("paper definition on three fingers", (resources.files("closedchain") / "scenarios" /
+                                           "three_finger_disc.toml").read_text().replace(
+        'internal_forces = "virtual_linkage"', 'internal_forces = "paper"'),
+     ["internal_forces = 'paper'", "use 'virtual_linkage'"]),
+    ("pose of the wrong size", _box("initial_position = [-0.01, 0.59, 0.02]",
+                                    "initial_position = [-0.01, 0.59]"),
+     ["[simulation] initial_position", "expected 3 values"]),
+]
+
+
+@pytest.mark.parametrize("description, text, words", MECHANISM_CASES,
+                         ids=[c[0] for c in MECHANISM_CASES])
+def test_bad_mechanism_file_gets_one_clear_line(tmp_path, capsys, description, text, words):
+    code, err = _run(tmp_path, text, capsys)
+    assert code == 2
+    assert len(err.splitlines()) == 1, err
+    for word in words:
+        assert word in err, f"{word!r} not in {err!r}"
+
+
+def test_a_path_leaving_the_joint_limits_is_refused_before_the_run(tmp_path, capsys):
+    """The box's left elbow goes from -1.81 (t = 0) through -1.86 (t = 1 s) rad along the
+    path (the inverse kinematics of the desired poses); a lower limit of -1.85 rad is left
+    mid-path, which stops the run before it starts."""
+    text = _box('elbow = -1\nlinks', 'elbow = -1\njoint_limits = [[-3.2, 3.2], [-1.85, 2.0], '
+                '[-3.2, 3.2]]\nlinks')
+    code, err = _run(tmp_path, text, capsys)
+    assert code == 2 and len(err.splitlines()) == 1, err
+    assert "joint left.2" in err and "leaves its joint_limits [-1.85, 2] rad" in err, err

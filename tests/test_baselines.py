@@ -461,3 +461,205 @@ def test_minimum_norm_leaves_the_internal_force_uncontrolled():
     late = result.time >= 0.5
     force_error = np.abs(result.interaction_force - result.interaction_force_desired)[late]
     assert force_error.max() > 10.0
+
+
+# ========================================================= any chain: a box held by two arms
+from _kkt_reference import KKTReference  # noqa: E402
+from _mechanisms import CASES  # noqa: E402
+
+from closedchain import ConstantForce, Hold, Line, Turning  # noqa: E402
+from closedchain.model.closure import Chart  # noqa: E402
+
+BOX = CASES["dual_arm_box"][0]()           # 3-R arms of 1 kg links, rigid grasps, 2 kg box
+BOX_START = CASES["dual_arm_box"][1]       # (x, y, angle) = (0, 0.55 m, 0.1 rad)
+BOX_PATH = Turning(Line((0.0, 0.55), (0.04, 0.58), 0.5, "minimum_jerk"), 0.1, 0.15, 0.5)
+BOX_FORCE = np.array([10.0, 0.0, 0.0])     # (FIx, FIy, MI) = w1 - w2: a 5 N squeeze
+BOX_KKT = KKTReference(BOX)
+BOX_CHART = Chart(BOX)
+GENERAL = ("minimum_norm", "algebraic_force", "leader_follower", "optimal_load",
+           "optimal_load_minimax", "lqr")
+
+
+def _box(name, **options):
+    return make_controller(name, BOX, BOX_PATH, force_setpoint=ConstantForce(tuple(BOX_FORCE)),
+                           **options)
+
+
+def _box_states():
+    """(t, x, pose, pose_dot) near the box's reference (1 mm, 10 mrad; 1 cm/s, 0.1 rad/s off):
+    consistent states made by the chart, checked by the KKT model's own closure below."""
+    rng = np.random.default_rng(11)
+    probe = _box("minimum_norm")
+    states = []
+    for t in np.linspace(0.0, 0.5, 6):
+        ref = probe.reference.sample(t).third
+        s = ref[0] + rng.normal(0, [1e-3, 1e-3, 1e-2])
+        s_dot = ref[1] + rng.normal(0, [1e-2, 1e-2, 1e-1])
+        q, pose = BOX_CHART.configuration(s)
+        q_dot, pose_dot = BOX_CHART.rates(q, pose, s_dot)
+        q, q_dot, pose, pose_dot = (np.asarray(v, float) for v in (q, q_dot, pose, pose_dot))
+        assert max(BOX_KKT.closure_residuals(q, q_dot, pose, pose_dot)) < 1e-12
+        states.append((float(t), np.concatenate([q, q_dot, rng.uniform(-10, 10, 6)]), pose,
+                       pose_dot))
+    return states
+
+
+BOX_STATES = _box_states()
+
+
+def _box_response(x, pose, pose_dot, tau):
+    """(pose'' (3,), t = w1 - w2 (3,)) of the torques tau by the independent KKT model."""
+    _, pose_ddot, wrenches, _ = BOX_KKT.solve(x[0:6], x[6:12], pose, pose_dot, tau)
+    return pose_ddot, wrenches[0] - wrenches[1]
+
+
+def _box_command(controller, t, pose, pose_dot):
+    """a_cmd (3,) recomputed from the PD law on (x, y, angle), the angle error wrapped."""
+    ref = controller.reference.sample(t).third
+    error = ref[0] - pose
+    error[2] = (error[2] + np.pi) % (2 * np.pi) - np.pi
+    return ref[2] + controller.kd * (ref[1] - pose_dot) + controller.kp * error
+
+
+def _box_maps(x, pose, pose_dot):
+    """A, B, D, d0 of the box by unit torques through the KKT model (the map is affine)."""
+    zero = _box_response(x, pose, pose_dot, np.zeros(6))
+    columns = [_box_response(x, pose, pose_dot, e) for e in np.eye(6)]
+    a_matrix = np.column_stack([c[0] - zero[0] for c in columns])
+    d_matrix = np.column_stack([c[1] - zero[1] for c in columns])
+    return a_matrix, zero[0], d_matrix, zero[1]
+
+
+def test_channels_of_a_box_against_the_kkt_model():
+    controller = _box("minimum_norm")
+    assert [c.name for c in controller.system.channels] == ["x", "y", "angle", "FIx", "FIy", "MI"]
+    for t, x, pose, pose_dot in BOX_STATES[:3]:
+        values = controller.channel_map.values(x)
+        np.testing.assert_allclose(values.y, pose, atol=1e-12)
+        np.testing.assert_allclose(values.y_dot, pose_dot, atol=1e-12)
+        for got, expected in zip((values.A, values.B, values.D, values.offset),
+                                 _box_maps(x, pose, pose_dot)):
+            np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * np.max(np.abs(expected)))
+
+
+def test_minimum_norm_on_a_box_gives_the_acceleration_with_least_norm():
+    controller = _box("minimum_norm")
+    rng = np.random.default_rng(5)
+    for t, x, pose, pose_dot in BOX_STATES:
+        tau = controller.evaluate(t, x).torque
+        a_cmd = _box_command(controller, t, pose, pose_dot)
+        accel, _ = _box_response(x, pose, pose_dot, tau)
+        np.testing.assert_allclose(accel, a_cmd, rtol=0, atol=1e-8 * _scale(a_cmd, accel))
+        a_matrix, *_ = _box_maps(x, pose, pose_dot)
+        null = null_space(a_matrix)                                   # (6, 3)
+        assert null.shape == (6, 3)
+        assert np.max(np.abs(null.T @ tau)) < 1e-8 * np.linalg.norm(tau)
+        for z in rng.normal(size=(4, 3)):
+            other = tau + null @ z * 0.1 * np.linalg.norm(tau)
+            np.testing.assert_allclose(_box_response(x, pose, pose_dot, other)[0], accel,
+                                       atol=1e-8 * _scale(a_cmd, accel))
+            assert other @ other > tau @ tau
+
+
+def test_algebraic_distribution_on_a_box_holds_the_internal_force():
+    controller = _box("algebraic_force")
+    for t, x, pose, pose_dot in BOX_STATES:
+        output = controller.evaluate(t, x)
+        a_cmd = _box_command(controller, t, pose, pose_dot)
+        accel, internal = _box_response(x, pose, pose_dot, output.torque)
+        np.testing.assert_allclose(accel, a_cmd, rtol=0, atol=1e-8 * _scale(a_cmd, accel))
+        np.testing.assert_allclose(internal, BOX_FORCE, rtol=0, atol=1e-8 * _scale(internal, 1.0))
+        np.testing.assert_allclose(output.force_desired, BOX_FORCE)
+
+
+@pytest.mark.parametrize("objective", ["sum_squares", "max_abs"])
+def test_qp_on_a_box_keeps_limits_band_and_motion(objective):
+    """Limits of 8 N m and a 0.5 N (N m) band bind (the minimum-norm torques reach ~10 N m
+    and leave t ~ 30 N off): the torques stay within both, and, unless the demand had to be
+    relaxed, give the commanded acceleration."""
+    limit, band = 8.0, 0.5
+    counts = {"limit": 0, "band": 0, "exact": 0}
+    for t, x, pose, pose_dot in BOX_STATES:
+        controller = _box("optimal_load", objective=objective, torque_limit=limit,
+                          force_tolerance=band)
+        tau = controller.evaluate(t, x).torque
+        accel, internal = _box_response(x, pose, pose_dot, tau)
+        assert np.all(np.abs(tau) <= limit + 1e-9)
+        assert np.all(np.abs(internal - BOX_FORCE) <= band + 1e-7)
+        counts["limit"] += bool(np.any(np.abs(tau) > limit - 1e-6))
+        counts["band"] += bool(np.any(np.abs(internal - BOX_FORCE) > band - 1e-6))
+        if not controller.stats.relaxed:
+            counts["exact"] += 1
+            a_cmd = _box_command(controller, t, pose, pose_dot)
+            np.testing.assert_allclose(accel, a_cmd, rtol=0, atol=1e-7 * _scale(a_cmd, accel))
+    assert counts["band"] >= 3 and counts["limit"] >= 1 and counts["exact"] >= 3, counts
+
+
+def test_leader_follower_on_a_box_keeps_the_motion():
+    controller = _box("leader_follower", torque_limit=None)
+    assert (controller.leader, controller.followers) == ("left", ("right",))
+    for t, x, pose, pose_dot in BOX_STATES:
+        tau = controller.evaluate(t, x).torque
+        a_cmd = _box_command(controller, t, pose, pose_dot)
+        accel, _ = _box_response(x, pose, pose_dot, tau)
+        np.testing.assert_allclose(accel, a_cmd, rtol=0, atol=1e-8 * _scale(a_cmd, accel))
+
+
+@pytest.mark.parametrize("case, reason", [("three_finger_disc", "no arm whose joints alone"),
+                                          ("redundant_box", "self-motion joints")])
+def test_leader_follower_refuses_chains_without_a_leader(case, reason):
+    factory, start = CASES[case]
+    mechanism = factory()
+    options = {"self_motion_setpoint": tuple(start[3:])} if mechanism.self_motion else {}
+    force = ConstantForce((0.0,) * mechanism.internal_count)
+    with pytest.raises(ParameterError, match=rf"mechanism '{mechanism.name}'.*{reason}"):
+        make_controller("leader_follower", mechanism, Hold(tuple(start[:2])),
+                        force_setpoint=force, **options)
+
+
+def test_lqr_on_a_box_is_exact_at_its_operating_point():
+    """At rest at the operating point with its reference, tau = tau0, which (KKT) holds the
+    box at rest with t = t_d; the design's closed loop is stable."""
+    controller = _box("lqr", operating_point=tuple(BOX_START))
+    assert np.max(controller.closed_loop_poles.real) < 0
+    q0, pose0 = controller.q0, controller.pose0
+    x = np.concatenate([q0, np.zeros(6), np.zeros(6)])
+    desired = np.zeros((4, 3))
+    desired[0] = pose0
+    np.testing.assert_allclose(controller.feedforward(0.0, desired), controller.tau0, atol=1e-9)
+    accel, internal = _box_response(x, pose0, np.zeros(3), controller.tau0)
+    np.testing.assert_allclose(accel, 0.0, atol=1e-9)
+    np.testing.assert_allclose(internal, BOX_FORCE, atol=1e-9)
+
+
+_BOX_RUNS: dict = {}
+
+
+def _box_run(name):
+    if name not in _BOX_RUNS:
+        controller = _box(name, torque_limit=100.0)
+        result = simulate(ReducedPlant(BOX, torque_limit=100.0), controller,
+                          initial_position=tuple(BOX_START), duration=0.3)
+        _BOX_RUNS[name] = (controller, result)
+    return _BOX_RUNS[name]
+
+
+@pytest.mark.parametrize("name", GENERAL)
+def test_each_general_baseline_drives_the_box(name):
+    """0.3 s of the turning path from rest on its start: every law tracks (the motion is
+    slow, errors stay at um and urad) and each does what it claims with the internal force."""
+    controller, result = _box_run(name)
+    assert result.success, result.message
+    assert result.position_error.max() < 1e-4 and result.angle_error.max() < 1e-3
+    assert result.layout.internal == ("FIx", "FIy", "MI")
+    force_error = np.abs(result.internal - result.internal_desired)
+    late = result.time >= 0.05
+    if name == "algebraic_force":
+        assert force_error[late].max() < 0.05          # t = t_d at every sample (less drift)
+    if name == "minimum_norm":
+        assert force_error[late].max() > 5.0           # no force control
+    if name.startswith("optimal_load"):
+        # the band (5 per coordinate) at each sample; the record pairs tau_k with the state
+        # one held period later (drift ~ |dD/dt tau| h)
+        assert force_error.max() <= 5.0 + 0.05
+        assert controller.stats.summary()["solves"] >= 301

@@ -5,7 +5,10 @@ textbook systems whose relative degrees, decoupling matrix Phi (rows
 L_g L_f^(rho_i - 1) h_i), drift (L_f^rho_i h_i) and normal coordinates
 (h_i, L_f h_i, ..., L_f^(rho_i - 1) h_i) are worked out by hand in the
 comments, then on the paper's five-bar (Yun & Kumar 1991, eqs. (11), (13),
-(17)) against the model's own numeric A, D and joint acceleration.
+(17)) against the model's own numeric A, D and joint acceleration, and on every
+mechanism of ``_mechanisms.CASES`` (every motion output and internal-force definition
+that applies) against the plant: relative degrees, Phi as the plant's torque-to-(y'', t)
+map, and the normal coordinates.
 
 Tolerances. The textbook expressions are a handful of floating-point
 operations on O(1) numbers, so CasADi's graph and the hand formula agree to a
@@ -13,18 +16,28 @@ few ulps: 1e-13 absolute/relative leaves a factor ~100 over 2.2e-16. For the
 five-bar, Phi comes from algorithmic differentiation of A tau + B and D tau with
 respect to tau, which reproduces the entries of A and D up to the rounding of
 the (different but equivalent) operation order: a few ulps of the largest
-entry, so 1e-12 relative to max|Phi| holds with a margin of > 100.
+entry, so 1e-12 relative to max|Phi| holds with a margin of > 100. The general
+checks' budgets are in their docstrings.
 """
 
 from __future__ import annotations
+
+import functools
 
 import casadi as ca
 import numpy as np
 import pytest
 
-from closedchain import FiveBar, LinearizingFeedback, io_linearize
+from _mechanisms import CASES
+from _plant_flow import PlantFlow, chart_states, torque_scale
+from _random_states import full_states
+from closedchain import FiveBar, LinearizingFeedback, TrajectoryForceController, io_linearize
+from closedchain.control import ChannelKind, ExtendedSystem
 from closedchain.control.lie import lie_derivative
-from _random_states import extended_states
+from closedchain.errors import ParameterError
+from closedchain.model import Chart
+from closedchain.model.internal import check_internal_definition
+from closedchain.trajectories import Hold
 
 TEXTBOOK_TOL = 1e-13
 
@@ -200,22 +213,32 @@ MODELS = [
     FiveBar(0.8, (0.9, 0.7), (1.1, 0.6), object_mass=3.0, elbow_signs=(1, -1)),
     FiveBar(1.3, (1.0, 1.2), (0.9, 1.1), object_mass=25.0, elbow_signs=(1, 1)),
 ]
+MODEL_IDS = ["paper", "short-3kg", "long-25kg"]
 
 
-@pytest.mark.parametrize("model", MODELS, ids=["paper", "short-3kg", "long-25kg"])
+def _controller(model):
+    """The general controller of a five-bar (its outputs: theta1, theta2, F_I)."""
+    return TrajectoryForceController(model, Hold((0.5, 1.2)))
+
+
+@pytest.mark.parametrize("model", MODELS, ids=MODEL_IDS)
 def test_fivebar_relative_degrees(model):
     # Paper eq. (11): theta1, theta2 need three derivatives before u = tau_dot
-    # appears; F_I = D tau only one. 3 + 3 + 1 + 1 = 8 = n: no zero dynamics.
-    assert LinearizingFeedback(model).relative_degrees == (3, 3, 1, 1)
+    # appears; F_I = D tau only one. 3 + 3 + 1 + 1 = 8: with the 12 states of the
+    # general x = [q, q_dot, tau] the remaining 4 are the closure's redundancy
+    # (theta3, theta4 and their rates follow from theta1, theta2).
+    controller = _controller(model)
+    assert controller.linearization.relative_degrees == (3, 3, 1, 1)
+    assert [c.name for c in controller.system.channels] == ["left.1", "left.2", "FIx", "FIy"]
 
 
-@pytest.mark.parametrize("model", MODELS, ids=["paper", "short-3kg", "long-25kg"])
+@pytest.mark.parametrize("model", MODELS, ids=MODEL_IDS)
 def test_fivebar_phi_is_A_over_D(model):
-    # Eq. (13): Phi = [A; D], independent of theta_dot and tau. 1e-12 relative to
-    # max|Phi|: see the module docstring (a few ulps of the largest entry).
-    lin = LinearizingFeedback(model)
+    # Eq. (13): Phi = [A; D], independent of theta_dot and tau (columns theta1..theta4).
+    # 1e-12 relative to max|Phi|: see the module docstring (a few ulps of the largest entry).
+    lin = _controller(model).linearization
     rng = np.random.default_rng(18)
-    for x in extended_states(model, rng, 25):
+    for x in full_states(model, rng, 25):
         expected = np.vstack([model.A(x[0:2]), model.D(x[0:2])])
         phi = lin.Phi(x)
         assert phi.shape == (4, 4)
@@ -223,16 +246,16 @@ def test_fivebar_phi_is_A_over_D(model):
         assert np.abs(phi - expected).max() <= 1e-12 * scale
 
 
-@pytest.mark.parametrize("model", MODELS, ids=["paper", "short-3kg", "long-25kg"])
+@pytest.mark.parametrize("model", MODELS, ids=MODEL_IDS)
 def test_fivebar_normal_coordinates(model):
     # Eq. (17): z = (theta1, theta1', theta1'', theta2, theta2', theta2'', F_Ix, F_Iy)
     # with theta'' = A tau + B (eq. (4)) and F_I = D tau (eq. (6)) from the numpy model.
     # The accelerations are sums of terms up to ~|A||tau| + |B|, so the rounding
     # scale is that sum, not |theta''| (which may cancel): 1e-12 of it.
-    lin = LinearizingFeedback(model)
+    lin = _controller(model).linearization
     rng = np.random.default_rng(19)
-    for x in extended_states(model, rng, 25):
-        theta, theta_dot, tau = x[0:2], x[2:4], x[4:8]
+    for x in full_states(model, rng, 25):
+        theta, theta_dot, tau = x[0:2], x[4:6], x[8:12]
         acc = model.joint_acceleration(theta, theta_dot, tau)
         force = model.interaction_force(theta, tau)
         expected = np.array([theta[0], theta_dot[0], acc[0], theta[1], theta_dot[1], acc[1],
@@ -243,3 +266,108 @@ def test_fivebar_normal_coordinates(model):
         scale = scale[[0, 0, 2, 1, 1, 3, 4, 5]]
         z = lin.normal_coordinates(x)
         assert np.all(np.abs(z - expected) <= 1e-12 * scale), np.abs(z - expected) / scale
+
+
+# ------------------------------------------------------------- every mechanism
+def _variants():
+    """(case, motion, internal definition) for every motion output ("object", or an arm
+    whose grasp alone fixes the pose and has no self-motion joint) and every definition
+    of the internal coordinates that applies to the case."""
+    out = []
+    for name, (factory, _) in CASES.items():
+        mech = factory()
+        motions = ["object"] + [g.arm for g in mech.grasps
+                                if g.kind.constraints == mech.object.pose_size
+                                and not any(j.startswith(g.arm + ".") for j in mech.self_motion)]
+        definitions = []
+        for definition in ("paper", "virtual_linkage"):
+            try:
+                check_internal_definition(mech, definition)
+                definitions.append(definition)
+            except ParameterError:
+                pass
+        out += [(name, motion, d) for motion in motions for d in definitions]
+    return out
+
+
+VARIANTS = _variants()
+
+
+@functools.lru_cache(maxsize=None)
+def _linearized(name, motion, definition):
+    """(system, its LinearizingFeedback), built once per variant."""
+    system = ExtendedSystem(CASES[name][0](), motion, definition)
+    return system, LinearizingFeedback(system)
+
+
+def test_variants_cover_every_kind():
+    """The variants below include arm and object motion outputs, both definitions, pins
+    and rigid grasps, and self-motion channels."""
+    assert {m == "object" for _, m, _ in VARIANTS} == {True, False}
+    assert {d for *_, d in VARIANTS} == {"paper", "virtual_linkage"}
+    assert len(VARIANTS) >= 15
+
+
+@pytest.mark.parametrize("name, motion, definition", VARIANTS,
+                         ids=[f"{n}-{m}-{d}" for n, m, d in VARIANTS])
+def test_relative_degrees_of_every_chain(name, motion, definition):
+    """Derived, not assumed (eq. (11) generalized): every motion and self-motion output
+    has relative degree 3 (u = tau' reaches the accelerations through tau), every internal
+    coordinate t = E w relative degree 1 (w is affine in tau with a full-rank map); the
+    outputs count the actuators, and the normal layout places y, y', y'' of each
+    third-order channel and t of each internal one in order."""
+    system, lin = _linearized(name, motion, definition)
+    mech = system.mechanism
+    kinds = [c.kind for c in system.channels]
+    assert lin.relative_degrees == tuple(1 if k is ChannelKind.INTERNAL else 3 for k in kinds)
+    assert len(kinds) == mech.joint_count
+    assert kinds.count(ChannelKind.MOTION) == mech.object.pose_size
+    assert kinds.count(ChannelKind.INTERNAL) == mech.internal_count
+    assert kinds.count(ChannelKind.SELF_MOTION) == len(mech.self_motion)
+    starts = np.cumsum([0, *lin.relative_degrees])[:-1]
+    np.testing.assert_array_equal(lin.layout.third,
+                                  [starts[i] + np.arange(3) for i in system.third_order])
+    np.testing.assert_array_equal(lin.layout.internal, starts[system.internal])
+
+
+@pytest.mark.parametrize("name, motion, definition", VARIANTS,
+                         ids=[f"{n}-{m}-{d}" for n, m, d in VARIANTS])
+def test_phi_and_normal_coordinates_against_the_plant(name, motion, definition):
+    """Phi is the plant's map from the torques to (y'', t), and z = (y, y', y''; t).
+
+    On the plant (``_plant_flow``: a ReducedPlant whose chart coordinates are the
+    third-order outputs, E written from its definition) the chart accelerations y'' and
+    the internal coordinates t are affine in tau, and y''' = d y''/d tau u + ..., t' =
+    d t/d tau u + ...: so Phi's rows are d(y'', t)/d tau, measured exactly by differences
+    at torque steps T (the typical torque scale; affine, so no truncation). Rounding:
+    ~eps |(y'', t)| / T per entry with |(y'', t)| <~ 1e2 |Phi| T here (the velocity
+    products): 1e-11 of max |Phi row| (measured <= 1e-13). z: (c, c', c'') of the chart
+    and t, the accelerations and t relative to their sum-of-terms scale, 1e-10 (the
+    Lie-derivative graph and the plant take different operation orders on the same
+    physics; measured <= 1e-13)."""
+    system, lin = _linearized(name, motion, definition)
+    flow = PlantFlow(system)
+    factory, s0 = CASES[name]
+    q0, pose0 = Chart(factory()).configuration(s0)          # the case's own chart
+    centre = np.array(flow.plant.chart.from_configuration(q0, pose0), dtype=float)
+    rng = np.random.default_rng(len(VARIANTS) + VARIANTS.index((name, motion, definition)))
+    torque = torque_scale(flow.mechanism)
+    n = flow.n
+    for s, tau in chart_states(flow.mechanism, flow.plant.chart, [centre], rng, 4):
+        x = flow.state(s, tau)
+        phi, _, z = lin.evaluate(x)
+        base = np.concatenate(flow.measure(s, tau))
+        columns = np.column_stack([np.concatenate(flow.measure(s, tau + torque * np.eye(n)[j]))
+                                   - base for j in range(n)]) / torque
+        expected = np.empty_like(columns)
+        third = len(system.third_order)
+        expected[system.third_order], expected[system.internal] = columns[:third], columns[third:]
+        rows = np.abs(expected).max(axis=1, keepdims=True)
+        assert np.all(np.abs(phi - expected) <= 1e-11 * rows), np.abs(phi - expected) / rows
+        m = flow.m
+        y = np.column_stack([s[:m], s[m:], base[:third]])              # (n_third, 3)
+        scale = np.abs(columns[:third]) @ np.abs(tau) + np.abs(base[:third]) + 1.0
+        np.testing.assert_allclose(z[lin.layout.third][:, 0:2], y[:, 0:2], rtol=0, atol=1e-12)
+        assert np.all(np.abs(z[lin.layout.third][:, 2] - y[:, 2]) <= 1e-10 * scale)
+        t_scale = np.abs(columns[third:]) @ np.abs(tau) + 1.0
+        assert np.all(np.abs(z[lin.layout.internal] - base[third:]) <= 1e-10 * t_scale)

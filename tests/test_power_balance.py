@@ -1,21 +1,32 @@
-"""Power balance of the five-bar: actuator power = d/dt (kinetic + potential energy of the object).
+"""Power balance: actuator power = d/dt (kinetic + potential energy) of links and object.
 
-Links are massless and the joints frictionless, so the only energy store is
-the object: E = 1/2 m |p'|^2 + m g p_y. The arms transmit power without loss,
-tau_L . w_L = F1 . p' and tau_R . w_R = F2 . p' (statics tau = Gamma^T F and
-p' = Gamma w), and Newton gives (F1 + F2) . p' = (m p'' + m g e_y) . p' = dE/dt.
-So P = tau . (w_L, w_R) = dE/dt must hold for any torques, at any state; the
-checks below test the reduced dynamics (eq. (4)), the closure rates and the
-simulator together.
+The joints are frictionless and the grasps workless, so the torques' power tau . q_dot
+(all joints) must equal dE/dt with E the kinetic plus potential energy of every link and
+of the object, at any state and for any torques. For the paper's five-bar (massless
+links) the only store is the object, E = 1/2 m |p'|^2 + m g p_y; the arms transmit power
+without loss, tau_L . w_L = F1 . p' and tau_R . w_R = F2 . p' (statics tau = Gamma^T F
+and p' = Gamma w), and Newton gives (F1 + F2) . p' = (m p'' + m g e_y) . p' = dE/dt.
+For any chain (heavy links, rigid objects, redundant arms, three fingers, legs) E is
+written here from the mechanism's data alone (``_plant_flow.mechanical_energy``, no
+closedchain kinematics or energy). The checks test the constrained dynamics, the closure
+rates and the simulator together.
 """
 
 from __future__ import annotations
 
+import dataclasses
+from importlib import resources
+
 import numpy as np
 import pytest
 
+from _mechanisms import CASES as MECHANISMS
+from _plant_flow import (ChartFlow, chart_states, closure_residual, energy_parts,
+                         mechanical_energy)
 from _random_states import ELBOW_SETS, LINK_SETS, make_model, sample_state
 from closedchain import Circle, FiveBar, ReducedPlant, TrajectoryForceController, simulate
+from closedchain.analysis.config import load_scenario
+from closedchain.model.dynamics import constrained_dynamics
 
 
 # ------------------------------------------------------------- pointwise
@@ -87,13 +98,71 @@ def test_energy_is_kinetic_plus_potential():
     assert model.mechanical_energy(theta_L, np.zeros(2)) == pytest.approx(10.0 * 9.81 * y, abs=1e-12)
 
 
+# ----------------------------------------------------- every mechanism, pointwise
+GENERAL_STATES = 12
+ENERGY_STEP = 2.5e-5    # s, along the plant's flow
+
+
+@pytest.mark.parametrize("name", list(MECHANISMS))
+def test_power_balance_pointwise_every_mechanism(name):
+    """tau . q_dot = dE/dt at 12 random states and torques of every mechanism of
+    ``_mechanisms.CASES`` (heavy links, rigid objects, rigid grasps, a redundant arm pair
+    with self-motion, three fingers, a legged stance), E written from scratch.
+
+    dE/dt is measured along the plant's flow: E (kinetic T and potential V apart) at the
+    configurations the plant's chart gives at s +- dt s' (Richardson-extrapolated
+    central differences, dt = 2.5e-5 s): truncation O(dt^4), measured falling 16x per
+    halving of dt to ~1e-11 of the scale for the stiffest chain (the redundant box: 2.6e-9
+    at dt = 1e-4), rounding ~3 eps |E| / dt ~ 3e-11 |E| W. Tolerance 1e-9 of the scale
+    sum |tau_i q_dot_i| + |T'| + |V'| plus 1e-10 |E| W (measured worst 7e-11 of the
+    scale, the five-bar whose |E| ~ 150 J is mostly potential). It can fail: the energy
+    of an object 1e-5 heavier misses it (by ~1e-5 of the object's share of dE/dt) at
+    three quarters of the states or more.
+    """
+    factory, s0 = MECHANISMS[name]
+    mech = factory()
+    flow = ChartFlow(ReducedPlant(mech, torque_limit=1e9))
+    rng = np.random.default_rng(300 + list(MECHANISMS).index(name))
+
+    heavier = dataclasses.replace(mech, object=dataclasses.replace(
+        mech.object, mass=mech.object.mass * (1.0 + 1e-5)))
+
+    def parts(state, tau, model=mech):
+        q, q_dot, pose, pose_dot, _ = flow.outputs(state, tau)
+        return np.array(energy_parts(model, q, q_dot, pose, pose_dot))
+
+    worst, misses = 0.0, 0
+    for state, tau in chart_states(mech, flow.plant.chart, [s0], rng, GENERAL_STATES):
+        q, q_dot, *_ = flow.outputs(state, tau)
+        power = tau @ q_dot
+        direction = flow.derivative(state, tau)
+
+        def rates_of(model):
+            def central(h):
+                return (parts(state + h * direction, tau, model)
+                        - parts(state - h * direction, tau, model)) / (2 * h)
+            return (4.0 * central(ENERGY_STEP / 2) - central(ENERGY_STEP)) / 3.0
+
+        rates = rates_of(mech)
+        energy = parts(state, tau)
+        scale = np.abs(tau * q_dot).sum() + np.abs(rates).sum()
+        tolerance = 1e-9 * scale + 1e-10 * np.abs(energy).sum()
+        assert abs(power - rates.sum()) <= tolerance, (name, power, rates, tolerance)
+        misses += abs(power - rates_of(heavier).sum()) > tolerance
+        worst = max(worst, abs(power - rates.sum()) / scale)
+    assert worst > 0.0
+    assert misses >= 0.75 * GENERAL_STATES, misses
+
+
 # -------------------------------------------------------- closed-loop run
 PERIOD = 1e-3
+BOX_DURATION = 0.5     # s of the dual-arm box scenario (runtime)
 
 
-@pytest.fixture(scope="module")
-def run():
-    """The paper's circle scenario (Section IV, simulation 2), first second."""
+def _five_bar_run():
+    """The paper's circle scenario (Section IV, simulation 2), first second: the rates
+    and accelerations of all four joints from FiveBar's closed forms (eq. (4) and the
+    tip closure), the energy of the object from FiveBar.mechanical_energy."""
     model = FiveBar()
     result = simulate(ReducedPlant(FiveBar(), torque_limit=150.0),
                       TrajectoryForceController(FiveBar(), Circle((0.5, 1.55), 0.25, 2.0)),
@@ -102,7 +171,6 @@ def run():
     theta_L, w_L = result.theta[:, :2], result.theta_dot[:, :2]
     w_R = np.array([model.right_rates(t, w) for t, w in zip(theta_L, w_L)])
     omega = np.hstack([w_L, w_R])
-    power = np.einsum("ij,ij->i", result.torque, omega)
     energy = np.array([model.mechanical_energy(t, w) for t, w in zip(theta_L, w_L)])
     # joint accelerations at the samples (left from eq. (4), right from the tip closure)
     acc_L = np.array([model.joint_acceleration(t, w, tau)
@@ -114,23 +182,74 @@ def run():
         acc_R.append(np.linalg.solve(right.jacobian(theta[2:]),
                                      tip_acc - right.jacobian_rate(theta[2:], wr) @ wr))
     omega_dot = np.hstack([acc_L, np.array(acc_R)])
-    return dict(result=result, model=model, omega=omega, omega_dot=omega_dot, power=power,
-                energy=energy)
+    # the general energy of the test agrees with the closed form (1e-12 J: same formula)
+    general = [mechanical_energy(model.mechanism(), q, w, p, v) for q, w, p, v in zip(
+        result.theta, omega, result.pose, result.pose_rate)]
+    np.testing.assert_allclose(general, energy, rtol=0, atol=1e-12 * np.abs(energy).max())
+    # the logged right-arm rates are the closure's (1e-9 rad/s: 2x2 solves, cond < 1e2)
+    np.testing.assert_allclose(result.theta_dot[:, 2:], w_R, rtol=0, atol=1e-9)
+    return result, omega, omega_dot, energy
+
+
+def _box_run():
+    """The dual-arm box scenario (1 kg links, a rigid 2 kg box, rigid grasps, its 60 N m
+    limit), first BOX_DURATION s: the energy of links and box written from scratch, the
+    joint accelerations from the model's constrained dynamics (the plant's equations; the
+    energy, not those, is the independent side)."""
+    scenario = load_scenario(resources.files("closedchain") / "scenarios" / "dual_arm_box.toml")
+    scenario = dataclasses.replace(scenario, duration=BOX_DURATION)
+    plant, controller = scenario.build()
+    result = simulate(plant, controller, initial_position=scenario.initial_position,
+                      duration=scenario.duration, control_period=PERIOD)
+    assert result.success, result.message
+    mech = plant.model
+    omega = result.theta_dot
+    energy = np.array([mechanical_energy(mech, q, w, p, v) for q, w, p, v in zip(
+        result.theta, omega, result.pose, result.pose_rate)])
+    omega_dot = np.array([np.asarray(constrained_dynamics(mech, q, w, tau)[0], float).ravel()
+                          for q, w, tau in zip(result.theta, omega, result.torque)])
+    return result, omega, omega_dot, energy
+
+
+@pytest.fixture(scope="module", params=["five_bar_circle", "dual_arm_box"])
+def run(request):
+    result, omega, omega_dot, energy = (_five_bar_run if request.param == "five_bar_circle"
+                                        else _box_run)()
+    power = np.einsum("ij,ij->i", result.torque, omega)
+    return dict(name=request.param, result=result, omega=omega, omega_dot=omega_dot,
+                power=power, energy=energy)
 
 
 def test_run_arrays(run):
     result = run["result"]
-    n = int(round(1.0 / PERIOD)) + 1
+    mech = ReducedPlant(FiveBar()).model if run["name"] == "five_bar_circle" else None
+    n_q = result.theta.shape[1]
+    duration = 1.0 if run["name"] == "five_bar_circle" else BOX_DURATION
+    n = int(round(duration / PERIOD)) + 1
     assert result.time.shape == (n,)
-    assert result.theta.shape == (n, 4) and result.theta_dot.shape == (n, 4)
-    assert result.torque.shape == (n, 4)
+    assert result.theta_dot.shape == (n, n_q) and result.torque.shape == (n, n_q)
     np.testing.assert_allclose(np.diff(result.time), PERIOD, rtol=1e-9)
-    assert np.abs(result.torque).max() <= 150.0
-    # the logged right-arm angles are the closure of the left ones (1e-12 m: FK rounding)
-    model = run["model"]
-    for theta in result.theta[::50]:
-        np.testing.assert_allclose(model.right_arm.forward_kinematics(theta[2:]),
-                                   model.left_arm.forward_kinematics(theta[:2]), atol=1e-12)
+    assert np.abs(result.torque).max() <= np.max(result.torque_limit)
+    # the logged joints close the loop: every tip on its grasp point (and at its angle),
+    # by forward kinematics written in the test (1e-12 m, rad: rounding of O(1) sums)
+    if mech is None:
+        mech = load_scenario(resources.files("closedchain") / "scenarios" /
+                             "dual_arm_box.toml").mechanism
+    for q, pose in zip(result.theta[::50], result.pose[::50]):
+        assert closure_residual(mech, q, pose) < 1e-12
+
+
+def _power_rates(run):
+    """(h (n-1,), P'(t_k +), P'(t_k+1 -)): within a period tau is linear (held u), so
+    P' = tau' . w + tau . w' with tau' the period's slope, at both ends."""
+    result, omega, omega_dot = run["result"], run["omega"], run["omega_dot"]
+    tau = result.torque
+    h = np.diff(result.time)
+    slope = np.diff(tau, axis=0) / h[:, None]
+    dp_start = np.einsum("ij,ij->i", slope, omega[:-1]) + np.einsum("ij,ij->i", tau[:-1],
+                                                                     omega_dot[:-1])
+    dp_end = np.einsum("ij,ij->i", slope, omega[1:]) + np.einsum("ij,ij->i", tau[1:], omega_dot[1:])
+    return h, dp_start, dp_end
 
 
 def _work(time, power):
@@ -149,14 +268,24 @@ def test_work_equals_energy_change_trapezoid(run):
     for a total work of ~3.1 J and |P| up to ~250 W. Tolerance: 1e-3 of the
     largest |W| plus 1e-3 J (~4.1e-3 J). A mistake in the dynamics at the 1e-3
     level would already change W by ~5e-2 J (integral of |P| is ~52 J).
+
+    For the dual-arm box (no saturation, |u| <~ 2e3 N m/s) the same leading term is
+    ~1e-4 J for a total work of ~1.1 J (measured error 4.5e-5 J): tolerance twice that
+    estimate, evaluated on the run, still below the ~1.2e-3 J that a 1e-3 mistake of the
+    dynamics would make (the integral of |P| is ~1.15 J).
     """
     result = run["result"]
     work = _work(result.time, run["power"])
     change = run["energy"] - run["energy"][0]
-    tolerance = 1e-3 * np.abs(work).max() + 1e-3
+    if run["name"] == "five_bar_circle":
+        tolerance = 1e-3 * np.abs(work).max() + 1e-3
+    else:
+        _, dp_start, dp_end = _power_rates(run)
+        tolerance = 2.0 * np.sum(np.diff(result.time)**2 / 12.0 * np.abs(dp_end - dp_start))
+        assert tolerance < 1e-3 * np.sum(np.abs(run["power"])) * PERIOD
     error = np.abs(work - change)
     assert error.max() <= tolerance, (error.max(), tolerance)
-    assert abs(work[-1]) > 1.0    # the run does real work: the check is not vacuous
+    assert np.abs(work).max() > 100 * tolerance    # real work: the check is not vacuous
 
 
 def test_work_equals_energy_change_with_end_corrections(run):
@@ -173,20 +302,18 @@ def test_work_equals_energy_change_with_end_corrections(run):
     energy (~0.05 J of work per period) would exceed it.
     Periods where a torque reaches or leaves the 150 N m limit have a kink of
     tau inside and are left out (4 such periods in this run; at most 10 allowed).
+    The dual-arm box (w' from the model's constrained dynamics; its 60 N m limit is not
+    reached in the first 0.5 s) measures ~1e-11 J per period.
     """
     result = run["result"]
-    tau, omega, omega_dot, power = result.torque, run["omega"], run["omega_dot"], run["power"]
-    h = np.diff(result.time)
-    slope = np.diff(tau, axis=0) / h[:, None]
-    dp_start = np.einsum("ij,ij->i", slope, omega[:-1]) + np.einsum("ij,ij->i", tau[:-1],
-                                                                     omega_dot[:-1])
-    dp_end = np.einsum("ij,ij->i", slope, omega[1:]) + np.einsum("ij,ij->i", tau[1:], omega_dot[1:])
+    tau, power = result.torque, run["power"]
+    h, dp_start, dp_end = _power_rates(run)
     integral = 0.5 * h * (power[1:] + power[:-1]) - h**2 / 12.0 * (dp_end - dp_start)
     residual = integral - np.diff(run["energy"])
     at_limit = np.abs(tau) >= result.torque_limit - 1e-9
     kink = np.any(at_limit[1:] != at_limit[:-1], axis=1)
     assert kink.sum() <= 10
     assert np.abs(residual[~kink]).max() <= 1e-8, np.abs(residual[~kink]).max()
-    # the correction matters: without it, the first periods miss by > 1e-5 J
+    # the correction matters: without it, some periods miss by > 100x the tolerance
     plain = 0.5 * h * (power[1:] + power[:-1]) - np.diff(run["energy"])
-    assert np.abs(plain[~kink]).max() > 1e-5
+    assert np.abs(plain[~kink]).max() > 1e-6

@@ -30,8 +30,8 @@ from ..simulation.plants import make_plant
 from ..trajectories import Trajectory
 from .metrics import run_metrics
 
-__all__ = ["CONTROLLER_LINKS", "Scenario", "ScenarioRun", "check_path", "check_scenario",
-           "check_start", "run_scenario"]
+__all__ = ["CONTROLLER_LINKS", "Scenario", "ScenarioRun", "check_joint_limits", "check_path",
+           "check_scenario", "check_start", "run_scenario"]
 
 #: How the controller's model treats the links: "plant" - as the plant's description has
 #: them; "massless" - the paper's massless-link approximation.
@@ -167,6 +167,7 @@ def check_start(scenario: Scenario, position, *, controller=None,
     q, pose = assemble(scenario.controller_model(), position, scenario.initial_self_motion,
                        what="initial_position")
     _check_conditioning(controller, q, pose, "initial_position", cond_limit)
+    check_joint_limits(scenario.mechanism, q)
 
 
 def check_path(scenario: Scenario, *, controller=None,
@@ -195,9 +196,29 @@ def check_path(scenario: Scenario, *, controller=None,
     flagged = np.flatnonzero(~(cond < 0.5 * cond_limit))
     for k in flagged:
         _check_sample(scenario, controller, times[k], poses[k], angles[k], cond_limit)
+    check_joint_limits(model, q, times)
     if controller.system.motion != "object":         # the motion arm's own reference
         for t in times[np.flatnonzero(_reference_suspects(controller, times, cond_limit))]:
             _check_sample(scenario, controller, t, None, None, cond_limit)
+
+
+def check_joint_limits(mechanism, q, times=None) -> None:
+    """Raise ParameterError at the first configuration (rows of q (n, n_q), rad) where a joint
+    leaves its ``joint_limits`` (angles compared modulo 2 pi, wrapped to (-pi, pi])."""
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    for arm in mechanism.arms:
+        if arm.joint_limits is None:
+            continue
+        sl = mechanism.joint_slice(arm.name)
+        angles = np.angle(np.exp(1j * q[:, sl]))
+        low, high = np.array(arm.joint_limits).T
+        outside = (angles < low) | (angles > high)
+        if outside.any():
+            k, j = np.argwhere(outside)[0]
+            when = "at the start" if times is None else f"at t = {times[k]:.6g} s"
+            raise ParameterError(
+                f"desired path {when}: joint {arm.name}.{j + 1} = {angles[k, j]:.6g} rad "
+                f"leaves its joint_limits [{low[j]:.6g}, {high[j]:.6g}] rad")
 
 
 def _check_sample(scenario, controller, t, pose, angles, cond_limit) -> None:

@@ -13,7 +13,7 @@ sweep's single step, from the same code the numpy loop runs.
 * ``observed = [q, q_dot, pose, pose_dot, wrenches, internal]`` at x: what
   :meth:`ReducedPlant.observe` reports, from the plant's own :meth:`~ReducedPlant.outputs`,
   and the internal coordinates ``t = E(pose) w`` that :func:`closedchain.simulate` records;
-* u from :func:`closedchain.control.compiled.law_expressions` at the measured state
+* u from :func:`closedchain.control.compiled.law_function` at the measured state
   ``[q + noise, q_dot + noise, tau]``; the chart state advanced by the plant's own
   :func:`~.plant.rk4_period` with ``plant.derivative`` and ``plant.torque_at`` (u held);
   the torque state by ``plant.torque_at(tau, u, period)``.
@@ -34,7 +34,7 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..control.compiled import (Library, Scan, build_library, law_expressions, optimize,
+from ..control.compiled import (Library, Scan, build_library, law_function, optimize,
                                 reference_size)
 from .._checks import as_vector
 from ..errors import ClosedChainError, ParameterError
@@ -140,34 +140,51 @@ def with_object_mass(plant: ReducedPlant, mass) -> ReducedPlant:
         mech, object=dataclasses.replace(mech.object, mass=mass)))
 
 
-def step_expressions(plant: ReducedPlant, controller, x, reference, p) -> dict:
+def _parts(plant: ReducedPlant, controller, simplify: bool) -> tuple:
+    """(observe, derivative, law): the plant's outputs ``observe(s, tau, mass) -> observed``
+    and right-hand side ``derivative(s, tau, mass) -> s'`` and the controller's law, each
+    rewritten once (:func:`~closedchain.control.compiled.optimize`; the trig rule removes
+    the closure's angles from the plant) and then inlined where the step calls them."""
+    layout = StepLayout.of(plant)
+    s, tau, mass = (ca.SX.sym("s", 2 * layout.mobility), ca.SX.sym("tau", layout.joints),
+                    ca.SX.sym("mass"))
+    splant = with_object_mass(plant, mass)
+    q, q_dot, pose, pose_dot, wrenches = splant.outputs(s, tau)
+    internal = internal_matrix(splant.model, controller.internal_forces, pose) @ wrenches
+    observe = ca.Function("observe", [s, tau, mass],
+                          [ca.vertcat(q, q_dot, pose, pose_dot, wrenches, internal)],
+                          {"cse": True})
+    derivative = ca.Function("derivative", [s, tau, mass], [splant.derivative(s, tau)],
+                             {"cse": True})
+    if simplify:
+        observe, derivative = optimize(observe, ("trig",)), optimize(derivative, ("trig",))
+    return observe, derivative, law_function(controller, simplify=simplify)
+
+
+def step_expressions(plant: ReducedPlant, controller, x, reference, p, *,
+                     simplify: bool = True) -> dict:
     """The symbolic step (see the module docstring): x_next, u, cond_phi, observed."""
     layout = StepLayout.of(plant)
+    observe, derivative, law = _parts(plant, controller, simplify)
     splant = with_object_mass(plant, p[0])
-    period = p[1]
+    period, n, noise = p[1], layout.joints, p[layout.noise]
     state, tau = x[layout.chart], x[layout.tau]
-    q, q_dot, pose, pose_dot, wrenches = splant.outputs(state, tau)
-    internal = internal_matrix(splant.model, controller.internal_forces, pose) @ wrenches
-    n = layout.joints
-    noise = p[layout.noise]
-    measured = ca.vertcat(q + noise[0:n], q_dot + noise[n:2 * n], tau)
-    law = law_expressions(controller, measured, reference)
-    u = law["u"]
-    # the plant's right-hand side as one function, inlined at each RK4 stage (building its
-    # graph 4 x substeps times in Python would cost seconds for a large chain)
-    s_sym, tau_sym, mass = ca.SX.sym("s", state.shape[0]), ca.SX.sym("tau", n), ca.SX.sym("m")
-    derivative = ca.Function("derivative", [s_sym, tau_sym, mass],
-                             [with_object_mass(plant, mass).derivative(s_sym, tau_sym)])
+    observed = observe(state, tau, p[0])
+    measured = ca.vertcat(observed[layout.q] + noise[0:n], observed[layout.q_dot] + noise[n:],
+                          tau)
+    u, cond_phi = law(measured, reference)
     final = rk4_period(lambda s, t: derivative(s, t, p[0]), state,
                        lambda s: splant.torque_at(tau, u, s), period, splant.substeps)
     return {"x_next": ca.vertcat(final, splant.torque_at(tau, u, period)), "u": u,
-            "cond_phi": law["cond_phi"],
-            "observed": ca.vertcat(q, q_dot, pose, pose_dot, wrenches, internal)}
+            "cond_phi": cond_phi, "observed": observed}
 
 
 def step_function(plant: ReducedPlant, controller, *, simplify: bool = True) -> ca.Function:
     """``step(x, reference, p) -> (x_next, u, cond_phi, observed)`` (module docstring);
-    ``simplify=False`` skips :func:`~closedchain.control.compiled.optimize` (CSE only)."""
+    ``simplify=False`` skips :func:`~closedchain.control.compiled.optimize` on its parts
+    (CSE only). The whole step is not rewritten again: inlining the parts rebuilds their
+    nodes (CasADi folds the law's reciprocal products back into divisions), and a second
+    walk over the step's graph cost ~1 s per build for no measured gain in run time."""
     if plant.method != "rk4":
         raise ParameterError(f"compiled closed loop: plant method = {plant.method!r}; "
                              "only 'rk4' is compiled")
@@ -175,12 +192,11 @@ def step_function(plant: ReducedPlant, controller, *, simplify: bool = True) -> 
     x = ca.SX.sym("x", layout.state)
     reference = ca.SX.sym("reference", reference_size(controller))
     p = ca.SX.sym("p", layout.parameters)
-    out = step_expressions(plant, controller, x, reference, p)
-    function = ca.Function("step", [x, reference, p],
-                           [out["x_next"], out["u"], out["cond_phi"], out["observed"]],
-                           ["x", "reference", "p"], ["x_next", "u", "cond", "observed"],
-                           {"cse": True})
-    return optimize(function) if simplify else function
+    out = step_expressions(plant, controller, x, reference, p, simplify=simplify)
+    return ca.Function("step", [x, reference, p],
+                       [out["x_next"], out["u"], out["cond_phi"], out["observed"]],
+                       ["x", "reference", "p"], ["x_next", "u", "cond", "observed"],
+                       {"cse": True})
 
 
 def start_function(plant: ReducedPlant, controller) -> ca.Function:

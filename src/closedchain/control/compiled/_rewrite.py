@@ -61,9 +61,10 @@ def _no_simplification():
         ca.GlobalOptions.setSimplificationOnTheFly(previous)
 
 
-def optimize(function: ca.Function, rules=RULES) -> ca.Function:
+def optimize(function: ca.Function, rules=RULES, *, options: dict | None = None) -> ca.Function:
     """``function`` (an SX function) with ``rules`` (a subset of :data:`RULES`) applied,
-    then common subexpressions merged; same inputs, outputs and names."""
+    then common subexpressions merged; same inputs, outputs and names. ``options``: more
+    CasADi function options for the result (e.g. ``never_inline``)."""
     unknown = set(rules) - set(RULES)
     if unknown:
         raise ValueError(f"optimize: unknown rules {sorted(unknown)}; expected some of {RULES}")
@@ -122,4 +123,4 @@ def optimize(function: ca.Function, rules=RULES) -> ca.Function:
     names_out = [function.name_out(i) for i in range(function.n_out())]
     with _no_simplification():
         return ca.Function(function.name(), inputs, outputs, names_in, names_out,
-                           {"cse": True})
+                           {"cse": True, **(options or {})})
