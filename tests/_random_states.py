@@ -4,7 +4,12 @@ Nothing here calls closedchain's kinematics or dynamics: the tip position,
 Jacobian and the inverse kinematics (by intersecting two circles, a different
 construction from the package's law-of-cosines formula) are re-derived, so the
 tests compare two independent implementations. Only :func:`make_model` touches
-the package, to build the FiveBar under test.
+the package, to build the FiveBar under test (and :func:`extended_states` its closure,
+to decide reachability while sampling).
+
+:func:`extended_states` gives the paper's reduced state (theta_L, w_L, tau) (8,);
+:func:`full_states` completes it to the general controller's x = [q, q_dot, tau] (12,)
+with the right arm from :func:`circle_ik` and equal tip velocities.
 """
 
 from __future__ import annotations

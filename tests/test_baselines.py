@@ -2,8 +2,8 @@
 
 Paper's five-bar. The unit tests evaluate a law at states sampled by ``_random_states``
 (left elbow and closure away from singular poses, |sin theta2|, |sin theta4| > 0.2),
-completed to the general state x = [q (4), q_dot (4), tau (4)] by the FiveBar's closed
-forms, and check the law's defining property with the FiveBar's own closed-form A, B, D,
+completed to the general state x = [q (4), q_dot (4), tau (4)] by that module's own
+closure, and check the law's defining property with the FiveBar's own closed-form A, B, D,
 eq. (4) and (6) (the laws use the general model's CasADi map: two implementations).
 Equalities solved by LAPACK hold to a few ulps times the condition number of the matrix
 solved (cond <= ~1e3 at these states), hence rtol 1e-9 relative to the largest term. The
@@ -22,6 +22,7 @@ import pytest
 from scipy.linalg import null_space
 from scipy.optimize import linprog
 
+import _random_states
 from _random_states import extended_states
 from closedchain import CallableTrajectory, Circle, FiveBar, ReducedPlant, simulate
 from closedchain.control.baselines import (BASELINES, AlgebraicForceController, LQRController,
@@ -39,10 +40,8 @@ N_Q = 4
 
 def full_state(short):
     """The general state [q, q_dot, tau] (12,) of a five-bar state [theta_L, theta_L', tau]
-    (8,), the right arm by the FiveBar's closed-form closure."""
-    theta, rates, tau = short[0:2], short[2:4], short[4:8]
-    return np.concatenate([theta, MODEL.right_angles(theta), rates,
-                           MODEL.right_rates(theta, rates), tau])
+    (8,): the right arm by ``_random_states``' own closure (not the package's)."""
+    return _random_states.full_state(MODEL, short)
 
 
 def theta_of(x):
@@ -417,13 +416,13 @@ def test_bad_options_raise():
 
 # -------------------------------------------------------- closed loop, easy case
 _RUNS: dict = {}
+_PLANT = ReducedPlant(FiveBar(), torque_limit=150.0)   # one plant: its compiled step is shared
 
 
 def _run(name):
     if name not in _RUNS:
         controller = make_controller(name, MODEL, CIRCLE, torque_limit=150.0)
-        result = simulate(ReducedPlant(FiveBar(), torque_limit=150.0), controller,
-                          initial_position=START, duration=1.0)
+        result = simulate(_PLANT, controller, initial_position=START, duration=1.0)
         _RUNS[name] = (controller, result)
     return _RUNS[name]
 
@@ -574,10 +573,11 @@ def test_algebraic_distribution_on_a_box_holds_the_internal_force():
 
 @pytest.mark.parametrize("objective", ["sum_squares", "max_abs"])
 def test_qp_on_a_box_keeps_limits_band_and_motion(objective):
-    """Limits of 8 N m and a 0.5 N (N m) band bind (the minimum-norm torques reach ~10 N m
-    and leave t ~ 30 N off): the torques stay within both, and, unless the demand had to be
-    relaxed, give the commanded acceleration."""
-    limit, band = 8.0, 0.5
+    """Limits of 11 N m and a 1 N (N m) band bind (the algebraic distribution's torques reach
+    ~17 N m, the minimum-norm ones leave t 25-37 N off): the torques stay within both, and,
+    unless the demand had to be relaxed (2 of the 6 states here), give the commanded
+    acceleration."""
+    limit, band = 11.0, 1.0
     counts = {"limit": 0, "band": 0, "exact": 0}
     for t, x, pose, pose_dot in BOX_STATES:
         controller = _box("optimal_load", objective=objective, torque_limit=limit,
@@ -618,28 +618,36 @@ def test_leader_follower_refuses_chains_without_a_leader(case, reason):
 
 
 def test_lqr_on_a_box_is_exact_at_its_operating_point():
-    """At rest at the operating point with its reference, tau = tau0, which (KKT) holds the
-    box at rest with t = t_d; the design's closed loop is stable."""
-    controller = _box("lqr", operating_point=tuple(BOX_START))
+    """At rest at the operating point (the path's pose at 0.25 s) with its reference, tau =
+    tau0, which (KKT) holds the box at rest with t = t_d; the design's closed loop is stable."""
+    controller = _box_run("lqr")[0]
+    np.testing.assert_allclose(controller.pose0, BOX_PATH.sample(0.25).pose_jet(3)[0],
+                               atol=1e-12)
     assert np.max(controller.closed_loop_poles.real) < 0
     q0, pose0 = controller.q0, controller.pose0
     x = np.concatenate([q0, np.zeros(6), np.zeros(6)])
     desired = np.zeros((4, 3))
     desired[0] = pose0
     np.testing.assert_allclose(controller.feedforward(0.0, desired), controller.tau0, atol=1e-9)
+    # Elsewhere on the path: the feedforward plus K times the (pose, rate) error of x.
+    reference = controller.reference.sample(0.0).third
+    np.testing.assert_allclose(
+        controller.evaluate(0.0, x).torque, controller.feedforward(0.0, reference)
+        + controller.gain @ np.concatenate([reference[0] - pose0, reference[1]]), atol=1e-9)
     accel, internal = _box_response(x, pose0, np.zeros(3), controller.tau0)
     np.testing.assert_allclose(accel, 0.0, atol=1e-9)
     np.testing.assert_allclose(internal, BOX_FORCE, atol=1e-9)
 
 
 _BOX_RUNS: dict = {}
+_BOX_PLANT = ReducedPlant(BOX, torque_limit=100.0)     # one plant: its compiled step is shared
 
 
 def _box_run(name):
     if name not in _BOX_RUNS:
         controller = _box(name, torque_limit=100.0)
-        result = simulate(ReducedPlant(BOX, torque_limit=100.0), controller,
-                          initial_position=tuple(BOX_START), duration=0.3)
+        result = simulate(_BOX_PLANT, controller, initial_position=tuple(BOX_START),
+                          duration=0.3)
         _BOX_RUNS[name] = (controller, result)
     return _BOX_RUNS[name]
 

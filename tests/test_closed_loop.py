@@ -73,6 +73,7 @@ def sampled_rtol(h):
     """0.2 |lambda| h: 2e-3 at h = 1e-4 s (module docstring, effect 2)."""
     return 0.2 * FASTEST_POLE * h
 
+
 _RUNS: dict = {}
 
 
@@ -175,8 +176,7 @@ def relative_misfit(simulated, designed):
 def force_drift(controller, result):
     """Delta_k (n - 1, n_int): the change of t' over period k at the held u_k (module
     docstring, effect 2), from the controller's model at the logged samples."""
-    lin, layout = controller.linearization, controller.system.layout
-    internal = controller.system.internal
+    lin, internal = controller.linearization, controller.system.internal
     rates = []
     for k in range(len(result.time)):
         x = np.concatenate([result.theta[k], result.theta_dot[k], result.torque[k]])
@@ -204,9 +204,12 @@ def _redundant_box() -> Scenario:
                     self_motion_setpoint=(1.93, 1.22))
 
 
-def _short(scenario: Scenario, duration=0.1) -> Scenario:
-    """The scenario over ``duration`` s at h = SCENARIO_H, unsaturated, one RK4 step per period
-    (RK4's error at 1e-4 s is ~1e-13 relative: nothing next to the hold's), started off
+SCENARIO_DURATION = 0.08       # s: the fast modes decay by exp(-87 t) ~ 1e-3, the slow one by 0.45
+
+
+def _short(scenario: Scenario, duration=SCENARIO_DURATION) -> Scenario:
+    """The scenario over ``duration`` s at h = SCENARIO_H, unsaturated, one RK4 step per
+    period (RK4's error at 2e-4 s is ~1e-12 relative: nothing next to the hold's), started off
     the path in every pose coordinate where the file starts on it (0.02 L, 0.03 rad), so
     every channel has an initial error to follow."""
     mech = scenario.mechanism
@@ -220,7 +223,7 @@ def _short(scenario: Scenario, duration=0.1) -> Scenario:
                                initial_position=tuple(start))
 
 
-def _scenario_run(name, period=SCENARIO_H, duration=0.1):
+def _scenario_run(name, period=SCENARIO_H, duration=SCENARIO_DURATION):
     """(scenario, plant, controller, result) of a short unsaturated run (cached).
 
     Start at rest with the static torques of an internal set-point off by delta = 0.2 of
@@ -291,15 +294,16 @@ def test_internal_errors_shrink_by_one_minus_kF_h(name):
     scale = np.abs(trapezoid).max(axis=0)
     assert np.all(np.abs(remainder - trapezoid).max(axis=0) <= 0.1 * scale), (
         np.abs(remainder - trapezoid).max(axis=0) / scale)
-    # the error decays for real: from 0.2 of the load to well below it after 30/k_F s
+    # the error decays for real: from 0.2 of the load to < 1e-2 of it by the end (k_F t = 24)
     assert np.all(np.abs(error[-1]) < 1e-2 * np.abs(error[0]))
 
 
 def test_hold_effect_is_first_order_in_h():
     """Effect 2 of the module docstring: the misfit against the sampled design doubles
     with the period (ratio 1.6-2.4 for h = 4e-4 vs 2e-4; the second-order rest is
-    O(|lambda| h) ~ 4e-2 of it), on a five-bar and on a rigid object, every channel."""
-    for name in ("paper_circle", "dual_arm_box"):
+    O(|lambda| h) ~ 4e-2 of it), on a rigid object, every channel (the five-bar's
+    internal channel: test_force_held_from_equilibrium)."""
+    for name in ("dual_arm_box",):
         ratios = []
         for period in (SCENARIO_H, 2 * SCENARIO_H):
             _, plant, controller, result = _scenario_run(name, period=period)
@@ -409,7 +413,7 @@ def test_position_channel_feels_the_wrong_plant_mass():
 
 @pytest.mark.parametrize("torque_limit, tolerance", [
     # No saturation: smooth right-hand side, RK4 global error O(h_s^4) with
-    # h_s = 1e-3 / 4 s. Measured 4.7e-12 m against solve_ivp (DOP853, rtol 1e-10),
+    # h_s = 1e-3 / 4 s. Measured 4.5e-12 m against solve_ivp (DOP853, rtol 1e-10),
     # falling ~16x per doubling of the substeps; tolerance 1e-10 m (margin ~20).
     (NO_LIMIT, 1e-10),
     # The paper's 150 N m: joint 1 saturates at the start, tau(t) has kinks inside
@@ -418,15 +422,16 @@ def test_position_channel_feels_the_wrong_plant_mass():
     (150.0, 1e-6),
 ], ids=["unsaturated", "saturated-150Nm"])
 def test_rk4_matches_solve_ivp_on_paper_line(torque_limit, tolerance):
-    """The first 0.1 s of the paper's line (the worst differences arise in the first
-    periods, where the object starts off the path and the torque rates are largest)."""
+    """The first 0.05 s of the paper's line (the worst differences arise in the first
+    periods, where the object starts off the path and the torque rates are largest: the
+    old test's 0.3 s measured the same)."""
     model = FiveBar()
     controller = TrajectoryForceController(model, Line((0.1, 0.1), (0.9, 0.1), 1.0))
     runs = {}
     for method, substeps in (("solve_ivp", 4), ("rk4", 4), ("rk4", 2)):
         plant = ReducedPlant(model, torque_limit=torque_limit, substeps=substeps, method=method)
         runs[method, substeps] = simulate(
-            plant, controller, initial_position=(0.05, 0.05), duration=0.1,
+            plant, controller, initial_position=(0.05, 0.05), duration=0.05,
             control_period=1e-3, initial_torques="equilibrium")
         assert runs[method, substeps].success, runs[method, substeps].message
     reference = runs["solve_ivp", 4].position

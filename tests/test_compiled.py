@@ -1,244 +1,482 @@
-"""The compiled control law and closed loop agree with the numpy reference.
+"""The compiled control law, step and closed loop agree with the numpy reference.
 
-The reference is :class:`TrajectoryForceController` (numpy, with its CasADi
-VM Lie derivatives) and :func:`closedchain.simulate` on a
-:class:`ReducedPlant`. The compiled path is generated C from the same model
-functions, with a different but equivalent arithmetic: forward-mode Lie
-derivatives, sin/cos of inverse trig functions rewritten algebraically, a
-Householder solve instead of LAPACK's LU, and FMA contraction. Each of these
-changes results by a few ulps times the conditioning: cond(Phi) stays below
-~1e3 on these states (|sin theta2|, |sin theta4| > 0.2), so differences are
-~1e-13 relative. The tolerance 1e-9 (relative, vector norm per sample, or the
-largest deviation over a trajectory divided by the largest value) leaves a
-margin of 1e4 while any real defect (a wrong sign, a wrong angle branch, a
-missed clip) shows up at 1e-3 or more.
+The reference is :class:`TrajectoryForceController` (its Lie derivatives evaluated by
+CasADi's virtual machine, the outer loop and ``np.linalg.solve`` in numpy) and
+:func:`closedchain.simulate` on a :class:`ReducedPlant`. The compiled path is generated C
+from the SAME symbolic graphs, in a different but equivalent arithmetic: the graph rewrites
+of :func:`optimize` (sin/cos of acos/atan2 made algebraic, shared reciprocals, commutative
+operand order), a Householder solve instead of LAPACK's LU and, with -march=native, FMA
+contraction. Each changes a result by a few roundings times the conditioning of Phi, so
+the differences are ~cond(Phi) * 1e-16; the random states below keep cond(Phi) < 1e5 (it
+is large for the rigid-object chains mostly because Phi's rows mix m and N), i.e.
+differences up to ~1e-11, measured ~1e-13. The law's tolerance 1e-9 (relative, vector
+norm) leaves a margin of 100 at the worst state while a real defect (a wrong sign, a
+missed clip, a wrong mass, a wrong angle branch) shows at 1e-3 or more.
 
-Everything compiles into a fresh cache folder, so the timings of this file
-include compilation (~0.3 s per law, ~0.7 s per closed loop on 2 cores).
+Compilation dominates the cost of this file, so every C library is built once per
+mechanism (module fixtures and the in-process cache), at ``-O0`` unless
+``$CLOSEDCHAIN_CFLAGS`` says otherwise (numerically the same code; -O2 compiles the large
+chains' steps 4x slower on 2 cores), into ``$CLOSEDCHAIN_CACHE_DIR`` or a fresh folder;
+one test builds the paper's loop with the production flags (:data:`DEFAULT_FLAGS`).
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
+import os
 import warnings
-from dataclasses import replace
+from importlib import resources
 
 import casadi as ca
 import numpy as np
 import pytest
 
-from _random_states import LINK_SETS, extended_states, make_model
-from closedchain import (Circle, FiveBar, Line, LinearizingFeedback, ReducedPlant,
-                         TrajectoryForceController, simulate)
-from closedchain.control.compiled import _codegen as compiled
-from closedchain.control.compiled import (CompilationWarning, CompiledController, CompiledLaw,
-                                          forward_linearization, law_function, operation_count,
+from _mechanisms import CASES
+from closedchain import ConstantForce, ReducedPlant, TrajectoryForceController, simulate
+from closedchain.analysis.config import load_scenario
+from closedchain.control.compiled import _codegen
+from closedchain.control.compiled import (DEFAULT_FLAGS, CompilationWarning, CompiledController,
+                                          CompiledLaw, Scan, build_library, compiler_info,
+                                          law_function, operation_count, optimize,
                                           simplify_trigonometry)
+from closedchain.control.controller import condition_number
+from closedchain.control.reference import ChannelReference
 from closedchain.errors import ShapeError, SingularConfigurationError, UnreachableError
+from closedchain.model.closure import Chart, pose_from_joints
+from closedchain.model.statics import assemble
 from closedchain.simulation.compiled_loop import CompiledClosedLoop, simulate_compiled
-from closedchain.trajectories import CallableTrajectory
+from closedchain.simulation.compiled_step import (StepLayout, compiled_start, start_function,
+                                                  step_function, step_library)
+from closedchain.simulation.simulate import start_state
+from closedchain.trajectories import Hold, Line
 
-RTOL = 1e-9
-#: (link lengths (l0..l4), elbow signs, object mass): paper, two unequal sets, all four modes.
-PARAMETER_SETS = (
-    (LINK_SETS[0], (-1, 1), 10.0),
-    (LINK_SETS[1], (1, -1), 7.5),
-    (LINK_SETS[2], (1, 1), 12.0),
-    (LINK_SETS[1], (-1, -1), 10.0),
-)
-PAPER_LINE = (Line((0.1, 0.1), (0.9, 0.1), 1.0), (0.05, 0.05), 1.0)
-PAPER_CIRCLE = (Circle((0.5, 1.55), 0.25, 2.0), (0.8, 1.55), 2.0)
+RTOL = 1e-9            # compiled law vs numpy law (module docstring)
+RTOL_LOOP = 1e-10      # compiled loop vs simulate, largest deviation / largest value
+RTOL_SAME = 1e-12      # two evaluations of one graph (rewritten or not, C or VM)
+COND_MAX = 1e5         # random states with a worse cond(Phi) are skipped
+FAILURE_TAIL = 5       # samples before a failure left out of the array comparison
+SCENARIOS = sorted(p.name[:-5] for p in (resources.files("closedchain") / "scenarios").iterdir()
+                   if p.name.endswith(".toml"))
 
 
 @pytest.fixture(scope="module", autouse=True)
-def fresh_cache(tmp_path_factory):
-    """Compile into an empty cache folder (timings include compilation)."""
+def compile_settings(tmp_path_factory):
+    """-O0 and a fresh cache folder unless the environment chooses (module docstring)."""
     patch = pytest.MonkeyPatch()
-    patch.setenv("CLOSEDCHAIN_CACHE_DIR", str(tmp_path_factory.mktemp("closedchain-cache")))
+    if not os.environ.get("CLOSEDCHAIN_CACHE_DIR"):
+        patch.setenv("CLOSEDCHAIN_CACHE_DIR", str(tmp_path_factory.mktemp("closedchain-cache")))
+    if not os.environ.get("CLOSEDCHAIN_CFLAGS"):
+        patch.setenv("CLOSEDCHAIN_CFLAGS", "-O0")
     yield
     patch.undo()
 
 
-def _reference_controller(model, reference, force):
-    """The numpy controller with the given Cartesian sample and force set-point at every t."""
-    trajectory = CallableTrajectory(lambda t: (reference[0:2], reference[2:4], reference[4:6],
-                                               reference[6:8]))
-    return TrajectoryForceController(model, trajectory,
-                                     force_setpoint=lambda t: (force[0:2], force[2:4]))
+# ------------------------------------------------------------------ mechanisms and states
+def _case_controller(name):
+    mechanism, s0 = CASES[name][0](), CASES[name][1]
+    chart = Chart(mechanism)
+    q, pose = chart.configuration(s0)
+    controller = TrajectoryForceController(
+        mechanism, Hold(tuple(float(v) for v in pose[0:2])),
+        force_setpoint=ConstantForce(tuple([0.0] * mechanism.internal_count)),
+        self_motion_setpoint=[q[mechanism.joint_index(j)] for j in mechanism.self_motion] or None)
+    return mechanism, s0, controller
 
 
-def _random_cases(model, rng, n):
-    """n (x, reference, force): states from the tests' sampler, desired points reachable."""
-    states = extended_states(model, rng, n)
-    targets = extended_states(model, rng, n)   # their object positions are reachable
-    cases = []
-    for x, target in zip(states, targets):
-        reference = np.concatenate([model.object_position(target[0:2]), rng.normal(0, 1, 6)])
-        cases.append((x, reference, rng.normal(0, 2, 4)))
-    return cases
+def _scenario_controller(name):
+    scenario = load_scenario(resources.files("closedchain") / "scenarios" / f"{name}.toml")
+    plant, controller = scenario.build()
+    mechanism = controller.system.mechanism
+    q, pose = assemble(mechanism, scenario.initial_position, scenario.initial_self_motion)
+    return mechanism, np.array(Chart(mechanism).from_configuration(list(q), list(pose))), controller
 
 
-def _relative(actual, expected):
-    return float(np.max(np.abs(np.asarray(actual) - expected)) / np.max(np.abs(expected)))
+_CONTROLLERS: dict = {}
 
 
-@pytest.mark.parametrize("lengths, signs, mass", PARAMETER_SETS)
-def test_law_matches_reference_at_random_states(lengths, signs, mass):
-    model = make_model(lengths, signs, mass=mass)
-    law = CompiledLaw(model)
+def controller_of(kind, name):
+    """(mechanism, chart point s0, controller) of a CASES entry or a shipped scenario."""
+    if (kind, name) not in _CONTROLLERS:
+        _CONTROLLERS[kind, name] = (_case_controller if kind == "case" else
+                                    _scenario_controller)(name)
+    return _CONTROLLERS[kind, name]
+
+
+def _length_scale(mechanism) -> float:
+    return min(arm.reach for arm in mechanism.arms)
+
+
+def random_states(mechanism, s0, controller, rng, n):
+    """n (x, reference vector, ChannelReference, cond(Phi)) near the chart point s0: chart
+    coordinates perturbed (2 % of the shortest arm's reach, 0.05 rad), random rates and
+    torques, desired outputs near the state's outputs, random derivatives and set-points;
+    states with cond(Phi) >= COND_MAX skipped."""
+    chart, system = Chart(mechanism), controller.system
+    length = _length_scale(mechanism)
+    scale = np.array([0.02 * length if c in ("x", "y") else 0.05 for c in chart.names])
+    torque = 5.0 * length
+    layout = controller.linearization.layout
+    out = []
+    while len(out) < n:
+        s = s0 + rng.normal(scale=scale)
+        try:
+            q, pose = chart.configuration(s)
+        except UnreachableError:
+            continue
+        q_dot, _ = chart.rates(q, pose, rng.normal(scale=10.0 * scale))
+        x = np.concatenate([q, np.asarray(q_dot, float), rng.normal(scale=torque,
+                                                                    size=len(q))])
+        phi, _, z = controller.linearization.evaluate(x)
+        cond = condition_number(phi)
+        if not cond < COND_MAX:
+            continue
+        third = np.vstack([z[layout.third[:, 0]] + rng.normal(scale=0.01, size=len(
+            system.third_order)), rng.normal(size=(3, len(system.third_order)))])
+        internal = rng.normal(scale=torque, size=(2, len(system.internal)))
+        reference = ChannelReference(third, internal, sample=None)
+        out.append((x, reference.vector(), reference, cond))
+    return out
+
+
+def _relative(actual, expected, scale: float = 0.0) -> float:
+    """Largest deviation over the largest value (or ``scale`` where that is larger)."""
+    actual, expected = np.asarray(actual, float), np.asarray(expected, float)
+    return float(np.max(np.abs(actual - expected), initial=0.0)
+                 / max(np.max(np.abs(expected), initial=0.0), scale, 1e-300))
+
+
+LAW_CASES = [("case", name) for name in sorted(CASES)] + [("scenario", n) for n in SCENARIOS]
+
+
+# ------------------------------------------------------------------ the law
+@pytest.mark.parametrize("kind, name", LAW_CASES, ids=[f"{k}-{n}" for k, n in LAW_CASES])
+def test_law_matches_reference_at_random_states(kind, name):
+    mechanism, s0, controller = controller_of(kind, name)
+    law = CompiledLaw(controller)
     assert law.kind == "c-extension", law.library.message
-    rng = np.random.default_rng(11)
-    for x, reference, force in _random_cases(model, rng, 100):
-        expected = _reference_controller(model, reference, force).evaluate(0.0, x)
-        u, cond_phi, cond_gamma = law.evaluate(x, reference, force)
-        assert np.linalg.norm(u - expected.u) <= RTOL * np.linalg.norm(expected.u)
-        np.testing.assert_array_equal(law(x, reference, force), u)
-        # cond_2 <= ||Phi||_F ||Phi^-1||_F <= 4 cond_2 (n = 4)
-        assert expected.condition_number * (1 - RTOL) <= cond_phi
-        assert cond_phi <= 4.0 * expected.condition_number * (1 + RTOL)
-        gamma = model.left_arm.jacobian(model.left_arm.inverse_kinematics(reference[0:2]))
-        assert cond_gamma == pytest.approx(np.linalg.cond(gamma), rel=RTOL)
+    n = mechanism.joint_count
+    worst = 0.0
+    for x, vector, reference, cond in random_states(mechanism, s0, controller,
+                                                     np.random.default_rng(11), 25):
+        phi, drift, z = controller.linearization.evaluate(x)
+        expected, _ = controller.law(x, reference, phi, drift, z)
+        u, cond_phi = law.evaluate(x, vector)
+        worst = max(worst, np.linalg.norm(u - expected) / np.linalg.norm(expected))
+        np.testing.assert_array_equal(law(x, vector), u)
+        # cond_2 <= ||Phi||_F ||Phi^-1||_F <= n cond_2
+        assert cond * (1 - RTOL) <= cond_phi <= n * cond * (1 + RTOL)
+    assert worst <= RTOL, worst
 
 
-def test_forward_lie_derivatives_match_io_linearize():
-    """forward_linearization (jtimes) gives io_linearize's Phi, drift and z."""
-    for lengths, signs, mass in PARAMETER_SETS[:2]:
-        model = make_model(lengths, signs, mass=mass)
-        x = ca.SX.sym("x", 8)
-        forward = ca.Function("forward", [x], list(forward_linearization(model, x)))
-        reference = LinearizingFeedback(model)
-        for state in extended_states(model, np.random.default_rng(3), 30):
-            for actual, expected in zip(forward(state), reference.evaluate(state)):
-                actual = np.asarray(actual).reshape(np.shape(expected))
-                assert _relative(actual, expected) <= 1e-12
+def test_singular_state_raises_like_the_reference():
+    mechanism, _, controller = controller_of("case", "five_bar")
+    law = CompiledLaw(controller)
+    q = np.array(Chart(mechanism).configuration([1.0, 1e-7])[0])   # left elbow stretched
+    x = np.concatenate([q, np.zeros(4), np.ones(4)])
+    vector = np.zeros(law.reference_size)
+    phi, _, _ = controller.linearization.evaluate(x)
+    with pytest.raises(SingularConfigurationError) as expected:
+        controller.check_conditioning(0.0, x, phi)
+    with pytest.raises(SingularConfigurationError) as raised:
+        law(x, vector)
+    assert str(raised.value) == str(expected.value)
+    with pytest.raises(ShapeError):
+        law(np.zeros(11), vector)
+    with pytest.raises(ShapeError):
+        law(x, np.zeros(law.reference_size + 1))
 
 
-def test_trig_simplification_keeps_values_and_drops_closure_angles():
-    model = make_model(LINK_SETS[1], (1, -1))
-    plain = law_function(model, simplify=False)
+@pytest.mark.parametrize("name", ["paper_circle", "dual_arm_box"])
+def test_compiled_controller_is_a_drop_in(name):
+    mechanism, s0, controller = controller_of("scenario", name)
+    twin = CompiledController.from_controller(controller)
+    rng = np.random.default_rng(8)
+    for t, (x, _, _, _) in zip(np.linspace(0, 1, 8),
+                               random_states(mechanism, s0, controller, rng, 8)):
+        expected = controller(t, x)
+        assert np.linalg.norm(twin(t, x) - expected) <= RTOL * np.linalg.norm(expected)
+    scenario = load_scenario(resources.files("closedchain") / "scenarios" / f"{name}.toml")
+    plant, _ = scenario.build()
+    kwargs = dict(initial_position=scenario.initial_position, duration=0.05,
+                  control_period=scenario.control_period)
+    runs = [simulate(plant, c, **kwargs) for c in (controller, twin)]
+    for field in ("pose", "torque", "torque_rate", "internal"):
+        assert _relative(getattr(runs[1], field), getattr(runs[0], field)) <= RTOL, field
+
+
+# ------------------------------------------------------------------ graph rewriting
+def test_rewrites_keep_values_and_remove_the_closure_angles():
+    """optimize: same values (each rule an identity, rounding only); the plant's closure
+    angles (acos, atan2 of the right arm's inverse kinematics at each of the 16 RK4 stages)
+    leave the step, except the three that the observed joint angles q themselves need;
+    the law's 47 divisions share 9 denominators (a reciprocal each); the box's law merges
+    commuted products."""
+    mechanism, s0, controller = controller_of("case", "five_bar")
+    plant = ReducedPlant(mechanism, torque_limit=150.0)
+    plain, simple = step_function(plant, controller, simplify=False), step_function(plant,
+                                                                                   controller)
+    before, after = operation_count(plain)["by_op"], operation_count(simple)["by_op"]
+    assert (before["ACOS"], before["ATAN2"]) == (16, 32)
+    assert (after["ACOS"], after["ATAN2"]) == (1, 2)
+    assert after["SIN"] + after["COS"] < before["SIN"] + before["COS"]
+    layout, rng = StepLayout.of(plant), np.random.default_rng(5)
+    for x, vector, _, _ in random_states(mechanism, s0, controller, rng, 10):
+        chart_state = np.concatenate([x[0:2], x[4:6], x[8:12]])   # the left arm is the chart
+        p = layout.parameters_of(10.0, 1e-3, rng.normal(scale=1e-3, size=8))[0]
+        for a, b in zip(plain(chart_state, vector, p), simple(chart_state, vector, p)):
+            assert _relative(b, a) <= RTOL_SAME
+    law_plain, law_simple = law_function(controller, simplify=False), law_function(controller)
+    assert operation_count(law_simple)["division"] < operation_count(law_plain)["division"] / 3
+    for x, vector, _, _ in random_states(mechanism, s0, controller, rng, 10):
+        for a, b in zip(law_plain(x, vector), law_simple(x, vector)):
+            assert _relative(b, a) <= RTOL_SAME
+    _, _, box = controller_of("case", "dual_arm_box")
+    box_law = law_function(box, simplify=False)
+    assert (operation_count(optimize(box_law))["arithmetic"]
+            < operation_count(optimize(box_law, ("trig", "reciprocals")))["arithmetic"])
+
+
+def test_trig_rule_identities():
+    """Each trig rule on a small graph, numerically (including the angle sums and signs)."""
+    c, y, x = ca.SX.sym("c"), ca.SX.sym("y"), ca.SX.sym("x")
+    a, b = ca.acos(c), ca.atan2(y, x)
+    exprs = ca.vertcat(ca.sin(a), ca.cos(a), ca.sin(b), ca.cos(b), ca.sin(a + b),
+                       ca.cos(a - b), ca.sin(-a), ca.cos(-1.0 * b), ca.sin(x))
+    plain = ca.Function("f", [c, y, x], [exprs])
     simple = simplify_trigonometry(plain)
-    before, after = operation_count(plain), operation_count(simple)
-    # the right arm's closure angles (acos, two atan2) only feed sin/cos: they vanish;
-    # the desired left-arm angles remain (the position error needs them)
-    assert after["by_op"].get("ACOS", 0) == 1 and after["by_op"].get("ATAN2", 0) == 2
-    assert before["by_op"]["ACOS"] == 2 and after["transcendental"] < before["transcendental"]
-    for x, reference, force in _random_cases(model, np.random.default_rng(5), 20):
-        for a, b in zip(plain(x, reference, force), simple(x, reference, force)):
-            assert _relative(np.asarray(a), np.asarray(b)) <= 1e-12
+    ops = operation_count(simple)["by_op"]
+    assert ops.get("SIN", 0) == 1 and "COS" not in ops and "ACOS" not in ops   # only sin(x)
+    for values in ((0.3, 0.5, -1.2), (-0.9, -2.0, 0.1), (0.99, 1e-3, 3.0)):
+        np.testing.assert_allclose(np.ravel(simple(*values)), np.ravel(plain(*values)),
+                                   rtol=1e-14, atol=1e-15)
+    with pytest.raises(ValueError, match="unknown rules"):
+        optimize(plain, ("fast",))
 
 
-def _paper_runs(trajectory, start, duration, plant_mass=10.0, substeps=4):
-    model = FiveBar()
-    plant = ReducedPlant(replace(model, object_mass=plant_mass), torque_limit=150.0,
-                         substeps=substeps)
-    controller = TrajectoryForceController(model, trajectory)
-    reference = simulate(plant, controller, initial_position=start, duration=duration)
-    fast = simulate_compiled(plant, controller, initial_position=start, duration=duration)
+# ------------------------------------------------------------------ scans and libraries
+def _toy():
+    x, r, p = ca.SX.sym("x", 2), ca.SX.sym("r", 3), ca.SX.sym("p")
+    return ca.Function("toy", [x, r, p], [0.9 * x + r[0:2] * p, ca.sin(x[0]) * r[2],
+                                          ca.vertcat(x[1], r[1])])
+
+
+@pytest.mark.parametrize("backend", ["c", "vm"])
+def test_scan_is_mapaccum_and_fold_of_any_length(backend, tmp_path):
+    toy = _toy()
+    library = build_library([toy], backend=backend, directory=tmp_path,
+                            scans=[Scan("every", "toy"), Scan("last", "toy", keep=False)])
+    rng = np.random.default_rng(0)
+    x0 = np.array([1.0, -2.0])
+    for n in (1, 2, 7):
+        r, p = rng.normal(size=(n, 3)), rng.normal(size=(n, 1))
+        expected = toy.mapaccum(n)(x0, r.T, p.T)
+        got = library.fast["every"](x0, r, p)
+        for a, b in zip(got, expected):
+            np.testing.assert_allclose(a, np.asarray(b).T, rtol=1e-15, atol=1e-15)
+        np.testing.assert_allclose(library.fast["last"](x0, r, p), got[0][-1], rtol=1e-15)
+    assert [a.shape for a in library.fast["every"](x0, np.zeros((0, 3)), np.zeros((0, 1)))] == \
+        [(0, 2), (0, 1), (0, 2)]
+    np.testing.assert_array_equal(library.fast["last"](x0, np.zeros((0, 3)), np.zeros((0, 1))),
+                                  x0)
+    with pytest.raises(ShapeError):
+        library.fast["every"](x0, np.zeros((3, 3)), np.zeros((2, 1)))
+
+
+def test_library_cache_and_compiler_info(tmp_path, monkeypatch):
+    info = compiler_info()
+    assert set(info) == {"compiler", "version", "flags", "cpu"} and info["compiler"]
+    assert info["flags"] == os.environ["CLOSEDCHAIN_CFLAGS"].split()
+    monkeypatch.setattr(_codegen, "_LOADED", {})
+    first = build_library([_toy()], directory=tmp_path)
+    assert not first.cached and first.compile_seconds > 0
+    assert build_library([_toy()], directory=tmp_path) is first          # in this process
+    monkeypatch.setattr(_codegen, "_LOADED", {})
+    again = build_library([_toy()], directory=tmp_path)
+    assert again.cached and again.compile_seconds == 0.0                 # from the disk cache
+
+
+def test_vm_fallback_gives_the_same_numbers():
+    mechanism, s0, controller = controller_of("case", "dual_arm_box")
+    c_law, vm_law = CompiledLaw(controller), CompiledLaw(controller, backend="vm")
+    assert (c_law.kind, vm_law.kind) == ("c-extension", "vm")
+    for x, vector, _, _ in random_states(mechanism, s0, controller, np.random.default_rng(2),
+                                         10):
+        for a, b in zip(c_law.evaluate(x, vector), vm_law.evaluate(x, vector)):
+            assert _relative(a, b) <= RTOL_SAME
+    scenario = load_scenario(resources.files("closedchain") / "scenarios" / "paper_line.toml")
+    plant, line = scenario.build()
+    runs = [CompiledClosedLoop(plant, line, backend=backend).simulate(
+        initial_position=scenario.initial_position, duration=0.1) for backend in ("c", "vm")]
+    for field in ("pose", "torque", "torque_rate", "wrenches", "internal"):
+        assert _relative(getattr(runs[1], field), getattr(runs[0], field)) <= RTOL_SAME, field
+
+
+def test_no_compiler_falls_back_with_a_warning(monkeypatch):
+    _, _, controller = controller_of("case", "five_bar")
+    monkeypatch.setattr(_codegen, "_compiler", lambda: None)
+    monkeypatch.setattr(_codegen, "_LOADED", {})
+    with pytest.warns(CompilationWarning, match="no C compiler"):
+        law = CompiledLaw(controller)
+    assert law.kind == "vm"
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(RuntimeError, match="no C compiler"):
+            CompiledLaw(controller, backend="c")
+
+
+# ------------------------------------------------------------------ the start
+@pytest.mark.parametrize("name", sorted(CASES))
+def test_start_state_matches_reference(name):
+    """The compiled equilibrium start (chart state at rest, static torques) against
+    :func:`start_state` at random poses near the case's start, and its errors."""
+    mechanism, s0, controller = controller_of("case", name)
+    plant = ReducedPlant(mechanism, torque_limit=1e6)
+    start = build_library([start_function(plant, controller)]).fast["start"]
+    rng = np.random.default_rng(4)
+    force = rng.normal(size=mechanism.internal_count)
+    forced = dataclasses.replace(controller, force_setpoint=ConstantForce(tuple(force)))
+    checked = 0
+    for x, _, _, _ in random_states(mechanism, s0, controller, rng, 6):
+        q = list(x[0:mechanism.joint_count])
+        pose = np.array(pose_from_joints(mechanism, q), float)
+        motion = [q[mechanism.joint_index(j)] for j in mechanism.self_motion]
+        got = compiled_start(start, plant, lambda: forced, pose, motion, force)
+        reference = plant.reset(*start_state(plant, forced, pose, self_motion=motion))
+        expected = np.concatenate([reference.state, reference.tau])
+        assert _relative(got, expected) <= RTOL
+        checked += 1
+    assert checked == 6
+    far = np.zeros(mechanism.object.pose_size)
+    far[0:2] = 9.0 * _length_scale(mechanism)
+    with pytest.raises(UnreachableError) as expected:
+        start_state(plant, forced, far, self_motion=motion)
+    with pytest.raises(UnreachableError) as raised:
+        compiled_start(start, plant, lambda: forced, far, motion, force)
+    assert str(raised.value) == str(expected.value)
+
+
+# ------------------------------------------------------------------ the closed loop
+def _scenario(name, **changes):
+    scenario = load_scenario(resources.files("closedchain") / "scenarios" / f"{name}.toml")
+    return dataclasses.replace(scenario, **changes) if changes else scenario
+
+
+def _compare_runs(scenario, duration, plant=None, controller=None, *, tail: int = 0):
+    built_plant, built_controller = scenario.build()
+    plant, controller = plant or built_plant, controller or built_controller
+    kwargs = dict(initial_position=scenario.initial_position, duration=duration,
+                  control_period=scenario.control_period,
+                  self_motion=scenario.initial_self_motion)
+    reference = simulate(plant, controller, **kwargs)
+    fast = simulate_compiled(plant, controller, **kwargs)
+    assert (fast.status, fast.message) == (reference.status, reference.message)
+    assert fast.time.shape == reference.time.shape
+    good = np.arange(len(reference.time)) < len(reference.time) - tail
+    fast, reference = _samples(fast, good), _samples(reference, good)
+    # the internal coordinates are differences of the wrenches (a squeeze held at 0 N is
+    # ~1e-6 N of ~100 N wrenches): their rounding is relative to the wrenches
+    scales = {"internal": np.max(np.abs(reference.wrenches))}
+    for field in ("pose", "pose_rate", "pose_desired", "pose_rate_desired", "theta",
+                  "theta_dot", "torque", "torque_rate", "wrenches", "internal",
+                  "internal_desired"):
+        assert _relative(getattr(fast, field), getattr(reference, field),
+                         scales.get(field, 0.0)) <= RTOL_LOOP, field
+    ratio = fast.condition_number / reference.condition_number     # the documented bound
+    n = plant.model.joint_count
+    assert np.all(ratio >= 1 - RTOL) and np.all(ratio <= n * (1 + RTOL))
     return reference, fast
 
 
-@pytest.mark.parametrize("case, plant_mass, substeps", [
-    (PAPER_LINE, 10.0, 4), (PAPER_CIRCLE, 10.0, 4), (PAPER_LINE, 15.0, 2)],
-    ids=["line", "circle", "line-mass-mismatch-2-substeps"])
-def test_trajectories_match_reference(case, plant_mass, substeps):
-    reference, fast = _paper_runs(*case, plant_mass=plant_mass, substeps=substeps)
-    assert reference.success and fast.success, (reference.message, fast.message)
-    assert fast.time.shape == reference.time.shape
-    assert np.max(np.abs(reference.torque)) == 150.0   # saturation is exercised
-    for name in ("position", "velocity", "theta", "theta_dot", "torque", "torque_rate",
-                 "force_left", "force_right", "interaction_force", "position_desired",
-                 "interaction_force_desired"):
-        assert _relative(getattr(fast, name), getattr(reference, name)) <= RTOL, name
-    ratio = fast.condition_number / reference.condition_number   # the documented bound
-    assert np.all(ratio >= 1 - RTOL) and np.all(ratio <= 4 * (1 + RTOL))
+def _samples(result, keep):
+    """``result`` with the samples ``keep`` (a boolean mask) only."""
+    arrays = {f.name: getattr(result, f.name)[keep] for f in dataclasses.fields(result)
+              if isinstance(getattr(result, f.name), np.ndarray)
+              and getattr(result, f.name).shape[:1] == keep.shape}
+    return dataclasses.replace(result, **arrays)
+
+
+def _distinct_scenarios() -> list[str]:
+    """The shipped scenarios, one of each run (sweep_line is paper_line with a [sweep])."""
+    seen, names = [], []
+    for name in SCENARIOS:
+        run = dataclasses.replace(_scenario(name), name="")
+        if run not in seen:
+            seen.append(run)
+            names.append(name)
+    return names
+
+
+@pytest.mark.parametrize("name", _distinct_scenarios())
+def test_compiled_loop_matches_simulate_on_every_scenario(name):
+    """Every shipped scenario: the paper's line for its whole second (the torque clip is
+    exercised), the others for 0.3 s (the reference loop is Python: ~2 ms per sample for
+    the six-joint chains)."""
+    scenario = _scenario(name)
+    reference, _ = _compare_runs(scenario, 1.0 if name == "paper_line" else 0.3)
+    assert reference.success, reference.message
+    if name == "paper_line":
+        assert np.max(np.abs(reference.torque)) == 150.0
+
+
+def test_mass_mismatch_and_two_substeps():
+    """The plant heavier than the controller's model (the mass is a runtime input of the
+    step) and 2 RK4 substeps (compiled in: a second library)."""
+    scenario = _scenario("paper_line")
+    plant = ReducedPlant(dataclasses.replace(scenario.mechanism, object=dataclasses.replace(
+        scenario.mechanism.object, mass=15.0)), torque_limit=150.0, substeps=2)
+    reference, _ = _compare_runs(scenario, 0.6, plant=plant)
+    assert reference.success and np.max(np.abs(reference.torque)) == 150.0
+
+
+def test_production_flags_give_the_same_run():
+    """The paper's loop compiled with DEFAULT_FLAGS (-O2 -march=native: FMA contraction)
+    against this file's build, which the other tests compare with simulate (rounding
+    only, through a stable loop)."""
+    scenario = _scenario("paper_line")
+    plant, controller = scenario.build()
+    loop = CompiledClosedLoop(plant, controller)
+    production = build_library([step_function(plant, controller)], flags=DEFAULT_FLAGS,
+                               scans=[Scan("rollout", "step")])
+    assert production.flags == DEFAULT_FLAGS == ("-O2", "-march=native")
+    x0 = loop.initial_state(scenario.initial_position)
+    references = loop.table(601)[0]
+    p = loop.layout.parameters_of(10.0, 1e-3, samples=601)
+    fast = loop.rollout(x0, references, p)
+    other = production.fast["rollout"](x0, references, p)
+    for a, b in zip(other, (fast.states[1:], fast.u, fast.cond, fast.observed)):
+        assert _relative(np.asarray(a)[:len(b)].reshape(np.shape(b)), b) <= RTOL_LOOP
 
 
 @pytest.mark.parametrize("line", [
     Line((0.5, 1.2), (0.5, 2.3), 0.5),      # the desired point leaves the left arm's reach
     Line((-0.5, 0.5), (-1.1, 0.2), 0.5),    # the right arm is dragged through its stretched pose
 ], ids=["desired-unreachable", "plant-non-finite"])
-def test_failure_is_reported_like_the_reference(line):
-    """A failing run stops at the same sample with the same status and message."""
-    model = FiveBar()
-    plant = ReducedPlant(model, torque_limit=150.0)
-    controller = TrajectoryForceController(model, line)
-    kwargs = dict(initial_position=line.start, duration=0.5)
-    reference = simulate(plant, controller, **kwargs)
-    fast = simulate_compiled(plant, controller, **kwargs)
+def test_five_bar_failure_is_reported_like_the_reference(line):
+    """A failing run stops at the same sample with the same status and message; the
+    arrays agree up to the last samples before the failure (where the plant heads through
+    a stretched pose and its state, and every rounding difference with it, grows ~10x per
+    control period: measured 1e-14 five samples before, 1e-9 at the last one)."""
+    scenario = _scenario("paper_line", trajectory=line, initial_position=line.start)
+    reference, _ = _compare_runs(scenario, 0.5, tail=FAILURE_TAIL)
     assert not reference.success
-    assert (fast.status, fast.message) == (reference.status, reference.message)
-    assert fast.time.shape == reference.time.shape
-    assert _relative(fast.torque, reference.torque) <= RTOL
 
 
-def test_singular_state_raises_like_the_reference():
-    model = FiveBar()
-    law = CompiledLaw(model)
-    x = np.array([1.0, 1e-5, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0])     # left elbow nearly stretched
-    reference, force = np.array([0.5, 1.0, 0, 0, 0, 0, 0, 0]), np.array([1.0, 1.5, 0, 0])
-    with pytest.raises(SingularConfigurationError):
-        _reference_controller(model, reference, force).evaluate(0.0, x)
-    with pytest.raises(SingularConfigurationError):
-        law(x, reference, force)
-    with pytest.raises(ShapeError):
-        law(np.zeros(7), reference, force)
+def test_box_failure_is_reported_like_the_reference():
+    """The box pulled out of the arms' reach mid-run: the same failing sample and message
+    (arrays as in the five-bar's failures)."""
+    scenario = _scenario("dual_arm_box", trajectory=Line((0.0, 0.6), (0.0, 1.4), 0.5))
+    reference, _ = _compare_runs(scenario, 0.4, tail=FAILURE_TAIL)
+    assert not reference.success and 0.1 < reference.time[-1] < 0.4
 
 
-def test_compiled_controller_is_a_drop_in():
-    model = FiveBar()
-    trajectory, start, _ = PAPER_CIRCLE
-    controller = TrajectoryForceController(model, trajectory)
-    twin = CompiledController.from_controller(controller)
-    for t, x in zip(np.linspace(0, 2, 10), extended_states(model, np.random.default_rng(8), 10)):
-        expected = controller(t, x)
-        assert np.linalg.norm(twin(t, x) - expected) <= RTOL * np.linalg.norm(expected)
-    # through the Controller protocol, in the reference loop
-    plant = ReducedPlant(model, torque_limit=150.0)
-    runs = [simulate(plant, c, initial_position=start, duration=0.1) for c in (controller, twin)]
-    for name in ("position", "torque", "torque_rate"):
-        assert _relative(getattr(runs[1], name), getattr(runs[0], name)) <= RTOL, name
-
-
-def test_vm_fallback_gives_the_same_numbers():
-    model = make_model(LINK_SETS[2], (1, 1), mass=12.0)
-    c_law, vm_law = CompiledLaw(model), CompiledLaw(model, backend="vm")
-    assert (c_law.kind, vm_law.kind) == ("c-extension", "vm")
-    for x, reference, force in _random_cases(model, np.random.default_rng(2), 30):
-        for a, b in zip(c_law.evaluate(x, reference, force), vm_law.evaluate(x, reference, force)):
-            assert _relative(np.asarray(a), np.asarray(b)) <= 1e-12
-    trajectory, start, _ = PAPER_LINE
-    plant, controller = ReducedPlant(FiveBar()), TrajectoryForceController(FiveBar(), trajectory)
-    runs = [CompiledClosedLoop(plant, controller, backend=backend).simulate(
-        initial_position=start, duration=0.3) for backend in ("c", "vm")]
-    for name in ("position", "torque", "torque_rate", "force_left"):
-        assert _relative(getattr(runs[1], name), getattr(runs[0], name)) <= 1e-12, name
-
-
-def test_no_compiler_falls_back_with_a_warning(monkeypatch):
-    monkeypatch.setattr(compiled, "_compiler", lambda: None)
-    compiled._LOADED.clear()
-    with pytest.warns(CompilationWarning, match="no C compiler"):
-        law = CompiledLaw(FiveBar())
-    assert law.kind == "vm"
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        with pytest.raises(RuntimeError, match="no C compiler"):
-            CompiledLaw(FiveBar(), backend="c")
-
-
-@pytest.mark.parametrize("lengths, signs, mass", PARAMETER_SETS[1:3])
-def test_start_state_matches_reference(lengths, signs, mass):
-    """The compiled equilibrium start (theta1 wrapped, static torques) and its errors."""
-    model = make_model(lengths, signs, mass=mass)
-    plant = ReducedPlant(model, torque_limit=1e6)
-    controller = TrajectoryForceController(model, PAPER_LINE[0])
+def test_unreachable_start_raises_like_the_reference():
+    scenario = _scenario("dual_arm_box")
+    plant, controller = scenario.build()
     loop = CompiledClosedLoop(plant, controller)
-    for target in extended_states(model, np.random.default_rng(4), 10):
-        position = model.object_position(target[0:2])
-        theta = model.inverse_kinematics(position)[0:2]
-        for choice in ("equilibrium", "zero"):
-            tau = (model.equilibrium_torques(theta, (1.0, 1.5)) if choice == "equilibrium"
-                   else np.zeros(4))
-            expected = np.concatenate([theta, np.zeros(2), tau])
-            assert _relative(loop.initial_state(position, choice), expected) <= RTOL
-    with pytest.raises(UnreachableError):
-        loop.initial_state((5.0, 5.0))
+    with pytest.raises(UnreachableError) as expected:
+        simulate(plant, controller, initial_position=(3.0, 0.5, 0.0), duration=0.1)
+    with pytest.raises(UnreachableError) as raised:
+        loop.simulate(initial_position=(3.0, 0.5, 0.0), duration=0.1)
+    assert str(raised.value) == str(expected.value)
+    assert math.isclose(loop.layout.parameters_of(2.0, 1e-3)[0, 1], 1e-3)

@@ -15,7 +15,7 @@ from closedchain.analysis.config import load_scenario
 AMPLITUDE, FREQUENCY = 5.0, 2.0   # N, Hz
 OMEGA = 2 * np.pi * FREQUENCY
 K_F = 300.0                       # 1/s, the force gain of both runs
-DURATION = 0.5                    # s: one period of the set-point after 0 s
+DURATION = 0.35                   # s: the lag window [0.2, 0.35] s holds a peak of |cos w t|
 
 
 def setpoint(t):
@@ -68,7 +68,7 @@ def test_force_follows_a_moving_setpoint_with_feedforward():
     # Without dF_d/dt fed forward a first-order loop lags by |F_d'| / k_F = A w / 300 = 0.21 N.
     # With it, only the zero-order hold drives the error: the drift of d/dt(D tau) within a
     # period while the arms accelerate (the same floor as with a constant set-point, ~7 mN on
-    # the paper's line) plus |F_d''| h / k_F ~ 3e-3 N; measured 0.011 N. Asserted: the
+    # the paper's line) plus |F_d''| h / k_F ~ 3e-3 N; measured 0.011 N (0.05 of the lag). Asserted: the
     # feedforward removes at least 90 % of the lag. The lag's magnitude |(sin, cos)| is
     # constant, so its maximum after the 0.2 s transient (60 samples of the decay
     # exp(-k_F t)) is the predicted one.
@@ -82,11 +82,10 @@ def test_force_follows_a_moving_setpoint_with_feedforward():
 def test_tension_follows_a_moving_setpoint_on_a_rigid_box():
     # The same budget on the box (1 kg links, rigid grasps, the virtual-linkage tension):
     # without feedforward the tension lags by |t_d'| / k_F = A w |cos w t| / 300, at most
-    # 0.21 N (reached in the window at t = 0.5 s); with it the hold's floor is far lower
-    # (the box's arms move slowly: |u| ~ 2e3 N m/s; measured ~1e-4 N after the start,
-    # whose offset from the path and internal error decay within ~0.1 s).
+    # 0.21 N (reached in the window at t = 0.25 s); with it only the hold's floor is left
+    # (measured 1.3e-3 N over the whole run, start included). Asserted as above.
     with_ff = _box_force_error(box_setpoint)
     lag = _box_force_error(box_without_feedforward)
     predicted_lag = AMPLITUDE * OMEGA / K_F
-    assert with_ff[100:].max() < 0.1 * predicted_lag
+    assert with_ff.max() < 0.1 * predicted_lag
     assert 0.8 * predicted_lag < lag[200:].max() < 1.2 * predicted_lag

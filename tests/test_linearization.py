@@ -25,8 +25,8 @@ R = (4 D(eps/2) - D(eps)) / 3 of the central difference D):
 
 Both are measured relative to the size of what the difference resolves, |v_i| + |b_i|
 (b = drift, so |Phi u| <= |v| + |b|): b and Phi u can be far larger than v and cancel.
-Measured worst over all states: ~2e-11 (general cases), ~6e-10 (five-bars over the whole
-workspace, larger |b|/|v|). Tolerance FD_RTOL = 1e-8: a margin > 15 over the worst, and
+Measured worst over all states: 4.4e-11 (general cases), 4.0e-10 (five-bars over the
+whole workspace, larger |b|/|v|). Tolerance FD_RTOL = 1e-8: a margin of 25 over the worst, and
 far below what an error of the feedback produces (a wrong drift term or a wrong Phi shows
 up at order 1e-3 or more, see the wrong-model tests).
 """
@@ -40,7 +40,7 @@ import numpy as np
 import pytest
 
 from _mechanisms import CASES
-from _plant_flow import PlantFlow, chart_states, length_scale
+from _plant_flow import PlantFlow, chart_states, flow_plant, length_scale
 from _random_states import extended_states
 from closedchain import FiveBar, TrajectoryForceController
 from closedchain.analysis.config import load_scenario
@@ -101,7 +101,7 @@ def _scenario_controller(name):
     scenario = load_scenario(resources.files("closedchain") / "scenarios" / name)
     controller = scenario.controller()
     assert controller.system.mechanism == scenario.mechanism    # exact model
-    flow = PlantFlow(controller.system)
+    chart = flow_plant(controller.system).chart
     rng = np.random.default_rng(len(name))
     centres = []
     motion = controller.system.count(ChannelKind.MOTION)
@@ -109,7 +109,7 @@ def _scenario_controller(name):
         reference = controller.reference.sample(t)
         pose = reference.sample.pose_jet(scenario.mechanism.object.pose_size)[0]
         q, pose = assemble(scenario.mechanism, pose, reference.third[0, motion:])
-        centres.append(np.array(flow.plant.chart.from_configuration(list(q), list(pose))))
+        centres.append(np.array(chart.from_configuration(list(q), list(pose))))
     return controller, centres
 
 

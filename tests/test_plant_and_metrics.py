@@ -53,11 +53,11 @@ def test_backends_agree_and_rk4_converges_to_solve_ivp():
     assert np.all((ratios > 12.0) & (ratios < 20.0)), ratios   # 2^4 = 16
 
 
-@pytest.mark.parametrize("name", list(CASES))
+@pytest.mark.parametrize("name", [n for n in CASES if n != "five_bar"])   # five-bar: above
 def test_backends_agree_and_rk4_converges_on_every_mechanism(name):
-    """The same two properties for every chain of ``_mechanisms.CASES``, over a period of
+    """The same two properties for the other chains of ``_mechanisms.CASES``, over a period of
     0.2 / omega_0 (omega_0 = sqrt(g / L): 0.017 s for the three-finger disc, 0.064 s for
-    the five-bars) from a moving state (rates 0.3 omega_0), static torques plus 0.1 of
+    the heavy five-bar) from a moving state (rates 0.3 omega_0), static torques plus 0.1 of
     the typical gravity torque and torque rates of 10 typical torques per second, so the
     chain moves by 0.1-0.4 of its scale. The compiled and numpy RK4 agree to 1e-12 of
     the state (measured <= 5e-16); against solve_ivp (DOP853, rtol 1e-10) the RK4 error
@@ -152,15 +152,15 @@ def test_run_metrics_of_a_rigid_object_run():
 def test_closed_loop_rk4_and_solve_ivp_agree():
     model = FiveBar()
     controller = TrajectoryForceController(model, Circle((0.5, 1.55), 0.25, 2.0))
-    kwargs = dict(initial_position=(0.8, 1.55), duration=0.1, control_period=1e-3)
+    kwargs = dict(initial_position=(0.8, 1.55), duration=0.05, control_period=1e-3)
     for limit, tolerance in ((1e9, 1e-9), (150.0, 1e-6)):
         rk4 = simulate(ReducedPlant(model, torque_limit=limit), controller, **kwargs)
         ivp = simulate(ReducedPlant(model, torque_limit=limit, method="solve_ivp"), controller,
                        **kwargs)
         assert rk4.success and ivp.success
         # Smooth inputs (no limit): RK4 with h = 0.25 ms on dynamics of ~100 rad/s has a local
-        # error ~ (100 h)^5 / 120 ~ 1e-12 relative per step, far below 1e-9 m after 400 steps
-        # (measured 4.7e-13 m; the first 0.1 s hold the largest differences).
+        # error ~ (100 h)^5 / 120 ~ 1e-12 relative per step, far below 1e-9 m after 200 steps
+        # (measured 4.7e-13 m; the first 0.05 s hold the largest differences, as over 0.2 s).
         # With the 150 N m limit the clipped torques have kinks where RK4 drops to low order
         # for one step each (measured 2.7e-7 m): tolerance 1e-6 m.
         assert np.max(np.linalg.norm(rk4.position - ivp.position, axis=1)) < tolerance
@@ -227,3 +227,19 @@ def test_input_delay_applies_each_command_later(delay_periods):
     with pytest.raises(ParameterError, match="input_delay = -0.001"):
         simulate(ReducedPlant(model), controller, initial_position=(0.8, 1.55), duration=0.01,
                  input_delay=-1e-3)
+
+
+def test_run_metrics_with_a_torque_limit_per_joint():
+    """Per-joint limits (150, 140, 130, 120) N m on the paper's line: each joint's
+    saturation is judged against its own limit."""
+    model = FiveBar()
+    controller = TrajectoryForceController(model, Line((0.1, 0.1), (0.9, 0.1), 1.0))
+    limits = (150.0, 140.0, 130.0, 120.0)
+    result = simulate(ReducedPlant(model, torque_limit=limits), controller,
+                      initial_position=(0.05, 0.05), duration=0.02, control_period=1e-3)
+    assert result.success, result.message
+    metrics = run_metrics(result, controller.trajectory, 0.02)
+    saturated = np.abs(result.torque) >= np.array(limits) - 1e-9
+    for joint in range(4):
+        assert metrics["saturation"][f"tau{joint + 1}"]["saturated"] == bool(
+            saturated[:, joint].any())

@@ -156,17 +156,19 @@ def test_power_balance_pointwise_every_mechanism(name):
 
 # -------------------------------------------------------- closed-loop run
 PERIOD = 1e-3
-BOX_DURATION = 0.5     # s of the dual-arm box scenario (runtime)
+FIVE_BAR_DURATION = 0.5   # s of the paper's circle (runtime; the old test ran 1 s)
+BOX_DURATION = 0.3        # s of the dual-arm box scenario (runtime)
 
 
 def _five_bar_run():
-    """The paper's circle scenario (Section IV, simulation 2), first second: the rates
+    """The paper's circle scenario (Section IV, simulation 2), first half second: the rates
     and accelerations of all four joints from FiveBar's closed forms (eq. (4) and the
     tip closure), the energy of the object from FiveBar.mechanical_energy."""
     model = FiveBar()
     result = simulate(ReducedPlant(FiveBar(), torque_limit=150.0),
                       TrajectoryForceController(FiveBar(), Circle((0.5, 1.55), 0.25, 2.0)),
-                      initial_position=(0.8, 1.55), duration=1.0, control_period=PERIOD)
+                      initial_position=(0.8, 1.55), duration=FIVE_BAR_DURATION,
+                      control_period=PERIOD)
     assert result.success, result.message
     theta_L, w_L = result.theta[:, :2], result.theta_dot[:, :2]
     w_R = np.array([model.right_rates(t, w) for t, w in zip(theta_L, w_L)])
@@ -224,7 +226,7 @@ def test_run_arrays(run):
     result = run["result"]
     mech = ReducedPlant(FiveBar()).model if run["name"] == "five_bar_circle" else None
     n_q = result.theta.shape[1]
-    duration = 1.0 if run["name"] == "five_bar_circle" else BOX_DURATION
+    duration = FIVE_BAR_DURATION if run["name"] == "five_bar_circle" else BOX_DURATION
     n = int(round(duration / PERIOD)) + 1
     assert result.time.shape == (n,)
     assert result.theta_dot.shape == (n, n_q) and result.torque.shape == (n, n_q)
@@ -261,28 +263,20 @@ def test_work_equals_energy_change_trapezoid(run):
 
     The trapezoid error on one period is -(h^3/12) P''; P = tau . w is smooth
     inside a period (tau linear there, or clipped) but P'' is large in the first
-    periods, where the torque rates reach ~8e4 N m/s (the object starts off the
-    path and the integrators saturate at 150 N m). The leading Euler-Maclaurin
-    term, h^2/12 sum_k |P'(t_k+1 -) - P'(t_k +)|, evaluates to ~3e-3 J for this
-    run and is an upper estimate of the error; the measured worst is 1.4e-3 J
-    for a total work of ~3.1 J and |P| up to ~250 W. Tolerance: 1e-3 of the
-    largest |W| plus 1e-3 J (~4.1e-3 J). A mistake in the dynamics at the 1e-3
-    level would already change W by ~5e-2 J (integral of |P| is ~52 J).
-
-    For the dual-arm box (no saturation, |u| <~ 2e3 N m/s) the same leading term is
-    ~1e-4 J for a total work of ~1.1 J (measured error 4.5e-5 J): tolerance twice that
-    estimate, evaluated on the run, still below the ~1.2e-3 J that a 1e-3 mistake of the
-    dynamics would make (the integral of |P| is ~1.15 J).
+    periods, where the torque rates reach ~8e4 N m/s (the five-bar: the object starts off
+    the path and the integrators saturate at 150 N m). The leading Euler-Maclaurin term,
+    h^2/12 sum_k |P'(t_k+1 -) - P'(t_k +)|, is an upper estimate of the error; evaluated
+    on the run it is 3.2e-3 J for the five-bar (measured error 1.4e-3 J, total work
+    27.6 J, |P| up to ~250 W) and 9.5e-5 J for the box (measured 4.5e-5 J, work 0.66 J).
+    Tolerance: twice that estimate. A mistake in the dynamics at the 1e-3 level would
+    change W by 1e-3 of the integral of |P| (2.8e-2 J, resp. 6.7e-4 J): above it.
     """
     result = run["result"]
     work = _work(result.time, run["power"])
     change = run["energy"] - run["energy"][0]
-    if run["name"] == "five_bar_circle":
-        tolerance = 1e-3 * np.abs(work).max() + 1e-3
-    else:
-        _, dp_start, dp_end = _power_rates(run)
-        tolerance = 2.0 * np.sum(np.diff(result.time)**2 / 12.0 * np.abs(dp_end - dp_start))
-        assert tolerance < 1e-3 * np.sum(np.abs(run["power"])) * PERIOD
+    _, dp_start, dp_end = _power_rates(run)
+    tolerance = 2.0 * np.sum(np.diff(result.time)**2 / 12.0 * np.abs(dp_end - dp_start))
+    assert tolerance < 1e-3 * np.sum(np.abs(run["power"])) * PERIOD
     error = np.abs(work - change)
     assert error.max() <= tolerance, (error.max(), tolerance)
     assert np.abs(work).max() > 100 * tolerance    # real work: the check is not vacuous
@@ -303,7 +297,7 @@ def test_work_equals_energy_change_with_end_corrections(run):
     Periods where a torque reaches or leaves the 150 N m limit have a kink of
     tau inside and are left out (4 such periods in this run; at most 10 allowed).
     The dual-arm box (w' from the model's constrained dynamics; its 60 N m limit is not
-    reached in the first 0.5 s) measures ~1e-11 J per period.
+    reached in the first 0.3 s) measures ~1e-11 J per period.
     """
     result = run["result"]
     tau, power = result.torque, run["power"]

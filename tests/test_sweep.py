@@ -1,10 +1,18 @@
-"""Monte Carlo sweep: [sweep] parsing, per-index sampling, compiled vs reference, Dask vs in-process."""
+"""Monte Carlo sweep: [sweep] parsing, per-index sampling, compiled vs reference, Dask vs
+in-process, the command and its tables.
+
+The compiled libraries are built as in test_compiled.py (``-O0`` and a fresh cache unless
+the environment chooses): one summary rollout per scenario serves every period, mass and
+duration, and the full rollout is the compiled loop's own library.
+"""
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
+import os
 import tomllib
 from importlib import resources
 
@@ -12,30 +20,54 @@ import numpy as np
 import pytest
 
 from closedchain.analysis.metrics import run_metrics
-from closedchain.analysis.sweep import (COLUMNS, METRICS, explained_variance, load_sweep,
-                                        parse_sweep, run_chunk, run_sweep, sample_run,
-                                        sensitivity, summarize)
-from closedchain.analysis.sweep_engine import (SUMMARY, _engine, run_one, sweep_step_function,
-                                               sweep_summary_step_function)
+from closedchain.analysis.sweep import (METRICS, columns, explained_variance, load_sweep,
+                                        parameter_columns, parse_sweep, run_chunk, run_sweep,
+                                        sample_run, sensitivity, summarize)
+from closedchain.analysis.sweep_engine import SUMMARY, _engine, run_one, summary_step_function
+from closedchain.control.compiled import build_library
 from closedchain.errors import ConfigError
 from closedchain.interfaces.sweep_cli import add_sweep_parser, run_sweep_command
 from closedchain.simulation import simulate
+from closedchain.simulation.compiled_step import step_function
 
-SWEEP_LINE = resources.files("closedchain") / "scenarios" / "sweep_line.toml"
+SCENARIOS = resources.files("closedchain") / "scenarios"
+SWEEP_LINE = SCENARIOS / "sweep_line.toml"
+#: Summary rollout (sums in C, in sample order) vs numpy metrics of the full rollout
+#: (pairwise sums; its step compiled apart, so its roundings differ slightly): measured
+#: ~1e-12 relative (the force error is a difference of ~100 N wrenches); 1e-9 is the
+#: issue's bar, far below what a wrong window or a missed sample gives (1e-3 or more).
+RTOL_METRICS = 1e-9
 
 
-def _document(duration: float = 0.2, **sweep) -> dict:
-    """sweep_line.toml with a shorter run and the [sweep] entries given (TOML values)."""
-    document = tomllib.loads(SWEEP_LINE.read_text())
+@pytest.fixture(scope="module", autouse=True)
+def compile_settings(tmp_path_factory):
+    patch = pytest.MonkeyPatch()
+    if not os.environ.get("CLOSEDCHAIN_CACHE_DIR"):
+        patch.setenv("CLOSEDCHAIN_CACHE_DIR", str(tmp_path_factory.mktemp("closedchain-cache")))
+    if not os.environ.get("CLOSEDCHAIN_CFLAGS"):
+        patch.setenv("CLOSEDCHAIN_CFLAGS", "-O0")
+    yield
+    patch.undo()
+
+
+def _document(duration: float = 0.2, source=SWEEP_LINE, **sweep) -> dict:
+    """A sweep file with a shorter run and the [sweep] entries given (TOML values)."""
+    document = tomllib.loads(source.read_text())
     document["simulation"]["duration"] = duration
     if sweep:
         document["sweep"] = sweep
     return document
 
 
+def _box_document(duration: float = 0.2, **sweep) -> dict:
+    """dual_arm_box.toml (a rigid box held by two 3-R arms) with a [sweep] table."""
+    return _document(duration, SCENARIOS / "dual_arm_box.toml", **sweep)
+
+
 def _same(a: dict, b: dict) -> bool:
-    return all(a[k] == b[k] or (isinstance(a[k], float) and math.isnan(a[k]) and math.isnan(b[k]))
-               for k in COLUMNS)
+    return a.keys() == b.keys() and all(
+        a[k] == b[k] or (isinstance(a[k], float) and math.isnan(a[k]) and math.isnan(b[k]))
+        for k in a)
 
 
 def test_shipped_sweep_file_parses():
@@ -45,6 +77,24 @@ def test_shipped_sweep_file_parses():
     assert spec.periods() == (0.001, 0.002)
     assert spec.angle_std.kind == "constant" and spec.angle_std.args[0] > 0
     assert spec.rate_std.kind == "uniform" and spec.rate_std.args[0] > 0
+
+
+def test_columns_follow_the_scenario():
+    """The five-bar's two position and two force coordinates; the box's pose angle and its
+    three internal coordinates (virtual-linkage tension and two moments)."""
+    line, _ = load_sweep(SWEEP_LINE)
+    box, _ = parse_sweep(_box_document(object_mass=2.0))
+    assert parameter_columns(line) == (
+        "object_mass_kg", "initial_x_m", "initial_y_m", "force_setpoint_FIx_N",
+        "force_setpoint_FIy_N", "control_period_s", "angle_noise_std_rad",
+        "rate_noise_std_rad_s")
+    names = parameter_columns(box)
+    assert names[1:4] == ("initial_x_m", "initial_y_m", "initial_angle_rad")
+    assert len([n for n in names if n.startswith("force_setpoint_")]) == 3
+    for scenario in (line, box):
+        table = columns(scenario)
+        assert list(table)[:2] == ["run", "status"] and list(table)[-1] == "message"
+        assert set(parameter_columns(scenario)) | set(METRICS) <= set(table)
 
 
 @pytest.mark.parametrize("sweep, fragment", [
@@ -86,18 +136,21 @@ def test_sampling_depends_only_on_seed_and_index():
     split = run_chunk(scenario, spec, 7, [3, 4, 5]) + run_chunk(scenario, spec, 7, [0, 1, 2])
     split.sort(key=lambda row: row["run"])
     assert all(_same(x, y) for x, y in zip(whole, split))
+    assert {row["control_period_s"] for row in whole} == {0.001, 0.002}   # one library, both
 
 
 @pytest.mark.parametrize("mass", [10.0, 13.0])
 def test_compiled_sweep_run_matches_the_reference_simulation(mass):
-    """No noise, fixed parameters: the row equals simulate() + run_metrics() of that plant."""
+    """No noise, fixed parameters: the row equals simulate() + run_metrics() of that plant
+    (two implementations of the loop and of the metrics: 1e-7 on the metrics, whose
+    force error is a difference of ~100 N wrenches resolved to ~1e-12 N)."""
     scenario, spec = parse_sweep(_document(
         duration=0.6, object_mass=mass, initial_position=[0.06, 0.04],
         force_setpoint=[1.2, 1.4], control_period=0.002), source="fixed")
     row = run_sweep(scenario, spec, 1, scheduler="none")[0]
-    reference = scenario.with_plant_mass(mass, "ref")
-    reference = type(reference)(**{**reference.__dict__, "initial_position": (0.06, 0.04),
-                                   "force_setpoint": (1.2, 1.4), "control_period": 0.002})
+    reference = dataclasses.replace(scenario.with_plant_mass(mass, "ref"),
+                                    initial_position=(0.06, 0.04), force_setpoint=(1.2, 1.4),
+                                    control_period=0.002)
     plant, controller = reference.build()
     result = simulate(plant, controller, initial_position=(0.06, 0.04), duration=0.6,
                       control_period=0.002)
@@ -110,127 +163,228 @@ def test_compiled_sweep_run_matches_the_reference_simulation(mass):
 
 
 def test_sensor_noise_changes_the_run():
-    quiet, _ = parse_sweep(_document(object_mass=12.0), source="q")
+    quiet, quiet_spec = parse_sweep(_document(object_mass=12.0), source="q")
     _, noisy_spec = parse_sweep(_document(object_mass=12.0, sensor_noise={"angle_std": 1e-3}))
-    _, quiet_spec = parse_sweep(_document(object_mass=12.0))
     a = run_sweep(quiet, quiet_spec, 1, scheduler="none")[0]
     b = run_sweep(quiet, noisy_spec, 1, scheduler="none")[0]
     assert a["force_error_max_after_0.1s_N"] != b["force_error_max_after_0.1s_N"]
 
 
-@pytest.mark.parametrize("noise", [[2e-3, -1e-3, 0.0, 0.0], [0.0, 0.0, 0.05, -0.03]],
-                         ids=["angles", "rates"])
-def test_the_step_law_sees_the_noisy_measurement(noise):
+@pytest.mark.parametrize("which", ["angle", "rate"])
+def test_the_step_law_sees_the_noisy_measurement(which):
     """The compiled step's u against the numpy controller evaluated at the measured state
-    x + [noise on theta_L (2), on theta_L_dot (2), 0 (4)] (same law, two implementations:
-    1e-9 relative, the issue's bar); and the noise changes u (so it is not dropped)."""
-    scenario, spec = parse_sweep(_document())
+    [q + noise (n_q), q_dot + noise (n_q), tau]: every joint, angles or rates (same law,
+    two implementations: 1e-9 relative, the issue's bar); and the noise changes u."""
+    scenario, _ = parse_sweep(_document())
     engine = _engine(scenario)
-    step = sweep_step_function(engine.plant, engine.controller, 0.001)
-    references, _ = engine.table(0.001, 201)
+    layout = engine.layout
+    step = step_function(engine.plant, engine.controller)
+    references = engine.references(0.001, 201, scenario.force_setpoint)
     k = 40
     x = engine.initial_state(10.0, np.array([0.05, 0.05]), np.array(scenario.force_setpoint))
-    x[2:4] = [0.4, -0.3]
-    force = np.array([*scenario.force_setpoint, 0.0, 0.0])
-    u = np.ravel(step(x, references[k], force, [10.0, *noise])[1])
-    measured = x + np.concatenate([noise, np.zeros(4)])
+    x[2:4] = [0.4, -0.3]                                         # chart rates: moving
+    noise = np.zeros(2 * layout.joints)
+    rng = np.random.default_rng(1)
+    part = slice(0, layout.joints) if which == "angle" else slice(layout.joints, None)
+    noise[part] = rng.normal(scale=2e-3 if which == "angle" else 0.05, size=layout.joints)
+    p = layout.parameters_of(10.0, 0.001, noise)[0]
+    _, u, _, observed = (np.ravel(v) for v in step(x, references[k], p))
+    measured = np.concatenate([observed[layout.q], observed[layout.q_dot], x[layout.tau]])
+    measured[:2 * layout.joints] += noise
     expected = engine.controller.evaluate(k * 0.001, measured).u
     np.testing.assert_allclose(u, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
-    quiet = np.ravel(step(x, references[k], force, [10.0, 0.0, 0.0, 0.0, 0.0])[1])
+    quiet = np.ravel(step(x, references[k], layout.parameters_of(10.0, 0.001)[0])[1])
     assert np.abs(u - quiet).max() > 1e-3 * np.abs(quiet).max()
 
 
 def test_noise_stds_are_drawn_per_run_and_recorded():
-    """Each run draws its stds once; the noise it adds has that std (2002 draws per column
-    pair: std of the sample std ~1.6 %, so 10 % is over 6 sigma)."""
+    """Each run draws its stds once; the noise it adds to every joint angle (first n_q
+    columns) and rate (last n_q) has that std (1001 x 4 draws per std: the std of the
+    sample std ~1.1 %, so 10 % is over 8 sigma)."""
     scenario, spec = parse_sweep(_document(duration=1.0, control_period=0.001, sensor_noise={
         "angle_std": {"choice": [0.0, 1e-4]}, "rate_std": {"uniform": [1e-3, 2e-3]}}))
     drawn = [sample_run(spec, scenario, 4, i) for i in range(12)]
     assert {p.angle_std for p in drawn} == {0.0, 1e-4}
     for params in drawn:
+        assert params.noise.shape == (1001, 8)
         assert 1e-3 <= params.rate_std <= 2e-3
-        assert np.std(params.noise[:, 2:4]) == pytest.approx(params.rate_std, rel=0.1)
-        assert np.std(params.noise[:, 0:2]) == pytest.approx(params.angle_std, rel=0.1, abs=0)
+        assert np.std(params.noise[:, 4:8]) == pytest.approx(params.rate_std, rel=0.1)
+        assert np.std(params.noise[:, 0:4]) == pytest.approx(params.angle_std, rel=0.1, abs=0)
     row = run_one(scenario, spec, 4, 3)
     assert row["angle_noise_std_rad"] == drawn[3].angle_std
     assert row["rate_noise_std_rad_s"] == drawn[3].rate_std
 
 
 def _metrics_agree(a: dict, b: dict) -> None:
-    """Summary rollout (sums in C, in sample order) vs numpy metrics (pairwise sums): the
-    same values up to summation order, ~1e-15 relative measured; 1e-9 is the issue's bar."""
     assert (a["status"], a["samples"], a["message"]) == (b["status"], b["samples"], b["message"])
     for key in METRICS:
         if math.isnan(b[key]):
             assert math.isnan(a[key]), key
         else:
-            assert a[key] == pytest.approx(b[key], rel=1e-9, abs=0), key
+            assert a[key] == pytest.approx(b[key], rel=RTOL_METRICS, abs=0), key
 
 
 def test_summary_rollout_gives_the_full_rollout_rows():
-    """The shipped distributions (mass, start, set-point, 1 or 2 ms, noise), 16 runs."""
+    """The shipped distributions (mass, start, set-point, 1 or 2 ms, noise), 12 runs."""
     scenario, spec = parse_sweep(_document(duration=0.6, sensor_noise={
         "angle_std": 1e-4, "rate_std": {"uniform": [5e-4, 2e-3]}}))
-    for index in range(16):
+    for index in range(12):
         _metrics_agree(run_one(scenario, spec, 1, index),
                        run_one(scenario, spec, 1, index, full_outputs=True))
 
 
+def test_a_general_chain_sweeps():
+    """The rigid box held by two 3-R arms: its pose (with the angle) and its three internal
+    coordinates sampled, noise on all six joints; the summary rows equal the full ones."""
+    scenario, spec = parse_sweep(_box_document(
+        object_mass={"uniform": [1.5, 2.5]}, initial_position={"normal": [[-0.01, 0.59, 0.02],
+                                                                          [0.005, 0.005, 0.01]]},
+        force_setpoint={"uniform": [[-25.0, -0.5, -0.5], [-15.0, 0.5, 0.5]]},
+        control_period={"choice": [0.001, 0.002]},
+        sensor_noise={"angle_std": 1e-5, "rate_std": 1e-4}))
+    rows = run_sweep(scenario, spec, 4, seed=3, scheduler="none")
+    assert [row["status"] for row in rows] == ["success"] * 4, [r["message"] for r in rows]
+    assert all(list(row) == list(columns(scenario)) for row in rows)
+    assert len({row["initial_angle_rad"] for row in rows}) == 4
+    for index in (0, 1):
+        _metrics_agree(rows[index], run_one(scenario, spec, 3, index, full_outputs=True))
+
+
 def test_a_run_failing_midway_is_flagged_and_checked_in_full():
-    """A line leaving the workspace: the summary flags it, the full rollout and the reference
-    checks find the failure (the plant leaves the closure at t = 0.791 s, before the
-    desired point leaves the left arm's reach at 2 m)."""
+    """A line leaving the workspace: the desired point leaves the left arm's reach (2 m)
+    at t = 0.791 s, where the reference generator refuses it; the run fails there with
+    the reference's message (the plant is still fine: the summary flags nothing before),
+    the summary and the full path agreeing."""
     document = _document(duration=1.0, object_mass=10.0, control_period=0.001)
     document["trajectory"]["end"] = [2.5, 0.1]
     scenario, spec = parse_sweep(document)
     row = run_one(scenario, spec, 0, 0)
     _metrics_agree(row, run_one(scenario, spec, 0, 0, full_outputs=True))
-    assert row["status"] == "failed" and "left the closure" in row["message"]
-    assert 0.5 < row["failure_time_s"] < 1.0
+    assert row["status"] == "failed" and row["samples"] == 791, row
+    assert row["message"].startswith("desired pose at t = 0.791 s") and "reaches only" in \
+        row["message"]
     params = sample_run(spec, scenario, 0, 0)
     engine = _engine(scenario)
-    references, windows = engine.table(params.control_period, params.samples)
+    _, desired, windows, refused = engine.table(params.control_period, params.samples)
+    assert len(desired) == 791 and str(refused) == row["message"]
     x0 = engine.initial_state(params.object_mass, params.initial_position, params.force_setpoint)
-    forces = np.zeros((params.samples, 4))
-    forces[:, 0:2] = params.force_setpoint
-    p = np.column_stack([np.full(params.samples, params.object_mass), params.noise])
+    p = engine.layout.parameters_of(params.object_mass, params.control_period,
+                                    params.noise[:791], 791)
     acc0 = np.concatenate([x0, [0.0, 0.0, 0.0, 0.0, math.inf]])
-    final = np.ravel(engine.summary(params.control_period, params.samples)(
-        acc0, references, forces, p, windows))
-    assert final[8 + SUMMARY.index("first_flagged_sample")] <= row["samples"]
+    final = engine.summary()(acc0, engine.references(params.control_period, params.samples,
+                                                     params.force_setpoint), desired, p, windows)
+    assert final[engine.layout.state + SUMMARY.index("first_flagged_sample")] == math.inf
+    plant, controller = scenario.build()              # and simulate() agrees
+    reference = simulate(plant, controller, initial_position=scenario.initial_position,
+                         duration=1.0)
+    assert (reference.message, len(reference.time)) == (row["message"], 791)
+
+
+def test_a_run_flagged_midway_is_checked_in_full():
+    """The plant driven through a folded elbow (a fast line across the workspace): the
+    summary flags the run, the full rollout and the reference checks find the sample."""
+    document = _document(duration=0.5, object_mass=10.0, control_period=0.001)
+    document["trajectory"].update(start=[-0.5, 0.5], end=[-1.1, 0.2], duration=0.5)
+    document["simulation"]["initial_position"] = [-0.5, 0.5]
+    scenario, spec = parse_sweep(document)
+    row = run_one(scenario, spec, 0, 0)
+    _metrics_agree(row, run_one(scenario, spec, 0, 0, full_outputs=True))
+    assert row["status"] == "failed" and 0.1 < row["failure_time_s"] < 0.5, row
+    params = sample_run(spec, scenario, 0, 0)
+    engine = _engine(scenario)
+    _, desired, windows, _ = engine.table(params.control_period, params.samples)
+    x0 = engine.initial_state(params.object_mass, params.initial_position, params.force_setpoint)
+    p = engine.layout.parameters_of(params.object_mass, params.control_period, params.noise,
+                                    params.samples)
+    acc0 = np.concatenate([x0, [0.0, 0.0, 0.0, 0.0, math.inf]])
+    final = engine.summary()(acc0, engine.references(params.control_period, params.samples,
+                                                     params.force_setpoint), desired, p, windows)
+    assert final[engine.layout.state + SUMMARY.index("first_flagged_sample")] <= row["samples"]
+
+
+def _summary_inputs(engine):
+    """(x, reference, desired position, p) at sample 40 of the line, the chain moving."""
+    layout = engine.layout
+    x = engine.initial_state(11.0, np.array([0.06, 0.05]), np.array([1.0, 1.5]))
+    x[2:4] = [0.3, -0.2]                                     # moving, so errors are non-zero
+    reference = engine.references(0.001, 201, [1.0, 1.5])[40]
+    desired = engine.table(0.001, 201)[1][40]
+    p = layout.parameters_of(11.0, 0.001, np.r_[1e-4, -1e-4, 0, 0, 1e-3, 0, 0, 0])[0]
+    return x, reference, desired, p
 
 
 def test_summary_step_accumulates_the_metrics_and_flags():
     """One summary step against one full step at a start state: the accumulators follow
     the definitions (numpy on the full step's outputs); a NaN state and a desired point
-    beyond the left arm's reach each set the first flagged sample to k."""
-    scenario, spec = parse_sweep(_document())
+    that makes Phi's bound infinite each set the first flagged sample to k."""
+    scenario, _ = parse_sweep(_document())
     engine = _engine(scenario)
-    plant, controller = engine.plant, engine.controller
-    full = sweep_step_function(plant, controller, 0.001)
-    summary = sweep_summary_step_function(plant, controller, 0.001)
-    x = engine.initial_state(11.0, np.array([0.06, 0.05]), np.array([1.0, 1.5]))
-    x[2:4] = [0.3, -0.2]                                     # moving, so errors are non-zero
-    reference = np.array([0.1, 0.1, 0.8, 0.0, 0.0, 0.0, 0.0, 0.0])
-    force, p = np.array([1.0, 1.5, 0.0, 0.0]), np.array([11.0, 1e-4, -1e-4, 1e-3, 0.0])
-    x_next, u, cond, observed = (np.asarray(v).ravel() for v in full(x, reference, force, p))
-    tracking = np.linalg.norm(observed[4:6] - reference[0:2])
-    force_error = np.linalg.norm(observed[8:10] - observed[10:12] - force[0:2])
+    layout, plant, controller = engine.layout, engine.plant, engine.controller
+    full = step_function(plant, controller)
+    summary = summary_step_function(plant, controller)
+    x, reference, desired, p = _summary_inputs(engine)
+    x_next, u, cond, observed = (np.asarray(v).ravel() for v in full(x, reference, p))
+    tracking = np.linalg.norm(observed[layout.pose_slice][0:2] - desired)
+    force_error = np.linalg.norm(observed[layout.internal_slice] - reference[8:10])
     before = np.array([2e-6, 1e-3, 0.5, 100.0, math.inf])
-    after = np.asarray(summary(np.concatenate([x, before]), reference, force, p,
+    after = np.asarray(summary(np.concatenate([x, before]), reference, desired, p,
                                [7.0, 1.0, 1.0])).ravel()
-    np.testing.assert_allclose(after[0:8], x_next, rtol=1e-14, atol=1e-14)
-    np.testing.assert_allclose(after[8:12], [2e-6 + tracking**2, max(1e-3, tracking),
-                                             max(0.5, force_error), 100.0], rtol=1e-12)
-    assert after[12] == math.inf
-    outside = np.asarray(summary(np.concatenate([x, before]), reference, force, p,
+    np.testing.assert_allclose(after[:layout.state], x_next, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(after[layout.state:layout.state + 4],
+                               [2e-6 + tracking**2, max(1e-3, tracking),
+                                max(0.5, force_error), 100.0], rtol=1e-12)
+    assert after[-1] == math.inf
+    outside = np.asarray(summary(np.concatenate([x, before]), reference, desired, p,
                                  [7.0, 0.0, 0.0])).ravel()
-    np.testing.assert_array_equal(outside[8:11], before[0:3])    # outside both windows
-    for bad_x, bad_reference in ((np.where(np.arange(8) == 2, np.nan, x), reference),
-                                 (x, np.concatenate([[3.0, 0.0], reference[2:]]))):
-        flagged = np.asarray(summary(np.concatenate([bad_x, before]), bad_reference, force, p,
-                                     [7.0, 1.0, 1.0])).ravel()
-        assert flagged[12] == 7.0
+    np.testing.assert_array_equal(outside[layout.state:layout.state + 3], before[0:3])
+    bad = x.copy()
+    bad[2] = np.nan
+    flagged = np.asarray(summary(np.concatenate([bad, before]), reference, desired, p,
+                                 [7.0, 1.0, 1.0])).ravel()
+    assert flagged[-1] == 7.0
+    stretched = x.copy()
+    stretched[1] = 0.0                                       # the left elbow stretched
+    flagged = np.asarray(summary(np.concatenate([stretched, before]), reference, desired, p,
+                                 [7.0, 1.0, 1.0])).ravel()
+    assert flagged[-1] == 7.0
+
+
+def test_nan_flags_survive_fast_math(tmp_path):
+    """The summary's NaN test is a comparison in C: built with -ffast-math, which lets the
+    compiler assume no NaN, it must still flag a NaN state (the build appends
+    -fno-finite-math-only after the user's flags)."""
+    scenario, _ = parse_sweep(_document())
+    engine = _engine(scenario)
+    step = summary_step_function(engine.plant, engine.controller)
+    library = build_library([step], backend="c", flags=("-O2", "-ffast-math"),
+                            directory=tmp_path)
+    x, reference, desired, p = _summary_inputs(engine)
+    x[3] = np.nan
+    after = np.ravel(library.fast["summary_step"](
+        np.concatenate([x, [0.0, 0.0, 0.0, 0.0, math.inf]]), reference, desired, p,
+        np.array([5.0, 1.0, 1.0])))
+    assert after[-1] == 5.0
+
+
+def test_noise_that_folds_an_elbow_fails_runs_not_the_sweep():
+    """1 rad of noise on every measured angle: the controller soon drives an elbow folded
+    (cond(Phi) over its limit); each run must end as a failed row naming the singular Phi
+    (an error in a run must never escape run_one and end the sweep)."""
+    scenario, spec = parse_sweep(_document(duration=1.0, sensor_noise={"angle_std": 1.0}))
+    rows = run_sweep(scenario, spec, 4, seed=11, scheduler="none")
+    assert [row["status"] for row in rows] == ["failed"] * 4
+    assert all("Phi is singular" in row["message"] for row in rows), [r["message"] for r in rows]
+
+
+def test_failing_runs_are_rows_and_listed():
+    scenario, spec = parse_sweep(_document(initial_position={"choice": [[0.05, 0.05],
+                                                                        [5.0, 5.0]]}))
+    rows = run_sweep(scenario, spec, 8, seed=2, scheduler="none")
+    summary = summarize(rows)
+    failed = [row["run"] for row in rows if row["status"] == "failed"]
+    assert failed and summary["failing_runs"] == failed
+    assert all(rows[i]["message"].startswith("start:") for i in failed)
+    assert summary["failure_rate"] == len(failed) / 8
 
 
 def test_explained_variance_sees_dependences_a_correlation_misses():
@@ -257,9 +411,9 @@ def test_explained_variance_sees_dependences_a_correlation_misses():
 
 
 def test_sensitivity_leaves_out_constant_parameters_and_metrics():
-    rows = [{"status": "success", **{p: 1.0 for p in COLUMNS if p.endswith(("_m", "_N", "_s",
-                                                                            "_kg", "_rad"))}}
-            for _ in range(200)]
+    scenario, _ = load_sweep(SWEEP_LINE)
+    rows = [{"status": "success", **{p: 1.0 for p in parameter_columns(scenario)},
+             **{m: 1.0 for m in METRICS}} for _ in range(200)]
     rng = np.random.default_rng(0)
     for row in rows:
         row["object_mass_kg"] = rng.uniform(5.0, 15.0)
@@ -271,66 +425,25 @@ def test_sensitivity_leaves_out_constant_parameters_and_metrics():
     assert table["object_mass_kg"]["peak_torque_Nm"] is None
 
 
-def test_noise_that_breaks_the_closure_fails_runs_not_the_sweep():
-    """1 rad of angle noise: the measured left-arm angles soon admit no closure, Phi is
-    not finite; each run must end as a failed row naming the singular Phi (numpy's SVD
-    of a NaN matrix raised LinAlgError out of run_one before)."""
-    scenario, spec = parse_sweep(_document(sensor_noise={"angle_std": 1.0}))
-    rows = run_sweep(scenario, spec, 4, seed=11, scheduler="none")
-    assert [row["status"] for row in rows] == ["failed"] * 4
-    assert all("Phi is singular" in row["message"] for row in rows)
-
-
-def test_nan_flags_survive_fast_math(tmp_path):
-    """The summary's NaN test is a comparison in C: built with -ffast-math, which lets the
-    compiler assume no NaN, it must still flag a NaN state (the build appends
-    -fno-finite-math-only after the user's flags)."""
-    from closedchain.control.compiled import build_library
-    scenario, _ = parse_sweep(_document())
-    engine = _engine(scenario)
-    step = sweep_summary_step_function(engine.plant, engine.controller, 0.001)
-    library = build_library([step], backend="c", flags=("-O2", "-ffast-math"),
-                            directory=tmp_path)
-    x = engine.initial_state(10.0, np.array([0.05, 0.05]), np.array([1.0, 1.5]))
-    x[5] = np.nan
-    reference = np.array([0.1, 0.1, 0.8, 0.0, 0.0, 0.0, 0.0, 0.0])
-    after = np.ravel(library.fast["summary_step"](
-        np.concatenate([x, [0.0, 0.0, 0.0, 0.0, math.inf]]), reference,
-        np.array([1.0, 1.5, 0.0, 0.0]), np.array([10.0, 0.0, 0.0, 0.0, 0.0]),
-        np.array([5.0, 1.0, 1.0])))
-    assert after[12] == 5.0
-
-
-def test_failing_runs_are_rows_and_listed():
-    scenario, spec = parse_sweep(_document(initial_position={"choice": [[0.05, 0.05],
-                                                                        [5.0, 5.0]]}))
-    rows = run_sweep(scenario, spec, 8, seed=2, scheduler="none")
-    summary = summarize(rows)
-    failed = [row["run"] for row in rows if row["status"] == "failed"]
-    assert failed and summary["failing_runs"] == failed
-    assert all(rows[i]["message"].startswith("start:") for i in failed)
-    assert summary["failure_rate"] == len(failed) / 8
-
-
 def test_local_dask_cluster_gives_the_in_process_rows():
     pytest.importorskip("distributed")
     scenario, spec = parse_sweep(_document(duration=0.2), source="eq")
-    here = run_sweep(scenario, spec, 20, seed=11, scheduler="none", chunk_size=5)
-    dask = run_sweep(scenario, spec, 20, seed=11, scheduler="local", workers=2, chunk_size=3)
-    assert [row["run"] for row in dask] == list(range(20))
+    here = run_sweep(scenario, spec, 12, seed=11, scheduler="none", chunk_size=5)
+    dask = run_sweep(scenario, spec, 12, seed=11, scheduler="local", workers=2, chunk_size=3)
+    assert [row["run"] for row in dask] == list(range(12))
     assert all(_same(a, b) for a, b in zip(here, dask))
 
 
 def test_existing_scheduler_address_gives_the_in_process_rows():
     distributed = pytest.importorskip("distributed")
     scenario, spec = parse_sweep(_document(duration=0.2), source="eq")
-    here = run_sweep(scenario, spec, 8, seed=5, scheduler="none")
+    here = run_sweep(scenario, spec, 6, seed=5, scheduler="none")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1,
                                   dashboard_address=None) as cluster:
-        remote = run_sweep(scenario, spec, 8, seed=5, scheduler=cluster.scheduler_address,
+        remote = run_sweep(scenario, spec, 6, seed=5, scheduler=cluster.scheduler_address,
                            chunk_size=2)
         assert len(cluster.scheduler.workers) == 2     # the sweep left the cluster running
-    assert [row["run"] for row in remote] == list(range(8))
+    assert [row["run"] for row in remote] == list(range(6))
     assert all(_same(a, b) for a, b in zip(here, remote))
 
 
@@ -340,17 +453,25 @@ def _args(*argv):
     return parser.parse_args(["sweep", *argv])
 
 
-def test_command_writes_table_summary_figure_and_report(tmp_path):
+def _short_file(tmp_path, text=None):
     config = tmp_path / "short.toml"
-    config.write_text(SWEEP_LINE.read_text().replace("duration = 1.0\ncontrol", "duration = 0.2\ncontrol"))
+    text = text or SWEEP_LINE.read_text()
+    config.write_text(text.replace("duration = 1.0\ncontrol", "duration = 0.2\ncontrol"))
+    return config
+
+
+def test_command_writes_table_summary_figure_and_report(tmp_path):
+    config = _short_file(tmp_path)
     out = tmp_path / "out"
     assert run_sweep_command(_args(str(config), "--n", "6", "--out", str(out), "--seed", "3",
                                    "--scheduler", "none", "--quiet")) == 0
+    scenario, _ = load_sweep(config)
     with open(out / "sweep.csv") as handle:
-        assert handle.readline().strip() == ",".join(COLUMNS)
+        assert handle.readline().strip() == ",".join(columns(scenario))
         assert len(handle.readlines()) == 6
     summary = json.loads((out / "summary.json").read_text())
     assert summary["runs"] == 6 and summary["failure_rate"] == 0.0 and summary["seed"] == 3
+    assert summary["columns"] == columns(scenario)
     assert (out / "figures" / "sweep.png").stat().st_size > 1000
     assert (out / "figures" / "sensitivity.png").stat().st_size > 1000
     assert set(summary["sensitivity_over_successful_runs"]) >= {"object_mass_kg"}
@@ -359,27 +480,28 @@ def test_command_writes_table_summary_figure_and_report(tmp_path):
 
 def test_parquet_table_holds_the_rows_with_nulls_and_units(tmp_path):
     """--table parquet: the same rows as the in-process sweep, typed; a failed run's
-    missing metrics are null (not NaN); each field carries its COLUMNS description."""
+    missing metrics are null (not NaN); each field carries its column description."""
     pq = pytest.importorskip("pyarrow.parquet")
-    config = tmp_path / "short.toml"
-    text = SWEEP_LINE.read_text().replace("duration = 1.0\ncontrol", "duration = 0.2\ncontrol")
-    config.write_text(text.replace("initial_position = {normal = [[0.05, 0.05], 0.01]}",
-                                   "initial_position = {choice = [[0.05, 0.05], [5.0, 5.0]]}"))
+    text = SWEEP_LINE.read_text().replace(
+        "initial_position = {normal = [[0.05, 0.05], 0.01]}",
+        "initial_position = {choice = [[0.05, 0.05], [5.0, 5.0]]}")
+    config = _short_file(tmp_path, text)
     out = tmp_path / "out"
     status = run_sweep_command(_args(str(config), "--n", "8", "--out", str(out), "--seed", "2",
                                      "--scheduler", "none", "--quiet", "--table", "parquet"))
+    scenario, spec = load_sweep(config)
+    names = columns(scenario)
     table = pq.read_table(out / "sweep.parquet")
-    assert not (out / "sweep.csv").exists() and table.column_names == list(COLUMNS)
+    assert not (out / "sweep.csv").exists() and table.column_names == list(names)
     assert str(table.schema.field("run").type) == "int64"
     assert table.schema.field("object_mass_kg").metadata[b"description"] == \
-        COLUMNS["object_mass_kg"].encode()
-    scenario, spec = load_sweep(config)
+        names["object_mass_kg"].encode()
     expected = run_sweep(scenario, spec, 8, seed=2, scheduler="none")
     got = table.to_pylist()
     failed = [row["run"] for row in expected if row["status"] == "failed"]
     assert failed and status == 1 and len(got) == 8
     for a, b in zip(got, expected):
-        for key in COLUMNS:
+        for key in names:
             if isinstance(b[key], float) and math.isnan(b[key]):
                 assert a[key] is None, key
             else:

@@ -87,7 +87,7 @@ def run_metrics(result: SimulationResult, trajectory: Trajectory, duration: floa
     metrics["force_error_max_N"] = _stat(force_error, np.ones_like(time, bool), "max")
     metrics["peak_torque_Nm"] = [float(v) for v in np.max(np.abs(result.torque), axis=0)] if len(
         time) else None
-    saturated = np.abs(result.torque) >= result.torque_limit - SATURATION_SLACK
+    saturated = np.abs(result.torque) >= np.asarray(result.torque_limit, dtype=float) - SATURATION_SLACK
     saturation = {}
     for joint in range(result.torque.shape[1]):
         intervals = saturation_intervals(time, saturated[:, joint], result.control_period) if len(
