@@ -158,3 +158,17 @@ def test_a_redundant_scenario_round_trips_and_runs():
                                            torque_limit=80.0))
     assert run.result.success, run.result.message
     np.testing.assert_allclose(run.result.theta[0, [0, 4]], [1.9, 1.25], atol=1e-12)
+
+
+@pytest.mark.parametrize("trajectory", [
+    "FigureEight((0.5, 1.55), 0.2, 0.1, 4.0)", "Hold((0.5, 1.5))",
+    "Turning(Circle((0.5, 1.55), 0.25, 2.0, 0.3, -1), 0.0, 0.2, 1.0, 'constant')"])
+def test_every_trajectory_kind_round_trips(trajectory):
+    """The file format covers every shipped trajectory kind (FigureEight had none), with
+    every parameter: dump -> parse gives an equal trajectory, so an equal scenario."""
+    from closedchain.trajectories import Circle, FigureEight, Hold  # noqa: F401 - eval
+    base = load_scenario(resources.files("closedchain") / "scenarios" / "paper_circle.toml")
+    scenario = dataclasses.replace(base, trajectory=eval(trajectory))
+    again = parse_scenario(tomllib.loads(dump_scenario(scenario)))
+    assert again.trajectory == scenario.trajectory
+    assert again == scenario
