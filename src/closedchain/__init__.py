@@ -15,6 +15,13 @@ simulation -> control -> model):
   :class:`CompiledClosedLoop`, :func:`simulate_compiled`
 """
 
+import casadi as _casadi
+
+try:   # numpy functions on CasADi values keep CasADi 3.7's behaviour, said once and explicitly
+    _casadi.GlobalOptions.setNumpyMode(-1)   # (CasADi >= 3.7.2 warns unless a mode is chosen)
+except AttributeError:                       # older CasADi: that behaviour is the only one
+    pass
+
 from .control import (CompiledController, CompiledLaw, ConstantForce, ConstantSetpoint,
                       ExtendedSystem, LinearizingFeedback, OuterLoop, TrajectoryForceController,
                       io_linearize)
