@@ -21,7 +21,7 @@ from closedchain.analysis.comparison_report import (LARGE_FORCE, comparison_clai
                                                     render_comparison)
 
 PATHS = ("line", "circle", "figure_eight")
-TIMING = [(10e-3, 0.0), (10e-3, 2e-3), (1e-3, 5e-3), (5e-3, 2e-3)]
+TIMING = [(10e-3, 0.0), (10e-3, 2e-3), (2e-3, 5e-3), (5e-3, 2e-3)]
 
 
 @pytest.fixture(scope="module")
@@ -104,9 +104,12 @@ def test_report_renders_with_verdicts(comparison):
 
 
 def test_figures_are_written(comparison, tmp_path):
+    """All five figures, from the circle's runs only (drawing is slow: ~2 s a figure)."""
     pytest.importorskip("matplotlib")
+    from closedchain.analysis.comparison import Comparison
     from closedchain.interfaces.comparison_plots import comparison_figures
-    figures = comparison_figures(comparison, tmp_path)
+    circle = Comparison([r for r in comparison.results if r.case.path == "circle"])
+    figures = comparison_figures(circle, tmp_path)
     assert [name for name, _ in figures] == ["errors_line.png", "errors_circle.png",
                                              "errors_figure_eight.png", "stability_map.png",
                                              "mass_robustness.png"]

@@ -175,9 +175,10 @@ def render_comparison(comparison: Comparison, claims: list[Claim], *,
     """The whole ``comparison.md``."""
     base = paths()["circle"]
     lines = ["# The paper's controller against the alternatives", "",
-             f"Made by `closedchain compare` in {elapsed_s:.0f} s: {len(comparison.results)} runs on "
-             f"the reduced plant and, nominal only, on MuJoCo ({_limit(base.torque_limit)} N m "
-             "limit, 1 ms control period unless stated), the same reference trajectories and "
+             f"Made by `closedchain compare` in {elapsed_s:.0f} s: {len(comparison.results)} "
+             "runs on the reduced plant and, nominal only, on MuJoCo "
+             f"({_limit(base.torque_limit)} N m limit, 1 ms control period unless stated), "
+             "the same reference trajectories and "
              f"internal-force set-point ({', '.join(f'{v:g}' for v in base.force_setpoint)}) "
              "for every controller.", "",
              "## Nominal conditions", "",

@@ -20,6 +20,11 @@ def _save(fig: Figure, folder: Path, name: str) -> str:
     return name
 
 
+def _legend(ax) -> None:
+    if ax.get_legend_handles_labels()[0]:        # a path or mass with no runs has none
+        ax.legend(fontsize="x-small")
+
+
 def _force_label(internal) -> str:
     """|t - t_d| of the run's internal coordinates, named from its layout."""
     names = ", ".join(internal) or "t"
@@ -49,7 +54,7 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
         for ax in (track, force):
             ax.set_xlabel("t (s)")
             ax.grid(alpha=0.3, which="both")
-            ax.legend(fontsize="x-small")
+            _legend(ax)
         fig.suptitle(f"All controllers on the {path.replace('_', '-')}")
         figures.append((_save(fig, folder, f"errors_{path}.png"),
                         f"Tracking and interaction-force errors, {path.replace('_', '-')}"))
@@ -58,11 +63,14 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
     axes = np.atleast_1d(fig.subplots(1, len(swept)))
     for ax, name in zip(axes, swept):
         periods, delays, grid = comparison.stability(name)
+        ax.set_title(name, fontsize="small")
+        if grid.size == 0:                        # no runs of this controller on the circle
+            ax.text(0.5, 0.5, "no runs", ha="center", va="center", transform=ax.transAxes)
+            continue
         ax.imshow(grid, cmap="RdYlGn", vmin=0, vmax=1, origin="lower", aspect="auto")
         ax.set_xticks(range(len(delays)), [f"{1e3 * d:g}" for d in delays])
         ax.set_yticks(range(len(periods)), [f"{1e3 * p:g}" for p in periods])
         ax.set_xlabel("input delay (ms)")
-        ax.set_title(name, fontsize="small")
     axes[0].set_ylabel("control period (ms)")
     fig.suptitle("Stability map on the circle (green: stable)")
     figures.append((_save(fig, folder, "stability_map.png"),
@@ -89,7 +97,7 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
         for ax in axes[:, column]:
             ax.set_xlabel("plant object mass (kg); controllers assume 10 kg")
             ax.grid(alpha=0.3, which="both")
-    axes[0, 0].legend(fontsize="x-small")
+    _legend(axes[0, 0])
     figures.append((_save(fig, folder, "mass_robustness.png"),
                     "Robustness to the object mass"))
     return figures

@@ -241,7 +241,8 @@ class ComputedTorqueBase:
         """Which third-order channels are angles (their errors are wrapped)."""
         return np.array([self.system.channels[i].angular for i in self.system.third_order])
 
-    def acceleration_command(self, reference: ChannelReference, values: ChannelValues) -> np.ndarray:
+    def acceleration_command(self, reference: ChannelReference,
+                             values: ChannelValues) -> np.ndarray:
         """a_cmd = y_d'' + Kd (y_d' - y') + Kp e, e = y_d - y (angles wrapped), (n_third,)."""
         error = reference.third[0] - values.y
         error = np.where(self.angular, wrap(error), error)

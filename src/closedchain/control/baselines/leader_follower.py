@@ -104,8 +104,10 @@ def _offsets(mechanism) -> dict[str, slice]:
 
 
 def _functions(mechanism, definition, followers):
-    """(measured(x) -> per follower J, h, g, g'; plan(pose, pose_dot, accel) -> per follower
-    g_d, g_d', then S = [G; E] and the load M_o a + h_o), CasADi."""
+    """``terms(x, jet) -> flat`` (one CasADi function, one flat output) and the shapes of its
+    parts: per follower J_f, h_f, g_f, g_f' at the measured state x, then per follower
+    g_f,d, g_f,d' at the desired jet (pose, pose rate, pose acceleration), then S = [G; E]
+    and the load M_o a_d + h_o there."""
     n, size = mechanism.joint_count, mechanism.object.pose_size
     x = ca.SX.sym("x", 3 * n)
     ops = ops_for(x)
@@ -119,16 +121,26 @@ def _functions(mechanism, definition, followers):
         sl, grasp = mechanism.joint_slice(name), mechanism.grasp_of(name)
         st = ArmState(mechanism.arm(name), q[sl], q_dot[sl])
         _, bias = st.dynamics_terms(mechanism.gravity)
+        measured += [ops.matrix(st.tip_jacobian(grasp.kind)), ops.vector(bias)]
         for p, p_dot, out in ((pose, pose_dot, measured), (pose_d, rate_d, planned)):
             target, g_t, _ = grasp_point_terms(mechanism.object, grasp, p, p_dot, ops)
             out += [ca.vertcat(*target), ops.matrix(g_t) @ p_dot]
-        measured[-2:-2] = [ops.matrix(st.tip_jacobian(grasp.kind)), ops.vector(bias)]
     m_o, h_o = object_terms(mechanism.object, pose_d, rate_d, mechanism.gravity, ops)
     stack = ca.vertcat(grasp_matrix(mechanism, pose_d), internal_matrix(mechanism, definition,
                                                                        pose_d))
-    planned += [stack, ops.matrix(m_o) @ accel_d + ops.vector(h_o)]
-    return (ca.Function("followers", [x], measured, {"cse": True}),
-            ca.Function("plan", [jet], planned, {"cse": True}))
+    parts = measured + planned + [stack, ops.matrix(m_o) @ accel_d + ops.vector(h_o)]
+    flat = ca.vertcat(*[ca.vec(ca.SX(p)) for p in parts])
+    return ca.Function("follower_terms", [x, jet], [flat], {"cse": True}), [
+        ca.SX(p).shape for p in parts]
+
+
+def _split(flat, shapes) -> list[np.ndarray]:
+    """The parts of a flat column-major output, each as a (rows, cols) array."""
+    out, start = [], 0
+    for rows, cols in shapes:
+        out.append(flat[start:start + rows * cols].reshape(cols, rows).T)
+        start += rows * cols
+    return out
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -190,12 +202,13 @@ class LeaderFollowerController(ComputedTorqueBase):
         return self._follower_commands(t, self._state(x), reference)[0]
 
     def _follower_commands(self, t, x, reference=None):
-        measured_fn, plan_fn = self._terms
+        function, shapes = self._terms
         reference = self.reference.sample(t) if reference is None else reference
         size = self.system.mechanism.object.pose_size
         jet = reference.sample.pose_jet(size)
-        measured = [np.asarray(v, float) for v in measured_fn(x)]
-        planned = [np.asarray(v, float) for v in plan_fn(jet[0:3].ravel())]
+        parts = _split(function(x, jet[0:3].ravel()).full().ravel(), shapes)
+        count = len(self.followers)
+        measured, planned = parts[:4 * count], parts[4 * count:]
         stack, load = planned[-2], planned[-1].ravel()
         force_d = reference.internal[0]
         plan = np.linalg.solve(stack, np.concatenate([load if self.load_share else

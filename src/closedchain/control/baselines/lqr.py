@@ -108,7 +108,8 @@ def _weight(value, name, shape):
     if value is None:
         return None
     matrix = np.asarray(value, dtype=float)
-    if matrix.shape != shape or not np.all(np.isfinite(matrix)) or not np.allclose(matrix, matrix.T):
+    if matrix.shape != shape or not np.all(np.isfinite(matrix)) or \
+            not np.allclose(matrix, matrix.T):
         raise ParameterError(f"{name}: expected a finite symmetric {shape} matrix")
     return matrix
 
@@ -212,8 +213,9 @@ class LQRController(ComputedTorqueBase):
         delta = self._delta(outputs_desired[0], self.y0)
         stiffness, rate_gain = self.a_lin[m:, 0:m], self.a_lin[m:, m:]
         force_d, _ = self.force_desired(t)
-        rhs = np.concatenate([outputs_desired[2] - stiffness @ delta - rate_gain @ outputs_desired[1],
-                              force_d - self.force0 - self.force_jacobian @ delta])
+        rhs = np.concatenate([
+            outputs_desired[2] - stiffness @ delta - rate_gain @ outputs_desired[1],
+            force_d - self.force0 - self.force_jacobian @ delta])
         return self.tau0 + np.linalg.solve(self.phi0, rhs)
 
     def evaluate(self, t: float, x) -> ControlOutput:
