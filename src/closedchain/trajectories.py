@@ -8,6 +8,7 @@ below the controllers and know nothing about arms.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Callable, Protocol
@@ -52,6 +53,16 @@ class Trajectory(Protocol):
     def sample(self, t: float) -> TrajectorySample: ...
 
     def distance_to_path(self, point, duration: float) -> float: ...
+
+
+@functools.lru_cache(maxsize=64)
+def sampled_path(trajectory, duration: float, samples: int = 2001) -> np.ndarray:
+    """The polyline (samples, 2) of ``trajectory``'s positions over [0, duration] s, made once
+    per trajectory and duration (the metrics ask for the distance at every control sample)."""
+    times = np.linspace(0.0, duration, samples)
+    vertices = np.array([trajectory.sample(t).position for t in times])
+    vertices.setflags(write=False)
+    return vertices
 
 
 def _polyline_distance(point: np.ndarray, vertices: np.ndarray) -> float:
@@ -165,9 +176,7 @@ class Circle:
     def distance_to_path(self, point, duration: float = math.inf) -> float:
         """Distance (m) from ``point`` (2,) to the circle (if traced for >= one period)."""
         if duration < self.period:
-            times = np.linspace(0.0, duration, 2001)
-            return _polyline_distance(np.asarray(point, float),
-                                      np.array([self.sample(t).position for t in times]))
+            return _polyline_distance(np.asarray(point, float), sampled_path(self, duration))
         return abs(float(np.hypot(*np.subtract(point, self.center))) - self.radius)
 
 
@@ -204,9 +213,8 @@ class FigureEight:
 
     def distance_to_path(self, point, duration: float = math.inf) -> float:
         """Distance (m) from ``point`` to the curve (polyline of 2001 samples over a period)."""
-        times = np.linspace(0.0, min(duration, self.period), 2001)
         return _polyline_distance(np.asarray(point, float),
-                                  np.array([self.sample(t).position for t in times]))
+                                  sampled_path(self, min(duration, self.period)))
 
 
 @dataclass(frozen=True)
@@ -285,6 +293,5 @@ class CallableTrajectory:
                                   for v, n in zip(values, names)))
 
     def distance_to_path(self, point, duration: float) -> float:
-        times = np.linspace(0.0, duration, self.path_samples)
         return _polyline_distance(np.asarray(point, float),
-                                  np.array([self.sample(t).position for t in times]))
+                                  sampled_path(self, duration, self.path_samples))

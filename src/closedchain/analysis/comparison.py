@@ -38,7 +38,6 @@ import numpy as np
 from ..control import ConstantForce
 from ..simulation import simulate
 from ..simulation.plants import make_plant
-from ..trajectories import FigureEight, _polyline_distance
 from .batch import run_many_calls
 from .metrics import SATURATION_SLACK, run_metrics
 from .reproduction import paper_scenarios
@@ -135,32 +134,6 @@ class CaseResult:
     result: object | None = None
 
 
-class _SampledEight:
-    """A figure-eight whose path polyline is sampled once: ``FigureEight.distance_to_path``
-    resamples its 2001 vertices at every call, and the metrics call it once per control
-    sample (3001 x 2001 samples: about a minute per run). Same vertices, same distances."""
-
-    def __init__(self, eight: FigureEight, duration: float):
-        self.inner = eight
-        times = np.linspace(0.0, min(duration, eight.period), 2001)
-        self.vertices = np.array([eight.sample(t).position for t in times])
-        self.duration = duration
-
-    def sample(self, t):
-        return self.inner.sample(t)
-
-    def distance_to_path(self, point, duration: float) -> float:
-        if duration != self.duration:
-            return self.inner.distance_to_path(point, duration)
-        return _polyline_distance(np.asarray(point, float), self.vertices)
-
-
-def _metrics_path(trajectory, duration: float):
-    if isinstance(trajectory, FigureEight):
-        return _SampledEight(trajectory, duration)
-    return trajectory
-
-
 class _Timed:
     """Wraps a controller and records the wall time of each ``evaluate``; every other
     attribute (force_setpoint, internal_forces, ...) is the controller's."""
@@ -191,7 +164,7 @@ def run_case(case: Case) -> CaseResult:
                       duration=scenario.duration, control_period=case.control_period,
                       initial_torques=scenario.initial_torques,
                       self_motion=scenario.initial_self_motion, input_delay=case.input_delay)
-    metrics = run_metrics(result, _metrics_path(scenario.trajectory, scenario.duration),
+    metrics = run_metrics(result, scenario.trajectory,
                           scenario.duration)
     time_grid, torque = result.time, result.torque
     limit = np.asarray(result.torque_limit, dtype=float)
