@@ -14,9 +14,9 @@ import math
 import numpy as np
 import pytest
 
-from closedchain.analysis.comparison import (CONTROLLERS, Case, build_controller, paths,
+from closedchain.analysis.comparison.study import (CONTROLLERS, Case, build_controller, paths,
                                              run_comparison)
-from closedchain.analysis.comparison_report import (LARGE_FORCE, comparison_claims, force_gains,
+from closedchain.analysis.comparison.report import (LARGE_FORCE, comparison_claims, force_gains,
                                                     force_loop_stable, force_loops_stable,
                                                     render_comparison)
 
@@ -106,7 +106,7 @@ def test_report_renders_with_verdicts(comparison):
 def test_figures_are_written(comparison, tmp_path):
     """All five figures, from the circle's runs only (drawing is slow: ~2 s a figure)."""
     pytest.importorskip("matplotlib")
-    from closedchain.analysis.comparison import Comparison
+    from closedchain.analysis.comparison.study import Comparison
     from closedchain.interfaces.comparison_plots import comparison_figures
     circle = Comparison([r for r in comparison.results if r.case.path == "circle"])
     figures = comparison_figures(circle, tmp_path)

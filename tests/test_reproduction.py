@@ -15,7 +15,7 @@ import json
 import numpy as np
 import pytest
 
-from closedchain.analysis.claims import FORCE_HELD, VIRTUALLY_ZERO
+from closedchain.analysis.reproduction.claims import FORCE_HELD, VIRTUALLY_ZERO
 from closedchain.interfaces.cli import main
 from test_cli_tools import PAPER_COLUMNS
 

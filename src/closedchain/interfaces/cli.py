@@ -108,9 +108,8 @@ def _check_jobs(jobs) -> None:
 
 
 def _reproduce(args) -> int:
-    from ..analysis.claims import evaluate_claims
-    from ..analysis.report import claims_json, render_report
-    from ..analysis.reproduction import run_reproduction
+    from ..analysis.reproduction import claims_json, evaluate_claims, render_report, \
+        run_reproduction
     from .plots import paper_figures
     _check_jobs(args.jobs)
     start = time.perf_counter()
@@ -149,8 +148,7 @@ def _write_rows(path: Path, rows: list[dict]) -> None:
 
 
 def _validate(args) -> int:
-    from ..analysis.validation import available_plants, run_validation
-    from ..analysis.validation_report import render_validation
+    from ..analysis.validation import available_plants, render_validation, run_validation
     from .plots import validation_figures
     _check_jobs(args.jobs)
     start = time.perf_counter()
@@ -193,9 +191,9 @@ def _validate(args) -> int:
 
 
 def _compare(args) -> int:
-    from ..analysis.comparison import plan_cases, run_comparison
-    from ..analysis.comparison_report import comparison_claims, render_comparison
-    from ..analysis.report import claims_json
+    from ..analysis.comparison import (comparison_claims, plan_cases, render_comparison,
+                                       run_comparison)
+    from ..analysis.reproduction import claims_json
     from .comparison_plots import comparison_figures
     _check_jobs(args.jobs)
     start = time.perf_counter()

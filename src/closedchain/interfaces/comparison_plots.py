@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..analysis.comparison import NOMINAL_ONLY, Comparison
+from ..analysis.comparison.study import NOMINAL_ONLY, Comparison
 
 __all__ = ["comparison_figures"]
 

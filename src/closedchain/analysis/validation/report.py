@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from .validation import ENGINE_LINK_MASS, Validation
+from .study import ENGINE_LINK_MASS, Validation
 
 __all__ = ["render_validation"]
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .claims import FAILS, HOLDS, Claim
-from .comparison import (CONTROLLERS, DELAYS, FORCE_LIMIT, NOMINAL_ONLY, PERIODS, TRACKING_LIMIT,
+from ..reproduction.claims import FAILS, HOLDS, Claim
+from .study import (CONTROLLERS, DELAYS, FORCE_LIMIT, NOMINAL_ONLY, PERIODS, TRACKING_LIMIT,
                          Comparison, paths)
 
 __all__ = ["comparison_claims", "force_gains", "force_loop_stable", "force_loops_stable",

@@ -16,9 +16,9 @@ from typing import Callable
 
 import numpy as np
 
-from .config import load_scenario
-from .batch import run_many
-from .scenario import Scenario, ScenarioRun
+from ..config import load_scenario
+from ..batch import run_many
+from ..scenario import Scenario, ScenarioRun
 
 __all__ = ["PAPER_MASSES", "Reproduction", "paper_scenarios", "planned_scenarios",
            "run_reproduction", "UNLIMITED_TORQUE"]

@@ -20,10 +20,10 @@ import numpy as np
 import dataclasses
 from importlib import resources
 
-from .batch import run_many
-from .config import load_scenario
-from .reproduction import paper_scenarios, saturated_joints
-from .scenario import Scenario, ScenarioRun
+from ..batch import run_many
+from ..config import load_scenario
+from ..reproduction.study import paper_scenarios, saturated_joints
+from ..scenario import Scenario, ScenarioRun
 
 __all__ = ["ENGINE_LINK_MASS", "LINK_MASSES", "Validation", "available_plants",
            "heavy_scenarios", "run_validation"]

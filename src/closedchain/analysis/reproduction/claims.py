@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from ..model import Chart, FiveBar
-from ..control.outer_loop import TRIPLE_INTEGRATOR_A, TRIPLE_INTEGRATOR_B
-from .reproduction import PAPER_MASSES, Reproduction, early_force_error, saturated_joints
+from ...model import Chart, FiveBar
+from ...control.outer_loop import TRIPLE_INTEGRATOR_A, TRIPLE_INTEGRATOR_B
+from .study import PAPER_MASSES, Reproduction, early_force_error, saturated_joints
 
 __all__ = ["Claim", "evaluate_claims", "force_step_ratio", "third_order_deviation"]
 

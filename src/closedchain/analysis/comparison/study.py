@@ -35,13 +35,13 @@ from typing import Callable
 
 import numpy as np
 
-from ..control import ConstantForce
-from ..simulation import simulate
-from ..simulation.plants import make_plant
-from .batch import run_many_calls
-from .metrics import SATURATION_SLACK, run_metrics
-from .reproduction import paper_scenarios
-from .scenario import Scenario, check_scenario
+from ...control import ConstantForce
+from ...simulation import simulate
+from ...simulation.plants import make_plant
+from ..batch import run_many_calls
+from ..metrics import SATURATION_SLACK, run_metrics
+from ..reproduction.study import paper_scenarios
+from ..scenario import Scenario, check_scenario
 
 __all__ = ["Case", "CaseResult", "CONTROLLERS", "Comparison", "build_controller", "plan_cases",
            "run_case", "run_comparison", "paths"]
@@ -75,7 +75,7 @@ def build_controller(name: str, scenario: Scenario):
     paper's controller is the scenario's own, with its outer loop)."""
     if name == "paper":
         return scenario.controller()
-    from ..control.baselines import make_controller
+    from ...control.baselines import make_controller
     setpoint = (scenario.self_motion_setpoint if scenario.self_motion_setpoint is not None
                 else (scenario.initial_self_motion or None))
     return make_controller(name, scenario.controller_model(), scenario.trajectory,

@@ -11,7 +11,7 @@ import platform
 import numpy as np
 
 from .claims import Claim
-from .reproduction import Reproduction
+from .study import Reproduction
 
 __all__ = ["claims_json", "render_report"]
 
