@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 reproduce: $(STAMP)
-	$(VENV)/bin/closedchain reproduce --out $(OUT)
+	$(VENV)/bin/closedchain reproduce --force --out $(OUT)
 
 test: $(STAMP)
 	$(PY) -m pytest -q

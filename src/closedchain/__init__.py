@@ -25,7 +25,7 @@ except AttributeError:                       # older CasADi: that behaviour is t
 from .control import (CompiledController, CompiledLaw, ConstantForce, ConstantSetpoint,
                       ExtendedSystem, LinearizingFeedback, OuterLoop, TrajectoryForceController,
                       io_linearize)
-from .errors import (ClosedChainError, ConfigError, ParameterError, ShapeError,
+from .errors import (ClosedChainError, ConfigError, Interrupted, ParameterError, ShapeError,
                      SingularConfigurationError, UnreachableError)
 from .model import (Arm, FiveBar, Grasp, GraspKind, Link, Mechanism, PointObject, RigidObject,
                     TwoLinkArm, constrained_dynamics)
@@ -36,7 +36,7 @@ from .trajectories import CallableTrajectory, Circle, FigureEight, Hold, Line, T
 __all__ = [
     "Arm", "CallableTrajectory", "Circle", "ClosedChainError", "CompiledClosedLoop",
     "CompiledController", "CompiledLaw", "ConfigError", "ConstantForce", "ConstantSetpoint",
-    "ExtendedSystem", "FigureEight", "FiveBar", "Grasp", "GraspKind", "Hold", "Line",
+    "ExtendedSystem", "FigureEight", "FiveBar", "Grasp", "GraspKind", "Hold", "Interrupted", "Line",
     "LinearizingFeedback", "Link", "Mechanism", "OuterLoop", "ParameterError", "PointObject",
     "ReducedPlant", "RigidObject", "ShapeError", "SimulationResult",
     "SingularConfigurationError", "TrajectoryForceController", "Turning", "TwoLinkArm",

@@ -15,6 +15,8 @@ __all__ = [
     "SingularConfigurationError",
     "ConfigError",
     "MissingDependencyError",
+    "Interrupted",
+    "is_interrupt",
 ]
 
 
@@ -44,3 +46,28 @@ class ConfigError(ClosedChainError, ValueError):
 
 class MissingDependencyError(ClosedChainError, ImportError):
     """An optional extra (MuJoCo, Pinocchio) is needed but not installed; says how to install it."""
+
+
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C (SIGINT) stopped a batch of runs; its workers are already stopped.
+
+    A KeyboardInterrupt (code that does not know it still sees Ctrl-C), carrying what
+    was finished before it: ``finished`` (runs by name, or rows) and ``total``, the
+    number of runs planned.
+    """
+
+    def __init__(self, finished=None, total: int = 0):
+        super().__init__(f"interrupted: {len(finished or ())} of {total} runs finished")
+        self.finished = finished if finished is not None else {}
+        self.total = total
+
+
+def is_interrupt(error: BaseException | None) -> bool:
+    """True for a KeyboardInterrupt, or for the SystemError/RuntimeError a compiled call
+    (CasADi, a generated extension) raises when SIGINT arrives inside it: the
+    KeyboardInterrupt is then its cause or context."""
+    while error is not None:
+        if isinstance(error, KeyboardInterrupt):
+            return True
+        error = error.__cause__ or error.__context__
+    return False

@@ -1,19 +1,34 @@
-"""Running many independent scenarios, one process per core."""
+"""Running many independent scenarios, one process per core.
+
+Ctrl-C (SIGINT) stops the batch at once: the worker processes ignore SIGINT (a
+terminal sends it to the whole process group) and are terminated by this process,
+which raises :class:`~closedchain.errors.Interrupted` carrying the runs finished
+before it.
+"""
 
 from __future__ import annotations
 
 import os
+import signal
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Callable
 
+from ..errors import Interrupted, is_interrupt
 from .scenario import Scenario, ScenarioRun, run_scenario
 
-__all__ = ["run_many", "run_many_calls"]
+__all__ = ["run_many", "run_many_calls", "stop_workers"]
+
+#: Seconds a terminated worker gets to exit before it is killed.
+STOP_GRACE = 0.5
 
 
 def _call(job):
     function, argument = job
     return function(argument)
+
+
+def _ignore_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _scenario_job(job: tuple[Scenario, dict]) -> ScenarioRun:
@@ -28,6 +43,19 @@ def run_many(jobs: dict[str, tuple[Scenario, dict]], *, workers: int | None = No
                           workers=workers, progress=progress)
 
 
+def stop_workers(processes) -> None:
+    """Terminate ``processes`` (multiprocessing.Process objects), kill what is left after
+    :data:`STOP_GRACE` s, and reap them."""
+    processes = [p for p in processes if p.is_alive()]
+    for process in processes:
+        process.terminate()
+    for process in processes:
+        process.join(STOP_GRACE)
+        if process.is_alive():
+            process.kill()
+            process.join(STOP_GRACE)
+
+
 def run_many_calls(jobs: dict[str, tuple[Callable, object]], *, workers: int | None = None,
                    progress: Callable[[str, int, int], None] | None = None) -> dict:
     """Evaluate ``jobs`` (name -> (module-level function, argument)); results in the jobs' order.
@@ -35,6 +63,8 @@ def run_many_calls(jobs: dict[str, tuple[Callable, object]], *, workers: int | N
     workers: processes (default one per CPU core; 1 runs in this process). Runs are
     independent and deterministic, so the results do not depend on it.
     progress: ``progress(name, done, total)`` after each run (and once at the start).
+    Ctrl-C raises :class:`~closedchain.errors.Interrupted` (``finished``: the results so
+    far, by name) once the workers are stopped.
     """
     workers = (os.cpu_count() or 1) if workers is None else workers
     if workers < 1:
@@ -43,15 +73,28 @@ def run_many_calls(jobs: dict[str, tuple[Callable, object]], *, workers: int | N
     if progress is not None:
         progress("starting", 0, len(jobs))
     if workers == 1:
-        for name, job in jobs.items():
-            runs[name] = _call(job)
-            if progress is not None:
-                progress(name, len(runs), len(jobs))
+        try:
+            for name, job in jobs.items():
+                runs[name] = _call(job)
+                if progress is not None:
+                    progress(name, len(runs), len(jobs))
+        except (KeyboardInterrupt, SystemError, RuntimeError) as error:
+            if not is_interrupt(error):
+                raise
+            raise Interrupted(runs, len(jobs)) from None
     else:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+        try:
             futures = {pool.submit(_call, job): name for name, job in jobs.items()}
             for future in as_completed(futures):
                 runs[futures[future]] = future.result()
                 if progress is not None:
                     progress(futures[future], len(runs), len(jobs))
+        except KeyboardInterrupt:
+            processes = list((getattr(pool, "_processes", None) or {}).values())
+            pool.shutdown(wait=False, cancel_futures=True)
+            stop_workers(processes)
+            raise Interrupted(runs, len(jobs)) from None
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
     return {name: runs[name] for name in jobs}

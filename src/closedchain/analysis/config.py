@@ -36,13 +36,15 @@ scenario round-trips: ``parse_scenario(scenario_document(s)) == s``.
 from __future__ import annotations
 
 import math
+import stat
 import tomllib
 from pathlib import Path
 
 from pydantic import ValidationError
 
+from .._checks import sample_count
 from ..control import OuterLoop
-from ..errors import ClosedChainError, ConfigError
+from ..errors import ClosedChainError, ConfigError, ParameterError
 from ..model import FiveBar
 from ..model.mechanism import (Arm, Grasp, GraspKind, Link, Mechanism, PointObject,
                                RigidObject)
@@ -160,10 +162,11 @@ def _scenario(spec, name, mechanism, outer, trajectory, default_duration) -> Sce
     if period > duration:
         raise ConfigError(f"[simulation] control_period = {period!r}: expected at most the "
                           f"duration {duration:g} s")
-    periods = duration / period
-    if abs(periods - round(periods)) > 1e-9 * periods:
-        raise ConfigError(f"[simulation] duration = {duration!r}: expected a whole number of "
-                          f"control periods ({period:g} s), e.g. {round(periods) * period:.12g} s")
+    try:
+        sample_count(duration, period, name="duration" if sim.duration is not None else
+                     "duration (not given: the trajectory's)")
+    except ParameterError as error:
+        raise ConfigError(f"[simulation] {error}") from None
     size = mechanism.object.pose_size
     start = (sim.initial_position if sim.initial_position is not None
              else trajectory.sample(0.0).pose_jet(size)[0].tolist())
@@ -300,13 +303,27 @@ def _numbers(value):
 
 def read_toml(path, what: str = "scenario file") -> dict:
     """The parsed TOML document at ``path``; :class:`ConfigError` if missing or malformed."""
+    if str(path) == "-":
+        raise ConfigError(f"-: reading the {what} from standard input is not supported; give its "
+                          "path (./- for a file named -)")
     path = Path(path)
-    if not path.is_file():
-        raise ConfigError(f"{path}: no such {what}")
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: no such {what}") from None
+    except OSError as error:
+        raise ConfigError(f"{path}: cannot read the {what}: {error.strerror}") from None
+    if not stat.S_ISREG(mode):
+        kind = ("a folder" if stat.S_ISDIR(mode) else "a FIFO (named pipe)" if stat.S_ISFIFO(mode)
+                else "a socket" if stat.S_ISSOCK(mode) else "a device" if stat.S_ISCHR(mode) or
+                stat.S_ISBLK(mode) else "not a regular file")
+        raise ConfigError(f"{path}: is {kind}, not a {what} (expected a TOML file)")
     try:
         return tomllib.loads(path.read_text(encoding="utf-8-sig"))   # a BOM is not an error
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
         raise ConfigError(f"{path}: not valid TOML: {error}") from None
+    except OSError as error:
+        raise ConfigError(f"{path}: cannot read the {what}: {error.strerror}") from None
 
 
 def load_scenario(path) -> Scenario:

@@ -166,7 +166,9 @@ def check_start(scenario: Scenario, position, *, controller=None,
     controller = controller or scenario.controller()
     q, pose = assemble(scenario.controller_model(), position, scenario.initial_self_motion,
                        what="initial_position")
-    _check_conditioning(controller, q, pose, "initial_position", cond_limit)
+    name = ("nominal_mass" if scenario.nominal_mass is not None and
+            scenario.nominal_mass != scenario.mechanism.object.mass else "object_mass")
+    _check_conditioning(controller, q, pose, "initial_position", cond_limit, name)
     check_joint_limits(scenario.mechanism, q)
 
 
@@ -271,16 +273,23 @@ def _reference_suspects(controller, times, cond_limit) -> np.ndarray:
     return ~(cond < 0.5 * cond_limit)
 
 
-def _check_conditioning(controller, q, pose, what: str, cond_limit: float) -> None:
+def _check_conditioning(controller, q, pose, what: str, cond_limit: float,
+                        mass_name: str = "object_mass") -> None:
     n = len(q)
     state = np.concatenate([q, np.zeros(n), np.zeros(n)])
     phi = controller.linearization.Phi(state)
     cond = condition_number(phi)
     if not cond < cond_limit:
         names = [c.name for c in controller.system.channels]
+        where = (f"{what} ({', '.join(f'{v:.6g}' for v in pose)}) "
+                 f"{'m' if len(pose) == 2 else 'm, rad'}")
+        angles = f"theta = ({', '.join(f'{a:.6g}' for a in q)}) rad"
+        note = controller.mass_note(state, name=mass_name)
+        if note:
+            raise SingularConfigurationError(
+                f"{where}: cond(Phi) = {cond:.3g} > {cond_limit:.3g} at {angles}: {note}")
         raise SingularConfigurationError(
-            f"{what} ({', '.join(f'{v:.6g}' for v in pose)}) is a singular configuration: "
-            f"theta = ({', '.join(f'{a:.6g}' for a in q)}) rad, cond(Phi) = {cond:.3g} > "
+            f"{where} is a singular configuration: {angles}, cond(Phi) = {cond:.3g} > "
             f"{cond_limit:.3g} (an arm is stretched or folded; outputs losing rank: "
             f"{', '.join(rank_loss(phi, names))})")
 

@@ -9,12 +9,14 @@ its own :class:`~closedchain.model.Mechanism` (nominal masses), apart from the p
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable, Protocol
 
 import numpy as np
 
-from .._checks import as_vector
+from .._checks import (as_vector, callable_of_t, has_methods, instance_of, mass_scale_note,
+                       positive)
 from ..errors import ParameterError, SingularConfigurationError
 from ..trajectories import Trajectory, TrajectorySample
 from .feedback import LinearizingFeedback
@@ -122,14 +124,11 @@ class TrajectoryForceController:
 
     def __post_init__(self):
         object.__setattr__(self, "model", as_mechanism(self.model))
-        if not hasattr(self.trajectory, "sample"):
-            raise ParameterError(f"trajectory = {self.trajectory!r}: expected a trajectory "
-                                 "(an object with sample(t))")
-        if not isinstance(self.outer_loop, OuterLoop):
-            raise ParameterError(f"outer_loop = {self.outer_loop!r}: expected an OuterLoop")
-        if not callable(self.force_setpoint):
-            raise ParameterError(f"force_setpoint = {self.force_setpoint!r}: expected a "
-                                 "ConstantForce or a callable t -> (t_d, t_d')")
+        has_methods(self.trajectory, ("sample",), "trajectory",
+                    "a trajectory (Line, Circle, CallableTrajectory: sample(t))")
+        instance_of(self.outer_loop, OuterLoop, "outer_loop")
+        callable_of_t(self.force_setpoint, "force_setpoint", "ConstantForce((1.0, 1.5))")
+        object.__setattr__(self, "cond_limit", positive(self.cond_limit, "cond_limit", "-"))
         system = ExtendedSystem(self.model, self.motion, self.internal_forces)
         linearization = LinearizingFeedback(system)
         names = [c.name for c in system.channels if c.kind is ChannelKind.INTERNAL]
@@ -175,12 +174,35 @@ class TrajectoryForceController:
             names = [c.name for c in self.system.channels]
             why = ("Phi is not finite: the closure is lost" if not np.all(np.isfinite(phi))
                    else "an arm is stretched or folded")
+            if np.all(np.isfinite(phi)):
+                note = self.mass_note(x, name="the controller's object_mass")
+                why = note if note else why
             raise SingularConfigurationError(
                 f"t = {t:.6g} s: decoupling matrix Phi is singular at theta = "
                 f"({', '.join(f'{a:.6g}' for a in q)}) rad: cond(Phi) = {cond:.3g} > limit "
                 f"{self.cond_limit:.3g} ({why}; outputs losing rank: "
                 f"{', '.join(rank_loss(phi, names))})")
         return cond
+
+    def mass_note(self, x, *, name: str = "object_mass") -> str | None:
+        """The model's object mass named as the cause of an ill-conditioned Phi at the state x,
+        when the same state with a mass that balances the motion and force rows is fine
+        (:func:`~closedchain._checks.mass_scale_note`); None when the geometry is the cause.
+        Derives the linearization at that mass: for error messages only."""
+        system = self.system
+        mechanism = system.mechanism
+        rows = list(system.third_order) + list(system.internal)
+        x = np.asarray(x, dtype=float)
+
+        def phi_at(mass):
+            model = dataclasses.replace(mechanism, object=dataclasses.replace(
+                mechanism.object, mass=mass))
+            phi = LinearizingFeedback(ExtendedSystem(model, system.motion,
+                                                     system.internal_forces)).Phi(x)
+            return phi[rows]
+        motion = len(system.third_order)
+        return mass_scale_note(phi_at, float(mechanism.object.mass), self.cond_limit, name,
+                               split=(motion, motion + len(system.internal)))
 
     def law(self, x, reference: ChannelReference, phi, drift, z) -> tuple[np.ndarray, np.ndarray]:
         """(u, v): eq. (14) with the outer loop of Section IV.B, at the state x."""

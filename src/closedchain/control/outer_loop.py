@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .._checks import is_real, positive
 from ..errors import ParameterError
 
 __all__ = ["ChannelGains", "OuterLoop", "outer_inputs", "PAPER_POSITION_POLES", "triple_integrator_gains"]
@@ -80,11 +81,21 @@ class ChannelGains:
     force: np.ndarray
 
 
+def _pole(value, name):
+    if isinstance(value, (bool, str, bytes)) or not (
+            is_real(value) or isinstance(value, (complex, np.complexfloating))):
+        raise ParameterError(f"{name} = {value!r}: expected numbers (poles, 1/s)")
+    return complex(value)
+
+
 def _pole_sets(poles, name: str) -> tuple[tuple[complex, ...], ...]:
     """One set of three poles, or one set per channel, as a tuple of 3-tuples."""
+    if isinstance(poles, (str, bytes)) or not hasattr(poles, "__len__"):
+        raise ParameterError(f"{name} = {poles!r}: expected three poles (1/s) or one set of "
+                             "three per channel")
     if len(poles) and all(np.ndim(p) == 0 for p in poles):
-        return (tuple(complex(p) for p in poles),)
-    sets = tuple(tuple(complex(p) for p in entry) for entry in poles)
+        return (tuple(_pole(p, name) for p in poles),)
+    sets = tuple(tuple(_pole(p, name) for p in entry) for entry in poles)
     if not sets:
         raise ParameterError(f"{name} = {poles!r}: expected three poles or one set per channel")
     return sets

@@ -36,6 +36,16 @@ __all__ = ["ChannelReference", "ConstantForce", "ConstantSetpoint", "ReferenceGe
            "arm_reference_function"]
 
 
+def _values(value, name: str, unit: str, *, allow_empty: bool = False) -> tuple[float, ...]:
+    """A sequence of finite real numbers as a tuple (ShapeError/ParameterError naming ``name``)."""
+    raw = np.asarray(value, dtype=object) if not isinstance(value, (str, bytes)) else None
+    if raw is not None and raw.ndim == 0:
+        raw = raw.reshape(1)
+    if raw is None or raw.ndim != 1 or (raw.size == 0 and not allow_empty):
+        raise ParameterError(f"{name} = {value!r}: expected a sequence of numbers ({unit})")
+    return tuple(as_vector(list(raw), raw.size, name).tolist()) if raw.size else ()
+
+
 @dataclass(frozen=True)
 class ConstantForce:
     """Constant internal-force set-point t_d (N, or N m for internal moments); the default is
@@ -44,13 +54,7 @@ class ConstantForce:
     value: tuple[float, ...] = (1.0, 1.5)
 
     def __post_init__(self):
-        values = np.atleast_1d(np.asarray(self.value, dtype=float)) if not isinstance(
-            self.value, (str, bytes)) else None
-        if values is None or values.ndim != 1 or values.size == 0:
-            raise ParameterError(f"force_setpoint = {self.value!r}: expected a sequence of "
-                                 "numbers (N, N m)")
-        object.__setattr__(self, "value", tuple(as_vector(values, values.size,
-                                                          "force_setpoint").tolist()))
+        object.__setattr__(self, "value", _values(self.value, "force_setpoint", "N, N m"))
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(t_d, dt_d/dt) at time t (s), each (n_int,)."""
@@ -65,9 +69,8 @@ class ConstantSetpoint:
     value: tuple[float, ...] = ()
 
     def __post_init__(self):
-        values = np.atleast_1d(np.asarray(self.value, dtype=float))
-        object.__setattr__(self, "value", tuple(as_vector(values, values.size,
-                                                          "self_motion_setpoint").tolist()))
+        object.__setattr__(self, "value", _values(self.value, "self_motion_setpoint", "rad",
+                                                  allow_empty=True))
 
     def __call__(self, t: float) -> np.ndarray:
         """(4, n_self) rows: angles, rates, accelerations, jerks."""

@@ -10,6 +10,7 @@ file format), the paper's five-bar otherwise. matplotlib with Pillow; no display
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -77,9 +78,11 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
     out = Path(out)
     if out.suffix.lower() != ".gif":
         raise ConfigError(f"--out {out}: expected a file name ending in .gif")
-    if not (1 <= fps <= MAX_FPS and speed > 0):
-        raise ConfigError(f"--fps {fps} / --speed {speed}: expected 1 to {MAX_FPS} frames per "
-                          "second and a positive speed")
+    if not 1 <= fps <= MAX_FPS:
+        raise ConfigError(f"--fps {fps}: expected 1 to {MAX_FPS} frames per second")
+    if not (math.isfinite(speed) and speed > 0):
+        raise ConfigError(f"--speed {speed}: expected a positive finite number (simulated "
+                          "seconds per second of GIF)")
     columns, model, _ = read_run(run_dir)
     time = columns["t"]
     count = (time[-1] - time[0]) * fps / speed

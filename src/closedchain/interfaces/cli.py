@@ -2,20 +2,27 @@
 
 Exit status: 0 success; 2 bad input (one line on stderr naming the value; no
 output written); 1 a run that started but failed (its results are written,
-with the failure in ``metrics.json``).
+with the failure in ``metrics.json``); 130 interrupted by Ctrl-C (SIGINT: one line;
+what was finished is written, see each command).
+
+``--out`` is checked, probed and locked before any work (see :mod:`.output`); an
+existing non-empty one is refused unless ``--force``, which replaces it whole.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import csv
+import os
 import sys
 import time
 from importlib import metadata
 from pathlib import Path
 
-from ..errors import ClosedChainError, ParameterError
-from .output import check_output, staged_output, write_json, write_run
+from ..errors import ClosedChainError, ConfigError, Interrupted, ParameterError, is_interrupt
+from . import interrupts
+from .output import check_output, output_lock, staged_output, write_json, write_run
 from .sweep_cli import add_sweep_parser, run_sweep_command
 
 #: The plants a run can use (closedchain.simulation.plants.PLANTS; written here so that
@@ -24,6 +31,13 @@ PLANTS = ("reduced", "mujoco", "pinocchio")
 ENGINE_LINK_MASS = 1e-3
 
 __all__ = ["main"]
+
+
+def _add_out(parser: argparse.ArgumentParser, what: str = "output folder") -> None:
+    """--out (a str: an empty one is refused, not read as the current folder) and --force."""
+    parser.add_argument("--out", required=True, help=what)
+    parser.add_argument("--force", action="store_true",
+                        help="replace an existing --out whole (default: refuse it unless empty)")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -35,30 +49,31 @@ def _parser() -> argparse.ArgumentParser:
                         version=f"closedchain {metadata.version('closedchain')}")
     commands = parser.add_subparsers(dest="command", required=True)
     reproduce = commands.add_parser("reproduce", help="run the paper's Section IV and write a report")
-    reproduce.add_argument("--out", required=True, type=Path, help="output folder")
+    _add_out(reproduce)
     reproduce.add_argument("--quiet", action="store_true", help="no progress bar")
     reproduce.add_argument("--jobs", type=int, default=None,
                            help="processes (default: one per CPU core)")
     simulate = commands.add_parser("simulate", help="run a scenario file (TOML)")
     simulate.add_argument("config", type=Path, help="scenario file (TOML)")
-    simulate.add_argument("--out", required=True, type=Path, help="output folder")
+    _add_out(simulate)
     simulate.add_argument("--plant", choices=PLANTS, default="reduced",
                           help="the plant: the reduced model (default) or a physics engine")
-    simulate.add_argument("--link-mass", type=float, default=ENGINE_LINK_MASS,
-                          help="mass of each link on the engines, kg (default 1e-3)")
+    simulate.add_argument("--link-mass", type=float, default=None,
+                          help=f"mass of each link on the engines (mujoco, pinocchio), kg "
+                               f"(default {ENGINE_LINK_MASS:g})")
     simulate.add_argument("--quiet", action="store_true", help="no progress bar")
     validate = commands.add_parser(
         "validate", help="scenarios on every plant (default: the paper's paths, with the "
                          "link-mass studies); agreement tables")
     validate.add_argument("scenarios", nargs="*", type=Path,
                           help="scenario files (TOML); none: the paper's line and circle")
-    validate.add_argument("--out", required=True, type=Path, help="output folder")
+    _add_out(validate)
     validate.add_argument("--jobs", type=int, default=None,
                           help="processes (default: one per CPU core)")
     validate.add_argument("--quiet", action="store_true", help="no progress bar")
     compare = commands.add_parser(
         "compare", help="the paper's controller against the baselines it argues against")
-    compare.add_argument("--out", required=True, type=Path, help="output folder")
+    _add_out(compare)
     compare.add_argument("--quick", action="store_true",
                          help="a smaller grid (masses 1, 20 kg; periods 1, 5, 20 ms; delays 0, 2 ms)")
     compare.add_argument("--jobs", type=int, default=None,
@@ -66,7 +81,7 @@ def _parser() -> argparse.ArgumentParser:
     compare.add_argument("--quiet", action="store_true", help="no progress bar")
     animate = commands.add_parser("animate", help="a GIF of a run folder")
     animate.add_argument("run_dir", type=Path, help="folder with timeseries.csv (and metrics.json)")
-    animate.add_argument("--out", required=True, type=Path, help="output file, .gif")
+    _add_out(animate, "output file, .gif")
     animate.add_argument("--fps", type=int, default=20, help="frames per second (default 20)")
     animate.add_argument("--speed", type=float, default=0.5,
                          help="simulated seconds per second of GIF (default 0.5)")
@@ -85,6 +100,7 @@ def _run_bar(description: str, quiet: bool):
     bar = tqdm(total=1, desc=description, unit="run", disable=quiet, file=sys.stderr)
 
     def progress(name, done, total):
+        interrupts.check()
         bar.total = total
         bar.n = done
         bar.set_postfix_str(name)
@@ -102,22 +118,56 @@ def _write_runs_and_figures(folder: Path, runs: dict, draw, study) -> list[tuple
     return [(f"figures/{name}", caption) for name, caption in draw(study, figures_folder)]
 
 
-def _check_jobs(jobs) -> None:
+def _check_jobs(args, option: str = "--jobs", key: str = "jobs") -> None:
+    """At least 1; more than the CPU cores is capped at their number, with a note."""
+    jobs = getattr(args, key)
     if jobs is not None and jobs < 1:
-        raise ParameterError(f"--jobs {jobs}: expected at least 1")
+        raise ParameterError(f"{option} {jobs}: expected at least 1")
+    cores = os.cpu_count() or 1
+    if jobs is not None and jobs > cores:
+        print(f"note: {option} {jobs} is more than the {cores} CPU cores; using {cores}",
+              file=sys.stderr)
+        setattr(args, key, cores)
+
+
+def _interrupted(args, interrupt: Interrupted, write, what: str,
+                 note: str = "no report: it needs every run") -> int:
+    """Ctrl-C during a batch: the finished runs written by ``write(folder)`` (when there
+    are any), one line, exit status 130."""
+    interrupts.clear()
+    done = len(interrupt.finished)
+    where = "nothing written"
+    if done:
+        with staged_output(args.out, force=args.force) as folder:
+            write(folder)
+        where = f"{what} written to {args.out} ({note})"
+    print(f"error: interrupted (Ctrl-C): {done} of {interrupt.total} runs finished, {where}",
+          file=sys.stderr)
+    return 130
+
+
+def _write_finished_runs(runs: dict):
+    def write(folder):
+        for name, run in runs.items():
+            write_run(folder / name, run)
+    return write
 
 
 def _reproduce(args) -> int:
     from ..analysis.reproduction import claims_json, evaluate_claims, render_report, \
         run_reproduction
     from .plots import paper_figures
-    _check_jobs(args.jobs)
+    _check_jobs(args)
     start = time.perf_counter()
     bar, progress = _run_bar("reproduce", args.quiet)
-    with bar:
-        reproduction = run_reproduction(workers=args.jobs, progress=progress)
+    try:
+        with bar:
+            reproduction = run_reproduction(workers=args.jobs, progress=progress)
+    except Interrupted as interrupt:
+        return _interrupted(args, interrupt, _write_finished_runs(interrupt.finished),
+                            "their run folders")
     claims = evaluate_claims(reproduction)
-    with staged_output(args.out) as folder:
+    with staged_output(args.out, force=args.force) as folder:
         figures = _write_runs_and_figures(folder, reproduction.runs, paper_figures, reproduction)
         write_json(folder / "claims.json", claims_json(claims))
         _write_mass_csv(folder / "mass_study.csv", reproduction)
@@ -150,7 +200,7 @@ def _write_rows(path: Path, rows: list[dict]) -> None:
 def _validate(args) -> int:
     from ..analysis.validation import available_plants, render_validation, run_validation
     from .plots import validation_figures
-    _check_jobs(args.jobs)
+    _check_jobs(args)
     start = time.perf_counter()
     plants = available_plants()
     missing = [kind for kind in PLANTS if kind not in plants]
@@ -172,10 +222,14 @@ def _validate(args) -> int:
                 raise ParameterError(f"{path}: scenario name {scenario.name!r} given twice")
             scenarios[scenario.name] = scenario
     bar, progress = _run_bar("validate", args.quiet)
-    with bar:
-        validation = run_validation(scenarios, plants=plants, workers=args.jobs,
-                                    progress=progress)
-    with staged_output(args.out) as folder:
+    try:
+        with bar:
+            validation = run_validation(scenarios, plants=plants, workers=args.jobs,
+                                        progress=progress)
+    except Interrupted as interrupt:
+        return _interrupted(args, interrupt, _write_finished_runs(interrupt.finished),
+                            "their run folders")
+    with staged_output(args.out, force=args.force) as folder:
         figures = _write_runs_and_figures(folder, validation.runs, validation_figures, validation)
         _write_rows(folder / "agreement.csv", validation.agreement_rows())
         if validation.link_masses:
@@ -195,15 +249,23 @@ def _compare(args) -> int:
                                        run_comparison)
     from ..analysis.reproduction import claims_json
     from .comparison_plots import comparison_figures
-    _check_jobs(args.jobs)
+    _check_jobs(args)
     start = time.perf_counter()
     grid = dict(masses=(1.0, 20.0), periods=(1e-3, 5e-3, 20e-3), delays=(0.0, 2e-3)) if \
         args.quick else {}
     bar, progress = _run_bar("compare", args.quiet)
-    with bar:
-        comparison = run_comparison(cases=plan_cases(**grid), workers=args.jobs, progress=progress)
+    try:
+        with bar:
+            comparison = run_comparison(cases=plan_cases(**grid), workers=args.jobs,
+                                        progress=progress)
+    except Interrupted as interrupt:
+        return _interrupted(args, interrupt, lambda folder: _write_rows(
+            folder / "comparison.csv", [{k: v for k, v in r.metrics.items()
+                                         if k not in ("saturation", "message")}
+                                        for r in interrupt.finished.values()]),
+            "their rows of comparison.csv")
     claims = comparison_claims(comparison)
-    with staged_output(args.out) as folder:
+    with staged_output(args.out, force=args.force) as folder:
         figures = _write_runs_and_figures(folder, {}, comparison_figures, comparison)
         _write_rows(folder / "comparison.csv", [
             {k: v for k, v in row.items() if k not in ("saturation", "message")}
@@ -225,8 +287,13 @@ def _animate(args) -> int:
 
 
 def _simulate(args) -> int:
-    if not (1e-6 <= args.link_mass <= 1e3):
-        raise ParameterError(f"--link-mass {args.link_mass}: expected 1e-6 to 1e3 kg per link "
+    if args.link_mass is not None and args.plant == "reduced":
+        raise ParameterError(f"--link-mass {args.link_mass:g}: applies to --plant mujoco or "
+                             "pinocchio (the mass they give links that are massless in the "
+                             "description); the reduced plant uses the description's masses")
+    link_mass = ENGINE_LINK_MASS if args.link_mass is None else args.link_mass
+    if not (1e-6 <= link_mass <= 1e3):
+        raise ParameterError(f"--link-mass {link_mass}: expected 1e-6 to 1e3 kg per link "
                              "(the engines need a positive mass)")
     from tqdm import tqdm
 
@@ -242,19 +309,33 @@ def _simulate(args) -> int:
     if "sweep" in document:
         print(f"note: {args.config}: its [sweep] table is for `closedchain sweep`; simulate "
               "runs the scenario once with the values of the other tables", file=sys.stderr)
+    if args.plant != "reduced" and scenario.method != "rk4":
+        raise ConfigError(f"{args.config}: [simulation] integrator = {scenario.method!r}: only "
+                          f"--plant reduced offers it; --plant {args.plant} integrates with its "
+                          "own RK4 (use integrator = 'rk4')")
     with tqdm(total=1, desc=scenario.name, unit="sample", disable=args.quiet,
               file=sys.stderr, mininterval=0.2) as bar:
         def progress(done, total):
+            interrupts.check()           # a Ctrl-C that CasADi swallowed
             bar.total = total
             bar.update(done - bar.n)
         try:
-            run = run_scenario(scenario, plant=args.plant, link_mass=args.link_mass,
+            run = run_scenario(scenario, plant=args.plant, link_mass=link_mass,
                                progress=progress)
         except ClosedChainError as error:
             raise type(error)(f"{args.config}: {error}") from None
-    with staged_output(args.out) as folder:
+    if run.result.status == "interrupted":
+        interrupts.clear()
+    if run.result.status == "interrupted" and len(run.result.time) == 0:
+        print(f"error: {run.result.message}: nothing written", file=sys.stderr)
+        return 130
+    with staged_output(args.out, force=args.force) as folder:
         write_run(folder, run)
         run_overview(run, folder / "overview.png", f"{scenario.name}")
+    if run.result.status == "interrupted":
+        print(f"error: {run.result.message}: the samples before it written to {args.out} "
+              "(status: interrupted)", file=sys.stderr)
+        return 130
     if not run.result.success:
         print(f"error: {run.result.message} (results up to the failure written to {args.out})",
               file=sys.stderr)
@@ -284,12 +365,22 @@ def main(argv: list[str] | None = None) -> int:
     handler = {"reproduce": _reproduce, "simulate": _simulate, "validate": _validate,
                "compare": _compare, "animate": _animate, "sweep": run_sweep_command}[args.command]
     try:
-        if getattr(args, "out", None) is not None:      # before any work, not after it
-            check_output(args.out, is_file=args.command == "animate")
-        return handler(args)
+        with interrupts.sigint_guard(), contextlib.ExitStack() as stack:
+            if getattr(args, "out", None) is not None:      # before any work, not after it
+                inputs = [getattr(args, name) for name in ("config", "run_dir")
+                          if getattr(args, name, None) is not None]
+                args.out = check_output(args.out, is_file=args.command == "animate",
+                                        force=args.force, keep=inputs)
+                stack.enter_context(output_lock(args.out))
+            return handler(args)
     except ClosedChainError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
+    except (KeyboardInterrupt, SystemError, RuntimeError) as error:
+        if not is_interrupt(error):
+            raise
+        print("error: interrupted (Ctrl-C); nothing written", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -15,11 +15,12 @@ symbolic checks alike. Units: m, kg, s, rad, N, N m.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._checks import as_vector, non_negative, positive
+from .._checks import as_vector, mass_scale_note, non_negative, positive
 from ..errors import ParameterError, SingularConfigurationError
 from ._ops import is_symbolic, ops_for
 from .arm import TwoLinkArm
@@ -248,11 +249,14 @@ class FiveBar:
         theta_L = as_vector(theta_L, 2, "theta_L")
         force = as_vector(interaction_force, 2, "interaction_force")
         phi = np.vstack([self.A(theta_L), self.D(theta_L)])
-        cond = np.linalg.cond(phi)
+        cond = np.linalg.cond(phi) if np.all(np.isfinite(phi)) else np.inf
         if not cond < cond_limit:
+            note = mass_scale_note(lambda m: np.vstack([
+                (model := dataclasses.replace(self, object_mass=m)).A(theta_L), model.D(theta_L)]),
+                self.object_mass, cond_limit)
+            where = f"configuration theta_L = ({theta_L[0]:.6g}, {theta_L[1]:.6g}) rad"
             raise SingularConfigurationError(
-                f"configuration theta_L = ({theta_L[0]:.6g}, {theta_L[1]:.6g}) rad is singular "
-                f"(cond [A; D] = {cond:.3g}); no static torques exist"
-            )
+                f"{where}: cond [A; D] = {cond:.3g}, no static torques exist: {note}" if note else
+                f"{where} is singular (cond [A; D] = {cond:.3g}); no static torques exist")
         rhs = np.concatenate([-self.B(theta_L, np.zeros(2)), force])
         return np.linalg.solve(phi, rhs)

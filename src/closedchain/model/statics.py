@@ -18,7 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._checks import as_vector
+import dataclasses
+
+from .._checks import as_vector, mass_scale_note
 from ..errors import SingularConfigurationError
 from .closure import Chart
 from .dynamics import chain_dynamics
@@ -99,7 +101,18 @@ def static_torques(mechanism: Mechanism, q, pose, internal, definition, *,
     singular = np.linalg.svd(columns, compute_uv=False)
     cond = singular[0] / singular[-1] if singular[-1] > 0 else np.inf
     if not cond < cond_limit:
+        size, count = mechanism.object.pose_size, mechanism.internal_count
+
+        def at_mass(mass):
+            model = dataclasses.replace(mechanism, object=dataclasses.replace(
+                mechanism.object, mass=mass))
+            return static_system(model, q, pose, definition)[0]
+        note = mass_scale_note(at_mass, float(mechanism.object.mass), cond_limit,
+                               split=(size, size + count)) if np.all(np.isfinite(columns)) \
+            else None
+        where = f"configuration theta = ({', '.join(f'{a:.6g}' for a in q)}) rad"
         raise SingularConfigurationError(
-            f"configuration theta = ({', '.join(f'{a:.6g}' for a in q)}) rad is singular "
-            f"(cond of the static map = {cond:.3g}); no static torques exist")
+            f"{where}: cond of the static map = {cond:.3g}: {note}" if note else
+            f"{where} is singular (cond of the static map = {cond:.3g}); no static torques "
+            "exist")
     return np.linalg.solve(columns, static_target(mechanism, internal) - offset)

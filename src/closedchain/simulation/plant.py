@@ -25,6 +25,10 @@ __all__ = ["Observation", "Plant", "rk4_period", "saturated_torque"]
 BACKENDS = ("casadi", "numpy")
 METHODS = ("rk4", "solve_ivp")
 IVP_RTOL, IVP_ATOL = 1e-10, 1e-12
+#: Most right-hand side evaluations of ``solve_ivp`` in one control period (a smooth period
+#: of the paper's paths takes 14, the worst seen 338): beyond it the step size has
+#: collapsed at a singular configuration, and the run fails instead of hanging.
+IVP_MAX_EVALUATIONS = 10_000
 UNROLL_LIMIT = 8        # RK4 steps per period compiled as one unrolled graph
 
 

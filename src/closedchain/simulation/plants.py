@@ -38,8 +38,13 @@ def make_plant(kind: str, mechanism, *, torque_limit=150.0, link_mass: float = D
     torque_limit: N m, one or one per joint. link_mass: kg given by the engines to links
     of zero mass (the reduced model ignores it). substeps, method: the reduced model's RK4
     steps per control period and integrator (the engines take their own step sizes:
-    MuJoCo 1e-4 s, Pinocchio at most 2.5e-4 s).
+    MuJoCo 1e-4 s, Pinocchio at most 2.5e-4 s), so an engine refuses a method
+    other than "rk4".
     """
+    if kind in ENGINES and method != "rk4":
+        raise ParameterError(f"integrator = {method!r}: only the reduced plant offers it; "
+                             f"the {kind} plant integrates with its own RK4 "
+                             "(use integrator = 'rk4')")
     if kind == "reduced":
         return ReducedPlant(mechanism, torque_limit=torque_limit, substeps=substeps,
                             method=method)

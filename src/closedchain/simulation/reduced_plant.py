@@ -24,17 +24,21 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .._checks import as_vector
+from .._checks import as_vector, positive_integer
 from ..errors import ParameterError, UnreachableError
 from ..model._numeric import FastFunction
 from ..model._ops import ops_for
 from ..model.closure import Chart
 from ..model.dynamics import chain_dynamics
 from ..model.mechanism import as_mechanism
-from .plant import (BACKENDS, IVP_ATOL, IVP_RTOL, METHODS, UNROLL_LIMIT, Observation, rk4_period,
-                    saturated_torque)
+from .plant import (BACKENDS, IVP_ATOL, IVP_MAX_EVALUATIONS, IVP_RTOL, METHODS, UNROLL_LIMIT,
+                    Observation, rk4_period, saturated_torque)
 
 __all__ = ["ReducedPlant", "ReducedPlantData"]
+
+
+class _StepCollapse(Exception):
+    """solve_ivp's right-hand side was evaluated too often in one period."""
 
 
 @dataclass
@@ -83,9 +87,7 @@ class ReducedPlant:
             raise ParameterError(f"backend = {self.backend!r}: expected one of {', '.join(BACKENDS)}")
         if self.method not in METHODS:
             raise ParameterError(f"method = {self.method!r}: expected one of {', '.join(METHODS)}")
-        substeps = self.substeps
-        if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
-            raise ParameterError(f"rk4_substeps = {substeps!r}: expected a positive integer")
+        object.__setattr__(self, "substeps", positive_integer(self.substeps, "rk4_substeps"))
         object.__setattr__(self, "chart", Chart(mechanism))
 
     @property
@@ -197,14 +199,32 @@ class ReducedPlant:
                 final = rk4_period(self.derivative, state,
                                    lambda s: self.torque_at(tau, u, s), period, self.substeps)
         else:
-            from scipy.integrate import solve_ivp  # here: 0.3 s to import, rk4 needs none
-            solution = solve_ivp(
-                lambda s, y: self.derivative(y, self.torque_at(tau, u, s)),
-                (0.0, period), state, method="DOP853", rtol=IVP_RTOL, atol=IVP_ATOL)
-            if not solution.success:
-                raise FloatingPointError(f"solve_ivp failed: {solution.message}")
-            final = solution.y[:, -1]
+            final = self._solve_ivp(state, tau, u, period)
         return final, self.torque_at(tau, u, period)
+
+    def _solve_ivp(self, state, tau, u, period: float) -> np.ndarray:
+        """``solve_ivp`` over one period, at most :data:`~.plant.IVP_MAX_EVALUATIONS`
+        right-hand-side evaluations (beyond them the step size has collapsed at a singular
+        configuration: the run fails instead of hanging)."""
+        from scipy.integrate import solve_ivp  # here: 0.3 s to import, rk4 needs none
+        count = [0]
+
+        def rhs(s, y):
+            count[0] += 1
+            if count[0] > IVP_MAX_EVALUATIONS:
+                raise _StepCollapse
+            return self.derivative(y, self.torque_at(tau, u, s))
+        try:
+            solution = solve_ivp(rhs, (0.0, period), state, method="DOP853", rtol=IVP_RTOL,
+                                 atol=IVP_ATOL)
+        except _StepCollapse:
+            raise FloatingPointError(
+                f"solve_ivp took more than {IVP_MAX_EVALUATIONS} evaluations in one control "
+                "period (its step size collapsed: an arm is at or near a stretched or folded "
+                "pose)") from None
+        if not solution.success or not np.all(np.isfinite(solution.y[:, -1])):
+            raise FloatingPointError(f"solve_ivp failed: {solution.message}")
+        return solution.y[:, -1]
 
     # ------------------------------------------------------------ Plant protocol
     def reset(self, q, pose, tau) -> ReducedPlantData:

@@ -16,10 +16,12 @@ __all__ = ["RunLayout", "RunStatus", "SimulationResult", "force_error", "timeser
 class RunStatus(str, Enum):
     """How a run ended (a str, so ``status == "success"`` reads as before; ``.value`` is what
     metrics.json and the tables hold). SUCCESS: it ran to the end; FAILED: it could not go
-    on (a singular decoupling matrix, a lost closure, a non-finite state)."""
+    on (a singular decoupling matrix, a lost closure, a non-finite state); INTERRUPTED:
+    Ctrl-C stopped it (the samples so far are kept)."""
 
     SUCCESS = "success"
     FAILED = "failed"
+    INTERRUPTED = "interrupted"
 
     def __str__(self) -> str:
         return self.value
@@ -87,7 +89,7 @@ class SimulationResult:
     torque (n, n_q) N m; torque_rate (n, n_q) N m/s (u applied after the sample);
     wrenches (n, n_c) N [N m]; internal, internal_desired (n, n_int) N [N m];
     condition_number (n,) of Phi; closure_error (n,) m (zero for the reduced plant).
-    ``status`` is a :class:`RunStatus`; on failure ``message`` says why and the arrays
+    ``status`` is a :class:`RunStatus`; unless it is SUCCESS ``message`` says why and the arrays
     stop at the last good sample.
     """
 

@@ -8,7 +8,8 @@ pure input delay applies each command ``input_delay`` s after it was computed (b
 first command arrives, the start torques are held). Failures (singular configuration, an
 object leaving the reach of an arm, a non-finite state) end the run early and are
 carried in the result's ``status`` and ``message``: the arrays then hold the samples
-before the failure.
+before the failure. Ctrl-C (KeyboardInterrupt) during the run ends it the same way, with
+status INTERRUPTED.
 """
 
 from __future__ import annotations
@@ -17,8 +18,8 @@ from typing import Callable
 
 import numpy as np
 
-from .._checks import as_vector, positive
-from ..errors import ClosedChainError, ParameterError
+from .._checks import as_vector, has_methods, non_negative, positive, sample_count
+from ..errors import ClosedChainError, ParameterError, is_interrupt
 from ..model.internal import internal_matrix, internal_names
 from ..model.statics import assemble, static_torques
 from .result import RunLayout, RunStatus, SimulationResult
@@ -80,15 +81,29 @@ def simulate(plant, controller, *, initial_position, duration: float,
     initial_torques: see :func:`start_torques`. self_motion: start angles (rad) of the
     self-motion joints. input_delay: s (>= 0) between computing a command and applying it.
     progress: optional callback ``progress(done, total)`` in control samples.
-    Bad arguments (and an unreachable or singular start) raise before the run.
+    Bad arguments raise :class:`~closedchain.errors.ParameterError` before the run (as
+    do an unreachable or singular start): a plant or controller without the protocol's
+    methods (or the two swapped), a duration that is not a whole number of control
+    periods or longer than :data:`~closedchain._checks.MAX_SAMPLES` samples, an
+    ``input_delay`` not shorter than the duration. Ctrl-C during the run returns the
+    samples so far with status "interrupted".
     """
+    if callable(getattr(plant, "evaluate", None)) and callable(getattr(controller, "reset", None)):
+        raise ParameterError(f"plant = a {type(plant).__name__}, controller = a "
+                             f"{type(controller).__name__}: swapped (simulate(plant, controller))")
+    has_methods(plant, ("reset", "step", "observe"), "plant", "a Plant (reset, step, observe)")
+    has_methods(controller, ("evaluate", "force_setpoint"), "controller",
+                "a Controller (evaluate, force_setpoint)")
     duration = positive(duration, "duration", "s")
     control_period = positive(control_period, "control_period", "s")
     if control_period > duration:
         raise ParameterError(
             f"control_period = {control_period:g} s: expected at most the duration {duration:g} s")
-    if isinstance(input_delay, bool) or not (np.isfinite(input_delay) and input_delay >= 0):
-        raise ParameterError(f"input_delay = {input_delay!r}: expected a non-negative number (s)")
+    steps = sample_count(duration, control_period)
+    input_delay = non_negative(input_delay, "input_delay", "s")
+    if input_delay >= duration:
+        raise ParameterError(f"input_delay = {input_delay:g} s: expected less than the duration "
+                             f"{duration:g} s (no command would reach the plant)")
     mechanism = plant.model
     n = mechanism.joint_count
     q0, pose0, tau = start_state(plant, controller, initial_position, self_motion=self_motion,
@@ -97,55 +112,66 @@ def simulate(plant, controller, *, initial_position, duration: float,
     data = plant.reset(q0, pose0, tau)
     definition = _definition(controller, mechanism)
     layout = RunLayout.of(mechanism, internal_names(mechanism, definition))
-    steps = int(round(duration / control_period))
     # A delay of whole periods shifts the commands; the remainder splits each period in two.
     whole, remainder = divmod(float(input_delay), control_period)
     if control_period - remainder < 1e-12 * control_period:
         whole, remainder = whole + 1, 0.0
     queue = [("u", np.zeros(n))] * (int(whole) + 1)   # the command in force, then the pending
     rows: dict[str, list] = {key: [] for key in _FIELDS}
-    status, message = RunStatus.SUCCESS, ""
+    status, message, t = RunStatus.SUCCESS, "", 0.0
     size = mechanism.object.pose_size
-    for k in range(steps + 1):
-        t = k * control_period
-        try:
-            seen = plant.observe(data)
-        except (ClosedChainError, FloatingPointError) as error:
-            status, message = RunStatus.FAILED, f"t = {t:.6g} s: {error}"
-            break
-        try:
-            output = controller.evaluate(t, seen.controller_state)   # its errors name t
-        except ClosedChainError as error:
-            status, message = RunStatus.FAILED, str(error)
-            break
-        jet = output.reference.pose_jet(size)
-        rate = output.u if output.u is not None else np.zeros(n)
-        internal = internal_matrix(mechanism, definition, seen.pose) @ seen.wrenches
-        for key, value in (
-            ("time", t), ("pose", seen.pose), ("pose_desired", jet[0]),
-            ("pose_rate", seen.pose_dot), ("pose_rate_desired", jet[1]),
-            ("theta", seen.theta), ("theta_dot", seen.theta_dot), ("torque", seen.torque),
-            ("torque_rate", rate), ("wrenches", seen.wrenches), ("internal", internal),
-            ("internal_desired", output.force_desired),
-            ("condition_number", output.condition_number), ("closure_error", seen.closure_error),
-        ):
-            rows[key].append(value)
-        if progress is not None:
-            progress(k + 1, steps + 1)
-        if k == steps:
-            break
-        queue.append(("u", output.u) if output.u is not None else ("torque", output.torque))
-        if remainder > 0.0:
-            _apply(plant, data, queue[0], remainder)
-            queue.pop(0)
-            _apply(plant, data, queue[0], control_period - remainder)
-        else:
-            queue.pop(0)
-            _apply(plant, data, queue[0], control_period)
+    try:
+        for k in range(steps + 1):
+            t = k * control_period
+            try:
+                seen = plant.observe(data)
+            except (ClosedChainError, FloatingPointError) as error:
+                status, message = RunStatus.FAILED, f"t = {t:.6g} s: {error}"
+                break
+            try:
+                output = controller.evaluate(t, seen.controller_state)   # its errors name t
+            except ClosedChainError as error:
+                status, message = RunStatus.FAILED, str(error)
+                break
+            jet = output.reference.pose_jet(size)
+            rate = output.u if output.u is not None else np.zeros(n)
+            internal = internal_matrix(mechanism, definition, seen.pose) @ seen.wrenches
+            for key, value in (
+                ("time", t), ("pose", seen.pose), ("pose_desired", jet[0]),
+                ("pose_rate", seen.pose_dot), ("pose_rate_desired", jet[1]),
+                ("theta", seen.theta), ("theta_dot", seen.theta_dot), ("torque", seen.torque),
+                ("torque_rate", rate), ("wrenches", seen.wrenches), ("internal", internal),
+                ("internal_desired", output.force_desired),
+                ("condition_number", output.condition_number),
+                ("closure_error", seen.closure_error),
+            ):
+                rows[key].append(value)
+            if progress is not None:
+                progress(k + 1, steps + 1)
+            if k == steps:
+                break
+            queue.append(("u", output.u) if output.u is not None else ("torque", output.torque))
+            try:
+                if remainder > 0.0:
+                    _apply(plant, data, queue[0], remainder)
+                    queue.pop(0)
+                    _apply(plant, data, queue[0], control_period - remainder)
+                else:
+                    queue.pop(0)
+                    _apply(plant, data, queue[0], control_period)
+            except (ClosedChainError, FloatingPointError) as error:   # solve_ivp's bound
+                status, message = RunStatus.FAILED, f"t = {t + control_period:.6g} s: {error}"
+                break
+    except (KeyboardInterrupt, SystemError, RuntimeError) as error:
+        if not is_interrupt(error):
+            raise
+        status, message = RunStatus.INTERRUPTED, f"interrupted (Ctrl-C) at t = {t:.6g} s"
+        kept = min(len(value) for value in rows.values())        # a sample cut mid-way
+        rows = {key: value[:kept] for key, value in rows.items()}
     arrays = {key: _stack(value, key, n, size, layout) for key, value in rows.items()}
     return SimulationResult(**arrays, layout=layout, torque_limit=plant.torque_limit,
-                       control_period=control_period, reports_closure=plant.reports_closure,
-                       status=status, message=message)
+                            control_period=control_period, reports_closure=plant.reports_closure,
+                            status=status, message=message)
 
 
 _FIELDS = ("time", "pose", "pose_desired", "pose_rate", "pose_rate_desired", "theta",
