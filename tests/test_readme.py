@@ -21,7 +21,10 @@ def test_readme_example_runs(index, tmp_path, monkeypatch, capsys):
     namespace: dict = {}
     exec(compile(BLOCKS[index], f"README.md python block {index + 1}", "exec"), namespace)
     printed = capsys.readouterr().out
-    assert "success" in printed, printed
+    # each example prints its run's status first; the README's comment says which
+    status = printed.split("\n")[-2 if "relative_degrees" in BLOCKS[index] else 0].split()[0]
+    assert status in ("success", "out_of_tolerance"), printed
+    assert f"# {status}" in BLOCKS[index], (status, printed)
     if "relative_degrees" in BLOCKS[index]:
         # the box example prints its derived relative degrees: 3 per pose coordinate, 1 per
         # internal coordinate, as the README's comment says

@@ -24,6 +24,10 @@ Tables and keys (SI units: m, kg, s, rad, N, N m; every key optional unless mark
     [simulation] initial_position = [x, y (, angle)], initial_self_motion = [...], duration,
                  control_period, torque_limit (or one per joint), initial_torques =
                  "equilibrium" | "zero", rk4_substeps, integrator = "rk4" | "solve_ivp"
+    [limits]     tracking_tolerance_m, angle_tolerance_rad, force_tolerance_N, tracking_after_s,
+                 force_after_s, divergence_factor_tracking, divergence_factor_force,
+                 closure_limit_m (when a run has failed or missed its tolerances:
+                 closedchain.simulation.limits)
     [sweep]      read by ``closedchain sweep`` only (see :mod:`.sweep`)
 
 Defaults are the paper's (Section IV): the five-bar, its poles, k_F = 300 1/s and F_I,d =
@@ -35,6 +39,7 @@ scenario round-trips: ``parse_scenario(scenario_document(s)) == s``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import stat
 import tomllib
@@ -48,6 +53,7 @@ from ..errors import ClosedChainError, ConfigError, ParameterError
 from ..model import FiveBar
 from ..model.mechanism import (Arm, Grasp, GraspKind, Link, Mechanism, PointObject,
                                RigidObject)
+from ..simulation import RunLimits
 from ..trajectories import Circle, FigureEight, Hold, Line, Turning
 from .schema import MAGNITUDE, MAX_SUBSTEPS, ScenarioFile, first_error, is_number
 from .scenario import Scenario
@@ -190,7 +196,8 @@ def _scenario(spec, name, mechanism, outer, trajectory, default_duration) -> Sce
         control_period=period,
         torque_limit=(sim.torque_limit if not isinstance(sim.torque_limit, list)
                       else tuple(sim.torque_limit)),
-        initial_torques=sim.initial_torques, rk4_substeps=sim.rk4_substeps, method=sim.integrator)
+        initial_torques=sim.initial_torques, rk4_substeps=sim.rk4_substeps, method=sim.integrator,
+        limits=RunLimits(**spec.limits.model_dump()))
     try:
         scenario.controller()        # outputs, counts, set-point sizes: the controller's checks
     except ClosedChainError as error:
@@ -277,7 +284,7 @@ def scenario_document(scenario: Scenario) -> dict:
         simulation["initial_self_motion"] = list(scenario.initial_self_motion)
     return {"name": scenario.name, **_mechanism_document(scenario.mechanism),
             "controller": controller, "trajectory": _trajectory_document(scenario.trajectory),
-            "simulation": simulation}
+            "simulation": simulation, "limits": dataclasses.asdict(scenario.limits)}
 
 
 def dump_scenario(scenario: Scenario) -> str:

@@ -69,11 +69,12 @@ def run_metrics(result: SimulationResult, trajectory: Trajectory, duration: floa
     error = result.position_error
     path_error = np.array([trajectory.distance_to_path(p, duration) for p in result.position])
     force_error = result.force_error
-    complete = result.success
+    complete = result.completed
     after = time >= TRACKING_AFTER - 1e-12
     metrics = {
         "status": result.status.value,
         "message": result.message,
+        "failure": result.failure.as_dict() if result.failure is not None else None,
         "samples": int(len(time)),
         "settle_time_position_s": settling_time(time, error, POSITION_TOLERANCE) if complete else None,
         "settle_time_path_s": settling_time(time, path_error, POSITION_TOLERANCE) if complete else None,

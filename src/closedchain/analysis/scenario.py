@@ -25,7 +25,7 @@ from ..model import FiveBar, Mechanism
 from ..model.mechanism import RigidObject
 from ..model.closure import Chart
 from ..model.statics import assemble
-from ..simulation import Plant, SimulationResult, simulate
+from ..simulation import Plant, RunLimits, SimulationResult, simulate
 from ..simulation.plants import make_plant
 from ..trajectories import Trajectory
 from .metrics import run_metrics
@@ -56,7 +56,8 @@ class Scenario:
     object motion. initial_position: the object's start pose (2 or 3), at rest.
     duration, control_period: s. torque_limit: N m (one, or one per joint).
     initial_torques: "equilibrium" or "zero". rk4_substeps: RK4 steps per control
-    period. method: "rk4" or "solve_ivp".
+    period. method: "rk4" or "solve_ivp". limits: when a run has failed or missed its
+    tolerances (:class:`~closedchain.simulation.limits.RunLimits`).
     """
 
     name: str
@@ -78,6 +79,7 @@ class Scenario:
     initial_torques: str = "equilibrium"
     rk4_substeps: int = 4
     method: str = "rk4"
+    limits: RunLimits = field(default_factory=RunLimits)
 
     def __post_init__(self):
         if self.controller_links not in CONTROLLER_LINKS:
@@ -312,7 +314,8 @@ def run_scenario(scenario: Scenario, *, plant: str = "reduced", link_mass: float
     result = simulate(engine, controller, initial_position=scenario.initial_position,
                       duration=scenario.duration, control_period=scenario.control_period,
                       initial_torques=scenario.initial_torques,
-                      self_motion=scenario.initial_self_motion, progress=progress)
+                      self_motion=scenario.initial_self_motion, limits=scenario.limits,
+                      progress=progress)
     metrics = run_metrics(result, scenario.trajectory, scenario.duration)
     degrees = dict(zip((c.name for c in controller.system.channels),
                        controller.linearization.relative_degrees))

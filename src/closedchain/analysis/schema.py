@@ -183,6 +183,19 @@ class SimulationFile(Table):
     integrator: Literal["rk4", "solve_ivp"] = "rk4"
 
 
+class LimitsFile(Table):
+    """The failure and tolerance criteria (closedchain.simulation.limits.RunLimits)."""
+
+    tracking_tolerance_m: Positive = 5e-3
+    angle_tolerance_rad: Positive = 0.05
+    force_tolerance_N: Positive = 1.0
+    tracking_after_s: NonNegative = 0.5
+    force_after_s: NonNegative = 0.1
+    divergence_factor_tracking: Positive = 20.0
+    divergence_factor_force: Positive = 1000.0
+    closure_limit_m: Positive = 1e-4
+
+
 class ScenarioFile(Table):
     name: str | None = None
     mechanism: MechanismFile = MechanismFile()
@@ -192,11 +205,12 @@ class ScenarioFile(Table):
     controller: ControllerFile = ControllerFile()
     trajectory: TrajectoryFile
     simulation: SimulationFile = SimulationFile()
+    limits: LimitsFile = LimitsFile()
     sweep: dict | None = None
 
 
 _TABLES = {"arm", "grasp", "mechanism", "object", "controller", "trajectory", "simulation",
-           "sweep"}
+           "limits", "sweep"}
 
 
 def _is_tag(part) -> bool:
@@ -231,7 +245,9 @@ UNITS = {"mass": "kg", "object_mass": "kg", "nominal_mass": "kg", "inertia": "kg
          "force_gain": "1/s", "torque_limit": "N m", "rk4_substeps": "steps", "base": "m",
          "point": "m", "com": "m", "start": "m", "end": "m", "center": "m",
          "initial_position": "m, rad", "base_angle": "rad", "angle": "rad",
-         "start_angle": "rad", "end_angle": "rad", "force_setpoint": "N, N m"}
+         "start_angle": "rad", "end_angle": "rad", "force_setpoint": "N, N m",
+         "tracking_tolerance_m": "m", "angle_tolerance_rad": "rad", "force_tolerance_N": "N",
+         "tracking_after_s": "s", "force_after_s": "s", "closure_limit_m": "m"}
 
 
 def _unit(location) -> str:

@@ -2,8 +2,11 @@
 
 Exit status: 0 success; 2 bad input (one line on stderr naming the value; no
 output written); 1 a run that started but failed (its results are written,
-with the failure in ``metrics.json``); 130 interrupted by Ctrl-C (SIGINT: one line;
-what was finished is written, see each command).
+with the failure in ``metrics.json``); 3 a run that completed but missed a tolerance
+(``simulate``; see :mod:`closedchain.simulation.limits`); 130 interrupted by Ctrl-C
+(SIGINT: one line; what was finished is written, see each command). The studies
+(``reproduce``, ``validate``) exit 1 only when one of their essential runs fails; their
+other runs' failures are findings, reported as notes.
 
 ``--out`` is checked, probed and locked before any work (see :mod:`.output`); an
 existing non-empty one is refused unless ``--force``, which replaces it whole.
@@ -174,13 +177,25 @@ def _reproduce(args) -> int:
         report = render_report(reproduction, claims, figures=figures,
                                elapsed_s=time.perf_counter() - start, versions=_versions())
         (folder / "report.md").write_text(report, encoding="utf-8")
-    failed = [name for name, run in reproduction.runs.items() if not run.result.success]
     print(f"wrote {args.out}/report.md ({len(reproduction.runs)} runs, "
           f"{sum(c.verdict == 'holds' for c in claims)}/{len(claims)} claims hold) in "
           f"{time.perf_counter() - start:.1f} s")
-    for name in failed:
-        print(f"error: run {name} failed: {reproduction.runs[name].result.message}", file=sys.stderr)
-    return 1 if failed else 0
+    return _study_status(reproduction.runs, essential=("line", "circle"))
+
+
+def _study_status(runs: dict, essential) -> int:
+    """A study's exit status: 1 when one of its ``essential`` runs (the paper's paths, the
+    agreement runs) failed; the other runs are findings (a 30 kg load that loses the
+    circle), said on stderr as notes with their status."""
+    status = 0
+    for name, run in runs.items():
+        if run.result.success:
+            continue
+        essential_run = name in essential and not run.result.completed
+        status = 1 if essential_run else status
+        print(f"{'error' if essential_run else 'note'}: run {name} {run.result.status.value}: "
+              f"{run.result.message}", file=sys.stderr)
+    return status
 
 
 def _write_mass_csv(path: Path, reproduction) -> None:
@@ -241,7 +256,8 @@ def _validate(args) -> int:
             elapsed_s=time.perf_counter() - start), encoding="utf-8")
     print(f"wrote {args.out}/validation.md ({len(validation.runs)} runs on "
           f"{', '.join(validation.plants)}) in {time.perf_counter() - start:.1f} s")
-    return 1 if any(not run.result.success for run in validation.runs.values()) else 0
+    agreement = [f"{name}_{plant}" for name in validation.names for plant in validation.plants]
+    return _study_status(validation.runs, essential=agreement)
 
 
 def _compare(args) -> int:
@@ -336,10 +352,13 @@ def _simulate(args) -> int:
         print(f"error: {run.result.message}: the samples before it written to {args.out} "
               "(status: interrupted)", file=sys.stderr)
         return 130
-    if not run.result.success:
+    if not run.result.completed:
         print(f"error: {run.result.message} (results up to the failure written to {args.out})",
               file=sys.stderr)
         return 1
+    if not run.result.success:
+        print(f"error: {run.result.message} (results written to {args.out})", file=sys.stderr)
+        return 3
     m = run.metrics
     print(f"wrote {args.out}: {_summary(m)}")
     return 0

@@ -131,7 +131,7 @@ def run_overview(run: ScenarioRun, path: Path, title: str) -> None:
     plot_torques(axes[1, 0], run)
     plot_forces(axes[1, 1], run, zoom=False)
     plot_errors(axes[1, 2], run)
-    if not run.result.success:
+    if not run.result.completed:
         title = f"{title} - FAILED: {run.result.message[:90]}"
     for ax in axes.flat:
         ax.grid(alpha=0.3)

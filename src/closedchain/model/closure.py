@@ -34,7 +34,7 @@ from ._ops import NUMPY, is_symbolic, ops_for
 from .mechanism import Arm, GraspKind, Mechanism, PointObject
 from .planar import ArmState, grasp_point_terms, rotate
 
-__all__ = ["Chart", "REACH_MARGIN", "arm_inverse_kinematics", "free_joints",
+__all__ = ["Chart", "REACH_MARGIN", "arm_branches", "arm_inverse_kinematics", "free_joints",
            "pose_from_joints", "pose_rates_from_joints"]
 
 #: Relative margin inside the reachable annulus below which the inverse kinematics
@@ -130,6 +130,27 @@ def arm_inverse_kinematics(arm: Arm, kind: GraspKind, target, free: list[int], f
     if ops is NUMPY:
         q = [float(np.angle(np.exp(1j * v))) if k in free else float(v) for k, v in enumerate(q)]
     return q
+
+
+def arm_branches(mechanism: Mechanism, q) -> np.ndarray:
+    """The angle psi (rad) between the two segments of each arm's closed-form inverse
+    kinematics at joint angles q (n_q,), arms in order: its sign is the arm's branch
+    (``elbow``). From the solution above, ``psi = q_j2 + offset_j2 + delta12 + gamma2 -
+    gamma1`` (numeric)."""
+    q = np.asarray(q, dtype=float)
+    psis = []
+    for arm in mechanism.arms:
+        sl = mechanism.joint_slice(arm.name)
+        angles = list(q[sl])
+        free = free_joints(mechanism, arm)
+        kind = mechanism.grasp_of(arm.name).kind
+        j1, j2 = free[0], free[1]
+        s1, delta12 = _segment(arm, angles, j1, j2, NUMPY)
+        s2, _ = _segment(arm, angles, j2, arm.joint_count if kind is GraspKind.PIN else free[2],
+                         NUMPY)
+        (_, g1), (_, g2) = _polar(s1, NUMPY), _polar(s2, NUMPY)
+        psis.append(angles[j2] + arm.joint_offsets[j2] + delta12 + g2 - g1)
+    return np.array(psis, dtype=float)
 
 
 def _pose_arm(mechanism: Mechanism) -> str | None:

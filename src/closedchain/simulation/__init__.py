@@ -4,8 +4,10 @@ from .compiled_loop import CompiledClosedLoop, simulate_compiled
 from .plant import Observation, Plant, rk4_period, saturated_torque
 from .reduced_plant import ReducedPlant, ReducedPlantData
 from .result import RunLayout, RunStatus, SimulationResult, timeseries_columns
-from .simulate import simulate, start_state, start_torques
+from .limits import Criterion, Failure, RunLimits
+from .simulate import judge, simulate, start_state, start_torques
 
 __all__ = ["CompiledClosedLoop", "Observation", "Plant", "ReducedPlant", "ReducedPlantData",
            "RunLayout", "RunStatus", "SimulationResult", "rk4_period", "saturated_torque", "simulate",
-           "simulate_compiled", "start_state", "start_torques", "timeseries_columns"]
+           "simulate_compiled", "start_state", "start_torques", "timeseries_columns",
+           "Criterion", "Failure", "RunLimits", "judge"]

@@ -15,12 +15,15 @@ __all__ = ["RunLayout", "RunStatus", "SimulationResult", "force_error", "timeser
 
 class RunStatus(str, Enum):
     """How a run ended (a str, so ``status == "success"`` reads as before; ``.value`` is what
-    metrics.json and the tables hold). SUCCESS: it ran to the end; FAILED: it could not go
-    on (a singular decoupling matrix, a lost closure, a non-finite state); INTERRUPTED:
+    metrics.json and the tables hold). SUCCESS: it ran to the end within its tolerances;
+    FAILED: it could not go on (:mod:`.limits`: a non-finite state, a singular decoupling
+    matrix, a lost closure, an assembly-mode change, an open closure on an engine, a
+    divergence); OUT_OF_TOLERANCE: it ran to the end but missed a tolerance; INTERRUPTED:
     Ctrl-C stopped it (the samples so far are kept)."""
 
     SUCCESS = "success"
     FAILED = "failed"
+    OUT_OF_TOLERANCE = "out_of_tolerance"
     INTERRUPTED = "interrupted"
 
     def __str__(self) -> str:
@@ -89,7 +92,8 @@ class SimulationResult:
     torque (n, n_q) N m; torque_rate (n, n_q) N m/s (u applied after the sample);
     wrenches (n, n_c) N [N m]; internal, internal_desired (n, n_int) N [N m];
     condition_number (n,) of Phi; closure_error (n,) m (zero for the reduced plant).
-    ``status`` is a :class:`RunStatus`; unless it is SUCCESS ``message`` says why and the arrays
+    ``status`` is a :class:`RunStatus`, ``failure`` the :class:`~.limits.Failure` behind it
+    (None for a success); unless it is SUCCESS ``message`` says why and the arrays
     stop at the last good sample.
     """
 
@@ -113,10 +117,17 @@ class SimulationResult:
     reports_closure: bool = False
     status: RunStatus = RunStatus.SUCCESS
     message: str = ""
+    failure: object = None
 
     @property
     def success(self) -> bool:
+        """It ran to the end within its tolerances."""
         return self.status == RunStatus.SUCCESS
+
+    @property
+    def completed(self) -> bool:
+        """It ran to the end (within its tolerances or not)."""
+        return self.status in (RunStatus.SUCCESS, RunStatus.OUT_OF_TOLERANCE)
 
     def __post_init__(self):
         object.__setattr__(self, "status", RunStatus(self.status))

@@ -14,6 +14,7 @@ status INTERRUPTED.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Callable
 
 import numpy as np
@@ -22,9 +23,10 @@ from .._checks import as_vector, has_methods, non_negative, positive, sample_cou
 from ..errors import ClosedChainError, ParameterError, is_interrupt
 from ..model.internal import internal_matrix, internal_names
 from ..model.statics import assemble, static_torques
-from .result import RunLayout, RunStatus, SimulationResult
+from .limits import Criterion, Failure, RunLimits
+from .result import RunLayout, RunStatus, SimulationResult, force_error, tracking_error
 
-__all__ = ["INITIAL_TORQUES", "simulate", "start_state", "start_torques"]
+__all__ = ["INITIAL_TORQUES", "judge", "simulate", "start_state", "start_torques"]
 
 INITIAL_TORQUES = ("equilibrium", "zero")
 
@@ -71,16 +73,17 @@ def start_state(plant, controller, initial_pose, *, self_motion=(), initial_torq
 
 
 def simulate(plant, controller, *, initial_position, duration: float,
-                   control_period: float = 1e-3, initial_torques="equilibrium",
-                   self_motion=(), input_delay: float = 0.0,
-                   progress: Callable[[int, int], None] | None = None) -> SimulationResult:
+             control_period: float = 1e-3, initial_torques="equilibrium", self_motion=(),
+             input_delay: float = 0.0, limits: RunLimits | None = None,
+             progress: Callable[[int, int], None] | None = None) -> SimulationResult:
     """Run the closed loop from rest with the object at ``initial_position`` (its pose:
     2 values, or 3 for a rigid object; m, rad) for ``duration`` s.
 
     control_period: s between controller evaluations (zero-order hold).
     initial_torques: see :func:`start_torques`. self_motion: start angles (rad) of the
     self-motion joints. input_delay: s (>= 0) between computing a command and applying it.
-    progress: optional callback ``progress(done, total)`` in control samples.
+    limits: the failure and tolerance criteria (:class:`~.limits.RunLimits`; default its
+    defaults). progress: optional callback ``progress(done, total)`` in control samples.
     Bad arguments raise :class:`~closedchain.errors.ParameterError` before the run (as
     do an unreachable or singular start): a plant or controller without the protocol's
     methods (or the two swapped), a duration that is not a whole number of control
@@ -118,7 +121,8 @@ def simulate(plant, controller, *, initial_position, duration: float,
         whole, remainder = whole + 1, 0.0
     queue = [("u", np.zeros(n))] * (int(whole) + 1)   # the command in force, then the pending
     rows: dict[str, list] = {key: [] for key in _FIELDS}
-    status, message, t = RunStatus.SUCCESS, "", 0.0
+    status, message, t, failure = RunStatus.SUCCESS, "", 0.0, None
+    limits = limits if limits is not None else RunLimits()
     size = mechanism.object.pose_size
     try:
         for k in range(steps + 1):
@@ -127,15 +131,24 @@ def simulate(plant, controller, *, initial_position, duration: float,
                 seen = plant.observe(data)
             except (ClosedChainError, FloatingPointError) as error:
                 status, message = RunStatus.FAILED, f"t = {t:.6g} s: {error}"
+                failure = Failure(Criterion.of_error(error), t)
                 break
             try:
                 output = controller.evaluate(t, seen.controller_state)   # its errors name t
             except ClosedChainError as error:
-                status, message = RunStatus.FAILED, str(error)
+                status, message, failure = RunStatus.FAILED, str(error), Failure(
+                    Criterion.of_error(error), t)
                 break
             jet = output.reference.pose_jet(size)
             rate = output.u if output.u is not None else np.zeros(n)
             internal = internal_matrix(mechanism, definition, seen.pose) @ seen.wrenches
+            failure = limits.sample_failure(
+                mechanism, t, seen.theta, seen.closure_error,
+                float(tracking_error(seen.pose[0:2], jet[0][0:2])),
+                float(force_error(internal, output.force_desired)))
+            if failure is not None:
+                status, message = RunStatus.FAILED, limits.message(failure)
+                break
             for key, value in (
                 ("time", t), ("pose", seen.pose), ("pose_desired", jet[0]),
                 ("pose_rate", seen.pose_dot), ("pose_rate_desired", jet[1]),
@@ -161,6 +174,7 @@ def simulate(plant, controller, *, initial_position, duration: float,
                     _apply(plant, data, queue[0], control_period)
             except (ClosedChainError, FloatingPointError) as error:   # solve_ivp's bound
                 status, message = RunStatus.FAILED, f"t = {t + control_period:.6g} s: {error}"
+                failure = Failure(Criterion.of_error(error), t + control_period)
                 break
     except (KeyboardInterrupt, SystemError, RuntimeError) as error:
         if not is_interrupt(error):
@@ -169,9 +183,27 @@ def simulate(plant, controller, *, initial_position, duration: float,
         kept = min(len(value) for value in rows.values())        # a sample cut mid-way
         rows = {key: value[:kept] for key, value in rows.items()}
     arrays = {key: _stack(value, key, n, size, layout) for key, value in rows.items()}
-    return SimulationResult(**arrays, layout=layout, torque_limit=plant.torque_limit,
-                            control_period=control_period, reports_closure=plant.reports_closure,
-                            status=status, message=message)
+    result = SimulationResult(**arrays, layout=layout, torque_limit=plant.torque_limit,
+                              control_period=control_period,
+                              reports_closure=plant.reports_closure, status=status,
+                              message=message, failure=failure)
+    return judge(result, limits)
+
+
+def judge(result: SimulationResult, limits: RunLimits) -> SimulationResult:
+    """A completed run that misses a tolerance of ``limits``, as OUT_OF_TOLERANCE (the same
+    rule for every loop, reference or compiled)."""
+    if result.status != RunStatus.SUCCESS:
+        return result
+    miss = limits.tolerance_miss(result.time, result.position_error, result.angle_error,
+                                 result.force_error)
+    if miss is None:
+        return result
+    unit = {"tolerance_tracking": "m", "tolerance_angle": "rad"}.get(miss.criterion.value, "N")
+    message = (f"out of tolerance: {miss.criterion.value.split('_')[1]} error "
+               f"{miss.value:.3g} {unit} at t = {miss.time_s:.6g} s > {miss.limit:.3g} {unit}")
+    return dataclasses.replace(result, status=RunStatus.OUT_OF_TOLERANCE, message=message,
+                               failure=miss)
 
 
 _FIELDS = ("time", "pose", "pose_desired", "pose_rate", "pose_rate_desired", "theta",

@@ -163,7 +163,8 @@ def run_case(case: Case) -> CaseResult:
     result = simulate(plant, controller, initial_position=scenario.initial_position,
                       duration=scenario.duration, control_period=case.control_period,
                       initial_torques=scenario.initial_torques,
-                      self_motion=scenario.initial_self_motion, input_delay=case.input_delay)
+                      self_motion=scenario.initial_self_motion, input_delay=case.input_delay,
+                      limits=scenario.limits)
     metrics = run_metrics(result, scenario.trajectory,
                           scenario.duration)
     time_grid, torque = result.time, result.torque
@@ -224,7 +225,8 @@ class Comparison:
     def stable(self, result: CaseResult) -> bool:
         """The stability criterion of the module docstring."""
         m = result.metrics
-        if m["status"] != "success" or m["tracking_max_after_0.5s_m"] is None:
+        if m["status"] not in ("success", "out_of_tolerance") or \
+                m["tracking_max_after_0.5s_m"] is None:
             return False
         nominal = self.find(result.case.controller, result.case.path).metrics
         return bool(m["tracking_max_after_0.5s_m"] < TRACKING_LIMIT and
