@@ -197,6 +197,9 @@ def _arm(name="a", joints=2, **kw):
                        self_motion=("b.1",)), "arm 'a' keeps 3 joint(s) free"),
     (lambda: Mechanism((_arm(),), RigidObject(1.0, 0.1), (Grasp("a"),)),
      "at least two distinct grasp points"),
+    # a redundant arm of massless links: its self-motion would be M^-1 of a zero matrix
+    (lambda: Mechanism((_arm(joints=3), _arm("b")), PointObject(), (Grasp("a"), Grasp("b")),
+                       self_motion=("a.3",)), "arm 'a': 3 joints for a pin grasp (redundant)"),
     (lambda: Grasp("a", kind="glue"), "kind = 'glue'"),
     (lambda: _arm(elbow=0), "elbow = 0"),
 ])

@@ -38,7 +38,12 @@ def test_files_written(reproduction):
         table = np.loadtxt(run / "timeseries.csv", delimiter=",", skiprows=1)
         assert table.shape[1] == 25 and np.all(np.isfinite(table))
         metrics = json.loads((run / "metrics.json").read_text())
-        assert metrics["status"] == "success", (run.name, metrics["message"])
+        # the paper's runs succeed; the studies' variations may leave a tolerance (a mass
+        # error: no integral action), and the 30 kg circle is lost (test_mass_claims)
+        allowed = ("success",) if run.name in ("line", "circle") else \
+            ("success", "out_of_tolerance")
+        if run.name != "circle_mass_30kg":
+            assert metrics["status"] in allowed, (run.name, metrics["message"])
         assert np.allclose(np.diff(table[:, 0]), metrics["scenario"]["simulation"]["control_period"])
     figures = sorted(p.name for p in (out / "figures").iterdir())
     for number in range(4, 18):
@@ -103,7 +108,11 @@ def test_mass_claims(reproduction):
     worst = c["M-1"]["values"]["worst_tracking_m"]
     assert 1.5e-3 <= ten["line"] <= 3.0e-3 and 1.5e-3 <= ten["circle"] <= 3.0e-3   # ~2.2 mm
     assert 0.035 <= worst["line"] <= 0.055          # regression (45 mm at 30 kg)
-    assert worst["circle"] > 0.25                   # tracking lost at +200 % with saturation
+    # tracking lost at +200 % with saturation: the run fails when its error passes 0.1 m
+    assert worst["circle"] > 0.1
+    assert c["M-1"]["values"]["failed"] == [c["M-1"]["values"]["failed"][0]]
+    assert c["M-1"]["values"]["failed"][0].startswith("circle at 30 kg failed "
+                                                      "(divergence_tracking at ")
     assert 0.018 <= c["M-2"]["values"]["tracking_m"] <= 0.026   # regression (21.9 mm)
     # Independent reason for the growth: the quasi-static offset (k2/k0) g |m/m_nom - 1| of a
     # loop without integral action. The measured RMS follows it for every mass within a

@@ -278,6 +278,26 @@ class Mechanism:
                     f"free for its {self.grasp_of(arm.name).kind.value} grasp, which needs "
                     f"exactly {need}; name {arm.joint_count - need} of its joints")
         self._check_coordinates()
+        self._check_redundant_inertia()
+
+    def _check_redundant_inertia(self) -> None:
+        """A redundant arm's joint-space inertia must be invertible: its self-motion is
+        driven through M_i^-1 (``model/dynamics.py``), so massless links leave it undefined.
+        Checked at a generic configuration (0.3 + 0.7 k rad at joint k)."""
+        from .planar import ArmState
+        for arm in self.arms:
+            if arm.joint_count == self.grasp_of(arm.name).kind.constraints or any(
+                    is_symbolic(x) for link in arm.links for x in (link.mass, link.inertia)):
+                continue
+            q = 0.3 + 0.7 * np.arange(arm.joint_count)
+            inertia = np.array(ArmState(arm, q, 0.0 * q).dynamics_terms(0.0)[0], dtype=float)
+            eigenvalues = np.linalg.eigvalsh(inertia)
+            if eigenvalues[0] <= 1e-12 * max(eigenvalues[-1], 1e-300):
+                raise ParameterError(
+                    f"arm {arm.name!r}: {arm.joint_count} joints for a "
+                    f"{self.grasp_of(arm.name).kind.value} grasp (redundant) but its links' "
+                    f"inertia matrix is singular (smallest eigenvalue {eigenvalues[0]:.3g} "
+                    "kg m^2): expected links with mass or inertia (the self-motion needs it)")
 
     def _check_grasps(self) -> None:
         held = {}

@@ -241,13 +241,17 @@ def _mass_claims(rep: Reproduction) -> list[Claim]:
     predicted = [k2 / k0 * gravity * abs(r["plant_mass_kg"] / scenario.nominal_mass - 1.0)
                  for r in rows["line"]]
     ratios = [r["tracking_rms_after_0.5s_m"] / p for r, p in zip(rows["line"], predicted)]
+    failed = [f"{r['path']} at {r['plant_mass_kg']:g} kg failed ({r['failure_criterion']} at "
+              f"{r['failure_time_s']:.2f} s)" for p in rows for r in rows[p]
+              if r["status"] == "failed"]
     return [
         Claim("M-1", "Sec. IV.C",
               "With the actual mass 10 % to 200 % different from the nominal, trajectory "
               "tracking errors are insensitive to the load perturbation.",
               f"max |p - p_d| after 0.5 s: {1e3 * ten['line']:.1f} / {1e3 * ten['circle']:.1f} mm "
               f"(line / circle) at +/-10 %, up to {1e3 * worst['line']:.0f} / "
-              f"{1e3 * worst['circle']:.0f} mm over {PAPER_MASSES[0]:g}-{PAPER_MASSES[-1]:g} kg",
+              f"{1e3 * worst['circle']:.0f} mm over {PAPER_MASSES[0]:g}-{PAPER_MASSES[-1]:g} kg"
+              + "".join(f"; {text}" for text in failed),
               _verdict(max(worst.values()) < INSENSITIVE),
               "The error grows linearly with the mass error: the controller's estimate of the "
               "acceleration, A_nominal tau + B, is off by (m/m_nominal - 1) A_plant tau, about "
@@ -256,8 +260,9 @@ def _mass_claims(rep: Reproduction) -> list[Claim]:
               f"({1e3 * k2 / k0 * gravity:.0f} mm per 100 %). On the line the RMS error after "
               f"0.5 s is {min(ratios):.2f}-{max(ratios):.2f} times this prediction for every "
               "mass. At +200 % on the circle the torque limit is reached repeatedly and "
-              "tracking is lost.",
-              {"worst_tracking_m": worst, "ten_percent_tracking_m": ten,
+              "tracking is lost: the run stops when its error passes the divergence limit "
+              "(0.1 m after 0.5 s, closedchain.simulation.limits).",
+              {"worst_tracking_m": worst, "ten_percent_tracking_m": ten, "failed": failed,
                "line_predicted_offset_m": predicted, "line_rms_over_predicted": ratios}),
         Claim("M-2", "Sec. IV.C, Fig. 16",
               "With 100 % mass error the difference between commanded and actual circle is "

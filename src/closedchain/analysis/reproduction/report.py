@@ -75,16 +75,24 @@ def _mass_table(rep: Reproduction, path: str) -> list[str]:
     lines = [f"**{path}** (nominal 10 kg)", "",
              "| plant mass kg | error % | max err after 0.5 s mm | RMS err after 0.5 s mm | "
              "max F_I err t < 0.1 s N | max F_I err after 0.1 s N | saturated joints | "
-             "no limit: max err after 0.5 s mm | no limit: max F_I err N |",
-             "|---|---|---|---|---|---|---|---|---|"]
+             "no limit: max err after 0.5 s mm | no limit: max F_I err N | status |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rep.mass_rows(path):
         lines.append(
             f"| {r['plant_mass_kg']:g} | {r['mass_error_percent']:+.0f} | "
             f"{_mm(r['tracking_max_after_0.5s_m'])} | {_mm(r['tracking_rms_after_0.5s_m'])} | "
             f"{r['force_error_max_first_0.1s_N']:.1f} | {r['force_error_max_after_0.1s_N']:.3f} | "
             f"{r['saturated_joints'] or 'none'} | {_mm(r['unlimited_tracking_max_after_0.5s_m'])} | "
-            f"{r['unlimited_force_error_max_N']:.3f} |")
+            f"{r['unlimited_force_error_max_N']:.3f} | {_status(r)} |")
     return lines
+
+
+def _status(row: dict) -> str:
+    """A run's status with the criterion that decided it (closedchain.simulation.limits)."""
+    if row["failure_criterion"] is None:
+        return row["status"]
+    return (f"{row['status'].replace('_', ' ')}: {row['failure_criterion']} at "
+            f"{row['failure_time_s']:.3g} s")
 
 
 def render_report(rep: Reproduction, claims: list[Claim], *, figures: list[tuple[str, str]],

@@ -86,6 +86,8 @@ class Reproduction:
                 "unlimited_tracking_max_after_0.5s_m": free.metrics["tracking_max_after_0.5s_m"],
                 "unlimited_force_error_max_N": free.metrics["force_error_max_N"],
                 "status": limited.metrics["status"],
+                "failure_criterion": (limited.metrics["failure"] or {}).get("criterion"),
+                "failure_time_s": (limited.metrics["failure"] or {}).get("time_s"),
             })
         return rows
 
