@@ -8,10 +8,13 @@ The meaning of every key is in :mod:`.config`.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Annotated, Literal, Union
 
 from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, StrictFloat, StrictInt,
-                      ValidationError)
+                      ValidationError, create_model)
+
+from ..simulation.limits import RunLimits
 
 __all__ = ["MAGNITUDE", "MAX_SUBSTEPS", "ScenarioFile", "first_error", "is_number"]
 
@@ -183,17 +186,12 @@ class SimulationFile(Table):
     integrator: Literal["rk4", "solve_ivp"] = "rk4"
 
 
-class LimitsFile(Table):
-    """The failure and tolerance criteria (closedchain.simulation.limits.RunLimits)."""
-
-    tracking_tolerance_m: Positive = 5e-3
-    angle_tolerance_rad: Positive = 0.05
-    force_tolerance_N: Positive = 1.0
-    tracking_after_s: NonNegative = 0.5
-    force_after_s: NonNegative = 0.1
-    divergence_factor_tracking: Positive = 20.0
-    divergence_factor_force: Positive = 1000.0
-    closure_limit_m: Positive = 1e-4
+#: ``[limits]``: the fields and defaults of closedchain.simulation.limits.RunLimits, each
+#: positive except the windows (``*_after_s``, non-negative).
+LimitsFile = create_model(
+    "LimitsFile", __base__=Table, __doc__="The failure and tolerance criteria (RunLimits).",
+    **{f.name: (NonNegative if f.name.endswith("_after_s") else Positive, f.default)
+       for f in dataclasses.fields(RunLimits)})
 
 
 class ScenarioFile(Table):
