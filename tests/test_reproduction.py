@@ -108,8 +108,9 @@ def test_mass_claims(reproduction):
     worst = c["M-1"]["values"]["worst_tracking_m"]
     assert 1.5e-3 <= ten["line"] <= 3.0e-3 and 1.5e-3 <= ten["circle"] <= 3.0e-3   # ~2.2 mm
     assert 0.035 <= worst["line"] <= 0.055          # regression (45 mm at 30 kg)
-    # tracking lost at +200 % with saturation: the run fails when its error passes 0.1 m
-    assert worst["circle"] > 0.1
+    # tracking lost at +200 % with saturation: the run fails when its error passes 0.1 m,
+    # and keeps its samples up to the last one within that limit
+    assert 0.09 < worst["circle"] <= 0.1
     assert c["M-1"]["values"]["failed"] == [c["M-1"]["values"]["failed"][0]]
     assert c["M-1"]["values"]["failed"][0].startswith("circle at 30 kg failed "
                                                       "(divergence_tracking at ")
