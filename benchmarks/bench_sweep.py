@@ -1,17 +1,18 @@
 """Benchmark: the Monte Carlo sweep of ``sweep_line.toml`` (1 s of the paper's line per rollout).
 
 Run ``python benchmarks/bench_sweep.py [--n 10000] [--workers 2] [--repeat 3] [--out FILE]``.
-Measures, side by side in this one run on this machine (medians of ``--repeat``):
+Measures, side by side in this one run on this machine (medians of ``--repeat``, wall
+time; ``common.py``'s machine information and the load average are recorded):
 
 * ``in_process``: rollouts in this process (``run_chunk``: no up-front path check),
   warm (compiled or loaded before the clock starts), time per rollout, for the
-  summary rollout the sweep uses and,
-  as the baseline, the full-output rollout with the metrics in numpy
-  (``run_one(..., full_outputs=True)``, what every run did before);
+  summary rollout the sweep uses and, as the baseline, the full-output rollout with the
+  metrics in numpy (``run_one(..., full_outputs=True)``);
 * ``local_cluster``: ``run_sweep(..., scheduler="local", workers=W)`` of ``--n``
-  rollouts, wall time from the call to the sorted rows, cluster start-up,
-  loading of the compiled rollouts on the workers and shut-down included (the
-  target of the issue: 10 000 rollouts <= 8 s on 2 cores);
+  rollouts, wall time from the call to the sorted rows: the path check, the compiled
+  rollout and the reference tables made in this process, cluster start-up, their
+  loading on the workers and shut-down included (the target of the issue: 10 000
+  rollouts <= 8 s on 2 cores);
 * the same, split once: cluster start + warm-up vs the rollouts alone;
 * ``cli``: ``closedchain sweep sweep_line.toml --n N --out DIR --quiet`` as a new
   process, end to end (Python start, imports, the sweep, sweep.csv, summary.json,
@@ -26,7 +27,6 @@ processes on the machine inflate the numbers; ``load_average`` is recorded.
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import statistics
 import subprocess
@@ -36,13 +36,19 @@ import time
 from importlib import resources
 from pathlib import Path
 
-from closedchain.analysis import sweep
-from closedchain.analysis.sweep_engine import run_one
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from common import machine_info, write_json  # noqa: E402
+
+from closedchain.analysis import sweep  # noqa: E402
+from closedchain.analysis.sweep_engine import install, run_one  # noqa: E402
 
 SWEEP_FILE = resources.files("closedchain") / "scenarios" / "sweep_line.toml"
 
 
 def _median_time(function, repeat: int) -> float:
+    """Median wall time (s) of ``repeat`` calls (the cluster's workers are other processes,
+    so wall time is what a sweep costs; the load average is recorded beside it)."""
     times = []
     for _ in range(repeat):
         start = time.perf_counter()
@@ -59,7 +65,7 @@ def _split(scenario, spec, n: int, workers: int) -> tuple[float, float]:
     with dask.config.set(sweep.LOCAL_CLUSTER_CONFIG):
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None)
     client = Client(cluster)
-    client.run(sweep._warm, scenario, spec)
+    client.run(install, scenario, sweep._warm(scenario, spec))
     startup = time.perf_counter() - start
     start = time.perf_counter()
     scattered = client.scatter([scenario, spec], broadcast=True)
@@ -98,13 +104,13 @@ def main() -> None:
                "--workers", str(args.workers), "--quiet"]
     with tempfile.TemporaryDirectory() as scratch:
         def cli():
-            subprocess.run(command + ["--out", str(Path(scratch) / "out")], check=True,
-                           capture_output=True)
+            subprocess.run(command + ["--out", str(Path(scratch) / "out"), "--force"],
+                           check=True, capture_output=True)
         cli_total = _median_time(cli, args.repeat)
 
     results = {
         "n": args.n, "workers": args.workers, "cpu_count": os.cpu_count(), "repeat": args.repeat,
-        "load_average": os.getloadavg(),
+        "load_average": os.getloadavg(), "machine": machine_info(),
         "in_process_summary_rollout_ms": 1e3 * summary / args.n_serial,
         "in_process_full_rollout_ms (baseline)": 1e3 * full / args.n_serial,
         "summary_speedup_over_full": full / summary,
@@ -114,10 +120,14 @@ def main() -> None:
         "parallel_efficiency": (summary / args.n_serial * args.n) / (args.workers * rollouts),
         "cli_end_to_end_s": cli_total,
         "target_s": 8.0,
+        "before_this_port": {"run_sweep_s": 6.4, "cli_end_to_end_s": 9.0,
+                             "in_process_summary_rollout_ms": 0.91},
     }
     for key, value in results.items():
+        if key == "machine":
+            continue
         print(f"{key:40s} {value:.4g}" if isinstance(value, float) else f"{key:40s} {value}")
-    args.out.write_text(json.dumps(results, indent=2) + "\n", encoding="utf-8")
+    write_json(args.out, results)
 
 
 if __name__ == "__main__":

@@ -46,8 +46,10 @@ from closedchain.errors import ShapeError, SingularConfigurationError, Unreachab
 from closedchain.model.closure import Chart, pose_from_joints
 from closedchain.model.statics import assemble
 from closedchain.simulation.compiled_loop import CompiledClosedLoop, simulate_compiled
+from closedchain.simulation.compiled_checks import limit_failure
 from closedchain.simulation.compiled_step import (StepLayout, compiled_start, start_function,
                                                   step_function, step_library)
+from closedchain.simulation.limits import RunLimits
 from closedchain.simulation.simulate import start_state
 from closedchain.trajectories import Hold, Line
 
@@ -65,7 +67,8 @@ def compile_settings(tmp_path_factory):
     """-O0 and a fresh cache folder unless the environment chooses (module docstring)."""
     patch = pytest.MonkeyPatch()
     if not os.environ.get("CLOSEDCHAIN_CACHE_DIR"):
-        patch.setenv("CLOSEDCHAIN_CACHE_DIR", str(tmp_path_factory.mktemp("closedchain-cache")))
+        # one folder per pytest session, shared by test_compiled.py and test_sweep.py
+        patch.setenv("CLOSEDCHAIN_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache"))
     if not os.environ.get("CLOSEDCHAIN_CFLAGS"):
         patch.setenv("CLOSEDCHAIN_CFLAGS", "-O0")
     yield
@@ -89,7 +92,8 @@ def _scenario_controller(name):
     plant, controller = scenario.build()
     mechanism = controller.system.mechanism
     q, pose = assemble(mechanism, scenario.initial_position, scenario.initial_self_motion)
-    return mechanism, np.array(Chart(mechanism).from_configuration(list(q), list(pose))), controller
+    s0 = np.array(Chart(mechanism).from_configuration(list(q), list(pose)))
+    return mechanism, s0, controller
 
 
 _CONTROLLERS: dict = {}
@@ -248,8 +252,8 @@ def test_trig_rule_identities():
     ops = operation_count(simple)["by_op"]
     assert ops.get("SIN", 0) == 1 and "COS" not in ops and "ACOS" not in ops   # only sin(x)
     for values in ((0.3, 0.5, -1.2), (-0.9, -2.0, 0.1), (0.99, 1e-3, 3.0)):
-        np.testing.assert_allclose(np.ravel(simple(*values)), np.ravel(plain(*values)),
-                                   rtol=1e-14, atol=1e-15)
+        np.testing.assert_allclose(np.asarray(simple(*values)).ravel(),
+                                   np.asarray(plain(*values)).ravel(), rtol=1e-14, atol=1e-15)
     with pytest.raises(ValueError, match="unknown rules"):
         optimize(plain, ("fast",))
 
@@ -426,7 +430,8 @@ def test_mass_mismatch_and_two_substeps():
     plant = ReducedPlant(dataclasses.replace(scenario.mechanism, object=dataclasses.replace(
         scenario.mechanism.object, mass=15.0)), torque_limit=150.0, substeps=2)
     reference, _ = _compare_runs(scenario, 0.6, plant=plant)
-    assert reference.success and np.max(np.abs(reference.torque)) == 150.0
+    assert np.max(np.abs(reference.torque)) == 150.0
+    assert reference.status == "out_of_tolerance"          # 11 mm > 5 mm: judged alike
 
 
 def test_production_flags_give_the_same_run():
@@ -468,6 +473,33 @@ def test_box_failure_is_reported_like_the_reference():
     scenario = _scenario("dual_arm_box", trajectory=Line((0.0, 0.6), (0.0, 1.4), 0.5))
     reference, _ = _compare_runs(scenario, 0.4, tail=FAILURE_TAIL)
     assert not reference.success and 0.1 < reference.time[-1] < 0.4
+
+
+@pytest.mark.parametrize("name", ["five_bar", "dual_arm_box"])
+def test_limit_failure_is_sample_failure_on_every_sample(name):
+    """The run limits over all samples at once against RunLimits.sample_failure sample by
+    sample (the reference's definition): the same first sample and failure, for random
+    angles (elbows flipping at random on the five-bar's chart arm) and errors crossing
+    their divergence thresholds after their windows."""
+    mechanism, s0, _ = controller_of("case", name)
+    chart, limits = Chart(mechanism), RunLimits()
+    rng = np.random.default_rng(6)
+    for trial in range(20):
+        n = 40
+        theta = []
+        for _ in range(n):
+            q, _ = chart.configuration(s0 + rng.normal(scale=0.02, size=chart.size))
+            theta.append(q)
+        theta = np.array(theta)
+        if name == "five_bar" and trial % 2:          # the left elbow flips at a random sample
+            theta[rng.integers(n):, 1] *= -1.0
+        time = np.arange(n) * 0.05
+        tracking = rng.uniform(0, 0.15, n) * (rng.uniform(size=n) < 0.2)
+        force = rng.uniform(0, 1500.0, n) * (rng.uniform(size=n) < 0.2)
+        k, failure = limit_failure(mechanism, limits, time, theta, tracking, force)
+        expected = next(((j, f) for j in range(n) if (f := limits.sample_failure(
+            mechanism, time[j], theta[j], 0.0, tracking[j], force[j])) is not None), (n, None))
+        assert (k, failure) == expected, trial
 
 
 def test_unreachable_start_raises_like_the_reference():

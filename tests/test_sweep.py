@@ -24,6 +24,7 @@ from closedchain.analysis.sweep import (METRICS, columns, explained_variance, lo
                                         parameter_columns, parse_sweep, run_chunk, run_sweep,
                                         sample_run, sensitivity, summarize)
 from closedchain.analysis.sweep_engine import SUMMARY, _engine, run_one, summary_step_function
+from closedchain.analysis.sweep_summary import initial_accumulator
 from closedchain.control.compiled import build_library
 from closedchain.errors import ConfigError
 from closedchain.interfaces.sweep_cli import add_sweep_parser, run_sweep_command
@@ -43,7 +44,8 @@ RTOL_METRICS = 1e-9
 def compile_settings(tmp_path_factory):
     patch = pytest.MonkeyPatch()
     if not os.environ.get("CLOSEDCHAIN_CACHE_DIR"):
-        patch.setenv("CLOSEDCHAIN_CACHE_DIR", str(tmp_path_factory.mktemp("closedchain-cache")))
+        # one folder per pytest session, shared by test_compiled.py and test_sweep.py
+        patch.setenv("CLOSEDCHAIN_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache"))
     if not os.environ.get("CLOSEDCHAIN_CFLAGS"):
         patch.setenv("CLOSEDCHAIN_CFLAGS", "-O0")
     yield
@@ -155,7 +157,9 @@ def test_compiled_sweep_run_matches_the_reference_simulation(mass):
     result = simulate(plant, controller, initial_position=(0.06, 0.04), duration=0.6,
                       control_period=0.002)
     metrics = run_metrics(result, reference.trajectory, 0.6)
-    assert row["status"] == metrics["status"] == "success" and row["samples"] == 301
+    assert (row["status"], row["message"]) == (metrics["status"], metrics["message"])
+    assert row["status"] == ("success" if mass == 10.0 else "out_of_tolerance")  # 5 mm
+    assert row["samples"] == 301
     for key in ("tracking_rms_after_0.5s_m", "tracking_max_after_0.5s_m",
                 "force_error_max_after_0.1s_N"):
         assert row[key] == pytest.approx(metrics[key], rel=1e-7, abs=1e-12), key
@@ -188,12 +192,12 @@ def test_the_step_law_sees_the_noisy_measurement(which):
     part = slice(0, layout.joints) if which == "angle" else slice(layout.joints, None)
     noise[part] = rng.normal(scale=2e-3 if which == "angle" else 0.05, size=layout.joints)
     p = layout.parameters_of(10.0, 0.001, noise)[0]
-    _, u, _, observed = (np.ravel(v) for v in step(x, references[k], p))
+    _, u, _, observed = (np.asarray(v).ravel() for v in step(x, references[k], p))
     measured = np.concatenate([observed[layout.q], observed[layout.q_dot], x[layout.tau]])
     measured[:2 * layout.joints] += noise
     expected = engine.controller.evaluate(k * 0.001, measured).u
     np.testing.assert_allclose(u, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
-    quiet = np.ravel(step(x, references[k], layout.parameters_of(10.0, 0.001)[0])[1])
+    quiet = np.asarray(step(x, references[k], layout.parameters_of(10.0, 0.001)[0])[1]).ravel()
     assert np.abs(u - quiet).max() > 1e-3 * np.abs(quiet).max()
 
 
@@ -251,29 +255,28 @@ def test_a_general_chain_sweeps():
 
 
 def test_a_run_failing_midway_is_flagged_and_checked_in_full():
-    """A line leaving the workspace: the desired point leaves the left arm's reach (2 m)
-    at t = 0.791 s, where the reference generator refuses it; the run fails there with
-    the reference's message (the plant is still fine: the summary flags nothing before),
-    the summary and the full path agreeing."""
+    """A line leaving the workspace: at t = 0.791 s the desired point leaves the left arm's
+    reach (2 m; the reference generator refuses it) and the plant, driven there, leaves
+    the closure in the same period; the plant's check comes first (as in simulate), so
+    the run fails there with its message. No sample before is flagged (the summary's
+    accumulator says so), and the summary, the full path and simulate agree."""
     document = _document(duration=1.0, object_mass=10.0, control_period=0.001)
     document["trajectory"]["end"] = [2.5, 0.1]
     scenario, spec = parse_sweep(document)
     row = run_one(scenario, spec, 0, 0)
     _metrics_agree(row, run_one(scenario, spec, 0, 0, full_outputs=True))
     assert row["status"] == "failed" and row["samples"] == 791, row
-    assert row["message"].startswith("desired pose at t = 0.791 s") and "reaches only" in \
-        row["message"]
+    assert row["message"].startswith("t = 0.791 s: the plant left the closure"), row["message"]
     params = sample_run(spec, scenario, 0, 0)
     engine = _engine(scenario)
     _, desired, windows, refused = engine.table(params.control_period, params.samples)
-    assert len(desired) == 791 and str(refused) == row["message"]
+    assert len(desired) == 791 and str(refused).startswith("desired pose at t = 0.791 s")
     x0 = engine.initial_state(params.object_mass, params.initial_position, params.force_setpoint)
     p = engine.layout.parameters_of(params.object_mass, params.control_period,
                                     params.noise[:791], 791)
-    acc0 = np.concatenate([x0, [0.0, 0.0, 0.0, 0.0, math.inf]])
-    final = engine.summary()(acc0, engine.references(params.control_period, params.samples,
-                                                     params.force_setpoint), desired, p, windows)
-    assert final[engine.layout.state + SUMMARY.index("first_flagged_sample")] == math.inf
+    final = engine.summary()(initial_accumulator(x0), engine.references(
+        params.control_period, params.samples, params.force_setpoint), desired, p, windows)
+    assert final[engine.layout.state + FIRST] == math.inf
     plant, controller = scenario.build()              # and simulate() agrees
     reference = simulate(plant, controller, initial_position=scenario.initial_position,
                          duration=1.0)
@@ -296,14 +299,13 @@ def test_a_run_flagged_midway_is_checked_in_full():
     x0 = engine.initial_state(params.object_mass, params.initial_position, params.force_setpoint)
     p = engine.layout.parameters_of(params.object_mass, params.control_period, params.noise,
                                     params.samples)
-    acc0 = np.concatenate([x0, [0.0, 0.0, 0.0, 0.0, math.inf]])
-    final = engine.summary()(acc0, engine.references(params.control_period, params.samples,
-                                                     params.force_setpoint), desired, p, windows)
-    assert final[engine.layout.state + SUMMARY.index("first_flagged_sample")] <= row["samples"]
+    final = engine.summary()(initial_accumulator(x0), engine.references(
+        params.control_period, params.samples, params.force_setpoint), desired, p, windows)
+    assert final[engine.layout.state + FIRST] <= row["samples"]
 
 
 def _summary_inputs(engine):
-    """(x, reference, desired position, p) at sample 40 of the line, the chain moving."""
+    """(x, reference, desired pose, p) at sample 40 of the line, the chain moving."""
     layout = engine.layout
     x = engine.initial_state(11.0, np.array([0.06, 0.05]), np.array([1.0, 1.5]))
     x[2:4] = [0.3, -0.2]                                     # moving, so errors are non-zero
@@ -313,10 +315,19 @@ def _summary_inputs(engine):
     return x, reference, desired, p
 
 
+FIRST = SUMMARY.index("first_flagged_sample")
+
+
+def _window(k: float, inside: bool = True, divergence=(0.1, 1000.0)) -> np.ndarray:
+    """The summary's per-sample window: sample k, every window open (or closed)."""
+    return np.array([k, inside, inside, inside, inside, *divergence], float)
+
+
 def test_summary_step_accumulates_the_metrics_and_flags():
-    """One summary step against one full step at a start state: the accumulators follow
-    the definitions (numpy on the full step's outputs); a NaN state and a desired point
-    that makes Phi's bound infinite each set the first flagged sample to k."""
+    """One summary step against one full step at a moving state: the accumulators follow
+    the definitions (numpy on the full step's outputs: sums, maxima, the worst error and
+    its sample); a NaN state, a stretched left elbow (the chart arm's branch witness), a
+    tracking or a force error over its divergence threshold each flag sample k."""
     scenario, _ = parse_sweep(_document())
     engine = _engine(scenario)
     layout, plant, controller = engine.layout, engine.plant, engine.controller
@@ -324,29 +335,32 @@ def test_summary_step_accumulates_the_metrics_and_flags():
     summary = summary_step_function(plant, controller)
     x, reference, desired, p = _summary_inputs(engine)
     x_next, u, cond, observed = (np.asarray(v).ravel() for v in full(x, reference, p))
-    tracking = np.linalg.norm(observed[layout.pose_slice][0:2] - desired)
+    tracking = np.linalg.norm(observed[layout.pose_slice][0:2] - desired[0:2])
     force_error = np.linalg.norm(observed[layout.internal_slice] - reference[8:10])
-    before = np.array([2e-6, 1e-3, 0.5, 100.0, math.inf])
+    before = np.array([2e-6, 1e-3, 0.5, 100.0, math.inf, 1e-9, 3.0, -1.0, 0.0, -1.0, 0.0])
     after = np.asarray(summary(np.concatenate([x, before]), reference, desired, p,
-                               [7.0, 1.0, 1.0])).ravel()
-    np.testing.assert_allclose(after[:layout.state], x_next, rtol=1e-13, atol=1e-13)
-    np.testing.assert_allclose(after[layout.state:layout.state + 4],
-                               [2e-6 + tracking**2, max(1e-3, tracking),
-                                max(0.5, force_error), 100.0], rtol=1e-12)
-    assert after[-1] == math.inf
+                               _window(7.0))).ravel()
+    state = layout.state
+    np.testing.assert_allclose(after[:state], x_next, rtol=1e-13, atol=1e-13)
+    np.testing.assert_allclose(after[state:state + 4], [2e-6 + tracking**2, max(1e-3, tracking),
+                                                        max(0.5, force_error), 100.0],
+                               rtol=1e-12)
+    assert after[state + FIRST] == math.inf
+    np.testing.assert_allclose(after[state + 5:], [tracking, 7.0, 0.0, 7.0, force_error, 7.0],
+                               rtol=1e-12)       # the point object's angle error is 0
     outside = np.asarray(summary(np.concatenate([x, before]), reference, desired, p,
-                                 [7.0, 0.0, 0.0])).ravel()
-    np.testing.assert_array_equal(outside[layout.state:layout.state + 3], before[0:3])
-    bad = x.copy()
+                                 _window(7.0, inside=False))).ravel()
+    np.testing.assert_array_equal(outside[state:state + 3], before[0:3])
+    np.testing.assert_array_equal(outside[state + 5:], before[5:])
+    bad, stretched = x.copy(), x.copy()
     bad[2] = np.nan
-    flagged = np.asarray(summary(np.concatenate([bad, before]), reference, desired, p,
-                                 [7.0, 1.0, 1.0])).ravel()
-    assert flagged[-1] == 7.0
-    stretched = x.copy()
     stretched[1] = 0.0                                       # the left elbow stretched
-    flagged = np.asarray(summary(np.concatenate([stretched, before]), reference, desired, p,
-                                 [7.0, 1.0, 1.0])).ravel()
-    assert flagged[-1] == 7.0
+    for flagged_x, window in ((bad, _window(7.0)), (stretched, _window(7.0)),
+                              (x, _window(7.0, divergence=(0.5 * tracking, 1000.0))),
+                              (x, _window(7.0, divergence=(0.1, 0.5 * force_error)))):
+        flagged = np.asarray(summary(np.concatenate([flagged_x, before]), reference, desired, p,
+                                     window)).ravel()
+        assert flagged[state + FIRST] == 7.0
 
 
 def test_nan_flags_survive_fast_math(tmp_path):
@@ -360,20 +374,22 @@ def test_nan_flags_survive_fast_math(tmp_path):
                             directory=tmp_path)
     x, reference, desired, p = _summary_inputs(engine)
     x[3] = np.nan
-    after = np.ravel(library.fast["summary_step"](
-        np.concatenate([x, [0.0, 0.0, 0.0, 0.0, math.inf]]), reference, desired, p,
-        np.array([5.0, 1.0, 1.0])))
-    assert after[-1] == 5.0
+    after = np.asarray(library.fast["summary_step"](
+        initial_accumulator(x), reference, desired, p, _window(5.0))).ravel()
+    assert after[engine.layout.state + FIRST] == 5.0
 
 
-def test_noise_that_folds_an_elbow_fails_runs_not_the_sweep():
-    """1 rad of noise on every measured angle: the controller soon drives an elbow folded
-    (cond(Phi) over its limit); each run must end as a failed row naming the singular Phi
-    (an error in a run must never escape run_one and end the sweep)."""
+def test_noise_that_breaks_the_loop_fails_runs_not_the_sweep():
+    """1 rad of noise on every measured angle: the internal-force error passes its
+    divergence limit (1 kN) as soon as its window opens, or the controller drives an elbow
+    folded; each run must end as a failed row naming why (an error in a run must never
+    escape run_one and end the sweep), the summary's flag and the full path agreeing."""
     scenario, spec = parse_sweep(_document(duration=1.0, sensor_noise={"angle_std": 1.0}))
     rows = run_sweep(scenario, spec, 4, seed=11, scheduler="none")
     assert [row["status"] for row in rows] == ["failed"] * 4
-    assert all("Phi is singular" in row["message"] for row in rows), [r["message"] for r in rows]
+    assert all("diverged" in row["message"] or "Phi is singular" in row["message"]
+               for row in rows), [r["message"] for r in rows]
+    _metrics_agree(rows[0], run_one(scenario, spec, 11, 0, full_outputs=True))
 
 
 def test_failing_runs_are_rows_and_listed():
@@ -474,8 +490,15 @@ def test_command_writes_table_summary_figure_and_report(tmp_path):
     assert summary["columns"] == columns(scenario)
     assert (out / "figures" / "sweep.png").stat().st_size > 1000
     assert (out / "figures" / "sensitivity.png").stat().st_size > 1000
-    assert set(summary["sensitivity_over_successful_runs"]) >= {"object_mass_kg"}
+    assert set(summary["sensitivity_over_completed_runs"]) >= {"object_mass_kg"}
     assert "Failure rate" in (out / "sweep.md").read_text()
+    again = ["--n", "2", "--out", str(out), "--scheduler", "none", "--quiet"]
+    with pytest.raises(ConfigError, match="--force"):          # an existing folder is kept
+        run_sweep_command(_args(str(config), *again))
+    assert run_sweep_command(_args(str(config), *again, "--force")) == 0
+    assert len(json.loads((out / "summary.json").read_text())["failing_runs"]) == 0
+    with open(out / "sweep.csv") as handle:
+        assert len(handle.readlines()) == 3                     # replaced whole
 
 
 def test_parquet_table_holds_the_rows_with_nulls_and_units(tmp_path):

@@ -47,14 +47,14 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from ..errors import ConfigError, ParameterError
+from ..errors import ConfigError, Interrupted, ParameterError, is_interrupt
 from .scenario import Scenario, check_path, check_start
-from .sweep_engine import _engine, run_chunk, run_one
+from .sweep_engine import install, run_chunk, run_one, warm
 from .sweep_spec import (DEFAULT_CHUNK, METRICS, PERCENTILES, Distribution, RunParameters,
                          SweepSpec, columns, load_sweep, parameter_columns, parse_sweep,
                          sample_run)
 
-__all__ = ["LOCAL_CLUSTER_CONFIG", "METRICS", "NOT_PARAMETERS", "PERCENTILES", "columns",
+__all__ = ["COMPLETED", "LOCAL_CLUSTER_CONFIG", "METRICS", "NOT_PARAMETERS", "PERCENTILES", "columns",
            "parameter_columns",
            "SENSITIVITY_BINS", "Distribution", "RunParameters", "SweepSpec", "chunks",
            "explained_variance", "load_sweep", "parse_sweep", "run_chunk", "run_one", "run_sweep",
@@ -80,15 +80,9 @@ def chunks(n: int, size: int = DEFAULT_CHUNK) -> list[range]:
     return [range(start, min(start + size, n)) for start in range(0, n, size)]
 
 
-def _warm(scenario: Scenario, spec: SweepSpec) -> int:
-    """Compile (or load) the summary rollout (one for every period and run length) and
-    tabulate the references of the known periods in this process; returns their count.
-    (The full rollout, needed only by flagged runs, is built on first use.)"""
-    engine = _engine(scenario)
-    engine.summary()
-    for period in spec.periods():
-        engine.table(period, int(round(scenario.duration / period)) + 1)
-    return len(spec.periods())
+def _warm(scenario: Scenario, spec: SweepSpec) -> dict:
+    """:func:`.sweep_engine.warm` for the periods the spec can draw."""
+    return warm(scenario, spec.periods())
 
 
 def run_sweep(scenario: Scenario, spec: SweepSpec, n: int, *, seed: int = 0,
@@ -100,6 +94,8 @@ def run_sweep(scenario: Scenario, spec: SweepSpec, n: int, *, seed: int = 0,
     scheduler: "none" (in this process), "local" (a new Dask LocalCluster of
     ``workers`` single-threaded processes, default one per core) or the address
     of an existing Dask scheduler ("tcp://host:8786"). progress(done, total) in runs.
+    Ctrl-C raises :class:`~closedchain.errors.Interrupted` (``finished``: the rows done
+    before it, sorted; ``total``: n) once a local cluster's workers are stopped.
     """
     if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_RUNS:
         raise ConfigError(f"--n {n!r}: expected a positive integer, at most {MAX_RUNS:.0e}")
@@ -111,41 +107,92 @@ def run_sweep(scenario: Scenario, spec: SweepSpec, n: int, *, seed: int = 0,
     parts = chunks(n, chunk_size)
     rows: list[dict] = []
     if scheduler in (None, "none"):
-        _warm(scenario, spec)
-        for part in parts:
-            rows.extend(run_chunk(scenario, spec, seed, part))
+        try:
+            _warm(scenario, spec)
             if progress is not None:
-                progress(len(rows), n)
+                progress(0, n)
+            for part in parts:
+                rows.extend(run_chunk(scenario, spec, seed, part))
+                if progress is not None:
+                    progress(len(rows), n)
+        except (KeyboardInterrupt, SystemError, RuntimeError) as error:
+            if not is_interrupt(error):
+                raise
+            raise Interrupted(sorted(rows, key=lambda row: row["run"]), n) from None
     else:
         rows = _run_dask(scenario, spec, seed, parts, n, scheduler, workers, progress)
     rows.sort(key=lambda row: row["run"])
     return rows
 
 
+def _stop_local_workers() -> None:
+    """SIGTERM the local cluster's processes (this process's children, whatever state the
+    cluster's start reached), SIGKILL what is left after 0.5 s: a Ctrl-C must not wait for
+    their chunks (the issue's bound is 2 s). multiprocessing's resource tracker is left to
+    leave with this process."""
+    import psutil
+    processes = []
+    for child in psutil.Process().children(recursive=True):
+        try:
+            if "resource_tracker" in " ".join(child.cmdline()):
+                continue
+            child.terminate()
+            processes.append(child)
+        except psutil.Error:
+            pass
+    _, alive = psutil.wait_procs(processes, timeout=0.5)
+    for process in alive:
+        try:
+            process.kill()
+        except psutil.Error:
+            pass
+
+
 def _run_dask(scenario, spec, seed, parts, n, scheduler, workers, progress) -> list[dict]:
+    """The chunks on Dask; Ctrl-C stops a local cluster's workers at once and raises
+    :class:`~closedchain.errors.Interrupted` with the rows finished before it."""
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError:
         raise ConfigError("--scheduler: Dask is not installed (pip install 'dask[distributed]'); "
                           "use --scheduler none") from None
+    import logging
     import os
 
     import dask
-    cluster = None
-    if scheduler == "local":
-        count = workers or os.cpu_count() or 1
-        with dask.config.set(LOCAL_CLUSTER_CONFIG):
-            cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
-        client = Client(cluster)
-    else:
-        try:
-            client = Client(scheduler, timeout=10)
-        except (OSError, TimeoutError, ValueError) as error:
-            raise ConfigError(f"--scheduler {scheduler!r}: cannot connect ({error})") from None
+    from distributed.deploy.spec import SpecCluster
+    cluster = client = None
     rows: list[dict] = []
+    interrupted = False
+    existing = set(SpecCluster._instances)     # a Ctrl-C can come while ours is starting
+
+    def beat():
+        """progress(0 or done, n) between the set-up steps too: the caller's callback is
+        where a Ctrl-C that CasADi swallowed (while it built a graph) is raised again."""
+        if progress is not None:
+            progress(len(rows), n)
     try:
-        client.run(_warm, scenario, spec)          # every worker compiles/loads once, up front
+        if scheduler == "local":
+            count = workers or os.cpu_count() or 1
+            with dask.config.set(LOCAL_CLUSTER_CONFIG):
+                cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
+                                       dashboard_address=None)
+            # the in-process scheduler's GC-pause logger is a gc callback: a Ctrl-C landing
+            # in it would print an "Exception ignored" traceback
+            from distributed.gc import disable_gc_diagnosis
+            disable_gc_diagnosis(force=True)
+            client = Client(cluster)
+        else:
+            try:
+                client = Client(scheduler, timeout=10)
+            except (OSError, TimeoutError, ValueError) as error:
+                raise ConfigError(f"--scheduler {scheduler!r}: cannot connect ({error})") \
+                    from None
+        beat()
+        state = _warm(scenario, spec)              # compiled and tabulated here, once
+        beat()
+        client.run(install, scenario, state)       # every worker loads them, up front
+        beat()
         scattered = client.scatter([scenario, spec], broadcast=True)
         futures = [client.submit(run_chunk, scattered[0], scattered[1], seed, list(part),
                                  pure=False) for part in parts]
@@ -153,12 +200,49 @@ def _run_dask(scenario, spec, seed, parts, n, scheduler, workers, progress) -> l
             rows.extend(future.result())
             if progress is not None:
                 progress(len(rows), n)
+    except (KeyboardInterrupt, SystemError, RuntimeError) as error:
+        if not is_interrupt(error):
+            raise
+        interrupted = True
+        if scheduler == "local":
+            for started in set(SpecCluster._instances) - existing:
+                for nanny in getattr(started, "workers", {}).values():
+                    nanny.auto_restart = False      # a killed worker is not restarted
+            # the shutdown of killed workers is logged as errors with tracebacks: not ours
+            for name in list(logging.root.manager.loggerDict):
+                if name.startswith(("distributed", "tornado")):
+                    logging.getLogger(name).disabled = True
+            _stop_local_workers()
+        raise Interrupted(sorted(rows, key=lambda row: row["run"]), n) from None
     finally:
-        client.close()
-        if cluster is not None:
-            cluster.close()
+        if interrupted:
+            _abandon([client, *(set(SpecCluster._instances) - existing)])
+        else:
+            for closable in (client, cluster):
+                if closable is not None:
+                    closable.close()
     return rows
 
+
+def _abandon(closables) -> None:
+    """After a Ctrl-C: close the client and the cluster(s) this sweep started without
+    waiting on workers that are gone (errors of that shutdown are not the user's), and
+    take them off distributed's exit-time list (it would close them again, waiting 10 s,
+    with a traceback)."""
+    from distributed.deploy.spec import SpecCluster
+    for closable in closables:
+        if closable is None:
+            continue
+        try:
+            closable.close(timeout=1)
+        except Exception:                      # noqa: BLE001 - its workers were killed
+            pass
+        SpecCluster._instances.discard(closable)
+
+
+#: The statuses of a run that ran to its end (within its tolerances or not): its metrics
+#: describe the whole run.
+COMPLETED = ("success", "out_of_tolerance")
 
 #: Columns of a row that are not sampled parameters.
 NOT_PARAMETERS = ("run", "status", "samples", "failure_time_s", "message", *METRICS)
@@ -202,14 +286,14 @@ def explained_variance(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
 
 def sensitivity(rows: Iterable[dict]) -> dict:
     """First-order sensitivity of each metric to each sampled parameter over the
-    successful runs: ``{parameter: {metric: S1}}``, S1 in [0, 1] from
+    completed runs (:data:`COMPLETED`): ``{parameter: {metric: S1}}``, S1 in [0, 1] from
     :func:`explained_variance`; ``"floor"`` per parameter is the S1 of a metric that
     does not depend on it. Parameters constant over the runs are left out; S1 is None
     where fewer than 3 runs have the metric, or the metric or the parameter is constant
     over the runs that have it.
     """
     rows = list(rows)
-    good = [row for row in rows if row["status"] == "success"]
+    good = [row for row in rows if row["status"] in COMPLETED]
     table = {}
     parameters = [key for key in (rows[0] if rows else {}) if key not in NOT_PARAMETERS]
     for parameter in parameters:
@@ -229,10 +313,12 @@ def sensitivity(rows: Iterable[dict]) -> dict:
 
 
 def summarize(rows: Iterable[dict]) -> dict:
-    """Percentiles of each metric over the successful runs, failure rate, failing runs."""
+    """Percentiles of each metric over the completed runs (:data:`COMPLETED`), the failure
+    rate and failing runs (status "failed"), the runs out of tolerance."""
     rows = list(rows)
-    failed = [row for row in rows if row["status"] != "success"]
-    good = [row for row in rows if row["status"] == "success"]
+    failed = [row for row in rows if row["status"] not in COMPLETED]
+    good = [row for row in rows if row["status"] in COMPLETED]
+    missed = [row for row in rows if row["status"] == "out_of_tolerance"]
     percentiles = {}
     for name in METRICS:
         values = np.array([row[name] for row in good], float)
@@ -246,6 +332,8 @@ def summarize(rows: Iterable[dict]) -> dict:
         "failure_rate": len(failed) / len(rows) if rows else 0.0,
         "failing_runs": [row["run"] for row in failed],
         "failing_messages": {str(row["run"]): row["message"] for row in failed},
-        "percentiles_over_successful_runs": percentiles,
-        "sensitivity_over_successful_runs": sensitivity(rows),
+        "out_of_tolerance": len(missed),
+        "out_of_tolerance_rate": len(missed) / len(rows) if rows else 0.0,
+        "percentiles_over_completed_runs": percentiles,
+        "sensitivity_over_completed_runs": sensitivity(rows),
     }

@@ -6,108 +6,95 @@ compiled closed loop's own; the plant mass, the control period and the noise are
 runtime inputs), each compiled ONCE per scenario for every period and run length
 (runtime-length scans, :class:`~closedchain.control.compiled.Scan`):
 
-* the SUMMARY rollout (a fold) carries the run's metrics and its first flagged sample in
-  the accumulator (:data:`SUMMARY`), so a run returns a handful of numbers and the
-  metrics cost no Python; every run calls it first;
+* the SUMMARY rollout (a fold, :mod:`.sweep_summary`) carries the run's metrics, its
+  worst errors against the scenario's run limits and its first flagged sample in the
+  accumulator, so a run returns a handful of numbers and the metrics cost no Python;
+  every run calls it first;
 * the FULL rollout (the compiled loop's own library,
   :func:`~closedchain.simulation.compiled_step.step_library`) returns every sample (x, u,
-  cond, observed); a run the summary flags anywhere (non-finite, conditioning bound) is
-  run again with it and checked sample by sample against the reference plant and
-  controller by the compiled loop's own
-  :func:`~closedchain.simulation.compiled_step.first_failure`.
+  cond, observed); a run the summary flags anywhere is run again with it and checked
+  against the reference plant and controller and the run limits by the compiled loop's
+  own :func:`~closedchain.simulation.compiled_checks.check_rollout`.
+
+A row's status is the compiled loop's: "failed", "out_of_tolerance" (completed, a
+tolerance missed, as :func:`~closedchain.simulation.simulate.judge` decides) or "success".
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 from typing import Sequence
 
-import casadi as ca
 import numpy as np
 
 from ..control import ConstantForce, TrajectoryForceController
-from ..control.compiled import Scan, build_library, optimize
+from ..control.compiled import Scan, build_library, load_library
+from ..control.outputs import ExtendedSystem
 from ..errors import ClosedChainError
 from ..simulation.compiled_loop import reference_table
-from ..simulation.compiled_step import (COND_SLACK, StepLayout, compiled_start, first_failure,
-                                        start_function, step_function, step_library,
-                                        suspect_samples, with_object_mass)
+from ..simulation.compiled_checks import check_rollout, tolerance_message
+from ..simulation.compiled_step import (StepLayout, compiled_start, start_function, step_function,
+                                        step_library, with_object_mass)
+from ..simulation.plants import make_plant
 from ..simulation.reduced_plant import ReducedPlant
 from ..simulation.result import force_error, tracking_error
 from .metrics import FORCE_AFTER, TRACKING_AFTER
 from .scenario import Scenario
 from .sweep_spec import METRICS, RunParameters, SweepSpec, parameter_columns, sample_run
+from .sweep_summary import (SUMMARY, initial_accumulator, summary_row, summary_step_function,
+                            windows as window_table)
 
-__all__ = ["SUMMARY", "run_chunk", "run_one", "summary_step_function"]
-
-#: The summary rollout's accumulator after the state x, in order.
-SUMMARY = ("tracking_sum_sq_m2",      # sum of |p - p_d|^2 over the tracking window (m^2)
-           "tracking_max_m",          # max of |p - p_d| over the tracking window (m)
-           "force_error_max_N",       # max of |t - t_d| over the force window (N)
-           "torque_peak_Nm",          # max of |tau| over joints and samples (N m)
-           "first_flagged_sample")    # index of the first flagged sample; +inf if none
-
-
-def summary_step_function(plant: ReducedPlant, controller: TrajectoryForceController,
-                          *, step: ca.Function | None = None) -> ca.Function:
-    """``summary_step(acc, reference, desired (2), p, window (3)) -> acc_next``.
-
-    ``acc = [x, SUMMARY]``; ``desired`` the desired object position (m) for the tracking
-    metric; ``p`` the step's (mass, period, noise); ``window = [k, 1 if t_k >= 0.5 s, 1 if
-    t_k >= 0.1 s]`` (the metrics' windows of :mod:`.metrics`). One step of the compiled
-    loop's step function from ``x`` (``step``, default :func:`step_function`), plus the
-    metrics at sample k (:func:`~closedchain.simulation.result.tracking_error`,
-    :func:`~closedchain.simulation.result.force_error` of the step's observed internal
-    coordinates) and the flag of :func:`~closedchain.simulation.compiled_step.suspect_samples`
-    (a NaN anywhere fails every comparison, so it flags).
-    """
-    layout = StepLayout.of(plant)
-    step = step if step is not None else step_function(plant, controller)
-    acc = ca.SX.sym("acc", layout.state + len(SUMMARY))
-    reference = ca.SX.sym("reference", step.size1_in(1))
-    desired, p, window = ca.SX.sym("desired", 2), ca.SX.sym("p", layout.parameters), \
-        ca.SX.sym("window", 3)
-    x, (sum_sq, track_max, force_max, peak, first) = acc[0:layout.state], \
-        ca.vertsplit(acc[layout.state:], 1)
-    x_next, u, cond, observed = step(x, reference, p)
-    tracking = tracking_error(observed[layout.pose_slice][0:2], desired)
-    start = 4 * len(controller.system.third_order)
-    force = force_error(observed[layout.internal_slice],
-                        reference[start:start + layout.internal])
-    values = ca.vertcat(x, observed, u, cond)
-    clear = ca.logic_and(ca.sum1(ca.fabs(values)) < ca.inf,
-                         cond < (1.0 - COND_SLACK) * controller.cond_limit)
-    acc_next = ca.vertcat(
-        x_next,
-        sum_sq + ca.if_else(window[1], tracking**2, 0.0),
-        ca.if_else(window[1], ca.fmax(track_max, tracking), track_max),
-        ca.if_else(window[2], ca.fmax(force_max, force), force_max),
-        ca.fmax(peak, ca.mmax(ca.fabs(x[layout.tau]))),
-        ca.if_else(clear, first, ca.fmin(first, window[0])))
-    # built without CSE and then rewritten: inlining the step rebuilds its nodes, and
-    # CasADi folds its reciprocal products back into divisions on the way
-    function = ca.Function("summary_step", [acc, reference, desired, p, window], [acc_next],
-                           ["acc", "reference", "desired", "p", "window"], ["acc_next"])
-    return optimize(function)
+__all__ = ["SUMMARY", "install", "run_chunk", "run_one", "summary_step_function", "warm"]
 
 
 @dataclass
 class _Engine:
-    """Compiled rollouts and reference tables of one scenario (per process)."""
+    """Compiled rollouts and reference tables of one scenario (per process).
+
+    A worker of a distributed sweep gets the libraries and the tables that the main
+    process built (:meth:`state`, :meth:`install`), so it builds no graph and no
+    controller; the controller (whose gains need python-control, ~1 s to import) is built
+    only where a flagged run is checked against it.
+    """
 
     scenario: Scenario
     plant: ReducedPlant = field(init=False)
-    controller: TrajectoryForceController = field(init=False)
+    system: ExtendedSystem = field(init=False)
     layout: StepLayout = field(init=False)
+    _controller: TrajectoryForceController | None = None
     _rollouts: dict = field(default_factory=dict)
     _tables: dict = field(default_factory=dict)
     _plants: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        self.plant, self.controller = self.scenario.build()
+        scenario = self.scenario
+        self.plant = make_plant("reduced", scenario.mechanism, torque_limit=scenario.torque_limit,
+                                substeps=scenario.rk4_substeps, method=scenario.method)
+        self.system = ExtendedSystem(scenario.controller_model(), scenario.motion,
+                                     scenario.internal_forces)
         self.layout = StepLayout.of(self.plant)
+
+    @property
+    def controller(self) -> TrajectoryForceController:
+        if self._controller is None:
+            self._controller = self.scenario.controller()
+        return self._controller
+
+    def state(self) -> dict:
+        """What a worker needs (picklable): the compiled libraries' handles and the tables."""
+        return {"libraries": {k: v.handle() for k, v in self._rollouts.items()},
+                "tables": dict(self._tables)}
+
+    def install(self, state: dict) -> None:
+        """Take the libraries (where their files are on this machine) and the tables."""
+        for key, handle in state["libraries"].items():
+            library = load_library(handle)
+            if library is not None:
+                self._rollouts.setdefault(key, library)
+        for key, table in state["tables"].items():
+            self._tables.setdefault(key, table)
 
     def summary_library(self):
         """The SUMMARY rollout ``summary(acc0, references, desired, p, windows) -> acc``
@@ -126,9 +113,9 @@ class _Engine:
     def initial_state(self, mass: float, pose, force) -> np.ndarray:
         """x0: at rest at ``pose`` held with internal coordinates ``force`` by the plant of
         ``mass``; raises as simulate() does."""
-        return compiled_start(self.start(), self.reference_plant(mass),
-                              lambda: self.reference_controller(force), pose,
-                              self.scenario.initial_self_motion, force)
+        return compiled_start(self.start(), self.plant, lambda: self._start_controller(force),
+                              pose, self.scenario.initial_self_motion, force, mass=mass,
+                              reference_plant=lambda: self.reference_plant(mass))
 
     def rollout(self):
         """The FULL rollout: (x0, references, p) -> (x after each step, u, cond, observed)
@@ -142,22 +129,25 @@ class _Engine:
         return self.summary_library().fast["summary"]
 
     def table(self, period: float, samples: int):
-        """(references (N, size), desired positions (N, 2), windows (N, 3))."""
+        """(references (k, size), desired poses (k, pose size), windows (k, 7:
+        :data:`~.sweep_summary.WINDOW`), refused): k = samples, or the first sample the
+        reference generator refused and its error
+        (:func:`~closedchain.simulation.compiled_loop.reference_table`; run_sweep checks
+        the path first, so only a direct run_one meets one)."""
         key = (period, samples)
         if key not in self._tables:
-            time = np.arange(samples) * period
-            references, poses, _, refused = reference_table(self.controller, time)
-            if refused is not None:          # run_sweep checks the path before any run
-                raise refused
-            windows = np.column_stack([np.arange(samples), time >= TRACKING_AFTER - 1e-12,
-                                       time >= FORCE_AFTER[0] - 1e-12]).astype(float)
-            self._tables[key] = references, np.ascontiguousarray(poses[:, 0, 0:2]), windows
+            references, poses, _, refused = reference_table(self.controller,
+                                                            np.arange(samples) * period)
+            time = np.arange(len(references)) * period
+            self._tables[key] = (references, np.ascontiguousarray(poses[:, 0, :]),
+                                 window_table(time, (TRACKING_AFTER, FORCE_AFTER[0]),
+                                              self.scenario.limits), refused)
         return self._tables[key]
 
     def references(self, period: float, samples: int, force) -> np.ndarray:
         """The reference table with the run's constant internal set-point ``force``."""
         references = self.table(period, samples)[0].copy()
-        start = 4 * len(self.controller.system.third_order)
+        start = 4 * len(self.system.third_order)
         references[:, start:start + len(force)] = force
         references[:, start + len(force):start + 2 * len(force)] = 0.0
         return references
@@ -171,12 +161,12 @@ class _Engine:
             plant = self._plants[mass] = with_object_mass(self.plant, mass)
         return plant
 
-    def reference_controller(self, force) -> TrajectoryForceController:
-        """The controller with set-point ``force`` (built only when needed)."""
-        force = tuple(map(float, force))
-        if tuple(self.controller.force_setpoint.value) == force:
-            return self.controller
-        return dataclasses.replace(self.controller, force_setpoint=ConstantForce(force))
+    def _start_controller(self, force):
+        """What the reference start reads of a controller: its set-point ``force`` and its
+        internal-force definition (a whole controller per drawn set-point would derive its
+        linearization again, seconds, for the same static torques)."""
+        return SimpleNamespace(force_setpoint=ConstantForce(tuple(map(float, force))),
+                               internal_forces=self.system.internal_forces)
 
 
 _ENGINES: dict = {}
@@ -210,51 +200,56 @@ def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
     engine = engine or _engine(scenario)
     params = sample_run(spec, scenario, seed, index)
     row = _row(scenario, params)
-    period, samples = params.control_period, params.samples
-    _, desired, windows = engine.table(period, samples)
-    references = engine.references(period, samples, params.force_setpoint)
+    period = params.control_period
+    _, desired, windows, refused = engine.table(period, params.samples)
+    references = engine.references(period, params.samples, params.force_setpoint)
+    samples = len(references)
     try:                                            # the start: as simulate() checks it
         x0 = engine.initial_state(params.object_mass, params.initial_position,
                                   params.force_setpoint)
     except (ClosedChainError, FloatingPointError) as error:
         row.update(status="failed", failure_time_s=0.0, message=f"start: {error}")
         return row
-    p = engine.layout.parameters_of(params.object_mass, period, params.noise, samples)
-    if not full_outputs:
-        acc0 = np.concatenate([x0, [0.0, 0.0, 0.0, 0.0, math.inf]])
-        final = engine.summary()(acc0, references, desired, p, windows)
-        sum_sq, track_max, force_max, peak, first = final[engine.layout.state:]
-        if first == math.inf:                       # no sample flagged: the summary is the row
-            tracked, forced = windows[:, 1].sum(), windows[:, 2].sum()
-            row.update({"samples": samples, "peak_torque_Nm": float(peak),
-                        "tracking_rms_after_0.5s_m":
-                            float(math.sqrt(sum_sq / tracked)) if tracked else math.nan,
-                        "tracking_max_after_0.5s_m": float(track_max) if tracked else math.nan,
-                        "force_error_max_after_0.1s_N": float(force_max) if forced else math.nan})
+    p = engine.layout.parameters_of(params.object_mass, period, params.noise[:samples],
+                                    samples)
+    limits = scenario.limits
+    if not (full_outputs or refused is not None):
+        final = engine.summary()(initial_accumulator(x0), references, desired, p, windows)
+        decided = summary_row(final, engine.layout.state, windows, period, limits)
+        if decided is not None:                     # no sample flagged: the summary is the row
+            row.update(decided)
             return row
     after, u, cond, observed = engine.rollout()(x0, references, p)
-    states = np.empty_like(after)
-    states[0], states[1:] = x0, after[:-1]
-    cond = np.ravel(cond)
-    suspects = suspect_samples(engine.controller, u, cond, states, observed)
-    end, message = first_failure(engine.reference_plant(params.object_mass),
-                                 engine.reference_controller(params.force_setpoint), states,
-                                 suspects, period, params.noise)
+    states = np.vstack([x0[None, :], after[:-1]])
+    layout = engine.layout
+    time = np.arange(samples) * period
+    tracking = tracking_error(observed[:, layout.pose_slice][:, 0:2], desired[:, 0:2])
+    start = 4 * len(engine.system.third_order)
+    force = force_error(observed[:, layout.internal_slice],
+                        references[:, start:start + layout.internal])
+    # the checks' outcome does not depend on the set-point (it only shifts u): the
+    # scenario's own controller decides
+    end, message, _ = check_rollout(engine.reference_plant(params.object_mass),
+                                    engine.controller, states, after[-1] if len(after) else x0,
+                                    u, cond, observed, period, refused=refused,
+                                    noise=params.noise, limits=limits,
+                                    errors=(observed[:, layout.q], tracking, force))
     row["samples"] = int(end)
     if message:
         row.update(status="failed", failure_time_s=end * period, message=message)
-    _numpy_metrics(row, engine, observed[:end], states[:end], desired[:end],
-                   references[:end], np.arange(end) * period)
+    else:                                           # completed: its tolerances, as judge()
+        pose = observed[:, layout.pose_slice]
+        angle = (np.abs(np.angle(np.exp(1j * (pose[:, 2] - desired[:, 2]))))
+                 if layout.pose > 2 else np.zeros(samples))
+        miss = limits.tolerance_miss(time, tracking, angle, force)
+        if miss is not None:
+            row.update(status="out_of_tolerance", message=tolerance_message(miss))
+    _numpy_metrics(row, layout, tracking[:end], force[:end], states[:end], time[:end])
     return row
 
 
-def _numpy_metrics(row, engine, observed, states, desired, references, time) -> None:
+def _numpy_metrics(row, layout, tracking, force, states, time) -> None:
     """The summary's metrics from every sample (the full rollout's path)."""
-    layout, controller = engine.layout, engine.controller
-    start = 4 * len(controller.system.third_order)
-    tracking = tracking_error(observed[:, layout.pose_slice][:, 0:2], desired)
-    force = force_error(observed[:, layout.internal_slice],
-                        references[:, start:start + layout.internal])
     after_tracking = time >= TRACKING_AFTER - 1e-12
     after_force = time >= FORCE_AFTER[0] - 1e-12
     if after_tracking.any():
@@ -266,7 +261,25 @@ def _numpy_metrics(row, engine, observed, states, desired, references, time) -> 
         row["peak_torque_Nm"] = float(np.max(np.abs(states[:, layout.tau])))
 
 
-def run_chunk(scenario: Scenario, spec: SweepSpec, seed: int, indices: Sequence[int]) -> list[dict]:
+def warm(scenario: Scenario, periods: Sequence[float]) -> dict:
+    """Compile (or load) the summary rollout (one for every period and run length) and
+    tabulate the references of ``periods`` in this process; returns the engine's
+    :meth:`~_Engine.state` for the workers. (The full rollout, needed only by flagged
+    runs, is built on first use.)"""
+    engine = _engine(scenario)
+    engine.summary()
+    for period in periods:
+        engine.table(period, int(round(scenario.duration / period)) + 1)
+    return engine.state()
+
+
+def install(scenario: Scenario, state: dict) -> None:
+    """A worker takes the main process's libraries and tables (:func:`warm`)."""
+    _engine(scenario).install(state)
+
+
+def run_chunk(scenario: Scenario, spec: SweepSpec, seed: int,
+              indices: Sequence[int]) -> list[dict]:
     """Rows of the runs ``indices`` (the unit of work sent to a worker)."""
     engine = _engine(scenario)
     return [run_one(scenario, spec, seed, int(i), engine=engine) for i in indices]

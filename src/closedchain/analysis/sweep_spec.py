@@ -5,10 +5,13 @@ See :mod:`.sweep` for the file format and the sampling rule.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
 
+from .._checks import MAX_SAMPLES
+from ..control.outputs import ExtendedSystem
 from ..errors import ConfigError
 from .config import MAGNITUDE, is_number, parse_scenario, read_toml
 from .scenario import Scenario
@@ -30,9 +33,12 @@ def _pose_names(scenario: Scenario) -> list[tuple[str, str]]:
     return [("x", "m"), ("y", "m"), ("angle", "rad")][:scenario.mechanism.object.pose_size]
 
 
+@functools.lru_cache(maxsize=16)
 def _internal_columns(scenario: Scenario) -> list[tuple[str, str]]:
+    system = ExtendedSystem(scenario.controller_model(), scenario.motion,
+                            scenario.internal_forces)          # its channels: no linearization
     return [(f"force_setpoint_{c.name}_{c.unit.replace(' ', '')}", c.unit)
-            for c in scenario.controller().system.channels if c.kind.value == "internal"]
+            for c in system.channels if c.kind.value == "internal"]
 
 
 def parameter_columns(scenario: Scenario) -> tuple[str, ...]:
@@ -217,6 +223,11 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
         if period > scenario.duration:
             raise ConfigError(f"{source}: [sweep] control_period = {period!r}: expected at most "
                               f"the duration {scenario.duration:g} s")
+        samples = scenario.duration / period + 1
+        if round(samples) > MAX_SAMPLES:       # a run's rows and noise are held in memory
+            raise ConfigError(f"{source}: [sweep] control_period = {period!r}: {samples:.3g} "
+                              f"samples in the {scenario.duration:g} s run; expected at most "
+                              f"{MAX_SAMPLES:.0e}")
     return scenario, spec
 
 

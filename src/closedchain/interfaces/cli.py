@@ -17,7 +17,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import csv
-import os
 import sys
 import time
 from importlib import metadata
@@ -25,7 +24,7 @@ from pathlib import Path
 
 from ..errors import ClosedChainError, ConfigError, Interrupted, ParameterError, is_interrupt
 from . import interrupts
-from .output import check_output, output_lock, staged_output, write_json, write_run
+from .output import check_jobs, check_output, output_lock, staged_output, write_json, write_run
 from .sweep_cli import add_sweep_parser, run_sweep_command
 
 #: The plants a run can use (closedchain.simulation.plants.PLANTS; written here so that
@@ -121,18 +120,6 @@ def _write_runs_and_figures(folder: Path, runs: dict, draw, study) -> list[tuple
     return [(f"figures/{name}", caption) for name, caption in draw(study, figures_folder)]
 
 
-def _check_jobs(args, option: str = "--jobs", key: str = "jobs") -> None:
-    """At least 1; more than the CPU cores is capped at their number, with a note."""
-    jobs = getattr(args, key)
-    if jobs is not None and jobs < 1:
-        raise ParameterError(f"{option} {jobs}: expected at least 1")
-    cores = os.cpu_count() or 1
-    if jobs is not None and jobs > cores:
-        print(f"note: {option} {jobs} is more than the {cores} CPU cores; using {cores}",
-              file=sys.stderr)
-        setattr(args, key, cores)
-
-
 def _interrupted(args, interrupt: Interrupted, write, what: str,
                  note: str = "no report: it needs every run") -> int:
     """Ctrl-C during a batch: the finished runs written by ``write(folder)`` (when there
@@ -160,7 +147,7 @@ def _reproduce(args) -> int:
     from ..analysis.reproduction import claims_json, evaluate_claims, render_report, \
         run_reproduction
     from .plots import paper_figures
-    _check_jobs(args)
+    check_jobs(args)
     start = time.perf_counter()
     bar, progress = _run_bar("reproduce", args.quiet)
     try:
@@ -215,7 +202,7 @@ def _write_rows(path: Path, rows: list[dict]) -> None:
 def _validate(args) -> int:
     from ..analysis.validation import available_plants, render_validation, run_validation
     from .plots import validation_figures
-    _check_jobs(args)
+    check_jobs(args)
     start = time.perf_counter()
     plants = available_plants()
     missing = [kind for kind in PLANTS if kind not in plants]
@@ -265,7 +252,7 @@ def _compare(args) -> int:
                                        run_comparison)
     from ..analysis.reproduction import claims_json
     from .comparison_plots import comparison_figures
-    _check_jobs(args)
+    check_jobs(args)
     start = time.perf_counter()
     grid = dict(masses=(1.0, 20.0), periods=(1e-3, 5e-3, 20e-3), delays=(0.0, 2e-3)) if \
         args.quick else {}

@@ -23,6 +23,7 @@ import hashlib
 import json
 import os
 import shutil
+import sys
 import tempfile
 from pathlib import Path
 
@@ -30,7 +31,7 @@ from ..analysis.config import scenario_document
 from ..analysis.scenario import ScenarioRun
 from ..errors import ConfigError
 
-__all__ = ["check_output", "output_lock", "scenario_json", "staged_output", "write_json",
+__all__ = ["check_jobs", "check_output", "output_lock", "scenario_json", "staged_output", "write_json",
            "write_run"]
 
 
@@ -195,3 +196,16 @@ def scenario_json(scenario) -> dict:
         return scenario_document(scenario)
     except ConfigError as error:
         return {"name": scenario.name, "note": str(error)}
+
+
+def check_jobs(args, option: str = "--jobs", key: str = "jobs") -> None:
+    """``args.<key>`` (a worker count or None): at least 1 (else :class:`ConfigError`);
+    more than the CPU cores is capped at their number, with a note on stderr."""
+    jobs = getattr(args, key, None)
+    if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
+        raise ConfigError(f"{option} {jobs!r}: expected at least 1")
+    cores = os.cpu_count() or 1
+    if jobs is not None and jobs > cores:
+        print(f"note: {option} {jobs} is more than the {cores} CPU cores; using {cores}",
+              file=sys.stderr)
+        setattr(args, key, cores)

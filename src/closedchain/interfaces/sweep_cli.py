@@ -7,7 +7,7 @@ Writes, all-or-nothing (see :func:`.output.staged_output`):
   has no samples); with ``--table parquet``, ``DIR/sweep.parquet`` instead (typed
   columns, null for an empty cell, each column's meaning and unit in its field
   metadata; needs pyarrow: ``pip install 'closedchain[parquet]'``);
-* ``DIR/summary.json``: percentiles of each metric over the successful runs, their
+* ``DIR/summary.json``: percentiles of each metric over the completed runs (within their tolerances or not), their
   first-order sensitivities to the sampled parameters, failure rate, failing run
   indices and messages, seed, scheduler, wall time;
 * ``DIR/figures/sweep.png``: histograms with percentiles, failure rate;
@@ -18,8 +18,12 @@ Writes, all-or-nothing (see :func:`.output.staged_output`):
 ``--scheduler``: "local" (default: a Dask LocalCluster, one single-threaded
 worker process per core), "none" (in this process) or the address of an
 existing Dask scheduler. The same ``--seed`` gives the same rows on any of them.
-Exit status: 0 all runs succeeded, 1 some runs failed (listed), 2 bad input
-(:class:`~closedchain.errors.ConfigError`, raised to the caller).
+``--force`` replaces an existing ``--out`` whole; ``--workers`` beyond the CPU cores is
+capped, with a note. Exit status: 0 no run failed (runs out of tolerance are counted in the
+report: a sweep studies them), 1 some runs failed (listed), 2 bad
+input (:class:`~closedchain.errors.ConfigError`, raised to the caller), 130 Ctrl-C (the
+workers stopped at once; the finished runs' rows and summary.json, with ``interrupted``
+and ``runs_planned``, written; one line).
 """
 
 from __future__ import annotations
@@ -33,10 +37,10 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from .output import scenario_json
 from ..analysis.sweep import METRICS, PERCENTILES, columns, load_sweep, run_sweep, summarize
-from ..errors import ConfigError, MissingDependencyError
-from .output import check_output, staged_output, write_json
+from ..errors import ConfigError, Interrupted, MissingDependencyError
+from . import interrupts
+from .output import check_jobs, check_output, scenario_json, staged_output, write_json
 from .sweep_plots import sensitivity_figure, sweep_figure
 
 __all__ = ["TABLE_FORMATS", "add_sweep_parser", "run_sweep_command", "write_csv",
@@ -55,6 +59,8 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
     sweep.add_argument("config", type=Path, help="scenario file (TOML) with a [sweep] table")
     sweep.add_argument("--n", type=int, required=True, help="number of rollouts")
     sweep.add_argument("--out", required=True, type=Path, help="output folder")
+    sweep.add_argument("--force", action="store_true",
+                       help="replace an existing --out whole (default: refuse it unless empty)")
     sweep.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     sweep.add_argument("--scheduler", default="local",
                        help="'local' (default: a local Dask cluster, one worker per core), "
@@ -121,21 +127,23 @@ def _report(name: str, summary: dict, args, elapsed: float, names: dict) -> str:
              f"{summary['runs']} rollouts, seed {args.seed}, scheduler `{args.scheduler}`, "
              f"{elapsed:.1f} s wall time.", "",
              f"Failure rate: {100 * summary['failure_rate']:.2f} % ({summary['failures']} runs).",
-             "", "![histograms](figures/sweep.png)", "",
-             "Percentiles over the successful runs (SI units):", "",
+             "", f"Out of tolerance (completed, a tolerance missed): "
+             f"{100 * summary['out_of_tolerance_rate']:.2f} % ({summary['out_of_tolerance']} "
+             "runs).", "", "![histograms](figures/sweep.png)", "",
+             "Percentiles over the completed runs (SI units):", "",
              "| metric | " + " | ".join(f"p{q}" for q in PERCENTILES) + " | max |",
              "|---|" + "---|" * (len(PERCENTILES) + 1)]
     for metric in METRICS:
-        values = summary["percentiles_over_successful_runs"][metric]
+        values = summary["percentiles_over_completed_runs"][metric]
         cells = ([f"{values[f'p{q}']:.4g}" for q in PERCENTILES] + [f"{values['max']:.4g}"]
                  if values else ["-"] * (len(PERCENTILES) + 1))
         lines.append(f"| {metric} | " + " | ".join(cells) + " |")
-    correlation = summary["sensitivity_over_successful_runs"]
+    correlation = summary["sensitivity_over_completed_runs"]
     if correlation:
         floor = max(values.get("floor", 0.0) for values in correlation.values())
         lines += ["", "First-order sensitivity S1 of each metric to each sampled parameter: the "
                   "share of the metric's variance explained by that parameter alone (binned "
-                  f"estimate over the successful runs; a parameter it does not depend on "
+                  f"estimate over the completed runs; a parameter it does not depend on "
                   f"gives about {floor:.3f}):", "",
                   "![sensitivity](figures/sensitivity.png)", "",
                   "| parameter | " + " | ".join(METRICS) + " |",
@@ -152,16 +160,45 @@ def _report(name: str, summary: dict, args, elapsed: float, names: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _write_table(folder: Path, table: str, rows: list[dict], names: dict) -> None:
+    if table == "parquet":
+        write_parquet(folder / "sweep.parquet", rows, names)
+    else:
+        write_csv(folder / "sweep.csv", rows, names)
+
+
+def _interrupted(args, interrupt: Interrupted, scenario, table: str, force: bool,
+                 elapsed: float) -> int:
+    """Ctrl-C: the finished runs' rows and their summary (``interrupted``, ``runs_planned``)
+    written (no figures or report: they describe every run), one line, exit status 130."""
+    interrupts.clear()
+    rows, total = interrupt.finished, interrupt.total
+    where = "nothing written"
+    if rows:
+        names = columns(scenario)
+        with staged_output(args.out, force=force) as folder:
+            _write_table(folder, table, rows, names)
+            write_json(folder / "summary.json", _json_ready({
+                **summarize(rows), "interrupted": True, "runs_planned": total,
+                "seed": args.seed, "scheduler": args.scheduler, "wall_time_s": elapsed,
+                "columns": names, "scenario": scenario_json(scenario)}))
+        where = (f"their rows written to {args.out} (sweep.{table} and summary.json; no "
+                 "figures or report: they need every run)")
+    print(f"error: interrupted (Ctrl-C): {len(rows)} of {total} runs finished, {where}",
+          file=sys.stderr)
+    return 130
+
+
 def run_sweep_command(args) -> int:
     """Run the ``sweep`` subcommand; returns the exit status (ConfigError on bad input)."""
     if isinstance(args.n, bool) or not isinstance(args.n, int) or args.n < 1:
         raise ConfigError(f"--n {args.n!r}: expected a positive integer")
+    check_jobs(args, "--workers", "workers")
     workers = getattr(args, "workers", None)
-    if workers is not None and workers < 1:
-        raise ConfigError(f"--workers {workers!r}: expected at least 1")
     if not isinstance(args.scheduler, str) or not args.scheduler:
         raise ConfigError(f"--scheduler {args.scheduler!r}: expected 'local', 'none' or an address")
-    check_output(args.out)
+    force = getattr(args, "force", False)
+    check_output(args.out, force=force)
     table = getattr(args, "table", "csv")
     if table not in TABLE_FORMATS:
         raise ConfigError(f"--table {table!r}: expected one of {', '.join(TABLE_FORMATS)}")
@@ -169,20 +206,22 @@ def run_sweep_command(args) -> int:
         _pyarrow()                                  # before the sweep, not after it
     scenario, spec = load_sweep(args.config)
     start = time.perf_counter()
-    with tqdm(total=args.n, desc=f"sweep {scenario.name}", unit="run", disable=args.quiet,
-              file=sys.stderr, mininterval=0.2) as bar:
-        def progress(done, total):
-            bar.update(done - bar.n)
-        rows = run_sweep(scenario, spec, args.n, seed=args.seed, scheduler=args.scheduler,
-                         workers=workers, progress=progress)
+    try:
+        with tqdm(total=args.n, desc=f"sweep {scenario.name}", unit="run", disable=args.quiet,
+                  file=sys.stderr, mininterval=0.2) as bar:
+            def progress(done, total):
+                interrupts.check()                  # a Ctrl-C CasADi swallowed, again
+                bar.update(done - bar.n)
+            rows = run_sweep(scenario, spec, args.n, seed=args.seed, scheduler=args.scheduler,
+                             workers=workers, progress=progress)
+    except Interrupted as interrupt:
+        return _interrupted(args, interrupt, scenario, table, force,
+                            time.perf_counter() - start)
     elapsed = time.perf_counter() - start
     summary = summarize(rows)
     names = columns(scenario)
-    with staged_output(args.out) as folder:
-        if table == "parquet":
-            write_parquet(folder / "sweep.parquet", rows, names)
-        else:
-            write_csv(folder / "sweep.csv", rows, names)
+    with staged_output(args.out, force=force) as folder:
+        _write_table(folder, table, rows, names)
         write_json(folder / "summary.json", _json_ready({
             **summary, "seed": args.seed, "scheduler": args.scheduler,
             "wall_time_s": elapsed, "columns": names, "scenario": scenario_json(scenario)}))
@@ -190,8 +229,8 @@ def run_sweep_command(args) -> int:
         sensitivity_figure(rows, summary, folder / "figures" / "sensitivity.png", scenario.name)
         (folder / "sweep.md").write_text(_report(scenario.name, summary, args, elapsed, names),
                                          encoding="utf-8")
-    print(f"wrote {args.out}/sweep.md ({summary['runs']} runs, {summary['failures']} failed) "
-          f"in {elapsed:.1f} s")
+    print(f"wrote {args.out}/sweep.md ({summary['runs']} runs, {summary['failures']} failed, "
+          f"{summary['out_of_tolerance']} out of tolerance) in {elapsed:.1f} s")
     if summary["failures"]:
         shown = ", ".join(map(str, summary["failing_runs"][:20]))
         print(f"error: {summary['failures']} runs failed: {shown}"

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..analysis.sweep import METRICS
+from ..analysis.sweep import COMPLETED, METRICS
 
 __all__ = ["sensitivity_figure", "sweep_figure"]
 
@@ -22,23 +22,36 @@ _LABELS = {
 _MARKS = (50, 95, 99)
 _PARAMETER_LABELS = {
     "object_mass_kg": ("object mass", "kg", 1.0),
-    "initial_x_m": ("initial x", "mm", 1e3),
-    "initial_y_m": ("initial y", "mm", 1e3),
-    "force_setpoint_x_N": ("set-point F_Ix", "N", 1.0),
-    "force_setpoint_y_N": ("set-point F_Iy", "N", 1.0),
     "control_period_s": ("control period", "ms", 1e3),
     "angle_noise_std_rad": ("angle noise std", "mrad", 1e3),
     "rate_noise_std_rad_s": ("rate noise std", "mrad/s", 1e3),
 }
+#: Display unit and scale of the per-scenario columns' SI units.
+_UNITS = {"m": ("mm", 1e3), "rad": ("mrad", 1e3), "N": ("N", 1.0), "Nm": ("N m", 1.0)}
+
+
+def _parameter_label(column: str) -> tuple[str, str, float]:
+    """(label, unit, scale) of a sampled parameter column of
+    :func:`closedchain.analysis.sweep.parameter_columns`: the fixed ones, the initial pose
+    (``initial_<coordinate>_<unit>``) and the internal set-points
+    (``force_setpoint_<channel>_<unit>``)."""
+    if column in _PARAMETER_LABELS:
+        return _PARAMETER_LABELS[column]
+    for prefix, what in (("initial_", "initial"), ("force_setpoint_", "set-point")):
+        if column.startswith(prefix):
+            name, unit = column[len(prefix):].rsplit("_", 1)
+            shown, scale = _UNITS.get(unit, (unit, 1.0))
+            return f"{what} {name}", shown, scale
+    return column, "", 1.0
 
 
 def sweep_figure(rows: list[dict], summary: dict, path: Path, title: str = "sweep") -> Path:
-    """Write a 2x2 PNG: one histogram per metric over the successful runs, with the
+    """Write a 2x2 PNG: one histogram per metric over the completed runs, with the
     50th/95th/99th percentiles marked; the title gives the failure rate and the
     first failing run indices."""
     figure = Figure(figsize=(11, 7.5), layout="constrained")
     axes = figure.subplots(2, 2).ravel()
-    good = [row for row in rows if row["status"] == "success"]
+    good = [row for row in rows if row["status"] in COMPLETED]
     for ax, name in zip(axes, METRICS):
         label, unit, scale = _LABELS[name]
         values = np.array([row[name] for row in good], float) * scale
@@ -52,7 +65,7 @@ def sweep_figure(rows: list[dict], summary: dict, path: Path, title: str = "swee
                            label=f"p{q} = {value:.4g} {unit}")
             ax.legend(fontsize=8)
         else:
-            ax.text(0.5, 0.5, "no successful runs", ha="center", va="center",
+            ax.text(0.5, 0.5, "no completed runs", ha="center", va="center",
                     transform=ax.transAxes)
         ax.set_xlabel(f"{label} ({unit})")
         ax.set_ylabel("runs")
@@ -71,9 +84,9 @@ def sweep_figure(rows: list[dict], summary: dict, path: Path, title: str = "swee
 def sensitivity_figure(rows: list[dict], summary: dict, path: Path,
                        title: str = "sweep") -> Path:
     """Write a PNG: left, the first-order sensitivity S1 (share of the variance explained)
-    of each metric to each sampled parameter (``summary["sensitivity_over_successful_runs"]``);
-    right, each metric against the parameter that explains most of it, successful runs."""
-    correlation = summary["sensitivity_over_successful_runs"]
+    of each metric to each sampled parameter (``summary["sensitivity_over_completed_runs"]``);
+    right, each metric against the parameter that explains most of it, completed runs."""
+    correlation = summary["sensitivity_over_completed_runs"]
     parameters = list(correlation)
     figure = Figure(figsize=(14, 7), layout="constrained")
     axes = figure.subplot_mosaic([["heat", "m0", "m1"], ["heat", "m2", "m3"]],
@@ -88,7 +101,7 @@ def sensitivity_figure(rows: list[dict], summary: dict, path: Path,
                       va="center", fontsize=9, color="black" if value > 0.6 else "white")
         heat.set_xticks(range(len(METRICS)), [_LABELS[m][0] for m in METRICS], rotation=30,
                         ha="right", fontsize=8)
-        heat.set_yticks(range(len(parameters)), [_PARAMETER_LABELS[p][0] for p in parameters],
+        heat.set_yticks(range(len(parameters)), [_parameter_label(p)[0] for p in parameters],
                         fontsize=9)
         floor = max(correlation[p].get("floor", 0.0) for p in parameters)
         figure.colorbar(image, ax=heat, shrink=0.6,
@@ -96,8 +109,8 @@ def sensitivity_figure(rows: list[dict], summary: dict, path: Path,
     else:
         heat.text(0.5, 0.5, "no parameter varies", ha="center", va="center",
                   transform=heat.transAxes)
-    heat.set_title("first-order sensitivity, successful runs", fontsize=10)
-    good = [row for row in rows if row["status"] == "success"]
+    heat.set_title("first-order sensitivity, completed runs", fontsize=10)
+    good = [row for row in rows if row["status"] in COMPLETED]
     for k, metric in enumerate(METRICS):
         ax = axes[f"m{k}"]
         label, unit, scale = _LABELS[metric]
@@ -113,7 +126,7 @@ def sensitivity_figure(rows: list[dict], summary: dict, path: Path,
             ax.set_title(label, fontsize=9)
             continue
         strength, parameter = max(ranked)
-        p_label, p_unit, p_scale = _PARAMETER_LABELS[parameter]
+        p_label, p_unit, p_scale = _parameter_label(parameter)
         x = np.array([row[parameter] for row in good], float) * p_scale
         y = np.array([row[metric] for row in good], float) * scale
         ax.scatter(x, y, s=4, alpha=0.35, color="#4c72b0", rasterized=True, linewidths=0)
@@ -121,7 +134,7 @@ def sensitivity_figure(rows: list[dict], summary: dict, path: Path,
         ax.set_ylabel(f"{label} ({unit})")
         ax.set_title(f"S1 = {strength:.2f}", fontsize=9)
         ax.grid(alpha=0.3)
-    figure.suptitle(f"{title}: what the metrics depend on ({len(good)} successful runs)",
+    figure.suptitle(f"{title}: what the metrics depend on ({len(good)} completed runs)",
                     fontsize=11)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

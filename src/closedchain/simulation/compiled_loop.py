@@ -31,11 +31,12 @@ from ..control import TrajectoryForceController
 from ..control.compiled import Library
 from ..errors import ClosedChainError, ParameterError
 from ..model.internal import internal_names
-from .compiled_step import (StepLayout, _hashable, compiled_start, first_failure, step_library,
-                            suspect_samples)
+from .compiled_checks import check_rollout, suspect_samples
+from .compiled_step import StepLayout, _hashable, compiled_start, step_library
+from .limits import RunLimits
 from .reduced_plant import ReducedPlant, ReducedPlantData
-from .result import RunLayout, SimulationResult
-from .simulate import start_state
+from .result import RunLayout, RunStatus, SimulationResult, force_error, tracking_error
+from .simulate import judge, start_state
 
 __all__ = ["CompiledClosedLoop", "Rollout", "reference_table", "simulate_compiled"]
 
@@ -62,6 +63,14 @@ def reference_table(controller, times) -> tuple:
     internal = np.array([s.internal[0] for s in samples]).reshape(
         len(samples), len(controller.system.internal))
     return references, poses, internal, error
+
+
+def _key(values) -> tuple | None:
+    """A start argument as a hashable key (None where it is not an array of numbers)."""
+    try:
+        return tuple(float(v) for v in np.ravel(np.asarray(values, dtype=float)))
+    except (TypeError, ValueError):
+        return None
 
 
 @dataclass(frozen=True)
@@ -98,6 +107,7 @@ class CompiledClosedLoop:
     layout: StepLayout = field(init=False, repr=False, compare=False)
     library: Library = field(init=False, repr=False, compare=False)
     _tables: dict = field(init=False, repr=False, compare=False, default_factory=dict)
+    _starts: dict = field(init=False, repr=False, compare=False, default_factory=dict)
 
     def __post_init__(self):
         if not isinstance(self.plant, ReducedPlant):
@@ -131,8 +141,18 @@ class CompiledClosedLoop:
                                                   self_motion=self_motion,
                                                   initial_torques=initial_torques))
         force_d, _ = controller.force_setpoint(0.0)
-        return compiled_start(self.library.fast["start"], plant, lambda: controller,
-                              initial_position, self_motion, force_d)
+        key = (_key(initial_position), _key(self_motion), _key(force_d))
+        if None in key:                   # not numbers: compiled_start raises the reference's
+            return compiled_start(self.library.fast["start"], plant, lambda: controller,
+                                  initial_position, self_motion, force_d)
+        if key not in self._starts:       # deterministic: a repeated start is not redone
+            if len(self._starts) >= 64:
+                self._starts.clear()
+            x0 = compiled_start(self.library.fast["start"], plant, lambda: controller,
+                                initial_position, self_motion, force_d)
+            x0.setflags(write=False)
+            self._starts[key] = x0
+        return self._starts[key].copy()
 
     def _chart_state(self, q, pose, tau) -> np.ndarray:
         data = self.plant.reset(q, pose, tau)
@@ -147,9 +167,11 @@ class CompiledClosedLoop:
         x0 = np.ascontiguousarray(x0, dtype=float)
         after, u, cond, observed = self.library.fast["rollout"](x0, references, parameters)
         states = np.empty_like(after)
-        states[0] = x0
-        states[1:] = after[:-1]
-        return Rollout(states, u, np.ravel(cond), observed, after[-1].copy())
+        if len(after):
+            states[0] = x0
+            states[1:] = after[:-1]
+        return Rollout(states, u, np.ravel(cond), observed,
+                       after[-1].copy() if len(after) else x0.copy())
 
     def table(self, samples: int):
         """:func:`reference_table` of ``samples`` samples (cached per trajectory, set-points
@@ -168,10 +190,13 @@ class CompiledClosedLoop:
         return self._tables[key]
 
     def simulate(self, *, initial_position, duration: float, initial_torques="equilibrium",
-                 self_motion=(), exact_condition: bool = False) -> SimulationResult:
+                 self_motion=(), limits: RunLimits | None = None,
+                 exact_condition: bool = False) -> SimulationResult:
         """:func:`closedchain.simulate` of this plant and controller, compiled (same
-        arguments and result; bad arguments and an unreachable or singular start raise
+        arguments and result: its failures and tolerances by :mod:`.compiled_checks` and
+        :func:`~.simulate.judge`; bad arguments and an unreachable or singular start raise
         before the run, as there)."""
+        limits = limits if limits is not None else RunLimits()
         controller, period = self.controller, self.control_period
         duration = positive(duration, "duration", "s")
         if period > duration:
@@ -186,17 +211,18 @@ class CompiledClosedLoop:
         parameters = layout.parameters_of(self.plant.model.object.mass, period,
                                           samples=len(references))
         run = self.rollout(x0, references, parameters)
-        suspects = suspect_samples(controller, run.u, run.cond, run.states, run.observed)
-        if len(suspects) and suspects[0] == 0:          # the reference's singular-start error
+        if len(suspect_samples(controller, run.u[:1], run.cond[:1], run.states[:1],
+                               run.observed[:1])):         # the reference's singular-start error
             controller.evaluate(0.0, self._measured(x0))
-        states = run.states
-        if refused is not None:      # the samples up to the refused one, then that one
-            states = np.vstack([run.states, run.final])
-            suspects = np.append(suspects, len(references))
-        end, message = first_failure(self.plant, controller, states, suspects, period)
-        if refused is not None and end == len(states):      # (the checks agree: not reached)
-            end, message = len(references), str(refused)
-        return self._result(run, poses, internal_d, end, message, exact_condition)
+        n = len(references)
+        errors = (run.observed[:, layout.q],
+                  tracking_error(run.observed[:, layout.pose_slice][:, 0:2], poses[:n, 0, 0:2]),
+                  force_error(run.observed[:, layout.internal_slice], internal_d[:n]))
+        end, message, failure = check_rollout(self.plant, controller, run.states, run.final,
+                                              run.u, run.cond, run.observed, period,
+                                              refused=refused, limits=limits, errors=errors)
+        return judge(self._result(run, poses, internal_d, end, message, failure,
+                                  exact_condition), limits)
 
     def _measured(self, x0) -> np.ndarray:
         """The controller's state [q, q_dot, tau] at the chart state x0."""
@@ -204,7 +230,7 @@ class CompiledClosedLoop:
                                                    x0[self.layout.tau].copy()))
         return seen.controller_state
 
-    def _result(self, run: Rollout, poses, internal_d, end: int, message: str,
+    def _result(self, run: Rollout, poses, internal_d, end: int, message: str, failure,
                 exact_condition: bool) -> SimulationResult:
         layout, mech = self.layout, self.plant.model
         observed, states = run.observed[:end], run.states[:end]
@@ -216,19 +242,20 @@ class CompiledClosedLoop:
                                   np.column_stack([observed[:, layout.q], observed[:, layout.q_dot],
                                                    states[:, layout.tau]])])
         else:
-            condition = run.cond[:end].copy()
+            condition = run.cond[:end]
+        # views of this rollout's own arrays (made for this call); the cached tables copied
         return SimulationResult(
-            time=np.arange(end) * self.control_period, pose=pose.copy(),
-            pose_desired=poses[:end, 0].copy(), pose_rate=observed[:, layout.pose_dot].copy(),
-            pose_rate_desired=poses[:end, 1].copy(), theta=observed[:, layout.q].copy(),
-            theta_dot=observed[:, layout.q_dot].copy(), torque=states[:, layout.tau].copy(),
-            torque_rate=run.u[:end].copy(), wrenches=wrenches.copy(), internal=internal.copy(),
+            time=np.arange(end) * self.control_period, pose=pose,
+            pose_desired=poses[:end, 0].copy(), pose_rate=observed[:, layout.pose_dot],
+            pose_rate_desired=poses[:end, 1].copy(), theta=observed[:, layout.q],
+            theta_dot=observed[:, layout.q_dot], torque=states[:, layout.tau],
+            torque_rate=run.u[:end], wrenches=wrenches, internal=internal,
             internal_desired=internal_d[:end].copy(), condition_number=condition,
             closure_error=np.zeros(end),
             layout=RunLayout.of(mech, internal_names(mech, definition)),
             torque_limit=self.plant.torque_limit, control_period=self.control_period,
-            reports_closure=False, status="success" if not message else "failed",
-            message=message)
+            reports_closure=False, status=RunStatus.FAILED if message else RunStatus.SUCCESS,
+            message=message, failure=failure)
 
 
 _LOOPS: dict = {}
@@ -237,6 +264,7 @@ _LOOPS: dict = {}
 def simulate_compiled(plant: ReducedPlant, controller: TrajectoryForceController, *,
                       initial_position, duration: float, control_period: float = 1e-3,
                       initial_torques="equilibrium", self_motion=(), backend: str = "auto",
+                      limits: RunLimits | None = None,
                       exact_condition: bool = False) -> SimulationResult:
     """:func:`closedchain.simulate` through a (cached) :class:`CompiledClosedLoop`."""
     key = (plant, controller, float(control_period), backend)
@@ -249,4 +277,4 @@ def simulate_compiled(plant: ReducedPlant, controller: TrajectoryForceController
             _LOOPS[key] = loop
     return loop.simulate(initial_position=initial_position, duration=duration,
                          initial_torques=initial_torques, self_motion=self_motion,
-                         exact_condition=exact_condition)
+                         limits=limits, exact_condition=exact_condition)

@@ -20,39 +20,34 @@ sweep's single step, from the same code the numpy loop runs.
 
 :func:`step_library` compiles the step with its runtime-length rollout (a
 :class:`~closedchain.control.compiled.Scan`: one compilation serves every run length) and
-:func:`start_function` (x0 of a start at rest); :func:`first_failure` decides, with the
-reference plant and controller, where a rollout stopped being valid.
+:func:`start_function` (x0 of a start at rest); :mod:`.compiled_checks` decides, with the
+reference plant and controller and the run limits, where a rollout stopped being valid.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import functools
 from dataclasses import dataclass
 from typing import Callable
 
 import casadi as ca
 import numpy as np
 
-from ..control.compiled import (Library, Scan, build_library, law_function, optimize,
+from ..control.compiled import (Library, Scan, build_library, law_function, law_key, optimize,
                                 reference_size)
 from .._checks import as_vector
-from ..errors import ClosedChainError, ParameterError
+from ..errors import ParameterError
 from ..model._linalg import frobenius_condition, householder_solve
 from ..model.closure import Chart
 from ..model.internal import internal_matrix
 from ..model.mechanism import Mechanism
 from ..model.statics import STATIC_COND_LIMIT, static_system, static_target
 from .plant import rk4_period
-from .reduced_plant import ReducedPlant, ReducedPlantData
+from .reduced_plant import ReducedPlant
 from .simulate import start_state, start_torques
 
-__all__ = ["COND_SLACK", "StepLayout", "compiled_start", "first_failure", "start_function",
-           "step_function", "step_library", "suspect_samples", "with_object_mass"]
-
-#: The compiled cond_phi bound may exceed the reference's SVD value by rounding: a sample
-#: is suspect from (1 - COND_SLACK) x the limit on.
-COND_SLACK = 1e-6
+__all__ = ["StepLayout", "compiled_start", "start_function", "step_function", "step_library",
+           "with_object_mass"]
 
 
 @dataclass(frozen=True)
@@ -215,39 +210,59 @@ def start_function(plant: ReducedPlant, controller) -> ca.Function:
     q, _ = object_chart.configuration(ca.vertcat(pose, motion), what="initial_position")
     columns, offset = static_system(smech, ca.vertcat(*q), pose, controller.internal_forces)
     tau, r = householder_solve(columns, static_target(smech, force) - offset)
-    chart = plant.chart.from_configuration(q, [pose[i] for i in range(pose.shape[0])])
+    # the numeric inverse kinematics (the reference's start) wraps the angles it solves
+    # for to (-pi, pi] as atan2(sin, cos); an arm chart integrates them from there
+    wrapped = list(q)
+    for arm in mech.arms:
+        start = mech.joint_slice(arm.name).start
+        for k in object_chart.free[arm.name]:
+            wrapped[start + k] = ca.atan2(ca.sin(q[start + k]), ca.cos(q[start + k]))
+    chart = plant.chart.from_configuration(wrapped, [pose[i] for i in range(pose.shape[0])])
     x0 = ca.vertcat(*chart, ca.SX.zeros(plant.chart.size), tau)
     function = ca.Function("start", [pose, motion, force, mass], [x0, frobenius_condition(r)],
                            ["pose", "self_motion", "force", "mass"], ["x0", "cond"], {"cse": True})
     return optimize(function)
 
 
-@functools.lru_cache(maxsize=32)
+_CHARTS: dict = {}
+
+
 def _object_chart(mechanism: Mechanism) -> Chart:
-    """The chart of the object pose (and self-motion joints) of ``mechanism``."""
-    return Chart(dataclasses.replace(mechanism, coordinates=None)
-                 if mechanism.coordinates is not None else mechanism)
+    """The chart of the object pose (and self-motion joints) of ``mechanism`` (kept per
+    mechanism object: hashing a Mechanism per run would cost more than the chart)."""
+    entry = _CHARTS.get(id(mechanism))
+    if entry is None or entry[0] is not mechanism:
+        if len(_CHARTS) >= 64:
+            _CHARTS.clear()
+        entry = _CHARTS[id(mechanism)] = (mechanism, Chart(
+            dataclasses.replace(mechanism, coordinates=None)
+            if mechanism.coordinates is not None else mechanism))
+    return entry[1]
 
 
 def compiled_start(start: Callable, plant: ReducedPlant, controller: Callable, pose,
-                   self_motion, force) -> np.ndarray:
-    """x0 (state,) of a start at rest at ``pose`` held by the plant's static torques with
-    internal set-point ``force``, from the compiled ``start``; raises as
-    :func:`~.simulate.start_state` does (an unreachable pose, singular statics, torques
-    over the limit). ``plant``: the numeric plant (its object mass is the start's);
-    ``controller()``: the reference controller with set-point ``force``, built only where
-    the reference must decide (an ill-conditioned start)."""
+                   self_motion, force, *, mass: float | None = None,
+                   reference_plant: Callable | None = None) -> np.ndarray:
+    """x0 (state,) of a start at rest at ``pose`` held by the static torques of ``plant``
+    (of object ``mass``: default the plant's) with internal set-point ``force``, from the
+    compiled ``start``; raises as :func:`~.simulate.start_state` does (an unreachable pose,
+    singular statics, torques over the limit). ``controller()`` and ``reference_plant()``
+    (default ``plant``): the reference controller with set-point ``force`` and the numeric
+    plant of that mass, built only where the reference must decide (an ill-conditioned
+    start)."""
     mech = plant.model
+    mass = float(mech.object.mass) if mass is None else float(mass)
     pose = as_vector(pose, mech.object.pose_size, "initial_position")
     motion = as_vector(self_motion, len(mech.self_motion), "self_motion start")
     _object_chart(mech).configuration(np.concatenate([pose, motion]),
                                       what="initial_position")   # unreachable: raises here
-    x0, cond = start(pose, motion, np.asarray(force, float), float(mech.object.mass))
+    x0, cond = start(pose, motion, np.asarray(force, float), mass)
     if not (cond < STATIC_COND_LIMIT and np.all(np.isfinite(x0))):   # the reference decides
-        q, pose, tau = start_state(plant, controller(), pose, self_motion=motion)
-        data = plant.reset(q, pose, tau)
+        numeric = reference_plant() if reference_plant is not None else plant
+        q, pose, tau = start_state(numeric, controller(), pose, self_motion=motion)
+        data = numeric.reset(q, pose, tau)
         return np.concatenate([data.state, data.tau])
-    start_torques(plant, None, None, None, x0[StepLayout.of(plant).tau])   # the limits
+    start_torques(plant, None, None, None, x0[2 * plant.chart.size:])   # the limits
     return x0
 
 
@@ -266,50 +281,15 @@ def step_library(plant: ReducedPlant, controller, *, backend: str = "auto") -> L
     """The compiled ``step``, ``start`` and the rollout scan ``rollout(x0, references (n,
     ·), p (n, ·)) -> (x after each step (n, state), u (n, n_q), cond (n, 1), observed (n,
     ·))`` of ``plant`` and ``controller``: one compilation (cached in this process and on
-    disk) for every run length, period, plant mass and noise."""
-    key = (plant, controller, backend)
-    if _hashable(key) and key in _LIBRARIES:
+    disk) for every run length, period, plant mass and noise, and for every controller of
+    the same law (:func:`~closedchain.control.compiled.law_key`: the task is an input)."""
+    key = (plant, law_key(controller), backend)
+    if key[1] is not None and _hashable(key) and key in _LIBRARIES:
         return _LIBRARIES[key]
     library = build_library([step_function(plant, controller), start_function(plant, controller)],
                             backend=backend, scans=[Scan("rollout", "step")])
-    if _hashable(key):
+    if key[1] is not None and _hashable(key):
         if len(_LIBRARIES) >= 32:
             _LIBRARIES.clear()
         _LIBRARIES[key] = library
     return library
-
-
-def suspect_samples(controller, u, cond, states, observed) -> np.ndarray:
-    """Indices of the samples the cheap tests cannot clear (a superset of the reference's
-    failures): a non-finite value, or the conditioning bound at the limit (COND_SLACK).
-    Near an arm's edge of reach the decoupling matrix is singular long before the
-    closure fails, so the conditioning test covers reach too."""
-    cond = np.ravel(cond)
-    finite = (np.isfinite(states).all(axis=1) & np.isfinite(observed).all(axis=1)
-              & np.isfinite(u).all(axis=1) & np.isfinite(cond))
-    flagged = ~finite | ~(cond < (1.0 - COND_SLACK) * controller.cond_limit)
-    return np.flatnonzero(flagged)
-
-
-def first_failure(plant: ReducedPlant, controller, states, suspects, period: float,
-                  noise=None) -> tuple[int, str]:
-    """(number of good samples, message): the reference plant's and controller's checks at
-    each suspect sample in turn (the measured state with ``noise`` (n, 2 n_q) added)."""
-    layout = StepLayout.of(plant)
-    for k in suspects:
-        t = k * period
-        data = ReducedPlantData(states[k, layout.chart].copy(), states[k, layout.tau].copy())
-        try:
-            seen = plant.observe(data)
-        except (ClosedChainError, FloatingPointError) as error:
-            return int(k), f"t = {t:.6g} s: {error}"
-        measured = seen.controller_state.copy()
-        if noise is not None:
-            measured[:2 * layout.joints] += noise[k]
-        try:
-            controller.evaluate(t, measured)
-        except ClosedChainError as error:
-            return int(k), str(error)
-        except FloatingPointError as error:
-            return int(k), f"t = {t:.6g} s: {error}"
-    return len(states), ""

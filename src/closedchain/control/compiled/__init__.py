@@ -65,22 +65,22 @@ Layout (private modules, each re-exported here): ``_symbolic`` (the law's SX gra
 ``_rewrite`` (:func:`optimize`) and ``_trig`` (its trig rules, :func:`simplify_trigonometry`),
 ``_opcount`` (:func:`operation_count`), ``_wrapper`` (the generated CPython wrapper's C
 sources, :class:`Scan`), ``_codegen`` (compiler, flags, cache, :class:`Library`, VM
-fallback, :func:`build_library`, :func:`compiler_info`) and ``_law``
+fallback, :func:`build_library`, :func:`load_library`, :func:`compiler_info`) and ``_law``
 (:class:`CompiledLaw`, :class:`CompiledController`).
 """
 
 from ._codegen import (BACKENDS, DEFAULT_FLAGS, CompilationWarning, Library, build_library,
-                       cache_dir, compiler_info)
+                       cache_dir, compiler_info, load_library)
 from ._law import CompiledController, CompiledLaw
 from ._opcount import operation_count
 from ._rewrite import RULES, optimize
-from ._symbolic import law_expressions, law_function, reference_size, wrap_angle
+from ._symbolic import law_expressions, law_function, law_key, reference_size, wrap_angle
 from ._trig import simplify_trigonometry
 from ._wrapper import Scan
 
 __all__ = [
     "BACKENDS", "CompilationWarning", "CompiledController", "CompiledLaw", "DEFAULT_FLAGS",
     "Library", "RULES", "Scan", "build_library", "cache_dir", "compiler_info",
-    "law_expressions", "law_function", "operation_count", "optimize", "reference_size",
-    "simplify_trigonometry", "wrap_angle",
+    "law_expressions", "law_function", "law_key", "load_library", "operation_count",
+    "optimize", "reference_size", "simplify_trigonometry", "wrap_angle",
 ]

@@ -115,6 +115,15 @@ class Library:
     flags: tuple[str, ...] = ()
     message: str = ""
     cached: bool = False
+    scans: tuple = ()
+
+    def handle(self) -> tuple | None:
+        """A picklable reference to this compiled library (None for the VM): another
+        process of the same installation loads it with :func:`load_library` without
+        building any graph (the sweep's workers do)."""
+        if self.kind != "c-extension" or self.path is None:
+            return None
+        return (str(self.path), tuple(self.functions), tuple(self.scans), self.flags)
 
 
 def _vm_fast(function: ca.Function) -> Callable:
@@ -199,6 +208,26 @@ def _compile(compiler: str, flags: Sequence[str], source: Path, target: Path,
 _LOADED: dict[Path, Library] = {}
 
 
+def load_library(handle) -> Library | None:
+    """The library of a :meth:`Library.handle`, or None where its file is not on this
+    machine (a remote worker: it builds its own)."""
+    if handle is None:
+        return None
+    path, names, scans, flags = handle
+    path = Path(path)
+    if path in _LOADED:
+        return _LOADED[path]
+    if not path.exists():
+        return None
+    loaded = _load_extension(path.stem, path)
+    external = {name: ca.external(name, str(path)) for name in names}
+    fast = {name: getattr(loaded, name) for name in [*names, *(scan.name for scan in scans)]}
+    library = Library("c-extension", external, fast, path, 0.0, tuple(flags), "", True,
+                      tuple(scans))
+    _LOADED[path] = library
+    return library
+
+
 def build_library(functions: Sequence[ca.Function], *, backend: str = "auto",
                   flags: Sequence[str] | None = None, directory: str | os.PathLike | None = None,
                   extension: bool = True, scans: Sequence[Scan] = ()) -> Library:
@@ -234,7 +263,8 @@ def build_library(functions: Sequence[ca.Function], *, backend: str = "auto",
     generated = generator.dump()
     bindings = [_binding(function) for function in functions]
     wrapper = _WRAPPER_HEAD + _wrapper_source(bindings, "_closedchain_MODULE", scans)
-    identity = "\n".join([generated, wrapper, compiler, _compiler_identity(compiler), " ".join(flags),
+    identity = "\n".join([generated, wrapper, compiler, _compiler_identity(compiler),
+                          " ".join(flags),
                           " ".join(_BASE_FLAGS + _FINAL_FLAGS), sys.version, np.__version__,
                           _cpu_identity() if any("native" in flag for flag in flags) else ""])
     digest = hashlib.sha256(identity.encode()).hexdigest()[:20]
@@ -273,7 +303,7 @@ def build_library(functions: Sequence[ca.Function], *, backend: str = "auto",
             fast = {**{name: _vm_fast(f) for name, f in external.items()},
                     **_scans(external, scans)}
         library = Library(kind, external, fast, target, elapsed, flags,
-                          "; ".join(errors), cached)
+                          "; ".join(errors), cached, scans)
         if errors and kind == "c":
             warnings.warn("the CPython wrapper did not compile (Python or numpy headers "
                           "missing?); calls go through casadi.external (slower): "

@@ -15,7 +15,7 @@ from ...model._linalg import frobenius_condition, householder_solve
 from ..outer_loop import outer_inputs
 from ._rewrite import optimize
 
-__all__ = ["law_expressions", "law_function", "reference_size", "wrap_angle"]
+__all__ = ["law_expressions", "law_function", "law_key", "reference_size", "wrap_angle"]
 
 
 def reference_size(controller) -> int:
@@ -61,9 +61,38 @@ def law_expressions(controller, x: ca.SX, reference: ca.SX) -> dict:
     return {"u": u, "v": v, "z": z, "cond_phi": frobenius_condition(r)}
 
 
+def law_key(controller):
+    """What the law's graph depends on (the controller's model, outputs and outer loop; not
+    its task, which enters through the reference input), or None if that is not hashable.
+    Controllers of equal keys have the same law: built once per process."""
+    key = (controller.model, controller.motion, controller.internal_forces,
+           controller.outer_loop)
+    try:
+        hash(key)
+    except TypeError:
+        return None
+    return key
+
+
+_LAWS: dict = {}
+
+
 def law_function(controller, *, simplify: bool = True, name: str = "law") -> ca.Function:
     """``law(x (3 n_q), reference) -> (u (n_q), cond_phi)`` as a CasADi SX function;
-    ``simplify=False`` skips :func:`~._rewrite.optimize` (CSE only)."""
+    ``simplify=False`` skips :func:`~._rewrite.optimize` (CSE only). Cached per
+    :func:`law_key`."""
+    key = law_key(controller)
+    if key is not None and (key, simplify, name) in _LAWS:
+        return _LAWS[key, simplify, name]
+    function = _law_function(controller, simplify, name)
+    if key is not None:
+        if len(_LAWS) >= 32:
+            _LAWS.clear()
+        _LAWS[key, simplify, name] = function
+    return function
+
+
+def _law_function(controller, simplify: bool, name: str) -> ca.Function:
     x = ca.SX.sym("x", controller.state_size)
     reference = ca.SX.sym("reference", reference_size(controller))
     out = law_expressions(controller, x, reference)
