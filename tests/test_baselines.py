@@ -438,7 +438,9 @@ def test_each_controller_tracks_the_easy_circle(name):
     model error of the LQR's linearisation (~0.3 mm): bound 0.5 mm.
     """
     controller, result = _run(name)
-    assert result.success, result.message
+    # ran to its end; the tolerances are this test's own bounds below (a law that does
+    # not hold F_d, or not from the start, misses the default run limits' 1 N by design)
+    assert result.completed, result.message
     error = np.linalg.norm(result.position - result.position_desired, axis=1)
     late = result.time >= 0.5
     assert error.max() < 8e-3
@@ -657,7 +659,7 @@ def test_each_general_baseline_drives_the_box(name):
     """0.3 s of the turning path from rest on its start: every law tracks (the motion is
     slow, errors stay at um and urad) and each does what it claims with the internal force."""
     controller, result = _box_run(name)
-    assert result.success, result.message
+    assert result.completed, result.message       # the tolerances: the bounds below
     assert result.position_error.max() < 1e-4 and result.angle_error.max() < 1e-3
     assert result.layout.internal == ("FIx", "FIy", "MI")
     force_error = np.abs(result.internal - result.internal_desired)

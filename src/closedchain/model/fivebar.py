@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -24,6 +25,9 @@ from .._checks import as_vector, mass_scale_note, non_negative, positive
 from ..errors import ParameterError, SingularConfigurationError
 from ._ops import is_symbolic, ops_for
 from .arm import TwoLinkArm
+
+if TYPE_CHECKING:
+    from .mechanism import Mechanism
 
 __all__ = ["FiveBar"]
 

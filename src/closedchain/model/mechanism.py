@@ -19,12 +19,10 @@ Conventions (SI units; the plane is x-y, gravity along -y, angles counter-clockw
   between the two segments of the arm's closed-form inverse kinematics (for a 2-R
   arm, the sign of its elbow angle q2).
 
-Checked at construction, each with a one-line :class:`ParameterError` that names the
-key and the value: positive lengths, non-negative link masses and inertias, a positive
-object mass (and inertia), grasps that name existing arms (one per arm), grasp kinds
-the object can take, enough joints per arm for its grasp, and the chain's mobility.
-The controller-facing counts are :attr:`Mechanism.mobility` and
-:attr:`Mechanism.internal_count`.
+Checked at construction (a one-line :class:`ParameterError` naming key and value):
+positive lengths, non-negative link masses and inertias, a positive object mass (and
+inertia), grasps of existing arms (one per arm) of kinds the object can take, enough
+joints per arm for its grasp (a redundant arm's inertia invertible), the mobility.
 """
 
 from __future__ import annotations
@@ -290,14 +288,14 @@ class Mechanism:
                     is_symbolic(x) for link in arm.links for x in (link.mass, link.inertia)):
                 continue
             q = 0.3 + 0.7 * np.arange(arm.joint_count)
-            inertia = np.array(ArmState(arm, q, 0.0 * q).dynamics_terms(0.0)[0], dtype=float)
-            eigenvalues = np.linalg.eigvalsh(inertia)
-            if eigenvalues[0] <= 1e-12 * max(eigenvalues[-1], 1e-300):
-                raise ParameterError(
-                    f"arm {arm.name!r}: {arm.joint_count} joints for a "
-                    f"{self.grasp_of(arm.name).kind.value} grasp (redundant) but its links' "
-                    f"inertia matrix is singular (smallest eigenvalue {eigenvalues[0]:.3g} "
-                    "kg m^2): expected links with mass or inertia (the self-motion needs it)")
+            eig = np.linalg.eigvalsh(np.array(ArmState(arm, q, 0.0 * q).dynamics_terms(0.0)[0],
+                                              dtype=float))
+            if eig[0] <= 1e-12 * max(eig[-1], 1e-300):
+                grasp = self.grasp_of(arm.name).kind.value
+                raise ParameterError(f"arm {arm.name!r}: {arm.joint_count} joints for a {grasp} "
+                                     "grasp (redundant) but its links' inertia matrix is singular "
+                                     f"(smallest eigenvalue {eig[0]:.3g} kg m^2): expected links "
+                                     "with mass or inertia (the self-motion needs it)")
 
     def _check_grasps(self) -> None:
         held = {}

@@ -38,6 +38,7 @@ import numpy as np
 from ...control import ConstantForce
 from ...simulation import simulate
 from ...simulation.plants import make_plant
+from ...trajectories import FigureEight
 from ..batch import run_many_calls
 from ..metrics import SATURATION_SLACK, run_metrics
 from ..reproduction.study import paper_scenarios
