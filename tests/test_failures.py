@@ -5,6 +5,7 @@ criterion of closedchain.simulation.limits on its own."""
 
 from __future__ import annotations
 
+import csv
 import json
 from importlib import resources
 
@@ -131,3 +132,35 @@ def test_a_bad_limits_table_gets_one_line(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert "[limits] closure_limit_m = 0.0: expected a positive number (m)" in err
     assert len(err.splitlines()) == 1 and not (tmp_path / "o").exists()
+
+
+def test_the_unstable_sweep_counts_its_unstable_runs_as_failed(tmp_path):
+    """The issue's sweep: control_period = {choice = [0.001, 0.01]} used to report "0
+    failed" while its 10 ms runs had ~1500 N of force error. Why they are unstable, from
+    the law alone: the force channel is t' = t_d' + k_F (t_d - t) (gain k_F = 300 1/s,
+    the force integrators cancel the rest), sampled with hold: e_(k+1) = (1 - k_F h) e_k,
+    a factor 0.7 at h = 1 ms and -2 at h = 10 ms (unstable: |e| doubles every sample,
+    past the 1 kN divergence limit within ~10 samples). So every 10 ms run fails by
+    divergence_force, every 1 ms run completes, and the summary counts the two kinds
+    apart, per criterion."""
+    text = (resources.files("closedchain") / "scenarios" / "sweep_line.toml").read_text()
+    text = text.replace("control_period = {choice = [0.001, 0.002]}",
+                        "control_period = {choice = [0.001, 0.01]}")
+    out = tmp_path / "out"
+    assert main(["sweep", str(_file(tmp_path, text)), "--n", "12", "--out", str(out),
+                 "--scheduler", "none", "--quiet"]) == 1
+    summary = json.loads((out / "summary.json").read_text())
+    rows = list(csv.DictReader((out / "sweep.csv").open()))
+    slow = [row for row in rows if float(row["control_period_s"]) == 0.01]
+    fast = [row for row in rows if float(row["control_period_s"]) == 0.001]
+    assert slow and fast and len(slow) + len(fast) == 12
+    assert all(row["status"] == "failed" and row["criterion"] == "divergence_force"
+               for row in slow)
+    assert all(row["status"] in ("success", "out_of_tolerance") for row in fast)
+    missed = [row for row in fast if row["status"] == "out_of_tolerance"]
+    assert summary["failures"] == len(slow) and summary["failure_rate"] == len(slow) / 12
+    assert summary["failing_runs"] == [int(row["run"]) for row in slow]
+    assert summary["failures_by_criterion"] == {"divergence_force": len(slow)}
+    assert summary["out_of_tolerance"] == len(missed)
+    assert summary["out_of_tolerance_runs"] == [int(row["run"]) for row in missed]
+    assert all(row["criterion"].startswith("tolerance_") for row in missed)

@@ -21,38 +21,20 @@ import pytest
 pin = pytest.importorskip("pinocchio")
 
 from _mechanisms import CASES  # noqa: E402
+from _engine_cases import LIMIT, run, start_at, torque_rate, wrap  # noqa: E402
 
 from closedchain import FiveBar, Line, ReducedPlant, TrajectoryForceController, simulate  # noqa: E402
 from closedchain.errors import ParameterError  # noqa: E402
 from closedchain.model.closure import Chart  # noqa: E402
 from closedchain.model.dynamics import constrained_dynamics  # noqa: E402
-from closedchain.model.internal import check_internal_definition, grasp_matrix  # noqa: E402
+from closedchain.model.internal import grasp_matrix  # noqa: E402
 from closedchain.model.mechanism import GraspKind, RigidObject  # noqa: E402
 from closedchain.model.planar import ArmState, object_terms  # noqa: E402
-from closedchain.model.statics import static_torques  # noqa: E402
 from closedchain.simulation._engine_common import quaternion_z  # noqa: E402
 from closedchain.simulation.pinocchio_plant import (PinocchioPlant,  # noqa: E402
                                                     mechanism_pinocchio_model)
 from closedchain.simulation.plant import saturated_torque  # noqa: E402
 from closedchain.simulation.plants import make_plant  # noqa: E402
-
-#: As in test_mujoco_plant.py: torque-rate scale per case (1 = a gravity torque per 0.1 s).
-RATE_FACTOR = {"three_finger_disc": 0.1, "biped_stance": 0.3}
-OPEN_LOOP_STEPS = 100
-LIMIT = 1e4
-
-
-def wrap(angle):
-    return (np.asarray(angle, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
-
-
-def definition(mechanism) -> str:
-    try:
-        check_internal_definition(mechanism, "paper")
-        return "paper"
-    except ParameterError:
-        return "virtual_linkage"
-
 
 @functools.lru_cache(maxsize=None)
 def plant_of(name: str, kind: str = "pinocchio"):
@@ -63,29 +45,8 @@ def plant_of(name: str, kind: str = "pinocchio"):
 
 
 def start(name: str):
-    """(mechanism, q, pose, tau): at rest at the case's chart point, static torques of the
-    plant's mechanism with internal coordinates 1 N (N m)."""
-    mech = plant_of(name).model
-    q, pose = (np.array(v, dtype=float) for v in Chart(mech).configuration(CASES[name][1]))
-    tau = static_torques(mech, q, pose, np.ones(mech.internal_count), definition(mech))
-    return mech, q, pose, tau
-
-
-def torque_rate(name: str, mech) -> np.ndarray:
-    length = np.mean([link.length for arm in mech.arms for link in arm.links])
-    total = mech.object.mass + sum(link.mass for arm in mech.arms for link in arm.links)
-    scale = RATE_FACTOR.get(name, 1.0) * mech.gravity * total * length / mech.joint_count / 0.1
-    return scale * np.random.default_rng(sorted(CASES).index(name)).standard_normal(
-        mech.joint_count)
-
-
-def run(plant, q, pose, tau, u, steps=OPEN_LOOP_STEPS):
-    data = plant.reset(q, pose, tau)
-    seen = [plant.observe(data)]
-    for _ in range(steps):
-        plant.step(data, u, 1e-3)
-        seen.append(plant.observe(data))
-    return seen
+    """:func:`_engine_cases.start_at` on this file's plant of the case."""
+    return start_at(plant_of(name).model, name)
 
 
 @functools.lru_cache(maxsize=None)

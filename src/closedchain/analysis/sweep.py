@@ -245,7 +245,8 @@ def _abandon(closables) -> None:
 COMPLETED = ("success", "out_of_tolerance")
 
 #: Columns of a row that are not sampled parameters.
-NOT_PARAMETERS = ("run", "status", "samples", "failure_time_s", "message", *METRICS)
+NOT_PARAMETERS = ("run", "status", "samples", "failure_time_s", "criterion", "message",
+                  *METRICS)
 
 
 #: Most bins of :func:`sensitivity`'s estimate (fewer for few runs: >= 10 runs per bin).
@@ -312,6 +313,14 @@ def sensitivity(rows: Iterable[dict]) -> dict:
     return table
 
 
+def _counts(rows: list[dict]) -> dict[str, int]:
+    """Runs per criterion (the rows' ``criterion``), most frequent first."""
+    counts: dict[str, int] = {}
+    for row in rows:
+        counts[row.get("criterion", "")] = counts.get(row.get("criterion", ""), 0) + 1
+    return dict(sorted(counts.items(), key=lambda item: (-item[1], item[0])))
+
+
 def summarize(rows: Iterable[dict]) -> dict:
     """Percentiles of each metric over the completed runs (:data:`COMPLETED`), the failure
     rate and failing runs (status "failed"), the runs out of tolerance."""
@@ -332,8 +341,11 @@ def summarize(rows: Iterable[dict]) -> dict:
         "failure_rate": len(failed) / len(rows) if rows else 0.0,
         "failing_runs": [row["run"] for row in failed],
         "failing_messages": {str(row["run"]): row["message"] for row in failed},
+        "failures_by_criterion": _counts(failed),
         "out_of_tolerance": len(missed),
         "out_of_tolerance_rate": len(missed) / len(rows) if rows else 0.0,
+        "out_of_tolerance_runs": [row["run"] for row in missed],
+        "out_of_tolerance_by_criterion": _counts(missed),
         "percentiles_over_completed_runs": percentiles,
         "sensitivity_over_completed_runs": sensitivity(rows),
     }

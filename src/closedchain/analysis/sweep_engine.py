@@ -37,6 +37,7 @@ from ..simulation.compiled_loop import reference_table
 from ..simulation.compiled_checks import check_rollout, tolerance_message
 from ..simulation.compiled_step import (StepLayout, compiled_start, start_function, step_function,
                                         step_library, with_object_mass)
+from ..simulation.limits import Criterion
 from ..simulation.plants import make_plant
 from ..simulation.reduced_plant import ReducedPlant
 from ..simulation.result import force_error, tracking_error
@@ -187,7 +188,8 @@ def _row(scenario: Scenario, params: RunParameters) -> dict:
               params.rate_std]
     return {"run": params.index, "status": "success",
             **dict(zip(parameter_columns(scenario), values)), "samples": 0,
-            "failure_time_s": math.nan, **{name: math.nan for name in METRICS}, "message": ""}
+            "failure_time_s": math.nan, "criterion": "", **{name: math.nan for name in METRICS},
+            "message": ""}
 
 
 def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
@@ -208,7 +210,8 @@ def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
         x0 = engine.initial_state(params.object_mass, params.initial_position,
                                   params.force_setpoint)
     except (ClosedChainError, FloatingPointError) as error:
-        row.update(status="failed", failure_time_s=0.0, message=f"start: {error}")
+        row.update(status="failed", failure_time_s=0.0, message=f"start: {error}",
+                   criterion=Criterion.of_error(error).value)
         return row
     p = engine.layout.parameters_of(params.object_mass, period, params.noise[:samples],
                                     samples)
@@ -229,21 +232,23 @@ def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
                         references[:, start:start + layout.internal])
     # the checks' outcome does not depend on the set-point (it only shifts u): the
     # scenario's own controller decides
-    end, message, _ = check_rollout(engine.reference_plant(params.object_mass),
+    end, message, failure = check_rollout(engine.reference_plant(params.object_mass),
                                     engine.controller, states, after[-1] if len(after) else x0,
                                     u, cond, observed, period, refused=refused,
                                     noise=params.noise, limits=limits,
                                     errors=(observed[:, layout.q], tracking, force))
     row["samples"] = int(end)
     if message:
-        row.update(status="failed", failure_time_s=end * period, message=message)
+        row.update(status="failed", failure_time_s=end * period, message=message,
+                   criterion=failure.criterion.value if failure is not None else "")
     else:                                           # completed: its tolerances, as judge()
         pose = observed[:, layout.pose_slice]
         angle = (np.abs(np.angle(np.exp(1j * (pose[:, 2] - desired[:, 2]))))
                  if layout.pose > 2 else np.zeros(samples))
         miss = limits.tolerance_miss(time, tracking, angle, force)
         if miss is not None:
-            row.update(status="out_of_tolerance", message=tolerance_message(miss))
+            row.update(status="out_of_tolerance", message=tolerance_message(miss),
+                       criterion=miss.criterion.value)
     _numpy_metrics(row, layout, tracking[:end], force[:end], states[:end], time[:end])
     return row
 

@@ -55,12 +55,16 @@ def columns(scenario: Scenario) -> dict[str, str]:
     internal = {name: f"internal-force set-point {name.split('_')[2]} ({unit})"
                 for name, unit in _internal_columns(scenario)}
     return {"run": "run index (0 .. n-1); with the seed it determines every sampled value",
-            "status": "'success' or 'failed'", "object_mass_kg": "plant object mass (kg)",
+            "status": "'success', 'out_of_tolerance' (ran to the end, a tolerance missed) or "
+                      "'failed' (could not continue)", "object_mass_kg": "plant object mass (kg)",
             **pose, **internal, "control_period_s": "control period (s)",
             "angle_noise_std_rad": "std of the noise on every measured joint angle (rad)",
             "rate_noise_std_rad_s": "std of the noise on every measured joint rate (rad/s)",
             "samples": "control samples run before the end or the failure",
             "failure_time_s": "time of the failure (s); empty for a success",
+            "criterion": "why: the failure criterion (status 'failed') or the tolerance missed "
+                         "('out_of_tolerance'), as metrics.json's failure.criterion "
+                         "(closedchain.simulation.Criterion); '' for a success",
             **_METRIC_COLUMNS, "message": "the failure message ('' for a success)"}
 METRICS = ("tracking_rms_after_0.5s_m", "tracking_max_after_0.5s_m",
            "force_error_max_after_0.1s_N", "peak_torque_Nm")

@@ -154,6 +154,7 @@ def summary_row(final: np.ndarray, state: int, win: np.ndarray, period: float,
             (Criterion.TOLERANCE_FORCE, tol_force, tol_force_k, limits.force_tolerance_N)):
         if value > limit:                           # tolerance_miss's order and test
             miss = Failure(criterion, float(sample) * period, float(value), limit)
-            row.update(status="out_of_tolerance", message=tolerance_message(miss))
+            row.update(status="out_of_tolerance", message=tolerance_message(miss),
+                       criterion=miss.criterion.value)
             break
     return row

@@ -17,12 +17,12 @@ import numpy as np
 
 from .._checks import (as_vector, callable_of_t, has_methods, instance_of, mass_scale_note,
                        positive)
-from ..errors import ParameterError, SingularConfigurationError
+from ..errors import SingularConfigurationError
 from ..trajectories import Trajectory, TrajectorySample
 from .feedback import LinearizingFeedback
 from .outer_loop import ChannelGains, OuterLoop, outer_inputs
 from .outputs import ChannelKind, ExtendedSystem, as_mechanism
-from .reference import ChannelReference, ConstantForce, ConstantSetpoint, ReferenceGenerator
+from .reference import ChannelReference, ConstantForce, ReferenceGenerator, checked_setpoints
 
 __all__ = ["ConstantForce", "ControlOutput", "Controller", "DEFAULT_COND_LIMIT", "TrajectoryForceController",
            "condition_number", "rank_loss"]
@@ -132,22 +132,8 @@ class TrajectoryForceController:
         system = ExtendedSystem(self.model, self.motion, self.internal_forces)
         linearization = LinearizingFeedback(system)
         names = [c.name for c in system.channels if c.kind is ChannelKind.INTERNAL]
-        force, _ = self.force_setpoint(0.0)
-        if np.shape(force) != (len(names),):
-            raise ParameterError(
-                f"force_setpoint = {np.asarray(force).tolist()}: expected {len(names)} values, "
-                f"one per internal coordinate ({', '.join(names)})")
-        setpoint = self.self_motion_setpoint
-        joints = system.mechanism.self_motion
-        if joints and setpoint is None:
-            raise ParameterError(f"self_motion_setpoint: missing; expected angles (rad) for "
-                                 f"{', '.join(joints)}")
-        if setpoint is not None and not callable(setpoint):
-            setpoint = ConstantSetpoint(setpoint)
-            object.__setattr__(self, "self_motion_setpoint", setpoint)
-        if joints and np.shape(setpoint(0.0)) != (4, len(joints)):
-            raise ParameterError(f"self_motion_setpoint: expected {len(joints)} angles for "
-                                 f"{', '.join(joints)}")
+        setpoint = checked_setpoints(system, self.force_setpoint, self.self_motion_setpoint)
+        object.__setattr__(self, "self_motion_setpoint", setpoint)
         gains = self.outer_loop.channel_gains(system.count(ChannelKind.MOTION), len(names),
                                               system.count(ChannelKind.SELF_MOTION))
         object.__setattr__(self, "motion", system.motion)

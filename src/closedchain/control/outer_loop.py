@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._checks import is_real, positive
+from .._checks import is_real
 from ..errors import ParameterError
 
 __all__ = ["ChannelGains", "OuterLoop", "outer_inputs", "PAPER_POSITION_POLES", "triple_integrator_gains"]

@@ -33,7 +33,7 @@ from ..trajectories import Trajectory, TrajectorySample
 from .outputs import ChannelKind, ExtendedSystem
 
 __all__ = ["ChannelReference", "ConstantForce", "ConstantSetpoint", "ReferenceGenerator",
-           "arm_reference_function"]
+           "arm_reference_function", "checked_setpoints"]
 
 
 def _values(value, name: str, unit: str, *, allow_empty: bool = False) -> tuple[float, ...]:
@@ -77,6 +77,30 @@ class ConstantSetpoint:
         rows = np.zeros((4, len(self.value)))
         rows[0] = self.value
         return rows
+
+
+def checked_setpoints(system: ExtendedSystem, force_setpoint: Callable,
+                      self_motion_setpoint) -> Callable | None:
+    """Check a controller's set-points against its channels and return the self-motion
+    set-point as a callable t -> (4, n_self) (a sequence of angles (rad) wrapped in
+    :class:`ConstantSetpoint`; None where the chain has no self-motion and none is given).
+    ``force_setpoint(0)`` must give one value per internal coordinate (ParameterError)."""
+    names = [c.name for c in system.channels if c.kind is ChannelKind.INTERNAL]
+    force, _ = force_setpoint(0.0)
+    if np.shape(force) != (len(names),):
+        raise ParameterError(
+            f"force_setpoint = {np.asarray(force).tolist()}: expected {len(names)} values, "
+            f"one per internal coordinate ({', '.join(names)})")
+    joints, setpoint = system.mechanism.self_motion, self_motion_setpoint
+    if joints and setpoint is None:
+        raise ParameterError(f"self_motion_setpoint: missing; expected angles (rad) for "
+                             f"{', '.join(joints)}")
+    if setpoint is not None and not callable(setpoint):
+        setpoint = ConstantSetpoint(setpoint)
+    if joints and np.shape(setpoint(0.0)) != (4, len(joints)):
+        raise ParameterError(f"self_motion_setpoint: expected {len(joints)} angles for "
+                             f"{', '.join(joints)}")
+    return setpoint
 
 
 @dataclass(frozen=True)

@@ -262,10 +262,11 @@ def _compare(args) -> int:
             comparison = run_comparison(cases=plan_cases(**grid), workers=args.jobs,
                                         progress=progress)
     except Interrupted as interrupt:
+        finished = interrupt.finished
         return _interrupted(args, interrupt, lambda folder: _write_rows(
             folder / "comparison.csv", [{k: v for k, v in r.metrics.items()
                                          if k not in ("saturation", "message")}
-                                        for r in interrupt.finished.values()]),
+                                        for r in finished.values()]),
             "their rows of comparison.csv")
     claims = comparison_claims(comparison)
     with staged_output(args.out, force=args.force) as folder:

@@ -49,7 +49,7 @@ __all__ = ["TABLE_FORMATS", "add_sweep_parser", "run_sweep_command", "write_csv"
 TABLE_FORMATS = ("csv", "parquet")
 #: Columns of the per-run table that are not float64 (SI units, see ``columns``).
 _INTEGER_COLUMNS = ("run", "samples")
-_TEXT_COLUMNS = ("status", "message")
+_TEXT_COLUMNS = ("status", "criterion", "message")
 
 
 def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
@@ -122,14 +122,22 @@ def _json_ready(value):
     return value
 
 
+def _by(counts: dict) -> str:
+    """': 3 divergence_force, 1 singular' (empty for no runs)."""
+    return (": " + ", ".join(f"{n} {criterion or 'unknown'}" for criterion, n in counts.items())
+            if counts else "")
+
+
 def _report(name: str, summary: dict, args, elapsed: float, names: dict) -> str:
     lines = [f"# Monte Carlo sweep: {name}", "",
              f"{summary['runs']} rollouts, seed {args.seed}, scheduler `{args.scheduler}`, "
              f"{elapsed:.1f} s wall time.", "",
-             f"Failure rate: {100 * summary['failure_rate']:.2f} % ({summary['failures']} runs).",
-             "", f"Out of tolerance (completed, a tolerance missed): "
+             f"Failure rate: {100 * summary['failure_rate']:.2f} % ({summary['failures']} runs"
+             f"{_by(summary['failures_by_criterion'])}).", "",
+             f"Out of tolerance (completed, a tolerance missed): "
              f"{100 * summary['out_of_tolerance_rate']:.2f} % ({summary['out_of_tolerance']} "
-             "runs).", "", "![histograms](figures/sweep.png)", "",
+             f"runs{_by(summary['out_of_tolerance_by_criterion'])}).", "",
+             "![histograms](figures/sweep.png)", "",
              "Percentiles over the completed runs (SI units):", "",
              "| metric | " + " | ".join(f"p{q}" for q in PERCENTILES) + " | max |",
              "|---|" + "---|" * (len(PERCENTILES) + 1)]

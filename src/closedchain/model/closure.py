@@ -248,23 +248,30 @@ class Chart:
         self.motion_indices = [mechanism.joint_index(j) for j in motion]
         self.free = {a.name: free_joints(mechanism, a) for a in mechanism.arms}
 
+    def _unpack(self, s):
+        """(q, pose) lists of chart values s (or of their rates): the chart arm's and the
+        self-motion joints set, the others None; pose None on an arm chart (it follows
+        from the chart arm's joints)."""
+        mech = self.mechanism
+        q = [None] * mech.joint_count
+        if self.arm is None:
+            pose, offset = [s[i] for i in range(mech.object.pose_size)], mech.object.pose_size
+        else:
+            sl = mech.joint_slice(self.arm)
+            for offset, k in enumerate(range(sl.start, sl.stop)):
+                q[k] = s[offset]
+            pose, offset = None, sl.stop - sl.start
+        for i, index in enumerate(self.motion_indices):
+            q[index] = s[offset + i]
+        return q, pose
+
     def configuration(self, s, *, what: str = "object pose"):
         """(q (n_q) list, pose list) of the chain at chart coordinates s (size,)."""
         mech = self.mechanism
         ops = ops_for(s)
-        q = [None] * mech.joint_count
-        offset = 0
-        if self.arm is None:
-            pose = [s[i] for i in range(mech.object.pose_size)]
-            offset = len(pose)
-        else:
-            sl = mech.joint_slice(self.arm)
-            for k in range(sl.start, sl.stop):
-                q[k] = s[offset]
-                offset += 1
+        q, pose = self._unpack(s)
+        if pose is None:
             pose = pose_from_joints(mech, q)
-        for i, index in enumerate(self.motion_indices):
-            q[index] = s[offset + i]
         for arm in mech.arms:
             if arm.name == self.arm:
                 continue
@@ -281,19 +288,9 @@ class Chart:
         """(q_dot (n_q) list, pose_dot list) for chart rates s_dot at the configuration."""
         mech = self.mechanism
         ops = ops_for(s_dot, q)
-        q_dot = [None] * mech.joint_count
-        offset = 0
-        if self.arm is None:
-            pose_dot = [s_dot[i] for i in range(mech.object.pose_size)]
-            offset = len(pose_dot)
-        else:
-            sl = mech.joint_slice(self.arm)
-            for k in range(sl.start, sl.stop):
-                q_dot[k] = s_dot[offset]
-                offset += 1
+        q_dot, pose_dot = self._unpack(s_dot)
+        if pose_dot is None:
             pose_dot = pose_rates_from_joints(mech, q, q_dot, pose)
-        for i, index in enumerate(self.motion_indices):
-            q_dot[index] = s_dot[offset + i]
         for arm in mech.arms:
             if arm.name == self.arm:
                 continue

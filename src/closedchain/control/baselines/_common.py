@@ -54,7 +54,7 @@ from ...model.internal import internal_matrix
 from ...trajectories import Trajectory
 from ..controller import DEFAULT_COND_LIMIT, ConstantForce, condition_number
 from ..outputs import ChannelKind, ExtendedSystem, as_mechanism
-from ..reference import ChannelReference, ConstantSetpoint, ReferenceGenerator
+from ..reference import ChannelReference, ReferenceGenerator, checked_setpoints
 
 __all__ = ["ChannelMap", "ChannelValues", "DEFAULT_PD_POLES", "PAPER_TORQUE_LIMIT",
            "ComputedTorqueBase", "condition_number", "pd_gains", "raise_singular",
@@ -208,21 +208,7 @@ class ComputedTorqueBase:
             complex(p) if complex(p).imag else float(complex(p).real) for p in self.position_poles))
         object.__setattr__(self, "cond_limit", positive_option(self.cond_limit, "cond_limit", "-"))
         system = ExtendedSystem(model, self.motion, self.internal_forces)
-        names = [c.name for c in system.channels if c.kind is ChannelKind.INTERNAL]
-        force, _ = self.force_setpoint(0.0)
-        if np.shape(force) != (len(names),):
-            raise ParameterError(
-                f"force_setpoint = {np.asarray(force).tolist()}: expected {len(names)} values, "
-                f"one per internal coordinate ({', '.join(names)})")
-        joints, setpoint = system.mechanism.self_motion, self.self_motion_setpoint
-        if joints and setpoint is None:
-            raise ParameterError(f"self_motion_setpoint: missing; expected angles (rad) for "
-                                 f"{', '.join(joints)}")
-        if setpoint is not None and not callable(setpoint):
-            setpoint = ConstantSetpoint(setpoint)
-        if joints and np.shape(setpoint(0.0)) != (4, len(joints)):
-            raise ParameterError(f"self_motion_setpoint: expected {len(joints)} angles for "
-                                 f"{', '.join(joints)}")
+        setpoint = checked_setpoints(system, self.force_setpoint, self.self_motion_setpoint)
         for name, value in (("model", system.mechanism), ("self_motion_setpoint", setpoint),
                             ("motion", system.motion), ("internal_forces", system.internal_forces),
                             ("system", system), ("kp", kp), ("kd", kd),
