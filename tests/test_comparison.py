@@ -18,6 +18,7 @@ from closedchain.analysis.comparison.study import (CONTROLLERS, Case, build_cont
                                              run_comparison)
 from closedchain.analysis.comparison.report import (LARGE_FORCE, comparison_claims, force_gains,
                                                     force_loop_stable, force_loops_stable,
+                                                    sampled_design_summary,
                                                     render_comparison)
 
 PATHS = ("line", "circle", "figure_eight")
@@ -32,6 +33,8 @@ def comparison():
     cases += [Case("paper", "circle", "timing", control_period=p, input_delay=d) for p, d in TIMING]
     cases += [Case("algebraic_force", "circle", "timing", control_period=p, input_delay=d)
               for p, d in TIMING[:1] + TIMING[2:3]]
+    cases += [Case("sampled", "circle")] + [
+        Case("sampled", "circle", "timing", control_period=p, input_delay=d) for p, d in TIMING]
     return run_comparison(cases=cases)
 
 
@@ -90,6 +93,22 @@ def test_stability_follows_the_force_loop_not_the_claim(comparison):
                                                      input_delay=delay))
         assert comparison.stable(comparison.find("algebraic_force", "circle",
                                                  control_period=period, input_delay=delay))
+
+
+def test_the_sampled_design_is_stable_where_the_papers_gains_are_not(comparison):
+    """At 1 ms without delay the design keeps the paper's gains: the same run, the same
+    force error. At the four timing cells (the paper's law is stable in one) the designed
+    loop is stable in all four, as its channel models predict; the report says so."""
+    paper, sampled = (comparison.find(name, "circle").metrics for name in ("paper", "sampled"))
+    assert sampled["force_error_max_after_0.1s_N"] == paper["force_error_max_after_0.1s_N"]
+    for period, delay in TIMING:
+        assert comparison.stable(comparison.find("sampled", "circle", control_period=period,
+                                                 input_delay=delay)), (period, delay)
+    design = sampled_design_summary(comparison)
+    assert design["sampled_completed"] == len(TIMING) + 1
+    text = render_comparison(comparison, comparison_claims(comparison), figures=[],
+                             elapsed_s=1.0)
+    assert "The sampled-data design (`sampled`" in text
 
 
 def test_report_renders_with_verdicts(comparison):

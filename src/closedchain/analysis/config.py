@@ -16,14 +16,16 @@ Tables and keys (SI units: m, kg, s, rad, N, N m; every key optional unless mark
                  self_motion_poles, force_gain (or one per internal channel),
                  force_setpoint = [...] (one per internal coordinate),
                  internal_forces = "paper" | "virtual_linkage", motion = "object" | "arm",
-                 self_motion_setpoint = [...]
+                 self_motion_setpoint = [...], gain_design = "continuous" | "sampled" (the
+                 outer loop re-designed for the control period and input delay)
     [trajectory] kind* = "line" (start*, end*, duration*, profile) | "circle" (center*,
                  radius*, period*, start_angle, direction) | "figure_eight" (center*,
                  half_width*, half_height*, period*) | "hold" (point*, duration);
                  [trajectory.rotation] end_angle*, duration*, start_angle, profile (rigid objects)
     [simulation] initial_position = [x, y (, angle)], initial_self_motion = [...], duration,
                  control_period, torque_limit (or one per joint), initial_torques =
-                 "equilibrium" | "zero", rk4_substeps, integrator = "rk4" | "solve_ivp"
+                 "equilibrium" | "zero", rk4_substeps, integrator = "rk4" | "solve_ivp",
+                 input_delay (s, default 0)
     [limits]     tracking_tolerance_m, angle_tolerance_rad, force_tolerance_N, tracking_after_s,
                  force_after_s, divergence_factor_tracking, divergence_factor_force,
                  closure_limit_m (when a run has failed or missed its tolerances:
@@ -197,7 +199,11 @@ def _scenario(spec, name, mechanism, outer, trajectory, default_duration) -> Sce
         torque_limit=(sim.torque_limit if not isinstance(sim.torque_limit, list)
                       else tuple(sim.torque_limit)),
         initial_torques=sim.initial_torques, rk4_substeps=sim.rk4_substeps, method=sim.integrator,
-        limits=RunLimits(**spec.limits.model_dump()))
+        limits=RunLimits(**spec.limits.model_dump()), input_delay=float(sim.input_delay),
+        gain_design=controller.gain_design)
+    if scenario.input_delay >= duration:
+        raise ConfigError(f"[simulation] input_delay = {scenario.input_delay!r}: expected less "
+                          f"than the duration {duration:g} s (no command would reach the plant)")
     try:
         scenario.controller()        # outputs, counts, set-point sizes: the controller's checks
     except ClosedChainError as error:
@@ -263,7 +269,8 @@ def scenario_document(scenario: Scenario) -> dict:
                   "position_poles": _poles_document(loop.position_poles),
                   "force_gain": (loop.force_gain if not isinstance(loop.force_gain, tuple)
                                  else list(loop.force_gain)),
-                  "force_setpoint": list(scenario.force_setpoint)}
+                  "force_setpoint": list(scenario.force_setpoint),
+                  "gain_design": scenario.gain_design}
     optional = {"nominal_mass": scenario.nominal_mass, "nominal_inertia": scenario.nominal_inertia,
                 "internal_forces": getattr(scenario.internal_forces, "value",
                                            scenario.internal_forces),
@@ -279,7 +286,8 @@ def scenario_document(scenario: Scenario) -> dict:
                                                                            tuple)
                                    else list(scenario.torque_limit)),
                   "initial_torques": scenario.initial_torques,
-                  "rk4_substeps": scenario.rk4_substeps, "integrator": scenario.method}
+                  "rk4_substeps": scenario.rk4_substeps, "integrator": scenario.method,
+                  "input_delay": scenario.input_delay}
     if scenario.initial_self_motion:
         simulation["initial_self_motion"] = list(scenario.initial_self_motion)
     return {"name": scenario.name, **_mechanism_document(scenario.mechanism),

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..control import ConstantForce, OuterLoop, TrajectoryForceController
 from ..control.controller import DEFAULT_COND_LIMIT, condition_number, rank_loss
+from ..control.sampled import sampled_outer_loop
 from ..errors import ParameterError, SingularConfigurationError, UnreachableError
 from ..model import FiveBar, Mechanism
 from ..model.mechanism import RigidObject
@@ -30,12 +31,16 @@ from ..simulation.plants import make_plant
 from ..trajectories import Trajectory
 from .metrics import run_metrics
 
-__all__ = ["CONTROLLER_LINKS", "Scenario", "ScenarioRun", "check_joint_limits", "check_path",
+__all__ = ["CONTROLLER_LINKS", "GAIN_DESIGNS", "Scenario", "ScenarioRun", "check_joint_limits", "check_path",
            "check_scenario", "check_start", "run_scenario"]
 
 #: How the controller's model treats the links: "plant" - as the plant's description has
 #: them; "massless" - the paper's massless-link approximation.
 CONTROLLER_LINKS = ("plant", "massless")
+#: How the outer loop's gains are chosen: "continuous" - as given (the paper's design for
+#: the continuous loop); "sampled" - re-designed for the control period and the input
+#: delay (:func:`closedchain.control.sampled.sampled_outer_loop`).
+GAIN_DESIGNS = ("continuous", "sampled")
 
 
 def _paper_mechanism() -> Mechanism:
@@ -57,7 +62,8 @@ class Scenario:
     duration, control_period: s. torque_limit: N m (one, or one per joint).
     initial_torques: "equilibrium" or "zero". rk4_substeps: RK4 steps per control
     period. method: "rk4" or "solve_ivp". limits: when a run has failed or missed its
-    tolerances (:class:`~closedchain.simulation.limits.RunLimits`).
+    tolerances (:class:`~closedchain.simulation.limits.RunLimits`). input_delay: s between
+    a sample and its command reaching the plant. gain_design: see :data:`GAIN_DESIGNS`.
     """
 
     name: str
@@ -80,11 +86,23 @@ class Scenario:
     rk4_substeps: int = 4
     method: str = "rk4"
     limits: RunLimits = field(default_factory=RunLimits)
+    input_delay: float = 0.0
+    gain_design: str = "continuous"
 
     def __post_init__(self):
         if self.controller_links not in CONTROLLER_LINKS:
             raise ParameterError(f"controller links = {self.controller_links!r}: expected one "
                                  f"of {', '.join(map(repr, CONTROLLER_LINKS))}")
+        if self.gain_design not in GAIN_DESIGNS:
+            raise ParameterError(f"gain_design = {self.gain_design!r}: expected one of "
+                                 f"{', '.join(map(repr, GAIN_DESIGNS))}")
+
+    def designed_outer_loop(self) -> OuterLoop:
+        """The outer loop the controller runs: ``outer_loop``, or with ``gain_design =
+        "sampled"`` its gains re-designed for ``control_period`` and ``input_delay``."""
+        if self.gain_design == "continuous":
+            return self.outer_loop
+        return sampled_outer_loop(self.outer_loop, self.control_period, self.input_delay)
 
     def controller_model(self) -> Mechanism:
         """The controller's nominal model: the plant's mechanism with the nominal object mass
@@ -124,7 +142,7 @@ class Scenario:
         setpoint = (self.self_motion_setpoint if self.self_motion_setpoint is not None
                     else (self.initial_self_motion or None))
         return TrajectoryForceController(
-            self.controller_model(), self.trajectory, outer_loop=self.outer_loop,
+            self.controller_model(), self.trajectory, outer_loop=self.designed_outer_loop(),
             force_setpoint=ConstantForce(self.force_setpoint), self_motion_setpoint=setpoint,
             motion=self.motion, internal_forces=self.internal_forces)
 
@@ -315,7 +333,7 @@ def run_scenario(scenario: Scenario, *, plant: str = "reduced", link_mass: float
                       duration=scenario.duration, control_period=scenario.control_period,
                       initial_torques=scenario.initial_torques,
                       self_motion=scenario.initial_self_motion, limits=scenario.limits,
-                      progress=progress)
+                      input_delay=scenario.input_delay, progress=progress)
     metrics = run_metrics(result, scenario.trajectory, scenario.duration)
     degrees = dict(zip((c.name for c in controller.system.channels),
                        controller.linearization.relative_degrees))

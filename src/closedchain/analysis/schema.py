@@ -127,6 +127,7 @@ class ControllerFile(Table):
     internal_forces: Literal["paper", "virtual_linkage"] | None = None
     motion: str | None = None
     self_motion_setpoint: list[Number] | None = None
+    gain_design: Literal["continuous", "sampled"] = "continuous"
 
 
 class RotationFile(Table):
@@ -184,6 +185,7 @@ class SimulationFile(Table):
     initial_torques: Literal["equilibrium", "zero"] = "equilibrium"
     rk4_substeps: Annotated[StrictInt, Field(ge=1, le=MAX_SUBSTEPS)] = 4
     integrator: Literal["rk4", "solve_ivp"] = "rk4"
+    input_delay: NonNegative = 0.0
 
 
 #: ``[limits]``: the fields and defaults of closedchain.simulation.limits.RunLimits, each

@@ -182,6 +182,11 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
     scenario = parse_scenario(document, source=source)
     if table is None:
         raise ConfigError(f"{source}: [sweep] missing; a sweep file needs a [sweep] table")
+    if scenario.input_delay or scenario.gain_design != "continuous":
+        raise ConfigError(f"{source}: [simulation] input_delay = {scenario.input_delay!r}, "
+                          f"[controller] gain_design = {scenario.gain_design!r}: the sweep's "
+                          "compiled loop has no input delay and one set of gains; expected 0 "
+                          "and 'continuous'")
     if not isinstance(table, dict):
         raise ConfigError(f"{source}: [sweep] must be a table, got {table!r}")
     known = _SCALAR_KEYS + _PAIR_KEYS + ("sensor_noise",)

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..analysis.comparison.study import NOMINAL_ONLY, Comparison
+from ..analysis.comparison.study import NOMINAL_ONLY, TIMING_ONLY, Comparison
 
 __all__ = ["comparison_figures"]
 
@@ -79,7 +79,7 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
     fig = Figure(figsize=(12, 7))
     axes = fig.subplots(2, len(PATHS))
     for column, path in enumerate(PATHS):
-        for name in swept:
+        for name in [n for n in swept if n not in TIMING_ONLY]:
             track, force = [], []
             for mass in masses:
                 try:

@@ -3,34 +3,24 @@ claims about the alternatives with measured verdicts."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
+from ...control.sampled import force_loop_radius, loop_radii, sampled_outer_loop
 from ..reproduction.claims import FAILS, HOLDS, Claim
-from .study import (CONTROLLERS, DELAYS, FORCE_LIMIT, NOMINAL_ONLY, PERIODS, TRACKING_LIMIT,
-                         Comparison, paths)
+from .study import (CONTROLLERS, DELAYS, FORCE_LIMIT, NOMINAL_ONLY, PERIODS, TIMING_ONLY,
+                    TRACKING_LIMIT, Comparison, paths)
 
 __all__ = ["comparison_claims", "force_gains", "force_loop_stable", "force_loops_stable",
-           "render_comparison"]
+           "predicted_map", "render_comparison", "sampled_design_summary"]
 
 
 def force_loop_stable(gain: float, period: float, delay: float) -> bool:
-    """Whether the paper's force channel alone, sampled and delayed, is stable.
-
-    After the linearization F_I' = v_F with v_F = -k_F e_F computed every h s,
-    held, and applied d = (m + f) h later (m whole periods, 0 <= f < 1):
-    e_(k+1) = e_k - k_F h (f e_(k-m-1) + (1 - f) e_(k-m)), whose characteristic
-    polynomial is z^(m+2) - z^(m+1) + k_F h (1 - f) z + k_F h f. Stable when all
-    its roots lie inside the unit circle (without delay: k_F h < 2).
-    """
-    whole, fraction = divmod(delay / period, 1.0)
-    if 1.0 - fraction < 1e-9:
-        whole, fraction = whole + 1.0, 0.0
-    m = int(round(whole))
-    coefficients = np.zeros(m + 3)
-    coefficients[0], coefficients[1] = 1.0, -1.0
-    coefficients[m + 1] += gain * period * (1.0 - fraction)
-    coefficients[m + 2] += gain * period * fraction
-    return bool(np.max(np.abs(np.roots(coefficients))) < 1.0)
+    """Whether one force channel of gain k_F (1/s), sampled every ``period`` s and delayed
+    ``delay`` s, is stable: :func:`~closedchain.control.sampled.force_loop_radius` below 1
+    (without delay: k_F h < 2)."""
+    return force_loop_radius(gain, period, delay) < 1.0
 
 
 def force_gains(path: str = "circle") -> tuple[float, ...]:
@@ -58,6 +48,59 @@ def _fmt(value, scale=1.0, digits=3) -> str:
 
 def _limit(value) -> str:
     return f"{value:g}" if np.ndim(value) == 0 else "/".join(f"{v:g}" for v in value)
+
+
+def predicted_map(name: str, periods, delays) -> np.ndarray:
+    """stable[period, delay] that the sampled, delayed channel models predict for the
+    circle's ``paper``, ``sampled`` or ``sampled_force`` controller: every force and motion
+    loop's spectral radius below 1 (:func:`~closedchain.control.sampled.loop_radii`)."""
+    loop = paths()["circle"].outer_loop
+    grid = np.zeros((len(periods), len(delays)), bool)
+    for i, p in enumerate(periods):
+        for j, d in enumerate(delays):
+            designed = sampled_outer_loop(loop, p, d) if name != "paper" else loop
+            if name == "sampled_force":
+                designed = dataclasses.replace(loop, force_gain=designed.force_gain)
+            grid[i, j] = max(loop_radii(designed, p, d)) < 1.0
+    return grid
+
+
+def sampled_design_summary(comparison: Comparison) -> dict | None:
+    """The sampled-data design against the paper's law on the circle's map (None where the
+    comparison has no ``sampled`` runs): stable cells by the map's criterion, completed
+    runs, the cells each model predicts, and the nominal force errors."""
+    if "sampled" not in comparison.controllers:
+        return None
+    periods, delays, grid = comparison.stability("sampled")
+    _, _, paper = comparison.stability("paper")
+    completed = []
+    for p in periods:
+        for d in delays:
+            try:
+                status = comparison.find("sampled", "circle", control_period=p,
+                                         input_delay=d).metrics["status"]
+            except KeyError:                  # a cell not run: not completed
+                continue
+            completed.append(status in ("success", "out_of_tolerance"))
+    force_only = np.array([[force_loops_stable(force_gains("circle"), p, d) for d in delays]
+                           for p in periods])
+    nominal = {name: comparison.find(name, "circle").metrics["force_error_max_after_0.1s_N"]
+               for name in ("paper", "sampled")}
+    summary = {}
+    if "sampled_force" in comparison.controllers:
+        _, _, force_design = comparison.stability("sampled_force")
+        summary = {"sampled_force_stable": int(force_design.sum()),
+                   "sampled_force_agrees": int(np.sum(
+                       predicted_map("sampled_force", periods, delays) == force_design))}
+    return {**summary, "cells": int(grid.size), "sampled_stable": int(grid.sum()),
+            "paper_stable": int(paper.sum()), "sampled_completed": int(sum(completed)),
+            "sampled_predicted": int(predicted_map("sampled", periods, delays).sum()),
+            "paper_agrees_force_and_motion": int(np.sum(
+                predicted_map("paper", periods, delays) == paper)),
+            "paper_agrees_force_only": int(np.sum(force_only == paper)),
+            "unstable_cells_ms": [[1e3 * p, 1e3 * d] for i, p in enumerate(periods)
+                                  for j, d in enumerate(delays) if not grid[i, j]],
+            "nominal_force_error_N": nominal}
 
 
 def comparison_claims(comparison: Comparison) -> list[Claim]:
@@ -232,13 +275,35 @@ def render_comparison(comparison: Comparison, claims: list[Claim], *,
                             for p, row in zip(periods, grid))
         lines.append(f"| {name} | {_fmt(period, 1e3)} | {_fmt(delay, 1e3)} | delays "
                      f"{' '.join(f'{1e3 * d:g}' for d in delays)}<br>{cells} |")
+    design = sampled_design_summary(comparison)
+    if design is not None:
+        lines += ["", f"The sampled-data design (`sampled`: the paper's law, its gains "
+                  "re-designed for the period and the delay, `closedchain.control.sampled`) "
+                  f"is stable in {design['sampled_stable']} of {design['cells']} cells "
+                  f"(the paper's law: {design['paper_stable']}); "
+                  f"{design['sampled_completed']} of its runs complete, and the channel "
+                  f"models predict {design['sampled_predicted']} stable. Cells it misses "
+                  "(period, delay ms): "
+                  f"{', '.join(f'({p:g}, {d:g})' for p, d in design['unstable_cells_ms']) or 'none'}. "
+                  "The paper's measured map agrees with the force and motion loops' prediction "
+                  f"in {design['paper_agrees_force_and_motion']} cells (force loop alone: "
+                  f"{design['paper_agrees_force_only']}). Nominal (1 ms, no delay) max force "
+                  "error after 0.1 s: "
+                  f"{_fmt(design['nominal_force_error_N']['sampled'])} N against the paper's "
+                  f"{_fmt(design['nominal_force_error_N']['paper'])} N (the same gains)."]
+        if "sampled_force_stable" in design:
+            lines += ["", "The motion loop has its own limit: with only the force gain "
+                      "re-designed (`sampled_force`, the paper's poles) "
+                      f"{design['sampled_force_stable']} of {design['cells']} cells are stable, "
+                      "and the motion loop's model (the triple integrator held and delayed) "
+                      f"predicts {design['sampled_force_agrees']} of them right."]
     lines += ["", "## Robustness to the object mass (controllers assume 10 kg)", "",
               "| controller | path | " + " | ".join(
                   f"{m:g} kg" for m in sorted({r.case.plant_mass for r in comparison.results})) +
               " |", "|---|---|" + "---|" * len({r.case.plant_mass for r in comparison.results})]
     masses = sorted({r.case.plant_mass for r in comparison.results})
     for name in comparison.controllers:
-        if name in NOMINAL_ONLY:
+        if name in NOMINAL_ONLY or name in TIMING_ONLY:
             continue
         for path in PATHS:
             cells = []

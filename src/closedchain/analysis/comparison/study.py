@@ -65,17 +65,35 @@ CONTROLLERS: dict[str, str] = {
     "optimal_load": "optimal load distribution: QP, least squared torques",
     "optimal_load_minimax": "optimal load distribution: QP, least largest torque",
     "lqr": "LQR designed at one operating point",
+    "sampled": "paper's law, outer loop re-designed for the sampled, delayed loop "
+               "(closedchain.control.sampled)",
+    "sampled_force": "paper's law, only its force gain re-designed for the sampled loop "
+                     "(the motion loop's own limit)",
 }
 #: Variants run in nominal conditions only (to keep the sweep's size).
 NOMINAL_ONLY = ("optimal_load_minimax",)
+#: Variants run on the circle's timing grid only (and its nominal run, the map's reference).
+TIMING_ONLY = ("sampled_force",)
 
 
-def build_controller(name: str, scenario: Scenario):
+def build_controller(name: str, scenario: Scenario, *, control_period: float | None = None,
+                     input_delay: float = 0.0):
     """The controller ``name`` (a key of :data:`CONTROLLERS`) for ``scenario``: its nominal
     model, trajectory, force and self-motion set-points, channels and torque limit (the
-    paper's controller is the scenario's own, with its outer loop)."""
+    paper's controller is the scenario's own, with its outer loop; ``sampled`` is that law
+    with the outer loop designed for ``control_period`` (default the scenario's) and
+    ``input_delay`` s)."""
     if name == "paper":
         return scenario.controller()
+    if name in ("sampled", "sampled_force"):
+        designed = dataclasses.replace(
+            scenario, gain_design="sampled", input_delay=input_delay,
+            control_period=scenario.control_period if control_period is None
+            else control_period)
+        if name == "sampled_force":
+            designed = dataclasses.replace(scenario, outer_loop=dataclasses.replace(
+                scenario.outer_loop, force_gain=designed.designed_outer_loop().force_gain))
+        return designed.controller()
     from ...control.baselines import make_controller
     setpoint = (scenario.self_motion_setpoint if scenario.self_motion_setpoint is not None
                 else (scenario.initial_self_motion or None))
@@ -156,7 +174,9 @@ class _Timed:
 def run_case(case: Case) -> CaseResult:
     """Build and simulate one case on its plant; compute its metrics."""
     scenario = _checked(case.path)
-    controller = _Timed(build_controller(case.controller, scenario))
+    controller = _Timed(build_controller(case.controller, scenario,
+                                         control_period=case.control_period,
+                                         input_delay=case.input_delay))
     plant_scenario = scenario.with_plant_mass(case.plant_mass, scenario.name)
     plant = make_plant(case.plant, plant_scenario.mechanism, torque_limit=scenario.torque_limit,
                        substeps=max(1, math.ceil(case.control_period / MAX_PLANT_STEP - 1e-9)),
@@ -195,6 +215,11 @@ def plan_cases(*, controllers=tuple(CONTROLLERS), masses=MASSES, periods=PERIODS
         engines = ("mujoco",) if importlib.util.find_spec("mujoco") is not None else ()
     cases = []
     for controller in controllers:
+        if controller in TIMING_ONLY:
+            cases += [Case(controller, "circle")]
+            cases += [Case(controller, "circle", "timing", control_period=p, input_delay=d)
+                      for p in periods for d in delays if (p, d) != (1e-3, 0.0)]
+            continue
         cases += [Case(controller, path, plant=plant) for plant in ("reduced", *engines)
                   for path in ("line", "circle", "figure_eight")]
         if controller in NOMINAL_ONLY:

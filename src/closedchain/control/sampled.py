@@ -1,0 +1,243 @@
+"""The outer loop as the sampled, delayed loop it really is, and gains designed for it.
+
+After the linearizing feedback each channel is an integrator chain (Yun & Kumar 1991,
+eqs. (19), (24)): a third-order motion channel ``y''' = v`` and a first-order force
+channel ``t' = v_F``. The controller computes ``v`` from the state sampled every ``h`` s,
+holds it (zero-order hold), and the plant receives it ``d`` s later, ``d = (m + f) h``
+with ``m`` whole periods and ``0 <= f < 1``: over ``[t_k, t_k + f h)`` the input is
+``v_(k-m-1)``, over ``[t_k + f h, t_(k+1))`` it is ``v_(k-m)``. The error dynamics of
+each channel are then linear and periodic, and their transition over one period decides
+stability (spectral radius below 1):
+
+* force channel, ``v_F = t_d' + k_F (t_d - t)``:
+  ``e_(k+1) = e_k - k_F h ((1 - f) e_(k-m) + f e_(k-m-1))``, characteristic polynomial
+  ``z^(m+2) - z^(m+1) + k_F h (1 - f) z + k_F h f`` (:func:`force_loop_polynomial`);
+  without delay the loop is stable iff ``k_F h < 2``, and for small ``h`` iff
+  ``k_F (d + h/2) < pi/2`` (the continuous delay margin);
+* motion channel, ``v = y_d''' + k2 e'' + k1 e' + k0 e``: the triple integrator's exact
+  discretization with the split, delayed input (:func:`motion_loop_matrix`), state
+  ``(e, e', e'', v_(k-1), ..., v_(k-m-1))``.
+
+The approximation is the hold: between samples the real loop holds the torque rate
+``u``, not ``v``, so ``y'''`` drifts within a period as ``Phi`` and the drift change. The
+comparison study measures how well the prediction holds (the paper's map: all 24 cells).
+
+**Design rule** (:func:`sampled_outer_loop`): for a known period and delay, each channel
+keeps its continuous design where that is already the best choice, and is slowed down
+otherwise; "best" is the smallest *worst-case* spectral radius while the channel's loop
+gain is off by any factor in :data:`GAIN_MARGIN` = [0.5, 1.5] (the stated margin: the
+linearization's input gain is only as right as the controller's model, and a wrong object
+mass or grasp matrix scales it). The force gain is ``k_F* = argmin over 0 < k <= k_F``;
+the motion poles are scaled by ``alpha* = argmin over 0 < alpha <= 1`` (same damping,
+slower), for each pole set. Without the margin the minimum sits at the edge where another
+mode turns unstable (at 20 ms the nominal optimum is 0.01 in alpha from a radius of 1.4),
+and the saturated start rings there; with it the design keeps its distance. At the paper's
+1 ms and no delay this keeps k_F = 300 1/s and the poles -10, -86.67 +/- 50j.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..errors import ParameterError
+from .outer_loop import OuterLoop, _pole_sets, triple_integrator_gains
+
+__all__ = ["GAIN_MARGIN", "delay_split", "force_loop_polynomial", "force_loop_radius", "loop_radii",
+           "motion_loop_matrix", "motion_loop_radius", "sampled_force_gain", "sampled_outer_loop",
+           "sampled_pole_scale", "spectral_radius"]
+
+#: Grid of the design's one-dimensional searches (then refined by golden section).
+_SEARCH_POINTS = 41
+_GOLDEN_STEPS = 40
+#: The loop-gain errors the design is robust to (factors on each channel's input gain).
+GAIN_MARGIN = (0.5, 1.5)
+_MARGIN_POINTS = np.linspace(GAIN_MARGIN[0], GAIN_MARGIN[1], 5)
+
+
+def _check(period: float, delay: float) -> None:
+    if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
+        raise ParameterError(f"control_period = {period!r}: expected a positive number (s)")
+    if not (isinstance(delay, (int, float)) and math.isfinite(delay) and delay >= 0):
+        raise ParameterError(f"input_delay = {delay!r}: expected a non-negative number (s)")
+
+
+def delay_split(period: float, delay: float) -> tuple[int, float]:
+    """(m, f): the delay ``d = (m + f) h`` in whole periods m and a fraction 0 <= f < 1 (a
+    fraction within 1e-9 of 1 is the next whole period)."""
+    _check(period, delay)
+    whole, fraction = divmod(delay / period, 1.0)
+    if 1.0 - fraction < 1e-9:
+        whole, fraction = whole + 1.0, 0.0
+    if fraction < 1e-9:
+        fraction = 0.0
+    return int(round(whole)), float(fraction)
+
+
+def spectral_radius(matrix_or_polynomial) -> float:
+    """Largest |eigenvalue| of a square matrix, or largest |root| of a polynomial's
+    coefficients (highest power first)."""
+    a = np.asarray(matrix_or_polynomial, dtype=float)
+    values = np.linalg.eigvals(a) if a.ndim == 2 else np.roots(a)
+    return float(np.max(np.abs(values)))
+
+
+def force_loop_polynomial(gain: float, period: float, delay: float) -> np.ndarray:
+    """Coefficients (m + 3,), highest power first, of the sampled, delayed force loop's
+    characteristic polynomial ``z^(m+2) - z^(m+1) + k_F h (1 - f) z + k_F h f`` (module
+    docstring); gain k_F in 1/s, period h and delay d in s."""
+    m, f = delay_split(period, delay)
+    coefficients = np.zeros(m + 3)
+    coefficients[0], coefficients[1] = 1.0, -1.0
+    coefficients[m + 1] += gain * period * (1.0 - f)
+    coefficients[m + 2] += gain * period * f
+    return coefficients
+
+
+def force_loop_radius(gain: float, period: float, delay: float) -> float:
+    """Spectral radius of the sampled, delayed force loop (stable below 1)."""
+    return spectral_radius(force_loop_polynomial(gain, period, delay))
+
+
+def _held_input_response(seconds: float) -> tuple[np.ndarray, np.ndarray]:
+    """(e^(A s), integral_0^s e^(A r) dr B) of the triple integrator ``x = (e, e', e'')``,
+    ``x''' = input``, in closed form (A nilpotent)."""
+    s = seconds
+    phi = np.array([[1.0, s, s * s / 2.0], [0.0, 1.0, s], [0.0, 0.0, 1.0]])
+    gamma = np.array([s**3 / 6.0, s * s / 2.0, s])
+    return phi, gamma
+
+
+def motion_loop_matrix(gains, period: float, delay: float) -> np.ndarray:
+    """Transition (3 + m + 1 square) over one period of a motion channel's error under
+    ``v = -(k0 e + k1 e' + k2 e'')`` (the feed-forward ``y_d'''`` cancels), sampled, held
+    and delayed (module docstring); state ``(e, e', e'', v_(k-1), ..., v_(k-m-1))``.
+    ``gains``: (k0, k1, k2) in 1/s^3, 1/s^2, 1/s."""
+    k = np.asarray(gains, dtype=float).reshape(3)
+    m, f = delay_split(period, delay)
+    phi, _ = _held_input_response(period)
+    late_phi, late_gamma = _held_input_response((1.0 - f) * period)   # v_(k-m), at the end
+    _, early_gamma = _held_input_response(f * period)                # v_(k-m-1), first
+    early_gamma = late_phi @ early_gamma
+    size = 3 + m + 1
+    matrix = np.zeros((size, size))
+    matrix[:3, :3] = phi
+
+    def enter(lag: int, gamma: np.ndarray) -> None:      # v_(k-lag) drives x_(k+1)
+        if lag == 0:
+            matrix[:3, :3] -= np.outer(gamma, k)
+        else:
+            matrix[:3, 3 + lag - 1] += gamma
+    enter(m, late_gamma)
+    enter(m + 1, early_gamma)
+    matrix[3, :3] = -k                                    # v_k, stored as v_((k+1)-1)
+    for lag in range(2, m + 2):
+        matrix[3 + lag - 1, 3 + lag - 2] = 1.0
+    return matrix
+
+
+def motion_loop_radius(gains, period: float, delay: float) -> float:
+    """Spectral radius of :func:`motion_loop_matrix` (stable below 1)."""
+    return spectral_radius(motion_loop_matrix(gains, period, delay))
+
+
+def loop_radii(outer_loop: OuterLoop, period: float, delay: float) -> tuple[float, float]:
+    """(force, motion): the largest spectral radius over the outer loop's force gains and
+    over its motion (and self-motion) pole sets, sampled every ``period`` s and delayed by
+    ``delay`` s; the loop is predicted stable where both are below 1."""
+    forces = np.atleast_1d(np.asarray(outer_loop.force_gain, dtype=float))
+    sets = list(_pole_sets(outer_loop.position_poles, "position_poles"))
+    if outer_loop.self_motion_poles is not None:
+        sets += list(_pole_sets(outer_loop.self_motion_poles, "self_motion_poles"))
+    return (max(force_loop_radius(k, period, delay) for k in forces),
+            max(motion_loop_radius(triple_integrator_gains(p), period, delay) for p in sets))
+
+
+def _argmin(function, upper: float) -> float:
+    """argmin of ``function`` on (0, upper]: a grid, then golden section around its best
+    point; ``upper`` wherever it is within 1e-12 of the minimum found (the continuous
+    design is kept where it is already the best)."""
+    grid = upper * np.linspace(1.0 / _SEARCH_POINTS, 1.0, _SEARCH_POINTS)
+    values = [function(x) for x in grid]
+    best = int(np.argmin(values))
+    lo, hi = grid[max(best - 1, 0)] if best else grid[0] * 1e-3, grid[min(best + 1, len(grid) - 1)]
+    ratio = (math.sqrt(5.0) - 1.0) / 2.0
+    a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
+    fa, fb = function(a), function(b)
+    for _ in range(_GOLDEN_STEPS):
+        if fa < fb:
+            hi, b, fb = b, a, fa
+            a = hi - ratio * (hi - lo)
+            fa = function(a)
+        else:
+            lo, a, fa = a, b, fb
+            b = lo + ratio * (hi - lo)
+            fb = function(b)
+    x, fx = (a, fa) if fa < fb else (b, fb)
+    if values[best] < fx:                 # the grid's point was better: keep it
+        x, fx = grid[best], values[best]
+    return upper if function(upper) <= fx + 1e-12 else float(x)
+
+
+def _worst_radius(zero_gain: np.ndarray, unit_gain: np.ndarray) -> float:
+    """Largest spectral radius of ``zero_gain + g (unit_gain - zero_gain)`` over the margin's
+    gains g: a loop's transition is affine in its feedback gain, so one batched eigenvalue
+    call covers them."""
+    stack = zero_gain + _MARGIN_POINTS[:, None, None] * (unit_gain - zero_gain)
+    return float(np.max(np.abs(np.linalg.eigvals(stack))))
+
+
+def _companion(coefficients: np.ndarray) -> np.ndarray:
+    """The companion matrix of a monic polynomial (its eigenvalues are the roots)."""
+    n = len(coefficients) - 1
+    matrix = np.zeros((n, n))
+    matrix[0] = -coefficients[1:]
+    matrix[1:, :-1] = np.eye(n - 1)
+    return matrix
+
+
+def sampled_force_gain(gain: float, period: float, delay: float) -> float:
+    """The design rule's force gain (1/s): the k in (0, gain] of the smallest worst-case
+    spectral radius of the sampled, delayed force loop (:func:`force_loop_radius`) over
+    the loop-gain errors of :data:`GAIN_MARGIN`."""
+    _check(period, delay)
+    open_loop = _companion(force_loop_polynomial(0.0, period, delay))
+    return float(_argmin(lambda k: _worst_radius(
+        open_loop, _companion(force_loop_polynomial(k, period, delay))), float(gain)))
+
+
+def sampled_pole_scale(poles, period: float, delay: float) -> float:
+    """The design rule's scale alpha in (0, 1] of a motion channel's three poles (1/s):
+    the smallest worst-case spectral radius of :func:`motion_loop_matrix` with the poles
+    alpha p, over the loop-gain errors of :data:`GAIN_MARGIN`."""
+    _check(period, delay)
+    poles = np.asarray(poles, dtype=complex)
+    open_loop = motion_loop_matrix(np.zeros(3), period, delay)
+    return float(_argmin(lambda a: _worst_radius(open_loop, motion_loop_matrix(
+        np.real(np.poly(a * poles))[:0:-1], period, delay)), 1.0))
+
+
+def _scaled(sets, period, delay, name):
+    scaled = tuple(tuple(complex(sampled_pole_scale(p, period, delay)) * complex(x) for x in p)
+                   for p in _pole_sets(sets, name))
+    for poles in scaled:
+        triple_integrator_gains(poles)
+    return scaled[0] if len(scaled) == 1 else scaled
+
+
+def sampled_outer_loop(outer_loop: OuterLoop, period: float, delay: float = 0.0) -> OuterLoop:
+    """``outer_loop`` designed for control period ``period`` and input delay ``delay`` (s) by
+    the module's rule: each force gain by :func:`sampled_force_gain`, each pole set scaled
+    by :func:`sampled_pole_scale` (self-motion poles likewise)."""
+    if not isinstance(outer_loop, OuterLoop):
+        raise ParameterError(f"outer_loop = {outer_loop!r}: expected an OuterLoop")
+    force = (sampled_force_gain(outer_loop.force_gain, period, delay)
+             if np.ndim(outer_loop.force_gain) == 0 else
+             tuple(sampled_force_gain(k, period, delay) for k in outer_loop.force_gain))
+    motion = (None if outer_loop.self_motion_poles is None else
+              _scaled(outer_loop.self_motion_poles, period, delay, "self_motion_poles"))
+    return dataclasses.replace(outer_loop, force_gain=force, self_motion_poles=motion,
+                               position_poles=_scaled(outer_loop.position_poles, period, delay,
+                                                      "position_poles"))
