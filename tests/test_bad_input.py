@@ -113,6 +113,32 @@ def test_bad_scenario_gets_one_clear_line(tmp_path, capsys, text, words):
         assert word in err, f"{word!r} not in {err!r}"
 
 
+@pytest.mark.parametrize("text, words", [
+    (_edit("torque_limit = 150.0", "torque_limit = 10.0"),
+     ["initial torque tau3", "exceeds torque_limit 10 N m"]),
+    (_edit("initial_position = [0.05, 0.05]", "initial_position = [1.9999999999, 0.0]"),
+     ["initial_position", "singular", "cond(Phi)"]),
+    (_edit("initial_position = [0.05, 0.05]", "initial_position = [3.0, 0.0]"),
+     ["initial_position (3, 0) m", "reaches only distances"]),
+], ids=["start torques beyond the limit", "singular start", "unreachable start"])
+def test_a_bad_start_is_one_line_without_quiet(tmp_path, capsys, text, words):
+    """Issue 12: without --quiet, the start torques beyond the limit were found inside the
+    run, after the progress bar had been drawn (a line of '0/1' before the error). Every
+    start check runs before anything starts, and the bar is drawn only at the first
+    sample: stderr is the one error line (splitlines also splits at tqdm's carriage
+    returns)."""
+    out = tmp_path / "out"
+    code = main(["simulate", str(_scenario(tmp_path, text)), "--out", str(out)])
+    captured = capsys.readouterr()
+    assert code == 2 and not out.exists()
+    lines = captured.err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), captured.err
+    assert "sample" not in lines[0] and "%" not in lines[0], lines[0]   # no bar on it
+    for word in words:
+        assert word in lines[0], f"{word!r} not in {lines[0]!r}"
+    assert captured.out == ""
+
+
 def test_a_byte_order_mark_is_not_an_error(tmp_path):
     """Editors on Windows may start a UTF-8 file with a BOM; TOML itself does not allow it."""
     from closedchain.analysis.config import load_scenario

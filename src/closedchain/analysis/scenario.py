@@ -31,7 +31,7 @@ from ..trajectories import Trajectory
 from .metrics import run_metrics
 
 __all__ = ["CONTROLLER_LINKS", "Scenario", "ScenarioRun", "check_joint_limits", "check_path",
-           "check_scenario", "check_start", "run_scenario"]
+           "check_scenario", "check_start", "check_start_torques", "run_scenario"]
 
 #: How the controller's model treats the links: "plant" - as the plant's description has
 #: them; "massless" - the paper's massless-link approximation.
@@ -172,6 +172,19 @@ def check_start(scenario: Scenario, position, *, controller=None,
             scenario.nominal_mass != scenario.mechanism.object.mass else "object_mass")
     _check_conditioning(controller, q, pose, "initial_position", cond_limit, name)
     check_joint_limits(scenario.mechanism, q)
+
+
+def check_start_torques(scenario: Scenario) -> None:
+    """Raise if the start torques (``initial_torques``, on the plant's model) exceed the
+    torque limit: the check :func:`~closedchain.simulation.simulate` makes when a run
+    starts, made before one is built (the CLI's one line before any progress bar)."""
+    from types import SimpleNamespace
+
+    from ..simulation.simulate import start_state
+    plant = SimpleNamespace(model=scenario.mechanism, torque_limit=scenario.torque_limit)
+    start_state(plant, scenario.controller(), scenario.initial_position,
+                self_motion=scenario.initial_self_motion,
+                initial_torques=scenario.initial_torques)
 
 
 def check_path(scenario: Scenario, *, controller=None,

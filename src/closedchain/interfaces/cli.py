@@ -25,6 +25,8 @@ from pathlib import Path
 from ..errors import ClosedChainError, ConfigError, Interrupted, ParameterError, is_interrupt
 from . import interrupts
 from .output import check_jobs, check_output, output_lock, staged_output, write_json, write_run
+from .progress import run_bar as _run_bar
+from .progress import sample_bar as _sample_bar
 from .sweep_cli import add_sweep_parser, run_sweep_command
 
 #: The plants a run can use (closedchain.simulation.plants.PLANTS; written here so that
@@ -94,20 +96,6 @@ def _parser() -> argparse.ArgumentParser:
 def _versions() -> dict[str, str]:
     names = ("closedchain", "numpy", "scipy", "casadi", "control")
     return {name: metadata.version(name) for name in names}
-
-
-def _run_bar(description: str, quiet: bool):
-    """A tqdm bar and a ``progress(name, done, total)`` callback that drives it."""
-    from tqdm import tqdm
-    bar = tqdm(total=1, desc=description, unit="run", disable=quiet, file=sys.stderr)
-
-    def progress(name, done, total):
-        interrupts.check()
-        bar.total = total
-        bar.n = done
-        bar.set_postfix_str(name)
-        bar.refresh()
-    return bar, progress
 
 
 def _write_runs_and_figures(folder: Path, runs: dict, draw, study) -> list[tuple[str, str]]:
@@ -299,15 +287,14 @@ def _simulate(args) -> int:
     if not (1e-6 <= link_mass <= 1e3):
         raise ParameterError(f"--link-mass {link_mass}: expected 1e-6 to 1e3 kg per link "
                              "(the engines need a positive mass)")
-    from tqdm import tqdm
-
     from ..analysis.config import parse_scenario, read_toml
-    from ..analysis.scenario import check_scenario, run_scenario
+    from ..analysis.scenario import check_scenario, check_start_torques, run_scenario
     from .plots import run_overview
     document = read_toml(args.config)
     scenario = parse_scenario(document, source=str(args.config))
     try:
         check_scenario(scenario)                 # before anything starts: one line, no bar
+        check_start_torques(scenario)
     except ClosedChainError as error:
         raise type(error)(f"{args.config}: {error}") from None
     if "sweep" in document:
@@ -317,12 +304,7 @@ def _simulate(args) -> int:
         raise ConfigError(f"{args.config}: [simulation] integrator = {scenario.method!r}: only "
                           f"--plant reduced offers it; --plant {args.plant} integrates with its "
                           "own RK4 (use integrator = 'rk4')")
-    with tqdm(total=1, desc=scenario.name, unit="sample", disable=args.quiet,
-              file=sys.stderr, mininterval=0.2) as bar:
-        def progress(done, total):
-            interrupts.check()           # a Ctrl-C that CasADi swallowed
-            bar.total = total
-            bar.update(done - bar.n)
+    with _sample_bar(scenario.name, args.quiet) as progress:
         try:
             run = run_scenario(scenario, plant=args.plant, link_mass=link_mass,
                                progress=progress)
