@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from closedchain import CallableTrajectory, Circle, FigureEight, Line, ParameterError, ShapeError
+from closedchain import (CallableTrajectory, Circle, FigureEight, Hold, Line, ParameterError,
+                         ShapeError, Turning)
 
 # Central differences with step H have truncation error ~ H^2/6 |f'''| and
 # rounding ~ eps |f| / H; with H = 1e-5 s and derivatives of order 1-1e3 in SI
@@ -91,3 +92,109 @@ def test_figure_eight_geometry():
     top = [0.5 + 0.45 * np.sin(np.pi / 4), 1.5]          # where sin(2 w t) = 1
     # 2001 polyline samples: chord sag ~ (curve length / 2000)^2 / (8 R) << 1e-4 m.
     assert eight.distance_to_path([top[0], 1.7]) == pytest.approx(0.2, abs=1e-4)
+
+
+# ------------------------------------------------- the jump convention (issue 12)
+# One rule: at a jump, sample(t) is the value just after it (right-continuous), the value
+# a sample held over [t_k, t_k + h) must carry. EPS: one-sided differences with step EPS
+# have truncation error EPS/2 |f''| and rounding ~ 1e-16 |f| / EPS; EPS = 1e-6 s keeps
+# both below 1e-4 relative for the derivatives of order 1-1e3 of these paths.
+EPS = 1e-6
+
+
+def _forward(trajectory, lower, t):
+    """One-sided (from the right) difference of ``lower`` at t."""
+    return (getattr(trajectory.sample(t + EPS), lower) - getattr(trajectory.sample(t), lower)) / EPS
+
+
+def _backward(trajectory, lower, t):
+    """One-sided difference from the left of t, taken at t - EPS (away from the jump)."""
+    return (getattr(trajectory.sample(t - EPS), lower)
+            - getattr(trajectory.sample(t - 2 * EPS), lower)) / EPS
+
+
+def test_constant_line_jumps_carry_the_value_after():
+    """s = t/T: the velocity jumps from 0 to delta/T at t = 0 and back at t = T. At 0 the
+    sample has the moving velocity (the right limit; the forward difference of the
+    position is delta/T exactly, the profile being linear), before 0 it is at rest at the
+    start, at T at rest at the end (the right limit), just before T still moving."""
+    line = Line((0.1, 0.1), (0.9, 0.1), 1.0)
+    delta = np.array([0.8, 0.0])
+    np.testing.assert_allclose(line.sample(0.0).velocity, delta)
+    np.testing.assert_allclose(_forward(line, "position", 0.0), delta, rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(line.sample(-EPS).velocity, 0.0)
+    np.testing.assert_allclose(line.sample(-1.0).position, [0.1, 0.1])
+    np.testing.assert_allclose(line.sample(1.0).velocity, 0.0)
+    np.testing.assert_allclose(line.sample(1.0).position, [0.9, 0.1])
+    np.testing.assert_allclose(line.sample(1.0 - EPS).velocity, delta)
+    np.testing.assert_allclose(_backward(line, "position", 1.0), delta, rtol=1e-6, atol=1e-9)
+
+
+def test_minimum_jerk_line_has_its_jerk_at_the_start():
+    """s = 10 r^3 - 15 r^4 + 6 r^5: s'''(0) = s'''(1) = 60 / T^3, s' = s'' = 0 at both ends.
+    At t = 0 the sample carries the jerk 60 delta / T^3 (today's code gave 0, the value
+    before the start): the forward difference of the acceleration agrees within
+    EPS/2 |s''''| <= EPS/2 360 / T^4 |delta|. At t = T the sample is at rest (the value
+    after); just before, the jerk is 60 delta / T^3 again (backward difference)."""
+    T, delta = 1.7, np.array([0.5, 0.8])
+    line = Line((0.2, 0.5), (0.7, 1.3), T, "minimum_jerk")
+    jerk = 60.0 * delta / T**3
+    bound = EPS * 360.0 / T**4 * np.abs(delta) + 1e-6
+    np.testing.assert_allclose(line.sample(0.0).jerk, jerk, rtol=1e-12)
+    assert np.all(np.abs(_forward(line, "acceleration", 0.0) - jerk) <= 2 * bound)
+    for name in ("velocity", "acceleration", "jerk"):
+        np.testing.assert_allclose(getattr(line.sample(-EPS), name), 0.0)
+        np.testing.assert_allclose(getattr(line.sample(T), name), 0.0)
+    np.testing.assert_allclose(line.sample(T).position, [0.7, 1.3])
+    np.testing.assert_allclose(line.sample(T - EPS).jerk, jerk, rtol=1e-5)
+    assert np.all(np.abs(_backward(line, "acceleration", T) - jerk) <= 3 * bound)
+
+
+def test_turning_angle_follows_the_same_rule():
+    """The angle's minimum-jerk profile: angular jerk 60 turn / T^3 at t = 0 (forward
+    difference of the angular acceleration, bound as for the line), rest before 0 and
+    from T on; the position is its path's, the line's rule."""
+    T, turn = 2.0, 0.5
+    turning = Turning(Line((0.0, 0.6), (0.15, 0.7), T, "minimum_jerk"), 0.1, 0.1 + turn, T)
+    first = turning.sample(0.0)
+    assert first.angular_jerk == pytest.approx(60 * turn / T**3, rel=1e-12)
+    forward = (turning.sample(EPS).angular_acceleration - first.angular_acceleration) / EPS
+    assert forward == pytest.approx(60 * turn / T**3, abs=EPS * 360 * turn / T**4 + 1e-6)
+    np.testing.assert_allclose(first.jerk, 60 * np.array([0.15, 0.1]) / T**3, rtol=1e-12)
+    before, end = turning.sample(-EPS), turning.sample(T)
+    assert (before.angle, before.angular_velocity, before.angular_jerk) == (0.1, 0.0, 0.0)
+    assert (end.angle, end.angular_velocity, end.angular_jerk) == (0.1 + turn, 0.0, 0.0)
+    constant = Turning(Hold((0.0, 0.6)), 0.0, turn, T, "constant")
+    assert constant.sample(0.0).angular_velocity == pytest.approx(turn / T)
+    assert constant.sample(T).angular_velocity == 0.0
+
+
+@pytest.mark.parametrize("trajectory", TRAJECTORIES[2:], ids=lambda t: type(t).__name__)
+def test_periodic_paths_have_no_jump_at_the_start(trajectory):
+    """Circle and figure-eight are smooth for every t (periodic): at t = 0 the one-sided
+    differences from both sides agree with the sample, within EPS |next derivative| (the
+    largest, r w^4 ~ 1e2 here, times EPS, plus rounding)."""
+    for lower, upper in (("position", "velocity"), ("velocity", "acceleration"),
+                         ("acceleration", "jerk")):
+        exact = getattr(trajectory.sample(0.0), upper)
+        scale = 1e-3 * (1 + np.abs(exact).max())
+        np.testing.assert_allclose(_forward(trajectory, lower, 0.0), exact, atol=scale)
+        np.testing.assert_allclose(_backward(trajectory, lower, 0.0), exact, atol=scale)
+
+
+def test_hold_and_a_users_function_are_returned_as_they_are():
+    """Hold has nothing to jump; a CallableTrajectory returns its function's values (the
+    user's function follows the rule: here a velocity step at 0.5 s, right-continuous)."""
+    hold = Hold((0.3, 0.4))
+    for t in (-1.0, 0.0, 7.0):
+        sample = hold.sample(t)
+        np.testing.assert_allclose(sample.position, [0.3, 0.4])
+        for name in ("velocity", "acceleration", "jerk"):
+            np.testing.assert_allclose(getattr(sample, name), 0.0)
+
+    def step(t):
+        v = 1.0 if t >= 0.5 else 0.0
+        return ([max(t - 0.5, 0.0), 0.0], [v, 0.0], [0.0, 0.0], [0.0, 0.0])
+    user = CallableTrajectory(step)
+    np.testing.assert_allclose(user.sample(0.5).velocity, [1.0, 0.0])
+    np.testing.assert_allclose(user.sample(0.5 - EPS).velocity, [0.0, 0.0])

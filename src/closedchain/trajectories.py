@@ -1,9 +1,21 @@
 """Cartesian object trajectories with position, velocity, acceleration and jerk.
 
 A trajectory is any object with ``sample(t) -> TrajectorySample`` (t in s) and
-``distance_to_path(p, duration)`` (m). Three are provided: :class:`Line`,
-:class:`Circle` and :class:`CallableTrajectory` (a user's function). They sit
-below the controllers and know nothing about arms.
+``distance_to_path(p, duration)`` (m). Provided: :class:`Line`, :class:`Circle`,
+:class:`FigureEight`, :class:`Hold`, :class:`Turning` (an angle profile over a path)
+and :class:`CallableTrajectory` (a user's function). They sit below the controllers and
+know nothing about arms.
+
+**Jump convention (one rule for every trajectory).** Where the position or one of its
+derivatives jumps, ``sample(t)`` at the jump instant returns the value just *after* the
+jump (every trajectory is right-continuous in t): the controller's sample at t_k is held
+over [t_k, t_k + h), so it must describe that interval. Hence a :class:`Line` (and a
+:class:`Turning`'s angle) is at rest at its start for t < 0, moves by its profile on
+[0, duration) - the constant profile's velocity and the minimum-jerk profile's jerk
+60 / duration^3 are already there at t = 0 - and is at rest at its end from t = duration
+on (inclusive). :class:`Circle` and :class:`FigureEight` are smooth and periodic for
+every t (no jump), :class:`Hold` is constant; a :class:`CallableTrajectory` returns what
+its function returns, which should follow the same rule.
 """
 
 from __future__ import annotations
@@ -85,13 +97,16 @@ def profile_value(t: float, duration: float, profile: str) -> tuple[float, float
     """Path parameter s(t) in [0, 1] and its derivatives (1/s, 1/s^2, 1/s^3) over ``duration``.
 
     "constant": s = t / duration (the velocity jumps at 0 and at the end); "minimum_jerk":
-    s = 10 r^3 - 15 r^4 + 6 r^5, r = t / duration (at rest at both ends). s = 1 from the end on.
+    s = 10 r^3 - 15 r^4 + 6 r^5, r = t / duration (velocity and acceleration zero at both
+    ends; the jerk jumps there). At rest (s = 0) before t = 0 and (s = 1) from the end on;
+    at a jump, the value just after it (the module's convention: the minimum-jerk third
+    derivative is 60 / duration^3 at t = 0, and every derivative is 0 at t = duration).
     """
+    if t < 0.0:
+        return 0.0, 0.0, 0.0, 0.0
     if t >= duration:
         return 1.0, 0.0, 0.0, 0.0
-    if t <= 0.0 and profile == "minimum_jerk":
-        return 0.0, 0.0, 0.0, 0.0
-    r = max(t, 0.0) / duration
+    r = t / duration
     if profile == "constant":
         return r, 1.0 / duration, 0.0, 0.0
     s = 10 * r**3 - 15 * r**4 + 6 * r**5
@@ -107,7 +122,8 @@ class Line:
 
     profile: "constant" (constant velocity from t = 0, the default; the velocity
     jumps at t = 0 and t = duration) or "minimum_jerk" (s = 10 r^3 - 15 r^4 + 6 r^5,
-    r = t / duration: starts and ends at rest).
+    r = t / duration: starts and ends at rest; the jerk jumps at both ends). At a jump,
+    the value just after it (see the module's jump convention).
     """
 
     start: tuple[float, float]
