@@ -265,3 +265,28 @@ def test_flags_that_would_be_ignored_are_errors(tmp_path, capsys, monkeypatch):
         assert f"--speed {float(speed)}: expected a positive finite number" in \
             capsys.readouterr().err
     assert not (tmp_path / "out").exists() and not (tmp_path / "x.gif").exists()
+
+
+def test_casadi_numpy_mode_is_explicit():
+    """Issue 12: CasADi >= 3.7.2 warns (FutureWarning) at a numpy function on a CasADi
+    value unless a numpy mode is chosen. Importing closedchain chooses it (legacy, -1)
+    when the user has not, so np.sin of a DM is silent even with FutureWarning as an
+    error; a fresh interpreter where the user chose mode 1 first keeps it."""
+    import subprocess
+    import sys
+    import warnings
+
+    import casadi as ca
+
+    import closedchain  # noqa: F401
+    if not hasattr(ca.GlobalOptions, "getNumpyMode"):
+        pytest.skip("CasADi before 3.7.2 has one numpy behaviour and no warning")
+    assert ca.GlobalOptions.getNumpyMode() != 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FutureWarning)
+        assert np.asarray(np.sin(ca.DM(0.5))).item() == pytest.approx(np.sin(0.5), rel=1e-15)
+    code = ("import casadi as ca; ca.GlobalOptions.setNumpyMode(1); import closedchain; "
+            "print(ca.GlobalOptions.getNumpyMode())")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=True).stdout
+    assert out.strip() == "1"

@@ -18,8 +18,9 @@ simulation -> control -> model):
 import casadi as _casadi
 
 try:   # numpy functions on CasADi values keep CasADi 3.7's behaviour, said once and explicitly
-    _casadi.GlobalOptions.setNumpyMode(-1)   # (CasADi >= 3.7.2 warns unless a mode is chosen)
-except AttributeError:                       # older CasADi: that behaviour is the only one
+    if _casadi.GlobalOptions.getNumpyMode() == 0:   # CasADi >= 3.7.2 warns unless a mode is
+        _casadi.GlobalOptions.setNumpyMode(-1)      # chosen; a mode the user chose is kept
+except AttributeError:                              # older CasADi: that behaviour is the only one
     pass
 
 from .control import (CompiledController, CompiledLaw, ConstantForce, ConstantSetpoint,
