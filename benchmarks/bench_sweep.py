@@ -65,7 +65,7 @@ def _split(scenario, spec, n: int, workers: int) -> tuple[float, float]:
     with dask.config.set(sweep.LOCAL_CLUSTER_CONFIG):
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None)
     client = Client(cluster)
-    client.run(install, scenario, sweep._warm(scenario, spec))
+    client.run(install, scenario, sweep.warm_sweep(scenario, spec))
     startup = time.perf_counter() - start
     start = time.perf_counter()
     scattered = client.scatter([scenario, spec], broadcast=True)
@@ -88,7 +88,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path(__file__).with_name("sweep_results.json"))
     args = parser.parse_args()
     scenario, spec = sweep.load_sweep(SWEEP_FILE)
-    sweep._warm(scenario, spec)   # compile (or load from the disk cache) before timing
+    sweep.warm_sweep(scenario, spec)   # compile (or load from the disk cache) before timing
     run_one(scenario, spec, 0, 0, full_outputs=True)          # and the full rollouts
     run_one(scenario, spec, 0, 1, full_outputs=True)
     summary = _median_time(lambda: sweep.run_chunk(scenario, spec, 0, range(args.n_serial)),

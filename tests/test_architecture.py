@@ -86,3 +86,40 @@ def test_nothing_below_the_interfaces_plots_or_parses_argv(path):
 def test_modules_stay_small(path):
     lines = len(path.read_text(encoding="utf-8").splitlines())
     assert lines <= MAX_LINES, f"{path.relative_to(PACKAGE)}: {lines} lines > {MAX_LINES}"
+
+
+BENCHMARKS = PACKAGE.parents[1] / "benchmarks"
+
+
+def test_benchmarks_use_only_public_names():
+    """Issue 12: the benchmarks call closedchain through public names only (no
+    ``module._private`` attribute, no ``from closedchain... import _x``, no private
+    module), and the compiled package re-exports none; the C micro-benchmark is a file of
+    its own (micro_ops.c), not a string in a script."""
+    scripts = sorted(BENCHMARKS.glob("*.py"))
+    assert len(scripts) >= 4
+    for path in scripts:
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        modules = set()
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and (node.module or "").startswith("closedchain"):
+                assert not any(part.startswith("_") for part in node.module.split(".")), \
+                    f"{path.name}:{node.lineno} imports the private module {node.module}"
+                for alias in node.names:
+                    assert not alias.name.startswith("_"), f"{path.name}:{node.lineno} {alias.name}"
+                    modules.add(alias.asname or alias.name)
+            elif isinstance(node, ast.Import):
+                for alias in node.names:
+                    if alias.name.startswith("closedchain"):
+                        modules.add((alias.asname or alias.name).split(".")[0])
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.Attribute) and node.attr.startswith("_")
+                    and not node.attr.startswith("__") and isinstance(node.value, ast.Name)
+                    and node.value.id in modules):
+                raise AssertionError(f"{path.name}:{node.lineno} {node.value.id}.{node.attr}")
+        assert "#include" not in path.read_text(encoding="utf-8"), path.name
+    assert (BENCHMARKS / "micro_ops.c").read_text().count("#include") >= 1
+    compiled = ast.parse((PACKAGE / "control" / "compiled" / "__init__.py").read_text())
+    exported = [alias.asname or alias.name for node in ast.walk(compiled)
+                if isinstance(node, ast.ImportFrom) for alias in node.names]
+    assert exported and not [name for name in exported if name.startswith("_")]

@@ -58,7 +58,7 @@ __all__ = ["COMPLETED", "LOCAL_CLUSTER_CONFIG", "METRICS", "NOT_PARAMETERS", "PE
            "parameter_columns",
            "SENSITIVITY_BINS", "Distribution", "RunParameters", "SweepSpec", "chunks",
            "explained_variance", "load_sweep", "parse_sweep", "run_chunk", "run_one", "run_sweep",
-           "sample_run", "sensitivity", "summarize"]
+           "sample_run", "sensitivity", "summarize", "warm_sweep"]
 
 
 #: Dask settings of the local cluster the sweep starts (measured, bench_sweep.py): the
@@ -80,8 +80,10 @@ def chunks(n: int, size: int = DEFAULT_CHUNK) -> list[range]:
     return [range(start, min(start + size, n)) for start in range(0, n, size)]
 
 
-def _warm(scenario: Scenario, spec: SweepSpec) -> dict:
-    """:func:`.sweep_engine.warm` for the periods the spec can draw."""
+def warm_sweep(scenario: Scenario, spec: SweepSpec) -> dict:
+    """:func:`.sweep_engine.warm` for the periods the spec can draw: compiles (or loads
+    from the disk cache) what the sweep's runs call, and returns the state a worker
+    installs (``sweep_engine.install(scenario, state)``); public for the benchmarks."""
     return warm(scenario, spec.periods())
 
 
@@ -108,7 +110,7 @@ def run_sweep(scenario: Scenario, spec: SweepSpec, n: int, *, seed: int = 0,
     rows: list[dict] = []
     if scheduler in (None, "none"):
         try:
-            _warm(scenario, spec)
+            warm_sweep(scenario, spec)
             if progress is not None:
                 progress(0, n)
             for part in parts:
@@ -189,7 +191,7 @@ def _run_dask(scenario, spec, seed, parts, n, scheduler, workers, progress) -> l
                 raise ConfigError(f"--scheduler {scheduler!r}: cannot connect ({error})") \
                     from None
         beat()
-        state = _warm(scenario, spec)              # compiled and tabulated here, once
+        state = warm_sweep(scenario, spec)         # compiled and tabulated here, once
         beat()
         client.run(install, scenario, state)       # every worker loads them, up front
         beat()
