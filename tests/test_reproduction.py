@@ -48,6 +48,8 @@ def test_files_written(reproduction):
     figures = sorted(p.name for p in (out / "figures").iterdir())
     for number in range(4, 18):
         assert any(name.startswith(f"fig{number:02d}_") for name in figures), number
+    for path in ("line", "circle"):               # the errors the mm-level claims rest on
+        assert (out / "figures" / f"{path}_errors.png").stat().st_size > 10_000
     report = (out / "report.md").read_text()
     for name in figures:
         assert f"figures/{name}" in report

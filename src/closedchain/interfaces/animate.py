@@ -24,7 +24,7 @@ from ..model.mechanism import Mechanism
 from ..model.planar import grasp_point_terms
 from .drawing import ARM_COLORS, arm_points, object_outline, scene_limits
 
-__all__ = ["animate_run", "read_run"]
+__all__ = ["animate_run", "read_run", "run_status"]
 
 
 #: Limits of a GIF: frames per second, and frames in all (~10 MB, a few minutes to draw).
@@ -123,7 +123,9 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
     ax.set_ylabel("y (m)")
     internal = [name for name in columns if name.endswith("_d") and name[:-2] in columns
                 and name[:-2] not in ("x", "y", "angle", "vx", "vy", "omega")]
-    failed = _failed(run_dir)
+    status = run_status(run_dir)
+    if status:
+        ax.set_title(status, color="crimson", fontsize="medium")
 
     def draw(index):
         k = frames[index]
@@ -137,7 +139,9 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
             arrow.set_offsets(np.array(point[0:2], dtype=float))
             arrow.set_UVC(force[k, 0] * scale, force[k, 1] * scale)
         values = ", ".join(f"{name[:-2]} {columns[name[:-2]][k]:.2f}" for name in internal[:3])
-        label.set_text(f"t = {time[k]:.3f} s{'  (FAILED run)' if failed else ''}\n{values}\n"
+        failing = status.startswith("FAILED") and k == len(time) - 1
+        label.set_text(f"t = {time[k]:.3f} s{'  <- the run fails here' if failing else ''}\n"
+                       f"{values}\n"
                        f"arrows: grasp forces on the object, 1 N = {scale * 1e3:.3g} mm")
         return [*lines, body, trace, label, *arrows]
 
@@ -152,8 +156,20 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
     return len(frames)
 
 
-def _failed(run_dir: Path) -> bool:
+def run_status(run_dir: Path) -> str:
+    """The line a GIF of an unsuccessful run carries in its title (from ``metrics.json``):
+    "FAILED at t = ... s (criterion)", "out of tolerance (criterion)", "interrupted";
+    "" for a success or a run folder without a readable status."""
     try:
-        return json.loads((Path(run_dir) / "metrics.json").read_text())["status"] != "success"
-    except (OSError, KeyError, ValueError, TypeError):
-        return False
+        metrics = json.loads((Path(run_dir) / "metrics.json").read_text())
+        status, failure = metrics["status"], metrics.get("failure") or {}
+    except (OSError, KeyError, ValueError, TypeError, AttributeError):
+        return ""
+    criterion = failure.get("criterion", "") if isinstance(failure, dict) else ""
+    when = failure.get("time_s") if isinstance(failure, dict) else None
+    if status == "failed":
+        at = f" at t = {when:.4g} s" if isinstance(when, (int, float)) else ""
+        return f"FAILED{at}" + (f" ({criterion})" if criterion else "")
+    if status == "out_of_tolerance":
+        return "out of tolerance" + (f" ({criterion})" if criterion else "")
+    return "interrupted (Ctrl-C)" if status == "interrupted" else ""

@@ -317,7 +317,8 @@ def _simulate(args) -> int:
         return 130
     with staged_output(args.out, force=args.force) as folder:
         write_run(folder, run)
-        run_overview(run, folder / "overview.png", f"{scenario.name}")
+        run_overview(run, folder / "overview.png", args.config.name + (
+            f" (--plant {args.plant})" if args.plant != "reduced" else ""))
     if run.result.status == "interrupted":
         print(f"error: {run.result.message}: the samples before it written to {args.out} "
               "(status: interrupted)", file=sys.stderr)

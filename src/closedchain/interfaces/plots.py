@@ -1,8 +1,10 @@
 """Figures of runs and of the reproduction (matplotlib, no display needed).
 
 Uses ``matplotlib.figure.Figure`` directly (no pyplot state). Each ``plot_*``
-draws on a given Axes; :func:`paper_figures` writes the files that mirror the
-paper's Figs. 4-17 plus an overview per path and the mass-study summary.
+(:mod:`.run_plots`) draws on a given Axes; :func:`paper_figures` writes the files that
+mirror the paper's Figs. 4-17 (force figures at full range with a zoom panel below),
+the tracking and force errors of each path against time (what the mm-level claims rest
+on), an overview per path and the mass-study summary.
 """
 
 from __future__ import annotations
@@ -14,97 +16,11 @@ from matplotlib.figure import Figure
 
 from ..analysis.reproduction import PAPER_MASSES, Reproduction
 from ..analysis.scenario import ScenarioRun
-from ..analysis.metrics import POSITION_TOLERANCE
-from .drawing import arm_points, object_outline
+from .run_plots import (plot_errors, plot_force_error, plot_forces, plot_path, plot_torques,
+                        plot_tracking_error, plot_velocity, run_overview)
 
-__all__ = ["paper_figures", "plot_errors", "plot_forces", "plot_path", "plot_torques",
-           "plot_velocity", "run_overview", "validation_figures"]
-
-DESIRED = dict(color="black", lw=1.4, label="desired")
-ACTUAL = dict(color="tab:red", lw=1.4, ls=":", label="actual")
-
-
-def plot_path(ax, run: ScenarioRun, *, draw_linkage: bool = True) -> None:
-    """Desired and actual object paths in the plane, with the linkage at start and end."""
-    result = run.result
-    ax.plot(result.position_desired[:, 0], result.position_desired[:, 1], **DESIRED)
-    ax.plot(result.position[:, 0], result.position[:, 1], **ACTUAL)
-    ax.plot(*result.position[0], "o", color="tab:red", ms=4, label="start")
-    if draw_linkage:
-        model = run.scenario.mechanism
-        for index, shade, when in ((0, 0.75, "t = 0"), (-1, 0.45, f"t = {result.time[-1]:g} s")):
-            for k, points in enumerate(arm_points(model, result.theta[index])):
-                ax.plot(points[:, 0], points[:, 1], "-o", color=str(shade), lw=1.0, ms=3,
-                        zorder=0, label=f"linkage at {when}" if k == 0 else None)
-            outline = object_outline(model, result.pose[index])
-            ax.plot(outline[:, 0], outline[:, 1], "-", color=str(shade), lw=1.6, zorder=0)
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.legend(loc="best", fontsize="small")
-
-
-def plot_velocity(ax, run: ScenarioRun, component: int) -> None:
-    """Desired and actual object velocity along x (component 0) or y (1)."""
-    result = run.result
-    ax.plot(result.time, result.velocity_desired[:, component], **DESIRED)
-    ax.plot(result.time, result.velocity[:, component], **ACTUAL)
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel(f"v{'xy'[component]} (m/s)")
-    ax.legend(loc="best", fontsize="small")
-
-
-def plot_torques(ax, run: ScenarioRun, arm: str | None = None) -> None:
-    """Joint torques of one arm (by name; None: every joint), with the limits."""
-    result, mechanism = run.result, run.scenario.mechanism
-    sl = mechanism.joint_slice(arm) if arm is not None else slice(0, mechanism.joint_count)
-    colors = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
-              "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
-    for joint in range(sl.start, sl.stop):
-        ax.plot(result.time, result.torque[:, joint], color=colors[joint % len(colors)], lw=1.2,
-                label=f"tau{joint + 1} ({mechanism.joint_names[joint]})")
-    limit = float(np.max(result.torque_limit))
-    if limit < 1e6:
-        for sign in (1, -1):
-            ax.axhline(sign * limit, color="gray", ls="--", lw=0.8)
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("torque (N m)")
-    ax.legend(loc="best", fontsize="small")
-
-
-def plot_forces(ax, run: ScenarioRun, *, zoom: bool = True) -> None:
-    """Internal-force coordinates (the paper's F_Ix, F_Iy) against their set-points; with
-    ``zoom`` the axis is cut to the set-points and says so in its label."""
-    result = run.result
-    colors = ("tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:red", "tab:brown")
-    for axis, name in enumerate(result.layout.internal):
-        color = colors[axis % len(colors)]
-        ax.plot(result.time, result.interaction_force_desired[:, axis], color=color, lw=1.0,
-                ls="--", label=f"{name} desired")
-        ax.plot(result.time, result.interaction_force[:, axis], color=color, lw=1.2, label=name)
-    label = "internal force (N, N m)"
-    if zoom and len(result.time):
-        desired = result.interaction_force_desired
-        span = max(1.0, float(np.ptp(desired)) + 1.0)
-        ax.set_ylim(float(desired.min()) - span, float(desired.max()) + span)
-        label += " - zoomed to the set-points"
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel(label)
-    ax.legend(loc="best", fontsize="small")
-
-
-def plot_errors(ax, run: ScenarioRun) -> None:
-    """Tracking error |p - p_d| and internal-force error |t - t_d| against time (log)."""
-    result = run.result
-    ax.semilogy(result.time, np.maximum(result.position_error, 1e-12), color="tab:red",
-                label="|p - p_d| (m)")
-    ax.semilogy(result.time, np.maximum(result.force_error, 1e-12), color="tab:blue",
-                label="|t - t_d| (N)")
-    ax.axhline(POSITION_TOLERANCE, color="gray", ls=":", lw=0.8, label="1 mm")
-    ax.set_xlabel("t (s)")
-    ax.set_ylabel("error")
-    ax.legend(loc="best", fontsize="small")
-
+__all__ = ["error_figure", "force_figure", "paper_figures", "plot_errors", "plot_forces",
+           "plot_path", "plot_torques", "plot_velocity", "run_overview", "validation_figures"]
 
 def _save(fig: Figure, folder: Path, name: str) -> str:
     fig.tight_layout()
@@ -121,23 +37,31 @@ def _single(folder: Path, name: str, draw, title: str, size=(6.0, 4.0)) -> str:
     return _save(fig, folder, name)
 
 
-def run_overview(run: ScenarioRun, path: Path, title: str) -> None:
-    """One page per run: path, velocities, torques of both arms, forces, tracking error."""
-    fig = Figure(figsize=(13, 7.5))
-    axes = fig.subplots(2, 3)
-    plot_path(axes[0, 0], run)
-    plot_velocity(axes[0, 1], run, 0)
-    plot_velocity(axes[0, 2], run, 1)
-    plot_torques(axes[1, 0], run)
-    plot_forces(axes[1, 1], run, zoom=False)
-    plot_errors(axes[1, 2], run)
-    if not run.result.completed:
-        title = f"{title} - FAILED: {run.result.message[:90]}"
-    for ax in axes.flat:
+def force_figure(run: ScenarioRun, folder: Path, name: str, title: str) -> Figure:
+    """The internal forces at full range (top) and zoomed to the set-points (bottom,
+    labelled as a zoom); writes ``folder/name`` and returns the figure."""
+    fig = Figure(figsize=(6.0, 6.4))
+    full, zoom = fig.subplots(2, 1, sharex=True, height_ratios=(3, 2))
+    plot_forces(full, run, zoom_ax=zoom)
+    full.set_title(f"{title} (full range)", fontsize="medium")
+    for ax in (full, zoom):
         ax.grid(alpha=0.3)
+    _save(fig, folder, name)
+    return fig
+
+
+def error_figure(run: ScenarioRun, folder: Path, name: str, title: str) -> Figure:
+    """Tracking error (to the trajectory and to the path, log, with the 1 mm line) and
+    internal-force error against time; writes ``folder/name`` and returns the figure."""
+    fig = Figure(figsize=(11, 4))
+    track, force = fig.subplots(1, 2)
+    plot_tracking_error(track, run)
+    plot_force_error(force, run)
+    for ax in (track, force):
+        ax.grid(alpha=0.3, which="both")
     fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(path, dpi=100)
+    _save(fig, folder, name)
+    return fig
 
 
 def _mass_summary(rep: Reproduction, folder: Path) -> str:
@@ -182,22 +106,31 @@ def paper_figures(rep: Reproduction, folder: Path) -> list[tuple[str, str]]:
              f"Joint torques of the left arm, {label}"),
             ("torques_right", lambda ax, r=run: plot_torques(ax, r, "right"),
              f"Joint torques of the right arm, {label}"),
-            ("forces", lambda ax, r=run: plot_forces(ax, r), f"Interaction forces, {label}"),
         ]
         for offset, (key, draw, caption) in enumerate(specs):
             number = first + offset
             name = _single(folder, f"fig{number:02d}_{path}_{key}.png", draw,
                            f"Fig. {number}: {caption}")
             figures.append((name, f"Fig. {number} (reproduced): {caption}"))
+        number, caption = first + len(specs), f"Interaction forces, {label}"
+        name = f"fig{number:02d}_{path}_forces.png"
+        force_figure(run, folder, name, f"Fig. {number}: {caption}")
+        figures.append((name, f"Fig. {number} (reproduced): {caption}, full range (the paper's "
+                              "axis, -0.5 to 3 N, hides the saturation transient) and zoomed"))
+        name = f"{path}_errors.png"
+        error_figure(run, folder, name, f"Paper's {path}: tracking and internal-force errors")
+        figures.append((name, f"The {path}'s tracking error (log, 1 mm line) and internal-force "
+                              "error against time"))
     heavy = rep.runs["circle_mass_20kg"]
     figures.append((_single(folder, "fig16_circle_mass_100pct_path.png",
                             lambda ax: plot_path(ax, heavy),
                             "Fig. 16: circle with 100 % mass error (plant 20 kg)"),
                     "Fig. 16 (reproduced): circle with 100 % error in the load mass"))
-    figures.append((_single(folder, "fig17_circle_mass_100pct_forces.png",
-                            lambda ax: plot_forces(ax, heavy, zoom=False),
-                            "Fig. 17: interaction forces, 100 % mass error"),
-                    "Fig. 17 (reproduced): interaction forces with 100 % error in the load mass"))
+    force_figure(heavy, folder, "fig17_circle_mass_100pct_forces.png",
+                 "Fig. 17: interaction forces, 100 % mass error")
+    figures.append(("fig17_circle_mass_100pct_forces.png", "Fig. 17 (reproduced): interaction "
+                    "forces with 100 % error in the load mass, full range and zoomed (as "
+                    "Figs. 9 and 15)"))
     figures.append((_mass_summary(rep, folder), "Mass-error study: tracking and force errors"))
     for path in numbers:
         name = f"{path}_overview.png"
