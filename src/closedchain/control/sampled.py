@@ -38,12 +38,15 @@ and the saturated start rings there; with it the design keeps its distance. At t
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numpy as np
+from scipy.linalg import expm
 
 from ..errors import ParameterError
-from .outer_loop import OuterLoop, _pole_sets, triple_integrator_gains
+from .outer_loop import (TRIPLE_INTEGRATOR_A, TRIPLE_INTEGRATOR_B, OuterLoop, _pole_sets,
+                         triple_integrator_gains)
 
 __all__ = ["GAIN_MARGIN", "delay_split", "force_loop_polynomial", "force_loop_radius", "loop_radii",
            "motion_loop_matrix", "motion_loop_radius", "sampled_force_gain", "sampled_outer_loop",
@@ -101,13 +104,18 @@ def force_loop_radius(gain: float, period: float, delay: float) -> float:
     return spectral_radius(force_loop_polynomial(gain, period, delay))
 
 
+@functools.lru_cache(maxsize=256)
 def _held_input_response(seconds: float) -> tuple[np.ndarray, np.ndarray]:
-    """(e^(A s), integral_0^s e^(A r) dr B) of the triple integrator ``x = (e, e', e'')``,
-    ``x''' = input``, in closed form (A nilpotent)."""
-    s = seconds
-    phi = np.array([[1.0, s, s * s / 2.0], [0.0, 1.0, s], [0.0, 0.0, 1.0]])
-    gamma = np.array([s**3 / 6.0, s * s / 2.0, s])
-    return phi, gamma
+    """(e^(A s), integral_0^s e^(A r) dr B) of the outer loop's triple integrator (A, B of
+    eq. (19): :data:`~.outer_loop.TRIPLE_INTEGRATOR_A`, ``_B``), from the exponential of
+    the augmented matrix [[A, B], [0, 0]] s (Van Loan)."""
+    size = TRIPLE_INTEGRATOR_A.shape[0]
+    augmented = np.zeros((size + 1, size + 1))
+    augmented[:size, :size] = TRIPLE_INTEGRATOR_A
+    augmented[:size, size:] = TRIPLE_INTEGRATOR_B
+    exponential = expm(augmented * seconds)
+    exponential.setflags(write=False)        # cached: shared by every caller
+    return exponential[:size, :size], exponential[:size, size]
 
 
 def motion_loop_matrix(gains, period: float, delay: float) -> np.ndarray:
@@ -117,9 +125,9 @@ def motion_loop_matrix(gains, period: float, delay: float) -> np.ndarray:
     ``gains``: (k0, k1, k2) in 1/s^3, 1/s^2, 1/s."""
     k = np.asarray(gains, dtype=float).reshape(3)
     m, f = delay_split(period, delay)
-    phi, _ = _held_input_response(period)
-    late_phi, late_gamma = _held_input_response((1.0 - f) * period)   # v_(k-m), at the end
-    _, early_gamma = _held_input_response(f * period)                # v_(k-m-1), first
+    phi, _ = _held_input_response(float(period))
+    late_phi, late_gamma = _held_input_response(float((1.0 - f) * period))  # v_(k-m), last
+    _, early_gamma = _held_input_response(float(f * period))               # v_(k-m-1), first
     early_gamma = late_phi @ early_gamma
     size = 3 + m + 1
     matrix = np.zeros((size, size))
