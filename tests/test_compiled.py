@@ -62,17 +62,7 @@ SCENARIOS = sorted(p.name[:-5] for p in (resources.files("closedchain") / "scena
                    if p.name.endswith(".toml"))
 
 
-@pytest.fixture(scope="module", autouse=True)
-def compile_settings(tmp_path_factory):
-    """-O0 and a fresh cache folder unless the environment chooses (module docstring)."""
-    patch = pytest.MonkeyPatch()
-    if not os.environ.get("CLOSEDCHAIN_CACHE_DIR"):
-        # one folder per pytest session, shared by test_compiled.py and test_sweep.py
-        patch.setenv("CLOSEDCHAIN_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache"))
-    if not os.environ.get("CLOSEDCHAIN_CFLAGS"):
-        patch.setenv("CLOSEDCHAIN_CFLAGS", "-O0")
-    yield
-    patch.undo()
+from _compile_env import compile_settings  # noqa: E402,F401  (autouse: -O0, shared cache)
 
 
 # ------------------------------------------------------------------ mechanisms and states

@@ -12,7 +12,6 @@ import argparse
 import dataclasses
 import json
 import math
-import os
 import tomllib
 from importlib import resources
 
@@ -40,16 +39,7 @@ SWEEP_LINE = SCENARIOS / "sweep_line.toml"
 RTOL_METRICS = 1e-9
 
 
-@pytest.fixture(scope="module", autouse=True)
-def compile_settings(tmp_path_factory):
-    patch = pytest.MonkeyPatch()
-    if not os.environ.get("CLOSEDCHAIN_CACHE_DIR"):
-        # one folder per pytest session, shared by test_compiled.py and test_sweep.py
-        patch.setenv("CLOSEDCHAIN_CACHE_DIR", str(tmp_path_factory.getbasetemp() / "cache"))
-    if not os.environ.get("CLOSEDCHAIN_CFLAGS"):
-        patch.setenv("CLOSEDCHAIN_CFLAGS", "-O0")
-    yield
-    patch.undo()
+from _compile_env import compile_settings  # noqa: E402,F401  (autouse: -O0, shared cache)
 
 
 def _document(duration: float = 0.2, source=SWEEP_LINE, **sweep) -> dict:
