@@ -355,7 +355,8 @@ def main(argv: list[str] | None = None) -> int:
     handler = {"reproduce": _reproduce, "simulate": _simulate, "validate": _validate,
                "compare": _compare, "animate": _animate, "sweep": run_sweep_command}[args.command]
     try:
-        with interrupts.sigint_guard(), contextlib.ExitStack() as stack:
+        with interrupts.sigint_guard(ignore_after=argv is None), \
+                contextlib.ExitStack() as stack:
             if getattr(args, "out", None) is not None:      # before any work, not after it
                 inputs = [getattr(args, name) for name in ("config", "run_dir")
                           if getattr(args, name, None) is not None]

@@ -17,10 +17,12 @@ import threading
 __all__ = ["check", "clear", "sigint_guard"]
 
 _pending = threading.Event()
+_seen = threading.Event()          # a Ctrl-C came during the guarded command (not cleared)
 
 
 def _handler(signum, frame):
     _pending.set()
+    _seen.set()
     raise KeyboardInterrupt
 
 
@@ -36,10 +38,17 @@ def clear() -> None:
 
 
 @contextlib.contextmanager
-def sigint_guard():
+def sigint_guard(*, ignore_after: bool = False):
     """Install the handler for the duration of a command, where SIGINT has Python's own
-    handler (not where it is ignored, as for a background job, or in another thread)."""
+    handler (not where it is ignored, as for a background job, or in another thread).
+
+    ``ignore_after`` (the command-line entry point, about to exit with 130): after a Ctrl-C
+    the command has handled, SIGINT is ignored from the guard's end on, and CPython's
+    "unhandled KeyboardInterrupt" mark is taken back (:func:`_forget_unhandled`).
+    Measured: 3 of 15 interrupted pre-run checks exited with status -2, after the one-line
+    message, because of that mark."""
     clear()
+    _seen.clear()
     if (threading.current_thread() is not threading.main_thread()
             or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
         yield
@@ -48,5 +57,21 @@ def sigint_guard():
     try:
         yield
     finally:
-        signal.signal(signal.SIGINT, previous)
+        handled = ignore_after and _seen.is_set()
+        signal.signal(signal.SIGINT, signal.SIG_IGN if handled else previous)
+        if handled:
+            _forget_unhandled()
         clear()
+
+
+def _forget_unhandled() -> None:
+    """Clear CPython's ``_Py_UnhandledKeyboardInterrupt``. The interpreter sets it whenever
+    a KeyboardInterrupt leaves code that C evaluates with ``PyRun_*`` (CasADi's bindings
+    do), even when Python code then catches it, and at exit it then kills itself with
+    SIGINT (status -2) instead of returning the command's 130. No-op where the symbol is
+    absent (another interpreter)."""
+    try:
+        import ctypes
+        ctypes.c_int.in_dll(ctypes.pythonapi, "_Py_UnhandledKeyboardInterrupt").value = 0
+    except (ImportError, ValueError, AttributeError, OSError):
+        pass
