@@ -13,7 +13,7 @@ import pytest
 
 import closedchain as cc
 import closedchain.interfaces.cli as cli
-import closedchain.interfaces.sweep_cli as sweep_cli
+import closedchain.analysis.sweep as sweep_module
 import closedchain.analysis.comparison as comparison_module
 import closedchain.analysis.reproduction as reproduction_module
 import closedchain.analysis.scenario as scenario_module
@@ -199,7 +199,7 @@ def test_jobs_beyond_the_cores_are_capped_with_a_note(tmp_path, capsys, monkeypa
         seen["workers"] = kwargs["workers"]
         raise ConfigError("stop here")
     # the CLI imports its work functions when a command runs: patch them where they live
-    module = {"run_sweep": sweep_cli, "run_reproduction": reproduction_module,
+    module = {"run_sweep": sweep_module, "run_reproduction": reproduction_module,
               "run_comparison": comparison_module}[target]
     monkeypatch.setattr(module, target, work)
     assert main([*command, "--out", str(tmp_path / "out"), option, "100000", "--quiet"]) == 2
@@ -269,8 +269,8 @@ def test_flags_that_would_be_ignored_are_errors(tmp_path, capsys, monkeypatch):
 
 def test_casadi_numpy_mode_is_explicit():
     """Issue 12: CasADi >= 3.7.2 warns (FutureWarning) at a numpy function on a CasADi
-    value unless a numpy mode is chosen. Importing closedchain chooses it (legacy, -1)
-    when the user has not, so np.sin of a DM is silent even with FutureWarning as an
+    value unless a numpy mode is chosen. Importing a numerical layer (closedchain.model,
+    which every other numerical layer imports) chooses it (legacy, -1) when the user has not, so np.sin of a DM is silent even with FutureWarning as an
     error; a fresh interpreter where the user chose mode 1 first keeps it."""
     import subprocess
     import sys
@@ -278,14 +278,14 @@ def test_casadi_numpy_mode_is_explicit():
 
     import casadi as ca
 
-    import closedchain  # noqa: F401
+    import closedchain.model  # noqa: F401
     if not hasattr(ca.GlobalOptions, "getNumpyMode"):
         pytest.skip("CasADi before 3.7.2 has one numpy behaviour and no warning")
     assert ca.GlobalOptions.getNumpyMode() != 0
     with warnings.catch_warnings():
         warnings.simplefilter("error", FutureWarning)
         assert np.asarray(np.sin(ca.DM(0.5))).item() == pytest.approx(np.sin(0.5), rel=1e-15)
-    code = ("import casadi as ca; ca.GlobalOptions.setNumpyMode(1); import closedchain; "
+    code = ("import casadi as ca; ca.GlobalOptions.setNumpyMode(1); import closedchain.model; "
             "print(ca.GlobalOptions.getNumpyMode())")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120, check=True).stdout

@@ -171,16 +171,16 @@ def test_an_unwritable_out_is_refused_before_any_work(tmp_path, capsys, monkeypa
     import closedchain.analysis.scenario as scenario_module
     import closedchain.analysis.validation as validation
     import closedchain.interfaces.animate as animate
-    import closedchain.interfaces.sweep_cli as sweep_cli
+    import closedchain.analysis.sweep as sweep
 
     def work(*args, **kwargs):
         raise AssertionError("the command started its work before checking --out")
     # the CLI imports its work functions when a command runs: patch them where they live
     for module, name in ((reproduction, "run_reproduction"), (validation, "run_validation"),
                          (comparison, "run_comparison"), (scenario_module, "run_scenario"),
-                         (animate, "animate_run"), (sweep_cli, "run_sweep"),
+                         (animate, "animate_run"), (sweep, "run_sweep"),
                          (config, "load_scenario"), (config, "read_toml"),
-                         (sweep_cli, "load_sweep")):
+                         (sweep, "load_sweep")):
         monkeypatch.setattr(module, name, work)
     blocker = tmp_path / "afile"
     blocker.write_text("not a folder")

@@ -169,3 +169,44 @@ def test_simulate_on_mujoco_from_the_command_line(tmp_path):
     assert header == [*PAPER_COLUMNS, "closure_error"]
     table = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
     assert table.shape == (51, len(header)) and table[:, -1].max() < 1e-5   # closed: < 10 um
+
+
+def test_help_imports_no_numerical_code():
+    """Issue 12: ``closedchain --help`` took a second because the CLI imported numpy,
+    CasADi and matplotlib eagerly. The package loads lazily (PEP 562) and the commands
+    import their layers when they run; a fresh interpreter that parses ``--help`` has
+    imported none of them (a module check, not a timing)."""
+    import subprocess
+    import sys
+    code = ("import sys\nfrom closedchain.interfaces.cli import main\n"
+            "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+            "print(sorted(m for m in ('numpy', 'casadi', 'matplotlib', 'scipy', 'tqdm') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, check=True).stdout
+    assert out.strip().splitlines()[-1] == "[]"
+
+
+def test_the_lazy_package_exports_every_public_name():
+    """``from closedchain import X`` for every name of ``__all__`` gives the object of the
+    layer that defines it (the lazy table and ``__all__`` cannot drift apart)."""
+    import importlib
+
+    import closedchain
+    for name in closedchain.__all__:
+        value = getattr(closedchain, name)
+        module = importlib.import_module(value.__module__)
+        assert value is getattr(module, name) or value is getattr(module, value.__name__)
+    with pytest.raises(AttributeError, match="no attribute 'Nope'"):
+        closedchain.Nope  # noqa: B018
+
+
+def test_the_run_bar_shows_the_real_total_from_its_first_frame(capsys):
+    """Issue 12: the progress bar first showed ``0/1`` and then ``0/39``. The bar is drawn
+    at the first report, with that report's total."""
+    from closedchain.interfaces.progress import run_bar
+    with run_bar("reproduce", False) as progress:
+        progress("line", 0, 39)
+        progress("line", 1, 39)
+    err = capsys.readouterr().err
+    assert "0/39" in err and "1/39" in err and "/1 " not in err and "0/1|" not in err

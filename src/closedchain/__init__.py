@@ -15,24 +15,38 @@ simulation -> control -> model):
   :class:`CompiledClosedLoop`, :func:`simulate_compiled`
 """
 
-import casadi as _casadi
+import importlib as _importlib
 
-try:   # numpy functions on CasADi values keep CasADi 3.7's behaviour, said once and explicitly
-    if _casadi.GlobalOptions.getNumpyMode() == 0:   # CasADi >= 3.7.2 warns unless a mode is
-        _casadi.GlobalOptions.setNumpyMode(-1)      # chosen; a mode the user chose is kept
-except AttributeError:                              # older CasADi: that behaviour is the only one
-    pass
+#: Where each public name lives. The package loads lazily (PEP 562): ``import closedchain``
+#: and the CLI's ``--help`` import no numerical code; ``closedchain.Mechanism`` or ``from
+#: closedchain import Mechanism`` imports its layer on first use.
+_HOMES = {
+    "control": ("CompiledController", "CompiledLaw", "ConstantForce", "ConstantSetpoint",
+                "ExtendedSystem", "LinearizingFeedback", "OuterLoop",
+                "TrajectoryForceController", "io_linearize"),
+    "errors": ("ClosedChainError", "ConfigError", "Interrupted", "ParameterError", "ShapeError",
+               "SingularConfigurationError", "UnreachableError"),
+    "model": ("Arm", "FiveBar", "Grasp", "GraspKind", "Link", "Mechanism", "PointObject",
+              "RigidObject", "TwoLinkArm", "constrained_dynamics"),
+    "simulation": ("CompiledClosedLoop", "ReducedPlant", "SimulationResult", "simulate",
+                   "simulate_compiled"),
+    "trajectories": ("CallableTrajectory", "Circle", "FigureEight", "Hold", "Line", "Turning"),
+}
+_HOME_OF = {name: module for module, names in _HOMES.items() for name in names}
 
-from .control import (CompiledController, CompiledLaw, ConstantForce, ConstantSetpoint,
-                      ExtendedSystem, LinearizingFeedback, OuterLoop, TrajectoryForceController,
-                      io_linearize)
-from .errors import (ClosedChainError, ConfigError, Interrupted, ParameterError, ShapeError,
-                     SingularConfigurationError, UnreachableError)
-from .model import (Arm, FiveBar, Grasp, GraspKind, Link, Mechanism, PointObject, RigidObject,
-                    TwoLinkArm, constrained_dynamics)
-from .simulation import (CompiledClosedLoop, ReducedPlant, SimulationResult, simulate,
-                         simulate_compiled)
-from .trajectories import CallableTrajectory, Circle, FigureEight, Hold, Line, Turning
+
+def __getattr__(name: str):
+    module = _HOME_OF.get(name)
+    if module is None:
+        raise AttributeError(f"module 'closedchain' has no attribute {name!r}")
+    value = getattr(_importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(__all__))
+
 
 __all__ = [
     "Arm", "CallableTrajectory", "Circle", "ClosedChainError", "CompiledClosedLoop",

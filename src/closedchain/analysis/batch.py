@@ -92,8 +92,16 @@ def run_many_calls(jobs: dict[str, tuple[Callable, object]], *, workers: int | N
                     progress(futures[future], len(runs), len(jobs))
         except KeyboardInterrupt:
             processes = list((getattr(pool, "_processes", None) or {}).values())
+            # shutdown(wait=False) forgets its manager thread, so the finally's shutdown
+            # cannot join it; left running, it closes its wake-up pipe while the
+            # interpreter's exit hook writes to it ("Exception ignored ... Bad file
+            # descriptor" after the one-line message, 1 run in ~30). Join it here, once
+            # the workers are gone and it has seen the pool break.
+            manager = getattr(pool, "_executor_manager_thread", None)
             pool.shutdown(wait=False, cancel_futures=True)
             stop_workers(processes)
+            if manager is not None:
+                manager.join(STOP_GRACE)
             raise Interrupted(runs, len(jobs)) from None
         finally:
             pool.shutdown(wait=True, cancel_futures=True)

@@ -1,5 +1,7 @@
 """Controllers: the general linearization routine, the paper's feedback and outer loop."""
 
+from .. import _casadi_setup  # noqa: F401  (CasADi's numpy mode, chosen explicitly)
+
 from .compiled import CompiledController, CompiledLaw
 from .controller import (ConstantForce, ControlOutput, Controller, TrajectoryForceController,
                          condition_number)

@@ -19,7 +19,6 @@ import contextlib
 import csv
 import sys
 import time
-from importlib import metadata
 from pathlib import Path
 
 from ..errors import ClosedChainError, ConfigError, Interrupted, ParameterError, is_interrupt
@@ -44,13 +43,24 @@ def _add_out(parser: argparse.ArgumentParser, what: str = "output folder") -> No
                         help="replace an existing --out whole (default: refuse it unless empty)")
 
 
+class _Version(argparse.Action):
+    """``--version``: the installed distribution's version, read only when asked for
+    (importlib.metadata is a tenth of a second of ``--help``)."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from importlib import metadata
+        parser.exit(message=f"closedchain {metadata.version('closedchain')}\n")
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="closedchain",
         description="Trajectory and interaction-force control of closed kinematic chains "
                     "(Yun & Kumar 1991).")
-    parser.add_argument("--version", action="version",
-                        version=f"closedchain {metadata.version('closedchain')}")
+    parser.add_argument("--version", action=_Version, help="show the version and exit")
     commands = parser.add_subparsers(dest="command", required=True)
     reproduce = commands.add_parser("reproduce", help="run the paper's Section IV and write a report")
     _add_out(reproduce)
@@ -94,6 +104,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _versions() -> dict[str, str]:
+    from importlib import metadata
     names = ("closedchain", "numpy", "scipy", "casadi", "control")
     return {name: metadata.version(name) for name in names}
 
@@ -137,9 +148,8 @@ def _reproduce(args) -> int:
     from .plots import paper_figures
     check_jobs(args)
     start = time.perf_counter()
-    bar, progress = _run_bar("reproduce", args.quiet)
     try:
-        with bar:
+        with _run_bar("reproduce", args.quiet) as progress:
             reproduction = run_reproduction(workers=args.jobs, progress=progress)
     except Interrupted as interrupt:
         return _interrupted(args, interrupt, _write_finished_runs(interrupt.finished),
@@ -211,9 +221,8 @@ def _validate(args) -> int:
             if scenario.name in scenarios:
                 raise ParameterError(f"{path}: scenario name {scenario.name!r} given twice")
             scenarios[scenario.name] = scenario
-    bar, progress = _run_bar("validate", args.quiet)
     try:
-        with bar:
+        with _run_bar("validate", args.quiet) as progress:
             validation = run_validation(scenarios, plants=plants, workers=args.jobs,
                                         progress=progress)
     except Interrupted as interrupt:
@@ -244,9 +253,8 @@ def _compare(args) -> int:
     start = time.perf_counter()
     grid = dict(masses=(1.0, 20.0), periods=(1e-3, 5e-3, 20e-3), delays=(0.0, 2e-3)) if \
         args.quick else {}
-    bar, progress = _run_bar("compare", args.quiet)
     try:
-        with bar:
+        with _run_bar("compare", args.quiet) as progress:
             comparison = run_comparison(cases=plan_cases(**grid), workers=args.jobs,
                                         progress=progress)
     except Interrupted as interrupt:

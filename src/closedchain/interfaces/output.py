@@ -26,10 +26,12 @@ import shutil
 import sys
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from ..analysis.config import scenario_document
-from ..analysis.scenario import ScenarioRun
 from ..errors import ConfigError
+
+if TYPE_CHECKING:  # the analysis layer is imported where it is used: ``--help`` stays light
+    from ..analysis.scenario import ScenarioRun
 
 __all__ = ["check_jobs", "check_output", "output_lock", "scenario_json", "staged_output", "write_json",
            "write_run"]
@@ -182,7 +184,7 @@ def write_json(path: Path, data) -> None:
     path.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
 
 
-def write_run(folder: Path, run: ScenarioRun) -> None:
+def write_run(folder: Path, run: "ScenarioRun") -> None:
     """``timeseries.csv`` and ``metrics.json`` (metrics + the scenario) of one run."""
     folder.mkdir(parents=True, exist_ok=True)
     run.result.write_csv(folder / "timeseries.csv")
@@ -192,6 +194,7 @@ def write_run(folder: Path, run: ScenarioRun) -> None:
 def scenario_json(scenario) -> dict:
     """The scenario as its file's document (it round-trips), or its name and why not where a
     part of it (a Python callable trajectory) has no file form."""
+    from ..analysis.config import scenario_document
     try:
         return scenario_document(scenario)
     except ConfigError as error:

@@ -10,35 +10,46 @@ from . import interrupts
 __all__ = ["run_bar", "sample_bar"]
 
 
-def run_bar(description: str, quiet: bool):
-    """A tqdm bar and a ``progress(name, done, total)`` callback that drives it."""
-    from tqdm import tqdm
-    bar = tqdm(total=1, desc=description, unit="run", disable=quiet, file=sys.stderr)
+@contextlib.contextmanager
+def _lazy_bar(description: str, quiet: bool, unit: str, **options):
+    """A tqdm bar drawn at the first progress report, with that report's total: an error
+    raised before the work starts stays one line, and the bar never shows a placeholder
+    total (``0/1`` before ``0/39``). Yields ``bar_for(total)``, which makes or returns it."""
+    bars = []
 
-    def progress(name, done, total):
-        interrupts.check()
-        bar.total = total
-        bar.n = done
-        bar.set_postfix_str(name)
-        bar.refresh()
-    return bar, progress
+    def bar_for(total):
+        if not bars:
+            from tqdm import tqdm
+            bars.append(tqdm(total=total, desc=description, unit=unit, disable=quiet,
+                             file=sys.stderr, **options))
+        return bars[0]
+    try:
+        yield bar_for
+    finally:
+        if bars:
+            bars[0].close()
+
+
+@contextlib.contextmanager
+def run_bar(description: str, quiet: bool):
+    """A ``progress(name, done, total)`` callback (runs of a study) that drives a bar."""
+    with _lazy_bar(description, quiet, "run") as bar_for:
+        def progress(name, done, total):
+            interrupts.check()
+            bar = bar_for(total)
+            bar.total = total
+            bar.n = done
+            bar.set_postfix_str(name)
+            bar.refresh()
+        yield progress
 
 
 @contextlib.contextmanager
 def sample_bar(description: str, quiet: bool):
-    """A ``progress(done, total)`` callback whose tqdm bar (control samples) is drawn at
-    the first sample, so that an error raised before the run starts stays one line."""
-    bars = []
-
-    def progress(done, total):
-        interrupts.check()           # a Ctrl-C that CasADi swallowed
-        if not bars:
-            from tqdm import tqdm
-            bars.append(tqdm(total=total, desc=description, unit="sample", disable=quiet,
-                             file=sys.stderr, mininterval=0.2))
-        bars[0].update(done - bars[0].n)
-    try:
+    """A ``progress(done, total)`` callback whose bar counts control samples."""
+    with _lazy_bar(description, quiet, "sample", mininterval=0.2) as bar_for:
+        def progress(done, total):
+            interrupts.check()           # a Ctrl-C that CasADi swallowed
+            bar = bar_for(total)
+            bar.update(done - bar.n)
         yield progress
-    finally:
-        if bars:
-            bars[0].close()

@@ -35,13 +35,9 @@ import sys
 import time
 from pathlib import Path
 
-from tqdm import tqdm
-
-from ..analysis.sweep import METRICS, PERCENTILES, columns, load_sweep, run_sweep, summarize
 from ..errors import ConfigError, Interrupted, MissingDependencyError
 from . import interrupts
 from .output import check_jobs, check_output, scenario_json, staged_output, write_json
-from .sweep_plots import sensitivity_figure, sweep_figure
 
 __all__ = ["TABLE_FORMATS", "add_sweep_parser", "run_sweep_command", "write_csv",
            "write_parquet"]
@@ -129,6 +125,7 @@ def _by(counts: dict) -> str:
 
 
 def _report(name: str, summary: dict, args, elapsed: float, names: dict) -> str:
+    from ..analysis.sweep import METRICS, PERCENTILES
     lines = [f"# Monte Carlo sweep: {name}", "",
              f"{summary['runs']} rollouts, seed {args.seed}, scheduler `{args.scheduler}`, "
              f"{elapsed:.1f} s wall time.", "",
@@ -179,6 +176,7 @@ def _interrupted(args, interrupt: Interrupted, scenario, table: str, force: bool
                  elapsed: float) -> int:
     """Ctrl-C: the finished runs' rows and their summary (``interrupted``, ``runs_planned``)
     written (no figures or report: they describe every run), one line, exit status 130."""
+    from ..analysis.sweep import columns, summarize
     interrupts.clear()
     rows, total = interrupt.finished, interrupt.total
     where = "nothing written"
@@ -198,7 +196,14 @@ def _interrupted(args, interrupt: Interrupted, scenario, table: str, force: bool
 
 
 def run_sweep_command(args) -> int:
-    """Run the ``sweep`` subcommand; returns the exit status (ConfigError on bad input)."""
+    """Run the ``sweep`` subcommand; returns the exit status (ConfigError on bad input).
+
+    The analysis layer and the figures are imported here, not at module level, so that
+    ``closedchain --help`` and the other commands' parsing stay light."""
+    from ..analysis.sweep import columns, load_sweep, run_sweep, summarize
+    from tqdm import tqdm
+
+    from .sweep_plots import sensitivity_figure, sweep_figure
     if isinstance(args.n, bool) or not isinstance(args.n, int) or args.n < 1:
         raise ConfigError(f"--n {args.n!r}: expected a positive integer")
     check_jobs(args, "--workers", "workers")

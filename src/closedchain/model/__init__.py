@@ -8,6 +8,8 @@
   mechanism()`` is its general description.
 """
 
+from .. import _casadi_setup  # noqa: F401  (CasADi's numpy mode, chosen explicitly)
+
 from .arm import TwoLinkArm
 from .closure import Chart
 from .dynamics import chain_dynamics, constrained_dynamics

@@ -1,5 +1,7 @@
 """Plants and the sampled-data closed loop."""
 
+from .. import _casadi_setup  # noqa: F401  (CasADi's numpy mode, chosen explicitly)
+
 from .compiled_loop import CompiledClosedLoop, simulate_compiled
 from .plant import Observation, Plant, rk4_period, saturated_torque
 from .reduced_plant import ReducedPlant, ReducedPlantData
