@@ -65,7 +65,7 @@ def test_every_claim_is_in_the_report_with_its_verdict(reproduction):
     expected = {"S3-1": "holds", "S4B-1": "does not hold", "L-1": "holds", "L-2": "does not hold",
                 "L-3": "holds", "L-4": "holds", "L-5": "does not hold", "L-6": "holds",
                 "C-1": "holds", "C-2": "holds", "C-3": "holds", "C-4": "holds",
-                "M-1": "does not hold", "M-2": "does not hold", "M-3": "holds"}
+                "M-1": "does not hold", "M-2": "does not hold", "M-3": "does not hold"}
     assert {k: v["verdict"] for k, v in claims.items()} == expected
 
 
@@ -84,7 +84,12 @@ def test_line_claims(reproduction):
     assert 0.43 <= c["L-2"]["values"]["settle_time_position_s"] <= 0.52   # regression (0.472)
     assert 3.0e-3 <= c["L-2"]["values"]["error_at_third_m"] <= 5.0e-3     # regression (3.97 mm)
     assert c["L-3"]["values"]["final_position_error_m"] < VIRTUALLY_ZERO
+    # steady state judged over the last 0.1 s, not one sample: the worst of them is no
+    # smaller than the last one, and still "virtually zero"
+    steady = c["L-3"]["values"]["steady_state_max_error_m"]
+    assert c["L-3"]["values"]["final_position_error_m"] <= steady < VIRTUALLY_ZERO
     assert c["L-4"]["values"]["early_peak_Nm"] == pytest.approx(150.0)   # the torque limit
+    assert c["L-4"]["values"]["torque_limit_Nm"] == 150.0                # the scenario's
     assert c["L-4"]["values"]["late_peak_Nm"] < 75.0
     assert c["L-5"]["values"]["saturated_joints"] == [2, 3]
     assert c["L-5"]["values"]["joint1_any_mode"] is False
@@ -124,6 +129,10 @@ def test_mass_claims(reproduction):
     assert len(ratios) == 7 and all(1.0 <= r <= 1.35 for r in ratios)
     assert max(ratios) / min(ratios) < 1.1
     assert c["M-3"]["values"]["grows_with_heavier"] is True
+    # issue 12: the lighter loads contradict "grows with the perturbation": the 1 kg run
+    # (-90 %) has a smaller transient than the 9 kg run (-10 %), so the verdict fails
+    lighter = c["M-3"]["values"]["early_force_lighter_N"]
+    assert c["M-3"]["values"]["grows_with_lighter_error"] is False and lighter[0] < lighter[-1]
     # The force channel is exact whatever the mass: without torque limit the force error only
     # comes from the 1 ms hold (< 1 N), while the saturated runs see ~100 N.
     assert c["M-3"]["values"]["unlimited_force_error_max_N"] < 1.0

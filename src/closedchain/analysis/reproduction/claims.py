@@ -20,6 +20,7 @@ from .study import PAPER_MASSES, Reproduction, early_force_error, saturated_join
 __all__ = ["Claim", "evaluate_claims", "force_step_ratio", "third_order_deviation"]
 
 VIRTUALLY_ZERO = 1e-4        # m: "virtually zero" steady-state error (0.1 mm)
+STEADY_WINDOW = 0.1          # s: the end of the run over which "steady state" is judged
 FORCE_HELD = 0.01 * np.hypot(1.0, 1.5)   # N: "maintained" = within 1 % of |F_I,d|
 INSENSITIVE = 1e-3           # m: "insensitive" = tracking error after 0.5 s below 1 mm
 RATE_TOLERANCE = 0.01        # relative: per-sample force-error ratio within 1 % of 1 - k_F h
@@ -122,6 +123,9 @@ def _line_claims(rep: Reproduction) -> list[Claim]:
     at_third = float(result.position_error[np.argmin(np.abs(result.time - 1.0 / 3.0))])
     early = float(np.max(np.abs(result.torque[result.time < 0.1])))
     late = float(np.max(np.abs(result.torque[result.time >= 0.5])))
+    limit = float(np.min(run.scenario.torque_limit))
+    steady_from = float(result.time[-1]) - STEADY_WINDOW
+    steady = float(np.max(result.position_error[result.time >= steady_from - 1e-12]))
     joints = saturated_joints(run)
     modes = rep.assembly_rows()
     joint1_any_mode = any(1 in row["saturated_joints"] for row in modes)
@@ -142,16 +146,22 @@ def _line_claims(rep: Reproduction) -> list[Claim]:
               "scale of Fig. 4, but above 1 mm.",
               {"settle_time_position_s": m["settle_time_position_s"], "error_at_third_m": at_third}),
         Claim("L-3", "Sec. IV.C", "The steady-state error is virtually zero.",
-              f"|p - p_d| at t = 1 s: {1e6 * m['final_position_error_m']:.1f} um "
-              f"(max after 0.5 s: {1e3 * m['tracking_max_after_0.5s_m']:.2f} mm)",
-              _verdict(m["final_position_error_m"] < VIRTUALLY_ZERO),
-              f"Criterion: final error below {1e3 * VIRTUALLY_ZERO:.1f} mm.",
-              {"final_position_error_m": m["final_position_error_m"]}),
+              f"max |p - p_d| over the last {STEADY_WINDOW:g} s (t >= {steady_from:.2f} s): "
+              f"{1e6 * steady:.1f} um (at t = 1 s: {1e6 * m['final_position_error_m']:.1f} um; "
+              f"max after 0.5 s: {1e3 * m['tracking_max_after_0.5s_m']:.2f} mm)",
+              _verdict(steady < VIRTUALLY_ZERO),
+              f"Criterion: every sample of the last {STEADY_WINDOW:g} s below "
+              f"{1e3 * VIRTUALLY_ZERO:.1f} mm (not one final sample).",
+              {"final_position_error_m": m["final_position_error_m"],
+               "steady_state_max_error_m": steady}),
         Claim("L-4", "Sec. IV.C, Figs. 7-8",
               "Since the system starts from rest, the torque requirements are initially high.",
               f"max |tau| = {early:.0f} N m for t < 0.1 s, {late:.0f} N m after 0.5 s",
-              _verdict(early > 2.0 * late), "Criterion: early peak more than twice the late peak.",
-              {"early_peak_Nm": early, "late_peak_Nm": late}),
+              _verdict(early >= limit * (1.0 - 1e-9) and early > 2.0 * late),
+              f"Criterion: the early demand reaches the {limit:g} N m torque limit (the "
+              "actuators saturate) and is more than twice the late peak; a large early peak "
+              "alone would hold for any start from rest.",
+              {"early_peak_Nm": early, "late_peak_Nm": late, "torque_limit_Nm": limit}),
         Claim("L-5", "Sec. IV.C, Fig. 7", "The torque at joint 1 saturates at 150 N m.",
               f"saturated joints: {joints}; peak |tau1| = {m['peak_torque_Nm'][0]:.1f} N m",
               _verdict(1 in joints),
@@ -232,6 +242,9 @@ def _mass_claims(rep: Reproduction) -> list[Claim]:
     early = [r["force_error_max_first_0.1s_N"] for r in heavier]
     grows_heavier = all(b > a for a, b in zip(early, early[1:]))
     light_early = [r["force_error_max_first_0.1s_N"] for r in lighter]
+    # lighter rows in increasing mass: a transient growing with the perturbation falls
+    grows_lighter = all(b < a for a, b in zip(light_early, light_early[1:]))
+    light_masses = ", ".join(f"{r['plant_mass_kg']:g}" for r in lighter)
     unlimited = max(r["unlimited_force_error_max_N"] for p in rows for r in rows[p])
     scenario = rep.runs["line"].scenario
     k0, _, k2 = scenario.outer_loop.position_gains
@@ -278,12 +291,15 @@ def _mass_claims(rep: Reproduction) -> list[Claim]:
               f"circle, max |F_I - F_I,d| for t < 0.1 s: "
               f"{_mass_list(rows['circle'])}; "
               f"without torque limit at most {unlimited:.2f} N for any mass",
-              _verdict(grows_heavier),
-              "Holds for heavier loads; lighter loads give a smaller transient "
-              f"({', '.join(f'{v:.0f}' for v in light_early)} N), so the transient tracks the load "
-              "mass, not the size of the error. The force channel is exactly linearized whatever "
-              "the mass (F_I = D tau is purely kinematic): the transient comes from the torque "
-              "saturation, and vanishes without the limit.",
+              _verdict(grows_heavier and grows_lighter),
+              "Does not hold as stated: heavier loads give larger transients, but lighter loads "
+              f"give smaller ones ({', '.join(f'{v:.0f}' for v in light_early)} N for "
+              f"{light_masses} kg), so the transient "
+              "tracks the load mass, not the size of the perturbation. Nor is the mass error its "
+              "cause: the force channel is exactly linearized whatever the mass (F_I = D tau is "
+              "purely kinematic); the transient comes from the torque saturation, and vanishes "
+              "without the limit.",
               {"early_force_heavier_N": early, "grows_with_heavier": grows_heavier,
+               "early_force_lighter_N": light_early, "grows_with_lighter_error": grows_lighter,
                "unlimited_force_error_max_N": unlimited}),
     ]
