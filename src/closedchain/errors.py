@@ -14,6 +14,7 @@ __all__ = [
     "UnreachableError",
     "SingularConfigurationError",
     "ConfigError",
+    "UrdfError",
     "MissingDependencyError",
     "Interrupted",
     "is_interrupt",
@@ -42,6 +43,11 @@ class SingularConfigurationError(ClosedChainError, RuntimeError):
 
 class ConfigError(ClosedChainError, ValueError):
     """A scenario file has an unknown key, a wrong type or a bad value."""
+
+
+class UrdfError(ClosedChainError, ValueError):
+    """A URDF file, or the chain asked of it, is not what an arm needs (missing file or
+    link, no serial chain, an unsupported joint type, a missing inertial, a bad lock)."""
 
 
 class MissingDependencyError(ClosedChainError, ImportError):

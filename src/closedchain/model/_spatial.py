@@ -1,0 +1,233 @@
+"""Spatial-vector dynamics of a fixed-base serial chain, as CasADi graphs.
+
+Featherstone, "Rigid Body Dynamics Algorithms" (Springer, 2008): the recursive
+Newton-Euler algorithm (RNEA, Table 5.1) for inverse dynamics and the bias forces, the
+composite-rigid-body algorithm (CRBA, Table 6.2) for the joint-space mass matrix, and
+the tip's Jacobian and acceleration drift from the same forward pass (Sec. 4.1, 2.9).
+
+Spatial vectors are kept as pairs of 3-vectors in the moving body's frame, in
+Featherstone's order: a motion vector is (angular w, linear v of the frame's origin), a
+force vector (moment n about the origin, force f); a spatial inertia is (mass m, first
+moment h = m c (3,), rotational inertia I (3, 3) about the origin). Each 6x6 product of
+the book is written out on these pairs, so that the fixed, numeric joint placements
+multiply out in the graph (exact zeros and ones of a placement drop their operations).
+
+Every function takes a :class:`._urdf_parse.SerialChain`, the base's rotation (3, 3)
+and position (3,) in the world (numbers) and joint vectors as CasADi SX or MX columns
+(n, 1); it returns CasADi expressions of the same type.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["bias_and_inverse_dynamics", "crba", "tip_kinematics"]
+
+
+def _entries(x, shape):
+    """Entries of a numpy array as Python floats (a numpy scalar times a CasADi symbol would
+    become a numpy object array), of a CasADi matrix as its 1x1 elements."""
+    if isinstance(x, np.ndarray):
+        return x.astype(float).tolist()
+    if len(shape) == 1:
+        return [x[i] for i in range(shape[0])]
+    return [[x[i, j] for j in range(shape[1])] for i in range(shape[0])]
+
+
+def _cross(a, b):
+    """a x b for 3-vectors (numpy or CasADi), written out so constants multiply out."""
+    a, b = _entries(a, (3,)), _entries(b, (3,))
+    return ca.vertcat(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                      a[0] * b[1] - a[1] * b[0])
+
+
+def _dot(a, b):
+    a, b = _entries(a, (3,)), _entries(b, (3,))
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _mul(matrix, vector):
+    """(3, 3) @ (3,) with entries multiplied out (numpy constants drop zero terms)."""
+    m, v = _entries(matrix, (3, 3)), _entries(vector, (3,))
+    return ca.vertcat(*[m[i][0] * v[0] + m[i][1] * v[1] + m[i][2] * v[2] for i in range(3)])
+
+
+def _matmul(a, b):
+    a, b = _entries(a, (3, 3)), _entries(b, (3, 3))
+    return ca.vertcat(*[ca.horzcat(*[a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j]
+                                     for j in range(3)]) for i in range(3)])
+
+
+def _axis_rotation(axis: np.ndarray, q):
+    """Rotation (3, 3) by q about the unit axis (numbers): the coordinate axes explicitly,
+    any other axis by Rodrigues' formula (Featherstone eq. 2.49 for rx, ry, rz)."""
+    c, s = ca.cos(q), ca.sin(q)
+    for index in range(3):
+        if abs(abs(axis[index]) - 1.0) == 0.0:
+            sign = float(axis[index])
+            i, j = (index + 1) % 3, (index + 2) % 3
+            rows = [[None] * 3 for _ in range(3)]
+            rows[index] = [0.0, 0.0, 0.0]
+            rows[index][index] = 1.0
+            for k in range(3):
+                if k != index:
+                    rows[k][index] = 0.0
+                    rows[index][k] = 0.0
+            rows[i][i], rows[j][j] = c, c
+            rows[i][j], rows[j][i] = -sign * s, sign * s
+            return ca.vertcat(*[ca.horzcat(*row) for row in rows])
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return c * ca.DM(np.eye(3) - np.outer(axis, axis)) + s * ca.DM(k) \
+        + ca.DM(np.outer(axis, axis))
+
+
+def _placements(chain, q):
+    """Per body: its frame's rotation R (3, 3) and origin p (3,) in the previous body's
+    frame at q (a URDF joint: the fixed placement, then the joint's motion)."""
+    out = []
+    for i, body in enumerate(chain.bodies):
+        if body.kind == "revolute":
+            out.append((_matmul(body.rotation, _axis_rotation(body.axis, q[i])),
+                        ca.DM(body.translation)))
+        else:
+            out.append((ca.DM(body.rotation),
+                        ca.DM(body.translation) + ca.DM(body.rotation @ body.axis) * q[i]))
+    return out
+
+
+def _forward(chain, placements, q_dot, q_ddot, base_acceleration):
+    """RNEA forward pass (Featherstone Table 5.1, lines 4-9): per body, its velocity (w,
+    v) and spatial acceleration (w', a) in its own frame. ``q_ddot`` may be None (zero);
+    ``base_acceleration`` is the base's spatial linear acceleration (3,) in its frame."""
+    zero = ca.DM.zeros(3, 1)
+    w, v, w_dot, a = zero, zero, zero, base_acceleration
+    motion = []
+    for i, (body, (rotation, p)) in enumerate(zip(chain.bodies, placements)):
+        e = rotation.T
+        s = ca.DM(body.axis)
+        a_parent = a + _cross(w_dot, p)
+        v_parent = v + _cross(w, p)
+        w, v = _mul(e, w), _mul(e, v_parent)
+        w_dot, a = _mul(e, w_dot), _mul(e, a_parent)
+        rate = s * q_dot[i]
+        if body.kind == "revolute":
+            w = w + rate
+            w_dot = w_dot + _cross(w, rate)
+            a = a + _cross(v, rate)
+            if q_ddot is not None:
+                w_dot = w_dot + s * q_ddot[i]
+        else:
+            v = v + rate
+            a = a + _cross(w, rate)
+            if q_ddot is not None:
+                a = a + s * q_ddot[i]
+        motion.append((w, v, w_dot, a))
+    return motion
+
+
+def _inertia_times(body, w, v):
+    """Spatial inertia times the motion (w, v): (I w + h x v, m v - h x w)."""
+    h = body.first_moment
+    return (_mul(body.inertia, w) + _cross(h, v), body.mass * v - _cross(h, w))
+
+
+def bias_and_inverse_dynamics(chain, base_rotation, q, q_dot, q_ddot, gravity):
+    """Joint forces tau (n, 1) (N m or N) = M(q) q_ddot + C(q, q_dot) q_dot + g(q): the
+    RNEA (Featherstone Table 5.1) with the base accelerating at -gravity (world, m/s^2);
+    ``q_ddot = None`` gives the bias forces h = C q_dot + g."""
+    placements = _placements(chain, q)
+    base = -_mul(np.asarray(base_rotation).T, gravity)
+    motion = _forward(chain, placements, q_dot, q_ddot, base)
+    forces = []
+    for body, (w, v, w_dot, a) in zip(chain.bodies, motion):
+        n, f = _inertia_times(body, w_dot, a)
+        hn, hf = _inertia_times(body, w, v)
+        forces.append([n + _cross(w, hn) + _cross(v, hf), f + _cross(w, hf)])
+    tau = [None] * len(chain.bodies)
+    for i in range(len(chain.bodies) - 1, -1, -1):
+        body, (n, f) = chain.bodies[i], forces[i]
+        tau[i] = _dot(body.axis, n if body.kind == "revolute" else f)
+        if i > 0:
+            rotation, p = placements[i]
+            f_parent = _mul(rotation, f)
+            forces[i - 1][0] = forces[i - 1][0] + _mul(rotation, n) + _cross(p, f_parent)
+            forces[i - 1][1] = forces[i - 1][1] + f_parent
+    return ca.vertcat(*tau)
+
+
+def _skew(x):
+    return ca.vertcat(ca.horzcat(0, -x[2], x[1]), ca.horzcat(x[2], 0, -x[0]),
+                      ca.horzcat(-x[1], x[0], 0))
+
+
+def crba(chain, q):
+    """Joint-space mass matrix M(q) (n, n) (kg m^2, kg m, kg): the composite-rigid-body
+    algorithm (Featherstone Table 6.2) on a serial chain; symmetric by construction."""
+    placements = _placements(chain, q)
+    bodies = chain.bodies
+    count = len(bodies)
+    composite = [None] * count
+    m, h, inertia = 0.0, ca.DM.zeros(3, 1), ca.DM.zeros(3, 3)
+    for i in range(count - 1, -1, -1):
+        if i < count - 1:                       # carry the outer composite into frame i
+            rotation, p = placements[i + 1]
+            h_rotated = _mul(rotation, h)
+            p_skew, h_skew = _skew(p), _skew(h_rotated)
+            inertia = (_matmul(_matmul(rotation, inertia), rotation.T)
+                       - _matmul(p_skew, h_skew) - _matmul(h_skew, p_skew)
+                       - m * _matmul(p_skew, p_skew))
+            h = h_rotated + m * p
+        m = m + bodies[i].mass
+        h = h + ca.DM(bodies[i].first_moment)
+        inertia = inertia + ca.DM(bodies[i].inertia)
+        composite[i] = (m, h, inertia)
+    rows = [[None] * count for _ in range(count)]
+    for i in range(count):
+        m, h, inertia = composite[i]
+        s = bodies[i].axis
+        if bodies[i].kind == "revolute":
+            n, f = _mul(inertia, s), _cross(s, h)
+        else:
+            n, f = _cross(h, s), m * ca.DM(s)
+        for j in range(i, -1, -1):
+            if j < i:
+                rotation, p = placements[j + 1]
+                f_parent = _mul(rotation, f)
+                n, f = _mul(rotation, n) + _cross(p, f_parent), f_parent
+            value = _dot(bodies[j].axis, n if bodies[j].kind == "revolute" else f)
+            rows[i][j] = rows[j][i] = value
+    return ca.vertcat(*[ca.horzcat(*row) for row in rows])
+
+
+def tip_kinematics(chain, base_rotation, base_position, q, q_dot=None):
+    """The tip frame in the world: position (3, 1) m, rotation (3, 3), the world-aligned
+    Jacobian (6, n) at the tip point, rows (linear; angular) (Featherstone Sec. 4.1.4 on
+    world-frame joint axes: a revolute column is (z x (p_tip - o_j), z), a prismatic one
+    (z, 0)), and with ``q_dot`` the drift J_dot q_dot (6, 1): the tip point's classical
+    acceleration (m/s^2) and the frame's angular acceleration (rad/s^2) at q_ddot = 0
+    (from the RNEA forward pass, its spatial acceleration made classical, Sec. 2.9)."""
+    placements = _placements(chain, q)
+    rotation, origin = ca.DM(base_rotation), ca.DM(base_position)
+    axes, origins = [], []
+    for body, (r, p) in zip(chain.bodies, placements):
+        origin = origin + _mul(rotation, p)
+        rotation = _matmul(rotation, r)
+        axes.append(_mul(rotation, body.axis))
+        origins.append(origin)
+    r_tip = chain.tip_translation
+    tip = origin + _mul(rotation, r_tip)
+    tip_rotation = _matmul(rotation, chain.tip_rotation)
+    columns = []
+    for body, z, o in zip(chain.bodies, axes, origins):
+        if body.kind == "revolute":
+            columns.append(ca.vertcat(_cross(z, tip - o), z))
+        else:
+            columns.append(ca.vertcat(z, ca.DM.zeros(3, 1)))
+    jacobian = ca.horzcat(*columns)
+    if q_dot is None:
+        return tip, tip_rotation, jacobian, None
+    w, v, w_dot, a = _forward(chain, placements, q_dot, None, ca.DM.zeros(3, 1))[-1]
+    linear = a + _cross(w, v) + _cross(w_dot, r_tip) + _cross(w, _cross(w, r_tip))
+    drift = ca.vertcat(_mul(rotation, linear), _mul(rotation, w_dot))
+    return tip, tip_rotation, jacobian, drift

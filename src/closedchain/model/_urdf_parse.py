@@ -1,0 +1,294 @@
+"""URDF file -> the serial chain between two links, as numbers (no CasADi here).
+
+Reads the XML with :mod:`xml.etree` and reduces the kinematic tree to what the dynamics
+of one fixed-base serial arm need (:class:`SerialChain`):
+
+* the path of joints from ``base_link`` down to ``tip_link`` (the tip must be a
+  descendant of the base); its revolute, continuous and prismatic joints are the arm's
+  joints, its fixed joints and locked joints (a given value) are rigid transforms;
+* one rigid *body* per arm joint: the joint's child link with every link rigidly attached
+  to it (fixed or locked joints, on the path or branching off it, e.g. a Panda's hand and
+  locked fingers below ``panda_link8``), their inertials summed in the joint's frame;
+* the links rigidly attached to the base (before the first arm joint) and any branch off
+  them carry no dynamics (the base is fixed) and are not read.
+
+Conventions (URDF): a joint's frame is its child link's frame, placed by ``<origin xyz
+rpy>`` in the parent link's frame (rotation ``Rz(yaw) Ry(pitch) Rx(roll)``); a revolute
+joint turns about ``<axis>`` (normalised, default x), a prismatic one slides along it.
+Every error is one :class:`UrdfError` line naming the value and what was expected.
+"""
+
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ElementTree
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import UrdfError
+
+__all__ = ["Body", "SerialChain", "parse_chain", "rpy_matrix"]
+
+MOVABLE = ("revolute", "continuous", "prismatic")
+KNOWN = (*MOVABLE, "fixed")
+#: Entries of a fixed rotation this close to 0 or +-1 are snapped (cos(pi/2) = 6e-17):
+#: the graph then drops the multiplications by them; the change is below 1e-14.
+SNAP = 1e-14
+
+
+def rpy_matrix(rpy) -> np.ndarray:
+    """Rotation (3, 3) of URDF roll-pitch-yaw angles (rad): ``Rz(y) @ Ry(p) @ Rx(r)``."""
+    r, p, y = (float(v) for v in rpy)
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), \
+        math.cos(y), math.sin(y)
+    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+                     [-sp, cp * sr, cp * cr]])
+
+
+def axis_rotation(axis, angle: float) -> np.ndarray:
+    """Rotation (3, 3) by ``angle`` (rad) about the unit ``axis`` (3,) (Rodrigues)."""
+    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
+
+
+def _snap(array: np.ndarray) -> np.ndarray:
+    out = np.array(array, dtype=float)
+    for target in (0.0, 1.0, -1.0):
+        out[np.abs(out - target) < SNAP] = target
+    return out
+
+
+@dataclass(frozen=True)
+class Body:
+    """One arm joint and the rigid body it moves, in the joint's frame.
+
+    name: the joint's name; kind: "revolute" (continuous included) or "prismatic";
+    axis (3,) unit, joint frame; rotation (3, 3) and translation (3,) m: the joint frame
+    at q = 0 in the previous body's frame (the base link's for the first);
+    mass kg; first_moment (3,) kg m (mass times the centre of mass); inertia (3, 3)
+    kg m^2 about the joint frame's origin; lower, upper (rad or m), velocity (rad/s or
+    m/s), effort (N m or N): the URDF's limits (+-inf where it gives none).
+    """
+
+    name: str
+    kind: str
+    axis: np.ndarray
+    rotation: np.ndarray
+    translation: np.ndarray
+    mass: float
+    first_moment: np.ndarray
+    inertia: np.ndarray
+    lower: float
+    upper: float
+    velocity: float
+    effort: float
+
+
+@dataclass(frozen=True)
+class SerialChain:
+    """The arm's bodies, base to tip, and the tip frame in the last body's frame:
+    ``tip_rotation`` (3, 3), ``tip_translation`` (3,) m."""
+
+    bodies: tuple[Body, ...]
+    tip_rotation: np.ndarray
+    tip_translation: np.ndarray
+
+
+@dataclass
+class _Joint:
+    name: str
+    kind: str
+    parent: str
+    child: str
+    rotation: np.ndarray
+    translation: np.ndarray
+    axis: np.ndarray
+    limits: tuple[float, float, float, float]
+
+
+def _floats(element, attribute: str, count: int, default: str, where: str) -> np.ndarray:
+    text = default if element is None else element.get(attribute, default)
+    try:
+        values = [float(v) for v in text.split()]
+    except ValueError:
+        values = []
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        raise UrdfError(f"{where}: {attribute}={text!r}: expected {count} finite numbers")
+    return np.array(values)
+
+
+def _origin(element, where: str) -> tuple[np.ndarray, np.ndarray]:
+    origin = element.find("origin")
+    return (rpy_matrix(_floats(origin, "rpy", 3, "0 0 0", where)),
+            _floats(origin, "xyz", 3, "0 0 0", where))
+
+
+def _read_joint(element, path: Path) -> _Joint:
+    name = element.get("name", "")
+    where = f"{path.name}: joint {name!r}"
+    kind = element.get("type", "")
+    parent, child = element.find("parent"), element.find("child")
+    if parent is None or child is None or not parent.get("link") or not child.get("link"):
+        raise UrdfError(f"{where}: expected a <parent link=...> and a <child link=...>")
+    rotation, translation = _origin(element, where)
+    axis = _floats(element.find("axis"), "xyz", 3, "1 0 0", where)
+    if kind in MOVABLE and np.linalg.norm(axis) < 1e-12:
+        raise UrdfError(f"{where}: axis {axis.tolist()}: expected a non-zero vector")
+    limit = element.find("limit")
+    lower = upper = None
+    if limit is not None and kind != "continuous":
+        lower = limit.get("lower")
+        upper = limit.get("upper")
+    values = [float(lower) if lower is not None else -math.inf,
+              float(upper) if upper is not None else math.inf]
+    for key in ("velocity", "effort"):
+        values.append(float(limit.get(key)) if limit is not None and limit.get(key) else math.inf)
+    return _Joint(name, kind, parent.get("link"), child.get("link"), rotation, translation,
+                  axis / max(np.linalg.norm(axis), 1e-300), tuple(values))
+
+
+def _read_inertial(link, path: Path):
+    """(mass kg, centre of mass (3,) m, inertia about it (3, 3) kg m^2) in the link's frame,
+    or None without an ``<inertial>``."""
+    inertial = link.find("inertial")
+    if inertial is None:
+        return None
+    where = f"{path.name}: link {link.get('name')!r} inertial"
+    rotation, com = _origin(inertial, where)
+    mass_element, tensor = inertial.find("mass"), inertial.find("inertia")
+    if mass_element is None or tensor is None:
+        raise UrdfError(f"{where}: expected <mass value=...> and <inertia ixx=... izz=...>")
+    mass = float(_floats(mass_element, "value", 1, "", where)[0])
+    i = {key: float(_floats(tensor, key, 1, "0", where)[0])
+         for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+    local = np.array([[i["ixx"], i["ixy"], i["ixz"]], [i["ixy"], i["iyy"], i["iyz"]],
+                      [i["ixz"], i["iyz"], i["izz"]]])
+    if mass < 0.0:
+        raise UrdfError(f"{where}: mass {mass}: expected a non-negative number (kg)")
+    return mass, com, rotation @ local @ rotation.T
+
+
+def _load(path: Path):
+    if not path.is_file():
+        raise UrdfError(f"URDF file {str(path)!r}: expected an existing file")
+    try:
+        root = ElementTree.parse(path).getroot()
+    except (ElementTree.ParseError, OSError, UnicodeDecodeError) as error:
+        raise UrdfError(f"URDF file {str(path)!r}: not readable XML ({error})") from None
+    if root.tag != "robot":
+        raise UrdfError(f"URDF file {str(path)!r}: root element <{root.tag}>: expected <robot>")
+    links = {link.get("name"): link for link in root.findall("link")}
+    joints = [_read_joint(element, path) for element in root.findall("joint")]
+    return links, joints
+
+
+def _motion(joint: _Joint, value: float) -> tuple[np.ndarray, np.ndarray]:
+    """The rigid transform of a joint held at ``value`` (its origin, then its motion)."""
+    if joint.kind == "prismatic":
+        return joint.rotation, joint.translation + joint.rotation @ (joint.axis * value)
+    if joint.kind in ("revolute", "continuous"):
+        return joint.rotation @ axis_rotation(joint.axis, value), joint.translation
+    return joint.rotation, joint.translation
+
+
+def _path(joints, base_link: str, tip_link: str, links, path: Path) -> list[_Joint]:
+    for link in (base_link, tip_link):
+        if link not in links:
+            raise UrdfError(f"{path.name}: link {link!r}: not in the file (links: "
+                            f"{', '.join(sorted(links))})")
+    by_child = {joint.child: joint for joint in joints}
+    chain, link = [], tip_link
+    while link != base_link:
+        if link not in by_child:
+            raise UrdfError(f"{path.name}: tip_link {tip_link!r}: expected a descendant of "
+                            f"base_link {base_link!r} (no serial chain between them)")
+        chain.insert(0, by_child[link])
+        link = by_child[link].parent
+    return chain
+
+
+def parse_chain(path, base_link: str, tip_link: str, locked: dict[str, float]) -> SerialChain:
+    """The serial chain from ``base_link`` to ``tip_link`` of the URDF at ``path``, with the
+    joints named in ``locked`` held at their values (rad or m). See the module docstring."""
+    path = Path(path)
+    links, joints = _load(path)
+    chain = _path(joints, base_link, tip_link, links, path)
+    children: dict[str, list[_Joint]] = {}
+    for joint in joints:
+        children.setdefault(joint.parent, []).append(joint)
+    used: set[str] = set()
+
+    def check(joint: _Joint) -> None:
+        used.add(joint.name)
+        if joint.kind not in KNOWN:
+            raise UrdfError(f"{path.name}: joint {joint.name!r} type {joint.kind!r}: expected "
+                            f"revolute, continuous, prismatic or fixed")
+        if joint.name in locked:
+            low, high = joint.limits[:2]
+            if joint.kind == "fixed" or not low - 1e-12 <= locked[joint.name] <= high + 1e-12:
+                raise UrdfError(f"{path.name}: locked joint {joint.name!r} = "
+                                f"{locked[joint.name]!r}: expected a movable joint and a value "
+                                f"in [{low}, {high}]")
+
+    def rigid(joint: _Joint) -> bool:
+        return joint.kind == "fixed" or joint.name in locked
+
+    bodies: list[dict] = []
+    frame_r, frame_p = np.eye(3), np.zeros(3)   # current link in the current body's frame
+    on_path = {joint.name for joint in chain}
+
+    def attach(link: str, rotation, translation) -> None:
+        """Add ``link`` (at rotation, translation in the body frame) and every link rigidly
+        attached to it off the path to the current body."""
+        body = bodies[-1]
+        inertial = _read_inertial(links[link], path) if link in links else None
+        if inertial is not None:
+            mass, com, tensor = inertial
+            c = rotation @ com + translation
+            body["mass"] += mass
+            body["first_moment"] += mass * c
+            body["inertia"] += rotation @ tensor @ rotation.T + mass * (c @ c * np.eye(3)
+                                                                        - np.outer(c, c))
+        for joint in children.get(link, []):
+            if joint.name in on_path:
+                continue
+            check(joint)
+            if not rigid(joint):
+                raise UrdfError(f"{path.name}: joint {joint.name!r} ({joint.kind}) branches off "
+                                f"the chain {base_link!r} -> {tip_link!r}: expected it locked "
+                                f"(locked={{{joint.name!r}: value}})")
+            r, p = _motion(joint, locked.get(joint.name, 0.0))
+            attach(joint.child, rotation @ r, rotation @ p + translation)
+
+    for joint in chain:
+        check(joint)
+        r, p = _motion(joint, locked.get(joint.name, 0.0)) if rigid(joint) else \
+            (joint.rotation, joint.translation)
+        r, p = frame_r @ r, frame_r @ p + frame_p
+        if rigid(joint):
+            frame_r, frame_p = r, p
+            if bodies:
+                attach(joint.child, frame_r, frame_p)
+            continue
+        if _read_inertial(links[joint.child], path) is None:
+            raise UrdfError(f"{path.name}: link {joint.child!r} (moved by joint "
+                            f"{joint.name!r}): expected an <inertial> (mass, inertia)")
+        low, high, velocity, effort = joint.limits
+        bodies.append(dict(name=joint.name, kind="prismatic" if joint.kind == "prismatic"
+                           else "revolute", axis=_snap(joint.axis), rotation=_snap(r),
+                           translation=_snap(p), mass=0.0, first_moment=np.zeros(3),
+                           inertia=np.zeros((3, 3)), lower=low, upper=high,
+                           velocity=velocity, effort=effort))
+        frame_r, frame_p = np.eye(3), np.zeros(3)
+        attach(joint.child, frame_r, frame_p)
+    if not bodies:
+        raise UrdfError(f"{path.name}: chain {base_link!r} -> {tip_link!r}: expected at least "
+                        f"one revolute, continuous or prismatic joint that is not locked")
+    unknown = sorted(set(locked) - used)
+    if unknown:
+        raise UrdfError(f"{path.name}: locked joint {unknown[0]!r}: not in the chain "
+                        f"{base_link!r} -> {tip_link!r} or a branch it carries")
+    return SerialChain(tuple(Body(**body) for body in bodies), _snap(frame_r), _snap(frame_p))
