@@ -26,36 +26,71 @@ __all__ = ["bias_and_inverse_dynamics", "crba", "tip_kinematics"]
 
 
 def _entries(x, shape):
-    """Entries of a numpy array as Python floats (a numpy scalar times a CasADi symbol would
-    become a numpy object array), of a CasADi matrix as its 1x1 elements."""
+    """Entries as Python floats where they are numbers (numpy arrays, CasADi DM, constant
+    SX entries; a numpy scalar times a CasADi symbol would become a numpy object array),
+    else CasADi 1x1 elements."""
     if isinstance(x, np.ndarray):
         return x.astype(float).tolist()
+    if isinstance(x, ca.DM):
+        return np.array(x.full()).reshape(shape).tolist()
+    if isinstance(x, list):
+        return x
+    if not isinstance(x, ca.SX):
+        return [x[i] for i in range(shape[0])] if len(shape) == 1 else \
+            [[x[i, j] for j in range(shape[1])] for i in range(shape[0])]
     if len(shape) == 1:
-        return [x[i] for i in range(shape[0])]
-    return [[x[i, j] for j in range(shape[1])] for i in range(shape[0])]
+        items = [x[i] for i in range(shape[0])]
+        return [float(e) if e.is_constant() else e for e in items]
+    return [[float(x[i, j]) if x[i, j].is_constant() else x[i, j] for j in range(shape[1])]
+            for i in range(shape[0])]
+
+
+def _product(x, y):
+    """x * y, skipping the CasADi call where a factor is the number 0 or +-1 (graph
+    building time: most entries of a URDF placement are exact zeros and ones)."""
+    for a, b in ((x, y), (y, x)):
+        if isinstance(a, float):
+            if a == 0.0:
+                return 0.0
+            if a == 1.0:
+                return b
+            if a == -1.0:
+                return -b
+    return x * y
+
+
+def _sum(terms):
+    """The sum of ``terms``, number zeros dropped (0.0 when none is left)."""
+    total = 0.0
+    for term in terms:
+        if isinstance(term, float) and term == 0.0:
+            continue
+        total = term if isinstance(total, float) and total == 0.0 else total + term
+    return total
 
 
 def _cross(a, b):
     """a x b for 3-vectors (numpy or CasADi), written out so constants multiply out."""
     a, b = _entries(a, (3,)), _entries(b, (3,))
-    return ca.vertcat(a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
-                      a[0] * b[1] - a[1] * b[0])
+    return ca.vertcat(_sum([_product(a[1], b[2]), -_product(a[2], b[1])]),
+                      _sum([_product(a[2], b[0]), -_product(a[0], b[2])]),
+                      _sum([_product(a[0], b[1]), -_product(a[1], b[0])]))
 
 
 def _dot(a, b):
     a, b = _entries(a, (3,)), _entries(b, (3,))
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+    return _sum([_product(a[i], b[i]) for i in range(3)])
 
 
 def _mul(matrix, vector):
     """(3, 3) @ (3,) with entries multiplied out (numpy constants drop zero terms)."""
     m, v = _entries(matrix, (3, 3)), _entries(vector, (3,))
-    return ca.vertcat(*[m[i][0] * v[0] + m[i][1] * v[1] + m[i][2] * v[2] for i in range(3)])
+    return ca.vertcat(*[_sum([_product(m[i][k], v[k]) for k in range(3)]) for i in range(3)])
 
 
 def _matmul(a, b):
     a, b = _entries(a, (3, 3)), _entries(b, (3, 3))
-    return ca.vertcat(*[ca.horzcat(*[a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j]
+    return ca.vertcat(*[ca.horzcat(*[_sum([_product(a[i][k], b[k][j]) for k in range(3)])
                                      for j in range(3)]) for i in range(3)])
 
 

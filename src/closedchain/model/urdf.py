@@ -182,19 +182,33 @@ def _gravity(gravity):
     return gravity if is_symbolic(gravity) else as_vector(gravity, 3, "gravity")
 
 
-@functools.lru_cache(maxsize=64)
-def _function(arm: UrdfArm, quantity: str) -> ca.Function:
-    """The SX function that evaluates one quantity numerically (CasADi's VM)."""
+@functools.lru_cache(maxsize=16)
+def _symbols(arm: UrdfArm) -> dict:
+    """Every quantity's SX graph, built once per arm from shared symbols."""
     n = arm.n_joints
     q, q_dot, q_ddot = (ca.SX.sym(key, n) for key in ("q", "q_dot", "q_ddot"))
     g = ca.SX.sym("g", 3)
-    inputs, outputs = {"mass_matrix": ([q], lambda: [_mass_matrix(arm, q)]),
-                       "bias": ([q, q_dot, g], lambda: [_rnea(arm, q, q_dot, None, g)]),
-                       "inverse": ([q, q_dot, q_ddot, g], lambda: [_rnea(arm, q, q_dot, q_ddot, g)]),
-                       "pose": ([q], lambda: list(_tip(arm, q)[:2])),
-                       "jacobian": ([q], lambda: [_tip(arm, q)[2]]),
-                       "drift": ([q, q_dot], lambda: [_tip(arm, q, q_dot)[3]])}[quantity]
-    return ca.Function(quantity, inputs, outputs())
+    position, rotation, jacobian, drift = _tip(arm, q, q_dot)
+    return dict(q=q, q_dot=q_dot, q_ddot=q_ddot, g=g, mass_matrix=_mass_matrix(arm, q),
+                bias=_rnea(arm, q, q_dot, None, g), inverse=_rnea(arm, q, q_dot, q_ddot, g),
+                position=position, rotation=rotation, jacobian=jacobian, drift=drift)
+
+
+#: quantity -> (its inputs, its outputs) among :func:`_symbols`.
+_QUANTITIES = {"mass_matrix": (("q",), ("mass_matrix",)),
+               "bias": (("q", "q_dot", "g"), ("bias",)),
+               "inverse": (("q", "q_dot", "q_ddot", "g"), ("inverse",)),
+               "pose": (("q",), ("position", "rotation")),
+               "jacobian": (("q",), ("jacobian",)),
+               "drift": (("q", "q_dot"), ("drift",))}
+
+
+@functools.lru_cache(maxsize=64)
+def _function(arm: UrdfArm, quantity: str) -> ca.Function:
+    """The SX function that evaluates one quantity numerically (CasADi's VM)."""
+    graphs = _symbols(arm)
+    inputs, outputs = _QUANTITIES[quantity]
+    return ca.Function(quantity, [graphs[k] for k in inputs], [graphs[k] for k in outputs])
 
 
 def _evaluate(arm, quantity, *args):
