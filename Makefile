@@ -10,7 +10,7 @@ OUT ?= results/reproduction
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test,mujoco,pinocchio,parquet]'
+	$(PY) -m pip install --quiet -e '.[test,mujoco,pinocchio,parquet,urdf]'
 	touch $(STAMP)
 
 reproduce: $(STAMP)
@@ -23,6 +23,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_compiled.py
 	$(PY) benchmarks/bench_plants.py
 	$(PY) benchmarks/bench_sweep.py
+	$(PY) benchmarks/bench_urdf.py
 
 clean:
 	rm -rf $(VENV) results

@@ -1,0 +1,176 @@
+"""URDF arm dynamics, side by side in one run: closedchain's own spatial algebra
+(``closedchain.model.urdf``: Featherstone RNEA/CRBA) vs adam-robotics vs Pinocchio.
+
+    .venv/bin/python benchmarks/bench_urdf.py [--repeats 7] [--number 2000] [--out FILE]
+
+For the Franka Panda (panda_link0 -> panda_hand, fingers locked) and the UR5 (base_link ->
+tool0) of example-robot-data, per quantity (M(q), h(q, v), the tip's world-aligned
+Jacobian J(q), the drift J_dot(q, v) v, and all four in one function): the graph's size
+(CasADi SX instructions as built; arithmetic + transcendental operations after the
+compiled path's rewrite ``optimize``), the generated C (bytes of CasADi's code generator
+for the rewritten function), and the time per call from Python, medians of thread CPU
+time over ``--repeats`` of ``--number`` calls: the compiled C (``build_library``, the
+generated CPython extension, -O2 -march=native) and CasADi's VM; Pinocchio's ``crba``,
+``nle``, ``computeJointJacobians`` + ``getFrameJacobian`` and ``forwardKinematics`` +
+``getFrameClassicalAcceleration`` (LOCAL_WORLD_ALIGNED) on the same file. Ratios are
+against Pinocchio's call of the same quantity, measured in the same run. adam is built as
+in the tests (``tests/_adam_reference.py``: the fixed-base block of its floating-base
+functions). A library that is missing is reported, not fatal.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+ROOT = Path(__file__).resolve().parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT.parent / "tests"))
+
+from common import machine_info, print_table, time_call, write_json  # noqa: E402
+
+from closedchain.control.compiled import build_library, operation_count, optimize  # noqa: E402
+from closedchain.model import urdf  # noqa: E402
+
+QUANTITIES = ("M", "h", "J", "Jdot_v", "all")
+
+
+def own_functions(arm) -> dict:
+    q, v = ca.SX.sym("q", arm.n_joints), ca.SX.sym("v", arm.n_joints)
+    outputs = {"M": urdf.mass_matrix(arm, q), "h": urdf.bias_forces(arm, q, v),
+               "J": urdf.tip_jacobian(arm, q), "Jdot_v": urdf.tip_drift(arm, q, v)}
+    return _functions("own", q, v, outputs)
+
+
+def adam_functions(arm) -> dict:
+    from _adam_reference import AdamArm
+    adam = AdamArm(arm)
+    q, v = ca.SX.sym("q", arm.n_joints), ca.SX.sym("v", arm.n_joints)
+    outputs = {"M": adam.mass_matrix(q), "h": adam.bias(q, v), "J": adam.jacobian(q),
+               "Jdot_v": adam.drift(q, v)}
+    return _functions("adam", q, v, outputs)
+
+
+def _functions(prefix, q, v, outputs) -> dict:
+    inputs = {"M": [q], "h": [q, v], "J": [q], "Jdot_v": [q, v]}
+    functions = {name: ca.Function(f"{prefix}_{name}", inputs[name], [outputs[name]])
+                 for name in outputs}
+    functions["all"] = ca.Function(f"{prefix}_all", [q, v], list(outputs.values()))
+    return functions
+
+
+def measure(functions: dict, q, v, repeats, number) -> dict:
+    """Size and speed of each function (see the module docstring)."""
+    rewritten = {name: optimize(f) for name, f in functions.items()}
+    library = build_library(list(rewritten.values()))
+    rows = {}
+    for name, function in functions.items():
+        fast = library.fast[rewritten[name].name()]
+        args = (q,) if function.n_in() == 1 else (q, v)
+        generator = ca.CodeGenerator("bench", {"with_header": False})
+        generator.add(rewritten[name])
+        count = operation_count(rewritten[name])
+        rows[name] = {
+            "instructions": function.n_instructions(),
+            "ops": count["arithmetic"] + count["transcendental"],
+            "code_bytes": len(generator.dump()),
+            "compiled_s": time_call(lambda: fast(*args), repeats, number).cpu,
+            "vm_s": time_call(lambda: function(*args), repeats, max(number // 20, 10)).cpu,
+        }
+    rows["compile_s"] = library.compile_seconds
+    return rows
+
+
+def pinocchio_times(arm, q, v, repeats, number) -> dict:
+    import pinocchio as pin
+    full = pin.buildModelFromUrdf(arm.urdf)
+    locked = dict(arm.locked)
+    q0 = pin.neutral(full)
+    for name, value in locked.items():
+        q0[full.joints[full.getJointId(name)].idx_q] = value
+    model = pin.buildReducedModel(full, [full.getJointId(k) for k in locked], q0) \
+        if locked else full
+    data, frame, zero = model.createData(), model.getFrameId(arm.tip_link), np.zeros_like(v)
+    world = pin.LOCAL_WORLD_ALIGNED
+
+    def jacobian():
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacement(model, data, frame)
+        return pin.getFrameJacobian(model, data, frame, world)
+
+    def drift():
+        pin.forwardKinematics(model, data, q, v, zero)
+        pin.updateFramePlacement(model, data, frame)
+        return pin.getFrameClassicalAcceleration(model, data, frame, world)
+
+    def all_four():
+        pin.crba(model, data, q)
+        pin.nle(model, data, q, v)
+        jacobian()
+        drift()
+
+    calls = {"M": lambda: pin.crba(model, data, q), "h": lambda: pin.nle(model, data, q, v),
+             "J": jacobian, "Jdot_v": drift, "all": all_four}
+    return {name: time_call(call, repeats, number).cpu for name, call in calls.items()}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=7)
+    parser.add_argument("--number", type=int, default=2000)
+    parser.add_argument("--out", type=Path, default=None, help="also write the numbers (JSON)")
+    args = parser.parse_args()
+    info = machine_info()
+    results = {}
+    for label, make in (("panda", urdf.panda_arm), ("ur5", urdf.ur5_arm)):
+        try:
+            arm = make()
+        except Exception as error:                  # example-robot-data missing
+            print(f"{label}: skipped ({type(error).__name__}: {error})")
+            continue
+        rng = np.random.default_rng(0)
+        q, v = rng.uniform(-1.0, 1.0, arm.n_joints), rng.uniform(-1.0, 1.0, arm.n_joints)
+        rows = {"own": measure(own_functions(arm), q, v, args.repeats, args.number)}
+        for name, run in (("adam", lambda: measure(adam_functions(arm), q, v, args.repeats,
+                                                    args.number)),
+                          ("pinocchio", lambda: pinocchio_times(arm, q, v, args.repeats,
+                                                                args.number))):
+            try:
+                rows[name] = run()
+            except ImportError as error:
+                print(f"{label}: {name} skipped ({error})")
+        results[label] = rows
+        pin = rows.get("pinocchio", {})
+        table = []
+        for quantity in QUANTITIES:
+            for impl in ("own", "adam"):
+                if impl not in rows:
+                    continue
+                r = rows[impl][quantity]
+                base = pin.get(quantity)
+                table.append((f"{quantity} {impl}", r["instructions"], r["ops"],
+                              r["code_bytes"], f"{1e6 * r['compiled_s']:.2f}",
+                              f"{r['compiled_s'] / base:.2f}" if base else "-",
+                              f"{1e6 * r['vm_s']:.1f}"))
+            if quantity in pin:
+                table.append((f"{quantity} pinocchio", "-", "-", "-",
+                              f"{1e6 * pin[quantity]:.2f}", "1", "-"))
+        print_table(f"{label} ({arm.n_joints} joints): per call from Python, thread CPU "
+                    f"medians", ("quantity / implementation", "SX instr", "ops (rewritten)",
+                                 "C bytes", "compiled us", "x pinocchio", "VM us"), table)
+        print("compile s: " + ", ".join(f"{impl} {rows[impl]['compile_s']:.1f}"
+                                         for impl in ("own", "adam") if impl in rows))
+    info["load_average_after"] = list(os.getloadavg())
+    print(f"\nload average {info['load_average'][0]:.1f} -> {info['load_average_after'][0]:.1f}")
+    if args.out is not None:
+        write_json(args.out, {"info": info, "results": results})
+        print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
