@@ -8,12 +8,16 @@ tool0) of example-robot-data, per quantity (M(q), h(q, v), the tip's world-align
 Jacobian J(q), the drift J_dot(q, v) v, and all four in one function): the graph's size
 (CasADi SX instructions as built; arithmetic + transcendental operations after the
 compiled path's rewrite ``optimize``), the generated C (bytes of CasADi's code generator
-for the rewritten function), and the time per call from Python, medians of thread CPU
-time over ``--repeats`` of ``--number`` calls: the compiled C (``build_library``, the
-generated CPython extension, -O2 -march=native) and CasADi's VM; Pinocchio's ``crba``,
+for the rewritten function), and the time per evaluation, medians of thread CPU time
+over ``--repeats``: the compiled C (``build_library``, -O2 -march=native) in a C loop over
+256 states (CasADi ``map``, no Python in between: the cost inside a compiled law), the
+same C called from Python one state at a time (the generated CPython extension,
+``--number`` calls), and CasADi's VM from Python; Pinocchio's ``crba``,
 ``nle``, ``computeJointJacobians`` + ``getFrameJacobian`` and ``forwardKinematics`` +
 ``getFrameClassicalAcceleration`` (LOCAL_WORLD_ALIGNED) on the same file. Ratios are
-against Pinocchio's call of the same quantity, measured in the same run. adam is built as
+against Pinocchio's call of the same quantity from Python (its C++ behind the Python
+binding: each call pays the binding's overhead, as the compiled extension's column does),
+measured in the same run, and between adam and own in the C loop. adam is built as
 in the tests (``tests/_adam_reference.py``: the fixed-base block of its floating-base
 functions). A library that is missing is reported, not fatal.
 """
@@ -64,14 +68,24 @@ def _functions(prefix, q, v, outputs) -> dict:
     return functions
 
 
+#: States per call of the mapped functions (C loop over evaluations: no Python overhead).
+BATCH = 256
+
+
 def measure(functions: dict, q, v, repeats, number) -> dict:
     """Size and speed of each function (see the module docstring)."""
     rewritten = {name: optimize(f) for name, f in functions.items()}
-    library = build_library(list(rewritten.values()))
+    mapped = {name: f.map(f"{f.name()}_map", "serial", BATCH, [], [])
+              for name, f in rewritten.items()}
+    library = build_library([*rewritten.values(), *mapped.values()])
+    rng = np.random.default_rng(1)
+    batch = [rng.uniform(-1.0, 1.0, (BATCH, len(q))) for _ in range(2)]
     rows = {}
     for name, function in functions.items():
         fast = library.fast[rewritten[name].name()]
+        loop = library.fast[mapped[name].name()]
         args = (q,) if function.n_in() == 1 else (q, v)
+        batch_args = batch[:function.n_in()]
         generator = ca.CodeGenerator("bench", {"with_header": False})
         generator.add(rewritten[name])
         count = operation_count(rewritten[name])
@@ -80,6 +94,8 @@ def measure(functions: dict, q, v, repeats, number) -> dict:
             "ops": count["arithmetic"] + count["transcendental"],
             "code_bytes": len(generator.dump()),
             "compiled_s": time_call(lambda: fast(*args), repeats, number).cpu,
+            "c_loop_s": time_call(lambda: loop(*batch_args), repeats,
+                                  max(number // BATCH, 4)).cpu / BATCH,
             "vm_s": time_call(lambda: function(*args), repeats, max(number // 20, 10)).cpu,
         }
     rows["compile_s"] = library.compile_seconds
@@ -153,16 +169,19 @@ def main() -> None:
                     continue
                 r = rows[impl][quantity]
                 base = pin.get(quantity)
+                own = rows["own"][quantity]
                 table.append((f"{quantity} {impl}", r["instructions"], r["ops"],
-                              r["code_bytes"], f"{1e6 * r['compiled_s']:.2f}",
+                              r["code_bytes"], f"{1e6 * r['c_loop_s']:.3f}",
+                              f"{r['c_loop_s'] / own['c_loop_s']:.2f}",
+                              f"{1e6 * r['compiled_s']:.2f}",
                               f"{r['compiled_s'] / base:.2f}" if base else "-",
                               f"{1e6 * r['vm_s']:.1f}"))
             if quantity in pin:
-                table.append((f"{quantity} pinocchio", "-", "-", "-",
+                table.append((f"{quantity} pinocchio", "-", "-", "-", "-", "-",
                               f"{1e6 * pin[quantity]:.2f}", "1", "-"))
-        print_table(f"{label} ({arm.n_joints} joints): per call from Python, thread CPU "
-                    f"medians", ("quantity / implementation", "SX instr", "ops (rewritten)",
-                                 "C bytes", "compiled us", "x pinocchio", "VM us"), table)
+        print_table(f"{label} ({arm.n_joints} joints): thread CPU medians per evaluation",
+                    ("quantity / implementation", "SX instr", "ops (rewritten)", "C bytes",
+                     "C loop us", "x own", "from Python us", "x pinocchio", "VM us"), table)
         print("compile s: " + ", ".join(f"{impl} {rows[impl]['compile_s']:.1f}"
                                          for impl in ("own", "adam") if impl in rows))
     info["load_average_after"] = list(os.getloadavg())
