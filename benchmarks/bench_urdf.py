@@ -17,7 +17,8 @@ same C called from Python one state at a time (the generated CPython extension,
 ``getFrameClassicalAcceleration`` (LOCAL_WORLD_ALIGNED) on the same file. Ratios are
 against Pinocchio's call of the same quantity from Python (its C++ behind the Python
 binding: each call pays the binding's overhead, as the compiled extension's column does),
-measured in the same run, and between adam and own in the C loop. adam is built as
+measured in the same run, and between adam and own in the C loop (timed alternately,
+``--rounds`` times, median of the ratios: the comparison to trust on a loaded machine). adam is built as
 in the tests (``tests/_adam_reference.py``: the fixed-base block of its floating-base
 functions). A library that is missing is reported, not fatal.
 """
@@ -97,9 +98,24 @@ def measure(functions: dict, q, v, repeats, number) -> dict:
             "c_loop_s": time_call(lambda: loop(*batch_args), repeats,
                                   max(number // BATCH, 4)).cpu / BATCH,
             "vm_s": time_call(lambda: function(*args), repeats, max(number // 20, 10)).cpu,
+            "loop": lambda loop=loop, batch_args=batch_args: loop(*batch_args),
         }
     rows["compile_s"] = library.compile_seconds
     return rows
+
+
+def alternate(rows, rounds) -> None:
+    """adam / own in the C loop, timed alternately ``rounds`` times (each 3 x 8 batches):
+    the median of the per-round ratios survives a loaded machine (``ratio_to_own``)."""
+    for quantity in QUANTITIES:
+        ratios = []
+        for _ in range(rounds):
+            own = time_call(rows["own"][quantity]["loop"], 3, 8).cpu
+            adam = time_call(rows["adam"][quantity]["loop"], 3, 8).cpu
+            ratios.append(adam / own)
+        rows["adam"][quantity]["ratio_to_own"] = float(np.median(ratios))
+        rows["adam"][quantity]["ratio_p10_p90"] = [float(np.percentile(ratios, 10)),
+                                                   float(np.percentile(ratios, 90))]
 
 
 def pinocchio_times(arm, q, v, repeats, number) -> dict:
@@ -139,6 +155,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--number", type=int, default=2000)
+    parser.add_argument("--rounds", type=int, default=15,
+                        help="alternating own / adam C-loop timings per quantity")
     parser.add_argument("--out", type=Path, default=None, help="also write the numbers (JSON)")
     args = parser.parse_args()
     info = machine_info()
@@ -160,7 +178,11 @@ def main() -> None:
                 rows[name] = run()
             except ImportError as error:
                 print(f"{label}: {name} skipped ({error})")
-        results[label] = rows
+        if "adam" in rows:
+            alternate(rows, args.rounds)
+        results[label] = {impl: {name: {k: x for k, x in r.items() if k != "loop"}
+                                 if isinstance(r, dict) else r for name, r in row.items()}
+                          for impl, row in rows.items()}
         pin = rows.get("pinocchio", {})
         table = []
         for quantity in QUANTITIES:
@@ -172,7 +194,7 @@ def main() -> None:
                 own = rows["own"][quantity]
                 table.append((f"{quantity} {impl}", r["instructions"], r["ops"],
                               r["code_bytes"], f"{1e6 * r['c_loop_s']:.3f}",
-                              f"{r['c_loop_s'] / own['c_loop_s']:.2f}",
+                              f"{r.get('ratio_to_own', 1.0):.2f}",
                               f"{1e6 * r['compiled_s']:.2f}",
                               f"{r['compiled_s'] / base:.2f}" if base else "-",
                               f"{1e6 * r['vm_s']:.1f}"))
@@ -181,7 +203,7 @@ def main() -> None:
                               f"{1e6 * pin[quantity]:.2f}", "1", "-"))
         print_table(f"{label} ({arm.n_joints} joints): thread CPU medians per evaluation",
                     ("quantity / implementation", "SX instr", "ops (rewritten)", "C bytes",
-                     "C loop us", "x own", "from Python us", "x pinocchio", "VM us"), table)
+                     "C loop us", "x own (alt.)", "from Python us", "x pinocchio", "VM us"), table)
         print("compile s: " + ", ".join(f"{impl} {rows[impl]['compile_s']:.1f}"
                                          for impl in ("own", "adam") if impl in rows))
     info["load_average_after"] = list(os.getloadavg())
