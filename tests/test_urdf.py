@@ -213,10 +213,12 @@ def test_limits_are_the_urdf_limits():
 
 def test_adam_agrees():
     """adam-robotics (its own CRBA, RNEA, Jacobians on its own URDF parser) on the same
-    arms, locked joints written as fixed joints at their values, base pose included."""
+    arm, locked joints written as fixed joints at their values, base pose included (the
+    Panda: its locked fingers are the harder case; benchmarks/bench_urdf.py builds the UR5
+    too)."""
     pytest.importorskip("adam")
     from _adam_reference import AdamArm
-    for arm in (panda(**BASE), ur5()):
+    for arm in (panda(**BASE),):
         adam = AdamArm(arm)
         for q, v in states(arm, 2, seed=11):
             assert np.abs(u.mass_matrix(arm, q) - adam.mass_matrix(q)).max() < TOL
@@ -318,8 +320,8 @@ def test_numpy_and_symbolic_paths_are_one_graph(panda_graphs):
     assert np.array_equal(bias, u.bias_forces(arm, qn, vn))
     assert np.array_equal(drift, u.tip_drift(arm, qn, vn))
     mx = casadi.MX.sym("q", arm.n_joints)
-    mass = casadi.Function("m", [mx], [u.mass_matrix(arm, mx)])(qn)
-    assert np.abs(np.array(mass) - u.mass_matrix(arm, qn)).max() < 1e-13
+    jacobian = casadi.Function("j", [mx], [u.tip_jacobian(arm, mx)])(qn)
+    assert np.abs(np.array(jacobian) - u.tip_jacobian(arm, qn)).max() < 1e-14
 
 
 def _write(tmp_path, text):
@@ -392,3 +394,33 @@ def test_bad_arguments_are_one_line():
         u.tip_jacobian(arm, casadi.SX.sym("q", 5))
     with pytest.raises(ClosedChainError, match="locked"):
         u.UrdfArm(arm.urdf, "base_link", "tool0", locked=[("a",)])
+
+
+def test_readme_example_runs():
+    """The README's URDF example (a ``py`` block under its section) runs as written, and its
+    comments' shapes are the shapes returned."""
+    import re
+    from pathlib import Path
+    _robot("panda")
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    section = text[text.index("## 3-D arms from URDF"):]
+    block = re.search(r"```py\n(.*?)```", section, re.S).group(1)
+    namespace: dict = {}
+    exec(compile(block, "README.md URDF example", "exec"), namespace)
+    assert namespace["M"].shape == (7, 7) and namespace["h"].shape == (7,)
+    assert namespace["J"].shape == (6, 7) and namespace["a"].shape == (6,)
+    assert namespace["pose"].position.shape == (3,) and namespace["pose"].rotation.shape == (3, 3)
+    assert namespace["right"].n_joints == 6
+
+
+def test_continuous_is_revolute_without_position_limits(tmp_path):
+    continuous = u.UrdfArm(_write(tmp_path, _two_links("continuous", extra=BRANCH)), "a", "b",
+                           locked={"k": 0.3})
+    (tmp_path / "r.urdf").write_text(_two_links("revolute", extra=BRANCH))
+    revolute = u.UrdfArm(str(tmp_path / "r.urdf"), "a", "b", locked={"k": 0.3})
+    assert continuous.joint_kinds == ("revolute",)
+    assert continuous.limits.lower[0] == -np.inf and continuous.limits.upper[0] == np.inf
+    assert continuous.limits.effort[0] == 1.0
+    q, v = np.array([0.7]), np.array([-1.3])
+    assert np.array_equal(u.mass_matrix(continuous, q), u.mass_matrix(revolute, q))
+    assert np.array_equal(u.bias_forces(continuous, q, v), u.bias_forces(revolute, q, v))

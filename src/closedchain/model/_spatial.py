@@ -14,7 +14,9 @@ multiply out in the graph (exact zeros and ones of a placement drop their operat
 
 Every function takes a :class:`._urdf_parse.SerialChain`, the base's rotation (3, 3)
 and position (3,) in the world (numbers) and joint vectors as CasADi SX or MX columns
-(n, 1); it returns CasADi expressions of the same type.
+(n, 1); it returns CasADi expressions of the same type. Inside, 3-vectors are lists of
+3 scalars and 3x3 matrices lists of rows, each entry a Python float or a CasADi scalar:
+numbers multiply out in Python, and graph building indexes no CasADi matrix.
 """
 
 from __future__ import annotations
@@ -26,23 +28,17 @@ __all__ = ["bias_and_inverse_dynamics", "crba", "tip_kinematics"]
 
 
 def _entries(x, shape):
-    """Entries as Python floats where they are numbers (numpy arrays, CasADi DM, constant
-    SX entries; a numpy scalar times a CasADi symbol would become a numpy object array),
-    else CasADi 1x1 elements."""
-    if isinstance(x, np.ndarray):
-        return x.astype(float).tolist()
-    if isinstance(x, ca.DM):
-        return np.array(x.full()).reshape(shape).tolist()
+    """Entries as nested lists: Python floats for numbers (numpy arrays, CasADi DM; a numpy
+    scalar times a CasADi symbol would become a numpy object array), CasADi scalars else."""
     if isinstance(x, list):
         return x
-    if not isinstance(x, ca.SX):
-        return [x[i] for i in range(shape[0])] if len(shape) == 1 else \
-            [[x[i, j] for j in range(shape[1])] for i in range(shape[0])]
+    if isinstance(x, ca.DM):
+        x = np.array(x.full())
+    if isinstance(x, np.ndarray):
+        return x.astype(float).reshape(shape).tolist()
     if len(shape) == 1:
-        items = [x[i] for i in range(shape[0])]
-        return [float(e) if e.is_constant() else e for e in items]
-    return [[float(x[i, j]) if x[i, j].is_constant() else x[i, j] for j in range(shape[1])]
-            for i in range(shape[0])]
+        return [x[i] for i in range(shape[0])]
+    return [[x[i, j] for j in range(shape[1])] for i in range(shape[0])]
 
 
 def _product(x, y):
@@ -69,52 +65,72 @@ def _sum(terms):
     return total
 
 
+def _add(*vectors):
+    return [_sum(items) for items in zip(*vectors)]
+
+
+def _scale(factor, vector):
+    return [_product(factor, x) for x in vector]
+
+
+def _neg(vector):
+    return [-x if not isinstance(x, float) else -x for x in vector]
+
+
 def _cross(a, b):
-    """a x b for 3-vectors (numpy or CasADi), written out so constants multiply out."""
-    a, b = _entries(a, (3,)), _entries(b, (3,))
-    return ca.vertcat(_sum([_product(a[1], b[2]), -_product(a[2], b[1])]),
-                      _sum([_product(a[2], b[0]), -_product(a[0], b[2])]),
-                      _sum([_product(a[0], b[1]), -_product(a[1], b[0])]))
+    """a x b for 3-vectors, written out so that numbers multiply out."""
+    return [_sum([_product(a[1], b[2]), -_product(a[2], b[1])]),
+            _sum([_product(a[2], b[0]), -_product(a[0], b[2])]),
+            _sum([_product(a[0], b[1]), -_product(a[1], b[0])])]
 
 
 def _dot(a, b):
-    a, b = _entries(a, (3,)), _entries(b, (3,))
     return _sum([_product(a[i], b[i]) for i in range(3)])
 
 
 def _mul(matrix, vector):
-    """(3, 3) @ (3,) with entries multiplied out (numpy constants drop zero terms)."""
-    m, v = _entries(matrix, (3, 3)), _entries(vector, (3,))
-    return ca.vertcat(*[_sum([_product(m[i][k], v[k]) for k in range(3)]) for i in range(3)])
+    """(3, 3) @ (3,)."""
+    return [_dot(row, vector) for row in matrix]
+
+
+def _transpose(matrix):
+    return [list(column) for column in zip(*matrix)]
 
 
 def _matmul(a, b):
-    a, b = _entries(a, (3, 3)), _entries(b, (3, 3))
-    return ca.vertcat(*[ca.horzcat(*[_sum([_product(a[i][k], b[k][j]) for k in range(3)])
-                                     for j in range(3)]) for i in range(3)])
+    columns = _transpose(b)
+    return [[_dot(row, column) for column in columns] for row in a]
 
 
-def _axis_rotation(axis: np.ndarray, q):
+def _skew(x):
+    return [[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]]
+
+
+def _column(vector):
+    return ca.vertcat(*vector)
+
+
+def _matrix(rows):
+    return ca.vertcat(*[ca.horzcat(*row) for row in rows])
+
+
+def _axis_rotation(axis, q):
     """Rotation (3, 3) by q about the unit axis (numbers): the coordinate axes explicitly,
     any other axis by Rodrigues' formula (Featherstone eq. 2.49 for rx, ry, rz)."""
     c, s = ca.cos(q), ca.sin(q)
     for index in range(3):
-        if abs(abs(axis[index]) - 1.0) == 0.0:
+        if abs(axis[index]) == 1.0:
             sign = float(axis[index])
             i, j = (index + 1) % 3, (index + 2) % 3
-            rows = [[None] * 3 for _ in range(3)]
-            rows[index] = [0.0, 0.0, 0.0]
+            rows = [[0.0] * 3 for _ in range(3)]
             rows[index][index] = 1.0
-            for k in range(3):
-                if k != index:
-                    rows[k][index] = 0.0
-                    rows[index][k] = 0.0
             rows[i][i], rows[j][j] = c, c
             rows[i][j], rows[j][i] = -sign * s, sign * s
-            return ca.vertcat(*[ca.horzcat(*row) for row in rows])
-    k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
-    return c * ca.DM(np.eye(3) - np.outer(axis, axis)) + s * ca.DM(k) \
-        + ca.DM(np.outer(axis, axis))
+            return rows
+    outer = np.outer(axis, axis)
+    k = _skew([float(a) for a in axis])
+    return [[_sum([_product(c, 1.0 * (i == j) - float(outer[i, j])), _product(s, k[i][j]),
+                   float(outer[i, j])]) for j in range(3)] for i in range(3)]
 
 
 def _placements(chain, q):
@@ -122,12 +138,12 @@ def _placements(chain, q):
     frame at q (a URDF joint: the fixed placement, then the joint's motion)."""
     out = []
     for i, body in enumerate(chain.bodies):
+        rotation, translation = _entries(body.rotation, (3, 3)), _entries(body.translation, (3,))
         if body.kind == "revolute":
-            out.append((_matmul(body.rotation, _axis_rotation(body.axis, q[i])),
-                        ca.DM(body.translation)))
+            out.append((_matmul(rotation, _axis_rotation(body.axis, q[i])), translation))
         else:
-            out.append((ca.DM(body.rotation),
-                        ca.DM(body.translation) + ca.DM(body.rotation @ body.axis) * q[i]))
+            direction = _entries(body.rotation @ body.axis, (3,))
+            out.append((rotation, _add(translation, _scale(q[i], direction))))
     return out
 
 
@@ -135,36 +151,37 @@ def _forward(chain, placements, q_dot, q_ddot, base_acceleration):
     """RNEA forward pass (Featherstone Table 5.1, lines 4-9): per body, its velocity (w,
     v) and spatial acceleration (w', a) in its own frame. ``q_ddot`` may be None (zero);
     ``base_acceleration`` is the base's spatial linear acceleration (3,) in its frame."""
-    zero = ca.DM.zeros(3, 1)
+    zero = [0.0, 0.0, 0.0]
     w, v, w_dot, a = zero, zero, zero, base_acceleration
     motion = []
     for i, (body, (rotation, p)) in enumerate(zip(chain.bodies, placements)):
-        e = rotation.T
-        s = ca.DM(body.axis)
-        a_parent = a + _cross(w_dot, p)
-        v_parent = v + _cross(w, p)
+        e = _transpose(rotation)
+        s = _entries(body.axis, (3,))
+        a_parent = _add(a, _cross(w_dot, p))
+        v_parent = _add(v, _cross(w, p))
         w, v = _mul(e, w), _mul(e, v_parent)
         w_dot, a = _mul(e, w_dot), _mul(e, a_parent)
-        rate = s * q_dot[i]
+        rate = _scale(q_dot[i], s)
         if body.kind == "revolute":
-            w = w + rate
-            w_dot = w_dot + _cross(w, rate)
-            a = a + _cross(v, rate)
+            w = _add(w, rate)
+            w_dot = _add(w_dot, _cross(w, rate))
+            a = _add(a, _cross(v, rate))
             if q_ddot is not None:
-                w_dot = w_dot + s * q_ddot[i]
+                w_dot = _add(w_dot, _scale(q_ddot[i], s))
         else:
-            v = v + rate
-            a = a + _cross(w, rate)
+            v = _add(v, rate)
+            a = _add(a, _cross(w, rate))
             if q_ddot is not None:
-                a = a + s * q_ddot[i]
+                a = _add(a, _scale(q_ddot[i], s))
         motion.append((w, v, w_dot, a))
     return motion
 
 
 def _inertia_times(body, w, v):
     """Spatial inertia times the motion (w, v): (I w + h x v, m v - h x w)."""
-    h = body.first_moment
-    return (_mul(body.inertia, w) + _cross(h, v), body.mass * v - _cross(h, w))
+    h = _entries(body.first_moment, (3,))
+    return (_add(_mul(_entries(body.inertia, (3, 3)), w), _cross(h, v)),
+            _add(_scale(float(body.mass), v), _neg(_cross(h, w))))
 
 
 def bias_and_inverse_dynamics(chain, base_rotation, q, q_dot, q_ddot, gravity):
@@ -172,28 +189,24 @@ def bias_and_inverse_dynamics(chain, base_rotation, q, q_dot, q_ddot, gravity):
     RNEA (Featherstone Table 5.1) with the base accelerating at -gravity (world, m/s^2);
     ``q_ddot = None`` gives the bias forces h = C q_dot + g."""
     placements = _placements(chain, q)
-    base = -_mul(np.asarray(base_rotation).T, gravity)
+    base = _neg(_mul(_transpose(_entries(np.asarray(base_rotation), (3, 3))),
+                     _entries(gravity, (3,))))
     motion = _forward(chain, placements, q_dot, q_ddot, base)
     forces = []
     for body, (w, v, w_dot, a) in zip(chain.bodies, motion):
         n, f = _inertia_times(body, w_dot, a)
         hn, hf = _inertia_times(body, w, v)
-        forces.append([n + _cross(w, hn) + _cross(v, hf), f + _cross(w, hf)])
+        forces.append([_add(n, _cross(w, hn), _cross(v, hf)), _add(f, _cross(w, hf))])
     tau = [None] * len(chain.bodies)
     for i in range(len(chain.bodies) - 1, -1, -1):
         body, (n, f) = chain.bodies[i], forces[i]
-        tau[i] = _dot(body.axis, n if body.kind == "revolute" else f)
+        tau[i] = _dot(_entries(body.axis, (3,)), n if body.kind == "revolute" else f)
         if i > 0:
             rotation, p = placements[i]
             f_parent = _mul(rotation, f)
-            forces[i - 1][0] = forces[i - 1][0] + _mul(rotation, n) + _cross(p, f_parent)
-            forces[i - 1][1] = forces[i - 1][1] + f_parent
-    return ca.vertcat(*tau)
-
-
-def _skew(x):
-    return ca.vertcat(ca.horzcat(0, -x[2], x[1]), ca.horzcat(x[2], 0, -x[0]),
-                      ca.horzcat(-x[1], x[0], 0))
+            forces[i - 1][0] = _add(forces[i - 1][0], _mul(rotation, n), _cross(p, f_parent))
+            forces[i - 1][1] = _add(forces[i - 1][1], f_parent)
+    return _column(tau)
 
 
 def crba(chain, q):
@@ -203,36 +216,39 @@ def crba(chain, q):
     bodies = chain.bodies
     count = len(bodies)
     composite = [None] * count
-    m, h, inertia = 0.0, ca.DM.zeros(3, 1), ca.DM.zeros(3, 3)
+    m, h, inertia = 0.0, [0.0] * 3, [[0.0] * 3 for _ in range(3)]
     for i in range(count - 1, -1, -1):
         if i < count - 1:                       # carry the outer composite into frame i
             rotation, p = placements[i + 1]
             h_rotated = _mul(rotation, h)
             p_skew, h_skew = _skew(p), _skew(h_rotated)
-            inertia = (_matmul(_matmul(rotation, inertia), rotation.T)
-                       - _matmul(p_skew, h_skew) - _matmul(h_skew, p_skew)
-                       - m * _matmul(p_skew, p_skew))
-            h = h_rotated + m * p
-        m = m + bodies[i].mass
-        h = h + ca.DM(bodies[i].first_moment)
-        inertia = inertia + ca.DM(bodies[i].inertia)
+            turned = _matmul(_matmul(rotation, inertia), _transpose(rotation))
+            cross_terms = [_add(x, y) for x, y in zip(_matmul(p_skew, h_skew),
+                                                       _matmul(h_skew, p_skew))]
+            shift = [_scale(m, row) for row in _matmul(p_skew, p_skew)]
+            inertia = [_add(a, _neg(b), _neg(c)) for a, b, c in zip(turned, cross_terms, shift)]
+            h = _add(h_rotated, _scale(m, p))
+        m = _sum([m, float(bodies[i].mass)])
+        h = _add(h, _entries(bodies[i].first_moment, (3,)))
+        inertia = [_add(a, b) for a, b in zip(inertia, _entries(bodies[i].inertia, (3, 3)))]
         composite[i] = (m, h, inertia)
     rows = [[None] * count for _ in range(count)]
     for i in range(count):
         m, h, inertia = composite[i]
-        s = bodies[i].axis
+        s = _entries(bodies[i].axis, (3,))
         if bodies[i].kind == "revolute":
             n, f = _mul(inertia, s), _cross(s, h)
         else:
-            n, f = _cross(h, s), m * ca.DM(s)
+            n, f = _cross(h, s), _scale(m, s)
         for j in range(i, -1, -1):
             if j < i:
                 rotation, p = placements[j + 1]
                 f_parent = _mul(rotation, f)
-                n, f = _mul(rotation, n) + _cross(p, f_parent), f_parent
-            value = _dot(bodies[j].axis, n if bodies[j].kind == "revolute" else f)
+                n, f = _add(_mul(rotation, n), _cross(p, f_parent)), f_parent
+            axis = _entries(bodies[j].axis, (3,))
+            value = _dot(axis, n if bodies[j].kind == "revolute" else f)
             rows[i][j] = rows[j][i] = value
-    return ca.vertcat(*[ca.horzcat(*row) for row in rows])
+    return _matrix(rows)
 
 
 def tip_kinematics(chain, base_rotation, base_position, q, q_dot=None):
@@ -243,26 +259,26 @@ def tip_kinematics(chain, base_rotation, base_position, q, q_dot=None):
     acceleration (m/s^2) and the frame's angular acceleration (rad/s^2) at q_ddot = 0
     (from the RNEA forward pass, its spatial acceleration made classical, Sec. 2.9)."""
     placements = _placements(chain, q)
-    rotation, origin = ca.DM(base_rotation), ca.DM(base_position)
+    rotation = _entries(np.asarray(base_rotation), (3, 3))
+    origin = _entries(np.asarray(base_position), (3,))
     axes, origins = [], []
     for body, (r, p) in zip(chain.bodies, placements):
-        origin = origin + _mul(rotation, p)
+        origin = _add(origin, _mul(rotation, p))
         rotation = _matmul(rotation, r)
-        axes.append(_mul(rotation, body.axis))
+        axes.append(_mul(rotation, _entries(body.axis, (3,))))
         origins.append(origin)
-    r_tip = chain.tip_translation
-    tip = origin + _mul(rotation, r_tip)
-    tip_rotation = _matmul(rotation, chain.tip_rotation)
+    r_tip = _entries(chain.tip_translation, (3,))
+    tip = _add(origin, _mul(rotation, r_tip))
+    tip_rotation = _matmul(rotation, _entries(chain.tip_rotation, (3, 3)))
     columns = []
     for body, z, o in zip(chain.bodies, axes, origins):
         if body.kind == "revolute":
-            columns.append(ca.vertcat(_cross(z, tip - o), z))
+            columns.append(_column(_cross(z, _add(tip, _neg(o))) + z))
         else:
-            columns.append(ca.vertcat(z, ca.DM.zeros(3, 1)))
-    jacobian = ca.horzcat(*columns)
+            columns.append(_column(z + [0.0, 0.0, 0.0]))
+    outputs = [_column(tip), _matrix(tip_rotation), ca.horzcat(*columns)]
     if q_dot is None:
-        return tip, tip_rotation, jacobian, None
-    w, v, w_dot, a = _forward(chain, placements, q_dot, None, ca.DM.zeros(3, 1))[-1]
-    linear = a + _cross(w, v) + _cross(w_dot, r_tip) + _cross(w, _cross(w, r_tip))
-    drift = ca.vertcat(_mul(rotation, linear), _mul(rotation, w_dot))
-    return tip, tip_rotation, jacobian, drift
+        return (*outputs, None)
+    w, v, w_dot, a = _forward(chain, placements, q_dot, None, [0.0, 0.0, 0.0])[-1]
+    linear = _add(a, _cross(w, v), _cross(w_dot, r_tip), _cross(w, _cross(w, r_tip)))
+    return (*outputs, _column(_mul(rotation, linear) + _mul(rotation, w_dot)))
