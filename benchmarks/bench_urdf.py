@@ -18,9 +18,9 @@ same C called from Python one state at a time (the generated CPython extension,
 against Pinocchio's call of the same quantity from Python (its C++ behind the Python
 binding: each call pays the binding's overhead, as the compiled extension's column does),
 measured in the same run, and between adam and own in the C loop (timed alternately,
-``--rounds`` times, median of the ratios: the comparison to trust on a loaded machine). adam is built as
-in the tests (``tests/_adam_reference.py``: the fixed-base block of its floating-base
-functions). A library that is missing is reported, not fatal.
+``--rounds`` times, median of the ratios: the comparison to trust on a loaded machine).
+adam is built as in the tests (``tests/_adam_reference.py``: the fixed-base block of its
+floating-base functions). A library that is missing is reported, not fatal.
 """
 
 from __future__ import annotations

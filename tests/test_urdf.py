@@ -424,3 +424,19 @@ def test_continuous_is_revolute_without_position_limits(tmp_path):
     q, v = np.array([0.7]), np.array([-1.3])
     assert np.array_equal(u.mass_matrix(continuous, q), u.mass_matrix(revolute, q))
     assert np.array_equal(u.bias_forces(continuous, q, v), u.bias_forces(revolute, q, v))
+
+
+def test_missing_robot_package_is_one_line(monkeypatch):
+    from importlib import metadata
+
+    def absent(name):
+        raise metadata.PackageNotFoundError(name)
+    monkeypatch.setattr(u.metadata, "distribution", absent)
+    with pytest.raises(MissingDependencyError, match=r"pip install 'closedchain\[urdf\]'"):
+        u.example_robot_urdf("panda")
+
+
+def test_bad_limit_is_one_line(tmp_path):
+    path = _write(tmp_path, _two_links().replace('upper="1"', 'upper="high"'))
+    with pytest.raises(UrdfError, match=r"joint 'j' limit: upper='high': expected 1 finite"):
+        u.UrdfArm(path, "a", "b")

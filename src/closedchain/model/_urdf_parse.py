@@ -138,14 +138,13 @@ def _read_joint(element, path: Path) -> _Joint:
     if kind in MOVABLE and np.linalg.norm(axis) < 1e-12:
         raise UrdfError(f"{where}: axis {axis.tolist()}: expected a non-zero vector")
     limit = element.find("limit")
-    lower = upper = None
-    if limit is not None and kind != "continuous":
-        lower = limit.get("lower")
-        upper = limit.get("upper")
-    values = [float(lower) if lower is not None else -math.inf,
-              float(upper) if upper is not None else math.inf]
-    for key in ("velocity", "effort"):
-        values.append(float(limit.get(key)) if limit is not None and limit.get(key) else math.inf)
+    values = []
+    for key, default in (("lower", -math.inf), ("upper", math.inf), ("velocity", math.inf),
+                         ("effort", math.inf)):
+        text = None if limit is None or (kind == "continuous" and key in ("lower", "upper")) \
+            else limit.get(key)
+        values.append(default if text is None else
+                      float(_floats(limit, key, 1, "", f"{where} limit")[0]))
     return _Joint(name, kind, parent.get("link"), child.get("link"), rotation, translation,
                   axis / max(np.linalg.norm(axis), 1e-300), tuple(values))
 
