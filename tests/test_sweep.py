@@ -20,6 +20,7 @@ import pytest
 
 from closedchain.analysis.metrics import run_metrics
 from closedchain.analysis.sweep import (METRICS, columns, explained_variance, load_sweep,
+                                       noise_threshold,
                                         parameter_columns, parse_sweep, run_chunk, run_sweep,
                                         sample_run, sensitivity, summarize)
 from closedchain.analysis.sweep_engine import SUMMARY, _engine, run_one, summary_step_function
@@ -414,6 +415,24 @@ def test_explained_variance_sees_dependences_a_correlation_misses():
     period = rng.choice([0.001, 0.002], 5000)
     assert explained_variance(period, np.where(period > 0.0015, 3.0, 1.0))[0] == pytest.approx(
         1.0, rel=1e-12)
+
+
+def test_the_noise_threshold_holds_the_null_distribution_of_s1():
+    """Issue 12: the sensitivity figure showed cells at the noise floor as effects (rows of
+    0.06 beside a floor of 0.05: 1.29 in one metric's row). Under independence S1 is
+    Beta((b-1)/2, (n-b)/2); 2000 independent (x, y) draws of n = 400 runs (20 bins) give
+    its mean (the floor) and spread, and the 3-sigma threshold is passed by ~0.5 % of
+    them (a Beta is skewed: more than a normal's 0.13 %; at most 1.5 % allowed)."""
+    rng = np.random.default_rng(11)
+    n, draws = 400, 2000
+    values = np.array([explained_variance(rng.uniform(size=n), rng.normal(size=n))[0]
+                       for _ in range(draws)])
+    floor = explained_variance(rng.uniform(size=n), rng.normal(size=n))[1]
+    one_sigma = (noise_threshold(floor, n) - floor) / 3.0
+    assert floor == pytest.approx(19 / 399)
+    assert values.mean() == pytest.approx(floor, rel=0.03)        # sampling: ~0.5 %
+    assert values.std() == pytest.approx(one_sigma, rel=0.1)       # sampling: ~1.6 %
+    assert np.mean(values > noise_threshold(floor, n)) < 0.015
 
 
 def test_sensitivity_leaves_out_constant_parameters_and_metrics():

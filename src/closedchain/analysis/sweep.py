@@ -43,6 +43,8 @@ failed run has no samples there): see :func:`columns`.
 
 from __future__ import annotations
 
+import math
+
 from typing import Callable, Iterable
 
 import numpy as np
@@ -56,8 +58,8 @@ from .sweep_spec import (DEFAULT_CHUNK, METRICS, PERCENTILES, Distribution, RunP
 
 __all__ = ["COMPLETED", "LOCAL_CLUSTER_CONFIG", "METRICS", "NOT_PARAMETERS", "PERCENTILES", "columns",
            "parameter_columns",
-           "SENSITIVITY_BINS", "Distribution", "RunParameters", "SweepSpec", "chunks",
-           "explained_variance", "load_sweep", "parse_sweep", "run_chunk", "run_one", "run_sweep",
+           "SENSITIVITY_BINS", "THRESHOLD_SIGMAS", "Distribution", "RunParameters", "SweepSpec", "chunks",
+           "explained_variance", "noise_threshold", "load_sweep", "parse_sweep", "run_chunk", "run_one", "run_sweep",
            "sample_run", "sensitivity", "summarize", "warm_sweep"]
 
 
@@ -287,11 +289,31 @@ def explained_variance(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     return min(1.0, between / float(np.var(y))), (used.sum() - 1) / (len(y) - 1)
 
 
+#: Standard deviations above the floor at which an S1 counts as an effect (see
+#: :func:`noise_threshold`).
+THRESHOLD_SIGMAS = 3.0
+
+
+def noise_threshold(floor: float, runs: int, *, sigmas: float = THRESHOLD_SIGMAS) -> float:
+    """The S1 above which a dependence is evidence of an effect: the floor plus ``sigmas``
+    standard deviations of S1 for a metric unrelated to the parameter.
+
+    For y independent of x (and normal), the binned estimate Var(E[y|x]) / Var(y) over
+    b bins and n runs is the between-groups share of a one-way analysis of variance:
+    Beta((b - 1)/2, (n - b)/2), mean (b - 1)/(n - 1) (the floor) and variance
+    a c / ((a + c)^2 (a + c + 1)) with a = (b - 1)/2, c = (n - b)/2. floor: from
+    :func:`explained_variance`; runs: n (>= 3)."""
+    a = floor * (runs - 1) / 2.0
+    c = (runs - 1) / 2.0 - a
+    return floor + sigmas * math.sqrt(a * c / ((a + c)**2 * (a + c + 1.0)))
+
+
 def sensitivity(rows: Iterable[dict]) -> dict:
     """First-order sensitivity of each metric to each sampled parameter over the
     completed runs (:data:`COMPLETED`): ``{parameter: {metric: S1}}``, S1 in [0, 1] from
-    :func:`explained_variance`; ``"floor"`` per parameter is the S1 of a metric that
-    does not depend on it. Parameters constant over the runs are left out; S1 is None
+    :func:`explained_variance`; ``"floor"`` per parameter is the S1 expected of a metric
+    that does not depend on it, and ``"threshold"`` (:func:`noise_threshold`) the S1 above
+    which a dependence is an effect rather than that noise. Parameters constant over the runs are left out; S1 is None
     where fewer than 3 runs have the metric, or the metric or the parameter is constant
     over the runs that have it.
     """
@@ -312,6 +334,8 @@ def sensitivity(rows: Iterable[dict]) -> dict:
                 continue
             table[parameter][metric], floor = explained_variance(x[keep], y[keep])
             table[parameter]["floor"] = max(floor, table[parameter].get("floor", 0.0))
+            table[parameter]["threshold"] = max(noise_threshold(floor, int(keep.sum())),
+                                                table[parameter].get("threshold", 0.0))
     return table
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..analysis.sweep import COMPLETED, METRICS
+from ..analysis.sweep import COMPLETED, METRICS, THRESHOLD_SIGMAS
 
 __all__ = ["sensitivity_figure", "sweep_figure"]
 
@@ -56,7 +56,12 @@ def sweep_figure(rows: list[dict], summary: dict, path: Path, title: str = "swee
         label, unit, scale = _LABELS[name]
         values = np.array([row[name] for row in good], float) * scale
         values = values[np.isfinite(values)]
-        if len(values):
+        if len(values) and np.ptp(values) == 0.0:     # no histogram of a constant
+            ax.text(0.5, 0.5, f"{values[0]:.4g} {unit} in every completed run",
+                    ha="center", va="center", transform=ax.transAxes)
+            ax.set_xticks([])
+            ax.set_yticks([])
+        elif len(values):
             ax.hist(values, bins=min(60, max(10, int(np.sqrt(len(values))))), color="#4c72b0",
                     alpha=0.85)
             for q, style in zip(_MARKS, ("-", "--", ":")):
@@ -84,7 +89,10 @@ def sweep_figure(rows: list[dict], summary: dict, path: Path, title: str = "swee
 def sensitivity_figure(rows: list[dict], summary: dict, path: Path,
                        title: str = "sweep") -> Path:
     """Write a PNG: left, the first-order sensitivity S1 (share of the variance explained)
-    of each metric to each sampled parameter (``summary["sensitivity_over_completed_runs"]``);
+    of each metric (rows) to each sampled parameter (columns;
+    ``summary["sensitivity_over_completed_runs"]``), with each row's sum over the cells
+    above the noise floor (at most 1 up to that bias; the rest is interactions), the cells
+    at the floor greyed out;
     right, each metric against the parameter that explains most of it, completed runs."""
     correlation = summary["sensitivity_over_completed_runs"]
     parameters = list(correlation)
@@ -93,19 +101,34 @@ def sensitivity_figure(rows: list[dict], summary: dict, path: Path,
                                  width_ratios=[1.1, 1, 1])
     heat = axes["heat"]
     if parameters:
-        rho = np.array([[np.nan if correlation[p][m] is None else correlation[p][m]
-                         for m in METRICS] for p in parameters])
-        image = heat.imshow(rho, cmap="viridis", vmin=0.0, vmax=1.0, aspect="auto")
-        for (i, j), value in np.ndenumerate(rho):
+        # rows: metrics, columns: parameters, then their sum. Each row is one metric's
+        # variance shared out over the parameters: it sums to at most 1 (the rest is
+        # interactions) but for each estimate's noise; a cell below the noise threshold
+        # (analysis.sweep.noise_threshold) is no evidence of an effect: greyed, not summed.
+        s1 = np.array([[np.nan if correlation[p][m] is None else correlation[p][m]
+                        for p in parameters] for m in METRICS])
+        threshold = np.array([correlation[p].get("threshold", 0.0) for p in parameters])
+        effect = s1 > threshold
+        sums = np.where(np.all(np.isnan(s1), axis=1), np.nan,
+                        np.sum(np.where(effect, s1, 0.0), axis=1))
+        table = np.column_stack([s1, sums])
+        shown = np.column_stack([np.where(effect, s1, np.nan), table[:, -1]])
+        image = heat.imshow(shown, cmap="viridis", vmin=0.0, vmax=1.0, aspect="auto")
+        for (i, j), value in np.ndenumerate(table):
+            noise = j < len(parameters) and not np.isnan(value) and not effect[i, j]
             heat.text(j, i, "-" if np.isnan(value) else f"{value:.2f}", ha="center",
-                      va="center", fontsize=9, color="black" if value > 0.6 else "white")
-        heat.set_xticks(range(len(METRICS)), [_LABELS[m][0] for m in METRICS], rotation=30,
-                        ha="right", fontsize=8)
-        heat.set_yticks(range(len(parameters)), [_parameter_label(p)[0] for p in parameters],
-                        fontsize=9)
-        floor = max(correlation[p].get("floor", 0.0) for p in parameters)
+                      va="center", fontsize=9, color="0.55" if noise or np.isnan(value) else
+                      ("black" if value > 0.6 else "white"))
+        heat.axvline(len(parameters) - 0.5, color="white", linewidth=3)
+        heat.set_yticks(range(len(METRICS)), [_LABELS[m][0] for m in METRICS], fontsize=8)
+        heat.set_xticks(range(len(parameters) + 1),
+                        [_parameter_label(p)[0] for p in parameters] + ["sum of effects"],
+                        rotation=30, ha="right", fontsize=9)
         figure.colorbar(image, ax=heat, shrink=0.6,
-                        label=f"S1, share of variance explained (noise floor {floor:.3f})")
+                        label="S1, share of the metric's variance explained")
+        heat.set_xlabel(f"grey: below the noise threshold ({THRESHOLD_SIGMAS:g} sigma above "
+                        f"the floor; at most {max(threshold):.3f}): no evidence of an effect",
+                        fontsize=8)
     else:
         heat.text(0.5, 0.5, "no parameter varies", ha="center", va="center",
                   transform=heat.transAxes)
