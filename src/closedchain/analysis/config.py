@@ -31,6 +31,11 @@ Tables and keys (SI units: m, kg, s, rad, N, N m; every key optional unless mark
                  closure_limit_m (when a run has failed or missed its tolerances:
                  closedchain.simulation.limits)
     [sweep]      read by ``closedchain sweep`` only (see :mod:`.sweep`)
+    [actuator_failure] time* (s, within the run), joint* = "arm.k", mode = "zero" | "stuck",
+                 switch = true | false (the controller switches to the reduced outputs at
+                 the failure, or keeps commanding the dead joint), keep = [names] (the
+                 internal coordinates kept; default the best-conditioned; closedchain.
+                 control.actuator_loss)
 
 Defaults are the paper's (Section IV): the five-bar, its poles, k_F = 300 1/s and F_I,d =
 (1.0, 1.5) N; a missing initial_position starts on the path, a missing duration is the
@@ -51,6 +56,7 @@ from pydantic import ValidationError
 
 from .._checks import sample_count
 from ..control import OuterLoop
+from ..control.actuator_loss import ActuatorFailure
 from ..errors import ClosedChainError, ConfigError, ParameterError
 from ..model import FiveBar
 from ..model.mechanism import (Arm, Grasp, GraspKind, Link, Mechanism, PointObject,
@@ -205,10 +211,25 @@ def _scenario(spec, name, mechanism, outer, trajectory, default_duration) -> Sce
         raise ConfigError(f"[simulation] input_delay = {scenario.input_delay!r}: expected less "
                           f"than the duration {duration:g} s (no command would reach the plant)")
     try:
-        scenario.controller()        # outputs, counts, set-point sizes: the controller's checks
+        controller = scenario.controller()   # outputs, counts, set-point sizes: its checks
     except ClosedChainError as error:
         raise ConfigError(f"[controller] {error}") from None
-    return scenario
+    return _with_failure(spec, scenario, controller)
+
+
+def _with_failure(spec, scenario: Scenario, controller) -> Scenario:
+    """The scenario with its ``[actuator_failure]``, checked against the chain and the run."""
+    table = spec.actuator_failure
+    if table is None:
+        return scenario
+    try:
+        failure = ActuatorFailure(table.time, table.joint, table.mode, table.switch,
+                                  None if table.keep is None else tuple(table.keep))
+        failure.check(controller.system, scenario.duration)
+    except ClosedChainError as error:
+        raise ConfigError(str(error).replace("actuator_failure ", "[actuator_failure] ", 1)
+                          ) from None
+    return dataclasses.replace(scenario, actuator_failure=failure)
 
 
 # ----------------------------------------------------------------------- writing
@@ -290,9 +311,14 @@ def scenario_document(scenario: Scenario) -> dict:
                   "input_delay": scenario.input_delay}
     if scenario.initial_self_motion:
         simulation["initial_self_motion"] = list(scenario.initial_self_motion)
+    failure = scenario.actuator_failure
     return {"name": scenario.name, **_mechanism_document(scenario.mechanism),
             "controller": controller, "trajectory": _trajectory_document(scenario.trajectory),
-            "simulation": simulation, "limits": dataclasses.asdict(scenario.limits)}
+            "simulation": simulation, "limits": dataclasses.asdict(scenario.limits),
+            **({} if failure is None else {"actuator_failure": {
+                "time": failure.time, "joint": failure.joint, "mode": failure.mode.value,
+                "switch": failure.switch, **({} if failure.keep is None else {
+                    "keep": list(failure.keep)})}})}
 
 
 def dump_scenario(scenario: Scenario) -> str:

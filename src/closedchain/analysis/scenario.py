@@ -20,6 +20,7 @@ import numpy as np
 
 from ..control import ConstantForce, OuterLoop, TrajectoryForceController
 from ..control.controller import DEFAULT_COND_LIMIT, condition_number, rank_loss
+from ..control.actuator_loss import ActuatorFailure
 from ..control.sampled import sampled_outer_loop
 from ..errors import ParameterError, SingularConfigurationError, UnreachableError
 from ..model import FiveBar, Mechanism
@@ -64,6 +65,9 @@ class Scenario:
     period. method: "rk4" or "solve_ivp". limits: when a run has failed or missed its
     tolerances (:class:`~closedchain.simulation.limits.RunLimits`). input_delay: s between
     a sample and its command reaching the plant. gain_design: see :data:`GAIN_DESIGNS`.
+    actuator_failure: an :class:`~closedchain.control.actuator_loss.ActuatorFailure` (one
+    joint's torque lost at a time; None: none), applied by the plant and known to the
+    controller (:mod:`.actuator_loss`).
     """
 
     name: str
@@ -88,6 +92,7 @@ class Scenario:
     limits: RunLimits = field(default_factory=RunLimits)
     input_delay: float = 0.0
     gain_design: str = "continuous"
+    actuator_failure: ActuatorFailure | None = None
 
     def __post_init__(self):
         if self.controller_links not in CONTROLLER_LINKS:
@@ -151,9 +156,13 @@ class Scenario:
         """(plant, controller); ``plant`` is "reduced", "mujoco" or "pinocchio";
         ``link_mass`` (kg) is what the engines give links that are massless in the
         description."""
-        return make_plant(plant, self.mechanism, torque_limit=self.torque_limit,
-                          link_mass=link_mass, substeps=self.rk4_substeps,
-                          method=self.method), self.controller()
+        built = make_plant(plant, self.mechanism, torque_limit=self.torque_limit,
+                           link_mass=link_mass, substeps=self.rk4_substeps,
+                           method=self.method), self.controller()
+        if self.actuator_failure is not None:        # the plant fails, the controller knows
+            from .actuator_loss import failing_build
+            return failing_build(self, *built)
+        return built
 
 
 @functools.lru_cache(maxsize=64)
@@ -178,6 +187,9 @@ def check_scenario(scenario: Scenario, *, cond_limit: float = DEFAULT_COND_LIMIT
     check_start(scenario, scenario.initial_position, controller=controller,
                 cond_limit=cond_limit)
     check_path(scenario, controller=controller, cond_limit=cond_limit)
+    if scenario.actuator_failure is not None:      # the reduced outputs along the rest of it
+        from .actuator_loss import failure_selection
+        failure_selection(scenario)
 
 
 def check_start(scenario: Scenario, position, *, controller=None,
@@ -347,8 +359,16 @@ def run_scenario(scenario: Scenario, *, plant: str = "reduced", link_mass: float
                       initial_torques=scenario.initial_torques,
                       self_motion=scenario.initial_self_motion, limits=scenario.limits,
                       input_delay=scenario.input_delay, progress=progress)
+    if scenario.actuator_failure is not None:      # its transient is judged apart
+        from .actuator_loss import judge_failure
+        result = judge_failure(result, scenario)
     metrics = run_metrics(result, scenario.trajectory, scenario.duration)
     degrees = dict(zip((c.name for c in controller.system.channels),
                        controller.linearization.relative_degrees))
+    if scenario.actuator_failure is not None:
+        from .actuator_loss import failure_metrics
+        metrics["actuator_failure"] = failure_metrics(
+            result, scenario, tracking_after_s=scenario.limits.tracking_after_s,
+            force_after_s=scenario.limits.force_after_s)
     return ScenarioRun(scenario, result, {**metrics, "plant": plant, "link_mass_kg": (
         link_mass if plant != "reduced" else 0.0), "relative_degrees": degrees}, plant=plant)

@@ -188,6 +188,16 @@ class SimulationFile(Table):
     input_delay: NonNegative = 0.0
 
 
+class ActuatorFailureFile(Table):
+    """``[actuator_failure]``: one joint's actuator lost (closedchain.control.actuator_loss)."""
+
+    time: NonNegative
+    joint: str
+    mode: Literal["zero", "stuck"] = "zero"
+    switch: bool = True
+    keep: list[str] | None = None
+
+
 #: ``[limits]``: the fields and defaults of closedchain.simulation.limits.RunLimits, each
 #: positive except the windows (``*_after_s``, non-negative).
 LimitsFile = create_model(
@@ -207,10 +217,11 @@ class ScenarioFile(Table):
     simulation: SimulationFile = SimulationFile()
     limits: LimitsFile = LimitsFile()
     sweep: dict | None = None
+    actuator_failure: ActuatorFailureFile | None = None
 
 
 _TABLES = {"arm", "grasp", "mechanism", "object", "controller", "trajectory", "simulation",
-           "limits", "sweep"}
+           "limits", "sweep", "actuator_failure"}
 
 
 def _is_tag(part) -> bool:
@@ -247,7 +258,8 @@ UNITS = {"mass": "kg", "object_mass": "kg", "nominal_mass": "kg", "inertia": "kg
          "initial_position": "m, rad", "base_angle": "rad", "angle": "rad",
          "start_angle": "rad", "end_angle": "rad", "force_setpoint": "N, N m",
          "tracking_tolerance_m": "m", "angle_tolerance_rad": "rad", "force_tolerance_N": "N",
-         "tracking_after_s": "s", "force_after_s": "s", "closure_limit_m": "m"}
+         "tracking_after_s": "s", "force_after_s": "s", "closure_limit_m": "m",
+         "time": "s"}
 
 
 def _unit(location) -> str:

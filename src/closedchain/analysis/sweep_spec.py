@@ -187,6 +187,10 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
                           f"[controller] gain_design = {scenario.gain_design!r}: the sweep's "
                           "compiled loop has no input delay and one set of gains; expected 0 "
                           "and 'continuous'")
+    if scenario.actuator_failure is not None:
+        raise ConfigError(f"{source}: [actuator_failure]: the sweep's compiled loop has no "
+                          "actuator failure; expected a file without it (run it with "
+                          "`closedchain simulate`)")
     if not isinstance(table, dict):
         raise ConfigError(f"{source}: [sweep] must be a table, got {table!r}")
     known = _SCALAR_KEYS + _PAIR_KEYS + ("sensor_noise",)

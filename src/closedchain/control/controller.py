@@ -43,7 +43,9 @@ class ControlOutput:
     the torque state at once (computed-torque style controllers; held over the period,
     clipped at the limit). condition_number: of the matrix the law inverts (cond(Phi)).
     The paper's controller also reports v (n_q,), z (the normal coordinates) and
-    outputs_desired (4, n_third): y_d and its three derivatives.
+    outputs_desired (4, n_third): y_d and its three derivatives. force_controlled (n_int,)
+    bool: the internal coordinates the law controls at this sample (None: all of them; an
+    actuator lost, :mod:`.actuator_loss`, gives one up), the ones the force error counts.
     """
 
     reference: TrajectorySample
@@ -54,6 +56,7 @@ class ControlOutput:
     v: np.ndarray | None = None
     z: np.ndarray | None = None
     outputs_desired: np.ndarray | None = None
+    force_controlled: np.ndarray | None = None
 
     def __post_init__(self):
         if (self.u is None) == (self.torque is None):

@@ -344,9 +344,16 @@ def _summary(metrics: dict) -> str:
     settle = metrics["settle_time_path_s"]
     settle = ("never settles on the path within the run" if settle is None else
               f"on the path (1 mm) from t = {settle:.3g} s")
+    lost = metrics.get("actuator_failure")
+    lost = "" if lost is None else (
+        f"; joint {lost['joint']} lost at {lost['time_s']:g} s ({lost['mode']}): "
+        + (f"kept {', '.join(lost['kept_internal']) or 'no internal coordinate'}, max tracking "
+           f"error from {lost['time_s'] + lost['settle_s']:g} s "
+           f"{_quantity(lost['after']['tracking_max_m'], 'm')}" if lost["switch"] else
+           "no switch"))
     return (f"{settle}; max tracking error after 0.5 s "
             f"{_quantity(metrics['tracking_max_after_0.5s_m'], 'm')}, max internal-force error "
-            f"after 0.1 s {_quantity(metrics['force_error_max_after_0.1s_N'], 'N')}")
+            f"after 0.1 s {_quantity(metrics['force_error_max_after_0.1s_N'], 'N')}{lost}")
 
 
 def main(argv: list[str] | None = None) -> int:

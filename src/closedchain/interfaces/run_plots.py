@@ -26,6 +26,7 @@ __all__ = ["ACTUAL", "DESIRED", "mark_failure", "plot_errors", "plot_force_error
 DESIRED = dict(color="black", lw=3.0, alpha=0.3, solid_capstyle="butt", label="desired")
 ACTUAL = dict(color="tab:red", lw=1.1, label="actual")
 FAILED = dict(color="crimson", lw=1.2, ls="-.")
+LOST = dict(color="tab:purple", lw=1.2, ls="--")
 COLORS = ("tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:red", "tab:brown",
           "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
 
@@ -49,7 +50,12 @@ def time_ticks(duration: float) -> float:
 
 
 def mark_failure(ax, run: ScenarioRun) -> None:
-    """A failed run: a vertical line at its failure time, labelled (time axes)."""
+    """A failed run: a vertical line at its failure time, labelled (time axes); a scenario's
+    actuator failure: a dashed line at its time."""
+    lost = getattr(run.scenario, "actuator_failure", None)
+    if lost is not None:
+        ax.axvline(lost.time, **LOST, label=f"joint {lost.joint} lost ({lost.mode.value}) at "
+                   f"{lost.time:g} s{'' if lost.switch else ', no switch'}")
     result = run.result
     if result.completed or not len(result.time):
         return

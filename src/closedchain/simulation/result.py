@@ -39,11 +39,15 @@ def tracking_error(position, desired):
     return ca.norm_2(position - desired)
 
 
-def force_error(internal, desired):
+def force_error(internal, desired, controlled=None):
     """|t - t_d| (N; N m mixed in for internal moments): rows of (n, n_int) numpy arrays, or
-    CasADi vectors."""
+    CasADi vectors. controlled: numpy only, bool of the same shape (or None: all): the
+    coordinates the law controls (an actuator lost gives one up); only they are counted."""
     if isinstance(internal, np.ndarray):
-        return np.linalg.norm(internal - desired, axis=-1)
+        difference = np.asarray(internal) - desired
+        if controlled is not None:
+            difference = np.where(controlled, difference, 0.0)
+        return np.linalg.norm(difference, axis=-1)
     import casadi as ca
     return ca.norm_2(internal - desired)
 
@@ -91,7 +95,10 @@ class SimulationResult:
     (n, pose size) m/s [rad/s]; theta, theta_dot (n, n_q) rad, rad/s (all joints);
     torque (n, n_q) N m; torque_rate (n, n_q) N m/s (u applied after the sample);
     wrenches (n, n_c) N [N m]; internal, internal_desired (n, n_int) N [N m];
-    condition_number (n,) of Phi; closure_error (n,) m (zero for the reduced plant).
+    condition_number (n,) of Phi; closure_error (n,) m (zero for the reduced plant);
+    internal_controlled (n, n_int) bool: the internal coordinates the law controlled at each
+    sample (None: all at every sample; an actuator lost gives one up), the ones
+    :attr:`force_error` counts.
     ``status`` is a :class:`RunStatus`, ``failure`` the :class:`~.limits.Failure` behind it
     (None for a success); unless it is SUCCESS ``message`` says why and the arrays
     stop at the last good sample.
@@ -118,6 +125,7 @@ class SimulationResult:
     status: RunStatus = RunStatus.SUCCESS
     message: str = ""
     failure: object = None
+    internal_controlled: np.ndarray | None = None
 
     @property
     def success(self) -> bool:
@@ -189,8 +197,9 @@ class SimulationResult:
 
     @property
     def force_error(self) -> np.ndarray:
-        """|t - t_d| (n,) N (N m mixed for internal moments: the Euclidean norm)."""
-        return force_error(self.internal, self.internal_desired)
+        """|t - t_d| (n,) N (N m mixed for internal moments: the Euclidean norm) of the
+        controlled internal coordinates (:attr:`internal_controlled`)."""
+        return force_error(self.internal, self.internal_desired, self.internal_controlled)
 
     @property
     def columns(self) -> list[str]:

@@ -142,10 +142,12 @@ def simulate(plant, controller, *, initial_position, duration: float,
             jet = output.reference.pose_jet(size)
             rate = output.u if output.u is not None else np.zeros(n)
             internal = internal_matrix(mechanism, definition, seen.pose) @ seen.wrenches
+            controlled = (np.ones(len(internal), bool) if output.force_controlled is None
+                          else np.asarray(output.force_controlled, bool))
             failure = limits.sample_failure(
                 mechanism, t, seen.theta, seen.closure_error,
                 float(tracking_error(seen.pose[0:2], jet[0][0:2])),
-                float(force_error(internal, output.force_desired)))
+                float(force_error(internal, output.force_desired, controlled)))
             if failure is not None:
                 status, message = RunStatus.FAILED, limits.message(failure)
                 break
@@ -156,7 +158,7 @@ def simulate(plant, controller, *, initial_position, duration: float,
                 ("torque_rate", rate), ("wrenches", seen.wrenches), ("internal", internal),
                 ("internal_desired", output.force_desired),
                 ("condition_number", output.condition_number),
-                ("closure_error", seen.closure_error),
+                ("closure_error", seen.closure_error), ("internal_controlled", controlled),
             ):
                 rows[key].append(value)
             if progress is not None:
@@ -208,18 +210,20 @@ def judge(result: SimulationResult, limits: RunLimits) -> SimulationResult:
 
 _FIELDS = ("time", "pose", "pose_desired", "pose_rate", "pose_rate_desired", "theta",
            "theta_dot", "torque", "torque_rate", "wrenches", "internal", "internal_desired",
-           "condition_number", "closure_error")
+           "condition_number", "closure_error", "internal_controlled")
 
 
 def _stack(values, key, n, size, layout):
     """Rows as an array; an empty run keeps its column count."""
+    kind = bool if key == "internal_controlled" else float
     if values:
-        return np.array(values, dtype=float)
+        return np.array(values, dtype=kind)
     width = {"time": None, "condition_number": None, "closure_error": None,
              "pose": size, "pose_desired": size, "pose_rate": size, "pose_rate_desired": size,
              "wrenches": len(layout.wrenches), "internal": len(layout.internal),
-             "internal_desired": len(layout.internal)}.get(key, n)
-    return np.zeros(0) if width is None else np.zeros((0, width))
+             "internal_desired": len(layout.internal),
+             "internal_controlled": len(layout.internal)}.get(key, n)
+    return np.zeros(0) if width is None else np.zeros((0, width), dtype=kind)
 
 
 def _apply(plant, data, command: tuple[str, np.ndarray], duration: float) -> None:

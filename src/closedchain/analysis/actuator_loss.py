@@ -1,0 +1,136 @@
+"""A scenario's actuator failure: the reduced output set chosen over its path, the run's
+plant and controller, and the numbers of the run before and after the failure.
+
+The kept internal coordinates (:func:`~closedchain.control.actuator_loss.select_internal`)
+are chosen on the controller's decoupling matrix at rest at every control sample of the
+desired path from the failure time to the end (Phi depends on the configuration only, so
+these are the matrices the switched law inverts when it tracks): the subset with the
+smallest worst-case condition number over the rest of the run, not only at the switch.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+
+import numpy as np
+
+from ..control.actuator_loss import FailoverController, InternalSelection, select_internal
+from ..simulation.failing_plant import FailingPlant
+from ..simulation.result import RunStatus, SimulationResult
+from ..simulation.simulate import judge
+
+__all__ = ["SETTLE_S", "failing_build", "failure_metrics", "failure_selection", "judge_failure"]
+
+#: s after the failure before the "after" statistics start: the designed motion error
+#: dynamics (slowest pole -10 1/s in the paper's design) shrink a transient started at the
+#: switch to exp(-10 x 0.3) = 5 % of its size in 0.3 s; the force channel (k_F = 300 1/s)
+#: is settled long before.
+SETTLE_S = 0.3
+
+
+@functools.lru_cache(maxsize=16)
+def failure_selection(scenario) -> InternalSelection | None:
+    """The reduced output set of ``scenario``'s actuator failure (None without one, or when
+    the controller does not switch), chosen over the desired path after the failure time.
+    Raises ParameterError when no subset keeps the reduced Phi regular along it."""
+    failure = scenario.actuator_failure
+    if failure is None or not failure.switch:
+        return None
+    from .scenario import _path_times, _rest_function
+    controller = scenario.controller()
+    failure.check(controller.system, scenario.duration)
+    model = controller.system.mechanism
+    size = model.object.pose_size
+    times = _path_times(scenario)
+    times = times[[failure.active(t) for t in times]]
+    setpoint = controller.reference.self_motion_setpoint
+    poses = np.array([scenario.trajectory.sample(t).pose_jet(size)[0] for t in times])
+    angles = (np.array([np.asarray(setpoint(t))[0] for t in times]) if setpoint is not None
+              else np.zeros((len(times), 0)))
+    _, phi = _rest_function(controller).map(len(times))(poses.T, angles.T)
+    n = model.joint_count
+    phi = np.asarray(phi).reshape(n, len(times), n, order="F").transpose(1, 0, 2)
+    return select_internal(controller, failure, phi)
+
+
+def failing_build(scenario, plant, controller):
+    """(plant, controller) of a scenario with an actuator failure: the plant wrapped in a
+    :class:`~closedchain.simulation.failing_plant.FailingPlant`, the controller in a
+    :class:`~closedchain.control.actuator_loss.FailoverController`."""
+    failure = scenario.actuator_failure
+    return (FailingPlant(plant, failure),
+            FailoverController(controller, failure, failure_selection(scenario)))
+
+
+def judge_failure(result: SimulationResult, scenario, *,
+                  settle_s: float = SETTLE_S) -> SimulationResult:
+    """A completed run with an actuator failure judged against its tolerances outside the
+    ``settle_s`` after the failure (the new transient the failure starts, as the start's is
+    outside the limits' windows); failures (divergence, singularity) stand as they are."""
+    if not result.completed:
+        return result
+    failure = scenario.actuator_failure
+    keep = ~np.array([failure.active(t) and t < failure.time + settle_s - 1e-12
+                      for t in result.time], dtype=bool)
+    arrays = {f.name: getattr(result, f.name)[keep] for f in dataclasses.fields(result)
+              if isinstance(getattr(result, f.name), np.ndarray)}
+    outside = judge(dataclasses.replace(result, **arrays, status=RunStatus.SUCCESS, message="",
+                                        failure=None), scenario.limits)
+    return dataclasses.replace(result, status=outside.status, message=outside.message,
+                               failure=outside.failure)
+
+
+def _window(values: np.ndarray, mask: np.ndarray) -> float | None:
+    return float(np.max(values[mask])) if mask.any() else None
+
+
+def failure_metrics(result: SimulationResult, scenario, *, settle_s: float = SETTLE_S,
+                    tracking_after_s: float = 0.5, force_after_s: float = 0.1) -> dict:
+    """The run before and after its actuator failure (JSON-ready; m, N, N m, s):
+
+    failure time, joint, mode, switch, kept and dropped internal coordinates (with every
+    candidate subset's worst cond); ``before``: max tracking error from
+    ``tracking_after_s`` and max force error (every internal coordinate) from
+    ``force_after_s`` to the failure; ``transient``: the same maxima over the ``settle_s``
+    after it; ``after``: from the failure + ``settle_s`` to the end (the force error of the
+    coordinates the law controls); ``dropped``: per internal coordinate given up, its value
+    at the failure, its range and final value after it, and its largest distance from the
+    set-point; the peak torque per joint after the failure."""
+    failure = scenario.actuator_failure
+    selection = failure_selection(scenario)
+    time = result.time
+    at = np.array([failure.active(t) for t in time], dtype=bool)
+    later = at & (time >= failure.time + settle_s - 1e-12)
+    early = at & ~later
+    tracking, force = result.position_error, result.force_error
+    names = list(result.layout.internal)
+    dropped = selection.dropped if selection is not None else ()
+    metrics = {"time_s": failure.time, "joint": failure.joint, "mode": failure.mode.value,
+               "switch": failure.switch,
+               "kept_internal": list(selection.kept) if selection is not None else names,
+               "dropped_internal": list(dropped), "settle_s": settle_s,
+               "worst_cond_by_subset": (selection.as_dict()["worst_cond_by_subset"]
+                                        if selection is not None else None),
+               "before": {"tracking_max_m": _window(tracking, ~at & (time >= tracking_after_s
+                                                                     - 1e-12)),
+                          "force_error_max_N": _window(force, ~at & (time >= force_after_s
+                                                                     - 1e-12))},
+               "transient": {"tracking_max_m": _window(tracking, early),
+                             "force_error_max_N": _window(force, early)},
+               "after": {"tracking_max_m": _window(tracking, later),
+                         "force_error_max_N": _window(force, later)}}
+    first = int(np.argmax(at)) if at.any() else None
+    metrics["dropped"] = {}
+    for name in dropped if first is not None else ():
+        k = names.index(name)
+        values = result.internal[at, k]
+        metrics["dropped"][name] = {
+            "at_failure_N": float(values[0]), "min_N": float(np.min(values)),
+            "max_N": float(np.max(values)), "final_N": float(values[-1]),
+            "setpoint_N": float(result.internal_desired[first, k]),
+            "max_deviation_N": float(np.max(np.abs(values - result.internal_desired[at, k])))}
+    metrics["peak_torque_after_Nm"] = ([float(v) for v in np.max(np.abs(result.torque[at]),
+                                                                  axis=0)]
+                                       if at.any() else None)
+    return metrics
