@@ -235,8 +235,7 @@ def check_path(scenario: Scenario, *, controller=None,
               else np.zeros((len(times), 0)))
     q, phi = _rest_function(controller).map(len(times))(poses.T, angles.T)
     q = np.asarray(q).T
-    phi = np.asarray(phi).reshape(model.joint_count, len(times), model.joint_count,
-                                  order="F").transpose(1, 0, 2)
+    phi = unstack(phi, len(times))
     finite = np.isfinite(q).all(axis=1) & np.isfinite(phi).all(axis=(1, 2))
     cond = np.full(len(times), np.inf)
     cond[finite] = np.linalg.cond(phi[finite])
@@ -283,6 +282,13 @@ def _check_sample(scenario, controller, t, pose, angles, cond_limit) -> None:
         _check_conditioning(controller, q, pose, f"desired path at t = {t:.6g} s", cond_limit)
 
 
+def unstack(mapped, count: int) -> np.ndarray:
+    """(count, r, c): the matrices of a CasADi ``map`` output (r, count c), which stacks its
+    calls' (r, c) results side by side ([M_0, M_1, ...]: column k c + j is M_k[:, j])."""
+    mapped = np.asarray(mapped, dtype=float)
+    return mapped.reshape(mapped.shape[0], count, -1).transpose(1, 0, 2)
+
+
 @functools.lru_cache(maxsize=64)
 def _rest_function(controller) -> ca.Function:
     """``rest(pose, self_motion) -> (q, Phi at rest)`` of the controller's model: the closure
@@ -309,10 +315,9 @@ def _reference_suspects(controller, times, cond_limit) -> np.ndarray:
     rows, jacobian = arm_reference_function(model, controller.system.motion).map(len(times))(
         jets.T)
     rows, jacobian = np.asarray(rows), np.asarray(jacobian)
-    c = jacobian.shape[0]
-    stacked = jacobian.reshape(c, len(times), -1, order="F").transpose(1, 0, 2)
-    finite = np.isfinite(rows).reshape(rows.shape[0], len(times), -1, order="F").all(
-        axis=(0, 2)) & np.isfinite(stacked).all(axis=(1, 2))
+    stacked = unstack(jacobian, len(times))
+    finite = np.isfinite(unstack(rows, len(times))).all(axis=(1, 2)) & np.isfinite(
+        stacked).all(axis=(1, 2))
     cond = np.full(len(times), np.inf)
     cond[finite] = np.linalg.cond(stacked[finite])
     return ~(cond < 0.5 * cond_limit)
