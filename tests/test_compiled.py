@@ -59,7 +59,8 @@ RTOL_SAME = 1e-12      # two evaluations of one graph (rewritten or not, C or VM
 COND_MAX = 1e5         # random states with a worse cond(Phi) are skipped
 FAILURE_TAIL = 5       # samples before a failure left out of the array comparison
 SCENARIOS = sorted(p.name[:-5] for p in (resources.files("closedchain") / "scenarios").iterdir()
-                   if p.name.endswith(".toml"))
+                   if p.name.endswith(".toml")      # an actuator failure: not compiled (refused)
+                   and "[actuator_failure]" not in p.read_text())
 
 
 from _compile_env import compile_settings  # noqa: E402,F401  (autouse: -O0, shared cache)

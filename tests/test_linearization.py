@@ -62,7 +62,8 @@ FIVE_BARS = [
 FIVE_BAR_IDS = ["paper-10kg", "short-3kg-(1,-1)", "long-25kg-(1,1)", "long-10kg-(-1,1)"]
 
 SCENARIOS = sorted(p.name for p in (resources.files("closedchain") / "scenarios").iterdir()
-                   if p.name.endswith(".toml"))
+                   if p.name.endswith(".toml")      # an actuator failure: another's chain
+                   and "[actuator_failure]" not in p.read_text())
 CASE_STATES, SCENARIO_STATES = 20, 12
 
 

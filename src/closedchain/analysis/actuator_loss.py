@@ -32,25 +32,25 @@ SETTLE_S = 0.3
 @functools.lru_cache(maxsize=16)
 def failure_selection(scenario) -> InternalSelection | None:
     """The reduced output set of ``scenario``'s actuator failure (None without one, or when
-    the controller does not switch), chosen over the desired path after the failure time.
+    the controller does not switch), chosen over the desired path after the failure time
+    (its last sample for a run that ends before it; the scenario file refuses that).
     Raises ParameterError when no subset keeps the reduced Phi regular along it."""
     failure = scenario.actuator_failure
     if failure is None or not failure.switch:
         return None
-    from .scenario import _path_times, _rest_function
+    from .scenario import _path_times, _rest_function, unstack
     controller = scenario.controller()
-    failure.check(controller.system, scenario.duration)
     model = controller.system.mechanism
     size = model.object.pose_size
     times = _path_times(scenario)
-    times = times[[failure.active(t) for t in times]]
+    after = np.array([failure.active(t) for t in times], dtype=bool)
+    times = times[after] if after.any() else times[-1:]   # a run cut before the failure
     setpoint = controller.reference.self_motion_setpoint
     poses = np.array([scenario.trajectory.sample(t).pose_jet(size)[0] for t in times])
     angles = (np.array([np.asarray(setpoint(t))[0] for t in times]) if setpoint is not None
               else np.zeros((len(times), 0)))
     _, phi = _rest_function(controller).map(len(times))(poses.T, angles.T)
-    n = model.joint_count
-    phi = np.asarray(phi).reshape(n, len(times), n, order="F").transpose(1, 0, 2)
+    phi = unstack(phi, len(times))
     return select_internal(controller, failure, phi)
 
 

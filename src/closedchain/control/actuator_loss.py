@@ -75,7 +75,11 @@ class ActuatorFailure:
 
     def __post_init__(self):
         object.__setattr__(self, "time", non_negative(self.time, "actuator_failure time", "s"))
-        object.__setattr__(self, "joint", str(JointRef.parse(self.joint)))
+        try:
+            object.__setattr__(self, "joint", str(JointRef.parse(self.joint)))
+        except ParameterError:
+            raise ParameterError(f"actuator_failure joint = {self.joint!r}: expected 'arm.k' (an "
+                                 "arm name and a 1-based joint number)") from None
         try:
             object.__setattr__(self, "mode", FailureMode(self.mode))
         except ValueError:
