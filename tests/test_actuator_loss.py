@@ -276,3 +276,22 @@ def test_the_sweep_refuses_a_failure(tmp_path, capsys):
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "[actuator_failure]" in err and "sweep" in err, err
     assert not out.exists()
+
+
+@pytest.mark.parametrize("engine", ["pinocchio", "mujoco"])
+def test_the_engines_fail_the_same_torque_state(engine):
+    """Through the same Plant protocol: the engines' torque state after the failure (stuck
+    inside the second period) is held at the ramp's value there, the others integrate."""
+    pytest.importorskip("pinocchio" if engine == "pinocchio" else "mujoco")
+    scenario = load_scenario(SCENARIOS / "paper_circle.toml")
+    failure = ActuatorFailure(0.0015, "right.1", "stuck")
+    plant = FailingPlant(scenario.build(plant=engine)[0], failure)
+    q, pose = assemble(plant.model, scenario.initial_position, ())
+    tau0 = np.array([10.0, 20.0, -30.0, 40.0])
+    data = plant.reset(np.asarray(q), np.asarray(pose), tau0)
+    u = np.array([100.0, -100.0, 100.0, -100.0])
+    for _ in range(3):
+        plant.step(data, u, 1e-3)
+    seen = plant.observe(data)
+    np.testing.assert_allclose(seen.torque, tau0 + u * 3e-3 * np.array([1, 1, 0.5, 1]),
+                               rtol=0, atol=1e-12)
