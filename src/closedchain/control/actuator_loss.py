@@ -95,7 +95,7 @@ class ActuatorFailure:
             object.__setattr__(self, "keep", tuple(self.keep))
 
     def active(self, t: float) -> bool:
-        """True at and after the failure time ``t`` (s)."""
+        """Whether time ``t`` (s) is at or after the failure."""
         return t >= self.time * (1.0 - TIME_TOLERANCE) - 1e-15
 
     def joint_index(self, mechanism: Mechanism) -> int:
