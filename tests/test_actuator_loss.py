@@ -195,6 +195,28 @@ def test_the_chosen_subset_is_the_best_conditioned_and_full_rank():
     assert selection.cond < 1e3
 
 
+def test_the_box_keeps_the_best_two_of_its_three_internal_coordinates():
+    """Any mechanism: the dual-arm box (six joints, three internal coordinates) without
+    left.2 keeps two; at rest at its start and end poses, enumerated here independently."""
+    scenario = load_scenario(SCENARIOS / "dual_arm_box.toml")
+    controller = scenario.controller()
+    mechanism = controller.system.mechanism
+    phis = []
+    for t in (0.0, 1.0, 2.0):
+        q, _ = assemble(mechanism, scenario.trajectory.sample(t).pose_jet(3)[0], ())
+        phis.append(controller.linearization.Phi(np.concatenate([q, np.zeros(12)])))
+    phis = np.array(phis)
+    selection = select_internal(controller, ActuatorFailure(0.5, "left.2"), phis)
+    dead = mechanism.joint_index("left.2")
+    worst = {subset: np.max(np.linalg.cond(np.delete(phis[:, [0, 1, 2, *subset], :], dead,
+                                                     axis=2)))
+             for subset in itertools.combinations((3, 4, 5), 2)}
+    best = min(worst, key=worst.get)
+    assert selection.rows == (0, 1, 2, *best)
+    assert len(selection.kept) == 2 and len(selection.dropped) == 1
+    assert max(worst.values()) > 10 * min(worst.values())      # the choice matters here
+
+
 def test_reduced_phi_and_drift_are_the_reduced_systems_own_linearization():
     """io_linearize of f, g without the dead column, h with the kept rows: the same Phi and
     drift as the rows and column the controller takes of its own (random state)."""

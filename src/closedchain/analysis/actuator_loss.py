@@ -87,7 +87,8 @@ def _window(values: np.ndarray, mask: np.ndarray) -> float | None:
 
 def failure_metrics(result: SimulationResult, scenario, *, settle_s: float = SETTLE_S,
                     tracking_after_s: float = 0.5, force_after_s: float = 0.1) -> dict:
-    """The run before and after its actuator failure (JSON-ready; m, N, N m, s):
+    """The run before and after its actuator failure (JSON-ready; m, N, N m, s; force
+    errors mix N and N m as the run's force error does, a dropped coordinate names its unit):
 
     failure time, joint, mode, switch, kept and dropped internal coordinates (with every
     candidate subset's worst cond); ``before``: max tracking error from
@@ -122,14 +123,15 @@ def failure_metrics(result: SimulationResult, scenario, *, settle_s: float = SET
                          "force_error_max_N": _window(force, later)}}
     first = int(np.argmax(at)) if at.any() else None
     metrics["dropped"] = {}
+    units = {c.name: c.unit for c in scenario.controller().system.channels}
     for name in dropped if first is not None else ():
         k = names.index(name)
         values = result.internal[at, k]
         metrics["dropped"][name] = {
-            "at_failure_N": float(values[0]), "min_N": float(np.min(values)),
-            "max_N": float(np.max(values)), "final_N": float(values[-1]),
-            "setpoint_N": float(result.internal_desired[first, k]),
-            "max_deviation_N": float(np.max(np.abs(values - result.internal_desired[at, k])))}
+            "unit": units[name], "at_failure": float(values[0]), "min": float(np.min(values)),
+            "max": float(np.max(values)), "final": float(values[-1]),
+            "setpoint": float(result.internal_desired[first, k]),
+            "max_deviation": float(np.max(np.abs(values - result.internal_desired[at, k])))}
     metrics["peak_torque_after_Nm"] = ([float(v) for v in np.max(np.abs(result.torque[at]),
                                                                   axis=0)]
                                        if at.any() else None)
