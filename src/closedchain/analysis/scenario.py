@@ -18,9 +18,10 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
+from .._checks import instance_of
 from ..control import ConstantForce, OuterLoop, TrajectoryForceController
-from ..control.controller import DEFAULT_COND_LIMIT, condition_number, rank_loss
 from ..control.actuator_loss import ActuatorFailure
+from ..control.controller import DEFAULT_COND_LIMIT, condition_number, rank_loss
 from ..control.sampled import sampled_outer_loop
 from ..errors import ParameterError, SingularConfigurationError, UnreachableError
 from ..model import FiveBar, Mechanism
@@ -101,6 +102,8 @@ class Scenario:
         if self.gain_design not in GAIN_DESIGNS:
             raise ParameterError(f"gain_design = {self.gain_design!r}: expected one of "
                                  f"{', '.join(map(repr, GAIN_DESIGNS))}")
+        if self.actuator_failure is not None:
+            instance_of(self.actuator_failure, ActuatorFailure, "actuator_failure")
 
     def designed_outer_loop(self) -> OuterLoop:
         """The outer loop the controller runs: ``outer_loop``, or with ``gain_design =
