@@ -18,7 +18,9 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
+from .._checks import instance_of
 from ..control import ConstantForce, OuterLoop, TrajectoryForceController
+from ..control.actuator_loss import ActuatorFailure
 from ..control.controller import DEFAULT_COND_LIMIT, condition_number, rank_loss
 from ..control.sampled import sampled_outer_loop
 from ..errors import ParameterError, SingularConfigurationError, UnreachableError
@@ -64,6 +66,9 @@ class Scenario:
     period. method: "rk4" or "solve_ivp". limits: when a run has failed or missed its
     tolerances (:class:`~closedchain.simulation.limits.RunLimits`). input_delay: s between
     a sample and its command reaching the plant. gain_design: see :data:`GAIN_DESIGNS`.
+    actuator_failure: an :class:`~closedchain.control.actuator_loss.ActuatorFailure` (one
+    joint's torque lost at a time; None: none), applied by the plant and known to the
+    controller (:mod:`.actuator_loss`).
     """
 
     name: str
@@ -88,6 +93,7 @@ class Scenario:
     limits: RunLimits = field(default_factory=RunLimits)
     input_delay: float = 0.0
     gain_design: str = "continuous"
+    actuator_failure: ActuatorFailure | None = None
 
     def __post_init__(self):
         if self.controller_links not in CONTROLLER_LINKS:
@@ -96,6 +102,8 @@ class Scenario:
         if self.gain_design not in GAIN_DESIGNS:
             raise ParameterError(f"gain_design = {self.gain_design!r}: expected one of "
                                  f"{', '.join(map(repr, GAIN_DESIGNS))}")
+        if self.actuator_failure is not None:
+            instance_of(self.actuator_failure, ActuatorFailure, "actuator_failure")
 
     def designed_outer_loop(self) -> OuterLoop:
         """The outer loop the controller runs: ``outer_loop``, or with ``gain_design =
@@ -151,9 +159,13 @@ class Scenario:
         """(plant, controller); ``plant`` is "reduced", "mujoco" or "pinocchio";
         ``link_mass`` (kg) is what the engines give links that are massless in the
         description."""
-        return make_plant(plant, self.mechanism, torque_limit=self.torque_limit,
-                          link_mass=link_mass, substeps=self.rk4_substeps,
-                          method=self.method), self.controller()
+        built = make_plant(plant, self.mechanism, torque_limit=self.torque_limit,
+                           link_mass=link_mass, substeps=self.rk4_substeps,
+                           method=self.method), self.controller()
+        if self.actuator_failure is not None:        # the plant fails, the controller knows
+            from .actuator_loss import failing_build
+            return failing_build(self, *built)
+        return built
 
 
 @functools.lru_cache(maxsize=64)
@@ -178,6 +190,9 @@ def check_scenario(scenario: Scenario, *, cond_limit: float = DEFAULT_COND_LIMIT
     check_start(scenario, scenario.initial_position, controller=controller,
                 cond_limit=cond_limit)
     check_path(scenario, controller=controller, cond_limit=cond_limit)
+    if scenario.actuator_failure is not None:      # the reduced outputs along the rest of it
+        from .actuator_loss import failure_selection
+        failure_selection(scenario)
 
 
 def check_start(scenario: Scenario, position, *, controller=None,
@@ -223,8 +238,7 @@ def check_path(scenario: Scenario, *, controller=None,
               else np.zeros((len(times), 0)))
     q, phi = _rest_function(controller).map(len(times))(poses.T, angles.T)
     q = np.asarray(q).T
-    phi = np.asarray(phi).reshape(model.joint_count, len(times), model.joint_count,
-                                  order="F").transpose(1, 0, 2)
+    phi = unstack(phi, len(times))
     finite = np.isfinite(q).all(axis=1) & np.isfinite(phi).all(axis=(1, 2))
     cond = np.full(len(times), np.inf)
     cond[finite] = np.linalg.cond(phi[finite])
@@ -271,6 +285,13 @@ def _check_sample(scenario, controller, t, pose, angles, cond_limit) -> None:
         _check_conditioning(controller, q, pose, f"desired path at t = {t:.6g} s", cond_limit)
 
 
+def unstack(mapped, count: int) -> np.ndarray:
+    """(count, r, c): the matrices of a CasADi ``map`` output (r, count c), which stacks its
+    calls' (r, c) results side by side ([M_0, M_1, ...]: column k c + j is M_k[:, j])."""
+    mapped = np.asarray(mapped, dtype=float)
+    return mapped.reshape(mapped.shape[0], count, -1).transpose(1, 0, 2)
+
+
 @functools.lru_cache(maxsize=64)
 def _rest_function(controller) -> ca.Function:
     """``rest(pose, self_motion) -> (q, Phi at rest)`` of the controller's model: the closure
@@ -297,10 +318,9 @@ def _reference_suspects(controller, times, cond_limit) -> np.ndarray:
     rows, jacobian = arm_reference_function(model, controller.system.motion).map(len(times))(
         jets.T)
     rows, jacobian = np.asarray(rows), np.asarray(jacobian)
-    c = jacobian.shape[0]
-    stacked = jacobian.reshape(c, len(times), -1, order="F").transpose(1, 0, 2)
-    finite = np.isfinite(rows).reshape(rows.shape[0], len(times), -1, order="F").all(
-        axis=(0, 2)) & np.isfinite(stacked).all(axis=(1, 2))
+    stacked = unstack(jacobian, len(times))
+    finite = np.isfinite(unstack(rows, len(times))).all(axis=(1, 2)) & np.isfinite(
+        stacked).all(axis=(1, 2))
     cond = np.full(len(times), np.inf)
     cond[finite] = np.linalg.cond(stacked[finite])
     return ~(cond < 0.5 * cond_limit)
@@ -347,8 +367,16 @@ def run_scenario(scenario: Scenario, *, plant: str = "reduced", link_mass: float
                       initial_torques=scenario.initial_torques,
                       self_motion=scenario.initial_self_motion, limits=scenario.limits,
                       input_delay=scenario.input_delay, progress=progress)
+    if scenario.actuator_failure is not None:      # its transient is judged apart
+        from .actuator_loss import judge_failure
+        result = judge_failure(result, scenario)
     metrics = run_metrics(result, scenario.trajectory, scenario.duration)
     degrees = dict(zip((c.name for c in controller.system.channels),
                        controller.linearization.relative_degrees))
+    if scenario.actuator_failure is not None:
+        from .actuator_loss import failure_metrics
+        metrics["actuator_failure"] = failure_metrics(
+            result, scenario, tracking_after_s=scenario.limits.tracking_after_s,
+            force_after_s=scenario.limits.force_after_s)
     return ScenarioRun(scenario, result, {**metrics, "plant": plant, "link_mass_kg": (
         link_mass if plant != "reduced" else 0.0), "relative_degrees": degrees}, plant=plant)
