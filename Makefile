@@ -17,6 +17,7 @@ reproduce: $(STAMP)
 	$(VENV)/bin/closedchain reproduce --force --out $(OUT)
 
 test: $(STAMP)
+	$(PY) -m ruff check src tests benchmarks
 	$(PY) -m pytest -q
 
 bench: $(STAMP)

@@ -191,7 +191,6 @@ def main() -> None:
                     continue
                 r = rows[impl][quantity]
                 base = pin.get(quantity)
-                own = rows["own"][quantity]
                 table.append((f"{quantity} {impl}", r["instructions"], r["ops"],
                               r["code_bytes"], f"{1e6 * r['c_loop_s']:.3f}",
                               f"{r.get('ratio_to_own', 1.0):.2f}",

@@ -119,7 +119,8 @@ def sample_state(model: FiveBar, rng: np.random.Generator, *, min_sin=0.2, max_r
 
 
 def extended_states(model, rng, n):
-    """n dynamically extended states x (8,) for linearization tests: closure reachable, |sin theta2|, |sin theta4| > 0.2,
+    """n dynamically extended states x (8,) for linearization tests: closure reachable,
+    |sin theta2|, |sin theta4| > 0.2,
     rates in [-2, 2] rad/s, torques in [-100, 100] N m; theta2 has the model's left elbow sign."""
     states = []
     while len(states) < n:

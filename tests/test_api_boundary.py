@@ -12,7 +12,6 @@ import numpy as np
 import pytest
 
 import closedchain as cc
-import closedchain.interfaces.cli as cli
 import closedchain.analysis.sweep as sweep_module
 import closedchain.analysis.comparison as comparison_module
 import closedchain.analysis.reproduction as reproduction_module
@@ -154,7 +153,7 @@ def test_an_absurd_mass_is_named_not_blamed_on_geometry(mass, tmp_path, capsys):
         path.write_text(scenario)
         assert main(["simulate", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
         err = capsys.readouterr().err.strip()
-        assert f"initial_position (0.05, 0.05) m: cond(Phi) = " in err, err
+        assert "initial_position (0.05, 0.05) m: cond(Phi) = " in err, err
         assert f"{name} = {mass:g} kg makes Phi = [A; D] ill-conditioned" in err, err
         assert "stretched or folded" not in err and len(err.splitlines()) == 1
 
@@ -270,7 +269,8 @@ def test_flags_that_would_be_ignored_are_errors(tmp_path, capsys, monkeypatch):
 def test_casadi_numpy_mode_is_explicit():
     """Issue 12: CasADi >= 3.7.2 warns (FutureWarning) at a numpy function on a CasADi
     value unless a numpy mode is chosen. Importing a numerical layer (closedchain.model,
-    which every other numerical layer imports) chooses it (legacy, -1) when the user has not, so np.sin of a DM is silent even with FutureWarning as an
+    which every other numerical layer imports) chooses it (legacy, -1) when the user has
+    not, so np.sin of a DM is silent even with FutureWarning as an
     error; a fresh interpreter where the user chose mode 1 first keeps it."""
     import subprocess
     import sys

@@ -110,7 +110,8 @@ def test_minimum_norm_torques_have_least_norm(weights):
         tau = controller.evaluate(t, x).torque
         a_cmd = _pd_command(controller, t, x)
         acceleration = MODEL.joint_acceleration(theta_of(x), rates_of(x), tau)
-        np.testing.assert_allclose(acceleration, a_cmd, rtol=0, atol=1e-9 * _scale(a_cmd, MODEL.B(theta_of(x), rates_of(x))))
+        scale = _scale(a_cmd, MODEL.B(theta_of(x), rates_of(x)))
+        np.testing.assert_allclose(acceleration, a_cmd, rtol=0, atol=1e-9 * scale)
         null = null_space(MODEL.A(theta_of(x)))                 # (4, 2): same acceleration
         # Optimality: the W-gradient is orthogonal to every direction keeping the acceleration.
         assert np.max(np.abs(null.T @ w @ tau)) < 1e-9 * np.linalg.norm(w @ tau)
@@ -534,7 +535,7 @@ def _box_maps(x, pose, pose_dot):
 def test_channels_of_a_box_against_the_kkt_model():
     controller = _box("minimum_norm")
     assert [c.name for c in controller.system.channels] == ["x", "y", "angle", "FIx", "FIy", "MI"]
-    for t, x, pose, pose_dot in BOX_STATES[:3]:
+    for _, x, pose, pose_dot in BOX_STATES[:3]:
         values = controller.channel_map.values(x)
         np.testing.assert_allclose(values.y, pose, atol=1e-12)
         np.testing.assert_allclose(values.y_dot, pose_dot, atol=1e-12)

@@ -48,7 +48,7 @@ from closedchain.model.statics import assemble
 from closedchain.simulation.compiled_loop import CompiledClosedLoop, simulate_compiled
 from closedchain.simulation.compiled_checks import limit_failure
 from closedchain.simulation.compiled_step import (StepLayout, compiled_start, start_function,
-                                                  step_function, step_library)
+                                                  step_function)
 from closedchain.simulation.limits import RunLimits
 from closedchain.simulation.simulate import start_state
 from closedchain.trajectories import Hold, Line

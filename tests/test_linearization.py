@@ -186,7 +186,8 @@ def test_general_wrong_object_mass_is_felt(general):
     for s, tau in states[:5]:
         v = random_v(rng, controller)
         x = flow.state(s, tau)
-        measured = flow.in_channel_order(*flow.flow_derivative(s, tau, wrong.linearization.control(x, v), EPS))
+        measured = flow.in_channel_order(
+            *flow.flow_derivative(s, tau, wrong.linearization.control(x, v), EPS))
         b = controller.linearization.drift(x)     # the true drift scales the error
         err = np.abs(measured - v) / (np.abs(v) + np.abs(b))
         assert np.any(err[motion] > 1e-3), err

@@ -38,7 +38,8 @@ RTOL = 1e-10
 
 
 def _build_kkt_function():
-    """CasADi function (lengths(5), m, g, q(4), qd(4)) -> M, c, g, J, J'q', p_L, dp/dq_L, d(dp/dq_L qd)/dq qd."""
+    """CasADi function (lengths(5), m, g, q(4), qd(4)) -> M, c, g, J, J'q', p_L, dp/dq_L,
+    d(dp/dq_L qd)/dq qd."""
     lengths = ca.SX.sym("l", 5)
     m, g = ca.SX.sym("m"), ca.SX.sym("g")
     q, qd = ca.SX.sym("q", 4), ca.SX.sym("qd", 4)

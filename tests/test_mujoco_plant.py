@@ -172,7 +172,7 @@ def test_wrenches_balance_the_object_with_mujocos_acceleration(name):
         rates = rng.standard_normal(chart.size)
         q_dot, pose_dot = (np.array(v, dtype=float) for v in chart.rates(q, pose, rates))
         data = plant.reset(q, pose, 5.0 * rng.standard_normal(mech.joint_count))
-        (_, pose_q), (dofs, pose_dofs) = plant.qpos_addresses, plant.dof_addresses
+        dofs, pose_dofs = plant.dof_addresses
         data.mjdata.qvel[dofs], data.mjdata.qvel[pose_dofs] = q_dot, pose_dot
         seen = plant.observe(data)
         _, accel = plant.accelerations(data)

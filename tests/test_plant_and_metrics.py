@@ -108,7 +108,8 @@ def test_torque_limits_per_joint_saturate_each_joint():
 def test_run_metrics_of_a_rigid_object_run():
     """run_metrics on a run of the dual-arm box (rigid object, six joints, internal tension
     and moments) with its torque limit lowered from 60 to 14 N m so that both elbows
-    saturate for a while (the start needs at most 10.5 N m): every metric against its definition evaluated here on the result arrays
+    saturate for a while (the start needs at most 10.5 N m): every metric against its
+    definition evaluated here on the result arrays
     (1e-12: the same numbers, reduced in another order)."""
     scenario = load_scenario(resources.files("closedchain") / "scenarios" / "dual_arm_box.toml")
     scenario = dataclasses.replace(scenario, duration=0.6, torque_limit=14.0)

@@ -59,7 +59,8 @@ from .sweep_spec import (DEFAULT_CHUNK, METRICS, PERCENTILES, Distribution, RunP
 __all__ = ["COMPLETED", "LOCAL_CLUSTER_CONFIG", "METRICS", "NOT_PARAMETERS", "PERCENTILES", "columns",
            "parameter_columns",
            "SENSITIVITY_BINS", "THRESHOLD_SIGMAS", "Distribution", "RunParameters", "SweepSpec", "chunks",
-           "explained_variance", "noise_threshold", "load_sweep", "parse_sweep", "run_chunk", "run_one", "run_sweep",
+           "explained_variance", "noise_threshold", "load_sweep", "parse_sweep", "run_chunk",
+           "run_one", "run_sweep",
            "sample_run", "sensitivity", "summarize", "warm_sweep"]
 
 
@@ -313,7 +314,8 @@ def sensitivity(rows: Iterable[dict]) -> dict:
     completed runs (:data:`COMPLETED`): ``{parameter: {metric: S1}}``, S1 in [0, 1] from
     :func:`explained_variance`; ``"floor"`` per parameter is the S1 expected of a metric
     that does not depend on it, and ``"threshold"`` (:func:`noise_threshold`) the S1 above
-    which a dependence is an effect rather than that noise. Parameters constant over the runs are left out; S1 is None
+    which a dependence is an effect rather than that noise. Parameters constant over the
+    runs are left out; S1 is None
     where fewer than 3 runs have the metric, or the metric or the parameter is constant
     over the runs that have it.
     """

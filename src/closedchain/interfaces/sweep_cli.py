@@ -7,7 +7,8 @@ Writes, all-or-nothing (see :func:`.output.staged_output`):
   has no samples); with ``--table parquet``, ``DIR/sweep.parquet`` instead (typed
   columns, null for an empty cell, each column's meaning and unit in its field
   metadata; needs pyarrow: ``pip install 'closedchain[parquet]'``);
-* ``DIR/summary.json``: percentiles of each metric over the completed runs (within their tolerances or not), their
+* ``DIR/summary.json``: percentiles of each metric over the completed runs (within their
+  tolerances or not), their
   first-order sensitivities to the sampled parameters, failure rate, failing run
   indices and messages, seed, scheduler, wall time;
 * ``DIR/figures/sweep.png``: histograms with percentiles, failure rate;

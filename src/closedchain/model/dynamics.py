@@ -109,7 +109,7 @@ def chain_dynamics(mechanism: Mechanism, q, q_dot, pose, pose_dot, tau) -> Chain
             arms.append((sl, None, jdq, g_t, d, lam, w0, (x_j, x_tau)))
     m_o, h_o = object_terms(obj, pose, pose_dot, gravity, ops)
     lhs, rhs = ops.matrix(m_o), -ops.vector(h_o)
-    for sl, jinv, jdq, g_t, d, lam, w0, _ in arms:
+    for _, _, _, g_t, d, lam, w0, _ in arms:
         if lam is None:
             rhs = rhs + g_t.T @ w0
         else:
@@ -118,7 +118,7 @@ def chain_dynamics(mechanism: Mechanism, q, q_dot, pose, pose_dot, tau) -> Chain
     pose_ddot = inverse_small(lhs) @ rhs if size <= 3 else solve_small(lhs, rhs)
     q_ddot = [None] * len(arms)
     wrenches = []
-    for i, (sl, jinv, jdq, g_t, d, lam, w0, redundant) in enumerate(arms):
+    for i, (_, jinv, jdq, g_t, d, lam, w0, redundant) in enumerate(arms):
         a_i = g_t @ pose_ddot + d
         w_i = w0 if lam is None else w0 - lam @ a_i
         if redundant is None:

@@ -87,7 +87,8 @@ def check_internal_definition(mechanism: Mechanism, definition) -> "InternalForc
         if isinstance(mechanism.object, PointObject) or len(set(points)) != len(points):
             raise ParameterError(
                 "internal_forces = 'virtual_linkage': it needs distinct grasp points on a "
-                f"rigid object (got {'a point object' if isinstance(mechanism.object, PointObject) else points}); "
+                f"rigid object (got "
+                f"{'a point object' if isinstance(mechanism.object, PointObject) else points}); "
                 "use 'paper'")
     return definition
 

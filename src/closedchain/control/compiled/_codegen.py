@@ -42,7 +42,8 @@ class CompilationWarning(UserWarning):
 
 
 def cache_dir() -> Path:
-    """Folder of compiled libraries: $CLOSEDCHAIN_CACHE_DIR, $XDG_CACHE_HOME/closedchain or ~/.cache/closedchain."""
+    """Folder of compiled libraries: $CLOSEDCHAIN_CACHE_DIR, $XDG_CACHE_HOME/closedchain or
+    ~/.cache/closedchain."""
     if os.environ.get("CLOSEDCHAIN_CACHE_DIR"):
         return Path(os.environ["CLOSEDCHAIN_CACHE_DIR"])
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
