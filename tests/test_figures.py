@@ -137,3 +137,22 @@ def test_the_overview_title_is_the_scenario_file_name(runs, tmp_path, monkeypatc
     assert 'name = "line"' in config.read_text()
     assert main(["simulate", str(config), "--out", str(tmp_path / "out"), "--quiet"]) in (0, 3)
     assert titles == ["my_copy.toml"]
+
+
+def test_force_arrows_are_shortened_to_stay_in_the_frame():
+    """Issue 12: arrows left the axes of the GIF. The factor that shortens an arrow keeps
+    its tip on the box (checked for arrows leaving each side, and one already inside)."""
+    from closedchain.interfaces.animate import _inside_factor
+    low, high = np.array([-1.0, 0.0]), np.array([2.0, 2.0])
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        point = rng.uniform(low, high)
+        vector = rng.normal(size=2) * 3.0
+        f = _inside_factor(point, vector, low, high)
+        tip = point + f * vector
+        assert 0.0 <= f <= 1.0
+        assert np.all(tip >= low - 1e-12) and np.all(tip <= high + 1e-12)
+        if np.all(point + vector >= low) and np.all(point + vector <= high):
+            assert f == 1.0
+        else:    # on the edge: the longest arrow in that direction that fits
+            assert np.isclose(tip, low).any() or np.isclose(tip, high).any()

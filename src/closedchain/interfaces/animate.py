@@ -2,7 +2,9 @@
 
 Draws every arm (from theta1..theta_n and the mechanism), the object (a dot, or the
 polygon of a rigid object's grasp points), the desired path and each grasp's force on the
-object as an arrow at its grasp point (scale stated in the frame). The mechanism comes
+object as an arrow at its grasp point (scale stated in the frame; arrows at one point side
+by side; an arrow longer than 0.3 of the scene or leaving the frame is shortened, and the
+frame says so). The mechanism comes
 from the run's ``metrics.json`` (its ``scenario``, which round-trips through the scenario
 file format), the paper's five-bar otherwise. matplotlib with Pillow; no display needed.
 """
@@ -27,6 +29,10 @@ from .drawing import ARM_COLORS, arm_points, object_outline, scene_limits
 __all__ = ["animate_run", "read_run", "run_status"]
 
 
+#: Force arrows: the longest drawn, as a share of the scene's span (longer ones are
+#: clipped, and the frame says so), and the sideways spacing of arrows at one grasp point.
+ARROW_SHARE = 0.3
+SIDE_BY_SIDE = 0.012
 #: Limits of a GIF: frames per second, and frames in all (~10 MB, a few minutes to draw).
 MAX_FPS = 100
 MAX_FRAMES = 5000
@@ -113,6 +119,12 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
     arrows = [ax.quiver([0], [0], [0], [0], angles="xy", scale_units="xy", scale=1.0,
                         color=ARM_COLORS[i % len(ARM_COLORS)], width=0.006, zorder=5)
               for i in range(len(forces))]
+    for i, grasp in enumerate(model.grasps):      # legend entries for the arrows
+        ax.plot([], [], color=ARM_COLORS[i % len(ARM_COLORS)], lw=1.0, marker=">", ms=5,
+                label=f"F{i + 1} on the object ({grasp.arm})")
+    longest = ARROW_SHARE * span                   # arrows are clipped to this length (m)
+    # grasps at one point (a point object): side by side, not one arrow hiding the other
+    shift = SIDE_BY_SIDE * span * (np.arange(len(forces)) - (len(forces) - 1) / 2.0)
     label = ax.text(0.02, 0.98, "", transform=ax.transAxes, va="top", fontsize="small")
     ax.set_xlim(low[0], high[0])
     ax.set_ylim(low[1], high[1])
@@ -134,15 +146,30 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
         outline = object_outline(model, pose[k])
         body.set_data(outline[:, 0], outline[:, 1])
         trace.set_data(columns["x"][: k + 1], columns["y"][: k + 1])
-        for arrow, grasp, force in zip(arrows, model.grasps, forces):
-            point, _, _ = grasp_point_terms(model.object, grasp, pose[k], [0.0] * len(pose[k]))
-            arrow.set_offsets(np.array(point[0:2], dtype=float))
-            arrow.set_UVC(force[k, 0] * scale, force[k, 1] * scale)
+        points = [np.array(grasp_point_terms(model.object, grasp, pose[k],
+                                             [0.0] * len(pose[k]))[0][0:2], dtype=float)
+                  for grasp in model.grasps]
+        together = max(np.linalg.norm(p - points[0]) for p in points) < 1e-3 * span
+        clipped = False
+        for i, (arrow, point, force) in enumerate(zip(arrows, points, forces)):
+            vector = force[k] * scale
+            length = float(np.linalg.norm(vector))
+            if length > longest:
+                vector, clipped = vector * (longest / length), True
+            if together and length > 0.0:        # shift across the arrow's direction
+                point = point + shift[i] * np.array([-vector[1], vector[0]]) / np.linalg.norm(
+                    vector)
+            inside = _inside_factor(point, vector, low, high)
+            if inside < 1.0:                     # the tip stays in the frame
+                vector, clipped = vector * inside, True
+            arrow.set_offsets(point)
+            arrow.set_UVC(vector[0], vector[1])
         values = ", ".join(f"{name[:-2]} {columns[name[:-2]][k]:.2f}" for name in internal[:3])
         failing = status.startswith("FAILED") and k == len(time) - 1
         label.set_text(f"t = {time[k]:.3f} s{'  <- the run fails here' if failing else ''}\n"
                        f"{values}\n"
-                       f"arrows: grasp forces on the object, 1 N = {scale * 1e3:.3g} mm")
+                       f"arrows: grasp forces on the object, 1 N = {scale * 1e3:.3g} mm"
+                       + ("; longer ones clipped" if clipped else ""))
         return [*lines, body, trace, label, *arrows]
 
     animation = FuncAnimation(fig, draw, frames=len(frames), blit=False)
@@ -154,6 +181,18 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
     finally:
         partial.unlink(missing_ok=True)
     return len(frames)
+
+
+def _inside_factor(point: np.ndarray, vector: np.ndarray, low, high) -> float:
+    """The largest f in [0, 1] with point + f vector inside the box [low, high] (2,), m."""
+    factor = 1.0
+    for axis in range(2):
+        end = point[axis] + vector[axis]
+        if end > high[axis] and vector[axis] > 0:
+            factor = min(factor, (high[axis] - point[axis]) / vector[axis])
+        elif end < low[axis] and vector[axis] < 0:
+            factor = min(factor, (low[axis] - point[axis]) / vector[axis])
+    return max(0.0, factor)
 
 
 def run_status(run_dir: Path) -> str:
