@@ -30,6 +30,9 @@ Tables and keys (SI units: m, kg, s, rad, N, N m; every key optional unless mark
                  force_after_s, divergence_factor_tracking, divergence_factor_force,
                  closure_limit_m (when a run has failed or missed its tolerances:
                  closedchain.simulation.limits)
+    [friction]   setpoint = "online" | "constant", margin (N, default 0.5), [[friction.contact]]
+                 grasp*, normal* = [x, y] (object frame, into the object), mu*, crush_limit*
+                 (N): one point contact per grasp (see :mod:`.friction`)
     [sweep]      read by ``closedchain sweep`` only (see :mod:`.sweep`)
 
 Defaults are the paper's (Section IV): the five-bar, its poles, k_F = 300 1/s and F_I,d =
@@ -57,6 +60,7 @@ from ..model.mechanism import (Arm, Grasp, GraspKind, Link, Mechanism, PointObje
                                RigidObject)
 from ..simulation import RunLimits
 from ..trajectories import Circle, FigureEight, Hold, Line, Turning
+from .friction import friction_document, friction_spec
 from .schema import MAGNITUDE, MAX_SUBSTEPS, ScenarioFile, first_error, is_number
 from .scenario import Scenario
 
@@ -80,8 +84,10 @@ def parse_scenario(document: dict, *, source: str = "<config>") -> Scenario:
         outer = _outer_loop(spec.controller)
         where = "[trajectory]"
         trajectory, default_duration = _trajectory(spec.trajectory)
+        where = "[friction]"
+        friction = friction_spec(spec.friction, mechanism)
         where = "[simulation]"
-        return _scenario(spec, name, mechanism, outer, trajectory, default_duration)
+        return _scenario(spec, name, mechanism, outer, trajectory, default_duration, friction)
     except ConfigError as error:
         raise ConfigError(f"{source}: {error}") from None
     except ClosedChainError as error:
@@ -163,7 +169,8 @@ def _trajectory(table):
     return path, duration
 
 
-def _scenario(spec, name, mechanism, outer, trajectory, default_duration) -> Scenario:
+def _scenario(spec, name, mechanism, outer, trajectory, default_duration,
+              friction=None) -> Scenario:
     sim, controller = spec.simulation, spec.controller
     duration = float(sim.duration if sim.duration is not None else default_duration)
     period = float(sim.control_period)
@@ -200,7 +207,7 @@ def _scenario(spec, name, mechanism, outer, trajectory, default_duration) -> Sce
                       else tuple(sim.torque_limit)),
         initial_torques=sim.initial_torques, rk4_substeps=sim.rk4_substeps, method=sim.integrator,
         limits=RunLimits(**spec.limits.model_dump()), input_delay=float(sim.input_delay),
-        gain_design=controller.gain_design)
+        gain_design=controller.gain_design, friction=friction)
     if scenario.input_delay >= duration:
         raise ConfigError(f"[simulation] input_delay = {scenario.input_delay!r}: expected less "
                           f"than the duration {duration:g} s (no command would reach the plant)")
@@ -292,7 +299,8 @@ def scenario_document(scenario: Scenario) -> dict:
         simulation["initial_self_motion"] = list(scenario.initial_self_motion)
     return {"name": scenario.name, **_mechanism_document(scenario.mechanism),
             "controller": controller, "trajectory": _trajectory_document(scenario.trajectory),
-            "simulation": simulation, "limits": dataclasses.asdict(scenario.limits)}
+            "simulation": simulation, "limits": dataclasses.asdict(scenario.limits),
+            **({"friction": friction_document(scenario.friction)} if scenario.friction else {})}
 
 
 def dump_scenario(scenario: Scenario) -> str:

@@ -29,6 +29,9 @@ from ..model.statics import assemble
 from ..simulation import Plant, RunLimits, SimulationResult, simulate
 from ..simulation.plants import make_plant
 from ..trajectories import Trajectory
+from ..control.friction import FrictionSetpoint
+from ..control.outputs import _default_internal
+from .friction import FrictionSpec, check_friction_path, friction_report
 from .metrics import run_metrics
 
 __all__ = ["CONTROLLER_LINKS", "GAIN_DESIGNS", "Scenario", "ScenarioRun", "check_joint_limits",
@@ -88,6 +91,7 @@ class Scenario:
     limits: RunLimits = field(default_factory=RunLimits)
     input_delay: float = 0.0
     gain_design: str = "continuous"
+    friction: FrictionSpec | None = None
 
     def __post_init__(self):
         if self.controller_links not in CONTROLLER_LINKS:
@@ -141,9 +145,14 @@ class Scenario:
     def _build_controller(self) -> TrajectoryForceController:
         setpoint = (self.self_motion_setpoint if self.self_motion_setpoint is not None
                     else (self.initial_self_motion or None))
+        force = ConstantForce(self.force_setpoint)
+        if self.friction is not None and self.friction.setpoint == "online":
+            model = self.controller_model()
+            force = self.friction.setpoint_for(model, self.trajectory, self.internal_forces or
+                                               _default_internal(model))
         return TrajectoryForceController(
             self.controller_model(), self.trajectory, outer_loop=self.designed_outer_loop(),
-            force_setpoint=ConstantForce(self.force_setpoint), self_motion_setpoint=setpoint,
+            force_setpoint=force, self_motion_setpoint=setpoint,
             motion=self.motion, internal_forces=self.internal_forces)
 
     def build(self, *, plant: str = "reduced",
@@ -178,6 +187,8 @@ def check_scenario(scenario: Scenario, *, cond_limit: float = DEFAULT_COND_LIMIT
     check_start(scenario, scenario.initial_position, controller=controller,
                 cond_limit=cond_limit)
     check_path(scenario, controller=controller, cond_limit=cond_limit)
+    if isinstance(controller.force_setpoint, FrictionSetpoint):
+        check_friction_path(controller.force_setpoint, _path_times(scenario))
 
 
 def check_start(scenario: Scenario, position, *, controller=None,
@@ -348,6 +359,11 @@ def run_scenario(scenario: Scenario, *, plant: str = "reduced", link_mass: float
                       self_motion=scenario.initial_self_motion, limits=scenario.limits,
                       input_delay=scenario.input_delay, progress=progress)
     metrics = run_metrics(result, scenario.trajectory, scenario.duration)
+    if scenario.friction is not None:
+        online = controller.force_setpoint
+        metrics["friction"] = friction_report(
+            result, scenario.mechanism, scenario.friction, setpoint=online if isinstance(
+                online, FrictionSetpoint) else None).metrics()
     degrees = dict(zip((c.name for c in controller.system.channels),
                        controller.linearization.relative_degrees))
     return ScenarioRun(scenario, result, {**metrics, "plant": plant, "link_mass_kg": (

@@ -196,6 +196,21 @@ LimitsFile = create_model(
        for f in dataclasses.fields(RunLimits)})
 
 
+class ContactFile(Table):
+    grasp: str
+    normal: Pair
+    mu: Positive
+    crush_limit: Positive
+
+
+class FrictionFile(Table):
+    """Frictional point contacts, one per grasp (closedchain.analysis.friction)."""
+
+    setpoint: Literal["online", "constant"] = "online"
+    margin: NonNegative = 0.5
+    contact: Annotated[list[ContactFile], Field(min_length=1)]
+
+
 class ScenarioFile(Table):
     name: str | None = None
     mechanism: MechanismFile = MechanismFile()
@@ -206,11 +221,12 @@ class ScenarioFile(Table):
     trajectory: TrajectoryFile
     simulation: SimulationFile = SimulationFile()
     limits: LimitsFile = LimitsFile()
+    friction: FrictionFile | None = None
     sweep: dict | None = None
 
 
 _TABLES = {"arm", "grasp", "mechanism", "object", "controller", "trajectory", "simulation",
-           "limits", "sweep"}
+           "limits", "sweep", "friction"}
 
 
 def _is_tag(part) -> bool:
@@ -247,7 +263,8 @@ UNITS = {"mass": "kg", "object_mass": "kg", "nominal_mass": "kg", "inertia": "kg
          "initial_position": "m, rad", "base_angle": "rad", "angle": "rad",
          "start_angle": "rad", "end_angle": "rad", "force_setpoint": "N, N m",
          "tracking_tolerance_m": "m", "angle_tolerance_rad": "rad", "force_tolerance_N": "N",
-         "tracking_after_s": "s", "force_after_s": "s", "closure_limit_m": "m"}
+         "tracking_after_s": "s", "force_after_s": "s", "closure_limit_m": "m",
+         "mu": "-", "crush_limit": "N", "margin": "N", "normal": "object frame"}
 
 
 def _unit(location) -> str:

@@ -187,6 +187,10 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
                           f"[controller] gain_design = {scenario.gain_design!r}: the sweep's "
                           "compiled loop has no input delay and one set of gains; expected 0 "
                           "and 'continuous'")
+    if scenario.friction is not None and scenario.friction.setpoint == "online":
+        raise ConfigError(f"{source}: [friction] setpoint = 'online': the sweep draws a "
+                          "constant force set-point per run and its compiled fold has no "
+                          "per-sample QP; expected 'constant' (or run simulate)")
     if not isinstance(table, dict):
         raise ConfigError(f"{source}: [sweep] must be a table, got {table!r}")
     known = _SCALAR_KEYS + _PAIR_KEYS + ("sensor_noise",)

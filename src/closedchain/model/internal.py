@@ -39,12 +39,12 @@ from enum import Enum
 import numpy as np
 
 from ..errors import ParameterError
-from ._ops import ops_for
+from ._ops import NUMPY, ops_for
 from .mechanism import GraspKind, Mechanism, PointObject
 from .planar import grasp_point_terms, rotate
 
 __all__ = ["InternalForces", "check_internal_definition", "grasp_matrix", "internal_basis",
-           "internal_matrix", "internal_names", "members"]
+           "internal_matrix", "internal_names", "members", "wrench_map"]
 
 
 class InternalForces(str, Enum):
@@ -168,15 +168,35 @@ def _unit(to_point, from_point) -> np.ndarray:
     return d / np.linalg.norm(d)
 
 
+def _stacked(mechanism: Mechanism, definition, pose):
+    """[G; E] (n_c x n_c) at ``pose``, any back-end."""
+    ops = ops_for(pose)
+    return ops.vstack([grasp_matrix(mechanism, pose), internal_matrix(mechanism, definition,
+                                                                      pose)])
+
+
+def wrench_map(mechanism: Mechanism, definition, pose):
+    """(W_g (n_c x pose size), N (n_c x n_int)) = [G; E]^-1 split by columns, any back-end:
+    the grasp wrenches that give the object the generalized force g (N [N m]) with internal
+    coordinates t are ``w = W_g g + N t`` (G W_g = I, E W_g = 0: the particular solution
+    carries no internal wrench; G N = 0, E N = I). Callers check [G; E]'s conditioning
+    (:func:`internal_basis` does)."""
+    from ._linalg import solve_small
+    stacked = _stacked(mechanism, definition, pose)
+    ops = ops_for(pose)
+    n_c = mechanism.constraint_count
+    inverse = solve_small(stacked, ops.matrix(np.eye(n_c).tolist()) if ops is not NUMPY
+                          else np.eye(n_c))
+    size = mechanism.object.pose_size
+    return inverse[:, :size], inverse[:, size:]
+
+
 def internal_basis(mechanism: Mechanism, definition, pose) -> np.ndarray:
     """N (n_c x n_int), numeric: G N = 0 and E N = I, so ``N t`` is the internal wrench
     with coordinates t. Raises ParameterError where [G; E] is singular (degenerate grasps)."""
     pose = np.asarray(pose, dtype=float)
-    stacked = np.vstack([grasp_matrix(mechanism, pose), internal_matrix(mechanism, definition,
-                                                                        pose)])
-    cond = np.linalg.cond(stacked)
+    cond = np.linalg.cond(_stacked(mechanism, definition, pose))
     if not cond < 1e12:
         raise ParameterError(f"grasps: the grasp matrix and the internal coordinates are "
                              f"degenerate at pose {pose.tolist()} (cond {cond:.3g})")
-    inverse = np.linalg.inv(stacked)
-    return inverse[:, mechanism.object.pose_size:]
+    return np.asarray(wrench_map(mechanism, definition, pose)[1])

@@ -1,0 +1,311 @@
+"""The online squeeze: the least internal force that keeps every contact from slipping or
+crushing, solved as a QP at every control sample, with its rate.
+
+The object wrench the desired motion needs now (the controller's nominal model: the
+object's Newton-Euler terms :func:`~closedchain.model.planar.object_terms`) is
+``g = M_o(p) p'' + h_o(p, p')`` (pose size; N, N m), from the trajectory's pose,
+velocity and acceleration. Every grasp wrench that gives it is
+``w(t) = W_g g + N t`` (:func:`~closedchain.model.internal.wrench_map`): W_g g is the
+particular solution with zero internal coordinates and N t the internal (squeezing)
+wrench of coordinates t in the controller's basis (``virtual_linkage``: member tensions,
+N, negative = squeeze, and each rigid grasp's own moment, N m; ``paper``: differences of
+consecutive grasp wrenches). The set-point t_d solves
+
+    min_t   |w(t)|^2 = |W_g g + N t|^2                     (N^2; strictly convex: N injective)
+    s.t.    (+-tau_k - mu_k n_k) . f_k(t) <= -margin        (Coulomb cone of contact k, exact in the plane)
+            n_k . f_k(t) <= crush_limit_k                    (crush limit)
+            m_k(t) = 0        for every rigid grasp           (a point contact transmits no moment)
+
+with f_k, m_k the force and moment rows of w(t) at grasp k and n_k, tau_k its normal
+and tangent in the world frame at the desired pose (:mod:`closedchain.model.contact`).
+"Smallest squeeze" is this least-squares one: |w|^2 splits into the part fixed by g and
+|internal part|^2, so it is the internal wrench of least 2-norm that the cones, the crush
+limits and the zero moments admit (without constraints: none). Rigid grasps are kept (the
+shipped box's 3-R arms) and their moments constrained to zero, rather than pin grasps,
+so that the contact is a point contact *because the controller's moment channels hold the
+moment at its set-point 0*; with pins there is nothing to constrain.
+
+The rate ``t_d'`` the force channels need (their loop is first order in t) comes from
+the sensitivity of the QP solution along the path: every QP datum is a function of the
+pose jet, differentiated in time by forward-mode AD (``jtimes`` with ``(p', p'', p''')``:
+the jerk enters here), and the KKT system of the active constraints, differentiated,
+
+    [P  A^T] [t' ]   [-q' - P' t - A'^T lambda]
+    [A  0  ] [lam'] = [ b' - A' t              ]
+
+gives t' at the cost of one small linear solve (a central difference along the path would
+cost two more QPs per sample). Where the active set is degenerate (more active rows than
+unknowns: a symmetric grasp at rest has both contacts on their margins) the multipliers
+are not unique and the rate is one-sided: there, and only there, it is the forward
+difference over :data:`DIFFERENCE_STEP` (one more QP). At an instant where the active set
+changes the rate jumps.
+
+When no t satisfies the constraints (the request is infeasible) the sample is re-solved
+with a slack per inequality row (weight :data:`SLACK_WEIGHT`): the least-violation
+squeeze, flagged in :class:`SqueezeSolution` with the contacts whose rows it violates.
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .._checks import has_methods, non_negative
+from ..errors import MissingDependencyError, ParameterError
+from ..model._numeric import FastFunction
+from ..model._ops import ops_for
+from ..model.contact import check_contacts, cone_rows, contact_normal, planar_tangents
+from ..model.internal import check_internal_definition, wrench_map
+from ..model.mechanism import GraspKind, Mechanism
+from ..model.planar import object_terms
+
+__all__ = ["FrictionSetpoint", "SLACK_WEIGHT", "SqueezeSolution", "squeeze_data_function"]
+
+#: Weight of the squared slacks (per N^2) relative to the largest entry of P in the
+#: least-violation re-solve of an infeasible sample.
+SLACK_WEIGHT = 1e6
+#: Step (s) of the forward difference that gives the rate where the active set is
+#: degenerate (e.g. both contacts of a symmetric grasp at rest on their margins).
+DIFFERENCE_STEP = 1e-6
+#: Solutions kept per set-point (about 1 kB each).
+CACHE_SIZE = 8192
+_MATRICES = ("P", "dP", "G", "dG", "A", "dA", "N", "normals")
+#: Dual values below this (relative) count as inactive constraints.
+ACTIVE_TOLERANCE = 1e-9
+#: Rows within this (relative) of their bound touch it.
+PRIMAL_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class SqueezeSolution:
+    """The set-point at one sample.
+
+    internal: t_d (n_int,) N [N m]; rate: t_d' (n_int,) N/s [N m/s]. feasible: a squeeze
+    satisfying every constraint exists. violation: (n_contacts,) N, how far the
+    least-violation squeeze exceeds each contact's cone or crush rows (0 where feasible).
+    forces: (n_contacts, 2) N, the contact forces the set-point gives for the desired
+    motion (world frame); normals: (n_contacts, 2) their unit normals; margin:
+    (n_contacts,) N, mu f_n - |f_t| of those forces. solve_time: s, the solver's call.
+    """
+
+    time: float
+    internal: np.ndarray
+    rate: np.ndarray
+    feasible: bool
+    violation: np.ndarray
+    forces: np.ndarray
+    normals: np.ndarray
+    margin: np.ndarray
+    solve_time: float = 0.0
+
+
+def _contact_layout(mechanism: Mechanism) -> list[int]:
+    starts, start = [], 0
+    for grasp in mechanism.grasps:
+        starts.append(start)
+        start += grasp.kind.constraints
+    return starts
+
+
+@functools.lru_cache(maxsize=16)
+def squeeze_data_function(mechanism: Mechanism, definition, contacts: tuple,
+                          margin: float) -> ca.Function:
+    """``data(jet (4 pose size)) -> (P, q, G, h, A, b, a, N, normals)`` and the time
+    derivatives of the first six (``dP, dq, dG, dh, dA, db``) along the jet: the QP of the
+    module docstring in qpsolvers' form (min 1/2 t^T P t + q^T t, G t <= h, A t = b; A has
+    one row per rigid grasp, none for pins), the particular wrench a = W_g g (n_c,), the
+    internal basis N (n_c, n_int) and the world normals (2, n_contacts)."""
+    size = mechanism.object.pose_size
+    jet = ca.SX.sym("jet", 4 * size)
+    ops = ops_for(jet)
+    pose, rate, accel = ([jet[k * size + i] for i in range(size)] for k in range(3))
+    mass_matrix, bias = object_terms(mechanism.object, pose, rate, mechanism.gravity, ops)
+    wrench = ca.vertcat(*[sum((mass_matrix[i][j] * accel[j] for j in range(size)), bias[i])
+                          for i in range(size)])
+    w_g, basis = wrench_map(mechanism, definition, pose)
+    a = w_g @ wrench
+    rows_g, rows_h, rows_a, rows_b, normals = [], [], [], [], []
+    for contact, start, grasp in zip(contacts, _contact_layout(mechanism), mechanism.grasps):
+        normal = contact_normal(mechanism, contact, pose)
+        normals.append(ca.vertcat(*normal))
+        c_rows, c_bounds = cone_rows(normal, planar_tangents(normal), contact.mu,
+                                     contact.crush_limit, margin)
+        c_matrix = ca.vertcat(*[ca.horzcat(*row) for row in c_rows])
+        rows_g.append(c_matrix @ basis[start:start + 2, :])
+        rows_h.append(ca.vertcat(*c_bounds) - c_matrix @ a[start:start + 2])
+        if grasp.kind is GraspKind.RIGID:
+            rows_a.append(basis[start + 2, :])
+            rows_b.append(-a[start + 2])
+    p_matrix = 2.0 * basis.T @ basis
+    values = [p_matrix, 2.0 * basis.T @ a, ca.vertcat(*rows_g), ca.vertcat(*rows_h)]
+    if rows_a:
+        values += [ca.vertcat(*rows_a), ca.vertcat(*rows_b)]
+    rates = ca.vertcat(jet[size:], ca.SX.zeros(size))
+    derivatives = [ca.jtimes(value, jet, rates) for value in values]
+    names = ["P", "q", "G", "h", "A", "b"][:len(values)]
+    return ca.Function("squeeze_data", [jet],
+                       [*values, a, basis, ca.horzcat(*normals), *derivatives],
+                       ["jet"], [*names, "a", "N", "normals", *("d" + n for n in names)],
+                       {"cse": True})
+
+
+def _qpsolvers():
+    try:
+        import qpsolvers
+    except ImportError as error:   # pragma: no cover - depends on the installation
+        raise MissingDependencyError("the online squeeze needs qpsolvers and a QP solver: "
+                                     "pip install 'qpsolvers[quadprog]'") from error
+    return qpsolvers
+
+
+def kkt_rate(data: dict, x: np.ndarray, z: np.ndarray, y: np.ndarray) -> np.ndarray | None:
+    """x' of the QP solution x (duals z of G x <= h, y of A x = b) from the data's time
+    derivatives (keys P, q, G, h, [A, b] and d-prefixed): the differentiated KKT system of
+    the active constraints (module docstring); None where the active set is degenerate
+    (a row on its bound with a zero multiplier, more active rows than unknowns, or
+    dependent ones: the rate is one-sided and the multipliers may not be unique)."""
+    n = len(x)
+    active = z > ACTIVE_TOLERANCE * max(1.0, float(np.max(np.abs(z), initial=0.0)))
+    residual = data["G"] @ x - data["h"]
+    touching = np.abs(residual) <= PRIMAL_TOLERANCE * (1.0 + np.abs(data["h"]))
+    if np.any(touching & ~active):
+        return None                         # weakly active rows: the rate is one-sided
+    blocks = [(data["G"][active], data["dG"][active], data["h"][active], data["dh"][active],
+               z[active])]
+    if "A" in data:
+        blocks.append((data["A"], data["dA"], data["b"], data["db"], y))
+    a_matrix, da_matrix = (np.concatenate([b[i] for b in blocks]) for i in (0, 1))
+    db, duals = (np.concatenate([b[i] for b in blocks]) for i in (3, 4))
+    m = len(a_matrix)
+    kkt = np.zeros((n + m, n + m))
+    kkt[:n, :n], kkt[:n, n:], kkt[n:, :n] = data["P"], a_matrix.T, a_matrix
+    rhs = np.concatenate([-data["dq"] - data["dP"] @ x - da_matrix.T @ duals,
+                          db - da_matrix @ x])
+    if m > n or np.linalg.matrix_rank(a_matrix) < m:
+        return None                         # degenerate: the caller differences
+    return np.linalg.solve(kkt, rhs)[:n]
+
+
+@dataclass(frozen=True)
+class FrictionSetpoint:
+    """The online internal-force set-point: ``setpoint(t) -> (t_d, t_d')`` (n_int,) each,
+    the least squeeze that keeps every contact in its cone and under its crush limit for
+    the motion ``trajectory`` needs at t (module docstring).
+
+    model: the controller's nominal Mechanism (its object mass, inertia and gravity give the
+    needed wrench). trajectory: the desired object motion (sample(t)). contacts: one
+    :class:`~closedchain.model.contact.Contact` per grasp. internal_forces: the internal
+    coordinates' definition (the controller's). margin: N, the friction margin required
+    (mu f_n - |f_t| >= margin). solver: a qpsolvers back-end.
+    """
+
+    model: Mechanism
+    trajectory: object
+    contacts: tuple
+    internal_forces: str = "virtual_linkage"
+    margin: float = 0.5
+    solver: str = "quadprog"
+    _data: FastFunction = field(init=False, repr=False, compare=False)
+    _cache: dict = field(init=False, repr=False, compare=False, default_factory=dict)
+
+    def __post_init__(self):
+        if not isinstance(self.model, Mechanism):
+            raise ParameterError(f"model = {self.model!r}: expected a Mechanism")
+        has_methods(self.trajectory, ("sample",), "trajectory", "a trajectory (sample(t))")
+        object.__setattr__(self, "contacts", check_contacts(self.model, self.contacts))
+        object.__setattr__(self, "internal_forces",
+                           check_internal_definition(self.model, self.internal_forces))
+        object.__setattr__(self, "margin", non_negative(self.margin, "friction margin", "N"))
+        qpsolvers = _qpsolvers()
+        if self.solver not in qpsolvers.available_solvers:
+            raise MissingDependencyError(
+                f"solver = {self.solver!r} is not installed for qpsolvers (available: "
+                f"{', '.join(qpsolvers.available_solvers) or 'none'})")
+        object.__setattr__(self, "_data", FastFunction(squeeze_data_function(
+            self.model, self.internal_forces, self.contacts, self.margin)))
+
+    def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """(t_d, t_d') at time t (s), each (n_int,) N [N m] and N/s [N m/s]."""
+        solution = self.solve(t)
+        return solution.internal, solution.rate
+
+    def data(self, t: float) -> dict:
+        """The QP data at time t (s) by name (see :func:`squeeze_data_function`)."""
+        size = self.model.object.pose_size
+        jet = self.trajectory.sample(t).pose_jet(size).ravel()
+        function = self._data.function
+        return {name: np.reshape(value, function.size_out(i) if name in _MATRICES else -1,
+                                 order="F")
+                for i, (name, value) in enumerate(zip(function.name_out(), self._data(jet)))}
+
+    def solve(self, t: float) -> SqueezeSolution:
+        """The set-point at time t (s) with its feasibility and the contact forces it gives
+        (a pure function of t: the last :data:`CACHE_SIZE` solutions are kept, so the
+        pre-run check, the run and its report solve each sample once)."""
+        key = float(t)
+        cached = self._cache.get(key)
+        if cached is None:
+            if len(self._cache) >= CACHE_SIZE:
+                self._cache.clear()
+            cached = self._cache[key] = self._solve(key)
+        return cached
+
+    def _solve(self, t: float) -> SqueezeSolution:
+        qpsolvers = _qpsolvers()
+        data = self.data(t)
+        problem = qpsolvers.Problem(data["P"], data["q"], data["G"], data["h"],
+                                    data.get("A"), data.get("b"))
+        start = time.perf_counter()
+        solution = qpsolvers.solve_problem(problem, solver=self.solver)
+        elapsed = time.perf_counter() - start
+        violation = np.zeros(len(self.contacts))
+        feasible = bool(solution.found)
+        if feasible:
+            x = solution.x
+            rate = kkt_rate(data, x, solution.z, solution.y if "A" in data else np.zeros(0))
+        else:
+            x, rate, slack = self._least_violation(data, qpsolvers)
+            violation = slack.reshape(len(self.contacts), -1).max(axis=1)
+        if rate is None:                    # degenerate active set: forward difference
+            rate = (self._solve(t + DIFFERENCE_STEP).internal - x) / DIFFERENCE_STEP
+        forces = np.array([(data["a"] + data["N"] @ x)[s:s + 2]
+                           for s in _contact_layout(self.model)])
+        normals = data["normals"].T
+        mu = np.array([c.mu for c in self.contacts])
+        normal = np.sum(forces * normals, axis=1)
+        tangent = forces[:, 1] * normals[:, 0] - forces[:, 0] * normals[:, 1]
+        return SqueezeSolution(float(t), x, rate, feasible, violation, forces, normals,
+                               mu * normal - np.abs(tangent), elapsed)
+
+    def _least_violation(self, data: dict, qpsolvers):
+        """(t, t', slacks (rows,)) of the QP with a slack per inequality row (module doc)."""
+        n, rows = data["P"].shape[0], len(data["h"])
+        weight = SLACK_WEIGHT * max(1.0, float(np.max(np.abs(data["P"]))))
+        eye = np.eye(rows)
+        relaxed = {
+            "P": np.block([[data["P"], np.zeros((n, rows))], [np.zeros((rows, n)), weight * eye]]),
+            "q": np.concatenate([data["q"], np.zeros(rows)]),
+            "G": np.block([[data["G"], -eye], [np.zeros((rows, n)), -eye]]),
+            "h": np.concatenate([data["h"], np.zeros(rows)]),
+            "dP": np.zeros((n + rows, n + rows)),
+            "dq": np.concatenate([data["dq"], np.zeros(rows)]),
+            "dG": np.block([[data["dG"], np.zeros((rows, rows))], [np.zeros((rows, n + rows))]]),
+            "dh": np.concatenate([data["dh"], np.zeros(rows)])}
+        relaxed["dP"][:n, :n] = data["dP"]
+        if "A" in data:
+            pad = np.zeros((len(data["A"]), rows))
+            relaxed.update(A=np.hstack([data["A"], pad]), b=data["b"],
+                           dA=np.hstack([data["dA"], pad]), db=data["db"])
+        solution = qpsolvers.solve_problem(qpsolvers.Problem(
+            relaxed["P"], relaxed["q"], relaxed["G"], relaxed["h"], relaxed.get("A"),
+            relaxed.get("b")), solver=self.solver)
+        if not solution.found:       # only the moment equalities can be inconsistent
+            raise ParameterError("friction: the grasp moments cannot all be zero for this "
+                                 "chain (point contacts on rigid grasps)")
+        x = solution.x
+        rate = kkt_rate(relaxed, x, solution.z, solution.y if "A" in data else np.zeros(0))
+        return x[:n], rate[:n], np.maximum(x[n:], 0.0)
