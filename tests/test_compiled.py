@@ -140,7 +140,10 @@ def _relative(actual, expected, scale: float = 0.0) -> float:
                  / max(np.max(np.abs(expected), initial=0.0), scale, 1e-300))
 
 
-LAW_CASES = [("case", name) for name in sorted(CASES)] + [("scenario", n) for n in SCENARIOS]
+#: dual_arm_box_friction has dual_arm_box's mechanism, outputs and gains: the same law (its
+#: online set-point is a reference input; the compiled loop below runs it).
+LAW_CASES = [("case", name) for name in sorted(CASES)] + [("scenario", n) for n in SCENARIOS
+                                                          if n != "dual_arm_box_friction"]
 
 
 # ------------------------------------------------------------------ the law

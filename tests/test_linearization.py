@@ -61,8 +61,10 @@ FIVE_BARS = [
 ]
 FIVE_BAR_IDS = ["paper-10kg", "short-3kg-(1,-1)", "long-25kg-(1,1)", "long-10kg-(-1,1)"]
 
+#: dual_arm_box_friction is left out: dual_arm_box's mechanism and outputs (the same
+#: linearization; only its force set-point differs).
 SCENARIOS = sorted(p.name for p in (resources.files("closedchain") / "scenarios").iterdir()
-                   if p.name.endswith(".toml"))
+                   if p.name.endswith(".toml") and p.name != "dual_arm_box_friction.toml")
 CASE_STATES, SCENARIO_STATES = 20, 12
 
 

@@ -89,15 +89,18 @@ def check_friction_path(setpoint: FrictionSetpoint, times) -> None:
         solution = setpoint.solve(float(t))
         if solution.feasible:
             continue
-        k = int(np.argmax(solution.violation))
-        contact = setpoint.contacts[k]
-        normal_force = float(solution.forces[k] @ solution.normals[k])
-        which = ("its crush limit" if normal_force > contact.crush_limit else
-                 f"its friction cone (mu = {contact.mu:g}, margin {setpoint.margin:g} N)")
+        tolerance = 1e-3 * float(solution.violation.max())
+        which = []
+        for contact, slack in zip(setpoint.contacts, solution.slack):
+            if slack[:-1].max() > tolerance:
+                which.append(f"contact {contact.grasp!r} inside its friction cone (mu = "
+                             f"{contact.mu:g}, margin {setpoint.margin:g} N)")
+            if slack[-1] > tolerance:
+                which.append(f"contact {contact.grasp!r} below its crush limit "
+                             f"({contact.crush_limit:g} N)")
         raise ParameterError(
-            f"[friction] desired path at t = {t:.6g} s: no squeeze keeps contact "
-            f"{contact.grasp!r} inside {which} with every contact below its crush limit "
-            f"(least violation {solution.violation[k]:.3g} N); slow the motion, raise mu or "
+            f"[friction] desired path at t = {t:.6g} s: no squeeze keeps {' and '.join(which)} "
+            f"(least violation {solution.violation.max():.3g} N); slow the motion, raise mu or "
             "crush_limit, or lower the margin")
 
 

@@ -67,7 +67,7 @@ __all__ = ["FrictionSetpoint", "SLACK_WEIGHT", "SqueezeSolution", "squeeze_data_
 
 #: Weight of the squared slacks (per N^2) relative to the largest entry of P in the
 #: least-violation re-solve of an infeasible sample.
-SLACK_WEIGHT = 1e6
+SLACK_WEIGHT = 1e4
 #: Step (s) of the forward difference that gives the rate where the active set is
 #: degenerate (e.g. both contacts of a symmetric grasp at rest on their margins).
 DIFFERENCE_STEP = 1e-6
@@ -90,6 +90,8 @@ class SqueezeSolution:
     forces: (n_contacts, 2) N, the contact forces the set-point gives for the desired
     motion (world frame); normals: (n_contacts, 2) their unit normals; margin:
     (n_contacts,) N, mu f_n - |f_t| of those forces. solve_time: s, the solver's call.
+    slack: (n_contacts, rows) N, the least-violation squeeze's excess on each contact's rows
+    (friction rows, then the crush row; None where feasible).
     """
 
     time: float
@@ -101,6 +103,7 @@ class SqueezeSolution:
     normals: np.ndarray
     margin: np.ndarray
     solve_time: float = 0.0
+    slack: np.ndarray | None = None
 
 
 def _contact_layout(mechanism: Mechanism) -> list[int]:
@@ -254,7 +257,7 @@ class FrictionSetpoint:
             cached = self._cache[key] = self._solve(key)
         return cached
 
-    def _solve(self, t: float) -> SqueezeSolution:
+    def _solve(self, t: float, *, differences: bool = True) -> SqueezeSolution:
         qpsolvers = _qpsolvers()
         data = self.data(t)
         problem = qpsolvers.Problem(data["P"], data["q"], data["G"], data["h"],
@@ -262,16 +265,18 @@ class FrictionSetpoint:
         start = time.perf_counter()
         solution = qpsolvers.solve_problem(problem, solver=self.solver)
         elapsed = time.perf_counter() - start
-        violation = np.zeros(len(self.contacts))
+        violation, slack = np.zeros(len(self.contacts)), None
         feasible = bool(solution.found)
         if feasible:
             x = solution.x
             rate = kkt_rate(data, x, solution.z, solution.y if "A" in data else np.zeros(0))
         else:
             x, rate, slack = self._least_violation(data, qpsolvers)
-            violation = slack.reshape(len(self.contacts), -1).max(axis=1)
+            slack = slack.reshape(len(self.contacts), -1)
+            violation = slack.max(axis=1)
         if rate is None:                    # degenerate active set: forward difference
-            rate = (self._solve(t + DIFFERENCE_STEP).internal - x) / DIFFERENCE_STEP
+            rate = np.zeros_like(x) if not differences else (self._solve(
+                t + DIFFERENCE_STEP, differences=False).internal - x) / DIFFERENCE_STEP
         forces = np.array([(data["a"] + data["N"] @ x)[s:s + 2]
                            for s in _contact_layout(self.model)])
         normals = data["normals"].T
@@ -279,7 +284,7 @@ class FrictionSetpoint:
         normal = np.sum(forces * normals, axis=1)
         tangent = forces[:, 1] * normals[:, 0] - forces[:, 0] * normals[:, 1]
         return SqueezeSolution(float(t), x, rate, feasible, violation, forces, normals,
-                               mu * normal - np.abs(tangent), elapsed)
+                               mu * normal - np.abs(tangent), elapsed, slack)
 
     def _least_violation(self, data: dict, qpsolvers):
         """(t, t', slacks (rows,)) of the QP with a slack per inequality row (module doc)."""
@@ -308,4 +313,4 @@ class FrictionSetpoint:
                                  "chain (point contacts on rigid grasps)")
         x = solution.x
         rate = kkt_rate(relaxed, x, solution.z, solution.y if "A" in data else np.zeros(0))
-        return x[:n], rate[:n], np.maximum(x[n:], 0.0)
+        return x[:n], None if rate is None else rate[:n], np.maximum(x[n:], 0.0)

@@ -315,10 +315,17 @@ def _simulate(args) -> int:
     if run.result.status == "interrupted" and len(run.result.time) == 0:
         print(f"error: {run.result.message}: nothing written", file=sys.stderr)
         return 130
+    reports = None
+    if scenario.friction is not None and run.result.status != "interrupted":
+        from .friction_plots import friction_figure, friction_reports
+        reports = friction_reports(run, plant=args.plant, link_mass=link_mass)
     with staged_output(args.out, force=args.force) as folder:
         write_run(folder, run)
         run_overview(run, folder / "overview.png", args.config.name + (
             f" (--plant {args.plant})" if args.plant != "reduced" else ""))
+        if reports is not None:
+            friction_figure(reports, scenario.friction, folder / "friction.png",
+                            f"{args.config.name}: friction margins on the {args.plant} plant")
     if run.result.status == "interrupted":
         print(f"error: {run.result.message}: the samples before it written to {args.out} "
               "(status: interrupted)", file=sys.stderr)
