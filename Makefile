@@ -23,6 +23,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_compiled.py
 	$(PY) benchmarks/bench_plants.py
 	$(PY) benchmarks/bench_sweep.py
+	$(PY) benchmarks/bench_friction.py
 
 clean:
 	rm -rf $(VENV) results

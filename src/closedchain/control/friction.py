@@ -58,7 +58,8 @@ from .._checks import has_methods, non_negative
 from ..errors import MissingDependencyError, ParameterError
 from ..model._numeric import FastFunction
 from ..model._ops import ops_for
-from ..model.contact import check_contacts, cone_rows, contact_normal, planar_tangents
+from ..model.contact import (check_contacts, cone_rows, contact_normal, friction_margin,
+                             planar_tangents)
 from ..model.internal import check_internal_definition, wrench_map
 from ..model.mechanism import GraspKind, Mechanism
 from ..model.planar import object_terms
@@ -172,25 +173,31 @@ def kkt_rate(data: dict, x: np.ndarray, z: np.ndarray, y: np.ndarray) -> np.ndar
     (a row on its bound with a zero multiplier, more active rows than unknowns, or
     dependent ones: the rate is one-sided and the multipliers may not be unique)."""
     n = len(x)
-    active = z > ACTIVE_TOLERANCE * max(1.0, float(np.max(np.abs(z), initial=0.0)))
-    residual = data["G"] @ x - data["h"]
-    touching = np.abs(residual) <= PRIMAL_TOLERANCE * (1.0 + np.abs(data["h"]))
+    g, h = data["G"], data["h"]
+    scale = float(np.abs(z).max()) if len(z) else 0.0
+    active = z > ACTIVE_TOLERANCE * max(1.0, scale)
+    touching = np.abs(g @ x - h) <= PRIMAL_TOLERANCE * (1.0 + np.abs(h))
     if np.any(touching & ~active):
         return None                         # weakly active rows: the rate is one-sided
-    blocks = [(data["G"][active], data["dG"][active], data["h"][active], data["dh"][active],
-               z[active])]
     if "A" in data:
-        blocks.append((data["A"], data["dA"], data["b"], data["db"], y))
-    a_matrix, da_matrix = (np.concatenate([b[i] for b in blocks]) for i in (0, 1))
-    db, duals = (np.concatenate([b[i] for b in blocks]) for i in (3, 4))
+        a_matrix = np.vstack([g[active], data["A"]])
+        da_matrix = np.vstack([data["dG"][active], data["dA"]])
+        db = np.concatenate([data["dh"][active], data["db"]])
+        duals = np.concatenate([z[active], y])
+    else:
+        a_matrix, da_matrix, db, duals = g[active], data["dG"][active], data["dh"][active], \
+            z[active]
     m = len(a_matrix)
+    if m > n:
+        return None                         # more active rows than unknowns
     kkt = np.zeros((n + m, n + m))
     kkt[:n, :n], kkt[:n, n:], kkt[n:, :n] = data["P"], a_matrix.T, a_matrix
     rhs = np.concatenate([-data["dq"] - data["dP"] @ x - da_matrix.T @ duals,
                           db - da_matrix @ x])
-    if m > n or np.linalg.matrix_rank(a_matrix) < m:
-        return None                         # degenerate: the caller differences
-    return np.linalg.solve(kkt, rhs)[:n]
+    try:
+        return np.linalg.solve(kkt, rhs)[:n]
+    except np.linalg.LinAlgError:           # dependent active rows
+        return None
 
 
 @dataclass(frozen=True)
@@ -214,6 +221,8 @@ class FrictionSetpoint:
     solver: str = "quadprog"
     _data: FastFunction = field(init=False, repr=False, compare=False)
     _cache: dict = field(init=False, repr=False, compare=False, default_factory=dict)
+    _force_rows: np.ndarray = field(init=False, repr=False, compare=False)
+    _mu: np.ndarray = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         if not isinstance(self.model, Mechanism):
@@ -228,6 +237,9 @@ class FrictionSetpoint:
             raise MissingDependencyError(
                 f"solver = {self.solver!r} is not installed for qpsolvers (available: "
                 f"{', '.join(qpsolvers.available_solvers) or 'none'})")
+        object.__setattr__(self, "_force_rows", np.array(
+            [[s, s + 1] for s in _contact_layout(self.model)]))
+        object.__setattr__(self, "_mu", np.array([c.mu for c in self.contacts]))
         object.__setattr__(self, "_data", FastFunction(squeeze_data_function(
             self.model, self.internal_forces, self.contacts, self.margin)))
 
@@ -277,14 +289,10 @@ class FrictionSetpoint:
         if rate is None:                    # degenerate active set: forward difference
             rate = np.zeros_like(x) if not differences else (self._solve(
                 t + DIFFERENCE_STEP, differences=False).internal - x) / DIFFERENCE_STEP
-        forces = np.array([(data["a"] + data["N"] @ x)[s:s + 2]
-                           for s in _contact_layout(self.model)])
+        forces = (data["a"] + data["N"] @ x)[self._force_rows]
         normals = data["normals"].T
-        mu = np.array([c.mu for c in self.contacts])
-        normal = np.sum(forces * normals, axis=1)
-        tangent = forces[:, 1] * normals[:, 0] - forces[:, 0] * normals[:, 1]
         return SqueezeSolution(float(t), x, rate, feasible, violation, forces, normals,
-                               mu * normal - np.abs(tangent), elapsed, slack)
+                               friction_margin(forces, normals, self._mu), elapsed, slack)
 
     def _least_violation(self, data: dict, qpsolvers):
         """(t, t', slacks (rows,)) of the QP with a slack per inequality row (module doc)."""
