@@ -56,7 +56,7 @@ def main() -> None:
         return lambda: [function(k) for k in range(len(times))]
 
     timings = {
-        "set-point, whole (uncached)": time_call(each(lambda k: setpoint._solve(times[k])),
+        "set-point, whole (uncached)": time_call(each(lambda k: setpoint.solve(times[k], cached=False)),
                                                  args.repeats),
         "  QP data (CasADi VM, with d/dt)": time_call(each(lambda k: setpoint.data(times[k])),
                                                       args.repeats),

@@ -145,12 +145,59 @@ def test_the_squeeze_is_the_least_one_a_brute_force_scan_finds(scenario, t):
     assert np.isfinite(wrench).all()
 
 
+@pytest.fixture(scope="module")
+def five_bar_squeeze():
+    """The paper's circle (10 kg point, two pins, F_I = F1 - F2: two free coordinates)
+    held by point contacts pushing along +x and -x, mu = 0.6, crush limit 500 N."""
+    circle = load_scenario(resources.files("closedchain") / "scenarios" / "paper_circle.toml")
+    model = circle.controller_model()
+    contacts = (Contact("left", (1.0, 0.0), 0.6, 500.0), Contact("right", (-1.0, 0.0), 0.6,
+                                                                  500.0))
+    return circle, FrictionSetpoint(model, circle.trajectory, contacts, "paper", 1.0)
+
+
+@pytest.mark.parametrize("t", [0.0, 0.3, 0.9, 1.4])
+def test_the_squeeze_satisfies_the_kkt_conditions_on_a_point_mass(five_bar_squeeze, t):
+    """KKT conditions written here in the left force f_L alone (f_R = F - f_L, F = m (a +
+    g e_y) by Newton): the forces balance, every constraint holds, and minus the cost's
+    gradient 2 f_L - 2 f_R is a non-negative combination of the active constraints'
+    gradients (scipy's nnls, residual ~ 0)."""
+    from scipy.optimize import nnls
+    circle, setpoint = five_bar_squeeze
+    solution = setpoint.solve(t)
+    assert solution.feasible
+    jet = circle.trajectory.sample(t).pose_jet(2)
+    mass = circle.controller_model().object.mass
+    total = mass * (jet[2] + np.array([0.0, circle.mechanism.gravity]))
+    f_left, f_right = solution.forces
+    assert f_left + f_right == pytest.approx(total, abs=1e-9)
+    rows, values = [], []
+    for sign, force, contact in ((1.0, f_left, setpoint.contacts[0]),
+                                 (-1.0, f_right, setpoint.contacts[1])):
+        n = np.array(contact.normal)
+        tau = np.array([-n[1], n[0]])
+        for gradient, bound in ((tau - contact.mu * n, -setpoint.margin),
+                                (-tau - contact.mu * n, -setpoint.margin),
+                                (n, contact.crush_limit)):
+            rows.append(sign * gradient)            # d(constraint)/d f_L
+            values.append(gradient @ force - bound)
+    values = np.array(values)
+    assert values.max() <= 1e-9
+    active = np.abs(values) <= 1e-7
+    cost_gradient = 2.0 * f_left - 2.0 * f_right
+    if not active.any():
+        assert cost_gradient == pytest.approx([0.0, 0.0], abs=1e-9)
+        return
+    weights, residual = nnls(np.array(rows)[active].T, -cost_gradient)
+    assert residual <= 1e-7 * max(1.0, np.linalg.norm(cost_gradient))
+
+
 @pytest.mark.parametrize("t", [0.05, 0.2, 0.33, 0.5])
 def test_the_rate_is_the_derivative_along_the_path(scenario, t):
     """t_d' from the KKT sensitivity against a central difference of t_d (1e-5 s)."""
     setpoint = scenario.controller().force_setpoint
     step = 1e-5
-    difference = (setpoint._solve(t + step).internal - setpoint._solve(t - step).internal) / (
+    difference = (setpoint.solve(t + step, cached=False).internal - setpoint.solve(t - step, cached=False).internal) / (
         2 * step)
     assert setpoint.solve(t).rate == pytest.approx(difference, rel=1e-4, abs=1e-4)
 
@@ -181,6 +228,19 @@ def test_the_online_squeeze_keeps_every_contact_in_its_cone_on_the_plant(scenari
     assert report.infeasible == ()
     assert run.metrics["friction"]["min_friction_margin_N"] == pytest.approx(
         report.margin.min())
+
+
+def test_the_force_loop_follows_the_squeeze_with_its_rate(scenario, runs):
+    """The first-order force loop lags a ramp t_d by |t_d'| / k_F without the rate; fed
+    t_d' (the KKT sensitivity, the forward difference at the degenerate start) only a
+    second-order remainder (about h |t_d''| / (2 k_F), ~2 mN here) is left: below 2 % of
+    the lag it would have (0.39 N at the start, where |t_d'| = 118 N/s)."""
+    run = runs["online"]
+    setpoint = scenario.controller().force_setpoint
+    lag = max(np.abs(setpoint.solve(t).rate).max() for t in run.result.time) / \
+        scenario.outer_loop.force_gain
+    assert lag > 0.3
+    assert run.result.force_error.max() < 0.02 * lag
 
 
 def test_the_constant_squeeze_leaves_the_cone(scenario, runs):

@@ -257,11 +257,14 @@ class FrictionSetpoint:
                                  order="F")
                 for i, (name, value) in enumerate(zip(function.name_out(), self._data(jet)))}
 
-    def solve(self, t: float) -> SqueezeSolution:
+    def solve(self, t: float, *, cached: bool = True) -> SqueezeSolution:
         """The set-point at time t (s) with its feasibility and the contact forces it gives
         (a pure function of t: the last :data:`CACHE_SIZE` solutions are kept, so the
-        pre-run check, the run and its report solve each sample once)."""
+        pre-run check, the run and its report solve each sample once; ``cached=False``
+        solves afresh)."""
         key = float(t)
+        if not cached:
+            return self._solve(key)
         cached = self._cache.get(key)
         if cached is None:
             if len(self._cache) >= CACHE_SIZE:
