@@ -56,8 +56,8 @@ def main() -> None:
         return lambda: [function(k) for k in range(len(times))]
 
     timings = {
-        "set-point, whole (uncached)": time_call(each(lambda k: setpoint.solve(times[k], cached=False)),
-                                                 args.repeats),
+        "set-point, whole (uncached)": time_call(
+            each(lambda k: setpoint.solve(times[k], cached=False)), args.repeats),
         "  QP data (CasADi VM, with d/dt)": time_call(each(lambda k: setpoint.data(times[k])),
                                                       args.repeats),
         "  QP solve (qpsolvers + quadprog)": time_call(each(lambda k: qpsolvers.solve_problem(

@@ -197,8 +197,8 @@ def test_the_rate_is_the_derivative_along_the_path(scenario, t):
     """t_d' from the KKT sensitivity against a central difference of t_d (1e-5 s)."""
     setpoint = scenario.controller().force_setpoint
     step = 1e-5
-    difference = (setpoint.solve(t + step, cached=False).internal - setpoint.solve(t - step, cached=False).internal) / (
-        2 * step)
+    ahead, behind = (setpoint.solve(t + d, cached=False).internal for d in (step, -step))
+    difference = (ahead - behind) / (2 * step)
     assert setpoint.solve(t).rate == pytest.approx(difference, rel=1e-4, abs=1e-4)
 
 

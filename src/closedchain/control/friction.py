@@ -11,10 +11,10 @@ wrench of coordinates t in the controller's basis (``virtual_linkage``: member t
 N, negative = squeeze, and each rigid grasp's own moment, N m; ``paper``: differences of
 consecutive grasp wrenches). The set-point t_d solves
 
-    min_t   |w(t)|^2 = |W_g g + N t|^2                     (N^2; strictly convex: N injective)
-    s.t.    (+-tau_k - mu_k n_k) . f_k(t) <= -margin        (Coulomb cone of contact k, exact in the plane)
-            n_k . f_k(t) <= crush_limit_k                    (crush limit)
-            m_k(t) = 0        for every rigid grasp           (a point contact transmits no moment)
+    min_t   |w(t)|^2 = |W_g g + N t|^2               (N^2; strictly convex: N injective)
+    s.t.    (+-tau_k - mu_k n_k) . f_k(t) <= -margin  (Coulomb cone of contact k, exact)
+            n_k . f_k(t) <= crush_limit_k              (crush limit)
+            m_k(t) = 0   for every rigid grasp         (a point contact transmits no moment)
 
 with f_k, m_k the force and moment rows of w(t) at grasp k and n_k, tau_k its normal
 and tangent in the world frame at the desired pose (:mod:`closedchain.model.contact`).
