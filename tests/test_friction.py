@@ -320,3 +320,22 @@ def test_the_sweep_refuses_the_online_squeeze():
         parse_sweep(document, source="box.toml")
     assert "[friction] setpoint = 'online'" in str(error.value)
     assert "\n" not in str(error.value)
+
+
+def test_the_friction_figure_shows_both_set_points_per_contact(scenario, runs, tmp_path):
+    """friction.png's panels: per contact the margin of each set-point (with the cone's
+    edge and the required margin) and its normal force (with the crush limit)."""
+    from matplotlib.figure import Figure
+
+    from closedchain.interfaces.friction_plots import plot_friction_margin
+    reports = {mode: friction_report(run.result, scenario.mechanism, scenario.friction)
+               for mode, run in runs.items()}
+    ax = Figure().subplots()
+    plot_friction_margin(ax, reports, 1, scenario.friction)
+    lines = {line.get_label(): line for line in ax.get_lines()}
+    assert {"online squeeze (QP)", "constant set-point"} <= set(lines)
+    assert min(lines["constant set-point"].get_ydata()) == pytest.approx(
+        reports["constant"].margin[:, 1].min())
+    from closedchain.interfaces.friction_plots import friction_figure
+    friction_figure(reports, scenario.friction, tmp_path / "friction.png", "test")
+    assert (tmp_path / "friction.png").stat().st_size > 10_000
