@@ -26,7 +26,8 @@ from ..model.contact import Contact, check_contacts, contact_normal, friction_ma
 from ..model.mechanism import Mechanism
 
 __all__ = ["FRICTION_SETPOINTS", "FrictionReport", "FrictionSpec", "check_friction_path",
-           "friction_document", "friction_report", "friction_spec", "infeasible_samples"]
+           "friction_document", "friction_metrics", "friction_report", "friction_spec",
+           "infeasible_samples"]
 
 #: How the internal-force set-point is chosen when contacts are declared.
 FRICTION_SETPOINTS = ("online", "constant")
@@ -160,3 +161,10 @@ def friction_report(result, mechanism: Mechanism, spec: FrictionSpec, *,
     flags = infeasible_samples(setpoint, result.time) if setpoint is not None else ()
     return FrictionReport(np.asarray(result.time), margin, normal_force, crush, moment,
                           tuple(c.grasp for c in contacts), flags)
+
+
+def friction_metrics(result, mechanism: Mechanism, spec: FrictionSpec, force_setpoint) -> dict:
+    """``metrics.json``'s ``friction`` of a run (:meth:`FrictionReport.metrics`), with the
+    infeasible samples of its set-point where that is the online squeeze."""
+    online = force_setpoint if isinstance(force_setpoint, FrictionSetpoint) else None
+    return friction_report(result, mechanism, spec, setpoint=online).metrics()

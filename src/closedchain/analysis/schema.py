@@ -188,6 +188,16 @@ class SimulationFile(Table):
     input_delay: NonNegative = 0.0
 
 
+class ActuatorFailureFile(Table):
+    """``[actuator_failure]``: one joint's actuator lost (closedchain.control.actuator_loss)."""
+
+    time: NonNegative
+    joint: str
+    mode: Literal["zero", "stuck"] = "zero"
+    switch: bool = True
+    keep: list[str] | None = None
+
+
 #: ``[limits]``: the fields and defaults of closedchain.simulation.limits.RunLimits, each
 #: positive except the windows (``*_after_s``, non-negative).
 LimitsFile = create_model(
@@ -223,10 +233,11 @@ class ScenarioFile(Table):
     limits: LimitsFile = LimitsFile()
     friction: FrictionFile | None = None
     sweep: dict | None = None
+    actuator_failure: ActuatorFailureFile | None = None
 
 
 _TABLES = {"arm", "grasp", "mechanism", "object", "controller", "trajectory", "simulation",
-           "limits", "sweep", "friction"}
+           "limits", "sweep", "friction", "actuator_failure"}
 
 
 def _is_tag(part) -> bool:
@@ -264,7 +275,8 @@ UNITS = {"mass": "kg", "object_mass": "kg", "nominal_mass": "kg", "inertia": "kg
          "start_angle": "rad", "end_angle": "rad", "force_setpoint": "N, N m",
          "tracking_tolerance_m": "m", "angle_tolerance_rad": "rad", "force_tolerance_N": "N",
          "tracking_after_s": "s", "force_after_s": "s", "closure_limit_m": "m",
-         "mu": "-", "crush_limit": "N", "margin": "N", "normal": "object frame"}
+         "mu": "-", "crush_limit": "N", "margin": "N", "normal": "object frame",
+         "time": "s"}
 
 
 def _unit(location) -> str:

@@ -19,7 +19,6 @@ import contextlib
 import csv
 import sys
 import time
-from importlib import metadata
 from pathlib import Path
 
 from ..errors import ClosedChainError, ConfigError, Interrupted, ParameterError, is_interrupt
@@ -44,13 +43,24 @@ def _add_out(parser: argparse.ArgumentParser, what: str = "output folder") -> No
                         help="replace an existing --out whole (default: refuse it unless empty)")
 
 
+class _Version(argparse.Action):
+    """``--version``: the installed distribution's version, read only when asked for
+    (importlib.metadata is a tenth of a second of ``--help``)."""
+
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from importlib import metadata
+        parser.exit(message=f"closedchain {metadata.version('closedchain')}\n")
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="closedchain",
         description="Trajectory and interaction-force control of closed kinematic chains "
                     "(Yun & Kumar 1991).")
-    parser.add_argument("--version", action="version",
-                        version=f"closedchain {metadata.version('closedchain')}")
+    parser.add_argument("--version", action=_Version, help="show the version and exit")
     commands = parser.add_subparsers(dest="command", required=True)
     reproduce = commands.add_parser("reproduce", help="run the paper's Section IV and write a report")
     _add_out(reproduce)
@@ -94,6 +104,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _versions() -> dict[str, str]:
+    from importlib import metadata
     names = ("closedchain", "numpy", "scipy", "casadi", "control")
     return {name: metadata.version(name) for name in names}
 
@@ -137,9 +148,8 @@ def _reproduce(args) -> int:
     from .plots import paper_figures
     check_jobs(args)
     start = time.perf_counter()
-    bar, progress = _run_bar("reproduce", args.quiet)
     try:
-        with bar:
+        with _run_bar("reproduce", args.quiet) as progress:
             reproduction = run_reproduction(workers=args.jobs, progress=progress)
     except Interrupted as interrupt:
         return _interrupted(args, interrupt, _write_finished_runs(interrupt.finished),
@@ -211,9 +221,8 @@ def _validate(args) -> int:
             if scenario.name in scenarios:
                 raise ParameterError(f"{path}: scenario name {scenario.name!r} given twice")
             scenarios[scenario.name] = scenario
-    bar, progress = _run_bar("validate", args.quiet)
     try:
-        with bar:
+        with _run_bar("validate", args.quiet) as progress:
             validation = run_validation(scenarios, plants=plants, workers=args.jobs,
                                         progress=progress)
     except Interrupted as interrupt:
@@ -244,9 +253,8 @@ def _compare(args) -> int:
     start = time.perf_counter()
     grid = dict(masses=(1.0, 20.0), periods=(1e-3, 5e-3, 20e-3), delays=(0.0, 2e-3)) if \
         args.quick else {}
-    bar, progress = _run_bar("compare", args.quiet)
     try:
-        with bar:
+        with _run_bar("compare", args.quiet) as progress:
             comparison = run_comparison(cases=plan_cases(**grid), workers=args.jobs,
                                         progress=progress)
     except Interrupted as interrupt:
@@ -315,17 +323,14 @@ def _simulate(args) -> int:
     if run.result.status == "interrupted" and len(run.result.time) == 0:
         print(f"error: {run.result.message}: nothing written", file=sys.stderr)
         return 130
-    reports = None
-    if scenario.friction is not None and run.result.status != "interrupted":
-        from .friction_plots import friction_figure, friction_reports
-        reports = friction_reports(run, plant=args.plant, link_mass=link_mass)
+    from .friction_plots import friction_figure, friction_reports
+    reports = friction_reports(run, plant=args.plant, link_mass=link_mass)   # None: no [friction]
     with staged_output(args.out, force=args.force) as folder:
         write_run(folder, run)
         run_overview(run, folder / "overview.png", args.config.name + (
             f" (--plant {args.plant})" if args.plant != "reduced" else ""))
         if reports is not None:
-            friction_figure(reports, scenario.friction, folder / "friction.png",
-                            f"{args.config.name}: friction margins on the {args.plant} plant")
+            friction_figure(reports, scenario.friction, folder / "friction.png", args.config.name)
     if run.result.status == "interrupted":
         print(f"error: {run.result.message}: the samples before it written to {args.out} "
               "(status: interrupted)", file=sys.stderr)
@@ -351,9 +356,16 @@ def _summary(metrics: dict) -> str:
     settle = metrics["settle_time_path_s"]
     settle = ("never settles on the path within the run" if settle is None else
               f"on the path (1 mm) from t = {settle:.3g} s")
+    lost = metrics.get("actuator_failure")
+    lost = "" if lost is None else (
+        f"; joint {lost['joint']} lost at {lost['time_s']:g} s ({lost['mode']}): "
+        + (f"kept {', '.join(lost['kept_internal']) or 'no internal coordinate'}, max tracking "
+           f"error from {lost['time_s'] + lost['settle_s']:g} s "
+           f"{_quantity(lost['after']['tracking_max_m'], 'm')}" if lost["switch"] else
+           "no switch"))
     return (f"{settle}; max tracking error after 0.5 s "
             f"{_quantity(metrics['tracking_max_after_0.5s_m'], 'm')}, max internal-force error "
-            f"after 0.1 s {_quantity(metrics['force_error_max_after_0.1s_N'], 'N')}")
+            f"after 0.1 s {_quantity(metrics['force_error_max_after_0.1s_N'], 'N')}{lost}")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -48,9 +48,10 @@ def plot_normal_force(ax, reports: dict, k: int, spec: FrictionSpec) -> None:
 
 
 def friction_figure(reports: dict[str, FrictionReport], spec: FrictionSpec, path: Path,
-                    title: str) -> None:
-    """Write the figure (PNG): per contact a column, margins above, normal forces below;
-    ``reports`` by set-point mode ("online", "constant")."""
+                    name: str) -> None:
+    """Write the figure (PNG) titled with the scenario file's ``name``: per contact a
+    column, margins above, normal forces below; ``reports`` by set-point mode ("online",
+    "constant")."""
     count = len(spec.contacts)
     fig = Figure(figsize=(4.8 * count, 6.4), layout="constrained")
     axes = fig.subplots(2, count, squeeze=False)
@@ -59,7 +60,7 @@ def friction_figure(reports: dict[str, FrictionReport], spec: FrictionSpec, path
         plot_normal_force(axes[1, k], reports, k, spec)
     axes[0, 0].legend(fontsize=7, loc="best")
     axes[1, 0].legend(fontsize=7, loc="best")
-    fig.suptitle(title)
+    fig.suptitle(f"{name}: friction margins on the plant's grasp forces")
     fig.savefig(path, dpi=110)
 
 
@@ -70,12 +71,15 @@ def _report(run: ScenarioRun) -> FrictionReport:
 
 
 def friction_reports(run: ScenarioRun, *, plant: str = "reduced",
-                     link_mass: float = 1e-3) -> dict[str, FrictionReport]:
-    """The friction reports of ``run`` (a scenario with ``[friction]``) and of the same
-    scenario with the other set-point mode, run on the same plant, by mode; the other run's
-    summary goes into ``run.metrics["friction"]["other_setpoint"]`` (its error message where
-    it cannot run: an infeasible online squeeze, a failed start)."""
+                     link_mass: float = 1e-3) -> dict[str, FrictionReport] | None:
+    """The friction reports of ``run`` and of the same scenario with the other set-point
+    mode, run on the same plant, by mode; the other run's summary goes into
+    ``run.metrics["friction"]["other_setpoint"]`` (its error message where it cannot run:
+    an infeasible online squeeze, a failed start). None for a scenario without
+    ``[friction]`` or an interrupted run."""
     spec = run.scenario.friction
+    if spec is None or run.result.status == "interrupted":
+        return None
     reports = {spec.setpoint: _report(run)}
     other = "constant" if spec.setpoint == "online" else "online"
     scenario = dataclasses.replace(run.scenario, friction=dataclasses.replace(
