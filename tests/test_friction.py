@@ -107,7 +107,7 @@ def _brute_force(scenario, t, squeezes):
     |f_L|^2 + |f_R|^2 wins."""
     box, setpoint = scenario.mechanism, scenario.controller().force_setpoint
     jet = scenario.trajectory.sample(t).pose_jet(3)
-    (x, y, phi), _, (ax, ay, alpha) = jet[0], jet[1], jet[2]
+    phi, (ax, ay, alpha) = jet[0][2], jet[2]
     force = box.object.mass * np.array([ax, ay + box.gravity])
     moment = box.object.inertia * alpha
     rot = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
