@@ -24,6 +24,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_compiled.py
 	$(PY) benchmarks/bench_plants.py
 	$(PY) benchmarks/bench_sweep.py
+	$(PY) benchmarks/bench_friction.py
 	$(PY) benchmarks/bench_urdf.py
 
 clean:

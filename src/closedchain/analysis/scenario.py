@@ -31,6 +31,9 @@ from ..model.statics import assemble
 from ..simulation import Plant, RunLimits, SimulationResult, simulate
 from ..simulation.plants import make_plant
 from ..trajectories import Trajectory
+from ..control.friction import FrictionSetpoint
+from ..control.outputs import _default_internal
+from .friction import FrictionSpec, check_friction_path, friction_metrics
 from .metrics import run_metrics
 
 __all__ = ["CONTROLLER_LINKS", "GAIN_DESIGNS", "Scenario", "ScenarioRun", "check_joint_limits",
@@ -93,6 +96,7 @@ class Scenario:
     limits: RunLimits = field(default_factory=RunLimits)
     input_delay: float = 0.0
     gain_design: str = "continuous"
+    friction: FrictionSpec | None = None
     actuator_failure: ActuatorFailure | None = None
 
     def __post_init__(self):
@@ -149,9 +153,14 @@ class Scenario:
     def _build_controller(self) -> TrajectoryForceController:
         setpoint = (self.self_motion_setpoint if self.self_motion_setpoint is not None
                     else (self.initial_self_motion or None))
+        force = ConstantForce(self.force_setpoint)
+        if self.friction is not None and self.friction.setpoint == "online":
+            model = self.controller_model()
+            force = self.friction.setpoint_for(model, self.trajectory, self.internal_forces or
+                                               _default_internal(model))
         return TrajectoryForceController(
             self.controller_model(), self.trajectory, outer_loop=self.designed_outer_loop(),
-            force_setpoint=ConstantForce(self.force_setpoint), self_motion_setpoint=setpoint,
+            force_setpoint=force, self_motion_setpoint=setpoint,
             motion=self.motion, internal_forces=self.internal_forces)
 
     def build(self, *, plant: str = "reduced",
@@ -190,6 +199,8 @@ def check_scenario(scenario: Scenario, *, cond_limit: float = DEFAULT_COND_LIMIT
     check_start(scenario, scenario.initial_position, controller=controller,
                 cond_limit=cond_limit)
     check_path(scenario, controller=controller, cond_limit=cond_limit)
+    if isinstance(controller.force_setpoint, FrictionSetpoint):
+        check_friction_path(controller.force_setpoint, _path_times(scenario))
     if scenario.actuator_failure is not None:      # the reduced outputs along the rest of it
         from .actuator_loss import failure_selection
         failure_selection(scenario)
@@ -371,6 +382,9 @@ def run_scenario(scenario: Scenario, *, plant: str = "reduced", link_mass: float
         from .actuator_loss import judge_failure
         result = judge_failure(result, scenario)
     metrics = run_metrics(result, scenario.trajectory, scenario.duration)
+    if scenario.friction is not None:
+        metrics["friction"] = friction_metrics(result, scenario.mechanism, scenario.friction,
+                                               controller.force_setpoint)
     degrees = dict(zip((c.name for c in controller.system.channels),
                        controller.linearization.relative_degrees))
     if scenario.actuator_failure is not None:
