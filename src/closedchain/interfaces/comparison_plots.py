@@ -59,13 +59,17 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
         figures.append((_save(fig, folder, f"errors_{path}.png"),
                         f"Tracking and interaction-force errors, {path.replace('_', '-')}"))
     swept = [name for name in names if name not in NOMINAL_ONLY]
-    fig = Figure(figsize=(3.0 * len(swept), 3.4))
-    axes = np.atleast_1d(fig.subplots(1, len(swept)))
-    for ax, name in zip(axes, swept):
+    fig = Figure(figsize=(3.0 * len(names), 3.4))
+    axes = np.atleast_1d(fig.subplots(1, len(names)))
+    for ax, name in zip(axes, names):             # every controller has its panel
         periods, delays, grid = comparison.stability(name)
         ax.set_title(name, fontsize="small")
-        if grid.size == 0:                        # no runs of this controller on the circle
-            ax.text(0.5, 0.5, "no runs", ha="center", va="center", transform=ax.transAxes)
+        if name in NOMINAL_ONLY or grid.size == 0:
+            ax.text(0.5, 0.5, "nominal runs only:\nnot on the timing grid" if name in
+                    NOMINAL_ONLY else "no runs", ha="center", va="center",
+                    transform=ax.transAxes, fontsize="small")
+            ax.set_xticks([])
+            ax.set_yticks([])
             continue
         ax.imshow(grid, cmap="RdYlGn", vmin=0, vmax=1, origin="lower", aspect="auto")
         ax.set_xticks(range(len(delays)), [f"{1e3 * d:g}" for d in delays])

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..analysis.reproduction import PAPER_MASSES, Reproduction
+from ..analysis.reproduction import PAPER_MASSES, Reproduction, early_force_error
 from ..analysis.scenario import ScenarioRun
 from .run_plots import (plot_errors, plot_force_error, plot_forces, plot_path, plot_torques,
                         plot_tracking_error, plot_velocity, run_overview)
@@ -65,26 +65,45 @@ def error_figure(run: ScenarioRun, folder: Path, name: str, title: str) -> Figur
 
 
 def _mass_summary(rep: Reproduction, folder: Path) -> str:
-    fig = Figure(figsize=(11, 4))
+    """Tracking and the early force transient against the plant's object mass, with and
+    without the torque limit, the nominal 10 kg run included (the limited curves; the
+    study has no unlimited nominal run). Colours are paths; solid filled: 150 N m limit,
+    dashed open: no limit (drawn larger, so that a curve under the other stays visible);
+    the force panel is logarithmic so that the no-limit transients (< 1 N) show."""
+    fig = Figure(figsize=(11, 4.2))
     left, right = fig.subplots(1, 2)
-    for path, marker in (("line", "o"), ("circle", "s")):
+    for path, marker, color in (("line", "o", "tab:blue"), ("circle", "s", "tab:green")):
         rows = rep.mass_rows(path)
+        nominal = rep.runs[path]
         mass = [r["plant_mass_kg"] for r in rows]
-        left.semilogy(mass, [1e3 * r["tracking_max_after_0.5s_m"] for r in rows], marker + "-",
-                      label=f"{path}, 150 N m limit")
+        with_nominal = sorted([*zip(mass, rows), (nominal.scenario.nominal_mass, None)],
+                              key=lambda pair: pair[0])
+        masses = [m for m, _ in with_nominal]
+        track = [1e3 * (r["tracking_max_after_0.5s_m"] if r else
+                        nominal.metrics["tracking_max_after_0.5s_m"]) for _, r in with_nominal]
+        early = [r["force_error_max_first_0.1s_N"] if r else early_force_error(nominal)
+                 for _, r in with_nominal]
+        limited = dict(color=color, marker=marker, ls="-", label=f"{path}, 150 N m limit")
+        free = dict(color=color, marker=marker, ls="--", mfc="none", ms=9, lw=1.0,
+                    label=f"{path}, no limit")
+        left.semilogy(masses, track, **limited)
         left.semilogy(mass, [1e3 * r["unlimited_tracking_max_after_0.5s_m"] for r in rows],
-                      marker + "--", label=f"{path}, no limit")
-        right.plot(mass, [r["force_error_max_first_0.1s_N"] for r in rows], marker + "-",
-                   label=f"{path}, 150 N m limit")
-        right.plot(mass, [r["unlimited_force_error_max_N"] for r in rows], marker + "--",
-                   label=f"{path}, no limit")
+                      **free)
+        right.semilogy(masses, early, **limited)
+        right.semilogy(mass, [r["unlimited_force_error_max_N"] for r in rows], **free)
     left.set_ylabel("max |p - p_d| after 0.5 s (mm)")
-    right.set_ylabel("max |F_I - F_I,d| for t < 0.1 s (N)")
+    right.set_ylabel("max |F_I - F_I,d| (N)")
+    left.set_title("tracking error after 0.5 s", fontsize="medium")
+    right.set_title("force error: t < 0.1 s (limit), whole run (no limit)", fontsize="medium")
     for ax in (left, right):
         ax.axvline(10.0, color="gray", lw=0.8, ls=":")
+        ax.text(10.0, 1.0, " nominal", transform=ax.get_xaxis_transform(), va="top",
+                fontsize="small", color="gray")
         ax.set_xlabel("plant object mass (kg); controller assumes 10 kg")
-        ax.set_xticks(list(PAPER_MASSES))
-        ax.grid(alpha=0.3)
+        ax.set_xticks(sorted({*PAPER_MASSES, 10.0}))
+        ax.set_xticklabels([f"{m:g}" if m not in (9.0, 11.0) else "" for m in
+                            sorted({*PAPER_MASSES, 10.0})])     # 9 and 11 crowd the 10
+        ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize="small")
     fig.suptitle("Mass-error study")
     return _save(fig, folder, "mass_study.png")
