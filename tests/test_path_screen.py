@@ -1,7 +1,7 @@
 """The pre-run path screen reads each sample's own matrix out of a CasADi ``map``.
 
 ``map`` puts its calls' (r, c) results side by side, [M_0, M_1, ...]; the screen of
-:func:`closedchain.analysis.scenario.check_path` (Phi at rest along the path) and of the
+:func:`closedchain.analysis.path_checks.check_path` (Phi at rest along the path) and of the
 motion arm's reference (its tip Jacobian) used to reshape them in Fortran order, which
 interleaves the samples' columns (cond of matrices that exist nowhere on the path: 57
 instead of 80 over the circle's reduced Phi, found with the actuator-loss selection).
@@ -15,7 +15,7 @@ from importlib import resources
 import numpy as np
 
 from closedchain.analysis.config import load_scenario
-from closedchain.analysis.scenario import _rest_function, unstack
+from closedchain.analysis.path_checks import _rest_function, unstack
 from closedchain.control.reference import arm_reference_function
 from closedchain.model.statics import assemble
 

@@ -22,7 +22,8 @@ import pytest
 
 from _mechanisms import CASES
 from closedchain.analysis.config import dump_scenario, load_scenario, parse_scenario
-from closedchain.analysis.scenario import Scenario, check_scenario, run_scenario
+from closedchain.analysis.path_checks import check_scenario
+from closedchain.analysis.scenario import Scenario, run_scenario
 from closedchain.control import ChannelKind, OuterLoop
 from closedchain.model.mechanism import Arm
 from closedchain.trajectories import Line, Turning

@@ -38,7 +38,7 @@ def failure_selection(scenario) -> InternalSelection | None:
     failure = scenario.actuator_failure
     if failure is None or not failure.switch:
         return None
-    from .scenario import _path_times, _rest_function, unstack
+    from .path_checks import _path_times, _rest_function, unstack
     controller = scenario.controller()
     model = controller.system.mechanism
     size = model.object.pose_size

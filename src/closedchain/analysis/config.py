@@ -25,7 +25,8 @@ Tables and keys (SI units: m, kg, s, rad, N, N m; every key optional unless mark
     [simulation] initial_position = [x, y (, angle)], initial_self_motion = [...], duration,
                  control_period, torque_limit (or one per joint), initial_torques =
                  "equilibrium" | "zero", rk4_substeps, integrator = "rk4" | "solve_ivp",
-                 input_delay (s, default 0)
+                 input_delay (s, default 0), sensor_noise = {angle_std (rad), rate_std
+                 (rad/s), seed} (noise on the measured joint angles and rates; default none)
     [limits]     tracking_tolerance_m, angle_tolerance_rad, force_tolerance_N, tracking_after_s,
                  force_after_s, divergence_factor_tracking, divergence_factor_force,
                  closure_limit_m (when a run has failed or missed its tolerances:
@@ -64,7 +65,7 @@ from ..errors import ClosedChainError, ConfigError, ParameterError
 from ..model import FiveBar
 from ..model.mechanism import (Arm, Grasp, GraspKind, Link, Mechanism, PointObject,
                                RigidObject)
-from ..simulation import RunLimits
+from ..simulation import RunLimits, SensorNoise
 from ..trajectories import Circle, FigureEight, Hold, Line, Turning
 from .friction import friction_document, friction_spec
 from .schema import MAGNITUDE, MAX_SUBSTEPS, ScenarioFile, first_error, is_number
@@ -213,6 +214,8 @@ def _scenario(spec, name, mechanism, outer, trajectory, default_duration,
                       else tuple(sim.torque_limit)),
         initial_torques=sim.initial_torques, rk4_substeps=sim.rk4_substeps, method=sim.integrator,
         limits=RunLimits(**spec.limits.model_dump()), input_delay=float(sim.input_delay),
+        sensor_noise=(None if sim.sensor_noise is None
+                      else SensorNoise(**sim.sensor_noise.model_dump())),
         gain_design=controller.gain_design, friction=friction)
     if scenario.input_delay >= duration:
         raise ConfigError(f"[simulation] input_delay = {scenario.input_delay!r}: expected less "
@@ -316,6 +319,8 @@ def scenario_document(scenario: Scenario) -> dict:
                   "initial_torques": scenario.initial_torques,
                   "rk4_substeps": scenario.rk4_substeps, "integrator": scenario.method,
                   "input_delay": scenario.input_delay}
+    if scenario.sensor_noise is not None:
+        simulation["sensor_noise"] = dataclasses.asdict(scenario.sensor_noise)
     if scenario.initial_self_motion:
         simulation["initial_self_motion"] = list(scenario.initial_self_motion)
     failure = scenario.actuator_failure

@@ -3,7 +3,7 @@
 A :class:`Scenario` is what a TOML file describes (see :mod:`.config`). It keeps the
 plant's model (``mechanism``) apart from the controller's model
 (:meth:`Scenario.controller_model`: the same mechanism with the nominal object mass and
-inertia, and massless links if the controller ignores them). :func:`check_scenario`
+inertia, and massless links if the controller ignores them). :func:`.path_checks.check_scenario`
 rejects a task the chain cannot do (unreachable or singular points of the path, the
 start), before anything runs.
 """
@@ -15,29 +15,22 @@ import functools
 from dataclasses import dataclass, field
 from typing import Callable
 
-import casadi as ca
-import numpy as np
 
-from .._checks import instance_of
+from .._checks import instance_of, sample_count
 from ..control import ConstantForce, OuterLoop, TrajectoryForceController
 from ..control.actuator_loss import ActuatorFailure
-from ..control.controller import DEFAULT_COND_LIMIT, condition_number, rank_loss
 from ..control.sampled import sampled_outer_loop
-from ..errors import ParameterError, SingularConfigurationError, UnreachableError
+from ..errors import ParameterError
 from ..model import FiveBar, Mechanism
 from ..model.mechanism import RigidObject
-from ..model.closure import Chart
-from ..model.statics import assemble
-from ..simulation import Plant, RunLimits, SimulationResult, simulate
+from ..simulation import Plant, RunLimits, SensorNoise, SimulationResult, simulate
 from ..simulation.plants import make_plant
 from ..trajectories import Trajectory
-from ..control.friction import FrictionSetpoint
 from ..control.outputs import _default_internal
-from .friction import FrictionSpec, check_friction_path, friction_metrics
+from .friction import FrictionSpec, friction_metrics
 from .metrics import run_metrics
 
-__all__ = ["CONTROLLER_LINKS", "GAIN_DESIGNS", "Scenario", "ScenarioRun", "check_joint_limits",
-           "check_path", "check_scenario", "check_start", "check_start_torques", "run_scenario"]
+__all__ = ["CONTROLLER_LINKS", "GAIN_DESIGNS", "Scenario", "ScenarioRun", "run_scenario"]
 
 #: How the controller's model treats the links: "plant" - as the plant's description has
 #: them; "massless" - the paper's massless-link approximation.
@@ -71,7 +64,9 @@ class Scenario:
     a sample and its command reaching the plant. gain_design: see :data:`GAIN_DESIGNS`.
     actuator_failure: an :class:`~closedchain.control.actuator_loss.ActuatorFailure` (one
     joint's torque lost at a time; None: none), applied by the plant and known to the
-    controller (:mod:`.actuator_loss`).
+    controller (:mod:`.actuator_loss`). sensor_noise: a
+    :class:`~closedchain.simulation.SensorNoise` on the measured joint angles and rates
+    (None: exact measurements).
     """
 
     name: str
@@ -98,6 +93,7 @@ class Scenario:
     gain_design: str = "continuous"
     friction: FrictionSpec | None = None
     actuator_failure: ActuatorFailure | None = None
+    sensor_noise: SensorNoise | None = None
 
     def __post_init__(self):
         if self.controller_links not in CONTROLLER_LINKS:
@@ -108,6 +104,8 @@ class Scenario:
                                  f"{', '.join(map(repr, GAIN_DESIGNS))}")
         if self.actuator_failure is not None:
             instance_of(self.actuator_failure, ActuatorFailure, "actuator_failure")
+        if self.sensor_noise is not None:
+            instance_of(self.sensor_noise, SensorNoise, "sensor_noise")
 
     def designed_outer_loop(self) -> OuterLoop:
         """The outer loop the controller runs: ``outer_loop``, or with ``gain_design =
@@ -182,182 +180,6 @@ def _controller(scenario: Scenario) -> TrajectoryForceController:
     return scenario._build_controller()
 
 
-def _path_times(scenario: Scenario) -> np.ndarray:
-    steps = int(round(scenario.duration / scenario.control_period))
-    return np.linspace(0.0, steps * scenario.control_period, steps + 1)
-
-
-def check_scenario(scenario: Scenario, *, cond_limit: float = DEFAULT_COND_LIMIT) -> None:
-    """Raise before running if the start or any desired point is unreachable or singular.
-
-    Every control sample of the desired path is checked: every arm reaches its grasp, the
-    controller's reference exists (an arm whose joints are the motion outputs is not
-    singular there), and cond(Phi) at rest (a property of the configuration) stays below
-    ``cond_limit``. Messages name the time and the point.
-    """
-    controller = scenario.controller()
-    check_start(scenario, scenario.initial_position, controller=controller,
-                cond_limit=cond_limit)
-    check_path(scenario, controller=controller, cond_limit=cond_limit)
-    if isinstance(controller.force_setpoint, FrictionSetpoint):
-        check_friction_path(controller.force_setpoint, _path_times(scenario))
-    if scenario.actuator_failure is not None:      # the reduced outputs along the rest of it
-        from .actuator_loss import failure_selection
-        failure_selection(scenario)
-
-
-def check_start(scenario: Scenario, position, *, controller=None,
-                cond_limit: float = DEFAULT_COND_LIMIT) -> None:
-    """Raise if the start pose ``position`` is unreachable or singular at rest."""
-    controller = controller or scenario.controller()
-    q, pose = assemble(scenario.controller_model(), position, scenario.initial_self_motion,
-                       what="initial_position")
-    name = ("nominal_mass" if scenario.nominal_mass is not None and
-            scenario.nominal_mass != scenario.mechanism.object.mass else "object_mass")
-    _check_conditioning(controller, q, pose, "initial_position", cond_limit, name)
-    check_joint_limits(scenario.mechanism, q)
-
-
-def check_start_torques(scenario: Scenario) -> None:
-    """Raise if the start torques (``initial_torques``, on the plant's model) exceed the
-    torque limit: the check :func:`~closedchain.simulation.simulate` makes when a run
-    starts, made before one is built (the CLI's one line before any progress bar)."""
-    from types import SimpleNamespace
-
-    from ..simulation.simulate import start_state
-    plant = SimpleNamespace(model=scenario.mechanism, torque_limit=scenario.torque_limit)
-    start_state(plant, scenario.controller(), scenario.initial_position,
-                self_motion=scenario.initial_self_motion,
-                initial_torques=scenario.initial_torques)
-
-
-def check_path(scenario: Scenario, *, controller=None,
-               cond_limit: float = DEFAULT_COND_LIMIT) -> None:
-    """Raise if a desired pose at a control sample is unreachable or singular at rest.
-
-    Every sample is screened at once (:func:`_rest_function` mapped over the path: the
-    closure and Phi at rest, then a stacked SVD); the first sample it flags is checked
-    again one at a time, whose error (naming the arm, the point and the time) is raised.
-    """
-    controller = controller or scenario.controller()
-    model = controller.system.mechanism
-    size = model.object.pose_size
-    setpoint = controller.reference.self_motion_setpoint
-    times = _path_times(scenario)
-    poses = np.array([scenario.trajectory.sample(t).pose_jet(size)[0] for t in times])
-    angles = (np.array([np.asarray(setpoint(t))[0] for t in times]) if setpoint is not None
-              else np.zeros((len(times), 0)))
-    q, phi = _rest_function(controller).map(len(times))(poses.T, angles.T)
-    q = np.asarray(q).T
-    phi = unstack(phi, len(times))
-    finite = np.isfinite(q).all(axis=1) & np.isfinite(phi).all(axis=(1, 2))
-    cond = np.full(len(times), np.inf)
-    cond[finite] = np.linalg.cond(phi[finite])
-    flagged = np.flatnonzero(~(cond < 0.5 * cond_limit))
-    for k in flagged:
-        _check_sample(scenario, controller, times[k], poses[k], angles[k], cond_limit)
-    check_joint_limits(model, q, times)
-    if controller.system.motion != "object":         # the motion arm's own reference
-        for t in times[np.flatnonzero(_reference_suspects(controller, times, cond_limit))]:
-            _check_sample(scenario, controller, t, None, None, cond_limit)
-
-
-def check_joint_limits(mechanism, q, times=None) -> None:
-    """Raise ParameterError at the first configuration (rows of q (n, n_q), rad) where a joint
-    leaves its ``joint_limits`` (angles compared modulo 2 pi, wrapped to (-pi, pi])."""
-    q = np.atleast_2d(np.asarray(q, dtype=float))
-    for arm in mechanism.arms:
-        if arm.joint_limits is None:
-            continue
-        sl = mechanism.joint_slice(arm.name)
-        angles = np.angle(np.exp(1j * q[:, sl]))
-        low, high = np.array(arm.joint_limits).T
-        outside = (angles < low) | (angles > high)
-        if outside.any():
-            k, j = np.argwhere(outside)[0]
-            when = "at the start" if times is None else f"at t = {times[k]:.6g} s"
-            raise ParameterError(
-                f"desired path {when}: joint {arm.name}.{j + 1} = {angles[k, j]:.6g} rad "
-                f"leaves its joint_limits [{low[j]:.6g}, {high[j]:.6g}] rad")
-
-
-def _check_sample(scenario, controller, t, pose, angles, cond_limit) -> None:
-    """The one-sample check of the desired path at t (raises with the reference's message)."""
-    model = controller.system.mechanism
-    try:
-        if pose is not None:
-            q, pose = assemble(model, pose, angles, what="desired pose")
-        controller.reference.sample(t)
-    except UnreachableError as error:
-        raise UnreachableError(f"desired path at t = {t:.6g} s: {error}") from None
-    except SingularConfigurationError as error:
-        raise SingularConfigurationError(f"desired path at t = {t:.6g} s: {error}") from None
-    if pose is not None:
-        _check_conditioning(controller, q, pose, f"desired path at t = {t:.6g} s", cond_limit)
-
-
-def unstack(mapped, count: int) -> np.ndarray:
-    """(count, r, c): the matrices of a CasADi ``map`` output (r, count c), which stacks its
-    calls' (r, c) results side by side ([M_0, M_1, ...]: column k c + j is M_k[:, j])."""
-    mapped = np.asarray(mapped, dtype=float)
-    return mapped.reshape(mapped.shape[0], count, -1).transpose(1, 0, 2)
-
-
-@functools.lru_cache(maxsize=64)
-def _rest_function(controller) -> ca.Function:
-    """``rest(pose, self_motion) -> (q, Phi at rest)`` of the controller's model: the closure
-    by the object chart (every arm's closed-form inverse kinematics) and the decoupling
-    matrix at zero rates and torques (at rest it depends on the configuration only)."""
-    model = controller.system.mechanism
-    pose = ca.SX.sym("pose", model.object.pose_size)
-    angles = ca.SX.sym("self_motion", len(model.self_motion))
-    chart = Chart(dataclasses.replace(model, coordinates=None))
-    q, _ = chart.configuration(ca.vertcat(pose, angles))
-    q = ca.vertcat(*q)
-    n = model.joint_count
-    symbolic = controller.linearization.symbolic
-    phi = ca.Function("phi", [symbolic.x], [symbolic.Phi])(ca.vertcat(q, ca.SX.zeros(2 * n)))
-    return ca.Function("rest", [pose, angles], [q, ca.densify(phi)])
-
-
-def _reference_suspects(controller, times, cond_limit) -> np.ndarray:
-    """Samples whose arm-joint reference is not finite or near singular (a cheap screen)."""
-    from ..control.reference import arm_reference_function
-    model = controller.system.mechanism
-    size = model.object.pose_size
-    jets = np.array([controller.trajectory.sample(t).pose_jet(size).ravel() for t in times])
-    rows, jacobian = arm_reference_function(model, controller.system.motion).map(len(times))(
-        jets.T)
-    rows, jacobian = np.asarray(rows), np.asarray(jacobian)
-    stacked = unstack(jacobian, len(times))
-    finite = np.isfinite(unstack(rows, len(times))).all(axis=(1, 2)) & np.isfinite(
-        stacked).all(axis=(1, 2))
-    cond = np.full(len(times), np.inf)
-    cond[finite] = np.linalg.cond(stacked[finite])
-    return ~(cond < 0.5 * cond_limit)
-
-
-def _check_conditioning(controller, q, pose, what: str, cond_limit: float,
-                        mass_name: str = "object_mass") -> None:
-    n = len(q)
-    state = np.concatenate([q, np.zeros(n), np.zeros(n)])
-    phi = controller.linearization.Phi(state)
-    cond = condition_number(phi)
-    if not cond < cond_limit:
-        names = [c.name for c in controller.system.channels]
-        where = (f"{what} ({', '.join(f'{v:.6g}' for v in pose)}) "
-                 f"{'m' if len(pose) == 2 else 'm, rad'}")
-        angles = f"theta = ({', '.join(f'{a:.6g}' for a in q)}) rad"
-        note = controller.mass_note(state, name=mass_name)
-        if note:
-            raise SingularConfigurationError(
-                f"{where}: cond(Phi) = {cond:.3g} > {cond_limit:.3g} at {angles}: {note}")
-        raise SingularConfigurationError(
-            f"{where} is a singular configuration: {angles}, cond(Phi) = {cond:.3g} > "
-            f"{cond_limit:.3g} (an arm is stretched or folded; outputs losing rank: "
-            f"{', '.join(rank_loss(phi, names))})")
-
-
 @dataclass(frozen=True)
 class ScenarioRun:
     """A scenario with its simulation result and metrics (JSON-ready dict)."""
@@ -368,16 +190,26 @@ class ScenarioRun:
     plant: str = "reduced"
 
 
+def _noise(scenario: Scenario):
+    """The run's measurement noise (samples, 2 n_q), or None without sensor noise."""
+    if scenario.sensor_noise is None:
+        return None
+    samples = sample_count(scenario.duration, scenario.control_period) + 1
+    return scenario.sensor_noise.samples(samples, scenario.mechanism.joint_count)
+
+
 def run_scenario(scenario: Scenario, *, plant: str = "reduced", link_mass: float = 1e-3,
                  progress: Callable[[int, int], None] | None = None) -> ScenarioRun:
     """Check, build and simulate ``scenario`` on ``plant``; returns its :class:`ScenarioRun`."""
+    from .path_checks import check_scenario     # it imports this module
     check_scenario(scenario)
     engine, controller = scenario.build(plant=plant, link_mass=link_mass)
     result = simulate(engine, controller, initial_position=scenario.initial_position,
                       duration=scenario.duration, control_period=scenario.control_period,
                       initial_torques=scenario.initial_torques,
                       self_motion=scenario.initial_self_motion, limits=scenario.limits,
-                      input_delay=scenario.input_delay, progress=progress)
+                      input_delay=scenario.input_delay, progress=progress,
+                      measurement_noise=_noise(scenario))
     if scenario.actuator_failure is not None:      # its transient is judged apart
         from .actuator_loss import judge_failure
         result = judge_failure(result, scenario)

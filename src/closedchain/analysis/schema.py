@@ -186,6 +186,15 @@ class SimulationFile(Table):
     rk4_substeps: Annotated[StrictInt, Field(ge=1, le=MAX_SUBSTEPS)] = 4
     integrator: Literal["rk4", "solve_ivp"] = "rk4"
     input_delay: NonNegative = 0.0
+    sensor_noise: "SensorNoiseFile | None" = None
+
+
+class SensorNoiseFile(Table):
+    """``[simulation] sensor_noise``: noise on the measured joint angles and rates."""
+
+    angle_std: NonNegative = 0.0
+    rate_std: NonNegative = 0.0
+    seed: Annotated[StrictInt, Field(ge=0)] = 0
 
 
 class ActuatorFailureFile(Table):

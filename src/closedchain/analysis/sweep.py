@@ -50,7 +50,8 @@ from typing import Callable, Iterable
 import numpy as np
 
 from ..errors import ConfigError, Interrupted, ParameterError, is_interrupt
-from .scenario import Scenario, check_path, check_start
+from .path_checks import check_path, check_start
+from .scenario import Scenario
 from .sweep_engine import install, run_chunk, run_one, warm
 from .sweep_spec import (DEFAULT_CHUNK, METRICS, PERCENTILES, Distribution, RunParameters,
                          SweepSpec, columns, load_sweep, parameter_columns, parse_sweep,

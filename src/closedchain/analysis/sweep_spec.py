@@ -187,6 +187,10 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
                           f"[controller] gain_design = {scenario.gain_design!r}: the sweep's "
                           "compiled loop has no input delay and one set of gains; expected 0 "
                           "and 'continuous'")
+    if scenario.sensor_noise is not None:
+        raise ConfigError(f"{source}: [simulation] sensor_noise: a sweep draws its noise per "
+                          "run; expected it in the [sweep] table (sensor_noise = {angle_std, "
+                          "rate_std}) instead")
     if scenario.friction is not None and scenario.friction.setpoint == "online":
         raise ConfigError(f"{source}: [friction] setpoint = 'online': the sweep draws a "
                           "constant force set-point per run and its compiled fold has no "

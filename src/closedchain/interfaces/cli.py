@@ -210,7 +210,7 @@ def _validate(args) -> int:
     scenarios = None
     if args.scenarios:
         from ..analysis.config import load_scenario
-        from ..analysis.scenario import check_scenario
+        from ..analysis.path_checks import check_scenario
         scenarios = {}
         for path in args.scenarios:
             scenario = load_scenario(path)
@@ -296,7 +296,8 @@ def _simulate(args) -> int:
         raise ParameterError(f"--link-mass {link_mass}: expected 1e-6 to 1e3 kg per link "
                              "(the engines need a positive mass)")
     from ..analysis.config import parse_scenario, read_toml
-    from ..analysis.scenario import check_scenario, check_start_torques, run_scenario
+    from ..analysis.path_checks import check_scenario, check_start_torques
+    from ..analysis.scenario import run_scenario
     from .plots import run_overview
     document = read_toml(args.config)
     scenario = parse_scenario(document, source=str(args.config))

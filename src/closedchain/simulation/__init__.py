@@ -7,9 +7,11 @@ from .plant import Observation, Plant, rk4_period, saturated_torque
 from .reduced_plant import ReducedPlant, ReducedPlantData
 from .result import RunLayout, RunStatus, SimulationResult, timeseries_columns
 from .limits import Criterion, Failure, RunLimits
+from .noise import SensorNoise
 from .simulate import judge, simulate, start_state, start_torques
 
 __all__ = ["CompiledClosedLoop", "Observation", "Plant", "ReducedPlant", "ReducedPlantData",
+           "SensorNoise",
            "RunLayout", "RunStatus", "SimulationResult", "rk4_period", "saturated_torque", "simulate",
            "simulate_compiled", "start_state", "start_torques", "timeseries_columns",
            "Criterion", "Failure", "RunLimits", "judge"]

@@ -75,6 +75,7 @@ def start_state(plant, controller, initial_pose, *, self_motion=(), initial_torq
 def simulate(plant, controller, *, initial_position, duration: float,
              control_period: float = 1e-3, initial_torques="equilibrium", self_motion=(),
              input_delay: float = 0.0, limits: RunLimits | None = None,
+             measurement_noise=None,
              progress: Callable[[int, int], None] | None = None) -> SimulationResult:
     """Run the closed loop from rest with the object at ``initial_position`` (its pose:
     2 values, or 3 for a rigid object; m, rad) for ``duration`` s.
@@ -83,7 +84,11 @@ def simulate(plant, controller, *, initial_position, duration: float,
     initial_torques: see :func:`start_torques`. self_motion: start angles (rad) of the
     self-motion joints. input_delay: s (>= 0) between computing a command and applying it.
     limits: the failure and tolerance criteria (:class:`~.limits.RunLimits`; default its
-    defaults). progress: optional callback ``progress(done, total)`` in control samples.
+    defaults). measurement_noise: (samples, 2 n_q) rad, rad/s, at least one row per control
+    sample (``duration / control_period + 1``), added to the measured joint angles and rates
+    the controller sees at each sample (:class:`~.noise.SensorNoise` draws one; the plant
+    stays noise-free). progress: optional callback ``progress(done, total)`` in control
+    samples.
     Bad arguments raise :class:`~closedchain.errors.ParameterError` before the run (as
     do an unreachable or singular start): a plant or controller without the protocol's
     methods (or the two swapped), a duration that is not a whole number of control
@@ -109,6 +114,14 @@ def simulate(plant, controller, *, initial_position, duration: float,
                              f"{duration:g} s (no command would reach the plant)")
     mechanism = plant.model
     n = mechanism.joint_count
+    if measurement_noise is not None:
+        measurement_noise = np.asarray(measurement_noise, dtype=float)
+        if (measurement_noise.ndim != 2 or measurement_noise.shape[0] < steps + 1
+                or measurement_noise.shape[1] != 2 * n
+                or not np.all(np.isfinite(measurement_noise))):
+            raise ParameterError(f"measurement_noise of shape {measurement_noise.shape}: "
+                                 f"expected finite values of shape ({steps + 1}, {2 * n}) "
+                                 "(a row per control sample: joint angles, then rates)")
     q0, pose0, tau = start_state(plant, controller, initial_position, self_motion=self_motion,
                                  initial_torques=initial_torques)
     controller.evaluate(0.0, np.concatenate([q0, np.zeros(n), tau]))   # a singular start raises
@@ -134,7 +147,11 @@ def simulate(plant, controller, *, initial_position, duration: float,
                 failure = Failure(Criterion.of_error(error), t)
                 break
             try:
-                output = controller.evaluate(t, seen.controller_state)   # its errors name t
+                measured = seen.controller_state
+                if measurement_noise is not None:
+                    measured = measured.copy()
+                    measured[:2 * n] += measurement_noise[k]
+                output = controller.evaluate(t, measured)   # its errors name t
             except ClosedChainError as error:
                 status, message, failure = RunStatus.FAILED, str(error), Failure(
                     Criterion.of_error(error), t)

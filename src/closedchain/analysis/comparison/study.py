@@ -42,7 +42,8 @@ from ...trajectories import FigureEight
 from ..batch import run_many_calls
 from ..metrics import SATURATION_SLACK, run_metrics
 from ..reproduction.study import paper_scenarios
-from ..scenario import Scenario, check_scenario
+from ..path_checks import check_scenario
+from ..scenario import Scenario
 
 __all__ = ["Case", "CaseResult", "CONTROLLERS", "Comparison", "build_controller", "plan_cases",
            "run_case", "run_comparison", "paths"]
