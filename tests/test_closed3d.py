@@ -1,0 +1,251 @@
+"""The 3-D closed chain's model (model/mechanism3d, closure3d, dynamics3d, internal3d):
+constrained dynamics against Pinocchio's ``constraintDynamics`` on one tree built from
+the same URDF files (two Pandas and two UR5s with rigid grasps, a Panda and a UR5 with a
+rigid and a point grasp), the chart against the chosen object pose and twist, the grasp
+matrix's null space and the internal coordinates, power balance, a static equilibrium
+derived by hand, one-line errors.
+
+Tolerances (absolute, SI): dynamics 1e-8 (the issue's bound; measured 1e-13 to 4e-11:
+both sides are exact algorithms in float64, the Panda pair's KKT the worst conditioned);
+kinematic identities 1e-10 to 1e-12 (measured ~1e-15).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+casadi = pytest.importorskip("casadi")
+pin = pytest.importorskip("pinocchio")
+pytest.importorskip("scipy")
+
+import _closed3d_states as cs  # noqa: E402
+from closedchain.errors import ClosedChainError, MissingDependencyError  # noqa: E402
+from closedchain.model import urdf as u  # noqa: E402
+from closedchain.model.closure3d import (closure_errors_3d, closure_rate_errors_3d,  # noqa: E402
+                                         object_state_3d)
+from closedchain.model.dynamics3d import constrained_dynamics_3d  # noqa: E402
+from closedchain.model.internal3d import (grasp_matrix_3d, internal_basis_3d,  # noqa: E402
+                                          internal_matrix_3d, internal_names_3d, line_frame)
+from closedchain.model.mechanism3d import Grasp3D, Mechanism3D, RigidBody  # noqa: E402
+from closedchain.simulation import pinocchio3d as p3  # noqa: E402
+
+TOL = 1e-8
+CASES = {"panda_pair": ("panda", "panda", ("rigid", "rigid")),
+         "ur5_pair": ("ur5", "ur5", ("rigid", "rigid")),
+         "panda_rigid_ur5_point": ("panda", "ur5", ("rigid", "point"))}
+
+
+@pytest.fixture(scope="module")
+def cases():
+    """Per case: the mechanism and three seeded closure-consistent states."""
+    try:
+        u.example_robot_urdf("panda")
+    except MissingDependencyError as error:
+        pytest.skip(str(error))
+    out = {}
+    for k, (name, (left, right, kinds)) in enumerate(CASES.items()):
+        mechanism = cs.pair(left, right, kinds)
+        seeds = (cs.SEEDS[left], cs.SEEDS[right])
+        out[name] = (mechanism, cs.states(mechanism, seeds, 3, np.random.default_rng(10 + k)))
+    return out
+
+
+@pytest.mark.parametrize("case,reference", [("panda_pair", "local_world_aligned"),
+                                            ("panda_pair", "local"),
+                                            ("ur5_pair", "local_world_aligned"),
+                                            ("panda_rigid_ur5_point", "local_world_aligned")])
+def test_constrained_dynamics_agree_with_pinocchio(cases, case, reference):
+    mechanism, states = cases[case]
+    robot = p3.pinocchio_model_3d(mechanism)
+    constraints = p3.grasp_constraints_3d(robot, mechanism, reference=reference)
+    for state in states:
+        ours = constrained_dynamics_3d(mechanism, state.q, state.q_dot, state.tau)
+        theirs = p3.constraint_dynamics_3d(mechanism, robot, constraints, state.q,
+                                           state.q_dot, state.tau)
+        assert np.abs(ours.q_ddot - theirs.q_ddot).max() < TOL
+        assert np.abs(ours.object_acceleration - theirs.object_acceleration).max() < TOL
+        for a, b, grasp in zip(ours.wrenches, theirs.wrenches, mechanism.grasps):
+            assert a.shape == (grasp.kind.constraints,)
+            assert np.abs(a - b).max() < TOL
+        assert np.abs(ours.q_ddot).max() > 1.0           # not vacuous: real accelerations
+
+
+def test_chart_gives_the_chosen_pose_and_twist_and_the_closure_holds(cases):
+    for mechanism, states in cases.values():
+        for state in states:
+            obj = object_state_3d(mechanism, state.q, state.q_dot)
+            assert np.abs(obj.position - state.position).max() < 1e-11
+            assert np.abs(obj.rotation - state.rotation).max() < 1e-11
+            assert np.abs(obj.com - state.position - state.rotation
+                          @ np.array(mechanism.object.com)).max() < 1e-12
+            assert np.abs(np.concatenate([obj.velocity, obj.angular_velocity])
+                          - state.twist).max() < 1e-10
+            assert np.abs(closure_errors_3d(mechanism, state.q)).max() < 1e-11
+            assert np.abs(closure_rate_errors_3d(mechanism, state.q, state.q_dot)).max() < 1e-10
+    mechanism, states = cases["ur5_pair"]
+    moved = states[0].q.copy()
+    moved[-1] += 1e-3                                  # turn the right wrist: closure broken
+    error = closure_errors_3d(mechanism, moved)
+    assert np.abs(error[:6]).max() < 1e-15 and np.abs(error[9:]).max() > 5e-4
+
+
+def test_three_point_grasps_chart(cases):
+    """With point grasps only, the object's frame comes from the grasp triangle: moving
+    the tips as a rigid body moves the object with it (the chart's pose and spin)."""
+    rng = np.random.default_rng(4)
+    ur5 = [cs.arm("ur5", "left"), cs.arm("ur5", "right"),
+           u.ur5_arm(base_position=(0.6, 0.0, 0.0), name="front")]
+    grasps = (Grasp3D("left", (0.0, -0.15, 0.0), "point"),
+              Grasp3D("right", (0.0, 0.15, 0.0), "point"),
+              Grasp3D("front", (0.05, 0.0, 0.02), "point"))
+    mechanism = Mechanism3D(ur5, RigidBody.box(1.0, (0.1, 0.3, 0.1)), grasps)
+    assert internal_names_3d(mechanism) == ("tension.left-right", "tension.right-front",
+                                            "tension.left-front")
+    seeds = (cs.SEEDS["ur5"], cs.SEEDS["ur5"], np.array([0.0, -1.5, 1.5, 0.0, 1.57, 0.0]))
+    for state in cs.states(mechanism, seeds, 2, rng):
+        obj = object_state_3d(mechanism, state.q, state.q_dot)
+        assert np.abs(obj.rotation - state.rotation).max() < 1e-11
+        assert np.abs(obj.position - state.position).max() < 1e-11
+        assert np.abs(np.concatenate([obj.velocity, obj.angular_velocity])
+                      - state.twist).max() < 1e-10
+        assert np.abs(closure_errors_3d(mechanism, state.q)).max() < 1e-11
+
+
+def test_power_balance(cases):
+    """The grasp wrenches do no net work on closure-consistent rates: what the arms' tips
+    deliver, sum_i (J_i q_dot_i) . w_i, is what the object receives, (v_c, w) . G w."""
+    for mechanism, states in cases.values():
+        for state in states:
+            motion = constrained_dynamics_3d(mechanism, state.q, state.q_dot, state.tau)
+            delivered = 0.0
+            for arm, grasp, w in zip(mechanism.arms, mechanism.grasps, motion.wrenches):
+                q_i, q_dot_i = (x[mechanism.joint_slice(arm.name)] for x in (state.q, state.q_dot))
+                delivered += (u.tip_jacobian(arm, q_i)[:grasp.kind.constraints] @ q_dot_i) @ w
+            resultant = grasp_matrix_3d(mechanism, state.rotation) @ np.concatenate(
+                motion.wrenches)
+            assert abs(delivered) > 0.1                 # not vacuous (W)
+            assert abs(delivered - state.twist @ resultant) < 1e-10
+
+
+def test_static_equilibrium_by_hand(cases):
+    """At rest at the nominal pose, the torques tau_i = h_i + J_i^T w_i built from hand
+    wrenches that hold the box - each arm lifts f = (0, 0, m g / 2), and with the grasp
+    points at +-0.15 y (object frame = world frame here) the moments about the centre of
+    mass c balance when m_1 = m_2 = c x f - give zero accelerations and those wrenches."""
+    mechanism, _ = cases["panda_pair"]
+    seeds = (cs.SEEDS["panda"], cs.SEEDS["panda"])
+    state = cs.states(mechanism, seeds, 1, np.random.default_rng(0), spread=(0.0, 0.0))[0]
+    m, g, c = mechanism.object.mass, 9.81, np.array(mechanism.object.com)
+    force = np.array([0.0, 0.0, m * g / 2])
+    # sum_i r_i x f = (p_1 + p_2 - 2 c) x f with p_1 + p_2 = 0 (object frame = world here)
+    moment = -np.cross(-2 * c, force) / 2
+    hand = [np.concatenate([force, moment])] * 2
+    resultant = grasp_matrix_3d(mechanism, np.eye(3)) @ np.concatenate(hand)
+    assert np.abs(resultant - [0, 0, m * g, 0, 0, 0]).max() < 1e-12
+    tau, rest = [], np.zeros(7)
+    for arm, w in zip(mechanism.arms, hand):
+        q_i = state.q[mechanism.joint_slice(arm.name)]
+        tau.append(u.bias_forces(arm, q_i, rest) + u.tip_jacobian(arm, q_i).T @ w)
+    motion = constrained_dynamics_3d(mechanism, state.q, np.zeros(14), np.concatenate(tau))
+    assert np.abs(motion.q_ddot).max() < 1e-8
+    assert np.abs(motion.object_acceleration).max() < 1e-9
+    for w, expected in zip(motion.wrenches, hand):
+        assert np.abs(w - expected).max() < 1e-8
+
+
+def test_grasp_matrix_null_space_and_internal_coordinates(cases):
+    rotation = cs.Rotation.from_rotvec([0.3, -0.5, 0.8]).as_matrix()
+    for mechanism, _ in cases.values():
+        g = grasp_matrix_3d(mechanism, rotation)
+        n = internal_basis_3d(mechanism, rotation)
+        e = internal_matrix_3d(mechanism, rotation)
+        assert g.shape == (6, mechanism.constraint_count)
+        assert n.shape == (mechanism.constraint_count, mechanism.internal_count)
+        assert np.abs(g @ n).max() < 1e-12
+        assert np.abs(e @ n - np.eye(mechanism.internal_count)).max() < 1e-12
+    mechanism, _ = cases["panda_pair"]
+    assert internal_names_3d(mechanism) == (
+        "tension.left-right", "torsion.left-right", "bending.left.1", "bending.left.2",
+        "bending.right.1", "bending.right.2")
+    assert internal_names_3d(cases["panda_rigid_ur5_point"][0]) == (
+        "tension.left-right", "bending.left.1", "bending.left.2")
+
+
+def test_pure_squeeze_reads_as_tension_alone(cases):
+    rotation = cs.Rotation.from_rotvec([0.3, -0.5, 0.8]).as_matrix()
+    for name in ("panda_pair", "panda_rigid_ur5_point"):
+        mechanism = cases[name][0]
+        e = rotation @ np.array([0.0, 1.0, 0.0])        # grasp 1 -> grasp 2, world
+        w = np.zeros(mechanism.constraint_count)
+        (s1, s2) = mechanism.constraint_slices()
+        w[s1.start:s1.start + 3], w[s2.start:s2.start + 3] = 20.0 * e, -20.0 * e
+        assert np.abs(grasp_matrix_3d(mechanism, rotation) @ w).max() < 1e-12
+        t = internal_matrix_3d(mechanism, rotation) @ w
+        assert abs(t[0] + 20.0) < 1e-12 and np.abs(t[1:]).max() < 1e-12
+    # a pure torsion: equal and opposite moments about the line
+    mechanism = cases["panda_pair"][0]
+    frame = line_frame(mechanism)
+    w = np.zeros(12)
+    w[3:6], w[9:12] = 2.0 * rotation @ frame[:, 0], -2.0 * rotation @ frame[:, 0]
+    assert np.abs(grasp_matrix_3d(mechanism, rotation) @ w).max() < 1e-12
+    assert np.abs(internal_matrix_3d(mechanism, rotation) @ w - [0, 2, 0, 0, 0, 0]).max() < 1e-12
+
+
+def test_symbolic_and_numeric_are_one_graph(cases):
+    mechanism, states = cases["ur5_pair"]
+    q, q_dot, tau = (casadi.SX.sym(k, 12) for k in ("q", "q_dot", "tau"))
+    motion = constrained_dynamics_3d(mechanism, q, q_dot, tau)
+    f = casadi.Function("f", [q, q_dot, tau], [motion.q_ddot, *motion.wrenches])
+    state = states[0]
+    numeric = constrained_dynamics_3d(mechanism, state.q, state.q_dot, state.tau)
+    values = [np.array(v.full())[:, 0] for v in f(state.q, state.q_dot, state.tau)]
+    assert np.abs(values[0] - numeric.q_ddot).max() < 1e-12
+    assert np.abs(values[1] - numeric.wrenches[0]).max() < 1e-12
+
+
+def _grasps(kind="rigid"):
+    return (Grasp3D("left", (0, -0.15, 0), kind), Grasp3D("right", (0, 0.15, 0), kind))
+
+
+@pytest.mark.parametrize("build,pattern", [
+    (lambda a: RigidBody(0.0, np.eye(3)), "object mass = 0.0"),
+    (lambda a: RigidBody(1.0, [[1, 0.1, 0], [0, 1, 0], [0, 0, 1]]), "symmetric"),
+    (lambda a: RigidBody(1.0, np.diag([1.0, 1.0, -0.1])), "positive-definite"),
+    (lambda a: RigidBody(1.0, np.diag([0.1, 0.1, 0.3])), "triangle inequality"),
+    (lambda a: RigidBody(1.0, np.eye(2)), "inertia"),
+    (lambda a: RigidBody(1.0, np.eye(3), com=(0, 0)), "object com"),
+    (lambda a: Grasp3D("left", (0, 0, 0), "weld"), "kind = 'weld'"),
+    (lambda a: Grasp3D("left", (0, 0, 0), orientation=(0, 0, 0, 2)), "orientation"),
+    (lambda a: Mechanism3D(a, RigidBody(1.0, np.eye(3)), _grasps("point")), "rank 5"),
+    (lambda a: Mechanism3D(a, RigidBody(1.0, np.eye(3)), _grasps()[:1]), "missing"),
+    (lambda a: Mechanism3D(a, RigidBody(1.0, np.eye(3)), _grasps() + _grasps()[:1]),
+     "one grasp per arm"),
+    (lambda a: Mechanism3D(a, RigidBody(1.0, np.eye(3)), (Grasp3D("x"),) + _grasps()[1:]),
+     "grasp arm = 'x'"),
+    (lambda a: Mechanism3D((a[0], a[0]), RigidBody(1.0, np.eye(3)), _grasps()), "distinct"),
+    (lambda a: Mechanism3D(("left",), RigidBody(1.0, np.eye(3)), _grasps()), "UrdfArm"),
+    (lambda a: Mechanism3D(a, 2.0, _grasps()), "RigidBody"),
+    (lambda a: Mechanism3D(a, RigidBody(1.0, np.eye(3)), _grasps(), gravity=(0, 9.81)),
+     "gravity"),
+])
+def test_bad_descriptions_are_one_line(cases, build, pattern):
+    arms = cases["ur5_pair"][0].arms
+    with pytest.raises(ClosedChainError, match=pattern) as info:
+        build(arms)
+    assert "\n" not in str(info.value)
+
+
+def test_bad_states_are_one_line(cases):
+    mechanism, states = cases["ur5_pair"]
+    state = states[0]
+    for args, pattern in (((state.q[:5], state.q_dot, state.tau), "q: expected shape"),
+                          ((state.q, state.q_dot, [np.nan] * 12), "tau: expected finite"),
+                          ((state.q, state.q_dot, "x"), "tau")):
+        with pytest.raises(ClosedChainError, match=pattern):
+            constrained_dynamics_3d(mechanism, *args)
+    with pytest.raises(ClosedChainError, match="expected a Mechanism3D"):
+        constrained_dynamics_3d("box", state.q, state.q_dot, state.tau)
+    with pytest.raises(ClosedChainError, match="stabilization kp"):
+        constrained_dynamics_3d(mechanism, state.q, state.q_dot, state.tau,
+                                stabilization=(-1.0, 0.0))
