@@ -19,9 +19,9 @@ from closedchain.model.mechanism3d import Grasp3D, Mechanism3D, RigidBody
 S = math.sqrt(0.5)
 #: The right grasp frame: the tip's z axis along -y (towards the left arm).
 RIGHT_GRASP = (S, 0.0, 0.0, S)
-#: The left one, the right one turned by pi about z (the layout is symmetric under it).
-LEFT_GRASP = tuple((Rotation.from_euler("z", math.pi)
-                    * Rotation.from_quat(RIGHT_GRASP)).as_quat())
+#: The left one: the right one turned by pi about z (the layout is symmetric under it),
+#: z(pi) * x(pi/2) = (0, S, S, 0); a test checks it against scipy.
+LEFT_GRASP = (0.0, S, S, 0.0)
 #: The object's nominal pose: centre between the bases, 0.45 m up, object axes = world.
 NOMINAL = np.array([0.0, 0.0, 0.45])
 #: IK seeds at the nominal pose (found by a random search; either arm, by symmetry).

@@ -5,8 +5,8 @@ rigid and a point grasp), the chart against the chosen object pose and twist, th
 matrix's null space and the internal coordinates, power balance, a static equilibrium
 derived by hand, one-line errors.
 
-Tolerances (absolute, SI): dynamics 1e-8 (the issue's bound; measured 1e-13 to 4e-11:
-both sides are exact algorithms in float64, the Panda pair's KKT the worst conditioned);
+Tolerances (absolute, SI): dynamics 1e-8 (the issue's bound; measured at most 7e-11 with
+accelerations up to 1.4e3 rad/s^2: both sides are exact algorithms in float64);
 kinematic identities 1e-10 to 1e-12 (measured ~1e-15).
 """
 
@@ -112,6 +112,11 @@ def test_three_point_grasps_chart(cases):
         assert np.abs(closure_errors_3d(mechanism, state.q)).max() < 1e-11
 
 
+def test_layout_is_symmetric():
+    turned = cs.Rotation.from_euler("z", np.pi) * cs.Rotation.from_quat(cs.RIGHT_GRASP)
+    assert np.abs(turned.as_matrix() - u.quaternion_matrix(cs.LEFT_GRASP)).max() < 1e-15
+
+
 def test_power_balance(cases):
     """The grasp wrenches do no net work on closure-consistent rates: what the arms' tips
     deliver, sum_i (J_i q_dot_i) . w_i, is what the object receives, (v_c, w) . G w."""
@@ -204,6 +209,34 @@ def test_symbolic_and_numeric_are_one_graph(cases):
     assert np.abs(values[1] - numeric.wrenches[0]).max() < 1e-12
 
 
+@pytest.mark.parametrize("gains", [(0.0, 0.0), (400.0, 40.0)])
+def test_grasp_accelerations_and_stabilization(cases, gains):
+    """Off the closure (the right arm's joints moved by 1e-3 rad, rates inconsistent),
+    each tip accelerates as the object carries its grasp frame, minus Baumgarte's
+    correction: ``J_i q_ddot_i + J_i' q_dot_i - (a_c + w' x r + w x (w x r); w')
+    = -(kp e_i + kd e_i')``, with e_i, e_i' the closure's pose and twist mismatches."""
+    mechanism, states = cases["panda_rigid_ur5_point"]
+    state = states[0]
+    q = state.q + np.r_[np.zeros(7), np.full(6, 1e-3)]
+    q_dot = state.q_dot + np.r_[np.zeros(7), np.full(6, 0.05)]
+    motion = constrained_dynamics_3d(mechanism, q, q_dot, state.tau, stabilization=gains)
+    obj = object_state_3d(mechanism, q, q_dot)
+    errors, rates = closure_errors_3d(mechanism, q), closure_rate_errors_3d(mechanism, q, q_dot)
+    a_c, w_dot, w = motion.object_acceleration[:3], motion.object_acceleration[3:], \
+        obj.angular_velocity
+    kp, kd = gains
+    assert np.abs(errors[6:]).max() > 1e-4                    # the closure is broken
+    for arm, grasp, rows in zip(mechanism.arms, mechanism.grasps,
+                                mechanism.constraint_slices()):
+        sl, c = mechanism.joint_slice(arm.name), grasp.kind.constraints
+        tip = (u.tip_jacobian(arm, q[sl]) @ motion.q_ddot[sl]
+               + u.tip_drift(arm, q[sl], q_dot[sl]))[:c]
+        r = obj.position + obj.rotation @ np.array(grasp.position) - obj.com
+        carried = np.r_[a_c + np.cross(w_dot, r) + np.cross(w, np.cross(w, r)), w_dot][:c]
+        expected = -(kp * errors[rows] + kd * rates[rows])
+        assert np.abs(tip - carried - expected).max() < 1e-9
+
+
 def _grasps(kind="rigid"):
     return (Grasp3D("left", (0, -0.15, 0), kind), Grasp3D("right", (0, 0.15, 0), kind))
 
@@ -249,3 +282,17 @@ def test_bad_states_are_one_line(cases):
     with pytest.raises(ClosedChainError, match="stabilization kp"):
         constrained_dynamics_3d(mechanism, state.q, state.q_dot, state.tau,
                                 stabilization=(-1.0, 0.0))
+
+
+def test_readme_example_runs(cases):
+    """The README's 3-D chain example (the ``py`` block of its section) runs as written."""
+    import re
+    from pathlib import Path
+    text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
+    section = text[text.index("### The 3-D closed chain"):]
+    namespace: dict = {}
+    exec(compile(re.search(r"```py\n(.*?)```", section, re.S).group(1), "README 3-D", "exec"),
+         namespace)
+    assert namespace["names"] == internal_names_3d(cases["ur5_pair"][0])
+    assert namespace["G"].shape == (6, 12)
+    assert namespace["chain"].grasps == cases["ur5_pair"][0].grasps
