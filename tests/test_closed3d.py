@@ -296,3 +296,80 @@ def test_readme_example_runs(cases):
     assert namespace["names"] == internal_names_3d(cases["ur5_pair"][0])
     assert namespace["G"].shape == (6, 12)
     assert namespace["chain"].grasps == cases["ur5_pair"][0].grasps
+
+
+BOX_TOML = """
+[[arm]]
+name = "left"
+robot = "panda"
+base_position = [0.0, -0.45, 0.0]
+base_orientation = [0.0, 0.0, 0.7071067811865476, 0.7071067811865476]
+
+[[arm]]
+name = "right"
+robot = "panda"
+base_position = [0.0, 0.45, 0.0]
+base_orientation = [0.0, 0.0, -0.7071067811865476, 0.7071067811865476]
+
+[object]
+mass = 2.0
+size = [0.1, 0.3, 0.1]
+com = [0.01, 0.0, -0.005]
+
+[[grasp]]
+arm = "left"
+position = [0.0, -0.15, 0.0]
+orientation = [0.0, 0.7071067811865476, 0.7071067811865476, 0.0]
+
+[[grasp]]
+arm = "right"
+position = [0.0, 0.15, 0.0]
+orientation = [0.7071067811865476, 0.0, 0.0, 0.7071067811865476]
+
+[controller]     # the next step's tables are not read here
+"""
+
+
+def test_toml_tables_build_the_mechanism_and_round_trip(cases, tmp_path):
+    import tomllib
+
+    import tomli_w
+
+    from closedchain.analysis.mechanism3d_file import mechanism3d_document, parse_mechanism3d
+    mechanism = parse_mechanism3d(tomllib.loads(BOX_TOML), source="box.toml")
+    assert mechanism == cases["panda_pair"][0]
+    text = tomli_w.dumps(mechanism3d_document(mechanism))
+    assert parse_mechanism3d(tomllib.loads(text)) == mechanism
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(open(mechanism.arms[0].urdf).read())
+    own = BOX_TOML.replace('robot = "panda"', 'urdf = "arm.urdf"\nbase_link = "panda_link0"\n'
+                           'tip_link = "panda_hand"\nlocked = { panda_finger_joint1 = 0.0, '
+                           'panda_finger_joint2 = 0.0 }')
+    from_file = parse_mechanism3d(tomllib.loads(own), folder=tmp_path)
+    assert from_file.arms[1].urdf == str(urdf) and from_file.joint_names == mechanism.joint_names
+
+
+@pytest.mark.parametrize("edit,pattern", [
+    (('robot = "panda"', 'robot = "kuka"'), r"\[arm 1\] robot = 'kuka': expected"),
+    (('robot = "panda"', 'robot = "panda"\nurdf = "x.urdf"'), r"\[arm 1\] robot, urdf"),
+    (('robot = "panda"', 'urdf = "x.urdf"'), r"\[arm 1\] base_link: missing"),
+    (('robot = "panda"', 'robot = "panda"\nwheels = 4'), r"\[arm 1\] wheels: unknown key"),
+    (("mass = 2.0", "mass = -2.0"), r"\[object\] mass = -2.0"),
+    (("size = [0.1, 0.3, 0.1]", "size = [0.1, 0.3, 0.1]\ninertia = [[1, 0, 0], [0, 1, 0], "
+                                "[0, 0, 1]]"), r"\[object\] size, inertia"),
+    (("size = [0.1, 0.3, 0.1]", "inertia = [[1, 0, 0], [0, 1, 0], [0, 0, 3]]"),
+     r"\[object\] object inertia .* triangle"),
+    (('position = [0.0, -0.15, 0.0]', 'position = [0.0, -0.15]'), r"\[grasp 1\] position"),
+    (('arm = "left"\nposition', 'arm = "lft"\nposition'), r"\[mechanism\] grasp arm = 'lft'"),
+    (("orientation = [0.0, 0.7071067811865476, 0.7071067811865476, 0.0]",
+      "orientation = [0.0, 1.0, 1.0, 0.0]"), r"\[\[grasp\]\] grasp of 'left' orientation"),
+])
+def test_bad_toml_tables_are_one_line(cases, edit, pattern):
+    import tomllib
+
+    from closedchain.analysis.mechanism3d_file import parse_mechanism3d
+    from closedchain.errors import ConfigError
+    document = tomllib.loads(BOX_TOML.replace(*edit, 1))
+    with pytest.raises(ConfigError, match=pattern) as info:
+        parse_mechanism3d(document, source="box.toml")
+    assert "\n" not in str(info.value) and str(info.value).startswith("box.toml: ")
