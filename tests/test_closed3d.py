@@ -110,6 +110,23 @@ def test_three_point_grasps_chart(cases):
         assert np.abs(np.concatenate([obj.velocity, obj.angular_velocity])
                       - state.twist).max() < 1e-10
         assert np.abs(closure_errors_3d(mechanism, state.q)).max() < 1e-11
+    # three grasps: member tensions (+ a rigid grasp's moment in object axes) span the
+    # null space of G; a squeeze towards the centroid has no moments
+    rotation = cs.Rotation.from_rotvec([0.3, -0.5, 0.8]).as_matrix()
+    mixed = Mechanism3D(ur5, mechanism.object, (Grasp3D("left", (0.0, -0.15, 0.0), "rigid"),)
+                        + grasps[1:])
+    assert internal_names_3d(mixed)[3:] == ("moment.left.x", "moment.left.y", "moment.left.z")
+    for chain in (mechanism, mixed):
+        g, n = grasp_matrix_3d(chain, rotation), internal_basis_3d(chain, rotation)
+        assert n.shape == (chain.constraint_count, chain.constraint_count - 6)
+        assert np.abs(g @ n).max() < 1e-12
+        assert np.abs(internal_matrix_3d(chain, rotation) @ n - np.eye(n.shape[1])).max() < 1e-12
+    points = np.array([gr.position for gr in grasps])
+    inward = (points.mean(axis=0) - points) @ rotation.T
+    w = np.concatenate(inward)
+    assert np.abs(grasp_matrix_3d(mechanism, rotation) @ w).max() < 1e-12
+    t = internal_matrix_3d(mechanism, rotation) @ w
+    assert np.all(t < -1e-3)                          # every member squeezed
 
 
 def test_layout_is_symmetric():
