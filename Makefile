@@ -24,6 +24,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_plants.py
 	$(PY) benchmarks/bench_sweep.py
 	$(PY) benchmarks/bench_urdf.py
+	$(PY) benchmarks/bench_closed3d.py
 
 clean:
 	rm -rf $(VENV) results
