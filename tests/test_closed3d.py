@@ -254,6 +254,19 @@ def test_grasp_accelerations_and_stabilization(cases, gains):
         assert np.abs(tip - carried - expected).max() < 1e-9
 
 
+def test_ldlt_solve_on_spd_matrices():
+    from closedchain.model._linalg import ldlt_solve, solve_spd
+    rng = np.random.default_rng(5)
+    for n in (2, 4, 7):
+        a = rng.normal(size=(n, n))
+        a = a @ a.T + 0.1 * np.eye(n)
+        b = rng.normal(size=(n, 3))
+        expected = np.linalg.solve(a, b)
+        for solve in (ldlt_solve, solve_spd):
+            x = np.array(casadi.DM(solve(casadi.SX(a), casadi.SX(b))).full())
+            assert np.abs(x - expected).max() < 1e-12 * np.abs(expected).max()
+
+
 def _grasps(kind="rigid"):
     return (Grasp3D("left", (0, -0.15, 0), kind), Grasp3D("right", (0, 0.15, 0), kind))
 

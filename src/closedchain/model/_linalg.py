@@ -6,6 +6,9 @@
 * :func:`householder_solve` - ``A x = b`` by Householder QR on CasADi SX, for the
   larger systems in the generated code (backward stable like LAPACK's LU; CasADi's own
   symbolic ``solve`` uses Gram-Schmidt and loses ~cond^2 * 1e-16).
+* :func:`ldlt_solve`, :func:`solve_spd` - ``A x = b`` for symmetric positive-definite A
+  (mass matrices, operational-space inverses) by LDL^T on CasADi SX: no square roots, no
+  pivoting (stable for SPD), about a third fewer operations than Householder.
 * :func:`frobenius_condition` - ``||R||_F ||R^-1||_F`` of the triangular factor, a
   cheap bound on the 2-norm condition number: ``cond_2 <= value <= n cond_2``.
 """
@@ -14,7 +17,8 @@ from __future__ import annotations
 
 from ._ops import ops_for
 
-__all__ = ["frobenius_condition", "householder_solve", "inverse_small", "solve_small"]
+__all__ = ["frobenius_condition", "householder_solve", "inverse_small", "ldlt_solve",
+           "solve_small", "solve_spd"]
 
 
 def inverse_small(matrix):
@@ -42,6 +46,42 @@ def solve_small(matrix, rhs):
     if matrix.shape[0] <= 3:
         return inverse_small(matrix) @ rhs
     return ops_for(matrix).solve(matrix, rhs)
+
+
+def ldlt_solve(matrix, rhs):
+    """Solve ``matrix @ x = rhs`` (n x n symmetric positive definite, n x k) on CasADi SX by
+    ``A = L D L^T`` (Golub & Van Loan, Matrix Computations, 4th ed., Alg. 4.1.2), then
+    forward, diagonal and backward substitution; reads only the lower triangle."""
+    import casadi as ca
+
+    n, columns = matrix.shape[0], rhs.shape[1] if len(rhs.shape) > 1 else 1
+    lower = [[None] * n for _ in range(n)]
+    diagonal = [None] * n
+    for j in range(n):
+        diagonal[j] = matrix[j, j] - sum((lower[j][m] * lower[j][m] * diagonal[m]
+                                          for m in range(j)), ca.SX(0))
+        for i in range(j + 1, n):
+            lower[i][j] = (matrix[i, j] - sum((lower[i][m] * lower[j][m] * diagonal[m]
+                                               for m in range(j)), ca.SX(0))) / diagonal[j]
+    solution = []
+    for c in range(columns):
+        y = []
+        for i in range(n):
+            y.append(rhs[i, c] - sum((lower[i][m] * y[m] for m in range(i)), ca.SX(0)))
+        x = [None] * n
+        for i in reversed(range(n)):
+            x[i] = y[i] / diagonal[i] - sum((lower[m][i] * x[m] for m in range(i + 1, n)),
+                                            ca.SX(0))
+        solution.append(ca.vertcat(*x))
+    return ca.horzcat(*solution)
+
+
+def solve_spd(matrix, rhs):
+    """``matrix^-1 rhs`` for a symmetric positive-definite matrix on CasADi SX: the adjugate
+    for n <= 3, else :func:`ldlt_solve`."""
+    if matrix.shape[0] <= 3:
+        return inverse_small(matrix) @ rhs
+    return ldlt_solve(matrix, rhs)
 
 
 def householder_solve(matrix, rhs):

@@ -23,9 +23,11 @@ centre of mass to the grasp point, world). Each arm is eliminated as in the plan
     q_i'' = x_tau - X_J w_i,
 
 leaving one 6x6 system ``(M_o + sum G_i Lambda_i G_i^T) a_o = sum G_i Lambda_i (...) - h_o``.
-Solves of size <= 3 use the adjugate, larger ones Householder QR in the graph
-(:mod:`._linalg`). The Lagrange multipliers of the KKT system are exactly these w_i
-(Featherstone 2008, Sec. 8.1, eliminated by blocks).
+All three systems are symmetric positive definite (M_i, J_i M_i^-1 J_i^T for a full-rank
+J_i, the object's 6x6): solves of size <= 3 use the adjugate, larger ones LDL^T in the
+graph (:func:`._linalg.solve_spd`; a third fewer operations than Householder QR). The
+Lagrange multipliers of the KKT system are exactly these w_i (Featherstone 2008, Sec. 8.1,
+eliminated by blocks).
 
 Stabilization (optional, for plants; default none): Baumgarte's ``s_i = kd e_i' + kp e_i``
 (e_i, e_i' the grasp's pose and twist mismatch, :mod:`.closure3d`) makes the grasp
@@ -43,7 +45,7 @@ import numpy as np
 
 from .._checks import as_vector, non_negative
 from . import urdf as _urdf
-from ._linalg import solve_small
+from ._linalg import solve_spd
 from ._ops import is_symbolic
 from .closure3d import _closure, _closure_rates, _object_state, check_symbolic, tip_terms
 from .internal3d import grasp_blocks
@@ -98,18 +100,18 @@ def dynamics_graph(mechanism: Mechanism3D, q, q_dot, tau, *,
         m_i = _urdf._mass_matrix(arm, q[sl])
         h_i = _urdf._rnea(arm, q[sl], q_dot[sl], None, gravity)
         jacobian, drift = tip.jacobian[:c, :], tip.drift[:c]
-        x = solve_small(m_i, ca.horzcat(jacobian.T, tau[sl] - h_i))
+        x = solve_spd(m_i, ca.horzcat(jacobian.T, tau[sl] - h_i))
         x_j, x_tau = x[:, :c], x[:, c]
         centripetal = ca.cross(omega, ca.cross(omega, lever))
         d_i = centripetal if c == 3 else ca.vertcat(centripetal, ca.DM.zeros(3))
         b_i = jacobian @ x_tau + drift - d_i
         if correction is not None:
             b_i = b_i + correction[rows.start:rows.stop]
-        y = solve_small(jacobian @ x_j, ca.horzcat(g_i.T, b_i))
+        y = solve_spd(jacobian @ x_j, ca.horzcat(g_i.T, b_i))
         lhs = lhs + g_i @ y[:, :6]
         rhs = rhs + g_i @ y[:, 6]
         solved.append((x_j, x_tau, y))
-    acceleration = solve_small(lhs, rhs)
+    acceleration = solve_spd(lhs, rhs)
     q_ddot, wrenches = [], []
     for x_j, x_tau, y in solved:
         w_i = y[:, 6] - y[:, :6] @ acceleration
