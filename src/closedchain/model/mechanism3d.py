@@ -15,12 +15,13 @@ Conventions (SI units, world frame, the project's quaternion order ``(x, y, z, w
   the orientation is then unused);
 * ``gravity`` (3,) m/s^2, a world vector (default -9.81 z).
 
-Checked at construction, one :class:`~closedchain.errors.ParameterError` (or, for a
-vector of the wrong size, ShapeError) line naming the key and the value: arms of
-:class:`UrdfArm` with distinct names, a positive mass, a symmetric positive-definite
-inertia satisfying the triangle inequalities (each principal moment at most the sum of the other two), one grasp per arm naming it, unit quaternions,
-enough joints per arm for its grasp's constraints, and a grasp matrix of full rank 6
-(two point grasps leave the object free to spin about their line: refused).
+Checked at construction, one :class:`~closedchain.errors.ParameterError` (or, for a vector
+of the wrong size, ShapeError) line naming the key and the value: arms of :class:`UrdfArm`
+with distinct names, a positive mass, a symmetric positive-definite inertia satisfying the
+triangle inequalities (each principal moment at most the sum of the other two), one grasp
+per arm naming it, unit quaternions, enough joints per arm for its grasp's constraints,
+and a grasp matrix of full rank 6 (two point grasps leave the object free to spin about
+their line: refused).
 """
 
 from __future__ import annotations
