@@ -16,9 +16,11 @@ $(STAMP): pyproject.toml
 reproduce: $(STAMP)
 	$(VENV)/bin/closedchain reproduce --force --out $(OUT)
 
+# pytest-xdist: one worker per core (at most 4), whole files per worker so that a module's
+# expensive fixtures (the reproduction and validation studies) are computed once.
 test: $(STAMP)
 	$(PY) -m ruff check src tests benchmarks
-	$(PY) -m pytest -q
+	$(PY) -m pytest -q -n auto --maxprocesses 4 --dist loadfile
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_compiled.py
