@@ -5,13 +5,22 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 OUT ?= results/reproduction
 
-.PHONY: reproduce test bench clean
+DOCS_STAMP := $(VENV)/.installed-docs
+DOCS_BUILT := docs/generated/.built
+DOCS_INPUTS := $(shell find src docs/_gen docs/data docs/tutorials -type f \( -name '*.py' -o \
+	-name '*.toml' -o -name '*.json' \) 2>/dev/null) $(wildcard benchmarks/results.json)
+
+.PHONY: reproduce test bench docs clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test,mujoco,pinocchio,parquet]'
 	touch $(STAMP)
+
+$(DOCS_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,mujoco,pinocchio,parquet,docs]'
+	touch $(DOCS_STAMP)
 
 reproduce: $(STAMP)
 	$(VENV)/bin/closedchain reproduce --force --out $(OUT)
@@ -24,5 +33,16 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_plants.py
 	$(PY) benchmarks/bench_sweep.py
 
+# The site: docs/_gen/build.py runs the commands on the shipped scenarios and writes the
+# generated pages (again only when a source, scenario or data file changed), then
+# mkdocs builds site/ with --strict (and the offline check of docs/_gen/hooks.py).
+$(DOCS_BUILT): $(DOCS_STAMP) $(DOCS_INPUTS)
+	$(PY) docs/_gen/build.py
+	touch $(DOCS_BUILT)
+
+docs: $(DOCS_BUILT)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet
+	@echo "site/index.html: the documentation (offline)"
+
 clean:
-	rm -rf $(VENV) results
+	rm -rf $(VENV) results site docs/generated docs/gallery docs/results
