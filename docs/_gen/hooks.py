@@ -37,9 +37,14 @@ def to_mathml(latex: str, *, display: bool) -> str:
     from latex2mathml.converter import convert      # the docs extra; not needed to scan
     source = html.unescape(latex).strip()
     try:
-        return convert(source, display="block" if display else "inline")
+        mathml = convert(source, display="block" if display else "inline")
     except Exception as error:                    # latex2mathml raises many kinds
         raise MathError(f"cannot render {source!r}: {error}") from error
+    # a matrix's brackets stretch to its height (latex2mathml leaves them plain)
+    mathml = re.sub(r"<mo>(&#x0005B;|&#x00028;)</mo><mtable",
+                    r'<mo stretchy="true" fence="true" form="prefix">\1</mo><mtable', mathml)
+    return re.sub(r"</mtable><mo>(&#x0005D;|&#x00029;)</mo>",
+                  r'</mtable><mo stretchy="true" fence="true" form="postfix">\1</mo>', mathml)
 
 
 def on_page_content(content: str, page, config, files) -> str:
