@@ -1,5 +1,6 @@
 """MkDocs hooks of the closedchain site (``hooks:`` in mkdocs.yml).
 
+* Sphinx roles left in docstrings (``:func:`closedchain.x.f```) become cross-references.
 * Math is rendered at build time: ``pymdownx.arithmatex`` (generic mode) marks each
   formula, and :func:`on_page_content` replaces it with MathML from ``latex2mathml``,
   which every current browser draws natively. No script, no font and no CDN is needed,
@@ -47,7 +48,22 @@ def to_mathml(latex: str, *, display: bool) -> str:
                   r'</mtable><mo stretchy="true" fence="true" form="postfix">\1</mo>', mathml)
 
 
+#: A Sphinx role left in a docstring (the docstrings are prose, not yet numpydoc), as
+#: mkdocstrings renders it: ":func:" before the name's <code>.
+_ROLE = re.compile(r":(?:func|class|meth|mod|data|attr|exc|obj):<code>~?([\w.]+)</code>")
+
+
+def _role(match) -> str:
+    """A full name becomes a cross-reference (autorefs resolves it, and leaves plain text
+    where the API reference does not render it); a relative one loses the role."""
+    name = match.group(1)
+    if name.startswith("closedchain."):
+        return f'<autoref identifier="{name}" optional><code>{name}</code></autoref>'
+    return f"<code>{name.lstrip('.')}</code>"
+
+
 def on_page_content(content: str, page, config, files) -> str:
+    content = _ROLE.sub(_role, content)
     def block(match):
         return f'<div class="math">{to_mathml(match.group(1), display=True)}</div>'
 
