@@ -132,7 +132,7 @@ def tutorial_runs(pool) -> None:
 
 
 def embed(report: Path, snippet: Path, pages: Path, prefix: str) -> None:
-    """A command's markdown report as a snippet for a page in ``pages``: headings one level
+    """A command's markdown report as a snippet for a page in ``pages``: headings two levels
     down, each figure copied beside the page (``prefix_name``, git-ignored) and linked."""
     figures = []
 
@@ -143,7 +143,7 @@ def embed(report: Path, snippet: Path, pages: Path, prefix: str) -> None:
         figures.append(target)
         return f"![{match.group(1)}]({target})"
     text = re.sub(r"!\[([^\]]*)\]\(([^)\s]+)\)", image, report.read_text(encoding="utf-8"))
-    text = re.sub(r"^(#+) ", r"#\1 ", text, flags=re.M)
+    text = re.sub(r"^(#+) ", r"##\1 ", text, flags=re.M)
     snippet.write_text(text, encoding="utf-8")
 
 
