@@ -35,13 +35,14 @@ bench: $(STAMP)
 
 # The site: docs/_gen/build.py runs the commands on the shipped scenarios and writes the
 # generated pages (again only when a source, scenario or data file changed), then
-# mkdocs builds site/ with --strict (and the offline check of docs/_gen/hooks.py).
+# mkdocs builds site/ with --strict (and the offline check of docs/_gen/hooks.py); not
+# --quiet, which drops the warnings that --strict counts.
 $(DOCS_BUILT): $(DOCS_STAMP) $(DOCS_INPUTS)
 	$(PY) docs/_gen/build.py
 	touch $(DOCS_BUILT)
 
 docs: $(DOCS_BUILT)
-	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
 	@echo "site/index.html: the documentation (offline)"
 
 clean:
