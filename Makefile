@@ -5,13 +5,22 @@ PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 OUT ?= results/reproduction
 
-.PHONY: reproduce test bench clean
+DOCS_STAMP := $(VENV)/.installed-docs
+DOCS_BUILT := docs/generated/.built
+DOCS_INPUTS := $(shell find src docs/_gen docs/data docs/tutorials -type f \( -name '*.py' -o \
+	-name '*.toml' -o -name '*.json' \) 2>/dev/null) $(wildcard benchmarks/results.json)
+
+.PHONY: reproduce test bench docs clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test,mujoco,pinocchio,parquet,urdf]'
 	touch $(STAMP)
+
+$(DOCS_STAMP): $(STAMP)
+	$(PY) -m pip install --quiet -e '.[test,mujoco,pinocchio,parquet,docs]'
+	touch $(DOCS_STAMP)
 
 reproduce: $(STAMP)
 	$(VENV)/bin/closedchain reproduce --force --out $(OUT)
@@ -30,5 +39,17 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_urdf.py
 	$(PY) benchmarks/bench_closed3d.py
 
+# The site: docs/_gen/build.py runs the commands on the shipped scenarios and writes the
+# generated pages (again only when a source, scenario or data file changed), then
+# mkdocs builds site/ with --strict (and the offline check of docs/_gen/hooks.py); not
+# --quiet, which drops the warnings that --strict counts.
+$(DOCS_BUILT): $(DOCS_STAMP) $(DOCS_INPUTS)
+	$(PY) docs/_gen/build.py
+	touch $(DOCS_BUILT)
+
+docs: $(DOCS_BUILT)
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
+	@echo "site/index.html: the documentation (offline)"
+
 clean:
-	rm -rf $(VENV) results
+	rm -rf $(VENV) results site docs/generated docs/gallery docs/results
