@@ -19,7 +19,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 $(DOCS_STAMP): $(STAMP)
-	$(PY) -m pip install --quiet -e '.[test,mujoco,pinocchio,parquet,docs]'
+	$(PY) -m pip install --quiet -e '.[test,mujoco,pinocchio,parquet,urdf,docs]'
 	touch $(DOCS_STAMP)
 
 reproduce: $(STAMP)

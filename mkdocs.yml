@@ -80,6 +80,8 @@ nav:
       - heavy_five_bar: gallery/heavy_five_bar.md
       - biped_stance: gallery/biped_stance.md
       - sweep_line: gallery/sweep_line.md
+      - paper_circle_actuator_loss: gallery/paper_circle_actuator_loss.md
+      - dual_arm_box_friction: gallery/dual_arm_box_friction.md
   - Results:
       - The paper's claims: results/claims.md
       - Against the alternatives: results/comparison.md

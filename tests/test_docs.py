@@ -149,3 +149,17 @@ def test_own_mechanism_tutorial_python_example_runs(capsys):
     status, degrees = capsys.readouterr().out.strip().split(" ", 1)
     assert status == "success"
     assert degrees == "(3, 3, 3, 1)"
+
+
+def test_the_api_reference_renders_every_public_module():
+    """A module added to a layer fails this test until its API page renders it (private
+    ``_x.py`` modules stay out: they sit behind their package's curated names)."""
+    package = ROOT / "src" / "closedchain"
+    pages = "\n".join(path.read_text(encoding="utf-8") for path in (DOCS / "api").glob("*.md"))
+    modules = [".".join(("closedchain", *path.relative_to(package).with_suffix("").parts))
+               for layer in ("model", "control", "simulation", "analysis")
+               for path in sorted((package / layer).glob("*.py"))
+               if not path.name.startswith("_")]
+    assert len(modules) > 40
+    missing = [m for m in modules if f"::: {m}\n" not in pages + "\n"]
+    assert not missing, f"not in docs/api/*.md: {missing}"
