@@ -23,9 +23,9 @@ try:   # numpy functions on CasADi values keep CasADi 3.7's behaviour, said once
 except AttributeError:                              # older CasADi: that behaviour is the only one
     pass
 
-from .control import (CompiledController, CompiledLaw, ConstantForce, ConstantSetpoint,
-                      ExtendedSystem, LinearizingFeedback, OuterLoop, TrajectoryForceController,
-                      io_linearize)
+from .control import (AugmentedController, CompiledController, CompiledLaw, ConstantForce,
+                      ConstantSetpoint, ExtendedSystem, IntegralAction, LinearizingFeedback,
+                      MassAdaptation, OuterLoop, TrajectoryForceController, io_linearize)
 from .errors import (ClosedChainError, ConfigError, Interrupted, ParameterError, ShapeError,
                      SingularConfigurationError, UnreachableError)
 from .model import (Arm, FiveBar, Grasp, GraspKind, Link, Mechanism, PointObject, RigidObject,
@@ -35,6 +35,7 @@ from .simulation import (CompiledClosedLoop, ReducedPlant, SimulationResult, sim
 from .trajectories import CallableTrajectory, Circle, FigureEight, Hold, Line, Turning
 
 __all__ = [
+    "AugmentedController", "IntegralAction", "MassAdaptation",
     "Arm", "CallableTrajectory", "Circle", "ClosedChainError", "CompiledClosedLoop",
     "CompiledController", "CompiledLaw", "ConfigError", "ConstantForce", "ConstantSetpoint",
     "ExtendedSystem", "FigureEight", "FiveBar", "Grasp", "GraspKind", "Hold", "Interrupted", "Line",

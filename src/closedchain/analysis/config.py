@@ -17,7 +17,13 @@ Tables and keys (SI units: m, kg, s, rad, N, N m; every key optional unless mark
                  force_setpoint = [...] (one per internal coordinate),
                  internal_forces = "paper" | "virtual_linkage", motion = "object" | "arm",
                  self_motion_setpoint = [...], gain_design = "continuous" | "sampled" (the
-                 outer loop re-designed for the control period and input delay)
+                 outer loop re-designed for the control period and input delay),
+                 integral = true | false (integral action on the motion channels),
+                 integral_pole (1/s, negative; default -30), anti_windup = "conditional" |
+                 "none" (closedchain.control.integral)
+    [adaptation] the object-mass estimator, present = on (closedchain.control.adaptive):
+                 gain (in (0, 2), default 0.5), initial_mass (kg; default the nominal),
+                 mass_bounds = [min, max] (kg; default 0.1 and 10 times the initial)
     [trajectory] kind* = "line" (start*, end*, duration*, profile) | "circle" (center*,
                  radius*, period*, start_angle, direction) | "figure_eight" (center*,
                  half_width*, half_height*, period*) | "hold" (point*, duration);
@@ -51,6 +57,8 @@ from pydantic import ValidationError
 
 from .._checks import sample_count
 from ..control import OuterLoop
+from ..control.adaptive import MassAdaptation
+from ..control.integral import IntegralAction
 from ..errors import ClosedChainError, ConfigError, ParameterError
 from ..model import FiveBar
 from ..model.mechanism import (Arm, Grasp, GraspKind, Link, Mechanism, PointObject,
@@ -78,10 +86,19 @@ def parse_scenario(document: dict, *, source: str = "<config>") -> Scenario:
         mechanism = _mechanism(spec)
         where = "[controller]"
         outer = _outer_loop(spec.controller)
+        integral = _integral(spec.controller)
+        where = "[adaptation]"
+        adaptation = _adaptation(spec.adaptation)
         where = "[trajectory]"
         trajectory, default_duration = _trajectory(spec.trajectory)
         where = "[simulation]"
-        return _scenario(spec, name, mechanism, outer, trajectory, default_duration)
+        scenario = _scenario(spec, name, mechanism, outer, trajectory, default_duration)
+        if integral is None and adaptation is None:
+            return scenario
+        where = "[adaptation]" if adaptation is not None else "[controller]"
+        scenario = dataclasses.replace(scenario, integral=integral, adaptation=adaptation)
+        scenario.controller()          # the estimator's bounds against the nominal mass
+        return scenario
     except ConfigError as error:
         raise ConfigError(f"{source}: {error}") from None
     except ClosedChainError as error:
@@ -141,6 +158,26 @@ def _outer_loop(table) -> OuterLoop:
         options["force_gain"] = (table.force_gain if not isinstance(table.force_gain, list)
                                  else tuple(table.force_gain))
     return OuterLoop(**options)
+
+
+def _integral(table):
+    """[controller] integral keys: an IntegralAction, or None (then its keys are refused)."""
+    if not table.integral:
+        if table.integral_pole is not None or table.anti_windup != "conditional":
+            raise ConfigError("[controller] integral_pole, anti_windup: expected integral = true")
+        return None
+    options = {"anti_windup": table.anti_windup}
+    if table.integral_pole is not None:
+        options["integral_pole"] = table.integral_pole
+    return IntegralAction(**options)
+
+
+def _adaptation(table):
+    """``[adaptation]`` as a MassAdaptation, or None without the table."""
+    if table is None:
+        return None
+    bounds = None if table.mass_bounds is None else tuple(table.mass_bounds)
+    return MassAdaptation(gain=table.gain, initial_mass=table.initial_mass, mass_bounds=bounds)
 
 
 def _trajectory(table):
@@ -279,6 +316,9 @@ def scenario_document(scenario: Scenario) -> dict:
                                          else list(scenario.self_motion_setpoint))}
     if loop.self_motion_poles is not None:
         optional["self_motion_poles"] = _poles_document(loop.self_motion_poles)
+    if scenario.integral is not None:
+        optional.update(integral=True, integral_pole=scenario.integral.integral_pole,
+                        anti_windup=scenario.integral.anti_windup)
     controller.update({k: v for k, v in optional.items() if v is not None})
     simulation = {"initial_position": list(scenario.initial_position),
                   "duration": scenario.duration, "control_period": scenario.control_period,
@@ -292,7 +332,19 @@ def scenario_document(scenario: Scenario) -> dict:
         simulation["initial_self_motion"] = list(scenario.initial_self_motion)
     return {"name": scenario.name, **_mechanism_document(scenario.mechanism),
             "controller": controller, "trajectory": _trajectory_document(scenario.trajectory),
-            "simulation": simulation, "limits": dataclasses.asdict(scenario.limits)}
+            "simulation": simulation, "limits": dataclasses.asdict(scenario.limits),
+            **_adaptation_document(scenario.adaptation)}
+
+
+def _adaptation_document(adaptation) -> dict:
+    if adaptation is None:
+        return {}
+    table = {"gain": adaptation.gain}
+    if adaptation.initial_mass is not None:
+        table["initial_mass"] = adaptation.initial_mass
+    if adaptation.mass_bounds is not None:
+        table["mass_bounds"] = list(adaptation.mass_bounds)
+    return {"adaptation": table}
 
 
 def dump_scenario(scenario: Scenario) -> str:

@@ -19,6 +19,9 @@ import casadi as ca
 import numpy as np
 
 from ..control import ConstantForce, OuterLoop, TrajectoryForceController
+from ..control.adaptive import MassAdaptation
+from ..control.augmented import AugmentedController
+from ..control.integral import IntegralAction
 from ..control.controller import DEFAULT_COND_LIMIT, condition_number, rank_loss
 from ..control.sampled import sampled_outer_loop
 from ..errors import ParameterError, SingularConfigurationError, UnreachableError
@@ -64,6 +67,9 @@ class Scenario:
     period. method: "rk4" or "solve_ivp". limits: when a run has failed or missed its
     tolerances (:class:`~closedchain.simulation.limits.RunLimits`). input_delay: s between
     a sample and its command reaching the plant. gain_design: see :data:`GAIN_DESIGNS`.
+    integral: an :class:`~closedchain.control.integral.IntegralAction` or None;
+    adaptation: a :class:`~closedchain.control.adaptive.MassAdaptation` or None (either
+    makes the controller an :class:`~closedchain.control.augmented.AugmentedController`).
     """
 
     name: str
@@ -88,6 +94,8 @@ class Scenario:
     limits: RunLimits = field(default_factory=RunLimits)
     input_delay: float = 0.0
     gain_design: str = "continuous"
+    integral: IntegralAction | None = None
+    adaptation: MassAdaptation | None = None
 
     def __post_init__(self):
         if self.controller_links not in CONTROLLER_LINKS:
@@ -96,6 +104,12 @@ class Scenario:
         if self.gain_design not in GAIN_DESIGNS:
             raise ParameterError(f"gain_design = {self.gain_design!r}: expected one of "
                                  f"{', '.join(map(repr, GAIN_DESIGNS))}")
+        if self.integral is not None and not isinstance(self.integral, IntegralAction):
+            raise ParameterError(f"integral = {self.integral!r}: expected an IntegralAction or "
+                                 "None")
+        if self.adaptation is not None and not isinstance(self.adaptation, MassAdaptation):
+            raise ParameterError(f"adaptation = {self.adaptation!r}: expected a MassAdaptation "
+                                 "or None")
 
     def designed_outer_loop(self) -> OuterLoop:
         """The outer loop the controller runs: ``outer_loop``, or with ``gain_design =
@@ -141,10 +155,14 @@ class Scenario:
     def _build_controller(self) -> TrajectoryForceController:
         setpoint = (self.self_motion_setpoint if self.self_motion_setpoint is not None
                     else (self.initial_self_motion or None))
-        return TrajectoryForceController(
-            self.controller_model(), self.trajectory, outer_loop=self.designed_outer_loop(),
-            force_setpoint=ConstantForce(self.force_setpoint), self_motion_setpoint=setpoint,
-            motion=self.motion, internal_forces=self.internal_forces)
+        options = dict(outer_loop=self.designed_outer_loop(),
+                       force_setpoint=ConstantForce(self.force_setpoint),
+                       self_motion_setpoint=setpoint, motion=self.motion,
+                       internal_forces=self.internal_forces)
+        if self.integral is None and self.adaptation is None:
+            return TrajectoryForceController(self.controller_model(), self.trajectory, **options)
+        return AugmentedController(self.controller_model(), self.trajectory, **options,
+                                   integral=self.integral, adaptation=self.adaptation)
 
     def build(self, *, plant: str = "reduced",
               link_mass: float = 1e-3) -> tuple[Plant, TrajectoryForceController]:

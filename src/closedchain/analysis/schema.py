@@ -128,6 +128,17 @@ class ControllerFile(Table):
     motion: str | None = None
     self_motion_setpoint: list[Number] | None = None
     gain_design: Literal["continuous", "sampled"] = "continuous"
+    integral: bool = False
+    integral_pole: Number | None = None
+    anti_windup: Literal["conditional", "bumpless", "none"] = "conditional"
+
+
+class AdaptationFile(Table):
+    """``[adaptation]``: the object-mass estimator (closedchain.control.adaptive)."""
+
+    gain: Positive = 0.5
+    initial_mass: Positive | None = None
+    mass_bounds: Annotated[list[Positive], Field(min_length=2, max_length=2)] | None = None
 
 
 class RotationFile(Table):
@@ -206,11 +217,12 @@ class ScenarioFile(Table):
     trajectory: TrajectoryFile
     simulation: SimulationFile = SimulationFile()
     limits: LimitsFile = LimitsFile()
+    adaptation: AdaptationFile | None = None
     sweep: dict | None = None
 
 
 _TABLES = {"arm", "grasp", "mechanism", "object", "controller", "trajectory", "simulation",
-           "limits", "sweep"}
+           "limits", "adaptation", "sweep"}
 
 
 def _is_tag(part) -> bool:

@@ -187,6 +187,9 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
                           f"[controller] gain_design = {scenario.gain_design!r}: the sweep's "
                           "compiled loop has no input delay and one set of gains; expected 0 "
                           "and 'continuous'")
+    if scenario.integral is not None or scenario.adaptation is not None:
+        raise ConfigError(f"{source}: [controller] integral = true / [adaptation]: the sweep's "
+                          "compiled step carries no controller state yet; expected neither")
     if not isinstance(table, dict):
         raise ConfigError(f"{source}: [sweep] must be a table, got {table!r}")
     known = _SCALAR_KEYS + _PAIR_KEYS + ("sensor_noise",)

@@ -1,15 +1,19 @@
 """Controllers: the general linearization routine, the paper's feedback and outer loop."""
 
+from .adaptive import MassAdaptation
+from .augmented import AugmentedController, ControllerMemory
 from .compiled import CompiledController, CompiledLaw
 from .controller import (ConstantForce, ControlOutput, Controller, TrajectoryForceController,
                          condition_number)
 from .feedback import LinearizingFeedback
+from .integral import IntegralAction
 from .lie import IOLinearization, io_linearize, lie_derivative
 from .outer_loop import OuterLoop, triple_integrator_gains
 from .outputs import Channel, ChannelKind, ExtendedSystem, StateLayout, as_mechanism
 from .reference import ChannelReference, ConstantSetpoint, ReferenceGenerator
 
 __all__ = [
+    "AugmentedController", "ControllerMemory", "IntegralAction", "MassAdaptation",
     "Channel", "ChannelKind", "ChannelReference", "CompiledController", "CompiledLaw",
     "ConstantForce", "ConstantSetpoint", "ControlOutput", "Controller", "ExtendedSystem",
     "IOLinearization", "LinearizingFeedback", "OuterLoop", "ReferenceGenerator", "StateLayout",

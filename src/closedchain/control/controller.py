@@ -43,7 +43,8 @@ class ControlOutput:
     the torque state at once (computed-torque style controllers; held over the period,
     clipped at the limit). condition_number: of the matrix the law inverts (cond(Phi)).
     The paper's controller also reports v (n_q,), z (the normal coordinates) and
-    outputs_desired (4, n_third): y_d and its three derivatives.
+    outputs_desired (4, n_third): y_d and its three derivatives. memory: a controller with
+    a state (:class:`~.augmented.AugmentedController`) returns the next sample's here.
     """
 
     reference: TrajectorySample
@@ -54,6 +55,7 @@ class ControlOutput:
     v: np.ndarray | None = None
     z: np.ndarray | None = None
     outputs_desired: np.ndarray | None = None
+    memory: object | None = None
 
     def __post_init__(self):
         if (self.u is None) == (self.torque is None):

@@ -94,7 +94,9 @@ class SimulationResult:
     condition_number (n,) of Phi; closure_error (n,) m (zero for the reduced plant).
     ``status`` is a :class:`RunStatus`, ``failure`` the :class:`~.limits.Failure` behind it
     (None for a success); unless it is SUCCESS ``message`` says why and the arrays
-    stop at the last good sample.
+    stop at the last good sample. controller_memory: per sample, the controller's memory
+    after that sample's update (:class:`~closedchain.control.augmented.ControllerMemory`; empty for a
+    controller without one).
     """
 
     time: np.ndarray
@@ -118,6 +120,7 @@ class SimulationResult:
     status: RunStatus = RunStatus.SUCCESS
     message: str = ""
     failure: object = None
+    controller_memory: tuple = ()
 
     @property
     def success(self) -> bool:

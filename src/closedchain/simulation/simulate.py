@@ -112,6 +112,13 @@ def simulate(plant, controller, *, initial_position, duration: float,
     q0, pose0, tau = start_state(plant, controller, initial_position, self_motion=self_motion,
                                  initial_torques=initial_torques)
     controller.evaluate(0.0, np.concatenate([q0, np.zeros(n), tau]))   # a singular start raises
+    # A controller with a state (integrators, estimates) gets its memory here and carries it
+    # from sample to sample (ControlOutput.memory), as the plant carries its own data.
+    memory = (controller.initial_memory(np.concatenate([q0, np.zeros(n), tau]),
+                                        torque_limit=plant.torque_limit,
+                                        control_period=control_period)
+              if callable(getattr(controller, "initial_memory", None)) else None)
+    memories = []
     data = plant.reset(q0, pose0, tau)
     definition = _definition(controller, mechanism)
     layout = RunLayout.of(mechanism, internal_names(mechanism, definition))
@@ -134,7 +141,8 @@ def simulate(plant, controller, *, initial_position, duration: float,
                 failure = Failure(Criterion.of_error(error), t)
                 break
             try:
-                output = controller.evaluate(t, seen.controller_state)   # its errors name t
+                output = (controller.evaluate(t, seen.controller_state) if memory is None else
+                          controller.evaluate(t, seen.controller_state, memory))  # errors name t
             except ClosedChainError as error:
                 status, message, failure = RunStatus.FAILED, str(error), Failure(
                     Criterion.of_error(error), t)
@@ -159,6 +167,9 @@ def simulate(plant, controller, *, initial_position, duration: float,
                 ("closure_error", seen.closure_error),
             ):
                 rows[key].append(value)
+            if memory is not None:
+                memory = output.memory
+                memories.append(memory)
             if progress is not None:
                 progress(k + 1, steps + 1)
             if k == steps:
@@ -186,7 +197,8 @@ def simulate(plant, controller, *, initial_position, duration: float,
     result = SimulationResult(**arrays, layout=layout, torque_limit=plant.torque_limit,
                               control_period=control_period,
                               reports_closure=plant.reports_closure, status=status,
-                              message=message, failure=failure)
+                              message=message, failure=failure,
+                              controller_memory=tuple(memories[:len(arrays["time"])]))
     return judge(result, limits)
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from ...errors import ParameterError
 from ...model._linalg import frobenius_condition, householder_solve
 from ..outer_loop import outer_inputs
 from ._rewrite import optimize
@@ -80,7 +81,12 @@ _LAWS: dict = {}
 def law_function(controller, *, simplify: bool = True, name: str = "law") -> ca.Function:
     """``law(x (3 n_q), reference) -> (u (n_q), cond_phi)`` as a CasADi SX function;
     ``simplify=False`` skips :func:`~._rewrite.optimize` (CSE only). Cached per
-    :func:`law_key`."""
+    :func:`law_key`. A controller with a memory (integral action, mass adaptation) is
+    refused with one line: the compiled law has no controller state yet."""
+    if getattr(controller, "integral", None) is not None or \
+            getattr(controller, "adaptation", None) is not None:
+        raise ParameterError("integral action / [adaptation]: the compiled law and step carry "
+                             "no controller state yet; run these controllers with simulate")
     key = law_key(controller)
     if key is not None and (key, simplify, name) in _LAWS:
         return _LAWS[key, simplify, name]

@@ -1,0 +1,112 @@
+"""The paper's law against its two remedies for a wrong load mass (issue 11, part 1).
+
+The reproduction's mass study (:mod:`.reproduction.study`: the paper's line and circle with
+the plant's object mass changed and the controller kept at its nominal 10 kg, 150 N m
+limit) is run three times, once per law: ``paper`` (the reproduction's runs themselves),
+``integral`` (:mod:`closedchain.control.integral`) and ``adaptive``
+(:mod:`closedchain.control.adaptive`), at :data:`REMEDY_MASSES` and the exact mass.
+:func:`remedy_rows` makes one row per path, mass and law.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..control.adaptive import MassAdaptation
+from ..control.integral import IntegralAction
+from .batch import run_many
+from .reproduction.study import planned_scenarios
+from .scenario import Scenario, ScenarioRun
+
+__all__ = ["LAWS", "REMEDY_MASSES", "MassRemedies", "remedy_plan", "remedy_scenario",
+           "run_mass_remedies"]
+
+#: Plant object masses (kg) of the issue's targets, against the nominal 10 kg.
+REMEDY_MASSES = (1.0, 5.0, 15.0, 20.0, 30.0)
+#: The laws compared: the paper's, integral action, mass adaptation; and, as the reference
+#: of what the torque limit permits, the paper's law told the plant's true mass.
+LAWS = ("paper", "integral", "adaptive", "exact")
+#: The windows of the table (s): tracking after TRACKING_AFTER, forces after FORCE_AFTER
+#: (the issue's) and after SETTLED_AFTER (once the start's torque saturation is over).
+TRACKING_AFTER, FORCE_AFTER, SETTLED_AFTER = 1.0, 0.1, 0.3
+
+
+def remedy_scenario(scenario: Scenario, law: str) -> Scenario:
+    """``scenario`` run by ``law`` (one of :data:`LAWS`): the paper's law unchanged, with
+    the default :class:`IntegralAction` or :class:`MassAdaptation`, or told the plant's mass."""
+    if law == "paper":
+        return scenario
+    if law == "integral":
+        return dataclasses.replace(scenario, name=f"{scenario.name}_integral",
+                                   integral=IntegralAction())
+    if law == "adaptive":
+        return dataclasses.replace(scenario, name=f"{scenario.name}_adaptive",
+                                   adaptation=MassAdaptation())
+    if law == "exact":
+        return dataclasses.replace(scenario, name=f"{scenario.name}_exact",
+                                   nominal_mass=scenario.mechanism.object.mass)
+    raise ValueError(f"law = {law!r}: expected one of {', '.join(map(repr, LAWS))}")
+
+
+def remedy_plan(masses=REMEDY_MASSES, paths=("line", "circle"), laws=LAWS) -> dict:
+    """name -> (path, mass kg, law, Scenario): the reproduction's mass runs (its
+    ``{path}_mass_{m}kg`` scenarios, and the exact-mass ``{path}``) under each law."""
+    reproduction = planned_scenarios()
+    plan = {}
+    for path in paths:
+        for mass in (*masses, reproduction[path].nominal_mass):
+            base = (reproduction[path] if mass == reproduction[path].nominal_mass
+                    else reproduction[f"{path}_mass_{mass:g}kg"])
+            for law in laws:
+                scenario = remedy_scenario(base, law)
+                plan[scenario.name] = (path, float(mass), law, scenario)
+    return plan
+
+
+@dataclass(frozen=True)
+class MassRemedies:
+    """The runs of :func:`remedy_plan` by name, with their (path, mass, law)."""
+
+    runs: dict[str, ScenarioRun]
+    keys: dict[str, tuple]
+
+    def rows(self) -> list[dict]:
+        """One row per run: path, plant_mass_kg, law, status, criterion,
+        tracking_max_after_1s_m (the line ends at 1 s: its last sample),
+        tracking_max_after_0.5s_m, force_error_max_after_0.1s_N,
+        force_error_max_after_0.3s_N, final_mass_estimate_kg (None without adaptation),
+        integral_max (largest |xi|, m s or rad s; None without integral action)."""
+        rows = []
+        for name, run in self.runs.items():
+            path, mass, law = self.keys[name]
+            result = run.result
+            time = result.time
+            memory = result.controller_memory
+
+            def largest(values, after):
+                window = values[time >= after - 1e-12]
+                return float(window.max()) if window.size else None
+            rows.append({
+                "path": path, "plant_mass_kg": mass, "law": law, "status": str(result.status),
+                "criterion": None if result.failure is None else result.failure.criterion.value,
+                "tracking_max_after_1s_m": largest(result.position_error, TRACKING_AFTER),
+                "tracking_max_after_0.5s_m": largest(result.position_error, 0.5),
+                "force_error_max_after_0.1s_N": largest(result.force_error, FORCE_AFTER),
+                "force_error_max_after_0.3s_N": largest(result.force_error, SETTLED_AFTER),
+                "final_mass_estimate_kg": (memory[-1].mass if memory and law == "adaptive"
+                                           else None),
+                "integral_max": (float(max(np.abs(m.integral).max() for m in memory))
+                                 if memory and law == "integral" else None)})
+        return rows
+
+
+def run_mass_remedies(*, masses=REMEDY_MASSES, paths=("line", "circle"), laws=LAWS,
+                      workers: int | None = None, progress=None) -> MassRemedies:
+    """Run :func:`remedy_plan` (one process per core by default)."""
+    plan = remedy_plan(masses, paths, laws)
+    runs = run_many({name: (entry[3], {}) for name, entry in plan.items()}, workers=workers,
+                    progress=progress)
+    return MassRemedies(runs, {name: entry[:3] for name, entry in plan.items()})

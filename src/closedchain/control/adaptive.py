@@ -1,0 +1,157 @@
+"""An adaptive estimate of the object's mass (issue 11, part 1).
+
+**The parametrized model.** The controller's model is a :class:`~closedchain.model.Mechanism`
+whose object mass is the CasADi symbol ``m = 1 / phi`` (``phi``: the inverse mass, 1/kg).
+The same derivation as the fixed-mass controller (:func:`.lie.io_linearize` on
+:class:`.outputs.ExtendedSystem`, i.e. the model's own constrained dynamics called with
+symbols) gives Phi(x, phi), the drift b(x, phi), the normal coordinates z(x, phi) and, by
+CasADi's AD, their derivative dz/dphi: no equation is written a second time.
+
+**The estimator** (normalized gradient, "NLMS", on the measured acceleration). For every
+motion output y the rate y' = z_1(x) is kinematic (mass-free) and is measured exactly; its
+acceleration predicted by the model is yhat''(x, phi) = z_2(x, phi). Over one control
+period h the measured mean acceleration (y'_k - y'_(k-1)) / h equals the mean of the true
+y'' at the two ends to O(h^2) (trapezoid rule). With the regressor W = dz_2/dphi (n_y x 1),
+averaged over the two ends, the prediction error is
+
+    eps_k = (y'_k - y'_(k-1)) / h - (yhat''_k + yhat''_(k-1)) / 2 = Wbar_k (phi - phi_hat) + r_k,
+
+and the update is ``phi_hat <- phi_hat + gain * Wbar^T eps / (mu + |Wbar|^2)``, projected
+onto ``[1 / mass_max, 1 / mass_min]``. The trapezoid rule needs the torque state affine over
+the period (a held u): a period that starts or ends with a torque at its limit (clipped
+somewhere inside) is skipped, and the estimate is held over it.
+
+**Convergence (assumptions stated).** (A1) The links are massless (the paper's model) and
+the object is a point mass or a rigid body of known inertia and centre of mass: then the
+object's acceleration is ``(sum of grasp forces) / m - g`` with grasp forces that do not
+depend on m (``w_i = J_i^-T tau_i``), so every y'' is *affine* in phi and W is exact: the
+regression is linear, ``r_k = O(h^2)``. (A2) Persistent excitation: the regressor is
+``W = d y''/d phi`` = the grasp forces mapped to the outputs, which carry the object's
+weight, so |W| >= c > 0 at every sample whenever gravity acts (the paper's line and circle
+both; on a free-floating horizontal chain excitation would need acceleration). (A3) The
+true mass lies within the projection bounds. Then, with ``V_k = (phi - phi_hat_k)^2``,
+the update gives ``V_(k+1) = (1 - gain |Wbar|^2 / (mu + |Wbar|^2))^2 V_k`` for r = 0, a
+contraction for 0 < gain < 2 (the classical projection algorithm, Goodwin & Sin 1984,
+Sec. 3.3; projection onto a convex set containing phi only shortens the step), so the
+estimate converges geometrically, at a rate independent of the tracking loop; with r_k =
+O(h^2) it converges to a ball of radius O(h^2 / c). Once phi_hat = phi the controller is
+the exact linearization and the error follows the designed linear system; while it
+converges, the error system is the designed one driven by a bias proportional to
+phi - phi_hat, which decays geometrically, so the tracking error converges too (a stable
+linear system driven by a vanishing input). Without (A1) (links with mass) y'' is a
+rational function of phi, W is its derivative at phi_hat, and the argument holds locally
+(the fixed point phi_hat = phi is the only one where eps = 0 under (A2)).
+
+With integral action (:mod:`.integral`) as well, both run together.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from .._checks import is_real
+from ..errors import ParameterError
+from ..model._numeric import FastFunction
+from .lie import io_linearize
+from .outputs import ExtendedSystem
+
+__all__ = ["MassAdaptation", "ParametricLinearization", "nlms_step"]
+
+#: Regularization mu of the normalized gradient (units of |W|^2); only matters when the
+#: regressor nearly vanishes.
+NLMS_MU = 1e-9
+
+
+def _positive(value, name, unit):
+    if isinstance(value, bool) or not is_real(value) or not np.isfinite(value) or value <= 0:
+        raise ParameterError(f"{name} = {value!r}: expected a positive number ({unit})")
+    return float(value)
+
+
+@dataclass(frozen=True)
+class MassAdaptation:
+    """Options of the mass estimator (frozen).
+
+    gain: step of the normalized gradient, in (0, 2) (1 corrects the whole prediction
+    error at once; smaller is smoother). initial_mass: kg, the estimate at t = 0 (None:
+    the controller's nominal mass). mass_bounds: (min, max) kg of the projection (None:
+    0.1 and 10 times the initial mass).
+    """
+
+    gain: float = 0.5
+    initial_mass: float | None = None
+    mass_bounds: tuple | None = None
+
+    def __post_init__(self):
+        gain = _positive(self.gain, "gain", "-")
+        if not gain < 2.0:
+            raise ParameterError(f"gain = {self.gain!r}: expected a number in (0, 2) (the "
+                                 "normalized gradient diverges from 2 on)")
+        object.__setattr__(self, "gain", gain)
+        if self.initial_mass is not None:
+            object.__setattr__(self, "initial_mass",
+                               _positive(self.initial_mass, "initial_mass", "kg"))
+        if self.mass_bounds is not None:
+            bounds = self.mass_bounds
+            if isinstance(bounds, (str, bytes)) or not hasattr(bounds, "__len__") or \
+                    len(bounds) != 2:
+                raise ParameterError(f"mass_bounds = {bounds!r}: expected [min, max] (kg)")
+            low, high = (_positive(b, "mass_bounds", "kg") for b in bounds)
+            if not low < high:
+                raise ParameterError(f"mass_bounds = {list(bounds)!r}: expected min < max (kg)")
+            object.__setattr__(self, "mass_bounds", (low, high))
+
+    def start_and_bounds(self, nominal: float) -> tuple[float, float, float]:
+        """(initial mass, min, max) kg for a controller of nominal mass ``nominal``;
+        raises when the initial mass lies outside the bounds."""
+        start = self.initial_mass if self.initial_mass is not None else float(nominal)
+        low, high = self.mass_bounds if self.mass_bounds is not None else (0.1 * start,
+                                                                           10.0 * start)
+        if not low <= start <= high:
+            raise ParameterError(f"initial_mass = {start!r}: expected within mass_bounds "
+                                 f"[{low:g}, {high:g}] kg")
+        return start, low, high
+
+
+@dataclass(frozen=True)
+class ParametricLinearization:
+    """The controller's linearization with the object's inverse mass phi (1/kg) as a
+    parameter: ``evaluate(x, phi) -> (Phi (n_q, n_q), drift (n_q,), z, dz/dphi)`` at the
+    state x (3 n_q,). ``system``: the controller's ExtendedSystem (its mechanism's mass is
+    replaced by the symbol 1/phi; its motion and internal-force definitions are kept)."""
+
+    system: ExtendedSystem
+    _evaluate: FastFunction = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        mech = self.system.mechanism
+        phi = ca.SX.sym("phi")
+        model = dataclasses.replace(mech, object=dataclasses.replace(mech.object, mass=1.0 / phi))
+        symbolic = ExtendedSystem(model, self.system.motion, self.system.internal_forces)
+        x = ca.SX.sym("x", symbolic.layout.size)
+        derived = io_linearize(*symbolic.dynamics(x), x)
+        z = derived.normal_coordinates
+        function = ca.Function("parametric_linearization", [x, phi],
+                               [derived.Phi, derived.drift, z, ca.jacobian(z, phi)],
+                               ["x", "phi"], ["Phi", "drift", "z", "dz_dphi"], {"cse": True})
+        object.__setattr__(self, "_evaluate", FastFunction(function))
+
+    def evaluate(self, x, phi: float):
+        phi_, drift, z, dz = self._evaluate(x, phi)
+        return (np.atleast_2d(phi_), np.atleast_1d(drift), np.atleast_1d(z),
+                np.atleast_1d(np.ravel(dz)))
+
+
+def nlms_step(phi_hat: float, measured, predicted, regressor, gain: float,
+              bounds: tuple[float, float]) -> float:
+    """One projected normalized-gradient step (see the module docstring): ``phi_hat``
+    (1/kg) moved by ``gain W^T (measured - predicted) / (mu + |W|^2)`` and clipped to
+    ``bounds`` (1/kg, (low, high)). measured, predicted, regressor: (n_y,) arrays."""
+    regressor = np.asarray(regressor, float)
+    error = np.asarray(measured, float) - np.asarray(predicted, float)
+    step = gain * float(regressor @ error) / (NLMS_MU + float(regressor @ regressor))
+    return float(np.clip(phi_hat + step, bounds[0], bounds[1]))

@@ -1,0 +1,179 @@
+"""The paper's controller with a memory: integral action and/or mass adaptation.
+
+:class:`AugmentedController` is a :class:`~.controller.TrajectoryForceController` whose law
+also reads and updates a controller state, :class:`ControllerMemory` (named fields, no
+slices of a flat vector): the integrators of the motion channels (:mod:`.integral`) and
+the estimate of the object's inverse mass with what its estimator keeps from the previous
+sample (:mod:`.adaptive`). The simulator carries it from sample to sample as the plant
+carries its own state: ``memory = controller.initial_memory(x0, torque_limit=...,
+control_period=...)``, then each sample ``output = controller.evaluate(t, x, memory)`` and
+``memory = output.memory`` (the memory for the next sample).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._checks import as_vector, instance_of
+from ..errors import ParameterError
+from .adaptive import MassAdaptation, ParametricLinearization, nlms_step
+from .controller import ControlOutput, TrajectoryForceController, _wrap
+from .integral import IntegralAction
+from .outer_loop import outer_inputs
+from .outputs import ChannelKind
+
+__all__ = ["AugmentedController", "ControllerMemory"]
+
+#: A torque state within this fraction of its limit counts as saturated.
+SATURATION_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class ControllerMemory:
+    """The controller's state between samples (frozen; a new one each sample).
+
+    integral: (n_motion,) the integrators xi of the motion channels (m s, rad s; empty
+    without integral action; None at the start, where the first sample sets the value at
+    which the law equals the paper's law, :mod:`.integral`). inverse_mass: the estimate phi_hat (1/kg) the next sample
+    uses (1 / nominal mass without adaptation). rate, acceleration, regressor: the
+    previous sample's y' (n_third,), predicted y'' (n_third,) and dy''/dphi (n_third,),
+    None before the first sample; inverse_mass_then: the phi_hat they were computed with.
+    saturated: whether a torque state was at its limit at the previous sample.
+    torque_limit: (n_q,) N m; control_period: s (the run's, given by the simulator).
+    """
+
+    integral: np.ndarray | None
+    inverse_mass: float
+    torque_limit: np.ndarray
+    control_period: float
+    rate: np.ndarray | None = None
+    acceleration: np.ndarray | None = None
+    regressor: np.ndarray | None = None
+    inverse_mass_then: float | None = None
+    saturated: bool = False
+
+    @property
+    def mass(self) -> float:
+        """The mass estimate (kg)."""
+        return 1.0 / self.inverse_mass
+
+
+@dataclass(frozen=True)
+class AugmentedController(TrajectoryForceController):
+    """The paper's controller plus ``integral`` (an :class:`IntegralAction` or None) and
+    ``adaptation`` (a :class:`MassAdaptation` or None); see the module docstring. With
+    both None it is the paper's law (with a memory that stays at its start)."""
+
+    integral: IntegralAction | None = None
+    adaptation: MassAdaptation | None = None
+    integral_gains: np.ndarray | None = field(init=False, repr=False, compare=False)
+    parametric: ParametricLinearization | None = field(init=False, repr=False, compare=False)
+    mass_range: tuple | None = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.integral is not None:
+            instance_of(self.integral, IntegralAction, "integral")
+        if self.adaptation is not None:
+            instance_of(self.adaptation, MassAdaptation, "adaptation")
+        motion = self.system.count(ChannelKind.MOTION)
+        gains = None
+        if self.integral is not None:
+            poles = np.asarray(self.outer_loop.position_poles, dtype=complex).reshape(-1, 3)
+            poles = np.repeat(poles, motion, axis=0) if len(poles) == 1 else poles
+            gains = self.integral.gains(poles)
+        object.__setattr__(self, "integral_gains", gains)
+        parametric, mass_range = None, None
+        if self.adaptation is not None:
+            parametric = ParametricLinearization(self.system)
+            mass_range = self.adaptation.start_and_bounds(float(self.model.object.mass))
+        object.__setattr__(self, "parametric", parametric)
+        object.__setattr__(self, "mass_range", mass_range)
+
+    def initial_memory(self, x=None, *, torque_limit=np.inf,
+                       control_period: float = 1e-3) -> ControllerMemory:
+        """The memory at the start: integrators unset (the first sample sets them), the
+        estimate at its initial mass.
+        torque_limit: N m (one or one per joint); control_period: s."""
+        n = self.system.layout.joints
+        limit = np.broadcast_to(np.asarray(torque_limit, dtype=float), (n,)).copy()
+        mass = self.mass_range[0] if self.mass_range else float(self.model.object.mass)
+        integral = None if self.integral is not None else np.zeros(0)
+        return ControllerMemory(integral, 1.0 / mass, limit, float(control_period))
+
+    def evaluate(self, t: float, x, memory: ControllerMemory | None = None) -> ControlOutput:
+        """Output at time t (s), state x (3 n_q,) and ``memory`` (default: the start's);
+        the output's ``memory`` is the next sample's."""
+        x = as_vector(x, self.state_size, "x")
+        if memory is None:
+            memory = self.initial_memory(x)
+        elif not isinstance(memory, ControllerMemory):
+            raise ParameterError(f"memory = a {type(memory).__name__}: expected a ControllerMemory")
+        if self.parametric is not None:
+            phi, drift, z, dz = self.parametric.evaluate(x, memory.inverse_mass)
+        else:
+            (phi, drift, z), dz = self.linearization.evaluate(x), None
+        cond = self.check_conditioning(t, x, phi)
+        reference = self.reference.sample(t)
+        system, layout = self.system, self.linearization.layout
+        angular = np.array([system.channels[i].angular for i in system.third_order])
+        y = z[layout.third]
+        error = reference.third[0] - y[:, 0]
+        error = np.where(angular, _wrap(error), error)
+        error_dot, error_ddot = reference.third[1] - y[:, 1], reference.third[2] - y[:, 2]
+        v_third, v_force = outer_inputs(self.gains, error, error_dot, error_ddot,
+                                        reference.third[3], z[layout.internal],
+                                        reference.internal[0], reference.internal[1])
+        motion = system.count(ChannelKind.MOTION)
+        integral = memory.integral
+        if self.integral_gains is not None:
+            bumpless = self._bumpless(error[:motion], error_dot[:motion], error_ddot[:motion])
+            if integral is None or (memory.saturated and self.integral.anti_windup == "bumpless"):
+                integral = bumpless
+            k = self.integral_gains
+            v_third[:motion] = (reference.third[3][:motion] + k[:, 3] * error_ddot[:motion]
+                                + k[:, 2] * error_dot[:motion] + k[:, 1] * error[:motion]
+                                + k[:, 0] * integral)
+            memory = dataclasses.replace(memory, integral=integral)
+        v = np.empty(len(drift))
+        v[system.third_order] = v_third
+        v[system.internal] = v_force
+        u = np.linalg.solve(phi, v - drift)
+        following = self._next_memory(memory, x, error[:motion], y, dz)
+        return ControlOutput(reference.sample, reference.internal[0], u=u, condition_number=cond,
+                             v=v, z=z, outputs_desired=reference.third, memory=following)
+
+    def _bumpless(self, error, error_dot, error_ddot) -> np.ndarray:
+        """xi_b (n_motion,): the integrator value at which the law equals the paper's law,
+        -(e'' + k2 e' + k1 e) / k0 with the paper's gains (:mod:`.integral`)."""
+        g = self.gains
+        motion = len(error)
+        return -(error_ddot + g.k2[:motion] * error_dot + g.k1[:motion] * error) / g.k0[:motion]
+
+    def _next_memory(self, memory: ControllerMemory, x, error, y, dz) -> ControllerMemory:
+        h = memory.control_period
+        tau = x[self.system.layout.tau]
+        saturated = bool(np.any(np.abs(tau) >= memory.torque_limit * (1.0 - SATURATION_TOLERANCE)))
+        integral = memory.integral
+        if self.integral is not None and not (saturated and
+                                              self.integral.anti_windup != "none"):
+            integral = integral + h * error
+        changes = {"integral": integral, "saturated": saturated}
+        if self.parametric is not None:
+            rate, acceleration = y[:, 1], y[:, 2]
+            regressor = dz[self.linearization.layout.third[:, 2]]
+            estimate = memory.inverse_mass
+            if memory.rate is not None and not (saturated or memory.saturated):
+                earlier = memory.acceleration + memory.regressor * (
+                    estimate - memory.inverse_mass_then)
+                low, high = self.mass_range[1:]
+                estimate = nlms_step(estimate, (rate - memory.rate) / h,
+                                     0.5 * (acceleration + earlier),
+                                     0.5 * (regressor + memory.regressor),
+                                     self.adaptation.gain, (1.0 / high, 1.0 / low))
+            changes.update(rate=rate, acceleration=acceleration, regressor=regressor,
+                           inverse_mass_then=memory.inverse_mass, inverse_mass=estimate)
+        return dataclasses.replace(memory, **changes)

@@ -1,0 +1,105 @@
+"""Integral action on the motion (pose) channels, with anti-windup (issue 11, part 1).
+
+The paper's outer loop (:mod:`.outer_loop`) closes each motion channel, a triple integrator
+after the linearizing feedback, with ``v = y_d''' + k2 e'' + k1 e' + k0 e``. Under a wrong
+load mass the controller's estimate of the acceleration (the normal coordinate y'') is
+biased, and that loop leaves a steady offset ``e = k2 / k0 * bias``. Integral action adds a
+state per motion channel,
+
+    xi' = e  (e = y_d - y),      v = y_d''' + k3 e'' + k2 e' + k1 e + k0 xi,
+
+so each motion channel becomes the fourth-order error system
+``xi'''' + k3 xi''' + k2 xi'' + k1 xi' + k0 xi = 0`` whose poles are placed by
+python-control (``control.place`` on the quadruple integrator, Ackermann's formula where
+place refuses). A constant bias is then rejected; a bias varying at frequency w leaves
+about ``k3 w / k0`` of it.
+
+**The pole rule:** the paper's three poles are kept and one real pole is added,
+``integral_pole`` (1/s; default -30, three times the paper's slowest pole -10: fast enough
+that the circle's centripetal bias, 2.5 m/s^2 at w = pi rad/s, leaves less than 1 mm at a
+100 % mass error, and slower than the complex pair -86.67 +/- 50j).
+
+**Bumpless start.** With the paper's gains (k0, k1, k2) and p4(s) = (s - a) p3(s), the
+quantity eta = e'' + k2 e' + k1 e + k0 xi obeys eta' = a eta exactly. The integrator starts
+at xi_b = -(e'' + k2 e' + k1 e) / k0 (eta = 0): then v equals the paper's v, and (in the
+linear regime) the error follows the paper's third-order response; the added mode is only
+excited by the disturbance the integrator is there to reject.
+
+**Anti-windup.** While any torque state is at its limit the loop is open (the dynamic
+extension's integrators are clipped). ``anti_windup = "conditional"`` (conditional
+integration, the default): the integrator is frozen, xi unchanged over a saturated
+period. ``"bumpless"``: while saturated, xi is set to xi_b, so the law is the paper's law
+until the torques leave the limit (a back-calculation onto eta = 0). ``"none"`` integrates
+always (for comparison). The controller's memory (:class:`~.augmented.ControllerMemory`)
+carries xi.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._checks import is_real
+from ..errors import ParameterError
+
+__all__ = ["ANTI_WINDUP", "DEFAULT_INTEGRAL_POLE", "IntegralAction", "QUADRUPLE_INTEGRATOR_A",
+           "QUADRUPLE_INTEGRATOR_B", "quadruple_integrator_gains"]
+
+#: Anti-windup choices: "conditional" (freeze the integrator while a torque saturates),
+#: "bumpless" (hold it where the law is the paper's while saturated), "none" (always integrate).
+ANTI_WINDUP = ("conditional", "bumpless", "none")
+#: The added pole (1/s): three times the paper's slowest pole.
+DEFAULT_INTEGRAL_POLE = -30.0
+
+QUADRUPLE_INTEGRATOR_A = np.diag(np.ones(3), 1)
+QUADRUPLE_INTEGRATOR_B = np.array([[0.0], [0.0], [0.0], [1.0]])
+
+
+def quadruple_integrator_gains(poles) -> np.ndarray:
+    """Gains (k0, k1, k2, k3) placing the four poles (1/s) of the integrator chain
+    xi'''' = v (states xi, e, e', e''): ``control.place`` on (A, B), or ``control.acker``
+    where place refuses (repeated poles). Checked: s^4 + k3 s^3 + ... + k0 must be
+    prod (s - p_i) to 1e-9 relative."""
+    poles = np.asarray(poles, dtype=complex)
+    if poles.shape != (4,) or not np.all(np.isfinite(poles)) or np.any(poles.real >= 0.0):
+        raise ParameterError(f"poles = {list(poles)}: expected 4 poles with negative real part")
+    import control
+    wanted = np.real(np.poly(poles))[:0:-1]
+    for method in (control.place, control.acker):
+        try:
+            gain = np.asarray(method(QUADRUPLE_INTEGRATOR_A, QUADRUPLE_INTEGRATOR_B, poles),
+                              dtype=float).ravel()
+        except ValueError:
+            continue
+        if np.allclose(gain, wanted, rtol=1e-9, atol=0.0):
+            return gain
+    raise ParameterError(f"poles = {list(poles)}: pole placement failed to 1e-9")
+
+
+@dataclass(frozen=True)
+class IntegralAction:
+    """Integral action on every motion channel (frozen).
+
+    integral_pole: the added real pole (1/s, negative), see the module docstring.
+    anti_windup: one of :data:`ANTI_WINDUP`.
+    """
+
+    integral_pole: float = DEFAULT_INTEGRAL_POLE
+    anti_windup: str = "conditional"
+
+    def __post_init__(self):
+        pole = self.integral_pole
+        if isinstance(pole, bool) or not is_real(pole) or not np.isfinite(pole) or pole >= 0.0:
+            raise ParameterError(f"integral_pole = {pole!r}: expected a negative number (1/s)")
+        object.__setattr__(self, "integral_pole", float(pole))
+        if self.anti_windup not in ANTI_WINDUP:
+            raise ParameterError(f"anti_windup = {self.anti_windup!r}: expected one of "
+                                 f"{', '.join(map(repr, ANTI_WINDUP))}")
+
+    def gains(self, position_poles) -> np.ndarray:
+        """(n_channels, 4) gains (k0, k1, k2, k3): each channel's three poles plus the
+        integral pole. ``position_poles``: one set of three or one per channel."""
+        sets = np.asarray(position_poles, dtype=complex)
+        sets = sets.reshape(-1, 3)
+        return np.array([quadruple_integrator_gains([*p, self.integral_pole]) for p in sets])

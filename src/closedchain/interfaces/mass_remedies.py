@@ -1,0 +1,99 @@
+"""``python -m closedchain.interfaces.mass_remedies --out DIR``: the paper's law against
+integral action and mass adaptation on the reproduction's mass runs (issue 11, part 1).
+
+Writes ``remedies.md`` (the table), ``remedies.json`` (its rows, SI units) and
+``mass_estimates.png`` (the estimate against time on each path, per plant mass). ``--out``
+is checked, locked and written all-or-nothing as by every command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from matplotlib.figure import Figure
+
+from ..analysis.mass_remedies import MassRemedies, run_mass_remedies
+from ..errors import ClosedChainError
+from .output import check_jobs, check_output, output_lock, staged_output, write_json
+
+__all__ = ["main", "mass_estimate_figure", "render_remedies"]
+
+
+def _mm(value) -> str:
+    return "-" if value is None else f"{1e3 * value:.3g}"
+
+
+def _n(value) -> str:
+    return "-" if value is None else f"{value:.3g}"
+
+
+def render_remedies(remedies: MassRemedies) -> str:
+    """The table of :meth:`MassRemedies.rows` as markdown: per path and plant mass, each
+    law's max tracking error after 1 s (mm; the line's last sample), max internal-force
+    error after 0.1 s and after 0.3 s (N), final mass estimate (kg) and status."""
+    lines = ["# The paper's law, integral action and mass adaptation under a wrong load mass",
+             "", "Nominal (controller) mass 10 kg, 150 N m limit, reduced plant, 1 ms.", "",
+             "| path | plant mass kg | law | max err after 1 s mm | force err after 0.1 s N "
+             "| force err after 0.3 s N | final estimate kg | status |",
+             "|---|---:|---|---:|---:|---:|---:|---|"]
+    for r in sorted(remedies.rows(), key=lambda r: (r["path"], r["plant_mass_kg"])):
+        status = r["status"] + (f" ({r['criterion']})" if r["criterion"] else "")
+        lines.append(f"| {r['path']} | {r['plant_mass_kg']:g} | {r['law']} | "
+                     f"{_mm(r['tracking_max_after_1s_m'])} | "
+                     f"{_n(r['force_error_max_after_0.1s_N'])} | "
+                     f"{_n(r['force_error_max_after_0.3s_N'])} | "
+                     f"{_n(r['final_mass_estimate_kg'])} | {status} |")
+    return "\n".join(lines) + "\n"
+
+
+def mass_estimate_figure(remedies: MassRemedies, target: Path) -> None:
+    """The adaptive runs' mass estimate (kg) against time (s), one panel per path, with
+    each plant's true mass dashed."""
+    paths = sorted({key[0] for key in remedies.keys.values()})
+    fig = Figure(figsize=(5.0 * len(paths), 3.6))
+    for k, path in enumerate(paths):
+        ax = fig.add_subplot(1, len(paths), k + 1)
+        for name, (run_path, mass, law) in remedies.keys.items():
+            if run_path != path or law != "adaptive":
+                continue
+            result = remedies.runs[name].result
+            line, = ax.plot(result.time, [m.mass for m in result.controller_memory],
+                            label=f"plant {mass:g} kg ({result.status})")
+            ax.axhline(mass, color=line.get_color(), linestyle="--", linewidth=0.8)
+        ax.set(title=f"{path}: mass estimate", xlabel="t (s)", ylabel="estimate (kg)")
+        ax.legend(fontsize="x-small")
+    fig.tight_layout()
+    fig.savefig(target, dpi=100)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m closedchain.interfaces.mass_remedies",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("--out", required=True, help="output folder")
+    parser.add_argument("--force", action="store_true", help="replace an existing --out")
+    parser.add_argument("--jobs", type=int, default=None, help="worker processes")
+    args = parser.parse_args(argv)
+    try:
+        check_jobs(args)
+        check_output(args.out, force=args.force)
+        start = time.perf_counter()
+        with output_lock(args.out):
+            remedies = run_mass_remedies(workers=args.jobs)
+            with staged_output(args.out, force=args.force) as folder:
+                (Path(folder) / "remedies.md").write_text(render_remedies(remedies),
+                                                          encoding="utf-8")
+                write_json(Path(folder) / "remedies.json", remedies.rows())
+                mass_estimate_figure(remedies, Path(folder) / "mass_estimates.png")
+    except ClosedChainError as error:
+        print(f"error: {error}", file=sys.stderr)
+        return 2
+    print(f"wrote {args.out}/remedies.md ({len(remedies.runs)} runs) in "
+          f"{time.perf_counter() - start:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
