@@ -23,7 +23,7 @@ Tables and keys (SI units: m, kg, s, rad, N, N m; every key optional unless mark
                  "none" (closedchain.control.integral)
     [adaptation] the object-mass estimator, present = on (closedchain.control.adaptive):
                  gain (in (0, 2), default 0.5), initial_mass (kg; default the nominal),
-                 mass_bounds = [min, max] (kg; default 0.1 and 10 times the initial)
+                 mass_bounds = [min, max] (kg; default 0.01 and 100 times the initial)
     [trajectory] kind* = "line" (start*, end*, duration*, profile) | "circle" (center*,
                  radius*, period*, start_angle, direction) | "figure_eight" (center*,
                  half_width*, half_height*, period*) | "hold" (point*, duration);

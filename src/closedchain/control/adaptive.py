@@ -18,8 +18,9 @@ averaged over the two ends, the prediction error is
 
 and the update is ``phi_hat <- phi_hat + gain * Wbar^T eps / (mu + |Wbar|^2)``, projected
 onto ``[1 / mass_max, 1 / mass_min]``. The trapezoid rule needs the torque state affine over
-the period (a held u): a period that starts or ends with a torque at its limit (clipped
-somewhere inside) is skipped, and the estimate is held over it.
+the period (a held u). It is, except in a period where a torque reaches its limit (the
+clip bends it inside the period; a torque held at its limit, or leaving it, stays
+affine): such a period is skipped, and the estimate held over it.
 
 **Convergence (assumptions stated).** (A1) The links are massless (the paper's model) and
 the object is a point mass or a rigid body of known inertia and centre of mass: then the
@@ -79,7 +80,7 @@ class MassAdaptation:
     gain: step of the normalized gradient, in (0, 2) (1 corrects the whole prediction
     error at once; smaller is smoother). initial_mass: kg, the estimate at t = 0 (None:
     the controller's nominal mass). mass_bounds: (min, max) kg of the projection (None:
-    0.1 and 10 times the initial mass).
+    0.01 and 100 times the initial mass).
     """
 
     gain: float = 0.5
@@ -109,8 +110,8 @@ class MassAdaptation:
         """(initial mass, min, max) kg for a controller of nominal mass ``nominal``;
         raises when the initial mass lies outside the bounds."""
         start = self.initial_mass if self.initial_mass is not None else float(nominal)
-        low, high = self.mass_bounds if self.mass_bounds is not None else (0.1 * start,
-                                                                           10.0 * start)
+        low, high = self.mass_bounds if self.mass_bounds is not None else (0.01 * start,
+                                                                           100.0 * start)
         if not low <= start <= high:
             raise ParameterError(f"initial_mass = {start!r}: expected within mass_bounds "
                                  f"[{low:g}, {high:g}] kg")

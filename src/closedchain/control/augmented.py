@@ -41,7 +41,8 @@ class ControllerMemory:
     uses (1 / nominal mass without adaptation). rate, acceleration, regressor: the
     previous sample's y' (n_third,), predicted y'' (n_third,) and dy''/dphi (n_third,),
     None before the first sample; inverse_mass_then: the phi_hat they were computed with.
-    saturated: whether a torque state was at its limit at the previous sample.
+    at_limit: (n_q,) bool, which torque states were at their limit at that sample
+    (``saturated``: any of them).
     torque_limit: (n_q,) N m; control_period: s (the run's, given by the simulator).
     """
 
@@ -53,7 +54,12 @@ class ControllerMemory:
     acceleration: np.ndarray | None = None
     regressor: np.ndarray | None = None
     inverse_mass_then: float | None = None
-    saturated: bool = False
+    at_limit: np.ndarray | None = None
+
+    @property
+    def saturated(self) -> bool:
+        """Whether a torque state was at its limit at that sample."""
+        return bool(self.at_limit is not None and np.any(self.at_limit))
 
     @property
     def mass(self) -> float:
@@ -156,17 +162,19 @@ class AugmentedController(TrajectoryForceController):
     def _next_memory(self, memory: ControllerMemory, x, error, y, dz) -> ControllerMemory:
         h = memory.control_period
         tau = x[self.system.layout.tau]
-        saturated = bool(np.any(np.abs(tau) >= memory.torque_limit * (1.0 - SATURATION_TOLERANCE)))
+        at_limit = np.abs(tau) >= memory.torque_limit * (1.0 - SATURATION_TOLERANCE)
+        saturated = bool(np.any(at_limit))
         integral = memory.integral
         if self.integral is not None and not (saturated and
                                               self.integral.anti_windup != "none"):
             integral = integral + h * error
-        changes = {"integral": integral, "saturated": saturated}
+        changes = {"integral": integral, "at_limit": at_limit}
         if self.parametric is not None:
             rate, acceleration = y[:, 1], y[:, 2]
             regressor = dz[self.linearization.layout.third[:, 2]]
             estimate = memory.inverse_mass
-            if memory.rate is not None and not (saturated or memory.saturated):
+            entered = memory.at_limit is not None and bool(np.any(at_limit & ~memory.at_limit))
+            if memory.rate is not None and not entered:
                 earlier = memory.acceleration + memory.regressor * (
                     estimate - memory.inverse_mass_then)
                 low, high = self.mass_range[1:]

@@ -163,10 +163,10 @@ class _Timed:
     def __getattr__(self, name):
         return getattr(self.inner, name)
 
-    def evaluate(self, t, x):
+    def evaluate(self, t, x, *memory):          # memory: a controller with a state
         start = time.perf_counter()
         try:
-            return self.inner.evaluate(t, x)
+            return self.inner.evaluate(t, x, *memory)
         finally:
             self.seconds.append(time.perf_counter() - start)
 
