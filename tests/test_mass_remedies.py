@@ -213,3 +213,23 @@ def test_compiled_paths_refuse_a_controller_state():
     document["sweep"] = {"object_mass": {"uniform": [5.0, 15.0]}}
     with pytest.raises(ConfigError, match=r"\[adaptation\]: the sweep's compiled step carries"):
         parse_sweep(document, source="s.toml")
+
+
+
+def test_remedies_table_and_figure(line_20kg, tmp_path):
+    """The study's rows, table and figure from the fixture's runs (the full study is
+    ``python -m closedchain.interfaces.mass_remedies``, README's table)."""
+    from closedchain.analysis.mass_remedies import MassRemedies
+    from closedchain.interfaces.mass_remedies import (main, mass_estimate_figure,
+                                                      render_remedies)
+    remedies = MassRemedies(dict(line_20kg), {"integral": ("line", 20.0, "integral"),
+                                              "adaptive": ("line", 20.0, "adaptive")})
+    rows = {r["law"]: r for r in remedies.rows()}
+    assert rows["adaptive"]["final_mass_estimate_kg"] == pytest.approx(20.0, rel=0.02)
+    assert rows["integral"]["final_mass_estimate_kg"] is None
+    assert rows["integral"]["tracking_max_after_1s_m"] < 1e-3
+    table = render_remedies(remedies)
+    assert "| line | 20 | adaptive |" in table and "| line | 20 | integral |" in table
+    mass_estimate_figure(remedies, tmp_path / "estimates.png")
+    assert (tmp_path / "estimates.png").stat().st_size > 1000
+    assert main(["--out", ""]) == 2                        # refused before any run

@@ -21,8 +21,8 @@ from .batch import run_many
 from .reproduction.study import planned_scenarios
 from .scenario import Scenario, ScenarioRun
 
-__all__ = ["LAWS", "REMEDY_MASSES", "MassRemedies", "remedy_plan", "remedy_scenario",
-           "run_mass_remedies"]
+__all__ = ["LAWS", "PLANAR_SCENARIOS", "REMEDY_MASSES", "MassRemedies", "planar_plan",
+           "remedy_plan", "remedy_scenario", "run_mass_remedies"]
 
 #: Plant object masses (kg) of the issue's targets, against the nominal 10 kg.
 REMEDY_MASSES = (1.0, 5.0, 15.0, 20.0, 30.0)
@@ -66,6 +66,35 @@ def remedy_plan(masses=REMEDY_MASSES, paths=("line", "circle"), laws=LAWS) -> di
     return plan
 
 
+#: The planar scenarios of the issue's "same targets" (shipped files) and the errors (the
+#: plant's object mass or inertia times these factors; the controller keeps the file's).
+PLANAR_SCENARIOS = ("dual_arm_box", "three_finger_disc")
+PLANAR_FACTORS = (0.5, 1.5)
+
+
+def planar_plan(laws=("paper", "integral", "adaptive")) -> dict:
+    """name -> (scenario name, error, law, Scenario): each planar scenario with the plant's
+    object mass (error "mass x0.5", ...) or inertia ("inertia x1.5", ...) off, per law."""
+    from importlib import resources
+    from .config import load_scenario
+    plan = {}
+    for name in PLANAR_SCENARIOS:
+        base = load_scenario(resources.files("closedchain") / "scenarios" / f"{name}.toml")
+        obj = base.mechanism.object
+        for factor in PLANAR_FACTORS:
+            heavier = base.with_plant_mass(obj.mass * factor, f"{name}_mass_x{factor:g}")
+            turned = dataclasses.replace(
+                base, name=f"{name}_inertia_x{factor:g}", nominal_inertia=obj.inertia,
+                mechanism=dataclasses.replace(base.mechanism, object=dataclasses.replace(
+                    obj, inertia=obj.inertia * factor)))
+            for error, scenario in ((f"mass x{factor:g}", heavier),
+                                    (f"inertia x{factor:g}", turned)):
+                for law in laws:
+                    ruled = remedy_scenario(scenario, law)
+                    plan[ruled.name] = (name, error, law, ruled)
+    return plan
+
+
 @dataclass(frozen=True)
 class MassRemedies:
     """The runs of :func:`remedy_plan` by name, with their (path, mass, law)."""
@@ -74,7 +103,8 @@ class MassRemedies:
     keys: dict[str, tuple]
 
     def rows(self) -> list[dict]:
-        """One row per run: path, plant_mass_kg, law, status, criterion,
+        """One row per run: path (the scenario), plant_mass_kg, error (the planar runs'
+        "mass x0.5", "inertia x1.5", ...; None for the paper's), law, status, criterion,
         tracking_max_after_1s_m (the line ends at 1 s: its last sample),
         tracking_max_after_0.5s_m, force_error_max_after_0.1s_N,
         force_error_max_after_0.3s_N, final_mass_estimate_kg (None without adaptation),
@@ -82,6 +112,8 @@ class MassRemedies:
         rows = []
         for name, run in self.runs.items():
             path, mass, law = self.keys[name]
+            error = mass if isinstance(mass, str) else None
+            mass = run.scenario.mechanism.object.mass if error else mass
             result = run.result
             time = result.time
             memory = result.controller_memory
@@ -90,12 +122,15 @@ class MassRemedies:
                 window = values[time >= after - 1e-12]
                 return float(window.max()) if window.size else None
             rows.append({
-                "path": path, "plant_mass_kg": mass, "law": law, "status": str(result.status),
+                "path": path, "plant_mass_kg": mass, "error": error, "law": law,
+                "status": str(result.status),
                 "criterion": None if result.failure is None else result.failure.criterion.value,
                 "tracking_max_after_1s_m": largest(result.position_error, TRACKING_AFTER),
                 "tracking_max_after_0.5s_m": largest(result.position_error, 0.5),
                 "force_error_max_after_0.1s_N": largest(result.force_error, FORCE_AFTER),
                 "force_error_max_after_0.3s_N": largest(result.force_error, SETTLED_AFTER),
+                "angle_max_after_0.5s_rad": (largest(result.angle_error, 0.5)
+                                             if result.angle_error is not None else None),
                 "final_mass_estimate_kg": (memory[-1].mass if memory and law == "adaptive"
                                            else None),
                 "integral_max": (float(max(np.abs(m.integral).max() for m in memory))
@@ -104,9 +139,12 @@ class MassRemedies:
 
 
 def run_mass_remedies(*, masses=REMEDY_MASSES, paths=("line", "circle"), laws=LAWS,
-                      workers: int | None = None, progress=None) -> MassRemedies:
-    """Run :func:`remedy_plan` (one process per core by default)."""
-    plan = remedy_plan(masses, paths, laws)
+                      workers: int | None = None, progress=None,
+                      planar: bool = False) -> MassRemedies:
+    """Run :func:`remedy_plan` (one process per core by default), or with ``planar``
+    :func:`planar_plan` (rows then hold the scenario as ``path`` and the error as
+    ``plant_mass_kg``'s neighbour ``error``)."""
+    plan = planar_plan() if planar else remedy_plan(masses, paths, laws)
     runs = run_many({name: (entry[3], {}) for name, entry in plan.items()}, workers=workers,
                     progress=progress)
     return MassRemedies(runs, {name: entry[:3] for name, entry in plan.items()})

@@ -2,7 +2,8 @@
 integral action and mass adaptation on the reproduction's mass runs (issue 11, part 1).
 
 Writes ``remedies.md`` (the table), ``remedies.json`` (its rows, SI units) and
-``mass_estimates.png`` (the estimate against time on each path, per plant mass). ``--out``
+``mass_estimates.png`` (the estimate against time on each path, per plant mass);
+``--planar``: the same for the box and three-finger scenarios with mass and inertia errors. ``--out``
 is checked, locked and written all-or-nothing as by every command.
 """
 
@@ -19,7 +20,7 @@ from ..analysis.mass_remedies import MassRemedies, run_mass_remedies
 from ..errors import ClosedChainError
 from .output import check_jobs, check_output, output_lock, staged_output, write_json
 
-__all__ = ["main", "mass_estimate_figure", "render_remedies"]
+__all__ = ["main", "mass_estimate_figure", "render_planar", "render_remedies"]
 
 
 def _mm(value) -> str:
@@ -49,6 +50,25 @@ def render_remedies(remedies: MassRemedies) -> str:
     return "\n".join(lines) + "\n"
 
 
+def render_planar(remedies: MassRemedies) -> str:
+    """The planar runs (``--planar``) as markdown: per scenario, error and law, the max
+    tracking error after 1 s (mm), max angle error after 0.5 s (rad), max internal-force
+    error after 0.1 s (N), final mass estimate (kg) and status."""
+    lines = ["# Integral action and mass adaptation on the planar scenarios", "",
+             "The plant's object mass or inertia off by the factor; the controller keeps "
+             "the file's.", "",
+             "| scenario | error | law | max err after 1 s mm | angle err after 0.5 s rad | "
+             "force err after 0.1 s N | final estimate kg | status |",
+             "|---|---|---|---:|---:|---:|---:|---|"]
+    for r in remedies.rows():
+        lines.append(f"| {r['path']} | {r['error']} | {r['law']} | "
+                     f"{_mm(r['tracking_max_after_1s_m'])} | "
+                     f"{_n(r['angle_max_after_0.5s_rad'])} | "
+                     f"{_n(r['force_error_max_after_0.1s_N'])} | "
+                     f"{_n(r['final_mass_estimate_kg'])} | {r['status']} |")
+    return "\n".join(lines) + "\n"
+
+
 def mass_estimate_figure(remedies: MassRemedies, target: Path) -> None:
     """The adaptive runs' mass estimate (kg) against time (s), one panel per path, with
     each plant's true mass dashed."""
@@ -56,12 +76,14 @@ def mass_estimate_figure(remedies: MassRemedies, target: Path) -> None:
     fig = Figure(figsize=(5.0 * len(paths), 3.6))
     for k, path in enumerate(paths):
         ax = fig.add_subplot(1, len(paths), k + 1)
-        for name, (run_path, mass, law) in remedies.keys.items():
+        for name, (run_path, error, law) in remedies.keys.items():
             if run_path != path or law != "adaptive":
                 continue
-            result = remedies.runs[name].result
-            line, = ax.plot(result.time, [m.mass for m in result.controller_memory],
-                            label=f"plant {mass:g} kg ({result.status})")
+            run = remedies.runs[name]
+            mass = float(run.scenario.mechanism.object.mass)
+            label = error if isinstance(error, str) else f"plant {mass:g} kg"
+            line, = ax.plot(run.result.time, [m.mass for m in run.result.controller_memory],
+                            label=f"{label} ({run.result.status})")
             ax.axhline(mass, color=line.get_color(), linestyle="--", linewidth=0.8)
         ax.set(title=f"{path}: mass estimate", xlabel="t (s)", ylabel="estimate (kg)")
         ax.legend(fontsize="x-small")
@@ -75,16 +97,18 @@ def main(argv=None) -> int:
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--force", action="store_true", help="replace an existing --out")
     parser.add_argument("--jobs", type=int, default=None, help="worker processes")
+    parser.add_argument("--planar", action="store_true",
+                        help="the box and three-finger scenarios with mass and inertia errors")
     args = parser.parse_args(argv)
     try:
         check_jobs(args)
         check_output(args.out, force=args.force)
         start = time.perf_counter()
         with output_lock(args.out):
-            remedies = run_mass_remedies(workers=args.jobs)
+            remedies = run_mass_remedies(workers=args.jobs, planar=args.planar)
+            render = render_planar if args.planar else render_remedies
             with staged_output(args.out, force=args.force) as folder:
-                (Path(folder) / "remedies.md").write_text(render_remedies(remedies),
-                                                          encoding="utf-8")
+                (Path(folder) / "remedies.md").write_text(render(remedies), encoding="utf-8")
                 write_json(Path(folder) / "remedies.json", remedies.rows())
                 mass_estimate_figure(remedies, Path(folder) / "mass_estimates.png")
     except ClosedChainError as error:
