@@ -10,19 +10,25 @@ OUT ?= results/reproduction
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test,mujoco,pinocchio,parquet]'
+	$(PY) -m pip install --quiet -e '.[test,mujoco,pinocchio,parquet,urdf]'
 	touch $(STAMP)
 
 reproduce: $(STAMP)
 	$(VENV)/bin/closedchain reproduce --force --out $(OUT)
 
+# pytest-xdist: one worker per core (at most 4), whole files per worker so that a module's
+# expensive fixtures (the reproduction and validation studies) are computed once.
 test: $(STAMP)
-	$(PY) -m pytest -q
+	$(PY) -m ruff check src tests benchmarks
+	$(PY) -m pytest -q -n auto --maxprocesses 4 --dist loadfile
 
 bench: $(STAMP)
 	$(PY) benchmarks/bench_compiled.py
 	$(PY) benchmarks/bench_plants.py
 	$(PY) benchmarks/bench_sweep.py
+	$(PY) benchmarks/bench_friction.py
+	$(PY) benchmarks/bench_urdf.py
+	$(PY) benchmarks/bench_closed3d.py
 
 clean:
 	rm -rf $(VENV) results

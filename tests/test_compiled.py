@@ -48,7 +48,7 @@ from closedchain.model.statics import assemble
 from closedchain.simulation.compiled_loop import CompiledClosedLoop, simulate_compiled
 from closedchain.simulation.compiled_checks import limit_failure
 from closedchain.simulation.compiled_step import (StepLayout, compiled_start, start_function,
-                                                  step_function, step_library)
+                                                  step_function)
 from closedchain.simulation.limits import RunLimits
 from closedchain.simulation.simulate import start_state
 from closedchain.trajectories import Hold, Line
@@ -59,7 +59,8 @@ RTOL_SAME = 1e-12      # two evaluations of one graph (rewritten or not, C or VM
 COND_MAX = 1e5         # random states with a worse cond(Phi) are skipped
 FAILURE_TAIL = 5       # samples before a failure left out of the array comparison
 SCENARIOS = sorted(p.name[:-5] for p in (resources.files("closedchain") / "scenarios").iterdir()
-                   if p.name.endswith(".toml"))
+                   if p.name.endswith(".toml")      # an actuator failure: not compiled (refused)
+                   and "[actuator_failure]" not in p.read_text())
 
 
 from _compile_env import compile_settings  # noqa: E402,F401  (autouse: -O0, shared cache)
@@ -140,7 +141,10 @@ def _relative(actual, expected, scale: float = 0.0) -> float:
                  / max(np.max(np.abs(expected), initial=0.0), scale, 1e-300))
 
 
-LAW_CASES = [("case", name) for name in sorted(CASES)] + [("scenario", n) for n in SCENARIOS]
+#: dual_arm_box_friction has dual_arm_box's mechanism, outputs and gains: the same law (its
+#: online set-point is a reference input; the compiled loop below runs it).
+LAW_CASES = [("case", name) for name in sorted(CASES)] + [("scenario", n) for n in SCENARIOS
+                                                          if n != "dual_arm_box_friction"]
 
 
 # ------------------------------------------------------------------ the law

@@ -61,8 +61,12 @@ FIVE_BARS = [
 ]
 FIVE_BAR_IDS = ["paper-10kg", "short-3kg-(1,-1)", "long-25kg-(1,1)", "long-10kg-(-1,1)"]
 
+#: dual_arm_box_friction is left out: dual_arm_box's mechanism and outputs (the same
+#: linearization; only its force set-point differs).
 SCENARIOS = sorted(p.name for p in (resources.files("closedchain") / "scenarios").iterdir()
-                   if p.name.endswith(".toml"))
+                   if p.name.endswith(".toml")      # an actuator failure: another's chain
+                   and "[actuator_failure]" not in p.read_text()
+                   and p.name != "dual_arm_box_friction.toml")
 CASE_STATES, SCENARIO_STATES = 20, 12
 
 
@@ -185,7 +189,8 @@ def test_general_wrong_object_mass_is_felt(general):
     for s, tau in states[:5]:
         v = random_v(rng, controller)
         x = flow.state(s, tau)
-        measured = flow.in_channel_order(*flow.flow_derivative(s, tau, wrong.linearization.control(x, v), EPS))
+        measured = flow.in_channel_order(
+            *flow.flow_derivative(s, tau, wrong.linearization.control(x, v), EPS))
         b = controller.linearization.drift(x)     # the true drift scales the error
         err = np.abs(measured - v) / (np.abs(v) + np.abs(b))
         assert np.any(err[motion] > 1e-3), err

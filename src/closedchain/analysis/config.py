@@ -17,13 +17,9 @@ Tables and keys (SI units: m, kg, s, rad, N, N m; every key optional unless mark
                  force_setpoint = [...] (one per internal coordinate),
                  internal_forces = "paper" | "virtual_linkage", motion = "object" | "arm",
                  self_motion_setpoint = [...], gain_design = "continuous" | "sampled" (the
-                 outer loop re-designed for the control period and input delay),
-                 integral = true | false (integral action on the motion channels),
-                 integral_pole (1/s, negative; default -30), anti_windup = "conditional" |
-                 "none" (closedchain.control.integral)
-    [adaptation] the object-mass estimator, present = on (closedchain.control.adaptive):
-                 gain (in (0, 2), default 0.5), initial_mass (kg; default the nominal),
-                 mass_bounds = [min, max] (kg; default 0.01 and 100 times the initial)
+                 outer loop re-designed for the control period and input delay), integral,
+                 integral_pole, anti_windup (see .remedy_options)
+    [adaptation] the object-mass estimator: gain, initial_mass, mass_bounds (.remedy_options)
     [trajectory] kind* = "line" (start*, end*, duration*, profile) | "circle" (center*,
                  radius*, period*, start_angle, direction) | "figure_eight" (center*,
                  half_width*, half_height*, period*) | "hold" (point*, duration);
@@ -31,12 +27,21 @@ Tables and keys (SI units: m, kg, s, rad, N, N m; every key optional unless mark
     [simulation] initial_position = [x, y (, angle)], initial_self_motion = [...], duration,
                  control_period, torque_limit (or one per joint), initial_torques =
                  "equilibrium" | "zero", rk4_substeps, integrator = "rk4" | "solve_ivp",
-                 input_delay (s, default 0)
+                 input_delay (s, default 0), sensor_noise = {angle_std (rad), rate_std
+                 (rad/s), seed} (noise on the measured joint angles and rates; default none)
     [limits]     tracking_tolerance_m, angle_tolerance_rad, force_tolerance_N, tracking_after_s,
                  force_after_s, divergence_factor_tracking, divergence_factor_force,
                  closure_limit_m (when a run has failed or missed its tolerances:
                  closedchain.simulation.limits)
+    [friction]   setpoint = "online" | "constant", margin (N, default 0.5), [[friction.contact]]
+                 grasp*, normal* = [x, y] (object frame, into the object), mu*, crush_limit*
+                 (N): one point contact per grasp (see :mod:`.friction`)
     [sweep]      read by ``closedchain sweep`` only (see :mod:`.sweep`)
+    [actuator_failure] time* (s, within the run), joint* = "arm.k", mode = "zero" | "stuck",
+                 switch = true | false (the controller switches to the reduced outputs at
+                 the failure, or keeps commanding the dead joint), keep = [names] (the
+                 internal coordinates kept; default the best-conditioned; closedchain.
+                 control.actuator_loss)
 
 Defaults are the paper's (Section IV): the five-bar, its poles, k_F = 300 1/s and F_I,d =
 (1.0, 1.5) N; a missing initial_position starts on the path, a missing duration is the
@@ -57,14 +62,15 @@ from pydantic import ValidationError
 
 from .._checks import sample_count
 from ..control import OuterLoop
-from ..control.adaptive import MassAdaptation
-from ..control.integral import IntegralAction
+from ..control.actuator_loss import ActuatorFailure
 from ..errors import ClosedChainError, ConfigError, ParameterError
 from ..model import FiveBar
 from ..model.mechanism import (Arm, Grasp, GraspKind, Link, Mechanism, PointObject,
                                RigidObject)
-from ..simulation import RunLimits
+from ..simulation import RunLimits, SensorNoise
 from ..trajectories import Circle, FigureEight, Hold, Line, Turning
+from .friction import friction_document, friction_spec
+from . import remedy_options as remedies
 from .schema import MAGNITUDE, MAX_SUBSTEPS, ScenarioFile, first_error, is_number
 from .scenario import Scenario
 
@@ -86,19 +92,16 @@ def parse_scenario(document: dict, *, source: str = "<config>") -> Scenario:
         mechanism = _mechanism(spec)
         where = "[controller]"
         outer = _outer_loop(spec.controller)
-        integral = _integral(spec.controller)
+        integral = remedies.integral_option(spec.controller)
         where = "[adaptation]"
-        adaptation = _adaptation(spec.adaptation)
+        adaptation = remedies.adaptation_option(spec.adaptation)
         where = "[trajectory]"
         trajectory, default_duration = _trajectory(spec.trajectory)
+        where = "[friction]"
+        friction = friction_spec(spec.friction, mechanism)
         where = "[simulation]"
-        scenario = _scenario(spec, name, mechanism, outer, trajectory, default_duration)
-        if integral is None and adaptation is None:
-            return scenario
-        where = "[adaptation]" if adaptation is not None else "[controller]"
-        scenario = dataclasses.replace(scenario, integral=integral, adaptation=adaptation)
-        scenario.controller()          # the estimator's bounds against the nominal mass
-        return scenario
+        return remedies.with_remedies(_scenario(spec, name, mechanism, outer, trajectory,
+                                                default_duration, friction), integral, adaptation)
     except ConfigError as error:
         raise ConfigError(f"{source}: {error}") from None
     except ClosedChainError as error:
@@ -160,26 +163,6 @@ def _outer_loop(table) -> OuterLoop:
     return OuterLoop(**options)
 
 
-def _integral(table):
-    """[controller] integral keys: an IntegralAction, or None (then its keys are refused)."""
-    if not table.integral:
-        if table.integral_pole is not None or table.anti_windup != "conditional":
-            raise ConfigError("[controller] integral_pole, anti_windup: expected integral = true")
-        return None
-    options = {"anti_windup": table.anti_windup}
-    if table.integral_pole is not None:
-        options["integral_pole"] = table.integral_pole
-    return IntegralAction(**options)
-
-
-def _adaptation(table):
-    """``[adaptation]`` as a MassAdaptation, or None without the table."""
-    if table is None:
-        return None
-    bounds = None if table.mass_bounds is None else tuple(table.mass_bounds)
-    return MassAdaptation(gain=table.gain, initial_mass=table.initial_mass, mass_bounds=bounds)
-
-
 def _trajectory(table):
     kind = table.kind
     if kind == "line":
@@ -200,7 +183,8 @@ def _trajectory(table):
     return path, duration
 
 
-def _scenario(spec, name, mechanism, outer, trajectory, default_duration) -> Scenario:
+def _scenario(spec, name, mechanism, outer, trajectory, default_duration,
+              friction=None) -> Scenario:
     sim, controller = spec.simulation, spec.controller
     duration = float(sim.duration if sim.duration is not None else default_duration)
     period = float(sim.control_period)
@@ -237,15 +221,32 @@ def _scenario(spec, name, mechanism, outer, trajectory, default_duration) -> Sce
                       else tuple(sim.torque_limit)),
         initial_torques=sim.initial_torques, rk4_substeps=sim.rk4_substeps, method=sim.integrator,
         limits=RunLimits(**spec.limits.model_dump()), input_delay=float(sim.input_delay),
-        gain_design=controller.gain_design)
+        sensor_noise=(None if sim.sensor_noise is None
+                      else SensorNoise(**sim.sensor_noise.model_dump())),
+        gain_design=controller.gain_design, friction=friction)
     if scenario.input_delay >= duration:
         raise ConfigError(f"[simulation] input_delay = {scenario.input_delay!r}: expected less "
                           f"than the duration {duration:g} s (no command would reach the plant)")
     try:
-        scenario.controller()        # outputs, counts, set-point sizes: the controller's checks
+        controller = scenario.controller()   # outputs, counts, set-point sizes: its checks
     except ClosedChainError as error:
         raise ConfigError(f"[controller] {error}") from None
-    return scenario
+    return _with_failure(spec, scenario, controller)
+
+
+def _with_failure(spec, scenario: Scenario, controller) -> Scenario:
+    """The scenario with its ``[actuator_failure]``, checked against the chain and the run."""
+    table = spec.actuator_failure
+    if table is None:
+        return scenario
+    try:
+        failure = ActuatorFailure(table.time, table.joint, table.mode, table.switch,
+                                  None if table.keep is None else tuple(table.keep))
+        failure.check(controller.system, scenario.duration)
+    except ClosedChainError as error:
+        raise ConfigError(str(error).replace("actuator_failure ", "[actuator_failure] ", 1)
+                          ) from None
+    return dataclasses.replace(scenario, actuator_failure=failure)
 
 
 # ----------------------------------------------------------------------- writing
@@ -316,9 +317,7 @@ def scenario_document(scenario: Scenario) -> dict:
                                          else list(scenario.self_motion_setpoint))}
     if loop.self_motion_poles is not None:
         optional["self_motion_poles"] = _poles_document(loop.self_motion_poles)
-    if scenario.integral is not None:
-        optional.update(integral=True, integral_pole=scenario.integral.integral_pole,
-                        anti_windup=scenario.integral.anti_windup)
+    optional.update(remedies.integral_document(scenario.integral))
     controller.update({k: v for k, v in optional.items() if v is not None})
     simulation = {"initial_position": list(scenario.initial_position),
                   "duration": scenario.duration, "control_period": scenario.control_period,
@@ -328,23 +327,20 @@ def scenario_document(scenario: Scenario) -> dict:
                   "initial_torques": scenario.initial_torques,
                   "rk4_substeps": scenario.rk4_substeps, "integrator": scenario.method,
                   "input_delay": scenario.input_delay}
+    if scenario.sensor_noise is not None:
+        simulation["sensor_noise"] = dataclasses.asdict(scenario.sensor_noise)
     if scenario.initial_self_motion:
         simulation["initial_self_motion"] = list(scenario.initial_self_motion)
+    failure = scenario.actuator_failure
     return {"name": scenario.name, **_mechanism_document(scenario.mechanism),
             "controller": controller, "trajectory": _trajectory_document(scenario.trajectory),
             "simulation": simulation, "limits": dataclasses.asdict(scenario.limits),
-            **_adaptation_document(scenario.adaptation)}
-
-
-def _adaptation_document(adaptation) -> dict:
-    if adaptation is None:
-        return {}
-    table = {"gain": adaptation.gain}
-    if adaptation.initial_mass is not None:
-        table["initial_mass"] = adaptation.initial_mass
-    if adaptation.mass_bounds is not None:
-        table["mass_bounds"] = list(adaptation.mass_bounds)
-    return {"adaptation": table}
+            **({"friction": friction_document(scenario.friction)} if scenario.friction else {}),
+            **({} if failure is None else {"actuator_failure": {
+                "time": failure.time, "joint": failure.joint, "mode": failure.mode.value,
+                "switch": failure.switch, **({} if failure.keep is None else {
+                    "keep": list(failure.keep)})}}),
+            **remedies.adaptation_document(scenario.adaptation)}
 
 
 def dump_scenario(scenario: Scenario) -> str:

@@ -118,7 +118,7 @@ class MassRemedies:
             time = result.time
             memory = result.controller_memory
 
-            def largest(values, after):
+            def largest(values, after, time=time):
                 window = values[time >= after - 1e-12]
                 return float(window.max()) if window.size else None
             rows.append({

@@ -197,6 +197,25 @@ class SimulationFile(Table):
     rk4_substeps: Annotated[StrictInt, Field(ge=1, le=MAX_SUBSTEPS)] = 4
     integrator: Literal["rk4", "solve_ivp"] = "rk4"
     input_delay: NonNegative = 0.0
+    sensor_noise: "SensorNoiseFile | None" = None
+
+
+class SensorNoiseFile(Table):
+    """``[simulation] sensor_noise``: noise on the measured joint angles and rates."""
+
+    angle_std: NonNegative = 0.0
+    rate_std: NonNegative = 0.0
+    seed: Annotated[StrictInt, Field(ge=0)] = 0
+
+
+class ActuatorFailureFile(Table):
+    """``[actuator_failure]``: one joint's actuator lost (closedchain.control.actuator_loss)."""
+
+    time: NonNegative
+    joint: str
+    mode: Literal["zero", "stuck"] = "zero"
+    switch: bool = True
+    keep: list[str] | None = None
 
 
 #: ``[limits]``: the fields and defaults of closedchain.simulation.limits.RunLimits, each
@@ -205,6 +224,21 @@ LimitsFile = create_model(
     "LimitsFile", __base__=Table, __doc__="The failure and tolerance criteria (RunLimits).",
     **{f.name: (NonNegative if f.name.endswith("_after_s") else Positive, f.default)
        for f in dataclasses.fields(RunLimits)})
+
+
+class ContactFile(Table):
+    grasp: str
+    normal: Pair
+    mu: Positive
+    crush_limit: Positive
+
+
+class FrictionFile(Table):
+    """Frictional point contacts, one per grasp (closedchain.analysis.friction)."""
+
+    setpoint: Literal["online", "constant"] = "online"
+    margin: NonNegative = 0.5
+    contact: Annotated[list[ContactFile], Field(min_length=1)]
 
 
 class ScenarioFile(Table):
@@ -217,12 +251,14 @@ class ScenarioFile(Table):
     trajectory: TrajectoryFile
     simulation: SimulationFile = SimulationFile()
     limits: LimitsFile = LimitsFile()
+    friction: FrictionFile | None = None
     adaptation: AdaptationFile | None = None
     sweep: dict | None = None
+    actuator_failure: ActuatorFailureFile | None = None
 
 
 _TABLES = {"arm", "grasp", "mechanism", "object", "controller", "trajectory", "simulation",
-           "limits", "adaptation", "sweep"}
+           "limits", "sweep", "friction", "actuator_failure", "adaptation"}
 
 
 def _is_tag(part) -> bool:
@@ -259,7 +295,9 @@ UNITS = {"mass": "kg", "object_mass": "kg", "nominal_mass": "kg", "inertia": "kg
          "initial_position": "m, rad", "base_angle": "rad", "angle": "rad",
          "start_angle": "rad", "end_angle": "rad", "force_setpoint": "N, N m",
          "tracking_tolerance_m": "m", "angle_tolerance_rad": "rad", "force_tolerance_N": "N",
-         "tracking_after_s": "s", "force_after_s": "s", "closure_limit_m": "m"}
+         "tracking_after_s": "s", "force_after_s": "s", "closure_limit_m": "m",
+         "mu": "-", "crush_limit": "N", "margin": "N", "normal": "object frame",
+         "time": "s"}
 
 
 def _unit(location) -> str:

@@ -190,6 +190,18 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
     if scenario.integral is not None or scenario.adaptation is not None:
         raise ConfigError(f"{source}: [controller] integral = true / [adaptation]: the sweep's "
                           "compiled step carries no controller state yet; expected neither")
+    if scenario.sensor_noise is not None:
+        raise ConfigError(f"{source}: [simulation] sensor_noise: a sweep draws its noise per "
+                          "run; expected it in the [sweep] table (sensor_noise = {angle_std, "
+                          "rate_std}) instead")
+    if scenario.friction is not None and scenario.friction.setpoint == "online":
+        raise ConfigError(f"{source}: [friction] setpoint = 'online': the sweep draws a "
+                          "constant force set-point per run and its compiled fold has no "
+                          "per-sample QP; expected 'constant' (or run simulate)")
+    if scenario.actuator_failure is not None:
+        raise ConfigError(f"{source}: [actuator_failure]: the sweep's compiled loop has no "
+                          "actuator failure; expected a file without it (run it with "
+                          "`closedchain simulate`)")
     if not isinstance(table, dict):
         raise ConfigError(f"{source}: [sweep] must be a table, got {table!r}")
     known = _SCALAR_KEYS + _PAIR_KEYS + ("sensor_noise",)

@@ -1,5 +1,6 @@
 """Controllers: the general linearization routine, the paper's feedback and outer loop."""
 
+from .. import _casadi_setup  # noqa: F401  (CasADi's numpy mode, chosen explicitly)
 from .adaptive import MassAdaptation
 from .augmented import AugmentedController, ControllerMemory
 from .compiled import CompiledController, CompiledLaw

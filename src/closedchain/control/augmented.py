@@ -37,10 +37,11 @@ class ControllerMemory:
 
     integral: (n_motion,) the integrators xi of the motion channels (m s, rad s; empty
     without integral action; None at the start, where the first sample sets the value at
-    which the law equals the paper's law, :mod:`.integral`). inverse_mass: the estimate phi_hat (1/kg) the next sample
-    uses (1 / nominal mass without adaptation). rate, acceleration, regressor: the
-    previous sample's y' (n_third,), predicted y'' (n_third,) and dy''/dphi (n_third,),
-    None before the first sample; inverse_mass_then: the phi_hat they were computed with.
+    which the law equals the paper's law, :mod:`.integral`). inverse_mass: the estimate
+    phi_hat (1/kg) the next sample uses (1 / nominal mass without adaptation). rate,
+    acceleration, regressor: the previous sample's y' (n_third,), predicted y''
+    (n_third,) and dy''/dphi (n_third,), None before the first sample; inverse_mass_then:
+    the phi_hat they were computed with.
     at_limit: (n_q,) bool, which torque states were at their limit at that sample
     (``saturated``: any of them).
     torque_limit: (n_q,) N m; control_period: s (the run's, given by the simulator).

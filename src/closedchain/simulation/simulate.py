@@ -75,6 +75,7 @@ def start_state(plant, controller, initial_pose, *, self_motion=(), initial_torq
 def simulate(plant, controller, *, initial_position, duration: float,
              control_period: float = 1e-3, initial_torques="equilibrium", self_motion=(),
              input_delay: float = 0.0, limits: RunLimits | None = None,
+             measurement_noise=None,
              progress: Callable[[int, int], None] | None = None) -> SimulationResult:
     """Run the closed loop from rest with the object at ``initial_position`` (its pose:
     2 values, or 3 for a rigid object; m, rad) for ``duration`` s.
@@ -83,7 +84,11 @@ def simulate(plant, controller, *, initial_position, duration: float,
     initial_torques: see :func:`start_torques`. self_motion: start angles (rad) of the
     self-motion joints. input_delay: s (>= 0) between computing a command and applying it.
     limits: the failure and tolerance criteria (:class:`~.limits.RunLimits`; default its
-    defaults). progress: optional callback ``progress(done, total)`` in control samples.
+    defaults). measurement_noise: (samples, 2 n_q) rad, rad/s, at least one row per control
+    sample (``duration / control_period + 1``), added to the measured joint angles and rates
+    the controller sees at each sample (:class:`~.noise.SensorNoise` draws one; the plant
+    stays noise-free). progress: optional callback ``progress(done, total)`` in control
+    samples.
     Bad arguments raise :class:`~closedchain.errors.ParameterError` before the run (as
     do an unreachable or singular start): a plant or controller without the protocol's
     methods (or the two swapped), a duration that is not a whole number of control
@@ -109,6 +114,14 @@ def simulate(plant, controller, *, initial_position, duration: float,
                              f"{duration:g} s (no command would reach the plant)")
     mechanism = plant.model
     n = mechanism.joint_count
+    if measurement_noise is not None:
+        measurement_noise = np.asarray(measurement_noise, dtype=float)
+        if (measurement_noise.ndim != 2 or measurement_noise.shape[0] < steps + 1
+                or measurement_noise.shape[1] != 2 * n
+                or not np.all(np.isfinite(measurement_noise))):
+            raise ParameterError(f"measurement_noise of shape {measurement_noise.shape}: "
+                                 f"expected finite values of shape ({steps + 1}, {2 * n}) "
+                                 "(a row per control sample: joint angles, then rates)")
     q0, pose0, tau = start_state(plant, controller, initial_position, self_motion=self_motion,
                                  initial_torques=initial_torques)
     controller.evaluate(0.0, np.concatenate([q0, np.zeros(n), tau]))   # a singular start raises
@@ -141,8 +154,12 @@ def simulate(plant, controller, *, initial_position, duration: float,
                 failure = Failure(Criterion.of_error(error), t)
                 break
             try:
-                output = (controller.evaluate(t, seen.controller_state) if memory is None else
-                          controller.evaluate(t, seen.controller_state, memory))  # errors name t
+                measured = seen.controller_state
+                if measurement_noise is not None:
+                    measured = measured.copy()
+                    measured[:2 * n] += measurement_noise[k]
+                output = (controller.evaluate(t, measured) if memory is None else
+                          controller.evaluate(t, measured, memory))   # its errors name t
             except ClosedChainError as error:
                 status, message, failure = RunStatus.FAILED, str(error), Failure(
                     Criterion.of_error(error), t)
@@ -150,10 +167,12 @@ def simulate(plant, controller, *, initial_position, duration: float,
             jet = output.reference.pose_jet(size)
             rate = output.u if output.u is not None else np.zeros(n)
             internal = internal_matrix(mechanism, definition, seen.pose) @ seen.wrenches
+            controlled = (np.ones(len(internal), bool) if output.force_controlled is None
+                          else np.asarray(output.force_controlled, bool))
             failure = limits.sample_failure(
                 mechanism, t, seen.theta, seen.closure_error,
                 float(tracking_error(seen.pose[0:2], jet[0][0:2])),
-                float(force_error(internal, output.force_desired)))
+                float(force_error(internal, output.force_desired, controlled)))
             if failure is not None:
                 status, message = RunStatus.FAILED, limits.message(failure)
                 break
@@ -164,7 +183,7 @@ def simulate(plant, controller, *, initial_position, duration: float,
                 ("torque_rate", rate), ("wrenches", seen.wrenches), ("internal", internal),
                 ("internal_desired", output.force_desired),
                 ("condition_number", output.condition_number),
-                ("closure_error", seen.closure_error),
+                ("closure_error", seen.closure_error), ("internal_controlled", controlled),
             ):
                 rows[key].append(value)
             if memory is not None:
@@ -220,18 +239,20 @@ def judge(result: SimulationResult, limits: RunLimits) -> SimulationResult:
 
 _FIELDS = ("time", "pose", "pose_desired", "pose_rate", "pose_rate_desired", "theta",
            "theta_dot", "torque", "torque_rate", "wrenches", "internal", "internal_desired",
-           "condition_number", "closure_error")
+           "condition_number", "closure_error", "internal_controlled")
 
 
 def _stack(values, key, n, size, layout):
     """Rows as an array; an empty run keeps its column count."""
+    kind = bool if key == "internal_controlled" else float
     if values:
-        return np.array(values, dtype=float)
+        return np.array(values, dtype=kind)
     width = {"time": None, "condition_number": None, "closure_error": None,
              "pose": size, "pose_desired": size, "pose_rate": size, "pose_rate_desired": size,
              "wrenches": len(layout.wrenches), "internal": len(layout.internal),
-             "internal_desired": len(layout.internal)}.get(key, n)
-    return np.zeros(0) if width is None else np.zeros((0, width))
+             "internal_desired": len(layout.internal),
+             "internal_controlled": len(layout.internal)}.get(key, n)
+    return np.zeros(0) if width is None else np.zeros((0, width), dtype=kind)
 
 
 def _apply(plant, data, command: tuple[str, np.ndarray], duration: float) -> None:
