@@ -21,9 +21,9 @@ import importlib as _importlib
 #: and the CLI's ``--help`` import no numerical code; ``closedchain.Mechanism`` or ``from
 #: closedchain import Mechanism`` imports its layer on first use.
 _HOMES = {
-    "control": ("CompiledController", "CompiledLaw", "ConstantForce", "ConstantSetpoint",
-                "ExtendedSystem", "LinearizingFeedback", "OuterLoop",
-                "TrajectoryForceController", "io_linearize"),
+    "control": ("AugmentedController", "CompiledController", "CompiledLaw", "ConstantForce",
+                "ConstantSetpoint", "ExtendedSystem", "IntegralAction", "LinearizingFeedback",
+                "MassAdaptation", "OuterLoop", "TrajectoryForceController", "io_linearize"),
     "errors": ("ClosedChainError", "ConfigError", "Interrupted", "ParameterError", "ShapeError",
                "SingularConfigurationError", "UnreachableError"),
     "model": ("Arm", "FiveBar", "Grasp", "GraspKind", "Link", "Mechanism", "PointObject",
@@ -49,6 +49,7 @@ def __dir__():
 
 
 __all__ = [
+    "AugmentedController", "IntegralAction", "MassAdaptation",
     "Arm", "CallableTrajectory", "Circle", "ClosedChainError", "CompiledClosedLoop",
     "CompiledController", "CompiledLaw", "ConfigError", "ConstantForce", "ConstantSetpoint",
     "ExtendedSystem", "FigureEight", "FiveBar", "Grasp", "GraspKind", "Hold", "Interrupted", "Line",

@@ -17,7 +17,9 @@ Tables and keys (SI units: m, kg, s, rad, N, N m; every key optional unless mark
                  force_setpoint = [...] (one per internal coordinate),
                  internal_forces = "paper" | "virtual_linkage", motion = "object" | "arm",
                  self_motion_setpoint = [...], gain_design = "continuous" | "sampled" (the
-                 outer loop re-designed for the control period and input delay)
+                 outer loop re-designed for the control period and input delay), integral,
+                 integral_pole, anti_windup (see .remedy_options)
+    [adaptation] the object-mass estimator: gain, initial_mass, mass_bounds (.remedy_options)
     [trajectory] kind* = "line" (start*, end*, duration*, profile) | "circle" (center*,
                  radius*, period*, start_angle, direction) | "figure_eight" (center*,
                  half_width*, half_height*, period*) | "hold" (point*, duration);
@@ -68,6 +70,7 @@ from ..model.mechanism import (Arm, Grasp, GraspKind, Link, Mechanism, PointObje
 from ..simulation import RunLimits, SensorNoise
 from ..trajectories import Circle, FigureEight, Hold, Line, Turning
 from .friction import friction_document, friction_spec
+from . import remedy_options as remedies
 from .schema import MAGNITUDE, MAX_SUBSTEPS, ScenarioFile, first_error, is_number
 from .scenario import Scenario
 
@@ -89,12 +92,16 @@ def parse_scenario(document: dict, *, source: str = "<config>") -> Scenario:
         mechanism = _mechanism(spec)
         where = "[controller]"
         outer = _outer_loop(spec.controller)
+        integral = remedies.integral_option(spec.controller)
+        where = "[adaptation]"
+        adaptation = remedies.adaptation_option(spec.adaptation)
         where = "[trajectory]"
         trajectory, default_duration = _trajectory(spec.trajectory)
         where = "[friction]"
         friction = friction_spec(spec.friction, mechanism)
         where = "[simulation]"
-        return _scenario(spec, name, mechanism, outer, trajectory, default_duration, friction)
+        return remedies.with_remedies(_scenario(spec, name, mechanism, outer, trajectory,
+                                                default_duration, friction), integral, adaptation)
     except ConfigError as error:
         raise ConfigError(f"{source}: {error}") from None
     except ClosedChainError as error:
@@ -310,6 +317,7 @@ def scenario_document(scenario: Scenario) -> dict:
                                          else list(scenario.self_motion_setpoint))}
     if loop.self_motion_poles is not None:
         optional["self_motion_poles"] = _poles_document(loop.self_motion_poles)
+    optional.update(remedies.integral_document(scenario.integral))
     controller.update({k: v for k, v in optional.items() if v is not None})
     simulation = {"initial_position": list(scenario.initial_position),
                   "duration": scenario.duration, "control_period": scenario.control_period,
@@ -331,7 +339,8 @@ def scenario_document(scenario: Scenario) -> dict:
             **({} if failure is None else {"actuator_failure": {
                 "time": failure.time, "joint": failure.joint, "mode": failure.mode.value,
                 "switch": failure.switch, **({} if failure.keep is None else {
-                    "keep": list(failure.keep)})}})}
+                    "keep": list(failure.keep)})}}),
+            **remedies.adaptation_document(scenario.adaptation)}
 
 
 def dump_scenario(scenario: Scenario) -> str:

@@ -18,6 +18,9 @@ from typing import Callable
 
 from .._checks import instance_of, sample_count
 from ..control import ConstantForce, OuterLoop, TrajectoryForceController
+from ..control.adaptive import MassAdaptation
+from ..control.augmented import AugmentedController
+from ..control.integral import IntegralAction
 from ..control.actuator_loss import ActuatorFailure
 from ..control.sampled import sampled_outer_loop
 from ..errors import ParameterError
@@ -62,6 +65,9 @@ class Scenario:
     period. method: "rk4" or "solve_ivp". limits: when a run has failed or missed its
     tolerances (:class:`~closedchain.simulation.limits.RunLimits`). input_delay: s between
     a sample and its command reaching the plant. gain_design: see :data:`GAIN_DESIGNS`.
+    integral: an :class:`~closedchain.control.integral.IntegralAction` or None;
+    adaptation: a :class:`~closedchain.control.adaptive.MassAdaptation` or None (either
+    makes the controller an :class:`~closedchain.control.augmented.AugmentedController`).
     actuator_failure: an :class:`~closedchain.control.actuator_loss.ActuatorFailure` (one
     joint's torque lost at a time; None: none), applied by the plant and known to the
     controller (:mod:`.actuator_loss`). sensor_noise: a
@@ -91,6 +97,8 @@ class Scenario:
     limits: RunLimits = field(default_factory=RunLimits)
     input_delay: float = 0.0
     gain_design: str = "continuous"
+    integral: IntegralAction | None = None
+    adaptation: MassAdaptation | None = None
     friction: FrictionSpec | None = None
     actuator_failure: ActuatorFailure | None = None
     sensor_noise: SensorNoise | None = None
@@ -102,6 +110,12 @@ class Scenario:
         if self.gain_design not in GAIN_DESIGNS:
             raise ParameterError(f"gain_design = {self.gain_design!r}: expected one of "
                                  f"{', '.join(map(repr, GAIN_DESIGNS))}")
+        if self.integral is not None and not isinstance(self.integral, IntegralAction):
+            raise ParameterError(f"integral = {self.integral!r}: expected an IntegralAction or "
+                                 "None")
+        if self.adaptation is not None and not isinstance(self.adaptation, MassAdaptation):
+            raise ParameterError(f"adaptation = {self.adaptation!r}: expected a MassAdaptation "
+                                 "or None")
         if self.actuator_failure is not None:
             instance_of(self.actuator_failure, ActuatorFailure, "actuator_failure")
         if self.sensor_noise is not None:
@@ -156,10 +170,13 @@ class Scenario:
             model = self.controller_model()
             force = self.friction.setpoint_for(model, self.trajectory, self.internal_forces or
                                                _default_internal(model))
-        return TrajectoryForceController(
-            self.controller_model(), self.trajectory, outer_loop=self.designed_outer_loop(),
-            force_setpoint=force, self_motion_setpoint=setpoint,
-            motion=self.motion, internal_forces=self.internal_forces)
+        options = dict(outer_loop=self.designed_outer_loop(), force_setpoint=force,
+                       self_motion_setpoint=setpoint, motion=self.motion,
+                       internal_forces=self.internal_forces)
+        if self.integral is None and self.adaptation is None:
+            return TrajectoryForceController(self.controller_model(), self.trajectory, **options)
+        return AugmentedController(self.controller_model(), self.trajectory, **options,
+                                   integral=self.integral, adaptation=self.adaptation)
 
     def build(self, *, plant: str = "reduced",
               link_mass: float = 1e-3) -> tuple[Plant, TrajectoryForceController]:

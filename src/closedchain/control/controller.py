@@ -46,6 +46,8 @@ class ControlOutput:
     outputs_desired (4, n_third): y_d and its three derivatives. force_controlled (n_int,)
     bool: the internal coordinates the law controls at this sample (None: all of them; an
     actuator lost, :mod:`.actuator_loss`, gives one up), the ones the force error counts.
+    memory: a controller with a state (:class:`~.augmented.AugmentedController`) returns
+    the next sample's here.
     """
 
     reference: TrajectorySample
@@ -57,6 +59,7 @@ class ControlOutput:
     z: np.ndarray | None = None
     outputs_desired: np.ndarray | None = None
     force_controlled: np.ndarray | None = None
+    memory: object | None = None
 
     def __post_init__(self):
         if (self.u is None) == (self.torque is None):

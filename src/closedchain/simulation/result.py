@@ -101,7 +101,9 @@ class SimulationResult:
     :attr:`force_error` counts.
     ``status`` is a :class:`RunStatus`, ``failure`` the :class:`~.limits.Failure` behind it
     (None for a success); unless it is SUCCESS ``message`` says why and the arrays
-    stop at the last good sample.
+    stop at the last good sample. controller_memory: per sample, the controller's memory
+    after that sample's update (:class:`~closedchain.control.augmented.ControllerMemory`; empty for a
+    controller without one).
     """
 
     time: np.ndarray
@@ -126,6 +128,7 @@ class SimulationResult:
     message: str = ""
     failure: object = None
     internal_controlled: np.ndarray | None = None
+    controller_memory: tuple = ()
 
     @property
     def success(self) -> bool:

@@ -1,0 +1,75 @@
+"""Scenario-file options of the mass-error remedies (issue 11, part 1), both ways (for
+:mod:`.config`):
+
+    [controller] integral = true | false (integral action on the motion channels),
+                 integral_pole (1/s, negative; default -30), anti_windup = "conditional" |
+                 "bumpless" | "none" (closedchain.control.integral)
+    [adaptation] the object-mass estimator, present = on (closedchain.control.adaptive):
+                 gain (in (0, 2), default 0.5), initial_mass (kg; default the nominal),
+                 mass_bounds = [min, max] (kg; default 0.01 and 100 times the initial)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from ..control.adaptive import MassAdaptation
+from ..control.integral import IntegralAction
+from ..errors import ClosedChainError, ConfigError
+
+__all__ = ["adaptation_document", "adaptation_option", "integral_document", "integral_option",
+           "with_remedies"]
+
+
+def with_remedies(scenario, integral: IntegralAction | None, adaptation: MassAdaptation | None):
+    """``scenario`` with the remedies; the controller built once to check them (the
+    estimator's bounds against the nominal mass), errors as one ConfigError line."""
+    if integral is None and adaptation is None:
+        return scenario
+    scenario = dataclasses.replace(scenario, integral=integral, adaptation=adaptation)
+    try:
+        scenario.controller()
+    except ClosedChainError as error:
+        where = "[adaptation]" if adaptation is not None else "[controller]"
+        raise ConfigError(f"{where} {error}") from None
+    return scenario
+
+
+def integral_option(table) -> IntegralAction | None:
+    """[controller] integral keys: an IntegralAction, or None (then its keys are refused)."""
+    if not table.integral:
+        if table.integral_pole is not None or table.anti_windup != "conditional":
+            raise ConfigError("[controller] integral_pole, anti_windup: expected integral = true")
+        return None
+    options = {"anti_windup": table.anti_windup}
+    if table.integral_pole is not None:
+        options["integral_pole"] = table.integral_pole
+    return IntegralAction(**options)
+
+
+def adaptation_option(table) -> MassAdaptation | None:
+    """``[adaptation]`` as a MassAdaptation, or None without the table."""
+    if table is None:
+        return None
+    bounds = None if table.mass_bounds is None else tuple(table.mass_bounds)
+    return MassAdaptation(gain=table.gain, initial_mass=table.initial_mass, mass_bounds=bounds)
+
+
+def integral_document(integral: IntegralAction | None) -> dict:
+    """The [controller] keys of ``integral`` (none for None)."""
+    if integral is None:
+        return {}
+    return {"integral": True, "integral_pole": integral.integral_pole,
+            "anti_windup": integral.anti_windup}
+
+
+def adaptation_document(adaptation: MassAdaptation | None) -> dict:
+    """``{"adaptation": table}`` of ``adaptation`` (empty for None)."""
+    if adaptation is None:
+        return {}
+    table = {"gain": adaptation.gain}
+    if adaptation.initial_mass is not None:
+        table["initial_mass"] = adaptation.initial_mass
+    if adaptation.mass_bounds is not None:
+        table["mass_bounds"] = list(adaptation.mass_bounds)
+    return {"adaptation": table}
