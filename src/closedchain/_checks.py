@@ -140,3 +140,14 @@ def mass_scale_note(phi_at, mass: float, limit: float, name: str = "object_mass"
         return None
     return (f"{name} = {mass:g} kg makes Phi = [A; D] ill-conditioned (A scales as 1/m, D "
             f"does not; here cond(Phi) would be {cond:.3g} with a {balanced:.3g} kg object)")
+
+
+def rotation_matrix(value, name: str) -> tuple:
+    """``value`` as a rotation matrix (a tuple of 3 rows), raising :class:`ParameterError`
+    naming ``name`` unless a finite (3, 3) orthonormal matrix of determinant +1 (1e-9)."""
+    array = np.asarray(value, dtype=float) if not isinstance(value, (str, bytes)) else None
+    if array is None or array.shape != (3, 3) or not np.all(np.isfinite(array)) or \
+            not np.allclose(array.T @ array, np.eye(3), atol=1e-9) or np.linalg.det(array) <= 0:
+        raise ParameterError(f"{name} = {np.asarray(value).tolist()!r}: expected a rotation "
+                             "matrix (3, 3): orthonormal, determinant +1")
+    return tuple(map(tuple, array.tolist()))

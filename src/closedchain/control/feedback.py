@@ -40,9 +40,10 @@ class NormalLayout:
 
 @dataclass(frozen=True)
 class LinearizingFeedback:
-    """Decoupling matrix and linearizing feedback of an :class:`ExtendedSystem` (the
-    controller's nominal model). Call :meth:`evaluate`, :meth:`alpha`, :meth:`beta`,
-    :meth:`control` with a numeric state x (3 n_q,) = [q, q_dot, tau] (rad, rad/s, N m).
+    """Decoupling matrix and linearizing feedback of an :class:`ExtendedSystem` or an
+    :class:`~.outputs3d.ExtendedSystem3D` (the controller's nominal model). Call
+    :meth:`evaluate`, :meth:`alpha`, :meth:`beta`, :meth:`control` with a numeric state
+    x (3 n_q,) = [q, q_dot, tau] (rad, rad/s, N m).
 
     Raises :class:`ParameterError` at construction if an output's derived relative degree
     is not the one its kind needs (3 for motion and self-motion, 1 for internal forces).
@@ -54,8 +55,9 @@ class LinearizingFeedback:
     _evaluate: FastFunction = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        system = self.system if isinstance(self.system, ExtendedSystem) else ExtendedSystem(
-            self.system)
+        from .outputs3d import ExtendedSystem3D
+        system = self.system if isinstance(self.system, (ExtendedSystem, ExtendedSystem3D)) \
+            else ExtendedSystem(self.system)
         object.__setattr__(self, "system", system)
         x = ca.SX.sym("x", system.layout.size)
         derived = io_linearize(*system.dynamics(x), x)

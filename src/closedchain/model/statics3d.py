@@ -1,0 +1,47 @@
+"""Static torques of a 3-D chain at rest: the load shared by the grasps plus a chosen
+internal wrench (the start of a closed-loop run).
+
+At rest (q_dot = 0, no accelerations) the object's Newton-Euler equations
+(:mod:`.dynamics3d`) read ``G w = (-m g, 0)`` (the grasps carry the weight, no moment
+about the centre of mass), and the internal coordinates are chosen: ``E w = t_d``
+(:mod:`.internal3d`). ``[G; E]`` is invertible, so
+
+    w = [G; E]^-1 ((-m g, 0), t_d),     tau_i = h_i(q_i, 0) + J_i^T w_i
+
+(each arm's Lagrange equation ``M_i q_i'' + h_i = tau_i - J_i^T w_i`` at rest; h_i is then
+gravity alone).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._checks import as_vector
+from .closure3d import object_state_3d
+from .internal3d import grasp_matrix_3d, internal_matrix_3d
+from .mechanism3d import Mechanism3D
+from .urdf import bias_forces, tip_jacobian
+
+__all__ = ["static_torques_3d"]
+
+
+def static_torques_3d(mechanism: Mechanism3D, q, internal=None) -> np.ndarray:
+    """Joint torques tau (n,) N m holding the object at rest at joints q (n,) (a
+    closure-consistent configuration) with internal coordinates ``internal`` (n_c - 6,)
+    (N, N m; default zero). Numpy only."""
+    q = as_vector(q, mechanism.joint_count, "q")
+    t_d = np.zeros(mechanism.internal_count) if internal is None else as_vector(
+        internal, mechanism.internal_count, "internal")
+    rotation = np.asarray(object_state_3d(mechanism, q).rotation, float)
+    stacked = np.vstack([grasp_matrix_3d(mechanism, rotation),
+                         internal_matrix_3d(mechanism, rotation)])
+    load = np.concatenate([-mechanism.object.mass * np.asarray(mechanism.gravity), np.zeros(3)])
+    wrenches = np.linalg.solve(stacked, np.concatenate([load, t_d]))
+    tau = []
+    for arm, grasp, rows in zip(mechanism.arms, mechanism.grasps,
+                                mechanism.constraint_slices()):
+        q_i = q[mechanism.joint_slice(arm.name)]
+        c = grasp.kind.constraints
+        tau.append(bias_forces(arm, q_i, np.zeros(arm.n_joints), gravity=mechanism.gravity)
+                   + tip_jacobian(arm, q_i)[:c].T @ wrenches[rows])
+    return np.concatenate(tau)
