@@ -134,11 +134,11 @@ class TrajectoryForceController3D:
             raise ParameterError(f"self_motion_setpoint: expected {len(joints)} angles for "
                                  f"{', '.join(joints)}")
         object.__setattr__(self, "self_motion_setpoint", motion)
+        check_chart_path(self.trajectory, system.reference_rotation, 0.0)
         object.__setattr__(self, "system", system)
         object.__setattr__(self, "linearization", LinearizingFeedback(system))
         object.__setattr__(self, "gains", self.outer_loop.channel_gains(
             6, len(names), len(joints)))
-        check_chart_path(self.trajectory, system.reference_rotation, 0.0)
 
     @property
     def state_size(self) -> int:
