@@ -27,6 +27,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_friction.py
 	$(PY) benchmarks/bench_urdf.py
 	$(PY) benchmarks/bench_closed3d.py
+	$(PY) benchmarks/bench_control3d.py
 
 clean:
 	rm -rf $(VENV) results
