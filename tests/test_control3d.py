@@ -24,6 +24,8 @@ controller is built per module (the linearization's graph takes seconds).
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.linalg import expm
@@ -33,10 +35,12 @@ import _closed3d_states as cs
 from closedchain.control.controller3d import (TrajectoryForceController3D, chart_jet_function,
                                               check_chart_path, rotation_jet)
 from closedchain.control.outputs3d import ExtendedSystem3D, chart_angle, gibbs_chart
-from closedchain.errors import ParameterError, SingularConfigurationError
-from closedchain.model import constrained_dynamics_3d, internal_matrix_3d, object_state_3d
+from closedchain.errors import ParameterError, SingularConfigurationError, UnreachableError
+from closedchain.model import (closure_errors_3d, constrained_dynamics_3d, internal_matrix_3d,
+                               object_state_3d)
+from closedchain.model.assembly3d import assemble_3d
 from closedchain.model.statics3d import static_torques_3d
-from closedchain.simulation.plant3d import ReducedPlant3D, simulate_3d
+from closedchain.simulation.plant3d import ReducedPlant3D, SimulationResult3D, simulate_3d
 from closedchain.trajectories3d import Hold3D, LineTurn3D, PoseSample3D, axis_rotation
 
 H = 5e-4                              # s, control period of the closed-loop run
@@ -50,14 +54,7 @@ MECH = cs.pair("ur5", "ur5")
 
 def configuration(position, rotation):
     """Joints (12,) holding the object frame at (position, rotation), by each arm's IK."""
-    qs = []
-    for arm, grasp in zip(MECH.arms, MECH.grasps):
-        q, error = cs.solve_ik(cs._ik_function(arm, True), cs.SEEDS["ur5"],
-                               position + rotation @ np.array(grasp.position),
-                               rotation @ grasp.rotation)
-        assert error < 1e-12
-        qs.append(q)
-    return np.concatenate(qs)
+    return assemble_3d(MECH, position, rotation, [cs.SEEDS["ur5"]] * 2)
 
 
 Q0 = configuration(cs.NOMINAL, np.eye(3))
@@ -90,6 +87,19 @@ def run(controller):
 
 
 # ---------------------------------------------------------------- pieces
+def test_assembly_reaches_the_pose_and_refuses_an_unreachable_one():
+    """assemble_3d: the chart gives back the chosen object pose, every closure error is 0;
+    a pose 2 m away is one UnreachableError line naming the arm."""
+    rotation = Rotation.from_rotvec([0.05, -0.1, 0.2]).as_matrix()
+    q = configuration(cs.NOMINAL + [0.02, -0.01, 0.03], rotation)
+    state = object_state_3d(MECH, q)
+    np.testing.assert_allclose(state.position, cs.NOMINAL + [0.02, -0.01, 0.03], atol=1e-12)
+    np.testing.assert_allclose(state.rotation, rotation, atol=1e-12)
+    assert np.abs(closure_errors_3d(MECH, q)).max() < 1e-12
+    with pytest.raises(UnreachableError, match="arm 'left': its grasp frame at .* not reached"):
+        configuration(cs.NOMINAL + [0.0, 0.0, 2.0], np.eye(3))
+
+
 def test_static_torques_hold_the_object_at_rest():
     """At the static torques the dynamics give zero accelerations and E w = t_d."""
     motion = constrained_dynamics_3d(MECH, Q0, np.zeros(12), static_torques_3d(
@@ -263,6 +273,17 @@ def test_pose_errors_follow_the_design(controller, run):
             misfit = np.abs(sim - design).max(axis=0) / np.abs(design).max(axis=0)
             assert np.all(misfit <= tolerance), (sampled, misfit)
     assert run.closure_error.max() < 1e-9
+
+
+def test_result_arrays_have_their_documented_shapes(run):
+    from test_documented_shapes import documented_shapes
+    shapes = documented_shapes(SimulationResult3D.__doc__)
+    sizes = {"k": len(run.time), "n": 12, "n_self": 0, "n_int": 6, "n_c": 12}
+    for item in dataclasses.fields(SimulationResult3D):
+        value = getattr(run, item.name)
+        if isinstance(value, np.ndarray):
+            expected = tuple(int(s) if s.isdigit() else sizes[s] for s in shapes[item.name])
+            assert value.shape == expected, (item.name, value.shape, expected)
 
 
 def test_internal_errors_shrink_by_one_minus_kF_h(controller, run):

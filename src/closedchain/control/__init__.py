@@ -9,12 +9,16 @@ from .feedback import LinearizingFeedback
 from .lie import IOLinearization, io_linearize, lie_derivative
 from .outer_loop import OuterLoop, triple_integrator_gains
 from .outputs import Channel, ChannelKind, ExtendedSystem, StateLayout, as_mechanism
+from .outputs3d import ExtendedSystem3D
+from .controller3d import TrajectoryForceController3D
 from .reference import ChannelReference, ConstantSetpoint, ReferenceGenerator
 
 __all__ = [
     "Channel", "ChannelKind", "ChannelReference", "CompiledController", "CompiledLaw",
     "ConstantForce", "ConstantSetpoint", "ControlOutput", "Controller", "ExtendedSystem",
+    "ExtendedSystem3D",
     "IOLinearization", "LinearizingFeedback", "OuterLoop", "ReferenceGenerator", "StateLayout",
-    "TrajectoryForceController", "as_mechanism", "condition_number", "io_linearize",
+    "TrajectoryForceController", "TrajectoryForceController3D", "as_mechanism",
+    "condition_number", "io_linearize",
     "lie_derivative", "triple_integrator_gains",
 ]

@@ -29,12 +29,15 @@ from .closure3d import ObjectState3D, closure_errors_3d, closure_rate_errors_3d,
 from .dynamics3d import ChainMotion3D, constrained_dynamics_3d
 from .internal3d import (grasp_matrix_3d, internal_basis_3d, internal_matrix_3d,
                          internal_names_3d)
+from .assembly3d import assemble_3d
+from .statics3d import static_torques_3d
 
 __all__ = ["Arm", "ChainMotion3D", "Chart", "FiveBar", "Grasp", "Grasp3D", "GraspKind",
            "GraspKind3D", "InternalForces", "JointRef", "Link", "Mechanism", "Mechanism3D",
            "ObjectState3D", "PointObject", "RigidBody", "RigidObject", "TwoLinkArm", "UrdfArm",
-           "as_mechanism", "assemble", "chain_dynamics", "closure_errors_3d",
+           "as_mechanism", "assemble", "assemble_3d", "chain_dynamics", "closure_errors_3d",
            "closure_rate_errors_3d", "constrained_dynamics", "constrained_dynamics_3d",
            "example_robot_urdf", "grasp_matrix", "grasp_matrix_3d", "internal_basis_3d",
            "internal_matrix", "internal_matrix_3d", "internal_names", "internal_names_3d",
-           "object_state_3d", "panda_arm", "static_torques", "ur5_arm"]
+           "object_state_3d", "panda_arm", "static_torques", "static_torques_3d",
+           "ur5_arm"]

@@ -163,8 +163,9 @@ class SimulationResult3D:
     theta, theta_dot, torque, torque_rate (k, n); com, com_desired, com_rate,
     com_rate_desired (k, 3); rotation, rotation_desired (k, 3, 3); angular_velocity (k,
     3); chart, chart_desired (k, 3): the controller's Gibbs chart of each; self_motion,
-    self_motion_desired (k, n_self); internal, internal_desired (k, n_c - 6) t = E w;
-    wrenches (k, n_c); closure_error (k,); condition_number (k,); control_period s."""
+    self_motion_desired (k, n_self); internal, internal_desired (k, n_int) t = E w with
+    n_int = n_c - 6; wrenches (k, n_c); closure_error (k,); condition_number (k,);
+    control_period s."""
 
     time: np.ndarray
     theta: np.ndarray
