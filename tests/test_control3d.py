@@ -325,6 +325,14 @@ def test_bad_output_sets_and_chart_singularity_are_one_line():
         ExtendedSystem3D(MECH, ("left.wrist_3_joint",))
     with pytest.raises(ParameterError, match="expected distinct joints"):
         ExtendedSystem3D(MECH, ("left.nothing",))
+    # two Pandas: both self-motion outputs on the left arm (1 redundant degree of freedom
+    # there, 1 left uncontrolled on the right) make Phi singular at every state
+    pandas = cs.pair("panda", "panda")
+    with pytest.raises(ParameterError, match=r"rank-deficient output set \(per arm, outputs "
+                                             r"for redundant degrees of freedom: left: 2 for 1, "
+                                             r"right: 0 for 1\)"):
+        ExtendedSystem3D(pandas, ("left.panda_joint6", "left.panda_joint7"))
+    assert len(ExtendedSystem3D(pandas, ("left.panda_joint6", "right.panda_joint7")).channels) == 14
     half_turn = LineTurn3D(COM0, COM0, 1.0, (0.0, 0.0, 1.0), np.radians(170.0))
     with pytest.raises(ParameterError) as info:
         check_chart_path(half_turn, np.eye(3), 1.0)

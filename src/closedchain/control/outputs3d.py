@@ -24,7 +24,8 @@ this order (n in all: 6 + (n_c - 6) + (n - n_c)):
   :func:`closedchain.model.internal3d.internal_matrix_3d`, named by
   :func:`~closedchain.model.internal3d.internal_names_3d`;
 * the self-motion joints (third order, rad): one chosen joint per redundant degree of
-  freedom (``n - n_c`` of them), e.g. each Panda's ``panda_joint7``.
+  freedom (``n_i - c_i`` of each arm, ``n - n_c`` in all), e.g. each Panda's
+  ``panda_joint7``; another count on an arm is a rank-deficient output set (refused).
 
 Relative degrees are derived by :func:`.lie.io_linearize`, never assumed.
 """
@@ -72,7 +73,8 @@ class ExtendedSystem3D:
 
     mechanism: the controller's :class:`Mechanism3D` (nominal masses). self_motion: the
     joint names (``arm.joint``, :attr:`Mechanism3D.joint_names`) of the self-motion
-    outputs, exactly ``n - n_c`` of them (none for two UR5s). orientation_reference:
+    outputs, exactly ``n_i - c_i`` of each arm (its self-motion once the object is fixed;
+    none for two UR5s, one per Panda). orientation_reference:
     R_ref (3, 3) of the chart (default the identity).
     """
 
@@ -97,6 +99,15 @@ class ExtendedSystem3D:
                 f"self_motion = {list(joints)}: expected {mech.self_motion_count} joints "
                 f"(n - n_c = {mech.joint_count} - {mech.constraint_count}: one per redundant "
                 "degree of freedom)")
+        per_arm = [(arm.name, arm.n_joints - grasp.kind.constraints,
+                    sum(j.split(".", 1)[0] == arm.name for j in joints))
+                   for arm, grasp in zip(mech.arms, mech.grasps)]
+        if any(free != chosen for _, free, chosen in per_arm):
+            counts = ", ".join(f"{name}: {chosen} for {free}" for name, free, chosen in per_arm)
+            raise ParameterError(
+                f"self_motion = {list(joints)}: a rank-deficient output set (per arm, outputs "
+                f"for redundant degrees of freedom: {counts}); expected n_i - c_i joints of "
+                "each arm (its self-motion once the object is fixed)")
         object.__setattr__(self, "self_motion", joints)
         object.__setattr__(self, "orientation_reference", rotation_matrix(
             self.orientation_reference, "orientation_reference"))
