@@ -62,11 +62,13 @@ def law_expressions(controller, x: ca.SX, reference: ca.SX) -> dict:
 
 
 def law_key(controller):
-    """What the law's graph depends on (the controller's model, outputs and outer loop; not
+    """What the law's graph depends on (the controller's kind, model, outputs and outer loop:
+    planar motion and internal definition, 3-D self-motion joints and chart reference; not
     its task, which enters through the reference input), or None if that is not hashable.
     Controllers of equal keys have the same law: built once per process."""
-    key = (controller.model, controller.motion, controller.internal_forces,
-           controller.outer_loop)
+    key = (type(controller).__name__, controller.model, controller.outer_loop,
+           *(getattr(controller, name, None) for name in (
+               "motion", "internal_forces", "self_motion", "orientation_reference")))
     try:
         hash(key)
     except TypeError:
