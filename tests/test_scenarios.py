@@ -173,3 +173,15 @@ def test_every_trajectory_kind_round_trips(trajectory):
     again = parse_scenario(tomllib.loads(dump_scenario(scenario)))
     assert again.trajectory == scenario.trajectory
     assert again == scenario
+
+
+def test_the_checks_are_still_importable_from_the_scenario_module():
+    """The pre-run checks moved to analysis.path_checks; user code importing them from
+    analysis.scenario (as the bring-your-own-mechanism tutorial does) keeps working."""
+    import closedchain.analysis.path_checks as path_checks
+    import closedchain.analysis.scenario as scenario_module
+    for name in ("check_scenario", "check_path", "check_start", "check_start_torques",
+                 "check_joint_limits"):
+        assert getattr(scenario_module, name) is getattr(path_checks, name)
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        scenario_module.nope  # noqa: B018

@@ -35,6 +35,18 @@ from .metrics import run_metrics
 
 __all__ = ["CONTROLLER_LINKS", "GAIN_DESIGNS", "Scenario", "ScenarioRun", "run_scenario"]
 
+#: The pre-run checks live in :mod:`.path_checks` (which imports this module); they are
+#: still importable from here, loaded on first use (PEP 562).
+_CHECKS = ("check_joint_limits", "check_path", "check_scenario", "check_start",
+           "check_start_torques")
+
+
+def __getattr__(name: str):
+    if name in _CHECKS:
+        from . import path_checks
+        return getattr(path_checks, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 #: How the controller's model treats the links: "plant" - as the plant's description has
 #: them; "massless" - the paper's massless-link approximation.
 CONTROLLER_LINKS = ("plant", "massless")
