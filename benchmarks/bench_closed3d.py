@@ -18,7 +18,6 @@ settings made once; no proximal regularisation) on the one tree of
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -29,7 +28,7 @@ ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT.parent / "tests"))
 
-from common import machine_info, print_table, time_call, write_json  # noqa: E402
+from common import finish, machine_info, print_table, time_call  # noqa: E402
 
 from closedchain.control.compiled import build_library, operation_count, optimize  # noqa: E402
 from closedchain.model import constrained_dynamics_3d  # noqa: E402
@@ -108,11 +107,7 @@ def main() -> None:
     print_table("constrained dynamics of the 3-D chain: thread CPU medians per evaluation",
                 ("chain", "SX instr", "ops (rewritten)", "C bytes", "compile s", "C loop us",
                  "from Python us", "pinocchio us", "C loop / pinocchio"), table)
-    info["load_average_after"] = list(os.getloadavg())
-    print(f"\nload average {info['load_average'][0]:.1f} -> {info['load_average_after'][0]:.1f}")
-    if args.out is not None:
-        write_json(args.out, {"info": info, "results": results})
-        print(f"wrote {args.out}")
+    finish(info, results, args.out)
 
 
 if __name__ == "__main__":

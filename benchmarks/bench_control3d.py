@@ -20,7 +20,6 @@ Python).
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 import time
 from pathlib import Path
@@ -32,7 +31,7 @@ ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT.parent / "tests"))
 
-from common import machine_info, print_table, time_call, write_json  # noqa: E402
+from common import finish, machine_info, print_table, time_call  # noqa: E402
 
 from closedchain.control.compiled import build_library, operation_count, optimize  # noqa: E402
 from closedchain.control.lie import io_linearize  # noqa: E402
@@ -122,11 +121,7 @@ def main() -> None:
                 ("chain", "rel. degrees", "f,g,h s", "Lie s", "Function s", "law SX instr",
                  "law ops", "dynamics ops", "ratio", "law VM us", "dynamics VM us",
                  "compile s", "law C us"), table)
-    info["load_average_after"] = list(os.getloadavg())
-    print(f"\nload average {info['load_average'][0]:.1f} -> {info['load_average_after'][0]:.1f}")
-    if args.out is not None:
-        write_json(args.out, {"info": info, "results": results})
-        print(f"wrote {args.out}")
+    finish(info, results, args.out)
 
 
 if __name__ == "__main__":

@@ -26,7 +26,6 @@ floating-base functions). A library that is missing is reported, not fatal.
 from __future__ import annotations
 
 import argparse
-import os
 import sys
 from pathlib import Path
 
@@ -37,7 +36,7 @@ ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT.parent / "tests"))
 
-from common import machine_info, print_table, time_call, write_json  # noqa: E402
+from common import finish, machine_info, print_table, time_call  # noqa: E402
 
 from closedchain.control.compiled import build_library, operation_count, optimize  # noqa: E402
 from closedchain.model import urdf  # noqa: E402
@@ -120,13 +119,9 @@ def alternate(rows, rounds) -> None:
 
 def pinocchio_times(arm, q, v, repeats, number) -> dict:
     import pinocchio as pin
-    full = pin.buildModelFromUrdf(arm.urdf)
-    locked = dict(arm.locked)
-    q0 = pin.neutral(full)
-    for name, value in locked.items():
-        q0[full.joints[full.getJointId(name)].idx_q] = value
-    model = pin.buildReducedModel(full, [full.getJointId(k) for k in locked], q0) \
-        if locked else full
+
+    from closedchain.simulation.pinocchio3d import reduced_arm_model
+    model = reduced_arm_model(arm)
     data, frame, zero = model.createData(), model.getFrameId(arm.tip_link), np.zeros_like(v)
     world = pin.LOCAL_WORLD_ALIGNED
 
@@ -205,11 +200,7 @@ def main() -> None:
                      "C loop us", "x own (alt.)", "from Python us", "x pinocchio", "VM us"), table)
         print("compile s: " + ", ".join(f"{impl} {rows[impl]['compile_s']:.1f}"
                                          for impl in ("own", "adam") if impl in rows))
-    info["load_average_after"] = list(os.getloadavg())
-    print(f"\nload average {info['load_average'][0]:.1f} -> {info['load_average_after'][0]:.1f}")
-    if args.out is not None:
-        write_json(args.out, {"info": info, "results": results})
-        print(f"wrote {args.out}")
+    finish(info, results, args.out)
 
 
 if __name__ == "__main__":

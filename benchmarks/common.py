@@ -100,3 +100,13 @@ def print_table(title: str, header: Sequence[str], rows: Sequence[Sequence[str]]
 
 def write_json(path: str | os.PathLike, data: dict) -> None:
     Path(path).write_text(json.dumps(data, indent=2, default=float) + "\n", encoding="utf-8")
+
+
+def finish(info: dict, results, out: str | os.PathLike | None) -> None:
+    """End of a benchmark: the load average after the run beside the one before (in
+    ``info``, from :func:`machine_info`), then ``{"info", "results"}`` written to ``out``."""
+    info["load_average_after"] = list(os.getloadavg())
+    print(f"\nload average {info['load_average'][0]:.1f} -> {info['load_average_after'][0]:.1f}")
+    if out is not None:
+        write_json(out, {"info": info, "results": results})
+        print(f"wrote {out}")

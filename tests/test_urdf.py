@@ -101,13 +101,8 @@ def pinocchio_model(arm):
     """Pinocchio's model of the same file (kinematics and inertias only, no meshes), the
     locked joints removed by buildReducedModel at their values, the base placed at the
     arm's base pose (the first joint's placement, from the root's pose of base_link)."""
-    full = pin.buildModelFromUrdf(arm.urdf)
-    locked = dict(arm.locked)
-    q0 = pin.neutral(full)
-    for name, value in locked.items():
-        q0[full.joints[full.getJointId(name)].idx_q] = value
-    model = pin.buildReducedModel(full, [full.getJointId(k) for k in locked], q0) \
-        if locked else full
+    from closedchain.simulation.pinocchio3d import reduced_arm_model
+    model = reduced_arm_model(arm)
     data = model.createData()
     pin.framesForwardKinematics(model, data, pin.neutral(model))
     root_to_base = data.oMf[model.getFrameId(arm.base_link)]

@@ -89,8 +89,26 @@ def _default_internal(mechanism: Mechanism) -> InternalForces:
         return InternalForces.VIRTUAL_LINKAGE
 
 
+class ChannelCounts:
+    """The channel bookkeeping an extended system shares (planar and 3-D): a ``channels``
+    tuple of :class:`Channel` in output order, which the subclass sets."""
+
+    def count(self, kind: ChannelKind) -> int:
+        return sum(c.kind is kind for c in self.channels)
+
+    @property
+    def third_order(self) -> list[int]:
+        """Indices of the third-order channels (motion, then self-motion), in output order."""
+        return [i for i, c in enumerate(self.channels) if c.kind is not ChannelKind.INTERNAL]
+
+    @property
+    def internal(self) -> list[int]:
+        """Indices of the first-order (internal-force) channels, in output order."""
+        return [i for i, c in enumerate(self.channels) if c.kind is ChannelKind.INTERNAL]
+
+
 @dataclass(frozen=True)
-class ExtendedSystem:
+class ExtendedSystem(ChannelCounts):
     """f, g, h of the dynamically extended chain (see the module docstring).
 
     mechanism: the controller's model (a :class:`Mechanism`; a :class:`FiveBar` is turned
@@ -141,19 +159,6 @@ class ExtendedSystem:
         motion_joints = [Channel(j, ChannelKind.SELF_MOTION, "rad", True)
                          for j in mech.self_motion]
         return tuple(motion + internal + motion_joints)
-
-    # ------------------------------------------------------------ counts
-    def count(self, kind: ChannelKind) -> int:
-        return sum(c.kind is kind for c in self.channels)
-
-    @property
-    def third_order(self) -> list[int]:
-        """Indices of the third-order channels (motion, then self-motion), in output order."""
-        return [i for i, c in enumerate(self.channels) if c.kind is not ChannelKind.INTERNAL]
-
-    @property
-    def internal(self) -> list[int]:
-        return [i for i, c in enumerate(self.channels) if c.kind is ChannelKind.INTERNAL]
 
     # ---------------------------------------------------------- symbolic
     def motion_terms(self, x):

@@ -44,7 +44,7 @@ from ..model.closure3d import _object_state, tip_terms, vee
 from ..model.dynamics3d import dynamics_graph
 from ..model.internal3d import internal_matrix_3d, internal_names_3d
 from ..model.mechanism3d import Mechanism3D
-from .outputs import Channel, ChannelKind, StateLayout
+from .outputs import Channel, ChannelCounts, ChannelKind, StateLayout
 
 __all__ = ["CHART_LIMIT", "ExtendedSystem3D", "chart_angle", "gibbs_chart"]
 
@@ -68,7 +68,7 @@ def chart_angle(rotation, reference) -> float:
 
 
 @dataclass(frozen=True)
-class ExtendedSystem3D:
+class ExtendedSystem3D(ChannelCounts):
     """f, g, h of the dynamically extended 3-D chain (see the module docstring).
 
     mechanism: the controller's :class:`Mechanism3D` (nominal masses). self_motion: the
@@ -120,19 +120,6 @@ class ExtendedSystem3D:
                     + internal
                     + [Channel(j, ChannelKind.SELF_MOTION, "rad", False) for j in joints])
         object.__setattr__(self, "channels", tuple(channels))
-
-    # ------------------------------------------------------------ counts
-    def count(self, kind: ChannelKind) -> int:
-        return sum(c.kind is kind for c in self.channels)
-
-    @property
-    def third_order(self) -> list[int]:
-        """Indices of the third-order channels (pose, then self-motion), in output order."""
-        return [i for i, c in enumerate(self.channels) if c.kind is not ChannelKind.INTERNAL]
-
-    @property
-    def internal(self) -> list[int]:
-        return [i for i, c in enumerate(self.channels) if c.kind is ChannelKind.INTERNAL]
 
     @property
     def reference_rotation(self) -> np.ndarray:

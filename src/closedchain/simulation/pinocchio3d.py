@@ -30,18 +30,26 @@ from ..model.urdf import quaternion_matrix
 from ._engine_common import import_engine
 
 __all__ = ["constraint_dynamics_3d", "grasp_constraints_3d", "pinocchio_model_3d",
-           "pinocchio_state_3d"]
+           "pinocchio_state_3d", "reduced_arm_model"]
 
 
-def _arm_model(pin, arm):
-    """The arm's reduced Pinocchio model, base placed, and its tip (joint, placement)."""
+def reduced_arm_model(arm):
+    """Pinocchio's model of ``arm``'s URDF (kinematics and inertias, no meshes), its
+    locked joints removed by ``buildReducedModel`` at their values; the base is not placed
+    (the URDF's root at the world origin)."""
+    pin = import_engine("pinocchio")
     full = pin.buildModelFromUrdf(arm.urdf)
     locked = dict(arm.locked)
     q0 = pin.neutral(full)
     for name, value in locked.items():
         q0[full.joints[full.getJointId(name)].idx_q] = value
-    model = pin.buildReducedModel(full, [full.getJointId(k) for k in locked], q0) \
+    return pin.buildReducedModel(full, [full.getJointId(k) for k in locked], q0) \
         if locked else full
+
+
+def _arm_model(pin, arm):
+    """The arm's reduced Pinocchio model, base placed, and its tip (joint, placement)."""
+    model = reduced_arm_model(arm)
     names = [model.names[i] for i in range(1, model.njoints)]
     if names != list(arm.joint_names):
         raise ValueError(f"arm {arm.name!r}: Pinocchio's joints {names} are not the chain "
