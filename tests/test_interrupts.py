@@ -143,12 +143,17 @@ def test_sigint_stops_the_reproduce_workers_at_once(tmp_path, group):
     assert (not out.exists()) if finished == 0 else len(list(out.iterdir())) == finished
 
 
-def test_sigint_stops_the_sweep_cluster_at_once(tmp_path):
-    """The local Dask cluster's two worker processes are gone within 2 s of SIGINT."""
+@pytest.mark.parametrize("wait", [0.0, 2.0], ids=["while the cluster starts", "while it runs"])
+def test_sigint_stops_the_sweep_cluster_at_once(tmp_path, wait):
+    """The local Dask cluster's two worker processes are gone within 2 s of SIGINT, and
+    the one line is all stderr says, also when the Ctrl-C comes as the worker processes
+    appear (their nannies still starting: asyncio printed "Task exception was never
+    retrieved" with two tracebacks at exit, seen twice under load; on a quiet machine the
+    start is usually over before the signal lands, so this case cannot force that race)."""
     process, chunks = _start(["sweep", str(SCENARIOS / "sweep_line.toml"), "--n", "100000",
                               "--out", "out", "--quiet", "--workers", "2"], tmp_path)
     workers = _workers(process, 2)
-    time.sleep(2.0)
+    time.sleep(wait)
     process.send_signal(signal.SIGINT)
     _, alive = psutil.wait_procs(workers, timeout=STOP_WITHIN)
     assert not alive, f"Dask workers still running {STOP_WITHIN} s after SIGINT: {alive}"

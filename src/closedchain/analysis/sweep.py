@@ -214,9 +214,11 @@ def _run_dask(scenario, spec, seed, parts, n, scheduler, workers, progress) -> l
             for started in set(SpecCluster._instances) - existing:
                 for nanny in getattr(started, "workers", {}).values():
                     nanny.auto_restart = False      # a killed worker is not restarted
-            # the shutdown of killed workers is logged as errors with tracebacks: not ours
-            for name in list(logging.root.manager.loggerDict):
-                if name.startswith(("distributed", "tornado")):
+            # the shutdown of killed workers is logged as errors with tracebacks: not ours;
+            # a Ctrl-C while the cluster starts leaves the nannies' start tasks failed,
+            # which asyncio's logger reports at exit ("Task exception was never retrieved")
+            for name in [*logging.root.manager.loggerDict, "asyncio"]:
+                if name.startswith(("distributed", "tornado", "asyncio")):
                     logging.getLogger(name).disabled = True
             _stop_local_workers()
         raise Interrupted(sorted(rows, key=lambda row: row["run"]), n) from None
