@@ -1,19 +1,19 @@
 """Closure-consistent states of 3-D chains for the tests: choose the object's pose and
-twist, solve each arm's inverse kinematics for its grasp frame (Gauss-Newton on the tip
-pose, exact rotation residual R_tip - R_target so that a frame turned by pi is no
-solution), and give each arm rates J^+ (grasp twist) plus a random null-space motion."""
+twist, solve the arms' inverse kinematics for their grasp frames (the model's
+:func:`~closedchain.model.assembly3d.assemble_3d`), and give each arm rates J^+ (grasp
+twist) plus a random null-space motion."""
 
 from __future__ import annotations
 
 import math
 from typing import NamedTuple
 
-import casadi as ca
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from closedchain.errors import UnreachableError
 from closedchain.model import urdf as u
-from closedchain.model._numeric import FastFunction
+from closedchain.model.assembly3d import assemble_3d
 from closedchain.model.mechanism3d import Grasp3D, Mechanism3D, RigidBody
 
 S = math.sqrt(0.5)
@@ -45,23 +45,6 @@ def pair(left="panda", right="panda", kinds=("rigid", "rigid"), com=(0.01, 0.0, 
     return Mechanism3D((arm(left, "left"), arm(right, "right")), box, grasps)
 
 
-def _ik_function(one_arm, rigid):
-    q, p, r = ca.SX.sym("q", one_arm.n_joints), ca.SX.sym("p", 3), ca.SX.sym("R", 3, 3)
-    position, rotation, _, _ = u._tip(one_arm, q)
-    residual = position - p if not rigid else ca.vertcat(position - p, ca.vec(rotation - r))
-    return FastFunction(ca.Function("ik", [q, p, r], [residual, ca.jacobian(residual, q)]))
-
-
-def solve_ik(function, q, position, rotation, iterations=60):
-    """Gauss-Newton (minimum-norm steps) to |residual| < 1e-13; returns (q, residual)."""
-    for _ in range(iterations):
-        residual, jacobian = function(q, position, rotation)
-        if np.abs(residual).max() < 1e-13:
-            break
-        q = q + np.linalg.lstsq(jacobian, -residual, rcond=None)[0]
-    return q, float(np.abs(residual).max())
-
-
 class State(NamedTuple):
     q: np.ndarray
     q_dot: np.ndarray
@@ -74,8 +57,6 @@ class State(NamedTuple):
 def states(mechanism: Mechanism3D, seeds, count, rng, *, spread=(0.03, 0.2)):
     """``count`` closure-consistent states near the nominal pose (position +-spread[0] m,
     rotation vector +-spread[1] rad), twist (+-0.3 m/s, +-1 rad/s), torques +-10 N m."""
-    functions = [_ik_function(a, g.kind.value == "rigid")
-                 for a, g in zip(mechanism.arms, mechanism.grasps)]
     com = np.array(mechanism.object.com)
     out = []
     for _ in range(20 * count):
@@ -84,23 +65,23 @@ def states(mechanism: Mechanism3D, seeds, count, rng, *, spread=(0.03, 0.2)):
         position = NOMINAL + rng.uniform(-spread[0], spread[0], 3)
         rotation = Rotation.from_rotvec(rng.uniform(-spread[1], spread[1], 3)).as_matrix()
         twist = np.concatenate([rng.uniform(-0.3, 0.3, 3), rng.uniform(-1.0, 1.0, 3)])
-        qs, rates = [], []
-        for a, g, f, seed in zip(mechanism.arms, mechanism.grasps, functions, seeds):
-            q, error = solve_ik(f, seed + rng.normal(0.0, 0.05, a.n_joints),
-                                position + rotation @ np.array(g.position), rotation @ g.rotation)
-            if error > 1e-12:
-                break
+        near = [seed + rng.normal(0.0, 0.05, a.n_joints) for a, seed in zip(mechanism.arms, seeds)]
+        try:
+            q = assemble_3d(mechanism, position, rotation, near, iterations=60)
+        except UnreachableError:
+            continue
+        rates, start = [], 0
+        for a, g in zip(mechanism.arms, mechanism.grasps):
+            q_arm = q[start:start + a.n_joints]
+            start += a.n_joints
             lever = rotation @ (np.array(g.position) - com)
             target = np.concatenate([twist[:3] + np.cross(twist[3:], lever), twist[3:]])
             c = g.kind.constraints
-            jacobian = u.tip_jacobian(a, q)[:c]
+            jacobian = u.tip_jacobian(a, q_arm)[:c]
             pinv = np.linalg.pinv(jacobian)
             null = (np.eye(a.n_joints) - pinv @ jacobian) @ rng.normal(0.0, 0.5, a.n_joints)
-            qs.append(q)
             rates.append(pinv @ target[:c] + null)
-        if len(qs) == len(mechanism.arms):
-            q = np.concatenate(qs)
-            out.append(State(q, np.concatenate(rates), rng.uniform(-10.0, 10.0, q.size),
-                             position, rotation, twist))
+        out.append(State(q, np.concatenate(rates), rng.uniform(-10.0, 10.0, q.size),
+                         position, rotation, twist))
     assert len(out) == count, "inverse kinematics failed too often"
     return out
