@@ -304,3 +304,31 @@ def test_a_path_leaving_the_joint_limits_is_refused_before_the_run(tmp_path, cap
     code, err = _run(tmp_path, text, capsys)
     assert code == 2 and len(err.splitlines()) == 1, err
     assert "joint left.2" in err and "leaves its joint_limits [-1.85, 2] rad" in err, err
+
+
+def test_an_unreachable_grasp_point_of_a_rigid_object_is_named_as_such(tmp_path, capsys):
+    """A rigid object's grasp points are not its pose: the message said "desired pose
+    (-0.15, 1.55) m" for the point an arm could not reach (and, for a rigid grasp, gave the
+    wrist its first links must reach as if it were that point). It names the arm's grasp
+    point, at the desired pose of the reported time carried to the grasp's point in the
+    object frame (here (+-0.2, 0) m), and the joint axis a rigid grasp puts out of reach."""
+    import re
+
+    import numpy as np
+
+    from closedchain.analysis.config import load_scenario
+    text = (resources.files("closedchain") / "scenarios" / "dual_arm_box.toml").read_text()
+    path = _scenario(tmp_path, text.replace("end = [0.15, 0.7]", "end = [0.15, 3.0]"))
+    out = tmp_path / "out"
+    assert main(["simulate", str(path), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and not out.exists(), err
+    found = re.search(r"desired path at t = ([\d.]+) s: desired pose: its (\w+) grasp point "
+                      r"\(([-\d.]+), ([-\d.]+)\) m", err)
+    assert found and "reaches only distances" in err and "joint 3's axis at (" in err, err
+    t, arm, point = float(found[1]), found[2], np.array([float(found[3]), float(found[4])])
+    scenario = load_scenario(path)
+    x, y, angle = scenario.trajectory.sample(t).pose_jet(3)[0]
+    local = next(g.point for g in scenario.mechanism.grasps if g.arm == arm)
+    turn = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    np.testing.assert_allclose(point, np.array([x, y]) + turn @ np.array(local), atol=1e-5)

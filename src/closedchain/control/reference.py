@@ -167,9 +167,11 @@ class ReferenceGenerator:
         mechanism = self.system.mechanism
         arm, grasp = mechanism.arm(self.system.motion), mechanism.grasp_of(self.system.motion)
         target, _, _ = grasp_point_terms(mechanism.object, grasp, list(pose), [0.0] * len(pose))
+        what = f"desired pose at t = {t:.6g} s"
+        if len(pose) != 2:       # a rigid object's grasp point is not its pose
+            what += f": its {arm.name} grasp point"
         arm_inverse_kinematics(arm, grasp.kind, [float(v) for v in target],
-                               list(range(arm.joint_count)), [0.0] * arm.joint_count,
-                               what=f"desired pose at t = {t:.6g} s")
+                               list(range(arm.joint_count)), [0.0] * arm.joint_count, what=what)
         raise SingularConfigurationError(f"t = {t:.6g} s: the {arm.name} arm's desired pose "
                                          "gives non-finite joint angles")
 

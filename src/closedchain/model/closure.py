@@ -70,8 +70,10 @@ def _polar(vector, ops):
     return ops.sqrt(x * x + y * y), ops.arctan2(y, x)
 
 
-def _two_link(arm: Arm, origin, target, s1, s2, ops, what: str, axis: int):
-    """(A1, psi): world angle of segment 1 and the elbow angle, see the module docstring."""
+def _two_link(arm: Arm, origin, target, s1, s2, ops, what: str, axis: int, via=None):
+    """(A1, psi): world angle of segment 1 and the elbow angle, see the module docstring.
+    via: (the grasp point (2,), the name of the axis ``target`` is) where ``target`` is not
+    the grasp point itself but the wrist a rigid grasp puts there (for the message)."""
     (l1, g1), (l2, g2) = _polar(s1, ops), _polar(s2, ops)
     dx, dy = target[0] - origin[0], target[1] - origin[1]
     if not any(is_symbolic(v) for v in (dx, dy, l1, l2)):
@@ -80,8 +82,12 @@ def _two_link(arm: Arm, origin, target, s1, s2, ops, what: str, axis: int):
         margin = REACH_MARGIN * outer
         if not (inner + margin < r < outer - margin):
             place = "base" if axis == 0 else f"joint {axis + 1} axis"
+            point = f"({float(target[0]):.6g}, {float(target[1]):.6g}) m"
+            subject = (f"{what} {point} is" if via is None else
+                       f"{what} ({float(via[0][0]):.6g}, {float(via[0][1]):.6g}) m puts "
+                       f"{via[1]} at {point},")
             raise UnreachableError(
-                f"{what} ({target[0]:.6g}, {target[1]:.6g}) m is at distance {r:.6g} m from "
+                f"{subject} at distance {r:.6g} m from "
                 f"the {arm.name} {place} ({float(origin[0]):.6g}, {float(origin[1]):.6g}); the "
                 f"{arm.name} arm reaches only distances strictly between {inner:.6g} and "
                 f"{outer:.6g} m")
@@ -120,7 +126,8 @@ def arm_inverse_kinematics(arm: Arm, kind: GraspKind, target, free: list[int], f
         reach = rotate(ops, ops.cos(theta3), ops.sin(theta3), s3)
         point = (target[0] - reach[0], target[1] - reach[1])
         s2, delta23 = _segment(arm, q, j2, j3, ops)
-    a1, psi, g1, g2 = _two_link(arm, origin, point, s1, s2, ops, what, j1)
+    via = None if kind is GraspKind.PIN else ((target[0], target[1]), f"joint {free[2] + 1}'s axis")
+    a1, psi, g1, g2 = _two_link(arm, origin, point, s1, s2, ops, what, j1, via)
     theta1 = a1 - g1
     q[j1] = theta1 - before - arm.joint_offsets[j1]
     q[j2] = psi + g1 - g2 - delta12 - arm.joint_offsets[j2]
@@ -279,8 +286,10 @@ class Chart:
             grasp = mech.grasp_of(arm.name)
             target, _, _ = grasp_point_terms(mech.object, grasp, pose, [0.0] * mech.object.pose_size, ops)
             fixed = [q[k] if q[k] is not None else 0.0 for k in range(sl.start, sl.stop)]
+            # a rigid object's grasp points are not its pose: say which point is out of reach
+            where = what if mech.object.pose_size == 2 else f"{what}: its {arm.name} grasp point"
             solved = arm_inverse_kinematics(arm, grasp.kind, target, self.free[arm.name], fixed,
-                                            what=what)
+                                            what=where)
             q[sl] = solved
         return q, pose
 
