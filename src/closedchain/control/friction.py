@@ -60,7 +60,7 @@ from ..model._numeric import FastFunction
 from ..model._ops import ops_for
 from ..model.contact import (check_contacts, cone_rows, contact_normal, friction_margin,
                              planar_tangents)
-from ..model.internal import check_internal_definition, wrench_map
+from ..model.internal import check_internal_definition, grasp_offsets, wrench_map
 from ..model.mechanism import GraspKind, Mechanism
 from ..model.planar import object_terms
 
@@ -107,14 +107,6 @@ class SqueezeSolution:
     slack: np.ndarray | None = None
 
 
-def _contact_layout(mechanism: Mechanism) -> list[int]:
-    starts, start = [], 0
-    for grasp in mechanism.grasps:
-        starts.append(start)
-        start += grasp.kind.constraints
-    return starts
-
-
 @functools.lru_cache(maxsize=16)
 def squeeze_data_function(mechanism: Mechanism, definition, contacts: tuple,
                           margin: float) -> ca.Function:
@@ -133,7 +125,7 @@ def squeeze_data_function(mechanism: Mechanism, definition, contacts: tuple,
     w_g, basis = wrench_map(mechanism, definition, pose)
     a = w_g @ wrench
     rows_g, rows_h, rows_a, rows_b, normals = [], [], [], [], []
-    for contact, start, grasp in zip(contacts, _contact_layout(mechanism), mechanism.grasps):
+    for contact, start, grasp in zip(contacts, grasp_offsets(mechanism), mechanism.grasps):
         normal = contact_normal(mechanism, contact, pose)
         normals.append(ca.vertcat(*normal))
         c_rows, c_bounds = cone_rows(normal, planar_tangents(normal), contact.mu,
@@ -238,7 +230,7 @@ class FrictionSetpoint:
                 f"solver = {self.solver!r} is not installed for qpsolvers (available: "
                 f"{', '.join(qpsolvers.available_solvers) or 'none'})")
         object.__setattr__(self, "_force_rows", np.array(
-            [[s, s + 1] for s in _contact_layout(self.model)]))
+            [[s, s + 1] for s in grasp_offsets(self.model)]))
         object.__setattr__(self, "_mu", np.array([c.mu for c in self.contacts]))
         object.__setattr__(self, "_data", FastFunction(squeeze_data_function(
             self.model, self.internal_forces, self.contacts, self.margin)))

@@ -117,7 +117,8 @@ def grasp_matrix(mechanism: Mechanism, pose):
     return ops.hstack(blocks)
 
 
-def _offsets(mechanism: Mechanism) -> list[int]:
+def grasp_offsets(mechanism: Mechanism) -> list[int]:
+    """Index of each grasp's first row in the stacked grasp wrenches (n_c,), grasp order."""
     starts, start = [], 0
     for grasp in mechanism.grasps:
         starts.append(start)
@@ -129,7 +130,7 @@ def internal_matrix(mechanism: Mechanism, definition, pose):
     """E (n_int x n_c) at the object ``pose``: internal coordinates t = E w. Any back-end."""
     definition = check_internal_definition(mechanism, definition)
     ops = ops_for(pose)
-    n_c, grasps, starts = mechanism.constraint_count, mechanism.grasps, _offsets(mechanism)
+    n_c, grasps, starts = mechanism.constraint_count, mechanism.grasps, grasp_offsets(mechanism)
     rows = []
     if definition is InternalForces.PAPER:
         width = grasps[0].kind.constraints
