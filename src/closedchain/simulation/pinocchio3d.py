@@ -29,8 +29,9 @@ from ..model.mechanism3d import GraspKind3D, Mechanism3D
 from ..model.urdf import quaternion_matrix
 from ._engine_common import import_engine
 
-__all__ = ["constraint_dynamics_3d", "grasp_constraints_3d", "pinocchio_model_3d",
-           "pinocchio_state_3d", "reduced_arm_model"]
+__all__ = ["constraint_dynamics_3d", "constraint_workspace_3d", "contact_wrenches_3d",
+           "grasp_constraints_3d", "pinocchio_model_3d", "pinocchio_state_3d",
+           "reduced_arm_model"]
 
 
 def reduced_arm_model(arm):
@@ -130,6 +131,35 @@ def pinocchio_state_3d(mechanism: Mechanism3D, q, q_dot):
                             rotation.T @ state.angular_velocity]))
 
 
+def constraint_workspace_3d(robot, constraints):
+    """A fresh ``(Data, StdVec_RigidConstraintData)`` of ``robot`` and its ``constraints``,
+    initialised for ``constraintDynamics``."""
+    pin = import_engine("pinocchio")
+    data = robot.createData()
+    datas = pin.StdVec_RigidConstraintData()
+    for constraint in constraints:
+        datas.append(constraint.createData())
+    pin.initConstraintDynamics(robot, data, constraints, datas)
+    return data, datas
+
+
+def contact_wrenches_3d(mechanism: Mechanism3D, constraints, datas) -> tuple:
+    """Per grasp (grasp order), the wrench (c,) ON THE OBJECT at the grasp point in world
+    axes (force N [, moment N m]) from the ``contact_force`` of the last
+    ``constraintDynamics`` call: as is for LOCAL_WORLD_ALIGNED constraints, turned by the
+    grasp frame's rotation (``oMc1``) for LOCAL ones."""
+    pin = import_engine("pinocchio")
+    wrenches = []
+    for grasp, constraint, cdata in zip(mechanism.grasps, constraints, datas):
+        force = cdata.contact_force
+        wrench = np.concatenate([force.linear, force.angular])
+        if constraint.reference_frame == pin.ReferenceFrame.LOCAL:
+            turn = cdata.oMc1.rotation
+            wrench = np.concatenate([turn @ force.linear, turn @ force.angular])
+        wrenches.append(wrench[:grasp.kind.constraints])
+    return tuple(wrenches)
+
+
 def constraint_dynamics_3d(mechanism: Mechanism3D, robot, constraints, q, q_dot, tau, *,
                            settings=None) -> ChainMotion3D:
     """Pinocchio's ``constraintDynamics`` at the chain's state, in the model's conventions
@@ -137,11 +167,7 @@ def constraint_dynamics_3d(mechanism: Mechanism3D, robot, constraints, q, q_dot,
     of mass's classical acceleration and angular acceleration (world), and per grasp the
     contact force on the object at the grasp point in world axes."""
     pin = import_engine("pinocchio")
-    data = robot.createData()
-    datas = pin.StdVec_RigidConstraintData()
-    for constraint in constraints:
-        datas.append(constraint.createData())
-    pin.initConstraintDynamics(robot, data, constraints, datas)
+    data, datas = constraint_workspace_3d(robot, constraints)
     settings = settings or pin.ProximalSettings(1e-14, 0.0, 1)
     q_pin, v_pin = pinocchio_state_3d(mechanism, q, q_dot)
     tau_pin = np.concatenate([tau, np.zeros(6)])
@@ -151,13 +177,6 @@ def constraint_dynamics_3d(mechanism: Mechanism3D, robot, constraints, q, q_dot,
     pin.updateFramePlacements(robot, data)
     com = pin.getFrameClassicalAcceleration(robot, data, robot.getFrameId("object.com"),
                                             pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-    wrenches = []
-    for grasp, constraint, cdata in zip(mechanism.grasps, constraints, datas):
-        force = cdata.contact_force
-        wrench = np.concatenate([force.linear, force.angular])
-        if constraint.reference_frame == pin.ReferenceFrame.LOCAL:
-            turn = data.oMf[robot.getFrameId(f"object@{grasp.arm}")].rotation
-            wrench = np.concatenate([turn @ force.linear, turn @ force.angular])
-        wrenches.append(wrench[:grasp.kind.constraints])
     n = mechanism.joint_count
-    return ChainMotion3D(a_pin[:n], np.concatenate([com.linear, com.angular]), tuple(wrenches))
+    return ChainMotion3D(a_pin[:n], np.concatenate([com.linear, com.angular]),
+                         contact_wrenches_3d(mechanism, constraints, datas))
