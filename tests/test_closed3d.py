@@ -403,3 +403,20 @@ def test_bad_toml_tables_are_one_line(cases, edit, pattern):
     with pytest.raises(ConfigError, match=pattern) as info:
         parse_mechanism3d(document, source="box.toml")
     assert "\n" not in str(info.value) and str(info.value).startswith("box.toml: ")
+
+
+def test_orientation_mismatch_is_sin_angle_times_axis(cases):
+    """Off the closure, a rigid grasp's orientation rows are sin(angle) times the unit axis
+    that turns the grasp frame onto the tip frame (the angle from the trace, computed here
+    from the tip pose and the object's state): the scale the Baumgarte gains are designed
+    for (kp, kd) = (400, 40) -> a double pole at -20 1/s. Measured ~1e-16."""
+    mechanism, states = cases["ur5_pair"]
+    q = states[0].q + np.r_[np.zeros(6), np.linspace(-2e-2, 3e-2, 6)]
+    obj = object_state_3d(mechanism, q, np.zeros_like(q))
+    arm, grasp = mechanism.arms[1], mechanism.grasps[1]
+    tip = u.tip_pose(arm, q[mechanism.joint_slice(arm.name)])
+    relative = tip.rotation @ (obj.rotation @ grasp.rotation).T
+    angle = np.arccos((np.trace(relative) - 1.0) / 2.0)
+    rows = closure_errors_3d(mechanism, q)[mechanism.constraint_slices()[1]][3:]
+    assert angle > 1e-2
+    assert abs(np.linalg.norm(rows) - np.sin(angle)) < 1e-12

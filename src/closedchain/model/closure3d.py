@@ -160,7 +160,7 @@ def _closure(mechanism: Mechanism3D, state: ObjectState3D, tips):
         errors.append(tip.position - state.position - state.rotation @ ca.DM(grasp.position))
         if grasp.kind is GraspKind3D.RIGID:
             target = state.rotation @ ca.DM(grasp.rotation)
-            errors.append(vee(tip.rotation @ target.T - target @ tip.rotation.T))
+            errors.append(vee(tip.rotation @ target.T))
     return ca.vertcat(*errors)
 
 
@@ -251,7 +251,7 @@ def object_state_3d(mechanism: Mechanism3D, q, q_dot=None) -> ObjectState3D:
 def closure_errors_3d(mechanism: Mechanism3D, q):
     """The grasps' pose mismatches (n_c,) at q (n,), stacked in grasp order: per grasp the
     tip point minus the grasp point (3,) m, world frame, and for a rigid grasp the
-    orientation error ``vee(R_tip R_g^T - R_g R_tip^T) / 2`` (3,) (sin of the angle times
+    orientation error ``vee(R_tip R_g^T)`` (3,) (its skew part: sin of the angle times
     the axis that turns the grasp frame onto the tip frame, world frame). Zero on the
     closure; the anchor grasp's entries are zero by construction of the chart."""
     return _dispatch(mechanism, "closure", {"q": q})[0]
