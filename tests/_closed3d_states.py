@@ -54,15 +54,16 @@ class State(NamedTuple):
     twist: np.ndarray         # (v_c, w) chosen, world frame
 
 
-def states(mechanism: Mechanism3D, seeds, count, rng, *, spread=(0.03, 0.2)):
-    """``count`` closure-consistent states near the nominal pose (position +-spread[0] m,
-    rotation vector +-spread[1] rad), twist (+-0.3 m/s, +-1 rad/s), torques +-10 N m."""
+def states(mechanism: Mechanism3D, seeds, count, rng, *, spread=(0.03, 0.2), nominal=NOMINAL):
+    """``count`` closure-consistent states near the ``nominal`` object position (position
+    +-spread[0] m, rotation vector +-spread[1] rad), twist (+-0.3 m/s, +-1 rad/s), torques
+    +-10 N m."""
     com = np.array(mechanism.object.com)
     out = []
     for _ in range(20 * count):
         if len(out) == count:
             break
-        position = NOMINAL + rng.uniform(-spread[0], spread[0], 3)
+        position = nominal + rng.uniform(-spread[0], spread[0], 3)
         rotation = Rotation.from_rotvec(rng.uniform(-spread[1], spread[1], 3)).as_matrix()
         twist = np.concatenate([rng.uniform(-0.3, 0.3, 3), rng.uniform(-1.0, 1.0, 3)])
         near = [seed + rng.normal(0.0, 0.05, a.n_joints) for a, seed in zip(mechanism.arms, seeds)]

@@ -8,7 +8,8 @@ Mirrors the planar ``[[arm]]`` / ``[object]`` / ``[[grasp]]`` schema (:mod:`.sch
 
     [[arm]]
     name = "left"
-    robot = "panda"                      # "panda" | "ur5" (example-robot-data), or
+    robot = "panda"                      # "panda" | "ur5" (example-robot-data) | "finger"
+                                         # (closedchain's robots/finger3.urdf), or
     # urdf = "arm.urdf"                  # a file (relative to the scenario's folder)
     base_link = "panda_link0"            # defaults of the robot; required with urdf
     tip_link = "panda_hand"
@@ -43,7 +44,7 @@ from pydantic import Field, ValidationError
 
 from ..errors import ClosedChainError, ConfigError
 from ..model.mechanism3d import Grasp3D, Mechanism3D, RigidBody
-from ..model.urdf import GRAVITY, UrdfArm, example_robot_urdf
+from ..model.urdf import GRAVITY, SHIPPED_ROBOTS, UrdfArm, example_robot_urdf, shipped_urdf
 from .schema import Number, Positive, Table, first_error
 
 __all__ = ["mechanism3d_document", "parse_mechanism3d"]
@@ -53,12 +54,13 @@ Quaternion = Annotated[list[Number], Field(min_length=4, max_length=4)]
 #: robot -> (base_link, tip_link, default locked joints).
 ROBOTS = {"panda": ("panda_link0", "panda_hand",
                     {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}),
-          "ur5": ("base_link", "tool0", {})}
+          "ur5": ("base_link", "tool0", {}),
+          "finger": ("palm", "fingertip", {})}
 
 
 class Arm3DFile(Table):
     name: str
-    robot: Literal["panda", "ur5"] | None = None
+    robot: Literal["panda", "ur5", "finger"] | None = None
     urdf: str | None = None
     base_link: str | None = None
     tip_link: str | None = None
@@ -101,7 +103,8 @@ def _arm(table: Arm3DFile, index: int, folder: Path) -> UrdfArm:
                           f"robot = {table.robot!r}, urdf = {table.urdf!r})")
     if table.robot is not None:
         base, tip, locked = ROBOTS[table.robot]
-        path = str(example_robot_urdf(table.robot))
+        path = str(shipped_urdf(table.robot) if table.robot in SHIPPED_ROBOTS
+                   else example_robot_urdf(table.robot))
     else:
         base = tip = None
         locked = {}

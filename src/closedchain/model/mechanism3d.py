@@ -110,6 +110,14 @@ class RigidBody:
         m = positive(mass, "object mass", "kg")
         return cls(m, np.diag([b * b + c * c, a * a + c * c, a * a + b * b]) * m / 12.0, com)
 
+    @classmethod
+    def sphere(cls, mass: float, radius: float, *, com=(0.0, 0.0, 0.0)) -> "RigidBody":
+        """A homogeneous ball of ``mass`` kg and ``radius`` m (inertia 2/5 m r^2 about
+        every axis), its centre of mass at ``com``."""
+        r = positive(radius, "sphere radius", "m")
+        m = positive(mass, "object mass", "kg")
+        return cls(m, np.eye(3) * 0.4 * m * r * r, com)
+
 
 @dataclass(frozen=True)
 class Grasp3D:

@@ -27,7 +27,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, field
-from importlib import metadata
+from importlib import metadata, resources
 from pathlib import Path
 from typing import NamedTuple
 
@@ -41,8 +41,8 @@ from ._ops import is_symbolic
 from ._urdf_parse import SerialChain, parse_chain
 
 __all__ = ["JointLimits", "TipPose", "UrdfArm", "bias_forces", "example_robot_urdf",
-           "inverse_dynamics", "mass_matrix", "panda_arm", "quaternion_matrix", "tip_drift",
-           "tip_jacobian", "tip_pose", "ur5_arm"]
+           "finger_arm", "inverse_dynamics", "mass_matrix", "panda_arm", "quaternion_matrix",
+           "shipped_urdf", "tip_drift", "tip_jacobian", "tip_pose", "ur5_arm"]
 
 #: Default gravity (world, m/s^2): -z.
 GRAVITY = (0.0, 0.0, -9.81)
@@ -326,3 +326,28 @@ def ur5_arm(*, tip_link: str = "tool0", **options):
     """A Universal Robots UR5 (example-robot-data) from ``base_link`` to ``tip_link``
     (``tool0`` by default). ``options``: the other :class:`UrdfArm` fields."""
     return UrdfArm(str(example_robot_urdf("ur5")), "base_link", tip_link, **options)
+
+
+#: Robots whose URDF closedchain ships (package data ``closedchain/robots``): name -> file.
+SHIPPED_ROBOTS = {"finger": "finger3.urdf"}
+
+
+def shipped_urdf(robot: str) -> Path:
+    """The path of a URDF shipped with closedchain (:data:`SHIPPED_ROBOTS`: "finger"),
+    found through the installed package (``importlib.resources``, no network)."""
+    if robot not in SHIPPED_ROBOTS:
+        raise UrdfError(f"robot {robot!r}: not shipped with closedchain (expected one of "
+                        f"{', '.join(SHIPPED_ROBOTS)})")
+    path = Path(str(resources.files("closedchain").joinpath("robots", SHIPPED_ROBOTS[robot])))
+    if not path.is_file():
+        raise UrdfError(f"robot {robot!r}: {path} is missing from the installed closedchain")
+    return path
+
+
+def finger_arm(**options):
+    """closedchain's 3-DOF finger (``robots/finger3.urdf``: abduction, proximal and distal
+    flexion; aluminium capsule links, 78 g moving) from ``palm`` to ``fingertip`` (the
+    apex of the distal link, 0.108 m above the palm at q = 0, the knuckle 0.09 m out on
+    the palm's x axis). ``options``: the other :class:`UrdfArm` fields (base pose: the
+    palm's; tip offset; name)."""
+    return UrdfArm(str(shipped_urdf("finger")), "palm", "fingertip", **options)
