@@ -23,7 +23,7 @@ from .internal import InternalForces, grasp_matrix, internal_matrix, internal_na
 from .mechanism import (Arm, Grasp, GraspKind, JointRef, Link, Mechanism, PointObject,
                         RigidObject, as_mechanism)
 from .statics import assemble, static_torques
-from .urdf import UrdfArm, example_robot_urdf, panda_arm, ur5_arm
+from .urdf import UrdfArm, example_robot_urdf, finger_arm, panda_arm, shipped_urdf, ur5_arm
 from .mechanism3d import Grasp3D, GraspKind3D, Mechanism3D, RigidBody
 from .closure3d import ObjectState3D, closure_errors_3d, closure_rate_errors_3d, object_state_3d
 from .dynamics3d import ChainMotion3D, constrained_dynamics_3d
@@ -37,7 +37,7 @@ __all__ = ["Arm", "ChainMotion3D", "Chart", "FiveBar", "Grasp", "Grasp3D", "Gras
            "ObjectState3D", "PointObject", "RigidBody", "RigidObject", "TwoLinkArm", "UrdfArm",
            "as_mechanism", "assemble", "assemble_3d", "chain_dynamics", "closure_errors_3d",
            "closure_rate_errors_3d", "constrained_dynamics", "constrained_dynamics_3d",
-           "example_robot_urdf", "grasp_matrix", "grasp_matrix_3d", "internal_basis_3d",
+           "example_robot_urdf", "finger_arm", "grasp_matrix", "grasp_matrix_3d", "internal_basis_3d",
            "internal_matrix", "internal_matrix_3d", "internal_names", "internal_names_3d",
-           "object_state_3d", "panda_arm", "static_torques", "static_torques_3d",
-           "ur5_arm"]
+           "object_state_3d", "panda_arm", "shipped_urdf", "static_torques",
+           "static_torques_3d", "ur5_arm"]

@@ -28,7 +28,12 @@ orthogonal to e, b2 = e x b1.
 tied to the three before it: 3k - 6 members) carry the least-squares tensions
 ``t = (N^T N)^-1 N^T f`` of the grasp forces (N the unit member patterns, -e at one
 end, +e at the other), and each rigid grasp adds its moment ``moment.A.x|y|z`` in object
-axes (N m), as each planar rigid grasp adds its moment.
+axes (N m), as each planar rigid grasp adds its moment. For three point grasps the
+tensions are exact, not only least squares: the internal forces of three point contacts
+(sum f = 0, sum r x f = 0) are the sums of pairwise squeezes along the three
+contact-to-contact lines, one magnitude per pair, so ``tension.A-B = -s`` for s N
+pushing A towards B and B towards A, and s N per contact towards the centre of an
+equilateral triangle reads ``-s / sqrt(3)`` on every member.
 
 With every internal coordinate zero the grasp wrenches are the load share alone; a pure
 squeeze (f_1 = s e = -f_2, no moments) reads ``tension = -s`` and zero moments. E is
