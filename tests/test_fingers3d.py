@@ -41,6 +41,7 @@ from test_urdf import _assert_agrees, pinocchio_model  # noqa: E402
 from closedchain.control.controller3d import TrajectoryForceController3D  # noqa: E402
 from closedchain.control.outputs3d import chart_angle  # noqa: E402
 from closedchain.control.reference import ConstantForce  # noqa: E402
+from closedchain.errors import UrdfError  # noqa: E402
 from closedchain.model import urdf as u  # noqa: E402
 from closedchain.model.assembly3d import assemble_3d  # noqa: E402
 from closedchain.model.closure3d import object_state_3d  # noqa: E402
@@ -84,6 +85,9 @@ def test_finger_urdf_is_shipped_and_agrees_with_pinocchio():
     path = u.shipped_urdf("finger")
     assert path.name == "finger3.urdf" and path.parent.name == "robots"
     assert path.parent.parent == Path(u.__file__).parents[1]
+    with pytest.raises(UrdfError, match=r"robot 'hand': not shipped with closedchain "
+                                        r"\(expected one of finger\)"):
+        u.shipped_urdf("hand")
     arm = u.finger_arm(name="finger")
     assert arm.joint_names == ("abduction", "proximal_flexion", "distal_flexion")
     assert arm.joint_kinds == ("revolute",) * 3
