@@ -1,0 +1,327 @@
+"""A 3-D closed chain (:class:`~closedchain.model.mechanism3d.Mechanism3D`) simulated by
+MuJoCo: an independent plant with the interface of
+:class:`~.plant3d.ReducedPlant3D` (``reset``, ``step``, ``observe``), so it drops into
+:func:`~.plant3d.simulate_3d`. MuJoCo is an optional extra, imported lazily (a
+MissingDependencyError saying how to install it).
+
+Model (:mod:`._mjcf3d`, built with ``mujoco.MjSpec``; :meth:`MujocoPlant3D.mjcf` gives
+the MJCF): each arm's URDF read by MuJoCo's importer (meshes stripped, locked joints
+folded into their bodies, no damping, joint limits or armature; every inertial as the
+URDF writes it), its ``base_link`` subtree placed at the arm's base pose, names prefixed
+``{arm}.`` (joints = :attr:`Mechanism3D.joint_names`), a site ``{arm}.tip`` at the tip
+frame; the object a free body ``object`` (its frame the object frame, the RigidBody's
+mass, com and inertia), sites ``object@{arm}`` at the grasp frames; per grasp an
+equality ``grasp.{arm}`` from site ``object@{arm}`` to ``{arm}.tip``: ``weld`` (rigid)
+or ``connect`` (point); a motor per joint; contacts off; the mechanism's gravity.
+
+Solver settings: those of the planar plant (:mod:`.mujoco_plant`, where they are
+measured): ``timestep = 1e-4`` s, RK4, Newton (100 iterations, tolerance 1e-12, dense),
+equality ``solref = (5 timestep, 1)`` and ``solimp`` :data:`~.mujoco_plant.RIGID_SOLIMP`
+(impedance d = 0.9999, MuJoCo's largest). MuJoCo's equalities are soft (MuJoCo
+documentation, Computation: Soft constraints): at an instant the constraint gives
+``J qacc = aref`` only up to a fraction ~(1 - d) of the rigid force, with the reference
+acceleration ``aref = -b (J v) - k r`` a spring-damper on the residual r - the term
+``J_dot v`` of the rigid constraint is absent, so at a moving state it is the residual's
+spring that supplies the centripetal part of the grasp force, after a lag of order the
+time constant (tests/test_mujoco3d.py measures both).
+
+Torque within a control period: as the planar MuJoCo plant,
+:func:`~._engine_common.midpoint_torques` (the torque state at the midpoint of each of
+ceil(period / timestep) equal steps; its exact impulse) and afterwards the torque STATE
+``saturated_torque(tau, u, period, limit)`` (:func:`~.plant.saturated_torque`), exactly
+as ReducedPlant3D.
+
+Readout (:meth:`MujocoPlant3D.observe`): ``mj_forward`` at the torque state; the object's
+centre of mass, rotation and twist from its free body (``mj_objectVelocity``); per grasp
+the generalized force its constraint rows put on the object's free joint,
+``Q = J^T efc_force`` on the object's dofs: the force of the ARM ON THE OBJECT (world,
+the free joint's translation) and ``R^T`` its moment about the body origin (the free
+joint's rotation dofs are in body axes), moved to the grasp point: ``m_p = R Q_rot -
+(p - o) x f``; reported as the model's :class:`~closedchain.model.dynamics3d.
+ChainMotion3D` wrenches (force [, moment], world axes at the grasp point). This needs no
+knowledge of how MuJoCo parametrises the weld's rotation rows. closure_error: the model's
+grasp mismatches (:mod:`closedchain.model.closure3d`) of MuJoCo's own tip and object
+frames, largest absolute entry.
+"""
+
+from __future__ import annotations
+
+from dataclasses import KW_ONLY, dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+from .._checks import as_vector, positive, positive_integer
+from ..errors import ParameterError
+from ..model.closure3d import ObjectState3D, TipTerms, _closure, closure_errors_3d, \
+    closure_rate_errors_3d, object_state_3d
+from ..model.mechanism3d import GraspKind3D, Mechanism3D
+from ._engine_common import RESET_TOLERANCE, import_engine, midpoint_torques, step_count
+from ._engine_common import torque_limit as _limit
+from ._mjcf3d import build_spec
+from .mujoco_plant import INTEGRATORS, RIGID_SOLIMP, SOLREF_STEPS, _numbers
+from .plant import saturated_torque
+from .plant3d import Observation3D
+
+__all__ = ["MujocoPlant3D", "MujocoPlantData3D"]
+
+
+@dataclass
+class MujocoPlantData3D:
+    """Mutable data of a :class:`MujocoPlant3D`: the MjData and the torque state tau (n,)
+    N m. failure: why the last step could not be completed ("" while all is well)."""
+
+    mjdata: Any
+    tau: np.ndarray
+    failure: str = ""
+
+
+def _solref(value, timestep: float) -> tuple:
+    if value is None:
+        return (SOLREF_STEPS * timestep, 1.0)
+    timeconst, ratio = _numbers(value, "solref", 2)
+    if not (timeconst >= 2.0 * timestep and ratio > 0.0):
+        raise ParameterError(f"solref = {value!r}: expected (timeconst s, dampratio) with "
+                             f"timeconst >= 2 timestep = {2 * timestep:g} s (MuJoCo would clamp "
+                             "it) and dampratio > 0")
+    return (timeconst, ratio)
+
+
+def _solimp(value) -> tuple:
+    dmin, dmax, width, midpoint, power = numbers = _numbers(value, "solimp", 5)
+    if not (1e-4 <= dmin <= 0.9999 and 1e-4 <= dmax <= 0.9999 and width > 0.0
+            and 0.0 <= midpoint <= 1.0 and power >= 1.0):
+        raise ParameterError(f"solimp = {value!r}: expected (dmin, dmax, width m, midpoint, "
+                             "power) with dmin, dmax in [1e-4, 0.9999] (MuJoCo's range), "
+                             "width > 0, midpoint in [0, 1], power >= 1")
+    return numbers
+
+
+@dataclass(frozen=True)
+class MujocoPlant3D:
+    """A 3-D closed chain simulated by MuJoCo (module docstring), with the saturating
+    torque states of :class:`~.plant3d.ReducedPlant3D`.
+
+    model: the Mechanism3D. Keyword options: torque_limit N m (one for all joints or one
+    per joint); timestep s (steps per control period: ceil(period / timestep));
+    integrator (one of :data:`~.mujoco_plant.INTEGRATORS`); solref (timeconst s,
+    dampratio) of the grasp equalities, default (5 timestep, 1); solimp (5 numbers);
+    iterations, tolerance: the Newton solver's.
+    """
+
+    model: Mechanism3D
+    _: KW_ONLY
+    torque_limit: object = 1e9
+    timestep: float = 1e-4
+    integrator: str = "RK4"
+    solref: tuple | None = None
+    solimp: tuple = RIGID_SOLIMP
+    iterations: int = 100
+    tolerance: float = 1e-12
+    mj_model: Any = field(init=False, repr=False, compare=False, default=None)
+    _ids: dict = field(init=False, repr=False, compare=False, default_factory=dict)
+
+    def __post_init__(self):
+        if not isinstance(self.model, Mechanism3D):
+            raise ParameterError(f"model = {type(self.model).__name__}: expected a Mechanism3D")
+        set_ = object.__setattr__
+        n = self.model.joint_count
+        set_(self, "torque_limit", _limit(self.torque_limit, n))
+        set_(self, "timestep", positive(self.timestep, "timestep", "s"))
+        if self.integrator not in INTEGRATORS:
+            raise ParameterError(f"integrator = {self.integrator!r}: expected one of "
+                                 f"{', '.join(INTEGRATORS)}")
+        set_(self, "solref", _solref(self.solref, self.timestep))
+        set_(self, "solimp", _solimp(self.solimp))
+        set_(self, "iterations", positive_integer(self.iterations, "iterations"))
+        set_(self, "tolerance", positive(self.tolerance, "tolerance", "1"))
+        mujoco = import_engine("mujoco")
+        try:
+            m = self._spec(mujoco).compile()
+        except ValueError as error:
+            first = str(error).strip().splitlines()[0] if str(error).strip() else "?"
+            raise ParameterError(f"MuJoCo refused the chain's model: {first}") from None
+        set_(self, "mj_model", m)
+        self._ids.update(self._addresses(mujoco, m))
+
+    def _spec(self, mujoco):
+        limits = np.broadcast_to(np.asarray(self.torque_limit, float), (self.model.joint_count,))
+        return build_spec(mujoco, self.model, timestep=self.timestep,
+                          integrator=self.integrator, solref=self.solref, solimp=self.solimp,
+                          iterations=self.iterations, tolerance=self.tolerance,
+                          torque_limit=limits)
+
+    def _addresses(self, mujoco, m) -> dict:
+        kind = mujoco.mjtObj
+
+        def ident(what, name):
+            return mujoco.mj_name2id(m, getattr(kind, what), name)
+
+        names = self.model.joint_names
+        joints = [ident("mjOBJ_JOINT", name) for name in names]
+        free = ident("mjOBJ_JOINT", "object")
+        arms = [g.arm for g in self.model.grasps]
+        return dict(
+            qpos=np.array([m.jnt_qposadr[j] for j in joints]),
+            dof=np.array([m.jnt_dofadr[j] for j in joints]),
+            object_qpos=m.jnt_qposadr[free] + np.arange(7),
+            object_dof=m.jnt_dofadr[free] + np.arange(6),
+            object_body=ident("mjOBJ_BODY", "object"),
+            equality=[ident("mjOBJ_EQUALITY", f"grasp.{a}") for a in arms],
+            tip_site=[ident("mjOBJ_SITE", f"{a}.tip") for a in arms],
+            frame_site=[ident("mjOBJ_SITE", f"object@{a}") for a in arms],
+            actuators=np.array([ident("mjOBJ_ACTUATOR", name) for name in names]),
+            closure=self._closure_function())
+
+    def _closure_function(self) -> ca.Function:
+        """(object origin (3), rotation (3, 3), per grasp tip position, rotation) -> the
+        model's stacked grasp mismatches (n_c,)."""
+        position, rotation = ca.SX.sym("p", 3), ca.SX.sym("R", 3, 3)
+        tips, inputs = [], [position, rotation]
+        for grasp in self.model.grasps:
+            p, r = ca.SX.sym(f"p_{grasp.arm}", 3), ca.SX.sym(f"R_{grasp.arm}", 3, 3)
+            tips.append(TipTerms(p, r, None, None))
+            inputs += [p, r]
+        state = ObjectState3D(position, rotation, position + rotation @ ca.DM(self.model.object.com))
+        return ca.Function("closure_mujoco_3d", inputs, [_closure(self.model, state, tips)])
+
+    def mjcf(self) -> str:
+        """The MJCF of the model this plant simulates (MuJoCo's ``MjSpec.to_xml``)."""
+        spec = self._spec(import_engine("mujoco"))
+        spec.compile()
+        return spec.to_xml()
+
+    @property
+    def qpos_addresses(self) -> tuple[np.ndarray, np.ndarray]:
+        """qpos indices of (q (n,), the object's free joint (7,): position, quaternion
+        (w, x, y, z))."""
+        return self._ids["qpos"].copy(), self._ids["object_qpos"].copy()
+
+    @property
+    def dof_addresses(self) -> tuple[np.ndarray, np.ndarray]:
+        """qvel / qacc indices of (q_dot (n,), the free joint (6,): origin velocity, world;
+        angular velocity, body axes)."""
+        return self._ids["dof"].copy(), self._ids["object_dof"].copy()
+
+    # ------------------------------------------------------------ plant interface
+    def reset(self, q, tau, *, q_dot=None) -> MujocoPlantData3D:
+        """Data at joints q (n,) with torques tau (n,) N m, at rest (or with the
+        closure-consistent rates q_dot (n,)): the object's pose and twist from the model's
+        chart (:func:`~closedchain.model.closure3d.object_state_3d`). ParameterError
+        where q does not close the chain (a grasp mismatch over 1e-6 m or sin of an
+        angle) or q_dot does not keep it (1e-6 m/s, rad/s)."""
+        mujoco = import_engine("mujoco")
+        n = self.model.joint_count
+        q, tau = as_vector(q, n, "q"), as_vector(tau, n, "tau").copy()
+        q_dot = np.zeros(n) if q_dot is None else as_vector(q_dot, n, "q_dot")
+        for name, errors, unit in (("q", closure_errors_3d(self.model, q), "m"),
+                                   ("q_dot", closure_rate_errors_3d(self.model, q, q_dot), "m/s")):
+            worst = float(np.abs(errors).max())
+            if not worst <= RESET_TOLERANCE:
+                raise ParameterError(
+                    f"reset: {name} does not close the chain (largest grasp mismatch {worst:.3g} "
+                    f"{unit}); expected a closed configuration, e.g. from "
+                    "closedchain.model.assembly3d.assemble_3d")
+        state = object_state_3d(self.model, q, q_dot)
+        rotation = np.asarray(state.rotation)
+        quaternion = np.zeros(4)
+        mujoco.mju_mat2Quat(quaternion, rotation.ravel())
+        omega = np.asarray(state.angular_velocity)
+        origin_velocity = state.velocity - np.cross(omega, state.com - state.position)
+        data = mujoco.MjData(self.mj_model)
+        ids = self._ids
+        data.qpos[ids["qpos"]] = q
+        data.qpos[ids["object_qpos"]] = np.concatenate([state.position, quaternion])
+        data.qvel[ids["dof"]] = q_dot
+        data.qvel[ids["object_dof"]] = np.concatenate([origin_velocity, rotation.T @ omega])
+        data.ctrl[ids["actuators"]] = tau
+        mujoco.mj_forward(self.mj_model, data)
+        return MujocoPlantData3D(data, tau)
+
+    def step(self, data: MujocoPlantData3D, u, period: float) -> None:
+        """Advance by one control period (s) of held torque rate ``u`` (n,) N m/s: MuJoCo
+        step i (of n, h = period / n) applies the torque state at its midpoint; afterwards
+        data.tau = saturated_torque(tau, u, period, limit)."""
+        if data.failure:
+            return
+        mujoco = import_engine("mujoco")
+        u = as_vector(u, self.model.joint_count, "u")
+        m, d = self.mj_model, data.mjdata
+        n = step_count(period, self.timestep)
+        m.opt.timestep = period / n      # every step sets it: plants may share the model
+        warnings = mujoco.mjtWarning
+        bad = (warnings.mjWARN_BADQACC, warnings.mjWARN_BADQVEL, warnings.mjWARN_BADQPOS)
+        before = [d.warning[w].number for w in bad]
+        actuators = self._ids["actuators"]
+        for torque in midpoint_torques(data.tau, u, period, n, self.torque_limit):
+            d.ctrl[actuators] = torque
+            mujoco.mj_step(m, d)
+        if [d.warning[w].number for w in bad] != before or not (
+                np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+            data.failure = ("MuJoCo's state became non-finite or unstable during the last "
+                            "control period")
+        data.tau = saturated_torque(data.tau, u, period, np.asarray(self.torque_limit, float))
+
+    def _forward(self, data: MujocoPlantData3D):
+        if data.failure:
+            raise FloatingPointError(data.failure)
+        mujoco = import_engine("mujoco")
+        data.mjdata.ctrl[self._ids["actuators"]] = data.tau
+        mujoco.mj_forward(self.mj_model, data.mjdata)
+        return mujoco
+
+    def observe(self, data: MujocoPlantData3D) -> Observation3D:
+        """Joints, the object's centre of mass, rotation and twist (world), the grasp
+        wrenches (arm on object, world axes at the grasp point, n_c) and the closure
+        error, consistent with the state and the torque state."""
+        mujoco = self._forward(data)
+        m, d, ids = self.mj_model, data.mjdata, self._ids
+        body = ids["object_body"]
+        twist = np.zeros(6)
+        mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, twist, 0)
+        return Observation3D(
+            d.qpos[ids["qpos"]].copy(), d.qvel[ids["dof"]].copy(), data.tau.copy(),
+            d.xipos[body].copy(), d.xmat[body].reshape(3, 3).copy(), twist[3:].copy(),
+            twist[:3].copy(), np.concatenate(self._wrenches(mujoco, d)), self._closure(d))
+
+    def accelerations(self, data: MujocoPlantData3D) -> tuple[np.ndarray, np.ndarray]:
+        """(q_ddot (n,), object_acceleration (6,)) MuJoCo computes at the data's state and
+        torque state: the centre of mass's classical acceleration (m/s^2) and the angular
+        acceleration (rad/s^2), world (``mj_objectAcceleration``), as ChainMotion3D."""
+        mujoco = self._forward(data)
+        m, d = self.mj_model, data.mjdata
+        mujoco.mj_rnePostConstraint(m, d)
+        acceleration = np.zeros(6)
+        mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_BODY, self._ids["object_body"],
+                                     acceleration, 0)
+        linear = acceleration[3:] + np.asarray(self.model.gravity)    # proper -> classical
+        return d.qacc[self._ids["dof"]].copy(), np.concatenate([linear, acceleration[:3]])
+
+    def _wrenches(self, mujoco, d) -> list[np.ndarray]:
+        m, ids = self.mj_model, self._ids
+        equality = d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
+        body = ids["object_body"]
+        rotation, origin = d.xmat[body].reshape(3, 3), d.xpos[body]
+        out = []
+        for grasp, eq, site in zip(self.model.grasps, ids["equality"], ids["frame_site"]):
+            rows = np.zeros(d.nefc)
+            chosen = equality & (d.efc_id == eq)
+            rows[chosen] = d.efc_force[chosen]
+            generalized = np.zeros(m.nv)
+            mujoco.mj_mulJacTVec(m, d, generalized, rows)
+            force, moment = np.split(generalized[ids["object_dof"]], 2)
+            if grasp.kind is GraspKind3D.RIGID:
+                lever = d.site_xpos[site] - origin
+                out.append(np.concatenate([force, rotation @ moment - np.cross(lever, force)]))
+            else:
+                out.append(force.copy())
+        return out
+
+    def _closure(self, d) -> float:
+        ids = self._ids
+        body = ids["object_body"]
+        args = [d.xpos[body], d.xmat[body].reshape(3, 3)]
+        for site in ids["tip_site"]:
+            args += [d.site_xpos[site], d.site_xmat[site].reshape(3, 3)]
+        return float(np.abs(np.array(ids["closure"](*args))).max())
