@@ -85,12 +85,15 @@ def test_bodies_carry_the_urdf_inertias_and_the_dynamics_match():
     """Every arm body: mass, com, inertia tensor (link frame) as the URDF's <inertial>
     (the project's reader); moving mass per arm = UrdfArm.mass; total = the URDF subtrees
     plus the object; the object's inertial = the RigidBody's. The Panda's fingers are
-    locked open (0.03 m): M and h of each arm equal the model's (its own parser folds
-    them independently of MuJoCo's spec)."""
+    locked open (0.035 and 0.01 m: slides; unequal, so a sign error cannot hide in the
+    symmetry) and the UR5's wrist 3 at 0.7 rad (a hinge on the chain): M, h and the tip
+    pose of each arm equal the model's (its own parser folds them, independently of
+    MuJoCo's spec); the opening changes M by more than the bound."""
     base = cs.pair("panda", "ur5", ("rigid", "point"))
-    panda = dataclasses.replace(base.arms[0], locked=(("panda_finger_joint1", 0.03),
-                                                      ("panda_finger_joint2", 0.03)))
-    mechanism = dataclasses.replace(base, arms=(panda, base.arms[1]))
+    panda = dataclasses.replace(base.arms[0], locked=(("panda_finger_joint1", 0.035),
+                                                      ("panda_finger_joint2", 0.01)))
+    ur5 = dataclasses.replace(base.arms[1], locked=(("wrist_3_joint", 0.7),))   # a hinge
+    mechanism = dataclasses.replace(base, arms=(panda, ur5))
     plant = MujocoPlant3D(mechanism)
     m = plant.mj_model
     total = mechanism.object.mass
@@ -123,10 +126,10 @@ def test_bodies_carry_the_urdf_inertias_and_the_dynamics_match():
     assert np.abs(m.body_ipos[obj] - body.com).max() <= 1e-12
     assert np.abs(rotation @ np.diag(m.body_inertia[obj]) @ rotation.T
                   - np.array(body.inertia)).max() <= 1e-12
-    # dynamics of the arms, fingers folded open
+    # dynamics and tip frames of the arms, locked joints folded
     rng = np.random.default_rng(5)
     data = mujoco.MjData(m)
-    q, q_dot = rng.uniform(-1.5, 1.5, mechanism.joint_count), rng.uniform(-1, 1, 13)
+    q, q_dot = rng.uniform(-1.5, 1.5, 12), rng.uniform(-1, 1, 12)
     qpos, dof = plant.qpos_addresses[0], plant.dof_addresses[0]
     data.qpos[qpos], data.qvel[dof] = q, q_dot
     mujoco.mj_forward(m, data)
@@ -138,6 +141,10 @@ def test_bodies_carry_the_urdf_inertias_and_the_dynamics_match():
         assert np.abs(full[np.ix_(dof[sl], dof[sl])] - ours).max() <= 1e-10
         bias = u.bias_forces(arm, q[sl], q_dot[sl], gravity=mechanism.gravity)
         assert np.abs(data.qfrc_bias[dof[sl]] - bias).max() <= 1e-9
+        pose = u.tip_pose(arm, q[sl])
+        site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{arm.name}.tip")
+        assert np.abs(data.site_xpos[site] - pose.position).max() <= 1e-9
+        assert np.abs(data.site_xmat[site].reshape(3, 3) - pose.rotation).max() <= 1e-9
     shut = dataclasses.replace(panda, locked=(("panda_finger_joint1", 0.0),
                                               ("panda_finger_joint2", 0.0)))
     assert np.abs(u.mass_matrix(shut, q[:7]) - u.mass_matrix(panda, q[:7])).max() > 1e-6
