@@ -54,6 +54,7 @@ import numpy as np
 
 from .._checks import as_vector, positive, positive_integer
 from ..errors import ParameterError
+from ..model._numeric import FastFunction
 from ..model.closure3d import ObjectState3D, TipTerms, _closure, closure_errors_3d, \
     closure_rate_errors_3d, object_state_3d
 from ..model.mechanism3d import GraspKind3D, Mechanism3D
@@ -172,9 +173,10 @@ class MujocoPlant3D:
             tip_site=[ident("mjOBJ_SITE", f"{a}.tip") for a in arms],
             frame_site=[ident("mjOBJ_SITE", f"object@{a}") for a in arms],
             actuators=np.array([ident("mjOBJ_ACTUATOR", name) for name in names]),
+            equality_type=int(mujoco.mjtConstraint.mjCNSTR_EQUALITY),
             closure=self._closure_function())
 
-    def _closure_function(self) -> ca.Function:
+    def _closure_function(self) -> FastFunction:
         """(object origin (3), rotation (3, 3), per grasp tip position, rotation) -> the
         model's stacked grasp mismatches (n_c,)."""
         position, rotation = ca.SX.sym("p", 3), ca.SX.sym("R", 3, 3)
@@ -184,10 +186,13 @@ class MujocoPlant3D:
             tips.append(TipTerms(p, r, None, None))
             inputs += [p, r]
         state = ObjectState3D(position, rotation, position + rotation @ ca.DM(self.model.object.com))
-        return ca.Function("closure_mujoco_3d", inputs, [_closure(self.model, state, tips)])
+        return FastFunction(ca.Function("closure_mujoco_3d", inputs,
+                                        [_closure(self.model, state, tips)]))
 
     def mjcf(self) -> str:
-        """The MJCF of the model this plant simulates (MuJoCo's ``MjSpec.to_xml``)."""
+        """The MJCF of the model this plant simulates (MuJoCo's ``MjSpec.to_xml``), for
+        reading: MuJoCo writes 6 significant digits, so the plant compiles its spec, not
+        this text (reloaded, masses differ by up to 5e-6 kg)."""
         spec = self._spec(import_engine("mujoco"))
         spec.compile()
         return spec.to_xml()
@@ -300,22 +305,23 @@ class MujocoPlant3D:
 
     def _wrenches(self, mujoco, d) -> list[np.ndarray]:
         m, ids = self.mj_model, self._ids
-        equality = d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-        body = ids["object_body"]
+        nefc, body = d.nefc, ids["object_body"]
+        force = d.efc_force[:nefc]
+        equality = d.efc_type[:nefc] == ids["equality_type"]
+        which = d.efc_id[:nefc]
+        jacobian = d.efc_J[:nefc * m.nv].reshape(nefc, m.nv)[:, ids["object_dof"]]  # dense
         rotation, origin = d.xmat[body].reshape(3, 3), d.xpos[body]
         out = []
         for grasp, eq, site in zip(self.model.grasps, ids["equality"], ids["frame_site"]):
-            rows = np.zeros(d.nefc)
-            chosen = equality & (d.efc_id == eq)
-            rows[chosen] = d.efc_force[chosen]
-            generalized = np.zeros(m.nv)
-            mujoco.mj_mulJacTVec(m, d, generalized, rows)
-            force, moment = np.split(generalized[ids["object_dof"]], 2)
+            rows = equality & (which == eq)
+            generalized = jacobian[rows].T @ force[rows]
+            f = generalized[:3]
             if grasp.kind is GraspKind3D.RIGID:
-                lever = d.site_xpos[site] - origin
-                out.append(np.concatenate([force, rotation @ moment - np.cross(lever, force)]))
+                x, y, z = d.site_xpos[site] - origin               # lever r; r x f inline:
+                turn = np.array([y * f[2] - z * f[1], z * f[0] - x * f[2], x * f[1] - y * f[0]])
+                out.append(np.concatenate([f, rotation @ generalized[3:] - turn]))
             else:
-                out.append(force.copy())
+                out.append(f)
         return out
 
     def _closure(self, d) -> float:
@@ -324,4 +330,4 @@ class MujocoPlant3D:
         args = [d.xpos[body], d.xmat[body].reshape(3, 3)]
         for site in ids["tip_site"]:
             args += [d.site_xpos[site], d.site_xmat[site].reshape(3, 3)]
-        return float(np.abs(np.array(ids["closure"](*args))).max())
+        return float(np.abs(ids["closure"](*args)[0]).max())
