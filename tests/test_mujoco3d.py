@@ -18,13 +18,13 @@ Tolerances, and why:
   which r ~ R f / k ~ 1e-7 and the engine is the rigid model to the lag of that spring. So
   the engines are compared at MuJoCo's own state 10 time constants (5 ms, held torques)
   after a closed-chain state of tests/_closed3d_states.py: accelerations and wrenches
-  within 1e-4 of their largest magnitude (measured at most 1e-5); the fresh state is
+  within 1e-4 of their largest magnitude (measured at most 1.4e-5); the fresh state is
   shown to miss that bound (the test sees the softness).
 * Closed loop (UR5 pair, the controller of tests/test_control3d.py on the model, 1 ms
   samples for 60 ms): the plants' centre of mass within 1e-7 m and rotation 1e-7
-  (measured 3e-9 and 1e-8: the soft-constraint force error integrated twice); internal
+  (measured 1.6e-9 and 3.4e-9: the soft-constraint force error integrated twice); internal
   wrench within 2e-2 N at t = 0 (the fresh-state deficit above: measured 1.1e-2 N, the
-  squeeze rows) and within 5e-4 N from 5 samples on (measured 5e-5 N of 20 N); MuJoCo's
+  squeeze rows) and within 5e-4 N from 5 samples on (measured 3.3e-5 N of 20 N); MuJoCo's
   closure below 1 um (measured 1.3e-8 m).
 """
 
