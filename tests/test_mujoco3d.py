@@ -265,6 +265,25 @@ def test_closed_loop_agrees_with_the_reduced_plant():
     assert np.abs(engine.internal[-1] - setpoint).max() < 0.05 * np.abs(delta).max()
 
 
+def test_the_torque_state_saturates_as_in_the_reduced_plant():
+    """Per-joint limits: after one period of a held rate u the torque state is
+    clip(tau0 + u T, -limit, limit) (exact for a ramp that crosses the limit once), and
+    the torque MuJoCo applied last (the midpoint of the last step) is within the limit."""
+    mechanism = cs.pair("ur5", "ur5")
+    from closedchain.model.assembly3d import assemble_3d
+    q0 = assemble_3d(mechanism, cs.NOMINAL, np.eye(3), [cs.SEEDS["ur5"]] * 2)
+    limit = np.linspace(5.0, 16.0, 12)
+    plant = MujocoPlant3D(mechanism, torque_limit=tuple(limit))
+    tau0 = 0.5 * limit * np.where(np.arange(12) % 2, 1.0, -1.0)
+    u = 5e3 * np.where(np.arange(12) % 3, 1.0, -1.0)               # N m/s: 5 N m per ms
+    data = plant.reset(q0, tau0)
+    plant.step(data, u, 1e-3)
+    np.testing.assert_allclose(data.tau, np.clip(tau0 + u * 1e-3, -limit, limit), atol=1e-12)
+    assert np.any(np.abs(data.tau) == limit) and np.any(np.abs(data.tau) < limit)
+    applied = data.mjdata.ctrl[:12]
+    assert np.all(np.abs(applied) <= limit)
+
+
 @pytest.mark.parametrize("build,pattern", [
     (lambda m: MujocoPlant3D("two arms"), r"model = str: expected a Mechanism3D"),
     (lambda m: MujocoPlant3D(m, solref=(1e-5, 1.0)), r"solref = \(1e-05, 1.0\): expected "
