@@ -12,10 +12,11 @@ Tolerances, and why:
   rate J v = 0) the constraint delivers ``(A + R)^-1 A`` of the rigid force (R = (1 - d) /
   d diagApprox, d = 0.9999): measured 0.2 N of 24 N (1 %) on the UR5 pair, because R of
   the weld's rotation rows (2e-2) is not small against the smallest eigenvalue of
-  A = J M^-1 J^T (0.08), and MuJoCo's reference acceleration has no J_dot v term. Both
-  are taken up by the residual's spring within a few time constants (5e-4 s, critically
-  damped: the transient decays as (1 + t/tc) exp(-t/tc), 5e-4 of it after 10 tc), after
-  which r ~ R f / k ~ 1e-7 and the engine is the rigid model to the lag of that spring. So
+  A = J M^-1 J^T (0.08); MuJoCo's reference acceleration carries the velocity-product
+  term (moving and resting states show the same deficit). It is taken up by the
+  residual's spring within a few time constants (5e-4 s, critically damped: the transient
+  decays as (1 + t/tc) exp(-t/tc), 5e-4 of it after 10 tc), after which r ~ R f / k ~
+  1e-7 and the engine is the rigid model to the lag of that spring. So
   the engines are compared at MuJoCo's own state 10 time constants (5 ms, held torques)
   after a closed-chain state of tests/_closed3d_states.py: accelerations and wrenches
   within 1e-4 of their largest magnitude (measured at most 1.4e-5); the fresh state is

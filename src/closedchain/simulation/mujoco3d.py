@@ -18,12 +18,17 @@ Solver settings: those of the planar plant (:mod:`.mujoco_plant`, where they are
 measured): ``timestep = 1e-4`` s, RK4, Newton (100 iterations, tolerance 1e-12, dense),
 equality ``solref = (5 timestep, 1)`` and ``solimp`` :data:`~.mujoco_plant.RIGID_SOLIMP`
 (impedance d = 0.9999, MuJoCo's largest). MuJoCo's equalities are soft (MuJoCo
-documentation, Computation: Soft constraints): at an instant the constraint gives
-``J qacc = aref`` only up to a fraction ~(1 - d) of the rigid force, with the reference
-acceleration ``aref = -b (J v) - k r`` a spring-damper on the residual r - the term
-``J_dot v`` of the rigid constraint is absent, so at a moving state it is the residual's
-spring that supplies the centripetal part of the grasp force, after a lag of order the
-time constant (tests/test_mujoco3d.py measures both).
+documentation, Computation: Soft constraints): with A = J M^-1 J^T and the regularizer
+R = (1 - d) / d diagApprox, a state with no residual yet gets ``(A + R)^-1 A`` of the
+rigid force (99 % on two UR5s: the weld's rotation rows' R, 2e-2, against A's smallest
+eigenvalue, 0.08). The reference acceleration ``aref`` (a spring-damper on the residual
+r and its rate) carries the rows' velocity-product term: at a moving state with r = J v
+= 0 it is non-zero, at rest zero (measured), so at a fresh state the regularization is
+the only error. The residual's spring makes it up within a few time constants (5e-4 s),
+after which the residual is ~1e-8 m and the plant agrees with the rigid model to ~1e-5
+of the wrenches (tests/test_mujoco3d.py, benchmarks/bench_mujoco3d.py). So the first
+sample after :meth:`MujocoPlant3D.reset` reads the wrenches up to ~1 % off; the later
+ones do not.
 
 Torque within a control period: as the planar MuJoCo plant,
 :func:`~._engine_common.midpoint_torques` (the torque state at the midpoint of each of
