@@ -184,9 +184,10 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
 
 
 def _inside_factor(point: np.ndarray, vector: np.ndarray, low, high) -> float:
-    """The largest f in [0, 1] with point + f vector inside the box [low, high] (2,), m."""
+    """The largest f in [0, 1] with point + f vector inside the box [low, high] (2,) or
+    (3,), m."""
     factor = 1.0
-    for axis in range(2):
+    for axis in range(len(point)):
         end = point[axis] + vector[axis]
         if end > high[axis] and vector[axis] > 0:
             factor = min(factor, (high[axis] - point[axis]) / vector[axis])

@@ -24,7 +24,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-__all__ = ["bias_and_inverse_dynamics", "crba", "tip_kinematics"]
+__all__ = ["bias_and_inverse_dynamics", "crba", "link_frames", "tip_kinematics"]
 
 
 def _entries(x, shape):
@@ -251,6 +251,37 @@ def crba(chain, q):
     return _matrix(rows)
 
 
+def _body_frames(chain, base_rotation, base_position, placements):
+    """Per body, its frame in the world after its joint's motion: (origin (3,) m, rotation
+    (3, 3)), composing the placements from the base's pose (Murray, Li & Sastry 1994,
+    Sec. 2.3: g_world,i = g_world,i-1 g_i-1,i)."""
+    rotation = _entries(np.asarray(base_rotation), (3, 3))
+    origin = _entries(np.asarray(base_position), (3,))
+    frames = []
+    for r, p in placements:
+        origin = _add(origin, _mul(rotation, p))
+        rotation = _matmul(rotation, r)
+        frames.append((origin, rotation))
+    return frames
+
+
+def link_frames(chain, base_rotation, base_position, q):
+    """Every frame of the chain in the world at q: the base's, each body's (its joint's
+    frame after the joint's motion, the URDF child link's frame) and the tip's, base to
+    tip: origins (3, n + 2) m as columns, rotations (3 (n + 2), 3) stacked (each block
+    body coordinates to world coordinates), and the joint axes (3, n) in the world (the
+    same composition as :func:`tip_kinematics`)."""
+    frames = _body_frames(chain, base_rotation, base_position, _placements(chain, q))
+    base = (_entries(np.asarray(base_position), (3,)), _entries(np.asarray(base_rotation), (3, 3)))
+    origin, rotation = frames[-1]
+    tip = (_add(origin, _mul(rotation, _entries(chain.tip_translation, (3,)))),
+           _matmul(rotation, _entries(chain.tip_rotation, (3, 3))))
+    every = [base, *frames, tip]
+    axes = [_mul(r, _entries(body.axis, (3,))) for body, (_, r) in zip(chain.bodies, frames)]
+    return (ca.horzcat(*[_column(o) for o, _ in every]),
+            ca.vertcat(*[_matrix(r) for _, r in every]), ca.horzcat(*[_column(a) for a in axes]))
+
+
 def tip_kinematics(chain, base_rotation, base_position, q, q_dot=None):
     """The tip frame in the world: position (3, 1) m, rotation (3, 3), the world-aligned
     Jacobian (6, n) at the tip point, rows (linear; angular) (Featherstone Sec. 4.1.4 on
@@ -259,14 +290,10 @@ def tip_kinematics(chain, base_rotation, base_position, q, q_dot=None):
     acceleration (m/s^2) and the frame's angular acceleration (rad/s^2) at q_ddot = 0
     (from the RNEA forward pass, its spatial acceleration made classical, Sec. 2.9)."""
     placements = _placements(chain, q)
-    rotation = _entries(np.asarray(base_rotation), (3, 3))
-    origin = _entries(np.asarray(base_position), (3,))
-    axes, origins = [], []
-    for body, (r, p) in zip(chain.bodies, placements):
-        origin = _add(origin, _mul(rotation, p))
-        rotation = _matmul(rotation, r)
-        axes.append(_mul(rotation, _entries(body.axis, (3,))))
-        origins.append(origin)
+    frames = _body_frames(chain, base_rotation, base_position, placements)
+    origin, rotation = frames[-1]
+    axes = [_mul(r, _entries(body.axis, (3,))) for body, (_, r) in zip(chain.bodies, frames)]
+    origins = [o for o, _ in frames]
     r_tip = _entries(chain.tip_translation, (3,))
     tip = _add(origin, _mul(rotation, r_tip))
     tip_rotation = _matmul(rotation, _entries(chain.tip_rotation, (3, 3)))

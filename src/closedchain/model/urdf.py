@@ -40,8 +40,8 @@ from . import _spatial
 from ._ops import is_symbolic
 from ._urdf_parse import SerialChain, parse_chain
 
-__all__ = ["JointLimits", "TipPose", "UrdfArm", "bias_forces", "example_robot_urdf",
-           "inverse_dynamics", "mass_matrix", "panda_arm", "quaternion_matrix", "tip_drift",
+__all__ = ["JointLimits", "LinkFrames", "TipPose", "UrdfArm", "bias_forces", "example_robot_urdf",
+           "inverse_dynamics", "link_frames", "mass_matrix", "panda_arm", "quaternion_matrix", "tip_drift",
            "tip_jacobian", "tip_pose", "ur5_arm"]
 
 #: Default gravity (world, m/s^2): -z.
@@ -70,6 +70,18 @@ class JointLimits(NamedTuple):
     upper: np.ndarray
     velocity: np.ndarray
     effort: np.ndarray
+
+
+class LinkFrames(NamedTuple):
+    """Every frame of the chain in the world, base to tip (n + 2 of them: the base link's,
+    each joint's after its motion - the URDF child link's frame, fixed joints merged - and
+    the tip frame): ``positions`` (n + 2, 3) m, ``rotations`` (n + 2, 3, 3) (frame
+    coordinates to world coordinates), ``axes`` (n, 3) each joint's unit axis in the
+    world."""
+
+    positions: np.ndarray
+    rotations: np.ndarray
+    axes: np.ndarray
 
 
 class TipPose(NamedTuple):
@@ -189,9 +201,12 @@ def _symbols(arm: UrdfArm) -> dict:
     q, q_dot, q_ddot = (ca.SX.sym(key, n) for key in ("q", "q_dot", "q_ddot"))
     g = ca.SX.sym("g", 3)
     position, rotation, jacobian, drift = _tip(arm, q, q_dot)
+    origins, rotations, axes = _spatial.link_frames(arm.chain, arm.base_rotation,
+                                                    np.array(arm.base_position), q)
     return dict(q=q, q_dot=q_dot, q_ddot=q_ddot, g=g, mass_matrix=_mass_matrix(arm, q),
                 bias=_rnea(arm, q, q_dot, None, g), inverse=_rnea(arm, q, q_dot, q_ddot, g),
-                position=position, rotation=rotation, jacobian=jacobian, drift=drift)
+                position=position, rotation=rotation, jacobian=jacobian, drift=drift,
+                origins=origins, rotations=rotations, axes=axes)
 
 
 #: quantity -> (its inputs, its outputs) among :func:`_symbols`.
@@ -199,6 +214,7 @@ _QUANTITIES = {"mass_matrix": (("q",), ("mass_matrix",)),
                "bias": (("q", "q_dot", "g"), ("bias",)),
                "inverse": (("q", "q_dot", "q_ddot", "g"), ("inverse",)),
                "pose": (("q",), ("position", "rotation")),
+               "frames": (("q",), ("origins", "rotations", "axes")),
                "jacobian": (("q",), ("jacobian",)),
                "drift": (("q", "q_dot"), ("drift",))}
 
@@ -267,6 +283,20 @@ def tip_pose(arm: UrdfArm, q) -> TipPose:
     if is_symbolic(q):
         return TipPose(*_tip(arm, q)[:2])
     return TipPose(*_evaluate(arm, "pose", q))
+
+
+def link_frames(arm: UrdfArm, q) -> LinkFrames:
+    """Every frame of the chain in the world at q (n,) rad or m (:class:`LinkFrames`), by
+    the composition the tip pose uses (:func:`._spatial.link_frames`): its last frame is
+    :func:`tip_pose`. numpy in, numpy out (CasADi columns in: CasADi matrices, positions
+    (3, n + 2), rotations stacked (3 (n + 2), 3), axes (3, n))."""
+    (q,) = _columns(arm, [("q", q)])
+    if is_symbolic(q):
+        return LinkFrames(*_spatial.link_frames(arm.chain, arm.base_rotation,
+                                                np.array(arm.base_position), q))
+    origins, rotations, axes = (np.array(_function(arm, "frames")(q)[i].full())
+                                for i in range(3))
+    return LinkFrames(origins.T, rotations.reshape(-1, 3, 3), axes.T)
 
 
 def tip_jacobian(arm: UrdfArm, q):

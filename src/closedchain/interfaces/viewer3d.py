@@ -1,0 +1,162 @@
+"""An interactive, local web view of a 3-D run (viser; the optional extra ``viewer``).
+
+:func:`view_3d` serves the scene of :mod:`._draw3d` - the same numbers the GIF draws
+(:mod:`.animate3d`) - at ``http://host:port``: each arm as the segments between its frames
+with a small triad at each frame, the object's box, each grasp's force on the object as an
+arrow from its grasp point (the scale is stated in the panel), the desired path (grey) and
+the centre of mass's path (red), and a time slider with a play checkbox. Without viser
+installed it raises one line naming ``pip install 'closedchain[viewer]'``.
+:func:`viewer_items` is the data one slider position shows (numpy only: tested without
+viser).
+"""
+
+from __future__ import annotations
+
+import time as _time
+from typing import NamedTuple
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .._checks import positive_integer
+from ..errors import MissingDependencyError, ParameterError
+from ._draw3d import ArrowKind, Scene3D, arrow_scale, scene_3d
+from .animate import ARROW_SHARE
+from .animate3d import TRIAD_SHARE, _shortened
+
+__all__ = ["ViewerItems", "view_3d", "viewer_items"]
+
+#: At most this many slider positions (rows are drawn evenly spaced across the run).
+MAX_POSITIONS = 1000
+INSTALL = "pip install 'closedchain[viewer]'"
+_COLOURS = ((31, 119, 180), (44, 160, 44), (148, 103, 189), (255, 127, 14), (140, 86, 75))
+
+
+class ViewerItems(NamedTuple):
+    """What one slider position shows (m, world frame): ``segments`` (per arm (n_i + 1,
+    2, 3): consecutive frames' origins), ``frame_positions`` (f, 3) and ``frame_wxyz``
+    (f, 4) every arm's frames as quaternions (w, x, y, z: viser's order), ``box_position``
+    (3,) and ``box_wxyz`` (4,), ``arrows`` (g, 2, 3) tail and head of each grasp's arrow
+    (already scaled and shortened to 0.3 of the scene), ``time`` s."""
+
+    segments: tuple
+    frame_positions: np.ndarray
+    frame_wxyz: np.ndarray
+    box_position: np.ndarray
+    box_wxyz: np.ndarray
+    arrows: np.ndarray
+    time: float
+
+
+def _wxyz(rotations) -> np.ndarray:
+    """Quaternions (..., 4) in viser's (w, x, y, z) order of rotations (..., 3, 3)."""
+    rotations = np.asarray(rotations, dtype=float)
+    xyzw = Rotation.from_matrix(rotations.reshape(-1, 3, 3)).as_quat()
+    return np.roll(xyzw, 1, axis=-1).reshape(*rotations.shape[:-2], 4)
+
+
+def viewer_items(scene: Scene3D, index: int, *, scale: float, longest: float) -> ViewerItems:
+    """The items of the drawn sample ``index`` of ``scene``: arrows ``scale`` m per N,
+    shortened to ``longest`` m."""
+    segments = tuple(np.stack([p[index][:-1], p[index][1:]], axis=1)
+                     for p in scene.frame_positions)
+    positions = np.concatenate([p[index] for p in scene.frame_positions])
+    rotations = np.concatenate([r[index] for r in scene.frame_rotations])
+    tails = scene.grasp_points[index]
+    heads = tails + _shortened(scene.arrows[index] * scale, longest)
+    return ViewerItems(segments, positions, _wxyz(rotations), scene.box_centre[index].copy(),
+                       _wxyz(scene.box_rotation[index]), np.stack([tails, heads], axis=1),
+                       float(scene.time[index]))
+
+
+def _import_viser():
+    try:
+        import viser
+    except ImportError:
+        raise MissingDependencyError(f"the interactive viewer needs viser, which is not "
+                                     f"installed: {INSTALL}") from None
+    return viser
+
+
+def view_3d(result, mechanism, *, port: int = 8080, host: str = "127.0.0.1",
+            object_size=None, arrows: ArrowKind = ArrowKind.FORCE, status: str = "",
+            block: bool = True):
+    """Serve the run ``result`` (a SimulationResult3D of ``mechanism``) at
+    ``http://host:port`` with a time slider; ``block`` (default) serves until Ctrl-C, else
+    returns the ``viser.ViserServer`` at once (its ``.stop()`` ends it). object_size,
+    arrows, status: as :func:`~closedchain.interfaces.animate3d.animate_3d`. One-line
+    errors for bad input and for viser missing (``pip install 'closedchain[viewer]'``)."""
+    viser = _import_viser()
+    port = positive_integer(port, "port")
+    if port > 65535:
+        raise ParameterError(f"port = {port}: expected 1 to 65535")
+    if not isinstance(status, str) or "\n" in status:
+        raise ParameterError(f"status = {status!r}: expected one line of text")
+    rows = len(np.atleast_1d(getattr(result, "time", [])))
+    samples = np.unique(np.linspace(0, max(rows - 1, 0), min(max(rows, 1), MAX_POSITIONS))
+                        .round().astype(int))
+    scene = scene_3d(result, mechanism, samples=samples, object_size=object_size,
+                     arrows=arrows)
+    low, high = scene.bounds()
+    span = float(np.max(high - low)) or 1.0
+    scale, phrase = arrow_scale(scene.arrows, span)
+    server = viser.ViserServer(host=host, port=port, verbose=False)
+    show = _build(server, scene, mechanism, scale=scale, span=span)
+    what = "force on the object" if scene.arrow_kind is ArrowKind.FORCE else "internal force"
+    server.gui.add_markdown(f"**{status or 'completed'}**  \narrows: {what} from the grasp "
+                            f"point, {phrase}  \n{scene.box_source}")
+    times = scene.time
+    step = float(np.min(np.diff(times))) if len(times) > 1 else 1.0
+    slider = server.gui.add_slider("time (s)", min=float(times[0]),
+                                   max=float(max(times[-1], times[0] + step)), step=step,
+                                   initial_value=float(times[0]))
+    play = server.gui.add_checkbox("play", initial_value=False)
+
+    def nearest() -> int:
+        return int(np.clip(np.searchsorted(times, slider.value - 0.5 * step), 0, len(times) - 1))
+
+    slider.on_update(lambda _: show(nearest()))
+    show(0)
+    if not block:
+        return server
+    try:
+        while True:
+            _time.sleep(0.05)
+            if play.value:
+                slider.value = float(times[(nearest() + 1) % len(times)])
+                show(nearest())
+    except KeyboardInterrupt:
+        server.stop()
+    return server
+
+
+def _build(server, scene: Scene3D, mechanism, *, scale: float, span: float):
+    """Add the scene's nodes; returns show(index), which moves them to a drawn sample."""
+    add = server.scene
+    add.add_line_segments("/path/desired", np.stack([scene.path_desired[:-1],
+                                                     scene.path_desired[1:]], axis=1),
+                          (128, 128, 128), thickness=0.003)
+    add.add_line_segments("/path/com", np.stack([scene.path[:-1], scene.path[1:]], axis=1),
+                          (214, 39, 40), thickness=0.003)
+    first = viewer_items(scene, 0, scale=scale, longest=ARROW_SHARE * span)
+    arms = [add.add_line_segments(f"/arms/{arm.name}", first.segments[i],
+                                  _COLOURS[i % len(_COLOURS)], thickness=0.012)
+            for i, arm in enumerate(mechanism.arms)]
+    length = TRIAD_SHARE * span
+    frames = add.add_batched_axes("/arms/frames", first.frame_wxyz, first.frame_positions,
+                                  axes_length=length, axes_radius=0.06 * length)
+    box = add.add_box("/object/box", (160, 160, 160), tuple(scene.box_size), opacity=0.5)
+    colours = np.array([_COLOURS[i % len(_COLOURS)] for i in range(len(mechanism.grasps))],
+                       dtype=np.uint8)
+    arrows = add.add_arrows("/object/arrows", first.arrows, colours, shaft_radius=0.004,
+                            head_radius=0.012, head_length=0.03)
+
+    def show(index: int) -> None:
+        items = viewer_items(scene, index, scale=scale, longest=ARROW_SHARE * span)
+        for handle, segments in zip(arms, items.segments):
+            handle.points = segments
+        frames.batched_positions, frames.batched_wxyzs = items.frame_positions, items.frame_wxyz
+        box.position, box.wxyz = items.box_position, items.box_wxyz
+        arrows.points = items.arrows
+
+    return show
