@@ -117,7 +117,7 @@ def test_gif_has_the_stated_frames_and_draws_scene_and_panels(run, tmp_path):
     expected = math.floor((run.time[-1] - run.time[0]) * fps / speed + 1e-9) + 1
     assert count == expected == 7
     gif = Image.open(out)
-    assert gif.n_frames == count and gif.size == (800, 448)
+    assert gif.n_frames == count and gif.size == (1000, 560)
     pictures = []
     for index in (0, count - 1):
         gif.seek(index)
@@ -173,6 +173,19 @@ def test_arrow_scale_is_stated_and_arrows_start_at_the_tips(run):
         assert np.abs(tail - tip).max() < CLOSURE
         force = run.wrenches[k, part][:3]
         np.testing.assert_allclose(head - tail, force * metres / newtons, rtol=1e-9)
+
+
+def test_squeeze_arrows_do_not_meet(run):
+    """The internal (squeezing) forces point at each other along the grasp line: the
+    chosen scale keeps each arrow under half the grasp points' distance (issue 12: no
+    arrow hidden under another)."""
+    figure = frame_figure_3d(run, MECH, time=0.03, arrows="internal")
+    assert "internal force (left)" in [t.get_text() for t in figure.legends[0].get_texts()]
+    shafts = [np.asarray(c._segments3d[0]) for c in figure.axes[0].collections
+              if len(getattr(c, "_segments3d", ())) == 3]
+    gap = np.linalg.norm(np.subtract(MECH.grasps[0].position, MECH.grasps[1].position))
+    for shaft in shafts:
+        assert 0.2 * gap < np.linalg.norm(shaft[1] - shaft[0]) < 0.5 * gap
 
 
 def test_bad_input_is_one_line_and_writes_nothing(run, tmp_path):

@@ -202,21 +202,32 @@ def _arrow_forces(mechanism, data, samples, kind: ArrowKind) -> np.ndarray:
     return np.array(out, dtype=float).reshape(len(samples), len(mechanism.grasps), 3)
 
 
-def _round_125(value: float) -> float:
-    """The 1-2-5 number nearest ``value`` > 0 on a log scale."""
+def _round_125(value: float, *, up: bool = False) -> float:
+    """The 1-2-5 number nearest ``value`` > 0 on a log scale (``up``: the least one at or
+    above it)."""
     exponent = math.floor(math.log10(value))
     mantissa = value / 10.0 ** exponent
-    step = min((1.0, 2.0, 5.0, 10.0), key=lambda m: abs(math.log(mantissa / m)))
+    if up:
+        step = min(m for m in (1.0, 2.0, 5.0, 10.0) if m >= mantissa * (1 - 1e-12))
+    else:
+        step = min((1.0, 2.0, 5.0, 10.0), key=lambda m: abs(math.log(mantissa / m)))
     return step * 10.0 ** exponent
 
 
-def arrow_scale(forces, span: float, *, share: float = 0.25) -> tuple[float, str]:
+def arrow_scale(scene: Scene3D, span: float, *, share: float = 0.25) -> tuple[float, str]:
     """(m of arrow per N, the legend's phrase "10 N per 0.1 m"): a round scale that draws
-    the 95th-percentile force ``share`` of the scene's ``span`` (m) long; forces (..., 3) N."""
-    norms = np.linalg.norm(np.asarray(forces, float).reshape(-1, 3), axis=1)
+    the 95th-percentile force of the scene's arrows at most ``share`` of the scene's
+    ``span`` (m) long and at most 0.45 of the closest two grasp points' distance (so that
+    arrows of a squeeze, which point at each other, do not meet)."""
+    norms = np.linalg.norm(scene.arrows.reshape(-1, 3), axis=1)
     typical = float(np.percentile(norms, 95)) if norms.size else 0.0
+    target = share * span
+    points = scene.grasp_points[0]
+    if len(points) > 1:
+        gaps = np.linalg.norm(points[:, None] - points[None], axis=-1)
+        target = min(target, 0.45 * float(gaps[np.triu_indices(len(points), 1)].min()))
     length = _round_125(0.1 * span)                 # the stated reference length (m)
     if typical <= 1e-9:
-        return share * span, f"1 N per {share * span:.2g} m (no force)"
-    newtons = _round_125(typical * length / (share * span))
+        return length, f"1 N per {length:g} m (no force)"
+    newtons = _round_125(typical * length / target, up=True)
     return length / newtons, f"{newtons:g} N per {length:g} m"

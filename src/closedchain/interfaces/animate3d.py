@@ -36,12 +36,14 @@ from .drawing import ARM_COLORS
 
 __all__ = ["ArrowKind", "animate_3d", "frame_figure_3d", "frame_samples"]
 
-#: The GIF's size (inches at 80 dpi: 800 x 450 pixels) and the triads' length (share of
+#: The GIF's size (inches at 100 dpi: 1000 x 560 pixels) and the triads' length (share of
 #: the scene's span).
 FIGURE_SIZE = (10.0, 5.6)
-DPI = 80
+DPI = 100
 TRIAD_SHARE = 0.035
 TRIAD_COLORS = ("tab:red", "tab:green", "tab:blue")
+#: The default view: (elevation, azimuth) degrees (the arms' bases along y, seen from +x).
+VIEW = (18.0, -28.0)
 #: At most this many frames (the planar GIF's budget, MAX_FRAMES, scaled to the cost of
 #: a 3-D frame: ~0.1-0.3 s to draw and ~0.35 MB held until the GIF is written, so about
 #: 5 minutes and 0.7 GB at the limit).
@@ -83,7 +85,7 @@ class _Frames:
         self.ax = self.fig.add_axes((-0.03, 0.14, 0.64, 0.8), projection="3d")
         low, high = scene.bounds()
         self.span = float(np.max(high - low)) or 1.0
-        self.scale, phrase = arrow_scale(scene.arrows, self.span)
+        self.scale, phrase = arrow_scale(scene, self.span)
         tips = scene.grasp_points + _shortened(scene.arrows * self.scale, ARROW_SHARE * self.span)
         low = np.minimum(low, tips.reshape(-1, 3).min(axis=0))       # room for the arrows
         high = np.maximum(high, tips.reshape(-1, 3).max(axis=0))
@@ -105,7 +107,7 @@ class _Frames:
         for axis, lo, hi in zip("xyz", self.low, self.high):
             getattr(ax, f"set_{axis}lim")(lo, hi)
             getattr(ax, f"set_{axis}label")(f"{axis} (m)", fontsize="small", labelpad=-4)
-        ax.set_box_aspect(self.high - self.low, zoom=1.1)     # equal scaling on x, y, z
+        ax.set_box_aspect(self.high - self.low, zoom=1.12)    # equal scaling on x, y, z
         ax.view_init(*view)
         ax.tick_params(labelsize="x-small", pad=-2)
         for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
@@ -214,7 +216,7 @@ class _Frames:
                 vector, clipped = vector * inside, True
             if np.linalg.norm(vector) > 1e-12:
                 self.quivers.append(self.ax.quiver(*point, *vector, color=ARM_COLORS[
-                    i % len(ARM_COLORS)], lw=2.0, arrow_length_ratio=0.25, normalize=False,
+                    i % len(ARM_COLORS)], lw=2.5, arrow_length_ratio=0.3, normalize=False,
                     animated=self.blitting, zorder=5))
         return clipped
 
@@ -238,8 +240,8 @@ def _options(status, view):
 
 def frame_figure_3d(result, mechanism, *, time: float | None = None, status: str = "",
                     object_size=None, arrows: ArrowKind = ArrowKind.FORCE,
-                    view=(18.0, -28.0)) -> Figure:
-    """One frame of :func:`animate_3d` as a matplotlib Figure (800 x 450 px), at the
+                    view=VIEW) -> Figure:
+    """One frame of :func:`animate_3d` as a matplotlib Figure (1000 x 560 px), at the
     first sample at or after ``time`` s (default the last). Options as there."""
     status, view = _options(status, view)
     all_time = np.asarray(getattr(result, "time", []), dtype=float)
@@ -256,7 +258,7 @@ def frame_figure_3d(result, mechanism, *, time: float | None = None, status: str
 
 def animate_3d(result, mechanism, out, *, fps: float = 20, speed: float = 0.5,
                status: str = "", object_size=None, arrows: ArrowKind = ArrowKind.FORCE,
-               view=(18.0, -28.0)) -> int:
+               view=VIEW) -> int:
     """Write a GIF of the 3-D run ``result`` (a SimulationResult3D of ``mechanism``, a
     Mechanism3D) to ``out`` (a ``.gif`` path); returns the number of frames (the module
     doc says what is drawn).

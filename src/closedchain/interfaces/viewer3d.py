@@ -22,7 +22,7 @@ from .._checks import positive_integer
 from ..errors import MissingDependencyError, ParameterError
 from ._draw3d import ArrowKind, Scene3D, arrow_scale, scene_3d
 from .animate import ARROW_SHARE
-from .animate3d import TRIAD_SHARE, _shortened
+from .animate3d import TRIAD_SHARE, VIEW, _shortened
 
 __all__ = ["ViewerItems", "view_3d", "viewer_items"]
 
@@ -99,8 +99,17 @@ def view_3d(result, mechanism, *, port: int = 8080, host: str = "127.0.0.1",
                      arrows=arrows)
     low, high = scene.bounds()
     span = float(np.max(high - low)) or 1.0
-    scale, phrase = arrow_scale(scene.arrows, span)
+    scale, phrase = arrow_scale(scene, span)
     server = viser.ViserServer(host=host, port=port, verbose=False)
+    server.scene.set_up_direction("+z")
+    centre = (low + high) / 2
+    elevation, azimuth = np.radians(VIEW)             # the GIF's default view
+    server.initial_camera.look_at = tuple(centre)
+    server.initial_camera.position = tuple(centre + 1.8 * span * np.array([
+        np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth),
+        np.sin(elevation)]))
+    server.scene.add_grid("/floor", 2 * span, 2 * span, cell_size=0.1, section_size=0.5,
+                          position=(centre[0], centre[1], min(low[2], 0.0)))
     show = _build(server, scene, mechanism, scale=scale, span=span)
     what = "force on the object" if scene.arrow_kind is ArrowKind.FORCE else "internal force"
     server.gui.add_markdown(f"**{status or 'completed'}**  \narrows: {what} from the grasp "
