@@ -93,3 +93,4 @@ nav:
       - closedchain.control: api/control.md
       - closedchain.simulation: api/simulation.md
       - closedchain.analysis: api/analysis.md
+      - closedchain.interfaces: api/interfaces.md

@@ -199,7 +199,7 @@ def test_bad_input_is_one_line_and_writes_nothing(run, tmp_path):
              (lambda: animate_3d(nan, MECH, out), "result.com: non-finite values from row 5"),
              (lambda: animate_3d(run, "mechanism", out), "expected a Mechanism3D"),
              (lambda: animate_3d(run, MECH, out, fps=0), "fps = 0"),
-             (lambda: animate_3d(run, MECH, out, speed=1e-7), "expected at most 2000"),
+             (lambda: animate_3d(run, MECH, out, speed=1e-7), "expected at most 1500"),
              (lambda: animate_3d(run, MECH, out, object_size=(0.1, -1, 0.1)), "object_size"),
              (lambda: animate_3d(run, MECH, out, status="a\nb"), "one line"),
              (lambda: animate_3d(run, MECH, out, arrows="torque"), "arrows = 'torque'"),

@@ -44,10 +44,11 @@ TRIAD_SHARE = 0.035
 TRIAD_COLORS = ("tab:red", "tab:green", "tab:blue")
 #: The default view: (elevation, azimuth) degrees (the arms' bases along y, seen from +x).
 VIEW = (18.0, -28.0)
-#: At most this many frames (the planar GIF's budget, MAX_FRAMES, scaled to the cost of
-#: a 3-D frame: ~0.1-0.3 s to draw and ~0.35 MB held until the GIF is written, so about
-#: 5 minutes and 0.7 GB at the limit).
-MAX_FRAMES = 2000
+#: At most this many frames: the planar GIF's budget (its MAX_FRAMES) scaled to the cost
+#: of a 3-D frame, 0.15-0.25 s to draw on a loaded 2-core machine and 0.56 MB (paletted
+#: 1000 x 560) held by Pillow until the GIF is written: ~5 minutes and 0.85 GB at the
+#: limit, a 75 s GIF at 20 frames per second.
+MAX_FRAMES = 1500
 
 
 def frame_samples(time, *, fps: float, speed: float) -> np.ndarray:
@@ -264,8 +265,8 @@ def animate_3d(result, mechanism, out, *, fps: float = 20, speed: float = 0.5,
     doc says what is drawn).
 
     fps: frames per second (1 to 100); speed: simulated seconds per real second (0.5 =
-    half speed; at most 5000 frames); status: '' for a completed run, or the one line of
-    a failed or stopped one ("FAILED at t = 0.4 s (closure)", as
+    half speed; at most MAX_FRAMES = 1500 frames); status: '' for a completed run, or the
+    one line of a failed or stopped one ("FAILED at t = 0.4 s (closure)", as
     :func:`~closedchain.interfaces.animate.run_status` writes it), shown in the title;
     object_size: (3,) m edges of the drawn box along the object's axes (default: the box
     of the object's mass and inertia); arrows: :class:`ArrowKind` ("force" or
