@@ -250,9 +250,11 @@ def test_viewer_serves_the_run_on_localhost(run):
         port = probe.getsockname()[1]
     with pytest.raises(ParameterError, match="port = 70000"):
         viewer3d.view_3d(run, MECH, port=70000, block=False)
-    server = viewer3d.view_3d(run, MECH, port=port, block=False, status=FAILED)
+    viewer = viewer3d.view_3d(run, MECH, port=port, block=False, status=FAILED)
     try:
         with urllib.request.urlopen(f"http://127.0.0.1:{port}/", timeout=10) as page:
             assert page.status == 200
+        assert (viewer.slider.min, viewer.slider.max) == (run.time[0], run.time[-1])
+        viewer.slider.value = float(run.time[-1])        # its callback moves every node
     finally:
-        server.stop()
+        viewer.server.stop()

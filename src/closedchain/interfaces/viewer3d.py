@@ -24,7 +24,7 @@ from ._draw3d import ArrowKind, Scene3D, arrow_scale, scene_3d
 from .animate import ARROW_SHARE
 from .animate3d import TRIAD_SHARE, VIEW, _shortened
 
-__all__ = ["ViewerItems", "view_3d", "viewer_items"]
+__all__ = ["Viewer3D", "ViewerItems", "view_3d", "viewer_items"]
 
 #: At most this many slider positions (rows are drawn evenly spaced across the run).
 MAX_POSITIONS = 1000
@@ -46,6 +46,15 @@ class ViewerItems(NamedTuple):
     box_wxyz: np.ndarray
     arrows: np.ndarray
     time: float
+
+
+class Viewer3D(NamedTuple):
+    """A served run: the ``viser.ViserServer``, its time ``slider`` (s; setting its
+    ``value`` moves the scene) and its ``play`` checkbox."""
+
+    server: object
+    slider: object
+    play: object
 
 
 def _wxyz(rotations) -> np.ndarray:
@@ -83,7 +92,7 @@ def view_3d(result, mechanism, *, port: int = 8080, host: str = "127.0.0.1",
             block: bool = True):
     """Serve the run ``result`` (a SimulationResult3D of ``mechanism``) at
     ``http://host:port`` with a time slider; ``block`` (default) serves until Ctrl-C, else
-    returns the ``viser.ViserServer`` at once (its ``.stop()`` ends it). object_size,
+    returns at once; either way a :class:`Viewer3D` (``.server.stop()`` ends it). object_size,
     arrows, status: as :func:`~closedchain.interfaces.animate3d.animate_3d`. One-line
     errors for bad input and for viser missing (``pip install 'closedchain[viewer]'``)."""
     viser = _import_viser()
@@ -126,17 +135,17 @@ def view_3d(result, mechanism, *, port: int = 8080, host: str = "127.0.0.1",
 
     slider.on_update(lambda _: show(nearest()))
     show(0)
+    viewer = Viewer3D(server, slider, play)
     if not block:
-        return server
+        return viewer
     try:
         while True:
             _time.sleep(0.05)
-            if play.value:
+            if play.value:                       # the slider's callback moves the scene
                 slider.value = float(times[(nearest() + 1) % len(times)])
-                show(nearest())
     except KeyboardInterrupt:
         server.stop()
-    return server
+    return viewer
 
 
 def _build(server, scene: Scene3D, mechanism, *, scale: float, span: float):
