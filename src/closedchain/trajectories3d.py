@@ -1,8 +1,10 @@
 """Desired motions of a 3-D object: its centre of mass and its rotation, with derivatives.
 
 A 3-D trajectory is any object with ``sample(t) -> PoseSample3D`` (t in s). Provided:
-:class:`Hold3D` (at rest) and :class:`LineTurn3D` (the centre of mass along a straight
-line while the object turns about a fixed world axis, both by one profile). They know
+:class:`Hold3D` (at rest), :class:`LineTurn3D` (the centre of mass along a straight
+line while the object turns about a fixed world axis, both by one profile) and
+:class:`Circle3D` (the centre of mass once around a circle in any plane, with an optional
+turn about a fixed world axis, both by one profile). They know
 nothing about arms or charts: the controller turns the rotation and its angular
 derivatives into its chart's derivatives (:mod:`closedchain.control.reference3d`).
 
@@ -21,7 +23,7 @@ from ._checks import as_vector, positive, rotation_matrix
 from .errors import ParameterError
 from .trajectories import PROFILES, profile_value
 
-__all__ = ["Hold3D", "LineTurn3D", "PoseSample3D", "axis_rotation"]
+__all__ = ["Circle3D", "Hold3D", "LineTurn3D", "PoseSample3D", "axis_rotation", "plane_axes"]
 
 
 @dataclass(frozen=True)
@@ -116,3 +118,70 @@ class LineTurn3D:
         return PoseSample3D(start + s * delta, ds * delta, dds * delta, ddds * delta, rotation,
                             ds * self.angle * axis, dds * self.angle * axis,
                             ddds * self.angle * axis)
+
+
+def plane_axes(normal) -> tuple[np.ndarray, np.ndarray]:
+    """(u, v) (3,) each: an orthonormal pair spanning the plane of the unit ``normal`` (3,),
+    with (u, v, normal) right-handed: u is the first of the world axes x, y, z least
+    aligned with the normal, made orthogonal to it, and v = normal x u."""
+    n = np.asarray(_axis(normal))
+    axis = np.eye(3)[int(np.argmin(np.abs(n)))]
+    u = axis - axis.dot(n) * n
+    u /= np.linalg.norm(u)
+    return u, np.cross(n, u)
+
+
+@dataclass(frozen=True)
+class Circle3D:
+    """The centre of mass once around the circle of ``radius`` m about ``center`` (3,) m in
+    the plane of ``normal`` (3,) in ``period`` s, while the object turns by ``turn_angle``
+    rad about the world ``turn_axis`` from ``start_rotation`` (3, 3), both with the path
+    parameter s(t) of ``profile`` ("minimum_jerk", the default: it starts and ends at rest,
+    or "constant"). With (u, v) of :func:`plane_axes`, e1 = cos(phi) u + sin(phi) v and
+    e2 = -sin(phi) u + cos(phi) v (so e1' = phi' e2, e2' = -phi' e1), phi = start_angle +
+    2 pi s and
+
+        p = center + radius e1,   p' = radius phi' e2,   p'' = radius (phi'' e2 - phi'^2 e1),
+        p''' = radius ((phi''' - phi'^3) e2 - 3 phi' phi'' e1);
+
+    R = Rot(turn_axis, s turn_angle) R_0 and w = s' turn_angle turn_axis (w', w'' likewise
+    from the second and third derivatives of s). At rest before t = 0 and from ``period``
+    on (the module's jump convention)."""
+
+    center: tuple
+    radius: float
+    normal: tuple = (1.0, 0.0, 0.0)
+    period: float = 1.0
+    start_angle: float = 0.0
+    turn_axis: tuple = (0.0, 0.0, 1.0)
+    turn_angle: float = 0.0
+    start_rotation: tuple = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    profile: str = "minimum_jerk"
+
+    def __post_init__(self):
+        object.__setattr__(self, "center", tuple(as_vector(self.center, 3, "center").tolist()))
+        object.__setattr__(self, "radius", positive(self.radius, "radius", "m"))
+        object.__setattr__(self, "period", positive(self.period, "period", "s"))
+        object.__setattr__(self, "normal", _axis(self.normal))
+        object.__setattr__(self, "turn_axis", _axis(self.turn_axis))
+        for key in ("start_angle", "turn_angle"):
+            object.__setattr__(self, key, float(as_vector([getattr(self, key)], 1, key)[0]))
+        object.__setattr__(self, "start_rotation", rotation_matrix(self.start_rotation,
+                                                                   "start_rotation"))
+        if self.profile not in PROFILES:
+            raise ParameterError(
+                f"profile = {self.profile!r}: expected one of {', '.join(PROFILES)}")
+
+    def sample(self, t: float) -> PoseSample3D:
+        s, ds, dds, ddds = profile_value(float(t), self.period, self.profile)
+        u, v = plane_axes(self.normal)
+        phi = self.start_angle + 2 * np.pi * s
+        d1, d2, d3 = 2 * np.pi * ds, 2 * np.pi * dds, 2 * np.pi * ddds
+        e1, e2 = np.cos(phi) * u + np.sin(phi) * v, -np.sin(phi) * u + np.cos(phi) * v
+        r, axis = self.radius, np.array(self.turn_axis)
+        rotation = axis_rotation(axis, s * self.turn_angle) @ np.array(self.start_rotation)
+        return PoseSample3D(np.array(self.center) + r * e1, r * d1 * e2,
+                            r * (d2 * e2 - d1 * d1 * e1),
+                            r * ((d3 - d1 ** 3) * e2 - 3 * d1 * d2 * e1), rotation,
+                            ds * self.turn_angle * axis, dds * self.turn_angle * axis,
+                            ddds * self.turn_angle * axis)

@@ -15,10 +15,13 @@ control period (zero-order hold) and saturating at the torque limit
 
 :func:`simulate_3d` is the sampled-data loop of :func:`~.simulate.simulate` for this plant
 (same order per sample: observe, evaluate the controller, hold its u over the period).
-What differs: no input delay, measurement noise, RunLimits or start-torque choice yet (the
-start state and torques are arguments), the result is a :class:`SimulationResult3D` (the
-3-D pose as centre of mass, rotation and chart), and a failure raises instead of ending
-the run early (the scenario layer that turns failures into statuses comes later).
+What differs: no input delay, measurement noise or start-torque choice yet (the start
+state and torques are arguments), and the result is a :class:`SimulationResult3D` (the
+3-D pose as centre of mass, rotation and chart). A failure ends the run early with the
+planar statuses and criteria (:class:`~.result.RunStatus`, :mod:`.limits`): a non-finite
+state, a singular Phi, the closure error over ``closure_limit_m``, or the tracking or
+internal-wrench error over its divergence limit; a completed run that misses a tolerance
+(centre-of-mass error, the angle of R_d^T R, |t - t_d|) is OUT_OF_TOLERANCE.
 """
 
 from __future__ import annotations
@@ -35,7 +38,10 @@ from ..model.dynamics3d import dynamics_graph
 from ..model.internal3d import internal_matrix_3d
 from ..model._numeric import FastFunction
 from ..model.mechanism3d import Mechanism3D
-from ..errors import ParameterError
+from ..errors import ClosedChainError, ParameterError, is_interrupt
+from .limits import Criterion, Failure, RunLimits
+from .result import RunStatus
+from .simulate import judge
 from .plant import rk4_period, saturated_torque
 
 __all__ = ["DEFAULT_STABILIZATION", "Observation3D", "ReducedPlant3D", "SimulationResult3D",
@@ -165,7 +171,9 @@ class SimulationResult3D:
     3); chart, chart_desired (k, 3): the controller's Gibbs chart of each; self_motion,
     self_motion_desired (k, n_self); internal, internal_desired (k, n_int) t = E w with
     n_int = n_c - 6; wrenches (k, n_c); closure_error (k,); condition_number (k,);
-    control_period s."""
+    control_period s. status: a :class:`~.result.RunStatus`; unless SUCCESS, ``message``
+    (one line) says why and ``failure`` (a :class:`~.limits.Failure`) names the criterion;
+    a failed run's arrays stop at the last good sample."""
 
     time: np.ndarray
     theta: np.ndarray
@@ -189,46 +197,122 @@ class SimulationResult3D:
     closure_error: np.ndarray
     condition_number: np.ndarray
     control_period: float
+    status: RunStatus = RunStatus.SUCCESS
+    message: str = ""
+    failure: Failure | None = None
 
+    def __post_init__(self):
+        object.__setattr__(self, "status", RunStatus(self.status))
+
+    @property
+    def success(self) -> bool:
+        return self.status == RunStatus.SUCCESS
+
+    @property
+    def completed(self) -> bool:
+        """It ran to the end (within its tolerances or not)."""
+        return self.status in (RunStatus.SUCCESS, RunStatus.OUT_OF_TOLERANCE)
+
+    @property
+    def position_error(self) -> np.ndarray:
+        """|com - com_d| (k,) m."""
+        return np.linalg.norm(self.com - self.com_desired, axis=-1)
+
+    @property
+    def angle_error(self) -> np.ndarray:
+        """The angle of R_d^T R (k,) rad."""
+        relative = np.einsum("kji,kjl->kil", self.rotation_desired, self.rotation)
+        cosine = (np.trace(relative, axis1=1, axis2=2) - 1.0) / 2.0
+        return np.arccos(np.clip(cosine, -1.0, 1.0))
+
+    @property
+    def force_error(self) -> np.ndarray:
+        """|t - t_d| (k,) N (N m mixed in for the internal moments: the Euclidean norm)."""
+        return np.linalg.norm(self.internal - self.internal_desired, axis=-1)
 
 def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
-                control_period: float = 1e-3) -> SimulationResult3D:
+                control_period: float = 1e-3, limits: RunLimits | None = None,
+                progress=None) -> SimulationResult3D:
     """Run the closed loop from rest at joints q0 (n,) rad with torques tau0 (n,) N m for
     ``duration`` s (a whole number of ``control_period`` s). The controller's chart is
     checked along the desired path first (:func:`~closedchain.control.controller3d.
-    check_chart_path`: a one-line ParameterError)."""
+    check_chart_path`: a one-line ParameterError). limits: the failure and tolerance
+    criteria (:class:`~.limits.RunLimits`; default its defaults; the module docstring).
+    progress: optional ``progress(done, total)`` in control samples. Ctrl-C ends the run
+    with status INTERRUPTED and the samples so far."""
     from ..control.controller3d import check_chart_path
     has_methods(plant, ("reset", "step", "observe"), "plant", "a ReducedPlant3D")
     has_methods(controller, ("evaluate",), "controller", "a TrajectoryForceController3D")
     duration = positive(duration, "duration", "s")
     control_period = positive(control_period, "control_period", "s")
     steps = sample_count(duration, control_period)
+    limits = limits if limits is not None else RunLimits()
     system = controller.system
     check_chart_path(controller.trajectory, system.reference_rotation, duration)
     data = plant.reset(q0, tau0)
     joints = [system.mechanism.joint_names.index(j) for j in system.self_motion]
     third = np.array(system.third_order)
-    rows = {k: [] for k in SimulationResult3D.__dataclass_fields__ if k != "control_period"}
-    for k in range(steps + 1):
-        t = k * control_period
-        seen = plant.observe(data)
-        output = controller.evaluate(t, seen.controller_state)
-        sample, desired = output.reference, output.outputs_desired
-        y = output.z[controller.linearization.layout.third[:, 0]]
-        internal = internal_matrix_3d(plant.model, seen.rotation) @ seen.wrenches
-        values = dict(time=t, theta=seen.theta, theta_dot=seen.theta_dot, torque=seen.torque,
-                      torque_rate=output.u, com=seen.com, com_desired=sample.position,
-                      com_rate=seen.velocity, com_rate_desired=sample.velocity,
-                      rotation=seen.rotation, rotation_desired=sample.rotation,
-                      angular_velocity=seen.angular_velocity, chart=y[3:6],
-                      chart_desired=desired[0, 3:6], self_motion=seen.theta[joints],
-                      self_motion_desired=desired[0, 6:len(third)], internal=internal,
-                      internal_desired=output.force_desired, wrenches=seen.wrenches,
-                      closure_error=seen.closure_error,
-                      condition_number=output.condition_number)
-        for key, value in values.items():
-            rows[key].append(value)
-        if k < steps:
-            plant.step(data, output.u, control_period)
-    return SimulationResult3D(**{k: np.array(v, dtype=float) for k, v in rows.items()},
-                              control_period=control_period)
+    rows = {k: [] for k in SimulationResult3D.__dataclass_fields__ if k not in (
+        "control_period", "status", "message", "failure")}
+    status, message, failure, t = RunStatus.SUCCESS, "", None, 0.0
+    try:
+        for k in range(steps + 1):
+            t = k * control_period
+            try:
+                seen = plant.observe(data)
+                output = controller.evaluate(t, seen.controller_state)
+            except (ClosedChainError, FloatingPointError) as error:
+                text = str(error)
+                status, failure = RunStatus.FAILED, Failure(Criterion.of_error(error), t)
+                message = text if text.startswith("t = ") else f"t = {t:.6g} s: {text}"
+                break
+            sample, desired = output.reference, output.outputs_desired
+            y = output.z[controller.linearization.layout.third[:, 0]]
+            internal = internal_matrix_3d(plant.model, seen.rotation) @ seen.wrenches
+            failure = _sample_failure(limits, t, seen, sample, internal, output.force_desired)
+            if failure is not None:
+                status, message = RunStatus.FAILED, limits.message(failure)
+                break
+            values = dict(time=t, theta=seen.theta, theta_dot=seen.theta_dot,
+                          torque=seen.torque, torque_rate=output.u, com=seen.com,
+                          com_desired=sample.position, com_rate=seen.velocity,
+                          com_rate_desired=sample.velocity, rotation=seen.rotation,
+                          rotation_desired=sample.rotation,
+                          angular_velocity=seen.angular_velocity, chart=y[3:6],
+                          chart_desired=desired[0, 3:6], self_motion=seen.theta[joints],
+                          self_motion_desired=desired[0, 6:len(third)], internal=internal,
+                          internal_desired=output.force_desired, wrenches=seen.wrenches,
+                          closure_error=seen.closure_error,
+                          condition_number=output.condition_number)
+            for key, value in values.items():
+                rows[key].append(value)
+            if progress is not None:
+                progress(k + 1, steps + 1)
+            if k < steps:
+                plant.step(data, output.u, control_period)
+    except (KeyboardInterrupt, SystemError, RuntimeError) as error:
+        if not is_interrupt(error):
+            raise
+        status, message = RunStatus.INTERRUPTED, f"interrupted (Ctrl-C) at t = {t:.6g} s"
+        kept = min(len(value) for value in rows.values())
+        rows = {key: value[:kept] for key, value in rows.items()}
+    result = SimulationResult3D(**{k: np.array(v, dtype=float) for k, v in rows.items()},
+                                control_period=control_period, status=status,
+                                message=message, failure=failure)
+    return judge(result, limits)      # the planar rule: the errors' properties above
+
+
+def _sample_failure(limits: RunLimits, t, seen, sample, internal, internal_desired):
+    """The failure criterion met at one sample (the closure, the divergences), or None."""
+    if seen.closure_error > limits.closure_limit_m:
+        return Failure(Criterion.CLOSURE_ERROR, t, float(seen.closure_error),
+                       limits.closure_limit_m)
+    tracking = float(np.linalg.norm(seen.com - sample.position))
+    bound = limits.divergence_factor_tracking * limits.tracking_tolerance_m
+    if t >= limits.tracking_after_s - 1e-12 and tracking > bound:
+        return Failure(Criterion.DIVERGENCE_TRACKING, t, tracking, bound)
+    force = float(np.linalg.norm(internal - internal_desired))
+    bound = limits.divergence_factor_force * limits.force_tolerance_N
+    if t >= limits.force_after_s - 1e-12 and force > bound:
+        return Failure(Criterion.DIVERGENCE_FORCE, t, force, bound)
+    return None
