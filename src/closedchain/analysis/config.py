@@ -70,18 +70,20 @@ from ..model.mechanism import (Arm, Grasp, GraspKind, Link, Mechanism, PointObje
 from ..simulation import RunLimits, SensorNoise
 from ..trajectories import Circle, FigureEight, Hold, Line, Turning
 from .friction import friction_document, friction_spec
+from .mechanism3d_file import is_3d_document, planar_only
 from . import remedy_options as remedies
 from .schema import MAGNITUDE, MAX_SUBSTEPS, ScenarioFile, first_error, is_number
 from .scenario import Scenario
 
-__all__ = ["MAGNITUDE", "MAX_SUBSTEPS", "dump_scenario", "is_number", "load_scenario",
-           "parse_scenario", "read_toml", "scenario_document"]
+__all__ = ["MAGNITUDE", "MAX_SUBSTEPS", "dump_scenario", "is_3d_document", "is_number",
+           "load_scenario", "parse_scenario", "read_toml", "scenario_document"]
 
 _PRESET_KEYS = ("base_separation", "left_links", "right_links", "object_mass", "elbow_signs")
 
 
 def parse_scenario(document: dict, *, source: str = "<config>") -> Scenario:
     """Validate a parsed TOML ``document`` and build its :class:`Scenario`."""
+    planar_only(document, source)                # a 3-D file: closedchain.analysis.config3d
     try:
         spec = ScenarioFile.model_validate(document)
     except ValidationError as error:

@@ -47,7 +47,7 @@ from ..model.mechanism3d import Grasp3D, Mechanism3D, RigidBody
 from ..model.urdf import GRAVITY, SHIPPED_ROBOTS, UrdfArm, example_robot_urdf, shipped_urdf
 from .schema import Number, Positive, Table, first_error
 
-__all__ = ["mechanism3d_document", "parse_mechanism3d"]
+__all__ = ["is_3d_document", "mechanism3d_document", "parse_mechanism3d", "planar_only"]
 
 Triple = Annotated[list[Number], Field(min_length=3, max_length=3)]
 Quaternion = Annotated[list[Number], Field(min_length=4, max_length=4)]
@@ -56,6 +56,21 @@ ROBOTS = {"panda": ("panda_link0", "panda_hand",
                     {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}),
           "ur5": ("base_link", "tool0", {}),
           "finger": ("palm", "fingertip", {})}
+
+
+def is_3d_document(document: dict) -> bool:
+    """The rule that makes a scenario file 3-D: an ``[[arm]]`` table with a ``robot`` or a
+    ``urdf`` key (an arm from a URDF). Every other file is planar (:mod:`.config`)."""
+    arms = document.get("arm")
+    return isinstance(arms, list) and any(isinstance(a, dict) and ("robot" in a or "urdf" in a)
+                                          for a in arms)
+
+
+def planar_only(document: dict, source: str) -> None:
+    """A one-line ConfigError for a 3-D document where only planar scenarios are read."""
+    if is_3d_document(document):
+        raise ConfigError(f"{source}: a 3-D scenario (an [[arm]] with robot or urdf): only "
+                          "`closedchain simulate` runs 3-D scenarios so far")
 
 
 class Arm3DFile(Table):

@@ -272,7 +272,7 @@ def _where(location: tuple) -> str:
     """``[table] key`` (1-based entries of arrays: ``[arm 2] links 1 mass``)."""
     parts = [p for p in location if not _is_tag(p)]
     if parts and parts[0] == "trajectory" and len(parts) > 1 and parts[1] in (
-            "line", "circle", "figure_eight", "hold"):
+            "line", "circle", "figure_eight", "hold", "line_turn"):
         parts = [parts[0], *parts[2:]]
     if not parts:
         return "file"

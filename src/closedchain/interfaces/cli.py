@@ -24,8 +24,7 @@ from pathlib import Path
 from ..errors import ClosedChainError, ConfigError, Interrupted, ParameterError, is_interrupt
 from . import interrupts
 from .output import check_jobs, check_output, output_lock, staged_output, write_json, write_run
-from .progress import run_bar as _run_bar
-from .progress import sample_bar as _sample_bar
+from .progress import run_bar as _run_bar, sample_bar as _sample_bar
 from .sweep_cli import add_sweep_parser, run_sweep_command
 
 #: The plants a run can use (closedchain.simulation.plants.PLANTS; written here so that
@@ -295,11 +294,14 @@ def _simulate(args) -> int:
     if not (1e-6 <= link_mass <= 1e3):
         raise ParameterError(f"--link-mass {link_mass}: expected 1e-6 to 1e3 kg per link "
                              "(the engines need a positive mass)")
-    from ..analysis.config import parse_scenario, read_toml
+    from ..analysis.config import is_3d_document, parse_scenario, read_toml
+    from .simulate3d import simulate_3d_command
     from ..analysis.path_checks import check_scenario, check_start_torques
     from ..analysis.scenario import run_scenario
     from .plots import run_overview
     document = read_toml(args.config)
+    if is_3d_document(document):                 # analysis.mechanism3d_file's rule
+        return simulate_3d_command(args, document)
     scenario = parse_scenario(document, source=str(args.config))
     try:
         check_scenario(scenario)                 # before anything starts: one line, no bar

@@ -14,9 +14,11 @@ gravity alone).
 
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 
 from .._checks import as_vector
+from ._ops import is_symbolic
 from .closure3d import object_state_3d
 from .internal3d import grasp_matrix_3d, internal_matrix_3d
 from .mechanism3d import Mechanism3D
@@ -25,23 +27,34 @@ from .urdf import bias_forces, tip_jacobian
 __all__ = ["static_torques_3d"]
 
 
-def static_torques_3d(mechanism: Mechanism3D, q, internal=None) -> np.ndarray:
+def static_torques_3d(mechanism: Mechanism3D, q, internal=None):
     """Joint torques tau (n,) N m holding the object at rest at joints q (n,) (a
     closure-consistent configuration) with internal coordinates ``internal`` (n_c - 6,)
-    (N, N m; default zero). Numpy only."""
-    q = as_vector(q, mechanism.joint_count, "q")
-    t_d = np.zeros(mechanism.internal_count) if internal is None else as_vector(
-        internal, mechanism.internal_count, "internal")
-    rotation = np.asarray(object_state_3d(mechanism, q).rotation, float)
-    stacked = np.vstack([grasp_matrix_3d(mechanism, rotation),
-                         internal_matrix_3d(mechanism, rotation)])
+    (N, N m; default zero). numpy in, numpy out; CasADi q (and internal) in, an SX
+    column out (the same equations: the pre-run checks map it over a path)."""
+    symbolic = is_symbolic(q) or is_symbolic(internal)
+    n_int = mechanism.internal_count
+    if symbolic:
+        q = ca.vec(q) if is_symbolic(q) else ca.DM(as_vector(q, mechanism.joint_count, "q"))
+        t_d = ca.DM.zeros(n_int) if internal is None else (
+            ca.vec(internal) if is_symbolic(internal) else ca.DM(as_vector(internal, n_int,
+                                                                            "internal")))
+        stack, solve, concat = ca.vertcat, ca.solve, ca.vertcat
+    else:
+        q = as_vector(q, mechanism.joint_count, "q")
+        t_d = np.zeros(n_int) if internal is None else as_vector(internal, n_int, "internal")
+        stack, solve = (lambda *m: np.vstack(m)), np.linalg.solve
+        concat = lambda *v: np.concatenate(v)              # noqa: E731
+    rotation = object_state_3d(mechanism, q).rotation
+    rotation = rotation if symbolic else np.asarray(rotation, float)
+    stacked = stack(grasp_matrix_3d(mechanism, rotation), internal_matrix_3d(mechanism, rotation))
     load = np.concatenate([-mechanism.object.mass * np.asarray(mechanism.gravity), np.zeros(3)])
-    wrenches = np.linalg.solve(stacked, np.concatenate([load, t_d]))
+    wrenches = solve(stacked, concat(load, t_d))
     tau = []
     for arm, grasp, rows in zip(mechanism.arms, mechanism.grasps,
                                 mechanism.constraint_slices()):
         q_i = q[mechanism.joint_slice(arm.name)]
         c = grasp.kind.constraints
         tau.append(bias_forces(arm, q_i, np.zeros(arm.n_joints), gravity=mechanism.gravity)
-                   + tip_jacobian(arm, q_i)[:c].T @ wrenches[rows])
-    return np.concatenate(tau)
+                   + tip_jacobian(arm, q_i)[:c, :].T @ wrenches[rows])
+    return concat(*tau)

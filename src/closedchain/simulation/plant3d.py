@@ -220,10 +220,12 @@ class SimulationResult3D:
 
     @property
     def angle_error(self) -> np.ndarray:
-        """The angle of R_d^T R (k,) rad."""
+        """The angle of R_d^T R (k,) rad: atan2(sin, cos) with sin = |vee(skew part)| and
+        cos = (tr - 1) / 2 (accurate near 0, where arccos of the trace is not)."""
         relative = np.einsum("kji,kjl->kil", self.rotation_desired, self.rotation)
-        cosine = (np.trace(relative, axis1=1, axis2=2) - 1.0) / 2.0
-        return np.arccos(np.clip(cosine, -1.0, 1.0))
+        skew = relative - np.swapaxes(relative, 1, 2)
+        sine = 0.5 * np.linalg.norm(skew[:, [2, 0, 1], [1, 2, 0]], axis=-1)
+        return np.arctan2(sine, (np.trace(relative, axis1=1, axis2=2) - 1.0) / 2.0)
 
     @property
     def force_error(self) -> np.ndarray:

@@ -1,0 +1,119 @@
+"""Checks of a 3-D scenario before anything runs, at every control sample of the desired
+path (as :mod:`.path_checks` does for planar reach):
+
+1. the chart: the desired rotation stays within CHART_LIMIT of the chart's reference
+   (:func:`~closedchain.control.controller3d.check_chart_path`, at the control period);
+2. the start exists (the closed chain's inverse kinematics at the start pose);
+3. the closed chain's inverse kinematics exists at every sample
+   (:func:`~.scenario3d.closure_configuration`, each sample seeded by the one before:
+   the branch the run follows), the self-motion joints held at their set-point;
+4. every joint stays within its URDF position limits;
+5. the static torques holding the object there with the internal set-point
+   (:func:`~closedchain.model.statics3d.static_torques_3d`, one CasADi graph mapped over
+   the path) stay within the torque limits (default the URDF's efforts).
+
+Each failure is one line naming the sample time, the joint (``arm.joint``), its value
+and the limit. The start is checked like a sample (``at the start``).
+"""
+
+from __future__ import annotations
+
+import functools
+from typing import NamedTuple
+
+import casadi as ca
+import numpy as np
+
+from ..control.controller3d import check_chart_path
+from ..errors import ParameterError, UnreachableError
+from ..model.mechanism3d import Mechanism3D
+from ..model.statics3d import static_torques_3d
+from .scenario3d import Scenario3D, closure_configuration
+
+__all__ = ["PathCheck3D", "check_joint_limits_3d", "check_scenario_3d", "check_torques_3d"]
+
+
+class PathCheck3D(NamedTuple):
+    """What the checks computed: time (k,) s, joints q (k, n) rad and static torques tau
+    (k, n) N m at every control sample; the largest turn from the chart's reference (rad)."""
+
+    time: np.ndarray
+    q: np.ndarray
+    tau: np.ndarray
+    chart_angle: float
+
+
+def _when(times, k) -> str:
+    return "at the start" if times is None else f"at t = {times[k]:.6g} s"
+
+
+def check_joint_limits_3d(mechanism: Mechanism3D, q, times=None) -> None:
+    """Raise a one-line ParameterError at the first row of q (k, n) rad (sample times
+    ``times`` (k,) s; None: the start) where a joint leaves its URDF position limits."""
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    low = np.concatenate([arm.limits.lower for arm in mechanism.arms])
+    high = np.concatenate([arm.limits.upper for arm in mechanism.arms])
+    outside = (q < low) | (q > high)
+    if outside.any():
+        k, j = np.argwhere(outside)[0]
+        raise ParameterError(
+            f"desired path {_when(times, k)}: joint {mechanism.joint_names[j]} = "
+            f"{q[k, j]:.6g} rad leaves its URDF limits [{low[j]:.6g}, {high[j]:.6g}] rad")
+
+
+@functools.lru_cache(maxsize=16)
+def _statics(mechanism: Mechanism3D) -> ca.Function:
+    """``(q (n,), t_d (n_c - 6,)) -> tau (n,)``: static_torques_3d as one CasADi graph."""
+    q = ca.SX.sym("q", mechanism.joint_count)
+    t_d = ca.SX.sym("t_d", mechanism.internal_count)
+    return ca.Function("static_torques_3d", [q, t_d], [static_torques_3d(mechanism, q, t_d)])
+
+
+def check_torques_3d(mechanism: Mechanism3D, q, internal, limits, times=None) -> np.ndarray:
+    """The static torques (k, n) N m at the rows of q (k, n) with the internal set-points
+    ``internal`` (k, n_c - 6); a one-line ParameterError at the first sample where one
+    exceeds its limit (``limits`` (n,) N m)."""
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    internal = np.atleast_2d(np.asarray(internal, dtype=float))
+    tau = np.array(_statics(mechanism).map(len(q))(q.T, internal.T)).T
+    over = np.abs(tau) > limits
+    if over.any():
+        k, j = np.argwhere(over)[0]
+        raise ParameterError(
+            f"desired path {_when(times, k)}: static torque of joint {mechanism.joint_names[j]} "
+            f"= {tau[k, j]:.6g} N m exceeds its torque limit {limits[j]:.6g} N m (holding the "
+            "object at rest there with the internal set-point)")
+    return tau
+
+
+def check_scenario_3d(scenario: Scenario3D) -> PathCheck3D:
+    """Raise (one line) before running if the task cannot be done (the module docstring);
+    otherwise return the :class:`PathCheck3D` of the path."""
+    mechanism, trajectory = scenario.mechanism, scenario.trajectory
+    angle = check_chart_path(trajectory, scenario.chart_reference(), scenario.duration,
+                             step=scenario.control_period)
+    limits = scenario.torque_limits()
+    try:
+        start = scenario.start()
+    except UnreachableError as error:
+        raise UnreachableError(f"the start (initial pose): {error}") from None
+    check_joint_limits_3d(mechanism, start.q)
+    check_torques_3d(mechanism, start.q, scenario.internal_setpoint, limits)
+    steps = int(round(scenario.duration / scenario.control_period))
+    times = np.linspace(0.0, steps * scenario.control_period, steps + 1)
+    fixed = scenario.fixed_joints(start.self_motion_setpoint)
+    rows, previous = [], start.q
+    for t in times:
+        sample = trajectory.sample(t)
+        seeds = [previous[mechanism.joint_slice(a.name)] for a in mechanism.arms]
+        try:
+            previous = closure_configuration(mechanism, sample.position, sample.rotation,
+                                             seeds, fixed)
+        except UnreachableError as error:
+            raise UnreachableError(f"desired path at t = {t:.6g} s: {error}") from None
+        rows.append(previous)
+    q = np.array(rows)
+    check_joint_limits_3d(mechanism, q, times)
+    internal = np.tile(scenario.internal_setpoint, (len(times), 1))
+    tau = check_torques_3d(mechanism, q, internal, limits, times)
+    return PathCheck3D(times, q, tau, angle)

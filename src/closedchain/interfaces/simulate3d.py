@@ -1,0 +1,91 @@
+"""``closedchain simulate`` for a 3-D scenario file (:mod:`closedchain.analysis.config3d`;
+:func:`closedchain.analysis.mechanism3d_file.is_3d_document` decides which files are 3-D).
+
+Same contract as the planar command (:mod:`.cli`): the file and the pre-run checks
+(:mod:`closedchain.analysis.path_checks3d`) first, one line and exit 2 with nothing
+written; then the run, and ``--out`` gets ``timeseries.csv``, ``metrics.json``,
+``overview.png`` and ``scenario.toml`` (:mod:`closedchain.analysis.run3d_files`); exit 1
+for a failed run, 3 for one out of tolerance, 130 for Ctrl-C. The plant is the file's
+``[simulation] plant`` unless ``--plant`` names an engine.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from ..errors import ClosedChainError, ConfigError
+from . import interrupts
+from .output import staged_output, write_json
+from .progress import sample_bar
+
+__all__ = ["simulate_3d_command"]
+
+
+def simulate_3d_command(args, document: dict) -> int:
+    """Run the 3-D scenario ``document`` (read from ``args.config``); the exit status."""
+    import tomli_w
+
+    from ..analysis.config3d import parse_scenario_3d, scenario_document_3d
+    from ..analysis.path_checks3d import check_scenario_3d
+    from ..analysis.run3d_files import write_timeseries_3d
+    from ..analysis.scenario3d import plant_class_3d, run_scenario_3d
+    from .run_plots3d import run_overview_3d
+    if args.link_mass is not None:
+        raise ConfigError(f"--link-mass {args.link_mass:g}: a 3-D scenario takes its link "
+                          "masses from the URDF")
+    scenario = parse_scenario_3d(document, source=str(args.config), folder=args.config.parent)
+    plant = args.plant if args.plant != "reduced" else scenario.plant
+    try:
+        plant_class_3d(plant)                # an engine missing from this build: one line
+        check_scenario_3d(scenario)          # before anything starts: one line, no bar
+    except ClosedChainError as error:
+        raise type(error)(f"{args.config}: {error}") from None
+    with sample_bar(scenario.name, args.quiet) as progress:
+        try:
+            run = run_scenario_3d(scenario, plant=plant, progress=progress)
+        except ClosedChainError as error:
+            raise type(error)(f"{args.config}: {error}") from None
+    result = run.result
+    if result.status == "interrupted":
+        interrupts.clear()
+        if len(result.time) == 0:
+            print(f"error: {result.message}: nothing written", file=sys.stderr)
+            return 130
+    with staged_output(args.out, force=args.force) as folder:
+        write_timeseries_3d(folder / "timeseries.csv", result, scenario.mechanism,
+                            scenario.self_motion)
+        write_json(folder / "metrics.json", {**run.metrics,
+                                             "scenario": scenario_document_3d(scenario)})
+        (folder / "scenario.toml").write_text(tomli_w.dumps(scenario_document_3d(scenario)),
+                                              encoding="utf-8")
+        run_overview_3d(run, folder / "overview.png", args.config.name + (
+            f" (--plant {plant})" if plant != "reduced" else ""))
+    if result.status == "interrupted":
+        print(f"error: {result.message}: the samples before it written to {args.out} "
+              "(status: interrupted)", file=sys.stderr)
+        return 130
+    if not result.completed:
+        print(f"error: {result.message} (results up to the failure written to {args.out})",
+              file=sys.stderr)
+        return 1
+    if not result.success:
+        print(f"error: {result.message} (results written to {args.out})", file=sys.stderr)
+        return 3
+    print(f"wrote {args.out}: {summary_3d(run.metrics)}")
+    return 0
+
+
+def _quantity(value, scale: float, unit: str) -> str:
+    return "n/a (the run is shorter)" if value is None else f"{value * scale:.3g} {unit}"
+
+
+def summary_3d(metrics: dict) -> str:
+    """The one-line summary of a 3-D run's metrics, numbers to 3 significant digits."""
+    settle = metrics["settle_time_position_s"]
+    settle = ("never within 1 mm of the desired centre of mass" if settle is None else
+              f"centre of mass within 1 mm from t = {settle:.3g} s")
+    return (f"{settle}; after 0.5 s max tracking error "
+            f"{_quantity(metrics['tracking_max_after_0.5s_m'], 1e3, 'mm')}, max angle error "
+            f"{_quantity(metrics['angle_error_max_after_0.5s_rad'], 1e3, 'mrad')}; max "
+            f"internal-wrench error after 0.1 s "
+            f"{_quantity(metrics['force_error_max_after_0.1s_N'], 1.0, 'N')}")
