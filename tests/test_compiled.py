@@ -25,6 +25,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import os
+import tomllib
 import warnings
 from importlib import resources
 
@@ -34,7 +35,7 @@ import pytest
 
 from _mechanisms import CASES
 from closedchain import ConstantForce, ReducedPlant, TrajectoryForceController, simulate
-from closedchain.analysis.config import load_scenario
+from closedchain.analysis.config import is_3d_document, load_scenario
 from closedchain.control.compiled import _codegen
 from closedchain.control.compiled import (DEFAULT_FLAGS, CompilationWarning, CompiledController,
                                           CompiledLaw, Scan, build_library, compiler_info,
@@ -60,7 +61,8 @@ COND_MAX = 1e5         # random states with a worse cond(Phi) are skipped
 FAILURE_TAIL = 5       # samples before a failure left out of the array comparison
 SCENARIOS = sorted(p.name[:-5] for p in (resources.files("closedchain") / "scenarios").iterdir()
                    if p.name.endswith(".toml")      # an actuator failure: not compiled (refused)
-                   and "[actuator_failure]" not in p.read_text())
+                   and "[actuator_failure]" not in p.read_text()
+                   and not is_3d_document(tomllib.loads(p.read_text())))   # planar only
 
 
 from _compile_env import compile_settings  # noqa: E402,F401  (autouse: -O0, shared cache)

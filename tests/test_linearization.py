@@ -34,6 +34,7 @@ up at order 1e-3 or more, see the wrong-model tests).
 from __future__ import annotations
 
 import dataclasses
+import tomllib
 from importlib import resources
 
 import numpy as np
@@ -43,7 +44,7 @@ from _mechanisms import CASES
 from _plant_flow import PlantFlow, chart_states, flow_plant, length_scale
 from _random_states import extended_states
 from closedchain import FiveBar, TrajectoryForceController
-from closedchain.analysis.config import load_scenario
+from closedchain.analysis.config import is_3d_document, load_scenario
 from closedchain.control import ChannelKind, ConstantForce, ConstantSetpoint
 from closedchain.model.statics import assemble
 from closedchain.trajectories import Hold
@@ -66,7 +67,8 @@ FIVE_BAR_IDS = ["paper-10kg", "short-3kg-(1,-1)", "long-25kg-(1,1)", "long-10kg-
 SCENARIOS = sorted(p.name for p in (resources.files("closedchain") / "scenarios").iterdir()
                    if p.name.endswith(".toml")      # an actuator failure: another's chain
                    and "[actuator_failure]" not in p.read_text()
-                   and p.name != "dual_arm_box_friction.toml")
+                   and p.name != "dual_arm_box_friction.toml"
+                   and not is_3d_document(tomllib.loads(p.read_text())))   # planar only
 CASE_STATES, SCENARIO_STATES = 20, 12
 
 

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from _mechanisms import CASES
-from closedchain.analysis.config import dump_scenario, load_scenario, parse_scenario
+from closedchain.analysis.config import dump_scenario, is_3d_document, load_scenario, parse_scenario
 from closedchain.analysis.path_checks import check_scenario
 from closedchain.analysis.scenario import Scenario, run_scenario
 from closedchain.control import ChannelKind, OuterLoop
@@ -29,7 +29,9 @@ from closedchain.model.mechanism import Arm
 from closedchain.trajectories import Line, Turning
 
 FOLDER = resources.files("closedchain") / "scenarios"
-FILES = sorted(p.name for p in FOLDER.iterdir() if p.name.endswith(".toml"))
+#: The planar files (the 3-D ones, an [[arm]] from a URDF, are tests/test_scenario3d.py's).
+FILES = sorted(p.name for p in FOLDER.iterdir() if p.name.endswith(".toml")
+               and not is_3d_document(tomllib.loads(p.read_text())))
 EXPECTED = {"paper_line.toml", "paper_circle.toml", "sweep_line.toml", "heavy_five_bar.toml",
             "dual_arm_box.toml", "three_finger_disc.toml", "biped_stance.toml"}
 SHORT_PERIODS = 20      # control periods of the short run

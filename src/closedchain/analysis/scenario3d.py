@@ -203,14 +203,22 @@ def _start(scenario: Scenario3D) -> Start3D:
                    setpoint)
 
 
-@functools.lru_cache(maxsize=16)
 def _controller(scenario: Scenario3D) -> TrajectoryForceController3D:
-    setpoint = scenario.start().self_motion_setpoint
+    reference = tuple(map(tuple, scenario.chart_reference().tolist()))
+    return _build_controller(scenario.mechanism, scenario.trajectory, scenario.outer_loop,
+                             scenario.internal_setpoint, scenario.self_motion,
+                             scenario.start().self_motion_setpoint, reference)
+
+
+@functools.lru_cache(maxsize=16)
+def _build_controller(mechanism, trajectory, outer_loop, internal, joints, setpoint,
+                      reference) -> TrajectoryForceController3D:
+    """One controller per distinct set of what it depends on (scenarios that differ in
+    their limits, duration or plant share it)."""
     return TrajectoryForceController3D(
-        scenario.mechanism, scenario.trajectory, outer_loop=scenario.outer_loop,
-        force_setpoint=ConstantForce(scenario.internal_setpoint),
-        self_motion=scenario.self_motion, self_motion_setpoint=setpoint or None,
-        orientation_reference=scenario.chart_reference())
+        mechanism, trajectory, outer_loop=outer_loop, force_setpoint=ConstantForce(internal),
+        self_motion=joints, self_motion_setpoint=setpoint or None,
+        orientation_reference=reference)
 
 
 def plant_class_3d(kind: str):

@@ -40,8 +40,7 @@ def run_overview_3d(run, path: Path, title: str) -> Figure:
            internal_names_3d(scenario.mechanism))
     axes[1, 0].set(title="internal-wrench error t - t_d", xlabel="t [s]",
                    ylabel="N (tension), N m (moments)")
-    if len(time) > 1 and np.abs(result.internal - result.internal_desired).max() > 0:
-        axes[1, 0].set_yscale("symlog", linthresh=1e-3)
+    axes[1, 0].ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
     limits = scenario.torque_limits()
     _lines(axes[1, 1], time, result.torque / limits, scenario.mechanism.joint_names)
     for bound in (-1.0, 1.0):
