@@ -82,6 +82,8 @@ nav:
       - sweep_line: gallery/sweep_line.md
       - paper_circle_actuator_loss: gallery/paper_circle_actuator_loss.md
       - dual_arm_box_friction: gallery/dual_arm_box_friction.md
+      - panda_box_lift_turn: gallery/panda_box_lift_turn.md
+      - ur5_box_circle: gallery/ur5_box_circle.md
   - Results:
       - The paper's claims: results/claims.md
       - Against the alternatives: results/comparison.md
