@@ -55,11 +55,11 @@ def axis_rotation(axis, angle: float) -> np.ndarray:
     return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * k @ k
 
 
-def _axis(value) -> tuple:
-    axis = as_vector(value, 3, "axis")
+def _axis(value, name: str = "axis") -> tuple:
+    axis = as_vector(value, 3, name)
     norm = float(np.linalg.norm(axis))
     if not norm > 0.0:
-        raise ParameterError(f"axis = {axis.tolist()}: expected a non-zero vector")
+        raise ParameterError(f"{name} = {axis.tolist()}: expected a non-zero vector")
     return tuple((axis / norm).tolist())
 
 
@@ -124,7 +124,7 @@ def plane_axes(normal) -> tuple[np.ndarray, np.ndarray]:
     """(u, v) (3,) each: an orthonormal pair spanning the plane of the unit ``normal`` (3,),
     with (u, v, normal) right-handed: u is the first of the world axes x, y, z least
     aligned with the normal, made orthogonal to it, and v = normal x u."""
-    n = np.asarray(_axis(normal))
+    n = np.asarray(_axis(normal, "normal"))
     axis = np.eye(3)[int(np.argmin(np.abs(n)))]
     u = axis - axis.dot(n) * n
     u /= np.linalg.norm(u)
@@ -162,8 +162,8 @@ class Circle3D:
         object.__setattr__(self, "center", tuple(as_vector(self.center, 3, "center").tolist()))
         object.__setattr__(self, "radius", positive(self.radius, "radius", "m"))
         object.__setattr__(self, "period", positive(self.period, "period", "s"))
-        object.__setattr__(self, "normal", _axis(self.normal))
-        object.__setattr__(self, "turn_axis", _axis(self.turn_axis))
+        object.__setattr__(self, "normal", _axis(self.normal, "normal"))
+        object.__setattr__(self, "turn_axis", _axis(self.turn_axis, "turn_axis"))
         for key in ("start_angle", "turn_angle"):
             object.__setattr__(self, key, float(as_vector([getattr(self, key)], 1, key)[0]))
         object.__setattr__(self, "start_rotation", rotation_matrix(self.start_rotation,

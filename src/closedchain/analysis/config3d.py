@@ -41,6 +41,7 @@ the table, the key and the value. A scenario round-trips:
 
 from __future__ import annotations
 
+import dataclasses
 import re
 from pathlib import Path
 from typing import Annotated, Literal, Union
@@ -68,6 +69,8 @@ __all__ = ["is_3d_document", "load_scenario_3d", "parse_scenario_3d", "planar_on
 _TABLES = ("name", "mechanism", "arm", "object", "grasp", "controller", "trajectory",
            "simulation", "limits")
 _IDENTITY = [0.0, 0.0, 0.0, 1.0]
+#: Scenario3D's keys that come from [controller] (its messages start with the key).
+_CONTROLLER_KEYS = ("self_motion", "self_motion_setpoint", "internal_setpoint")
 Orientation = Union[Annotated[list[Number], Field(min_length=4, max_length=4)],
                     Annotated[list[Triple], Field(min_length=3, max_length=3)]]
 Poles = list[Pair]
@@ -250,6 +253,8 @@ def parse_scenario_3d(document: dict, *, source: str = "<config>",
     except ConfigError as error:
         raise ConfigError(f"{source}: {error}") from None
     except ClosedChainError as error:
+        if str(error).split(" ", 1)[0] in _CONTROLLER_KEYS:      # Scenario3D's own checks
+            where = "[controller]"
         raise ConfigError(f"{source}: {where} {error}") from None
     return scenario
 
@@ -278,7 +283,6 @@ def _trajectory_document(path) -> dict:
 def scenario_document_3d(scenario: Scenario3D) -> dict:
     """The scenario as a TOML-ready document (SI units, rotations as matrices) that
     :func:`parse_scenario_3d` reads back to an equal scenario."""
-    import dataclasses
     loop = scenario.outer_loop
     controller = {"position_poles": _poles_document(loop.position_poles),
                   "force_gain": (loop.force_gain if not isinstance(loop.force_gain, tuple)
