@@ -299,3 +299,28 @@ def test_out_of_tolerance_exits_3_and_divergence_exits_1(tmp_path, capsys, run_f
     assert metrics["failure"]["criterion"] == "divergence_force"
     assert "diverged: internal-force error" in err and "\n" not in err
     assert 0 < metrics["samples"] < 101
+
+
+def test_a_run_failed_at_its_first_sample_keeps_its_widths(short_scenario, tmp_path):
+    """A closure limit below the start's own closure error (~1e-15 m on the reduced
+    plant): FAILED at t = 0 with no sample, and the metrics, the CSV and the overview
+    still come out (empty arrays of the right widths)."""
+    import dataclasses
+
+    from closedchain.analysis.scenario3d import ScenarioRun3D, run_metrics_3d
+    from closedchain.interfaces.run_plots3d import run_overview_3d
+    from closedchain.simulation import RunLimits
+    from closedchain.simulation.plant3d import simulate_3d
+    scenario = dataclasses.replace(short_scenario, limits=RunLimits(closure_limit_m=1e-300))
+    plant, controller = scenario.build()
+    start = scenario.start()
+    result = simulate_3d(plant, controller, q0=start.q, tau0=start.tau, duration=0.01,
+                         control_period=scenario.control_period, limits=scenario.limits)
+    assert result.status == "failed" and result.failure.criterion.value == "closure_error"
+    assert result.message.startswith("t = 0 s: the closure opened by ")
+    assert result.theta.shape == (0, 12) and result.rotation.shape == (0, 3, 3)
+    metrics = run_metrics_3d(result, scenario)
+    assert metrics["samples"] == 0 and metrics["tracking_max_after_0.5s_m"] is None
+    run3d_files.write_timeseries_3d(tmp_path / "t.csv", result, scenario.mechanism)
+    run_overview_3d(ScenarioRun3D(scenario, result, metrics), tmp_path / "o.png", "failed")
+    assert (tmp_path / "o.png").stat().st_size > 0

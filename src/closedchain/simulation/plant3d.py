@@ -298,10 +298,26 @@ def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
         status, message = RunStatus.INTERRUPTED, f"interrupted (Ctrl-C) at t = {t:.6g} s"
         kept = min(len(value) for value in rows.values())
         rows = {key: value[:kept] for key, value in rows.items()}
-    result = SimulationResult3D(**{k: np.array(v, dtype=float) for k, v in rows.items()},
+    widths = _widths(plant.model, len(joints))
+    result = SimulationResult3D(**{k: np.array(v, dtype=float).reshape(len(v), *widths[k])
+                                   for k, v in rows.items()},
                                 control_period=control_period, status=status,
                                 message=message, failure=failure)
     return judge(result, limits)      # the planar rule: the errors' properties above
+
+
+def _widths(model: Mechanism3D, n_self: int) -> dict:
+    """Each result array's shape after its sample axis (so that a run that failed at its
+    first sample still has its arrays' widths)."""
+    n, three = (model.joint_count,), (3,)
+    widths = {key: three for key in ("com", "com_desired", "com_rate", "com_rate_desired",
+                                     "angular_velocity", "chart", "chart_desired")}
+    widths.update({key: n for key in ("theta", "theta_dot", "torque", "torque_rate")})
+    widths.update(time=(), closure_error=(), condition_number=(), rotation=(3, 3),
+                  rotation_desired=(3, 3), self_motion=(n_self,), self_motion_desired=(n_self,),
+                  internal=(model.internal_count,), internal_desired=(model.internal_count,),
+                  wrenches=(model.constraint_count,))
+    return widths
 
 
 def _sample_failure(limits: RunLimits, t, seen, sample, internal, internal_desired):
