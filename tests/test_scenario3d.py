@@ -125,10 +125,11 @@ def test_bad_3d_file_is_one_line_exit_2_nothing_written(tmp_path, capsys, change
     assert not out.exists() and [p.name for p in tmp_path.iterdir()] == ["scenario.toml"]
 
 
-def test_an_engine_not_in_the_build_is_one_line(tmp_path, capsys):
-    import importlib.util
-    if importlib.util.find_spec("closedchain.simulation.mujoco3d") is not None:
-        pytest.skip("the MuJoCo 3-D plant is in this build")
+def test_an_engine_not_in_the_build_is_one_line(tmp_path, capsys, monkeypatch):
+    """The engines are looked up by module and class name; a missing one is one line."""
+    from closedchain.analysis import scenario3d
+    monkeypatch.setitem(scenario3d.ENGINE_PLANTS, "mujoco",
+                        ("closedchain.simulation.no_such_module", "MujocoPlant3D"))
     code, err, _, out = _simulate(tmp_path, UR5, capsys, "--plant", "mujoco")
     assert code == 2 and "\n" not in err and "not available in this build" in err, err
     assert not out.exists()
@@ -255,6 +256,13 @@ def test_simulate_writes_the_run_folder(run_folder):
         ["com.x", "com.y", "com.z", "chart.x", "chart.y", "chart.z"], [3] * 6)) | {
         name: 1 for name in list(metrics["relative_degrees"])[6:]}
     assert load_scenario_3d(out / "scenario.toml") == scenario
+
+
+def test_animate_draws_a_3d_run_folder(run_folder, tmp_path, capsys):
+    _, out, _ = run_folder
+    gif = tmp_path / "run.gif"
+    assert main(["animate", str(out), "--out", str(gif), "--fps", "5", "--speed", "1"]) == 0
+    assert gif.stat().st_size > 0 and "wrote" in capsys.readouterr().out
 
 
 def test_load_run_3d_reads_the_folder_back(run_folder, tmp_path):

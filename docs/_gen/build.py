@@ -28,10 +28,8 @@ import shutil
 import subprocess
 import sys
 import time
-import tomllib
 from pathlib import Path
 
-from closedchain.analysis.mechanism3d_file import is_3d_document
 from render import (benchmarks_page, comparison_page, gallery_index, gallery_page,
                     reproduction_page)
 
@@ -96,12 +94,8 @@ def scenario_runs(pool) -> dict[str, Path]:
             # exit 3 (out of tolerance) is an outcome to show, not a build error
             run(CLI + ["simulate", rel(path), "--out", rel(out), "--force", "--quiet"],
                 GENERATED / "out" / f"simulate_{name}.txt", expect=(0, 3))
-            # a 3-D run's GIF is optional until `animate` draws 3-D runs (then exit 0;
-            # gallery_page leaves the frame out without run.gif)
-            three_d = is_3d_document(tomllib.loads(path.read_text(encoding="utf-8")))
             run(CLI + ["animate", rel(out), "--out", rel(out / "run.gif"), "--force",
-                       "--fps", "4", "--speed", "1"], GENERATED / "out" / f"animate_{name}.txt",
-                expect=(0, 1, 2) if three_d else (0,))
+                       "--fps", "4", "--speed", "1"], GENERATED / "out" / f"animate_{name}.txt")
         jobs[name] = pool.submit(simulate_and_animate)
     for job in jobs.values():
         job.result()

@@ -74,9 +74,7 @@ def gallery_page(name: str, scenario: Path, run: Path, folder: Path) -> None:
                   "See the [sweep tutorial](../tutorials/sweep.md) for the files it writes.", ""]
     else:
         shutil.copyfile(run / "overview.png", images / "overview.png")
-        animated = (run / "run.gif").is_file()        # a 3-D run: once animate draws them
-        if animated:
-            _frame(run / "run.gif", images / "frame.png")
+        _frame(run / "run.gif", images / "frame.png")
         metrics = json.loads((run / "metrics.json").read_text(encoding="utf-8"))
         lines += ["Run on the reduced plant by the docs build:", "",
                   _snippet(f"simulate_{name}.txt"), "",
@@ -93,11 +91,10 @@ def gallery_page(name: str, scenario: Path, run: Path, folder: Path) -> None:
                 if isinstance(degrees, dict) else str(degrees)
             lines.append(f"| outputs (relative degree) | {shown} |")
         lines += ["", f"![overview.png of the run]({name}/overview.png)", "",
-                  "*`overview.png`, as `closedchain simulate` writes it.*", ""]
-        if animated:
-            lines += [f"![A frame of the animation]({name}/frame.png)", "",
-                      "*The middle frame of `closedchain animate` on the run:*", "",
-                      _snippet(f"animate_{name}.txt"), ""]
+                  "*`overview.png`, as `closedchain simulate` writes it.*", "",
+                  f"![A frame of the animation]({name}/frame.png)", "",
+                  "*The middle frame of `closedchain animate` on the run:*", "",
+                  _snippet(f"animate_{name}.txt"), ""]
     lines += [f"??? note \"The scenario file: {source}\"", "", "    ```toml"]
     lines += ["    " + line if line else "" for line in
               scenario.read_text(encoding="utf-8").splitlines()]

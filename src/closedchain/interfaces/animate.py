@@ -77,7 +77,8 @@ def read_run(run_dir: Path) -> tuple[dict[str, np.ndarray], Mechanism, str]:
 
 
 def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) -> int:
-    """Write a GIF of the run in ``run_dir`` to ``out``; returns the number of frames.
+    """Write a GIF of the run in ``run_dir`` to ``out``; returns the number of frames (a
+    3-D run folder, with its ``scenario.toml``: :func:`~.animate3d.animate_3d`).
 
     speed: simulated seconds per real second (0.5 = half speed).
     """
@@ -89,6 +90,12 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
     if not (math.isfinite(speed) and speed > 0):
         raise ConfigError(f"--speed {speed}: expected a positive finite number (simulated "
                           "seconds per second of GIF)")
+    if (Path(run_dir) / "scenario.toml").is_file():    # a 3-D run (analysis.run3d_files)
+        from ..analysis.run3d_files import load_run_3d
+        from .animate3d import animate_3d
+        mechanism, result = load_run_3d(run_dir)
+        return animate_3d(result, mechanism, out, fps=fps, speed=speed,
+                          status=run_status(run_dir))
     columns, model, _ = read_run(run_dir)
     time = columns["t"]
     count = (time[-1] - time[0]) * fps / speed
