@@ -31,11 +31,12 @@ from ..model._numeric import FastFunction
 from .controller import DEFAULT_COND_LIMIT, ControlOutput, condition_number, rank_loss
 from .feedback import LinearizingFeedback
 from .outer_loop import ChannelGains, OuterLoop, outer_inputs
+from .outputs import ChannelKind
 from .outputs3d import CHART_LIMIT, ExtendedSystem3D, chart_angle, gibbs_chart
 from .reference import ChannelReference, ConstantForce, ConstantSetpoint
 
-__all__ = ["TrajectoryForceController3D", "chart_jet_function", "check_chart_path",
-           "rotation_jet"]
+__all__ = ["TrajectoryForceController3D", "channel_reference_3d", "chart_jet_function",
+           "check_chart_path", "checked_setpoints_3d", "rotation_jet"]
 
 
 def _skew(w):
@@ -80,6 +81,52 @@ def check_chart_path(trajectory, reference, duration: float, *, step: float = 1e
     return float(angles[worst])
 
 
+def checked_setpoints_3d(system: ExtendedSystem3D, force_setpoint, self_motion_setpoint):
+    """(force_setpoint, self_motion_setpoint) checked against ``system``'s channels: t ->
+    (t_d, t_d') with n_c - 6 values each (default zero), and angles (rad) or t -> (4,
+    n_self) for the self-motion joints (required where there are some; None where none).
+    One-line ParameterErrors naming the channels."""
+    names = [system.channels[i].name for i in system.internal]
+    setpoint = force_setpoint or ConstantForce((0.0,) * len(names))
+    callable_of_t(setpoint, "force_setpoint", f"ConstantForce({len(names)} values)")
+    force, _ = setpoint(0.0)
+    if np.shape(force) != (len(names),):
+        raise ParameterError(f"force_setpoint = {np.asarray(force).tolist()}: expected "
+                             f"{len(names)} values, one per internal coordinate "
+                             f"({', '.join(names)})")
+    joints, motion = system.self_motion, self_motion_setpoint
+    if joints and motion is None:
+        raise ParameterError(f"self_motion_setpoint: missing; expected angles (rad) for "
+                             f"{', '.join(joints)}")
+    motion = motion if motion is None or callable(motion) else ConstantSetpoint(motion)
+    if joints and np.shape(motion(0.0)) != (4, len(joints)):
+        raise ParameterError(f"self_motion_setpoint: expected {len(joints)} angles for "
+                             f"{', '.join(joints)}")
+    return setpoint, motion
+
+
+def channel_reference_3d(system: ExtendedSystem3D, trajectory, chart_jet, force_setpoint,
+                         self_motion_setpoint, t: float) -> ChannelReference:
+    """The desired outputs of ``system``'s channels at t (s), the one reference of the
+    paper's controller and the 3-D baselines: third (4, n_third) - com, chart, self-motion
+    rows y_d and its three derivatives - and internal (2, n_int) t_d, t_d'. chart_jet: the
+    compiled :func:`chart_jet_function` of the system's R_ref. Raises
+    SingularConfigurationError where the desired rotation is beyond CHART_LIMIT."""
+    sample = trajectory.sample(t)
+    angle = chart_angle(sample.rotation, system.reference_rotation)
+    if not angle <= CHART_LIMIT:
+        raise SingularConfigurationError(
+            f"t = {t:.6g} s: the desired rotation is {np.degrees(angle):.4g} deg from the "
+            f"chart's reference (limit {np.degrees(CHART_LIMIT):.4g} deg; singular at 180)")
+    jet = rotation_jet(sample)
+    chart = np.atleast_2d(chart_jet(np.concatenate([m.ravel(order="F") for m in jet]))[0])
+    blocks = [sample.position_jet(), chart]
+    if system.self_motion:
+        blocks.append(np.asarray(self_motion_setpoint(t), dtype=float))
+    force, force_dot = (np.asarray(f, dtype=float) for f in force_setpoint(t))
+    return ChannelReference(np.hstack(blocks), np.vstack([force, force_dot]), sample)
+
+
 @dataclass(frozen=True)
 class TrajectoryForceController3D:
     """u = alpha(x) + beta(x) v for a 3-D object path, an internal-wrench set-point and
@@ -115,30 +162,15 @@ class TrajectoryForceController3D:
         system = ExtendedSystem3D(self.model, self.self_motion, reference)
         object.__setattr__(self, "orientation_reference", system.orientation_reference)
         object.__setattr__(self, "self_motion", system.self_motion)
-        names = [system.channels[i].name for i in system.internal]
-        setpoint = self.force_setpoint or ConstantForce((0.0,) * len(names))
-        callable_of_t(setpoint, "force_setpoint", f"ConstantForce({len(names)} values)")
-        force, _ = setpoint(0.0)
-        if np.shape(force) != (len(names),):
-            raise ParameterError(f"force_setpoint = {np.asarray(force).tolist()}: expected "
-                                 f"{len(names)} values, one per internal coordinate "
-                                 f"({', '.join(names)})")
+        setpoint, motion = checked_setpoints_3d(system, self.force_setpoint,
+                                                self.self_motion_setpoint)
         object.__setattr__(self, "force_setpoint", setpoint)
-        joints = system.self_motion
-        motion = self.self_motion_setpoint
-        if joints and motion is None:
-            raise ParameterError(f"self_motion_setpoint: missing; expected angles (rad) for "
-                                 f"{', '.join(joints)}")
-        motion = motion if motion is None or callable(motion) else ConstantSetpoint(motion)
-        if joints and np.shape(motion(0.0)) != (4, len(joints)):
-            raise ParameterError(f"self_motion_setpoint: expected {len(joints)} angles for "
-                                 f"{', '.join(joints)}")
         object.__setattr__(self, "self_motion_setpoint", motion)
         check_chart_path(self.trajectory, system.reference_rotation, 0.0)
         object.__setattr__(self, "system", system)
         object.__setattr__(self, "linearization", LinearizingFeedback(system))
         object.__setattr__(self, "gains", self.outer_loop.channel_gains(
-            6, len(names), len(joints)))
+            6, system.count(ChannelKind.INTERNAL), len(system.self_motion)))
 
     @property
     def state_size(self) -> int:
@@ -152,20 +184,8 @@ class TrajectoryForceController3D:
         """The desired outputs at t (s): third (4, n_third) - com, chart, self-motion rows
         y_d, y_d', y_d'', y_d''' - and internal (2, n_int) t_d, t_d'. Raises
         SingularConfigurationError where the desired rotation is beyond CHART_LIMIT."""
-        sample = self.trajectory.sample(t)
-        angle = chart_angle(sample.rotation, self.system.reference_rotation)
-        if not angle <= CHART_LIMIT:
-            raise SingularConfigurationError(
-                f"t = {t:.6g} s: the desired rotation is {np.degrees(angle):.4g} deg from the "
-                f"chart's reference (limit {np.degrees(CHART_LIMIT):.4g} deg; singular at 180)")
-        jet = rotation_jet(sample)
-        chart = np.atleast_2d(self._chart_jet(np.concatenate(
-            [m.ravel(order="F") for m in jet]))[0])
-        blocks = [sample.position_jet(), chart]
-        if self.system.self_motion:
-            blocks.append(np.asarray(self.self_motion_setpoint(t), dtype=float))
-        force, force_dot = (np.asarray(f, dtype=float) for f in self.force_setpoint(t))
-        return ChannelReference(np.hstack(blocks), np.vstack([force, force_dot]), sample)
+        return channel_reference_3d(self.system, self.trajectory, self._chart_jet,
+                                    self.force_setpoint, self.self_motion_setpoint, t)
 
     def check_conditioning(self, t: float, x, phi) -> float:
         """cond(Phi), raising a one-line SingularConfigurationError (time, cond, the outputs

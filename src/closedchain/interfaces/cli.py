@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from ..errors import ClosedChainError, ConfigError, Interrupted, ParameterError, is_interrupt
-from . import interrupts
+from . import compare3d, interrupts
 from .output import check_jobs, check_output, output_lock, staged_output, write_json, write_run
 from .progress import run_bar as _run_bar, sample_bar as _sample_bar
 from .sweep_cli import add_sweep_parser, run_sweep_command
@@ -84,13 +84,12 @@ def _parser() -> argparse.ArgumentParser:
     validate.add_argument("--jobs", type=int, default=None,
                           help="processes (default: one per CPU core)")
     validate.add_argument("--quiet", action="store_true", help="no progress bar")
-    compare = commands.add_parser(
-        "compare", help="the paper's controller against the baselines it argues against")
+    compare = commands.add_parser("compare", help="the paper's controller against the baselines")
+    compare.add_argument("config", nargs="?", type=Path, help="a 3-D scenario file (default: planar)")
     _add_out(compare)
     compare.add_argument("--quick", action="store_true",
                          help="a smaller grid (masses 1, 20 kg; periods 1, 5, 20 ms; delays 0, 2 ms)")
-    compare.add_argument("--jobs", type=int, default=None,
-                         help="processes (default: one per CPU core)")
+    compare.add_argument("--jobs", type=int, default=None, help="processes (default: one per CPU core)")
     compare.add_argument("--quiet", action="store_true", help="no progress bar")
     animate = commands.add_parser("animate", help="a GIF of a run folder")
     animate.add_argument("run_dir", type=Path, help="folder with timeseries.csv (and metrics.json)")
@@ -244,8 +243,9 @@ def _validate(args) -> int:
 
 
 def _compare(args) -> int:
-    from ..analysis.comparison import (comparison_claims, plan_cases, render_comparison,
-                                       run_comparison)
+    if args.config is not None:                  # a 3-D scenario file: .compare3d
+        return compare3d.compare_3d_command(args)
+    from ..analysis.comparison import comparison_claims, plan_cases, render_comparison, run_comparison
     from ..analysis.reproduction import claims_json
     from .comparison_plots import comparison_figures
     check_jobs(args)

@@ -1,0 +1,177 @@
+"""Baselines for a 3-D chain: computed torque with minimum-norm distribution and a QP load
+distribution (issue 10), on the channels of :class:`~.outputs3d.ExtendedSystem3D`.
+
+Both command the acceleration of a second-order error law on every third-order channel
+(centre of mass, Gibbs chart of the rotation, self-motion joints),
+
+    a_cmd = y_d'' + Kd (y_d' - y') + Kp (y_d - y)
+
+(default ``Kp = 866.7 1/s^2``, ``Kd = 96.67 1/s``: error poles -10 and -86.67 1/s, the
+planar baselines' match of the paper's loop, :mod:`.baselines._common`), through the
+channel map ``y'' = A tau + B``, ``t = D tau + d0`` derived from the model's dynamics
+(:mod:`._channels3d`). They command torques (held over the control period; see
+:meth:`~._baseline3d.Baseline3D.command` for how the 3-D loop carries them):
+
+* :class:`MinimumNormController3D` (``minimum_norm``): ``tau = A^+ (a_cmd - B)``, the
+  least-norm torques giving a_cmd (:func:`~.baselines.least_norm_torques`; with
+  ``torque_weights`` W, of least ``tau^T W tau``). No force control: the internal wrench
+  is whatever ``t = D tau + d0`` results.
+* :class:`OptimalLoadController3D` (``optimal_load``): the QP load distribution of
+  task-space inverse dynamics (TSID, Del Prete et al. 2016) and of LASA's dual-arm
+  controllers (Salehian, Figueroa & Billard 2018): at each sample
+
+      min_tau  1/2 w_t |D tau + d0 - t_d|^2 + 1/2 tau^T W tau
+      s.t.     A tau = a_cmd - B                  (the motion task, an equality)
+               -limit <= tau <= limit             (the actuators' limits, bounds)
+
+  the planar :func:`~.baselines.load_distribution_qp` (no band) with the internal-wrench
+  tracking term added. The optimum's residual obeys ``w_t |e|^2 + |tau|^2 <= |tau_a|^2``
+  for any feasible tau_a (the algebraic distribution ``[A; D] tau_a = [a_cmd - B; t_d -
+  d0]`` where it is within the limits), so ``|e| <= |tau_a| / sqrt(w_t)``: with the default
+  ``w_t = 1e4 (N m / N)^2``, one hundredth of a newton per N m of torque. Where no torques
+  within the limits give a_cmd, the sample is re-solved with the motion equation as a
+  heavy penalty (the planar rule, counted in ``stats.relaxed``). Solver: qpsolvers with
+  quadprog (Goldfarb-Idnani dual active set, dense); ``stats`` holds the solver's own time
+  and the whole call's per sample (:class:`~.baselines.SolverStats`).
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import MissingDependencyError
+from ._baseline3d import Baseline3D
+from .baselines.computed_torque import least_norm_torques, torque_weights
+from .baselines.optimal import (InfeasibleLoadDistributionError, SolverStats, _qpsolvers,
+                                load_distribution_qp)
+from .baselines._common import positive_option, torque_limits
+from .controller import ControlOutput
+
+__all__ = ["BASELINES_3D", "DEFAULT_WRENCH_WEIGHT", "MinimumNormController3D",
+           "OptimalLoadController3D", "make_controller_3d"]
+
+#: w_t of the QP's internal-wrench term, (N m / N)^2 (module docstring).
+DEFAULT_WRENCH_WEIGHT = 1e4
+
+
+@dataclass(frozen=True, kw_only=True)
+class MinimumNormController3D(Baseline3D):
+    """Computed torque, minimum-norm distribution: ``tau = W^-1 A^T (A W^-1 A^T)^-1 (a_cmd -
+    B)`` (n,) N m, W = diag(torque_weights) (default all ones). ``condition_number`` is
+    cond(A). Options as in :class:`~._baseline3d.Baseline3D`."""
+
+    torque_weights: tuple | None = None
+
+    def __post_init__(self):
+        super().__post_init__()
+        object.__setattr__(self, "torque_weights", torque_weights(
+            self.torque_weights, self.system.mechanism.joint_count))
+
+    def torques(self, t: float, x) -> tuple[np.ndarray, object, object, float]:
+        """(torques (n,) N m, reference, channel values, cond(A)) at t (s), state x (3 n,)."""
+        values, cond = self.channels(t, x)
+        reference = self.reference(t)
+        rhs = self.acceleration_command(reference, values) - values.B
+        return least_norm_torques(values.A, rhs, self.torque_weights), reference, values, cond
+
+    def evaluate(self, t: float, x) -> ControlOutput:
+        """Controller output at t (s) and state x (3 n,) = [q, q_dot, tau]."""
+        x = np.asarray(x, float)
+        tau, reference, values, cond = self.torques(t, x)
+        return self.command(tau, x, reference, values, cond)
+
+
+@dataclass(frozen=True, kw_only=True)
+class OptimalLoadController3D(Baseline3D):
+    """The QP load distribution of the module docstring. torque_limit: N m, one or one per
+    joint (default None: the model's URDF effort limits); wrench_weight: w_t (N m / N)^2;
+    torque_weights: W's diagonal (default all ones); solver: a qpsolvers back-end (default
+    "quadprog"). ``condition_number`` is cond(A). ``stats``: per-sample solver times."""
+
+    torque_limit: float | tuple | None = None
+    wrench_weight: float = DEFAULT_WRENCH_WEIGHT
+    torque_weights: tuple | None = None
+    solver: str = "quadprog"
+    stats: SolverStats = field(default_factory=SolverStats, repr=False, compare=False)
+
+    def __post_init__(self):
+        super().__post_init__()
+        mech = self.system.mechanism
+        limit = (np.concatenate([arm.limits.effort for arm in mech.arms]).tolist()
+                 if self.torque_limit is None else self.torque_limit)
+        object.__setattr__(self, "torque_limit", torque_limits(limit, mech.joint_count))
+        object.__setattr__(self, "wrench_weight", positive_option(
+            self.wrench_weight, "wrench_weight", "(N m / N)^2"))
+        object.__setattr__(self, "torque_weights", torque_weights(
+            self.torque_weights, mech.joint_count))
+        qpsolvers = _qpsolvers()
+        if self.solver not in qpsolvers.available_solvers:
+            raise MissingDependencyError(
+                f"solver = {self.solver!r} is not installed for qpsolvers (available: "
+                f"{', '.join(qpsolvers.available_solvers) or 'none'}); "
+                f"pip install 'qpsolvers[{self.solver}]'")
+
+    def problem(self, a_matrix, rhs, d_matrix, offset, force_desired, *, soft=False) -> tuple:
+        """The QP (P, q, G, h, A_eq, b_eq, lb, ub) as qpsolvers arrays (module docstring):
+        :func:`~.baselines.load_distribution_qp` plus ``w_t |D tau + d0 - t_d|^2 / 2``."""
+        p_matrix, q, g, h, a_eq, b_eq, lb, ub = load_distribution_qp(
+            a_matrix, rhs, d_matrix, None, None, self.torque_limit,
+            weights=self.torque_weights, soft_motion=soft)
+        d_matrix = np.asarray(d_matrix, float)
+        p_matrix = p_matrix + self.wrench_weight * d_matrix.T @ d_matrix
+        q = q + self.wrench_weight * d_matrix.T @ (np.asarray(offset) - force_desired)
+        return p_matrix, q, g, h, a_eq, b_eq, lb, ub
+
+    def solve(self, t: float, a_matrix, rhs, d_matrix, offset, force_desired) -> np.ndarray:
+        """Torques (n,) N m of the QP at time t (s)."""
+        tau = self._solve_once(a_matrix, rhs, d_matrix, offset, force_desired, soft=False)
+        if tau is None:
+            self.stats.relaxed += 1
+            tau = self._solve_once(a_matrix, rhs, d_matrix, offset, force_desired, soft=True)
+            if tau is None:
+                raise InfeasibleLoadDistributionError(
+                    f"t = {t:.6g} s: the load-distribution QP has no solution within the "
+                    f"torque limits {list(np.atleast_1d(self.torque_limit))} N m")
+        return tau
+
+    def _solve_once(self, a_matrix, rhs, d_matrix, offset, force_desired, *, soft):
+        qpsolvers = _qpsolvers()
+        start = time.perf_counter()
+        problem = qpsolvers.Problem(*self.problem(a_matrix, rhs, d_matrix, offset,
+                                                  force_desired, soft=soft))
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            solution = qpsolvers.solve_problem(problem, solver=self.solver)
+        self.stats.call_time.append(time.perf_counter() - start)
+        self.stats.solve_time.append(float(getattr(solution, "solve_time", np.nan)))
+        if not solution.found or solution.x is None or not np.all(np.isfinite(solution.x)):
+            return None
+        return np.asarray(solution.x, float)
+
+    def evaluate(self, t: float, x) -> ControlOutput:
+        """Controller output at t (s) and state x (3 n,) = [q, q_dot, tau]."""
+        x = np.asarray(x, float)
+        values, cond = self.channels(t, x)
+        reference = self.reference(t)
+        rhs = self.acceleration_command(reference, values) - values.B
+        tau = self.solve(t, values.A, rhs, values.D, values.offset, reference.internal[0])
+        return self.command(tau, x, reference, values, cond)
+
+
+#: 3-D controller factories by name, each called as ``factory(model, trajectory, **options)``
+#: ("paper": :class:`~.controller3d.TrajectoryForceController3D`, built by the scenario).
+BASELINES_3D = {"minimum_norm": MinimumNormController3D,
+                "optimal_load": OptimalLoadController3D}
+
+
+def make_controller_3d(name: str, model, trajectory, **options):
+    """The 3-D baseline ``name`` (a key of :data:`BASELINES_3D`) for ``model`` and
+    ``trajectory`` with its keyword ``options``; a one-line ParameterError for another name."""
+    from ..errors import ParameterError
+    if name not in BASELINES_3D:
+        raise ParameterError(f"controller = {name!r}: expected one of {', '.join(BASELINES_3D)}")
+    return BASELINES_3D[name](model, trajectory, **options)

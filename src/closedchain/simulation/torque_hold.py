@@ -1,0 +1,53 @@
+"""A torque-commanded view of a torque-rate plant, for the 3-D baselines.
+
+The 3-D loop (:func:`~.plant3d.simulate_3d`) hands the plant a torque rate u per control
+period (the paper's dynamic extension). The computed-torque baselines command torques
+instead, which - as the planar simulator does for them (:mod:`.simulate`) - replace the
+torque state at once, clipped at the limit, and are held over the period.
+:class:`TorqueHoldPlant` does that for a plant with ``reset / step / observe`` and a
+mutable ``data.tau`` (:class:`~.plant3d.ReducedPlant3D`): a baseline sends ``u = (tau_cmd
+- tau) / T`` (:meth:`~closedchain.control._baseline3d.Baseline3D.command`) and the step
+sets ``tau = clip(tau + u T, -limit, limit)`` = clip(tau_cmd), then runs the inner plant
+for T with a zero rate (the torque held).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._checks import has_methods
+
+__all__ = ["TorqueHoldPlant"]
+
+
+@dataclass(frozen=True)
+class TorqueHoldPlant:
+    """``plant`` (its ``model``, ``torque_limit``, ``reset``, ``observe``) with a step that
+    applies ``tau + u period`` at once and holds it (module docstring)."""
+
+    plant: object
+
+    def __post_init__(self):
+        has_methods(self.plant, ("reset", "step", "observe"), "plant", "a ReducedPlant3D")
+
+    @property
+    def model(self):
+        return self.plant.model
+
+    @property
+    def torque_limit(self):
+        return self.plant.torque_limit
+
+    def reset(self, q, tau):
+        return self.plant.reset(q, tau)
+
+    def observe(self, data):
+        return self.plant.observe(data)
+
+    def step(self, data, u, period: float) -> None:
+        """The torque ``clip(tau + u period)`` (n,) N m held for ``period`` s."""
+        limit = np.asarray(self.plant.torque_limit, float)
+        data.tau = np.clip(data.tau + np.asarray(u, float) * period, -limit, limit)
+        self.plant.step(data, np.zeros(len(data.tau)), period)
