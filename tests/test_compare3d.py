@@ -115,7 +115,7 @@ def test_qp_meets_its_motion_equality_and_tracks_the_internal_wrench(ur5):
     assert controller.stats.relaxed == 0
     limit = scenario.torque_limits()
     force_d = np.asarray(scenario.internal_setpoint)
-    samples = range(0, len(result.time), 5)
+    samples = range(len(result.time))
     for k, command, y_ddot, a_cmd, internal in _check_samples(scenario, controller, result,
                                                               samples):
         assert np.all(np.abs(command) <= limit)          # not binding here: see below
@@ -149,6 +149,9 @@ def test_qp_keeps_its_torque_bounds_where_they_bind(ur5):
     command = result.torque + scenario.control_period * result.torque_rate
     assert np.all(np.abs(command) <= limit + 1e-9)      # quadprog's bounds, to rounding
     binding = np.abs(command) >= limit - 1e-6
+    # TorqueHoldPlant: the next sample's torque state is the command (the plant's own limits
+    # are wider), up to the rounding of tau + ((command - tau) / T) T:
+    np.testing.assert_allclose(result.torque[1:], command[:-1], rtol=0, atol=1e-9)
     assert binding.any()                                  # not vacuous
     for k, _, y_ddot, a_cmd, _ in _check_samples(scenario, controller, result,
                                                  np.flatnonzero(binding.any(axis=1))):
