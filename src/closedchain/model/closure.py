@@ -28,80 +28,63 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..errors import UnreachableError
+from ._closure_parts import (REACH_MARGIN, _pin_pair, _polar, _pose_arm, _segment, _two_link,
+                             _unpack_chart)
 from ._linalg import inverse_small
-from ._ops import NUMPY, is_symbolic, ops_for
+from ._ops import NUMPY, ops_for
 from .mechanism import Arm, GraspKind, Mechanism, PointObject
 from .planar import ArmState, grasp_point_terms, rotate
 
 __all__ = ["Chart", "REACH_MARGIN", "arm_branches", "arm_inverse_kinematics", "free_joints",
            "pose_from_joints", "pose_rates_from_joints"]
 
-#: Relative margin inside the reachable annulus below which the inverse kinematics
-#: reports a point as unreachable instead of returning a stretched/folded pose.
-REACH_MARGIN = 1e-12
-
 
 def free_joints(mechanism: Mechanism, arm: Arm) -> list[int]:
-    """0-based indices (along ``arm``) of the joints that are not self-motion coordinates."""
+    """The joints of ``arm`` that are not self-motion coordinates.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+    arm : Arm
+        One of its arms.
+
+    Returns
+    -------
+    list of int
+        0-based indices along the arm, as many as its grasp's constraints.
+    """
     fixed = {int(j.split(".")[1]) - 1 for j in mechanism.self_motion if j.split(".")[0] == arm.name}
     return [k for k in range(arm.joint_count) if k not in fixed]
 
 
-def _segment(arm: Arm, q, start: int, stop: int, ops):
-    """Vector (link ``start``'s frame) from joint ``start``'s axis to joint ``stop``'s axis
-    (``stop = n``: the tip) and the angle sum of the joints strictly between."""
-    x, y, angle = 0.0, 0.0, 0.0
-    for k in range(start, stop):
-        if k > start:
-            angle = angle + q[k] + arm.joint_offsets[k]
-        length = arm.links[k].length
-        if isinstance(angle, float) and angle == 0.0:
-            x, y = x + length, y
-        else:
-            x, y = x + length * ops.cos(angle), y + length * ops.sin(angle)
-    return (x, y), angle
-
-
-def _polar(vector, ops):
-    x, y = vector
-    if not (is_symbolic(x) or is_symbolic(y)) and y == 0.0 and x > 0.0:
-        return float(x), 0.0                       # a straight link: no sqrt or atan2
-    return ops.sqrt(x * x + y * y), ops.arctan2(y, x)
-
-
-def _two_link(arm: Arm, origin, target, s1, s2, ops, what: str, axis: int, via=None):
-    """(A1, psi): world angle of segment 1 and the elbow angle, see the module docstring.
-    via: (the grasp point (2,), the name of the axis ``target`` is) where ``target`` is not
-    the grasp point itself but the wrist a rigid grasp puts there (for the message)."""
-    (l1, g1), (l2, g2) = _polar(s1, ops), _polar(s2, ops)
-    dx, dy = target[0] - origin[0], target[1] - origin[1]
-    if not any(is_symbolic(v) for v in (dx, dy, l1, l2)):
-        r = float(np.hypot(dx, dy))
-        inner, outer = abs(l1 - l2), l1 + l2
-        margin = REACH_MARGIN * outer
-        if not (inner + margin < r < outer - margin):
-            place = "base" if axis == 0 else f"joint {axis + 1} axis"
-            point = f"({float(target[0]):.6g}, {float(target[1]):.6g}) m"
-            subject = (f"{what} {point} is" if via is None else
-                       f"{what} ({float(via[0][0]):.6g}, {float(via[0][1]):.6g}) m puts "
-                       f"{via[1]} at {point},")
-            raise UnreachableError(
-                f"{subject} at distance {r:.6g} m from "
-                f"the {arm.name} {place} ({float(origin[0]):.6g}, {float(origin[1]):.6g}); the "
-                f"{arm.name} arm reaches only distances strictly between {inner:.6g} and "
-                f"{outer:.6g} m")
-    cos_psi = (dx * dx + dy * dy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
-    psi = arm.elbow * ops.arccos(cos_psi)
-    a1 = ops.arctan2(dy, dx) - ops.arctan2(l2 * ops.sin(psi), l1 + l2 * ops.cos(psi))
-    return a1, psi, g1, g2
-
-
 def arm_inverse_kinematics(arm: Arm, kind: GraspKind, target, free: list[int], fixed,
                            *, what: str = "grasp point"):
-    """Joint angles (n,) of ``arm`` putting its tip at ``target`` (position (2,), plus the
-    tip angle for a rigid grasp), with the joints not in ``free`` at ``fixed`` (a sequence
-    over all n joints whose free entries are ignored). Numpy, CasADi or sympy."""
+    """Joint angles of ``arm`` putting its tip at ``target`` (see the module docstring).
+
+    Parameters
+    ----------
+    arm : Arm
+    kind : GraspKind
+        The arm's grasp (pin: a point target; rigid: a pose target).
+    target : array_like, shape (c,)
+        Tip position (m), plus the tip angle (rad) for a rigid grasp; numpy, CasADi or sympy.
+    free : list of int
+        The c free joints (0-based, :func:`free_joints`).
+    fixed : sequence, shape (n_arm,)
+        Angles (rad) of the other joints; the free entries are ignored.
+    what : str
+        How the target is named in error messages.
+
+    Returns
+    -------
+    list, shape (n_arm,)
+        Joint angles, rad (free ones wrapped to (-pi, pi] when numeric).
+
+    Raises
+    ------
+    UnreachableError
+        A numeric target out of reach (names the arm, the point and the reach).
+    """
     ops = ops_for(target, fixed)
     n = arm.joint_count
     q = [fixed[k] if k not in free else None for k in range(n)]
@@ -140,10 +123,22 @@ def arm_inverse_kinematics(arm: Arm, kind: GraspKind, target, free: list[int], f
 
 
 def arm_branches(mechanism: Mechanism, q) -> np.ndarray:
-    """The angle psi (rad) between the two segments of each arm's closed-form inverse
-    kinematics at joint angles q (n_q,), arms in order: its sign is the arm's branch
-    (``elbow``). From the solution above, ``psi = q_j2 + offset_j2 + delta12 + gamma2 -
-    gamma1`` (numeric)."""
+    """The angle psi between the two segments of each arm's closed-form inverse kinematics.
+
+    Its sign is the arm's branch (``elbow``). From the solution above, ``psi = q_j2 +
+    offset_j2 + delta12 + gamma2 - gamma1`` (numeric).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+    q : array_like, shape (n_q,)
+        Joint angles, rad.
+
+    Returns
+    -------
+    ndarray, shape (n_arms,)
+        psi per arm in order, rad.
+    """
     q = np.asarray(q, dtype=float)
     psis = []
     for arm in mechanism.arms:
@@ -160,26 +155,23 @@ def arm_branches(mechanism: Mechanism, q) -> np.ndarray:
     return np.array(psis, dtype=float)
 
 
-def _pose_arm(mechanism: Mechanism) -> str | None:
-    """The arm whose grasp alone fixes the object pose, if any (the chart's arm first)."""
-    if mechanism.coordinates is not None:
-        return mechanism.coordinates
-    for grasp in mechanism.grasps:
-        if grasp.kind.constraints == mechanism.object.pose_size:
-            return grasp.arm
-    return None
-
-
-def _pin_pair(mechanism: Mechanism):
-    first = mechanism.grasps[0]
-    second = next(g for g in mechanism.grasps[1:] if g.point != first.point)
-    return first, second
-
-
 def pose_from_joints(mechanism: Mechanism, q):
-    """Object pose (2 or 3 entries, a list) from all joint angles q (n_q,), by forward
-    kinematics of the arm whose grasp fixes the pose, or of two pin grasps (rigid object
-    held by pins: the angle of the line between the two tips)."""
+    """Object pose from all joint angles, by forward kinematics.
+
+    Of the arm whose grasp fixes the pose, or of two pin grasps (a rigid object held by
+    pins: the angle of the line between the two tips).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+    q : array_like, shape (n_q,)
+        Joint angles, rad; any back-end.
+
+    Returns
+    -------
+    list, shape (pose_size,)
+        Pose, m [, rad].
+    """
     ops = ops_for(q)
     states = {}
 
@@ -205,7 +197,21 @@ def pose_from_joints(mechanism: Mechanism, q):
 
 
 def pose_rates_from_joints(mechanism: Mechanism, q, q_dot, pose):
-    """d/dt of :func:`pose_from_joints` for joint rates q_dot (n_q,), given the pose."""
+    """d/dt of :func:`pose_from_joints`.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+    q, q_dot : array_like, shape (n_q,)
+        Joint angles (rad) and rates (rad/s); any back-end.
+    pose : array_like, shape (pose_size,)
+        The pose at q.
+
+    Returns
+    -------
+    list, shape (pose_size,)
+        Pose rate, m/s [, rad/s].
+    """
     ops = ops_for(q, q_dot)
 
     def tip_velocity(name):
@@ -237,8 +243,18 @@ class Chart:
     """The reduced plant's independent coordinates s (size: the mobility) and the closure.
 
     Layout: the object pose then the self-motion joints (``Mechanism.coordinates`` None),
-    or the chart arm's joints then the other arms' self-motion joints. :attr:`names`
-    names each entry (``x``, ``y``, ``angle`` or ``arm.k``).
+    or the chart arm's joints then the other arms' self-motion joints.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+
+    Attributes
+    ----------
+    names : tuple of str
+        Each entry's name (``x``, ``y``, ``angle`` or ``arm.k``).
+    size : int
+        The mobility.
     """
 
     def __init__(self, mechanism: Mechanism):
@@ -255,25 +271,30 @@ class Chart:
         self.motion_indices = [mechanism.joint_index(j) for j in motion]
         self.free = {a.name: free_joints(mechanism, a) for a in mechanism.arms}
 
-    def _unpack(self, s):
-        """(q, pose) lists of chart values s (or of their rates): the chart arm's and the
-        self-motion joints set, the others None; pose None on an arm chart (it follows
-        from the chart arm's joints)."""
-        mech = self.mechanism
-        q = [None] * mech.joint_count
-        if self.arm is None:
-            pose, offset = [s[i] for i in range(mech.object.pose_size)], mech.object.pose_size
-        else:
-            sl = mech.joint_slice(self.arm)
-            for offset, k in enumerate(range(sl.start, sl.stop)):
-                q[k] = s[offset]
-            pose, offset = None, sl.stop - sl.start
-        for i, index in enumerate(self.motion_indices):
-            q[index] = s[offset + i]
-        return q, pose
+    _unpack = _unpack_chart
 
     def configuration(self, s, *, what: str = "object pose"):
-        """(q (n_q) list, pose list) of the chain at chart coordinates s (size,)."""
+        """The configuration at chart coordinates s (any back-end).
+
+        Parameters
+        ----------
+        s : array_like, shape (mobility,)
+            Chart coordinates, m, rad.
+        what : str
+            How the pose is named in error messages.
+
+        Returns
+        -------
+        q : list, shape (n_q,)
+            Joint angles, rad.
+        pose : list, shape (pose_size,)
+            Object pose, m [, rad].
+
+        Raises
+        ------
+        UnreachableError
+            A numeric grasp point out of an arm's reach.
+        """
         mech = self.mechanism
         ops = ops_for(s)
         q, pose = self._unpack(s)
@@ -294,7 +315,24 @@ class Chart:
         return q, pose
 
     def rates(self, q, pose, s_dot):
-        """(q_dot (n_q) list, pose_dot list) for chart rates s_dot at the configuration."""
+        """Joint and pose rates for chart rates at a configuration (any back-end).
+
+        Parameters
+        ----------
+        q : sequence, shape (n_q,)
+            Joint angles, rad (from :meth:`configuration`).
+        pose : sequence, shape (pose_size,)
+            Object pose, m [, rad].
+        s_dot : array_like, shape (mobility,)
+            Chart rates.
+
+        Returns
+        -------
+        q_dot : list, shape (n_q,)
+            Joint rates, rad/s.
+        pose_dot : list, shape (pose_size,)
+            Pose rate, m/s [, rad/s].
+        """
         mech = self.mechanism
         ops = ops_for(s_dot, q)
         q_dot, pose_dot = self._unpack(s_dot)
@@ -322,7 +360,20 @@ class Chart:
         return q_dot, pose_dot
 
     def from_configuration(self, q, pose) -> list:
-        """Chart coordinates s of a configuration (q, pose): the inverse of :meth:`configuration`."""
+        """Chart coordinates of a configuration: the inverse of :meth:`configuration`.
+
+        Parameters
+        ----------
+        q : sequence, shape (n_q,)
+            Joint angles, rad.
+        pose : sequence, shape (pose_size,)
+            Object pose, m [, rad].
+
+        Returns
+        -------
+        list, shape (mobility,)
+            s.
+        """
         if self.arm is None:
             head = list(pose)
         else:
@@ -330,6 +381,19 @@ class Chart:
         return head + [q[k] for k in self.motion_indices]
 
     def acceleration(self, q_ddot, pose_ddot) -> list:
-        """Chart accelerations s'' from all joints' q'' and the object's x_o''."""
+        """Chart accelerations from all joints' and the object's accelerations.
+
+        Parameters
+        ----------
+        q_ddot : sequence, shape (n_q,)
+            rad/s^2.
+        pose_ddot : sequence, shape (pose_size,)
+            m/s^2 [, rad/s^2].
+
+        Returns
+        -------
+        list, shape (mobility,)
+            s''.
+        """
         return self.from_configuration(q_ddot, pose_ddot)
 

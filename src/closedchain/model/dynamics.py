@@ -48,10 +48,16 @@ __all__ = ["ChainMotion", "chain_dynamics", "constrained_dynamics", "is_massless
 class ChainMotion:
     """Accelerations and grasp wrenches at one state (back-end vectors).
 
-    q_ddot (n_q,) rad/s^2, all joints in :attr:`Mechanism.joint_names` order;
-    pose_ddot (pose size,) m/s^2 (and rad/s^2); wrenches: per grasp, in grasp order, the
-    wrench the arm exerts on the object at the grasp point (world frame): force (N) and,
-    for a rigid grasp, moment (N m).
+    Attributes
+    ----------
+    q_ddot : ndarray, shape (n_q,)
+        Joint accelerations, rad/s^2, all joints in :attr:`Mechanism.joint_names` order.
+    pose_ddot : ndarray, shape (pose_size,)
+        Object pose acceleration, m/s^2 (and rad/s^2 for a rigid object's angle).
+    wrenches : tuple of ndarray
+        Per grasp, in grasp order, the wrench the arm exerts on the object at the grasp
+        point (world frame): force (N) and, for a rigid grasp, moment (N m); shape (2,)
+        for a pin, (3,) for a rigid grasp.
     """
 
     q_ddot: object
@@ -60,7 +66,18 @@ class ChainMotion:
 
 
 def is_massless(arm) -> bool:
-    """True when every link of ``arm`` has (numerically) zero mass and inertia."""
+    """Whether every link of ``arm`` has (numerically) zero mass and inertia.
+
+    Parameters
+    ----------
+    arm : Arm
+        One arm of a :class:`~.mechanism.Mechanism`.
+
+    Returns
+    -------
+    bool
+        True for the paper's massless links (symbolic masses count as massive).
+    """
     return all(isinstance(link.mass, (int, float)) and link.mass == 0.0 and link.inertia == 0.0
                for link in arm.links)
 
@@ -73,8 +90,20 @@ def _column(vector):
 def chain_dynamics(mechanism: Mechanism, q, q_dot, pose, pose_dot, tau) -> ChainMotion:
     """Constrained accelerations and grasp wrenches (see the module docstring).
 
-    q, q_dot, tau (n_q,) rad, rad/s, N m; pose, pose_dot (pose size,) the object's pose
-    and its rate, consistent with q and q_dot (the closure). Any back-end.
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The chain.
+    q, q_dot, tau : array_like, shape (n_q,)
+        Joint angles (rad), rates (rad/s) and torques (N m); numpy, CasADi or sympy.
+    pose, pose_dot : array_like, shape (pose_size,)
+        The object's pose (m [, rad]) and its rate (m/s [, rad/s]), consistent with q
+        and q_dot (the closure).
+
+    Returns
+    -------
+    ChainMotion
+        q'' (n_q,), x_o'' (pose_size,) and the grasp wrenches, in the arguments' back-end.
     """
     ops = ops_for(q, q_dot, tau, pose)
     obj, gravity = mechanism.object, mechanism.gravity
@@ -131,12 +160,26 @@ def chain_dynamics(mechanism: Mechanism, q, q_dot, pose, pose_dot, tau) -> Chain
 
 
 def constrained_dynamics(mechanism: Mechanism, q, q_dot, tau):
-    """``(q_ddot, wrenches)`` at a consistent state (the closure holds), any back-end.
+    """Joint accelerations and grasp wrenches at a consistent state (the closure holds).
 
-    q, q_dot, tau (n_q,) in :attr:`Mechanism.joint_names` order (rad, rad/s, N m).
-    Returns q_ddot (n_q,) rad/s^2 and, per grasp in order, the wrench (force N [,
-    moment N m]) the arm exerts on the object at the grasp point, world frame. The
-    object's pose and rate follow from q and q_dot (:func:`.closure.pose_from_joints`).
+    The object's pose and rate follow from q and q_dot (:func:`.closure.pose_from_joints`).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The chain.
+    q, q_dot, tau : array_like, shape (n_q,)
+        Joint angles (rad), rates (rad/s) and torques (N m) in
+        :attr:`Mechanism.joint_names` order; numpy, CasADi or sympy.
+
+    Returns
+    -------
+    q_ddot : ndarray, shape (n_q,)
+        Joint accelerations, rad/s^2.
+    wrenches : tuple of ndarray
+        Per grasp in order, the wrench the arm exerts on the object at the grasp point,
+        world frame: force (N) [and moment (N m)]; shape (2,) for a pin, (3,) for a rigid
+        grasp.
     """
     ops = ops_for(q, q_dot, tau)
     pose = pose_from_joints(mechanism, q)

@@ -55,7 +55,19 @@ class InternalForces(str, Enum):
 
 
 def members(count: int) -> list[tuple[int, int]]:
-    """The virtual linkage's members between ``count`` grasp points (2 count - 3 pairs)."""
+    """The virtual linkage's members between grasp points.
+
+    Parameters
+    ----------
+    count : int
+        Number of grasp points (>= 2).
+
+    Returns
+    -------
+    list of tuple of int
+        2 count - 3 pairs (i, j) of 0-based grasp indices: (0, 1), then each further point
+        tied to the two before it.
+    """
     pairs = [(0, 1)]
     for k in range(2, count):
         pairs += [(k - 2, k), (k - 1, k)] if k > 2 else [(1, 2), (0, 2)]
@@ -63,8 +75,26 @@ def members(count: int) -> list[tuple[int, int]]:
 
 
 def check_internal_definition(mechanism: Mechanism, definition) -> "InternalForces":
-    """The definition as an :class:`InternalForces`, or a ParameterError saying why it does
-    not apply to ``mechanism``."""
+    """Check that an internal-force definition applies to a mechanism.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The chain.
+    definition : InternalForces or str
+        ``"paper"`` or ``"virtual_linkage"``.
+
+    Returns
+    -------
+    InternalForces
+        The definition as an enum member.
+
+    Raises
+    ------
+    ParameterError
+        An unknown name, or a definition that does not fit the chain (says why and which
+        one to use).
+    """
     try:
         definition = InternalForces(definition)
     except ValueError:
@@ -94,7 +124,27 @@ def check_internal_definition(mechanism: Mechanism, definition) -> "InternalForc
 
 
 def internal_names(mechanism: Mechanism, definition) -> tuple[str, ...]:
-    """Names of the internal coordinates, with their units in the docs: forces N, moments N m."""
+    """Names of the internal coordinates (forces N, moments N m).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The chain.
+    definition : InternalForces or str
+        The internal-wrench coordinates.
+
+    Returns
+    -------
+    tuple of str
+        n_int names: ``FIx``, ``FIy`` [, ``MI``] (numbered per pair beyond two grasps) for
+        ``paper``; ``tension.a-b`` per member, then ``moment.a`` per rigid grasp for
+        ``virtual_linkage``.
+
+    Raises
+    ------
+    ParameterError
+        The definition does not apply (:func:`check_internal_definition`).
+    """
     definition = check_internal_definition(mechanism, definition)
     grasps = mechanism.grasps
     if definition is InternalForces.PAPER:
@@ -108,7 +158,20 @@ def internal_names(mechanism: Mechanism, definition) -> tuple[str, ...]:
 
 
 def grasp_matrix(mechanism: Mechanism, pose):
-    """G (pose size x n_c) at the object ``pose``: generalized force = G w. Any back-end."""
+    """The grasp matrix G at an object pose: generalized force = G w. Any back-end.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The chain.
+    pose : array_like, shape (pose_size,)
+        Object pose, m [, rad].
+
+    Returns
+    -------
+    ndarray, shape (pose_size, n_c)
+        G: force rows (dimensionless) and, for a rigid object, the moment row (m).
+    """
     ops = ops_for(pose)
     blocks = []
     for grasp in mechanism.grasps:
@@ -118,7 +181,18 @@ def grasp_matrix(mechanism: Mechanism, pose):
 
 
 def grasp_offsets(mechanism: Mechanism) -> list[int]:
-    """Index of each grasp's first row in the stacked grasp wrenches (n_c,), grasp order."""
+    """Index of each grasp's first row in the stacked grasp wrenches (n_c,), grasp order.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The chain.
+
+    Returns
+    -------
+    list of int
+        One start per grasp.
+    """
     starts, start = [], 0
     for grasp in mechanism.grasps:
         starts.append(start)
@@ -127,7 +201,27 @@ def grasp_offsets(mechanism: Mechanism) -> list[int]:
 
 
 def internal_matrix(mechanism: Mechanism, definition, pose):
-    """E (n_int x n_c) at the object ``pose``: internal coordinates t = E w. Any back-end."""
+    """The internal-coordinate matrix E at an object pose: t = E w. Any back-end.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The chain.
+    definition : InternalForces or str
+        The internal-wrench coordinates (see the module docstring).
+    pose : array_like, shape (pose_size,)
+        Object pose, m [, rad].
+
+    Returns
+    -------
+    ndarray, shape (n_int, n_c)
+        E (dimensionless).
+
+    Raises
+    ------
+    ParameterError
+        The definition does not apply (:func:`check_internal_definition`).
+    """
     definition = check_internal_definition(mechanism, definition)
     ops = ops_for(pose)
     n_c, grasps, starts = mechanism.constraint_count, mechanism.grasps, grasp_offsets(mechanism)
@@ -178,11 +272,29 @@ def _stacked(mechanism: Mechanism, definition, pose):
 
 
 def wrench_map(mechanism: Mechanism, definition, pose):
-    """(W_g (n_c x pose size), N (n_c x n_int)) = [G; E]^-1 split by columns, any back-end:
-    the grasp wrenches that give the object the generalized force g (N [N m]) with internal
+    """[G; E]^-1 split by columns: the grasp wrenches of a generalized force and of t.
+
+    The grasp wrenches that give the object the generalized force g (N [N m]) with internal
     coordinates t are ``w = W_g g + N t`` (G W_g = I, E W_g = 0: the particular solution
-    carries no internal wrench; G N = 0, E N = I). Callers check [G; E]'s conditioning
-    (:func:`internal_basis` does)."""
+    carries no internal wrench; G N = 0, E N = I). Any back-end. Callers check [G; E]'s
+    conditioning (:func:`internal_basis` does).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The chain.
+    definition : InternalForces or str
+        The internal-wrench coordinates.
+    pose : array_like, shape (pose_size,)
+        Object pose, m [, rad].
+
+    Returns
+    -------
+    W_g : ndarray, shape (n_c, pose_size)
+        Particular solution.
+    N : ndarray, shape (n_c, n_int)
+        Internal-wrench basis.
+    """
     from ._linalg import solve_small
     stacked = _stacked(mechanism, definition, pose)
     ops = ops_for(pose)
@@ -194,8 +306,29 @@ def wrench_map(mechanism: Mechanism, definition, pose):
 
 
 def internal_basis(mechanism: Mechanism, definition, pose) -> np.ndarray:
-    """N (n_c x n_int), numeric: G N = 0 and E N = I, so ``N t`` is the internal wrench
-    with coordinates t. Raises ParameterError where [G; E] is singular (degenerate grasps)."""
+    """The internal-wrench basis N (numeric): G N = 0 and E N = I.
+
+    ``N t`` is the internal wrench with coordinates t.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The chain.
+    definition : InternalForces or str
+        The internal-wrench coordinates.
+    pose : array_like, shape (pose_size,)
+        Object pose, m [, rad].
+
+    Returns
+    -------
+    ndarray, shape (n_c, n_int)
+        N (dimensionless).
+
+    Raises
+    ------
+    ParameterError
+        [G; E] is singular (degenerate grasps, cond >= 1e12).
+    """
     pose = np.asarray(pose, dtype=float)
     cond = np.linalg.cond(_stacked(mechanism, definition, pose))
     if not cond < 1e12:

@@ -35,10 +35,33 @@ STATIC_COND_LIMIT = 1e10
 
 
 def assemble(mechanism: Mechanism, pose, self_motion=(), *, what: str = "initial pose"):
-    """(q (n_q,), pose) with the object at ``pose`` (2 or 3 values) and the self-motion
-    joints at ``self_motion`` (rad, in ``mechanism.self_motion`` order).
+    """Place the chain with the object at a pose: every arm's closed-form inverse kinematics.
 
-    Raises UnreachableError naming the arm and the point where an arm cannot reach."""
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The chain.
+    pose : array_like, shape (pose_size,)
+        Object pose, m [, rad].
+    self_motion : array_like, shape (n_self,)
+        Self-motion joint angles (rad), in ``mechanism.self_motion`` order.
+    what : str
+        How the pose is named in error messages.
+
+    Returns
+    -------
+    q : ndarray, shape (n_q,)
+        Joint angles, rad.
+    pose : ndarray, shape (pose_size,)
+        The pose, as checked.
+
+    Raises
+    ------
+    UnreachableError
+        An arm cannot reach its grasp point (the message names the arm and the point).
+    ShapeError
+        ``pose`` or ``self_motion`` has the wrong size.
+    """
     size = mechanism.object.pose_size
     pose = as_vector(pose, size, what)
     angles = as_vector(self_motion, len(mechanism.self_motion), "self_motion start")
@@ -55,9 +78,29 @@ def _object_chart(mechanism: Mechanism) -> Mechanism:
 
 
 def static_system(mechanism: Mechanism, q, pose, definition):
-    """(S (n_q, n_q), s0 (n_q,)) of the rest map ``[x_o''; t; q_self''] = S tau + s0`` at (q,
-    pose), any back-end: CasADi differentiates the affine map, numpy evaluates it at unit
-    torques (exact, the map being affine)."""
+    """The rest map ``[x_o''; t; q_self''] = S tau + s0`` at (q, pose), any back-end.
+
+    CasADi differentiates the affine map, numpy evaluates it at unit torques (exact, the
+    map being affine).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The chain.
+    q : array_like, shape (n_q,)
+        Joint angles, rad.
+    pose : array_like, shape (pose_size,)
+        Object pose, m [, rad].
+    definition : InternalForces or str
+        The internal-wrench coordinates (:class:`~.internal.InternalForces`).
+
+    Returns
+    -------
+    S : ndarray, shape (n_q, n_q)
+        Columns: the response to unit torques (m/s^2, rad/s^2 or N per N m).
+    s0 : ndarray, shape (n_q,)
+        The response at zero torque.
+    """
     ops = ops_for(q, pose)
     n = mechanism.joint_count
     zero_q, zero_pose = ops.zeros(n), ops.zeros(mechanism.object.pose_size)
@@ -81,7 +124,20 @@ def static_system(mechanism: Mechanism, q, pose, definition):
 
 
 def static_target(mechanism: Mechanism, internal):
-    """The right side's target ``[0; t_d; 0]`` (n_q,) of :func:`static_system`, any back-end."""
+    """The right side's target ``[0; t_d; 0]`` of :func:`static_system`, any back-end.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The chain.
+    internal : array_like, shape (n_int,)
+        Internal-wrench set-point t_d, N [N m].
+
+    Returns
+    -------
+    ndarray, shape (n_q,)
+        Zero pose accelerations, t_d, zero self-motion accelerations.
+    """
     ops = ops_for(internal)
     size = mechanism.object.pose_size
     rest = mechanism.joint_count - size - mechanism.internal_count
@@ -90,9 +146,35 @@ def static_target(mechanism: Mechanism, internal):
 
 def static_torques(mechanism: Mechanism, q, pose, internal, definition, *,
                    cond_limit: float = STATIC_COND_LIMIT) -> np.ndarray:
-    """Torques (n_q,) N m holding the chain at rest at (q, pose) with internal coordinates
-    ``internal`` (n_int,) of ``definition`` (numeric). Raises SingularConfigurationError where
-    the static map is singular (cond over ``cond_limit``)."""
+    """Torques holding the chain at rest at (q, pose) with given internal coordinates.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The chain.
+    q : array_like, shape (n_q,)
+        Joint angles, rad.
+    pose : array_like, shape (pose_size,)
+        Object pose, m [, rad].
+    internal : array_like, shape (n_int,)
+        Internal coordinates of ``definition``, N [N m].
+    definition : InternalForces or str
+        The internal-wrench coordinates.
+    cond_limit : float
+        Largest condition number of the static map accepted.
+
+    Returns
+    -------
+    ndarray, shape (n_q,)
+        Torques, N m (numeric).
+
+    Raises
+    ------
+    SingularConfigurationError
+        The static map is singular (cond over ``cond_limit``); names a mis-scaled mass.
+    ShapeError
+        An argument has the wrong size.
+    """
     n = mechanism.joint_count
     q = as_vector(q, n, "q")
     pose = as_vector(pose, mechanism.object.pose_size, "pose")
