@@ -21,8 +21,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .._checks import as_vector, mass_scale_note, non_negative, positive
+from .._checks import as_vector, mass_scale_note
 from ..errors import ParameterError, SingularConfigurationError
+from ._fivebar_parts import _check_fields, _inv2, _is_fivebar, _vec
 from ._ops import is_symbolic, ops_for
 from .arm import TwoLinkArm
 
@@ -32,30 +33,36 @@ if TYPE_CHECKING:
 __all__ = ["FiveBar"]
 
 
-def _inv2(matrix):
-    """Inverse of a 2x2 matrix by the adjugate (same code for all back-ends)."""
-    ops = ops_for(matrix)
-    a, b, c, d = matrix[0, 0], matrix[0, 1], matrix[1, 0], matrix[1, 1]
-    det = a * d - b * c
-    return ops.matrix([[d / det, -b / det], [-c / det, a / det]])
-
-
-def _vec(value, size, name):
-    return value if is_symbolic(value) else as_vector(value, size, name)
-
-
 @dataclass(frozen=True)
 class FiveBar:
     """Parameters of the dual-arm five-bar linkage (frozen).
 
-    base_separation: l0, distance from the left base (0, 0) to the right base (l0, 0), m.
-    left_links: (l1, l2), m.  right_links: (l3, l4), m.
-    object_mass: m, kg; a positive number, or a CasADi/sympy symbol to build
-        graphs in which the mass is a runtime input (the sweep's plant does; the
-        model's methods then take arguments of that back-end).
-    gravity: g >= 0, m/s^2, acting along -y.
-    elbow_signs: signs of theta2 and theta4 (assembly mode); the default
-        (-1, 1) puts both elbows up and out.
+    Parameters
+    ----------
+    base_separation : float
+        l0, distance from the left base (0, 0) to the right base (l0, 0), m.
+    left_links, right_links : tuple of float, shape (2,)
+        (l1, l2) and (l3, l4), m.
+    object_mass : float or casadi.SX or sympy.Expr
+        m, kg; a positive number, or a CasADi/sympy symbol to build graphs in which the
+        mass is a runtime input (the sweep's plant does; the model's methods then take
+        arguments of that back-end).
+    gravity : float
+        g >= 0, m/s^2, acting along -y.
+    elbow_signs : tuple of int, shape (2,)
+        Signs of theta2 and theta4 (assembly mode); the default (-1, 1) puts both elbows
+        up and out.
+
+    Raises
+    ------
+    ParameterError
+        A non-positive length or mass, a negative gravity, a sign not -1 or 1.
+
+    Notes
+    -----
+    The methods' arguments, documented here once (a method that takes only these has no
+    Parameters section): ``theta_L`` = (theta1, theta2) (2,) rad, the left-arm angles;
+    ``theta_L_dot`` (2,) rad/s, their rates; ``tau`` = (tau1, ..., tau4) (4,) N m.
     """
 
     base_separation: float = 1.0
@@ -68,53 +75,30 @@ class FiveBar:
     right_arm: TwoLinkArm = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        l0 = positive(self.base_separation, "base_separation", "m")
-        mass = self.object_mass
-        if not is_symbolic(mass):
-            mass = positive(mass, "object_mass", "kg")
-        elif mass.is_constant():          # SX(3.0), sympy.Integer(3): a number in disguise
-            positive(float(mass), "object_mass", "kg")
-        gravity = non_negative(self.gravity, "gravity", "m/s^2")
-        signs = self.elbow_signs
-        if isinstance(signs, (str, bytes)) or np.ndim(signs) != 1 or len(signs) != 2:
-            raise ParameterError(f"elbow_signs = {signs!r}: expected two signs, each -1 or 1")
-        for sign in signs:
-            if isinstance(sign, bool) or sign not in (-1, 1):
-                raise ParameterError(f"elbow_signs = {list(signs)!r}: expected each to be -1 or 1")
-        names = {"left_links": ("l1", "l2"), "right_links": ("l3", "l4")}
-        links = {}
-        for key, symbols in names.items():
-            value = getattr(self, key)
-            if isinstance(value, (str, bytes)) or np.ndim(value) != 1 or len(value) != 2:
-                raise ParameterError(f"{key} = {value!r}: expected two positive lengths (m)")
-            links[key] = tuple(
-                positive(length, f"{key} ({symbol})", "m") for length, symbol in zip(value, symbols)
-            )
-        for name, value in (
-            ("base_separation", l0), ("object_mass", mass), ("gravity", gravity),
-            ("elbow_signs", (int(signs[0]), int(signs[1]))), *links.items(),
-        ):
-            object.__setattr__(self, name, value)
-        object.__setattr__(self, "left_arm", TwoLinkArm(
-            (0.0, 0.0), self.left_links, self.elbow_signs[0], name="left arm"))
-        object.__setattr__(self, "right_arm", TwoLinkArm(
-            (l0, 0.0), self.right_links, self.elbow_signs[1], name="right arm"))
+        _check_fields(self)
 
     @classmethod
     def from_mechanism(cls, mechanism) -> "FiveBar":
-        """The closed-form five-bar of a Mechanism that is one (the inverse of
-        :meth:`mechanism`); ParameterError for any other chain."""
-        arms = mechanism.arms
-        simple = (len(arms) == 2 and all(a.joint_count == 2 and a.base_angle == 0.0 and
-                                         a.joint_offsets == (0.0, 0.0) and a.base[1] == 0.0
-                                         for a in arms) and arms[0].base == (0.0, 0.0)
-                  and all(g.kind.value == "pin" for g in mechanism.grasps)
-                  and type(mechanism.object).__name__ == "PointObject"
-                  and all(k.mass == 0.0 and k.inertia == 0.0 for a in arms for k in a.links))
+        """The closed-form five-bar of a Mechanism that is one (the inverse of :meth:`mechanism`).
+
+        Parameters
+        ----------
+        mechanism : Mechanism
+
+        Returns
+        -------
+        FiveBar
+
+        Raises
+        ------
+        ParameterError
+            Any other chain than two massless 2-R arms on the x axis pinned to a point object.
+        """
+        simple = _is_fivebar(mechanism)
         if not simple:
             raise ParameterError(f"mechanism {mechanism.name!r}: not the paper's five-bar (two "
                                  "massless 2-R arms on the x axis, pins on a point object)")
-        left, right = arms
+        left, right = mechanism.arms
         return cls(right.base[0], tuple(k.length for k in left.links),
                    tuple(k.length for k in right.links), mechanism.object.mass,
                    mechanism.gravity, (left.elbow, right.elbow))
@@ -122,10 +106,14 @@ class FiveBar:
     def mechanism(self) -> "Mechanism":
         """This five-bar as a general :class:`~closedchain.model.Mechanism` (the paper's preset).
 
-        Arms ``left`` (base (0, 0), links l1, l2) and ``right`` (base (l0, 0), links l3, l4),
-        massless, elbows ``elbow_signs``; a point object of ``object_mass`` held by two pins;
-        the reduced plant's coordinates are the left arm's joints (theta1, theta2), as in
-        the paper. Joint order theta1..theta4 = left.1, left.2, right.1, right.2.
+        Returns
+        -------
+        Mechanism
+            Arms ``left`` (base (0, 0), links l1, l2) and ``right`` (base (l0, 0), links l3, l4),
+            massless, elbows ``elbow_signs``; a point object of ``object_mass`` held by
+            two pins; the reduced plant's coordinates are the left arm's joints (theta1,
+            theta2), as in the paper. Joint order theta1..theta4 = left.1, left.2, right.1,
+            right.2.
         """
         from .mechanism import Arm, Grasp, Link, Mechanism, PointObject
         arms = (Arm("left", tuple(Link(length) for length in self.left_links), (0.0, 0.0),
@@ -137,17 +125,47 @@ class FiveBar:
 
     # ------------------------------------------------------------ kinematics
     def object_position(self, theta_L):
-        """Object position p (2,) m = left-arm tip for theta_L = (theta1, theta2) (2,) rad."""
+        """Object position p = the left-arm tip.
+
+        Returns
+        -------
+        ndarray, shape (2,)
+            p, m.
+        """
         return self.left_arm.forward_kinematics(_vec(theta_L, 2, "theta_L"))
 
     def right_angles(self, theta_L):
-        """Loop closure: (theta3, theta4) (2,) rad putting the right tip on the left tip."""
+        """Loop closure: the right-arm angles putting the right tip on the left tip.
+
+        Returns
+        -------
+        ndarray, shape (2,)
+            (theta3, theta4), rad.
+
+        Raises
+        ------
+        UnreachableError
+            The left tip is out of the right arm's reach (numeric input).
+        """
         return self.right_arm.inverse_kinematics(self.object_position(theta_L))
 
     def inverse_kinematics(self, point):
-        """Chain inverse kinematics: object position (2,) m -> (theta1..theta4) (4,) rad.
+        """Chain inverse kinematics: the joint angles placing the object at a point.
 
-        Raises :class:`UnreachableError` naming the point and the arm's reach.
+        Parameters
+        ----------
+        point : array_like, shape (2,)
+            Object position, m.
+
+        Returns
+        -------
+        ndarray, shape (4,)
+            (theta1, ..., theta4), rad.
+
+        Raises
+        ------
+        UnreachableError
+            Names the point and the arm's reach.
         """
         if not is_symbolic(point):
             point = as_vector(point, 2, "object position")
@@ -158,71 +176,147 @@ class FiveBar:
             [theta_L, theta_R])
 
     def Gamma1(self, theta_L):
-        """Left-arm Jacobian Gamma1 (2, 2) m/rad (paper Section II)."""
+        """Left-arm Jacobian Gamma1 (paper Section II).
+
+        Returns
+        -------
+        ndarray, shape (2, 2)
+            m/rad.
+        """
         return self.left_arm.jacobian(_vec(theta_L, 2, "theta_L"))
 
     def Gamma2(self, theta_L):
-        """Right-arm Jacobian Gamma2 (2, 2) m/rad at the closure of theta_L (paper Section II)."""
+        """Right-arm Jacobian Gamma2 at the closure of theta_L (paper Section II).
+
+        Returns
+        -------
+        ndarray, shape (2, 2)
+            m/rad.
+        """
         return self.right_arm.jacobian(self.right_angles(theta_L))
 
     def Gamma1_dot(self, theta_L, theta_L_dot):
-        """d/dt Gamma1 (2, 2) m/(rad s)."""
+        """d/dt Gamma1.
+
+        Returns
+        -------
+        ndarray, shape (2, 2)
+            m/(rad s).
+        """
         return self.left_arm.jacobian_rate(_vec(theta_L, 2, "theta_L"),
                                            _vec(theta_L_dot, 2, "theta_L_dot"))
 
     def right_rates(self, theta_L, theta_L_dot):
-        """(theta3_dot, theta4_dot) (2,) rad/s from equal tip velocities Gamma2 w_R = Gamma1 w_L."""
+        """Right-arm rates from equal tip velocities Gamma2 w_R = Gamma1 w_L.
+
+        Returns
+        -------
+        ndarray, shape (2,)
+            (theta3_dot, theta4_dot), rad/s.
+        """
         theta_L_dot = _vec(theta_L_dot, 2, "theta_L_dot")
         return _inv2(self.Gamma2(theta_L)) @ (self.Gamma1(theta_L) @ theta_L_dot)
 
     def object_velocity(self, theta_L, theta_L_dot):
-        """Object velocity p_dot (2,) m/s = Gamma1 theta_L_dot."""
+        """Object velocity p_dot = Gamma1 theta_L_dot.
+
+        Returns
+        -------
+        ndarray, shape (2,)
+            m/s.
+        """
         return self.Gamma1(theta_L) @ _vec(theta_L_dot, 2, "theta_L_dot")
 
     # -------------------------------------------------------------- dynamics
     def H(self, theta_L):
-        """Inertia matrix H = m Gamma1^T Gamma1 (2, 2) kg m^2, eq. (1)."""
+        """Inertia matrix H = m Gamma1^T Gamma1, eq. (1).
+
+        Returns
+        -------
+        ndarray, shape (2, 2)
+            kg m^2.
+        """
         gamma1 = self.Gamma1(theta_L)
         return self.object_mass * (gamma1.T @ gamma1)
 
     def C(self, theta_L, theta_L_dot):
-        """Coriolis/centrifugal vector C = m Gamma1^T Gamma1_dot theta_L_dot (2,) N m, eq. (1)."""
+        """Coriolis/centrifugal vector C = m Gamma1^T Gamma1_dot theta_L_dot, eq. (1).
+
+        Returns
+        -------
+        ndarray, shape (2,)
+            N m.
+        """
         theta_L_dot = _vec(theta_L_dot, 2, "theta_L_dot")
         return self.object_mass * (
             self.Gamma1(theta_L).T @ (self.Gamma1_dot(theta_L, theta_L_dot) @ theta_L_dot))
 
     def G(self, theta_L):
-        """Gravity vector G = m Gamma1^T (0, g) (2,) N m, eq. (1)."""
+        """Gravity vector G = m Gamma1^T (0, g), eq. (1).
+
+        Returns
+        -------
+        ndarray, shape (2,)
+            N m.
+        """
         gamma1 = self.Gamma1(theta_L)
         weight = self.object_mass * self.gravity
         return ops_for(gamma1).vector([gamma1[1, 0] * weight, gamma1[1, 1] * weight])
 
     def A(self, theta_L):
-        """A = [H^-1, H^-1 Gamma1^T Gamma2^-T] (2, 4), rad/(s^2 N m), eq. (4)."""
+        """A = [H^-1, H^-1 Gamma1^T Gamma2^-T], eq. (4).
+
+        Returns
+        -------
+        ndarray, shape (2, 4)
+            rad/(s^2 N m).
+        """
         h_inv = _inv2(self.H(theta_L))
         coupling = h_inv @ (self.Gamma1(theta_L).T @ _inv2(self.Gamma2(theta_L)).T)
         return ops_for(h_inv).hstack([h_inv, coupling])
 
     def B(self, theta_L, theta_L_dot):
-        """B = -H^-1 (C + G) (2,) rad/s^2, eq. (4)."""
+        """B = -H^-1 (C + G), eq. (4).
+
+        Returns
+        -------
+        ndarray, shape (2,)
+            rad/s^2.
+        """
         return -(_inv2(self.H(theta_L)) @ (self.C(theta_L, theta_L_dot) + self.G(theta_L)))
 
     def D(self, theta_L):
-        """D = [Gamma1^-T, -Gamma2^-T] (2, 4) 1/m: interaction force F_I = D tau, eq. (6)."""
+        """D = [Gamma1^-T, -Gamma2^-T]: interaction force F_I = D tau, eq. (6).
+
+        Returns
+        -------
+        ndarray, shape (2, 4)
+            1/m.
+        """
         left = _inv2(self.Gamma1(theta_L)).T
         right = _inv2(self.Gamma2(theta_L)).T
         return ops_for(left).hstack([left, -right])
 
     def joint_acceleration(self, theta_L, theta_L_dot, tau):
-        """theta_L_ddot = A tau + B (2,) rad/s^2 for torques tau (4,) N m, eq. (4)."""
+        """theta_L_ddot = A tau + B, eq. (4).
+
+        Returns
+        -------
+        ndarray, shape (2,)
+            rad/s^2.
+        """
         tau = _vec(tau, 4, "tau")
         return self.A(theta_L) @ tau + self.B(theta_L, theta_L_dot)
 
     def arm_forces(self, theta_L, tau):
-        """Forces on the object (F1, F2), each (2,) N, from arm statics, eqs. (2)-(3).
+        """Forces on the object (F1, F2) from arm statics, eqs. (2)-(3).
 
-        F1 = Gamma1^-T tau_L (left arm), F2 = Gamma2^-T tau_R (right arm), with
-        tau = (tau1, tau2, tau3, tau4) (4,) N m.
+        Returns
+        -------
+        force_1 : ndarray, shape (2,)
+            F1 = Gamma1^-T tau_L (left arm), N.
+        force_2 : ndarray, shape (2,)
+            F2 = Gamma2^-T tau_R (right arm), N.
         """
         tau = _vec(tau, 4, "tau")
         force_1 = _inv2(self.Gamma1(theta_L)).T @ tau[0:2]
@@ -230,25 +324,61 @@ class FiveBar:
         return force_1, force_2
 
     def interaction_force(self, theta_L, tau):
-        """F_I = F1 - F2 = D tau (2,) N, eqs. (5)-(6)."""
+        """Interaction force F_I = F1 - F2 = D tau, eqs. (5)-(6).
+
+        Returns
+        -------
+        ndarray, shape (2,)
+            N.
+        """
         return self.D(theta_L) @ _vec(tau, 4, "tau")
 
     def object_acceleration(self, theta_L, tau):
-        """p_ddot (2,) m/s^2 from Newton's law for the object, eq. (7): m p'' = F1 + F2 - m g e_y."""
+        """Object acceleration from Newton's law, eq. (7): m p'' = F1 + F2 - m g e_y.
+
+        Returns
+        -------
+        ndarray, shape (2,)
+            p'', m/s^2.
+        """
         force_1, force_2 = self.arm_forces(theta_L, tau)
         total = (force_1 + force_2) / self.object_mass
         return ops_for(total).vector([total[0], total[1] - self.gravity])
 
     def mechanical_energy(self, theta_L, theta_L_dot) -> float:
-        """Kinetic plus potential energy of the object, J (numeric only)."""
+        """Kinetic plus potential energy of the object (numeric only).
+
+        Returns
+        -------
+        float
+            J.
+        """
         p = self.object_position(theta_L)
         v = self.object_velocity(theta_L, theta_L_dot)
         return float(0.5 * self.object_mass * v @ v + self.object_mass * self.gravity * p[1])
 
     def equilibrium_torques(self, theta_L, interaction_force, *, cond_limit: float = 1e10):
-        """Static torques (4,) N m holding the object at rest with F_I = ``interaction_force``.
+        """Static torques holding the object at rest with a given interaction force.
 
         Solves [A; D] tau = [-B(theta_L, 0); F_I] (numeric only).
+
+        Parameters
+        ----------
+        theta_L : array_like, shape (2,)
+        interaction_force : array_like, shape (2,)
+            F_I, N.
+        cond_limit : float
+            Largest cond [A; D] accepted.
+
+        Returns
+        -------
+        ndarray, shape (4,)
+            tau, N m.
+
+        Raises
+        ------
+        SingularConfigurationError
+            cond [A; D] over ``cond_limit`` (names a mis-scaled mass where that is the cause).
         """
         theta_L = as_vector(theta_L, 2, "theta_L")
         force = as_vector(interaction_force, 2, "interaction_force")
