@@ -30,11 +30,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import Enum
 
-import numpy as np
-
-from .._checks import as_vector, non_negative, positive
+from .._checks import positive
 from ..errors import ParameterError
-from ._ops import is_symbolic
+from ._mechanism_checks import _bad, _init_arm, _init_grasp, _init_link, _init_mechanism, _mass, _pair
 
 __all__ = ["Arm", "Grasp", "GraspKind", "JointRef", "Link", "Mechanism", "PointObject",
            "RigidObject", "as_mechanism"]
@@ -49,36 +47,30 @@ class GraspKind(str, Enum):
 
     @property
     def constraints(self) -> int:
+        """Constraints the grasp imposes (and wrench entries it transmits): 2 or 3."""
         return 2 if self is GraspKind.PIN else 3
-
-
-def _pair(value, name: str) -> tuple[float, float]:
-    return tuple(float(v) for v in as_vector(value, 2, name))
-
-
-def _angle(value, name: str) -> float:
-    return float(as_vector([value], 1, name)[0]) if not isinstance(value, bool) else _bad(
-        name, value, "an angle (rad)")
-
-
-def _bad(name, value, expected):
-    raise ParameterError(f"{name} = {value!r}: expected {expected}")
-
-
-def _mass(value, name: str, *, allow_zero: bool):
-    """A mass (kg): a number, or a CasADi/sympy symbol (runtime inputs of generated code)."""
-    if is_symbolic(value):
-        if value.is_constant():                 # SX(3.0), sympy.Integer(3): a number in disguise
-            _mass(float(value), name, allow_zero=allow_zero)
-        return value
-    return non_negative(value, name, "kg") if allow_zero else positive(value, name, "kg")
 
 
 @dataclass(frozen=True)
 class Link:
-    """One link: ``length`` (m, joint axis to the next joint axis or tip), ``mass`` (kg,
-    0 for the paper's massless links), ``com`` (m, centre of mass in the link frame;
-    default ``(length / 2, 0)``) and ``inertia`` (kg m^2 about the centre of mass)."""
+    """One link of an :class:`Arm`.
+
+    Parameters
+    ----------
+    length : float
+        Joint axis to the next joint axis or tip, m (> 0).
+    mass : float
+        kg (>= 0; 0 for the paper's massless links); a CasADi/sympy symbol is accepted.
+    com : tuple of float, shape (2,), optional
+        Centre of mass in the link frame, m; default ``(length / 2, 0)``.
+    inertia : float
+        About the centre of mass (z axis), kg m^2 (>= 0).
+
+    Raises
+    ------
+    ParameterError
+        A non-positive length, a negative mass or inertia (names the key and the value).
+    """
 
     length: float
     mass: float = 0.0
@@ -86,22 +78,36 @@ class Link:
     inertia: float = 0.0
 
     def __post_init__(self):
-        length = positive(self.length, "length", "m")
-        object.__setattr__(self, "length", length)
-        object.__setattr__(self, "mass", _mass(self.mass, "mass", allow_zero=True))
-        object.__setattr__(self, "com", (length / 2.0, 0.0) if self.com is None
-                           else _pair(self.com, "com"))
-        object.__setattr__(self, "inertia", non_negative(self.inertia, "inertia", "kg m^2"))
+        _init_link(self)
 
 
 @dataclass(frozen=True)
 class Arm:
     """A planar serial chain of revolute joints (see the module docstring).
 
-    name: unique label (used by grasps and in joint names ``name.k``, k from 1).
-    links: one :class:`Link` per joint, base to tip. base (2,) m; base_angle rad.
-    joint_offsets: rad per joint (default zeros). joint_limits: (low, high) rad per joint
-    or None (unlimited). elbow: +1 or -1, the assembly mode of the inverse kinematics.
+    Parameters
+    ----------
+    name : str
+        Unique label (used by grasps and in joint names ``name.k``, k from 1; no ``.``).
+    links : tuple of Link
+        One per joint, base to tip.
+    base : tuple of float, shape (2,)
+        Base position, m.
+    base_angle : float
+        Angle of the base frame's x axis, rad.
+    joint_offsets : tuple of float, shape (n_arm,), optional
+        Offset per joint, rad (default zeros).
+    joint_limits : tuple of (float, float), shape (n_arm, 2), optional
+        (low, high) per joint, rad, low < high; None: unlimited.
+    elbow : int
+        +1 or -1, the assembly mode of the inverse kinematics.
+
+    Raises
+    ------
+    ParameterError
+        A bad name, links, limits or elbow (names the arm, the key and the value).
+    ShapeError
+        ``base`` or ``joint_offsets`` of the wrong size.
     """
 
     name: str
@@ -113,31 +119,11 @@ class Arm:
     elbow: int = 1
 
     def __post_init__(self):
-        if not isinstance(self.name, str) or not self.name or "." in self.name:
-            _bad("arm name", self.name, "a non-empty string without '.'")
-        where = f"arm {self.name!r}"
-        links = tuple(self.links) if isinstance(self.links, (list, tuple)) else None
-        if not links or not all(isinstance(link, Link) for link in links):
-            _bad(f"{where} links", self.links, "a non-empty sequence of Link")
-        n = len(links)
-        object.__setattr__(self, "links", links)
-        object.__setattr__(self, "base", _pair(self.base, f"{where} base"))
-        object.__setattr__(self, "base_angle", _angle(self.base_angle, f"{where} base_angle"))
-        offsets = (0.0,) * n if self.joint_offsets is None else self.joint_offsets
-        object.__setattr__(self, "joint_offsets", tuple(
-            float(v) for v in as_vector(offsets, n, f"{where} joint_offsets")))
-        if self.joint_limits is not None:
-            limits = np.asarray(self.joint_limits, dtype=float)
-            if limits.shape != (n, 2) or not np.all(limits[:, 0] < limits[:, 1]):
-                _bad(f"{where} joint_limits", self.joint_limits,
-                     f"{n} pairs (low, high) rad with low < high")
-            object.__setattr__(self, "joint_limits", tuple(map(tuple, limits.tolist())))
-        if isinstance(self.elbow, bool) or self.elbow not in (-1, 1):
-            _bad(f"{where} elbow", self.elbow, "-1 or 1")
-        object.__setattr__(self, "elbow", int(self.elbow))
+        _init_arm(self)
 
     @property
     def joint_count(self) -> int:
+        """n_arm: the arm's joints (= links)."""
         return len(self.links)
 
     @property
@@ -148,7 +134,18 @@ class Arm:
 
 @dataclass(frozen=True)
 class PointObject:
-    """A point mass ``mass`` (kg); its pose is its position (x, y)."""
+    """A point mass; its pose is its position (x, y), m (``pose_size`` 2).
+
+    Parameters
+    ----------
+    mass : float
+        kg (> 0); a CasADi/sympy symbol is accepted.
+
+    Raises
+    ------
+    ParameterError
+        A non-positive mass.
+    """
 
     mass: float = 10.0
 
@@ -160,8 +157,22 @@ class PointObject:
 
 @dataclass(frozen=True)
 class RigidObject:
-    """A rigid body: ``mass`` (kg), ``inertia`` (kg m^2, about its centre of mass) and
-    ``com`` (m, centre of mass in the object frame). Pose: (x, y, angle) of its frame."""
+    """A rigid body; its pose is (x, y, angle) of its frame, m and rad (``pose_size`` 3).
+
+    Parameters
+    ----------
+    mass : float
+        kg (> 0).
+    inertia : float
+        About its centre of mass, kg m^2 (> 0).
+    com : tuple of float, shape (2,)
+        Centre of mass in the object frame, m.
+
+    Raises
+    ------
+    ParameterError
+        A non-positive mass or inertia.
+    """
 
     mass: float
     inertia: float
@@ -177,8 +188,24 @@ class RigidObject:
 
 @dataclass(frozen=True)
 class Grasp:
-    """``arm``'s tip holds the object at ``point`` (m, object frame) by a ``kind`` pair;
-    a rigid grasp fixes the tip angle at the object angle + ``angle`` (rad)."""
+    """An arm's tip holding the object at a point.
+
+    Parameters
+    ----------
+    arm : str
+        The arm's name.
+    point : tuple of float, shape (2,)
+        Grasp point in the object frame, m ((0, 0) on a point object).
+    kind : GraspKind or str
+        ``"pin"`` or ``"rigid"``.
+    angle : float
+        A rigid grasp fixes the tip angle at the object angle + ``angle``, rad.
+
+    Raises
+    ------
+    ParameterError
+        An unknown kind, a bad point or angle.
+    """
 
     arm: str
     point: tuple[float, float] = (0.0, 0.0)
@@ -186,18 +213,20 @@ class Grasp:
     angle: float = 0.0
 
     def __post_init__(self):
-        try:
-            kind = GraspKind(self.kind)
-        except ValueError:
-            _bad(f"grasp of {self.arm!r} kind", self.kind, "'pin' or 'rigid'")
-        object.__setattr__(self, "kind", kind)
-        object.__setattr__(self, "point", _pair(self.point, f"grasp of {self.arm!r} point"))
-        object.__setattr__(self, "angle", _angle(self.angle, f"grasp of {self.arm!r} angle"))
+        _init_grasp(self)
 
 
 @dataclass(frozen=True)
 class JointRef:
-    """One joint: ``arm`` name and 1-based ``index`` along it (written ``arm.index``)."""
+    """One joint, written ``arm.index``.
+
+    Parameters
+    ----------
+    arm : str
+        The arm's name.
+    index : int
+        1-based index along the arm.
+    """
 
     arm: str
     index: int
@@ -207,6 +236,21 @@ class JointRef:
 
     @classmethod
     def parse(cls, text) -> "JointRef":
+        """A joint from its name ``"arm.k"``.
+
+        Parameters
+        ----------
+        text : str or JointRef
+
+        Returns
+        -------
+        JointRef
+
+        Raises
+        ------
+        ParameterError
+            Not an arm name and a 1-based joint number.
+        """
         if isinstance(text, JointRef):
             return text
         parts = str(text).rsplit(".", 1)
@@ -217,12 +261,30 @@ class JointRef:
 
 @dataclass(frozen=True)
 class Mechanism:
-    """A planar closed chain (frozen): ``arms``, ``object``, ``grasps`` (one per arm),
-    ``gravity`` (m/s^2 along -y), the ``self_motion`` joints (names ``arm.k``: the chain's
-    extra mobility beyond the object's pose, one joint per surplus degree of freedom),
-    and ``coordinates``: the independent coordinates the reduced plant integrates -
-    None for the object pose plus the self-motion joints, or an arm's name for that
-    arm's joints (the arm must fix the object's pose alone, as the paper's left arm).
+    """A planar closed chain (frozen).
+
+    Parameters
+    ----------
+    arms : tuple of Arm
+    object : PointObject or RigidObject
+    grasps : tuple of Grasp
+        One per arm.
+    gravity : float
+        m/s^2 (>= 0) along -y.
+    self_motion : tuple of str, shape (n_self,)
+        Joints ``arm.k``: the chain's extra mobility beyond the object's pose, one joint
+        per surplus degree of freedom.
+    coordinates : str, optional
+        The independent coordinates the reduced plant integrates: None for the object pose
+        plus the self-motion joints, or an arm's name for that arm's joints (the arm must
+        fix the object's pose alone, as the paper's left arm).
+    name : str
+        A label (not compared).
+
+    Raises
+    ------
+    ParameterError
+        Checked at construction (see the module docstring), naming the key and value.
     """
 
     arms: tuple[Arm, ...]
@@ -235,111 +297,7 @@ class Mechanism:
     _index: dict = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        arms, grasps = tuple(self.arms), tuple(self.grasps)
-        if not arms or not all(isinstance(a, Arm) for a in arms):
-            _bad("arms", self.arms, "a non-empty sequence of Arm")
-        if not isinstance(self.object, (PointObject, RigidObject)):
-            _bad("object", self.object, "a PointObject or a RigidObject")
-        if not all(isinstance(g, Grasp) for g in grasps):
-            _bad("grasps", self.grasps, "a sequence of Grasp")
-        names = [a.name for a in arms]
-        for name in names:
-            if names.count(name) > 1:
-                _bad("arm name", name, "unique arm names")
-        object.__setattr__(self, "arms", arms)
-        object.__setattr__(self, "grasps", grasps)
-        object.__setattr__(self, "gravity", non_negative(self.gravity, "gravity", "m/s^2"))
-        object.__setattr__(self, "_index", {a.name: i for i, a in enumerate(arms)})
-        self._check_grasps()
-        motion = tuple(str(JointRef.parse(j)) for j in self.self_motion)
-        object.__setattr__(self, "self_motion", motion)
-        for joint in motion:
-            self.joint_index(joint)
-            if motion.count(joint) > 1:
-                _bad("self_motion", list(motion), "distinct joints")
-        surplus = self.mobility - self.object.pose_size
-        if surplus < 0:
-            raise ParameterError(
-                f"mobility = {self.mobility}: the grasps leave the chain fewer degrees of freedom "
-                f"than the object's {self.object.pose_size} pose coordinates (over-constrained)")
-        if len(motion) != surplus:
-            raise ParameterError(
-                f"self_motion = {list(motion)}: the chain has mobility {self.mobility}, "
-                f"{surplus} more than the object's pose; expected {surplus} self-motion "
-                f"joint(s) so that the actuators ({self.joint_count}) equal the outputs")
-        for arm in arms:
-            free = arm.joint_count - sum(1 for j in motion if j.split(".")[0] == arm.name)
-            need = self.grasp_of(arm.name).kind.constraints
-            if free != need:
-                raise ParameterError(
-                    f"self_motion = {list(motion)}: arm {arm.name!r} keeps {free} joint(s) "
-                    f"free for its {self.grasp_of(arm.name).kind.value} grasp, which needs "
-                    f"exactly {need}; name {arm.joint_count - need} of its joints")
-        self._check_coordinates()
-        self._check_redundant_inertia()
-
-    def _check_redundant_inertia(self) -> None:
-        """A redundant arm's joint-space inertia must be invertible: its self-motion is
-        driven through M_i^-1 (``model/dynamics.py``), so massless links leave it undefined.
-        Checked at a generic configuration (0.3 + 0.7 k rad at joint k)."""
-        from .planar import ArmState
-        for arm in self.arms:
-            if arm.joint_count == self.grasp_of(arm.name).kind.constraints or any(
-                    is_symbolic(x) for link in arm.links for x in (link.mass, link.inertia)):
-                continue
-            q = 0.3 + 0.7 * np.arange(arm.joint_count)
-            eig = np.linalg.eigvalsh(np.array(ArmState(arm, q, 0.0 * q).dynamics_terms(0.0)[0],
-                                              dtype=float))
-            if eig[0] <= 1e-12 * max(eig[-1], 1e-300):
-                grasp = self.grasp_of(arm.name).kind.value
-                raise ParameterError(f"arm {arm.name!r}: {arm.joint_count} joints for a {grasp} "
-                                     "grasp (redundant) but its links' inertia matrix is singular "
-                                     f"(smallest eigenvalue {eig[0]:.3g} kg m^2): expected links "
-                                     "with mass or inertia (the self-motion needs it)")
-
-    def _check_grasps(self) -> None:
-        held = {}
-        for grasp in self.grasps:
-            if grasp.arm not in self._index:
-                _bad("grasp arm", grasp.arm, f"one of the arms {list(self._index)}")
-            if grasp.arm in held:
-                _bad("grasp arm", grasp.arm, "one grasp per arm (the tip holds one point)")
-            held[grasp.arm] = grasp
-        for arm in self.arms:
-            if arm.name not in held:
-                raise ParameterError(f"arm {arm.name!r} holds nothing: every arm must grasp "
-                                     "the object (a free arm is not part of the closed chain)")
-            need = held[arm.name].kind.constraints
-            if arm.joint_count < need:
-                raise ParameterError(
-                    f"arm {arm.name!r} has {arm.joint_count} joint(s), but its "
-                    f"{held[arm.name].kind.value} grasp constrains {need}: expected at least "
-                    f"{need} joints")
-        if isinstance(self.object, PointObject):
-            for grasp in self.grasps:
-                if grasp.kind is not GraspKind.PIN:
-                    _bad(f"grasp of {grasp.arm!r} kind", grasp.kind.value,
-                         "'pin' on a point object (a point mass takes no moment)")
-                if grasp.point != (0.0, 0.0):
-                    _bad(f"grasp of {grasp.arm!r} point", list(grasp.point),
-                         "(0, 0) on a point object")
-        elif not any(g.kind is GraspKind.RIGID for g in self.grasps):
-            points = {g.point for g in self.grasps}
-            if len(points) < 2:
-                raise ParameterError(
-                    "grasps: a rigid object held by pins needs at least two distinct grasp "
-                    f"points (got {sorted(points)}); its rotation is otherwise free")
-
-    def _check_coordinates(self) -> None:
-        if self.coordinates is None:
-            return
-        arm = self.arm(self.coordinates)
-        grasp = self.grasp_of(arm.name)
-        if grasp.kind.constraints != self.object.pose_size or any(
-                j.split(".")[0] == arm.name for j in self.self_motion):
-            _bad("coordinates", self.coordinates,
-                 "None or an arm whose grasp alone fixes the object's pose (a pin on a point "
-                 "object, a rigid grasp on a rigid object) and has no self-motion joint")
+        _init_mechanism(self)
 
     # ----------------------------------------------------------------- layout
     @property
@@ -364,20 +322,48 @@ class Mechanism:
         return self.constraint_count - self.object.pose_size
 
     def arm(self, name: str) -> Arm:
+        """The arm called ``name`` (ParameterError naming the arms otherwise)."""
         if name not in self._index:
             _bad("arm", name, f"one of {list(self._index)}")
         return self.arms[self._index[name]]
 
     def grasp_of(self, arm_name: str) -> Grasp:
+        """The grasp of the arm called ``arm_name``."""
         return next(g for g in self.grasps if g.arm == arm_name)
 
     def joint_slice(self, arm_name: str) -> slice:
-        """Where ``arm_name``'s joints sit in q (arms in order, base to tip)."""
+        """Where an arm's joints sit in q (arms in order, base to tip).
+
+        Parameters
+        ----------
+        arm_name : str
+
+        Returns
+        -------
+        slice
+            Into q (n_q,).
+        """
         start = sum(a.joint_count for a in self.arms[:self._index[self.arm(arm_name).name]])
         return slice(start, start + self.arm(arm_name).joint_count)
 
     def joint_index(self, joint) -> int:
-        """Index in q of a joint ``arm.k`` (k from 1)."""
+        """Index in q of a joint.
+
+        Parameters
+        ----------
+        joint : str or JointRef
+            ``arm.k`` (k from 1).
+
+        Returns
+        -------
+        int
+            0-based index into q (n_q,).
+
+        Raises
+        ------
+        ParameterError
+            No such arm or joint number.
+        """
         ref = JointRef.parse(joint)
         arm = self.arm(ref.arm)
         if not 1 <= ref.index <= arm.joint_count:
@@ -391,7 +377,21 @@ class Mechanism:
 
 
 def as_mechanism(model) -> Mechanism:
-    """A :class:`Mechanism` from a Mechanism or the paper's :class:`~.fivebar.FiveBar` preset."""
+    """A :class:`Mechanism` from a Mechanism or the paper's :class:`~.fivebar.FiveBar` preset.
+
+    Parameters
+    ----------
+    model : Mechanism or FiveBar
+
+    Returns
+    -------
+    Mechanism
+
+    Raises
+    ------
+    ParameterError
+        Anything else.
+    """
     if isinstance(model, Mechanism):
         return model
     from .fivebar import FiveBar
