@@ -34,10 +34,24 @@ def _vec2(value, name):
 
 @dataclass(frozen=True)
 class TwoLinkArm:
-    """A planar 2-R arm with its base at ``base`` (m), link lengths ``links`` (m).
+    """A planar 2-R arm (the paper's; see the module docstring for the notation).
 
-    ``elbow_sign`` (+1 or -1) is the sign of the elbow angle ``q2`` chosen by
-    the inverse kinematics (the assembly mode).
+    Parameters
+    ----------
+    base : tuple of float, shape (2,)
+        Base position, m.
+    links : tuple of float, shape (2,)
+        Link lengths (l1, l2), m (> 0).
+    elbow_sign : int
+        +1 or -1: the sign of the elbow angle ``q2`` chosen by the inverse kinematics
+        (the assembly mode).
+    name : str
+        Used in error messages.
+
+    Raises
+    ------
+    ParameterError
+        A non-positive length or a sign not -1 or 1.
     """
 
     base: tuple[float, float] = (0.0, 0.0)
@@ -67,7 +81,25 @@ class TwoLinkArm:
         return abs(l1 - l2), l1 + l2
 
     def check_reachable(self, point, *, what: str = "point") -> np.ndarray:
-        """Raise :class:`UnreachableError` unless ``point`` (2,) m is strictly reachable."""
+        """Check that a point is strictly inside the reachable annulus.
+
+        Parameters
+        ----------
+        point : array_like, shape (2,)
+            m.
+        what : str
+            How the point is named in the message.
+
+        Returns
+        -------
+        ndarray, shape (2,)
+            The point, m.
+
+        Raises
+        ------
+        UnreachableError
+            The point is not strictly reachable (names it, its distance and the reach).
+        """
         p = as_vector(point, 2, what)
         inner, outer = self.reach
         r = float(np.hypot(p[0] - self.base[0], p[1] - self.base[1]))
@@ -90,20 +122,53 @@ class TwoLinkArm:
         return ops, a1, a2
 
     def forward_kinematics(self, q):
-        """Tip position ``p`` (2,) m for joint angles ``q`` (2,) rad."""
+        """Tip position ``p = base + a1 + a2``.
+
+        Parameters
+        ----------
+        q : array_like, shape (2,)
+            Joint angles, rad.
+
+        Returns
+        -------
+        ndarray, shape (2,)
+            p, m.
+        """
         q = _vec2(q, "q")
         ops, a1, a2 = self._link_vectors(q)
         return ops.vector([self.base[0] + a1[0] + a2[0], self.base[1] + a1[1] + a2[1]])
 
     def joint_positions(self, q) -> np.ndarray:
-        """Base, elbow and tip positions, shape (3, 2) m (for drawing)."""
+        """Base, elbow and tip positions (for drawing).
+
+        Parameters
+        ----------
+        q : array_like, shape (2,)
+            Joint angles, rad.
+
+        Returns
+        -------
+        ndarray, shape (3, 2)
+            m.
+        """
         q = as_vector(q, 2, "q")
         _, a1, a2 = self._link_vectors(q)
         base = np.asarray(self.base)
         return np.array([base, base + a1, base + a1 + a2])
 
     def jacobian(self, q):
-        """Gamma (2, 2), m/rad: tip velocity = Gamma @ q_dot (paper Section II)."""
+        """Jacobian Gamma: tip velocity = Gamma @ q_dot (paper Section II).
+
+        Parameters
+        ----------
+        q : array_like, shape (2,)
+            Joint angles, rad.
+
+        Returns
+        -------
+        ndarray, shape (2, 2)
+            m/rad.
+        """
         q = _vec2(q, "q")
         ops, a1, a2 = self._link_vectors(q)
         return ops.matrix(
@@ -112,7 +177,18 @@ class TwoLinkArm:
         )
 
     def jacobian_rate(self, q, q_dot):
-        """d/dt Gamma (2, 2), m/(rad s), along the joint velocity ``q_dot`` (2,) rad/s."""
+        """d/dt Gamma along a joint velocity.
+
+        Parameters
+        ----------
+        q, q_dot : array_like, shape (2,)
+            Joint angles (rad) and rates (rad/s).
+
+        Returns
+        -------
+        ndarray, shape (2, 2)
+            m/(rad s).
+        """
         q, q_dot = _vec2(q, "q"), _vec2(q_dot, "q_dot")
         ops, a1, a2 = self._link_vectors(q)
         w1, w12 = q_dot[0], q_dot[0] + q_dot[1]
@@ -123,7 +199,18 @@ class TwoLinkArm:
         )
 
     def jacobian_second_rate(self, q, q_dot, q_ddot):
-        """d^2/dt^2 Gamma (2, 2), m/(rad s^2), given joint velocity and acceleration (2,)."""
+        """d^2/dt^2 Gamma given the joint velocity and acceleration.
+
+        Parameters
+        ----------
+        q, q_dot, q_ddot : array_like, shape (2,)
+            rad, rad/s, rad/s^2.
+
+        Returns
+        -------
+        ndarray, shape (2, 2)
+            m/(rad s^2).
+        """
         q, q_dot, q_ddot = _vec2(q, "q"), _vec2(q_dot, "q_dot"), _vec2(q_ddot, "q_ddot")
         ops, a1, a2 = self._link_vectors(q)
         w1, w12 = q_dot[0], q_dot[0] + q_dot[1]
@@ -134,11 +221,24 @@ class TwoLinkArm:
         return ops.matrix([[c1[0] + c2[0], c2[0]], [c1[1] + c2[1], c2[1]]])
 
     def inverse_kinematics(self, point):
-        """Joint angles ``q`` (2,) rad placing the tip at ``point`` (2,) m.
+        """Joint angles placing the tip at a point.
 
-        The elbow angle takes the sign ``elbow_sign``; ``q1`` is wrapped to
-        (-pi, pi]. Numeric points outside the open annulus of :attr:`reach`
-        raise :class:`UnreachableError`; symbolic points are not checked.
+        The elbow angle takes the sign ``elbow_sign``; ``q1`` is wrapped to (-pi, pi].
+
+        Parameters
+        ----------
+        point : array_like, shape (2,)
+            m; numeric or symbolic (not checked).
+
+        Returns
+        -------
+        ndarray, shape (2,)
+            q, rad.
+
+        Raises
+        ------
+        UnreachableError
+            A numeric point outside the open annulus of :attr:`reach`.
         """
         if not is_symbolic(point):
             point = self.check_reachable(point)
@@ -155,13 +255,33 @@ class TwoLinkArm:
     def inverse_kinematics_derivatives(self, p, v, a, j, *, cond_limit: float = 1e8):
         """Joint angles and their first three time derivatives for a tip motion.
 
-        Parameters: tip position ``p`` (m), velocity ``v`` (m/s), acceleration
-        ``a`` (m/s^2) and jerk ``j`` (m/s^3), each shape (2,).
-        Returns ``(q, q_dot, q_ddot, q_dddot)``, each (2,), in rad, rad/s,
-        rad/s^2, rad/s^3, from differentiating ``p = fk(q)`` three times:
-        ``v = Gamma q'``, ``a = Gamma q'' + Gamma' q'``,
-        ``j = Gamma q''' + 2 Gamma' q'' + Gamma'' q'``.
-        Raises :class:`SingularConfigurationError` if cond(Gamma) > ``cond_limit``.
+        From differentiating ``p = fk(q)`` three times: ``v = Gamma q'``,
+        ``a = Gamma q'' + Gamma' q'``, ``j = Gamma q''' + 2 Gamma' q'' + Gamma'' q'``.
+
+        Parameters
+        ----------
+        p, v, a, j : array_like, shape (2,)
+            Tip position (m), velocity (m/s), acceleration (m/s^2) and jerk (m/s^3).
+        cond_limit : float
+            Largest cond(Gamma) accepted.
+
+        Returns
+        -------
+        q : ndarray, shape (2,)
+            rad.
+        q_dot : ndarray, shape (2,)
+            rad/s.
+        q_ddot : ndarray, shape (2,)
+            rad/s^2.
+        q_dddot : ndarray, shape (2,)
+            rad/s^3.
+
+        Raises
+        ------
+        SingularConfigurationError
+            cond(Gamma) > ``cond_limit`` (arm stretched or folded).
+        UnreachableError
+            ``p`` out of reach.
         """
         v, a, j = (as_vector(x, 2, n) for x, n in ((v, "v"), (a, "a"), (j, "j")))
         q = self.inverse_kinematics(p)

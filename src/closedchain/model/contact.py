@@ -48,11 +48,23 @@ def _positive(value, name: str, unit: str) -> float:
 
 @dataclass(frozen=True)
 class Contact:
-    """A frictional point contact at ``grasp``'s point (the grasp's arm name).
+    """A frictional point contact at a grasp's point.
 
-    normal: (2,) direction in the object frame pointing into the object (normalized here;
-    a zero or non-finite vector is refused). mu: friction coefficient (> 0). crush_limit:
-    largest normal force (N, > 0).
+    Parameters
+    ----------
+    grasp : str
+        The grasp's arm name.
+    normal : tuple of float, shape (2,)
+        Direction in the object frame pointing into the object (normalized here).
+    mu : float
+        Friction coefficient (> 0, dimensionless).
+    crush_limit : float
+        Largest normal force, N (> 0).
+
+    Raises
+    ------
+    ParameterError
+        A zero or non-finite normal, a non-positive mu or crush limit.
     """
 
     grasp: str
@@ -78,8 +90,23 @@ class Contact:
 
 
 def check_contacts(mechanism: Mechanism, contacts) -> tuple[Contact, ...]:
-    """The contacts in grasp order: exactly one per grasp of ``mechanism`` (ParameterError
-    naming the grasp otherwise)."""
+    """The contacts in grasp order: exactly one per grasp of ``mechanism``.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+    contacts : iterable of Contact
+
+    Returns
+    -------
+    tuple of Contact
+        One per grasp, in grasp order.
+
+    Raises
+    ------
+    ParameterError
+        Not a Contact, an unknown grasp, a grasp declared twice or missing (names it).
+    """
     contacts = tuple(contacts)
     names = [g.arm for g in mechanism.grasps]
     by_grasp = {}
@@ -100,9 +127,23 @@ def check_contacts(mechanism: Mechanism, contacts) -> tuple[Contact, ...]:
 
 
 def contact_normal(mechanism: Mechanism, contact: Contact, pose):
-    """The unit normal (2,) in the world frame at the object ``pose``: the object-frame
-    normal turned by the object's angle (a point object has none: the normal is fixed).
-    Any back-end."""
+    """The unit normal in the world frame at an object pose. Any back-end.
+
+    The object-frame normal turned by the object's angle (a point object has none: the
+    normal is fixed).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+    contact : Contact
+    pose : sequence, shape (pose_size,)
+        m [, rad].
+
+    Returns
+    -------
+    list, shape (2,)
+        Unit normal (dimensionless).
+    """
     ops = ops_for(pose)
     if not isinstance(mechanism.object, RigidObject):
         return list(contact.normal)
@@ -110,18 +151,49 @@ def contact_normal(mechanism: Mechanism, contact: Contact, pose):
 
 
 def planar_tangents(normal) -> list:
-    """The planar tangent directions ``+perp(n), -perp(n)`` of a unit normal (2,): with
-    them :func:`cone_rows` is the exact planar cone."""
+    """The planar tangent directions ``+perp(n), -perp(n)`` of a unit normal.
+
+    With them :func:`cone_rows` is the exact planar cone.
+
+    Parameters
+    ----------
+    normal : sequence, shape (2,)
+        Unit normal.
+
+    Returns
+    -------
+    list of list, shape (2, 2)
+        The two unit tangents, as rows.
+    """
     return [[-normal[1], normal[0]], [normal[1], -normal[0]]]
 
 
 def cone_rows(normal, tangents, mu: float, crush_limit: float, margin: float = 0.0):
-    """(C, c): the contact's constraints ``C f <= c`` on its force f (d,), N.
+    """The contact's linear constraints ``C f <= c`` on its force f (d,), N.
 
-    One row ``(tau - mu n) . f <= -margin`` per tangent direction tau (friction, with the
-    margin in N; :func:`planar_tangents` for the exact planar cone, a pyramid's facet
-    directions in 3-D) and the crush row ``n . f <= crush_limit``. Returned as nested
-    lists of back-end scalars (rows of C, and c) so that any back-end can use them.
+    One row ``(tau - mu n) . f <= -margin`` per tangent direction tau (friction;
+    :func:`planar_tangents` for the exact planar cone, a pyramid's facet directions in
+    3-D) and the crush row ``n . f <= crush_limit``.
+
+    Parameters
+    ----------
+    normal : sequence, shape (d,)
+        Unit normal, into the object.
+    tangents : sequence of sequence, shape (k, d)
+        Unit tangent directions.
+    mu : float
+        Friction coefficient.
+    crush_limit : float
+        Largest normal force, N.
+    margin : float
+        Friction margin, N.
+
+    Returns
+    -------
+    C : list of list, shape (k + 1, d)
+        Rows of C (dimensionless), nested lists of back-end scalars.
+    c : list, shape (k + 1,)
+        Bounds, N.
     """
     rows = [[tau[i] - mu * normal[i] for i in range(len(normal))] for tau in tangents]
     bounds = [-margin] * len(tangents)
@@ -131,8 +203,22 @@ def cone_rows(normal, tangents, mu: float, crush_limit: float, margin: float = 0
 
 
 def friction_margin(forces, normals, mu) -> np.ndarray:
-    """``mu f_n - |f_t|`` (N) of planar contact forces: forces, normals (n, 2) rows (world
-    frame; normals unit, into the object), mu a number or (n,). Positive inside the cone."""
+    """The friction margin ``mu f_n - |f_t|`` of planar contact forces.
+
+    Parameters
+    ----------
+    forces : array_like, shape (n, 2)
+        Contact forces as rows, world frame, N.
+    normals : array_like, shape (n, 2)
+        Unit normals as rows, into the object.
+    mu : float or array_like, shape (n,)
+        Friction coefficients.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        N; positive inside the cone.
+    """
     forces, normals = np.asarray(forces, dtype=float), np.asarray(normals, dtype=float)
     normal = np.sum(forces * normals, axis=-1)
     tangent = forces[..., 1] * normals[..., 0] - forces[..., 0] * normals[..., 1]

@@ -31,16 +31,40 @@ __all__ = ["ArmState", "body_terms", "grasp_point_terms", "object_terms", "rotat
 
 
 def rotate(ops, angle_cos, angle_sin, vector):
-    """R(theta) v for a 2-vector given as two scalars."""
+    """R(theta) v for a 2-vector, given cos(theta) and sin(theta).
+
+    Parameters
+    ----------
+    ops : module-like
+        The back-end's operations (unused: pure arithmetic).
+    angle_cos, angle_sin : scalar
+        cos(theta) and sin(theta) of the rotation angle.
+    vector : sequence, shape (2,)
+        Any unit (m in this package).
+
+    Returns
+    -------
+    tuple, shape (2,)
+        The rotated vector, same unit.
+    """
     return (angle_cos * vector[0] - angle_sin * vector[1],
             angle_sin * vector[0] + angle_cos * vector[1])
 
 
 class ArmState:
-    """One arm at joint angles ``q`` (n,) rad and rates ``q_dot`` (n,) rad/s (optional).
+    """One arm at given joint angles and (optional) rates.
 
     Holds the link angles, their sines and cosines and the joint axes once, so every
-    quantity below reuses them (in a generated graph: shared subexpressions).
+    quantity below reuses them (in a generated graph: shared subexpressions). Link and
+    joint indices below are 0-based; results are nested lists of back-end scalars.
+
+    Parameters
+    ----------
+    arm : Arm
+    q : sequence, shape (n_arm,)
+        Joint angles, rad; numpy, CasADi or sympy.
+    q_dot : sequence, shape (n_arm,), optional
+        Joint rates, rad/s (needed for the velocity products and dynamics).
     """
 
     def __init__(self, arm: Arm, q, q_dot=None):
@@ -70,12 +94,38 @@ class ArmState:
 
     # --------------------------------------------------------------- points
     def point(self, k: int, local) -> tuple:
-        """World position of ``local`` (link frame of link k, 0-based)."""
+        """World position of a point fixed on link k.
+
+        Parameters
+        ----------
+        k : int
+            Link, 0-based.
+        local : sequence, shape (2,)
+            The point in link k's frame, m.
+
+        Returns
+        -------
+        tuple, shape (2,)
+            m.
+        """
         offset = rotate(self.ops, self.cos[k], self.sin[k], local)
         return (self.points[k][0] + offset[0], self.points[k][1] + offset[1])
 
     def point_jacobian(self, k: int, local) -> list[list]:
-        """d point / d q (2 x n) as nested lists; zero beyond link k."""
+        """d point / d q of a point fixed on link k; zero beyond link k.
+
+        Parameters
+        ----------
+        k : int
+            Link, 0-based.
+        local : sequence, shape (2,)
+            The point in link k's frame, m.
+
+        Returns
+        -------
+        list of list, shape (2, n_arm)
+            m/rad.
+        """
         p = self.point(k, local)
         n = self.arm.joint_count
         rows = [[0.0] * n, [0.0] * n]
@@ -85,7 +135,20 @@ class ArmState:
         return rows
 
     def point_velocity_product(self, k: int, local) -> tuple:
-        """The point's acceleration at q'' = 0: -sum_{j<=k} omega_j^2 seg_j (m/s^2)."""
+        """The point's acceleration at q'' = 0: -sum_{j<=k} omega_j^2 seg_j.
+
+        Parameters
+        ----------
+        k : int
+            Link, 0-based.
+        local : sequence, shape (2,)
+            The point in link k's frame, m.
+
+        Returns
+        -------
+        tuple, shape (2,)
+            m/s^2.
+        """
         ax, ay = 0.0, 0.0
         for j in range(k + 1):
             if j < k:
@@ -100,31 +163,79 @@ class ArmState:
     # ------------------------------------------------------------------ tip
     @property
     def tip(self) -> tuple:
+        """Tip position (2,), m."""
         return self.points[-1]
 
     @property
     def tip_angle(self):
+        """Absolute angle of the last link, rad."""
         return self.angles[-1]
 
     def tip_pose(self, kind: GraspKind) -> list:
-        """Tip position, and its angle for a rigid grasp: the grasp's constrained coordinates."""
+        """Tip position, and its angle for a rigid grasp: the grasp's constrained coordinates.
+
+        Parameters
+        ----------
+        kind : GraspKind
+            The arm's grasp: c = 2 for a pin, 3 for a rigid grasp.
+
+        Returns
+        -------
+        list, shape (c,)
+            m [, rad].
+        """
         return [*self.tip] + ([self.tip_angle] if kind is GraspKind.RIGID else [])
 
     def tip_jacobian(self, kind: GraspKind) -> list[list]:
-        """d tip_pose / d q (c x n): position rows, and a row of ones for the angle."""
+        """d tip_pose / d q: position rows, and a row of ones for the angle.
+
+        Parameters
+        ----------
+        kind : GraspKind
+            The arm's grasp: c = 2 for a pin, 3 for a rigid grasp.
+
+        Returns
+        -------
+        list of list, shape (c, n_arm)
+            m/rad (position rows), 1 (angle row).
+        """
         n = self.arm.joint_count
         rows = self.point_jacobian(n - 1, (self.arm.links[-1].length, 0.0))
         return rows + ([[1.0] * n] if kind is GraspKind.RIGID else [])
 
     def tip_velocity_product(self, kind: GraspKind) -> list:
-        """d/dt (tip Jacobian) q' (c,): the tip's acceleration at q'' = 0 (angle: 0)."""
+        """d/dt (tip Jacobian) q': the tip's acceleration at q'' = 0 (angle: 0).
+
+        Parameters
+        ----------
+        kind : GraspKind
+            The arm's grasp: c = 2 for a pin, 3 for a rigid grasp.
+
+        Returns
+        -------
+        list, shape (c,)
+            m/s^2 [, rad/s^2].
+        """
         n = self.arm.joint_count
         a = self.point_velocity_product(n - 1, (self.arm.links[-1].length, 0.0))
         return [*a] + ([0.0] if kind is GraspKind.RIGID else [])
 
     # ------------------------------------------------------------- dynamics
     def dynamics_terms(self, gravity) -> tuple[list[list], list]:
-        """(M (n x n), bias h (n,)) of the arm's links: M q'' + h = torques (free arm)."""
+        """Inertia matrix and bias of the arm's links: M q'' + h = torques (free arm).
+
+        Parameters
+        ----------
+        gravity : float
+            m/s^2 along -y.
+
+        Returns
+        -------
+        M : list of list, shape (n_arm, n_arm)
+            kg m^2.
+        h : list, shape (n_arm,)
+            N m (velocity products and weight).
+        """
         n = self.arm.joint_count
         mass_matrix = [[0.0] * n for _ in range(n)]
         bias = [0.0] * n
@@ -143,9 +254,30 @@ def _is_zero(value) -> bool:
 
 
 def body_terms(mass_matrix, bias, mass, inertia, jac_v, jac_w, a_vp, gravity) -> None:
-    """Add one body's ``m J_v^T J_v + I J_w^T J_w`` to ``mass_matrix`` and
-    ``m J_v^T (a_vp + g e_y)`` to ``bias`` (nested lists, in place); see the module
-    docstring. jac_v (2 x n), jac_w (n,), a_vp (2,) m/s^2, gravity m/s^2 along -y."""
+    """Add one body's terms to an inertia matrix and a bias, in place (module docstring).
+
+    Adds ``m J_v^T J_v + I J_w^T J_w`` to ``mass_matrix`` and ``m J_v^T (a_vp + g e_y)``
+    to ``bias`` [Featherstone (2008), Sec. 3.3].
+
+    Parameters
+    ----------
+    mass_matrix : list of list, shape (n, n)
+        kg m^2 (nested lists, modified).
+    bias : list, shape (n,)
+        N m (modified).
+    mass : float
+        kg.
+    inertia : float
+        About the centre of mass, kg m^2.
+    jac_v : list of list, shape (2, n)
+        Centre-of-mass velocity Jacobian, m/rad.
+    jac_w : list, shape (n,)
+        Angular velocity Jacobian.
+    a_vp : sequence, shape (2,)
+        Centre-of-mass acceleration at zero q'', m/s^2.
+    gravity : float
+        m/s^2 along -y.
+    """
     n = len(bias)
     load = (a_vp[0], a_vp[1] + gravity)
     for i in range(n):
@@ -159,10 +291,27 @@ def body_terms(mass_matrix, bias, mass, inertia, jac_v, jac_w, a_vp, gravity) ->
 
 
 def object_terms(obj, pose, pose_dot, gravity, ops=None) -> tuple[list[list], list]:
-    """(M_o, h_o) of the object in pose coordinates: M_o x_o'' + h_o = generalized grasp force.
+    """The object's inertia and bias in pose coordinates: M_o x_o'' + h_o = G w.
 
     Point object: M_o = m I, h_o = (0, m g). Rigid object with centre of mass c (object
     frame): the centre moves with J_v = [I, perp(R c)], a_vp = -phi'^2 R c, J_w = (0, 0, 1).
+
+    Parameters
+    ----------
+    obj : PointObject or RigidObject
+    pose, pose_dot : sequence, shape (pose_size,)
+        Pose (m [, rad]) and rate (m/s [, rad/s]); any back-end.
+    gravity : float
+        m/s^2 along -y.
+    ops : module-like, optional
+        The back-end (default: that of the pose).
+
+    Returns
+    -------
+    M_o : list of list, shape (pose_size, pose_size)
+        kg [, kg m, kg m^2].
+    h_o : list, shape (pose_size,)
+        N [, N m].
     """
     ops = ops or ops_for(pose, pose_dot)
     size = obj.pose_size
@@ -184,11 +333,26 @@ def object_terms(obj, pose, pose_dot, gravity, ops=None) -> tuple[list[list], li
 def grasp_point_terms(obj, grasp, pose, pose_dot, ops=None) -> tuple[list, list[list], list]:
     """The grasp's constrained coordinates as functions of the object pose x_o.
 
-    Returns (target (c,): grasp point position [and the tip angle the grasp demands],
-    G^T (c x pose size): d target / d x_o, d (c,): d/dt(G^T) x_o', the target's
-    acceleration at x_o'' = 0). The generalized force of a grasp wrench w on the object
-    is G w: the force, and for a rigid object the moment about the frame origin
-    (R r) x f + moment.
+    The generalized force of a grasp wrench w on the object is G w: the force, and for a
+    rigid object the moment about the frame origin (R r) x f + moment.
+
+    Parameters
+    ----------
+    obj : PointObject or RigidObject
+    grasp : Grasp
+    pose, pose_dot : sequence, shape (pose_size,)
+        Pose (m [, rad]) and rate (m/s [, rad/s]); any back-end.
+    ops : module-like, optional
+        The back-end (default: that of the pose).
+
+    Returns
+    -------
+    target : list, shape (c,)
+        Grasp point position, m [, and the tip angle the grasp demands, rad].
+    G_T : list of list, shape (c, pose_size)
+        G^T = d target / d x_o.
+    d : list, shape (c,)
+        d/dt(G^T) x_o', the target's acceleration at x_o'' = 0, m/s^2 [, rad/s^2].
     """
     if not isinstance(obj, RigidObject):
         return [pose[0], pose[1]], [[1.0, 0.0], [0.0, 1.0]], [0.0, 0.0]
