@@ -16,6 +16,10 @@ over [t_k, t_k + h), so it must describe that interval. Hence a :class:`Line` (a
 on (inclusive). :class:`Circle` and :class:`FigureEight` are smooth and periodic for
 every t (no jump), :class:`Hold` is constant; a :class:`CallableTrajectory` returns what
 its function returns, which should follow the same rule.
+
+Every constructor checks its arguments: a one-line ParameterError naming the key (a
+non-positive duration, radius or period, an unknown profile, a direction not +1 or -1),
+ShapeError for a point that is not 2 finite numbers or a function's sample that is not 4.
 """
 
 from __future__ import annotations
@@ -30,17 +34,22 @@ import numpy as np
 from ._checks import as_vector, positive
 from .errors import ParameterError, ShapeError
 
-__all__ = [
-    "TrajectorySample", "Trajectory", "Line", "Circle", "FigureEight", "CallableTrajectory",
-    "Hold", "Turning", "profile_value",
-]
+__all__ = ["TrajectorySample", "Trajectory", "Line", "Circle", "FigureEight", "CallableTrajectory",
+           "Hold", "Turning", "profile_value"]
 
 
 @dataclass(frozen=True)
 class TrajectorySample:
-    """Desired object motion at one instant: position and its first three derivatives,
-    each (2,) in m, m/s, m/s^2, m/s^3, and the object angle and its derivatives (rad,
-    rad/s, rad/s^2, rad/s^3; zero for paths that do not turn)."""
+    """Desired object motion at one instant.
+
+    Attributes
+    ----------
+    position, velocity, acceleration, jerk : ndarray, shape (2,)
+        The position and its first three derivatives: m, m/s, m/s^2, m/s^3.
+    angle, angular_velocity, angular_acceleration, angular_jerk : float
+        The object angle and its derivatives: rad, rad/s, rad/s^2, rad/s^3 (zero for
+        paths that do not turn).
+    """
 
     position: np.ndarray
     velocity: np.ndarray
@@ -52,8 +61,18 @@ class TrajectorySample:
     angular_jerk: float = 0.0
 
     def pose_jet(self, size: int) -> np.ndarray:
-        """The pose and its first three time derivatives as rows (4, size): the position,
-        with the angle appended for a rigid object's 3-coordinate pose."""
+        """The pose and its first three time derivatives as rows.
+
+        Parameters
+        ----------
+        size : int
+            pose_size: 2 (the position), or 3 (the angle appended: a rigid object).
+
+        Returns
+        -------
+        ndarray, shape (4, pose_size)
+            Rows: pose (m [, rad]), its rate, acceleration and jerk (per s, s^2, s^3).
+        """
         rows = np.array([self.position, self.velocity, self.acceleration, self.jerk], float)
         if size == 2:
             return rows
@@ -62,6 +81,9 @@ class TrajectorySample:
 
 
 class Trajectory(Protocol):
+    """What a trajectory provides: ``sample(t)`` (t in s) -> :class:`TrajectorySample`, and
+    ``distance_to_path(point (2,) m, duration s)`` -> m over [0, duration] (module docstring)."""
+
     def sample(self, t: float) -> TrajectorySample: ...
 
     def distance_to_path(self, point, duration: float) -> float: ...
@@ -69,8 +91,21 @@ class Trajectory(Protocol):
 
 @functools.lru_cache(maxsize=64)
 def sampled_path(trajectory, duration: float, samples: int = 2001) -> np.ndarray:
-    """The polyline (samples, 2) of ``trajectory``'s positions over [0, duration] s, made once
-    per trajectory and duration (the metrics ask for the distance at every control sample)."""
+    """The polyline of a trajectory's positions over [0, duration], made once per pair.
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+    duration : float
+        s.
+    samples : int
+        Number of vertices.
+
+    Returns
+    -------
+    ndarray, shape (samples, 2)
+        Vertices, m (read-only).
+    """
     times = np.linspace(0.0, duration, samples)
     vertices = np.array([trajectory.sample(t).position for t in times])
     vertices.setflags(write=False)
@@ -81,8 +116,8 @@ def _polyline_distance(point: np.ndarray, vertices: np.ndarray) -> float:
     """Distance (m) from ``point`` (2,) to the polyline through ``vertices`` (k, 2)."""
     if len(vertices) == 1:
         return float(np.linalg.norm(point - vertices[0]))
-    starts, ends = vertices[:-1], vertices[1:]
-    segment = ends - starts
+    starts = vertices[:-1]
+    segment = vertices[1:] - starts
     length_sq = np.einsum("ij,ij->i", segment, segment)
     safe = np.where(length_sq > 0.0, length_sq, 1.0)
     s = np.clip(np.einsum("ij,ij->i", point - starts, segment) / safe, 0.0, 1.0)
@@ -94,13 +129,25 @@ PROFILES = ("constant", "minimum_jerk")
 
 
 def profile_value(t: float, duration: float, profile: str) -> tuple[float, float, float, float]:
-    """Path parameter s(t) in [0, 1] and its derivatives (1/s, 1/s^2, 1/s^3) over ``duration``.
+    """Path parameter s(t) in [0, 1] and its first three derivatives over ``duration``.
 
     "constant": s = t / duration (the velocity jumps at 0 and at the end); "minimum_jerk":
     s = 10 r^3 - 15 r^4 + 6 r^5, r = t / duration (velocity and acceleration zero at both
     ends; the jerk jumps there). At rest (s = 0) before t = 0 and (s = 1) from the end on;
     at a jump, the value just after it (the module's convention: the minimum-jerk third
     derivative is 60 / duration^3 at t = 0, and every derivative is 0 at t = duration).
+
+    Parameters
+    ----------
+    t, duration : float
+        s.
+    profile : str
+        ``"constant"`` or ``"minimum_jerk"``.
+
+    Returns
+    -------
+    tuple of float, shape (4,)
+        s (1), s' (1/s), s'' (1/s^2), s''' (1/s^3).
     """
     if t < 0.0:
         return 0.0, 0.0, 0.0, 0.0
@@ -118,12 +165,19 @@ def profile_value(t: float, duration: float, profile: str) -> tuple[float, float
 
 @dataclass(frozen=True)
 class Line:
-    """Straight line from ``start`` to ``end`` (m) in ``duration`` s, then at rest at ``end``.
+    """Straight line from ``start`` to ``end`` in ``duration``, then at rest at ``end``.
 
-    profile: "constant" (constant velocity from t = 0, the default; the velocity
-    jumps at t = 0 and t = duration) or "minimum_jerk" (s = 10 r^3 - 15 r^4 + 6 r^5,
-    r = t / duration: starts and ends at rest; the jerk jumps at both ends). At a jump,
-    the value just after it (see the module's jump convention).
+    At a jump, the value just after it (see the module's jump convention).
+
+    Parameters
+    ----------
+    start, end : tuple of float, shape (2,)
+        m.
+    duration : float
+        s (> 0).
+    profile : str
+        "constant" (the default; the velocity jumps at t = 0 and t = duration) or
+        "minimum_jerk" (at rest at both ends, the jerk jumps there): :func:`profile_value`.
     """
 
     start: tuple[float, float]
@@ -153,11 +207,20 @@ class Line:
 
 @dataclass(frozen=True)
 class Circle:
-    """Circle of ``center`` (m) and ``radius`` (m), traced once per ``period`` s.
+    """Circle traced once per period, periodic: phi(t) = start_angle + direction 2 pi t / period.
 
-    Angle phi(t) = start_angle + direction * 2 pi t / period (rad); direction
-    +1 is counter-clockwise (the default), -1 clockwise. The motion continues
-    periodically after one period.
+    Parameters
+    ----------
+    center : tuple of float, shape (2,)
+        m.
+    radius : float
+        m (> 0).
+    period : float
+        s (> 0).
+    start_angle : float
+        rad.
+    direction : int
+        +1 counter-clockwise (the default), -1 clockwise.
     """
 
     center: tuple[float, float]
@@ -182,12 +245,8 @@ class Circle:
         radial = np.array([math.cos(phi), math.sin(phi)])
         tangent = np.array([-math.sin(phi), math.cos(phi)])
         r = self.radius
-        return TrajectorySample(
-            np.asarray(self.center) + r * radial,
-            r * omega * tangent,
-            -r * omega**2 * radial,
-            -r * omega**3 * tangent,
-        )
+        return TrajectorySample(np.asarray(self.center) + r * radial, r * omega * tangent,
+                                -r * omega**2 * radial, -r * omega**3 * tangent)
 
     def distance_to_path(self, point, duration: float = math.inf) -> float:
         """Distance (m) from ``point`` (2,) to the circle (if traced for >= one period)."""
@@ -198,10 +257,19 @@ class Circle:
 
 @dataclass(frozen=True)
 class FigureEight:
-    """A figure-eight (1:2 Lissajous curve) through ``center`` (m), traced once per ``period`` s.
+    """A figure-eight (1:2 Lissajous curve) traced once per period.
 
     p(t) = center + (half_width sin(w t), half_height sin(2 w t)), w = 2 pi / period;
     it starts at the centre moving along +x and up, and repeats after one period.
+
+    Parameters
+    ----------
+    center : tuple of float, shape (2,)
+        m.
+    half_width, half_height : float
+        m (> 0).
+    period : float
+        s (> 0).
     """
 
     center: tuple[float, float]
@@ -220,12 +288,10 @@ class FigureEight:
         a, b = self.half_width, self.half_height
         s1, c1 = math.sin(w * t), math.cos(w * t)
         s2, c2 = math.sin(2 * w * t), math.cos(2 * w * t)
-        return TrajectorySample(
-            np.asarray(self.center) + np.array([a * s1, b * s2]),
-            np.array([a * w * c1, 2 * b * w * c2]),
-            np.array([-a * w**2 * s1, -4 * b * w**2 * s2]),
-            np.array([-a * w**3 * c1, -8 * b * w**3 * c2]),
-        )
+        return TrajectorySample(np.asarray(self.center) + np.array([a * s1, b * s2]),
+                                np.array([a * w * c1, 2 * b * w * c2]),
+                                np.array([-a * w**2 * s1, -4 * b * w**2 * s2]),
+                                np.array([-a * w**3 * c1, -8 * b * w**3 * c2]))
 
     def distance_to_path(self, point, duration: float = math.inf) -> float:
         """Distance (m) from ``point`` to the curve (polyline of 2001 samples over a period)."""
@@ -235,7 +301,13 @@ class FigureEight:
 
 @dataclass(frozen=True)
 class Hold:
-    """The object held at rest at ``point`` (m): zero velocity, acceleration and jerk."""
+    """The object held at rest: zero velocity, acceleration and jerk.
+
+    Parameters
+    ----------
+    point : tuple of float, shape (2,)
+        m.
+    """
 
     point: tuple[float, float]
 
@@ -252,9 +324,19 @@ class Hold:
 
 @dataclass(frozen=True)
 class Turning:
-    """A position trajectory ``path`` while the object turns from ``start_angle`` to
-    ``end_angle`` (rad) over ``duration`` s with ``profile`` ("minimum_jerk", the default,
-    or "constant"), then holds ``end_angle``. For rigid objects (3-coordinate poses)."""
+    """A position trajectory while a rigid object (3-coordinate pose) turns, then holds.
+
+    Parameters
+    ----------
+    path : Trajectory
+        The position's trajectory.
+    start_angle, end_angle : float
+        rad.
+    duration : float
+        s (> 0), of the turn.
+    profile : str
+        "minimum_jerk" (the default) or "constant" (:func:`profile_value`).
+    """
 
     path: object
     start_angle: float = 0.0
@@ -285,10 +367,15 @@ class Turning:
 
 @dataclass(frozen=True)
 class CallableTrajectory:
-    """A user's trajectory: ``function(t) -> (p, v, a, j)``, each array-like (2,).
+    """A user's trajectory.
 
-    The geometric path used for metrics is the polyline of ``path_samples``
-    samples of ``p`` over the run's duration.
+    Parameters
+    ----------
+    function : callable
+        ``function(t) -> (p, v, a, j)``, t in s, each array-like (2,): m, m/s, m/s^2, m/s^3.
+    path_samples : int
+        The geometric path used for metrics is the polyline of ``path_samples`` samples of
+        ``p`` over the run's duration.
     """
 
     function: Callable[[float], tuple]
