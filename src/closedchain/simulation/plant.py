@@ -20,6 +20,8 @@ from typing import Protocol
 import casadi as ca
 import numpy as np
 
+from ..errors import ParameterError
+
 __all__ = ["Observation", "Plant", "rk4_period", "saturated_torque"]
 
 BACKENDS = ("casadi", "numpy")
@@ -32,10 +34,40 @@ IVP_MAX_EVALUATIONS = 10_000
 UNROLL_LIMIT = 8        # RK4 steps per period compiled as one unrolled graph
 
 
-def saturated_torque(tau0, u, elapsed, limit):
-    """Saturating integrator: clip(tau0 + u elapsed, -limit, limit) (4,) N m.
+class _StepCollapse(Exception):
+    """solve_ivp's right-hand side was evaluated too often in one period."""
 
-    Exact for a held torque rate ``u`` (4,) N m/s over ``elapsed`` s; numpy or CasADi.
+
+def _torque_limit(limit, joints: int):
+    values = np.atleast_1d(np.asarray(limit, dtype=float)) if not isinstance(limit, (bool, str)) \
+        else np.array([np.nan])
+    if values.shape not in ((1,), (joints,)) or not np.all(np.isfinite(values)) or \
+            not np.all(values > 0):
+        raise ParameterError(f"torque_limit = {limit!r}: expected a positive number (N m) or "
+                             f"one per joint ({joints})")
+    return float(values[0]) if values.shape == (1,) else tuple(values.tolist())
+
+
+def saturated_torque(tau0, u, elapsed, limit):
+    """Saturating integrator: clip(tau0 + u elapsed, -limit, limit).
+
+    Exact for a held torque rate over ``elapsed``; numpy or CasADi.
+
+    Parameters
+    ----------
+    tau0 : ndarray, shape (n_q,)
+        Torque state at the period's start, N m.
+    u : ndarray, shape (n_q,)
+        Held torque rate, N m/s.
+    elapsed : float
+        s.
+    limit : float or ndarray, shape (n_q,)
+        N m.
+
+    Returns
+    -------
+    ndarray, shape (n_q,)
+        N m.
     """
     if isinstance(tau0, np.ndarray):
         return np.clip(tau0 + u * elapsed, -limit, limit)
@@ -46,10 +78,18 @@ def saturated_torque(tau0, u, elapsed, limit):
 class Observation:
     """What a plant reports at a sample (SI units, numpy arrays).
 
-    theta, theta_dot, torque (n_q,): all joints (rad, rad/s) and the torque state (N m,
-    the applied torque); pose, pose_dot (pose size,): the object (m, rad; m/s, rad/s);
-    wrenches (n_c,): each grasp's wrench of the arm on the object, stacked in grasp order
-    (N, N m); closure_error: m, the largest grasp residual (0 for the reduced plant).
+    Attributes
+    ----------
+    theta, theta_dot : ndarray, shape (n_q,)
+        All joints, rad and rad/s.
+    torque : ndarray, shape (n_q,)
+        The torque state (the applied torque), N m.
+    pose, pose_dot : ndarray, shape (pose_size,)
+        The object: m [, rad]; m/s [, rad/s].
+    wrenches : ndarray, shape (n_c,)
+        Each grasp's wrench of the arm on the object, stacked in grasp order: N [, N m].
+    closure_error : float
+        m, the largest grasp residual (0 for the reduced plant).
     """
 
     theta: np.ndarray
@@ -62,10 +102,12 @@ class Observation:
 
     @property
     def position(self) -> np.ndarray:
+        """Object position (2,) m."""
         return self.pose[0:2]
 
     @property
     def velocity(self) -> np.ndarray:
+        """Object velocity (2,) m/s."""
         return self.pose_dot[0:2]
 
     @property
@@ -79,25 +121,53 @@ class Plant(Protocol):
 
     The data returned by ``reset`` has a writable attribute ``tau`` (n_q,) N m, the
     torque state; a torque-commanding controller's torque is written there.
+
+    Attributes
+    ----------
+    model : Mechanism
+        The plant's own mechanism: geometry, masses, start, drawing.
+    torque_limit : float or tuple of float
+        N m, one for every joint or one per joint.
+    reports_closure : bool
+        True when the closure is enforced numerically (engines).
     """
 
     model: object           # the plant's Mechanism: geometry, masses, start, drawing
     torque_limit: object    # N m, one for every joint or one per joint
     reports_closure: bool   # True when the closure is enforced numerically (engines)
 
-    def reset(self, q: np.ndarray, pose: np.ndarray, tau: np.ndarray): ...
+    def reset(self, q: np.ndarray, pose: np.ndarray, tau: np.ndarray):
+        """Data of the chain at rest at q (n_q,) rad, pose (pose_size,) m [rad], torques
+        tau (n_q,) N m."""
 
-    def step(self, data, u: np.ndarray, period: float) -> None: ...
+    def step(self, data, u: np.ndarray, period: float) -> None:
+        """Advance ``data`` by ``period`` s of held torque rate u (n_q,) N m/s."""
 
-    def observe(self, data) -> Observation: ...
+    def observe(self, data) -> Observation:
+        """The :class:`Observation` at the data's state."""
 
 
 def rk4_period(derivative, state, torque_at, period, substeps):
     """Classical RK4 over one control period with ``substeps`` equal steps.
 
-    ``derivative(state, tau)`` is the mechanical right-hand side, ``torque_at(s)``
-    the torque state at time ``s`` after the period's start. Pure arithmetic,
-    so it runs on numpy arrays and on CasADi symbols alike.
+    Pure arithmetic, so it runs on numpy arrays and on CasADi symbols alike.
+
+    Parameters
+    ----------
+    derivative : callable
+        ``derivative(state, tau)``: the mechanical right-hand side.
+    state : ndarray, shape (n_state,)
+        The mechanical state at the period's start.
+    torque_at : callable
+        ``torque_at(s)``: the torque state (n_q,) N m at ``s`` seconds after the start.
+    period : float
+        s.
+    substeps : int
+
+    Returns
+    -------
+    ndarray, shape (n_state,)
+        The state at the period's end.
     """
     h = period / substeps
     for i in range(substeps):

@@ -32,41 +32,46 @@ from ..model.closure import Chart
 from ..model.dynamics import chain_dynamics
 from ..model.mechanism import as_mechanism
 from .plant import (BACKENDS, IVP_ATOL, IVP_MAX_EVALUATIONS, IVP_RTOL, METHODS, UNROLL_LIMIT,
-                    Observation, rk4_period, saturated_torque)
+                    Observation, _StepCollapse, _torque_limit, rk4_period, saturated_torque)
 
 __all__ = ["ReducedPlant", "ReducedPlantData"]
 
 
-class _StepCollapse(Exception):
-    """solve_ivp's right-hand side was evaluated too often in one period."""
-
-
 @dataclass
 class ReducedPlantData:
-    """Mutable data of a :class:`ReducedPlant`: s = (c, c_dot) (2 mobility,), tau (n_q,)."""
+    """Mutable data of a :class:`ReducedPlant`.
+
+    Attributes
+    ----------
+    state : ndarray, shape (2 mobility,)
+        s = (c, c_dot): chart coordinates (m, rad) and rates (m/s, rad/s).
+    tau : ndarray, shape (n_q,)
+        The torque state, N m.
+    """
 
     state: np.ndarray
     tau: np.ndarray
-
-
-def _torque_limit(limit, joints: int):
-    values = np.atleast_1d(np.asarray(limit, dtype=float)) if not isinstance(limit, (bool, str)) \
-        else np.array([np.nan])
-    if values.shape not in ((1,), (joints,)) or not np.all(np.isfinite(values)) or \
-            not np.all(values > 0):
-        raise ParameterError(f"torque_limit = {limit!r}: expected a positive number (N m) or "
-                             f"one per joint ({joints})")
-    return float(values[0]) if values.shape == (1,) else tuple(values.tolist())
 
 
 @dataclass(frozen=True)
 class ReducedPlant:
     """Reduced plant of any planar chain (see the module docstring).
 
-    model: the plant's own Mechanism (a FiveBar is turned into its preset).
-    torque_limit: N m, one for every joint or one per joint. substeps: RK4 steps per
-    control period. method: "rk4" or "solve_ivp". backend: "casadi" (compiled RK4,
-    default) or "numpy".
+    Parameters
+    ----------
+    model : Mechanism or FiveBar
+        The plant's own mechanism (a FiveBar is turned into its preset).
+    torque_limit : float or tuple of float
+        N m, one for every joint or one per joint (n_q,).
+    substeps : int
+        RK4 steps per control period.
+    method, backend : str
+        "rk4" or "solve_ivp"; "casadi" (compiled RK4, default) or "numpy".
+
+    Raises
+    ------
+    ParameterError
+        A non-positive or mis-sized torque limit, an unknown method or backend, substeps < 1.
     """
 
     model: object
@@ -97,11 +102,30 @@ class ReducedPlant:
 
     @property
     def mobility(self) -> int:
+        """The chart's size: the chain's mobility."""
         return self.chart.size
 
     # ------------------------------------------------------------ equations
     def configuration(self, state):
-        """(q, q_dot, pose, pose_dot) as back-end vectors at the mechanical state (2 mobility,)."""
+        """All joints and the object's motion at a mechanical state (back-end vectors).
+
+        Parameters
+        ----------
+        state : array_like, shape (2 mobility,)
+            s = (c, c_dot); numpy or CasADi.
+
+        Returns
+        -------
+        q, q_dot : ndarray, shape (n_q,)
+            rad, rad/s.
+        pose, pose_dot : ndarray, shape (pose_size,)
+            m [, rad]; m/s [, rad/s].
+
+        Raises
+        ------
+        UnreachableError
+            A numeric state whose closure an arm cannot reach.
+        """
         ops = ops_for(state)
         m = self.chart.size
         q, pose = self.chart.configuration(state[0:m], what="the plant's object pose")
@@ -109,7 +133,20 @@ class ReducedPlant:
         return (ops.vector(q), ops.vector(q_dot), ops.vector(pose), ops.vector(pose_dot))
 
     def derivative(self, state, tau):
-        """s' = (c_dot, c_ddot) (2 mobility,) for the state s and torques tau (n_q,)."""
+        """The state's rate s' = (c_dot, c_ddot).
+
+        Parameters
+        ----------
+        state : array_like, shape (2 mobility,)
+            s = (c, c_dot); numpy or CasADi.
+        tau : array_like, shape (n_q,)
+            Torques, N m.
+
+        Returns
+        -------
+        ndarray, shape (2 mobility,)
+            m/s, rad/s; m/s^2, rad/s^2.
+        """
         ops = ops_for(state, tau)
         q, q_dot, pose, pose_dot = self.configuration(state)
         motion = chain_dynamics(self.model, q, q_dot, pose, pose_dot, tau)
@@ -119,14 +156,44 @@ class ReducedPlant:
         return ops.concat([state[self.chart.size:], ops.vector(accel)])
 
     def outputs(self, state, tau):
-        """(q, q_dot, pose, pose_dot, wrenches) at the state: what :meth:`observe` reports."""
+        """What :meth:`observe` reports, at a state.
+
+        Parameters
+        ----------
+        state : array_like, shape (2 mobility,)
+            s = (c, c_dot); numpy or CasADi.
+        tau : array_like, shape (n_q,)
+            Torques, N m.
+
+        Returns
+        -------
+        q, q_dot : ndarray, shape (n_q,)
+            rad, rad/s.
+        pose, pose_dot : ndarray, shape (pose_size,)
+            m [, rad]; m/s [, rad/s].
+        wrenches : ndarray, shape (n_c,)
+            Stacked grasp wrenches, N [, N m].
+        """
         ops = ops_for(state, tau)
         q, q_dot, pose, pose_dot = self.configuration(state)
         motion = chain_dynamics(self.model, q, q_dot, pose, pose_dot, tau)
         return q, q_dot, pose, pose_dot, ops.concat(list(motion.wrenches))
 
     def torque_at(self, tau0, u, elapsed):
-        """Torque state after ``elapsed`` s of held ``u``: see :func:`~.plant.saturated_torque`."""
+        """Torque state after ``elapsed`` s of held ``u``: see :func:`~.plant.saturated_torque`.
+
+        Parameters
+        ----------
+        tau0, u : ndarray, shape (n_q,)
+            Torque state (N m) and held torque rate (N m/s).
+        elapsed : float
+            s.
+
+        Returns
+        -------
+        ndarray, shape (n_q,)
+            N m.
+        """
         limit = self.limits if isinstance(tau0, np.ndarray) else ca.DM(self.limits)
         return saturated_torque(tau0, u, elapsed, limit)
 
@@ -136,8 +203,16 @@ class ReducedPlant:
                 ca.SX.sym("u", self.model.joint_count))
 
     def derivative_function(self) -> ca.Function:
-        """:meth:`derivative` as one CasADi function ``f(s, tau)``: built once, then called
-        at every RK4 stage (building the graph 16 times in Python would cost seconds)."""
+        """:meth:`derivative` as one CasADi function ``f(s, tau)``.
+
+        Built once, then called at every RK4 stage (building the graph 16 times in Python
+        would cost seconds).
+
+        Returns
+        -------
+        casadi.Function
+            (s (2 mobility,), tau (n_q,)) -> s' (2 mobility,).
+        """
         if "derivative" not in self._compiled:
             state, tau, _ = self._symbols()
             self._compiled["derivative"] = ca.Function("derivative", [state, tau],
@@ -186,7 +261,31 @@ class ReducedPlant:
         return self._compiled[key]
 
     def advance(self, state, tau, u, period: float):
-        """State after one control period of held ``u``: returns (s, tau)."""
+        """State after one control period of held ``u``.
+
+        Parameters
+        ----------
+        state : array_like, shape (2 mobility,)
+            s = (c, c_dot).
+        tau, u : array_like, shape (n_q,)
+            Torque state (N m) and held torque rate (N m/s).
+        period : float
+            s.
+
+        Returns
+        -------
+        state : ndarray, shape (2 mobility,)
+            s at the period's end.
+        tau : ndarray, shape (n_q,)
+            Torque state at the period's end, N m.
+
+        Raises
+        ------
+        ShapeError
+            An argument of the wrong size.
+        FloatingPointError
+            solve_ivp failed or its step size collapsed (``method="solve_ivp"``).
+        """
         n, m = self.model.joint_count, self.chart.size
         state = as_vector(state, 2 * m, "plant state")
         tau = as_vector(tau, n, "torque state")
@@ -228,18 +327,57 @@ class ReducedPlant:
 
     # ------------------------------------------------------------ Plant protocol
     def reset(self, q, pose, tau) -> ReducedPlantData:
-        """Data of the chain at rest in the configuration (q (n_q,), pose), torques tau (n_q,)."""
+        """Data of the chain at rest in a configuration.
+
+        Parameters
+        ----------
+        q : array_like, shape (n_q,)
+            rad.
+        pose : array_like, shape (pose_size,)
+            m [, rad].
+        tau : array_like, shape (n_q,)
+            Torque state, N m.
+
+        Returns
+        -------
+        ReducedPlantData
+        """
         chart = self.chart.from_configuration(list(as_vector(q, self.model.joint_count, "q")),
                                               list(np.asarray(pose, dtype=float)))
         return ReducedPlantData(np.concatenate([chart, np.zeros(self.chart.size)]),
                               as_vector(tau, self.model.joint_count, "tau").copy())
 
     def step(self, data: ReducedPlantData, u, period: float) -> None:
-        """Advance ``data`` by one control period of held ``u`` (n_q,) N m/s."""
+        """Advance ``data`` in place by one control period of held ``u``.
+
+        Parameters
+        ----------
+        data : ReducedPlantData
+        u : array_like, shape (n_q,)
+            N m/s.
+        period : float
+            s.
+        """
         data.state, data.tau = self.advance(data.state, data.tau, u, period)
 
     def observe(self, data: ReducedPlantData) -> Observation:
-        """All joints, the object's motion and the grasp wrenches at the data's state."""
+        """All joints, the object's motion and the grasp wrenches at the data's state.
+
+        Parameters
+        ----------
+        data : ReducedPlantData
+
+        Returns
+        -------
+        Observation
+
+        Raises
+        ------
+        FloatingPointError
+            The state became non-finite during the last period.
+        UnreachableError
+            The plant left the closure (names the arm, the point and the reach).
+        """
         state, tau = data.state, data.tau
         if not np.all(np.isfinite(state)):
             raise FloatingPointError(

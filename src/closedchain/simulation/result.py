@@ -31,8 +31,18 @@ class RunStatus(str, Enum):
 
 
 def tracking_error(position, desired):
-    """|p - p_d| (m): rows of (n, 2) numpy arrays, or one CasADi 2-vector (the compiled
-    summary's metric; one definition for both)."""
+    """Position error |p - p_d| (one definition for the reference and compiled loops).
+
+    Parameters
+    ----------
+    position, desired : ndarray, shape (n, 2)
+        Rows, m; or one CasADi 2-vector each (the compiled summary's metric).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        m (a CasADi scalar for CasADi input).
+    """
     if isinstance(position, np.ndarray):
         return np.linalg.norm(position - desired, axis=-1)
     import casadi as ca
@@ -40,9 +50,21 @@ def tracking_error(position, desired):
 
 
 def force_error(internal, desired, controlled=None):
-    """|t - t_d| (N; N m mixed in for internal moments): rows of (n, n_int) numpy arrays, or
-    CasADi vectors. controlled: numpy only, bool of the same shape (or None: all): the
-    coordinates the law controls (an actuator lost gives one up); only they are counted."""
+    """Internal-force error |t - t_d| (the Euclidean norm of the controlled coordinates).
+
+    Parameters
+    ----------
+    internal, desired : ndarray, shape (n, n_int)
+        Rows, N (N m for internal moments); or CasADi vectors.
+    controlled : ndarray, shape (n, n_int), optional
+        numpy only, bool: the coordinates the law controls (an actuator lost gives one
+        up); only they are counted. None: all.
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        N (N m mixed in for internal moments).
+    """
     if isinstance(internal, np.ndarray):
         difference = np.asarray(internal) - desired
         if controlled is not None:
@@ -54,9 +76,19 @@ def force_error(internal, desired, controlled=None):
 
 @dataclass(frozen=True)
 class RunLayout:
-    """Names of a run's columns: the object pose coordinates (``x``, ``y`` [, ``angle``]),
-    the joints (theta1..theta_n in :attr:`Mechanism.joint_names` order), the grasp wrenches
-    (``F<k>x``, ``F<k>y`` [, ``M<k>``] for grasp k from 1) and the internal coordinates."""
+    """Names of a run's columns.
+
+    Attributes
+    ----------
+    pose : tuple of str, shape (pose_size,)
+        The object pose coordinates (``x``, ``y`` [, ``angle``]).
+    joints : tuple of str, shape (n_q,)
+        The joints, in :attr:`Mechanism.joint_names` order (theta1..theta_n in the CSV).
+    wrenches : tuple of str, shape (n_c,)
+        The grasp wrenches: ``F<k>x``, ``F<k>y`` [, ``M<k>``] for grasp k from 1.
+    internal : tuple of str, shape (n_int,)
+        The internal coordinates.
+    """
 
     pose: tuple[str, ...]
     joints: tuple[str, ...]
@@ -65,6 +97,18 @@ class RunLayout:
 
     @classmethod
     def of(cls, mechanism, internal_names) -> "RunLayout":
+        """The layout of a run of ``mechanism`` with the given internal-coordinate names.
+
+        Parameters
+        ----------
+        mechanism : Mechanism
+        internal_names : sequence of str
+            :func:`~closedchain.model.internal.internal_names`.
+
+        Returns
+        -------
+        RunLayout
+        """
         pose = ("x", "y", "angle")[:mechanism.object.pose_size]
         wrenches = []
         for k, grasp in enumerate(mechanism.grasps, start=1):
@@ -73,12 +117,25 @@ class RunLayout:
 
 
 def timeseries_columns(layout: RunLayout, *, closure: bool = False) -> list[str]:
-    """Columns of ``timeseries.csv``, one row per control sample, SI units:
+    """Columns of ``timeseries.csv``, one row per control sample, SI units.
+
     t [s]; pose x, y [m] (angle [rad]) and the desired pose (``_d``); velocity vx, vy [m/s]
     (omega [rad/s]) and the desired one; theta1..theta_n [rad]; tau1..tau_n [N m] (the
     saturated torque state = applied torque); per grasp k the arm's wrench on the object
     F<k>x, F<k>y [N] (M<k> [N m] for a rigid grasp); the internal coordinates [N, N m] and
-    their set-points (``_d``); closure_error [m] for engines."""
+    their set-points (``_d``); closure_error [m] for engines.
+
+    Parameters
+    ----------
+    layout : RunLayout
+    closure : bool
+        Add the closure_error column.
+
+    Returns
+    -------
+    list of str
+        1 + 4 pose_size + 2 n_q + n_c + 2 n_int names (+ 1 with ``closure``).
+    """
     rates = ("vx", "vy", "omega")[:len(layout.pose)]
     joints = [f"theta{k + 1}" for k in range(len(layout.joints))]
     torques = [f"tau{k + 1}" for k in range(len(layout.joints))]
@@ -91,19 +148,48 @@ def timeseries_columns(layout: RunLayout, *, closure: bool = False) -> list[str]
 class SimulationResult:
     """A closed-loop run; every array is time-major with ``n`` rows (one per control sample).
 
-    time (n,) s; pose, pose_desired (n, pose size) m [rad]; pose_rate, pose_rate_desired
-    (n, pose size) m/s [rad/s]; theta, theta_dot (n, n_q) rad, rad/s (all joints);
-    torque (n, n_q) N m; torque_rate (n, n_q) N m/s (u applied after the sample);
-    wrenches (n, n_c) N [N m]; internal, internal_desired (n, n_int) N [N m];
-    condition_number (n,) of Phi; closure_error (n,) m (zero for the reduced plant);
-    internal_controlled (n, n_int) bool: the internal coordinates the law controlled at each
-    sample (None: all at every sample; an actuator lost gives one up), the ones
-    :attr:`force_error` counts.
-    ``status`` is a :class:`RunStatus`, ``failure`` the :class:`~.limits.Failure` behind it
-    (None for a success); unless it is SUCCESS ``message`` says why and the arrays
-    stop at the last good sample. controller_memory: per sample, the controller's memory
-    after that sample's update (:class:`~closedchain.control.augmented.ControllerMemory`; empty for a
-    controller without one).
+    Attributes
+    ----------
+    time : ndarray, shape (n,)
+        s.
+    pose, pose_desired : ndarray, shape (n, pose_size)
+        m [, rad].
+    pose_rate, pose_rate_desired : ndarray, shape (n, pose_size)
+        m/s [, rad/s].
+    theta, theta_dot : ndarray, shape (n, n_q)
+        All joints, rad and rad/s.
+    torque : ndarray, shape (n, n_q)
+        N m.
+    torque_rate : ndarray, shape (n, n_q)
+        N m/s (u applied after the sample).
+    wrenches : ndarray, shape (n, n_c)
+        N [, N m].
+    internal, internal_desired : ndarray, shape (n, n_int)
+        N [, N m].
+    condition_number : ndarray, shape (n,)
+        cond(Phi) (dimensionless).
+    closure_error : ndarray, shape (n,)
+        m (zero for the reduced plant).
+    layout : RunLayout
+        The columns' names.
+    torque_limit : float or tuple of float
+        N m.
+    control_period : float
+        s.
+    reports_closure : bool
+        The CSV has a closure_error column (engines).
+    status : RunStatus
+        Unless SUCCESS, ``message`` says why and the arrays stop at the last good sample.
+    message : str
+    failure : Failure or None
+        The :class:`~.limits.Failure` behind the status (None for a success).
+    internal_controlled : ndarray of bool, shape (n, n_int), optional
+        The internal coordinates the law controlled at each sample (None: all at every
+        sample; an actuator lost gives one up), the ones :attr:`force_error` counts.
+    controller_memory : tuple
+        Per sample, the controller's memory after that sample's update
+        (:class:`~closedchain.control.augmented.ControllerMemory`; empty for a controller
+        without one).
     """
 
     time: np.ndarray
@@ -151,14 +237,17 @@ class SimulationResult:
 
     @property
     def position_desired(self) -> np.ndarray:
+        """Desired object position p_d (n, 2) m."""
         return self.pose_desired[:, 0:2]
 
     @property
     def velocity(self) -> np.ndarray:
+        """Object velocity (n, 2) m/s."""
         return self.pose_rate[:, 0:2]
 
     @property
     def velocity_desired(self) -> np.ndarray:
+        """Desired object velocity (n, 2) m/s."""
         return self.pose_rate_desired[:, 0:2]
 
     @property
@@ -168,10 +257,22 @@ class SimulationResult:
 
     @property
     def interaction_force_desired(self) -> np.ndarray:
+        """The internal set-points (n, n_int): the paper's F_I,d for its five-bar."""
         return self.internal_desired
 
     def grasp_wrench(self, k: int) -> np.ndarray:
-        """Wrench of grasp k (0-based) on the object, (n, 2 or 3)."""
+        """Wrench of one grasp's arm on the object.
+
+        Parameters
+        ----------
+        k : int
+            Grasp, 0-based.
+
+        Returns
+        -------
+        ndarray, shape (n, c)
+            N [, N m]; c = 2 for a pin, 3 for a rigid grasp.
+        """
         names = self.layout.wrenches
         columns = [i for i, name in enumerate(names) if name[1:].rstrip("xy") == str(k + 1)]
         return self.wrenches[:, columns]
@@ -210,7 +311,13 @@ class SimulationResult:
         return timeseries_columns(self.layout, closure=self.reports_closure)
 
     def table(self) -> np.ndarray:
-        """The rows of ``timeseries.csv`` as an (n, len(columns)) array in :attr:`columns` order."""
+        """The rows of ``timeseries.csv`` in :attr:`columns` order.
+
+        Returns
+        -------
+        ndarray, shape (n, n_columns)
+            SI units; n_columns = len(:attr:`columns`).
+        """
         blocks = [self.time, self.pose, self.pose_desired, self.pose_rate,
                   self.pose_rate_desired, self.theta, self.torque, self.wrenches, self.internal,
                   self.internal_desired]
@@ -219,7 +326,17 @@ class SimulationResult:
         return np.column_stack(blocks)
 
     def write_csv(self, path: str | os.PathLike) -> None:
-        """Write ``timeseries.csv`` (header :attr:`columns`, SI units)."""
+        """Write ``timeseries.csv`` (header :attr:`columns`, SI units).
+
+        Parameters
+        ----------
+        path : str or os.PathLike
+
+        Raises
+        ------
+        ValueError
+            A non-finite value (nothing is written).
+        """
         table = self.table()
         if not np.all(np.isfinite(table)):
             raise ValueError("refusing to write non-finite values to timeseries.csv")

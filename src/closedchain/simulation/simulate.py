@@ -38,11 +38,31 @@ def _definition(controller, mechanism):
 
 
 def start_torques(plant, controller, q, pose, choice="equilibrium") -> np.ndarray:
-    """Torque state (n_q,) N m at the start, the chain at rest at (q, pose).
+    """Torque state at the start, the chain at rest at (q, pose).
 
-    choice: "equilibrium" (the static torques of the PLANT's model holding the object with
-    the controller's internal set-point at t = 0), "zero", or an array (n_q,) N m.
-    Raises when the torques exceed the torque limit.
+    Parameters
+    ----------
+    plant : Plant
+    controller : Controller
+    q : ndarray, shape (n_q,)
+        rad.
+    pose : ndarray, shape (pose_size,)
+        m [, rad].
+    choice : str or array_like, shape (n_q,)
+        "equilibrium" (the static torques of the PLANT's model holding the object with the
+        controller's internal set-point at t = 0), "zero", or the torques, N m.
+
+    Returns
+    -------
+    ndarray, shape (n_q,)
+        N m.
+
+    Raises
+    ------
+    ParameterError
+        An unknown choice, or torques over the torque limit (names the joint).
+    SingularConfigurationError
+        "equilibrium" at a singular configuration.
     """
     mechanism = plant.model
     n = mechanism.joint_count
@@ -67,7 +87,35 @@ def start_torques(plant, controller, q, pose, choice="equilibrium") -> np.ndarra
 
 
 def start_state(plant, controller, initial_pose, *, self_motion=(), initial_torques="equilibrium"):
-    """(q, pose, tau) of a start at rest with the object at ``initial_pose`` (2 or 3 values)."""
+    """A start at rest with the object at a pose.
+
+    Parameters
+    ----------
+    plant : Plant
+    controller : Controller
+    initial_pose : array_like, shape (pose_size,)
+        m [, rad].
+    self_motion : array_like, shape (n_self,)
+        Self-motion joint angles, rad.
+    initial_torques : str or array_like, shape (n_q,)
+        See :func:`start_torques`.
+
+    Returns
+    -------
+    q : ndarray, shape (n_q,)
+        rad.
+    pose : ndarray, shape (pose_size,)
+        m [, rad].
+    tau : ndarray, shape (n_q,)
+        N m.
+
+    Raises
+    ------
+    UnreachableError
+        An arm cannot reach its grasp point.
+    ParameterError
+        See :func:`start_torques`.
+    """
     q, pose = assemble(plant.model, initial_pose, self_motion, what="initial_position")
     return q, pose, start_torques(plant, controller, q, pose, initial_torques)
 
@@ -77,24 +125,51 @@ def simulate(plant, controller, *, initial_position, duration: float,
              input_delay: float = 0.0, limits: RunLimits | None = None,
              measurement_noise=None,
              progress: Callable[[int, int], None] | None = None) -> SimulationResult:
-    """Run the closed loop from rest with the object at ``initial_position`` (its pose:
-    2 values, or 3 for a rigid object; m, rad) for ``duration`` s.
+    """Run the closed loop from rest (see the module docstring).
 
-    control_period: s between controller evaluations (zero-order hold).
-    initial_torques: see :func:`start_torques`. self_motion: start angles (rad) of the
-    self-motion joints. input_delay: s (>= 0) between computing a command and applying it.
-    limits: the failure and tolerance criteria (:class:`~.limits.RunLimits`; default its
-    defaults). measurement_noise: (samples, 2 n_q) rad, rad/s, at least one row per control
-    sample (``duration / control_period + 1``), added to the measured joint angles and rates
-    the controller sees at each sample (:class:`~.noise.SensorNoise` draws one; the plant
-    stays noise-free). progress: optional callback ``progress(done, total)`` in control
-    samples.
-    Bad arguments raise :class:`~closedchain.errors.ParameterError` before the run (as
-    do an unreachable or singular start): a plant or controller without the protocol's
-    methods (or the two swapped), a duration that is not a whole number of control
-    periods or longer than :data:`~closedchain._checks.MAX_SAMPLES` samples, an
-    ``input_delay`` not shorter than the duration. Ctrl-C during the run returns the
-    samples so far with status "interrupted".
+    Parameters
+    ----------
+    plant : Plant
+    controller : Controller
+    initial_position : array_like, shape (pose_size,)
+        The object's start pose: m [, rad] (3 values for a rigid object).
+    duration : float
+        s.
+    control_period : float
+        s between controller evaluations (zero-order hold).
+    initial_torques : str or array_like, shape (n_q,)
+        See :func:`start_torques`.
+    self_motion : array_like, shape (n_self,)
+        Start angles of the self-motion joints, rad.
+    input_delay : float
+        s (>= 0) between computing a command and applying it.
+    limits : RunLimits, optional
+        The failure and tolerance criteria (:class:`~.limits.RunLimits`; default its
+        defaults).
+    measurement_noise : array_like, shape (samples, 2 n_q), optional
+        rad, rad/s; at least one row per control sample (``duration / control_period +
+        1``), added to the measured joint angles and rates the controller sees at each
+        sample (:class:`~.noise.SensorNoise` draws one; the plant stays noise-free).
+    progress : callable, optional
+        ``progress(done, total)`` in control samples.
+
+    Returns
+    -------
+    SimulationResult
+        A failure during the run (and Ctrl-C: status "interrupted") ends it early; the
+        arrays then hold the samples before it.
+
+    Raises
+    ------
+    ParameterError
+        Before the run: a plant or controller without the protocol's methods (or the two
+        swapped), a duration that is not a whole number of control periods or longer than
+        :data:`~closedchain._checks.MAX_SAMPLES` samples, an ``input_delay`` not shorter
+        than the duration, bad noise.
+    UnreachableError
+        An unreachable start (before the run).
+    SingularConfigurationError
+        A singular start (before the run).
     """
     if callable(getattr(plant, "evaluate", None)) and callable(getattr(controller, "reset", None)):
         raise ParameterError(f"plant = a {type(plant).__name__}, controller = a "
@@ -222,8 +297,21 @@ def simulate(plant, controller, *, initial_position, duration: float,
 
 
 def judge(result: SimulationResult, limits: RunLimits) -> SimulationResult:
-    """A completed run that misses a tolerance of ``limits``, as OUT_OF_TOLERANCE (the same
-    rule for every loop, reference or compiled)."""
+    """Mark a completed run that misses a tolerance as OUT_OF_TOLERANCE.
+
+    The same rule for every loop, reference or compiled.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    limits : RunLimits
+
+    Returns
+    -------
+    SimulationResult
+        ``result`` itself, or a copy with status OUT_OF_TOLERANCE and a message naming the
+        error, its value and time, and the limit.
+    """
     if result.status != RunStatus.SUCCESS:
         return result
     miss = limits.tolerance_miss(result.time, result.position_error, result.angle_error,
