@@ -37,17 +37,39 @@ DEFAULT_COND_LIMIT = 1e6
 class ControlOutput:
     """One evaluation of a controller (any controller the simulator runs).
 
-    reference: the desired trajectory sample. force_desired: t_d (n_int,) N, N m.
-    Exactly one actuation: ``u``, torque rates (n_q,) N m/s, integrated by the plant's
-    torque states (the dynamic extension), or ``torque``, torques (n_q,) N m that replace
-    the torque state at once (computed-torque style controllers; held over the period,
-    clipped at the limit). condition_number: of the matrix the law inverts (cond(Phi)).
-    The paper's controller also reports v (n_q,), z (the normal coordinates) and
-    outputs_desired (4, n_third): y_d and its three derivatives. force_controlled (n_int,)
-    bool: the internal coordinates the law controls at this sample (None: all of them; an
-    actuator lost, :mod:`.actuator_loss`, gives one up), the ones the force error counts.
-    memory: a controller with a state (:class:`~.augmented.AugmentedController`) returns
-    the next sample's here.
+    Exactly one actuation: ``u`` or ``torque``.
+
+    Attributes
+    ----------
+    reference : TrajectorySample
+        The desired trajectory sample.
+    force_desired : ndarray, shape (n_int,)
+        t_d, N [, N m].
+    u : ndarray, shape (n_q,), optional
+        Torque rates, N m/s, integrated by the plant's torque states (the dynamic
+        extension).
+    torque : ndarray, shape (n_q,), optional
+        Torques, N m, that replace the torque state at once (computed-torque style
+        controllers; held over the period, clipped at the limit).
+    condition_number : float
+        Of the matrix the law inverts (cond(Phi)).
+    v : ndarray, shape (n_q,), optional
+        The paper's controller: the outer loop's inputs (rad/s^3, m/s^3; N/s).
+    z : ndarray, shape (n_z,), optional
+        The paper's controller: the normal coordinates (sum of the relative degrees).
+    outputs_desired : ndarray, shape (4, n_third), optional
+        The paper's controller: y_d and its three derivatives.
+    force_controlled : ndarray of bool, shape (n_int,), optional
+        The internal coordinates the law controls at this sample (None: all of them; an
+        actuator lost, :mod:`.actuator_loss`, gives one up), the ones the force error counts.
+    memory : object, optional
+        A controller with a state (:class:`~.augmented.AugmentedController`) returns the
+        next sample's here.
+
+    Raises
+    ------
+    ValueError
+        Neither or both of ``u`` and ``torque``.
     """
 
     reference: TrajectorySample
@@ -67,18 +89,35 @@ class ControlOutput:
 
 
 class Controller(Protocol):
-    """What :func:`closedchain.simulate` runs: ``evaluate(t, x) -> ControlOutput`` with
-    x = [q, q_dot, tau] (3 n_q,): the measured joints and the plant's torque state.
-    ``force_setpoint(t)`` gives (t_d, t_d') (the simulator uses it for the start torques)."""
+    """What :func:`closedchain.simulate` runs.
+
+    Attributes
+    ----------
+    force_setpoint : callable
+        ``force_setpoint(t)`` -> (t_d, t_d'), each (n_int,) N [N m] and N/s [N m/s] (the
+        simulator uses it for the start torques).
+    """
 
     force_setpoint: Callable[[float], tuple]
 
-    def evaluate(self, t: float, x) -> ControlOutput: ...
+    def evaluate(self, t: float, x) -> ControlOutput:
+        """The output at time t (s) and measured state x = [q, q_dot, tau] (3 n_q,): the
+        measured joints (rad, rad/s) and the plant's torque state (N m)."""
 
 
 def condition_number(matrix) -> float:
-    """2-norm condition number sigma_max / sigma_min of ``matrix`` (n, n); inf for a
-    non-finite or singular matrix (where numpy's SVD would raise or divide by zero)."""
+    """2-norm condition number sigma_max / sigma_min.
+
+    Parameters
+    ----------
+    matrix : array_like, shape (n, n)
+
+    Returns
+    -------
+    float
+        inf for a non-finite or singular matrix (where numpy's SVD would raise or divide
+        by zero).
+    """
     matrix = np.asarray(matrix, dtype=float)
     if not np.all(np.isfinite(matrix)):
         return float("inf")
@@ -87,8 +126,22 @@ def condition_number(matrix) -> float:
 
 
 def rank_loss(matrix, names) -> list[str]:
-    """The outputs that lose rank in ``matrix`` (rows = outputs): those whose share of the
-    left singular vector of the smallest singular value exceeds 1/sqrt(2 n)."""
+    """The outputs that lose rank in a matrix whose rows are outputs.
+
+    Those whose share of the left singular vector of the smallest singular value exceeds
+    1/sqrt(2 n).
+
+    Parameters
+    ----------
+    matrix : array_like, shape (n, n)
+    names : sequence of str, shape (n,)
+        The outputs' names.
+
+    Returns
+    -------
+    list of str
+        All of them for a non-finite matrix.
+    """
     matrix = np.asarray(matrix, dtype=float)
     if not np.all(np.isfinite(matrix)):
         return list(names)
@@ -103,17 +156,34 @@ def _wrap(angle):
 
 @dataclass(frozen=True)
 class TrajectoryForceController:
-    """u = alpha(x) + beta(x) v with v from pole placement, for an object path, an
-    internal-force set-point and (redundant chains) self-motion set-points.
+    """u = alpha(x) + beta(x) v with v from pole placement (Yun & Kumar 1991, Fig. 3).
 
-    model: the controller's nominal Mechanism (or the paper's FiveBar preset).
-    trajectory: the object's desired motion (:mod:`closedchain.trajectories`).
-    outer_loop: poles and force gains (default: the paper's, shared by every channel).
-    force_setpoint: t -> (t_d, t_d') with one value per internal coordinate (default the
-    paper's (1.0, 1.5) N). self_motion_setpoint: a ConstantSetpoint (or callable t ->
-    (4, n_self)) for the self-motion joints; required where the chain has them.
-    motion, internal_forces: see :class:`~.outputs.ExtendedSystem`.
-    cond_limit: the largest cond(Phi) accepted, see :data:`DEFAULT_COND_LIMIT`.
+    For an object path, an internal-force set-point and (redundant chains) self-motion
+    set-points.
+
+    Parameters
+    ----------
+    model : Mechanism or FiveBar
+        The controller's nominal model.
+    trajectory : Trajectory
+        The object's desired motion (:mod:`closedchain.trajectories`).
+    outer_loop : OuterLoop
+        Poles and force gains (default: the paper's, shared by every channel).
+    force_setpoint : callable
+        t -> (t_d, t_d'), each (n_int,) N [N m] (default the paper's (1.0, 1.5) N).
+    self_motion_setpoint : ConstantSetpoint or callable, optional
+        t -> (4, n_self) rows (rad, rad/s, rad/s^2, rad/s^3), or angles; required where the
+        chain has self-motion joints.
+    motion, internal_forces : str, optional
+        See :class:`~.outputs.ExtendedSystem`.
+    cond_limit : float
+        The largest cond(Phi) accepted, see :data:`DEFAULT_COND_LIMIT`.
+
+    Raises
+    ------
+    ParameterError
+        A bad trajectory, outer loop, set-point or cond_limit (names the key), or an
+        output whose relative degree does not fit.
     """
 
     model: object
@@ -151,15 +221,36 @@ class TrajectoryForceController:
 
     @property
     def system(self) -> ExtendedSystem:
+        """The extended system (outputs and dynamics) of the nominal model."""
         return self.linearization.system
 
     @property
     def state_size(self) -> int:
+        """Size of x = [q, q_dot, tau]: 3 n_q."""
         return self.system.layout.size
 
     def check_conditioning(self, t: float, x, phi) -> float:
-        """cond(Phi), raising SingularConfigurationError (time, configuration, cond, and the
-        outputs that lose rank) when it is not below ``cond_limit``."""
+        """cond(Phi), checked against ``cond_limit``.
+
+        Parameters
+        ----------
+        t : float
+            s (for the message).
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+        phi : ndarray, shape (n_q, n_q)
+            The decoupling matrix at x.
+
+        Returns
+        -------
+        float
+
+        Raises
+        ------
+        SingularConfigurationError
+            cond(Phi) not below ``cond_limit`` (names the time, the configuration, cond,
+            and the outputs that lose rank, or a mis-scaled mass).
+        """
         cond = condition_number(phi)
         if not cond < self.cond_limit:
             q = x[self.system.layout.q]
@@ -177,10 +268,24 @@ class TrajectoryForceController:
         return cond
 
     def mass_note(self, x, *, name: str = "object_mass") -> str | None:
-        """The model's object mass named as the cause of an ill-conditioned Phi at the state x,
-        when the same state with a mass that balances the motion and force rows is fine
-        (:func:`~closedchain._checks.mass_scale_note`); None when the geometry is the cause.
-        Derives the linearization at that mass: for error messages only."""
+        """The model's object mass named as the cause of an ill-conditioned Phi, if it is.
+
+        When the same state with a mass that balances the motion and force rows is fine
+        (:func:`~closedchain._checks.mass_scale_note`). Derives the linearization at that
+        mass: for error messages only.
+
+        Parameters
+        ----------
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+        name : str
+            How the mass is named.
+
+        Returns
+        -------
+        str or None
+            The note; None when the geometry is the cause.
+        """
         system = self.system
         mechanism = system.mechanism
         rows = list(system.third_order) + list(system.internal)
@@ -197,7 +302,27 @@ class TrajectoryForceController:
                                split=(motion, motion + len(system.internal)))
 
     def law(self, x, reference: ChannelReference, phi, drift, z) -> tuple[np.ndarray, np.ndarray]:
-        """(u, v): eq. (14) with the outer loop of Section IV.B, at the state x."""
+        """The law, eq. (14) with the outer loop of Section IV.B, at the state x.
+
+        Parameters
+        ----------
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+        reference : ChannelReference
+        phi : ndarray, shape (n_q, n_q)
+            Phi at x.
+        drift : ndarray, shape (n_q,)
+            b at x.
+        z : ndarray, shape (n_z,)
+            Normal coordinates at x.
+
+        Returns
+        -------
+        u : ndarray, shape (n_q,)
+            Torque rates, N m/s.
+        v : ndarray, shape (n_q,)
+            Outer-loop inputs.
+        """
         system, layout = self.system, self.linearization.layout
         angular = np.array([system.channels[i].angular for i in system.third_order])
         y = z[layout.third]                                   # (n_third, 3): y, y', y''
@@ -212,10 +337,27 @@ class TrajectoryForceController:
         return np.linalg.solve(phi, v - drift), v
 
     def evaluate(self, t: float, x) -> ControlOutput:
-        """Controller output at time t (s) and state x (3 n_q,) = [q, q_dot, tau].
+        """Controller output at a time and state.
 
-        Raises :class:`SingularConfigurationError` naming t, the configuration, cond(Phi)
-        and the outputs losing rank when cond(Phi) exceeds ``cond_limit``.
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+
+        Returns
+        -------
+        ControlOutput
+            With u (n_q,) N m/s, v, z and outputs_desired.
+
+        Raises
+        ------
+        SingularConfigurationError
+            cond(Phi) exceeds ``cond_limit`` (names t, the configuration, cond(Phi) and the
+            outputs losing rank), or a singular desired pose.
+        ShapeError
+            x of the wrong size.
         """
         x = as_vector(x, self.state_size, "x")
         phi, drift, z = self.linearization.evaluate(x)
@@ -226,5 +368,18 @@ class TrajectoryForceController:
                              v=v, z=z, outputs_desired=reference.third)
 
     def __call__(self, t: float, x) -> np.ndarray:
-        """Torque rates u (n_q,) N m/s at time t (s) and state x (3 n_q,)."""
+        """Torque rates at a time and state: ``evaluate(t, x).u``.
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+
+        Returns
+        -------
+        ndarray, shape (n_q,)
+            u, N m/s.
+        """
         return self.evaluate(t, x).u

@@ -30,8 +30,12 @@ EXPECTED_DEGREES = {ChannelKind.MOTION: 3, ChannelKind.SELF_MOTION: 3, ChannelKi
 class NormalLayout:
     """Where each output and its derivatives sit in the normal coordinates z (eq. (17)).
 
-    third: (n_third, 3) indices of y, y', y'' of the third-order channels (motion, then
-    self-motion); internal: (n_internal,) indices of the internal-force channels.
+    Attributes
+    ----------
+    third : ndarray of int, shape (n_third, 3)
+        Indices of y, y', y'' of the third-order channels (motion, then self-motion).
+    internal : ndarray of int, shape (n_int,)
+        Indices of the internal-force channels.
     """
 
     third: np.ndarray
@@ -40,13 +44,22 @@ class NormalLayout:
 
 @dataclass(frozen=True)
 class LinearizingFeedback:
-    """Decoupling matrix and linearizing feedback of an :class:`ExtendedSystem` or an
-    :class:`~.outputs3d.ExtendedSystem3D` (the controller's nominal model). Call
-    :meth:`evaluate`, :meth:`alpha`, :meth:`beta`, :meth:`control` with a numeric state
-    x (3 n_q,) = [q, q_dot, tau] (rad, rad/s, N m).
+    """Decoupling matrix and linearizing feedback of the controller's nominal model.
 
-    Raises :class:`ParameterError` at construction if an output's derived relative degree
-    is not the one its kind needs (3 for motion and self-motion, 1 for internal forces).
+    Every method takes a numeric state ``x`` (3 n_q,) = [q, q_dot, tau] (rad, rad/s, N m)
+    and raises ShapeError for another size.
+
+    Parameters
+    ----------
+    system : ExtendedSystem or ExtendedSystem3D
+        The outputs and dynamics (:class:`~.outputs3d.ExtendedSystem3D` for 3-D chains; a
+        Mechanism is wrapped in an ExtendedSystem).
+
+    Raises
+    ------
+    ParameterError
+        An output's derived relative degree is not the one its kind needs (3 for motion
+        and self-motion, 1 for internal forces).
     """
 
     system: ExtendedSystem
@@ -84,36 +97,117 @@ class LinearizingFeedback:
 
     @property
     def state_size(self) -> int:
+        """Size of x: 3 n_q."""
         return self.system.layout.size
 
     def evaluate(self, x) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(Phi (n_q, n_q), drift b (n_q,), z = T(x)) at the state x (3 n_q,), in one call."""
+        """Phi, b and z at a state, in one call.
+
+        Parameters
+        ----------
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+
+        Returns
+        -------
+        Phi : ndarray, shape (n_q, n_q)
+            Decoupling matrix, eq. (13).
+        drift : ndarray, shape (n_q,)
+            b, eq. (15).
+        z : ndarray, shape (n_z,)
+            Normal coordinates T(x), eq. (17); n_z the sum of the relative degrees.
+        """
         x = as_vector(x, self.state_size, "x")
         phi, drift, z = self._evaluate(x)
         return np.atleast_2d(phi), np.atleast_1d(drift), np.atleast_1d(z)
 
     def Phi(self, x) -> np.ndarray:
-        """Decoupling matrix Phi (n_q, n_q), eq. (13); [A; D] for the paper's five-bar."""
+        """Decoupling matrix Phi, eq. (13); [A; D] for the paper's five-bar.
+
+        Parameters
+        ----------
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+
+        Returns
+        -------
+        ndarray, shape (n_q, n_q)
+        """
         return self.evaluate(x)[0]
 
     def drift(self, x) -> np.ndarray:
-        """b (n_q,): L_f^rho_i h_i, the right side of eq. (15) (sign flipped)."""
+        """b: L_f^rho_i h_i, the right side of eq. (15) (sign flipped).
+
+        Parameters
+        ----------
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+
+        Returns
+        -------
+        ndarray, shape (n_q,)
+        """
         return self.evaluate(x)[1]
 
     def normal_coordinates(self, x) -> np.ndarray:
-        """z = T(x) (sum of the relative degrees,), eq. (17)."""
+        """Normal coordinates z = T(x), eq. (17).
+
+        Parameters
+        ----------
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+
+        Returns
+        -------
+        ndarray, shape (n_z,)
+            n_z: the sum of the relative degrees.
+        """
         return self.evaluate(x)[2]
 
     def alpha(self, x) -> np.ndarray:
-        """alpha(x) (n_q,) N m/s: Phi alpha = -b, eq. (15)."""
+        """alpha(x): Phi alpha = -b, eq. (15).
+
+        Parameters
+        ----------
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+
+        Returns
+        -------
+        ndarray, shape (n_q,)
+            N m/s.
+        """
         phi, drift, _ = self.evaluate(x)
         return -np.linalg.solve(phi, drift)
 
     def beta(self, x) -> np.ndarray:
-        """beta(x) (n_q, n_q): Phi beta = I, eq. (16)."""
+        """beta(x): Phi beta = I, eq. (16).
+
+        Parameters
+        ----------
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+
+        Returns
+        -------
+        ndarray, shape (n_q, n_q)
+        """
         return np.linalg.inv(self.Phi(x))
 
     def control(self, x, v) -> np.ndarray:
-        """u = alpha(x) + beta(x) v = Phi^-1 (v - b) (n_q,) N m/s, eq. (14), for v (n_q,)."""
+        """The feedback u = alpha(x) + beta(x) v = Phi^-1 (v - b), eq. (14).
+
+        Parameters
+        ----------
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+        v : array_like, shape (n_q,)
+            The new inputs (y_i''' and t' of the channels).
+
+        Returns
+        -------
+        ndarray, shape (n_q,)
+            u, N m/s.
+        """
         phi, drift, _ = self.evaluate(x)
         return np.linalg.solve(phi, as_vector(v, len(drift), "v") - drift)

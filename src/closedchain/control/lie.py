@@ -23,10 +23,23 @@ __all__ = ["IOLinearization", "io_linearize", "lie_derivative"]
 
 
 def lie_derivative(scalar: ca.SX, vector_field: ca.SX, x: ca.SX) -> ca.SX:
-    """L_v s = (d s / d x) v for a scalar or column ``s`` (paper, Section III).
+    """Lie derivative L_v s = (d s / d x) v (paper, Section III).
 
     A forward-mode directional derivative (``casadi.jtimes``): the same values as the
     full Jacobian times ``v`` in about half the operations of the generated code.
+
+    Parameters
+    ----------
+    scalar : casadi.SX, shape (k, 1)
+        s: a scalar or a column.
+    vector_field : casadi.SX, shape (n, 1)
+        v.
+    x : casadi.SX, shape (n, 1)
+        The state symbol.
+
+    Returns
+    -------
+    casadi.SX, shape (k, 1)
     """
     return ca.jtimes(scalar, x, vector_field)
 
@@ -35,11 +48,18 @@ def lie_derivative(scalar: ca.SX, vector_field: ca.SX, x: ca.SX) -> ca.SX:
 class IOLinearization:
     """Symbolic result of :func:`io_linearize` (CasADi SX expressions of ``x``).
 
-    relative_degrees: rho_i per output, eq. (11).
-    Phi: decoupling matrix (m, m), eq. (12).
-    drift: column (m, 1) of L_f^rho_i h_i, the terms that alpha cancels, eq. (15).
-    normal_coordinates: T(x), column (sum rho_i, 1): h_i, L_f h_i, ..., L_f^(rho_i-1) h_i
-        for each output in turn, eq. (17).
+    Attributes
+    ----------
+    x : casadi.SX, shape (n, 1)
+        The state symbol.
+    relative_degrees : tuple of int, shape (m,)
+        rho_i per output, eq. (11).
+    Phi : casadi.SX, shape (m, m)
+        Decoupling matrix, eq. (12).
+    drift : casadi.SX, shape (m, 1)
+        L_f^rho_i h_i, the terms that alpha cancels, eq. (15).
+    normal_coordinates : casadi.SX, shape (sum rho_i, 1)
+        T(x): h_i, L_f h_i, ..., L_f^(rho_i-1) h_i for each output in turn, eq. (17).
     """
 
     x: ca.SX
@@ -52,13 +72,30 @@ class IOLinearization:
 def io_linearize(f: ca.SX, g: ca.SX, h: ca.SX, x: ca.SX) -> IOLinearization:
     """Derive relative degrees, decoupling matrix and drift for x' = f + g u, y = h.
 
-    ``f`` (n, 1), ``g`` (n, m), ``h`` (m, 1) are CasADi SX expressions of the
-    state symbol ``x`` (n, 1). A Lie derivative ``L_g L_f^k h_i`` counts as
+    A Lie derivative ``L_g L_f^k h_i`` counts as
     non-zero when, after removing explicit zeros (``casadi.sparsify``), an
     entry remains: a structural test, exact for the polynomial/trigonometric
     models here since CasADi folds ``0 * e`` to 0 while building the graph.
-    The routine fails
-    with ``ValueError`` if an output has no finite relative degree (<= n).
+
+    Parameters
+    ----------
+    f : casadi.SX, shape (n, 1)
+        Drift vector field, an expression of ``x``.
+    g : casadi.SX, shape (n, m)
+        Input vector fields.
+    h : casadi.SX, shape (m, 1)
+        Outputs.
+    x : casadi.SX, shape (n, 1)
+        The state symbol.
+
+    Returns
+    -------
+    IOLinearization
+
+    Raises
+    ------
+    ValueError
+        Mis-shaped f or g, or an output with no finite relative degree (<= n).
     """
     n, m = x.shape[0], h.shape[0]
     if f.shape != (n, 1) or g.shape[0] != n or g.shape[1] != m:

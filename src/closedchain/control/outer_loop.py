@@ -33,12 +33,28 @@ TRIPLE_INTEGRATOR_B = np.array([[0.0], [0.0], [1.0]])
 def triple_integrator_gains(poles) -> np.ndarray:
     """Gains (k0, k1, k2) placing the closed-loop poles of a triple integrator.
 
-    ``poles``: three complex numbers (1/s) in the open left half-plane, complex
-    ones in conjugate pairs, repeated ones allowed. Uses ``control.place`` on (A, B) of
+    Uses ``control.place`` on (A, B) of
     eq. (19), and ``control.acker`` (Ackermann's formula: the unique gain of a
     single-input system) where place's robust method refuses repeated poles or
     returns a gain whose closed loop misses the poles (it does for poles 1e-6 apart).
     The gain is checked: s^3 + k2 s^2 + k1 s + k0 must be prod (s - p_i) to 1e-9.
+
+    Parameters
+    ----------
+    poles : array_like of complex, shape (3,)
+        1/s, in the open left half-plane, complex ones in conjugate pairs, repeated ones
+        allowed.
+
+    Returns
+    -------
+    ndarray, shape (3,)
+        (k0, k1, k2): 1/s^3, 1/s^2, 1/s.
+
+    Raises
+    ------
+    ParameterError
+        Not 3 poles, a pole not in the open left half-plane, unpaired complex poles, or a
+        placement that misses the poles.
     """
     poles = np.asarray(poles, dtype=complex)
     if poles.shape != (3,):
@@ -72,8 +88,15 @@ def triple_integrator_gains(poles) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ChannelGains:
-    """Per-channel gains: k0, k1, k2 (n_third,) of the third-order channels (motion, then
-    self-motion) and k_F (n_internal,) 1/s of the internal-force channels."""
+    """Per-channel gains.
+
+    Attributes
+    ----------
+    k0, k1, k2 : ndarray, shape (n_third,)
+        Of the third-order channels (motion, then self-motion): 1/s^3, 1/s^2, 1/s.
+    force : ndarray, shape (n_int,)
+        k_F of the internal-force channels, 1/s.
+    """
 
     k0: np.ndarray
     k1: np.ndarray
@@ -112,10 +135,21 @@ def _positive_gain(value, name: str) -> float:
 class OuterLoop:
     """Pole-placement gains of the outer loop (frozen), one set per output channel.
 
-    position_poles: three poles (1/s) shared by every motion channel's error dynamics, or
-    one set of three per motion channel. force_gain: k_F (1/s) of every internal-force
-    channel (the error decays as exp(-k_F t)), or one per channel. self_motion_poles: as
-    position_poles for the self-motion channels (None: the position poles).
+    Parameters
+    ----------
+    position_poles : tuple of complex, shape (3,) or (n_motion, 3)
+        1/s: three poles shared by every motion channel's error dynamics, or one set of
+        three per motion channel (default: the paper's).
+    force_gain : float or tuple of float, shape (n_int,)
+        k_F (1/s) of every internal-force channel (the error decays as exp(-k_F t)), or one
+        per channel (default: the paper's 300).
+    self_motion_poles : tuple of complex, optional
+        As position_poles for the self-motion channels (None: the position poles).
+
+    Raises
+    ------
+    ParameterError
+        Poles that are not numbers or not stable pairs, a non-positive gain.
     """
 
     position_poles: tuple = PAPER_POSITION_POLES
@@ -140,9 +174,26 @@ class OuterLoop:
         object.__setattr__(self, "position_gains", gains[0] if len(gains) == 1 else np.array(gains))
 
     def channel_gains(self, motion: int, internal: int, self_motion: int = 0) -> ChannelGains:
-        """Gains of ``motion`` motion, ``internal`` internal and ``self_motion`` self-motion
-        channels; a shared setting applies to every channel of its kind, per-channel
-        settings must match the count (ParameterError otherwise)."""
+        """Gains of given numbers of motion, internal and self-motion channels.
+
+        A shared setting applies to every channel of its kind; per-channel settings must
+        match the count.
+
+        Parameters
+        ----------
+        motion, internal, self_motion : int
+            Channel counts (n_motion, n_int, n_self).
+
+        Returns
+        -------
+        ChannelGains
+            k0, k1, k2 (n_motion + n_self,) and force (n_int,).
+
+        Raises
+        ------
+        ParameterError
+            A per-channel setting whose count does not match.
+        """
         def expand(sets, count, name):
             sets = _pole_sets(sets, name)
             if len(sets) == 1:
@@ -162,23 +213,66 @@ class OuterLoop:
         return ChannelGains(k[:, 0], k[:, 1], k[:, 2], force)
 
     def position_input(self, error, error_dot, error_ddot, reference_dddot) -> np.ndarray:
-        """v_pos (2,) rad/s^3 from the joint errors e, e', e'' and theta_d''' (each (2,))."""
+        """Position input of the first channel set (the paper's two joints).
+
+        Parameters
+        ----------
+        error, error_dot, error_ddot : ndarray, shape (2,)
+            e = theta_d - theta and its two derivatives: rad, rad/s, rad/s^2.
+        reference_dddot : ndarray, shape (2,)
+            theta_d''', rad/s^3.
+
+        Returns
+        -------
+        ndarray, shape (2,)
+            v_pos, rad/s^3.
+        """
         k0, k1, k2 = np.reshape(self.position_gains, (-1, 3))[0]
         return reference_dddot + k2 * error_ddot + k1 * error_dot + k0 * error
 
     def force_input(self, force, force_desired, force_desired_dot) -> np.ndarray:
-        """v_F (2,) N/s = F_d' + k_F (F_d - F_I)."""
+        """Force input v_F = F_d' + k_F (F_d - F_I).
+
+        Parameters
+        ----------
+        force, force_desired : ndarray, shape (2,)
+            F_I and F_d, N.
+        force_desired_dot : ndarray, shape (2,)
+            F_d', N/s.
+
+        Returns
+        -------
+        ndarray, shape (2,)
+            v_F, N/s.
+        """
         return force_desired_dot + self.force_gain * (force_desired - force)
 
 
 def outer_inputs(gains: ChannelGains, error, error_dot, error_ddot, reference_dddot, internal,
                  internal_desired, internal_desired_dot):
-    """v of every channel (numpy arrays or CasADi columns), Section IV.B per channel:
+    """v of every channel (numpy arrays or CasADi columns), Section IV.B per channel.
 
-    third-order channels: v = y_d''' + k2 e'' + k1 e' + k0 e with e = y_d - y;
+    Third-order channels: v = y_d''' + k2 e'' + k1 e' + k0 e with e = y_d - y;
     internal-force channels: v_F = t_d' + k_F (t_d - t).
 
-    Returns (v_third, v_F); the caller places them in output order.
+    Parameters
+    ----------
+    gains : ChannelGains
+    error, error_dot, error_ddot : ndarray, shape (n_third,)
+        e and its two derivatives (m, rad; per s, s^2).
+    reference_dddot : ndarray, shape (n_third,)
+        y_d''' (per s^3).
+    internal, internal_desired : ndarray, shape (n_int,)
+        t and t_d, N [, N m].
+    internal_desired_dot : ndarray, shape (n_int,)
+        t_d', N/s [, N m/s].
+
+    Returns
+    -------
+    v_third : ndarray, shape (n_third,)
+        Per s^3.
+    v_F : ndarray, shape (n_int,)
+        N/s [, N m/s]; the caller places both in output order.
     """
     def times(k, value):
         if isinstance(value, np.ndarray):

@@ -48,8 +48,18 @@ def _values(value, name: str, unit: str, *, allow_empty: bool = False) -> tuple[
 
 @dataclass(frozen=True)
 class ConstantForce:
-    """Constant internal-force set-point t_d (N, or N m for internal moments); the default is
-    the paper's F_I,d = (1.0, 1.5) N."""
+    """Constant internal-force set-point t_d.
+
+    Parameters
+    ----------
+    value : tuple of float, shape (n_int,)
+        N, or N m for internal moments; the default is the paper's F_I,d = (1.0, 1.5) N.
+
+    Raises
+    ------
+    ParameterError
+        Not a non-empty sequence of finite numbers.
+    """
 
     value: tuple[float, ...] = (1.0, 1.5)
 
@@ -57,14 +67,33 @@ class ConstantForce:
         object.__setattr__(self, "value", _values(self.value, "force_setpoint", "N, N m"))
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """(t_d, dt_d/dt) at time t (s), each (n_int,)."""
+        """The set-point and its rate at a time.
+
+        Parameters
+        ----------
+        t : float
+            s.
+
+        Returns
+        -------
+        t_d : ndarray, shape (n_int,)
+            N [, N m].
+        t_d_dot : ndarray, shape (n_int,)
+            Zeros, N/s [, N m/s].
+        """
         value = np.asarray(self.value)
         return value, np.zeros_like(value)
 
 
 @dataclass(frozen=True)
 class ConstantSetpoint:
-    """Constant self-motion joint angles (rad), one per self-motion joint."""
+    """Constant self-motion joint angles.
+
+    Parameters
+    ----------
+    value : tuple of float, shape (n_self,)
+        rad, one per self-motion joint.
+    """
 
     value: tuple[float, ...] = ()
 
@@ -73,7 +102,18 @@ class ConstantSetpoint:
                                                   allow_empty=True))
 
     def __call__(self, t: float) -> np.ndarray:
-        """(4, n_self) rows: angles, rates, accelerations, jerks."""
+        """The set-point's jet at a time.
+
+        Parameters
+        ----------
+        t : float
+            s.
+
+        Returns
+        -------
+        ndarray, shape (4, n_self)
+            Rows: angles (rad), rates, accelerations, jerks (zeros).
+        """
         rows = np.zeros((4, len(self.value)))
         rows[0] = self.value
         return rows
@@ -81,10 +121,28 @@ class ConstantSetpoint:
 
 def checked_setpoints(system: ExtendedSystem, force_setpoint: Callable,
                       self_motion_setpoint) -> Callable | None:
-    """Check a controller's set-points against its channels and return the self-motion
-    set-point as a callable t -> (4, n_self) (a sequence of angles (rad) wrapped in
-    :class:`ConstantSetpoint`; None where the chain has no self-motion and none is given).
-    ``force_setpoint(0)`` must give one value per internal coordinate (ParameterError)."""
+    """Check a controller's set-points against its channels.
+
+    Parameters
+    ----------
+    system : ExtendedSystem
+    force_setpoint : callable
+        t -> (t_d, t_d'); ``force_setpoint(0)`` must give one value per internal coordinate.
+    self_motion_setpoint : callable or sequence of float or None
+        t -> (4, n_self), or angles (rad).
+
+    Returns
+    -------
+    callable or None
+        The self-motion set-point as a callable t -> (4, n_self) (a sequence of angles
+        wrapped in :class:`ConstantSetpoint`; None where the chain has no self-motion and
+        none is given).
+
+    Raises
+    ------
+    ParameterError
+        A count that does not match the channels, a missing self-motion set-point.
+    """
     names = [c.name for c in system.channels if c.kind is ChannelKind.INTERNAL]
     force, _ = force_setpoint(0.0)
     if np.shape(force) != (len(names),):
@@ -105,11 +163,21 @@ def checked_setpoints(system: ExtendedSystem, force_setpoint: Callable,
 
 @dataclass(frozen=True)
 class ChannelReference:
-    """Desired outputs at one instant. third (4, n_third): y_d and its first three
-    derivatives of the third-order channels (motion, then self-motion); internal (2,
-    n_internal): t_d, t_d'; sample: the task's trajectory sample; cond: condition number
-    of the map from the pose to the outputs (the motion arm's tip Jacobian; 1 for the
-    pose itself)."""
+    """Desired outputs at one instant.
+
+    Attributes
+    ----------
+    third : ndarray, shape (4, n_third)
+        y_d and its first three derivatives of the third-order channels (motion, then
+        self-motion): m or rad, per s, s^2, s^3.
+    internal : ndarray, shape (2, n_int)
+        t_d (N [, N m]) and t_d' (per s).
+    sample : TrajectorySample
+        The task's trajectory sample.
+    cond : float
+        Condition number of the map from the pose to the outputs (the motion arm's tip
+        Jacobian; 1 for the pose itself).
+    """
 
     third: np.ndarray
     internal: np.ndarray
@@ -117,7 +185,12 @@ class ChannelReference:
     cond: float = 1.0
 
     def vector(self) -> np.ndarray:
-        """[y_d, y_d', y_d'', y_d''', t_d, t_d'] flattened: the compiled law's reference input."""
+        """The compiled law's reference input: [y_d, y_d', y_d'', y_d''', t_d, t_d'] flattened.
+
+        Returns
+        -------
+        ndarray, shape (4 n_third + 2 n_int,)
+        """
         return np.concatenate([self.third.ravel(), self.internal.ravel()])
 
 
@@ -128,8 +201,19 @@ def _fast_arm_reference(mechanism: Mechanism, arm_name: str) -> FastFunction:
 
 @functools.lru_cache(maxsize=32)
 def arm_reference_function(mechanism: Mechanism, arm_name: str) -> ca.Function:
-    """``reference(jet (4 pose size)) -> (joints (4, n_arm), jacobian (c, n_arm))``: the arm's
-    joint angles and three derivatives for a pose jet, and its tip Jacobian there."""
+    """The arm's joint angles and three derivatives for a pose jet, and its tip Jacobian.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+    arm_name : str
+
+    Returns
+    -------
+    casadi.Function
+        ``reference(jet (4 pose_size,)) -> (joints (4, n_arm), jacobian (c, n_arm))``: rad
+        and per s, s^2, s^3; m/rad (and a row of ones for a rigid grasp).
+    """
     arm = mechanism.arm(arm_name)
     grasp = mechanism.grasp_of(arm_name)
     size = mechanism.object.pose_size
@@ -151,9 +235,17 @@ def arm_reference_function(mechanism: Mechanism, arm_name: str) -> ca.Function:
 class ReferenceGenerator:
     """The desired outputs of ``system`` for a task (see the module docstring).
 
-    trajectory: the object's desired motion. force_setpoint: t -> (t_d, t_d') (n_int,).
-    self_motion_setpoint: t -> (4, n_self) rows, or None for a chain without self-motion.
-    cond_limit: the largest condition number of the reference map accepted.
+    Parameters
+    ----------
+    system : ExtendedSystem
+    trajectory : Trajectory
+        The object's desired motion.
+    force_setpoint : callable
+        t -> (t_d, t_d'), each (n_int,).
+    self_motion_setpoint : callable, optional
+        t -> (4, n_self) rows, or None for a chain without self-motion.
+    cond_limit : float
+        The largest condition number of the reference map accepted.
     """
 
     system: ExtendedSystem
@@ -176,8 +268,25 @@ class ReferenceGenerator:
                                          "gives non-finite joint angles")
 
     def sample(self, t: float) -> ChannelReference:
-        """The reference at time t (s); raises SingularConfigurationError where the motion
-        arm's desired pose is singular (cond of its tip Jacobian over ``cond_limit``)."""
+        """The reference at a time.
+
+        Parameters
+        ----------
+        t : float
+            s.
+
+        Returns
+        -------
+        ChannelReference
+
+        Raises
+        ------
+        SingularConfigurationError
+            The motion arm's desired pose is singular (cond of its tip Jacobian over
+            ``cond_limit``) or gives non-finite joint angles.
+        UnreachableError
+            The motion arm cannot reach the desired pose's grasp point.
+        """
         system = self.system
         sample = self.trajectory.sample(t)
         jet = sample.pose_jet(system.mechanism.object.pose_size)
