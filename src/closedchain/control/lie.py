@@ -58,8 +58,9 @@ class IOLinearization:
         Decoupling matrix, eq. (12).
     drift : casadi.SX, shape (m, 1)
         L_f^rho_i h_i, the terms that alpha cancels, eq. (15).
-    normal_coordinates : casadi.SX, shape (sum rho_i, 1)
-        T(x): h_i, L_f h_i, ..., L_f^(rho_i-1) h_i for each output in turn, eq. (17).
+    normal_coordinates : casadi.SX, shape (n_z, 1)
+        T(x), n_z = sum rho_i: h_i, L_f h_i, ..., L_f^(rho_i-1) h_i for each output in
+        turn, eq. (17).
     """
 
     x: ca.SX

@@ -135,8 +135,8 @@ def internal_names(mechanism: Mechanism, definition) -> tuple[str, ...]:
 
     Returns
     -------
-    tuple of str
-        n_int names: ``FIx``, ``FIy`` [, ``MI``] (numbered per pair beyond two grasps) for
+    tuple of str, shape (n_int,)
+        ``FIx``, ``FIy`` [, ``MI``] (numbered per pair beyond two grasps) for
         ``paper``; ``tension.a-b`` per member, then ``moment.a`` per rigid grasp for
         ``virtual_linkage``.
 
