@@ -101,8 +101,20 @@ class Controller(Protocol):
     force_setpoint: Callable[[float], tuple]
 
     def evaluate(self, t: float, x) -> ControlOutput:
-        """The output at time t (s) and measured state x = [q, q_dot, tau] (3 n_q,): the
-        measured joints (rad, rad/s) and the plant's torque state (N m)."""
+        """The controller's output at a sample.
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : ndarray, shape (3 n_q,)
+            [q, q_dot, tau]: the measured joints (rad, rad/s) and the plant's torque state
+            (N m).
+
+        Returns
+        -------
+        ControlOutput
+        """
 
 
 def condition_number(matrix) -> float:

@@ -137,14 +137,48 @@ class Plant(Protocol):
     reports_closure: bool   # True when the closure is enforced numerically (engines)
 
     def reset(self, q: np.ndarray, pose: np.ndarray, tau: np.ndarray):
-        """Data of the chain at rest at q (n_q,) rad, pose (pose_size,) m [rad], torques
-        tau (n_q,) N m."""
+        """Data of the chain at rest in a configuration.
+
+        Parameters
+        ----------
+        q : ndarray, shape (n_q,)
+            rad.
+        pose : ndarray, shape (pose_size,)
+            m [, rad].
+        tau : ndarray, shape (n_q,)
+            Torque state, N m.
+
+        Returns
+        -------
+        object
+            The plant's mutable data (with a writable ``tau``).
+        """
 
     def step(self, data, u: np.ndarray, period: float) -> None:
-        """Advance ``data`` by ``period`` s of held torque rate u (n_q,) N m/s."""
+        """Advance ``data`` in place by one control period of held torque rate.
+
+        Parameters
+        ----------
+        data : object
+            From :meth:`reset`.
+        u : ndarray, shape (n_q,)
+            N m/s.
+        period : float
+            s.
+        """
 
     def observe(self, data) -> Observation:
-        """The :class:`Observation` at the data's state."""
+        """What the plant reports at the data's state.
+
+        Parameters
+        ----------
+        data : object
+            From :meth:`reset`.
+
+        Returns
+        -------
+        Observation
+        """
 
 
 def rk4_period(derivative, state, torque_at, period, substeps):
