@@ -91,7 +91,8 @@ class TrajectoryForceController3D:
     each (default zero: no squeeze, no internal moments). self_motion: joint names, one per
     redundant degree of freedom; self_motion_setpoint: their angles (rad) or t -> (4,
     n_self). orientation_reference: R_ref (3, 3) of the chart (default the trajectory's
-    rotation at t = 0). cond_limit: the largest cond(Phi) accepted.
+    rotation at t = 0). cond_limit: the largest cond(Phi) accepted. The linearization
+    is derived on first use (:attr:`linearization`).
     """
 
     model: object
@@ -103,7 +104,6 @@ class TrajectoryForceController3D:
     orientation_reference: object = None
     cond_limit: float = DEFAULT_COND_LIMIT
     system: ExtendedSystem3D = field(init=False, repr=False, compare=False)
-    linearization: LinearizingFeedback = field(init=False, repr=False, compare=False)
     gains: ChannelGains = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
@@ -136,9 +136,16 @@ class TrajectoryForceController3D:
         object.__setattr__(self, "self_motion_setpoint", motion)
         check_chart_path(self.trajectory, system.reference_rotation, 0.0)
         object.__setattr__(self, "system", system)
-        object.__setattr__(self, "linearization", LinearizingFeedback(system))
         object.__setattr__(self, "gains", self.outer_loop.channel_gains(
             6, len(names), len(joints)))
+
+    @functools.cached_property
+    def linearization(self) -> LinearizingFeedback:
+        """Phi, drift and normal coordinates derived from the model (:mod:`.lie`), built on
+        first use (seconds for two arms: a compiled loop found by the model cache never
+        needs it); a derived relative degree other than 3 (pose, self-motion) or 1
+        (internal) raises a one-line ParameterError there."""
+        return LinearizingFeedback(self.system)
 
     @property
     def state_size(self) -> int:

@@ -110,17 +110,36 @@ class ReducedPlant3D:
             self._compiled[key] = FastFunction(build())
         return self._compiled[key]
 
+    def derivative_function(self) -> ca.Function:
+        """``derivative(s (2 n), tau (n)) -> s'`` (2 n): :meth:`derivative` as an SX function."""
+        n = self.model.joint_count
+        s, t = ca.SX.sym("s", 2 * n), ca.SX.sym("t", n)
+        return ca.Function("derivative", [s, t], [self.derivative(s, t)], {"cse": True})
+
+    def period_graph(self, state, tau0, u, period, derivative=None, limit=None) -> tuple:
+        """One control period on CasADi columns: (s (2 n, 1), tau (n, 1)) after ``period``
+        s from state s and torque tau0 under the held torque rate u, by ``substeps`` RK4
+        steps (:func:`~.plant.rk4_period`) of ``derivative`` (default
+        :meth:`derivative_function`) with the saturating torque
+        (:func:`~.plant.saturated_torque`) at ``limit`` (n, 1) N m (default the plant's);
+        period and limit may be symbols."""
+        n = self.model.joint_count
+        derivative = derivative if derivative is not None else self.derivative_function()
+        if limit is None:
+            limit = ca.DM(np.broadcast_to(np.asarray(self.torque_limit, float), (n,)))
+        final = rk4_period(derivative, state, lambda e: saturated_torque(tau0, u, e, limit),
+                           period, self.substeps)
+        return final, saturated_torque(tau0, u, period, limit)
+
     def _rk4(self, period: float) -> ca.Function:
         n = self.model.joint_count
         state, tau0, u = ca.SX.sym("s", 2 * n), ca.SX.sym("tau", n), ca.SX.sym("u", n)
-        s, t = ca.SX.sym("s", 2 * n), ca.SX.sym("t", n)
-        derivative = ca.Function("derivative", [s, t], [self.derivative(s, t)], {"cse": True})
-        limit = ca.DM(np.broadcast_to(np.asarray(self.torque_limit, float), (n,)))
-        final = rk4_period(derivative, state, lambda e: saturated_torque(tau0, u, e, limit),
-                           period, self.substeps)
+        final, _ = self.period_graph(state, tau0, u, period)
         return ca.Function("rk4_period_3d", [state, tau0, u], [final])
 
-    def _outputs(self) -> ca.Function:
+    def outputs_function(self) -> ca.Function:
+        """``observe_3d(q, q_dot, tau) -> (com (3), rotation (3, 3), velocity (3), angular
+        velocity (3), wrenches (n_c), closure error)``: what :meth:`observe` reports, SX."""
         mech, n = self.model, self.model.joint_count
         q, q_dot, tau = (ca.SX.sym(k, n) for k in ("q", "q_dot", "tau"))
         tips = tip_terms(mech, q, q_dot)
@@ -152,7 +171,7 @@ class ReducedPlant3D:
             raise FloatingPointError("the 3-D plant's state became non-finite")
         q, q_dot = data.state[:n], data.state[n:]
         com, rotation, velocity, omega, wrenches, closure = self._function(
-            "outputs", self._outputs)(q, q_dot, data.tau)
+            "outputs", self.outputs_function)(q, q_dot, data.tau)
         return Observation3D(q.copy(), q_dot.copy(), data.tau.copy(), com, rotation, velocity,
                              omega, wrenches, float(closure))
 

@@ -65,13 +65,16 @@ Layout (private modules, each re-exported here): ``_symbolic`` (the law's SX gra
 ``_rewrite`` (:func:`optimize`) and ``_trig`` (its trig rules, :func:`simplify_trigonometry`),
 ``_opcount`` (:func:`operation_count`), ``_wrapper`` (the generated CPython wrapper's C
 sources, :class:`Scan`), ``_codegen`` (compiler, flags, cache, :class:`Library`, VM
-fallback, :func:`build_library`, :func:`load_library`, :func:`compiler_info`) and ``_law``
-(:class:`CompiledLaw`, :class:`CompiledController`).
+fallback, :func:`build_library`, :func:`load_library`, :func:`compiler_info`), ``_law``
+(:class:`CompiledLaw`, :class:`CompiledController`) and ``_model_cache`` (:func:`model_key`,
+:func:`model_library`: a cache in front of the derivation, keyed by the model's
+description, so a second process loads a compiled library without building its graph).
 """
 
 from ._codegen import (BACKENDS, DEFAULT_FLAGS, CompilationWarning, Library, build_library,
                        cache_dir, compiler_info, load_library)
 from ._law import CompiledController, CompiledLaw
+from ._model_cache import model_key, model_library, source_digest
 from ._opcount import operation_count
 from ._rewrite import RULES, optimize
 from ._symbolic import law_expressions, law_function, law_key, reference_size, wrap_angle
@@ -81,6 +84,7 @@ from ._wrapper import Scan
 __all__ = [
     "BACKENDS", "CompilationWarning", "CompiledController", "CompiledLaw", "DEFAULT_FLAGS",
     "Library", "RULES", "Scan", "build_library", "cache_dir", "compiler_info",
-    "law_expressions", "law_function", "law_key", "load_library", "operation_count",
-    "optimize", "reference_size", "simplify_trigonometry", "wrap_angle",
+    "law_expressions", "law_function", "law_key", "load_library", "model_key", "model_library",
+    "operation_count", "optimize", "reference_size", "simplify_trigonometry", "source_digest",
+    "wrap_angle",
 ]

@@ -28,9 +28,13 @@ from ._wrapper import _WRAPPER_HEAD, Scan, _binding, _wrapper_source
 
 DEFAULT_FLAGS = ("-O2", "-march=native")
 #: Flags always added: position-independent code, only the API exported (so
-#: the generated helpers inline), math that never sets errno (sqrt inlines).
+#: the generated helpers inline), math that never sets errno (sqrt inlines), and calls
+#: between the library's own exported functions bound inside it: without
+#: -fno-semantic-interposition, -O2 calls the generated ``step`` through the PLT, and in a
+#: process where the library was loaded by the CPython importer alone (``load_library``)
+#: that resolved to glibc's regexp ``step`` (a hang, seen on the 3-D rollout).
 _BASE_FLAGS = ("-shared", "-fPIC", "-fvisibility=hidden", "-DGCC_HASCLASSVISIBILITY",
-               "-fno-math-errno")
+               "-fno-math-errno", "-fno-semantic-interposition")
 #: Flags added AFTER the user's: the failure flags of the compiled loops test for NaN
 #: and inf by comparisons, which -ffast-math (-ffinite-math-only) would fold away.
 _FINAL_FLAGS = ("-fno-finite-math-only",)
@@ -106,6 +110,9 @@ class Library:
     generation plus compilation this time (0 when found in the cache).
     flags: compiler flags used. message: why a fallback was taken.
     cached: the library was found in the cache folder (not compiled now).
+    model_cache: where :func:`~._model_cache.model_library` found it: "library" (the
+    shared library by the model's key: no graph built), "graph" (the serialized functions:
+    no derivation), "miss" (derived now); "" when built by :func:`build_library` alone.
     """
 
     kind: str
@@ -117,6 +124,7 @@ class Library:
     message: str = ""
     cached: bool = False
     scans: tuple = ()
+    model_cache: str = ""
 
     def handle(self) -> tuple | None:
         """A picklable reference to this compiled library (None for the VM): another
