@@ -39,6 +39,7 @@ bench: $(STAMP)
 	$(PY) benchmarks/bench_urdf.py
 	$(PY) benchmarks/bench_closed3d.py
 	$(PY) benchmarks/bench_control3d.py
+	$(PY) benchmarks/bench_compiled3d.py
 
 # The site: docs/_gen/build.py runs the commands on the shipped scenarios and writes the
 # generated pages (again only when a source, scenario or data file changed), then

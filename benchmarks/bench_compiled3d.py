@@ -2,20 +2,24 @@
 per control period side by side with one Pinocchio ``constraintDynamics`` call on the same
 chain, the Python loop, and 1 s at 1 kHz against the MuJoCo plant doing the same second.
 
-    .venv/bin/python benchmarks/bench_compiled3d.py [--robot panda|ur5] [--repeats 5]
-                                                    [--cache DIR] [--out FILE]
+    .venv/bin/python benchmarks/bench_compiled3d.py [--robot panda|ur5] [--substeps 4]
+                                                    [--repeats 5] [--cache DIR] [--out FILE]
 
 The chain is the tests' layout (``tests/_closed3d_states.py``: 2 kg box, rigid grasps;
 Pandas with self-motion outputs left/right.panda_joint7 held at their start angles), the
 task a 2-3 cm move with a 0.1 rad turn in 0.5 s, then a hold; the plant
-:class:`ReducedPlant3D` (4 RK4 substeps per period, Baumgarte closure), h = 1 ms.
+:class:`ReducedPlant3D` (``--substeps`` RK4 steps per period, default 4, its default;
+Baumgarte closure), h = 1 ms.
 
 * build (a fresh cache folder, ``--cache`` to reuse one): seconds to derive the step's
   graph (the controller's linearization, the law, the plant's period), to generate C and
-  compile it (``Library.compile_seconds``), the C file's bytes, and the load in a NEW
+  compile it (``Library.compile_seconds``, wall; and the compiler's CPU seconds), the C
+  file's bytes, and the load in a NEW
   process of the same description (``model_cache`` "library": no graph is built);
 * per period (thread CPU medians over ``--repeats``): the compiled rollout of 1 s (1001
-  periods in one C call) divided by 1001; one ``pin.constraintDynamics`` on the same chain
+  periods in one C call) divided by 1001, and the functions the step calls (the law; the
+  plant's right-hand side, called 4 x substeps times; the observation), each called once
+  from Python (~1 us of call overhead); one ``pin.constraintDynamics`` on the same chain
   (``bench_closed3d.pinocchio``: data made once, no proximal regularisation); the Python
   loop ``simulate_3d`` (controller and plant evaluated by CasADi's VM per sample);
 * 1 s at 1 kHz: the compiled closed loop (``CompiledClosedLoop3D.simulate``, reference
@@ -28,6 +32,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -46,7 +51,7 @@ H, DURATION, PYTHON_SECONDS = 1e-3, 1.0, 0.05
 SETPOINT = (-20.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
 
-def case(robot: str):
+def case(robot: str, substeps: int = 4):
     """(plant, controller, q0, tau0) of the benchmark's chain (module docstring)."""
     import _closed3d_states as cs
     from closedchain.control.controller3d import TrajectoryForceController3D
@@ -65,24 +70,26 @@ def case(robot: str):
     motion = [q0[mech.joint_names.index(j)] for j in joints] if joints else None
     controller = TrajectoryForceController3D(mech, path, force_setpoint=ConstantForce(SETPOINT),
                                              self_motion=joints, self_motion_setpoint=motion)
-    return ReducedPlant3D(mech), controller, q0, static_torques_3d(mech, q0, np.array(SETPOINT))
+    return (ReducedPlant3D(mech, substeps=substeps), controller, q0,
+            static_torques_3d(mech, q0, np.array(SETPOINT)))
 
 
-def load_only(robot: str) -> None:
+def load_only(robot: str, substeps: int) -> None:
     """The second process: build the description, find the compiled loop by its key."""
     from closedchain.simulation.compiled_loop3d import CompiledClosedLoop3D
     start = time.perf_counter()
-    plant, controller, _, _ = case(robot)
+    plant, controller, _, _ = case(robot, substeps)
     described = time.perf_counter()
     loop = CompiledClosedLoop3D(plant, controller, H)
     print(json.dumps({"describe_s": described - start, "load_s": time.perf_counter() - described,
                       "model_cache": loop.library.model_cache, "kind": loop.library.kind}))
 
 
-def second_process(robot: str, cache: str) -> dict:
+def second_process(robot: str, substeps: int, cache: str) -> dict:
     env = dict(os.environ, CLOSEDCHAIN_CACHE_DIR=cache)
     start = time.perf_counter()
-    out = subprocess.run([sys.executable, __file__, "--robot", robot, "--load-only"], env=env,
+    out = subprocess.run([sys.executable, __file__, "--robot", robot, "--substeps", str(substeps),
+                          "--load-only"], env=env,
                          capture_output=True, text=True, check=True).stdout
     row = json.loads(out.strip().splitlines()[-1])
     row["process_s"] = time.perf_counter() - start
@@ -108,13 +115,14 @@ def mujoco_second(plant, q0, tau0) -> float | None:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--robot", choices=("panda", "ur5"), default="panda")
+    parser.add_argument("--substeps", type=int, default=4, help="RK4 steps per period")
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--cache", default=None, help="cache folder (default: a fresh one)")
     parser.add_argument("--load-only", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--out", type=Path, default=None, help="also write the numbers (JSON)")
     args = parser.parse_args()
     if args.load_only:
-        load_only(args.robot)
+        load_only(args.robot, args.substeps)
         return
     cache = args.cache or tempfile.mkdtemp(prefix="closedchain-bench3d-")
     os.environ["CLOSEDCHAIN_CACHE_DIR"] = cache
@@ -122,22 +130,31 @@ def main() -> None:
     from closedchain.simulation.compiled_loop3d import CompiledClosedLoop3D
     from closedchain.simulation.plant3d import simulate_3d
     info = machine_info()
-    start = time.perf_counter()
-    plant, controller, q0, tau0 = case(args.robot)
+    start, children = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
+    plant, controller, q0, tau0 = case(args.robot, args.substeps)
     loop = CompiledClosedLoop3D(plant, controller, H)
     build_s = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     library = loop.library
     row = {"robot": args.robot, "kind": library.kind, "model_cache": library.model_cache,
            "flags": list(library.flags), "build_s": build_s,
            "compile_s": library.compile_seconds,
+           "compiler_cpu_s": after.ru_utime + after.ru_stime - children.ru_utime
+           - children.ru_stime,
            "derive_s": build_s - library.compile_seconds,
            "c_bytes": library.path.with_suffix(".c").stat().st_size if library.path else 0}
-    row.update({f"second_{k}": v for k, v in second_process(args.robot, cache).items()})
+    row.update({f"second_{k}": v for k, v in second_process(args.robot, args.substeps,
+                                                             cache).items()})
     samples = int(round(DURATION / H)) + 1
     references = loop.table(samples).vector
     x0 = np.concatenate([q0, np.zeros(q0.size), tau0])
     rollout = time_call(lambda: loop.rollout(x0, references), args.repeats)
     row["step_s"] = rollout.cpu / samples
+    fast, n, reference = library.fast, q0.size, references[0]
+    for name, call in (("law", lambda: fast["law"](x0, reference)),
+                       ("derivative", lambda: fast["derivative"](x0[:2 * n], x0[2 * n:])),
+                       ("observe", lambda: fast["observe"](x0))):
+        row[f"{name}_s"] = time_call(call, args.repeats, 2000).cpu
     row["second_compiled_s"] = time_call(lambda: loop.simulate(q0=q0, tau0=tau0,
                                                                duration=DURATION),
                                          args.repeats).cpu
@@ -151,8 +168,11 @@ def main() -> None:
     us = lambda s: f"{1e6 * s:.1f}"                                       # noqa: E731
     print_table(f"two {args.robot}s: one control period (thread CPU medians)",
                 ("loop", "us / period", "/ pinocchio", "/ 100 us budget"),
-                [("compiled (law + 4 RK4 substeps, in C)", us(row["step_s"]),
+                [(f"compiled (law + {args.substeps} RK4 substeps, in C)", us(row["step_s"]),
                   f"{row['step_s'] / row['pinocchio_s']:.2f}", f"{row['step_s'] / 1e-4:.2f}"),
+                 *[(f"  its {name}, one call from Python", us(row[f"{name}_s"]),
+                    f"{row[f'{name}_s'] / row['pinocchio_s']:.2f}", "-")
+                   for name in ("law", "derivative", "observe")],
                  ("pin.constraintDynamics, one call", us(row["pinocchio_s"]), "1.00", "-"),
                  ("Python: controller + ReducedPlant3D", us(row["python_step_s"]),
                   f"{row['python_step_s'] / row['pinocchio_s']:.0f}",
@@ -165,6 +185,7 @@ def main() -> None:
     print_table("build", ("step", "value"),
                 [("derive the graphs (s)", f"{row['derive_s']:.1f}"),
                  ("generate C + compile (s)", f"{row['compile_s']:.1f}"),
+                 ("  the compiler's CPU (s)", f"{row['compiler_cpu_s']:.1f}"),
                  ("flags", " ".join(row["flags"])), ("C bytes", row["c_bytes"]),
                  ("new process: describe (s)", f"{row['second_describe_s']:.2f}"),
                  ("new process: load by model key (s)", f"{row['second_load_s']:.3f}"),

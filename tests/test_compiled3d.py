@@ -54,7 +54,7 @@ def case():
                       (0.0, 0.0, 1.0), 0.1)
     controller = TrajectoryForceController3D(MECH, path,
                                              force_setpoint=ConstantForce(tuple(SETPOINT)))
-    plant = ReducedPlant3D(MECH, torque_limit=60.0)       # the start's 25 N squeeze is within
+    plant = ReducedPlant3D(MECH, torque_limit=60.0, substeps=1)   # the start is within the limit
     return plant, controller, q0, static_torques_3d(MECH, q0, SETPOINT + DELTA)
 
 
@@ -106,16 +106,16 @@ def test_key_follows_the_description(case, tmp_path):
     changed by the object's mass and by one byte of a URDF file (same path)."""
     plant, controller, _, _ = case
     key = step_key_3d(plant, controller)
-    assert step_key_3d(ReducedPlant3D(cs.pair("ur5", "ur5"), torque_limit=60.0),
+    assert step_key_3d(ReducedPlant3D(cs.pair("ur5", "ur5"), torque_limit=60.0, substeps=1),
                        controller) == key
     heavier = dataclasses.replace(MECH, object=RigidBody.box(2.1, (0.1, 0.3, 0.1),
                                                              com=(0.01, 0.0, -0.005)))
-    assert step_key_3d(ReducedPlant3D(heavier, torque_limit=60.0), controller) != key
+    assert step_key_3d(ReducedPlant3D(heavier, torque_limit=60.0, substeps=1), controller) != key
     assert step_key_3d(dataclasses.replace(plant, torque_limit=61.0), controller) == key
     copy = tmp_path / "ur5.urdf"
     shutil.copyfile(urdf.example_robot_urdf("ur5"), copy)
     arms = tuple(dataclasses.replace(arm, urdf=str(copy)) for arm in MECH.arms)
-    local = ReducedPlant3D(dataclasses.replace(MECH, arms=arms), torque_limit=60.0)
+    local = ReducedPlant3D(dataclasses.replace(MECH, arms=arms), substeps=1)
     before = step_key_3d(local, controller)
     assert step_key_3d(local, controller) == before != key
     text = copy.read_bytes()

@@ -124,10 +124,12 @@ def _observe_function(plant: ReducedPlant3D, controller) -> ca.Function:
                        {"cse": True})
 
 
-def step_function_3d(plant: ReducedPlant3D, controller, *, simplify: bool = True) -> ca.Function:
+def step_function_3d(plant: ReducedPlant3D, controller, *, simplify: bool = True,
+                     parts: bool = False):
     """``step3d(x, reference, p) -> (x_next, u, cond, observed)`` (module docstring), an MX
     function calling the law, the plant's derivative and the observation (SX);
-    ``simplify=False`` skips :func:`~closedchain.control.compiled.optimize` (CSE only)."""
+    ``simplify=False`` skips :func:`~closedchain.control.compiled.optimize` (CSE only).
+    ``parts=True``: (step3d, law, derivative, observe), the functions it calls."""
     if not isinstance(plant, ReducedPlant3D):
         raise ParameterError(f"plant = {type(plant).__name__}: the compiled 3-D loop needs a "
                              "ReducedPlant3D")
@@ -145,8 +147,9 @@ def step_function_3d(plant: ReducedPlant3D, controller, *, simplify: bool = True
     u, cond = law(x, reference)
     final, tau = plant.period_graph(x[:2 * layout.joints], x[layout.tau], u, p[0], derivative,
                                     p[1:])
-    return ca.Function("step3d", [x, reference, p], [ca.vertcat(final, tau), u, cond, observe(x)],
+    step = ca.Function("step3d", [x, reference, p], [ca.vertcat(final, tau), u, cond, observe(x)],
                        ["x", "reference", "p"], ["x_next", "u", "cond", "observed"])
+    return (step, law, derivative, observe) if parts else step
 
 
 def step_key_3d(plant: ReducedPlant3D, controller, *, simplify: bool = True) -> str | None:
@@ -167,14 +170,18 @@ def step_key_3d(plant: ReducedPlant3D, controller, *, simplify: bool = True) -> 
 
 def step_library_3d(plant: ReducedPlant3D, controller, *, backend: str = "auto",
                     flags=None, simplify: bool = True) -> Library:
-    """The compiled ``step3d`` and its rollout ``rollout(x0, references (k, ·), p (k, 1)) ->
-    (x after each step (k, 3 n), u (k, n), cond (k, 1), observed (k, ·))``: one compilation
+    """The compiled ``step3d`` and its rollout ``rollout(x0, references (k, ·), p (k, ·)) ->
+    (x after each step (k, 3 n), u (k, n), cond (k, 1), observed (k, ·))``, and the
+    functions the step calls (``law``, ``derivative``, ``observe``: generated once, the
+    step calls them; exported for timing and checks): one compilation
     for every run length and period, found by :func:`step_key_3d` in this process and on
     disk (``Library.model_cache`` says whether the law was derived now)."""
     key = step_key_3d(plant, controller, simplify=simplify)
-    build = lambda: [step_function_3d(plant, controller, simplify=simplify)]   # noqa: E731
+    build = lambda: list(step_function_3d(plant, controller, simplify=simplify,  # noqa: E731
+                                          parts=True))
     if key is None:
         from ..control.compiled import build_library
-        return build_library(build(), backend=backend, flags=flags, scans=[Scan("rollout", "step3d")])
+        return build_library(build(), backend=backend, flags=flags,
+                             scans=[Scan("rollout", "step3d")])
     return model_library(key, build, scans=[Scan("rollout", "step3d")], backend=backend,
                          flags=flags)
