@@ -9,8 +9,8 @@ costs no C compile of the 3-D law (about a minute at -O2 for two UR5s).
 Agreement budget: the compiled step evaluates the same model graphs as simulate_3d but in a
 different, equivalent arithmetic (the rewrites of ``optimize``, a Householder solve of Phi
 instead of LAPACK's LU), which changes each result by a few roundings times cond(Phi)
-(below 1e4 along this run, cond_2 recorded): ~1e-12 per sample, not amplified by the
-stable closed loop over 21 samples; measured 6e-15 (largest deviation over the largest
+(at most 145 along this run, 1e4 asserted): ~1e-12 per sample, not amplified by the
+stable closed loop over 21 samples; measured 4.8e-15 (largest deviation over the largest
 value, per array). RTOL = 1e-9 leaves a margin of 1000 at the worst conditioning while a
 real defect (a wrong sign, a missed clip, the period's torque held from the wrong sample)
 shows at 1e-4 or more.

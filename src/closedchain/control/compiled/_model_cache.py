@@ -122,14 +122,13 @@ def model_library(key: str, build: Callable[[], Sequence[ca.Function]], *,
                 functions = None
         if source == "miss":
             functions = list(build())
-            serializer_target = graph_path
 
             def write(path: Path) -> None:
                 serializer = ca.FileSerializer(str(path))
                 serializer.pack(list(functions))
                 del serializer                       # flushes and closes the file
 
-            _write_atomic(serializer_target, write)
+            _write_atomic(graph_path, write)
         library = build_library(functions, backend=backend, flags=flags,
                                 directory=directory, scans=scans)
         library = dataclasses.replace(library, model_cache=source)
