@@ -77,8 +77,10 @@ def test_compiled_loop_agrees_with_simulate_3d(runs):
         ours, theirs = getattr(compiled, name), getattr(reference, name)
         assert np.shape(ours) == np.shape(theirs), name
         if np.size(theirs):
-            scale = max(np.abs(theirs).max(), 1e-300)
-            assert np.abs(ours - theirs).max() <= RTOL * scale, name
+            # the closure error (~6e-10 m, the Baumgarte-held drift) is a difference of
+            # positions of the chain's size: its roundings scale with those (the com's)
+            scale = np.abs(reference.com if name == "closure_error" else theirs).max()
+            assert np.abs(ours - theirs).max() <= RTOL * max(scale, 1e-300), name
     assert reference.condition_number.max() < 1e4       # the budget's conditioning
     assert np.abs(reference.torque).max() < 60.0         # no sample saturated: ...
     n = MECH.joint_count
