@@ -73,7 +73,10 @@ def test_compiled_loop_agrees_with_simulate_3d(runs):
     """Every array of the result within RTOL of simulate_3d's (module docstring); the
     default condition_number is the bound cond_2 <= ||Phi||_F ||Phi^-1||_F <= n cond_2."""
     _, compiled, bound, reference = runs
+    assert compiled.status == reference.status == "success"
     for name in reference.__dataclass_fields__:
+        if name in ("status", "message", "failure"):      # the run's verdict, not an array
+            continue
         ours, theirs = getattr(compiled, name), getattr(reference, name)
         assert np.shape(ours) == np.shape(theirs), name
         if np.size(theirs):

@@ -276,7 +276,7 @@ def test_pose_errors_follow_the_design(controller, run):
 
 
 def test_result_arrays_have_their_documented_shapes(run):
-    from test_documented_shapes import documented_shapes
+    from _docstring_shapes import documented_shapes
     shapes = documented_shapes(SimulationResult3D.__doc__)
     sizes = {"k": len(run.time), "n": 12, "n_self": 0, "n_int": 6, "n_c": 12}
     for item in dataclasses.fields(SimulationResult3D):
