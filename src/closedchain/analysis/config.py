@@ -19,7 +19,8 @@ Tables and keys (SI units: m, kg, s, rad, N, N m; every key optional unless mark
                  self_motion_setpoint = [...], gain_design = "continuous" | "sampled" (the
                  outer loop re-designed for the control period and input delay), integral,
                  integral_pole, anti_windup (see .remedy_options)
-    [adaptation] the object-mass estimator: gain, initial_mass, mass_bounds (.remedy_options)
+    [adaptation] the object-mass (and inertia) estimator: gain, initial_mass, mass_bounds,
+                 parameters, initial_inertia, inertia_bounds, prior_spread (.remedy_options)
     [trajectory] kind* = "line" (start*, end*, duration*, profile) | "circle" (center*,
                  radius*, period*, start_angle, direction) | "figure_eight" (center*,
                  half_width*, half_height*, period*) | "hold" (point*, duration);

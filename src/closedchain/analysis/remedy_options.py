@@ -6,7 +6,11 @@
                  "bumpless" | "none" (closedchain.control.integral)
     [adaptation] the object-mass estimator, present = on (closedchain.control.adaptive):
                  gain (in (0, 2), default 0.5), initial_mass (kg; default the nominal),
-                 mass_bounds = [min, max] (kg; default 0.01 and 100 times the initial)
+                 mass_bounds = [min, max] (kg; default 0.01 and 100 times the initial);
+                 parameters = ["mass"] (default) or, on a rigid object, ["mass", "inertia"]
+                 / ["inertia"] (the least-squares law, closedchain.control.inertial),
+                 initial_inertia, inertia_bounds (kg m^2, as for the mass), prior_spread
+                 (the prior's relative standard deviation, default 1e3)
 """
 
 from __future__ import annotations
@@ -52,7 +56,10 @@ def adaptation_option(table) -> MassAdaptation | None:
     if table is None:
         return None
     bounds = None if table.mass_bounds is None else tuple(table.mass_bounds)
-    return MassAdaptation(gain=table.gain, initial_mass=table.initial_mass, mass_bounds=bounds)
+    turning = None if table.inertia_bounds is None else tuple(table.inertia_bounds)
+    return MassAdaptation(gain=table.gain, initial_mass=table.initial_mass, mass_bounds=bounds,
+                          parameters=tuple(table.parameters), initial_inertia=table.initial_inertia,
+                          inertia_bounds=turning, prior_spread=table.prior_spread)
 
 
 def integral_document(integral: IntegralAction | None) -> dict:
@@ -72,4 +79,11 @@ def adaptation_document(adaptation: MassAdaptation | None) -> dict:
         table["initial_mass"] = adaptation.initial_mass
     if adaptation.mass_bounds is not None:
         table["mass_bounds"] = list(adaptation.mass_bounds)
+    if adaptation.parameters != ("mass",):
+        table["parameters"] = list(adaptation.parameters)
+        table["prior_spread"] = adaptation.prior_spread
+    if adaptation.initial_inertia is not None:
+        table["initial_inertia"] = adaptation.initial_inertia
+    if adaptation.inertia_bounds is not None:
+        table["inertia_bounds"] = list(adaptation.inertia_bounds)
     return {"adaptation": table}

@@ -134,11 +134,16 @@ class ControllerFile(Table):
 
 
 class AdaptationFile(Table):
-    """``[adaptation]``: the object-mass estimator (closedchain.control.adaptive)."""
+    """``[adaptation]``: the object-mass (and inertia) estimator (closedchain.control.adaptive,
+    closedchain.control.inertial)."""
 
     gain: Positive = 0.5
     initial_mass: Positive | None = None
     mass_bounds: Annotated[list[Positive], Field(min_length=2, max_length=2)] | None = None
+    parameters: list[Literal["mass", "inertia"]] = ["mass"]
+    initial_inertia: Positive | None = None
+    inertia_bounds: Annotated[list[Positive], Field(min_length=2, max_length=2)] | None = None
+    prior_spread: Positive = 1e3
 
 
 class RotationFile(Table):

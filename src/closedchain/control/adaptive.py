@@ -43,7 +43,10 @@ linear system driven by a vanishing input). Without (A1) (links with mass) y'' i
 rational function of phi, W is its derivative at phi_hat, and the argument holds locally
 (the fixed point phi_hat = phi is the only one where eps = 0 under (A2)).
 
-With integral action (:mod:`.integral`) as well, both run together.
+With integral action (:mod:`.integral`) as well, both run together. A rigid object's
+mass *and* inertia (``parameters = ("mass", "inertia")``) are estimated by the
+least-squares law of :mod:`.inertial`, on the object's Newton-Euler residual, which is
+linear in both for any links.
 """
 
 from __future__ import annotations
@@ -81,13 +84,22 @@ class MassAdaptation:
     error at once; smaller is smoother). initial_mass: kg, the estimate at t = 0 (None:
     the controller's nominal mass). mass_bounds: (min, max) kg of the projection (None:
     0.01 and 100 times the initial mass).
+    parameters: the estimated parameters, ("mass",) (this module's law) or, on a rigid
+    object, any of :data:`.inertial.INERTIAL_PARAMETERS` with "inertia" (the least-squares
+    law of :mod:`.inertial`; ``gain`` unused). initial_inertia, inertia_bounds: kg m^2, as
+    for the mass. prior_spread: the inertial law's prior relative standard deviation (-).
     """
 
     gain: float = 0.5
     initial_mass: float | None = None
     mass_bounds: tuple | None = None
+    parameters: tuple = ("mass",)
+    initial_inertia: float | None = None
+    inertia_bounds: tuple | None = None
+    prior_spread: float = 1e3
 
     def __post_init__(self):
+        _check_parameters(self)
         gain = _positive(self.gain, "gain", "-")
         if not gain < 2.0:
             raise ParameterError(f"gain = {self.gain!r}: expected a number in (0, 2) (the "
@@ -97,25 +109,52 @@ class MassAdaptation:
             object.__setattr__(self, "initial_mass",
                                _positive(self.initial_mass, "initial_mass", "kg"))
         if self.mass_bounds is not None:
-            bounds = self.mass_bounds
-            if isinstance(bounds, (str, bytes)) or not hasattr(bounds, "__len__") or \
-                    len(bounds) != 2:
-                raise ParameterError(f"mass_bounds = {bounds!r}: expected [min, max] (kg)")
-            low, high = (_positive(b, "mass_bounds", "kg") for b in bounds)
-            if not low < high:
-                raise ParameterError(f"mass_bounds = {list(bounds)!r}: expected min < max (kg)")
-            object.__setattr__(self, "mass_bounds", (low, high))
+            object.__setattr__(self, "mass_bounds", _bounds(self.mass_bounds, "mass_bounds", "kg"))
 
-    def start_and_bounds(self, nominal: float) -> tuple[float, float, float]:
-        """(initial mass, min, max) kg for a controller of nominal mass ``nominal``;
-        raises when the initial mass lies outside the bounds."""
-        start = self.initial_mass if self.initial_mass is not None else float(nominal)
-        low, high = self.mass_bounds if self.mass_bounds is not None else (0.01 * start,
-                                                                           100.0 * start)
+    @property
+    def inertial(self) -> bool:
+        """Whether the inertia is estimated (the law of :mod:`.inertial`)."""
+        return "inertia" in self.parameters
+
+    def start_and_bounds(self, nominal: float, which: str = "mass") -> tuple[float, float, float]:
+        """(initial value, min, max) of ``which`` ("mass", kg, or "inertia", kg m^2) for a
+        controller of nominal value ``nominal``; raises when it lies outside the bounds."""
+        initial, bounds = ((self.initial_mass, self.mass_bounds) if which == "mass"
+                           else (self.initial_inertia, self.inertia_bounds))
+        start = initial if initial is not None else float(nominal)
+        low, high = bounds if bounds is not None else (0.01 * start, 100.0 * start)
         if not low <= start <= high:
-            raise ParameterError(f"initial_mass = {start!r}: expected within mass_bounds "
-                                 f"[{low:g}, {high:g}] kg")
+            raise ParameterError(f"initial_{which} = {start!r}: expected within {which}_bounds "
+                                 f"[{low:g}, {high:g}] {'kg' if which == 'mass' else 'kg m^2'}")
         return start, low, high
+
+
+def _bounds(value, name, unit):
+    if isinstance(value, (str, bytes)) or not hasattr(value, "__len__") or len(value) != 2:
+        raise ParameterError(f"{name} = {value!r}: expected [min, max] ({unit})")
+    low, high = (_positive(b, name, unit) for b in value)
+    if not low < high:
+        raise ParameterError(f"{name} = {list(value)!r}: expected min < max ({unit})")
+    return low, high
+
+
+def _check_parameters(options: MassAdaptation) -> None:
+    """The inertial law's options of :class:`MassAdaptation`, checked and normalized."""
+    from .inertial import INERTIAL_PARAMETERS
+    names = options.parameters
+    if isinstance(names, (str, bytes)) or not hasattr(names, "__len__") or not names or \
+            any(n not in INERTIAL_PARAMETERS for n in names) or len(set(names)) != len(names):
+        shown = list(names) if isinstance(names, tuple) else names
+        raise ParameterError(f"parameters = {shown!r}: expected distinct names among "
+                             f"{', '.join(map(repr, INERTIAL_PARAMETERS))}")
+    object.__setattr__(options, "parameters", tuple(names))
+    if options.initial_inertia is not None:
+        object.__setattr__(options, "initial_inertia",
+                           _positive(options.initial_inertia, "initial_inertia", "kg m^2"))
+    if options.inertia_bounds is not None:
+        object.__setattr__(options, "inertia_bounds",
+                           _bounds(options.inertia_bounds, "inertia_bounds", "kg m^2"))
+    object.__setattr__(options, "prior_spread", _positive(options.prior_spread, "prior_spread", "-"))
 
 
 @dataclass(frozen=True)

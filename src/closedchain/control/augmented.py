@@ -20,6 +20,7 @@ import numpy as np
 from .._checks import as_vector, instance_of
 from ..errors import ParameterError
 from .adaptive import MassAdaptation, ParametricLinearization, nlms_step
+from .inertial import INERTIAL_PARAMETERS, InertialRegression, rls_step
 from .controller import ControlOutput, TrajectoryForceController, _wrap
 from .integral import IntegralAction
 from .outer_loop import outer_inputs
@@ -44,6 +45,10 @@ class ControllerMemory:
     the phi_hat they were computed with.
     at_limit: (n_q,) bool, which torque states were at their limit at that sample
     (``saturated``: any of them).
+    With the inertial law (:mod:`.inertial`): parameters (2,) the raw least-squares
+    estimate (m kg, I kg m^2), covariance (2, 2) its P, inertia (kg m^2) the clipped
+    estimate in use (inverse_mass: 1 / the clipped mass), state the previous sample's x
+    and rate its object pose rate (3,).
     torque_limit: (n_q,) N m; control_period: s (the run's, given by the simulator).
     """
 
@@ -56,6 +61,10 @@ class ControllerMemory:
     regressor: np.ndarray | None = None
     inverse_mass_then: float | None = None
     at_limit: np.ndarray | None = None
+    parameters: np.ndarray | None = None
+    covariance: np.ndarray | None = None
+    inertia: float | None = None
+    state: np.ndarray | None = None
 
     @property
     def saturated(self) -> bool:
@@ -79,6 +88,8 @@ class AugmentedController(TrajectoryForceController):
     integral_gains: np.ndarray | None = field(init=False, repr=False, compare=False)
     parametric: ParametricLinearization | None = field(init=False, repr=False, compare=False)
     mass_range: tuple | None = field(init=False, repr=False, compare=False)
+    inertial: InertialRegression | None = field(init=False, repr=False, compare=False)
+    inertial_range: np.ndarray | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         super().__post_init__()
@@ -93,12 +104,24 @@ class AugmentedController(TrajectoryForceController):
             poles = np.repeat(poles, motion, axis=0) if len(poles) == 1 else poles
             gains = self.integral.gains(poles)
         object.__setattr__(self, "integral_gains", gains)
-        parametric, mass_range = None, None
-        if self.adaptation is not None:
+        parametric, mass_range, inertial, ranges = None, None, None, None
+        if self.adaptation is not None and self.adaptation.inertial:
+            if self.system.point_object:
+                raise ParameterError(f"parameters = {list(self.adaptation.parameters)!r}: the "
+                                     "object is a point mass (no inertia); expected a rigid object")
+            obj = self.model.object
+            ranges = np.array([self.adaptation.start_and_bounds(float(nominal), which)
+                               for which, nominal in zip(INERTIAL_PARAMETERS,
+                                                         (obj.mass, obj.inertia))])
+            inertial = InertialRegression(self.system)
+            mass_range = tuple(ranges[0])
+        elif self.adaptation is not None:
             parametric = ParametricLinearization(self.system)
             mass_range = self.adaptation.start_and_bounds(float(self.model.object.mass))
         object.__setattr__(self, "parametric", parametric)
         object.__setattr__(self, "mass_range", mass_range)
+        object.__setattr__(self, "inertial", inertial)
+        object.__setattr__(self, "inertial_range", ranges)
 
     def initial_memory(self, x=None, *, torque_limit=np.inf,
                        control_period: float = 1e-3) -> ControllerMemory:
@@ -109,7 +132,14 @@ class AugmentedController(TrajectoryForceController):
         limit = np.broadcast_to(np.asarray(torque_limit, dtype=float), (n,)).copy()
         mass = self.mass_range[0] if self.mass_range else float(self.model.object.mass)
         integral = None if self.integral is not None else np.zeros(0)
-        return ControllerMemory(integral, 1.0 / mass, limit, float(control_period))
+        memory = ControllerMemory(integral, 1.0 / mass, limit, float(control_period))
+        if self.inertial is None:
+            return memory
+        start = self.inertial_range[:, 0]
+        free = np.array([name in self.adaptation.parameters for name in INERTIAL_PARAMETERS])
+        covariance = np.diag(np.where(free, self.adaptation.prior_spread * start, 0.0) ** 2)
+        return dataclasses.replace(memory, parameters=start.copy(), covariance=covariance,
+                                   inertia=float(start[1]))
 
     def evaluate(self, t: float, x, memory: ControllerMemory | None = None) -> ControlOutput:
         """Output at time t (s), state x (3 n_q,) and ``memory`` (default: the start's);
@@ -121,6 +151,8 @@ class AugmentedController(TrajectoryForceController):
             raise ParameterError(f"memory = a {type(memory).__name__}: expected a ControllerMemory")
         if self.parametric is not None:
             phi, drift, z, dz = self.parametric.evaluate(x, memory.inverse_mass)
+        elif self.inertial is not None:
+            (phi, drift, z), dz = self.inertial.linearize(x, [memory.mass, memory.inertia]), None
         else:
             (phi, drift, z), dz = self.linearization.evaluate(x), None
         cond = self.check_conditioning(t, x, phi)
@@ -170,6 +202,8 @@ class AugmentedController(TrajectoryForceController):
                                               self.integral.anti_windup != "none"):
             integral = integral + h * error
         changes = {"integral": integral, "at_limit": at_limit}
+        if self.inertial is not None:
+            changes.update(self._inertial_update(memory, x, at_limit))
         if self.parametric is not None:
             rate, acceleration = y[:, 1], y[:, 2]
             regressor = dz[self.linearization.layout.third[:, 2]]
@@ -186,3 +220,21 @@ class AugmentedController(TrajectoryForceController):
             changes.update(rate=rate, acceleration=acceleration, regressor=regressor,
                            inverse_mass_then=memory.inverse_mass, inverse_mass=estimate)
         return dataclasses.replace(memory, **changes)
+
+    def _inertial_update(self, memory: ControllerMemory, x, at_limit) -> dict:
+        """The least-squares step of :mod:`.inertial` over the period that ends at x: the
+        regression averaged over both ends at the measured mean pose acceleration."""
+        rate = self.inertial.regression(x, np.zeros(3))[0]
+        changes = {"rate": rate, "state": x.copy()}
+        entered = memory.at_limit is not None and bool(np.any(at_limit & ~memory.at_limit))
+        if memory.state is None or entered:
+            return changes
+        mean = (rate - memory.rate) / memory.control_period
+        _, rho_now, y_now = self.inertial.regression(x, mean)
+        _, rho_then, y_then = self.inertial.regression(memory.state, mean)
+        theta, covariance = rls_step(memory.parameters, memory.covariance,
+                                     0.5 * (y_now + y_then), -0.5 * (rho_now + rho_then))
+        used = np.clip(theta, self.inertial_range[:, 1], self.inertial_range[:, 2])
+        changes.update(parameters=theta, covariance=covariance, inverse_mass=1.0 / used[0],
+                       inertia=float(used[1]))
+        return changes

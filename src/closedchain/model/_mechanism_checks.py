@@ -87,13 +87,14 @@ def _angle(value, name: str) -> float:
         name, value, "an angle (rad)")
 
 
-def _mass(value, name: str, *, allow_zero: bool):
-    """A mass (kg): a number, or a CasADi/sympy symbol (runtime inputs of generated code)."""
+def _mass(value, name: str, *, allow_zero: bool, unit: str = "kg"):
+    """A mass (kg) or an inertia (``unit``): a number, or a CasADi/sympy symbol (runtime
+    inputs of generated code, the parameters of an estimator)."""
     if is_symbolic(value):
         if value.is_constant():                 # SX(3.0), sympy.Integer(3): a number in disguise
-            _mass(float(value), name, allow_zero=allow_zero)
+            _mass(float(value), name, allow_zero=allow_zero, unit=unit)
         return value
-    return non_negative(value, name, "kg") if allow_zero else positive(value, name, "kg")
+    return non_negative(value, name, unit) if allow_zero else positive(value, name, unit)
 
 
 def _init_link(item) -> None:

@@ -41,7 +41,7 @@ from .closure import pose_from_joints, pose_rates_from_joints
 from .mechanism import Mechanism
 from .planar import ArmState, grasp_point_terms, object_terms
 
-__all__ = ["ChainMotion", "chain_dynamics", "constrained_dynamics", "is_massless"]
+__all__ = ["ChainMotion", "chain_dynamics", "constrained_dynamics", "is_massless", "object_residual"]
 
 
 @dataclass(frozen=True)
@@ -87,27 +87,11 @@ def _column(vector):
     return vector.reshape(-1, 1) if isinstance(vector, np.ndarray) and vector.ndim == 1 else vector
 
 
-def chain_dynamics(mechanism: Mechanism, q, q_dot, pose, pose_dot, tau) -> ChainMotion:
-    """Constrained accelerations and grasp wrenches (see the module docstring).
-
-    Parameters
-    ----------
-    mechanism : Mechanism
-        The chain.
-    q, q_dot, tau : array_like, shape (n_q,)
-        Joint angles (rad), rates (rad/s) and torques (N m); numpy, CasADi or sympy.
-    pose, pose_dot : array_like, shape (pose_size,)
-        The object's pose (m [, rad]) and its rate (m/s [, rad/s]), consistent with q
-        and q_dot (the closure).
-
-    Returns
-    -------
-    ChainMotion
-        q'' (n_q,), x_o'' (pose_size,) and the grasp wrenches, in the arguments' back-end.
-    """
-    ops = ops_for(q, q_dot, tau, pose)
-    obj, gravity = mechanism.object, mechanism.gravity
-    size = obj.pose_size
+def _arm_terms(mechanism: Mechanism, q, q_dot, pose, pose_dot, tau, ops) -> list:
+    """Per arm (slice, J^-1 or None, J' q', G^T, d, Lambda or None, w0, redundant parts):
+    the terms of ``w_i = w0_i - Lambda_i a_i`` (module docstring); they hold no object
+    parameter."""
+    gravity = mechanism.gravity
     arms = []
     for arm in mechanism.arms:
         sl = mechanism.joint_slice(arm.name)
@@ -115,7 +99,7 @@ def chain_dynamics(mechanism: Mechanism, q, q_dot, pose, pose_dot, tau) -> Chain
         st = ArmState(arm, q[sl], q_dot[sl])
         jac = ops.matrix(st.tip_jacobian(grasp.kind))
         jdq = ops.vector(st.tip_velocity_product(grasp.kind))
-        _, g_t, d = grasp_point_terms(obj, grasp, pose, pose_dot, ops)
+        _, g_t, d = grasp_point_terms(mechanism.object, grasp, pose, pose_dot, ops)
         g_t, d = ops.matrix(g_t), ops.vector(d)
         tau_i = tau[sl]
         if arm.joint_count == grasp.kind.constraints:
@@ -136,7 +120,16 @@ def chain_dynamics(mechanism: Mechanism, q, q_dot, pose, pose_dot, tau) -> Chain
             lam = inverse_small(jac @ x_j)
             w0 = lam @ (jac @ x_tau + jdq)
             arms.append((sl, None, jdq, g_t, d, lam, w0, (x_j, x_tau)))
-    m_o, h_o = object_terms(obj, pose, pose_dot, gravity, ops)
+    return arms
+
+
+def _object_system(mechanism: Mechanism, arms, pose, pose_dot, ops):
+    """(lhs, rhs) of ``lhs x_o'' = rhs``: the object's Newton-Euler equation with the
+    grasp wrenches substituted (module docstring); M_o and h_o from
+    :func:`.planar.object_terms`, so lhs and rhs are affine in the object's mass and
+    inertia (Featherstone 2008, Sec. 2.13: the equations of motion are linear in the
+    inertial parameters)."""
+    m_o, h_o = object_terms(mechanism.object, pose, pose_dot, mechanism.gravity, ops)
     lhs, rhs = ops.matrix(m_o), -ops.vector(h_o)
     for _, _, _, g_t, d, lam, w0, _ in arms:
         if lam is None:
@@ -144,7 +137,32 @@ def chain_dynamics(mechanism: Mechanism, q, q_dot, pose, pose_dot, tau) -> Chain
         else:
             lhs = lhs + g_t.T @ lam @ g_t
             rhs = rhs + g_t.T @ (w0 - lam @ d)
-    pose_ddot = inverse_small(lhs) @ rhs if size <= 3 else solve_small(lhs, rhs)
+    return lhs, rhs
+
+
+def chain_dynamics(mechanism: Mechanism, q, q_dot, pose, pose_dot, tau) -> ChainMotion:
+    """Constrained accelerations and grasp wrenches (see the module docstring).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The chain.
+    q, q_dot, tau : array_like, shape (n_q,)
+        Joint angles (rad), rates (rad/s) and torques (N m); numpy, CasADi or sympy.
+    pose, pose_dot : array_like, shape (pose_size,)
+        The object's pose (m [, rad]) and its rate (m/s [, rad/s]), consistent with q
+        and q_dot (the closure).
+
+    Returns
+    -------
+    ChainMotion
+        q'' (n_q,), x_o'' (pose_size,) and the grasp wrenches, in the arguments' back-end.
+    """
+    ops = ops_for(q, q_dot, tau, pose)
+    arms = _arm_terms(mechanism, q, q_dot, pose, pose_dot, tau, ops)
+    lhs, rhs = _object_system(mechanism, arms, pose, pose_dot, ops)
+    pose_ddot = (inverse_small(lhs) @ rhs if mechanism.object.pose_size <= 3
+                 else solve_small(lhs, rhs))
     q_ddot = [None] * len(arms)
     wrenches = []
     for i, (_, jinv, jdq, g_t, d, lam, w0, redundant) in enumerate(arms):
@@ -157,6 +175,39 @@ def chain_dynamics(mechanism: Mechanism, q, q_dot, pose, pose_dot, tau) -> Chain
             q_ddot[i] = x_tau - x_j @ w_i
         wrenches.append(w_i)
     return ChainMotion(ops.concat(q_ddot), pose_ddot, tuple(wrenches))
+
+
+def object_residual(mechanism: Mechanism, q, q_dot, tau, pose_ddot):
+    """The object's reduced Newton-Euler residual at a given pose acceleration.
+
+    ``lhs x_o'' - rhs`` of the object's equation with the grasp wrenches substituted (the
+    module docstring): zero at the acceleration :func:`chain_dynamics` gives, and affine
+    in the object's mass and inertia (M_o and h_o of :func:`.planar.object_terms`; the
+    arms' terms hold neither). With those as symbols its Jacobian in them is the
+    regressor of :mod:`closedchain.control.inertial`.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The chain (object mass and inertia may be CasADi symbols).
+    q, q_dot, tau : array_like, shape (n_q,)
+        Joint angles (rad), rates (rad/s) and torques (N m), consistent (the closure);
+        numpy, CasADi or sympy.
+    pose_ddot : array_like, shape (pose_size,)
+        The object's pose acceleration, m/s^2 (and rad/s^2).
+
+    Returns
+    -------
+    ndarray, shape (pose_size,)
+        The residual: force (N) and, for a rigid object, moment about its frame origin
+        (N m), in the arguments' back-end.
+    """
+    ops = ops_for(q, q_dot, tau)
+    pose = ops.vector(pose_from_joints(mechanism, q))
+    pose_dot = ops.vector(pose_rates_from_joints(mechanism, q, q_dot, pose))
+    arms = _arm_terms(mechanism, q, q_dot, pose, pose_dot, tau, ops)
+    lhs, rhs = _object_system(mechanism, arms, pose, pose_dot, ops)
+    return lhs @ pose_ddot - rhs
 
 
 def constrained_dynamics(mechanism: Mechanism, q, q_dot, tau):

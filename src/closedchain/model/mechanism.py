@@ -30,7 +30,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import Enum
 
-from .._checks import positive
 from ..errors import ParameterError
 from ._mechanism_checks import _bad, _init_arm, _init_grasp, _init_link, _init_mechanism, _mass, _pair
 
@@ -162,9 +161,9 @@ class RigidObject:
     Parameters
     ----------
     mass : float
-        kg (> 0).
+        kg (> 0); a CasADi/sympy symbol is accepted.
     inertia : float
-        About its centre of mass, kg m^2 (> 0).
+        About its centre of mass, kg m^2 (> 0); a CasADi/sympy symbol is accepted.
     com : tuple of float, shape (2,)
         Centre of mass in the object frame, m.
 
@@ -180,7 +179,8 @@ class RigidObject:
 
     def __post_init__(self):
         object.__setattr__(self, "mass", _mass(self.mass, "object mass", allow_zero=False))
-        object.__setattr__(self, "inertia", positive(self.inertia, "object inertia", "kg m^2"))
+        object.__setattr__(self, "inertia", _mass(self.inertia, "object inertia", allow_zero=False,
+                                                  unit="kg m^2"))
         object.__setattr__(self, "com", _pair(self.com, "object com"))
 
     pose_size = 3
