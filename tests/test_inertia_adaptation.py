@@ -133,8 +133,8 @@ def off_runs():
         scenario = _off(_file(name), *factors, duration=1.2)
         obj = scenario.mechanism.object
         exact = dataclasses.replace(scenario, nominal_mass=obj.mass, nominal_inertia=obj.inertia)
-        runs[name] = (obj, run_scenario(dataclasses.replace(scenario, adaptation=BOTH)).result,
-                      run_scenario(exact).result)
+        runs[name] = (obj, run_scenario(dataclasses.replace(scenario, adaptation=BOTH)),
+                      run_scenario(exact))
     return runs
 
 
@@ -143,7 +143,7 @@ def test_estimates_converge_on_an_exciting_run(off_runs, name):
     """Start transient and rotation excite both columns: mass and inertia within the
     issue's 2 % by the end (the residual's O(h^2) bias is far below)."""
     obj, adaptive, _ = off_runs[name]
-    memory = adaptive.controller_memory[-1]
+    memory = adaptive.result.controller_memory[-1]
     assert memory.mass == pytest.approx(obj.mass, rel=0.02)
     assert memory.inertia == pytest.approx(obj.inertia, rel=0.02)
 
@@ -152,12 +152,33 @@ def test_estimates_converge_on_an_exciting_run(off_runs, name):
 def test_no_offset_after_one_second(off_runs, name):
     """The issue's targets: max tracking error after 1 s <= 1 mm; internal-force error
     after 0.1 s no worse than twice the exact-model run's."""
-    _, adaptive, exact = off_runs[name]
+    adaptive, exact = (run.result for run in off_runs[name][1:])
     late = adaptive.time >= 1.0 - 1e-12
     assert str(adaptive.status) == "success"
     assert adaptive.position_error[late].max() <= 1e-3
     after = adaptive.time >= 0.1 - 1e-12
     assert adaptive.force_error[after].max() <= 2.0 * exact.force_error[after].max()
+
+
+def test_planar_table_and_figure(off_runs, tmp_path):
+    """The study's table (ratio to the exact run, estimates relative to the plant's) and
+    the estimates' figure, from the fixture's runs (the full study: ``python -m
+    closedchain.interfaces.mass_remedies --planar``, README's table)."""
+    from closedchain.analysis.mass_remedies import MassRemedies
+    from closedchain.interfaces.mass_remedies import inertial_estimate_figure, render_planar
+    runs, keys = {}, {}
+    for name, (_, adaptive, exact) in off_runs.items():
+        for law, run in (("inertial", adaptive), ("exact", exact)):
+            runs[f"{name}_{law}"], keys[f"{name}_{law}"] = run, (name, "both", law)
+    remedies = MassRemedies(runs, keys)
+    rows = {(r["path"], r["law"]): r for r in remedies.rows()}
+    box = rows["dual_arm_box", "inertial"]
+    assert box["final_inertia_estimate_kg_m2"] == pytest.approx(box["plant_inertia_kg_m2"], rel=0.02)
+    assert rows["dual_arm_box", "exact"]["final_inertia_estimate_kg_m2"] is None
+    table = render_planar(remedies)
+    assert "| dual_arm_box | both | inertial |" in table and "| 1 |" in table   # exact / exact
+    inertial_estimate_figure(remedies, tmp_path / "inertial.png")
+    assert (tmp_path / "inertial.png").stat().st_size > 1000
 
 
 # ------------------------------------------------------------------ the file's keys

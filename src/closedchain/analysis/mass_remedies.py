@@ -5,7 +5,9 @@ the plant's object mass changed and the controller kept at its nominal 10 kg, 15
 limit) is run three times, once per law: ``paper`` (the reproduction's runs themselves),
 ``integral`` (:mod:`closedchain.control.integral`) and ``adaptive``
 (:mod:`closedchain.control.adaptive`), at :data:`REMEDY_MASSES` and the exact mass.
-:func:`remedy_rows` makes one row per path, mass and law.
+:func:`remedy_rows` makes one row per path, mass and law. :func:`planar_plan` does the same
+for the shipped rigid-object scenarios with the plant's mass and/or inertia off, adding the
+``inertial`` law (mass and inertia estimated, :mod:`closedchain.control.inertial`).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from .batch import run_many
 from .reproduction.study import planned_scenarios
 from .scenario import Scenario, ScenarioRun
 
-__all__ = ["LAWS", "PLANAR_SCENARIOS", "REMEDY_MASSES", "MassRemedies", "planar_plan",
+__all__ = ["LAWS", "PLANAR_LAWS", "PLANAR_SCENARIOS", "REMEDY_MASSES", "MassRemedies", "planar_plan",
            "remedy_plan", "remedy_scenario", "run_mass_remedies"]
 
 #: Plant object masses (kg) of the issue's targets, against the nominal 10 kg.
@@ -29,14 +31,17 @@ REMEDY_MASSES = (1.0, 5.0, 15.0, 20.0, 30.0)
 #: The laws compared: the paper's, integral action, mass adaptation; and, as the reference
 #: of what the torque limit permits, the paper's law told the plant's true mass.
 LAWS = ("paper", "integral", "adaptive", "exact")
+#: The planar scenarios' laws: those, and ``inertial`` (mass and inertia adapted).
+PLANAR_LAWS = ("paper", "integral", "adaptive", "inertial", "exact")
 #: The windows of the table (s): tracking after TRACKING_AFTER, forces after FORCE_AFTER
 #: (the issue's) and after SETTLED_AFTER (once the start's torque saturation is over).
 TRACKING_AFTER, FORCE_AFTER, SETTLED_AFTER = 1.0, 0.1, 0.3
 
 
 def remedy_scenario(scenario: Scenario, law: str) -> Scenario:
-    """``scenario`` run by ``law`` (one of :data:`LAWS`): the paper's law unchanged, with
-    the default :class:`IntegralAction` or :class:`MassAdaptation`, or told the plant's mass."""
+    """``scenario`` run by ``law`` (one of :data:`PLANAR_LAWS`): the paper's law unchanged,
+    with the default :class:`IntegralAction` or :class:`MassAdaptation` (``inertial``: with
+    ``parameters = ("mass", "inertia")``), or told the plant's mass (and inertia)."""
     if law == "paper":
         return scenario
     if law == "integral":
@@ -45,10 +50,15 @@ def remedy_scenario(scenario: Scenario, law: str) -> Scenario:
     if law == "adaptive":
         return dataclasses.replace(scenario, name=f"{scenario.name}_adaptive",
                                    adaptation=MassAdaptation())
+    if law == "inertial":
+        return dataclasses.replace(scenario, name=f"{scenario.name}_inertial",
+                                   adaptation=MassAdaptation(parameters=("mass", "inertia")))
     if law == "exact":
+        obj = scenario.mechanism.object
+        told = {"nominal_inertia": obj.inertia} if hasattr(obj, "inertia") else {}
         return dataclasses.replace(scenario, name=f"{scenario.name}_exact",
-                                   nominal_mass=scenario.mechanism.object.mass)
-    raise ValueError(f"law = {law!r}: expected one of {', '.join(map(repr, LAWS))}")
+                                   nominal_mass=obj.mass, **told)
+    raise ValueError(f"law = {law!r}: expected one of {', '.join(map(repr, PLANAR_LAWS))}")
 
 
 def remedy_plan(masses=REMEDY_MASSES, paths=("line", "circle"), laws=LAWS) -> dict:
@@ -72,23 +82,26 @@ PLANAR_SCENARIOS = ("dual_arm_box", "three_finger_disc")
 PLANAR_FACTORS = (0.5, 1.5)
 
 
-def planar_plan(laws=("paper", "integral", "adaptive")) -> dict:
+def planar_plan(laws=PLANAR_LAWS, scenarios=PLANAR_SCENARIOS, factors=PLANAR_FACTORS) -> dict:
     """name -> (scenario name, error, law, Scenario): each planar scenario with the plant's
-    object mass (error "mass x0.5", ...) or inertia ("inertia x1.5", ...) off, per law."""
+    object mass (error "mass x0.5", ...), inertia ("inertia x1.5", ...) or both ("both
+    x0.5": mass and inertia times the factor) off, per law."""
     from importlib import resources
     from .config import load_scenario
     plan = {}
-    for name in PLANAR_SCENARIOS:
+    for name in scenarios:
         base = load_scenario(resources.files("closedchain") / "scenarios" / f"{name}.toml")
         obj = base.mechanism.object
-        for factor in PLANAR_FACTORS:
+        for factor in factors:
             heavier = base.with_plant_mass(obj.mass * factor, f"{name}_mass_x{factor:g}")
-            turned = dataclasses.replace(
-                base, name=f"{name}_inertia_x{factor:g}", nominal_inertia=obj.inertia,
-                mechanism=dataclasses.replace(base.mechanism, object=dataclasses.replace(
-                    obj, inertia=obj.inertia * factor)))
+            turned, both = (dataclasses.replace(
+                start, name=f"{name}_{what}_x{factor:g}", nominal_inertia=obj.inertia,
+                mechanism=dataclasses.replace(start.mechanism, object=dataclasses.replace(
+                    start.mechanism.object, inertia=obj.inertia * factor)))
+                for what, start in (("inertia", base), ("both", heavier)))
             for error, scenario in ((f"mass x{factor:g}", heavier),
-                                    (f"inertia x{factor:g}", turned)):
+                                    (f"inertia x{factor:g}", turned),
+                                    (f"both x{factor:g}", both)):
                 for law in laws:
                     ruled = remedy_scenario(scenario, law)
                     plan[ruled.name] = (name, error, law, ruled)
@@ -108,7 +121,9 @@ class MassRemedies:
         tracking_max_after_1s_m (the line ends at 1 s: its last sample),
         tracking_max_after_0.5s_m, force_error_max_after_0.1s_N,
         force_error_max_after_0.3s_N, final_mass_estimate_kg (None without adaptation),
-        integral_max (largest |xi|, m s or rad s; None without integral action)."""
+        integral_max (largest |xi|, m s or rad s; None without integral action); on a rigid
+        object also plant_inertia_kg_m2 and final_inertia_estimate_kg_m2 (the inertial
+        law's; None otherwise)."""
         rows = []
         for name, run in self.runs.items():
             path, mass, law = self.keys[name]
@@ -131,8 +146,11 @@ class MassRemedies:
                 "force_error_max_after_0.3s_N": largest(result.force_error, SETTLED_AFTER),
                 "angle_max_after_0.5s_rad": (largest(result.angle_error, 0.5)
                                              if result.angle_error is not None else None),
-                "final_mass_estimate_kg": (memory[-1].mass if memory and law == "adaptive"
-                                           else None),
+                "final_mass_estimate_kg": (memory[-1].mass if memory and law in (
+                    "adaptive", "inertial") else None),
+                "plant_inertia_kg_m2": getattr(run.scenario.mechanism.object, "inertia", None),
+                "final_inertia_estimate_kg_m2": (memory[-1].inertia if memory and
+                                                 law == "inertial" else None),
                 "integral_max": (float(max(np.abs(m.integral).max() for m in memory))
                                  if memory and law == "integral" else None)})
         return rows

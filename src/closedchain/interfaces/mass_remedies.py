@@ -3,8 +3,9 @@ integral action and mass adaptation on the reproduction's mass runs (issue 11, p
 
 Writes ``remedies.md`` (the table), ``remedies.json`` (its rows, SI units) and
 ``mass_estimates.png`` (the estimate against time on each path, per plant mass);
-``--planar``: the same for the box and three-finger scenarios with mass and inertia errors. ``--out``
-is checked, locked and written all-or-nothing as by every command.
+``--planar``: the same for the box and three-finger scenarios with mass and/or inertia errors
+(also ``inertial_estimates.png``: the inertial law's mass and inertia estimates over true
+values against time). ``--out`` is checked, locked and written all-or-nothing as by every command.
 """
 
 from __future__ import annotations
@@ -14,13 +15,15 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 from matplotlib.figure import Figure
 
 from ..analysis.mass_remedies import MassRemedies, run_mass_remedies
 from ..errors import ClosedChainError
 from .output import check_jobs, check_output, output_lock, staged_output, write_json
 
-__all__ = ["main", "mass_estimate_figure", "render_planar", "render_remedies"]
+__all__ = ["inertial_estimate_figure", "main", "mass_estimate_figure", "render_planar",
+           "render_remedies"]
 
 
 def _mm(value) -> str:
@@ -50,23 +53,60 @@ def render_remedies(remedies: MassRemedies) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _relative(estimate, truth) -> str:
+    return "-" if estimate is None else f"{100.0 * (estimate / truth - 1.0):+.2g} %"
+
+
 def render_planar(remedies: MassRemedies) -> str:
     """The planar runs (``--planar``) as markdown: per scenario, error and law, the max
     tracking error after 1 s (mm), max angle error after 0.5 s (rad), max internal-force
-    error after 0.1 s (N), final mass estimate (kg) and status."""
-    lines = ["# Integral action and mass adaptation on the planar scenarios", "",
-             "The plant's object mass or inertia off by the factor; the controller keeps "
-             "the file's.", "",
+    error after 0.1 s (N) and its ratio to the exact-model run's, the final mass and
+    inertia estimates (relative to the plant's) and status."""
+    rows = remedies.rows()
+    exact = {(r["path"], r["error"]): r["force_error_max_after_0.1s_N"] for r in rows
+             if r["law"] == "exact"}
+    lines = ["# Integral action, mass and inertia adaptation on the planar scenarios", "",
+             "The plant's object mass and/or inertia off by the factor; the controller "
+             "keeps the file's.", "",
              "| scenario | error | law | max err after 1 s mm | angle err after 0.5 s rad | "
-             "force err after 0.1 s N | final estimate kg | status |",
-             "|---|---|---|---:|---:|---:|---:|---|"]
-    for r in remedies.rows():
+             "force err after 0.1 s N | / exact | mass estimate | inertia estimate | status |",
+             "|---|---|---|---:|---:|---:|---:|---:|---:|---|"]
+    for r in rows:
+        force, reference = r["force_error_max_after_0.1s_N"], exact.get((r["path"], r["error"]))
+        ratio = "-" if force is None or not reference else f"{force / reference:.3g}"
         lines.append(f"| {r['path']} | {r['error']} | {r['law']} | "
                      f"{_mm(r['tracking_max_after_1s_m'])} | "
-                     f"{_n(r['angle_max_after_0.5s_rad'])} | "
-                     f"{_n(r['force_error_max_after_0.1s_N'])} | "
-                     f"{_n(r['final_mass_estimate_kg'])} | {r['status']} |")
+                     f"{_n(r['angle_max_after_0.5s_rad'])} | {_n(force)} | {ratio} | "
+                     f"{_relative(r['final_mass_estimate_kg'], r['plant_mass_kg'])} | "
+                     f"{_relative(r['final_inertia_estimate_kg_m2'], r['plant_inertia_kg_m2'])}"
+                     f" | {r['status']} |")
     return "\n".join(lines) + "\n"
+
+
+def inertial_estimate_figure(remedies: MassRemedies, target: Path) -> None:
+    """The inertial law's estimates over the plant's values (mass, inertia) against time
+    (s): one row per scenario, one line per error, 1 dashed."""
+    scenarios = sorted({key[0] for key in remedies.keys.values()})
+    fig = Figure(figsize=(10.0, 3.2 * len(scenarios)))
+    for k, scenario in enumerate(scenarios):
+        axes = [fig.add_subplot(len(scenarios), 2, 2 * k + j + 1) for j in range(2)]
+        for name, (path, error, law) in remedies.keys.items():
+            if path != scenario or law != "inertial":
+                continue
+            run = remedies.runs[name]
+            obj, memory = run.scenario.mechanism.object, run.result.controller_memory
+            for ax, values, truth in ((axes[0], [m.mass for m in memory], obj.mass),
+                                      (axes[1], [m.inertia for m in memory], obj.inertia)):
+                ax.plot(run.result.time, np.asarray(values) / truth, label=error)
+        for ax, what in zip(axes, ("mass", "inertia")):
+            ax.axhline(1.0, color="k", linestyle="--", linewidth=0.8)
+            ax.set(title=f"{scenario}: {what} estimate / plant's", xlabel="t (s)",
+                   ylabel="estimate / true")
+            ax.set_xscale("symlog", linthresh=0.01)
+            ax.set_xlim(left=0.0)
+            ax.legend(fontsize="x-small")
+    fig.tight_layout()
+    fig.savefig(target, dpi=100)
 
 
 def mass_estimate_figure(remedies: MassRemedies, target: Path) -> None:
@@ -111,6 +151,8 @@ def main(argv=None) -> int:
                 (Path(folder) / "remedies.md").write_text(render(remedies), encoding="utf-8")
                 write_json(Path(folder) / "remedies.json", remedies.rows())
                 mass_estimate_figure(remedies, Path(folder) / "mass_estimates.png")
+                if args.planar:
+                    inertial_estimate_figure(remedies, Path(folder) / "inertial_estimates.png")
     except ClosedChainError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
