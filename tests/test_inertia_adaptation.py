@@ -212,5 +212,7 @@ def test_adaptation_keys_round_trip():
     again = parse_scenario(scenario_document(scenario), source="again")
     assert again.adaptation == adaptation
     assert "parameters = [" in dump_scenario(scenario)
+    spread = dataclasses.replace(scenario, adaptation=MassAdaptation(prior_spread=20.0))
+    assert parse_scenario(scenario_document(spread), source="again").adaptation.prior_spread == 20.0
     with pytest.raises(ParameterError, match="prior_spread"):
         MassAdaptation(prior_spread=0.0)

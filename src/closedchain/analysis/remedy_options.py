@@ -81,6 +81,7 @@ def adaptation_document(adaptation: MassAdaptation | None) -> dict:
         table["mass_bounds"] = list(adaptation.mass_bounds)
     if adaptation.parameters != ("mass",):
         table["parameters"] = list(adaptation.parameters)
+    if adaptation.prior_spread != MassAdaptation.prior_spread:
         table["prior_spread"] = adaptation.prior_spread
     if adaptation.initial_inertia is not None:
         table["initial_inertia"] = adaptation.initial_inertia
