@@ -149,6 +149,27 @@ def test_estimates_converge_on_an_exciting_run(off_runs, name):
 
 
 @pytest.mark.parametrize("name", ["dual_arm_box", "three_finger_disc"])
+def test_information_is_the_measured_excitation(off_runs, name):
+    """The excitation the docstring names: with the frame at the centre of mass, P^-1 - P_0^-1
+    is diagonal with sum (a_x^2 + (a_y + g)^2) for the mass and sum phi''^2 for the inertia,
+    a = the plant's recorded pose rates differenced over each period (no period skipped:
+    no torque reaches its limit in these runs)."""
+    adaptive = off_runs[name][1]
+    result = adaptive.result
+    memory = result.controller_memory
+    assert not any(m.saturated for m in memory)
+    nominal = adaptive.scenario.controller_model().object       # the estimate's start
+    start = np.array([nominal.mass, nominal.inertia])
+    prior = np.diag(1.0 / (BOTH.prior_spread * start) ** 2)
+    a = np.diff(result.pose_rate, axis=0) / result.control_period
+    gravity = adaptive.scenario.mechanism.gravity
+    expected = np.diag([np.sum(a[:, 0] ** 2 + (a[:, 1] + gravity) ** 2), np.sum(a[:, 2] ** 2)])
+    information = np.linalg.inv(memory[-1].covariance) - prior
+    # sums of ~1e3-1e5 positive terms and a 2x2 inverse: rounding far below 1e-8 relative
+    assert np.allclose(information, expected, rtol=1e-8, atol=1e-8 * expected.max())
+
+
+@pytest.mark.parametrize("name", ["dual_arm_box", "three_finger_disc"])
 def test_no_offset_after_one_second(off_runs, name):
     """The issue's targets: max tracking error after 1 s <= 1 mm; internal-force error
     after 0.1 s no worse than twice the exact-model run's."""
