@@ -212,6 +212,7 @@ def model_cases(name):
     cases = [
         (dynamics.constrained_dynamics, (mech, q, q_dot, tau), {}),
         (dynamics.chain_dynamics, (mech, q, q_dot, pose, pose_dot, tau), {}),
+        (dynamics.object_residual, (mech, q, q_dot, tau, np.zeros(mech.object.pose_size)), {}),
         (statics.assemble, (mech, pose0, motion), {}),
         (statics.static_system, (mech, q, pose, definition), {}),
         (statics.static_target, (mech, internal_set), {}),
