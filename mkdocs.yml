@@ -84,6 +84,7 @@ nav:
       - dual_arm_box_friction: gallery/dual_arm_box_friction.md
       - panda_box_lift_turn: gallery/panda_box_lift_turn.md
       - ur5_box_circle: gallery/ur5_box_circle.md
+      - three_finger_ball: gallery/three_finger_ball.md
   - Results:
       - The paper's claims: results/claims.md
       - Against the alternatives: results/comparison.md
