@@ -61,10 +61,11 @@ def build_parser() -> argparse.ArgumentParser:
         "validate", help="scenarios on every plant (default: the paper's paths, with the "
                          "link-mass studies); agreement tables")
     validate.add_argument("scenarios", nargs="*", type=Path,
-                          help="scenario files (TOML); none: the paper's line and circle")
+                          help="scenario files (TOML; all planar or all 3-D); none: the paper's "
+                               "line and circle")
     _add_out(validate)
     validate.add_argument("--jobs", type=int, default=None,
-                          help="processes (default: one per CPU core)")
+                          help="processes (default: one per CPU core; 3-D files: 1)")
     validate.add_argument("--quiet", action="store_true", help="no progress bar")
     compare = commands.add_parser(
         "compare", help="the paper's controller against the baselines it argues against")
@@ -80,5 +81,11 @@ def build_parser() -> argparse.ArgumentParser:
     animate.add_argument("--fps", type=int, default=20, help="frames per second (default 20)")
     animate.add_argument("--speed", type=float, default=0.5,
                          help="simulated seconds per second of GIF (default 0.5)")
+    view = commands.add_parser("view", help="serve a 3-D run folder in the browser (viser: "
+                                            "pip install 'closedchain[viewer]')")
+    view.add_argument("run_dir", type=Path, help="a 3-D run folder (scenario.toml, "
+                                                 "timeseries.csv, metrics.json)")
+    view.add_argument("--port", type=int, default=8080, help="port (default 8080)")
+    view.add_argument("--host", default="127.0.0.1", help="address (default 127.0.0.1)")
     add_sweep_parser(commands)
     return parser

@@ -1,9 +1,11 @@
-"""Command line: ``closedchain reproduce | simulate | validate | compare | animate | sweep``.
+"""Command line: ``closedchain reproduce | simulate | validate | compare | animate | view |
+sweep``.
 
 Exit status: 0 success; 2 bad input (one line on stderr naming the value; no
 output written); 1 a run that started but failed (its results are written,
 with the failure in ``metrics.json``); 3 a run that completed but missed a tolerance
-(``simulate``; see :mod:`closedchain.simulation.limits`); 130 interrupted by Ctrl-C
+(``simulate``; see :mod:`closedchain.simulation.limits`; ``validate`` of 3-D files: a
+check over its bound, :mod:`.validate3d`); 130 interrupted by Ctrl-C
 (SIGINT: one line; what was finished is written, see each command). The studies
 (``reproduce``, ``validate``) exit 1 only when one of their essential runs fails; their
 other runs' failures are findings, reported as notes.
@@ -125,6 +127,11 @@ def _write_rows(path: Path, rows: list[dict]) -> None:
 
 
 def _validate(args) -> int:
+    from ..analysis.config import is_3d_document, read_toml
+    documents = [read_toml(path) for path in args.scenarios]
+    if any(map(is_3d_document, documents)):          # 3-D files: interfaces.validate3d
+        from .validate3d import validate_3d_command
+        return validate_3d_command(args, documents)
     from ..analysis.validation import available_plants, render_validation, run_validation
     from .plots import validation_figures
     check_jobs(args)
@@ -210,6 +217,19 @@ def _animate(args) -> int:
     from .animate import animate_run
     frames = animate_run(args.run_dir, args.out, fps=args.fps, speed=args.speed)
     print(f"wrote {args.out} ({frames} frames)")
+    return 0
+
+
+def _view(args) -> int:
+    """Serve a 3-D run folder with :func:`~.viewer3d.view_3d` until Ctrl-C."""
+    from ..analysis.run3d_files import load_run_3d
+    from .animate import run_status
+    from .viewer3d import view_3d
+    if not 1 <= args.port <= 65535:
+        raise ParameterError(f"--port {args.port}: expected 1 to 65535")
+    mechanism, result = load_run_3d(args.run_dir)
+    print(f"serving {args.run_dir} at http://{args.host}:{args.port} (Ctrl-C ends it)")
+    view_3d(result, mechanism, port=args.port, host=args.host, status=run_status(args.run_dir))
     return 0
 
 
@@ -303,7 +323,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``closedchain`` command; returns the exit status."""
     args = _parser().parse_args(argv)
     handler = {"reproduce": _reproduce, "simulate": _simulate, "validate": _validate,
-               "compare": _compare, "animate": _animate, "sweep": run_sweep_command}[args.command]
+               "compare": _compare, "animate": _animate, "view": _view,
+               "sweep": run_sweep_command}[args.command]
     try:
         with interrupts.sigint_guard(ignore_after=argv is None), \
                 contextlib.ExitStack() as stack:

@@ -18,16 +18,13 @@ from . import interrupts
 from .output import staged_output, write_json
 from .progress import sample_bar
 
-__all__ = ["simulate_3d_command"]
+__all__ = ["simulate_3d_command", "summary_3d", "write_run_3d"]
 
 
 def simulate_3d_command(args, document: dict) -> int:
     """Run the 3-D scenario ``document`` (read from ``args.config``); the exit status."""
-    import tomli_w
-
-    from ..analysis.config3d import parse_scenario_3d, scenario_document_3d
+    from ..analysis.config3d import parse_scenario_3d
     from ..analysis.path_checks3d import check_scenario_3d
-    from ..analysis.run3d_files import write_timeseries_3d
     from ..analysis.scenario3d import plant_class_3d, run_scenario_3d
     from .run_plots3d import run_overview_3d
     if args.link_mass is not None:
@@ -52,12 +49,7 @@ def simulate_3d_command(args, document: dict) -> int:
             print(f"error: {result.message}: nothing written", file=sys.stderr)
             return 130
     with staged_output(args.out, force=args.force) as folder:
-        write_timeseries_3d(folder / "timeseries.csv", result, scenario.mechanism,
-                            scenario.self_motion)
-        write_json(folder / "metrics.json", {**run.metrics,
-                                             "scenario": scenario_document_3d(scenario)})
-        (folder / "scenario.toml").write_text(tomli_w.dumps(scenario_document_3d(scenario)),
-                                              encoding="utf-8")
+        write_run_3d(folder, run)
         run_overview_3d(run, folder / "overview.png", args.config.name + (
             f" (--plant {plant})" if plant != "reduced" else ""))
     if result.status == "interrupted":
@@ -73,6 +65,22 @@ def simulate_3d_command(args, document: dict) -> int:
         return 3
     print(f"wrote {args.out}: {summary_3d(run.metrics)}")
     return 0
+
+
+def write_run_3d(folder, run) -> None:
+    """A 3-D run folder (an existing ``folder``): ``timeseries.csv``, ``metrics.json``
+    (with the scenario's document) and ``scenario.toml``, which
+    :func:`~closedchain.analysis.run3d_files.load_run_3d` reads back."""
+    import tomli_w
+
+    from ..analysis.config3d import scenario_document_3d
+    from ..analysis.run3d_files import write_timeseries_3d
+    scenario = run.scenario
+    document = scenario_document_3d(scenario)
+    write_timeseries_3d(folder / "timeseries.csv", run.result, scenario.mechanism,
+                        scenario.self_motion)
+    write_json(folder / "metrics.json", {**run.metrics, "scenario": document})
+    (folder / "scenario.toml").write_text(tomli_w.dumps(document), encoding="utf-8")
 
 
 def _quantity(value, scale: float, unit: str) -> str:
