@@ -70,6 +70,7 @@ nav:
       - compare: tutorials/compare.md
       - sweep: tutorials/sweep.md
       - animate: tutorials/animate.md
+      - view: tutorials/view.md
       - Bring your own mechanism: tutorials/own_mechanism.md
   - Gallery:
       - gallery/index.md

@@ -71,7 +71,7 @@ def rel(path: Path) -> str:
 
 
 def help_texts(pool) -> list:
-    commands = ["reproduce", "simulate", "validate", "compare", "sweep", "animate"]
+    commands = ["reproduce", "simulate", "validate", "compare", "sweep", "animate", "view"]
     jobs = [pool.submit(run, CLI + ["--help"], GENERATED / "cli" / "closedchain.txt")]
     return jobs + [pool.submit(run, CLI + [command, "--help"],
                                GENERATED / "cli" / f"{command}.txt") for command in commands]
@@ -113,7 +113,19 @@ def tutorial_runs(pool) -> None:
     validate = GENERATED / "validate_box_short.toml"
     validate.write_text((SCENARIOS / "dual_arm_box.toml").read_text(encoding="utf-8").replace(
         "duration = 2.5", "duration = 0.6"), encoding="utf-8")
+    shortened = []                         # the 3-D validation: 0.3 s of each 3-D file
+    for name in ("panda_box_lift_turn", "ur5_box_circle", "three_finger_ball"):
+        text = (SCENARIOS / f"{name}.toml").read_text(encoding="utf-8")
+        short, count = re.subn(r"(\[simulation\]\n(?:#.*\n)*duration = )[^\n]*", r"\g<1>0.3",
+                               text)
+        if count != 1:
+            raise SystemExit(f"docs build: no [simulation] duration in {name}.toml")
+        shortened.append(GENERATED / f"{name}_short.toml")
+        shortened[-1].write_text(short, encoding="utf-8")
     jobs = [
+        pool.submit(run, CLI + ["validate", *map(rel, shortened), "--out",
+                                rel(GENERATED / "runs" / "validate3d"), "--force", "--quiet"],
+                    out / "validate3d.txt"),
         pool.submit(run, [sys.executable, rel(TUTORIALS / "check_two_arm_bar.py")],
                     out / "own_check.txt"),
         pool.submit(run, CLI + ["simulate", rel(own), "--out", rel(GENERATED / "runs" / "own"),
@@ -162,6 +174,8 @@ def excerpts() -> None:
     shutil.copyfile(runs / "own" / "overview.png", TUTORIALS / "two_arm_bar_overview.png")
     for name in ("validate", "own_validate"):
         embed(runs / name / "validation.md", out / f"{name}.md", TUTORIALS, name)
+    embed(runs / "validate3d" / "validation3d.md", out / "validate3d.md", TUTORIALS,
+          "validate3d")
     sweep = runs / "sweep_line"
     summary = json.loads((sweep / "summary.json").read_text(encoding="utf-8"))
     (out / "sweep_summary.json").write_text(
