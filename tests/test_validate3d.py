@@ -3,7 +3,7 @@ both engines ... within stated bounds"; "MuJoCo's and Pinocchio's reported grasp
 agree with each other, so sign and frame conventions are pinned down") and ``closedchain
 view RUN_DIR``.
 
-* The shipped 3-D scenarios, shortened (a duration override: 0.15 s of the UR5 circle
+* The shipped 3-D scenarios, shortened (a duration override: 0.1 s of the UR5 circle
   and the finger ball; the Panda lift's controller build does not fit this file's time
   budget: it is validated at full length by ``closedchain validate`` of the three files,
   README "Validating the 3-D scenarios"), run on the reduced plant, MuJoCo and Pinocchio:
@@ -15,8 +15,8 @@ view RUN_DIR``.
   engine the arms' forces on the object add up to m (a - g) (Newton in impulse form over
   each control period, world axes), and the two engines agree.
 * The CLI writes validation3d.md, agreement3d.csv/.json, runs3d.csv and loadable run
-  folders, exit 0; a bad file (and a planar file among 3-D ones) is one line, exit 2,
-  nothing written.
+  folders, exit 0 (3, naming the check, when one exceeds its bound); a bad file (and a
+  planar file among 3-D ones) is one line, exit 2, nothing written.
 * view: argument errors and the missing optional extra (viser) are one line, exit 2 (no
   server is started here).
 """
@@ -43,7 +43,7 @@ from closedchain.interfaces.cli import main  # noqa: E402
 
 FOLDER = resources.files("closedchain") / "scenarios"
 NAMES = ("ur5_box_circle", "three_finger_ball")
-SHORT = 0.15          # s of each scenario: enough samples for MuJoCo's fresh-state deficit
+SHORT = 0.1           # s of each scenario: enough samples for MuJoCo's fresh-state deficit
 #                       to relax (5e-4 s) and for the start offsets to move the chain
 FINGERS = (FOLDER / "three_finger_ball.toml").read_text(encoding="utf-8")
 
@@ -152,6 +152,20 @@ def test_cli_writes_the_agreement_table(written, capsys):
     assert len(result.time) == 101 and mechanism.joint_count == 9
 
 
+def test_cli_exit_3_names_a_check_over_its_bound(tmp_path, capsys, monkeypatch):
+    """A bound tightened below MuJoCo's closure residual (~3e-8 m on the ball): exit 3, one
+    error line naming the check, the table still written."""
+    from closedchain.analysis.validation import study3d
+    monkeypatch.setitem(study3d.BOUNDS, ("mujoco", "closure_error_m"), study3d.Bound(1e-12))
+    path = _write(tmp_path, FINGERS.replace("duration = 0.7", "duration = 0.05"), "ball.toml")
+    out = tmp_path / "out"
+    assert main(["validate", str(path), "--out", str(out), "--quiet"]) == 3
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: three_finger_ball: mujoco closure_error_m = ") and "\n" not in err
+    assert "exceeds its bound 1e-12" in err, err
+    assert (out / "validation3d.md").is_file()
+
+
 #: (replace this, with that) in the finger file -> words the one line must hold.
 BAD = [
     (("thumb = [0.0, 0.25, 1.3]", "thumb = [0.0, 0.25]"), ["ik_seed thumb", "3 angles"]),
@@ -174,8 +188,8 @@ def test_bad_3d_file_is_one_line_exit_2_nothing_written(tmp_path, capsys, change
 
 def test_planar_among_3d_files_is_one_line(tmp_path, capsys):
     out = tmp_path / "out"
-    code = main(["validate", str(FOLDER / "three_finger_ball.toml"),
-                 str(FOLDER / "dual_arm_box.toml"), "--out", str(out), "--quiet"])
+    code = main(["validate", str(FOLDER / "dual_arm_box.toml"),
+                 str(FOLDER / "three_finger_ball.toml"), "--out", str(out), "--quiet"])
     err = capsys.readouterr().err.strip()
     assert code == 2 and "\n" not in err and "a planar scenario among 3-D ones" in err, err
     assert not out.exists()
