@@ -11,6 +11,8 @@ view RUN_DIR``.
   why they hold are stated in study3d.BOUNDS; MuJoCo's come from its soft equalities'
   ~1e-2 relative wrench deficit at a fresh state, README "The 3-D MuJoCo plant"), and
   the table discriminates (a 10 um offset of one engine's centre of mass exceeds it).
+* three_finger_ball.toml is the hand, turn and squeeze of tests/_fingers3d.py and
+  tests/test_fingers3d.py.
 * Sign and frame of the grasp wrenches, pinned by physics, not by agreement: on each
   engine the arms' forces on the object add up to m (a - g) (Newton in impulse form over
   each control period, world axes), and the two engines agree.
@@ -26,7 +28,9 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import math
 import sys
+import tomllib
 from importlib import resources
 
 import numpy as np
@@ -35,7 +39,10 @@ import pytest
 pytest.importorskip("mujoco")
 pytest.importorskip("pinocchio")
 
+import _fingers3d as fh  # noqa: E402
+
 from closedchain.analysis.config3d import load_scenario_3d  # noqa: E402
+from closedchain.analysis.mechanism3d_file import parse_mechanism3d  # noqa: E402
 from closedchain.analysis.run3d_files import load_run_3d  # noqa: E402
 from closedchain.analysis.validation.study3d import (MUJOCO_WRENCH, Validation3D,  # noqa: E402
                                                      run_validation_3d)
@@ -68,6 +75,21 @@ def test_every_shipped_3d_scenario_agrees_across_the_plants(validation):
         ("three_finger_ball", "wrench_moment_difference_Nm")}
     per_scenario = {name: sum(c.scenario == name for c in checks) for name in NAMES}
     assert per_scenario == {name: 1 + 2 * 6 + 2 for name in NAMES}   # 15 checks each
+
+
+def test_the_shipped_ball_is_the_tested_hand():
+    """three_finger_ball.toml: the mechanism tables of tests/_fingers3d.TOML, the turn of
+    tests/test_fingers3d.py (30 deg about the palm normal in 0.6 s, centre fixed, then 0.1 s
+    at rest), 5 N per finger (-5/sqrt(3) N on each tension), the seed, the URDF's 1 N m."""
+    scenario = load_scenario_3d(FOLDER / "three_finger_ball.toml")
+    assert scenario.mechanism == parse_mechanism3d(tomllib.loads(fh.TOML), source="fh")
+    turn = scenario.trajectory
+    assert turn.start == turn.end == tuple(fh.CENTRE) and turn.axis == (0.0, 0.0, 1.0)
+    assert turn.angle == pytest.approx(math.radians(30.0), abs=1e-15) and turn.duration == 0.6
+    assert (scenario.duration, scenario.control_period) == (0.7, 1e-3)
+    assert np.allclose(scenario.internal_setpoint, -5.0 / math.sqrt(3.0), rtol=0, atol=1e-15)
+    assert all(np.array_equal(seed, fh.SEED) for seed in scenario.seeds())
+    assert np.array_equal(scenario.torque_limits(), np.ones(9))
 
 
 def test_the_table_discriminates(validation):

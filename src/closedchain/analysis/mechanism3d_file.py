@@ -70,7 +70,7 @@ def planar_only(document: dict, source: str) -> None:
     """A one-line ConfigError for a 3-D document where only planar scenarios are read."""
     if is_3d_document(document):
         raise ConfigError(f"{source}: a 3-D scenario (an [[arm]] with robot or urdf): only "
-                          "`closedchain simulate` runs 3-D scenarios so far")
+                          "`closedchain simulate` and `validate` run 3-D scenarios so far")
 
 
 class Arm3DFile(Table):
