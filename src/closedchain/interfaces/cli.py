@@ -1,9 +1,11 @@
-"""Command line: ``closedchain reproduce | simulate | validate | compare | animate | sweep``.
+"""Command line: ``closedchain reproduce | simulate | validate | compare | animate | view |
+sweep``.
 
 Exit status: 0 success; 2 bad input (one line on stderr naming the value; no
 output written); 1 a run that started but failed (its results are written,
 with the failure in ``metrics.json``); 3 a run that completed but missed a tolerance
-(``simulate``; see :mod:`closedchain.simulation.limits`); 130 interrupted by Ctrl-C
+(``simulate``; see :mod:`closedchain.simulation.limits`; ``validate`` of 3-D files: a
+check over its bound, :mod:`.validate3d`); 130 interrupted by Ctrl-C
 (SIGINT: one line; what was finished is written, see each command). The studies
 (``reproduce``, ``validate``) exit 1 only when one of their essential runs fails; their
 other runs' failures are findings, reported as notes.
@@ -14,7 +16,6 @@ existing non-empty one is refused unless ``--force``, which replaces it whole.
 
 from __future__ import annotations
 
-import argparse
 import contextlib
 import csv
 import sys
@@ -25,80 +26,10 @@ from ..errors import ClosedChainError, ConfigError, Interrupted, ParameterError,
 from . import compare3d, interrupts
 from .output import check_jobs, check_output, output_lock, staged_output, write_json, write_run
 from .progress import run_bar as _run_bar, sample_bar as _sample_bar
-from .sweep_cli import add_sweep_parser, run_sweep_command
-
-#: The plants a run can use (closedchain.simulation.plants.PLANTS; written here so that
-#: ``--help`` needs no numerical import). ENGINE_LINK_MASS: analysis.validation's default.
-PLANTS = ("reduced", "mujoco", "pinocchio")
-ENGINE_LINK_MASS = 1e-3
+from ._parser import ENGINE_LINK_MASS, PLANTS, build_parser as _parser
+from .sweep_cli import run_sweep_command
 
 __all__ = ["main"]
-
-
-def _add_out(parser: argparse.ArgumentParser, what: str = "output folder") -> None:
-    """--out (a str: an empty one is refused, not read as the current folder) and --force."""
-    parser.add_argument("--out", required=True, help=what)
-    parser.add_argument("--force", action="store_true",
-                        help="replace an existing --out whole (default: refuse it unless empty)")
-
-
-class _Version(argparse.Action):
-    """``--version``: the installed distribution's version, read only when asked for
-    (importlib.metadata is a tenth of a second of ``--help``)."""
-
-    def __init__(self, option_strings, dest, **kwargs):
-        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
-
-    def __call__(self, parser, namespace, values, option_string=None):
-        from importlib import metadata
-        parser.exit(message=f"closedchain {metadata.version('closedchain')}\n")
-
-
-def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
-        prog="closedchain",
-        description="Trajectory and interaction-force control of closed kinematic chains "
-                    "(Yun & Kumar 1991).")
-    parser.add_argument("--version", action=_Version, help="show the version and exit")
-    commands = parser.add_subparsers(dest="command", required=True)
-    reproduce = commands.add_parser("reproduce", help="run the paper's Section IV and write a report")
-    _add_out(reproduce)
-    reproduce.add_argument("--quiet", action="store_true", help="no progress bar")
-    reproduce.add_argument("--jobs", type=int, default=None,
-                           help="processes (default: one per CPU core)")
-    simulate = commands.add_parser("simulate", help="run a scenario file (TOML)")
-    simulate.add_argument("config", type=Path, help="scenario file (TOML)")
-    _add_out(simulate)
-    simulate.add_argument("--plant", choices=PLANTS, default="reduced",
-                          help="the plant: the reduced model (default) or a physics engine")
-    simulate.add_argument("--link-mass", type=float, default=None,
-                          help=f"mass of each link on the engines (mujoco, pinocchio), kg "
-                               f"(default {ENGINE_LINK_MASS:g})")
-    simulate.add_argument("--quiet", action="store_true", help="no progress bar")
-    validate = commands.add_parser(
-        "validate", help="scenarios on every plant (default: the paper's paths, with the "
-                         "link-mass studies); agreement tables")
-    validate.add_argument("scenarios", nargs="*", type=Path,
-                          help="scenario files (TOML); none: the paper's line and circle")
-    _add_out(validate)
-    validate.add_argument("--jobs", type=int, default=None,
-                          help="processes (default: one per CPU core)")
-    validate.add_argument("--quiet", action="store_true", help="no progress bar")
-    compare = commands.add_parser("compare", help="the paper's controller against the baselines")
-    compare.add_argument("config", nargs="?", type=Path, help="a 3-D scenario file (default: planar)")
-    _add_out(compare)
-    compare.add_argument("--quick", action="store_true",
-                         help="a smaller grid (masses 1, 20 kg; periods 1, 5, 20 ms; delays 0, 2 ms)")
-    compare.add_argument("--jobs", type=int, default=None, help="processes (default: one per CPU core)")
-    compare.add_argument("--quiet", action="store_true", help="no progress bar")
-    animate = commands.add_parser("animate", help="a GIF of a run folder")
-    animate.add_argument("run_dir", type=Path, help="folder with timeseries.csv (and metrics.json)")
-    _add_out(animate, "output file, .gif")
-    animate.add_argument("--fps", type=int, default=20, help="frames per second (default 20)")
-    animate.add_argument("--speed", type=float, default=0.5,
-                         help="simulated seconds per second of GIF (default 0.5)")
-    add_sweep_parser(commands)
-    return parser
 
 
 def _versions() -> dict[str, str]:
@@ -196,6 +127,11 @@ def _write_rows(path: Path, rows: list[dict]) -> None:
 
 
 def _validate(args) -> int:
+    from ..analysis.config import is_3d_document, read_toml
+    documents = [read_toml(path) for path in args.scenarios]
+    if any(map(is_3d_document, documents)):          # 3-D files: interfaces.validate3d
+        from .validate3d import validate_3d_command
+        return validate_3d_command(args, documents)
     from ..analysis.validation import available_plants, render_validation, run_validation
     from .plots import validation_figures
     check_jobs(args)
@@ -282,6 +218,19 @@ def _animate(args) -> int:
     from .animate import animate_run
     frames = animate_run(args.run_dir, args.out, fps=args.fps, speed=args.speed)
     print(f"wrote {args.out} ({frames} frames)")
+    return 0
+
+
+def _view(args) -> int:
+    """Serve a 3-D run folder with :func:`~.viewer3d.view_3d` until Ctrl-C."""
+    from ..analysis.run3d_files import load_run_3d
+    from .animate import run_status
+    from .viewer3d import view_3d
+    if not 1 <= args.port <= 65535:
+        raise ParameterError(f"--port {args.port}: expected 1 to 65535")
+    mechanism, result = load_run_3d(args.run_dir)
+    print(f"serving {args.run_dir} at http://{args.host}:{args.port} (Ctrl-C ends it)")
+    view_3d(result, mechanism, port=args.port, host=args.host, status=run_status(args.run_dir))
     return 0
 
 
@@ -375,7 +324,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``closedchain`` command; returns the exit status."""
     args = _parser().parse_args(argv)
     handler = {"reproduce": _reproduce, "simulate": _simulate, "validate": _validate,
-               "compare": _compare, "animate": _animate, "sweep": run_sweep_command}[args.command]
+               "compare": _compare, "animate": _animate, "view": _view,
+               "sweep": run_sweep_command}[args.command]
     try:
         with interrupts.sigint_guard(ignore_after=argv is None), \
                 contextlib.ExitStack() as stack:
