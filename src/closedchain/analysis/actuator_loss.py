@@ -16,11 +16,16 @@ import functools
 import numpy as np
 
 from ..control.actuator_loss import FailoverController, InternalSelection, select_internal
+from ..control.failure_detection import DetectingFailoverController, ResidualDetection
+from ..errors import ParameterError
 from ..simulation.failing_plant import FailingPlant
 from ..simulation.result import RunStatus, SimulationResult
 from ..simulation.simulate import judge
 
-__all__ = ["SETTLE_S", "failing_build", "failure_metrics", "failure_selection", "judge_failure"]
+__all__ = ["SETTLE_S", "detection_from_table", "detection_metrics", "failing_build",
+           "failure_document", "failure_metrics", "failure_selection", "judge_failure"]
+
+_DETECTION_KEYS = ("threshold", "consecutive", "window", "armed_after")
 
 #: s after the failure before the "after" statistics start: the designed motion error
 #: dynamics (slowest pole -10 1/s in the paper's design) shrink a transient started at the
@@ -54,13 +59,74 @@ def failure_selection(scenario) -> InternalSelection | None:
     return select_internal(controller, failure, phi)
 
 
+def detection_from_table(table, failure) -> ResidualDetection | None:
+    """The ``[actuator_failure]`` table's residual detector (None for ``detect =
+    "declared"``); a detector's key without ``detect = "residual"``, a detector that does
+    not switch, or one armed after the failure raise ParameterError with one line."""
+    given = {key: getattr(table, key) for key in _DETECTION_KEYS if getattr(table, key) is not None}
+    if table.detect == "declared":
+        if given:
+            raise ParameterError(f"actuator_failure {next(iter(given))} = "
+                                 f"{next(iter(given.values()))!r}: a detector's key; expected "
+                                 'detect = "residual" with it')
+        return None
+    if not failure.switch:
+        raise ParameterError('actuator_failure detect = "residual": expected switch = true (the '
+                             "detector's alarm switches the law)")
+    detection = ResidualDetection(**given)
+    if detection.armed_after > failure.time:
+        raise ParameterError(f"actuator_failure armed_after = {detection.armed_after:g} s: "
+                             f"expected at most the failure time {failure.time:g} s")
+    return detection
+
+
+def failure_document(failure, detection) -> dict:
+    """The ``[actuator_failure]`` table of a failure and its detector (None: declared)."""
+    return {"time": failure.time, "joint": failure.joint, "mode": failure.mode.value,
+            "switch": failure.switch, **({} if failure.keep is None else {
+                "keep": list(failure.keep)}),
+            **({} if detection is None else {"detect": "residual", **dataclasses.asdict(
+                detection)})}
+
+
 def failing_build(scenario, plant, controller):
     """(plant, controller) of a scenario with an actuator failure: the plant wrapped in a
     :class:`~closedchain.simulation.failing_plant.FailingPlant`, the controller in a
-    :class:`~closedchain.control.actuator_loss.FailoverController`."""
-    failure = scenario.actuator_failure
+    :class:`~closedchain.control.actuator_loss.FailoverController` (told the time) or,
+    with ``failure_detection``, a
+    :class:`~closedchain.control.failure_detection.DetectingFailoverController` (not told:
+    its alarm's failure gets the reduced set over the rest of the path, as a declared one)."""
+    failure, detection = scenario.actuator_failure, scenario.failure_detection
+    if detection is None:
+        return (FailingPlant(plant, failure),
+                FailoverController(controller, failure, failure_selection(scenario)))
+
+    def selector(found):
+        return failure_selection(dataclasses.replace(scenario, actuator_failure=found))
     return (FailingPlant(plant, failure),
-            FailoverController(controller, failure, failure_selection(scenario)))
+            DetectingFailoverController(controller, detection, selector, keep=failure.keep))
+
+
+def detection_metrics(result: SimulationResult, scenario) -> dict | None:
+    """The detector's alarm (JSON-ready; s, N m): whether it fired, its time, the delay
+    after the declared failure (s and control samples), the joint and mode identified and
+    whether they are the plant's, the dead joint's torque it assumes, the threshold; None
+    without a detector."""
+    detection = scenario.failure_detection
+    if detection is None:
+        return None
+    memory = result.controller_memory[-1] if result.controller_memory else None
+    found = getattr(memory, "detected", None)
+    failure = scenario.actuator_failure
+    out = {**dataclasses.asdict(detection), "detected": found is not None}
+    if found is not None:
+        delay = found.time - failure.time
+        out.update(time_s=found.time, first_over_s=found.first, delay_s=delay,
+                   delay_samples=int(round(delay / scenario.control_period)),
+                   joint=found.joint, mode=found.mode, joint_correct=found.joint == failure.joint,
+                   mode_correct=found.mode == failure.mode.value, torque_Nm=found.torque,
+                   statistic_Nm=found.statistic, misfit=list(found.misfit))
+    return out
 
 
 def judge_failure(result: SimulationResult, scenario, *,
@@ -100,6 +166,10 @@ def failure_metrics(result: SimulationResult, scenario, *, settle_s: float = SET
     set-point; the peak torque per joint after the failure."""
     failure = scenario.actuator_failure
     selection = failure_selection(scenario)
+    if scenario.failure_detection is not None:      # the alarm's own set, as the run used it
+        memory = result.controller_memory[-1] if result.controller_memory else None
+        failover = getattr(memory, "failover", None)
+        selection = failover.selection if failover is not None else None
     time = result.time
     at = np.array([failure.active(t) for t in time], dtype=bool)
     later = at & (time >= failure.time + settle_s - 1e-12)
@@ -135,4 +205,5 @@ def failure_metrics(result: SimulationResult, scenario, *, settle_s: float = SET
     metrics["peak_torque_after_Nm"] = ([float(v) for v in np.max(np.abs(result.torque[at]),
                                                                   axis=0)]
                                        if at.any() else None)
+    metrics["detection"] = detection_metrics(result, scenario)
     return metrics

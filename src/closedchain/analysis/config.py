@@ -41,7 +41,8 @@ Tables and keys (SI units: m, kg, s, rad, N, N m; every key optional unless mark
                  switch = true | false (the controller switches to the reduced outputs at
                  the failure, or keeps commanding the dead joint), keep = [names] (the
                  internal coordinates kept; default the best-conditioned; closedchain.
-                 control.actuator_loss)
+                 control.actuator_loss), detect = "declared" | "residual" (threshold N m,
+                 consecutive, window, armed_after s: control.failure_detection)
 
 Defaults are the paper's (Section IV): the five-bar, its poles, k_F = 300 1/s and F_I,d =
 (1.0, 1.5) N; a missing initial_position starts on the path, a missing duration is the
@@ -69,6 +70,7 @@ from ..model.mechanism import (Arm, Grasp, GraspKind, Link, Mechanism, PointObje
                                RigidObject)
 from ..simulation import RunLimits, SensorNoise
 from ..trajectories import Circle, FigureEight, Hold, Line, Turning
+from .actuator_loss import detection_from_table, failure_document
 from .friction import friction_document, friction_spec
 from .mechanism3d_file import is_3d_document, planar_only
 from . import remedy_options as remedies
@@ -245,10 +247,11 @@ def _with_failure(spec, scenario: Scenario, controller) -> Scenario:
         failure = ActuatorFailure(table.time, table.joint, table.mode, table.switch,
                                   None if table.keep is None else tuple(table.keep))
         failure.check(controller.system, scenario.duration)
+        detection = detection_from_table(table, failure)
     except ClosedChainError as error:
         raise ConfigError(str(error).replace("actuator_failure ", "[actuator_failure] ", 1)
                           ) from None
-    return dataclasses.replace(scenario, actuator_failure=failure)
+    return dataclasses.replace(scenario, actuator_failure=failure, failure_detection=detection)
 
 
 # ----------------------------------------------------------------------- writing
@@ -338,10 +341,8 @@ def scenario_document(scenario: Scenario) -> dict:
             "controller": controller, "trajectory": _trajectory_document(scenario.trajectory),
             "simulation": simulation, "limits": dataclasses.asdict(scenario.limits),
             **({"friction": friction_document(scenario.friction)} if scenario.friction else {}),
-            **({} if failure is None else {"actuator_failure": {
-                "time": failure.time, "joint": failure.joint, "mode": failure.mode.value,
-                "switch": failure.switch, **({} if failure.keep is None else {
-                    "keep": list(failure.keep)})}}),
+            **({} if failure is None else {"actuator_failure": failure_document(
+                failure, scenario.failure_detection)}),
             **remedies.adaptation_document(scenario.adaptation)}
 
 

@@ -22,6 +22,7 @@ from ..control.adaptive import MassAdaptation
 from ..control.augmented import AugmentedController
 from ..control.integral import IntegralAction
 from ..control.actuator_loss import ActuatorFailure
+from ..control.failure_detection import ResidualDetection
 from ..control.sampled import sampled_outer_loop
 from ..errors import ParameterError
 from ..model import FiveBar, Mechanism
@@ -84,7 +85,9 @@ class Scenario:
     joint's torque lost at a time; None: none), applied by the plant and known to the
     controller (:mod:`.actuator_loss`). sensor_noise: a
     :class:`~closedchain.simulation.SensorNoise` on the measured joint angles and rates
-    (None: exact measurements).
+    (None: exact measurements). failure_detection: a
+    :class:`~closedchain.control.failure_detection.ResidualDetection`: the controller is not
+    told the failure's time and finds it from a residual (None: it is told).
     """
 
     name: str
@@ -114,6 +117,7 @@ class Scenario:
     friction: FrictionSpec | None = None
     actuator_failure: ActuatorFailure | None = None
     sensor_noise: SensorNoise | None = None
+    failure_detection: ResidualDetection | None = None
 
     def __post_init__(self):
         if self.controller_links not in CONTROLLER_LINKS:
@@ -132,6 +136,8 @@ class Scenario:
             instance_of(self.actuator_failure, ActuatorFailure, "actuator_failure")
         if self.sensor_noise is not None:
             instance_of(self.sensor_noise, SensorNoise, "sensor_noise")
+        if self.failure_detection is not None:
+            instance_of(self.failure_detection, ResidualDetection, "failure_detection")
 
     def designed_outer_loop(self) -> OuterLoop:
         """The outer loop the controller runs: ``outer_loop``, or with ``gain_design =

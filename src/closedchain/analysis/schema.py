@@ -216,6 +216,11 @@ class ActuatorFailureFile(Table):
     mode: Literal["zero", "stuck"] = "zero"
     switch: bool = True
     keep: list[str] | None = None
+    detect: Literal["declared", "residual"] = "declared"
+    threshold: Positive | None = None
+    consecutive: Annotated[StrictInt, Field(ge=1)] | None = None
+    window: Annotated[StrictInt, Field(ge=1)] | None = None
+    armed_after: NonNegative | None = None
 
 
 #: ``[limits]``: the fields and defaults of closedchain.simulation.limits.RunLimits, each

@@ -1,0 +1,275 @@
+"""Detecting the lost actuator from a motion residual, instead of being told its time.
+
+:class:`~.actuator_loss.FailoverController` switches at the *declared* failure time.
+:class:`DetectingFailoverController` is not told: it finds the failure from what it
+commanded against what it measures, identifies the joint and the mode, and only then
+switches to the same reduced output set (:func:`~.actuator_loss.select_internal`).
+
+The residual. The torque state is the dynamic extension's integrator of u, so the
+controller knows the torque it *commanded*: ``tau_c[k+1] = clip(tau_c[k] + h u[k])`` (its
+own integrator, saturated at the plant's torque limit as the plant's is). It does not read
+the torque state of x (a measured torque would show the failure at once; a lost motor is
+not seen in the command). With the measured q, q_dot and tau_c, the controller's own
+normal coordinates z = T(x) (eq. (17)) give each third-order output's y' (a function of
+q, q_dot) and the y'' the model predicts for the commanded torque; the measured y'' is the
+difference of y' over the period. The residual
+
+    r[k] = (y'[k] - y'[k-1]) / h - (y''_model[k] + y''_model[k-1]) / 2      (n_third,)
+
+is zero for the exact model up to the trapezoid's O(h^2) (y'' is nearly linear in t over a
+period: tau ramps at the held u). A torque error d = tau_actual - tau_c enters it as
+``r = A d`` with A = Phi's third-order rows (Phi = d(y''')/du = d(y'')/d(tau): the same
+matrix the law inverts, nothing derived again).
+
+Why a per-joint torque residual isolates the joint, and why it needs the single-fault
+hypothesis. The chain has more actuators (n_q) than motion outputs: A is n_third x n_q
+and its null space is the internal squeeze, which moves nothing. The motion alone cannot
+tell every torque error apart; it can tell *one* joint's error apart, because the columns
+A_j are pairwise independent (each joint pushes the outputs in its own direction). Under
+"joint j alone failed", d_j = A_j . r / |A_j|^2 (N m) and the misfit |r - A_j d_j|; the
+identified joint is the one whose column fits (the failed joint's misfit is 0.1 % on the
+paper's circle, the others' 23-52 %).
+
+Robust to the model's own mass error. A nominal-versus-plant mass error gives a residual
+too, of the size of the failure's (32 N m at +/-50 % on the paper's circle, the lost
+joint's torque 45 N m). But it varies slowly (it is the gravity and inertia of a wrong
+mass along the path), the failure is a jump: the detector uses the residual's change over
+``window`` samples, ``r[k] - r[k - window]``, which removes the slowly varying part. Its
+size in torque is the smallest torque error that explains it (least squares, N m). An
+alarm is ``consecutive`` samples over ``threshold``, from ``armed_after`` s (the start's
+transient is itself a fast change of a mass error's residual).
+
+Mode: after the alarm the failed joint's torque is ``tau_c[j] + d_j``: "zero" when that is
+within the threshold of zero, else "stuck" at that value (the value the law then uses for
+the dead joint's torque state; its commanded rate is zero from then on).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .._checks import as_vector, instance_of, non_negative, positive, positive_integer
+from ..errors import ParameterError
+from .actuator_loss import ActuatorFailure, FailoverController, InternalSelection, select_internal
+from .controller import ControlOutput, TrajectoryForceController
+
+__all__ = ["DetectedFailure", "DetectingFailoverController", "DetectionMemory",
+           "ResidualDetection", "motion_residual"]
+
+
+@dataclass(frozen=True)
+class ResidualDetection:
+    """How the residual detector decides (frozen). threshold: N m, on the least-squares
+    torque error explaining the residual's change (default 8: 3.3 times the largest seen
+    on the paper's circle at +/-50 % object mass error, 2.4 N m from 0.3 s). consecutive:
+    samples over it before the alarm. window: samples between the residual and the one
+    it is compared with (50: 50 ms at 1 kHz, short against the path's 2 s period, longer
+    than a stuck joint's detection delay). armed_after: s from the start before an alarm
+    can fire (the start's transient)."""
+
+    threshold: float = 8.0
+    consecutive: int = 3
+    window: int = 50
+    armed_after: float = 0.3
+
+    def __post_init__(self):
+        object.__setattr__(self, "threshold", positive(self.threshold,
+                                                       "actuator_failure threshold", "N m"))
+        for name in ("consecutive", "window"):
+            object.__setattr__(self, name, positive_integer(getattr(self, name),
+                                                            f"actuator_failure {name}"))
+        object.__setattr__(self, "armed_after", non_negative(
+            self.armed_after, "actuator_failure armed_after", "s"))
+
+
+@dataclass(frozen=True)
+class DetectedFailure:
+    """What the detector found: the alarm's ``time`` (s, the sample the law switched at),
+    ``first`` (s, the first of the consecutive samples over the threshold), the ``joint``
+    (``arm.k``), ``mode`` ("zero" or "stuck"), ``torque`` (N m, the dead joint's torque from
+    then on), ``statistic`` (N m, at the alarm) and ``misfit`` (per joint, relative: the
+    single-joint fit of the residual; the identified joint's is the smallest)."""
+
+    time: float
+    first: float
+    joint: str
+    mode: str
+    torque: float
+    statistic: float
+    misfit: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class DetectionMemory:
+    """The detector's state from sample to sample: ``tau`` (n_q,) N m the commanded torque
+    state; ``rate`` and ``accel`` (n_third,) the last sample's y' and model y''; ``history``
+    (m, n_third) the last window + 1 residuals; ``count`` samples in a row over the
+    threshold; ``statistic`` N m this sample's (nan before it is armed); ``detected`` and
+    ``failover`` after the alarm; ``limit`` (n_q,) N m, ``period`` s."""
+
+    tau: np.ndarray
+    limit: np.ndarray
+    period: float
+    rate: np.ndarray | None = None
+    accel: np.ndarray | None = None
+    history: np.ndarray | None = None
+    count: int = 0
+    first: float = float("nan")
+    statistic: float = float("nan")
+    detected: DetectedFailure | None = None
+    failover: FailoverController | None = field(default=None, repr=False, compare=False)
+
+
+def motion_residual(rate, accel, previous_rate, previous_accel, period: float) -> np.ndarray:
+    """The residual of one period (see the module docstring): the measured y'' (the
+    difference of y' over ``period`` s) minus the trapezoid of the model's y'' at its two
+    ends. rate, previous_rate: y' (n_third,) rad/s or m/s; accel, previous_accel: y''
+    (n_third,) rad/s^2 or m/s^2. Returns (n_third,) in the outputs' units per s^2."""
+    return (np.asarray(rate) - previous_rate) / period - 0.5 * (np.asarray(accel) + previous_accel)
+
+
+def single_joint_fit(matrix: np.ndarray, residual: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(d, misfit) per joint: d_j (n_q,) N m = A_j . r / |A_j|^2, the torque error of joint j
+    alone that best explains ``residual`` r (n_third,) through ``matrix`` A (n_third, n_q),
+    and misfit_j (n_q,) = |r - A_j d_j| / |r| (1 for a column of zeros)."""
+    norms = np.einsum("ij,ij->j", matrix, matrix)
+    safe = np.where(norms > 0, norms, 1.0)
+    d = np.where(norms > 0, residual @ matrix / safe, 0.0)
+    size = max(float(np.linalg.norm(residual)), 1e-300)
+    misfit = np.linalg.norm(residual[:, None] - matrix * d[None, :], axis=0) / size
+    return d, misfit
+
+
+@dataclass(frozen=True)
+class DetectingFailoverController:
+    """The paper's law until the detector's alarm, the reduced law of the identified
+    failure after it (see the module docstring). controller: the
+    :class:`TrajectoryForceController`. detection: :class:`ResidualDetection`. selector:
+    ``selector(failure) -> InternalSelection`` for the identified failure (time: the alarm;
+    the analysis layer chooses over the rest of the desired path); None: over the state at
+    the alarm alone. keep: internal coordinates to keep (names), passed to the identified
+    failure. A controller with memory (``initial_memory``, ``evaluate(t, x, memory)``):
+    x (3 n_q,) = [q, q_dot, tau] of which it reads q and q_dot; u (n_q,) N m/s."""
+
+    controller: TrajectoryForceController
+    detection: ResidualDetection = field(default_factory=ResidualDetection)
+    selector: Callable[[ActuatorFailure], InternalSelection] | None = field(
+        default=None, compare=False)
+    keep: tuple[str, ...] | None = None
+
+    def __post_init__(self):
+        instance_of(self.controller, TrajectoryForceController, "controller")
+        instance_of(self.detection, ResidualDetection, "detection")
+        if self.selector is not None and not callable(self.selector):
+            raise ParameterError(f"selector = {self.selector!r}: expected a callable "
+                                 "selector(failure) -> InternalSelection")
+
+    @property
+    def force_setpoint(self):
+        return self.controller.force_setpoint
+
+    @property
+    def internal_forces(self):
+        return self.controller.internal_forces
+
+    @property
+    def system(self):
+        return self.controller.system
+
+    @property
+    def linearization(self):
+        return self.controller.linearization
+
+    @property
+    def state_size(self) -> int:
+        return self.controller.state_size
+
+    def initial_memory(self, x=None, *, torque_limit=np.inf,
+                       control_period: float = 1e-3) -> DetectionMemory:
+        """The start: the commanded torque state is x's (the start torques the simulator
+        chose); torque_limit N m (one or one per joint); control_period s."""
+        n = self.system.layout.joints
+        tau = (np.zeros(n) if x is None else
+               as_vector(x, self.state_size, "x")[self.system.layout.tau].copy())
+        limit = np.broadcast_to(np.asarray(torque_limit, dtype=float), (n,)).copy()
+        return DetectionMemory(tau, limit, positive(control_period, "control_period", "s"))
+
+    def _identify(self, t: float, memory: DetectionMemory, matrix, change, x):
+        """The alarm: the joint whose column fits the residual's change, its mode and
+        torque, and the reduced law (selector) for it."""
+        d, misfit = single_joint_fit(matrix, change)
+        dead = int(np.argmin(misfit))
+        torque = float(memory.tau[dead] + d[dead])
+        zero = abs(torque) < self.detection.threshold
+        name = self.system.mechanism.joint_names[dead]
+        failure = ActuatorFailure(t, name, "zero" if zero else "stuck", keep=self.keep)
+        if self.selector is not None:
+            selection = self.selector(failure)
+        else:
+            selection = select_internal(self.controller, failure, self.linearization.Phi(x))
+        found = DetectedFailure(t, memory.first, name, failure.mode.value, 0.0 if zero else torque,
+                                memory.statistic, tuple(float(m) for m in misfit))
+        return found, FailoverController(self.controller, failure, selection)
+
+    def _detect(self, t: float, x: np.ndarray, memory: DetectionMemory) -> DetectionMemory:
+        """One sample of the detector on x = [q, q_dot, tau_c]."""
+        system, layout, rule = self.system, self.linearization.layout, self.detection
+        phi, _, z = self.linearization.evaluate(x)
+        rate, accel = z[layout.third[:, 1]], z[layout.third[:, 2]]
+        history = memory.history
+        if memory.rate is not None:
+            residual = motion_residual(rate, accel, memory.rate, memory.accel, memory.period)
+            history = (residual[None] if history is None else
+                       np.vstack([history, residual])[-(rule.window + 1):])
+        changes = {"rate": rate, "accel": accel, "history": history}
+        armed = t >= rule.armed_after * (1 - 1e-12) and history is not None and \
+            len(history) > rule.window
+        if not armed:
+            return dataclasses.replace(memory, **changes)
+        matrix = phi[system.third_order]
+        change = history[-1] - history[0]
+        statistic = float(np.linalg.norm(np.linalg.lstsq(matrix, change, rcond=None)[0]))
+        count = memory.count + 1 if statistic > rule.threshold else 0
+        first = t if count == 1 else memory.first
+        memory = dataclasses.replace(memory, **changes, count=count, first=first,
+                                     statistic=statistic)
+        if count >= rule.consecutive:
+            found, failover = self._identify(t, memory, matrix, change, x)
+            memory = dataclasses.replace(memory, detected=found, failover=failover)
+        return memory
+
+    def evaluate(self, t: float, x, memory: DetectionMemory | None = None) -> ControlOutput:
+        """Output at time t (s), measured x (3 n_q,) and ``memory`` (default: the start's);
+        the output's ``memory`` is the next sample's. Raises SingularConfigurationError as
+        the laws do."""
+        x = as_vector(x, self.state_size, "x")
+        if memory is None:
+            memory = self.initial_memory(x)
+        elif not isinstance(memory, DetectionMemory):
+            raise ParameterError(f"memory = a {type(memory).__name__}: expected a "
+                                 "DetectionMemory")
+        layout = self.system.layout
+        tau = memory.tau.copy()
+        if memory.detected is not None:
+            tau[memory.failover.failure.joint_index(self.system.mechanism)] = \
+                memory.detected.torque
+        own = np.concatenate([x[layout.q], x[layout.q_dot], tau])
+        if memory.detected is None:
+            memory = self._detect(t, own, memory)
+        if memory.detected is None:
+            output = self.controller.evaluate(t, own)
+        else:
+            dead = memory.failover.failure.joint_index(self.system.mechanism)
+            tau[dead] = memory.detected.torque
+            own[layout.tau] = tau
+            output = memory.failover.evaluate(t, own)
+        following = np.clip(tau + output.u * memory.period, -memory.limit, memory.limit)
+        return dataclasses.replace(output, memory=dataclasses.replace(memory, tau=following))
+
+    def __call__(self, t: float, x, memory: DetectionMemory | None = None) -> np.ndarray:
+        """Torque rates u (n_q,) N m/s."""
+        return self.evaluate(t, x, memory).u
