@@ -16,7 +16,7 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "src" / "closedchain"
 #: Layer rank of each part of the package; a module may import ranks <= its own.
-RANKS = {"errors": -1, "_checks": -1, "_casadi_setup": -1, "model": 0, "trajectories": 0,
+RANKS = {"errors": -1, "_checks": -1, "_casadi_setup": -1, "_types": -1, "model": 0, "trajectories": 0,
          "trajectories3d": 0, "control": 1,
          "simulation": 2, "analysis": 3, "interfaces": 4, "__init__": 5, "__main__": 5}
 #: Modules only the interfaces may import (plotting, argv, progress output).

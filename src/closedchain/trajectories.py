@@ -338,7 +338,7 @@ class Turning:
         "minimum_jerk" (the default) or "constant" (:func:`profile_value`).
     """
 
-    path: object
+    path: Trajectory
     start_angle: float = 0.0
     end_angle: float = 0.0
     duration: float = 1.0
@@ -392,8 +392,8 @@ class CallableTrajectory:
                 f"trajectory function at t = {t:g} s returned {type(values).__name__}; "
                 "expected a tuple (position, velocity, acceleration, jerk)")
         names = ("position", "velocity", "acceleration", "jerk")
-        return TrajectorySample(*(as_vector(v, 2, f"trajectory {n} at t = {t:g} s")
-                                  for v, n in zip(values, names)))
+        p, v, a, j = (as_vector(v, 2, f"trajectory {n} at t = {t:g} s") for v, n in zip(values, names))
+        return TrajectorySample(p, v, a, j)
 
     def distance_to_path(self, point, duration: float) -> float:
         return _polyline_distance(np.asarray(point, float),

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import NoReturn
+
 import numpy as np
 
 from .._checks import as_vector, non_negative, positive
@@ -9,7 +11,7 @@ from ..errors import ParameterError
 from ._ops import is_symbolic
 
 
-def _bad(name, value, expected):
+def _bad(name, value, expected) -> NoReturn:
     raise ParameterError(f"{name} = {value!r}: expected {expected}")
 
 
@@ -79,7 +81,8 @@ def _check_coordinates(mechanism) -> None:
 
 
 def _pair(value, name: str) -> tuple[float, float]:
-    return tuple(float(v) for v in as_vector(value, 2, name))
+    x, y = (float(v) for v in as_vector(value, 2, name))
+    return x, y
 
 
 def _angle(value, name: str) -> float:

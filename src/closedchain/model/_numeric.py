@@ -31,8 +31,8 @@ class FastFunction:
         if not dense:
             symbols = [ca.MX.sym(function.name_in(i), function.sparsity_in(i))
                        for i in range(function.n_in())]
-            outputs = function(*symbols)
-            outputs = outputs if isinstance(outputs, (list, tuple)) else [outputs]
+            result = function(*symbols)
+            outputs = result if isinstance(result, (list, tuple)) else [result]
             function = ca.Function(f"{function.name()}_dense", symbols,
                                    [ca.densify(o) for o in outputs])
         self._inputs = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
@@ -40,9 +40,10 @@ class FastFunction:
         self._shapes = [function.size_out(i) for i in range(function.n_out())]
         self._buffer, self._trigger = function.buffer()
         for i, array in enumerate(self._inputs):
-            self._buffer.set_arg(i, memoryview(array))
+            # the stub wants a size (the binding takes the view's) and numpy's Buffer (3.12+)
+            self._buffer.set_arg(i, memoryview(array))  # type: ignore[call-arg, arg-type]
         for i, array in enumerate(self._outputs):
-            self._buffer.set_res(i, memoryview(array))
+            self._buffer.set_res(i, memoryview(array))  # type: ignore[call-arg, arg-type]
 
     def __reduce__(self):
         return (FastFunction, (self.function,))
@@ -51,7 +52,7 @@ class FastFunction:
         for target, value in zip(self._inputs, args):
             target[:] = np.ravel(np.asarray(value, dtype=float), order="F")
         self._trigger()
-        results = []
+        results: list[float | np.ndarray] = []
         for (rows, cols), array in zip(self._shapes, self._outputs):
             if rows * cols == 1:
                 results.append(float(array[0]))

@@ -106,7 +106,7 @@ class _Joint:
     rotation: np.ndarray
     translation: np.ndarray
     axis: np.ndarray
-    limits: tuple[float, float, float, float]
+    limits: tuple[float, ...]                       # lower, upper, velocity, effort
 
 
 def _floats(element, attribute: str, count: int, default: str, where: str) -> np.ndarray:
@@ -199,7 +199,8 @@ def _path(joints, base_link: str, tip_link: str, links, path: Path) -> list[_Joi
             raise UrdfError(f"{path.name}: link {link!r}: not in the file (links: "
                             f"{', '.join(sorted(links))})")
     by_child = {joint.child: joint for joint in joints}
-    chain, link = [], tip_link
+    chain: list[_Joint] = []
+    link = tip_link
     while link != base_link:
         if link not in by_child:
             raise UrdfError(f"{path.name}: tip_link {tip_link!r}: expected a descendant of "

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._types import Vector
 from .._checks import as_vector, positive
 from ..errors import ParameterError, SingularConfigurationError, UnreachableError
 from ._ops import is_symbolic, ops_for
@@ -80,7 +81,7 @@ class TwoLinkArm:
         l1, l2 = self.links
         return abs(l1 - l2), l1 + l2
 
-    def check_reachable(self, point, *, what: str = "point") -> np.ndarray:
+    def check_reachable(self, point: Vector, *, what: str = "point") -> np.ndarray:
         """Check that a point is strictly inside the reachable annulus.
 
         Parameters
@@ -113,7 +114,7 @@ class TwoLinkArm:
         return p
 
     # ------------------------------------------------------------- kinematics
-    def _link_vectors(self, q):
+    def _link_vectors(self, q: Vector):
         ops = ops_for(q)
         l1, l2 = self.links
         q12 = q[0] + q[1]
@@ -121,7 +122,7 @@ class TwoLinkArm:
         a2 = ops.vector([l2 * ops.cos(q12), l2 * ops.sin(q12)])
         return ops, a1, a2
 
-    def forward_kinematics(self, q):
+    def forward_kinematics(self, q: Vector):
         """Tip position ``p = base + a1 + a2``.
 
         Parameters
@@ -138,7 +139,7 @@ class TwoLinkArm:
         ops, a1, a2 = self._link_vectors(q)
         return ops.vector([self.base[0] + a1[0] + a2[0], self.base[1] + a1[1] + a2[1]])
 
-    def joint_positions(self, q) -> np.ndarray:
+    def joint_positions(self, q: Vector) -> np.ndarray:
         """Base, elbow and tip positions (for drawing).
 
         Parameters
@@ -156,7 +157,7 @@ class TwoLinkArm:
         base = np.asarray(self.base)
         return np.array([base, base + a1, base + a1 + a2])
 
-    def jacobian(self, q):
+    def jacobian(self, q: Vector):
         """Jacobian Gamma: tip velocity = Gamma @ q_dot (paper Section II).
 
         Parameters
@@ -176,7 +177,7 @@ class TwoLinkArm:
              [a1[0] + a2[0], a2[0]]]
         )
 
-    def jacobian_rate(self, q, q_dot):
+    def jacobian_rate(self, q: Vector, q_dot: Vector):
         """d/dt Gamma along a joint velocity.
 
         Parameters
@@ -198,7 +199,7 @@ class TwoLinkArm:
              [-(w1 * a1[1] + w12 * a2[1]), -w12 * a2[1]]]
         )
 
-    def jacobian_second_rate(self, q, q_dot, q_ddot):
+    def jacobian_second_rate(self, q: Vector, q_dot: Vector, q_ddot: Vector):
         """d^2/dt^2 Gamma given the joint velocity and acceleration.
 
         Parameters
@@ -220,7 +221,7 @@ class TwoLinkArm:
         c2 = [-(e12 * a2[0] - w12**2 * a2[1]), -(e12 * a2[1] + w12**2 * a2[0])]
         return ops.matrix([[c1[0] + c2[0], c2[0]], [c1[1] + c2[1], c2[1]]])
 
-    def inverse_kinematics(self, point):
+    def inverse_kinematics(self, point: Vector):
         """Joint angles placing the tip at a point.
 
         The elbow angle takes the sign ``elbow_sign``; ``q1`` is wrapped to (-pi, pi].
@@ -252,7 +253,8 @@ class TwoLinkArm:
             q1 = float(np.angle(np.exp(1j * q1)))
         return ops.vector([q1, q2])
 
-    def inverse_kinematics_derivatives(self, p, v, a, j, *, cond_limit: float = 1e8):
+    def inverse_kinematics_derivatives(self, p: Vector, v: Vector, a: Vector, j: Vector, *,
+                                       cond_limit: float = 1e8):
         """Joint angles and their first three time derivatives for a tip motion.
 
         From differentiating ``p = fk(q)`` three times: ``v = Gamma q'``,

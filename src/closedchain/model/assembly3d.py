@@ -15,6 +15,7 @@ import functools
 import casadi as ca
 import numpy as np
 
+from .._types import Vector
 from .._checks import as_vector, rotation_matrix
 from ..errors import UnreachableError
 from . import urdf as _urdf
@@ -32,7 +33,8 @@ def _residual(arm, rigid: bool) -> FastFunction:
     return FastFunction(ca.Function("ik", [q, p, r], [residual, ca.jacobian(residual, q)]))
 
 
-def assemble_3d(mechanism: Mechanism3D, position, rotation, seeds, *, tolerance: float = 1e-12,
+def assemble_3d(mechanism: Mechanism3D, position: Vector, rotation: Vector, seeds, *,
+                tolerance: float = 1e-12,
                 iterations: int = 100) -> np.ndarray:
     """Joints q (n,) holding the object frame at ``position`` (3,) m and ``rotation`` (3, 3)
     (object to world), from one seed (n_i,) rad per arm (``seeds`` in arm order): Gauss-

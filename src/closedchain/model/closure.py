@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._types import Vector
 from ._closure_parts import (REACH_MARGIN, _pin_pair, _polar, _pose_arm, _segment, _two_link,
                              _unpack_chart)
 from ._linalg import inverse_small
@@ -57,8 +58,8 @@ def free_joints(mechanism: Mechanism, arm: Arm) -> list[int]:
     return [k for k in range(arm.joint_count) if k not in fixed]
 
 
-def arm_inverse_kinematics(arm: Arm, kind: GraspKind, target, free: list[int], fixed,
-                           *, what: str = "grasp point"):
+def arm_inverse_kinematics(arm: Arm, kind: GraspKind, target: Vector, free: list[int], fixed: Vector,
+                           *, what: str = "grasp point") -> list[Vector]:
     """Joint angles of ``arm`` putting its tip at ``target`` (see the module docstring).
 
     Parameters
@@ -87,7 +88,7 @@ def arm_inverse_kinematics(arm: Arm, kind: GraspKind, target, free: list[int], f
     """
     ops = ops_for(target, fixed)
     n = arm.joint_count
-    q = [fixed[k] if k not in free else None for k in range(n)]
+    q: list[Vector] = [fixed[k] if k not in free else None for k in range(n)]
     j1, j2 = free[0], free[1]
     before = arm.base_angle
     origin = arm.base
@@ -122,7 +123,7 @@ def arm_inverse_kinematics(arm: Arm, kind: GraspKind, target, free: list[int], f
     return q
 
 
-def arm_branches(mechanism: Mechanism, q) -> np.ndarray:
+def arm_branches(mechanism: Mechanism, q: Vector) -> np.ndarray:
     """The angle psi between the two segments of each arm's closed-form inverse kinematics.
 
     Its sign is the arm's branch (``elbow``). From the solution above, ``psi = q_j2 +
@@ -155,7 +156,7 @@ def arm_branches(mechanism: Mechanism, q) -> np.ndarray:
     return np.array(psis, dtype=float)
 
 
-def pose_from_joints(mechanism: Mechanism, q):
+def pose_from_joints(mechanism: Mechanism, q: Vector):
     """Object pose from all joint angles, by forward kinematics.
 
     Of the arm whose grasp fixes the pose, or of two pin grasps (a rigid object held by
@@ -196,7 +197,7 @@ def pose_from_joints(mechanism: Mechanism, q):
     return [t1[0] - r[0], t1[1] - r[1], angle]
 
 
-def pose_rates_from_joints(mechanism: Mechanism, q, q_dot, pose):
+def pose_rates_from_joints(mechanism: Mechanism, q: Vector, q_dot: Vector, pose: Vector):
     """d/dt of :func:`pose_from_joints`.
 
     Parameters
@@ -273,7 +274,7 @@ class Chart:
 
     _unpack = _unpack_chart
 
-    def configuration(self, s, *, what: str = "object pose"):
+    def configuration(self, s: Vector, *, what: str = "object pose"):
         """The configuration at chart coordinates s (any back-end).
 
         Parameters
@@ -314,7 +315,7 @@ class Chart:
             q[sl] = solved
         return q, pose
 
-    def rates(self, q, pose, s_dot):
+    def rates(self, q: Vector, pose: Vector, s_dot: Vector):
         """Joint and pose rates for chart rates at a configuration (any back-end).
 
         Parameters
@@ -359,7 +360,7 @@ class Chart:
                 q_dot[sl.start + k] = solved[i]
         return q_dot, pose_dot
 
-    def from_configuration(self, q, pose) -> list:
+    def from_configuration(self, q: Vector, pose: Vector) -> list:
         """Chart coordinates of a configuration: the inverse of :meth:`configuration`.
 
         Parameters
@@ -380,7 +381,7 @@ class Chart:
             head = [q[k] for k in range(*self.mechanism.joint_slice(self.arm).indices(len(q)))]
         return head + [q[k] for k in self.motion_indices]
 
-    def acceleration(self, q_ddot, pose_ddot) -> list:
+    def acceleration(self, q_ddot: Vector, pose_ddot: Vector) -> list:
         """Chart accelerations from all joints' and the object's accelerations.
 
         Parameters

@@ -23,11 +23,12 @@ points' velocities (:func:`_spin`, exact for closure-consistent rates).
 from __future__ import annotations
 
 import functools
-from typing import NamedTuple
+from typing import Callable, NamedTuple
 
 import casadi as ca
 import numpy as np
 
+from .._types import Vector
 from .._checks import as_vector
 from . import urdf as _urdf
 from ._ops import is_symbolic
@@ -43,24 +44,24 @@ class ObjectState3D(NamedTuple):
     rates ``velocity`` (3,) m/s of the centre of mass and ``angular_velocity`` (3,) rad/s
     (None without q_dot)."""
 
-    position: object
-    rotation: object
-    com: object
-    velocity: object = None
-    angular_velocity: object = None
+    position: Vector
+    rotation: Vector
+    com: Vector
+    velocity: Vector = None
+    angular_velocity: Vector = None
 
 
 class TipTerms(NamedTuple):
     """One arm's tip at (q_i, q_dot_i): position (3, 1), rotation (3, 3), world-aligned
     Jacobian J (6, n_i), drift J_dot q_dot (6, 1) (None without rates); CasADi."""
 
-    position: object
-    rotation: object
-    jacobian: object
-    drift: object
+    position: Vector
+    rotation: Vector
+    jacobian: Vector
+    drift: Vector
 
 
-def vee(matrix):
+def vee(matrix: Vector):
     """The vector (3, 1) of the skew-symmetric part of ``matrix`` (3, 3):
     ``vee(S) = (S_32 - S_23, S_13 - S_31, S_21 - S_12) / 2``."""
     return 0.5 * ca.vertcat(matrix[2, 1] - matrix[1, 2], matrix[0, 2] - matrix[2, 0],
@@ -71,7 +72,7 @@ def _unit(x):
     return x / ca.norm_2(x)
 
 
-def tip_terms(mechanism: Mechanism3D, q, q_dot=None) -> list[TipTerms]:
+def tip_terms(mechanism: Mechanism3D, q: Vector, q_dot: Vector=None) -> list[TipTerms]:
     """Per arm, its :class:`TipTerms` from the arm's own graphs (:mod:`.urdf`), q and q_dot
     CasADi columns (n, 1) of the whole chain."""
     out = []
@@ -110,7 +111,7 @@ def _spin(points, rates):
                         for i in range(3))) / det
 
 
-def _object_state(mechanism: Mechanism3D, q, q_dot, tips) -> ObjectState3D:
+def _object_state(mechanism: Mechanism3D, q: Vector, q_dot: Vector, tips) -> ObjectState3D:
     """The chart of the module docstring, on CasADi columns."""
     grasps, body = mechanism.grasps, mechanism.object
     com = ca.DM(body.com)
@@ -164,7 +165,7 @@ def _closure(mechanism: Mechanism3D, state: ObjectState3D, tips):
     return ca.vertcat(*errors)
 
 
-def _closure_rates(mechanism: Mechanism3D, q_dot, state: ObjectState3D, tips):
+def _closure_rates(mechanism: Mechanism3D, q_dot: Vector, state: ObjectState3D, tips):
     """Stacked twist mismatches (n_c, 1) (see :func:`closure_rate_errors_3d`)."""
     errors = []
     for arm, grasp, tip, target in zip(mechanism.arms, mechanism.grasps, tips,
@@ -206,27 +207,26 @@ def check_symbolic(mechanism: Mechanism3D, values: dict) -> None:
             raise ShapeError(f"{name}: expected {n} entries, got shape {value.shape}")
 
 
-def _state_outputs(mechanism, q, q_dot=None):
+def _state_outputs(mechanism, q: Vector, q_dot: Vector=None):
     state = _object_state(mechanism, q, q_dot, tip_terms(mechanism, q, q_dot))
     return tuple(x for x in state if x is not None)
 
 
-def _closure_outputs(mechanism, q):
+def _closure_outputs(mechanism, q: Vector):
     tips = tip_terms(mechanism, q)
     return (_closure(mechanism, _object_state(mechanism, q, None, tips), tips),)
 
 
-def _rate_outputs(mechanism, q, q_dot):
+def _rate_outputs(mechanism, q: Vector, q_dot: Vector):
     tips = tip_terms(mechanism, q, None)
     state = _object_state(mechanism, q, q_dot, tips)
     return (_closure_rates(mechanism, q_dot, state, tips),)
 
 
 #: quantity -> (input names, builder on SX columns).
-QUANTITIES = {"pose": (("q",), _state_outputs),
-              "state": (("q", "q_dot"), _state_outputs),
-              "closure": (("q",), _closure_outputs),
-              "closure_rate": (("q", "q_dot"), _rate_outputs)}
+QUANTITIES: dict[str, tuple[tuple[str, ...], Callable[..., tuple]]] = {
+    "pose": (("q",), _state_outputs), "state": (("q", "q_dot"), _state_outputs),
+    "closure": (("q",), _closure_outputs), "closure_rate": (("q", "q_dot"), _rate_outputs)}
 
 
 def _dispatch(mechanism, quantity, args):
@@ -240,7 +240,7 @@ def _dispatch(mechanism, quantity, args):
     return evaluate_3d(mechanism, quantity, args)
 
 
-def object_state_3d(mechanism: Mechanism3D, q, q_dot=None) -> ObjectState3D:
+def object_state_3d(mechanism: Mechanism3D, q: Vector, q_dot: Vector=None) -> ObjectState3D:
     """The object's pose (and with ``q_dot`` its twist) at joints q (n,) rad or m (and
     rates (n,)), by the chart of the module docstring; numpy or CasADi in and out."""
     if q_dot is None:
@@ -248,7 +248,7 @@ def object_state_3d(mechanism: Mechanism3D, q, q_dot=None) -> ObjectState3D:
     return ObjectState3D(*_dispatch(mechanism, "state", {"q": q, "q_dot": q_dot}))
 
 
-def closure_errors_3d(mechanism: Mechanism3D, q):
+def closure_errors_3d(mechanism: Mechanism3D, q: Vector):
     """The grasps' pose mismatches (n_c,) at q (n,), stacked in grasp order: per grasp the
     tip point minus the grasp point (3,) m, world frame, and for a rigid grasp the
     orientation error ``vee(R_tip R_g^T)`` (3,) (its skew part: sin of the angle times
@@ -257,7 +257,7 @@ def closure_errors_3d(mechanism: Mechanism3D, q):
     return _dispatch(mechanism, "closure", {"q": q})[0]
 
 
-def closure_rate_errors_3d(mechanism: Mechanism3D, q, q_dot):
+def closure_rate_errors_3d(mechanism: Mechanism3D, q: Vector, q_dot: Vector):
     """The grasps' twist mismatches (n_c,): per grasp ``J_i q_dot_i`` (its first c rows)
     minus the grasp frame's twist carried by the object (m/s [, rad/s], world frame).
     Zero for closure-consistent rates."""

@@ -30,6 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._types import Vector
 from .._checks import is_real
 from ..errors import ParameterError
 from ._ops import ops_for
@@ -126,7 +127,7 @@ def check_contacts(mechanism: Mechanism, contacts) -> tuple[Contact, ...]:
     return tuple(by_grasp[name] for name in names)
 
 
-def contact_normal(mechanism: Mechanism, contact: Contact, pose):
+def contact_normal(mechanism: Mechanism, contact: Contact, pose: Vector):
     """The unit normal in the world frame at an object pose. Any back-end.
 
     The object-frame normal turned by the object's angle (a point object has none: the

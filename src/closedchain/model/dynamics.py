@@ -35,6 +35,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .._types import Vector
 from ._linalg import inverse_small, solve_small
 from ._ops import ops_for
 from .closure import pose_from_joints, pose_rates_from_joints
@@ -60,8 +61,8 @@ class ChainMotion:
         for a pin, (3,) for a rigid grasp.
     """
 
-    q_ddot: object
-    pose_ddot: object
+    q_ddot: Vector
+    pose_ddot: Vector
     wrenches: tuple
 
 
@@ -82,17 +83,18 @@ def is_massless(arm) -> bool:
                for link in arm.links)
 
 
-def _column(vector):
+def _column(vector: Vector):
     """A vector as an (n, 1) matrix (numpy's 1-D arrays need the reshape; SX columns do not)."""
     return vector.reshape(-1, 1) if isinstance(vector, np.ndarray) and vector.ndim == 1 else vector
 
 
-def _arm_terms(mechanism: Mechanism, q, q_dot, pose, pose_dot, tau, ops) -> list:
+def _arm_terms(mechanism: Mechanism, q: Vector, q_dot: Vector, pose: Vector, pose_dot: Vector,
+               tau: Vector, ops) -> list:
     """Per arm (slice, J^-1 or None, J' q', G^T, d, Lambda or None, w0, redundant parts):
     the terms of ``w_i = w0_i - Lambda_i a_i`` (module docstring); they hold no object
     parameter."""
     gravity = mechanism.gravity
-    arms = []
+    arms: list[tuple] = []
     for arm in mechanism.arms:
         sl = mechanism.joint_slice(arm.name)
         grasp = mechanism.grasp_of(arm.name)
@@ -123,7 +125,7 @@ def _arm_terms(mechanism: Mechanism, q, q_dot, pose, pose_dot, tau, ops) -> list
     return arms
 
 
-def _object_system(mechanism: Mechanism, arms, pose, pose_dot, ops):
+def _object_system(mechanism: Mechanism, arms, pose: Vector, pose_dot: Vector, ops):
     """(lhs, rhs) of ``lhs x_o'' = rhs``: the object's Newton-Euler equation with the
     grasp wrenches substituted (module docstring); M_o and h_o from
     :func:`.planar.object_terms`, so lhs and rhs are affine in the object's mass and
@@ -140,7 +142,8 @@ def _object_system(mechanism: Mechanism, arms, pose, pose_dot, ops):
     return lhs, rhs
 
 
-def chain_dynamics(mechanism: Mechanism, q, q_dot, pose, pose_dot, tau) -> ChainMotion:
+def chain_dynamics(mechanism: Mechanism, q: Vector, q_dot: Vector, pose: Vector, pose_dot: Vector,
+                   tau: Vector) -> ChainMotion:
     """Constrained accelerations and grasp wrenches (see the module docstring).
 
     Parameters
@@ -177,7 +180,7 @@ def chain_dynamics(mechanism: Mechanism, q, q_dot, pose, pose_dot, tau) -> Chain
     return ChainMotion(ops.concat(q_ddot), pose_ddot, tuple(wrenches))
 
 
-def object_residual(mechanism: Mechanism, q, q_dot, tau, pose_ddot):
+def object_residual(mechanism: Mechanism, q: Vector, q_dot: Vector, tau: Vector, pose_ddot: Vector):
     """The object's reduced Newton-Euler residual at a given pose acceleration.
 
     ``lhs x_o'' - rhs`` of the object's equation with the grasp wrenches substituted (the
@@ -210,7 +213,7 @@ def object_residual(mechanism: Mechanism, q, q_dot, tau, pose_ddot):
     return lhs @ pose_ddot - rhs
 
 
-def constrained_dynamics(mechanism: Mechanism, q, q_dot, tau):
+def constrained_dynamics(mechanism: Mechanism, q: Vector, q_dot: Vector, tau: Vector):
     """Joint accelerations and grasp wrenches at a consistent state (the closure holds).
 
     The object's pose and rate follow from q and q_dot (:func:`.closure.pose_from_joints`).

@@ -43,6 +43,7 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
+from .._types import Vector
 from .._checks import as_vector, non_negative
 from . import urdf as _urdf
 from ._linalg import solve_spd
@@ -65,8 +66,8 @@ class ChainMotion3D(NamedTuple):
     numpy arrays (numeric inputs) or CasADi SX columns (symbolic inputs).
     """
 
-    q_ddot: object
-    object_acceleration: object
+    q_ddot: Vector
+    object_acceleration: Vector
     wrenches: tuple
 
 
@@ -76,7 +77,7 @@ def _stabilization(value) -> tuple[float, float]:
             non_negative(float(kd), "stabilization kd", "1/s"))
 
 
-def dynamics_graph(mechanism: Mechanism3D, q, q_dot, tau, *,
+def dynamics_graph(mechanism: Mechanism3D, q: Vector, q_dot: Vector, tau: Vector, *,
                    stabilization=(0.0, 0.0)) -> ChainMotion3D:
     """The module's equations on CasADi SX columns q, q_dot, tau (n, 1)."""
     kp, kd = _stabilization(stabilization)
@@ -134,7 +135,7 @@ def dynamics_function(mechanism: Mechanism3D, stabilization=(0.0, 0.0)) -> ca.Fu
                         *(f"wrench_{g.arm}" for g in mechanism.grasps)])
 
 
-def constrained_dynamics_3d(mechanism: Mechanism3D, q, q_dot, tau, *,
+def constrained_dynamics_3d(mechanism: Mechanism3D, q: Vector, q_dot: Vector, tau: Vector, *,
                             stabilization=(0.0, 0.0)) -> ChainMotion3D:
     """Joint accelerations, the object's acceleration and the grasp wrenches at a
     closure-consistent state (see the module docstring and :class:`ChainMotion3D`).

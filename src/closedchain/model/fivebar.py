@@ -21,6 +21,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .._types import Vector
 from .._checks import as_vector, mass_scale_note
 from ..errors import ParameterError, SingularConfigurationError
 from ._fivebar_parts import _check_fields, _inv2, _is_fivebar, _vec
@@ -149,7 +150,7 @@ class FiveBar:
         """
         return self.right_arm.inverse_kinematics(self.object_position(theta_L))
 
-    def inverse_kinematics(self, point):
+    def inverse_kinematics(self, point: Vector):
         """Chain inverse kinematics: the joint angles placing the object at a point.
 
         Parameters
@@ -297,7 +298,7 @@ class FiveBar:
         right = _inv2(self.Gamma2(theta_L)).T
         return ops_for(left).hstack([left, -right])
 
-    def joint_acceleration(self, theta_L, theta_L_dot, tau):
+    def joint_acceleration(self, theta_L, theta_L_dot, tau: Vector):
         """theta_L_ddot = A tau + B, eq. (4).
 
         Returns
@@ -308,7 +309,7 @@ class FiveBar:
         tau = _vec(tau, 4, "tau")
         return self.A(theta_L) @ tau + self.B(theta_L, theta_L_dot)
 
-    def arm_forces(self, theta_L, tau):
+    def arm_forces(self, theta_L, tau: Vector):
         """Forces on the object (F1, F2) from arm statics, eqs. (2)-(3).
 
         Returns
@@ -323,7 +324,7 @@ class FiveBar:
         force_2 = _inv2(self.Gamma2(theta_L)).T @ tau[2:4]
         return force_1, force_2
 
-    def interaction_force(self, theta_L, tau):
+    def interaction_force(self, theta_L, tau: Vector):
         """Interaction force F_I = F1 - F2 = D tau, eqs. (5)-(6).
 
         Returns
@@ -333,7 +334,7 @@ class FiveBar:
         """
         return self.D(theta_L) @ _vec(tau, 4, "tau")
 
-    def object_acceleration(self, theta_L, tau):
+    def object_acceleration(self, theta_L, tau: Vector):
         """Object acceleration from Newton's law, eq. (7): m p'' = F1 + F2 - m g e_y.
 
         Returns

@@ -38,6 +38,7 @@ from enum import Enum
 
 import numpy as np
 
+from .._types import Vector
 from ..errors import ParameterError
 from ._ops import NUMPY, ops_for
 from .mechanism import GraspKind, Mechanism, PointObject
@@ -157,7 +158,7 @@ def internal_names(mechanism: Mechanism, definition) -> tuple[str, ...]:
     return tuple(names + [f"moment.{g.arm}" for g in grasps if g.kind is GraspKind.RIGID])
 
 
-def grasp_matrix(mechanism: Mechanism, pose):
+def grasp_matrix(mechanism: Mechanism, pose: Vector):
     """The grasp matrix G at an object pose: generalized force = G w. Any back-end.
 
     Parameters
@@ -200,7 +201,7 @@ def grasp_offsets(mechanism: Mechanism) -> list[int]:
     return starts
 
 
-def internal_matrix(mechanism: Mechanism, definition, pose):
+def internal_matrix(mechanism: Mechanism, definition, pose: Vector):
     """The internal-coordinate matrix E at an object pose: t = E w. Any back-end.
 
     Parameters
@@ -264,14 +265,14 @@ def _unit(to_point, from_point) -> np.ndarray:
     return d / np.linalg.norm(d)
 
 
-def _stacked(mechanism: Mechanism, definition, pose):
+def _stacked(mechanism: Mechanism, definition, pose: Vector):
     """[G; E] (n_c x n_c) at ``pose``, any back-end."""
     ops = ops_for(pose)
     return ops.vstack([grasp_matrix(mechanism, pose), internal_matrix(mechanism, definition,
                                                                       pose)])
 
 
-def wrench_map(mechanism: Mechanism, definition, pose):
+def wrench_map(mechanism: Mechanism, definition, pose: Vector):
     """[G; E]^-1 split by columns: the grasp wrenches of a generalized force and of t.
 
     The grasp wrenches that give the object the generalized force g (N [N m]) with internal
@@ -305,7 +306,7 @@ def wrench_map(mechanism: Mechanism, definition, pose):
     return inverse[:, :size], inverse[:, size:]
 
 
-def internal_basis(mechanism: Mechanism, definition, pose) -> np.ndarray:
+def internal_basis(mechanism: Mechanism, definition, pose: Vector) -> np.ndarray:
     """The internal-wrench basis N (numeric): G N = 0 and E N = I.
 
     ``N t`` is the internal wrench with coordinates t.

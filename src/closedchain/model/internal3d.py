@@ -46,13 +46,14 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from .._types import Vector
 from ..errors import ParameterError
 
 __all__ = ["grasp_blocks", "grasp_matrix_3d", "internal_basis_3d", "internal_matrix_3d",
            "internal_names_3d", "line_frame", "members_3d"]
 
 
-def _rotation(rotation):
+def _rotation(rotation: Vector):
     """(CasADi matrix, was numeric) of a rotation (3, 3)."""
     if isinstance(rotation, (ca.SX, ca.MX, ca.DM)):
         return rotation, isinstance(rotation, ca.DM)
@@ -62,11 +63,11 @@ def _rotation(rotation):
     return ca.DM(array), True
 
 
-def _out(matrix, numeric):
+def _out(matrix: Vector, numeric):
     return np.array(ca.DM(matrix).full()) if numeric else matrix
 
 
-def grasp_blocks(mechanism, rotation) -> list:
+def grasp_blocks(mechanism, rotation: Vector) -> list:
     """Per grasp: (G_i (6, c_i), r_i (3, 1)) at the object rotation R (3, 3) (CasADi),
     r_i = R (p_i - c) the lever from the centre of mass to the grasp point (world)."""
     com = np.array(mechanism.object.com)
@@ -80,7 +81,7 @@ def grasp_blocks(mechanism, rotation) -> list:
     return out
 
 
-def grasp_matrix_3d(mechanism, rotation):
+def grasp_matrix_3d(mechanism, rotation: Vector):
     """G (6, n_c) at the object rotation (3, 3): resultant about the centre of mass
     (force N; moment N m) = G w. numpy in, numpy out; CasADi in, CasADi out."""
     rotation, numeric = _rotation(rotation)
@@ -122,7 +123,7 @@ def internal_names_3d(mechanism) -> tuple[str, ...]:
     return tuple(names + [f"moment.{r}.{axis}" for r in rigid for axis in "xyz"])
 
 
-def internal_matrix_3d(mechanism, rotation):
+def internal_matrix_3d(mechanism, rotation: Vector):
     """E (n_c - 6, n_c) at the object rotation (3, 3): internal coordinates t = E w
     (N for tensions, N m for moments; module doc). numpy or CasADi, as given."""
     rotation, numeric = _rotation(rotation)
@@ -172,7 +173,7 @@ def internal_matrix_3d(mechanism, rotation):
     return _out(ca.vertcat(*rows), numeric)
 
 
-def internal_basis_3d(mechanism, rotation) -> np.ndarray:
+def internal_basis_3d(mechanism, rotation: Vector) -> np.ndarray:
     """N (n_c, n_c - 6), numeric: G N = 0 and E N = I, so ``N t`` is the internal wrench
     of coordinates t. Raises ParameterError where [G; E] is singular (degenerate grasps)."""
     rotation = np.asarray(rotation, dtype=float)

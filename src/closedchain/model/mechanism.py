@@ -73,7 +73,7 @@ class Link:
 
     length: float
     mass: float = 0.0
-    com: tuple[float, float] | None = None
+    com: tuple[float, float] = None  # type: ignore[assignment]  # None: mid-link, set at init
     inertia: float = 0.0
 
     def __post_init__(self):
@@ -113,7 +113,7 @@ class Arm:
     links: tuple[Link, ...]
     base: tuple[float, float] = (0.0, 0.0)
     base_angle: float = 0.0
-    joint_offsets: tuple[float, ...] | None = None
+    joint_offsets: tuple[float, ...] = None  # type: ignore[assignment]  # None: zeros (init)
     joint_limits: tuple[tuple[float, float], ...] | None = None
     elbow: int = 1
 

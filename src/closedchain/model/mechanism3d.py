@@ -108,7 +108,8 @@ class RigidBody:
         object's x, y, z axes, its centre of mass at ``com``."""
         a, b, c = (positive(s, "box size", "m") for s in _vector(size, 3, "box size"))
         m = positive(mass, "object mass", "kg")
-        return cls(m, np.diag([b * b + c * c, a * a + c * c, a * a + b * b]) * m / 12.0, com)
+        inertia = np.diag([b * b + c * c, a * a + c * c, a * a + b * b]) * m / 12.0
+        return cls(m, inertia, com)  # type: ignore[arg-type]  # a tuple after __post_init__
 
     @classmethod
     def sphere(cls, mass: float, radius: float, *, com=(0.0, 0.0, 0.0)) -> "RigidBody":
@@ -116,7 +117,7 @@ class RigidBody:
         every axis), its centre of mass at ``com``."""
         r = positive(radius, "sphere radius", "m")
         m = positive(mass, "object mass", "kg")
-        return cls(m, np.eye(3) * 0.4 * m * r * r, com)
+        return cls(m, np.eye(3) * 0.4 * m * r * r, com)  # type: ignore[arg-type]  # (see box)
 
 
 @dataclass(frozen=True)

@@ -24,13 +24,14 @@ Rigid Body Dynamics Algorithms (2008), Sec. 3.3; the planar case of Kane's equat
 
 from __future__ import annotations
 
+from .._types import Vector
 from ._ops import ops_for
 from .mechanism import Arm, GraspKind, RigidObject
 
 __all__ = ["ArmState", "body_terms", "grasp_point_terms", "object_terms", "rotate"]
 
 
-def rotate(ops, angle_cos, angle_sin, vector):
+def rotate(ops, angle_cos, angle_sin, vector: Vector):
     """R(theta) v for a 2-vector, given cos(theta) and sin(theta).
 
     Parameters
@@ -67,7 +68,7 @@ class ArmState:
         Joint rates, rad/s (needed for the velocity products and dynamics).
     """
 
-    def __init__(self, arm: Arm, q, q_dot=None):
+    def __init__(self, arm: Arm, q: Vector, q_dot: Vector=None):
         self.arm = arm
         self.ops = ops_for(q, q_dot) if q_dot is not None else ops_for(q)
         n = arm.joint_count
@@ -290,7 +291,7 @@ def body_terms(mass_matrix, bias, mass, inertia, jac_v, jac_w, a_vp, gravity) ->
             mass_matrix[i][j] = mass_matrix[i][j] + term
 
 
-def object_terms(obj, pose, pose_dot, gravity, ops=None) -> tuple[list[list], list]:
+def object_terms(obj, pose: Vector, pose_dot: Vector, gravity, ops=None) -> tuple[list[list], list]:
     """The object's inertia and bias in pose coordinates: M_o x_o'' + h_o = G w.
 
     Point object: M_o = m I, h_o = (0, m g). Rigid object with centre of mass c (object
@@ -330,7 +331,7 @@ def object_terms(obj, pose, pose_dot, gravity, ops=None) -> tuple[list[list], li
     return mass_matrix, bias
 
 
-def grasp_point_terms(obj, grasp, pose, pose_dot, ops=None) -> tuple[list, list[list], list]:
+def grasp_point_terms(obj, grasp, pose: Vector, pose_dot: Vector, ops=None) -> tuple[list, list[list], list]:
     """The grasp's constrained coordinates as functions of the object pose x_o.
 
     The generalized force of a grasp wrench w on the object is G w: the force, and for a

@@ -20,6 +20,7 @@ import numpy as np
 
 import dataclasses
 
+from .._types import Vector
 from .._checks import as_vector, mass_scale_note
 from ..errors import SingularConfigurationError
 from .closure import Chart
@@ -34,7 +35,7 @@ __all__ = ["STATIC_COND_LIMIT", "assemble", "static_system", "static_target", "s
 STATIC_COND_LIMIT = 1e10
 
 
-def assemble(mechanism: Mechanism, pose, self_motion=(), *, what: str = "initial pose"):
+def assemble(mechanism: Mechanism, pose: Vector, self_motion=(), *, what: str = "initial pose"):
     """Place the chain with the object at a pose: every arm's closed-form inverse kinematics.
 
     Parameters
@@ -77,7 +78,7 @@ def _object_chart(mechanism: Mechanism) -> Mechanism:
     return dataclasses.replace(mechanism, coordinates=None)
 
 
-def static_system(mechanism: Mechanism, q, pose, definition):
+def static_system(mechanism: Mechanism, q: Vector, pose: Vector, definition):
     """The rest map ``[x_o''; t; q_self''] = S tau + s0`` at (q, pose), any back-end.
 
     CasADi differentiates the affine map, numpy evaluates it at unit torques (exact, the
@@ -107,7 +108,7 @@ def static_system(mechanism: Mechanism, q, pose, definition):
     matrix = internal_matrix(mechanism, definition, pose)
     motion_rows = [mechanism.joint_index(j) for j in mechanism.self_motion]
 
-    def response(tau):
+    def response(tau: Vector):
         motion = chain_dynamics(mechanism, q, zero_q, pose, zero_pose, tau)
         return ops.concat([motion.pose_ddot, matrix @ ops.concat(list(motion.wrenches)),
                            *[motion.q_ddot[k] for k in motion_rows]])
@@ -123,7 +124,7 @@ def static_system(mechanism: Mechanism, q, pose, definition):
     return ca.substitute(columns, tau, ca.SX.zeros(n)), offset
 
 
-def static_target(mechanism: Mechanism, internal):
+def static_target(mechanism: Mechanism, internal: Vector):
     """The right side's target ``[0; t_d; 0]`` of :func:`static_system`, any back-end.
 
     Parameters
@@ -144,7 +145,7 @@ def static_target(mechanism: Mechanism, internal):
     return ops.concat([ops.zeros(size), internal, ops.zeros(rest)])
 
 
-def static_torques(mechanism: Mechanism, q, pose, internal, definition, *,
+def static_torques(mechanism: Mechanism, q: Vector, pose: Vector, internal: Vector, definition, *,
                    cond_limit: float = STATIC_COND_LIMIT) -> np.ndarray:
     """Torques holding the chain at rest at (q, pose) with given internal coordinates.
 

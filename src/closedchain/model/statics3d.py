@@ -17,6 +17,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from .._types import Vector
 from .._checks import as_vector
 from ._ops import is_symbolic
 from .closure3d import object_state_3d
@@ -27,7 +28,7 @@ from .urdf import bias_forces, tip_jacobian
 __all__ = ["static_torques_3d"]
 
 
-def static_torques_3d(mechanism: Mechanism3D, q, internal=None):
+def static_torques_3d(mechanism: Mechanism3D, q: Vector, internal: Vector=None):
     """Joint torques tau (n,) N m holding the object at rest at joints q (n,) (a
     closure-consistent configuration) with internal coordinates ``internal`` (n_c - 6,)
     (N, N m; default zero). numpy in, numpy out; CasADi q (and internal) in, an SX
@@ -36,15 +37,15 @@ def static_torques_3d(mechanism: Mechanism3D, q, internal=None):
     n_int = mechanism.internal_count
     if symbolic:
         q = ca.vec(q) if is_symbolic(q) else ca.DM(as_vector(q, mechanism.joint_count, "q"))
-        t_d = ca.DM.zeros(n_int) if internal is None else (
+        t_d: Vector = ca.DM.zeros(n_int) if internal is None else (
             ca.vec(internal) if is_symbolic(internal) else ca.DM(as_vector(internal, n_int,
                                                                             "internal")))
         stack, solve, concat = ca.vertcat, ca.solve, ca.vertcat
     else:
         q = as_vector(q, mechanism.joint_count, "q")
         t_d = np.zeros(n_int) if internal is None else as_vector(internal, n_int, "internal")
-        stack, solve = (lambda *m: np.vstack(m)), np.linalg.solve
-        concat = lambda *v: np.concatenate(v)              # noqa: E731
+        stack, solve = (lambda *m: np.vstack(m)), np.linalg.solve  # type: ignore[assignment]
+        concat = lambda *v: np.concatenate(v)  # type: ignore[assignment]  # noqa: E731
     rotation = object_state_3d(mechanism, q).rotation
     rotation = rotation if symbolic else np.asarray(rotation, float)
     stacked = stack(grasp_matrix_3d(mechanism, rotation), internal_matrix_3d(mechanism, rotation))

@@ -34,6 +34,7 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
+from .._types import Vector
 from .._checks import as_vector
 from ..errors import MissingDependencyError, ParameterError, UrdfError
 from . import _spatial
@@ -88,8 +89,8 @@ class TipPose(NamedTuple):
     """The tip frame in the world: ``position`` (3,) m and ``rotation`` (3, 3) (tip-frame
     coordinates to world coordinates); CasADi expressions for symbolic joints."""
 
-    position: object
-    rotation: object
+    position: Vector
+    rotation: Vector
 
 
 @dataclass(frozen=True)
@@ -235,28 +236,28 @@ def _evaluate(arm, quantity, *args):
     return [a[:, 0] if a.shape[1] == 1 else a for a in arrays]
 
 
-def _mass_matrix(arm, q):
+def _mass_matrix(arm, q: Vector):
     return _spatial.crba(arm.chain, q)
 
 
-def _rnea(arm, q, q_dot, q_ddot, gravity):
+def _rnea(arm, q: Vector, q_dot: Vector, q_ddot: Vector, gravity):
     return _spatial.bias_and_inverse_dynamics(arm.chain, arm.base_rotation, q, q_dot,
                                               q_ddot, gravity)
 
 
-def _tip(arm, q, q_dot=None):
+def _tip(arm, q: Vector, q_dot: Vector=None):
     return _spatial.tip_kinematics(arm.chain, arm.base_rotation, np.array(arm.base_position),
                                    q, q_dot)
 
 
-def mass_matrix(arm: UrdfArm, q):
+def mass_matrix(arm: UrdfArm, q: Vector):
     """Joint-space mass matrix M(q) (n, n) (kg m^2 for revolute pairs; kg m, kg with
     prismatic joints): CRBA (Featherstone 2008, Table 6.2). q (n,) rad or m."""
     (q,) = _columns(arm, [("q", q)])
     return _mass_matrix(arm, q) if is_symbolic(q) else _evaluate(arm, "mass_matrix", q)[0]
 
 
-def bias_forces(arm: UrdfArm, q, q_dot, *, gravity=GRAVITY):
+def bias_forces(arm: UrdfArm, q: Vector, q_dot: Vector, *, gravity=GRAVITY):
     """Bias forces h(q, q_dot) = C(q, q_dot) q_dot + g(q) (n,) N m or N, so that
     ``M q_ddot + h = tau``: RNEA with q_ddot = 0 (Featherstone 2008, Table 5.1).
     gravity (3,) m/s^2 in the world frame (default -9.81 z)."""
@@ -267,7 +268,7 @@ def bias_forces(arm: UrdfArm, q, q_dot, *, gravity=GRAVITY):
     return _evaluate(arm, "bias", q, q_dot, gravity)[0]
 
 
-def inverse_dynamics(arm: UrdfArm, q, q_dot, q_ddot, *, gravity=GRAVITY):
+def inverse_dynamics(arm: UrdfArm, q: Vector, q_dot: Vector, q_ddot: Vector, *, gravity=GRAVITY):
     """Joint forces tau = M(q) q_ddot + h(q, q_dot) (n,) N m or N: RNEA (Featherstone
     2008, Table 5.1). q, q_dot, q_ddot (n,); gravity (3,) m/s^2, world frame."""
     q, q_dot, q_ddot = _columns(arm, [("q", q), ("q_dot", q_dot), ("q_ddot", q_ddot)])
@@ -277,7 +278,7 @@ def inverse_dynamics(arm: UrdfArm, q, q_dot, q_ddot, *, gravity=GRAVITY):
     return _evaluate(arm, "inverse", q, q_dot, q_ddot, gravity)[0]
 
 
-def tip_pose(arm: UrdfArm, q) -> TipPose:
+def tip_pose(arm: UrdfArm, q: Vector) -> TipPose:
     """The tip frame in the world at q (n,): position (3,) m, rotation (3, 3)."""
     (q,) = _columns(arm, [("q", q)])
     if is_symbolic(q):
@@ -285,7 +286,7 @@ def tip_pose(arm: UrdfArm, q) -> TipPose:
     return TipPose(*_evaluate(arm, "pose", q))
 
 
-def link_frames(arm: UrdfArm, q) -> LinkFrames:
+def link_frames(arm: UrdfArm, q: Vector) -> LinkFrames:
     """Every frame of the chain in the world at q (n,) rad or m (:class:`LinkFrames`), by
     the composition the tip pose uses (:func:`._spatial.link_frames`): its last frame is
     :func:`tip_pose`. numpy in, numpy out (CasADi columns in: CasADi matrices, positions
@@ -299,14 +300,14 @@ def link_frames(arm: UrdfArm, q) -> LinkFrames:
     return LinkFrames(origins.T, rotations.reshape(-1, 3, 3), axes.T)
 
 
-def tip_jacobian(arm: UrdfArm, q):
+def tip_jacobian(arm: UrdfArm, q: Vector):
     """The tip's world-aligned Jacobian (6, n) at q (n,): rows (linear m/s; angular rad/s)
     per unit joint rate, at the tip point (Pinocchio's LOCAL_WORLD_ALIGNED)."""
     (q,) = _columns(arm, [("q", q)])
     return _tip(arm, q)[2] if is_symbolic(q) else _evaluate(arm, "jacobian", q)[0]
 
 
-def tip_drift(arm: UrdfArm, q, q_dot):
+def tip_drift(arm: UrdfArm, q: Vector, q_dot: Vector):
     """J_dot(q, q_dot) q_dot (6,): the tip point's classical acceleration (m/s^2) and the
     tip frame's angular acceleration (rad/s^2), world frame, at q_ddot = 0; so that the tip's
     acceleration is ``J q_ddot + J_dot q_dot`` (the closure's second derivative)."""
