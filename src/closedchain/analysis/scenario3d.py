@@ -21,7 +21,7 @@ import dataclasses
 import functools
 import importlib
 from dataclasses import dataclass, field
-from typing import Callable, NamedTuple
+from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
@@ -103,7 +103,7 @@ class Scenario3D:
 
     name: str
     mechanism: Mechanism3D
-    trajectory: object
+    trajectory: Any         # a closedchain.trajectories3d trajectory: sample(t) -> PoseSample3D
     duration: float
     ik_seed: tuple
     outer_loop: OuterLoop = field(default_factory=OuterLoop)

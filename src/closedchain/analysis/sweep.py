@@ -324,7 +324,7 @@ def sensitivity(rows: Iterable[dict]) -> dict:
     """
     rows = list(rows)
     good = [row for row in rows if row["status"] in COMPLETED]
-    table = {}
+    table: dict = {}
     parameters = [key for key in (rows[0] if rows else {}) if key not in NOT_PARAMETERS]
     for parameter in parameters:
         x = np.array([row[parameter] for row in good], float)

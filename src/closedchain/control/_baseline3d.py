@@ -121,4 +121,4 @@ class Baseline3D:
 
     def __call__(self, t: float, x) -> np.ndarray:
         """Torque rates u (n,) N m/s at t (s) and state x (3 n,) (:meth:`command`)."""
-        return self.evaluate(t, x).u
+        return self.evaluate(t, x).u  # type: ignore[attr-defined]  # the subclasses'

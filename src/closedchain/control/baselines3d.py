@@ -45,11 +45,13 @@ import numpy as np
 
 from ..errors import MissingDependencyError
 from ._baseline3d import Baseline3D
+from ._channels3d import ChannelValues3D
 from .baselines.computed_torque import least_norm_torques, torque_weights
 from .baselines.optimal import (InfeasibleLoadDistributionError, SolverStats, _qpsolvers,
                                 load_distribution_qp)
 from .baselines._common import positive_option, torque_limits
 from .controller import ControlOutput
+from .reference import ChannelReference
 
 __all__ = ["BASELINES_3D", "DEFAULT_WRENCH_WEIGHT", "MinimumNormController3D",
            "OptimalLoadController3D", "make_controller_3d"]
@@ -71,7 +73,7 @@ class MinimumNormController3D(Baseline3D):
         object.__setattr__(self, "torque_weights", torque_weights(
             self.torque_weights, self.system.mechanism.joint_count))
 
-    def torques(self, t: float, x) -> tuple[np.ndarray, object, object, float]:
+    def torques(self, t: float, x) -> tuple[np.ndarray, ChannelReference, ChannelValues3D, float]:
         """(torques (n,) N m, reference, channel values, cond(A)) at t (s), state x (3 n,)."""
         values, cond = self.channels(t, x)
         reference = self.reference(t)
@@ -135,7 +137,7 @@ class OptimalLoadController3D(Baseline3D):
             if tau is None:
                 raise InfeasibleLoadDistributionError(
                     f"t = {t:.6g} s: the load-distribution QP has no solution within the "
-                    f"torque limits {list(np.atleast_1d(self.torque_limit))} N m")
+                    f"torque limits {list(np.atleast_1d(self.torque_limit))} N m")  # type: ignore[arg-type]
         return tau
 
     def _solve_once(self, a_matrix, rhs, d_matrix, offset, force_desired, *, soft):

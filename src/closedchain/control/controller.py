@@ -18,6 +18,7 @@ import numpy as np
 from .._checks import (as_vector, callable_of_t, has_methods, instance_of, mass_scale_note,
                        positive)
 from ..errors import SingularConfigurationError
+from ..model.mechanism import Mechanism
 from ..trajectories import Trajectory, TrajectorySample
 from .feedback import LinearizingFeedback
 from .outer_loop import ChannelGains, OuterLoop, outer_inputs
@@ -198,7 +199,7 @@ class TrajectoryForceController:
         output whose relative degree does not fit.
     """
 
-    model: object
+    model: Mechanism                # (a FiveBar too: made a Mechanism at init)
     trajectory: Trajectory
     outer_loop: OuterLoop = field(default_factory=OuterLoop)
     force_setpoint: Callable = field(default_factory=ConstantForce)
@@ -234,7 +235,7 @@ class TrajectoryForceController:
     @property
     def system(self) -> ExtendedSystem:
         """The extended system (outputs and dynamics) of the nominal model."""
-        return self.linearization.system
+        return self.linearization.system  # type: ignore[return-value]  # planar: ExtendedSystem
 
     @property
     def state_size(self) -> int:
@@ -394,4 +395,4 @@ class TrajectoryForceController:
         ndarray, shape (n_q,)
             u, N m/s.
         """
-        return self.evaluate(t, x).u
+        return self.evaluate(t, x).u  # type: ignore[return-value]  # u is set (not torque)

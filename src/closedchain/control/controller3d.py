@@ -233,5 +233,5 @@ class TrajectoryForceController3D:
 
     def __call__(self, t: float, x) -> np.ndarray:
         """Torque rates u (n,) N m/s at t (s) and state x (3 n,)."""
-        return self.evaluate(t, x).u
+        return self.evaluate(t, x).u  # type: ignore[return-value]  # u is set (not torque)
 

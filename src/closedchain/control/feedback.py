@@ -10,6 +10,7 @@ in. The feedback ``u = alpha(x) + beta(x) v`` (eq. (14)) with ``Phi alpha = -b``
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -19,6 +20,9 @@ from ..model._numeric import FastFunction
 from ..errors import ParameterError
 from .lie import IOLinearization, io_linearize
 from .outputs import ChannelKind, ExtendedSystem
+
+if TYPE_CHECKING:                   # imported where it is used (__post_init__)
+    from .outputs3d import ExtendedSystem3D
 
 __all__ = ["EXPECTED_DEGREES", "LinearizingFeedback", "NormalLayout"]
 
@@ -62,7 +66,7 @@ class LinearizingFeedback:
         and self-motion, 1 for internal forces).
     """
 
-    system: ExtendedSystem
+    system: ExtendedSystem | ExtendedSystem3D
     symbolic: IOLinearization = field(init=False, repr=False, compare=False)
     layout: NormalLayout = field(init=False, repr=False, compare=False)
     _evaluate: FastFunction = field(init=False, repr=False, compare=False)

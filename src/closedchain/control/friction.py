@@ -63,6 +63,7 @@ from ..model.contact import (check_contacts, cone_rows, contact_normal, friction
 from ..model.internal import check_internal_definition, grasp_offsets, wrench_map
 from ..model.mechanism import GraspKind, Mechanism
 from ..model.planar import object_terms
+from ..trajectories import Trajectory
 
 __all__ = ["FrictionSetpoint", "SLACK_WEIGHT", "SqueezeSolution", "squeeze_data_function"]
 
@@ -206,7 +207,7 @@ class FrictionSetpoint:
     """
 
     model: Mechanism
-    trajectory: object
+    trajectory: Trajectory
     contacts: tuple
     internal_forces: str = "virtual_linkage"
     margin: float = 0.5
@@ -257,12 +258,12 @@ class FrictionSetpoint:
         key = float(t)
         if not cached:
             return self._solve(key)
-        cached = self._cache.get(key)
-        if cached is None:
+        hit = self._cache.get(key)
+        if hit is None:
             if len(self._cache) >= CACHE_SIZE:
                 self._cache.clear()
-            cached = self._cache[key] = self._solve(key)
-        return cached
+            hit = self._cache[key] = self._solve(key)
+        return hit
 
     def _solve(self, t: float, *, differences: bool = True) -> SqueezeSolution:
         qpsolvers = _qpsolvers()

@@ -93,6 +93,8 @@ class ChannelCounts:
     """The channel bookkeeping an extended system shares (planar and 3-D): a ``channels``
     tuple of :class:`Channel` in output order, which the subclass sets."""
 
+    channels: tuple[Channel, ...]
+
     def count(self, kind: ChannelKind) -> int:
         return sum(c.kind is kind for c in self.channels)
 
@@ -118,7 +120,7 @@ class ExtendedSystem(ChannelCounts):
     """
 
     mechanism: Mechanism
-    motion: str | None = None
+    motion: str = None  # type: ignore[assignment]  # None: the default, set at init
     internal_forces: InternalForces | str | None = None
     layout: StateLayout = field(init=False, repr=False, compare=False)
     channels: tuple[Channel, ...] = field(init=False, repr=False, compare=False)

@@ -223,7 +223,7 @@ def arm_reference_function(mechanism: Mechanism, arm_name: str) -> ca.Function:
     target, _, _ = grasp_point_terms(mechanism.object, grasp, pose, [0.0] * size, ops_for(jet))
     joints = arm_inverse_kinematics(arm, grasp.kind, target, list(range(arm.joint_count)),
                                     [0.0] * arm.joint_count, what="desired pose")
-    rows = [ca.vertcat(*joints)]
+    rows: list = [ca.vertcat(*joints)]
     for _ in range(3):
         rows.append(ca.jtimes(rows[-1], jet, rates))
     jacobian = ArmState(arm, joints).tip_jacobian(grasp.kind)
@@ -309,6 +309,6 @@ class ReferenceGenerator:
             motion[0] = np.angle(np.exp(1j * motion[0]))      # angles wrapped to (-pi, pi]
         blocks = [motion]
         if system.count(ChannelKind.SELF_MOTION):
-            blocks.append(np.asarray(self.self_motion_setpoint(t), dtype=float))
+            blocks.append(np.asarray(self.self_motion_setpoint(t), dtype=float))  # type: ignore[misc]  # set
         force, force_dot = (np.asarray(f, dtype=float) for f in self.force_setpoint(t))
         return ChannelReference(np.hstack(blocks), np.vstack([force, force_dot]), sample, cond)

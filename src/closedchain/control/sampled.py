@@ -241,9 +241,9 @@ def sampled_outer_loop(outer_loop: OuterLoop, period: float, delay: float = 0.0)
     by :func:`sampled_pole_scale` (self-motion poles likewise)."""
     if not isinstance(outer_loop, OuterLoop):
         raise ParameterError(f"outer_loop = {outer_loop!r}: expected an OuterLoop")
-    force = (sampled_force_gain(outer_loop.force_gain, period, delay)
-             if np.ndim(outer_loop.force_gain) == 0 else
-             tuple(sampled_force_gain(k, period, delay) for k in outer_loop.force_gain))
+    gain = outer_loop.force_gain        # a float or one per internal channel
+    force = (sampled_force_gain(gain, period, delay) if np.ndim(gain) == 0 else  # type: ignore[arg-type]
+             tuple(sampled_force_gain(k, period, delay) for k in gain))  # type: ignore[union-attr]
     motion = (None if outer_loop.self_motion_poles is None else
               _scaled(outer_loop.self_motion_poles, period, delay, "self_motion_poles"))
     return dataclasses.replace(outer_loop, force_gain=force, self_motion_poles=motion,

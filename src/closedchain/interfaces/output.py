@@ -171,7 +171,7 @@ def staged_output(target, *, force: bool = False):
             staging.rename(target)
     except OSError as error:
         what = {errno.ENOSPC: "no space left on the device",
-                errno.EDQUOT: "disk quota exceeded"}.get(error.errno, error.strerror or str(error))
+                errno.EDQUOT: "disk quota exceeded"}.get(error.errno or 0, error.strerror or str(error))
         raise ConfigError(f"--out {_show(target)}: writing failed ({what}); nothing written") \
             from None
     finally:

@@ -15,7 +15,7 @@ def _lazy_bar(description: str, quiet: bool, unit: str, **options):
     """A tqdm bar drawn at the first progress report, with that report's total: an error
     raised before the work starts stays one line, and the bar never shows a placeholder
     total (``0/1`` before ``0/39``). Yields ``bar_for(total)``, which makes or returns it."""
-    bars = []
+    bars: list = []
 
     def bar_for(total):
         if not bars:

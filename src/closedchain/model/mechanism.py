@@ -73,7 +73,7 @@ class Link:
 
     length: float
     mass: float = 0.0
-    com: tuple[float, float] = None  # type: ignore[assignment]  # None: mid-link, set at init
+    com: tuple[float, float] | None = None
     inertia: float = 0.0
 
     def __post_init__(self):

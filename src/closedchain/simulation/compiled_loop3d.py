@@ -91,7 +91,7 @@ class CompiledClosedLoop3D:
     again by the model's key in a later process (``library.model_cache``)."""
 
     plant: ReducedPlant3D
-    controller: object
+    controller: TrajectoryForceController3D
     control_period: float = 1e-3
     backend: str = "auto"
     flags: tuple | None = None

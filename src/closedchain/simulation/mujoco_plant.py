@@ -78,7 +78,7 @@ import numpy as np
 
 from .._checks import as_vector, positive
 from ..errors import ParameterError
-from ..model.mechanism import GraspKind, RigidObject
+from ..model.mechanism import GraspKind, Mechanism, RigidObject
 from ._engine_common import (DEFAULT_LINK_MASS, _INSTALL, closure_residual, engine_mechanism,
                              import_engine, midpoint_torques, quaternion_z, start_state,
                              step_count)
@@ -238,7 +238,7 @@ class MujocoPlant:
     solimp, iterations, tolerance: MuJoCo's, see :func:`mechanism_mjcf`.
     """
 
-    model: object
+    model: Mechanism                # (a FiveBar too: made a Mechanism at init)
     torque_limit: float | tuple = 150.0
     link_mass: float = DEFAULT_LINK_MASS
     timestep: float = 1e-4

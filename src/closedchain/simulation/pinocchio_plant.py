@@ -58,7 +58,7 @@ from typing import Any
 import numpy as np
 
 from .._checks import as_vector, non_negative, positive
-from ..model.mechanism import GraspKind, RigidObject, as_mechanism
+from ..model.mechanism import GraspKind, Mechanism, RigidObject, as_mechanism
 from ._engine_common import (DEFAULT_LINK_MASS, _INSTALL, closure_residual, engine_mechanism,
                              import_engine, start_state, step_count)
 from ._engine_common import torque_limit as _limit
@@ -116,10 +116,9 @@ def mechanism_pinocchio_model(model, *, link_mass: float = DEFAULT_LINK_MASS):
         tip = pin.SE3(np.eye(3), np.array([arm.links[-1].length, 0.0, 0.0]))
         robot.addFrame(pin.Frame(f"{arm.name}.tip", parent, tip, frame_type), False)
     obj = mechanism.object
-    rigid = isinstance(obj, RigidObject)
     body = robot.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), OBJECT_JOINTS[0])
     body = robot.addJoint(body, pin.JointModelPY(), pin.SE3.Identity(), OBJECT_JOINTS[1])
-    if rigid:
+    if isinstance(obj, RigidObject):
         body = robot.addJoint(body, pin.JointModelRZ(), pin.SE3.Identity(), OBJECT_JOINTS[2])
         inertia = pin.Inertia(obj.mass, np.array([obj.com[0], obj.com[1], 0.0]),
                               np.diag([obj.inertia / 2, obj.inertia / 2, obj.inertia]))
@@ -185,7 +184,7 @@ class PinocchioPlant:
     step, s. baumgarte_frequency: w rad/s of the closure's correction. See the module doc.
     """
 
-    model: object
+    model: Mechanism                # (a FiveBar too: made a Mechanism at init)
     torque_limit: float | tuple = 150.0
     link_mass: float = DEFAULT_LINK_MASS
     timestep: float = 2.5e-4

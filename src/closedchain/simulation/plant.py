@@ -15,12 +15,15 @@ Plants: :class:`~.reduced_plant.ReducedPlant` (the model's own constrained dynam
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import casadi as ca
 import numpy as np
 
 from ..errors import ParameterError
+
+if TYPE_CHECKING:
+    from ..model.mechanism import Mechanism
 
 __all__ = ["Observation", "Plant", "rk4_period", "saturated_torque"]
 
@@ -132,9 +135,13 @@ class Plant(Protocol):
         True when the closure is enforced numerically (engines).
     """
 
-    model: object           # the plant's Mechanism: geometry, masses, start, drawing
-    torque_limit: object    # N m, one for every joint or one per joint
-    reports_closure: bool   # True when the closure is enforced numerically (engines)
+    # read-only members (the plants are frozen dataclasses)
+    @property
+    def model(self) -> Mechanism: ...       # the plant's Mechanism: geometry, masses, start
+    @property
+    def torque_limit(self) -> float | tuple: ...    # N m, one for every joint or one per joint
+    @property
+    def reports_closure(self) -> bool: ...  # True when the closure is enforced (engines)
 
     def reset(self, q: np.ndarray, pose: np.ndarray, tau: np.ndarray):
         """Data of the chain at rest in a configuration.

@@ -273,7 +273,7 @@ def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
     data = plant.reset(q0, tau0)
     joints = [system.mechanism.joint_names.index(j) for j in system.self_motion]
     third = np.array(system.third_order)
-    rows = {k: [] for k in SimulationResult3D.__dataclass_fields__ if k not in (
+    rows: dict[str, list] = {k: [] for k in SimulationResult3D.__dataclass_fields__ if k not in (
         "control_period", "status", "message", "failure")}
     status, message, failure, t = RunStatus.SUCCESS, "", None, 0.0
     try:
@@ -322,15 +322,16 @@ def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
                                    for k, v in rows.items()},
                                 control_period=control_period, status=status,
                                 message=message, failure=failure)
-    return judge(result, limits)      # the planar rule: the errors' properties above
+    return judge(result, limits)  # type: ignore[arg-type, return-value]  # the planar rule (duck-typed)
 
 
 def _widths(model: Mechanism3D, n_self: int) -> dict:
     """Each result array's shape after its sample axis (so that a run that failed at its
     first sample still has its arrays' widths)."""
     n, three = (model.joint_count,), (3,)
-    widths = {key: three for key in ("com", "com_desired", "com_rate", "com_rate_desired",
-                                     "angular_velocity", "chart", "chart_desired")}
+    keys = ("com", "com_desired", "com_rate", "com_rate_desired", "angular_velocity", "chart",
+            "chart_desired")
+    widths: dict[str, tuple[int, ...]] = {key: three for key in keys}
     widths.update({key: n for key in ("theta", "theta_dot", "torque", "torque_rate")})
     widths.update(time=(), closure_error=(), condition_number=(), rotation=(3, 3),
                   rotation_desired=(3, 3), self_motion=(n_self,), self_motion_desired=(n_self,),

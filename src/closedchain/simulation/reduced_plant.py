@@ -30,7 +30,7 @@ from ..model._numeric import FastFunction
 from ..model._ops import ops_for
 from ..model.closure import Chart
 from ..model.dynamics import chain_dynamics
-from ..model.mechanism import as_mechanism
+from ..model.mechanism import Mechanism, as_mechanism
 from .plant import (BACKENDS, IVP_ATOL, IVP_MAX_EVALUATIONS, IVP_RTOL, METHODS, UNROLL_LIMIT,
                     Observation, _StepCollapse, _torque_limit, rk4_period, saturated_torque)
 
@@ -74,7 +74,7 @@ class ReducedPlant:
         A non-positive or mis-sized torque limit, an unknown method or backend, substeps < 1.
     """
 
-    model: object
+    model: Mechanism                # (a FiveBar too: made a Mechanism at init)
     torque_limit: float | tuple = 150.0
     substeps: int = 4
     method: str = "rk4"

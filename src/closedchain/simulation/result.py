@@ -6,8 +6,12 @@ import os
 from dataclasses import dataclass
 
 from enum import Enum
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .limits import Failure
 
 __all__ = ["RunLayout", "RunStatus", "SimulationResult", "force_error", "timeseries_columns",
            "tracking_error"]
@@ -212,7 +216,7 @@ class SimulationResult:
     reports_closure: bool = False
     status: RunStatus = RunStatus.SUCCESS
     message: str = ""
-    failure: object = None
+    failure: Failure | None = None
     internal_controlled: np.ndarray | None = None
     controller_memory: tuple = ()
 

@@ -14,6 +14,7 @@ for T with a zero rate (the torque held).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -27,7 +28,7 @@ class TorqueHoldPlant:
     """``plant`` (its ``model``, ``torque_limit``, ``reset``, ``observe``) with a step that
     applies ``tau + u period`` at once and holds it (module docstring)."""
 
-    plant: object
+    plant: Any          # a 3-D plant (duck-typed: model, torque_limit, reset, step, observe)
 
     def __post_init__(self):
         has_methods(self.plant, ("reset", "step", "observe"), "plant", "a ReducedPlant3D")

@@ -117,5 +117,5 @@ def early_force_error(run: ScenarioRun, until: float = 0.1) -> float:
 def run_reproduction(*, workers: int | None = None,
                      progress: Callable[[str, int, int], None] | None = None) -> Reproduction:
     """Run every scenario of :func:`planned_scenarios` (see :func:`.batch.run_many`)."""
-    jobs = {name: (scenario, {}) for name, scenario in planned_scenarios().items()}
+    jobs: dict[str, tuple] = {name: (scenario, {}) for name, scenario in planned_scenarios().items()}
     return Reproduction(run_many(jobs, workers=workers, progress=progress))

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import dataclasses
 from functools import partial
+from typing import Any, Callable
 
 from ..controller import TrajectoryForceController
 from ._common import (DEFAULT_PD_POLES, PAPER_TORQUE_LIMIT, ChannelMap, ChannelValues,
@@ -56,7 +57,7 @@ __all__ = [
 ]
 
 #: Controller factories by name: each is called as ``factory(model, trajectory, **options)``.
-BASELINES = {
+BASELINES: dict[str, Callable[..., Any]] = {
     "paper": TrajectoryForceController,
     "minimum_norm": MinimumNormController,
     "algebraic_force": AlgebraicForceController,

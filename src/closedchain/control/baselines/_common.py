@@ -51,6 +51,7 @@ import numpy as np
 from ..._checks import as_vector
 from ...errors import ParameterError, SingularConfigurationError
 from ...model.internal import internal_matrix
+from ...model.mechanism import Mechanism
 from ...trajectories import Trajectory
 from ..controller import DEFAULT_COND_LIMIT, ConstantForce, condition_number
 from ..outputs import ChannelKind, ExtendedSystem, as_mechanism
@@ -180,7 +181,7 @@ class ComputedTorqueBase:
         inverts (and of the motion arm's desired tip Jacobian), default 1e6.
     """
 
-    model: object
+    model: Mechanism                # (a FiveBar too: made a Mechanism at init)
     trajectory: Trajectory
     _: KW_ONLY
     force_setpoint: Callable[[float], tuple] = field(default_factory=ConstantForce)
@@ -248,4 +249,4 @@ class ComputedTorqueBase:
 
     def __call__(self, t: float, x) -> np.ndarray:
         """Torques (n_q,) N m at time t (s) and state x (3 n_q,)."""
-        return self.evaluate(t, x).torque
+        return self.evaluate(t, x).torque  # type: ignore[attr-defined]  # the subclasses'

@@ -159,7 +159,7 @@ class LeaderFollowerController(ComputedTorqueBase):
     Other options as in :class:`~._common.ComputedTorqueBase`.
     """
 
-    leader: str | None = None
+    leader: str = None  # type: ignore[assignment]  # None: leader_arm's choice, set at init
     follower_stiffness: float | None = None
     follower_damping: float | None = None
     load_share: bool = True
@@ -193,8 +193,8 @@ class LeaderFollowerController(ComputedTorqueBase):
         if mech.grasp_of(name).kind.constraints == 3:
             obj = mech.object
             scale.append(obj.inertia / obj.mass if isinstance(obj, RigidObject) else 1.0)
-        scale = np.array(scale)
-        return self.stiffness * scale, self.damping * scale
+        gains = np.array(scale)
+        return self.stiffness * gains, self.damping * gains
 
     def follower_wrenches(self, t: float, x, reference=None) -> list[np.ndarray]:
         """w_f,cmd per follower (:attr:`followers` order): the wrench (N [, N m]) each is

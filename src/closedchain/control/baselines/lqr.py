@@ -101,7 +101,8 @@ def linearize(system, y0, tau0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.
         ca.jacobian(rate, s), ca.jacobian(rate, tau), ca.jacobian(force, s)[:, 0:m],
         ca.jacobian(force, tau)])
     point = np.concatenate([as_vector(y0, m, "y0"), np.zeros(m)])
-    return tuple(np.asarray(v, float) for v in function(point, as_vector(tau0, n, "tau0")))
+    a_s, b_s, c_s, d_s = (np.asarray(v, float) for v in function(point, as_vector(tau0, n, "tau0")))
+    return a_s, b_s, c_s, d_s
 
 
 def _weight(value, name, shape):

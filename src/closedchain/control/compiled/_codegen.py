@@ -201,7 +201,7 @@ def _vm_library(functions: Sequence[ca.Function], message: str,
 def _load_extension(module: str, path: Path):
     loader = importlib.machinery.ExtensionFileLoader(module, str(path))
     spec = importlib.util.spec_from_file_location(module, str(path), loader=loader)
-    extension = importlib.util.module_from_spec(spec)
+    extension = importlib.util.module_from_spec(spec)  # type: ignore[arg-type]  # a loader is given
     loader.exec_module(extension)
     extension._configure(ShapeError)
     return extension

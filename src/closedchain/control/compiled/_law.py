@@ -117,4 +117,4 @@ class CompiledController:
 
     def __call__(self, t: float, x) -> np.ndarray:
         """Torque rates u (n_q,) N m/s at time t (s) and state x (3 n_q,)."""
-        return self.evaluate(t, x).u
+        return self.evaluate(t, x).u  # type: ignore[return-value]  # u is set (not torque)

@@ -72,7 +72,7 @@ def model_key(*parts, files: Sequence[str | os.PathLike] = ()) -> str:
 _BY_KEY: dict[str, Library] = {}
 
 
-def _write_atomic(path: Path, write: Callable[[Path], None]) -> None:
+def _write_atomic(path: Path, write: Callable[[Path], object]) -> None:
     with tempfile.TemporaryDirectory(dir=path.parent) as scratch:
         partial = Path(scratch) / path.name
         write(partial)

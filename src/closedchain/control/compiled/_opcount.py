@@ -34,7 +34,7 @@ def operation_count(function: ca.Function) -> dict:
     for k in range(function.n_instructions()):
         name = names.get(function.instruction_id(k), str(function.instruction_id(k)))
         by_op[name] = by_op.get(name, 0) + 1
-    count = {
+    count: dict[str, int | dict[str, int]] = {
         "arithmetic": sum(v for k, v in by_op.items() if k in _ARITHMETIC),
         "division": by_op.get("DIV", 0) + by_op.get("INV", 0),
         "transcendental": sum(v for k, v in by_op.items() if k in _TRANSCENDENTAL),

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 from collections import Counter
 from contextlib import contextmanager
+from typing import cast
 
 import casadi as ca
 
@@ -74,7 +75,8 @@ def optimize(function: ca.Function, rules=RULES, *, options: dict | None = None)
     inputs = [ca.SX.sym(function.name_in(i), function.sparsity_in(i))
               for i in range(function.n_in())]
     outputs = [ca.SX(function.sparsity_out(i)) for i in range(function.n_out())]
-    work: list[Node | None] = [None] * function.sz_w()
+    # each slot is written before it is read (the instructions come in topological order)
+    work: list[Node] = [None] * function.sz_w()  # type: ignore[list-item]
     reciprocal: dict[int, ca.SX] = {}                 # defining instruction -> 1 / value
     for k in range(function.n_instructions()):
         op = function.instruction_id(k)
@@ -86,8 +88,8 @@ def optimize(function: ca.Function, rules=RULES, *, options: dict | None = None)
             outputs[i_out[0]].nz[i_out[1]] = work[i_in[0]].value
             continue
         if op == ca.OP_CONST:
-            value = function.instruction_constant(k)
-            work[i_out[0]] = Node(ca.SX(value), op, (), value, rank=-1)
+            constant = function.instruction_constant(k)
+            work[i_out[0]] = Node(ca.SX(constant), op, (), constant, rank=-1)
             continue
         args = tuple(work[i] for i in i_in)
         node = trig.apply(op, args) if trig is not None else None
@@ -96,10 +98,11 @@ def optimize(function: ca.Function, rules=RULES, *, options: dict | None = None)
             den = args[1]
             if den.constant is not None:
                 factor = ca.SX(1.0 / den.constant) if den.constant != 0.0 else None
-            else:
-                if den.rank not in reciprocal:
-                    reciprocal[den.rank] = ca.SX.unary(ca.OP_INV, den.value)
-                factor = reciprocal[den.rank]
+            else:               # a node in work has its rank (set below when it is made)
+                rank = cast(int, den.rank)
+                if rank not in reciprocal:
+                    reciprocal[rank] = ca.SX.unary(ca.OP_INV, den.value)
+                factor = reciprocal[rank]
             if factor is not None:
                 with _no_simplification():
                     node = Node(args[0].value * factor)
@@ -108,7 +111,7 @@ def optimize(function: ca.Function, rules=RULES, *, options: dict | None = None)
                 value = ca.SX.unary(op, args[0].value)
             elif len(args) == 2:
                 a, b = args
-                if commutative and op in _COMMUTATIVE and b.rank < a.rank:
+                if commutative and op in _COMMUTATIVE and b.rank < a.rank:  # type: ignore[operator]
                     a, b = b, a
                 value = ca.SX.binary(op, a.value, b.value)
             else:  # pragma: no cover - SX functions have no other instruction kinds

@@ -52,7 +52,7 @@ def law_expressions(controller, x: ca.SX, reference: ca.SX) -> dict:
     forces = ca.vertcat(*[z[int(i)] for i in layout.internal])
     v_third, v_force = outer_inputs(controller.gains, error, rows[1] - y[1], rows[2] - y[2],
                                     rows[3], forces, t_d, t_d_dot)
-    v = [None] * (n3 + ni)
+    v: list = [None] * (n3 + ni)   # every slot filled below (third and internal channels)
     for k, i in enumerate(third):
         v[i] = v_third[k]
     for k, i in enumerate(internal):
