@@ -117,7 +117,8 @@ def _mechanism(spec: ScenarioFile) -> Mechanism:
     if not spec.arm:
         if spec.object is not None or spec.grasp:
             raise ConfigError("[object] and [[grasp]] need [[arm]] tables")
-        five = FiveBar(**{k: tuple(v) if isinstance(v, list) else v for k, v in preset.items()},
+        # (ignores here) the schema checked each list's length; the dataclasses convert at init
+        five = FiveBar(**{k: tuple(v) if isinstance(v, list) else v for k, v in preset.items()},  # type: ignore[arg-type]
                        gravity=table.gravity)
         return five.mechanism()
     if preset:
@@ -125,11 +126,11 @@ def _mechanism(spec: ScenarioFile) -> Mechanism:
                           "go with [[arm]] tables")
     if spec.object is None:
         raise ConfigError("[object]: missing (the mechanism has [[arm]] tables)")
-    arms = tuple(Arm(a.name, tuple(Link(k.length, k.mass, None if k.com is None else tuple(k.com),
+    arms = tuple(Arm(a.name, tuple(Link(k.length, k.mass, None if k.com is None else tuple(k.com),  # type: ignore[arg-type]
                                         k.inertia) for k in a.links),
-                     tuple(a.base), a.base_angle,
-                     None if a.joint_offsets is None else tuple(a.joint_offsets),
-                     None if a.joint_limits is None else tuple(map(tuple, a.joint_limits)),
+                     tuple(a.base), a.base_angle,  # type: ignore[arg-type]
+                     None if a.joint_offsets is None else tuple(a.joint_offsets),  # type: ignore[arg-type]
+                     None if a.joint_limits is None else tuple(map(tuple, a.joint_limits)),  # type: ignore[arg-type]
                      a.elbow) for a in spec.arm)
     obj = spec.object
     if obj.kind == "point":
@@ -139,8 +140,8 @@ def _mechanism(spec: ScenarioFile) -> Mechanism:
     else:
         if obj.inertia is None:
             raise ConfigError("[object] inertia: missing; a rigid object needs it (kg m^2)")
-        body = RigidObject(obj.mass, obj.inertia, tuple(obj.com))
-    grasps = tuple(Grasp(g.arm, tuple(g.point), GraspKind(g.kind), g.angle) for g in spec.grasp)
+        body = RigidObject(obj.mass, obj.inertia, tuple(obj.com))  # type: ignore[arg-type, assignment]
+    grasps = tuple(Grasp(g.arm, tuple(g.point), GraspKind(g.kind), g.angle) for g in spec.grasp)  # type: ignore[arg-type]
     return Mechanism(arms, body, grasps, gravity=table.gravity,
                      self_motion=tuple(table.self_motion), coordinates=table.coordinates,
                      name=spec.name or "mechanism")
@@ -281,7 +282,8 @@ def _trajectory_document(trajectory) -> dict:
 def _mechanism_document(mechanism: Mechanism) -> dict:
     arms = [{"name": a.name, "base": list(a.base), "base_angle": a.base_angle,
              "elbow": a.elbow, "joint_offsets": list(a.joint_offsets),
-             "links": [{"length": k.length, "mass": k.mass, "com": list(k.com),
+             # com: None at input, a pair after Link's init (type: ignore below)
+             "links": [{"length": k.length, "mass": k.mass, "com": list(k.com),  # type: ignore[arg-type]
                         "inertia": k.inertia} for k in a.links],
              **({"joint_limits": [list(j) for j in a.joint_limits]} if a.joint_limits else {})}
             for a in mechanism.arms]
@@ -340,7 +342,8 @@ def scenario_document(scenario: Scenario) -> dict:
             "simulation": simulation, "limits": dataclasses.asdict(scenario.limits),
             **({"friction": friction_document(scenario.friction)} if scenario.friction else {}),
             **({} if failure is None else {"actuator_failure": {
-                "time": failure.time, "joint": failure.joint, "mode": failure.mode.value,
+                # mode: a string here, the ActuatorFailure enum after its init (type: ignore below)
+                "time": failure.time, "joint": failure.joint, "mode": failure.mode.value,  # type: ignore[attr-defined]
                 "switch": failure.switch, **({} if failure.keep is None else {
                     "keep": list(failure.keep)})}}),
             **remedies.adaptation_document(scenario.adaptation)}

@@ -123,7 +123,7 @@ class Simulation3DFile(Table):
     control_period: Positive = 1e-3
     torque_limit: Positive | list[Positive] | None = None
     rk4_substeps: Annotated[StrictInt, Field(ge=1, le=MAX_SUBSTEPS)] = 4
-    plant: Literal[PLANTS_3D] = "reduced"
+    plant: Literal[PLANTS_3D] = "reduced"  # type: ignore[valid-type]  # pydantic reads the names
     initial_position: Triple | None = None
     initial_orientation: Orientation | None = None
 

@@ -92,7 +92,7 @@ def check_friction_path(setpoint: FrictionSetpoint, times) -> None:
             continue
         tolerance = 1e-3 * float(solution.violation.max())
         which = []
-        for contact, slack in zip(setpoint.contacts, solution.slack):
+        for contact, slack in zip(setpoint.contacts, solution.slack):  # type: ignore[arg-type]
             if slack[:-1].max() > tolerance:
                 which.append(f"contact {contact.grasp!r} inside its friction cone (mu = "
                              f"{contact.mu:g}, margin {setpoint.margin:g} N)")

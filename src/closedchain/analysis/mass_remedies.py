@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -55,7 +56,8 @@ def remedy_scenario(scenario: Scenario, law: str) -> Scenario:
                                    adaptation=MassAdaptation(parameters=("mass", "inertia")))
     if law == "exact":
         obj = scenario.mechanism.object
-        told = {"nominal_inertia": obj.inertia} if hasattr(obj, "inertia") else {}
+        inertia = getattr(obj, "inertia", None)          # a rigid object's, kg m^2
+        told: dict[str, Any] = {"nominal_inertia": inertia} if hasattr(obj, "inertia") else {}
         return dataclasses.replace(scenario, name=f"{scenario.name}_exact",
                                    nominal_mass=obj.mass, **told)
     raise ValueError(f"law = {law!r}: expected one of {', '.join(map(repr, PLANAR_LAWS))}")
@@ -72,7 +74,7 @@ def remedy_plan(masses=REMEDY_MASSES, paths=("line", "circle"), laws=LAWS) -> di
                     else reproduction[f"{path}_mass_{mass:g}kg"])
             for law in laws:
                 scenario = remedy_scenario(base, law)
-                plan[scenario.name] = (path, float(mass), law, scenario)
+                plan[scenario.name] = (path, float(mass), law, scenario)  # type: ignore[arg-type]
     return plan
 
 
@@ -95,9 +97,9 @@ def planar_plan(laws=PLANAR_LAWS, scenarios=PLANAR_SCENARIOS, factors=PLANAR_FAC
         for factor in factors:
             heavier = base.with_plant_mass(obj.mass * factor, f"{name}_mass_x{factor:g}")
             turned, both = (dataclasses.replace(
-                start, name=f"{name}_{what}_x{factor:g}", nominal_inertia=obj.inertia,
+                start, name=f"{name}_{what}_x{factor:g}", nominal_inertia=obj.inertia,  # type: ignore[union-attr]
                 mechanism=dataclasses.replace(start.mechanism, object=dataclasses.replace(
-                    start.mechanism.object, inertia=obj.inertia * factor)))
+                    start.mechanism.object, inertia=obj.inertia * factor)))  # type: ignore[union-attr]
                 for what, start in (("inertia", base), ("both", heavier)))
             for error, scenario in ((f"mass x{factor:g}", heavier),
                                     (f"inertia x{factor:g}", turned),

@@ -121,19 +121,20 @@ def _arm(table: Arm3DFile, index: int, folder: Path) -> UrdfArm:
         path = str(shipped_urdf(table.robot) if table.robot in SHIPPED_ROBOTS
                    else example_robot_urdf(table.robot))
     else:
-        base = tip = None
+        # (ignores here) the schema gives urdf or robot; the lengths are checked there
+        base = tip = None  # type: ignore[assignment]  # schema-checked; converted at init
         locked = {}
-        path = str(folder / table.urdf)
+        path = str(folder / table.urdf)  # type: ignore[operator]  # schema-checked; converted at init
         for key in ("base_link", "tip_link"):
             if getattr(table, key) is None:
                 raise ConfigError(f"{where} {key}: missing (an arm from urdf needs it)")
     locked = locked if table.locked is None else table.locked
     try:
-        return UrdfArm(path, table.base_link or base, table.tip_link or tip,
-                       base_position=tuple(table.base_position),
-                       base_orientation=tuple(table.base_orientation),
-                       locked=tuple(locked.items()), tip_position=tuple(table.tip_position),
-                       tip_orientation=tuple(table.tip_orientation), name=table.name)
+        return UrdfArm(path, table.base_link or base, table.tip_link or tip,  # type: ignore[arg-type]
+                       base_position=tuple(table.base_position),  # type: ignore[arg-type]
+                       base_orientation=tuple(table.base_orientation),  # type: ignore[arg-type]
+                       locked=tuple(locked.items()), tip_position=tuple(table.tip_position),  # type: ignore[arg-type]
+                       tip_orientation=tuple(table.tip_orientation), name=table.name)  # type: ignore[arg-type]
     except ClosedChainError as error:
         raise ConfigError(f"{where} {error}") from None
 
@@ -157,12 +158,13 @@ def parse_mechanism3d(document: dict, *, source: str = "<config>",
             raise ConfigError("[object] size, inertia: expected exactly one of them")
         where = "[object]"
         body = (RigidBody.box(obj.mass, tuple(obj.size), com=tuple(obj.com)) if obj.size
-                else RigidBody(obj.mass, tuple(map(tuple, obj.inertia)), tuple(obj.com)))
+                # (ignores here) the schema checked the lengths and kinds; converted at init
+                else RigidBody(obj.mass, tuple(map(tuple, obj.inertia)), tuple(obj.com)))  # type: ignore[arg-type]
         where = "[[grasp]]"
-        grasps = tuple(Grasp3D(g.arm, tuple(g.position), g.kind, tuple(g.orientation))
+        grasps = tuple(Grasp3D(g.arm, tuple(g.position), g.kind, tuple(g.orientation))  # type: ignore[arg-type]
                        for g in spec.grasp)
         where = "[mechanism]"
-        return Mechanism3D(arms, body, grasps, gravity=tuple(spec.mechanism.gravity))
+        return Mechanism3D(arms, body, grasps, gravity=tuple(spec.mechanism.gravity))  # type: ignore[arg-type]
     except ConfigError as error:
         raise ConfigError(f"{source}: {error}") from None
     except ClosedChainError as error:

@@ -8,6 +8,7 @@ error stays below the threshold until the end of the run.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 
@@ -71,7 +72,7 @@ def run_metrics(result: SimulationResult, trajectory: Trajectory, duration: floa
     force_error = result.force_error
     complete = result.completed
     after = time >= TRACKING_AFTER - 1e-12
-    metrics = {
+    metrics: dict[str, Any] = {
         "status": result.status.value,
         "message": result.message,
         "failure": result.failure.as_dict() if result.failure is not None else None,

@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 from ..control.adaptive import MassAdaptation
 from ..control.integral import IntegralAction
@@ -74,7 +75,7 @@ def adaptation_document(adaptation: MassAdaptation | None) -> dict:
     """``{"adaptation": table}`` of ``adaptation`` (empty for None)."""
     if adaptation is None:
         return {}
-    table = {"gain": adaptation.gain}
+    table: dict[str, Any] = {"gain": adaptation.gain}
     if adaptation.initial_mass is not None:
         table["initial_mass"] = adaptation.initial_mass
     if adaptation.mass_bounds is not None:

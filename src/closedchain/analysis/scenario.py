@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Any, Callable
 
 
 from .._checks import instance_of, sample_count
@@ -145,7 +145,7 @@ class Scenario:
         (and inertia), and massless links where ``controller_links`` says so."""
         mech = self.mechanism
         obj = mech.object
-        changes = {}
+        changes: dict[str, Any] = {}
         if self.nominal_mass is not None:
             changes["mass"] = self.nominal_mass
         if self.nominal_inertia is not None:
@@ -177,12 +177,12 @@ class Scenario:
     def _build_controller(self) -> TrajectoryForceController:
         setpoint = (self.self_motion_setpoint if self.self_motion_setpoint is not None
                     else (self.initial_self_motion or None))
-        force = ConstantForce(self.force_setpoint)
+        force: Callable = ConstantForce(self.force_setpoint)
         if self.friction is not None and self.friction.setpoint == "online":
             model = self.controller_model()
             force = self.friction.setpoint_for(model, self.trajectory, self.internal_forces or
                                                _default_internal(model))
-        options = dict(outer_loop=self.designed_outer_loop(), force_setpoint=force,
+        options: dict[str, Any] = dict(outer_loop=self.designed_outer_loop(), force_setpoint=force,
                        self_motion_setpoint=setpoint, motion=self.motion,
                        internal_forces=self.internal_forces)
         if self.integral is None and self.adaptation is None:

@@ -225,7 +225,7 @@ class ActuatorFailureFile(Table):
 
 #: ``[limits]``: the fields and defaults of closedchain.simulation.limits.RunLimits, each
 #: positive except the windows (``*_after_s``, non-negative).
-LimitsFile = create_model(
+LimitsFile = create_model(  # type: ignore[call-overload]  # pydantic's dynamic model
     "LimitsFile", __base__=Table, __doc__="The failure and tolerance criteria (RunLimits).",
     **{f.name: (NonNegative if f.name.endswith("_after_s") else Positive, f.default)
        for f in dataclasses.fields(RunLimits)})
@@ -255,7 +255,7 @@ class ScenarioFile(Table):
     controller: ControllerFile = ControllerFile()
     trajectory: TrajectoryFile
     simulation: SimulationFile = SimulationFile()
-    limits: LimitsFile = LimitsFile()
+    limits: LimitsFile = LimitsFile()  # type: ignore[valid-type]  # pydantic's dynamic model
     friction: FrictionFile | None = None
     adaptation: AdaptationFile | None = None
     sweep: dict | None = None

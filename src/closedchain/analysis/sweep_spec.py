@@ -35,7 +35,7 @@ def _pose_names(scenario: Scenario) -> list[tuple[str, str]]:
 
 @functools.lru_cache(maxsize=16)
 def _internal_columns(scenario: Scenario) -> list[tuple[str, str]]:
-    system = ExtendedSystem(scenario.controller_model(), scenario.motion,
+    system = ExtendedSystem(scenario.controller_model(), scenario.motion,  # type: ignore[arg-type]
                             scenario.internal_forces)          # its channels: no linearization
     return [(f"force_setpoint_{c.name}_{c.unit.replace(' ', '')}", c.unit)
             for c in system.channels if c.kind.value == "internal"]

@@ -13,6 +13,7 @@ full and checked by :func:`~closedchain.simulation.compiled_checks.check_rollout
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -143,7 +144,7 @@ def summary_row(final: np.ndarray, state: int, win: np.ndarray, period: float,
     if first != math.inf:
         return None
     tracked, forced = win[:, 1].sum(), win[:, 2].sum()
-    row = {"samples": len(win), "peak_torque_Nm": float(peak),
+    row: dict[str, Any] = {"samples": len(win), "peak_torque_Nm": float(peak),
            "tracking_rms_after_0.5s_m": float(math.sqrt(sum_sq / tracked)) if tracked else
            math.nan,
            "tracking_max_after_0.5s_m": float(track_max) if tracked else math.nan,

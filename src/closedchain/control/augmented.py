@@ -135,9 +135,10 @@ class AugmentedController(TrajectoryForceController):
         memory = ControllerMemory(integral, 1.0 / mass, limit, float(control_period))
         if self.inertial is None:
             return memory
-        start = self.inertial_range[:, 0]
-        free = np.array([name in self.adaptation.parameters for name in INERTIAL_PARAMETERS])
-        covariance = np.diag(np.where(free, self.adaptation.prior_spread * start, 0.0) ** 2)
+        # (type: ignore: inertial, inertial_range and adaptation are set together, __post_init__)
+        start = self.inertial_range[:, 0]  # type: ignore[index]  # set with its option (__post_init__)
+        free = np.array([name in self.adaptation.parameters for name in INERTIAL_PARAMETERS])  # type: ignore[union-attr]
+        covariance = np.diag(np.where(free, self.adaptation.prior_spread * start, 0.0) ** 2)  # type: ignore[union-attr]
         return dataclasses.replace(memory, parameters=start.copy(), covariance=covariance,
                                    inertia=float(start[1]))
 
@@ -170,7 +171,8 @@ class AugmentedController(TrajectoryForceController):
         integral = memory.integral
         if self.integral_gains is not None:
             bumpless = self._bumpless(error[:motion], error_dot[:motion], error_ddot[:motion])
-            if integral is None or (memory.saturated and self.integral.anti_windup == "bumpless"):
+            # (type: ignore: integral_gains is set exactly when integral is)
+            if integral is None or (memory.saturated and self.integral.anti_windup == "bumpless"):  # type: ignore[union-attr]
                 integral = bumpless
             k = self.integral_gains
             v_third[:motion] = (reference.third[3][:motion] + k[:, 3] * error_ddot[:motion]
@@ -210,13 +212,14 @@ class AugmentedController(TrajectoryForceController):
             estimate = memory.inverse_mass
             entered = memory.at_limit is not None and bool(np.any(at_limit & ~memory.at_limit))
             if memory.rate is not None and not entered:
-                earlier = memory.acceleration + memory.regressor * (
-                    estimate - memory.inverse_mass_then)
-                low, high = self.mass_range[1:]
+                # (type: ignore: the regressor, rates and mass range are set with the adaptation)
+                earlier = memory.acceleration + memory.regressor * (  # type: ignore[operator]
+                    estimate - memory.inverse_mass_then)  # type: ignore[operator]
+                low, high = self.mass_range[1:]  # type: ignore[index]  # set with its option (__post_init__)
                 estimate = nlms_step(estimate, (rate - memory.rate) / h,
                                      0.5 * (acceleration + earlier),
                                      0.5 * (regressor + memory.regressor),
-                                     self.adaptation.gain, (1.0 / high, 1.0 / low))
+                                     self.adaptation.gain, (1.0 / high, 1.0 / low))  # type: ignore[union-attr]
             changes.update(rate=rate, acceleration=acceleration, regressor=regressor,
                            inverse_mass_then=memory.inverse_mass, inverse_mass=estimate)
         return dataclasses.replace(memory, **changes)
@@ -224,17 +227,18 @@ class AugmentedController(TrajectoryForceController):
     def _inertial_update(self, memory: ControllerMemory, x, at_limit) -> dict:
         """The least-squares step of :mod:`.inertial` over the period that ends at x: the
         regression averaged over both ends at the measured mean pose acceleration."""
-        rate = self.inertial.regression(x, np.zeros(3))[0]
+        # (type: ignore[union-attr]: inertial and its range are set together, __post_init__)
+        rate = self.inertial.regression(x, np.zeros(3))[0]  # type: ignore[union-attr]
         changes = {"rate": rate, "state": x.copy()}
         entered = memory.at_limit is not None and bool(np.any(at_limit & ~memory.at_limit))
         if memory.state is None or entered:
             return changes
         mean = (rate - memory.rate) / memory.control_period
-        _, rho_now, y_now = self.inertial.regression(x, mean)
-        _, rho_then, y_then = self.inertial.regression(memory.state, mean)
+        _, rho_now, y_now = self.inertial.regression(x, mean)  # type: ignore[union-attr]
+        _, rho_then, y_then = self.inertial.regression(memory.state, mean)  # type: ignore[union-attr]
         theta, covariance = rls_step(memory.parameters, memory.covariance,
                                      0.5 * (y_now + y_then), -0.5 * (rho_now + rho_then))
-        used = np.clip(theta, self.inertial_range[:, 1], self.inertial_range[:, 2])
+        used = np.clip(theta, self.inertial_range[:, 1], self.inertial_range[:, 2])  # type: ignore[index]
         changes.update(parameters=theta, covariance=covariance, inverse_mass=1.0 / used[0],
                        inertia=float(used[1]))
         return changes

@@ -248,7 +248,7 @@ def frame_figure_3d(result, mechanism, *, time: float | None = None, status: str
     all_time = np.asarray(getattr(result, "time", []), dtype=float)
     if time is not None and not (is_real(time) and math.isfinite(time)):
         raise ParameterError(f"time = {time!r}: expected a number (s)")
-    row = len(all_time) - 1 if time is None else int(min(np.searchsorted(all_time, time),
+    row = len(all_time) - 1 if time is None else int(min(np.searchsorted(all_time, time),  # type: ignore[call-overload]
                                                          len(all_time) - 1))
     scene = scene_3d(result, mechanism, samples=np.array([max(row, 0)]),
                      object_size=object_size, arrows=arrows)

@@ -46,9 +46,9 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
                 result = comparison.find(name, path).result
             except KeyError:
                 continue
-            internal = result.layout.internal
-            track.semilogy(result.time, np.maximum(result.position_error, 1e-9), label=name)
-            force.semilogy(result.time, np.maximum(result.force_error, 1e-6), label=name)
+            internal = result.layout.internal  # type: ignore[attr-defined]  # comparison run (object there)
+            track.semilogy(result.time, np.maximum(result.position_error, 1e-9), label=name)  # type: ignore[attr-defined]
+            force.semilogy(result.time, np.maximum(result.force_error, 1e-6), label=name)  # type: ignore[attr-defined]
         track.set_ylabel("|p - p_d| (m)")
         force.set_ylabel(_force_label(internal))
         for ax in (track, force):
@@ -89,7 +89,8 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
                 try:
                     m = comparison.find(name, path, plant_mass=mass).metrics
                 except KeyError:
-                    track.append(np.nan), force.append(np.nan)
+                    track.append(np.nan)
+                    force.append(np.nan)
                     continue
                 track.append(m["tracking_max_after_0.5s_m"] or np.nan)
                 force.append(m["force_error_max_after_0.5s_N"] or np.nan)

@@ -66,7 +66,7 @@ def friction_figure(reports: dict[str, FrictionReport], spec: FrictionSpec, path
 
 def _report(run: ScenarioRun) -> FrictionReport:
     online = run.scenario.controller().force_setpoint
-    return friction_report(run.result, run.scenario.mechanism, run.scenario.friction,
+    return friction_report(run.result, run.scenario.mechanism, run.scenario.friction,  # type: ignore[arg-type]
                            setpoint=online if isinstance(online, FrictionSetpoint) else None)
 
 

@@ -96,7 +96,7 @@ def inertial_estimate_figure(remedies: MassRemedies, target: Path) -> None:
             run = remedies.runs[name]
             obj, memory = run.scenario.mechanism.object, run.result.controller_memory
             for ax, values, truth in ((axes[0], [m.mass for m in memory], obj.mass),
-                                      (axes[1], [m.inertia for m in memory], obj.inertia)):
+                                      (axes[1], [m.inertia for m in memory], obj.inertia)):  # type: ignore[union-attr]
                 ax.plot(run.result.time, np.asarray(values) / truth, label=error)
         for ax, what in zip(axes, ("mass", "inertia")):
             ax.axhline(1.0, color="k", linestyle="--", linewidth=0.8)

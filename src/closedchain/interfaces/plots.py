@@ -77,7 +77,7 @@ def _mass_summary(rep: Reproduction, folder: Path) -> str:
         nominal = rep.runs[path]
         mass = [r["plant_mass_kg"] for r in rows]
         with_nominal = sorted([*zip(mass, rows), (nominal.scenario.nominal_mass, None)],
-                              key=lambda pair: pair[0])
+                              key=lambda pair: pair[0])  # type: ignore[arg-type, return-value]
         masses = [m for m, _ in with_nominal]
         track = [1e3 * (r["tracking_max_after_0.5s_m"] if r else
                         nominal.metrics["tracking_max_after_0.5s_m"]) for _, r in with_nominal]

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -25,7 +26,7 @@ __all__ = ["ACTUAL", "DESIRED", "mark_failure", "plot_errors", "plot_force_error
 
 DESIRED = dict(color="black", lw=3.0, alpha=0.3, solid_capstyle="butt", label="desired")
 ACTUAL = dict(color="tab:red", lw=1.1, label="actual")
-FAILED = dict(color="crimson", lw=1.2, ls="-.")
+FAILED: dict[str, Any] = dict(color="crimson", lw=1.2, ls="-.")
 LOST = dict(color="tab:purple", lw=1.2, ls="--")
 COLORS = ("tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:red", "tab:brown",
           "tab:pink", "tab:gray", "tab:olive", "tab:cyan")

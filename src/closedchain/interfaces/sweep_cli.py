@@ -184,7 +184,7 @@ def _interrupted(args, interrupt: Interrupted, scenario, table: str, force: bool
     if rows:
         names = columns(scenario)
         with staged_output(args.out, force=force) as folder:
-            _write_table(folder, table, rows, names)
+            _write_table(folder, table, rows, names)  # type: ignore[arg-type]  # a list of rows
             write_json(folder / "summary.json", _json_ready({
                 **summarize(rows), "interrupted": True, "runs_planned": total,
                 "seed": args.seed, "scheduler": args.scheduler, "wall_time_s": elapsed,

@@ -76,8 +76,8 @@ def third_order_deviation(run, duration: float = 1.0) -> float:
         reference = controller.reference.sample(t).third
         simulated.append(reference[0] - theta)
         linear.append((scipy.linalg.expm(closed * t) @ initial)[0])
-    simulated, linear = np.array(simulated), np.array(linear)
-    return float(np.linalg.norm(simulated - linear) / np.linalg.norm(linear))
+    sim, lin = np.array(simulated), np.array(linear)
+    return float(np.linalg.norm(sim - lin) / np.linalg.norm(lin))
 
 
 def evaluate_claims(reproduction: Reproduction) -> list[Claim]:
@@ -190,7 +190,7 @@ def _circle_claims(rep: Reproduction) -> list[Claim]:
     ratio = force_step_ratio(first_order)
     period = first_order.scenario.control_period
     gain = first_order.scenario.outer_loop.force_gain
-    expected = 1.0 - gain * period
+    expected = 1.0 - gain * period  # type: ignore[operator]  # the paper's scalar gain
     return [
         Claim("C-1", "Sec. IV.C, Figs. 10-12",
               "The system converges to the desired trajectory within half a second.",
@@ -220,7 +220,7 @@ def _circle_claims(rep: Reproduction) -> list[Claim]:
               _verdict(abs(ratio / expected - 1.0) < RATE_TOLERANCE),
               f"Criterion: within {100 * RATE_TOLERANCE:.0f} % of 1 - k_F h. The sampled loop "
               f"decays at -ln({expected:.1f})/h = {-np.log(expected) / period:.0f} 1/s, faster "
-              f"than the continuous design's {gain:.0f} 1/s (exp(-0.3) = {np.exp(-gain * period):.4f} "
+              f"than the continuous design's {gain:.0f} 1/s (exp(-0.3) = {np.exp(-gain * period):.4f} "  # type: ignore[operator]
               "per ms).",
               {"force_step_ratio": ratio, "expected_ratio": expected}),
     ]

@@ -42,7 +42,7 @@ def planned_scenarios() -> dict[str, Scenario]:
         for mass in PAPER_MASSES:
             name = f"{path}_mass_{mass:g}kg"
             plan[name] = scenario.with_plant_mass(mass, name)
-        for mass in (*PAPER_MASSES, scenario.nominal_mass):
+        for mass in (*PAPER_MASSES, scenario.nominal_mass):  # type: ignore[assignment]
             name = f"{path}_mass_{mass:g}kg_unlimited"
             plan[name] = dataclasses.replace(scenario.with_plant_mass(mass, name),
                                              torque_limit=UNLIMITED_TORQUE)
@@ -76,7 +76,7 @@ class Reproduction:
             rows.append({
                 "path": path,
                 "plant_mass_kg": mass,
-                "mass_error_percent": 100.0 * (mass - nominal) / nominal,
+                "mass_error_percent": 100.0 * (mass - nominal) / nominal,  # type: ignore[operator]
                 "tracking_max_after_0.5s_m": limited.metrics["tracking_max_after_0.5s_m"],
                 "tracking_rms_after_0.5s_m": limited.metrics["tracking_rms_after_0.5s_m"],
                 "settle_time_path_s": limited.metrics["settle_time_path_s"],
