@@ -29,6 +29,7 @@ reproduce: $(STAMP)
 # expensive fixtures (the reproduction and validation studies) are computed once.
 test: $(STAMP)
 	$(PY) -m ruff check src tests benchmarks
+	$(PY) -m mypy
 	$(PY) -m pytest -q -n auto --maxprocesses 4 --dist loadfile
 
 bench: $(STAMP)

@@ -157,8 +157,8 @@ def parse_mechanism3d(document: dict, *, source: str = "<config>",
         if (obj.size is None) == (obj.inertia is None):
             raise ConfigError("[object] size, inertia: expected exactly one of them")
         where = "[object]"
+        # (ignores here) the schema checked the lengths and kinds; converted at init
         body = (RigidBody.box(obj.mass, tuple(obj.size), com=tuple(obj.com)) if obj.size
-                # (ignores here) the schema checked the lengths and kinds; converted at init
                 else RigidBody(obj.mass, tuple(map(tuple, obj.inertia)), tuple(obj.com)))  # type: ignore[arg-type]
         where = "[[grasp]]"
         grasps = tuple(Grasp3D(g.arm, tuple(g.position), g.kind, tuple(g.orientation))  # type: ignore[arg-type]
