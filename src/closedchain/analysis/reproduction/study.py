@@ -42,7 +42,7 @@ def planned_scenarios() -> dict[str, Scenario]:
         for mass in PAPER_MASSES:
             name = f"{path}_mass_{mass:g}kg"
             plan[name] = scenario.with_plant_mass(mass, name)
-        for mass in (*PAPER_MASSES, scenario.nominal_mass):
+        for mass in (*PAPER_MASSES, scenario.nominal_mass):  # type: ignore[assignment]
             name = f"{path}_mass_{mass:g}kg_unlimited"
             plan[name] = dataclasses.replace(scenario.with_plant_mass(mass, name),
                                              torque_limit=UNLIMITED_TORQUE)
@@ -76,7 +76,7 @@ class Reproduction:
             rows.append({
                 "path": path,
                 "plant_mass_kg": mass,
-                "mass_error_percent": 100.0 * (mass - nominal) / nominal,
+                "mass_error_percent": 100.0 * (mass - nominal) / nominal,  # type: ignore[operator]
                 "tracking_max_after_0.5s_m": limited.metrics["tracking_max_after_0.5s_m"],
                 "tracking_rms_after_0.5s_m": limited.metrics["tracking_rms_after_0.5s_m"],
                 "settle_time_path_s": limited.metrics["settle_time_path_s"],
@@ -117,5 +117,5 @@ def early_force_error(run: ScenarioRun, until: float = 0.1) -> float:
 def run_reproduction(*, workers: int | None = None,
                      progress: Callable[[str, int, int], None] | None = None) -> Reproduction:
     """Run every scenario of :func:`planned_scenarios` (see :func:`.batch.run_many`)."""
-    jobs = {name: (scenario, {}) for name, scenario in planned_scenarios().items()}
+    jobs: dict[str, tuple] = {name: (scenario, {}) for name, scenario in planned_scenarios().items()}
     return Reproduction(run_many(jobs, workers=workers, progress=progress))
