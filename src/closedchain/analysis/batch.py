@@ -11,7 +11,7 @@ from __future__ import annotations
 import os
 import signal
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from typing import Callable
+from typing import Any, Callable, Mapping
 
 from ..errors import Interrupted, is_interrupt
 from .scenario import Scenario, ScenarioRun, run_scenario
@@ -56,7 +56,7 @@ def stop_workers(processes) -> None:
             process.join(STOP_GRACE)
 
 
-def run_many_calls(jobs: dict[str, tuple[Callable, object]], *, workers: int | None = None,
+def run_many_calls(jobs: Mapping[str, tuple[Callable[..., Any], object]], *, workers: int | None = None,
                    progress: Callable[[str, int, int], None] | None = None) -> dict:
     """Evaluate ``jobs`` (name -> (module-level function, argument)); results in the jobs' order.
 

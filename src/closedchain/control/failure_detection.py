@@ -211,7 +211,9 @@ class DetectingFailoverController:
             selection = self.selector(failure)
         else:
             selection = select_internal(self.controller, failure, self.linearization.Phi(x))
-        found = DetectedFailure(t, memory.first, name, failure.mode.value, 0.0 if zero else torque,
+        # mode: a string in the signature, the enum after ActuatorFailure's init
+        found = DetectedFailure(t, memory.first, name, failure.mode.value,  # type: ignore[attr-defined]
+                                0.0 if zero else torque,
                                 memory.statistic, tuple(float(m) for m in misfit))
         return found, FailoverController(self.controller, failure, selection)
 
@@ -230,6 +232,7 @@ class DetectingFailoverController:
             len(history) > rule.window
         if not armed:
             return dataclasses.replace(memory, **changes)
+        assert history is not None                        # armed implies a history
         matrix = phi[system.third_order]
         change = history[-1] - history[0]
         statistic = float(np.linalg.norm(np.linalg.lstsq(matrix, change, rcond=None)[0]))
@@ -254,22 +257,28 @@ class DetectingFailoverController:
                                  "DetectionMemory")
         layout = self.system.layout
         tau = memory.tau.copy()
+        failover = memory.failover                       # set together with memory.detected
         if memory.detected is not None:
-            tau[memory.failover.failure.joint_index(self.system.mechanism)] = \
-                memory.detected.torque
+            assert failover is not None
+            tau[failover.failure.joint_index(self.system.mechanism)] = memory.detected.torque
         own = np.concatenate([x[layout.q], x[layout.q_dot], tau])
         if memory.detected is None:
             memory = self._detect(t, own, memory)
         if memory.detected is None:
             output = self.controller.evaluate(t, own)
         else:
-            dead = memory.failover.failure.joint_index(self.system.mechanism)
+            failover = memory.failover
+            assert failover is not None
+            dead = failover.failure.joint_index(self.system.mechanism)
             tau[dead] = memory.detected.torque
             own[layout.tau] = tau
-            output = memory.failover.evaluate(t, own)
+            output = failover.evaluate(t, own)
+        assert output.u is not None                      # the laws wrapped here give rates
         following = np.clip(tau + output.u * memory.period, -memory.limit, memory.limit)
         return dataclasses.replace(output, memory=dataclasses.replace(memory, tau=following))
 
     def __call__(self, t: float, x, memory: DetectionMemory | None = None) -> np.ndarray:
         """Torque rates u (n_q,) N m/s."""
-        return self.evaluate(t, x, memory).u
+        u = self.evaluate(t, x, memory).u
+        assert u is not None
+        return u
