@@ -158,7 +158,8 @@ class InternalSelection:
     def as_dict(self) -> dict:
         """JSON-ready: the failure, the kept and dropped coordinates, every subset's cond."""
         return {"time_s": self.failure.time, "joint": self.failure.joint,
-                "mode": self.failure.mode.value, "switch": self.failure.switch,
+                "mode": self.failure.mode.value,  # type: ignore[attr-defined]  # enum after init
+                "switch": self.failure.switch,
                 "chosen_by": "cond" if self.failure.keep is None else "keep",
                 "kept_internal": list(self.kept), "dropped_internal": list(self.dropped),
                 "worst_cond_by_subset": {"+".join(names) or "-": cond
@@ -281,6 +282,7 @@ class FailoverController:
         if not self.switched(t):
             return self.controller.evaluate(t, x)
         base, selection = self.controller, self.selection
+        assert selection is not None                  # required with switching (__post_init__)
         x = as_vector(x, base.state_size, "x")
         phi, drift, z = base.linearization.evaluate(x)
         reduced = _reduced(phi, selection.rows, selection.columns)
@@ -304,5 +306,7 @@ class FailoverController:
 
     def __call__(self, t: float, x) -> np.ndarray:
         """Torque rates u (n_q,) N m/s at time t (s) and state x (3 n_q,)."""
-        return self.evaluate(t, x).u
+        u = self.evaluate(t, x).u
+        assert u is not None
+        return u
 

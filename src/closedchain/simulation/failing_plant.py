@@ -15,6 +15,7 @@ failed torque (the value just after the jump, the trajectories' convention).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -32,7 +33,7 @@ class FailingPlantData:
     from then on (N m). ``tau`` (n_q,) N m is the inner torque state (writable: a written
     torque keeps the dead joint's failed value)."""
 
-    inner: object
+    inner: Any                 # the wrapped plant's own data (whatever its reset returns)
     joint: int
     time: float = 0.0
     failed: bool = False
@@ -56,7 +57,7 @@ class FailingPlant:
     ``reset(q, pose, tau)``, ``step(data, u (n_q,) N m/s, period s)``, ``observe(data)``;
     ``model``, ``torque_limit`` and ``reports_closure`` are the wrapped plant's."""
 
-    plant: object
+    plant: Any                 # any Plant (checked by has_methods; duck-typed like simulate's)
     failure: ActuatorFailure
     joint: int = field(init=False, repr=False, compare=False)
 

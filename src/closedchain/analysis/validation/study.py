@@ -152,7 +152,7 @@ def run_validation(scenarios: dict[str, Scenario] | None = None, *,
     if "reduced" not in plants:
         plants = ("reduced",) + plants
     default = scenarios is None
-    scenarios = paper_scenarios() if default else dict(scenarios)
+    scenarios = paper_scenarios() if scenarios is None else dict(scenarios)
     jobs = {f"{name}_{plant}": (scenario, {"plant": plant, "link_mass": ENGINE_LINK_MASS})
             for name, scenario in scenarios.items() for plant in plants}
     masses = tuple(link_masses or ()) if default and "mujoco" in plants else ()
