@@ -14,12 +14,14 @@ import math
 import numpy as np
 import pytest
 
-from closedchain.analysis.comparison.study import (CONTROLLERS, Case, build_controller, paths,
-                                             run_comparison)
+from closedchain.analysis.comparison.study import (CONTROLLERS, Case, build_controller, compiles,
+                                                   paths, run_case, run_comparison)
 from closedchain.analysis.comparison.report import (LARGE_FORCE, comparison_claims, force_gains,
                                                     force_loop_stable, force_loops_stable,
                                                     sampled_design_summary,
                                                     render_comparison)
+
+from _compile_env import compile_settings  # noqa: F401  (-O0, one cache per session)
 
 PATHS = ("line", "circle", "figure_eight")
 TIMING = [(10e-3, 0.0), (10e-3, 2e-3), (2e-3, 5e-3), (5e-3, 2e-3)]
@@ -133,3 +135,36 @@ def test_figures_are_written(comparison, tmp_path):
                                              "errors_figure_eight.png", "stability_map.png",
                                              "mass_robustness.png"]
     assert all((tmp_path / name).stat().st_size > 1000 for name, _ in figures)
+
+
+def test_compiled_rows_agree_with_the_python_loop():
+    """The paper's law on the line, nominal and with a 20 kg object (the compiled step takes
+    the plant mass as an input: one library for both): the row of the compiled closed loop
+    against the same row from ``simulate``. The compiled loop's arrays agree with the
+    reference to ~1e-13 relative (test_compiled.py); a metric is a max, an RMS or a sum of
+    them, so it agrees to that order too, relative to the array's scale: rtol 1e-9 leaves
+    four orders for 1000 samples of rounding, and atol 1e-12 (m, N, N m) covers the force
+    errors, differences of ~1 N forces that are ~1e-4 N themselves. Counts (samples, time
+    at the limit) and the status agree exactly. Only the step time differs: it times the
+    same Python law in both (at 25 of the run's states in the compiled row)."""
+    for case in (Case("paper", "line"), Case("paper", "line", "mass", plant_mass=20.0)):
+        assert compiles(case)
+        fast, slow = run_case(case), run_case(case, compiled=False)
+        assert (fast.metrics["loop"], slow.metrics["loop"]) == ("compiled", "python")
+        assert fast.metrics["status"] == slow.metrics["status"]
+        for key, value in slow.metrics.items():
+            if key in ("loop", "step_time_median_s", "message"):
+                continue
+            if isinstance(value, float):
+                assert math.isclose(fast.metrics[key], value, rel_tol=1e-9, abs_tol=1e-12), key
+            elif key == "peak_torque_Nm":
+                np.testing.assert_allclose(fast.metrics[key], value, rtol=1e-9)
+            elif key != "saturation":
+                assert fast.metrics[key] == value, key
+        assert fast.metrics["step_time_median_s"] > 0
+    # Where the compiled loop does not apply, the Python loop runs: a delay, a baseline,
+    # MuJoCo, a period longer than the path's.
+    for case in (Case("paper", "circle", "timing", control_period=1e-3, input_delay=2e-3),
+                 Case("minimum_norm", "line"), Case("paper", "line", plant="mujoco"),
+                 Case("paper", "circle", "timing", control_period=5e-3)):
+        assert not compiles(case)

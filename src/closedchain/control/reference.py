@@ -147,6 +147,23 @@ def arm_reference_function(mechanism: Mechanism, arm_name: str) -> ca.Function:
     return ca.Function("arm_reference", [jet], [ca.horzcat(*rows).T, jacobian], {"cse": True})
 
 
+#: Reference samples kept per generator (:meth:`ReferenceGenerator.sample`): 10 s at 1 kHz.
+MEMO_SIZE = 10_000
+_MEMOS: dict = {}
+
+
+def _memo_of(generator) -> dict:
+    """The samples kept for generators equal to ``generator`` (its own dict where it is
+    not hashable: a set-point that is a plain function compares by identity)."""
+    try:
+        hash(generator)
+    except TypeError:
+        return {}
+    if generator not in _MEMOS and len(_MEMOS) >= 32:
+        _MEMOS.clear()
+    return _MEMOS.setdefault(generator, {})
+
+
 @dataclass(frozen=True)
 class ReferenceGenerator:
     """The desired outputs of ``system`` for a task (see the module docstring).
@@ -161,6 +178,7 @@ class ReferenceGenerator:
     force_setpoint: Callable = field(default_factory=ConstantForce)
     self_motion_setpoint: Callable | None = None
     cond_limit: float = 1e6
+    _memo: dict | None = field(default=None, init=False, repr=False, compare=False)
 
     def _unreachable(self, t: float, pose) -> None:
         """Raise the numeric inverse kinematics' UnreachableError for the desired pose."""
@@ -177,7 +195,28 @@ class ReferenceGenerator:
 
     def sample(self, t: float) -> ChannelReference:
         """The reference at time t (s); raises SingularConfigurationError where the motion
-        arm's desired pose is singular (cond of its tip Jacobian over ``cond_limit``)."""
+        arm's desired pose is singular (cond of its tip Jacobian over ``cond_limit``).
+
+        Samples are kept (read-only arrays, at most :data:`MEMO_SIZE` per generator) and
+        shared by every equal generator in the process: a study that runs many controllers
+        of one task on one time grid computes each sample once. The trajectory and the
+        set-points are functions of t, so a kept sample is the one that would be computed."""
+        memo = self._memo
+        if memo is None:
+            memo = _memo_of(self)
+            object.__setattr__(self, "_memo", memo)
+        kept = memo.get(t)
+        if kept is not None:
+            return kept
+        reference = self._sample(t)
+        for array in (reference.third, reference.internal):
+            array.setflags(write=False)
+        if len(memo) >= MEMO_SIZE:
+            memo.clear()
+        memo[t] = reference
+        return reference
+
+    def _sample(self, t: float) -> ChannelReference:
         system = self.system
         sample = self.trajectory.sample(t)
         jet = sample.pose_jet(system.mechanism.object.pose_size)

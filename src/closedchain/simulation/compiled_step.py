@@ -282,8 +282,10 @@ def step_library(plant: ReducedPlant, controller, *, backend: str = "auto") -> L
     ·), p (n, ·)) -> (x after each step (n, state), u (n, n_q), cond (n, 1), observed (n,
     ·))`` of ``plant`` and ``controller``: one compilation (cached in this process and on
     disk) for every run length, period, plant mass and noise, and for every controller of
-    the same law (:func:`~closedchain.control.compiled.law_key`: the task is an input)."""
-    key = (plant, law_key(controller), backend)
+    the same law (:func:`~closedchain.control.compiled.law_key`: the task is an input) and
+    every object mass of the plant (a runtime input of the step and of ``start``: the key
+    holds the plant with its mass set to 1 kg, so a mass sweep builds one graph)."""
+    key = (with_object_mass(plant, 1.0), law_key(controller), backend)
     if key[1] is not None and _hashable(key) and key in _LIBRARIES:
         return _LIBRARIES[key]
     library = build_library([step_function(plant, controller), start_function(plant, controller)],

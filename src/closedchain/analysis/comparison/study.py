@@ -36,7 +36,8 @@ from typing import Callable
 import numpy as np
 
 from ...control import ConstantForce
-from ...simulation import simulate
+from ...errors import ClosedChainError, ParameterError
+from ...simulation import simulate, simulate_compiled
 from ...simulation.plants import make_plant
 from ...trajectories import FigureEight
 from ..batch import run_many_calls
@@ -45,8 +46,8 @@ from ..reproduction.study import paper_scenarios
 from ..path_checks import check_scenario
 from ..scenario import Scenario
 
-__all__ = ["Case", "CaseResult", "CONTROLLERS", "Comparison", "build_controller", "plan_cases",
-           "run_case", "run_comparison", "paths"]
+__all__ = ["COMPILED", "Case", "CaseResult", "CONTROLLERS", "Comparison", "build_controller", "compiles",
+           "plan_cases", "run_case", "run_comparison", "paths"]
 
 NOMINAL_MASS = 10.0                                  # kg: the paper's scenarios' nominal mass
 MASSES = (1.0, 5.0, 10.0, 15.0, 20.0, 30.0)          # kg, plant; the controllers assume 10 kg
@@ -71,6 +72,9 @@ CONTROLLERS: dict[str, str] = {
     "sampled_force": "paper's law, only its force gain re-designed for the sampled loop "
                      "(the motion loop's own limit)",
 }
+#: The controllers that are the paper's law (its outer loop designed one way or another):
+#: the compiled closed loop runs them (:func:`compiles`).
+COMPILED = ("paper", "sampled", "sampled_force")
 #: Variants run in nominal conditions only (to keep the sweep's size).
 NOMINAL_ONLY = ("optimal_load_minimax",)
 #: Variants run on the circle's timing grid only (and its nominal run, the map's reference).
@@ -172,23 +176,68 @@ class _Timed:
             self.seconds.append(time.perf_counter() - start)
 
 
-def run_case(case: Case) -> CaseResult:
-    """Build and simulate one case on its plant; compute its metrics."""
+#: States of a compiled run at which the Python law is timed for ``step_time_median_s``.
+TIMED_SAMPLES = 25
+
+
+def compiles(case: Case) -> bool:
+    """Whether ``case`` runs through the compiled closed loop
+    (:class:`~closedchain.simulation.CompiledClosedLoop`): the paper's law (the controllers
+    of :data:`COMPILED`, each a :class:`~closedchain.control.TrajectoryForceController`
+    without controller state) on the reduced RK4 plant, without input delay (the compiled
+    loop has none), at a control period up to the path's (a longer period compiles a step
+    of more RK4 substeps, ~13 s at 20, for a run of few samples: Python is cheaper there).
+    The baselines command torques through laws of their own (an SVD, a QP, a leader's
+    solve) that the compiled step does not express: they run with
+    :func:`~closedchain.simulate`."""
+    scenario = paths()[case.path]
+    return (case.controller in COMPILED and case.plant == "reduced" and case.input_delay == 0.0
+            and scenario.method == "rk4"
+            and case.control_period <= scenario.control_period * (1 + 1e-9))
+
+
+def _python_step_times(controller, result) -> list[float]:
+    """Wall times (s) of the Python law at up to :data:`TIMED_SAMPLES` states of a compiled
+    run (the same measure as the Python runs' ``_Timed``: the baselines' laws are timed in
+    Python too)."""
+    seconds = []
+    for k in np.unique(np.linspace(0, len(result.time) - 1, TIMED_SAMPLES).astype(int)):
+        x = np.concatenate([result.theta[k], result.theta_dot[k], result.torque[k]])
+        start = time.perf_counter()
+        try:
+            controller.evaluate(float(result.time[k]), x)
+        except ClosedChainError:          # a failed run's last state: not a timed step
+            continue
+        seconds.append(time.perf_counter() - start)
+    return seconds
+
+
+def run_case(case: Case, *, compiled: bool | None = None) -> CaseResult:
+    """Build and simulate one case on its plant; compute its metrics. compiled: None (where
+    :func:`compiles`), False (always :func:`~closedchain.simulate`) or True (the compiled
+    loop; raises where it does not apply). The row's ``loop`` says which ran."""
     scenario = _checked(case.path)
-    controller = _Timed(build_controller(case.controller, scenario,
-                                         control_period=case.control_period,
-                                         input_delay=case.input_delay))
+    controller = build_controller(case.controller, scenario, control_period=case.control_period,
+                                  input_delay=case.input_delay)
     plant_scenario = scenario.with_plant_mass(case.plant_mass, scenario.name)
     plant = make_plant(case.plant, plant_scenario.mechanism, torque_limit=scenario.torque_limit,
                        substeps=max(1, math.ceil(case.control_period / MAX_PLANT_STEP - 1e-9)),
                        method=scenario.method)
-    result = simulate(plant, controller, initial_position=scenario.initial_position,
-                      duration=scenario.duration, control_period=case.control_period,
-                      initial_torques=scenario.initial_torques,
-                      self_motion=scenario.initial_self_motion, input_delay=case.input_delay,
-                      limits=scenario.limits)
-    metrics = run_metrics(result, scenario.trajectory,
-                          scenario.duration)
+    run = dict(initial_position=scenario.initial_position, duration=scenario.duration,
+               control_period=case.control_period, initial_torques=scenario.initial_torques,
+               self_motion=scenario.initial_self_motion, limits=scenario.limits)
+    if compiled is None:
+        compiled = compiles(case)
+    if compiled:
+        if case.input_delay:
+            raise ParameterError(f"{case.name}: the compiled loop has no input delay")
+        result = simulate_compiled(plant, controller, exact_condition=True, **run)
+        seconds = _python_step_times(controller, result)
+    else:
+        timed = _Timed(controller)
+        result = simulate(plant, timed, input_delay=case.input_delay, **run)
+        seconds = timed.seconds
+    metrics = run_metrics(result, scenario.trajectory, scenario.duration)
     time_grid, torque = result.time, result.torque
     limit = np.asarray(result.torque_limit, dtype=float)
     saturated = np.any(np.abs(torque) >= limit - SATURATION_SLACK, axis=1)
@@ -198,12 +247,13 @@ def run_case(case: Case) -> CaseResult:
         "controller": case.controller, "path": case.path, "condition": case.condition,
         "plant_mass_kg": case.plant_mass, "control_period_s": case.control_period,
         "input_delay_s": case.input_delay, "plant": case.plant,
+        "loop": "compiled" if compiled else "python",
         "force_rms_after_0.1s_N": float(np.sqrt(np.mean(force_error[after] ** 2)))
         if after.any() else None,
         "peak_torque_max_Nm": float(np.max(np.abs(torque))) if len(torque) else None,
         "time_at_limit_s": float(np.count_nonzero(saturated) * case.control_period),
         "torque_squared_integral_N2m2s": float(np.sum(torque**2) * case.control_period),
-        "step_time_median_s": float(np.median(controller.seconds)),
+        "step_time_median_s": float(np.median(seconds)) if seconds else None,
     })
     return CaseResult(case, metrics, result if case.condition == "nominal" else None)
 
@@ -298,6 +348,18 @@ def run_comparison(*, cases: list[Case] | None = None, workers: int | None = Non
                    progress: Callable[[str, int, int], None] | None = None) -> Comparison:
     """Run ``cases`` (default :func:`plan_cases`) in parallel; see :mod:`.batch`."""
     cases = plan_cases() if cases is None else cases
-    calls = {case.name: (run_case, case) for case in cases}
-    results = run_many_calls(calls, workers=workers, progress=progress)
-    return Comparison(list(results.values()))
+    # longest first (a pool that starts the long runs last idles a core at the end); the
+    # results keep the cases' order
+    ordered = sorted(cases, key=_cost, reverse=True)
+    results = run_many_calls({case.name: (run_case, case) for case in ordered},
+                             workers=workers, progress=progress)
+    return Comparison([results[case.name] for case in cases])
+
+
+def _cost(case: Case) -> float:
+    """A rough relative cost of a case (for the order of the runs only): its samples, the
+    compiled loop's runs ~20x cheaper per sample than Python's, MuJoCo's ~2x dearer."""
+    samples = paths()[case.path].duration / case.control_period
+    if compiles(case):
+        return samples / 20
+    return samples * (2.0 if case.plant != "reduced" else 1.0)

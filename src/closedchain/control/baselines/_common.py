@@ -50,6 +50,7 @@ import numpy as np
 
 from ..._checks import as_vector
 from ...errors import ParameterError, SingularConfigurationError
+from ...model._numeric import FastFunction
 from ...model.internal import internal_matrix
 from ...trajectories import Trajectory
 from ..controller import DEFAULT_COND_LIMIT, ConstantForce, condition_number
@@ -154,9 +155,10 @@ class ChannelMap:
         self.shapes = [p.shape for p in parts]
         self.function = ca.Function("channel_map", [x], [ca.vertcat(*[ca.vec(p) for p in parts])],
                                     {"cse": True})
+        self._fast = FastFunction(self.function)    # numpy buffers: no DM conversions per call
 
     def values(self, x) -> ChannelValues:
-        flat = self.function(x).full().ravel()
+        flat = self._fast(x)[0]
         out, start = [], 0
         for rows, cols in self.shapes:
             block = flat[start:start + rows * cols]
