@@ -103,8 +103,8 @@ def test_report_figures_and_claims(quick):
     text = (out / "comparison.md").read_text(encoding="utf-8")
     assert f"{len(rows)} runs" in text
     for name in FIGURES:
-        assert (out / name).stat().st_size > 1000
-        assert f"]({name})" in text                      # the report links every figure
+        assert (out / "figures" / name).stat().st_size > 1000
+        assert f"](figures/{name})" in text              # the report links every figure
     listed = json.loads((out / "comparison_claims.json").read_text(encoding="utf-8"))
     assert {c["id"] for c in listed} == {"A-1", "A-2", "A-3", "A-4", "A-5"}
     for claim in listed:
