@@ -1,6 +1,6 @@
 """The comparison study: the numbers behind the verdicts of comparison.md.
 
-A subset of the full study's cases (the full grid takes ~9 minutes): every
+A subset of the full study's cases (the full grid takes ~7 minutes): every
 number asserted here is one a verdict rests on. Independent reasons: the
 sampled, delayed force loop's characteristic polynomial (A-5), and the
 structure of each law (no force control in the minimum-norm law, squeeze
