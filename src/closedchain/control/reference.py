@@ -193,6 +193,10 @@ class ReferenceGenerator:
         raise SingularConfigurationError(f"t = {t:.6g} s: the {arm.name} arm's desired pose "
                                          "gives non-finite joint angles")
 
+    def __getstate__(self) -> dict:
+        """Pickled without its kept samples (a worker process keeps its own)."""
+        return {**self.__dict__, "_memo": None}
+
     def sample(self, t: float) -> ChannelReference:
         """The reference at time t (s); raises SingularConfigurationError where the motion
         arm's desired pose is singular (cond of its tip Jacobian over ``cond_limit``).
