@@ -231,6 +231,23 @@ def arm_reference_function(mechanism: Mechanism, arm_name: str) -> ca.Function:
     return ca.Function("arm_reference", [jet], [ca.horzcat(*rows).T, jacobian], {"cse": True})
 
 
+#: Reference samples kept per generator (:meth:`ReferenceGenerator.sample`): 10 s at 1 kHz.
+MEMO_SIZE = 10_000
+_MEMOS: dict = {}
+
+
+def _memo_of(generator) -> dict:
+    """The samples kept for generators equal to ``generator`` (its own dict where it is
+    not hashable: a set-point that is a plain function compares by identity)."""
+    try:
+        hash(generator)
+    except TypeError:
+        return {}
+    if generator not in _MEMOS and len(_MEMOS) >= 32:
+        _MEMOS.clear()
+    return _MEMOS.setdefault(generator, {})
+
+
 @dataclass(frozen=True)
 class ReferenceGenerator:
     """The desired outputs of ``system`` for a task (see the module docstring).
@@ -253,6 +270,7 @@ class ReferenceGenerator:
     force_setpoint: Callable = field(default_factory=ConstantForce)
     self_motion_setpoint: Callable | None = None
     cond_limit: float = 1e6
+    _memo: dict | None = field(default=None, init=False, repr=False, compare=False)
 
     def _unreachable(self, t: float, pose) -> None:
         """Raise the numeric inverse kinematics' UnreachableError for the desired pose."""
@@ -266,6 +284,10 @@ class ReferenceGenerator:
                                list(range(arm.joint_count)), [0.0] * arm.joint_count, what=what)
         raise SingularConfigurationError(f"t = {t:.6g} s: the {arm.name} arm's desired pose "
                                          "gives non-finite joint angles")
+
+    def __getstate__(self) -> dict:
+        """Pickled without its kept samples (a worker process keeps its own)."""
+        return {**self.__dict__, "_memo": None}
 
     def sample(self, t: float) -> ChannelReference:
         """The reference at a time.
@@ -286,7 +308,30 @@ class ReferenceGenerator:
             ``cond_limit``) or gives non-finite joint angles.
         UnreachableError
             The motion arm cannot reach the desired pose's grasp point.
+
+        Notes
+        -----
+        Samples are kept (read-only arrays, at most :data:`MEMO_SIZE` per generator) and
+        shared by every equal generator in the process: a study that runs many controllers
+        of one task on one time grid computes each sample once. The trajectory and the
+        set-points are functions of t, so a kept sample is the one that would be computed.
         """
+        memo = self._memo
+        if memo is None:
+            memo = _memo_of(self)
+            object.__setattr__(self, "_memo", memo)
+        kept = memo.get(t)
+        if kept is not None:
+            return kept
+        reference = self._sample(t)
+        for array in (reference.third, reference.internal):
+            array.setflags(write=False)
+        if len(memo) >= MEMO_SIZE:
+            memo.clear()
+        memo[t] = reference
+        return reference
+
+    def _sample(self, t: float) -> ChannelReference:
         system = self.system
         sample = self.trajectory.sample(t)
         jet = sample.pose_jet(system.mechanism.object.pose_size)
