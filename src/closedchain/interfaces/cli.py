@@ -21,6 +21,7 @@ import csv
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 from ..errors import ClosedChainError, ConfigError, Interrupted, ParameterError, is_interrupt
 from . import compare3d, interrupts
@@ -186,7 +187,7 @@ def _compare(args) -> int:
     from .comparison_plots import comparison_figures
     check_jobs(args)
     start = time.perf_counter()
-    grid = dict(masses=(1.0, 20.0), periods=(1e-3, 5e-3, 20e-3), delays=(0.0, 2e-3)) if \
+    grid: dict[str, Any] = dict(masses=(1.0, 20.0), periods=(1e-3, 5e-3, 20e-3), delays=(0.0, 2e-3)) if \
         args.quick else {}
     try:
         with _run_bar("compare", args.quiet) as progress:
@@ -281,7 +282,7 @@ def _simulate(args) -> int:
         write_run(folder, run)
         run_overview(run, folder / "overview.png", args.config.name + (
             f" (--plant {args.plant})" if args.plant != "reduced" else ""))
-        if reports is not None:
+        if reports is not None and scenario.friction is not None:
             friction_figure(reports, scenario.friction, folder / "friction.png", args.config.name)
     if run.result.status == "interrupted":
         print(f"error: {run.result.message}: the samples before it written to {args.out} "

@@ -28,7 +28,7 @@ def force_gains(path: str = "circle") -> tuple[float, ...]:
     scenario = paths()[path]
     count = scenario.mechanism.internal_count
     gain = scenario.outer_loop.force_gain
-    return tuple(float(k) for k in (np.full(count, gain) if np.ndim(gain) == 0 else gain))
+    return tuple(float(k) for k in np.broadcast_to(np.asarray(gain, dtype=float), (count,)))
 
 
 def force_loops_stable(gains, period: float, delay: float) -> bool:
@@ -306,15 +306,15 @@ def render_comparison(comparison: Comparison, claims: list[Claim], *,
         if name in NOMINAL_ONLY or name in TIMING_ONLY:
             continue
         for path in PATHS:
-            cells = []
+            row_cells: list[str] = []
             for mass in masses:
                 try:
                     m = comparison.find(name, path, plant_mass=mass).metrics
-                    cells.append(f"{_fmt(m['tracking_max_after_0.5s_m'], 1e3)} mm / "
-                                 f"{_fmt(m['force_error_max_after_0.5s_N'])} N")
+                    row_cells.append(f"{_fmt(m['tracking_max_after_0.5s_m'], 1e3)} mm / "
+                                     f"{_fmt(m['force_error_max_after_0.5s_N'])} N")
                 except KeyError:
-                    cells.append("-")
-            lines.append(f"| {name} | {path} | " + " | ".join(cells) + " |")
+                    row_cells.append("-")
+            lines.append(f"| {name} | {path} | " + " | ".join(row_cells) + " |")
     lines += ["", "Cells: max tracking error after 0.5 s / max force error after 0.5 s.", "",
               "## The paper's claims about the alternatives", "",
               "| id | where | the paper says | measured | verdict |", "|---|---|---|---|---|"]

@@ -31,7 +31,7 @@ import importlib.util
 import math
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any, Callable, cast
 
 import numpy as np
 
@@ -39,6 +39,7 @@ from ...control import ConstantForce
 from ...errors import ClosedChainError, ParameterError
 from ...simulation import simulate, simulate_compiled
 from ...simulation.plants import make_plant
+from ...simulation.reduced_plant import ReducedPlant
 from ...trajectories import FigureEight
 from ..batch import run_many_calls
 from ..metrics import SATURATION_SLACK, run_metrics
@@ -223,7 +224,7 @@ def run_case(case: Case, *, compiled: bool | None = None) -> CaseResult:
     plant = make_plant(case.plant, plant_scenario.mechanism, torque_limit=scenario.torque_limit,
                        substeps=max(1, math.ceil(case.control_period / MAX_PLANT_STEP - 1e-9)),
                        method=scenario.method)
-    run = dict(initial_position=scenario.initial_position, duration=scenario.duration,
+    run: dict[str, Any] = dict(initial_position=scenario.initial_position, duration=scenario.duration,
                control_period=case.control_period, initial_torques=scenario.initial_torques,
                self_motion=scenario.initial_self_motion, limits=scenario.limits)
     if compiled is None:
@@ -231,7 +232,8 @@ def run_case(case: Case, *, compiled: bool | None = None) -> CaseResult:
     if compiled:
         if case.input_delay:
             raise ParameterError(f"{case.name}: the compiled loop has no input delay")
-        result = simulate_compiled(plant, controller, exact_condition=True, **run)
+        # compiles(case): the reduced RK4 plant, the only one the compiled loop takes
+        result = simulate_compiled(cast(ReducedPlant, plant), controller, exact_condition=True, **run)
         seconds = _python_step_times(controller, result)
     else:
         timed = _Timed(controller)

@@ -164,7 +164,7 @@ class Comparison3D:
         longest = max(self.runs.values(), key=lambda r: len(r.result.time)).result.time
         rows = []
         for k, t in enumerate(longest):
-            row = {"time_s": float(t)}
+            row: dict[str, float | str] = {"time_s": float(t)}
             for name, run in self.runs.items():
                 r = run.result
                 inside = k < len(r.time)

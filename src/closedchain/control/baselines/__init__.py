@@ -76,7 +76,8 @@ def uses_torque_limit(name: str) -> bool:
         f.name == "torque_limit" and f.init for f in dataclasses.fields(cls))
 
 
-def make_controller(name: str, model, trajectory, *, torque_limit: float | None = None, **options):
+def make_controller(name: str, model, trajectory, *, torque_limit: float | tuple | None = None,
+                    **options):
     """The controller ``name`` (a key of :data:`BASELINES`) for ``model`` and ``trajectory``.
 
     torque_limit: N m, the plant's actuator limit, passed on to the controllers
