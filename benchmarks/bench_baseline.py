@@ -73,7 +73,7 @@ plant, controller = scenario.build()
 loop = CompiledClosedLoop(plant, controller)
 references = loop.table(1001)[0]
 x0 = loop.initial_state((0.05, 0.05))
-p = loop.layout.parameters_of(10.0, 1e-3, samples=1001)
+p = loop.layout.parameters_of(10.0, 1e-3, samples=1001, gains=controller.gains)
 run = loop.simulate(initial_position=(0.05, 0.05), duration=1.0)
 index = np.arange(10000) % 1001
 X = np.column_stack([run.theta, run.theta_dot, run.torque])[index]

@@ -223,7 +223,8 @@ def test_rewrites_keep_values_and_remove_the_closure_angles():
     layout, rng = StepLayout.of(plant), np.random.default_rng(5)
     for x, vector, _, _ in random_states(mechanism, s0, controller, rng, 10):
         chart_state = np.concatenate([x[0:2], x[4:6], x[8:12]])   # the left arm is the chart
-        p = layout.parameters_of(10.0, 1e-3, rng.normal(scale=1e-3, size=8))[0]
+        p = layout.parameters_of(10.0, 1e-3, rng.normal(scale=1e-3, size=8),
+                                 gains=controller.gains)[0]
         for a, b in zip(plain(chart_state, vector, p), simple(chart_state, vector, p)):
             assert _relative(b, a) <= RTOL_SAME
     law_plain, law_simple = law_function(controller, simplify=False), law_function(controller)
@@ -442,7 +443,7 @@ def test_production_flags_give_the_same_run():
     assert production.flags == DEFAULT_FLAGS == ("-O2", "-march=native")
     x0 = loop.initial_state(scenario.initial_position)
     references = loop.table(601)[0]
-    p = loop.layout.parameters_of(10.0, 1e-3, samples=601)
+    p = loop.layout.parameters_of(10.0, 1e-3, samples=601, gains=loop.controller.gains)
     fast = loop.rollout(x0, references, p)
     other = production.fast["rollout"](x0, references, p)
     for a, b in zip(other, (fast.states[1:], fast.u, fast.cond, fast.observed)):
@@ -507,4 +508,4 @@ def test_unreachable_start_raises_like_the_reference():
     with pytest.raises(UnreachableError) as raised:
         loop.simulate(initial_position=(3.0, 0.5, 0.0), duration=0.1)
     assert str(raised.value) == str(expected.value)
-    assert math.isclose(loop.layout.parameters_of(2.0, 1e-3)[0, 1], 1e-3)
+    assert math.isclose(loop.layout.parameters_of(2.0, 1e-3, gains=controller.gains)[0, 1], 1e-3)

@@ -182,13 +182,14 @@ def test_the_step_law_sees_the_noisy_measurement(which):
     rng = np.random.default_rng(1)
     part = slice(0, layout.joints) if which == "angle" else slice(layout.joints, None)
     noise[part] = rng.normal(scale=2e-3 if which == "angle" else 0.05, size=layout.joints)
-    p = layout.parameters_of(10.0, 0.001, noise)[0]
+    p = layout.parameters_of(10.0, 0.001, noise, gains=engine.controller.gains)[0]
     _, u, _, observed = (np.asarray(v).ravel() for v in step(x, references[k], p))
     measured = np.concatenate([observed[layout.q], observed[layout.q_dot], x[layout.tau]])
     measured[:2 * layout.joints] += noise
     expected = engine.controller.evaluate(k * 0.001, measured).u
     np.testing.assert_allclose(u, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
-    quiet = np.asarray(step(x, references[k], layout.parameters_of(10.0, 0.001)[0])[1]).ravel()
+    quiet = np.asarray(step(x, references[k], layout.parameters_of(
+        10.0, 0.001, gains=engine.controller.gains)[0])[1]).ravel()
     assert np.abs(u - quiet).max() > 1e-3 * np.abs(quiet).max()
 
 
@@ -264,7 +265,8 @@ def test_a_run_failing_midway_is_flagged_and_checked_in_full():
     assert len(desired) == 791 and str(refused).startswith("desired pose at t = 0.791 s")
     x0 = engine.initial_state(params.object_mass, params.initial_position, params.force_setpoint)
     p = engine.layout.parameters_of(params.object_mass, params.control_period,
-                                    params.noise[:791], 791)
+                                    params.noise[:791], 791,
+                                    gains=engine.controller.gains)
     final = engine.summary()(initial_accumulator(x0), engine.references(
         params.control_period, params.samples, params.force_setpoint), desired, p, windows)
     assert final[engine.layout.state + FIRST] == math.inf
@@ -289,7 +291,7 @@ def test_a_run_flagged_midway_is_checked_in_full():
     _, desired, windows, _ = engine.table(params.control_period, params.samples)
     x0 = engine.initial_state(params.object_mass, params.initial_position, params.force_setpoint)
     p = engine.layout.parameters_of(params.object_mass, params.control_period, params.noise,
-                                    params.samples)
+                                    params.samples, gains=engine.controller.gains)
     final = engine.summary()(initial_accumulator(x0), engine.references(
         params.control_period, params.samples, params.force_setpoint), desired, p, windows)
     assert final[engine.layout.state + FIRST] <= row["samples"]
@@ -302,7 +304,8 @@ def _summary_inputs(engine):
     x[2:4] = [0.3, -0.2]                                     # moving, so errors are non-zero
     reference = engine.references(0.001, 201, [1.0, 1.5])[40]
     desired = engine.table(0.001, 201)[1][40]
-    p = layout.parameters_of(11.0, 0.001, np.r_[1e-4, -1e-4, 0, 0, 1e-3, 0, 0, 0])[0]
+    p = layout.parameters_of(11.0, 0.001, np.r_[1e-4, -1e-4, 0, 0, 1e-3, 0, 0, 0],
+                             gains=engine.controller.gains)[0]
     return x, reference, desired, p
 
 

@@ -22,6 +22,7 @@ tolerance missed, as :func:`~closedchain.simulation.simulate.judge` decides) or 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from types import SimpleNamespace
@@ -31,7 +32,7 @@ import numpy as np
 
 from ..control import ConstantForce, TrajectoryForceController
 from ..control.compiled import Scan, build_library, load_library
-from ..control.outputs import ExtendedSystem
+from ..control.outputs import ChannelKind, ExtendedSystem
 from ..errors import ClosedChainError
 from ..simulation.compiled_loop import reference_table
 from ..simulation.compiled_checks import check_rollout, tolerance_message
@@ -68,6 +69,7 @@ class _Engine:
     _rollouts: dict = field(default_factory=dict)
     _tables: dict = field(default_factory=dict)
     _plants: dict = field(default_factory=dict)
+    _gains: dict = field(default_factory=dict)
 
     def __post_init__(self):
         scenario = self.scenario
@@ -82,6 +84,18 @@ class _Engine:
         if self._controller is None:
             self._controller = self.scenario.controller()
         return self._controller
+
+    def gains(self, period: float):
+        """The outer loop's gains at control ``period`` (s): the scenario's designed outer
+        loop (:meth:`~.scenario.Scenario.designed_outer_loop`; ``gain_design = "sampled"``
+        designs it for each drawn period), per channel of the controller's system."""
+        if period not in self._gains:
+            loop = dataclasses.replace(self.scenario, control_period=period).designed_outer_loop()
+            system = self.system
+            self._gains[period] = loop.channel_gains(system.count(ChannelKind.MOTION),
+                                                     len(system.internal),
+                                                     system.count(ChannelKind.SELF_MOTION))
+        return self._gains[period]
 
     def state(self) -> dict:
         """What a worker needs (picklable): the compiled libraries' handles and the tables."""
@@ -214,7 +228,7 @@ def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
                    criterion=Criterion.of_error(error).value)
         return row
     p = engine.layout.parameters_of(params.object_mass, period, params.noise[:samples],
-                                    samples)
+                                    samples, gains=engine.gains(period))
     limits = scenario.limits
     if not (full_outputs or refused is not None):
         final = engine.summary()(initial_accumulator(x0), references, desired, p, windows)

@@ -182,11 +182,10 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
     scenario = parse_scenario(document, source=source)
     if table is None:
         raise ConfigError(f"{source}: [sweep] missing; a sweep file needs a [sweep] table")
-    if scenario.input_delay or scenario.gain_design != "continuous":
-        raise ConfigError(f"{source}: [simulation] input_delay = {scenario.input_delay!r}, "
-                          f"[controller] gain_design = {scenario.gain_design!r}: the sweep's "
-                          "compiled loop has no input delay and one set of gains; expected 0 "
-                          "and 'continuous'")
+    if scenario.input_delay:
+        raise ConfigError(f"{source}: [simulation] input_delay = {scenario.input_delay!r}: the "
+                          "sweep's rollouts have no queue of pending commands yet (the compiled "
+                          "loop has: closedchain.simulation.CompiledClosedLoop); expected 0")
     if scenario.integral is not None or scenario.adaptation is not None:
         raise ConfigError(f"{source}: [controller] integral = true / [adaptation]: the sweep's "
                           "compiled step carries no controller state yet; expected neither")

@@ -275,8 +275,8 @@ def outer_inputs(gains: ChannelGains, error, error_dot, error_ddot, reference_dd
         N/s [, N m/s]; the caller places both in output order.
     """
     def times(k, value):
-        if isinstance(value, np.ndarray):
-            return k * value
+        if isinstance(value, np.ndarray) or not isinstance(k, np.ndarray):
+            return k * value             # numbers, or CasADi gains (runtime inputs)
         import casadi as ca
         return ca.DM(k) * value
     v_third = (reference_dddot + times(gains.k2, error_ddot) + times(gains.k1, error_dot)

@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from .._checks import positive
+from .._checks import non_negative, positive
 from ..control import TrajectoryForceController
 from ..control.compiled import Library
 from ..errors import ClosedChainError, ParameterError
@@ -36,7 +36,7 @@ from .compiled_step import StepLayout, _hashable, compiled_start, step_library
 from .limits import RunLimits
 from .reduced_plant import ReducedPlant, ReducedPlantData
 from .result import RunLayout, RunStatus, SimulationResult, force_error, tracking_error
-from .simulate import judge, start_state
+from .simulate import delay_periods, judge, start_state
 
 __all__ = ["CompiledClosedLoop", "Rollout", "reference_table", "simulate_compiled"]
 
@@ -95,19 +95,21 @@ class CompiledClosedLoop:
     plant: a :class:`ReducedPlant` (method "rk4"; its model, torque limit and substeps
     are compiled in). controller: a :class:`TrajectoryForceController` (its nominal model,
     gains and cond limit). control_period: s. backend: "auto", "c" or "vm". The step is
-    compiled once (cached in this process and on disk) for every run length and period
-    (:func:`~.compiled_step.step_library`). No input delay (``simulate``'s
-    ``input_delay`` = 0).
+    compiled once (cached in this process and on disk) for every run length, period and
+    gain design (:func:`~.compiled_step.step_library`). input_delay: s, as ``simulate``'s
+    (its whole periods compiled in as the state's queue of pending commands).
     """
 
     plant: ReducedPlant
     controller: TrajectoryForceController
     control_period: float = 1e-3
     backend: str = "auto"
+    input_delay: float = 0.0
     layout: StepLayout = field(init=False, repr=False, compare=False)
     library: Library = field(init=False, repr=False, compare=False)
     _tables: dict = field(init=False, repr=False, compare=False, default_factory=dict)
     _starts: dict = field(init=False, repr=False, compare=False, default_factory=dict)
+    _remainder: float = field(init=False, repr=False, compare=False, default=0.0)
 
     def __post_init__(self):
         if not isinstance(self.plant, ReducedPlant):
@@ -118,9 +120,15 @@ class CompiledClosedLoop:
                                  "closed loop compiles a TrajectoryForceController")
         object.__setattr__(self, "control_period",
                            positive(self.control_period, "control_period", "s"))
-        object.__setattr__(self, "layout", StepLayout.of(self.plant))
+        delay = non_negative(self.input_delay, "input_delay", "s")
+        whole, remainder = delay_periods(delay, self.control_period)
+        object.__setattr__(self, "input_delay", delay)
+        object.__setattr__(self, "_remainder", remainder)
+        object.__setattr__(self, "layout", StepLayout.of(
+            self.plant, slots=whole + 1 if delay > 0 else 0))
         object.__setattr__(self, "library", step_library(self.plant, self.controller,
-                                                         backend=self.backend))
+                                                         backend=self.backend,
+                                                         layout=self.layout))
 
     @property
     def step(self) -> ca.Function:
@@ -143,25 +151,36 @@ class CompiledClosedLoop:
         force_d, _ = controller.force_setpoint(0.0)
         key = (_key(initial_position), _key(self_motion), _key(force_d))
         if None in key:                   # not numbers: compiled_start raises the reference's
-            return compiled_start(self.library.fast["start"], plant, lambda: controller,
-                                  initial_position, self_motion, force_d)
+            return self.layout.extended(compiled_start(
+                self.library.fast["start"], plant, lambda: controller, initial_position,
+                self_motion, force_d))
         if key not in self._starts:       # deterministic: a repeated start is not redone
             if len(self._starts) >= 64:
                 self._starts.clear()
-            x0 = compiled_start(self.library.fast["start"], plant, lambda: controller,
-                                initial_position, self_motion, force_d)
+            x0 = self.layout.extended(compiled_start(
+                self.library.fast["start"], plant, lambda: controller, initial_position,
+                self_motion, force_d))
             x0.setflags(write=False)
             self._starts[key] = x0
         return self._starts[key].copy()
 
     def _chart_state(self, q, pose, tau) -> np.ndarray:
         data = self.plant.reset(q, pose, tau)
-        return np.concatenate([data.state, data.tau])
+        return self.layout.extended(np.concatenate([data.state, data.tau]))
+
+    def parameters(self, samples: int, noise=None) -> np.ndarray:
+        """p (samples, ·) of this loop's runs: the plant's mass, the period, ``noise``
+        (default none), the controller's gains and the delay's remainder
+        (:meth:`~.compiled_step.StepLayout.parameters_of`)."""
+        return self.layout.parameters_of(self.plant.model.object.mass, self.control_period,
+                                         noise, samples, gains=self.controller.gains,
+                                         remainder=self._remainder)
 
     def rollout(self, x0, references, parameters) -> Rollout:
         """Run ``len(references)`` samples from x0 in one call; references (n, reference
-        size), parameters (n, 2 + 2 n_q) per sample (mass, period, noise: see
-        :class:`~.compiled_step.StepLayout`). No failure checks."""
+        size), parameters (n, ·) per sample (mass, period, noise, gains, the delay's
+        remainder: see :class:`~.compiled_step.StepLayout`, :meth:`parameters`). No
+        failure checks."""
         references = np.ascontiguousarray(references, dtype=float)
         parameters = np.ascontiguousarray(parameters, dtype=float)
         x0 = np.ascontiguousarray(x0, dtype=float)
@@ -208,8 +227,11 @@ class CompiledClosedLoop:
         layout = self.layout
         if refused is not None and len(references) == 0:    # the reference's start error
             controller.evaluate(0.0, self._measured(x0))
-        parameters = layout.parameters_of(self.plant.model.object.mass, period,
-                                          samples=len(references))
+        if self.input_delay >= duration:
+            raise ParameterError(f"input_delay = {self.input_delay:g} s: expected less than "
+                                 f"the duration {duration:g} s (no command would reach the "
+                                 "plant)")
+        parameters = self.parameters(len(references))
         run = self.rollout(x0, references, parameters)
         if len(suspect_samples(controller, run.u[:1], run.cond[:1], run.states[:1],
                                run.observed[:1])):         # the reference's singular-start error
@@ -264,13 +286,13 @@ _LOOPS: dict = {}
 def simulate_compiled(plant: ReducedPlant, controller: TrajectoryForceController, *,
                       initial_position, duration: float, control_period: float = 1e-3,
                       initial_torques="equilibrium", self_motion=(), backend: str = "auto",
-                      limits: RunLimits | None = None,
+                      limits: RunLimits | None = None, input_delay: float = 0.0,
                       exact_condition: bool = False) -> SimulationResult:
     """:func:`closedchain.simulate` through a (cached) :class:`CompiledClosedLoop`."""
-    key = (plant, controller, float(control_period), backend)
+    key = (plant, controller, float(control_period), backend, input_delay)
     loop = _LOOPS.get(key) if _hashable(key) else None
     if loop is None:
-        loop = CompiledClosedLoop(plant, controller, control_period, backend)
+        loop = CompiledClosedLoop(plant, controller, control_period, backend, input_delay)
         if _hashable(key):
             if len(_LOOPS) >= 32:
                 _LOOPS.clear()

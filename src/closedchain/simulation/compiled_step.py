@@ -3,20 +3,25 @@ sweep's single step, from the same code the numpy loop runs.
 
     step(x, reference, p) -> (x_next, u, cond_phi, observed)
 
-* ``x = [s (2 mobility), tau (n_q)]``: the reduced plant's chart state and torque state
-  (:class:`StepLayout` names every slice);
+* ``x = [s (2 mobility), tau (n_q), pending commands]``: the reduced plant's chart state
+  and torque state, and an input delay's queue (:class:`StepLayout` names every slice);
 * ``reference``: the law's reference input (:func:`closedchain.control.compiled.reference_size`);
 * ``p = [plant object mass (kg), control period (s), noise on q (n_q) rad, noise on q_dot
-  (n_q) rad/s]``: runtime parameters, so that one compiled step serves every mass and
-  every period of a sweep (the compiled loop passes the plant's mass, its period and no
-  noise); the RK4 substeps stay compiled in;
+  (n_q) rad/s, the outer loop's gains, the delay's remainder (s)]``: runtime parameters,
+  so that one compiled step serves every mass, every period and every gain design of a
+  sweep (the compiled loop passes the plant's mass, its period, no noise and its
+  controller's gains: :func:`gain_vector`); the RK4 substeps and the delay's whole
+  periods (the queue's length) stay compiled in;
 * ``observed = [q, q_dot, pose, pose_dot, wrenches, internal]`` at x: what
   :meth:`ReducedPlant.observe` reports, from the plant's own :meth:`~ReducedPlant.outputs`,
   and the internal coordinates ``t = E(pose) w`` that :func:`closedchain.simulate` records;
 * u from :func:`closedchain.control.compiled.law_function` at the measured state
   ``[q + noise, q_dot + noise, tau]``; the chart state advanced by the plant's own
   :func:`~.plant.rk4_period` with ``plant.derivative`` and ``plant.torque_at`` (u held);
-  the torque state by ``plant.torque_at(tau, u, period)``.
+  the torque state by ``plant.torque_at(tau, u, period)``. With an input delay
+  ``m h + r`` (:func:`~.simulate.delay_periods`) the queue holds the m + 1 commands not yet
+  applied; as in :func:`~.simulate.simulate` the oldest acts for r s and the next for the
+  rest of the period (a start with none pending: torque rate 0).
 
 :func:`step_library` compiles the step with its runtime-length rollout (a
 :class:`~closedchain.control.compiled.Scan`: one compilation serves every run length) and
@@ -27,7 +32,6 @@ reference plant and controller and the run limits, where a rollout stopped being
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
 from typing import Callable
 
 import casadi as ca
@@ -35,6 +39,7 @@ import numpy as np
 
 from ..control.compiled import (Library, Scan, build_library, law_function, law_key, optimize,
                                 reference_size)
+from ._step_layout import StepLayout, gain_vector
 from .._checks import as_vector
 from ..errors import ParameterError
 from ..model._linalg import frobenius_condition, householder_solve
@@ -46,86 +51,8 @@ from .plant import rk4_period
 from .reduced_plant import ReducedPlant
 from .simulate import start_state, start_torques
 
-__all__ = ["StepLayout", "compiled_start", "start_function", "step_function", "step_library",
-           "with_object_mass"]
-
-
-@dataclass(frozen=True)
-class StepLayout:
-    """Named slices of the step function's vectors for a plant (see the module docstring)."""
-
-    mobility: int
-    joints: int
-    pose: int
-    constraints: int
-    internal: int
-
-    @classmethod
-    def of(cls, plant: ReducedPlant) -> "StepLayout":
-        mech = plant.model
-        return cls(plant.chart.size, mech.joint_count, mech.object.pose_size,
-                   mech.constraint_count, mech.internal_count)
-
-    @property
-    def chart(self) -> slice:
-        return slice(0, 2 * self.mobility)
-
-    @property
-    def tau(self) -> slice:
-        return slice(2 * self.mobility, 2 * self.mobility + self.joints)
-
-    @property
-    def state(self) -> int:
-        return 2 * self.mobility + self.joints
-
-    # observed = [q, q_dot, pose, pose_dot, wrenches, internal]
-    @property
-    def q(self) -> slice:
-        return slice(0, self.joints)
-
-    @property
-    def q_dot(self) -> slice:
-        return slice(self.joints, 2 * self.joints)
-
-    @property
-    def pose_slice(self) -> slice:
-        return slice(2 * self.joints, 2 * self.joints + self.pose)
-
-    @property
-    def pose_dot(self) -> slice:
-        return slice(2 * self.joints + self.pose, 2 * self.joints + 2 * self.pose)
-
-    @property
-    def wrenches(self) -> slice:
-        start = 2 * self.joints + 2 * self.pose
-        return slice(start, start + self.constraints)
-
-    @property
-    def internal_slice(self) -> slice:
-        start = 2 * self.joints + 2 * self.pose + self.constraints
-        return slice(start, start + self.internal)
-
-    @property
-    def observed(self) -> int:
-        return 2 * self.joints + 2 * self.pose + self.constraints + self.internal
-
-    # p = [mass, period, noise on q (n_q), noise on q_dot (n_q)]
-    @property
-    def noise(self) -> slice:
-        return slice(2, 2 + 2 * self.joints)
-
-    @property
-    def parameters(self) -> int:
-        return 2 + 2 * self.joints
-
-    def parameters_of(self, mass: float, period: float, noise=None, samples: int = 1):
-        """p (samples, parameters) for a plant of object ``mass`` (kg), a control ``period``
-        (s) and measurement ``noise`` ((samples, 2 n_q) or (2 n_q,); default 0)."""
-        p = np.zeros((samples, self.parameters))
-        p[:, 0], p[:, 1] = mass, period
-        if noise is not None:
-            p[:, self.noise] = noise
-        return p
+__all__ = ["StepLayout", "compiled_start", "gain_vector", "start_function", "step_function",
+           "step_library", "with_object_mass"]
 
 
 def with_object_mass(plant: ReducedPlant, mass) -> ReducedPlant:
@@ -153,13 +80,15 @@ def _parts(plant: ReducedPlant, controller, simplify: bool) -> tuple:
                              {"cse": True})
     if simplify:
         observe, derivative = optimize(observe, ("trig",)), optimize(derivative, ("trig",))
-    return observe, derivative, law_function(controller, simplify=simplify)
+    return observe, derivative, law_function(controller, simplify=simplify, runtime_gains=True)
 
 
 def step_expressions(plant: ReducedPlant, controller, x, reference, p, *,
-                     simplify: bool = True) -> dict:
-    """The symbolic step (see the module docstring): x_next, u, cond_phi, observed."""
-    layout = StepLayout.of(plant)
+                     simplify: bool = True, layout: StepLayout | None = None) -> dict:
+    """The symbolic step (see the module docstring): x_next, u, cond_phi, observed.
+    ``layout`` (default :meth:`StepLayout.of` the plant): with ``slots`` the input delay's
+    queue of pending commands."""
+    layout = layout if layout is not None else StepLayout.of(plant)
     observe, derivative, law = _parts(plant, controller, simplify)
     splant = with_object_mass(plant, p[0])
     period, n, noise = p[1], layout.joints, p[layout.noise]
@@ -167,15 +96,32 @@ def step_expressions(plant: ReducedPlant, controller, x, reference, p, *,
     observed = observe(state, tau, p[0])
     measured = ca.vertcat(observed[layout.q] + noise[0:n], observed[layout.q_dot] + noise[n:],
                           tau)
-    u, cond_phi = law(measured, reference)
-    final = rk4_period(lambda s, t: derivative(s, t, p[0]), state,
-                       lambda s: splant.torque_at(tau, u, s), period, splant.substeps)
-    return {"x_next": ca.vertcat(final, splant.torque_at(tau, u, period)), "u": u,
-            "cond_phi": cond_phi, "observed": observed}
+    u, cond_phi = law(measured, reference, p[layout.gains])
+    rhs = lambda s, t: derivative(s, t, p[0])                # noqa: E731
+    if not layout.slots:
+        final = rk4_period(rhs, state, lambda s: splant.torque_at(tau, u, s), period,
+                           splant.substeps)
+        return {"x_next": ca.vertcat(final, splant.torque_at(tau, u, period)), "u": u,
+                "cond_phi": cond_phi, "observed": observed}
+    # the input delay (simulate's queue): the oldest pending command acts for the
+    # remainder r, then the next one for the rest of the period; u joins the queue's end
+    pending = x[layout.pending]
+    queue = [pending[k * n:(k + 1) * n] for k in range(layout.slots)] + [u]
+    r = p[layout.remainder]
+    middle = rk4_period(rhs, state, lambda s: splant.torque_at(tau, queue[0], s), r,
+                        splant.substeps)
+    tau_middle = splant.torque_at(tau, queue[0], r)
+    final = rk4_period(rhs, middle, lambda s: splant.torque_at(tau_middle, queue[1], s),
+                       period - r, splant.substeps)
+    return {"x_next": ca.vertcat(final, splant.torque_at(tau_middle, queue[1], period - r),
+                                 *queue[1:]),
+            "u": u, "cond_phi": cond_phi, "observed": observed}
 
 
-def step_function(plant: ReducedPlant, controller, *, simplify: bool = True) -> ca.Function:
-    """``step(x, reference, p) -> (x_next, u, cond_phi, observed)`` (module docstring);
+def step_function(plant: ReducedPlant, controller, *, simplify: bool = True,
+                  layout: StepLayout | None = None) -> ca.Function:
+    """``step(x, reference, p) -> (x_next, u, cond_phi, observed)`` (module docstring;
+    ``layout``: see :func:`step_expressions`);
     ``simplify=False`` skips :func:`~closedchain.control.compiled.optimize` on its parts
     (CSE only). The whole step is not rewritten again: inlining the parts rebuilds their
     nodes (CasADi folds the law's reciprocal products back into divisions), and a second
@@ -183,11 +129,12 @@ def step_function(plant: ReducedPlant, controller, *, simplify: bool = True) -> 
     if plant.method != "rk4":
         raise ParameterError(f"compiled closed loop: plant method = {plant.method!r}; "
                              "only 'rk4' is compiled")
-    layout = StepLayout.of(plant)
+    layout = layout if layout is not None else StepLayout.of(plant)
     x = ca.SX.sym("x", layout.state)
     reference = ca.SX.sym("reference", reference_size(controller))
     p = ca.SX.sym("p", layout.parameters)
-    out = step_expressions(plant, controller, x, reference, p, simplify=simplify)
+    out = step_expressions(plant, controller, x, reference, p, simplify=simplify,
+                           layout=layout)
     return ca.Function("step", [x, reference, p],
                        [out["x_next"], out["u"], out["cond_phi"], out["observed"]],
                        ["x", "reference", "p"], ["x_next", "u", "cond", "observed"],
@@ -277,16 +224,21 @@ def _hashable(value) -> bool:
 _LIBRARIES: dict = {}
 
 
-def step_library(plant: ReducedPlant, controller, *, backend: str = "auto") -> Library:
+def step_library(plant: ReducedPlant, controller, *, backend: str = "auto",
+                 layout: StepLayout | None = None) -> Library:
     """The compiled ``step``, ``start`` and the rollout scan ``rollout(x0, references (n,
     ·), p (n, ·)) -> (x after each step (n, state), u (n, n_q), cond (n, 1), observed (n,
     ·))`` of ``plant`` and ``controller``: one compilation (cached in this process and on
     disk) for every run length, period, plant mass and noise, and for every controller of
-    the same law (:func:`~closedchain.control.compiled.law_key`: the task is an input)."""
-    key = (plant, law_key(controller), backend)
+    the same law (:func:`~closedchain.control.compiled.law_key`: the task and the outer
+    loop's gains are inputs). ``layout``: the step's (default :meth:`StepLayout.of` the
+    plant; its ``slots`` hold an input delay's pending commands)."""
+    layout = layout if layout is not None else StepLayout.of(plant)
+    key = (plant, law_key(controller, runtime_gains=True), backend, layout)
     if key[1] is not None and _hashable(key) and key in _LIBRARIES:
         return _LIBRARIES[key]
-    library = build_library([step_function(plant, controller), start_function(plant, controller)],
+    library = build_library([step_function(plant, controller, layout=layout),
+                             start_function(plant, controller)],
                             backend=backend, scans=[Scan("rollout", "step")])
     if key[1] is not None and _hashable(key):
         if len(_LIBRARIES) >= 32:

@@ -26,7 +26,7 @@ from ..model.statics import assemble, static_torques
 from .limits import Criterion, Failure, RunLimits
 from .result import RunLayout, RunStatus, SimulationResult, force_error, tracking_error
 
-__all__ = ["INITIAL_TORQUES", "judge", "simulate", "start_state", "start_torques"]
+__all__ = ["INITIAL_TORQUES", "delay_periods", "judge", "simulate", "start_state", "start_torques"]
 
 INITIAL_TORQUES = ("equilibrium", "zero")
 
@@ -211,9 +211,7 @@ def simulate(plant, controller, *, initial_position, duration: float,
     definition = _definition(controller, mechanism)
     layout = RunLayout.of(mechanism, internal_names(mechanism, definition))
     # A delay of whole periods shifts the commands; the remainder splits each period in two.
-    whole, remainder = divmod(float(input_delay), control_period)
-    if control_period - remainder < 1e-12 * control_period:
-        whole, remainder = whole + 1, 0.0
+    whole, remainder = delay_periods(input_delay, control_period)
     queue = [("u", np.zeros(n))] * (int(whole) + 1)   # the command in force, then the pending
     rows: dict[str, list] = {key: [] for key in _FIELDS}
     status, message, t, failure = RunStatus.SUCCESS, "", 0.0, None
@@ -294,6 +292,16 @@ def simulate(plant, controller, *, initial_position, duration: float,
                               message=message, failure=failure,
                               controller_memory=tuple(memories[:len(arrays["time"])]))
     return judge(result, limits)
+
+
+def delay_periods(input_delay: float, control_period: float) -> tuple[int, float]:
+    """(whole periods m, remainder r in s) of ``input_delay = m h + r``, 0 <= r < h (a
+    remainder within 1e-12 h of h is the next whole period): each command acts on the
+    plant from r s into the period m samples after it was computed."""
+    whole, remainder = divmod(float(input_delay), float(control_period))
+    if control_period - remainder < 1e-12 * control_period:
+        whole, remainder = whole + 1, 0.0
+    return int(whole), float(remainder)
 
 
 def judge(result: SimulationResult, limits: RunLimits) -> SimulationResult:

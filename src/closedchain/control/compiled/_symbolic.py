@@ -13,10 +13,11 @@ import numpy as np
 
 from ...errors import ParameterError
 from ...model._linalg import frobenius_condition, householder_solve
-from ..outer_loop import outer_inputs
+from ..outer_loop import ChannelGains, outer_inputs
 from ._rewrite import optimize
 
-__all__ = ["law_expressions", "law_function", "law_key", "reference_size", "wrap_angle"]
+__all__ = ["gain_size", "law_expressions", "law_function", "law_key", "reference_size",
+           "symbolic_gains", "wrap_angle"]
 
 
 def reference_size(controller) -> int:
@@ -32,10 +33,22 @@ def wrap_angle(angle: ca.SX) -> ca.SX:
     return ca.if_else(rest < 0, rest + 2.0 * np.pi, rest) - np.pi
 
 
-def law_expressions(controller, x: ca.SX, reference: ca.SX) -> dict:
+def symbolic_gains(gains: ca.SX, third: int, internal: int) -> ChannelGains:
+    """The outer loop's :class:`~..outer_loop.ChannelGains` as slices of a runtime gain
+    vector ``[k0, k1, k2 (third each), k_F (internal)]`` (1/s^3, 1/s^2, 1/s, 1/s)."""
+    return ChannelGains(*(gains[k * third:(k + 1) * third] for k in range(3)),
+                        gains[3 * third:3 * third + internal])
+
+
+def law_expressions(controller, x: ca.SX, reference: ca.SX, gains: ca.SX | None = None,
+                    *, v_motion=None) -> dict:
     """The controller at the symbolic state x (3 n_q, 1) and reference (reference_size, 1):
     u (n_q, 1) by Householder QR of Phi, v, z and ``cond_phi = ||Phi||_F ||Phi^-1||_F``
-    (between cond_2(Phi) and n cond_2(Phi))."""
+    (between cond_2(Phi) and n cond_2(Phi)). ``gains``: the outer loop's gains as a runtime
+    vector (:func:`symbolic_gains`; default the controller's, compiled in). ``v_motion``:
+    ``v_motion(error, error_dot, error_ddot, reference_dddot) -> v`` of the motion
+    channels, replacing the paper's there (the integral action's law); the result then
+    also holds ``error`` (n_third,), the wrapped e."""
     linearization, system = controller.linearization, controller.system
     symbolic = linearization.symbolic
     phi, drift, z = ca.Function("linearization", [symbolic.x],
@@ -50,8 +63,13 @@ def law_expressions(controller, x: ca.SX, reference: ca.SX) -> dict:
     angular = [system.channels[i].angular for i in third]
     error = ca.vertcat(*[wrap_angle(error[k]) if angular[k] else error[k] for k in range(n3)])
     forces = ca.vertcat(*[z[int(i)] for i in layout.internal])
-    v_third, v_force = outer_inputs(controller.gains, error, rows[1] - y[1], rows[2] - y[2],
+    channel_gains = (controller.gains if gains is None else
+                     symbolic_gains(gains, n3, ni))
+    v_third, v_force = outer_inputs(channel_gains, error, rows[1] - y[1], rows[2] - y[2],
                                     rows[3], forces, t_d, t_d_dot)
+    if v_motion is not None:
+        motion = v_motion(error, rows[1] - y[1], rows[2] - y[2], rows[3])
+        v_third = ca.vertcat(motion, v_third[motion.shape[0]:])
     v = [None] * (n3 + ni)
     for k, i in enumerate(third):
         v[i] = v_third[k]
@@ -59,15 +77,17 @@ def law_expressions(controller, x: ca.SX, reference: ca.SX) -> dict:
         v[i] = v_force[k]
     v = ca.vertcat(*v)
     u, r = householder_solve(phi, v - drift)
-    return {"u": u, "v": v, "z": z, "cond_phi": frobenius_condition(r)}
+    return {"u": u, "v": v, "z": z, "cond_phi": frobenius_condition(r), "error": error}
 
 
-def law_key(controller):
+def law_key(controller, *, runtime_gains: bool = False):
     """What the law's graph depends on (the controller's kind, model, outputs and outer loop:
     planar motion and internal definition, 3-D self-motion joints and chart reference; not
-    its task, which enters through the reference input), or None if that is not hashable.
+    its task, which enters through the reference input, nor with ``runtime_gains`` its
+    outer loop), or None if that is not hashable.
     Controllers of equal keys have the same law: built once per process."""
-    key = (type(controller).__name__, controller.model, controller.outer_loop,
+    loop = None if runtime_gains else controller.outer_loop
+    key = (type(controller).__name__, controller.model, loop,
            *(getattr(controller, name, None) for name in (
                "motion", "internal_forces", "self_motion", "orientation_reference")))
     try:
@@ -80,8 +100,17 @@ def law_key(controller):
 _LAWS: dict = {}
 
 
-def law_function(controller, *, simplify: bool = True, name: str = "law") -> ca.Function:
-    """``law(x (3 n_q), reference) -> (u (n_q), cond_phi)`` as a CasADi SX function;
+def gain_size(controller) -> int:
+    """Entries of the law's runtime gain vector: 3 per third-order channel, 1 per internal."""
+    system = controller.system
+    return 3 * len(system.third_order) + len(system.internal)
+
+
+def law_function(controller, *, simplify: bool = True, name: str = "law",
+                 runtime_gains: bool = False) -> ca.Function:
+    """``law(x (3 n_q), reference) -> (u (n_q), cond_phi)`` as a CasADi SX function
+    (``runtime_gains``: ``law(x, reference, gains)``, the outer loop's gains an input,
+    :func:`symbolic_gains`, so that one graph serves every gain design);
     ``simplify=False`` skips :func:`~._rewrite.optimize` (CSE only). Cached per
     :func:`law_key`. A controller with a memory (integral action, mass adaptation) is
     refused with one line: the compiled law has no controller state yet."""
@@ -89,21 +118,24 @@ def law_function(controller, *, simplify: bool = True, name: str = "law") -> ca.
             getattr(controller, "adaptation", None) is not None:
         raise ParameterError("integral action / [adaptation]: the compiled law and step carry "
                              "no controller state yet; run these controllers with simulate")
-    key = law_key(controller)
-    if key is not None and (key, simplify, name) in _LAWS:
-        return _LAWS[key, simplify, name]
-    function = _law_function(controller, simplify, name)
+    key = law_key(controller, runtime_gains=runtime_gains)
+    if key is not None and (key, simplify, name, runtime_gains) in _LAWS:
+        return _LAWS[key, simplify, name, runtime_gains]
+    function = _law_function(controller, simplify, name, runtime_gains)
     if key is not None:
         if len(_LAWS) >= 32:
             _LAWS.clear()
-        _LAWS[key, simplify, name] = function
+        _LAWS[key, simplify, name, runtime_gains] = function
     return function
 
 
-def _law_function(controller, simplify: bool, name: str) -> ca.Function:
+def _law_function(controller, simplify: bool, name: str, runtime_gains: bool) -> ca.Function:
     x = ca.SX.sym("x", controller.state_size)
     reference = ca.SX.sym("reference", reference_size(controller))
-    out = law_expressions(controller, x, reference)
-    function = ca.Function(name, [x, reference], [out["u"], out["cond_phi"]],
-                           ["x", "reference"], ["u", "cond_phi"], {"cse": True})
+    gains = ca.SX.sym("gains", gain_size(controller)) if runtime_gains else None
+    out = law_expressions(controller, x, reference, gains)
+    inputs, names = ([x, reference, gains], ["x", "reference", "gains"]) if runtime_gains \
+        else ([x, reference], ["x", "reference"])
+    function = ca.Function(name, inputs, [out["u"], out["cond_phi"]],
+                           names, ["u", "cond_phi"], {"cse": True})
     return optimize(function) if simplify else function

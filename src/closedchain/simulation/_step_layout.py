@@ -1,0 +1,149 @@
+"""The named slices of the compiled step's vectors (:class:`StepLayout`), and the runtime
+gain vector of the law (:func:`gain_vector`). See :mod:`.compiled_step`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError
+
+__all__ = ["StepLayout", "gain_vector"]
+
+
+def gain_vector(gains) -> np.ndarray:
+    """(3 n_third + n_int,) the law's runtime gains ``[k0, k1, k2, k_F]`` of a
+    :class:`~closedchain.control.outer_loop.ChannelGains` (1/s^3, 1/s^2, 1/s, 1/s)."""
+    return np.concatenate([np.ravel(gains.k0), np.ravel(gains.k1), np.ravel(gains.k2),
+                           np.ravel(gains.force)]).astype(float)
+
+
+@dataclass(frozen=True)
+class StepLayout:
+    """Named slices of the step function's vectors for a plant (see :mod:`.compiled_step`).
+
+    x = [chart state (2 mobility), tau (n_q), pending commands (``slots`` x n_q, N m/s:
+    the input delay's queue, oldest first; none without a delay), integrators xi
+    (``integral`` = n_motion; none without integral action), integrator started (1),
+    torques at the limit at the previous sample (1)] (the last two only with integral
+    action); p = [object mass (kg), period (s), noise on q (n_q, rad), noise on q_dot
+    (n_q, rad/s), gains (3 n_third + n_int: :func:`gain_vector`), the delay's remainder
+    (s: the part of the period the oldest pending command still acts)].
+    """
+
+    mobility: int
+    joints: int
+    pose: int
+    constraints: int
+    internal: int
+    slots: int = 0
+    integral: int = 0
+
+    @classmethod
+    def of(cls, plant, *, slots: int = 0, integral: int = 0) -> "StepLayout":
+        mech = plant.model
+        return cls(plant.chart.size, mech.joint_count, mech.object.pose_size,
+                   mech.constraint_count, mech.internal_count, int(slots), int(integral))
+
+    @property
+    def chart(self) -> slice:
+        return slice(0, 2 * self.mobility)
+
+    @property
+    def tau(self) -> slice:
+        return slice(2 * self.mobility, 2 * self.mobility + self.joints)
+
+    @property
+    def pending(self) -> slice:
+        start = self.tau.stop
+        return slice(start, start + self.slots * self.joints)
+
+    @property
+    def xi(self) -> slice:
+        return slice(self.pending.stop, self.pending.stop + self.integral)
+
+    @property
+    def memory(self) -> slice:
+        """[started, saturated] of the integral action (empty without it)."""
+        return slice(self.xi.stop, self.xi.stop + (2 if self.integral else 0))
+
+    @property
+    def state(self) -> int:
+        return self.memory.stop
+
+    def extended(self, x0) -> np.ndarray:
+        """The step's x0 of a chart-and-torque start (2 mobility + n_q,): no command
+        pending (a torque rate 0, as :func:`~.simulate.simulate` starts its queue) and the
+        integrators not started."""
+        return np.concatenate([np.asarray(x0, float), np.zeros(self.state - self.tau.stop)])
+
+    # observed = [q, q_dot, pose, pose_dot, wrenches, internal]
+    @property
+    def q(self) -> slice:
+        return slice(0, self.joints)
+
+    @property
+    def q_dot(self) -> slice:
+        return slice(self.joints, 2 * self.joints)
+
+    @property
+    def pose_slice(self) -> slice:
+        return slice(2 * self.joints, 2 * self.joints + self.pose)
+
+    @property
+    def pose_dot(self) -> slice:
+        return slice(2 * self.joints + self.pose, 2 * self.joints + 2 * self.pose)
+
+    @property
+    def wrenches(self) -> slice:
+        start = 2 * self.joints + 2 * self.pose
+        return slice(start, start + self.constraints)
+
+    @property
+    def internal_slice(self) -> slice:
+        start = 2 * self.joints + 2 * self.pose + self.constraints
+        return slice(start, start + self.internal)
+
+    @property
+    def observed(self) -> int:
+        return 2 * self.joints + 2 * self.pose + self.constraints + self.internal
+
+    # p = [mass, period, noise on q (n_q), noise on q_dot (n_q), gains, delay remainder]
+    @property
+    def noise(self) -> slice:
+        return slice(2, 2 + 2 * self.joints)
+
+    @property
+    def third(self) -> int:
+        """Third-order channels of the law (motion and self-motion): n_q - n_int."""
+        return self.joints - self.internal
+
+    @property
+    def gains(self) -> slice:
+        return slice(self.noise.stop, self.noise.stop + 3 * self.third + self.internal)
+
+    @property
+    def remainder(self) -> int:
+        return self.gains.stop
+
+    @property
+    def parameters(self) -> int:
+        return self.remainder + 1
+
+    def parameters_of(self, mass: float, period: float, noise=None, samples: int = 1, *,
+                      gains, remainder: float = 0.0):
+        """p (samples, parameters) for a plant of object ``mass`` (kg), a control ``period``
+        (s), measurement ``noise`` ((samples, 2 n_q) or (2 n_q,); default 0), the law's
+        ``gains`` (a ChannelGains or its :func:`gain_vector`; (samples, ·) for gains that
+        change per sample) and the input delay's ``remainder`` (s, in [0, period))."""
+        gains = gain_vector(gains) if hasattr(gains, "k0") else np.asarray(gains, float)
+        if gains.shape[-1] != self.gains.stop - self.gains.start:
+            raise ParameterError(f"gains of shape {gains.shape}: expected "
+                                 f"{self.gains.stop - self.gains.start} (k0, k1, k2 per "
+                                 "third-order channel, k_F per internal channel)")
+        p = np.zeros((samples, self.parameters))
+        p[:, 0], p[:, 1], p[:, self.gains], p[:, self.remainder] = mass, period, gains, remainder
+        if noise is not None:
+            p[:, self.noise] = noise
+        return p

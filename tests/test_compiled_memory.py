@@ -1,0 +1,108 @@
+"""The compiled closed loop with the scenario file's newer options (issue 11): gains
+designed for the sampled loop (runtime inputs of the step: one compilation serves both
+designs) and an input delay (the queue of pending commands in the step's state), each
+against :func:`closedchain.simulate` (the numpy loop, an independent implementation of
+the same sampled-data loop: its own queue and plant calls)."""
+
+from __future__ import annotations
+
+import dataclasses
+from importlib import resources
+
+import numpy as np
+import pytest
+
+from closedchain import simulate
+from closedchain.analysis.config import load_scenario
+from closedchain.simulation.compiled_loop import CompiledClosedLoop, simulate_compiled
+from closedchain.simulation.compiled_step import StepLayout, gain_vector, step_library
+
+#: compiled loop vs simulate, largest deviation / largest value: the two evaluate the same
+#: graph in a different order (CSE, Householder QR vs numpy's LU), ~1e-13 per step, and the
+#: closed loop is contracting, so the difference stays near rounding (tests/test_compiled.py)
+RTOL_LOOP = 1e-10
+FIELDS = ("pose", "pose_rate", "theta", "theta_dot", "torque", "torque_rate", "wrenches")
+
+
+def _scenario(name="paper_line", **changes):
+    scenario = load_scenario(resources.files("closedchain") / "scenarios" / f"{name}.toml")
+    return dataclasses.replace(scenario, **changes)
+
+
+def _relative(a, b) -> float:
+    return float(np.max(np.abs(np.asarray(a) - np.asarray(b))) / max(np.max(np.abs(b)), 1e-300))
+
+
+def _agree(scenario, duration) -> dict:
+    plant, controller = scenario.build()
+    kwargs = dict(initial_position=scenario.initial_position, duration=duration,
+                  control_period=scenario.control_period, input_delay=scenario.input_delay,
+                  self_motion=scenario.initial_self_motion)
+    reference = simulate(plant, controller, **kwargs)
+    fast = simulate_compiled(plant, controller, **kwargs)
+    assert (fast.status, fast.message) == (reference.status, reference.message)
+    assert fast.time.shape == reference.time.shape
+    return {name: _relative(getattr(fast, name), getattr(reference, name)) for name in FIELDS}
+
+
+def test_sampled_gain_design_runs_compiled_and_shares_the_compilation():
+    """gain_design = "sampled" at 5 ms: other gains (the design lowers k_F), the
+    same compiled library as the continuous design (the gains are runtime inputs)."""
+    sampled = _scenario(control_period=0.005, gain_design="sampled")
+    continuous = dataclasses.replace(sampled, gain_design="continuous")
+    plant, controller = sampled.build()
+    other = continuous.controller()
+    assert not np.allclose(gain_vector(controller.gains), gain_vector(other.gains))
+    assert step_library(plant, controller) is step_library(plant, other)
+    errors = _agree(sampled, 0.5)
+    assert max(errors.values()) <= RTOL_LOOP, errors
+
+
+@pytest.mark.parametrize("delay_periods", [1.5, 2.0])
+def test_input_delay_runs_compiled(delay_periods):
+    """A delay of a period and a half (each period split in two) and of two whole periods
+    (a pure shift of the commands), with the gains designed for it."""
+    period = 0.002
+    scenario = _scenario(control_period=period, input_delay=delay_periods * period,
+                         gain_design="sampled")
+    errors = _agree(scenario, 0.3)
+    assert max(errors.values()) <= RTOL_LOOP, errors
+    plant, controller = scenario.build()
+    loop = CompiledClosedLoop(plant, controller, period, input_delay=scenario.input_delay)
+    assert loop.layout.slots == int(delay_periods) + 1
+    assert loop.layout == StepLayout.of(plant, slots=int(delay_periods) + 1)
+
+
+def test_sweep_draws_periods_with_sampled_gains():
+    """A sweep file with gain_design = "sampled" and periods of 2 and 5 ms: each run's
+    gains are designed for its drawn period (runtime inputs of the one compiled step), and
+    its row agrees with simulate() of the same run (plant mass, start, period, gains)."""
+    from closedchain.analysis.sweep_engine import run_one
+    from closedchain.analysis.sweep_spec import parse_sweep, sample_run
+    from closedchain.analysis.config import read_toml
+    from closedchain.simulation.result import tracking_error
+    document = read_toml(resources.files("closedchain") / "scenarios" / "sweep_line.toml",
+                         "sweep file")
+    document["simulation"]["duration"] = 0.6
+    document["controller"]["gain_design"] = "sampled"
+    document["sweep"].update(control_period={"choice": [0.002, 0.005]}, sensor_noise={})
+    scenario, spec = parse_sweep(document)
+    periods = set()
+    for index in range(3):
+        row, params = run_one(scenario, spec, 2, index), sample_run(spec, scenario, 2, index)
+        periods.add(params.control_period)
+        run = dataclasses.replace(
+            scenario.with_plant_mass(params.object_mass, "run"),
+            control_period=params.control_period,
+            initial_position=tuple(params.initial_position),
+            force_setpoint=tuple(params.force_setpoint))
+        plant, controller = run.build()
+        result = simulate(plant, controller, initial_position=run.initial_position,
+                          duration=run.duration, control_period=run.control_period)
+        assert row["status"] == result.status.value, (row, result.message)
+        after = result.time >= 0.5 - 1e-12
+        tracking = tracking_error(result.pose[after, 0:2], result.pose_desired[after, 0:2])
+        # the summary's fold and simulate evaluate the same graph in another order
+        assert row["tracking_max_after_0.5s_m"] == pytest.approx(np.max(tracking), rel=1e-8)
+        assert row["peak_torque_Nm"] == pytest.approx(np.max(np.abs(result.torque)), rel=1e-10)
+    assert len(periods) == 2, periods
