@@ -14,6 +14,7 @@ import pytest
 
 from closedchain import simulate
 from closedchain.analysis.config import load_scenario
+from closedchain.control.integral import IntegralAction
 from closedchain.simulation.compiled_loop import CompiledClosedLoop, simulate_compiled
 from closedchain.simulation.compiled_step import StepLayout, gain_vector, step_library
 
@@ -73,24 +74,24 @@ def test_input_delay_runs_compiled(delay_periods):
     assert loop.layout == StepLayout.of(plant, slots=int(delay_periods) + 1)
 
 
-def test_sweep_draws_periods_with_sampled_gains():
-    """A sweep file with gain_design = "sampled" and periods of 2 and 5 ms: each run's
-    gains are designed for its drawn period (runtime inputs of the one compiled step), and
-    its row agrees with simulate() of the same run (plant mass, start, period, gains)."""
+def _sweep_agrees(controller_keys: dict, periods, runs: int = 3, seed: int = 2) -> set:
+    """Rows of a 0.6 s sweep of the line (plant mass U(5, 15) kg, no noise) with the
+    [controller] keys given, each against simulate() of the same run (plant mass, start,
+    period, the scenario's controller designed for that period); the drawn periods."""
+    from closedchain.analysis.config import read_toml
     from closedchain.analysis.sweep_engine import run_one
     from closedchain.analysis.sweep_spec import parse_sweep, sample_run
-    from closedchain.analysis.config import read_toml
     from closedchain.simulation.result import tracking_error
     document = read_toml(resources.files("closedchain") / "scenarios" / "sweep_line.toml",
                          "sweep file")
     document["simulation"]["duration"] = 0.6
-    document["controller"]["gain_design"] = "sampled"
-    document["sweep"].update(control_period={"choice": [0.002, 0.005]}, sensor_noise={})
+    document["controller"].update(controller_keys)
+    document["sweep"].update(control_period={"choice": list(periods)}, sensor_noise={})
     scenario, spec = parse_sweep(document)
-    periods = set()
-    for index in range(3):
-        row, params = run_one(scenario, spec, 2, index), sample_run(spec, scenario, 2, index)
-        periods.add(params.control_period)
+    drawn = set()
+    for index in range(runs):
+        row, params = run_one(scenario, spec, seed, index), sample_run(spec, scenario, seed, index)
+        drawn.add(params.control_period)
         run = dataclasses.replace(
             scenario.with_plant_mass(params.object_mass, "run"),
             control_period=params.control_period,
@@ -102,7 +103,41 @@ def test_sweep_draws_periods_with_sampled_gains():
         assert row["status"] == result.status.value, (row, result.message)
         after = result.time >= 0.5 - 1e-12
         tracking = tracking_error(result.pose[after, 0:2], result.pose_desired[after, 0:2])
-        # the summary's fold and simulate evaluate the same graph in another order
+        # the summary's fold and simulate evaluate the same loop in another order (~1e-13
+        # per step); 1e-8 of a millimetre-sized error is far below any modelling effect
         assert row["tracking_max_after_0.5s_m"] == pytest.approx(np.max(tracking), rel=1e-8)
         assert row["peak_torque_Nm"] == pytest.approx(np.max(np.abs(result.torque)), rel=1e-10)
-    assert len(periods) == 2, periods
+    return drawn
+
+
+def test_sweep_draws_periods_with_sampled_gains():
+    """gain_design = "sampled" and periods of 2 and 5 ms: each run's gains are designed for
+    its drawn period (runtime inputs of the one compiled step)."""
+    assert _sweep_agrees({"gain_design": "sampled"}, (0.002, 0.005)) == {0.002, 0.005}
+
+
+def test_sweep_runs_integral_action():
+    """integral = true: the integrators in the sweep's compiled step, periods 1 and 2 ms
+    with the sampled design (its integral gains follow the designed poles)."""
+    drawn = _sweep_agrees({"integral": True, "gain_design": "sampled"}, (0.001, 0.002), runs=2,
+                          seed=3)
+    assert drawn == {0.001, 0.002}, drawn
+
+
+def test_integral_action_runs_compiled_with_its_anti_windup():
+    """Integral action on a 13 kg plant under the 10 kg model: the torques saturate at the
+    start (so the anti-windup rule acts), the integrators ride in the step's state, and
+    "conditional" and "bumpless" each agree with simulate (and differ from each other)."""
+    runs = {}
+    for rule in ("conditional", "bumpless"):
+        scenario = _scenario(integral=IntegralAction(anti_windup=rule)).with_plant_mass(13.0, rule)
+        errors = _agree(scenario, 0.4)
+        assert max(errors.values()) <= RTOL_LOOP, (rule, errors)
+        plant, controller = scenario.build()
+        loop = CompiledClosedLoop(plant, controller)
+        assert loop.layout.integral == 2 and loop.layout.state == StepLayout.of(plant).state + 4
+        runs[rule] = simulate_compiled(plant, controller, duration=0.4,
+                                       initial_position=scenario.initial_position)
+    torque = runs["conditional"].torque
+    assert np.max(np.abs(torque)) == 150.0                      # the limit: saturated
+    assert _relative(runs["bumpless"].torque, torque) > 1e-6    # the rule matters

@@ -36,8 +36,9 @@ from ..control.outputs import ChannelKind, ExtendedSystem
 from ..errors import ClosedChainError
 from ..simulation.compiled_loop import reference_table
 from ..simulation.compiled_checks import check_rollout, tolerance_message
-from ..simulation.compiled_step import (StepLayout, compiled_start, start_function, step_function,
-                                        step_library, with_object_mass)
+from ..control.augmented import integral_channel_gains
+from ..simulation.compiled_step import (StepLayout, compiled_start, gain_vector, start_function,
+                                        step_function, step_library, with_object_mass)
 from ..simulation.limits import Criterion
 from ..simulation.plants import make_plant
 from ..simulation.reduced_plant import ReducedPlant
@@ -77,7 +78,8 @@ class _Engine:
                                 substeps=scenario.rk4_substeps, method=scenario.method)
         self.system = ExtendedSystem(scenario.controller_model(), scenario.motion,
                                      scenario.internal_forces)
-        self.layout = StepLayout.of(self.plant)
+        self.layout = StepLayout.of(self.plant, integral=self.system.count(ChannelKind.MOTION)
+                                    if scenario.integral is not None else 0)
 
     @property
     def controller(self) -> TrajectoryForceController:
@@ -86,15 +88,19 @@ class _Engine:
         return self._controller
 
     def gains(self, period: float):
-        """The outer loop's gains at control ``period`` (s): the scenario's designed outer
-        loop (:meth:`~.scenario.Scenario.designed_outer_loop`; ``gain_design = "sampled"``
-        designs it for each drawn period), per channel of the controller's system."""
+        """The law's runtime gains (:func:`~closedchain.simulation.compiled_step.
+        gain_vector`) at control ``period`` (s): the scenario's designed outer loop
+        (:meth:`~.scenario.Scenario.designed_outer_loop`; ``gain_design = "sampled"``
+        designs it for each drawn period), per channel of the controller's system, and the
+        integral action's gains from its poles."""
         if period not in self._gains:
             loop = dataclasses.replace(self.scenario, control_period=period).designed_outer_loop()
-            system = self.system
-            self._gains[period] = loop.channel_gains(system.count(ChannelKind.MOTION),
-                                                     len(system.internal),
-                                                     system.count(ChannelKind.SELF_MOTION))
+            system, integral = self.system, self.scenario.integral
+            motion = system.count(ChannelKind.MOTION)
+            self._gains[period] = gain_vector(
+                loop.channel_gains(motion, len(system.internal),
+                                   system.count(ChannelKind.SELF_MOTION)),
+                None if integral is None else integral_channel_gains(integral, loop, motion))
         return self._gains[period]
 
     def state(self) -> dict:
@@ -115,9 +121,10 @@ class _Engine:
         """The SUMMARY rollout ``summary(acc0, references, desired, p, windows) -> acc``
         and ``start``, compiled once for every period and run length."""
         if "summary" not in self._rollouts:
-            step = step_function(self.plant, self.controller)
+            step = step_function(self.plant, self.controller, layout=self.layout)
             self._rollouts["summary"] = build_library(
-                [summary_step_function(self.plant, self.controller, step=step),
+                [summary_step_function(self.plant, self.controller, step=step,
+                                       layout=self.layout),
                  start_function(self.plant, self.controller)],
                 scans=[Scan("summary", "summary_step", keep=False)])
         return self._rollouts["summary"]
@@ -128,15 +135,17 @@ class _Engine:
     def initial_state(self, mass: float, pose, force) -> np.ndarray:
         """x0: at rest at ``pose`` held with internal coordinates ``force`` by the plant of
         ``mass``; raises as simulate() does."""
-        return compiled_start(self.start(), self.plant, lambda: self._start_controller(force),
-                              pose, self.scenario.initial_self_motion, force, mass=mass,
-                              reference_plant=lambda: self.reference_plant(mass))
+        return self.layout.extended(compiled_start(
+            self.start(), self.plant, lambda: self._start_controller(force), pose,
+            self.scenario.initial_self_motion, force, mass=mass,
+            reference_plant=lambda: self.reference_plant(mass)))
 
     def rollout(self):
         """The FULL rollout: (x0, references, p) -> (x after each step, u, cond, observed)
         (the compiled loop's library, built on first use)."""
         if "full" not in self._rollouts:
-            self._rollouts["full"] = step_library(self.plant, self.controller)
+            self._rollouts["full"] = step_library(self.plant, self.controller,
+                                                  layout=self.layout)
         return self._rollouts["full"].fast["rollout"]
 
     def summary(self):

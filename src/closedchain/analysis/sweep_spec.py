@@ -186,9 +186,10 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
         raise ConfigError(f"{source}: [simulation] input_delay = {scenario.input_delay!r}: the "
                           "sweep's rollouts have no queue of pending commands yet (the compiled "
                           "loop has: closedchain.simulation.CompiledClosedLoop); expected 0")
-    if scenario.integral is not None or scenario.adaptation is not None:
-        raise ConfigError(f"{source}: [controller] integral = true / [adaptation]: the sweep's "
-                          "compiled step carries no controller state yet; expected neither")
+    if scenario.adaptation is not None:
+        raise ConfigError(f"{source}: [adaptation]: the sweep's compiled step carries the "
+                          "integral action's state but no mass estimator yet; expected none "
+                          "(run it with `closedchain simulate`)")
     if scenario.sensor_noise is not None:
         raise ConfigError(f"{source}: [simulation] sensor_noise: a sweep draws its noise per "
                           "run; expected it in the [sweep] table (sensor_noise = {angle_std, "

@@ -54,7 +54,8 @@ def _branch_witness(plant, q):
     return arm.elbow * ca.det(ops_for(q).matrix(jacobian))
 
 
-def summary_step_function(plant, controller, *, step: ca.Function | None = None) -> ca.Function:
+def summary_step_function(plant, controller, *, step: ca.Function | None = None,
+                          layout: StepLayout | None = None) -> ca.Function:
     """``summary_step(acc, reference, desired (pose size), p, window (WINDOW)) -> acc_next``.
 
     ``acc = [x, SUMMARY]``; ``desired`` the desired pose; ``p`` the step's (mass, period,
@@ -66,8 +67,8 @@ def summary_step_function(plant, controller, *, step: ca.Function | None = None)
     the conditioning bound at the limit, a divergence, or the chart arm's branch witness
     not positive (a superset of the run limits' failures; the full path decides).
     """
-    layout = StepLayout.of(plant)
-    step = step if step is not None else step_function(plant, controller)
+    layout = layout if layout is not None else StepLayout.of(plant)
+    step = step if step is not None else step_function(plant, controller, layout=layout)
     acc = ca.SX.sym("acc", layout.state + len(SUMMARY))
     reference = ca.SX.sym("reference", step.size1_in(1))
     desired, p = ca.SX.sym("desired", layout.pose), ca.SX.sym("p", layout.parameters)

@@ -22,14 +22,21 @@ from ..errors import ParameterError
 from .adaptive import MassAdaptation, ParametricLinearization, nlms_step
 from .inertial import INERTIAL_PARAMETERS, InertialRegression, rls_step
 from .controller import ControlOutput, TrajectoryForceController, _wrap
-from .integral import IntegralAction
+from .integral import (SATURATION_TOLERANCE, IntegralAction, bumpless_integral, integral_in_use,
+                       integral_input, integral_update, torques_at_limit)
 from .outer_loop import outer_inputs
 from .outputs import ChannelKind
 
-__all__ = ["AugmentedController", "ControllerMemory"]
+__all__ = ["AugmentedController", "ControllerMemory", "SATURATION_TOLERANCE",
+           "integral_channel_gains"]
 
-#: A torque state within this fraction of its limit counts as saturated.
-SATURATION_TOLERANCE = 1e-9
+
+def integral_channel_gains(integral: IntegralAction, outer_loop, motion: int) -> np.ndarray:
+    """(motion, 4) the integral action's gains (k0, k1, k2, k3) of each of ``motion``
+    channels: its position poles (one set, or one per channel) plus the integral pole."""
+    poles = np.asarray(outer_loop.position_poles, dtype=complex).reshape(-1, 3)
+    poles = np.repeat(poles, motion, axis=0) if len(poles) == 1 else poles
+    return integral.gains(poles)
 
 
 @dataclass(frozen=True)
@@ -98,11 +105,8 @@ class AugmentedController(TrajectoryForceController):
         if self.adaptation is not None:
             instance_of(self.adaptation, MassAdaptation, "adaptation")
         motion = self.system.count(ChannelKind.MOTION)
-        gains = None
-        if self.integral is not None:
-            poles = np.asarray(self.outer_loop.position_poles, dtype=complex).reshape(-1, 3)
-            poles = np.repeat(poles, motion, axis=0) if len(poles) == 1 else poles
-            gains = self.integral.gains(poles)
+        gains = (None if self.integral is None else
+                 integral_channel_gains(self.integral, self.outer_loop, motion))
         object.__setattr__(self, "integral_gains", gains)
         parametric, mass_range, inertial, ranges = None, None, None, None
         if self.adaptation is not None and self.adaptation.inertial:
@@ -170,12 +174,12 @@ class AugmentedController(TrajectoryForceController):
         integral = memory.integral
         if self.integral_gains is not None:
             bumpless = self._bumpless(error[:motion], error_dot[:motion], error_ddot[:motion])
-            if integral is None or (memory.saturated and self.integral.anti_windup == "bumpless"):
-                integral = bumpless
-            k = self.integral_gains
-            v_third[:motion] = (reference.third[3][:motion] + k[:, 3] * error_ddot[:motion]
-                                + k[:, 2] * error_dot[:motion] + k[:, 1] * error[:motion]
-                                + k[:, 0] * integral)
+            integral = integral_in_use(integral, bumpless, started=integral is not None,
+                                       saturated=memory.saturated,
+                                       anti_windup=self.integral.anti_windup)
+            v_third[:motion] = integral_input(self.integral_gains.T, reference.third[3][:motion],
+                                              error[:motion], error_dot[:motion],
+                                              error_ddot[:motion], integral)
             memory = dataclasses.replace(memory, integral=integral)
         v = np.empty(len(drift))
         v[system.third_order] = v_third
@@ -190,17 +194,18 @@ class AugmentedController(TrajectoryForceController):
         -(e'' + k2 e' + k1 e) / k0 with the paper's gains (:mod:`.integral`)."""
         g = self.gains
         motion = len(error)
-        return -(error_ddot + g.k2[:motion] * error_dot + g.k1[:motion] * error) / g.k0[:motion]
+        return bumpless_integral(g.k0[:motion], g.k1[:motion], g.k2[:motion], error, error_dot,
+                                 error_ddot)
 
     def _next_memory(self, memory: ControllerMemory, x, error, y, dz) -> ControllerMemory:
         h = memory.control_period
         tau = x[self.system.layout.tau]
-        at_limit = np.abs(tau) >= memory.torque_limit * (1.0 - SATURATION_TOLERANCE)
+        at_limit = torques_at_limit(tau, memory.torque_limit)
         saturated = bool(np.any(at_limit))
         integral = memory.integral
-        if self.integral is not None and not (saturated and
-                                              self.integral.anti_windup != "none"):
-            integral = integral + h * error
+        if self.integral is not None:
+            integral = integral_update(integral, error, h, saturated=saturated,
+                                       anti_windup=self.integral.anti_windup)
         changes = {"integral": integral, "at_limit": at_limit}
         if self.inertial is not None:
             changes.update(self._inertial_update(memory, x, at_limit))

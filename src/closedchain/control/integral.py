@@ -44,13 +44,18 @@ from .._checks import is_real
 from ..errors import ParameterError
 
 __all__ = ["ANTI_WINDUP", "DEFAULT_INTEGRAL_POLE", "IntegralAction", "QUADRUPLE_INTEGRATOR_A",
-           "QUADRUPLE_INTEGRATOR_B", "quadruple_integrator_gains"]
+           "QUADRUPLE_INTEGRATOR_B", "SATURATION_TOLERANCE", "bumpless_integral",
+           "integral_in_use", "integral_input", "integral_update", "quadruple_integrator_gains",
+           "torques_at_limit"]
 
 #: Anti-windup choices: "conditional" (freeze the integrator while a torque saturates),
 #: "bumpless" (hold it where the law is the paper's while saturated), "none" (always integrate).
 ANTI_WINDUP = ("conditional", "bumpless", "none")
 #: The added pole (1/s): three times the paper's slowest pole.
 DEFAULT_INTEGRAL_POLE = -30.0
+
+#: A torque state within this fraction of its limit counts as saturated.
+SATURATION_TOLERANCE = 1e-9
 
 QUADRUPLE_INTEGRATOR_A = np.diag(np.ones(3), 1)
 QUADRUPLE_INTEGRATOR_B = np.array([[0.0], [0.0], [0.0], [1.0]])
@@ -103,3 +108,57 @@ class IntegralAction:
         sets = np.asarray(position_poles, dtype=complex)
         sets = sets.reshape(-1, 3)
         return np.array([quadruple_integrator_gains([*p, self.integral_pole]) for p in sets])
+
+
+# The law's and the update's formulas (module docstring), on numpy arrays and Python
+# booleans (the numpy controller, :mod:`.augmented`) and on CasADi symbols alike (the
+# compiled step, :mod:`closedchain.simulation.compiled_step`): one path for both.
+def _numeric(*flags) -> bool:
+    return all(isinstance(flag, (bool, np.bool_)) for flag in flags)
+
+
+def bumpless_integral(k0, k1, k2, error, error_dot, error_ddot):
+    """xi_b (n_motion,): the integrator value at which the law equals the paper's law
+    (eta = 0), ``-(e'' + k2 e' + k1 e) / k0`` with the paper's gains (1/s^3, 1/s^2, 1/s)
+    of the motion channels; e in m or rad (module docstring, "Bumpless start")."""
+    return -(error_ddot + k2 * error_dot + k1 * error) / k0
+
+
+def integral_input(gains, reference_dddot, error, error_dot, error_ddot, integral):
+    """v (n_motion,) of the motion channels, ``y_d''' + k3 e'' + k2 e' + k1 e + k0 xi``
+    (the module docstring's law); ``gains``: the four columns (k0, k1, k2, k3) of
+    :meth:`IntegralAction.gains`, each (n_motion,); xi in m s or rad s."""
+    k0, k1, k2, k3 = gains
+    return reference_dddot + k3 * error_ddot + k2 * error_dot + k1 * error + k0 * integral
+
+
+def integral_in_use(integral, bumpless, *, started, saturated, anti_windup: str):
+    """The xi the law uses at a sample: xi_b at the first one (``started`` false) and, with
+    ``anti_windup = "bumpless"``, while a torque was at its limit at the previous sample
+    (``saturated``); else the integrator ``integral`` (module docstring, "Anti-windup")."""
+    reset = anti_windup == "bumpless"
+    if _numeric(started, saturated):
+        return bumpless if (not started or (saturated and reset)) else integral
+    import casadi as ca
+    condition = ca.logic_or(ca.logic_not(started), saturated) if reset else ca.logic_not(started)
+    return ca.if_else(condition, bumpless, integral)
+
+
+def integral_update(integral, error, period, *, saturated, anti_windup: str):
+    """The integrator one ``period`` (s) later, ``xi + h e``: frozen while a torque is at
+    its limit (``saturated``) unless ``anti_windup = "none"`` (module docstring)."""
+    if anti_windup == "none":
+        return integral + period * error
+    if _numeric(saturated):
+        return integral if saturated else integral + period * error
+    import casadi as ca
+    return ca.if_else(saturated, integral, integral + period * error)
+
+
+def torques_at_limit(tau, limit):
+    """(n_q,) which torque states (N m) are at their ``limit`` (N m), within
+    :data:`SATURATION_TOLERANCE` of it (booleans, or CasADi 0/1)."""
+    if isinstance(tau, np.ndarray):
+        return np.abs(tau) >= limit * (1.0 - SATURATION_TOLERANCE)
+    import casadi as ca
+    return ca.fabs(tau) >= limit * (1.0 - SATURATION_TOLERANCE)

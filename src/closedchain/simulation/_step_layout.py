@@ -12,11 +12,14 @@ from ..errors import ParameterError
 __all__ = ["StepLayout", "gain_vector"]
 
 
-def gain_vector(gains) -> np.ndarray:
-    """(3 n_third + n_int,) the law's runtime gains ``[k0, k1, k2, k_F]`` of a
-    :class:`~closedchain.control.outer_loop.ChannelGains` (1/s^3, 1/s^2, 1/s, 1/s)."""
+def gain_vector(gains, integral_gains=None) -> np.ndarray:
+    """(3 n_third + n_int [+ 4 n_motion],) the law's runtime gains ``[k0, k1, k2, k_F]`` of
+    a :class:`~closedchain.control.outer_loop.ChannelGains` (1/s^3, 1/s^2, 1/s, 1/s), then
+    the columns (k0, k1, k2, k3) of the integral action's ``integral_gains`` (n_motion, 4)
+    where given."""
+    extra = [] if integral_gains is None else [np.ravel(np.asarray(integral_gains).T)]
     return np.concatenate([np.ravel(gains.k0), np.ravel(gains.k1), np.ravel(gains.k2),
-                           np.ravel(gains.force)]).astype(float)
+                           np.ravel(gains.force), *extra]).astype(float)
 
 
 @dataclass(frozen=True)
@@ -28,7 +31,8 @@ class StepLayout:
     (``integral`` = n_motion; none without integral action), integrator started (1),
     torques at the limit at the previous sample (1)] (the last two only with integral
     action); p = [object mass (kg), period (s), noise on q (n_q, rad), noise on q_dot
-    (n_q, rad/s), gains (3 n_third + n_int: :func:`gain_vector`), the delay's remainder
+    (n_q, rad/s), gains (3 n_third + n_int + 4 ``integral``: :func:`gain_vector`), the
+    delay's remainder
     (s: the part of the period the oldest pending command still acts)].
     """
 
@@ -121,7 +125,8 @@ class StepLayout:
 
     @property
     def gains(self) -> slice:
-        return slice(self.noise.stop, self.noise.stop + 3 * self.third + self.internal)
+        return slice(self.noise.stop,
+                     self.noise.stop + 3 * self.third + self.internal + 4 * self.integral)
 
     @property
     def remainder(self) -> int:
@@ -135,13 +140,15 @@ class StepLayout:
                       gains, remainder: float = 0.0):
         """p (samples, parameters) for a plant of object ``mass`` (kg), a control ``period``
         (s), measurement ``noise`` ((samples, 2 n_q) or (2 n_q,); default 0), the law's
-        ``gains`` (a ChannelGains or its :func:`gain_vector`; (samples, ·) for gains that
-        change per sample) and the input delay's ``remainder`` (s, in [0, period))."""
+        ``gains`` (a ChannelGains or :func:`gain_vector`, which also holds the integral
+        action's; (samples, ·) for gains that change per sample) and the input delay's
+        ``remainder`` (s, in [0, period))."""
         gains = gain_vector(gains) if hasattr(gains, "k0") else np.asarray(gains, float)
         if gains.shape[-1] != self.gains.stop - self.gains.start:
             raise ParameterError(f"gains of shape {gains.shape}: expected "
                                  f"{self.gains.stop - self.gains.start} (k0, k1, k2 per "
-                                 "third-order channel, k_F per internal channel)")
+                                 "third-order channel, k_F per internal channel, 4 per "
+                                 "motion channel with integral action)")
         p = np.zeros((samples, self.parameters))
         p[:, 0], p[:, 1], p[:, self.gains], p[:, self.remainder] = mass, period, gains, remainder
         if noise is not None:

@@ -32,7 +32,7 @@ from ..control.compiled import Library
 from ..errors import ClosedChainError, ParameterError
 from ..model.internal import internal_names
 from .compiled_checks import check_rollout, suspect_samples
-from .compiled_step import StepLayout, _hashable, compiled_start, step_library
+from .compiled_step import StepLayout, _hashable, compiled_start, gain_vector, step_library
 from .limits import RunLimits
 from .reduced_plant import ReducedPlant, ReducedPlantData
 from .result import RunLayout, RunStatus, SimulationResult, force_error, tracking_error
@@ -97,7 +97,10 @@ class CompiledClosedLoop:
     gains and cond limit). control_period: s. backend: "auto", "c" or "vm". The step is
     compiled once (cached in this process and on disk) for every run length, period and
     gain design (:func:`~.compiled_step.step_library`). input_delay: s, as ``simulate``'s
-    (its whole periods compiled in as the state's queue of pending commands).
+    (its whole periods compiled in as the state's queue of pending commands). An
+    :class:`~closedchain.control.augmented.AugmentedController` with integral action runs
+    with its integrators in the step's state (the result has no ``controller_memory``);
+    mass adaptation is refused with one line.
     """
 
     plant: ReducedPlant
@@ -124,8 +127,10 @@ class CompiledClosedLoop:
         whole, remainder = delay_periods(delay, self.control_period)
         object.__setattr__(self, "input_delay", delay)
         object.__setattr__(self, "_remainder", remainder)
+        integral = getattr(self.controller, "integral_gains", None)
         object.__setattr__(self, "layout", StepLayout.of(
-            self.plant, slots=whole + 1 if delay > 0 else 0))
+            self.plant, slots=whole + 1 if delay > 0 else 0,
+            integral=0 if integral is None else len(integral)))
         object.__setattr__(self, "library", step_library(self.plant, self.controller,
                                                          backend=self.backend,
                                                          layout=self.layout))
@@ -173,8 +178,9 @@ class CompiledClosedLoop:
         (default none), the controller's gains and the delay's remainder
         (:meth:`~.compiled_step.StepLayout.parameters_of`)."""
         return self.layout.parameters_of(self.plant.model.object.mass, self.control_period,
-                                         noise, samples, gains=self.controller.gains,
-                                         remainder=self._remainder)
+                                         noise, samples, remainder=self._remainder,
+                                         gains=gain_vector(self.controller.gains, getattr(
+                                             self.controller, "integral_gains", None)))
 
     def rollout(self, x0, references, parameters) -> Rollout:
         """Run ``len(references)`` samples from x0 in one call; references (n, reference

@@ -37,8 +37,9 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..control.compiled import (Library, Scan, build_library, law_function, law_key, optimize,
-                                reference_size)
+from ..control.compiled import (Library, Scan, build_library, integral_law_function, law_function,
+                                law_key, optimize, reference_size)
+from ..control.integral import integral_update, torques_at_limit
 from ._step_layout import StepLayout, gain_vector
 from .._checks import as_vector
 from ..errors import ParameterError
@@ -80,7 +81,10 @@ def _parts(plant: ReducedPlant, controller, simplify: bool) -> tuple:
                              {"cse": True})
     if simplify:
         observe, derivative = optimize(observe, ("trig",)), optimize(derivative, ("trig",))
-    return observe, derivative, law_function(controller, simplify=simplify, runtime_gains=True)
+    law = (integral_law_function(controller, simplify=simplify)
+           if getattr(controller, "integral", None) is not None else
+           law_function(controller, simplify=simplify, runtime_gains=True))
+    return observe, derivative, law
 
 
 def step_expressions(plant: ReducedPlant, controller, x, reference, p, *,
@@ -96,13 +100,22 @@ def step_expressions(plant: ReducedPlant, controller, x, reference, p, *,
     observed = observe(state, tau, p[0])
     measured = ca.vertcat(observed[layout.q] + noise[0:n], observed[layout.q_dot] + noise[n:],
                           tau)
-    u, cond_phi = law(measured, reference, p[layout.gains])
+    memory = []
+    if layout.integral:            # the integrator's rules: control.integral, as the numpy law
+        action = controller.integral
+        u, cond_phi, xi, error = law(measured, reference, p[layout.gains],
+                                     x[layout.xi.start:layout.memory.stop])
+        saturated = ca.mmax(torques_at_limit(tau, ca.DM(splant.limits)))
+        memory = [integral_update(xi, error, period, saturated=saturated,
+                                  anti_windup=action.anti_windup), ca.SX(1.0), saturated]
+    else:
+        u, cond_phi = law(measured, reference, p[layout.gains])
     rhs = lambda s, t: derivative(s, t, p[0])                # noqa: E731
     if not layout.slots:
         final = rk4_period(rhs, state, lambda s: splant.torque_at(tau, u, s), period,
                            splant.substeps)
-        return {"x_next": ca.vertcat(final, splant.torque_at(tau, u, period)), "u": u,
-                "cond_phi": cond_phi, "observed": observed}
+        return {"x_next": ca.vertcat(final, splant.torque_at(tau, u, period), *memory),
+                "u": u, "cond_phi": cond_phi, "observed": observed}
     # the input delay (simulate's queue): the oldest pending command acts for the
     # remainder r, then the next one for the rest of the period; u joins the queue's end
     pending = x[layout.pending]
@@ -114,7 +127,7 @@ def step_expressions(plant: ReducedPlant, controller, x, reference, p, *,
     final = rk4_period(rhs, middle, lambda s: splant.torque_at(tau_middle, queue[1], s),
                        period - r, splant.substeps)
     return {"x_next": ca.vertcat(final, splant.torque_at(tau_middle, queue[1], period - r),
-                                 *queue[1:]),
+                                 *queue[1:], *memory),
             "u": u, "cond_phi": cond_phi, "observed": observed}
 
 
