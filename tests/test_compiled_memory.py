@@ -74,10 +74,12 @@ def test_input_delay_runs_compiled(delay_periods):
     assert loop.layout == StepLayout.of(plant, slots=int(delay_periods) + 1)
 
 
-def _sweep_agrees(controller_keys: dict, periods, runs: int = 3, seed: int = 2) -> set:
+def _sweep_agrees(controller_keys: dict, periods, runs: int = 3, seed: int = 2,
+                  **sweep_keys) -> set:
     """Rows of a 0.6 s sweep of the line (plant mass U(5, 15) kg, no noise) with the
-    [controller] keys given, each against simulate() of the same run (plant mass, start,
-    period, the scenario's controller designed for that period); the drawn periods."""
+    [controller] and [sweep] keys given, each against simulate() of the same run (plant
+    mass, start, period, delay, the scenario's controller designed for them); the drawn
+    (period, delay) pairs."""
     from closedchain.analysis.config import read_toml
     from closedchain.analysis.sweep_engine import run_one
     from closedchain.analysis.sweep_spec import parse_sweep, sample_run
@@ -86,20 +88,22 @@ def _sweep_agrees(controller_keys: dict, periods, runs: int = 3, seed: int = 2) 
                          "sweep file")
     document["simulation"]["duration"] = 0.6
     document["controller"].update(controller_keys)
-    document["sweep"].update(control_period={"choice": list(periods)}, sensor_noise={})
+    document["sweep"].update(control_period={"choice": list(periods)}, sensor_noise={},
+                             **sweep_keys)
     scenario, spec = parse_sweep(document)
     drawn = set()
     for index in range(runs):
         row, params = run_one(scenario, spec, seed, index), sample_run(spec, scenario, seed, index)
-        drawn.add(params.control_period)
+        drawn.add((params.control_period, params.input_delay))
         run = dataclasses.replace(
             scenario.with_plant_mass(params.object_mass, "run"),
-            control_period=params.control_period,
+            control_period=params.control_period, input_delay=params.input_delay,
             initial_position=tuple(params.initial_position),
             force_setpoint=tuple(params.force_setpoint))
         plant, controller = run.build()
         result = simulate(plant, controller, initial_position=run.initial_position,
-                          duration=run.duration, control_period=run.control_period)
+                          duration=run.duration, control_period=run.control_period,
+                          input_delay=run.input_delay)
         assert row["status"] == result.status.value, (row, result.message)
         after = result.time >= 0.5 - 1e-12
         tracking = tracking_error(result.pose[after, 0:2], result.pose_desired[after, 0:2])
@@ -113,7 +117,8 @@ def _sweep_agrees(controller_keys: dict, periods, runs: int = 3, seed: int = 2) 
 def test_sweep_draws_periods_with_sampled_gains():
     """gain_design = "sampled" and periods of 2 and 5 ms: each run's gains are designed for
     its drawn period (runtime inputs of the one compiled step)."""
-    assert _sweep_agrees({"gain_design": "sampled"}, (0.002, 0.005)) == {0.002, 0.005}
+    drawn = _sweep_agrees({"gain_design": "sampled"}, (0.002, 0.005))
+    assert {period for period, _ in drawn} == {0.002, 0.005}, drawn
 
 
 def test_sweep_runs_integral_action():
@@ -121,7 +126,15 @@ def test_sweep_runs_integral_action():
     with the sampled design (its integral gains follow the designed poles)."""
     drawn = _sweep_agrees({"integral": True, "gain_design": "sampled"}, (0.001, 0.002), runs=2,
                           seed=3)
-    assert drawn == {0.001, 0.002}, drawn
+    assert {period for period, _ in drawn} == {0.001, 0.002}, drawn
+
+
+def test_sweep_draws_the_input_delay():
+    """[sweep] input_delay = {choice = [1.5 ms, 4 ms]} at 1 and 2 ms with the sampled
+    design: split and whole-period delays, one compiled library per whole-period count."""
+    drawn = _sweep_agrees({"gain_design": "sampled"}, (0.001, 0.002), runs=3, seed=4,
+                          input_delay={"choice": [0.0015, 0.004]})
+    assert len({delay for _, delay in drawn}) == 2, drawn
 
 
 def test_integral_action_runs_compiled_with_its_anti_windup():

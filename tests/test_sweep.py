@@ -79,7 +79,7 @@ def test_columns_follow_the_scenario():
     box, _ = parse_sweep(_box_document(object_mass=2.0))
     assert parameter_columns(line) == (
         "object_mass_kg", "initial_x_m", "initial_y_m", "force_setpoint_FIx_N",
-        "force_setpoint_FIy_N", "control_period_s", "angle_noise_std_rad",
+        "force_setpoint_FIy_N", "control_period_s", "input_delay_s", "angle_noise_std_rad",
         "rate_noise_std_rad_s")
     names = parameter_columns(box)
     assert names[1:4] == ("initial_x_m", "initial_y_m", "initial_angle_rad")

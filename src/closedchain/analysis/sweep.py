@@ -7,6 +7,7 @@ A sweep file is a scenario file (see :mod:`.config`) with one more table::
     initial_position = {normal = [[0.05, 0.05], 0.01]}     # m: mean (2,), std (scalar or (2,))
     force_setpoint = {uniform = [[0.5, 1.0], [1.5, 2.0]]}  # N: low (2,), high (2,)
     control_period = {choice = [0.001, 0.002]}             # s
+    input_delay = {uniform = [0.0, 0.002]}                 # s, >= 0
     sensor_noise = {angle_std = 1e-4, rate_std = {uniform = [0.0, 2e-3]}}  # rad, rad/s
 
 Every key is optional (a missing one keeps the scenario's value). A value is a
@@ -20,7 +21,7 @@ constant or a uniform/choice distribution, >= 0).
 
 Sampling: run ``i`` of seed ``s`` draws from ``numpy.random.default_rng([s, i])``
 in a fixed order (mass, initial position, set-point, period, angle std, rate
-std, then the noise sequence; a constant draws nothing), so a run's parameters
+std, the noise sequence, then the input delay; a constant draws nothing), so a run's parameters
 and metrics do not depend on how the runs are split into chunks or on which
 worker runs them.
 
@@ -88,7 +89,7 @@ def warm_sweep(scenario: Scenario, spec: SweepSpec) -> dict:
     """:func:`.sweep_engine.warm` for the periods the spec can draw: compiles (or loads
     from the disk cache) what the sweep's runs call, and returns the state a worker
     installs (``sweep_engine.install(scenario, state)``); public for the benchmarks."""
-    return warm(scenario, spec.periods())
+    return warm(scenario, spec.periods(), spec.delays())
 
 
 def run_sweep(scenario: Scenario, spec: SweepSpec, n: int, *, seed: int = 0,

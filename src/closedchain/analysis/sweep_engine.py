@@ -43,6 +43,7 @@ from ..simulation.limits import Criterion
 from ..simulation.plants import make_plant
 from ..simulation.reduced_plant import ReducedPlant
 from ..simulation.result import force_error, tracking_error
+from ..simulation.simulate import delay_periods
 from .metrics import FORCE_AFTER, TRACKING_AFTER
 from .scenario import Scenario
 from .sweep_spec import METRICS, RunParameters, SweepSpec, parameter_columns, sample_run
@@ -87,21 +88,31 @@ class _Engine:
             self._controller = self.scenario.controller()
         return self._controller
 
-    def gains(self, period: float):
+    def layout_for(self, period: float, delay: float) -> StepLayout:
+        """The step's layout of a run at ``period`` with input ``delay`` (s): the scenario's,
+        with a queue of m + 1 pending commands for a delay of m whole periods and a
+        remainder (:func:`~closedchain.simulation.simulate.delay_periods`; one library per
+        m the sweep draws)."""
+        if not delay:
+            return self.layout
+        return dataclasses.replace(self.layout, slots=delay_periods(delay, period)[0] + 1)
+
+    def gains(self, period: float, delay: float = 0.0):
         """The law's runtime gains (:func:`~closedchain.simulation.compiled_step.
         gain_vector`) at control ``period`` (s): the scenario's designed outer loop
         (:meth:`~.scenario.Scenario.designed_outer_loop`; ``gain_design = "sampled"``
-        designs it for each drawn period), per channel of the controller's system, and the
-        integral action's gains from its poles."""
-        if period not in self._gains:
-            loop = dataclasses.replace(self.scenario, control_period=period).designed_outer_loop()
+        designs it for each drawn period and input ``delay``, s), per channel of the
+        controller's system, and the integral action's gains from its poles."""
+        if (period, delay) not in self._gains:
+            loop = dataclasses.replace(self.scenario, control_period=period,
+                                       input_delay=delay).designed_outer_loop()
             system, integral = self.system, self.scenario.integral
             motion = system.count(ChannelKind.MOTION)
-            self._gains[period] = gain_vector(
+            self._gains[period, delay] = gain_vector(
                 loop.channel_gains(motion, len(system.internal),
                                    system.count(ChannelKind.SELF_MOTION)),
                 None if integral is None else integral_channel_gains(integral, loop, motion))
-        return self._gains[period]
+        return self._gains[period, delay]
 
     def state(self) -> dict:
         """What a worker needs (picklable): the compiled libraries' handles and the tables."""
@@ -117,40 +128,47 @@ class _Engine:
         for key, table in state["tables"].items():
             self._tables.setdefault(key, table)
 
-    def summary_library(self):
+    def summary_library(self, layout: StepLayout | None = None):
         """The SUMMARY rollout ``summary(acc0, references, desired, p, windows) -> acc``
-        and ``start``, compiled once for every period and run length."""
-        if "summary" not in self._rollouts:
-            step = step_function(self.plant, self.controller, layout=self.layout)
-            self._rollouts["summary"] = build_library(
+        and ``start``, compiled once for every period and run length (and per ``layout``:
+        default the scenario's, :meth:`layout_for`)."""
+        layout = layout or self.layout
+        key = "summary" if not layout.slots else f"summary_{layout.slots}"
+        if key not in self._rollouts:
+            step = step_function(self.plant, self.controller, layout=layout)
+            self._rollouts[key] = build_library(
                 [summary_step_function(self.plant, self.controller, step=step,
-                                       layout=self.layout),
+                                       layout=layout),
                  start_function(self.plant, self.controller)],
                 scans=[Scan("summary", "summary_step", keep=False)])
-        return self._rollouts["summary"]
+        return self._rollouts[key]
 
-    def start(self):
-        return self.summary_library().fast["start"]
+    def start(self, layout: StepLayout | None = None):
+        return self.summary_library(layout).fast["start"]
 
-    def initial_state(self, mass: float, pose, force) -> np.ndarray:
-        """x0: at rest at ``pose`` held with internal coordinates ``force`` by the plant of
-        ``mass``; raises as simulate() does."""
-        return self.layout.extended(compiled_start(
-            self.start(), self.plant, lambda: self._start_controller(force), pose,
+    def initial_state(self, mass: float, pose, force, layout: StepLayout | None = None
+                      ) -> np.ndarray:
+        """x0 (of ``layout``, default the scenario's): at rest at ``pose`` held with
+        internal coordinates ``force`` by the plant of ``mass``; raises as simulate()
+        does."""
+        layout = layout or self.layout
+        return layout.extended(compiled_start(
+            self.start(layout), self.plant, lambda: self._start_controller(force), pose,
             self.scenario.initial_self_motion, force, mass=mass,
             reference_plant=lambda: self.reference_plant(mass)))
 
-    def rollout(self):
+    def rollout(self, layout: StepLayout | None = None):
         """The FULL rollout: (x0, references, p) -> (x after each step, u, cond, observed)
-        (the compiled loop's library, built on first use)."""
-        if "full" not in self._rollouts:
-            self._rollouts["full"] = step_library(self.plant, self.controller,
-                                                  layout=self.layout)
-        return self._rollouts["full"].fast["rollout"]
+        (the compiled loop's library of ``layout``, built on first use)."""
+        layout = layout or self.layout
+        key = "full" if not layout.slots else f"full_{layout.slots}"
+        if key not in self._rollouts:
+            self._rollouts[key] = step_library(self.plant, self.controller, layout=layout)
+        return self._rollouts[key].fast["rollout"]
 
-    def summary(self):
+    def summary(self, layout: StepLayout | None = None):
         """The SUMMARY rollout: (acc0, references, desired, p, windows) -> the final acc."""
-        return self.summary_library().fast["summary"]
+        return self.summary_library(layout).fast["summary"]
 
     def table(self, period: float, samples: int):
         """(references (k, size), desired poses (k, pose size), windows (k, 7:
@@ -207,8 +225,8 @@ def _engine(scenario: Scenario) -> _Engine:
 
 def _row(scenario: Scenario, params: RunParameters) -> dict:
     values = [params.object_mass, *map(float, params.initial_position),
-              *map(float, params.force_setpoint), params.control_period, params.angle_std,
-              params.rate_std]
+              *map(float, params.force_setpoint), params.control_period, params.input_delay,
+              params.angle_std, params.rate_std]
     return {"run": params.index, "status": "success",
             **dict(zip(parameter_columns(scenario), values)), "samples": 0,
             "failure_time_s": math.nan, "criterion": "", **{name: math.nan for name in METRICS},
@@ -225,29 +243,30 @@ def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
     engine = engine or _engine(scenario)
     params = sample_run(spec, scenario, seed, index)
     row = _row(scenario, params)
-    period = params.control_period
+    period, delay = params.control_period, params.input_delay
+    layout = engine.layout_for(period, delay)
     _, desired, windows, refused = engine.table(period, params.samples)
     references = engine.references(period, params.samples, params.force_setpoint)
     samples = len(references)
     try:                                            # the start: as simulate() checks it
         x0 = engine.initial_state(params.object_mass, params.initial_position,
-                                  params.force_setpoint)
+                                  params.force_setpoint, layout)
     except (ClosedChainError, FloatingPointError) as error:
         row.update(status="failed", failure_time_s=0.0, message=f"start: {error}",
                    criterion=Criterion.of_error(error).value)
         return row
-    p = engine.layout.parameters_of(params.object_mass, period, params.noise[:samples],
-                                    samples, gains=engine.gains(period))
+    p = layout.parameters_of(params.object_mass, period, params.noise[:samples], samples,
+                             gains=engine.gains(period, delay),
+                             remainder=delay_periods(delay, period)[1] if delay else 0.0)
     limits = scenario.limits
     if not (full_outputs or refused is not None):
-        final = engine.summary()(initial_accumulator(x0), references, desired, p, windows)
-        decided = summary_row(final, engine.layout.state, windows, period, limits)
+        final = engine.summary(layout)(initial_accumulator(x0), references, desired, p, windows)
+        decided = summary_row(final, layout.state, windows, period, limits)
         if decided is not None:                     # no sample flagged: the summary is the row
             row.update(decided)
             return row
-    after, u, cond, observed = engine.rollout()(x0, references, p)
+    after, u, cond, observed = engine.rollout(layout)(x0, references, p)
     states = np.vstack([x0[None, :], after[:-1]])
-    layout = engine.layout
     time = np.arange(samples) * period
     tracking = tracking_error(observed[:, layout.pose_slice][:, 0:2], desired[:, 0:2])
     start = 4 * len(engine.system.third_order)
@@ -289,13 +308,17 @@ def _numpy_metrics(row, layout, tracking, force, states, time) -> None:
         row["peak_torque_Nm"] = float(np.max(np.abs(states[:, layout.tau])))
 
 
-def warm(scenario: Scenario, periods: Sequence[float]) -> dict:
-    """Compile (or load) the summary rollout (one for every period and run length) and
-    tabulate the references of ``periods`` in this process; returns the engine's
-    :meth:`~_Engine.state` for the workers. (The full rollout, needed only by flagged
-    runs, is built on first use.)"""
+def warm(scenario: Scenario, periods: Sequence[float], delays: Sequence[float] = ()) -> dict:
+    """Compile (or load) the summary rollout (one for every period and run length; one
+    per whole-period count of an input delay: of each of ``periods`` with each of
+    ``delays``) and tabulate the references of ``periods`` in this process; returns the
+    engine's :meth:`~_Engine.state` for the workers. (The full rollout, needed only by
+    flagged runs, is built on first use.)"""
     engine = _engine(scenario)
     engine.summary()
+    for period in periods:
+        for delay in delays:
+            engine.summary(engine.layout_for(period, delay))
     for period in periods:
         engine.table(period, int(round(scenario.duration / period)) + 1)
     return engine.state()

@@ -45,7 +45,7 @@ def parameter_columns(scenario: Scenario) -> tuple[str, ...]:
     """The sampled parameters of a row (the columns a [sweep] table can vary)."""
     pose = [f"initial_{name}_{unit}" for name, unit in _pose_names(scenario)]
     return ("object_mass_kg", *pose, *(name for name, _ in _internal_columns(scenario)),
-            "control_period_s", "angle_noise_std_rad", "rate_noise_std_rad_s")
+            "control_period_s", "input_delay_s", "angle_noise_std_rad", "rate_noise_std_rad_s")
 
 
 def columns(scenario: Scenario) -> dict[str, str]:
@@ -58,6 +58,7 @@ def columns(scenario: Scenario) -> dict[str, str]:
             "status": "'success', 'out_of_tolerance' (ran to the end, a tolerance missed) or "
                       "'failed' (could not continue)", "object_mass_kg": "plant object mass (kg)",
             **pose, **internal, "control_period_s": "control period (s)",
+            "input_delay_s": "input delay: s from a sample to its command reaching the plant",
             "angle_noise_std_rad": "std of the noise on every measured joint angle (rad)",
             "rate_noise_std_rad_s": "std of the noise on every measured joint rate (rad/s)",
             "samples": "control samples run before the end or the failure",
@@ -72,10 +73,10 @@ PERCENTILES = (5, 25, 50, 75, 95, 99)
 DEFAULT_CHUNK = 250
 
 _PAIR_KEYS = ("initial_position", "force_setpoint")
-_SCALAR_KEYS = ("object_mass", "control_period")
+_SCALAR_KEYS = ("object_mass", "control_period", "input_delay")
 _NOISE_KEYS = ("angle_std", "rate_std")
 #: Keys whose every draw must be > 0 (strict) or >= 0, with their units.
-_BOUNDED = {"object_mass": ("kg", True), "control_period": ("s", True),
+_BOUNDED = {"object_mass": ("kg", True), "control_period": ("s", True), "input_delay": ("s", False),
             "angle_std": ("rad", False), "rate_std": ("rad/s", False)}
 _KINDS = ("uniform", "normal", "choice")
 
@@ -119,10 +120,18 @@ class SweepSpec:
     control_period: Distribution
     angle_std: Distribution = Distribution("constant", (0.0,))
     rate_std: Distribution = Distribution("constant", (0.0,))
+    input_delay: Distribution = Distribution("constant", (0.0,))
 
     def periods(self) -> tuple[float, ...]:
         """Every control period the sweep can draw (for compiling ahead)."""
         d = self.control_period
+        if d.kind in ("constant", "choice"):
+            return tuple(float(v) for v in d.args)
+        return ()
+
+    def delays(self) -> tuple[float, ...]:
+        """Every input delay (s) the sweep can draw (for compiling ahead)."""
+        d = self.input_delay
         if d.kind in ("constant", "choice"):
             return tuple(float(v) for v in d.args)
         return ()
@@ -182,10 +191,6 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
     scenario = parse_scenario(document, source=source)
     if table is None:
         raise ConfigError(f"{source}: [sweep] missing; a sweep file needs a [sweep] table")
-    if scenario.input_delay:
-        raise ConfigError(f"{source}: [simulation] input_delay = {scenario.input_delay!r}: the "
-                          "sweep's rollouts have no queue of pending commands yet (the compiled "
-                          "loop has: closedchain.simulation.CompiledClosedLoop); expected 0")
     if scenario.adaptation is not None:
         raise ConfigError(f"{source}: [adaptation]: the sweep's compiled step carries the "
                           "integral action's state but no mass estimator yet; expected none "
@@ -210,7 +215,7 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
             raise ConfigError(f"{source}: [sweep] {key}: unknown key; expected one of "
                               f"{', '.join(known)}")
     defaults = {"object_mass": scenario.mechanism.object.mass,
-                "control_period": scenario.control_period,
+                "control_period": scenario.control_period, "input_delay": scenario.input_delay,
                 "initial_position": list(scenario.initial_position),
                 "force_setpoint": list(scenario.force_setpoint)}
     dists = {}
@@ -252,6 +257,12 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
             raise ConfigError(f"{source}: [sweep] control_period = {period!r}: {samples:.3g} "
                               f"samples in the {scenario.duration:g} s run; expected at most "
                               f"{MAX_SAMPLES:.0e}")
+    d = spec.input_delay
+    for delay in (d.args if d.kind in ("constant", "choice", "uniform") else ()):
+        if delay >= scenario.duration:
+            raise ConfigError(f"{source}: [sweep] input_delay = {delay!r}: expected less than "
+                              f"the duration {scenario.duration:g} s (no command would reach "
+                              "the plant)")
     return scenario, spec
 
 
@@ -275,6 +286,7 @@ class RunParameters:
     angle_std: float
     rate_std: float
     noise: np.ndarray
+    input_delay: float = 0.0
 
 
 def sample_run(spec: SweepSpec, scenario: Scenario, seed: int, index: int) -> RunParameters:
@@ -291,5 +303,6 @@ def sample_run(spec: SweepSpec, scenario: Scenario, seed: int, index: int) -> Ru
     if angle_std > 0 or rate_std > 0:
         noise = rng.standard_normal((samples, 2 * joints)) * np.repeat([angle_std, rate_std],
                                                                         joints)
+    delay = spec.input_delay.sample(rng)         # last: the earlier draws keep their stream
     return RunParameters(int(index), mass, position, force, period, samples, angle_std, rate_std,
-                         noise)
+                         noise, delay)
