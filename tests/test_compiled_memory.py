@@ -14,6 +14,7 @@ import pytest
 
 from closedchain import simulate
 from closedchain.analysis.config import load_scenario
+from closedchain.control.adaptive import MassAdaptation
 from closedchain.control.integral import IntegralAction
 from closedchain.simulation.compiled_loop import CompiledClosedLoop, simulate_compiled
 from closedchain.simulation.compiled_step import StepLayout, gain_vector, step_library
@@ -75,7 +76,7 @@ def test_input_delay_runs_compiled(delay_periods):
 
 
 def _sweep_agrees(controller_keys: dict, periods, runs: int = 3, seed: int = 2,
-                  **sweep_keys) -> set:
+                  adaptation: dict | None = None, **sweep_keys) -> set:
     """Rows of a 0.6 s sweep of the line (plant mass U(5, 15) kg, no noise) with the
     [controller] and [sweep] keys given, each against simulate() of the same run (plant
     mass, start, period, delay, the scenario's controller designed for them); the drawn
@@ -88,6 +89,8 @@ def _sweep_agrees(controller_keys: dict, periods, runs: int = 3, seed: int = 2,
                          "sweep file")
     document["simulation"]["duration"] = 0.6
     document["controller"].update(controller_keys)
+    if adaptation is not None:
+        document["adaptation"] = adaptation
     document["sweep"].update(control_period={"choice": list(periods)}, sensor_noise={},
                              **sweep_keys)
     scenario, spec = parse_sweep(document)
@@ -154,3 +157,28 @@ def test_integral_action_runs_compiled_with_its_anti_windup():
     torque = runs["conditional"].torque
     assert np.max(np.abs(torque)) == 150.0                      # the limit: saturated
     assert _relative(runs["bumpless"].torque, torque) > 1e-6    # the rule matters
+
+
+def test_mass_estimator_runs_compiled():
+    """[adaptation] (the NLMS mass estimator) with integral action on a 13 kg plant under
+    the 10 kg model: the estimate rides in the step's state and follows simulate's
+    ControllerMemory sample by sample (the law linearizes with it, so the runs agree)."""
+    scenario = _scenario(adaptation=MassAdaptation(),
+                         integral=IntegralAction()).with_plant_mass(13.0, "adaptive")
+    errors = _agree(scenario, 0.4)
+    assert max(errors.values()) <= RTOL_LOOP, errors
+    plant, controller = scenario.build()
+    reference = simulate(plant, controller, initial_position=scenario.initial_position,
+                         duration=0.4)
+    loop = CompiledClosedLoop(plant, controller)
+    x0 = loop.initial_state(scenario.initial_position)
+    run = loop.rollout(x0, loop.table(len(reference.time))[0], loop.parameters(len(reference.time)))
+    compiled = run.states[1:, loop.layout.estimator.start]      # the estimate after each sample
+    numpy = np.array([m.inverse_mass for m in reference.controller_memory])[:-1]
+    assert 1.0 / numpy[-1] > 11.0                               # it moved toward 13 kg
+    assert _relative(compiled, numpy) <= RTOL_LOOP
+
+
+def test_sweep_runs_the_mass_estimator():
+    """[adaptation] in a sweep file: the estimator in the summary rollout, two runs."""
+    _sweep_agrees({"gain_design": "sampled"}, (0.001,), runs=2, seed=5, adaptation={})

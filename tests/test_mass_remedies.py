@@ -208,11 +208,14 @@ def test_compiled_paths_refuse_a_controller_state():
     scenario = dataclasses.replace(_paper("line"), integral=IntegralAction())
     with pytest.raises(ParameterError, match="carry no controller state yet"):
         law_function(scenario.controller())
-    document = scenario_document(_paper("line"))
-    document["adaptation"] = {"gain": 0.5}
+    box = load_scenario(resources.files("closedchain") / "scenarios" / "dual_arm_box.toml")
+    document = scenario_document(box)       # the inertial law: not in the compiled step yet
+    document["adaptation"] = {"parameters": ["mass", "inertia"]}
     document["sweep"] = {"object_mass": {"uniform": [5.0, 15.0]}}
-    with pytest.raises(ConfigError, match=r"\[adaptation\]: the sweep's compiled step carries"):
+    with pytest.raises(ConfigError, match=r"\[adaptation\] parameters = \['mass', 'inertia'\]: "
+                                          "the sweep's compiled step carries") as error:
         parse_sweep(document, source="s.toml")
+    assert len(str(error.value).splitlines()) == 1
 
 
 

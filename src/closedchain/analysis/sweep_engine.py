@@ -80,7 +80,9 @@ class _Engine:
         self.system = ExtendedSystem(scenario.controller_model(), scenario.motion,
                                      scenario.internal_forces)
         self.layout = StepLayout.of(self.plant, integral=self.system.count(ChannelKind.MOTION)
-                                    if scenario.integral is not None else 0)
+                                    if scenario.integral is not None else 0,
+                                    adaptation=len(self.system.third_order)
+                                    if scenario.adaptation is not None else 0)
 
     @property
     def controller(self) -> TrajectoryForceController:
@@ -152,10 +154,11 @@ class _Engine:
         internal coordinates ``force`` by the plant of ``mass``; raises as simulate()
         does."""
         layout = layout or self.layout
+        start = self.controller.initial_memory().inverse_mass if layout.adaptation else None
         return layout.extended(compiled_start(
             self.start(layout), self.plant, lambda: self._start_controller(force), pose,
             self.scenario.initial_self_motion, force, mass=mass,
-            reference_plant=lambda: self.reference_plant(mass)))
+            reference_plant=lambda: self.reference_plant(mass)), inverse_mass=start)
 
     def rollout(self, layout: StepLayout | None = None):
         """The FULL rollout: (x0, references, p) -> (x after each step, u, cond, observed)

@@ -180,6 +180,12 @@ class ParametricLinearization:
                                ["x", "phi"], ["Phi", "drift", "z", "dz_dphi"], {"cse": True})
         object.__setattr__(self, "_evaluate", FastFunction(function))
 
+    @property
+    def function(self) -> ca.Function:
+        """``(x, phi) -> (Phi, drift, z, dz/dphi)`` as a CasADi SX function (the compiled
+        step's estimator calls it with symbols)."""
+        return self._evaluate.function
+
     def evaluate(self, x, phi: float):
         phi_, drift, z, dz = self._evaluate(x, phi)
         return (np.atleast_2d(phi_), np.atleast_1d(drift), np.atleast_1d(z),
@@ -190,7 +196,12 @@ def nlms_step(phi_hat: float, measured, predicted, regressor, gain: float,
               bounds: tuple[float, float]) -> float:
     """One projected normalized-gradient step (see the module docstring): ``phi_hat``
     (1/kg) moved by ``gain W^T (measured - predicted) / (mu + |W|^2)`` and clipped to
-    ``bounds`` (1/kg, (low, high)). measured, predicted, regressor: (n_y,) arrays."""
+    ``bounds`` (1/kg, (low, high)). measured, predicted, regressor: (n_y,) arrays (or
+    CasADi columns, with a symbolic ``phi_hat``)."""
+    if isinstance(phi_hat, (ca.SX, ca.MX)):       # the compiled step: the same step
+        error = measured - predicted
+        step = gain * ca.dot(regressor, error) / (NLMS_MU + ca.dot(regressor, regressor))
+        return ca.fmin(ca.fmax(phi_hat + step, bounds[0]), bounds[1])
     regressor = np.asarray(regressor, float)
     error = np.asarray(measured, float) - np.asarray(predicted, float)
     step = gain * float(regressor @ error) / (NLMS_MU + float(regressor @ regressor))

@@ -29,8 +29,9 @@ class StepLayout:
     x = [chart state (2 mobility), tau (n_q), pending commands (``slots`` x n_q, N m/s:
     the input delay's queue, oldest first; none without a delay), integrators xi
     (``integral`` = n_motion; none without integral action), integrator started (1),
-    torques at the limit at the previous sample (1)] (the last two only with integral
-    action); p = [object mass (kg), period (s), noise on q (n_q, rad), noise on q_dot
+    torques at the limit at the previous sample (1) (the last two only with integral
+    action), the mass estimator's memory (:attr:`estimator`)];
+    p = [object mass (kg), period (s), noise on q (n_q, rad), noise on q_dot
     (n_q, rad/s), gains (3 n_third + n_int + 4 ``integral``: :func:`gain_vector`), the
     delay's remainder
     (s: the part of the period the oldest pending command still acts)].
@@ -43,12 +44,15 @@ class StepLayout:
     internal: int
     slots: int = 0
     integral: int = 0
+    adaptation: int = 0
 
     @classmethod
-    def of(cls, plant, *, slots: int = 0, integral: int = 0) -> "StepLayout":
+    def of(cls, plant, *, slots: int = 0, integral: int = 0,
+           adaptation: int = 0) -> "StepLayout":
         mech = plant.model
         return cls(plant.chart.size, mech.joint_count, mech.object.pose_size,
-                   mech.constraint_count, mech.internal_count, int(slots), int(integral))
+                   mech.constraint_count, mech.internal_count, int(slots), int(integral),
+                   int(adaptation))
 
     @property
     def chart(self) -> slice:
@@ -73,14 +77,25 @@ class StepLayout:
         return slice(self.xi.stop, self.xi.stop + (2 if self.integral else 0))
 
     @property
-    def state(self) -> int:
-        return self.memory.stop
+    def estimator(self) -> slice:
+        """The mass estimator's [phi_hat (1/kg), the phi_hat of the previous sample, started,
+        y' (n_third), y'' (n_third), dy''/dphi (n_third) of the previous sample, its torques
+        at the limit (n_q)] (empty without it; ``adaptation`` = n_third)."""
+        size = 3 + 3 * self.adaptation + self.joints if self.adaptation else 0
+        return slice(self.memory.stop, self.memory.stop + size)
 
-    def extended(self, x0) -> np.ndarray:
+    @property
+    def state(self) -> int:
+        return self.estimator.stop
+
+    def extended(self, x0, *, inverse_mass: float | None = None) -> np.ndarray:
         """The step's x0 of a chart-and-torque start (2 mobility + n_q,): no command
-        pending (a torque rate 0, as :func:`~.simulate.simulate` starts its queue) and the
-        integrators not started."""
-        return np.concatenate([np.asarray(x0, float), np.zeros(self.state - self.tau.stop)])
+        pending (a torque rate 0, as :func:`~.simulate.simulate` starts its queue), the
+        integrators and the estimator not started, its estimate ``inverse_mass`` (1/kg)."""
+        x = np.concatenate([np.asarray(x0, float), np.zeros(self.state - self.tau.stop)])
+        if self.adaptation:
+            x[self.estimator.start:self.estimator.start + 2] = inverse_mass
+        return x
 
     # observed = [q, q_dot, pose, pose_dot, wrenches, internal]
     @property

@@ -99,8 +99,9 @@ class CompiledClosedLoop:
     gain design (:func:`~.compiled_step.step_library`). input_delay: s, as ``simulate``'s
     (its whole periods compiled in as the state's queue of pending commands). An
     :class:`~closedchain.control.augmented.AugmentedController` with integral action runs
-    with its integrators in the step's state (the result has no ``controller_memory``);
-    mass adaptation is refused with one line.
+    and/or the mass estimator (``[adaptation]``, mass only) runs with its memory in the
+    step's state (the result has no ``controller_memory``); the inertial least squares is
+    refused with one line.
     """
 
     plant: ReducedPlant
@@ -113,6 +114,7 @@ class CompiledClosedLoop:
     _tables: dict = field(init=False, repr=False, compare=False, default_factory=dict)
     _starts: dict = field(init=False, repr=False, compare=False, default_factory=dict)
     _remainder: float = field(init=False, repr=False, compare=False, default=0.0)
+    _inverse_mass: float | None = field(init=False, repr=False, compare=False, default=None)
 
     def __post_init__(self):
         if not isinstance(self.plant, ReducedPlant):
@@ -130,7 +132,12 @@ class CompiledClosedLoop:
         integral = getattr(self.controller, "integral_gains", None)
         object.__setattr__(self, "layout", StepLayout.of(
             self.plant, slots=whole + 1 if delay > 0 else 0,
-            integral=0 if integral is None else len(integral)))
+            integral=0 if integral is None else len(integral),
+            adaptation=(len(self.controller.system.third_order)
+                        if getattr(self.controller, "parametric", None) is not None else 0)))
+        start = (self.controller.initial_memory().inverse_mass
+                 if self.layout.adaptation else None)
+        object.__setattr__(self, "_inverse_mass", start)
         object.__setattr__(self, "library", step_library(self.plant, self.controller,
                                                          backend=self.backend,
                                                          layout=self.layout))
@@ -158,20 +165,21 @@ class CompiledClosedLoop:
         if None in key:                   # not numbers: compiled_start raises the reference's
             return self.layout.extended(compiled_start(
                 self.library.fast["start"], plant, lambda: controller, initial_position,
-                self_motion, force_d))
+                self_motion, force_d), inverse_mass=self._inverse_mass)
         if key not in self._starts:       # deterministic: a repeated start is not redone
             if len(self._starts) >= 64:
                 self._starts.clear()
             x0 = self.layout.extended(compiled_start(
                 self.library.fast["start"], plant, lambda: controller, initial_position,
-                self_motion, force_d))
+                self_motion, force_d), inverse_mass=self._inverse_mass)
             x0.setflags(write=False)
             self._starts[key] = x0
         return self._starts[key].copy()
 
     def _chart_state(self, q, pose, tau) -> np.ndarray:
         data = self.plant.reset(q, pose, tau)
-        return self.layout.extended(np.concatenate([data.state, data.tau]))
+        return self.layout.extended(np.concatenate([data.state, data.tau]),
+                                    inverse_mass=self._inverse_mass)
 
     def parameters(self, samples: int, noise=None) -> np.ndarray:
         """p (samples, ·) of this loop's runs: the plant's mass, the period, ``noise``

@@ -37,9 +37,9 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..control.compiled import (Library, Scan, build_library, integral_law_function, law_function,
-                                law_key, optimize, reference_size)
-from ..control.integral import integral_update, torques_at_limit
+from ..control.compiled import (Library, Scan, build_library, law_function, law_key,
+                                memory_law_function, optimize, reference_size)
+from ._step_memory import law_memory, next_memory
 from ._step_layout import StepLayout, gain_vector
 from .._checks import as_vector
 from ..errors import ParameterError
@@ -81,8 +81,9 @@ def _parts(plant: ReducedPlant, controller, simplify: bool) -> tuple:
                              {"cse": True})
     if simplify:
         observe, derivative = optimize(observe, ("trig",)), optimize(derivative, ("trig",))
-    law = (integral_law_function(controller, simplify=simplify)
-           if getattr(controller, "integral", None) is not None else
+    law = (memory_law_function(controller, simplify=simplify)
+           if getattr(controller, "integral", None) is not None
+           or getattr(controller, "adaptation", None) is not None else
            law_function(controller, simplify=simplify, runtime_gains=True))
     return observe, derivative, law
 
@@ -101,13 +102,11 @@ def step_expressions(plant: ReducedPlant, controller, x, reference, p, *,
     measured = ca.vertcat(observed[layout.q] + noise[0:n], observed[layout.q_dot] + noise[n:],
                           tau)
     memory = []
-    if layout.integral:            # the integrator's rules: control.integral, as the numpy law
-        action = controller.integral
-        u, cond_phi, xi, error = law(measured, reference, p[layout.gains],
-                                     x[layout.xi.start:layout.memory.stop])
-        saturated = ca.mmax(torques_at_limit(tau, ca.DM(splant.limits)))
-        memory = [integral_update(xi, error, period, saturated=saturated,
-                                  anti_windup=action.anti_windup), ca.SX(1.0), saturated]
+    if layout.integral or layout.adaptation:      # the controller's memory (_step_memory)
+        u, cond_phi, xi, error, z = law(measured, reference, p[layout.gains],
+                                        law_memory(layout, x))
+        memory = next_memory(controller, layout, x, tau, splant.limits, period,
+                             {"xi": xi, "error": error, "z": z})
     else:
         u, cond_phi = law(measured, reference, p[layout.gains])
     rhs = lambda s, t: derivative(s, t, p[0])                # noqa: E731

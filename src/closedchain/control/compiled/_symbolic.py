@@ -16,8 +16,8 @@ from ...model._linalg import frobenius_condition, householder_solve
 from ..outer_loop import ChannelGains, outer_inputs
 from ._rewrite import optimize
 
-__all__ = ["gain_size", "integral_gain_size", "integral_law_function", "law_expressions",
-           "law_function", "law_key", "reference_size", "symbolic_gains", "wrap_angle"]
+__all__ = ["gain_size", "law_expressions", "law_function", "law_key", "reference_size",
+           "symbolic_gains", "wrap_angle"]
 
 
 def reference_size(controller) -> int:
@@ -41,18 +41,20 @@ def symbolic_gains(gains: ca.SX, third: int, internal: int) -> ChannelGains:
 
 
 def law_expressions(controller, x: ca.SX, reference: ca.SX, gains: ca.SX | None = None,
-                    *, v_motion=None) -> dict:
+                    *, v_motion=None, linearized: tuple | None = None) -> dict:
     """The controller at the symbolic state x (3 n_q, 1) and reference (reference_size, 1):
     u (n_q, 1) by Householder QR of Phi, v, z and ``cond_phi = ||Phi||_F ||Phi^-1||_F``
     (between cond_2(Phi) and n cond_2(Phi)). ``gains``: the outer loop's gains as a runtime
     vector (:func:`symbolic_gains`; default the controller's, compiled in). ``v_motion``:
     ``v_motion(error, error_dot, error_ddot, reference_dddot) -> v`` of the motion
     channels, replacing the paper's there (the integral action's law); the result then
-    also holds ``error`` (n_third,), the wrapped e."""
+    also holds ``error`` (n_third,), the wrapped e. ``linearized``: (Phi, drift, z) at x
+    in place of the controller's own (the mass estimator's, at its estimate)."""
     linearization, system = controller.linearization, controller.system
     symbolic = linearization.symbolic
-    phi, drift, z = ca.Function("linearization", [symbolic.x],
-                                [symbolic.Phi, symbolic.drift, symbolic.normal_coordinates])(x)
+    phi, drift, z = linearized if linearized is not None else ca.Function(
+        "linearization", [symbolic.x],
+        [symbolic.Phi, symbolic.drift, symbolic.normal_coordinates])(x)
     third, internal = system.third_order, system.internal
     n3, ni = len(third), len(internal)
     rows = [reference[k * n3:(k + 1) * n3] for k in range(4)]
@@ -141,58 +143,3 @@ def _law_function(controller, simplify: bool, name: str, runtime_gains: bool) ->
                            names, ["u", "cond_phi"], {"cse": True})
     return optimize(function) if simplify else function
 
-
-def integral_gain_size(controller) -> int:
-    """Entries of the integral action's runtime gains (4 per motion channel; 0 without)."""
-    gains = getattr(controller, "integral_gains", None)
-    return 0 if gains is None else int(np.size(gains))
-
-
-def integral_law_function(controller, *, simplify: bool = True) -> ca.Function:
-    """``law(x (3 n_q), reference, gains, memory) -> (u (n_q), cond_phi, xi (n_motion),
-    error (n_motion))`` of a controller with integral action (:mod:`..integral`, the
-    formulas its numpy law calls): ``gains`` = the outer loop's (:func:`symbolic_gains`)
-    then the integral action's four columns (k0, k1, k2, k3), each n_motion;
-    ``memory = [xi (n_motion), started, saturated at the previous sample]``; out the xi
-    the law used and the motion channels' error e (the update's input). Cached per
-    :func:`law_key` with runtime gains (its anti-windup rule is compiled in). Mass
-    adaptation is refused with one line."""
-    if getattr(controller, "adaptation", None) is not None or \
-            getattr(controller, "integral", None) is None:
-        raise ParameterError("[adaptation] / no integral action: the compiled step carries the "
-                             "integral action's state only; run mass adaptation with simulate")
-    key = law_key(controller, runtime_gains=True)
-    if key is not None and (key, simplify, "integral") in _LAWS:
-        return _LAWS[key, simplify, "integral"]
-    from ..integral import bumpless_integral, integral_in_use, integral_input
-    from ..outputs import ChannelKind
-    system = controller.system
-    n3, ni, motion = len(system.third_order), len(system.internal), system.count(ChannelKind.MOTION)
-    base = gain_size(controller)
-    x = ca.SX.sym("x", controller.state_size)
-    reference = ca.SX.sym("reference", reference_size(controller))
-    gains = ca.SX.sym("gains", base + 4 * motion)
-    memory = ca.SX.sym("memory", motion + 2)
-    channel = symbolic_gains(gains, n3, ni)
-    columns = [gains[base + j * motion:base + (j + 1) * motion] for j in range(4)]
-    used = {}
-
-    def v_motion(error, error_dot, error_ddot, dddot):
-        e, e_dot, e_ddot = error[0:motion], error_dot[0:motion], error_ddot[0:motion]
-        bumpless = bumpless_integral(channel.k0[0:motion], channel.k1[0:motion],
-                                     channel.k2[0:motion], e, e_dot, e_ddot)
-        used["xi"] = integral_in_use(memory[0:motion], bumpless, started=memory[motion],
-                                     saturated=memory[motion + 1],
-                                     anti_windup=controller.integral.anti_windup)
-        return integral_input(columns, dddot[0:motion], e, e_dot, e_ddot, used["xi"])
-    out = law_expressions(controller, x, reference, gains[0:base], v_motion=v_motion)
-    function = ca.Function("integral_law", [x, reference, gains, memory],
-                           [out["u"], out["cond_phi"], used["xi"], out["error"][0:motion]],
-                           ["x", "reference", "gains", "memory"],
-                           ["u", "cond_phi", "xi", "error"], {"cse": True})
-    function = optimize(function) if simplify else function
-    if key is not None:
-        if len(_LAWS) >= 32:
-            _LAWS.clear()
-        _LAWS[key, simplify, "integral"] = function
-    return function

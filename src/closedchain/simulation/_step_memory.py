@@ -1,0 +1,57 @@
+"""The controller memory's update inside the compiled step (see :mod:`.compiled_step`):
+the integrators (:mod:`closedchain.control.integral`'s rules) and the mass estimator
+(:func:`closedchain.control.adaptive.nlms_step` and the skip rule of
+:class:`~closedchain.control.augmented.AugmentedController`), on CasADi symbols."""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from ..control.adaptive import nlms_step
+from ..control.integral import integral_update, torques_at_limit
+from ._step_layout import StepLayout
+
+__all__ = ["law_memory", "next_memory"]
+
+
+def law_memory(layout: StepLayout, x) -> ca.SX:
+    """The memory law's ``memory`` input at the step's state x: [xi, started, saturated]
+    (integral action), then [phi_hat] (the estimator)."""
+    parts = [x[layout.xi], x[layout.memory]]
+    if layout.adaptation:
+        parts.append(x[layout.estimator.start])
+    return ca.vertcat(*parts)
+
+
+def next_memory(controller, layout: StepLayout, x, tau, limits, period, out: dict) -> list:
+    """The memory part of x_next (a list of SX pieces): from the law's outputs ``out``
+    (xi used, motion error e, z and dz/dphi at phi_hat) and the torque state tau (N m)
+    against ``limits`` (N m), over ``period`` (s), as ``AugmentedController._next_memory``."""
+    at_limit = torques_at_limit(tau, ca.DM(limits))
+    saturated = ca.mmax(at_limit)
+    pieces = []
+    if layout.integral:
+        pieces += [integral_update(out["xi"], out["error"], period, saturated=saturated,
+                                   anti_windup=controller.integral.anti_windup),
+                   ca.SX(1.0), saturated]
+    if layout.adaptation:
+        n3, n = layout.adaptation, layout.joints
+        est = x[layout.estimator]
+        estimate, estimate_then, started = est[0], est[1], est[2]
+        rate_then, acc_then, reg_then = (est[3 + k * n3:3 + (k + 1) * n3] for k in range(3))
+        limit_then = est[3 + 3 * n3:3 + 3 * n3 + n]
+        third = controller.linearization.layout.third
+        zs = out["z"]
+        size = zs.shape[0] // 2
+        z, dz = zs[0:size], zs[size:]
+        rate, acc = (ca.vertcat(*[z[int(i)] for i in third[:, k]]) for k in (1, 2))
+        regressor = ca.vertcat(*[dz[int(i)] for i in third[:, 2]])
+        entered = ca.mmax(at_limit * (1 - limit_then)) > 0    # a torque reached its limit
+        earlier = acc_then + reg_then * (estimate - estimate_then)
+        low, high = controller.mass_range[1:]
+        candidate = nlms_step(estimate, (rate - rate_then) / period, 0.5 * (acc + earlier),
+                              0.5 * (regressor + reg_then), controller.adaptation.gain,
+                              (1.0 / high, 1.0 / low))
+        updated = ca.if_else(ca.logic_and(started, ca.logic_not(entered)), candidate, estimate)
+        pieces += [updated, estimate, ca.SX(1.0), rate, acc, regressor, at_limit]
+    return pieces
