@@ -98,7 +98,7 @@ class CompiledClosedLoop:
     compiled once (cached in this process and on disk) for every run length, period and
     gain design (:func:`~.compiled_step.step_library`). input_delay: s, as ``simulate``'s
     (its whole periods compiled in as the state's queue of pending commands). An
-    :class:`~closedchain.control.augmented.AugmentedController` with integral action runs
+    :class:`~closedchain.control.augmented.AugmentedController` with integral action
     and/or the mass estimator (``[adaptation]``, mass only) runs with its memory in the
     step's state (the result has no ``controller_memory``); the inertial least squares is
     refused with one line.

@@ -3,8 +3,11 @@ sweep's single step, from the same code the numpy loop runs.
 
     step(x, reference, p) -> (x_next, u, cond_phi, observed)
 
-* ``x = [s (2 mobility), tau (n_q), pending commands]``: the reduced plant's chart state
-  and torque state, and an input delay's queue (:class:`StepLayout` names every slice);
+* ``x = [s (2 mobility), tau (n_q), pending commands, controller memory]``: the reduced
+  plant's chart state and torque state, an input delay's queue, and an
+  :class:`~closedchain.control.augmented.AugmentedController`'s integrators and mass
+  estimate (:mod:`._step_memory`: the rules of its numpy law; :class:`StepLayout` names
+  every slice);
 * ``reference``: the law's reference input (:func:`closedchain.control.compiled.reference_size`);
 * ``p = [plant object mass (kg), control period (s), noise on q (n_q) rad, noise on q_dot
   (n_q) rad/s, the outer loop's gains, the delay's remainder (s)]``: runtime parameters,
