@@ -154,7 +154,8 @@ class _Engine:
         internal coordinates ``force`` by the plant of ``mass``; raises as simulate()
         does."""
         layout = layout or self.layout
-        start = self.controller.initial_memory().inverse_mass if layout.adaptation else None
+        # an AugmentedController where the layout adapts (the only case that asks)
+        start = self.controller.initial_memory().inverse_mass if layout.adaptation else None  # type: ignore[attr-defined]
         return layout.extended(compiled_start(
             self.start(layout), self.plant, lambda: self._start_controller(force), pose,
             self.scenario.initial_self_motion, force, mass=mass,

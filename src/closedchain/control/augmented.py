@@ -177,7 +177,8 @@ class AugmentedController(TrajectoryForceController):
             bumpless = self._bumpless(error[:motion], error_dot[:motion], error_ddot[:motion])
             integral = integral_in_use(integral, bumpless, started=integral is not None,
                                        saturated=memory.saturated,
-                                       anti_windup=self.integral.anti_windup)
+                                       # integral_gains is set exactly when integral is
+                                       anti_windup=self.integral.anti_windup)  # type: ignore[union-attr]
             v_third[:motion] = integral_input(self.integral_gains.T, reference.third[3][:motion],
                                               error[:motion], error_dot[:motion],
                                               error_ddot[:motion], integral)

@@ -36,8 +36,9 @@ def wrap_angle(angle: ca.SX) -> ca.SX:
 def symbolic_gains(gains: ca.SX, third: int, internal: int) -> ChannelGains:
     """The outer loop's :class:`~..outer_loop.ChannelGains` as slices of a runtime gain
     vector ``[k0, k1, k2 (third each), k_F (internal)]`` (1/s^3, 1/s^2, 1/s, 1/s)."""
-    return ChannelGains(*(gains[k * third:(k + 1) * third] for k in range(3)),
-                        gains[3 * third:3 * third + internal])
+    k0, k1, k2 = (gains[k * third:(k + 1) * third] for k in range(3))
+    # SX slices where the numpy law has arrays: the outer loop's formula is the same on both
+    return ChannelGains(k0, k1, k2, gains[3 * third:3 * third + internal])  # type: ignore[arg-type]
 
 
 def law_expressions(controller, x: ca.SX, reference: ca.SX, gains: ca.SX | None = None,
@@ -137,8 +138,9 @@ def _law_function(controller, simplify: bool, name: str, runtime_gains: bool) ->
     reference = ca.SX.sym("reference", reference_size(controller))
     gains = ca.SX.sym("gains", gain_size(controller)) if runtime_gains else None
     out = law_expressions(controller, x, reference, gains)
-    inputs, names = ([x, reference, gains], ["x", "reference", "gains"]) if runtime_gains \
-        else ([x, reference], ["x", "reference"])
+    inputs, names = ([x, reference], ["x", "reference"])
+    if gains is not None:
+        inputs, names = inputs + [gains], names + ["gains"]
     function = ca.Function(name, inputs, [out["u"], out["cond_phi"]],
                            names, ["u", "cond_phi"], {"cse": True})
     return optimize(function) if simplify else function
