@@ -371,6 +371,9 @@ def test_nan_flags_survive_fast_math(tmp_path):
     after = np.asarray(library.fast["summary_step"](
         initial_accumulator(x), reference, desired, p, _window(5.0))).ravel()
     assert after[engine.layout.state + FIRST] == 5.0
+    # ... and loading it left this process's floating point alone (no flush-to-zero from
+    # gcc's crtfastmath.o: the build links apart from the -ffast-math compile)
+    assert float("1e-320") * 1.0 > 0.0
 
 
 def test_noise_that_breaks_the_loop_fails_runs_not_the_sweep():

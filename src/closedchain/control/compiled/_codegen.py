@@ -209,9 +209,20 @@ def _load_extension(module: str, path: Path):
 
 def _compile(compiler: str, flags: Sequence[str], source: Path, target: Path,
              include: Sequence[str]) -> subprocess.CompletedProcess:
-    command = [*shlex.split(compiler), *_BASE_FLAGS, *flags, *_FINAL_FLAGS,
-               *[f"-I{path}" for path in include], str(source), "-o", str(target), "-lm"]
-    return subprocess.run(command, capture_output=True, text=True)
+    """Compile (the user's flags) and then link (``-shared`` alone): linked with -ffast-math,
+    gcc < 13 adds crtfastmath.o, whose constructor sets flush-to-zero and denormals-are-zero
+    for the WHOLE process when the library loads (1e-320 then compares equal to 0 in every
+    later Python float operation)."""
+    program = shlex.split(compiler)
+    compiled = target.with_name(target.name + ".o")
+    command = [*program, *[f for f in _BASE_FLAGS if f != "-shared"], *flags, *_FINAL_FLAGS,
+               *[f"-I{path}" for path in include], "-c", str(source), "-o", str(compiled)]
+    process = subprocess.run(command, capture_output=True, text=True)
+    if process.returncode == 0:
+        process = subprocess.run([*program, "-shared", "-fPIC", str(compiled), "-o", str(target),
+                                  "-lm"], capture_output=True, text=True)
+    compiled.unlink(missing_ok=True)
+    return process
 
 
 _LOADED: dict[Path, Library] = {}
@@ -274,7 +285,8 @@ def build_library(functions: Sequence[ca.Function], *, backend: str = "auto",
     wrapper = _WRAPPER_HEAD + _wrapper_source(bindings, "_closedchain_MODULE", scans)
     identity = "\n".join([generated, wrapper, compiler, _compiler_identity(compiler),
                           " ".join(flags),
-                          " ".join(_BASE_FLAGS + _FINAL_FLAGS), sys.version, np.__version__,
+                          " ".join(_BASE_FLAGS + _FINAL_FLAGS) + " link-apart",
+                          sys.version, np.__version__,
                           _cpu_identity() if any("native" in flag for flag in flags) else ""])
     digest = hashlib.sha256(identity.encode()).hexdigest()[:20]
     module = f"_closedchain_{digest}"
