@@ -194,3 +194,18 @@ def test_a_ctrl_c_that_casadi_swallows_still_stops_the_run(tmp_path, capsys, mon
     assert code == 130
     assert "error: interrupted (Ctrl-C) at t = 0.001 s" in capsys.readouterr().err
     assert json.loads((tmp_path / "out" / "metrics.json").read_text())["samples"] == 2
+
+
+def test_a_ctrl_c_inside_pydantics_schema_build_reads_as_an_interrupt():
+    """SIGINT while pydantic-core builds a model's schema (the scenario schema's import, seen
+    under load in the pre-run-check test above) comes back as its SchemaError naming the
+    KeyboardInterrupt, with no cause: is_interrupt must still see the Ctrl-C, and nothing
+    else that mentions no KeyboardInterrupt."""
+    from pydantic_core import SchemaError
+
+    from closedchain.errors import is_interrupt
+    wrapped = SchemaError("Error building `model` serializer:\n  SchemaError: Field `direction`:"
+                          "\n  KeyboardInterrupt: ")
+    assert is_interrupt(wrapped)
+    assert not is_interrupt(SchemaError("Error building `model` serializer: bad field"))
+    assert not is_interrupt(ValueError("KeyboardInterrupt"))

@@ -71,9 +71,12 @@ class Interrupted(KeyboardInterrupt):
 def is_interrupt(error: BaseException | None) -> bool:
     """True for a KeyboardInterrupt, or for the SystemError/RuntimeError a compiled call
     (CasADi, a generated extension) raises when SIGINT arrives inside it: the
-    KeyboardInterrupt is then its cause or context."""
+    KeyboardInterrupt is then its cause or context. Also pydantic-core's SchemaError that
+    names a KeyboardInterrupt: SIGINT while it builds a model's schema (the import of
+    :mod:`closedchain.analysis.schema`) comes back as that error, with no cause."""
     while error is not None:
-        if isinstance(error, KeyboardInterrupt):
+        if isinstance(error, KeyboardInterrupt) or (
+                type(error).__name__ == "SchemaError" and "KeyboardInterrupt" in str(error)):
             return True
         error = error.__cause__ or error.__context__
     return False

@@ -340,7 +340,7 @@ def main(argv: list[str] | None = None) -> int:
     except ClosedChainError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    except (KeyboardInterrupt, SystemError, RuntimeError) as error:
+    except (KeyboardInterrupt, Exception) as error:           # is_interrupt: which are Ctrl-C
         if not is_interrupt(error):
             raise
         print("error: interrupted (Ctrl-C); nothing written", file=sys.stderr)
