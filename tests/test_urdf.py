@@ -426,7 +426,7 @@ def test_missing_robot_package_is_one_line(monkeypatch):
 
     def absent(name):
         raise metadata.PackageNotFoundError(name)
-    monkeypatch.setattr(u.metadata, "distribution", absent)
+    monkeypatch.setattr(metadata, "distribution", absent)
     with pytest.raises(MissingDependencyError, match=r"pip install 'closedchain\[urdf\]'"):
         u.example_robot_urdf("panda")
 

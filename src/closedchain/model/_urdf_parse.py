@@ -27,7 +27,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import UrdfError
+from .._checks import as_vector
+from ..errors import ParameterError, UrdfError
 
 __all__ = ["Body", "SerialChain", "parse_chain", "rpy_matrix"]
 
@@ -292,3 +293,38 @@ def parse_chain(path, base_link: str, tip_link: str, locked: dict[str, float]) -
         raise UrdfError(f"{path.name}: locked joint {unknown[0]!r}: not in the chain "
                         f"{base_link!r} -> {tip_link!r} or a branch it carries")
     return SerialChain(tuple(Body(**body) for body in bodies), _snap(frame_r), _snap(frame_p))
+
+
+def checked_fields(arm, quaternion_matrix) -> dict:
+    """The :class:`~.urdf.UrdfArm` fields ``arm`` is given, checked and normalized, and its
+    parsed ``chain`` (the tip frame folded in): {field: value}. One-line ParameterError /
+    ShapeError / UrdfError naming the field otherwise."""
+    for key in ("base_link", "tip_link", "name"):
+        if not isinstance(getattr(arm, key), str) or not getattr(arm, key):
+            raise ParameterError(f"{key} = {getattr(arm, key)!r}: expected a non-empty "
+                                 f"string")
+    out: dict = {}
+    set_ = out.__setitem__
+    set_("urdf", str(arm.urdf))
+    items = arm.locked.items() if isinstance(arm.locked, dict) else arm.locked
+    locked = {}
+    for item in items:
+        if not (isinstance(item, tuple) and len(item) == 2 and isinstance(item[0], str)):
+            raise ParameterError(f"locked = {arm.locked!r}: expected a mapping joint "
+                                 f"name -> value")
+        locked[item[0]] = float(as_vector([item[1]], 1, f"locked[{item[0]!r}]")[0])
+    set_("locked", tuple(sorted(locked.items())))
+    for key, size in (("base_position", 3), ("base_orientation", 4), ("tip_position", 3),
+                      ("tip_orientation", 4)):
+        set_(key, tuple(float(v) for v in as_vector(getattr(arm, key), size, key)))
+    for key in ("base_orientation", "tip_orientation"):
+        try:
+            quaternion_matrix(getattr(arm, key))
+        except ParameterError as error:
+            raise ParameterError(f"{key}: {error}") from None
+    chain = parse_chain(arm.urdf, arm.base_link, arm.tip_link, locked)
+    tip = quaternion_matrix(arm.tip_orientation)
+    set_("chain", SerialChain(chain.bodies, chain.tip_rotation @ tip,
+                              chain.tip_translation + chain.tip_rotation
+                              @ np.array(arm.tip_position)))
+    return out

@@ -36,11 +36,39 @@ def _residual(arm, rigid: bool) -> FastFunction:
 def assemble_3d(mechanism: Mechanism3D, position: Vector, rotation: Vector, seeds, *,
                 tolerance: float = 1e-12,
                 iterations: int = 100) -> np.ndarray:
-    """Joints q (n,) holding the object frame at ``position`` (3,) m and ``rotation`` (3, 3)
-    (object to world), from one seed (n_i,) rad per arm (``seeds`` in arm order): Gauss-
-    Newton to a residual below ``tolerance`` (m; rotation entries). Raises a one-line
-    UnreachableError naming the arm and the residual reached where it does not converge
-    (the grasp frame is out of reach, or the seed is in another basin)."""
+    """Joints holding the object frame at a given pose: per arm, Gauss-Newton from a seed
+    (see the module docstring).
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    position : array_like, shape (3,)
+        The object frame's origin, m, world.
+    rotation : array_like, shape (3, 3)
+        Object to world.
+    seeds : sequence of array_like
+        One seed (n_arm,) rad (or m) per arm, in arm order.
+    tolerance : float
+        The residual to reach, m (and rotation-matrix entries).
+    iterations : int
+        Gauss-Newton steps at most, per arm.
+
+    Returns
+    -------
+    ndarray, shape (n_q,)
+        The chain's joints, rad or m.
+
+    Raises
+    ------
+    UnreachableError
+        An arm does not converge (its grasp frame is out of reach, or the seed is in another
+        basin; names the arm and the residual reached), or not one seed per arm.
+    ParameterError
+        Not a Mechanism3D.
+    ShapeError
+        A position, rotation or seed of the wrong size.
+    """
     if not isinstance(mechanism, Mechanism3D):
         from ..errors import ParameterError
         raise ParameterError(f"mechanism = {type(mechanism).__name__}: expected a Mechanism3D")

@@ -32,6 +32,7 @@ from .._types import Vector
 from .._checks import as_vector
 from . import urdf as _urdf
 from ._ops import is_symbolic
+from ._rigid3d import _spin, _triangle
 from .mechanism3d import GraspKind3D, Mechanism3D
 
 __all__ = ["ObjectState3D", "closure_errors_3d", "closure_rate_errors_3d", "object_state_3d",
@@ -39,10 +40,21 @@ __all__ = ["ObjectState3D", "closure_errors_3d", "closure_rate_errors_3d", "obje
 
 
 class ObjectState3D(NamedTuple):
-    """The object in the world: ``position`` (3,) m of its frame's origin, ``rotation``
-    (3, 3) (object to world coordinates), ``com`` (3,) m its centre of mass, and with
-    rates ``velocity`` (3,) m/s of the centre of mass and ``angular_velocity`` (3,) rad/s
-    (None without q_dot)."""
+    """The object in the world (numpy, or CasADi for symbolic joints).
+
+    Attributes
+    ----------
+    position : ndarray, shape (3,)
+        Its frame's origin, m.
+    rotation : ndarray, shape (3, 3)
+        Object to world coordinates.
+    com : ndarray, shape (3,)
+        Its centre of mass, m.
+    velocity : ndarray, shape (3,)
+        The centre of mass's velocity, m/s (None without q_dot).
+    angular_velocity : ndarray, shape (3,)
+        rad/s (None without q_dot).
+    """
 
     position: Vector
     rotation: Vector
@@ -52,8 +64,19 @@ class ObjectState3D(NamedTuple):
 
 
 class TipTerms(NamedTuple):
-    """One arm's tip at (q_i, q_dot_i): position (3, 1), rotation (3, 3), world-aligned
-    Jacobian J (6, n_i), drift J_dot q_dot (6, 1) (None without rates); CasADi."""
+    """One arm's tip at (q_i, q_dot_i), CasADi.
+
+    Attributes
+    ----------
+    position : casadi.SX, shape (3, 1)
+        m, world.
+    rotation : casadi.SX, shape (3, 3)
+        Tip to world coordinates.
+    jacobian : casadi.SX, shape (6, n_arm)
+        World-aligned (linear; angular).
+    drift : casadi.SX, shape (6, 1)
+        J_dot q_dot (None without rates).
+    """
 
     position: Vector
     rotation: Vector
@@ -62,19 +85,38 @@ class TipTerms(NamedTuple):
 
 
 def vee(matrix: Vector):
-    """The vector (3, 1) of the skew-symmetric part of ``matrix`` (3, 3):
-    ``vee(S) = (S_32 - S_23, S_13 - S_31, S_21 - S_12) / 2``."""
+    """The vector of the skew-symmetric part of a matrix:
+    ``vee(S) = (S_32 - S_23, S_13 - S_31, S_21 - S_12) / 2``.
+
+    Parameters
+    ----------
+    matrix : casadi.SX or ndarray, shape (3, 3)
+        Any 3 x 3 matrix.
+
+    Returns
+    -------
+    casadi.SX, shape (3, 1)
+        (a DM for numeric input).
+    """
     return 0.5 * ca.vertcat(matrix[2, 1] - matrix[1, 2], matrix[0, 2] - matrix[2, 0],
                             matrix[1, 0] - matrix[0, 1])
 
 
-def _unit(x):
-    return x / ca.norm_2(x)
-
-
 def tip_terms(mechanism: Mechanism3D, q: Vector, q_dot: Vector=None) -> list[TipTerms]:
-    """Per arm, its :class:`TipTerms` from the arm's own graphs (:mod:`.urdf`), q and q_dot
-    CasADi columns (n, 1) of the whole chain."""
+    """Per arm, its :class:`TipTerms` from the arm's own graphs (:mod:`.urdf`).
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    q, q_dot : casadi.SX, shape (n_q, 1)
+        The whole chain's joints (rad or m) and rates (optional).
+
+    Returns
+    -------
+    list of TipTerms
+        In arm order.
+    """
     out = []
     for arm in mechanism.arms:
         sl = mechanism.joint_slice(arm.name)
@@ -89,26 +131,6 @@ def _anchor(mechanism: Mechanism3D) -> int | None:
         if grasp.kind is GraspKind3D.RIGID:
             return k
     return None
-
-
-def _triangle(points):
-    u1 = _unit(points[1] - points[0])
-    n = _unit(ca.cross(u1, points[2] - points[0]))
-    return ca.horzcat(u1, ca.cross(n, u1), n)
-
-
-def _spin(points, rates):
-    """The angular velocity w (3, 1) of a rigid motion from three of its points and their
-    velocities: with r_i = P_i - P_0 and dv_i = V_i - V_0 = w x r_i (i = 1, 2),
-    ``K w = sum r_i x dv_i``, ``K = sum (|r_i|^2 I - r_i r_i^T)`` (positive definite for
-    points not on one line), solved by Cramer's rule on K's columns."""
-    arms = [(p - points[0], v - rates[0]) for p, v in zip(points[1:], rates[1:])]
-    rhs = sum(ca.cross(r, dv) for r, dv in arms)
-    columns = [sum(ca.dot(r, r) * ca.DM(np.eye(3)[:, i]) - r * r[i] for r, _ in arms)
-               for i in range(3)]
-    det = ca.dot(columns[0], ca.cross(columns[1], columns[2]))
-    return ca.vertcat(*(ca.dot(rhs, ca.cross(columns[(i + 1) % 3], columns[(i + 2) % 3]))
-                        for i in range(3))) / det
 
 
 def _object_state(mechanism: Mechanism3D, q: Vector, q_dot: Vector, tips) -> ObjectState3D:
@@ -143,8 +165,21 @@ def _object_state(mechanism: Mechanism3D, q: Vector, q_dot: Vector, tips) -> Obj
 
 
 def grasp_twists(mechanism: Mechanism3D, state: ObjectState3D) -> list:
-    """Per grasp, the grasp frame's twist (c, 1) carried by the object (world frame: the
-    grasp point's velocity [, the angular velocity])."""
+    """Per grasp, the grasp frame's twist carried by the object.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    state : ObjectState3D
+        With rates (CasADi).
+
+    Returns
+    -------
+    list of casadi.SX
+        Per grasp (c, 1): the grasp point's velocity (m/s) [, the angular velocity (rad/s)],
+        world frame.
+    """
     out = []
     for grasp in mechanism.grasps:
         arm_point = state.position + state.rotation @ ca.DM(grasp.position)
@@ -179,7 +214,20 @@ def _closure_rates(mechanism: Mechanism3D, q_dot: Vector, state: ObjectState3D, 
 
 @functools.lru_cache(maxsize=64)
 def function_3d(mechanism: Mechanism3D, quantity: str) -> ca.Function:
-    """The SX function of one quantity of :data:`QUANTITIES` (built once per mechanism)."""
+    """The SX function of one quantity of :data:`QUANTITIES` (built once per mechanism).
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    quantity : str
+        "pose", "state", "closure" or "closure_rate".
+
+    Returns
+    -------
+    casadi.Function
+        Inputs: the quantity's joint vectors (n_q,).
+    """
     inputs, build = QUANTITIES[quantity]
     n = mechanism.joint_count
     symbols = [ca.SX.sym(name, n) for name in inputs]
@@ -188,8 +236,27 @@ def function_3d(mechanism: Mechanism3D, quantity: str) -> ca.Function:
 
 
 def evaluate_3d(mechanism: Mechanism3D, quantity: str, args: dict) -> list:
-    """Check numeric joint vectors (n,) by name and evaluate ``quantity``: numpy arrays
-    back, vectors (k,) and matrices (r, c)."""
+    """Check numeric joint vectors by name and evaluate ``quantity``.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    quantity : str
+        A key of :data:`QUANTITIES`.
+    args : dict
+        Input name -> array (n_q,).
+
+    Returns
+    -------
+    list of ndarray
+        Vectors (k,) and matrices (r, c).
+
+    Raises
+    ------
+    ShapeError
+        A vector of the wrong size.
+    """
     n = mechanism.joint_count
     values = [as_vector(args[name], n, name) for name in QUANTITIES[quantity][0]]
     result = function_3d(mechanism, quantity)(*values)
@@ -199,7 +266,20 @@ def evaluate_3d(mechanism: Mechanism3D, quantity: str, args: dict) -> list:
 
 
 def check_symbolic(mechanism: Mechanism3D, values: dict) -> None:
-    """Symbolic joint vectors must have n entries (a one-line ShapeError otherwise)."""
+    """Symbolic joint vectors must have n_q entries.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    values : dict
+        Name -> CasADi vector.
+
+    Raises
+    ------
+    ShapeError
+        One line naming the vector and its shape.
+    """
     from ..errors import ShapeError
     n = mechanism.joint_count
     for name, value in values.items():
@@ -241,24 +321,69 @@ def _dispatch(mechanism, quantity, args):
 
 
 def object_state_3d(mechanism: Mechanism3D, q: Vector, q_dot: Vector=None) -> ObjectState3D:
-    """The object's pose (and with ``q_dot`` its twist) at joints q (n,) rad or m (and
-    rates (n,)), by the chart of the module docstring; numpy or CasADi in and out."""
+    """The object's pose (and with ``q_dot`` its twist) by the chart of the module docstring.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    q : array_like, shape (n_q,)
+        Joints, rad or m; numpy or CasADi.
+    q_dot : array_like, shape (n_q,), optional
+        Rates, rad/s or m/s.
+
+    Returns
+    -------
+    ObjectState3D
+        numpy or CasADi, as given.
+
+    Raises
+    ------
+    ShapeError
+        A vector of the wrong size.
+    """
     if q_dot is None:
         return ObjectState3D(*_dispatch(mechanism, "pose", {"q": q}))
     return ObjectState3D(*_dispatch(mechanism, "state", {"q": q, "q_dot": q_dot}))
 
 
 def closure_errors_3d(mechanism: Mechanism3D, q: Vector):
-    """The grasps' pose mismatches (n_c,) at q (n,), stacked in grasp order: per grasp the
-    tip point minus the grasp point (3,) m, world frame, and for a rigid grasp the
-    orientation error ``vee(R_tip R_g^T)`` (3,) (its skew part: sin of the angle times
+    """The grasps' pose mismatches, stacked in grasp order.
+
+    Per grasp the tip point minus the grasp point (3,) m, world frame, and for a rigid grasp
+    the orientation error ``vee(R_tip R_g^T)`` (3,) (its skew part: sin of the angle times
     the axis that turns the grasp frame onto the tip frame, world frame). Zero on the
-    closure; the anchor grasp's entries are zero by construction of the chart."""
+    closure; the anchor grasp's entries are zero by construction of the chart.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    q : array_like, shape (n_q,)
+        Joints, rad or m; numpy or CasADi.
+
+    Returns
+    -------
+    ndarray, shape (n_c,)
+        m (and the dimensionless sines).
+    """
     return _dispatch(mechanism, "closure", {"q": q})[0]
 
 
 def closure_rate_errors_3d(mechanism: Mechanism3D, q: Vector, q_dot: Vector):
-    """The grasps' twist mismatches (n_c,): per grasp ``J_i q_dot_i`` (its first c rows)
-    minus the grasp frame's twist carried by the object (m/s [, rad/s], world frame).
-    Zero for closure-consistent rates."""
+    """The grasps' twist mismatches: per grasp ``J_i q_dot_i`` (its first c rows) minus the
+    grasp frame's twist carried by the object. Zero for closure-consistent rates.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    q, q_dot : array_like, shape (n_q,)
+        Joints (rad or m) and rates (rad/s or m/s); numpy or CasADi.
+
+    Returns
+    -------
+    ndarray, shape (n_c,)
+        m/s [, rad/s], world frame.
+    """
     return _dispatch(mechanism, "closure_rate", {"q": q, "q_dot": q_dot})[0]

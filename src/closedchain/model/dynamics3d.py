@@ -56,14 +56,21 @@ __all__ = ["ChainMotion3D", "constrained_dynamics_3d", "dynamics_graph"]
 
 
 class ChainMotion3D(NamedTuple):
-    """Accelerations and grasp wrenches at one state.
+    """Accelerations and grasp wrenches at one state: numpy arrays (numeric inputs) or
+    CasADi SX columns (symbolic inputs).
 
-    q_ddot (n,) rad/s^2 (m/s^2 for prismatic joints), in :attr:`Mechanism3D.joint_names`
-    order; object_acceleration (6,): the centre of mass's classical acceleration (m/s^2)
-    then the angular acceleration (rad/s^2), world frame; wrenches: per grasp, in grasp
-    (arm) order, the wrench the arm exerts ON THE OBJECT at the grasp point, world frame:
-    force (3,) N then, for a rigid grasp, moment about the grasp point (3,) N m.
-    numpy arrays (numeric inputs) or CasADi SX columns (symbolic inputs).
+    Attributes
+    ----------
+    q_ddot : ndarray, shape (n_q,)
+        Joint accelerations, rad/s^2 (m/s^2 for prismatic joints), in
+        :attr:`Mechanism3D.joint_names` order.
+    object_acceleration : ndarray, shape (6,)
+        The centre of mass's classical acceleration (m/s^2) then the angular acceleration
+        (rad/s^2), world frame.
+    wrenches : tuple of ndarray
+        Per grasp, in grasp (arm) order, the wrench the arm exerts ON THE OBJECT at the grasp
+        point, world frame: force (3,) N then, for a rigid grasp, moment about the grasp
+        point (3,) N m; shape (c,).
     """
 
     q_ddot: Vector
@@ -79,7 +86,27 @@ def _stabilization(value) -> tuple[float, float]:
 
 def dynamics_graph(mechanism: Mechanism3D, q: Vector, q_dot: Vector, tau: Vector, *,
                    stabilization=(0.0, 0.0)) -> ChainMotion3D:
-    """The module's equations on CasADi SX columns q, q_dot, tau (n, 1)."""
+    """The module's equations on CasADi columns.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    q, q_dot, tau : casadi.SX, shape (n_q, 1)
+        Joints (rad or m), rates (rad/s or m/s), torques (N m or N).
+    stabilization : tuple of float
+        Baumgarte gains (kp 1/s^2, kd 1/s), default none.
+
+    Returns
+    -------
+    ChainMotion3D
+        SX columns.
+
+    Raises
+    ------
+    ParameterError
+        A negative stabilization gain.
+    """
     kp, kd = _stabilization(stabilization)
     tips = tip_terms(mechanism, q, q_dot)
     state = _object_state(mechanism, q, q_dot, tips)
@@ -123,8 +150,20 @@ def dynamics_graph(mechanism: Mechanism3D, q: Vector, q_dot: Vector, tau: Vector
 
 @functools.lru_cache(maxsize=32)
 def dynamics_function(mechanism: Mechanism3D, stabilization=(0.0, 0.0)) -> ca.Function:
-    """``f(q, q_dot, tau) -> (q_ddot, object_acceleration, w_1, ..., w_k)``, SX, built once
-    per mechanism and stabilization."""
+    """The compiled equations, SX, built once per mechanism and stabilization.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    stabilization : tuple of float
+        Baumgarte gains (kp 1/s^2, kd 1/s).
+
+    Returns
+    -------
+    casadi.Function
+        ``f(q, q_dot, tau) -> (q_ddot, object_acceleration, w_1, ..., w_k)``.
+    """
     n = mechanism.joint_count
     q, q_dot, tau = (ca.SX.sym(name, n) for name in ("q", "q_dot", "tau"))
     motion = dynamics_graph(mechanism, q, q_dot, tau, stabilization=stabilization)
@@ -140,9 +179,27 @@ def constrained_dynamics_3d(mechanism: Mechanism3D, q: Vector, q_dot: Vector, ta
     """Joint accelerations, the object's acceleration and the grasp wrenches at a
     closure-consistent state (see the module docstring and :class:`ChainMotion3D`).
 
-    q, q_dot, tau (n,) in :attr:`Mechanism3D.joint_names` order (rad, rad/s, N m; m, m/s,
-    N for prismatic joints); numpy (checked: ShapeError naming the argument) or CasADi SX
-    (a graph back). stabilization (kp 1/s^2, kd 1/s): Baumgarte gains, default none.
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    q, q_dot, tau : array_like, shape (n_q,)
+        In :attr:`Mechanism3D.joint_names` order: rad, rad/s, N m (m, m/s, N for prismatic
+        joints); numpy (checked) or CasADi SX (a graph back).
+    stabilization : tuple of float
+        Baumgarte gains (kp 1/s^2, kd 1/s), default none.
+
+    Returns
+    -------
+    ChainMotion3D
+        numpy arrays for numeric inputs, SX columns for symbolic ones.
+
+    Raises
+    ------
+    ParameterError
+        Not a Mechanism3D, or a negative stabilization gain.
+    ShapeError
+        An argument of the wrong size (names it).
     """
     if not isinstance(mechanism, Mechanism3D):
         from ..errors import ParameterError

@@ -68,8 +68,21 @@ def _out(matrix: Vector, numeric):
 
 
 def grasp_blocks(mechanism, rotation: Vector) -> list:
-    """Per grasp: (G_i (6, c_i), r_i (3, 1)) at the object rotation R (3, 3) (CasADi),
-    r_i = R (p_i - c) the lever from the centre of mass to the grasp point (world)."""
+    """Per grasp, its block of the grasp matrix and its lever, CasADi.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    rotation : casadi.SX or casadi.DM, shape (3, 3)
+        The object's rotation R (object to world).
+
+    Returns
+    -------
+    list of tuple
+        Per grasp (G_i (6, c), r_i (3, 1)): r_i = R (p_i - c) the lever from the centre of
+        mass to the grasp point (world, m).
+    """
     com = np.array(mechanism.object.com)
     out = []
     for grasp in mechanism.grasps:
@@ -82,15 +95,43 @@ def grasp_blocks(mechanism, rotation: Vector) -> list:
 
 
 def grasp_matrix_3d(mechanism, rotation: Vector):
-    """G (6, n_c) at the object rotation (3, 3): resultant about the centre of mass
-    (force N; moment N m) = G w. numpy in, numpy out; CasADi in, CasADi out."""
+    """The grasp matrix G: resultant about the centre of mass (force N; moment N m) = G w.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    rotation : array_like, shape (3, 3)
+        The object's rotation; numpy or CasADi.
+
+    Returns
+    -------
+    ndarray, shape (6, n_c)
+        numpy in, numpy out; CasADi in, CasADi out.
+
+    Raises
+    ------
+    ParameterError
+        A numeric rotation that is not a finite (3, 3) matrix.
+    """
     rotation, numeric = _rotation(rotation)
     return _out(ca.horzcat(*(b for b, _ in grasp_blocks(mechanism, rotation))), numeric)
 
 
 def members_3d(count: int) -> list[tuple[int, int]]:
-    """The 3-D virtual linkage's members between ``count`` grasp points: one for two,
-    a triangle for three, each further point tied to the three before it (3 count - 6)."""
+    """The 3-D virtual linkage's members between ``count`` grasp points: one for two, a
+    triangle for three, each further point tied to the three before it (3 count - 6).
+
+    Parameters
+    ----------
+    count : int
+        The number of grasps (>= 2).
+
+    Returns
+    -------
+    list of tuple of int
+        (i, j) grasp index pairs.
+    """
     if count == 2:
         return [(0, 1)]
     pairs = [(0, 1), (1, 2), (0, 2)]
@@ -100,7 +141,18 @@ def members_3d(count: int) -> list[tuple[int, int]]:
 
 
 def line_frame(mechanism) -> np.ndarray:
-    """(e, b1, b2) as columns (3, 3), object coordinates, of two grasps (module doc)."""
+    """(e, b1, b2) of two grasps (module docstring), object coordinates.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain (its first two grasps).
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        The unit vectors as columns.
+    """
     p1, p2 = (np.array(g.position) for g in mechanism.grasps[:2])
     e = (p2 - p1) / np.linalg.norm(p2 - p1)
     order = (2, 0, 1)
@@ -112,7 +164,18 @@ def line_frame(mechanism) -> np.ndarray:
 
 
 def internal_names_3d(mechanism) -> tuple[str, ...]:
-    """Names of the internal coordinates in :func:`internal_matrix_3d`'s row order."""
+    """Names of the internal coordinates.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+
+    Returns
+    -------
+    tuple of str
+        n_int names in :func:`internal_matrix_3d`'s row order.
+    """
     grasps = mechanism.grasps
     rigid = [g.arm for g in grasps if g.kind.constraints == 6]
     if len(grasps) == 2:
@@ -124,8 +187,25 @@ def internal_names_3d(mechanism) -> tuple[str, ...]:
 
 
 def internal_matrix_3d(mechanism, rotation: Vector):
-    """E (n_c - 6, n_c) at the object rotation (3, 3): internal coordinates t = E w
-    (N for tensions, N m for moments; module doc). numpy or CasADi, as given."""
+    """E: the internal coordinates t = E w (module docstring).
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    rotation : array_like, shape (3, 3)
+        The object's rotation; numpy or CasADi.
+
+    Returns
+    -------
+    ndarray, shape (n_int, n_c)
+        Rows give N (tensions) or N m (moments) per unit wrench; numpy or CasADi, as given.
+
+    Raises
+    ------
+    ParameterError
+        A numeric rotation that is not a finite (3, 3) matrix.
+    """
     rotation, numeric = _rotation(rotation)
     grasps, slices = mechanism.grasps, mechanism.constraint_slices()
     n_c = mechanism.constraint_count
@@ -174,8 +254,25 @@ def internal_matrix_3d(mechanism, rotation: Vector):
 
 
 def internal_basis_3d(mechanism, rotation: Vector) -> np.ndarray:
-    """N (n_c, n_c - 6), numeric: G N = 0 and E N = I, so ``N t`` is the internal wrench
-    of coordinates t. Raises ParameterError where [G; E] is singular (degenerate grasps)."""
+    """N, numeric: G N = 0 and E N = I, so ``N t`` is the internal wrench of coordinates t.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    rotation : array_like, shape (3, 3)
+        The object's rotation.
+
+    Returns
+    -------
+    ndarray, shape (n_c, n_int)
+        Wrench (N, N m) per unit coordinate.
+
+    Raises
+    ------
+    ParameterError
+        [G; E] is singular (degenerate grasps; gives its condition number).
+    """
     rotation = np.asarray(rotation, dtype=float)
     stacked = np.vstack([grasp_matrix_3d(mechanism, rotation),
                          internal_matrix_3d(mechanism, rotation)])

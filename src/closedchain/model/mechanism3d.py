@@ -40,13 +40,15 @@ __all__ = ["Grasp3D", "GraspKind3D", "Mechanism3D", "RigidBody"]
 
 class GraspKind3D(str, Enum):
     """How a tip holds the object: ``RIGID`` (weld: force and moment, 6 constraints) or
-    ``POINT`` (ball joint: force only, 3 constraints)."""
+    ``POINT`` (ball joint: force only, 3 constraints).
+    """
 
     RIGID = "rigid"
     POINT = "point"
 
     @property
     def constraints(self) -> int:
+        """The grasp's constraint count c: 6 (rigid) or 3 (point)."""
         return 6 if self is GraspKind3D.RIGID else 3
 
 
@@ -73,9 +75,26 @@ def _unit_quaternion(value, name) -> tuple:
 
 @dataclass(frozen=True)
 class RigidBody:
-    """The held object: ``mass`` kg, ``com`` (3,) m (centre of mass, object frame) and
-    ``inertia`` (3, 3) kg m^2 about the centre of mass in object axes (a nested sequence,
-    stored as a tuple of rows; symmetric positive definite, triangle inequalities)."""
+    """The held object (checked at construction, see the module docstring).
+
+    Parameters
+    ----------
+    mass : float
+        kg, positive.
+    inertia : array_like, shape (3, 3)
+        kg m^2 about the centre of mass in object axes: symmetric positive definite,
+        triangle inequalities; stored as a tuple of rows.
+    com : array_like, shape (3,)
+        Centre of mass in the object frame, m.
+
+    Raises
+    ------
+    ParameterError
+        A non-positive mass, or an inertia that is not a finite symmetric positive-definite
+        (3, 3) matrix satisfying the triangle inequalities.
+    ShapeError
+        A com of the wrong size.
+    """
 
     mass: float
     inertia: tuple
@@ -104,8 +123,22 @@ class RigidBody:
 
     @classmethod
     def box(cls, mass: float, size, *, com=(0.0, 0.0, 0.0)) -> "RigidBody":
-        """A homogeneous box of ``mass`` kg and edge lengths ``size`` (3,) m along the
-        object's x, y, z axes, its centre of mass at ``com``."""
+        """A homogeneous box.
+
+        Parameters
+        ----------
+        mass : float
+            kg.
+        size : array_like, shape (3,)
+            Edge lengths along the object's x, y, z axes, m.
+        com : array_like, shape (3,)
+            Its centre of mass in the object frame, m.
+
+        Returns
+        -------
+        RigidBody
+            Inertia ``m (b^2 + c^2, a^2 + c^2, a^2 + b^2) / 12``.
+        """
         a, b, c = (positive(s, "box size", "m") for s in _vector(size, 3, "box size"))
         m = positive(mass, "object mass", "kg")
         inertia = np.diag([b * b + c * c, a * a + c * c, a * a + b * b]) * m / 12.0
@@ -113,8 +146,22 @@ class RigidBody:
 
     @classmethod
     def sphere(cls, mass: float, radius: float, *, com=(0.0, 0.0, 0.0)) -> "RigidBody":
-        """A homogeneous ball of ``mass`` kg and ``radius`` m (inertia 2/5 m r^2 about
-        every axis), its centre of mass at ``com``."""
+        """A homogeneous ball (inertia 2/5 m r^2 about every axis).
+
+        Parameters
+        ----------
+        mass : float
+            kg.
+        radius : float
+            m.
+        com : array_like, shape (3,)
+            Its centre of mass in the object frame, m.
+
+        Returns
+        -------
+        RigidBody
+            The ball.
+        """
         r = positive(radius, "sphere radius", "m")
         m = positive(mass, "object mass", "kg")
         return cls(m, np.eye(3) * 0.4 * m * r * r, com)  # type: ignore[arg-type]  # (see box)
@@ -122,8 +169,27 @@ class RigidBody:
 
 @dataclass(frozen=True)
 class Grasp3D:
-    """``arm``'s tip frame holds the object at the frame (``position`` (3,) m,
-    ``orientation`` (x, y, z, w)) given in object coordinates, by a ``kind`` joint."""
+    """``arm``'s tip frame holds the object at a frame fixed in it, by a ``kind`` joint.
+
+    Parameters
+    ----------
+    arm : str
+        The arm's name.
+    position : array_like, shape (3,)
+        The grasp frame's origin in object coordinates, m.
+    kind : GraspKind3D or str
+        "rigid" (the tip frame is the grasp frame) or "point" (the tip point is the grasp
+        point; the orientation is unused).
+    orientation : array_like, shape (4,)
+        The grasp frame's orientation in object coordinates, unit quaternion ``(x, y, z, w)``.
+
+    Raises
+    ------
+    ParameterError
+        An empty arm name, an unknown kind, a non-unit quaternion.
+    ShapeError
+        A position or orientation of the wrong size.
+    """
 
     arm: str
     position: tuple[float, float, float] = (0.0, 0.0, 0.0)
@@ -151,9 +217,27 @@ class Grasp3D:
 
 @dataclass(frozen=True)
 class Mechanism3D:
-    """A 3-D closed chain: ``arms`` (:class:`UrdfArm`, distinct names), the ``object``
-    (:class:`RigidBody`), one ``grasps`` entry per arm (:class:`Grasp3D`, in any order;
-    stored in arm order) and ``gravity`` (3,) m/s^2 in the world. See the module doc."""
+    """A 3-D closed chain (see the module docstring for the checks).
+
+    Parameters
+    ----------
+    arms : sequence of UrdfArm
+        Distinct names.
+    object : RigidBody
+        The held object.
+    grasps : sequence of Grasp3D
+        One per arm, in any order; stored in arm order.
+    gravity : array_like, shape (3,)
+        World frame, m/s^2.
+
+    Raises
+    ------
+    ParameterError
+        Arms that are not distinct UrdfArm, grasps that are not one per arm, an arm with
+        fewer joints than its grasp's constraints, or a grasp matrix of rank below 6.
+    ShapeError
+        A gravity of the wrong size.
+    """
 
     arms: tuple
     object: RigidBody
@@ -200,11 +284,12 @@ class Mechanism3D:
 
     @property
     def joint_names(self) -> tuple[str, ...]:
-        """``arm.joint`` for every joint, arm after arm, base to tip: the order of q."""
+        """``arm.joint`` for every joint, arm after arm, base to tip: the order of q (n_q,)."""
         return tuple(f"{a.name}.{j}" for a in self.arms for j in a.joint_names)
 
     @property
     def joint_count(self) -> int:
+        """The chain's joints n_q (all arms)."""
         return sum(a.n_joints for a in self.arms)
 
     @property
@@ -214,16 +299,32 @@ class Mechanism3D:
 
     @property
     def internal_count(self) -> int:
-        """Internal wrench coordinates: n_c - 6 (the null space of the grasp matrix)."""
+        """Internal wrench coordinates n_int = n_c - 6 (the null space of the grasp matrix)."""
         return self.constraint_count - 6
 
     @property
     def self_motion_count(self) -> int:
-        """Degrees of freedom left when the object is fixed: n - n_c."""
+        """Degrees of freedom left when the object is fixed: n_q - n_c."""
         return self.joint_count - self.constraint_count
 
     def joint_slice(self, name: str) -> slice:
-        """The arm ``name``'s entries in q."""
+        """The arm ``name``'s entries in q.
+
+        Parameters
+        ----------
+        name : str
+            An arm's name.
+
+        Returns
+        -------
+        slice
+            Into q (n_q,).
+
+        Raises
+        ------
+        ParameterError
+            No such arm.
+        """
         start = 0
         for arm in self.arms:
             if arm.name == name:
@@ -233,7 +334,13 @@ class Mechanism3D:
                              f"{[a.name for a in self.arms]})")
 
     def constraint_slices(self) -> tuple[slice, ...]:
-        """Per grasp, its entries in the stacked grasp wrenches / closure errors (n_c,)."""
+        """Per grasp, its entries in the stacked grasp wrenches / closure errors.
+
+        Returns
+        -------
+        tuple of slice
+            Into a vector (n_c,), in grasp (arm) order.
+        """
         out, start = [], 0
         for grasp in self.grasps:
             out.append(slice(start, start + grasp.kind.constraints))

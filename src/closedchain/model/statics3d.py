@@ -29,10 +29,29 @@ __all__ = ["static_torques_3d"]
 
 
 def static_torques_3d(mechanism: Mechanism3D, q: Vector, internal: Vector=None):
-    """Joint torques tau (n,) N m holding the object at rest at joints q (n,) (a
-    closure-consistent configuration) with internal coordinates ``internal`` (n_c - 6,)
-    (N, N m; default zero). numpy in, numpy out; CasADi q (and internal) in, an SX
-    column out (the same equations: the pre-run checks map it over a path)."""
+    """Joint torques holding the object at rest with chosen internal coordinates (the module
+    docstring's equations).
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    q : array_like, shape (n_q,)
+        A closure-consistent configuration, rad or m; numpy or CasADi.
+    internal : array_like, shape (n_int,), optional
+        The internal wrench coordinates t_d (N, N m; :mod:`.internal3d`), default zero.
+
+    Returns
+    -------
+    ndarray, shape (n_q,)
+        tau, N m (N for prismatic joints). numpy in, numpy out; CasADi q (or internal) in, an
+        SX column out (the same equations: the pre-run checks map it over a path).
+
+    Raises
+    ------
+    ShapeError
+        A numeric q or internal of the wrong size.
+    """
     symbolic = is_symbolic(q) or is_symbolic(internal)
     n_int = mechanism.internal_count
     if symbolic:
