@@ -24,7 +24,6 @@ controller is built per module (the linearization's graph takes seconds).
 
 from __future__ import annotations
 
-import dataclasses
 
 import numpy as np
 import pytest
@@ -40,7 +39,7 @@ from closedchain.model import (closure_errors_3d, constrained_dynamics_3d, inter
                                object_state_3d)
 from closedchain.model.assembly3d import assemble_3d
 from closedchain.model.statics3d import static_torques_3d
-from closedchain.simulation.plant3d import ReducedPlant3D, SimulationResult3D, simulate_3d
+from closedchain.simulation.plant3d import ReducedPlant3D, simulate_3d
 from closedchain.trajectories3d import Hold3D, LineTurn3D, PoseSample3D, axis_rotation
 
 H = 5e-4                              # s, control period of the closed-loop run
@@ -276,14 +275,10 @@ def test_pose_errors_follow_the_design(controller, run):
 
 
 def test_result_arrays_have_their_documented_shapes(run):
-    from _docstring_shapes import documented_shapes
-    shapes = documented_shapes(SimulationResult3D.__doc__)
-    sizes = {"k": len(run.time), "n": 12, "n_self": 0, "n_int": 6, "n_c": 12}
-    for item in dataclasses.fields(SimulationResult3D):
-        value = getattr(run, item.name)
-        if isinstance(value, np.ndarray):
-            expected = tuple(int(s) if s.isdigit() else sizes[s] for s in shapes[item.name])
-            assert value.shape == expected, (item.name, value.shape, expected)
+    """The result's numpydoc Attributes shapes, read by the shape test's checker (every
+    array field documented)."""
+    from test_documented_shapes import check_attributes
+    check_attributes(run, {"n": len(run.time), "n_q": 12, "n_self": 0, "n_int": 6, "n_c": 12})
 
 
 def test_internal_errors_shrink_by_one_minus_kF_h(controller, run):

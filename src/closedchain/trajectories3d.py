@@ -28,11 +28,23 @@ __all__ = ["Circle3D", "Hold3D", "LineTurn3D", "PoseSample3D", "axis_rotation", 
 
 @dataclass(frozen=True)
 class PoseSample3D:
-    """Desired object motion at one instant, world frame: the centre of mass's
-    ``position`` (3,) m and its ``velocity``, ``acceleration``, ``jerk`` (3,) (m/s, m/s^2,
-    m/s^3); the ``rotation`` (3, 3) (object to world) and the angular ``angular_velocity``
-    w (3,) rad/s, ``angular_acceleration`` w' (3,) rad/s^2, ``angular_jerk`` w'' (3,)
-    rad/s^3, so that R' = [w]x R."""
+    """Desired object motion at one instant, world frame, so that R' = [w]x R.
+
+    Attributes
+    ----------
+    position : ndarray, shape (3,)
+        The centre of mass, m.
+    velocity, acceleration, jerk : ndarray, shape (3,)
+        Its derivatives, m/s, m/s^2, m/s^3.
+    rotation : ndarray, shape (3, 3)
+        Object to world.
+    angular_velocity : ndarray, shape (3,)
+        w, rad/s.
+    angular_acceleration : ndarray, shape (3,)
+        w', rad/s^2.
+    angular_jerk : ndarray, shape (3,)
+        w'', rad/s^3.
+    """
 
     position: np.ndarray
     velocity: np.ndarray
@@ -44,12 +56,31 @@ class PoseSample3D:
     angular_jerk: np.ndarray
 
     def position_jet(self) -> np.ndarray:
-        """(4, 3): the position and its three derivatives as rows."""
+        """The position and its three derivatives as rows.
+
+        Returns
+        -------
+        ndarray, shape (4, 3)
+            m, m/s, m/s^2, m/s^3.
+        """
         return np.array([self.position, self.velocity, self.acceleration, self.jerk], float)
 
 
 def axis_rotation(axis, angle: float) -> np.ndarray:
-    """Rotation (3, 3) by ``angle`` rad about the unit ``axis`` (3,) (Rodrigues)."""
+    """Rotation by ``angle`` about a unit axis (Rodrigues).
+
+    Parameters
+    ----------
+    axis : array_like, shape (3,)
+        Unit axis (not normalized here).
+    angle : float
+        rad.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+        The rotation.
+    """
     a = np.asarray(axis, dtype=float)
     k = np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
     return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * k @ k
@@ -65,7 +96,22 @@ def _axis(value, name: str = "axis") -> tuple:
 
 @dataclass(frozen=True)
 class Hold3D:
-    """The object at rest: centre of mass at ``position`` (3,) m, ``rotation`` (3, 3)."""
+    """The object at rest.
+
+    Parameters
+    ----------
+    position : array_like, shape (3,)
+        The centre of mass, m.
+    rotation : array_like, shape (3, 3)
+        Object to world (a rotation matrix).
+
+    Raises
+    ------
+    ShapeError
+        A position of the wrong size.
+    ParameterError
+        A rotation that is not a rotation matrix.
+    """
 
     position: tuple
     rotation: tuple = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
@@ -76,6 +122,18 @@ class Hold3D:
         object.__setattr__(self, "rotation", rotation_matrix(self.rotation, "rotation"))
 
     def sample(self, t: float) -> PoseSample3D:
+        """The desired motion at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+            s.
+
+        Returns
+        -------
+        PoseSample3D
+            The pose, every derivative zero.
+        """
         zero = np.zeros(3)
         return PoseSample3D(np.array(self.position), zero, zero, zero,
                             np.array(self.rotation), zero, zero, zero)
@@ -83,12 +141,35 @@ class Hold3D:
 
 @dataclass(frozen=True)
 class LineTurn3D:
-    """The centre of mass from ``start`` to ``end`` (3,) m while the object turns by
-    ``angle`` rad about the world ``axis`` (3,) from ``start_rotation`` (3, 3), both with
-    the path parameter s(t) of ``profile`` ("minimum_jerk", the default, or "constant")
-    over ``duration`` s: p = start + s (end - start), R = Rot(axis, s angle) R_0, so
-    w = s' angle axis, w' = s'' angle axis, w'' = s''' angle axis. At rest before t = 0
-    and from ``duration`` on (the module's jump convention)."""
+    """The centre of mass along a line while the object turns about a fixed world axis.
+
+    Both follow the path parameter s(t) of ``profile`` over ``duration``:
+    p = start + s (end - start), R = Rot(axis, s angle) R_0, so w = s' angle axis,
+    w' = s'' angle axis, w'' = s''' angle axis. At rest before t = 0 and from ``duration`` on
+    (the module's jump convention).
+
+    Parameters
+    ----------
+    start, end : array_like, shape (3,)
+        The centre of mass's ends, m.
+    duration : float
+        s, positive.
+    axis : array_like, shape (3,)
+        The world turn axis (normalized; non-zero).
+    angle : float
+        The turn, rad.
+    start_rotation : array_like, shape (3, 3)
+        R_0, object to world.
+    profile : str
+        "minimum_jerk" (the default) or "constant".
+
+    Raises
+    ------
+    ParameterError
+        A non-positive duration, a zero axis, an unknown profile, a non-rotation.
+    ShapeError
+        A vector of the wrong size.
+    """
 
     start: tuple
     end: tuple
@@ -111,6 +192,18 @@ class LineTurn3D:
                 f"profile = {self.profile!r}: expected one of {', '.join(PROFILES)}")
 
     def sample(self, t: float) -> PoseSample3D:
+        """The desired motion at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+            s.
+
+        Returns
+        -------
+        PoseSample3D
+            Pose, twist and their derivatives.
+        """
         s, ds, dds, ddds = profile_value(float(t), self.duration, self.profile)
         start, delta = np.array(self.start), np.subtract(self.end, self.start)
         axis = np.array(self.axis)
@@ -121,9 +214,25 @@ class LineTurn3D:
 
 
 def plane_axes(normal) -> tuple[np.ndarray, np.ndarray]:
-    """(u, v) (3,) each: an orthonormal pair spanning the plane of the unit ``normal`` (3,),
-    with (u, v, normal) right-handed: u is the first of the world axes x, y, z least
-    aligned with the normal, made orthogonal to it, and v = normal x u."""
+    """An orthonormal pair spanning the plane of a normal, with (u, v, normal) right-handed:
+    u is the first of the world axes x, y, z least aligned with the normal, made orthogonal
+    to it, and v = normal x u.
+
+    Parameters
+    ----------
+    normal : array_like, shape (3,)
+        Non-zero (normalized here).
+
+    Returns
+    -------
+    u, v : ndarray, shape (3,)
+        Unit vectors.
+
+    Raises
+    ------
+    ParameterError
+        A zero normal.
+    """
     n = np.asarray(_axis(normal, "normal"))
     axis = np.eye(3)[int(np.argmin(np.abs(n)))]
     u = axis - axis.dot(n) * n
@@ -133,11 +242,10 @@ def plane_axes(normal) -> tuple[np.ndarray, np.ndarray]:
 
 @dataclass(frozen=True)
 class Circle3D:
-    """The centre of mass once around the circle of ``radius`` m about ``center`` (3,) m in
-    the plane of ``normal`` (3,) in ``period`` s, while the object turns by ``turn_angle``
-    rad about the world ``turn_axis`` from ``start_rotation`` (3, 3), both with the path
-    parameter s(t) of ``profile`` ("minimum_jerk", the default: it starts and ends at rest,
-    or "constant"). With (u, v) of :func:`plane_axes`, e1 = cos(phi) u + sin(phi) v and
+    """The centre of mass once around a circle in any plane, with a turn about a fixed world
+    axis, both with the path parameter s(t) of ``profile``.
+
+    With (u, v) of :func:`plane_axes`, e1 = cos(phi) u + sin(phi) v and
     e2 = -sin(phi) u + cos(phi) v (so e1' = phi' e2, e2' = -phi' e1), phi = start_angle +
     2 pi s and
 
@@ -146,7 +254,36 @@ class Circle3D:
 
     R = Rot(turn_axis, s turn_angle) R_0 and w = s' turn_angle turn_axis (w', w'' likewise
     from the second and third derivatives of s). At rest before t = 0 and from ``period``
-    on (the module's jump convention)."""
+    on (the module's jump convention).
+
+    Parameters
+    ----------
+    center : array_like, shape (3,)
+        m.
+    radius : float
+        m, positive.
+    normal : array_like, shape (3,)
+        The circle's plane normal (non-zero).
+    period : float
+        s, positive.
+    start_angle : float
+        rad, from u.
+    turn_axis : array_like, shape (3,)
+        The world turn axis (non-zero).
+    turn_angle : float
+        rad.
+    start_rotation : array_like, shape (3, 3)
+        R_0, object to world.
+    profile : str
+        "minimum_jerk" (the default: it starts and ends at rest) or "constant".
+
+    Raises
+    ------
+    ParameterError
+        A non-positive radius or period, a zero axis, an unknown profile, a non-rotation.
+    ShapeError
+        A vector of the wrong size.
+    """
 
     center: tuple
     radius: float
@@ -173,6 +310,18 @@ class Circle3D:
                 f"profile = {self.profile!r}: expected one of {', '.join(PROFILES)}")
 
     def sample(self, t: float) -> PoseSample3D:
+        """The desired motion at time ``t``.
+
+        Parameters
+        ----------
+        t : float
+            s.
+
+        Returns
+        -------
+        PoseSample3D
+            Pose, twist and their derivatives.
+        """
         s, ds, dds, ddds = profile_value(float(t), self.period, self.profile)
         u, v = plane_axes(self.normal)
         phi = self.start_angle + 2 * np.pi * s

@@ -54,15 +54,38 @@ CHART_LIMIT = math.radians(150.0)
 
 
 def gibbs_chart(rotation, reference):
-    """The Gibbs vector (3, 1) of ``rotation`` (3, 3) about ``reference`` (3, 3):
-    ``2 vee(R_ref^T R) / (1 + tr(R_ref^T R))`` = tan(phi / 2) a (module docstring).
-    CasADi in, CasADi out (numpy: a DM)."""
+    """The Gibbs vector ``2 vee(R_ref^T R) / (1 + tr(R_ref^T R))`` = tan(phi / 2) a (module
+    docstring).
+
+    Parameters
+    ----------
+    rotation : casadi.SX or ndarray, shape (3, 3)
+        R, object to world.
+    reference : array_like, shape (3, 3)
+        R_ref.
+
+    Returns
+    -------
+    casadi.SX, shape (3, 1)
+        Dimensionless; CasADi in, CasADi out (numpy: a DM).
+    """
     relative = ca.DM(reference).T @ rotation
     return 2.0 * vee(relative) / (1.0 + ca.trace(relative))
 
 
 def chart_angle(rotation, reference) -> float:
-    """phi (rad) in [0, pi]: the angle of the turn R_ref^T R (numpy (3, 3) each)."""
+    """The angle of the turn R_ref^T R.
+
+    Parameters
+    ----------
+    rotation, reference : array_like, shape (3, 3)
+        R and R_ref (numpy).
+
+    Returns
+    -------
+    float
+        phi in [0, pi], rad.
+    """
     relative = np.asarray(reference, float).T @ np.asarray(rotation, float)
     return float(np.arccos(np.clip((np.trace(relative) - 1.0) / 2.0, -1.0, 1.0)))
 
@@ -71,11 +94,22 @@ def chart_angle(rotation, reference) -> float:
 class ExtendedSystem3D(ChannelCounts):
     """f, g, h of the dynamically extended 3-D chain (see the module docstring).
 
-    mechanism: the controller's :class:`Mechanism3D` (nominal masses). self_motion: the
-    joint names (``arm.joint``, :attr:`Mechanism3D.joint_names`) of the self-motion
-    outputs, exactly ``n_i - c_i`` of each arm (its self-motion once the object is fixed;
-    none for two UR5s, one per Panda). orientation_reference:
-    R_ref (3, 3) of the chart (default the identity).
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The controller's chain (nominal masses).
+    self_motion : tuple of str
+        Joint names (``arm.joint``, :attr:`Mechanism3D.joint_names`) of the self-motion
+        outputs, exactly ``n_i - c_i`` of each arm (its self-motion once the object is fixed;
+        none for two UR5s, one per Panda).
+    orientation_reference : array_like, shape (3, 3)
+        R_ref of the chart (default the identity).
+
+    Raises
+    ------
+    ParameterError
+        Not a Mechanism3D; unknown, repeated or too few/many self-motion joints, or a
+        rank-deficient choice per arm; a reference that is not a rotation.
     """
 
     mechanism: Mechanism3D
@@ -123,16 +157,45 @@ class ExtendedSystem3D(ChannelCounts):
 
     @property
     def reference_rotation(self) -> np.ndarray:
+        """R_ref (3, 3) as an array."""
         return np.array(self.orientation_reference)
 
     # ---------------------------------------------------------- symbolic
     def pose_outputs(self, q):
-        """(com (3, 1), chart (3, 1)) at joints q (CasADi column (n, 1))."""
+        """The motion outputs at the joints.
+
+        Parameters
+        ----------
+        q : casadi.SX, shape (n_q, 1)
+            Joints, rad or m.
+
+        Returns
+        -------
+        com : casadi.SX, shape (3, 1)
+            The centre of mass, m, world.
+        chart : casadi.SX, shape (3, 1)
+            The Gibbs vector about R_ref.
+        """
         state = _object_state(self.mechanism, q, None, tip_terms(self.mechanism, q))
         return state.com, gibbs_chart(state.rotation, self.reference_rotation)
 
     def outputs(self, q, rotation, wrenches):
-        """h (n, 1) from the joints, the object's rotation and the grasp wrenches."""
+        """h from the joints, the object's rotation and the grasp wrenches.
+
+        Parameters
+        ----------
+        q : casadi.SX, shape (n_q, 1)
+            Joints.
+        rotation : casadi.SX, shape (3, 3)
+            The object's rotation.
+        wrenches : sequence of casadi.SX
+            Per grasp (c, 1), N and N m (:class:`~.dynamics3d.ChainMotion3D`).
+
+        Returns
+        -------
+        casadi.SX, shape (n_q, 1)
+            com (m), chart, internal coordinates (N, N m), self-motion joints (rad).
+        """
         mech = self.mechanism
         com, chart = self.pose_outputs(q)
         internal = internal_matrix_3d(mech, rotation) @ ca.vertcat(*wrenches)
@@ -140,7 +203,22 @@ class ExtendedSystem3D(ChannelCounts):
         return ca.vertcat(com, chart, internal, *joints)
 
     def dynamics(self, x) -> tuple[ca.SX, ca.SX, ca.SX]:
-        """Symbolic f (3 n, 1), g (3 n, n) and h (n, 1) at the state symbol x (3 n, 1)."""
+        """Symbolic f, g, h at a state symbol.
+
+        Parameters
+        ----------
+        x : casadi.SX, shape (3 n_q, 1)
+            [q; q_dot; tau].
+
+        Returns
+        -------
+        f : casadi.SX, shape (3 n_q, 1)
+            The drift.
+        g : casadi.SX, shape (3 n_q, n_q)
+            The input map.
+        h : casadi.SX, shape (n_q, 1)
+            The outputs.
+        """
         layout, mech = self.layout, self.mechanism
         q, q_dot, tau = x[layout.q], x[layout.q_dot], x[layout.tau]
         motion = dynamics_graph(mech, q, q_dot, tau)

@@ -54,19 +54,17 @@ from __future__ import annotations
 from dataclasses import KW_ONLY, dataclass, field
 from typing import Any
 
-import casadi as ca
 import numpy as np
 
 from .._checks import as_vector, positive, positive_integer
 from ..errors import ParameterError
-from ..model._numeric import FastFunction
-from ..model.closure3d import ObjectState3D, TipTerms, _closure, closure_errors_3d, \
-    closure_rate_errors_3d, object_state_3d
-from ..model.mechanism3d import GraspKind3D, Mechanism3D
+from ..model.closure3d import closure_errors_3d, closure_rate_errors_3d, object_state_3d
+from ..model.mechanism3d import Mechanism3D
 from ._engine_common import RESET_TOLERANCE, import_engine, midpoint_torques, step_count
 from ._engine_common import torque_limit as _limit
 from ._mjcf3d import build_spec
-from .mujoco_plant import INTEGRATORS, RIGID_SOLIMP, SOLREF_STEPS, _numbers
+from ._mujoco3d_parts import addresses, closure_error, grasp_wrenches, solimp_of, solref_of
+from .mujoco_plant import INTEGRATORS, RIGID_SOLIMP
 from .plant import saturated_torque
 from .plant3d import Observation3D
 
@@ -75,45 +73,53 @@ __all__ = ["MujocoPlant3D", "MujocoPlantData3D"]
 
 @dataclass
 class MujocoPlantData3D:
-    """Mutable data of a :class:`MujocoPlant3D`: the MjData and the torque state tau (n,)
-    N m. failure: why the last step could not be completed ("" while all is well)."""
+    """Mutable data of a :class:`MujocoPlant3D`.
+
+    Attributes
+    ----------
+    mjdata : mujoco.MjData
+        MuJoCo's state.
+    tau : ndarray, shape (n_q,)
+        The torque state, N m.
+    failure : str
+        Why the last step could not be completed ("" while all is well).
+    """
 
     mjdata: Any
     tau: np.ndarray
     failure: str = ""
 
 
-def _solref(value, timestep: float) -> tuple:
-    if value is None:
-        return (SOLREF_STEPS * timestep, 1.0)
-    timeconst, ratio = _numbers(value, "solref", 2)
-    if not (timeconst >= 2.0 * timestep and ratio > 0.0):
-        raise ParameterError(f"solref = {value!r}: expected (timeconst s, dampratio) with "
-                             f"timeconst >= 2 timestep = {2 * timestep:g} s (MuJoCo would clamp "
-                             "it) and dampratio > 0")
-    return (timeconst, ratio)
-
-
-def _solimp(value) -> tuple:
-    dmin, dmax, width, midpoint, power = numbers = _numbers(value, "solimp", 5)
-    if not (1e-4 <= dmin <= 0.9999 and 1e-4 <= dmax <= 0.9999 and width > 0.0
-            and 0.0 <= midpoint <= 1.0 and power >= 1.0):
-        raise ParameterError(f"solimp = {value!r}: expected (dmin, dmax, width m, midpoint, "
-                             "power) with dmin, dmax in [1e-4, 0.9999] (MuJoCo's range), "
-                             "width > 0, midpoint in [0, 1], power >= 1")
-    return numbers
-
-
 @dataclass(frozen=True)
 class MujocoPlant3D:
-    """A 3-D closed chain simulated by MuJoCo (module docstring), with the saturating
-    torque states of :class:`~.plant3d.ReducedPlant3D`.
+    """A 3-D closed chain simulated by MuJoCo (module docstring), with the saturating torque
+    states of :class:`~.plant3d.ReducedPlant3D`.
 
-    model: the Mechanism3D. Keyword options: torque_limit N m (one for all joints or one
-    per joint); timestep s (steps per control period: ceil(period / timestep));
-    integrator (one of :data:`~.mujoco_plant.INTEGRATORS`); solref (timeconst s,
-    dampratio) of the grasp equalities, default (5 timestep, 1); solimp (5 numbers);
-    iterations, tolerance: the Newton solver's.
+    Parameters
+    ----------
+    model : Mechanism3D
+        The chain.
+    torque_limit : float or array_like, shape (n_q,)
+        N m, one for all joints or one per joint (keyword-only, as all below).
+    timestep : float
+        s (steps per control period: ceil(period / timestep)).
+    integrator : str
+        One of :data:`~.mujoco_plant.INTEGRATORS`.
+    solref : tuple of float, optional
+        (timeconst s, dampratio) of the grasp equalities, default (5 timestep, 1).
+    solimp : tuple of float
+        (dmin, dmax, width m, midpoint, power).
+    iterations : int
+        The Newton solver's iterations.
+    tolerance : float
+        The Newton solver's tolerance.
+
+    Raises
+    ------
+    ParameterError
+        Not a Mechanism3D, a bad option (names it and its range), or MuJoCo refused the model.
+    MissingDependencyError
+        MuJoCo is not installed.
     """
 
     model: Mechanism3D
@@ -138,8 +144,8 @@ class MujocoPlant3D:
         if self.integrator not in INTEGRATORS:
             raise ParameterError(f"integrator = {self.integrator!r}: expected one of "
                                  f"{', '.join(INTEGRATORS)}")
-        set_(self, "solref", _solref(self.solref, self.timestep))
-        set_(self, "solimp", _solimp(self.solimp))
+        set_(self, "solref", solref_of(self.solref, self.timestep))
+        set_(self, "solimp", solimp_of(self.solimp))
         set_(self, "iterations", positive_integer(self.iterations, "iterations"))
         set_(self, "tolerance", positive(self.tolerance, "tolerance", "1"))
         mujoco = import_engine("mujoco")
@@ -149,7 +155,7 @@ class MujocoPlant3D:
             first = str(error).strip().splitlines()[0] if str(error).strip() else "?"
             raise ParameterError(f"MuJoCo refused the chain's model: {first}") from None
         set_(self, "mj_model", m)
-        self._ids.update(self._addresses(mujoco, m))
+        self._ids.update(addresses(mujoco, m, self.model))
 
     def _spec(self, mujoco):
         limits = np.broadcast_to(np.asarray(self.torque_limit, float), (self.model.joint_count,))
@@ -158,69 +164,61 @@ class MujocoPlant3D:
                           iterations=self.iterations, tolerance=self.tolerance,
                           torque_limit=limits)
 
-    def _addresses(self, mujoco, m) -> dict:
-        kind = mujoco.mjtObj
-
-        def ident(what, name):
-            return mujoco.mj_name2id(m, getattr(kind, what), name)
-
-        names = self.model.joint_names
-        joints = [ident("mjOBJ_JOINT", name) for name in names]
-        free = ident("mjOBJ_JOINT", "object")
-        arms = [g.arm for g in self.model.grasps]
-        return dict(
-            qpos=np.array([m.jnt_qposadr[j] for j in joints]),
-            dof=np.array([m.jnt_dofadr[j] for j in joints]),
-            object_qpos=m.jnt_qposadr[free] + np.arange(7),
-            object_dof=m.jnt_dofadr[free] + np.arange(6),
-            object_body=ident("mjOBJ_BODY", "object"),
-            equality=[ident("mjOBJ_EQUALITY", f"grasp.{a}") for a in arms],
-            tip_site=[ident("mjOBJ_SITE", f"{a}.tip") for a in arms],
-            frame_site=[ident("mjOBJ_SITE", f"object@{a}") for a in arms],
-            actuators=np.array([ident("mjOBJ_ACTUATOR", name) for name in names]),
-            equality_type=int(mujoco.mjtConstraint.mjCNSTR_EQUALITY),
-            closure=self._closure_function())
-
-    def _closure_function(self) -> FastFunction:
-        """(object origin (3), rotation (3, 3), per grasp tip position, rotation) -> the
-        model's stacked grasp mismatches (n_c,)."""
-        position, rotation = ca.SX.sym("p", 3), ca.SX.sym("R", 3, 3)
-        tips, inputs = [], [position, rotation]
-        for grasp in self.model.grasps:
-            p, r = ca.SX.sym(f"p_{grasp.arm}", 3), ca.SX.sym(f"R_{grasp.arm}", 3, 3)
-            tips.append(TipTerms(p, r, None, None))
-            inputs += [p, r]
-        state = ObjectState3D(position, rotation, position + rotation @ ca.DM(self.model.object.com))
-        return FastFunction(ca.Function("closure_mujoco_3d", inputs,
-                                        [_closure(self.model, state, tips)]))
-
     def mjcf(self) -> str:
-        """The MJCF of the model this plant simulates (MuJoCo's ``MjSpec.to_xml``), for
-        reading: MuJoCo writes 6 significant digits, so the plant compiles its spec, not
-        this text (reloaded, masses differ by up to 5e-6 kg)."""
+        """The MJCF of the model this plant simulates (MuJoCo's ``MjSpec.to_xml``), for reading:
+        MuJoCo writes 6 significant digits, so the plant compiles its spec, not this text
+        (reloaded, masses differ by up to 5e-6 kg).
+
+        Returns
+        -------
+        str
+            The XML.
+        """
         spec = self._spec(import_engine("mujoco"))
         spec.compile()
         return spec.to_xml()
 
     @property
     def qpos_addresses(self) -> tuple[np.ndarray, np.ndarray]:
-        """qpos indices of (q (n,), the object's free joint (7,): position, quaternion
-        (w, x, y, z))."""
+        """qpos indices of (q (n_q,), the object's free joint (7,): position, quaternion (w, x, y,
+        z)).
+        """
         return self._ids["qpos"].copy(), self._ids["object_qpos"].copy()
 
     @property
     def dof_addresses(self) -> tuple[np.ndarray, np.ndarray]:
-        """qvel / qacc indices of (q_dot (n,), the free joint (6,): origin velocity, world;
-        angular velocity, body axes)."""
+        """qvel / qacc indices of (q_dot (n_q,), the free joint (6,): origin velocity, world;
+        angular velocity, body axes).
+        """
         return self._ids["dof"].copy(), self._ids["object_dof"].copy()
 
     # ------------------------------------------------------------ plant interface
     def reset(self, q, tau, *, q_dot=None) -> MujocoPlantData3D:
-        """Data at joints q (n,) with torques tau (n,) N m, at rest (or with the
-        closure-consistent rates q_dot (n,)): the object's pose and twist from the model's
-        chart (:func:`~closedchain.model.closure3d.object_state_3d`). ParameterError
-        where q does not close the chain (a grasp mismatch over 1e-6 m or sin of an
-        angle) or q_dot does not keep it (1e-6 m/s, rad/s)."""
+        """Data at rest (or with closure-consistent rates): the object's pose and twist from the
+        model's chart (:func:`~closedchain.model.closure3d.object_state_3d`).
+
+        Parameters
+        ----------
+        q : array_like, shape (n_q,)
+            Joints, rad.
+        tau : array_like, shape (n_q,)
+            Torques, N m.
+        q_dot : array_like, shape (n_q,), optional
+            Rates, rad/s (default zero).
+
+        Returns
+        -------
+        MujocoPlantData3D
+            After ``mj_forward``.
+
+        Raises
+        ------
+        ParameterError
+            q does not close the chain (a grasp mismatch over 1e-6 m or sin of an angle) or
+            q_dot does not keep it (1e-6 m/s, rad/s).
+        ShapeError
+            An argument of the wrong size.
+        """
         mujoco = import_engine("mujoco")
         n = self.model.joint_count
         q, tau = as_vector(q, n, "q"), as_vector(tau, n, "tau").copy()
@@ -250,9 +248,19 @@ class MujocoPlant3D:
         return MujocoPlantData3D(data, tau)
 
     def step(self, data: MujocoPlantData3D, u, period: float) -> None:
-        """Advance by one control period (s) of held torque rate ``u`` (n,) N m/s: MuJoCo
-        step i (of n, h = period / n) applies the torque state at its midpoint; afterwards
-        data.tau = saturated_torque(tau, u, period, limit)."""
+        """Advance by one control period of held torque rate: MuJoCo step i (of n,
+        h = period / n) applies the torque state at its midpoint; afterwards
+        data.tau = saturated_torque(tau, u, period, limit). An unstable step sets data.failure.
+
+        Parameters
+        ----------
+        data : MujocoPlantData3D
+            Advanced in place.
+        u : array_like, shape (n_q,)
+            N m/s.
+        period : float
+            s.
+        """
         if data.failure:
             return
         mujoco = import_engine("mujoco")
@@ -282,9 +290,24 @@ class MujocoPlant3D:
         return mujoco
 
     def observe(self, data: MujocoPlantData3D) -> Observation3D:
-        """Joints, the object's centre of mass, rotation and twist (world), the grasp
-        wrenches (arm on object, world axes at the grasp point, n_c) and the closure
-        error, consistent with the state and the torque state."""
+        """What the plant reports, consistent with the state and the torque state.
+
+        Parameters
+        ----------
+        data : MujocoPlantData3D
+            The plant's data.
+
+        Returns
+        -------
+        Observation3D
+            Joints, the object's centre of mass, rotation and twist (world), the grasp wrenches
+            (arm on object, world axes at the grasp point, n_c) and the closure error.
+
+        Raises
+        ------
+        FloatingPointError
+            The last step failed (data.failure).
+        """
         mujoco = self._forward(data)
         m, d, ids = self.mj_model, data.mjdata, self._ids
         body = ids["object_body"]
@@ -293,12 +316,30 @@ class MujocoPlant3D:
         return Observation3D(
             d.qpos[ids["qpos"]].copy(), d.qvel[ids["dof"]].copy(), data.tau.copy(),
             d.xipos[body].copy(), d.xmat[body].reshape(3, 3).copy(), twist[3:].copy(),
-            twist[:3].copy(), np.concatenate(self._wrenches(mujoco, d)), self._closure(d))
+            twist[:3].copy(), np.concatenate(grasp_wrenches(self.model, m, ids, d)), closure_error(ids, d))
 
     def accelerations(self, data: MujocoPlantData3D) -> tuple[np.ndarray, np.ndarray]:
-        """(q_ddot (n,), object_acceleration (6,)) MuJoCo computes at the data's state and
-        torque state: the centre of mass's classical acceleration (m/s^2) and the angular
-        acceleration (rad/s^2), world (``mj_objectAcceleration``), as ChainMotion3D."""
+        """The accelerations MuJoCo computes at the data's state and torque state, as
+        ChainMotion3D (``mj_objectAcceleration``).
+
+        Parameters
+        ----------
+        data : MujocoPlantData3D
+            The plant's data.
+
+        Returns
+        -------
+        q_ddot : ndarray, shape (n_q,)
+            rad/s^2.
+        object_acceleration : ndarray, shape (6,)
+            The centre of mass's classical acceleration (m/s^2) and the angular acceleration
+            (rad/s^2), world.
+
+        Raises
+        ------
+        FloatingPointError
+            The last step failed (data.failure).
+        """
         mujoco = self._forward(data)
         m, d = self.mj_model, data.mjdata
         mujoco.mj_rnePostConstraint(m, d)
@@ -307,32 +348,3 @@ class MujocoPlant3D:
                                      acceleration, 0)
         linear = acceleration[3:] + np.asarray(self.model.gravity)    # proper -> classical
         return d.qacc[self._ids["dof"]].copy(), np.concatenate([linear, acceleration[:3]])
-
-    def _wrenches(self, mujoco, d) -> list[np.ndarray]:
-        m, ids = self.mj_model, self._ids
-        nefc, body = d.nefc, ids["object_body"]
-        force = d.efc_force[:nefc]
-        equality = d.efc_type[:nefc] == ids["equality_type"]
-        which = d.efc_id[:nefc]
-        jacobian = d.efc_J[:nefc * m.nv].reshape(nefc, m.nv)[:, ids["object_dof"]]  # dense
-        rotation, origin = d.xmat[body].reshape(3, 3), d.xpos[body]
-        out = []
-        for grasp, eq, site in zip(self.model.grasps, ids["equality"], ids["frame_site"]):
-            rows = equality & (which == eq)
-            generalized = jacobian[rows].T @ force[rows]
-            f = generalized[:3]
-            if grasp.kind is GraspKind3D.RIGID:
-                x, y, z = d.site_xpos[site] - origin               # lever r; r x f inline:
-                turn = np.array([y * f[2] - z * f[1], z * f[0] - x * f[2], x * f[1] - y * f[0]])
-                out.append(np.concatenate([f, rotation @ generalized[3:] - turn]))
-            else:
-                out.append(f)
-        return out
-
-    def _closure(self, d) -> float:
-        ids = self._ids
-        body = ids["object_body"]
-        args = [d.xpos[body], d.xmat[body].reshape(3, 3)]
-        for site in ids["tip_site"]:
-            args += [d.site_xpos[site], d.site_xmat[site].reshape(3, 3)]
-        return float(np.abs(ids["closure"](*args)[0]).max())

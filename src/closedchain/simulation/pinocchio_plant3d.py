@@ -66,8 +66,20 @@ RESET_TOLERANCE = 1e-6
 
 @dataclass
 class PinocchioPlantData3D:
-    """Mutable data of a :class:`PinocchioPlant3D`: Pinocchio's q (n + 7,) and v (n + 6,)
-    (module docstring), the torque state tau (n,) N m, and Pinocchio's work space."""
+    """Mutable data of a :class:`PinocchioPlant3D` (module docstring).
+
+    Attributes
+    ----------
+    q : ndarray, shape (n_q + 7,)
+        Pinocchio's configuration: joints, object origin (m), quaternion (x, y, z, w).
+    v : ndarray, shape (n_q + 6,)
+        Joint rates, object origin velocity (m/s, world) and angular velocity (rad/s, object
+        axes).
+    tau : ndarray, shape (n_q,)
+        The torque state, N m.
+    pin_data, constraint_datas, settings
+        Pinocchio's work space (Data, constraint datas, ProximalSettings).
+    """
 
     q: np.ndarray
     v: np.ndarray
@@ -79,12 +91,32 @@ class PinocchioPlantData3D:
 
 @dataclass(frozen=True)
 class PinocchioPlant3D:
-    """A 3-D chain in Pinocchio: tree + rigid grasp constraints, RK4 on the Lie group.
+    """A 3-D chain in Pinocchio: tree + rigid grasp constraints, RK4 on the Lie group (module
+    docstring).
 
-    model: its Mechanism3D. Keyword options: torque_limit N m (one for all joints or one
-    per joint); substeps: RK4 steps per control period; stabilization: Baumgarte (kp
-    1/s^2, kd 1/s) of every grasp constraint; proximal_mu, proximal_accuracy,
-    proximal_max_iter: Pinocchio's ProximalSettings. See the module docstring.
+    Parameters
+    ----------
+    model : Mechanism3D
+        The chain.
+    torque_limit : float or array_like, shape (n_q,)
+        N m, one for all joints or one per joint (keyword-only, as all below).
+    substeps : int
+        RK4 steps per control period.
+    stabilization : tuple of float
+        Baumgarte (kp 1/s^2, kd 1/s) of every grasp constraint.
+    proximal_mu : float
+        Pinocchio's ProximalSettings mu, 1/N (0: the exact KKT solve).
+    proximal_accuracy : float
+        Its accuracy, N.
+    proximal_max_iter : int
+        Its iterations.
+
+    Raises
+    ------
+    ParameterError
+        Not a Mechanism3D, or a bad option (names it).
+    MissingDependencyError
+        Pinocchio is not installed.
     """
 
     model: Mechanism3D
@@ -170,10 +202,30 @@ class PinocchioPlant3D:
 
     # ------------------------------------------------------------ plant protocol
     def reset(self, q, tau, *, q_dot=None) -> PinocchioPlantData3D:
-        """Data at joints q (n,) rad (m) with torques tau (n,) N m, at rest or with joint
-        rates ``q_dot`` (n,) (closure-consistent: the object's twist follows from the
-        model's chart). ParameterError where q does not close the chain (closure error
-        over :data:`RESET_TOLERANCE`)."""
+        """Data at rest or with closure-consistent joint rates (the object's twist follows from
+        the model's chart).
+
+        Parameters
+        ----------
+        q : array_like, shape (n_q,)
+            Joints, rad (m).
+        tau : array_like, shape (n_q,)
+            Torques, N m.
+        q_dot : array_like, shape (n_q,), optional
+            Joint rates, rad/s (default zero).
+
+        Returns
+        -------
+        PinocchioPlantData3D
+            The data.
+
+        Raises
+        ------
+        ParameterError
+            q does not close the chain (closure error over :data:`RESET_TOLERANCE`).
+        ShapeError
+            An argument of the wrong size.
+        """
         pin = self._pin["module"]
         n = self.model.joint_count
         q = as_vector(q, n, "q")
@@ -193,8 +245,23 @@ class PinocchioPlant3D:
         return data
 
     def step(self, data: PinocchioPlantData3D, u, period: float) -> None:
-        """Advance ``data`` by one period (s) of held torque rate u (n,) N m/s (module
-        docstring: RK4 on the Lie group over ``substeps`` steps)."""
+        """Advance ``data`` in place by one period of held torque rate (module docstring: RK4 on
+        the Lie group over ``substeps`` steps).
+
+        Parameters
+        ----------
+        data : PinocchioPlantData3D
+            The plant's data.
+        u : array_like, shape (n_q,)
+            N m/s.
+        period : float
+            s.
+
+        Raises
+        ------
+        ParameterError
+            A non-positive period.
+        """
         u = as_vector(u, self.model.joint_count, "u")
         period = positive(period, "period", "s")
         tau0, limit = data.tau, np.asarray(self.torque_limit, dtype=float)
@@ -207,8 +274,18 @@ class PinocchioPlant3D:
         data.tau = saturated_torque(tau0, u, period, limit)
 
     def kinetic_energy(self, data: PinocchioPlantData3D) -> float:
-        """The whole tree's kinetic energy (arms and object), J (Pinocchio's
-        ``computeKineticEnergy``)."""
+        """The whole tree's kinetic energy (arms and object), Pinocchio's ``computeKineticEnergy``.
+
+        Parameters
+        ----------
+        data : PinocchioPlantData3D
+            The plant's data.
+
+        Returns
+        -------
+        float
+            J.
+        """
         pin = self._pin["module"]
         return float(pin.computeKineticEnergy(self._pin["robot"], data.pin_data, data.q, data.v))
 
@@ -225,7 +302,23 @@ class PinocchioPlant3D:
         return worst
 
     def observe(self, data: PinocchioPlantData3D) -> Observation3D:
-        """The sample's :class:`~.plant3d.Observation3D` (module docstring: Readout)."""
+        """The sample's :class:`~.plant3d.Observation3D` (module docstring: Readout).
+
+        Parameters
+        ----------
+        data : PinocchioPlantData3D
+            The plant's data.
+
+        Returns
+        -------
+        Observation3D
+            Joints, the object's pose and twist, the wrenches, the closure error.
+
+        Raises
+        ------
+        FloatingPointError
+            The state became non-finite.
+        """
         pin, robot = self._pin["module"], self._pin["robot"]
         if not (np.all(np.isfinite(data.q)) and np.all(np.isfinite(data.v))):
             raise FloatingPointError("the 3-D Pinocchio plant's state became non-finite")

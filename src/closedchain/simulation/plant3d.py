@@ -13,15 +13,7 @@ control period (zero-order hold) and saturating at the torque limit
 (:func:`~.plant.saturated_torque`); the period is integrated by ``substeps`` RK4 steps
 (:func:`~.plant.rk4_period`, one compiled CasADi function of the model's equations).
 
-:func:`simulate_3d` is the sampled-data loop of :func:`~.simulate.simulate` for this plant
-(same order per sample: observe, evaluate the controller, hold its u over the period).
-What differs: no input delay, measurement noise or start-torque choice yet (the start
-state and torques are arguments), and the result is a :class:`SimulationResult3D` (the
-3-D pose as centre of mass, rotation and chart). A failure ends the run early with the
-planar statuses and criteria (:class:`~.result.RunStatus`, :mod:`.limits`): a non-finite
-state, a singular Phi, the closure error over ``closure_limit_m``, or the tracking or
-internal-wrench error over its divergence limit; a completed run that misses a tolerance
-(centre-of-mass error, the angle of R_d^T R, |t - t_d|) is OUT_OF_TOLERANCE.
+:func:`simulate_3d` (:mod:`.loop3d`, re-exported here) runs its closed loop.
 """
 
 from __future__ import annotations
@@ -32,17 +24,14 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
-from .._checks import as_vector, has_methods, positive, positive_integer, sample_count
+from .._checks import as_vector, positive_integer
 from ..model.closure3d import _closure, _object_state, tip_terms
 from ..model.dynamics3d import dynamics_graph
-from ..model.internal3d import internal_matrix_3d
 from ..model._numeric import FastFunction
 from ..model.mechanism3d import Mechanism3D
-from ..errors import ClosedChainError, ParameterError, is_interrupt
-from .limits import Criterion, Failure, RunLimits
-from .result import RunStatus
-from .simulate import judge
+from ..errors import ParameterError
 from .plant import rk4_period, saturated_torque
+from .loop3d import SimulationResult3D, simulate_3d  # noqa: F401  (their home before)
 
 __all__ = ["DEFAULT_STABILIZATION", "Observation3D", "ReducedPlant3D", "SimulationResult3D",
            "simulate_3d"]
@@ -53,17 +42,40 @@ DEFAULT_STABILIZATION = (400.0, 40.0)
 
 @dataclass
 class PlantData3D:
-    """Mutable data: state (2 n,) = (q, q_dot), tau (n,) N m."""
+    """The plant's mutable data.
+
+    Attributes
+    ----------
+    state : ndarray, shape (2 n_q,)
+        (q, q_dot): rad (m), rad/s (m/s).
+    tau : ndarray, shape (n_q,)
+        The torque state, N m.
+    """
 
     state: np.ndarray
     tau: np.ndarray
 
 
 class Observation3D(NamedTuple):
-    """What the plant reports at a sample: theta, theta_dot, torque (n,); the object's
-    centre of mass com (3,) m, rotation (3, 3), velocity (3,) m/s, angular_velocity (3,)
-    rad/s (world); wrenches (n_c,) of the arms on the object; closure_error: the largest
-    grasp pose mismatch (m or sin of an angle)."""
+    """What the plant reports at a sample (world frame).
+
+    Attributes
+    ----------
+    theta, theta_dot, torque : ndarray, shape (n_q,)
+        Joints (rad), rates (rad/s), torques (N m).
+    com : ndarray, shape (3,)
+        The object's centre of mass, m.
+    rotation : ndarray, shape (3, 3)
+        Object to world.
+    velocity : ndarray, shape (3,)
+        The centre of mass's velocity, m/s.
+    angular_velocity : ndarray, shape (3,)
+        rad/s.
+    wrenches : ndarray, shape (n_c,)
+        The arms' wrenches on the object, stacked in grasp order (N, N m).
+    closure_error : float
+        The largest grasp pose mismatch (m or sin of an angle).
+    """
 
     theta: np.ndarray
     theta_dot: np.ndarray
@@ -77,14 +89,33 @@ class Observation3D(NamedTuple):
 
     @property
     def controller_state(self) -> np.ndarray:
+        """The controller's state x = [theta, theta_dot, torque] (3 n_q,)."""
         return np.concatenate([self.theta, self.theta_dot, self.torque])
 
 
 @dataclass(frozen=True)
 class ReducedPlant3D:
-    """Reduced plant of a 3-D chain (module docstring). model: its Mechanism3D;
-    torque_limit: N m, one for all joints or one per joint; substeps: RK4 steps per
-    period; stabilization: Baumgarte (kp 1/s^2, kd 1/s)."""
+    """Reduced plant of a 3-D chain (module docstring).
+
+    Parameters
+    ----------
+    model : Mechanism3D
+        The plant's own chain.
+    torque_limit : float or array_like, shape (n_q,)
+        N m, one for all joints or one per joint.
+    substeps : int
+        RK4 steps per control period.
+    stabilization : tuple of float
+        Baumgarte (kp 1/s^2, kd 1/s).
+
+    Raises
+    ------
+    ParameterError
+        Not a Mechanism3D, a non-positive torque limit (or not one per joint), a
+        non-positive substep count.
+    ShapeError
+        A stabilization that is not two numbers.
+    """
 
     model: Mechanism3D
     torque_limit: object = 1e9
@@ -105,7 +136,20 @@ class ReducedPlant3D:
             self.stabilization, 2, "stabilization (kp, kd)")))
 
     def derivative(self, state, tau):
-        """s' = (q_dot, q_ddot) (2 n, 1) on CasADi columns, with the Baumgarte terms."""
+        """s' with the Baumgarte terms, on CasADi columns.
+
+        Parameters
+        ----------
+        state : casadi.SX, shape (2 n_q, 1)
+            s = (q, q_dot).
+        tau : casadi.SX, shape (n_q, 1)
+            N m.
+
+        Returns
+        -------
+        casadi.SX, shape (2 n_q, 1)
+            (q_dot, q_ddot).
+        """
         n = self.model.joint_count
         motion = dynamics_graph(self.model, state[:n], state[n:], tau,
                                 stabilization=self.stabilization)
@@ -117,18 +161,43 @@ class ReducedPlant3D:
         return self._compiled[key]
 
     def derivative_function(self) -> ca.Function:
-        """``derivative(s (2 n), tau (n)) -> s'`` (2 n): :meth:`derivative` as an SX function."""
+        """:meth:`derivative` as an SX function.
+
+        Returns
+        -------
+        casadi.Function
+            ``derivative(s (2 n_q), tau (n_q)) -> s' (2 n_q)``.
+        """
         n = self.model.joint_count
         s, t = ca.SX.sym("s", 2 * n), ca.SX.sym("t", n)
         return ca.Function("derivative", [s, t], [self.derivative(s, t)], {"cse": True})
 
     def period_graph(self, state, tau0, u, period, derivative=None, limit=None) -> tuple:
-        """One control period on CasADi columns: (s (2 n, 1), tau (n, 1)) after ``period``
-        s from state s and torque tau0 under the held torque rate u, by ``substeps`` RK4
-        steps (:func:`~.plant.rk4_period`) of ``derivative`` (default
-        :meth:`derivative_function`) with the saturating torque
-        (:func:`~.plant.saturated_torque`) at ``limit`` (n, 1) N m (default the plant's);
-        period and limit may be symbols."""
+        """One control period on CasADi columns: ``substeps`` RK4 steps (:func:`~.plant.rk4_period`)
+        with the saturating torque (:func:`~.plant.saturated_torque`).
+
+        Parameters
+        ----------
+        state : casadi.SX, shape (2 n_q, 1)
+            s at the period's start.
+        tau0 : casadi.SX, shape (n_q, 1)
+            The torque at the start, N m.
+        u : casadi.SX, shape (n_q, 1)
+            The held torque rate, N m/s.
+        period : float or casadi.SX
+            s (may be a symbol).
+        derivative : casadi.Function, optional
+            Default :meth:`derivative_function`.
+        limit : casadi.SX, shape (n_q, 1), optional
+            The torque limit, N m (default the plant's; may be a symbol).
+
+        Returns
+        -------
+        state : casadi.SX, shape (2 n_q, 1)
+            s after ``period``.
+        tau : casadi.SX, shape (n_q, 1)
+            The torque after ``period``, N m.
+        """
         n = self.model.joint_count
         derivative = derivative if derivative is not None else self.derivative_function()
         if limit is None:
@@ -144,8 +213,14 @@ class ReducedPlant3D:
         return ca.Function("rk4_period_3d", [state, tau0, u], [final])
 
     def outputs_function(self) -> ca.Function:
-        """``observe_3d(q, q_dot, tau) -> (com (3), rotation (3, 3), velocity (3), angular
-        velocity (3), wrenches (n_c), closure error)``: what :meth:`observe` reports, SX."""
+        """What :meth:`observe` reports, as an SX function.
+
+        Returns
+        -------
+        casadi.Function
+            ``observe_3d(q, q_dot, tau) -> (com (3), rotation (3, 3), velocity (3), angular
+            velocity (3), wrenches (n_c), closure error)``.
+        """
         mech, n = self.model, self.model.joint_count
         q, q_dot, tau = (ca.SX.sym(k, n) for k in ("q", "q_dot", "tau"))
         tips = tip_terms(mech, q, q_dot)
@@ -157,13 +232,46 @@ class ReducedPlant3D:
             {"cse": True})
 
     def reset(self, q, tau) -> PlantData3D:
-        """Data of the chain at rest at joints q (n,) with torques tau (n,)."""
+        """Data of the chain at rest.
+
+        Parameters
+        ----------
+        q : array_like, shape (n_q,)
+            Joints, rad (closure-consistent).
+        tau : array_like, shape (n_q,)
+            Torques, N m.
+
+        Returns
+        -------
+        PlantData3D
+            q_dot = 0.
+
+        Raises
+        ------
+        ShapeError
+            An argument of the wrong size.
+        """
         n = self.model.joint_count
         return PlantData3D(np.concatenate([as_vector(q, n, "q"), np.zeros(n)]),
                            as_vector(tau, n, "tau").copy())
 
     def step(self, data: PlantData3D, u, period: float) -> None:
-        """Advance ``data`` by one period (s) of held torque rate u (n,) N m/s."""
+        """Advance ``data`` in place by one period of held torque rate.
+
+        Parameters
+        ----------
+        data : PlantData3D
+            The plant's data.
+        u : array_like, shape (n_q,)
+            N m/s.
+        period : float
+            s.
+
+        Raises
+        ------
+        ShapeError
+            A u of the wrong size.
+        """
         n = self.model.joint_count
         u = as_vector(u, n, "u")
         data.state = self._function(("rk4", period), lambda: self._rk4(period))(
@@ -172,6 +280,23 @@ class ReducedPlant3D:
         data.tau = saturated_torque(data.tau, u, period, limit)
 
     def observe(self, data: PlantData3D) -> Observation3D:
+        """What the plant reports at its data.
+
+        Parameters
+        ----------
+        data : PlantData3D
+            The plant's data.
+
+        Returns
+        -------
+        Observation3D
+            Joints, torques, the object's pose and twist, the wrenches, the closure error.
+
+        Raises
+        ------
+        FloatingPointError
+            The state became non-finite.
+        """
         n = self.model.joint_count
         if not np.all(np.isfinite(data.state)):
             raise FloatingPointError("the 3-D plant's state became non-finite")
@@ -180,177 +305,3 @@ class ReducedPlant3D:
             "outputs", self.outputs_function)(q, q_dot, data.tau)
         return Observation3D(q.copy(), q_dot.copy(), data.tau.copy(), com, rotation, velocity,
                              omega, wrenches, float(closure))
-
-
-@dataclass(frozen=True)
-class SimulationResult3D:
-    """A 3-D closed-loop run, one row per control sample (k samples): time (k,) s;
-    theta, theta_dot, torque, torque_rate (k, n); com, com_desired, com_rate,
-    com_rate_desired (k, 3); rotation, rotation_desired (k, 3, 3); angular_velocity (k,
-    3); chart, chart_desired (k, 3): the controller's Gibbs chart of each; self_motion,
-    self_motion_desired (k, n_self); internal, internal_desired (k, n_int) t = E w with
-    n_int = n_c - 6; wrenches (k, n_c); closure_error (k,); condition_number (k,);
-    control_period s. status: a :class:`~.result.RunStatus`; unless SUCCESS, ``message``
-    (one line) says why and ``failure`` (a :class:`~.limits.Failure`) names the criterion;
-    a failed run's arrays stop at the last good sample."""
-
-    time: np.ndarray
-    theta: np.ndarray
-    theta_dot: np.ndarray
-    torque: np.ndarray
-    torque_rate: np.ndarray
-    com: np.ndarray
-    com_desired: np.ndarray
-    com_rate: np.ndarray
-    com_rate_desired: np.ndarray
-    rotation: np.ndarray
-    rotation_desired: np.ndarray
-    angular_velocity: np.ndarray
-    chart: np.ndarray
-    chart_desired: np.ndarray
-    self_motion: np.ndarray
-    self_motion_desired: np.ndarray
-    internal: np.ndarray
-    internal_desired: np.ndarray
-    wrenches: np.ndarray
-    closure_error: np.ndarray
-    condition_number: np.ndarray
-    control_period: float
-    status: RunStatus = RunStatus.SUCCESS
-    message: str = ""
-    failure: Failure | None = None
-
-    def __post_init__(self):
-        object.__setattr__(self, "status", RunStatus(self.status))
-
-    @property
-    def success(self) -> bool:
-        return self.status == RunStatus.SUCCESS
-
-    @property
-    def completed(self) -> bool:
-        """It ran to the end (within its tolerances or not)."""
-        return self.status in (RunStatus.SUCCESS, RunStatus.OUT_OF_TOLERANCE)
-
-    @property
-    def position_error(self) -> np.ndarray:
-        """|com - com_d| (k,) m."""
-        return np.linalg.norm(self.com - self.com_desired, axis=-1)
-
-    @property
-    def angle_error(self) -> np.ndarray:
-        """The angle of R_d^T R (k,) rad: atan2(sin, cos) with sin = |vee(skew part)| and
-        cos = (tr - 1) / 2 (accurate near 0, where arccos of the trace is not)."""
-        relative = np.einsum("kji,kjl->kil", self.rotation_desired, self.rotation)
-        skew = relative - np.swapaxes(relative, 1, 2)
-        sine = 0.5 * np.linalg.norm(skew[:, [2, 0, 1], [1, 2, 0]], axis=-1)
-        return np.arctan2(sine, (np.trace(relative, axis1=1, axis2=2) - 1.0) / 2.0)
-
-    @property
-    def force_error(self) -> np.ndarray:
-        """|t - t_d| (k,) N (N m mixed in for the internal moments: the Euclidean norm)."""
-        return np.linalg.norm(self.internal - self.internal_desired, axis=-1)
-
-def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
-                control_period: float = 1e-3, limits: RunLimits | None = None,
-                progress=None) -> SimulationResult3D:
-    """Run the closed loop from rest at joints q0 (n,) rad with torques tau0 (n,) N m for
-    ``duration`` s (a whole number of ``control_period`` s). The controller's chart is
-    checked along the desired path first (:func:`~closedchain.control.controller3d.
-    check_chart_path`: a one-line ParameterError). limits: the failure and tolerance
-    criteria (:class:`~.limits.RunLimits`; default its defaults; the module docstring).
-    progress: optional ``progress(done, total)`` in control samples. Ctrl-C ends the run
-    with status INTERRUPTED and the samples so far."""
-    from ..control.controller3d import check_chart_path
-    has_methods(plant, ("reset", "step", "observe"), "plant", "a ReducedPlant3D")
-    has_methods(controller, ("evaluate",), "controller", "a TrajectoryForceController3D")
-    duration = positive(duration, "duration", "s")
-    control_period = positive(control_period, "control_period", "s")
-    steps = sample_count(duration, control_period)
-    limits = limits if limits is not None else RunLimits()
-    system = controller.system
-    check_chart_path(controller.trajectory, system.reference_rotation, duration)
-    data = plant.reset(q0, tau0)
-    joints = [system.mechanism.joint_names.index(j) for j in system.self_motion]
-    third = np.array(system.third_order)
-    rows: dict[str, list] = {k: [] for k in SimulationResult3D.__dataclass_fields__ if k not in (
-        "control_period", "status", "message", "failure")}
-    status, message, failure, t = RunStatus.SUCCESS, "", None, 0.0
-    try:
-        for k in range(steps + 1):
-            t = k * control_period
-            try:
-                seen = plant.observe(data)
-                output = controller.evaluate(t, seen.controller_state)
-            except (ClosedChainError, FloatingPointError) as error:
-                text = str(error)
-                status, failure = RunStatus.FAILED, Failure(Criterion.of_error(error), t)
-                message = text if text.startswith("t = ") else f"t = {t:.6g} s: {text}"
-                break
-            sample, desired = output.reference, output.outputs_desired
-            y = output.z[controller.linearization.layout.third[:, 0]]
-            internal = internal_matrix_3d(plant.model, seen.rotation) @ seen.wrenches
-            failure = _sample_failure(limits, t, seen, sample, internal, output.force_desired)
-            if failure is not None:
-                status, message = RunStatus.FAILED, limits.message(failure)
-                break
-            values = dict(time=t, theta=seen.theta, theta_dot=seen.theta_dot,
-                          torque=seen.torque, torque_rate=output.u, com=seen.com,
-                          com_desired=sample.position, com_rate=seen.velocity,
-                          com_rate_desired=sample.velocity, rotation=seen.rotation,
-                          rotation_desired=sample.rotation,
-                          angular_velocity=seen.angular_velocity, chart=y[3:6],
-                          chart_desired=desired[0, 3:6], self_motion=seen.theta[joints],
-                          self_motion_desired=desired[0, 6:len(third)], internal=internal,
-                          internal_desired=output.force_desired, wrenches=seen.wrenches,
-                          closure_error=seen.closure_error,
-                          condition_number=output.condition_number)
-            for key, value in values.items():
-                rows[key].append(value)
-            if progress is not None:
-                progress(k + 1, steps + 1)
-            if k < steps:
-                plant.step(data, output.u, control_period)
-    except (KeyboardInterrupt, SystemError, RuntimeError) as error:
-        if not is_interrupt(error):
-            raise
-        status, message = RunStatus.INTERRUPTED, f"interrupted (Ctrl-C) at t = {t:.6g} s"
-        kept = min(len(value) for value in rows.values())
-        rows = {key: value[:kept] for key, value in rows.items()}
-    widths = _widths(plant.model, len(joints))
-    result = SimulationResult3D(**{k: np.array(v, dtype=float).reshape(len(v), *widths[k])
-                                   for k, v in rows.items()},
-                                control_period=control_period, status=status,
-                                message=message, failure=failure)
-    return judge(result, limits)  # type: ignore[arg-type, return-value]  # the planar rule (duck-typed)
-
-
-def _widths(model: Mechanism3D, n_self: int) -> dict:
-    """Each result array's shape after its sample axis (so that a run that failed at its
-    first sample still has its arrays' widths)."""
-    n, three = (model.joint_count,), (3,)
-    keys = ("com", "com_desired", "com_rate", "com_rate_desired", "angular_velocity", "chart",
-            "chart_desired")
-    widths: dict[str, tuple[int, ...]] = {key: three for key in keys}
-    widths.update({key: n for key in ("theta", "theta_dot", "torque", "torque_rate")})
-    widths.update(time=(), closure_error=(), condition_number=(), rotation=(3, 3),
-                  rotation_desired=(3, 3), self_motion=(n_self,), self_motion_desired=(n_self,),
-                  internal=(model.internal_count,), internal_desired=(model.internal_count,),
-                  wrenches=(model.constraint_count,))
-    return widths
-
-
-def _sample_failure(limits: RunLimits, t, seen, sample, internal, internal_desired):
-    """The failure criterion met at one sample (the closure, the divergences), or None."""
-    if seen.closure_error > limits.closure_limit_m:
-        return Failure(Criterion.CLOSURE_ERROR, t, float(seen.closure_error),
-                       limits.closure_limit_m)
-    tracking = float(np.linalg.norm(seen.com - sample.position))
-    bound = limits.divergence_factor_tracking * limits.tracking_tolerance_m
-    if t >= limits.tracking_after_s - 1e-12 and tracking > bound:
-        return Failure(Criterion.DIVERGENCE_TRACKING, t, tracking, bound)
-    force = float(np.linalg.norm(internal - internal_desired))
-    bound = limits.divergence_factor_force * limits.force_tolerance_N
-    if t >= limits.force_after_s - 1e-12 and force > bound:
-        return Failure(Criterion.DIVERGENCE_FORCE, t, force, bound)
-    return None
