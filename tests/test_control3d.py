@@ -281,6 +281,18 @@ def test_result_arrays_have_their_documented_shapes(run):
     check_attributes(run, {"n": len(run.time), "n_q": 12, "n_self": 0, "n_int": 6, "n_c": 12})
 
 
+def test_controller_methods_return_their_documented_shapes(controller, run):
+    """The controller's numpydoc Returns shapes at the run's first state (its
+    linearization is this module's; the cheap 3-D functions are checked in
+    tests/test_documented_shapes3d.py)."""
+    from test_documented_shapes import check_returns
+    from test_documented_shapes3d import controller_cases
+    x = np.concatenate([run.theta[0], run.theta_dot[0], run.torque[0]])
+    cases, extra = controller_cases(controller, x)
+    for function, arguments in cases:
+        check_returns(function, function(*arguments), {"n_q": 12, "n_int": 6, **extra})
+
+
 def test_internal_errors_shrink_by_one_minus_kF_h(controller, run):
     """e_F = t - t_d follows e_F(0) (1 - k_F h)^k within max|Delta| / k_F (Delta: the
     change of t' over a period at the held u, from the controller's model)."""

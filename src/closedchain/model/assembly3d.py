@@ -65,9 +65,9 @@ def assemble_3d(mechanism: Mechanism3D, position: Vector, rotation: Vector, seed
         An arm does not converge (its grasp frame is out of reach, or the seed is in another
         basin; names the arm and the residual reached), or not one seed per arm.
     ParameterError
-        Not a Mechanism3D.
+        Not a Mechanism3D, or a rotation that is not a rotation matrix.
     ShapeError
-        A position, rotation or seed of the wrong size.
+        A position or seed of the wrong size.
     """
     if not isinstance(mechanism, Mechanism3D):
         from ..errors import ParameterError
