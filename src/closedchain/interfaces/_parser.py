@@ -72,6 +72,9 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_argument("config", nargs="?", type=Path,
                          help="a 3-D scenario file (TOML; default: the paper's planar study)")
     _add_out(compare)
+    compare.add_argument("--plant", choices=PLANTS, default=None,
+                         help="with a 3-D file: the plant every controller runs on (default "
+                              "reduced)")
     compare.add_argument("--quick", action="store_true",
                          help="a smaller grid (masses 1, 20 kg; periods 1, 5, 20 ms; delays 0, 2 ms)")
     compare.add_argument("--jobs", type=int, default=None,

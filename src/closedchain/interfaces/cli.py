@@ -182,6 +182,9 @@ def _validate(args) -> int:
 def _compare(args) -> int:
     if args.config is not None:                  # a 3-D scenario file: .compare3d
         return compare3d.compare_3d_command(args)
+    if args.plant is not None:
+        raise ConfigError(f"--plant {args.plant} without a scenario file: expected a 3-D file "
+                          "(the planar comparison runs its own grid on the reduced plant)")
     from ..analysis.comparison import comparison_claims, plan_cases, render_comparison, run_comparison
     from ..analysis.reproduction import claims_json
     from .comparison_plots import comparison_figures

@@ -4,10 +4,11 @@ baselines on one scenario (:mod:`closedchain.analysis.comparison.study3d`).
 Same contract as the other commands (:mod:`.cli`): the file, the options and the pre-run
 checks (:mod:`closedchain.analysis.path_checks3d`) first, one line and exit 2 with nothing
 written (a planar file, ``--quick`` or ``--jobs`` with a file). Then one run per
-controller on the reduced plant, and ``--out`` gets ``comparison.md`` (the table),
-``comparison.csv`` (one row per controller), ``errors.csv`` (errors against time) and
-``figures/errors.png``. Exit 0 when the paper's run completed (a baseline's failure is a
-finding, in the table), 1 when it did not (the files are written), 130 for Ctrl-C
+controller on ``--plant`` (default the reduced plant; mujoco, pinocchio: the engines'),
+and ``--out`` gets ``comparison.md`` (the table), ``comparison.csv`` (one row per
+controller), ``errors.csv`` (errors against time) and ``figures/errors.png``. Exit 0
+when the paper's run completed (a baseline's failure is a finding, in the table), 1 when
+it did not (the files are written), 130 for Ctrl-C
 (nothing written). Imports nothing numerical until called (``--help`` stays fast).
 """
 
@@ -53,9 +54,12 @@ def _scenario(args):
         check_scenario_3d(scenario)          # before anything starts: one line, no bar
     except ClosedChainError as error:
         raise type(error)(f"{args.config}: {error}") from None
-    if scenario.plant != "reduced":
+    plant = args.plant or "reduced"
+    if scenario.plant != plant:
         print(f"note: {args.config}: [simulation] plant = {scenario.plant!r}; the comparison "
-              "runs every controller on the reduced plant", file=sys.stderr)
+              f"runs every controller on the {plant} plant (--plant)", file=sys.stderr)
+    from ..analysis.scenario3d import plant_class_3d
+    plant_class_3d(plant)                    # an engine not installed: one line, now
     return scenario
 
 
@@ -67,11 +71,12 @@ def compare_3d_command(args) -> int:
     from .comparison_plots3d import comparison_figures_3d
     start = time.perf_counter()
     scenario = _scenario(args)
+    plant = args.plant or "reduced"
     runs = {}
     for name in CONTROLLERS_3D:
         with sample_bar(f"{scenario.name}: {name}", args.quiet) as progress:
             try:
-                runs[name] = run_controller_3d(scenario, name, progress=progress)
+                runs[name] = run_controller_3d(scenario, name, plant=plant, progress=progress)
             except ClosedChainError as error:
                 raise type(error)(f"{args.config}: {name}: {error}") from None
         if runs[name].result.status == "interrupted":
@@ -79,7 +84,7 @@ def compare_3d_command(args) -> int:
             print(f"error: {runs[name].result.message} ({name}): nothing written",
                   file=sys.stderr)
             return 130
-    comparison = Comparison3D(scenario, runs)
+    comparison = Comparison3D(scenario, runs, plant)
     with staged_output(args.out, force=args.force) as folder:
         figures_folder = folder / "figures"
         figures_folder.mkdir()
@@ -95,6 +100,7 @@ def compare_3d_command(args) -> int:
         print(f"error: the paper's controller: {paper.message} (the comparison is written to "
               f"{args.out})", file=sys.stderr)
         return 1
-    print(f"wrote {args.out}/comparison.md ({len(runs)} controllers on {scenario.name}) in "
+    print(f"wrote {args.out}/comparison.md ({len(runs)} controllers on {scenario.name}, "
+          f"{plant} plant) in "
           f"{time.perf_counter() - start:.0f} s")
     return 0

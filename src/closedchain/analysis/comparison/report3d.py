@@ -8,6 +8,11 @@ from .study3d import COLUMNS, CONTROLLERS_3D, ERROR_COLUMNS, Comparison3D
 __all__ = ["render_comparison_3d"]
 
 
+_PLANT_WORDS = {"reduced": "the reduced plant (the exact model)",
+                "mujoco": "the MuJoCo plant (soft grasp welds)",
+                "pinocchio": "the Pinocchio plant (rigid grasp constraints)"}
+
+
 def _fmt(value, scale=1.0, digits=3) -> str:
     return "n/a" if value is None or value == "" else f"{value * scale:.{digits}g}"
 
@@ -23,8 +28,8 @@ def render_comparison_3d(comparison: Comparison3D, *, source: str, figures=(),
              f"{scenario.mechanism.internal_count} internal wrench coordinates, "
              f"{len(scenario.self_motion)} self-motion joints; {scenario.duration:g} s at "
              f"{1e3 * scenario.control_period:g} ms per control sample; torque limits "
-             f"{'/'.join(f'{v:g}' for v in limit)} N m. Every controller runs on the reduced "
-             "plant (the exact model), from the same start, with the same reference. The "
+             f"{'/'.join(f'{v:g}' for v in limit)} N m. Every controller runs on "
+             f"{_PLANT_WORDS[comparison.plant]}, from the same start, with the same reference. The "
              "baselines' error poles are -10 and -86.67 1/s (the planar baselines' match of the "
              "paper's -10, -86.67 +/- 50j); their torques replace the torque state, held over "
              "the period.", "",

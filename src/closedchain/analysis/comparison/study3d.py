@@ -1,8 +1,9 @@
 """The paper's 3-D controller against the 3-D baselines on one scenario (issue 10).
 
-Every controller runs on the scenario's reduced plant
+Every controller runs on one plant - by default the scenario's reduced plant
 (:class:`~closedchain.simulation.plant3d.ReducedPlant3D`, the scenario's own mechanism:
-the exact model), from the same start (:meth:`~..scenario3d.Scenario3D.start`), with the
+the exact model), or an engine's (``plant="mujoco" | "pinocchio"``:
+:func:`~..scenario3d.make_plant_3d`) - from the same start (:meth:`~..scenario3d.Scenario3D.start`), with the
 same reference, torque limits, run limits and control period:
 
 * ``paper``: the scenario's :class:`~closedchain.control.controller3d.
@@ -112,19 +113,20 @@ class ControllerRun3D:
     metrics: dict
 
 
-def run_controller_3d(scenario: Scenario3D, name: str, *,
+def run_controller_3d(scenario: Scenario3D, name: str, *, plant: str = "reduced",
                       progress: Callable[[int, int], None] | None = None) -> ControllerRun3D:
-    """Build and run the controller ``name`` on ``scenario``'s reduced plant."""
+    """Build and run the controller ``name`` on ``scenario``'s plant ``plant`` (one of
+    :data:`~..scenario3d.PLANTS_3D`; the baselines through a TorqueHoldPlant of it)."""
     controller = _Timed(build_controller_3d(name, scenario))
-    plant = make_plant_3d("reduced", scenario.mechanism, torque_limit=tuple(
+    engine = make_plant_3d(plant, scenario.mechanism, torque_limit=tuple(
         scenario.torque_limits()), substeps=scenario.rk4_substeps)
     if name != "paper":
-        plant = TorqueHoldPlant(plant)
+        engine = TorqueHoldPlant(engine)
     stats = getattr(controller.inner, "stats", None)
     if stats is not None:
         stats.reset()
     start = scenario.start()
-    result = simulate_3d(plant, controller, q0=start.q, tau0=start.tau,
+    result = simulate_3d(engine, controller, q0=start.q, tau0=start.tau,
                          duration=scenario.duration, control_period=scenario.control_period,
                          limits=scenario.limits, progress=progress)
     base = run_metrics_3d(result, scenario)
@@ -149,10 +151,11 @@ def run_controller_3d(scenario: Scenario3D, name: str, *,
 
 @dataclass(frozen=True)
 class Comparison3D:
-    """The runs of one scenario, in controller order."""
+    """The runs of one scenario, in controller order, on the plant ``plant``."""
 
     scenario: Scenario3D
     runs: dict
+    plant: str = "reduced"
 
     def rows(self) -> list[dict]:
         """comparison.csv: one row per controller, the :data:`COLUMNS`."""
@@ -177,10 +180,11 @@ class Comparison3D:
 
 
 def run_comparison_3d(scenario: Scenario3D, *, controllers=tuple(CONTROLLERS_3D),
+                      plant: str = "reduced",
                       progress: Callable[[str, int, int], None] | None = None) -> Comparison3D:
     """Check ``scenario`` (:func:`~..path_checks3d.check_scenario_3d`) and run each of
-    ``controllers`` on it. progress: ``progress(name, done, total)`` in control samples of
-    the run of controller ``name``."""
+    ``controllers`` on it, on ``plant`` (:func:`run_controller_3d`). progress:
+    ``progress(name, done, total)`` in control samples of the run of controller ``name``."""
     from ..path_checks3d import check_scenario_3d
     check_scenario_3d(scenario)
     unknown = [c for c in controllers if c not in CONTROLLERS_3D]
@@ -188,6 +192,7 @@ def run_comparison_3d(scenario: Scenario3D, *, controllers=tuple(CONTROLLERS_3D)
         from ...errors import ParameterError
         raise ParameterError(f"controllers = {list(controllers)}: {unknown[0]!r} is not one of "
                              f"{', '.join(CONTROLLERS_3D)}")
-    runs = {name: run_controller_3d(scenario, name, progress=None if progress is None else
+    runs = {name: run_controller_3d(scenario, name, plant=plant,
+                                    progress=None if progress is None else
                                     functools.partial(progress, name)) for name in controllers}
-    return Comparison3D(scenario, runs)
+    return Comparison3D(scenario, runs, plant)
