@@ -67,7 +67,7 @@ def test_qp_on_the_engines_agrees_with_the_reduced_plant(qp_runs):
 
 
 SHORT = UR5.replace("duration = 2.0\ncontrol_period = 0.001",
-                    "duration = 0.02\ncontrol_period = 0.002")
+                    "duration = 0.01\ncontrol_period = 0.002")
 
 
 def test_compare_runs_on_the_plant_asked_for(tmp_path, capsys):

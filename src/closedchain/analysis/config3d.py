@@ -30,7 +30,9 @@ object to world; every key optional unless marked *)::
                  URDF's effort limits), rk4_substeps (default 4), plant = "reduced" |
                  "mujoco" | "pinocchio" (``--plant`` other than reduced overrides it),
                  initial_position (the centre of mass, m) and initial_orientation
-                 (default: the path's start)
+                 (default: the path's start), input_delay (s, default 0) and
+                 sensor_noise = {angle_std (rad), rate_std (rad/s), seed}: as planar
+                 (closedchain.simulation.simulate; recorded in metrics.json)
     [limits]     as planar (closedchain.simulation.limits.RunLimits); tracking is the
                  centre of mass's error, the angle is that of R_d^T R
 
@@ -54,13 +56,13 @@ from ..control import OuterLoop
 from ..errors import ClosedChainError, ConfigError
 from ..model.internal3d import internal_names_3d
 from ..model.urdf import quaternion_matrix
-from ..simulation import RunLimits
+from ..simulation import RunLimits, SensorNoise
 from ..trajectories3d import Circle3D, Hold3D, LineTurn3D
 from .config import _poles, _poles_document
 from .mechanism3d_file import (Triple, is_3d_document, mechanism3d_document, parse_mechanism3d,
                                planar_only)
-from .schema import (MAX_SUBSTEPS, LimitsFile, Number, Pair, Positive, Profile, Table,
-                     first_error)
+from .schema import (MAX_SUBSTEPS, LimitsFile, NonNegative, Number, Pair, Positive, Profile,
+                     SensorNoiseFile, Table, first_error)
 from .scenario3d import PLANTS_3D, Scenario3D
 
 __all__ = ["is_3d_document", "load_scenario_3d", "parse_scenario_3d", "planar_only",
@@ -126,6 +128,8 @@ class Simulation3DFile(Table):
     plant: Literal[PLANTS_3D] = "reduced"  # type: ignore[valid-type]  # pydantic reads the names
     initial_position: Triple | None = None
     initial_orientation: Orientation | None = None
+    input_delay: NonNegative = 0.0
+    sensor_noise: SensorNoiseFile | None = None
 
 
 class Scenario3DFile(Table):
@@ -249,7 +253,10 @@ def parse_scenario_3d(document: dict, *, source: str = "<config>",
             initial_position=(None if sim.initial_position is None
                               else tuple(sim.initial_position)),
             initial_orientation=(None if sim.initial_orientation is None else _rotation(
-                sim.initial_orientation, "[simulation] initial_orientation")))
+                sim.initial_orientation, "[simulation] initial_orientation")),
+            input_delay=float(sim.input_delay),
+            sensor_noise=(None if sim.sensor_noise is None
+                          else SensorNoise(**sim.sensor_noise.model_dump())))
     except ConfigError as error:
         raise ConfigError(f"{source}: {error}") from None
     except ClosedChainError as error:
@@ -305,6 +312,10 @@ def scenario_document_3d(scenario: Scenario3D) -> dict:
         simulation["initial_position"] = list(scenario.initial_position)
     if scenario.initial_orientation is not None:
         simulation["initial_orientation"] = _matrix(scenario.initial_orientation)
+    if scenario.input_delay:
+        simulation["input_delay"] = scenario.input_delay
+    if scenario.sensor_noise is not None:
+        simulation["sensor_noise"] = dataclasses.asdict(scenario.sensor_noise)
     return {"name": scenario.name, **mechanism3d_document(scenario.mechanism),
             "controller": controller, "trajectory": _trajectory_document(scenario.trajectory),
             "simulation": simulation, "limits": dataclasses.asdict(scenario.limits)}

@@ -25,14 +25,14 @@ from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
-from .._checks import instance_of, positive, sample_count
+from .._checks import instance_of, non_negative, positive, sample_count
 from ..control import ConstantForce, OuterLoop
 from ..control.controller3d import TrajectoryForceController3D
 from ..errors import ConfigError, ParameterError
 from ..model.assembly3d import assemble_3d
 from ..model.mechanism3d import Mechanism3D
 from ..model.statics3d import static_torques_3d
-from ..simulation import RunLimits
+from ..simulation import RunLimits, SensorNoise
 from ..simulation.plant3d import ReducedPlant3D, SimulationResult3D, simulate_3d
 from .metrics import TRACKING_AFTER, settling_time
 
@@ -99,6 +99,9 @@ class Scenario3D:
     N m, one or one per joint (None: the URDF's effort limits). rk4_substeps: per period.
     plant: one of :data:`PLANTS_3D`. limits: :class:`~closedchain.simulation.RunLimits`.
     initial_position (3,) m, initial_orientation (3, 3): the start (None: the path's).
+    input_delay: s between computing a command and applying it (< duration). sensor_noise:
+    a :class:`~closedchain.simulation.SensorNoise` on the measured joint angles and rates
+    (None: none); both as the planar scenario's (:func:`~closedchain.simulation.simulate`).
     """
 
     name: str
@@ -118,6 +121,8 @@ class Scenario3D:
     limits: RunLimits = field(default_factory=RunLimits)
     initial_position: tuple | None = None
     initial_orientation: tuple | None = None
+    input_delay: float = 0.0
+    sensor_noise: SensorNoise | None = None
 
     def __post_init__(self):
         instance_of(self.mechanism, Mechanism3D, "mechanism")
@@ -129,6 +134,11 @@ class Scenario3D:
             raise ParameterError(f"control_period = {self.control_period!r}: expected at most "
                                  f"the duration {duration:g} s")
         sample_count(duration, self.control_period)
+        if not non_negative(self.input_delay, "input_delay", "s") < duration:
+            raise ParameterError(f"input_delay = {self.input_delay!r}: expected less than the "
+                                 f"duration {duration:g} s (no command would reach the plant)")
+        if self.sensor_noise is not None:
+            instance_of(self.sensor_noise, SensorNoise, "sensor_noise")
         names = self.mechanism.joint_names
         for joint in self.self_motion:
             if joint not in names:
@@ -144,6 +154,14 @@ class Scenario3D:
             raise ParameterError(f"internal_setpoint = {list(self.internal_setpoint)!r}: "
                                  f"expected {self.mechanism.internal_count} values")
         self.torque_limits()
+
+    def measurement_noise(self) -> np.ndarray | None:
+        """The run's noise rows (samples, 2 n) rad, rad/s (:meth:`SensorNoise.samples`, one
+        row per control sample), or None without sensor noise."""
+        if self.sensor_noise is None:
+            return None
+        samples = sample_count(self.duration, self.control_period) + 1
+        return self.sensor_noise.samples(samples, self.mechanism.joint_count)
 
     def torque_limits(self) -> np.ndarray:
         """The torque limit per joint (n,) N m: ``torque_limit``, or the URDF's efforts."""
@@ -265,7 +283,8 @@ def run_scenario_3d(scenario: Scenario3D, *, plant: str | None = None,
     start = scenario.start()
     result = simulate_3d(engine, controller, q0=start.q, tau0=start.tau,
                          duration=scenario.duration, control_period=scenario.control_period,
-                         limits=scenario.limits, progress=progress)
+                         limits=scenario.limits, input_delay=scenario.input_delay,
+                         measurement_noise=scenario.measurement_noise(), progress=progress)
     metrics = run_metrics_3d(result, scenario)
     degrees = dict(zip((c.name for c in controller.system.channels),
                        controller.linearization.relative_degrees))
@@ -286,7 +305,8 @@ def run_metrics_3d(result: SimulationResult3D, scenario: Scenario3D) -> dict:
     of the desired one from then on), tracking_{rms,max}_after_0.5s_m,
     angle_error_max_after_0.5s_rad (of R_d^T R), force_error_max_after_{0.1,0.5}s_N,
     force_error_max_N (|t - t_d|), final_position_error_m, peak_torque_Nm and
-    torque_limit_Nm (per joint), max_condition_number, max_closure_error_m."""
+    torque_limit_Nm (per joint), max_condition_number, max_closure_error_m; input_delay_s
+    and sensor_noise (angle_std rad, rate_std rad/s, seed; None) of the scenario."""
     time = result.time
     tracking, angle, force = result.position_error, result.angle_error, result.force_error
     late = time >= TRACKING_AFTER - 1e-12
@@ -309,6 +329,9 @@ def run_metrics_3d(result: SimulationResult3D, scenario: Scenario3D) -> dict:
         "torque_limit_Nm": scenario.torque_limits().tolist(),
         "max_condition_number": _stat(result.condition_number, every, "max"),
         "max_closure_error_m": _stat(result.closure_error, every, "max"),
+        "input_delay_s": float(scenario.input_delay),
+        "sensor_noise": None if scenario.sensor_noise is None else dataclasses.asdict(
+            scenario.sensor_noise),
     }
     for key, value in metrics.items():
         if isinstance(value, float) and not np.isfinite(value):

@@ -15,13 +15,14 @@ control period (zero-order hold) and saturating at the torque limit
 
 :func:`simulate_3d` is the sampled-data loop of :func:`~.simulate.simulate` for this plant
 (same order per sample: observe, evaluate the controller, hold its u over the period).
-What differs: no input delay, measurement noise or start-torque choice yet (the start
-state and torques are arguments), and the result is a :class:`SimulationResult3D` (the
-3-D pose as centre of mass, rotation and chart). A failure ends the run early with the
-planar statuses and criteria (:class:`~.result.RunStatus`, :mod:`.limits`): a non-finite
-state, a singular Phi, the closure error over ``closure_limit_m``, or the tracking or
-internal-wrench error over its divergence limit; a completed run that misses a tolerance
-(centre-of-mass error, the angle of R_d^T R, |t - t_d|) is OUT_OF_TOLERANCE.
+Input delay and measurement noise follow the planar rules (:mod:`._delay`); what differs:
+no start-torque choice (the start state and torques are arguments), and the result is a
+:class:`SimulationResult3D` (the 3-D pose as centre of mass, rotation and chart). A
+failure ends the run early with the planar statuses and criteria
+(:class:`~.result.RunStatus`, :mod:`.limits`): a non-finite state, a singular Phi, the
+closure error over ``closure_limit_m``, or the tracking or internal-wrench error over its
+divergence limit; a completed run that misses a tolerance (centre-of-mass error, the
+angle of R_d^T R, |t - t_d|) is OUT_OF_TOLERANCE.
 """
 
 from __future__ import annotations
@@ -43,6 +44,8 @@ from .limits import Criterion, Failure, RunLimits
 from .result import RunStatus
 from .simulate import judge
 from .plant import rk4_period, saturated_torque
+from ._delay import delay_split, noise_rows
+from .torque_hold import TorqueHoldPlant
 
 __all__ = ["DEFAULT_STABILIZATION", "Observation3D", "ReducedPlant3D", "SimulationResult3D",
            "simulate_3d"]
@@ -253,6 +256,7 @@ class SimulationResult3D:
 
 def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
                 control_period: float = 1e-3, limits: RunLimits | None = None,
+                input_delay: float = 0.0, measurement_noise=None,
                 progress=None) -> SimulationResult3D:
     """Run the closed loop from rest at joints q0 (n,) rad with torques tau0 (n,) N m for
     ``duration`` s (a whole number of ``control_period`` s). The controller's chart is
@@ -260,13 +264,17 @@ def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
     check_chart_path`: a one-line ParameterError). limits: the failure and tolerance
     criteria (:class:`~.limits.RunLimits`; default its defaults; the module docstring).
     progress: optional ``progress(done, total)`` in control samples. Ctrl-C ends the run
-    with status INTERRUPTED and the samples so far."""
+    with status INTERRUPTED and the samples so far. input_delay (s), measurement_noise
+    ((samples, 2 n) rad, rad/s): as :func:`~.simulate.simulate`'s (:mod:`._delay`)."""
     from ..control.controller3d import check_chart_path
     has_methods(plant, ("reset", "step", "observe"), "plant", "a ReducedPlant3D")
     has_methods(controller, ("evaluate",), "controller", "a TrajectoryForceController3D")
     duration = positive(duration, "duration", "s")
     control_period = positive(control_period, "control_period", "s")
     steps = sample_count(duration, control_period)
+    whole, remainder = delay_split(input_delay, duration, control_period)
+    n = plant.model.joint_count
+    noise = noise_rows(measurement_noise, steps, n)
     limits = limits if limits is not None else RunLimits()
     system = controller.system
     check_chart_path(controller.trajectory, system.reference_rotation, duration)
@@ -276,12 +284,19 @@ def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
     rows: dict[str, list] = {k: [] for k in SimulationResult3D.__dataclass_fields__ if k not in (
         "control_period", "status", "message", "failure")}
     status, message, failure, t = RunStatus.SUCCESS, "", None, 0.0
+    # (u, the torque state it was computed at): the command in force, then the pending ones.
+    queue: list[tuple[np.ndarray, np.ndarray | None]] = [(np.zeros(n), None)] * (whole + 1)
+    hold = isinstance(plant, TorqueHoldPlant)
     try:
         for k in range(steps + 1):
             t = k * control_period
             try:
                 seen = plant.observe(data)
-                output = controller.evaluate(t, seen.controller_state)
+                measured = seen.controller_state
+                if noise is not None:
+                    measured = measured.copy()
+                    measured[:2 * n] += noise[k]
+                output = controller.evaluate(t, measured)
             except (ClosedChainError, FloatingPointError) as error:
                 text = str(error)
                 status, failure = RunStatus.FAILED, Failure(Criterion.of_error(error), t)
@@ -310,7 +325,14 @@ def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
             if progress is not None:
                 progress(k + 1, steps + 1)
             if k < steps:
-                plant.step(data, output.u, control_period)
+                queue.append((output.u, seen.torque))
+                if remainder > 0.0:
+                    _apply_3d(plant, data, queue.pop(0), remainder, control_period, hold)
+                    _apply_3d(plant, data, queue[0], control_period - remainder, control_period,
+                              hold)
+                else:
+                    queue.pop(0)
+                    _apply_3d(plant, data, queue[0], control_period, control_period, hold)
     except (KeyboardInterrupt, SystemError, RuntimeError) as error:
         if not is_interrupt(error):
             raise
@@ -323,6 +345,17 @@ def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
                                 control_period=control_period, status=status,
                                 message=message, failure=failure)
     return judge(result, limits)  # type: ignore[arg-type, return-value]  # the planar rule (duck-typed)
+
+
+def _apply_3d(plant, data, command, duration: float, period: float, hold: bool) -> None:
+    """Step ``plant`` for ``duration`` s under ``command`` = (u, tau it was computed at). On
+    a TorqueHoldPlant u is a torque ``tau + u period`` (a baseline's) that replaces the
+    torque state when it arrives (the planar rule), whatever the state is by then."""
+    u, computed_at = command
+    if hold and computed_at is not None and not (
+            duration == period and np.array_equal(computed_at, data.tau)):
+        u = (computed_at + u * period - data.tau) / duration
+    plant.step(data, u, duration)
 
 
 def _widths(model: Mechanism3D, n_self: int) -> dict:

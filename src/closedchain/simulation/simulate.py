@@ -19,10 +19,11 @@ from typing import Callable
 
 import numpy as np
 
-from .._checks import as_vector, has_methods, non_negative, positive, sample_count
+from .._checks import as_vector, has_methods, positive, sample_count
 from ..errors import ClosedChainError, ParameterError, is_interrupt
 from ..model.internal import internal_matrix, internal_names
 from ..model.statics import assemble, static_torques
+from ._delay import delay_split, noise_rows
 from .limits import Criterion, Failure, RunLimits
 from .result import RunLayout, RunStatus, SimulationResult, force_error, tracking_error
 
@@ -183,20 +184,10 @@ def simulate(plant, controller, *, initial_position, duration: float,
         raise ParameterError(
             f"control_period = {control_period:g} s: expected at most the duration {duration:g} s")
     steps = sample_count(duration, control_period)
-    input_delay = non_negative(input_delay, "input_delay", "s")
-    if input_delay >= duration:
-        raise ParameterError(f"input_delay = {input_delay:g} s: expected less than the duration "
-                             f"{duration:g} s (no command would reach the plant)")
+    whole, remainder = delay_split(input_delay, duration, control_period)
     mechanism = plant.model
     n = mechanism.joint_count
-    if measurement_noise is not None:
-        measurement_noise = np.asarray(measurement_noise, dtype=float)
-        if (measurement_noise.ndim != 2 or measurement_noise.shape[0] < steps + 1
-                or measurement_noise.shape[1] != 2 * n
-                or not np.all(np.isfinite(measurement_noise))):
-            raise ParameterError(f"measurement_noise of shape {measurement_noise.shape}: "
-                                 f"expected finite values of shape ({steps + 1}, {2 * n}) "
-                                 "(a row per control sample: joint angles, then rates)")
+    measurement_noise = noise_rows(measurement_noise, steps, n)
     q0, pose0, tau = start_state(plant, controller, initial_position, self_motion=self_motion,
                                  initial_torques=initial_torques)
     controller.evaluate(0.0, np.concatenate([q0, np.zeros(n), tau]))   # a singular start raises
@@ -211,10 +202,7 @@ def simulate(plant, controller, *, initial_position, duration: float,
     definition = _definition(controller, mechanism)
     layout = RunLayout.of(mechanism, internal_names(mechanism, definition))
     # A delay of whole periods shifts the commands; the remainder splits each period in two.
-    whole, remainder = divmod(float(input_delay), control_period)
-    if control_period - remainder < 1e-12 * control_period:
-        whole, remainder = whole + 1, 0.0
-    queue = [("u", np.zeros(n))] * (int(whole) + 1)   # the command in force, then the pending
+    queue = [("u", np.zeros(n))] * (whole + 1)   # the command in force, then the pending
     rows: dict[str, list] = {key: [] for key in _FIELDS}
     status, message, t, failure = RunStatus.SUCCESS, "", 0.0, None
     limits = limits if limits is not None else RunLimits()

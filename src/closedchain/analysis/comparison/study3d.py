@@ -128,7 +128,8 @@ def run_controller_3d(scenario: Scenario3D, name: str, *, plant: str = "reduced"
     start = scenario.start()
     result = simulate_3d(engine, controller, q0=start.q, tau0=start.tau,
                          duration=scenario.duration, control_period=scenario.control_period,
-                         limits=scenario.limits, progress=progress)
+                         limits=scenario.limits, input_delay=scenario.input_delay,
+                         measurement_noise=scenario.measurement_noise(), progress=progress)
     base = run_metrics_3d(result, scenario)
     limit = scenario.torque_limits()
     torque = np.abs(result.torque)
