@@ -10,10 +10,16 @@ path (as :mod:`.path_checks` does for planar reach):
 4. every joint stays within its URDF position limits;
 5. the static torques holding the object there with the internal set-point
    (:func:`~closedchain.model.statics3d.static_torques_3d`, one CasADi graph mapped over
-   the path) stay within the torque limits (default the URDF's efforts).
+   the path) stay within the torque limits (default the URDF's efforts);
+6. cond(Phi) at rest there (the controller's decoupling matrix at q, q_dot = 0 and the
+   static torques; at rest it depends on the configuration only: the torque enters the
+   dynamic extension affinely, so Phi = d(y'', t)/d tau does not depend on it) stays
+   below the controller's ``cond_limit``, as :func:`~.path_checks.check_path` for planar
+   scenarios (:func:`check_conditioning_3d`).
 
-Each failure is one line naming the sample time, the joint (``arm.joint``), its value
-and the limit. The start is checked like a sample (``at the start``).
+Each failure is one line naming the sample time, the joint (``arm.joint``) or the outputs
+losing rank (:func:`~closedchain.control.controller.rank_loss`), its value and the limit.
+The start is checked like a sample (``at the start``).
 """
 
 from __future__ import annotations
@@ -24,23 +30,28 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
+from ..control.controller import condition_number, rank_loss
 from ..control.controller3d import check_chart_path
-from ..errors import ParameterError, UnreachableError
+from ..errors import ParameterError, SingularConfigurationError, UnreachableError
 from ..model.mechanism3d import Mechanism3D
 from ..model.statics3d import static_torques_3d
+from .path_checks import unstack
 from .scenario3d import Scenario3D, closure_configuration
 
-__all__ = ["PathCheck3D", "check_joint_limits_3d", "check_scenario_3d", "check_torques_3d"]
+__all__ = ["PathCheck3D", "check_conditioning_3d", "check_joint_limits_3d", "check_scenario_3d",
+           "check_torques_3d"]
 
 
 class PathCheck3D(NamedTuple):
     """What the checks computed: time (k,) s, joints q (k, n) rad and static torques tau
-    (k, n) N m at every control sample; the largest turn from the chart's reference (rad)."""
+    (k, n) N m at every control sample; the largest turn from the chart's reference (rad);
+    cond(Phi) at rest (k,) (None where not checked)."""
 
     time: np.ndarray
     q: np.ndarray
     tau: np.ndarray
     chart_angle: float
+    condition: np.ndarray | None = None
 
 
 def _when(times, k) -> str:
@@ -86,6 +97,38 @@ def check_torques_3d(mechanism: Mechanism3D, q, internal, limits, times=None) ->
     return tau
 
 
+@functools.lru_cache(maxsize=16)
+def _rest_phi(controller) -> ca.Function:
+    """``x (3 n,) -> Phi (n, n)``: the controller's decoupling matrix (its linearization's
+    own graph, dense), to be mapped over the path."""
+    symbolic = controller.linearization.symbolic
+    return ca.Function("phi_3d", [symbolic.x], [ca.densify(symbolic.Phi)])
+
+
+def check_conditioning_3d(controller, q, tau, times, *, cond_limit: float | None = None
+                          ) -> np.ndarray:
+    """cond(Phi) (k,) of ``controller`` (a TrajectoryForceController3D) at rest at the rows
+    of q (k, n) rad with torques tau (k, n) N m (sample times ``times`` (k,) s); a one-line
+    SingularConfigurationError at the first sample where it is not below ``cond_limit``
+    (default the controller's), naming the time and the outputs losing rank."""
+    q = np.atleast_2d(np.asarray(q, dtype=float))
+    states = np.hstack([q, np.zeros_like(q), np.atleast_2d(np.asarray(tau, dtype=float))])
+    phi = unstack(_rest_phi(controller).map(len(q))(states.T), len(q))
+    finite = np.isfinite(phi).all(axis=(1, 2))
+    cond = np.full(len(q), np.inf)
+    cond[finite] = np.linalg.cond(phi[finite])
+    limit = controller.cond_limit if cond_limit is None else cond_limit
+    flagged = np.flatnonzero(~(cond < limit))
+    if len(flagged):
+        k = flagged[0]
+        names = [c.name for c in controller.system.channels]
+        raise SingularConfigurationError(
+            f"desired path at t = {times[k]:.6g} s: cond(Phi) at rest = "
+            f"{condition_number(phi[k]):.3g} >= limit {limit:.3g} (an arm near a singular "
+            f"pose; outputs losing rank: {', '.join(rank_loss(phi[k], names))})")
+    return cond
+
+
 def check_scenario_3d(scenario: Scenario3D) -> PathCheck3D:
     """Raise (one line) before running if the task cannot be done (the module docstring);
     otherwise return the :class:`PathCheck3D` of the path."""
@@ -116,4 +159,5 @@ def check_scenario_3d(scenario: Scenario3D) -> PathCheck3D:
     check_joint_limits_3d(mechanism, q, times)
     internal = np.tile(scenario.internal_setpoint, (len(times), 1))
     tau = check_torques_3d(mechanism, q, internal, limits, times)
-    return PathCheck3D(times, q, tau, angle)
+    condition = check_conditioning_3d(scenario.controller(), q, tau, times)
+    return PathCheck3D(times, q, tau, angle, condition)
