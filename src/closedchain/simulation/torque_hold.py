@@ -5,7 +5,9 @@ period (the paper's dynamic extension). The computed-torque baselines command to
 instead, which - as the planar simulator does for them (:mod:`.simulate`) - replace the
 torque state at once, clipped at the limit, and are held over the period.
 :class:`TorqueHoldPlant` does that for a plant with ``reset / step / observe`` and a
-mutable ``data.tau`` (:class:`~.plant3d.ReducedPlant3D`): a baseline sends ``u = (tau_cmd
+mutable ``data.tau`` (:class:`~.plant3d.ReducedPlant3D`, and the engines' plants
+:class:`~.mujoco3d.MujocoPlant3D` and :class:`~.pinocchio_plant3d.PinocchioPlant3D`,
+whose data carry their torque state the same way): a baseline sends ``u = (tau_cmd
 - tau) / T`` (:meth:`~closedchain.control._baseline3d.Baseline3D.command`) and the step
 sets ``tau = clip(tau + u T, -limit, limit)`` = clip(tau_cmd), then runs the inner plant
 for T with a zero rate (the torque held).
@@ -29,6 +31,7 @@ class TorqueHoldPlant:
     applies ``tau + u period`` at once and holds it (module docstring)."""
 
     plant: Any          # a 3-D plant (duck-typed: model, torque_limit, reset, step, observe)
+    # simulate_3d recognises this class: a delayed command from it is a torque (module doc).
 
     def __post_init__(self):
         has_methods(self.plant, ("reset", "step", "observe"), "plant", "a ReducedPlant3D")
