@@ -3,9 +3,8 @@
 :func:`simulate_3d` is the sampled-data loop of :func:`~.simulate.simulate` for the 3-D
 reduced plant (:class:`~.plant3d.ReducedPlant3D`, or any plant with its reset, step and
 observe; same order per sample: observe, evaluate the controller, hold its u over the
-period).
-What differs: no input delay, measurement noise or start-torque choice yet (the start
-state and torques are arguments), and the result is a :class:`SimulationResult3D` (the
+period). Input delay and measurement noise follow the planar rules (:mod:`._delay`). What
+differs: no start-torque choice (the start state and torques are arguments), and the result is a :class:`SimulationResult3D` (the
 3-D pose as centre of mass, rotation and chart). A failure ends the run early with the
 planar statuses and criteria (:class:`~.result.RunStatus`, :mod:`.limits`): a non-finite
 state, a singular Phi, the closure error over ``closure_limit_m``, or the tracking or
@@ -27,6 +26,8 @@ from ..model.mechanism3d import Mechanism3D
 from .limits import Criterion, Failure, RunLimits
 from .result import RunStatus
 from .simulate import judge
+from ._delay import delay_split, noise_rows
+from .torque_hold import TorqueHoldPlant
 
 if TYPE_CHECKING:
     from .plant3d import ReducedPlant3D
@@ -136,6 +137,7 @@ class SimulationResult3D:
 
 def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
                 control_period: float = 1e-3, limits: RunLimits | None = None,
+                input_delay: float = 0.0, measurement_noise=None,
                 progress=None) -> SimulationResult3D:
     """Run the closed loop from rest (module docstring).
 
@@ -160,6 +162,13 @@ def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
     limits : RunLimits, optional
         The failure and tolerance criteria (:class:`~.limits.RunLimits`; default its
         defaults).
+    input_delay : float
+        s, >= 0, less than the duration: each command reaches the plant that late (the
+        planar rule, :mod:`._delay`; on a TorqueHoldPlant a baseline's torque target
+        replaces the torque state when it arrives).
+    measurement_noise : array_like, shape (n_samples, 2 n_q), optional
+        rad, rad/s: added to the joints and rates the controller measures (one row per
+        control sample; :class:`~.noise.SensorNoise` draws one).
     progress : callable, optional
         ``progress(done, total)`` in control samples.
 
@@ -180,6 +189,9 @@ def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
     duration = positive(duration, "duration", "s")
     control_period = positive(control_period, "control_period", "s")
     steps = sample_count(duration, control_period)
+    whole, remainder = delay_split(input_delay, duration, control_period)
+    n = plant.model.joint_count
+    noise = noise_rows(measurement_noise, steps, n)
     limits = limits if limits is not None else RunLimits()
     system = controller.system
     check_chart_path(controller.trajectory, system.reference_rotation, duration)
@@ -189,12 +201,19 @@ def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
     rows: dict[str, list] = {k: [] for k in SimulationResult3D.__dataclass_fields__ if k not in (
         "control_period", "status", "message", "failure")}
     status, message, failure, t = RunStatus.SUCCESS, "", None, 0.0
+    # (u, the torque state it was computed at): the command in force, then the pending ones.
+    queue: list[tuple[np.ndarray, np.ndarray | None]] = [(np.zeros(n), None)] * (whole + 1)
+    hold = isinstance(plant, TorqueHoldPlant)
     try:
         for k in range(steps + 1):
             t = k * control_period
             try:
                 seen = plant.observe(data)
-                output = controller.evaluate(t, seen.controller_state)
+                measured = seen.controller_state
+                if noise is not None:
+                    measured = measured.copy()
+                    measured[:2 * n] += noise[k]
+                output = controller.evaluate(t, measured)
             except (ClosedChainError, FloatingPointError) as error:
                 text = str(error)
                 status, failure = RunStatus.FAILED, Failure(Criterion.of_error(error), t)
@@ -223,7 +242,14 @@ def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
             if progress is not None:
                 progress(k + 1, steps + 1)
             if k < steps:
-                plant.step(data, output.u, control_period)
+                queue.append((output.u, seen.torque))
+                if remainder > 0.0:
+                    _apply_3d(plant, data, queue.pop(0), remainder, control_period, hold)
+                    _apply_3d(plant, data, queue[0], control_period - remainder, control_period,
+                              hold)
+                else:
+                    queue.pop(0)
+                    _apply_3d(plant, data, queue[0], control_period, control_period, hold)
     except (KeyboardInterrupt, SystemError, RuntimeError) as error:
         if not is_interrupt(error):
             raise
@@ -236,6 +262,17 @@ def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
                                 control_period=control_period, status=status,
                                 message=message, failure=failure)
     return judge(result, limits)  # type: ignore[arg-type, return-value]  # the planar rule (duck-typed)
+
+
+def _apply_3d(plant, data, command, duration: float, period: float, hold: bool) -> None:
+    """Step ``plant`` for ``duration`` s under ``command`` = (u, tau it was computed at). On
+    a TorqueHoldPlant u is a torque ``tau + u period`` (a baseline's) that replaces the
+    torque state when it arrives (the planar rule), whatever the state is by then."""
+    u, computed_at = command
+    if hold and computed_at is not None and not (
+            duration == period and np.array_equal(computed_at, data.tau)):
+        u = (computed_at + u * period - data.tau) / duration
+    plant.step(data, u, duration)
 
 
 def _widths(model: Mechanism3D, n_self: int) -> dict:
