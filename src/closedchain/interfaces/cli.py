@@ -192,7 +192,7 @@ def _compare(args) -> int:
     try:
         with _run_bar("compare", args.quiet) as progress:
             comparison = run_comparison(cases=plan_cases(**grid), workers=args.jobs,
-                                        progress=progress)
+                                        progress=progress, extras=True)
     except Interrupted as interrupt:
         finished = interrupt.finished
         return _interrupted(args, interrupt, lambda folder: _write_rows(

@@ -4,10 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 
-from ..analysis.comparison.study import NOMINAL_ONLY, TIMING_ONLY, Comparison
+from ..analysis.comparison.study import NO_MASS_SWEEP, TIMING_ONLY, Comparison
+from .friction_plots import plot_friction_margin
 
 __all__ = ["comparison_figures"]
 
@@ -46,6 +48,8 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
                 result = comparison.find(name, path).result
             except KeyError:
                 continue
+            if result is None:                # metrics only (the docs' committed study)
+                continue
             internal = result.layout.internal  # type: ignore[attr-defined]  # comparison run (object there)
             track.semilogy(result.time, np.maximum(result.position_error, 1e-9), label=name)  # type: ignore[attr-defined]
             force.semilogy(result.time, np.maximum(result.force_error, 1e-6), label=name)  # type: ignore[attr-defined]
@@ -58,27 +62,28 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
         fig.suptitle(f"All controllers on the {path.replace('_', '-')}")
         figures.append((_save(fig, folder, f"errors_{path}.png"),
                         f"Tracking and interaction-force errors, {path.replace('_', '-')}"))
-    swept = [name for name in names if name not in NOMINAL_ONLY]
+    swept = [name for name in names if name not in NO_MASS_SWEEP]
     fig = Figure(figsize=(3.0 * len(names), 3.4))
     axes = np.atleast_1d(fig.subplots(1, len(names)))
+    cmap = matplotlib.colormaps["RdYlGn"].with_extremes(bad="lightgray")
     for ax, name in zip(axes, names):             # every controller has its panel
         periods, delays, grid = comparison.stability(name)
         ax.set_title(name, fontsize="small")
-        if name in NOMINAL_ONLY or grid.size == 0:
-            ax.text(0.5, 0.5, "nominal runs only:\nnot on the timing grid" if name in
-                    NOMINAL_ONLY else "no runs", ha="center", va="center",
-                    transform=ax.transAxes, fontsize="small")
+        if grid.size == 0:
+            ax.text(0.5, 0.5, "no runs", ha="center", va="center", transform=ax.transAxes,
+                    fontsize="small")
             ax.set_xticks([])
             ax.set_yticks([])
             continue
-        ax.imshow(grid, cmap="RdYlGn", vmin=0, vmax=1, origin="lower", aspect="auto")
+        shown = np.where(comparison.ran(name), grid.astype(float), np.nan)  # gray: not run
+        ax.imshow(shown, cmap=cmap, vmin=0, vmax=1, origin="lower", aspect="auto")
         ax.set_xticks(range(len(delays)), [f"{1e3 * d:g}" for d in delays])
         ax.set_yticks(range(len(periods)), [f"{1e3 * p:g}" for p in periods])
         ax.set_xlabel("input delay (ms)")
     axes[0].set_ylabel("control period (ms)")
-    fig.suptitle("Stability map on the circle (green: stable)")
+    fig.suptitle("Stability map on the circle (green: stable, gray: not run)")
     figures.append((_save(fig, folder, "stability_map.png"),
-                    "Stability map: control period x input delay (green: stable)"))
+                    "Stability map: control period x input delay (green: stable, gray: not run)"))
     masses = sorted({r.case.plant_mass for r in comparison.results})
     fig = Figure(figsize=(12, 7))
     axes = fig.subplots(2, len(PATHS))
@@ -105,4 +110,48 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
     _legend(axes[0, 0])
     figures.append((_save(fig, folder, "mass_robustness.png"),
                     "Robustness to the object mass"))
+    return figures + _extra_figures(comparison.extras, folder)
+
+
+def _extra_figures(extras: dict, folder: Path) -> list[tuple[str, str]]:
+    """The friction-margin and actuator-loss figures of the comparison's own runs
+    (:mod:`closedchain.analysis.comparison.extras`), where it has them."""
+    figures = []
+    friction = {mode: extras[f"friction_{mode}"] for mode in ("constant", "online")
+                if f"friction_{mode}" in extras}
+    if friction:
+        spec = next(iter(friction.values())).spec
+        fig = Figure(figsize=(4.8 * len(spec.contacts), 3.8))
+        axes = np.atleast_1d(fig.subplots(1, len(spec.contacts)))
+        reports = {mode: run.report for mode, run in friction.items()}
+        for k, ax in enumerate(axes):
+            plot_friction_margin(ax, reports, k, spec)
+        axes[0].legend(fontsize="x-small")
+        fig.suptitle("dual_arm_box_friction: friction margin, constant set-point vs online "
+                     "squeeze")
+        figures.append((_save(fig, folder, "friction_margin.png"),
+                        "Friction margin mu f_n - |f_t| per contact: constant internal-force "
+                        "set-point against the online squeeze (below 0: slip)"))
+    lost = {mode: extras[f"actuator_loss_{mode}"] for mode in ("switched", "unswitched")
+            if f"actuator_loss_{mode}" in extras}
+    if lost:
+        fig = Figure(figsize=(12, 4))
+        track, force = fig.subplots(1, 2)
+        for mode, run in lost.items():
+            result = run.result
+            track.semilogy(result.time, np.maximum(result.position_error, 1e-9), label=mode)
+            force.semilogy(result.time, np.maximum(result.force_error, 1e-6), label=mode)
+        failure = next(iter(lost.values())).scenario.actuator_failure
+        track.set_ylabel("|p - p_d| (m)")
+        force.set_ylabel("controlled |t - t_d| (N)")
+        for ax in (track, force):
+            ax.axvline(failure.time, color="black", lw=0.8, ls="--",
+                       label=f"joint {failure.joint} lost")
+            ax.set_xlabel("t (s)")
+            ax.grid(alpha=0.3, which="both")
+            _legend(ax)
+        fig.suptitle("paper_circle_actuator_loss: switched to the reduced output set vs not")
+        figures.append((_save(fig, folder, "actuator_loss.png"),
+                        f"One actuator lost at {failure.time:g} s: tracking and force errors, "
+                        "switched vs unswitched controller"))
     return figures

@@ -9,8 +9,9 @@ import numpy as np
 
 from ...control.sampled import force_loop_radius, loop_radii, sampled_outer_loop
 from ..reproduction.claims import FAILS, HOLDS, Claim
-from .study import (CONTROLLERS, DELAYS, FORCE_LIMIT, NOMINAL_ONLY, PERIODS, TIMING_ONLY,
-                    TRACKING_LIMIT, Comparison, paths)
+from .extras import extras_lines
+from .study import (CONTROLLERS, DELAYS, FORCE_LIMIT, NO_MASS_SWEEP, PERIODS, REMEDIES,
+                    TIMING_ONLY, TRACKING_LIMIT, Comparison, paths)
 
 __all__ = ["comparison_claims", "force_gains", "force_loop_stable", "force_loops_stable",
            "predicted_map", "render_comparison", "sampled_design_summary"]
@@ -213,6 +214,39 @@ def _claim_delay(comparison: Comparison) -> Claim:
          "predicted_cells_agreeing": agree, "cells": int(grid.size), "force_gains": list(gains)})
 
 
+def _offset_lines(comparison: Comparison, masses) -> list[str]:
+    """The mass remedies against the paper's law: max tracking error after 1 s (the steady
+    offset; the line ends at 1 s, its last sample) and the adaptive law's final estimate."""
+    laws = [name for name in ("paper", *REMEDIES) if name in comparison.controllers]
+    if not any(name in REMEDIES for name in laws):
+        return []
+    lines = ["### The steady offset and its remedies", "",
+             "Max tracking error after 1 s (mm), " + " / ".join(f"`{n}`" for n in laws) +
+             "; the adaptive law's final mass estimate (kg) in brackets. The offset of the "
+             "paper's law is proportional to the mass error; integral action and mass "
+             "adaptation remove it (`closedchain.control.integral`, `.adaptive`).", "",
+             "| path | " + " | ".join(f"{m:g} kg" for m in masses) + " |",
+             "|---|" + "---|" * len(masses)]
+    for path in ("line", "circle"):
+        cells = []
+        for mass in masses:
+            values, estimate = [], None
+            for name in laws:
+                try:
+                    m = comparison.find(name, path, plant_mass=mass).metrics
+                except KeyError:
+                    values.append("-")
+                    continue
+                done = m["status"] in ("success", "out_of_tolerance")
+                values.append(_fmt(m.get("tracking_max_after_1s_m"), 1e3) if done
+                              else "lost")
+                estimate = m.get("final_mass_estimate_kg") if name == "adaptive" else estimate
+            cells.append(" / ".join(values) + (f" ({estimate:.4g})" if estimate is not None
+                                               else ""))
+        lines.append(f"| {path} | " + " | ".join(cells) + " |")
+    return lines + [""]
+
+
 def render_comparison(comparison: Comparison, claims: list[Claim], *,
                       figures: list[tuple[str, str]], elapsed_s: float) -> str:
     """The whole ``comparison.md``."""
@@ -264,15 +298,15 @@ def render_comparison(comparison: Comparison, claims: list[Claim], *,
               "controller's in nominal conditions (for the laws that hold F_I,d: force error "
               f"< {FORCE_LIMIT:g} N).", "",
               "| controller | largest stable period (no delay) ms | largest stable delay (1 ms) ms |"
-              " map (rows: periods ms; columns: delays ms; S stable, . not) |",
+              " map (rows: periods ms; columns: delays ms; S stable, . not, - not run) |",
               "|---|---|---|---|"]
     for name in comparison.controllers:
-        if name in NOMINAL_ONLY:
-            continue
         periods, delays, grid = comparison.stability(name)
+        ran = comparison.ran(name)
         period, delay = comparison.largest_stable(name)
-        cells = "<br>".join(f"{1e3 * p:g}: " + " ".join("S" if ok else "." for ok in row)
-                            for p, row in zip(periods, grid))
+        cells = "<br>".join(f"{1e3 * p:g}: " + " ".join(
+            ("S" if ok else ".") if done else "-" for ok, done in zip(row, done_row))
+            for p, row, done_row in zip(periods, grid, ran))
         lines.append(f"| {name} | {_fmt(period, 1e3)} | {_fmt(delay, 1e3)} | delays "
                      f"{' '.join(f'{1e3 * d:g}' for d in delays)}<br>{cells} |")
     design = sampled_design_summary(comparison)
@@ -303,7 +337,7 @@ def render_comparison(comparison: Comparison, claims: list[Claim], *,
               " |", "|---|---|" + "---|" * len({r.case.plant_mass for r in comparison.results})]
     masses = sorted({r.case.plant_mass for r in comparison.results})
     for name in comparison.controllers:
-        if name in NOMINAL_ONLY or name in TIMING_ONLY:
+        if name in NO_MASS_SWEEP or name in TIMING_ONLY:
             continue
         for path in PATHS:
             row_cells: list[str] = []
@@ -315,13 +349,15 @@ def render_comparison(comparison: Comparison, claims: list[Claim], *,
                 except KeyError:
                     row_cells.append("-")
             lines.append(f"| {name} | {path} | " + " | ".join(row_cells) + " |")
-    lines += ["", "Cells: max tracking error after 0.5 s / max force error after 0.5 s.", "",
-              "## The paper's claims about the alternatives", "",
+    lines += ["", "Cells: max tracking error after 0.5 s / max force error after 0.5 s.", ""]
+    lines += _offset_lines(comparison, masses)
+    lines += ["## The paper's claims about the alternatives", "",
               "| id | where | the paper says | measured | verdict |", "|---|---|---|---|---|"]
     for c in claims:
         lines.append(f"| {c.id} | {c.source} | {c.text} | {c.measured.replace('|', '/')} | "
                      f"**{c.verdict}** |")
     lines += [""] + [f"- **{c.id}** ({c.verdict}): {c.explanation}" for c in claims]
+    lines += extras_lines(comparison.extras)
     lines += ["", "## Figures", ""]
     lines += [f"![{caption}]({name})\n\n*{caption}*\n" for name, caption in figures]
     lines += [f"Grid of the full study: periods {', '.join(f'{1e3 * p:g}' for p in PERIODS)} ms, "

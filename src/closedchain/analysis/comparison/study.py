@@ -29,14 +29,13 @@ import dataclasses
 import functools
 import importlib.util
 import math
-import time
 from dataclasses import dataclass
 from typing import Any, Callable, cast
 
 import numpy as np
 
 from ...control import ConstantForce
-from ...errors import ClosedChainError, ParameterError
+from ...errors import ParameterError
 from ...simulation import simulate, simulate_compiled
 from ...simulation.plants import make_plant
 from ...simulation.reduced_plant import ReducedPlant
@@ -46,9 +45,10 @@ from ..metrics import SATURATION_SLACK, run_metrics
 from ..reproduction.study import paper_scenarios
 from ..path_checks import check_scenario
 from ..scenario import Scenario
+from ._runs import _python_step_times, _remedy_metrics, _Timed
 
 __all__ = ["COMPILED", "Case", "CaseResult", "CONTROLLERS", "Comparison", "build_controller", "compiles",
-           "plan_cases", "run_case", "run_comparison", "paths"]
+           "NO_MASS_SWEEP", "REMEDIES", "plan_cases", "run_case", "run_comparison", "paths"]
 
 NOMINAL_MASS = 10.0                                  # kg: the paper's scenarios' nominal mass
 MASSES = (1.0, 5.0, 10.0, 15.0, 20.0, 30.0)          # kg, plant; the controllers assume 10 kg
@@ -72,14 +72,22 @@ CONTROLLERS: dict[str, str] = {
                "(closedchain.control.sampled)",
     "sampled_force": "paper's law, only its force gain re-designed for the sampled loop "
                      "(the motion loop's own limit)",
+    "integral": "paper's law + integral action on the motion channels, conditional "
+                "anti-windup (closedchain.control.integral)",
+    "adaptive": "paper's law + object-mass adaptation (closedchain.control.adaptive)",
 }
 #: The controllers that are the paper's law (its outer loop designed one way or another):
 #: the compiled closed loop runs them (:func:`compiles`).
 COMPILED = ("paper", "sampled", "sampled_force")
-#: Variants run in nominal conditions only (to keep the sweep's size).
-NOMINAL_ONLY = ("optimal_load_minimax",)
+#: Variants without the mass sweep (nominal runs and the timing grid: to keep the sweep's size).
+NO_MASS_SWEEP = ("optimal_load_minimax",)
 #: Variants run on the circle's timing grid only (and its nominal run, the map's reference).
 TIMING_ONLY = ("sampled_force",)
+#: The mass-error remedies (issue 11, :mod:`..mass_remedies`): the paper's law with a
+#: controller state, run with :func:`~closedchain.simulate`. Their cases: nominal, the mass
+#: sweep, and of the timing grid the two lines the map's summary reads (the 1 ms row: every
+#: delay; the no-delay column: every period); the map shows the other cells as not run.
+REMEDIES = ("integral", "adaptive")
 
 
 def build_controller(name: str, scenario: Scenario, *, control_period: float | None = None,
@@ -88,9 +96,14 @@ def build_controller(name: str, scenario: Scenario, *, control_period: float | N
     model, trajectory, force and self-motion set-points, channels and torque limit (the
     paper's controller is the scenario's own, with its outer loop; ``sampled`` is that law
     with the outer loop designed for ``control_period`` (default the scenario's) and
-    ``input_delay`` s)."""
+    ``input_delay`` s; ``integral`` and ``adaptive`` are that law with the default
+    :class:`~closedchain.control.integral.IntegralAction` or
+    :class:`~closedchain.control.adaptive.MassAdaptation`, the scenario files' options)."""
     if name == "paper":
         return scenario.controller()
+    if name in REMEDIES:             # the mass study's own scenarios (IntegralAction(), ...)
+        from ..mass_remedies import remedy_scenario
+        return remedy_scenario(scenario, name).controller()
     if name in ("sampled", "sampled_force"):
         designed = dataclasses.replace(
             scenario, gain_design="sampled", input_delay=input_delay,
@@ -159,28 +172,6 @@ class CaseResult:
     result: object | None = None
 
 
-class _Timed:
-    """Wraps a controller and records the wall time of each ``evaluate``; every other
-    attribute (force_setpoint, internal_forces, ...) is the controller's."""
-
-    def __init__(self, inner):
-        self.inner, self.seconds = inner, []
-
-    def __getattr__(self, name):
-        return getattr(self.inner, name)
-
-    def evaluate(self, t, x, *memory):          # memory: a controller with a state
-        start = time.perf_counter()
-        try:
-            return self.inner.evaluate(t, x, *memory)
-        finally:
-            self.seconds.append(time.perf_counter() - start)
-
-
-#: States of a compiled run at which the Python law is timed for ``step_time_median_s``.
-TIMED_SAMPLES = 25
-
-
 def compiles(case: Case) -> bool:
     """Whether ``case`` runs through the compiled closed loop
     (:class:`~closedchain.simulation.CompiledClosedLoop`): the paper's law (the controllers
@@ -195,22 +186,6 @@ def compiles(case: Case) -> bool:
     return (case.controller in COMPILED and case.plant == "reduced" and case.input_delay == 0.0
             and scenario.method == "rk4"
             and case.control_period <= scenario.control_period * (1 + 1e-9))
-
-
-def _python_step_times(controller, result) -> list[float]:
-    """Wall times (s) of the Python law at up to :data:`TIMED_SAMPLES` states of a compiled
-    run (the same measure as the Python runs' ``_Timed``: the baselines' laws are timed in
-    Python too)."""
-    seconds = []
-    for k in np.unique(np.linspace(0, len(result.time) - 1, TIMED_SAMPLES).astype(int)):
-        x = np.concatenate([result.theta[k], result.theta_dot[k], result.torque[k]])
-        start = time.perf_counter()
-        try:
-            controller.evaluate(float(result.time[k]), x)
-        except ClosedChainError:          # a failed run's last state: not a timed step
-            continue
-        seconds.append(time.perf_counter() - start)
-    return seconds
 
 
 def run_case(case: Case, *, compiled: bool | None = None) -> CaseResult:
@@ -256,6 +231,7 @@ def run_case(case: Case, *, compiled: bool | None = None) -> CaseResult:
         "time_at_limit_s": float(np.count_nonzero(saturated) * case.control_period),
         "torque_squared_integral_N2m2s": float(np.sum(torque**2) * case.control_period),
         "step_time_median_s": float(np.median(seconds)) if seconds else None,
+        **_remedy_metrics(result, time_grid, adapting=case.controller == "adaptive"),
     })
     return CaseResult(case, metrics, result if case.condition == "nominal" else None)
 
@@ -275,21 +251,24 @@ def plan_cases(*, controllers=tuple(CONTROLLERS), masses=MASSES, periods=PERIODS
             continue
         cases += [Case(controller, path, plant=plant) for plant in ("reduced", *engines)
                   for path in ("line", "circle", "figure_eight")]
-        if controller in NOMINAL_ONLY:
-            continue
-        for path in ("line", "circle", "figure_eight"):
-            cases += [Case(controller, path, "mass", plant_mass=m) for m in masses
-                      if m != NOMINAL_MASS]
+        if controller not in NO_MASS_SWEEP:
+            for path in ("line", "circle", "figure_eight"):
+                cases += [Case(controller, path, "mass", plant_mass=m) for m in masses
+                          if m != NOMINAL_MASS]
         cases += [Case(controller, "circle", "timing", control_period=p, input_delay=d)
-                  for p in periods for d in delays if (p, d) != (1e-3, 0.0)]
+                  for p in periods for d in delays if (p, d) != (1e-3, 0.0) and (
+                      controller not in REMEDIES or math.isclose(p, 1e-3) or d == 0.0)]
     return cases
 
 
 @dataclass(frozen=True)
 class Comparison:
-    """All case results, with the tables the report needs."""
+    """All case results, with the tables the report needs; ``extras``: the figures' own
+    runs by name (:mod:`.extras`: the friction margins, the actuator loss), empty unless
+    :func:`run_comparison` was asked for them."""
 
     results: list[CaseResult]
+    extras: dict = dataclasses.field(default_factory=dict)
 
     def find(self, controller: str, path: str, *, plant_mass=NOMINAL_MASS,
              control_period=1e-3, input_delay=0.0, plant="reduced") -> CaseResult:
@@ -338,6 +317,16 @@ class Comparison:
                     grid[i, j] = False
         return periods, delays, grid
 
+    def ran(self, controller: str) -> np.ndarray:
+        """ran[period, delay] on :meth:`stability`'s grid: whether that cell was run (the
+        remedies run only two lines of it; a cell not run is not "unstable")."""
+        periods, delays, _ = self.stability(controller)
+        run = {(round(r.case.control_period, 9), round(r.case.input_delay, 9))
+               for r in self.results if r.case.controller == controller
+               and r.case.path == "circle" and r.case.plant_mass == NOMINAL_MASS}
+        return np.array([[(round(p, 9), round(d, 9)) in run for d in delays] for p in periods],
+                        dtype=bool).reshape(len(periods), len(delays))
+
     def largest_stable(self, controller: str) -> tuple[float | None, float | None]:
         """(largest period stable with no delay, largest delay stable at 1 ms), s."""
         periods, delays, grid = self.stability(controller)
@@ -347,15 +336,20 @@ class Comparison:
 
 
 def run_comparison(*, cases: list[Case] | None = None, workers: int | None = None,
-                   progress: Callable[[str, int, int], None] | None = None) -> Comparison:
-    """Run ``cases`` (default :func:`plan_cases`) in parallel; see :mod:`.batch`."""
+                   progress: Callable[[str, int, int], None] | None = None,
+                   extras: bool = False) -> Comparison:
+    """Run ``cases`` (default :func:`plan_cases`) in parallel; see :mod:`.batch`. extras:
+    also the figures' own runs (:data:`.extras.EXTRA_RUNS`), in the same batch."""
+    from .extras import EXTRA_RUNS
     cases = plan_cases() if cases is None else cases
     # longest first (a pool that starts the long runs last idles a core at the end); the
-    # results keep the cases' order
+    # results keep the cases' order; the extras (a few seconds each) go first
     ordered = sorted(cases, key=_cost, reverse=True)
-    results = run_many_calls({case.name: (run_case, case) for case in ordered},
+    jobs = {name: job for name, job in EXTRA_RUNS.items()} if extras else {}
+    results = run_many_calls({**jobs, **{case.name: (run_case, case) for case in ordered}},
                              workers=workers, progress=progress)
-    return Comparison([results[case.name] for case in cases])
+    return Comparison([results[case.name] for case in cases],
+                      {name: results[name] for name in jobs})
 
 
 def _cost(case: Case) -> float:
