@@ -32,7 +32,7 @@ QUICK = dict(masses=(1.0, 20.0), periods=(1e-3, 5e-3, 20e-3), delays=(0.0, 2e-3)
 pytestmark = pytest.mark.slow
 
 FIGURES = ("errors_line.png", "errors_circle.png", "errors_figure_eight.png",
-           "stability_map.png", "mass_robustness.png")
+           "stability_map.png", "mass_robustness.png", "friction_margin.png", "actuator_loss.png")
 
 
 @pytest.fixture(scope="module")
@@ -72,11 +72,12 @@ def test_columns_are_the_documented_ones(quick):
                     "max_closure_error_m"}          # run_metrics' docstring, less message/saturation
     study = {"controller", "path", "condition", "plant_mass_kg", "control_period_s",
              "input_delay_s", "plant", "loop", "force_rms_after_0.1s_N", "peak_torque_max_Nm",
-             "time_at_limit_s", "torque_squared_integral_N2m2s", "step_time_median_s", "stable"}
+             "time_at_limit_s", "torque_squared_integral_N2m2s", "step_time_median_s", "stable",
+             "tracking_max_after_1s_m", "final_mass_estimate_kg"}
     assert set(rows[0]) == metrics_json | study
     assert {"loop", "force_rms_after_0.1s_N", "peak_torque_max_Nm", "time_at_limit_s",
-            "torque_squared_integral_N2m2s", "step_time_median_s",
-            "stable"} <= _documented_columns()
+            "torque_squared_integral_N2m2s", "step_time_median_s", "stable",
+            "tracking_max_after_1s_m", "final_mass_estimate_kg"} <= _documented_columns()
 
 
 def test_values_are_numbers_or_marked_missing(quick):

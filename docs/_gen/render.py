@@ -7,6 +7,7 @@ library's own report functions.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from pathlib import Path
 
@@ -131,11 +132,19 @@ def comparison_page(results: Path, folder: Path) -> None:
     """comparison.md from the committed results of a full ``closedchain compare``."""
     from closedchain.analysis.comparison import (Case, CaseResult, Comparison,
                                                  comparison_claims, render_comparison)
+    from closedchain.analysis.batch import run_many_calls
+    from closedchain.analysis.comparison.extras import EXTRA_RUNS
+    from closedchain.interfaces.comparison_plots import comparison_figures
     data = json.loads(results.read_text(encoding="utf-8"))
+    extras = run_many_calls(EXTRA_RUNS, workers=max(1, min(2, os.cpu_count() or 1)))
     comparison = Comparison([CaseResult(Case(**r["case"]), r["metrics"])
-                             for r in data["results"]])
+                             for r in data["results"]], extras)
     claims = comparison_claims(comparison)
-    text = render_comparison(comparison, claims, figures=[], elapsed_s=data["elapsed_s"])
+    drawn = folder / "comparison_figures"        # results/figures is the reproduction's
+    drawn.mkdir(parents=True, exist_ok=True)
+    figures = [(f"comparison_figures/{name}", caption)
+               for name, caption in comparison_figures(comparison, drawn)]
+    text = render_comparison(comparison, claims, figures=figures, elapsed_s=data["elapsed_s"])
     machine = data["machine"]
     note = ("!!! info \"From a committed run\"\n"
             f"    A full `closedchain compare` takes minutes, too long for every docs build. "
@@ -144,8 +153,10 @@ def comparison_page(results: Path, folder: Path) -> None:
             f"the metrics of the full study ({len(data['results'])} runs), run on "
             f"{data['date']} at revision {data['revision']} ({machine['cpu_count']} cores, "
             f"load {machine['load_average'][0]:.1f}) by `docs/_gen/comparison_results.py`. "
-            "The figures (which need the runs' time series) are not reproduced here; "
-            "`closedchain compare` writes them.\n\n")
+            "Its figures are drawn by `comparison_figures` from those metrics (the stability "
+            "map, mass robustness) and from the friction and actuator-loss runs, which the "
+            "build makes (`closedchain.analysis.comparison.extras`); the errors over time per "
+            "path need every run's time series and are left to `closedchain compare`.\n\n")
     title, _, rest = text.partition("\n")
     (folder / "comparison.md").write_text(f"{title}\n\n{note}{rest}", encoding="utf-8")
 

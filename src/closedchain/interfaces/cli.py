@@ -182,7 +182,8 @@ def _validate(args) -> int:
 def _compare(args) -> int:
     if args.config is not None:                  # a 3-D scenario file: .compare3d
         return compare3d.compare_3d_command(args)
-    from ..analysis.comparison import comparison_claims, plan_cases, render_comparison, run_comparison
+    from ..analysis.comparison import (CaseResult, comparison_claims, plan_cases, render_comparison,
+                                       run_comparison)
     from ..analysis.reproduction import claims_json
     from .comparison_plots import comparison_figures
     check_jobs(args)
@@ -198,7 +199,8 @@ def _compare(args) -> int:
         return _interrupted(args, interrupt, lambda folder: _write_rows(
             folder / "comparison.csv", [{k: v for k, v in r.metrics.items()
                                          if k not in ("saturation", "message")}
-                                        for r in finished.values()]),
+                                        for r in finished.values()
+                                        if isinstance(r, CaseResult)]),   # not the extras
             "their rows of comparison.csv")
     claims = comparison_claims(comparison)
     with staged_output(args.out, force=args.force) as folder:

@@ -35,11 +35,15 @@ def _force_label(internal) -> str:
 
 
 def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, str]]:
-    """Errors over time per path, the stability map, mass robustness; (file, caption) pairs."""
+    """Errors over time per path (where the comparison holds the runs' arrays), the
+    stability map, mass robustness and, with the comparison's extras, the friction margins
+    and the actuator loss; (file, caption) pairs."""
     folder = Path(folder)
     figures = []
     names = comparison.controllers
     for path in PATHS:
+        if all(r.result is None for r in comparison.results if r.case.path == path):
+            continue                          # metrics only (the docs' committed study)
         fig = Figure(figsize=(12, 4))
         track, force = fig.subplots(1, 2)
         internal = ()

@@ -54,8 +54,7 @@ def _remedy_metrics(result, time_grid, *, adapting: bool) -> dict:
     """The mass remedies' columns: max tracking error after 1 s (m; the line ends at 1 s: its
     last sample) and the mass estimate at the end (kg; None without adaptation)."""
     late = time_grid >= 1.0 - 1e-12
-    memory = getattr(result, "controller_memory", None) or ()
-    adapting = adapting and bool(memory)
+    memory = tuple(getattr(result, "controller_memory", None) or ())
     return {"tracking_max_after_1s_m": float(np.max(result.position_error[late]))
             if late.any() else None,
-            "final_mass_estimate_kg": float(memory[-1].mass) if adapting else None}
+            "final_mass_estimate_kg": float(memory[-1].mass) if adapting and memory else None}

@@ -15,6 +15,7 @@ import dataclasses
 import functools
 from dataclasses import dataclass
 from importlib import resources
+from typing import Any, Callable
 
 from ...control.friction import FrictionSetpoint
 from ..friction import FrictionReport, FrictionSpec, friction_report
@@ -51,6 +52,7 @@ def friction_run(setpoint: str) -> FrictionRun:
     ``setpoint`` ("online": the least squeeze solved at every sample; "constant": the
     file's ``force_setpoint``); its friction margins at every sample."""
     base = _shipped(FRICTION_SCENARIO)
+    assert base.friction is not None              # the shipped file has its [friction]
     spec = dataclasses.replace(base.friction, setpoint=setpoint)
     scenario = dataclasses.replace(base, friction=spec)
     run = run_scenario(scenario)
@@ -64,16 +66,18 @@ def actuator_loss_run(switch: bool) -> ScenarioRun:
     """:data:`ACTUATOR_LOSS_SCENARIO` on the reduced plant, the controller switching to the
     reduced output set at the failure (``switch``) or commanding the dead joint as before."""
     base = _shipped(ACTUATOR_LOSS_SCENARIO)
+    assert base.actuator_failure is not None      # the shipped file has its failure
     failure = dataclasses.replace(base.actuator_failure, switch=switch)
     return run_scenario(dataclasses.replace(base, actuator_failure=failure))
 
 
 #: name -> (function, argument): the figures' runs, for :func:`~closedchain.analysis.batch.
 #: run_many_calls`.
-EXTRA_RUNS = {"friction_constant": (friction_run, "constant"),
-              "friction_online": (friction_run, "online"),
-              "actuator_loss_switched": (actuator_loss_run, True),
-              "actuator_loss_unswitched": (actuator_loss_run, False)}
+EXTRA_RUNS: dict[str, tuple[Callable[..., Any], object]] = {
+    "friction_constant": (friction_run, "constant"),
+    "friction_online": (friction_run, "online"),
+    "actuator_loss_switched": (actuator_loss_run, True),
+    "actuator_loss_unswitched": (actuator_loss_run, False)}
 
 
 def _fmt(value, scale: float = 1.0) -> str:

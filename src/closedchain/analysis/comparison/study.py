@@ -345,7 +345,7 @@ def run_comparison(*, cases: list[Case] | None = None, workers: int | None = Non
     # longest first (a pool that starts the long runs last idles a core at the end); the
     # results keep the cases' order; the extras (a few seconds each) go first
     ordered = sorted(cases, key=_cost, reverse=True)
-    jobs = {name: job for name, job in EXTRA_RUNS.items()} if extras else {}
+    jobs: dict[str, tuple[Callable[..., Any], object]] = dict(EXTRA_RUNS) if extras else {}
     results = run_many_calls({**jobs, **{case.name: (run_case, case) for case in ordered}},
                              workers=workers, progress=progress)
     return Comparison([results[case.name] for case in cases],
