@@ -7,8 +7,8 @@ of the quick grid, the columns the README documents, no silent NaN, the compiled
 the rows the study routes there, every figure the report links, and verdicts that the
 report and the JSON agree on.
 
-Marked slow: the quick grid is 131 runs, ~165 s of CPU (the baselines run in Python), over
-a minute of wall time on 2 quiet cores and many on a loaded machine; run it with
+Marked slow: the quick grid is 160 runs (and 4 for two figures), ~200 s of CPU (the
+baselines and the mass remedies run in Python), minutes of wall time on 2 cores; run it with
 ``pytest -m slow tests/test_compare_cli.py``.
 """
 

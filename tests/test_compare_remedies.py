@@ -33,9 +33,11 @@ def tiny():
 
 def test_the_remedies_are_rows_of_the_comparison():
     assert {"integral", "adaptive", "sampled", "sampled_force"} <= set(CONTROLLERS)
-    cases = plan_cases(masses=(1.0, 20.0), periods=(1e-3, 5e-3), delays=(0.0, 2e-3), engines=())
+    cases = plan_cases(masses=(1.0, 20.0), periods=(1e-3, 5e-3), delays=(0.0, 2e-3),
+                       engines=("mujoco",))
     for name in REMEDIES:
         mine = [c for c in cases if c.controller == name]
+        assert {c.plant for c in mine} == {"reduced"}      # the engines check plants, not laws
         assert {(c.path, c.plant_mass) for c in mine if c.condition == "mass"} == {
             (p, m) for p in ("line", "circle", "figure_eight") for m in (1.0, 20.0)}
         # of the timing grid: the 1 ms row and the no-delay column only

@@ -42,7 +42,8 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
     figures = []
     names = comparison.controllers
     for path in PATHS:
-        if all(r.result is None for r in comparison.results if r.case.path == path):
+        rows = [r for r in comparison.results if r.case.path == path]
+        if rows and all(r.result is None for r in rows):
             continue                          # metrics only (the docs' committed study)
         fig = Figure(figsize=(12, 4))
         track, force = fig.subplots(1, 2)

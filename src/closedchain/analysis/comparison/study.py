@@ -84,8 +84,9 @@ NO_MASS_SWEEP = ("optimal_load_minimax",)
 #: Variants run on the circle's timing grid only (and its nominal run, the map's reference).
 TIMING_ONLY = ("sampled_force",)
 #: The mass-error remedies (issue 11, :mod:`..mass_remedies`): the paper's law with a
-#: controller state, run with :func:`~closedchain.simulate`. Their cases: nominal, the mass
-#: sweep, and of the timing grid the two lines the map's summary reads (the 1 ms row: every
+#: controller state, run with :func:`~closedchain.simulate`. Their cases: nominal (on the
+#: reduced plant only: the engines check the plant, not the law), the mass sweep, and of
+#: the timing grid the two lines the map's summary reads (the 1 ms row: every
 #: delay; the no-delay column: every period); the map shows the other cells as not run.
 REMEDIES = ("integral", "adaptive")
 
@@ -249,7 +250,8 @@ def plan_cases(*, controllers=tuple(CONTROLLERS), masses=MASSES, periods=PERIODS
             cases += [Case(controller, "circle", "timing", control_period=p, input_delay=d)
                       for p in periods for d in delays if (p, d) != (1e-3, 0.0)]
             continue
-        cases += [Case(controller, path, plant=plant) for plant in ("reduced", *engines)
+        cases += [Case(controller, path, plant=plant) for plant in ("reduced", *(
+                      () if controller in REMEDIES else engines))
                   for path in ("line", "circle", "figure_eight")]
         if controller not in NO_MASS_SWEEP:
             for path in ("line", "circle", "figure_eight"):
