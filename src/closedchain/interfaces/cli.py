@@ -185,7 +185,8 @@ def _compare(args) -> int:
     if args.plant is not None:
         raise ConfigError(f"--plant {args.plant} without a scenario file: expected a 3-D file "
                           "(the planar comparison runs its own grid on the reduced plant)")
-    from ..analysis.comparison import comparison_claims, plan_cases, render_comparison, run_comparison
+    from ..analysis.comparison import (CaseResult, comparison_claims, plan_cases, render_comparison,
+                                       run_comparison)
     from ..analysis.reproduction import claims_json
     from .comparison_plots import comparison_figures
     check_jobs(args)
@@ -195,13 +196,14 @@ def _compare(args) -> int:
     try:
         with _run_bar("compare", args.quiet) as progress:
             comparison = run_comparison(cases=plan_cases(**grid), workers=args.jobs,
-                                        progress=progress)
+                                        progress=progress, extras=True)
     except Interrupted as interrupt:
         finished = interrupt.finished
         return _interrupted(args, interrupt, lambda folder: _write_rows(
             folder / "comparison.csv", [{k: v for k, v in r.metrics.items()
                                          if k not in ("saturation", "message")}
-                                        for r in finished.values()]),
+                                        for r in finished.values()
+                                        if isinstance(r, CaseResult)]),   # not the extras
             "their rows of comparison.csv")
     claims = comparison_claims(comparison)
     with staged_output(args.out, force=args.force) as folder:
