@@ -3,13 +3,14 @@
 :func:`simulate_3d` is the sampled-data loop of :func:`~.simulate.simulate` for the 3-D
 reduced plant (:class:`~.plant3d.ReducedPlant3D`, or any plant with its reset, step and
 observe; same order per sample: observe, evaluate the controller, hold its u over the
-period). Input delay and measurement noise follow the planar rules (:mod:`._delay`). What
-differs: no start-torque choice (the start state and torques are arguments), and the
+period). Input delay and measurement noise follow the planar rules (:mod:`._delay`).
+What differs: no start-torque choice (the start state and torques are arguments), and the
 result is a :class:`SimulationResult3D` (the 3-D pose as centre of mass, rotation and
-chart). A failure ends the run early with the planar statuses and criteria (:class:`~.result.RunStatus`, :mod:`.limits`): a non-finite
-state, a singular Phi, the closure error over ``closure_limit_m``, or the tracking or
-internal-wrench error over its divergence limit; a completed run that misses a tolerance
-(centre-of-mass error, the angle of R_d^T R, |t - t_d|) is OUT_OF_TOLERANCE.
+chart). A failure ends the run early with the planar statuses and criteria
+(:class:`~.result.RunStatus`, :mod:`.limits`): a non-finite state, a singular Phi, the
+closure error over ``closure_limit_m``, or the tracking or internal-wrench error over its
+divergence limit; a completed run that misses a tolerance (centre-of-mass error, the
+angle of R_d^T R, |t - t_d|) is OUT_OF_TOLERANCE.
 """
 
 from __future__ import annotations
