@@ -99,6 +99,30 @@ def midpoint_torques(tau0, u, period: float, steps: int, limit) -> np.ndarray:
                             np.asarray(limit, dtype=float))
 
 
+def mujoco_period(mj_model, data, u, period: float, timestep: float, actuators,
+                  torque_limit, *, hint: str = "") -> None:
+    """One control period of held torque rate ``u`` (n_q,) N m/s on a MuJoCo plant's
+    ``data`` (``mjdata``, ``tau``, ``failure``), shared by the planar and 3-D plants: n =
+    :func:`step_count` MuJoCo steps of period / n s, step i applying the torque state at its
+    midpoint (:func:`midpoint_torques`); a non-finite state or one of MuJoCo's bad-state
+    warnings sets ``data.failure`` (its text ends with ``hint``); afterwards
+    data.tau = tau(period)."""
+    mujoco = import_engine("mujoco")
+    m, d = mj_model, data.mjdata
+    n = step_count(period, timestep)
+    m.opt.timestep = period / n      # every step sets it: plants may share the model
+    warnings = mujoco.mjtWarning
+    bad = (warnings.mjWARN_BADQACC, warnings.mjWARN_BADQVEL, warnings.mjWARN_BADQPOS)
+    before = [d.warning[w].number for w in bad]
+    for torque in midpoint_torques(data.tau, u, period, n, torque_limit):
+        d.ctrl[actuators] = torque
+        mujoco.mj_step(m, d)
+    if [d.warning[w].number for w in bad] != before or not (
+            np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        data.failure = f"MuJoCo's state became non-finite or unstable during the last control period{hint}"
+    data.tau = saturated_torque(data.tau, u, period, np.asarray(torque_limit, float))
+
+
 def wrap(angle):
     """Angle(s) wrapped to [-pi, pi)."""
     return (np.asarray(angle, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi

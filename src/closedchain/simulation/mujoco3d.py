@@ -60,12 +60,11 @@ from .._checks import as_vector, positive, positive_integer
 from ..errors import ParameterError
 from ..model.closure3d import closure_errors_3d, closure_rate_errors_3d, object_state_3d
 from ..model.mechanism3d import Mechanism3D
-from ._engine_common import RESET_TOLERANCE, import_engine, midpoint_torques, step_count
+from ._engine_common import RESET_TOLERANCE, import_engine, mujoco_period
 from ._engine_common import torque_limit as _limit
 from ._mjcf3d import build_spec
 from ._mujoco3d_parts import addresses, closure_error, grasp_wrenches, solimp_of, solref_of
 from .mujoco_plant import INTEGRATORS, RIGID_SOLIMP
-from .plant import saturated_torque
 from .plant3d import Observation3D
 
 __all__ = ["MujocoPlant3D", "MujocoPlantData3D"]
@@ -263,23 +262,9 @@ class MujocoPlant3D:
         """
         if data.failure:
             return
-        mujoco = import_engine("mujoco")
         u = as_vector(u, self.model.joint_count, "u")
-        m, d = self.mj_model, data.mjdata
-        n = step_count(period, self.timestep)
-        m.opt.timestep = period / n      # every step sets it: plants may share the model
-        warnings = mujoco.mjtWarning
-        bad = (warnings.mjWARN_BADQACC, warnings.mjWARN_BADQVEL, warnings.mjWARN_BADQPOS)
-        before = [d.warning[w].number for w in bad]
-        actuators = self._ids["actuators"]
-        for torque in midpoint_torques(data.tau, u, period, n, self.torque_limit):
-            d.ctrl[actuators] = torque
-            mujoco.mj_step(m, d)
-        if [d.warning[w].number for w in bad] != before or not (
-                np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            data.failure = ("MuJoCo's state became non-finite or unstable during the last "
-                            "control period")
-        data.tau = saturated_torque(data.tau, u, period, np.asarray(self.torque_limit, float))
+        mujoco_period(self.mj_model, data, u, period, self.timestep, self._ids["actuators"],
+                      self.torque_limit)
 
     def _forward(self, data: MujocoPlantData3D):
         if data.failure:

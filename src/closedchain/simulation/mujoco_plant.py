@@ -80,10 +80,9 @@ from .._checks import as_vector, positive
 from ..errors import ParameterError
 from ..model.mechanism import GraspKind, Mechanism, RigidObject
 from ._engine_common import (DEFAULT_LINK_MASS, _INSTALL, closure_residual, engine_mechanism,
-                             import_engine, midpoint_torques, quaternion_z, start_state,
-                             step_count)
+                             import_engine, mujoco_period, quaternion_z, start_state)
 from ._engine_common import torque_limit as _limit
-from .plant import Observation, saturated_torque
+from .plant import Observation
 
 __all__ = ["INSTALL_MESSAGE", "INTEGRATORS", "MujocoPlant", "MujocoPlantData", "RIGID_SOLIMP",
            "mechanism_mjcf"]
@@ -317,23 +316,9 @@ class MujocoPlant:
         data.tau = tau(period)."""
         if data.failure:
             return
-        mujoco = import_engine("mujoco")
         u = as_vector(u, self.model.joint_count, "u")
-        m, d = self.mj_model, data.mjdata
-        n = step_count(period, self.timestep)
-        m.opt.timestep = period / n      # every step sets it: plants may share the model
-        warnings = mujoco.mjtWarning
-        bad = (warnings.mjWARN_BADQACC, warnings.mjWARN_BADQVEL, warnings.mjWARN_BADQPOS)
-        before = [d.warning[w].number for w in bad]
-        actuators = self._ids["actuators"]
-        for torque in midpoint_torques(data.tau, u, period, n, self.torque_limit):
-            d.ctrl[actuators] = torque
-            mujoco.mj_step(m, d)
-        if [d.warning[w].number for w in bad] != before or not (
-                np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
-            data.failure = ("MuJoCo's state became non-finite or unstable during the last "
-                            "control period (an arm passed a stretched or folded pose?)")
-        data.tau = saturated_torque(data.tau, u, period, np.asarray(self.torque_limit, float))
+        mujoco_period(self.mj_model, data, u, period, self.timestep, self._ids["actuators"],
+                      self.torque_limit, hint=" (an arm passed a stretched or folded pose?)")
 
     def _forward(self, data: MujocoPlantData) -> None:
         if data.failure:
