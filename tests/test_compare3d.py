@@ -7,6 +7,10 @@ saturation:
 * minimum_norm's centre-of-mass error follows its designed error system ``e'' + Kd e' +
   Kp e = 0`` from the file's 1 cm start offset: the sampled loop's deviation from the
   analytic solution is first order in the control period (halving the period halves it);
+* algebraic_force's error follows the same designed error system, and it imposes the
+  internal wrench: at each commanded torque the model's wrench is the set-point (to
+  rounding), and the recorded wrench (at the torque held from the sample before) misses it
+  by the zero-order hold only, first order in the period;
 * the QP meets its motion equality ``y'' = a_cmd`` at the samples (y'' from the model's
   constrained dynamics and finite differences of the chart: not from the channel map the
   QP uses), its torque bounds at every sample (also where they bind), and its internal
@@ -78,6 +82,43 @@ def test_minimum_norm_follows_its_designed_error_system(ur5):
     # First order: halving T halves it, up to the O(T^2) remainder (|p2| T / 2 ~ 4 %):
     assert com_1 / com_half == pytest.approx(2.0, rel=0.1)
     assert chart_1 / chart_half == pytest.approx(2.0, rel=0.1)
+
+
+def test_algebraic_force_follows_its_error_system_and_imposes_the_wrench(ur5):
+    scenario, plant = ur5
+    p1, p2 = DEFAULT_PD_POLES
+    force_d = np.asarray(scenario.internal_setpoint)
+    deviation, held = {}, {}
+    for period in (1e-3, 0.5e-3):
+        run = dataclasses.replace(scenario, control_period=period)
+        controller = build_controller_3d("algebraic_force", run)
+        result = _run(run, plant, controller, period)
+        assert result.completed, result.message
+        error = result.com_desired - result.com
+        shape = (p2 * np.exp(p1 * result.time) - p1 * np.exp(p2 * result.time)) / (p2 - p1)
+        deviation[period] = (np.abs(error - np.outer(shape, error[0])).max(),
+                             np.abs(result.chart_desired - result.chart).max())
+        # Sample k's wrench is at the torque commanded at sample k - 1 (the ZOH), which set
+        # t = t_d at that sample's state: |t_k - t_d| = |t(x_k, tau) - t(x_k-1, tau)|, first
+        # order in T. Sample 0 is at the file's start torque (not this law's).
+        held[period] = result.force_error[1:].max()
+        if period == 1e-3:
+            for k, _, y_ddot, a_cmd, internal in _check_samples(
+                    run, controller, result, range(len(result.time))):
+                # The model's own constrained dynamics (not the channel map the law
+                # solves) at the commanded torque: y'' = a_cmd as for the QP (same finite
+                # differences, 1e-6), t = t_d to the rounding of the KKT solve and of
+                # Phi's solve (cond(Phi) |t| eps ~ 1e3 * 20 N * 2e-16, far below 1e-6 N).
+                np.testing.assert_allclose(y_ddot, a_cmd, rtol=0, atol=1e-6, err_msg=f"{k}")
+                np.testing.assert_allclose(internal, force_d, rtol=0, atol=1e-6,
+                                           err_msg=f"sample {k}")
+    (com_1, chart_1), (com_half, chart_half) = deviation[1e-3], deviation[0.5e-3]
+    # As for minimum_norm (same error law, same hold): a few per cent of e0, first order.
+    assert com_1 < 0.02 * 0.01
+    assert com_1 / com_half == pytest.approx(2.0, rel=0.1)
+    assert chart_1 / chart_half == pytest.approx(2.0, rel=0.1)
+    # The hold's wrench error is first order in T too (the O(T^2) remainder: a few per cent).
+    assert held[1e-3] / held[0.5e-3] == pytest.approx(2.0, rel=0.1)
 
 
 def _check_samples(scenario, controller, result, samples):
@@ -183,6 +224,7 @@ def test_compare_writes_its_files(tmp_path, capsys):
     assert float(errors[0]["paper.position_error_m"]) == pytest.approx(0.01, rel=1e-9)
     text = (out / "comparison.md").read_text()
     assert all(f"| {name} |" in text for name in CONTROLLERS_3D)
+    assert "| algebraic_force |" in text                 # the 3-D algebraic baseline
     assert "figures/errors.png" in text
 
 

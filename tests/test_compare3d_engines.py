@@ -22,7 +22,7 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from closedchain.analysis.comparison.study3d import run_controller_3d
+from closedchain.analysis.comparison.study3d import CONTROLLERS_3D, run_controller_3d
 from closedchain.analysis.config3d import load_scenario_3d
 from closedchain.analysis.scenario3d import ScenarioRun3D
 from closedchain.analysis.validation.study3d import Validation3D
@@ -79,7 +79,8 @@ def test_compare_runs_on_the_plant_asked_for(tmp_path, capsys):
     assert "pinocchio plant" in capsys.readouterr().out
     with (out / "comparison.csv").open() as handle:
         rows = list(csv.DictReader(handle))
-    assert len(rows) == 3 and all(r["status"] in ("success", "out_of_tolerance") for r in rows)
+    assert [r["controller"] for r in rows] == list(CONTROLLERS_3D)
+    assert all(r["status"] in ("success", "out_of_tolerance") for r in rows)
     assert "the Pinocchio plant" in (out / "comparison.md").read_text()
 
 

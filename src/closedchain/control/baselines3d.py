@@ -1,7 +1,8 @@
-"""Baselines for a 3-D chain: computed torque with minimum-norm distribution and a QP load
-distribution (issue 10), on the channels of :class:`~.outputs3d.ExtendedSystem3D`.
+"""Baselines for a 3-D chain: computed torque with minimum-norm or algebraic force
+distribution and a QP load distribution (issue 10), on the channels of
+:class:`~.outputs3d.ExtendedSystem3D`.
 
-Both command the acceleration of a second-order error law on every third-order channel
+All three command the acceleration of a second-order error law on every third-order channel
 (centre of mass, Gibbs chart of the rotation, self-motion joints),
 
     a_cmd = y_d'' + Kd (y_d' - y') + Kp (y_d - y)
@@ -16,6 +17,12 @@ channel map ``y'' = A tau + B``, ``t = D tau + d0`` derived from the model's dyn
   least-norm torques giving a_cmd (:func:`~.baselines.least_norm_torques`; with
   ``torque_weights`` W, of least ``tau^T W tau``). No force control: the internal wrench
   is whatever ``t = D tau + d0`` results.
+* :class:`AlgebraicForceController3D` (``algebraic_force``): ``[A; D] tau = [a_cmd - B;
+  t_d - d0]`` solved at each sample (the planar :func:`~.baselines.algebraic_torques`):
+  the internal wrench is imposed through the model, ``t = t_d`` at the commanded torque,
+  without the paper's force loop and torque integrators. A's rows include the self-motion
+  channels, so ``[A; D]`` is square (6 + n_self + n_int = n), the paper's decoupling matrix
+  Phi; ``condition_number`` is cond(Phi).
 * :class:`OptimalLoadController3D` (``optimal_load``): the QP load distribution of
   task-space inverse dynamics (TSID, Del Prete et al. 2016) and of LASA's dual-arm
   controllers (Salehian, Figueroa & Billard 2018): at each sample
@@ -46,15 +53,15 @@ import numpy as np
 from ..errors import MissingDependencyError
 from ._baseline3d import Baseline3D
 from ._channels3d import ChannelValues3D
-from .baselines.computed_torque import least_norm_torques, torque_weights
+from .baselines.computed_torque import algebraic_torques, least_norm_torques, torque_weights
 from .baselines.optimal import (InfeasibleLoadDistributionError, SolverStats, _qpsolvers,
                                 load_distribution_qp)
-from .baselines._common import positive_option, torque_limits
-from .controller import ControlOutput
+from .baselines._common import positive_option, raise_singular, torque_limits
+from .controller import ControlOutput, condition_number
 from .reference import ChannelReference
 
-__all__ = ["BASELINES_3D", "DEFAULT_WRENCH_WEIGHT", "MinimumNormController3D",
-           "OptimalLoadController3D", "make_controller_3d"]
+__all__ = ["AlgebraicForceController3D", "BASELINES_3D", "DEFAULT_WRENCH_WEIGHT",
+           "MinimumNormController3D", "OptimalLoadController3D", "make_controller_3d"]
 
 #: w_t of the QP's internal-wrench term, (N m / N)^2 (module docstring).
 DEFAULT_WRENCH_WEIGHT = 1e4
@@ -84,6 +91,27 @@ class MinimumNormController3D(Baseline3D):
         """Controller output at t (s) and state x (3 n,) = [q, q_dot, tau]."""
         x = np.asarray(x, float)
         tau, reference, values, cond = self.torques(t, x)
+        return self.command(tau, x, reference, values, cond)
+
+
+@dataclass(frozen=True, kw_only=True)
+class AlgebraicForceController3D(Baseline3D):
+    """Computed torque, algebraic force distribution: ``[A; D] tau = [a_cmd - B; t_d - d0]``
+    (n,) N m (module docstring). ``condition_number`` is cond(Phi), Phi = [A; D] (n, n),
+    checked against ``cond_limit`` (a one-line SingularConfigurationError above it). Options
+    as in :class:`~._baseline3d.Baseline3D`."""
+
+    def evaluate(self, t: float, x) -> ControlOutput:
+        """Controller output at t (s) and state x (3 n,) = [q, q_dot, tau]."""
+        x = np.asarray(x, float)
+        values, _ = self.channels(t, x)         # cond(A) <= cond(Phi): A's rows are Phi's
+        phi = np.vstack([values.A, values.D])
+        cond = condition_number(phi)
+        if not cond < self.cond_limit:
+            raise_singular(t, "Phi", cond, self.cond_limit, x[self.system.layout.q])
+        reference = self.reference(t)
+        tau = algebraic_torques(phi, self.acceleration_command(reference, values) - values.B,
+                                reference.internal[0] - values.offset)
         return self.command(tau, x, reference, values, cond)
 
 
@@ -167,6 +195,7 @@ class OptimalLoadController3D(Baseline3D):
 #: 3-D controller factories by name, each called as ``factory(model, trajectory, **options)``
 #: ("paper": :class:`~.controller3d.TrajectoryForceController3D`, built by the scenario).
 BASELINES_3D = {"minimum_norm": MinimumNormController3D,
+                "algebraic_force": AlgebraicForceController3D,
                 "optimal_load": OptimalLoadController3D}
 
 

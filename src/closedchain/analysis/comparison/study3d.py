@@ -8,7 +8,7 @@ same reference, torque limits, run limits and control period:
 
 * ``paper``: the scenario's :class:`~closedchain.control.controller3d.
   TrajectoryForceController3D` (torque rates into the plant's torque integrators);
-* ``minimum_norm``, ``optimal_load``: :mod:`closedchain.control.baselines3d` (torques,
+* ``minimum_norm``, ``algebraic_force``, ``optimal_load``: :mod:`closedchain.control.baselines3d` (torques,
   held over the period: :class:`~closedchain.simulation.torque_hold.TorqueHoldPlant`),
   the QP with the scenario's torque limits as its bounds.
 
@@ -40,6 +40,8 @@ __all__ = ["COLUMNS", "CONTROLLERS_3D", "Comparison3D", "ControllerRun3D", "ERRO
 CONTROLLERS_3D = {
     "paper": "paper: linearizing feedback + force integrators",
     "minimum_norm": "computed torque, minimum-norm distribution (no force control)",
+    "algebraic_force": "computed torque, algebraic force distribution [A; D] tau = "
+                       "[a - B; t_d - d0]",
     "optimal_load": "QP load distribution (TSID / LASA style): motion equality, "
                     "internal-wrench tracking + least squared torques, torque bounds",
 }

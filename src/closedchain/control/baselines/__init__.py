@@ -42,7 +42,8 @@ from typing import Any, Callable
 from ..controller import TrajectoryForceController
 from ._common import (DEFAULT_PD_POLES, PAPER_TORQUE_LIMIT, ChannelMap, ChannelValues,
                       ComputedTorqueBase, pd_gains)
-from .computed_torque import AlgebraicForceController, MinimumNormController, least_norm_torques
+from .computed_torque import (AlgebraicForceController, MinimumNormController, algebraic_torques,
+                              least_norm_torques)
 from .leader_follower import LeaderFollowerController, leader_arm
 from .lqr import LQRController, linearize
 from .optimal import (InfeasibleLoadDistributionError, OptimalLoadController, SolverStats,
@@ -52,7 +53,8 @@ __all__ = [
     "BASELINES", "DEFAULT_PD_POLES", "PAPER_TORQUE_LIMIT", "AlgebraicForceController",
     "ChannelMap", "ChannelValues", "ComputedTorqueBase", "InfeasibleLoadDistributionError",
     "LQRController", "LeaderFollowerController", "MinimumNormController",
-    "OptimalLoadController", "SolverStats", "leader_arm", "least_norm_torques", "linearize",
+    "OptimalLoadController", "SolverStats", "algebraic_torques", "leader_arm",
+    "least_norm_torques", "linearize",
     "load_distribution_qp", "make_controller", "pd_gains", "uses_torque_limit",
 ]
 

@@ -34,7 +34,8 @@ from ...errors import ParameterError
 from ..controller import ControlOutput
 from ._common import ComputedTorqueBase, condition_number, raise_singular
 
-__all__ = ["AlgebraicForceController", "MinimumNormController", "least_norm_torques"]
+__all__ = ["AlgebraicForceController", "MinimumNormController", "algebraic_torques",
+           "least_norm_torques"]
 
 
 def least_norm_torques(a_matrix, rhs, weights=None) -> np.ndarray:
@@ -49,6 +50,17 @@ def least_norm_torques(a_matrix, rhs, weights=None) -> np.ndarray:
     scaled = a_matrix * scale                            # A W^-1/2
     y = np.linalg.lstsq(scaled, np.asarray(rhs, float), rcond=None)[0]   # min-norm in W^1/2 tau
     return scale * y
+
+
+def algebraic_torques(phi, motion_rhs, force_rhs) -> np.ndarray:
+    """tau (n,) N m solving ``Phi tau = [motion_rhs; force_rhs]``: the algebraic force
+    distribution ``[A; D] tau = [a_cmd - B; t_d - d0]`` (Yun & Kumar 1991, eq. (4) with the
+    internal force channel; Phi = [A; D] their decoupling matrix, square and invertible away
+    from singularities). phi (n, n), motion_rhs (m,) (the channels' units: m/s^2, 1/s^2,
+    rad/s^2), force_rhs (n - m,) (N, N m). Any dimension: the planar and 3-D laws share it.
+    """
+    rhs = np.concatenate([np.asarray(motion_rhs, float), np.asarray(force_rhs, float)])
+    return np.linalg.solve(np.asarray(phi, float), rhs)
 
 
 def torque_weights(value, joints: int, name="torque_weights") -> tuple[float, ...]:
@@ -117,8 +129,7 @@ class AlgebraicForceController(ComputedTorqueBase):
             raise_singular(t, "Phi", cond, self.cond_limit, self._joints(x))
         reference = self.reference.sample(t)
         force_d = reference.internal[0]
-        rhs = np.concatenate([self.acceleration_command(reference, values) - values.B,
-                              force_d - values.offset])
-        tau = np.linalg.solve(phi, rhs)
+        tau = algebraic_torques(phi, self.acceleration_command(reference, values) - values.B,
+                                force_d - values.offset)
         return ControlOutput(reference.sample, force_d, torque=tau, condition_number=cond,
                              outputs_desired=reference.third)
