@@ -10,7 +10,7 @@ saturation:
 * algebraic_force's error follows the same designed error system, and it imposes the
   internal wrench: at each commanded torque the model's wrench is the set-point (to
   rounding), and the recorded wrench (at the torque held from the sample before) misses it
-  by the zero-order hold only, first order in the period;
+  by the zero-order hold only, first order in the period; it reports and checks cond(Phi);
 * the QP meets its motion equality ``y'' = a_cmd`` at the samples (y'' from the model's
   constrained dynamics and finite differences of the chart: not from the channel map the
   QP uses), its torque bounds at every sample (also where they bind), and its internal
@@ -33,6 +33,7 @@ import pytest
 from closedchain.analysis.comparison.study3d import COLUMNS, CONTROLLERS_3D, build_controller_3d
 from closedchain.analysis.config3d import load_scenario_3d
 from closedchain.control.baselines._common import DEFAULT_PD_POLES
+from closedchain.errors import SingularConfigurationError
 from closedchain.interfaces.cli import main
 from closedchain.model.dynamics3d import dynamics_function
 from closedchain.model.internal3d import internal_matrix_3d
@@ -112,6 +113,16 @@ def test_algebraic_force_follows_its_error_system_and_imposes_the_wrench(ur5):
                 np.testing.assert_allclose(y_ddot, a_cmd, rtol=0, atol=1e-6, err_msg=f"{k}")
                 np.testing.assert_allclose(internal, force_d, rtol=0, atol=1e-6,
                                            err_msg=f"sample {k}")
+    # cond(Phi) is what it reports and checks: a limit between cond(A) and cond(Phi) at the
+    # start (cond(A) <= cond(Phi), A's rows being Phi's) stops it in one line.
+    x0 = np.concatenate([result.theta[0], result.theta_dot[0], result.torque[0]])
+    values = controller.channel_map.values(x0)
+    cond_a, cond_phi = (np.linalg.cond(m) for m in (values.A, np.vstack([values.A, values.D])))
+    assert result.condition_number[0] == pytest.approx(cond_phi, rel=1e-9) and cond_a < cond_phi
+    strict = dataclasses.replace(controller, cond_limit=float(np.sqrt(cond_a * cond_phi)))
+    with pytest.raises(SingularConfigurationError, match=r"cond\(Phi\)") as raised:
+        strict.evaluate(0.0, x0)
+    assert "\n" not in str(raised.value)
     (com_1, chart_1), (com_half, chart_half) = deviation[1e-3], deviation[0.5e-3]
     # As for minimum_norm (same error law, same hold): a few per cent of e0, first order.
     assert com_1 < 0.02 * 0.01
