@@ -68,8 +68,13 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
         figures.append((_save(fig, folder, f"errors_{path}.png"),
                         f"Tracking and interaction-force errors, {path.replace('_', '-')}"))
     swept = [name for name in names if name not in NO_MASS_SWEEP]
-    fig = Figure(figsize=(3.0 * len(names), 3.4))
-    axes = np.atleast_1d(fig.subplots(1, len(names)))
+    columns = min(len(names), 4)                  # a grid, not one row of 11 panels
+    panel_rows = -(-len(names) // columns)
+    fig = Figure(figsize=(3.2 * columns, 3.0 * panel_rows + 0.6))
+    grid_axes = fig.subplots(nrows=panel_rows, ncols=columns, squeeze=False).ravel()
+    for spare in grid_axes[len(names):]:
+        spare.set_visible(False)
+    axes = grid_axes[:len(names)]
     cmap = matplotlib.colormaps["RdYlGn"].with_extremes(bad="lightgray")
     for ax, name in zip(axes, names):             # every controller has its panel
         periods, delays, grid = comparison.stability(name)
@@ -85,7 +90,8 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
         ax.set_xticks(range(len(delays)), [f"{1e3 * d:g}" for d in delays])
         ax.set_yticks(range(len(periods)), [f"{1e3 * p:g}" for p in periods])
         ax.set_xlabel("input delay (ms)")
-    axes[0].set_ylabel("control period (ms)")
+    for ax in axes[::columns]:
+        ax.set_ylabel("control period (ms)")
     fig.suptitle("Stability map on the circle (green: stable, gray: not run)")
     figures.append((_save(fig, folder, "stability_map.png"),
                     "Stability map: control period x input delay (green: stable, gray: not run)"))
