@@ -55,7 +55,7 @@ from ._engine_common import import_engine
 from .pinocchio3d import (constraint_workspace_3d, contact_wrenches_3d, grasp_constraints_3d,
                           pinocchio_model_3d, pinocchio_state_3d)
 from .plant import saturated_torque
-from .plant3d import DEFAULT_STABILIZATION, Observation3D
+from .plant3d import DEFAULT_STABILIZATION, Observation3D, check_chain_and_limit
 
 __all__ = ["PinocchioPlant3D", "PinocchioPlantData3D", "RESET_TOLERANCE"]
 
@@ -130,13 +130,7 @@ class PinocchioPlant3D:
     _pin: dict = field(init=False, repr=False, compare=False, default_factory=dict)
 
     def __post_init__(self):
-        if not isinstance(self.model, Mechanism3D):
-            raise ParameterError(f"model = {type(self.model).__name__}: expected a Mechanism3D")
-        n = self.model.joint_count
-        limit = np.atleast_1d(np.asarray(self.torque_limit, dtype=float))
-        if limit.shape not in ((1,), (n,)) or not np.all(limit > 0):
-            raise ParameterError(f"torque_limit = {self.torque_limit!r}: expected a positive "
-                                 f"number (N m) or one per joint ({n})")
+        check_chain_and_limit(self.model, self.torque_limit)
         object.__setattr__(self, "substeps", positive_integer(self.substeps, "substeps"))
         kp, kd = as_vector(self.stabilization, 2, "stabilization (kp, kd)")
         object.__setattr__(self, "stabilization", (non_negative(kp, "stabilization kp", "1/s^2"),

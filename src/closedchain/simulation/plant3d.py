@@ -93,6 +93,18 @@ class Observation3D(NamedTuple):
         return np.concatenate([self.theta, self.theta_dot, self.torque])
 
 
+def check_chain_and_limit(model, torque_limit) -> None:
+    """The 3-D plants' common checks: ``model`` a Mechanism3D, ``torque_limit`` one positive
+    number (N m) or one per joint; one-line ParameterError otherwise."""
+    if not isinstance(model, Mechanism3D):
+        raise ParameterError(f"model = {type(model).__name__}: expected a Mechanism3D")
+    n = model.joint_count
+    limit = np.atleast_1d(np.asarray(torque_limit, dtype=float))
+    if limit.shape not in ((1,), (n,)) or not np.all(limit > 0):
+        raise ParameterError(f"torque_limit = {torque_limit!r}: expected a positive "
+                             f"number (N m) or one per joint ({n})")
+
+
 @dataclass(frozen=True)
 class ReducedPlant3D:
     """Reduced plant of a 3-D chain (module docstring).
@@ -124,13 +136,7 @@ class ReducedPlant3D:
     _compiled: dict = field(init=False, repr=False, compare=False, default_factory=dict)
 
     def __post_init__(self):
-        if not isinstance(self.model, Mechanism3D):
-            raise ParameterError(f"model = {type(self.model).__name__}: expected a Mechanism3D")
-        n = self.model.joint_count
-        limit = np.atleast_1d(np.asarray(self.torque_limit, dtype=float))
-        if limit.shape not in ((1,), (n,)) or not np.all(limit > 0):
-            raise ParameterError(f"torque_limit = {self.torque_limit!r}: expected a positive "
-                                 f"number (N m) or one per joint ({n})")
+        check_chain_and_limit(self.model, self.torque_limit)
         object.__setattr__(self, "substeps", positive_integer(self.substeps, "rk4_substeps"))
         object.__setattr__(self, "stabilization", tuple(float(v) for v in as_vector(
             self.stabilization, 2, "stabilization (kp, kd)")))
