@@ -59,7 +59,20 @@ class Criterion(str, Enum):
 
     @classmethod
     def of_error(cls, error: BaseException) -> "Criterion":
-        """The criterion an exception of a plant or a controller stands for."""
+        """The criterion an exception of a plant or a controller stands for.
+
+        Parameters
+        ----------
+        error : BaseException
+            What a plant or a controller raised.
+
+        Returns
+        -------
+        Criterion
+            SINGULAR for a :class:`~closedchain.errors.SingularConfigurationError`,
+            CLOSURE_LOST for an :class:`~closedchain.errors.UnreachableError`, else
+            NON_FINITE.
+        """
         if isinstance(error, SingularConfigurationError):
             return cls.SINGULAR
         if isinstance(error, UnreachableError):
@@ -70,7 +83,21 @@ class Criterion(str, Enum):
 @dataclass(frozen=True)
 class Failure:
     """The first criterion a run met: at ``time_s`` (s), with ``value`` against ``limit``
-    (SI units of the criterion; None where it has no number)."""
+    (SI units of the criterion; None where it has no number).
+
+    Attributes
+    ----------
+    criterion : Criterion
+        Which criterion.
+    time_s : float
+        The sample where it was met, s.
+    value : float, optional
+        The criterion's value there (m, rad, N, or the branch sine), None without a number.
+    limit : float, optional
+        The threshold it crossed (same unit), None without a number.
+    detail : str
+        What met it (e.g. the arm whose elbow flipped).
+    """
 
     criterion: Criterion
     time_s: float
@@ -79,7 +106,13 @@ class Failure:
     detail: str = ""
 
     def as_dict(self) -> dict:
-        """JSON-ready (metrics.json's ``failure``)."""
+        """JSON-ready (metrics.json's ``failure``).
+
+        Returns
+        -------
+        dict
+            ``criterion`` (its value string), ``time_s``, ``value``, ``limit``, ``detail``.
+        """
         return {"criterion": self.criterion.value, "time_s": self.time_s, "value": self.value,
                 "limit": self.limit, "detail": self.detail}
 
@@ -87,7 +120,28 @@ class Failure:
 @dataclass(frozen=True)
 class RunLimits:
     """The thresholds of the failure and tolerance criteria (SI units; see the module
-    docstring for their meaning and defaults)."""
+    docstring for their meaning and defaults).
+
+    Attributes
+    ----------
+    tracking_tolerance_m : float
+        Tolerance on the tracking error after ``tracking_after_s``, m (> 0).
+    angle_tolerance_rad : float
+        Tolerance on a rigid object's angle error after ``tracking_after_s``, rad (> 0).
+    force_tolerance_N : float
+        Tolerance on the internal-force error after ``force_after_s``, N (> 0).
+    tracking_after_s, force_after_s : float
+        The windows before the tracking (and angle) and force criteria apply, s (>= 0).
+    divergence_factor_tracking, divergence_factor_force : float
+        The divergence limits as multiples of the tolerances (> 0).
+    closure_limit_m : float
+        The largest grasp residual of an engine, m (> 0).
+
+    Raises
+    ------
+    ParameterError
+        A threshold that is not positive, or a window that is negative or not finite.
+    """
 
     tracking_tolerance_m: float = 5e-3
     angle_tolerance_rad: float = 0.05
@@ -113,7 +167,29 @@ class RunLimits:
     def sample_failure(self, mechanism, t: float, theta, closure_error: float,
                        tracking: float, force: float) -> Failure | None:
         """The failure criterion met at one sample (time t s, joint angles theta (n_q,) rad,
-        closure error m, tracking and internal-force errors m, N), or None."""
+        closure error m, tracking and internal-force errors m, N), or None.
+
+        Parameters
+        ----------
+        mechanism : Mechanism
+            The chain (its arms' ``elbow`` signs).
+        t : float
+            The sample's time, s.
+        theta : array_like, shape (n_q,)
+            Joint angles, rad.
+        closure_error : float
+            The engine's grasp residual, m (0 for the reduced plant).
+        tracking : float
+            The tracking error, m.
+        force : float
+            The internal-force error, N.
+
+        Returns
+        -------
+        Failure or None
+            The first criterion met (assembly mode, closure, tracking then force
+            divergence), None where none is.
+        """
         elbow = np.array([arm.elbow for arm in mechanism.arms])
         sines = np.sin(arm_branches(mechanism, theta))
         flipped = np.flatnonzero(elbow * sines < 0.0)
@@ -133,7 +209,24 @@ class RunLimits:
 
     def tolerance_miss(self, time, tracking, angle, force) -> Failure | None:
         """The first tolerance a completed run misses (its worst sample), or None; arrays
-        (n,) of time s and tracking, angle and internal-force errors (m, rad, N)."""
+        (n,) of time s and tracking, angle and internal-force errors (m, rad, N).
+
+        Parameters
+        ----------
+        time : ndarray, shape (n,)
+            Sample times, s.
+        tracking : ndarray, shape (n,)
+            Tracking errors, m.
+        angle : ndarray, shape (n,)
+            Angle errors, rad.
+        force : ndarray, shape (n,)
+            Internal-force errors, N.
+
+        Returns
+        -------
+        Failure or None
+            The first tolerance missed (tracking, angle, force), at its worst sample.
+        """
         late = time >= self.tracking_after_s - 1e-12
         settled = time >= self.force_after_s - 1e-12
         for criterion, errors, mask, limit in (
@@ -146,7 +239,18 @@ class RunLimits:
         return None
 
     def message(self, failure: Failure) -> str:
-        """The one-line message of a failure met by :meth:`sample_failure`."""
+        """The one-line message of a failure met by :meth:`sample_failure`.
+
+        Parameters
+        ----------
+        failure : Failure
+            A failure of :meth:`sample_failure`.
+
+        Returns
+        -------
+        str
+            One line: the time, what was met, its value and limit with units.
+        """
         t = f"t = {failure.time_s:.6g} s"
         if failure.criterion is Criterion.ASSEMBLY_MODE:
             return (f"{t}: assembly mode changed: {failure.detail} flipped (the arm passed its "

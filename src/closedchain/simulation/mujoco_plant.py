@@ -78,10 +78,12 @@ import numpy as np
 
 from .._checks import as_vector, positive
 from ..errors import ParameterError
-from ..model.mechanism import GraspKind, Mechanism, RigidObject
+from ..model.mechanism import GraspKind, Mechanism
 from ._engine_common import (DEFAULT_LINK_MASS, _INSTALL, closure_residual, engine_mechanism,
-                             import_engine, mujoco_period, quaternion_z, start_state)
+                             import_engine, mujoco_period, start_state)
 from ._engine_common import torque_limit as _limit
+from ._mujoco_parts import (INERTIA_FLOOR, OBJECT_GYRATION2, ROD_AXIAL, _arm_xml,  # noqa: F401
+                            _f, _numbers, _object_xml, _safe, _vec, grasp_wrenches, model_ids)
 from .plant import Observation
 
 __all__ = ["INSTALL_MESSAGE", "INTEGRATORS", "MujocoPlant", "MujocoPlantData", "RIGID_SOLIMP",
@@ -93,81 +95,43 @@ INTEGRATORS = ("RK4", "implicitfast", "implicit", "Euler")
 SOLREF_STEPS = 5.0
 #: Near-rigid impedance: MuJoCo's largest d (0.9999) at every violation.
 RIGID_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
-#: A point object's (unused: it has no hinge) inertia per kg, kg m^2 / kg: MuJoCo rejects
-#: moving bodies whose inertia is below mjMINVAL.
-OBJECT_GYRATION2 = 1e-8
-#: Inertia of a link about its own axis relative to that about z (a valid inertia; unused
-#: in the plane).
-ROD_AXIAL = 1e-2
-#: Inertia floor of a link with mass but no inertia, relative to m l^2 (MuJoCo's check again;
-#: changes the dynamics by that relative amount).
-INERTIA_FLOOR = 1e-12
-
-
-def _f(value) -> str:
-    return repr(float(value))
-
-
-def _vec(*values) -> str:
-    return " ".join(_f(v) for v in values)
-
-
-def _quat(angle: float) -> str:
-    return _vec(*quaternion_z(angle))
-
-
-def _link_inertial(link) -> str:
-    izz = max(float(link.inertia), INERTIA_FLOOR * float(link.mass) * link.length**2)
-    return (f'<inertial pos="{_vec(*link.com, 0.0)}" mass="{_f(link.mass)}" '
-            f'diaginertia="{_vec(ROD_AXIAL * izz, izz, izz)}"/>')
-
-
-def _arm_xml(arm) -> str:
-    opening = ""
-    for k, link in enumerate(arm.links):
-        name = f"{arm.name}.{k + 1}"
-        if k == 0:
-            pos, angle = (*arm.base, 0.0), arm.base_angle + arm.joint_offsets[0]
-        else:
-            pos, angle = (arm.links[k - 1].length, 0.0, 0.0), arm.joint_offsets[k]
-        opening += (f'<body name="{name}" pos="{_vec(*pos)}" quat="{_quat(angle)}">'
-                    f'<joint name="{name}" type="hinge" axis="0 0 1"/>{_link_inertial(link)}'
-                    f'<geom type="capsule" fromto="0 0 0 {_f(link.length)} 0 0" '
-                    f'size="{_f(0.02 * link.length)}"/>')
-    tip = f'<site name="{arm.name}.tip" pos="{_f(arm.links[-1].length)} 0 0"/>'
-    return opening + tip + "</body>" * arm.joint_count
-
-
-def _object_xml(mechanism) -> str:
-    obj = mechanism.object
-    joints = ('<joint name="object.x" type="slide" axis="1 0 0"/>'
-              '<joint name="object.y" type="slide" axis="0 1 0"/>')
-    if isinstance(obj, RigidObject):
-        joints += '<joint name="object.angle" type="hinge" axis="0 0 1"/>'
-        inertial = (f'<inertial pos="{_vec(*obj.com, 0.0)}" mass="{_f(obj.mass)}" '
-                    f'diaginertia="{_vec(obj.inertia / 2, obj.inertia / 2, obj.inertia)}"/>')
-    else:
-        small = OBJECT_GYRATION2 * obj.mass
-        inertial = (f'<inertial pos="0 0 0" mass="{_f(obj.mass)}" '
-                    f'diaginertia="{_vec(small, small, small)}"/>')
-    sites = "".join(
-        f'<site name="object@{g.arm}" pos="{_vec(*g.point, 0.0)}" '
-        f'quat="{_quat(g.angle if g.kind is GraspKind.RIGID else 0.0)}"/>'
-        for g in mechanism.grasps)
-    return (f'<body name="object" pos="0 0 0">{joints}{inertial}'
-            f'<geom type="sphere" size="0.02"/>{sites}</body>')
-
-
 def mechanism_mjcf(model, *, link_mass: float = DEFAULT_LINK_MASS, torque_limit=150.0,
                    timestep: float = 1e-4, integrator: str = "RK4", solref=None,
                    solimp=RIGID_SOLIMP, iterations: int = 100, tolerance: float = 1e-12) -> str:
     """MJCF (a string, no assets) of ``model`` (a Mechanism or a FiveBar), massless links
     given ``link_mass`` kg (see the module docstring for the layout and the defaults).
 
-    torque_limit: ctrlrange +/- N m of the motors (one, or one per joint). timestep: s.
-    integrator: one of :data:`INTEGRATORS`. solref: (timeconst s, dampratio) of the grasp
-    equalities (default (5 timestep, 1)); solimp: their impedance (5 numbers).
-    iterations, tolerance: the Newton solver's.
+    Parameters
+    ----------
+    model : Mechanism or FiveBar
+        The chain.
+    link_mass : float
+        kg given to each massless link (:func:`~._engine_common.engine_mechanism`).
+    torque_limit : float or array_like, shape (n_q,)
+        ctrlrange +/- N m of the motors (one, or one per joint).
+    timestep : float
+        s (> 0).
+    integrator : str
+        One of :data:`INTEGRATORS`.
+    solref : array_like, shape (2,), optional
+        (timeconst s, dampratio) of the grasp equalities (default (5 timestep, 1)).
+    solimp : array_like, shape (5,)
+        Their impedance (5 numbers).
+    iterations : int
+        The Newton solver's iterations (>= 1).
+    tolerance : float
+        The Newton solver's tolerance (> 0).
+
+    Returns
+    -------
+    str
+        The MJCF document.
+
+    Raises
+    ------
+    ParameterError
+        A bad link mass, torque limit, timestep, integrator, solref, solimp, iteration
+        count or tolerance (the message names it).
     """
     mechanism = engine_mechanism(model, link_mass)
     limits = np.broadcast_to(np.asarray(_limit(torque_limit, mechanism.joint_count), float),
@@ -201,25 +165,18 @@ def mechanism_mjcf(model, *, link_mass: float = DEFAULT_LINK_MASS, torque_limit=
         f'</worldbody><equality>{equalities}</equality><actuator>{motors}</actuator></mujoco>')
 
 
-def _safe(name: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_ " else "_" for c in str(name))
-
-
-def _numbers(value, name: str, size: int) -> tuple:
-    try:
-        numbers = tuple(float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ParameterError(f"{name} = {value!r}: expected {size} numbers") from None
-    if len(numbers) != size or not all(math.isfinite(v) for v in numbers):
-        raise ParameterError(f"{name} = {value!r}: expected {size} finite numbers")
-    return numbers
-
-
 @dataclass
 class MujocoPlantData:
     """Mutable data of a :class:`MujocoPlant`: the MjData and the torque state tau (n_q,) N m.
 
-    failure: why the last step could not be completed ("" while all is well).
+    Attributes
+    ----------
+    mjdata : mujoco.MjData
+        MuJoCo's state (qpos, qvel in its tree order, :attr:`MujocoPlant.qpos_addresses`).
+    tau : ndarray, shape (n_q,)
+        The torque state, N m.
+    failure : str
+        Why the last step could not be completed ("" while all is well).
     """
 
     mjdata: Any
@@ -231,10 +188,26 @@ class MujocoPlantData:
 class MujocoPlant:
     """A planar closed chain simulated by MuJoCo, with the saturating torque states.
 
-    model: the Mechanism (or FiveBar); the plant simulates, and keeps as ``model``, its
-    :func:`~._engine_common.engine_mechanism` (massless links given ``link_mass`` kg).
-    torque_limit: N m, one for every joint or one per joint. timestep, integrator, solref,
-    solimp, iterations, tolerance: MuJoCo's, see :func:`mechanism_mjcf`.
+    Attributes
+    ----------
+    model : Mechanism
+        The Mechanism (or FiveBar, given); the plant simulates, and keeps as ``model``, its
+        :func:`~._engine_common.engine_mechanism` (massless links given ``link_mass`` kg).
+    torque_limit : float or tuple
+        N m, one for every joint or one per joint.
+    link_mass : float
+        kg given to massless links.
+    timestep, integrator, solref, solimp, iterations, tolerance
+        MuJoCo's, see :func:`mechanism_mjcf`.
+    mj_model : mujoco.MjModel
+        The compiled model (set at init).
+
+    Raises
+    ------
+    MissingDependencyError
+        MuJoCo is not installed (the message says how to install it).
+    ParameterError
+        A bad setting (see :func:`mechanism_mjcf`).
     """
 
     model: Mechanism                # (a FiveBar too: made a Mechanism at init)
@@ -257,29 +230,16 @@ class MujocoPlant:
         object.__setattr__(self, "torque_limit", _limit(self.torque_limit, mechanism.joint_count))
         m = mujoco.MjModel.from_xml_string(self.mjcf())
         object.__setattr__(self, "mj_model", m)
-        kind = mujoco.mjtObj
-
-        def ident(what, name):
-            return mujoco.mj_name2id(m, getattr(kind, what), name)
-
-        size = mechanism.object.pose_size
-        joints = [ident("mjOBJ_JOINT", n) for n in mechanism.joint_names]
-        pose_joints = [ident("mjOBJ_JOINT", n) for n in ("object.x", "object.y",
-                                                        "object.angle")[:size]]
-        grasps = mechanism.grasps
-        self._ids.update(
-            qpos=np.array([m.jnt_qposadr[j] for j in joints]),
-            dof=np.array([m.jnt_dofadr[j] for j in joints]),
-            pose_qpos=np.array([m.jnt_qposadr[j] for j in pose_joints]),
-            pose_dof=np.array([m.jnt_dofadr[j] for j in pose_joints]),
-            object_body=ident("mjOBJ_BODY", "object"),
-            equality=[ident("mjOBJ_EQUALITY", f"grasp.{g.arm}") for g in grasps],
-            tip_site=[ident("mjOBJ_SITE", f"{g.arm}.tip") for g in grasps],
-            frame_site=[ident("mjOBJ_SITE", f"object@{g.arm}") for g in grasps],
-            actuators=np.array([ident("mjOBJ_ACTUATOR", n) for n in mechanism.joint_names]))
+        self._ids.update(model_ids(mujoco, m, mechanism))
 
     def mjcf(self) -> str:
-        """The MJCF this plant simulates."""
+        """The MJCF this plant simulates.
+
+        Returns
+        -------
+        str
+            :func:`mechanism_mjcf` of the plant's model and settings.
+        """
         return mechanism_mjcf(self.model, link_mass=self.link_mass, torque_limit=self.torque_limit,
                               timestep=self.timestep, integrator=self.integrator,
                               solref=self.solref, solimp=self.solimp, iterations=self.iterations,
@@ -298,8 +258,27 @@ class MujocoPlant:
     # ------------------------------------------------------------ Plant protocol
     def reset(self, q, pose, tau) -> MujocoPlantData:
         """Data at rest at the closed configuration (q (n_q,), pose), torques tau (n_q,) N m.
-        ParameterError where (q, pose) does not close the chain (residual over 1e-6 of the
-        largest reach)."""
+
+        Parameters
+        ----------
+        q : array_like, shape (n_q,)
+            Joint angles, rad.
+        pose : array_like, shape (pose_size,)
+            Object pose, m [, rad].
+        tau : array_like, shape (n_q,)
+            Torque state, N m.
+
+        Returns
+        -------
+        MujocoPlantData
+
+        Raises
+        ------
+        ParameterError
+            (q, pose) does not close the chain (residual over 1e-6 of the largest reach).
+        ShapeError
+            An argument of the wrong size.
+        """
         mujoco = import_engine("mujoco")
         q, pose, tau = start_state(self.model, q, pose, tau)
         data = mujoco.MjData(self.mj_model)
@@ -313,7 +292,17 @@ class MujocoPlant:
     def step(self, data: MujocoPlantData, u, period: float) -> None:
         """Advance by one control period of held torque rate ``u`` (n_q,) N m/s: MuJoCo step
         i (of n, h = period / n) applies the torque state at its midpoint; afterwards
-        data.tau = tau(period)."""
+        data.tau = tau(period).
+
+        Parameters
+        ----------
+        data : MujocoPlantData
+            Advanced in place (``data.failure`` set where MuJoCo's state turns non-finite).
+        u : array_like, shape (n_q,)
+            Torque rate, N m/s.
+        period : float
+            s.
+        """
         if data.failure:
             return
         u = as_vector(u, self.model.joint_count, "u")
@@ -329,7 +318,22 @@ class MujocoPlant:
 
     def observe(self, data: MujocoPlantData) -> Observation:
         """Joints, the object's pose and rate, the grasp wrenches (arm on object, world) and
-        the closure residual, consistent with the state and the torque state."""
+        the closure residual, consistent with the state and the torque state.
+
+        Parameters
+        ----------
+        data : MujocoPlantData
+
+        Returns
+        -------
+        Observation
+            Its wrenches: n_c values, (fx, fy) N per pin, (fx, fy, m) N, N m per rigid grasp.
+
+        Raises
+        ------
+        FloatingPointError
+            The last step failed (``data.failure``).
+        """
         self._forward(data)
         d, ids = data.mjdata, self._ids
         return Observation(
@@ -339,28 +343,30 @@ class MujocoPlant:
             wrenches=np.concatenate(self._wrenches(d)), closure_error=self._closure(d))
 
     def accelerations(self, data: MujocoPlantData) -> tuple[np.ndarray, np.ndarray]:
-        """(q_ddot (n_q,), pose_ddot) MuJoCo computes at the data's state and torque state."""
+        """(q_ddot (n_q,), pose_ddot) MuJoCo computes at the data's state and torque state.
+
+        Parameters
+        ----------
+        data : MujocoPlantData
+
+        Returns
+        -------
+        q_ddot : ndarray, shape (n_q,)
+            rad/s^2.
+        pose_ddot : ndarray, shape (pose_size,)
+            m/s^2 [, rad/s^2].
+
+        Raises
+        ------
+        FloatingPointError
+            The last step failed (``data.failure``).
+        """
         self._forward(data)
         qacc = data.mjdata.qacc
         return qacc[self._ids["dof"]].copy(), qacc[self._ids["pose_dof"]].copy()
 
     def _wrenches(self, d) -> list[np.ndarray]:
-        mujoco = import_engine("mujoco")
-        m, ids = self.mj_model, self._ids
-        jac = d.efc_J[:d.nefc * m.nv].reshape(d.nefc, m.nv)
-        equality = d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
-        origin = d.xpos[ids["object_body"], 0:2]
-        out = []
-        for grasp, eq, site in zip(self.model.grasps, ids["equality"], ids["frame_site"]):
-            rows = np.flatnonzero(equality & (d.efc_id == eq))
-            force = jac[rows][:, ids["pose_dof"]].T @ d.efc_force[rows]
-            if grasp.kind is GraspKind.RIGID:
-                lever = d.site_xpos[site, 0:2] - origin
-                moment = force[2] - (lever[0] * force[1] - lever[1] * force[0])
-                out.append(np.array([force[0], force[1], moment]))
-            else:
-                out.append(force[0:2].copy())
-        return out
+        return grasp_wrenches(import_engine("mujoco"), self.mj_model, d, self.model, self._ids)
 
     def _closure(self, d) -> float:
         ids = self._ids

@@ -20,8 +20,22 @@ __all__ = ["SensorNoise"]
 
 @dataclass(frozen=True)
 class SensorNoise:
-    """angle_std: rad, rate_std: rad/s (>= 0; standard deviations of the noise on each
-    joint angle and rate); seed: the noise sequence's seed (an integer >= 0)."""
+    """White Gaussian noise on the measured joint angles and rates.
+
+    Attributes
+    ----------
+    angle_std : float
+        rad (>= 0): standard deviation of the noise on each joint angle.
+    rate_std : float
+        rad/s (>= 0): standard deviation of the noise on each joint rate.
+    seed : int
+        The noise sequence's seed (an integer >= 0).
+
+    Raises
+    ------
+    ParameterError
+        A negative or non-finite standard deviation, or a seed that is not an integer >= 0.
+    """
 
     angle_std: float = 0.0
     rate_std: float = 0.0
@@ -36,6 +50,19 @@ class SensorNoise:
 
     def samples(self, count: int, joints: int) -> np.ndarray:
         """The noise of ``count`` samples, (count, 2 joints): angles (rad) then rates
-        (rad/s), drawn from ``numpy.random.default_rng(seed)``."""
+        (rad/s), drawn from ``numpy.random.default_rng(seed)``.
+
+        Parameters
+        ----------
+        count : int
+            Number of control samples.
+        joints : int
+            Number of joints n_q.
+
+        Returns
+        -------
+        ndarray, shape (count, 2 n_q)
+            Row k: the noise of sample k on ``[q (n_q) rad, q_dot (n_q) rad/s]``.
+        """
         scale = np.concatenate([np.full(joints, self.angle_std), np.full(joints, self.rate_std)])
         return np.random.default_rng(self.seed).standard_normal((count, 2 * joints)) * scale
