@@ -51,17 +51,17 @@ closure_error is :func:`~._engine_common.closure_residual` of the frames.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
 from .._checks import as_vector, non_negative, positive
-from ..model.mechanism import GraspKind, Mechanism, RigidObject, as_mechanism
-from ._engine_common import (DEFAULT_LINK_MASS, _INSTALL, closure_residual, engine_mechanism,
+from ..model.mechanism import GraspKind, Mechanism, as_mechanism
+from ._engine_common import (DEFAULT_LINK_MASS, _INSTALL, engine_mechanism,
                              import_engine, start_state, step_count)
 from ._engine_common import torque_limit as _limit
+from ._pinocchio_parts import ROD_AXIAL, _frame, build_model, frames_residual  # noqa: F401
 from .plant import Observation, rk4_period, saturated_torque
 
 __all__ = ["INSTALL_MESSAGE", "PinocchioPlant", "PinocchioPlantData", "grasp_constraints",
@@ -70,71 +70,49 @@ __all__ = ["INSTALL_MESSAGE", "PinocchioPlant", "PinocchioPlantData", "grasp_con
 INSTALL_MESSAGE = _INSTALL["pinocchio"]
 #: Proximal settings: regularisation mu, stop when lambda changes < 1e-10 N, at most 10 iterations.
 PROXIMAL_MU, PROXIMAL_ACCURACY, PROXIMAL_MAX_ITER = 1e-8, 1e-10, 10
-#: Inertia of a link about its own axis relative to that about z (unused in the plane).
-ROD_AXIAL = 1e-2
 OBJECT_JOINTS = ("object.x", "object.y", "object.angle")
 
 
 def import_pinocchio():
-    """The ``pinocchio`` module; MissingDependencyError (an ImportError) saying how to install it."""
+    """The ``pinocchio`` module; MissingDependencyError (an ImportError) saying how to install it.
+
+    Returns
+    -------
+    module
+        ``pinocchio``.
+
+    Raises
+    ------
+    MissingDependencyError
+        Pinocchio is not installed (the message says how to install it).
+    """
     return import_engine("pinocchio")
-
-
-def _rz(angle: float) -> np.ndarray:
-    c, s = math.cos(angle), math.sin(angle)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _inertia(pin, mass, com, izz):
-    return pin.Inertia(float(mass), np.array([com[0], com[1], 0.0]),
-                       np.diag([ROD_AXIAL * izz, izz, izz]))
 
 
 def mechanism_pinocchio_model(model, *, link_mass: float = DEFAULT_LINK_MASS):
     """A ``pinocchio.Model`` of ``model`` (a Mechanism or a FiveBar) cut open at every grasp
     (see the module docstring): joints ``arm.k`` then ``object.x``, ``object.y`` [,
     ``object.angle``] (q = (q, pose)), frames ``arm.tip`` and ``object@arm``, gravity
-    (0, -g, 0). Massless links get ``link_mass`` kg. Close it with :func:`grasp_constraints`."""
-    pin = import_pinocchio()
-    mechanism = engine_mechanism(model, link_mass)
-    robot = pin.Model()
-    robot.name = str(mechanism.name)
-    robot.gravity = pin.Motion(np.array([0.0, -mechanism.gravity, 0.0]), np.zeros(3))
-    frame_type = pin.FrameType.OP_FRAME
-    for arm in mechanism.arms:
-        parent = 0
-        for k, link in enumerate(arm.links):
-            if k == 0:
-                place = pin.SE3(_rz(arm.base_angle + arm.joint_offsets[0]),
-                                np.array([arm.base[0], arm.base[1], 0.0]))
-            else:
-                place = pin.SE3(_rz(arm.joint_offsets[k]),
-                                np.array([arm.links[k - 1].length, 0.0, 0.0]))
-            parent = robot.addJoint(parent, pin.JointModelRZ(), place, f"{arm.name}.{k + 1}")
-            robot.appendBodyToJoint(parent, _inertia(pin, link.mass, link.com, link.inertia),
-                                    pin.SE3.Identity())
-        tip = pin.SE3(np.eye(3), np.array([arm.links[-1].length, 0.0, 0.0]))
-        robot.addFrame(pin.Frame(f"{arm.name}.tip", parent, tip, frame_type), False)
-    obj = mechanism.object
-    body = robot.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), OBJECT_JOINTS[0])
-    body = robot.addJoint(body, pin.JointModelPY(), pin.SE3.Identity(), OBJECT_JOINTS[1])
-    if isinstance(obj, RigidObject):
-        body = robot.addJoint(body, pin.JointModelRZ(), pin.SE3.Identity(), OBJECT_JOINTS[2])
-        inertia = pin.Inertia(obj.mass, np.array([obj.com[0], obj.com[1], 0.0]),
-                              np.diag([obj.inertia / 2, obj.inertia / 2, obj.inertia]))
-    else:
-        inertia = pin.Inertia(obj.mass, np.zeros(3), np.zeros((3, 3)))
-    robot.appendBodyToJoint(body, inertia, pin.SE3.Identity())
-    for grasp in mechanism.grasps:
-        angle = grasp.angle if grasp.kind is GraspKind.RIGID else 0.0
-        place = pin.SE3(_rz(angle), np.array([grasp.point[0], grasp.point[1], 0.0]))
-        robot.addFrame(pin.Frame(f"object@{grasp.arm}", body, place, frame_type), False)
-    return robot
+    (0, -g, 0). Massless links get ``link_mass`` kg. Close it with :func:`grasp_constraints`.
 
+    Parameters
+    ----------
+    model : Mechanism or FiveBar
+        The chain.
+    link_mass : float
+        kg given to each massless link.
 
-def _frame(robot, name: str):
-    frame = robot.frames[robot.getFrameId(name)]
-    return frame.parentJoint, frame.placement
+    Returns
+    -------
+    pinocchio.Model
+        nq = nv = n_q + pose_size.
+
+    Raises
+    ------
+    MissingDependencyError
+        Pinocchio is not installed.
+    """
+    return build_model(import_pinocchio(), engine_mechanism(model, link_mass), OBJECT_JOINTS)
 
 
 def grasp_constraints(robot, model, *, baumgarte_frequency: float = 100.0):
@@ -142,7 +120,27 @@ def grasp_constraints(robot, model, *, baumgarte_frequency: float = 100.0):
     FiveBar) on ``robot`` (:func:`mechanism_pinocchio_model`), in grasp order: CONTACT_3D
     (pin) / CONTACT_6D (rigid) between frames ``object@arm`` (joint 1: its contact_force
     acts ON THE OBJECT) and ``arm.tip`` (joint 2), LOCAL_WORLD_ALIGNED, with Baumgarte gains
-    Kp = w^2 (1/s^2), Kd = 2 w (1/s), w = ``baumgarte_frequency`` rad/s (0: none)."""
+    Kp = w^2 (1/s^2), Kd = 2 w (1/s), w = ``baumgarte_frequency`` rad/s (0: none).
+
+    Parameters
+    ----------
+    robot : pinocchio.Model
+        From :func:`mechanism_pinocchio_model`.
+    model : Mechanism or FiveBar
+        The chain (its grasps).
+    baumgarte_frequency : float
+        w, rad/s (>= 0).
+
+    Returns
+    -------
+    pinocchio.StdVec_RigidConstraintModel
+        One constraint per grasp (3 rows per pin, 6 per rigid grasp).
+
+    Raises
+    ------
+    ParameterError
+        A negative or non-finite ``baumgarte_frequency``.
+    """
     pin = import_pinocchio()
     w = non_negative(baumgarte_frequency, "baumgarte_frequency", "rad/s")
     constraints = pin.StdVec_RigidConstraintModel()
@@ -162,8 +160,16 @@ def grasp_constraints(robot, model, *, baumgarte_frequency: float = 100.0):
 class PinocchioPlantData:
     """Mutable data of a :class:`PinocchioPlant`.
 
-    q (n_q + pose size,) = (joint angles rad, object pose); v, their rates; tau (n_q,) N m,
-    the torque state; pin_data, constraint_datas, settings: Pinocchio's work space.
+    Attributes
+    ----------
+    q : ndarray, shape (n_q + pose_size,)
+        (joint angles rad, object pose m [, rad]).
+    v : ndarray, shape (n_q + pose_size,)
+        Their rates, rad/s, m/s [, rad/s].
+    tau : ndarray, shape (n_q,)
+        The torque state, N m.
+    pin_data, constraint_datas, settings
+        Pinocchio's work space (:meth:`PinocchioPlant.new_workspace`).
     """
 
     q: np.ndarray
@@ -178,10 +184,28 @@ class PinocchioPlantData:
 class PinocchioPlant:
     """A planar closed chain in Pinocchio: tree + rigid grasp constraints, RK4.
 
-    model: the Mechanism (or FiveBar); the plant simulates, and keeps as ``model``, its
-    :func:`~._engine_common.engine_mechanism` (massless links given ``link_mass`` kg).
-    torque_limit: N m, one for every joint or one per joint. timestep: the largest RK4
-    step, s. baumgarte_frequency: w rad/s of the closure's correction. See the module doc.
+    See the module doc.
+
+    Attributes
+    ----------
+    model : Mechanism
+        The Mechanism (or FiveBar, given); the plant simulates, and keeps as ``model``, its
+        :func:`~._engine_common.engine_mechanism` (massless links given ``link_mass`` kg).
+    torque_limit : float or tuple
+        N m, one for every joint or one per joint.
+    link_mass : float
+        kg given to massless links.
+    timestep : float
+        The largest RK4 step, s.
+    baumgarte_frequency : float
+        w rad/s of the closure's correction.
+
+    Raises
+    ------
+    MissingDependencyError
+        Pinocchio is not installed.
+    ParameterError
+        A bad torque limit, timestep or Baumgarte frequency (the message names it).
     """
 
     model: Mechanism                # (a FiveBar too: made a Mechanism at init)
@@ -216,7 +240,14 @@ class PinocchioPlant:
         return self._pin["constraints"]
 
     def new_workspace(self) -> tuple:
-        """Fresh Pinocchio work space: (Data, constraint datas, ProximalSettings)."""
+        """Fresh Pinocchio work space: (Data, constraint datas, ProximalSettings).
+
+        Returns
+        -------
+        pin_data : pinocchio.Data
+        constraint_datas : pinocchio.StdVec_RigidConstraintData
+        settings : pinocchio.ProximalSettings
+        """
         pin, robot, constraints = (self._pin[k] for k in ("module", "robot", "constraints"))
         pin_data = robot.createData()
         datas = pin.StdVec_RigidConstraintData()
@@ -239,14 +270,43 @@ class PinocchioPlant:
     # ------------------------------------------------------------ Plant protocol
     def reset(self, q, pose, tau) -> PinocchioPlantData:
         """Data at rest at the closed configuration (q (n_q,), pose), torques tau (n_q,) N m.
-        ParameterError where (q, pose) does not close the chain (residual over 1e-6 of the
-        largest reach)."""
+
+        Parameters
+        ----------
+        q : array_like, shape (n_q,)
+            Joint angles, rad.
+        pose : array_like, shape (pose_size,)
+            Object pose, m [, rad].
+        tau : array_like, shape (n_q,)
+            Torque state, N m.
+
+        Returns
+        -------
+        PinocchioPlantData
+
+        Raises
+        ------
+        ParameterError
+            (q, pose) does not close the chain (residual over 1e-6 of the largest reach).
+        ShapeError
+            An argument of the wrong size.
+        """
         q, pose, tau = start_state(self.model, q, pose, tau)
         full = np.concatenate([q, pose])
         return PinocchioPlantData(full, np.zeros(len(full)), tau, *self.new_workspace())
 
     def step(self, data: PinocchioPlantData, u, period: float) -> None:
-        """Advance ``data`` by one control period of held torque rate ``u`` (n_q,) N m/s."""
+        """Advance ``data`` by one control period of held torque rate ``u`` (n_q,) N m/s.
+
+        Parameters
+        ----------
+        data : PinocchioPlantData
+            Advanced in place.
+        u : array_like, shape (n_q,)
+            Torque rate, N m/s.
+        period : float
+            s.
+        """
         u = as_vector(u, self.model.joint_count, "u")
         size, tau0 = len(data.q), data.tau
         limit = np.asarray(self.torque_limit, dtype=float)
@@ -267,7 +327,24 @@ class PinocchioPlant:
                 "the plant state became non-finite during the last control period")
 
     def accelerations(self, data: PinocchioPlantData) -> tuple[np.ndarray, np.ndarray]:
-        """(q_ddot (n_q,), pose_ddot) at the data's state and torque state."""
+        """(q_ddot (n_q,), pose_ddot) at the data's state and torque state.
+
+        Parameters
+        ----------
+        data : PinocchioPlantData
+
+        Returns
+        -------
+        q_ddot : ndarray, shape (n_q,)
+            rad/s^2.
+        pose_ddot : ndarray, shape (pose_size,)
+            m/s^2 [, rad/s^2].
+
+        Raises
+        ------
+        FloatingPointError
+            The state is not finite (the last period failed).
+        """
         self._check(data)
         a = self._dynamics(data, data.q, data.v, data.tau)
         n = self.model.joint_count
@@ -275,7 +352,22 @@ class PinocchioPlant:
 
     def observe(self, data: PinocchioPlantData) -> Observation:
         """Joints, the object's pose and rate, the grasp wrenches (contact_force: arm on
-        object, world, moment about the grasp point) and the closure residual."""
+        object, world, moment about the grasp point) and the closure residual.
+
+        Parameters
+        ----------
+        data : PinocchioPlantData
+
+        Returns
+        -------
+        Observation
+            Its wrenches: n_c values, (fx, fy) N per pin, (fx, fy, m) N, N m per rigid grasp.
+
+        Raises
+        ------
+        FloatingPointError
+            The state is not finite (the last period failed).
+        """
         self._check(data)
         self._dynamics(data, data.q, data.v, data.tau)   # forces, and oMi at q
         n = self.model.joint_count
@@ -287,16 +379,5 @@ class PinocchioPlant:
         return Observation(
             theta=data.q[:n].copy(), theta_dot=data.v[:n].copy(), torque=data.tau.copy(),
             pose=data.q[n:].copy(), pose_dot=data.v[n:].copy(),
-            wrenches=np.concatenate(wrenches), closure_error=self._closure(data))
-
-    def _closure(self, data: PinocchioPlantData) -> float:
-        placements = data.pin_data.oMi
-
-        def frame(joint_and_place):
-            joint, place = joint_and_place
-            world = placements[joint] * place
-            return world.translation[0:2], math.atan2(world.rotation[1, 0], world.rotation[0, 0])
-
-        frames = self._pin["frames"]
-        return closure_residual(self.model, [frame(t) for t, _ in frames],
-                                [frame(o) for _, o in frames])
+            wrenches=np.concatenate(wrenches), closure_error=frames_residual(
+                self.model, data.pin_data.oMi, self._pin["frames"]))
