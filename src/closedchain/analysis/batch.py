@@ -38,14 +38,40 @@ def _scenario_job(job: tuple[Scenario, dict]) -> ScenarioRun:
 
 def run_many(jobs: dict[str, tuple[Scenario, dict]], *, workers: int | None = None,
              progress: Callable[[str, int, int], None] | None = None) -> dict[str, ScenarioRun]:
-    """Run scenario ``jobs`` (name -> (scenario, run_scenario options)); see :func:`run_many_calls`."""
+    """Run scenario ``jobs`` (name -> (scenario, run_scenario options)); see :func:`run_many_calls`.
+
+    Parameters
+    ----------
+    jobs : dict of str to (Scenario, dict)
+        Name -> (scenario, keyword options of :func:`~.scenario.run_scenario`).
+    workers : int, optional
+        Processes (default one per CPU core).
+    progress : callable, optional
+        ``progress(name, done, total)``.
+
+    Returns
+    -------
+    dict of str to ScenarioRun
+        In the jobs' order.
+
+    Raises
+    ------
+    Interrupted
+        Ctrl-C (``finished``: the runs so far).
+    """
     return run_many_calls({name: (_scenario_job, job) for name, job in jobs.items()},
                           workers=workers, progress=progress)
 
 
 def stop_workers(processes) -> None:
     """Terminate ``processes`` (multiprocessing.Process objects), kill what is left after
-    :data:`STOP_GRACE` s, and reap them."""
+    :data:`STOP_GRACE` s, and reap them.
+
+    Parameters
+    ----------
+    processes : iterable of multiprocessing.Process
+        The workers (those no longer alive are left alone).
+    """
     processes = [p for p in processes if p.is_alive()]
     for process in processes:
         process.terminate()
@@ -65,6 +91,27 @@ def run_many_calls(jobs: Mapping[str, tuple[Callable[..., Any], object]], *, wor
     progress: ``progress(name, done, total)`` after each run (and once at the start).
     Ctrl-C raises :class:`~closedchain.errors.Interrupted` (``finished``: the results so
     far, by name) once the workers are stopped.
+
+    Parameters
+    ----------
+    jobs : mapping of str to (callable, object)
+        Name -> (a module-level function, so that it pickles; its one argument).
+    workers : int, optional
+        Processes (>= 1).
+    progress : callable, optional
+        ``progress(name, done, total)``.
+
+    Returns
+    -------
+    dict
+        Name -> the function's result, in the jobs' order.
+
+    Raises
+    ------
+    ValueError
+        ``workers`` < 1.
+    Interrupted
+        Ctrl-C, once the workers are stopped.
     """
     workers = (os.cpu_count() or 1) if workers is None else workers
     if workers < 1:

@@ -24,7 +24,22 @@ SATURATION_SLACK = 1e-9        # N m: |tau| >= limit - slack counts as saturated
 
 
 def settling_time(time: np.ndarray, error: np.ndarray, tolerance: float) -> float | None:
-    """First time after which ``error`` stays below ``tolerance``; None if it ends above."""
+    """First time after which ``error`` stays below ``tolerance``; None if it ends above.
+
+    Parameters
+    ----------
+    time : ndarray, shape (n,)
+        Sample times, s.
+    error : ndarray, shape (n,)
+        The error at each sample (m, N, ...).
+    tolerance : float
+        In the error's unit.
+
+    Returns
+    -------
+    float or None
+        s: ``time[0]`` if the error is never above, None if the last sample is.
+    """
     above = np.flatnonzero(error >= tolerance)
     if len(above) == 0:
         return float(time[0])
@@ -34,7 +49,22 @@ def settling_time(time: np.ndarray, error: np.ndarray, tolerance: float) -> floa
 
 
 def saturation_intervals(time: np.ndarray, saturated: np.ndarray, period: float) -> list[list[float]]:
-    """[[start, end], ...] (s) of the runs of True in ``saturated`` (n,), each sample covering ``period``."""
+    """[[start, end], ...] (s) of the runs of True in ``saturated`` (n,), each sample covering ``period``.
+
+    Parameters
+    ----------
+    time : ndarray, shape (n,)
+        Sample times, s.
+    saturated : ndarray of bool, shape (n,)
+        Whether the joint is at its torque limit at each sample.
+    period : float
+        The control period, s (the last interval ends one period after its last sample).
+
+    Returns
+    -------
+    list of [float, float]
+        [start, end] in s of each run of saturated samples, in time order.
+    """
     intervals, start = [], None
     for t, flag in zip(time, saturated):
         if flag and start is None:
@@ -65,6 +95,26 @@ def run_metrics(result: SimulationResult, trajectory: Trajectory, duration: floa
     max_condition_number, max_closure_error_m (0 for the reduced model),
     final_position_error_m. Force errors are |t - t_d| of the internal coordinates.
     Statistics that need samples a failed run does not have are None (null).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run.
+    trajectory : Trajectory
+        Its desired object motion (for the distance to the path).
+    duration : float
+        The scenario's duration, s.
+
+    Returns
+    -------
+    dict
+        The keys above (also ``failure``: :meth:`~.limits.Failure.as_dict` or None, and
+        ``samples``); floats, lists, or None.
+
+    Raises
+    ------
+    ValueError
+        A metric is not finite (a results file never holds a NaN).
     """
     time = result.time
     error = result.position_error

@@ -37,6 +37,23 @@ def check_scenario(scenario: Scenario, *, cond_limit: float = DEFAULT_COND_LIMIT
     controller's reference exists (an arm whose joints are the motion outputs is not
     singular there), and cond(Phi) at rest (a property of the configuration) stays below
     ``cond_limit``. Messages name the time and the point.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+    cond_limit : float
+        The largest cond(Phi) at rest accepted.
+
+    Raises
+    ------
+    UnreachableError
+        An arm cannot reach its grasp at the start or at a sample of the path.
+    SingularConfigurationError
+        cond(Phi) at rest reaches ``cond_limit`` there, or the reference is singular.
+    ParameterError
+        A joint leaves its ``joint_limits``, or the friction or actuator-failure set-up
+        does not fit the path.
     """
     controller = scenario.controller()
     check_start(scenario, scenario.initial_position, controller=controller,
@@ -51,7 +68,29 @@ def check_scenario(scenario: Scenario, *, cond_limit: float = DEFAULT_COND_LIMIT
 
 def check_start(scenario: Scenario, position, *, controller=None,
                 cond_limit: float = DEFAULT_COND_LIMIT) -> None:
-    """Raise if the start pose ``position`` is unreachable or singular at rest."""
+    """Raise if the start pose ``position`` is unreachable or singular at rest.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+    position : array_like, shape (pose_size,)
+        The start pose, m [, rad].
+    controller : Controller, optional
+        The scenario's controller (built if not given).
+    cond_limit : float
+        The largest cond(Phi) at rest accepted.
+
+    Raises
+    ------
+    UnreachableError
+        An arm cannot reach its grasp.
+    SingularConfigurationError
+        cond(Phi) at rest reaches ``cond_limit`` (the message names the mass where a
+        nominal mass causes it).
+    ParameterError
+        A joint leaves its ``joint_limits``.
+    """
     controller = controller or scenario.controller()
     q, pose = assemble(scenario.controller_model(), position, scenario.initial_self_motion,
                        what="initial_position")
@@ -64,7 +103,19 @@ def check_start(scenario: Scenario, position, *, controller=None,
 def check_start_torques(scenario: Scenario) -> None:
     """Raise if the start torques (``initial_torques``, on the plant's model) exceed the
     torque limit: the check :func:`~closedchain.simulation.simulate` makes when a run
-    starts, made before one is built (the CLI's one line before any progress bar)."""
+    starts, made before one is built (the CLI's one line before any progress bar).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+
+    Raises
+    ------
+    ParameterError
+        A start torque exceeds the torque limit (or the initial torques have the wrong
+        size).
+    """
     from types import SimpleNamespace
 
     from ..simulation.simulate import start_state
@@ -81,6 +132,24 @@ def check_path(scenario: Scenario, *, controller=None,
     Every sample is screened at once (:func:`_rest_function` mapped over the path: the
     closure and Phi at rest, then a stacked SVD); the first sample it flags is checked
     again one at a time, whose error (naming the arm, the point and the time) is raised.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+    controller : Controller, optional
+        The scenario's controller (built if not given).
+    cond_limit : float
+        The largest cond(Phi) at rest accepted.
+
+    Raises
+    ------
+    UnreachableError
+        An arm cannot reach its grasp at a sample.
+    SingularConfigurationError
+        cond(Phi) at rest, or the motion arm's reference, is singular at a sample.
+    ParameterError
+        A joint leaves its ``joint_limits`` along the path.
     """
     controller = controller or scenario.controller()
     model = controller.system.mechanism
@@ -107,7 +176,22 @@ def check_path(scenario: Scenario, *, controller=None,
 
 def check_joint_limits(mechanism, q, times=None) -> None:
     """Raise ParameterError at the first configuration (rows of q (n, n_q), rad) where a joint
-    leaves its ``joint_limits`` (angles compared modulo 2 pi, wrapped to (-pi, pi])."""
+    leaves its ``joint_limits`` (angles compared modulo 2 pi, wrapped to (-pi, pi]).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        The chain (its arms' ``joint_limits``, rad).
+    q : array_like, shape (n, n_q)
+        Joint angles, rad (one configuration (n_q,) too).
+    times : array_like, shape (n,), optional
+        The rows' times, s, for the message (None: the start).
+
+    Raises
+    ------
+    ParameterError
+        The first joint outside its limits (names it, its angle, the limits and the time).
+    """
     q = np.atleast_2d(np.asarray(q, dtype=float))
     for arm in mechanism.arms:
         if arm.joint_limits is None:
@@ -141,7 +225,20 @@ def _check_sample(scenario, controller, t, pose, angles, cond_limit) -> None:
 
 def unstack(mapped, count: int) -> np.ndarray:
     """(count, r, c): the matrices of a CasADi ``map`` output (r, count c), which stacks its
-    calls' (r, c) results side by side ([M_0, M_1, ...]: column k c + j is M_k[:, j])."""
+    calls' (r, c) results side by side ([M_0, M_1, ...]: column k c + j is M_k[:, j]).
+
+    Parameters
+    ----------
+    mapped : array_like, shape (r, count c)
+        The map's output.
+    count : int
+        The number of calls.
+
+    Returns
+    -------
+    ndarray, shape (count, r, c)
+        Item k: the k-th call's matrix.
+    """
     mapped = np.asarray(mapped, dtype=float)
     return mapped.reshape(mapped.shape[0], count, -1).transpose(1, 0, 2)
 

@@ -45,7 +45,21 @@ __all__ = ["PathCheck3D", "check_conditioning_3d", "check_joint_limits_3d", "che
 class PathCheck3D(NamedTuple):
     """What the checks computed: time (k,) s, joints q (k, n) rad and static torques tau
     (k, n) N m at every control sample; the largest turn from the chart's reference (rad);
-    cond(Phi) at rest (k,) (None where not checked)."""
+    cond(Phi) at rest (k,) (None where not checked).
+
+    Attributes
+    ----------
+    time : ndarray, shape (k,)
+        The control samples, s.
+    q : ndarray, shape (k, n_q)
+        The closed chain's joints there, rad.
+    tau : ndarray, shape (k, n_q)
+        The static torques there, N m.
+    chart_angle : float
+        The largest turn from the chart's reference, rad.
+    condition : ndarray, shape (k,), optional
+        cond(Phi) at rest (None where not checked).
+    """
 
     time: np.ndarray
     q: np.ndarray
@@ -60,7 +74,22 @@ def _when(times, k) -> str:
 
 def check_joint_limits_3d(mechanism: Mechanism3D, q, times=None) -> None:
     """Raise a one-line ParameterError at the first row of q (k, n) rad (sample times
-    ``times`` (k,) s; None: the start) where a joint leaves its URDF position limits."""
+    ``times`` (k,) s; None: the start) where a joint leaves its URDF position limits.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain (its arms' URDF limits).
+    q : array_like, shape (k, n_q)
+        Joint angles, rad (one configuration (n_q,) too).
+    times : array_like, shape (k,), optional
+        The rows' times, s (None: the start).
+
+    Raises
+    ------
+    ParameterError
+        The first joint outside its limits (names it, its angle, the limits and the time).
+    """
     q = np.atleast_2d(np.asarray(q, dtype=float))
     low = np.concatenate([arm.limits.lower for arm in mechanism.arms])
     high = np.concatenate([arm.limits.upper for arm in mechanism.arms])
@@ -83,7 +112,31 @@ def _statics(mechanism: Mechanism3D) -> ca.Function:
 def check_torques_3d(mechanism: Mechanism3D, q, internal, limits, times=None) -> np.ndarray:
     """The static torques (k, n) N m at the rows of q (k, n) with the internal set-points
     ``internal`` (k, n_c - 6); a one-line ParameterError at the first sample where one
-    exceeds its limit (``limits`` (n,) N m)."""
+    exceeds its limit (``limits`` (n,) N m).
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    q : array_like, shape (k, n_q)
+        Joint angles, rad.
+    internal : array_like, shape (k, n_int)
+        Internal-wrench set-points, N [, N m].
+    limits : ndarray, shape (n_q,)
+        Torque limits, N m.
+    times : array_like, shape (k,), optional
+        The rows' times, s (None: the start).
+
+    Returns
+    -------
+    ndarray, shape (k, n_q)
+        The static torques, N m (:func:`~closedchain.model.statics3d.static_torques_3d`).
+
+    Raises
+    ------
+    ParameterError
+        The first static torque over its limit (names the joint, the time and the limit).
+    """
     q = np.atleast_2d(np.asarray(q, dtype=float))
     internal = np.atleast_2d(np.asarray(internal, dtype=float))
     tau = np.array(_statics(mechanism).map(len(q))(q.T, internal.T)).T
@@ -110,7 +163,31 @@ def check_conditioning_3d(controller, q, tau, times, *, cond_limit: float | None
     """cond(Phi) (k,) of ``controller`` (a TrajectoryForceController3D) at rest at the rows
     of q (k, n) rad with torques tau (k, n) N m (sample times ``times`` (k,) s); a one-line
     SingularConfigurationError at the first sample where it is not below ``cond_limit``
-    (default the controller's), naming the time and the outputs losing rank."""
+    (default the controller's), naming the time and the outputs losing rank.
+
+    Parameters
+    ----------
+    controller : TrajectoryForceController3D
+        The scenario's controller.
+    q : array_like, shape (k, n_q)
+        Joint angles, rad.
+    tau : array_like, shape (k, n_q)
+        Torques, N m.
+    times : array_like, shape (k,)
+        The rows' times, s.
+    cond_limit : float, optional
+        The largest cond(Phi) accepted (default the controller's).
+
+    Returns
+    -------
+    ndarray, shape (k,)
+        cond(Phi) at rest at each row.
+
+    Raises
+    ------
+    SingularConfigurationError
+        The first sample where cond(Phi) is not below the limit.
+    """
     q = np.atleast_2d(np.asarray(q, dtype=float))
     states = np.hstack([q, np.zeros_like(q), np.atleast_2d(np.asarray(tau, dtype=float))])
     phi = unstack(_rest_phi(controller).map(len(q))(states.T), len(q))
@@ -131,7 +208,27 @@ def check_conditioning_3d(controller, q, tau, times, *, cond_limit: float | None
 
 def check_scenario_3d(scenario: Scenario3D) -> PathCheck3D:
     """Raise (one line) before running if the task cannot be done (the module docstring);
-    otherwise return the :class:`PathCheck3D` of the path."""
+    otherwise return the :class:`PathCheck3D` of the path.
+
+    Parameters
+    ----------
+    scenario : Scenario3D
+        The scenario.
+
+    Returns
+    -------
+    PathCheck3D
+        The path's samples, joints, static torques, chart angle and cond(Phi).
+
+    Raises
+    ------
+    ParameterError
+        The chart is left, a joint leaves its limits or a static torque exceeds its limit.
+    UnreachableError
+        The start or a sample of the path has no closed configuration.
+    SingularConfigurationError
+        cond(Phi) at rest reaches the limit at a sample.
+    """
     mechanism, trajectory = scenario.mechanism, scenario.trajectory
     angle = check_chart_path(trajectory, scenario.chart_reference(), scenario.duration,
                              step=scenario.control_period)
