@@ -28,7 +28,17 @@ MAX_SUBSTEPS = 1000
 
 def is_number(value) -> bool:
     """True for an int or float a scenario file accepts: finite, 0 or of magnitude
-    MAGNITUDE (bools, huge integers and NaN are not numbers here)."""
+    MAGNITUDE (bools, huge integers and NaN are not numbers here).
+
+    Parameters
+    ----------
+    value : object
+        A value read from a scenario file.
+
+    Returns
+    -------
+    bool
+    """
     if not isinstance(value, (int, float)) or isinstance(value, bool):
         return False
     try:
@@ -321,7 +331,20 @@ _TYPES = {"int_type": "an integer", "int_from_float": "an integer", "float_type"
 
 
 def first_error(error: ValidationError, document: dict) -> str:
-    """The first problem of ``error`` as one line: where, the value, and what was expected."""
+    """The first problem of ``error`` as one line: where, the value, and what was expected.
+
+    Parameters
+    ----------
+    error : pydantic.ValidationError
+        The validation of ``document`` against :class:`ScenarioFile`.
+    document : dict
+        The scenario file as read (TOML).
+
+    Returns
+    -------
+    str
+        E.g. ``"[simulation] duration = -1: expected a positive number (s)"``.
+    """
     errors = error.errors(include_url=False)
     item = errors[0]
     kind, location = item["type"], tuple(item["loc"])

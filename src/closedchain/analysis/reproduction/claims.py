@@ -30,7 +30,25 @@ HOLDS, FAILS, NOT_MEASURABLE = "holds", "does not hold", "not measurable"
 
 @dataclass(frozen=True)
 class Claim:
-    """One claim: id, where in the paper, the paper's words, measurement, verdict, explanation."""
+    """One claim: id, where in the paper, the paper's words, measurement, verdict, explanation.
+
+    Attributes
+    ----------
+    id : str
+        E.g. ``"L-1"`` (section: S3, S4B; L line, C circle, M mass).
+    source : str
+        Where in the paper (section, equations, figures).
+    text : str
+        The paper's words.
+    measured : str
+        The measurement, with its units.
+    verdict : str
+        ``"holds"``, ``"does not hold"`` or ``"not measurable"``, by the stated criterion.
+    explanation : str
+        The criterion and why the verdict.
+    values : dict
+        The measured numbers (SI units; asserted by the tests).
+    """
 
     id: str
     source: str
@@ -51,6 +69,18 @@ def force_step_ratio(run, samples: int = 5) -> float:
     A first-order loop ``e_F' = -k_F e_F`` closed through a zero-order hold of
     period h gives exactly ``1 - k_F h`` per sample (0.7 for the paper's 300 1/s
     and 1 ms).
+
+    Parameters
+    ----------
+    run : ScenarioRun
+        A run whose force error starts away from zero.
+    samples : int
+        Control periods.
+
+    Returns
+    -------
+    float
+        The per-sample ratio (dimensionless).
     """
     error = run.result.force_error[: samples + 1]
     return float((error[-1] / error[0]) ** (1.0 / samples))
@@ -63,6 +93,18 @@ def third_order_deviation(run, duration: float = 1.0) -> float:
     run's initial errors (the plant starts at rest in equilibrium, so e'(0) =
     theta_d'(0) and e''(0) = theta_d''(0)); the result is
     ||e_sim - e_linear|| / ||e_linear|| over the first ``duration`` s.
+
+    Parameters
+    ----------
+    run : ScenarioRun
+        A five-bar run (the left arm's two joints are the outputs).
+    duration : float
+        s.
+
+    Returns
+    -------
+    float
+        The relative deviation (dimensionless).
     """
     scenario, result = run.scenario, run.result
     _, controller = scenario.build()
@@ -81,7 +123,18 @@ def third_order_deviation(run, duration: float = 1.0) -> float:
 
 
 def evaluate_claims(reproduction: Reproduction) -> list[Claim]:
-    """All claims of Sections III-IV with measured values and verdicts."""
+    """All claims of Sections III-IV with measured values and verdicts.
+
+    Parameters
+    ----------
+    reproduction : Reproduction
+        The runs of :func:`~.study.run_reproduction`.
+
+    Returns
+    -------
+    list of Claim
+        Section III, the line, the circle, the mass perturbation, in that order.
+    """
     return [*_section_three(reproduction), *_line_claims(reproduction),
             *_circle_claims(reproduction), *_mass_claims(reproduction)]
 

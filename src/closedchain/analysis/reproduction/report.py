@@ -97,7 +97,26 @@ def _status(row: dict) -> str:
 
 def render_report(rep: Reproduction, claims: list[Claim], *, figures: list[tuple[str, str]],
                   elapsed_s: float, versions: dict[str, str]) -> str:
-    """The whole ``report.md`` as a string. ``figures``: (file name, caption) pairs."""
+    """The whole ``report.md`` as a string. ``figures``: (file name, caption) pairs.
+
+    Parameters
+    ----------
+    rep : Reproduction
+        The runs.
+    claims : list of Claim
+        :func:`~.claims.evaluate_claims` of them.
+    figures : list of (str, str)
+        (file name, caption) of each figure, in order.
+    elapsed_s : float
+        The reproduction's wall time, s.
+    versions : dict of str to str
+        Package name -> version, quoted in the header.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     counts = {v: sum(c.verdict == v for c in claims) for v in ("holds", "does not hold",
                                                                "not measurable")}
     lines = [
@@ -158,7 +177,17 @@ def render_report(rep: Reproduction, claims: list[Claim], *, figures: list[tuple
 
 
 def claims_json(claims: list[Claim]) -> list[dict]:
-    """The claims as JSON-ready dicts (numbers as floats or lists)."""
+    """The claims as JSON-ready dicts (numbers as floats or lists).
+
+    Parameters
+    ----------
+    claims : list of Claim
+
+    Returns
+    -------
+    list of dict
+        One per claim: its fields, ``values`` with numpy numbers made floats and lists.
+    """
     def clean(value):
         if isinstance(value, dict):
             return {k: clean(v) for k, v in value.items()}

@@ -29,13 +29,26 @@ ASSEMBLY_MODES = ((-1, 1), (1, -1), (1, 1), (-1, -1))
 
 
 def paper_scenarios() -> dict[str, Scenario]:
-    """The line and the circle of Section IV, read from the shipped scenario files."""
+    """The line and the circle of Section IV, read from the shipped scenario files.
+
+    Returns
+    -------
+    dict of str to Scenario
+        ``"line"`` and ``"circle"``.
+    """
     folder = resources.files("closedchain") / "scenarios"
     return {name: load_scenario(folder / f"paper_{name}.toml") for name in ("line", "circle")}
 
 
 def planned_scenarios() -> dict[str, Scenario]:
-    """Every run of the reproduction, by run name (folder name)."""
+    """Every run of the reproduction, by run name (folder name).
+
+    Returns
+    -------
+    dict of str to Scenario
+        The paper's two runs, each path's mass study (with and without the torque limit)
+        and zero initial torques, and the line in the other three assembly modes.
+    """
     base = paper_scenarios()
     plan: dict[str, Scenario] = dict(base)
     for path, scenario in base.items():
@@ -62,12 +75,30 @@ def planned_scenarios() -> dict[str, Scenario]:
 
 @dataclass(frozen=True)
 class Reproduction:
-    """All runs of the reproduction (by name) and the tables derived from them."""
+    """All runs of the reproduction (by name) and the tables derived from them.
+
+    Attributes
+    ----------
+    runs : dict of str to ScenarioRun
+        By run name (the names of :func:`planned_scenarios`).
+    """
 
     runs: dict[str, ScenarioRun]
 
     def mass_rows(self, path: str) -> list[dict]:
-        """Mass-error study of one path: one row per plant mass (with and without torque limit)."""
+        """Mass-error study of one path: one row per plant mass (with and without torque limit).
+
+        Parameters
+        ----------
+        path : str
+            ``"line"`` or ``"circle"``.
+
+        Returns
+        -------
+        list of dict
+            One row per mass of :data:`PAPER_MASSES`: its tracking (m), settling (s),
+            force-error (N) metrics, saturated joints and status, limited and unlimited.
+        """
         rows = []
         nominal = self.runs[path].scenario.nominal_mass
         for mass in PAPER_MASSES:
@@ -92,7 +123,14 @@ class Reproduction:
         return rows
 
     def assembly_rows(self) -> list[dict]:
-        """The line in each assembly mode: which joints saturate, peak torques."""
+        """The line in each assembly mode: which joints saturate, peak torques.
+
+        Returns
+        -------
+        list of dict
+            ``elbow_signs``, ``saturated_joints``, ``peak_torque_Nm`` (n_q values, N m),
+            ``settle_time_path_s`` (s) of each mode.
+        """
         rows = []
         for signs in ASSEMBLY_MODES:
             name = "line" if signs == ASSEMBLY_MODES[0] else f"line_elbows_{signs[0]:+d}{signs[1]:+d}"
@@ -116,6 +154,23 @@ def early_force_error(run: ScenarioRun, until: float = 0.1) -> float:
 
 def run_reproduction(*, workers: int | None = None,
                      progress: Callable[[str, int, int], None] | None = None) -> Reproduction:
-    """Run every scenario of :func:`planned_scenarios` (see :func:`.batch.run_many`)."""
+    """Run every scenario of :func:`planned_scenarios` (see :func:`.batch.run_many`).
+
+    Parameters
+    ----------
+    workers : int, optional
+        Processes (default one per core).
+    progress : callable, optional
+        ``progress(name, done, total)``.
+
+    Returns
+    -------
+    Reproduction
+
+    Raises
+    ------
+    Interrupted
+        Ctrl-C (the runs finished so far).
+    """
     jobs: dict[str, tuple] = {name: (scenario, {}) for name, scenario in planned_scenarios().items()}
     return Reproduction(run_many(jobs, workers=workers, progress=progress))
