@@ -13,7 +13,24 @@ def _num(value, scale=1.0, digits=3) -> str:
 
 def render_validation(validation: Validation, *, figures: list[tuple[str, str]],
                       missing: list[str], elapsed_s: float) -> str:
-    """The whole ``validation.md`` as a string; ``missing``: engines not installed."""
+    """The whole ``validation.md`` as a string; ``missing``: engines not installed.
+
+    Parameters
+    ----------
+    validation : Validation
+        The runs of :func:`~.study.run_validation`.
+    figures : list of (str, str)
+        (file name, caption) of each figure.
+    missing : list of str
+        Engines not installed (said in the report).
+    elapsed_s : float
+        The validation's wall time, s.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     lines = [
         "# The controller on independent engines",
         "",

@@ -14,7 +14,22 @@ def _num(value) -> str:
 
 def render_validation_3d(validation: Validation3D, *, missing: list[str],
                          elapsed_s: float) -> str:
-    """The whole ``validation3d.md`` as a string; ``missing``: engines not installed."""
+    """The whole ``validation3d.md`` as a string; ``missing``: engines not installed.
+
+    Parameters
+    ----------
+    validation : Validation3D
+        The runs of :func:`~.study3d.run_validation_3d`.
+    missing : list of str
+        Engines not installed (said in the report).
+    elapsed_s : float
+        The validation's wall time, s.
+
+    Returns
+    -------
+    str
+        Markdown.
+    """
     checks = validation.checks()
     exceeded = [c for c in checks if c.verdict == "exceeds"]
     lines = [

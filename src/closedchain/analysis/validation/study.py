@@ -36,7 +36,13 @@ HEAVY_CONTROLLERS = ("massless", "plant")
 
 
 def heavy_scenarios() -> dict[str, Scenario]:
-    """The heavy-link five-bar with each controller of :data:`HEAVY_CONTROLLERS`."""
+    """The heavy-link five-bar with each controller of :data:`HEAVY_CONTROLLERS`.
+
+    Returns
+    -------
+    dict of str to Scenario
+        ``heavy_massless`` and ``heavy_plant``.
+    """
     scenario = load_scenario(resources.files("closedchain") / "scenarios" / "heavy_five_bar.toml")
     return {f"heavy_{links}": dataclasses.replace(scenario, name=f"heavy_{links}",
                                                   controller_links=links)
@@ -45,7 +51,13 @@ _MODULES = {"mujoco": "mujoco", "pinocchio": "pinocchio"}
 
 
 def available_plants() -> tuple[str, ...]:
-    """The reduced model and the engines whose Python package is installed."""
+    """The reduced model and the engines whose Python package is installed.
+
+    Returns
+    -------
+    tuple of str
+        ``"reduced"``, then ``"mujoco"``, ``"pinocchio"`` where installed.
+    """
     return ("reduced",) + tuple(kind for kind, module in _MODULES.items()
                                 if importlib.util.find_spec(module) is not None)
 
@@ -53,7 +65,21 @@ def available_plants() -> tuple[str, ...]:
 @dataclass(frozen=True)
 class Validation:
     """Runs by name: ``{scenario}_{plant}``, ``{path}_mujoco_links_{mass}kg`` and
-    ``heavy_{controller}_{plant}``."""
+    ``heavy_{controller}_{plant}``.
+
+    Attributes
+    ----------
+    runs : dict of str to ScenarioRun
+        By the names above.
+    plants : tuple of str
+        The plants run (``"reduced"`` first).
+    link_masses : tuple of float
+        kg per link of the MuJoCo link-mass study (() where it did not run).
+    names : tuple of str
+        The scenarios' names.
+    heavy : bool
+        Whether the heavy-link five-bar ran.
+    """
 
     runs: dict[str, ScenarioRun]
     plants: tuple[str, ...]
@@ -62,7 +88,15 @@ class Validation:
     heavy: bool = False
 
     def agreement_rows(self) -> list[dict]:
-        """One row per scenario and plant: differences to the reduced model and run metrics."""
+        """One row per scenario and plant: differences to the reduced model and run metrics.
+
+        Returns
+        -------
+        list of dict
+            ``position_difference_max_m``, ``position_difference_after_0.5s_m`` (m) and
+            ``force_difference_after_0.1s_N`` (N), closure error (m), peak torques (N m), saturated joints,
+            tracking (m) and status.
+        """
         rows = []
         for path in self.names:
             reference = self.runs[f"{path}_reduced"].result
@@ -77,7 +111,14 @@ class Validation:
         return rows
 
     def engine_rows(self) -> list[dict]:
-        """MuJoCo against Pinocchio (when both ran): two engines, two ways to close the loop."""
+        """MuJoCo against Pinocchio (when both ran): two engines, two ways to close the loop.
+
+        Returns
+        -------
+        list of dict
+            One per scenario: ``position_difference_max_m``, ``position_difference_after_0.5s_m`` (m) and
+            ``force_difference_after_0.1s_N`` (N); [] unless both ran.
+        """
         if not {"mujoco", "pinocchio"} <= set(self.plants):
             return []
         return [{"path": path, "plants": "mujoco vs pinocchio",
@@ -86,7 +127,14 @@ class Validation:
 
     def heavy_rows(self) -> list[dict]:
         """The heavy-link five-bar: each controller on each plant (the massless-link model
-        against the link-mass-aware one)."""
+        against the link-mass-aware one).
+
+        Returns
+        -------
+        list of dict
+            Tracking (m), force-error (N) and closure (m) metrics and status of each
+            controller on each plant ([] where the study did not run).
+        """
         rows = []
         for links in HEAVY_CONTROLLERS if self.heavy else ():
             for plant in self.plants:
@@ -104,7 +152,14 @@ class Validation:
         return rows
 
     def link_mass_rows(self) -> list[dict]:
-        """One row per path and MuJoCo link mass: tracking and force errors, as the controller sees them."""
+        """One row per path and MuJoCo link mass: tracking and force errors, as the controller sees them.
+
+        Returns
+        -------
+        list of dict
+            Tracking (m), force-error (N), closure (m) metrics, saturated joints, the
+            differences to the reduced model and status of each run.
+        """
         rows = []
         for path in PATHS:
             reference = self.runs[f"{path}_reduced"].result
@@ -147,7 +202,32 @@ def run_validation(scenarios: dict[str, Scenario] | None = None, *,
     """Run ``scenarios`` (name -> Scenario; default: the paper's line and circle) on ``plants``
     (default: all installed). For the default scenarios, when MuJoCo is among the plants,
     also the link-mass study over ``link_masses`` (None or () to skip) and, with ``heavy``,
-    the heavy-link five-bar with both controllers on every plant."""
+    the heavy-link five-bar with both controllers on every plant.
+
+    Parameters
+    ----------
+    scenarios : dict of str to Scenario, optional
+        Name -> scenario (default: the paper's line and circle).
+    plants : tuple of str, optional
+        Of ``"reduced"``, ``"mujoco"``, ``"pinocchio"`` (the reduced model is always run).
+    link_masses : tuple of float, optional
+        kg per link of the MuJoCo study (None or () to skip).
+    heavy : bool
+        Run the heavy-link five-bar study (default scenarios only).
+    workers : int, optional
+        Processes (default one per core).
+    progress : callable, optional
+        ``progress(name, done, total)``.
+
+    Returns
+    -------
+    Validation
+
+    Raises
+    ------
+    Interrupted
+        Ctrl-C (the runs finished so far).
+    """
     plants = available_plants() if plants is None else tuple(plants)
     if "reduced" not in plants:
         plants = ("reduced",) + plants

@@ -64,16 +64,44 @@ PINOCCHIO_RELATIVE = 1e-8
 @dataclass(frozen=True)
 class Bound:
     """A bound: ``absolute`` (in the quantity's unit) plus ``relative`` times the scale
-    named by ``scale`` ("F" N, "M" N m, "T" N m of the reduced run, or "" for none)."""
+    named by ``scale`` ("F" N, "M" N m, "T" N m of the reduced run, or "" for none).
+
+    Attributes
+    ----------
+    absolute : float
+        In the quantity's unit.
+    relative : float
+        Dimensionless multiple of the scale.
+    scale : str
+        ``"F"``, ``"M"``, ``"T"`` or ``""``.
+    """
 
     absolute: float = 0.0
     relative: float = 0.0
     scale: str = ""
 
     def value(self, scales: dict[str, float]) -> float:
+        """The bound's value for a run's scales.
+
+        Parameters
+        ----------
+        scales : dict of str to float
+            ``{"F": N, "M": N m, "T": N m}`` (:meth:`Validation3D.scales`).
+
+        Returns
+        -------
+        float
+            ``absolute + relative * scales[scale]``, in the quantity's unit.
+        """
         return self.absolute + (self.relative * scales[self.scale] if self.scale else 0.0)
 
     def text(self) -> str:
+        """How the bound is made, e.g. ``"0.02 F"`` or ``"1e-06"``.
+
+        Returns
+        -------
+        str
+        """
         parts = ([f"{self.absolute:g}"] if self.absolute else []) + (
             [f"{self.relative:g} {self.scale}"] if self.scale else [])
         return " + ".join(parts) or "0"
@@ -115,7 +143,23 @@ UNITS = {"m": "m", "rad": "rad", "N": "N", "Nm": "N m"}
 class Check:
     """One compared quantity: scenario, compared ("mujoco vs reduced", "mujoco vs
     pinocchio", or a plant for its own closure), quantity (its name ends in its unit),
-    value (None: not defined), bound (same unit), bound_text (how it is made)."""
+    value (None: not defined), bound (same unit), bound_text (how it is made).
+
+    Attributes
+    ----------
+    scenario : str
+        The scenario's name.
+    compared : str
+        ``"mujoco vs reduced"``, ``"mujoco vs pinocchio"``, or a plant for its own closure.
+    quantity : str
+        Its name ends in its unit (``_m``, ``_rad``, ``_N``, ``_Nm``).
+    value : float, optional
+        The largest difference over the common samples (None: not defined).
+    bound : float
+        Same unit.
+    bound_text : str
+        How the bound is made (:meth:`Bound.text`).
+    """
 
     scenario: str
     compared: str
@@ -135,14 +179,26 @@ class Check:
         return "within" if self.value <= self.bound else "exceeds"
 
     def row(self) -> dict:
-        """The check as a CSV/JSON row (the columns of ``agreement3d.csv``)."""
+        """The check as a CSV/JSON row (the columns of ``agreement3d.csv``).
+
+        Returns
+        -------
+        dict
+            scenario, compared, quantity, unit, value, bound, bound_rule, verdict.
+        """
         return {"scenario": self.scenario, "compared": self.compared,
                 "quantity": self.quantity, "unit": self.unit, "value": self.value,
                 "bound": self.bound, "bound_rule": self.bound_text, "verdict": self.verdict}
 
 
 def available_plants_3d() -> tuple[str, ...]:
-    """The reduced plant and the engines whose Python package is installed."""
+    """The reduced plant and the engines whose Python package is installed.
+
+    Returns
+    -------
+    tuple of str
+        ``"reduced"``, then those of :data:`ENGINES` installed.
+    """
     return ("reduced",) + tuple(e for e in ENGINES if importlib.util.find_spec(e) is not None)
 
 
@@ -169,14 +225,35 @@ def _angle(result, reference, n: int) -> np.ndarray:
 @dataclass(frozen=True)
 class Validation3D:
     """Runs by name ``{scenario}_{plant}`` (:class:`ScenarioRun3D`), the scenario names and
-    the plants run (the reduced one first)."""
+    the plants run (the reduced one first).
+
+    Attributes
+    ----------
+    runs : dict of str to ScenarioRun3D
+        By ``{scenario}_{plant}``.
+    names : tuple of str
+        The scenarios' names.
+    plants : tuple of str
+        The plants run, ``"reduced"`` first.
+    """
 
     runs: dict[str, ScenarioRun3D]
     names: tuple[str, ...]
     plants: tuple[str, ...]
 
     def scales(self, name: str) -> dict[str, float]:
-        """F (N), M (N m), T (N m) of the reduced run of scenario ``name`` (module doc)."""
+        """F (N), M (N m), T (N m) of the reduced run of scenario ``name`` (module doc).
+
+        Parameters
+        ----------
+        name : str
+            A scenario's name.
+
+        Returns
+        -------
+        dict of str to float
+            ``{"F": N, "M": N m, "T": N m}``.
+        """
         run = self.runs[f"{name}_reduced"]
         mechanism = run.scenario.mechanism
         force = _largest(_split(mechanism, run.result.wrenches)[0]) or 0.0
@@ -189,7 +266,12 @@ class Validation3D:
         return Check(name, compared, quantity, value, bound.value(scales), bound.text())
 
     def checks(self) -> list[Check]:
-        """Every check of every scenario (module doc), in table order."""
+        """Every check of every scenario (module doc), in table order.
+
+        Returns
+        -------
+        list of Check
+        """
         out = []
         for name in self.names:
             scales = self.scales(name)
@@ -226,11 +308,23 @@ class Validation3D:
         return out
 
     def rows(self) -> list[dict]:
-        """:meth:`checks` as rows (``agreement3d.csv`` / ``.json``)."""
+        """:meth:`checks` as rows (``agreement3d.csv`` / ``.json``).
+
+        Returns
+        -------
+        list of dict
+            :meth:`Check.row` of each.
+        """
         return [check.row() for check in self.checks()]
 
     def run_rows(self) -> list[dict]:
-        """One row per run: scenario, plant, status, samples, seconds simulated."""
+        """One row per run: scenario, plant, status, samples, seconds simulated.
+
+        Returns
+        -------
+        list of dict
+            scenario, plant, status, samples, simulated_s (s), message.
+        """
         return [{"scenario": name, "plant": plant, "status": run.result.status.value,
                  "samples": int(len(run.result.time)),
                  "simulated_s": float(run.result.time[-1]) if len(run.result.time) else 0.0,
@@ -250,7 +344,30 @@ def run_validation_3d(scenarios: dict[str, Scenario3D], *, plants: tuple[str, ..
     """Run every scenario (name -> Scenario3D) on ``plants`` (default: the reduced plant
     and every installed engine; the reduced one is always run, first). workers: processes
     (:func:`~closedchain.analysis.batch.run_many_calls`; 1, the default, runs here and
-    builds each scenario's controller once for all its plants). progress: as there."""
+    builds each scenario's controller once for all its plants). progress: as there.
+
+    Parameters
+    ----------
+    scenarios : dict of str to Scenario3D
+        Name -> scenario.
+    plants : tuple of str, optional
+        Of :data:`~closedchain.analysis.scenario3d.PLANTS_3D`.
+    workers : int, optional
+        Processes.
+    progress : callable, optional
+        ``progress(name, done, total)``.
+
+    Returns
+    -------
+    Validation3D
+
+    Raises
+    ------
+    ParameterError
+        An unknown plant.
+    Interrupted
+        Ctrl-C (the runs finished so far).
+    """
     plants = available_plants_3d() if plants is None else tuple(plants)
     for plant in plants:
         if plant not in PLANTS_3D:
