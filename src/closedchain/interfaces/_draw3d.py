@@ -47,7 +47,43 @@ class Scene3D:
     ``box_source`` (a phrase for the legend); ``grasp_points`` (s, g, 3) m and
     ``arrows`` (s, g, 3) N (``arrow_kind``); ``com`` (s, 3) m of the drawn samples;
     ``path``, ``path_desired`` (k, 3) m of every row; ``internal``, ``internal_desired``
-    (k, n_int) N or N m with ``internal_names`` (n_int,); ``all_time`` (k,) s."""
+    (k, n_int) N or N m with ``internal_names`` (n_int,); ``all_time`` (k,) s.
+
+    Attributes
+    ----------
+    samples : ndarray of int, shape (s,)
+        The drawn rows of the run.
+    time : ndarray, shape (s,)
+        Their times, s.
+    frame_positions : tuple of ndarray
+        Per arm (arm order), shape (s, n_arm + 2, 3), m: base, each joint, tip.
+    frame_rotations : tuple of ndarray
+        Per arm, shape (s, n_arm + 2, 3, 3): those frames' rotations.
+    box_centre : ndarray, shape (s, 3)
+        The drawn box's centre, m.
+    box_rotation : ndarray, shape (s, 3, 3)
+        Its axes in the world.
+    box_size : ndarray, shape (3,)
+        Its edges, m.
+    box_source : str
+        A phrase for the legend (how the box was made).
+    grasp_points : ndarray, shape (s, g, 3)
+        Each grasp's point, m.
+    arrows : ndarray, shape (s, g, 3)
+        The force drawn there, N (``arrow_kind``).
+    arrow_kind : ArrowKind
+        What the arrows show.
+    com : ndarray, shape (s, 3)
+        The centre of mass at the drawn samples, m.
+    path, path_desired : ndarray, shape (k, 3)
+        The centre of mass and its desired path at every row, m.
+    internal, internal_desired : ndarray, shape (k, n_int)
+        The internal coordinates and their set-points at every row, N or N m.
+    internal_names : tuple of str
+        Their names (n_int).
+    all_time : ndarray, shape (k,)
+        Every row's time, s.
+    """
 
     samples: np.ndarray
     time: np.ndarray
@@ -70,7 +106,15 @@ class Scene3D:
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """(low (3,), high (3,)) m enclosing the arms, the box, the grasp points and the
-        paths over the drawn samples."""
+        paths over the drawn samples.
+
+        Returns
+        -------
+        low : ndarray, shape (3,)
+            m.
+        high : ndarray, shape (3,)
+            m.
+        """
         points = [p.reshape(-1, 3) for p in self.frame_positions]
         corners = box_corners(self.box_centre, self.box_rotation, self.box_size)
         points += [corners.reshape(-1, 3), self.grasp_points.reshape(-1, 3), self.path,
@@ -121,7 +165,31 @@ def equivalent_box(mechanism: Mechanism3D, object_size=None):
     object's mass and inertia (edges ``a_i = sqrt(6 (I_j + I_k - I_i) / m)`` along the
     principal axes, centred at the centre of mass: the inverse of
     :meth:`~closedchain.model.mechanism3d.RigidBody.box`); ``object_size`` (3,) m: a box of
-    those edges along the object's axes, centred at the object frame's origin."""
+    those edges along the object's axes, centred at the object frame's origin.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain (its object's mass, inertia and centre of mass).
+    object_size : array_like, shape (3,), optional
+        Edges along the object's axes, m (> 0).
+
+    Returns
+    -------
+    size : ndarray, shape (3,)
+        Edges, m.
+    rotation : ndarray, shape (3, 3)
+        The box's axes in object axes.
+    centre : ndarray, shape (3,)
+        m, in object coordinates.
+    source : str
+        The legend's phrase.
+
+    Raises
+    ------
+    ParameterError
+        ``object_size`` not 3 positive finite lengths.
+    """
     body = mechanism.object
     if object_size is not None:
         size = np.asarray(object_size, dtype=float) if np.asarray(object_size).dtype.kind in \
@@ -145,7 +213,22 @@ def equivalent_box(mechanism: Mechanism3D, object_size=None):
 
 def box_corners(centre, rotation, size) -> np.ndarray:
     """The 8 corners (..., 8, 3) m of boxes at ``centre`` (..., 3) turned by ``rotation``
-    (..., 3, 3) with edges ``size`` (3,), in the order of :data:`BOX_FACES`."""
+    (..., 3, 3) with edges ``size`` (3,), in the order of :data:`BOX_FACES`.
+
+    Parameters
+    ----------
+    centre : array_like
+        Shape (..., 3), m.
+    rotation : array_like
+        Shape (..., 3, 3).
+    size : array_like, shape (3,)
+        Edges, m.
+
+    Returns
+    -------
+    ndarray
+        Shape (..., 8, 3), m.
+    """
     signs = np.array([[x, y, z] for x in (-1, 1) for y in (-1, 1) for z in (-1, 1)], float)
     local = 0.5 * signs * np.asarray(size)
     return np.asarray(centre)[..., None, :] + np.einsum("...ij,cj->...ci", rotation, local)
@@ -159,7 +242,33 @@ def scene_3d(result, mechanism: Mechanism3D, *, samples=None, object_size=None,
              arrows: ArrowKind = ArrowKind.FORCE) -> Scene3D:
     """The scene of ``result`` (a SimulationResult3D of ``mechanism``) at the row indices
     ``samples`` (default every row). One-line ParameterError/ShapeError for a result that
-    does not belong to the mechanism, non-finite rows, a bad size or arrow kind."""
+    does not belong to the mechanism, non-finite rows, a bad size or arrow kind.
+
+    Parameters
+    ----------
+    result : SimulationResult3D
+        The run (k rows).
+    mechanism : Mechanism3D
+        Its chain.
+    samples : array_like of int, shape (s,), optional
+        Row indices (default every row).
+    object_size : array_like, shape (3,), optional
+        See :func:`equivalent_box`.
+    arrows : ArrowKind or str
+        What the arrows show.
+
+    Returns
+    -------
+    Scene3D
+
+    Raises
+    ------
+    ParameterError
+        Not a Mechanism3D or a SimulationResult3D, bad samples, size or arrow kind.
+    ShapeError
+        A result array whose shape does not fit the mechanism, non-finite rows, no rows,
+        or times not increasing.
+    """
     data = _checked(result, mechanism)
     try:
         arrows = ArrowKind(arrows)
@@ -218,7 +327,24 @@ def arrow_scale(scene: Scene3D, span: float, *, share: float = 0.25) -> tuple[fl
     """(m of arrow per N, the legend's phrase "10 N per 0.1 m"): a round scale that draws
     the 95th-percentile force of the scene's arrows at most ``share`` of the scene's
     ``span`` (m) long and at most 0.45 of the closest two grasp points' distance (so that
-    arrows of a squeeze, which point at each other, do not meet)."""
+    arrows of a squeeze, which point at each other, do not meet).
+
+    Parameters
+    ----------
+    scene : Scene3D
+        The scene.
+    span : float
+        The scene's span, m.
+    share : float
+        The largest share of the span an arrow takes.
+
+    Returns
+    -------
+    scale : float
+        m of arrow per N.
+    phrase : str
+        The legend's phrase.
+    """
     norms = np.linalg.norm(scene.arrows.reshape(-1, 3), axis=1)
     typical = float(np.percentile(norms, 95)) if norms.size else 0.0
     target = share * span

@@ -39,7 +39,29 @@ MAX_FRAMES = 5000
 
 
 def read_run(run_dir: Path) -> tuple[dict[str, np.ndarray], Mechanism, str]:
-    """(columns by name, mechanism, note) of a run folder; ConfigError for what is missing."""
+    """(columns by name, mechanism, note) of a run folder; ConfigError for what is missing.
+
+    Parameters
+    ----------
+    run_dir : Path
+        A run folder (``timeseries.csv``, and ``metrics.json`` for the mechanism).
+
+    Returns
+    -------
+    columns : dict of str to ndarray
+        Each column of ``timeseries.csv``, shape (n,) (SI units, as written).
+    mechanism : Mechanism
+        From ``metrics.json``'s scenario, else the paper's five-bar.
+    note : str
+        Why the five-bar was assumed ("" where the scenario was read).
+
+    Raises
+    ------
+    ConfigError
+        No ``timeseries.csv``, not UTF-8, a missing column, a non-numeric or non-finite
+        table, fewer than two rows, t not increasing, or joint columns that do not fit the
+        mechanism.
+    """
     run_dir = Path(run_dir)
     csv = run_dir / "timeseries.csv"
     if not csv.is_file():
@@ -80,7 +102,27 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
     """Write a GIF of the run in ``run_dir`` to ``out``; returns the number of frames (a
     3-D run folder, with its ``scenario.toml``: :func:`~.animate3d.animate_3d`).
 
-    speed: simulated seconds per real second (0.5 = half speed).
+    Parameters
+    ----------
+    run_dir : Path
+        A run folder (planar: ``timeseries.csv``; 3-D: with ``scenario.toml``).
+    out : Path
+        The GIF written (its folder made).
+    fps : int
+        Frames per second, 1 to :data:`MAX_FPS`.
+    speed : float
+        Simulated seconds per real second (0.5 = half speed).
+
+    Returns
+    -------
+    int
+        The number of frames.
+
+    Raises
+    ------
+    ConfigError
+        ``out`` not a .gif, ``fps`` or ``speed`` out of range, more than :data:`MAX_FRAMES`
+        frames, or a run folder :func:`read_run` refuses.
     """
     out = Path(out)
     if out.suffix.lower() != ".gif":
@@ -206,7 +248,17 @@ def _inside_factor(point: np.ndarray, vector: np.ndarray, low, high) -> float:
 def run_status(run_dir: Path) -> str:
     """The line a GIF of an unsuccessful run carries in its title (from ``metrics.json``):
     "FAILED at t = ... s (criterion)", "out of tolerance (criterion)", "interrupted";
-    "" for a success or a run folder without a readable status."""
+    "" for a success or a run folder without a readable status.
+
+    Parameters
+    ----------
+    run_dir : Path
+        A run folder.
+
+    Returns
+    -------
+    str
+    """
     try:
         metrics = json.loads((Path(run_dir) / "metrics.json").read_text())
         status, failure = metrics["status"], metrics.get("failure") or {}

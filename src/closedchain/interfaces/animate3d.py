@@ -54,7 +54,28 @@ MAX_FRAMES = 1500
 def frame_samples(time, *, fps: float, speed: float) -> np.ndarray:
     """The run's row drawn in each GIF frame (at ``speed`` simulated s per real s and
     ``fps`` frames per s): frame j shows the first row at or after t_0 + j speed / fps.
-    One-line ParameterError for options out of range or more than MAX_FRAMES frames."""
+    One-line ParameterError for options out of range or more than MAX_FRAMES frames.
+
+    Parameters
+    ----------
+    time : array_like, shape (n,)
+        The run's sample times, s (increasing).
+    fps : float
+        Frames per second, 1 to :data:`~.animate.MAX_FPS`.
+    speed : float
+        Simulated seconds per real second (> 0).
+
+    Returns
+    -------
+    ndarray of int, shape (n_frames,)
+        The row of each frame, n_frames = floor((t_n - t_0) fps / speed) + 1.
+
+    Raises
+    ------
+    ParameterError
+        ``fps`` or ``speed`` not a positive number or out of range, or more than
+        :data:`MAX_FRAMES` frames.
+    """
     for name, value in (("fps", fps), ("speed", speed)):
         if not is_real(value) or not math.isfinite(value) or value <= 0:
             raise ParameterError(f"{name} = {value!r}: expected a positive number")
@@ -243,7 +264,30 @@ def frame_figure_3d(result, mechanism, *, time: float | None = None, status: str
                     object_size=None, arrows: ArrowKind = ArrowKind.FORCE,
                     view=VIEW) -> Figure:
     """One frame of :func:`animate_3d` as a matplotlib Figure (1000 x 560 px), at the
-    first sample at or after ``time`` s (default the last). Options as there."""
+    first sample at or after ``time`` s (default the last). Options as there.
+
+    Parameters
+    ----------
+    result : SimulationResult3D
+        The run.
+    mechanism : Mechanism3D
+        Its chain.
+    time : float, optional
+        s (default the last sample).
+    status, object_size, arrows, view
+        As :func:`animate_3d`'s.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+
+    Raises
+    ------
+    ParameterError
+        A bad time, status, view, object size or arrow kind.
+    ShapeError
+        A result whose arrays do not fit the mechanism.
+    """
     status, view = _options(status, view)
     all_time = np.asarray(getattr(result, "time", []), dtype=float)
     if time is not None and not (is_real(time) and math.isfinite(time)):
@@ -272,6 +316,39 @@ def animate_3d(result, mechanism, out, *, fps: float = 20, speed: float = 0.5,
     of the object's mass and inertia); arrows: :class:`ArrowKind` ("force" or
     "internal"); view: (elevation, azimuth) degrees. Bad input: one ParameterError or
     ShapeError line, and nothing written.
+
+    Parameters
+    ----------
+    result : SimulationResult3D
+        The run.
+    mechanism : Mechanism3D
+        Its chain.
+    out : Path
+        The ``.gif`` written (its folder made).
+    fps : float
+        Frames per second (1 to 100).
+    speed : float
+        Simulated seconds per real second.
+    status : str
+        One line shown in the title ('' for a completed run).
+    object_size : array_like, shape (3,), optional
+        m, the drawn box's edges along the object's axes.
+    arrows : ArrowKind
+        ``"force"`` or ``"internal"``.
+    view : array_like, shape (2,)
+        (elevation, azimuth), degrees.
+
+    Returns
+    -------
+    int
+        The number of frames.
+
+    Raises
+    ------
+    ParameterError
+        ``out`` not a .gif, or a bad option (see :func:`frame_samples`).
+    ShapeError
+        A result whose arrays do not fit the mechanism.
     """
     out = Path(out)
     if out.suffix.lower() != ".gif":

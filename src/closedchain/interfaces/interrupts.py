@@ -27,7 +27,13 @@ def _handler(signum, frame):
 
 
 def check() -> None:
-    """Raise KeyboardInterrupt if a Ctrl-C is pending (swallowed on its way)."""
+    """Raise KeyboardInterrupt if a Ctrl-C is pending (swallowed on its way).
+
+    Raises
+    ------
+    KeyboardInterrupt
+        A Ctrl-C is pending (until :func:`clear`).
+    """
     if _pending.is_set():
         raise KeyboardInterrupt
 
@@ -46,7 +52,23 @@ def sigint_guard(*, ignore_after: bool = False):
     the command has handled, SIGINT is ignored from the guard's end on, and CPython's
     "unhandled KeyboardInterrupt" mark is taken back (:func:`_forget_unhandled`).
     Measured: 3 of 15 interrupted pre-run checks exited with status -2, after the one-line
-    message, because of that mark."""
+    message, because of that mark.
+
+    Parameters
+    ----------
+    ignore_after : bool
+        Ignore SIGINT after the guard once a Ctrl-C was handled.
+
+    Yields
+    ------
+    None
+        The guarded command runs in the ``with`` block.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        At a Ctrl-C, as Python's own handler (and marked pending for :func:`check`).
+    """
     clear()
     _seen.clear()
     if (threading.current_thread() is not threading.main_thread()

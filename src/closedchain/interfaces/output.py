@@ -61,8 +61,28 @@ def check_output(target, *, is_file: bool = False, force: bool = False, keep=())
     """Return ``--out target`` as a Path, or raise :class:`ConfigError` (one line) BEFORE any
     work when it cannot or must not be written (see the module docstring).
 
-    is_file: the target is a file (animate's GIF), not a folder. keep: paths that must
-    survive (the scenario file), so a target holding one is refused even with force.
+    Parameters
+    ----------
+    target : str or Path
+        The ``--out`` value.
+    is_file : bool
+        The target is a file (animate's GIF), not a folder.
+    force : bool
+        An existing target may be replaced.
+    keep : iterable of path
+        Paths that must survive (the scenario file), so a target holding one is refused
+        even with force.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ConfigError
+        An empty name, a folder where a file is expected (or the reverse), the current
+        folder or one holding a kept path, an existing non-empty target without
+        ``force``, or a parent that cannot be written (the probe's error).
     """
     if str(target) == "":
         raise ConfigError(f"--out '': expected {'a file' if is_file else 'a folder'} name")
@@ -108,7 +128,23 @@ def _probe(target: Path, parent: Path) -> None:
 @contextlib.contextmanager
 def output_lock(target):
     """Hold an exclusive lock on ``.<name>.lock`` beside ``target`` (in its nearest existing
-    folder); :class:`ConfigError` at once when another run holds it. Removed on exit."""
+    folder); :class:`ConfigError` at once when another run holds it. Removed on exit.
+
+    Parameters
+    ----------
+    target : str or Path
+        The ``--out`` target.
+
+    Yields
+    ------
+    Path
+        The lock file.
+
+    Raises
+    ------
+    ConfigError
+        The lock file cannot be created, or another run holds it.
+    """
     target = Path(target)
     parent = _existing_ancestor(target)
     relative = target.resolve().relative_to(parent.resolve())
@@ -148,7 +184,26 @@ def output_lock(target):
 def staged_output(target, *, force: bool = False):
     """Yield a staging folder; on success it becomes ``target``. An existing ``target`` is
     replaced whole when ``force`` or when it is an empty folder, and refused otherwise.
-    An OSError while writing (a full disk: ENOSPC) is a one-line :class:`ConfigError`."""
+    An OSError while writing (a full disk: ENOSPC) is a one-line :class:`ConfigError`.
+
+    Parameters
+    ----------
+    target : str or Path
+        The ``--out`` folder.
+    force : bool
+        Replace an existing non-empty target.
+
+    Yields
+    ------
+    Path
+        The staging folder to write into.
+
+    Raises
+    ------
+    ConfigError
+        :func:`check_output` refuses the target, it appeared non-empty while running, or
+        writing failed (nothing is left behind).
+    """
     target = Path(target)
     check_output(target, force=force)
     staging = None
@@ -180,12 +235,33 @@ def staged_output(target, *, force: bool = False):
 
 
 def write_json(path: Path, data) -> None:
-    """JSON with NaN/inf refused (a results file never holds a silent NaN)."""
+    """JSON with NaN/inf refused (a results file never holds a silent NaN).
+
+    Parameters
+    ----------
+    path : Path
+        The file written (UTF-8, indented, a final newline).
+    data : object
+        JSON-ready data.
+
+    Raises
+    ------
+    ValueError
+        ``data`` holds a NaN or an infinity.
+    """
     path.write_text(json.dumps(data, indent=2, allow_nan=False) + "\n", encoding="utf-8")
 
 
 def write_run(folder: Path, run: "ScenarioRun") -> None:
-    """``timeseries.csv`` and ``metrics.json`` (metrics + the scenario) of one run."""
+    """``timeseries.csv`` and ``metrics.json`` (metrics + the scenario) of one run.
+
+    Parameters
+    ----------
+    folder : Path
+        Written into (made if missing).
+    run : ScenarioRun
+        The run.
+    """
     folder.mkdir(parents=True, exist_ok=True)
     run.result.write_csv(folder / "timeseries.csv")
     write_json(folder / "metrics.json", {**run.metrics, "scenario": scenario_json(run.scenario)})
@@ -193,7 +269,18 @@ def write_run(folder: Path, run: "ScenarioRun") -> None:
 
 def scenario_json(scenario) -> dict:
     """The scenario as its file's document (it round-trips), or its name and why not where a
-    part of it (a Python callable trajectory) has no file form."""
+    part of it (a Python callable trajectory) has no file form.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario.
+
+    Returns
+    -------
+    dict
+        The scenario file's document, or ``{"name": ..., "note": why not}``.
+    """
     from ..analysis.config import scenario_document
     try:
         return scenario_document(scenario)
@@ -203,7 +290,22 @@ def scenario_json(scenario) -> dict:
 
 def check_jobs(args, option: str = "--jobs", key: str = "jobs") -> None:
     """``args.<key>`` (a worker count or None): at least 1 (else :class:`ConfigError`);
-    more than the CPU cores is capped at their number, with a note on stderr."""
+    more than the CPU cores is capped at their number, with a note on stderr.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (changed in place where capped).
+    option : str
+        The option's name in messages.
+    key : str
+        Its attribute in ``args``.
+
+    Raises
+    ------
+    ConfigError
+        A count that is not an integer >= 1.
+    """
     jobs = getattr(args, key, None)
     if jobs is not None and (isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1):
         raise ConfigError(f"{option} {jobs!r}: expected at least 1")

@@ -39,7 +39,23 @@ def _single(folder: Path, name: str, draw, title: str, size=(6.0, 4.0)) -> str:
 
 def force_figure(run: ScenarioRun, folder: Path, name: str, title: str) -> Figure:
     """The internal forces at full range (top) and zoomed to the set-points (bottom,
-    labelled as a zoom); writes ``folder/name`` and returns the figure."""
+    labelled as a zoom); writes ``folder/name`` and returns the figure.
+
+    Parameters
+    ----------
+    run : ScenarioRun
+        The run.
+    folder : Path
+        Where the figure is written.
+    name : str
+        Its file name (``.png``).
+    title : str
+        Its title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig = Figure(figsize=(6.0, 6.4))
     full, zoom = fig.subplots(2, 1, sharex=True, height_ratios=(3, 2))
     plot_forces(full, run, zoom_ax=zoom)
@@ -52,7 +68,23 @@ def force_figure(run: ScenarioRun, folder: Path, name: str, title: str) -> Figur
 
 def error_figure(run: ScenarioRun, folder: Path, name: str, title: str) -> Figure:
     """Tracking error (to the trajectory and to the path, log, with the 1 mm line) and
-    internal-force error against time; writes ``folder/name`` and returns the figure."""
+    internal-force error against time; writes ``folder/name`` and returns the figure.
+
+    Parameters
+    ----------
+    run : ScenarioRun
+        The run.
+    folder : Path
+        Where the figure is written.
+    name : str
+        Its file name (``.png``).
+    title : str
+        Its title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig = Figure(figsize=(11, 4))
     track, force = fig.subplots(1, 2)
     plot_tracking_error(track, run)
@@ -110,7 +142,20 @@ def _mass_summary(rep: Reproduction, folder: Path) -> str:
 
 
 def paper_figures(rep: Reproduction, folder: Path) -> list[tuple[str, str]]:
-    """Write the figures mirroring Figs. 4-17 and summaries; returns (file name, caption) pairs."""
+    """Write the figures mirroring Figs. 4-17 and summaries; returns (file name, caption) pairs.
+
+    Parameters
+    ----------
+    rep : Reproduction
+        The reproduction's runs.
+    folder : Path
+        Where the figures are written (an existing folder).
+
+    Returns
+    -------
+    list of (str, str)
+        (file name, caption) of each figure, in report order.
+    """
     folder = Path(folder)
     figures = []
     numbers = {"line": 4, "circle": 10}
@@ -159,7 +204,20 @@ def paper_figures(rep: Reproduction, folder: Path) -> list[tuple[str, str]]:
 
 
 def validation_figures(validation, folder: Path) -> list[tuple[str, str]]:
-    """Overlay of the plants per path and the link-mass study; returns (file name, caption)."""
+    """Overlay of the plants per path and the link-mass study; returns (file name, caption).
+
+    Parameters
+    ----------
+    validation : Validation
+        The runs of :func:`~closedchain.analysis.validation.run_validation`.
+    folder : Path
+        Where the figures are written (an existing folder).
+
+    Returns
+    -------
+    list of (str, str)
+        (file name, caption) of each figure.
+    """
     folder = Path(folder)
     figures = []
     for path in validation.names:

@@ -32,7 +32,25 @@ def _lazy_bar(description: str, quiet: bool, unit: str, **options):
 
 @contextlib.contextmanager
 def run_bar(description: str, quiet: bool):
-    """A ``progress(name, done, total)`` callback (runs of a study) that drives a bar."""
+    """A ``progress(name, done, total)`` callback (runs of a study) that drives a bar.
+
+    Parameters
+    ----------
+    description : str
+        The bar's label.
+    quiet : bool
+        No bar (the callback still checks for a pending Ctrl-C).
+
+    Yields
+    ------
+    callable
+        ``progress(name, done, total)``: the run just finished, runs done, runs in all.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        From the callback, where a Ctrl-C is pending (:func:`.interrupts.check`).
+    """
     with _lazy_bar(description, quiet, "run") as bar_for:
         def progress(name, done, total):
             interrupts.check()
@@ -46,7 +64,25 @@ def run_bar(description: str, quiet: bool):
 
 @contextlib.contextmanager
 def sample_bar(description: str, quiet: bool):
-    """A ``progress(done, total)`` callback whose bar counts control samples."""
+    """A ``progress(done, total)`` callback whose bar counts control samples.
+
+    Parameters
+    ----------
+    description : str
+        The bar's label.
+    quiet : bool
+        No bar (the callback still checks for a pending Ctrl-C).
+
+    Yields
+    ------
+    callable
+        ``progress(done, total)``: samples done, samples in all.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        From the callback, where a Ctrl-C is pending (:func:`.interrupts.check`).
+    """
     with _lazy_bar(description, quiet, "sample", mininterval=0.2) as bar_for:
         def progress(done, total):
             interrupts.check()           # a Ctrl-C that CasADi swallowed

@@ -42,7 +42,18 @@ def _held(time: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]
 
 
 def time_ticks(duration: float) -> float:
-    """A round interval (s) giving 5 to 10 marks over ``duration``."""
+    """A round interval (s) giving 5 to 10 marks over ``duration``.
+
+    Parameters
+    ----------
+    duration : float
+        s.
+
+    Returns
+    -------
+    float
+        1, 2 or 5 times a power of ten, s.
+    """
     step = 10.0 ** math.floor(math.log10(max(duration, 1e-9) / 5))
     for factor in (1, 2, 5, 10):
         if duration / (factor * step) <= 10:
@@ -52,7 +63,15 @@ def time_ticks(duration: float) -> float:
 
 def mark_failure(ax, run: ScenarioRun) -> None:
     """A failed run: a vertical line at its failure time, labelled (time axes); a scenario's
-    actuator failure: a dashed line at its time."""
+    actuator failure: a dashed line at its time.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Drawn on.
+    run : ScenarioRun
+        The run.
+    """
     lost = getattr(run.scenario, "actuator_failure", None)
     if lost is not None:
         ax.axvline(lost.time, **LOST, label=f"joint {lost.joint} lost ({lost.mode.value}) at "
@@ -68,7 +87,17 @@ def mark_failure(ax, run: ScenarioRun) -> None:
 def plot_path(ax, run: ScenarioRun, *, draw_linkage: bool = True) -> None:
     """Desired path p_d(t) and actual path p(t) in the plane, both marked at the same
     round times (with a connector: how far the point trails its desired one), and the
-    linkage at t = 0 and at the end, each pose labelled with its time."""
+    linkage at t = 0 and at the end, each pose labelled with its time.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Drawn on.
+    run : ScenarioRun
+        The run.
+    draw_linkage : bool
+        Draw the linkage at the start and the end.
+    """
     result = run.result
     desired, actual = result.position_desired, result.position
     ax.plot(desired[:, 0], desired[:, 1], **{**DESIRED, "label": "desired p_d(t)"})
@@ -107,7 +136,17 @@ def plot_path(ax, run: ScenarioRun, *, draw_linkage: bool = True) -> None:
 
 
 def plot_velocity(ax, run: ScenarioRun, component: int) -> None:
-    """Desired (held) and actual object velocity along x (component 0) or y (1)."""
+    """Desired (held) and actual object velocity along x (component 0) or y (1).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Drawn on.
+    run : ScenarioRun
+        The run.
+    component : int
+        0 (x) or 1 (y).
+    """
     result = run.result
     ax.step(*_held(result.time, result.velocity_desired[:, component]), where="post",
             **DESIRED)
@@ -119,7 +158,17 @@ def plot_velocity(ax, run: ScenarioRun, component: int) -> None:
 
 
 def plot_torques(ax, run: ScenarioRun, arm: str | None = None) -> None:
-    """Joint torques of one arm (by name; None: every joint), with the limits."""
+    """Joint torques of one arm (by name; None: every joint), with the limits.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Drawn on.
+    run : ScenarioRun
+        The run.
+    arm : str, optional
+        The arm's name (None: every joint).
+    """
     result, mechanism = run.result, run.scenario.mechanism
     sl = mechanism.joint_slice(arm) if arm is not None else slice(0, mechanism.joint_count)
     for joint in range(sl.start, sl.stop):
@@ -144,7 +193,17 @@ def _zoom_window(run: ScenarioRun) -> tuple[float, float]:
 def plot_forces(ax, run: ScenarioRun, *, zoom_ax=None) -> None:
     """Internal-force coordinates (the paper's F_Ix, F_Iy) against their set-points over
     their full range (transients included); ``zoom_ax``: a second panel with the same
-    curves cut to the set-points, labelled as a zoom (its window shaded on ``ax``)."""
+    curves cut to the set-points, labelled as a zoom (its window shaded on ``ax``).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Drawn on.
+    run : ScenarioRun
+        The run.
+    zoom_ax : matplotlib.axes.Axes, optional
+        The zoom panel.
+    """
     result = run.result
     for target in (ax,) if zoom_ax is None else (ax, zoom_ax):
         for axis, name in enumerate(result.layout.internal):
@@ -169,7 +228,15 @@ def plot_forces(ax, run: ScenarioRun, *, zoom_ax=None) -> None:
 
 def plot_tracking_error(ax, run: ScenarioRun) -> None:
     """|p - p_d| (to the desired point) and the distance to the geometric path against
-    time, log scale, with the 1 mm line of the paper's claims."""
+    time, log scale, with the 1 mm line of the paper's claims.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Drawn on.
+    run : ScenarioRun
+        The run.
+    """
     result = run.result
     ax.semilogy(result.time, np.maximum(result.position_error, 1e-12), color="tab:red",
                 label="|p - p_d| (to the trajectory)")
@@ -185,7 +252,15 @@ def plot_tracking_error(ax, run: ScenarioRun) -> None:
 
 
 def plot_force_error(ax, run: ScenarioRun) -> None:
-    """|t - t_d| of the internal-force coordinates against time, log scale."""
+    """|t - t_d| of the internal-force coordinates against time, log scale.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Drawn on.
+    run : ScenarioRun
+        The run.
+    """
     result = run.result
     ax.semilogy(result.time, np.maximum(result.force_error, 1e-12), color="tab:blue",
                 label="|F_I - F_I,d|" if len(result.layout.internal) == 2 else "|t - t_d|")
@@ -197,7 +272,15 @@ def plot_force_error(ax, run: ScenarioRun) -> None:
 
 
 def plot_errors(ax, run: ScenarioRun) -> None:
-    """Tracking error |p - p_d| and internal-force error |t - t_d| against time (log)."""
+    """Tracking error |p - p_d| and internal-force error |t - t_d| against time (log).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Drawn on.
+    run : ScenarioRun
+        The run.
+    """
     result = run.result
     ax.semilogy(result.time, np.maximum(result.position_error, 1e-12), color="tab:red",
                 label="|p - p_d| (m)")
@@ -212,7 +295,21 @@ def plot_errors(ax, run: ScenarioRun) -> None:
 
 def run_overview(run: ScenarioRun, path: Path, title: str) -> Figure:
     """One page per run: path, velocities, torques, forces (full range), errors; a failed
-    run says so in red in its title and on every panel. Returns the figure it wrote."""
+    run says so in red in its title and on every panel. Returns the figure it wrote.
+
+    Parameters
+    ----------
+    run : ScenarioRun
+        The run.
+    path : Path
+        The image file written.
+    title : str
+        The page's title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     fig = Figure(figsize=(13, 7.5))
     axes = fig.subplots(2, 3)
     plot_path(axes[0, 0], run)

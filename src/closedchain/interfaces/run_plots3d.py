@@ -23,7 +23,21 @@ def run_overview_3d(run, path: Path, title: str) -> Figure:
     """One page per 3-D run (a :class:`~closedchain.analysis.scenario3d.ScenarioRun3D`):
     the centre of mass's error (mm, per axis and its norm), the rotation's error (the
     angle of R_d^T R, mrad), the internal wrench's error t - t_d per coordinate (N, N m)
-    and the torques as fractions of their limits. Returns the figure it wrote."""
+    and the torques as fractions of their limits. Returns the figure it wrote.
+
+    Parameters
+    ----------
+    run : ScenarioRun3D
+        The run.
+    path : Path
+        The image file written.
+    title : str
+        The page's title.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
     from ..model.internal3d import internal_names_3d
     result, scenario = run.result, run.scenario
     time = result.time
