@@ -40,7 +40,17 @@ SNAP = 1e-14
 
 
 def rpy_matrix(rpy) -> np.ndarray:
-    """Rotation (3, 3) of URDF roll-pitch-yaw angles (rad): ``Rz(y) @ Ry(p) @ Rx(r)``."""
+    """Rotation (3, 3) of URDF roll-pitch-yaw angles (rad): ``Rz(y) @ Ry(p) @ Rx(r)``.
+
+    Parameters
+    ----------
+    rpy : array_like, shape (3,)
+        (roll, pitch, yaw), rad.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+    """
     r, p, y = (float(v) for v in rpy)
     cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), \
         math.cos(y), math.sin(y)
@@ -50,7 +60,19 @@ def rpy_matrix(rpy) -> np.ndarray:
 
 
 def axis_rotation(axis, angle: float) -> np.ndarray:
-    """Rotation (3, 3) by ``angle`` (rad) about the unit ``axis`` (3,) (Rodrigues)."""
+    """Rotation (3, 3) by ``angle`` (rad) about the unit ``axis`` (3,) (Rodrigues).
+
+    Parameters
+    ----------
+    axis : array_like, shape (3,)
+        Unit axis.
+    angle : float
+        rad.
+
+    Returns
+    -------
+    ndarray, shape (3, 3)
+    """
     k = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
     return np.eye(3) + math.sin(angle) * k + (1.0 - math.cos(angle)) * (k @ k)
 
@@ -66,12 +88,29 @@ def _snap(array: np.ndarray) -> np.ndarray:
 class Body:
     """One arm joint and the rigid body it moves, in the joint's frame.
 
-    name: the joint's name; kind: "revolute" (continuous included) or "prismatic";
-    axis (3,) unit, joint frame; rotation (3, 3) and translation (3,) m: the joint frame
-    at q = 0 in the previous body's frame (the base link's for the first);
-    mass kg; first_moment (3,) kg m (mass times the centre of mass); inertia (3, 3)
-    kg m^2 about the joint frame's origin; lower, upper (rad or m), velocity (rad/s or
-    m/s), effort (N m or N): the URDF's limits (+-inf where it gives none).
+    Attributes
+    ----------
+    name : str
+        The joint's name.
+    kind : str
+        "revolute" (continuous included) or "prismatic".
+    axis : ndarray, shape (3,)
+        Unit, joint frame.
+    rotation : ndarray, shape (3, 3)
+        The joint frame at q = 0 in the previous body's frame (the base link's for the
+        first).
+    translation : ndarray, shape (3,)
+        m, with ``rotation``.
+    mass : float
+        kg.
+    first_moment : ndarray, shape (3,)
+        kg m (mass times the centre of mass).
+    inertia : ndarray, shape (3, 3)
+        kg m^2 about the joint frame's origin.
+    lower, upper : float
+        rad or m: the URDF's limits (+-inf where it gives none).
+    velocity, effort : float
+        rad/s or m/s, and N m or N: the URDF's limits (+inf where it gives none).
     """
 
     name: str
@@ -91,7 +130,17 @@ class Body:
 @dataclass(frozen=True)
 class SerialChain:
     """The arm's bodies, base to tip, and the tip frame in the last body's frame:
-    ``tip_rotation`` (3, 3), ``tip_translation`` (3,) m."""
+    ``tip_rotation`` (3, 3), ``tip_translation`` (3,) m.
+
+    Attributes
+    ----------
+    bodies : tuple of Body
+        Base to tip, one per arm joint.
+    tip_rotation : ndarray, shape (3, 3)
+        The tip frame in the last body's frame.
+    tip_translation : ndarray, shape (3,)
+        m.
+    """
 
     bodies: tuple[Body, ...]
     tip_rotation: np.ndarray
@@ -213,7 +262,27 @@ def _path(joints, base_link: str, tip_link: str, links, path: Path) -> list[_Joi
 
 def parse_chain(path, base_link: str, tip_link: str, locked: dict[str, float]) -> SerialChain:
     """The serial chain from ``base_link`` to ``tip_link`` of the URDF at ``path``, with the
-    joints named in ``locked`` held at their values (rad or m). See the module docstring."""
+    joints named in ``locked`` held at their values (rad or m). See the module docstring.
+
+    Parameters
+    ----------
+    path : str or Path
+        The URDF file.
+    base_link, tip_link : str
+        The chain's ends (the tip a descendant of the base).
+    locked : dict of str to float
+        Joint name -> its held value, rad or m.
+
+    Returns
+    -------
+    SerialChain
+
+    Raises
+    ------
+    UrdfError
+        An unreadable file, a missing link or joint, a tip not below the base, a bad
+        number, axis, inertia or joint type (one line naming it).
+    """
     path = Path(path)
     links, joints = _load(path)
     chain = _path(joints, base_link, tip_link, links, path)
