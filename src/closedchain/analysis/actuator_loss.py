@@ -25,7 +25,7 @@ from ..simulation.simulate import judge
 __all__ = ["SETTLE_S", "detection_from_table", "detection_metrics", "failing_build",
            "failure_document", "failure_metrics", "failure_selection", "judge_failure"]
 
-_DETECTION_KEYS = ("threshold", "consecutive", "window", "armed_after")
+_DETECTION_KEYS = ("threshold", "consecutive", "window", "armed_after", "time_constant")
 
 #: s after the failure before the "after" statistics start: the designed motion error
 #: dynamics (slowest pole -10 1/s in the paper's design) shrink a transient started at the
@@ -59,10 +59,11 @@ def failure_selection(scenario) -> InternalSelection | None:
     return select_internal(controller, failure, phi)
 
 
-def detection_from_table(table, failure) -> ResidualDetection | None:
+def detection_from_table(table, failure, control_period: float) -> ResidualDetection | None:
     """The ``[actuator_failure]`` table's residual detector (None for ``detect =
     "declared"``); a detector's key without ``detect = "residual"``, a detector that does
-    not switch, or one armed after the failure raise ParameterError with one line."""
+    not switch, one armed after the failure, or an observer time constant over a third of
+    the window (``control_period`` s per sample) raise ParameterError with one line."""
     given = {key: getattr(table, key) for key in _DETECTION_KEYS if getattr(table, key) is not None}
     if table.detect == "declared":
         if given:
@@ -77,6 +78,7 @@ def detection_from_table(table, failure) -> ResidualDetection | None:
     if detection.armed_after > failure.time:
         raise ParameterError(f"actuator_failure armed_after = {detection.armed_after:g} s: "
                              f"expected at most the failure time {failure.time:g} s")
+    detection.check_period(control_period)
     return detection
 
 
@@ -121,7 +123,7 @@ def detection_metrics(result: SimulationResult, scenario) -> dict | None:
     out = {**dataclasses.asdict(detection), "detected": found is not None}
     if found is not None:
         delay = found.time - failure.time
-        out.update(time_s=found.time, first_over_s=found.first, delay_s=delay,
+        out.update(time_s=found.time, first_over_s=found.first, onset_s=found.onset, delay_s=delay,
                    delay_samples=int(round(delay / scenario.control_period)),
                    joint=found.joint, mode=found.mode, joint_correct=found.joint == failure.joint,
                    mode_correct=found.mode == failure.mode.value, torque_Nm=found.torque,

@@ -43,7 +43,8 @@ Tables and keys (SI units: m, kg, s, rad, N, N m; every key optional unless mark
                  the failure, or keeps commanding the dead joint), keep = [names] (the
                  internal coordinates kept; default the best-conditioned; closedchain.
                  control.actuator_loss), detect = "declared" | "residual" (threshold N m,
-                 consecutive, window, armed_after s: control.failure_detection)
+                 consecutive, window, armed_after s, time_constant s:
+                 control.failure_detection)
 
 Defaults are the paper's (Section IV): the five-bar, its poles, k_F = 300 1/s and F_I,d =
 (1.0, 1.5) N; a missing initial_position starts on the path, a missing duration is the
@@ -249,7 +250,7 @@ def _with_failure(spec, scenario: Scenario, controller) -> Scenario:
         failure = ActuatorFailure(table.time, table.joint, table.mode, table.switch,
                                   None if table.keep is None else tuple(table.keep))
         failure.check(controller.system, scenario.duration)
-        detection = detection_from_table(table, failure)
+        detection = detection_from_table(table, failure, scenario.control_period)
     except ClosedChainError as error:
         raise ConfigError(str(error).replace("actuator_failure ", "[actuator_failure] ", 1)
                           ) from None

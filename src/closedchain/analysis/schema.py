@@ -226,6 +226,7 @@ class ActuatorFailureFile(Table):
     consecutive: Annotated[StrictInt, Field(ge=1)] | None = None
     window: Annotated[StrictInt, Field(ge=1)] | None = None
     armed_after: NonNegative | None = None
+    time_constant: NonNegative | None = None
 
 
 #: ``[limits]``: the fields and defaults of closedchain.simulation.limits.RunLimits, each
