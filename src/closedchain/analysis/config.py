@@ -43,8 +43,7 @@ Tables and keys (SI units: m, kg, s, rad, N, N m; every key optional unless mark
                  the failure, or keeps commanding the dead joint), keep = [names] (the
                  internal coordinates kept; default the best-conditioned; closedchain.
                  control.actuator_loss), detect = "declared" | "residual" (threshold N m,
-                 consecutive, window, armed_after s, time_constant s:
-                 control.failure_detection)
+                 consecutive, window, armed_after s, time_constant s: failure_detection)
 
 Defaults are the paper's (Section IV): the five-bar, its poles, k_F = 300 1/s and F_I,d =
 (1.0, 1.5) N; a missing initial_position starts on the path, a missing duration is the
