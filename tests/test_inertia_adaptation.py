@@ -216,7 +216,7 @@ def _adaptation_error(name: str, table: dict) -> str:
 @pytest.mark.parametrize("name, table, expected", [
     ("paper_line", {"parameters": ["mass", "inertia"]}, "point mass"),
     ("dual_arm_box", {"parameters": ["mass", "mass"]}, "distinct"),
-    ("dual_arm_box", {"parameters": ["volume"]}, "'mass' or 'inertia'"),
+    ("dual_arm_box", {"parameters": ["volume"]}, "'mass', 'first_moment' or 'inertia'"),
     ("dual_arm_box", {"parameters": ["inertia"], "inertia_bounds": [1.0, 0.5]}, "min < max"),
     ("dual_arm_box", {"parameters": ["inertia"], "initial_inertia": 5.0,
                       "inertia_bounds": [0.01, 0.1]}, "within inertia_bounds"),

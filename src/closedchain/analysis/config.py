@@ -11,7 +11,7 @@ Tables and keys (SI units: m, kg, s, rad, N, N m; every key optional unless mark
                  plant integrates that arm's joints; default: the object pose)
                  -- or, without [[arm]], the paper's five-bar: base_separation, left_links =
                  [l1, l2], right_links = [l3, l4], object_mass, gravity, elbow_signs = [s2, s4]
-    [controller] nominal_mass, nominal_inertia, links = "plant" | "massless",
+    [controller] nominal_mass, nominal_inertia, nominal_com = [x, y], links = "plant" | "massless",
                  position_poles = [[re, im], ...] (or one such list per motion channel),
                  self_motion_poles, force_gain (or one per internal channel),
                  force_setpoint = [...] (one per internal coordinate),
@@ -20,7 +20,7 @@ Tables and keys (SI units: m, kg, s, rad, N, N m; every key optional unless mark
                  outer loop re-designed for the control period and input delay), integral,
                  integral_pole, anti_windup (see .remedy_options)
     [adaptation] the object-mass (and inertia) estimator: gain, initial_mass, mass_bounds,
-                 parameters, initial_inertia, inertia_bounds, prior_spread (.remedy_options)
+                 parameters, initial_inertia, inertia_bounds, prior_spread, com_radius (.remedy_options)
     [trajectory] kind* = "line" (start*, end*, duration*, profile) | "circle" (center*,
                  radius*, period*, start_angle, direction) | "figure_eight" (center*,
                  half_width*, half_height*, period*) | "hold" (point*, duration);
@@ -219,7 +219,7 @@ def _scenario(spec, name, mechanism, outer, trajectory, default_duration,
         nominal_inertia=controller.nominal_inertia, controller_links=controller.links,
         outer_loop=outer, force_setpoint=tuple(controller.force_setpoint or (1.0, 1.5)),
         internal_forces=controller.internal_forces, motion=controller.motion,
-        initial_self_motion=motion,
+        initial_self_motion=motion, nominal_com=controller.nominal_com,
         self_motion_setpoint=(None if controller.self_motion_setpoint is None
                               else tuple(controller.self_motion_setpoint)),
         control_period=period,
@@ -320,7 +320,7 @@ def scenario_document(scenario: Scenario) -> dict:
     optional = {"nominal_mass": scenario.nominal_mass, "nominal_inertia": scenario.nominal_inertia,
                 "internal_forces": getattr(scenario.internal_forces, "value",
                                            scenario.internal_forces),
-                "motion": scenario.motion,
+                "motion": scenario.motion, "nominal_com": scenario.nominal_com and list(scenario.nominal_com),
                 "self_motion_setpoint": (None if scenario.self_motion_setpoint is None
                                          else list(scenario.self_motion_setpoint))}
     if loop.self_motion_poles is not None:

@@ -8,9 +8,10 @@
                  gain (in (0, 2), default 0.5), initial_mass (kg; default the nominal),
                  mass_bounds = [min, max] (kg; default 0.01 and 100 times the initial);
                  parameters = ["mass"] (default) or, on a rigid object, ["mass", "inertia"]
-                 / ["inertia"] (the least-squares law, closedchain.control.inertial),
-                 initial_inertia, inertia_bounds (kg m^2, as for the mass), prior_spread
-                 (the prior's relative standard deviation, default 1e3)
+                 / ["inertia"] (the least-squares law, closedchain.control.inertial), or
+                 with "first_moment" too (m c, with "inertia"), initial_inertia,
+                 inertia_bounds (kg m^2, as for the mass), prior_spread (the prior's
+                 relative standard deviation, default 1e3), com_radius (m, the com's clip)
 """
 
 from __future__ import annotations
@@ -60,7 +61,8 @@ def adaptation_option(table) -> MassAdaptation | None:
     turning = None if table.inertia_bounds is None else tuple(table.inertia_bounds)
     return MassAdaptation(gain=table.gain, initial_mass=table.initial_mass, mass_bounds=bounds,
                           parameters=tuple(table.parameters), initial_inertia=table.initial_inertia,
-                          inertia_bounds=turning, prior_spread=table.prior_spread)
+                          inertia_bounds=turning, prior_spread=table.prior_spread,
+                          com_radius=table.com_radius)
 
 
 def integral_document(integral: IntegralAction | None) -> dict:
@@ -88,4 +90,6 @@ def adaptation_document(adaptation: MassAdaptation | None) -> dict:
         table["initial_inertia"] = adaptation.initial_inertia
     if adaptation.inertia_bounds is not None:
         table["inertia_bounds"] = list(adaptation.inertia_bounds)
+    if adaptation.com_radius is not None:
+        table["com_radius"] = adaptation.com_radius
     return {"adaptation": table}

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable
 
 
-from .._checks import instance_of, sample_count
+from .._checks import as_vector, instance_of, sample_count
 from ..control import ConstantForce, OuterLoop, TrajectoryForceController
 from ..control.adaptive import MassAdaptation
 from ..control.augmented import AugmentedController
@@ -88,6 +88,8 @@ class Scenario:
     (None: exact measurements). failure_detection: a
     :class:`~closedchain.control.failure_detection.ResidualDetection`: the controller is not
     told the failure's time and finds it from a residual (None: it is told).
+    nominal_com: the controller's centre of mass of a rigid object (2,) m, object frame
+    (None: the plant's).
     """
 
     name: str
@@ -118,8 +120,12 @@ class Scenario:
     actuator_failure: ActuatorFailure | None = None
     sensor_noise: SensorNoise | None = None
     failure_detection: ResidualDetection | None = None
+    nominal_com: tuple | None = None
 
     def __post_init__(self):
+        if self.nominal_com is not None:
+            object.__setattr__(self, "nominal_com", tuple(
+                as_vector(self.nominal_com, 2, "nominal_com").tolist()))
         if self.controller_links not in CONTROLLER_LINKS:
             raise ParameterError(f"controller links = {self.controller_links!r}: expected one "
                                  f"of {', '.join(map(repr, CONTROLLER_LINKS))}")
@@ -148,7 +154,7 @@ class Scenario:
 
     def controller_model(self) -> Mechanism:
         """The controller's nominal model: the plant's mechanism with the nominal object mass
-        (and inertia), and massless links where ``controller_links`` says so."""
+        (and inertia and com), and massless links where ``controller_links`` says so."""
         mech = self.mechanism
         obj = mech.object
         changes: dict[str, Any] = {}
@@ -159,6 +165,11 @@ class Scenario:
                 raise ParameterError(f"nominal_inertia = {self.nominal_inertia!r}: the object is "
                                      "a point mass (no inertia)")
             changes["inertia"] = self.nominal_inertia
+        if self.nominal_com is not None:
+            if not isinstance(obj, RigidObject):
+                raise ParameterError(f"nominal_com = {list(self.nominal_com)!r}: the object is a "
+                                     "point mass (its centre of mass is its position)")
+            changes["com"] = self.nominal_com
         model = dataclasses.replace(mech, object=dataclasses.replace(obj, **changes))
         if self.controller_links == "massless":
             model = dataclasses.replace(model, arms=tuple(

@@ -119,6 +119,7 @@ Poles = list[Pair]
 class ControllerFile(Table):
     nominal_mass: Positive | None = None
     nominal_inertia: Positive | None = None
+    nominal_com: Pair | None = None
     links: Literal["plant", "massless"] = "plant"
     position_poles: Poles | list[Poles] | None = None
     self_motion_poles: Poles | list[Poles] | None = None
@@ -140,10 +141,11 @@ class AdaptationFile(Table):
     gain: Positive = 0.5
     initial_mass: Positive | None = None
     mass_bounds: Annotated[list[Positive], Field(min_length=2, max_length=2)] | None = None
-    parameters: list[Literal["mass", "inertia"]] = ["mass"]
+    parameters: list[Literal["mass", "first_moment", "inertia"]] = ["mass"]
     initial_inertia: Positive | None = None
     inertia_bounds: Annotated[list[Positive], Field(min_length=2, max_length=2)] | None = None
     prior_spread: Positive = 1e3
+    com_radius: Positive | None = None
 
 
 class RotationFile(Table):
@@ -297,7 +299,8 @@ def _where(location: tuple) -> str:
 
 #: Units of the keys, for the messages (SI).
 UNITS = {"mass": "kg", "object_mass": "kg", "nominal_mass": "kg", "inertia": "kg m^2",
-         "nominal_inertia": "kg m^2", "length": "m", "base_separation": "m", "left_links": "m",
+         "nominal_inertia": "kg m^2", "nominal_com": "m", "com_radius": "m", "length": "m",
+         "base_separation": "m", "left_links": "m",
          "right_links": "m", "radius": "m", "half_width": "m", "half_height": "m",
          "duration": "s", "period": "s", "control_period": "s", "gravity": "m/s^2",
          "force_gain": "1/s", "torque_limit": "N m", "rk4_substeps": "steps", "base": "m",

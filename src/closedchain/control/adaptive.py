@@ -44,9 +44,9 @@ rational function of phi, W is its derivative at phi_hat, and the argument holds
 (the fixed point phi_hat = phi is the only one where eps = 0 under (A2)).
 
 With integral action (:mod:`.integral`) as well, both run together. A rigid object's
-mass *and* inertia (``parameters = ("mass", "inertia")``) are estimated by the
-least-squares law of :mod:`.inertial`, on the object's Newton-Euler residual, which is
-linear in both for any links.
+mass *and* inertia (``parameters = ("mass", "inertia")``), and its first moment m c
+(``"first_moment"``), are estimated by the least-squares law of :mod:`.inertial`, on the
+object's Newton-Euler residual, which is linear in them for any links.
 """
 
 from __future__ import annotations
@@ -85,9 +85,13 @@ class MassAdaptation:
     the controller's nominal mass). mass_bounds: (min, max) kg of the projection (None:
     0.01 and 100 times the initial mass).
     parameters: the estimated parameters, ("mass",) (this module's law) or, on a rigid
-    object, any of :data:`.inertial.INERTIAL_PARAMETERS` with "inertia" (the least-squares
-    law of :mod:`.inertial`; ``gain`` unused). initial_inertia, inertia_bounds: kg m^2, as
-    for the mass. prior_spread: the inertial law's prior relative standard deviation (-).
+    object, any of :data:`.inertial.ADAPTED_PARAMETERS` with "inertia" (the least-squares
+    law of :mod:`.inertial`; ``gain`` unused; "first_moment": m c as well, and then I about
+    the frame origin, so it needs "inertia"). initial_inertia, inertia_bounds: kg m^2 (about
+    the centre of mass), as for the mass. prior_spread: the inertial law's prior relative
+    standard deviation (-). com_radius: m, the centre of mass the controller uses is clipped
+    to this distance from the object frame's origin (None: the farthest grasp point's, or
+    the nominal radius of gyration sqrt(I / m) if larger).
     """
 
     gain: float = 0.5
@@ -97,6 +101,7 @@ class MassAdaptation:
     initial_inertia: float | None = None
     inertia_bounds: tuple | None = None
     prior_spread: float = 1e3
+    com_radius: float | None = None
 
     def __post_init__(self):
         _check_parameters(self)
@@ -115,6 +120,11 @@ class MassAdaptation:
     def inertial(self) -> bool:
         """Whether the inertia is estimated (the law of :mod:`.inertial`)."""
         return "inertia" in self.parameters
+
+    @property
+    def first_moment(self) -> bool:
+        """Whether the first moment m c is estimated too (the law of :mod:`.inertial` on pi)."""
+        return "first_moment" in self.parameters
 
     def start_and_bounds(self, nominal: float, which: str = "mass") -> tuple[float, float, float]:
         """(initial value, min, max) of ``which`` ("mass", kg, or "inertia", kg m^2) for a
@@ -140,14 +150,19 @@ def _bounds(value, name, unit):
 
 def _check_parameters(options: MassAdaptation) -> None:
     """The inertial law's options of :class:`MassAdaptation`, checked and normalized."""
-    from .inertial import INERTIAL_PARAMETERS
+    from .inertial import ADAPTED_PARAMETERS
     names = options.parameters
+    shown = list(names) if isinstance(names, tuple) else names
     if isinstance(names, (str, bytes)) or not hasattr(names, "__len__") or not names or \
-            any(n not in INERTIAL_PARAMETERS for n in names) or len(set(names)) != len(names):
-        shown = list(names) if isinstance(names, tuple) else names
+            any(n not in ADAPTED_PARAMETERS for n in names) or len(set(names)) != len(names):
         raise ParameterError(f"parameters = {shown!r}: expected distinct names among "
-                             f"{', '.join(map(repr, INERTIAL_PARAMETERS))}")
+                             f"{', '.join(map(repr, ADAPTED_PARAMETERS))}")
+    if "first_moment" in names and "inertia" not in names:
+        raise ParameterError(f"parameters = {shown!r}: expected 'inertia' with 'first_moment' "
+                             "(the inertia about the frame origin moves with the centre of mass)")
     object.__setattr__(options, "parameters", tuple(names))
+    if options.com_radius is not None:
+        object.__setattr__(options, "com_radius", _positive(options.com_radius, "com_radius", "m"))
     if options.initial_inertia is not None:
         object.__setattr__(options, "initial_inertia",
                            _positive(options.initial_inertia, "initial_inertia", "kg m^2"))

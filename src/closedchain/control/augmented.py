@@ -20,7 +20,7 @@ import numpy as np
 from .._checks import as_vector, instance_of
 from ..errors import ParameterError
 from .adaptive import MassAdaptation, ParametricLinearization, nlms_step
-from .inertial import INERTIAL_PARAMETERS, InertialRegression, rls_step
+from .inertial import INERTIAL_PARAMETERS, InertialRegression, barycentric, estimate_in_use, rls_step
 from .controller import ControlOutput, TrajectoryForceController, _wrap
 from .integral import (SATURATION_TOLERANCE, IntegralAction, bumpless_integral, integral_in_use,
                        integral_input, integral_update, torques_at_limit)
@@ -55,7 +55,9 @@ class ControllerMemory:
     With the inertial law (:mod:`.inertial`): parameters (2,) the raw least-squares
     estimate (m kg, I kg m^2), covariance (2, 2) its P, inertia (kg m^2) the clipped
     estimate in use (inverse_mass: 1 / the clipped mass), state the previous sample's x
-    and rate its object pose rate (3,).
+    and rate its object pose rate (3,). With the first moment: parameters (4,) pi = (m kg,
+    m c_x, m c_y kg m, I_o kg m^2), covariance (4, 4), com (2,) m the centre of mass in use
+    (inertia stays about it).
     torque_limit: (n_q,) N m; control_period: s (the run's, given by the simulator).
     """
 
@@ -72,6 +74,7 @@ class ControllerMemory:
     covariance: np.ndarray | None = None
     inertia: float | None = None
     state: np.ndarray | None = None
+    com: tuple | None = None
 
     @property
     def saturated(self) -> bool:
@@ -97,6 +100,7 @@ class AugmentedController(TrajectoryForceController):
     mass_range: tuple | None = field(init=False, repr=False, compare=False)
     inertial: InertialRegression | None = field(init=False, repr=False, compare=False)
     inertial_range: np.ndarray | None = field(init=False, repr=False, compare=False)
+    com_radius: float | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
         super().__post_init__()
@@ -108,17 +112,19 @@ class AugmentedController(TrajectoryForceController):
         gains = (None if self.integral is None else
                  integral_channel_gains(self.integral, self.outer_loop, motion))
         object.__setattr__(self, "integral_gains", gains)
-        parametric, mass_range, inertial, ranges = None, None, None, None
+        parametric, mass_range, inertial, ranges, radius = None, None, None, None, None
         if self.adaptation is not None and self.adaptation.inertial:
             if self.system.point_object:
                 raise ParameterError(f"parameters = {list(self.adaptation.parameters)!r}: the "
-                                     "object is a point mass (no inertia); expected a rigid object")
+                                     "object is a point mass (no first moment or inertia); "
+                                     "expected a rigid object")
             obj = self.model.object
             ranges = np.array([self.adaptation.start_and_bounds(float(nominal), which)
                                for which, nominal in zip(INERTIAL_PARAMETERS,
                                                          (obj.mass, obj.inertia))])
-            inertial = InertialRegression(self.system)
+            inertial = InertialRegression(self.system, first_moment=self.adaptation.first_moment)
             mass_range = tuple(ranges[0])
+            radius = self._com_radius(ranges) if self.adaptation.first_moment else None
         elif self.adaptation is not None:
             parametric = ParametricLinearization(self.system)
             mass_range = self.adaptation.start_and_bounds(float(self.model.object.mass))
@@ -126,6 +132,19 @@ class AugmentedController(TrajectoryForceController):
         object.__setattr__(self, "mass_range", mass_range)
         object.__setattr__(self, "inertial", inertial)
         object.__setattr__(self, "inertial_range", ranges)
+        object.__setattr__(self, "com_radius", radius)
+
+    def _com_radius(self, ranges) -> float:
+        """The com's clipping radius (m, :class:`.adaptive.MassAdaptation`), checked to hold
+        the nominal com."""
+        obj, given = self.model.object, self.adaptation.com_radius  # type: ignore[union-attr]
+        radius = given if given is not None else max(
+            [float(np.hypot(*g.point)) for g in self.model.grasps] +
+            [float(np.sqrt(ranges[1][0] / ranges[0][0]))])
+        if np.hypot(*obj.com) > radius:
+            raise ParameterError(f"com_radius = {radius!r}: expected at least the nominal centre "
+                                 f"of mass's distance {np.hypot(*obj.com):g} m")
+        return float(radius)
 
     def initial_memory(self, x=None, *, torque_limit=np.inf,
                        control_period: float = 1e-3) -> ControllerMemory:
@@ -141,10 +160,26 @@ class AugmentedController(TrajectoryForceController):
             return memory
         # (type: ignore: inertial, inertial_range and adaptation are set together, __post_init__)
         start = self.inertial_range[:, 0]  # type: ignore[index]  # set with its option (__post_init__)
-        free = np.array([name in self.adaptation.parameters for name in INERTIAL_PARAMETERS])  # type: ignore[union-attr]
-        covariance = np.diag(np.where(free, self.adaptation.prior_spread * start, 0.0) ** 2)  # type: ignore[union-attr]
+        names, scale, com = self.adaptation.parameters, start, None  # type: ignore[union-attr]
+        free = np.array([name in names for name in INERTIAL_PARAMETERS])
+        if self.com_radius is not None:         # pi; prior scales m, m r, m r, I_o (r: the radius)
+            com = self.model.object.com
+            start = barycentric(dataclasses.replace(self.model.object, mass=start[0],
+                                                    inertia=start[1]))
+            radius = self.com_radius
+            scale = np.array([start[0], start[0] * radius, start[0] * radius, start[3]])
+            free = np.array([part in names for part in ("mass", "first_moment", "first_moment",
+                                                        "inertia")])
+        covariance = np.diag(np.where(free, self.adaptation.prior_spread * scale, 0.0) ** 2)  # type: ignore[union-attr]
         return dataclasses.replace(memory, parameters=start.copy(), covariance=covariance,
-                                   inertia=float(start[1]))
+                                   inertia=float(self.inertial_range[1, 0]), com=com)  # type: ignore[index]
+
+    def _in_use(self, memory: ControllerMemory) -> list | np.ndarray:
+        """The inertial linearization's theta at the memory's clipped estimates."""
+        if memory.com is None:
+            return [memory.mass, memory.inertia]
+        return barycentric(dataclasses.replace(self.model.object, mass=memory.mass,
+                                               inertia=memory.inertia, com=memory.com))
 
     def evaluate(self, t: float, x, memory: ControllerMemory | None = None) -> ControlOutput:
         """Output at time t (s), state x (3 n_q,) and ``memory`` (default: the start's);
@@ -157,7 +192,7 @@ class AugmentedController(TrajectoryForceController):
         if self.parametric is not None:
             phi, drift, z, dz = self.parametric.evaluate(x, memory.inverse_mass)
         elif self.inertial is not None:
-            (phi, drift, z), dz = self.inertial.linearize(x, [memory.mass, memory.inertia]), None
+            (phi, drift, z), dz = self.inertial.linearize(x, self._in_use(memory)), None
         else:
             (phi, drift, z), dz = self.linearization.evaluate(x), None
         cond = self.check_conditioning(t, x, phi)
@@ -243,7 +278,7 @@ class AugmentedController(TrajectoryForceController):
         _, rho_then, y_then = self.inertial.regression(memory.state, mean)  # type: ignore[union-attr]
         theta, covariance = rls_step(memory.parameters, memory.covariance,
                                      0.5 * (y_now + y_then), -0.5 * (rho_now + rho_then))
-        used = np.clip(theta, self.inertial_range[:, 1], self.inertial_range[:, 2])  # type: ignore[index]
-        changes.update(parameters=theta, covariance=covariance, inverse_mass=1.0 / used[0],
-                       inertia=float(used[1]))
+        mass, inertia, com = estimate_in_use(theta, self.inertial_range, self.com_radius)
+        changes.update(parameters=theta, covariance=covariance, inverse_mass=1.0 / mass,
+                       inertia=inertia, com=com)
         return changes

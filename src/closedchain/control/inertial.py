@@ -19,8 +19,26 @@ Lambda_i, w0_i, d_i hold no object parameter, so rho is *affine* in theta: rho =
 rho_0 its value at theta = 0. No equation is written a second time. Unlike y''(theta),
 which is rational in theta once the links carry mass (the inverse-mass trick of
 :mod:`.adaptive` is exact only for massless links), this "forward" form is linear in
-(m, I) for any links. (The first moment m c would enter linearly too, with I taken about
-the frame origin; the model keeps ``com`` a number, so it is known here, not estimated.)
+(m, I) for any links; the centre of mass ``com`` is known in this form.
+
+**The first moment** (``first_moment=True``): theta = pi = (m, m c_x, m c_y, I_o), the
+mass, the first moment h = m c (kg m, object frame) and the inertia about the object
+frame's ORIGIN, I_o = I_c + m |c|^2 (parallel axes). The rigid body's Newton-Euler
+equations are linear in these (Atkeson, An & Hollerbach 1986, "Estimation of inertial
+parameters of manipulator loads and links", IJRR 5(3), eqs. 5-6; Khalil & Dombre 2002,
+Sec. 9.3, the standard parameters about the frame origin), not in (m, c, I_c): M_o's
+angular entry is I_c + m |R c|^2 = I_c + |h|^2 / m. The controller's model is the
+Mechanism whose object has mass pi_0, com h / m and inertia I_o - |h|^2 / m (symbols; the
+model's RigidObject accepts them), so rho(pi) is the model's own residual; it is
+mathematically affine in pi, but its graph is rational, so Y = d rho / d pi is evaluated at
+the controller's nominal pi_ref and rho_0 = rho(pi_ref) - Y pi_ref. Linearity is checked, not
+assumed: Y from other pi_ref is the same, and rho_0 + Y pi equals the numeric residual of
+an object with any (m, c, I_c) (tests). pi from an object is read off the model's own
+M_o at angle 0 (:func:`barycentric`), its inverse is :func:`physical`.
+In world components u = R h the rows read (a: the origin's acceleration, g e_y added):
+force ``m a - phi'' perp(u) - phi'^2 u``, moment ``u x a + I_o phi''``, so gravity excites
+u_x through the moment at every sample, u_y only through a_x, phi'' and phi'^2: the two
+body components of h separate as the object turns (R changes), I_o with phi''.
 
 **The measured acceleration.** The pose rate x_o' is kinematic (from q, q') and measured
 exactly; over one control period h, ``abar = (x_o'_k - x_o'_(k-1)) / h`` is the mean of the
@@ -72,33 +90,94 @@ import numpy as np
 from ..model._numeric import FastFunction
 from ..model.closure import pose_from_joints, pose_rates_from_joints
 from ..model.dynamics import object_residual
+from ..model.mechanism import RigidObject
+from ..model.planar import object_terms
 from .lie import io_linearize
 from .outputs import ExtendedSystem
 
-__all__ = ["INERTIAL_PARAMETERS", "InertialRegression", "rls_step"]
+__all__ = ["ADAPTED_PARAMETERS", "FIRST_MOMENT_PARAMETERS", "INERTIAL_PARAMETERS",
+           "InertialRegression", "barycentric", "estimate_in_use", "physical", "rigid_object",
+           "rls_step"]
 
 #: The estimated parameters, in theta's order: mass (kg), inertia about the centre of mass
 #: (kg m^2).
 INERTIAL_PARAMETERS = ("mass", "inertia")
+#: With the first moment, pi's order: mass (kg), first moment m c_x, m c_y (kg m, object
+#: frame), inertia about the object frame's origin (kg m^2).
+FIRST_MOMENT_PARAMETERS = ("mass", "first_moment_x", "first_moment_y", "inertia_origin")
+#: The names an estimator's ``parameters`` may list (``first_moment``: both entries of h).
+ADAPTED_PARAMETERS = ("mass", "first_moment", "inertia")
+
+
+def barycentric(obj: RigidObject) -> np.ndarray:
+    """pi (4,) = (m kg, m c_x, m c_y kg m, I_o kg m^2) of a rigid object of numbers, read off
+    the model's pose-space inertia M_o at angle 0 (:func:`.planar.object_terms`):
+    M_o[0][0] = m, M_o[:2][2] = m perp(c), M_o[2][2] = I_c + m |c|^2 = I_o."""
+    inertia = object_terms(obj, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], 0.0)[0]
+    return np.array([inertia[0][0], inertia[1][2], -inertia[0][2], inertia[2][2]], float)
+
+
+def physical(pi) -> tuple:
+    """(m kg, (c_x, c_y) m, I_c kg m^2) of pi = (m, m c_x, m c_y, I_o): com h / m and
+    inertia about it I_o - |h|^2 / m, the inverse of :func:`barycentric`. pi: (4,) numbers
+    or CasADi entries."""
+    mass, first_x, first_y, origin = (pi[k] for k in range(4))
+    return (mass, (first_x / mass, first_y / mass),
+            origin - (first_x * first_x + first_y * first_y) / mass)
+
+
+def rigid_object(obj: RigidObject, pi) -> RigidObject:
+    """``obj`` with the mass, com and inertia of pi (4,) (:func:`physical`; CasADi entries:
+    the object carries the expressions)."""
+    mass, com, inertia = physical(pi)
+    return dataclasses.replace(obj, mass=mass, com=com, inertia=inertia)
+
+
+def estimate_in_use(theta, ranges, com_radius: float | None = None) -> tuple:
+    """(m kg, I_c kg m^2, com (2,) m or None) the controller uses from the raw estimate
+    theta ((2,) = (m, I_c) or (4,) = pi): m and I_c clipped to ``ranges`` (rows mass,
+    inertia; columns start, low, high), and with pi the com h / m (m clipped) clipped to
+    the disc of radius ``com_radius`` (m) about the object frame's origin. Each clip is onto
+    a convex set of the physical (m, c, I_c) that holds the truth (A3): an estimate inside
+    is used unchanged."""
+    theta = np.asarray(theta, float)
+    mass = float(np.clip(theta[0], ranges[0][1], ranges[0][2]))
+    if len(theta) == 2:
+        return mass, float(np.clip(theta[1], ranges[1][1], ranges[1][2])), None
+    com = np.array(physical((mass, theta[1], theta[2], theta[3]))[1])
+    distance = float(np.hypot(*com))
+    if com_radius is not None and distance > com_radius:
+        com = com * (com_radius / distance)
+    inertia = physical((mass, mass * com[0], mass * com[1], theta[3]))[2]
+    return mass, float(np.clip(inertia, ranges[1][1], ranges[1][2])), (float(com[0]), float(com[1]))
 
 
 @dataclass(frozen=True)
 class InertialRegression:
     """The controller's model with theta = (m, I) as CasADi symbols (see the module
     docstring). ``linearize(x, theta) -> (Phi (n_q, n_q), drift (n_q,), z)`` at the state x
-    (3 n_q,); ``regression(x, a) -> (pose rate (3,), rho_0 (3,), Y (3, 2))`` with a the
+    (3 n_q,); ``regression(x, a) -> (pose rate (3,), rho_0 (3,), Y (3, p))`` with a the
     object's pose acceleration (3,), m/s^2 and rad/s^2. ``system``: the controller's
-    ExtendedSystem on a rigid object (its mass and inertia are replaced by the symbols)."""
+    ExtendedSystem on a rigid object (its mass and inertia are replaced by the symbols).
+    ``first_moment`` (keyword): theta = pi of :data:`FIRST_MOMENT_PARAMETERS` (p = 4),
+    else (m, I_c) of :data:`INERTIAL_PARAMETERS` (p = 2)."""
 
     system: ExtendedSystem
+    first_moment: bool = field(default=False, kw_only=True)
     _linearize: FastFunction = field(init=False, repr=False, compare=False)
     _regression: FastFunction = field(init=False, repr=False, compare=False)
 
+    @property
+    def names(self) -> tuple[str, ...]:
+        """theta's entries: :data:`FIRST_MOMENT_PARAMETERS` or :data:`INERTIAL_PARAMETERS`."""
+        return FIRST_MOMENT_PARAMETERS if self.first_moment else INERTIAL_PARAMETERS
+
     def __post_init__(self):
         mech = self.system.mechanism
-        theta = ca.SX.sym("theta", 2)
-        model = dataclasses.replace(mech, object=dataclasses.replace(
-            mech.object, mass=theta[0], inertia=theta[1]))
+        theta = ca.SX.sym("theta", len(self.names))
+        body = (rigid_object(mech.object, theta) if self.first_moment else
+                dataclasses.replace(mech.object, mass=theta[0], inertia=theta[1]))
+        model = dataclasses.replace(mech, object=body)
         symbolic = ExtendedSystem(model, self.system.motion, self.system.internal_forces)
         x = ca.SX.sym("x", symbolic.layout.size)
         derived = io_linearize(*symbolic.dynamics(x), x)
@@ -111,7 +190,12 @@ class InertialRegression:
         rate = ca.vertcat(*pose_rates_from_joints(model, q, q_dot, pose_from_joints(model, q)))
         residual = object_residual(model, q, q_dot, tau, a)
         regressor = ca.jacobian(residual, theta)
-        at_zero = ca.substitute(residual, theta, ca.SX.zeros(2))
+        if self.first_moment:        # rational graph, affine value: Y at pi_ref (docstring)
+            reference = ca.DM(barycentric(mech.object))
+            regressor = ca.substitute(regressor, theta, reference)
+            at_zero = ca.substitute(residual, theta, reference) - ca.mtimes(regressor, reference)
+        else:
+            at_zero = ca.substitute(residual, theta, ca.SX.zeros(2))
         regression = ca.Function("inertial_regression", [x, a], [rate, at_zero, regressor],
                                  ["x", "a"], ["rate", "rho0", "Y"], {"cse": True})
         object.__setattr__(self, "_linearize", FastFunction(linearize))

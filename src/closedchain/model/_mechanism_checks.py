@@ -85,6 +85,14 @@ def _pair(value, name: str) -> tuple[float, float]:
     return x, y
 
 
+def _com(value, name: str) -> tuple:
+    """An object's centre of mass (m): a pair of numbers, or of CasADi/sympy expressions
+    (an estimator's first moment over its mass, :mod:`closedchain.control.inertial`)."""
+    if isinstance(value, (tuple, list)) and len(value) == 2 and any(map(is_symbolic, value)):
+        return tuple(value)
+    return _pair(value, name)
+
+
 def _angle(value, name: str) -> float:
     return float(as_vector([value], 1, name)[0]) if not isinstance(value, bool) else _bad(
         name, value, "an angle (rad)")

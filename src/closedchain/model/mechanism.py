@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 from enum import Enum
 
 from ..errors import ParameterError
-from ._mechanism_checks import _bad, _init_arm, _init_grasp, _init_link, _init_mechanism, _mass, _pair
+from ._mechanism_checks import _bad, _init_arm, _init_grasp, _init_link, _init_mechanism, _mass, _com
 
 __all__ = ["Arm", "Grasp", "GraspKind", "JointRef", "Link", "Mechanism", "PointObject",
            "RigidObject", "as_mechanism"]
@@ -165,7 +165,7 @@ class RigidObject:
     inertia : float
         About its centre of mass, kg m^2 (> 0); a CasADi/sympy symbol is accepted.
     com : tuple of float, shape (2,)
-        Centre of mass in the object frame, m.
+        Centre of mass in the object frame, m; CasADi/sympy entries are accepted.
 
     Raises
     ------
@@ -181,7 +181,7 @@ class RigidObject:
         object.__setattr__(self, "mass", _mass(self.mass, "object mass", allow_zero=False))
         object.__setattr__(self, "inertia", _mass(self.inertia, "object inertia", allow_zero=False,
                                                   unit="kg m^2"))
-        object.__setattr__(self, "com", _pair(self.com, "object com"))
+        object.__setattr__(self, "com", _com(self.com, "object com"))
 
     pose_size = 3
 
