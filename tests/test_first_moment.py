@@ -167,7 +167,7 @@ def test_a_wrong_com_is_seen_without_the_first_moment(box_runs):
     assert rows["mass_inertia"]["force_ratio"] > 2.0
     assert rows["first_moment"]["force_ratio"] <= 2.0
     assert rows["mass_inertia"]["com_error"] is None
-    assert "| `dual_arm_box` | x1.5 | first_moment |" in render_table(list(rows.values()))
+    assert "| `dual_arm_box` | x1.5 | + first moment |" in render_table(list(rows.values()))
 
 
 # ------------------------------------------------------------------ the file's keys

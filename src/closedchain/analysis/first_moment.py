@@ -27,7 +27,7 @@ from ..errors import ParameterError
 from .config import load_scenario
 from .scenario import Scenario, ScenarioRun, run_scenario
 
-__all__ = ["FIRST_MOMENT_LAWS", "STUDY_COMS", "com_offset_case", "first_moment_rows",
+__all__ = ["FIRST_MOMENT_LAWS", "LAW_LABELS", "STUDY_COMS", "com_offset_case", "first_moment_rows",
            "first_moment_runs", "law_scenario", "render_table"]
 
 #: The laws compared, in the table's order.
@@ -35,6 +35,9 @@ FIRST_MOMENT_LAWS = ("paper", "mass_inertia", "first_moment", "exact")
 #: The plant's centre of mass (m, object frame) per scenario file: inside the 0.4 x 0.1 m
 #: box and the 0.05 m disc.
 STUDY_COMS = {"dual_arm_box": (0.04, 0.02), "three_finger_disc": (0.01, 0.005)}
+#: The laws' labels in the table.
+LAW_LABELS = {"paper": "paper", "mass_inertia": "mass + inertia", "first_moment": "+ first moment",
+              "exact": "exact"}
 #: The issue's measuring times (s): tracking after 1 s, internal force after 0.1 s.
 TRACKING_AFTER, FORCE_AFTER = 1.0, 0.1
 
@@ -123,7 +126,7 @@ def render_table(rows: list[dict]) -> str:
              "| m, c, I_c final error |", "|---|---|---|---|---|---|"]
     for row in rows:
         estimates = ", ".join(_percent(row[k]) for k in ("mass_error", "com_error", "inertia_error"))
-        lines.append(f"| `{row['scenario']}` | x{row['factor']:g} | {row['law']} | "
+        lines.append(f"| `{row['scenario']}` | x{row['factor']:g} | {LAW_LABELS[row['law']]} | "
                      f"{row['tracking_mm']:.2g} | {row['force_N']:.2g} ({row['force_ratio']:.3g}) | "
                      f"{estimates} |")
     return "\n".join(lines)

@@ -25,8 +25,9 @@ which is rational in theta once the links carry mass (the inverse-mass trick of
 mass, the first moment h = m c (kg m, object frame) and the inertia about the object
 frame's ORIGIN, I_o = I_c + m |c|^2 (parallel axes). The rigid body's Newton-Euler
 equations are linear in these (Atkeson, An & Hollerbach 1986, "Estimation of inertial
-parameters of manipulator loads and links", IJRR 5(3), eqs. 5-6; Khalil & Dombre 2002,
-Sec. 9.3, the standard parameters about the frame origin), not in (m, c, I_c): M_o's
+parameters of manipulator loads and links", IJRR 5(3): the load's equations in m, m c and
+the inertia about the sensor frame; Khalil & Dombre 2002, Ch. 9, the standard inertial
+parameters about the link frame), not in (m, c, I_c): M_o's
 angular entry is I_c + m |R c|^2 = I_c + |h|^2 / m. The controller's model is the
 Mechanism whose object has mass pi_0, com h / m and inertia I_o - |h|^2 / m (symbols; the
 model's RigidObject accepts them), so rho(pi) is the model's own residual; it is
