@@ -123,14 +123,15 @@ def test_linearization_at_pi_is_the_models(regressions):
 @pytest.fixture(scope="module")
 def box_runs():
     """The box with its com at (0.04, 0.02) m, the controller's m, c and I_c all x1.5 and
-    all x0.5 (1.1 s): the first-moment law and the exact model; x1.5 also the (m, I_c) law."""
+    all x0.5 (1.1 s): the first-moment law, and the exact model (one run: the plant is the
+    same in both cases); the (m, I_c) law on x1.5 for 0.3 s (the force target's control)."""
     runs = {}
     for factor in (1.5, 0.5):
         case = com_offset_case(BOX, STUDY_COMS[BOX], factor, duration=1.1)
-        laws = ("first_moment", "exact") + (("mass_inertia",) if factor == 1.5 else ())
-        for law in laws:
-            runs[BOX, factor, law] = run_scenario(law_scenario(case, law))
-    return runs
+        runs[BOX, factor, "first_moment"] = run_scenario(law_scenario(case, "first_moment"))
+    runs[BOX, 0.5, "exact"] = runs[BOX, 1.5, "exact"] = run_scenario(law_scenario(case, "exact"))
+    short = dataclasses.replace(com_offset_case(BOX, STUDY_COMS[BOX], 1.5), duration=0.3)
+    return runs, run_scenario(law_scenario(short, "mass_inertia"))
 
 
 @pytest.mark.parametrize("factor", [1.5, 0.5])
@@ -138,7 +139,7 @@ def test_estimates_converge(box_runs, factor):
     """The start transient, the translation and the turn excite all four columns: m, c and
     I_c in use within the issue's 2 % by the end (|c_hat - c| within 2 % of |c|), and the
     raw pi as well (the trapezoid rule's O(h^2) bias is far below)."""
-    run = box_runs[BOX, factor, "first_moment"]
+    run = box_runs[0][BOX, factor, "first_moment"]
     obj, memory = run.scenario.mechanism.object, run.result.controller_memory[-1]
     assert memory.mass == pytest.approx(obj.mass, rel=0.02)
     assert memory.inertia == pytest.approx(obj.inertia, rel=0.02)
@@ -150,8 +151,8 @@ def test_estimates_converge(box_runs, factor):
 def test_issue_targets_with_the_first_moment(box_runs, factor):
     """Tracking after 1 s within 1 mm (no torque at its 60 N m limit: the limit permits it)
     and the internal-force error after 0.1 s within 2 x the exact model's."""
-    result = box_runs[BOX, factor, "first_moment"].result
-    exact = box_runs[BOX, factor, "exact"].result
+    result = box_runs[0][BOX, factor, "first_moment"].result
+    exact = box_runs[0][BOX, factor, "exact"].result
     assert str(result.status) == "success"
     assert not any(m.saturated for m in result.controller_memory)
     assert result.position_error[result.time >= 1.0 - 1e-12].max() <= 1e-3
@@ -161,13 +162,17 @@ def test_issue_targets_with_the_first_moment(box_runs, factor):
 
 def test_a_wrong_com_is_seen_without_the_first_moment(box_runs):
     """The control: (m, I_c) adapted with the com left wrong misses the force target (the
-    plant does carry its own com), and the table says so."""
-    rows = {r["law"]: r for r in first_moment_rows(box_runs) if r["factor"] == 1.5}
-    assert rows["exact"]["force_ratio"] == 1.0
-    assert rows["mass_inertia"]["force_ratio"] > 2.0
-    assert rows["first_moment"]["force_ratio"] <= 2.0
-    assert rows["mass_inertia"]["com_error"] is None
-    assert "| `dual_arm_box` | x1.5 | + first moment |" in render_table(list(rows.values()))
+    plant does carry its own com) already over 0.1-0.3 s (a lower bound of its max after
+    0.1 s); the table's rows of the full runs."""
+    runs, control = box_runs
+    exact = runs[BOX, 1.5, "exact"].result
+    reference = exact.force_error[exact.time >= 0.1 - 1e-12].max()
+    assert control.result.controller_memory[-1].com is None            # com not estimated
+    assert control.result.force_error[control.result.time >= 0.1 - 1e-12].max() > 2.0 * reference
+    rows = first_moment_rows(runs)
+    assert {(r["factor"], r["law"]): r["force_ratio"] for r in rows}[1.5, "exact"] == 1.0
+    assert all(r["force_ratio"] <= 2.0 for r in rows)
+    assert "| `dual_arm_box` | x1.5 | + first moment |" in render_table(rows)
 
 
 # ------------------------------------------------------------------ the file's keys
@@ -208,3 +213,16 @@ def test_first_moment_keys_round_trip():
     assert "nominal_com = [" in dump_scenario(scenario)
     with pytest.raises(ParameterError, match="com_radius = 0.0"):
         MassAdaptation(parameters=("first_moment", "inertia"), com_radius=0.0)
+
+
+def test_estimates_converge_on_an_independent_engine():
+    """Against Pinocchio's rigid-body dynamics (the object's com in its pin.Inertia, the
+    closure by its constraint solver), not the model's: m, c and I_c within 2 % after 0.3 s
+    of the x1.5 case (about 1e-4 when measured over 1.2 s: the engine's closure tolerance)."""
+    pytest.importorskip("pinocchio")
+    case = com_offset_case(BOX, STUDY_COMS[BOX], 1.5, duration=0.3)
+    run = run_scenario(law_scenario(case, "first_moment"), plant="pinocchio")
+    obj, memory = case.mechanism.object, run.result.controller_memory[-1]
+    assert memory.mass == pytest.approx(obj.mass, rel=0.02)
+    assert memory.inertia == pytest.approx(obj.inertia, rel=0.02)
+    assert np.hypot(*np.subtract(memory.com, obj.com)) <= 0.02 * np.hypot(*obj.com)
