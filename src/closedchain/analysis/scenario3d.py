@@ -10,58 +10,56 @@ set-point are held at it in that inverse kinematics (locked, the others solved);
 one the set-point is the start's angles. :func:`.path_checks3d.check_scenario_3d`
 rejects a task the chain cannot do before anything runs; :func:`run_scenario_3d` runs it.
 
-Plants: ``reduced`` (:class:`~closedchain.simulation.plant3d.ReducedPlant3D`), and the
-engines ``mujoco`` / ``pinocchio``, looked up by name (:data:`ENGINE_PLANTS`, with
-ReducedPlant3D's interface) so that they are used once installed in this build.
+Plants: ``reduced`` and the engines ``mujoco`` / ``pinocchio``, by name (:mod:`.plants3d`).
 """
 
 from __future__ import annotations
 
-import dataclasses
-import functools
-import importlib
 from dataclasses import dataclass, field
 from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
 from .._checks import instance_of, non_negative, positive, sample_count
-from ..control import ConstantForce, OuterLoop
+from ..control import OuterLoop
 from ..control.controller3d import TrajectoryForceController3D
-from ..errors import ConfigError, ParameterError
+from ..errors import ParameterError
 from ..model.assembly3d import assemble_3d
 from ..model.mechanism3d import Mechanism3D
-from ..model.statics3d import static_torques_3d
 from ..simulation import RunLimits, SensorNoise
-from ..simulation.plant3d import ReducedPlant3D, SimulationResult3D, simulate_3d
-from .metrics import TRACKING_AFTER, settling_time
+from ..simulation.plant3d import SimulationResult3D, simulate_3d
+from ._scenario3d import _controller, _locked, _metrics_3d, _start
+from .plants3d import ENGINE_PLANTS, PLANTS_3D, make_plant_3d, plant_class_3d
 
 __all__ = ["ENGINE_PLANTS", "PLANTS_3D", "Scenario3D", "ScenarioRun3D", "Start3D",
            "closure_configuration", "make_plant_3d", "plant_class_3d", "run_metrics_3d", "run_scenario_3d"]
 
-PLANTS_3D = ("reduced", "mujoco", "pinocchio")
-#: plant -> (module, class) of the engines' 3-D plants, constructed as
-#: ``cls(mechanism, torque_limit=...)``.
-ENGINE_PLANTS = {"mujoco": ("closedchain.simulation.mujoco3d", "MujocoPlant3D"),
-                 "pinocchio": ("closedchain.simulation.pinocchio_plant3d", "PinocchioPlant3D")}
-
-
-@functools.lru_cache(maxsize=32)
-def _locked(mechanism: Mechanism3D, fixed: tuple) -> Mechanism3D:
-    """The mechanism with the joints ``fixed`` ((``arm.joint``, value rad), ...) locked."""
-    arms = []
-    for arm in mechanism.arms:
-        extra = tuple((name.split(".", 1)[1], value) for name, value in fixed
-                      if name.split(".", 1)[0] == arm.name)
-        arms.append(dataclasses.replace(arm, locked=arm.locked + extra) if extra else arm)
-    return dataclasses.replace(mechanism, arms=tuple(arms))
-
-
 def closure_configuration(mechanism: Mechanism3D, com, rotation, seeds, fixed=()) -> np.ndarray:
-    """Joints q (n,) rad of the closed chain with the object's centre of mass at ``com``
-    (3,) m and its rotation ``rotation`` (3, 3), by :func:`~closedchain.model.assembly3d.
-    assemble_3d` from ``seeds`` (one (n_i,) per arm), the joints ``fixed`` ((``arm.joint``,
-    value rad), ...) held at their values. Raises its one-line UnreachableError."""
+    """Joints of the closed chain with the object's centre of mass at ``com`` and its
+    rotation ``rotation``, by :func:`~closedchain.model.assembly3d.assemble_3d`.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+    com : array_like, shape (3,)
+        m.
+    rotation : array_like, shape (3, 3)
+        The object's rotation (world from object).
+    seeds : sequence of array_like
+        One (n_arm,) per arm, rad: the inverse kinematics' start.
+    fixed : tuple of (str, float)
+        (``arm.joint``, rad) pairs held at their values (the others solved).
+
+    Returns
+    -------
+    ndarray, shape (n_q,)
+        q, rad.
+
+    Raises
+    ------
+    UnreachableError
+        No closed configuration from the seeds (one line, naming the arm).
+    """
     rotation = np.asarray(rotation, dtype=float)
     origin = np.asarray(com, dtype=float) - rotation @ np.array(mechanism.object.com)
     if not fixed:
@@ -78,8 +76,15 @@ def closure_configuration(mechanism: Mechanism3D, com, rotation, seeds, fixed=()
 
 
 class Start3D(NamedTuple):
-    """The run's start at rest: joints q (n,) rad, torques tau (n,) N m, and the
-    self-motion set-point (rad, one per self-motion joint)."""
+    """The run's start at rest.
+
+    Attributes
+    ----------
+    q, tau : ndarray, shape (n_q,)
+        Joints (rad) and the static torques holding the object (N m).
+    self_motion_setpoint : tuple of float
+        rad, one per self-motion joint.
+    """
 
     q: np.ndarray
     tau: np.ndarray
@@ -90,18 +95,48 @@ class Start3D(NamedTuple):
 class Scenario3D:
     """Everything one 3-D closed-loop run needs (frozen; SI units; see :mod:`.config3d`).
 
-    mechanism: the :class:`Mechanism3D` (plant and controller). trajectory: a 3-D
-    trajectory (``sample(t)``, :mod:`closedchain.trajectories3d`) of the centre of mass
-    and the rotation. duration, control_period: s. ik_seed: ((arm, (n_i,) rad), ...) in
-    arm order. outer_loop: poles and k_F. internal_setpoint: t_d (n_c - 6,) N, N m.
-    self_motion: ``arm.joint`` names; self_motion_setpoint: rad (None: the start's).
-    orientation_reference: the chart's R_ref (3, 3) (None: the path's start). torque_limit:
-    N m, one or one per joint (None: the URDF's effort limits). rk4_substeps: per period.
-    plant: one of :data:`PLANTS_3D`. limits: :class:`~closedchain.simulation.RunLimits`.
-    initial_position (3,) m, initial_orientation (3, 3): the start (None: the path's).
-    input_delay: s between computing a command and applying it (< duration). sensor_noise:
-    a :class:`~closedchain.simulation.SensorNoise` on the measured joint angles and rates
-    (None: none); both as the planar scenario's (:func:`~closedchain.simulation.simulate`).
+    Attributes
+    ----------
+    name : str
+    mechanism : Mechanism3D
+        Plant and controller.
+    trajectory : Trajectory3D
+        ``sample(t)`` (:mod:`closedchain.trajectories3d`) of the centre of mass and rotation.
+    duration, control_period : float
+        s.
+    ik_seed : tuple of (str, tuple of float)
+        (arm, (n_arm,) rad) in arm order.
+    outer_loop : OuterLoop
+        Poles (1/s) and k_F (1/s).
+    internal_setpoint : tuple of float
+        t_d (n_int = n_c - 6 entries), N [N m].
+    self_motion : tuple of str
+        ``arm.joint`` names.
+    self_motion_setpoint : tuple of float or None
+        rad (None: the start's).
+    orientation_reference : tuple or None
+        The chart's R_ref (3, 3) (None: the path's start).
+    torque_limit : float or tuple of float or None
+        N m, one or one per joint (None: the URDF's effort limits).
+    rk4_substeps : int
+        Per control period.
+    plant : str
+        One of :data:`PLANTS_3D`.
+    limits : RunLimits
+        :class:`~closedchain.simulation.RunLimits`.
+    initial_position, initial_orientation : tuple or None
+        The start's centre of mass (3,) m and rotation (3, 3) (None: the path's).
+    input_delay : float
+        s between computing a command and applying it (< duration).
+    sensor_noise : SensorNoise or None
+        On the measured joint angles and rates (None: none); both as the planar
+        scenario's (:func:`~closedchain.simulation.simulate`).
+
+    Raises
+    ------
+    ParameterError
+        A mechanism not a Mechanism3D, an unknown plant, a bad duration, period, delay,
+        noise, self-motion joint or set-point, internal set-point or torque limit.
     """
 
     name: str
@@ -156,15 +191,31 @@ class Scenario3D:
         self.torque_limits()
 
     def measurement_noise(self) -> np.ndarray | None:
-        """The run's noise rows (samples, 2 n) rad, rad/s (:meth:`SensorNoise.samples`, one
-        row per control sample), or None without sensor noise."""
+        """The run's noise rows (:meth:`SensorNoise.samples`, one per control sample).
+
+        Returns
+        -------
+        ndarray, shape (samples, 2 n_q), or None
+            rad, rad/s; None without sensor noise.
+        """
         if self.sensor_noise is None:
             return None
         samples = sample_count(self.duration, self.control_period) + 1
         return self.sensor_noise.samples(samples, self.mechanism.joint_count)
 
     def torque_limits(self) -> np.ndarray:
-        """The torque limit per joint (n,) N m: ``torque_limit``, or the URDF's efforts."""
+        """The torque limit per joint: ``torque_limit``, or the URDF's efforts.
+
+        Returns
+        -------
+        ndarray, shape (n_q,)
+            N m.
+
+        Raises
+        ------
+        ParameterError
+            ``torque_limit`` neither one value nor one per joint.
+        """
         n = self.mechanism.joint_count
         if self.torque_limit is None:
             return np.concatenate([arm.limits.effort for arm in self.mechanism.arms])
@@ -175,10 +226,24 @@ class Scenario3D:
         return np.broadcast_to(limit, (n,)).copy()
 
     def seeds(self) -> list[np.ndarray]:
+        """The inverse kinematics' seeds.
+
+        Returns
+        -------
+        list of ndarray
+            One (n_arm,) per arm, rad.
+        """
         return [np.array(seed, dtype=float) for _, seed in self.ik_seed]
 
     def start_pose(self) -> tuple[np.ndarray, np.ndarray]:
-        """(centre of mass (3,) m, rotation (3, 3)) of the start."""
+        """The start's pose.
+
+        Returns
+        -------
+        com : ndarray, shape (3,)
+            m.
+        rotation : ndarray, shape (3, 3)
+        """
         sample = self.trajectory.sample(0.0)
         return (np.array(self.initial_position if self.initial_position is not None
                          else sample.position, dtype=float),
@@ -186,86 +251,84 @@ class Scenario3D:
                          else sample.rotation, dtype=float))
 
     def fixed_joints(self, setpoint=None) -> tuple:
-        """((``arm.joint``, rad), ...) the inverse kinematics holds: the self-motion set-point."""
+        """The joints the inverse kinematics holds: the self-motion set-point.
+
+        Parameters
+        ----------
+        setpoint : sequence of float, optional
+            rad, one per self-motion joint (default the scenario's).
+
+        Returns
+        -------
+        tuple of (str, float)
+            (``arm.joint``, rad) pairs (empty without a set-point).
+        """
         setpoint = self.self_motion_setpoint if setpoint is None else setpoint
         return () if setpoint is None else tuple(zip(self.self_motion, map(float, setpoint)))
 
     def start(self) -> Start3D:
-        """The start at rest (:class:`Start3D`); UnreachableError where it does not exist."""
+        """The start at rest.
+
+        Returns
+        -------
+        Start3D
+
+        Raises
+        ------
+        UnreachableError
+            Where it does not exist.
+        """
         return _start(self)
 
     def chart_reference(self) -> np.ndarray:
-        """R_ref (3, 3) of the controller's chart."""
+        """R_ref of the controller's chart.
+
+        Returns
+        -------
+        ndarray, shape (3, 3)
+        """
         return np.array(self.orientation_reference if self.orientation_reference is not None
                         else self.trajectory.sample(0.0).rotation, dtype=float)
 
     def controller(self) -> TrajectoryForceController3D:
-        """The scenario's controller (built once per scenario: its graphs take seconds)."""
+        """The scenario's controller (built once per scenario: its graphs take seconds).
+
+        Returns
+        -------
+        TrajectoryForceController3D
+        """
         return _controller(self)
 
     def build(self, plant: str | None = None):
-        """(plant, controller); ``plant`` (default the scenario's) one of PLANTS_3D."""
+        """The plant and the controller.
+
+        Parameters
+        ----------
+        plant : str, optional
+            One of :data:`PLANTS_3D` (default the scenario's).
+
+        Returns
+        -------
+        plant : ReducedPlant3D or an engine's 3-D plant
+        controller : TrajectoryForceController3D
+        """
         return make_plant_3d(plant or self.plant, self.mechanism, torque_limit=tuple(
             self.torque_limits()), substeps=self.rk4_substeps), self.controller()
 
 
-@functools.lru_cache(maxsize=16)
-def _start(scenario: Scenario3D) -> Start3D:
-    com, rotation = scenario.start_pose()
-    q = closure_configuration(scenario.mechanism, com, rotation, scenario.seeds(),
-                              scenario.fixed_joints())
-    names = scenario.mechanism.joint_names
-    setpoint = (scenario.self_motion_setpoint if scenario.self_motion_setpoint is not None
-                else tuple(float(q[names.index(j)]) for j in scenario.self_motion))
-    return Start3D(q, static_torques_3d(scenario.mechanism, q, scenario.internal_setpoint),
-                   setpoint)
-
-
-def _controller(scenario: Scenario3D) -> TrajectoryForceController3D:
-    reference = tuple(map(tuple, scenario.chart_reference().tolist()))
-    return _build_controller(scenario.mechanism, scenario.trajectory, scenario.outer_loop,
-                             scenario.internal_setpoint, scenario.self_motion,
-                             scenario.start().self_motion_setpoint, reference)
-
-
-@functools.lru_cache(maxsize=16)
-def _build_controller(mechanism, trajectory, outer_loop, internal, joints, setpoint,
-                      reference) -> TrajectoryForceController3D:
-    """One controller per distinct set of what it depends on (scenarios that differ in
-    their limits, duration or plant share it)."""
-    return TrajectoryForceController3D(
-        mechanism, trajectory, outer_loop=outer_loop, force_setpoint=ConstantForce(internal),
-        self_motion=joints, self_motion_setpoint=setpoint or None,
-        orientation_reference=reference)
-
-
-def plant_class_3d(kind: str):
-    """The class of the 3-D plant ``kind`` (:data:`PLANTS_3D`); an engine that is not in
-    this build is a one-line ConfigError."""
-    if kind == "reduced":
-        return ReducedPlant3D
-    if kind not in ENGINE_PLANTS:
-        raise ConfigError(f"plant {kind!r}: expected one of {', '.join(map(repr, PLANTS_3D))}")
-    module, name = ENGINE_PLANTS[kind]
-    try:
-        return getattr(importlib.import_module(module), name)
-    except (ImportError, AttributeError):
-        raise ConfigError(f"plant {kind!r} for a 3-D scenario: not available in this build "
-                          f"({module}.{name} is missing)") from None
-
-
-def make_plant_3d(kind: str, mechanism: Mechanism3D, *, torque_limit, substeps: int = 4):
-    """The 3-D plant ``kind`` of ``mechanism`` (:func:`plant_class_3d`); torque_limit N m,
-    substeps: the reduced plant's RK4 steps per period."""
-    cls = plant_class_3d(kind)
-    if cls is ReducedPlant3D:
-        return cls(mechanism, torque_limit=torque_limit, substeps=substeps)
-    return cls(mechanism, torque_limit=torque_limit)
-
-
 @dataclass(frozen=True)
 class ScenarioRun3D:
-    """A 3-D scenario with its result (:class:`SimulationResult3D`) and metrics (JSON-ready)."""
+    """A 3-D scenario with its result and metrics.
+
+    Attributes
+    ----------
+    scenario : Scenario3D
+    result : SimulationResult3D
+    metrics : dict
+        JSON-ready (:func:`run_metrics_3d`, with the plant and relative degrees).
+    plant : str
+        The plant it ran on.
+    """
 
     scenario: Scenario3D
     result: SimulationResult3D
@@ -275,7 +338,25 @@ class ScenarioRun3D:
 
 def run_scenario_3d(scenario: Scenario3D, *, plant: str | None = None,
                     progress: Callable[[int, int], None] | None = None) -> ScenarioRun3D:
-    """Check, build and simulate ``scenario`` on ``plant`` (default the scenario's)."""
+    """Check, build and simulate ``scenario`` on ``plant``.
+
+    Parameters
+    ----------
+    scenario : Scenario3D
+    plant : str, optional
+        One of :data:`PLANTS_3D` (default the scenario's).
+    progress : callable, optional
+        ``progress(done, total)``, samples.
+
+    Returns
+    -------
+    ScenarioRun3D
+
+    Raises
+    ------
+    ParameterError
+        The path checks reject the task (:func:`.path_checks3d.check_scenario_3d`).
+    """
     from .path_checks3d import check_scenario_3d
     check_scenario_3d(scenario)
     kind = plant or scenario.plant
@@ -292,13 +373,6 @@ def run_scenario_3d(scenario: Scenario3D, *, plant: str | None = None,
                                             "relative_degrees": degrees}, plant=kind)
 
 
-def _stat(values, mask, kind):
-    if not mask.any():
-        return None
-    chosen = values[mask]
-    return float(np.sqrt(np.mean(chosen ** 2)) if kind == "rms" else np.max(chosen))
-
-
 def run_metrics_3d(result: SimulationResult3D, scenario: Scenario3D) -> dict:
     """Metrics of a 3-D run (JSON-ready; SI units), the planar keys where they apply:
     status, message, failure, samples, settle_time_position_s (centre of mass within 1 mm
@@ -306,34 +380,21 @@ def run_metrics_3d(result: SimulationResult3D, scenario: Scenario3D) -> dict:
     angle_error_max_after_0.5s_rad (of R_d^T R), force_error_max_after_{0.1,0.5}s_N,
     force_error_max_N (|t - t_d|), final_position_error_m, peak_torque_Nm and
     torque_limit_Nm (per joint), max_condition_number, max_closure_error_m; input_delay_s
-    and sensor_noise (angle_std rad, rate_std rad/s, seed; None) of the scenario."""
-    time = result.time
-    tracking, angle, force = result.position_error, result.angle_error, result.force_error
-    late = time >= TRACKING_AFTER - 1e-12
-    every = np.ones(len(time), bool)
-    any_samples = len(time) > 0
-    metrics = {
-        "status": result.status.value, "message": result.message,
-        "failure": None if result.failure is None else result.failure.as_dict(),
-        "samples": int(len(time)),
-        "settle_time_position_s": settling_time(time, tracking, 1e-3) if result.completed
-        else None,
-        "tracking_rms_after_0.5s_m": _stat(tracking, late, "rms"),
-        "tracking_max_after_0.5s_m": _stat(tracking, late, "max"),
-        "angle_error_max_after_0.5s_rad": _stat(angle, late, "max"),
-        "force_error_max_after_0.1s_N": _stat(force, time >= 0.1 - 1e-12, "max"),
-        "force_error_max_after_0.5s_N": _stat(force, late, "max"),
-        "force_error_max_N": _stat(force, every, "max"),
-        "final_position_error_m": float(tracking[-1]) if any_samples else None,
-        "peak_torque_Nm": np.abs(result.torque).max(axis=0).tolist() if any_samples else None,
-        "torque_limit_Nm": scenario.torque_limits().tolist(),
-        "max_condition_number": _stat(result.condition_number, every, "max"),
-        "max_closure_error_m": _stat(result.closure_error, every, "max"),
-        "input_delay_s": float(scenario.input_delay),
-        "sensor_noise": None if scenario.sensor_noise is None else dataclasses.asdict(
-            scenario.sensor_noise),
-    }
-    for key, value in metrics.items():
-        if isinstance(value, float) and not np.isfinite(value):
-            raise ValueError(f"metric {key} is not finite ({value})")
-    return metrics
+    and sensor_noise (angle_std rad, rate_std rad/s, seed; None) of the scenario.
+
+    Parameters
+    ----------
+    result : SimulationResult3D
+    scenario : Scenario3D
+
+    Returns
+    -------
+    dict
+        The metrics by name.
+
+    Raises
+    ------
+    ValueError
+        A metric is not finite (never written as NaN).
+    """
+    return _metrics_3d(result, scenario)

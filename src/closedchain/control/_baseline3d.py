@@ -22,16 +22,37 @@ __all__ = ["Baseline3D"]
 
 @dataclass(frozen=True)
 class Baseline3D:
-    """The 3-D baselines' shared fields (frozen). model: the controller's nominal
-    :class:`~closedchain.model.Mechanism3D`; trajectory: ``sample(t) ->``
-    :class:`~closedchain.trajectories3d.PoseSample3D`; force_setpoint, self_motion,
-    self_motion_setpoint, orientation_reference: as for
-    :class:`~.controller3d.TrajectoryForceController3D` (the same reference,
-    :func:`~.controller3d.channel_reference_3d`). position_poles: the two poles (1/s) of
-    each third-order channel's error ``e'' + Kd e' + Kp e = 0`` (default -10, -86.67: the
-    planar baselines' match of the paper's loop, :mod:`.baselines._common`).
-    control_period: s, the period the torque command is held (see :meth:`command`).
-    cond_limit: the largest cond(A) accepted.
+    """The 3-D baselines' shared fields (frozen).
+
+    Attributes
+    ----------
+    model : Mechanism3D
+        The controller's nominal model.
+    trajectory : Trajectory3D
+        ``sample(t) ->`` :class:`~closedchain.trajectories3d.PoseSample3D` (t in s).
+    force_setpoint, self_motion, self_motion_setpoint, orientation_reference : object
+        As for :class:`~.controller3d.TrajectoryForceController3D` (the same reference,
+        :func:`~.controller3d.channel_reference_3d`): internal wrench N [N m], joint
+        names, joint angles rad, a rotation matrix (3, 3).
+    position_poles : tuple of float
+        The two poles (1/s) of each third-order channel's error ``e'' + Kd e' + Kp e = 0``
+        (default -10, -86.67: the planar baselines' match of the paper's loop,
+        :mod:`.baselines._common`).
+    control_period : float
+        The period the torque command is held, s (see :meth:`command`).
+    cond_limit : float
+        The largest cond(A) accepted.
+    system : ExtendedSystem3D
+        The channels of the model (set at init).
+    channel_map : ChannelMap3D
+        ``y'' = A tau + B``, ``t = D tau + d0`` (set at init).
+    kp, kd : float
+        The error law's gains, 1/s^2 and 1/s (set at init).
+
+    Raises
+    ------
+    ParameterError
+        A trajectory without ``sample``, bad poles, set-points, period or limit.
     """
 
     model: object
@@ -82,20 +103,63 @@ class Baseline3D:
         return FastFunction(chart_jet_function(self.system.orientation_reference))
 
     def reference(self, t: float) -> ChannelReference:
-        """The desired outputs at t (s) (:func:`~.controller3d.channel_reference_3d`)."""
+        """The desired outputs at t (:func:`~.controller3d.channel_reference_3d`).
+
+        Parameters
+        ----------
+        t : float
+            s.
+
+        Returns
+        -------
+        ChannelReference
+        """
         return channel_reference_3d(self.system, self.trajectory, self._chart_jet,
                                     self.force_setpoint, self.self_motion_setpoint, t)
 
     def acceleration_command(self, reference: ChannelReference,
                              values: ChannelValues3D) -> np.ndarray:
-        """a_cmd = y_d'' + Kd (y_d' - y') + Kp (y_d - y) (n_third,): errors in the chart (a
-        linear output: no wrapping)."""
+        """a_cmd = y_d'' + Kd (y_d' - y') + Kp (y_d - y): errors in the chart (a linear
+        output: no wrapping).
+
+        Parameters
+        ----------
+        reference : ChannelReference
+            The desired outputs (:meth:`reference`).
+        values : ChannelValues3D
+            The channel map at the state (:meth:`channels`).
+
+        Returns
+        -------
+        ndarray, shape (n_third,)
+            m/s^2 for the centre of mass, 1/s^2 for the Gibbs chart, rad/s^2 for joints.
+        """
         third = reference.third
         return third[2] + self.kd * (third[1] - values.y_dot) + self.kp * (third[0] - values.y)
 
     def channels(self, t: float, x) -> tuple[ChannelValues3D, float]:
-        """(the channel map at x (3 n,), cond(A)); a one-line SingularConfigurationError
-        where cond(A) is not below ``cond_limit`` (or A is not finite)."""
+        """(the channel map at x, cond(A)).
+
+        Parameters
+        ----------
+        t : float
+            s (for the message).
+        x : array_like, shape (3 n_q,)
+            [q (rad), q_dot (rad/s), tau (N m)].
+
+        Returns
+        -------
+        values : ChannelValues3D
+        cond : float
+            cond(A).
+
+        Raises
+        ------
+        ShapeError
+            x not 3 n_q finite numbers.
+        SingularConfigurationError
+            cond(A) not below ``cond_limit`` (or D not finite).
+        """
         values = self.channel_map.values(as_vector(x, self.state_size, "x"))
         cond = condition_number(values.A)
         if not cond < self.cond_limit or not np.all(np.isfinite(values.D)):
@@ -112,6 +176,22 @@ class Baseline3D:
         :class:`~closedchain.simulation.torque_hold.TorqueHoldPlant` (the planar baselines'
         rule: the torque replaces the torque state, clipped at the limit, held over the
         period) that is the command at once; on a bare torque-rate plant, a ramp to it.
+
+        Parameters
+        ----------
+        torque : array_like, shape (n_q,)
+            The command, N m.
+        x : ndarray, shape (3 n_q,)
+            [q (rad), q_dot (rad/s), tau (N m)].
+        reference : ChannelReference
+        values : ChannelValues3D
+        cond : float
+            The condition number to report.
+
+        Returns
+        -------
+        ControlOutput
+            ``u`` (n_q,) N m/s.
         """
         tau = x[self.system.layout.tau]
         u = (np.asarray(torque, float) - tau) / self.control_period
@@ -120,5 +200,18 @@ class Baseline3D:
                              outputs_desired=reference.third)
 
     def __call__(self, t: float, x) -> np.ndarray:
-        """Torque rates u (n,) N m/s at t (s) and state x (3 n,) (:meth:`command`)."""
+        """Torque rates u at time t and state x (:meth:`command`).
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q (rad), q_dot (rad/s), tau (N m)].
+
+        Returns
+        -------
+        ndarray, shape (n_q,)
+            N m/s.
+        """
         return self.evaluate(t, x).u  # type: ignore[attr-defined]  # the subclasses'

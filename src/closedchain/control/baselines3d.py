@@ -70,8 +70,16 @@ DEFAULT_WRENCH_WEIGHT = 1e4
 @dataclass(frozen=True, kw_only=True)
 class MinimumNormController3D(Baseline3D):
     """Computed torque, minimum-norm distribution: ``tau = W^-1 A^T (A W^-1 A^T)^-1 (a_cmd -
-    B)`` (n,) N m, W = diag(torque_weights) (default all ones). ``condition_number`` is
-    cond(A). Options as in :class:`~._baseline3d.Baseline3D`."""
+    B)`` (n_q,) N m, W = diag(torque_weights) (default all ones). ``condition_number`` is
+    cond(A). Options as in :class:`~._baseline3d.Baseline3D`.
+
+    Attributes
+    ----------
+    torque_weights : tuple of float
+        W's diagonal, one per joint (dimensionless; default all ones).
+
+    Other attributes as in :class:`~._baseline3d.Baseline3D`.
+    """
 
     torque_weights: tuple | None = None
 
@@ -81,14 +89,57 @@ class MinimumNormController3D(Baseline3D):
             self.torque_weights, self.system.mechanism.joint_count))
 
     def torques(self, t: float, x) -> tuple[np.ndarray, ChannelReference, ChannelValues3D, float]:
-        """(torques (n,) N m, reference, channel values, cond(A)) at t (s), state x (3 n,)."""
+        """(torques, reference, channel values, cond(A)) at time t and state x.
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q (rad), q_dot (rad/s), tau (N m)].
+
+        Returns
+        -------
+        torques : ndarray, shape (n_q,)
+            N m.
+        reference : ChannelReference
+            The desired outputs at t.
+        values : ChannelValues3D
+            The channel map at x.
+        cond : float
+            cond(A).
+
+        Raises
+        ------
+        SingularConfigurationError
+            cond(A) not below ``cond_limit`` (:meth:`~._baseline3d.Baseline3D.channels`).
+        """
         values, cond = self.channels(t, x)
         reference = self.reference(t)
         rhs = self.acceleration_command(reference, values) - values.B
         return least_norm_torques(values.A, rhs, self.torque_weights), reference, values, cond
 
     def evaluate(self, t: float, x) -> ControlOutput:
-        """Controller output at t (s) and state x (3 n,) = [q, q_dot, tau]."""
+        """Controller output at time t and state x.
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q (rad), q_dot (rad/s), tau (N m)].
+
+        Returns
+        -------
+        ControlOutput
+            Its ``u`` (n_q,) N m/s is the rate that reaches the torque command in one
+            control period (:meth:`~._baseline3d.Baseline3D.command`).
+
+        Raises
+        ------
+        SingularConfigurationError
+            cond(A) not below ``cond_limit``.
+        """
         x = np.asarray(x, float)
         tau, reference, values, cond = self.torques(t, x)
         return self.command(tau, x, reference, values, cond)
@@ -97,12 +148,35 @@ class MinimumNormController3D(Baseline3D):
 @dataclass(frozen=True, kw_only=True)
 class AlgebraicForceController3D(Baseline3D):
     """Computed torque, algebraic force distribution: ``[A; D] tau = [a_cmd - B; t_d - d0]``
-    (n,) N m (module docstring). ``condition_number`` is cond(Phi), Phi = [A; D] (n, n),
-    checked against ``cond_limit`` (a one-line SingularConfigurationError above it). Options
-    as in :class:`~._baseline3d.Baseline3D`."""
+    (n_q,) N m (module docstring). ``condition_number`` is cond(Phi), Phi = [A; D] (n_q,
+    n_q), checked against ``cond_limit`` (a one-line SingularConfigurationError above it).
+
+    Attributes
+    ----------
+    See :class:`~._baseline3d.Baseline3D` (this class adds none).
+    """
 
     def evaluate(self, t: float, x) -> ControlOutput:
-        """Controller output at t (s) and state x (3 n,) = [q, q_dot, tau]."""
+        """Controller output at time t and state x.
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q (rad), q_dot (rad/s), tau (N m)].
+
+        Returns
+        -------
+        ControlOutput
+            Its ``u`` (n_q,) N m/s is the rate that reaches the torque command in one
+            control period (:meth:`~._baseline3d.Baseline3D.command`).
+
+        Raises
+        ------
+        SingularConfigurationError
+            cond(Phi) not below ``cond_limit``.
+        """
         x = np.asarray(x, float)
         values, _ = self.channels(t, x)         # cond(A) <= cond(Phi): A's rows are Phi's
         phi = np.vstack([values.A, values.D])
@@ -117,10 +191,30 @@ class AlgebraicForceController3D(Baseline3D):
 
 @dataclass(frozen=True, kw_only=True)
 class OptimalLoadController3D(Baseline3D):
-    """The QP load distribution of the module docstring. torque_limit: N m, one or one per
-    joint (default None: the model's URDF effort limits); wrench_weight: w_t (N m / N)^2;
-    torque_weights: W's diagonal (default all ones); solver: a qpsolvers back-end (default
-    "quadprog"). ``condition_number`` is cond(A). ``stats``: per-sample solver times."""
+    """The QP load distribution of the module docstring. ``condition_number`` is cond(A).
+
+    Attributes
+    ----------
+    torque_limit : float or tuple of float
+        N m, one or one per joint (default None: the model's URDF effort limits).
+    wrench_weight : float
+        w_t, (N m / N)^2.
+    torque_weights : tuple of float
+        W's diagonal (dimensionless; default all ones).
+    solver : str
+        A qpsolvers back-end (default "quadprog").
+    stats : SolverStats
+        Per-sample solver times (s) and the count of relaxed samples.
+
+    Other attributes as in :class:`~._baseline3d.Baseline3D`.
+
+    Raises
+    ------
+    ParameterError
+        A bad torque limit, weight, or option of :class:`~._baseline3d.Baseline3D`.
+    MissingDependencyError
+        qpsolvers, or the named solver, is not installed.
+    """
 
     torque_limit: float | tuple | None = None
     wrench_weight: float = DEFAULT_WRENCH_WEIGHT
@@ -147,7 +241,29 @@ class OptimalLoadController3D(Baseline3D):
 
     def problem(self, a_matrix, rhs, d_matrix, offset, force_desired, *, soft=False) -> tuple:
         """The QP (P, q, G, h, A_eq, b_eq, lb, ub) as qpsolvers arrays (module docstring):
-        :func:`~.baselines.load_distribution_qp` plus ``w_t |D tau + d0 - t_d|^2 / 2``."""
+        :func:`~.baselines.load_distribution_qp` plus ``w_t |D tau + d0 - t_d|^2 / 2``.
+
+        Parameters
+        ----------
+        a_matrix : array_like, shape (n_third, n_q)
+            A of ``y'' = A tau + B``, 1/(kg m) [1/(kg m^2)].
+        rhs : array_like, shape (n_third,)
+            a_cmd - B, m/s^2 [rad/s^2].
+        d_matrix : array_like, shape (n_int, n_q)
+            D of ``t = D tau + d0``, 1/m [1].
+        offset : array_like, shape (n_int,)
+            d0, N [N m].
+        force_desired : array_like, shape (n_int,)
+            t_d, N [N m].
+        soft : bool
+            The motion equation as a heavy penalty instead of an equality.
+
+        Returns
+        -------
+        tuple of ndarray
+            (P, q, G, h, A_eq, b_eq, lb, ub) as :func:`~.baselines.load_distribution_qp`
+            returns them (A_eq, b_eq None where ``soft``).
+        """
         p_matrix, q, g, h, a_eq, b_eq, lb, ub = load_distribution_qp(
             a_matrix, rhs, d_matrix, None, None, self.torque_limit,
             weights=self.torque_weights, soft_motion=soft)
@@ -157,7 +273,26 @@ class OptimalLoadController3D(Baseline3D):
         return p_matrix, q, g, h, a_eq, b_eq, lb, ub
 
     def solve(self, t: float, a_matrix, rhs, d_matrix, offset, force_desired) -> np.ndarray:
-        """Torques (n,) N m of the QP at time t (s)."""
+        """Torques of the QP at time t (re-solved with the motion as a penalty where the
+        equality has no solution within the limits).
+
+        Parameters
+        ----------
+        t : float
+            s (for the message).
+        a_matrix, rhs, d_matrix, offset, force_desired : array_like
+            As for :meth:`problem`.
+
+        Returns
+        -------
+        ndarray, shape (n_q,)
+            N m.
+
+        Raises
+        ------
+        InfeasibleLoadDistributionError
+            Neither QP has a solution within the torque limits.
+        """
         tau = self._solve_once(a_matrix, rhs, d_matrix, offset, force_desired, soft=False)
         if tau is None:
             self.stats.relaxed += 1
@@ -183,7 +318,26 @@ class OptimalLoadController3D(Baseline3D):
         return np.asarray(solution.x, float)
 
     def evaluate(self, t: float, x) -> ControlOutput:
-        """Controller output at t (s) and state x (3 n,) = [q, q_dot, tau]."""
+        """Controller output at time t and state x.
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q (rad), q_dot (rad/s), tau (N m)].
+
+        Returns
+        -------
+        ControlOutput
+            Its ``u`` (n_q,) N m/s is the rate that reaches the torque command in one
+            control period (:meth:`~._baseline3d.Baseline3D.command`).
+
+        Raises
+        ------
+        SingularConfigurationError
+            cond(A) not below ``cond_limit``.
+        """
         x = np.asarray(x, float)
         values, cond = self.channels(t, x)
         reference = self.reference(t)
@@ -201,7 +355,29 @@ BASELINES_3D = {"minimum_norm": MinimumNormController3D,
 
 def make_controller_3d(name: str, model, trajectory, **options):
     """The 3-D baseline ``name`` (a key of :data:`BASELINES_3D`) for ``model`` and
-    ``trajectory`` with its keyword ``options``; a one-line ParameterError for another name."""
+    ``trajectory`` with its keyword ``options``.
+
+    Parameters
+    ----------
+    name : str
+        "minimum_norm", "algebraic_force" or "optimal_load".
+    model : Mechanism3D
+        The controller's nominal model.
+    trajectory : Trajectory3D
+        ``sample(t) -> PoseSample3D`` (t in s).
+    **options
+        The baseline's keyword options (:class:`~._baseline3d.Baseline3D` and its own).
+
+    Returns
+    -------
+    Baseline3D
+        The controller.
+
+    Raises
+    ------
+    ParameterError
+        Another name (or a bad option).
+    """
     from ..errors import ParameterError
     if name not in BASELINES_3D:
         raise ParameterError(f"controller = {name!r}: expected one of {', '.join(BASELINES_3D)}")

@@ -86,14 +86,30 @@ PRIMAL_TOLERANCE = 1e-9
 class SqueezeSolution:
     """The set-point at one sample.
 
-    internal: t_d (n_int,) N [N m]; rate: t_d' (n_int,) N/s [N m/s]. feasible: a squeeze
-    satisfying every constraint exists. violation: (n_contacts,) N, how far the
-    least-violation squeeze exceeds each contact's cone or crush rows (0 where feasible).
-    forces: (n_contacts, 2) N, the contact forces the set-point gives for the desired
-    motion (world frame); normals: (n_contacts, 2) their unit normals; margin:
-    (n_contacts,) N, mu f_n - |f_t| of those forces. solve_time: s, the solver's call.
-    slack: (n_contacts, rows) N, the least-violation squeeze's excess on each contact's rows
-    (friction rows, then the crush row; None where feasible).
+    Attributes
+    ----------
+    time : float
+        The sample's time, s.
+    internal : ndarray, shape (n_int,)
+        t_d, N [N m].
+    rate : ndarray, shape (n_int,)
+        t_d', N/s [N m/s].
+    feasible : bool
+        A squeeze satisfying every constraint exists.
+    violation : ndarray, shape (n_contacts,)
+        How far the least-violation squeeze exceeds each contact's cone or crush rows, N
+        (0 where feasible).
+    forces : ndarray, shape (n_contacts, 2)
+        The contact forces the set-point gives for the desired motion (world frame), N.
+    normals : ndarray, shape (n_contacts, 2)
+        Their unit normals (dimensionless).
+    margin : ndarray, shape (n_contacts,)
+        mu f_n - |f_t| of those forces, N.
+    solve_time : float
+        The solver's call, s.
+    slack : ndarray, shape (n_contacts, rows), or None
+        The least-violation squeeze's excess on each contact's rows, N (friction rows,
+        then the crush row; None where feasible).
     """
 
     time: float
@@ -199,11 +215,30 @@ class FrictionSetpoint:
     the least squeeze that keeps every contact in its cone and under its crush limit for
     the motion ``trajectory`` needs at t (module docstring).
 
-    model: the controller's nominal Mechanism (its object mass, inertia and gravity give the
-    needed wrench). trajectory: the desired object motion (sample(t)). contacts: one
-    :class:`~closedchain.model.contact.Contact` per grasp. internal_forces: the internal
-    coordinates' definition (the controller's). margin: N, the friction margin required
-    (mu f_n - |f_t| >= margin). solver: a qpsolvers back-end.
+    Attributes
+    ----------
+    model : Mechanism
+        The controller's nominal model (its object mass, inertia and gravity give the
+        needed wrench).
+    trajectory : Trajectory
+        The desired object motion (``sample(t)``, t in s).
+    contacts : tuple of Contact
+        One :class:`~closedchain.model.contact.Contact` per grasp (normal, mu, crush
+        limit N).
+    internal_forces : str
+        The internal coordinates' definition (the controller's).
+    margin : float
+        The friction margin required (mu f_n - |f_t| >= margin), N.
+    solver : str
+        A qpsolvers back-end.
+
+    Raises
+    ------
+    ParameterError
+        ``model`` not a Mechanism, a trajectory without ``sample``, bad contacts, an
+        internal definition that does not apply, a negative margin.
+    MissingDependencyError
+        qpsolvers, or the named solver, is not installed.
     """
 
     model: Mechanism
@@ -237,12 +272,37 @@ class FrictionSetpoint:
             self.model, self.internal_forces, self.contacts, self.margin)))
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """(t_d, t_d') at time t (s), each (n_int,) N [N m] and N/s [N m/s]."""
+        """(t_d, t_d') at time t.
+
+        Parameters
+        ----------
+        t : float
+            s.
+
+        Returns
+        -------
+        internal : ndarray, shape (n_int,)
+            t_d, N [N m].
+        rate : ndarray, shape (n_int,)
+            t_d', N/s [N m/s].
+        """
         solution = self.solve(t)
         return solution.internal, solution.rate
 
     def data(self, t: float) -> dict:
-        """The QP data at time t (s) by name (see :func:`squeeze_data_function`)."""
+        """The QP data at time t by name (see :func:`squeeze_data_function`).
+
+        Parameters
+        ----------
+        t : float
+            s.
+
+        Returns
+        -------
+        dict of str to ndarray
+            P, q, G, h, A, b, a, N, normals (and their time derivatives), each reshaped to
+            its matrix shape (N^2 and N units, see :func:`squeeze_data_function`).
+        """
         size = self.model.object.pose_size
         jet = self.trajectory.sample(t).pose_jet(size).ravel()
         function = self._data.function
@@ -254,7 +314,25 @@ class FrictionSetpoint:
         """The set-point at time t (s) with its feasibility and the contact forces it gives
         (a pure function of t: the last :data:`CACHE_SIZE` solutions are kept, so the
         pre-run check, the run and its report solve each sample once; ``cached=False``
-        solves afresh)."""
+        solves afresh).
+
+        Parameters
+        ----------
+        t : float
+            s.
+        cached : bool
+            Use (and fill) the cache of solutions.
+
+        Returns
+        -------
+        SqueezeSolution
+
+        Raises
+        ------
+        ParameterError
+            The grasp moments cannot all be zero for this chain (the least-violation
+            re-solve finds no solution).
+        """
         key = float(t)
         if not cached:
             return self._solve(key)

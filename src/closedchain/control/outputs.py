@@ -51,7 +51,19 @@ class ChannelKind(str, Enum):
 @dataclass(frozen=True)
 class Channel:
     """One output: ``name``, ``kind``, ``unit`` and whether it is an angle (its error is
-    wrapped to (-pi, pi])."""
+    wrapped to (-pi, pi]).
+
+    Attributes
+    ----------
+    name : str
+        The output's name (``"x"``, a joint name, an internal coordinate's name).
+    kind : ChannelKind
+        Motion, internal or self-motion.
+    unit : str
+        Its SI unit: ``"m"``, ``"rad"``, ``"N"`` or ``"N m"``.
+    angular : bool
+        True for an angle.
+    """
 
     name: str
     kind: ChannelKind
@@ -61,7 +73,13 @@ class Channel:
 
 @dataclass(frozen=True)
 class StateLayout:
-    """Named slices of the extended state x = [q, q_dot, tau] (each n_q)."""
+    """Named slices of the extended state x = [q, q_dot, tau] (each n_q).
+
+    Attributes
+    ----------
+    joints : int
+        n_q; the state has 3 n_q entries (rad, rad/s, N m).
+    """
 
     joints: int
 
@@ -113,10 +131,25 @@ class ChannelCounts:
 class ExtendedSystem(ChannelCounts):
     """f, g, h of the dynamically extended chain (see the module docstring).
 
-    mechanism: the controller's model (a :class:`Mechanism`; a :class:`FiveBar` is turned
-    into its preset). motion: "object" or an arm name (default: the mechanism's chart arm
-    if it names one, as the paper's preset does, else "object"). internal_forces:
-    "paper" or "virtual_linkage" (default: "paper" where it applies).
+    Attributes
+    ----------
+    mechanism : Mechanism
+        The controller's model (a :class:`FiveBar` is turned into its preset).
+    motion : str
+        "object" or an arm name (default: the mechanism's chart arm if it names one, as
+        the paper's preset does, else "object").
+    internal_forces : InternalForces
+        "paper" or "virtual_linkage" (default: "paper" where it applies).
+    layout : StateLayout
+        The slices of x (3 n_q,).
+    channels : tuple of Channel
+        The n_q outputs in order (motion, internal, self-motion).
+
+    Raises
+    ------
+    ParameterError
+        ``motion`` neither "object" nor an arm whose grasp alone fixes the pose, or an
+        internal definition that does not apply to the mechanism.
     """
 
     mechanism: Mechanism
@@ -164,7 +197,22 @@ class ExtendedSystem(ChannelCounts):
 
     # ---------------------------------------------------------- symbolic
     def motion_terms(self, x):
-        """(q, q_dot, tau, pose, pose_dot, ChainMotion) at the symbolic state x (3 n_q)."""
+        """(q, q_dot, tau, pose, pose_dot, ChainMotion) at the symbolic state x.
+
+        Parameters
+        ----------
+        x : casadi.SX, shape (3 n_q, 1)
+            [q (rad), q_dot (rad/s), tau (N m)].
+
+        Returns
+        -------
+        q, q_dot, tau : casadi.SX, shape (n_q, 1)
+            rad, rad/s, N m.
+        pose, pose_dot : casadi.SX, shape (pose_size, 1)
+            m [, rad] and m/s [, rad/s].
+        motion : ChainMotion
+            The constrained accelerations and grasp wrenches (symbolic).
+        """
         layout, mech = self.layout, self.mechanism
         q, q_dot, tau = x[layout.q], x[layout.q_dot], x[layout.tau]
         pose = pose_from_joints(mech, q)
@@ -173,7 +221,22 @@ class ExtendedSystem(ChannelCounts):
         return q, q_dot, tau, ca.vertcat(*pose), ca.vertcat(*pose_dot), motion
 
     def outputs(self, q, pose, wrenches):
-        """h: the output vector (n_q, 1) from joint angles, pose and grasp wrenches."""
+        """h: the output vector from joint angles, pose and grasp wrenches.
+
+        Parameters
+        ----------
+        q : casadi.SX, shape (n_q, 1)
+            rad.
+        pose : casadi.SX, shape (pose_size, 1)
+            m [, rad].
+        wrenches : sequence of casadi.SX
+            One per grasp (c entries each: N [, N m]), n_c in all.
+
+        Returns
+        -------
+        casadi.SX, shape (n_q, 1)
+            The channels' values in order (m or rad, N or N m, rad).
+        """
         mech = self.mechanism
         if self.motion == "object":
             motion = pose
@@ -184,7 +247,22 @@ class ExtendedSystem(ChannelCounts):
         return ca.vertcat(motion, internal, *joints)
 
     def dynamics(self, x) -> tuple[ca.SX, ca.SX, ca.SX]:
-        """Symbolic f (3 n_q, 1), g (3 n_q, n_q) and h (n_q, 1) at the state symbol x."""
+        """Symbolic f, g and h at the state symbol x.
+
+        Parameters
+        ----------
+        x : casadi.SX, shape (3 n_q, 1)
+            [q (rad), q_dot (rad/s), tau (N m)].
+
+        Returns
+        -------
+        f : casadi.SX, shape (3 n_q, 1)
+            The drift [q_dot; q_ddot; 0] (rad/s, rad/s^2, N m/s).
+        g : casadi.SX, shape (3 n_q, n_q)
+            The input map [0; 0; I] (u = tau_dot, N m/s).
+        h : casadi.SX, shape (n_q, 1)
+            The outputs (:meth:`outputs`).
+        """
         q, q_dot, tau, pose, _, motion = self.motion_terms(x)
         n = self.layout.joints
         f = ca.vertcat(q_dot, motion.q_ddot, ca.SX(n, 1))

@@ -45,6 +45,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from ..errors import ParameterError
+from ._sampled import _argmin, _companion
 from .outer_loop import (TRIPLE_INTEGRATOR_A, TRIPLE_INTEGRATOR_B, OuterLoop, _pole_sets,
                          triple_integrator_gains)
 
@@ -52,9 +53,6 @@ __all__ = ["GAIN_MARGIN", "delay_split", "force_loop_polynomial", "force_loop_ra
            "motion_loop_matrix", "motion_loop_radius", "sampled_force_gain", "sampled_outer_loop",
            "sampled_pole_scale", "spectral_radius"]
 
-#: Grid of the design's one-dimensional searches (then refined by golden section).
-_SEARCH_POINTS = 41
-_GOLDEN_STEPS = 40
 #: The loop-gain errors the design is robust to (factors on each channel's input gain).
 GAIN_MARGIN = (0.5, 1.5)
 _MARGIN_POINTS = np.linspace(GAIN_MARGIN[0], GAIN_MARGIN[1], 5)
@@ -69,7 +67,27 @@ def _check(period: float, delay: float) -> None:
 
 def delay_split(period: float, delay: float) -> tuple[int, float]:
     """(m, f): the delay ``d = (m + f) h`` in whole periods m and a fraction 0 <= f < 1 (a
-    fraction within 1e-9 of 1 is the next whole period)."""
+    fraction within 1e-9 of 1 is the next whole period).
+
+    Parameters
+    ----------
+    period : float
+        h, s (> 0).
+    delay : float
+        d, s (>= 0).
+
+    Returns
+    -------
+    m : int
+        Whole periods of the delay.
+    f : float
+        The remaining fraction of a period, in [0, 1).
+
+    Raises
+    ------
+    ParameterError
+        A period not positive or a delay negative (or either not finite).
+    """
     _check(period, delay)
     whole, fraction = divmod(delay / period, 1.0)
     if 1.0 - fraction < 1e-9:
@@ -81,16 +99,45 @@ def delay_split(period: float, delay: float) -> tuple[int, float]:
 
 def spectral_radius(matrix_or_polynomial) -> float:
     """Largest |eigenvalue| of a square matrix, or largest |root| of a polynomial's
-    coefficients (highest power first)."""
+    coefficients (highest power first).
+
+    Parameters
+    ----------
+    matrix_or_polynomial : array_like, shape (k, k) or (k + 1,)
+        A transition matrix, or a polynomial's coefficients.
+
+    Returns
+    -------
+    float
+        The spectral radius (dimensionless; the loop is stable below 1).
+    """
     a = np.asarray(matrix_or_polynomial, dtype=float)
     values = np.linalg.eigvals(a) if a.ndim == 2 else np.roots(a)
     return float(np.max(np.abs(values)))
 
 
 def force_loop_polynomial(gain: float, period: float, delay: float) -> np.ndarray:
-    """Coefficients (m + 3,), highest power first, of the sampled, delayed force loop's
+    """Coefficients, highest power first, of the sampled, delayed force loop's
     characteristic polynomial ``z^(m+2) - z^(m+1) + k_F h (1 - f) z + k_F h f`` (module
-    docstring); gain k_F in 1/s, period h and delay d in s."""
+    docstring).
+
+    Parameters
+    ----------
+    gain : float
+        k_F, 1/s.
+    period, delay : float
+        h and d, s.
+
+    Returns
+    -------
+    ndarray, shape (m + 3,)
+        The coefficients (dimensionless), m the delay's whole periods (:func:`delay_split`).
+
+    Raises
+    ------
+    ParameterError
+        A bad period or delay (:func:`delay_split`).
+    """
     m, f = delay_split(period, delay)
     coefficients = np.zeros(m + 3)
     coefficients[0], coefficients[1] = 1.0, -1.0
@@ -100,7 +147,20 @@ def force_loop_polynomial(gain: float, period: float, delay: float) -> np.ndarra
 
 
 def force_loop_radius(gain: float, period: float, delay: float) -> float:
-    """Spectral radius of the sampled, delayed force loop (stable below 1)."""
+    """Spectral radius of the sampled, delayed force loop (stable below 1).
+
+    Parameters
+    ----------
+    gain : float
+        k_F, 1/s.
+    period, delay : float
+        h and d, s.
+
+    Returns
+    -------
+    float
+        The radius of :func:`force_loop_polynomial`'s roots (dimensionless).
+    """
     return spectral_radius(force_loop_polynomial(gain, period, delay))
 
 
@@ -119,10 +179,28 @@ def _held_input_response(seconds: float) -> tuple[np.ndarray, np.ndarray]:
 
 
 def motion_loop_matrix(gains, period: float, delay: float) -> np.ndarray:
-    """Transition (3 + m + 1 square) over one period of a motion channel's error under
+    """Transition over one period of a motion channel's error under
     ``v = -(k0 e + k1 e' + k2 e'')`` (the feed-forward ``y_d'''`` cancels), sampled, held
     and delayed (module docstring); state ``(e, e', e'', v_(k-1), ..., v_(k-m-1))``.
-    ``gains``: (k0, k1, k2) in 1/s^3, 1/s^2, 1/s."""
+
+    Parameters
+    ----------
+    gains : array_like, shape (3,)
+        (k0, k1, k2), 1/s^3, 1/s^2, 1/s.
+    period, delay : float
+        h and d, s.
+
+    Returns
+    -------
+    ndarray, shape (m + 4, m + 4)
+        The transition (mixed units: m, m/s, m/s^2 and m/s^3 for the held inputs), m the
+        delay's whole periods (:func:`delay_split`).
+
+    Raises
+    ------
+    ParameterError
+        A bad period or delay (:func:`delay_split`).
+    """
     k = np.asarray(gains, dtype=float).reshape(3)
     m, f = delay_split(period, delay)
     phi, _ = _held_input_response(float(period))
@@ -147,46 +225,46 @@ def motion_loop_matrix(gains, period: float, delay: float) -> np.ndarray:
 
 
 def motion_loop_radius(gains, period: float, delay: float) -> float:
-    """Spectral radius of :func:`motion_loop_matrix` (stable below 1)."""
+    """Spectral radius of :func:`motion_loop_matrix` (stable below 1).
+
+    Parameters
+    ----------
+    gains : array_like, shape (3,)
+        (k0, k1, k2), 1/s^3, 1/s^2, 1/s.
+    period, delay : float
+        h and d, s.
+
+    Returns
+    -------
+    float
+        Dimensionless.
+    """
     return spectral_radius(motion_loop_matrix(gains, period, delay))
 
 
 def loop_radii(outer_loop: OuterLoop, period: float, delay: float) -> tuple[float, float]:
     """(force, motion): the largest spectral radius over the outer loop's force gains and
     over its motion (and self-motion) pole sets, sampled every ``period`` s and delayed by
-    ``delay`` s; the loop is predicted stable where both are below 1."""
+    ``delay`` s; the loop is predicted stable where both are below 1.
+
+    Parameters
+    ----------
+    outer_loop : OuterLoop
+        Its force gains (1/s) and pole sets (1/s).
+    period, delay : float
+        h and d, s.
+
+    Returns
+    -------
+    force, motion : float
+        The two radii (dimensionless).
+    """
     forces = np.atleast_1d(np.asarray(outer_loop.force_gain, dtype=float))
     sets = list(_pole_sets(outer_loop.position_poles, "position_poles"))
     if outer_loop.self_motion_poles is not None:
         sets += list(_pole_sets(outer_loop.self_motion_poles, "self_motion_poles"))
     return (max(force_loop_radius(k, period, delay) for k in forces),
             max(motion_loop_radius(triple_integrator_gains(p), period, delay) for p in sets))
-
-
-def _argmin(function, upper: float) -> float:
-    """argmin of ``function`` on (0, upper]: a grid, then golden section around its best
-    point; ``upper`` wherever it is within 1e-12 of the minimum found (the continuous
-    design is kept where it is already the best)."""
-    grid = upper * np.linspace(1.0 / _SEARCH_POINTS, 1.0, _SEARCH_POINTS)
-    values = [function(x) for x in grid]
-    best = int(np.argmin(values))
-    lo, hi = grid[max(best - 1, 0)] if best else grid[0] * 1e-3, grid[min(best + 1, len(grid) - 1)]
-    ratio = (math.sqrt(5.0) - 1.0) / 2.0
-    a, b = hi - ratio * (hi - lo), lo + ratio * (hi - lo)
-    fa, fb = function(a), function(b)
-    for _ in range(_GOLDEN_STEPS):
-        if fa < fb:
-            hi, b, fb = b, a, fa
-            a = hi - ratio * (hi - lo)
-            fa = function(a)
-        else:
-            lo, a, fa = a, b, fb
-            b = lo + ratio * (hi - lo)
-            fb = function(b)
-    x, fx = (a, fa) if fa < fb else (b, fb)
-    if values[best] < fx:                 # the grid's point was better: keep it
-        x, fx = grid[best], values[best]
-    return upper if function(upper) <= fx + 1e-12 else float(x)
 
 
 def _worst_radius(zero_gain: np.ndarray, unit_gain: np.ndarray) -> float:
@@ -197,19 +275,28 @@ def _worst_radius(zero_gain: np.ndarray, unit_gain: np.ndarray) -> float:
     return float(np.max(np.abs(np.linalg.eigvals(stack))))
 
 
-def _companion(coefficients: np.ndarray) -> np.ndarray:
-    """The companion matrix of a monic polynomial (its eigenvalues are the roots)."""
-    n = len(coefficients) - 1
-    matrix = np.zeros((n, n))
-    matrix[0] = -coefficients[1:]
-    matrix[1:, :-1] = np.eye(n - 1)
-    return matrix
-
-
 def sampled_force_gain(gain: float, period: float, delay: float) -> float:
-    """The design rule's force gain (1/s): the k in (0, gain] of the smallest worst-case
+    """The design rule's force gain: the k in (0, gain] of the smallest worst-case
     spectral radius of the sampled, delayed force loop (:func:`force_loop_radius`) over
-    the loop-gain errors of :data:`GAIN_MARGIN`."""
+    the loop-gain errors of :data:`GAIN_MARGIN`.
+
+    Parameters
+    ----------
+    gain : float
+        The continuous design's k_F, 1/s.
+    period, delay : float
+        h and d, s.
+
+    Returns
+    -------
+    float
+        k_F*, 1/s.
+
+    Raises
+    ------
+    ParameterError
+        A bad period or delay (:func:`delay_split`).
+    """
     _check(period, delay)
     open_loop = _companion(force_loop_polynomial(0.0, period, delay))
     return float(_argmin(lambda k: _worst_radius(
@@ -217,9 +304,27 @@ def sampled_force_gain(gain: float, period: float, delay: float) -> float:
 
 
 def sampled_pole_scale(poles, period: float, delay: float) -> float:
-    """The design rule's scale alpha in (0, 1] of a motion channel's three poles (1/s):
+    """The design rule's scale alpha in (0, 1] of a motion channel's three poles:
     the smallest worst-case spectral radius of :func:`motion_loop_matrix` with the poles
-    alpha p, over the loop-gain errors of :data:`GAIN_MARGIN`."""
+    alpha p, over the loop-gain errors of :data:`GAIN_MARGIN`.
+
+    Parameters
+    ----------
+    poles : array_like of complex, shape (3,)
+        p, 1/s.
+    period, delay : float
+        h and d, s.
+
+    Returns
+    -------
+    float
+        alpha* (dimensionless).
+
+    Raises
+    ------
+    ParameterError
+        A bad period or delay (:func:`delay_split`).
+    """
     _check(period, delay)
     poles = np.asarray(poles, dtype=complex)
     open_loop = motion_loop_matrix(np.zeros(3), period, delay)
@@ -236,9 +341,30 @@ def _scaled(sets, period, delay, name):
 
 
 def sampled_outer_loop(outer_loop: OuterLoop, period: float, delay: float = 0.0) -> OuterLoop:
-    """``outer_loop`` designed for control period ``period`` and input delay ``delay`` (s) by
+    """``outer_loop`` designed for control period ``period`` and input delay ``delay`` by
     the module's rule: each force gain by :func:`sampled_force_gain`, each pole set scaled
-    by :func:`sampled_pole_scale` (self-motion poles likewise)."""
+    by :func:`sampled_pole_scale` (self-motion poles likewise).
+
+    Parameters
+    ----------
+    outer_loop : OuterLoop
+        The continuous design (gains 1/s, poles 1/s).
+    period : float
+        h, s.
+    delay : float
+        d, s.
+
+    Returns
+    -------
+    OuterLoop
+        A copy with the sampled design's gains and poles.
+
+    Raises
+    ------
+    ParameterError
+        ``outer_loop`` not an OuterLoop, a bad period or delay, or a scaled pole set
+        :func:`~.outer_loop.triple_integrator_gains` rejects.
+    """
     if not isinstance(outer_loop, OuterLoop):
         raise ParameterError(f"outer_loop = {outer_loop!r}: expected an OuterLoop")
     gain = outer_loop.force_gain        # a float or one per internal channel

@@ -28,10 +28,22 @@ __all__ = ["FailingPlant", "FailingPlantData"]
 
 @dataclass
 class FailingPlantData:
-    """Mutable data of a :class:`FailingPlant`: the wrapped plant's data ``inner``, the
-    time since the start (s), whether the actuator has failed, and the dead joint's torque
-    from then on (N m). ``tau`` (n_q,) N m is the inner torque state (writable: a written
-    torque keeps the dead joint's failed value)."""
+    """Mutable data of a :class:`FailingPlant`. ``tau`` (n_q,) N m is the inner torque
+    state (writable: a written torque keeps the dead joint's failed value).
+
+    Attributes
+    ----------
+    inner : object
+        The wrapped plant's data.
+    joint : int
+        The dead joint's index.
+    time : float
+        Time since the start, s.
+    failed : bool
+        Whether the actuator has failed.
+    held : float
+        The dead joint's torque from then on, N m.
+    """
 
     inner: Any                 # the wrapped plant's own data (whatever its reset returns)
     joint: int
@@ -55,7 +67,17 @@ class FailingPlantData:
 class FailingPlant:
     """``plant`` with ``failure`` applied (see the module docstring). The Plant protocol:
     ``reset(q, pose, tau)``, ``step(data, u (n_q,) N m/s, period s)``, ``observe(data)``;
-    ``model``, ``torque_limit`` and ``reports_closure`` are the wrapped plant's."""
+    ``model``, ``torque_limit`` and ``reports_closure`` are the wrapped plant's.
+
+    Attributes
+    ----------
+    plant : Plant
+        The wrapped plant (reduced, MuJoCo, Pinocchio).
+    failure : ActuatorFailure
+        Which joint fails, when (s) and how.
+    joint : int
+        The dead joint's index (set at init).
+    """
 
     plant: Any                 # any Plant (checked by has_methods; duck-typed like simulate's)
     failure: ActuatorFailure
@@ -87,16 +109,38 @@ class FailingPlant:
         data.tau = tau
 
     def reset(self, q, pose, tau) -> FailingPlantData:
-        """The wrapped plant's start (q (n_q,), pose, tau (n_q,)); a failure at t = 0 applies
-        at once."""
+        """The wrapped plant's start; a failure at t = 0 applies at once.
+
+        Parameters
+        ----------
+        q : array_like, shape (n_q,)
+            rad.
+        pose : array_like, shape (pose_size,)
+            m [, rad].
+        tau : array_like, shape (n_q,)
+            N m.
+
+        Returns
+        -------
+        FailingPlantData
+        """
         data = FailingPlantData(self.plant.reset(q, pose, tau), self.joint)
         if self.failure.active(0.0):
             self._fail(data)
         return data
 
     def step(self, data: FailingPlantData, u, period: float) -> None:
-        """Advance by ``period`` s of held torque rate ``u`` (n_q,) N m/s; the dead joint's
-        rate is zero once it has failed (a period the failure falls in is split there)."""
+        """Advance by ``period`` of held torque rate ``u``; the dead joint's rate is zero
+        once it has failed (a period the failure falls in is split there).
+
+        Parameters
+        ----------
+        data : FailingPlantData
+        u : array_like, shape (n_q,)
+            N m/s.
+        period : float
+            s.
+        """
         u = np.array(u, dtype=float)
         end, shortest = data.time + period, TIME_TOLERANCE * period   # shorter: rounding
         if not data.failed and self.failure.active(end):
@@ -118,5 +162,14 @@ class FailingPlant:
         data.time = end
 
     def observe(self, data: FailingPlantData) -> Observation:
-        """The wrapped plant's observation (its torque: the failed joint's real torque)."""
+        """The wrapped plant's observation (its torque: the failed joint's real torque).
+
+        Parameters
+        ----------
+        data : FailingPlantData
+
+        Returns
+        -------
+        Observation
+        """
         return self.plant.observe(data.inner)

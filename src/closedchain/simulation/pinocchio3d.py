@@ -37,7 +37,22 @@ __all__ = ["constraint_dynamics_3d", "constraint_workspace_3d", "contact_wrenche
 def reduced_arm_model(arm):
     """Pinocchio's model of ``arm``'s URDF (kinematics and inertias, no meshes), its
     locked joints removed by ``buildReducedModel`` at their values; the base is not placed
-    (the URDF's root at the world origin)."""
+    (the URDF's root at the world origin).
+
+    Parameters
+    ----------
+    arm : Arm3D
+        Its URDF, locked joints (rad or m) and chain.
+
+    Returns
+    -------
+    pinocchio.Model
+
+    Raises
+    ------
+    MissingDependencyError
+        Pinocchio is not installed.
+    """
     pin = import_engine("pinocchio")
     full = pin.buildModelFromUrdf(arm.urdf)
     locked = dict(arm.locked)
@@ -67,7 +82,23 @@ def _arm_model(pin, arm):
 
 def pinocchio_model_3d(mechanism: Mechanism3D):
     """The ``pinocchio.Model`` of the chain (module docstring): arms' joints first, in
-    :attr:`Mechanism3D.joint_names` order, then the free-flyer object; gravity set."""
+    :attr:`Mechanism3D.joint_names` order, then the free-flyer object; gravity set.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+
+    Returns
+    -------
+    pinocchio.Model
+        n_q + 7 configuration and n_q + 6 velocity entries.
+
+    Raises
+    ------
+    MissingDependencyError
+        Pinocchio is not installed.
+    """
     pin = import_engine("pinocchio")
     robot = pin.Model()
     robot.name = "closed_chain_3d"
@@ -102,7 +133,22 @@ def _frame(robot, name):
 def grasp_constraints_3d(robot, mechanism: Mechanism3D, *, reference: str = "local_world_aligned"):
     """One ``RigidConstraintModel`` per grasp (grasp order) on ``robot``
     (:func:`pinocchio_model_3d`), expressed in ``reference`` ("local_world_aligned" or
-    "local"), no Baumgarte correction."""
+    "local"), no Baumgarte correction.
+
+    Parameters
+    ----------
+    robot : pinocchio.Model
+        :func:`pinocchio_model_3d` of ``mechanism``.
+    mechanism : Mechanism3D
+        The chain.
+    reference : str
+        "local_world_aligned" or "local".
+
+    Returns
+    -------
+    pinocchio.StdVec_RigidConstraintModel
+        One per grasp, named ``grasp.<arm>``.
+    """
     pin = import_engine("pinocchio")
     frame = {"local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
              "local": pin.ReferenceFrame.LOCAL}[reference]
@@ -118,8 +164,25 @@ def grasp_constraints_3d(robot, mechanism: Mechanism3D, *, reference: str = "loc
 
 
 def pinocchio_state_3d(mechanism: Mechanism3D, q, q_dot):
-    """Pinocchio's (q, v) of the chain's state (n,), (n,): the object's pose and twist
-    from the model's chart (:func:`~closedchain.model.closure3d.object_state_3d`)."""
+    """Pinocchio's (q, v) of the chain's state: the object's pose and twist from the
+    model's chart (:func:`~closedchain.model.closure3d.object_state_3d`).
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    q : array_like, shape (n_q,)
+        Joint angles, rad.
+    q_dot : array_like, shape (n_q,)
+        Their rates, rad/s.
+
+    Returns
+    -------
+    q_pin : ndarray, shape (n_q + 7,)
+        q, the object frame's origin (m) and quaternion (x, y, z, w).
+    v_pin : ndarray, shape (n_q + 6,)
+        q_dot, the origin's velocity (m/s) and the angular velocity (rad/s), object axes.
+    """
     pin = import_engine("pinocchio")
     state = object_state_3d(mechanism, q, q_dot)
     rotation = state.rotation
@@ -133,7 +196,19 @@ def pinocchio_state_3d(mechanism: Mechanism3D, q, q_dot):
 
 def constraint_workspace_3d(robot, constraints):
     """A fresh ``(Data, StdVec_RigidConstraintData)`` of ``robot`` and its ``constraints``,
-    initialised for ``constraintDynamics``."""
+    initialised for ``constraintDynamics``.
+
+    Parameters
+    ----------
+    robot : pinocchio.Model
+    constraints : pinocchio.StdVec_RigidConstraintModel
+        :func:`grasp_constraints_3d`.
+
+    Returns
+    -------
+    data : pinocchio.Data
+    datas : pinocchio.StdVec_RigidConstraintData
+    """
     pin = import_engine("pinocchio")
     data = robot.createData()
     datas = pin.StdVec_RigidConstraintData()
@@ -147,7 +222,21 @@ def contact_wrenches_3d(mechanism: Mechanism3D, constraints, datas) -> tuple:
     """Per grasp (grasp order), the wrench (c,) ON THE OBJECT at the grasp point in world
     axes (force N [, moment N m]) from the ``contact_force`` of the last
     ``constraintDynamics`` call: as is for LOCAL_WORLD_ALIGNED constraints, turned by the
-    grasp frame's rotation (``oMc1``) for LOCAL ones."""
+    grasp frame's rotation (``oMc1``) for LOCAL ones.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    constraints : pinocchio.StdVec_RigidConstraintModel
+    datas : pinocchio.StdVec_RigidConstraintData
+        After a ``constraintDynamics`` call.
+
+    Returns
+    -------
+    tuple of ndarray
+        One per grasp, shape (c,) (6 rigid, 3 point): N [, N m].
+    """
     pin = import_engine("pinocchio")
     wrenches = []
     for grasp, constraint, cdata in zip(mechanism.grasps, constraints, datas):
@@ -165,7 +254,28 @@ def constraint_dynamics_3d(mechanism: Mechanism3D, robot, constraints, q, q_dot,
     """Pinocchio's ``constraintDynamics`` at the chain's state, in the model's conventions
     (:class:`~closedchain.model.dynamics3d.ChainMotion3D`): joint accelerations, the centre
     of mass's classical acceleration and angular acceleration (world), and per grasp the
-    contact force on the object at the grasp point in world axes."""
+    contact force on the object at the grasp point in world axes.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+        The chain.
+    robot : pinocchio.Model
+        :func:`pinocchio_model_3d` of ``mechanism``.
+    constraints : pinocchio.StdVec_RigidConstraintModel
+        :func:`grasp_constraints_3d`.
+    q, q_dot : array_like, shape (n_q,)
+        rad, rad/s (closure-consistent).
+    tau : array_like, shape (n_q,)
+        N m.
+    settings : pinocchio.ProximalSettings, optional
+        Default: accuracy 1e-14, no regularization, one iteration.
+
+    Returns
+    -------
+    ChainMotion3D
+        Its arrays as :class:`~closedchain.model.dynamics3d.ChainMotion3D` documents them.
+    """
     pin = import_engine("pinocchio")
     data, datas = constraint_workspace_3d(robot, constraints)
     settings = settings or pin.ProximalSettings(1e-14, 0.0, 1)

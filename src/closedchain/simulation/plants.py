@@ -24,7 +24,22 @@ ENGINES = PLANTS[1:]
 
 
 def engine_available(kind: str) -> bool:
-    """True when the engine ``kind`` ("mujoco" or "pinocchio") is installed (not imported)."""
+    """True when the engine ``kind`` is installed (not imported).
+
+    Parameters
+    ----------
+    kind : str
+        "mujoco" or "pinocchio".
+
+    Returns
+    -------
+    bool
+
+    Raises
+    ------
+    ParameterError
+        Another name.
+    """
     if kind not in ENGINES:
         raise ParameterError(f"engine = {kind!r}: expected one of {', '.join(ENGINES)}")
     return importlib.util.find_spec(kind) is not None
@@ -35,11 +50,33 @@ def make_plant(kind: str, mechanism, *, torque_limit=150.0, link_mass: float = D
     """A plant of ``kind`` ("reduced", "mujoco" or "pinocchio") for ``mechanism`` (a
     Mechanism or a FiveBar).
 
-    torque_limit: N m, one or one per joint. link_mass: kg given by the engines to links
-    of zero mass (the reduced model ignores it). substeps, method: the reduced model's RK4
-    steps per control period and integrator (the engines take their own step sizes:
-    MuJoCo 1e-4 s, Pinocchio at most 2.5e-4 s), so an engine refuses a method
-    other than "rk4".
+    Parameters
+    ----------
+    kind : str
+        "reduced", "mujoco" or "pinocchio".
+    mechanism : Mechanism or FiveBar
+        The chain to simulate.
+    torque_limit : float or sequence of float
+        N m, one or one per joint (n_q,).
+    link_mass : float
+        kg given by the engines to links of zero mass (the reduced model ignores it).
+    substeps : int
+        The reduced model's RK4 steps per control period.
+    method : str
+        The reduced model's integrator; the engines take their own step sizes (MuJoCo
+        1e-4 s, Pinocchio at most 2.5e-4 s), so an engine refuses a method other than
+        "rk4".
+
+    Returns
+    -------
+    Plant
+
+    Raises
+    ------
+    ParameterError
+        An unknown plant, or an engine with a method other than "rk4".
+    MissingDependencyError
+        The engine is not installed (with the install line).
     """
     if kind in ENGINES and method != "rk4":
         raise ParameterError(f"integrator = {method!r}: only the reduced plant offers it; "

@@ -28,7 +28,19 @@ __all__ = ["TorqueHoldPlant"]
 @dataclass(frozen=True)
 class TorqueHoldPlant:
     """``plant`` (its ``model``, ``torque_limit``, ``reset``, ``observe``) with a step that
-    applies ``tau + u period`` at once and holds it (module docstring)."""
+    applies ``tau + u period`` at once and holds it (module docstring).
+
+    Attributes
+    ----------
+    plant : ReducedPlant3D or MujocoPlant3D or PinocchioPlant3D
+        The torque-rate plant (duck-typed: ``model``, ``torque_limit``, ``reset``,
+        ``step``, ``observe``, data with a writable ``tau`` (n_q,) N m).
+
+    Raises
+    ------
+    ParameterError
+        A plant without ``reset``, ``step`` or ``observe``.
+    """
 
     plant: Any          # a 3-D plant (duck-typed: model, torque_limit, reset, step, observe)
     # simulate_3d recognises this class: a delayed command from it is a torque (module doc).
@@ -45,13 +57,49 @@ class TorqueHoldPlant:
         return self.plant.torque_limit
 
     def reset(self, q, tau):
+        """The wrapped plant's start.
+
+        Parameters
+        ----------
+        q : array_like, shape (n_q,)
+            rad.
+        tau : array_like, shape (n_q,)
+            N m.
+
+        Returns
+        -------
+        object
+            The wrapped plant's data.
+        """
         return self.plant.reset(q, tau)
 
     def observe(self, data):
+        """The wrapped plant's observation.
+
+        Parameters
+        ----------
+        data : object
+            What :meth:`reset` returned.
+
+        Returns
+        -------
+        object
+            The wrapped plant's observation.
+        """
         return self.plant.observe(data)
 
     def step(self, data, u, period: float) -> None:
-        """The torque ``clip(tau + u period)`` (n,) N m held for ``period`` s."""
+        """The torque ``clip(tau + u period)`` held for ``period``.
+
+        Parameters
+        ----------
+        data : object
+            What :meth:`reset` returned (its ``tau`` is set, then held).
+        u : array_like, shape (n_q,)
+            N m/s.
+        period : float
+            s.
+        """
         limit = np.asarray(self.plant.torque_limit, float)
         data.tau = np.clip(data.tau + np.asarray(u, float) * period, -limit, limit)
         self.plant.step(data, np.zeros(len(data.tau)), period)
