@@ -216,7 +216,27 @@ def _seeds(table, mechanism) -> tuple:
 def parse_scenario_3d(document: dict, *, source: str = "<config>",
                       folder: str | Path = ".") -> Scenario3D:
     """Validate a parsed 3-D TOML ``document`` (relative urdf paths from ``folder``) and
-    build its :class:`Scenario3D`; one-line ConfigError naming ``source`` otherwise."""
+    build its :class:`Scenario3D`.
+
+    Parameters
+    ----------
+    document : dict
+        The TOML tables (SI units: m, kg, s, rad, N, N m).
+    source : str
+        The file's name, for the messages.
+    folder : str or Path
+        Where relative urdf paths start.
+
+    Returns
+    -------
+    Scenario3D
+
+    Raises
+    ------
+    ConfigError
+        One line naming ``source``, the table and the key: an unknown table or key, a
+        wrong type or value, a scenario :class:`Scenario3D` rejects.
+    """
     unknown = [k for k in document if k not in _TABLES]
     if unknown:
         raise ConfigError(f"{source}: unknown table or key {unknown[0]!r}; a 3-D scenario has "
@@ -289,7 +309,23 @@ def _trajectory_document(path) -> dict:
 
 def scenario_document_3d(scenario: Scenario3D) -> dict:
     """The scenario as a TOML-ready document (SI units, rotations as matrices) that
-    :func:`parse_scenario_3d` reads back to an equal scenario."""
+    :func:`parse_scenario_3d` reads back to an equal scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario3D
+
+    Returns
+    -------
+    dict
+        The tables (name, mechanism, arm, object, grasp, controller, trajectory,
+        simulation, limits).
+
+    Raises
+    ------
+    ConfigError
+        A trajectory not expressible in a scenario file (a user's callable).
+    """
     loop = scenario.outer_loop
     controller = {"position_poles": _poles_document(loop.position_poles),
                   "force_gain": (loop.force_gain if not isinstance(loop.force_gain, tuple)
@@ -322,6 +358,21 @@ def scenario_document_3d(scenario: Scenario3D) -> dict:
 
 
 def load_scenario_3d(path) -> Scenario3D:
-    """Read and validate a 3-D scenario file (relative urdf paths from its folder)."""
+    """Read and validate a 3-D scenario file (relative urdf paths from its folder).
+
+    Parameters
+    ----------
+    path : str or Path
+        A TOML file.
+
+    Returns
+    -------
+    Scenario3D
+
+    Raises
+    ------
+    ConfigError
+        An unreadable file or a bad scenario (:func:`parse_scenario_3d`).
+    """
     from .config import read_toml
     return parse_scenario_3d(read_toml(path), source=str(path), folder=Path(path).parent)

@@ -35,8 +35,22 @@ FRICTION_SETPOINTS = ("online", "constant")
 
 @dataclass(frozen=True)
 class FrictionSpec:
-    """contacts: one :class:`~closedchain.model.contact.Contact` per grasp; setpoint:
-    "online" | "constant" (module docstring); margin: N, kept by the online squeeze."""
+    """A scenario's ``[friction]`` table.
+
+    Attributes
+    ----------
+    contacts : tuple of Contact
+        One :class:`~closedchain.model.contact.Contact` per grasp.
+    setpoint : str
+        "online" | "constant" (module docstring).
+    margin : float
+        N, kept by the online squeeze.
+
+    Raises
+    ------
+    ParameterError
+        Another set-point mode.
+    """
 
     contacts: tuple
     setpoint: str = "online"
@@ -49,13 +63,43 @@ class FrictionSpec:
         object.__setattr__(self, "contacts", tuple(self.contacts))
 
     def setpoint_for(self, model: Mechanism, trajectory, definition) -> FrictionSetpoint:
-        """The online set-point for the controller's ``model``, task and internal basis."""
+        """The online set-point for the controller's ``model``, task and internal basis.
+
+        Parameters
+        ----------
+        model : Mechanism
+            The controller's nominal model.
+        trajectory : Trajectory
+            The desired object motion.
+        definition : str or InternalForces
+            The internal coordinates' definition.
+
+        Returns
+        -------
+        FrictionSetpoint
+        """
         return FrictionSetpoint(model, trajectory, self.contacts, definition, self.margin)
 
 
 def friction_spec(table, mechanism: Mechanism) -> FrictionSpec | None:
     """The :class:`FrictionSpec` of a validated ``[friction]`` table (schema.FrictionFile)
-    for ``mechanism`` (one contact per grasp, checked), or None without one."""
+    for ``mechanism`` (one contact per grasp, checked), or None without one.
+
+    Parameters
+    ----------
+    table : FrictionFile or None
+        The validated table.
+    mechanism : Mechanism
+
+    Returns
+    -------
+    FrictionSpec or None
+
+    Raises
+    ------
+    ParameterError
+        Contacts that do not match the grasps (:func:`~closedchain.model.contact.check_contacts`).
+    """
     if table is None:
         return None
     contacts = tuple(Contact(c.grasp, tuple(c.normal), c.mu, c.crush_limit)
@@ -64,7 +108,17 @@ def friction_spec(table, mechanism: Mechanism) -> FrictionSpec | None:
 
 
 def friction_document(spec: FrictionSpec) -> dict:
-    """The ``[friction]`` table of ``spec`` (TOML-ready; :func:`friction_spec` reads it)."""
+    """The ``[friction]`` table of ``spec`` (TOML-ready; :func:`friction_spec` reads it).
+
+    Parameters
+    ----------
+    spec : FrictionSpec
+
+    Returns
+    -------
+    dict
+        setpoint, margin (N), contact (grasp, normal, mu, crush_limit N).
+    """
     return {"setpoint": spec.setpoint, "margin": spec.margin,
             "contact": [{"grasp": c.grasp, "normal": list(c.normal), "mu": c.mu,
                          "crush_limit": c.crush_limit} for c in spec.contacts]}
@@ -73,7 +127,19 @@ def friction_document(spec: FrictionSpec) -> dict:
 def infeasible_samples(setpoint: FrictionSetpoint, times) -> tuple:
     """((t s, contact name, violation N), ...) at every time of ``times`` where no squeeze
     keeps the contacts in their cones and under their crush limits (one entry per contact
-    violated at that sample)."""
+    violated at that sample).
+
+    Parameters
+    ----------
+    setpoint : FrictionSetpoint
+    times : array_like, shape (k,)
+        s.
+
+    Returns
+    -------
+    tuple of (float, str, float)
+        (t s, contact name, violation N) entries.
+    """
     flags = []
     for t in np.asarray(times, dtype=float):
         solution = setpoint.solve(float(t))
@@ -85,7 +151,19 @@ def infeasible_samples(setpoint: FrictionSetpoint, times) -> tuple:
 
 def check_friction_path(setpoint: FrictionSetpoint, times) -> None:
     """Raise ParameterError (one line: the time, the contact, which limit, by how much) at
-    the first sample of ``times`` (s) where the online squeeze is infeasible."""
+    the first sample of ``times`` where the online squeeze is infeasible.
+
+    Parameters
+    ----------
+    setpoint : FrictionSetpoint
+    times : array_like, shape (k,)
+        s.
+
+    Raises
+    ------
+    ParameterError
+        At the first infeasible sample.
+    """
     for t in np.asarray(times, dtype=float):
         solution = setpoint.solve(float(t))
         if solution.feasible:
@@ -107,13 +185,26 @@ def check_friction_path(setpoint: FrictionSetpoint, times) -> None:
 
 @dataclass(frozen=True)
 class FrictionReport:
-    """Friction margins of a run, on the plant's grasp wrenches (n samples, K contacts).
+    """Friction margins of a run, on the plant's grasp wrenches (n samples, n_contacts).
 
-    time (n,) s; margin (n, K) N: mu f_n - |f_t|, positive inside the cone; normal_force
-    (n, K) N; crush_margin (n, K) N: crush_limit - f_n; moment (n, K) N m: the grasp's
-    moment (0 for pins; a point contact transmits none); contacts: names; infeasible:
-    ((t, contact, violation N), ...) samples where the online squeeze had no feasible
-    solution (empty for a constant set-point)."""
+    Attributes
+    ----------
+    time : ndarray, shape (n,)
+        s.
+    margin : ndarray, shape (n, n_contacts)
+        mu f_n - |f_t|, N, positive inside the cone.
+    normal_force : ndarray, shape (n, n_contacts)
+        f_n, N.
+    crush_margin : ndarray, shape (n, n_contacts)
+        crush_limit - f_n, N.
+    moment : ndarray, shape (n, n_contacts)
+        The grasp's moment, N m (0 for pins; a point contact transmits none).
+    contacts : tuple of str
+        The contacts' names.
+    infeasible : tuple of (float, str, float)
+        (t s, contact, violation N) samples where the online squeeze had no feasible
+        solution (empty for a constant set-point).
+    """
 
     time: np.ndarray
     margin: np.ndarray
@@ -125,7 +216,13 @@ class FrictionReport:
 
     def metrics(self) -> dict:
         """JSON-ready summary: per contact the minimum friction margin (N) and when, the
-        largest normal force (N); the infeasible samples."""
+        largest normal force (N); the infeasible samples.
+
+        Returns
+        -------
+        dict
+            ``contacts`` (per contact), ``min_friction_margin_N``, ``infeasible``.
+        """
         rows = {}
         for k, name in enumerate(self.contacts):
             worst = int(np.argmin(self.margin[:, k])) if len(self.time) else 0
@@ -145,7 +242,21 @@ class FrictionReport:
 def friction_report(result, mechanism: Mechanism, spec: FrictionSpec, *,
                     setpoint: FrictionSetpoint | None = None) -> FrictionReport:
     """The friction margins of ``result`` (a SimulationResult of the plant ``mechanism``)
-    at every sample, with the online ``setpoint``'s infeasible samples (None: none)."""
+    at every sample, with the online ``setpoint``'s infeasible samples (None: none).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run (its ``pose`` and ``grasp_wrench``).
+    mechanism : Mechanism
+        The plant's.
+    spec : FrictionSpec
+    setpoint : FrictionSetpoint, optional
+
+    Returns
+    -------
+    FrictionReport
+    """
     contacts = check_contacts(mechanism, spec.contacts)
     n = len(result.time)
     margin, normal_force, crush, moment = (np.zeros((n, len(contacts))) for _ in range(4))
@@ -165,6 +276,20 @@ def friction_report(result, mechanism: Mechanism, spec: FrictionSpec, *,
 
 def friction_metrics(result, mechanism: Mechanism, spec: FrictionSpec, force_setpoint) -> dict:
     """``metrics.json``'s ``friction`` of a run (:meth:`FrictionReport.metrics`), with the
-    infeasible samples of its set-point where that is the online squeeze."""
+    infeasible samples of its set-point where that is the online squeeze.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    mechanism : Mechanism
+        The plant's.
+    spec : FrictionSpec
+    force_setpoint : callable
+        The controller's set-point (a FrictionSetpoint or a constant one).
+
+    Returns
+    -------
+    dict
+    """
     online = force_setpoint if isinstance(force_setpoint, FrictionSetpoint) else None
     return friction_report(result, mechanism, spec, setpoint=online).metrics()

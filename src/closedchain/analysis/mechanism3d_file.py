@@ -60,14 +60,37 @@ ROBOTS = {"panda": ("panda_link0", "panda_hand",
 
 def is_3d_document(document: dict) -> bool:
     """The rule that makes a scenario file 3-D: an ``[[arm]]`` table with a ``robot`` or a
-    ``urdf`` key (an arm from a URDF). Every other file is planar (:mod:`.config`)."""
+    ``urdf`` key (an arm from a URDF). Every other file is planar (:mod:`.config`).
+
+    Parameters
+    ----------
+    document : dict
+        A parsed TOML file.
+
+    Returns
+    -------
+    bool
+    """
     arms = document.get("arm")
     return isinstance(arms, list) and any(isinstance(a, dict) and ("robot" in a or "urdf" in a)
                                           for a in arms)
 
 
 def planar_only(document: dict, source: str) -> None:
-    """A one-line ConfigError for a 3-D document where only planar scenarios are read."""
+    """A one-line ConfigError for a 3-D document where only planar scenarios are read.
+
+    Parameters
+    ----------
+    document : dict
+        A parsed TOML file.
+    source : str
+        Its name, for the message.
+
+    Raises
+    ------
+    ConfigError
+        ``document`` is 3-D (:func:`is_3d_document`).
+    """
     if is_3d_document(document):
         raise ConfigError(f"{source}: a 3-D scenario (an [[arm]] with robot or urdf): only "
                           "`closedchain simulate` and `validate` run 3-D scenarios so far")
@@ -143,7 +166,26 @@ def parse_mechanism3d(document: dict, *, source: str = "<config>",
                       folder: str | Path = ".") -> Mechanism3D:
     """The :class:`Mechanism3D` of a parsed TOML ``document``'s ``[mechanism]``,
     ``[[arm]]``, ``[object]`` and ``[[grasp]]`` tables (other tables ignored; relative
-    ``urdf`` paths from ``folder``). One-line ConfigError naming ``source`` otherwise."""
+    ``urdf`` paths from ``folder``).
+
+    Parameters
+    ----------
+    document : dict
+        A parsed TOML file (SI units: m, kg, kg m^2, rad, m/s^2).
+    source : str
+        Its name, for the messages.
+    folder : str or Path
+        Where relative urdf paths start.
+
+    Returns
+    -------
+    Mechanism3D
+
+    Raises
+    ------
+    ConfigError
+        One line naming ``source``, the table and the key (a bad or missing URDF too).
+    """
     keys = ("mechanism", "arm", "object", "grasp")
     part = {k: v for k, v in document.items() if k in keys}
     try:
@@ -173,7 +215,17 @@ def parse_mechanism3d(document: dict, *, source: str = "<config>",
 
 def mechanism3d_document(mechanism: Mechanism3D) -> dict:
     """The tables of ``mechanism`` (explicit: urdf paths, links, locked joints, inertia)
-    that :func:`parse_mechanism3d` reads back to an equal description."""
+    that :func:`parse_mechanism3d` reads back to an equal description.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+
+    Returns
+    -------
+    dict
+        The ``mechanism``, ``arm``, ``object`` and ``grasp`` tables (SI units).
+    """
     arms = [{"name": a.name, "urdf": a.urdf, "base_link": a.base_link, "tip_link": a.tip_link,
              "base_position": list(a.base_position), "base_orientation": list(a.base_orientation),
              "locked": dict(a.locked), "tip_position": list(a.tip_position),

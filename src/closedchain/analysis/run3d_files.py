@@ -68,7 +68,20 @@ def _blocks(mechanism: Mechanism3D, self_motion) -> list[tuple[str, str, tuple]]
 
 def timeseries_columns_3d(mechanism: Mechanism3D, self_motion=()) -> list[str]:
     """The header of ``timeseries.csv`` (the module docstring) for ``mechanism`` and its
-    self-motion joints ``self_motion`` (``arm.joint`` names)."""
+    self-motion joints ``self_motion``.
+
+    Parameters
+    ----------
+    mechanism : Mechanism3D
+    self_motion : sequence of str
+        ``arm.joint`` names.
+
+    Returns
+    -------
+    list of str
+        ``t``, the blocks' ``prefix.component`` names, ``closure_error``,
+        ``condition_number``.
+    """
     return (["t"] + [f"{prefix}.{c}" for _, prefix, parts in _blocks(mechanism, self_motion)
                      for c in parts] + ["closure_error", "condition_number"])
 
@@ -81,7 +94,23 @@ def _quaternions(rotations: np.ndarray) -> np.ndarray:
 
 def write_timeseries_3d(path, result: SimulationResult3D, mechanism: Mechanism3D,
                         self_motion=()) -> None:
-    """Write ``result`` as ``timeseries.csv`` at ``path`` (refusing non-finite values)."""
+    """Write ``result`` as ``timeseries.csv`` at ``path`` (refusing non-finite values).
+
+    Parameters
+    ----------
+    path : str or Path
+        The file to write.
+    result : SimulationResult3D
+        The run (SI units, rotations written as quaternions (x, y, z, w)).
+    mechanism : Mechanism3D
+    self_motion : sequence of str
+        ``arm.joint`` names.
+
+    Raises
+    ------
+    ValueError
+        A non-finite value (nothing is written).
+    """
     columns = [result.time[:, None]]
     for name, _, parts in _blocks(mechanism, self_motion):
         value = getattr(result, name)
@@ -98,8 +127,31 @@ def write_timeseries_3d(path, result: SimulationResult3D, mechanism: Mechanism3D
 def read_timeseries_3d(path, mechanism: Mechanism3D, self_motion=(), *,
                        control_period: float, status=RunStatus.SUCCESS, message: str = "",
                        failure=None) -> SimulationResult3D:
-    """The :class:`SimulationResult3D` of a ``timeseries.csv`` written for ``mechanism``;
-    a one-line ConfigError when its header is not that layout's."""
+    """The :class:`SimulationResult3D` of a ``timeseries.csv`` written for ``mechanism``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The file.
+    mechanism : Mechanism3D
+    self_motion : sequence of str
+        ``arm.joint`` names.
+    control_period : float
+        s.
+    status : RunStatus
+    message : str
+    failure : Failure or None
+        The run's outcome (from its metrics).
+
+    Returns
+    -------
+    SimulationResult3D
+
+    Raises
+    ------
+    ConfigError
+        An unreadable file, or a header that is not this layout's (one line).
+    """
     path = Path(path)
     try:
         header = path.read_text(encoding="utf-8").split("\n", 1)[0].strip().split(",")
@@ -126,7 +178,22 @@ def read_timeseries_3d(path, mechanism: Mechanism3D, self_motion=(), *,
 def load_run_3d(folder) -> tuple[Mechanism3D, SimulationResult3D]:
     """(mechanism, result) of a 3-D run folder written by ``closedchain simulate``
     (``scenario.toml``, ``timeseries.csv``, ``metrics.json``); one-line ConfigError for a
-    folder that is not one."""
+    folder that is not one.
+
+    Parameters
+    ----------
+    folder : str or Path
+
+    Returns
+    -------
+    mechanism : Mechanism3D
+    result : SimulationResult3D
+
+    Raises
+    ------
+    ConfigError
+        A missing file, a bad scenario, metrics or time series (one line).
+    """
     from .config3d import load_scenario_3d
     folder = Path(folder)
     for name in ("scenario.toml", "timeseries.csv", "metrics.json"):

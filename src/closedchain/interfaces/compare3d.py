@@ -64,7 +64,25 @@ def _scenario(args):
 
 
 def compare_3d_command(args) -> int:
-    """Run the comparison of ``args.config`` into ``args.out``; the exit status."""
+    """Run the comparison of ``args.config`` into ``args.out``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (config, out, plant, force, quiet).
+
+    Returns
+    -------
+    int
+        The exit status: 0 done, 1 the paper's controller did not complete, 130
+        interrupted.
+
+    Raises
+    ------
+    ClosedChainError
+        A bad scenario, a missing engine or a run's start (one line naming the file and
+        the controller; exit status 2).
+    """
     from ..analysis.comparison.report3d import render_comparison_3d
     from ..analysis.comparison.study3d import (CONTROLLERS_3D, Comparison3D,
                                                run_controller_3d)

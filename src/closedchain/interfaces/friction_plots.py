@@ -24,7 +24,18 @@ STYLES = {"online": dict(color="tab:blue", lw=1.4, label="online squeeze (QP)"),
 
 def plot_friction_margin(ax, reports: dict, k: int, spec: FrictionSpec) -> None:
     """Contact k's margin mu f_n - |f_t| (N) against time, one line per report (by mode),
-    with the cone's edge (0) and the required margin."""
+    with the cone's edge (0) and the required margin.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    reports : dict of str to FrictionReport
+        By set-point mode.
+    k : int
+        The contact's index.
+    spec : FrictionSpec
+        The contacts (mu, crush limit N) and the required margin (N).
+    """
     for mode, report in reports.items():
         ax.plot(report.time, report.margin[:, k], **STYLES.get(mode, dict(label=mode)))
     ax.axhline(0.0, color="black", lw=0.8, label="cone edge (slip below)")
@@ -37,7 +48,18 @@ def plot_friction_margin(ax, reports: dict, k: int, spec: FrictionSpec) -> None:
 
 
 def plot_normal_force(ax, reports: dict, k: int, spec: FrictionSpec) -> None:
-    """Contact k's normal force (N) against time with its crush limit."""
+    """Contact k's normal force (N) against time with its crush limit.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+    reports : dict of str to FrictionReport
+        By set-point mode.
+    k : int
+        The contact's index.
+    spec : FrictionSpec
+        The contacts (mu, crush limit N) and the required margin (N).
+    """
     for mode, report in reports.items():
         ax.plot(report.time, report.normal_force[:, k], **STYLES.get(mode, dict(label=mode)))
     limit = spec.contacts[k].crush_limit
@@ -51,7 +73,18 @@ def friction_figure(reports: dict[str, FrictionReport], spec: FrictionSpec, path
                     name: str) -> None:
     """Write the figure (PNG) titled with the scenario file's ``name``: per contact a
     column, margins above, normal forces below; ``reports`` by set-point mode ("online",
-    "constant")."""
+    "constant").
+
+    Parameters
+    ----------
+    reports : dict of str to FrictionReport
+        By set-point mode.
+    spec : FrictionSpec
+    path : Path
+        The PNG to write.
+    name : str
+        The scenario file's name (the title).
+    """
     count = len(spec.contacts)
     fig = Figure(figsize=(4.8 * count, 6.4), layout="constrained")
     axes = fig.subplots(2, count, squeeze=False)
@@ -76,7 +109,22 @@ def friction_reports(run: ScenarioRun, *, plant: str = "reduced",
     mode, run on the same plant, by mode; the other run's summary goes into
     ``run.metrics["friction"]["other_setpoint"]`` (its error message where it cannot run:
     an infeasible online squeeze, a failed start). None for a scenario without
-    ``[friction]`` or an interrupted run."""
+    ``[friction]`` or an interrupted run.
+
+    Parameters
+    ----------
+    run : ScenarioRun
+        A planar run with ``[friction]`` (its metrics are updated).
+    plant : str
+        The plant the other run uses (the run's own).
+    link_mass : float
+        kg, the engines' mass for massless links.
+
+    Returns
+    -------
+    dict of str to FrictionReport, or None
+        By set-point mode.
+    """
     spec = run.scenario.friction
     if spec is None or run.result.status == "interrupted":
         return None

@@ -22,7 +22,28 @@ __all__ = ["simulate_3d_command", "summary_3d", "write_run_3d"]
 
 
 def simulate_3d_command(args, document: dict) -> int:
-    """Run the 3-D scenario ``document`` (read from ``args.config``); the exit status."""
+    """Run the 3-D scenario ``document`` (read from ``args.config``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (config, plant, out, force, quiet, link_mass).
+    document : dict
+        The parsed TOML file.
+
+    Returns
+    -------
+    int
+        The exit status: 0 success, 1 failed, 3 out of tolerance, 130 interrupted.
+
+    Raises
+    ------
+    ConfigError
+        ``--link-mass`` given, or a bad scenario (one line naming the file; exit status 2).
+    ClosedChainError
+        The path checks, a missing engine or the run's start reject it (one line naming
+        the file).
+    """
     from ..analysis.config3d import parse_scenario_3d
     from ..analysis.path_checks3d import check_scenario_3d
     from ..analysis.scenario3d import plant_class_3d, run_scenario_3d
@@ -70,7 +91,14 @@ def simulate_3d_command(args, document: dict) -> int:
 def write_run_3d(folder, run) -> None:
     """A 3-D run folder (an existing ``folder``): ``timeseries.csv``, ``metrics.json``
     (with the scenario's document) and ``scenario.toml``, which
-    :func:`~closedchain.analysis.run3d_files.load_run_3d` reads back."""
+    :func:`~closedchain.analysis.run3d_files.load_run_3d` reads back.
+
+    Parameters
+    ----------
+    folder : Path
+        An existing folder.
+    run : ScenarioRun3D
+    """
     import tomli_w
 
     from ..analysis.config3d import scenario_document_3d
@@ -88,7 +116,18 @@ def _quantity(value, scale: float, unit: str) -> str:
 
 
 def summary_3d(metrics: dict) -> str:
-    """The one-line summary of a 3-D run's metrics, numbers to 3 significant digits."""
+    """The one-line summary of a 3-D run's metrics, numbers to 3 significant digits.
+
+    Parameters
+    ----------
+    metrics : dict
+        :func:`~closedchain.analysis.scenario3d.run_metrics_3d`'s keys.
+
+    Returns
+    -------
+    str
+        One line (s, mm, mrad, N).
+    """
     settle = metrics["settle_time_position_s"]
     settle = ("never within 1 mm of the desired centre of mass" if settle is None else
               f"centre of mass within 1 mm from t = {settle:.3g} s")

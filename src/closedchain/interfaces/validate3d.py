@@ -67,7 +67,21 @@ def _write_runs(folder, runs: dict) -> None:
 
 
 def validate_3d_command(args, documents: list[dict]) -> int:
-    """Validate the 3-D scenario ``documents`` (read from ``args.scenarios``); exit status."""
+    """Validate the 3-D scenario ``documents`` (read from ``args.scenarios``).
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed command line (scenarios, out, force, quiet, jobs).
+    documents : list of dict
+        The parsed TOML files, in the order of ``args.scenarios``.
+
+    Returns
+    -------
+    int
+        The exit status: 0 every check within its bound, 1 a run failed, 3 a bound
+        exceeded, 130 interrupted.
+    """
     from ..analysis.validation.report3d import render_validation_3d
     from ..analysis.validation.study3d import ENGINES, available_plants_3d, run_validation_3d
     check_jobs(args)

@@ -33,11 +33,25 @@ _COLOURS = ((31, 119, 180), (44, 160, 44), (148, 103, 189), (255, 127, 14), (140
 
 
 class ViewerItems(NamedTuple):
-    """What one slider position shows (m, world frame): ``segments`` (per arm (n_i + 1,
-    2, 3): consecutive frames' origins), ``frame_positions`` (f, 3) and ``frame_wxyz``
-    (f, 4) every arm's frames as quaternions (w, x, y, z: viser's order), ``box_position``
-    (3,) and ``box_wxyz`` (4,), ``arrows`` (g, 2, 3) tail and head of each grasp's arrow
-    (already scaled and shortened to 0.3 of the scene), ``time`` s."""
+    """What one slider position shows (m, world frame).
+
+    Attributes
+    ----------
+    segments : tuple of ndarray
+        Per arm, shape (n_arm + 1, 2, 3): consecutive frames' origins, m.
+    frame_positions : ndarray, shape (n_q + 2 n_arms, 3)
+        Every arm's frames' origins (n_arm + 2 per arm), m.
+    frame_wxyz : ndarray, shape (n_q + 2 n_arms, 4)
+        Their rotations as quaternions (w, x, y, z: viser's order).
+    box_position : ndarray, shape (3,)
+        m.
+    box_wxyz : ndarray, shape (4,)
+    arrows : ndarray, shape (g, 2, 3)
+        Tail and head of each grasp's arrow, m (already scaled and shortened to 0.3 of
+        the scene).
+    time : float
+        s.
+    """
 
     segments: tuple
     frame_positions: np.ndarray
@@ -49,8 +63,16 @@ class ViewerItems(NamedTuple):
 
 
 class Viewer3D(NamedTuple):
-    """A served run: the ``viser.ViserServer``, its time ``slider`` (s; setting its
-    ``value`` moves the scene) and its ``play`` checkbox."""
+    """A served run.
+
+    Attributes
+    ----------
+    server : viser.ViserServer
+    slider : viser.GuiSliderHandle
+        The time slider (s; setting its ``value`` moves the scene).
+    play : viser.GuiCheckboxHandle
+        The play checkbox.
+    """
 
     server: object
     slider: object
@@ -66,7 +88,23 @@ def _wxyz(rotations) -> np.ndarray:
 
 def viewer_items(scene: Scene3D, index: int, *, scale: float, longest: float) -> ViewerItems:
     """The items of the drawn sample ``index`` of ``scene``: arrows ``scale`` m per N,
-    shortened to ``longest`` m."""
+    shortened to ``longest`` m.
+
+    Parameters
+    ----------
+    scene : Scene3D
+        :func:`~._draw3d.scene_3d` of a run.
+    index : int
+        A drawn sample (0 to s - 1).
+    scale : float
+        m per N.
+    longest : float
+        m.
+
+    Returns
+    -------
+    ViewerItems
+    """
     segments = tuple(np.stack([p[index][:-1], p[index][1:]], axis=1)
                      for p in scene.frame_positions)
     positions = np.concatenate([p[index] for p in scene.frame_positions])
@@ -92,9 +130,32 @@ def view_3d(result, mechanism, *, port: int = 8080, host: str = "127.0.0.1",
             block: bool = True):
     """Serve the run ``result`` (a SimulationResult3D of ``mechanism``) at
     ``http://host:port`` with a time slider; ``block`` (default) serves until Ctrl-C, else
-    returns at once; either way a :class:`Viewer3D` (``.server.stop()`` ends it). object_size,
-    arrows, status: as :func:`~closedchain.interfaces.animate3d.animate_3d`. One-line
-    errors for bad input and for viser missing (``pip install 'closedchain[viewer]'``)."""
+    returns at once; either way a :class:`Viewer3D` (``.server.stop()`` ends it).
+
+    Parameters
+    ----------
+    result : SimulationResult3D
+    mechanism : Mechanism3D
+    port : int
+        1 to 65535.
+    host : str
+    object_size, arrows, status
+        As :func:`~closedchain.interfaces.animate3d.animate_3d` (box size m, the arrows'
+        kind, a one-line status).
+    block : bool
+        Serve until Ctrl-C.
+
+    Returns
+    -------
+    Viewer3D
+
+    Raises
+    ------
+    ParameterError
+        A bad port or status (one line).
+    MissingDependencyError
+        viser is not installed (``pip install 'closedchain[viewer]'``).
+    """
     viser = _import_viser()
     port = positive_integer(port, "port")
     if port > 65535:

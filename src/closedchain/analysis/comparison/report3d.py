@@ -19,8 +19,23 @@ def _fmt(value, scale=1.0, digits=3) -> str:
 
 def render_comparison_3d(comparison: Comparison3D, *, source: str, figures=(),
                          elapsed_s: float | None = None) -> str:
-    """The markdown report. source: the scenario file's name; figures: (path, caption)
-    pairs relative to the report; elapsed_s: the study's wall time."""
+    """The markdown report.
+
+    Parameters
+    ----------
+    comparison : Comparison3D
+    source : str
+        The scenario file's name.
+    figures : sequence of (str, str)
+        (path, caption) pairs relative to the report.
+    elapsed_s : float, optional
+        The study's wall time, s.
+
+    Returns
+    -------
+    str
+        The markdown (mm, mrad, N, ms in the table).
+    """
     scenario = comparison.scenario
     limit = scenario.torque_limits()
     lines = [f"# 3-D comparison: {scenario.name}", "",

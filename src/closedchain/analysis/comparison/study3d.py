@@ -74,7 +74,23 @@ ERROR_COLUMNS = {
 def build_controller_3d(name: str, scenario: Scenario3D):
     """The controller ``name`` (a key of :data:`CONTROLLERS_3D`) for ``scenario``: its
     mechanism, trajectory, internal and self-motion set-points, chart reference, control
-    period and (the QP) torque limits."""
+    period and (the QP) torque limits.
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`CONTROLLERS_3D`.
+    scenario : Scenario3D
+
+    Returns
+    -------
+    TrajectoryForceController3D or Baseline3D
+
+    Raises
+    ------
+    ParameterError
+        An unknown name (:func:`~closedchain.control.baselines3d.make_controller_3d`).
+    """
     if name == "paper":
         return scenario.controller()
     start = scenario.start()
@@ -107,8 +123,17 @@ class _Timed:
 
 @dataclass(frozen=True)
 class ControllerRun3D:
-    """One controller's run: its result (:class:`SimulationResult3D`) and metrics (a
-    comparison.csv row plus :func:`~..scenario3d.run_metrics_3d`'s keys)."""
+    """One controller's run.
+
+    Attributes
+    ----------
+    controller : str
+        Its name (a key of :data:`CONTROLLERS_3D`).
+    result : SimulationResult3D
+    metrics : dict
+        A comparison.csv row (:data:`COLUMNS`) plus :func:`~..scenario3d.run_metrics_3d`'s
+        keys (SI units).
+    """
 
     controller: str
     result: SimulationResult3D
@@ -118,7 +143,22 @@ class ControllerRun3D:
 def run_controller_3d(scenario: Scenario3D, name: str, *, plant: str = "reduced",
                       progress: Callable[[int, int], None] | None = None) -> ControllerRun3D:
     """Build and run the controller ``name`` on ``scenario``'s plant ``plant`` (one of
-    :data:`~..scenario3d.PLANTS_3D`; the baselines through a TorqueHoldPlant of it)."""
+    :data:`~..scenario3d.PLANTS_3D`; the baselines through a TorqueHoldPlant of it).
+
+    Parameters
+    ----------
+    scenario : Scenario3D
+    name : str
+        A key of :data:`CONTROLLERS_3D`.
+    plant : str
+        One of :data:`~..scenario3d.PLANTS_3D`.
+    progress : callable, optional
+        ``progress(done, total)``, control samples.
+
+    Returns
+    -------
+    ControllerRun3D
+    """
     controller = _Timed(build_controller_3d(name, scenario))
     engine = make_plant_3d(plant, scenario.mechanism, torque_limit=tuple(
         scenario.torque_limits()), substeps=scenario.rk4_substeps)
@@ -154,19 +194,41 @@ def run_controller_3d(scenario: Scenario3D, name: str, *, plant: str = "reduced"
 
 @dataclass(frozen=True)
 class Comparison3D:
-    """The runs of one scenario, in controller order, on the plant ``plant``."""
+    """The runs of one scenario, in controller order, on the plant ``plant``.
+
+    Attributes
+    ----------
+    scenario : Scenario3D
+    runs : dict of str to ControllerRun3D
+        By controller name.
+    plant : str
+        One of :data:`~..scenario3d.PLANTS_3D`.
+    """
 
     scenario: Scenario3D
     runs: dict
     plant: str = "reduced"
 
     def rows(self) -> list[dict]:
-        """comparison.csv: one row per controller, the :data:`COLUMNS`."""
+        """comparison.csv: one row per controller, the :data:`COLUMNS`.
+
+        Returns
+        -------
+        list of dict
+            SI units (:data:`COLUMNS`).
+        """
         return [{key: run.metrics[key] for key in COLUMNS} for run in self.runs.values()]
 
     def error_rows(self) -> list[dict]:
         """errors.csv: the :data:`ERROR_COLUMNS` per control sample (empty cells where a
-        failed run stopped)."""
+        failed run stopped).
+
+        Returns
+        -------
+        list of dict
+            One per sample of the longest run: ``time_s`` and each controller's errors
+            (m, rad, N).
+        """
         longest = max(self.runs.values(), key=lambda r: len(r.result.time)).result.time
         rows = []
         for k, t in enumerate(longest):
@@ -187,7 +249,26 @@ def run_comparison_3d(scenario: Scenario3D, *, controllers=tuple(CONTROLLERS_3D)
                       progress: Callable[[str, int, int], None] | None = None) -> Comparison3D:
     """Check ``scenario`` (:func:`~..path_checks3d.check_scenario_3d`) and run each of
     ``controllers`` on it, on ``plant`` (:func:`run_controller_3d`). progress:
-    ``progress(name, done, total)`` in control samples of the run of controller ``name``."""
+    ``progress(name, done, total)`` in control samples of the run of controller ``name``.
+
+    Parameters
+    ----------
+    scenario : Scenario3D
+    controllers : sequence of str
+        Keys of :data:`CONTROLLERS_3D` (default all).
+    plant : str
+        One of :data:`~..scenario3d.PLANTS_3D`.
+    progress : callable, optional
+
+    Returns
+    -------
+    Comparison3D
+
+    Raises
+    ------
+    ParameterError
+        An unknown controller, or a task the path checks reject.
+    """
     from ..path_checks3d import check_scenario_3d
     check_scenario_3d(scenario)
     unknown = [c for c in controllers if c not in CONTROLLERS_3D]
