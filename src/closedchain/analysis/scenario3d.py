@@ -100,7 +100,7 @@ class Scenario3D:
     name : str
     mechanism : Mechanism3D
         Plant and controller.
-    trajectory : Trajectory3D
+    trajectory : Hold3D or LineTurn3D or Circle3D
         ``sample(t)`` (:mod:`closedchain.trajectories3d`) of the centre of mass and rotation.
     duration, control_period : float
         s.
@@ -354,7 +354,7 @@ def run_scenario_3d(scenario: Scenario3D, *, plant: str | None = None,
 
     Raises
     ------
-    ParameterError
+    ParameterError, UnreachableError, SingularConfigurationError
         The path checks reject the task (:func:`.path_checks3d.check_scenario_3d`).
     """
     from .path_checks3d import check_scenario_3d

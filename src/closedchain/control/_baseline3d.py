@@ -28,7 +28,7 @@ class Baseline3D:
     ----------
     model : Mechanism3D
         The controller's nominal model.
-    trajectory : Trajectory3D
+    trajectory : Hold3D or LineTurn3D or Circle3D
         ``sample(t) ->`` :class:`~closedchain.trajectories3d.PoseSample3D` (t in s).
     force_setpoint, self_motion, self_motion_setpoint, orientation_reference : object
         As for :class:`~.controller3d.TrajectoryForceController3D` (the same reference,

@@ -363,7 +363,7 @@ def make_controller_3d(name: str, model, trajectory, **options):
         "minimum_norm", "algebraic_force" or "optimal_load".
     model : Mechanism3D
         The controller's nominal model.
-    trajectory : Trajectory3D
+    trajectory : Hold3D or LineTurn3D or Circle3D
         ``sample(t) -> PoseSample3D`` (t in s).
     **options
         The baseline's keyword options (:class:`~._baseline3d.Baseline3D` and its own).

@@ -41,7 +41,7 @@ def reduced_arm_model(arm):
 
     Parameters
     ----------
-    arm : Arm3D
+    arm : UrdfArm
         Its URDF, locked joints (rad or m) and chain.
 
     Returns

@@ -267,7 +267,10 @@ def run_comparison_3d(scenario: Scenario3D, *, controllers=tuple(CONTROLLERS_3D)
     Raises
     ------
     ParameterError
-        An unknown controller, or a task the path checks reject.
+        An unknown controller.
+    UnreachableError, SingularConfigurationError
+        A task the path checks reject (:func:`~..path_checks3d.check_scenario_3d`; a
+        ParameterError too).
     """
     from ..path_checks3d import check_scenario_3d
     check_scenario_3d(scenario)
