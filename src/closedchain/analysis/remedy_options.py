@@ -3,7 +3,7 @@
 
     [controller] integral = true | false (integral action on the motion channels),
                  integral_pole (1/s, negative; default -30), anti_windup = "conditional" |
-                 "bumpless" | "none" (closedchain.control.integral)
+                 "bumpless" | "hold" | "none" (closedchain.control.integral)
     [adaptation] the object-mass estimator, present = on (closedchain.control.adaptive):
                  gain (in (0, 2), default 0.5), initial_mass (kg; default the nominal),
                  mass_bounds = [min, max] (kg; default 0.01 and 100 times the initial);

@@ -130,7 +130,7 @@ class ControllerFile(Table):
     gain_design: Literal["continuous", "sampled"] = "continuous"
     integral: bool = False
     integral_pole: Number | None = None
-    anti_windup: Literal["conditional", "bumpless", "none"] = "conditional"
+    anti_windup: Literal["conditional", "bumpless", "hold", "none"] = "conditional"
 
 
 class AdaptationFile(Table):

@@ -57,6 +57,8 @@ class ControllerMemory:
     estimate in use (inverse_mass: 1 / the clipped mass), state the previous sample's x
     and rate its object pose rate (3,).
     torque_limit: (n_q,) N m; control_period: s (the run's, given by the simulator).
+    bumpless: (n_motion,) the sample's xi_b (m s, rad s; the "hold" anti-windup's reference,
+    :mod:`.integral`), None before the first sample or without integral action.
     """
 
     integral: np.ndarray | None
@@ -72,6 +74,7 @@ class ControllerMemory:
     covariance: np.ndarray | None = None
     inertia: float | None = None
     state: np.ndarray | None = None
+    bumpless: np.ndarray | None = None
 
     @property
     def saturated(self) -> bool:
@@ -182,7 +185,7 @@ class AugmentedController(TrajectoryForceController):
             v_third[:motion] = integral_input(self.integral_gains.T, reference.third[3][:motion],
                                               error[:motion], error_dot[:motion],
                                               error_ddot[:motion], integral)
-            memory = dataclasses.replace(memory, integral=integral)
+            memory = dataclasses.replace(memory, integral=integral, bumpless=bumpless)
         v = np.empty(len(drift))
         v[system.third_order] = v_third
         v[system.internal] = v_force
@@ -207,7 +210,8 @@ class AugmentedController(TrajectoryForceController):
         integral = memory.integral
         if self.integral is not None:
             integral = integral_update(integral, error, h, saturated=saturated,
-                                       anti_windup=self.integral.anti_windup)
+                                       anti_windup=self.integral.anti_windup,
+                                       bumpless=memory.bumpless)
         changes = {"integral": integral, "at_limit": at_limit}
         if self.inertial is not None:
             changes.update(self._inertial_update(memory, x, at_limit))

@@ -29,9 +29,18 @@ excited by the disturbance the integrator is there to reject.
 extension's integrators are clipped). ``anti_windup = "conditional"`` (conditional
 integration, the default): the integrator is frozen, xi unchanged over a saturated
 period. ``"bumpless"``: while saturated, xi is set to xi_b, so the law is the paper's law
-until the torques leave the limit (a back-calculation onto eta = 0). ``"none"`` integrates
-always (for comparison). The controller's memory (:class:`~.augmented.ControllerMemory`)
-carries xi.
+until the torques leave the limit (a back-calculation onto eta = 0). ``"hold"``: while
+saturated, eta is held at its value when the torques reached the limit (the memory keeps
+the offset xi - xi_b = eta / k0 with the paper's k0, and the law uses xi_b + offset). Since
+``v - v_paper = -a eta`` (p4 = (s - a) p3), eta is the integrator's disturbance estimate:
+"hold" keeps the estimate and discards nothing, where "conditional" freezes xi and so lets
+eta follow the error the saturation opens (on release the law adds ``-a`` times it, a push
+that grows with the pole), and "bumpless" sets the estimate to zero. From the bumpless
+start (eta = 0; the sampled loop leaves O(h) of it by the time the torques reach the
+limit) "hold" stays near the paper's law through a saturated start at the exact mass
+(0.3 mm on the circle, against 3.6 mm with "conditional"). ``"none"``
+integrates always (for comparison). The controller's memory
+(:class:`~.augmented.ControllerMemory`) carries xi.
 """
 
 from __future__ import annotations
@@ -49,8 +58,9 @@ __all__ = ["ANTI_WINDUP", "DEFAULT_INTEGRAL_POLE", "IntegralAction", "QUADRUPLE_
            "torques_at_limit"]
 
 #: Anti-windup choices: "conditional" (freeze the integrator while a torque saturates),
-#: "bumpless" (hold it where the law is the paper's while saturated), "none" (always integrate).
-ANTI_WINDUP = ("conditional", "bumpless", "none")
+#: "bumpless" (hold it where the law is the paper's while saturated), "hold" (hold the
+#: disturbance estimate eta while saturated), "none" (always integrate).
+ANTI_WINDUP = ("conditional", "bumpless", "hold", "none")
 #: The added pole (1/s): three times the paper's slowest pole.
 DEFAULT_INTEGRAL_POLE = -30.0
 
@@ -133,26 +143,34 @@ def integral_input(gains, reference_dddot, error, error_dot, error_ddot, integra
 
 
 def integral_in_use(integral, bumpless, *, started, saturated, anti_windup: str):
-    """The xi the law uses at a sample: xi_b at the first one (``started`` false) and, with
-    ``anti_windup = "bumpless"``, while a torque was at its limit at the previous sample
-    (``saturated``); else the integrator ``integral`` (module docstring, "Anti-windup")."""
-    reset = anti_windup == "bumpless"
+    """The xi the law uses at a sample: xi_b at the first one (``started`` false); while a
+    torque was at its limit at the previous sample (``saturated``), xi_b with
+    ``anti_windup = "bumpless"`` and xi_b plus the held offset ``integral`` with "hold";
+    else the integrator ``integral`` (module docstring, "Anti-windup")."""
+    reset, hold = anti_windup == "bumpless", anti_windup == "hold"
     if _numeric(started, saturated):
-        return bumpless if (not started or (saturated and reset)) else integral
+        if not started or (saturated and reset):
+            return bumpless
+        return bumpless + integral if saturated and hold else integral
     import casadi as ca
     condition = ca.logic_or(ca.logic_not(started), saturated) if reset else ca.logic_not(started)
+    if hold:
+        integral = ca.if_else(saturated, bumpless + integral, integral)
     return ca.if_else(condition, bumpless, integral)
 
 
-def integral_update(integral, error, period, *, saturated, anti_windup: str):
+def integral_update(integral, error, period, *, saturated, anti_windup: str, bumpless=None):
     """The integrator one ``period`` (s) later, ``xi + h e``: frozen while a torque is at
-    its limit (``saturated``) unless ``anti_windup = "none"`` (module docstring)."""
+    its limit (``saturated``) unless ``anti_windup = "none"``; with "hold", while
+    saturated, the offset ``xi - xi_b`` from this sample's ``bumpless`` xi_b (the held
+    eta / k0, which :func:`integral_in_use` adds to the next xi_b; module docstring)."""
     if anti_windup == "none":
         return integral + period * error
+    held = integral - bumpless if anti_windup == "hold" else integral
     if _numeric(saturated):
-        return integral if saturated else integral + period * error
+        return held if saturated else integral + period * error
     import casadi as ca
-    return ca.if_else(saturated, integral, integral + period * error)
+    return ca.if_else(saturated, held, integral + period * error)
 
 
 def torques_at_limit(tau, limit):

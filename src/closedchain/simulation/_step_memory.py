@@ -25,14 +25,15 @@ def law_memory(layout: StepLayout, x) -> ca.SX:
 
 def next_memory(controller, layout: StepLayout, x, tau, limits, period, out: dict) -> list:
     """The memory part of x_next (a list of SX pieces): from the law's outputs ``out``
-    (xi used, motion error e, z and dz/dphi at phi_hat) and the torque state tau (N m)
+    (xi used, xi_b, motion error e, z and dz/dphi at phi_hat) and the torque state tau (N m)
     against ``limits`` (N m), over ``period`` (s), as ``AugmentedController._next_memory``."""
     at_limit = torques_at_limit(tau, ca.DM(limits))
     saturated = ca.mmax(at_limit)
     pieces = []
     if layout.integral:
         pieces += [integral_update(out["xi"], out["error"], period, saturated=saturated,
-                                   anti_windup=controller.integral.anti_windup),
+                                   anti_windup=controller.integral.anti_windup,
+                                   bumpless=out["xi_b"]),
                    ca.SX(1.0), saturated]
     if layout.adaptation:
         n3, n = layout.adaptation, layout.joints

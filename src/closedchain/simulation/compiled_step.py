@@ -106,10 +106,10 @@ def step_expressions(plant: ReducedPlant, controller, x, reference, p, *,
                           tau)
     memory = []
     if layout.integral or layout.adaptation:      # the controller's memory (_step_memory)
-        u, cond_phi, xi, error, z = law(measured, reference, p[layout.gains],
-                                        law_memory(layout, x))
+        u, cond_phi, xi, xi_b, error, z = law(measured, reference, p[layout.gains],
+                                              law_memory(layout, x))
         memory = next_memory(controller, layout, x, tau, splant.limits, period,
-                             {"xi": xi, "error": error, "z": z})
+                             {"xi": xi, "xi_b": xi_b, "error": error, "z": z})
     else:
         u, cond_phi = law(measured, reference, p[layout.gains])
     rhs = lambda s, t: derivative(s, t, p[0])                # noqa: E731

@@ -35,16 +35,17 @@ _LAWS: dict = {}
 
 def memory_law_function(controller, *, simplify: bool = True) -> ca.Function:
     """``law(x (3 n_q), reference, gains, memory) -> (u (n_q), cond_phi, xi (n_motion),
-    error (n_motion), z)`` of a controller with integral action and/or the mass estimator
-    (:mod:`..adaptive`; not the inertial least squares, refused with one line):
-    ``gains`` = the outer loop's (:func:`~._symbolic.symbolic_gains`) then the integral
-    action's four columns (k0, k1, k2, k3), each n_motion; ``memory`` = [xi, started,
-    saturated at the previous sample] (integral action), then [phi_hat (1/kg)] (the
-    estimate the law linearizes with); out the xi the law used, the motion channels'
-    error e (the integrator's input) and the normal coordinates z at phi_hat with dz/dphi
-    appended (the estimator's inputs; empty without it). Cached per
-    :func:`~._symbolic.law_key` with runtime gains (the anti-windup rule and the
-    estimator's options are compiled in)."""
+    xi_b (n_motion), error (n_motion), z)`` of a controller with integral action and/or
+    the mass estimator (:mod:`..adaptive`; not the inertial least squares, refused with one
+    line): ``gains`` = the outer loop's (:func:`~._symbolic.symbolic_gains`) then the
+    integral action's four columns (k0, k1, k2, k3), each n_motion; ``memory`` = [xi,
+    started, saturated at the previous sample] (integral action), then [phi_hat (1/kg)]
+    (the estimate the law linearizes with); out the xi the law used, the bumpless xi_b
+    (the "hold" anti-windup's reference, :mod:`..integral`), the motion channels' error e
+    (the integrator's input) and the normal coordinates z at phi_hat with dz/dphi appended
+    (the estimator's inputs; empty without it). Cached per :func:`~._symbolic.law_key`
+    with runtime gains (the anti-windup rule and the estimator's options are compiled
+    in)."""
     adaptation = getattr(controller, "adaptation", None)
     if adaptation is not None and adaptation.inertial:
         raise ParameterError(f"[adaptation] parameters = {list(adaptation.parameters)!r}: the "
@@ -76,7 +77,7 @@ def _memory_law(controller) -> ca.Function:
     gains = ca.SX.sym("gains", base + integral_gain_size(controller))
     memory = ca.SX.sym("memory", sum(sizes))
     channel = symbolic_gains(gains, n3, ni)
-    used = {"xi": ca.SX(0, 1)}
+    used = {"xi": ca.SX(0, 1), "xi_b": ca.SX(0, 1)}
     v_motion, linearized, extra = None, None, ca.SX(0, 1)
     if sizes[0]:
         columns = [gains[base + j * motion:base + (j + 1) * motion] for j in range(4)]
@@ -85,6 +86,7 @@ def _memory_law(controller) -> ca.Function:
             e, e_dot, e_ddot = error[0:motion], error_dot[0:motion], error_ddot[0:motion]
             bumpless = bumpless_integral(channel.k0[0:motion], channel.k1[0:motion],
                                          channel.k2[0:motion], e, e_dot, e_ddot)
+            used["xi_b"] = bumpless
             used["xi"] = integral_in_use(memory[0:motion], bumpless, started=memory[motion],
                                          saturated=memory[motion + 1],
                                          anti_windup=controller.integral.anti_windup)
@@ -95,6 +97,6 @@ def _memory_law(controller) -> ca.Function:
     out = law_expressions(controller, x, reference, gains[0:base], v_motion=v_motion,
                           linearized=linearized)
     return ca.Function("memory_law", [x, reference, gains, memory],
-                       [out["u"], out["cond_phi"], used["xi"], out["error"][0:motion], extra],
-                       ["x", "reference", "gains", "memory"],
-                       ["u", "cond_phi", "xi", "error", "z"], {"cse": True})
+                       [out["u"], out["cond_phi"], used["xi"], used["xi_b"], out["error"][0:motion],
+                        extra], ["x", "reference", "gains", "memory"],
+                       ["u", "cond_phi", "xi", "xi_b", "error", "z"], {"cse": True})
