@@ -2,10 +2,13 @@
 
 The reproduction's mass study (:mod:`.reproduction.study`: the paper's line and circle with
 the plant's object mass changed and the controller kept at its nominal 10 kg, 150 N m
-limit) is run three times, once per law: ``paper`` (the reproduction's runs themselves),
-``integral`` (:mod:`closedchain.control.integral`) and ``adaptive``
-(:mod:`closedchain.control.adaptive`), at :data:`REMEDY_MASSES` and the exact mass.
-:func:`remedy_rows` makes one row per path, mass and law. :func:`planar_plan` does the same
+limit), and the same on compare's figure-eight (:func:`.comparison.study.paths`), is run
+once per law: ``paper`` (the reproduction's runs themselves), ``integral``
+(:mod:`closedchain.control.integral`) and ``adaptive`` (:mod:`closedchain.control.adaptive`),
+at :data:`REMEDY_MASSES` and the exact mass; and, as the references of what the torque
+limit permits, ``exact`` (the paper's law told the plant's mass) and ``unlimited`` (that,
+without the torque limit: the torque the path needs). :meth:`MassRemedies.rows` makes one
+row per path, mass and law. :func:`planar_plan` does the same
 for the shipped rigid-object scenarios with the plant's mass and/or inertia off, adding the
 ``inertial`` law (mass and inertia estimated, :mod:`closedchain.control.inertial`).
 """
@@ -21,17 +24,27 @@ import numpy as np
 from ..control.adaptive import MassAdaptation
 from ..control.integral import IntegralAction
 from .batch import run_many
-from .reproduction.study import planned_scenarios
+from .metrics import SATURATION_SLACK
+from .reproduction.study import UNLIMITED_TORQUE, planned_scenarios
 from .scenario import Scenario, ScenarioRun
 
-__all__ = ["LAWS", "PLANAR_LAWS", "PLANAR_SCENARIOS", "REMEDY_MASSES", "MassRemedies", "planar_plan",
-           "remedy_plan", "remedy_scenario", "run_mass_remedies"]
+__all__ = ["HOLD_INTEGRAL", "LAWS", "PLANAR_LAWS", "PLANAR_SCENARIOS", "REMEDY_MASSES", "REMEDY_PATHS",
+           "MassRemedies", "planar_plan", "remedy_plan", "remedy_scenario", "run_mass_remedies"]
 
 #: Plant object masses (kg) of the issue's targets, against the nominal 10 kg.
 REMEDY_MASSES = (1.0, 5.0, 15.0, 20.0, 30.0)
-#: The laws compared: the paper's, integral action, mass adaptation; and, as the reference
-#: of what the torque limit permits, the paper's law told the plant's true mass.
-LAWS = ("paper", "integral", "adaptive", "exact")
+#: The laws compared: the paper's, integral action (the default, and ``integral_hold``:
+#: :data:`HOLD_INTEGRAL`), mass adaptation; and, as the references of what the torque limit
+#: permits, the paper's law told the plant's true mass, with the limit (``exact``) and
+#: without it (``unlimited``: the torque the path needs).
+LAWS = ("paper", "integral", "integral_hold", "adaptive", "exact", "unlimited")
+#: Integral action with its pole three times the default's and the "hold" anti-windup
+#: (:mod:`closedchain.control.integral`): a third of the default's residual on a varying
+#: bias, and at the exact mass near the paper's law through the saturated start.
+HOLD_INTEGRAL = IntegralAction(integral_pole=3.0 * IntegralAction().integral_pole,
+                               anti_windup="hold")
+#: The paths of the mass study: the paper's two and compare's figure-eight.
+REMEDY_PATHS = ("line", "circle", "figure_eight")
 #: The planar scenarios' laws: those, and ``inertial`` (mass and inertia adapted).
 PLANAR_LAWS = ("paper", "integral", "adaptive", "inertial", "exact")
 #: The windows of the table (s): tracking after TRACKING_AFTER, forces after FORCE_AFTER
@@ -40,33 +53,44 @@ TRACKING_AFTER, FORCE_AFTER, SETTLED_AFTER = 1.0, 0.1, 0.3
 
 
 def remedy_scenario(scenario: Scenario, law: str) -> Scenario:
-    """``scenario`` run by ``law`` (one of :data:`PLANAR_LAWS`): the paper's law unchanged,
-    with the default :class:`IntegralAction` or :class:`MassAdaptation` (``inertial``: with
-    ``parameters = ("mass", "inertia")``), or told the plant's mass (and inertia)."""
+    """``scenario`` run by ``law`` (one of :data:`PLANAR_LAWS`, ``integral_hold`` or
+    ``unlimited``): the paper's law unchanged, with the default :class:`IntegralAction`
+    (``integral_hold``: :data:`HOLD_INTEGRAL`) or :class:`MassAdaptation`
+    (``inertial``: with ``parameters = ("mass", "inertia")``), or told the plant's mass (and
+    inertia; ``unlimited``: and without the torque limit)."""
     if law == "paper":
         return scenario
-    if law == "integral":
-        return dataclasses.replace(scenario, name=f"{scenario.name}_integral",
-                                   integral=IntegralAction())
+    if law in ("integral", "integral_hold"):
+        return dataclasses.replace(scenario, name=f"{scenario.name}_{law}", integral=(
+            IntegralAction() if law == "integral" else HOLD_INTEGRAL))
     if law == "adaptive":
         return dataclasses.replace(scenario, name=f"{scenario.name}_adaptive",
                                    adaptation=MassAdaptation())
     if law == "inertial":
         return dataclasses.replace(scenario, name=f"{scenario.name}_inertial",
                                    adaptation=MassAdaptation(parameters=("mass", "inertia")))
-    if law == "exact":
+    if law in ("exact", "unlimited"):
         obj = scenario.mechanism.object
         inertia = getattr(obj, "inertia", None)          # a rigid object's, kg m^2
         told: dict[str, Any] = {"nominal_inertia": inertia} if hasattr(obj, "inertia") else {}
-        return dataclasses.replace(scenario, name=f"{scenario.name}_exact",
+        if law == "unlimited":
+            told["torque_limit"] = UNLIMITED_TORQUE
+        return dataclasses.replace(scenario, name=f"{scenario.name}_{law}",
                                    nominal_mass=obj.mass, **told)
-    raise ValueError(f"law = {law!r}: expected one of {', '.join(map(repr, PLANAR_LAWS))}")
+    raise ValueError(f"law = {law!r}: expected one of "
+                     f"{', '.join(map(repr, dict.fromkeys((*LAWS, *PLANAR_LAWS))))}")
 
 
-def remedy_plan(masses=REMEDY_MASSES, paths=("line", "circle"), laws=LAWS) -> dict:
+def remedy_plan(masses=REMEDY_MASSES, paths=REMEDY_PATHS, laws=LAWS) -> dict:
     """name -> (path, mass kg, law, Scenario): the reproduction's mass runs (its
-    ``{path}_mass_{m}kg`` scenarios, and the exact-mass ``{path}``) under each law."""
-    reproduction = planned_scenarios()
+    ``{path}_mass_{m}kg`` scenarios, and the exact-mass ``{path}``) under each law; the
+    figure-eight's (compare's path) with its plant's mass changed the same way."""
+    from .comparison.study import paths as compare_paths
+    reproduction = dict(planned_scenarios())
+    eight = compare_paths()["figure_eight"]
+    reproduction["figure_eight"] = eight
+    reproduction.update({f"figure_eight_mass_{m:g}kg": eight.with_plant_mass(
+        m, f"figure_eight_mass_{m:g}kg") for m in masses})
     plan = {}
     for path in paths:
         for mass in (*masses, reproduction[path].nominal_mass):
@@ -123,9 +147,13 @@ class MassRemedies:
         tracking_max_after_1s_m (the line ends at 1 s: its last sample),
         tracking_max_after_0.5s_m, force_error_max_after_0.1s_N,
         force_error_max_after_0.3s_N, final_mass_estimate_kg (None without adaptation),
-        integral_max (largest |xi|, m s or rad s; None without integral action); on a rigid
-        object also plant_inertia_kg_m2 and final_inertia_estimate_kg_m2 (the inertial
-        law's; None otherwise)."""
+        integral_max (largest |xi|, m s or rad s; None without integral action),
+        peak_torque_over_limit and peak_torque_over_limit_after_0.3s (largest |tau_i| /
+        limit_i, -), peak_torque_after_0.1s_Nm (the ``unlimited`` law's: the torque the
+        path needs once the start is over), time_at_limit_s and time_at_limit_after_0.3s_s
+        (samples with a torque at its limit times the period, s); on a rigid object also
+        plant_inertia_kg_m2 and final_inertia_estimate_kg_m2 (the inertial law's; None
+        otherwise)."""
         rows = []
         for name, run in self.runs.items():
             path, mass, law = self.keys[name]
@@ -138,6 +166,10 @@ class MassRemedies:
             def largest(values, after, time=time):
                 window = values[time >= after - 1e-12]
                 return float(window.max()) if window.size else None
+            limit = np.asarray(result.torque_limit, dtype=float)
+            torque = np.abs(result.torque)
+            at_limit = np.any(torque >= limit - SATURATION_SLACK, axis=1)
+            late = time >= SETTLED_AFTER - 1e-12
             rows.append({
                 "path": path, "plant_mass_kg": mass, "error": error, "law": law,
                 "status": str(result.status),
@@ -154,11 +186,18 @@ class MassRemedies:
                 "final_inertia_estimate_kg_m2": (memory[-1].inertia if memory and
                                                  law == "inertial" else None),
                 "integral_max": (float(max(np.abs(m.integral).max() for m in memory))
-                                 if memory and law == "integral" else None)})
+                                 if memory and law.startswith("integral") else None),
+                "peak_torque_over_limit": largest((torque / limit).max(axis=1), 0.0),
+                "peak_torque_over_limit_after_0.3s": largest((torque / limit).max(axis=1),
+                                                             SETTLED_AFTER),
+                "peak_torque_after_0.1s_Nm": largest(torque.max(axis=1), FORCE_AFTER),
+                "time_at_limit_s": float(np.count_nonzero(at_limit) * result.control_period),
+                "time_at_limit_after_0.3s_s": float(np.count_nonzero(at_limit & late)
+                                                    * result.control_period)})
         return rows
 
 
-def run_mass_remedies(*, masses=REMEDY_MASSES, paths=("line", "circle"), laws=LAWS,
+def run_mass_remedies(*, masses=REMEDY_MASSES, paths=REMEDY_PATHS, laws=LAWS,
                       workers: int | None = None, progress=None,
                       planar: bool = False) -> MassRemedies:
     """Run :func:`remedy_plan` (one process per core by default), or with ``planar``

@@ -35,20 +35,38 @@ def _n(value) -> str:
 
 
 def render_remedies(remedies: MassRemedies) -> str:
-    """The table of :meth:`MassRemedies.rows` as markdown: per path and plant mass, each
-    law's max tracking error after 1 s (mm; the line's last sample), max internal-force
-    error after 0.1 s and after 0.3 s (N), final mass estimate (kg) and status."""
+    """The table of :meth:`MassRemedies.rows` as markdown: per path, plant mass and law,
+    the max tracking error after 0.5 s and after 1 s (mm; the line's last sample), the max
+    internal-force error after 0.1 s (N) and its ratio to the ``exact`` law's, the peak
+    torque over the limit after 0.3 s and the time at the limit (all / after 0.3 s), the
+    torque the path needs after 0.1 s (the ``unlimited`` law's, N m), the final mass
+    estimate (kg) and the status."""
+    rows = remedies.rows()
+    exact = {(r["path"], r["plant_mass_kg"]): r["force_error_max_after_0.1s_N"] for r in rows
+             if r["law"] == "exact"}
+    needed = {(r["path"], r["plant_mass_kg"]): r["peak_torque_after_0.1s_Nm"] for r in rows
+              if r["law"] == "unlimited"}
     lines = ["# The paper's law, integral action and mass adaptation under a wrong load mass",
-             "", "Nominal (controller) mass 10 kg, 150 N m limit, reduced plant, 1 ms.", "",
-             "| path | plant mass kg | law | max err after 1 s mm | force err after 0.1 s N "
-             "| force err after 0.3 s N | final estimate kg | status |",
-             "|---|---:|---|---:|---:|---:|---:|---|"]
-    for r in sorted(remedies.rows(), key=lambda r: (r["path"], r["plant_mass_kg"])):
+             "", "Nominal (controller) mass 10 kg, 150 N m limit, reduced plant, 1 ms. "
+             "`needed`: the largest torque after 0.1 s of the paper's law told the true mass "
+             "without a limit (what the path itself asks).", "",
+             "| path | plant mass kg | law | max err after 0.5 s mm | after 1 s mm "
+             "| force err after 0.1 s N | / exact | peak torque / limit after 0.3 s "
+             "| time at limit s (after 0.3 s) | needed N m | final estimate kg | status |",
+             "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+    for r in sorted(rows, key=lambda r: (r["path"], r["plant_mass_kg"])):
+        if r["law"] == "unlimited":
+            continue
+        key = (r["path"], r["plant_mass_kg"])
+        force, reference = r["force_error_max_after_0.1s_N"], exact.get(key)
+        ratio = "-" if force is None or not reference else f"{force / reference:.3g}"
         status = r["status"] + (f" ({r['criterion']})" if r["criterion"] else "")
         lines.append(f"| {r['path']} | {r['plant_mass_kg']:g} | {r['law']} | "
-                     f"{_mm(r['tracking_max_after_1s_m'])} | "
-                     f"{_n(r['force_error_max_after_0.1s_N'])} | "
-                     f"{_n(r['force_error_max_after_0.3s_N'])} | "
+                     f"{_mm(r['tracking_max_after_0.5s_m'])} | "
+                     f"{_mm(r['tracking_max_after_1s_m'])} | {_n(force)} | {ratio} | "
+                     f"{_n(r['peak_torque_over_limit_after_0.3s'])} | "
+                     f"{r['time_at_limit_s']:.3f} ({r['time_at_limit_after_0.3s_s']:.3f}) | "
+                     f"{_n(needed.get(key))} | "
                      f"{_n(r['final_mass_estimate_kg'])} | {status} |")
     return "\n".join(lines) + "\n"
 
