@@ -139,3 +139,10 @@ def test_offset_within_the_target_where_the_limit_permits(path, mass, law):
     result = _run(path, mass, law)
     assert str(result.status) != "failed"
     assert _after(result, result.position_error, 1.0) < TARGET
+
+
+def test_hold_is_a_scenario_file_option():
+    from closedchain.analysis.config import parse_scenario, scenario_document
+    document = scenario_document(paths()["line"])
+    document["controller"].update(integral=True, integral_pole=-90.0, anti_windup="hold")
+    assert parse_scenario(document).integral == IntegralAction(-90.0, "hold")
