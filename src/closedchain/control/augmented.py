@@ -59,6 +59,8 @@ class ControllerMemory:
     m c_x, m c_y kg m, I_o kg m^2), covariance (4, 4), com (2,) m the centre of mass in use
     (inertia stays about it).
     torque_limit: (n_q,) N m; control_period: s (the run's, given by the simulator).
+    bumpless: (n_motion,) the sample's xi_b (m s, rad s; the "hold" anti-windup's reference,
+    :mod:`.integral`), None before the first sample or without integral action.
     """
 
     integral: np.ndarray | None
@@ -75,6 +77,7 @@ class ControllerMemory:
     inertia: float | None = None
     state: np.ndarray | None = None
     com: tuple | None = None
+    bumpless: np.ndarray | None = None
 
     @property
     def saturated(self) -> bool:
@@ -217,7 +220,7 @@ class AugmentedController(TrajectoryForceController):
             v_third[:motion] = integral_input(self.integral_gains.T, reference.third[3][:motion],
                                               error[:motion], error_dot[:motion],
                                               error_ddot[:motion], integral)
-            memory = dataclasses.replace(memory, integral=integral)
+            memory = dataclasses.replace(memory, integral=integral, bumpless=bumpless)
         v = np.empty(len(drift))
         v[system.third_order] = v_third
         v[system.internal] = v_force
@@ -242,7 +245,8 @@ class AugmentedController(TrajectoryForceController):
         integral = memory.integral
         if self.integral is not None:
             integral = integral_update(integral, error, h, saturated=saturated,
-                                       anti_windup=self.integral.anti_windup)
+                                       anti_windup=self.integral.anti_windup,
+                                       bumpless=memory.bumpless)
         changes = {"integral": integral, "at_limit": at_limit}
         if self.inertial is not None:
             changes.update(self._inertial_update(memory, x, at_limit))
