@@ -15,10 +15,13 @@ deliberately wrong docstrings.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib
+import importlib.util
 import inspect
 import re
 from importlib import resources
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -42,6 +45,7 @@ from closedchain import trajectories
 
 simulate_module = importlib.import_module("closedchain.simulation.simulate")   # not the function
 SCENARIOS = resources.files("closedchain") / "scenarios"
+COVERAGE = Path(__file__).resolve().parents[1] / "docs" / "_gen" / "numpydoc_coverage.py"
 #: The modules whose docstrings are numpydoc (issue 12's first pass); each of their
 #: functions with a documented Returns shape must be evaluated below.
 MODULES = ("model.mechanism", "model.arm", "model.planar", "model.dynamics", "model.statics",
@@ -271,7 +275,7 @@ def fivebar_cases():
             (bar.B, (theta_l, rates)), (bar.D, (theta_l,)),
             (bar.joint_acceleration, (theta_l, rates, tau)), (bar.arm_forces, (theta_l, tau)),
             (bar.interaction_force, (theta_l, tau)), (bar.object_acceleration, (theta_l, tau)),
-            (bar.equilibrium_torques, (theta_l, (1.0, 1.5))),
+            (bar.equilibrium_torques, (theta_l, (1.0, 1.5))), (bar.mechanical_energy, (theta_l, rates)),
             (arm.check_reachable, (point,)), (arm.forward_kinematics, (theta_l,)),
             (arm.joint_positions, (theta_l,)), (arm.jacobian, (theta_l,)),
             (arm.jacobian_rate, (theta_l, rates)), (arm.jacobian_second_rate, (theta_l, rates, rates)),
@@ -305,6 +309,41 @@ def test_fivebar_arm_and_trajectories_return_their_documented_shapes():
     check_attributes(sample, {})
     for function, arguments, extra in cases:
         check_returns(function, function(*arguments), extra)
+
+
+def every_trajectory():
+    """One trajectory of each class of :mod:`closedchain.trajectories` (the protocol aside)."""
+    line = trajectories.Line((0.0, 1.0), (0.2, 1.1), 1.0, "minimum_jerk")
+    return [line, trajectories.Circle((0.5, 1.0), 0.1, 2.0, 0.3, -1),
+            trajectories.FigureEight((0.5, 1.0), 0.2, 0.1, 2.0), trajectories.Hold((0.4, 1.2)),
+            trajectories.Turning(line, 0.1, 0.5, 0.8, "constant"),
+            trajectories.CallableTrajectory(lambda t: ((t, 1.0), (1.0, 0.0), (0.0, 0.0), (0, 0)))]
+
+
+def test_every_trajectory_samples_its_documented_shapes():
+    """Each class's ``sample`` returns a TrajectorySample whose arrays have their documented
+    (2,) and whose angles are scalars, before, at and inside a jump and after the end; its
+    ``distance_to_path`` returns a float, ~0 at a point it sampled on the path."""
+    documented = dict(sections(trajectories.TrajectorySample.__doc__)["Attributes"])
+    scalars = [n for names, kind in documented.items() if kind == "float" for n in names]
+    assert len(scalars) == 4                    # the guard: angle and its three derivatives
+    kinds = set()
+    for trajectory in every_trajectory():
+        kinds.add(type(trajectory))
+        for t in (-0.1, 0.0, 0.4, 1.0, 1.5):
+            sample = trajectory.sample(t)
+            check_returns(type(trajectory).sample, sample, {})
+            assert isinstance(sample, trajectories.TrajectorySample)
+            check_attributes(sample, {})
+            assert all(np.ndim(getattr(sample, name)) == 0 for name in scalars)
+        distance = trajectory.distance_to_path(trajectory.sample(0.4).position, 1.0)
+        check_returns(type(trajectory).distance_to_path, distance, {})
+        # 1e-9 m: t = 0.4 s is vertex 800 of the 2001-vertex polyline over [0, 1] s (the
+        # curves' and the function's path), so only rounding (~1e-16 m) is left
+        assert isinstance(distance, float) and 0.0 <= distance < 1e-9
+    assert kinds == {getattr(trajectories, n) for n in trajectories.__all__
+                     if isinstance(getattr(trajectories, n), type)} - {
+        trajectories.TrajectorySample, trajectories.Trajectory}
 
 
 # -------------------------------------------------------------- simulation and control
@@ -391,16 +430,31 @@ def test_outer_loop_and_lie_return_their_documented_shapes():
 
 
 # ------------------------------------------------------------------ nothing left out
+@functools.cache
+def _coverage():
+    """docs/_gen/numpydoc_coverage.py, whose rule says which names are a module's own."""
+    spec = importlib.util.spec_from_file_location("numpydoc_coverage", COVERAGE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def own_members(module_name: str):
+    """(name, member, its attributes) of a module's own public names: defined there or, for
+    a package, in its private modules; a class's attributes include those of its private
+    base classes (the coverage count's rule: ``FiveBar``'s kinematics, the trajectories)."""
+    module, coverage = importlib.import_module(f"closedchain.{module_name}"), _coverage()
+    for name, member in vars(module).items():
+        if not name.startswith("_") and coverage.is_own(member, module):
+            yield name, member, coverage.class_members(member) if inspect.isclass(member) else {}
+
+
 def _documented(module_name: str):
     """(key, function) of each function and method of a module with a Returns shape."""
-    module = importlib.import_module(f"closedchain.{module_name}")
     found = []
-    for name, member in vars(module).items():
-        if name.startswith("_") or getattr(member, "__module__", None) != module.__name__:
-            continue
-        members = [member] + ([m for n, m in vars(member).items()
-                               if not n.startswith("_") or n == "__call__"]
-                              if inspect.isclass(member) else [])
+    for _, member, attributes in own_members(module_name):
+        members = [member] + [m for n, m in attributes.items() if not n.startswith("_") or
+                              n == "__call__"]
         for item in members:
             item = getattr(item, "__func__", item)
             if inspect.isfunction(item) and any(
@@ -424,12 +478,9 @@ def test_every_documented_shape_is_evaluated(runs):
 
 @pytest.mark.parametrize("module_name", MODULES)
 def test_documented_parameters_are_in_the_signature(module_name):
-    module = importlib.import_module(f"closedchain.{module_name}")
-    for name, member in vars(module).items():
-        if name.startswith("_") or getattr(member, "__module__", None) != module.__name__:
-            continue
-        items = [member] + ([m for n, m in vars(member).items() if not n.startswith("__") or
-                             n == "__call__"] if inspect.isclass(member) else [])
+    for _, member, attributes in own_members(module_name):
+        items = [member] + [m for n, m in attributes.items() if not n.startswith("__") or
+                            n == "__call__"]
         for item in items:
             item = getattr(item, "__func__", item)
             if not (inspect.isfunction(item) or inspect.isclass(item)):

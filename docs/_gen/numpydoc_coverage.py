@@ -2,7 +2,10 @@
 
 A public name is a function or class of a public module (no path part starting with ``_``
 other than ``__init__``) listed in its ``__all__`` (or, without one, not starting with
-``_``), and each public method (and ``__call__``) of such a class. It needs:
+``_``), and each public method (and ``__call__``) of such a class. A package's names
+from its private modules (``trajectories/_lines.py``'s ``Line``, re-exported by
+``trajectories/__init__.py``) are the package's, and a class's methods include those it
+inherits from a private base class of the package (``FiveBar``'s kinematics). It needs:
 
 * ``Parameters`` when it takes an argument (``self``/``cls`` aside; a class's are its
   ``__init__``'s, documented on the class or on ``__init__``);
@@ -114,6 +117,28 @@ def modules(private: bool = False):
         yield name, importlib.import_module(name)
 
 
+def _private(module_name: str) -> bool:
+    return any(p.startswith("_") and not p.startswith("__") for p in module_name.split("."))
+
+
+def is_own(member, module) -> bool:
+    """Whether a module's member is its own: defined there or, for a package, in one of its
+    private modules (a curated re-export)."""
+    home = getattr(member, "__module__", None) or ""
+    inside = home.removeprefix(module.__name__ + ".") if hasattr(module, "__path__") else home
+    return home == module.__name__ or inside != home and inside.startswith("_")
+
+
+def class_members(cls) -> dict:
+    """{name: attribute} of a class's own namespace and of its private base classes of the
+    package (a mixin in ``_x.py`` is documented with the public class it serves)."""
+    found = {}
+    for base in reversed(cls.__mro__):
+        if base is cls or base.__module__.startswith("closedchain.") and _private(base.__module__):
+            found.update(vars(base))
+    return found
+
+
 def public(module):
     """(qualified name, object, what it lacks) of each public name of a module."""
     names = getattr(module, "__all__", None)
@@ -121,11 +146,11 @@ def public(module):
         names = [n for n in vars(module) if not n.startswith("_")]
     for name in names:
         member = getattr(module, name, None)
-        if getattr(member, "__module__", None) != module.__name__:
+        if not is_own(member, module):
             continue
         if inspect.isclass(member):
             yield f"{module.__name__}.{name}", class_lacks(member)
-            for attribute, item in vars(member).items():
+            for attribute, item in class_members(member).items():
                 if attribute.startswith("_") and attribute != "__call__":
                     continue
                 item = getattr(item, "__func__", item)

@@ -24,8 +24,9 @@ import numpy as np
 from .._types import Vector
 from .._checks import as_vector, mass_scale_note
 from ..errors import ParameterError, SingularConfigurationError
+from ._fivebar_kinematics import _FiveBarKinematics
 from ._fivebar_parts import _check_fields, _inv2, _is_fivebar, _vec
-from ._ops import is_symbolic, ops_for
+from ._ops import ops_for
 from .arm import TwoLinkArm
 
 if TYPE_CHECKING:
@@ -35,7 +36,7 @@ __all__ = ["FiveBar"]
 
 
 @dataclass(frozen=True)
-class FiveBar:
+class FiveBar(_FiveBarKinematics):
     """Parameters of the dual-arm five-bar linkage (frozen).
 
     Parameters
@@ -61,9 +62,9 @@ class FiveBar:
 
     Notes
     -----
-    The methods' arguments, documented here once (a method that takes only these has no
-    Parameters section): ``theta_L`` = (theta1, theta2) (2,) rad, the left-arm angles;
-    ``theta_L_dot`` (2,) rad/s, their rates; ``tau`` = (tau1, ..., tau4) (4,) N m.
+    The kinematics (:meth:`object_position`, :meth:`right_angles`, :meth:`inverse_kinematics`,
+    the Jacobians :meth:`Gamma1`, :meth:`Gamma2`, :meth:`Gamma1_dot`, :meth:`right_rates`,
+    :meth:`object_velocity`) are inherited from a private base class; the dynamics are here.
     """
 
     base_separation: float = 1.0
@@ -124,113 +125,14 @@ class FiveBar:
         return Mechanism(arms, PointObject(self.object_mass), (Grasp("left"), Grasp("right")),
                          gravity=self.gravity, coordinates="left", name="five-bar")
 
-    # ------------------------------------------------------------ kinematics
-    def object_position(self, theta_L):
-        """Object position p = the left-arm tip.
-
-        Returns
-        -------
-        ndarray, shape (2,)
-            p, m.
-        """
-        return self.left_arm.forward_kinematics(_vec(theta_L, 2, "theta_L"))
-
-    def right_angles(self, theta_L):
-        """Loop closure: the right-arm angles putting the right tip on the left tip.
-
-        Returns
-        -------
-        ndarray, shape (2,)
-            (theta3, theta4), rad.
-
-        Raises
-        ------
-        UnreachableError
-            The left tip is out of the right arm's reach (numeric input).
-        """
-        return self.right_arm.inverse_kinematics(self.object_position(theta_L))
-
-    def inverse_kinematics(self, point: Vector):
-        """Chain inverse kinematics: the joint angles placing the object at a point.
-
-        Parameters
-        ----------
-        point : array_like, shape (2,)
-            Object position, m.
-
-        Returns
-        -------
-        ndarray, shape (4,)
-            (theta1, ..., theta4), rad.
-
-        Raises
-        ------
-        UnreachableError
-            Names the point and the arm's reach.
-        """
-        if not is_symbolic(point):
-            point = as_vector(point, 2, "object position")
-            self.right_arm.check_reachable(point, what="object position")
-        theta_L = self.left_arm.inverse_kinematics(point)
-        theta_R = self.right_arm.inverse_kinematics(point)
-        return ops_for(point).vstack([theta_L, theta_R]) if is_symbolic(point) else np.concatenate(
-            [theta_L, theta_R])
-
-    def Gamma1(self, theta_L):
-        """Left-arm Jacobian Gamma1 (paper Section II).
-
-        Returns
-        -------
-        ndarray, shape (2, 2)
-            m/rad.
-        """
-        return self.left_arm.jacobian(_vec(theta_L, 2, "theta_L"))
-
-    def Gamma2(self, theta_L):
-        """Right-arm Jacobian Gamma2 at the closure of theta_L (paper Section II).
-
-        Returns
-        -------
-        ndarray, shape (2, 2)
-            m/rad.
-        """
-        return self.right_arm.jacobian(self.right_angles(theta_L))
-
-    def Gamma1_dot(self, theta_L, theta_L_dot):
-        """d/dt Gamma1.
-
-        Returns
-        -------
-        ndarray, shape (2, 2)
-            m/(rad s).
-        """
-        return self.left_arm.jacobian_rate(_vec(theta_L, 2, "theta_L"),
-                                           _vec(theta_L_dot, 2, "theta_L_dot"))
-
-    def right_rates(self, theta_L, theta_L_dot):
-        """Right-arm rates from equal tip velocities Gamma2 w_R = Gamma1 w_L.
-
-        Returns
-        -------
-        ndarray, shape (2,)
-            (theta3_dot, theta4_dot), rad/s.
-        """
-        theta_L_dot = _vec(theta_L_dot, 2, "theta_L_dot")
-        return _inv2(self.Gamma2(theta_L)) @ (self.Gamma1(theta_L) @ theta_L_dot)
-
-    def object_velocity(self, theta_L, theta_L_dot):
-        """Object velocity p_dot = Gamma1 theta_L_dot.
-
-        Returns
-        -------
-        ndarray, shape (2,)
-            m/s.
-        """
-        return self.Gamma1(theta_L) @ _vec(theta_L_dot, 2, "theta_L_dot")
-
     # -------------------------------------------------------------- dynamics
     def H(self, theta_L):
         """Inertia matrix H = m Gamma1^T Gamma1, eq. (1).
+
+        Parameters
+        ----------
+        theta_L : array_like, shape (2,)
+            (theta1, theta2), the left arm's angles, rad.
 
         Returns
         -------
@@ -242,6 +144,13 @@ class FiveBar:
 
     def C(self, theta_L, theta_L_dot):
         """Coriolis/centrifugal vector C = m Gamma1^T Gamma1_dot theta_L_dot, eq. (1).
+
+        Parameters
+        ----------
+        theta_L : array_like, shape (2,)
+            (theta1, theta2), the left arm's angles, rad.
+        theta_L_dot : array_like, shape (2,)
+            (theta1_dot, theta2_dot), rad/s.
 
         Returns
         -------
@@ -255,6 +164,11 @@ class FiveBar:
     def G(self, theta_L):
         """Gravity vector G = m Gamma1^T (0, g), eq. (1).
 
+        Parameters
+        ----------
+        theta_L : array_like, shape (2,)
+            (theta1, theta2), the left arm's angles, rad.
+
         Returns
         -------
         ndarray, shape (2,)
@@ -266,6 +180,11 @@ class FiveBar:
 
     def A(self, theta_L):
         """A = [H^-1, H^-1 Gamma1^T Gamma2^-T], eq. (4).
+
+        Parameters
+        ----------
+        theta_L : array_like, shape (2,)
+            (theta1, theta2), the left arm's angles, rad.
 
         Returns
         -------
@@ -279,6 +198,13 @@ class FiveBar:
     def B(self, theta_L, theta_L_dot):
         """B = -H^-1 (C + G), eq. (4).
 
+        Parameters
+        ----------
+        theta_L : array_like, shape (2,)
+            (theta1, theta2), the left arm's angles, rad.
+        theta_L_dot : array_like, shape (2,)
+            (theta1_dot, theta2_dot), rad/s.
+
         Returns
         -------
         ndarray, shape (2,)
@@ -288,6 +214,11 @@ class FiveBar:
 
     def D(self, theta_L):
         """D = [Gamma1^-T, -Gamma2^-T]: interaction force F_I = D tau, eq. (6).
+
+        Parameters
+        ----------
+        theta_L : array_like, shape (2,)
+            (theta1, theta2), the left arm's angles, rad.
 
         Returns
         -------
@@ -301,6 +232,15 @@ class FiveBar:
     def joint_acceleration(self, theta_L, theta_L_dot, tau: Vector):
         """theta_L_ddot = A tau + B, eq. (4).
 
+        Parameters
+        ----------
+        theta_L : array_like, shape (2,)
+            (theta1, theta2), the left arm's angles, rad.
+        theta_L_dot : array_like, shape (2,)
+            (theta1_dot, theta2_dot), rad/s.
+        tau : array_like, shape (4,)
+            (tau1, ..., tau4), the joint torques, N m.
+
         Returns
         -------
         ndarray, shape (2,)
@@ -311,6 +251,13 @@ class FiveBar:
 
     def arm_forces(self, theta_L, tau: Vector):
         """Forces on the object (F1, F2) from arm statics, eqs. (2)-(3).
+
+        Parameters
+        ----------
+        theta_L : array_like, shape (2,)
+            (theta1, theta2), the left arm's angles, rad.
+        tau : array_like, shape (4,)
+            (tau1, ..., tau4), the joint torques, N m.
 
         Returns
         -------
@@ -327,6 +274,13 @@ class FiveBar:
     def interaction_force(self, theta_L, tau: Vector):
         """Interaction force F_I = F1 - F2 = D tau, eqs. (5)-(6).
 
+        Parameters
+        ----------
+        theta_L : array_like, shape (2,)
+            (theta1, theta2), the left arm's angles, rad.
+        tau : array_like, shape (4,)
+            (tau1, ..., tau4), the joint torques, N m.
+
         Returns
         -------
         ndarray, shape (2,)
@@ -336,6 +290,13 @@ class FiveBar:
 
     def object_acceleration(self, theta_L, tau: Vector):
         """Object acceleration from Newton's law, eq. (7): m p'' = F1 + F2 - m g e_y.
+
+        Parameters
+        ----------
+        theta_L : array_like, shape (2,)
+            (theta1, theta2), the left arm's angles, rad.
+        tau : array_like, shape (4,)
+            (tau1, ..., tau4), the joint torques, N m.
 
         Returns
         -------
@@ -348,6 +309,13 @@ class FiveBar:
 
     def mechanical_energy(self, theta_L, theta_L_dot) -> float:
         """Kinetic plus potential energy of the object (numeric only).
+
+        Parameters
+        ----------
+        theta_L : array_like, shape (2,)
+            (theta1, theta2), the left arm's angles, rad.
+        theta_L_dot : array_like, shape (2,)
+            (theta1_dot, theta2_dot), rad/s.
 
         Returns
         -------

@@ -32,6 +32,7 @@ from enum import Enum
 
 from ..errors import ParameterError
 from ._mechanism_checks import _bad, _init_arm, _init_grasp, _init_link, _init_mechanism, _mass, _com
+from ._mechanism_lookup import _MechanismLookup
 
 __all__ = ["Arm", "Grasp", "GraspKind", "JointRef", "Link", "Mechanism", "PointObject",
            "RigidObject", "as_mechanism"]
@@ -260,7 +261,7 @@ class JointRef:
 
 
 @dataclass(frozen=True)
-class Mechanism:
+class Mechanism(_MechanismLookup):
     """A planar closed chain (frozen).
 
     Parameters
@@ -320,31 +321,6 @@ class Mechanism:
     def internal_count(self) -> int:
         """Internal-wrench coordinates: n_c - pose size (the grasp matrix's null space)."""
         return self.constraint_count - self.object.pose_size
-
-    def arm(self, name: str) -> Arm:
-        """The arm called ``name`` (ParameterError naming the arms otherwise)."""
-        if name not in self._index:
-            _bad("arm", name, f"one of {list(self._index)}")
-        return self.arms[self._index[name]]
-
-    def grasp_of(self, arm_name: str) -> Grasp:
-        """The grasp of the arm called ``arm_name``."""
-        return next(g for g in self.grasps if g.arm == arm_name)
-
-    def joint_slice(self, arm_name: str) -> slice:
-        """Where an arm's joints sit in q (arms in order, base to tip).
-
-        Parameters
-        ----------
-        arm_name : str
-
-        Returns
-        -------
-        slice
-            Into q (n_q,).
-        """
-        start = sum(a.joint_count for a in self.arms[:self._index[self.arm(arm_name).name]])
-        return slice(start, start + self.arm(arm_name).joint_count)
 
     def joint_index(self, joint) -> int:
         """Index in q of a joint.
