@@ -69,11 +69,23 @@ class Interrupted(KeyboardInterrupt):
 
 
 def is_interrupt(error: BaseException | None) -> bool:
-    """True for a KeyboardInterrupt, or for the SystemError/RuntimeError a compiled call
+    """Whether an error is, or was caused by, the user's interrupt (SIGINT).
+
+    True for a KeyboardInterrupt, or for the SystemError/RuntimeError a compiled call
     (CasADi, a generated extension) raises when SIGINT arrives inside it: the
     KeyboardInterrupt is then its cause or context. Also pydantic-core's SchemaError that
     names a KeyboardInterrupt: SIGINT while it builds a model's schema (the import of
-    :mod:`closedchain.analysis.schema`) comes back as that error, with no cause."""
+    :mod:`closedchain.analysis.schema`) comes back as that error, with no cause.
+
+    Parameters
+    ----------
+    error : BaseException or None
+        Followed through its ``__cause__`` / ``__context__`` chain.
+
+    Returns
+    -------
+    bool
+    """
     while error is not None:
         if isinstance(error, KeyboardInterrupt) or (
                 type(error).__name__ == "SchemaError" and "KeyboardInterrupt" in str(error)):

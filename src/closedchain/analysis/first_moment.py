@@ -43,9 +43,29 @@ TRACKING_AFTER, FORCE_AFTER = 1.0, 0.1
 
 
 def com_offset_case(name: str, com, factor: float, *, duration: float = 1.2) -> Scenario:
-    """The scenario file ``name`` (bundled) with the plant's com at ``com`` (2,) m and the
-    controller's mass, com and inertia the plant's times ``factor`` (> 0), for ``duration``
-    s."""
+    """A bundled scenario with the plant's com moved and the controller's model scaled.
+
+    Parameters
+    ----------
+    name : str
+        A bundled scenario file's stem with a rigid object (``dual_arm_box``, ...).
+    com : array_like, shape (2,)
+        The plant's centre of mass, m, object frame.
+    factor : float
+        > 0: the controller's mass, com and inertia are the plant's times ``factor``.
+    duration : float
+        s.
+
+    Returns
+    -------
+    Scenario
+        Named ``{name}_x{factor}``.
+
+    Raises
+    ------
+    ParameterError
+        A non-positive ``factor``.
+    """
     if not factor > 0:
         raise ParameterError(f"factor = {factor!r}: expected a positive number (-)")
     scenario = load_scenario(resources.files("closedchain") / "scenarios" / f"{name}.toml")
@@ -57,7 +77,26 @@ def com_offset_case(name: str, com, factor: float, *, duration: float = 1.2) -> 
 
 
 def law_scenario(case: Scenario, law: str) -> Scenario:
-    """``case`` run by ``law`` (one of :data:`FIRST_MOMENT_LAWS`)."""
+    """``case`` run by one law of the study.
+
+    Parameters
+    ----------
+    case : Scenario
+        From :func:`com_offset_case`.
+    law : str
+        One of :data:`FIRST_MOMENT_LAWS`.
+
+    Returns
+    -------
+    Scenario
+        ``exact``: the nominal model removed (the plant's); ``paper``: no adaptation; else
+        a MassAdaptation of the law's parameters.
+
+    Raises
+    ------
+    ParameterError
+        An unknown law.
+    """
     if law == "exact":
         return dataclasses.replace(case, nominal_mass=None, nominal_inertia=None, nominal_com=None)
     parameters = {"paper": None, "mass_inertia": ("mass", "inertia"),
@@ -72,7 +111,22 @@ def law_scenario(case: Scenario, law: str) -> Scenario:
 
 def first_moment_runs(names=tuple(STUDY_COMS), factors=(1.5, 0.5), *,
                       duration: float = 1.2) -> dict:
-    """``{(name, factor, law): ScenarioRun}`` for every case and law."""
+    """Every case of the study run by every law.
+
+    Parameters
+    ----------
+    names : tuple of str
+        Keys of :data:`STUDY_COMS`.
+    factors : tuple of float
+        The model's scale factors (> 0).
+    duration : float
+        s, per run.
+
+    Returns
+    -------
+    dict
+        ``{(name, factor, law): ScenarioRun}``.
+    """
     runs = {}
     for name in names:
         for factor in factors:
@@ -96,9 +150,22 @@ def _estimate_errors(run: ScenarioRun) -> tuple:
 
 
 def first_moment_rows(runs: dict) -> list[dict]:
-    """One row per run of :func:`first_moment_runs`: status, max tracking error after 1 s
-    (mm), max internal-force error after 0.1 s (N) and its ratio to the exact run's, final
-    estimate errors (relative, None where not estimated)."""
+    """The issue's measures, one row per run.
+
+    Parameters
+    ----------
+    runs : dict
+        :func:`first_moment_runs`'s (each case's ``exact`` run included).
+
+    Returns
+    -------
+    list of dict
+        Keys ``scenario``, ``factor``, ``law``, ``status``; ``tracking_mm`` (the max
+        tracking error after 1 s, mm), ``force_N`` (the max internal-force error after
+        0.1 s, N) and ``force_ratio`` (to the exact run's, 1); ``mass_error``,
+        ``com_error``, ``inertia_error`` (final estimates, relative; None where not
+        estimated).
+    """
     rows = []
     for (name, factor, law), run in runs.items():
         result = run.result
@@ -120,8 +187,19 @@ def _percent(value) -> str:
 
 
 def render_table(rows: list[dict]) -> str:
-    """The rows as a Markdown table (tracking mm, force N with its ratio to the exact
-    run's, the final estimates' relative errors)."""
+    """The rows as a Markdown table.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`first_moment_rows`'s.
+
+    Returns
+    -------
+    str
+        One line per row: tracking mm, force N with its ratio to the exact run's, the final
+        estimates' relative errors (%).
+    """
     lines = ["| scenario | model | law | max err after 1 s mm | force err after 0.1 s N (x exact) "
              "| m, c, I_c final error |", "|---|---|---|---|---|---|"]
     for row in rows:

@@ -29,7 +29,27 @@ __all__ = ["adaptation_document", "adaptation_option", "integral_document", "int
 
 def with_remedies(scenario, integral: IntegralAction | None, adaptation: MassAdaptation | None):
     """``scenario`` with the remedies; the controller built once to check them (the
-    estimator's bounds against the nominal mass), errors as one ConfigError line."""
+    estimator's bounds against the nominal mass).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    integral : IntegralAction, optional
+        The ``[controller]`` integral action (None: none).
+    adaptation : MassAdaptation, optional
+        The ``[adaptation]`` estimator (None: none).
+
+    Returns
+    -------
+    Scenario
+        ``scenario`` itself when both are None.
+
+    Raises
+    ------
+    ConfigError
+        The controller refuses them: one line naming the table (``[adaptation]`` or
+        ``[controller]``) and the controller's reason.
+    """
     if integral is None and adaptation is None:
         return scenario
     scenario = dataclasses.replace(scenario, integral=integral, adaptation=adaptation)
@@ -42,7 +62,24 @@ def with_remedies(scenario, integral: IntegralAction | None, adaptation: MassAda
 
 
 def integral_option(table) -> IntegralAction | None:
-    """[controller] integral keys: an IntegralAction, or None (then its keys are refused)."""
+    """The ``[controller]`` table's integral keys as an IntegralAction.
+
+    Parameters
+    ----------
+    table : object
+        The parsed ``[controller]`` table (attributes ``integral``, ``integral_pole`` 1/s
+        or None, ``anti_windup``).
+
+    Returns
+    -------
+    IntegralAction or None
+        None when ``integral`` is false.
+
+    Raises
+    ------
+    ConfigError
+        ``integral_pole`` or a non-default ``anti_windup`` without ``integral = true``.
+    """
     if not table.integral:
         if table.integral_pole is not None or table.anti_windup != "conditional":
             raise ConfigError("[controller] integral_pole, anti_windup: expected integral = true")
@@ -54,7 +91,19 @@ def integral_option(table) -> IntegralAction | None:
 
 
 def adaptation_option(table) -> MassAdaptation | None:
-    """``[adaptation]`` as a MassAdaptation, or None without the table."""
+    """The ``[adaptation]`` table as a MassAdaptation.
+
+    Parameters
+    ----------
+    table : object or None
+        The parsed ``[adaptation]`` table (the module docstring's keys: masses kg, inertias
+        kg m^2, ``com_radius`` m), or None where the file has none.
+
+    Returns
+    -------
+    MassAdaptation or None
+        None without the table.
+    """
     if table is None:
         return None
     bounds = None if table.mass_bounds is None else tuple(table.mass_bounds)
@@ -66,7 +115,17 @@ def adaptation_option(table) -> MassAdaptation | None:
 
 
 def integral_document(integral: IntegralAction | None) -> dict:
-    """The [controller] keys of ``integral`` (none for None)."""
+    """The ``[controller]`` keys that write ``integral`` back to a scenario file.
+
+    Parameters
+    ----------
+    integral : IntegralAction, optional
+
+    Returns
+    -------
+    dict
+        ``{"integral": True, "integral_pole": 1/s, "anti_windup": str}``; empty for None.
+    """
     if integral is None:
         return {}
     return {"integral": True, "integral_pole": integral.integral_pole,
@@ -74,7 +133,18 @@ def integral_document(integral: IntegralAction | None) -> dict:
 
 
 def adaptation_document(adaptation: MassAdaptation | None) -> dict:
-    """``{"adaptation": table}`` of ``adaptation`` (empty for None)."""
+    """The ``[adaptation]`` table that writes ``adaptation`` back to a scenario file.
+
+    Parameters
+    ----------
+    adaptation : MassAdaptation, optional
+
+    Returns
+    -------
+    dict
+        ``{"adaptation": table}``, the table holding ``gain`` and each key that differs
+        from its default (kg, kg m^2, m); empty for None.
+    """
     if adaptation is None:
         return {}
     table: dict[str, Any] = {"gain": adaptation.gain}

@@ -65,31 +65,69 @@ def _paper_mechanism() -> Mechanism:
 class Scenario:
     """Everything one closed-loop run needs (frozen). Units: SI.
 
-    mechanism: the PLANT's Mechanism. nominal_mass, nominal_inertia: the controller's
-    object mass (kg) and inertia (kg m^2; rigid objects), None for the plant's.
-    controller_links: see :data:`CONTROLLER_LINKS`. outer_loop: poles and force gains.
-    force_setpoint: t_d (n_int,) N [N m]. internal_forces: "paper" | "virtual_linkage" |
-    None (the default for the chain). motion: "object" | an arm | None (the chain's
-    default). initial_self_motion: start angles of the self-motion joints (rad);
-    self_motion_setpoint: their set-points (None: hold the start). trajectory: desired
-    object motion. initial_position: the object's start pose (2 or 3), at rest.
-    duration, control_period: s. torque_limit: N m (one, or one per joint).
-    initial_torques: "equilibrium" or "zero". rk4_substeps: RK4 steps per control
-    period. method: "rk4" or "solve_ivp". limits: when a run has failed or missed its
-    tolerances (:class:`~closedchain.simulation.limits.RunLimits`). input_delay: s between
-    a sample and its command reaching the plant. gain_design: see :data:`GAIN_DESIGNS`.
-    integral: an :class:`~closedchain.control.integral.IntegralAction` or None;
-    adaptation: a :class:`~closedchain.control.adaptive.MassAdaptation` or None (either
-    makes the controller an :class:`~closedchain.control.augmented.AugmentedController`).
-    actuator_failure: an :class:`~closedchain.control.actuator_loss.ActuatorFailure` (one
-    joint's torque lost at a time; None: none), applied by the plant and known to the
-    controller (:mod:`.actuator_loss`). sensor_noise: a
-    :class:`~closedchain.simulation.SensorNoise` on the measured joint angles and rates
-    (None: exact measurements). failure_detection: a
-    :class:`~closedchain.control.failure_detection.ResidualDetection`: the controller is not
-    told the failure's time and finds it from a residual (None: it is told).
-    nominal_com: the controller's centre of mass of a rigid object (2,) m, object frame
-    (None: the plant's).
+    Attributes
+    ----------
+    name : str
+    trajectory : Trajectory
+        The desired object motion.
+    initial_position : tuple of float, shape (pose_size,)
+        The object's start pose, m [, rad], at rest.
+    duration : float
+        s.
+    mechanism : Mechanism
+        The PLANT's (the paper's five-bar by default).
+    nominal_mass, nominal_inertia : float, optional
+        The controller's object mass, kg, and inertia, kg m^2 (rigid objects); None: the
+        plant's.
+    controller_links : str
+        :data:`CONTROLLER_LINKS`.
+    outer_loop : OuterLoop
+        Poles and force gains.
+    force_setpoint : tuple of float, shape (n_int,)
+        t_d, N [N m].
+    internal_forces, motion : str, optional
+        "paper" | "virtual_linkage"; "object" | an arm's name (None: the chain's default).
+    initial_self_motion : tuple of float, shape (n_self,)
+        Start angles of the self-motion joints, rad.
+    self_motion_setpoint : tuple of float, shape (n_self,), optional
+        Their set-points, rad (None: hold the start).
+    control_period, input_delay : float
+        s; the delay is from a sample to its command reaching the plant.
+    torque_limit : float or tuple of float
+        N m: one for every joint, or one per joint (n_q).
+    initial_torques : str
+        "equilibrium" or "zero".
+    rk4_substeps : int
+        RK4 steps per control period.
+    method : str
+        "rk4" or "solve_ivp".
+    limits : RunLimits
+        When a run has failed or missed its tolerances.
+    gain_design : str
+        :data:`GAIN_DESIGNS`.
+    integral : IntegralAction, optional
+    adaptation : MassAdaptation, optional
+        Either makes the controller an
+        :class:`~closedchain.control.augmented.AugmentedController`.
+    friction : FrictionSpec, optional
+        The grasps' contacts and the squeeze (:mod:`.friction`; None: welded grasps).
+    actuator_failure : ActuatorFailure, optional
+        One joint's torque lost at a time, applied by the plant and known to the
+        controller (:mod:`.actuator_loss`; None: none).
+    sensor_noise : SensorNoise, optional
+        On the measured joint angles and rates (None: exact measurements).
+    failure_detection : ResidualDetection, optional
+        The controller is not told the failure's time and finds it from a residual (None:
+        it is told).
+    nominal_com : tuple of float, shape (2,), optional
+        The controller's centre of mass of a rigid object, m, object frame (None: the
+        plant's).
+
+    Raises
+    ------
+    ParameterError
+        An unknown ``controller_links`` or ``gain_design``; a remedy, failure, noise or
+        detection of the wrong type; a ``nominal_com`` that is not 2 numbers.
     """
 
     name: str
@@ -146,15 +184,32 @@ class Scenario:
             instance_of(self.failure_detection, ResidualDetection, "failure_detection")
 
     def designed_outer_loop(self) -> OuterLoop:
-        """The outer loop the controller runs: ``outer_loop``, or with ``gain_design =
-        "sampled"`` its gains re-designed for ``control_period`` and ``input_delay``."""
+        """The outer loop the controller runs.
+
+        Returns
+        -------
+        OuterLoop
+            ``outer_loop``, or with ``gain_design = "sampled"`` its gains re-designed for
+            ``control_period`` and ``input_delay``.
+        """
         if self.gain_design == "continuous":
             return self.outer_loop
         return sampled_outer_loop(self.outer_loop, self.control_period, self.input_delay)
 
     def controller_model(self) -> Mechanism:
-        """The controller's nominal model: the plant's mechanism with the nominal object mass
-        (and inertia and com), and massless links where ``controller_links`` says so."""
+        """The controller's nominal model.
+
+        Returns
+        -------
+        Mechanism
+            The plant's with the nominal object mass (and inertia and com), and massless
+            links where ``controller_links`` says so.
+
+        Raises
+        ------
+        ParameterError
+            A nominal inertia or com for a point object.
+        """
         mech = self.mechanism
         obj = mech.object
         changes: dict[str, Any] = {}
@@ -179,16 +234,34 @@ class Scenario:
         return model
 
     def with_plant_mass(self, mass: float, name: str) -> "Scenario":
-        """The same scenario with the plant's object mass changed (the controller keeps its
-        own: the nominal mass, or the plant's original one)."""
+        """The same scenario with the plant's object mass changed.
+
+        Parameters
+        ----------
+        mass : float
+            The plant's object mass, kg.
+        name : str
+            The new scenario's name.
+
+        Returns
+        -------
+        Scenario
+            The controller keeps its own mass: the nominal one, or the plant's original.
+        """
         obj = self.mechanism.object
         nominal = self.nominal_mass if self.nominal_mass is not None else obj.mass
         plant = dataclasses.replace(self.mechanism, object=dataclasses.replace(obj, mass=mass))
         return dataclasses.replace(self, name=name, mechanism=plant, nominal_mass=nominal)
 
     def controller(self) -> TrajectoryForceController:
-        """The scenario's controller (its own nominal model); built once per scenario (the
-        controller is immutable, so runs of one scenario share it)."""
+        """The scenario's controller, on its own nominal model.
+
+        Returns
+        -------
+        TrajectoryForceController
+            An AugmentedController with a remedy; built once per scenario (it is
+            immutable, so runs of one scenario share it).
+        """
         return _controller(self)
 
     def _build_controller(self) -> TrajectoryForceController:
@@ -209,9 +282,21 @@ class Scenario:
 
     def build(self, *, plant: str = "reduced",
               link_mass: float = 1e-3) -> tuple[Plant, TrajectoryForceController]:
-        """(plant, controller); ``plant`` is "reduced", "mujoco" or "pinocchio";
-        ``link_mass`` (kg) is what the engines give links that are massless in the
-        description."""
+        """The plant and the controller of a run.
+
+        Parameters
+        ----------
+        plant : str
+            "reduced", "mujoco" or "pinocchio".
+        link_mass : float
+            kg, what the engines give links that are massless in the description.
+
+        Returns
+        -------
+        plant : Plant
+            Failing where ``actuator_failure`` says so.
+        controller : TrajectoryForceController
+        """
         built = make_plant(plant, self.mechanism, torque_limit=self.torque_limit,
                            link_mass=link_mass, substeps=self.rk4_substeps,
                            method=self.method), self.controller()
@@ -228,7 +313,18 @@ def _controller(scenario: Scenario) -> TrajectoryForceController:
 
 @dataclass(frozen=True)
 class ScenarioRun:
-    """A scenario with its simulation result and metrics (JSON-ready dict)."""
+    """A scenario with its simulation result and metrics.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    result : SimulationResult
+    metrics : dict
+        JSON-ready (:func:`~.metrics.run_metrics`, with ``plant``, ``link_mass_kg`` and
+        ``relative_degrees``).
+    plant : str
+        The plant it ran on.
+    """
 
     scenario: Scenario
     result: SimulationResult
@@ -246,7 +342,27 @@ def _noise(scenario: Scenario):
 
 def run_scenario(scenario: Scenario, *, plant: str = "reduced", link_mass: float = 1e-3,
                  progress: Callable[[int, int], None] | None = None) -> ScenarioRun:
-    """Check, build and simulate ``scenario`` on ``plant``; returns its :class:`ScenarioRun`."""
+    """Check, build and simulate a scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    plant : str
+        "reduced", "mujoco" or "pinocchio".
+    link_mass : float
+        kg, given by the engines to links massless in the description.
+    progress : callable, optional
+        ``progress(done, total)`` in control samples.
+
+    Returns
+    -------
+    ScenarioRun
+
+    Raises
+    ------
+    UnreachableError, SingularConfigurationError, ParameterError
+        The pre-run checks (:func:`~.path_checks.check_scenario`) reject the task.
+    """
     from .path_checks import check_scenario     # it imports this module
     check_scenario(scenario)
     engine, controller = scenario.build(plant=plant, link_mass=link_mass)

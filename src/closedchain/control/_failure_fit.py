@@ -19,8 +19,21 @@ MODES = ("zero", "stuck")
 
 
 def lagged(errors: np.ndarray, alpha: float) -> np.ndarray:
-    """The observer's sampled lag of ``errors`` (m,) from a zero state:
-    l_i = (1 - alpha) l_{i-1} + alpha e_i (the units of errors)."""
+    """The observer's sampled lag of a sequence from a zero state:
+    l_i = (1 - alpha) l_{i-1} + alpha e_i.
+
+    Parameters
+    ----------
+    errors : ndarray, shape (m,)
+        e, any unit (the torque errors, N m).
+    alpha : float
+        The observer's per-sample gain, in (0, 1].
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        l, the units of ``errors``.
+    """
     out = np.empty_like(errors)
     state = 0.0
     for i, value in enumerate(errors):
@@ -31,15 +44,36 @@ def lagged(errors: np.ndarray, alpha: float) -> np.ndarray:
 
 def fit_onset(change: np.ndarray, column: np.ndarray, commanded: np.ndarray,
               alpha: float) -> tuple[str, int, float, float]:
-    """(mode, onset, torque, misfit) of the best hypothesis. change: (m, n_third) the
-    residual's change from the window's first row; column: (n_third,) A_j, the joint's
-    signature; commanded: (m,) N m the joint's commanded torque at the same samples;
-    alpha: the observer's per-sample gain. Each hypothesis's prediction is beta A_j l_i +
-    b i: beta >= 0 a free scale (the plant's response to a torque error is the *plant's*
-    A_j, which a mass error scales) and b (n_third,) a free drift per sample (a mass
-    error's residual, slowly varying: linear over the fit's span). onset: the row index
-    of the first period with the failure (1 ... m - 1); torque: N m the failed joint's
-    torque (0 for "zero"); misfit: the best fit's residual norm relative to the change's."""
+    """The best hypothesis "the joint failed at row s in mode m" for a residual's change.
+
+    Each hypothesis's prediction is beta A_j l_i + b i: beta >= 0 a free scale (the plant's
+    response to a torque error is the *plant's* A_j, which a mass error scales) and b
+    (n_third,) a free drift per sample (a mass error's residual, slowly varying: linear over
+    the fit's span).
+
+    Parameters
+    ----------
+    change : ndarray, shape (m, n_third)
+        The observer residual's change from the window's first row (the outputs' units per
+        s^2).
+    column : ndarray, shape (n_third,)
+        A_j, the joint's signature (the outputs' units per s^2 per N m).
+    commanded : ndarray, shape (m,)
+        The joint's commanded torque at the same samples, N m.
+    alpha : float
+        The observer's per-sample gain.
+
+    Returns
+    -------
+    mode : str
+        "zero" or "stuck".
+    onset : int
+        The row index of the first period with the failure (1 ... m - 1).
+    torque : float
+        The failed joint's torque, N m (0 for "zero").
+    misfit : float
+        The best fit's residual norm relative to the change's (1).
+    """
     rows, size = len(commanded), max(float(np.linalg.norm(change)), 1e-300)
     drift = np.kron(np.arange(rows, dtype=float)[:, None], np.eye(change.shape[1]))
     best = ("zero", 1, 0.0, np.inf)

@@ -17,8 +17,21 @@ FLOOR = 1e-12
 
 
 def comparison_figures_3d(comparison: Comparison3D, folder: Path) -> list[tuple[str, str]]:
-    """``errors.png`` in ``folder``: |com - com_d| (m), the angle of R_d^T R (rad) and |t -
-    t_d| (N, N m) against time (s); returns [(file name, caption)]."""
+    """Write ``errors.png``: |com - com_d| (m), the angle of R_d^T R (rad) and |t - t_d|
+    (N, N m) against time (s), one curve per controller.
+
+    Parameters
+    ----------
+    comparison : Comparison3D
+        The runs of one 3-D scenario.
+    folder : Path
+        Where the figure is written (it exists).
+
+    Returns
+    -------
+    list of tuple of str
+        [(file name, caption)] of the figure written.
+    """
     fig = Figure(figsize=(14, 4))
     axes = fig.subplots(1, 3)
     panels = (("position_error", "|com - com_d| (m)"), ("angle_error", "angle of R_d^T R (rad)"),
