@@ -68,9 +68,9 @@ not part of the API.
 
 from __future__ import annotations
 
-from ._controller import LOOK_BACK, DetectingFailoverController  # noqa: F401 - as before
+from ._controller import LOOK_BACK, DetectingFailoverController
 from ._records import DetectedFailure, DetectionMemory, ResidualDetection, motion_residual, \
-    single_joint_fit  # noqa: F401 - importable from here as before (the tests use it)
+    single_joint_fit
 
 __all__ = ["DetectedFailure", "DetectingFailoverController", "DetectionMemory",
-           "ResidualDetection", "motion_residual"]
+           "ResidualDetection", "motion_residual", "single_joint_fit", "LOOK_BACK"]
