@@ -220,3 +220,14 @@ def test_unreachable_grasp_names_the_arm_and_the_point():
 def test_paper_definition_refuses_three_fingers():
     with pytest.raises(ParameterError, match="use 'virtual_linkage'"):
         check_internal_definition(CASES["three_finger_disc"][0](), "paper")
+
+
+def test_grasp_of_an_unknown_arm_is_one_line():
+    """``grasp_of`` with a name no arm has raises the same one-line ParameterError as
+    ``arm`` (it once leaked a bare StopIteration from a generator)."""
+    from closedchain.analysis.reproduction.study import paper_scenarios
+    from closedchain.errors import ParameterError
+    mechanism = paper_scenarios()["line"].mechanism
+    with pytest.raises(ParameterError, match="one of") as raised:
+        mechanism.grasp_of("nobody")
+    assert "\n" not in str(raised.value)

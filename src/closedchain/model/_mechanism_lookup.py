@@ -50,7 +50,13 @@ class _MechanismLookup:
         Returns
         -------
         Grasp
+
+        Raises
+        ------
+        ParameterError
+            No arm of that name (names the arms).
         """
+        self.arm(arm_name)                              # the one-line error of an unknown name
         return next(g for g in self.grasps if g.arm == arm_name)
 
     def joint_slice(self, arm_name: str) -> slice:
