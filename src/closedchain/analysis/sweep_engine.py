@@ -37,6 +37,7 @@ from ..errors import ClosedChainError
 from ..simulation.compiled_loop import reference_table
 from ..simulation.compiled_checks import check_rollout, tolerance_message
 from ..control.augmented import integral_channel_gains
+from ..control.inertial import INERTIAL_PARAMETERS
 from ..simulation.compiled_step import (StepLayout, compiled_start, gain_vector, start_function,
                                         step_function, step_library, with_object_mass)
 from ..simulation.limits import Criterion
@@ -82,7 +83,11 @@ class _Engine:
         self.layout = StepLayout.of(self.plant, integral=self.system.count(ChannelKind.MOTION)
                                     if scenario.integral is not None else 0,
                                     adaptation=len(self.system.third_order)
-                                    if scenario.adaptation is not None else 0)
+                                    if scenario.adaptation is not None
+                                    and not scenario.adaptation.inertial else 0,
+                                    inertial=len(INERTIAL_PARAMETERS)
+                                    if scenario.adaptation is not None
+                                    and scenario.adaptation.inertial else 0)
 
     @property
     def controller(self) -> TrajectoryForceController:
@@ -154,12 +159,10 @@ class _Engine:
         internal coordinates ``force`` by the plant of ``mass``; raises as simulate()
         does."""
         layout = layout or self.layout
-        # an AugmentedController where the layout adapts (the only case that asks)
-        start = self.controller.initial_memory().inverse_mass if layout.adaptation else None  # type: ignore[attr-defined]
-        return layout.extended(compiled_start(
+        return layout.start_of(self.controller, compiled_start(
             self.start(layout), self.plant, lambda: self._start_controller(force), pose,
             self.scenario.initial_self_motion, force, mass=mass,
-            reference_plant=lambda: self.reference_plant(mass)), inverse_mass=start)
+            reference_plant=lambda: self.reference_plant(mass)))
 
     def rollout(self, layout: StepLayout | None = None):
         """The FULL rollout: (x0, references, p) -> (x after each step, u, cond, observed)

@@ -191,11 +191,6 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
     scenario = parse_scenario(document, source=source)
     if table is None:
         raise ConfigError(f"{source}: [sweep] missing; a sweep file needs a [sweep] table")
-    if scenario.adaptation is not None and scenario.adaptation.inertial:
-        raise ConfigError(f"{source}: [adaptation] parameters = "
-                          f"{list(scenario.adaptation.parameters)!r}: the sweep's compiled step "
-                          "carries the mass estimator but not the inertial least squares yet; "
-                          "expected parameters = ['mass'] (or run `closedchain simulate`)")
     if scenario.sensor_noise is not None:
         raise ConfigError(f"{source}: [simulation] sensor_noise: a sweep draws its noise per "
                           "run; expected it in the [sweep] table (sensor_noise = {angle_std, "

@@ -89,6 +89,7 @@ import casadi as ca
 import numpy as np
 
 from ..model._numeric import FastFunction
+from ..model._ops import NUMPY, ops_for
 from ..model.closure import pose_from_joints, pose_rates_from_joints
 from ..model.dynamics import object_residual
 from ..model.mechanism import RigidObject
@@ -210,15 +211,27 @@ class InertialRegression:
         rate, rho0, regressor = self._regression(x, a)
         return np.atleast_1d(rate), np.atleast_1d(rho0), np.atleast_2d(regressor)
 
+    @property
+    def functions(self) -> tuple[ca.Function, ca.Function]:
+        """(linearize, regression) as CasADi SX functions (the compiled step calls them
+        with symbols)."""
+        return self._linearize.function, self._regression.function
+
 
 def rls_step(theta, covariance, regressor, target) -> tuple[np.ndarray, np.ndarray]:
     """One recursive-least-squares step (module docstring): ``(theta (p,), P (p, p))``
-    updated by the rows ``regressor`` (r, p) theta = ``target`` (r,), unit weights."""
-    theta = np.asarray(theta, float)
-    covariance = np.asarray(covariance, float)
-    regressor = np.atleast_2d(np.asarray(regressor, float))
+    updated by the rows ``regressor`` (r, p) theta = ``target`` (r,), unit weights. numpy
+    arrays, or CasADi SX (theta and target columns): the compiled step's same step on
+    symbols (the solve by the back-end's own, :mod:`closedchain.model._ops`)."""
+    ops = ops_for(theta, covariance, regressor, target)
+    if ops is NUMPY:
+        theta, covariance = np.asarray(theta, float), np.asarray(covariance, float)
+        regressor = np.atleast_2d(np.asarray(regressor, float))
+        target = np.asarray(target, float)
+    rows = regressor.shape[0]
     spread = covariance @ regressor.T
-    gain = np.linalg.solve(np.eye(len(regressor)) + regressor @ spread, spread.T).T
-    theta = theta + gain @ (np.asarray(target, float) - regressor @ theta)
+    identity = ops.matrix([[float(i == j) for j in range(rows)] for i in range(rows)])
+    gain = ops.solve(identity + regressor @ spread, spread.T).T
+    theta = theta + gain @ (target - regressor @ theta)
     covariance = covariance - gain @ regressor @ covariance
     return theta, 0.5 * (covariance + covariance.T)

@@ -30,7 +30,8 @@ class StepLayout:
     the input delay's queue, oldest first; none without a delay), integrators xi
     (``integral`` = n_motion; none without integral action), integrator started (1),
     torques at the limit at the previous sample (1) (the last two only with integral
-    action), the mass estimator's memory (:attr:`estimator`)];
+    action), the mass estimator's memory (:attr:`estimator`), the inertial least
+    squares' (:attr:`least_squares`)];
     p = [object mass (kg), period (s), noise on q (n_q, rad), noise on q_dot
     (n_q, rad/s), gains (3 n_third + n_int + 4 ``integral``: :func:`gain_vector`), the
     delay's remainder
@@ -45,14 +46,15 @@ class StepLayout:
     slots: int = 0
     integral: int = 0
     adaptation: int = 0
+    inertial: int = 0
 
     @classmethod
-    def of(cls, plant, *, slots: int = 0, integral: int = 0,
-           adaptation: int = 0) -> "StepLayout":
+    def of(cls, plant, *, slots: int = 0, integral: int = 0, adaptation: int = 0,
+           inertial: int = 0) -> "StepLayout":
         mech = plant.model
         return cls(plant.chart.size, mech.joint_count, mech.object.pose_size,
                    mech.constraint_count, mech.internal_count, int(slots), int(integral),
-                   int(adaptation))
+                   int(adaptation), int(inertial))
 
     @property
     def chart(self) -> slice:
@@ -85,17 +87,52 @@ class StepLayout:
         return slice(self.memory.stop, self.memory.stop + size)
 
     @property
-    def state(self) -> int:
-        return self.estimator.stop
+    def least_squares(self) -> slice:
+        """The inertial least squares' memory (:mod:`closedchain.control.inertial`):
+        [theta (``inertial`` = p: its raw estimate, SI units of each parameter), P (p x p,
+        column-major), started, the previous sample's object pose rate (pose size) and
+        measured state x (3 n_q), its torques at the limit (n_q)] (empty without it)."""
+        size = (self.inertial * (self.inertial + 1) + 1 + self.pose + 4 * self.joints
+                if self.inertial else 0)
+        return slice(self.estimator.stop, self.estimator.stop + size)
 
-    def extended(self, x0, *, inverse_mass: float | None = None) -> np.ndarray:
+    @property
+    def theta(self) -> slice:
+        """theta (p,) of :attr:`least_squares` in x."""
+        return slice(self.least_squares.start, self.least_squares.start + self.inertial)
+
+    @property
+    def covariance(self) -> slice:
+        """P (p x p, column-major) of :attr:`least_squares` in x."""
+        return slice(self.theta.stop, self.theta.stop + self.inertial ** 2)
+
+    @property
+    def state(self) -> int:
+        return self.least_squares.stop
+
+    def extended(self, x0, *, inverse_mass: float | None = None, theta=None,
+                 covariance=None) -> np.ndarray:
         """The step's x0 of a chart-and-torque start (2 mobility + n_q,): no command
         pending (a torque rate 0, as :func:`~.simulate.simulate` starts its queue), the
-        integrators and the estimator not started, its estimate ``inverse_mass`` (1/kg)."""
+        integrators and the estimators not started, the mass estimate ``inverse_mass``
+        (1/kg), the least squares' ``theta`` (p,) and ``covariance`` (p, p) (their
+        start: :meth:`~closedchain.control.augmented.AugmentedController.initial_memory`)."""
         x = np.concatenate([np.asarray(x0, float), np.zeros(self.state - self.tau.stop)])
         if self.adaptation:
             x[self.estimator.start:self.estimator.start + 2] = inverse_mass
+        if self.inertial:
+            x[self.theta] = theta
+            x[self.covariance] = np.ravel(np.asarray(covariance, float), order="F")
         return x
+
+    def start_of(self, controller, x0) -> np.ndarray:
+        """:meth:`extended` with ``controller``'s start memory (an AugmentedController
+        where this layout carries an estimator; any controller otherwise)."""
+        if not (self.adaptation or self.inertial):
+            return self.extended(x0)
+        memory = controller.initial_memory()
+        return self.extended(x0, inverse_mass=memory.inverse_mass, theta=memory.parameters,
+                             covariance=memory.covariance)
 
     # observed = [q, q_dot, pose, pose_dot, wrenches, internal]
     @property

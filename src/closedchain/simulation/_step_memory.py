@@ -1,32 +1,40 @@
 """The controller memory's update inside the compiled step (see :mod:`.compiled_step`):
-the integrators (:mod:`closedchain.control.integral`'s rules) and the mass estimator
-(:func:`closedchain.control.adaptive.nlms_step` and the skip rule of
-:class:`~closedchain.control.augmented.AugmentedController`), on CasADi symbols."""
+the integrators (:mod:`closedchain.control.integral`'s rules), the mass estimator
+(:func:`closedchain.control.adaptive.nlms_step`) and the inertial least squares
+(:func:`closedchain.control.inertial.rls_step` on the regression of
+:class:`~closedchain.control.inertial.InertialRegression`), with the skip rule of
+:class:`~closedchain.control.augmented.AugmentedController`, on CasADi symbols."""
 
 from __future__ import annotations
 
 import casadi as ca
 
 from ..control.adaptive import nlms_step
+from ..control.inertial import rls_step
 from ..control.integral import integral_update, torques_at_limit
 from ._step_layout import StepLayout
 
 __all__ = ["law_memory", "next_memory"]
 
 
-def law_memory(layout: StepLayout, x) -> ca.SX:
+def law_memory(controller, layout: StepLayout, x) -> ca.SX:
     """The memory law's ``memory`` input at the step's state x: [xi, started, saturated]
-    (integral action), then [phi_hat] (the estimator)."""
+    (integral action), then [phi_hat] (the mass estimator) or the least squares' theta
+    clipped to ``controller.inertial_range`` (the estimate the numpy law uses)."""
     parts = [x[layout.xi], x[layout.memory]]
     if layout.adaptation:
         parts.append(x[layout.estimator.start])
+    if layout.inertial:
+        ranges = controller.inertial_range
+        parts.append(ca.fmin(ca.fmax(x[layout.theta], ca.DM(ranges[:, 1])), ca.DM(ranges[:, 2])))
     return ca.vertcat(*parts)
 
 
 def next_memory(controller, layout: StepLayout, x, tau, limits, period, out: dict) -> list:
     """The memory part of x_next (a list of SX pieces): from the law's outputs ``out``
-    (xi used, xi_b, motion error e, z and dz/dphi at phi_hat) and the torque state tau (N m)
-    against ``limits`` (N m), over ``period`` (s), as ``AugmentedController._next_memory``."""
+    (xi used, xi_b, motion error e, z and dz/dphi at phi_hat, the measured state x) and
+    the torque state tau (N m) against ``limits`` (N m), over ``period`` (s), as
+    ``AugmentedController._next_memory``."""
     at_limit = torques_at_limit(tau, ca.DM(limits))
     saturated = ca.mmax(at_limit)
     pieces = []
@@ -55,4 +63,32 @@ def next_memory(controller, layout: StepLayout, x, tau, limits, period, out: dic
                               (1.0 / high, 1.0 / low))
         updated = ca.if_else(ca.logic_and(started, ca.logic_not(entered)), candidate, estimate)
         pieces += [updated, estimate, ca.SX(1.0), rate, acc, regressor, at_limit]
+    if layout.inertial:
+        pieces += _least_squares(controller, layout, x, at_limit, period, out["measured"])
     return pieces
+
+
+def _least_squares(controller, layout: StepLayout, x, at_limit, period, measured) -> list:
+    """The least squares' memory after the sample at the measured state (as
+    ``AugmentedController._inertial_update``): the regression averaged over both ends of
+    the period at the measured mean pose acceleration, skipped at the first sample and
+    where a torque entered its limit."""
+    p, pose, n = layout.inertial, layout.pose, layout.joints
+    memory = x[layout.least_squares]
+    theta, covariance = memory[0:p], ca.reshape(memory[p:p + p * p], p, p)
+    started = memory[p * (p + 1)]
+    rest = p * (p + 1) + 1
+    rate_then, state_then = memory[rest:rest + pose], memory[rest + pose:rest + pose + 3 * n]
+    limit_then = memory[rest + pose + 3 * n:]
+    regression = controller.inertial.functions[1]
+    rate = regression(measured, ca.SX.zeros(pose))[0]
+    mean = (rate - rate_then) / period
+    _, rho_now, y_now = regression(measured, mean)
+    _, rho_then, y_then = regression(state_then, mean)
+    new_theta, new_covariance = rls_step(theta, covariance, 0.5 * (y_now + y_then),
+                                         -0.5 * (rho_now + rho_then))
+    entered = ca.mmax(at_limit * (1 - limit_then)) > 0    # a torque reached its limit
+    update = ca.logic_and(started, ca.logic_not(entered))
+    return [ca.if_else(update, new_theta, theta),
+            ca.vec(ca.if_else(update, new_covariance, covariance)), ca.SX(1.0), rate,
+            measured, at_limit]

@@ -28,7 +28,7 @@ import numpy as np
 
 from .._checks import non_negative, positive
 from ..control import TrajectoryForceController
-from ..control.compiled import Library
+from ..control.compiled import Library, inertial_size
 from ..errors import ClosedChainError, ParameterError
 from ..model.internal import internal_names
 from .compiled_checks import check_rollout, suspect_samples
@@ -99,9 +99,9 @@ class CompiledClosedLoop:
     gain design (:func:`~.compiled_step.step_library`). input_delay: s, as ``simulate``'s
     (its whole periods compiled in as the state's queue of pending commands). An
     :class:`~closedchain.control.augmented.AugmentedController` with integral action
-    and/or the mass estimator (``[adaptation]``, mass only) runs with its memory in the
-    step's state (the result has no ``controller_memory``); the inertial least squares is
-    refused with one line.
+    and/or an estimator (``[adaptation]``: the mass estimator, or the inertial least
+    squares with its theta and covariance) runs with its memory in the step's state (the
+    result has no ``controller_memory``; :attr:`layout` names its slices).
     """
 
     plant: ReducedPlant
@@ -114,7 +114,6 @@ class CompiledClosedLoop:
     _tables: dict = field(init=False, repr=False, compare=False, default_factory=dict)
     _starts: dict = field(init=False, repr=False, compare=False, default_factory=dict)
     _remainder: float = field(init=False, repr=False, compare=False, default=0.0)
-    _inverse_mass: float | None = field(init=False, repr=False, compare=False, default=None)
 
     def __post_init__(self):
         if not isinstance(self.plant, ReducedPlant):
@@ -134,10 +133,8 @@ class CompiledClosedLoop:
             self.plant, slots=whole + 1 if delay > 0 else 0,
             integral=0 if integral is None else len(integral),
             adaptation=(len(self.controller.system.third_order)
-                        if getattr(self.controller, "parametric", None) is not None else 0)))
-        start = (self.controller.initial_memory().inverse_mass
-                 if self.layout.adaptation else None)
-        object.__setattr__(self, "_inverse_mass", start)
+                        if getattr(self.controller, "parametric", None) is not None else 0),
+            inertial=inertial_size(self.controller)))
         object.__setattr__(self, "library", step_library(self.plant, self.controller,
                                                          backend=self.backend,
                                                          layout=self.layout))
@@ -163,23 +160,22 @@ class CompiledClosedLoop:
         force_d, _ = controller.force_setpoint(0.0)
         key = (_key(initial_position), _key(self_motion), _key(force_d))
         if None in key:                   # not numbers: compiled_start raises the reference's
-            return self.layout.extended(compiled_start(
+            return self.layout.start_of(controller, compiled_start(
                 self.library.fast["start"], plant, lambda: controller, initial_position,
-                self_motion, force_d), inverse_mass=self._inverse_mass)
+                self_motion, force_d))
         if key not in self._starts:       # deterministic: a repeated start is not redone
             if len(self._starts) >= 64:
                 self._starts.clear()
-            x0 = self.layout.extended(compiled_start(
+            x0 = self.layout.start_of(controller, compiled_start(
                 self.library.fast["start"], plant, lambda: controller, initial_position,
-                self_motion, force_d), inverse_mass=self._inverse_mass)
+                self_motion, force_d))
             x0.setflags(write=False)
             self._starts[key] = x0
         return self._starts[key].copy()
 
     def _chart_state(self, q, pose, tau) -> np.ndarray:
         data = self.plant.reset(q, pose, tau)
-        return self.layout.extended(np.concatenate([data.state, data.tau]),
-                                    inverse_mass=self._inverse_mass)
+        return self.layout.start_of(self.controller, np.concatenate([data.state, data.tau]))
 
     def parameters(self, samples: int, noise=None) -> np.ndarray:
         """p (samples, ·) of this loop's runs: the plant's mass, the period, ``noise``

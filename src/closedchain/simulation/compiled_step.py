@@ -5,9 +5,9 @@ sweep's single step, from the same code the numpy loop runs.
 
 * ``x = [s (2 mobility), tau (n_q), pending commands, controller memory]``: the reduced
   plant's chart state and torque state, an input delay's queue, and an
-  :class:`~closedchain.control.augmented.AugmentedController`'s integrators and mass
-  estimate (:mod:`._step_memory`: the rules of its numpy law; :class:`StepLayout` names
-  every slice);
+  :class:`~closedchain.control.augmented.AugmentedController`'s integrators, mass
+  estimate or inertial least squares (theta and its covariance) (:mod:`._step_memory`:
+  the rules of its numpy law; :class:`StepLayout` names every slice);
 * ``reference``: the law's reference input (:func:`closedchain.control.compiled.reference_size`);
 * ``p = [plant object mass (kg), control period (s), noise on q (n_q) rad, noise on q_dot
   (n_q) rad/s, the outer loop's gains, the delay's remainder (s)]``: runtime parameters,
@@ -105,11 +105,12 @@ def step_expressions(plant: ReducedPlant, controller, x, reference, p, *,
     measured = ca.vertcat(observed[layout.q] + noise[0:n], observed[layout.q_dot] + noise[n:],
                           tau)
     memory = []
-    if layout.integral or layout.adaptation:      # the controller's memory (_step_memory)
+    if layout.integral or layout.adaptation or layout.inertial:   # its memory (_step_memory)
         u, cond_phi, xi, xi_b, error, z = law(measured, reference, p[layout.gains],
-                                              law_memory(layout, x))
+                                              law_memory(controller, layout, x))
         memory = next_memory(controller, layout, x, tau, splant.limits, period,
-                             {"xi": xi, "xi_b": xi_b, "error": error, "z": z})
+                             {"xi": xi, "xi_b": xi_b, "error": error, "z": z,
+                              "measured": measured})
     else:
         u, cond_phi = law(measured, reference, p[layout.gains])
     rhs = lambda s, t: derivative(s, t, p[0])                # noqa: E731

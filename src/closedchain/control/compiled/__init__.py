@@ -77,7 +77,7 @@ from ._law import CompiledController, CompiledLaw
 from ._model_cache import model_key, model_library, source_digest
 from ._opcount import operation_count
 from ._rewrite import RULES, optimize
-from ._memory_law import integral_gain_size, memory_law_function, memory_size
+from ._memory_law import inertial_size, integral_gain_size, memory_law_function, memory_size
 from ._symbolic import (gain_size, law_expressions, law_function, law_key, reference_size,
                         symbolic_gains, wrap_angle)
 from ._trig import simplify_trigonometry
@@ -87,7 +87,7 @@ __all__ = [
     "BACKENDS", "CompilationWarning", "CompiledController", "CompiledLaw", "DEFAULT_FLAGS",
     "Library", "RULES", "Scan", "build_library", "cache_dir", "compiler_info", "gain_size",
     "integral_gain_size", "law_expressions", "law_function", "law_key", "load_library",
-    "memory_law_function", "memory_size", "model_key", "model_library",
+    "inertial_size", "memory_law_function", "memory_size", "model_key", "model_library",
     "operation_count", "optimize", "reference_size", "simplify_trigonometry", "source_digest",
     "symbolic_gains", "wrap_angle",
 ]

@@ -1,7 +1,8 @@
 """The compiled law of a controller with a memory (:class:`~..augmented.AugmentedController`):
-integral action and the mass estimator's linearization, from the formulas its numpy law
-calls (:mod:`..integral`; :class:`~..adaptive.ParametricLinearization`'s own graph). The
-updates of the memory run in the compiled step (:mod:`closedchain.simulation.compiled_step`)."""
+integral action and the estimators' linearization, from the formulas its numpy law
+calls (:mod:`..integral`; :class:`~..adaptive.ParametricLinearization`'s and
+:class:`~..inertial.InertialRegression`'s own graphs). The updates of the memory run in
+the compiled step (:mod:`closedchain.simulation.compiled_step`)."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ from ...errors import ParameterError
 from ._rewrite import optimize
 from ._symbolic import gain_size, law_expressions, law_key, reference_size, symbolic_gains
 
-__all__ = ["integral_gain_size", "memory_law_function", "memory_size"]
+__all__ = ["inertial_size", "integral_gain_size", "memory_law_function", "memory_size"]
 
 
 def integral_gain_size(controller) -> int:
@@ -21,13 +22,21 @@ def integral_gain_size(controller) -> int:
     return 0 if gains is None else int(np.size(gains))
 
 
+def inertial_size(controller) -> int:
+    """p: the inertial least squares' parameters (0 without it)."""
+    inertial = getattr(controller, "inertial", None)
+    return 0 if inertial is None else int(inertial.functions[0].size1_in(1))
+
+
 def memory_size(controller) -> tuple[int, int]:
     """(integral, adaptation): the law's memory input, ``[xi (n_motion), started,
     saturated]`` with integral action (n_motion + 2) and ``[phi_hat]`` with the mass
-    estimator (1)."""
+    estimator (1) or ``theta`` (p) with the inertial least squares (the clipped estimate
+    the law linearizes with)."""
     integral = integral_gain_size(controller) // 4
     return (integral + 2 if integral else 0,
-            1 if getattr(controller, "parametric", None) is not None else 0)
+            1 if getattr(controller, "parametric", None) is not None else
+            inertial_size(controller))
 
 
 _LAWS: dict = {}
@@ -36,21 +45,17 @@ _LAWS: dict = {}
 def memory_law_function(controller, *, simplify: bool = True) -> ca.Function:
     """``law(x (3 n_q), reference, gains, memory) -> (u (n_q), cond_phi, xi (n_motion),
     xi_b (n_motion), error (n_motion), z)`` of a controller with integral action and/or
-    the mass estimator (:mod:`..adaptive`; not the inertial least squares, refused with one
-    line): ``gains`` = the outer loop's (:func:`~._symbolic.symbolic_gains`) then the
-    integral action's four columns (k0, k1, k2, k3), each n_motion; ``memory`` = [xi,
-    started, saturated at the previous sample] (integral action), then [phi_hat (1/kg)]
-    (the estimate the law linearizes with); out the xi the law used, the bumpless xi_b
-    (the "hold" anti-windup's reference, :mod:`..integral`), the motion channels' error e
-    (the integrator's input) and the normal coordinates z at phi_hat with dz/dphi appended
-    (the estimator's inputs; empty without it). Cached per :func:`~._symbolic.law_key`
-    with runtime gains (the anti-windup rule and the estimator's options are compiled
-    in)."""
+    the mass estimator (:mod:`..adaptive`) or the inertial least squares
+    (:mod:`..inertial`): ``gains`` = the outer loop's (:func:`~._symbolic.symbolic_gains`)
+    then the integral action's four columns (k0, k1, k2, k3), each n_motion; ``memory`` =
+    [xi, started, saturated at the previous sample] (integral action), then [phi_hat
+    (1/kg)] or theta (p,: the clipped inertial estimate) (the estimate the law linearizes
+    with); out the xi the law used, the bumpless xi_b (the "hold" anti-windup's reference,
+    :mod:`..integral`), the motion channels' error e (the integrator's input) and the
+    normal coordinates z at phi_hat with dz/dphi appended (the mass estimator's inputs;
+    empty without it). Cached per :func:`~._symbolic.law_key` with runtime gains (the
+    anti-windup rule and the estimator's options are compiled in)."""
     adaptation = getattr(controller, "adaptation", None)
-    if adaptation is not None and adaptation.inertial:
-        raise ParameterError(f"[adaptation] parameters = {list(adaptation.parameters)!r}: the "
-                             "compiled step carries the mass estimator only; run the inertial "
-                             "least squares with simulate")
     if getattr(controller, "integral", None) is None and adaptation is None:
         raise ParameterError("the compiled memory law needs integral action or [adaptation]")
     key = law_key(controller, runtime_gains=True)
@@ -91,9 +96,11 @@ def _memory_law(controller) -> ca.Function:
                                          saturated=memory[motion + 1],
                                          anti_windup=controller.integral.anti_windup)
             return integral_input(columns, dddot[0:motion], e, e_dot, e_ddot, used["xi"])
-    if sizes[1]:
+    if sizes[1] and controller.parametric is not None:
         phi, drift, z, dz = controller.parametric.function(x, memory[sizes[0]])
         linearized, extra = (phi, drift, z), ca.vertcat(z, dz)
+    elif sizes[1]:
+        linearized = tuple(controller.inertial.functions[0](x, memory[sizes[0]:]))
     out = law_expressions(controller, x, reference, gains[0:base], v_motion=v_motion,
                           linearized=linearized)
     return ca.Function("memory_law", [x, reference, gains, memory],
