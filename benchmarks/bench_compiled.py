@@ -69,9 +69,9 @@ class Case:
         self.x0 = self.loop.initial_state(self.scenario.initial_position,
                                           self_motion=self.scenario.initial_self_motion)
         self.references = self.loop.table(SAMPLES)[0]
-        self.parameters = self.loop.layout.parameters_of(self.plant.model.object.mass, 1e-3,
-                                                         samples=SAMPLES,
-                                                         gains=self.controller.gains)
+        self.parameters = self.loop.layout.parameters_of(
+            self.plant.model.object.mass, 1e-3, samples=SAMPLES, gains=self.controller.gains,
+            inertia=getattr(self.plant.model.object, "inertia", None))
         run = self.loop.simulate(**self.kwargs)
         states = np.column_stack([run.theta, run.theta_dot, run.torque])
         index = np.arange(MAP_SIZE) % len(states)

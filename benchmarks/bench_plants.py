@@ -68,7 +68,8 @@ def time_compiled_step(scenario, periods, repeats):
     x0 = loop.initial_state(scenario.initial_position, self_motion=scenario.initial_self_motion)
     references = loop.table(periods)[0]
     p = loop.layout.parameters_of(plant.model.object.mass, scenario.control_period,
-                                  samples=periods, gains=controller.gains)
+                                  samples=periods, gains=controller.gains,
+                                  inertia=getattr(plant.model.object, "inertia", None))
     return time_call(lambda: loop.rollout(x0, references, p), repeats)
 
 

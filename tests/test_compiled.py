@@ -508,4 +508,5 @@ def test_unreachable_start_raises_like_the_reference():
     with pytest.raises(UnreachableError) as raised:
         loop.simulate(initial_position=(3.0, 0.5, 0.0), duration=0.1)
     assert str(raised.value) == str(expected.value)
-    assert math.isclose(loop.layout.parameters_of(2.0, 1e-3, gains=controller.gains)[0, 1], 1e-3)
+    p = loop.layout.parameters_of(2.0, 1e-3, gains=controller.gains, inertia=0.03)
+    assert math.isclose(p[0, 1], 1e-3) and p[0, loop.layout.inertia] == 0.03

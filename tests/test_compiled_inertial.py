@@ -46,9 +46,11 @@ def _box(**changes):
                                nominal_inertia=obj.inertia, adaptation=BOTH, **changes)
 
 
-def _agree(scenario, duration: float, backend: str = "auto"):
+def _agree(scenario, duration: float, backend: str = "vm"):
     """(reference, compiled loop, its rollout's states): both runs, their fields within
-    RTOL, and theta and P of the step's state against ControllerMemory sample by sample."""
+    RTOL, and theta and P of the step's state against ControllerMemory sample by sample.
+    ``backend`` "vm" evaluates the step's own graph without a C compilation (the C one
+    is the sweep test's, below: its summary fold inlines the same step)."""
     plant, controller = scenario.build()
     reference = simulate(plant, controller, initial_position=scenario.initial_position,
                          duration=duration, control_period=scenario.control_period)
@@ -90,9 +92,8 @@ def test_inertial_least_squares_runs_compiled():
 def test_inertial_least_squares_skips_a_period_entering_the_limit():
     """With integral action and a 16 N m limit a torque enters its limit during the run:
     that period's update is skipped (numpy's memory holds theta over it) in both loops
-    (the VM evaluates the step's own graph: no second C compilation for this case)."""
-    reference, _, _ = _agree(_box(torque_limit=16.0, integral=IntegralAction()), 0.3,
-                             backend="vm")
+    (integral action and the least squares together)."""
+    reference, _, _ = _agree(_box(torque_limit=16.0, integral=IntegralAction()), 0.3)
     memory = reference.controller_memory
     at_limit = np.array([m.at_limit for m in memory])
     entered = np.flatnonzero(np.any(at_limit[1:] & ~at_limit[:-1], axis=1)) + 1
@@ -101,42 +102,96 @@ def test_inertial_least_squares_skips_a_period_entering_the_limit():
     assert all(np.array_equal(theta[k], theta[k - 1]) for k in entered)
 
 
-def _sweep_rows(sweep: dict, runs: int, seed: int) -> list:
-    """Rows of a 0.6 s sweep of the box (the file's model, [adaptation] on mass and
-    inertia) with the [sweep] table given, each against simulate() of the same run; the
-    drawn parameters."""
+def _box_sweep(sweep: dict, adaptation: dict | None = None):
+    """(scenario, spec) of a 0.6 s sweep of the box file with the [sweep] table given."""
     from closedchain.analysis.config import read_toml
-    from closedchain.analysis.sweep_engine import run_one
-    from closedchain.analysis.sweep_spec import parse_sweep, sample_run
-    from closedchain.simulation.result import tracking_error
+    from closedchain.analysis.sweep_spec import parse_sweep
     document = read_toml(resources.files("closedchain") / "scenarios" / "dual_arm_box.toml",
                          "sweep file")
     document["simulation"]["duration"] = 0.6
-    document["adaptation"] = {"parameters": ["mass", "inertia"]}
+    if adaptation is not None:
+        document["adaptation"] = adaptation
     document["sweep"] = sweep
-    scenario, spec = parse_sweep(document)
-    drawn = []
-    for index in range(runs):
-        row, params = run_one(scenario, spec, seed, index), sample_run(spec, scenario, seed, index)
-        drawn.append(params)
-        run = dataclasses.replace(scenario.with_plant_mass(params.object_mass, "run"),
+    return parse_sweep(document, source="box.toml")
+
+
+def test_sweep_samples_the_inertia_and_runs_the_inertial_least_squares():
+    """[adaptation] parameters = ["mass", "inertia"] (refused before) and the plant's
+    object_inertia drawn per run (a runtime input of the step, like the mass): two rows
+    of the summary rollout (the step compiled to C) against simulate() of the same run,
+    the plant's mass and inertia the drawn ones, the controller's the file's."""
+    from closedchain.analysis.sweep_engine import run_one
+    from closedchain.analysis.sweep_spec import sample_run
+    from closedchain.simulation.result import tracking_error
+    scenario, spec = _box_sweep({"object_mass": {"uniform": [1.5, 3.0]},
+                                 "object_inertia": {"uniform": [0.014, 0.042]}},
+                                {"parameters": ["mass", "inertia"]})
+    obj = scenario.mechanism.object
+    for index in range(2):
+        row, params = run_one(scenario, spec, 1, index), sample_run(spec, scenario, 1, index)
+        assert row["object_inertia_kg_m2"] == params.object_inertia
+        assert 0.014 <= params.object_inertia <= 0.042
+        plant = dataclasses.replace(scenario.mechanism, object=dataclasses.replace(
+            obj, mass=params.object_mass, inertia=params.object_inertia))
+        run = dataclasses.replace(scenario, mechanism=plant, nominal_mass=obj.mass,
+                                  nominal_inertia=obj.inertia,
                                   initial_position=tuple(params.initial_position),
                                   force_setpoint=tuple(params.force_setpoint))
-        plant, controller = run.build()
-        result = simulate(plant, controller, initial_position=run.initial_position,
+        built, controller = run.build()
+        result = simulate(built, controller, initial_position=run.initial_position,
                           duration=run.duration, control_period=run.control_period)
         assert row["status"] == result.status.value, (row, result.message)
         after = result.time >= 0.5 - 1e-12
         tracking = tracking_error(result.pose[after, 0:2], result.pose_desired[after, 0:2])
         # the summary's fold and simulate evaluate the same loop in another order (~1e-13
-        # per step); 1e-8 of a 0.1 mm error is far below any modelling effect
+        # per step); 1e-8 of a 0.1 mm error is far below any modelling effect (the
+        # inertia's: at the file's inertia these runs' tracking differs by >= 7e-6 and
+        # their peak torque by >= 2e-3 relative, measured)
         assert row["tracking_max_after_0.5s_m"] == pytest.approx(np.max(tracking), rel=1e-8)
         assert row["peak_torque_Nm"] == pytest.approx(np.max(np.abs(result.torque)), rel=1e-10)
-    return drawn
 
 
-def test_sweep_runs_the_inertial_least_squares():
-    """[adaptation] parameters = ["mass", "inertia"] in a sweep file (refused before): the
-    least squares in the summary rollout, two runs of plant mass U(1.5, 3) kg."""
-    drawn = _sweep_rows({"object_mass": {"uniform": [1.5, 3.0]}}, runs=2, seed=1)
-    assert len({params.object_mass for params in drawn}) == 2
+def test_the_inertia_is_drawn_last_and_is_a_column():
+    """Adding object_inertia to a file keeps every other draw of a run (it is drawn after
+    the input delay); its column follows the mass, in kg m^2, and a point object has none."""
+    from closedchain.analysis.sweep_spec import columns, parameter_columns, sample_run
+    base = {"object_mass": {"uniform": [1.5, 3.0]}, "input_delay": {"uniform": [0.0, 0.002]},
+            "initial_position": {"normal": [[-0.01, 0.59, 0.02], 0.005]}}
+    scenario, plain = _box_sweep(base)
+    _, drawn = _box_sweep({**base, "object_inertia": {"uniform": [0.014, 0.042]}})
+    for index in range(3):
+        a, b = sample_run(plain, scenario, 4, index), sample_run(drawn, scenario, 4, index)
+        assert (a.object_mass, a.input_delay) == (b.object_mass, b.input_delay)
+        assert np.array_equal(a.initial_position, b.initial_position)
+        assert a.object_inertia == scenario.mechanism.object.inertia != b.object_inertia
+    names = parameter_columns(scenario)
+    assert names[:2] == ("object_mass_kg", "object_inertia_kg_m2")
+    assert "(kg m^2)" in columns(scenario)["object_inertia_kg_m2"]
+    line = load_scenario(resources.files("closedchain") / "scenarios" / "paper_line.toml")
+    assert "object_inertia_kg_m2" not in columns(line)
+
+
+@pytest.mark.parametrize("value, fragment", [
+    ({"normal": [0.03, 0.01]}, "non-positive"),
+    ({"choice": [0.03, -0.01]}, "expected positive values (kg m^2)"),
+    ({"uniform": [0.04, 0.01]}, "low <= high"),
+    ("heavy", "expected a finite number"),
+])
+def test_bad_inertia_draws_are_one_line(value, fragment):
+    from closedchain.errors import ConfigError
+    with pytest.raises(ConfigError) as caught:
+        _box_sweep({"object_inertia": value})
+    message = str(caught.value)
+    assert "\n" not in message and "[sweep] object_inertia" in message and fragment in message
+
+
+def test_inertia_of_a_point_object_is_one_line():
+    from closedchain.analysis.config import read_toml
+    from closedchain.analysis.sweep_spec import parse_sweep
+    from closedchain.errors import ConfigError
+    document = read_toml(resources.files("closedchain") / "scenarios" / "sweep_line.toml", "x")
+    document["sweep"]["object_inertia"] = 0.1
+    with pytest.raises(ConfigError, match=r"object_inertia = 0.1: the object is a point mass"
+                       ) as caught:
+        parse_sweep(document, source="line.toml")
+    assert "\n" not in str(caught.value)

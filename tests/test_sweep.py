@@ -82,7 +82,8 @@ def test_columns_follow_the_scenario():
         "force_setpoint_FIy_N", "control_period_s", "input_delay_s", "angle_noise_std_rad",
         "rate_noise_std_rad_s")
     names = parameter_columns(box)
-    assert names[1:4] == ("initial_x_m", "initial_y_m", "initial_angle_rad")
+    assert names[1:5] == ("object_inertia_kg_m2", "initial_x_m", "initial_y_m",
+                          "initial_angle_rad")
     assert len([n for n in names if n.startswith("force_setpoint_")]) == 3
     for scenario in (line, box):
         table = columns(scenario)

@@ -4,6 +4,7 @@ A sweep file is a scenario file (see :mod:`.config`) with one more table::
 
     [sweep]
     object_mass = {uniform = [5.0, 15.0]}                  # kg, the PLANT's object mass
+    object_inertia = {uniform = [0.014, 0.042]}            # kg m^2, the PLANT's (rigid only)
     initial_position = {normal = [[0.05, 0.05], 0.01]}     # m: mean (2,), std (scalar or (2,))
     force_setpoint = {uniform = [[0.5, 1.0], [1.5, 2.0]]}  # N: low (2,), high (2,)
     control_period = {choice = [0.001, 0.002]}             # s
@@ -21,16 +22,18 @@ constant or a uniform/choice distribution, >= 0).
 
 Sampling: run ``i`` of seed ``s`` draws from ``numpy.random.default_rng([s, i])``
 in a fixed order (mass, initial position, set-point, period, angle std, rate
-std, the noise sequence, then the input delay; a constant draws nothing), so a run's parameters
+std, the noise sequence, the input delay, then the inertia; a constant draws nothing),
+so a run's parameters
 and metrics do not depend on how the runs are split into chunks or on which
 worker runs them.
 
 Engine (:mod:`.sweep_engine`): a summary rollout (a fold that returns the run's
 metrics and its first flagged sample) and a full rollout (every sample), both
-compiled with the plant's object mass, the control period and the sensor noise
-as RUNTIME inputs and a runtime run length (so one compilation serves every
-mass, period and duration; cached in-process and on disk).
-The controller keeps its nominal model (the scenario's ``nominal_mass``); the
+compiled with the plant's object mass (and a rigid object's inertia), the control
+period and the sensor noise as RUNTIME inputs and a runtime run length (so one
+compilation serves every mass, inertia, period and duration; cached in-process and on
+disk). The controller keeps its nominal model (the scenario's ``nominal_mass`` and
+``nominal_inertia``); the
 force set-point enters through the per-sample force table. Failure detection
 is that of :class:`~closedchain.simulation.CompiledClosedLoop`: a run the
 cheap tests (non-finite, conditioning bound) flag anywhere is

@@ -1,9 +1,9 @@
-"""The compiled rollouts of a sweep: plant mass and sensor noise as runtime inputs.
+"""The compiled rollouts of a sweep: plant mass, inertia and sensor noise as runtime inputs.
 
 See :mod:`.sweep` for what it does and how failures are detected. Both rollouts are made
 from the one step of :func:`closedchain.simulation.compiled_step.step_function` (the
-compiled closed loop's own; the plant mass, the control period and the noise are its
-runtime inputs), each compiled ONCE per scenario for every period and run length
+compiled closed loop's own; the plant mass and inertia, the control period and the
+noise are its runtime inputs), each compiled ONCE per scenario for every period and run length
 (runtime-length scans, :class:`~closedchain.control.compiled.Scan`):
 
 * the SUMMARY rollout (a fold, :mod:`.sweep_summary`) carries the run's metrics, its
@@ -153,16 +153,16 @@ class _Engine:
     def start(self, layout: StepLayout | None = None):
         return self.summary_library(layout).fast["start"]
 
-    def initial_state(self, mass: float, pose, force, layout: StepLayout | None = None
-                      ) -> np.ndarray:
+    def initial_state(self, mass: float, pose, force, layout: StepLayout | None = None,
+                      inertia: float | None = None) -> np.ndarray:
         """x0 (of ``layout``, default the scenario's): at rest at ``pose`` held with
-        internal coordinates ``force`` by the plant of ``mass``; raises as simulate()
-        does."""
+        internal coordinates ``force`` by the plant of ``mass`` (and ``inertia``, which the
+        statics do not see); raises as simulate() does."""
         layout = layout or self.layout
         return layout.start_of(self.controller, compiled_start(
             self.start(layout), self.plant, lambda: self._start_controller(force), pose,
             self.scenario.initial_self_motion, force, mass=mass,
-            reference_plant=lambda: self.reference_plant(mass)))
+            reference_plant=lambda: self.reference_plant(mass, inertia)))
 
     def rollout(self, layout: StepLayout | None = None):
         """The FULL rollout: (x0, references, p) -> (x after each step, u, cond, observed)
@@ -201,13 +201,14 @@ class _Engine:
         references[:, start + len(force):start + 2 * len(force)] = 0.0
         return references
 
-    def reference_plant(self, mass: float) -> ReducedPlant:
-        """The numeric plant with object mass ``mass`` (for the start and the checks)."""
-        plant = self._plants.get(mass)
+    def reference_plant(self, mass: float, inertia: float | None = None) -> ReducedPlant:
+        """The numeric plant with object mass ``mass`` (kg) and, where given, inertia
+        (kg m^2) (for the start and the checks)."""
+        plant = self._plants.get((mass, inertia))
         if plant is None:
             if len(self._plants) > 64:
                 self._plants.clear()
-            plant = self._plants[mass] = with_object_mass(self.plant, mass)
+            plant = self._plants[mass, inertia] = with_object_mass(self.plant, mass, inertia)
         return plant
 
     def _start_controller(self, force):
@@ -231,7 +232,8 @@ def _engine(scenario: Scenario) -> _Engine:
 
 
 def _row(scenario: Scenario, params: RunParameters) -> dict:
-    values = [params.object_mass, *map(float, params.initial_position),
+    inertia = [] if params.object_inertia is None else [params.object_inertia]
+    values = [params.object_mass, *inertia, *map(float, params.initial_position),
               *map(float, params.force_setpoint), params.control_period, params.input_delay,
               params.angle_std, params.rate_std]
     return {"run": params.index, "status": "success",
@@ -257,14 +259,15 @@ def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
     samples = len(references)
     try:                                            # the start: as simulate() checks it
         x0 = engine.initial_state(params.object_mass, params.initial_position,
-                                  params.force_setpoint, layout)
+                                  params.force_setpoint, layout, params.object_inertia)
     except (ClosedChainError, FloatingPointError) as error:
         row.update(status="failed", failure_time_s=0.0, message=f"start: {error}",
                    criterion=Criterion.of_error(error).value)
         return row
     p = layout.parameters_of(params.object_mass, period, params.noise[:samples], samples,
                              gains=engine.gains(period, delay),
-                             remainder=delay_periods(delay, period)[1] if delay else 0.0)
+                             remainder=delay_periods(delay, period)[1] if delay else 0.0,
+                             inertia=params.object_inertia)
     limits = scenario.limits
     if not (full_outputs or refused is not None):
         final = engine.summary(layout)(initial_accumulator(x0), references, desired, p, windows)
@@ -281,7 +284,8 @@ def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
                         references[:, start:start + layout.internal])
     # the checks' outcome does not depend on the set-point (it only shifts u): the
     # scenario's own controller decides
-    end, message, failure = check_rollout(engine.reference_plant(params.object_mass),
+    end, message, failure = check_rollout(engine.reference_plant(params.object_mass,
+                                                                 params.object_inertia),
                                     engine.controller, states, after[-1] if len(after) else x0,
                                     u, cond, observed, period, refused=refused,
                                     noise=params.noise, limits=limits,

@@ -13,6 +13,7 @@ import numpy as np
 from .._checks import MAX_SAMPLES
 from ..control.outputs import ExtendedSystem
 from ..errors import ConfigError
+from ..model.mechanism import RigidObject
 from .config import MAGNITUDE, is_number, parse_scenario, read_toml
 from .scenario import Scenario
 
@@ -41,10 +42,16 @@ def _internal_columns(scenario: Scenario) -> list[tuple[str, str]]:
             for c in system.channels if c.kind.value == "internal"]
 
 
+def _rigid(scenario: Scenario) -> bool:
+    return isinstance(scenario.mechanism.object, RigidObject)
+
+
 def parameter_columns(scenario: Scenario) -> tuple[str, ...]:
-    """The sampled parameters of a row (the columns a [sweep] table can vary)."""
+    """The sampled parameters of a row (the columns a [sweep] table can vary; the object's
+    inertia for a rigid object only)."""
     pose = [f"initial_{name}_{unit}" for name, unit in _pose_names(scenario)]
-    return ("object_mass_kg", *pose, *(name for name, _ in _internal_columns(scenario)),
+    inertia = ("object_inertia_kg_m2",) if _rigid(scenario) else ()
+    return ("object_mass_kg", *inertia, *pose, *(name for name, _ in _internal_columns(scenario)),
             "control_period_s", "input_delay_s", "angle_noise_std_rad", "rate_noise_std_rad_s")
 
 
@@ -57,6 +64,8 @@ def columns(scenario: Scenario) -> dict[str, str]:
     return {"run": "run index (0 .. n-1); with the seed it determines every sampled value",
             "status": "'success', 'out_of_tolerance' (ran to the end, a tolerance missed) or "
                       "'failed' (could not continue)", "object_mass_kg": "plant object mass (kg)",
+            **({"object_inertia_kg_m2": "plant object inertia about its centre of mass "
+                "(kg m^2)"} if _rigid(scenario) else {}),
             **pose, **internal, "control_period_s": "control period (s)",
             "input_delay_s": "input delay: s from a sample to its command reaching the plant",
             "angle_noise_std_rad": "std of the noise on every measured joint angle (rad)",
@@ -77,7 +86,8 @@ _SCALAR_KEYS = ("object_mass", "control_period", "input_delay")
 _NOISE_KEYS = ("angle_std", "rate_std")
 #: Keys whose every draw must be > 0 (strict) or >= 0, with their units.
 _BOUNDED = {"object_mass": ("kg", True), "control_period": ("s", True), "input_delay": ("s", False),
-            "angle_std": ("rad", False), "rate_std": ("rad/s", False)}
+            "angle_std": ("rad", False), "rate_std": ("rad/s", False),
+            "object_inertia": ("kg m^2", True)}
 _KINDS = ("uniform", "normal", "choice")
 
 
@@ -121,6 +131,7 @@ class SweepSpec:
     angle_std: Distribution = Distribution("constant", (0.0,))
     rate_std: Distribution = Distribution("constant", (0.0,))
     input_delay: Distribution = Distribution("constant", (0.0,))
+    object_inertia: Distribution | None = None     # a rigid object's (kg m^2); None: a point
 
     def periods(self) -> tuple[float, ...]:
         """Every control period the sweep can draw (for compiling ahead)."""
@@ -205,17 +216,23 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
                           "`closedchain simulate`)")
     if not isinstance(table, dict):
         raise ConfigError(f"{source}: [sweep] must be a table, got {table!r}")
-    known = _SCALAR_KEYS + _PAIR_KEYS + ("sensor_noise",)
+    known = _SCALAR_KEYS + ("object_inertia",) + _PAIR_KEYS + ("sensor_noise",)
     for key in table:
         if key not in known:
             raise ConfigError(f"{source}: [sweep] {key}: unknown key; expected one of "
                               f"{', '.join(known)}")
+    if "object_inertia" in table and not _rigid(scenario):
+        raise ConfigError(f"{source}: [sweep] object_inertia = {table['object_inertia']!r}: "
+                          "the object is a point mass (no inertia); expected a rigid object "
+                          "([object] kind = \"rigid\")")
     defaults = {"object_mass": scenario.mechanism.object.mass,
                 "control_period": scenario.control_period, "input_delay": scenario.input_delay,
                 "initial_position": list(scenario.initial_position),
                 "force_setpoint": list(scenario.force_setpoint)}
     dists = {}
-    for key in _SCALAR_KEYS + _PAIR_KEYS:
+    if _rigid(scenario):
+        defaults["object_inertia"] = scenario.mechanism.object.inertia
+    for key in _SCALAR_KEYS + _PAIR_KEYS + (("object_inertia",) if _rigid(scenario) else ()):
         try:
             size = {"initial_position": len(scenario.initial_position),
                     "force_setpoint": len(scenario.force_setpoint)}.get(key, 1)
@@ -271,7 +288,8 @@ def load_sweep(path) -> tuple[Scenario, SweepSpec]:
 @dataclass(frozen=True)
 class RunParameters:
     """The sampled values of one run (SI units) and its noise sequence (samples, 2 n_q):
-    every joint angle (rad), then every joint rate (rad/s), as the controller measures them."""
+    every joint angle (rad), then every joint rate (rad/s), as the controller measures them.
+    object_inertia: kg m^2 (a rigid object's; None for a point mass)."""
 
     index: int
     object_mass: float
@@ -283,6 +301,7 @@ class RunParameters:
     rate_std: float
     noise: np.ndarray
     input_delay: float = 0.0
+    object_inertia: float | None = None
 
 
 def sample_run(spec: SweepSpec, scenario: Scenario, seed: int, index: int) -> RunParameters:
@@ -299,6 +318,7 @@ def sample_run(spec: SweepSpec, scenario: Scenario, seed: int, index: int) -> Ru
     if angle_std > 0 or rate_std > 0:
         noise = rng.standard_normal((samples, 2 * joints)) * np.repeat([angle_std, rate_std],
                                                                         joints)
-    delay = spec.input_delay.sample(rng)         # last: the earlier draws keep their stream
+    delay = spec.input_delay.sample(rng)         # late: the earlier draws keep their stream
+    inertia = None if spec.object_inertia is None else spec.object_inertia.sample(rng)  # last
     return RunParameters(int(index), mass, position, force, period, samples, angle_std, rate_std,
-                         noise, delay)
+                         noise, delay, inertia)

@@ -22,6 +22,7 @@ _LABELS = {
 _MARKS = (50, 95, 99)
 _PARAMETER_LABELS = {
     "object_mass_kg": ("object mass", "kg", 1.0),
+    "object_inertia_kg_m2": ("object inertia", "kg m^2", 1.0),
     "control_period_s": ("control period", "ms", 1e3),
     "input_delay_s": ("input delay", "ms", 1e3),
     "angle_noise_std_rad": ("angle noise std", "mrad", 1e3),

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
+from ..model.mechanism import RigidObject
 
 __all__ = ["StepLayout", "gain_vector"]
 
@@ -35,7 +36,8 @@ class StepLayout:
     p = [object mass (kg), period (s), noise on q (n_q, rad), noise on q_dot
     (n_q, rad/s), gains (3 n_third + n_int + 4 ``integral``: :func:`gain_vector`), the
     delay's remainder
-    (s: the part of the period the oldest pending command still acts)].
+    (s: the part of the period the oldest pending command still acts), the object's
+    inertia about its centre of mass (kg m^2; a ``rigid`` object only)].
     """
 
     mobility: int
@@ -47,6 +49,7 @@ class StepLayout:
     integral: int = 0
     adaptation: int = 0
     inertial: int = 0
+    rigid: bool = False
 
     @classmethod
     def of(cls, plant, *, slots: int = 0, integral: int = 0, adaptation: int = 0,
@@ -54,7 +57,7 @@ class StepLayout:
         mech = plant.model
         return cls(plant.chart.size, mech.joint_count, mech.object.pose_size,
                    mech.constraint_count, mech.internal_count, int(slots), int(integral),
-                   int(adaptation), int(inertial))
+                   int(adaptation), int(inertial), isinstance(mech.object, RigidObject))
 
     @property
     def chart(self) -> slice:
@@ -165,7 +168,8 @@ class StepLayout:
     def observed(self) -> int:
         return 2 * self.joints + 2 * self.pose + self.constraints + self.internal
 
-    # p = [mass, period, noise on q (n_q), noise on q_dot (n_q), gains, delay remainder]
+    # p = [mass, period, noise on q (n_q), noise on q_dot (n_q), gains, delay remainder,
+    #      inertia (rigid)]
     @property
     def noise(self) -> slice:
         return slice(2, 2 + 2 * self.joints)
@@ -185,16 +189,28 @@ class StepLayout:
         return self.gains.stop
 
     @property
-    def parameters(self) -> int:
+    def inertia(self) -> int:
+        """Index in p of the plant object's inertia (kg m^2; a rigid object only)."""
+        if not self.rigid:
+            raise ParameterError("inertia: the object is a point mass (no inertia in p)")
         return self.remainder + 1
 
+    @property
+    def parameters(self) -> int:
+        return self.remainder + 1 + int(self.rigid)
+
     def parameters_of(self, mass: float, period: float, noise=None, samples: int = 1, *,
-                      gains, remainder: float = 0.0):
+                      gains, remainder: float = 0.0, inertia: float | None = None):
         """p (samples, parameters) for a plant of object ``mass`` (kg), a control ``period``
         (s), measurement ``noise`` ((samples, 2 n_q) or (2 n_q,); default 0), the law's
         ``gains`` (a ChannelGains or :func:`gain_vector`, which also holds the integral
-        action's; (samples, ·) for gains that change per sample) and the input delay's
-        ``remainder`` (s, in [0, period))."""
+        action's; (samples, ·) for gains that change per sample), the input delay's
+        ``remainder`` (s, in [0, period)) and the object's ``inertia`` (kg m^2; required
+        for a rigid object, None for a point mass)."""
+        if self.rigid != (inertia is not None):
+            raise ParameterError(f"inertia = {inertia!r}: expected " + (
+                "the rigid object's inertia (kg m^2)" if self.rigid else
+                "None (the object is a point mass)"))
         gains = gain_vector(gains) if hasattr(gains, "k0") else np.asarray(gains, float)
         if gains.shape[-1] != self.gains.stop - self.gains.start:
             raise ParameterError(f"gains of shape {gains.shape}: expected "
@@ -203,6 +219,8 @@ class StepLayout:
                                  "motion channel with integral action)")
         p = np.zeros((samples, self.parameters))
         p[:, 0], p[:, 1], p[:, self.gains], p[:, self.remainder] = mass, period, gains, remainder
+        if self.rigid:
+            p[:, self.inertia] = inertia
         if noise is not None:
             p[:, self.noise] = noise
         return p

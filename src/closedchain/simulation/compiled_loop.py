@@ -179,12 +179,14 @@ class CompiledClosedLoop:
 
     def parameters(self, samples: int, noise=None) -> np.ndarray:
         """p (samples, ·) of this loop's runs: the plant's mass, the period, ``noise``
-        (default none), the controller's gains and the delay's remainder
-        (:meth:`~.compiled_step.StepLayout.parameters_of`)."""
-        return self.layout.parameters_of(self.plant.model.object.mass, self.control_period,
-                                         noise, samples, remainder=self._remainder,
+        (default none), the controller's gains, the delay's remainder and the plant's
+        inertia (a rigid object's) (:meth:`~.compiled_step.StepLayout.parameters_of`)."""
+        obj = self.plant.model.object
+        return self.layout.parameters_of(obj.mass, self.control_period, noise, samples,
+                                         remainder=self._remainder,
                                          gains=gain_vector(self.controller.gains, getattr(
-                                             self.controller, "integral_gains", None)))
+                                             self.controller, "integral_gains", None)),
+                                         inertia=getattr(obj, "inertia", None))
 
     def rollout(self, x0, references, parameters) -> Rollout:
         """Run ``len(references)`` samples from x0 in one call; references (n, reference

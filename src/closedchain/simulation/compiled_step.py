@@ -10,11 +10,12 @@ sweep's single step, from the same code the numpy loop runs.
   the rules of its numpy law; :class:`StepLayout` names every slice);
 * ``reference``: the law's reference input (:func:`closedchain.control.compiled.reference_size`);
 * ``p = [plant object mass (kg), control period (s), noise on q (n_q) rad, noise on q_dot
-  (n_q) rad/s, the outer loop's gains, the delay's remainder (s)]``: runtime parameters,
-  so that one compiled step serves every mass, every period and every gain design of a
-  sweep (the compiled loop passes the plant's mass, its period, no noise and its
-  controller's gains: :func:`gain_vector`); the RK4 substeps and the delay's whole
-  periods (the queue's length) stay compiled in;
+  (n_q) rad/s, the outer loop's gains, the delay's remainder (s), plant object inertia
+  (kg m^2, a rigid object only)]``: runtime parameters, so that one compiled step serves
+  every mass and inertia, every period and every gain design of a sweep (the compiled
+  loop passes the plant's mass and inertia, its period, no noise and its controller's
+  gains: :func:`gain_vector`); the RK4 substeps and the delay's whole periods (the
+  queue's length) stay compiled in;
 * ``observed = [q, q_dot, pose, pose_dot, wrenches, internal]`` at x: what
   :meth:`ReducedPlant.observe` reports, from the plant's own :meth:`~ReducedPlant.outputs`,
   and the internal coordinates ``t = E(pose) w`` that :func:`closedchain.simulate` records;
@@ -59,28 +60,36 @@ __all__ = ["StepLayout", "compiled_start", "gain_vector", "start_function", "ste
            "step_library", "with_object_mass"]
 
 
-def with_object_mass(plant: ReducedPlant, mass) -> ReducedPlant:
-    """``plant`` with its object's mass replaced (a number or a CasADi symbol)."""
+def with_object_mass(plant: ReducedPlant, mass, inertia=None) -> ReducedPlant:
+    """``plant`` with its object's mass replaced (a number or a CasADi symbol), and its
+    inertia (kg m^2, a rigid object's) where ``inertia`` is given."""
     mech = plant.model
+    changes = {"mass": mass} if inertia is None else {"mass": mass, "inertia": inertia}
     return dataclasses.replace(plant, model=dataclasses.replace(
-        mech, object=dataclasses.replace(mech.object, mass=mass)))
+        mech, object=dataclasses.replace(mech.object, **changes)))
+
+
+def _object_of(layout: StepLayout, p) -> tuple:
+    """(mass, inertia or None): the plant object's runtime parameters in p."""
+    return p[0], (p[layout.inertia] if layout.rigid else None)
 
 
 def _parts(plant: ReducedPlant, controller, simplify: bool) -> tuple:
-    """(observe, derivative, law): the plant's outputs ``observe(s, tau, mass) -> observed``
-    and right-hand side ``derivative(s, tau, mass) -> s'`` and the controller's law, each
+    """(observe, derivative, law): the plant's outputs ``observe(s, tau, object) ->
+    observed`` and right-hand side ``derivative(s, tau, object) -> s'`` (``object`` = [mass
+    (kg), inertia (kg m^2, a rigid object only)]) and the controller's law, each
     rewritten once (:func:`~closedchain.control.compiled.optimize`; the trig rule removes
     the closure's angles from the plant) and then inlined where the step calls them."""
     layout = StepLayout.of(plant)
-    s, tau, mass = (ca.SX.sym("s", 2 * layout.mobility), ca.SX.sym("tau", layout.joints),
-                    ca.SX.sym("mass"))
-    splant = with_object_mass(plant, mass)
+    s, tau, obj = (ca.SX.sym("s", 2 * layout.mobility), ca.SX.sym("tau", layout.joints),
+                   ca.SX.sym("object", 1 + int(layout.rigid)))
+    splant = with_object_mass(plant, obj[0], obj[1] if layout.rigid else None)
     q, q_dot, pose, pose_dot, wrenches = splant.outputs(s, tau)
     internal = internal_matrix(splant.model, controller.internal_forces, pose) @ wrenches
-    observe = ca.Function("observe", [s, tau, mass],
+    observe = ca.Function("observe", [s, tau, obj],
                           [ca.vertcat(q, q_dot, pose, pose_dot, wrenches, internal)],
                           {"cse": True})
-    derivative = ca.Function("derivative", [s, tau, mass], [splant.derivative(s, tau)],
+    derivative = ca.Function("derivative", [s, tau, obj], [splant.derivative(s, tau)],
                              {"cse": True})
     if simplify:
         observe, derivative = optimize(observe, ("trig",)), optimize(derivative, ("trig",))
@@ -98,10 +107,12 @@ def step_expressions(plant: ReducedPlant, controller, x, reference, p, *,
     queue of pending commands."""
     layout = layout if layout is not None else StepLayout.of(plant)
     observe, derivative, law = _parts(plant, controller, simplify)
-    splant = with_object_mass(plant, p[0])
+    mass, inertia = _object_of(layout, p)
+    obj = mass if inertia is None else ca.vertcat(mass, inertia)
+    splant = with_object_mass(plant, mass, inertia)
     period, n, noise = p[1], layout.joints, p[layout.noise]
     state, tau = x[layout.chart], x[layout.tau]
-    observed = observe(state, tau, p[0])
+    observed = observe(state, tau, obj)
     measured = ca.vertcat(observed[layout.q] + noise[0:n], observed[layout.q_dot] + noise[n:],
                           tau)
     memory = []
@@ -113,7 +124,7 @@ def step_expressions(plant: ReducedPlant, controller, x, reference, p, *,
                               "measured": measured})
     else:
         u, cond_phi = law(measured, reference, p[layout.gains])
-    rhs = lambda s, t: derivative(s, t, p[0])                # noqa: E731
+    rhs = lambda s, t: derivative(s, t, obj)                 # noqa: E731
     if not layout.slots:
         final = rk4_period(rhs, state, lambda s: splant.torque_at(tau, u, s), period,
                            splant.substeps)
@@ -247,12 +258,14 @@ def step_library(plant: ReducedPlant, controller, *, backend: str = "auto",
     ·))`` of ``plant`` and ``controller``: one compilation (cached in this process and on
     disk) for every run length, period, plant mass and noise, and for every controller of
     the same law (:func:`~closedchain.control.compiled.law_key`: the task and the outer
-    loop's gains are inputs) and every object mass of the plant (a runtime input of the
-    step and of ``start``: the key holds the plant with its mass set to 1 kg, so a mass
-    sweep builds one graph). ``layout``: the step's (default :meth:`StepLayout.of` the
-    plant; its ``slots`` hold an input delay's pending commands)."""
+    loop's gains are inputs) and every object mass and inertia of the plant (runtime
+    inputs of the step, the mass also of ``start``: the key holds the plant with them set
+    to 1, so a mass or inertia sweep builds one graph). ``layout``: the step's (default
+    :meth:`StepLayout.of` the plant; its ``slots`` hold an input delay's pending
+    commands)."""
     layout = layout if layout is not None else StepLayout.of(plant)
-    key = (with_object_mass(plant, 1.0), law_key(controller, runtime_gains=True), backend, layout)
+    key = (with_object_mass(plant, 1.0, 1.0 if layout.rigid else None),
+           law_key(controller, runtime_gains=True), backend, layout)
     if key[1] is not None and _hashable(key) and key in _LIBRARIES:
         return _LIBRARIES[key]
     library = build_library([step_function(plant, controller, layout=layout),
