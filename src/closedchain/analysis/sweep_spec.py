@@ -211,9 +211,9 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
                           "constant force set-point per run and its compiled fold has no "
                           "per-sample QP; expected 'constant' (or run simulate)")
     if scenario.actuator_failure is not None:
-        raise ConfigError(f"{source}: [actuator_failure]: the sweep's compiled loop has no "
-                          "actuator failure; expected a file without it (run it with "
-                          "`closedchain simulate`)")
+        raise ConfigError(f"{source}: [actuator_failure]: the sweep's summary rollout has "
+                          "no actuator failure (simulate_compiled runs a declared one); "
+                          "expected a file without it (run it with `closedchain simulate`)")
     if not isinstance(table, dict):
         raise ConfigError(f"{source}: [sweep] must be a table, got {table!r}")
     known = _SCALAR_KEYS + ("object_inertia",) + _PAIR_KEYS + ("sensor_noise",)

@@ -34,12 +34,13 @@ import numpy as np
 
 from .._checks import as_vector, instance_of, non_negative
 from ..errors import ParameterError, SingularConfigurationError
+from ..model._ops import ops_for
 from ..model.mechanism import JointRef, Mechanism
 from .controller import ControlOutput, TrajectoryForceController, condition_number, rank_loss
 from .outputs import ExtendedSystem
 
 __all__ = ["ActuatorFailure", "FailoverController", "FailureMode", "InternalSelection",
-           "select_internal"]
+           "reduced_rate", "select_internal"]
 
 #: Relative tolerance on the failure time: a sample at t >= time (1 - 1e-9) is after it
 #: (control samples k h and sums of periods differ from the declared time by rounding).
@@ -174,6 +175,22 @@ def _reduced(phi: np.ndarray, rows, columns) -> np.ndarray:
     return phi[..., list(rows), :][..., list(columns)]
 
 
+def reduced_rate(phi, drift, v, selection: InternalSelection):
+    """u (n_q,) N m/s of the reduced law (module docstring): ``Phi_R u_alive = v_R - b_R``
+    on the ``selection``'s rows and live columns, zero at the dead joint, from Phi (n_q,
+    n_q), the drift b (n_q,) and the outer loop's v (n_q,) at the state: numpy arrays, or
+    CasADi SX (the compiled step's reduced law; the solve by the back-end's own,
+    :mod:`closedchain.model._ops`)."""
+    ops = ops_for(phi, drift, v)
+    rows, columns = [int(i) for i in selection.rows], [int(j) for j in selection.columns]
+    reduced = ops.matrix([[phi[i, j] for j in columns] for i in rows])
+    alive = ops.solve(reduced, ops.vector([v[i] - drift[i] for i in rows]))
+    u = [0.0] * phi.shape[0]
+    for k, j in enumerate(columns):
+        u[j] = alive[k]
+    return ops.vector(u)
+
+
 def select_internal(controller: TrajectoryForceController, failure: ActuatorFailure,
                     phi) -> InternalSelection:
     """The internal coordinates to keep after ``failure``: of every subset of
@@ -271,6 +288,10 @@ class FailoverController:
     def state_size(self) -> int:
         return self.controller.state_size
 
+    @property
+    def cond_limit(self) -> float:
+        return self.controller.cond_limit
+
     def switched(self, t: float) -> bool:
         """Whether the reduced law is in force at time t (s)."""
         return self.failure.switch and self.failure.active(t)
@@ -297,9 +318,7 @@ class FailoverController:
         n = len(drift)
         # the outer loop's v of every channel: the law with Phi = I and b = 0 returns u = v
         _, v = base.law(x, reference, np.eye(n), np.zeros(n), z)
-        rows = list(selection.rows)
-        u = np.zeros(n)
-        u[list(selection.columns)] = np.linalg.solve(reduced, v[rows] - drift[rows])
+        u = reduced_rate(phi, drift, v, selection)
         return ControlOutput(reference.sample, reference.internal[0], u=u, condition_number=cond,
                              v=v, z=z, outputs_desired=reference.third,
                              force_controlled=self._mask.copy())

@@ -21,6 +21,7 @@ the reference's cond per sample, slow).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -28,9 +29,11 @@ import numpy as np
 
 from .._checks import non_negative, positive
 from ..control import TrajectoryForceController
+from ..control.actuator_loss import FailoverController
 from ..control.compiled import Library, inertial_size
 from ..errors import ClosedChainError, ParameterError
 from ..model.internal import internal_names
+from ._compiled_failure import FailureRun, unwrap
 from .compiled_checks import check_rollout, suspect_samples
 from .compiled_step import StepLayout, _hashable, compiled_start, gain_vector, step_library
 from .limits import RunLimits
@@ -101,7 +104,11 @@ class CompiledClosedLoop:
     :class:`~closedchain.control.augmented.AugmentedController` with integral action
     and/or an estimator (``[adaptation]``: the mass estimator, or the inertial least
     squares with its theta and covariance) runs with its memory in the step's state (the
-    result has no ``controller_memory``; :attr:`layout` names its slices).
+    result has no ``controller_memory``; :attr:`layout` names its slices). failover: a
+    :class:`~closedchain.control.actuator_loss.FailoverController` of ``controller``:
+    its declared actuator failure (at a control sample) fails the plant's joint and
+    switches the law there (:mod:`._compiled_failure`; :func:`simulate_compiled` takes
+    the scenario's FailingPlant and FailoverController).
     """
 
     plant: ReducedPlant
@@ -109,8 +116,11 @@ class CompiledClosedLoop:
     control_period: float = 1e-3
     backend: str = "auto"
     input_delay: float = 0.0
+    failover: FailoverController | None = None
     layout: StepLayout = field(init=False, repr=False, compare=False)
     library: Library = field(init=False, repr=False, compare=False)
+    after: Library | None = field(init=False, repr=False, compare=False, default=None)
+    _failure: FailureRun | None = field(init=False, repr=False, compare=False, default=None)
     _tables: dict = field(init=False, repr=False, compare=False, default_factory=dict)
     _starts: dict = field(init=False, repr=False, compare=False, default_factory=dict)
     _remainder: float = field(init=False, repr=False, compare=False, default=0.0)
@@ -135,9 +145,19 @@ class CompiledClosedLoop:
             adaptation=(len(self.controller.system.third_order)
                         if getattr(self.controller, "parametric", None) is not None else 0),
             inertial=inertial_size(self.controller)))
+        if self.failover is not None:          # checked before anything is compiled
+            if getattr(self.failover, "controller", None) is not self.controller:
+                raise ParameterError(f"failover = {type(self.failover).__name__}: expected "
+                                     "the FailoverController of this loop's controller")
+            object.__setattr__(self, "_failure", FailureRun(self.failover, self.plant,
+                                                            self.control_period))
         object.__setattr__(self, "library", step_library(self.plant, self.controller,
                                                          backend=self.backend,
                                                          layout=self.layout))
+        if self._failure is not None:
+            object.__setattr__(self, "after", step_library(
+                self.plant, self._failure.law(), backend=self.backend, layout=self.layout,
+                dead=self._failure.dead))
 
     @property
     def step(self) -> ca.Function:
@@ -192,11 +212,27 @@ class CompiledClosedLoop:
         """Run ``len(references)`` samples from x0 in one call; references (n, reference
         size), parameters (n, ·) per sample (mass, period, noise, gains, the delay's
         remainder: see :class:`~.compiled_step.StepLayout`, :meth:`parameters`). No
-        failure checks."""
+        failure checks. With a ``failover``: two calls, split at the failure sample (the
+        state there with the joint's torque failed)."""
+        if self._failure is None:
+            return self._rollout(self.library, x0, references, parameters)
+        k = min(self._failure.sample, len(references))
+        before = self._rollout(self.library, x0, references[:k], parameters[:k])
+        failed = self._rollout(self.after, self._failure.failed(before.final, self.layout),
+                               references[k:], parameters[k:])
+        return Rollout(*(np.concatenate([getattr(before, name), getattr(failed, name)])
+                         for name in ("states", "u", "cond", "observed")), failed.final)
+
+    @staticmethod
+    def _rollout(library, x0, references, parameters) -> Rollout:
         references = np.ascontiguousarray(references, dtype=float)
         parameters = np.ascontiguousarray(parameters, dtype=float)
         x0 = np.ascontiguousarray(x0, dtype=float)
-        after, u, cond, observed = self.library.fast["rollout"](x0, references, parameters)
+        if not len(references):
+            width = library.functions["step"].size1_out(3)
+            return Rollout(np.empty((0, len(x0))), np.empty((0, library.functions[
+                "step"].size1_out(1))), np.empty(0), np.empty((0, width)), x0.copy())
+        after, u, cond, observed = library.fast["rollout"](x0, references, parameters)
         states = np.empty_like(after)
         if len(after):
             states[0] = x0
@@ -228,7 +264,7 @@ class CompiledClosedLoop:
         :func:`~.simulate.judge`; bad arguments and an unreachable or singular start raise
         before the run, as there)."""
         limits = limits if limits is not None else RunLimits()
-        controller, period = self.controller, self.control_period
+        controller, period = self.failover or self.controller, self.control_period
         duration = positive(duration, "duration", "s")
         if period > duration:
             raise ParameterError(
@@ -249,14 +285,18 @@ class CompiledClosedLoop:
                                run.observed[:1])):         # the reference's singular-start error
             controller.evaluate(0.0, self._measured(x0))
         n = len(references)
+        controlled = (None if self._failure is None else
+                      self._failure.controlled(n, layout.internal))
         errors = (run.observed[:, layout.q],
                   tracking_error(run.observed[:, layout.pose_slice][:, 0:2], poses[:n, 0, 0:2]),
-                  force_error(run.observed[:, layout.internal_slice], internal_d[:n]))
+                  force_error(run.observed[:, layout.internal_slice], internal_d[:n], controlled))
         end, message, failure = check_rollout(self.plant, controller, run.states, run.final,
                                               run.u, run.cond, run.observed, period,
                                               refused=refused, limits=limits, errors=errors)
-        return judge(self._result(run, poses, internal_d, end, message, failure,
-                                  exact_condition), limits)
+        result = self._result(run, poses, internal_d, end, message, failure, exact_condition)
+        if controlled is not None:
+            result = dataclasses.replace(result, internal_controlled=controlled[:end])
+        return judge(result, limits)
 
     def _measured(self, x0) -> np.ndarray:
         """The controller's state [q, q_dot, tau] at the chart state x0."""
@@ -271,10 +311,14 @@ class CompiledClosedLoop:
         definition = self.controller.internal_forces
         pose, wrenches = observed[:, layout.pose_slice], observed[:, layout.wrenches]
         internal = observed[:, layout.internal_slice]
-        if exact_condition:
-            condition = np.array([np.linalg.cond(self.controller.linearization.Phi(x)) for x in
-                                  np.column_stack([observed[:, layout.q], observed[:, layout.q_dot],
-                                                   states[:, layout.tau]])])
+        measured = np.column_stack([observed[:, layout.q], observed[:, layout.q_dot],
+                                    states[:, layout.tau]])
+        if exact_condition and self.failover is not None:   # the switched law's own cond
+            condition = np.array([self.failover.evaluate(k * self.control_period, x)
+                                  .condition_number for k, x in enumerate(measured)])
+        elif exact_condition:
+            condition = np.array([np.linalg.cond(self.controller.linearization.Phi(x))
+                                  for x in measured])
         else:
             condition = run.cond[:end]
         # views of this rollout's own arrays (made for this call); the cached tables copied
@@ -300,11 +344,15 @@ def simulate_compiled(plant: ReducedPlant, controller: TrajectoryForceController
                       initial_torques="equilibrium", self_motion=(), backend: str = "auto",
                       limits: RunLimits | None = None, input_delay: float = 0.0,
                       exact_condition: bool = False) -> SimulationResult:
-    """:func:`closedchain.simulate` through a (cached) :class:`CompiledClosedLoop`."""
-    key = (plant, controller, float(control_period), backend, input_delay)
+    """:func:`closedchain.simulate` through a (cached) :class:`CompiledClosedLoop`; a
+    scenario's FailingPlant and FailoverController (a declared actuator failure) run as
+    its ``failover``."""
+    plant, controller, failover = unwrap(plant, controller)
+    key = (plant, controller, float(control_period), backend, input_delay, failover)
     loop = _LOOPS.get(key) if _hashable(key) else None
     if loop is None:
-        loop = CompiledClosedLoop(plant, controller, control_period, backend, input_delay)
+        loop = CompiledClosedLoop(plant, controller, control_period, backend, input_delay,
+                                  failover)
         if _hashable(key):
             if len(_LOOPS) >= 32:
                 _LOOPS.clear()

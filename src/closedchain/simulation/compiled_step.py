@@ -41,7 +41,9 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..control.compiled import (Library, Scan, build_library, law_function, law_key,
+from ..control.actuator_loss import FailoverController
+from ..control.compiled import (Library, Scan, build_library, failover_key,
+                                failover_law_function, law_function, law_key,
                                 memory_law_function, optimize, reference_size)
 from ._step_memory import law_memory, next_memory
 from ._step_layout import StepLayout, gain_vector
@@ -93,6 +95,8 @@ def _parts(plant: ReducedPlant, controller, simplify: bool) -> tuple:
                              {"cse": True})
     if simplify:
         observe, derivative = optimize(observe, ("trig",)), optimize(derivative, ("trig",))
+    if isinstance(controller, FailoverController):       # its reduced law (after the switch)
+        return observe, derivative, failover_law_function(controller, simplify=simplify)
     law = (memory_law_function(controller, simplify=simplify)
            if getattr(controller, "integral", None) is not None
            or getattr(controller, "adaptation", None) is not None else
@@ -100,11 +104,23 @@ def _parts(plant: ReducedPlant, controller, simplify: bool) -> tuple:
     return observe, derivative, law
 
 
+def _without(command, dead: int | None):
+    """The command the plant applies: ``command`` with the dead joint's rate zero (its
+    torque state then holds: :class:`~.failing_plant.FailingPlant`'s rule)."""
+    if dead is None:
+        return command
+    return ca.vertcat(command[:dead], ca.SX(1, 1), command[dead + 1:])
+
+
 def step_expressions(plant: ReducedPlant, controller, x, reference, p, *,
-                     simplify: bool = True, layout: StepLayout | None = None) -> dict:
+                     simplify: bool = True, layout: StepLayout | None = None,
+                     dead: int | None = None) -> dict:
     """The symbolic step (see the module docstring): x_next, u, cond_phi, observed.
     ``layout`` (default :meth:`StepLayout.of` the plant): with ``slots`` the input delay's
-    queue of pending commands."""
+    queue of pending commands. ``dead``: a failed joint's index (its actuator lost: the
+    plant applies no rate to it; u is still what the law commands). ``controller``: a
+    switching :class:`~closedchain.control.actuator_loss.FailoverController` runs its
+    reduced law (the loop after the failure sample)."""
     layout = layout if layout is not None else StepLayout.of(plant)
     observe, derivative, law = _parts(plant, controller, simplify)
     mass, inertia = _object_of(layout, p)
@@ -126,29 +142,31 @@ def step_expressions(plant: ReducedPlant, controller, x, reference, p, *,
         u, cond_phi = law(measured, reference, p[layout.gains])
     rhs = lambda s, t: derivative(s, t, obj)                 # noqa: E731
     if not layout.slots:
-        final = rk4_period(rhs, state, lambda s: splant.torque_at(tau, u, s), period,
+        applied = _without(u, dead)
+        final = rk4_period(rhs, state, lambda s: splant.torque_at(tau, applied, s), period,
                            splant.substeps)
-        return {"x_next": ca.vertcat(final, splant.torque_at(tau, u, period), *memory),
+        return {"x_next": ca.vertcat(final, splant.torque_at(tau, applied, period), *memory),
                 "u": u, "cond_phi": cond_phi, "observed": observed}
     # the input delay (simulate's queue): the oldest pending command acts for the
     # remainder r, then the next one for the rest of the period; u joins the queue's end
     pending = x[layout.pending]
     queue = [pending[k * n:(k + 1) * n] for k in range(layout.slots)] + [u]
     r = p[layout.remainder]
-    middle = rk4_period(rhs, state, lambda s: splant.torque_at(tau, queue[0], s), r,
+    first, second = _without(queue[0], dead), _without(queue[1], dead)
+    middle = rk4_period(rhs, state, lambda s: splant.torque_at(tau, first, s), r,
                         splant.substeps)
-    tau_middle = splant.torque_at(tau, queue[0], r)
-    final = rk4_period(rhs, middle, lambda s: splant.torque_at(tau_middle, queue[1], s),
+    tau_middle = splant.torque_at(tau, first, r)
+    final = rk4_period(rhs, middle, lambda s: splant.torque_at(tau_middle, second, s),
                        period - r, splant.substeps)
-    return {"x_next": ca.vertcat(final, splant.torque_at(tau_middle, queue[1], period - r),
+    return {"x_next": ca.vertcat(final, splant.torque_at(tau_middle, second, period - r),
                                  *queue[1:], *memory),
             "u": u, "cond_phi": cond_phi, "observed": observed}
 
 
 def step_function(plant: ReducedPlant, controller, *, simplify: bool = True,
-                  layout: StepLayout | None = None) -> ca.Function:
+                  layout: StepLayout | None = None, dead: int | None = None) -> ca.Function:
     """``step(x, reference, p) -> (x_next, u, cond_phi, observed)`` (module docstring;
-    ``layout``: see :func:`step_expressions`);
+    ``layout``, ``dead``: see :func:`step_expressions`);
     ``simplify=False`` skips :func:`~closedchain.control.compiled.optimize` on its parts
     (CSE only). The whole step is not rewritten again: inlining the parts rebuilds their
     nodes (CasADi folds the law's reciprocal products back into divisions), and a second
@@ -161,7 +179,7 @@ def step_function(plant: ReducedPlant, controller, *, simplify: bool = True,
     reference = ca.SX.sym("reference", reference_size(controller))
     p = ca.SX.sym("p", layout.parameters)
     out = step_expressions(plant, controller, x, reference, p, simplify=simplify,
-                           layout=layout)
+                           layout=layout, dead=dead)
     return ca.Function("step", [x, reference, p],
                        [out["x_next"], out["u"], out["cond_phi"], out["observed"]],
                        ["x", "reference", "p"], ["x_next", "u", "cond", "observed"],
@@ -252,7 +270,7 @@ _LIBRARIES: dict = {}
 
 
 def step_library(plant: ReducedPlant, controller, *, backend: str = "auto",
-                 layout: StepLayout | None = None) -> Library:
+                 layout: StepLayout | None = None, dead: int | None = None) -> Library:
     """The compiled ``step``, ``start`` and the rollout scan ``rollout(x0, references (n,
     ·), p (n, ·)) -> (x after each step (n, state), u (n, n_q), cond (n, 1), observed (n,
     ·))`` of ``plant`` and ``controller``: one compilation (cached in this process and on
@@ -262,13 +280,16 @@ def step_library(plant: ReducedPlant, controller, *, backend: str = "auto",
     inputs of the step, the mass also of ``start``: the key holds the plant with them set
     to 1, so a mass or inertia sweep builds one graph). ``layout``: the step's (default
     :meth:`StepLayout.of` the plant; its ``slots`` hold an input delay's pending
-    commands)."""
+    commands). ``dead``, a FailoverController: the loop after an actuator failure
+    (:func:`step_expressions`)."""
     layout = layout if layout is not None else StepLayout.of(plant)
-    key = (with_object_mass(plant, 1.0, 1.0 if layout.rigid else None),
-           law_key(controller, runtime_gains=True), backend, layout)
+    law = (failover_key(controller) if isinstance(controller, FailoverController) else
+           law_key(controller, runtime_gains=True))
+    key = (with_object_mass(plant, 1.0, 1.0 if layout.rigid else None), law, backend, layout,
+           dead)
     if key[1] is not None and _hashable(key) and key in _LIBRARIES:
         return _LIBRARIES[key]
-    library = build_library([step_function(plant, controller, layout=layout),
+    library = build_library([step_function(plant, controller, layout=layout, dead=dead),
                              start_function(plant, controller)],
                             backend=backend, scans=[Scan("rollout", "step")])
     if key[1] is not None and _hashable(key):

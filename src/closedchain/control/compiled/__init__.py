@@ -77,6 +77,7 @@ from ._law import CompiledController, CompiledLaw
 from ._model_cache import model_key, model_library, source_digest
 from ._opcount import operation_count
 from ._rewrite import RULES, optimize
+from ._failover_law import failover_key, failover_law_function
 from ._memory_law import inertial_size, integral_gain_size, memory_law_function, memory_size
 from ._symbolic import (gain_size, law_expressions, law_function, law_key, reference_size,
                         symbolic_gains, wrap_angle)
@@ -85,7 +86,8 @@ from ._wrapper import Scan
 
 __all__ = [
     "BACKENDS", "CompilationWarning", "CompiledController", "CompiledLaw", "DEFAULT_FLAGS",
-    "Library", "RULES", "Scan", "build_library", "cache_dir", "compiler_info", "gain_size",
+    "Library", "RULES", "Scan", "build_library", "cache_dir", "compiler_info", "failover_key",
+    "failover_law_function", "gain_size",
     "integral_gain_size", "law_expressions", "law_function", "law_key", "load_library",
     "inertial_size", "memory_law_function", "memory_size", "model_key", "model_library",
     "operation_count", "optimize", "reference_size", "simplify_trigonometry", "source_digest",
