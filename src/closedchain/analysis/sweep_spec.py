@@ -230,8 +230,9 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
                 "initial_position": list(scenario.initial_position),
                 "force_setpoint": list(scenario.force_setpoint)}
     dists = {}
-    if _rigid(scenario):
-        defaults["object_inertia"] = scenario.mechanism.object.inertia
+    obj = scenario.mechanism.object
+    if isinstance(obj, RigidObject):
+        defaults["object_inertia"] = obj.inertia
     for key in _SCALAR_KEYS + _PAIR_KEYS + (("object_inertia",) if _rigid(scenario) else ()):
         try:
             size = {"initial_position": len(scenario.initial_position),

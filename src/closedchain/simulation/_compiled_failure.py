@@ -64,7 +64,8 @@ class FailureRun:
                                  f"{period:g} s period); run it with simulate")
         self.sample = k
         internal = base.system.internal
-        kept = set(failover.selection.rows) if failure.switch else set(internal)
+        selection = failover.selection          # set where the failure switches
+        kept = set(selection.rows) if failure.switch and selection else set(internal)
         self.kept = np.array([i in kept for i in internal])
 
     def law(self):

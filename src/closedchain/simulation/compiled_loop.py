@@ -220,8 +220,10 @@ class CompiledClosedLoop:
         before = self._rollout(self.library, x0, references[:k], parameters[:k])
         failed = self._rollout(self.after, self._failure.failed(before.final, self.layout),
                                references[k:], parameters[k:])
-        return Rollout(*(np.concatenate([getattr(before, name), getattr(failed, name)])
-                         for name in ("states", "u", "cond", "observed")), failed.final)
+        return Rollout(np.concatenate([before.states, failed.states]),
+                       np.concatenate([before.u, failed.u]),
+                       np.concatenate([before.cond, failed.cond]),
+                       np.concatenate([before.observed, failed.observed]), failed.final)
 
     @staticmethod
     def _rollout(library, x0, references, parameters) -> Rollout:
