@@ -42,8 +42,9 @@ def _box(**changes):
     obj = scenario.mechanism.object
     plant = dataclasses.replace(scenario.mechanism, object=dataclasses.replace(
         obj, mass=1.5 * obj.mass, inertia=0.5 * obj.inertia))
-    return dataclasses.replace(scenario, mechanism=plant, nominal_mass=obj.mass,
-                               nominal_inertia=obj.inertia, adaptation=BOTH, **changes)
+    return dataclasses.replace(scenario, **{"mechanism": plant, "nominal_mass": obj.mass,
+                                            "nominal_inertia": obj.inertia, "adaptation": BOTH,
+                                            **changes})
 
 
 def _agree(scenario, duration: float, backend: str = "vm"):
@@ -68,9 +69,15 @@ def _agree(scenario, duration: float, backend: str = "vm"):
     layout = loop.layout
     for j in range(theta.shape[1]):
         assert _relative(run.states[1:, layout.theta][:, j], theta[:, j]) <= RTOL
-    scale = np.max(np.abs(covariance), axis=0)    # P's entries span 1e-10..1e7: per entry
+    # P falls from its prior (spread 1e3) by orders of magnitude in the first updates, by
+    # subtraction: both loops keep it to ~1e-16 of the prior, so entry (i, j) is measured
+    # against sqrt(P_ii P_jj) of the prior (the largest over the run): measured 2e-16 on
+    # (m, I_c), 1.7e-12 with the first moment (its regression's four columns coupled)
+    p = theta.shape[1]
+    diagonal = np.max(covariance[:, ::p + 1], axis=0)
+    scale = np.sqrt(np.outer(diagonal, diagonal)).ravel(order="F")
     deviation = np.max(np.abs(run.states[1:, layout.covariance] - covariance), axis=0)
-    assert np.all(deviation <= RTOL * np.maximum(scale, 1e-300)), deviation / scale
+    assert np.all(deviation <= RTOL * scale), deviation / scale
     return reference, loop, run
 
 
@@ -87,6 +94,24 @@ def test_inertial_least_squares_runs_compiled():
     mass, inertia = run.states[-1, layout.theta]
     assert mass == pytest.approx(obj.mass, rel=0.02)
     assert inertia == pytest.approx(obj.inertia, rel=0.02)
+
+
+def test_first_moment_runs_compiled():
+    """parameters = ["mass", "first_moment", "inertia"] (theta = pi, p = 4) on the box with
+    the plant's centre of mass 3 cm and -1 cm off the model's: the in-use estimate
+    (estimate_in_use, barycentric) on symbols, the loop, pi and P agree with simulate,
+    and the estimate's mass and centre of mass reach the plant's within 2 %."""
+    from closedchain.control.inertial import physical
+    scenario = _box(adaptation=MassAdaptation(parameters=("mass", "first_moment", "inertia")))
+    obj = scenario.mechanism.object
+    com = np.array([0.03, -0.01])
+    scenario = dataclasses.replace(scenario, nominal_com=(0.0, 0.0), mechanism=dataclasses.replace(
+        scenario.mechanism, object=dataclasses.replace(obj, com=tuple(com))))
+    _, loop, run = _agree(scenario, 0.3)
+    assert loop.layout.inertial == 4
+    mass, estimate, _ = physical(run.states[-1, loop.layout.theta])
+    assert mass == pytest.approx(obj.mass, rel=0.02)
+    assert np.linalg.norm(np.array(estimate) - com) <= 0.02 * np.linalg.norm(com)
 
 
 def test_inertial_least_squares_skips_a_period_entering_the_limit():

@@ -37,7 +37,7 @@ from ..errors import ClosedChainError
 from ..simulation.compiled_loop import reference_table
 from ..simulation.compiled_checks import check_rollout, tolerance_message
 from ..control.augmented import integral_channel_gains
-from ..control.inertial import INERTIAL_PARAMETERS
+from ..control.inertial import FIRST_MOMENT_PARAMETERS, INERTIAL_PARAMETERS
 from ..simulation.compiled_step import (StepLayout, compiled_start, gain_vector, start_function,
                                         step_function, step_library, with_object_mass)
 from ..simulation.limits import Criterion
@@ -85,7 +85,9 @@ class _Engine:
                                     adaptation=len(self.system.third_order)
                                     if scenario.adaptation is not None
                                     and not scenario.adaptation.inertial else 0,
-                                    inertial=len(INERTIAL_PARAMETERS)
+                                    inertial=(len(FIRST_MOMENT_PARAMETERS)
+                                              if scenario.adaptation.first_moment else
+                                              len(INERTIAL_PARAMETERS))
                                     if scenario.adaptation is not None
                                     and scenario.adaptation.inertial else 0)
 

@@ -202,12 +202,6 @@ def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, 
     scenario = parse_scenario(document, source=source)
     if table is None:
         raise ConfigError(f"{source}: [sweep] missing; a sweep file needs a [sweep] table")
-    if scenario.adaptation is not None and scenario.adaptation.first_moment:
-        raise ConfigError(f"{source}: [adaptation] parameters = "
-                          f"{list(scenario.adaptation.parameters)!r}: the sweep's compiled step "
-                          "carries the least squares on mass and inertia, not the first moment "
-                          "yet; expected parameters without 'first_moment' (or run `closedchain "
-                          "simulate`)")
     if scenario.sensor_noise is not None:
         raise ConfigError(f"{source}: [simulation] sensor_noise: a sweep draws its noise per "
                           "run; expected it in the [sweep] table (sensor_noise = {angle_std, "

@@ -89,7 +89,7 @@ import casadi as ca
 import numpy as np
 
 from ..model._numeric import FastFunction
-from ..model._ops import NUMPY, ops_for
+from ..model._ops import NUMPY, is_symbolic, ops_for
 from ..model.closure import pose_from_joints, pose_rates_from_joints
 from ..model.dynamics import object_residual
 from ..model.mechanism import RigidObject
@@ -112,11 +112,15 @@ ADAPTED_PARAMETERS = ("mass", "first_moment", "inertia")
 
 
 def barycentric(obj: RigidObject) -> np.ndarray:
-    """pi (4,) = (m kg, m c_x, m c_y kg m, I_o kg m^2) of a rigid object of numbers, read off
-    the model's pose-space inertia M_o at angle 0 (:func:`.planar.object_terms`):
+    """pi (4,) = (m kg, m c_x, m c_y kg m, I_o kg m^2) of a rigid object of numbers (or of
+    CasADi entries: a (4, 1) SX, the compiled step's), read off the model's pose-space
+    inertia M_o at angle 0 (:func:`.planar.object_terms`):
     M_o[0][0] = m, M_o[:2][2] = m perp(c), M_o[2][2] = I_c + m |c|^2 = I_o."""
     inertia = object_terms(obj, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], 0.0)[0]
-    return np.array([inertia[0][0], inertia[1][2], -inertia[0][2], inertia[2][2]], float)
+    entries = [inertia[0][0], inertia[1][2], -inertia[0][2], inertia[2][2]]
+    if any(is_symbolic(entry) for entry in entries):
+        return ca.vertcat(*entries)
+    return np.array(entries, float)
 
 
 def physical(pi) -> tuple:
@@ -141,17 +145,29 @@ def estimate_in_use(theta, ranges, com_radius: float | None = None) -> tuple:
     inertia; columns start, low, high), and with pi the com h / m (m clipped) clipped to
     the disc of radius ``com_radius`` (m) about the object frame's origin. Each clip is onto
     a convex set of the physical (m, c, I_c) that holds the truth (A3): an estimate inside
-    is used unchanged."""
-    theta = np.asarray(theta, float)
-    mass = float(np.clip(theta[0], ranges[0][1], ranges[0][2]))
-    if len(theta) == 2:
-        return mass, float(np.clip(theta[1], ranges[1][1], ranges[1][2])), None
-    com = np.array(physical((mass, theta[1], theta[2], theta[3]))[1])
-    distance = float(np.hypot(*com))
-    if com_radius is not None and distance > com_radius:
-        com = com * (com_radius / distance)
-    inertia = physical((mass, mass * com[0], mass * com[1], theta[3]))[2]
-    return mass, float(np.clip(inertia, ranges[1][1], ranges[1][2])), (float(com[0]), float(com[1]))
+    is used unchanged. theta: numbers, or a CasADi SX column (the compiled step's: the same
+    clips as fmin/fmax and if_else, SX entries back)."""
+    symbolic = is_symbolic(theta)
+    theta = theta if symbolic else np.asarray(theta, float)
+
+    def clip(value, row):
+        low, high = ranges[row][1], ranges[row][2]
+        return ca.fmin(ca.fmax(value, low), high) if symbolic else float(np.clip(value, low, high))
+    mass = clip(theta[0], 0)
+    if theta.shape[0] == 2:
+        return mass, clip(theta[1], 1), None
+    com_x, com_y = physical((mass, theta[1], theta[2], theta[3]))[1]
+    if com_radius is not None:
+        if symbolic:
+            distance = ca.sqrt(com_x * com_x + com_y * com_y)
+            scale = ca.if_else(distance > com_radius, com_radius / distance, 1.0)
+        else:
+            distance = float(np.hypot(com_x, com_y))
+            scale = com_radius / distance if distance > com_radius else 1.0
+        com_x, com_y = com_x * scale, com_y * scale
+    inertia = physical((mass, mass * com_x, mass * com_y, theta[3]))[2]
+    com = (com_x, com_y) if symbolic else (float(com_x), float(com_y))
+    return mass, clip(inertia, 1), com
 
 
 @dataclass(frozen=True)

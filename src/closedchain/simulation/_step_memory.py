@@ -7,10 +7,12 @@ the integrators (:mod:`closedchain.control.integral`'s rules), the mass estimato
 
 from __future__ import annotations
 
+import dataclasses
+
 import casadi as ca
 
 from ..control.adaptive import nlms_step
-from ..control.inertial import rls_step
+from ..control.inertial import barycentric, estimate_in_use, rls_step
 from ..control.integral import integral_update, torques_at_limit
 from ._step_layout import StepLayout
 
@@ -19,14 +21,18 @@ __all__ = ["law_memory", "next_memory"]
 
 def law_memory(controller, layout: StepLayout, x) -> ca.SX:
     """The memory law's ``memory`` input at the step's state x: [xi, started, saturated]
-    (integral action), then [phi_hat] (the mass estimator) or the least squares' theta
-    clipped to ``controller.inertial_range`` (the estimate the numpy law uses)."""
+    (integral action), then [phi_hat] (the mass estimator) or the theta the least squares'
+    law linearizes with: its raw estimate's :func:`~closedchain.control.inertial.
+    estimate_in_use` (clipped), as (m, I_c) or, with the first moment, as pi of the object
+    it describes (:func:`~closedchain.control.inertial.barycentric`), as the numpy law."""
     parts = [x[layout.xi], x[layout.memory]]
     if layout.adaptation:
         parts.append(x[layout.estimator.start])
     if layout.inertial:
-        ranges = controller.inertial_range
-        parts.append(ca.fmin(ca.fmax(x[layout.theta], ca.DM(ranges[:, 1])), ca.DM(ranges[:, 2])))
+        mass, inertia, com = estimate_in_use(x[layout.theta], controller.inertial_range,
+                                             controller.com_radius)
+        parts.append(ca.vertcat(mass, inertia) if com is None else barycentric(
+            dataclasses.replace(controller.model.object, mass=mass, inertia=inertia, com=com)))
     return ca.vertcat(*parts)
 
 

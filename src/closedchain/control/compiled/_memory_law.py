@@ -56,10 +56,6 @@ def memory_law_function(controller, *, simplify: bool = True) -> ca.Function:
     empty without it). Cached per :func:`~._symbolic.law_key` with runtime gains (the
     anti-windup rule and the estimator's options are compiled in)."""
     adaptation = getattr(controller, "adaptation", None)
-    if adaptation is not None and adaptation.first_moment:
-        raise ParameterError(f"[adaptation] parameters = {list(adaptation.parameters)!r}: the "
-                             "compiled step carries the least squares on mass and inertia, not "
-                             "the first moment yet; run it with simulate")
     if getattr(controller, "integral", None) is None and adaptation is None:
         raise ParameterError("the compiled memory law needs integral action or [adaptation]")
     key = law_key(controller, runtime_gains=True)
