@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
+from ..model.mechanism import RigidObject
 
 __all__ = ["StepLayout", "gain_vector"]
 
@@ -30,11 +31,13 @@ class StepLayout:
     the input delay's queue, oldest first; none without a delay), integrators xi
     (``integral`` = n_motion; none without integral action), integrator started (1),
     torques at the limit at the previous sample (1) (the last two only with integral
-    action), the mass estimator's memory (:attr:`estimator`)];
+    action), the mass estimator's memory (:attr:`estimator`), the inertial least
+    squares' (:attr:`least_squares`)];
     p = [object mass (kg), period (s), noise on q (n_q, rad), noise on q_dot
     (n_q, rad/s), gains (3 n_third + n_int + 4 ``integral``: :func:`gain_vector`), the
     delay's remainder
-    (s: the part of the period the oldest pending command still acts)].
+    (s: the part of the period the oldest pending command still acts), the object's
+    inertia about its centre of mass (kg m^2; a ``rigid`` object only)].
     """
 
     mobility: int
@@ -45,14 +48,16 @@ class StepLayout:
     slots: int = 0
     integral: int = 0
     adaptation: int = 0
+    inertial: int = 0
+    rigid: bool = False
 
     @classmethod
-    def of(cls, plant, *, slots: int = 0, integral: int = 0,
-           adaptation: int = 0) -> "StepLayout":
+    def of(cls, plant, *, slots: int = 0, integral: int = 0, adaptation: int = 0,
+           inertial: int = 0) -> "StepLayout":
         mech = plant.model
         return cls(plant.chart.size, mech.joint_count, mech.object.pose_size,
                    mech.constraint_count, mech.internal_count, int(slots), int(integral),
-                   int(adaptation))
+                   int(adaptation), int(inertial), isinstance(mech.object, RigidObject))
 
     @property
     def chart(self) -> slice:
@@ -85,17 +90,52 @@ class StepLayout:
         return slice(self.memory.stop, self.memory.stop + size)
 
     @property
-    def state(self) -> int:
-        return self.estimator.stop
+    def least_squares(self) -> slice:
+        """The inertial least squares' memory (:mod:`closedchain.control.inertial`):
+        [theta (``inertial`` = p: its raw estimate, SI units of each parameter), P (p x p,
+        column-major), started, the previous sample's object pose rate (pose size) and
+        measured state x (3 n_q), its torques at the limit (n_q)] (empty without it)."""
+        size = (self.inertial * (self.inertial + 1) + 1 + self.pose + 4 * self.joints
+                if self.inertial else 0)
+        return slice(self.estimator.stop, self.estimator.stop + size)
 
-    def extended(self, x0, *, inverse_mass: float | None = None) -> np.ndarray:
+    @property
+    def theta(self) -> slice:
+        """theta (p,) of :attr:`least_squares` in x."""
+        return slice(self.least_squares.start, self.least_squares.start + self.inertial)
+
+    @property
+    def covariance(self) -> slice:
+        """P (p x p, column-major) of :attr:`least_squares` in x."""
+        return slice(self.theta.stop, self.theta.stop + self.inertial ** 2)
+
+    @property
+    def state(self) -> int:
+        return self.least_squares.stop
+
+    def extended(self, x0, *, inverse_mass: float | None = None, theta=None,
+                 covariance=None) -> np.ndarray:
         """The step's x0 of a chart-and-torque start (2 mobility + n_q,): no command
         pending (a torque rate 0, as :func:`~.simulate.simulate` starts its queue), the
-        integrators and the estimator not started, its estimate ``inverse_mass`` (1/kg)."""
+        integrators and the estimators not started, the mass estimate ``inverse_mass``
+        (1/kg), the least squares' ``theta`` (p,) and ``covariance`` (p, p) (their
+        start: :meth:`~closedchain.control.augmented.AugmentedController.initial_memory`)."""
         x = np.concatenate([np.asarray(x0, float), np.zeros(self.state - self.tau.stop)])
         if self.adaptation:
             x[self.estimator.start:self.estimator.start + 2] = inverse_mass
+        if self.inertial:
+            x[self.theta] = theta
+            x[self.covariance] = np.ravel(np.asarray(covariance, float), order="F")
         return x
+
+    def start_of(self, controller, x0) -> np.ndarray:
+        """:meth:`extended` with ``controller``'s start memory (an AugmentedController
+        where this layout carries an estimator; any controller otherwise)."""
+        if not (self.adaptation or self.inertial):
+            return self.extended(x0)
+        memory = controller.initial_memory()
+        return self.extended(x0, inverse_mass=memory.inverse_mass, theta=memory.parameters,
+                             covariance=memory.covariance)
 
     # observed = [q, q_dot, pose, pose_dot, wrenches, internal]
     @property
@@ -128,7 +168,8 @@ class StepLayout:
     def observed(self) -> int:
         return 2 * self.joints + 2 * self.pose + self.constraints + self.internal
 
-    # p = [mass, period, noise on q (n_q), noise on q_dot (n_q), gains, delay remainder]
+    # p = [mass, period, noise on q (n_q), noise on q_dot (n_q), gains, delay remainder,
+    #      inertia (rigid)]
     @property
     def noise(self) -> slice:
         return slice(2, 2 + 2 * self.joints)
@@ -148,16 +189,28 @@ class StepLayout:
         return self.gains.stop
 
     @property
-    def parameters(self) -> int:
+    def inertia(self) -> int:
+        """Index in p of the plant object's inertia (kg m^2; a rigid object only)."""
+        if not self.rigid:
+            raise ParameterError("inertia: the object is a point mass (no inertia in p)")
         return self.remainder + 1
 
+    @property
+    def parameters(self) -> int:
+        return self.remainder + 1 + int(self.rigid)
+
     def parameters_of(self, mass: float, period: float, noise=None, samples: int = 1, *,
-                      gains, remainder: float = 0.0):
+                      gains, remainder: float = 0.0, inertia: float | None = None):
         """p (samples, parameters) for a plant of object ``mass`` (kg), a control ``period``
         (s), measurement ``noise`` ((samples, 2 n_q) or (2 n_q,); default 0), the law's
         ``gains`` (a ChannelGains or :func:`gain_vector`, which also holds the integral
-        action's; (samples, ·) for gains that change per sample) and the input delay's
-        ``remainder`` (s, in [0, period))."""
+        action's; (samples, ·) for gains that change per sample), the input delay's
+        ``remainder`` (s, in [0, period)) and the object's ``inertia`` (kg m^2; required
+        for a rigid object, None for a point mass)."""
+        if self.rigid != (inertia is not None):
+            raise ParameterError(f"inertia = {inertia!r}: expected " + (
+                "the rigid object's inertia (kg m^2)" if self.rigid else
+                "None (the object is a point mass)"))
         gains = gain_vector(gains) if hasattr(gains, "k0") else np.asarray(gains, float)
         if gains.shape[-1] != self.gains.stop - self.gains.start:
             raise ParameterError(f"gains of shape {gains.shape}: expected "
@@ -166,6 +219,8 @@ class StepLayout:
                                  "motion channel with integral action)")
         p = np.zeros((samples, self.parameters))
         p[:, 0], p[:, 1], p[:, self.gains], p[:, self.remainder] = mass, period, gains, remainder
+        if self.rigid:
+            p[:, self.inertia] = inertia
         if noise is not None:
             p[:, self.noise] = noise
         return p

@@ -21,6 +21,7 @@ the reference's cond per sample, slow).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -28,9 +29,11 @@ import numpy as np
 
 from .._checks import non_negative, positive
 from ..control import TrajectoryForceController
-from ..control.compiled import Library
+from ..control.actuator_loss import FailoverController
+from ..control.compiled import Library, inertial_size
 from ..errors import ClosedChainError, ParameterError
 from ..model.internal import internal_names
+from ._compiled_failure import FailureRun, unwrap
 from .compiled_checks import check_rollout, suspect_samples
 from .compiled_step import StepLayout, _hashable, compiled_start, gain_vector, step_library
 from .limits import RunLimits
@@ -99,9 +102,13 @@ class CompiledClosedLoop:
     gain design (:func:`~.compiled_step.step_library`). input_delay: s, as ``simulate``'s
     (its whole periods compiled in as the state's queue of pending commands). An
     :class:`~closedchain.control.augmented.AugmentedController` with integral action
-    and/or the mass estimator (``[adaptation]``, mass only) runs with its memory in the
-    step's state (the result has no ``controller_memory``); the inertial least squares is
-    refused with one line.
+    and/or an estimator (``[adaptation]``: the mass estimator, or the inertial least
+    squares with its theta and covariance) runs with its memory in the step's state (the
+    result has no ``controller_memory``; :attr:`layout` names its slices). failover: a
+    :class:`~closedchain.control.actuator_loss.FailoverController` of ``controller``:
+    its declared actuator failure (at a control sample) fails the plant's joint and
+    switches the law there (:mod:`._compiled_failure`; :func:`simulate_compiled` takes
+    the scenario's FailingPlant and FailoverController).
     """
 
     plant: ReducedPlant
@@ -109,12 +116,14 @@ class CompiledClosedLoop:
     control_period: float = 1e-3
     backend: str = "auto"
     input_delay: float = 0.0
+    failover: FailoverController | None = None
     layout: StepLayout = field(init=False, repr=False, compare=False)
     library: Library = field(init=False, repr=False, compare=False)
+    after: Library | None = field(init=False, repr=False, compare=False, default=None)
+    _failure: FailureRun | None = field(init=False, repr=False, compare=False, default=None)
     _tables: dict = field(init=False, repr=False, compare=False, default_factory=dict)
     _starts: dict = field(init=False, repr=False, compare=False, default_factory=dict)
     _remainder: float = field(init=False, repr=False, compare=False, default=0.0)
-    _inverse_mass: float | None = field(init=False, repr=False, compare=False, default=None)
 
     def __post_init__(self):
         if not isinstance(self.plant, ReducedPlant):
@@ -134,13 +143,21 @@ class CompiledClosedLoop:
             self.plant, slots=whole + 1 if delay > 0 else 0,
             integral=0 if integral is None else len(integral),
             adaptation=(len(self.controller.system.third_order)
-                        if getattr(self.controller, "parametric", None) is not None else 0)))
-        start = (self.controller.initial_memory().inverse_mass
-                 if self.layout.adaptation else None)
-        object.__setattr__(self, "_inverse_mass", start)
+                        if getattr(self.controller, "parametric", None) is not None else 0),
+            inertial=inertial_size(self.controller)))
+        if self.failover is not None:          # checked before anything is compiled
+            if getattr(self.failover, "controller", None) is not self.controller:
+                raise ParameterError(f"failover = {type(self.failover).__name__}: expected "
+                                     "the FailoverController of this loop's controller")
+            object.__setattr__(self, "_failure", FailureRun(self.failover, self.plant,
+                                                            self.control_period))
         object.__setattr__(self, "library", step_library(self.plant, self.controller,
                                                          backend=self.backend,
                                                          layout=self.layout))
+        if self._failure is not None:
+            object.__setattr__(self, "after", step_library(
+                self.plant, self._failure.law(), backend=self.backend, layout=self.layout,
+                dead=self._failure.dead))
 
     @property
     def step(self) -> ca.Function:
@@ -163,42 +180,61 @@ class CompiledClosedLoop:
         force_d, _ = controller.force_setpoint(0.0)
         key = (_key(initial_position), _key(self_motion), _key(force_d))
         if None in key:                   # not numbers: compiled_start raises the reference's
-            return self.layout.extended(compiled_start(
+            return self.layout.start_of(controller, compiled_start(
                 self.library.fast["start"], plant, lambda: controller, initial_position,
-                self_motion, force_d), inverse_mass=self._inverse_mass)
+                self_motion, force_d))
         if key not in self._starts:       # deterministic: a repeated start is not redone
             if len(self._starts) >= 64:
                 self._starts.clear()
-            x0 = self.layout.extended(compiled_start(
+            x0 = self.layout.start_of(controller, compiled_start(
                 self.library.fast["start"], plant, lambda: controller, initial_position,
-                self_motion, force_d), inverse_mass=self._inverse_mass)
+                self_motion, force_d))
             x0.setflags(write=False)
             self._starts[key] = x0
         return self._starts[key].copy()
 
     def _chart_state(self, q, pose, tau) -> np.ndarray:
         data = self.plant.reset(q, pose, tau)
-        return self.layout.extended(np.concatenate([data.state, data.tau]),
-                                    inverse_mass=self._inverse_mass)
+        return self.layout.start_of(self.controller, np.concatenate([data.state, data.tau]))
 
     def parameters(self, samples: int, noise=None) -> np.ndarray:
         """p (samples, ·) of this loop's runs: the plant's mass, the period, ``noise``
-        (default none), the controller's gains and the delay's remainder
-        (:meth:`~.compiled_step.StepLayout.parameters_of`)."""
-        return self.layout.parameters_of(self.plant.model.object.mass, self.control_period,
-                                         noise, samples, remainder=self._remainder,
+        (default none), the controller's gains, the delay's remainder and the plant's
+        inertia (a rigid object's) (:meth:`~.compiled_step.StepLayout.parameters_of`)."""
+        obj = self.plant.model.object
+        return self.layout.parameters_of(obj.mass, self.control_period, noise, samples,
+                                         remainder=self._remainder,
                                          gains=gain_vector(self.controller.gains, getattr(
-                                             self.controller, "integral_gains", None)))
+                                             self.controller, "integral_gains", None)),
+                                         inertia=getattr(obj, "inertia", None))
 
     def rollout(self, x0, references, parameters) -> Rollout:
         """Run ``len(references)`` samples from x0 in one call; references (n, reference
         size), parameters (n, ·) per sample (mass, period, noise, gains, the delay's
         remainder: see :class:`~.compiled_step.StepLayout`, :meth:`parameters`). No
-        failure checks."""
+        failure checks. With a ``failover``: two calls, split at the failure sample (the
+        state there with the joint's torque failed)."""
+        if self._failure is None:
+            return self._rollout(self.library, x0, references, parameters)
+        k = min(self._failure.sample, len(references))
+        before = self._rollout(self.library, x0, references[:k], parameters[:k])
+        failed = self._rollout(self.after, self._failure.failed(before.final, self.layout),
+                               references[k:], parameters[k:])
+        return Rollout(np.concatenate([before.states, failed.states]),
+                       np.concatenate([before.u, failed.u]),
+                       np.concatenate([before.cond, failed.cond]),
+                       np.concatenate([before.observed, failed.observed]), failed.final)
+
+    @staticmethod
+    def _rollout(library, x0, references, parameters) -> Rollout:
         references = np.ascontiguousarray(references, dtype=float)
         parameters = np.ascontiguousarray(parameters, dtype=float)
         x0 = np.ascontiguousarray(x0, dtype=float)
-        after, u, cond, observed = self.library.fast["rollout"](x0, references, parameters)
+        if not len(references):
+            width = library.functions["step"].size1_out(3)
+            return Rollout(np.empty((0, len(x0))), np.empty((0, library.functions[
+                "step"].size1_out(1))), np.empty(0), np.empty((0, width)), x0.copy())
+        after, u, cond, observed = library.fast["rollout"](x0, references, parameters)
         states = np.empty_like(after)
         if len(after):
             states[0] = x0
@@ -230,7 +266,7 @@ class CompiledClosedLoop:
         :func:`~.simulate.judge`; bad arguments and an unreachable or singular start raise
         before the run, as there)."""
         limits = limits if limits is not None else RunLimits()
-        controller, period = self.controller, self.control_period
+        controller, period = self.failover or self.controller, self.control_period
         duration = positive(duration, "duration", "s")
         if period > duration:
             raise ParameterError(
@@ -251,14 +287,18 @@ class CompiledClosedLoop:
                                run.observed[:1])):         # the reference's singular-start error
             controller.evaluate(0.0, self._measured(x0))
         n = len(references)
+        controlled = (None if self._failure is None else
+                      self._failure.controlled(n, layout.internal))
         errors = (run.observed[:, layout.q],
                   tracking_error(run.observed[:, layout.pose_slice][:, 0:2], poses[:n, 0, 0:2]),
-                  force_error(run.observed[:, layout.internal_slice], internal_d[:n]))
+                  force_error(run.observed[:, layout.internal_slice], internal_d[:n], controlled))
         end, message, failure = check_rollout(self.plant, controller, run.states, run.final,
                                               run.u, run.cond, run.observed, period,
                                               refused=refused, limits=limits, errors=errors)
-        return judge(self._result(run, poses, internal_d, end, message, failure,
-                                  exact_condition), limits)
+        result = self._result(run, poses, internal_d, end, message, failure, exact_condition)
+        if controlled is not None:
+            result = dataclasses.replace(result, internal_controlled=controlled[:end])
+        return judge(result, limits)
 
     def _measured(self, x0) -> np.ndarray:
         """The controller's state [q, q_dot, tau] at the chart state x0."""
@@ -273,10 +313,14 @@ class CompiledClosedLoop:
         definition = self.controller.internal_forces
         pose, wrenches = observed[:, layout.pose_slice], observed[:, layout.wrenches]
         internal = observed[:, layout.internal_slice]
-        if exact_condition:
-            condition = np.array([np.linalg.cond(self.controller.linearization.Phi(x)) for x in
-                                  np.column_stack([observed[:, layout.q], observed[:, layout.q_dot],
-                                                   states[:, layout.tau]])])
+        measured = np.column_stack([observed[:, layout.q], observed[:, layout.q_dot],
+                                    states[:, layout.tau]])
+        if exact_condition and self.failover is not None:   # the switched law's own cond
+            condition = np.array([self.failover.evaluate(k * self.control_period, x)
+                                  .condition_number for k, x in enumerate(measured)])
+        elif exact_condition:
+            condition = np.array([np.linalg.cond(self.controller.linearization.Phi(x))
+                                  for x in measured])
         else:
             condition = run.cond[:end]
         # views of this rollout's own arrays (made for this call); the cached tables copied
@@ -302,11 +346,15 @@ def simulate_compiled(plant: ReducedPlant, controller: TrajectoryForceController
                       initial_torques="equilibrium", self_motion=(), backend: str = "auto",
                       limits: RunLimits | None = None, input_delay: float = 0.0,
                       exact_condition: bool = False) -> SimulationResult:
-    """:func:`closedchain.simulate` through a (cached) :class:`CompiledClosedLoop`."""
-    key = (plant, controller, float(control_period), backend, input_delay)
+    """:func:`closedchain.simulate` through a (cached) :class:`CompiledClosedLoop`; a
+    scenario's FailingPlant and FailoverController (a declared actuator failure) run as
+    its ``failover``."""
+    plant, controller, failover = unwrap(plant, controller)
+    key = (plant, controller, float(control_period), backend, input_delay, failover)
     loop = _LOOPS.get(key) if _hashable(key) else None
     if loop is None:
-        loop = CompiledClosedLoop(plant, controller, control_period, backend, input_delay)
+        loop = CompiledClosedLoop(plant, controller, control_period, backend, input_delay,
+                                  failover)
         if _hashable(key):
             if len(_LOOPS) >= 32:
                 _LOOPS.clear()

@@ -5,16 +5,17 @@ sweep's single step, from the same code the numpy loop runs.
 
 * ``x = [s (2 mobility), tau (n_q), pending commands, controller memory]``: the reduced
   plant's chart state and torque state, an input delay's queue, and an
-  :class:`~closedchain.control.augmented.AugmentedController`'s integrators and mass
-  estimate (:mod:`._step_memory`: the rules of its numpy law; :class:`StepLayout` names
-  every slice);
+  :class:`~closedchain.control.augmented.AugmentedController`'s integrators, mass
+  estimate or inertial least squares (theta and its covariance) (:mod:`._step_memory`:
+  the rules of its numpy law; :class:`StepLayout` names every slice);
 * ``reference``: the law's reference input (:func:`closedchain.control.compiled.reference_size`);
 * ``p = [plant object mass (kg), control period (s), noise on q (n_q) rad, noise on q_dot
-  (n_q) rad/s, the outer loop's gains, the delay's remainder (s)]``: runtime parameters,
-  so that one compiled step serves every mass, every period and every gain design of a
-  sweep (the compiled loop passes the plant's mass, its period, no noise and its
-  controller's gains: :func:`gain_vector`); the RK4 substeps and the delay's whole
-  periods (the queue's length) stay compiled in;
+  (n_q) rad/s, the outer loop's gains, the delay's remainder (s), plant object inertia
+  (kg m^2, a rigid object only)]``: runtime parameters, so that one compiled step serves
+  every mass and inertia, every period and every gain design of a sweep (the compiled
+  loop passes the plant's mass and inertia, its period, no noise and its controller's
+  gains: :func:`gain_vector`); the RK4 substeps and the delay's whole periods (the
+  queue's length) stay compiled in;
 * ``observed = [q, q_dot, pose, pose_dot, wrenches, internal]`` at x: what
   :meth:`ReducedPlant.observe` reports, from the plant's own :meth:`~ReducedPlant.outputs`,
   and the internal coordinates ``t = E(pose) w`` that :func:`closedchain.simulate` records;
@@ -40,7 +41,9 @@ from typing import Callable
 import casadi as ca
 import numpy as np
 
-from ..control.compiled import (Library, Scan, build_library, law_function, law_key,
+from ..control.actuator_loss import FailoverController
+from ..control.compiled import (Library, Scan, build_library, failover_key,
+                                failover_law_function, law_function, law_key,
                                 memory_law_function, optimize, reference_size)
 from ._step_memory import law_memory, next_memory
 from ._step_layout import StepLayout, gain_vector
@@ -59,31 +62,41 @@ __all__ = ["StepLayout", "compiled_start", "gain_vector", "start_function", "ste
            "step_library", "with_object_mass"]
 
 
-def with_object_mass(plant: ReducedPlant, mass) -> ReducedPlant:
-    """``plant`` with its object's mass replaced (a number or a CasADi symbol)."""
+def with_object_mass(plant: ReducedPlant, mass, inertia=None) -> ReducedPlant:
+    """``plant`` with its object's mass replaced (a number or a CasADi symbol), and its
+    inertia (kg m^2, a rigid object's) where ``inertia`` is given."""
     mech = plant.model
+    changes = {"mass": mass} if inertia is None else {"mass": mass, "inertia": inertia}
     return dataclasses.replace(plant, model=dataclasses.replace(
-        mech, object=dataclasses.replace(mech.object, mass=mass)))
+        mech, object=dataclasses.replace(mech.object, **changes)))
+
+
+def _object_of(layout: StepLayout, p) -> tuple:
+    """(mass, inertia or None): the plant object's runtime parameters in p."""
+    return p[0], (p[layout.inertia] if layout.rigid else None)
 
 
 def _parts(plant: ReducedPlant, controller, simplify: bool) -> tuple:
-    """(observe, derivative, law): the plant's outputs ``observe(s, tau, mass) -> observed``
-    and right-hand side ``derivative(s, tau, mass) -> s'`` and the controller's law, each
+    """(observe, derivative, law): the plant's outputs ``observe(s, tau, object) ->
+    observed`` and right-hand side ``derivative(s, tau, object) -> s'`` (``object`` = [mass
+    (kg), inertia (kg m^2, a rigid object only)]) and the controller's law, each
     rewritten once (:func:`~closedchain.control.compiled.optimize`; the trig rule removes
     the closure's angles from the plant) and then inlined where the step calls them."""
     layout = StepLayout.of(plant)
-    s, tau, mass = (ca.SX.sym("s", 2 * layout.mobility), ca.SX.sym("tau", layout.joints),
-                    ca.SX.sym("mass"))
-    splant = with_object_mass(plant, mass)
+    s, tau, obj = (ca.SX.sym("s", 2 * layout.mobility), ca.SX.sym("tau", layout.joints),
+                   ca.SX.sym("object", 1 + int(layout.rigid)))
+    splant = with_object_mass(plant, obj[0], obj[1] if layout.rigid else None)
     q, q_dot, pose, pose_dot, wrenches = splant.outputs(s, tau)
     internal = internal_matrix(splant.model, controller.internal_forces, pose) @ wrenches
-    observe = ca.Function("observe", [s, tau, mass],
+    observe = ca.Function("observe", [s, tau, obj],
                           [ca.vertcat(q, q_dot, pose, pose_dot, wrenches, internal)],
                           {"cse": True})
-    derivative = ca.Function("derivative", [s, tau, mass], [splant.derivative(s, tau)],
+    derivative = ca.Function("derivative", [s, tau, obj], [splant.derivative(s, tau)],
                              {"cse": True})
     if simplify:
         observe, derivative = optimize(observe, ("trig",)), optimize(derivative, ("trig",))
+    if isinstance(controller, FailoverController):       # its reduced law (after the switch)
+        return observe, derivative, failover_law_function(controller, simplify=simplify)
     law = (memory_law_function(controller, simplify=simplify)
            if getattr(controller, "integral", None) is not None
            or getattr(controller, "adaptation", None) is not None else
@@ -91,52 +104,69 @@ def _parts(plant: ReducedPlant, controller, simplify: bool) -> tuple:
     return observe, derivative, law
 
 
+def _without(command, dead: int | None):
+    """The command the plant applies: ``command`` with the dead joint's rate zero (its
+    torque state then holds: :class:`~.failing_plant.FailingPlant`'s rule)."""
+    if dead is None:
+        return command
+    return ca.vertcat(command[:dead], ca.SX(1, 1), command[dead + 1:])
+
+
 def step_expressions(plant: ReducedPlant, controller, x, reference, p, *,
-                     simplify: bool = True, layout: StepLayout | None = None) -> dict:
+                     simplify: bool = True, layout: StepLayout | None = None,
+                     dead: int | None = None) -> dict:
     """The symbolic step (see the module docstring): x_next, u, cond_phi, observed.
     ``layout`` (default :meth:`StepLayout.of` the plant): with ``slots`` the input delay's
-    queue of pending commands."""
+    queue of pending commands. ``dead``: a failed joint's index (its actuator lost: the
+    plant applies no rate to it; u is still what the law commands). ``controller``: a
+    switching :class:`~closedchain.control.actuator_loss.FailoverController` runs its
+    reduced law (the loop after the failure sample)."""
     layout = layout if layout is not None else StepLayout.of(plant)
     observe, derivative, law = _parts(plant, controller, simplify)
-    splant = with_object_mass(plant, p[0])
+    mass, inertia = _object_of(layout, p)
+    obj = mass if inertia is None else ca.vertcat(mass, inertia)
+    splant = with_object_mass(plant, mass, inertia)
     period, n, noise = p[1], layout.joints, p[layout.noise]
     state, tau = x[layout.chart], x[layout.tau]
-    observed = observe(state, tau, p[0])
+    observed = observe(state, tau, obj)
     measured = ca.vertcat(observed[layout.q] + noise[0:n], observed[layout.q_dot] + noise[n:],
                           tau)
     memory = []
-    if layout.integral or layout.adaptation:      # the controller's memory (_step_memory)
+    if layout.integral or layout.adaptation or layout.inertial:   # its memory (_step_memory)
         u, cond_phi, xi, xi_b, error, z = law(measured, reference, p[layout.gains],
-                                              law_memory(layout, x))
+                                              law_memory(controller, layout, x))
         memory = next_memory(controller, layout, x, tau, splant.limits, period,
-                             {"xi": xi, "xi_b": xi_b, "error": error, "z": z})
+                             {"xi": xi, "xi_b": xi_b, "error": error, "z": z,
+                              "measured": measured})
     else:
         u, cond_phi = law(measured, reference, p[layout.gains])
-    rhs = lambda s, t: derivative(s, t, p[0])                # noqa: E731
+    rhs = lambda s, t: derivative(s, t, obj)                 # noqa: E731
     if not layout.slots:
-        final = rk4_period(rhs, state, lambda s: splant.torque_at(tau, u, s), period,
+        applied = _without(u, dead)
+        final = rk4_period(rhs, state, lambda s: splant.torque_at(tau, applied, s), period,
                            splant.substeps)
-        return {"x_next": ca.vertcat(final, splant.torque_at(tau, u, period), *memory),
+        return {"x_next": ca.vertcat(final, splant.torque_at(tau, applied, period), *memory),
                 "u": u, "cond_phi": cond_phi, "observed": observed}
     # the input delay (simulate's queue): the oldest pending command acts for the
     # remainder r, then the next one for the rest of the period; u joins the queue's end
     pending = x[layout.pending]
     queue = [pending[k * n:(k + 1) * n] for k in range(layout.slots)] + [u]
     r = p[layout.remainder]
-    middle = rk4_period(rhs, state, lambda s: splant.torque_at(tau, queue[0], s), r,
+    first, second = _without(queue[0], dead), _without(queue[1], dead)
+    middle = rk4_period(rhs, state, lambda s: splant.torque_at(tau, first, s), r,
                         splant.substeps)
-    tau_middle = splant.torque_at(tau, queue[0], r)
-    final = rk4_period(rhs, middle, lambda s: splant.torque_at(tau_middle, queue[1], s),
+    tau_middle = splant.torque_at(tau, first, r)
+    final = rk4_period(rhs, middle, lambda s: splant.torque_at(tau_middle, second, s),
                        period - r, splant.substeps)
-    return {"x_next": ca.vertcat(final, splant.torque_at(tau_middle, queue[1], period - r),
+    return {"x_next": ca.vertcat(final, splant.torque_at(tau_middle, second, period - r),
                                  *queue[1:], *memory),
             "u": u, "cond_phi": cond_phi, "observed": observed}
 
 
 def step_function(plant: ReducedPlant, controller, *, simplify: bool = True,
-                  layout: StepLayout | None = None) -> ca.Function:
+                  layout: StepLayout | None = None, dead: int | None = None) -> ca.Function:
     """``step(x, reference, p) -> (x_next, u, cond_phi, observed)`` (module docstring;
-    ``layout``: see :func:`step_expressions`);
+    ``layout``, ``dead``: see :func:`step_expressions`);
     ``simplify=False`` skips :func:`~closedchain.control.compiled.optimize` on its parts
     (CSE only). The whole step is not rewritten again: inlining the parts rebuilds their
     nodes (CasADi folds the law's reciprocal products back into divisions), and a second
@@ -149,7 +179,7 @@ def step_function(plant: ReducedPlant, controller, *, simplify: bool = True,
     reference = ca.SX.sym("reference", reference_size(controller))
     p = ca.SX.sym("p", layout.parameters)
     out = step_expressions(plant, controller, x, reference, p, simplify=simplify,
-                           layout=layout)
+                           layout=layout, dead=dead)
     return ca.Function("step", [x, reference, p],
                        [out["x_next"], out["u"], out["cond_phi"], out["observed"]],
                        ["x", "reference", "p"], ["x_next", "u", "cond", "observed"],
@@ -240,21 +270,26 @@ _LIBRARIES: dict = {}
 
 
 def step_library(plant: ReducedPlant, controller, *, backend: str = "auto",
-                 layout: StepLayout | None = None) -> Library:
+                 layout: StepLayout | None = None, dead: int | None = None) -> Library:
     """The compiled ``step``, ``start`` and the rollout scan ``rollout(x0, references (n,
     ·), p (n, ·)) -> (x after each step (n, state), u (n, n_q), cond (n, 1), observed (n,
     ·))`` of ``plant`` and ``controller``: one compilation (cached in this process and on
     disk) for every run length, period, plant mass and noise, and for every controller of
     the same law (:func:`~closedchain.control.compiled.law_key`: the task and the outer
-    loop's gains are inputs) and every object mass of the plant (a runtime input of the
-    step and of ``start``: the key holds the plant with its mass set to 1 kg, so a mass
-    sweep builds one graph). ``layout``: the step's (default :meth:`StepLayout.of` the
-    plant; its ``slots`` hold an input delay's pending commands)."""
+    loop's gains are inputs) and every object mass and inertia of the plant (runtime
+    inputs of the step, the mass also of ``start``: the key holds the plant with them set
+    to 1, so a mass or inertia sweep builds one graph). ``layout``: the step's (default
+    :meth:`StepLayout.of` the plant; its ``slots`` hold an input delay's pending
+    commands). ``dead``, a FailoverController: the loop after an actuator failure
+    (:func:`step_expressions`)."""
     layout = layout if layout is not None else StepLayout.of(plant)
-    key = (with_object_mass(plant, 1.0), law_key(controller, runtime_gains=True), backend, layout)
+    law = (failover_key(controller) if isinstance(controller, FailoverController) else
+           law_key(controller, runtime_gains=True))
+    key = (with_object_mass(plant, 1.0, 1.0 if layout.rigid else None), law, backend, layout,
+           dead)
     if key[1] is not None and _hashable(key) and key in _LIBRARIES:
         return _LIBRARIES[key]
-    library = build_library([step_function(plant, controller, layout=layout),
+    library = build_library([step_function(plant, controller, layout=layout, dead=dead),
                              start_function(plant, controller)],
                             backend=backend, scans=[Scan("rollout", "step")])
     if key[1] is not None and _hashable(key):
