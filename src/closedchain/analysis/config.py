@@ -320,7 +320,7 @@ def scenario_document(scenario: Scenario) -> dict:
     optional = {"nominal_mass": scenario.nominal_mass, "nominal_inertia": scenario.nominal_inertia,
                 "internal_forces": getattr(scenario.internal_forces, "value",
                                            scenario.internal_forces),
-                "motion": scenario.motion, "nominal_com": scenario.nominal_com and list(scenario.nominal_com),
+                "motion": scenario.motion, "nominal_com": list(scenario.nominal_com or ()) or None,
                 "self_motion_setpoint": (None if scenario.self_motion_setpoint is None
                                          else list(scenario.self_motion_setpoint))}
     if loop.self_motion_poles is not None:

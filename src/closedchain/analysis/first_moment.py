@@ -19,11 +19,13 @@ from __future__ import annotations
 
 import dataclasses
 from importlib import resources
+from typing import cast
 
 import numpy as np
 
 from ..control.adaptive import MassAdaptation
 from ..errors import ParameterError
+from ..model.mechanism import RigidObject
 from .config import load_scenario
 from .scenario import Scenario, ScenarioRun, run_scenario
 
@@ -69,7 +71,8 @@ def com_offset_case(name: str, com, factor: float, *, duration: float = 1.2) -> 
     if not factor > 0:
         raise ParameterError(f"factor = {factor!r}: expected a positive number (-)")
     scenario = load_scenario(resources.files("closedchain") / "scenarios" / f"{name}.toml")
-    obj = dataclasses.replace(scenario.mechanism.object, com=tuple(com))
+    # the shipped rigid-box and disc scenarios (a com offset needs a rigid object)
+    obj = dataclasses.replace(cast(RigidObject, scenario.mechanism.object), com=tuple(com))
     plant = dataclasses.replace(scenario.mechanism, object=obj)
     return dataclasses.replace(scenario, name=f"{name}_x{factor:g}", mechanism=plant,
                                nominal_mass=obj.mass * factor, nominal_inertia=obj.inertia * factor,
@@ -143,7 +146,7 @@ def _estimate_errors(run: ScenarioRun) -> tuple:
     last = memory[-1] if memory else None
     if last is None or last.parameters is None:
         return None, None, None
-    obj = run.scenario.mechanism.object
+    obj = cast(RigidObject, run.scenario.mechanism.object)     # the study's rigid objects
     com = (None if last.com is None else
            float(np.hypot(*np.subtract(last.com, obj.com)) / np.hypot(*obj.com)))
     return last.mass / obj.mass - 1.0, com, last.inertia / obj.inertia - 1.0

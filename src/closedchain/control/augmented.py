@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import cast
 
 import numpy as np
 
@@ -25,6 +26,7 @@ from .controller import ControlOutput, TrajectoryForceController, _wrap
 from .integral import (SATURATION_TOLERANCE, IntegralAction, bumpless_integral, integral_in_use,
                        integral_input, integral_update, torques_at_limit)
 from .outer_loop import outer_inputs
+from ..model.mechanism import RigidObject
 from .outputs import ChannelKind
 
 __all__ = ["AugmentedController", "ControllerMemory", "SATURATION_TOLERANCE",
@@ -140,7 +142,9 @@ class AugmentedController(TrajectoryForceController):
     def _com_radius(self, ranges) -> float:
         """The com's clipping radius (m, :class:`.adaptive.MassAdaptation`), checked to hold
         the nominal com."""
-        obj, given = self.model.object, self.adaptation.com_radius  # type: ignore[union-attr]
+        # (the first moment is a rigid object's: MassAdaptation refuses it on a point)
+        obj = cast(RigidObject, self.model.object)
+        given = self.adaptation.com_radius  # type: ignore[union-attr]
         radius = given if given is not None else max(
             [float(np.hypot(*g.point)) for g in self.model.grasps] +
             [float(np.sqrt(ranges[1][0] / ranges[0][0]))])
@@ -166,8 +170,9 @@ class AugmentedController(TrajectoryForceController):
         names, scale, com = self.adaptation.parameters, start, None  # type: ignore[union-attr]
         free = np.array([name in names for name in INERTIAL_PARAMETERS])
         if self.com_radius is not None:         # pi; prior scales m, m r, m r, I_o (r: the radius)
-            com = self.model.object.com
-            start = barycentric(dataclasses.replace(self.model.object, mass=start[0],
+            rigid = cast(RigidObject, self.model.object)          # first moment: rigid only
+            com = rigid.com
+            start = barycentric(dataclasses.replace(rigid, mass=start[0],
                                                     inertia=start[1]))
             radius = self.com_radius
             scale = np.array([start[0], start[0] * radius, start[0] * radius, start[3]])
@@ -181,8 +186,9 @@ class AugmentedController(TrajectoryForceController):
         """The inertial linearization's theta at the memory's clipped estimates."""
         if memory.com is None:
             return [memory.mass, memory.inertia]
-        return barycentric(dataclasses.replace(self.model.object, mass=memory.mass,
-                                               inertia=memory.inertia, com=memory.com))
+        rigid = cast(RigidObject, self.model.object)   # a com in memory: the first-moment law
+        return barycentric(dataclasses.replace(rigid, mass=memory.mass,
+                                               inertia=cast(float, memory.inertia), com=memory.com))
 
     def evaluate(self, t: float, x, memory: ControllerMemory | None = None) -> ControlOutput:
         """Output at time t (s), state x (3 n_q,) and ``memory`` (default: the start's);

@@ -9,6 +9,8 @@ arrays (shape-checked) or CasADi/sympy symbols (not checked). Units: m, s, rad.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .._checks import as_vector
@@ -16,9 +18,16 @@ from .._types import Vector
 from ._fivebar_parts import _inv2, _vec
 from ._ops import is_symbolic, ops_for
 
+if TYPE_CHECKING:
+    from .arm import TwoLinkArm
+
 
 class _FiveBarKinematics:
     """The five-bar's closed-form kinematics; the fields are :class:`FiveBar`'s."""
+
+    # FiveBar's fields, declared for the type checker (not dataclass fields of this mixin)
+    left_arm: TwoLinkArm
+    right_arm: TwoLinkArm
 
     def object_position(self, theta_L):
         """Object position p = the left-arm tip.

@@ -19,6 +19,11 @@ if TYPE_CHECKING:
 class _MechanismLookup:
     """Lookups of a :class:`Mechanism`'s arms and grasps by the arm's name."""
 
+    # Mechanism's fields, declared for the type checker (not dataclass fields of this mixin)
+    arms: tuple[Arm, ...]
+    grasps: tuple[Grasp, ...]
+    _index: dict[str, int]
+
     def arm(self, name: str) -> Arm:
         """The arm called ``name``.
 
