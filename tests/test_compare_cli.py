@@ -8,7 +8,7 @@ the rows the study routes there, every figure the report links, and verdicts tha
 report and the JSON agree on.
 
 Marked slow: the quick grid is 160 runs (and 4 for two figures), ~200 s of CPU (the
-baselines and the mass remedies run in Python), minutes of wall time on 2 cores; run it with
+baselines run in Python), minutes of wall time on 2 cores; run it with
 ``pytest -m slow tests/test_compare_cli.py``.
 """
 
@@ -22,7 +22,7 @@ from pathlib import Path
 
 import pytest
 
-from closedchain.analysis.comparison.study import COMPILED, Case, compiles, plan_cases
+from closedchain.analysis.comparison.study import COMPILED, REMEDIES, Case, compiles, plan_cases
 from closedchain.interfaces.cli import main
 
 from _compile_env import compile_settings  # noqa: F401  (-O0, one cache per session)
@@ -82,7 +82,8 @@ def test_columns_are_the_documented_ones(quick):
 
 def test_values_are_numbers_or_marked_missing(quick):
     """A completed run has every statistic; nothing is NaN; the compiled loop ran exactly
-    the rows the study routes to it (the paper's law on the reduced plant, no delay, 1 ms)."""
+    the rows the study routes to it (the paper's law and the remedies on the reduced plant, up to
+    the path's period, with or without delay)."""
     _, rows = quick
     for row in rows:
         assert row["status"] in ("success", "out_of_tolerance", "failed"), row["status"]
@@ -95,8 +96,9 @@ def test_values_are_numbers_or_marked_missing(quick):
                     float(row["control_period_s"]), float(row["input_delay_s"]), row["plant"])
         assert row["loop"] == ("compiled" if compiles(case) else "python"), case.name
     compiled = [r for r in rows if r["loop"] == "compiled"]
-    assert {r["controller"] for r in compiled} == set(COMPILED)
-    assert all(r["plant"] == "reduced" and float(r["input_delay_s"]) == 0 for r in compiled)
+    assert {r["controller"] for r in compiled} == set(COMPILED) | set(REMEDIES)
+    assert all(r["plant"] == "reduced" for r in compiled)
+    assert any(float(r["input_delay_s"]) > 0 for r in compiled)       # the delayed cells too
 
 
 def test_report_figures_and_claims(quick):

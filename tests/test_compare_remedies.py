@@ -14,11 +14,12 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from closedchain.analysis.comparison import comparison_claims, render_comparison
 from closedchain.analysis.comparison.study import (CONTROLLERS, NO_MASS_SWEEP, REMEDIES, Case,
-                                                   plan_cases, run_comparison)
+                                                   compiles, plan_cases, run_case, run_comparison)
 
 from _compile_env import compile_settings  # noqa: F401  (-O0, one cache per session)
 
@@ -54,7 +55,7 @@ def test_the_remedies_remove_the_offset(tiny):
                                  for name in ("paper", "integral", "adaptive"))
     assert paper["tracking_max_after_1s_m"] > 10e-3              # ~2 mm per kg of error
     for metrics in (integral, adaptive):
-        assert metrics["loop"] == "python" and metrics["status"] == "success"
+        assert metrics["loop"] == "compiled" and metrics["status"] == "success"
         assert metrics["tracking_max_after_1s_m"] < 1e-3          # the issue's target
         assert all(math.isfinite(v) for v in metrics.values() if isinstance(v, float))
     assert abs(adaptive["final_mass_estimate_kg"] - MASS) < 0.02 * MASS
@@ -79,3 +80,51 @@ def test_figures_and_sections_of_the_own_runs(tiny, tmp_path):
     assert "## Friction margins" in text and "## One actuator lost" in text
     assert "### The steady offset and its remedies" in text
     assert "| circle |" in text.split("### The steady offset")[1]
+
+
+#: compiled row vs Python row of the same case, largest deviation / largest value of each
+#: array: the compiled step evaluates the graph of the same law, plant and memory update
+#: (integrators, NLMS estimate) in another order (CSE, Householder QR against numpy's LU),
+#: ~1e-14 per step, and the closed loop contracts, so the runs stay near rounding; measured
+#: <= 2.3e-13 (the integral run's torques, 86 samples at the limit), with a 2 ms delay as
+#: without. 1e-10 leaves three orders; a wrong rule (a torque entering the limit handled on
+#: the wrong sample, the estimate of the wrong sample) moves them by 1e-3 or more.
+RTOL_ROW = 1e-10
+
+
+def _relative(a, b) -> float:
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    return float(np.max(np.abs(a - b)) / max(np.max(np.abs(b)), 1e-300))
+
+
+@pytest.mark.parametrize("name, delay", [("integral", 0.0), ("adaptive", 0.0), ("adaptive", 2e-3)])
+def test_the_remedies_compiled_rows_agree_with_the_python_loop(name, delay):
+    """Each remedy on the 20 kg circle (the integrators wind up, the estimate moves from 10
+    to 20 kg, the torques saturate early), and the estimator with a 2 ms input delay: the
+    compiled row (the law's memory in the step's state, read back as ControllerMemory)
+    against ``run_case(case, compiled=False)`` sample by sample: tracking error, force
+    error, torques, the mass estimate and the integrators, and the row's metrics. The case
+    is labelled nominal so that the row keeps its arrays."""
+    case = Case(name, "circle", plant_mass=MASS, input_delay=delay)
+    assert compiles(case)
+    fast, slow = run_case(case), run_case(case, compiled=False)
+    assert (fast.metrics["loop"], slow.metrics["loop"]) == ("compiled", "python")
+    a, b = fast.result, slow.result
+    assert (a.status, a.message, a.time.shape) == (b.status, b.message, b.time.shape)
+    for field in ("position_error", "force_error", "torque", "torque_rate", "condition_number"):
+        assert _relative(getattr(a, field), getattr(b, field)) <= RTOL_ROW, field
+    assert len(a.controller_memory) == len(b.controller_memory) == len(b.time)
+    reads = [lambda m: m.mass, lambda m: m.at_limit] + ([lambda m: m.integral]
+                                                         if name == "integral" else [])
+    for read in reads:
+        assert _relative([read(m) for m in a.controller_memory],
+                         [read(m) for m in b.controller_memory]) <= RTOL_ROW
+    assert any(np.any(m.at_limit) for m in b.controller_memory)   # the anti-windup rule acts
+    if name == "adaptive":
+        assert b.controller_memory[-1].mass > 19.0                 # the estimate moved
+        assert fast.metrics["final_mass_estimate_kg"] == pytest.approx(
+            slow.metrics["final_mass_estimate_kg"], rel=RTOL_ROW)
+    for key in ("tracking_max_after_1s_m", "force_rms_after_0.1s_N", "peak_torque_max_Nm",
+                "torque_squared_integral_N2m2s"):
+        assert fast.metrics[key] == pytest.approx(slow.metrics[key], rel=RTOL_ROW), key
+    assert fast.metrics["time_at_limit_s"] == slow.metrics["time_at_limit_s"]

@@ -146,8 +146,12 @@ def test_compiled_rows_agree_with_the_python_loop():
     four orders for 1000 samples of rounding, and atol 1e-12 (m, N, N m) covers the force
     errors, differences of ~1 N forces that are ~1e-4 N themselves. Counts (samples, time
     at the limit) and the status agree exactly. Only the step time differs: it times the
-    same Python law in both (at 25 of the run's states in the compiled row)."""
-    for case in (Case("paper", "line"), Case("paper", "line", "mass", plant_mass=20.0)):
+    same Python law in both (at 25 of the run's states in the compiled row). A cell of the
+    timing grid with a 2 ms input delay (two whole periods: the compiled step's queue of
+    pending commands against simulate's own) agrees as closely: its arrays ~1e-14 relative
+    (test_compare_remedies.py)."""
+    for case in (Case("paper", "line"), Case("paper", "line", "mass", plant_mass=20.0),
+                 Case("paper", "circle", "timing", control_period=1e-3, input_delay=2e-3)):
         assert compiles(case)
         fast, slow = run_case(case), run_case(case, compiled=False)
         assert (fast.metrics["loop"], slow.metrics["loop"]) == ("compiled", "python")
@@ -162,9 +166,9 @@ def test_compiled_rows_agree_with_the_python_loop():
             elif key != "saturation":
                 assert fast.metrics[key] == value, key
         assert fast.metrics["step_time_median_s"] > 0
-    # Where the compiled loop does not apply, the Python loop runs: a delay, a baseline,
-    # MuJoCo, a period longer than the path's.
-    for case in (Case("paper", "circle", "timing", control_period=1e-3, input_delay=2e-3),
-                 Case("minimum_norm", "line"), Case("paper", "line", plant="mujoco"),
-                 Case("paper", "circle", "timing", control_period=5e-3)):
+    # Where the compiled loop does not apply, the Python loop runs: a baseline, MuJoCo, a
+    # period longer than the path's (also for a remedy).
+    for case in (Case("minimum_norm", "line"), Case("paper", "line", plant="mujoco"),
+                 Case("paper", "circle", "timing", control_period=5e-3),
+                 Case("integral", "circle", "timing", control_period=5e-3)):
         assert not compiles(case)

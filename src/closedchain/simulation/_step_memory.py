@@ -1,9 +1,13 @@
 """The controller memory's update inside the compiled step (see :mod:`.compiled_step`):
 the integrators (:mod:`closedchain.control.integral`'s rules) and the mass estimator
 (:func:`closedchain.control.adaptive.nlms_step` and the skip rule of
-:class:`~closedchain.control.augmented.AugmentedController`), on CasADi symbols."""
+:class:`~closedchain.control.augmented.AugmentedController`), on CasADi symbols; and the
+memories a compiled run's states hold, as the reference's
+:attr:`~.result.SimulationResult.controller_memory` (:func:`step_memories`)."""
 
 from __future__ import annotations
+
+import dataclasses
 
 import casadi as ca
 
@@ -11,7 +15,7 @@ from ..control.adaptive import nlms_step
 from ..control.integral import integral_update, torques_at_limit
 from ._step_layout import StepLayout
 
-__all__ = ["law_memory", "next_memory"]
+__all__ = ["law_memory", "next_memory", "step_memories"]
 
 
 def law_memory(layout: StepLayout, x) -> ca.SX:
@@ -55,3 +59,29 @@ def next_memory(controller, layout: StepLayout, x, tau, limits, period, out: dic
         updated = ca.if_else(ca.logic_and(started, ca.logic_not(entered)), candidate, estimate)
         pieces += [updated, estimate, ca.SX(1.0), rate, acc, regressor, at_limit]
     return pieces
+
+
+def step_memories(controller, layout: StepLayout, states, after, torque_limit,
+                  period: float) -> tuple:
+    """Per sample k, the :class:`~closedchain.control.augmented.ControllerMemory` after its
+    update, read from the step's state: ``states`` (n, state) x at each sample and ``after``
+    (n, state) the state one period later (its xi, phi_hat and the estimator's previous
+    sample: what :func:`next_memory` wrote); ``at_limit`` from the torque state at k
+    against ``torque_limit`` (N m), as the numpy law computes it; ``period`` s. Empty for
+    a layout without memory (the reference's run of a controller without one)."""
+    if not (layout.integral or layout.adaptation):
+        return ()
+    start = controller.initial_memory(torque_limit=torque_limit, control_period=period)
+    n3 = layout.adaptation
+    rows = []
+    for x, x_next in zip(states, after):
+        changes: dict = {"at_limit": torques_at_limit(x[layout.tau], start.torque_limit)}
+        if layout.integral:
+            changes["integral"] = x_next[layout.xi].copy()
+        if n3:
+            est = x_next[layout.estimator]
+            changes.update(inverse_mass=float(est[0]), inverse_mass_then=float(est[1]),
+                           rate=est[3:3 + n3].copy(), acceleration=est[3 + n3:3 + 2 * n3].copy(),
+                           regressor=est[3 + 2 * n3:3 + 3 * n3].copy())
+        rows.append(dataclasses.replace(start, **changes))
+    return tuple(rows)

@@ -31,6 +31,7 @@ from ..control import TrajectoryForceController
 from ..control.compiled import Library
 from ..errors import ClosedChainError, ParameterError
 from ..model.internal import internal_names
+from ._step_memory import step_memories
 from .compiled_checks import check_rollout, suspect_samples
 from .compiled_step import StepLayout, _hashable, compiled_start, gain_vector, step_library
 from .limits import RunLimits
@@ -100,8 +101,9 @@ class CompiledClosedLoop:
     (its whole periods compiled in as the state's queue of pending commands). An
     :class:`~closedchain.control.augmented.AugmentedController` with integral action
     and/or the mass estimator (``[adaptation]``, mass only) runs with its memory in the
-    step's state (the result has no ``controller_memory``); the inertial least squares is
-    refused with one line.
+    step's state (the result's ``controller_memory`` is read back from it,
+    :func:`~._step_memory.step_memories`); the inertial least squares is refused with one
+    line.
     """
 
     plant: ReducedPlant
@@ -273,10 +275,13 @@ class CompiledClosedLoop:
         definition = self.controller.internal_forces
         pose, wrenches = observed[:, layout.pose_slice], observed[:, layout.wrenches]
         internal = observed[:, layout.internal_slice]
-        if exact_condition:
-            condition = np.array([np.linalg.cond(self.controller.linearization.Phi(x)) for x in
-                                  np.column_stack([observed[:, layout.q], observed[:, layout.q_dot],
-                                                   states[:, layout.tau]])])
+        if exact_condition:          # Phi of the law: with the estimate in use at each sample
+            measured = np.column_stack([observed[:, layout.q], observed[:, layout.q_dot],
+                                        states[:, layout.tau]])
+            phis = ((self.controller.parametric.evaluate(x, estimate)[0] for x, estimate in
+                     zip(measured, states[:, layout.estimator.start])) if layout.adaptation
+                    else map(self.controller.linearization.Phi, measured))
+            condition = np.array([np.linalg.cond(phi) for phi in phis])
         else:
             condition = run.cond[:end]
         # views of this rollout's own arrays (made for this call); the cached tables copied
@@ -291,7 +296,9 @@ class CompiledClosedLoop:
             layout=RunLayout.of(mech, internal_names(mech, definition)),
             torque_limit=self.plant.torque_limit, control_period=self.control_period,
             reports_closure=False, status=RunStatus.FAILED if message else RunStatus.SUCCESS,
-            message=message, failure=failure)
+            message=message, failure=failure, controller_memory=step_memories(
+                self.controller, layout, states, np.vstack([run.states[1:], run.final])[:end],
+                self.plant.torque_limit, self.control_period))
 
 
 _LOOPS: dict = {}

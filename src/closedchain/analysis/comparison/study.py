@@ -35,7 +35,6 @@ from typing import Any, Callable, cast
 import numpy as np
 
 from ...control import ConstantForce
-from ...errors import ParameterError
 from ...simulation import simulate, simulate_compiled
 from ...simulation.plants import make_plant
 from ...simulation.reduced_plant import ReducedPlant
@@ -84,7 +83,8 @@ NO_MASS_SWEEP = ("optimal_load_minimax",)
 #: Variants run on the circle's timing grid only (and its nominal run, the map's reference).
 TIMING_ONLY = ("sampled_force",)
 #: The mass-error remedies (issue 11, :mod:`..mass_remedies`): the paper's law with a
-#: controller state, run with :func:`~closedchain.simulate`. Their cases: nominal (on the
+#: controller state (integrators; the mass estimator, mass only), which the compiled loop
+#: carries in its step's state (:func:`compiles`). Their cases: nominal (on the
 #: reduced plant only: the engines check the plant, not the law), the mass sweep, and of
 #: the timing grid the two lines the map's summary reads (the 1 ms row: every
 #: delay; the no-delay column: every period); the map shows the other cells as not run.
@@ -176,16 +176,17 @@ class CaseResult:
 def compiles(case: Case) -> bool:
     """Whether ``case`` runs through the compiled closed loop
     (:class:`~closedchain.simulation.CompiledClosedLoop`): the paper's law (the controllers
-    of :data:`COMPILED`, each a :class:`~closedchain.control.TrajectoryForceController`
-    without controller state) on the reduced RK4 plant, without input delay (the compiled
-    loop has none), at a control period up to the path's (a longer period compiles a step
-    of more RK4 substeps, ~13 s at 20, for a run of few samples: Python is cheaper there).
-    The baselines command torques through laws of their own (an SVD, a QP, a leader's
-    solve) that the compiled step does not express: they run with
+    of :data:`COMPILED`, each a :class:`~closedchain.control.TrajectoryForceController`,
+    and the remedies of :data:`REMEDIES`, whose integrators and mass estimate the compiled
+    step carries) on the reduced RK4 plant, with or without input delay (its whole
+    periods compiled in as a queue), at a control period up to the path's (a longer period
+    compiles a step of more RK4 substeps, ~13 s at 20, for a run of few samples: Python is
+    cheaper there). The baselines command torques through laws of their own (an SVD, a QP,
+    a leader's solve) that the compiled step does not express: they run with
     :func:`~closedchain.simulate`."""
     scenario = paths()[case.path]
-    return (case.controller in COMPILED and case.plant == "reduced" and case.input_delay == 0.0
-            and scenario.method == "rk4"
+    return ((case.controller in COMPILED or case.controller in REMEDIES)
+            and case.plant == "reduced" and scenario.method == "rk4"
             and case.control_period <= scenario.control_period * (1 + 1e-9))
 
 
@@ -206,10 +207,9 @@ def run_case(case: Case, *, compiled: bool | None = None) -> CaseResult:
     if compiled is None:
         compiled = compiles(case)
     if compiled:
-        if case.input_delay:
-            raise ParameterError(f"{case.name}: the compiled loop has no input delay")
         # compiles(case): the reduced RK4 plant, the only one the compiled loop takes
-        result = simulate_compiled(cast(ReducedPlant, plant), controller, exact_condition=True, **run)
+        result = simulate_compiled(cast(ReducedPlant, plant), controller, exact_condition=True,
+                                   input_delay=case.input_delay, **run)
         seconds = _python_step_times(controller, result)
     else:
         timed = _Timed(controller)
