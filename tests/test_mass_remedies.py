@@ -206,7 +206,7 @@ def test_api_options_are_checked():
 
 def test_compiled_paths_refuse_a_controller_state():
     scenario = dataclasses.replace(_paper("line"), integral=IntegralAction())
-    with pytest.raises(ParameterError, match="carry no controller state yet"):
+    with pytest.raises(ParameterError, match="compiled law .* carries no controller state"):
         law_function(scenario.controller())
     box = load_scenario(resources.files("closedchain") / "scenarios" / "dual_arm_box.toml")
     document = scenario_document(box)       # the inertial law: not in the compiled step yet

@@ -117,11 +117,13 @@ def law_function(controller, *, simplify: bool = True, name: str = "law",
     :func:`symbolic_gains`, so that one graph serves every gain design);
     ``simplify=False`` skips :func:`~._rewrite.optimize` (CSE only). Cached per
     :func:`law_key`. A controller with a memory (integral action, mass adaptation) is
-    refused with one line: the compiled law has no controller state yet."""
+    refused with one line: this law is a function of the state alone (the compiled step
+    carries the memory: :func:`~._memory_law.memory_law_function`)."""
     if getattr(controller, "integral", None) is not None or \
             getattr(controller, "adaptation", None) is not None:
-        raise ParameterError("integral action / [adaptation]: the compiled law and step carry "
-                             "no controller state yet; run these controllers with simulate")
+        raise ParameterError("integral action / [adaptation]: the compiled law (u of the state "
+                             "alone) carries no controller state; run these controllers with "
+                             "simulate_compiled or simulate")
     key = law_key(controller, runtime_gains=runtime_gains)
     if key is not None and (key, simplify, name, runtime_gains) in _LAWS:
         return _LAWS[key, simplify, name, runtime_gains]
