@@ -281,7 +281,8 @@ class CompiledClosedLoop:
             phis = ((self.controller.parametric.evaluate(x, estimate)[0] for x, estimate in
                      zip(measured, states[:, layout.estimator.start])) if layout.adaptation
                     else map(self.controller.linearization.Phi, measured))
-            condition = np.array([np.linalg.cond(phi) for phi in phis])
+            # one batched SVD (numpy's cond of a stack: the same LAPACK call per matrix)
+            condition = (np.linalg.cond(np.array(list(phis))) if end else np.zeros(0))
         else:
             condition = run.cond[:end]
         # views of this rollout's own arrays (made for this call); the cached tables copied
