@@ -7,11 +7,10 @@ memories a compiled run's states hold, as the reference's
 
 from __future__ import annotations
 
-import dataclasses
-
 import casadi as ca
 
 from ..control.adaptive import nlms_step
+from ..control.augmented import ControllerMemory
 from ..control.integral import integral_update, torques_at_limit
 from ._step_layout import StepLayout
 
@@ -72,16 +71,18 @@ def step_memories(controller, layout: StepLayout, states, after, torque_limit,
     if not (layout.integral or layout.adaptation):
         return ()
     start = controller.initial_memory(torque_limit=torque_limit, control_period=period)
-    n3 = layout.adaptation
+    n3, limit = layout.adaptation, start.torque_limit
+    at_limit = torques_at_limit(states[:, layout.tau], limit)        # (n, n_q)
+    xi = after[:, layout.xi].copy() if layout.integral else None
+    est = after[:, layout.estimator].copy() if n3 else None
     rows = []
-    for x, x_next in zip(states, after):
-        changes: dict = {"at_limit": torques_at_limit(x[layout.tau], start.torque_limit)}
-        if layout.integral:
-            changes["integral"] = x_next[layout.xi].copy()
-        if n3:
-            est = x_next[layout.estimator]
-            changes.update(inverse_mass=float(est[0]), inverse_mass_then=float(est[1]),
-                           rate=est[3:3 + n3].copy(), acceleration=est[3 + n3:3 + 2 * n3].copy(),
-                           regressor=est[3 + 2 * n3:3 + 3 * n3].copy())
-        rows.append(dataclasses.replace(start, **changes))
+    for k in range(len(states)):       # the constructor: dataclasses.replace costs ~10x more
+        estimator = {} if est is None else dict(
+            inverse_mass=float(est[k, 0]), inverse_mass_then=float(est[k, 1]),
+            rate=est[k, 3:3 + n3], acceleration=est[k, 3 + n3:3 + 2 * n3],
+            regressor=est[k, 3 + 2 * n3:3 + 3 * n3])
+        rows.append(ControllerMemory(**{
+            "integral": start.integral if xi is None else xi[k],
+            "inverse_mass": start.inverse_mass, "torque_limit": limit,
+            "control_period": start.control_period, "at_limit": at_limit[k], **estimator}))
     return tuple(rows)
