@@ -78,6 +78,20 @@ def _agree(scenario, duration: float, backend: str = "vm"):
     scale = np.sqrt(np.outer(diagonal, diagonal)).ravel(order="F")
     deviation = np.max(np.abs(run.states[1:, layout.covariance] - covariance), axis=0)
     assert np.all(deviation <= RTOL * scale), deviation / scale
+    # the result's memories read back from the states (step_memories): the estimate in use
+    # (clipped: m, I_c and the com) as the numpy law's, sample by sample
+    read = fast.controller_memory
+    assert len(read) == len(reference.controller_memory)
+    for name in ("mass", "inertia"):
+        assert _relative([getattr(m, name) for m in read],
+                         [getattr(m, name) for m in reference.controller_memory]) <= RTOL
+    if reference.controller_memory[-1].com is not None:
+        assert _relative([m.com for m in read], [m.com for m in reference.controller_memory]) \
+            <= RTOL
+    # the exact cond(Phi): Phi of the law at the estimate in use, as the reference reports
+    exact = loop.simulate(initial_position=scenario.initial_position, duration=duration,
+                          exact_condition=True)
+    assert _relative(exact.condition_number, reference.condition_number) <= RTOL
     return reference, loop, run
 
 

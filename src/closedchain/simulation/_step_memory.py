@@ -3,7 +3,9 @@ the integrators (:mod:`closedchain.control.integral`'s rules), the mass estimato
 (:func:`closedchain.control.adaptive.nlms_step`) and the inertial least squares
 (:func:`closedchain.control.inertial.rls_step` on the regression of
 :class:`~closedchain.control.inertial.InertialRegression`), with the skip rule of
-:class:`~closedchain.control.augmented.AugmentedController`, on CasADi symbols."""
+:class:`~closedchain.control.augmented.AugmentedController`, on CasADi symbols; and the
+memories a compiled run's states hold, as the reference's
+:attr:`~.result.SimulationResult.controller_memory` (:func:`step_memories`)."""
 
 from __future__ import annotations
 
@@ -12,11 +14,12 @@ import dataclasses
 import casadi as ca
 
 from ..control.adaptive import nlms_step
+from ..control.augmented import ControllerMemory
 from ..control.inertial import barycentric, estimate_in_use, rls_step
 from ..control.integral import integral_update, torques_at_limit
 from ._step_layout import StepLayout
 
-__all__ = ["law_memory", "next_memory"]
+__all__ = ["law_memory", "next_memory", "step_memories"]
 
 
 def law_memory(controller, layout: StepLayout, x) -> ca.SX:
@@ -29,11 +32,22 @@ def law_memory(controller, layout: StepLayout, x) -> ca.SX:
     if layout.adaptation:
         parts.append(x[layout.estimator.start])
     if layout.inertial:
-        mass, inertia, com = estimate_in_use(x[layout.theta], controller.inertial_range,
-                                             controller.com_radius)
-        parts.append(ca.vertcat(mass, inertia) if com is None else barycentric(
-            dataclasses.replace(controller.model.object, mass=mass, inertia=inertia, com=com)))
+        parts.append(ca.vertcat(*theta_in_use(controller, x[layout.theta])[0]))
     return ca.vertcat(*parts)
+
+
+def theta_in_use(controller, theta) -> tuple:
+    """(the theta the least squares' law linearizes with, (m kg, I_c kg m^2, com (2,) m or
+    None) in use) of the raw estimate ``theta`` (p,): numbers or a CasADi SX column (the
+    same :func:`~closedchain.control.inertial.estimate_in_use` clips; with the first moment
+    pi of the object the clipped estimate describes, :func:`~closedchain.control.inertial.
+    barycentric`), as the numpy law's ``_in_use``."""
+    mass, inertia, com = estimate_in_use(theta, controller.inertial_range, controller.com_radius)
+    if com is None:
+        return [mass, inertia], (mass, inertia, None)
+    pi = barycentric(dataclasses.replace(controller.model.object, mass=mass, inertia=inertia,
+                                         com=com))
+    return [pi[i] for i in range(4)], (mass, inertia, com)
 
 
 def next_memory(controller, layout: StepLayout, x, tau, limits, period, out: dict) -> list:
@@ -98,3 +112,37 @@ def _least_squares(controller, layout: StepLayout, x, at_limit, period, measured
     return [ca.if_else(update, new_theta, theta),
             ca.vec(ca.if_else(update, new_covariance, covariance)), ca.SX(1.0), rate,
             measured, at_limit]
+
+
+def step_memories(controller, layout: StepLayout, states, after, torque_limit,
+                  period: float) -> tuple:
+    """Per sample k, the :class:`~closedchain.control.augmented.ControllerMemory` after its
+    update, read from the step's state: ``states`` (n, state) x at each sample and ``after``
+    (n, state) the state one period later (its xi, phi_hat and the estimator's previous
+    sample: what :func:`next_memory` wrote); ``at_limit`` from the torque state at k
+    against ``torque_limit`` (N m), as the numpy law computes it; ``period`` s. Empty for
+    a layout without memory (the reference's run of a controller without one)."""
+    if not (layout.integral or layout.adaptation or layout.inertial):
+        return ()
+    start = controller.initial_memory(torque_limit=torque_limit, control_period=period)
+    n3, limit = layout.adaptation, start.torque_limit
+    at_limit = torques_at_limit(states[:, layout.tau], limit)        # (n, n_q)
+    xi = after[:, layout.xi].copy() if layout.integral else None
+    est = after[:, layout.estimator].copy() if n3 else None
+    rows = []
+    for k in range(len(states)):       # the constructor: dataclasses.replace costs ~10x more
+        estimator = {} if est is None else dict(
+            inverse_mass=float(est[k, 0]), inverse_mass_then=float(est[k, 1]),
+            rate=est[k, 3:3 + n3], acceleration=est[k, 3 + n3:3 + 2 * n3],
+            regressor=est[k, 3 + 2 * n3:3 + 3 * n3])
+        if layout.inertial:        # the raw estimate and P after the sample, and what is used
+            theta = after[k, layout.theta]
+            mass, inertia, com = theta_in_use(controller, theta)[1]
+            estimator.update(parameters=theta.copy(), covariance=after[k, layout.covariance]
+                             .reshape(layout.inertial, layout.inertial, order="F"),
+                             inverse_mass=1.0 / float(mass), inertia=float(inertia), com=com)
+        rows.append(ControllerMemory(**{
+            "integral": start.integral if xi is None else xi[k],
+            "inverse_mass": start.inverse_mass, "torque_limit": limit,
+            "control_period": start.control_period, "at_limit": at_limit[k], **estimator}))
+    return tuple(rows)

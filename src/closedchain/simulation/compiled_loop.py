@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import Any, Iterable
 
 import casadi as ca
 import numpy as np
@@ -34,6 +35,7 @@ from ..control.compiled import Library, inertial_size
 from ..errors import ClosedChainError, ParameterError
 from ..model.internal import internal_names
 from ._compiled_failure import FailureRun, unwrap
+from ._step_memory import step_memories, theta_in_use
 from .compiled_checks import check_rollout, suspect_samples
 from .compiled_step import StepLayout, _hashable, compiled_start, gain_vector, step_library
 from .limits import RunLimits
@@ -104,7 +106,8 @@ class CompiledClosedLoop:
     :class:`~closedchain.control.augmented.AugmentedController` with integral action
     and/or an estimator (``[adaptation]``: the mass estimator, or the inertial least
     squares with its theta and covariance) runs with its memory in the step's state (the
-    result has no ``controller_memory``; :attr:`layout` names its slices). failover: a
+    result's ``controller_memory`` is read back from it,
+    :func:`~._step_memory.step_memories`; :attr:`layout` names its slices). failover: a
     :class:`~closedchain.control.actuator_loss.FailoverController` of ``controller``:
     its declared actuator failure (at a control sample) fails the plant's joint and
     switches the law there (:mod:`._compiled_failure`; :func:`simulate_compiled` takes
@@ -318,9 +321,20 @@ class CompiledClosedLoop:
         if exact_condition and self.failover is not None:   # the switched law's own cond
             condition = np.array([self.failover.evaluate(k * self.control_period, x)
                                   .condition_number for k, x in enumerate(measured)])
-        elif exact_condition:
-            condition = np.array([np.linalg.cond(self.controller.linearization.Phi(x))
-                                  for x in measured])
+        elif exact_condition:        # Phi of the law: with the estimate in use at each sample
+            phis: Iterable[np.ndarray]
+            augmented: Any = self.controller      # an AugmentedController where it has memory
+            if layout.adaptation:
+                phis = (augmented.parametric.evaluate(x, estimate)[0] for x, estimate in
+                        zip(measured, states[:, layout.estimator.start]))
+            elif layout.inertial:
+                phis = (augmented.inertial.linearize(x, theta_in_use(
+                    augmented, theta)[0])[0] for x, theta in
+                    zip(measured, states[:, layout.theta]))
+            else:
+                phis = map(self.controller.linearization.Phi, measured)
+            # one batched SVD (numpy's cond of a stack: the same LAPACK call per matrix)
+            condition = (np.linalg.cond(np.array(list(phis))) if end else np.zeros(0))
         else:
             condition = run.cond[:end]
         # views of this rollout's own arrays (made for this call); the cached tables copied
@@ -335,7 +349,9 @@ class CompiledClosedLoop:
             layout=RunLayout.of(mech, internal_names(mech, definition)),
             torque_limit=self.plant.torque_limit, control_period=self.control_period,
             reports_closure=False, status=RunStatus.FAILED if message else RunStatus.SUCCESS,
-            message=message, failure=failure)
+            message=message, failure=failure, controller_memory=step_memories(
+                self.controller, layout, states, np.vstack([run.states[1:], run.final])[:end],
+                self.plant.torque_limit, self.control_period))
 
 
 _LOOPS: dict = {}
