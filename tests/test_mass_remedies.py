@@ -20,7 +20,6 @@ import scipy.linalg
 from closedchain.analysis.config import dump_scenario, load_scenario, parse_scenario, \
     scenario_document
 from closedchain.analysis.scenario import run_scenario
-from closedchain.analysis.sweep_spec import parse_sweep
 from closedchain.control.adaptive import MassAdaptation, nlms_step
 from closedchain.control.augmented import AugmentedController
 from closedchain.control.compiled import law_function
@@ -204,19 +203,15 @@ def test_api_options_are_checked():
         MassAdaptation(initial_mass=-1)
 
 
-def test_compiled_paths_refuse_a_controller_state():
+def test_the_stateless_compiled_law_refuses_a_controller_state():
+    """CompiledLaw / law_function (u of the state alone) cannot hold integrators: one line
+    (the compiled loop and the sweep carry the memory: tests/test_compiled_memory.py,
+    tests/test_compiled_inertial.py, whose sweep test parses an inertial [adaptation])."""
     scenario = dataclasses.replace(_paper("line"), integral=IntegralAction())
-    with pytest.raises(ParameterError, match="compiled law .* carries no controller state"):
+    with pytest.raises(ParameterError, match="compiled law .* carries no controller state") \
+            as error:
         law_function(scenario.controller())
-    box = load_scenario(resources.files("closedchain") / "scenarios" / "dual_arm_box.toml")
-    document = scenario_document(box)       # the inertial law: not in the compiled step yet
-    document["adaptation"] = {"parameters": ["mass", "inertia"]}
-    document["sweep"] = {"object_mass": {"uniform": [5.0, 15.0]}}
-    with pytest.raises(ConfigError, match=r"\[adaptation\] parameters = \['mass', 'inertia'\]: "
-                                          "the sweep's compiled step carries") as error:
-        parse_sweep(document, source="s.toml")
     assert len(str(error.value).splitlines()) == 1
-
 
 
 def test_remedies_table_and_figure(line_20kg, tmp_path):
