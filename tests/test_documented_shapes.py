@@ -289,6 +289,7 @@ def trajectory_cases():
     return sample, [(sample.pose_jet, (2,), {"pose_size": 2}),
                     (sample.pose_jet, (3,), {"pose_size": 3}),
                     (trajectories.sampled_path, (line, 1.0, 11), {"samples": 11}),
+                    (trajectories.path_distances, (line, np.zeros((5, 2)), 1.0), {"m": 5}),
                     (trajectories.profile_value, (0.3, 1.0, "minimum_jerk"), {})]
 
 

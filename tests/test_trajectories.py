@@ -7,6 +7,7 @@ import pytest
 
 from closedchain import (CallableTrajectory, Circle, FigureEight, Hold, Line, ParameterError,
                          ShapeError, Turning)
+from closedchain.trajectories import path_distances, sampled_path
 
 # Central differences with step H have truncation error ~ H^2/6 |f'''| and
 # rounding ~ eps |f| / H; with H = 1e-5 s and derivatives of order 1-1e3 in SI
@@ -198,3 +199,60 @@ def test_hold_and_a_users_function_are_returned_as_they_are():
     user = CallableTrajectory(step)
     np.testing.assert_allclose(user.sample(0.5).velocity, [1.0, 0.0])
     np.testing.assert_allclose(user.sample(0.5 - EPS).velocity, [0.0, 0.0])
+
+
+def _brute_distance(point, vertices) -> float:
+    """Point-to-polyline distance written out per segment (the test's own formula: the
+    foot of the perpendicular clamped to the segment, Euclid's distance to it)."""
+    best = np.inf
+    for a, b in zip(vertices[:-1], vertices[1:]):
+        ab = b - a
+        s = 0.0 if not ab @ ab else min(1.0, max(0.0, (point - a) @ ab / (ab @ ab)))
+        best = min(best, float(np.hypot(*(point - (a + s * ab)))))
+    return best
+
+
+class _Wiggle:
+    """A user's trajectory (the protocol only): path_distances must ask it point by point."""
+
+    def sample(self, t):
+        return Circle((0.1, 0.2), 0.3, 2.0).sample(t)
+
+    def distance_to_path(self, point, duration):
+        assert np.shape(point) == (2,)         # the protocol's one point
+        return Circle((0.1, 0.2), 0.3, 2.0).distance_to_path(point, duration)
+
+
+@pytest.mark.parametrize("trajectory,duration", [
+    (FigureEight((0.1, 0.2), 0.3, 0.2, 2.0), 3.0), (Circle((0.1, 0.2), 0.3, 2.0), 1.2),
+    (Line((0.0, 0.0), (0.4, 0.3), 1.0), 2.0), (Hold((0.1, -0.2)), 1.0),
+    (Turning(FigureEight((0.1, 0.2), 0.3, 0.2, 2.0), 0.0, 1.0, 1.0), 1.5)])
+def test_path_distances_are_the_distances_to_the_sampled_path(trajectory, duration):
+    """path_distances (the batched, k-d-tree-pruned scan the metrics use) against the
+    distance to the same polyline computed per segment by the test's own formula, at
+    points on, near (1 mm) and far (0.5 m) from the path, and the figure-eight's crossing:
+    the pruning is exact, so only rounding separates them (1e-15 m on a 0.3 m scene)."""
+    rng = np.random.default_rng(3)
+    on = np.array([trajectory.sample(t).position for t in np.linspace(0.0, duration, 60)])
+    points = np.vstack([on, on + 1e-3 * rng.standard_normal(on.shape),
+                        on + 0.5 * rng.standard_normal(on.shape), [[0.1, 0.2]]])
+    batched = path_distances(trajectory, points, duration)
+    assert batched.shape == (len(points),)
+    path = getattr(trajectory, "path", trajectory)
+    if isinstance(path, Hold):
+        expected = np.hypot(*(points - np.array(path.point)).T)
+    elif isinstance(path, Circle) and duration >= path.period:
+        expected = np.abs(np.hypot(*(points - np.array(path.center)).T) - path.radius)
+    else:
+        vertices = (np.array([path.start, path.end]) if isinstance(path, Line)
+                    else sampled_path(path, min(duration, getattr(path, "period", duration))))
+        expected = np.array([_brute_distance(p, vertices) for p in points])
+    np.testing.assert_allclose(batched, expected, rtol=0, atol=1e-15)
+    one = [trajectory.distance_to_path(p, duration) for p in points[::7]]
+    np.testing.assert_allclose(batched[::7], one, rtol=0, atol=1e-15)
+
+
+def test_path_distances_ask_a_user_trajectory_point_by_point():
+    points = np.array([[0.4, 0.2], [0.1, 0.6], [0.0, 0.0]])
+    np.testing.assert_allclose(path_distances(_Wiggle(), points, 3.0),
+                               np.abs(np.hypot(*(points - [0.1, 0.2]).T) - 0.3), atol=1e-15)

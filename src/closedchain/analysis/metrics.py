@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ..simulation import SimulationResult
-from ..trajectories import Trajectory
+from ..trajectories import Trajectory, path_distances
 
 __all__ = ["run_metrics", "settling_time", "saturation_intervals", "POSITION_TOLERANCE"]
 
@@ -118,7 +118,7 @@ def run_metrics(result: SimulationResult, trajectory: Trajectory, duration: floa
     """
     time = result.time
     error = result.position_error
-    path_error = np.array([trajectory.distance_to_path(p, duration) for p in result.position])
+    path_error = path_distances(trajectory, result.position, duration)
     force_error = result.force_error
     complete = result.completed
     after = time >= TRACKING_AFTER - 1e-12

@@ -18,6 +18,7 @@ from matplotlib.figure import Figure
 
 from ..analysis.metrics import POSITION_TOLERANCE
 from ..analysis.scenario import ScenarioRun
+from ..trajectories import path_distances
 from .drawing import arm_points, object_outline
 
 __all__ = ["ACTUAL", "DESIRED", "mark_failure", "plot_errors", "plot_force_error",
@@ -241,7 +242,7 @@ def plot_tracking_error(ax, run: ScenarioRun) -> None:
     ax.semilogy(result.time, np.maximum(result.position_error, 1e-12), color="tab:red",
                 label="|p - p_d| (to the trajectory)")
     trajectory, duration = run.scenario.trajectory, run.scenario.duration
-    path = [trajectory.distance_to_path(p, duration) for p in result.position]
+    path = path_distances(trajectory, result.position, duration)
     ax.semilogy(result.time, np.maximum(path, 1e-12), color="tab:blue", lw=1.0, ls="--",
                 label="distance to the path")
     ax.axhline(POSITION_TOLERANCE, color="black", ls=":", lw=1.0, label="1 mm")

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import functools
 from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import Any, Callable, Protocol
 
 import numpy as np
 
@@ -123,17 +123,89 @@ def sampled_path(trajectory, duration: float, samples: int = 2001) -> np.ndarray
     return vertices
 
 
-def _polyline_distance(point: np.ndarray, vertices: np.ndarray) -> float:
-    """Distance (m) from ``point`` (2,) to the polyline through ``vertices`` (k, 2)."""
+def _polyline_distance(point: np.ndarray, vertices: np.ndarray):
+    """Distance (m) from ``point`` (2,) to the polyline through ``vertices`` (k, 2): a
+    float; or, for points (m, 2), the (m,) distances. Many points against many vertices
+    are pruned, exactly: the nearest vertex (a k-d tree) bounds the distance by d_v, and
+    the point of a segment nearer than d_v lies within half the segment's length of one
+    of its ends, so only segments with an end within d_v + L_max / 2 can hold the minimum.
+    Where the 16 nearest vertices cover that ball (all but a few points of a run near its
+    path), their adjacent segments are evaluated; elsewhere every segment is."""
+    points = np.reshape(point, (-1, 2))
     if len(vertices) == 1:
-        return float(np.linalg.norm(point - vertices[0]))
+        distances = np.linalg.norm(points - vertices[0], axis=1)
+    elif len(points) == 1 or len(vertices) <= 64:
+        distances = _full_scan(points, vertices)
+    else:
+        from scipy.spatial import cKDTree       # (scipy: imported only where a run is measured)
+        half = 0.5 * float(np.max(np.linalg.norm(np.diff(vertices, axis=0), axis=1)))
+        near, index = cKDTree(vertices).query(points, k=16)                    # (m, 16)
+        # slack: the bound's own rounding (ulps of the scene's size), never a lost segment
+        covered = near[:, -1] > near[:, 0] + half + 1e-9 * (1.0 + float(np.max(np.abs(vertices))))
+        segments = np.clip(np.concatenate([index - 1, index], axis=1), 0, len(vertices) - 2)
+        starts = vertices[segments]                                             # (m, 32, 2)
+        segment = vertices[segments + 1] - starts
+        length_sq = np.einsum("mki,mki->mk", segment, segment)
+        safe = np.where(length_sq > 0.0, length_sq, 1.0)
+        relative = points[:, None, :] - starts
+        s = np.clip(np.einsum("mki,mki->mk", relative, segment) / safe, 0.0, 1.0)
+        distances = np.min(np.linalg.norm(relative - s[..., None] * segment, axis=2), axis=1)
+        far = np.flatnonzero(~covered)
+        distances[far] = _full_scan(points[far], vertices)
+    return float(distances[0]) if np.ndim(point) == 1 else distances
+
+
+def _full_scan(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """(m,) distances (m) from points (m, 2) to every segment of the polyline through
+    ``vertices`` (k, 2), in blocks of 128 points."""
     starts = vertices[:-1]
     segment = vertices[1:] - starts
-    length_sq = np.einsum("ij,ij->i", segment, segment)
+    length_sq = np.einsum("ki,ki->k", segment, segment)
     safe = np.where(length_sq > 0.0, length_sq, 1.0)
-    s = np.clip(np.einsum("ij,ij->i", point - starts, segment) / safe, 0.0, 1.0)
-    nearest = starts + s[:, None] * segment
-    return float(np.min(np.linalg.norm(point - nearest, axis=1)))
+    distances = np.empty(len(points))
+    for first in range(0, len(points), 128):
+        relative = points[first:first + 128, None, :] - starts                  # (c, k, 2)
+        s = np.clip(np.einsum("cki,ki->ck", relative, segment) / safe, 0.0, 1.0)
+        distances[first:first + 128] = np.min(
+            np.linalg.norm(relative - s[..., None] * segment, axis=2), axis=1)
+    return distances
+
+
+def _point_distance(point, centre) -> Any:          # float, or (m,) for (m, 2) points
+    """|point - centre| (m): a float for a point (2,), (m,) for points (m, 2)."""
+    offset = np.subtract(point, centre)
+    distance = np.hypot(offset[..., 0], offset[..., 1])
+    return float(distance) if np.ndim(distance) == 0 else distance
+
+
+def path_distances(trajectory, points, duration: float) -> np.ndarray:
+    """Distances (m) from each of ``points`` to ``trajectory``'s path over [0, duration].
+
+    The provided trajectories (:class:`Line`, :class:`Hold`, :class:`Circle`,
+    :class:`FigureEight`, :class:`CallableTrajectory`, and a :class:`Turning` over one of
+    them) take all points in one ``distance_to_path`` call (vectorized); any other
+    :class:`Trajectory` is asked point by point (the protocol's one point).
+
+    Parameters
+    ----------
+    trajectory : Trajectory
+    points : array_like, shape (m, 2)
+        m.
+    duration : float
+        s.
+
+    Returns
+    -------
+    ndarray, shape (m,)
+        m.
+    """
+    points = np.asarray(points, dtype=float).reshape(-1, 2)
+    inner = trajectory
+    while getattr(type(inner), "_turns", False):          # a Turning: its path's distance
+        inner = inner.path
+    if getattr(type(inner), "_batched_distance", False):
+        return np.asarray(trajectory.distance_to_path(points, duration), float).reshape(len(points))
+    return np.array([trajectory.distance_to_path(p, duration) for p in points]).reshape(len(points))
 
 
 PROFILES = ("constant", "minimum_jerk")
@@ -191,6 +263,9 @@ class CallableTrajectory:
     ParameterError
         ``function`` is not callable.
     """
+
+    #: distance_to_path also takes points (m, 2), giving (m,) (:func:`path_distances`)
+    _batched_distance = True
 
     function: Callable[[float], tuple]
     path_samples: int = 2001

@@ -12,7 +12,7 @@ import numpy as np
 
 from .._checks import as_vector, positive
 from ..errors import ParameterError
-from ._base import TrajectorySample, _polyline_distance, sampled_path
+from ._base import TrajectorySample, _point_distance, _polyline_distance, sampled_path
 
 
 @dataclass(frozen=True)
@@ -39,6 +39,9 @@ class Circle:
     ShapeError
         ``center`` not 2 finite numbers, ``start_angle`` not a finite number.
     """
+
+    #: distance_to_path also takes points (m, 2), giving (m,) (:func:`path_distances`)
+    _batched_distance = True
 
     center: tuple[float, float]
     radius: float
@@ -96,7 +99,7 @@ class Circle:
         """
         if duration < self.period:
             return _polyline_distance(np.asarray(point, float), sampled_path(self, duration))
-        return abs(float(np.hypot(*np.subtract(point, self.center))) - self.radius)
+        return abs(_point_distance(point, self.center) - self.radius)
 
 
 @dataclass(frozen=True)
@@ -122,6 +125,9 @@ class FigureEight:
     ShapeError
         ``center`` not 2 finite numbers.
     """
+
+    #: distance_to_path also takes points (m, 2), giving (m,) (:func:`path_distances`)
+    _batched_distance = True
 
     center: tuple[float, float]
     half_width: float

@@ -14,7 +14,8 @@ import numpy as np
 
 from .._checks import as_vector, positive
 from ..errors import ParameterError
-from ._base import PROFILES, Trajectory, TrajectorySample, _polyline_distance, profile_value
+from ._base import PROFILES, Trajectory, TrajectorySample, _point_distance, _polyline_distance, \
+    profile_value
 
 
 @dataclass(frozen=True)
@@ -40,6 +41,9 @@ class Line:
     ShapeError
         ``start`` or ``end`` not 2 finite numbers.
     """
+
+    #: distance_to_path also takes points (m, 2), giving (m,) (:func:`path_distances`)
+    _batched_distance = True
 
     start: tuple[float, float]
     end: tuple[float, float]
@@ -107,6 +111,9 @@ class Hold:
         ``point`` not 2 finite numbers.
     """
 
+    #: distance_to_path also takes points (m, 2), giving (m,) (:func:`path_distances`)
+    _batched_distance = True
+
     point: tuple[float, float]
 
     def __post_init__(self):
@@ -143,7 +150,7 @@ class Hold:
         float
             m.
         """
-        return float(np.hypot(*np.subtract(point, self.point)))
+        return _point_distance(point, self.point)
 
 
 @dataclass(frozen=True)
@@ -171,6 +178,9 @@ class Turning:
     ShapeError
         An angle that is not a finite number.
     """
+
+    #: its distance is its path's (:func:`path_distances` looks through it)
+    _turns = True
 
     path: Trajectory
     start_angle: float = 0.0
