@@ -117,18 +117,23 @@ class _Engine:
         return self._gains[period, delay]
 
     def state(self) -> dict:
-        """What a worker needs (picklable): the compiled libraries' handles and the tables."""
+        """What a worker needs (picklable): the compiled libraries' handles, the tables and
+        the gains of the periods (and delays) designed so far."""
         return {"libraries": {k: v.handle() for k, v in self._rollouts.items()},
-                "tables": dict(self._tables)}
+                "tables": dict(self._tables), "gains": dict(self._gains)}
 
     def install(self, state: dict) -> None:
-        """Take the libraries (where their files are on this machine) and the tables."""
+        """Take the libraries (where their files are on this machine), the tables and the
+        gains (a worker then needs neither a controller nor python-control, ~1 s to import,
+        for the outer loop's design)."""
         for key, handle in state["libraries"].items():
             library = load_library(handle)
             if library is not None:
                 self._rollouts.setdefault(key, library)
         for key, table in state["tables"].items():
             self._tables.setdefault(key, table)
+        for key, gains in state.get("gains", {}).items():
+            self._gains.setdefault(key, gains)
 
     def summary_library(self, layout: StepLayout | None = None):
         """The SUMMARY rollout ``summary(acc0, references, desired, p, windows) -> acc``
@@ -315,14 +320,15 @@ def _numpy_metrics(row, layout, tracking, force, states, time) -> None:
 def warm(scenario: Scenario, periods: Sequence[float], delays: Sequence[float] = ()) -> dict:
     """Compile (or load) the summary rollout (one for every period and run length; one
     per whole-period count of an input delay: of each of ``periods`` with each of
-    ``delays``) and tabulate the references of ``periods`` in this process; returns the
-    engine's :meth:`~_Engine.state` for the workers. (The full rollout, needed only by
-    flagged runs, is built on first use.)"""
+    ``delays``), tabulate the references of ``periods`` and design their gains (with each
+    of ``delays``) in this process; returns the engine's :meth:`~_Engine.state` for the
+    workers. (The full rollout, needed only by flagged runs, is built on first use.)"""
     engine = _engine(scenario)
     engine.summary()
     for period in periods:
         for delay in delays:
             engine.summary(engine.layout_for(period, delay))
+            engine.gains(period, delay)
     for period in periods:
         engine.table(period, int(round(scenario.duration / period)) + 1)
     return engine.state()

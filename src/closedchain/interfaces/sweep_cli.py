@@ -204,7 +204,7 @@ def run_sweep_command(args) -> int:
     from ..analysis.sweep import columns, load_sweep, run_sweep, summarize
     from tqdm import tqdm
 
-    from .sweep_plots import sensitivity_figure, sweep_figure
+    from .sweep_plots import sweep_figures
     if isinstance(args.n, bool) or not isinstance(args.n, int) or args.n < 1:
         raise ConfigError(f"--n {args.n!r}: expected a positive integer")
     check_jobs(args, "--workers", "workers")
@@ -234,13 +234,12 @@ def run_sweep_command(args) -> int:
     elapsed = time.perf_counter() - start
     summary = summarize(rows)
     names = columns(scenario)
-    with staged_output(args.out, force=force) as folder:
-        _write_table(folder, table, rows, names)
+    with staged_output(args.out, force=force) as folder, \
+            sweep_figures(rows, summary, folder / "figures", scenario.name):
+        _write_table(folder, table, rows, names)     # while a child draws a figure
         write_json(folder / "summary.json", _json_ready({
             **summary, "seed": args.seed, "scheduler": args.scheduler,
             "wall_time_s": elapsed, "columns": names, "scenario": scenario_json(scenario)}))
-        sweep_figure(rows, summary, folder / "figures" / "sweep.png", scenario.name)
-        sensitivity_figure(rows, summary, folder / "figures" / "sensitivity.png", scenario.name)
         (folder / "sweep.md").write_text(_report(scenario.name, summary, args, elapsed, names),
                                          encoding="utf-8")
     print(f"wrote {args.out}/sweep.md ({summary['runs']} runs, {summary['failures']} failed, "

@@ -1,9 +1,14 @@
 """Figures of a Monte Carlo sweep: histograms with percentile marks and the failure rate
 (:func:`sweep_figure`); first-order sensitivities and the strongest dependences
-(:func:`sensitivity_figure`)."""
+(:func:`sensitivity_figure`); both at once (:func:`sweep_figures`)."""
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
+import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +16,7 @@ from matplotlib.figure import Figure
 
 from ..analysis.sweep import COMPLETED, METRICS, THRESHOLD_SIGMAS
 
-__all__ = ["sensitivity_figure", "sweep_figure"]
+__all__ = ["sensitivity_figure", "sweep_figure", "sweep_figures"]
 
 _LABELS = {
     "tracking_rms_after_0.5s_m": ("tracking RMS after 0.5 s", "mm", 1e3),
@@ -164,3 +169,54 @@ def sensitivity_figure(rows: list[dict], summary: dict, path: Path,
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=110)
     return path
+
+
+def _fork(draw, *args) -> int | None:
+    """``draw(*args)`` in a forked child (its process id), or None where this system does
+    not fork. The child ignores Ctrl-C (this process stops it) and leaves with os._exit:
+    status 0 once ``draw`` has returned, 1 if it raised (this process then draws again,
+    and raises what it raises)."""
+    if not hasattr(os, "fork") or not sys.platform.startswith("linux"):
+        return None
+    with warnings.catch_warnings():             # Python >= 3.12: "multi-threaded ... fork"
+        warnings.simplefilter("ignore", DeprecationWarning)
+        pid = os.fork()
+    if pid:
+        return pid
+    code = 1
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        draw(*args)
+        code = 0
+    except BaseException:                      # noqa: BLE001 - drawn again by the parent
+        pass
+    finally:
+        os._exit(code)
+
+
+@contextlib.contextmanager
+def sweep_figures(rows: list[dict], summary: dict, folder: Path, title: str = "sweep"):
+    """Write ``folder/sweep.png`` (:func:`sweep_figure`) and ``folder/sensitivity.png``
+    (:func:`sensitivity_figure`) around the ``with`` block (it gets their paths). Where
+    processes fork (Linux) the second is drawn in a child process from the start of the
+    block, while the block runs and this process then draws the first (each takes
+    ~0.5 s: on two cores both take the time of one). An error in the block or the first
+    figure stops the child."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    first, second = folder / "sweep.png", folder / "sensitivity.png"
+    child = _fork(sensitivity_figure, rows, summary, second, title)
+    drawn = False
+    try:
+        yield first, second
+        sweep_figure(rows, summary, first, title)
+        if child is not None:
+            status, child = os.waitpid(child, 0)[1], None
+            drawn = os.waitstatus_to_exitcode(status) == 0
+    except BaseException:
+        if child is not None:                   # a Ctrl-C or an error: no orphan left
+            os.kill(child, signal.SIGKILL)
+            os.waitpid(child, 0)
+        raise
+    if not drawn:
+        sensitivity_figure(rows, summary, second, title)
