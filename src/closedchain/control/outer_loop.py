@@ -18,6 +18,7 @@ import numpy as np
 
 from .._checks import is_real
 from ..errors import ParameterError
+from . import _placements
 
 __all__ = ["ChannelGains", "OuterLoop", "outer_inputs", "PAPER_POSITION_POLES", "triple_integrator_gains"]
 
@@ -84,6 +85,17 @@ def triple_integrator_gains(poles) -> np.ndarray:
         raise ParameterError(f"position_poles = {[complex(p) for p in poles]}: pole placement "
                              "failed to reach these poles to 1e-9 (badly scaled?)")
     return gain
+
+
+def _remembered_gains(poles) -> np.ndarray:
+    """:func:`triple_integrator_gains` of ``poles``, kept on disk by :mod:`._placements`
+    (the same bits; a new process need not import python-control, ~1 s, to build a loop
+    it built before). Only poles that placed (and passed the check) are kept."""
+    gains = _placements.recall(poles)
+    if gains is None:
+        gains = triple_integrator_gains(poles)
+        _placements.remember(poles, gains)
+    return gains
 
 
 @dataclass(frozen=True)
@@ -160,12 +172,12 @@ class OuterLoop:
     def __post_init__(self):
         sets = _pole_sets(self.position_poles, "position_poles")
         object.__setattr__(self, "position_poles", sets[0] if len(sets) == 1 else sets)
-        gains = [triple_integrator_gains(p) for p in sets]
+        gains = [_remembered_gains(p) for p in sets]
         if self.self_motion_poles is not None:
             motion = _pole_sets(self.self_motion_poles, "self_motion_poles")
             object.__setattr__(self, "self_motion_poles", motion[0] if len(motion) == 1 else motion)
             for poles in motion:
-                triple_integrator_gains(poles)
+                _remembered_gains(poles)
         if np.ndim(self.force_gain) == 0:
             object.__setattr__(self, "force_gain", _positive_gain(self.force_gain, "force_gain"))
         else:
@@ -200,7 +212,7 @@ class OuterLoop:
                 sets = sets * count
             if len(sets) != count:
                 raise ParameterError(f"{name}: {len(sets)} pole sets for {count} channels")
-            return [triple_integrator_gains(p) for p in sets]
+            return [_remembered_gains(p) for p in sets]
         third = expand(self.position_poles, motion, "position_poles")
         if self_motion:
             third += expand(self.self_motion_poles if self.self_motion_poles is not None

@@ -42,7 +42,6 @@ import functools
 import math
 
 import numpy as np
-from scipy.linalg import expm
 
 from ..errors import ParameterError
 from .outer_loop import (TRIPLE_INTEGRATOR_A, TRIPLE_INTEGRATOR_B, OuterLoop, _pole_sets,
@@ -113,6 +112,8 @@ def _held_input_response(seconds: float) -> tuple[np.ndarray, np.ndarray]:
     augmented = np.zeros((size + 1, size + 1))
     augmented[:size, :size] = TRIPLE_INTEGRATOR_A
     augmented[:size, size:] = TRIPLE_INTEGRATOR_B
+    from scipy.linalg import expm    # here, not at import: ~0.3 s that a loop designed
+    #                                    for continuous time never needs
     exponential = expm(augmented * seconds)
     exponential.setflags(write=False)        # cached: shared by every caller
     return exponential[:size, :size], exponential[:size, size]
