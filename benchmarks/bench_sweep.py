@@ -16,7 +16,11 @@ time; ``common.py``'s machine information and the load average are recorded):
 * the same, split once: cluster start + warm-up vs the rollouts alone;
 * ``cli``: ``closedchain sweep sweep_line.toml --n N --out DIR --quiet`` as a new
   process, end to end (Python start, imports, the sweep, sweep.csv, summary.json,
-  the figure and the report).
+  the figures and the report): its wall time, and its CPU time with its children's
+  (the workers: steadier than wall time on a shared machine).
+
+``--only cli`` (a comma list of ``in_process``, ``local_cluster``, ``split``, ``cli``)
+runs only those entries (the others are left out of the JSON).
 
 The sampled parameters are those of the shipped file (mass U(5, 15) kg, start
 N((0.05, 0.05), 0.01) m, set-point U, period 1 or 2 ms, sensor noise). Prints
@@ -28,6 +32,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -79,50 +84,80 @@ def _split(scenario, spec, n: int, workers: int) -> tuple[float, float]:
     return startup, rollouts
 
 
+ENTRIES = ("in_process", "local_cluster", "split", "cli")
+
+
+def _children_cpu() -> float:
+    """User + system CPU time (s) of this process's finished children and theirs."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _cli(n: int, workers: int, repeat: int) -> tuple[float, float, list[float]]:
+    """(median wall time, median CPU time with the workers', the wall times) of the command
+    as a new process, s."""
+    command = [sys.executable, "-m", "closedchain", "sweep", str(SWEEP_FILE), "--n", str(n),
+               "--workers", str(workers), "--quiet"]
+    walls, cpus = [], []
+    with tempfile.TemporaryDirectory() as scratch:
+        for _ in range(repeat):
+            start, start_cpu = time.perf_counter(), _children_cpu()
+            subprocess.run(command + ["--out", str(Path(scratch) / "out"), "--force"],
+                           check=True, capture_output=True)
+            walls.append(time.perf_counter() - start)
+            cpus.append(_children_cpu() - start_cpu)
+    return statistics.median(walls), statistics.median(cpus), walls
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--n", type=int, default=10_000, help="rollouts on the cluster")
     parser.add_argument("--n-serial", type=int, default=1000, help="rollouts in process")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--repeat", type=int, default=3, help="runs per median")
+    parser.add_argument("--only", default=",".join(ENTRIES),
+                        help=f"comma list of the entries to run: {', '.join(ENTRIES)}")
     parser.add_argument("--out", type=Path, default=Path(__file__).with_name("sweep_results.json"))
     args = parser.parse_args()
-    scenario, spec = sweep.load_sweep(SWEEP_FILE)
-    sweep.warm_sweep(scenario, spec)   # compile (or load from the disk cache) before timing
-    run_one(scenario, spec, 0, 0, full_outputs=True)          # and the full rollouts
-    run_one(scenario, spec, 0, 1, full_outputs=True)
-    summary = _median_time(lambda: sweep.run_chunk(scenario, spec, 0, range(args.n_serial)),
-                           args.repeat)
-    full = _median_time(lambda: [run_one(scenario, spec, 0, i, full_outputs=True)
-                                 for i in range(args.n_serial)], args.repeat)
-    rows = []
-    total = _median_time(lambda: rows.append(sweep.run_sweep(
-        scenario, spec, args.n, scheduler="local", workers=args.workers)), args.repeat)
-    assert all(len(r) == args.n for r in rows)
-    startup, rollouts = _split(scenario, spec, args.n, args.workers)
-    command = [sys.executable, "-m", "closedchain", "sweep", str(SWEEP_FILE), "--n", str(args.n),
-               "--workers", str(args.workers), "--quiet"]
-    with tempfile.TemporaryDirectory() as scratch:
-        def cli():
-            subprocess.run(command + ["--out", str(Path(scratch) / "out"), "--force"],
-                           check=True, capture_output=True)
-        cli_total = _median_time(cli, args.repeat)
-
-    results = {
-        "n": args.n, "workers": args.workers, "cpu_count": os.cpu_count(), "repeat": args.repeat,
-        "load_average": os.getloadavg(), "machine": machine_info(),
-        "in_process_summary_rollout_ms": 1e3 * summary / args.n_serial,
-        "in_process_full_rollout_ms (baseline)": 1e3 * full / args.n_serial,
-        "summary_speedup_over_full": full / summary,
-        "local_cluster_total_s": total,
-        "local_cluster_startup_and_warm_s": startup,
-        "local_cluster_rollouts_only_s": rollouts,
-        "parallel_efficiency": (summary / args.n_serial * args.n) / (args.workers * rollouts),
-        "cli_end_to_end_s": cli_total,
-        "target_s": 8.0,
-        "before_this_port": {"run_sweep_s": 6.4, "cli_end_to_end_s": 9.0,
-                             "in_process_summary_rollout_ms": 0.91},
-    }
+    only = [entry.strip() for entry in args.only.split(",") if entry.strip()]
+    if not only or any(entry not in ENTRIES for entry in only):
+        parser.error(f"--only {args.only!r}: expected a comma list of {', '.join(ENTRIES)}")
+    results: dict = {"n": args.n, "workers": args.workers, "cpu_count": os.cpu_count(),
+                     "repeat": args.repeat, "load_average": os.getloadavg(),
+                     "machine": machine_info()}
+    if set(only) - {"cli"}:
+        scenario, spec = sweep.load_sweep(SWEEP_FILE)
+        sweep.warm_sweep(scenario, spec)   # compile (or load from the disk cache) before timing
+        run_one(scenario, spec, 0, 0, full_outputs=True)          # and the full rollouts
+        run_one(scenario, spec, 0, 1, full_outputs=True)
+        summary = _median_time(lambda: sweep.run_chunk(scenario, spec, 0, range(args.n_serial)),
+                               args.repeat)
+        results["in_process_summary_rollout_ms"] = 1e3 * summary / args.n_serial
+    if "in_process" in only:
+        full = _median_time(lambda: [run_one(scenario, spec, 0, i, full_outputs=True)
+                                     for i in range(args.n_serial)], args.repeat)
+        results["in_process_full_rollout_ms (baseline)"] = 1e3 * full / args.n_serial
+        results["summary_speedup_over_full"] = full / summary
+    if "local_cluster" in only:
+        rows = []
+        results["local_cluster_total_s"] = _median_time(lambda: rows.append(sweep.run_sweep(
+            scenario, spec, args.n, scheduler="local", workers=args.workers)), args.repeat)
+        assert all(len(r) == args.n for r in rows)
+    if "split" in only:
+        startup, rollouts = _split(scenario, spec, args.n, args.workers)
+        results["local_cluster_startup_and_warm_s"] = startup
+        results["local_cluster_rollouts_only_s"] = rollouts
+        results["parallel_efficiency"] = ((summary / args.n_serial * args.n)
+                                          / (args.workers * rollouts))
+    if "cli" in only:
+        wall, cpu, walls = _cli(args.n, args.workers, args.repeat)
+        results["cli_end_to_end_s"] = wall
+        results["cli_cpu_s (with the workers')"] = cpu
+        results["cli_end_to_end_each_s"] = walls
+    results["load_average_after"] = os.getloadavg()
+    results["target_s"] = 8.0
+    results["before_this_port"] = {"run_sweep_s": 6.4, "cli_end_to_end_s": 9.0,
+                                   "in_process_summary_rollout_ms": 0.91}
     for key, value in results.items():
         if key == "machine":
             continue
