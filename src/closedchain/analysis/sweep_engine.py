@@ -166,7 +166,10 @@ class _Engine:
         internal coordinates ``force`` by the plant of ``mass`` (and ``inertia``, which the
         statics do not see); raises as simulate() does."""
         layout = layout or self.layout
-        return layout.start_of(self.controller, compiled_start(
+        # the controller only where the layout's estimator starts from its memory (a worker
+        # given the state builds none otherwise)
+        memory = self.controller if layout.adaptation or layout.inertial else None
+        return layout.start_of(memory, compiled_start(
             self.start(layout), self.plant, lambda: self._start_controller(force), pose,
             self.scenario.initial_self_motion, force, mass=mass,
             reference_plant=lambda: self.reference_plant(mass, inertia)))
