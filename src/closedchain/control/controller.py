@@ -18,6 +18,7 @@ import numpy as np
 from .._checks import (as_vector, callable_of_t, has_methods, instance_of, mass_scale_note,
                        positive)
 from ..errors import SingularConfigurationError
+from ..model._linalg import condition_numbers
 from ..model.mechanism import Mechanism
 from ..trajectories import Trajectory, TrajectorySample
 from .feedback import LinearizingFeedback
@@ -131,11 +132,7 @@ def condition_number(matrix) -> float:
         inf for a non-finite or singular matrix (where numpy's SVD would raise or divide
         by zero).
     """
-    matrix = np.asarray(matrix, dtype=float)
-    if not np.all(np.isfinite(matrix)):
-        return float("inf")
-    singular = np.linalg.svd(matrix, compute_uv=False)
-    return float(singular[0] / singular[-1]) if singular[-1] > 0.0 else float("inf")
+    return float(condition_numbers(np.asarray(matrix, dtype=float)[None])[0])
 
 
 def rank_loss(matrix, names) -> list[str]:

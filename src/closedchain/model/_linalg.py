@@ -9,16 +9,38 @@
 * :func:`ldlt_solve`, :func:`solve_spd` - ``A x = b`` for symmetric positive-definite A
   (mass matrices, operational-space inverses) by LDL^T on CasADi SX: no square roots, no
   pivoting (stable for SPD), about a third fewer operations than Householder.
+* :func:`householder_least_norm` - the least-norm solution of an under-determined
+  ``A x = b`` (full row rank) on CasADi SX by Householder QR of ``A^T`` (Golub & Van Loan,
+  Matrix Computations, 4th ed., Sec. 5.6.2): the generated code's counterpart of numpy's
+  ``lstsq`` (backward stable; agreement ~ cond(A) * 1e-16).
 * :func:`frobenius_condition` - ``||R||_F ||R^-1||_F`` of the triangular factor, a
   cheap bound on the 2-norm condition number: ``cond_2 <= value <= n cond_2``.
 """
 
 from __future__ import annotations
 
+import numpy as np
+
 from ._ops import ops_for
 
-__all__ = ["frobenius_condition", "householder_solve", "inverse_small", "ldlt_solve",
-           "solve_small", "solve_spd"]
+
+__all__ = ["condition_numbers", "frobenius_condition", "householder_least_norm",
+           "householder_solve", "inverse_small", "ldlt_solve", "solve_small", "solve_spd"]
+
+
+def condition_numbers(matrices) -> np.ndarray:
+    """2-norm condition numbers sigma_max / sigma_min (k,) of a stack of matrices (k, n, m)
+    (numpy's SVD): inf where a matrix is non-finite or singular (where the SVD would raise
+    or divide by zero)."""
+    matrices = np.asarray(matrices, dtype=float)
+    out = np.full(len(matrices), np.inf)
+    finite = np.all(np.isfinite(matrices), axis=(1, 2))
+    if finite.any():
+        singular = np.linalg.svd(matrices[finite], compute_uv=False)
+        smallest = singular[:, -1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            out[finite] = np.where(smallest > 0.0, singular[:, 0] / smallest, np.inf)
+    return out
 
 
 def inverse_small(matrix):
@@ -121,6 +143,41 @@ def householder_solve(matrix, rhs):
         for j in range(i, n):
             r[i, j] = rows[i][j]
     return ca.vertcat(*[ca.horzcat(*row) for row in solution]), r
+
+
+def householder_least_norm(matrix, rhs):
+    """The x (n, 1) of least norm with ``matrix @ x = rhs`` on CasADi SX: matrix (m, n),
+    m <= n, of full row rank; rhs (m,) or (m, 1).
+
+    ``A^T = Q [R; 0]`` by m Householder reflectors (as :func:`householder_solve`), then
+    ``x = Q [R^-T rhs; 0]`` (Golub & Van Loan, Matrix Computations, 4th ed., Sec. 5.6.2).
+    """
+    import casadi as ca
+
+    m, n = matrix.shape
+    t = [[matrix[k, i] for k in range(m)] for i in range(n)]       # A^T, n x m
+    reflectors = []
+    for k in range(m):
+        column = [t[i][k] for i in range(k, n)]
+        norm = ca.sqrt(sum(c * c for c in column))
+        v = [column[0] + ca.if_else(column[0] >= 0, norm, -norm)] + column[1:]
+        scale = 2.0 / sum(c * c for c in v)
+        for j in range(k, m):
+            dot = sum(v[i - k] * t[i][j] for i in range(k, n)) * scale
+            for i in range(k, n):
+                t[i][j] = t[i][j] - v[i - k] * dot
+        reflectors.append((k, v, scale))
+    z = []
+    for i in range(m):                                 # R^T w = rhs (R^T lower triangular)
+        acc = rhs[i]
+        for j in range(i):
+            acc = acc - t[j][i] * z[j]
+        z.append(acc / t[i][i])
+    z += [ca.SX(0.0)] * (n - m)
+    for k, v, scale in reversed(reflectors):           # x = H_0 ... H_{m-1} [w; 0]
+        dot = sum(v[i - k] * z[i] for i in range(k, n)) * scale
+        z = z[:k] + [z[i] - v[i - k] * dot for i in range(k, n)]
+    return ca.vertcat(*z)
 
 
 def frobenius_condition(r):

@@ -41,12 +41,14 @@ from .simulate import delay_periods, judge, start_state
 __all__ = ["CompiledClosedLoop", "Rollout", "reference_table", "simulate_compiled"]
 
 
-def reference_table(controller, times) -> tuple:
+def reference_table(controller, times, *, vector=None, width: int | None = None) -> tuple:
     """(references (k, reference size), desired pose jets (k, 2, pose size): pose and rate,
     internal set-points (k, n_int), error) of the controller's task at ``times`` (s): k =
     len(times), error None, or k the first sample whose reference the controller's own
     generator refuses (a desired pose out of reach or singular) and ``error`` its
-    :class:`~closedchain.errors.ClosedChainError` (the reference run fails there)."""
+    :class:`~closedchain.errors.ClosedChainError` (the reference run fails there).
+    ``vector``, ``width``: each sample's reference input and its size (default
+    :meth:`~closedchain.control.ChannelReference.vector`, the paper's law's)."""
     mech = controller.system.mechanism
     size = mech.object.pose_size
     samples, error = [], None
@@ -56,8 +58,10 @@ def reference_table(controller, times) -> tuple:
         except ClosedChainError as failure:
             error = failure
             break
-    width = 4 * len(controller.system.third_order) + 2 * len(controller.system.internal)
-    references = np.array([s.vector() for s in samples]).reshape(len(samples), width)
+    if width is None:
+        width = 4 * len(controller.system.third_order) + 2 * len(controller.system.internal)
+    references = np.array([s.vector() if vector is None else vector(s)
+                           for s in samples]).reshape(len(samples), width)
     poses = np.array([s.sample.pose_jet(size)[0:2] for s in samples]).reshape(
         len(samples), 2, size)
     internal = np.array([s.internal[0] for s in samples]).reshape(
@@ -214,13 +218,16 @@ class CompiledClosedLoop:
                controller.self_motion_setpoint, self.control_period, samples)
         times = np.arange(samples) * self.control_period
         if not _hashable(key):
-            return reference_table(controller, times)
+            return self._tabulate(times)
         if key not in self._tables:
-            tables = reference_table(controller, times)
+            tables = self._tabulate(times)
             for table in tables[:3]:
                 table.setflags(write=False)
             self._tables[key] = tables
         return self._tables[key]
+
+    def _tabulate(self, times) -> tuple:
+        return reference_table(self.controller, times)
 
     def simulate(self, *, initial_position, duration: float, initial_torques="equilibrium",
                  self_motion=(), limits: RunLimits | None = None,

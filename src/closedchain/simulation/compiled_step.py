@@ -66,17 +66,16 @@ def with_object_mass(plant: ReducedPlant, mass) -> ReducedPlant:
         mech, object=dataclasses.replace(mech.object, mass=mass)))
 
 
-def _parts(plant: ReducedPlant, controller, simplify: bool) -> tuple:
-    """(observe, derivative, law): the plant's outputs ``observe(s, tau, mass) -> observed``
-    and right-hand side ``derivative(s, tau, mass) -> s'`` and the controller's law, each
-    rewritten once (:func:`~closedchain.control.compiled.optimize`; the trig rule removes
-    the closure's angles from the plant) and then inlined where the step calls them."""
+def plant_parts(plant: ReducedPlant, internal_forces, simplify: bool) -> tuple:
+    """(observe, derivative) of :func:`_parts` alone: the plant's outputs with the internal
+    coordinates of the definition ``internal_forces``, and its right-hand side (the
+    torque-commanding loop's too: :mod:`.compiled_torque`)."""
     layout = StepLayout.of(plant)
     s, tau, mass = (ca.SX.sym("s", 2 * layout.mobility), ca.SX.sym("tau", layout.joints),
                     ca.SX.sym("mass"))
     splant = with_object_mass(plant, mass)
     q, q_dot, pose, pose_dot, wrenches = splant.outputs(s, tau)
-    internal = internal_matrix(splant.model, controller.internal_forces, pose) @ wrenches
+    internal = internal_matrix(splant.model, internal_forces, pose) @ wrenches
     observe = ca.Function("observe", [s, tau, mass],
                           [ca.vertcat(q, q_dot, pose, pose_dot, wrenches, internal)],
                           {"cse": True})
@@ -84,6 +83,15 @@ def _parts(plant: ReducedPlant, controller, simplify: bool) -> tuple:
                              {"cse": True})
     if simplify:
         observe, derivative = optimize(observe, ("trig",)), optimize(derivative, ("trig",))
+    return observe, derivative
+
+
+def _parts(plant: ReducedPlant, controller, simplify: bool) -> tuple:
+    """(observe, derivative, law): the plant's outputs ``observe(s, tau, mass) -> observed``
+    and right-hand side ``derivative(s, tau, mass) -> s'`` and the controller's law, each
+    rewritten once (:func:`~closedchain.control.compiled.optimize`; the trig rule removes
+    the closure's angles from the plant) and then inlined where the step calls them."""
+    observe, derivative = plant_parts(plant, controller.internal_forces, simplify)
     law = (memory_law_function(controller, simplify=simplify)
            if getattr(controller, "integral", None) is not None
            or getattr(controller, "adaptation", None) is not None else

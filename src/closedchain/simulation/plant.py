@@ -25,7 +25,7 @@ from ..errors import ParameterError
 if TYPE_CHECKING:
     from ..model.mechanism import Mechanism
 
-__all__ = ["Observation", "Plant", "rk4_period", "saturated_torque"]
+__all__ = ["Observation", "Plant", "clip_torque", "rk4_period", "saturated_torque"]
 
 BACKENDS = ("casadi", "numpy")
 METHODS = ("rk4", "solve_ivp")
@@ -72,9 +72,29 @@ def saturated_torque(tau0, u, elapsed, limit):
     ndarray, shape (n_q,)
         N m.
     """
-    if isinstance(tau0, np.ndarray):
-        return np.clip(tau0 + u * elapsed, -limit, limit)
-    return ca.fmin(ca.fmax(tau0 + u * elapsed, -limit), limit)
+    return clip_torque(tau0 + u * elapsed, limit)
+
+
+def clip_torque(tau, limit):
+    """``clip(tau, -limit, limit)``: a commanded torque as the actuators deliver it (the
+    torque-commanding laws' saturation, in :func:`~.simulate.simulate` and the compiled
+    loop alike); numpy or CasADi (``fmin(fmax(tau, -limit), limit)``: the same numbers).
+
+    Parameters
+    ----------
+    tau : ndarray, shape (n_q,)
+        N m.
+    limit : float or ndarray, shape (n_q,)
+        N m.
+
+    Returns
+    -------
+    ndarray, shape (n_q,)
+        N m.
+    """
+    if isinstance(tau, np.ndarray):
+        return np.clip(tau, -limit, limit)
+    return ca.fmin(ca.fmax(tau, -limit), limit)
 
 
 @dataclass(frozen=True)

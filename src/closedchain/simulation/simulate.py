@@ -25,6 +25,7 @@ from ..model.internal import internal_matrix, internal_names
 from ..model.statics import assemble, static_torques
 from ._delay import delay_periods, delay_split, noise_rows
 from .limits import Criterion, Failure, RunLimits
+from .plant import clip_torque
 from .result import RunLayout, RunStatus, SimulationResult, force_error, tracking_error
 
 __all__ = ["INITIAL_TORQUES", "delay_periods", "judge", "simulate", "start_state", "start_torques"]
@@ -336,6 +337,6 @@ def _apply(plant, data, command: tuple[str, np.ndarray], duration: float) -> Non
     kind, value = command
     if kind == "torque":
         limit = np.asarray(plant.torque_limit, dtype=float)
-        data.tau = np.clip(np.asarray(value, float), -limit, limit)
+        data.tau = clip_torque(np.asarray(value, float), limit)
         value = np.zeros(len(data.tau))
     plant.step(data, value, duration)

@@ -57,10 +57,11 @@ from ...trajectories import Trajectory
 from ..controller import DEFAULT_COND_LIMIT, ConstantForce, condition_number
 from ..outputs import ChannelKind, ExtendedSystem, as_mechanism
 from ..reference import ChannelReference, ReferenceGenerator, checked_setpoints
+from ._generic import split, vec, wrap, wrap_channels
 
 __all__ = ["ChannelMap", "ChannelValues", "DEFAULT_PD_POLES", "PAPER_TORQUE_LIMIT",
-           "ComputedTorqueBase", "condition_number", "pd_gains", "raise_singular",
-           "third_order", "torque_limits", "wrap"]
+           "ComputedTorqueBase", "TorqueGraph", "condition_number", "pd_gains",
+           "raise_singular", "third_order", "torque_limits", "wrap"]
 
 #: Poles (1/s) of each channel's error under the computed-torque baselines (see module doc).
 DEFAULT_PD_POLES = (-10.0, -86.67)
@@ -83,11 +84,6 @@ def pd_gains(poles) -> tuple[float, float]:
         raise ParameterError(f"position_poles = {poles.tolist()}: expected two real poles "
                              "or a conjugate pair")
     return float((poles[0] * poles[1]).real), float(-(poles[0] + poles[1]).real)
-
-
-def wrap(angle):
-    """Angle(s) wrapped to [-pi, pi) rad (the same wrap as the paper's controller)."""
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def raise_singular(t: float, what: str, cond: float, limit: float, q):
@@ -126,6 +122,18 @@ def third_order(system: ExtendedSystem, q, pose):
     return ca.vertcat(head, *[q[mech.joint_index(j)] for j in mech.self_motion])
 
 
+class TorqueGraph(NamedTuple):
+    """A torque-commanding law on CasADi symbols (:meth:`ComputedTorqueBase.torque_graph`):
+    ``tau`` (n_q, 1) N m, the command before the actuators' clip; ``blocks``: the matrices
+    whose 2-norm conditioning the law checks, in its order (its ``condition_number`` is the
+    largest); ``condition``: the law's condition number where it is a constant (LQR's
+    cond(Phi0)), else None."""
+
+    tau: object
+    blocks: tuple
+    condition: float | None = None
+
+
 class ChannelValues(NamedTuple):
     """The channel map at one state: y, y' (n_third,), A (n_third, n_q), B (n_third,),
     D (n_int, n_q), d0 (n_int,) (see the module docstring)."""
@@ -159,13 +167,17 @@ class ChannelMap:
         self._fast = FastFunction(self.function)    # numpy buffers: no DM conversions per call
 
     def values(self, x) -> ChannelValues:
-        flat = self._fast(x)[0]
-        out, start = [], 0
-        for rows, cols in self.shapes:
-            block = flat[start:start + rows * cols]
-            out.append(block.reshape(cols, rows).T if cols > 1 else block)
-            start += rows * cols
-        return ChannelValues(*out)
+        """The map at a numeric state x (3 n_q,)."""
+        return self._unpack(self._fast(x)[0])
+
+    def symbolic(self, x) -> ChannelValues:
+        """The map at a CasADi state x (3 n_q, 1): its parts as SX (vectors as columns)."""
+        return self._unpack(self.function(x))
+
+    def _unpack(self, flat) -> ChannelValues:
+        parts = split(flat, self.shapes)
+        return ChannelValues(*[part if cols > 1 else vec(part)
+                               for part, (_, cols) in zip(parts, self.shapes)])
 
 
 @dataclass(frozen=True)
@@ -232,10 +244,44 @@ class ComputedTorqueBase:
 
     def acceleration_command(self, reference: ChannelReference,
                              values: ChannelValues) -> np.ndarray:
-        """a_cmd = y_d'' + Kd (y_d' - y') + Kp e, e = y_d - y (angles wrapped), (n_third,)."""
-        error = reference.third[0] - values.y
-        error = np.where(self.angular, wrap(error), error)
-        return reference.third[2] + self.kd * (reference.third[1] - values.y_dot) + self.kp * error
+        """a_cmd = y_d'' + Kd (y_d' - y') + Kp e, e = y_d - y (angles wrapped), (n_third,).
+        ``reference``: a ChannelReference, or its rows ``third`` (4, n_third) (numpy, or
+        four SX columns with ``values`` from :meth:`ChannelMap.symbolic`)."""
+        third = getattr(reference, "third", reference)
+        error = wrap_channels(third[0] - values.y, self.angular)
+        return third[2] + self.kd * (third[1] - values.y_dot) + self.kp * error
+
+    def torque_reference_size(self) -> int:
+        """Entries of :meth:`torque_graph`'s reference input: ``[y_d .. y_d''' (4 n_third),
+        t_d, t_d' (2 n_int), the desired pose, rate and acceleration (3 pose size)]``
+        (:meth:`torque_reference`)."""
+        system = self.system
+        return (4 * len(system.third_order) + 2 * len(system.internal)
+                + 3 * system.mechanism.object.pose_size)
+
+    def torque_reference(self, reference: ChannelReference) -> np.ndarray:
+        """A sample of the reference generator as :meth:`torque_graph`'s reference input
+        (:meth:`torque_reference_size`,)."""
+        size = self.system.mechanism.object.pose_size
+        return np.concatenate([reference.vector(), np.ravel(reference.sample.pose_jet(size)[0:3])])
+
+    def reference_parts(self, reference) -> tuple[list, object, list]:
+        """(the four rows y_d .. y_d''' (n_third each), t_d (n_int), the desired pose jet's
+        three rows (pose size each)) of a :meth:`torque_reference` vector (numpy or SX)."""
+        system = self.system
+        n3, ni = len(system.third_order), len(system.internal)
+        size = system.mechanism.object.pose_size
+        rows = [reference[k * n3:(k + 1) * n3] for k in range(4)]
+        start = 4 * n3 + 2 * ni
+        jet = [reference[start + k * size:start + (k + 1) * size] for k in range(3)]
+        return rows, reference[4 * n3:4 * n3 + ni], jet
+
+    def torque_graph(self, x, reference) -> TorqueGraph:
+        """The law at a CasADi state x (3 n_q, 1) and reference (:meth:`torque_reference_size`,
+        1), from the same code as ``evaluate`` (:mod:`._generic`): the graph the compiled
+        closed loop runs (:mod:`closedchain.simulation.compiled_torque`). Laws that solve a
+        QP have none: NotImplementedError."""
+        raise NotImplementedError(f"{type(self).__name__}: no CasADi graph of its law")
 
     def force_desired(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(t_d, t_d') (n_int,) at t."""

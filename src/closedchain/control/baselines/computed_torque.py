@@ -31,8 +31,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...errors import ParameterError
+from ...model._ops import is_symbolic
 from ..controller import ControlOutput
-from ._common import ComputedTorqueBase, condition_number, raise_singular
+from ._common import ComputedTorqueBase, TorqueGraph, condition_number, raise_singular
+from ._generic import concat, const, least_norm, scale_columns, solve, vstack
 
 __all__ = ["AlgebraicForceController", "MinimumNormController", "algebraic_torques",
            "least_norm_torques"]
@@ -43,13 +45,14 @@ def least_norm_torques(a_matrix, rhs, weights=None) -> np.ndarray:
 
     a_matrix (m, n) of full row rank, rhs (m,), weights (n,) positive (default ones).
     Closed form ``W^-1 A^T (A W^-1 A^T)^-1 rhs``, evaluated as a least-squares
-    solve of the scaled system (numerically equivalent to the pseudo-inverse).
+    solve of the scaled system (numerically equivalent to the pseudo-inverse). numpy or
+    CasADi SX (a_matrix and rhs symbolic: the compiled closed loop's graph, by QR).
     """
-    a_matrix = np.asarray(a_matrix, float)
+    a_matrix = a_matrix if is_symbolic(a_matrix) else np.asarray(a_matrix, float)
     scale = np.ones(a_matrix.shape[1]) if weights is None else 1.0 / np.sqrt(np.asarray(weights))
-    scaled = a_matrix * scale                            # A W^-1/2
-    y = np.linalg.lstsq(scaled, np.asarray(rhs, float), rcond=None)[0]   # min-norm in W^1/2 tau
-    return scale * y
+    scaled = scale_columns(a_matrix, scale)              # A W^-1/2
+    y = least_norm(scaled, rhs)                          # min-norm in W^1/2 tau
+    return const(scale, y) * y
 
 
 def algebraic_torques(phi, motion_rhs, force_rhs) -> np.ndarray:
@@ -57,8 +60,11 @@ def algebraic_torques(phi, motion_rhs, force_rhs) -> np.ndarray:
     distribution ``[A; D] tau = [a_cmd - B; t_d - d0]`` (Yun & Kumar 1991, eq. (4) with the
     internal force channel; Phi = [A; D] their decoupling matrix, square and invertible away
     from singularities). phi (n, n), motion_rhs (m,) (the channels' units: m/s^2, 1/s^2,
-    rad/s^2), force_rhs (n - m,) (N, N m). Any dimension: the planar and 3-D laws share it.
+    rad/s^2), force_rhs (n - m,) (N, N m). Any dimension: the planar and 3-D laws share it;
+    numpy or CasADi SX (Householder QR).
     """
+    if is_symbolic(phi):
+        return solve(phi, concat([motion_rhs, force_rhs]))
     rhs = np.concatenate([np.asarray(motion_rhs, float), np.asarray(force_rhs, float)])
     return np.linalg.solve(np.asarray(phi, float), rhs)
 
@@ -97,15 +103,28 @@ class MinimumNormController(ComputedTorqueBase):
         """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m)."""
         x = self._state(x)
         values = self.channel_map.values(x)
-        weights = np.asarray(self.torque_weights)
-        cond = condition_number(values.A / np.sqrt(weights))
+        cond = condition_number(self._weighted(values.A))
         if not cond < self.cond_limit:
             raise_singular(t, "A", cond, self.cond_limit, self._joints(x))
         reference = self.reference.sample(t)
-        rhs = self.acceleration_command(reference, values) - values.B
-        tau = least_norm_torques(values.A, rhs, weights)
+        tau = self._torques(values, reference.third)
         return ControlOutput(reference.sample, reference.internal[0], torque=tau,
                              condition_number=cond, outputs_desired=reference.third)
+
+    def _weighted(self, a_matrix):
+        """A W^-1/2 (numpy or SX): the matrix whose conditioning the law checks."""
+        root = np.sqrt(np.asarray(self.torque_weights))
+        return scale_columns(a_matrix, 1.0 / root) if is_symbolic(a_matrix) else a_matrix / root
+
+    def _torques(self, values, third):
+        rhs = self.acceleration_command(third, values) - values.B
+        return least_norm_torques(values.A, rhs, np.asarray(self.torque_weights))
+
+    def torque_graph(self, x, reference) -> TorqueGraph:
+        """The law on CasADi symbols (:meth:`~._common.ComputedTorqueBase.torque_graph`)."""
+        values = self.channel_map.symbolic(x)
+        third, _, _ = self.reference_parts(reference)
+        return TorqueGraph(self._torques(values, third), (self._weighted(values.A),))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -123,13 +142,23 @@ class AlgebraicForceController(ComputedTorqueBase):
         """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m)."""
         x = self._state(x)
         values = self.channel_map.values(x)
-        phi = np.vstack([values.A, values.D])
+        phi = vstack([values.A, values.D])
         cond = condition_number(phi)
         if not cond < self.cond_limit:
             raise_singular(t, "Phi", cond, self.cond_limit, self._joints(x))
         reference = self.reference.sample(t)
         force_d = reference.internal[0]
-        tau = algebraic_torques(phi, self.acceleration_command(reference, values) - values.B,
-                                force_d - values.offset)
+        tau = self._torques(phi, values, reference.third, force_d)
         return ControlOutput(reference.sample, force_d, torque=tau, condition_number=cond,
                              outputs_desired=reference.third)
+
+    def _torques(self, phi, values, third, force_d):
+        return algebraic_torques(phi, self.acceleration_command(third, values) - values.B,
+                                 force_d - values.offset)
+
+    def torque_graph(self, x, reference) -> TorqueGraph:
+        """The law on CasADi symbols (:meth:`~._common.ComputedTorqueBase.torque_graph`)."""
+        values = self.channel_map.symbolic(x)
+        third, force_d, _ = self.reference_parts(reference)
+        phi = vstack([values.A, values.D])
+        return TorqueGraph(self._torques(phi, values, third, force_d), (phi,))

@@ -68,8 +68,9 @@ from ...model.internal import grasp_matrix, internal_matrix
 from ...model.mechanism import RigidObject
 from ...model.planar import ArmState, grasp_point_terms, object_terms
 from ..controller import ControlOutput
-from ._common import (PAPER_TORQUE_LIMIT, ComputedTorqueBase, condition_number, positive_option,
-                      raise_singular, torque_limits, wrap)
+from ._common import (PAPER_TORQUE_LIMIT, ComputedTorqueBase, TorqueGraph, condition_number,
+                      positive_option, raise_singular, torque_limits)
+from ._generic import clip, concat, const, matvec, solve, split, vec, wrap_channels
 
 __all__ = ["LeaderFollowerController", "leader_arm"]
 
@@ -134,15 +135,6 @@ def _functions(mechanism, definition, followers):
         ca.SX(p).shape for p in parts]
 
 
-def _split(flat, shapes) -> list[np.ndarray]:
-    """The parts of a flat column-major output, each as a (rows, cols) array."""
-    out, start = [], 0
-    for rows, cols in shapes:
-        out.append(flat[start:start + rows * cols].reshape(cols, rows).T)
-        start += rows * cols
-    return out
-
-
 @dataclass(frozen=True, kw_only=True)
 class LeaderFollowerController(ComputedTorqueBase):
     """Leader tracks the path by computed torque; followers are compliant (module doc).
@@ -202,31 +194,62 @@ class LeaderFollowerController(ComputedTorqueBase):
         return self._follower_commands(t, self._state(x), reference)[0]
 
     def _follower_commands(self, t, x, reference=None):
-        function, shapes = self._terms
         reference = self.reference.sample(t) if reference is None else reference
-        size = self.system.mechanism.object.pose_size
-        jet = reference.sample.pose_jet(size)
-        parts = _split(function(x, jet[0:3].ravel()).full().ravel(), shapes)
+        jet = reference.sample.pose_jet(self.system.mechanism.object.pose_size)
+        return self._commands(self._terms[0](x, jet[0:3].ravel()).full().ravel(),
+                              reference.internal[0])
+
+    def _commands(self, flat, force_d):
+        """(w_f,cmd, J_f, h_f per follower) from the follower terms' flat output at the
+        state and the desired jet, and t_d (numpy or SX)."""
+        parts = split(flat, self._terms[1])
         count = len(self.followers)
         measured, planned = parts[:4 * count], parts[4 * count:]
-        stack, load = planned[-2], planned[-1].ravel()
-        force_d = reference.internal[0]
-        plan = np.linalg.solve(stack, np.concatenate([load if self.load_share else
-                                                      np.zeros_like(load), force_d]))
+        stack, load = planned[-2], vec(planned[-1])
+        plan = solve(stack, concat([load if self.load_share else
+                                    const(np.zeros(load.shape[0]), load), force_d]))
         offsets = _offsets(self.system.mechanism)
         wrenches, jacobians, biases = [], [], []
         for k, name in enumerate(self.followers):
             jac, bias, target, rate = measured[4 * k:4 * k + 4]
-            target_d, rate_d = planned[2 * k].ravel(), planned[2 * k + 1].ravel()
-            error = target_d - target.ravel()
-            if len(error) == 3:
-                error[2] = wrap(error[2])
+            target_d, rate_d = vec(planned[2 * k]), vec(planned[2 * k + 1])
+            error = target_d - vec(target)
+            if error.shape[0] == 3:
+                error = wrap_channels(error, np.array([False, False, True]))
             stiffness, damping = self._gains(name)
-            wrenches.append(stiffness * error + damping * (rate_d - rate.ravel())
-                            + plan[offsets[name]])
+            wrenches.append(const(stiffness, error) * error
+                            + const(damping, error) * (rate_d - vec(rate)) + plan[offsets[name]])
             jacobians.append(jac)
-            biases.append(bias.ravel())
+            biases.append(vec(bias))
         return wrenches, jacobians, biases
+
+    def _follower_torques(self, jacobians, biases, wrenches) -> dict:
+        """Each arm's torques: the followers' J_f^T w_f,cmd + h_f clipped at the torque
+        limit, the leader's zero (numpy or SX)."""
+        mech = self.system.mechanism
+        limit = None if self.torque_limit is None else np.broadcast_to(
+            np.asarray(self.torque_limit, float), (mech.joint_count,))
+        lead = mech.joint_slice(self.leader)
+        pieces = {self.leader: const(np.zeros(lead.stop - lead.start), wrenches[0])}
+        for name, jac, bias, wrench in zip(self.followers, jacobians, biases, wrenches):
+            sl = mech.joint_slice(name)
+            pieces[name] = matvec(jac.T, wrench) + bias
+            if limit is not None:
+                pieces[name] = clip(pieces[name], -limit[sl], limit[sl])
+        return pieces
+
+    def _joined(self, pieces):
+        """The arms' torques as one vector in joint order."""
+        mech = self.system.mechanism
+        order = sorted(pieces, key=lambda name: mech.joint_slice(name).start)
+        return concat([pieces[name] for name in order])
+
+    def _leader_torques(self, values, third, pieces):
+        """tau (n_q,): the leader's computed torque given the followers' ``pieces``."""
+        lead = self.system.mechanism.joint_slice(self.leader)
+        rhs = self.acceleration_command(third, values) - values.B - matvec(
+            values.A, self._joined(pieces))
+        return self._joined({**pieces, self.leader: solve(values.A[:, lead], rhs)})
 
     def evaluate(self, t: float, x) -> ControlOutput:
         """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m)."""
@@ -241,20 +264,21 @@ class LeaderFollowerController(ComputedTorqueBase):
             if not conds[-1] < self.cond_limit:
                 raise_singular(t, f"J_{name}", conds[-1], self.cond_limit, q)
         values = self.channel_map.values(x)
-        tau = np.zeros(mech.joint_count)
-        limit = None if self.torque_limit is None else np.broadcast_to(
-            np.asarray(self.torque_limit, float), (mech.joint_count,))
-        for name, jac, bias, wrench in zip(self.followers, jacobians, biases, wrenches):
-            sl = mech.joint_slice(name)
-            tau[sl] = jac.T @ wrench + bias
-            if limit is not None:
-                tau[sl] = np.clip(tau[sl], -limit[sl], limit[sl])
-        lead = mech.joint_slice(self.leader)
-        a_leader = values.A[:, lead]
-        conds.append(condition_number(a_leader))
+        pieces = self._follower_torques(jacobians, biases, wrenches)
+        conds.append(condition_number(values.A[:, mech.joint_slice(self.leader)]))
         if not conds[-1] < self.cond_limit:
             raise_singular(t, f"A_{self.leader}", conds[-1], self.cond_limit, q)
-        rhs = self.acceleration_command(reference, values) - values.B - values.A @ tau
-        tau[lead] = np.linalg.solve(a_leader, rhs)
+        tau = self._leader_torques(values, reference.third, pieces)
         return ControlOutput(reference.sample, reference.internal[0], torque=tau,
                              condition_number=max(conds), outputs_desired=reference.third)
+
+    def torque_graph(self, x, reference) -> TorqueGraph:
+        """The law on CasADi symbols (:meth:`~._common.ComputedTorqueBase.torque_graph`):
+        its blocks the followers' J_f, then A_L."""
+        third, force_d, jet = self.reference_parts(reference)
+        wrenches, jacobians, biases = self._commands(
+            self._terms[0](x, ca.vertcat(*jet)), force_d)
+        values = self.channel_map.symbolic(x)
+        pieces = self._follower_torques(jacobians, biases, wrenches)
+        return TorqueGraph(self._leader_torques(values, third, pieces), (
+            *jacobians, values.A[:, self.system.mechanism.joint_slice(self.leader)]))

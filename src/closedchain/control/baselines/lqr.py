@@ -61,7 +61,8 @@ from ...model.dynamics import chain_dynamics
 from ...model.internal import internal_matrix
 from ...model.statics import assemble, static_torques
 from ..controller import ControlOutput
-from ._common import ComputedTorqueBase, condition_number, raise_singular, wrap
+from ._common import ComputedTorqueBase, TorqueGraph, condition_number, raise_singular
+from ._generic import concat, const, matvec, solve, wrap_channels
 
 __all__ = ["LQRController", "linearize"]
 
@@ -204,28 +205,39 @@ class LQRController(ComputedTorqueBase):
             object.__setattr__(self, name, value)
 
     def _delta(self, value, reference):
-        delta = value - reference
-        return np.where(self.angular, wrap(delta), delta)
+        return wrap_channels(value - const(reference, value), self.angular)
 
     def feedforward(self, t: float, outputs_desired: np.ndarray) -> np.ndarray:
         """tau_ff (n_q,) N m: the linear model's torques for the reference (4, m) rows and
         the force set-point at t."""
+        return self._feedforward(outputs_desired, self.force_desired(t)[0])
+
+    def _feedforward(self, desired, force_d):
+        """tau_ff for the rows ``desired`` and the set-point t_d (numpy or SX)."""
         m = len(self.y0)
-        delta = self._delta(outputs_desired[0], self.y0)
+        delta = self._delta(desired[0], self.y0)
         stiffness, rate_gain = self.a_lin[m:, 0:m], self.a_lin[m:, m:]
-        force_d, _ = self.force_desired(t)
-        rhs = np.concatenate([
-            outputs_desired[2] - stiffness @ delta - rate_gain @ outputs_desired[1],
-            force_d - self.force0 - self.force_jacobian @ delta])
-        return self.tau0 + np.linalg.solve(self.phi0, rhs)
+        rhs = concat([desired[2] - matvec(stiffness, delta) - matvec(rate_gain, desired[1]),
+                      force_d - const(self.force0, force_d) - matvec(self.force_jacobian, delta)])
+        return const(self.tau0, rhs) + solve(self.phi0, rhs)
+
+    def _torques(self, values, desired, force_d):
+        error = concat([self._delta(desired[0], values.y), desired[1] - values.y_dot])
+        return self._feedforward(desired, force_d) + matvec(self.gain, error)
 
     def evaluate(self, t: float, x) -> ControlOutput:
         """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m)."""
         x = self._state(x)
         values = self.channel_map.values(x)
         reference = self.reference.sample(t)
-        desired = reference.third
-        error = np.concatenate([self._delta(desired[0], values.y), desired[1] - values.y_dot])
-        tau = self.feedforward(t, desired) + self.gain @ error
+        tau = self._torques(values, reference.third, self.force_desired(t)[0])
         return ControlOutput(reference.sample, reference.internal[0], torque=tau,
-                             condition_number=self.phi0_condition, outputs_desired=desired)
+                             condition_number=self.phi0_condition, outputs_desired=reference.third)
+
+    def torque_graph(self, x, reference) -> TorqueGraph:
+        """The law on CasADi symbols (:meth:`~._common.ComputedTorqueBase.torque_graph`;
+        t_d from the reference input: the reference generator's, which is ``evaluate``'s
+        force set-point at the sample)."""
+        third, force_d, _ = self.reference_parts(reference)
+        return TorqueGraph(self._torques(self.channel_map.symbolic(x), third, force_d), (),
+                           self.phi0_condition)
