@@ -22,7 +22,8 @@ from pathlib import Path
 
 import pytest
 
-from closedchain.analysis.comparison.study import COMPILED, Case, compiles, plan_cases
+from closedchain.analysis.comparison.study import (COMPILED, TORQUE_COMPILED, Case, compiles,
+                                                  plan_cases)
 from closedchain.interfaces.cli import main
 
 from _compile_env import compile_settings  # noqa: F401  (-O0, one cache per session)
@@ -95,8 +96,9 @@ def test_values_are_numbers_or_marked_missing(quick):
                     float(row["control_period_s"]), float(row["input_delay_s"]), row["plant"])
         assert row["loop"] == ("compiled" if compiles(case) else "python"), case.name
     compiled = [r for r in rows if r["loop"] == "compiled"]
-    assert {r["controller"] for r in compiled} == set(COMPILED)
-    assert all(r["plant"] == "reduced" and float(r["input_delay_s"]) == 0 for r in compiled)
+    assert {r["controller"] for r in compiled} == set(COMPILED) | set(TORQUE_COMPILED)
+    assert all(r["plant"] == "reduced" and (float(r["input_delay_s"]) == 0 or r["controller"]
+                                            in TORQUE_COMPILED) for r in compiled)
 
 
 def test_report_figures_and_claims(quick):

@@ -162,9 +162,9 @@ def test_compiled_rows_agree_with_the_python_loop():
             elif key != "saturation":
                 assert fast.metrics[key] == value, key
         assert fast.metrics["step_time_median_s"] > 0
-    # Where the compiled loop does not apply, the Python loop runs: a delay, a baseline,
+    # Where the compiled loop does not apply, the Python loop runs: a delay, a QP baseline,
     # MuJoCo, a period longer than the path's.
     for case in (Case("paper", "circle", "timing", control_period=1e-3, input_delay=2e-3),
-                 Case("minimum_norm", "line"), Case("paper", "line", plant="mujoco"),
+                 Case("optimal_load", "line"), Case("paper", "line", plant="mujoco"),
                  Case("paper", "circle", "timing", control_period=5e-3)):
         assert not compiles(case)

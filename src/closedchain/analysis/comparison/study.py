@@ -37,6 +37,7 @@ import numpy as np
 from ...control import ConstantForce
 from ...errors import ParameterError
 from ...simulation import simulate, simulate_compiled
+from ...simulation.compiled_torque import simulate_torque_compiled
 from ...simulation.plants import make_plant
 from ...simulation.reduced_plant import ReducedPlant
 from ...trajectories import FigureEight
@@ -79,6 +80,9 @@ CONTROLLERS: dict[str, str] = {
 #: The controllers that are the paper's law (its outer loop designed one way or another):
 #: the compiled closed loop runs them (:func:`compiles`).
 COMPILED = ("paper", "sampled", "sampled_force")
+#: The baselines whose laws are algebra (no QP): the compiled torque loop runs them
+#: (:mod:`closedchain.simulation.compiled_torque`; with input delay too).
+TORQUE_COMPILED = ("minimum_norm", "algebraic_force", "leader_follower", "lqr")
 #: Variants without the mass sweep (nominal runs and the timing grid: to keep the sweep's size).
 NO_MASS_SWEEP = ("optimal_load_minimax",)
 #: Variants run on the circle's timing grid only (and its nominal run, the map's reference).
@@ -180,11 +184,13 @@ def compiles(case: Case) -> bool:
     without controller state) on the reduced RK4 plant, without input delay (the compiled
     loop has none), at a control period up to the path's (a longer period compiles a step
     of more RK4 substeps, ~13 s at 20, for a run of few samples: Python is cheaper there).
-    The baselines command torques through laws of their own (an SVD, a QP, a leader's
-    solve) that the compiled step does not express: they run with
+    The baselines of :data:`TORQUE_COMPILED` run through the compiled torque loop
+    (:class:`~closedchain.simulation.compiled_torque.CompiledTorqueLoop`, with input delay
+    too) under the same conditions; the QPs (a solver with bounds) run with
     :func:`~closedchain.simulate`."""
     scenario = paths()[case.path]
-    return (case.controller in COMPILED and case.plant == "reduced" and case.input_delay == 0.0
+    return ((case.controller in COMPILED and case.input_delay == 0.0
+             or case.controller in TORQUE_COMPILED) and case.plant == "reduced"
             and scenario.method == "rk4"
             and case.control_period <= scenario.control_period * (1 + 1e-9))
 
@@ -206,10 +212,14 @@ def run_case(case: Case, *, compiled: bool | None = None) -> CaseResult:
     if compiled is None:
         compiled = compiles(case)
     if compiled:
-        if case.input_delay:
+        torque = case.controller in TORQUE_COMPILED
+        if case.input_delay and not torque:
             raise ParameterError(f"{case.name}: the compiled loop has no input delay")
         # compiles(case): the reduced RK4 plant, the only one the compiled loop takes
-        result = simulate_compiled(cast(ReducedPlant, plant), controller, exact_condition=True, **run)
+        loop = simulate_torque_compiled if torque else simulate_compiled
+        if torque:
+            run["input_delay"] = case.input_delay
+        result = loop(cast(ReducedPlant, plant), controller, exact_condition=True, **run)
         seconds = _python_step_times(controller, result)
     else:
         timed = _Timed(controller)
