@@ -343,6 +343,7 @@ def loop_cases(scenario, result):
         (result_module.force_error, (result.internal, result.internal_desired), {}),
         (result.table, (), {}),
         (plant_module.saturated_torque, (tau, u, 0.01, 150.0), {}),
+        (plant_module.clip_torque, (tau, 150.0), {}),
         (plant_module.rk4_period, (plant.derivative, data.state, lambda s: tau, 1e-3, 1),
          {"n_state": len(data.state)}),
         (plant.configuration, (data.state,), {}), (plant.derivative, (data.state, tau), {}),
