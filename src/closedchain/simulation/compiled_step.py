@@ -76,18 +76,18 @@ def _object_of(layout: StepLayout, p) -> tuple:
     return p[0], (p[layout.inertia] if layout.rigid else None)
 
 
-def _parts(plant: ReducedPlant, controller, simplify: bool) -> tuple:
-    """(observe, derivative, law): the plant's outputs ``observe(s, tau, object) ->
-    observed`` and right-hand side ``derivative(s, tau, object) -> s'`` (``object`` = [mass
-    (kg), inertia (kg m^2, a rigid object only)]) and the controller's law, each
-    rewritten once (:func:`~closedchain.control.compiled.optimize`; the trig rule removes
-    the closure's angles from the plant) and then inlined where the step calls them."""
+def plant_parts(plant: ReducedPlant, internal_forces, simplify: bool) -> tuple:
+    """(observe, derivative) of :func:`_parts` alone: the plant's outputs
+    ``observe(s, tau, object) -> observed`` with the internal coordinates of the
+    definition ``internal_forces``, and its right-hand side ``derivative(s, tau, object) ->
+    s'`` (``object`` = [mass (kg), inertia (kg m^2, a rigid object only)]; the
+    torque-commanding loop's too: :mod:`.compiled_torque`)."""
     layout = StepLayout.of(plant)
     s, tau, obj = (ca.SX.sym("s", 2 * layout.mobility), ca.SX.sym("tau", layout.joints),
                    ca.SX.sym("object", 1 + int(layout.rigid)))
     splant = with_object_mass(plant, obj[0], obj[1] if layout.rigid else None)
     q, q_dot, pose, pose_dot, wrenches = splant.outputs(s, tau)
-    internal = internal_matrix(splant.model, controller.internal_forces, pose) @ wrenches
+    internal = internal_matrix(splant.model, internal_forces, pose) @ wrenches
     observe = ca.Function("observe", [s, tau, obj],
                           [ca.vertcat(q, q_dot, pose, pose_dot, wrenches, internal)],
                           {"cse": True})
@@ -95,6 +95,15 @@ def _parts(plant: ReducedPlant, controller, simplify: bool) -> tuple:
                              {"cse": True})
     if simplify:
         observe, derivative = optimize(observe, ("trig",)), optimize(derivative, ("trig",))
+    return observe, derivative
+
+
+def _parts(plant: ReducedPlant, controller, simplify: bool) -> tuple:
+    """(observe, derivative, law): :func:`plant_parts` (the plant's outputs and right-hand
+    side, of [mass, inertia]) and the controller's law, each rewritten once
+    (:func:`~closedchain.control.compiled.optimize`; the trig rule removes the closure's
+    angles from the plant) and then inlined where the step calls them."""
+    observe, derivative = plant_parts(plant, controller.internal_forces, simplify)
     if isinstance(controller, FailoverController):       # its reduced law (after the switch)
         return observe, derivative, failover_law_function(controller, simplify=simplify)
     law = (memory_law_function(controller, simplify=simplify)
