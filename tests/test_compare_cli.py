@@ -7,9 +7,10 @@ of the quick grid, the columns the README documents, no silent NaN, the compiled
 the rows the study routes there, every figure the report links, and verdicts that the
 report and the JSON agree on.
 
-Marked slow: the quick grid is 160 runs (and 4 for two figures), ~200 s of CPU (the
-baselines run in Python), minutes of wall time on 2 cores; run it with
-``pytest -m slow tests/test_compare_cli.py``.
+In the default run (issue 12: "make --quick part of the tests, end to end"): the quick
+grid is 160 runs (and 4 for two figures), ~100 s of CPU now that the paper's law, the
+remedies and the algebraic baselines run compiled (only the QPs and the MuJoCo rows in
+Python), ~55 s of wall time on 2 cores with warm library caches.
 """
 
 from __future__ import annotations
@@ -30,7 +31,6 @@ from _compile_env import compile_settings  # noqa: F401  (-O0, one cache per ses
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 QUICK = dict(masses=(1.0, 20.0), periods=(1e-3, 5e-3, 20e-3), delays=(0.0, 2e-3))
-pytestmark = pytest.mark.slow
 
 FIGURES = ("errors_line.png", "errors_circle.png", "errors_figure_eight.png",
            "stability_map.png", "mass_robustness.png", "friction_margin.png", "actuator_loss.png")
