@@ -85,6 +85,9 @@ def _agree(scenario, duration: float, backend: str = "vm"):
     for name in ("mass", "inertia"):
         assert _relative([getattr(m, name) for m in read],
                          [getattr(m, name) for m in reference.controller_memory]) <= RTOL
+    for name in ("rate", "state"):            # what the next update differences against
+        assert _relative([getattr(m, name) for m in read],
+                         [getattr(m, name) for m in reference.controller_memory]) <= RTOL
     if reference.controller_memory[-1].com is not None:
         assert _relative([m.com for m in read], [m.com for m in reference.controller_memory]) \
             <= RTOL

@@ -12,6 +12,7 @@ import argparse
 import json
 import math
 import os
+import time
 import tomllib
 from importlib import resources
 
@@ -138,3 +139,18 @@ def test_the_child_draws_the_figure_this_process_draws_and_leaves_no_orphan(tmp_
     assert len(children) == 2 and children[-1] is not None
     with pytest.raises(ChildProcessError):             # killed and reaped: no orphan
         os.waitpid(children[-1], os.WNOHANG)
+
+
+@pytest.mark.skipif(not hasattr(os, "fork"), reason="the figure's child is forked (POSIX)")
+def test_a_stuck_figure_child_is_killed_at_the_deadline():
+    """A child that never finishes (stuck on a lock it inherited at the fork) does not hang
+    the command: _wait kills and reaps it at the deadline and says it drew nothing."""
+    child = os.fork()
+    if child == 0:                                   # pragma: no cover (the child)
+        time.sleep(60)
+        os._exit(0)
+    start = time.monotonic()
+    assert sweep_plots._wait(child, 0.2) is None
+    assert time.monotonic() - start < 5.0
+    with pytest.raises(ChildProcessError):          # reaped: no zombie left
+        os.waitpid(child, os.WNOHANG)

@@ -8,6 +8,7 @@ import contextlib
 import os
 import signal
 import sys
+import time
 import warnings
 from pathlib import Path
 
@@ -212,8 +213,8 @@ def sweep_figures(rows: list[dict], summary: dict, folder: Path, title: str = "s
         yield first, second
         sweep_figure(rows, summary, first, title)
         if child is not None:
-            status, child = os.waitpid(child, 0)[1], None
-            drawn = os.waitstatus_to_exitcode(status) == 0
+            status, child = _wait(child, CHILD_DEADLINE), None
+            drawn = status == 0
     except BaseException:
         if child is not None:                   # a Ctrl-C or an error: no orphan left
             os.kill(child, signal.SIGKILL)
@@ -221,3 +222,22 @@ def sweep_figures(rows: list[dict], summary: dict, folder: Path, title: str = "s
         raise
     if not drawn:
         sensitivity_figure(rows, summary, second, title)
+
+
+#: s: the longest the command waits for the child's figure (~0.5 s of work; a child stuck
+#: on a lock it inherited at the fork is killed and the figure drawn here instead)
+CHILD_DEADLINE = 30.0
+
+
+def _wait(child: int, seconds: float) -> int | None:
+    """The child's exit code, or None where it was still running after ``seconds`` s
+    (then killed and reaped)."""
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        done, status = os.waitpid(child, os.WNOHANG)
+        if done:
+            return os.waitstatus_to_exitcode(status)
+        time.sleep(0.01)
+    os.kill(child, signal.SIGKILL)
+    os.waitpid(child, 0)
+    return None

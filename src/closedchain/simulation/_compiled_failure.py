@@ -45,10 +45,10 @@ class FailureRun:
     reduced output set's mask (see the module docstring)."""
 
     def __init__(self, failover: FailoverController, plant, period: float):
-        base = failover.controller
         if not isinstance(failover, FailoverController):
             raise ParameterError(f"failover = {type(failover).__name__}: expected a "
                                  "FailoverController (a declared failure)")
+        base = failover.controller
         if getattr(base, "integral", None) is not None or \
                 getattr(base, "adaptation", None) is not None:
             raise ParameterError("[actuator_failure] with integral action or [adaptation]: the "

@@ -110,6 +110,26 @@ class StepLayout:
         return slice(self.theta.stop, self.theta.stop + self.inertial ** 2)
 
     @property
+    def least_squares_started(self) -> int:
+        """The least squares' started flag (1 after its first sample) in x."""
+        return self.covariance.stop
+
+    @property
+    def least_squares_rate(self) -> slice:
+        """The previous sample's object pose rate (pose size) of :attr:`least_squares`."""
+        return slice(self.covariance.stop + 1, self.covariance.stop + 1 + self.pose)
+
+    @property
+    def least_squares_state(self) -> slice:
+        """The previous sample's measured state x (3 n_q) of :attr:`least_squares`."""
+        return slice(self.least_squares_rate.stop, self.least_squares_rate.stop + 3 * self.joints)
+
+    @property
+    def least_squares_at_limit(self) -> slice:
+        """The previous sample's torques at the limit (n_q, 0/1) of :attr:`least_squares`."""
+        return slice(self.least_squares_state.stop, self.least_squares.stop)
+
+    @property
     def state(self) -> int:
         return self.least_squares.stop
 

@@ -93,13 +93,11 @@ def _least_squares(controller, layout: StepLayout, x, at_limit, period, measured
     ``AugmentedController._inertial_update``): the regression averaged over both ends of
     the period at the measured mean pose acceleration, skipped at the first sample and
     where a torque entered its limit."""
-    p, pose, n = layout.inertial, layout.pose, layout.joints
-    memory = x[layout.least_squares]
-    theta, covariance = memory[0:p], ca.reshape(memory[p:p + p * p], p, p)
-    started = memory[p * (p + 1)]
-    rest = p * (p + 1) + 1
-    rate_then, state_then = memory[rest:rest + pose], memory[rest + pose:rest + pose + 3 * n]
-    limit_then = memory[rest + pose + 3 * n:]
+    p, pose = layout.inertial, layout.pose
+    theta, covariance = x[layout.theta], ca.reshape(x[layout.covariance], p, p)
+    started = x[layout.least_squares_started]
+    rate_then, state_then = x[layout.least_squares_rate], x[layout.least_squares_state]
+    limit_then = x[layout.least_squares_at_limit]
     regression = controller.inertial.functions[1]
     rate = regression(measured, ca.SX.zeros(pose))[0]
     mean = (rate - rate_then) / period
@@ -140,7 +138,9 @@ def step_memories(controller, layout: StepLayout, states, after, torque_limit,
             mass, inertia, com = theta_in_use(controller, theta)[1]
             estimator.update(parameters=theta.copy(), covariance=after[k, layout.covariance]
                              .reshape(layout.inertial, layout.inertial, order="F"),
-                             inverse_mass=1.0 / float(mass), inertia=float(inertia), com=com)
+                             inverse_mass=1.0 / float(mass), inertia=float(inertia), com=com,
+                             rate=after[k, layout.least_squares_rate].copy(),
+                             state=after[k, layout.least_squares_state].copy())
         rows.append(ControllerMemory(**{
             "integral": start.integral if xi is None else xi[k],
             "inverse_mass": start.inverse_mass, "torque_limit": limit,

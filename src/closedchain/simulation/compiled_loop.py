@@ -33,6 +33,7 @@ from ..control import TrajectoryForceController
 from ..control.actuator_loss import FailoverController
 from ..control.compiled import Library, inertial_size
 from ..errors import ClosedChainError, ParameterError
+from ..model._linalg import condition_numbers
 from ..model.internal import internal_names
 from ._compiled_failure import FailureRun, unwrap
 from ._step_memory import step_memories, theta_in_use
@@ -340,8 +341,8 @@ class CompiledClosedLoop:
                     zip(measured, states[:, layout.theta]))
             else:
                 phis = map(self.controller.linearization.Phi, measured)
-            # one batched SVD (numpy's cond of a stack: the same LAPACK call per matrix)
-            condition = (np.linalg.cond(np.array(list(phis))) if end else np.zeros(0))
+            # one batched SVD (inf where a Phi is singular or not finite, as no error)
+            condition = condition_numbers(np.array(list(phis))) if end else np.zeros(0)
         else:
             condition = run.cond[:end]
         # views of this rollout's own arrays (made for this call); the cached tables copied
