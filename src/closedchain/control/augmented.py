@@ -22,10 +22,11 @@ from .._checks import as_vector, instance_of
 from ..errors import ParameterError
 from .adaptive import MassAdaptation, ParametricLinearization, nlms_step
 from .inertial import INERTIAL_PARAMETERS, InertialRegression, barycentric, estimate_in_use, rls_step
-from .controller import ControlOutput, TrajectoryForceController, _wrap
+from .controller import ControlOutput, TrajectoryForceController
 from .integral import (SATURATION_TOLERANCE, IntegralAction, bumpless_integral, integral_in_use,
                        integral_input, integral_update, torques_at_limit)
 from .outer_loop import outer_inputs
+from ..model._ops import wrap_angle
 from ..model.mechanism import RigidObject
 from .outputs import ChannelKind
 
@@ -210,7 +211,7 @@ class AugmentedController(TrajectoryForceController):
         angular = np.array([system.channels[i].angular for i in system.third_order])
         y = z[layout.third]
         error = reference.third[0] - y[:, 0]
-        error = np.where(angular, _wrap(error), error)
+        error = np.where(angular, wrap_angle(error), error)
         error_dot, error_ddot = reference.third[1] - y[:, 1], reference.third[2] - y[:, 2]
         v_third, v_force = outer_inputs(self.gains, error, error_dot, error_ddot,
                                         reference.third[3], z[layout.internal],

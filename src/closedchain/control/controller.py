@@ -19,6 +19,7 @@ from .._checks import (as_vector, callable_of_t, has_methods, instance_of, mass_
                        positive)
 from ..errors import SingularConfigurationError
 from ..model._linalg import condition_numbers
+from ..model._ops import wrap_angle
 from ..model.mechanism import Mechanism
 from ..trajectories import Trajectory, TrajectorySample
 from .feedback import LinearizingFeedback
@@ -158,10 +159,6 @@ def rank_loss(matrix, names) -> list[str]:
     left, _, _ = np.linalg.svd(matrix)
     weights = np.abs(left[:, -1])
     return [name for name, w in zip(names, weights) if w > 1.0 / np.sqrt(2 * len(names))]
-
-
-def _wrap(angle):
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
 
 
 @dataclass(frozen=True)
@@ -337,7 +334,7 @@ class TrajectoryForceController:
         angular = np.array([system.channels[i].angular for i in system.third_order])
         y = z[layout.third]                                   # (n_third, 3): y, y', y''
         error = reference.third[0] - y[:, 0]
-        error = np.where(angular, _wrap(error), error)
+        error = np.where(angular, wrap_angle(error), error)
         v_third, v_force = outer_inputs(
             self.gains, error, reference.third[1] - y[:, 1], reference.third[2] - y[:, 2],
             reference.third[3], z[layout.internal], reference.internal[0], reference.internal[1])

@@ -176,3 +176,16 @@ def ops_for(*values):
             if _is_sympy(item):
                 return _sympy_ops()
     return NUMPY
+
+
+def wrap_angle(angle):
+    """Angle(s) wrapped to [-pi, pi) rad: ``(angle + pi) % (2 pi) - pi`` with numpy's
+    floating ``%`` (numbers or arrays); on a CasADi SX the same arithmetic (``fmod``, then
+    the sign fix numpy's ``%`` applies), so the compiled laws wrap exactly as the numpy ones.
+    The one wrap of the project's angle errors (the controllers', the baselines', the
+    engines' chart angles)."""
+    if _is_casadi(angle):
+        import casadi as ca
+        rest = ca.fmod(angle + np.pi, 2.0 * np.pi)
+        return ca.if_else(rest < 0, rest + 2.0 * np.pi, rest) - np.pi
+    return (angle + np.pi) % (2.0 * np.pi) - np.pi

@@ -22,7 +22,7 @@ import numpy as np
 
 from .._checks import as_vector, positive
 from ..errors import MissingDependencyError, ParameterError
-from ..model._ops import is_symbolic
+from ..model._ops import is_symbolic, wrap_angle
 from ..model.mechanism import GraspKind, Link, Mechanism, as_mechanism
 from ..model.planar import ArmState, grasp_point_terms
 from .plant import saturated_torque
@@ -124,8 +124,8 @@ def mujoco_period(mj_model, data, u, period: float, timestep: float, actuators,
 
 
 def wrap(angle):
-    """Angle(s) wrapped to [-pi, pi)."""
-    return (np.asarray(angle, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
+    """Angle(s) wrapped to [-pi, pi) (:func:`closedchain.model._ops.wrap_angle`)."""
+    return wrap_angle(np.asarray(angle, dtype=float))
 
 
 def quaternion_z(angle: float) -> tuple[float, float, float, float]:

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ...model._ops import is_symbolic
+from ...model._ops import is_symbolic, wrap_angle
 
 __all__ = ["clip", "concat", "const", "least_norm", "matvec", "scale_columns", "solve", "split",
            "vec", "vstack", "wrap", "wrap_channels"]
@@ -94,10 +94,7 @@ def clip(value, lower, upper):
 def wrap(angle):
     """Angle(s) wrapped to [-pi, pi) rad: ``(angle + pi) % (2 pi) - pi`` (numpy's floating
     ``%``; on CasADi :func:`closedchain.control.compiled.wrap_angle`, the same arithmetic)."""
-    if is_symbolic(angle):
-        from ..compiled._symbolic import wrap_angle
-        return wrap_angle(angle)
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
+    return wrap_angle(angle)
 
 
 def wrap_channels(error, angular):

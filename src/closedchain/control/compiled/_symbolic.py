@@ -9,10 +9,10 @@ io_linearize` from the model), its channel gains and the same outer-loop formula
 from __future__ import annotations
 
 import casadi as ca
-import numpy as np
 
 from ...errors import ParameterError
 from ...model._linalg import frobenius_condition, householder_solve
+from ...model._ops import wrap_angle as _wrap_angle
 from ..outer_loop import ChannelGains, outer_inputs
 from ._rewrite import optimize
 
@@ -28,9 +28,9 @@ def reference_size(controller) -> int:
 
 
 def wrap_angle(angle: ca.SX) -> ca.SX:
-    """``(angle + pi) % (2 pi) - pi`` with numpy's floating ``%`` (fmod, then sign fix)."""
-    rest = ca.fmod(angle + np.pi, 2.0 * np.pi)
-    return ca.if_else(rest < 0, rest + 2.0 * np.pi, rest) - np.pi
+    """``(angle + pi) % (2 pi) - pi`` with numpy's floating ``%`` (fmod, then sign fix):
+    :func:`closedchain.model._ops.wrap_angle` on a symbol."""
+    return _wrap_angle(angle)
 
 
 def symbolic_gains(gains: ca.SX, third: int, internal: int) -> ChannelGains:
