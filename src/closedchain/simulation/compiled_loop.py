@@ -133,22 +133,28 @@ class CompiledClosedLoop:
     _starts: dict = field(init=False, repr=False, compare=False, default_factory=dict)
     _remainder: float = field(init=False, repr=False, compare=False, default=0.0)
 
-    def __post_init__(self):
+    def _checked_timing(self) -> int:
+        """Check the plant, the period and the delay (one line each), keep the delay's
+        remainder; the pending commands' slots the delay needs (0 without one)."""
         if not isinstance(self.plant, ReducedPlant):
             raise ParameterError(f"plant = {type(self.plant).__name__}: the compiled closed "
                                  "loop needs a ReducedPlant")
-        if not isinstance(self.controller, TrajectoryForceController):
-            raise ParameterError(f"controller = {type(self.controller).__name__}: the compiled "
-                                 "closed loop compiles a TrajectoryForceController")
         object.__setattr__(self, "control_period",
                            positive(self.control_period, "control_period", "s"))
         delay = non_negative(self.input_delay, "input_delay", "s")
         whole, remainder = delay_periods(delay, self.control_period)
         object.__setattr__(self, "input_delay", delay)
         object.__setattr__(self, "_remainder", remainder)
+        return whole + 1 if delay > 0 else 0
+
+    def __post_init__(self):
+        if not isinstance(self.controller, TrajectoryForceController):
+            raise ParameterError(f"controller = {type(self.controller).__name__}: the compiled "
+                                 "closed loop compiles a TrajectoryForceController")
+        slots = self._checked_timing()
         integral = getattr(self.controller, "integral_gains", None)
         object.__setattr__(self, "layout", StepLayout.of(
-            self.plant, slots=whole + 1 if delay > 0 else 0,
+            self.plant, slots=slots,
             integral=0 if integral is None else len(integral),
             adaptation=(len(self.controller.system.third_order)
                         if getattr(self.controller, "parametric", None) is not None else 0),

@@ -43,7 +43,6 @@ from typing import cast
 import casadi as ca
 import numpy as np
 
-from .._checks import non_negative, positive
 from ..control.baselines import ComputedTorqueBase
 from ..control.compiled import Library, Scan, model_key, model_library, optimize
 from ..errors import ParameterError
@@ -52,7 +51,6 @@ from .compiled_loop import CompiledClosedLoop, Rollout, reference_table
 from .compiled_step import StepLayout, _hashable, _object_of, plant_parts, with_object_mass
 from .plant import clip_torque, rk4_period
 from .reduced_plant import ReducedPlant
-from .simulate import delay_periods
 
 __all__ = ["CompiledTorqueLoop", "compiles_torque_law", "simulate_torque_compiled",
            "torque_step_function", "torque_step_library"]
@@ -164,20 +162,10 @@ class CompiledTorqueLoop(CompiledClosedLoop):
     torque) and ``condition_number`` is the law's own."""
 
     def __post_init__(self):
-        if not isinstance(self.plant, ReducedPlant):
-            raise ParameterError(f"plant = {type(self.plant).__name__}: the compiled closed "
-                                 "loop needs a ReducedPlant")
         if not compiles_torque_law(self.controller):
             raise ParameterError(f"controller = {type(self.controller).__name__}: the compiled "
                                  "torque loop needs a baseline whose law has a graph (not a QP)")
-        object.__setattr__(self, "control_period",
-                           positive(self.control_period, "control_period", "s"))
-        delay = non_negative(self.input_delay, "input_delay", "s")
-        whole, remainder = delay_periods(delay, self.control_period)
-        object.__setattr__(self, "input_delay", delay)
-        object.__setattr__(self, "_remainder", remainder)
-        object.__setattr__(self, "layout", StepLayout.of(
-            self.plant, slots=whole + 1 if delay > 0 else 0))
+        object.__setattr__(self, "layout", StepLayout.of(self.plant, slots=self._checked_timing()))
         object.__setattr__(self, "library", torque_step_library(
             self.plant, self.controller, backend=self.backend, layout=self.layout))
 
