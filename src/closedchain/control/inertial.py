@@ -115,7 +115,7 @@ def barycentric(obj: RigidObject) -> np.ndarray:
     """pi (4,) = (m kg, m c_x, m c_y kg m, I_o kg m^2) of a rigid object of numbers (or of
     CasADi entries: a (4, 1) SX, the compiled step's), read off the model's pose-space
     inertia M_o at angle 0 (:func:`.planar.object_terms`):
-    M_o[0][0] = m, M_o[:2][2] = m perp(c), M_o[2][2] = I_c + m |c|^2 = I_o."""
+    ``M_o[0][0] = m``, ``M_o[:2][2] = m perp(c)``, ``M_o[2][2] = I_c + m |c|^2 = I_o``."""
     inertia = object_terms(obj, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], 0.0)[0]
     entries = [inertia[0][0], inertia[1][2], -inertia[0][2], inertia[2][2]]
     if any(is_symbolic(entry) for entry in entries):
