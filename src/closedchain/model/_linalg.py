@@ -106,6 +106,24 @@ def solve_spd(matrix, rhs):
     return ldlt_solve(matrix, rhs)
 
 
+def _reflect(rows: list, k: int, columns: int) -> tuple:
+    """The Householder reflector ``I - scale v v^T`` (``v = a + sign(a_0) |a| e_0``, scale =
+    2 / v^T v) that zeroes column k of ``rows`` (a list of row lists of SX) below row k,
+    applied in place to its columns k .. ``columns`` - 1; returns (v, scale)."""
+    import casadi as ca
+
+    n = len(rows)
+    column = [rows[i][k] for i in range(k, n)]
+    norm = ca.sqrt(sum(c * c for c in column))
+    v = [column[0] + ca.if_else(column[0] >= 0, norm, -norm)] + column[1:]
+    scale = 2.0 / sum(c * c for c in v)
+    for j in range(k, columns):
+        dot = sum(v[i - k] * rows[i][j] for i in range(k, n)) * scale
+        for i in range(k, n):
+            rows[i][j] = rows[i][j] - v[i - k] * dot
+    return v, scale
+
+
 def householder_solve(matrix, rhs):
     """Solve ``matrix @ x = rhs`` (n x n, n x k) by Householder QR on CasADi SX; returns (x, R).
 
@@ -119,14 +137,7 @@ def householder_solve(matrix, rhs):
     rows = [[matrix[i, j] for j in range(n)] for i in range(n)]
     y = [[rhs[i, c] for c in range(columns)] for i in range(n)]
     for k in range(n - 1):
-        column = [rows[i][k] for i in range(k, n)]
-        norm = ca.sqrt(sum(c * c for c in column))
-        v = [column[0] + ca.if_else(column[0] >= 0, norm, -norm)] + column[1:]
-        scale = 2.0 / sum(c * c for c in v)
-        for j in range(k, n):
-            dot = sum(v[i - k] * rows[i][j] for i in range(k, n)) * scale
-            for i in range(k, n):
-                rows[i][j] = rows[i][j] - v[i - k] * dot
+        v, scale = _reflect(rows, k, n)
         for c in range(columns):
             dot = sum(v[i - k] * y[i][c] for i in range(k, n)) * scale
             for i in range(k, n):
@@ -158,14 +169,7 @@ def householder_least_norm(matrix, rhs):
     t = [[matrix[k, i] for k in range(m)] for i in range(n)]       # A^T, n x m
     reflectors = []
     for k in range(m):
-        column = [t[i][k] for i in range(k, n)]
-        norm = ca.sqrt(sum(c * c for c in column))
-        v = [column[0] + ca.if_else(column[0] >= 0, norm, -norm)] + column[1:]
-        scale = 2.0 / sum(c * c for c in v)
-        for j in range(k, m):
-            dot = sum(v[i - k] * t[i][j] for i in range(k, n)) * scale
-            for i in range(k, n):
-                t[i][j] = t[i][j] - v[i - k] * dot
+        v, scale = _reflect(t, k, m)
         reflectors.append((k, v, scale))
     z = []
     for i in range(m):                                 # R^T w = rhs (R^T lower triangular)
