@@ -35,6 +35,7 @@ import numpy as np
 from .._checks import as_vector, instance_of, non_negative
 from ..errors import ParameterError, SingularConfigurationError
 from ..model._ops import ops_for
+from ._wrapped import _WrappedController
 from ..model.mechanism import JointRef, Mechanism
 from .controller import ControlOutput, TrajectoryForceController, condition_number, rank_loss
 from .outputs import ExtendedSystem
@@ -239,7 +240,7 @@ def select_internal(controller: TrajectoryForceController, failure: ActuatorFail
 
 
 @dataclass(frozen=True)
-class FailoverController:
+class FailoverController(_WrappedController):
     """The paper's law until the failure, the reduced law after it (see the module
     docstring). controller: the :class:`TrajectoryForceController` (its model, outer loop,
     reference). failure: the :class:`ActuatorFailure`, known to the controller at its time.
@@ -266,27 +267,6 @@ class FailoverController:
         system = self.controller.system
         kept = set(self.selection.rows) if self.failure.switch else set(system.internal)
         object.__setattr__(self, "_mask", np.array([i in kept for i in system.internal]))
-
-    # the controller's protocol and what the simulator and the metrics read of it
-    @property
-    def force_setpoint(self):
-        return self.controller.force_setpoint
-
-    @property
-    def internal_forces(self):
-        return self.controller.internal_forces
-
-    @property
-    def system(self) -> ExtendedSystem:
-        return self.controller.system
-
-    @property
-    def linearization(self):
-        return self.controller.linearization
-
-    @property
-    def state_size(self) -> int:
-        return self.controller.state_size
 
     @property
     def cond_limit(self) -> float:

@@ -13,6 +13,7 @@ import numpy as np
 from ..._checks import as_vector, instance_of, positive
 from ...errors import ParameterError
 from .._failure_fit import fit_onset
+from .._wrapped import _WrappedController
 from ..actuator_loss import ActuatorFailure, FailoverController, InternalSelection, select_internal
 from ..controller import ControlOutput, TrajectoryForceController
 from ._records import DetectedFailure, DetectionMemory, ResidualDetection, motion_residual, \
@@ -25,7 +26,7 @@ LOOK_BACK = 2
 
 
 @dataclass(frozen=True)
-class DetectingFailoverController:
+class DetectingFailoverController(_WrappedController):
     """The paper's law until the detector's alarm, the reduced law of the identified
     failure after it (see the module docstring). A controller with memory
     (``initial_memory``, ``evaluate(t, x, memory)``): x (3 n_q,) = [q, q_dot, tau] of which
@@ -60,26 +61,6 @@ class DetectingFailoverController:
         if self.selector is not None and not callable(self.selector):
             raise ParameterError(f"selector = {self.selector!r}: expected a callable "
                                  "selector(failure) -> InternalSelection")
-
-    @property
-    def force_setpoint(self):
-        return self.controller.force_setpoint
-
-    @property
-    def internal_forces(self):
-        return self.controller.internal_forces
-
-    @property
-    def system(self):
-        return self.controller.system
-
-    @property
-    def linearization(self):
-        return self.controller.linearization
-
-    @property
-    def state_size(self) -> int:
-        return self.controller.state_size
 
     def initial_memory(self, x=None, *, torque_limit=np.inf,
                        control_period: float = 1e-3) -> DetectionMemory:
