@@ -68,6 +68,7 @@ class _Engine:
     plant: ReducedPlant = field(init=False)
     system: ExtendedSystem = field(init=False)
     layout: StepLayout = field(init=False)
+    columns: tuple[str, ...] = field(init=False)     # parameter_columns, made once
     _controller: TrajectoryForceController | None = None
     _rollouts: dict = field(default_factory=dict)
     _tables: dict = field(default_factory=dict)
@@ -78,6 +79,7 @@ class _Engine:
         scenario = self.scenario
         self.plant = make_plant("reduced", scenario.mechanism, torque_limit=scenario.torque_limit,
                                 substeps=scenario.rk4_substeps, method=scenario.method)
+        self.columns = parameter_columns(scenario)
         self.system = ExtendedSystem(scenario.controller_model(), scenario.motion,
                                      scenario.internal_forces)
         self.layout = StepLayout.of(self.plant, integral=self.system.count(ChannelKind.MOTION)
@@ -241,13 +243,13 @@ def _engine(scenario: Scenario) -> _Engine:
     return _ENGINES[key]
 
 
-def _row(scenario: Scenario, params: RunParameters) -> dict:
+def _row(columns: Sequence[str], params: RunParameters) -> dict:
     inertia = [] if params.object_inertia is None else [params.object_inertia]
     values = [params.object_mass, *inertia, *map(float, params.initial_position),
               *map(float, params.force_setpoint), params.control_period, params.input_delay,
               params.angle_std, params.rate_std]
     return {"run": params.index, "status": "success",
-            **dict(zip(parameter_columns(scenario), values)), "samples": 0,
+            **dict(zip(columns, values)), "samples": 0,
             "failure_time_s": math.nan, "criterion": "", **{name: math.nan for name in METRICS},
             "message": ""}
 
@@ -261,7 +263,7 @@ def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
     """
     engine = engine or _engine(scenario)
     params = sample_run(spec, scenario, seed, index)
-    row = _row(scenario, params)
+    row = _row(engine.columns, params)
     period, delay = params.control_period, params.input_delay
     layout = engine.layout_for(period, delay)
     _, desired, windows, refused = engine.table(period, params.samples)

@@ -104,20 +104,30 @@ class Distribution:
     args: tuple
     size: int = 1
 
+    @functools.cached_property
+    def _arrays(self) -> tuple[np.ndarray, ...]:
+        """``args`` as float arrays, each broadcast to (size,) (made once: a sweep draws
+        every run's values from them)."""
+        return tuple(np.broadcast_to(np.asarray(a, float), (self.size,)).copy() for a in self.args)
+
     def sample(self, rng: np.random.Generator):
-        """A float (size 1) or a (size,) array."""
+        """A float (size 1) or a (size,) array (the same draws, in the same order, as
+        ``rng.uniform(low, high, size)``, ``rng.normal(mean, std, size)`` and
+        ``rng.integers(len(args))`` give)."""
+        arrays = self._arrays
+        if self.kind in ("uniform", "normal") and self.size == 1:   # the scalar path: ~1 us
+            low, high = float(arrays[0][0]), float(arrays[1][0])
+            return float(rng.uniform(low, high) if self.kind == "uniform" else
+                         rng.normal(low, high))
         if self.kind == "constant":
-            value = np.asarray(self.args[0], float)
-        elif self.kind == "uniform":
-            value = rng.uniform(np.asarray(self.args[0], float), np.asarray(self.args[1], float),
-                                size=self.size)
-        elif self.kind == "normal":
-            value = rng.normal(np.asarray(self.args[0], float), np.asarray(self.args[1], float),
-                               size=self.size)
+            value = arrays[0]
+        elif self.kind == "uniform":        # numpy's own: low + (high - low) * next_double
+            value = arrays[0] + (arrays[1] - arrays[0]) * rng.random(self.size)
+        elif self.kind == "normal":         # numpy's own: mean + std * standard normal
+            value = arrays[0] + arrays[1] * rng.standard_normal(self.size)
         else:
-            value = np.asarray(self.args[int(rng.integers(len(self.args)))], float)
-        return (float(np.reshape(value, -1)[0]) if self.size == 1 else
-                np.broadcast_to(value, (self.size,)).astype(float).copy())
+            value = arrays[int(rng.integers(len(arrays)))]
+        return float(value[0]) if self.size == 1 else value.copy()
 
 
 @dataclass(frozen=True)
