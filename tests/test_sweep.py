@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from closedchain.analysis.metrics import run_metrics
-from closedchain.analysis.sweep import (METRICS, columns, explained_variance, load_sweep,
+from closedchain.analysis.sweep import (METRICS, Distribution, columns, explained_variance, load_sweep,
                                        noise_threshold,
                                         parameter_columns, parse_sweep, run_chunk, run_sweep,
                                         sample_run, sensitivity, summarize)
@@ -565,3 +565,22 @@ def test_command_bad_arguments_raise_config_error(tmp_path, argv, fragment):
     with pytest.raises(ConfigError, match=fragment):
         run_sweep_command(_args(str(SWEEP_LINE), "--out", str(tmp_path / "o"), *argv))
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("dist", [Distribution("uniform", (5.0, 15.0)),
+                                  Distribution("normal", (0.3, 0.02)),
+                                  Distribution("uniform", ((0.5, 1.0), (1.5, 2.0)), 2),
+                                  Distribution("normal", ((0.05, 0.05), 0.01), 2),
+                                  Distribution("normal", ((0.05, -0.1), (0.01, 0.2)), 2)])
+def test_distribution_draws_are_numpys_own(dist):
+    """Distribution.sample takes numpy's scalar path and numpy's own formulas for the pairs:
+    the values (exactly: a sweep's stream must not change) and the generator's state after
+    them are those of rng.uniform / rng.normal(args..., size) on the same seed."""
+    for seed in range(200):
+        ours, theirs = np.random.default_rng([7, seed]), np.random.default_rng([7, seed])
+        value = dist.sample(ours)
+        method = theirs.uniform if dist.kind == "uniform" else theirs.normal
+        expected = method(np.asarray(dist.args[0], float), np.asarray(dist.args[1], float),
+                          size=dist.size)
+        assert np.array_equal(np.reshape(value, -1), expected)
+        assert ours.random() == theirs.random()          # the same draws consumed
