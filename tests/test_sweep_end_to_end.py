@@ -108,6 +108,9 @@ def test_the_child_draws_the_figure_this_process_draws_and_leaves_no_orphan(tmp_
     when the child dies before drawing (status 1; matplotlib's PNG holds no time stamp).
     An error in this process's figure: the child is killed and reaped before it goes on."""
     rows, summary = study
+    # the fork is taken only from a single-threaded process: a thread an earlier test left
+    # (Dask's, a progress bar's) must not turn this test's child into an in-process draw
+    monkeypatch.setattr(sweep_plots.threading, "active_count", lambda: 1)
     with sweep_plots.sweep_figures(rows, summary, tmp_path / "child", "e2e"):
         pass
     real_fork, children = sweep_plots._fork, []
@@ -154,3 +157,17 @@ def test_a_stuck_figure_child_is_killed_at_the_deadline():
     assert time.monotonic() - start < 5.0
     with pytest.raises(ChildProcessError):          # reaped: no zombie left
         os.waitpid(child, os.WNOHANG)
+
+
+def test_no_figure_child_is_forked_from_a_process_with_other_threads():
+    """A fork copies the locks other threads hold; with a second thread alive the figure is
+    drawn in this process (_fork gives None and forks nothing)."""
+    import threading
+    release = threading.Event()
+    worker = threading.Thread(target=release.wait, daemon=True)
+    worker.start()
+    try:
+        assert sweep_plots._fork(lambda: None) is None
+    finally:
+        release.set()
+        worker.join()

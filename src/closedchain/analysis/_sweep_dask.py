@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import contextlib
 import signal
-import sys
 from typing import Callable
 
 from ..errors import ConfigError, Interrupted, is_interrupt
@@ -19,17 +18,16 @@ __all__ = ["LOCAL_CLUSTER_CONFIG", "run_dask"]
 #: statistical profiler samples the worker threads every 10 ms and cost ~40 % of the
 #: throughput; the event-loop tick and the system and memory monitors at their default
 #: 20 ms / 500 ms / 100 ms intervals cost another ~5 %. The memory limit still applies.
-#: On Linux the workers are forked from this process once it has loaded the compiled
-#: rollouts, tabulated the references and designed the gains (:func:`.sweep.warm_sweep`): each
-#: starts with them in memory. Spawned (the default, and elsewhere), each worker imported
-#: the package and python-control and loaded the libraries again: ~3 s of CPU per worker,
-#: on the two cores the rollouts need (measured, bench_sweep.py).
+#: The workers are spawned (Dask's default), not forked: a fork of this process, which runs
+#: threads by then (Dask's event loop, BLAS, the progress bar), deadlocked a worker on a lock
+#: it inherited (a futex, seen once in a CI run of tests/test_sweep_end_to_end.py); spawned,
+#: each imports the package and installs the warmed state (:func:`.sweep_engine.install`),
+#: ~1-3 s of CPU per worker (the gains come from the disk cache, not python-control).
 LOCAL_CLUSTER_CONFIG = {"distributed.worker.profile.enabled": False,
                         "distributed.admin.tick.interval": "500ms",
                         "distributed.admin.system-monitor.interval": "5s",
                         "distributed.worker.memory.monitor-interval": "1s",
-                        "distributed.worker.multiprocessing-method":
-                            "fork" if sys.platform.startswith("linux") else "spawn"}
+                        "distributed.worker.multiprocessing-method": "spawn"}
 
 
 def _stop_local_workers() -> None:
@@ -105,7 +103,7 @@ def run_dask(scenario, spec, seed, parts, n, scheduler, workers, progress,
     try:
         if scheduler == "local":
             count = workers or os.cpu_count() or 1
-            state = warm_state()     # before the fork: the workers inherit it
+            state = warm_state()     # compiled and tabulated here, once
             beat()
             with dask.config.set(LOCAL_CLUSTER_CONFIG), _workers_ignore_sigint():
                 cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,

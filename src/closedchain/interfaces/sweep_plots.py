@@ -8,8 +8,8 @@ import contextlib
 import os
 import signal
 import sys
+import threading
 import time
-import warnings
 from pathlib import Path
 
 import numpy as np
@@ -175,14 +175,15 @@ def sensitivity_figure(rows: list[dict], summary: dict, path: Path,
 
 def _fork(draw, *args) -> int | None:
     """``draw(*args)`` in a forked child (its process id), or None where this system does
-    not fork. The child ignores Ctrl-C (this process stops it) and leaves with os._exit:
-    status 0 once ``draw`` has returned, 1 if it raised (this process then draws again,
-    and raises what it raises)."""
-    if not hasattr(os, "fork") or not sys.platform.startswith("linux"):
+    not fork or this process runs other threads. The child ignores Ctrl-C (this process
+    stops it) and leaves with os._exit: status 0 once ``draw`` has returned, 1 if it raised
+    (this process then draws again, and raises what it raises)."""
+    # only from a single-threaded process: a fork copies the locks other threads hold (a
+    # local cluster's event loop, a progress bar's monitor), which the child could wait on
+    if not hasattr(os, "fork") or not sys.platform.startswith("linux") or \
+            threading.active_count() > 1:
         return None
-    with warnings.catch_warnings():             # Python >= 3.12: "multi-threaded ... fork"
-        warnings.simplefilter("ignore", DeprecationWarning)
-        pid = os.fork()
+    pid = os.fork()
     if pid:
         return pid
     code = 1
