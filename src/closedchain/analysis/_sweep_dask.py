@@ -4,8 +4,6 @@ local cluster's workers at once."""
 
 from __future__ import annotations
 
-import contextlib
-import signal
 from typing import Callable
 
 from ..errors import ConfigError, Interrupted, is_interrupt
@@ -53,33 +51,12 @@ def _stop_local_workers() -> None:
             pass
 
 
-def _ignore_sigint(_scope) -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-@contextlib.contextmanager
-def _workers_ignore_sigint():
-    """The worker processes forked in the block ignore SIGINT: a terminal's Ctrl-C reaches
-    the whole process group, and this process stops them itself (``_stop_local_workers``);
-    forked, they would run its handler and log their cancelled chunks."""
-    from multiprocessing import util
-
-    class Scope:                  # registered while it lives (a weak reference)
-        pass
-    scope = Scope()
-    util.register_after_fork(scope, _ignore_sigint)
-    try:
-        yield
-    finally:
-        del scope
-
-
 def run_dask(scenario, spec, seed, parts, n, scheduler, workers, progress,
              warm_state: Callable[[], dict]) -> list[dict]:
     """The chunks on Dask; Ctrl-C stops a local cluster's workers at once and raises
     :class:`~closedchain.errors.Interrupted` with the rows finished before it.
-    ``warm_state()``: the state the workers install (:func:`.sweep.warm_sweep`), made in
-    this process before a local cluster's workers are forked."""
+    ``warm_state()``: the state the workers install (:func:`.sweep.warm_sweep`), made once
+    in this process."""
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError:
@@ -105,7 +82,7 @@ def run_dask(scenario, spec, seed, parts, n, scheduler, workers, progress,
             count = workers or os.cpu_count() or 1
             state = warm_state()     # compiled and tabulated here, once
             beat()
-            with dask.config.set(LOCAL_CLUSTER_CONFIG), _workers_ignore_sigint():
+            with dask.config.set(LOCAL_CLUSTER_CONFIG):
                 cluster = LocalCluster(n_workers=count, threads_per_worker=1, processes=True,
                                        dashboard_address=None)
             # the in-process scheduler's GC-pause logger is a gc callback: a Ctrl-C landing
