@@ -28,7 +28,8 @@ reproduce: $(STAMP)
 # pytest-xdist: one worker per core (at most 4), whole files per worker so that a module's
 # expensive fixtures (the reproduction and validation studies) are computed once.
 test: $(STAMP)
-	$(PY) -m ruff check src tests benchmarks
+	$(PY) -m ruff check src tests benchmarks docs/_gen
+	$(PY) -m ruff format --check src tests benchmarks docs/_gen
 	$(PY) -m mypy
 	$(PY) -m pytest -q -n auto --maxprocesses 4 --dist loadfile
 

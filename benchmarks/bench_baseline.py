@@ -30,7 +30,7 @@ REPOSITORY = ROOT.parent
 #: The old revision's README numbers (2-core Xeon, quiet): law in a loop, rollout, simulate.
 OLD_README = {"law": 0.215e-6, "rollout": 0.99e-3, "simulate": 1.23e-3}
 
-_TIMER = r'''
+_TIMER = r"""
 import json, statistics, time
 import numpy as np
 def median(function, n):
@@ -39,10 +39,12 @@ def median(function, n):
     for _ in range(n):
         start = time.thread_time(); function(); times.append(time.thread_time() - start)
     return statistics.median(times)
-'''
+"""
 
 #: The five-bar-only API of 25fe370: FiveBar, law(x (8), reference (8), force (4)).
-_OLD = _TIMER + r'''
+_OLD = (
+    _TIMER
+    + r"""
 from closedchain import FiveBar, Line, ReducedPlant, TrajectoryForceController
 from closedchain.control.compiled import build_library, law_function
 from closedchain.simulation.compiled_loop import CompiledClosedLoop
@@ -61,9 +63,12 @@ print(json.dumps({"law": median(lambda: law(X, R, F), 15) / 10000,
                   "rollout": median(lambda: rollout(x0, references, forces), 30),
                   "simulate": median(lambda: loop.simulate(initial_position=(0.05, 0.05),
                                                            duration=1.0), 30)}))
-'''
+"""
+)
 
-_NEW = _TIMER + r'''
+_NEW = (
+    _TIMER
+    + r"""
 from importlib import resources
 from closedchain.analysis.config import load_scenario
 from closedchain.control.compiled import build_library, law_function
@@ -84,13 +89,15 @@ print(json.dumps({"law": median(lambda: law(X, R), 15) / 10000,
                   "rollout": median(lambda: loop.rollout(x0, references, p), 30),
                   "simulate": median(lambda: loop.simulate(initial_position=(0.05, 0.05),
                                                            duration=1.0), 30)}))
-'''
+"""
+)
 
 
 def _measure(source: str, src: Path, cache: Path) -> dict:
     env = {**os.environ, "PYTHONPATH": str(src), "CLOSEDCHAIN_CACHE_DIR": str(cache)}
-    out = subprocess.run([sys.executable, "-c", source], capture_output=True, text=True,
-                         check=True, env=env, cwd=src.parent)
+    out = subprocess.run(
+        [sys.executable, "-c", source], capture_output=True, text=True, check=True, env=env, cwd=src.parent
+    )
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
@@ -102,22 +109,27 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as scratch:
         old = Path(scratch) / "old"
         old.mkdir()
-        archive = subprocess.run(["git", "-C", str(REPOSITORY), "archive", args.revision],
-                                 capture_output=True, check=True).stdout
+        archive = subprocess.run(
+            ["git", "-C", str(REPOSITORY), "archive", args.revision], capture_output=True, check=True
+        ).stdout
         subprocess.run(["tar", "-x", "-C", str(old)], input=archive, check=True)
         results = {"old": [], "new": []}
         for _ in range(args.rounds):
             results["old"].append(_measure(_OLD, old / "src", Path(scratch) / "cache-old"))
             results["new"].append(_measure(_NEW, REPOSITORY / "src", Path(scratch) / "cache"))
-    print(f"{'':12s} {'old (ms/us)':>14s} {'new':>12s} {'new / old':>10s} "
-          f"{'est. quiet (old README x ratio)':>32s}   load {os.getloadavg()[0]:.1f}")
+    print(
+        f"{'':12s} {'old (ms/us)':>14s} {'new':>12s} {'new / old':>10s} "
+        f"{'est. quiet (old README x ratio)':>32s}   load {os.getloadavg()[0]:.1f}"
+    )
     for key in ("law", "rollout", "simulate"):
         old_median = statistics.median(r[key] for r in results["old"])
         new_median = statistics.median(r[key] for r in results["new"])
         scale, unit = (1e6, "us") if key == "law" else (1e3, "ms")
         ratio = new_median / old_median
-        print(f"{key:12s} {scale * old_median:11.3f} {unit} {scale * new_median:9.3f} {unit} "
-              f"{ratio:10.3f} {scale * ratio * OLD_README[key]:29.3f} {unit}")
+        print(
+            f"{key:12s} {scale * old_median:11.3f} {unit} {scale * new_median:9.3f} {unit} "
+            f"{ratio:10.3f} {scale * ratio * OLD_README[key]:29.3f} {unit}"
+        )
 
 
 if __name__ == "__main__":

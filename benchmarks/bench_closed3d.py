@@ -42,8 +42,9 @@ def own(mechanism, state, repeats, number) -> dict:
     n = mechanism.joint_count
     q, q_dot, tau = (ca.SX.sym(k, n) for k in ("q", "q_dot", "tau"))
     motion = constrained_dynamics_3d(mechanism, q, q_dot, tau)
-    function = ca.Function("closed3d", [q, q_dot, tau],
-                           [motion.q_ddot, motion.object_acceleration, *motion.wrenches])
+    function = ca.Function(
+        "closed3d", [q, q_dot, tau], [motion.q_ddot, motion.object_acceleration, *motion.wrenches]
+    )
     rewritten = optimize(function)
     mapped = rewritten.map("closed3d_map", "serial", BATCH, [], [])
     library = build_library([rewritten, mapped])
@@ -53,16 +54,19 @@ def own(mechanism, state, repeats, number) -> dict:
     args = (state.q, state.q_dot, state.tau)
     batch = [np.tile(a, (BATCH, 1)) for a in args]
     fast, loop = library.fast[rewritten.name()], library.fast[mapped.name()]
-    return {"instructions": function.n_instructions(),
-            "ops": count["arithmetic"] + count["transcendental"],
-            "code_bytes": len(generator.dump()), "compile_s": library.compile_seconds,
-            "c_loop_s": time_call(lambda: loop(*batch), repeats,
-                                  max(number // BATCH, 4)).cpu / BATCH,
-            "compiled_s": time_call(lambda: fast(*args), repeats, number).cpu}
+    return {
+        "instructions": function.n_instructions(),
+        "ops": count["arithmetic"] + count["transcendental"],
+        "code_bytes": len(generator.dump()),
+        "compile_s": library.compile_seconds,
+        "c_loop_s": time_call(lambda: loop(*batch), repeats, max(number // BATCH, 4)).cpu / BATCH,
+        "compiled_s": time_call(lambda: fast(*args), repeats, number).cpu,
+    }
 
 
 def pinocchio(mechanism, state, repeats, number) -> float:
     import pinocchio as pin
+
     robot = pinocchio3d.pinocchio_model_3d(mechanism)
     constraints = pinocchio3d.grasp_constraints_3d(robot, mechanism)
     data = robot.createData()
@@ -73,12 +77,14 @@ def pinocchio(mechanism, state, repeats, number) -> float:
     settings = pin.ProximalSettings(1e-14, 0.0, 1)
     q, v = pinocchio3d.pinocchio_state_3d(mechanism, state.q, state.q_dot)
     tau = np.concatenate([state.tau, np.zeros(6)])
-    return time_call(lambda: pin.constraintDynamics(robot, data, q, v, tau, constraints,
-                                                    datas, settings), repeats, number).cpu
+    return time_call(
+        lambda: pin.constraintDynamics(robot, data, q, v, tau, constraints, datas, settings), repeats, number
+    ).cpu
 
 
 def main() -> None:
     import _closed3d_states as cs
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--number", type=int, default=2000)
@@ -88,7 +94,7 @@ def main() -> None:
     for robot in ("panda", "ur5"):
         try:
             mechanism = cs.pair(robot, robot)
-        except Exception as error:                  # example-robot-data missing
+        except Exception as error:  # example-robot-data missing
             print(f"{robot}: skipped ({type(error).__name__}: {error})")
             continue
         state = cs.states(mechanism, (cs.SEEDS[robot],) * 2, 1, np.random.default_rng(0))[0]
@@ -99,14 +105,34 @@ def main() -> None:
             print(f"{robot}: pinocchio skipped ({error})")
         results[robot] = row
         base = row.get("pinocchio_s")
-        table.append((f"two {robot}s", row["instructions"], row["ops"], row["code_bytes"],
-                      f"{row['compile_s']:.1f}", f"{1e6 * row['c_loop_s']:.2f}",
-                      f"{1e6 * row['compiled_s']:.2f}",
-                      f"{1e6 * base:.2f}" if base else "-",
-                      f"{row['c_loop_s'] / base:.2f}" if base else "-"))
-    print_table("constrained dynamics of the 3-D chain: thread CPU medians per evaluation",
-                ("chain", "SX instr", "ops (rewritten)", "C bytes", "compile s", "C loop us",
-                 "from Python us", "pinocchio us", "C loop / pinocchio"), table)
+        table.append(
+            (
+                f"two {robot}s",
+                row["instructions"],
+                row["ops"],
+                row["code_bytes"],
+                f"{row['compile_s']:.1f}",
+                f"{1e6 * row['c_loop_s']:.2f}",
+                f"{1e6 * row['compiled_s']:.2f}",
+                f"{1e6 * base:.2f}" if base else "-",
+                f"{row['c_loop_s'] / base:.2f}" if base else "-",
+            )
+        )
+    print_table(
+        "constrained dynamics of the 3-D chain: thread CPU medians per evaluation",
+        (
+            "chain",
+            "SX instr",
+            "ops (rewritten)",
+            "C bytes",
+            "compile s",
+            "C loop us",
+            "from Python us",
+            "pinocchio us",
+            "C loop / pinocchio",
+        ),
+        table,
+    )
     finish(info, results, args.out)
 
 

@@ -31,14 +31,22 @@ from common import finish, format_time, machine_info, print_table, time_call  # 
 
 from closedchain import simulate  # noqa: E402
 from closedchain.analysis.comparison.study import build_controller, paths  # noqa: E402
-from closedchain.simulation.compiled_torque import (CompiledTorqueLoop,  # noqa: E402
-                                                    compiles_torque_law)
+from closedchain.simulation.compiled_torque import (  # noqa: E402
+    CompiledTorqueLoop,
+    compiles_torque_law,
+)
 from closedchain.simulation.plants import make_plant  # noqa: E402
 
-BASELINES = ("minimum_norm", "algebraic_force", "leader_follower", "optimal_load",
-             "optimal_load_minimax", "lqr")
+BASELINES = (
+    "minimum_norm",
+    "algebraic_force",
+    "leader_follower",
+    "optimal_load",
+    "optimal_load_minimax",
+    "lqr",
+)
 
-_BUILD = r'''
+_BUILD = r"""
 import sys, time
 from closedchain.analysis.comparison.study import build_controller, paths
 from closedchain.simulation.compiled_torque import CompiledTorqueLoop
@@ -49,13 +57,14 @@ controller = build_controller(sys.argv[1], scenario)
 start = time.perf_counter()
 CompiledTorqueLoop(plant, controller)
 print(time.perf_counter() - start)
-'''
+"""
 
 
 def _build_seconds(name: str, cache: Path) -> float:
     env = {**os.environ, "CLOSEDCHAIN_CACHE_DIR": str(cache)}
-    out = subprocess.run([sys.executable, "-c", _BUILD, name], capture_output=True, text=True,
-                         check=True, env=env)
+    out = subprocess.run(
+        [sys.executable, "-c", _BUILD, name], capture_output=True, text=True, check=True, env=env
+    )
     return float(out.stdout.strip().splitlines()[-1])
 
 
@@ -68,9 +77,13 @@ def main() -> None:
     info = machine_info()
     scenario = paths()["circle"]
     plant = make_plant("reduced", scenario.mechanism, torque_limit=scenario.torque_limit)
-    run = dict(initial_position=scenario.initial_position, duration=args.duration,
-               initial_torques=scenario.initial_torques, self_motion=scenario.initial_self_motion,
-               limits=scenario.limits)
+    run = dict(
+        initial_position=scenario.initial_position,
+        duration=args.duration,
+        initial_torques=scenario.initial_torques,
+        self_motion=scenario.initial_self_motion,
+        limits=scenario.limits,
+    )
     samples = int(round(args.duration / 1e-3)) + 1
     results, rows = {}, []
     for name in BASELINES:
@@ -89,16 +102,22 @@ def main() -> None:
             p = loop.parameters(samples)
             rollout = time_call(lambda: loop.rollout(x0, references, p), 5 * args.repeats)
             entry.update(compiled=compiled, rollout=rollout)
-            row += [format_time(compiled.cpu / samples), format_time(rollout.cpu / samples),
-                    f"{python.cpu / compiled.cpu:.0f}x", f"{entry['build_cold_s']:.1f} s",
-                    f"{entry['build_cached_s']:.2f} s"]
+            row += [
+                format_time(compiled.cpu / samples),
+                format_time(rollout.cpu / samples),
+                f"{python.cpu / compiled.cpu:.0f}x",
+                f"{entry['build_cold_s']:.1f} s",
+                f"{entry['build_cached_s']:.2f} s",
+            ]
         else:
             row += ["(QP: Python)", "-", "-", "-", "-"]
         results[name] = entry
         rows.append(row)
-    print_table(f"per control sample, circle, {samples} samples (thread CPU time); builds: "
-                "wall, fresh process", ["baseline", "simulate", "compiled", "rollout",
-                                        "speed-up", "build cold", "build cached"], rows)
+    print_table(
+        f"per control sample, circle, {samples} samples (thread CPU time); builds: wall, fresh process",
+        ["baseline", "simulate", "compiled", "rollout", "speed-up", "build cold", "build cached"],
+        rows,
+    )
     info["timestamp"] = time.strftime("%Y-%m-%d %H:%M:%S")
     finish(info, results, args.out)
 

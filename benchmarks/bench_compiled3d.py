@@ -61,36 +61,54 @@ def case(robot: str, substeps: int = 4):
     from closedchain.model.statics3d import static_torques_3d
     from closedchain.simulation.plant3d import ReducedPlant3D
     from closedchain.trajectories3d import LineTurn3D
+
     mech = cs.pair(robot, robot)
     q0 = assemble_3d(mech, cs.NOMINAL, np.eye(3), [cs.SEEDS[robot]] * 2)
     com0 = np.asarray(object_state_3d(mech, q0).com)
     path = LineTurn3D(com0, com0 + [0.02, 0.0, 0.03], 0.5, (0.0, 0.0, 1.0), 0.1)
-    joints = tuple(f"{side}.panda_joint7" for side in ("left", "right")) if robot == "panda" \
-        else ()
+    joints = tuple(f"{side}.panda_joint7" for side in ("left", "right")) if robot == "panda" else ()
     motion = [q0[mech.joint_names.index(j)] for j in joints] if joints else None
-    controller = TrajectoryForceController3D(mech, path, force_setpoint=ConstantForce(SETPOINT),
-                                             self_motion=joints, self_motion_setpoint=motion)
-    return (ReducedPlant3D(mech, substeps=substeps), controller, q0,
-            static_torques_3d(mech, q0, np.array(SETPOINT)))
+    controller = TrajectoryForceController3D(
+        mech, path, force_setpoint=ConstantForce(SETPOINT), self_motion=joints, self_motion_setpoint=motion
+    )
+    return (
+        ReducedPlant3D(mech, substeps=substeps),
+        controller,
+        q0,
+        static_torques_3d(mech, q0, np.array(SETPOINT)),
+    )
 
 
 def load_only(robot: str, substeps: int) -> None:
     """The second process: build the description, find the compiled loop by its key."""
     from closedchain.simulation.compiled_loop3d import CompiledClosedLoop3D
+
     start = time.perf_counter()
     plant, controller, _, _ = case(robot, substeps)
     described = time.perf_counter()
     loop = CompiledClosedLoop3D(plant, controller, H)
-    print(json.dumps({"describe_s": described - start, "load_s": time.perf_counter() - described,
-                      "model_cache": loop.library.model_cache, "kind": loop.library.kind}))
+    print(
+        json.dumps(
+            {
+                "describe_s": described - start,
+                "load_s": time.perf_counter() - described,
+                "model_cache": loop.library.model_cache,
+                "kind": loop.library.kind,
+            }
+        )
+    )
 
 
 def second_process(robot: str, substeps: int, cache: str) -> dict:
     env = dict(os.environ, CLOSEDCHAIN_CACHE_DIR=cache)
     start = time.perf_counter()
-    out = subprocess.run([sys.executable, __file__, "--robot", robot, "--substeps", str(substeps),
-                          "--load-only"], env=env,
-                         capture_output=True, text=True, check=True).stdout
+    out = subprocess.run(
+        [sys.executable, __file__, "--robot", robot, "--substeps", str(substeps), "--load-only"],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
     row = json.loads(out.strip().splitlines()[-1])
     row["process_s"] = time.perf_counter() - start
     return row
@@ -109,6 +127,7 @@ def mujoco_second(plant, q0, tau0) -> float | None:
         data = engine.reset(q0, tau0)
         for _ in range(int(round(DURATION / H))):
             engine.step(data, u, H)
+
     return time_call(second, 1, 1).cpu
 
 
@@ -129,6 +148,7 @@ def main() -> None:
     from bench_closed3d import pinocchio
     from closedchain.simulation.compiled_loop3d import CompiledClosedLoop3D
     from closedchain.simulation.plant3d import simulate_3d
+
     info = machine_info()
     start, children = time.perf_counter(), resource.getrusage(resource.RUSAGE_CHILDREN)
     plant, controller, q0, tau0 = case(args.robot, args.substeps)
@@ -136,60 +156,98 @@ def main() -> None:
     build_s = time.perf_counter() - start
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     library = loop.library
-    row = {"robot": args.robot, "kind": library.kind, "model_cache": library.model_cache,
-           "flags": list(library.flags), "build_s": build_s,
-           "compile_s": library.compile_seconds,
-           "compiler_cpu_s": after.ru_utime + after.ru_stime - children.ru_utime
-           - children.ru_stime,
-           "derive_s": build_s - library.compile_seconds,
-           "c_bytes": library.path.with_suffix(".c").stat().st_size if library.path else 0}
-    row.update({f"second_{k}": v for k, v in second_process(args.robot, args.substeps,
-                                                             cache).items()})
+    row = {
+        "robot": args.robot,
+        "kind": library.kind,
+        "model_cache": library.model_cache,
+        "flags": list(library.flags),
+        "build_s": build_s,
+        "compile_s": library.compile_seconds,
+        "compiler_cpu_s": after.ru_utime + after.ru_stime - children.ru_utime - children.ru_stime,
+        "derive_s": build_s - library.compile_seconds,
+        "c_bytes": library.path.with_suffix(".c").stat().st_size if library.path else 0,
+    }
+    row.update({f"second_{k}": v for k, v in second_process(args.robot, args.substeps, cache).items()})
     samples = int(round(DURATION / H)) + 1
     references = loop.table(samples).vector
     x0 = np.concatenate([q0, np.zeros(q0.size), tau0])
     rollout = time_call(lambda: loop.rollout(x0, references), args.repeats)
     row["step_s"] = rollout.cpu / samples
     fast, n, reference = library.fast, q0.size, references[0]
-    for name, call in (("law", lambda: fast["law"](x0, reference)),
-                       ("derivative", lambda: fast["derivative"](x0[:2 * n], x0[2 * n:])),
-                       ("observe", lambda: fast["observe"](x0))):
+    for name, call in (
+        ("law", lambda: fast["law"](x0, reference)),
+        ("derivative", lambda: fast["derivative"](x0[: 2 * n], x0[2 * n :])),
+        ("observe", lambda: fast["observe"](x0)),
+    ):
         row[f"{name}_s"] = time_call(call, args.repeats, 2000).cpu
-    row["second_compiled_s"] = time_call(lambda: loop.simulate(q0=q0, tau0=tau0,
-                                                               duration=DURATION),
-                                         args.repeats).cpu
+    row["second_compiled_s"] = time_call(
+        lambda: loop.simulate(q0=q0, tau0=tau0, duration=DURATION), args.repeats
+    ).cpu
     import _closed3d_states as cs
+
     state = cs.states(plant.model, (cs.SEEDS[args.robot],) * 2, 1, np.random.default_rng(0))[0]
     row["pinocchio_s"] = pinocchio(plant.model, state, args.repeats, 2000)
-    python = time_call(lambda: simulate_3d(plant, controller, q0=q0, tau0=tau0,
-                                           duration=PYTHON_SECONDS, control_period=H), 1)
+    python = time_call(
+        lambda: simulate_3d(plant, controller, q0=q0, tau0=tau0, duration=PYTHON_SECONDS, control_period=H), 1
+    )
     row["python_step_s"] = python.cpu / (int(round(PYTHON_SECONDS / H)) + 1)
     row["second_mujoco_s"] = mujoco_second(plant, q0, tau0)
-    us = lambda s: f"{1e6 * s:.1f}"                                       # noqa: E731
-    print_table(f"two {args.robot}s: one control period (thread CPU medians)",
-                ("loop", "us / period", "/ pinocchio", "/ 100 us budget"),
-                [(f"compiled (law + {args.substeps} RK4 substeps, in C)", us(row["step_s"]),
-                  f"{row['step_s'] / row['pinocchio_s']:.2f}", f"{row['step_s'] / 1e-4:.2f}"),
-                 *[(f"  its {name}, one call from Python", us(row[f"{name}_s"]),
-                    f"{row[f'{name}_s'] / row['pinocchio_s']:.2f}", "-")
-                   for name in ("law", "derivative", "observe")],
-                 ("pin.constraintDynamics, one call", us(row["pinocchio_s"]), "1.00", "-"),
-                 ("Python: controller + ReducedPlant3D", us(row["python_step_s"]),
-                  f"{row['python_step_s'] / row['pinocchio_s']:.0f}",
-                  f"{row['python_step_s'] / 1e-4:.0f}")])
+    us = lambda s: f"{1e6 * s:.1f}"  # noqa: E731
+    print_table(
+        f"two {args.robot}s: one control period (thread CPU medians)",
+        ("loop", "us / period", "/ pinocchio", "/ 100 us budget"),
+        [
+            (
+                f"compiled (law + {args.substeps} RK4 substeps, in C)",
+                us(row["step_s"]),
+                f"{row['step_s'] / row['pinocchio_s']:.2f}",
+                f"{row['step_s'] / 1e-4:.2f}",
+            ),
+            *[
+                (
+                    f"  its {name}, one call from Python",
+                    us(row[f"{name}_s"]),
+                    f"{row[f'{name}_s'] / row['pinocchio_s']:.2f}",
+                    "-",
+                )
+                for name in ("law", "derivative", "observe")
+            ],
+            ("pin.constraintDynamics, one call", us(row["pinocchio_s"]), "1.00", "-"),
+            (
+                "Python: controller + ReducedPlant3D",
+                us(row["python_step_s"]),
+                f"{row['python_step_s'] / row['pinocchio_s']:.0f}",
+                f"{row['python_step_s'] / 1e-4:.0f}",
+            ),
+        ],
+    )
     mj = row["second_mujoco_s"]
-    print_table("1 s at 1 kHz", ("run", "s", "/ compiled"),
-                [("compiled closed loop", f"{row['second_compiled_s']:.4f}", "1.00"),
-                 ("MuJoCo plant alone", f"{mj:.4f}" if mj else "-",
-                  f"{mj / row['second_compiled_s']:.1f}" if mj else "-")])
-    print_table("build", ("step", "value"),
-                [("derive the graphs (s)", f"{row['derive_s']:.1f}"),
-                 ("generate C + compile (s)", f"{row['compile_s']:.1f}"),
-                 ("  the compiler's CPU (s)", f"{row['compiler_cpu_s']:.1f}"),
-                 ("flags", " ".join(row["flags"])), ("C bytes", row["c_bytes"]),
-                 ("new process: describe (s)", f"{row['second_describe_s']:.2f}"),
-                 ("new process: load by model key (s)", f"{row['second_load_s']:.3f}"),
-                 ("new process: model_cache", row["second_model_cache"])])
+    print_table(
+        "1 s at 1 kHz",
+        ("run", "s", "/ compiled"),
+        [
+            ("compiled closed loop", f"{row['second_compiled_s']:.4f}", "1.00"),
+            (
+                "MuJoCo plant alone",
+                f"{mj:.4f}" if mj else "-",
+                f"{mj / row['second_compiled_s']:.1f}" if mj else "-",
+            ),
+        ],
+    )
+    print_table(
+        "build",
+        ("step", "value"),
+        [
+            ("derive the graphs (s)", f"{row['derive_s']:.1f}"),
+            ("generate C + compile (s)", f"{row['compile_s']:.1f}"),
+            ("  the compiler's CPU (s)", f"{row['compiler_cpu_s']:.1f}"),
+            ("flags", " ".join(row["flags"])),
+            ("C bytes", row["c_bytes"]),
+            ("new process: describe (s)", f"{row['second_describe_s']:.2f}"),
+            ("new process: load by model key (s)", f"{row['second_load_s']:.3f}"),
+            ("new process: model_cache", row["second_model_cache"]),
+        ],
+    )
     finish(info, row, args.out)
 
 

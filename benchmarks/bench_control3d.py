@@ -51,7 +51,7 @@ def buffered(function, *args):
         buffer.set_arg(i, memoryview(array))
     for i, array in enumerate(outputs):
         buffer.set_res(i, memoryview(array))
-    return lambda: (trigger(), buffer, inputs, outputs, function)   # all kept alive
+    return lambda: (trigger(), buffer, inputs, outputs, function)  # all kept alive
 
 
 def ops(function) -> int:
@@ -61,6 +61,7 @@ def ops(function) -> int:
 
 def measure(robot, repeats, number, compile_c) -> dict:
     import _closed3d_states as cs
+
     mechanism = cs.pair(robot, robot)
     state = cs.states(mechanism, (cs.SEEDS[robot],) * 2, 1, np.random.default_rng(0))[0]
     x_value = np.concatenate([state.q, state.q_dot, state.tau])
@@ -73,18 +74,23 @@ def measure(robot, repeats, number, compile_c) -> dict:
     derived = io_linearize(f, g, h, x)
     lie_s = time.perf_counter() - start
     start = time.perf_counter()
-    law = ca.Function("law3d", [x], [derived.Phi, derived.drift, derived.normal_coordinates],
-                      {"cse": True})
+    law = ca.Function("law3d", [x], [derived.Phi, derived.drift, derived.normal_coordinates], {"cse": True})
     function_s = time.perf_counter() - start
     dynamics = dynamics_function(mechanism)
     run_law = buffered(law, x_value)
     run_dynamics = buffered(dynamics, state.q, state.q_dot, state.tau)
-    row = {"degrees": derived.relative_degrees, "graph_s": graph_s, "lie_s": lie_s,
-           "function_s": function_s, "instructions": law.n_instructions(),
-           "ops": ops(law), "dynamics_instructions": dynamics.n_instructions(),
-           "dynamics_ops": ops(dynamics),
-           "law_vm_s": time_call(run_law, repeats, number).cpu,
-           "dynamics_vm_s": time_call(run_dynamics, repeats, number).cpu}
+    row = {
+        "degrees": derived.relative_degrees,
+        "graph_s": graph_s,
+        "lie_s": lie_s,
+        "function_s": function_s,
+        "instructions": law.n_instructions(),
+        "ops": ops(law),
+        "dynamics_instructions": dynamics.n_instructions(),
+        "dynamics_ops": ops(dynamics),
+        "law_vm_s": time_call(run_law, repeats, number).cpu,
+        "dynamics_vm_s": time_call(run_dynamics, repeats, number).cpu,
+    }
     if compile_c:
         rewritten = optimize(law)
         start = time.perf_counter()
@@ -106,21 +112,46 @@ def main() -> None:
     for robot in ("ur5", "panda"):
         try:
             row = measure(robot, args.repeats, args.number, args.compile)
-        except ImportError as error:                  # example-robot-data missing
+        except ImportError as error:  # example-robot-data missing
             print(f"{robot}: skipped ({error})")
             continue
         results[robot] = row
-        table.append((f"two {robot}s", "".join(map(str, row["degrees"])),
-                      f"{row['graph_s']:.2f}", f"{row['lie_s']:.2f}", f"{row['function_s']:.2f}",
-                      row["instructions"], row["ops"], row["dynamics_ops"],
-                      f"{row['ops'] / row['dynamics_ops']:.2f}",
-                      f"{1e6 * row['law_vm_s']:.0f}", f"{1e6 * row['dynamics_vm_s']:.0f}",
-                      f"{row['compile_s']:.1f}" if "compile_s" in row else "-",
-                      f"{1e6 * row['law_c_s']:.1f}" if "law_c_s" in row else "-"))
-    print_table("3-D linearizing law (Phi, b, z) vs the constrained dynamics",
-                ("chain", "rel. degrees", "f,g,h s", "Lie s", "Function s", "law SX instr",
-                 "law ops", "dynamics ops", "ratio", "law VM us", "dynamics VM us",
-                 "compile s", "law C us"), table)
+        table.append(
+            (
+                f"two {robot}s",
+                "".join(map(str, row["degrees"])),
+                f"{row['graph_s']:.2f}",
+                f"{row['lie_s']:.2f}",
+                f"{row['function_s']:.2f}",
+                row["instructions"],
+                row["ops"],
+                row["dynamics_ops"],
+                f"{row['ops'] / row['dynamics_ops']:.2f}",
+                f"{1e6 * row['law_vm_s']:.0f}",
+                f"{1e6 * row['dynamics_vm_s']:.0f}",
+                f"{row['compile_s']:.1f}" if "compile_s" in row else "-",
+                f"{1e6 * row['law_c_s']:.1f}" if "law_c_s" in row else "-",
+            )
+        )
+    print_table(
+        "3-D linearizing law (Phi, b, z) vs the constrained dynamics",
+        (
+            "chain",
+            "rel. degrees",
+            "f,g,h s",
+            "Lie s",
+            "Function s",
+            "law SX instr",
+            "law ops",
+            "dynamics ops",
+            "ratio",
+            "law VM us",
+            "dynamics VM us",
+            "compile s",
+            "law C us",
+        ),
+        table,
+    )
     finish(info, results, args.out)
 
 

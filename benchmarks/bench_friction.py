@@ -35,16 +35,14 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=None, help="also write the numbers (JSON)")
     args = parser.parse_args()
     import qpsolvers
+
     info = machine_info()
-    scenario = load_scenario(resources.files("closedchain") / "scenarios" /
-                             "dual_arm_box_friction.toml")
+    scenario = load_scenario(resources.files("closedchain") / "scenarios" / "dual_arm_box_friction.toml")
     controller = scenario.controller()
     setpoint = controller.force_setpoint
-    times = np.arange(int(round(scenario.duration / scenario.control_period)) + 1) * \
-        scenario.control_period
+    times = np.arange(int(round(scenario.duration / scenario.control_period)) + 1) * scenario.control_period
     data = [setpoint.data(t) for t in times]
-    problems = [qpsolvers.Problem(d["P"], d["q"], d["G"], d["h"], d.get("A"), d.get("b"))
-                for d in data]
+    problems = [qpsolvers.Problem(d["P"], d["q"], d["G"], d["h"], d.get("A"), d.get("b")) for d in data]
     solutions = [qpsolvers.solve_problem(p, solver=setpoint.solver) for p in problems]
     degenerate = sum(kkt_rate(d, s.x, s.z, s.y) is None for d, s in zip(data, solutions))
     q, pose = assemble(scenario.mechanism, scenario.initial_position)
@@ -57,30 +55,40 @@ def main() -> None:
 
     timings = {
         "set-point, whole (uncached)": time_call(
-            each(lambda k: setpoint.solve(times[k], cached=False)), args.repeats),
-        "  QP data (CasADi VM, with d/dt)": time_call(each(lambda k: setpoint.data(times[k])),
-                                                      args.repeats),
-        "  QP solve (qpsolvers + quadprog)": time_call(each(lambda k: qpsolvers.solve_problem(
-            problems[k], solver=setpoint.solver)), args.repeats),
-        "  rate (KKT sensitivity)": time_call(each(lambda k: kkt_rate(
-            data[k], solutions[k].x, solutions[k].z, solutions[k].y)), args.repeats),
+            each(lambda k: setpoint.solve(times[k], cached=False)), args.repeats
+        ),
+        "  QP data (CasADi VM, with d/dt)": time_call(each(lambda k: setpoint.data(times[k])), args.repeats),
+        "  QP solve (qpsolvers + quadprog)": time_call(
+            each(lambda k: qpsolvers.solve_problem(problems[k], solver=setpoint.solver)), args.repeats
+        ),
+        "  rate (KKT sensitivity)": time_call(
+            each(lambda k: kkt_rate(data[k], solutions[k].x, solutions[k].z, solutions[k].y)), args.repeats
+        ),
     }
     per_sample = {name: t.cpu / len(times) for name, t in timings.items()}
     law = time_call(lambda: controller.evaluate(0.0, x), args.repeats, number=50)
     per_sample["controller evaluate (numpy law, baseline)"] = law.cpu
     base = per_sample["controller evaluate (numpy law, baseline)"]
-    print_table(f"online squeeze, {len(times)} samples of dual_arm_box_friction.toml "
-                f"({degenerate} with a degenerate active set)",
-                ("per control sample", "median us", "x controller"),
-                [(name, f"{1e6 * value:.1f}", f"{value / base:.2f}")
-                 for name, value in per_sample.items()], (44, 10, 12))
+    print_table(
+        f"online squeeze, {len(times)} samples of dual_arm_box_friction.toml "
+        f"({degenerate} with a degenerate active set)",
+        ("per control sample", "median us", "x controller"),
+        [(name, f"{1e6 * value:.1f}", f"{value / base:.2f}") for name, value in per_sample.items()],
+        (44, 10, 12),
+    )
     info["load_average_after"] = list(__import__("os").getloadavg())
     print(f"\nload average {info['load_average'][0]:.1f} -> {info['load_average_after'][0]:.1f}")
     if args.out is not None:
-        write_json(args.out, {"info": info, "samples": len(times), "degenerate": degenerate,
-                              "per_sample_s": per_sample,
-                              "wall_per_sample_s": {n: t.median / len(times)
-                                                    for n, t in timings.items()}})
+        write_json(
+            args.out,
+            {
+                "info": info,
+                "samples": len(times),
+                "degenerate": degenerate,
+                "per_sample_s": per_sample,
+                "wall_per_sample_s": {n: t.median / len(times) for n, t in timings.items()},
+            },
+        )
         print(f"wrote {args.out}")
 
 

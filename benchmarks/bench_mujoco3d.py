@@ -55,36 +55,36 @@ def step_times(robot, repeats, number) -> dict:
     row = {}
     for name, plant in (("reduced", ReducedPlant3D(mechanism)), ("mujoco", MujocoPlant3D(mechanism))):
         data = plant.reset(q0, tau)
-        row[f"{name}_step_s"] = time_call(lambda: plant.step(data, zero, PERIOD), repeats,
-                                          number).cpu
+        row[f"{name}_step_s"] = time_call(lambda: plant.step(data, zero, PERIOD), repeats, number).cpu
         row[f"{name}_observe_s"] = time_call(lambda: plant.observe(data), repeats, number).cpu
     return row
 
 
 def engine_states() -> dict:
     out = {}
-    for left, right, kinds in (("ur5", "ur5", ("rigid", "rigid")),
-                               ("panda", "ur5", ("rigid", "point"))):
+    for left, right, kinds in (("ur5", "ur5", ("rigid", "rigid")), ("panda", "ur5", ("rigid", "point"))):
         mechanism = cs.pair(left, right, kinds)
         plant = MujocoPlant3D(mechanism)
         worst = {"fresh_wrench": 0.0, "q_ddot": 0.0, "object_acceleration": 0.0, "wrench": 0.0}
-        for state in cs.states(mechanism, (cs.SEEDS[left], cs.SEEDS[right]), 2,
-                               np.random.default_rng(21)):
+        for state in cs.states(mechanism, (cs.SEEDS[left], cs.SEEDS[right]), 2, np.random.default_rng(21)):
             data = plant.reset(state.q, state.tau, q_dot=state.q_dot)
-            start = np.concatenate(constrained_dynamics_3d(mechanism, state.q, state.q_dot,
-                                                           state.tau).wrenches)
+            start = np.concatenate(
+                constrained_dynamics_3d(mechanism, state.q, state.q_dot, state.tau).wrenches
+            )
             fresh = plant.observe(data).wrenches
-            worst["fresh_wrench"] = max(worst["fresh_wrench"],
-                                        np.abs(fresh - start).max() / np.abs(start).max())
+            worst["fresh_wrench"] = max(
+                worst["fresh_wrench"], np.abs(fresh - start).max() / np.abs(start).max()
+            )
             plant.step(data, np.zeros(mechanism.joint_count), 5e-3)
             seen = plant.observe(data)
             q_ddot, acceleration = plant.accelerations(data)
             model = constrained_dynamics_3d(mechanism, seen.theta, seen.theta_dot, seen.torque)
             wrenches = np.concatenate(model.wrenches)
-            for key, ours, theirs in (("q_ddot", q_ddot, model.q_ddot),
-                                      ("object_acceleration", acceleration,
-                                       model.object_acceleration),
-                                      ("wrench", seen.wrenches, wrenches)):
+            for key, ours, theirs in (
+                ("q_ddot", q_ddot, model.q_ddot),
+                ("object_acceleration", acceleration, model.object_acceleration),
+                ("wrench", seen.wrenches, wrenches),
+            ):
                 worst[key] = max(worst[key], np.abs(ours - theirs).max() / np.abs(theirs).max())
         out[f"{left}+{right} ({'/'.join(kinds)})"] = worst
     return out
@@ -96,23 +96,25 @@ def closed_loop(duration) -> dict:
     com = np.asarray(object_state_3d(mechanism, q0).com)
     setpoint = np.array([-20.0, 0.0, 0.0, 0.0, 0.0, 0.0])
     delta = np.array([5.0, 0.5, -0.5, 0.3, -0.3, 0.4])
-    path = LineTurn3D(com + [0.005, -0.005, 0.005], com + [0.03, 0.0, 0.03], 0.5,
-                      (0.0, 0.0, 1.0), 0.1)
-    controller = TrajectoryForceController3D(mechanism, path,
-                                             force_setpoint=ConstantForce(tuple(setpoint)))
+    path = LineTurn3D(com + [0.005, -0.005, 0.005], com + [0.03, 0.0, 0.03], 0.5, (0.0, 0.0, 1.0), 0.1)
+    controller = TrajectoryForceController3D(mechanism, path, force_setpoint=ConstantForce(tuple(setpoint)))
     tau0 = static_torques_3d(mechanism, q0, setpoint + delta)
-    reduced, engine = (simulate_3d(plant, controller, q0=q0, tau0=tau0, duration=duration,
-                                   control_period=PERIOD)
-                       for plant in (ReducedPlant3D(mechanism), MujocoPlant3D(mechanism)))
+    reduced, engine = (
+        simulate_3d(plant, controller, q0=q0, tau0=tau0, duration=duration, control_period=PERIOD)
+        for plant in (ReducedPlant3D(mechanism), MujocoPlant3D(mechanism))
+    )
     internal = np.abs(engine.internal - reduced.internal).max(axis=1)
-    return {"com_m": np.abs(engine.com - reduced.com).max(),
-            "rotation": np.abs(engine.rotation - reduced.rotation).max(),
-            "internal_t0_N": internal[0], "internal_after_5_N": internal[5:].max(),
-            "wrench_after_5": np.abs(engine.wrenches - reduced.wrenches)[5:].max(),
-            "wrench_scale": np.abs(reduced.wrenches).max(),
-            "closure_reduced": reduced.closure_error.max(),
-            "closure_mujoco": engine.closure_error.max(),
-            "tracking_com_m": np.abs(reduced.com - reduced.com_desired)[-1].max()}
+    return {
+        "com_m": np.abs(engine.com - reduced.com).max(),
+        "rotation": np.abs(engine.rotation - reduced.rotation).max(),
+        "internal_t0_N": internal[0],
+        "internal_after_5_N": internal[5:].max(),
+        "wrench_after_5": np.abs(engine.wrenches - reduced.wrenches)[5:].max(),
+        "wrench_scale": np.abs(reduced.wrenches).max(),
+        "closure_reduced": reduced.closure_error.max(),
+        "closure_mujoco": engine.closure_error.max(),
+        "tracking_com_m": np.abs(reduced.com - reduced.com_desired)[-1].max(),
+    }
 
 
 def main() -> None:
@@ -126,20 +128,33 @@ def main() -> None:
     table = []
     for robot in ("ur5", "panda"):
         row = results[f"two {robot}s"] = step_times(robot, args.repeats, args.number)
-        table.append((f"two {robot}s", *(f"{1e3 * row[k]:.3f}" for k in (
-            "reduced_step_s", "mujoco_step_s", "reduced_observe_s", "mujoco_observe_s")),
-            f"{row['mujoco_step_s'] / row['reduced_step_s']:.2f}"))
-    print_table("one 1 ms period (ms, thread CPU)", ("chain", "reduced step", "MuJoCo step",
-                                                     "reduced observe", "MuJoCo observe",
-                                                     "MuJoCo / reduced"), table)
+        table.append(
+            (
+                f"two {robot}s",
+                *(
+                    f"{1e3 * row[k]:.3f}"
+                    for k in ("reduced_step_s", "mujoco_step_s", "reduced_observe_s", "mujoco_observe_s")
+                ),
+                f"{row['mujoco_step_s'] / row['reduced_step_s']:.2f}",
+            )
+        )
+    print_table(
+        "one 1 ms period (ms, thread CPU)",
+        ("chain", "reduced step", "MuJoCo step", "reduced observe", "MuJoCo observe", "MuJoCo / reduced"),
+        table,
+    )
     results["engine_states"] = engine_states()
-    print_table("MuJoCo vs constrained_dynamics_3d (largest misfit / largest magnitude)",
-                ("chain", "fresh wrench", "q_ddot", "object acc.", "wrench (5 ms on)"),
-                [(k, *(f"{v:.1e}" for v in row.values()))
-                 for k, row in results["engine_states"].items()])
+    print_table(
+        "MuJoCo vs constrained_dynamics_3d (largest misfit / largest magnitude)",
+        ("chain", "fresh wrench", "q_ddot", "object acc.", "wrench (5 ms on)"),
+        [(k, *(f"{v:.1e}" for v in row.values())) for k, row in results["engine_states"].items()],
+    )
     loop = results["closed_loop"] = closed_loop(args.duration)
-    print_table(f"closed loop, two UR5s, {args.duration} s at 1 ms: MuJoCo vs reduced",
-                ("quantity", "value"), [(k, f"{v:.2e}") for k, v in loop.items()])
+    print_table(
+        f"closed loop, two UR5s, {args.duration} s at 1 ms: MuJoCo vs reduced",
+        ("quantity", "value"),
+        [(k, f"{v:.2e}") for k, v in loop.items()],
+    )
     finish(info, results, args.out)
 
 

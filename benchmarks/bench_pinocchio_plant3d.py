@@ -36,9 +36,11 @@ from common import finish, machine_info, print_table, time_call  # noqa: E402
 from closedchain.simulation.pinocchio_plant3d import PinocchioPlant3D  # noqa: E402
 from closedchain.simulation.plant3d import ReducedPlant3D, simulate_3d  # noqa: E402
 
-CHAINS = {"two ur5s": ("ur5", "ur5", ("rigid", "rigid")),
-          "two pandas": ("panda", "panda", ("rigid", "rigid")),
-          "panda rigid + ur5 point": ("panda", "ur5", ("rigid", "point"))}
+CHAINS = {
+    "two ur5s": ("ur5", "ur5", ("rigid", "rigid")),
+    "two pandas": ("panda", "panda", ("rigid", "rigid")),
+    "panda rigid + ur5 point": ("panda", "ur5", ("rigid", "point")),
+}
 PERIOD = 1e-3
 
 
@@ -47,14 +49,14 @@ def chain_row(mechanism, state, repeats, number) -> dict:
     reduced, engine = ReducedPlant3D(mechanism), PinocchioPlant3D(mechanism)
     data_r, data_e = reduced.reset(state.q, state.tau), engine.reset(state.q, state.tau)
     zero = np.zeros(n)
-    row = {"pinocchio_step_s": time_call(lambda: engine.step(data_e, zero, PERIOD), repeats,
-                                         number).cpu,
-           "reduced_step_s": time_call(lambda: reduced.step(data_r, zero, PERIOD), repeats,
-                                       number).cpu}
+    row = {
+        "pinocchio_step_s": time_call(lambda: engine.step(data_e, zero, PERIOD), repeats, number).cpu,
+        "reduced_step_s": time_call(lambda: reduced.step(data_r, zero, PERIOD), repeats, number).cpu,
+    }
     data_e = engine.reset(state.q, state.tau, q_dot=state.q_dot)
     row["constraint_dynamics_s"] = time_call(
-        lambda: engine._acceleration(data_e, data_e.q, data_e.v, state.tau), repeats,
-        20 * number).cpu
+        lambda: engine._acceleration(data_e, data_e.q, data_e.v, state.tau), repeats, 20 * number
+    ).cpu
     rate = np.random.default_rng(2).uniform(-100.0, 100.0, n)
     data_r = reduced.reset(state.q, state.tau)
     data_r.state[n:] = state.q_dot
@@ -73,14 +75,19 @@ def closed_loop() -> dict:
     from closedchain.control.controller3d import TrajectoryForceController3D
     from closedchain.control.reference import ConstantForce
     from closedchain.model.statics3d import static_torques_3d
-    controller = TrajectoryForceController3D(tc.MECH, tc.TRAJECTORY, force_setpoint=ConstantForce(
-        tuple(tc.SETPOINT)))
+
+    controller = TrajectoryForceController3D(
+        tc.MECH, tc.TRAJECTORY, force_setpoint=ConstantForce(tuple(tc.SETPOINT))
+    )
     tau0 = static_torques_3d(tc.MECH, tc.Q0, tc.SETPOINT + tc.DELTA)
-    reduced, engine = (simulate_3d(plant, controller, q0=tc.Q0, tau0=tau0, duration=tc.DURATION,
-                                   control_period=tc.H)
-                       for plant in (ReducedPlant3D(tc.MECH), PinocchioPlant3D(tc.MECH)))
-    out = {f"diff_{k}": float(np.abs(getattr(reduced, k) - getattr(engine, k)).max())
-           for k in ("com", "chart", "internal", "wrenches")}
+    reduced, engine = (
+        simulate_3d(plant, controller, q0=tc.Q0, tau0=tau0, duration=tc.DURATION, control_period=tc.H)
+        for plant in (ReducedPlant3D(tc.MECH), PinocchioPlant3D(tc.MECH))
+    )
+    out = {
+        f"diff_{k}": float(np.abs(getattr(reduced, k) - getattr(engine, k)).max())
+        for k in ("com", "chart", "internal", "wrenches")
+    }
     out["closure_reduced"] = float(reduced.closure_error.max())
     out["closure_pinocchio"] = float(engine.closure_error.max())
     return out
@@ -88,6 +95,7 @@ def closed_loop() -> dict:
 
 def main() -> None:
     import _closed3d_states as cs
+
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--number", type=int, default=50)
@@ -97,25 +105,50 @@ def main() -> None:
     info, results, timing, agreement = machine_info(), {}, [], []
     for name, (left, right, kinds) in CHAINS.items():
         mechanism = cs.pair(left, right, kinds)
-        state = cs.states(mechanism, (cs.SEEDS[left], cs.SEEDS[right]), 1,
-                          np.random.default_rng(0))[0]
+        state = cs.states(mechanism, (cs.SEEDS[left], cs.SEEDS[right]), 1, np.random.default_rng(0))[0]
         row = results[name] = chain_row(mechanism, state, args.repeats, args.number)
-        timing.append((name, f"{1e3 * row['pinocchio_step_s']:.3f}",
-                       f"{1e3 * row['reduced_step_s']:.3f}",
-                       f"{row['pinocchio_step_s'] / row['reduced_step_s']:.2f}",
-                       f"{1e6 * row['constraint_dynamics_s']:.1f}"))
-        agreement.append((name, *(f"{row[k]:.1e}" for k in (
-            "diff_theta", "diff_com", "diff_rotation", "diff_wrenches", "closure_reduced",
-            "closure_pinocchio"))))
-    print_table("one 1 ms step (4 RK4 substeps), thread CPU medians",
-                ("chain", "pinocchio ms", "reduced ms", "ratio", "constraintDynamics us"), timing)
-    print_table("open loop, 100 ms of a held random torque rate: largest differences",
-                ("chain", "joints rad", "com m", "rotation", "wrenches", "closure reduced",
-                 "closure pinocchio"), agreement)
+        timing.append(
+            (
+                name,
+                f"{1e3 * row['pinocchio_step_s']:.3f}",
+                f"{1e3 * row['reduced_step_s']:.3f}",
+                f"{row['pinocchio_step_s'] / row['reduced_step_s']:.2f}",
+                f"{1e6 * row['constraint_dynamics_s']:.1f}",
+            )
+        )
+        agreement.append(
+            (
+                name,
+                *(
+                    f"{row[k]:.1e}"
+                    for k in (
+                        "diff_theta",
+                        "diff_com",
+                        "diff_rotation",
+                        "diff_wrenches",
+                        "closure_reduced",
+                        "closure_pinocchio",
+                    )
+                ),
+            )
+        )
+    print_table(
+        "one 1 ms step (4 RK4 substeps), thread CPU medians",
+        ("chain", "pinocchio ms", "reduced ms", "ratio", "constraintDynamics us"),
+        timing,
+    )
+    print_table(
+        "open loop, 100 ms of a held random torque rate: largest differences",
+        ("chain", "joints rad", "com m", "rotation", "wrenches", "closure reduced", "closure pinocchio"),
+        agreement,
+    )
     if args.closed_loop:
         results["closed_loop_ur5"] = loop = closed_loop()
-        print_table("closed loop, two UR5s, 80 ms (tests/test_control3d.py)",
-                    ("quantity", "value"), [(k, f"{v:.1e}") for k, v in loop.items()])
+        print_table(
+            "closed loop, two UR5s, 80 ms (tests/test_control3d.py)",
+            ("quantity", "value"),
+            [(k, f"{v:.1e}") for k, v in loop.items()],
+        )
     finish(info, results, args.out)
 
 

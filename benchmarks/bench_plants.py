@@ -44,8 +44,9 @@ def _start(scenario, plant, controller):
 
 def time_plant(scenario, kind, periods, repeats):
     _, controller = scenario.build()
-    plant = make_plant(kind, scenario.mechanism, torque_limit=scenario.torque_limit,
-                       substeps=scenario.rk4_substeps)
+    plant = make_plant(
+        kind, scenario.mechanism, torque_limit=scenario.torque_limit, substeps=scenario.rk4_substeps
+    )
     q, pose, tau = _start(scenario, plant, controller)
     u = np.zeros(len(tau))
     data = plant.reset(q, pose, tau)
@@ -67,9 +68,13 @@ def time_compiled_step(scenario, periods, repeats):
     loop = CompiledClosedLoop(plant, controller)
     x0 = loop.initial_state(scenario.initial_position, self_motion=scenario.initial_self_motion)
     references = loop.table(periods)[0]
-    p = loop.layout.parameters_of(plant.model.object.mass, scenario.control_period,
-                                  samples=periods, gains=controller.gains,
-                                  inertia=getattr(plant.model.object, "inertia", None))
+    p = loop.layout.parameters_of(
+        plant.model.object.mass,
+        scenario.control_period,
+        samples=periods,
+        gains=controller.gains,
+        inertia=getattr(plant.model.object, "inertia", None),
+    )
     return time_call(lambda: loop.rollout(x0, references, p), repeats)
 
 
@@ -87,21 +92,34 @@ def main() -> None:
         for kind in PLANTS:
             try:
                 step, observe = time_plant(scenario, kind, args.periods, args.repeats)
-            except Exception as error:      # an engine missing or under construction
+            except Exception as error:  # an engine missing or under construction
                 rows[kind] = {"note": f"skipped: {type(error).__name__}: {error}"[:150]}
                 continue
-            rows[kind] = {"step_s": step.cpu / args.periods, "observe_s": observe.cpu /
-                          args.periods, "step_wall_s": step.median / args.periods}
+            rows[kind] = {
+                "step_s": step.cpu / args.periods,
+                "observe_s": observe.cpu / args.periods,
+                "step_wall_s": step.median / args.periods,
+            }
         compiled = time_compiled_step(scenario, args.periods, args.repeats)
         rows["compiled loop (law + RK4 + outputs)"] = {
-            "step_s": compiled.cpu / args.periods, "step_wall_s": compiled.median / args.periods}
+            "step_s": compiled.cpu / args.periods,
+            "step_wall_s": compiled.median / args.periods,
+        }
         base = rows["reduced"].get("step_s")
-        print_table(f"{label} ({name}.toml): one 1 ms control period", (
-            "plant", "step us", "x reduced", "observe us"), [
-            (kind, f"{1e6 * r['step_s']:.1f}" if "step_s" in r else r["note"][:60],
-             f"{r['step_s'] / base:.3g}" if "step_s" in r and base else "-",
-             f"{1e6 * r['observe_s']:.1f}" if "observe_s" in r else "-")
-            for kind, r in rows.items()], (40, 60, 10, 11))
+        print_table(
+            f"{label} ({name}.toml): one 1 ms control period",
+            ("plant", "step us", "x reduced", "observe us"),
+            [
+                (
+                    kind,
+                    f"{1e6 * r['step_s']:.1f}" if "step_s" in r else r["note"][:60],
+                    f"{r['step_s'] / base:.3g}" if "step_s" in r and base else "-",
+                    f"{1e6 * r['observe_s']:.1f}" if "observe_s" in r else "-",
+                )
+                for kind, r in rows.items()
+            ],
+            (40, 60, 10, 11),
+        )
         results[label] = rows
     info["load_average_after"] = list(__import__("os").getloadavg())
     print(f"\nload average {info['load_average'][0]:.1f} -> {info['load_average_after'][0]:.1f}")

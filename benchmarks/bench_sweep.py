@@ -66,6 +66,7 @@ def _split(scenario, spec, n: int, workers: int) -> tuple[float, float]:
     """(start-up + warm-up, rollouts) of one local-cluster sweep, timed apart."""
     import dask
     from distributed import Client, LocalCluster, as_completed
+
     start = time.perf_counter()
     with dask.config.set(sweep.LOCAL_CLUSTER_CONFIG):
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=None)
@@ -74,8 +75,10 @@ def _split(scenario, spec, n: int, workers: int) -> tuple[float, float]:
     startup = time.perf_counter() - start
     start = time.perf_counter()
     scattered = client.scatter([scenario, spec], broadcast=True)
-    futures = [client.submit(sweep.run_chunk, scattered[0], scattered[1], 0, list(part),
-                             pure=False) for part in sweep.chunks(n)]
+    futures = [
+        client.submit(sweep.run_chunk, scattered[0], scattered[1], 0, list(part), pure=False)
+        for part in sweep.chunks(n)
+    ]
     for future in as_completed(futures):
         future.result()
     rollouts = time.perf_counter() - start
@@ -96,14 +99,25 @@ def _children_cpu() -> float:
 def _cli(n: int, workers: int, repeat: int) -> tuple[float, float, list[float]]:
     """(median wall time, median CPU time with the workers', the wall times) of the command
     as a new process, s."""
-    command = [sys.executable, "-m", "closedchain", "sweep", str(SWEEP_FILE), "--n", str(n),
-               "--workers", str(workers), "--quiet"]
+    command = [
+        sys.executable,
+        "-m",
+        "closedchain",
+        "sweep",
+        str(SWEEP_FILE),
+        "--n",
+        str(n),
+        "--workers",
+        str(workers),
+        "--quiet",
+    ]
     walls, cpus = [], []
     with tempfile.TemporaryDirectory() as scratch:
         for _ in range(repeat):
             start, start_cpu = time.perf_counter(), _children_cpu()
-            subprocess.run(command + ["--out", str(Path(scratch) / "out"), "--force"],
-                           check=True, capture_output=True)
+            subprocess.run(
+                command + ["--out", str(Path(scratch) / "out"), "--force"], check=True, capture_output=True
+            )
             walls.append(time.perf_counter() - start)
             cpus.append(_children_cpu() - start_cpu)
     return statistics.median(walls), statistics.median(cpus), walls
@@ -115,40 +129,50 @@ def main() -> None:
     parser.add_argument("--n-serial", type=int, default=1000, help="rollouts in process")
     parser.add_argument("--workers", type=int, default=os.cpu_count() or 1)
     parser.add_argument("--repeat", type=int, default=3, help="runs per median")
-    parser.add_argument("--only", default=",".join(ENTRIES),
-                        help=f"comma list of the entries to run: {', '.join(ENTRIES)}")
+    parser.add_argument(
+        "--only", default=",".join(ENTRIES), help=f"comma list of the entries to run: {', '.join(ENTRIES)}"
+    )
     parser.add_argument("--out", type=Path, default=Path(__file__).with_name("sweep_results.json"))
     args = parser.parse_args()
     only = [entry.strip() for entry in args.only.split(",") if entry.strip()]
     if not only or any(entry not in ENTRIES for entry in only):
         parser.error(f"--only {args.only!r}: expected a comma list of {', '.join(ENTRIES)}")
-    results: dict = {"n": args.n, "workers": args.workers, "cpu_count": os.cpu_count(),
-                     "repeat": args.repeat, "load_average": os.getloadavg(),
-                     "machine": machine_info()}
+    results: dict = {
+        "n": args.n,
+        "workers": args.workers,
+        "cpu_count": os.cpu_count(),
+        "repeat": args.repeat,
+        "load_average": os.getloadavg(),
+        "machine": machine_info(),
+    }
     if set(only) - {"cli"}:
         scenario, spec = sweep.load_sweep(SWEEP_FILE)
-        sweep.warm_sweep(scenario, spec)   # compile (or load from the disk cache) before timing
-        run_one(scenario, spec, 0, 0, full_outputs=True)          # and the full rollouts
+        sweep.warm_sweep(scenario, spec)  # compile (or load from the disk cache) before timing
+        run_one(scenario, spec, 0, 0, full_outputs=True)  # and the full rollouts
         run_one(scenario, spec, 0, 1, full_outputs=True)
-        summary = _median_time(lambda: sweep.run_chunk(scenario, spec, 0, range(args.n_serial)),
-                               args.repeat)
+        summary = _median_time(lambda: sweep.run_chunk(scenario, spec, 0, range(args.n_serial)), args.repeat)
         results["in_process_summary_rollout_ms"] = 1e3 * summary / args.n_serial
     if "in_process" in only:
-        full = _median_time(lambda: [run_one(scenario, spec, 0, i, full_outputs=True)
-                                     for i in range(args.n_serial)], args.repeat)
+        full = _median_time(
+            lambda: [run_one(scenario, spec, 0, i, full_outputs=True) for i in range(args.n_serial)],
+            args.repeat,
+        )
         results["in_process_full_rollout_ms (baseline)"] = 1e3 * full / args.n_serial
         results["summary_speedup_over_full"] = full / summary
     if "local_cluster" in only:
         rows = []
-        results["local_cluster_total_s"] = _median_time(lambda: rows.append(sweep.run_sweep(
-            scenario, spec, args.n, scheduler="local", workers=args.workers)), args.repeat)
+        results["local_cluster_total_s"] = _median_time(
+            lambda: rows.append(
+                sweep.run_sweep(scenario, spec, args.n, scheduler="local", workers=args.workers)
+            ),
+            args.repeat,
+        )
         assert all(len(r) == args.n for r in rows)
     if "split" in only:
         startup, rollouts = _split(scenario, spec, args.n, args.workers)
         results["local_cluster_startup_and_warm_s"] = startup
         results["local_cluster_rollouts_only_s"] = rollouts
-        results["parallel_efficiency"] = ((summary / args.n_serial * args.n)
-                                          / (args.workers * rollouts))
+        results["parallel_efficiency"] = (summary / args.n_serial * args.n) / (args.workers * rollouts)
     if "cli" in only:
         wall, cpu, walls = _cli(args.n, args.workers, args.repeat)
         results["cli_end_to_end_s"] = wall
@@ -156,8 +180,11 @@ def main() -> None:
         results["cli_end_to_end_each_s"] = walls
     results["load_average_after"] = os.getloadavg()
     results["target_s"] = 8.0
-    results["before_this_port"] = {"run_sweep_s": 6.4, "cli_end_to_end_s": 9.0,
-                                   "in_process_summary_rollout_ms": 0.91}
+    results["before_this_port"] = {
+        "run_sweep_s": 6.4,
+        "cli_end_to_end_s": 9.0,
+        "in_process_summary_rollout_ms": 0.91,
+    }
     for key, value in results.items():
         if key == "machine":
             continue

@@ -46,24 +46,32 @@ QUANTITIES = ("M", "h", "J", "Jdot_v", "all")
 
 def own_functions(arm) -> dict:
     q, v = ca.SX.sym("q", arm.n_joints), ca.SX.sym("v", arm.n_joints)
-    outputs = {"M": urdf.mass_matrix(arm, q), "h": urdf.bias_forces(arm, q, v),
-               "J": urdf.tip_jacobian(arm, q), "Jdot_v": urdf.tip_drift(arm, q, v)}
+    outputs = {
+        "M": urdf.mass_matrix(arm, q),
+        "h": urdf.bias_forces(arm, q, v),
+        "J": urdf.tip_jacobian(arm, q),
+        "Jdot_v": urdf.tip_drift(arm, q, v),
+    }
     return _functions("own", q, v, outputs)
 
 
 def adam_functions(arm) -> dict:
     from _adam_reference import AdamArm
+
     adam = AdamArm(arm)
     q, v = ca.SX.sym("q", arm.n_joints), ca.SX.sym("v", arm.n_joints)
-    outputs = {"M": adam.mass_matrix(q), "h": adam.bias(q, v), "J": adam.jacobian(q),
-               "Jdot_v": adam.drift(q, v)}
+    outputs = {
+        "M": adam.mass_matrix(q),
+        "h": adam.bias(q, v),
+        "J": adam.jacobian(q),
+        "Jdot_v": adam.drift(q, v),
+    }
     return _functions("adam", q, v, outputs)
 
 
 def _functions(prefix, q, v, outputs) -> dict:
     inputs = {"M": [q], "h": [q, v], "J": [q], "Jdot_v": [q, v]}
-    functions = {name: ca.Function(f"{prefix}_{name}", inputs[name], [outputs[name]])
-                 for name in outputs}
+    functions = {name: ca.Function(f"{prefix}_{name}", inputs[name], [outputs[name]]) for name in outputs}
     functions["all"] = ca.Function(f"{prefix}_all", [q, v], list(outputs.values()))
     return functions
 
@@ -75,8 +83,7 @@ BATCH = 256
 def measure(functions: dict, q, v, repeats, number) -> dict:
     """Size and speed of each function (see the module docstring)."""
     rewritten = {name: optimize(f) for name, f in functions.items()}
-    mapped = {name: f.map(f"{f.name()}_map", "serial", BATCH, [], [])
-              for name, f in rewritten.items()}
+    mapped = {name: f.map(f"{f.name()}_map", "serial", BATCH, [], []) for name, f in rewritten.items()}
     library = build_library([*rewritten.values(), *mapped.values()])
     rng = np.random.default_rng(1)
     batch = [rng.uniform(-1.0, 1.0, (BATCH, len(q))) for _ in range(2)]
@@ -85,7 +92,7 @@ def measure(functions: dict, q, v, repeats, number) -> dict:
         fast = library.fast[rewritten[name].name()]
         loop = library.fast[mapped[name].name()]
         args = (q,) if function.n_in() == 1 else (q, v)
-        batch_args = batch[:function.n_in()]
+        batch_args = batch[: function.n_in()]
         generator = ca.CodeGenerator("bench", {"with_header": False})
         generator.add(rewritten[name])
         count = operation_count(rewritten[name])
@@ -94,8 +101,7 @@ def measure(functions: dict, q, v, repeats, number) -> dict:
             "ops": count["arithmetic"] + count["transcendental"],
             "code_bytes": len(generator.dump()),
             "compiled_s": time_call(lambda: fast(*args), repeats, number).cpu,
-            "c_loop_s": time_call(lambda: loop(*batch_args), repeats,
-                                  max(number // BATCH, 4)).cpu / BATCH,
+            "c_loop_s": time_call(lambda: loop(*batch_args), repeats, max(number // BATCH, 4)).cpu / BATCH,
             "vm_s": time_call(lambda: function(*args), repeats, max(number // 20, 10)).cpu,
             "loop": lambda loop=loop, batch_args=batch_args: loop(*batch_args),
         }
@@ -113,14 +119,17 @@ def alternate(rows, rounds) -> None:
             adam = time_call(rows["adam"][quantity]["loop"], 3, 8).cpu
             ratios.append(adam / own)
         rows["adam"][quantity]["ratio_to_own"] = float(np.median(ratios))
-        rows["adam"][quantity]["ratio_p10_p90"] = [float(np.percentile(ratios, 10)),
-                                                   float(np.percentile(ratios, 90))]
+        rows["adam"][quantity]["ratio_p10_p90"] = [
+            float(np.percentile(ratios, 10)),
+            float(np.percentile(ratios, 90)),
+        ]
 
 
 def pinocchio_times(arm, q, v, repeats, number) -> dict:
     import pinocchio as pin
 
     from closedchain.simulation.pinocchio3d import reduced_arm_model
+
     model = reduced_arm_model(arm)
     data, frame, zero = model.createData(), model.getFrameId(arm.tip_link), np.zeros_like(v)
     world = pin.LOCAL_WORLD_ALIGNED
@@ -141,8 +150,13 @@ def pinocchio_times(arm, q, v, repeats, number) -> dict:
         jacobian()
         drift()
 
-    calls = {"M": lambda: pin.crba(model, data, q), "h": lambda: pin.nle(model, data, q, v),
-             "J": jacobian, "Jdot_v": drift, "all": all_four}
+    calls = {
+        "M": lambda: pin.crba(model, data, q),
+        "h": lambda: pin.nle(model, data, q, v),
+        "J": jacobian,
+        "Jdot_v": drift,
+        "all": all_four,
+    }
     return {name: time_call(call, repeats, number).cpu for name, call in calls.items()}
 
 
@@ -150,8 +164,9 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--number", type=int, default=2000)
-    parser.add_argument("--rounds", type=int, default=15,
-                        help="alternating own / adam C-loop timings per quantity")
+    parser.add_argument(
+        "--rounds", type=int, default=15, help="alternating own / adam C-loop timings per quantity"
+    )
     parser.add_argument("--out", type=Path, default=None, help="also write the numbers (JSON)")
     args = parser.parse_args()
     info = machine_info()
@@ -159,25 +174,29 @@ def main() -> None:
     for label, make in (("panda", urdf.panda_arm), ("ur5", urdf.ur5_arm)):
         try:
             arm = make()
-        except Exception as error:                  # example-robot-data missing
+        except Exception as error:  # example-robot-data missing
             print(f"{label}: skipped ({type(error).__name__}: {error})")
             continue
         rng = np.random.default_rng(0)
         q, v = rng.uniform(-1.0, 1.0, arm.n_joints), rng.uniform(-1.0, 1.0, arm.n_joints)
         rows = {"own": measure(own_functions(arm), q, v, args.repeats, args.number)}
-        for name, run in (("adam", lambda: measure(adam_functions(arm), q, v, args.repeats,
-                                                    args.number)),
-                          ("pinocchio", lambda: pinocchio_times(arm, q, v, args.repeats,
-                                                                args.number))):
+        for name, run in (
+            ("adam", lambda: measure(adam_functions(arm), q, v, args.repeats, args.number)),
+            ("pinocchio", lambda: pinocchio_times(arm, q, v, args.repeats, args.number)),
+        ):
             try:
                 rows[name] = run()
             except ImportError as error:
                 print(f"{label}: {name} skipped ({error})")
         if "adam" in rows:
             alternate(rows, args.rounds)
-        results[label] = {impl: {name: {k: x for k, x in r.items() if k != "loop"}
-                                 if isinstance(r, dict) else r for name, r in row.items()}
-                          for impl, row in rows.items()}
+        results[label] = {
+            impl: {
+                name: {k: x for k, x in r.items() if k != "loop"} if isinstance(r, dict) else r
+                for name, r in row.items()
+            }
+            for impl, row in rows.items()
+        }
         pin = rows.get("pinocchio", {})
         table = []
         for quantity in QUANTITIES:
@@ -186,20 +205,42 @@ def main() -> None:
                     continue
                 r = rows[impl][quantity]
                 base = pin.get(quantity)
-                table.append((f"{quantity} {impl}", r["instructions"], r["ops"],
-                              r["code_bytes"], f"{1e6 * r['c_loop_s']:.3f}",
-                              f"{r.get('ratio_to_own', 1.0):.2f}",
-                              f"{1e6 * r['compiled_s']:.2f}",
-                              f"{r['compiled_s'] / base:.2f}" if base else "-",
-                              f"{1e6 * r['vm_s']:.1f}"))
+                table.append(
+                    (
+                        f"{quantity} {impl}",
+                        r["instructions"],
+                        r["ops"],
+                        r["code_bytes"],
+                        f"{1e6 * r['c_loop_s']:.3f}",
+                        f"{r.get('ratio_to_own', 1.0):.2f}",
+                        f"{1e6 * r['compiled_s']:.2f}",
+                        f"{r['compiled_s'] / base:.2f}" if base else "-",
+                        f"{1e6 * r['vm_s']:.1f}",
+                    )
+                )
             if quantity in pin:
-                table.append((f"{quantity} pinocchio", "-", "-", "-", "-", "-",
-                              f"{1e6 * pin[quantity]:.2f}", "1", "-"))
-        print_table(f"{label} ({arm.n_joints} joints): thread CPU medians per evaluation",
-                    ("quantity / implementation", "SX instr", "ops (rewritten)", "C bytes",
-                     "C loop us", "x own (alt.)", "from Python us", "x pinocchio", "VM us"), table)
-        print("compile s: " + ", ".join(f"{impl} {rows[impl]['compile_s']:.1f}"
-                                         for impl in ("own", "adam") if impl in rows))
+                table.append(
+                    (f"{quantity} pinocchio", "-", "-", "-", "-", "-", f"{1e6 * pin[quantity]:.2f}", "1", "-")
+                )
+        print_table(
+            f"{label} ({arm.n_joints} joints): thread CPU medians per evaluation",
+            (
+                "quantity / implementation",
+                "SX instr",
+                "ops (rewritten)",
+                "C bytes",
+                "C loop us",
+                "x own (alt.)",
+                "from Python us",
+                "x pinocchio",
+                "VM us",
+            ),
+            table,
+        )
+        print(
+            "compile s: "
+            + ", ".join(f"{impl} {rows[impl]['compile_s']:.1f}" for impl in ("own", "adam") if impl in rows)
+        )
     finish(info, results, args.out)
 
 

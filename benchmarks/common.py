@@ -17,8 +17,7 @@ import time
 from pathlib import Path
 from typing import Callable, Sequence
 
-__all__ = ["Timing", "format_time", "machine_info", "print_table", "summarize", "time_call",
-           "write_json"]
+__all__ = ["Timing", "format_time", "machine_info", "print_table", "summarize", "time_call", "write_json"]
 
 
 def summarize(times: Sequence[float]) -> dict:
@@ -29,9 +28,16 @@ def summarize(times: Sequence[float]) -> dict:
     def pct(p: float) -> float:
         return s[min(int(p * n), n - 1)]
 
-    return {"n": n, "mean": statistics.mean(s), "median": statistics.median(s),
-            "p10": pct(0.10), "p90": pct(0.90), "min": s[0], "max": s[-1],
-            "std": statistics.stdev(s) if n > 1 else 0.0}
+    return {
+        "n": n,
+        "mean": statistics.mean(s),
+        "median": statistics.median(s),
+        "p10": pct(0.10),
+        "p90": pct(0.90),
+        "min": s[0],
+        "max": s[-1],
+        "std": statistics.stdev(s) if n > 1 else 0.0,
+    }
 
 
 class Timing(dict):
@@ -69,11 +75,17 @@ def machine_info() -> dict:
     import numpy
 
     from closedchain.control.compiled import compiler_info
-    return {"compiler": compiler_info(), "cores": os.cpu_count(),
-            "load_average": list(os.getloadavg()), "python": sys.version.split()[0],
-            "casadi": casadi.__version__, "numpy": numpy.__version__,
-            "platform": platform.platform(),
-            "time": time.strftime("%Y-%m-%d %H:%M:%S")}
+
+    return {
+        "compiler": compiler_info(),
+        "cores": os.cpu_count(),
+        "load_average": list(os.getloadavg()),
+        "python": sys.version.split()[0],
+        "casadi": casadi.__version__,
+        "numpy": numpy.__version__,
+        "platform": platform.platform(),
+        "time": time.strftime("%Y-%m-%d %H:%M:%S"),
+    }
 
 
 def format_time(seconds: float | None) -> str:
@@ -86,14 +98,14 @@ def format_time(seconds: float | None) -> str:
     return f"{seconds / 1e-9:.3g} ns"
 
 
-def print_table(title: str, header: Sequence[str], rows: Sequence[Sequence[str]],
-                widths: Sequence[int] | None = None) -> None:
+def print_table(
+    title: str, header: Sequence[str], rows: Sequence[Sequence[str]], widths: Sequence[int] | None = None
+) -> None:
     """A plain-text table: the first column left-aligned, the others right-aligned."""
-    widths = list(widths or [max(len(str(r[i])) for r in [header, *rows])
-                             for i in range(len(header))])
+    widths = list(widths or [max(len(str(r[i])) for r in [header, *rows]) for i in range(len(header))])
     print(f"\n{title}\n" + "-" * (sum(widths) + 2 * len(widths)))
     for row in [header, *rows]:
-        cells = [f"{str(row[0])[:widths[0]]:<{widths[0]}}"]
+        cells = [f"{str(row[0])[: widths[0]]:<{widths[0]}}"]
         cells += [f"{str(c):>{w}}" for c, w in zip(row[1:], widths[1:])]
         print("  ".join(cells))
 

@@ -40,16 +40,16 @@ def _locked_urdf(arm: UrdfArm) -> str:
         rpy = [float(v) for v in origin.get("rpy", "0 0 0").split()]
         rotation = Rotation.from_euler("xyz", rpy).as_matrix()
         axis_element = joint.find("axis")
-        axis = np.array([float(v) for v in (axis_element.get("xyz") if axis_element is not None
-                                            else "1 0 0").split()])
+        axis = np.array(
+            [float(v) for v in (axis_element.get("xyz") if axis_element is not None else "1 0 0").split()]
+        )
         axis /= np.linalg.norm(axis)
         if joint.get("type") == "prismatic":
             xyz = xyz + rotation @ axis * locked[name]
         else:
             rotation = rotation @ Rotation.from_rotvec(axis * locked[name]).as_matrix()
         origin.set("xyz", " ".join(repr(float(v)) for v in xyz))
-        origin.set("rpy", " ".join(repr(float(v)) for v in
-                                   Rotation.from_matrix(rotation).as_euler("xyz")))
+        origin.set("rpy", " ".join(repr(float(v)) for v in Rotation.from_matrix(rotation).as_euler("xyz")))
         joint.set("type", "fixed")
     return ElementTree.tostring(tree.getroot(), encoding="unicode")
 
@@ -68,10 +68,12 @@ class AdamArm:
 
     def __init__(self, arm: UrdfArm, *, gravity=(0.0, 0.0, -9.81)):
         from adam.casadi import KinDynComputations
+
         assert arm.tip_position == (0.0, 0.0, 0.0) and arm.tip_orientation == (0, 0, 0, 1)
         n = arm.n_joints
-        kin = KinDynComputations(_locked_urdf(arm), list(arm.joint_names),
-                                 gravity=np.array([*gravity, 0.0, 0.0, 0.0]))
+        kin = KinDynComputations(
+            _locked_urdf(arm), list(arm.joint_names), gravity=np.array([*gravity, 0.0, 0.0, 0.0])
+        )
         self.kin = kin
         root_to_base = np.array(kin.forward_kinematics_fun(arm.base_link)(np.eye(4), np.zeros(n)))
         base = _homogeneous(quaternion_matrix(arm.base_orientation), arm.base_position)
@@ -82,5 +84,6 @@ class AdamArm:
         self.bias = ca.Function("h", [q, v], [kin.bias_force(h, q, zero, v)[6:]])
         self.pose = ca.Function("H", [q], [kin.forward_kinematics(arm.tip_link, h, q)])
         self.jacobian = ca.Function("J", [q], [kin.jacobian(arm.tip_link, h, q)[:, 6:]])
-        self.drift = ca.Function("Jdot_v", [q, v], [
-            ca.mtimes(kin.jacobian_dot(arm.tip_link, h, q, zero, v)[:, 6:], v)])
+        self.drift = ca.Function(
+            "Jdot_v", [q, v], [ca.mtimes(kin.jacobian_dot(arm.tip_link, h, q, zero, v)[:, 6:], v)]
+        )

@@ -17,8 +17,8 @@ from closedchain.model.statics import static_torques
 #: smaller where the chain is small or the trunk heavy, so 100 ms moves the object by
 #: ~1 % of the reach, far from any singular pose.
 RATE_FACTOR = {"three_finger_disc": 0.1, "biped_stance": 0.3}
-OPEN_LOOP_STEPS = 100        # 1 ms periods
-LIMIT = 1e4                  # N m: no torque saturates in the open-loop runs
+OPEN_LOOP_STEPS = 100  # 1 ms periods
+LIMIT = 1e4  # N m: no torque saturates in the open-loop runs
 
 
 def wrap(angle):

@@ -16,17 +16,16 @@ from closedchain.model.mechanism3d import Grasp3D, Mechanism3D, RigidBody
 from closedchain.model.urdf import finger_arm
 
 NAMES = ("thumb", "index", "middle")
-ANGLES = tuple(2.0 * math.pi * k / 3.0 for k in range(3))      # rad, about the palm normal
-BALL_MASS, BALL_RADIUS = 0.2, 0.03                              # kg, m
-CENTRE = np.array([0.0, 0.0, 0.06])                             # m, the ball's centre
+ANGLES = tuple(2.0 * math.pi * k / 3.0 for k in range(3))  # rad, about the palm normal
+BALL_MASS, BALL_RADIUS = 0.2, 0.03  # kg, m
+CENTRE = np.array([0.0, 0.0, 0.06])  # m, the ball's centre
 #: IK seed (abduction, proximal, distal flexion) rad of each finger at the nominal pose.
 SEED = np.array([0.0, 0.25, 1.3])
 
 
 def finger(name: str, angle: float):
     """A finger of the hand: the palm frame turned by ``angle`` rad about +z."""
-    return finger_arm(base_orientation=(0.0, 0.0, math.sin(angle / 2), math.cos(angle / 2)),
-                      name=name)
+    return finger_arm(base_orientation=(0.0, 0.0, math.sin(angle / 2), math.cos(angle / 2)), name=name)
 
 
 def grasp_points() -> list[tuple]:
@@ -36,9 +35,11 @@ def grasp_points() -> list[tuple]:
 
 def hand() -> Mechanism3D:
     """The three-finger hand holding the ball (module doc)."""
-    return Mechanism3D(tuple(finger(n, a) for n, a in zip(NAMES, ANGLES)),
-                       RigidBody.sphere(BALL_MASS, BALL_RADIUS),
-                       tuple(Grasp3D(n, p, "point") for n, p in zip(NAMES, grasp_points())))
+    return Mechanism3D(
+        tuple(finger(n, a) for n, a in zip(NAMES, ANGLES)),
+        RigidBody.sphere(BALL_MASS, BALL_RADIUS),
+        tuple(Grasp3D(n, p, "point") for n, p in zip(NAMES, grasp_points())),
+    )
 
 
 #: The mechanism tables of the scenario (analysis.mechanism3d_file), equal to hand().

@@ -88,7 +88,7 @@ class KKTReference:
         self.pose_size = 3 if self.rigid else 2
         n = self.n_q + self.pose_size
         xi, xid = ca.SX.sym("xi", n), ca.SX.sym("xid", n)
-        q, pose = xi[:self.n_q], xi[self.n_q:]
+        q, pose = xi[: self.n_q], xi[self.n_q :]
         g = mechanism.gravity
         kinetic, potential, tips = 0.0, 0.0, {}
         bodies = []
@@ -97,8 +97,7 @@ class KKTReference:
             bodies += arm_b
             tips[arm.name] = (tip, tip_angle)
         phi_o = pose[2] if self.rigid else 0.0
-        com_o = ca.vertcat(pose[0], pose[1]) + (_rot(phi_o, ca.DM(list(obj.com)))
-                                                if self.rigid else 0.0)
+        com_o = ca.vertcat(pose[0], pose[1]) + (_rot(phi_o, ca.DM(list(obj.com))) if self.rigid else 0.0)
         bodies.append((obj.mass, obj.inertia if self.rigid else 0.0, com_o, phi_o))
         for mass, inertia, com, angle in bodies:
             v = ca.jtimes(com, xi, xid)
@@ -108,8 +107,9 @@ class KKTReference:
         rows, self.angle_rows = [], []
         for grasp in mechanism.grasps:
             tip, tip_angle = tips[grasp.arm]
-            point = ca.vertcat(pose[0], pose[1]) + (_rot(phi_o, ca.DM(list(grasp.point)))
-                                                    if self.rigid else 0.0)
+            point = ca.vertcat(pose[0], pose[1]) + (
+                _rot(phi_o, ca.DM(list(grasp.point))) if self.rigid else 0.0
+            )
             rows.append(tip - point)
             if grasp.kind is GraspKind.RIGID:
                 self.angle_rows.append(sum(r.shape[0] for r in rows))
@@ -121,8 +121,7 @@ class KKTReference:
         bias = coriolis + ca.gradient(potential, xi)
         jac = ca.jacobian(phi, xi)
         jdot_xid = ca.jtimes(ca.mtimes(jac, xid), xi, xid)
-        self._f = ca.Function("kkt_terms", [xi, xid],
-                              [mass_matrix, bias, jac, jdot_xid, phi])
+        self._f = ca.Function("kkt_terms", [xi, xid], [mass_matrix, bias, jac, jdot_xid, phi])
 
     def terms(self, q, q_dot, pose, pose_dot):
         """(M, C + G, J, J' xi', phi) as numpy arrays at one state."""
@@ -146,9 +145,9 @@ class KKTReference:
         nu, wrenches, row = sol[n:], [], 0
         for grasp in self.mechanism.grasps:
             size = 3 if grasp.kind is GraspKind.RIGID else 2
-            wrenches.append(nu[row:row + size])
+            wrenches.append(nu[row : row + size])
             row += size
-        return sol[:self.n_q], sol[self.n_q:n], wrenches, float(np.linalg.cond(kkt))
+        return sol[: self.n_q], sol[self.n_q : n], wrenches, float(np.linalg.cond(kkt))
 
 
 def length_scale(mechanism) -> float:
@@ -178,8 +177,10 @@ def random_states(mechanism, chart, s0, rng, count):
         s_dot = omega * linear * rng.standard_normal(len(s0))
         q, pose = chart.configuration(s)
         q_dot, pose_dot = chart.rates(q, pose, s_dot)
-        states.append(tuple(np.array(x, dtype=float).ravel() for x in (q, q_dot, pose, pose_dot))
-                      + (torque * rng.standard_normal(n_q),))
+        states.append(
+            tuple(np.array(x, dtype=float).ravel() for x in (q, q_dot, pose, pose_dot))
+            + (torque * rng.standard_normal(n_q),)
+        )
     return states
 
 
@@ -203,6 +204,7 @@ class PinocchioChain:
 
     def __init__(self, mechanism, mass_floor=1e-9):
         import pinocchio as pin
+
         self.pin, self.mechanism = pin, mechanism
         model = pin.Model()
         model.gravity = pin.Motion(np.array([0.0, -mechanism.gravity, 0.0]), np.zeros(3))
@@ -215,21 +217,24 @@ class PinocchioChain:
                 mass, inertia = link.mass, link.inertia
                 if mass < mass_floor:
                     mass, inertia = mass_floor, mass_floor * link.length**2 / 12.0
-                model.appendBodyToJoint(parent, pin.Inertia(
-                    mass, np.r_[link.com, 0.0], inertia * np.eye(3)), pin.SE3.Identity())
+                model.appendBodyToJoint(
+                    parent, pin.Inertia(mass, np.r_[link.com, 0.0], inertia * np.eye(3)), pin.SE3.Identity()
+                )
                 where = pin.SE3(np.eye(3), np.array([link.length, 0.0, 0.0]))
             last[arm.name] = (parent, where)
         obj = mechanism.object
         self.rigid = isinstance(obj, RigidObject)
         if self.rigid:
             body = model.addJoint(0, pin.JointModelPlanar(), pin.SE3.Identity(), "object")
-            model.appendBodyToJoint(body, pin.Inertia(obj.mass, np.r_[obj.com, 0.0],
-                                                      obj.inertia * np.eye(3)), pin.SE3.Identity())
+            model.appendBodyToJoint(
+                body, pin.Inertia(obj.mass, np.r_[obj.com, 0.0], obj.inertia * np.eye(3)), pin.SE3.Identity()
+            )
         else:
             slide = model.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), "object_x")
             body = model.addJoint(slide, pin.JointModelPY(), pin.SE3.Identity(), "object_y")
-            model.appendBodyToJoint(body, pin.Inertia(obj.mass, np.zeros(3), np.zeros((3, 3))),
-                                    pin.SE3.Identity())
+            model.appendBodyToJoint(
+                body, pin.Inertia(obj.mass, np.zeros(3), np.zeros((3, 3))), pin.SE3.Identity()
+            )
         self.model, self.object_joint = model, body
         self.constraints = pin.StdVec_RigidConstraintModel()
         self.frames = []
@@ -238,8 +243,14 @@ class PinocchioChain:
             on_object = pin.SE3(_rz(grasp.angle if rigid else 0.0), np.r_[grasp.point, 0.0])
             joint, at_tip = last[grasp.arm]
             c = pin.RigidConstraintModel(
-                pin.ContactType.CONTACT_6D if rigid else pin.ContactType.CONTACT_3D, model,
-                body, on_object, joint, at_tip, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+                pin.ContactType.CONTACT_6D if rigid else pin.ContactType.CONTACT_3D,
+                model,
+                body,
+                on_object,
+                joint,
+                at_tip,
+                pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+            )
             c.setBaumgarteCorrectorParameters(pin.BaumgarteCorrectorParameters(0.0, 0.0))
             self.constraints.append(c)
             self.frames.append((body, on_object, joint, at_tip, rigid))
@@ -265,8 +276,9 @@ class PinocchioChain:
         n_q = len(q)
         tau_p = np.r_[tau, np.zeros(self.model.nv - n_q)]
         settings = pin.ProximalSettings(accuracy, accuracy, mu, max_iter)
-        a = pin.constraintDynamics(self.model, self.data, qp, vp, tau_p, self.constraints,
-                                   self.datas, settings).copy()
+        a = pin.constraintDynamics(
+            self.model, self.data, qp, vp, tau_p, self.constraints, self.datas, settings
+        ).copy()
         wrenches, forces = [], []
         for d, (*_, rigid) in zip(self.datas, self.frames):
             f = d.contact_force
@@ -299,7 +311,7 @@ class PinocchioChain:
 def _frame_jacobian(pin, model, data, joint, placement, frame):
     """6 x nv Jacobian of a point fixed at ``placement`` on ``joint``, in ``frame``."""
     j_local = pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.LOCAL)
-    j_point = placement.inverse().toActionMatrix() @ j_local           # the point's LOCAL
+    j_point = placement.inverse().toActionMatrix() @ j_local  # the point's LOCAL
     if frame == pin.ReferenceFrame.LOCAL:
         return j_point
     rotation = (data.oMi[joint] * placement).rotation

@@ -13,8 +13,7 @@ import math
 import numpy as np
 
 from closedchain import FiveBar
-from closedchain.model.mechanism import (Arm, Grasp, GraspKind, Link, Mechanism, PointObject,
-                                         RigidObject)
+from closedchain.model.mechanism import Arm, Grasp, GraspKind, Link, Mechanism, PointObject, RigidObject
 
 
 def rod(length: float, mass: float) -> Link:
@@ -28,10 +27,11 @@ def five_bar() -> Mechanism:
 
 def heavy_five_bar(link_mass: float = 1.0) -> Mechanism:
     """The paper's geometry with uniform links of ``link_mass`` kg (object chart)."""
-    arms = (Arm("left", (rod(1.0, link_mass), rod(1.0, link_mass)), elbow=-1),
-            Arm("right", (rod(1.0, link_mass), rod(1.0, link_mass)), (1.0, 0.0), elbow=1))
-    return Mechanism(arms, PointObject(10.0), (Grasp("left"), Grasp("right")),
-                     name="heavy five-bar")
+    arms = (
+        Arm("left", (rod(1.0, link_mass), rod(1.0, link_mass)), elbow=-1),
+        Arm("right", (rod(1.0, link_mass), rod(1.0, link_mass)), (1.0, 0.0), elbow=1),
+    )
+    return Mechanism(arms, PointObject(10.0), (Grasp("left"), Grasp("right")), name="heavy five-bar")
 
 
 def dual_arm_box(joints: int = 3) -> Mechanism:
@@ -39,11 +39,12 @@ def dual_arm_box(joints: int = 3) -> Mechanism:
     ``joints = 4`` each arm's first joint is a self-motion coordinate."""
     length = 0.45 if joints == 3 else 0.36
     links = tuple(rod(length, 1.0) for _ in range(joints))
-    arms = (Arm("left", links, (-0.45, 0.0), elbow=-1),
-            Arm("right", links, (0.45, 0.0), elbow=1))
+    arms = (Arm("left", links, (-0.45, 0.0), elbow=-1), Arm("right", links, (0.45, 0.0), elbow=1))
     box = RigidObject(2.0, 2.0 * (0.4**2 + 0.1**2) / 12.0)
-    grasps = (Grasp("left", (-0.2, 0.0), GraspKind.RIGID, angle=0.0),
-              Grasp("right", (0.2, 0.0), GraspKind.RIGID, angle=math.pi))
+    grasps = (
+        Grasp("left", (-0.2, 0.0), GraspKind.RIGID, angle=0.0),
+        Grasp("right", (0.2, 0.0), GraspKind.RIGID, angle=math.pi),
+    )
     motion = ("left.1", "right.1") if joints == 4 else ()
     return Mechanism(arms, box, grasps, self_motion=motion, name=f"box, {joints}-R arms")
 
@@ -54,9 +55,15 @@ def three_finger_disc() -> Mechanism:
     arms, grasps = [], []
     for k in range(3):
         a = 2.0 * math.pi * k / 3.0 + math.pi / 2.0
-        arms.append(Arm(f"f{k + 1}", (rod(0.08, 0.05), rod(0.07, 0.04)),
-                        (base_radius * math.cos(a), base_radius * math.sin(a)),
-                        base_angle=a + math.pi, elbow=1))
+        arms.append(
+            Arm(
+                f"f{k + 1}",
+                (rod(0.08, 0.05), rod(0.07, 0.04)),
+                (base_radius * math.cos(a), base_radius * math.sin(a)),
+                base_angle=a + math.pi,
+                elbow=1,
+            )
+        )
         grasps.append(Grasp(f"f{k + 1}", (radius * math.cos(a), radius * math.sin(a))))
     disc = RigidObject(0.2, 0.5 * 0.2 * radius**2)
     return Mechanism(tuple(arms), disc, tuple(grasps), name="three-finger disc")
@@ -66,18 +73,19 @@ def biped_stance() -> Mechanism:
     """Two 3-R legs (ankle, knee, hip) with feet at (-0.15, 0) and (0.15, 0) rigidly
     holding a 10 kg trunk at its hips (+-0.1 m)."""
     leg = (rod(0.4, 2.0), rod(0.4, 1.5), rod(0.1, 0.5))
-    arms = (Arm("left_leg", leg, (-0.15, 0.0), elbow=1),
-            Arm("right_leg", leg, (0.15, 0.0), elbow=1))
+    arms = (Arm("left_leg", leg, (-0.15, 0.0), elbow=1), Arm("right_leg", leg, (0.15, 0.0), elbow=1))
     trunk = RigidObject(10.0, 10.0 * (0.2**2 + 0.5**2) / 12.0, com=(0.0, 0.2))
-    grasps = (Grasp("left_leg", (-0.1, 0.0), GraspKind.RIGID, angle=0.0),
-              Grasp("right_leg", (0.1, 0.0), GraspKind.RIGID, angle=math.pi))
+    grasps = (
+        Grasp("left_leg", (-0.1, 0.0), GraspKind.RIGID, angle=0.0),
+        Grasp("right_leg", (0.1, 0.0), GraspKind.RIGID, angle=math.pi),
+    )
     return Mechanism(arms, trunk, grasps, name="biped stance")
 
 
 #: name -> (mechanism factory, chart coordinates at a well-conditioned start)
 CASES = {
-    "five_bar": (five_bar, np.array([0.35, 2.1])),              # left.1, left.2 (rad)
-    "heavy_five_bar": (heavy_five_bar, np.array([0.5, 1.4])),   # object x, y (m)
+    "five_bar": (five_bar, np.array([0.35, 2.1])),  # left.1, left.2 (rad)
+    "heavy_five_bar": (heavy_five_bar, np.array([0.5, 1.4])),  # object x, y (m)
     "dual_arm_box": (dual_arm_box, np.array([0.0, 0.55, 0.1])),
     "redundant_box": (lambda: dual_arm_box(4), np.array([0.0, 0.55, 0.1, 1.9, 1.25])),
     "three_finger_disc": (three_finger_disc, np.array([0.004, -0.003, 0.2])),

@@ -57,7 +57,7 @@ def internal_coordinates(mechanism, definition: str, pose, wrenches) -> np.ndarr
     grasps = mechanism.grasps
     widths = [g.kind.constraints for g in grasps]
     starts = np.cumsum([0, *widths])
-    blocks = [np.asarray(wrenches[starts[k]:starts[k + 1]], float) for k in range(len(grasps))]
+    blocks = [np.asarray(wrenches[starts[k] : starts[k + 1]], float) for k in range(len(grasps))]
     if definition == "paper":
         return np.concatenate([blocks[k] - blocks[k + 1] for k in range(len(grasps) - 1)])
     assert definition == "virtual_linkage", definition
@@ -66,8 +66,8 @@ def internal_coordinates(mechanism, definition: str, pose, wrenches) -> np.ndarr
     patterns = np.zeros((2 * len(grasps), len(pairs)))
     for m, (i, j) in enumerate(pairs):
         e = (points[j] - points[i]) / np.linalg.norm(points[j] - points[i])
-        patterns[2 * i:2 * i + 2, m] -= e
-        patterns[2 * j:2 * j + 2, m] += e
+        patterns[2 * i : 2 * i + 2, m] -= e
+        patterns[2 * j : 2 * j + 2, m] += e
     forces = np.concatenate([b[:2] for b in blocks])
     tensions = np.linalg.lstsq(patterns, forces, rcond=None)[0]
     moments = [b[2] for b, g in zip(blocks, grasps) if g.kind.constraints == 3]
@@ -81,8 +81,9 @@ def flow_plant(system, mechanism=None) -> ReducedPlant:
     pose (motion "object") or the motion arm's joints, then the self-motion joints."""
     mechanism = system.mechanism if mechanism is None else mechanism
     coordinates = None if system.motion == "object" else system.motion
-    plant = ReducedPlant(dataclasses.replace(mechanism, coordinates=coordinates),
-                         torque_limit=NO_LIMIT, substeps=1)
+    plant = ReducedPlant(
+        dataclasses.replace(mechanism, coordinates=coordinates), torque_limit=NO_LIMIT, substeps=1
+    )
     names = tuple(system.channels[i].name for i in system.third_order)
     assert plant.chart.names == names, (plant.chart.names, names)
     return plant
@@ -129,7 +130,7 @@ class PlantFlow(ChartFlow):
 
     def measure(self, s, tau):
         _, _, pose, _, wrenches = self.outputs(s, tau)
-        accel = self.derivative(s, tau)[self.m:]
+        accel = self.derivative(s, tau)[self.m :]
         return accel, internal_coordinates(self.mechanism, self.definition, pose, wrenches)
 
     def flow_derivative(self, s, tau, u, eps):
@@ -183,8 +184,7 @@ def chart_states(mechanism, chart, centres, rng, count, *, spread=0.02):
         centre = np.asarray(centres[k % len(centres)], float)
         c = centre + spread * linear * rng.standard_normal(len(centre))
         c_dot = omega * linear * rng.standard_normal(len(centre))
-        states.append((np.concatenate([c, c_dot]),
-                       torque * rng.standard_normal(mechanism.joint_count)))
+        states.append((np.concatenate([c, c_dot]), torque * rng.standard_normal(mechanism.joint_count)))
     return states
 
 
@@ -259,5 +259,7 @@ def energy_parts(mechanism, q, q_dot, pose, pose_dot) -> tuple[float, float]:
     r = _rot(pose[2], obj.com)
     centre = np.asarray(pose[:2]) + r
     v = np.asarray(pose_dot[:2]) + pose_dot[2] * _perp(r)
-    return (kinetic + 0.5 * obj.mass * v @ v + 0.5 * obj.inertia * pose_dot[2]**2,
-            potential + obj.mass * g * centre[1])
+    return (
+        kinetic + 0.5 * obj.mass * v @ v + 0.5 * obj.inertia * pose_dot[2] ** 2,
+        potential + obj.mass * g * centre[1],
+    )

@@ -36,8 +36,14 @@ MASS, GRAVITY = 10.0, 9.81
 
 def make_model(lengths, elbow_signs=(-1, 1), mass=MASS, gravity=GRAVITY) -> FiveBar:
     l0, l1, l2, l3, l4 = lengths
-    return FiveBar(base_separation=l0, left_links=(l1, l2), right_links=(l3, l4),
-                   object_mass=mass, gravity=gravity, elbow_signs=elbow_signs)
+    return FiveBar(
+        base_separation=l0,
+        left_links=(l1, l2),
+        right_links=(l3, l4),
+        object_mass=mass,
+        gravity=gravity,
+        elbow_signs=elbow_signs,
+    )
 
 
 def wrap(angle):
@@ -48,8 +54,12 @@ def wrap(angle):
 def tip(base, links, q) -> np.ndarray:
     """Tip of a 2-R arm: base + l1 (cos q1, sin q1) + l2 (cos(q1+q2), sin(q1+q2))."""
     l1, l2 = links
-    return np.array([base[0] + l1 * math.cos(q[0]) + l2 * math.cos(q[0] + q[1]),
-                     base[1] + l1 * math.sin(q[0]) + l2 * math.sin(q[0] + q[1])])
+    return np.array(
+        [
+            base[0] + l1 * math.cos(q[0]) + l2 * math.cos(q[0] + q[1]),
+            base[1] + l1 * math.sin(q[0]) + l2 * math.sin(q[0] + q[1]),
+        ]
+    )
 
 
 def jac(links, q) -> np.ndarray:
@@ -57,8 +67,7 @@ def jac(links, q) -> np.ndarray:
     l1, l2 = links
     s1, c1 = math.sin(q[0]), math.cos(q[0])
     s12, c12 = math.sin(q[0] + q[1]), math.cos(q[0] + q[1])
-    return np.array([[-l1 * s1 - l2 * s12, -l2 * s12],
-                     [l1 * c1 + l2 * c12, l2 * c12]])
+    return np.array([[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * c1 + l2 * c12, l2 * c12]])
 
 
 def circle_ik(base, links, point, sign) -> np.ndarray:
@@ -78,7 +87,7 @@ def circle_ik(base, links, point, sign) -> np.ndarray:
     along = (l1 * l1 - l2 * l2 + r * r) / (2.0 * r)
     height = math.sqrt(max(l1 * l1 - along * along, 0.0))
     for side in (1.0, -1.0):
-        elbow = along * u + side * height * perp        # relative to the base
+        elbow = along * u + side * height * perp  # relative to the base
         q1 = math.atan2(elbow[1], elbow[0])
         link2 = d - elbow
         q2 = float(wrap(math.atan2(link2[1], link2[0]) - q1))
@@ -103,8 +112,7 @@ def sample_state(model: FiveBar, rng: np.random.Generator, *, min_sin=0.2, max_r
     lo = math.asin(min_sin)
     max_cos = math.sqrt(1.0 - min_sin**2)
     for _ in range(10_000):
-        theta_L = np.array([rng.uniform(-math.pi, math.pi),
-                            sign_l * rng.uniform(lo, math.pi - lo)])
+        theta_L = np.array([rng.uniform(-math.pi, math.pi), sign_l * rng.uniform(lo, math.pi - lo)])
         p = tip((0.0, 0.0), left, theta_L)
         r2 = (p[0] - l0) ** 2 + p[1] ** 2
         cos4 = (r2 - right[0] ** 2 - right[1] ** 2) / (2.0 * right[0] * right[1])
@@ -124,8 +132,7 @@ def extended_states(model, rng, n):
     rates in [-2, 2] rad/s, torques in [-100, 100] N m; theta2 has the model's left elbow sign."""
     states = []
     while len(states) < n:
-        theta = np.array([rng.uniform(-np.pi, np.pi),
-                          model.elbow_signs[0] * rng.uniform(0.0, np.pi)])
+        theta = np.array([rng.uniform(-np.pi, np.pi), model.elbow_signs[0] * rng.uniform(0.0, np.pi)])
         if abs(np.sin(theta[1])) <= 0.2:
             continue
         try:
@@ -147,8 +154,7 @@ def full_state(model, x) -> np.ndarray:
     x = np.asarray(x, dtype=float)
     theta_L, w_L, tau = x[0:2], x[2:4], x[4:8]
     point = tip((0.0, 0.0), model.left_links, theta_L)
-    theta_R = circle_ik((model.base_separation, 0.0), model.right_links, point,
-                        model.elbow_signs[1])
+    theta_R = circle_ik((model.base_separation, 0.0), model.right_links, point, model.elbow_signs[1])
     w_R = np.linalg.solve(jac(model.right_links, theta_R), jac(model.left_links, theta_L) @ w_L)
     return np.concatenate([theta_L, theta_R, w_L, w_R, tau])
 

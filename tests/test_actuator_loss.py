@@ -38,8 +38,7 @@ from closedchain.analysis.actuator_loss import SETTLE_S, failure_selection
 from closedchain.analysis.config import load_scenario, parse_scenario, scenario_document
 from closedchain.analysis.scenario import run_scenario
 from closedchain.control import TrajectoryForceController, io_linearize
-from closedchain.control.actuator_loss import (ActuatorFailure, FailoverController,
-                                               select_internal)
+from closedchain.control.actuator_loss import ActuatorFailure, FailoverController, select_internal
 from closedchain.errors import ParameterError
 from closedchain.interfaces.cli import main
 from closedchain.model.statics import assemble
@@ -48,23 +47,31 @@ from closedchain.simulation.failing_plant import FailingPlant
 
 SCENARIOS = resources.files("closedchain") / "scenarios"
 TEXT = (SCENARIOS / "paper_circle_actuator_loss.toml").read_text()
-DURATION = 1.2          # s: the failure at 0.8 s, the window of SETTLE_S, 0.1 s beyond
-DEAD = 2                # right.1: theta3 in the paper's order
+DURATION = 1.2  # s: the failure at 0.8 s, the window of SETTLE_S, 0.1 s beyond
+DEAD = 2  # right.1: theta3 in the paper's order
 
 
 def _scenario(duration: float = DURATION, **failure) -> object:
     scenario = load_scenario(SCENARIOS / "paper_circle_actuator_loss.toml")
-    return dataclasses.replace(scenario, duration=duration, actuator_failure=dataclasses.replace(
-        scenario.actuator_failure, **failure))
+    return dataclasses.replace(
+        scenario,
+        duration=duration,
+        actuator_failure=dataclasses.replace(scenario.actuator_failure, **failure),
+    )
 
 
 @pytest.fixture(scope="module")
 def runs():
     """The three runs: switched (zero; stuck, to 0.9 s: it has no jump to settle from) and
     not switched (zero)."""
-    return {name: run_scenario(_scenario(**changes)) for name, changes in (
-        ("zero", {}), ("stuck", {"mode": "stuck", "duration": 0.9}),
-        ("no_switch", {"switch": False}))}
+    return {
+        name: run_scenario(_scenario(**changes))
+        for name, changes in (
+            ("zero", {}),
+            ("stuck", {"mode": "stuck", "duration": 0.9}),
+            ("no_switch", {"switch": False}),
+        )
+    }
 
 
 def _designed_error(run) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -77,12 +84,11 @@ def _designed_error(run) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     k = int(np.argmax(result.time >= scenario.actuator_failure.time - 1e-9))
     x = np.concatenate([result.theta[k], result.theta_dot[k], result.torque[k]])
     y = controller.linearization.normal_coordinates(x)[controller.linearization.layout.third]
-    reference = controller.reference.sample(result.time[k]).third     # (4, 2)
-    state = reference[0:3].T - y                                      # (2, 3): e, e', e''
+    reference = controller.reference.sample(result.time[k]).third  # (4, 2)
+    state = reference[0:3].T - y  # (2, 3): e, e', e''
     state[:, 0] = np.angle(np.exp(1j * state[:, 0]))
     gains = controller.gains
-    closed = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0],
-                       [-gains.k0[0], -gains.k1[0], -gains.k2[0]]])
+    closed = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-gains.k0[0], -gains.k1[0], -gains.k2[0]]])
     step = expm(closed * scenario.control_period)
     designed, measured = [], []
     for j in range(k, len(result.time)):
@@ -102,7 +108,7 @@ def test_switched_run_tracks_its_designed_error_dynamics(runs, name):
     if later.any():
         assert np.max(measured[later]) <= 1.1 * np.max(predicted[later]) + 1e-6
     assert np.max(measured) <= 1.1 * np.max(predicted) + 1e-6
-    if name == "zero":      # the transient is the torque jump's response, not a coincidence
+    if name == "zero":  # the transient is the torque jump's response, not a coincidence
         assert np.max(measured) >= 0.7 * np.max(predicted)
         assert np.max(predicted) > 10 * predicted[0]
     assert result.success, result.message
@@ -120,9 +126,9 @@ def test_without_the_switch_the_run_does_not_track(runs):
     after = switched.time >= 0.8 + SETTLE_S - 1e-12
     bound = np.max(switched.position_error[after])
     assert np.max(kept.position_error[after]) > 100 * bound
-    assert np.max(kept.position_error[after]) > 5e-3             # out of its tolerance
+    assert np.max(kept.position_error[after]) > 5e-3  # out of its tolerance
     assert kept.status == "out_of_tolerance"
-    assert np.max(kept.force_error[after]) > 10.0                 # N: the squeeze is lost
+    assert np.max(kept.force_error[after]) > 10.0  # N: the squeeze is lost
     assert runs["no_switch"].metrics["actuator_failure"]["switch"] is False
 
 
@@ -132,14 +138,15 @@ def test_the_dead_joint_torque_is_zero_or_stuck_in_the_plant(runs):
         at = result.time >= 0.8 - 1e-9
         k = int(np.argmax(at))
         torque = result.torque[:, DEAD]
-        expected = 0.0 if name != "stuck" else torque[k - 1] + result.torque_rate[k - 1, DEAD] \
-            * 1e-3     # the integration up to the failure, then held
-        assert abs(torque[k - 1]) > 10.0                          # it was working before
+        expected = (
+            0.0 if name != "stuck" else torque[k - 1] + result.torque_rate[k - 1, DEAD] * 1e-3
+        )  # the integration up to the failure, then held
+        assert abs(torque[k - 1]) > 10.0  # it was working before
         if name == "stuck":
             assert torque[k] == pytest.approx(expected, abs=1e-12)
-            assert np.all(torque[at] == torque[k])                # held exactly
+            assert np.all(torque[at] == torque[k])  # held exactly
         else:
-            assert np.all(torque[at] == 0.0)                      # exactly zero
+            assert np.all(torque[at] == 0.0)  # exactly zero
 
 
 def test_a_failure_inside_a_period_splits_it_and_a_written_torque_is_overridden():
@@ -149,13 +156,16 @@ def test_a_failure_inside_a_period_splits_it_and_a_written_torque_is_overridden(
     controller = scenario.controller()
     failure = ActuatorFailure(0.0025, "right.1", "stuck", switch=False)
     plant = FailingPlant(ReducedPlant(scenario.mechanism), failure)
-    result = simulate(plant, FailoverController(controller, failure), duration=0.005,
-                      initial_position=scenario.initial_position)
+    result = simulate(
+        plant,
+        FailoverController(controller, failure),
+        duration=0.005,
+        initial_position=scenario.initial_position,
+    )
     held = result.torque[2, DEAD] + result.torque_rate[2, DEAD] * 0.0005
     assert np.all(result.torque[3:, DEAD] == pytest.approx(held, abs=1e-12))
     assert result.torque[3, DEAD] != result.torque[2, DEAD]
-    data = plant.reset(*[np.asarray(v) for v in (result.theta[0], result.pose[0])],
-                       result.torque[0])
+    data = plant.reset(*[np.asarray(v) for v in (result.theta[0], result.pose[0])], result.torque[0])
     plant.step(data, np.zeros(4), 0.003)
     data.tau = np.full(4, 99.0)
     assert data.tau[DEAD] == data.held and data.tau[0] == 99.0
@@ -179,7 +189,7 @@ def test_the_chosen_subset_is_the_best_conditioned_and_full_rank():
     selection = failure_selection(scenario)
     phis = _path_phi(scenario)
     worst = {}
-    for subset in itertools.combinations((2, 3), 1):               # FIx, FIy rows
+    for subset in itertools.combinations((2, 3), 1):  # FIx, FIy rows
         rows = [0, 1, *subset]
         reduced = np.delete(phis[:, rows, :], DEAD, axis=2)
         assert np.all(np.linalg.matrix_rank(reduced) == 3)
@@ -208,13 +218,14 @@ def test_the_box_keeps_the_best_two_of_its_three_internal_coordinates():
     phis = np.array(phis)
     selection = select_internal(controller, ActuatorFailure(0.5, "left.2"), phis)
     dead = mechanism.joint_index("left.2")
-    worst = {subset: np.max(np.linalg.cond(np.delete(phis[:, [0, 1, 2, *subset], :], dead,
-                                                     axis=2)))
-             for subset in itertools.combinations((3, 4, 5), 2)}
+    worst = {
+        subset: np.max(np.linalg.cond(np.delete(phis[:, [0, 1, 2, *subset], :], dead, axis=2)))
+        for subset in itertools.combinations((3, 4, 5), 2)
+    }
     best = min(worst, key=worst.get)
     assert selection.rows == (0, 1, 2, *best)
     assert len(selection.kept) == 2 and len(selection.dropped) == 1
-    assert max(worst.values()) > 10 * min(worst.values())      # the choice matters here
+    assert max(worst.values()) > 10 * min(worst.values())  # the choice matters here
 
 
 def test_reduced_phi_and_drift_are_the_reduced_systems_own_linearization():
@@ -241,18 +252,25 @@ def test_reduced_phi_and_drift_are_the_reduced_systems_own_linearization():
 def test_no_regular_subset_is_refused_with_one_line():
     scenario = load_scenario(SCENARIOS / "paper_circle_actuator_loss.toml")
     base = scenario.controller()
-    strict = TrajectoryForceController(base.model, base.trajectory, outer_loop=base.outer_loop,
-                                       force_setpoint=base.force_setpoint, cond_limit=50.0)
-    with pytest.raises(ParameterError, match=r"no subset of 1 internal coordinates .*"
-                                             r"best worst-case cond \d+.* > 50"):
+    strict = TrajectoryForceController(
+        base.model,
+        base.trajectory,
+        outer_loop=base.outer_loop,
+        force_setpoint=base.force_setpoint,
+        cond_limit=50.0,
+    )
+    with pytest.raises(
+        ParameterError,
+        match=r"no subset of 1 internal coordinates .*"
+        r"best worst-case cond \d+.* > 50",
+    ):
         select_internal(strict, scenario.actuator_failure, _path_phi(scenario, 50))
 
 
 def test_the_scenario_round_trips_with_its_failure():
     scenario = load_scenario(SCENARIOS / "paper_circle_actuator_loss.toml")
     again = parse_scenario(scenario_document(scenario))
-    assert again.actuator_failure == scenario.actuator_failure == ActuatorFailure(
-        0.8, "right.1", "zero")
+    assert again.actuator_failure == scenario.actuator_failure == ActuatorFailure(0.8, "right.1", "zero")
 
 
 def _edit(old: str, new: str) -> str:
@@ -261,20 +279,37 @@ def _edit(old: str, new: str) -> str:
 
 
 BAD = [
-    ("no such joint", _edit('joint = "right.1"', 'joint = "right.3"'),
-     ["[actuator_failure] joint = 'right.3'", "left.1, left.2, right.1, right.2"]),
-    ("joint syntax", _edit('joint = "right.1"', 'joint = "3"'),
-     ["[actuator_failure] joint = '3'", "'arm.k'"]),
-    ("time at the end", _edit("time = 0.8 ", "time = 2.0 "),
-     ["[actuator_failure] time = 2 s", "0 <= time < duration 2 s"]),
-    ("negative time", _edit("time = 0.8 ", "time = -0.1 "),
-     ["[actuator_failure] time = -0.1", "non-negative", "(s)"]),
-    ("mode", _edit('mode = "zero"', 'mode = "off"'),
-     ["[actuator_failure] mode = 'off'", "'zero' or 'stuck'"]),
-    ("switch not a bool", _edit("switch = true", "switch = 1"),
-     ["[actuator_failure] switch = 1", "boolean"]),
-    ("keep names", _edit("switch = true", 'switch = true\nkeep = ["FIz"]'),
-     ["[actuator_failure] keep = ['FIz']", "1 distinct internal coordinates of FIx, FIy"]),
+    (
+        "no such joint",
+        _edit('joint = "right.1"', 'joint = "right.3"'),
+        ["[actuator_failure] joint = 'right.3'", "left.1, left.2, right.1, right.2"],
+    ),
+    (
+        "joint syntax",
+        _edit('joint = "right.1"', 'joint = "3"'),
+        ["[actuator_failure] joint = '3'", "'arm.k'"],
+    ),
+    (
+        "time at the end",
+        _edit("time = 0.8 ", "time = 2.0 "),
+        ["[actuator_failure] time = 2 s", "0 <= time < duration 2 s"],
+    ),
+    (
+        "negative time",
+        _edit("time = 0.8 ", "time = -0.1 "),
+        ["[actuator_failure] time = -0.1", "non-negative", "(s)"],
+    ),
+    (
+        "mode",
+        _edit('mode = "zero"', 'mode = "off"'),
+        ["[actuator_failure] mode = 'off'", "'zero' or 'stuck'"],
+    ),
+    ("switch not a bool", _edit("switch = true", "switch = 1"), ["[actuator_failure] switch = 1", "boolean"]),
+    (
+        "keep names",
+        _edit("switch = true", 'switch = true\nkeep = ["FIz"]'),
+        ["[actuator_failure] keep = ['FIz']", "1 distinct internal coordinates of FIx, FIy"],
+    ),
     ("missing joint", _edit('joint = "right.1"', ""), ["[actuator_failure] joint: missing"]),
 ]
 
@@ -293,7 +328,7 @@ def test_bad_failure_gets_one_line_and_exit_2(tmp_path, capsys, text, words):
 
 
 def test_the_sweep_refuses_a_failure(tmp_path, capsys):
-    text = (SCENARIOS / "sweep_line.toml").read_text() + TEXT[TEXT.index("[actuator_failure]"):]
+    text = (SCENARIOS / "sweep_line.toml").read_text() + TEXT[TEXT.index("[actuator_failure]") :]
     path = tmp_path / "sweep.toml"
     path.write_text(text.replace("time = 0.8 ", "time = 0.5 "))
     out = tmp_path / "out"
@@ -318,5 +353,4 @@ def test_the_engines_fail_the_same_torque_state(engine):
     for _ in range(3):
         plant.step(data, u, 1e-3)
     seen = plant.observe(data)
-    np.testing.assert_allclose(seen.torque, tau0 + u * 3e-3 * np.array([1, 1, 0.5, 1]),
-                               rtol=0, atol=1e-12)
+    np.testing.assert_allclose(seen.torque, tau0 + u * 3e-3 * np.array([1, 1, 0.5, 1]), rtol=0, atol=1e-12)

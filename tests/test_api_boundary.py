@@ -33,8 +33,12 @@ def _controller(model=None, **options):
 
 
 def _simulate(plant=None, controller=None, **options):
-    return cc.simulate(plant or cc.ReducedPlant(cc.FiveBar()), controller or _controller(),
-                       initial_position=START, **{"duration": 0.02, **options})
+    return cc.simulate(
+        plant or cc.ReducedPlant(cc.FiveBar()),
+        controller or _controller(),
+        initial_position=START,
+        **{"duration": 0.02, **options},
+    )
 
 
 # ------------------------------------------------------------------ numbers agree
@@ -45,11 +49,15 @@ def test_numpy_scalars_are_numbers_everywhere():
     plant = cc.ReducedPlant(model, torque_limit=np.float32(150), substeps=np.int64(4))
     assert plant.torque_limit == 150.0 and type(plant.torque_limit) is float
     assert plant.substeps == 4 and type(plant.substeps) is int
-    loop = cc.OuterLoop(position_poles=np.array([-10.0, -20.0, -30.0]),
-                        force_gain=np.float32(300))
+    loop = cc.OuterLoop(position_poles=np.array([-10.0, -20.0, -30.0]), force_gain=np.float32(300))
     controller = _controller(model, outer_loop=loop, cond_limit=np.float64(1e6))
-    result = _simulate(plant, controller, duration=np.float64(0.02),
-                       control_period=np.float64(1e-3), input_delay=np.float32(0.0))
+    result = _simulate(
+        plant,
+        controller,
+        duration=np.float64(0.02),
+        control_period=np.float64(1e-3),
+        input_delay=np.float32(0.0),
+    )
     assert result.success
     for kind in ("mujoco", "pinocchio"):
         try:
@@ -59,17 +67,29 @@ def test_numpy_scalars_are_numbers_everywhere():
         assert engine.torque_limit == 150.0
 
 
-@pytest.mark.parametrize("build, words", [
-    (lambda: cc.ReducedPlant(cc.FiveBar(), torque_limit=True), "torque_limit = True"),
-    (lambda: cc.ReducedPlant(cc.FiveBar(), torque_limit="150"), "torque_limit = '150'"),
-    (lambda: cc.ReducedPlant(cc.FiveBar(), substeps=4.0), "rk4_substeps = 4.0"),
-    (lambda: cc.OuterLoop(force_gain=np.bool_(True)), "force_gain"),
-    (lambda: cc.OuterLoop(force_gain="300"), "force_gain = '300'"),
-    (lambda: cc.OuterLoop(position_poles=("-10", "-20", "-30")), "position_poles"),
-    (lambda: _controller(cond_limit="1e6"), "cond_limit = '1e6'"),
-    (lambda: _simulate(input_delay="0"), "input_delay = '0'"),
-], ids=["bool limit", "string limit", "float substeps", "numpy bool gain", "string gain",
-        "string poles", "string cond_limit", "string delay"])
+@pytest.mark.parametrize(
+    "build, words",
+    [
+        (lambda: cc.ReducedPlant(cc.FiveBar(), torque_limit=True), "torque_limit = True"),
+        (lambda: cc.ReducedPlant(cc.FiveBar(), torque_limit="150"), "torque_limit = '150'"),
+        (lambda: cc.ReducedPlant(cc.FiveBar(), substeps=4.0), "rk4_substeps = 4.0"),
+        (lambda: cc.OuterLoop(force_gain=np.bool_(True)), "force_gain"),
+        (lambda: cc.OuterLoop(force_gain="300"), "force_gain = '300'"),
+        (lambda: cc.OuterLoop(position_poles=("-10", "-20", "-30")), "position_poles"),
+        (lambda: _controller(cond_limit="1e6"), "cond_limit = '1e6'"),
+        (lambda: _simulate(input_delay="0"), "input_delay = '0'"),
+    ],
+    ids=[
+        "bool limit",
+        "string limit",
+        "float substeps",
+        "numpy bool gain",
+        "string gain",
+        "string poles",
+        "string cond_limit",
+        "string delay",
+    ],
+)
 def test_bools_and_strings_are_not_numbers(build, words):
     with pytest.raises(ParameterError, match="expected") as error:
         build()
@@ -83,21 +103,40 @@ def test_vectors_of_strings_or_bools_are_shape_errors_that_name_the_argument():
 
 
 # ------------------------------------------------------------------ wrong objects
-@pytest.mark.parametrize("build, words", [
-    (lambda: cc.ReducedPlant("x"), "model = 'x': expected a Mechanism or a FiveBar"),
-    (lambda: cc.TrajectoryForceController(cc.FiveBar(), None),
-     "trajectory = None: expected a trajectory"),
-    (lambda: cc.TrajectoryForceController("x", LINE), "model = 'x': expected a Mechanism or a FiveBar"),
-    (lambda: _controller(force_setpoint=(1.0, 1.5)),
-     "force_setpoint = (1.0, 1.5): expected a callable of t, e.g. ConstantForce((1.0, 1.5))"),
-    (lambda: _controller(outer_loop={}), "outer_loop = {}: expected an OuterLoop"),
-    (lambda: cc.simulate(_controller(), cc.ReducedPlant(cc.FiveBar()), initial_position=START,
-                         duration=0.02),
-     "plant = a TrajectoryForceController, controller = a ReducedPlant: swapped"),
-    (lambda: _simulate(plant=cc.FiveBar()), "plant = a FiveBar: expected a Plant"),
-    (lambda: _simulate(controller=LINE), "controller = a Line: expected a Controller"),
-], ids=["plant model", "no trajectory", "controller model", "set-point tuple",
-        "outer loop dict", "swapped", "not a plant", "not a controller"])
+@pytest.mark.parametrize(
+    "build, words",
+    [
+        (lambda: cc.ReducedPlant("x"), "model = 'x': expected a Mechanism or a FiveBar"),
+        (
+            lambda: cc.TrajectoryForceController(cc.FiveBar(), None),
+            "trajectory = None: expected a trajectory",
+        ),
+        (lambda: cc.TrajectoryForceController("x", LINE), "model = 'x': expected a Mechanism or a FiveBar"),
+        (
+            lambda: _controller(force_setpoint=(1.0, 1.5)),
+            "force_setpoint = (1.0, 1.5): expected a callable of t, e.g. ConstantForce((1.0, 1.5))",
+        ),
+        (lambda: _controller(outer_loop={}), "outer_loop = {}: expected an OuterLoop"),
+        (
+            lambda: cc.simulate(
+                _controller(), cc.ReducedPlant(cc.FiveBar()), initial_position=START, duration=0.02
+            ),
+            "plant = a TrajectoryForceController, controller = a ReducedPlant: swapped",
+        ),
+        (lambda: _simulate(plant=cc.FiveBar()), "plant = a FiveBar: expected a Plant"),
+        (lambda: _simulate(controller=LINE), "controller = a Line: expected a Controller"),
+    ],
+    ids=[
+        "plant model",
+        "no trajectory",
+        "controller model",
+        "set-point tuple",
+        "outer loop dict",
+        "swapped",
+        "not a plant",
+        "not a controller",
+    ],
+)
 def test_wrong_objects_are_refused_where_they_are_given(build, words):
     """Today each was accepted and failed later inside simulate with an AttributeError or
     a TypeError."""
@@ -113,6 +152,7 @@ def test_engines_check_their_model_too():
     except MissingDependencyError:
         pytest.skip("MuJoCo is not installed")
     from closedchain.simulation.mujoco_plant import MujocoPlant
+
     with pytest.raises(ParameterError, match="model = 'x': expected a Mechanism or a FiveBar"):
         MujocoPlant("x")
 
@@ -120,15 +160,21 @@ def test_engines_check_their_model_too():
 # ------------------------------------------------------------------ run settings
 def test_duration_must_be_a_whole_number_of_periods_as_on_the_command_line():
     """Today simulate(duration=0.0505) at 1 ms ran 0.05 s without a word."""
-    with pytest.raises(ParameterError, match=r"duration = 0.0505: expected a whole number of "
-                                             r"control periods \(0.001 s\), e.g. 0.05 s"):
+    with pytest.raises(
+        ParameterError,
+        match=r"duration = 0.0505: expected a whole number of "
+        r"control periods \(0.001 s\), e.g. 0.05 s",
+    ):
         _simulate(duration=0.0505)
 
 
 def test_an_input_delay_as_long_as_the_run_is_refused():
     """Today it returned success although no command ever reached the plant."""
-    with pytest.raises(ParameterError, match=r"input_delay = 0.02 s: expected less than the "
-                                             r"duration 0.02 s"):
+    with pytest.raises(
+        ParameterError,
+        match=r"input_delay = 0.02 s: expected less than the "
+        r"duration 0.02 s",
+    ):
         _simulate(input_delay=0.02)
     assert _simulate(input_delay=0.01).success
 
@@ -138,17 +184,20 @@ def test_an_absurd_mass_is_named_not_blamed_on_geometry(mass, tmp_path, capsys):
     """Today: "a singular configuration ... (an arm is stretched or folded)", no word of the
     mass. The start is fine with a mass near the links' scale (14 kg at 1 m links)."""
     with pytest.raises(cc.SingularConfigurationError) as error:
-        _simulate(cc.ReducedPlant(cc.FiveBar(object_mass=mass)),
-                  _controller(cc.FiveBar(object_mass=mass)))
+        _simulate(cc.ReducedPlant(cc.FiveBar(object_mass=mass)), _controller(cc.FiveBar(object_mass=mass)))
     assert f"object_mass = {mass:g} kg makes Phi = [A; D] ill-conditioned" in str(error.value)
-    with pytest.raises(cc.SingularConfigurationError,
-                       match=re.escape(f"the controller's object_mass = {mass:g} kg makes")):
+    with pytest.raises(
+        cc.SingularConfigurationError, match=re.escape(f"the controller's object_mass = {mass:g} kg makes")
+    ):
         q, pose = cc.model.Chart(cc.FiveBar().mechanism()).configuration(np.r_[2.32, -3.07])
         _controller(cc.FiveBar(object_mass=mass)).evaluate(0.0, np.r_[q, np.zeros(8)])
-    for text, name in ((f"object_mass = {mass!r}\n", "object_mass"),
-                       ("object_mass = 10.0\n", "nominal_mass")):
+    for text, name in (
+        (f"object_mass = {mass!r}\n", "object_mass"),
+        ("object_mass = 10.0\n", "nominal_mass"),
+    ):
         scenario = PAPER_LINE.replace("object_mass = 10.0\n", text).replace(
-            "nominal_mass = 10.0", f"nominal_mass = {mass!r}")
+            "nominal_mass = 10.0", f"nominal_mass = {mass!r}"
+        )
         path = tmp_path / "mass.toml"
         path.write_text(scenario)
         assert main(["simulate", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
@@ -158,7 +207,7 @@ def test_an_absurd_mass_is_named_not_blamed_on_geometry(mass, tmp_path, capsys):
         assert "stretched or folded" not in err and len(err.splitlines()) == 1
 
 
-@pytest.mark.filterwarnings("ignore::RuntimeWarning")   # Gamma2 is singular there
+@pytest.mark.filterwarnings("ignore::RuntimeWarning")  # Gamma2 is singular there
 def test_a_stretched_arm_is_still_blamed_on_geometry():
     with pytest.raises(cc.SingularConfigurationError, match="is singular") as error:
         cc.FiveBar().equilibrium_torques([0.5, 0.0], [1.0, 1.5])
@@ -173,39 +222,51 @@ def test_a_run_longer_than_the_sample_bound_is_refused_up_front(tmp_path, capsys
     path.write_text(PAPER_LINE.replace("duration = 1.0\ncontrol", "duration = 1e6\ncontrol"))
     assert main(["simulate", str(path), "--out", str(tmp_path / "out"), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
-    assert "[simulation] duration = 1000000.0: 1e+09 control samples at 0.001 s; expected at " \
-           "most 1e+06" in err and len(err.splitlines()) == 1
+    assert (
+        "[simulation] duration = 1000000.0: 1e+09 control samples at 0.001 s; expected at most 1e+06" in err
+        and len(err.splitlines()) == 1
+    )
     with pytest.raises(ParameterError, match="duration = 1000000.0: 1e"):
         _simulate(duration=1e6)
-    sweep = (SCENARIOS / "sweep_line.toml").read_text().replace(
-        "control_period = {choice = [0.001, 0.002]}", "control_period = {choice = [1e-9, 0.002]}")
+    sweep = (
+        (SCENARIOS / "sweep_line.toml")
+        .read_text()
+        .replace("control_period = {choice = [0.001, 0.002]}", "control_period = {choice = [1e-9, 0.002]}")
+    )
     path.write_text(sweep)
     with pytest.raises(ConfigError, match=r"\[sweep\] control_period = 1e-09: 1e\+09 samples"):
         load_sweep(path)
 
 
-@pytest.mark.parametrize("command, option, target", [
-    (["reproduce"], "--jobs", "run_reproduction"), (["compare", "--quick"], "--jobs",
-                                                     "run_comparison"),
-    (["sweep", str(SCENARIOS / "sweep_line.toml"), "--n", "2"], "--workers", "run_sweep"),
-])
-def test_jobs_beyond_the_cores_are_capped_with_a_note(tmp_path, capsys, monkeypatch, command,
-                                                      option, target):
+@pytest.mark.parametrize(
+    "command, option, target",
+    [
+        (["reproduce"], "--jobs", "run_reproduction"),
+        (["compare", "--quick"], "--jobs", "run_comparison"),
+        (["sweep", str(SCENARIOS / "sweep_line.toml"), "--n", "2"], "--workers", "run_sweep"),
+    ],
+)
+def test_jobs_beyond_the_cores_are_capped_with_a_note(tmp_path, capsys, monkeypatch, command, option, target):
     """Today --jobs 100000 started 100 000 processes."""
     seen = {}
 
     def work(*args, **kwargs):
         seen["workers"] = kwargs["workers"]
         raise ConfigError("stop here")
+
     # the CLI imports its work functions when a command runs: patch them where they live
-    module = {"run_sweep": sweep_module, "run_reproduction": reproduction_module,
-              "run_comparison": comparison_module}[target]
+    module = {
+        "run_sweep": sweep_module,
+        "run_reproduction": reproduction_module,
+        "run_comparison": comparison_module,
+    }[target]
     monkeypatch.setattr(module, target, work)
     assert main([*command, "--out", str(tmp_path / "out"), option, "100000", "--quiet"]) == 2
     cores = os.cpu_count() or 1
     assert seen["workers"] == cores
-    assert f"note: {option} 100000 is more than the {cores} CPU cores; using {cores}" in \
-        capsys.readouterr().err
+    assert (
+        f"note: {option} 100000 is more than the {cores} CPU cores; using {cores}" in capsys.readouterr().err
+    )
 
 
 def test_solve_ivp_gives_up_instead_of_hanging(monkeypatch):
@@ -215,15 +276,18 @@ def test_solve_ivp_gives_up_instead_of_hanging(monkeypatch):
     monkeypatch.setattr(plant_module, "IVP_MAX_EVALUATIONS", 5)
     result = _simulate(cc.ReducedPlant(cc.FiveBar(), method="solve_ivp", backend="numpy"))
     assert result.status == "failed" and len(result.time) == 1
-    assert result.message == ("t = 0.001 s: solve_ivp took more than 5 evaluations in one "
-                              "control period (its step size collapsed: an arm is at or near "
-                              "a stretched or folded pose)")
+    assert result.message == (
+        "t = 0.001 s: solve_ivp took more than 5 evaluations in one "
+        "control period (its step size collapsed: an arm is at or near "
+        "a stretched or folded pose)"
+    )
 
 
 def test_ctrl_c_inside_simulate_returns_the_samples_so_far():
     """KeyboardInterrupt (or the SystemError a compiled CasADi call turns it into) ends the
     run with status "interrupted"; the samples before it are kept."""
     for error in (KeyboardInterrupt(), SystemError("returned a result with an exception set")):
+
         def progress(done, total, error=error):
             if done == 5:
                 if isinstance(error, SystemError):
@@ -232,11 +296,12 @@ def test_ctrl_c_inside_simulate_returns_the_samples_so_far():
                     except KeyboardInterrupt as interrupt:
                         raise error from interrupt
                 raise error
+
         result = _simulate(progress=progress)
         assert result.status == "interrupted" and not result.success
         assert result.message == "interrupted (Ctrl-C) at t = 0.004 s"
         assert len(result.time) == len(result.theta) == len(result.condition_number) == 5
-    with pytest.raises(SystemError):             # a SystemError of its own is not swallowed
+    with pytest.raises(SystemError):  # a SystemError of its own is not swallowed
         _simulate(progress=lambda done, total: (_ for _ in ()).throw(SystemError("bug")))
 
 
@@ -249,20 +314,19 @@ def test_flags_that_would_be_ignored_are_errors(tmp_path, capsys, monkeypatch):
     assert main(["simulate", str(line), "--out", out, "--link-mass", "0.1"]) == 2
     assert "--link-mass 0.1: applies to --plant mujoco or pinocchio" in capsys.readouterr().err
     ivp = tmp_path / "ivp.toml"
-    ivp.write_text(PAPER_LINE.replace("rk4_substeps = 4", 'rk4_substeps = 4\nintegrator = '
-                                                           '"solve_ivp"'))
+    ivp.write_text(PAPER_LINE.replace("rk4_substeps = 4", 'rk4_substeps = 4\nintegrator = "solve_ivp"'))
     for plant in ("mujoco", "pinocchio"):
         assert main(["simulate", str(ivp), "--out", out, "--plant", plant]) == 2
         err = capsys.readouterr().err
-        assert f"[simulation] integrator = 'solve_ivp': only --plant reduced offers it; " \
-               f"--plant {plant} integrates with its own RK4" in err
+        assert (
+            f"[simulation] integrator = 'solve_ivp': only --plant reduced offers it; "
+            f"--plant {plant} integrates with its own RK4" in err
+        )
         with pytest.raises(ParameterError, match="integrator = 'solve_ivp': only the reduced"):
             make_plant(plant, cc.FiveBar(), method="solve_ivp")
     for speed in ("inf", "nan", "0", "-1"):
-        assert main(["animate", str(tmp_path), "--out", str(tmp_path / "x.gif"), "--speed",
-                     speed]) == 2
-        assert f"--speed {float(speed)}: expected a positive finite number" in \
-            capsys.readouterr().err
+        assert main(["animate", str(tmp_path), "--out", str(tmp_path / "x.gif"), "--speed", speed]) == 2
+        assert f"--speed {float(speed)}: expected a positive finite number" in capsys.readouterr().err
     assert not (tmp_path / "out").exists() and not (tmp_path / "x.gif").exists()
 
 
@@ -279,14 +343,18 @@ def test_casadi_numpy_mode_is_explicit():
     import casadi as ca
 
     import closedchain.model  # noqa: F401
+
     if not hasattr(ca.GlobalOptions, "getNumpyMode"):
         pytest.skip("CasADi before 3.7.2 has one numpy behaviour and no warning")
     assert ca.GlobalOptions.getNumpyMode() != 0
     with warnings.catch_warnings():
         warnings.simplefilter("error", FutureWarning)
         assert np.asarray(np.sin(ca.DM(0.5))).item() == pytest.approx(np.sin(0.5), rel=1e-15)
-    code = ("import casadi as ca; ca.GlobalOptions.setNumpyMode(1); import closedchain.model; "
-            "print(ca.GlobalOptions.getNumpyMode())")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=120, check=True).stdout
+    code = (
+        "import casadi as ca; ca.GlobalOptions.setNumpyMode(1); import closedchain.model; "
+        "print(ca.GlobalOptions.getNumpyMode())"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
+    ).stdout
     assert out.strip() == "1"

@@ -25,16 +25,23 @@ from scipy.optimize import linprog
 import _random_states
 from _random_states import extended_states
 from closedchain import CallableTrajectory, Circle, FiveBar, ReducedPlant, simulate
-from closedchain.control.baselines import (BASELINES, AlgebraicForceController, LQRController,
-                                           LeaderFollowerController, MinimumNormController,
-                                           OptimalLoadController, make_controller, pd_gains)
+from closedchain.control.baselines import (
+    BASELINES,
+    AlgebraicForceController,
+    LQRController,
+    LeaderFollowerController,
+    MinimumNormController,
+    OptimalLoadController,
+    make_controller,
+    pd_gains,
+)
 from closedchain.errors import ParameterError, SingularConfigurationError
 
-CIRCLE = Circle((0.5, 1.4), 0.15, 2.0)   # the easy case: starts at (0.65, 1.4)
+CIRCLE = Circle((0.5, 1.4), 0.15, 2.0)  # the easy case: starts at (0.65, 1.4)
 START = CIRCLE.sample(0.0).position
-FORCE_D = np.array([1.0, 1.5])           # N, ConstantForce() default
+FORCE_D = np.array([1.0, 1.5])  # N, ConstantForce() default
 MODEL = FiveBar()
-LEFT = MODEL.mechanism().joint_slice("left")      # theta1, theta2 in q
+LEFT = MODEL.mechanism().joint_slice("left")  # theta1, theta2 in q
 N_Q = 4
 
 
@@ -49,7 +56,7 @@ def theta_of(x):
 
 
 def rates_of(x):
-    return x[N_Q:2 * N_Q][LEFT]
+    return x[N_Q : 2 * N_Q][LEFT]
 
 
 STATES = [full_state(x) for x in extended_states(MODEL, np.random.default_rng(7), 6)]
@@ -66,9 +73,20 @@ def _near_path_states():
     states = []
     for t in 0.25 * np.arange(8):
         theta_d = probe.reference.sample(t).third
-        states.append((float(t), full_state(np.concatenate([
-            theta_d[0] + rng.normal(0, 3e-3, 2), theta_d[1] + rng.normal(0, 3e-2, 2),
-            rng.uniform(-100, 100, 4)]))))
+        states.append(
+            (
+                float(t),
+                full_state(
+                    np.concatenate(
+                        [
+                            theta_d[0] + rng.normal(0, 3e-3, 2),
+                            theta_d[1] + rng.normal(0, 3e-2, 2),
+                            rng.uniform(-100, 100, 4),
+                        ]
+                    )
+                ),
+            )
+        )
     return states
 
 
@@ -92,8 +110,9 @@ def test_pd_gains_place_the_poles():
     assert (kp, kd) == pytest.approx((866.7, 96.67), rel=1e-12)
     for poles in ((-10.0, -86.67), (-86.67 + 50j, -86.67 - 50j)):
         kp, kd = pd_gains(poles)
-        np.testing.assert_allclose(np.sort_complex(np.roots([1.0, kd, kp])),
-                                   np.sort_complex(np.array(poles, complex)), rtol=1e-12)
+        np.testing.assert_allclose(
+            np.sort_complex(np.roots([1.0, kd, kp])), np.sort_complex(np.array(poles, complex)), rtol=1e-12
+        )
     for bad in ((10.0, -86.67), (-1 + 1j, -2 - 1j), (-1.0,)):
         with pytest.raises(ParameterError):
             pd_gains(bad)
@@ -112,20 +131,24 @@ def test_minimum_norm_torques_have_least_norm(weights):
         acceleration = MODEL.joint_acceleration(theta_of(x), rates_of(x), tau)
         scale = _scale(a_cmd, MODEL.B(theta_of(x), rates_of(x)))
         np.testing.assert_allclose(acceleration, a_cmd, rtol=0, atol=1e-9 * scale)
-        null = null_space(MODEL.A(theta_of(x)))                 # (4, 2): same acceleration
+        null = null_space(MODEL.A(theta_of(x)))  # (4, 2): same acceleration
         # Optimality: the W-gradient is orthogonal to every direction keeping the acceleration.
         assert np.max(np.abs(null.T @ w @ tau)) < 1e-9 * np.linalg.norm(w @ tau)
         for z in rng.normal(size=(5, 2)):
             other = tau + null @ z * 0.1 * np.linalg.norm(tau)
-            np.testing.assert_allclose(MODEL.joint_acceleration(theta_of(x), rates_of(x), other),
-                                       acceleration, atol=1e-9 * _scale(a_cmd, acceleration))
+            np.testing.assert_allclose(
+                MODEL.joint_acceleration(theta_of(x), rates_of(x), other),
+                acceleration,
+                atol=1e-9 * _scale(a_cmd, acceleration),
+            )
             assert other @ w @ other > tau @ w @ tau
     # Unweighted: the textbook pseudo-inverse.
     if weights == (1.0, 1.0, 1.0, 1.0):
         x = STATES[0]
         rhs = _pd_command(controller, 0.0, x) - MODEL.B(theta_of(x), rates_of(x))
-        np.testing.assert_allclose(controller.evaluate(0.0, x).torque,
-                                   np.linalg.pinv(MODEL.A(theta_of(x))) @ rhs, rtol=1e-9)
+        np.testing.assert_allclose(
+            controller.evaluate(0.0, x).torque, np.linalg.pinv(MODEL.A(theta_of(x))) @ rhs, rtol=1e-9
+        )
 
 
 # -------------------------------------------------- 3. algebraic forces
@@ -138,10 +161,18 @@ def test_algebraic_distribution_gives_acceleration_and_force():
         t = 0.13 * k
         output = controller.evaluate(t, x)
         a_cmd = _pd_command(controller, t, x)
-        np.testing.assert_allclose(MODEL.joint_acceleration(theta_of(x), rates_of(x), output.torque), a_cmd,
-                                   rtol=0, atol=1e-9 * _scale(a_cmd, MODEL.B(theta_of(x), rates_of(x))))
-        np.testing.assert_allclose(MODEL.interaction_force(theta_of(x), output.torque), setpoint(t)[0],
-                                   rtol=0, atol=1e-9 * _scale(output.torque))
+        np.testing.assert_allclose(
+            MODEL.joint_acceleration(theta_of(x), rates_of(x), output.torque),
+            a_cmd,
+            rtol=0,
+            atol=1e-9 * _scale(a_cmd, MODEL.B(theta_of(x), rates_of(x))),
+        )
+        np.testing.assert_allclose(
+            MODEL.interaction_force(theta_of(x), output.torque),
+            setpoint(t)[0],
+            rtol=0,
+            atol=1e-9 * _scale(output.torque),
+        )
         np.testing.assert_allclose(output.force_desired, setpoint(t)[0])
 
 
@@ -157,32 +188,38 @@ def test_leader_follower_law():
         tau = controller.evaluate(t, x).torque
         theta, rates = theta_of(x), rates_of(x)
         a_cmd = _pd_command(controller, t, x)
-        np.testing.assert_allclose(MODEL.joint_acceleration(theta, rates, tau), a_cmd, rtol=0,
-                                   atol=1e-9 * _scale(a_cmd, MODEL.B(theta, rates)))
+        np.testing.assert_allclose(
+            MODEL.joint_acceleration(theta, rates, tau),
+            a_cmd,
+            rtol=0,
+            atol=1e-9 * _scale(a_cmd, MODEL.B(theta, rates)),
+        )
         _, force_right = MODEL.arm_forces(theta, tau)
-        np.testing.assert_allclose(force_right, controller.follower_wrenches(t, x)[0],
-                                   rtol=1e-9)
+        np.testing.assert_allclose(force_right, controller.follower_wrenches(t, x)[0], rtol=1e-9)
         sample = CIRCLE.sample(t)
         p, v = MODEL.object_position(theta), MODEL.object_velocity(theta, rates)
         p_ddot = MODEL.object_acceleration(theta, tau)
-        expected = (FORCE_D + 10.0 * (p_ddot - sample.acceleration)
-                    - 2 * controller.stiffness * (sample.position - p)
-                    - 2 * controller.damping * (sample.velocity - v))
-        np.testing.assert_allclose(MODEL.interaction_force(theta, tau), expected, rtol=0,
-                                   atol=1e-8 * _scale(expected, force_right))
+        expected = (
+            FORCE_D
+            + 10.0 * (p_ddot - sample.acceleration)
+            - 2 * controller.stiffness * (sample.position - p)
+            - 2 * controller.damping * (sample.velocity - v)
+        )
+        np.testing.assert_allclose(
+            MODEL.interaction_force(theta, tau), expected, rtol=0, atol=1e-8 * _scale(expected, force_right)
+        )
 
 
 def test_leader_follower_clips_the_follower_and_the_leader_compensates():
     controller = LeaderFollowerController(MODEL, CIRCLE, torque_limit=20.0)
     x = STATES[1].copy()
-    x[N_Q:2 * N_Q] = 0.0
+    x[N_Q : 2 * N_Q] = 0.0
     tau = controller.evaluate(0.0, x).torque
     unclipped = LeaderFollowerController(MODEL, CIRCLE, torque_limit=None).evaluate(0.0, x).torque
-    assert np.max(np.abs(unclipped[2:4])) > 20.0                  # the limit is active ...
+    assert np.max(np.abs(unclipped[2:4])) > 20.0  # the limit is active ...
     assert np.max(np.abs(tau[2:4])) <= 20.0 + 1e-12
-    a_cmd = _pd_command(controller, 0.0, x)                      # ... yet the motion is kept
-    np.testing.assert_allclose(MODEL.joint_acceleration(theta_of(x), rates_of(x), tau), a_cmd,
-                               rtol=1e-9)
+    a_cmd = _pd_command(controller, 0.0, x)  # ... yet the motion is kept
+    np.testing.assert_allclose(MODEL.joint_acceleration(theta_of(x), rates_of(x), tau), a_cmd, rtol=1e-9)
 
 
 # ----------------------------------------------- 5. optimal distribution
@@ -200,12 +237,17 @@ def test_qp_equals_closed_form_when_constraints_inactive():
         a_matrix, d_matrix, rhs = _qp_data(probe, t, x)
         w_inv = np.diag(1.0 / weights)
         closed = w_inv @ a_matrix.T @ np.linalg.solve(a_matrix @ w_inv @ a_matrix.T, rhs)
-        margin = np.abs(d_matrix @ closed - FORCE_D) + 1.0       # band 1 N wider than needed
+        margin = np.abs(d_matrix @ closed - FORCE_D) + 1.0  # band 1 N wider than needed
         controller = OptimalLoadController(
-            MODEL, CIRCLE, torque_weights=weights, force_tolerance=tuple(margin),
-            torque_limit=float(np.max(np.abs(closed))) + 1.0)
-        np.testing.assert_allclose(controller.evaluate(t, x).torque, closed, rtol=1e-8,
-                                   atol=1e-9 * np.max(np.abs(closed)))
+            MODEL,
+            CIRCLE,
+            torque_weights=weights,
+            force_tolerance=tuple(margin),
+            torque_limit=float(np.max(np.abs(closed))) + 1.0,
+        )
+        np.testing.assert_allclose(
+            controller.evaluate(t, x).torque, closed, rtol=1e-8, atol=1e-9 * np.max(np.abs(closed))
+        )
 
 
 def _assert_kkt(tau, a_matrix, d_matrix, rhs, force_d, tolerance, limit):
@@ -235,12 +277,13 @@ def test_qp_satisfies_active_constraints_and_is_optimal():
     for tolerance, limit in ((5.0, 60.0), (30.0, 40.0), (50.0, 50.0), (80.0, 30.0)):
         tolerance = np.array([tolerance, tolerance])
         for t, x in NEAR_PATH:
-            controller = OptimalLoadController(MODEL, CIRCLE, torque_limit=limit,
-                                               force_tolerance=tuple(tolerance))
+            controller = OptimalLoadController(
+                MODEL, CIRCLE, torque_limit=limit, force_tolerance=tuple(tolerance)
+            )
             a_matrix, d_matrix, rhs = _qp_data(controller, t, x)
             tau = controller.evaluate(t, x).torque
             if controller.stats.relaxed:
-                continue                                          # demand beyond the limits
+                continue  # demand beyond the limits
             counts["solved"] += 1
             scale = _scale(rhs, a_matrix @ np.abs(tau))
             np.testing.assert_allclose(a_matrix @ tau, rhs, rtol=0, atol=1e-9 * scale)
@@ -264,8 +307,9 @@ def test_qp_minimax_matches_a_linear_program():
     limit, tolerance = 150.0, np.array([50.0, 50.0])
     solved = improved = 0
     for t, x in NEAR_PATH:
-        controller = OptimalLoadController(MODEL, CIRCLE, objective="max_abs",
-                                           force_tolerance=tuple(tolerance))
+        controller = OptimalLoadController(
+            MODEL, CIRCLE, objective="max_abs", force_tolerance=tuple(tolerance)
+        )
         a_matrix, d_matrix, rhs = _qp_data(controller, t, x)
         tau = controller.evaluate(t, x).torque
         if controller.stats.relaxed:
@@ -273,13 +317,24 @@ def test_qp_minimax_matches_a_linear_program():
         solved += 1
         # LP in (tau, s): min s, A tau = r, |tau_i| <= s, band; solved by HiGHS.
         eye, col = np.eye(4), -np.ones((4, 1))
-        a_ub = np.vstack([np.hstack([eye, col]), np.hstack([-eye, col]),
-                          np.hstack([d_matrix, np.zeros((2, 1))]),
-                          np.hstack([-d_matrix, np.zeros((2, 1))])])
+        a_ub = np.vstack(
+            [
+                np.hstack([eye, col]),
+                np.hstack([-eye, col]),
+                np.hstack([d_matrix, np.zeros((2, 1))]),
+                np.hstack([-d_matrix, np.zeros((2, 1))]),
+            ]
+        )
         b_ub = np.concatenate([np.zeros(8), FORCE_D + tolerance, -(FORCE_D - tolerance)])
-        lp = linprog(np.r_[0, 0, 0, 0, 1.0], A_ub=a_ub, b_ub=b_ub,
-                     A_eq=np.hstack([a_matrix, np.zeros((2, 1))]), b_eq=rhs,
-                     bounds=[(-limit, limit)] * 4 + [(0, limit)], method="highs")
+        lp = linprog(
+            np.r_[0, 0, 0, 0, 1.0],
+            A_ub=a_ub,
+            b_ub=b_ub,
+            A_eq=np.hstack([a_matrix, np.zeros((2, 1))]),
+            b_eq=rhs,
+            bounds=[(-limit, limit)] * 4 + [(0, limit)],
+            method="highs",
+        )
         assert lp.status == 0, lp.message
         assert np.max(np.abs(tau)) == pytest.approx(lp.x[4], abs=1e-6)
         np.testing.assert_allclose(a_matrix @ tau, rhs, atol=1e-9 * _scale(rhs, a_matrix @ np.abs(tau)))
@@ -292,7 +347,7 @@ def test_qp_minimax_matches_a_linear_program():
 
 def test_qp_relaxes_an_infeasible_demand_within_limits_and_band():
     t, x = NEAR_PATH[2]
-    x = full_state(np.concatenate([theta_of(x) + [0.1, 0.0], rates_of(x), x[2 * N_Q:]]))
+    x = full_state(np.concatenate([theta_of(x) + [0.1, 0.0], rates_of(x), x[2 * N_Q :]]))
     # 0.1 rad off in theta1 (the closure redone): Kp e ~ 87 rad/s^2
     controller = OptimalLoadController(MODEL, CIRCLE, torque_limit=50.0)
     tau = controller.evaluate(t, x).torque
@@ -309,34 +364,36 @@ def test_qp_relaxes_an_infeasible_demand_within_limits_and_band():
 # ------------------------------------------------------------------ 6. LQR
 def test_lqr_linearization_and_closed_loop():
     controller = LQRController(MODEL, CIRCLE)
-    theta0, tau0 = controller.y0, controller.tau0                # the left arm's joints
-    np.testing.assert_allclose(controller.q0, np.r_[theta0, MODEL.right_angles(theta0)],
-                               atol=1e-12)
-    np.testing.assert_allclose(MODEL.object_position(theta0), CIRCLE.sample(1.0).position,
-                               atol=1e-12)                      # half the period
+    theta0, tau0 = controller.y0, controller.tau0  # the left arm's joints
+    np.testing.assert_allclose(controller.q0, np.r_[theta0, MODEL.right_angles(theta0)], atol=1e-12)
+    np.testing.assert_allclose(
+        MODEL.object_position(theta0), CIRCLE.sample(1.0).position, atol=1e-12
+    )  # half the period
     # The operating point is an equilibrium with the force set-point.
     np.testing.assert_allclose(MODEL.joint_acceleration(theta0, np.zeros(2), tau0), 0, atol=1e-9)
     np.testing.assert_allclose(MODEL.interaction_force(theta0, tau0), FORCE_D, atol=1e-9)
     # The linearisation agrees with central differences of the model (error ~ h^2 ~ 1e-10).
     h = 1e-5
+
     def rate(s, tau):
         return np.concatenate([s[2:4], MODEL.joint_acceleration(s[0:2], s[2:4], tau)])
+
     s0 = np.concatenate([theta0, np.zeros(2)])
-    a_fd = np.column_stack([(rate(s0 + h * e, tau0) - rate(s0 - h * e, tau0)) / (2 * h)
-                            for e in np.eye(4)])
-    b_fd = np.column_stack([(rate(s0, tau0 + h * e) - rate(s0, tau0 - h * e)) / (2 * h)
-                            for e in np.eye(4)])
+    a_fd = np.column_stack([(rate(s0 + h * e, tau0) - rate(s0 - h * e, tau0)) / (2 * h) for e in np.eye(4)])
+    b_fd = np.column_stack([(rate(s0, tau0 + h * e) - rate(s0, tau0 - h * e)) / (2 * h) for e in np.eye(4)])
     np.testing.assert_allclose(controller.a_lin, a_fd, atol=1e-6 * np.max(np.abs(a_fd)))
     np.testing.assert_allclose(controller.b_lin, b_fd, atol=1e-6 * np.max(np.abs(b_fd)))
     # The gain stabilises the linearisation it was designed on ...
     eigenvalues = np.linalg.eigvals(controller.a_lin - controller.b_lin @ controller.gain)
     assert np.max(eigenvalues.real) < 0
-    np.testing.assert_allclose(np.sort_complex(eigenvalues),
-                               np.sort_complex(controller.closed_loop_poles), rtol=1e-8)
+    np.testing.assert_allclose(
+        np.sort_complex(eigenvalues), np.sort_complex(controller.closed_loop_poles), rtol=1e-8
+    )
     # ... with poles near the PD law's -10, -86.67 (the gravity stiffness moves them; 2 %).
     np.testing.assert_allclose(np.sort(eigenvalues.real), [-86.67, -86.67, -10, -10], rtol=0.02)
     # Without the gravity stiffness the weights give exactly s^2 + Kd s + Kp on each joint.
     import control
+
     a_free = controller.a_lin.copy()
     a_free[2:4, 0:2] = 0
     gain, _, poles = control.lqr(a_free, controller.b_lin, controller.q_matrix, controller.r_matrix)
@@ -364,29 +421,37 @@ def test_lqr_feedforward_is_exact_at_the_operating_point():
 # ------------------------------------------------------- singular configurations
 def _stretched(arm):
     """A state (12,) at rest with the left or the right arm nearly stretched (cond > 1e6)."""
-    if arm == "left":                             # theta2 = -1e-5 rad: cond(A) ~ 8e10
+    if arm == "left":  # theta2 = -1e-5 rad: cond(A) ~ 8e10
         theta = np.array([np.pi / 3, -1e-5])
-    else:                                         # object 4e-12 m inside the right arm's reach:
-        phi = 2 * np.pi / 3                       # theta4 = 4e-6 rad, cond(Gamma2) ~ 1.2e6
+    else:  # object 4e-12 m inside the right arm's reach:
+        phi = 2 * np.pi / 3  # theta4 = 4e-6 rad, cond(Gamma2) ~ 1.2e6
         point = np.array([1.0, 0.0]) + (2.0 - 4e-12) * np.array([np.cos(phi), np.sin(phi)])
         theta = MODEL.left_arm.inverse_kinematics(point)
     return full_state(np.concatenate([theta, np.zeros(6)]))
 
 
-@pytest.mark.parametrize("name, arm, matrix", [
-    ("minimum_norm", "left", "A"), ("algebraic_force", "left", "Phi"),
-    ("optimal_load", "left", "A"), ("leader_follower", "right", "J_right")])
+@pytest.mark.parametrize(
+    "name, arm, matrix",
+    [
+        ("minimum_norm", "left", "A"),
+        ("algebraic_force", "left", "Phi"),
+        ("optimal_load", "left", "A"),
+        ("leader_follower", "right", "J_right"),
+    ],
+)
 def test_singular_configuration_raises_naming_t_and_cond(name, arm, matrix):
     controller = make_controller(name, MODEL, CIRCLE)
-    with pytest.raises(SingularConfigurationError, match=rf"t = 0\.25 s: {matrix} is singular.*"
-                                                         rf"cond\({matrix}\) = .* > limit 1e\+06"):
+    with pytest.raises(
+        SingularConfigurationError,
+        match=rf"t = 0\.25 s: {matrix} is singular.*"
+        rf"cond\({matrix}\) = .* > limit 1e\+06",
+    ):
         controller.evaluate(0.25, _stretched(arm))
 
 
 def test_lqr_refuses_a_singular_operating_point():
     with pytest.raises(SingularConfigurationError):
-        LQRController(MODEL, CIRCLE,
-                      operating_point=MODEL.object_position(theta_of(_stretched("left"))))
+        LQRController(MODEL, CIRCLE, operating_point=MODEL.object_position(theta_of(_stretched("left"))))
 
 
 def test_make_controller_passes_the_torque_limit_where_used():
@@ -394,10 +459,9 @@ def test_make_controller_passes_the_torque_limit_where_used():
     assert make_controller("leader_follower", MODEL, CIRCLE, torque_limit=80.0).torque_limit == 80.0
     # ignored where the law has no use for it (the plant clips): accepted, right class
     from closedchain import TrajectoryForceController
-    assert type(make_controller("minimum_norm", MODEL, CIRCLE, torque_limit=80.0)) is \
-        MinimumNormController
-    assert type(make_controller("paper", MODEL, CIRCLE, torque_limit=80.0)) is \
-        TrajectoryForceController
+
+    assert type(make_controller("minimum_norm", MODEL, CIRCLE, torque_limit=80.0)) is MinimumNormController
+    assert type(make_controller("paper", MODEL, CIRCLE, torque_limit=80.0)) is TrajectoryForceController
 
 
 def test_bad_options_raise():
@@ -406,18 +470,18 @@ def test_bad_options_raise():
     with pytest.raises(ParameterError):
         MinimumNormController(MODEL, CIRCLE, torque_weights=(1, 1, 0, 1))
     with pytest.raises(ParameterError):
-        MinimumNormController(MODEL, CIRCLE, torque_weights=(1, 1, 1))      # one per joint
+        MinimumNormController(MODEL, CIRCLE, torque_weights=(1, 1, 1))  # one per joint
     with pytest.raises(ParameterError):
         AlgebraicForceController(MODEL, CIRCLE, force_setpoint=lambda t: (np.ones(3), np.zeros(3)))
     with pytest.raises(ParameterError):
-        LQRController(MODEL, CIRCLE, position_poles=(-10 + 30j, -10 - 30j))   # zeta 0.32
+        LQRController(MODEL, CIRCLE, position_poles=(-10 + 30j, -10 - 30j))  # zeta 0.32
     with pytest.raises(ParameterError):
         make_controller("pid", MODEL, CIRCLE)
 
 
 # -------------------------------------------------------- closed loop, easy case
 _RUNS: dict = {}
-_PLANT = ReducedPlant(FiveBar(), torque_limit=150.0)   # one plant: its compiled step is shared
+_PLANT = ReducedPlant(FiveBar(), torque_limit=150.0)  # one plant: its compiled step is shared
 
 
 def _run(name):
@@ -449,7 +513,7 @@ def test_each_controller_tracks_the_easy_circle(name):
     force_error = np.abs(result.interaction_force - result.interaction_force_desired)
     assert np.all(np.abs(result.torque) <= 150.0 + 1e-9)
     if name in ("paper", "algebraic_force", "leader_follower"):
-        assert force_error[late].max() < 0.1          # on the path: F_I = F_d
+        assert force_error[late].max() < 0.1  # on the path: F_I = F_d
     if name.startswith("optimal_load"):
         # The band holds where the QP imposes it, D(theta_k) tau_k; the record pairs tau_k
         # with theta_(k+1), one held period later: drift |dD/dt tau| h ~ 0.02 N measured.
@@ -472,19 +536,24 @@ from _mechanisms import CASES  # noqa: E402
 from closedchain import ConstantForce, Hold, Line, Turning  # noqa: E402
 from closedchain.model.closure import Chart  # noqa: E402
 
-BOX = CASES["dual_arm_box"][0]()           # 3-R arms of 1 kg links, rigid grasps, 2 kg box
-BOX_START = CASES["dual_arm_box"][1]       # (x, y, angle) = (0, 0.55 m, 0.1 rad)
+BOX = CASES["dual_arm_box"][0]()  # 3-R arms of 1 kg links, rigid grasps, 2 kg box
+BOX_START = CASES["dual_arm_box"][1]  # (x, y, angle) = (0, 0.55 m, 0.1 rad)
 BOX_PATH = Turning(Line((0.0, 0.55), (0.04, 0.58), 0.5, "minimum_jerk"), 0.1, 0.15, 0.5)
-BOX_FORCE = np.array([10.0, 0.0, 0.0])     # (FIx, FIy, MI) = w1 - w2: a 5 N squeeze
+BOX_FORCE = np.array([10.0, 0.0, 0.0])  # (FIx, FIy, MI) = w1 - w2: a 5 N squeeze
 BOX_KKT = KKTReference(BOX)
 BOX_CHART = Chart(BOX)
-GENERAL = ("minimum_norm", "algebraic_force", "leader_follower", "optimal_load",
-           "optimal_load_minimax", "lqr")
+GENERAL = (
+    "minimum_norm",
+    "algebraic_force",
+    "leader_follower",
+    "optimal_load",
+    "optimal_load_minimax",
+    "lqr",
+)
 
 
 def _box(name, **options):
-    return make_controller(name, BOX, BOX_PATH, force_setpoint=ConstantForce(tuple(BOX_FORCE)),
-                           **options)
+    return make_controller(name, BOX, BOX_PATH, force_setpoint=ConstantForce(tuple(BOX_FORCE)), **options)
 
 
 def _box_states():
@@ -501,8 +570,7 @@ def _box_states():
         q_dot, pose_dot = BOX_CHART.rates(q, pose, s_dot)
         q, q_dot, pose, pose_dot = (np.asarray(v, float) for v in (q, q_dot, pose, pose_dot))
         assert max(BOX_KKT.closure_residuals(q, q_dot, pose, pose_dot)) < 1e-12
-        states.append((float(t), np.concatenate([q, q_dot, rng.uniform(-10, 10, 6)]), pose,
-                       pose_dot))
+        states.append((float(t), np.concatenate([q, q_dot, rng.uniform(-10, 10, 6)]), pose, pose_dot))
     return states
 
 
@@ -539,8 +607,7 @@ def test_channels_of_a_box_against_the_kkt_model():
         values = controller.channel_map.values(x)
         np.testing.assert_allclose(values.y, pose, atol=1e-12)
         np.testing.assert_allclose(values.y_dot, pose_dot, atol=1e-12)
-        for got, expected in zip((values.A, values.B, values.D, values.offset),
-                                 _box_maps(x, pose, pose_dot)):
+        for got, expected in zip((values.A, values.B, values.D, values.offset), _box_maps(x, pose, pose_dot)):
             np.testing.assert_allclose(got, expected, rtol=0, atol=1e-9 * np.max(np.abs(expected)))
 
 
@@ -553,13 +620,14 @@ def test_minimum_norm_on_a_box_gives_the_acceleration_with_least_norm():
         accel, _ = _box_response(x, pose, pose_dot, tau)
         np.testing.assert_allclose(accel, a_cmd, rtol=0, atol=1e-8 * _scale(a_cmd, accel))
         a_matrix, *_ = _box_maps(x, pose, pose_dot)
-        null = null_space(a_matrix)                                   # (6, 3)
+        null = null_space(a_matrix)  # (6, 3)
         assert null.shape == (6, 3)
         assert np.max(np.abs(null.T @ tau)) < 1e-8 * np.linalg.norm(tau)
         for z in rng.normal(size=(4, 3)):
             other = tau + null @ z * 0.1 * np.linalg.norm(tau)
-            np.testing.assert_allclose(_box_response(x, pose, pose_dot, other)[0], accel,
-                                       atol=1e-8 * _scale(a_cmd, accel))
+            np.testing.assert_allclose(
+                _box_response(x, pose, pose_dot, other)[0], accel, atol=1e-8 * _scale(a_cmd, accel)
+            )
             assert other @ other > tau @ tau
 
 
@@ -583,8 +651,7 @@ def test_qp_on_a_box_keeps_limits_band_and_motion(objective):
     limit, band = 11.0, 1.0
     counts = {"limit": 0, "band": 0, "exact": 0}
     for t, x, pose, pose_dot in BOX_STATES:
-        controller = _box("optimal_load", objective=objective, torque_limit=limit,
-                          force_tolerance=band)
+        controller = _box("optimal_load", objective=objective, torque_limit=limit, force_tolerance=band)
         tau = controller.evaluate(t, x).torque
         accel, internal = _box_response(x, pose, pose_dot, tau)
         assert np.all(np.abs(tau) <= limit + 1e-9)
@@ -608,24 +675,24 @@ def test_leader_follower_on_a_box_keeps_the_motion():
         np.testing.assert_allclose(accel, a_cmd, rtol=0, atol=1e-8 * _scale(a_cmd, accel))
 
 
-@pytest.mark.parametrize("case, reason", [("three_finger_disc", "no arm whose joints alone"),
-                                          ("redundant_box", "self-motion joints")])
+@pytest.mark.parametrize(
+    "case, reason",
+    [("three_finger_disc", "no arm whose joints alone"), ("redundant_box", "self-motion joints")],
+)
 def test_leader_follower_refuses_chains_without_a_leader(case, reason):
     factory, start = CASES[case]
     mechanism = factory()
     options = {"self_motion_setpoint": tuple(start[3:])} if mechanism.self_motion else {}
     force = ConstantForce((0.0,) * mechanism.internal_count)
     with pytest.raises(ParameterError, match=rf"mechanism '{mechanism.name}'.*{reason}"):
-        make_controller("leader_follower", mechanism, Hold(tuple(start[:2])),
-                        force_setpoint=force, **options)
+        make_controller("leader_follower", mechanism, Hold(tuple(start[:2])), force_setpoint=force, **options)
 
 
 def test_lqr_on_a_box_is_exact_at_its_operating_point():
     """At rest at the operating point (the path's pose at 0.25 s) with its reference, tau =
     tau0, which (KKT) holds the box at rest with t = t_d; the design's closed loop is stable."""
     controller = _box_run("lqr")[0]
-    np.testing.assert_allclose(controller.pose0, BOX_PATH.sample(0.25).pose_jet(3)[0],
-                               atol=1e-12)
+    np.testing.assert_allclose(controller.pose0, BOX_PATH.sample(0.25).pose_jet(3)[0], atol=1e-12)
     assert np.max(controller.closed_loop_poles.real) < 0
     q0, pose0 = controller.q0, controller.pose0
     x = np.concatenate([q0, np.zeros(6), np.zeros(6)])
@@ -635,22 +702,24 @@ def test_lqr_on_a_box_is_exact_at_its_operating_point():
     # Elsewhere on the path: the feedforward plus K times the (pose, rate) error of x.
     reference = controller.reference.sample(0.0).third
     np.testing.assert_allclose(
-        controller.evaluate(0.0, x).torque, controller.feedforward(0.0, reference)
-        + controller.gain @ np.concatenate([reference[0] - pose0, reference[1]]), atol=1e-9)
+        controller.evaluate(0.0, x).torque,
+        controller.feedforward(0.0, reference)
+        + controller.gain @ np.concatenate([reference[0] - pose0, reference[1]]),
+        atol=1e-9,
+    )
     accel, internal = _box_response(x, pose0, np.zeros(3), controller.tau0)
     np.testing.assert_allclose(accel, 0.0, atol=1e-9)
     np.testing.assert_allclose(internal, BOX_FORCE, atol=1e-9)
 
 
 _BOX_RUNS: dict = {}
-_BOX_PLANT = ReducedPlant(BOX, torque_limit=100.0)     # one plant: its compiled step is shared
+_BOX_PLANT = ReducedPlant(BOX, torque_limit=100.0)  # one plant: its compiled step is shared
 
 
 def _box_run(name):
     if name not in _BOX_RUNS:
         controller = _box(name, torque_limit=100.0)
-        result = simulate(_BOX_PLANT, controller, initial_position=tuple(BOX_START),
-                          duration=0.3)
+        result = simulate(_BOX_PLANT, controller, initial_position=tuple(BOX_START), duration=0.3)
         _BOX_RUNS[name] = (controller, result)
     return _BOX_RUNS[name]
 
@@ -660,15 +729,15 @@ def test_each_general_baseline_drives_the_box(name):
     """0.3 s of the turning path from rest on its start: every law tracks (the motion is
     slow, errors stay at um and urad) and each does what it claims with the internal force."""
     controller, result = _box_run(name)
-    assert result.completed, result.message       # the tolerances: the bounds below
+    assert result.completed, result.message  # the tolerances: the bounds below
     assert result.position_error.max() < 1e-4 and result.angle_error.max() < 1e-3
     assert result.layout.internal == ("FIx", "FIy", "MI")
     force_error = np.abs(result.internal - result.internal_desired)
     late = result.time >= 0.05
     if name == "algebraic_force":
-        assert force_error[late].max() < 0.05          # t = t_d at every sample (less drift)
+        assert force_error[late].max() < 0.05  # t = t_d at every sample (less drift)
     if name == "minimum_norm":
-        assert force_error[late].max() > 5.0           # no force control
+        assert force_error[late].max() > 5.0  # no force control
     if name.startswith("optimal_load"):
         # the band (5 per coordinate) at each sample; the record pairs tau_k with the state
         # one held period later (drift ~ |dD/dt tau| h)

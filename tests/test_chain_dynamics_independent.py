@@ -81,8 +81,10 @@ def _case(name):
 def _model(mech, q, q_dot, tau):
     """The model under test: (q_ddot, stacked wrenches) as float arrays."""
     q_ddot, wrenches = constrained_dynamics(mech, q, q_dot, tau)
-    return (np.asarray(q_ddot, dtype=float).ravel(),
-            np.concatenate([np.asarray(w, dtype=float).ravel() for w in wrenches]))
+    return (
+        np.asarray(q_ddot, dtype=float).ravel(),
+        np.concatenate([np.asarray(w, dtype=float).ravel() for w in wrenches]),
+    )
 
 
 def _rel(got, expected) -> float:
@@ -115,8 +117,7 @@ def test_kkt_reference_matches_constrained_dynamics(name):
         got_q_ddot, got_wrenches = _model(mech, q, q_dot, tau)
         state = dict(q=q, q_dot=q_dot, tau=tau)
         assert _rel(got_q_ddot, q_ddot) < RTOL_KKT, (name, state, q_ddot, got_q_ddot)
-        assert _rel(got_wrenches, np.concatenate(wrenches)) < RTOL_KKT, (
-            name, state, wrenches, got_wrenches)
+        assert _rel(got_wrenches, np.concatenate(wrenches)) < RTOL_KKT, (name, state, wrenches, got_wrenches)
 
 
 def test_massless_five_bar_has_singular_mass_matrix_but_regular_kkt():
@@ -127,8 +128,8 @@ def test_massless_five_bar_has_singular_mass_matrix_but_regular_kkt():
     mass_matrix, _, jac, _, _ = ref.terms(q, q_dot, pose, pose_dot)
     assert np.linalg.matrix_rank(mass_matrix) == 2
     kkt = np.block([[mass_matrix, jac.T], [jac, np.zeros((ref.n_c, ref.n_c))]])
-    assert np.linalg.cond(kkt) < 1e3                        # measured ~17
-    tangent = np.linalg.svd(jac)[2][ref.n_c:].T             # null space of J (2 columns)
+    assert np.linalg.cond(kkt) < 1e3  # measured ~17
+    tangent = np.linalg.svd(jac)[2][ref.n_c :].T  # null space of J (2 columns)
     assert np.linalg.eigvalsh(tangent.T @ mass_matrix @ tangent).min() > 0.1
 
 
@@ -136,6 +137,7 @@ def test_kkt_reference_sees_a_wrong_model():
     """The comparison is not vacuous: 1 % more object mass in the reference moves q''
     and the wrenches by far more than RTOL_KKT (measured 3e-3)."""
     from dataclasses import replace
+
     mech, _, states = _case("biped_stance")
     heavy_object = replace(mech.object, mass=1.01 * mech.object.mass)
     heavier = KKTReference(replace(mech, object=heavy_object))
@@ -150,13 +152,13 @@ def test_kkt_reference_sees_a_wrong_model():
 def _pinocchio(name, mass_floor=MASS_FLOOR):
     pytest.importorskip("pinocchio")
     from _kkt_reference import PinocchioChain
+
     return PinocchioChain(_case(name)[0], mass_floor)
 
 
 def _pin_solve(chain, state, mu):
     """Pinocchio's (q'', stacked wrenches, acceleration, forces), checked converged."""
-    q_ddot, wrenches, a, forces, iters = chain.solve(*state, mu=mu, accuracy=ACCURACY,
-                                                     max_iter=MAX_ITER)
+    q_ddot, wrenches, a, forces, iters = chain.solve(*state, mu=mu, accuracy=ACCURACY, max_iter=MAX_ITER)
     assert iters < MAX_ITER, iters
     return q_ddot, np.concatenate(wrenches), a, forces
 
@@ -181,15 +183,14 @@ def test_pinocchio_matches_constrained_dynamics(name):
         # of terms ~ |tau|, |M a|: 1e-10 relative; measured <= 2e-15).
         scale = max(np.max(np.abs(state[4])), max(np.max(np.abs(f)) for f in forces))
         assert chain.equation_residual(*state, a, forces) < 1e-10 * scale
-        for f in forces:                                     # the redundant rows stay 0
+        for f in forces:  # the redundant rows stay 0
             assert np.all(np.abs(f[[2, 3, 4]] if len(f) == 6 else f[2]) < 1e-12 * scale)
         if massless:
             q_ddot2, wrenches2, _, _ = _pin_solve(doubled, state, 1e-9)
             q_ddot, wrenches = 2.0 * q_ddot - q_ddot2, 2.0 * wrenches - wrenches2
         got_q_ddot, got_wrenches = _model(mech, state[0], state[1], state[4])
         assert _rel(got_q_ddot, q_ddot) < RTOL_PIN_QDD, (name, state, q_ddot, got_q_ddot)
-        assert _rel(got_wrenches, wrenches) < RTOL_PIN_WRENCH, (name, state, wrenches,
-                                                                  got_wrenches)
+        assert _rel(got_wrenches, wrenches) < RTOL_PIN_WRENCH, (name, state, wrenches, got_wrenches)
 
 
 @pytest.mark.parametrize("name", list(CASES))

@@ -32,8 +32,10 @@ def short_run(tmp_path_factory):
 
 #: The paper's five-bar columns, as the README documents them (and as they were before the
 #: general model: the generalization must not rename them).
-PAPER_COLUMNS = ("t,x,y,x_d,y_d,vx,vy,vx_d,vy_d,theta1,theta2,theta3,theta4,tau1,tau2,tau3,tau4,"
-                 "F1x,F1y,F2x,F2y,FIx,FIy,FIx_d,FIy_d").split(",")
+PAPER_COLUMNS = (
+    "t,x,y,x_d,y_d,vx,vy,vx_d,vy_d,theta1,theta2,theta3,theta4,tau1,tau2,tau3,tau4,"
+    "F1x,F1y,F2x,F2y,FIx,FIy,FIx_d,FIy_d"
+).split(",")
 
 
 def test_simulate_writes_the_documented_files(short_run):
@@ -62,6 +64,7 @@ def test_timeseries_columns_hold_what_their_names_say(short_run):
       rounding of x over 2h: well under 0.2 % of the peak speed);
     * FIx_d, FIy_d: the file's set-point (1.0, 1.5) N; |tau| <= the 150 N m limit."""
     import csv
+
     with open(short_run / "timeseries.csv") as handle:
         rows = list(csv.DictReader(handle))
     c = {name: np.array([float(row[name]) for row in rows]) for name in rows[0]}
@@ -90,18 +93,16 @@ def test_animate_draws_a_gif(short_run, tmp_path, capsys):
     gif = tmp_path / "run.gif"
     assert main(["animate", str(short_run), "--out", str(gif), "--fps", "10", "--speed", "0.5"]) == 0
     with Image.open(gif) as image:
-        assert image.n_frames == 7          # 0.3 s at 0.05 s of simulated time per frame
+        assert image.n_frames == 7  # 0.3 s at 0.05 s of simulated time per frame
         assert image.size[0] > 300
     assert main(["animate", str(tmp_path), "--out", str(tmp_path / "x.gif")]) == 2
     assert "no timeseries.csv" in capsys.readouterr().err
     assert main(["animate", str(short_run), "--out", str(tmp_path / "x.mp4")]) == 2
     assert "ending in .gif" in capsys.readouterr().err
     # 0.3 s at --speed 1e-6 would be 3e6 frames: refused, not drawn until memory runs out
-    assert main(["animate", str(short_run), "--out", str(tmp_path / "x.gif"), "--speed",
-                 "1e-6"]) == 2
+    assert main(["animate", str(short_run), "--out", str(tmp_path / "x.gif"), "--speed", "1e-6"]) == 2
     assert "expected at most 5000" in capsys.readouterr().err
-    assert main(["animate", str(short_run), "--out", str(tmp_path / "x.gif"), "--fps",
-                 "100000"]) == 2
+    assert main(["animate", str(short_run), "--out", str(tmp_path / "x.gif"), "--fps", "100000"]) == 2
     assert "1 to 100 frames per second" in capsys.readouterr().err
     broken = tmp_path / "broken"
     broken.mkdir()
@@ -125,8 +126,9 @@ def test_missing_engine_says_how_to_install(monkeypatch):
 
     monkeypatch.setattr(builtins, "__import__", no_engines)
     for kind, package in (("mujoco", "MuJoCo"), ("pinocchio", "Pinocchio")):
-        with pytest.raises(MissingDependencyError,
-                           match=rf"{package} is not installed: pip install 'closedchain\[{kind}\]'"):
+        with pytest.raises(
+            MissingDependencyError, match=rf"{package} is not installed: pip install 'closedchain\[{kind}\]'"
+        ):
             make_plant(kind, FiveBar())
 
 
@@ -144,8 +146,7 @@ def test_a_run_failing_midway_writes_what_it_has_and_exits_1(tmp_path, capsys):
     limit the comparison measured); the run ends at a singular configuration. Exit 1, one
     line on stderr, timeseries.csv up to the failure, the failure in metrics.json."""
     config = tmp_path / "unstable.toml"
-    config.write_text(PAPER_CIRCLE.read_text().replace("force_gain = 300.0",
-                                                       "force_gain = 10000.0"))
+    config.write_text(PAPER_CIRCLE.read_text().replace("force_gain = 300.0", "force_gain = 10000.0"))
     out = tmp_path / "out"
     assert main(["simulate", str(config), "--out", str(out), "--quiet"]) == 1
     err = capsys.readouterr().err.strip().splitlines()
@@ -168,7 +169,7 @@ def test_simulate_on_mujoco_from_the_command_line(tmp_path):
         header = handle.readline().strip().split(",")
     assert header == [*PAPER_COLUMNS, "closure_error"]
     table = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1)
-    assert table.shape == (51, len(header)) and table[:, -1].max() < 1e-5   # closed: < 10 um
+    assert table.shape == (51, len(header)) and table[:, -1].max() < 1e-5  # closed: < 10 um
 
 
 def test_help_imports_no_numerical_code():
@@ -178,12 +179,16 @@ def test_help_imports_no_numerical_code():
     imported none of them (a module check, not a timing)."""
     import subprocess
     import sys
-    code = ("import sys\nfrom closedchain.interfaces.cli import main\n"
-            "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
-            "print(sorted(m for m in ('numpy', 'casadi', 'matplotlib', 'scipy', 'tqdm') "
-            "if m in sys.modules))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=120, check=True).stdout
+
+    code = (
+        "import sys\nfrom closedchain.interfaces.cli import main\n"
+        "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+        "print(sorted(m for m in ('numpy', 'casadi', 'matplotlib', 'scipy', 'tqdm') "
+        "if m in sys.modules))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True
+    ).stdout
     assert out.strip().splitlines()[-1] == "[]"
 
 
@@ -193,6 +198,7 @@ def test_the_lazy_package_exports_every_public_name():
     import importlib
 
     import closedchain
+
     for name in closedchain.__all__:
         value = getattr(closedchain, name)
         module = importlib.import_module(value.__module__)
@@ -205,6 +211,7 @@ def test_the_run_bar_shows_the_real_total_from_its_first_frame(capsys):
     """Issue 12: the progress bar first showed ``0/1`` and then ``0/39``. The bar is drawn
     at the first report, with that report's total."""
     from closedchain.interfaces.progress import run_bar
+
     with run_bar("reproduce", False) as progress:
         progress("line", 0, 39)
         progress("line", 1, 39)

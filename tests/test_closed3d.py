@@ -22,18 +22,28 @@ pytest.importorskip("scipy")
 import _closed3d_states as cs  # noqa: E402
 from closedchain.errors import ClosedChainError, MissingDependencyError  # noqa: E402
 from closedchain.model import urdf as u  # noqa: E402
-from closedchain.model.closure3d import (closure_errors_3d, closure_rate_errors_3d,  # noqa: E402
-                                         object_state_3d)
+from closedchain.model.closure3d import (  # noqa: E402
+    closure_errors_3d,
+    closure_rate_errors_3d,
+    object_state_3d,
+)
 from closedchain.model.dynamics3d import constrained_dynamics_3d  # noqa: E402
-from closedchain.model.internal3d import (grasp_matrix_3d, internal_basis_3d,  # noqa: E402
-                                          internal_matrix_3d, internal_names_3d, line_frame)
+from closedchain.model.internal3d import (  # noqa: E402
+    grasp_matrix_3d,
+    internal_basis_3d,
+    internal_matrix_3d,
+    internal_names_3d,
+    line_frame,
+)
 from closedchain.model.mechanism3d import Grasp3D, Mechanism3D, RigidBody  # noqa: E402
 from closedchain.simulation import pinocchio3d as p3  # noqa: E402
 
 TOL = 1e-8
-CASES = {"panda_pair": ("panda", "panda", ("rigid", "rigid")),
-         "ur5_pair": ("ur5", "ur5", ("rigid", "rigid")),
-         "panda_rigid_ur5_point": ("panda", "ur5", ("rigid", "point"))}
+CASES = {
+    "panda_pair": ("panda", "panda", ("rigid", "rigid")),
+    "ur5_pair": ("ur5", "ur5", ("rigid", "rigid")),
+    "panda_rigid_ur5_point": ("panda", "ur5", ("rigid", "point")),
+}
 
 
 @pytest.fixture(scope="module")
@@ -51,24 +61,28 @@ def cases():
     return out
 
 
-@pytest.mark.parametrize("case,reference", [("panda_pair", "local_world_aligned"),
-                                            ("panda_pair", "local"),
-                                            ("ur5_pair", "local_world_aligned"),
-                                            ("panda_rigid_ur5_point", "local_world_aligned")])
+@pytest.mark.parametrize(
+    "case,reference",
+    [
+        ("panda_pair", "local_world_aligned"),
+        ("panda_pair", "local"),
+        ("ur5_pair", "local_world_aligned"),
+        ("panda_rigid_ur5_point", "local_world_aligned"),
+    ],
+)
 def test_constrained_dynamics_agree_with_pinocchio(cases, case, reference):
     mechanism, states = cases[case]
     robot = p3.pinocchio_model_3d(mechanism)
     constraints = p3.grasp_constraints_3d(robot, mechanism, reference=reference)
     for state in states:
         ours = constrained_dynamics_3d(mechanism, state.q, state.q_dot, state.tau)
-        theirs = p3.constraint_dynamics_3d(mechanism, robot, constraints, state.q,
-                                           state.q_dot, state.tau)
+        theirs = p3.constraint_dynamics_3d(mechanism, robot, constraints, state.q, state.q_dot, state.tau)
         assert np.abs(ours.q_ddot - theirs.q_ddot).max() < TOL
         assert np.abs(ours.object_acceleration - theirs.object_acceleration).max() < TOL
         for a, b, grasp in zip(ours.wrenches, theirs.wrenches, mechanism.grasps):
             assert a.shape == (grasp.kind.constraints,)
             assert np.abs(a - b).max() < TOL
-        assert np.abs(ours.q_ddot).max() > 1.0           # not vacuous: real accelerations
+        assert np.abs(ours.q_ddot).max() > 1.0  # not vacuous: real accelerations
 
 
 def test_chart_gives_the_chosen_pose_and_twist_and_the_closure_holds(cases):
@@ -77,15 +91,16 @@ def test_chart_gives_the_chosen_pose_and_twist_and_the_closure_holds(cases):
             obj = object_state_3d(mechanism, state.q, state.q_dot)
             assert np.abs(obj.position - state.position).max() < 1e-11
             assert np.abs(obj.rotation - state.rotation).max() < 1e-11
-            assert np.abs(obj.com - state.position - state.rotation
-                          @ np.array(mechanism.object.com)).max() < 1e-12
-            assert np.abs(np.concatenate([obj.velocity, obj.angular_velocity])
-                          - state.twist).max() < 1e-10
+            assert (
+                np.abs(obj.com - state.position - state.rotation @ np.array(mechanism.object.com)).max()
+                < 1e-12
+            )
+            assert np.abs(np.concatenate([obj.velocity, obj.angular_velocity]) - state.twist).max() < 1e-10
             assert np.abs(closure_errors_3d(mechanism, state.q)).max() < 1e-11
             assert np.abs(closure_rate_errors_3d(mechanism, state.q, state.q_dot)).max() < 1e-10
     mechanism, states = cases["ur5_pair"]
     moved = states[0].q.copy()
-    moved[-1] += 1e-3                                  # turn the right wrist: closure broken
+    moved[-1] += 1e-3  # turn the right wrist: closure broken
     error = closure_errors_3d(mechanism, moved)
     assert np.abs(error[:6]).max() < 1e-15 and np.abs(error[9:]).max() > 5e-4
 
@@ -94,27 +109,29 @@ def test_three_point_grasps_chart(cases):
     """With point grasps only, the object's frame comes from the grasp triangle: moving
     the tips as a rigid body moves the object with it (the chart's pose and spin)."""
     rng = np.random.default_rng(4)
-    ur5 = [cs.arm("ur5", "left"), cs.arm("ur5", "right"),
-           u.ur5_arm(base_position=(0.6, 0.0, 0.0), name="front")]
-    grasps = (Grasp3D("left", (0.0, -0.15, 0.0), "point"),
-              Grasp3D("right", (0.0, 0.15, 0.0), "point"),
-              Grasp3D("front", (0.05, 0.0, 0.02), "point"))
+    ur5 = [
+        cs.arm("ur5", "left"),
+        cs.arm("ur5", "right"),
+        u.ur5_arm(base_position=(0.6, 0.0, 0.0), name="front"),
+    ]
+    grasps = (
+        Grasp3D("left", (0.0, -0.15, 0.0), "point"),
+        Grasp3D("right", (0.0, 0.15, 0.0), "point"),
+        Grasp3D("front", (0.05, 0.0, 0.02), "point"),
+    )
     mechanism = Mechanism3D(ur5, RigidBody.box(1.0, (0.1, 0.3, 0.1)), grasps)
-    assert internal_names_3d(mechanism) == ("tension.left-right", "tension.right-front",
-                                            "tension.left-front")
+    assert internal_names_3d(mechanism) == ("tension.left-right", "tension.right-front", "tension.left-front")
     seeds = (cs.SEEDS["ur5"], cs.SEEDS["ur5"], np.array([0.0, -1.5, 1.5, 0.0, 1.57, 0.0]))
     for state in cs.states(mechanism, seeds, 2, rng):
         obj = object_state_3d(mechanism, state.q, state.q_dot)
         assert np.abs(obj.rotation - state.rotation).max() < 1e-11
         assert np.abs(obj.position - state.position).max() < 1e-11
-        assert np.abs(np.concatenate([obj.velocity, obj.angular_velocity])
-                      - state.twist).max() < 1e-10
+        assert np.abs(np.concatenate([obj.velocity, obj.angular_velocity]) - state.twist).max() < 1e-10
         assert np.abs(closure_errors_3d(mechanism, state.q)).max() < 1e-11
     # three grasps: member tensions (+ a rigid grasp's moment in object axes) span the
     # null space of G; a squeeze towards the centroid has no moments
     rotation = cs.Rotation.from_rotvec([0.3, -0.5, 0.8]).as_matrix()
-    mixed = Mechanism3D(ur5, mechanism.object, (Grasp3D("left", (0.0, -0.15, 0.0), "rigid"),)
-                        + grasps[1:])
+    mixed = Mechanism3D(ur5, mechanism.object, (Grasp3D("left", (0.0, -0.15, 0.0), "rigid"),) + grasps[1:])
     assert internal_names_3d(mixed)[3:] == ("moment.left.x", "moment.left.y", "moment.left.z")
     for chain in (mechanism, mixed):
         g, n = grasp_matrix_3d(chain, rotation), internal_basis_3d(chain, rotation)
@@ -126,7 +143,7 @@ def test_three_point_grasps_chart(cases):
     w = np.concatenate(inward)
     assert np.abs(grasp_matrix_3d(mechanism, rotation) @ w).max() < 1e-12
     t = internal_matrix_3d(mechanism, rotation) @ w
-    assert np.all(t < -1e-3)                          # every member squeezed
+    assert np.all(t < -1e-3)  # every member squeezed
 
 
 def test_layout_is_symmetric():
@@ -143,10 +160,9 @@ def test_power_balance(cases):
             delivered = 0.0
             for arm, grasp, w in zip(mechanism.arms, mechanism.grasps, motion.wrenches):
                 q_i, q_dot_i = (x[mechanism.joint_slice(arm.name)] for x in (state.q, state.q_dot))
-                delivered += (u.tip_jacobian(arm, q_i)[:grasp.kind.constraints] @ q_dot_i) @ w
-            resultant = grasp_matrix_3d(mechanism, state.rotation) @ np.concatenate(
-                motion.wrenches)
-            assert abs(delivered) > 0.1                 # not vacuous (W)
+                delivered += (u.tip_jacobian(arm, q_i)[: grasp.kind.constraints] @ q_dot_i) @ w
+            resultant = grasp_matrix_3d(mechanism, state.rotation) @ np.concatenate(motion.wrenches)
+            assert abs(delivered) > 0.1  # not vacuous (W)
             assert abs(delivered - state.twist @ resultant) < 1e-10
 
 
@@ -188,20 +204,28 @@ def test_grasp_matrix_null_space_and_internal_coordinates(cases):
         assert np.abs(e @ n - np.eye(mechanism.internal_count)).max() < 1e-12
     mechanism, _ = cases["panda_pair"]
     assert internal_names_3d(mechanism) == (
-        "tension.left-right", "torsion.left-right", "bending.left.1", "bending.left.2",
-        "bending.right.1", "bending.right.2")
+        "tension.left-right",
+        "torsion.left-right",
+        "bending.left.1",
+        "bending.left.2",
+        "bending.right.1",
+        "bending.right.2",
+    )
     assert internal_names_3d(cases["panda_rigid_ur5_point"][0]) == (
-        "tension.left-right", "bending.left.1", "bending.left.2")
+        "tension.left-right",
+        "bending.left.1",
+        "bending.left.2",
+    )
 
 
 def test_pure_squeeze_reads_as_tension_alone(cases):
     rotation = cs.Rotation.from_rotvec([0.3, -0.5, 0.8]).as_matrix()
     for name in ("panda_pair", "panda_rigid_ur5_point"):
         mechanism = cases[name][0]
-        e = rotation @ np.array([0.0, 1.0, 0.0])        # grasp 1 -> grasp 2, world
+        e = rotation @ np.array([0.0, 1.0, 0.0])  # grasp 1 -> grasp 2, world
         w = np.zeros(mechanism.constraint_count)
         (s1, s2) = mechanism.constraint_slices()
-        w[s1.start:s1.start + 3], w[s2.start:s2.start + 3] = 20.0 * e, -20.0 * e
+        w[s1.start : s1.start + 3], w[s2.start : s2.start + 3] = 20.0 * e, -20.0 * e
         assert np.abs(grasp_matrix_3d(mechanism, rotation) @ w).max() < 1e-12
         t = internal_matrix_3d(mechanism, rotation) @ w
         assert abs(t[0] + 20.0) < 1e-12 and np.abs(t[1:]).max() < 1e-12
@@ -239,15 +263,12 @@ def test_grasp_accelerations_and_stabilization(cases, gains):
     motion = constrained_dynamics_3d(mechanism, q, q_dot, state.tau, stabilization=gains)
     obj = object_state_3d(mechanism, q, q_dot)
     errors, rates = closure_errors_3d(mechanism, q), closure_rate_errors_3d(mechanism, q, q_dot)
-    a_c, w_dot, w = motion.object_acceleration[:3], motion.object_acceleration[3:], \
-        obj.angular_velocity
+    a_c, w_dot, w = motion.object_acceleration[:3], motion.object_acceleration[3:], obj.angular_velocity
     kp, kd = gains
-    assert np.abs(errors[6:]).max() > 1e-4                    # the closure is broken
-    for arm, grasp, rows in zip(mechanism.arms, mechanism.grasps,
-                                mechanism.constraint_slices()):
+    assert np.abs(errors[6:]).max() > 1e-4  # the closure is broken
+    for arm, grasp, rows in zip(mechanism.arms, mechanism.grasps, mechanism.constraint_slices()):
         sl, c = mechanism.joint_slice(arm.name), grasp.kind.constraints
-        tip = (u.tip_jacobian(arm, q[sl]) @ motion.q_ddot[sl]
-               + u.tip_drift(arm, q[sl], q_dot[sl]))[:c]
+        tip = (u.tip_jacobian(arm, q[sl]) @ motion.q_ddot[sl] + u.tip_drift(arm, q[sl], q_dot[sl]))[:c]
         r = obj.position + obj.rotation @ np.array(grasp.position) - obj.com
         carried = np.r_[a_c + np.cross(w_dot, r) + np.cross(w, np.cross(w, r)), w_dot][:c]
         expected = -(kp * errors[rows] + kd * rates[rows])
@@ -256,6 +277,7 @@ def test_grasp_accelerations_and_stabilization(cases, gains):
 
 def test_ldlt_solve_on_spd_matrices():
     from closedchain.model._linalg import ldlt_solve, solve_spd
+
     rng = np.random.default_rng(5)
     for n in (2, 4, 7):
         a = rng.normal(size=(n, n))
@@ -271,27 +293,30 @@ def _grasps(kind="rigid"):
     return (Grasp3D("left", (0, -0.15, 0), kind), Grasp3D("right", (0, 0.15, 0), kind))
 
 
-@pytest.mark.parametrize("build,pattern", [
-    (lambda a: RigidBody(0.0, np.eye(3)), "object mass = 0.0"),
-    (lambda a: RigidBody(1.0, [[1, 0.1, 0], [0, 1, 0], [0, 0, 1]]), "symmetric"),
-    (lambda a: RigidBody(1.0, np.diag([1.0, 1.0, -0.1])), "positive-definite"),
-    (lambda a: RigidBody(1.0, np.diag([0.1, 0.1, 0.3])), "triangle inequality"),
-    (lambda a: RigidBody(1.0, np.eye(2)), "inertia"),
-    (lambda a: RigidBody(1.0, np.eye(3), com=(0, 0)), "object com"),
-    (lambda a: Grasp3D("left", (0, 0, 0), "weld"), "kind = 'weld'"),
-    (lambda a: Grasp3D("left", (0, 0, 0), orientation=(0, 0, 0, 2)), "orientation"),
-    (lambda a: Mechanism3D(a, RigidBody(1.0, np.eye(3)), _grasps("point")), "rank 5"),
-    (lambda a: Mechanism3D(a, RigidBody(1.0, np.eye(3)), _grasps()[:1]), "missing"),
-    (lambda a: Mechanism3D(a, RigidBody(1.0, np.eye(3)), _grasps() + _grasps()[:1]),
-     "one grasp per arm"),
-    (lambda a: Mechanism3D(a, RigidBody(1.0, np.eye(3)), (Grasp3D("x"),) + _grasps()[1:]),
-     "grasp arm = 'x'"),
-    (lambda a: Mechanism3D((a[0], a[0]), RigidBody(1.0, np.eye(3)), _grasps()), "distinct"),
-    (lambda a: Mechanism3D(("left",), RigidBody(1.0, np.eye(3)), _grasps()), "UrdfArm"),
-    (lambda a: Mechanism3D(a, 2.0, _grasps()), "RigidBody"),
-    (lambda a: Mechanism3D(a, RigidBody(1.0, np.eye(3)), _grasps(), gravity=(0, 9.81)),
-     "gravity"),
-])
+@pytest.mark.parametrize(
+    "build,pattern",
+    [
+        (lambda a: RigidBody(0.0, np.eye(3)), "object mass = 0.0"),
+        (lambda a: RigidBody(1.0, [[1, 0.1, 0], [0, 1, 0], [0, 0, 1]]), "symmetric"),
+        (lambda a: RigidBody(1.0, np.diag([1.0, 1.0, -0.1])), "positive-definite"),
+        (lambda a: RigidBody(1.0, np.diag([0.1, 0.1, 0.3])), "triangle inequality"),
+        (lambda a: RigidBody(1.0, np.eye(2)), "inertia"),
+        (lambda a: RigidBody(1.0, np.eye(3), com=(0, 0)), "object com"),
+        (lambda a: Grasp3D("left", (0, 0, 0), "weld"), "kind = 'weld'"),
+        (lambda a: Grasp3D("left", (0, 0, 0), orientation=(0, 0, 0, 2)), "orientation"),
+        (lambda a: Mechanism3D(a, RigidBody(1.0, np.eye(3)), _grasps("point")), "rank 5"),
+        (lambda a: Mechanism3D(a, RigidBody(1.0, np.eye(3)), _grasps()[:1]), "missing"),
+        (lambda a: Mechanism3D(a, RigidBody(1.0, np.eye(3)), _grasps() + _grasps()[:1]), "one grasp per arm"),
+        (
+            lambda a: Mechanism3D(a, RigidBody(1.0, np.eye(3)), (Grasp3D("x"),) + _grasps()[1:]),
+            "grasp arm = 'x'",
+        ),
+        (lambda a: Mechanism3D((a[0], a[0]), RigidBody(1.0, np.eye(3)), _grasps()), "distinct"),
+        (lambda a: Mechanism3D(("left",), RigidBody(1.0, np.eye(3)), _grasps()), "UrdfArm"),
+        (lambda a: Mechanism3D(a, 2.0, _grasps()), "RigidBody"),
+        (lambda a: Mechanism3D(a, RigidBody(1.0, np.eye(3)), _grasps(), gravity=(0, 9.81)), "gravity"),
+    ],
+)
 def test_bad_descriptions_are_one_line(cases, build, pattern):
     arms = cases["ur5_pair"][0].arms
     with pytest.raises(ClosedChainError, match=pattern) as info:
@@ -302,27 +327,28 @@ def test_bad_descriptions_are_one_line(cases, build, pattern):
 def test_bad_states_are_one_line(cases):
     mechanism, states = cases["ur5_pair"]
     state = states[0]
-    for args, pattern in (((state.q[:5], state.q_dot, state.tau), "q: expected shape"),
-                          ((state.q, state.q_dot, [np.nan] * 12), "tau: expected finite"),
-                          ((state.q, state.q_dot, "x"), "tau")):
+    for args, pattern in (
+        ((state.q[:5], state.q_dot, state.tau), "q: expected shape"),
+        ((state.q, state.q_dot, [np.nan] * 12), "tau: expected finite"),
+        ((state.q, state.q_dot, "x"), "tau"),
+    ):
         with pytest.raises(ClosedChainError, match=pattern):
             constrained_dynamics_3d(mechanism, *args)
     with pytest.raises(ClosedChainError, match="expected a Mechanism3D"):
         constrained_dynamics_3d("box", state.q, state.q_dot, state.tau)
     with pytest.raises(ClosedChainError, match="stabilization kp"):
-        constrained_dynamics_3d(mechanism, state.q, state.q_dot, state.tau,
-                                stabilization=(-1.0, 0.0))
+        constrained_dynamics_3d(mechanism, state.q, state.q_dot, state.tau, stabilization=(-1.0, 0.0))
 
 
 def test_readme_example_runs(cases):
     """The README's 3-D chain example (the ``py`` block of its section) runs as written."""
     import re
     from pathlib import Path
+
     text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    section = text[text.index("### The 3-D closed chain"):]
+    section = text[text.index("### The 3-D closed chain") :]
     namespace: dict = {}
-    exec(compile(re.search(r"```py\n(.*?)```", section, re.S).group(1), "README 3-D", "exec"),
-         namespace)
+    exec(compile(re.search(r"```py\n(.*?)```", section, re.S).group(1), "README 3-D", "exec"), namespace)
     assert namespace["names"] == internal_names_3d(cases["ur5_pair"][0])
     assert namespace["G"].shape == (6, 12)
     assert namespace["chain"].grasps == cases["ur5_pair"][0].grasps
@@ -366,39 +392,56 @@ def test_toml_tables_build_the_mechanism_and_round_trip(cases, tmp_path):
     import tomli_w
 
     from closedchain.analysis.mechanism3d_file import mechanism3d_document, parse_mechanism3d
+
     mechanism = parse_mechanism3d(tomllib.loads(BOX_TOML), source="box.toml")
     assert mechanism == cases["panda_pair"][0]
     text = tomli_w.dumps(mechanism3d_document(mechanism))
     assert parse_mechanism3d(tomllib.loads(text)) == mechanism
     urdf = tmp_path / "arm.urdf"
     urdf.write_text(open(mechanism.arms[0].urdf).read())
-    own = BOX_TOML.replace('robot = "panda"', 'urdf = "arm.urdf"\nbase_link = "panda_link0"\n'
-                           'tip_link = "panda_hand"\nlocked = { panda_finger_joint1 = 0.0, '
-                           'panda_finger_joint2 = 0.0 }')
+    own = BOX_TOML.replace(
+        'robot = "panda"',
+        'urdf = "arm.urdf"\nbase_link = "panda_link0"\n'
+        'tip_link = "panda_hand"\nlocked = { panda_finger_joint1 = 0.0, '
+        "panda_finger_joint2 = 0.0 }",
+    )
     from_file = parse_mechanism3d(tomllib.loads(own), folder=tmp_path)
     assert from_file.arms[1].urdf == str(urdf) and from_file.joint_names == mechanism.joint_names
 
 
-@pytest.mark.parametrize("edit,pattern", [
-    (('robot = "panda"', 'robot = "kuka"'), r"\[arm 1\] robot = 'kuka': expected"),
-    (('robot = "panda"', 'robot = "panda"\nurdf = "x.urdf"'), r"\[arm 1\] robot, urdf"),
-    (('robot = "panda"', 'urdf = "x.urdf"'), r"\[arm 1\] base_link: missing"),
-    (('robot = "panda"', 'robot = "panda"\nwheels = 4'), r"\[arm 1\] wheels: unknown key"),
-    (("mass = 2.0", "mass = -2.0"), r"\[object\] mass = -2.0"),
-    (("size = [0.1, 0.3, 0.1]", "size = [0.1, 0.3, 0.1]\ninertia = [[1, 0, 0], [0, 1, 0], "
-                                "[0, 0, 1]]"), r"\[object\] size, inertia"),
-    (("size = [0.1, 0.3, 0.1]", "inertia = [[1, 0, 0], [0, 1, 0], [0, 0, 3]]"),
-     r"\[object\] object inertia .* triangle"),
-    (('position = [0.0, -0.15, 0.0]', 'position = [0.0, -0.15]'), r"\[grasp 1\] position"),
-    (('arm = "left"\nposition', 'arm = "lft"\nposition'), r"\[mechanism\] grasp arm = 'lft'"),
-    (("orientation = [0.0, 0.7071067811865476, 0.7071067811865476, 0.0]",
-      "orientation = [0.0, 1.0, 1.0, 0.0]"), r"\[\[grasp\]\] grasp of 'left' orientation"),
-])
+@pytest.mark.parametrize(
+    "edit,pattern",
+    [
+        (('robot = "panda"', 'robot = "kuka"'), r"\[arm 1\] robot = 'kuka': expected"),
+        (('robot = "panda"', 'robot = "panda"\nurdf = "x.urdf"'), r"\[arm 1\] robot, urdf"),
+        (('robot = "panda"', 'urdf = "x.urdf"'), r"\[arm 1\] base_link: missing"),
+        (('robot = "panda"', 'robot = "panda"\nwheels = 4'), r"\[arm 1\] wheels: unknown key"),
+        (("mass = 2.0", "mass = -2.0"), r"\[object\] mass = -2.0"),
+        (
+            ("size = [0.1, 0.3, 0.1]", "size = [0.1, 0.3, 0.1]\ninertia = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]"),
+            r"\[object\] size, inertia",
+        ),
+        (
+            ("size = [0.1, 0.3, 0.1]", "inertia = [[1, 0, 0], [0, 1, 0], [0, 0, 3]]"),
+            r"\[object\] object inertia .* triangle",
+        ),
+        (("position = [0.0, -0.15, 0.0]", "position = [0.0, -0.15]"), r"\[grasp 1\] position"),
+        (('arm = "left"\nposition', 'arm = "lft"\nposition'), r"\[mechanism\] grasp arm = 'lft'"),
+        (
+            (
+                "orientation = [0.0, 0.7071067811865476, 0.7071067811865476, 0.0]",
+                "orientation = [0.0, 1.0, 1.0, 0.0]",
+            ),
+            r"\[\[grasp\]\] grasp of 'left' orientation",
+        ),
+    ],
+)
 def test_bad_toml_tables_are_one_line(cases, edit, pattern):
     import tomllib
 
     from closedchain.analysis.mechanism3d_file import parse_mechanism3d
     from closedchain.errors import ConfigError
+
     document = tomllib.loads(BOX_TOML.replace(*edit, 1))
     with pytest.raises(ConfigError, match=pattern) as info:
         parse_mechanism3d(document, source="box.toml")

@@ -47,21 +47,20 @@ from scipy.linalg import expm
 
 from _mechanisms import CASES
 from _plant_flow import PlantFlow, length_scale
-from closedchain import (Circle, FiveBar, Line, OuterLoop, ReducedPlant,
-                         TrajectoryForceController, simulate)
+from closedchain import Circle, FiveBar, Line, OuterLoop, ReducedPlant, TrajectoryForceController, simulate
 from closedchain.analysis.config import load_scenario
 from closedchain.analysis.scenario import Scenario
 from closedchain.model.statics import assemble, static_torques
 from closedchain.trajectories import Turning
 
-H = 1e-4                       # s, control period of the five-bar runs (the old tests')
-SCENARIO_H = 2e-4              # s, control period of the scenario runs (runtime)
-NO_LIMIT = 1e9                 # N m: no saturation
-FORCE_SETPOINT = np.array([1.0, 1.5])   # N, the ConstantForce default (paper)
-K_F = 300.0                    # 1/s, the paper's force gain (OuterLoop default)
-CIRCLE = Circle((0.5, 1.4), 0.15, 2.0)   # starts at (0.65, 1.4); elbows near 80 deg
-CIRCLE_START = (0.62, 1.38)    # m, slightly off the circle's first point
-FASTEST_POLE = abs(-86.67 + 50j)   # 1/s, |lambda| of the paper's fastest poles
+H = 1e-4  # s, control period of the five-bar runs (the old tests')
+SCENARIO_H = 2e-4  # s, control period of the scenario runs (runtime)
+NO_LIMIT = 1e9  # N m: no saturation
+FORCE_SETPOINT = np.array([1.0, 1.5])  # N, the ConstantForce default (paper)
+K_F = 300.0  # 1/s, the paper's force gain (OuterLoop default)
+CIRCLE = Circle((0.5, 1.4), 0.15, 2.0)  # starts at (0.65, 1.4); elbows near 80 deg
+CIRCLE_START = (0.62, 1.38)  # m, slightly off the circle's first point
+FASTEST_POLE = abs(-86.67 + 50j)  # 1/s, |lambda| of the paper's fastest poles
 
 
 def continuous_rtol(h):
@@ -96,8 +95,7 @@ def references(controller, result):
     """(n, 4, n_third): y_d and its three derivatives at the run's samples (cached)."""
     key = (id(controller), id(result))
     if key not in _REFERENCES:
-        _REFERENCES[key] = (result, np.array([controller.reference.sample(t).third
-                                              for t in result.time]))
+        _REFERENCES[key] = (result, np.array([controller.reference.sample(t).third for t in result.time]))
     return _REFERENCES[key][1]
 
 
@@ -117,11 +115,11 @@ def simulated_errors(controller, result):
 def start_acceleration(controller, plant_mechanism, result):
     """y''(0) (n_third,) of the third-order outputs on the plant, at the logged start."""
     flow = PlantFlow(controller.system, plant_mechanism)
-    chart = np.array(flow.plant.chart.from_configuration(list(result.theta[0]),
-                                                         list(result.pose[0])))
-    state = np.concatenate([chart, flow.plant.chart.from_configuration(
-        list(result.theta_dot[0]), list(result.pose_rate[0]))])
-    return flow.derivative(state, result.torque[0])[len(chart):]
+    chart = np.array(flow.plant.chart.from_configuration(list(result.theta[0]), list(result.pose[0])))
+    state = np.concatenate(
+        [chart, flow.plant.chart.from_configuration(list(result.theta_dot[0]), list(result.pose_rate[0]))]
+    )
+    return flow.derivative(state, result.torque[0])[len(chart) :]
 
 
 def designed_errors(controller, plant_mechanism, result, *, sampled: bool):
@@ -147,8 +145,7 @@ def designed_errors(controller, plant_mechanism, result, *, sampled: bool):
         if not sampled:
             a_cl = integrator + np.array([[0, 0, 0], [0, 0, 0], [-k0, -k1, -k2]])
             step = expm(a_cl * result.control_period)
-            state = np.array([e[0, i], reference[0, 1, i] - y0_dot[i],
-                              reference[0, 2, i] - acc0[i]])
+            state = np.array([e[0, i], reference[0, 1, i] - y0_dot[i], reference[0, 2, i] - acc0[i]])
             for k in range(len(result.time)):
                 out[k, :, i] = state[0:2]
                 state = step @ state
@@ -183,28 +180,42 @@ def force_drift(controller, result):
         phi, drift, _ = lin.evaluate(x)
         rates.append((drift[internal], phi[internal]))
     u = result.torque_rate
-    return np.array([(rates[k + 1][0] + rates[k + 1][1] @ u[k]) - (rates[k][0] + rates[k][1] @ u[k])
-                     for k in range(len(result.time) - 1)])
+    return np.array(
+        [
+            (rates[k + 1][0] + rates[k + 1][1] @ u[k]) - (rates[k][0] + rates[k][1] @ u[k])
+            for k in range(len(result.time) - 1)
+        ]
+    )
 
 
 # ------------------------------------------------------------ every scenario
-SHIPPED = ["paper_line", "paper_circle", "heavy_five_bar", "dual_arm_box", "three_finger_disc",
-           "biped_stance"]
+SHIPPED = [
+    "paper_line",
+    "paper_circle",
+    "heavy_five_bar",
+    "dual_arm_box",
+    "three_finger_disc",
+    "biped_stance",
+]
 
 
 def _redundant_box() -> Scenario:
     """The 4-R box (self-motion joints left.1, right.1): the box moves 5 cm up and right
     and turns 0.1 rad, the self-motion joints go to (1.93, 1.22) rad from (1.9, 1.25)."""
     mechanism = CASES["redundant_box"][0]()
-    return Scenario(name="redundant_box", mechanism=mechanism,
-                    trajectory=Turning(Line((0.0, 0.55), (0.05, 0.6), 1.0, "minimum_jerk"),
-                                       0.1, 0.2, 1.0),
-                    initial_position=(-0.005, 0.545, 0.08), duration=1.0,
-                    force_setpoint=(-10.0, 0.0, 0.0), initial_self_motion=(1.9, 1.25),
-                    self_motion_setpoint=(1.93, 1.22))
+    return Scenario(
+        name="redundant_box",
+        mechanism=mechanism,
+        trajectory=Turning(Line((0.0, 0.55), (0.05, 0.6), 1.0, "minimum_jerk"), 0.1, 0.2, 1.0),
+        initial_position=(-0.005, 0.545, 0.08),
+        duration=1.0,
+        force_setpoint=(-10.0, 0.0, 0.0),
+        initial_self_motion=(1.9, 1.25),
+        self_motion_setpoint=(1.93, 1.22),
+    )
 
 
-SCENARIO_DURATION = 0.08       # s: the fast modes decay by exp(-87 t) ~ 1e-3, the slow one by 0.45
+SCENARIO_DURATION = 0.08  # s: the fast modes decay by exp(-87 t) ~ 1e-3, the slow one by 0.45
 
 
 def _short(scenario: Scenario, duration=SCENARIO_DURATION) -> Scenario:
@@ -215,12 +226,19 @@ def _short(scenario: Scenario, duration=SCENARIO_DURATION) -> Scenario:
     mech = scenario.mechanism
     start = np.array(scenario.initial_position, float)
     path = scenario.trajectory.sample(0.0).pose_jet(mech.object.pose_size)[0]
-    offset = np.array([0.02, -0.02, 0.03])[:len(start)] * np.array(
-        [length_scale(mech), length_scale(mech), 1.0])[:len(start)]
+    offset = (
+        np.array([0.02, -0.02, 0.03])[: len(start)]
+        * np.array([length_scale(mech), length_scale(mech), 1.0])[: len(start)]
+    )
     start = np.where(np.abs(start - path) < 1e-3, start + offset, start)
-    return dataclasses.replace(scenario, duration=duration, control_period=SCENARIO_H,
-                               torque_limit=NO_LIMIT, rk4_substeps=1,
-                               initial_position=tuple(start))
+    return dataclasses.replace(
+        scenario,
+        duration=duration,
+        control_period=SCENARIO_H,
+        torque_limit=NO_LIMIT,
+        rk4_substeps=1,
+        initial_position=tuple(start),
+    )
 
 
 def _scenario_run(name, period=SCENARIO_H, duration=SCENARIO_DURATION):
@@ -231,25 +249,40 @@ def _scenario_run(name, period=SCENARIO_H, duration=SCENARIO_DURATION):
     that every internal channel, too, starts with an error (e_F(0) = delta)."""
     key = (name, period, duration)
     if key not in _RUNS:
-        scenario = (_redundant_box() if name == "redundant_box" else load_scenario(
-            resources.files("closedchain") / "scenarios" / f"{name}.toml"))
+        scenario = (
+            _redundant_box()
+            if name == "redundant_box"
+            else load_scenario(resources.files("closedchain") / "scenarios" / f"{name}.toml")
+        )
         scenario = dataclasses.replace(_short(scenario, duration), control_period=period)
         plant, controller = scenario.build()
-        assert controller.system.mechanism == plant.model     # the exact model
+        assert controller.system.mechanism == plant.model  # the exact model
         mech, system = plant.model, controller.system
         q0, pose0 = assemble(mech, scenario.initial_position, scenario.initial_self_motion)
         total = mech.object.mass + sum(link.mass for a in mech.arms for link in a.links)
         load = mech.gravity * total / len(mech.grasps)
-        delta = np.array([0.2 * load * (length_scale(mech) if system.channels[i].unit == "N m"
-                                        else 1.0) for i in system.internal])
-        tau0 = static_torques(mech, q0, pose0, np.array(scenario.force_setpoint) + delta,
-                              system.internal_forces)
-        result = simulate(plant, controller, initial_position=scenario.initial_position,
-                          duration=scenario.duration, control_period=period,
-                          initial_torques=tau0, self_motion=scenario.initial_self_motion)
+        delta = np.array(
+            [
+                0.2 * load * (length_scale(mech) if system.channels[i].unit == "N m" else 1.0)
+                for i in system.internal
+            ]
+        )
+        tau0 = static_torques(
+            mech, q0, pose0, np.array(scenario.force_setpoint) + delta, system.internal_forces
+        )
+        result = simulate(
+            plant,
+            controller,
+            initial_position=scenario.initial_position,
+            duration=scenario.duration,
+            control_period=period,
+            initial_torques=tau0,
+            self_motion=scenario.initial_self_motion,
+        )
         assert result.success, result.message
-        np.testing.assert_allclose(result.internal[0] - result.internal_desired[0], delta,
-                                   rtol=1e-9, atol=1e-9 * load)
+        np.testing.assert_allclose(
+            result.internal[0] - result.internal_desired[0], delta, rtol=1e-9, atol=1e-9 * load
+        )
         _RUNS[key] = (scenario, plant, controller, result)
     return _RUNS[key]
 
@@ -288,12 +321,15 @@ def test_internal_errors_shrink_by_one_minus_kF_h(name):
     delta = force_drift(controller, result)
     bound = np.abs(delta).max(axis=0) / k_f
     assert np.all(np.abs(error - expected).max(axis=0) <= bound), (
-        np.abs(error - expected).max(axis=0), bound)
+        np.abs(error - expected).max(axis=0),
+        bound,
+    )
     remainder = error[1:] - (1.0 - k_f * h) * error[:-1]
     trapezoid = 0.5 * h * delta
     scale = np.abs(trapezoid).max(axis=0)
     assert np.all(np.abs(remainder - trapezoid).max(axis=0) <= 0.1 * scale), (
-        np.abs(remainder - trapezoid).max(axis=0) / scale)
+        np.abs(remainder - trapezoid).max(axis=0) / scale
+    )
     # the error decays for real: from 0.2 of the load to < 1e-2 of it by the end (k_F t = 24)
     assert np.all(np.abs(error[-1]) < 1e-2 * np.abs(error[0]))
 
@@ -321,10 +357,15 @@ def _circle_run(initial_torques, plant_mass=10.0, duration=0.1, period=H):
     if key not in _RUNS:
         model = FiveBar()
         controller = TrajectoryForceController(model, CIRCLE)
-        plant = ReducedPlant(replace(model, object_mass=plant_mass), torque_limit=NO_LIMIT,
-                             substeps=1)
-        result = simulate(plant, controller, initial_position=CIRCLE_START, duration=duration,
-                          control_period=period, initial_torques=initial_torques)
+        plant = ReducedPlant(replace(model, object_mass=plant_mass), torque_limit=NO_LIMIT, substeps=1)
+        result = simulate(
+            plant,
+            controller,
+            initial_position=CIRCLE_START,
+            duration=duration,
+            control_period=period,
+            initial_torques=initial_torques,
+        )
         assert result.success, result.message
         _RUNS[key] = (plant, controller, result)
     return _RUNS[key]
@@ -338,9 +379,11 @@ def test_joint_error_follows_designed_poles_from_zero_torques():
     plant, controller, result = _circle_run("zero")
     k0, k1, k2 = OuterLoop().position_gains
     a_cl = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-k0, -k1, -k2]])
-    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(a_cl)),
-                               np.sort_complex(np.array([-86.67 - 50j, -86.67 + 50j, -10.0])),
-                               rtol=1e-9)
+    np.testing.assert_allclose(
+        np.sort_complex(np.linalg.eigvals(a_cl)),
+        np.sort_complex(np.array([-86.67 - 50j, -86.67 + 50j, -10.0])),
+        rtol=1e-9,
+    )
     np.testing.assert_array_equal(controller.gains.k0, [k0, k0])
     e_sim, e_dot_sim = simulated_errors(controller, result)
     # The error is not trivially small: it starts at ~0.04-0.05 rad, and the slow
@@ -349,8 +392,7 @@ def test_joint_error_follows_designed_poles_from_zero_torques():
     for sampled, tolerance in ((True, sampled_rtol(H)), (False, continuous_rtol(H))):
         e_design, e_dot_design = designed_errors(controller, plant.model, result, sampled=sampled)
         for sim, design in ((e_sim, e_design), (e_dot_sim, e_dot_design)):
-            assert np.all(relative_misfit(sim, design) <= tolerance), (
-                sampled, relative_misfit(sim, design))
+            assert np.all(relative_misfit(sim, design) <= tolerance), (sampled, relative_misfit(sim, design))
 
 
 def test_force_error_decays_with_k_F():
@@ -365,7 +407,8 @@ def test_force_error_decays_with_k_F():
     np.testing.assert_allclose(result.interaction_force_desired[0], FORCE_SETPOINT)
     np.testing.assert_allclose(error[0], -FORCE_SETPOINT, atol=1e-12)
     assert np.all(np.abs(error - expected) <= 0.5 * K_F * H * FORCE_SETPOINT), (
-        np.abs(error - expected).max(axis=0) / FORCE_SETPOINT)
+        np.abs(error - expected).max(axis=0) / FORCE_SETPOINT
+    )
 
 
 def test_force_held_from_equilibrium():
@@ -396,7 +439,8 @@ def test_force_channel_exact_with_wrong_plant_mass():
     error = result.interaction_force - result.interaction_force_desired
     expected = -FORCE_SETPOINT * np.exp(-K_F * result.time)[:, None]
     assert np.all(np.abs(error - expected) <= 0.5 * K_F * H * FORCE_SETPOINT), (
-        np.abs(error - expected).max(axis=0) / FORCE_SETPOINT)
+        np.abs(error - expected).max(axis=0) / FORCE_SETPOINT
+    )
 
 
 def test_position_channel_feels_the_wrong_plant_mass():
@@ -411,16 +455,20 @@ def test_position_channel_feels_the_wrong_plant_mass():
         assert np.all(relative_misfit(e_sim, e_design) > 0.05)
 
 
-@pytest.mark.parametrize("torque_limit, tolerance", [
-    # No saturation: smooth right-hand side, RK4 global error O(h_s^4) with
-    # h_s = 1e-3 / 4 s. Measured 4.5e-12 m against solve_ivp (DOP853, rtol 1e-10),
-    # falling ~16x per doubling of the substeps; tolerance 1e-10 m (margin ~20).
-    (NO_LIMIT, 1e-10),
-    # The paper's 150 N m: joint 1 saturates at the start, tau(t) has kinks inside
-    # the periods and RK4 drops to low order across them. Measured 6.4e-8 m;
-    # tolerance 1e-6 m (margin ~15).
-    (150.0, 1e-6),
-], ids=["unsaturated", "saturated-150Nm"])
+@pytest.mark.parametrize(
+    "torque_limit, tolerance",
+    [
+        # No saturation: smooth right-hand side, RK4 global error O(h_s^4) with
+        # h_s = 1e-3 / 4 s. Measured 4.5e-12 m against solve_ivp (DOP853, rtol 1e-10),
+        # falling ~16x per doubling of the substeps; tolerance 1e-10 m (margin ~20).
+        (NO_LIMIT, 1e-10),
+        # The paper's 150 N m: joint 1 saturates at the start, tau(t) has kinks inside
+        # the periods and RK4 drops to low order across them. Measured 6.4e-8 m;
+        # tolerance 1e-6 m (margin ~15).
+        (150.0, 1e-6),
+    ],
+    ids=["unsaturated", "saturated-150Nm"],
+)
 def test_rk4_matches_solve_ivp_on_paper_line(torque_limit, tolerance):
     """The first 0.05 s of the paper's line (the worst differences arise in the first
     periods, where the object starts off the path and the torque rates are largest: the
@@ -431,8 +479,13 @@ def test_rk4_matches_solve_ivp_on_paper_line(torque_limit, tolerance):
     for method, substeps in (("solve_ivp", 4), ("rk4", 4), ("rk4", 2)):
         plant = ReducedPlant(model, torque_limit=torque_limit, substeps=substeps, method=method)
         runs[method, substeps] = simulate(
-            plant, controller, initial_position=(0.05, 0.05), duration=0.05,
-            control_period=1e-3, initial_torques="equilibrium")
+            plant,
+            controller,
+            initial_position=(0.05, 0.05),
+            duration=0.05,
+            control_period=1e-3,
+            initial_torques="equilibrium",
+        )
         assert runs[method, substeps].success, runs[method, substeps].message
     reference = runs["solve_ivp", 4].position
     error_4 = np.abs(runs["rk4", 4].position - reference).max()
@@ -454,15 +507,19 @@ def test_controller_settings_of_a_scenario_file_take_effect(tmp_path):
     with k_F = 100 1/s and F_d = (2, -1) N instead of the paper's 300 and (1, 1.5), the
     torque limit lifted (saturation, not the law, would shape the transient)."""
     text = (resources.files("closedchain") / "scenarios" / "paper_circle.toml").read_text()
-    for old, new in (("nominal_mass = 10.0", "nominal_mass = 9.0"),
-                     ("position_poles = [[-10.0, 0.0], [-86.67, 50.0], [-86.67, -50.0]]",
-                      "position_poles = [[-5.0, 0.0], [-40.0, 30.0], [-40.0, -30.0]]"),
-                     ("force_gain = 300.0", "force_gain = 100.0"),
-                     ("force_setpoint = [1.0, 1.5]", "force_setpoint = [2.0, -1.0]"),
-                     ("duration = 2.0\ncontrol", "duration = 0.1\ncontrol"),
-                     ('initial_torques = "equilibrium"', 'initial_torques = "zero"'),
-                     ("object_mass = 10.0", "object_mass = 9.0"),
-                     ("torque_limit = 150.0", "torque_limit = 1e9")):   # no saturation
+    for old, new in (
+        ("nominal_mass = 10.0", "nominal_mass = 9.0"),
+        (
+            "position_poles = [[-10.0, 0.0], [-86.67, 50.0], [-86.67, -50.0]]",
+            "position_poles = [[-5.0, 0.0], [-40.0, 30.0], [-40.0, -30.0]]",
+        ),
+        ("force_gain = 300.0", "force_gain = 100.0"),
+        ("force_setpoint = [1.0, 1.5]", "force_setpoint = [2.0, -1.0]"),
+        ("duration = 2.0\ncontrol", "duration = 0.1\ncontrol"),
+        ('initial_torques = "equilibrium"', 'initial_torques = "zero"'),
+        ("object_mass = 10.0", "object_mass = 9.0"),
+        ("torque_limit = 150.0", "torque_limit = 1e9"),
+    ):  # no saturation
         assert old in text, old
         text = text.replace(old, new)
     path = tmp_path / "custom.toml"
@@ -472,20 +529,28 @@ def test_controller_settings_of_a_scenario_file_take_effect(tmp_path):
     assert controller.model.object.mass == 9.0 and plant.model.object.mass == 9.0
     k0, k1, k2 = controller.outer_loop.position_gains
     companion = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-k0, -k1, -k2]])
-    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(companion)),
-                               np.sort_complex(np.array([-40 - 30j, -40 + 30j, -5.0])),
-                               rtol=1e-9)
+    np.testing.assert_allclose(
+        np.sort_complex(np.linalg.eigvals(companion)),
+        np.sort_complex(np.array([-40 - 30j, -40 + 30j, -5.0])),
+        rtol=1e-9,
+    )
     np.testing.assert_array_equal(controller.gains.force, [100.0, 100.0])
-    result = simulate(plant, controller, initial_position=scenario.initial_position,
-                      duration=scenario.duration, control_period=scenario.control_period,
-                      initial_torques="zero")
+    result = simulate(
+        plant,
+        controller,
+        initial_position=scenario.initial_position,
+        duration=scenario.duration,
+        control_period=scenario.control_period,
+        initial_torques="zero",
+    )
     assert result.success, result.message
     setpoint, gain, h = np.array([2.0, -1.0]), 100.0, scenario.control_period
     np.testing.assert_allclose(result.interaction_force_desired, np.tile(setpoint, (101, 1)))
     error = result.interaction_force - setpoint
     expected = -setpoint * np.exp(-gain * result.time)[:, None]
-    assert np.all(np.abs(error - expected) <= 0.5 * gain * h * np.abs(setpoint)), (
-        np.abs(error - expected).max(axis=0))
+    assert np.all(np.abs(error - expected) <= 0.5 * gain * h * np.abs(setpoint)), np.abs(
+        error - expected
+    ).max(axis=0)
 
 
 def test_per_channel_gains_of_a_scenario_reach_the_channels():
@@ -495,15 +560,16 @@ def test_per_channel_gains_of_a_scenario_reach_the_channels():
     scenario = _redundant_box()
     poles = [(-5.0, -20.0 + 10j, -20.0 - 10j), (-6.0, -30.0, -31.0), (-7.0, -8.0, -9.0)]
     motion_poles = [(-11.0, -12.0, -13.0), (-14.0, -15.0, -16.0)]
-    loop = OuterLoop(position_poles=poles, force_gain=(100.0, 200.0, 300.0),
-                     self_motion_poles=motion_poles)
+    loop = OuterLoop(position_poles=poles, force_gain=(100.0, 200.0, 300.0), self_motion_poles=motion_poles)
     controller = dataclasses.replace(scenario, outer_loop=loop).controller()
     gains = controller.gains
     for i, wanted in enumerate(poles + motion_poles):
-        companion = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0],
-                              [-gains.k0[i], -gains.k1[i], -gains.k2[i]]])
-        np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(companion)),
-                                   np.sort_complex(np.array(wanted, dtype=complex)), rtol=1e-9)
+        companion = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-gains.k0[i], -gains.k1[i], -gains.k2[i]]])
+        np.testing.assert_allclose(
+            np.sort_complex(np.linalg.eigvals(companion)),
+            np.sort_complex(np.array(wanted, dtype=complex)),
+            rtol=1e-9,
+        )
     np.testing.assert_array_equal(gains.force, [100.0, 200.0, 300.0])
 
 
@@ -513,5 +579,4 @@ def test_repeated_and_nearly_repeated_poles_are_placed(spread):
     -10, and within spread^2-sized terms for poles spread apart (scipy's robust place
     refuses the first and, unchecked, returned k0 = -400 for a 1e-8 spread)."""
     gains = OuterLoop(position_poles=(-10.0, -10.0 - spread, -10.0 + spread)).position_gains
-    np.testing.assert_allclose(gains, [1000.0 - 10.0 * spread**2, 300.0 - spread**2, 30.0],
-                               rtol=1e-9)
+    np.testing.assert_allclose(gains, [1000.0 - 10.0 * spread**2, 300.0 - spread**2, 30.0], rtol=1e-9)

@@ -39,8 +39,9 @@ def qp_runs(tmp_path_factory):
     path = tmp_path_factory.mktemp("ur5") / "ur5_box_circle.toml"
     path.write_text(UR5, encoding="utf-8")
     scenario = dataclasses.replace(load_scenario_3d(path), duration=0.05)
-    runs = {plant: run_controller_3d(scenario, "optimal_load", plant=plant)
-            for plant in ("reduced", *ENGINES)}
+    runs = {
+        plant: run_controller_3d(scenario, "optimal_load", plant=plant) for plant in ("reduced", *ENGINES)
+    }
     return scenario, runs
 
 
@@ -48,13 +49,17 @@ def test_qp_on_the_engines_agrees_with_the_reduced_plant(qp_runs):
     scenario, runs = qp_runs
     for plant, run in runs.items():
         assert run.result.success, (plant, run.result.message)
-        assert len(run.result.time) == 51                         # 0.05 s at 1 ms
+        assert len(run.result.time) == 51  # 0.05 s at 1 ms
     # The torque state the engines held is the commanded one, clipped (the QP keeps it
     # inside the limits): it equals the reduced run's up to the state differences.
-    validation = Validation3D({f"ur5_{plant}": ScenarioRun3D(scenario, run.result, run.metrics,
-                                                             plant)
-                               for plant, run in runs.items()},
-                              ("ur5",), ("reduced", *ENGINES))
+    validation = Validation3D(
+        {
+            f"ur5_{plant}": ScenarioRun3D(scenario, run.result, run.metrics, plant)
+            for plant, run in runs.items()
+        },
+        ("ur5",),
+        ("reduced", *ENGINES),
+    )
     checks = validation.checks()
     assert len(checks) == 1 + 6 * len(ENGINES) + 2
     failed = [(c.compared, c.quantity, c.value, c.bound) for c in checks if c.verdict == "exceeds"]
@@ -66,16 +71,16 @@ def test_qp_on_the_engines_agrees_with_the_reduced_plant(qp_runs):
     assert np.abs(pinocchio.torque - runs["reduced"].result.torque).max() <= 1e-8 * scales["T"]
 
 
-SHORT = UR5.replace("duration = 2.0\ncontrol_period = 0.001",
-                    "duration = 0.01\ncontrol_period = 0.002")
+SHORT = UR5.replace("duration = 2.0\ncontrol_period = 0.001", "duration = 0.01\ncontrol_period = 0.002")
 
 
 def test_compare_runs_on_the_plant_asked_for(tmp_path, capsys):
     path = tmp_path / "ur5_short.toml"
     path.write_text(SHORT, encoding="utf-8")
     out = tmp_path / "out"
-    assert main(["compare", str(path), "--out", str(out), "--quiet", "--plant",
-                 "pinocchio"]) == 0, capsys.readouterr().err
+    assert main(["compare", str(path), "--out", str(out), "--quiet", "--plant", "pinocchio"]) == 0, (
+        capsys.readouterr().err
+    )
     assert "pinocchio plant" in capsys.readouterr().out
     with (out / "comparison.csv").open() as handle:
         rows = list(csv.DictReader(handle))

@@ -23,8 +23,14 @@ from pathlib import Path
 
 import pytest
 
-from closedchain.analysis.comparison.study import (COMPILED, REMEDIES, TORQUE_COMPILED, Case,
-                                                  compiles, plan_cases)
+from closedchain.analysis.comparison.study import (
+    COMPILED,
+    REMEDIES,
+    TORQUE_COMPILED,
+    Case,
+    compiles,
+    plan_cases,
+)
 from closedchain.interfaces.cli import main
 
 from _compile_env import compile_settings  # noqa: F401  (-O0, one cache per session)
@@ -32,8 +38,15 @@ from _compile_env import compile_settings  # noqa: F401  (-O0, one cache per ses
 README = Path(__file__).resolve().parents[1] / "README.md"
 QUICK = dict(masses=(1.0, 20.0), periods=(1e-3, 5e-3, 20e-3), delays=(0.0, 2e-3))
 
-FIGURES = ("errors_line.png", "errors_circle.png", "errors_figure_eight.png",
-           "stability_map.png", "mass_robustness.png", "friction_margin.png", "actuator_loss.png")
+FIGURES = (
+    "errors_line.png",
+    "errors_circle.png",
+    "errors_figure_eight.png",
+    "stability_map.png",
+    "mass_robustness.png",
+    "friction_margin.png",
+    "actuator_loss.png",
+)
 
 
 @pytest.fixture(scope="module")
@@ -48,37 +61,79 @@ def quick(tmp_path_factory):
 def _documented_columns() -> set[str]:
     """The column names the README's compare section spells in backticks."""
     text = README.read_text(encoding="utf-8")
-    section = text[text.index("## Against the alternatives"):]
-    section = section[:section.index("\n## ", 1)]
+    section = text[text.index("## Against the alternatives") :]
+    section = section[: section.index("\n## ", 1)]
     return set(re.findall(r"`([A-Za-z_0-9.]+)`", section))
 
 
 def test_one_row_per_case_of_the_quick_grid(quick):
     _, rows = quick
     cases = plan_cases(**QUICK)
-    assert sorted((r["controller"], r["path"], r["condition"], float(r["plant_mass_kg"]),
-                   float(r["control_period_s"]), float(r["input_delay_s"]), r["plant"])
-                  for r in rows) == sorted(
-        (c.controller, c.path, c.condition, c.plant_mass, c.control_period, c.input_delay,
-         c.plant) for c in cases)
+    assert sorted(
+        (
+            r["controller"],
+            r["path"],
+            r["condition"],
+            float(r["plant_mass_kg"]),
+            float(r["control_period_s"]),
+            float(r["input_delay_s"]),
+            r["plant"],
+        )
+        for r in rows
+    ) == sorted(
+        (c.controller, c.path, c.condition, c.plant_mass, c.control_period, c.input_delay, c.plant)
+        for c in cases
+    )
 
 
 def test_columns_are_the_documented_ones(quick):
     _, rows = quick
-    metrics_json = {"status", "failure", "samples", "settle_time_position_s",
-                    "settle_time_path_s", "tracking_rms_after_0.5s_m",
-                    "tracking_max_after_0.5s_m", "final_position_error_m",
-                    "force_error_max_after_0.1s_N", "force_error_max_after_0.5s_N",
-                    "force_error_max_N", "peak_torque_Nm", "max_condition_number",
-                    "max_closure_error_m"}          # run_metrics' docstring, less message/saturation
-    study = {"controller", "path", "condition", "plant_mass_kg", "control_period_s",
-             "input_delay_s", "plant", "loop", "force_rms_after_0.1s_N", "peak_torque_max_Nm",
-             "time_at_limit_s", "torque_squared_integral_N2m2s", "step_time_median_s", "stable",
-             "tracking_max_after_1s_m", "final_mass_estimate_kg"}
+    metrics_json = {
+        "status",
+        "failure",
+        "samples",
+        "settle_time_position_s",
+        "settle_time_path_s",
+        "tracking_rms_after_0.5s_m",
+        "tracking_max_after_0.5s_m",
+        "final_position_error_m",
+        "force_error_max_after_0.1s_N",
+        "force_error_max_after_0.5s_N",
+        "force_error_max_N",
+        "peak_torque_Nm",
+        "max_condition_number",
+        "max_closure_error_m",
+    }  # run_metrics' docstring, less message/saturation
+    study = {
+        "controller",
+        "path",
+        "condition",
+        "plant_mass_kg",
+        "control_period_s",
+        "input_delay_s",
+        "plant",
+        "loop",
+        "force_rms_after_0.1s_N",
+        "peak_torque_max_Nm",
+        "time_at_limit_s",
+        "torque_squared_integral_N2m2s",
+        "step_time_median_s",
+        "stable",
+        "tracking_max_after_1s_m",
+        "final_mass_estimate_kg",
+    }
     assert set(rows[0]) == metrics_json | study
-    assert {"loop", "force_rms_after_0.1s_N", "peak_torque_max_Nm", "time_at_limit_s",
-            "torque_squared_integral_N2m2s", "step_time_median_s", "stable",
-            "tracking_max_after_1s_m", "final_mass_estimate_kg"} <= _documented_columns()
+    assert {
+        "loop",
+        "force_rms_after_0.1s_N",
+        "peak_torque_max_Nm",
+        "time_at_limit_s",
+        "torque_squared_integral_N2m2s",
+        "step_time_median_s",
+        "stable",
+        "tracking_max_after_1s_m",
+        "final_mass_estimate_kg",
+    } <= _documented_columns()
 
 
 def test_values_are_numbers_or_marked_missing(quick):
@@ -88,18 +143,29 @@ def test_values_are_numbers_or_marked_missing(quick):
     _, rows = quick
     for row in rows:
         assert row["status"] in ("success", "out_of_tolerance", "failed"), row["status"]
-        for key in ("tracking_max_after_0.5s_m", "force_rms_after_0.1s_N", "peak_torque_max_Nm",
-                    "step_time_median_s"):
+        for key in (
+            "tracking_max_after_0.5s_m",
+            "force_rms_after_0.1s_N",
+            "peak_torque_max_Nm",
+            "step_time_median_s",
+        ):
             if row["status"] != "failed":
                 assert math.isfinite(float(row[key])) and float(row[key]) >= 0, (key, row)
         assert all(value.lower() != "nan" for value in row.values())
-        case = Case(row["controller"], row["path"], row["condition"], float(row["plant_mass_kg"]),
-                    float(row["control_period_s"]), float(row["input_delay_s"]), row["plant"])
+        case = Case(
+            row["controller"],
+            row["path"],
+            row["condition"],
+            float(row["plant_mass_kg"]),
+            float(row["control_period_s"]),
+            float(row["input_delay_s"]),
+            row["plant"],
+        )
         assert row["loop"] == ("compiled" if compiles(case) else "python"), case.name
     compiled = [r for r in rows if r["loop"] == "compiled"]
     assert {r["controller"] for r in compiled} == set(COMPILED) | set(REMEDIES) | set(TORQUE_COMPILED)
     assert all(r["plant"] == "reduced" for r in compiled)
-    assert any(float(r["input_delay_s"]) > 0 for r in compiled)       # the delayed cells too
+    assert any(float(r["input_delay_s"]) > 0 for r in compiled)  # the delayed cells too
 
 
 def test_report_figures_and_claims(quick):
@@ -108,7 +174,7 @@ def test_report_figures_and_claims(quick):
     assert f"{len(rows)} runs" in text
     for name in FIGURES:
         assert (out / "figures" / name).stat().st_size > 1000
-        assert f"](figures/{name})" in text              # the report links every figure
+        assert f"](figures/{name})" in text  # the report links every figure
     listed = json.loads((out / "comparison_claims.json").read_text(encoding="utf-8"))
     assert {c["id"] for c in listed} == {"A-1", "A-2", "A-3", "A-4", "A-5"}
     for claim in listed:

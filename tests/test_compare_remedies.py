@@ -18,12 +18,20 @@ import numpy as np
 import pytest
 
 from closedchain.analysis.comparison import comparison_claims, render_comparison
-from closedchain.analysis.comparison.study import (CONTROLLERS, NO_MASS_SWEEP, REMEDIES, Case,
-                                                   compiles, plan_cases, run_case, run_comparison)
+from closedchain.analysis.comparison.study import (
+    CONTROLLERS,
+    NO_MASS_SWEEP,
+    REMEDIES,
+    Case,
+    compiles,
+    plan_cases,
+    run_case,
+    run_comparison,
+)
 
 from _compile_env import compile_settings  # noqa: F401  (-O0, one cache per session)
 
-MASS = 20.0          # kg, plant; the controllers assume 10 kg
+MASS = 20.0  # kg, plant; the controllers assume 10 kg
 
 
 @pytest.fixture(scope="module")
@@ -34,29 +42,32 @@ def tiny():
 
 def test_the_remedies_are_rows_of_the_comparison():
     assert {"integral", "adaptive", "sampled", "sampled_force"} <= set(CONTROLLERS)
-    cases = plan_cases(masses=(1.0, 20.0), periods=(1e-3, 5e-3), delays=(0.0, 2e-3),
-                       engines=("mujoco",))
+    cases = plan_cases(masses=(1.0, 20.0), periods=(1e-3, 5e-3), delays=(0.0, 2e-3), engines=("mujoco",))
     for name in REMEDIES:
         mine = [c for c in cases if c.controller == name]
-        assert {c.plant for c in mine} == {"reduced"}      # the engines check plants, not laws
+        assert {c.plant for c in mine} == {"reduced"}  # the engines check plants, not laws
         assert {(c.path, c.plant_mass) for c in mine if c.condition == "mass"} == {
-            (p, m) for p in ("line", "circle", "figure_eight") for m in (1.0, 20.0)}
+            (p, m) for p in ("line", "circle", "figure_eight") for m in (1.0, 20.0)
+        }
         # of the timing grid: the 1 ms row and the no-delay column only
         assert {(c.control_period, c.input_delay) for c in mine if c.condition == "timing"} == {
-            (1e-3, 2e-3), (5e-3, 0.0)}
+            (1e-3, 2e-3),
+            (5e-3, 0.0),
+        }
     minimax = [c for c in cases if c.controller == "optimal_load_minimax"]
     assert "optimal_load_minimax" in NO_MASS_SWEEP
     assert not any(c.condition == "mass" for c in minimax)
-    assert len([c for c in minimax if c.condition == "timing"]) == 3   # on the stability map
+    assert len([c for c in minimax if c.condition == "timing"]) == 3  # on the stability map
 
 
 def test_the_remedies_remove_the_offset(tiny):
-    paper, integral, adaptive = (tiny.find(name, "circle", plant_mass=MASS).metrics
-                                 for name in ("paper", "integral", "adaptive"))
-    assert paper["tracking_max_after_1s_m"] > 10e-3              # ~2 mm per kg of error
+    paper, integral, adaptive = (
+        tiny.find(name, "circle", plant_mass=MASS).metrics for name in ("paper", "integral", "adaptive")
+    )
+    assert paper["tracking_max_after_1s_m"] > 10e-3  # ~2 mm per kg of error
     for metrics in (integral, adaptive):
         assert metrics["loop"] == "compiled" and metrics["status"] == "success"
-        assert metrics["tracking_max_after_1s_m"] < 1e-3          # the target
+        assert metrics["tracking_max_after_1s_m"] < 1e-3  # the target
         assert all(math.isfinite(v) for v in metrics.values() if isinstance(v, float))
     assert abs(adaptive["final_mass_estimate_kg"] - MASS) < 0.02 * MASS
     assert integral["final_mass_estimate_kg"] is None and paper["final_mass_estimate_kg"] is None
@@ -65,11 +76,13 @@ def test_the_remedies_remove_the_offset(tiny):
 def test_figures_and_sections_of_the_own_runs(tiny, tmp_path):
     pytest.importorskip("matplotlib")
     from closedchain.interfaces.comparison_plots import comparison_figures
+
     online, constant = tiny.extras["friction_online"], tiny.extras["friction_constant"]
-    assert online.report.margin.min() > 0.0          # inside every cone at every sample
-    assert constant.report.margin.min() < 0.0        # the constant set-point slips
-    switched, unswitched = (tiny.extras[f"actuator_loss_{k}"].metrics["actuator_failure"]
-                            for k in ("switched", "unswitched"))
+    assert online.report.margin.min() > 0.0  # inside every cone at every sample
+    assert constant.report.margin.min() < 0.0  # the constant set-point slips
+    switched, unswitched = (
+        tiny.extras[f"actuator_loss_{k}"].metrics["actuator_failure"] for k in ("switched", "unswitched")
+    )
     assert switched["after"]["tracking_max_m"] < 1e-3 < unswitched["after"]["tracking_max_m"]
     figures = comparison_figures(tiny, tmp_path)
     names = [name for name, _ in figures]
@@ -114,17 +127,23 @@ def test_the_remedies_compiled_rows_agree_with_the_python_loop(name, delay):
     for field in ("position_error", "force_error", "torque", "torque_rate", "condition_number"):
         assert _relative(getattr(a, field), getattr(b, field)) <= RTOL_ROW, field
     assert len(a.controller_memory) == len(b.controller_memory) == len(b.time)
-    reads = [lambda m: m.mass, lambda m: m.at_limit] + ([lambda m: m.integral]
-                                                         if name == "integral" else [])
+    reads = [lambda m: m.mass, lambda m: m.at_limit] + ([lambda m: m.integral] if name == "integral" else [])
     for read in reads:
-        assert _relative([read(m) for m in a.controller_memory],
-                         [read(m) for m in b.controller_memory]) <= RTOL_ROW
-    assert any(np.any(m.at_limit) for m in b.controller_memory)   # the anti-windup rule acts
+        assert (
+            _relative([read(m) for m in a.controller_memory], [read(m) for m in b.controller_memory])
+            <= RTOL_ROW
+        )
+    assert any(np.any(m.at_limit) for m in b.controller_memory)  # the anti-windup rule acts
     if name == "adaptive":
-        assert b.controller_memory[-1].mass > 19.0                 # the estimate moved
+        assert b.controller_memory[-1].mass > 19.0  # the estimate moved
         assert fast.metrics["final_mass_estimate_kg"] == pytest.approx(
-            slow.metrics["final_mass_estimate_kg"], rel=RTOL_ROW)
-    for key in ("tracking_max_after_1s_m", "force_rms_after_0.1s_N", "peak_torque_max_Nm",
-                "torque_squared_integral_N2m2s"):
+            slow.metrics["final_mass_estimate_kg"], rel=RTOL_ROW
+        )
+    for key in (
+        "tracking_max_after_1s_m",
+        "force_rms_after_0.1s_N",
+        "peak_torque_max_Nm",
+        "torque_squared_integral_N2m2s",
+    ):
         assert fast.metrics[key] == pytest.approx(slow.metrics[key], rel=RTOL_ROW), key
     assert fast.metrics["time_at_limit_s"] == slow.metrics["time_at_limit_s"]

@@ -14,12 +14,24 @@ import math
 import numpy as np
 import pytest
 
-from closedchain.analysis.comparison.study import (CONTROLLERS, Case, build_controller, compiles,
-                                                   paths, run_case, run_comparison)
-from closedchain.analysis.comparison.report import (LARGE_FORCE, comparison_claims, force_gains,
-                                                    force_loop_stable, force_loops_stable,
-                                                    sampled_design_summary,
-                                                    render_comparison)
+from closedchain.analysis.comparison.study import (
+    CONTROLLERS,
+    Case,
+    build_controller,
+    compiles,
+    paths,
+    run_case,
+    run_comparison,
+)
+from closedchain.analysis.comparison.report import (
+    LARGE_FORCE,
+    comparison_claims,
+    force_gains,
+    force_loop_stable,
+    force_loops_stable,
+    sampled_design_summary,
+    render_comparison,
+)
 
 from _compile_env import compile_settings  # noqa: F401  (-O0, one cache per session)
 
@@ -29,14 +41,16 @@ TIMING = [(10e-3, 0.0), (10e-3, 2e-3), (2e-3, 5e-3), (5e-3, 2e-3)]
 
 @pytest.fixture(scope="module")
 def comparison():
-    cases = [Case(name, path) for name in ("paper", "minimum_norm", "leader_follower")
-             for path in PATHS]
+    cases = [Case(name, path) for name in ("paper", "minimum_norm", "leader_follower") for path in PATHS]
     cases += [Case("lqr", "figure_eight"), Case("algebraic_force", "circle")]
     cases += [Case("paper", "circle", "timing", control_period=p, input_delay=d) for p, d in TIMING]
-    cases += [Case("algebraic_force", "circle", "timing", control_period=p, input_delay=d)
-              for p, d in TIMING[:1] + TIMING[2:3]]
+    cases += [
+        Case("algebraic_force", "circle", "timing", control_period=p, input_delay=d)
+        for p, d in TIMING[:1] + TIMING[2:3]
+    ]
     cases += [Case("sampled", "circle")] + [
-        Case("sampled", "circle", "timing", control_period=p, input_delay=d) for p, d in TIMING]
+        Case("sampled", "circle", "timing", control_period=p, input_delay=d) for p, d in TIMING
+    ]
     return run_comparison(cases=cases)
 
 
@@ -58,8 +72,11 @@ def test_every_controller_is_built_on_the_papers_channels():
         controller = build_controller(name, scenario)
         assert [c.name for c in controller.system.channels] == ["left.1", "left.2", "FIx", "FIy"]
         assert controller.system.mechanism == scenario.controller_model()
-        np.testing.assert_allclose(controller.reference.sample(0.3).third,
-                                   scenario.controller().reference.sample(0.3).third, rtol=1e-12)
+        np.testing.assert_allclose(
+            controller.reference.sample(0.3).third,
+            scenario.controller().reference.sample(0.3).third,
+            rtol=1e-12,
+        )
     assert force_gains("circle") == (300.0, 300.0)
     assert build_controller("optimal_load", scenario).torque_limit == scenario.torque_limit
 
@@ -67,34 +84,37 @@ def test_every_controller_is_built_on_the_papers_channels():
 def test_minimum_norm_and_leader_follower_leave_the_squeeze_uncontrolled(comparison):
     for path in PATHS:
         paper = comparison.find("paper", path).metrics["force_rms_after_0.1s_N"]
-        assert paper < 0.01                                   # the paper's holds F_I,d
+        assert paper < 0.01  # the paper's holds F_I,d
         for name in ("minimum_norm", "leader_follower"):
             rms = comparison.find(name, path).metrics["force_rms_after_0.1s_N"]
             assert rms > LARGE_FORCE, (name, path, rms)
     # Tracking is comparable: the difference is in the force, not in the motion.
     for name in ("minimum_norm", "leader_follower"):
-        ratio = (comparison.find(name, "circle").metrics["tracking_max_after_0.5s_m"] /
-                 comparison.find("paper", "circle").metrics["tracking_max_after_0.5s_m"])
+        ratio = (
+            comparison.find(name, "circle").metrics["tracking_max_after_0.5s_m"]
+            / comparison.find("paper", "circle").metrics["tracking_max_after_0.5s_m"]
+        )
         assert 0.5 < ratio < 2.0
 
 
 def test_lqr_degrades_away_from_its_operating_point(comparison):
     lqr = comparison.find("lqr", "figure_eight").metrics["tracking_max_after_0.5s_m"]
     paper = comparison.find("paper", "figure_eight").metrics["tracking_max_after_0.5s_m"]
-    assert lqr / paper > 3.0     # measured 5.3
+    assert lqr / paper > 3.0  # measured 5.3
 
 
 def test_stability_follows_the_force_loop_not_the_claim(comparison):
     for period, delay in TIMING:
         case = comparison.find("paper", "circle", control_period=period, input_delay=delay)
-        assert comparison.stable(case) == force_loops_stable(force_gains(), period, delay), (
-            period, delay)
+        assert comparison.stable(case) == force_loops_stable(force_gains(), period, delay), (period, delay)
     # Where the paper's force loop is unstable, algebraic distribution is not.
     for period, delay in TIMING[:1] + TIMING[2:3]:
-        assert not comparison.stable(comparison.find("paper", "circle", control_period=period,
-                                                     input_delay=delay))
-        assert comparison.stable(comparison.find("algebraic_force", "circle",
-                                                 control_period=period, input_delay=delay))
+        assert not comparison.stable(
+            comparison.find("paper", "circle", control_period=period, input_delay=delay)
+        )
+        assert comparison.stable(
+            comparison.find("algebraic_force", "circle", control_period=period, input_delay=delay)
+        )
 
 
 def test_the_sampled_design_is_stable_where_the_papers_gains_are_not(comparison):
@@ -104,19 +124,19 @@ def test_the_sampled_design_is_stable_where_the_papers_gains_are_not(comparison)
     paper, sampled = (comparison.find(name, "circle").metrics for name in ("paper", "sampled"))
     assert sampled["force_error_max_after_0.1s_N"] == paper["force_error_max_after_0.1s_N"]
     for period, delay in TIMING:
-        assert comparison.stable(comparison.find("sampled", "circle", control_period=period,
-                                                 input_delay=delay)), (period, delay)
+        assert comparison.stable(
+            comparison.find("sampled", "circle", control_period=period, input_delay=delay)
+        ), (period, delay)
     design = sampled_design_summary(comparison)
     assert design["sampled_completed"] == len(TIMING) + 1
-    text = render_comparison(comparison, comparison_claims(comparison), figures=[],
-                             elapsed_s=1.0)
+    text = render_comparison(comparison, comparison_claims(comparison), figures=[], elapsed_s=1.0)
     assert "The sampled-data design (`sampled`" in text
 
 
 def test_report_renders_with_verdicts(comparison):
     claims = {c.id: c for c in comparison_claims(comparison)}
     assert claims["A-1"].verdict == "holds" and claims["A-2"].verdict == "holds"
-    assert "A-4" not in claims          # its LQR runs on the line and circle are not in the subset
+    assert "A-4" not in claims  # its LQR runs on the line and circle are not in the subset
     text = render_comparison(comparison, list(claims.values()), figures=[], elapsed_s=1.0)
     assert "| A-1 |" in text and "Stability map" in text and "set-point (1, 1.5)" in text
     assert np.isfinite(comparison.find("paper", "circle").metrics["step_time_median_s"])
@@ -129,11 +149,16 @@ def test_figures_are_written(comparison, tmp_path):
     pytest.importorskip("matplotlib")
     from closedchain.analysis.comparison.study import Comparison
     from closedchain.interfaces.comparison_plots import comparison_figures
+
     circle = Comparison([r for r in comparison.results if r.case.path == "circle"])
     figures = comparison_figures(circle, tmp_path)
-    assert [name for name, _ in figures] == ["errors_line.png", "errors_circle.png",
-                                             "errors_figure_eight.png", "stability_map.png",
-                                             "mass_robustness.png"]
+    assert [name for name, _ in figures] == [
+        "errors_line.png",
+        "errors_circle.png",
+        "errors_figure_eight.png",
+        "stability_map.png",
+        "mass_robustness.png",
+    ]
     assert all((tmp_path / name).stat().st_size > 1000 for name, _ in figures)
 
 
@@ -150,8 +175,11 @@ def test_compiled_rows_agree_with_the_python_loop():
     timing grid with a 2 ms input delay (two whole periods: the compiled step's queue of
     pending commands against simulate's own) agrees as closely: its arrays ~1e-14 relative
     (test_compare_remedies.py)."""
-    for case in (Case("paper", "line"), Case("paper", "line", "mass", plant_mass=20.0),
-                 Case("paper", "circle", "timing", control_period=1e-3, input_delay=2e-3)):
+    for case in (
+        Case("paper", "line"),
+        Case("paper", "line", "mass", plant_mass=20.0),
+        Case("paper", "circle", "timing", control_period=1e-3, input_delay=2e-3),
+    ):
         assert compiles(case)
         fast, slow = run_case(case), run_case(case, compiled=False)
         assert (fast.metrics["loop"], slow.metrics["loop"]) == ("compiled", "python")
@@ -168,7 +196,10 @@ def test_compiled_rows_agree_with_the_python_loop():
         assert fast.metrics["step_time_median_s"] > 0
     # Where the compiled loop does not apply, the Python loop runs: a QP baseline, MuJoCo, a
     # period longer than the path's (also for a remedy).
-    for case in (Case("optimal_load", "line"), Case("paper", "line", plant="mujoco"),
-                 Case("paper", "circle", "timing", control_period=5e-3),
-                 Case("integral", "circle", "timing", control_period=5e-3)):
+    for case in (
+        Case("optimal_load", "line"),
+        Case("paper", "line", plant="mujoco"),
+        Case("paper", "circle", "timing", control_period=5e-3),
+        Case("integral", "circle", "timing", control_period=5e-3),
+    ):
         assert not compiles(case)

@@ -37,10 +37,19 @@ from _mechanisms import CASES
 from closedchain import ConstantForce, ReducedPlant, TrajectoryForceController, simulate
 from closedchain.analysis.config import is_3d_document, load_scenario
 from closedchain.control.compiled import _codegen
-from closedchain.control.compiled import (DEFAULT_FLAGS, CompilationWarning, CompiledController,
-                                          CompiledLaw, Scan, build_library, compiler_info,
-                                          law_function, operation_count, optimize,
-                                          simplify_trigonometry)
+from closedchain.control.compiled import (
+    DEFAULT_FLAGS,
+    CompilationWarning,
+    CompiledController,
+    CompiledLaw,
+    Scan,
+    build_library,
+    compiler_info,
+    law_function,
+    operation_count,
+    optimize,
+    simplify_trigonometry,
+)
 from closedchain.control.controller import condition_number
 from closedchain.control.reference import ChannelReference
 from closedchain.errors import ShapeError, SingularConfigurationError, UnreachableError
@@ -48,21 +57,23 @@ from closedchain.model.closure import Chart, pose_from_joints
 from closedchain.model.statics import assemble
 from closedchain.simulation.compiled_loop import CompiledClosedLoop, simulate_compiled
 from closedchain.simulation.compiled_checks import limit_failure
-from closedchain.simulation.compiled_step import (StepLayout, compiled_start, start_function,
-                                                  step_function)
+from closedchain.simulation.compiled_step import StepLayout, compiled_start, start_function, step_function
 from closedchain.simulation.limits import RunLimits
 from closedchain.simulation.simulate import start_state
 from closedchain.trajectories import Hold, Line
 
-RTOL = 1e-9            # compiled law vs numpy law (module docstring)
-RTOL_LOOP = 1e-10      # compiled loop vs simulate, largest deviation / largest value
-RTOL_SAME = 1e-12      # two evaluations of one graph (rewritten or not, C or VM)
-COND_MAX = 1e5         # random states with a worse cond(Phi) are skipped
-FAILURE_TAIL = 5       # samples before a failure left out of the array comparison
-SCENARIOS = sorted(p.name[:-5] for p in (resources.files("closedchain") / "scenarios").iterdir()
-                   if p.name.endswith(".toml")      # an actuator failure: not compiled (refused)
-                   and "[actuator_failure]" not in p.read_text()
-                   and not is_3d_document(tomllib.loads(p.read_text())))   # planar only
+RTOL = 1e-9  # compiled law vs numpy law (module docstring)
+RTOL_LOOP = 1e-10  # compiled loop vs simulate, largest deviation / largest value
+RTOL_SAME = 1e-12  # two evaluations of one graph (rewritten or not, C or VM)
+COND_MAX = 1e5  # random states with a worse cond(Phi) are skipped
+FAILURE_TAIL = 5  # samples before a failure left out of the array comparison
+SCENARIOS = sorted(
+    p.name[:-5]
+    for p in (resources.files("closedchain") / "scenarios").iterdir()
+    if p.name.endswith(".toml")  # an actuator failure: not compiled (refused)
+    and "[actuator_failure]" not in p.read_text()
+    and not is_3d_document(tomllib.loads(p.read_text()))
+)  # planar only
 
 
 from _compile_env import compile_settings  # noqa: E402,F401  (autouse: -O0, shared cache)
@@ -74,9 +85,11 @@ def _case_controller(name):
     chart = Chart(mechanism)
     q, pose = chart.configuration(s0)
     controller = TrajectoryForceController(
-        mechanism, Hold(tuple(float(v) for v in pose[0:2])),
+        mechanism,
+        Hold(tuple(float(v) for v in pose[0:2])),
         force_setpoint=ConstantForce(tuple([0.0] * mechanism.internal_count)),
-        self_motion_setpoint=[q[mechanism.joint_index(j)] for j in mechanism.self_motion] or None)
+        self_motion_setpoint=[q[mechanism.joint_index(j)] for j in mechanism.self_motion] or None,
+    )
     return mechanism, s0, controller
 
 
@@ -95,8 +108,7 @@ _CONTROLLERS: dict = {}
 def controller_of(kind, name):
     """(mechanism, chart point s0, controller) of a CASES entry or a shipped scenario."""
     if (kind, name) not in _CONTROLLERS:
-        _CONTROLLERS[kind, name] = (_case_controller if kind == "case" else
-                                    _scenario_controller)(name)
+        _CONTROLLERS[kind, name] = (_case_controller if kind == "case" else _scenario_controller)(name)
     return _CONTROLLERS[kind, name]
 
 
@@ -122,14 +134,17 @@ def random_states(mechanism, s0, controller, rng, n):
         except UnreachableError:
             continue
         q_dot, _ = chart.rates(q, pose, rng.normal(scale=10.0 * scale))
-        x = np.concatenate([q, np.asarray(q_dot, float), rng.normal(scale=torque,
-                                                                    size=len(q))])
+        x = np.concatenate([q, np.asarray(q_dot, float), rng.normal(scale=torque, size=len(q))])
         phi, _, z = controller.linearization.evaluate(x)
         cond = condition_number(phi)
         if not cond < COND_MAX:
             continue
-        third = np.vstack([z[layout.third[:, 0]] + rng.normal(scale=0.01, size=len(
-            system.third_order)), rng.normal(size=(3, len(system.third_order)))])
+        third = np.vstack(
+            [
+                z[layout.third[:, 0]] + rng.normal(scale=0.01, size=len(system.third_order)),
+                rng.normal(size=(3, len(system.third_order))),
+            ]
+        )
         internal = rng.normal(scale=torque, size=(2, len(system.internal)))
         reference = ChannelReference(third, internal, sample=None)
         out.append((x, reference.vector(), reference, cond))
@@ -139,14 +154,17 @@ def random_states(mechanism, s0, controller, rng, n):
 def _relative(actual, expected, scale: float = 0.0) -> float:
     """Largest deviation over the largest value (or ``scale`` where that is larger)."""
     actual, expected = np.asarray(actual, float), np.asarray(expected, float)
-    return float(np.max(np.abs(actual - expected), initial=0.0)
-                 / max(np.max(np.abs(expected), initial=0.0), scale, 1e-300))
+    return float(
+        np.max(np.abs(actual - expected), initial=0.0)
+        / max(np.max(np.abs(expected), initial=0.0), scale, 1e-300)
+    )
 
 
 #: dual_arm_box_friction has dual_arm_box's mechanism, outputs and gains: the same law (its
 #: online set-point is a reference input; the compiled loop below runs it).
-LAW_CASES = [("case", name) for name in sorted(CASES)] + [("scenario", n) for n in SCENARIOS
-                                                          if n != "dual_arm_box_friction"]
+LAW_CASES = [("case", name) for name in sorted(CASES)] + [
+    ("scenario", n) for n in SCENARIOS if n != "dual_arm_box_friction"
+]
 
 
 # ------------------------------------------------------------------ the law
@@ -157,8 +175,7 @@ def test_law_matches_reference_at_random_states(kind, name):
     assert law.kind == "c-extension", law.library.message
     n = mechanism.joint_count
     worst = 0.0
-    for x, vector, reference, cond in random_states(mechanism, s0, controller,
-                                                     np.random.default_rng(11), 25):
+    for x, vector, reference, cond in random_states(mechanism, s0, controller, np.random.default_rng(11), 25):
         phi, drift, z = controller.linearization.evaluate(x)
         expected, _ = controller.law(x, reference, phi, drift, z)
         u, cond_phi = law.evaluate(x, vector)
@@ -172,7 +189,7 @@ def test_law_matches_reference_at_random_states(kind, name):
 def test_singular_state_raises_like_the_reference():
     mechanism, _, controller = controller_of("case", "five_bar")
     law = CompiledLaw(controller)
-    q = np.array(Chart(mechanism).configuration([1.0, 1e-7])[0])   # left elbow stretched
+    q = np.array(Chart(mechanism).configuration([1.0, 1e-7])[0])  # left elbow stretched
     x = np.concatenate([q, np.zeros(4), np.ones(4)])
     vector = np.zeros(law.reference_size)
     phi, _, _ = controller.linearization.evaluate(x)
@@ -192,14 +209,14 @@ def test_compiled_controller_is_a_drop_in(name):
     mechanism, s0, controller = controller_of("scenario", name)
     twin = CompiledController.from_controller(controller)
     rng = np.random.default_rng(8)
-    for t, (x, _, _, _) in zip(np.linspace(0, 1, 8),
-                               random_states(mechanism, s0, controller, rng, 8)):
+    for t, (x, _, _, _) in zip(np.linspace(0, 1, 8), random_states(mechanism, s0, controller, rng, 8)):
         expected = controller(t, x)
         assert np.linalg.norm(twin(t, x) - expected) <= RTOL * np.linalg.norm(expected)
     scenario = load_scenario(resources.files("closedchain") / "scenarios" / f"{name}.toml")
     plant, _ = scenario.build()
-    kwargs = dict(initial_position=scenario.initial_position, duration=0.05,
-                  control_period=scenario.control_period)
+    kwargs = dict(
+        initial_position=scenario.initial_position, duration=0.05, control_period=scenario.control_period
+    )
     runs = [simulate(plant, c, **kwargs) for c in (controller, twin)]
     for field in ("pose", "torque", "torque_rate", "internal"):
         assert _relative(getattr(runs[1], field), getattr(runs[0], field)) <= RTOL, field
@@ -214,17 +231,15 @@ def test_rewrites_keep_values_and_remove_the_closure_angles():
     commuted products."""
     mechanism, s0, controller = controller_of("case", "five_bar")
     plant = ReducedPlant(mechanism, torque_limit=150.0)
-    plain, simple = step_function(plant, controller, simplify=False), step_function(plant,
-                                                                                   controller)
+    plain, simple = step_function(plant, controller, simplify=False), step_function(plant, controller)
     before, after = operation_count(plain)["by_op"], operation_count(simple)["by_op"]
     assert (before["ACOS"], before["ATAN2"]) == (16, 32)
     assert (after["ACOS"], after["ATAN2"]) == (1, 2)
     assert after["SIN"] + after["COS"] < before["SIN"] + before["COS"]
     layout, rng = StepLayout.of(plant), np.random.default_rng(5)
     for x, vector, _, _ in random_states(mechanism, s0, controller, rng, 10):
-        chart_state = np.concatenate([x[0:2], x[4:6], x[8:12]])   # the left arm is the chart
-        p = layout.parameters_of(10.0, 1e-3, rng.normal(scale=1e-3, size=8),
-                                 gains=controller.gains)[0]
+        chart_state = np.concatenate([x[0:2], x[4:6], x[8:12]])  # the left arm is the chart
+        p = layout.parameters_of(10.0, 1e-3, rng.normal(scale=1e-3, size=8), gains=controller.gains)[0]
         for a, b in zip(plain(chart_state, vector, p), simple(chart_state, vector, p)):
             assert _relative(b, a) <= RTOL_SAME
     law_plain, law_simple = law_function(controller, simplify=False), law_function(controller)
@@ -234,23 +249,35 @@ def test_rewrites_keep_values_and_remove_the_closure_angles():
             assert _relative(b, a) <= RTOL_SAME
     _, _, box = controller_of("case", "dual_arm_box")
     box_law = law_function(box, simplify=False)
-    assert (operation_count(optimize(box_law))["arithmetic"]
-            < operation_count(optimize(box_law, ("trig", "reciprocals")))["arithmetic"])
+    assert (
+        operation_count(optimize(box_law))["arithmetic"]
+        < operation_count(optimize(box_law, ("trig", "reciprocals")))["arithmetic"]
+    )
 
 
 def test_trig_rule_identities():
     """Each trig rule on a small graph, numerically (including the angle sums and signs)."""
     c, y, x = ca.SX.sym("c"), ca.SX.sym("y"), ca.SX.sym("x")
     a, b = ca.acos(c), ca.atan2(y, x)
-    exprs = ca.vertcat(ca.sin(a), ca.cos(a), ca.sin(b), ca.cos(b), ca.sin(a + b),
-                       ca.cos(a - b), ca.sin(-a), ca.cos(-1.0 * b), ca.sin(x))
+    exprs = ca.vertcat(
+        ca.sin(a),
+        ca.cos(a),
+        ca.sin(b),
+        ca.cos(b),
+        ca.sin(a + b),
+        ca.cos(a - b),
+        ca.sin(-a),
+        ca.cos(-1.0 * b),
+        ca.sin(x),
+    )
     plain = ca.Function("f", [c, y, x], [exprs])
     simple = simplify_trigonometry(plain)
     ops = operation_count(simple)["by_op"]
-    assert ops.get("SIN", 0) == 1 and "COS" not in ops and "ACOS" not in ops   # only sin(x)
+    assert ops.get("SIN", 0) == 1 and "COS" not in ops and "ACOS" not in ops  # only sin(x)
     for values in ((0.3, 0.5, -1.2), (-0.9, -2.0, 0.1), (0.99, 1e-3, 3.0)):
-        np.testing.assert_allclose(np.asarray(simple(*values)).ravel(),
-                                   np.asarray(plain(*values)).ravel(), rtol=1e-14, atol=1e-15)
+        np.testing.assert_allclose(
+            np.asarray(simple(*values)).ravel(), np.asarray(plain(*values)).ravel(), rtol=1e-14, atol=1e-15
+        )
     with pytest.raises(ValueError, match="unknown rules"):
         optimize(plain, ("fast",))
 
@@ -258,15 +285,18 @@ def test_trig_rule_identities():
 # ------------------------------------------------------------------ scans and libraries
 def _toy():
     x, r, p = ca.SX.sym("x", 2), ca.SX.sym("r", 3), ca.SX.sym("p")
-    return ca.Function("toy", [x, r, p], [0.9 * x + r[0:2] * p, ca.sin(x[0]) * r[2],
-                                          ca.vertcat(x[1], r[1])])
+    return ca.Function("toy", [x, r, p], [0.9 * x + r[0:2] * p, ca.sin(x[0]) * r[2], ca.vertcat(x[1], r[1])])
 
 
 @pytest.mark.parametrize("backend", ["c", "vm"])
 def test_scan_is_mapaccum_and_fold_of_any_length(backend, tmp_path):
     toy = _toy()
-    library = build_library([toy], backend=backend, directory=tmp_path,
-                            scans=[Scan("every", "toy"), Scan("last", "toy", keep=False)])
+    library = build_library(
+        [toy],
+        backend=backend,
+        directory=tmp_path,
+        scans=[Scan("every", "toy"), Scan("last", "toy", keep=False)],
+    )
     rng = np.random.default_rng(0)
     x0 = np.array([1.0, -2.0])
     for n in (1, 2, 7):
@@ -276,10 +306,12 @@ def test_scan_is_mapaccum_and_fold_of_any_length(backend, tmp_path):
         for a, b in zip(got, expected):
             np.testing.assert_allclose(a, np.asarray(b).T, rtol=1e-15, atol=1e-15)
         np.testing.assert_allclose(library.fast["last"](x0, r, p), got[0][-1], rtol=1e-15)
-    assert [a.shape for a in library.fast["every"](x0, np.zeros((0, 3)), np.zeros((0, 1)))] == \
-        [(0, 2), (0, 1), (0, 2)]
-    np.testing.assert_array_equal(library.fast["last"](x0, np.zeros((0, 3)), np.zeros((0, 1))),
-                                  x0)
+    assert [a.shape for a in library.fast["every"](x0, np.zeros((0, 3)), np.zeros((0, 1)))] == [
+        (0, 2),
+        (0, 1),
+        (0, 2),
+    ]
+    np.testing.assert_array_equal(library.fast["last"](x0, np.zeros((0, 3)), np.zeros((0, 1))), x0)
     with pytest.raises(ShapeError):
         library.fast["every"](x0, np.zeros((3, 3)), np.zeros((2, 1)))
 
@@ -291,24 +323,27 @@ def test_library_cache_and_compiler_info(tmp_path, monkeypatch):
     monkeypatch.setattr(_codegen, "_LOADED", {})
     first = build_library([_toy()], directory=tmp_path)
     assert not first.cached and first.compile_seconds > 0
-    assert build_library([_toy()], directory=tmp_path) is first          # in this process
+    assert build_library([_toy()], directory=tmp_path) is first  # in this process
     monkeypatch.setattr(_codegen, "_LOADED", {})
     again = build_library([_toy()], directory=tmp_path)
-    assert again.cached and again.compile_seconds == 0.0                 # from the disk cache
+    assert again.cached and again.compile_seconds == 0.0  # from the disk cache
 
 
 def test_vm_fallback_gives_the_same_numbers():
     mechanism, s0, controller = controller_of("case", "dual_arm_box")
     c_law, vm_law = CompiledLaw(controller), CompiledLaw(controller, backend="vm")
     assert (c_law.kind, vm_law.kind) == ("c-extension", "vm")
-    for x, vector, _, _ in random_states(mechanism, s0, controller, np.random.default_rng(2),
-                                         10):
+    for x, vector, _, _ in random_states(mechanism, s0, controller, np.random.default_rng(2), 10):
         for a, b in zip(c_law.evaluate(x, vector), vm_law.evaluate(x, vector)):
             assert _relative(a, b) <= RTOL_SAME
     scenario = load_scenario(resources.files("closedchain") / "scenarios" / "paper_line.toml")
     plant, line = scenario.build()
-    runs = [CompiledClosedLoop(plant, line, backend=backend).simulate(
-        initial_position=scenario.initial_position, duration=0.1) for backend in ("c", "vm")]
+    runs = [
+        CompiledClosedLoop(plant, line, backend=backend).simulate(
+            initial_position=scenario.initial_position, duration=0.1
+        )
+        for backend in ("c", "vm")
+    ]
     for field in ("pose", "torque", "torque_rate", "wrenches", "internal"):
         assert _relative(getattr(runs[1], field), getattr(runs[0], field)) <= RTOL_SAME, field
 
@@ -339,7 +374,7 @@ def test_start_state_matches_reference(name):
     forced = dataclasses.replace(controller, force_setpoint=ConstantForce(tuple(force)))
     checked = 0
     for x, _, _, _ in random_states(mechanism, s0, controller, rng, 6):
-        q = list(x[0:mechanism.joint_count])
+        q = list(x[0 : mechanism.joint_count])
         pose = np.array(pose_from_joints(mechanism, q), float)
         motion = [q[mechanism.joint_index(j)] for j in mechanism.self_motion]
         got = compiled_start(start, plant, lambda: forced, pose, motion, force)
@@ -366,9 +401,12 @@ def _scenario(name, **changes):
 def _compare_runs(scenario, duration, plant=None, controller=None, *, tail: int = 0):
     built_plant, built_controller = scenario.build()
     plant, controller = plant or built_plant, controller or built_controller
-    kwargs = dict(initial_position=scenario.initial_position, duration=duration,
-                  control_period=scenario.control_period,
-                  self_motion=scenario.initial_self_motion)
+    kwargs = dict(
+        initial_position=scenario.initial_position,
+        duration=duration,
+        control_period=scenario.control_period,
+        self_motion=scenario.initial_self_motion,
+    )
     reference = simulate(plant, controller, **kwargs)
     fast = simulate_compiled(plant, controller, **kwargs)
     assert (fast.status, fast.message) == (reference.status, reference.message)
@@ -378,12 +416,23 @@ def _compare_runs(scenario, duration, plant=None, controller=None, *, tail: int 
     # the internal coordinates are differences of the wrenches (a squeeze held at 0 N is
     # ~1e-6 N of ~100 N wrenches): their rounding is relative to the wrenches
     scales = {"internal": np.max(np.abs(reference.wrenches))}
-    for field in ("pose", "pose_rate", "pose_desired", "pose_rate_desired", "theta",
-                  "theta_dot", "torque", "torque_rate", "wrenches", "internal",
-                  "internal_desired"):
-        assert _relative(getattr(fast, field), getattr(reference, field),
-                         scales.get(field, 0.0)) <= RTOL_LOOP, field
-    ratio = fast.condition_number / reference.condition_number     # the documented bound
+    for field in (
+        "pose",
+        "pose_rate",
+        "pose_desired",
+        "pose_rate_desired",
+        "theta",
+        "theta_dot",
+        "torque",
+        "torque_rate",
+        "wrenches",
+        "internal",
+        "internal_desired",
+    ):
+        assert (
+            _relative(getattr(fast, field), getattr(reference, field), scales.get(field, 0.0)) <= RTOL_LOOP
+        ), field
+    ratio = fast.condition_number / reference.condition_number  # the documented bound
     n = plant.model.joint_count
     assert np.all(ratio >= 1 - RTOL) and np.all(ratio <= n * (1 + RTOL))
     return reference, fast
@@ -391,9 +440,11 @@ def _compare_runs(scenario, duration, plant=None, controller=None, *, tail: int 
 
 def _samples(result, keep):
     """``result`` with the samples ``keep`` (a boolean mask) only."""
-    arrays = {f.name: getattr(result, f.name)[keep] for f in dataclasses.fields(result)
-              if isinstance(getattr(result, f.name), np.ndarray)
-              and getattr(result, f.name).shape[:1] == keep.shape}
+    arrays = {
+        f.name: getattr(result, f.name)[keep]
+        for f in dataclasses.fields(result)
+        if isinstance(getattr(result, f.name), np.ndarray) and getattr(result, f.name).shape[:1] == keep.shape
+    }
     return dataclasses.replace(result, **arrays)
 
 
@@ -424,11 +475,16 @@ def test_mass_mismatch_and_two_substeps():
     """The plant heavier than the controller's model (the mass is a runtime input of the
     step) and 2 RK4 substeps (compiled in: a second library)."""
     scenario = _scenario("paper_line")
-    plant = ReducedPlant(dataclasses.replace(scenario.mechanism, object=dataclasses.replace(
-        scenario.mechanism.object, mass=15.0)), torque_limit=150.0, substeps=2)
+    plant = ReducedPlant(
+        dataclasses.replace(
+            scenario.mechanism, object=dataclasses.replace(scenario.mechanism.object, mass=15.0)
+        ),
+        torque_limit=150.0,
+        substeps=2,
+    )
     reference, _ = _compare_runs(scenario, 0.6, plant=plant)
     assert np.max(np.abs(reference.torque)) == 150.0
-    assert reference.status == "out_of_tolerance"          # 11 mm > 5 mm: judged alike
+    assert reference.status == "out_of_tolerance"  # 11 mm > 5 mm: judged alike
 
 
 def test_production_flags_give_the_same_run():
@@ -438,8 +494,9 @@ def test_production_flags_give_the_same_run():
     scenario = _scenario("paper_line")
     plant, controller = scenario.build()
     loop = CompiledClosedLoop(plant, controller)
-    production = build_library([step_function(plant, controller)], flags=DEFAULT_FLAGS,
-                               scans=[Scan("rollout", "step")])
+    production = build_library(
+        [step_function(plant, controller)], flags=DEFAULT_FLAGS, scans=[Scan("rollout", "step")]
+    )
     assert production.flags == DEFAULT_FLAGS == ("-O2", "-march=native")
     x0 = loop.initial_state(scenario.initial_position)
     references = loop.table(601)[0]
@@ -447,13 +504,17 @@ def test_production_flags_give_the_same_run():
     fast = loop.rollout(x0, references, p)
     other = production.fast["rollout"](x0, references, p)
     for a, b in zip(other, (fast.states[1:], fast.u, fast.cond, fast.observed)):
-        assert _relative(np.asarray(a)[:len(b)].reshape(np.shape(b)), b) <= RTOL_LOOP
+        assert _relative(np.asarray(a)[: len(b)].reshape(np.shape(b)), b) <= RTOL_LOOP
 
 
-@pytest.mark.parametrize("line", [
-    Line((0.5, 1.2), (0.5, 2.3), 0.5),      # the desired point leaves the left arm's reach
-    Line((-0.5, 0.5), (-1.1, 0.2), 0.5),    # the right arm is dragged through its stretched pose
-], ids=["desired-unreachable", "plant-non-finite"])
+@pytest.mark.parametrize(
+    "line",
+    [
+        Line((0.5, 1.2), (0.5, 2.3), 0.5),  # the desired point leaves the left arm's reach
+        Line((-0.5, 0.5), (-1.1, 0.2), 0.5),  # the right arm is dragged through its stretched pose
+    ],
+    ids=["desired-unreachable", "plant-non-finite"],
+)
 def test_five_bar_failure_is_reported_like_the_reference(line):
     """A failing run stops at the same sample with the same status and message; the
     arrays agree up to the last samples before the failure (where the plant heads through
@@ -488,14 +549,21 @@ def test_limit_failure_is_sample_failure_on_every_sample(name):
             q, _ = chart.configuration(s0 + rng.normal(scale=0.02, size=chart.size))
             theta.append(q)
         theta = np.array(theta)
-        if name == "five_bar" and trial % 2:          # the left elbow flips at a random sample
-            theta[rng.integers(n):, 1] *= -1.0
+        if name == "five_bar" and trial % 2:  # the left elbow flips at a random sample
+            theta[rng.integers(n) :, 1] *= -1.0
         time = np.arange(n) * 0.05
         tracking = rng.uniform(0, 0.15, n) * (rng.uniform(size=n) < 0.2)
         force = rng.uniform(0, 1500.0, n) * (rng.uniform(size=n) < 0.2)
         k, failure = limit_failure(mechanism, limits, time, theta, tracking, force)
-        expected = next(((j, f) for j in range(n) if (f := limits.sample_failure(
-            mechanism, time[j], theta[j], 0.0, tracking[j], force[j])) is not None), (n, None))
+        expected = next(
+            (
+                (j, f)
+                for j in range(n)
+                if (f := limits.sample_failure(mechanism, time[j], theta[j], 0.0, tracking[j], force[j]))
+                is not None
+            ),
+            (n, None),
+        )
         assert (k, failure) == expected, trial
 
 

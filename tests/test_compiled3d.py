@@ -39,22 +39,20 @@ from closedchain.simulation.compiled_step3d import step_key_3d, step_library_3d
 from closedchain.simulation.plant3d import ReducedPlant3D, simulate_3d
 from closedchain.trajectories3d import LineTurn3D
 
-RTOL = 1e-9            # compiled loop vs simulate_3d (module docstring)
+RTOL = 1e-9  # compiled loop vs simulate_3d (module docstring)
 H, DURATION = 2e-3, 0.04
 MECH = cs.pair("ur5", "ur5")
 SETPOINT = np.array([-20.0, 0.0, 0.0, 0.0, 0.0, 0.0])
-DELTA = np.array([5.0, 0.5, -0.5, 0.3, -0.3, 0.4])     # start off the set-point
+DELTA = np.array([5.0, 0.5, -0.5, 0.3, -0.3, 0.4])  # start off the set-point
 
 
 @pytest.fixture(scope="module")
 def case():
     q0 = assemble_3d(MECH, cs.NOMINAL, np.eye(3), [cs.SEEDS["ur5"]] * 2)
     com0 = np.asarray(object_state_3d(MECH, q0).com)
-    path = LineTurn3D(com0 + [0.01, -0.01, 0.01], com0 + [0.03, 0.0, 0.03], 0.5,
-                      (0.0, 0.0, 1.0), 0.1)
-    controller = TrajectoryForceController3D(MECH, path,
-                                             force_setpoint=ConstantForce(tuple(SETPOINT)))
-    plant = ReducedPlant3D(MECH, torque_limit=60.0, substeps=1)   # the start is within the limit
+    path = LineTurn3D(com0 + [0.01, -0.01, 0.01], com0 + [0.03, 0.0, 0.03], 0.5, (0.0, 0.0, 1.0), 0.1)
+    controller = TrajectoryForceController3D(MECH, path, force_setpoint=ConstantForce(tuple(SETPOINT)))
+    plant = ReducedPlant3D(MECH, torque_limit=60.0, substeps=1)  # the start is within the limit
     return plant, controller, q0, static_torques_3d(MECH, q0, SETPOINT + DELTA)
 
 
@@ -64,8 +62,7 @@ def runs(case):
     loop = CompiledClosedLoop3D(plant, controller, H, backend="vm")
     compiled = loop.simulate(q0=q0, tau0=tau0, duration=DURATION, exact_condition=True)
     bound = loop.simulate(q0=q0, tau0=tau0, duration=DURATION)
-    reference = simulate_3d(plant, controller, q0=q0, tau0=tau0, duration=DURATION,
-                            control_period=H)
+    reference = simulate_3d(plant, controller, q0=q0, tau0=tau0, duration=DURATION, control_period=H)
     return loop, compiled, bound, reference
 
 
@@ -75,7 +72,7 @@ def test_compiled_loop_agrees_with_simulate_3d(runs):
     _, compiled, bound, reference = runs
     assert compiled.status == reference.status == "success"
     for name in reference.__dataclass_fields__:
-        if name in ("status", "message", "failure"):      # the run's verdict, not an array
+        if name in ("status", "message", "failure"):  # the run's verdict, not an array
             continue
         ours, theirs = getattr(compiled, name), getattr(reference, name)
         assert np.shape(ours) == np.shape(theirs), name
@@ -84,8 +81,8 @@ def test_compiled_loop_agrees_with_simulate_3d(runs):
             # positions of the chain's size: its roundings scale with those (the com's)
             scale = np.abs(reference.com if name == "closure_error" else theirs).max()
             assert np.abs(ours - theirs).max() <= RTOL * max(scale, 1e-300), name
-    assert reference.condition_number.max() < 1e4       # the budget's conditioning
-    assert np.abs(reference.torque).max() < 60.0         # no sample saturated: ...
+    assert reference.condition_number.max() < 1e4  # the budget's conditioning
+    assert np.abs(reference.torque).max() < 60.0  # no sample saturated: ...
     n = MECH.joint_count
     assert np.all(bound.condition_number >= reference.condition_number * (1 - 1e-9))
     assert np.all(bound.condition_number <= n * reference.condition_number * (1 + 1e-9))
@@ -97,12 +94,19 @@ def test_saturation_is_the_plant_s(case, runs):
     plant, controller, q0, tau0 = case
     clipped = dataclasses.replace(plant, torque_limit=0.9 * np.abs(tau0).max())
     loop = CompiledClosedLoop3D(clipped, controller, H, backend="vm")
-    assert loop.library is runs[0].library                 # not built again
-    ours = loop.simulate(q0=q0, tau0=np.clip(tau0, -clipped.torque_limit, clipped.torque_limit),
-                         duration=5 * H)
-    theirs = simulate_3d(clipped, controller, q0=q0, duration=5 * H, control_period=H,
-                         tau0=np.clip(tau0, -clipped.torque_limit, clipped.torque_limit))
-    assert np.isclose(np.abs(theirs.torque[1:]), clipped.torque_limit).any()   # clipped in the run
+    assert loop.library is runs[0].library  # not built again
+    ours = loop.simulate(
+        q0=q0, tau0=np.clip(tau0, -clipped.torque_limit, clipped.torque_limit), duration=5 * H
+    )
+    theirs = simulate_3d(
+        clipped,
+        controller,
+        q0=q0,
+        duration=5 * H,
+        control_period=H,
+        tau0=np.clip(tau0, -clipped.torque_limit, clipped.torque_limit),
+    )
+    assert np.isclose(np.abs(theirs.torque[1:]), clipped.torque_limit).any()  # clipped in the run
     np.testing.assert_allclose(ours.torque, theirs.torque, rtol=0, atol=RTOL * 60.0)
 
 
@@ -111,10 +115,10 @@ def test_key_follows_the_description(case, tmp_path):
     changed by the object's mass and by one byte of a URDF file (same path)."""
     plant, controller, _, _ = case
     key = step_key_3d(plant, controller)
-    assert step_key_3d(ReducedPlant3D(cs.pair("ur5", "ur5"), torque_limit=60.0, substeps=1),
-                       controller) == key
-    heavier = dataclasses.replace(MECH, object=RigidBody.box(2.1, (0.1, 0.3, 0.1),
-                                                             com=(0.01, 0.0, -0.005)))
+    assert (
+        step_key_3d(ReducedPlant3D(cs.pair("ur5", "ur5"), torque_limit=60.0, substeps=1), controller) == key
+    )
+    heavier = dataclasses.replace(MECH, object=RigidBody.box(2.1, (0.1, 0.3, 0.1), com=(0.01, 0.0, -0.005)))
     assert step_key_3d(ReducedPlant3D(heavier, torque_limit=60.0, substeps=1), controller) != key
     assert step_key_3d(dataclasses.replace(plant, torque_limit=61.0), controller) == key
     copy = tmp_path / "ur5.urdf"
@@ -124,7 +128,7 @@ def test_key_follows_the_description(case, tmp_path):
     before = step_key_3d(local, controller)
     assert step_key_3d(local, controller) == before != key
     text = copy.read_bytes()
-    copy.write_bytes(text.replace(b"<robot", b"<robot ", 1))     # one byte more, same model
+    copy.write_bytes(text.replace(b"<robot", b"<robot ", 1))  # one byte more, same model
     assert step_key_3d(local, controller) != before
 
 
@@ -154,6 +158,7 @@ def test_second_load_finds_the_compiled_library(tmp_path):
     if _codegen._compiler() is None:
         pytest.skip("no C compiler")
     import casadi as ca
+
     built = []
 
     def build():
@@ -173,6 +178,5 @@ def test_second_load_finds_the_compiled_library(tmp_path):
 
 def test_bad_plant_is_one_line(case):
     _, controller, _, _ = case
-    with pytest.raises(ParameterError, match="plant = str: the compiled 3-D loop needs a "
-                                             "ReducedPlant3D"):
+    with pytest.raises(ParameterError, match="plant = str: the compiled 3-D loop needs a ReducedPlant3D"):
         CompiledClosedLoop3D("plant", controller)

@@ -20,22 +20,23 @@ from closedchain.analysis.config import load_scenario
 from closedchain.errors import ParameterError
 from closedchain.simulation.compiled_loop import simulate_compiled
 
-FIELDS = ("pose", "pose_rate", "theta", "theta_dot", "torque", "torque_rate", "wrenches",
-          "internal")
+FIELDS = ("pose", "pose_rate", "theta", "theta_dot", "torque", "torque_rate", "wrenches", "internal")
 #: compiled loop vs simulate, largest deviation / largest value: the same graphs evaluated
 #: in another order (CSE, the step's Householder QR against numpy's LU, in the full and
 #: the reduced law), ~1e-15 per step (measured <= 4.8e-14 on the runs below, the
 #: 44 N internal-force jump at the failure included); a failure applied one sample off,
 #: or a rate leaking into the dead joint, moves the torques by 1e-3 relative or more
 RTOL = 1e-10
-DEAD = 2                         # "right.1", the paper's joint 3: index 2 in q
+DEAD = 2  # "right.1", the paper's joint 3: index 2 in q
 
 
 def _circle(duration: float, **failure):
-    scenario = load_scenario(resources.files("closedchain") / "scenarios" /
-                             "paper_circle_actuator_loss.toml")
-    return dataclasses.replace(scenario, duration=duration, actuator_failure=dataclasses.replace(
-        scenario.actuator_failure, **failure))
+    scenario = load_scenario(resources.files("closedchain") / "scenarios" / "paper_circle_actuator_loss.toml")
+    return dataclasses.replace(
+        scenario,
+        duration=duration,
+        actuator_failure=dataclasses.replace(scenario.actuator_failure, **failure),
+    )
 
 
 def _relative(a, b) -> float:
@@ -47,8 +48,12 @@ def _agree(scenario, input_delay: float = 0.0):
     the controlled-coordinate mask and the force error it weighs within RTOL. The "vm"
     backend evaluates the step's own graph without a C compilation (one per law)."""
     plant, controller = scenario.build()
-    kwargs = dict(initial_position=scenario.initial_position, duration=scenario.duration,
-                  control_period=scenario.control_period, input_delay=input_delay)
+    kwargs = dict(
+        initial_position=scenario.initial_position,
+        duration=scenario.duration,
+        control_period=scenario.control_period,
+        input_delay=input_delay,
+    )
     reference = simulate(plant, controller, **kwargs)
     fast = simulate_compiled(plant, controller, backend="vm", **kwargs)
     assert (fast.status, fast.message) == (reference.status, reference.message)
@@ -69,12 +74,12 @@ def test_declared_failure_runs_compiled(mode, switch):
     reference, fast = _agree(_circle(1.0, mode=mode, switch=switch))
     k = int(round(0.8 / 1e-3))
     torque = fast.torque[k:, DEAD]
-    held = 0.0 if mode == "zero" else torque[0]           # held exactly from then on
+    held = 0.0 if mode == "zero" else torque[0]  # held exactly from then on
     assert np.all(torque == held) and (mode == "zero" or abs(held) > 10.0)
     if switch:
         assert np.all(fast.torque_rate[k:, DEAD] == 0.0)
         assert not fast.internal_controlled[k:].all() and fast.internal_controlled[:k].all()
-    else:                                       # the full law keeps commanding the dead joint
+    else:  # the full law keeps commanding the dead joint
         assert np.abs(fast.torque_rate[k:, DEAD]).max() > 1.0
 
 
@@ -91,18 +96,19 @@ def test_what_the_compiled_loop_does_not_run_is_one_line():
     (before anything is compiled)."""
     from closedchain.control.failure_detection import ResidualDetection
     from closedchain.control.integral import IntegralAction
+
     messages = []
-    for scenario, swap in ((_circle(1.0, time=0.8005), False),
-                           (dataclasses.replace(_circle(1.0), failure_detection=ResidualDetection()),
-                            False),
-                           (_circle(1.0), True),
-                           (dataclasses.replace(_circle(1.0), integral=IntegralAction()), False)):
+    for scenario, swap in (
+        (_circle(1.0, time=0.8005), False),
+        (dataclasses.replace(_circle(1.0), failure_detection=ResidualDetection()), False),
+        (_circle(1.0), True),
+        (dataclasses.replace(_circle(1.0), integral=IntegralAction()), False),
+    ):
         plant, controller = scenario.build()
         if swap:
             controller = controller.controller
         with pytest.raises(ParameterError) as caught:
-            simulate_compiled(plant, controller, initial_position=scenario.initial_position,
-                              duration=1.0)
+            simulate_compiled(plant, controller, initial_position=scenario.initial_position, duration=1.0)
         messages.append(str(caught.value))
     assert all("\n" not in m for m in messages)
     assert "a control sample" in messages[0] and "residual detector" in messages[1]

@@ -37,9 +37,13 @@ def _relative(a, b) -> float:
 
 def _agree(scenario, duration) -> dict:
     plant, controller = scenario.build()
-    kwargs = dict(initial_position=scenario.initial_position, duration=duration,
-                  control_period=scenario.control_period, input_delay=scenario.input_delay,
-                  self_motion=scenario.initial_self_motion)
+    kwargs = dict(
+        initial_position=scenario.initial_position,
+        duration=duration,
+        control_period=scenario.control_period,
+        input_delay=scenario.input_delay,
+        self_motion=scenario.initial_self_motion,
+    )
     reference = simulate(plant, controller, **kwargs)
     fast = simulate_compiled(plant, controller, **kwargs)
     assert (fast.status, fast.message) == (reference.status, reference.message)
@@ -65,8 +69,7 @@ def test_input_delay_runs_compiled(delay_periods):
     """A delay of a period and a half (each period split in two) and of two whole periods
     (a pure shift of the commands), with the gains designed for it."""
     period = 0.002
-    scenario = _scenario(control_period=period, input_delay=delay_periods * period,
-                         gain_design="sampled")
+    scenario = _scenario(control_period=period, input_delay=delay_periods * period, gain_design="sampled")
     errors = _agree(scenario, 0.3)
     assert max(errors.values()) <= RTOL_LOOP, errors
     plant, controller = scenario.build()
@@ -75,8 +78,9 @@ def test_input_delay_runs_compiled(delay_periods):
     assert loop.layout == StepLayout.of(plant, slots=int(delay_periods) + 1)
 
 
-def _sweep_agrees(controller_keys: dict, periods, runs: int = 3, seed: int = 2,
-                  adaptation: dict | None = None, **sweep_keys) -> set:
+def _sweep_agrees(
+    controller_keys: dict, periods, runs: int = 3, seed: int = 2, adaptation: dict | None = None, **sweep_keys
+) -> set:
     """Rows of a 0.6 s sweep of the line (plant mass U(5, 15) kg, no noise) with the
     [controller] and [sweep] keys given, each against simulate() of the same run (plant
     mass, start, period, delay, the scenario's controller designed for them); the drawn
@@ -85,14 +89,13 @@ def _sweep_agrees(controller_keys: dict, periods, runs: int = 3, seed: int = 2,
     from closedchain.analysis.sweep_engine import run_one
     from closedchain.analysis.sweep_spec import parse_sweep, sample_run
     from closedchain.simulation.result import tracking_error
-    document = read_toml(resources.files("closedchain") / "scenarios" / "sweep_line.toml",
-                         "sweep file")
+
+    document = read_toml(resources.files("closedchain") / "scenarios" / "sweep_line.toml", "sweep file")
     document["simulation"]["duration"] = 0.6
     document["controller"].update(controller_keys)
     if adaptation is not None:
         document["adaptation"] = adaptation
-    document["sweep"].update(control_period={"choice": list(periods)}, sensor_noise={},
-                             **sweep_keys)
+    document["sweep"].update(control_period={"choice": list(periods)}, sensor_noise={}, **sweep_keys)
     scenario, spec = parse_sweep(document)
     drawn = set()
     for index in range(runs):
@@ -100,13 +103,20 @@ def _sweep_agrees(controller_keys: dict, periods, runs: int = 3, seed: int = 2,
         drawn.add((params.control_period, params.input_delay))
         run = dataclasses.replace(
             scenario.with_plant_mass(params.object_mass, "run"),
-            control_period=params.control_period, input_delay=params.input_delay,
+            control_period=params.control_period,
+            input_delay=params.input_delay,
             initial_position=tuple(params.initial_position),
-            force_setpoint=tuple(params.force_setpoint))
+            force_setpoint=tuple(params.force_setpoint),
+        )
         plant, controller = run.build()
-        result = simulate(plant, controller, initial_position=run.initial_position,
-                          duration=run.duration, control_period=run.control_period,
-                          input_delay=run.input_delay)
+        result = simulate(
+            plant,
+            controller,
+            initial_position=run.initial_position,
+            duration=run.duration,
+            control_period=run.control_period,
+            input_delay=run.input_delay,
+        )
         assert row["status"] == result.status.value, (row, result.message)
         after = result.time >= 0.5 - 1e-12
         tracking = tracking_error(result.pose[after, 0:2], result.pose_desired[after, 0:2])
@@ -127,16 +137,16 @@ def test_sweep_draws_periods_with_sampled_gains():
 def test_sweep_runs_integral_action():
     """integral = true: the integrators in the sweep's compiled step, periods 1 and 2 ms
     with the sampled design (its integral gains follow the designed poles)."""
-    drawn = _sweep_agrees({"integral": True, "gain_design": "sampled"}, (0.001, 0.002), runs=2,
-                          seed=3)
+    drawn = _sweep_agrees({"integral": True, "gain_design": "sampled"}, (0.001, 0.002), runs=2, seed=3)
     assert {period for period, _ in drawn} == {0.001, 0.002}, drawn
 
 
 def test_sweep_draws_the_input_delay():
     """[sweep] input_delay = {choice = [1.5 ms, 4 ms]} at 1 and 2 ms with the sampled
     design: split and whole-period delays, one compiled library per whole-period count."""
-    drawn = _sweep_agrees({"gain_design": "sampled"}, (0.001, 0.002), runs=3, seed=4,
-                          input_delay={"choice": [0.0015, 0.004]})
+    drawn = _sweep_agrees(
+        {"gain_design": "sampled"}, (0.001, 0.002), runs=3, seed=4, input_delay={"choice": [0.0015, 0.004]}
+    )
     assert len({delay for _, delay in drawn}) == 2, drawn
 
 
@@ -152,30 +162,31 @@ def test_integral_action_runs_compiled_with_its_anti_windup():
         plant, controller = scenario.build()
         loop = CompiledClosedLoop(plant, controller)
         assert loop.layout.integral == 2 and loop.layout.state == StepLayout.of(plant).state + 4
-        runs[rule] = simulate_compiled(plant, controller, duration=0.4,
-                                       initial_position=scenario.initial_position)
+        runs[rule] = simulate_compiled(
+            plant, controller, duration=0.4, initial_position=scenario.initial_position
+        )
     torque = runs["conditional"].torque
-    assert np.max(np.abs(torque)) == 150.0                      # the limit: saturated
-    assert _relative(runs["bumpless"].torque, torque) > 1e-6    # the rule matters
+    assert np.max(np.abs(torque)) == 150.0  # the limit: saturated
+    assert _relative(runs["bumpless"].torque, torque) > 1e-6  # the rule matters
 
 
 def test_mass_estimator_runs_compiled():
     """[adaptation] (the NLMS mass estimator) with integral action on a 13 kg plant under
     the 10 kg model: the estimate rides in the step's state and follows simulate's
     ControllerMemory sample by sample (the law linearizes with it, so the runs agree)."""
-    scenario = _scenario(adaptation=MassAdaptation(),
-                         integral=IntegralAction()).with_plant_mass(13.0, "adaptive")
+    scenario = _scenario(adaptation=MassAdaptation(), integral=IntegralAction()).with_plant_mass(
+        13.0, "adaptive"
+    )
     errors = _agree(scenario, 0.4)
     assert max(errors.values()) <= RTOL_LOOP, errors
     plant, controller = scenario.build()
-    reference = simulate(plant, controller, initial_position=scenario.initial_position,
-                         duration=0.4)
+    reference = simulate(plant, controller, initial_position=scenario.initial_position, duration=0.4)
     loop = CompiledClosedLoop(plant, controller)
     x0 = loop.initial_state(scenario.initial_position)
     run = loop.rollout(x0, loop.table(len(reference.time))[0], loop.parameters(len(reference.time)))
-    compiled = run.states[1:, loop.layout.estimator.start]      # the estimate after each sample
+    compiled = run.states[1:, loop.layout.estimator.start]  # the estimate after each sample
     numpy = np.array([m.inverse_mass for m in reference.controller_memory])[:-1]
-    assert 1.0 / numpy[-1] > 11.0                               # it moved toward 13 kg
+    assert 1.0 / numpy[-1] > 11.0  # it moved toward 13 kg
     assert _relative(compiled, numpy) <= RTOL_LOOP
 
 

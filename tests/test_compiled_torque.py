@@ -29,21 +29,35 @@ from closedchain import simulate
 from closedchain.analysis.comparison.study import Case, build_controller, compiles, paths
 from closedchain.errors import ParameterError
 from closedchain.model._linalg import householder_least_norm
-from closedchain.simulation.compiled_torque import (CompiledTorqueLoop, compiles_torque_law,
-                                                    simulate_torque_compiled)
+from closedchain.simulation.compiled_torque import (
+    CompiledTorqueLoop,
+    compiles_torque_law,
+    simulate_torque_compiled,
+)
 from closedchain.simulation.plants import make_plant
 from closedchain.trajectories import Line
 
 from _compile_env import compile_settings  # noqa: F401  (-O0, one cache per session)
 
-RTOL_LOOP = 1e-10      # compiled vs simulate, largest deviation / largest value (docstring)
-FAILURE_TAIL = 5       # samples before a failure left out of the array comparison
+RTOL_LOOP = 1e-10  # compiled vs simulate, largest deviation / largest value (docstring)
+FAILURE_TAIL = 5  # samples before a failure left out of the array comparison
 LAWS = ("minimum_norm", "algebraic_force", "lqr", "leader_follower")
-UNREACHABLE = Line((0.5, 1.2), (0.5, 2.3), 0.5)      # the desired point leaves the reach
-STRETCHED = Line((-0.5, 0.5), (-1.1, 0.2), 0.5)      # the right arm dragged through stretched
-FIELDS = ("pose", "pose_rate", "pose_desired", "pose_rate_desired", "theta", "theta_dot",
-          "torque", "torque_rate", "wrenches", "internal", "internal_desired",
-          "condition_number")
+UNREACHABLE = Line((0.5, 1.2), (0.5, 2.3), 0.5)  # the desired point leaves the reach
+STRETCHED = Line((-0.5, 0.5), (-1.1, 0.2), 0.5)  # the right arm dragged through stretched
+FIELDS = (
+    "pose",
+    "pose_rate",
+    "pose_desired",
+    "pose_rate_desired",
+    "theta",
+    "theta_dot",
+    "torque",
+    "torque_rate",
+    "wrenches",
+    "internal",
+    "internal_desired",
+    "condition_number",
+)
 
 
 def _relative(a, b, scale=0.0) -> float:
@@ -59,29 +73,38 @@ def _scenario(line=None):
 
 def _compare(name, scenario, *, input_delay=0.0, tail=0, controller=None):
     controller = controller or build_controller(name, scenario)
-    plant = make_plant("reduced", scenario.mechanism, torque_limit=scenario.torque_limit,
-                       substeps=4, method=scenario.method)
-    run = dict(initial_position=scenario.initial_position, duration=scenario.duration,
-               control_period=1e-3, initial_torques=scenario.initial_torques,
-               self_motion=scenario.initial_self_motion, limits=scenario.limits,
-               input_delay=input_delay)
+    plant = make_plant(
+        "reduced", scenario.mechanism, torque_limit=scenario.torque_limit, substeps=4, method=scenario.method
+    )
+    run = dict(
+        initial_position=scenario.initial_position,
+        duration=scenario.duration,
+        control_period=1e-3,
+        initial_torques=scenario.initial_torques,
+        self_motion=scenario.initial_self_motion,
+        limits=scenario.limits,
+        input_delay=input_delay,
+    )
     reference = simulate(plant, controller, **run)
     fast = simulate_torque_compiled(plant, controller, **run)
     assert (fast.status, fast.message) == (reference.status, reference.message)
-    if reference.failure is not None:        # the same criterion and sample; its value rounds
-        assert (fast.failure.criterion, fast.failure.time_s) == (reference.failure.criterion,
-                                                                 reference.failure.time_s)
+    if reference.failure is not None:  # the same criterion and sample; its value rounds
+        assert (fast.failure.criterion, fast.failure.time_s) == (
+            reference.failure.criterion,
+            reference.failure.time_s,
+        )
         if reference.failure.value is not None:
-            assert np.isclose(fast.failure.value, reference.failure.value, rtol=RTOL_LOOP,
-                              atol=0)
+            assert np.isclose(fast.failure.value, reference.failure.value, rtol=RTOL_LOOP, atol=0)
     assert fast.time.shape == reference.time.shape
     keep = slice(0, len(reference.time) - tail)
     # internal coordinates: differences of ~100 N wrenches, rounded relative to those
     scales = {"internal": np.max(np.abs(reference.wrenches[keep]))}
     for field in FIELDS:
-        assert _relative(getattr(fast, field)[keep], getattr(reference, field)[keep],
-                         scales.get(field, 0.0)) <= RTOL_LOOP, field
-    assert not np.any(fast.torque_rate)              # a torque command: no torque rate
+        assert (
+            _relative(getattr(fast, field)[keep], getattr(reference, field)[keep], scales.get(field, 0.0))
+            <= RTOL_LOOP
+        ), field
+    assert not np.any(fast.torque_rate)  # a torque command: no torque rate
     return reference
 
 
@@ -93,11 +116,15 @@ def test_compiled_torque_loop_matches_simulate(name):
     assert np.max(np.abs(reference.torque)) == 150.0
 
 
-@pytest.mark.parametrize(("name", "line", "what"), [
-    ("algebraic_force", UNREACHABLE, "desired pose"),     # the reference refused
-    ("leader_follower", UNREACHABLE, "diverged"),         # a run limit
-    ("minimum_norm", STRETCHED, "non-finite"),            # the plant
-], ids=["desired-unreachable", "divergence", "plant-non-finite"])
+@pytest.mark.parametrize(
+    ("name", "line", "what"),
+    [
+        ("algebraic_force", UNREACHABLE, "desired pose"),  # the reference refused
+        ("leader_follower", UNREACHABLE, "diverged"),  # a run limit
+        ("minimum_norm", STRETCHED, "non-finite"),  # the plant
+    ],
+    ids=["desired-unreachable", "divergence", "plant-non-finite"],
+)
 def test_failures_are_reported_like_simulate(name, line, what):
     """A failing run stops at the same sample, with the same status and message."""
     reference = _compare(name, _scenario(line), tail=FAILURE_TAIL)
@@ -119,16 +146,14 @@ def test_singular_law_is_reported_like_simulate():
 def test_input_delay_of_a_period_and_a_half():
     """1.5 ms of delay at 1 ms: the queue of pending torque commands (the start torques
     held until the first arrives) and the split period."""
-    _compare("leader_follower", _scenario(Line((0.5, 1.2), (0.6, 1.4), 0.5)),
-             input_delay=1.5e-3)
+    _compare("leader_follower", _scenario(Line((0.5, 1.2), (0.6, 1.4), 0.5)), input_delay=1.5e-3)
 
 
 def test_qps_have_no_graph_and_the_study_routes_the_rest():
     scenario = _scenario()
     plant = make_plant("reduced", scenario.mechanism, torque_limit=scenario.torque_limit)
     qp = build_controller("optimal_load", scenario)
-    assert not compiles_torque_law(qp) and not compiles_torque_law(
-        build_controller("paper", scenario))
+    assert not compiles_torque_law(qp) and not compiles_torque_law(build_controller("paper", scenario))
     with pytest.raises(ParameterError, match="OptimalLoadController: the compiled torque loop"):
         CompiledTorqueLoop(plant, qp)
     for name in LAWS:
@@ -145,6 +170,6 @@ def test_householder_least_norm_is_the_minimum_norm_solution():
         a, b = rng.normal(size=(m, n)), rng.normal(size=m)
         sa, sb = ca.SX.sym("a", m, n), ca.SX.sym("b", m)
         x = np.ravel(ca.Function("f", [sa, sb], [householder_least_norm(sa, sb)])(a, b))
-        np.testing.assert_allclose(a @ x, b, rtol=0, atol=1e-13)     # ~ cond(a) * 1e-16
+        np.testing.assert_allclose(a @ x, b, rtol=0, atol=1e-13)  # ~ cond(a) * 1e-16
         y = np.linalg.lstsq(a.T, x, rcond=None)[0]
         np.testing.assert_allclose(a.T @ y, x, rtol=0, atol=1e-13)

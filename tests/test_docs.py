@@ -56,7 +56,7 @@ def test_nav_has_a_tutorial_per_command(nav):
         page = f"tutorials/{command}.md"
         assert page in nav, f"command {command!r} has no tutorial in mkdocs.yml's nav"
         text = (DOCS / page).read_text(encoding="utf-8")
-        assert f'generated/cli/{command}.txt' in text, f"{page} does not show `{command} --help`"
+        assert f"generated/cli/{command}.txt" in text, f"{page} does not show `{command} --help`"
     assert "tutorials/own_mechanism.md" in nav
 
 
@@ -76,7 +76,7 @@ def _resolve(identifier: str):
             continue
         target = module
         for name in parts[cut:]:
-            target = getattr(target, name)       # AttributeError: a link to nothing
+            target = getattr(target, name)  # AttributeError: a link to nothing
         return ".".join(parts[:cut]), target
     raise ImportError(identifier)
 
@@ -84,9 +84,12 @@ def _resolve(identifier: str):
 def test_theory_links_name_existing_objects_rendered_by_the_api_reference():
     links = sorted(set(LINK.findall(THEORY)))
     assert len(links) >= 40
-    rendered = {line[4:].strip() for page in (DOCS / "api").glob("*.md")
-                for line in page.read_text(encoding="utf-8").splitlines()
-                if line.startswith("::: ")}
+    rendered = {
+        line[4:].strip()
+        for page in (DOCS / "api").glob("*.md")
+        for line in page.read_text(encoding="utf-8").splitlines()
+        if line.startswith("::: ")
+    }
     for identifier in links:
         module, target = _resolve(identifier)
         assert target is not None, identifier
@@ -100,12 +103,13 @@ def test_every_theory_equation_links_to_its_function():
     blocks = list(DISPLAY.finditer(THEORY))
     assert len(blocks) >= 20
     for block, following in zip(blocks, blocks[1:] + [None]):
-        after = THEORY[block.end():following.start() if following else len(THEORY)]
+        after = THEORY[block.end() : following.start() if following else len(THEORY)]
         assert LINK.search(after), f"equation without a function link: {block.group(1)[:60]!r}"
 
 
-@pytest.mark.skipif(importlib.util.find_spec("latex2mathml") is None,
-                    reason="latex2mathml is in the docs extra")
+@pytest.mark.skipif(
+    importlib.util.find_spec("latex2mathml") is None, reason="latex2mathml is in the docs extra"
+)
 def test_theory_equations_render_to_mathml():
     hooks = _hooks()
     inline = re.findall(r"(?<![\$\\])\$([^\$\n]+?)\$", DISPLAY.sub("", THEORY))
@@ -125,14 +129,16 @@ def test_offline_check_finds_remote_scripts_styles_fonts_and_images(tmp_path):
     (tmp_path / "index.html").write_text(
         '<script src="assets/app.js"></script><link rel="stylesheet" href="css/site.css">'
         '<a href="https://example.org/paper">a link is not a resource</a>'
-        '<math xmlns="http://www.w3.org/1998/Math/MathML"></math>')
+        '<math xmlns="http://www.w3.org/1998/Math/MathML"></math>'
+    )
     (tmp_path / "css").mkdir()
     (tmp_path / "css" / "site.css").write_text("a { background: url(data:image/png;base64,AA) }")
     assert hooks.remote_references(tmp_path) == []
     (tmp_path / "page.html").write_text(
         '<script src="https://cdn.example.org/katex.js"></script>'
         "<link href='//fonts.example.org/css?family=Roboto' rel=stylesheet>"
-        '<img alt="x" src="http://example.org/a.png">')
+        '<img alt="x" src="http://example.org/a.png">'
+    )
     (tmp_path / "css" / "font.css").write_text("@import url('https://fonts.example.org/x.css');")
     found = hooks.remote_references(tmp_path)
     assert len(found) == 4
@@ -156,10 +162,12 @@ def test_the_api_reference_renders_every_public_module():
     ``_x.py`` modules stay out: they sit behind their package's curated names)."""
     package = ROOT / "src" / "closedchain"
     pages = "\n".join(path.read_text(encoding="utf-8") for path in (DOCS / "api").glob("*.md"))
-    modules = [".".join(("closedchain", *path.relative_to(package).with_suffix("").parts))
-               for layer in ("model", "control", "simulation", "analysis")
-               for path in sorted((package / layer).glob("*.py"))
-               if not path.name.startswith("_")]
+    modules = [
+        ".".join(("closedchain", *path.relative_to(package).with_suffix("").parts))
+        for layer in ("model", "control", "simulation", "analysis")
+        for path in sorted((package / layer).glob("*.py"))
+        if not path.name.startswith("_")
+    ]
     assert len(modules) > 40
     missing = [m for m in modules if f"::: {m}\n" not in pages + "\n"]
     assert not missing, f"not in docs/api/*.md: {missing}"

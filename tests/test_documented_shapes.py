@@ -29,8 +29,12 @@ import pytest
 
 from closedchain.analysis.config import load_scenario
 from closedchain.analysis.scenario import run_scenario
-from closedchain.control.outer_loop import PAPER_POSITION_POLES, OuterLoop, outer_inputs, \
-    triple_integrator_gains
+from closedchain.control.outer_loop import (
+    PAPER_POSITION_POLES,
+    OuterLoop,
+    outer_inputs,
+    triple_integrator_gains,
+)
 from closedchain.control.lie import io_linearize, lie_derivative
 from closedchain.control.reference import ConstantForce, ConstantSetpoint
 from closedchain.errors import ParameterError
@@ -43,16 +47,32 @@ from closedchain.simulation import result as result_module
 from closedchain.simulation.reduced_plant import ReducedPlant
 from closedchain import trajectories
 
-simulate_module = importlib.import_module("closedchain.simulation.simulate")   # not the function
+simulate_module = importlib.import_module("closedchain.simulation.simulate")  # not the function
 SCENARIOS = resources.files("closedchain") / "scenarios"
 COVERAGE = Path(__file__).resolve().parents[1] / "docs" / "_gen" / "numpydoc_coverage.py"
 #: The modules whose docstrings are numpydoc (issue 12's first pass); each of their
 #: functions with a documented Returns shape must be evaluated below.
-MODULES = ("model.mechanism", "model.arm", "model.planar", "model.dynamics", "model.statics",
-           "model.internal", "model.closure", "model.fivebar", "model.contact", "trajectories",
-           "simulation.simulate", "simulation.result", "simulation.reduced_plant",
-           "simulation.plant", "control.controller", "control.outer_loop", "control.reference",
-           "control.feedback", "control.lie")
+MODULES = (
+    "model.mechanism",
+    "model.arm",
+    "model.planar",
+    "model.dynamics",
+    "model.statics",
+    "model.internal",
+    "model.closure",
+    "model.fivebar",
+    "model.contact",
+    "trajectories",
+    "simulation.simulate",
+    "simulation.result",
+    "simulation.reduced_plant",
+    "simulation.plant",
+    "control.controller",
+    "control.outer_loop",
+    "control.reference",
+    "control.feedback",
+    "control.lie",
+)
 _RULE = re.compile(r"-{3,}")
 
 
@@ -66,10 +86,9 @@ def sections(doc: str | None) -> dict[str, list[tuple[tuple[str, ...], str]]]:
             current = found.setdefault(line.strip(), [])
         elif current is not None and line and line[0] != " " and not _RULE.fullmatch(line):
             names, colon, kind = line.partition(" : ")
-            if not colon:                     # an unnamed return: the line is its type
+            if not colon:  # an unnamed return: the line is its type
                 names, kind = "", names
-            current.append((tuple(n.strip() for n in names.split(",") if n.strip()),
-                            kind.strip()))
+            current.append((tuple(n.strip() for n in names.split(",") if n.strip()), kind.strip()))
     return found
 
 
@@ -84,12 +103,17 @@ def size(expression: str, sizes: dict[str, int]) -> int:
     unknown = sorted(set(re.findall(r"[A-Za-z_]\w*", expression)) - set(sizes))
     if unknown:
         pytest.fail(f"docstring shape ({expression}): symbols {unknown} not among {sorted(sizes)}")
-    return int(eval(re.sub(r"(\d+) (?=[A-Za-z_(])", r"\1*", expression),   # noqa: S307
-                    {"__builtins__": {}}, dict(sizes)))
+    return int(
+        eval(
+            re.sub(r"(\d+) (?=[A-Za-z_(])", r"\1*", expression),  # noqa: S307
+            {"__builtins__": {}},
+            dict(sizes),
+        )
+    )
 
 
 def shape_of(value) -> tuple[int, ...]:
-    shape = getattr(value, "shape", None)          # numpy arrays, CasADi SX/DM
+    shape = getattr(value, "shape", None)  # numpy arrays, CasADi SX/DM
     return tuple(shape) if shape is not None else np.shape(value)
 
 
@@ -104,14 +128,16 @@ def check_returns(function, value, sizes: dict[str, int], checked: set | None = 
     assert entries, f"{function.__qualname__}: no Returns section"
     parts = [(names, kind) for names, kind in entries for _ in (names or ("",))]
     values = (value,) if len(parts) == 1 else tuple(value)
-    assert len(values) == len(parts), f"{function.__qualname__}: {len(values)} values returned, " \
-        f"{len(parts)} documented"
+    assert len(values) == len(parts), (
+        f"{function.__qualname__}: {len(values)} values returned, {len(parts)} documented"
+    )
     for (names, kind), item in zip(parts, values):
         expected = _expected(kind, sizes)
         if expected is not None:
-            assert shape_of(item) == expected, \
-                f"{function.__qualname__} returns {names or kind}: shape {shape_of(item)}, " \
+            assert shape_of(item) == expected, (
+                f"{function.__qualname__} returns {names or kind}: shape {shape_of(item)}, "
                 f"documented {kind} = {expected}"
+            )
     if checked is not None:
         checked.add(_key(function))
 
@@ -120,19 +146,20 @@ def check_attributes(instance, sizes: dict[str, int], checked: set | None = None
     """Each array attribute of a dataclass instance has its documented shape; every array
     field is documented."""
     cls = type(instance)
-    entries = {name: kind for names, kind in sections(cls.__doc__).get("Attributes", ())
-               for name in names}
+    entries = {name: kind for names, kind in sections(cls.__doc__).get("Attributes", ()) for name in names}
     for field in dataclasses.fields(cls):
         value = getattr(instance, field.name)
         if isinstance(value, np.ndarray):
-            assert documented_shape(entries.get(field.name, "")) is not None, \
+            assert documented_shape(entries.get(field.name, "")) is not None, (
                 f"{cls.__name__}.{field.name}: an array without a documented shape"
+            )
         if field.name in entries and value is not None:
             expected = _expected(entries[field.name], sizes)
             if expected is not None:
-                assert shape_of(value) == expected, \
-                    f"{cls.__name__}.{field.name}: shape {shape_of(value)}, documented " \
+                assert shape_of(value) == expected, (
+                    f"{cls.__name__}.{field.name}: shape {shape_of(value)}, documented "
                     f"{entries[field.name]} = {expected}"
+                )
     if checked is not None:
         checked.add(f"{cls.__module__}.{cls.__qualname__}")
 
@@ -184,8 +211,9 @@ def _redundant() -> Mechanism:
     """A bar held by pins: a 3-R arm with massive links (one self-motion joint) and a 2-R arm."""
     links = tuple(Link(0.5, mass=1.0, inertia=0.02) for _ in range(3))
     arms = (Arm("a", links, (-0.5, 0.0)), Arm("b", (Link(0.7), Link(0.7)), (0.5, 0.0)))
-    return Mechanism(arms, RigidObject(2.0, 0.1), (Grasp("a", (-0.2, 0.0)), Grasp("b", (0.2, 0.0))),
-                     self_motion=("a.1",))
+    return Mechanism(
+        arms, RigidObject(2.0, 0.1), (Grasp("a", (-0.2, 0.0)), Grasp("b", (0.2, 0.0))), self_motion=("a.1",)
+    )
 
 
 def _chain(name):
@@ -197,10 +225,16 @@ def _chain(name):
 
 
 def sizes_of(mechanism: Mechanism, **extra) -> dict[str, int]:
-    return {"n_q": mechanism.joint_count, "n_c": mechanism.constraint_count,
-            "n_int": mechanism.internal_count, "pose_size": mechanism.object.pose_size,
-            "mobility": Chart(mechanism).size, "n_self": len(mechanism.self_motion),
-            "n_arms": len(mechanism.arms), **extra}
+    return {
+        "n_q": mechanism.joint_count,
+        "n_c": mechanism.constraint_count,
+        "n_int": mechanism.internal_count,
+        "pose_size": mechanism.object.pose_size,
+        "mobility": Chart(mechanism).size,
+        "n_self": len(mechanism.self_motion),
+        "n_arms": len(mechanism.arms),
+        **extra,
+    }
 
 
 def model_cases(name):
@@ -209,8 +243,9 @@ def model_cases(name):
     chart = Chart(mech)
     q, pose = statics.assemble(mech, pose0, motion)
     s = chart.from_configuration(list(q), list(pose))
-    q_dot, pose_dot = (np.array(v, float) for v in chart.rates(list(q), list(pose),
-                                                               0.1 * np.ones(chart.size)))
+    q_dot, pose_dot = (
+        np.array(v, float) for v in chart.rates(list(q), list(pose), 0.1 * np.ones(chart.size))
+    )
     tau = np.linspace(1.0, 2.0, mech.joint_count)
     internal_set = np.zeros(mech.internal_count)
     cases = [
@@ -243,54 +278,82 @@ def model_cases(name):
         last = arm.joint_count - 1
         per_arm = {"n_arm": arm.joint_count, "c": grasp.kind.constraints}
         target = state.tip_pose(grasp.kind)
-        cases += [(f, a, per_arm) for f, a in [
-            (closure.arm_inverse_kinematics, (arm, grasp.kind, target,
-                                              closure.free_joints(mech, arm), list(q[sl]))),
-            (state.point, (last, local)), (state.point_jacobian, (last, local)),
-            (state.point_velocity_product, (last, local)), (state.tip_pose, (grasp.kind,)),
-            (state.tip_jacobian, (grasp.kind,)), (state.tip_velocity_product, (grasp.kind,)),
-            (state.dynamics_terms, (mech.gravity,)),
-            (planar.grasp_point_terms, (mech.object, grasp, pose, pose_dot))]]
+        cases += [
+            (f, a, per_arm)
+            for f, a in [
+                (
+                    closure.arm_inverse_kinematics,
+                    (arm, grasp.kind, target, closure.free_joints(mech, arm), list(q[sl])),
+                ),
+                (state.point, (last, local)),
+                (state.point_jacobian, (last, local)),
+                (state.point_velocity_product, (last, local)),
+                (state.tip_pose, (grasp.kind,)),
+                (state.tip_jacobian, (grasp.kind,)),
+                (state.tip_velocity_product, (grasp.kind,)),
+                (state.dynamics_terms, (mech.gravity,)),
+                (planar.grasp_point_terms, (mech.object, grasp, pose, pose_dot)),
+            ]
+        ]
     contacts = [contact.Contact(g.arm, (0.0, 1.0), 0.5, 100.0) for g in mech.grasps]
     normal = contact.contact_normal(mech, contacts[0], pose)
     tangents = contact.planar_tangents(normal)
-    cases += [(contact.contact_normal, (mech, contacts[0], pose), {}),
-              (contact.planar_tangents, (normal,), {}),
-              (contact.cone_rows, (normal, tangents, 0.5, 100.0, 0.1), {"k": 2, "d": 2}),
-              (contact.friction_margin, (np.ones((5, 2)), np.tile(normal, (5, 1)), 0.5),
-               {"n": 5})]
+    cases += [
+        (contact.contact_normal, (mech, contacts[0], pose), {}),
+        (contact.planar_tangents, (normal,), {}),
+        (contact.cone_rows, (normal, tangents, 0.5, 100.0, 0.1), {"k": 2, "d": 2}),
+        (contact.friction_margin, (np.ones((5, 2)), np.tile(normal, (5, 1)), 0.5), {"n": 5}),
+    ]
     return mech, cases
 
 
 def fivebar_cases():
     bar = FiveBar()
-    theta_l, rates, tau = np.array([0.9, -1.4]), np.array([0.3, -0.2]), np.array([1., 2., 3., 4.])
+    theta_l, rates, tau = np.array([0.9, -1.4]), np.array([0.3, -0.2]), np.array([1.0, 2.0, 3.0, 4.0])
     arm = bar.left_arm
     point = arm.forward_kinematics(theta_l)
-    return [(bar.object_position, (theta_l,)), (bar.right_angles, (theta_l,)),
-            (bar.inverse_kinematics, (point,)), (bar.Gamma1, (theta_l,)), (bar.Gamma2, (theta_l,)),
-            (bar.Gamma1_dot, (theta_l, rates)), (bar.right_rates, (theta_l, rates)),
-            (bar.object_velocity, (theta_l, rates)), (bar.H, (theta_l,)),
-            (bar.C, (theta_l, rates)), (bar.G, (theta_l,)), (bar.A, (theta_l,)),
-            (bar.B, (theta_l, rates)), (bar.D, (theta_l,)),
-            (bar.joint_acceleration, (theta_l, rates, tau)), (bar.arm_forces, (theta_l, tau)),
-            (bar.interaction_force, (theta_l, tau)), (bar.object_acceleration, (theta_l, tau)),
-            (bar.equilibrium_torques, (theta_l, (1.0, 1.5))), (bar.mechanical_energy, (theta_l, rates)),
-            (arm.check_reachable, (point,)), (arm.forward_kinematics, (theta_l,)),
-            (arm.joint_positions, (theta_l,)), (arm.jacobian, (theta_l,)),
-            (arm.jacobian_rate, (theta_l, rates)), (arm.jacobian_second_rate, (theta_l, rates, rates)),
-            (arm.inverse_kinematics, (point,)),
-            (arm.inverse_kinematics_derivatives, (point, rates, rates, rates))]
+    return [
+        (bar.object_position, (theta_l,)),
+        (bar.right_angles, (theta_l,)),
+        (bar.inverse_kinematics, (point,)),
+        (bar.Gamma1, (theta_l,)),
+        (bar.Gamma2, (theta_l,)),
+        (bar.Gamma1_dot, (theta_l, rates)),
+        (bar.right_rates, (theta_l, rates)),
+        (bar.object_velocity, (theta_l, rates)),
+        (bar.H, (theta_l,)),
+        (bar.C, (theta_l, rates)),
+        (bar.G, (theta_l,)),
+        (bar.A, (theta_l,)),
+        (bar.B, (theta_l, rates)),
+        (bar.D, (theta_l,)),
+        (bar.joint_acceleration, (theta_l, rates, tau)),
+        (bar.arm_forces, (theta_l, tau)),
+        (bar.interaction_force, (theta_l, tau)),
+        (bar.object_acceleration, (theta_l, tau)),
+        (bar.equilibrium_torques, (theta_l, (1.0, 1.5))),
+        (bar.mechanical_energy, (theta_l, rates)),
+        (arm.check_reachable, (point,)),
+        (arm.forward_kinematics, (theta_l,)),
+        (arm.joint_positions, (theta_l,)),
+        (arm.jacobian, (theta_l,)),
+        (arm.jacobian_rate, (theta_l, rates)),
+        (arm.jacobian_second_rate, (theta_l, rates, rates)),
+        (arm.inverse_kinematics, (point,)),
+        (arm.inverse_kinematics_derivatives, (point, rates, rates, rates)),
+    ]
 
 
 def trajectory_cases():
     line = trajectories.Line((0.0, 1.0), (0.2, 1.1), 1.0, "minimum_jerk")
     sample = trajectories.Turning(line, 0.0, 0.3).sample(0.4)
-    return sample, [(sample.pose_jet, (2,), {"pose_size": 2}),
-                    (sample.pose_jet, (3,), {"pose_size": 3}),
-                    (trajectories.sampled_path, (line, 1.0, 11), {"samples": 11}),
-                    (trajectories.path_distances, (line, np.zeros((5, 2)), 1.0), {"m": 5}),
-                    (trajectories.profile_value, (0.3, 1.0, "minimum_jerk"), {})]
+    return sample, [
+        (sample.pose_jet, (2,), {"pose_size": 2}),
+        (sample.pose_jet, (3,), {"pose_size": 3}),
+        (trajectories.sampled_path, (line, 1.0, 11), {"samples": 11}),
+        (trajectories.path_distances, (line, np.zeros((5, 2)), 1.0), {"m": 5}),
+        (trajectories.profile_value, (0.3, 1.0, "minimum_jerk"), {}),
+    ]
 
 
 @pytest.mark.parametrize("name", ["paper_line", "dual_arm_box", "redundant"])
@@ -315,10 +378,14 @@ def test_fivebar_arm_and_trajectories_return_their_documented_shapes():
 def every_trajectory():
     """One trajectory of each class of :mod:`closedchain.trajectories` (the protocol aside)."""
     line = trajectories.Line((0.0, 1.0), (0.2, 1.1), 1.0, "minimum_jerk")
-    return [line, trajectories.Circle((0.5, 1.0), 0.1, 2.0, 0.3, -1),
-            trajectories.FigureEight((0.5, 1.0), 0.2, 0.1, 2.0), trajectories.Hold((0.4, 1.2)),
-            trajectories.Turning(line, 0.1, 0.5, 0.8, "constant"),
-            trajectories.CallableTrajectory(lambda t: ((t, 1.0), (1.0, 0.0), (0.0, 0.0), (0, 0)))]
+    return [
+        line,
+        trajectories.Circle((0.5, 1.0), 0.1, 2.0, 0.3, -1),
+        trajectories.FigureEight((0.5, 1.0), 0.2, 0.1, 2.0),
+        trajectories.Hold((0.4, 1.2)),
+        trajectories.Turning(line, 0.1, 0.5, 0.8, "constant"),
+        trajectories.CallableTrajectory(lambda t: ((t, 1.0), (1.0, 0.0), (0.0, 0.0), (0, 0))),
+    ]
 
 
 def test_every_trajectory_samples_its_documented_shapes():
@@ -327,7 +394,7 @@ def test_every_trajectory_samples_its_documented_shapes():
     ``distance_to_path`` returns a float, ~0 at a point it sampled on the path."""
     documented = dict(sections(trajectories.TrajectorySample.__doc__)["Attributes"])
     scalars = [n for names, kind in documented.items() if kind == "float" for n in names]
-    assert len(scalars) == 4                    # the guard: angle and its three derivatives
+    assert len(scalars) == 4  # the guard: angle and its three derivatives
     kinds = set()
     for trajectory in every_trajectory():
         kinds.add(type(trajectory))
@@ -342,9 +409,9 @@ def test_every_trajectory_samples_its_documented_shapes():
         # 1e-9 m: t = 0.4 s is vertex 800 of the 2001-vertex polyline over [0, 1] s (the
         # curves' and the function's path), so only rounding (~1e-16 m) is left
         assert isinstance(distance, float) and 0.0 <= distance < 1e-9
-    assert kinds == {getattr(trajectories, n) for n in trajectories.__all__
-                     if isinstance(getattr(trajectories, n), type)} - {
-        trajectories.TrajectorySample, trajectories.Trajectory}
+    assert kinds == {
+        getattr(trajectories, n) for n in trajectories.__all__ if isinstance(getattr(trajectories, n), type)
+    } - {trajectories.TrajectorySample, trajectories.Trajectory}
 
 
 # -------------------------------------------------------------- simulation and control
@@ -374,8 +441,9 @@ def loop_cases(scenario, result):
     gains = controller.gains
     n_third, n_int = len(controller.system.third_order), mech.internal_count
     third = np.zeros(n_third)
-    loop = dict(n=len(result.time), n_z=sum(linear.relative_degrees), n_third=n_third,
-                n_columns=len(result.columns))
+    loop = dict(
+        n=len(result.time), n_z=sum(linear.relative_degrees), n_third=n_third, n_columns=len(result.columns)
+    )
     cases = [
         (simulate_module.start_torques, (plant, controller, q, pose), {}),
         (simulate_module.start_state, (plant, controller, scenario.initial_position), {}),
@@ -384,23 +452,42 @@ def loop_cases(scenario, result):
         (result.table, (), {}),
         (plant_module.saturated_torque, (tau, u, 0.01, 150.0), {}),
         (plant_module.clip_torque, (tau, 150.0), {}),
-        (plant_module.rk4_period, (plant.derivative, data.state, lambda s: tau, 1e-3, 1),
-         {"n_state": len(data.state)}),
-        (plant.configuration, (data.state,), {}), (plant.derivative, (data.state, tau), {}),
-        (plant.outputs, (data.state, tau), {}), (plant.torque_at, (tau, u, 1e-3), {}),
+        (
+            plant_module.rk4_period,
+            (plant.derivative, data.state, lambda s: tau, 1e-3, 1),
+            {"n_state": len(data.state)},
+        ),
+        (plant.configuration, (data.state,), {}),
+        (plant.derivative, (data.state, tau), {}),
+        (plant.outputs, (data.state, tau), {}),
+        (plant.torque_at, (tau, u, 1e-3), {}),
         (plant.advance, (data.state, tau, u, 1e-3), {}),
-        (linear.evaluate, (x,), {}), (linear.Phi, (x,), {}), (linear.drift, (x,), {}),
-        (linear.normal_coordinates, (x,), {}), (linear.alpha, (x,), {}),
-        (linear.beta, (x,), {}), (linear.control, (x, np.ones(len(q))), {}),
+        (linear.evaluate, (x,), {}),
+        (linear.Phi, (x,), {}),
+        (linear.drift, (x,), {}),
+        (linear.normal_coordinates, (x,), {}),
+        (linear.alpha, (x,), {}),
+        (linear.beta, (x,), {}),
+        (linear.control, (x, np.ones(len(q))), {}),
         (controller.__call__, (0.01, x), {}),
         (controller.law, (x, reference, phi, drift, z), {}),
         (reference.vector, (), {}),
         (ConstantForce(tuple(np.ones(n_int))).__call__, (0.0,), {}),
-        (outer_inputs, (gains, third, third, third, third, np.zeros(n_int), np.ones(n_int),
-                        np.zeros(n_int)), {}),
+        (
+            outer_inputs,
+            (gains, third, third, third, third, np.zeros(n_int), np.ones(n_int), np.zeros(n_int)),
+            {},
+        ),
     ] + [(result.grasp_wrench, (k,), {"c": g.kind.constraints}) for k, g in enumerate(mech.grasps)]
-    instances = [result, plant.observe(data), data, controller.evaluate(0.01, x), reference,
-                 linear.layout, gains]
+    instances = [
+        result,
+        plant.observe(data),
+        data,
+        controller.evaluate(0.01, x),
+        reference,
+        linear.layout,
+        gains,
+    ]
     return mech, loop, cases, instances
 
 
@@ -418,10 +505,13 @@ def test_outer_loop_and_lie_return_their_documented_shapes():
     gains = loop.channel_gains(2, 2)
     check_attributes(gains, {"n_third": 2, "n_int": 2})
     e = np.array([0.1, -0.2])
-    for function, arguments in [(triple_integrator_gains, (PAPER_POSITION_POLES,)),
-                                (loop.channel_gains, (2, 2)), (loop.position_input, (e, e, e, e)),
-                                (loop.force_input, (e, e, e)),
-                                (ConstantSetpoint((0.3,)).__call__, (0.0,))]:
+    for function, arguments in [
+        (triple_integrator_gains, (PAPER_POSITION_POLES,)),
+        (loop.channel_gains, (2, 2)),
+        (loop.position_input, (e, e, e, e)),
+        (loop.force_input, (e, e, e)),
+        (ConstantSetpoint((0.3,)).__call__, (0.0,)),
+    ]:
         check_returns(function, function(*arguments), {"n_self": 1})
     x = ca.SX.sym("x", 3)
     h = ca.vertcat(x[0], x[1])
@@ -455,12 +545,12 @@ def _documented(module_name: str):
     """(key, function) of each function and method of a module with a Returns shape."""
     found = []
     for _, member, attributes in own_members(module_name):
-        members = [member] + [m for n, m in attributes.items() if not n.startswith("_") or
-                              n == "__call__"]
+        members = [member] + [m for n, m in attributes.items() if not n.startswith("_") or n == "__call__"]
         for item in members:
             item = getattr(item, "__func__", item)
             if inspect.isfunction(item) and any(
-                    documented_shape(kind) for _, kind in sections(item.__doc__).get("Returns", ())):
+                documented_shape(kind) for _, kind in sections(item.__doc__).get("Returns", ())
+            ):
                 found.append((_key(item), item))
     return found
 
@@ -469,32 +559,38 @@ def test_every_documented_shape_is_evaluated(runs):
     evaluated = {_key(f) for name in ("paper_line", "redundant") for f, _, _ in model_cases(name)[1]}
     evaluated |= {_key(f) for f, _ in fivebar_cases()} | {_key(f) for f, _, _ in trajectory_cases()[1]}
     evaluated |= {_key(f) for f, _, _ in loop_cases(*runs["paper_line"])[2]}
-    evaluated |= {_key(f) for f in (triple_integrator_gains, OuterLoop.channel_gains,
-                                    OuterLoop.position_input, OuterLoop.force_input,
-                                    ConstantSetpoint.__call__, lie_derivative)}
+    evaluated |= {
+        _key(f)
+        for f in (
+            triple_integrator_gains,
+            OuterLoop.channel_gains,
+            OuterLoop.position_input,
+            OuterLoop.force_input,
+            ConstantSetpoint.__call__,
+            lie_derivative,
+        )
+    }
     documented = {key for module in MODULES for key, _ in _documented(module)}
-    assert len(documented) > 80            # guards the scan against passing vacuously
-    assert documented <= evaluated, f"documented shapes no test evaluates: " \
-        f"{sorted(documented - evaluated)}"
+    assert len(documented) > 80  # guards the scan against passing vacuously
+    assert documented <= evaluated, f"documented shapes no test evaluates: {sorted(documented - evaluated)}"
 
 
 @pytest.mark.parametrize("module_name", MODULES)
 def test_documented_parameters_are_in_the_signature(module_name):
     for _, member, attributes in own_members(module_name):
-        items = [member] + [m for n, m in attributes.items() if not n.startswith("__") or
-                            n == "__call__"]
+        items = [member] + [m for n, m in attributes.items() if not n.startswith("__") or n == "__call__"]
         for item in items:
             item = getattr(item, "__func__", item)
             if not (inspect.isfunction(item) or inspect.isclass(item)):
                 continue
-            documented = {n for names, _ in sections(item.__doc__).get("Parameters", ())
-                          for n in names}
+            documented = {n for names, _ in sections(item.__doc__).get("Parameters", ()) for n in names}
             try:
                 signature = set(inspect.signature(item).parameters)
             except (TypeError, ValueError):
                 continue
-            assert documented <= signature, \
+            assert documented <= signature, (
                 f"{item.__qualname__}: documents {sorted(documented - signature)}, not parameters"
+            )
 
 
 def test_the_internal_definition_of_the_redundant_chain_is_the_virtual_linkage():

@@ -24,31 +24,53 @@ import casadi as ca
 import numpy as np
 import pytest
 
-pytest.importorskip("pinocchio")     # example-robot-data (the UR5 URDF) comes with it
+pytest.importorskip("pinocchio")  # example-robot-data (the UR5 URDF) comes with it
 pytest.importorskip("scipy")
 
 import _closed3d_states as cs  # noqa: E402
-from test_documented_shapes import _documented, _expected, _key, check_attributes, \
-    check_returns, sections, shape_of  # noqa: E402
+from test_documented_shapes import (  # noqa: E402
+    _documented,
+    _expected,
+    _key,
+    check_attributes,
+    check_returns,
+    sections,
+    shape_of,
+)
 
-from closedchain import trajectories3d as t3  # noqa: E402
-from closedchain.control import outputs3d  # noqa: E402
-from closedchain.control.controller3d import TrajectoryForceController3D, rotation_jet  # noqa: E402
-from closedchain.model import assembly3d, closure3d, dynamics3d, internal3d, statics3d  # noqa: E402
-from closedchain.model import urdf as u  # noqa: E402
-from closedchain.simulation.plant3d import ReducedPlant3D  # noqa: E402
+from closedchain import trajectories3d as t3
+from closedchain.control import outputs3d
+from closedchain.control.controller3d import TrajectoryForceController3D, rotation_jet
+from closedchain.model import assembly3d, closure3d, dynamics3d, internal3d, statics3d
+from closedchain.model import urdf as u
+from closedchain.simulation.plant3d import ReducedPlant3D
 
 #: The 3-D modules whose docstrings are numpydoc; each of their functions with a
 #: documented Returns shape is evaluated here or by :func:`controller_cases`.
-MODULES = ("model.urdf", "model.mechanism3d", "model.closure3d", "model.dynamics3d",
-           "model.internal3d", "model.assembly3d", "model.statics3d", "trajectories3d",
-           "simulation.plant3d", "simulation.loop3d", "simulation.mujoco3d",
-           "simulation.pinocchio_plant3d", "control.outputs3d", "control.controller3d",
-           "control._reference3d")
+MODULES = (
+    "model.urdf",
+    "model.mechanism3d",
+    "model.closure3d",
+    "model.dynamics3d",
+    "model.internal3d",
+    "model.assembly3d",
+    "model.statics3d",
+    "trajectories3d",
+    "simulation.plant3d",
+    "simulation.loop3d",
+    "simulation.mujoco3d",
+    "simulation.pinocchio_plant3d",
+    "control.outputs3d",
+    "control.controller3d",
+    "control._reference3d",
+)
 #: Those evaluated by test_control3d's controller (:func:`controller_cases`).
-CONTROLLER_METHODS = (TrajectoryForceController3D.check_conditioning,
-                      TrajectoryForceController3D.law, TrajectoryForceController3D.evaluate,
-                      TrajectoryForceController3D.__call__)
+CONTROLLER_METHODS = (
+    TrajectoryForceController3D.check_conditioning,
+    TrajectoryForceController3D.law,
+    TrajectoryForceController3D.evaluate,
+    TrajectoryForceController3D.__call__,
+)
 MECH = cs.pair("ur5", "ur5")
 SIZES = {"n_q": 12, "n_c": 12, "n_int": 6, "n_self": 0, "n_arm": 6}
 #: The point-grasped arm's self-motion outputs (n_arm - c = 3 of them).
@@ -58,15 +80,16 @@ WRISTS = tuple(f"right.wrist_{k}_joint" for k in (1, 2, 3))
 def check_fields(instance, sizes: dict) -> None:
     """A NamedTuple's array fields have the shapes of its class's Attributes section."""
     cls = type(instance)
-    entries = {name: kind for names, kind in sections(cls.__doc__).get("Attributes", ())
-               for name in names}
-    assert set(cls._fields) <= set(entries), f"{cls.__name__}: undocumented " \
-        f"{sorted(set(cls._fields) - set(entries))}"
+    entries = {name: kind for names, kind in sections(cls.__doc__).get("Attributes", ()) for name in names}
+    assert set(cls._fields) <= set(entries), (
+        f"{cls.__name__}: undocumented {sorted(set(cls._fields) - set(entries))}"
+    )
     for name in cls._fields:
         value, expected = getattr(instance, name), _expected(entries[name], sizes)
         if expected is not None and value is not None:
-            assert shape_of(value) == expected, \
+            assert shape_of(value) == expected, (
                 f"{cls.__name__}.{name}: shape {shape_of(value)}, documented {entries[name]}"
+            )
 
 
 @functools.cache
@@ -89,7 +112,7 @@ def chain(request):
 def model_cases(mech, s, joints=()):
     """(function, arguments, extra sizes) at the state s; and the tuples and dataclasses
     whose fields are checked."""
-    MECH = mech                                              # noqa: N806
+    MECH = mech  # noqa: N806
     arm, q_arm, v_arm = MECH.arms[0], s.q[:6], s.q_dot[:6]
     rotation = closure3d.object_state_3d(MECH, s.q).rotation
     q_sym, v_sym = ca.SX.sym("q", 12), ca.SX.sym("v", 12)
@@ -98,8 +121,10 @@ def model_cases(mech, s, joints=()):
     wrenches = [ca.SX.sym(f"w{k}", g.kind.constraints) for k, g in enumerate(MECH.grasps)]
     cases = [
         (u.quaternion_matrix, (MECH.grasps[0].orientation,), {}),
-        (u.mass_matrix, (arm, q_arm), {}), (u.bias_forces, (arm, q_arm, v_arm), {}),
-        (u.inverse_dynamics, (arm, q_arm, v_arm, v_arm), {}), (u.tip_jacobian, (arm, q_arm), {}),
+        (u.mass_matrix, (arm, q_arm), {}),
+        (u.bias_forces, (arm, q_arm, v_arm), {}),
+        (u.inverse_dynamics, (arm, q_arm, v_arm, v_arm), {}),
+        (u.tip_jacobian, (arm, q_arm), {}),
         (u.tip_drift, (arm, q_arm, v_arm), {}),
         (closure3d.vee, (np.arange(9.0).reshape(3, 3),), {}),
         (closure3d.closure_errors_3d, (MECH, s.q), {}),
@@ -110,17 +135,23 @@ def model_cases(mech, s, joints=()):
         (internal3d.line_frame, (MECH,), {}),
         (assembly3d.assemble_3d, (MECH, s.position, s.rotation, (s.q[:6], s.q[6:])), {}),
         (statics3d.static_torques_3d, (MECH, s.q, np.ones(MECH.internal_count)), {}),
-        (sample.position_jet, (), {}), (t3.axis_rotation, ((0.0, 0.0, 1.0), 0.3), {}),
+        (sample.position_jet, (), {}),
+        (t3.axis_rotation, ((0.0, 0.0, 1.0), 0.3), {}),
         (t3.plane_axes, ((1.0, 1.0, 0.0),), {}),
         (outputs3d.gibbs_chart, (rotation, np.eye(3)), {}),
-        (system.pose_outputs, (q_sym,), {}), (system.dynamics, (ca.SX.sym("x", 36),), {}),
+        (system.pose_outputs, (q_sym,), {}),
+        (system.dynamics, (ca.SX.sym("x", 36),), {}),
         (system.outputs, (q_sym, ca.SX(rotation), wrenches), {}),
         (rotation_jet, (sample,), {}),
     ]
-    records = [u.tip_pose(arm, q_arm), u.link_frames(arm, q_arm), arm.limits,
-               closure3d.object_state_3d(MECH, s.q, s.q_dot),
-               closure3d.tip_terms(MECH, q_sym, v_sym)[0],
-               dynamics3d.constrained_dynamics_3d(MECH, s.q, s.q_dot, s.tau)]
+    records = [
+        u.tip_pose(arm, q_arm),
+        u.link_frames(arm, q_arm),
+        arm.limits,
+        closure3d.object_state_3d(MECH, s.q, s.q_dot),
+        closure3d.tip_terms(MECH, q_sym, v_sym)[0],
+        dynamics3d.constrained_dynamics_3d(MECH, s.q, s.q_dot, s.tau),
+    ]
     return cases, records, [sample]
 
 
@@ -128,9 +159,11 @@ def plant_cases(mech, s):
     plant = ReducedPlant3D(mech, substeps=1)
     data = plant.reset(s.q, s.tau)
     x, tau = ca.SX.sym("s", 24), ca.SX.sym("tau", 12)
-    still = ca.Function("still", [x, tau], [ca.SX.zeros(24)])   # any s' will do for shapes
-    cases = [(plant.derivative, (x, tau), {}),
-             (plant.period_graph, (x, tau, ca.SX.sym("u", 12), 1e-3, still), {})]
+    still = ca.Function("still", [x, tau], [ca.SX.zeros(24)])  # any s' will do for shapes
+    cases = [
+        (plant.derivative, (x, tau), {}),
+        (plant.period_graph, (x, tau, ca.SX.sym("u", 12), 1e-3, still), {}),
+    ]
     return cases, [plant.observe(data)], [data]
 
 
@@ -139,9 +172,12 @@ def controller_cases(controller, x):
     tests/test_control3d.py on its controller)."""
     phi, drift, z = controller.linearization.evaluate(x)
     reference = controller.reference(0.01)
-    cases = [(controller.check_conditioning, (0.01, x, phi)),
-             (controller.law, (reference, phi, drift, z)), (controller.evaluate, (0.01, x)),
-             (controller.__call__, (0.01, x))]
+    cases = [
+        (controller.check_conditioning, (0.01, x, phi)),
+        (controller.law, (reference, phi, drift, z)),
+        (controller.evaluate, (0.01, x)),
+        (controller.__call__, (0.01, x)),
+    ]
     assert {_key(f) for f, _ in cases} == {_key(f) for f in CONTROLLER_METHODS}
     return cases, {"n_z": len(z)}
 
@@ -173,6 +209,7 @@ def test_plant_functions_return_their_documented_shapes(chain, request):
 def test_mujoco_accelerations_have_their_documented_shapes(chain):
     pytest.importorskip("mujoco")
     from closedchain.simulation.mujoco3d import MujocoPlant3D
+
     mech, state, sizes, _ = chain
     plant = MujocoPlant3D(mech)
     data = plant.reset(state.q, state.tau)
@@ -184,15 +221,16 @@ def test_mujoco_accelerations_have_their_documented_shapes(chain):
 def test_every_documented_shape_is_evaluated():
     (cases, _, _), (plant, _, _) = _cases("rigid")
     evaluated = {_key(f) for f, _, _ in cases + plant}
-    evaluated |= {_key(f) for f in CONTROLLER_METHODS} | {_key(
-        importlib.import_module("closedchain.simulation.mujoco3d").MujocoPlant3D.accelerations)}
+    evaluated |= {_key(f) for f in CONTROLLER_METHODS} | {
+        _key(importlib.import_module("closedchain.simulation.mujoco3d").MujocoPlant3D.accelerations)
+    }
     documented = {key for module in MODULES for key, _ in _documented(module)}
-    assert len(documented) > 25            # guards the scan against passing vacuously
-    assert documented <= evaluated, f"documented shapes no test evaluates: " \
-        f"{sorted(documented - evaluated)}"
+    assert len(documented) > 25  # guards the scan against passing vacuously
+    assert documented <= evaluated, f"documented shapes no test evaluates: {sorted(documented - evaluated)}"
 
 
 @pytest.mark.parametrize("module_name", MODULES)
 def test_documented_parameters_are_in_the_signature(module_name):
     from test_documented_shapes import test_documented_parameters_are_in_the_signature as check
+
     check(module_name)

@@ -25,10 +25,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_documented_shapes import _chain, _documented, _expected, _key, check_attributes, \
-    check_returns, sections, shape_of, sizes_of
-from test_documented_shapes import test_documented_parameters_are_in_the_signature as \
-    parameters_in_signature
+from test_documented_shapes import (
+    _chain,
+    _documented,
+    _expected,
+    _key,
+    check_attributes,
+    check_returns,
+    sections,
+    shape_of,
+    sizes_of,
+)
+from test_documented_shapes import test_documented_parameters_are_in_the_signature as parameters_in_signature
 
 from closedchain.analysis import path_checks as pc
 from closedchain.analysis import path_checks3d as pc3
@@ -41,16 +49,36 @@ from closedchain.simulation.noise import SensorNoise
 
 #: The modules of this pass whose docstrings are numpydoc; each of their functions with a
 #: documented Returns shape is evaluated below (:func:`evaluated_keys`).
-MODULES = ("analysis.reproduction.claims", "analysis.reproduction.study",
-           "analysis.reproduction.report", "analysis.validation.study",
-           "analysis.validation.study3d", "analysis.validation.report",
-           "analysis.validation.report3d", "analysis.metrics", "analysis.path_checks",
-           "analysis.path_checks3d", "analysis.batch", "analysis.schema", "interfaces.plots",
-           "interfaces.run_plots", "interfaces.run_plots3d", "interfaces.drawing",
-           "interfaces.animate", "interfaces.animate3d", "interfaces._draw3d",
-           "interfaces.output", "interfaces.progress", "interfaces.interrupts",
-           "model._urdf_parse", "model._urdf_robots", "simulation.mujoco_plant",
-           "simulation.pinocchio_plant", "simulation.noise", "simulation.limits")
+MODULES = (
+    "analysis.reproduction.claims",
+    "analysis.reproduction.study",
+    "analysis.reproduction.report",
+    "analysis.validation.study",
+    "analysis.validation.study3d",
+    "analysis.validation.report",
+    "analysis.validation.report3d",
+    "analysis.metrics",
+    "analysis.path_checks",
+    "analysis.path_checks3d",
+    "analysis.batch",
+    "analysis.schema",
+    "interfaces.plots",
+    "interfaces.run_plots",
+    "interfaces.run_plots3d",
+    "interfaces.drawing",
+    "interfaces.animate",
+    "interfaces.animate3d",
+    "interfaces._draw3d",
+    "interfaces.output",
+    "interfaces.progress",
+    "interfaces.interrupts",
+    "model._urdf_parse",
+    "model._urdf_robots",
+    "simulation.mujoco_plant",
+    "simulation.pinocchio_plant",
+    "simulation.noise",
+    "simulation.limits",
+)
 FINGERS = resources.files("closedchain") / "scenarios" / "three_finger_ball.toml"
 PLANAR = ("paper_line", "dual_arm_box")
 COVERAGE = Path(__file__).resolve().parents[1] / "docs" / "_gen" / "numpydoc_coverage.py"
@@ -59,14 +87,14 @@ COVERAGE = Path(__file__).resolve().parents[1] / "docs" / "_gen" / "numpydoc_cov
 def check_fields(instance, sizes: dict) -> None:
     """A NamedTuple's array fields have the shapes of its class's Attributes section."""
     cls = type(instance)
-    entries = {name: kind for names, kind in sections(cls.__doc__).get("Attributes", ())
-               for name in names}
+    entries = {name: kind for names, kind in sections(cls.__doc__).get("Attributes", ()) for name in names}
     assert set(cls._fields) <= set(entries), f"{cls.__name__}: undocumented fields"
     for name in cls._fields:
         value, expected = getattr(instance, name), _expected(entries[name], sizes)
         if expected is not None and value is not None:
-            assert shape_of(value) == expected, \
+            assert shape_of(value) == expected, (
                 f"{cls.__name__}.{name}: shape {shape_of(value)}, documented {entries[name]}"
+            )
 
 
 # ------------------------------------------------------------------ planar, no engine
@@ -84,14 +112,19 @@ def planar_cases(name: str):
     q, pose = assemble(mechanism, pose0, motion)
     count, rows, columns = 3, 2, 4
     mapped = np.arange(rows * count * columns, dtype=float).reshape(rows, count * columns)
-    return mechanism, q, pose, [
-        (drawing.object_outline, (mechanism, pose), {"k": outline_size(mechanism)}),
-        (drawing.scene_limits, (mechanism, [q, q + 0.1]), {}),
-        (SensorNoise(0.01, 0.1, seed=3).samples, (5, mechanism.joint_count), {"count": 5}),
-        (pc.unstack, (mapped, count), {"count": count, "r": rows, "c": columns}),
-        (_urdf_parse.rpy_matrix, ((0.1, -0.2, 0.3),), {}),
-        (_urdf_parse.axis_rotation, (np.array([0.0, 0.6, 0.8]), 0.4), {}),
-    ]
+    return (
+        mechanism,
+        q,
+        pose,
+        [
+            (drawing.object_outline, (mechanism, pose), {"k": outline_size(mechanism)}),
+            (drawing.scene_limits, (mechanism, [q, q + 0.1]), {}),
+            (SensorNoise(0.01, 0.1, seed=3).samples, (5, mechanism.joint_count), {"count": 5}),
+            (pc.unstack, (mapped, count), {"count": count, "r": rows, "c": columns}),
+            (_urdf_parse.rpy_matrix, ((0.1, -0.2, 0.3),), {}),
+            (_urdf_parse.axis_rotation, (np.array([0.0, 0.6, 0.8]), 0.4), {}),
+        ],
+    )
 
 
 @pytest.mark.parametrize("name", PLANAR)
@@ -106,7 +139,7 @@ def test_planar_helpers_return_their_documented_shapes(name):
 
 def test_the_urdf_reader_records_have_their_documented_shapes():
     chain = _urdf_parse.parse_chain(shipped_urdf("finger"), "palm", "fingertip", {})
-    assert len(chain.bodies) == 3                    # the guard: a finger of three joints
+    assert len(chain.bodies) == 3  # the guard: a finger of three joints
     check_attributes(chain, {})
     for body in chain.bodies:
         check_attributes(body, {})
@@ -118,6 +151,7 @@ def plant_cases(kind: str, name: str):
     pytest.importorskip(kind)
     from closedchain.simulation.mujoco_plant import MujocoPlant
     from closedchain.simulation.pinocchio_plant import PinocchioPlant
+
     mechanism, pose0, motion, _ = _chain(name)
     q, pose = assemble(mechanism, pose0, motion)
     plant = (MujocoPlant if kind == "mujoco" else PinocchioPlant)(mechanism)
@@ -143,9 +177,13 @@ def fingers():
     scenario = dataclasses.replace(load_scenario_3d(FINGERS), duration=0.01)
     path = pc3.check_scenario_3d(scenario)
     mechanism = scenario.mechanism
-    sizes = {"k": len(path.time), "n_q": mechanism.joint_count,
-             "n_int": mechanism.internal_count, "n_c": mechanism.constraint_count,
-             "g": len(mechanism.grasps)}
+    sizes = {
+        "k": len(path.time),
+        "n_q": mechanism.joint_count,
+        "n_int": mechanism.internal_count,
+        "n_c": mechanism.constraint_count,
+        "g": len(mechanism.grasps),
+    }
     return scenario, path, sizes
 
 
@@ -155,10 +193,16 @@ def finger_result(scenario, path):
     com = np.tile(np.asarray(scenario.trajectory.sample(0.0).position, float), (k, 1))
     rotation = np.tile(np.asarray(scenario.trajectory.sample(0.0).rotation, float), (k, 1, 1))
     internal = np.tile(np.asarray(scenario.internal_setpoint, float), (k, 1))
-    return types.SimpleNamespace(time=path.time, theta=path.q, com=com, com_desired=com,
-                                 rotation=rotation, internal=internal,
-                                 internal_desired=internal,
-                                 wrenches=np.ones((k, mechanism.constraint_count)))
+    return types.SimpleNamespace(
+        time=path.time,
+        theta=path.q,
+        com=com,
+        com_desired=com,
+        rotation=rotation,
+        internal=internal,
+        internal_desired=internal,
+        wrenches=np.ones((k, mechanism.constraint_count)),
+    )
 
 
 def finger_cases(scenario, path):
@@ -167,16 +211,19 @@ def finger_cases(scenario, path):
     internal = np.tile(np.asarray(scenario.internal_setpoint, float), (len(path.time), 1))
     samples = np.array([0, 4, len(path.time) - 1])
     scene = _draw3d.scene_3d(finger_result(scenario, path), mechanism, samples=samples)
-    fps, speed = 20.0, 0.004               # 10 ms of run at 4 ms per s: 50 frames and one
+    fps, speed = 20.0, 0.004  # 10 ms of run at 4 ms per s: 50 frames and one
     frames = int(np.floor((path.time[-1] - path.time[0]) * fps / speed)) + 1
-    return scene, [
-        (pc3.check_torques_3d, (mechanism, path.q, internal, scenario.torque_limits(),
-                                path.time), {}),
-        (pc3.check_conditioning_3d, (scenario.controller(), path.q, path.tau, path.time), {}),
-        (scene.bounds, (), {}),
-        (_draw3d.equivalent_box, (mechanism,), {}),
-        (animate3d.frame_samples, (path.time,), {"n_frames": frames}),
-    ], {"s": len(samples)}
+    return (
+        scene,
+        [
+            (pc3.check_torques_3d, (mechanism, path.q, internal, scenario.torque_limits(), path.time), {}),
+            (pc3.check_conditioning_3d, (scenario.controller(), path.q, path.tau, path.time), {}),
+            (scene.bounds, (), {}),
+            (_draw3d.equivalent_box, (mechanism,), {}),
+            (animate3d.frame_samples, (path.time,), {"n_frames": frames}),
+        ],
+        {"s": len(samples)},
+    )
 
 
 def test_3d_checks_and_scene_return_their_documented_shapes(fingers):
@@ -197,11 +244,11 @@ def test_every_documented_shape_is_evaluated(fingers):
     evaluated |= {_key(f) for f, _, _ in finger_cases(*fingers[:2])[1]}
     from closedchain.simulation.mujoco_plant import MujocoPlant
     from closedchain.simulation.pinocchio_plant import PinocchioPlant
+
     evaluated |= {_key(MujocoPlant.accelerations), _key(PinocchioPlant.accelerations)}
     documented = {key for module in MODULES for key, _ in _documented(module)}
-    assert len(documented) >= 12            # guards the scan against passing vacuously
-    assert documented <= evaluated, f"documented shapes no test evaluates: " \
-        f"{sorted(documented - evaluated)}"
+    assert len(documented) >= 12  # guards the scan against passing vacuously
+    assert documented <= evaluated, f"documented shapes no test evaluates: {sorted(documented - evaluated)}"
 
 
 @pytest.mark.parametrize("module_name", MODULES)
@@ -220,8 +267,12 @@ def test_this_pass_leaves_no_public_name_without_its_sections():
     """docs/_gen/numpydoc_coverage.py (the README's count) finds nothing missing in
     :data:`MODULES`, and finds what a crafted docstring lacks."""
     coverage = _coverage()
-    lacking = [(name, lacks) for module in MODULES for name, lacks in
-               coverage.public(importlib.import_module(f"closedchain.{module}")) if lacks]
+    lacking = [
+        (name, lacks)
+        for module in MODULES
+        for name, lacks in coverage.public(importlib.import_module(f"closedchain.{module}"))
+        if lacks
+    ]
     assert not lacking, f"public names lacking numpydoc sections: {lacking}"
 
     def bare(x):
@@ -229,4 +280,5 @@ def test_this_pass_leaves_no_public_name_without_its_sections():
         if x is None:
             raise ValueError(x)
         return x
+
     assert coverage.function_lacks(bare) == ["Parameters", "Raises", "Returns"]

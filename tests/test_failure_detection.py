@@ -32,9 +32,12 @@ from test_actuator_loss import _designed_error
 from closedchain.analysis.actuator_loss import SETTLE_S
 from closedchain.analysis.config import load_scenario, parse_scenario, scenario_document
 from closedchain.analysis.scenario import run_scenario
-from closedchain.control.failure_detection import (DetectingFailoverController,
-                                                   ResidualDetection, motion_residual,
-                                                   single_joint_fit)
+from closedchain.control.failure_detection import (
+    DetectingFailoverController,
+    ResidualDetection,
+    motion_residual,
+    single_joint_fit,
+)
 from closedchain.interfaces.cli import main
 from closedchain.model.statics import assemble
 from closedchain.simulation import simulate
@@ -42,7 +45,7 @@ from closedchain.simulation.noise import SensorNoise
 
 SCENARIOS = resources.files("closedchain") / "scenarios"
 TEXT = (SCENARIOS / "paper_circle_actuator_loss.toml").read_text()
-DEAD = 2                # right.1
+DEAD = 2  # right.1
 DEFAULT = ResidualDetection()
 #: The README's noise of the sensor-noise study: 1e-5 rad, 1e-4 rad/s.
 NOISE = SensorNoise(angle_std=1e-5, rate_std=1e-4, seed=0)
@@ -53,17 +56,19 @@ MARGIN = 1.25
 def _scenario(duration: float, *, mode: str = "zero", threshold: float | None = None):
     scenario = load_scenario(SCENARIOS / "paper_circle_actuator_loss.toml")
     detection = DEFAULT if threshold is None else ResidualDetection(threshold)
-    return dataclasses.replace(scenario, duration=duration, failure_detection=detection,
-                               actuator_failure=dataclasses.replace(scenario.actuator_failure,
-                                                                    mode=mode))
+    return dataclasses.replace(
+        scenario,
+        duration=duration,
+        failure_detection=detection,
+        actuator_failure=dataclasses.replace(scenario.actuator_failure, mode=mode),
+    )
 
 
 @pytest.fixture(scope="module")
 def runs():
     """zero (to 1.2 s: the settling window and 0.1 s beyond) and stuck (to 0.95 s: its
     alarm comes about 70 ms after the failure), both with the default detector."""
-    return {"zero": run_scenario(_scenario(1.2)),
-            "stuck": run_scenario(_scenario(0.95, mode="stuck"))}
+    return {"zero": run_scenario(_scenario(1.2)), "stuck": run_scenario(_scenario(0.95, mode="stuck"))}
 
 
 def test_the_residual_signature_is_phi_motion_rows():
@@ -80,8 +85,9 @@ def test_the_residual_signature_is_phi_motion_rows():
     for j in range(4):
         step = np.zeros(12)
         step[8 + j] = 1.0
-        columns.append((lin.normal_coordinates(x + step)[accel]
-                        - lin.normal_coordinates(x - step)[accel]) / 2.0)
+        columns.append(
+            (lin.normal_coordinates(x + step)[accel] - lin.normal_coordinates(x - step)[accel]) / 2.0
+        )
     phi = lin.Phi(x)[system.third_order]
     np.testing.assert_allclose(np.array(columns).T, phi, rtol=1e-7, atol=1e-9 * np.abs(phi).max())
 
@@ -90,16 +96,22 @@ def _healthy(mass: float, *, noisy: bool, duration: float):
     """The plain circle with the default detector, object mass ``mass`` kg against the
     controller's nominal 10 kg; noisy: the sensor noise and a 2 ms input delay."""
     base = load_scenario(SCENARIOS / "paper_circle.toml")
-    plant_model = dataclasses.replace(base.mechanism, object=dataclasses.replace(
-        base.mechanism.object, mass=mass))
+    plant_model = dataclasses.replace(
+        base.mechanism, object=dataclasses.replace(base.mechanism.object, mass=mass)
+    )
     scenario = dataclasses.replace(base, mechanism=plant_model, nominal_mass=10.0)
     plant, controller = scenario.build()
     detector = DetectingFailoverController(controller, DEFAULT)
     samples = int(round(duration / scenario.control_period)) + 1
-    return simulate(plant, detector, initial_position=scenario.initial_position,
-                    duration=duration, initial_torques=scenario.initial_torques,
-                    input_delay=0.002 if noisy else 0.0,
-                    measurement_noise=NOISE.samples(samples, 4) if noisy else None)
+    return simulate(
+        plant,
+        detector,
+        initial_position=scenario.initial_position,
+        duration=duration,
+        initial_torques=scenario.initial_torques,
+        input_delay=0.002 if noisy else 0.0,
+        measurement_noise=NOISE.samples(samples, 4) if noisy else None,
+    )
 
 
 def test_no_false_alarm_on_the_exact_model_and_the_integrator_is_the_plants():
@@ -163,9 +175,13 @@ def test_the_observer_follows_a_constant_disturbance_with_its_first_order_lag():
     plant, controller = scenario.build()
     joint, torque, t0 = 1, 5.0, 0.5
     detector = DetectingFailoverController(controller, ResidualDetection(threshold=1e3))
-    result = simulate(_Disturbed(plant, joint, torque, t0), detector,
-                      initial_position=scenario.initial_position, duration=0.6,
-                      initial_torques=scenario.initial_torques)
+    result = simulate(
+        _Disturbed(plant, joint, torque, t0),
+        detector,
+        initial_position=scenario.initial_position,
+        duration=0.6,
+        initial_torques=scenario.initial_torques,
+    )
     memories, time = result.controller_memory, result.time
     assert memories[-1].detected is None
     lin, system = controller.linearization, controller.system
@@ -180,11 +196,12 @@ def test_the_observer_follows_a_constant_disturbance_with_its_first_order_lag():
         fits.append(d[joint])
     columns = np.array(columns)
     lag = int(round(3 * T / scenario.control_period))
-    drift = np.max(np.linalg.norm(columns[lag:] - columns[:-lag], axis=1)
-                   / np.linalg.norm(columns[lag:], axis=1))
+    drift = np.max(
+        np.linalg.norm(columns[lag:] - columns[:-lag], axis=1) / np.linalg.norm(columns[lag:], axis=1)
+    )
     expected = torque * -np.expm1(-(time[k0:] - t0) / T)
     np.testing.assert_allclose(fits, expected, rtol=0, atol=drift * torque + 1e-3)
-    assert fits[-1] == pytest.approx(torque, rel=0.05)      # settled after 10 T
+    assert fits[-1] == pytest.approx(torque, rel=0.05)  # settled after 10 T
 
 
 def test_zero_mode_is_found_where_the_lagged_jump_crosses_the_threshold(runs):
@@ -200,18 +217,17 @@ def test_zero_mode_is_found_where_the_lagged_jump_crosses_the_threshold(runs):
     memories, time = run.result.controller_memory, run.result.time
     k = int(np.argmin(np.abs(time - 0.801)))
     h = run.scenario.control_period
-    raw = motion_residual(memories[k].rate, memories[k].accel, memories[k - 1].rate,
-                          memories[k - 1].accel, h)
-    before = motion_residual(memories[k - 1].rate, memories[k - 1].accel, memories[k - 2].rate,
-                             memories[k - 2].accel, h)
+    raw = motion_residual(memories[k].rate, memories[k].accel, memories[k - 1].rate, memories[k - 1].accel, h)
+    before = motion_residual(
+        memories[k - 1].rate, memories[k - 1].accel, memories[k - 2].rate, memories[k - 2].accel, h
+    )
     controller = run.scenario.controller()
     x = np.concatenate([run.result.theta[k], run.result.theta_dot[k], memories[k].tau])
     matrix = controller.linearization.Phi(x)[controller.system.third_order]
     jump = float(np.linalg.norm(np.linalg.lstsq(matrix, raw - before, rcond=None)[0]))
     m = np.arange(1, 50)
-    crossing = 0.8 + h * m[np.argmax(jump * -np.expm1(-m * h / DEFAULT.time_constant)
-                                     > DEFAULT.threshold)]
-    assert found.first == pytest.approx(crossing, abs=1.5 * h)      # J varies by a sample
+    crossing = 0.8 + h * m[np.argmax(jump * -np.expm1(-m * h / DEFAULT.time_constant) > DEFAULT.threshold)]
+    assert found.first == pytest.approx(crossing, abs=1.5 * h)  # J varies by a sample
     assert found.time == pytest.approx(found.first + (DEFAULT.consecutive - 1) * h, abs=1e-9)
     assert detection["delay_samples"] <= 5
     assert found.onset == pytest.approx(0.8, abs=1.5 * h)
@@ -228,7 +244,7 @@ def test_stuck_mode_is_found_within_80_ms_with_its_torque(runs):
     assert found is not None and found.joint == "right.1" and found.mode == "stuck"
     assert 0 < detection["delay_samples"] <= 80
     held = run.result.torque[-1, DEAD]
-    assert abs(held) > 10.0                                     # not a zero in disguise
+    assert abs(held) > 10.0  # not a zero in disguise
     assert found.torque == pytest.approx(held, abs=0.5)
     assert found.onset == pytest.approx(0.8, abs=0.01)
     misfit = np.array(found.misfit)
@@ -241,9 +257,12 @@ def test_after_the_alarm_the_run_tracks_its_designed_error_dynamics(runs, name):
     the few samples the paper's law ran on a dead joint)."""
     run = runs[name]
     found = run.result.controller_memory[-1].detected
-    at_alarm = dataclasses.replace(run, scenario=dataclasses.replace(
-        run.scenario, actuator_failure=dataclasses.replace(run.scenario.actuator_failure,
-                                                           time=found.time)))
+    at_alarm = dataclasses.replace(
+        run,
+        scenario=dataclasses.replace(
+            run.scenario, actuator_failure=dataclasses.replace(run.scenario.actuator_failure, time=found.time)
+        ),
+    )
     times, predicted, measured = _designed_error(at_alarm)
     assert np.max(measured) <= 1.1 * np.max(predicted) + 1e-6
     later = times >= SETTLE_S - 1e-12
@@ -266,19 +285,37 @@ def _edit(extra: str) -> str:
 
 
 BAD = [
-    ("threshold", _edit('detect = "residual"\nthreshold = -1'),
-     ["[actuator_failure] threshold = -1", "positive"]),
-    ("consecutive", _edit('detect = "residual"\nconsecutive = 0'),
-     ["[actuator_failure] consecutive = 0", ">= 1"]),
-    ("armed after the failure", _edit('detect = "residual"\narmed_after = 0.9'),
-     ["[actuator_failure] armed_after = 0.9 s", "at most the failure time 0.8 s"]),
-    ("key without detect", _edit("threshold = 3"),
-     ["[actuator_failure] threshold = 3", 'detect = "residual"']),
-    ("time constant", _edit('detect = "residual"\ntime_constant = 0.02'),
-     ["[actuator_failure] time_constant = 0.02 s", "at most a third of window x control_period"]),
+    (
+        "threshold",
+        _edit('detect = "residual"\nthreshold = -1'),
+        ["[actuator_failure] threshold = -1", "positive"],
+    ),
+    (
+        "consecutive",
+        _edit('detect = "residual"\nconsecutive = 0'),
+        ["[actuator_failure] consecutive = 0", ">= 1"],
+    ),
+    (
+        "armed after the failure",
+        _edit('detect = "residual"\narmed_after = 0.9'),
+        ["[actuator_failure] armed_after = 0.9 s", "at most the failure time 0.8 s"],
+    ),
+    (
+        "key without detect",
+        _edit("threshold = 3"),
+        ["[actuator_failure] threshold = 3", 'detect = "residual"'],
+    ),
+    (
+        "time constant",
+        _edit('detect = "residual"\ntime_constant = 0.02'),
+        ["[actuator_failure] time_constant = 0.02 s", "at most a third of window x control_period"],
+    ),
     ("detect", _edit('detect = "magic"'), ["[actuator_failure] detect = 'magic'", "'residual'"]),
-    ("no switch", TEXT.replace("switch = true", 'switch = false\ndetect = "residual"'),
-     ['[actuator_failure] detect = "residual"', "switch = true"]),
+    (
+        "no switch",
+        TEXT.replace("switch = true", 'switch = false\ndetect = "residual"'),
+        ['[actuator_failure] detect = "residual"', "switch = true"],
+    ),
 ]
 
 

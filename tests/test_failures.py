@@ -39,13 +39,14 @@ def test_the_run_mujoco_called_a_success_fails_on_every_plant(tmp_path, plant):
     the same time: the internal-force error passes its divergence limit (1 kN) at 0.305 s
     (measured 0.305 / 0.306 / 0.306 s; the engines' 1 g links shift it by a sample)."""
     pytest.importorskip(plant) if plant != "reduced" else None
-    text = (CIRCLE.replace("radius = 0.25", "radius = 0.36")
-            .replace("object_mass = 10.0", "object_mass = 30.0")
-            .replace("initial_position = [0.8, 1.55]", "initial_position = [0.9, 1.55]")
-            .replace("duration = 2.0\ncontrol", "duration = 0.5\ncontrol"))
+    text = (
+        CIRCLE.replace("radius = 0.25", "radius = 0.36")
+        .replace("object_mass = 10.0", "object_mass = 30.0")
+        .replace("initial_position = [0.8, 1.55]", "initial_position = [0.9, 1.55]")
+        .replace("duration = 2.0\ncontrol", "duration = 0.5\ncontrol")
+    )
     out = tmp_path / "out"
-    assert main(["simulate", str(_file(tmp_path, text)), "--out", str(out), "--quiet",
-                 "--plant", plant]) == 1
+    assert main(["simulate", str(_file(tmp_path, text)), "--out", str(out), "--quiet", "--plant", plant]) == 1
     metrics = _metrics(out)
     assert metrics["status"] == "failed"
     assert metrics["failure"]["criterion"] == "divergence_force"
@@ -79,8 +80,7 @@ def test_out_of_tolerance_is_exit_3_and_the_limits_are_settable(tmp_path, capsys
     assert metrics["settle_time_position_s"] is None and metrics["samples"] == 2001
     loose = text + "\n[limits]\ntracking_tolerance_m = 0.05\nforce_tolerance_N = 50.0\n"
     out = tmp_path / "loose"
-    assert main(["simulate", str(_file(tmp_path, loose, "loose.toml")), "--out", str(out),
-                 "--quiet"]) == 0
+    assert main(["simulate", str(_file(tmp_path, loose, "loose.toml")), "--out", str(out), "--quiet"]) == 0
     assert _metrics(out)["status"] == "success" and _metrics(out)["failure"] is None
 
 
@@ -104,17 +104,22 @@ def test_each_limit_and_its_window():
     mechanism = FiveBar().mechanism()
     q, _ = Chart(mechanism).configuration(np.array([1.5, -0.9]))
     q = np.array(q)
-    limits = RunLimits(tracking_tolerance_m=1e-3, force_tolerance_N=2.0, closure_limit_m=1e-5,
-                       divergence_factor_tracking=10.0, divergence_factor_force=50.0)
+    limits = RunLimits(
+        tracking_tolerance_m=1e-3,
+        force_tolerance_N=2.0,
+        closure_limit_m=1e-5,
+        divergence_factor_tracking=10.0,
+        divergence_factor_force=50.0,
+    )
     check = limits.sample_failure
     assert check(mechanism, 0.1, q, 2e-5, 0.0, 0.0).criterion is Criterion.CLOSURE_ERROR
-    assert check(mechanism, 0.1, q, 0.0, 0.05, 0.0) is None          # before 0.5 s
+    assert check(mechanism, 0.1, q, 0.0, 0.05, 0.0) is None  # before 0.5 s
     found = check(mechanism, 0.6, q, 0.0, 0.0101, 0.0)
     assert found.criterion is Criterion.DIVERGENCE_TRACKING and found.limit == pytest.approx(0.01)
-    assert check(mechanism, 0.05, q, 0.0, 0.0, 1e4) is None           # before 0.1 s
+    assert check(mechanism, 0.05, q, 0.0, 0.0, 1e4) is None  # before 0.1 s
     assert check(mechanism, 0.2, q, 0.0, 0.0, 100.5).criterion is Criterion.DIVERGENCE_FORCE
     time = np.linspace(0.0, 1.0, 11)
-    tracking = np.where(time >= 0.5, 2e-3, 0.5)                          # the transient: free
+    tracking = np.where(time >= 0.5, 2e-3, 0.5)  # the transient: free
     miss = limits.tolerance_miss(time, tracking, np.zeros(11), np.zeros(11))
     assert miss.criterion is Criterion.TOLERANCE_TRACKING and miss.value == 2e-3
     assert limits.tolerance_miss(time, np.full(11, 5e-4), np.zeros(11), np.zeros(11)) is None
@@ -127,8 +132,7 @@ def test_each_limit_and_its_window():
 
 def test_a_bad_limits_table_gets_one_line(tmp_path, capsys):
     text = CIRCLE + "\n[limits]\nclosure_limit_m = 0.0\n"
-    assert main(["simulate", str(_file(tmp_path, text)), "--out", str(tmp_path / "o"),
-                 "--quiet"]) == 2
+    assert main(["simulate", str(_file(tmp_path, text)), "--out", str(tmp_path / "o"), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
     assert "[limits] closure_limit_m = 0.0: expected a positive number (m)" in err
     assert len(err.splitlines()) == 1 and not (tmp_path / "o").exists()
@@ -144,18 +148,32 @@ def test_the_unstable_sweep_counts_its_unstable_runs_as_failed(tmp_path):
     divergence_force, every 1 ms run completes, and the summary counts the two kinds
     apart, per criterion."""
     text = (resources.files("closedchain") / "scenarios" / "sweep_line.toml").read_text()
-    text = text.replace("control_period = {choice = [0.001, 0.002]}",
-                        "control_period = {choice = [0.001, 0.01]}")
+    text = text.replace(
+        "control_period = {choice = [0.001, 0.002]}", "control_period = {choice = [0.001, 0.01]}"
+    )
     out = tmp_path / "out"
-    assert main(["sweep", str(_file(tmp_path, text)), "--n", "12", "--out", str(out),
-                 "--scheduler", "none", "--quiet"]) == 1
+    assert (
+        main(
+            [
+                "sweep",
+                str(_file(tmp_path, text)),
+                "--n",
+                "12",
+                "--out",
+                str(out),
+                "--scheduler",
+                "none",
+                "--quiet",
+            ]
+        )
+        == 1
+    )
     summary = json.loads((out / "summary.json").read_text())
     rows = list(csv.DictReader((out / "sweep.csv").open()))
     slow = [row for row in rows if float(row["control_period_s"]) == 0.01]
     fast = [row for row in rows if float(row["control_period_s"]) == 0.001]
     assert slow and fast and len(slow) + len(fast) == 12
-    assert all(row["status"] == "failed" and row["criterion"] == "divergence_force"
-               for row in slow)
+    assert all(row["status"] == "failed" and row["criterion"] == "divergence_force" for row in slow)
     assert all(row["status"] in ("success", "out_of_tolerance") for row in fast)
     missed = [row for row in fast if row["status"] == "out_of_tolerance"]
     assert summary["failures"] == len(slow) and summary["failure_rate"] == len(slow) / 12

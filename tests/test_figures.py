@@ -33,10 +33,10 @@ T, SPEED = 0.3, 1.0
 def runs():
     """(the short line from the paper's start, the same run failing by divergence_force:
     a 20 N limit, crossed during the ~100 N saturation transient of the paper's start)."""
-    scenario = dataclasses.replace(load_scenario(PAPER_LINE), duration=T,
-                                   trajectory=Line((0.1, 0.1), (0.1 + SPEED * T, 0.1), T))
-    failing = dataclasses.replace(scenario, limits=RunLimits(force_after_s=0.0,
-                                                             divergence_factor_force=20.0))
+    scenario = dataclasses.replace(
+        load_scenario(PAPER_LINE), duration=T, trajectory=Line((0.1, 0.1), (0.1 + SPEED * T, 0.1), T)
+    )
+    failing = dataclasses.replace(scenario, limits=RunLimits(force_after_s=0.0, divergence_factor_force=20.0))
     return run_scenario(scenario), run_scenario(failing)
 
 
@@ -51,7 +51,7 @@ def test_force_figure_shows_the_transient_and_a_labelled_zoom(runs, tmp_path):
     -/+ (spread 0.5 + 1) N = -0.5 to 3 N, and says it is a zoom."""
     run = runs[0]
     forces = run.result.interaction_force
-    assert np.abs(forces).max() > 10.0          # the transient is there to be shown
+    assert np.abs(forces).max() > 10.0  # the transient is there to be shown
     fig = plots.force_figure(run, tmp_path, "forces.png", "Fig. 9: test")
     full, zoom = fig.axes[:2]
     low, high = full.get_ylim()
@@ -85,9 +85,8 @@ def test_path_figure_labels_its_poses_and_tells_desired_from_actual(runs):
     assert "linkage at t = 0" in texts and f"linkage at t = {T:g} s" in texts
     lines = {line.get_label(): line for line in ax.get_lines()}
     desired, actual = lines["desired p_d(t)"], lines["actual p(t)"]
-    assert (desired.get_color(), desired.get_linewidth()) != (actual.get_color(),
-                                                               actual.get_linewidth())
-    marks = lines["p_d(t) every 0.05 s"]      # round times: 0, 0.05, ..., 0.3 s
+    assert (desired.get_color(), desired.get_linewidth()) != (actual.get_color(), actual.get_linewidth())
+    marks = lines["p_d(t) every 0.05 s"]  # round times: 0, 0.05, ..., 0.3 s
     np.testing.assert_allclose(marks.get_xdata(), 0.1 + SPEED * np.arange(7) * 0.05, atol=1e-9)
 
 
@@ -107,13 +106,12 @@ def test_desired_velocity_does_not_drop_at_the_last_sample(runs):
 
 def test_a_failed_run_is_marked_on_the_overview_and_in_the_gif(runs, tmp_path):
     failed = runs[1]
-    assert failed.result.status == "failed" and failed.result.failure.criterion.value == \
-        "divergence_force"
+    assert failed.result.status == "failed" and failed.result.failure.criterion.value == "divergence_force"
     fig = plots.run_overview(failed, tmp_path / "overview.png", "failing.toml")
     title = fig._suptitle
     assert title.get_text().startswith("failing.toml - FAILED") and title.get_color() != "black"
     when = failed.result.failure.time_s
-    for ax in fig.axes[1:]:                   # every time axis: a line at the failure
+    for ax in fig.axes[1:]:  # every time axis: a line at the failure
         marks = [line for line in ax.get_lines() if line.get_label().startswith("FAILED at")]
         assert len(marks) == 1 and marks[0].get_xdata()[0] == pytest.approx(when)
     assert any(label.startswith("FAILED") for label in _labels(fig.axes[0]))
@@ -129,6 +127,7 @@ def test_the_overview_title_is_the_scenario_file_name(runs, tmp_path, monkeypatc
     overview with the file's name (the run itself replaced by the fixture's: only the
     title is under test here, the drawing above)."""
     import closedchain.analysis.scenario as scenario_module
+
     titles = []
     monkeypatch.setattr(scenario_module, "run_scenario", lambda *args, **kwargs: runs[0])
     monkeypatch.setattr(plots, "run_overview", lambda run, path, title: titles.append(title))
@@ -143,6 +142,7 @@ def test_force_arrows_are_shortened_to_stay_in_the_frame():
     """Issue 12: arrows left the axes of the GIF. The factor that shortens an arrow keeps
     its tip on the box (checked for arrows leaving each side, and one already inside)."""
     from closedchain.interfaces.animate import _inside_factor
+
     low, high = np.array([-1.0, 0.0]), np.array([2.0, 2.0])
     rng = np.random.default_rng(5)
     for _ in range(200):
@@ -154,5 +154,5 @@ def test_force_arrows_are_shortened_to_stay_in_the_frame():
         assert np.all(tip >= low - 1e-12) and np.all(tip <= high + 1e-12)
         if np.all(point + vector >= low) and np.all(point + vector <= high):
             assert f == 1.0
-        else:    # on the edge: the longest arrow in that direction that fits
+        else:  # on the edge: the longest arrow in that direction that fits
             assert np.isclose(tip, low).any() or np.isclose(tip, high).any()

@@ -46,19 +46,22 @@ from closedchain.model import urdf as u  # noqa: E402
 from closedchain.model.assembly3d import assemble_3d  # noqa: E402
 from closedchain.model.closure3d import object_state_3d  # noqa: E402
 from closedchain.model.dynamics3d import constrained_dynamics_3d  # noqa: E402
-from closedchain.model.internal3d import (grasp_matrix_3d, internal_matrix_3d,  # noqa: E402
-                                          internal_names_3d)
+from closedchain.model.internal3d import (  # noqa: E402
+    grasp_matrix_3d,
+    internal_matrix_3d,
+    internal_names_3d,
+)
 from closedchain.model.statics3d import static_torques_3d  # noqa: E402
 from closedchain.simulation import pinocchio3d as p3  # noqa: E402
 from closedchain.simulation.plant3d import ReducedPlant3D, simulate_3d  # noqa: E402
 from closedchain.trajectories3d import LineTurn3D, axis_rotation  # noqa: E402
 
 MECH = fh.hand()
-SQUEEZE = 5.0                                        # N, each finger towards the centre
-SETPOINT = np.full(3, -SQUEEZE / math.sqrt(3.0))     # member tensions (N) of that squeeze
-OFFSET = np.array([0.5, -0.3, 0.2])                  # N, the start's internal error
+SQUEEZE = 5.0  # N, each finger towards the centre
+SETPOINT = np.full(3, -SQUEEZE / math.sqrt(3.0))  # member tensions (N) of that squeeze
+OFFSET = np.array([0.5, -0.3, 0.2])  # N, the start's internal error
 TURN, DURATION, HOLD = math.radians(30.0), 0.6, 0.1  # rad, s, s
-PERIODS = (1e-3, 2e-3)                               # s: 1 kHz (the bounds) and half of it
+PERIODS = (1e-3, 2e-3)  # s: 1 kHz (the bounds) and half of it
 
 
 @pytest.fixture(scope="module")
@@ -76,8 +79,17 @@ def controller(q0):
 @pytest.fixture(scope="module")
 def runs(controller, q0):
     tau0 = static_torques_3d(MECH, q0, SETPOINT + OFFSET)
-    return {h: simulate_3d(ReducedPlant3D(MECH, substeps=1), controller, q0=q0, tau0=tau0,
-                           duration=DURATION + HOLD, control_period=h) for h in PERIODS}
+    return {
+        h: simulate_3d(
+            ReducedPlant3D(MECH, substeps=1),
+            controller,
+            q0=q0,
+            tau0=tau0,
+            duration=DURATION + HOLD,
+            control_period=h,
+        )
+        for h in PERIODS
+    }
 
 
 # ---------------------------------------------------------------- the finger URDF
@@ -85,8 +97,11 @@ def test_finger_urdf_is_shipped_and_agrees_with_pinocchio():
     path = u.shipped_urdf("finger")
     assert path.name == "finger3.urdf" and path.parent.name == "robots"
     assert path.parent.parent == Path(u.__file__).parents[1]
-    with pytest.raises(UrdfError, match=r"robot 'hand': not shipped with closedchain "
-                                        r"\(expected one of finger\)"):
+    with pytest.raises(
+        UrdfError,
+        match=r"robot 'hand': not shipped with closedchain "
+        r"\(expected one of finger\)",
+    ):
         u.shipped_urdf("hand")
     arm = u.finger_arm(name="finger")
     assert arm.joint_names == ("abduction", "proximal_flexion", "distal_flexion")
@@ -98,7 +113,7 @@ def test_finger_urdf_is_shipped_and_agrees_with_pinocchio():
 
 def _capsule(rho, r, h):
     """(mass, Ixx = Iyy, Izz) of a solid capsule: cylinder (r, h) and two hemispheres."""
-    m_c, m_h = rho * math.pi * r * r * h, rho * 2.0 / 3.0 * math.pi * r ** 3
+    m_c, m_h = rho * math.pi * r * r * h, rho * 2.0 / 3.0 * math.pi * r**3
     ixx = m_c * (h * h / 12 + r * r / 4) + 2 * m_h * (83 / 320 * r * r + (h / 2 + 3 * r / 8) ** 2)
     return m_c + 2 * m_h, ixx, m_c * r * r / 2 + 2 * m_h * 0.4 * r * r
 
@@ -107,10 +122,12 @@ def test_finger_inertials_are_the_stated_solids_and_axes_curl_inwards():
     """Pinocchio's reading of the file's inertials (an independent parser) against solid
     aluminium (2700 kg/m^3) of the dimensions the file's comment states."""
     rho = 2700.0
-    m_k = rho * math.pi * 0.01 ** 2 * 0.01
-    expected = {"abduction": ((m_k, m_k * (3e-4 + 1e-4) / 12, m_k * 1e-4 / 2), 0.005),
-                "proximal_flexion": (_capsule(rho, 0.009, 0.05), 0.025),
-                "distal_flexion": (_capsule(rho, 0.008, 0.04), 0.02)}
+    m_k = rho * math.pi * 0.01**2 * 0.01
+    expected = {
+        "abduction": ((m_k, m_k * (3e-4 + 1e-4) / 12, m_k * 1e-4 / 2), 0.005),
+        "proximal_flexion": (_capsule(rho, 0.009, 0.05), 0.025),
+        "distal_flexion": (_capsule(rho, 0.008, 0.04), 0.02),
+    }
     model = pin.buildModelFromUrdf(str(u.shipped_urdf("finger")))
     for name, ((mass, ixx, izz), com_z) in expected.items():
         inertia = model.inertias[model.getJointId(name)]
@@ -118,13 +135,21 @@ def test_finger_inertials_are_the_stated_solids_and_axes_curl_inwards():
         assert np.abs(inertia.lever - [0.0, 0.0, com_z]).max() < 1e-15
         assert np.abs(inertia.inertia - np.diag([ixx, ixx, izz])).max() < 1e-5 * ixx
     arm = u.finger_arm()
-    length = 0.01 + 0.05 + 0.048                       # knuckle + proximal + distal to apex
+    length = 0.01 + 0.05 + 0.048  # knuckle + proximal + distal to apex
     a = 0.3
-    for q, tip in (((0, 0, 0), (0.09, 0, length)),
-                   ((0, math.pi / 2, 0), (0.09 - 0.098, 0, 0.01)),         # curls to -x
-                   ((0, 0.4, 0.9), (0.09 - 0.05 * math.sin(0.4) - 0.048 * math.sin(1.3), 0,
-                                    0.01 + 0.05 * math.cos(0.4) + 0.048 * math.cos(1.3))),
-                   ((a, 0, 0), (0.09, -length * math.sin(a), length * math.cos(a)))):
+    for q, tip in (
+        ((0, 0, 0), (0.09, 0, length)),
+        ((0, math.pi / 2, 0), (0.09 - 0.098, 0, 0.01)),  # curls to -x
+        (
+            (0, 0.4, 0.9),
+            (
+                0.09 - 0.05 * math.sin(0.4) - 0.048 * math.sin(1.3),
+                0,
+                0.01 + 0.05 * math.cos(0.4) + 0.048 * math.cos(1.3),
+            ),
+        ),
+        ((a, 0, 0), (0.09, -length * math.sin(a), length * math.cos(a))),
+    ):
         assert np.abs(u.tip_pose(arm, q).position - tip).max() < 1e-15
     limits = arm.limits
     assert np.all(limits.effort == 1.0) and np.all(limits.velocity == 6.0)
@@ -137,12 +162,16 @@ def test_hand_counts_rank_and_scenario_tables():
     import tomli_w
 
     from closedchain.analysis.mechanism3d_file import mechanism3d_document, parse_mechanism3d
-    assert (MECH.joint_count, MECH.constraint_count, MECH.internal_count,
-            MECH.self_motion_count) == (9, 9, 3, 0)
+
+    assert (MECH.joint_count, MECH.constraint_count, MECH.internal_count, MECH.self_motion_count) == (
+        9,
+        9,
+        3,
+        0,
+    )
     rotation = cs.Rotation.from_rotvec([0.2, -0.1, 0.4]).as_matrix()
     assert np.linalg.matrix_rank(grasp_matrix_3d(MECH, rotation), tol=1e-9) == 6
-    assert internal_names_3d(MECH) == ("tension.thumb-index", "tension.index-middle",
-                                       "tension.thumb-middle")
+    assert internal_names_3d(MECH) == ("tension.thumb-index", "tension.index-middle", "tension.thumb-middle")
     parsed = parse_mechanism3d(tomllib.loads(fh.TOML), source="three_finger_ball.toml")
     assert parsed.joint_names == MECH.joint_names and parsed.object == MECH.object
     for ours, theirs in zip(parsed.arms, MECH.arms):
@@ -160,14 +189,14 @@ def test_constrained_dynamics_agree_with_pinocchio():
     robot = p3.pinocchio_model_3d(MECH)
     constraints = p3.grasp_constraints_3d(robot, MECH)
     for state in states:
-        tau = rng.uniform(-0.5, 0.5, 9)                 # N m, within the effort limit
+        tau = rng.uniform(-0.5, 0.5, 9)  # N m, within the effort limit
         ours = constrained_dynamics_3d(MECH, state.q, state.q_dot, tau)
         theirs = p3.constraint_dynamics_3d(MECH, robot, constraints, state.q, state.q_dot, tau)
         assert np.abs(ours.q_ddot - theirs.q_ddot).max() < 1e-8
         assert np.abs(ours.object_acceleration - theirs.object_acceleration).max() < 1e-8
         for a, b in zip(ours.wrenches, theirs.wrenches):
             assert a.shape == (3,) and np.abs(a - b).max() < 1e-8
-        assert np.abs(ours.q_ddot).max() > 1.0          # not vacuous
+        assert np.abs(ours.q_ddot).max() > 1.0  # not vacuous
 
 
 def test_internal_coordinates_are_the_pairwise_squeezes():
@@ -186,7 +215,7 @@ def test_internal_coordinates_are_the_pairwise_squeezes():
     for member, (i, j) in enumerate([(0, 1), (1, 2), (0, 2)]):
         line = (points[j] - points[i]) / np.linalg.norm(points[j] - points[i])
         w = np.zeros(9)
-        w[3 * i:3 * i + 3], w[3 * j:3 * j + 3] = s * line, -s * line     # i pushed to j
+        w[3 * i : 3 * i + 3], w[3 * j : 3 * j + 3] = s * line, -s * line  # i pushed to j
         assert np.abs(g @ w).max() < 1e-12
         assert np.abs(e @ w - np.where(np.arange(3) == member, -s, 0.0)).max() < 1e-12
     inward = np.concatenate([-s * p / np.linalg.norm(p) for p in points])
@@ -206,8 +235,7 @@ def test_relative_degrees_and_full_rank_phi(controller):
     assert [c.name for c in controller.system.channels][6:] == list(internal_names_3d(MECH))
     rng = np.random.default_rng(8)
     for state in cs.states(MECH, [fh.SEED] * 3, 3, rng, spread=(0.005, 0.2), nominal=fh.CENTRE):
-        phi = controller.linearization.Phi(np.concatenate([state.q, state.q_dot,
-                                                           rng.uniform(-0.5, 0.5, 9)]))
+        phi = controller.linearization.Phi(np.concatenate([state.q, state.q_dot, rng.uniform(-0.5, 0.5, 9)]))
         singular = np.linalg.svd(phi, compute_uv=False)
         assert singular[-1] > 1e-6 * singular[0], singular
 
@@ -216,8 +244,13 @@ def _errors(run):
     """Worst (centre of mass m, rotation rad, internal N after 0.1 s) over the run."""
     turned = max(chart_angle(r, d) for r, d in zip(run.rotation, run.rotation_desired))
     late = run.time >= 0.1
-    return np.array([np.abs(run.com - run.com_desired).max(), turned,
-                     np.abs(run.internal - run.internal_desired)[late].max()])
+    return np.array(
+        [
+            np.abs(run.com - run.com_desired).max(),
+            turned,
+            np.abs(run.internal - run.internal_desired)[late].max(),
+        ]
+    )
 
 
 def test_turn_tracks_within_bounds_and_the_errors_are_the_hold_s(runs):
@@ -253,9 +286,13 @@ def test_internal_errors_shrink_by_one_minus_kF_h(controller, runs):
     for q, q_dot, tau in zip(run.theta[:count], run.theta_dot[:count], run.torque[:count]):
         phi, drift, _ = lin.evaluate(np.concatenate([q, q_dot, tau]))
         rates.append((drift[internal], phi[internal]))
-    delta = np.array([(rates[k + 1][0] + rates[k + 1][1] @ u) - (rates[k][0] + rates[k][1] @ u)
-                      for k, u in enumerate(run.torque_rate[:count - 1])])
-    bound = np.abs(delta).max(axis=0) / k_f + 1e-9 * np.abs(OFFSET).max()   # + rounding
+    delta = np.array(
+        [
+            (rates[k + 1][0] + rates[k + 1][1] @ u) - (rates[k][0] + rates[k][1] @ u)
+            for k, u in enumerate(run.torque_rate[: count - 1])
+        ]
+    )
+    bound = np.abs(delta).max(axis=0) / k_f + 1e-9 * np.abs(OFFSET).max()  # + rounding
     assert np.all(np.abs(error - expected).max(axis=0) <= bound)
     assert np.all(np.abs(error[-1]) < 1e-3 * np.abs(OFFSET))
 

@@ -19,8 +19,13 @@ import numpy as np
 import pytest
 
 from closedchain.analysis.config import dump_scenario, parse_scenario, scenario_document
-from closedchain.analysis.first_moment import (STUDY_COMS, com_offset_case, first_moment_rows,
-                                               law_scenario, render_table)
+from closedchain.analysis.first_moment import (
+    STUDY_COMS,
+    com_offset_case,
+    first_moment_rows,
+    law_scenario,
+    render_table,
+)
 from closedchain.analysis.scenario import run_scenario
 from closedchain.control.adaptive import MassAdaptation
 from closedchain.control.inertial import InertialRegression, barycentric, physical
@@ -58,15 +63,15 @@ def test_regressor_times_pi_is_the_models_residual(regressions):
     n, rng = case.mechanism.joint_count, np.random.default_rng(11)
     for x in states:
         x = x.copy()
-        x[2 * n:] = rng.normal(scale=20.0, size=n)                      # any torques, N m
+        x[2 * n :] = rng.normal(scale=20.0, size=n)  # any torques, N m
         a = rng.normal(scale=5.0, size=3)
         mass, com, inertia = rng.uniform(0.5, 5.0), rng.uniform(-0.1, 0.1, 2), rng.uniform(0.005, 0.1)
         plant = dataclasses.replace(case.mechanism, object=RigidObject(mass, inertia, tuple(com)))
-        residual = np.asarray(object_residual(plant, x[:n], x[n:2 * n], x[2 * n:], a), float)
+        residual = np.asarray(object_residual(plant, x[:n], x[n : 2 * n], x[2 * n :], a), float)
         pi = _textbook_pi(mass, com, inertia)
         _, rho0, y = wrong.regression(x, a)
         _, rho0_exact, y_exact = exact.regression(x, a)
-        scale = np.abs(rho0).max() + np.abs(y @ pi).max()              # ~10-100 N
+        scale = np.abs(rho0).max() + np.abs(y @ pi).max()  # ~10-100 N
         # a finite identity: rounding of sums of terms of size `scale` (1e-15 relative)
         assert np.abs(rho0 + y @ pi - residual).max() <= 1e-12 * scale
         assert np.abs(y - y_exact).max() <= 1e-12 * np.abs(y).max()
@@ -83,13 +88,12 @@ def test_regressor_is_the_planar_rigid_bodys(regressions):
     rng = np.random.default_rng(5)
     for x in states:
         pose = np.asarray(pose_from_joints(mech, x[:n]), float)
-        rate = np.asarray(pose_rates_from_joints(mech, x[:n], x[n:2 * n], pose), float)
+        rate = np.asarray(pose_rates_from_joints(mech, x[:n], x[n : 2 * n], pose), float)
         a = rng.normal(scale=5.0, size=3)
         ax, ay, alpha, w2 = a[0], a[1] + g, a[2], rate[2] ** 2
         c, s = np.cos(pose[2]), np.sin(pose[2])
         by_u = np.array([[-w2, -alpha], [alpha, -w2], [ay, -ax]])
-        expected = np.column_stack([[ax, ay, 0.0], by_u @ np.array([[c, -s], [s, c]]),
-                                    [0.0, 0.0, alpha]])
+        expected = np.column_stack([[ax, ay, 0.0], by_u @ np.array([[c, -s], [s, c]]), [0.0, 0.0, alpha]])
         assert np.allclose(wrong.regression(x, a)[2], expected, rtol=0.0, atol=1e-12)  # rounding
 
 
@@ -112,8 +116,10 @@ def test_linearization_at_pi_is_the_models(regressions):
     pi = barycentric(case.mechanism.object)
     for x in states:
         phi, drift, _ = wrong.linearize(x, pi)
-        phi_exact, drift_exact, _ = (np.atleast_2d(v) if k == 0 else np.atleast_1d(v)
-                                     for k, v in enumerate(exact.linearization.evaluate(x)[:3]))
+        phi_exact, drift_exact, _ = (
+            np.atleast_2d(v) if k == 0 else np.atleast_1d(v)
+            for k, v in enumerate(exact.linearization.evaluate(x)[:3])
+        )
         # the same model through two graphs (rational vs numeric com): rounding only
         assert np.allclose(phi, phi_exact, rtol=1e-9, atol=1e-9 * np.abs(phi_exact).max())
         assert np.allclose(drift, drift_exact, rtol=1e-9, atol=1e-9 * np.abs(drift_exact).max())
@@ -167,7 +173,7 @@ def test_a_wrong_com_is_seen_without_the_first_moment(box_runs):
     runs, control = box_runs
     exact = runs[BOX, 1.5, "exact"].result
     reference = exact.force_error[exact.time >= 0.1 - 1e-12].max()
-    assert control.result.controller_memory[-1].com is None            # com not estimated
+    assert control.result.controller_memory[-1].com is None  # com not estimated
     assert control.result.force_error[control.result.time >= 0.1 - 1e-12].max() > 2.0 * reference
     rows = first_moment_rows(runs)
     assert {(r["factor"], r["law"]): r["force_ratio"] for r in rows}[1.5, "exact"] == 1.0
@@ -178,25 +184,40 @@ def test_a_wrong_com_is_seen_without_the_first_moment(box_runs):
 # ------------------------------------------------------------------ the file's keys
 def _document(name: str, controller=None, adaptation=None) -> dict:
     import tomllib
-    document = tomllib.loads((resources.files("closedchain") / "scenarios" /
-                              f"{name}.toml").read_text())
+
+    document = tomllib.loads((resources.files("closedchain") / "scenarios" / f"{name}.toml").read_text())
     document.setdefault("controller", {}).update(controller or {})
     if adaptation is not None:
         document["adaptation"] = adaptation
     return document
 
 
-@pytest.mark.parametrize("name, controller, adaptation, expected", [
-    ("paper_line", None, {"parameters": ["mass", "first_moment", "inertia"]},
-     "[adaptation] parameters = ['mass', 'first_moment', 'inertia']: the object is a point mass"),
-    ("dual_arm_box", None, {"parameters": ["mass", "first_moment"]},
-     "expected 'inertia' with 'first_moment'"),
-    ("dual_arm_box", {"nominal_com": [0.04, 0.0]},
-     {"parameters": ["first_moment", "inertia"], "com_radius": 0.01}, "com_radius = 0.01"),
-    ("dual_arm_box", None, {"parameters": ["inertia"], "com_radius": -1.0}, "com_radius"),
-    ("paper_line", {"nominal_com": [0.01, 0.0]}, None, "[controller] nominal_com = [0.01, 0.0]"),
-    ("dual_arm_box", {"nominal_com": [0.01]}, None, "nominal_com"),
-])
+@pytest.mark.parametrize(
+    "name, controller, adaptation, expected",
+    [
+        (
+            "paper_line",
+            None,
+            {"parameters": ["mass", "first_moment", "inertia"]},
+            "[adaptation] parameters = ['mass', 'first_moment', 'inertia']: the object is a point mass",
+        ),
+        (
+            "dual_arm_box",
+            None,
+            {"parameters": ["mass", "first_moment"]},
+            "expected 'inertia' with 'first_moment'",
+        ),
+        (
+            "dual_arm_box",
+            {"nominal_com": [0.04, 0.0]},
+            {"parameters": ["first_moment", "inertia"], "com_radius": 0.01},
+            "com_radius = 0.01",
+        ),
+        ("dual_arm_box", None, {"parameters": ["inertia"], "com_radius": -1.0}, "com_radius"),
+        ("paper_line", {"nominal_com": [0.01, 0.0]}, None, "[controller] nominal_com = [0.01, 0.0]"),
+        ("dual_arm_box", {"nominal_com": [0.01]}, None, "nominal_com"),
+    ],
+)
 def test_bad_first_moment_keys_are_one_line(name, controller, adaptation, expected):
     with pytest.raises(ConfigError) as caught:
         parse_scenario(_document(name, controller, adaptation), source="x.toml")

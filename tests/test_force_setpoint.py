@@ -12,10 +12,10 @@ import numpy as np
 from closedchain import Circle, FiveBar, ReducedPlant, TrajectoryForceController, simulate
 from closedchain.analysis.config import load_scenario
 
-AMPLITUDE, FREQUENCY = 5.0, 2.0   # N, Hz
+AMPLITUDE, FREQUENCY = 5.0, 2.0  # N, Hz
 OMEGA = 2 * np.pi * FREQUENCY
-K_F = 300.0                       # 1/s, the force gain of both runs
-DURATION = 0.35                   # s: the lag window [0.2, 0.35] s holds a peak of |cos w t|
+K_F = 300.0  # 1/s, the force gain of both runs
+DURATION = 0.35  # s: the lag window [0.2, 0.35] s holds a peak of |cos w t|
 
 
 def setpoint(t):
@@ -41,13 +41,20 @@ def box_without_feedforward(t):
 
 def _force_error(force_setpoint):
     model = FiveBar()
-    controller = TrajectoryForceController(model, Circle((0.5, 1.55), 0.25, 2.0),
-                                           force_setpoint=force_setpoint)
-    result = simulate(ReducedPlant(model, torque_limit=1e9), controller,
-                      initial_position=(0.75, 1.55), duration=DURATION, control_period=1e-3)
+    controller = TrajectoryForceController(
+        model, Circle((0.5, 1.55), 0.25, 2.0), force_setpoint=force_setpoint
+    )
+    result = simulate(
+        ReducedPlant(model, torque_limit=1e9),
+        controller,
+        initial_position=(0.75, 1.55),
+        duration=DURATION,
+        control_period=1e-3,
+    )
     assert result.success
-    np.testing.assert_allclose(result.interaction_force_desired,
-                               np.array([setpoint(t)[0] for t in result.time]))
+    np.testing.assert_allclose(
+        result.interaction_force_desired, np.array([setpoint(t)[0] for t in result.time])
+    )
     return result.force_error
 
 
@@ -56,11 +63,15 @@ def _box_force_error(force_setpoint):
     controller = dataclasses.replace(scenario.controller(), force_setpoint=force_setpoint)
     assert controller.internal_forces.value == "virtual_linkage"
     plant = ReducedPlant(scenario.mechanism, torque_limit=1e9)
-    result = simulate(plant, controller, initial_position=scenario.initial_position,
-                      duration=DURATION, control_period=scenario.control_period)
+    result = simulate(
+        plant,
+        controller,
+        initial_position=scenario.initial_position,
+        duration=DURATION,
+        control_period=scenario.control_period,
+    )
     assert result.success, result.message
-    np.testing.assert_allclose(result.internal_desired,
-                               np.array([box_setpoint(t)[0] for t in result.time]))
+    np.testing.assert_allclose(result.internal_desired, np.array([box_setpoint(t)[0] for t in result.time]))
     return result.force_error
 
 

@@ -18,14 +18,12 @@ import numpy as np
 import pytest
 
 from closedchain.analysis.config import dump_scenario, load_scenario, parse_scenario
-from closedchain.analysis.friction import (check_friction_path, friction_report,
-                                           infeasible_samples)
+from closedchain.analysis.friction import check_friction_path, friction_report, infeasible_samples
 from closedchain.analysis.scenario import run_scenario
 from closedchain.control.friction import FrictionSetpoint
 from closedchain.errors import ConfigError, ParameterError
 from closedchain.interfaces.cli import main
-from closedchain.model.contact import (Contact, check_contacts, cone_rows, friction_margin,
-                                       planar_tangents)
+from closedchain.model.contact import Contact, check_contacts, cone_rows, friction_margin, planar_tangents
 from closedchain.model.internal import internal_basis
 
 SHIPPED = resources.files("closedchain") / "scenarios" / "dual_arm_box_friction.toml"
@@ -38,16 +36,18 @@ def scenario():
 
 
 def _mode(scenario, mode, **changes):
-    return dataclasses.replace(scenario, friction=dataclasses.replace(
-        scenario.friction, setpoint=mode, **changes))
+    return dataclasses.replace(
+        scenario, friction=dataclasses.replace(scenario.friction, setpoint=mode, **changes)
+    )
 
 
 @pytest.fixture(scope="module")
 def runs(scenario):
     """The shipped run, and the constant set-point's run up to 0.3 s (it slips at 0.13 s)."""
-    return {"online": run_scenario(scenario),
-            "constant": run_scenario(dataclasses.replace(_mode(scenario, "constant"),
-                                                         duration=0.3))}
+    return {
+        "online": run_scenario(scenario),
+        "constant": run_scenario(dataclasses.replace(_mode(scenario, "constant"), duration=0.3)),
+    }
 
 
 # ----------------------------------------------------------------------------- the cone
@@ -66,19 +66,20 @@ def test_the_planar_cone_rows_are_the_coulomb_cone_exactly():
         between = math.acos(np.clip(force @ normal / np.linalg.norm(force), -1.0, 1.0))
         assert inside == (between <= math.atan(mu) and force @ normal <= crush)
         slack = -(np.array(rows[:2]) @ force).max()
-        assert friction_margin(force[None], normal[None], mu)[0] == pytest.approx(slack,
-                                                                                abs=1e-12)
+        assert friction_margin(force[None], normal[None], mu)[0] == pytest.approx(slack, abs=1e-12)
 
 
-@pytest.mark.parametrize("kwargs, words", [
-    ({"normal": (0.0, 0.0)}, ["contact of 'left' normal", "nonzero"]),
-    ({"normal": (1.0,)}, ["normal", "2 numbers"]),
-    ({"mu": 0.0}, ["contact of 'left' mu = 0.0", "positive"]),
-    ({"crush_limit": -5.0}, ["crush_limit = -5.0", "positive", "N"]),
-])
+@pytest.mark.parametrize(
+    "kwargs, words",
+    [
+        ({"normal": (0.0, 0.0)}, ["contact of 'left' normal", "nonzero"]),
+        ({"normal": (1.0,)}, ["normal", "2 numbers"]),
+        ({"mu": 0.0}, ["contact of 'left' mu = 0.0", "positive"]),
+        ({"crush_limit": -5.0}, ["crush_limit = -5.0", "positive", "N"]),
+    ],
+)
 def test_bad_contacts_are_one_line(kwargs, words):
-    arguments = {"grasp": "left", "normal": (2.0, 0.0), "mu": 0.5, "crush_limit": 40.0,
-                 **kwargs}
+    arguments = {"grasp": "left", "normal": (2.0, 0.0), "mu": 0.5, "crush_limit": 40.0, **kwargs}
     with pytest.raises(ParameterError) as error:
         Contact(**arguments)
     message = str(error.value)
@@ -91,8 +92,11 @@ def test_contacts_are_normalized_and_one_per_grasp(scenario):
     mechanism = scenario.mechanism
     right = Contact("right", (-1.0, 0.0), 0.5, 10.0)
     assert [c.grasp for c in check_contacts(mechanism, (right, contact))] == ["left", "right"]
-    for contacts, word in (((contact,), "missing"), ((contact, contact, right), "twice"),
-                           ((contact, Contact("middle", (1, 0), 0.5, 1.0)), "no such grasp")):
+    for contacts, word in (
+        ((contact,), "missing"),
+        ((contact, contact, right), "twice"),
+        ((contact, Contact("middle", (1, 0), 0.5, 1.0)), "no such grasp"),
+    ):
         with pytest.raises(ParameterError, match=word):
             check_contacts(mechanism, contacts)
 
@@ -113,8 +117,7 @@ def _brute_force(scenario, t, squeezes):
     rot = np.array([[math.cos(phi), -math.sin(phi)], [math.sin(phi), math.cos(phi)]])
     r_l, r_r = (rot @ np.array(g.point) for g in box.grasps)
     # unknowns (fLx, fLy, fRx, fRy): force balance and moment balance about the origin
-    matrix = np.array([[1, 0, 1, 0], [0, 1, 0, 1],
-                       [-r_l[1], r_l[0], -r_r[1], r_r[0]]], dtype=float)
+    matrix = np.array([[1, 0, 1, 0], [0, 1, 0, 1], [-r_l[1], r_l[0], -r_r[1], r_r[0]]], dtype=float)
     particular = np.linalg.lstsq(matrix, np.array([*force, moment]), rcond=None)[0]
     e = (r_r - r_l) / np.linalg.norm(r_r - r_l)
     normals = [rot @ np.array(c.normal) for c in setpoint.contacts]
@@ -122,7 +125,8 @@ def _brute_force(scenario, t, squeezes):
     ok = np.ones(len(squeezes), dtype=bool)
     for f, n, c in zip(forces, normals, setpoint.contacts):
         ok &= (friction_margin(f, np.broadcast_to(n, f.shape), c.mu) >= setpoint.margin) & (
-            f @ n <= c.crush_limit)
+            f @ n <= c.crush_limit
+        )
     if not ok.any():
         return None
     cost = np.where(ok, sum(np.sum(f * f, axis=1) for f in forces), np.inf)
@@ -139,9 +143,11 @@ def test_the_squeeze_is_the_least_one_a_brute_force_scan_finds(scenario, t):
     best = _brute_force(scenario, t, np.linspace(0.0, 40.0, 40_001))
     assert best is not None
     assert np.abs(solution.forces - best).max() < 2e-3
-    wrench = internal_basis(scenario.mechanism, "virtual_linkage",
-                            scenario.trajectory.sample(t).pose_jet(3)[0]) @ solution.internal
-    assert solution.internal[1:] == pytest.approx([0.0, 0.0], abs=1e-9)   # the moments
+    wrench = (
+        internal_basis(scenario.mechanism, "virtual_linkage", scenario.trajectory.sample(t).pose_jet(3)[0])
+        @ solution.internal
+    )
+    assert solution.internal[1:] == pytest.approx([0.0, 0.0], abs=1e-9)  # the moments
     assert np.isfinite(wrench).all()
 
 
@@ -151,8 +157,7 @@ def five_bar_squeeze():
     held by point contacts pushing along +x and -x, mu = 0.6, crush limit 500 N."""
     circle = load_scenario(resources.files("closedchain") / "scenarios" / "paper_circle.toml")
     model = circle.controller_model()
-    contacts = (Contact("left", (1.0, 0.0), 0.6, 500.0), Contact("right", (-1.0, 0.0), 0.6,
-                                                                  500.0))
+    contacts = (Contact("left", (1.0, 0.0), 0.6, 500.0), Contact("right", (-1.0, 0.0), 0.6, 500.0))
     return circle, FrictionSetpoint(model, circle.trajectory, contacts, "paper", 1.0)
 
 
@@ -163,6 +168,7 @@ def test_the_squeeze_satisfies_the_kkt_conditions_on_a_point_mass(five_bar_squee
     gradient 2 f_L - 2 f_R is a non-negative combination of the active constraints'
     gradients (scipy's nnls, residual ~ 0)."""
     from scipy.optimize import nnls
+
     circle, setpoint = five_bar_squeeze
     solution = setpoint.solve(t)
     assert solution.feasible
@@ -172,14 +178,15 @@ def test_the_squeeze_satisfies_the_kkt_conditions_on_a_point_mass(five_bar_squee
     f_left, f_right = solution.forces
     assert f_left + f_right == pytest.approx(total, abs=1e-9)
     rows, values = [], []
-    for sign, force, contact in ((1.0, f_left, setpoint.contacts[0]),
-                                 (-1.0, f_right, setpoint.contacts[1])):
+    for sign, force, contact in ((1.0, f_left, setpoint.contacts[0]), (-1.0, f_right, setpoint.contacts[1])):
         n = np.array(contact.normal)
         tau = np.array([-n[1], n[0]])
-        for gradient, bound in ((tau - contact.mu * n, -setpoint.margin),
-                                (-tau - contact.mu * n, -setpoint.margin),
-                                (n, contact.crush_limit)):
-            rows.append(sign * gradient)            # d(constraint)/d f_L
+        for gradient, bound in (
+            (tau - contact.mu * n, -setpoint.margin),
+            (-tau - contact.mu * n, -setpoint.margin),
+            (n, contact.crush_limit),
+        ):
+            rows.append(sign * gradient)  # d(constraint)/d f_L
             values.append(gradient @ force - bound)
     values = np.array(values)
     assert values.max() <= 1e-9
@@ -213,21 +220,23 @@ def test_the_online_squeeze_keeps_every_contact_in_its_cone_on_the_plant(scenari
     run = runs["online"]
     assert run.result.success, run.result.message
     spec = scenario.friction
-    report = friction_report(run.result, scenario.mechanism, spec,
-                             setpoint=scenario.controller().force_setpoint)
+    report = friction_report(
+        run.result, scenario.mechanism, spec, setpoint=scenario.controller().force_setpoint
+    )
     error = float(run.result.force_error.max())
-    gain = max(np.linalg.norm(internal_basis(scenario.mechanism, "virtual_linkage", p)[0:2],
-                              2) for p in run.result.pose[::20])
+    gain = max(
+        np.linalg.norm(internal_basis(scenario.mechanism, "virtual_linkage", p)[0:2], 2)
+        for p in run.result.pose[::20]
+    )
     mu = max(c.mu for c in spec.contacts)
     tolerance = (1 + mu) * gain * error
-    assert tolerance < 0.1                                    # the bound means something
+    assert tolerance < 0.1  # the bound means something
     assert report.margin.min() >= spec.margin - tolerance
     assert report.margin.min() > 0.0
     assert report.crush_margin.min() > 0.0
     assert np.abs(report.moment).max() <= error
     assert report.infeasible == ()
-    assert run.metrics["friction"]["min_friction_margin_N"] == pytest.approx(
-        report.margin.min())
+    assert run.metrics["friction"]["min_friction_margin_N"] == pytest.approx(report.margin.min())
 
 
 def test_the_force_loop_follows_the_squeeze_with_its_rate(scenario, runs):
@@ -237,8 +246,7 @@ def test_the_force_loop_follows_the_squeeze_with_its_rate(scenario, runs):
     the lag it would have (0.39 N at the start, where |t_d'| = 118 N/s)."""
     run = runs["online"]
     setpoint = scenario.controller().force_setpoint
-    lag = max(np.abs(setpoint.solve(t).rate).max() for t in run.result.time) / \
-        scenario.outer_loop.force_gain
+    lag = max(np.abs(setpoint.solve(t).rate).max() for t in run.result.time) / scenario.outer_loop.force_gain
     assert lag > 0.3
     assert run.result.force_error.max() < 0.02 * lag
 
@@ -253,16 +261,24 @@ def test_the_constant_squeeze_leaves_the_cone(scenario, runs):
 
 
 # ----------------------------------------------------------------------- infeasibility
-@pytest.mark.parametrize("changes, words", [
-    ({"crush_limit": 22.0}, ["crush limit"]),
-    ({"mu": 0.05}, ["friction cone (mu = 0.05"]),
-])
+@pytest.mark.parametrize(
+    "changes, words",
+    [
+        ({"crush_limit": 22.0}, ["crush limit"]),
+        ({"mu": 0.05}, ["friction cone (mu = 0.05"]),
+    ],
+)
 def test_an_infeasible_request_is_refused_before_the_run(scenario, changes, words):
     """The pre-run check of every sample of the desired path (check_scenario calls it; the
     command line's case is below): one line with the time and the contacts."""
     contacts = tuple(dataclasses.replace(c, **changes) for c in scenario.friction.contacts)
-    setpoint = FrictionSetpoint(scenario.controller_model(), scenario.trajectory, contacts,
-                                "virtual_linkage", scenario.friction.margin)
+    setpoint = FrictionSetpoint(
+        scenario.controller_model(),
+        scenario.trajectory,
+        contacts,
+        "virtual_linkage",
+        scenario.friction.margin,
+    )
     with pytest.raises(ParameterError) as error:
         check_friction_path(setpoint, np.linspace(0.0, 0.7, 701))
     message = str(error.value)
@@ -275,8 +291,13 @@ def test_an_infeasible_sample_is_flagged_not_a_crash(scenario):
     """Without the pre-run check the set-point still answers: the least-violation squeeze,
     finite, with the contacts and times flagged."""
     contacts = tuple(dataclasses.replace(c, crush_limit=22.0) for c in scenario.friction.contacts)
-    setpoint = FrictionSetpoint(scenario.controller_model(), scenario.trajectory, contacts,
-                                "virtual_linkage", scenario.friction.margin)
+    setpoint = FrictionSetpoint(
+        scenario.controller_model(),
+        scenario.trajectory,
+        contacts,
+        "virtual_linkage",
+        scenario.friction.margin,
+    )
     times = np.linspace(0.0, 0.6, 61)
     flags = infeasible_samples(setpoint, times)
     assert flags and all(name in ("left", "right") and v > 0 for _, name, v in flags)
@@ -292,15 +313,24 @@ def test_the_friction_table_round_trips(scenario):
     assert parse_scenario(tomllib.loads(dump_scenario(scenario))) == scenario
 
 
-@pytest.mark.parametrize("old, new, words", [
-    ("normal = [1.0, 0.0]", "normal = [0.0, 0.0]", ["[friction]", "normal", "nonzero"]),
-    ("mu = 0.5\ncrush_limit = 40.0                     # N", "mu = -0.5\ncrush_limit = 40.0",
-     ["[friction] contact 1 mu = -0.5", "positive"]),
-    ('grasp = "right"', 'grasp = "middle"', ["contact of 'middle'", "no such grasp"]),
-    ('setpoint = "online"', 'setpoint = "always"', ["[friction] setpoint", "'online'"]),
-    ("crush_limit = 40.0                     # N", "crush_limit = 20.0",
-     ["desired path at t = ", "contact '", "crush limit"]),
-])
+@pytest.mark.parametrize(
+    "old, new, words",
+    [
+        ("normal = [1.0, 0.0]", "normal = [0.0, 0.0]", ["[friction]", "normal", "nonzero"]),
+        (
+            "mu = 0.5\ncrush_limit = 40.0                     # N",
+            "mu = -0.5\ncrush_limit = 40.0",
+            ["[friction] contact 1 mu = -0.5", "positive"],
+        ),
+        ('grasp = "right"', 'grasp = "middle"', ["contact of 'middle'", "no such grasp"]),
+        ('setpoint = "online"', 'setpoint = "always"', ["[friction] setpoint", "'online'"]),
+        (
+            "crush_limit = 40.0                     # N",
+            "crush_limit = 20.0",
+            ["desired path at t = ", "contact '", "crush limit"],
+        ),
+    ],
+)
 def test_bad_friction_tables_exit_2_with_nothing_written(tmp_path, capsys, old, new, words):
     assert old in TEXT, old
     path = tmp_path / "scenario.toml"
@@ -314,6 +344,7 @@ def test_bad_friction_tables_exit_2_with_nothing_written(tmp_path, capsys, old, 
 
 def test_the_sweep_refuses_the_online_squeeze():
     from closedchain.analysis.sweep_spec import parse_sweep
+
     document = tomllib.loads(TEXT)
     document["sweep"] = {"object_mass": {"uniform": [1.5, 2.5]}}
     with pytest.raises(ConfigError) as error:
@@ -328,14 +359,18 @@ def test_the_friction_figure_shows_both_set_points_per_contact(scenario, runs, t
     from matplotlib.figure import Figure
 
     from closedchain.interfaces.friction_plots import plot_friction_margin
-    reports = {mode: friction_report(run.result, scenario.mechanism, scenario.friction)
-               for mode, run in runs.items()}
+
+    reports = {
+        mode: friction_report(run.result, scenario.mechanism, scenario.friction) for mode, run in runs.items()
+    }
     ax = Figure().subplots()
     plot_friction_margin(ax, reports, 1, scenario.friction)
     lines = {line.get_label(): line for line in ax.get_lines()}
     assert {"online squeeze (QP)", "constant set-point"} <= set(lines)
     assert min(lines["constant set-point"].get_ydata()) == pytest.approx(
-        reports["constant"].margin[:, 1].min())
+        reports["constant"].margin[:, 1].min()
+    )
     from closedchain.interfaces.friction_plots import friction_figure
+
     friction_figure(reports, scenario.friction, tmp_path / "friction.png", "test")
     assert (tmp_path / "friction.png").stat().st_size > 10_000

@@ -17,8 +17,7 @@ from importlib import resources
 import numpy as np
 import pytest
 
-from closedchain.analysis.config import dump_scenario, load_scenario, parse_scenario, \
-    scenario_document
+from closedchain.analysis.config import dump_scenario, load_scenario, parse_scenario, scenario_document
 from closedchain.analysis.scenario import run_scenario
 from closedchain.control.adaptive import MassAdaptation
 from closedchain.control.inertial import rls_step
@@ -40,10 +39,10 @@ def _with_object(scenario, **changes):
 def _off(scenario, mass_factor: float, inertia_factor: float, duration: float):
     """The plant's mass and inertia times the factors; the controller keeps the file's."""
     obj = scenario.mechanism.object
-    plant = _with_object(scenario, mass=obj.mass * mass_factor,
-                         inertia=obj.inertia * inertia_factor)
-    return dataclasses.replace(scenario, mechanism=plant, nominal_mass=obj.mass,
-                               nominal_inertia=obj.inertia, duration=duration)
+    plant = _with_object(scenario, mass=obj.mass * mass_factor, inertia=obj.inertia * inertia_factor)
+    return dataclasses.replace(
+        scenario, mechanism=plant, nominal_mass=obj.mass, nominal_inertia=obj.inertia, duration=duration
+    )
 
 
 @pytest.fixture(scope="module")
@@ -59,7 +58,8 @@ def box_states():
 def _model_acceleration(mechanism, x, n):
     """The object's pose acceleration by the model's constrained dynamics (chain_dynamics)."""
     from closedchain.model.closure import pose_from_joints, pose_rates_from_joints
-    q, q_dot, tau = x[:n], x[n:2 * n], x[2 * n:]
+
+    q, q_dot, tau = x[:n], x[n : 2 * n], x[2 * n :]
     pose = np.asarray(pose_from_joints(mechanism, q), float)
     pose_dot = np.asarray(pose_rates_from_joints(mechanism, q, q_dot, pose), float)
     return np.asarray(chain_dynamics(mechanism, q, q_dot, pose, pose_dot, tau).pose_ddot, float)
@@ -71,8 +71,7 @@ def test_regressor_reproduces_the_models_dynamics(box_states, com):
     masses and inertias off by factors 0.5..2 and a centre of mass off the frame; and Y
     equals central differences of the numeric residual (affine: exact up to rounding)."""
     scenario, states = box_states
-    scenario = dataclasses.replace(scenario, mechanism=_with_object(scenario, com=com),
-                                   adaptation=BOTH)
+    scenario = dataclasses.replace(scenario, mechanism=_with_object(scenario, com=com), adaptation=BOTH)
     regression = scenario.controller().inertial
     obj, n = scenario.mechanism.object, scenario.mechanism.joint_count
     for k, x in enumerate(states):
@@ -83,11 +82,13 @@ def test_regressor_reproduces_the_models_dynamics(box_states, com):
         forces = np.abs(rho0).max()
         # rounding of a 3x3 solve and a sum of terms of size |rho0| (~ 30 N): 1e-10 relative
         assert np.abs(rho0 + y @ theta).max() <= 1e-10 * forces
-        q, q_dot, tau = x[:n], x[n:2 * n], x[2 * n:]
+        q, q_dot, tau = x[:n], x[n : 2 * n], x[2 * n :]
         for j, name in enumerate(("mass", "inertia")):
             step = 1e-3 * theta[j]
-            ends = [object_residual(_with_object(scenario, **{name: theta[j] + s}), q, q_dot, tau, a)
-                    for s in (step, -step)]
+            ends = [
+                object_residual(_with_object(scenario, **{name: theta[j] + s}), q, q_dot, tau, a)
+                for s in (step, -step)
+            ]
             difference = (np.asarray(ends[0], float) - np.asarray(ends[1], float)) / (2 * step)
             # the residual is affine in theta: central differences carry rounding only
             # (1e-12 relative of |rho| / step), far below 1e-7 of the column
@@ -105,7 +106,7 @@ def test_regressor_is_the_rigid_bodys_newton_euler_at_its_centre(box_states):
         a = rng.normal(scale=5.0, size=3)
         y = regression.regression(x, a)[2]
         expected = np.array([[a[0], 0.0], [a[1] + gravity, 0.0], [0.0, a[2]]])
-        assert np.allclose(y, expected, rtol=0.0, atol=1e-12)      # exact terms: rounding only
+        assert np.allclose(y, expected, rtol=0.0, atol=1e-12)  # exact terms: rounding only
 
 
 def test_least_squares_error_is_its_closed_form():
@@ -133,8 +134,7 @@ def off_runs():
         scenario = _off(_file(name), *factors, duration=1.2)
         obj = scenario.mechanism.object
         exact = dataclasses.replace(scenario, nominal_mass=obj.mass, nominal_inertia=obj.inertia)
-        runs[name] = (obj, run_scenario(dataclasses.replace(scenario, adaptation=BOTH)),
-                      run_scenario(exact))
+        runs[name] = (obj, run_scenario(dataclasses.replace(scenario, adaptation=BOTH)), run_scenario(exact))
     return runs
 
 
@@ -158,7 +158,7 @@ def test_information_is_the_measured_excitation(off_runs, name):
     result = adaptive.result
     memory = result.controller_memory
     assert not any(m.saturated for m in memory)
-    nominal = adaptive.scenario.controller_model().object       # the estimate's start
+    nominal = adaptive.scenario.controller_model().object  # the estimate's start
     start = np.array([nominal.mass, nominal.inertia])
     prior = np.diag(1.0 / (BOTH.prior_spread * start) ** 2)
     a = np.diff(result.pose_rate, axis=0) / result.control_period
@@ -187,6 +187,7 @@ def test_planar_table_and_figure(off_runs, tmp_path):
     closedchain.interfaces.mass_remedies --planar``, README's table)."""
     from closedchain.analysis.mass_remedies import MassRemedies
     from closedchain.interfaces.mass_remedies import inertial_estimate_figure, render_planar
+
     runs, keys = {}, {}
     for name, (_, adaptive, exact) in off_runs.items():
         for law, run in (("inertial", adaptive), ("exact", exact)):
@@ -197,7 +198,7 @@ def test_planar_table_and_figure(off_runs, tmp_path):
     assert box["final_inertia_estimate_kg_m2"] == pytest.approx(box["plant_inertia_kg_m2"], rel=0.02)
     assert rows["dual_arm_box", "exact"]["final_inertia_estimate_kg_m2"] is None
     table = render_planar(remedies)
-    assert "| dual_arm_box | both | inertial |" in table and "| 1 |" in table   # exact / exact
+    assert "| dual_arm_box | both | inertial |" in table and "| 1 |" in table  # exact / exact
     inertial_estimate_figure(remedies, tmp_path / "inertial.png")
     assert (tmp_path / "inertial.png").stat().st_size > 1000
 
@@ -205,30 +206,37 @@ def test_planar_table_and_figure(off_runs, tmp_path):
 # ------------------------------------------------------------------ the file's keys
 def _adaptation_error(name: str, table: dict) -> str:
     import tomllib
-    document = tomllib.loads((resources.files("closedchain") / "scenarios" /
-                              f"{name}.toml").read_text())
+
+    document = tomllib.loads((resources.files("closedchain") / "scenarios" / f"{name}.toml").read_text())
     document["adaptation"] = table
     with pytest.raises(ConfigError) as caught:
         parse_scenario(document, source="x.toml")
     return str(caught.value)
 
 
-@pytest.mark.parametrize("name, table, expected", [
-    ("paper_line", {"parameters": ["mass", "inertia"]}, "point mass"),
-    ("dual_arm_box", {"parameters": ["mass", "mass"]}, "distinct"),
-    ("dual_arm_box", {"parameters": ["volume"]}, "'mass', 'first_moment' or 'inertia'"),
-    ("dual_arm_box", {"parameters": ["inertia"], "inertia_bounds": [1.0, 0.5]}, "min < max"),
-    ("dual_arm_box", {"parameters": ["inertia"], "initial_inertia": 5.0,
-                      "inertia_bounds": [0.01, 0.1]}, "within inertia_bounds"),
-])
+@pytest.mark.parametrize(
+    "name, table, expected",
+    [
+        ("paper_line", {"parameters": ["mass", "inertia"]}, "point mass"),
+        ("dual_arm_box", {"parameters": ["mass", "mass"]}, "distinct"),
+        ("dual_arm_box", {"parameters": ["volume"]}, "'mass', 'first_moment' or 'inertia'"),
+        ("dual_arm_box", {"parameters": ["inertia"], "inertia_bounds": [1.0, 0.5]}, "min < max"),
+        (
+            "dual_arm_box",
+            {"parameters": ["inertia"], "initial_inertia": 5.0, "inertia_bounds": [0.01, 0.1]},
+            "within inertia_bounds",
+        ),
+    ],
+)
 def test_bad_adaptation_keys_are_one_line(name, table, expected):
     message = _adaptation_error(name, table)
     assert "\n" not in message and "[adaptation]" in message and expected in message
 
 
 def test_adaptation_keys_round_trip():
-    adaptation = MassAdaptation(parameters=("inertia",), initial_inertia=0.03,
-                                inertia_bounds=(0.01, 0.1), prior_spread=50.0)
+    adaptation = MassAdaptation(
+        parameters=("inertia",), initial_inertia=0.03, inertia_bounds=(0.01, 0.1), prior_spread=50.0
+    )
     scenario = dataclasses.replace(_file("dual_arm_box"), adaptation=adaptation)
     again = parse_scenario(scenario_document(scenario), source="again")
     assert again.adaptation == adaptation

@@ -27,22 +27,29 @@ SCENARIOS = resources.files("closedchain") / "scenarios"
 STOP_WITHIN = 2.0
 
 
-def _start(argv: list[str], cwd: Path, *, group: bool = False
-           ) -> tuple[subprocess.Popen, list[str]]:
+def _start(argv: list[str], cwd: Path, *, group: bool = False) -> tuple[subprocess.Popen, list[str]]:
     """``python -m closedchain argv`` in ``cwd`` (in a process group of its own when
     ``group``, as a terminal's foreground job); its stderr collected by a thread."""
+
     def child():
         if group:
             os.setpgrp()
         signal.signal(signal.SIGINT, signal.SIG_DFL)
+
     process = subprocess.Popen(
-        [sys.executable, "-m", "closedchain", *argv], cwd=cwd, stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE, text=True, preexec_fn=child)
+        [sys.executable, "-m", "closedchain", *argv],
+        cwd=cwd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=child,
+    )
     chunks: list[str] = []
 
     def read():
         while chunk := process.stderr.read(1):
             chunks.append(chunk)
+
     threading.Thread(target=read, daemon=True).start()
     return process, chunks
 
@@ -57,7 +64,7 @@ def _wait_for(condition, what: str, timeout: float = 120.0) -> None:
 def _finish(process: subprocess.Popen, chunks: list[str]) -> list[str]:
     """Exit status 130 and stderr's lines, the last one the one-line message."""
     process.wait(timeout=60)
-    time.sleep(0.1)                                  # the reader thread's last characters
+    time.sleep(0.1)  # the reader thread's last characters
     text = "".join(chunks)
     assert process.returncode == 130, text
     assert "Traceback" not in text, text
@@ -68,9 +75,12 @@ def _finish(process: subprocess.Popen, chunks: list[str]) -> list[str]:
 
 def _circle(tmp_path: Path, duration: float, substeps: int = 4) -> Path:
     path = tmp_path / "circle.toml"
-    path.write_text((SCENARIOS / "paper_circle.toml").read_text().replace(
-        "duration = 2.0", f"duration = {duration}").replace(
-        "rk4_substeps = 4", f"rk4_substeps = {substeps}"))
+    path.write_text(
+        (SCENARIOS / "paper_circle.toml")
+        .read_text()
+        .replace("duration = 2.0", f"duration = {duration}")
+        .replace("rk4_substeps = 4", f"rk4_substeps = {substeps}")
+    )
     return path
 
 
@@ -78,15 +88,15 @@ def test_sigint_during_simulate_writes_the_samples_so_far(tmp_path):
     """Interrupted once the progress bar shows samples done: exit 130, timeseries.csv and
     metrics.json of the samples before it. The paper's 2 s circle, each period integrated
     in 1000 RK4 steps (~1 ms a sample: the run lasts seconds, its path check does not)."""
-    process, chunks = _start(["simulate", str(_circle(tmp_path, 2.0, substeps=1000)), "--out",
-                              "out"], tmp_path)
+    process, chunks = _start(
+        ["simulate", str(_circle(tmp_path, 2.0, substeps=1000)), "--out", "out"], tmp_path
+    )
     _wait_for(lambda: re.search(r"\|\s*[1-9]\d*/2001", "".join(chunks)), "samples done")
     process.send_signal(signal.SIGINT)
     lines = _finish(process, chunks)
     assert "written to out (status: interrupted)" in lines[-1]
     metrics = json.loads((tmp_path / "out" / "metrics.json").read_text())
-    assert metrics["status"] == "interrupted" and "interrupted (Ctrl-C) at t =" in \
-        metrics["message"]
+    assert metrics["status"] == "interrupted" and "interrupted (Ctrl-C) at t =" in metrics["message"]
     table = np.loadtxt(tmp_path / "out" / "timeseries.csv", delimiter=",", skiprows=1, ndmin=2)
     assert 0 < len(table) == metrics["samples"] < 2001
     assert sorted(p.name for p in tmp_path.iterdir()) == ["circle.toml", "out"]  # no lock left
@@ -94,8 +104,7 @@ def test_sigint_during_simulate_writes_the_samples_so_far(tmp_path):
 
 def test_sigint_during_the_pre_run_check_writes_nothing(tmp_path):
     """900 s of circle: the desired path's 900 001 samples are checked before the run."""
-    process, chunks = _start(["simulate", str(_circle(tmp_path, 900.0)), "--out", "out",
-                              "--quiet"], tmp_path)
+    process, chunks = _start(["simulate", str(_circle(tmp_path, 900.0)), "--out", "out", "--quiet"], tmp_path)
     _wait_for(lambda: (tmp_path / ".out.lock").exists(), "the --out lock (the work begins)")
     time.sleep(1.0)
     process.send_signal(signal.SIGINT)
@@ -111,10 +120,14 @@ def _workers(process: subprocess.Popen, count: int) -> list[psutil.Process]:
 
     def found():
         try:
-            return [child for child in parent.children(recursive=True)
-                    if "resource_tracker" not in " ".join(child.cmdline())]
+            return [
+                child
+                for child in parent.children(recursive=True)
+                if "resource_tracker" not in " ".join(child.cmdline())
+            ]
         except psutil.Error:
             return []
+
     _wait_for(lambda: len(found()) >= count, f"{count} workers")
     return found()
 
@@ -124,8 +137,7 @@ def test_sigint_stops_the_reproduce_workers_at_once(tmp_path, group):
     """Today the process pool finished its runs (~45 s) before exiting. SIGINT to the
     command alone (its workers ignore it) or to the whole process group (a terminal's
     Ctrl-C): every worker gone within 2 s, exit 130, finished runs kept as run folders."""
-    process, chunks = _start(["reproduce", "--out", "out", "--quiet", "--jobs", "2"], tmp_path,
-                             group=group)
+    process, chunks = _start(["reproduce", "--out", "out", "--quiet", "--jobs", "2"], tmp_path, group=group)
     workers = _workers(process, 2)
     time.sleep(1.0)
     sent = time.monotonic()
@@ -150,8 +162,20 @@ def test_sigint_stops_the_sweep_cluster_at_once(tmp_path, wait):
     appear (their nannies still starting: asyncio printed "Task exception was never
     retrieved" with two tracebacks at exit, seen twice under load; on a quiet machine the
     start is usually over before the signal lands, so this case cannot force that race)."""
-    process, chunks = _start(["sweep", str(SCENARIOS / "sweep_line.toml"), "--n", "100000",
-                              "--out", "out", "--quiet", "--workers", "2"], tmp_path)
+    process, chunks = _start(
+        [
+            "sweep",
+            str(SCENARIOS / "sweep_line.toml"),
+            "--n",
+            "100000",
+            "--out",
+            "out",
+            "--quiet",
+            "--workers",
+            "2",
+        ],
+        tmp_path,
+    )
     workers = _workers(process, 2)
     time.sleep(wait)
     process.send_signal(signal.SIGINT)
@@ -179,16 +203,16 @@ def test_a_ctrl_c_that_casadi_swallows_still_stops_the_run(tmp_path, capsys, mon
             swallowing_step.done = True
             try:
                 os.kill(os.getpid(), signal.SIGINT)
-                time.sleep(1.0)                     # the handler runs here, and raises
+                time.sleep(1.0)  # the handler runs here, and raises
             except KeyboardInterrupt:
-                pass                                # ... and the library drops it
+                pass  # ... and the library drops it
         real_step(self, data, u, period)
+
     monkeypatch.setattr(plant.ReducedPlant, "step", swallowing_step)
-    previous = signal.signal(signal.SIGINT, signal.default_int_handler)   # as in a terminal
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # as in a terminal
     try:
-        code = main(["simulate", str(_circle(tmp_path, 2.0)), "--out", str(tmp_path / "out"),
-                     "--quiet"])
-        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler   # restored
+        code = main(["simulate", str(_circle(tmp_path, 2.0)), "--out", str(tmp_path / "out"), "--quiet"])
+        assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # restored
     finally:
         signal.signal(signal.SIGINT, previous)
     assert code == 130
@@ -204,8 +228,10 @@ def test_a_ctrl_c_inside_pydantics_schema_build_reads_as_an_interrupt():
     from pydantic_core import SchemaError
 
     from closedchain.errors import is_interrupt
-    wrapped = SchemaError("Error building `model` serializer:\n  SchemaError: Field `direction`:"
-                          "\n  KeyboardInterrupt: ")
+
+    wrapped = SchemaError(
+        "Error building `model` serializer:\n  SchemaError: Field `direction`:\n  KeyboardInterrupt: "
+    )
     assert is_interrupt(wrapped)
     assert not is_interrupt(SchemaError("Error building `model` serializer: bad field"))
     assert not is_interrupt(ValueError("KeyboardInterrupt"))

@@ -15,8 +15,7 @@ import re
 import numpy as np
 import pytest
 
-from _random_states import (ELBOW_SETS, LINK_SETS, circle_ik, jac, make_model, sample_state, tip,
-                            wrap)
+from _random_states import ELBOW_SETS, LINK_SETS, circle_ik, jac, make_model, sample_state, tip, wrap
 from closedchain import FiveBar, SingularConfigurationError, TwoLinkArm, UnreachableError
 
 EPS = np.finfo(float).eps
@@ -48,8 +47,7 @@ def test_arm_forward_kinematics_matches_hand_formula():
     for _ in range(100):
         arm = random_arm(rng)
         q = rng.uniform(-4, 4, 2)
-        np.testing.assert_allclose(arm.forward_kinematics(q), tip(arm.base, arm.links, q),
-                                   rtol=0, atol=1e-14)
+        np.testing.assert_allclose(arm.forward_kinematics(q), tip(arm.base, arm.links, q), rtol=0, atol=1e-14)
         joints = arm.joint_positions(q)
         np.testing.assert_allclose(joints[0], arm.base, atol=0)
         np.testing.assert_allclose(np.linalg.norm(joints[1] - joints[0]), arm.links[0], atol=1e-14)
@@ -86,8 +84,9 @@ def test_arm_ik_recovers_the_joint_angles():
         p = tip(arm.base, arm.links, q)
         q_ik = arm.inverse_kinematics(p)
         np.testing.assert_allclose(wrap(q_ik - q), 0.0, atol=1e-10)
-        np.testing.assert_allclose(wrap(q_ik - circle_ik(arm.base, arm.links, p, arm.elbow_sign)),
-                                   0.0, atol=1e-10)
+        np.testing.assert_allclose(
+            wrap(q_ik - circle_ik(arm.base, arm.links, p, arm.elbow_sign)), 0.0, atol=1e-10
+        )
 
 
 @pytest.mark.parametrize("signs", ELBOW_SETS)
@@ -106,8 +105,9 @@ def test_chain_inverse_kinematics(lengths, signs):
         theta = model.inverse_kinematics(p)
         assert theta.shape == (4,)
         np.testing.assert_allclose(tip((0.0, 0.0), model.left_links, theta[:2]), p, atol=1e-12)
-        np.testing.assert_allclose(tip((model.base_separation, 0.0), model.right_links, theta[2:]),
-                                   p, atol=1e-12)
+        np.testing.assert_allclose(
+            tip((model.base_separation, 0.0), model.right_links, theta[2:]), p, atol=1e-12
+        )
         assert (np.sign(theta[1]), np.sign(theta[3])) == tuple(signs)
         np.testing.assert_allclose(wrap(theta[:2] - theta_L), 0.0, atol=1e-10)
         np.testing.assert_allclose(wrap(theta[2:] - theta_R), 0.0, atol=1e-10)
@@ -119,6 +119,7 @@ def test_chain_inverse_kinematics(lengths, signs):
 # Central differences, f'(x) ~ (f(x + h) - f(x - h)) / (2h): truncation h^2/6 |f'''|,
 # rounding ~eps |f| / h. Arms here have |base| + l1 + l2 < 4.6 m and joint rates <= 3 rad/s.
 
+
 def test_jacobian_against_finite_differences_of_fk():
     """Gamma = d fk / d q. h = 1e-6 rad: rounding eps * 4.6 m / 1e-6 ~ 1e-9, truncation
     1e-12/6 * 3.2 m ~ 5e-13; atol 1e-8 m/rad (> 10x), entries are O(1) m/rad."""
@@ -127,8 +128,12 @@ def test_jacobian_against_finite_differences_of_fk():
     for _ in range(100):
         arm = random_arm(rng)
         q = rng.uniform(-4, 4, 2)
-        fd = np.column_stack([(arm.forward_kinematics(q + h * e) - arm.forward_kinematics(q - h * e))
-                              / (2 * h) for e in np.eye(2)])
+        fd = np.column_stack(
+            [
+                (arm.forward_kinematics(q + h * e) - arm.forward_kinematics(q - h * e)) / (2 * h)
+                for e in np.eye(2)
+            ]
+        )
         np.testing.assert_allclose(arm.jacobian(q), fd, rtol=0, atol=1e-8)
         np.testing.assert_allclose(arm.jacobian(q), jac(arm.links, q), rtol=0, atol=1e-14)
 
@@ -167,8 +172,9 @@ def test_jacobian_second_rate_against_finite_differences():
         fd2 = (arm.jacobian(q_at(h)) - 2 * arm.jacobian(q) + arm.jacobian(q_at(-h))) / h**2
         np.testing.assert_allclose(expected, fd2, rtol=0, atol=1e-5)
         h = 1e-6
-        fd1 = (arm.jacobian_rate(q_at(h), q_dot + q_ddot * h)
-               - arm.jacobian_rate(q_at(-h), q_dot - q_ddot * h)) / (2 * h)
+        fd1 = (
+            arm.jacobian_rate(q_at(h), q_dot + q_ddot * h) - arm.jacobian_rate(q_at(-h), q_dot - q_ddot * h)
+        ) / (2 * h)
         np.testing.assert_allclose(expected, fd1, rtol=0, atol=1e-7)
 
 
@@ -183,8 +189,9 @@ def _tip_derivatives_function():
     a = sp.symbols("a1:3", real=True)
     j = sp.symbols("j1:3", real=True)
     q = [q0[i] + w[i] * t + a[i] * t**2 / 2 + j[i] * t**3 / 6 for i in range(2)]
-    p = sp.Matrix([bx + l1 * sp.cos(q[0]) + l2 * sp.cos(q[0] + q[1]),
-                   by + l1 * sp.sin(q[0]) + l2 * sp.sin(q[0] + q[1])])
+    p = sp.Matrix(
+        [bx + l1 * sp.cos(q[0]) + l2 * sp.cos(q[0] + q[1]), by + l1 * sp.sin(q[0]) + l2 * sp.sin(q[0] + q[1])]
+    )
     derivatives = [p]
     for _ in range(3):
         derivatives.append(derivatives[-1].diff(t))
@@ -214,8 +221,9 @@ def test_inverse_kinematics_derivatives_recover_the_joint_curve(tip_derivatives)
         arm = random_arm(rng)
         q0 = random_q(rng, arm.elbow_sign, min_sin=0.3)
         w, a, j = rng.uniform(-2, 2, 2), rng.uniform(-5, 5, 2), rng.uniform(-20, 20, 2)
-        p, v, acc, jerk = (np.asarray(x, float).ravel() for x in
-                           tip_derivatives(*arm.links, *arm.base, q0, w, a, j))
+        p, v, acc, jerk = (
+            np.asarray(x, float).ravel() for x in tip_derivatives(*arm.links, *arm.base, q0, w, a, j)
+        )
         q, q_dot, q_ddot, q_dddot = arm.inverse_kinematics_derivatives(p, v, acc, jerk)
         wm, am, jm = np.abs(w).max(), np.abs(a).max(), np.abs(j).max()
         scale = 1.0 + jm + wm * am + wm**3
@@ -230,8 +238,7 @@ def test_inverse_kinematics_derivatives_refuse_a_singular_pose():
     # 1e-6 inside the outer reach: the elbow is ~2.8e-3 rad from stretched, cond ~1.8e3 > 1e3.
     p = np.array([2.0 * (1 - 1e-6), 0.0])
     with pytest.raises(SingularConfigurationError, match="condition number"):
-        arm.inverse_kinematics_derivatives(p, np.zeros(2), np.zeros(2), np.zeros(2),
-                                           cond_limit=1e3)
+        arm.inverse_kinematics_derivatives(p, np.zeros(2), np.zeros(2), np.zeros(2), cond_limit=1e3)
 
 
 # ---------------------------------------------------------- closure rates
@@ -251,14 +258,16 @@ def test_right_rates_closure(lengths, signs):
     for _ in range(10):
         theta_L, theta_R, w_L, w_R_own = sample_state(model, rng)
         w_R = model.right_rates(theta_L, w_L)
-        np.testing.assert_allclose(model.Gamma2(theta_L) @ w_R, model.Gamma1(theta_L) @ w_L,
-                                   rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            model.Gamma2(theta_L) @ w_R, model.Gamma1(theta_L) @ w_L, rtol=0, atol=1e-12
+        )
         # against the test's own Jacobians (cond <~ 30, so ~1e-14 expected)
         np.testing.assert_allclose(w_R, w_R_own, rtol=0, atol=1e-10 * (1 + np.abs(w_R).max()))
         fd = wrap(model.right_angles(theta_L + h * w_L) - model.right_angles(theta_L - h * w_L)) / (2 * h)
         np.testing.assert_allclose(fd, w_R, rtol=0, atol=1e-7 * (1 + np.abs(w_R).max()))
-        np.testing.assert_allclose(model.object_velocity(theta_L, w_L),
-                                   jac(model.left_links, theta_L) @ w_L, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            model.object_velocity(theta_L, w_L), jac(model.left_links, theta_L) @ w_L, rtol=0, atol=1e-12
+        )
 
 
 # ------------------------------------------------------------ reach errors
@@ -270,8 +279,7 @@ def _assert_one_line_naming(error, point, reach):
         assert re.search(rf"\b{re.escape(f'{radius:.6g}')}\b", message), (radius, message)
 
 
-@pytest.mark.parametrize("point", [(2.5, 0.0), (0.0, -1.71), (0.2, 0.1), (0.0, 0.0), (1.7, 0.0),
-                                   (0.3, 0.0)])
+@pytest.mark.parametrize("point", [(2.5, 0.0), (0.0, -1.71), (0.2, 0.1), (0.0, 0.0), (1.7, 0.0), (0.3, 0.0)])
 def test_unreachable_point_raises_for_the_arm(point):
     """Outside the open annulus 0.3 < r < 1.7 (l1 = 1.0, l2 = 0.7): beyond, inside, on the edges."""
     arm = TwoLinkArm(links=(1.0, 0.7), name="left arm")
@@ -289,13 +297,13 @@ def test_points_just_inside_the_annulus_are_reachable():
 
 
 def test_chain_ik_names_the_arm_that_cannot_reach():
-    model = FiveBar()   # both arms reach 0 < r < 2 about their bases (0, 0) and (1, 0)
-    left_only = (-1.5, 0.0)     # 1.5 m from the left base, 2.5 m from the right base
+    model = FiveBar()  # both arms reach 0 < r < 2 about their bases (0, 0) and (1, 0)
+    left_only = (-1.5, 0.0)  # 1.5 m from the left base, 2.5 m from the right base
     with pytest.raises(UnreachableError) as error:
         model.inverse_kinematics(left_only)
     _assert_one_line_naming(error, left_only, (0.0, 2.0))
     assert "right arm" in str(error.value)
-    right_only = (2.5, 0.0)     # 2.5 m from the left base, 1.5 m from the right base
+    right_only = (2.5, 0.0)  # 2.5 m from the left base, 1.5 m from the right base
     with pytest.raises(UnreachableError) as error:
         model.inverse_kinematics(right_only)
     _assert_one_line_naming(error, right_only, (0.0, 2.0))

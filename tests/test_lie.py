@@ -134,7 +134,7 @@ def test_pendulum_height_output_state_dependent_phi():
     for x1, x2 in _states(rng, 20, 2, -3.0, 3.0):
         phi, drift, z = _numeric(lin, [x1, x2])
         _assert_close(phi, [[-np.sin(x1)]])
-        _assert_close(drift, [-x2**2 * np.cos(x1) + np.sin(x1) ** 2])
+        _assert_close(drift, [-(x2**2) * np.cos(x1) + np.sin(x1) ** 2])
         _assert_close(z, [np.cos(x1), -x2 * np.sin(x1)])
 
 
@@ -179,8 +179,7 @@ def test_two_input_point_mass_with_input_matrix():
     x = ca.SX.sym("x", 4)  # (p1, p2, w1, w2)
     p1, p2, w1, w2 = x[0], x[1], x[2], x[3]
     f = ca.vertcat(w1, w2, -w1 * w2, ca.sin(p1))
-    g = ca.vertcat(ca.SX(2, 2), ca.vertcat(ca.horzcat(2 + ca.cos(p1), ca.sin(p2)),
-                                          ca.horzcat(p1, 3)))
+    g = ca.vertcat(ca.SX(2, 2), ca.vertcat(ca.horzcat(2 + ca.cos(p1), ca.sin(p2)), ca.horzcat(p1, 3)))
     lin = io_linearize(f, g, ca.vertcat(p1, p2), x)
     assert lin.relative_degrees == (2, 2)
     rng = np.random.default_rng(17)
@@ -208,8 +207,13 @@ def test_shape_mismatch_is_rejected():
 
 # ------------------------------------------------------------------ five-bar
 MODELS = [
-    FiveBar(base_separation=1.0, left_links=(1.0, 1.0), right_links=(1.0, 1.0),
-            object_mass=10.0, elbow_signs=(-1, 1)),
+    FiveBar(
+        base_separation=1.0,
+        left_links=(1.0, 1.0),
+        right_links=(1.0, 1.0),
+        object_mass=10.0,
+        elbow_signs=(-1, 1),
+    ),
     FiveBar(0.8, (0.9, 0.7), (1.1, 0.6), object_mass=3.0, elbow_signs=(1, -1)),
     FiveBar(1.3, (1.0, 1.2), (0.9, 1.1), object_mass=25.0, elbow_signs=(1, 1)),
 ]
@@ -258,11 +262,16 @@ def test_fivebar_normal_coordinates(model):
         theta, theta_dot, tau = x[0:2], x[4:6], x[8:12]
         acc = model.joint_acceleration(theta, theta_dot, tau)
         force = model.interaction_force(theta, tau)
-        expected = np.array([theta[0], theta_dot[0], acc[0], theta[1], theta_dot[1], acc[1],
-                             force[0], force[1]])
-        scale = np.concatenate([
-            np.ones(2), np.abs(model.A(theta)) @ np.abs(tau) + np.abs(model.B(theta, theta_dot)),
-            np.abs(model.D(theta)) @ np.abs(tau)])
+        expected = np.array(
+            [theta[0], theta_dot[0], acc[0], theta[1], theta_dot[1], acc[1], force[0], force[1]]
+        )
+        scale = np.concatenate(
+            [
+                np.ones(2),
+                np.abs(model.A(theta)) @ np.abs(tau) + np.abs(model.B(theta, theta_dot)),
+                np.abs(model.D(theta)) @ np.abs(tau),
+            ]
+        )
         scale = scale[[0, 0, 2, 1, 1, 3, 4, 5]]
         z = lin.normal_coordinates(x)
         assert np.all(np.abs(z - expected) <= 1e-12 * scale), np.abs(z - expected) / scale
@@ -276,9 +285,13 @@ def _variants():
     out = []
     for name, (factory, _) in CASES.items():
         mech = factory()
-        arms = [g.arm for g in mech.grasps if g.kind.constraints == mech.object.pose_size
-                and not any(j.startswith(g.arm + ".") for j in mech.self_motion)]
-        motions = ["object"] + arms[:1]        # the first such arm (runtime)
+        arms = [
+            g.arm
+            for g in mech.grasps
+            if g.kind.constraints == mech.object.pose_size
+            and not any(j.startswith(g.arm + ".") for j in mech.self_motion)
+        ]
+        motions = ["object"] + arms[:1]  # the first such arm (runtime)
         definitions = []
         for definition in ("paper", "virtual_linkage"):
             try:
@@ -308,8 +321,7 @@ def test_variants_cover_every_kind():
     assert len(VARIANTS) >= 12
 
 
-@pytest.mark.parametrize("name, motion, definition", VARIANTS,
-                         ids=[f"{n}-{m}-{d}" for n, m, d in VARIANTS])
+@pytest.mark.parametrize("name, motion, definition", VARIANTS, ids=[f"{n}-{m}-{d}" for n, m, d in VARIANTS])
 def test_relative_degrees_of_every_chain(name, motion, definition):
     """Derived, not assumed (eq. (11) generalized): every motion and self-motion output
     has relative degree 3 (u = tau' reaches the accelerations through tau), every internal
@@ -325,13 +337,11 @@ def test_relative_degrees_of_every_chain(name, motion, definition):
     assert kinds.count(ChannelKind.INTERNAL) == mech.internal_count
     assert kinds.count(ChannelKind.SELF_MOTION) == len(mech.self_motion)
     starts = np.cumsum([0, *lin.relative_degrees])[:-1]
-    np.testing.assert_array_equal(lin.layout.third,
-                                  [starts[i] + np.arange(3) for i in system.third_order])
+    np.testing.assert_array_equal(lin.layout.third, [starts[i] + np.arange(3) for i in system.third_order])
     np.testing.assert_array_equal(lin.layout.internal, starts[system.internal])
 
 
-@pytest.mark.parametrize("name, motion, definition", VARIANTS,
-                         ids=[f"{n}-{m}-{d}" for n, m, d in VARIANTS])
+@pytest.mark.parametrize("name, motion, definition", VARIANTS, ids=[f"{n}-{m}-{d}" for n, m, d in VARIANTS])
 def test_phi_and_normal_coordinates_against_the_plant(name, motion, definition):
     """Phi is the plant's map from the torques to (y'', t), and z = (y, y', y''; t).
 
@@ -348,7 +358,7 @@ def test_phi_and_normal_coordinates_against_the_plant(name, motion, definition):
     system, lin = _linearized(name, motion, definition)
     flow = PlantFlow(system)
     factory, s0 = CASES[name]
-    q0, pose0 = Chart(factory()).configuration(s0)          # the case's own chart
+    q0, pose0 = Chart(factory()).configuration(s0)  # the case's own chart
     centre = np.array(flow.plant.chart.from_configuration(q0, pose0), dtype=float)
     rng = np.random.default_rng(len(VARIANTS) + VARIANTS.index((name, motion, definition)))
     torque = torque_scale(flow.mechanism)
@@ -357,15 +367,19 @@ def test_phi_and_normal_coordinates_against_the_plant(name, motion, definition):
         x = flow.state(s, tau)
         phi, _, z = lin.evaluate(x)
         base = np.concatenate(flow.measure(s, tau))
-        columns = np.column_stack([np.concatenate(flow.measure(s, tau + torque * np.eye(n)[j]))
-                                   - base for j in range(n)]) / torque
+        columns = (
+            np.column_stack(
+                [np.concatenate(flow.measure(s, tau + torque * np.eye(n)[j])) - base for j in range(n)]
+            )
+            / torque
+        )
         expected = np.empty_like(columns)
         third = len(system.third_order)
         expected[system.third_order], expected[system.internal] = columns[:third], columns[third:]
         rows = np.abs(expected).max(axis=1, keepdims=True)
         assert np.all(np.abs(phi - expected) <= 1e-11 * rows), np.abs(phi - expected) / rows
         m = flow.m
-        y = np.column_stack([s[:m], s[m:], base[:third]])              # (n_third, 3)
+        y = np.column_stack([s[:m], s[m:], base[:third]])  # (n_third, 3)
         scale = np.abs(columns[:third]) @ np.abs(tau) + np.abs(base[:third]) + 1.0
         np.testing.assert_allclose(z[lin.layout.third][:, 0:2], y[:, 0:2], rtol=0, atol=1e-12)
         assert np.all(np.abs(z[lin.layout.third][:, 2] - y[:, 2]) <= 1e-10 * scale)

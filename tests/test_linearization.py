@@ -49,13 +49,21 @@ from closedchain.control import ChannelKind, ConstantForce, ConstantSetpoint
 from closedchain.model.statics import assemble
 from closedchain.trajectories import Hold
 
-EPS = 2.5e-5          # s, finite-difference step along the flow
-FD_RTOL = 1e-8        # relative to |v_i| + |b_i|, see the module docstring
+EPS = 2.5e-5  # s, finite-difference step along the flow
+FD_RTOL = 1e-8  # relative to |v_i| + |b_i|, see the module docstring
 
 #: (model, number of states): the old test's four five-bars, 4 x 25 = 100 states.
 FIVE_BARS = [
-    (FiveBar(base_separation=1.0, left_links=(1.0, 1.0), right_links=(1.0, 1.0),
-             object_mass=10.0, elbow_signs=(-1, 1)), 25),
+    (
+        FiveBar(
+            base_separation=1.0,
+            left_links=(1.0, 1.0),
+            right_links=(1.0, 1.0),
+            object_mass=10.0,
+            elbow_signs=(-1, 1),
+        ),
+        25,
+    ),
     (FiveBar(0.8, (0.9, 0.7), (1.1, 0.6), object_mass=3.0, elbow_signs=(1, -1)), 25),
     (FiveBar(1.3, (1.0, 1.2), (0.9, 1.1), object_mass=25.0, elbow_signs=(1, 1)), 25),
     (FiveBar(1.3, (1.0, 1.2), (0.9, 1.1), object_mass=10.0, elbow_signs=(-1, 1)), 25),
@@ -64,11 +72,14 @@ FIVE_BAR_IDS = ["paper-10kg", "short-3kg-(1,-1)", "long-25kg-(1,1)", "long-10kg-
 
 #: dual_arm_box_friction is left out: dual_arm_box's mechanism and outputs (the same
 #: linearization; only its force set-point differs).
-SCENARIOS = sorted(p.name for p in (resources.files("closedchain") / "scenarios").iterdir()
-                   if p.name.endswith(".toml")      # an actuator failure: another's chain
-                   and "[actuator_failure]" not in p.read_text()
-                   and p.name != "dual_arm_box_friction.toml"
-                   and not is_3d_document(tomllib.loads(p.read_text())))   # planar only
+SCENARIOS = sorted(
+    p.name
+    for p in (resources.files("closedchain") / "scenarios").iterdir()
+    if p.name.endswith(".toml")  # an actuator failure: another's chain
+    and "[actuator_failure]" not in p.read_text()
+    and p.name != "dual_arm_box_friction.toml"
+    and not is_3d_document(tomllib.loads(p.read_text()))
+)  # planar only
 CASE_STATES, SCENARIO_STATES = 20, 12
 
 
@@ -81,8 +92,7 @@ def random_v(rng, controller):
     errors of ~1e-2 rad (or 1e-2 L m), internal channels k_F = 300 1/s times the typical
     grasp load (the weight shared by the grasps)."""
     mech = controller.system.mechanism
-    scale = np.array([length_scale(mech) if c.unit == "m" else 1.0
-                      for c in controller.system.channels])
+    scale = np.array([length_scale(mech) if c.unit == "m" else 1.0 for c in controller.system.channels])
     total = mech.object.mass + sum(link.mass for a in mech.arms for link in a.links)
     load = max(mech.gravity, 1.0) * total / len(mech.grasps)
     v = rng.uniform(-1000.0, 1000.0, len(scale)) * scale
@@ -94,10 +104,13 @@ def random_v(rng, controller):
 def _case_controller(name):
     factory, s0 = CASES[name]
     mech = factory()
-    setpoint = ConstantSetpoint(tuple(s0[mech.object.pose_size:])) if mech.self_motion else None
+    setpoint = ConstantSetpoint(tuple(s0[mech.object.pose_size :])) if mech.self_motion else None
     controller = TrajectoryForceController(
-        mech, Hold((0.0, 0.5)), force_setpoint=ConstantForce((0.0,) * mech.internal_count),
-        self_motion_setpoint=setpoint)
+        mech,
+        Hold((0.0, 0.5)),
+        force_setpoint=ConstantForce((0.0,) * mech.internal_count),
+        self_motion_setpoint=setpoint,
+    )
     return controller, [s0]
 
 
@@ -106,7 +119,7 @@ def _scenario_controller(name):
     coordinates of its desired path at the start and at 4 random times."""
     scenario = load_scenario(resources.files("closedchain") / "scenarios" / name)
     controller = scenario.controller()
-    assert controller.system.mechanism == scenario.mechanism    # exact model
+    assert controller.system.mechanism == scenario.mechanism  # exact model
     chart = flow_plant(controller.system).chart
     rng = np.random.default_rng(len(name))
     centres = []
@@ -173,8 +186,7 @@ def test_general_drift_and_input_columns(general):
         beta = lin.beta(x)
         for j in range(n):
             moved = flow.in_channel_order(*flow.flow_derivative(s, tau, beta[:, j], EPS)) - base
-            assert np.all(np.abs(moved - np.eye(n)[j]) <= 2 * FD_RTOL * (1 + np.abs(b))), (
-                s, j, moved)
+            assert np.all(np.abs(moved - np.eye(n)[j]) <= 2 * FD_RTOL * (1 + np.abs(b))), (s, j, moved)
 
 
 def test_general_wrong_object_mass_is_felt(general):
@@ -184,16 +196,16 @@ def test_general_wrong_object_mass_is_felt(general):
     motion channel's drift and decoupling row)."""
     controller, flow, states, rng = general
     mech = controller.system.mechanism
-    heavier = dataclasses.replace(mech, object=dataclasses.replace(mech.object,
-                                                                   mass=2.0 * mech.object.mass))
+    heavier = dataclasses.replace(mech, object=dataclasses.replace(mech.object, mass=2.0 * mech.object.mass))
     wrong = dataclasses.replace(controller, model=heavier)
     motion = [i for i, c in enumerate(controller.system.channels) if c.kind is ChannelKind.MOTION]
     for s, tau in states[:5]:
         v = random_v(rng, controller)
         x = flow.state(s, tau)
         measured = flow.in_channel_order(
-            *flow.flow_derivative(s, tau, wrong.linearization.control(x, v), EPS))
-        b = controller.linearization.drift(x)     # the true drift scales the error
+            *flow.flow_derivative(s, tau, wrong.linearization.control(x, v), EPS)
+        )
+        b = controller.linearization.drift(x)  # the true drift scales the error
         err = np.abs(measured - v) / (np.abs(v) + np.abs(b))
         assert np.any(err[motion] > 1e-3), err
 
@@ -205,7 +217,7 @@ def case(request):
     controller = five_bar_controller(model)
     flow = PlantFlow(controller.system)
     rng = np.random.default_rng(1000 + request.param)
-    states = [(x[0:4], x[4:8]) for x in extended_states(model, rng, n)]   # s = (theta_L, w_L)
+    states = [(x[0:4], x[4:8]) for x in extended_states(model, rng, n)]  # s = (theta_L, w_L)
     return model, controller, flow, states, rng
 
 
@@ -252,8 +264,9 @@ def test_phi_alpha_and_phi_beta_identities(case):
         # Backward-stable solve/inverse: residuals <= c n eps |Phi| |solution| with
         # c n eps ~ 1e-15; 1e-12 leaves a margin of ~1000.
         norm_phi = np.linalg.norm(phi, 2)
-        assert np.linalg.norm(phi @ alpha + b) <= 1e-12 * (norm_phi * np.linalg.norm(alpha)
-                                                           + np.linalg.norm(b))
+        assert np.linalg.norm(phi @ alpha + b) <= 1e-12 * (
+            norm_phi * np.linalg.norm(alpha) + np.linalg.norm(b)
+        )
         assert np.linalg.norm(phi @ beta - np.eye(4), 2) <= 1e-12 * norm_phi * np.linalg.norm(beta, 2)
         v = np.concatenate([rng.uniform(-1000, 1000, 2), rng.uniform(-300, 300, 2)])
         u = lin.control(x, v)

@@ -26,10 +26,14 @@ from _random_states import ELBOW_SETS, LINK_SETS, make_model
 from closedchain.errors import ParameterError, UnreachableError
 from closedchain.model.closure import Chart
 from closedchain.model.dynamics import constrained_dynamics
-from closedchain.model.internal import (InternalForces, check_internal_definition,
-                                        grasp_matrix, internal_basis, internal_matrix)
-from closedchain.model.mechanism import (Arm, Grasp, GraspKind, Link, Mechanism, PointObject,
-                                         RigidObject)
+from closedchain.model.internal import (
+    InternalForces,
+    check_internal_definition,
+    grasp_matrix,
+    internal_basis,
+    internal_matrix,
+)
+from closedchain.model.mechanism import Arm, Grasp, GraspKind, Link, Mechanism, PointObject, RigidObject
 from closedchain.model.planar import ArmState, grasp_point_terms
 
 RTOL = 1e-10
@@ -68,12 +72,12 @@ def test_five_bar_preset_equals_the_closed_forms(lengths, elbows):
         np.testing.assert_allclose(wrenches[0], force_1, atol=RTOL * scale)
         np.testing.assert_allclose(wrenches[1], force_2, atol=RTOL * scale)
         internal = internal_matrix(mechanism, "paper", pose) @ np.concatenate(wrenches)
-        np.testing.assert_allclose(internal, model.interaction_force(theta[:2], tau),
-                                   atol=RTOL * scale)
+        np.testing.assert_allclose(internal, model.interaction_force(theta[:2], tau), atol=RTOL * scale)
         # A: the torque map; B: the drift; D: the force map, each from unit torques
         zero, _ = constrained_dynamics(mechanism, q, q_dot, np.zeros(4))
-        np.testing.assert_allclose(zero[:2], model.B(theta[:2], rates), rtol=RTOL,
-                                   atol=RTOL * np.abs(expected).max())
+        np.testing.assert_allclose(
+            zero[:2], model.B(theta[:2], rates), rtol=RTOL, atol=RTOL * np.abs(expected).max()
+        )
         checked += 1
     assert checked >= 10
 
@@ -96,7 +100,7 @@ def _tip_jacobians(mechanism, q):
     row = 0
     for arm, block in zip(mechanism.arms, blocks):
         sl = mechanism.joint_slice(arm.name)
-        jacobian[row:row + block.shape[0], sl] = block
+        jacobian[row : row + block.shape[0], sl] = block
         row += block.shape[0]
     return jacobian
 
@@ -119,13 +123,15 @@ def test_internal_wrenches_leave_the_motion_unchanged(case):
         squeeze = rng.normal(scale=3.0, size=mechanism.internal_count)
         extra = basis @ squeeze
         q_ddot_2, wrenches_2 = constrained_dynamics(
-            mechanism, q, q_dot, tau + _tip_jacobians(mechanism, q).T @ extra)
+            mechanism, q, q_dot, tau + _tip_jacobians(mechanism, q).T @ extra
+        )
         scale = np.abs(w).max() + np.abs(extra).max()
         np.testing.assert_allclose(q_ddot_2, q_ddot, atol=1e-9 * np.abs(q_ddot).max())
         np.testing.assert_allclose(np.concatenate(wrenches_2), w + extra, atol=1e-9 * scale)
         matrix = internal_matrix(mechanism, definition, pose)
-        np.testing.assert_allclose(matrix @ np.concatenate(wrenches_2) - matrix @ w, squeeze,
-                                   atol=1e-9 * scale)
+        np.testing.assert_allclose(
+            matrix @ np.concatenate(wrenches_2) - matrix @ w, squeeze, atol=1e-9 * scale
+        )
 
 
 def test_virtual_linkage_reads_a_pure_squeeze_as_negative_tension():
@@ -155,16 +161,16 @@ def test_chart_closes_the_loop_and_its_rates_are_its_derivative(case):
         if grasp.kind is GraspKind.RIGID:
             error[2] = np.angle(np.exp(1j * error[2]))
         np.testing.assert_allclose(error, 0.0, atol=1e-12)
-        np.testing.assert_allclose(np.array(st.tip_jacobian(grasp.kind)) @ q_dot[sl],
-                                   np.array(g_t) @ pose_dot, atol=1e-12)
+        np.testing.assert_allclose(
+            np.array(st.tip_jacobian(grasp.kind)) @ q_dot[sl], np.array(g_t) @ pose_dot, atol=1e-12
+        )
     s = np.array(chart.from_configuration(list(q), list(pose)))
     direction = rng.normal(size=chart.size)
     step = 1e-6
     plus, _ = chart.configuration(s + step * direction)
     minus, _ = chart.configuration(s - step * direction)
     q_rates, _ = chart.rates(list(q), list(pose), direction)
-    np.testing.assert_allclose((np.array(plus) - np.array(minus)) / (2 * step), q_rates,
-                               atol=1e-7)
+    np.testing.assert_allclose((np.array(plus) - np.array(minus)) / (2 * step), q_rates, atol=1e-7)
 
 
 def test_elbow_signs_choose_the_assembly_mode():
@@ -177,32 +183,53 @@ def _arm(name="a", joints=2, **kw):
     return Arm(name, tuple(Link(0.5) for _ in range(joints)), **kw)
 
 
-@pytest.mark.parametrize("build, words", [
-    (lambda: Link(0.0), "length = 0.0"),
-    (lambda: Link(1.0, mass=-1.0), "mass = -1.0"),
-    (lambda: Link(1.0, inertia=-0.1), "inertia = -0.1"),
-    (lambda: RigidObject(1.0, 0.0), "object inertia = 0.0"),
-    (lambda: PointObject(0.0), "object mass = 0.0"),
-    (lambda: Mechanism((_arm(),), PointObject(), (Grasp("b"),)), "grasp arm = 'b'"),
-    (lambda: Mechanism((_arm(), _arm("b")), PointObject(), (Grasp("a"),)),
-     "arm 'b' holds nothing"),
-    (lambda: Mechanism((_arm(), _arm("b", 3)), PointObject(),
-                       (Grasp("a"), Grasp("b", kind="rigid"))), "a point mass takes no moment"),
-    (lambda: Mechanism((_arm(), _arm("b")), RigidObject(1.0, 0.1),
-                       (Grasp("a", kind="rigid"), Grasp("b", kind="rigid"))),
-     "arm 'a' has 2 joint(s), but its rigid grasp constrains 3"),
-    (lambda: Mechanism((_arm(joints=3), _arm("b")), PointObject(), (Grasp("a"), Grasp("b"))),
-     "expected 1 self-motion joint"),
-    (lambda: Mechanism((_arm(joints=3), _arm("b")), PointObject(), (Grasp("a"), Grasp("b")),
-                       self_motion=("b.1",)), "arm 'a' keeps 3 joint(s) free"),
-    (lambda: Mechanism((_arm(),), RigidObject(1.0, 0.1), (Grasp("a"),)),
-     "at least two distinct grasp points"),
-    # a redundant arm of massless links: its self-motion would be M^-1 of a zero matrix
-    (lambda: Mechanism((_arm(joints=3), _arm("b")), PointObject(), (Grasp("a"), Grasp("b")),
-                       self_motion=("a.3",)), "arm 'a': 3 joints for a pin grasp (redundant)"),
-    (lambda: Grasp("a", kind="glue"), "kind = 'glue'"),
-    (lambda: _arm(elbow=0), "elbow = 0"),
-])
+@pytest.mark.parametrize(
+    "build, words",
+    [
+        (lambda: Link(0.0), "length = 0.0"),
+        (lambda: Link(1.0, mass=-1.0), "mass = -1.0"),
+        (lambda: Link(1.0, inertia=-0.1), "inertia = -0.1"),
+        (lambda: RigidObject(1.0, 0.0), "object inertia = 0.0"),
+        (lambda: PointObject(0.0), "object mass = 0.0"),
+        (lambda: Mechanism((_arm(),), PointObject(), (Grasp("b"),)), "grasp arm = 'b'"),
+        (lambda: Mechanism((_arm(), _arm("b")), PointObject(), (Grasp("a"),)), "arm 'b' holds nothing"),
+        (
+            lambda: Mechanism((_arm(), _arm("b", 3)), PointObject(), (Grasp("a"), Grasp("b", kind="rigid"))),
+            "a point mass takes no moment",
+        ),
+        (
+            lambda: Mechanism(
+                (_arm(), _arm("b")),
+                RigidObject(1.0, 0.1),
+                (Grasp("a", kind="rigid"), Grasp("b", kind="rigid")),
+            ),
+            "arm 'a' has 2 joint(s), but its rigid grasp constrains 3",
+        ),
+        (
+            lambda: Mechanism((_arm(joints=3), _arm("b")), PointObject(), (Grasp("a"), Grasp("b"))),
+            "expected 1 self-motion joint",
+        ),
+        (
+            lambda: Mechanism(
+                (_arm(joints=3), _arm("b")), PointObject(), (Grasp("a"), Grasp("b")), self_motion=("b.1",)
+            ),
+            "arm 'a' keeps 3 joint(s) free",
+        ),
+        (
+            lambda: Mechanism((_arm(),), RigidObject(1.0, 0.1), (Grasp("a"),)),
+            "at least two distinct grasp points",
+        ),
+        # a redundant arm of massless links: its self-motion would be M^-1 of a zero matrix
+        (
+            lambda: Mechanism(
+                (_arm(joints=3), _arm("b")), PointObject(), (Grasp("a"), Grasp("b")), self_motion=("a.3",)
+            ),
+            "arm 'a': 3 joints for a pin grasp (redundant)",
+        ),
+        (lambda: Grasp("a", kind="glue"), "kind = 'glue'"),
+        (lambda: _arm(elbow=0), "elbow = 0"),
+    ],
+)
 def test_bad_descriptions_get_one_line(build, words):
     with pytest.raises(ParameterError) as error:
         build()
@@ -213,7 +240,7 @@ def test_bad_descriptions_get_one_line(build, words):
 def test_unreachable_grasp_names_the_arm_and_the_point():
     mechanism = make_model(LINK_SETS[0]).mechanism()
     with pytest.raises(UnreachableError, match=r"right arm reaches only distances") as error:
-        Chart(mechanism).configuration(np.array([np.pi, 0.0]))   # left tip at (-2, 0)
+        Chart(mechanism).configuration(np.array([np.pi, 0.0]))  # left tip at (-2, 0)
     assert "\n" not in str(error.value)
 
 
@@ -227,6 +254,7 @@ def test_grasp_of_an_unknown_arm_is_one_line():
     ``arm`` (it once leaked a bare StopIteration from a generator)."""
     from closedchain.analysis.reproduction.study import paper_scenarios
     from closedchain.errors import ParameterError
+
     mechanism = paper_scenarios()["line"].mechanism
     with pytest.raises(ParameterError, match="one of") as raised:
         mechanism.grasp_of("nobody")

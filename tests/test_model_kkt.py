@@ -32,7 +32,7 @@ ca = pytest.importorskip("casadi")
 
 from _random_states import ELBOW_SETS, LINK_SETS, make_model, sample_state  # noqa: E402
 
-STATES_PER_CASE = 5   # 3 link sets x 4 assembly modes x 5 = 60 states
+STATES_PER_CASE = 5  # 3 link sets x 4 assembly modes x 5 = 60 states
 #: Tolerance for quantities solved from the two formulations (see test docstring).
 RTOL = 1e-10
 
@@ -44,11 +44,13 @@ def _build_kkt_function():
     m, g = ca.SX.sym("m"), ca.SX.sym("g")
     q, qd = ca.SX.sym("q", 4), ca.SX.sym("qd", 4)
     l0, l1, l2, l3, l4 = (lengths[i] for i in range(5))
-    p_left = ca.vertcat(l1 * ca.cos(q[0]) + l2 * ca.cos(q[0] + q[1]),
-                        l1 * ca.sin(q[0]) + l2 * ca.sin(q[0] + q[1]))
-    p_right = ca.vertcat(l0 + l3 * ca.cos(q[2]) + l4 * ca.cos(q[2] + q[3]),
-                         l3 * ca.sin(q[2]) + l4 * ca.sin(q[2] + q[3]))
-    velocity = ca.jtimes(p_left, q, qd)                      # d/dt p_L
+    p_left = ca.vertcat(
+        l1 * ca.cos(q[0]) + l2 * ca.cos(q[0] + q[1]), l1 * ca.sin(q[0]) + l2 * ca.sin(q[0] + q[1])
+    )
+    p_right = ca.vertcat(
+        l0 + l3 * ca.cos(q[2]) + l4 * ca.cos(q[2] + q[3]), l3 * ca.sin(q[2]) + l4 * ca.sin(q[2] + q[3])
+    )
+    velocity = ca.jtimes(p_left, q, qd)  # d/dt p_L
     kinetic = 0.5 * m * ca.dot(velocity, velocity)
     potential = m * g * p_left[1]
     mass_matrix = ca.hessian(kinetic, qd)[0]
@@ -61,9 +63,11 @@ def _build_kkt_function():
     # object acceleration p'' = (dp_L/dq) q'' + [d/dq (dp_L/dq q')] q'
     dp_dq = ca.jacobian(p_left, q)
     dp_dq_dot_qd = ca.jtimes(ca.mtimes(dp_dq, qd), q, qd)
-    return ca.Function("kkt", [lengths, m, g, q, qd],
-                       [mass_matrix, coriolis, gravity, jac_phi, jac_phi_dot_qd, phi,
-                        dp_dq, dp_dq_dot_qd])
+    return ca.Function(
+        "kkt",
+        [lengths, m, g, q, qd],
+        [mass_matrix, coriolis, gravity, jac_phi, jac_phi_dot_qd, phi, dp_dq, dp_dq_dot_qd],
+    )
 
 
 KKT = _build_kkt_function()
@@ -146,8 +150,7 @@ def test_reduced_model_matches_kkt(case):
     _close(f2, force_2, force_scale, "F2")
     _close(model.interaction_force(theta_L, tau), force_1 - force_2, force_scale, "F_I")
     _close(model.D(theta_L) @ tau, force_1 - force_2, force_scale, "D tau")
-    _close(model.object_acceleration(theta_L, tau), p_ddot, acc_scale * max(model.left_links),
-           "p''")
+    _close(model.object_acceleration(theta_L, tau), p_ddot, acc_scale * max(model.left_links), "p''")
 
 
 @pytest.mark.parametrize("case", range(0, len(CASES), 3))
@@ -164,8 +167,7 @@ def test_right_arm_acceleration_closure(case):
         3e-10 * acc_scale) while a wrong right-rate formula would be off at O(1).
     """
     model, theta_L, theta_R, w_L, w_R, tau = CASES[case]
-    q_ddot, _, _, _ = kkt_solve(model, np.concatenate([theta_L, theta_R]),
-                                np.concatenate([w_L, w_R]), tau)
+    q_ddot, _, _, _ = kkt_solve(model, np.concatenate([theta_L, theta_R]), np.concatenate([w_L, w_R]), tau)
     a_L, a_R = q_ddot[:2], q_ddot[2:]
     acc_scale = 1.0 + np.abs(q_ddot).max()
     left, right = model.left_arm, model.right_arm
@@ -186,10 +188,12 @@ def test_right_arm_acceleration_closure(case):
 def test_kkt_detects_a_wrong_model():
     """The comparison has teeth: a plant with 10 % more mass disagrees at O(1e-2)."""
     model, theta_L, theta_R, w_L, w_R, tau = CASES[0]
-    heavier = make_model((model.base_separation, *model.left_links, *model.right_links),
-                         model.elbow_signs, mass=1.1 * model.object_mass)
-    q_ddot, _, _, _ = kkt_solve(model, np.concatenate([theta_L, theta_R]),
-                                np.concatenate([w_L, w_R]), tau)
+    heavier = make_model(
+        (model.base_separation, *model.left_links, *model.right_links),
+        model.elbow_signs,
+        mass=1.1 * model.object_mass,
+    )
+    q_ddot, _, _, _ = kkt_solve(model, np.concatenate([theta_L, theta_R]), np.concatenate([w_L, w_R]), tau)
     wrong = heavier.joint_acceleration(theta_L, w_L, tau)
     assert np.abs(wrong - q_ddot[:2]).max() > 1e-3 * (1.0 + np.abs(q_ddot).max())
     assert math.isfinite(float(np.abs(wrong).max()))
@@ -200,6 +204,7 @@ def test_symbolic_object_mass_gives_the_numeric_model():
     gives the numeric model of that mass (same expressions, so to rounding: 1e-12)."""
     import dataclasses
     from closedchain.errors import ParameterError
+
     mass = ca.SX.sym("m")
     rng = np.random.default_rng(12)
     for lengths in LINK_SETS:
@@ -207,10 +212,14 @@ def test_symbolic_object_mass_gives_the_numeric_model():
         symbolic = dataclasses.replace(numeric, object_mass=mass)
         theta, _, theta_dot, _ = sample_state(numeric, rng)
         tau = rng.normal(0.0, 20.0, 4)
-        f = ca.Function("f", [mass], [symbolic.joint_acceleration(
-            ca.SX(theta), ca.SX(theta_dot), ca.SX(tau))])
-        np.testing.assert_allclose(np.asarray(f(7.5)).ravel(),
-                                   numeric.joint_acceleration(theta, theta_dot, tau),
-                                   rtol=1e-12, atol=1e-12)
+        f = ca.Function(
+            "f", [mass], [symbolic.joint_acceleration(ca.SX(theta), ca.SX(theta_dot), ca.SX(tau))]
+        )
+        np.testing.assert_allclose(
+            np.asarray(f(7.5)).ravel(),
+            numeric.joint_acceleration(theta, theta_dot, tau),
+            rtol=1e-12,
+            atol=1e-12,
+        )
     with pytest.raises(ParameterError, match="object_mass = -1"):
         dataclasses.replace(numeric, object_mass=-1.0)

@@ -69,15 +69,17 @@ def general_forms(m, g, l1, l2):
     C2, S2 = sp.cos(t2), sp.sin(t2)
     C12 = sp.cos(t1 + t2)
     return {
-        "H": m * sp.Matrix([[l1**2 + l2**2 + 2 * l1 * l2 * C2, l2**2 + l1 * l2 * C2],
-                            [l2**2 + l1 * l2 * C2, l2**2]]),
+        "H": m
+        * sp.Matrix(
+            [[l1**2 + l2**2 + 2 * l1 * l2 * C2, l2**2 + l1 * l2 * C2], [l2**2 + l1 * l2 * C2, l2**2]]
+        ),
         "C": m * l1 * l2 * S2 * sp.Matrix([-(2 * w1 * w2 + w2**2), w1**2]),
         "G": m * g * sp.Matrix([l1 * C1 + l2 * C12, l2 * C12]),
     }
 
 
 # ------------------------------------------------------------ equal lengths
-M_NUM, G_NUM = sp.Integer(10), sp.Rational(981, 100)   # FiveBar() default 10 kg, 9.81 m/s^2
+M_NUM, G_NUM = sp.Integer(10), sp.Rational(981, 100)  # FiveBar() default 10 kg, 9.81 m/s^2
 PRINTED = printed_forms(M_NUM, G_NUM, sp.Integer(1))
 
 
@@ -121,8 +123,14 @@ def test_printed_forms_with_other_mass_and_gravity():
 
 def _printed_numeric(theta_L, theta_L_dot, theta_R, m, g, l):
     """The paper's printed matrices evaluated in floating point (equal lengths l)."""
-    subs = {t1: theta_L[0], t2: theta_L[1], w1: theta_L_dot[0], w2: theta_L_dot[1],
-            t3: theta_R[0], t4: theta_R[1]}
+    subs = {
+        t1: theta_L[0],
+        t2: theta_L[1],
+        w1: theta_L_dot[0],
+        w2: theta_L_dot[1],
+        t3: theta_R[0],
+        t4: theta_R[1],
+    }
     forms = printed_forms(m, g, l)
     return {key: np.array(value.evalf(subs=subs), dtype=float) for key, value in forms.items()}
 
@@ -180,8 +188,9 @@ def test_general_length_closed_forms_symbolic(lengths):
 def _general_numeric(theta, rate, m, g, l1, l2):
     c1, c2, s2 = math.cos(theta[0]), math.cos(theta[1]), math.sin(theta[1])
     c12 = math.cos(theta[0] + theta[1])
-    h = m * np.array([[l1**2 + l2**2 + 2 * l1 * l2 * c2, l2**2 + l1 * l2 * c2],
-                      [l2**2 + l1 * l2 * c2, l2**2]])
+    h = m * np.array(
+        [[l1**2 + l2**2 + 2 * l1 * l2 * c2, l2**2 + l1 * l2 * c2], [l2**2 + l1 * l2 * c2, l2**2]]
+    )
     c = m * l1 * l2 * s2 * np.array([-(2 * rate[0] * rate[1] + rate[1] ** 2), rate[0] ** 2])
     gv = m * g * np.array([l1 * c1 + l2 * c12, l2 * c12])
     return h, c, gv

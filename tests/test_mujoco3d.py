@@ -50,7 +50,7 @@ from closedchain.model.dynamics3d import constrained_dynamics_3d  # noqa: E402
 from closedchain.simulation import pinocchio3d as p3  # noqa: E402
 from closedchain.simulation.mujoco3d import MujocoPlant3D  # noqa: E402
 
-SETTLE = 5e-3            # s: 10 time constants of the default solref (5 timestep, 1)
+SETTLE = 5e-3  # s: 10 time constants of the default solref (5 timestep, 1)
 ENGINE_RTOL = 1e-4
 
 
@@ -72,8 +72,7 @@ def _subtree_links(path, base):
     links = {link.get("name"): link for link in root.findall("link")}
     children = {}
     for joint in root.findall("joint"):
-        children.setdefault(joint.find("parent").get("link"), []).append(
-            joint.find("child").get("link"))
+        children.setdefault(joint.find("parent").get("link"), []).append(joint.find("child").get("link"))
     out, stack = [], [base]
     while stack:
         name = stack.pop()
@@ -91,9 +90,10 @@ def test_bodies_carry_the_urdf_inertias_and_the_dynamics_match():
     pose of each arm equal the model's (its own parser folds them, independently of
     MuJoCo's spec); the opening changes M by more than the bound."""
     base = cs.pair("panda", "ur5", ("rigid", "point"))
-    panda = dataclasses.replace(base.arms[0], locked=(("panda_finger_joint1", 0.035),
-                                                      ("panda_finger_joint2", 0.01)))
-    ur5 = dataclasses.replace(base.arms[1], locked=(("wrist_3_joint", 0.7),))   # a hinge
+    panda = dataclasses.replace(
+        base.arms[0], locked=(("panda_finger_joint1", 0.035), ("panda_finger_joint2", 0.01))
+    )
+    ur5 = dataclasses.replace(base.arms[1], locked=(("wrist_3_joint", 0.7),))  # a hinge
     mechanism = dataclasses.replace(base, arms=(panda, ur5))
     plant = MujocoPlant3D(mechanism)
     m = plant.mj_model
@@ -113,9 +113,11 @@ def test_bodies_carry_the_urdf_inertias_and_the_dynamics_match():
             inertia = rotation @ np.diag(m.body_inertia[body]) @ rotation.T
             assert np.abs(inertia - tensor).max() <= 1e-12
             total += mass
-        first = m.jnt_bodyid[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT,
-                                               mechanism.joint_names[
-                                                   mechanism.joint_slice(arm.name).start])]
+        first = m.jnt_bodyid[
+            mujoco.mj_name2id(
+                m, mujoco.mjtObj.mjOBJ_JOINT, mechanism.joint_names[mechanism.joint_slice(arm.name).start]
+            )
+        ]
         assert abs(m.body_subtreemass[first] - arm.mass) <= 1e-12
     assert abs(m.body_subtreemass[0] - total) <= 1e-12
     obj = _body(m, "object")
@@ -125,8 +127,9 @@ def test_bodies_carry_the_urdf_inertias_and_the_dynamics_match():
     rotation = rotation.reshape(3, 3)
     assert abs(m.body_mass[obj] - body.mass) <= 1e-12
     assert np.abs(m.body_ipos[obj] - body.com).max() <= 1e-12
-    assert np.abs(rotation @ np.diag(m.body_inertia[obj]) @ rotation.T
-                  - np.array(body.inertia)).max() <= 1e-12
+    assert (
+        np.abs(rotation @ np.diag(m.body_inertia[obj]) @ rotation.T - np.array(body.inertia)).max() <= 1e-12
+    )
     # dynamics and tip frames of the arms, locked joints folded
     rng = np.random.default_rng(5)
     data = mujoco.MjData(m)
@@ -146,8 +149,7 @@ def test_bodies_carry_the_urdf_inertias_and_the_dynamics_match():
         site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, f"{arm.name}.tip")
         assert np.abs(data.site_xpos[site] - pose.position).max() <= 1e-9
         assert np.abs(data.site_xmat[site].reshape(3, 3) - pose.rotation).max() <= 1e-9
-    shut = dataclasses.replace(panda, locked=(("panda_finger_joint1", 0.0),
-                                              ("panda_finger_joint2", 0.0)))
+    shut = dataclasses.replace(panda, locked=(("panda_finger_joint1", 0.0), ("panda_finger_joint2", 0.0)))
     assert np.abs(u.mass_matrix(shut, q[:7]) - u.mass_matrix(panda, q[:7])).max() > 1e-6
 
 
@@ -159,8 +161,9 @@ def test_quaternions_xyzw_land_where_the_model_says():
     quaternion = np.array([0.3, -0.5, 0.2, 0.7])
     quaternion /= np.linalg.norm(quaternion)
     base = cs.pair("ur5", "ur5")
-    turned = dataclasses.replace(base.arms[0], base_orientation=tuple(quaternion),
-                                 base_position=(0.1, -0.4, 0.2))
+    turned = dataclasses.replace(
+        base.arms[0], base_orientation=tuple(quaternion), base_position=(0.1, -0.4, 0.2)
+    )
     mechanism = dataclasses.replace(base, arms=(turned, base.arms[1]))
     plant = MujocoPlant3D(mechanism)
     m, data = plant.mj_model, mujoco.MjData(plant.mj_model)
@@ -185,11 +188,13 @@ def test_quaternions_xyzw_land_where_the_model_says():
     assert np.abs(seen.velocity - chart.velocity).max() < 1e-9
     assert np.abs(seen.angular_velocity - state.twist[3:]).max() < 1e-9
     assert seen.closure_error < 1e-9
-    assert np.abs(seen.rotation - np.eye(3)).max() > 0.01          # a turned object
+    assert np.abs(seen.rotation - np.eye(3)).max() > 0.01  # a turned object
 
 
-CASES = {"ur5_pair": ("ur5", "ur5", ("rigid", "rigid")),
-         "panda_rigid_ur5_point": ("panda", "ur5", ("rigid", "point"))}
+CASES = {
+    "ur5_pair": ("ur5", "ur5", ("rigid", "rigid")),
+    "panda_rigid_ur5_point": ("panda", "ur5", ("rigid", "point")),
+}
 
 
 @pytest.mark.parametrize("case", CASES)
@@ -203,8 +208,7 @@ def test_engine_dynamics_agree_with_the_model_and_pinocchio(case):
     plant = MujocoPlant3D(mechanism)
     robot = p3.pinocchio_model_3d(mechanism)
     constraints = p3.grasp_constraints_3d(robot, mechanism)
-    states = cs.states(mechanism, (cs.SEEDS[left], cs.SEEDS[right]), 2,
-                       np.random.default_rng(21))
+    states = cs.states(mechanism, (cs.SEEDS[left], cs.SEEDS[right]), 2, np.random.default_rng(21))
     n = mechanism.joint_count
     for state in states:
         data = plant.reset(state.q, state.tau, q_dot=state.q_dot)
@@ -212,22 +216,22 @@ def test_engine_dynamics_agree_with_the_model_and_pinocchio(case):
         plant.step(data, np.zeros(n), SETTLE)
         seen = plant.observe(data)
         q_ddot, acceleration = plant.accelerations(data)
-        for reference in (constrained_dynamics_3d(mechanism, seen.theta, seen.theta_dot,
-                                                  seen.torque),
-                          p3.constraint_dynamics_3d(mechanism, robot, constraints, seen.theta,
-                                                    seen.theta_dot, seen.torque)):
+        for reference in (
+            constrained_dynamics_3d(mechanism, seen.theta, seen.theta_dot, seen.torque),
+            p3.constraint_dynamics_3d(mechanism, robot, constraints, seen.theta, seen.theta_dot, seen.torque),
+        ):
             wrenches = np.concatenate(reference.wrenches)
             scale = np.abs(wrenches).max()
-            assert np.abs(q_ddot - reference.q_ddot).max() <= ENGINE_RTOL * np.abs(
-                reference.q_ddot).max()
-            assert np.abs(acceleration - reference.object_acceleration).max() <= \
-                ENGINE_RTOL * np.abs(reference.object_acceleration).max()
+            assert np.abs(q_ddot - reference.q_ddot).max() <= ENGINE_RTOL * np.abs(reference.q_ddot).max()
+            assert (
+                np.abs(acceleration - reference.object_acceleration).max()
+                <= ENGINE_RTOL * np.abs(reference.object_acceleration).max()
+            )
             assert np.abs(seen.wrenches - wrenches).max() <= ENGINE_RTOL * scale
-        start = np.concatenate(constrained_dynamics_3d(mechanism, state.q, state.q_dot,
-                                                       state.tau).wrenches)
-        assert np.abs(fresh - start).max() > ENGINE_RTOL * np.abs(start).max()   # soft
+        start = np.concatenate(constrained_dynamics_3d(mechanism, state.q, state.q_dot, state.tau).wrenches)
+        assert np.abs(fresh - start).max() > ENGINE_RTOL * np.abs(start).max()  # soft
         assert seen.closure_error < 1e-6
-        assert np.abs(q_ddot).max() > 1.0                         # not at rest
+        assert np.abs(q_ddot).max() > 1.0  # not at rest
 
 
 def test_closed_loop_agrees_with_the_reduced_plant():
@@ -240,29 +244,32 @@ def test_closed_loop_agrees_with_the_reduced_plant():
     from closedchain.model.statics3d import static_torques_3d
     from closedchain.simulation.plant3d import ReducedPlant3D, simulate_3d
     from closedchain.trajectories3d import LineTurn3D
+
     mechanism = cs.pair("ur5", "ur5")
     q0 = assemble_3d(mechanism, cs.NOMINAL, np.eye(3), [cs.SEEDS["ur5"]] * 2)
     com = np.asarray(object_state_3d(mechanism, q0).com)
-    setpoint = np.array([-20.0, 0.0, 0.0, 0.0, 0.0, 0.0])            # squeeze 20 N
-    delta = np.array([5.0, 0.5, -0.5, 0.3, -0.3, 0.4])                # start off it
-    path = LineTurn3D(com + [0.005, -0.005, 0.005], com + [0.03, 0.0, 0.03], 0.5,
-                      (0.0, 0.0, 1.0), 0.1)
-    controller = TrajectoryForceController3D(mechanism, path,
-                                             force_setpoint=ConstantForce(tuple(setpoint)))
+    setpoint = np.array([-20.0, 0.0, 0.0, 0.0, 0.0, 0.0])  # squeeze 20 N
+    delta = np.array([5.0, 0.5, -0.5, 0.3, -0.3, 0.4])  # start off it
+    path = LineTurn3D(com + [0.005, -0.005, 0.005], com + [0.03, 0.0, 0.03], 0.5, (0.0, 0.0, 1.0), 0.1)
+    controller = TrajectoryForceController3D(mechanism, path, force_setpoint=ConstantForce(tuple(setpoint)))
     tau0 = static_torques_3d(mechanism, q0, setpoint + delta)
-    runs = [simulate_3d(plant, controller, q0=q0, tau0=tau0, duration=0.06,
-                        control_period=1e-3)
-            for plant in (ReducedPlant3D(mechanism), MujocoPlant3D(mechanism))]
+    runs = [
+        simulate_3d(plant, controller, q0=q0, tau0=tau0, duration=0.06, control_period=1e-3)
+        for plant in (ReducedPlant3D(mechanism), MujocoPlant3D(mechanism))
+    ]
     reduced, engine = runs
-    assert np.abs(reduced.com - reduced.com_desired).max() > 4e-3   # a real transient
+    assert np.abs(reduced.com - reduced.com_desired).max() > 4e-3  # a real transient
     assert np.abs(engine.com - reduced.com).max() < 1e-7
     assert np.abs(engine.rotation - reduced.rotation).max() < 1e-7
     internal = np.abs(engine.internal - reduced.internal).max(axis=1)
     assert internal[0] < 2e-2 and internal[5:].max() < 5e-4
     assert engine.closure_error.max() < 1e-6
     # the internal coordinates are E w of the plant's own wrenches, and they settle
-    np.testing.assert_allclose(engine.internal[-1], internal_matrix_3d(
-        mechanism, engine.rotation[-1]) @ engine.wrenches[-1], atol=1e-12)
+    np.testing.assert_allclose(
+        engine.internal[-1],
+        internal_matrix_3d(mechanism, engine.rotation[-1]) @ engine.wrenches[-1],
+        atol=1e-12,
+    )
     assert np.abs(engine.internal[-1] - setpoint).max() < 0.05 * np.abs(delta).max()
 
 
@@ -272,11 +279,12 @@ def test_the_torque_state_saturates_as_in_the_reduced_plant():
     the torque MuJoCo applied last (the midpoint of the last step) is within the limit."""
     mechanism = cs.pair("ur5", "ur5")
     from closedchain.model.assembly3d import assemble_3d
+
     q0 = assemble_3d(mechanism, cs.NOMINAL, np.eye(3), [cs.SEEDS["ur5"]] * 2)
     limit = np.linspace(5.0, 16.0, 12)
     plant = MujocoPlant3D(mechanism, torque_limit=tuple(limit))
     tau0 = 0.5 * limit * np.where(np.arange(12) % 2, 1.0, -1.0)
-    u = 5e3 * np.where(np.arange(12) % 3, 1.0, -1.0)               # N m/s: 5 N m per ms
+    u = 5e3 * np.where(np.arange(12) % 3, 1.0, -1.0)  # N m/s: 5 N m per ms
     data = plant.reset(q0, tau0)
     plant.step(data, u, 1e-3)
     np.testing.assert_allclose(data.tau, np.clip(tau0 + u * 1e-3, -limit, limit), atol=1e-12)
@@ -285,20 +293,31 @@ def test_the_torque_state_saturates_as_in_the_reduced_plant():
     assert np.all(np.abs(applied) <= limit)
 
 
-@pytest.mark.parametrize("build,pattern", [
-    (lambda m: MujocoPlant3D("two arms"), r"model = str: expected a Mechanism3D"),
-    (lambda m: MujocoPlant3D(m, solref=(1e-5, 1.0)), r"solref = \(1e-05, 1.0\): expected "
-                                                     r"\(timeconst s, dampratio\)"),
-    (lambda m: MujocoPlant3D(m, solref=(0.01,)), r"solref = \(0.01,\): expected 2"),
-    (lambda m: MujocoPlant3D(m, solimp=(0.9, 1.5, 0.001, 0.5, 2)), r"solimp = .*dmin, dmax"),
-    (lambda m: MujocoPlant3D(m, integrator="leapfrog"), r"integrator = 'leapfrog': expected"),
-    (lambda m: MujocoPlant3D(m, torque_limit=-1.0), r"torque_limit = -1.0: expected a "
-                                                    r"positive number"),
-    (lambda m: MujocoPlant3D(m, timestep=0.0), r"timestep = 0.0: expected a positive"),
-    (lambda m: MujocoPlant3D(m).reset(np.zeros(12), np.zeros(12)),
-     r"reset: q does not close the chain \(largest grasp mismatch"),
-    (lambda m: MujocoPlant3D(m).reset(np.zeros(11), np.zeros(12)), r"q: expected shape \(12,\)"),
-])
+@pytest.mark.parametrize(
+    "build,pattern",
+    [
+        (lambda m: MujocoPlant3D("two arms"), r"model = str: expected a Mechanism3D"),
+        (
+            lambda m: MujocoPlant3D(m, solref=(1e-5, 1.0)),
+            r"solref = \(1e-05, 1.0\): expected "
+            r"\(timeconst s, dampratio\)",
+        ),
+        (lambda m: MujocoPlant3D(m, solref=(0.01,)), r"solref = \(0.01,\): expected 2"),
+        (lambda m: MujocoPlant3D(m, solimp=(0.9, 1.5, 0.001, 0.5, 2)), r"solimp = .*dmin, dmax"),
+        (lambda m: MujocoPlant3D(m, integrator="leapfrog"), r"integrator = 'leapfrog': expected"),
+        (
+            lambda m: MujocoPlant3D(m, torque_limit=-1.0),
+            r"torque_limit = -1.0: expected a "
+            r"positive number",
+        ),
+        (lambda m: MujocoPlant3D(m, timestep=0.0), r"timestep = 0.0: expected a positive"),
+        (
+            lambda m: MujocoPlant3D(m).reset(np.zeros(12), np.zeros(12)),
+            r"reset: q does not close the chain \(largest grasp mismatch",
+        ),
+        (lambda m: MujocoPlant3D(m).reset(np.zeros(11), np.zeros(12)), r"q: expected shape \(12,\)"),
+    ],
+)
 def test_bad_input_is_one_line(build, pattern):
     mechanism = cs.pair("ur5", "ur5")
     with pytest.raises(ClosedChainError, match=pattern) as info:

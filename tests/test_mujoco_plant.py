@@ -39,10 +39,14 @@ from closedchain.model.dynamics import constrained_dynamics  # noqa: E402
 from closedchain.model.internal import grasp_matrix  # noqa: E402
 from closedchain.model.mechanism import GraspKind, RigidObject  # noqa: E402
 from closedchain.model.planar import ArmState, object_terms  # noqa: E402
-from closedchain.simulation.mujoco_plant import (INSTALL_MESSAGE, MujocoPlant,  # noqa: E402
-                                                 mechanism_mjcf)
+from closedchain.simulation.mujoco_plant import (  # noqa: E402
+    INSTALL_MESSAGE,
+    MujocoPlant,
+    mechanism_mjcf,
+)
 from closedchain.simulation.plant import saturated_torque  # noqa: E402
 from closedchain.simulation.plants import make_plant  # noqa: E402
+
 
 @functools.lru_cache(maxsize=None)
 def plant_of(name: str) -> MujocoPlant:
@@ -59,13 +63,14 @@ def open_loop(name: str):
     """(engine, reduced) observations of the same 100 ms open-loop run."""
     mech, q, pose, tau = start(name)
     u = torque_rate(name, mech)
-    reduced = ReducedPlant(mech, torque_limit=LIMIT, substeps=10)   # RK4 at 0.1 ms
+    reduced = ReducedPlant(mech, torque_limit=LIMIT, substeps=10)  # RK4 at 0.1 ms
     return run(plant_of(name), q, pose, tau, u), run(reduced, q, pose, tau, u)
 
 
 def worst(a, b, get, wrapped=False) -> float:
-    return max(float(np.max(np.abs(wrap(get(x) - get(y)) if wrapped else get(x) - get(y))))
-               for x, y in zip(a, b))
+    return max(
+        float(np.max(np.abs(wrap(get(x) - get(y)) if wrapped else get(x) - get(y)))) for x, y in zip(a, b)
+    )
 
 
 # ------------------------------------------------------------------------------ MJCF
@@ -77,10 +82,11 @@ def test_mjcf_layout_and_masses(name):
     plant = plant_of(name)
     mech, m = plant.model, plant.mj_model
     size = mech.object.pose_size
-    assert (m.nq, m.nv, m.nu, m.neq) == (mech.joint_count + size,) * 2 + (
-        mech.joint_count, len(mech.grasps))
-    kinds = [mujoco.mjtEq.mjEQ_WELD if g.kind is GraspKind.RIGID else mujoco.mjtEq.mjEQ_CONNECT
-             for g in mech.grasps]
+    assert (m.nq, m.nv, m.nu, m.neq) == (mech.joint_count + size,) * 2 + (mech.joint_count, len(mech.grasps))
+    kinds = [
+        mujoco.mjtEq.mjEQ_WELD if g.kind is GraspKind.RIGID else mujoco.mjtEq.mjEQ_CONNECT
+        for g in mech.grasps
+    ]
     assert list(m.eq_type) == kinds
     assert np.all(m.eq_objtype == mujoco.mjtObj.mjOBJ_SITE)
     assert np.all(m.geom_contype == 0) and np.all(m.geom_conaffinity == 0)
@@ -143,12 +149,14 @@ def test_reset_rejects_an_open_configuration():
 def test_missing_mujoco_gives_one_line_import_error():
     """Without mujoco the module imports and writes MJCF; building the plant says how to
     install it."""
-    code = ("import sys; sys.modules['mujoco'] = None\n"
-            "from closedchain import FiveBar\n"
-            "from closedchain.simulation.mujoco_plant import MujocoPlant, mechanism_mjcf\n"
-            "assert 'connect' in mechanism_mjcf(FiveBar())\n"
-            "try:\n    MujocoPlant(FiveBar())\n"
-            "except ImportError as error:\n    print(error)\n")
+    code = (
+        "import sys; sys.modules['mujoco'] = None\n"
+        "from closedchain import FiveBar\n"
+        "from closedchain.simulation.mujoco_plant import MujocoPlant, mechanism_mjcf\n"
+        "assert 'connect' in mechanism_mjcf(FiveBar())\n"
+        "try:\n    MujocoPlant(FiveBar())\n"
+        "except ImportError as error:\n    print(error)\n"
+    )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == INSTALL_MESSAGE
     with pytest.raises(ParameterError, match="integrator"):
@@ -187,11 +195,12 @@ def test_wrenches_balance_the_object_with_mujocos_acceleration(name):
             idle = [2, 3, 4] if grasp.kind is GraspKind.RIGID else [2]
             assert np.all(force[idle] == 0.0), force
             if isinstance(mech.object, RigidObject) and grasp.kind is GraspKind.PIN:
-                jac = d.efc_J[:d.nefc * plant.mj_model.nv].reshape(d.nefc, -1)
+                jac = d.efc_J[: d.nefc * plant.mj_model.nv].reshape(d.nefc, -1)
                 general = jac[rows & (d.efc_id == k)][:, pose_dofs].T @ force
                 lever = d.site_xpos[plant.mj_model.site(f"object@{grasp.arm}").id][:2] - pose[:2]
-                assert general[2] == pytest.approx(lever[0] * general[1] - lever[1] * general[0],
-                                                   abs=1e-12 * (1 + abs(general).max()))
+                assert general[2] == pytest.approx(
+                    lever[0] * general[1] - lever[1] * general[0], abs=1e-12 * (1 + abs(general).max())
+                )
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -249,7 +258,7 @@ def test_open_loop_matches_the_reduced_plant(name):
     closure = [o.closure_error for o in engine]
     assert 0.0 < max(closure) < 1e-6
     moved = max(np.abs(o.pose - reduced[0].pose).max() for o in reduced)
-    assert moved > 5e-4       # the comparison is not of two resting chains
+    assert moved > 5e-4  # the comparison is not of two resting chains
 
 
 def test_step_integrates_and_saturates_the_torque_state():
@@ -263,12 +272,12 @@ def test_step_integrates_and_saturates_the_torque_state():
     np.testing.assert_array_equal(data.tau, saturated_torque(tau, u, 1e-3, np.array(limits)))
     assert data.tau[0] == limits[0] and data.tau[1] == -limits[1]
     np.testing.assert_array_equal(plant.observe(data).torque, data.tau)
-    np.testing.assert_allclose(data.mjdata.ctrl, data.tau)     # the observed state's torque
+    np.testing.assert_allclose(data.mjdata.ctrl, data.tau)  # the observed state's torque
 
 
 def test_an_unstable_step_is_reported_not_reset_silently(tmp_path, monkeypatch):
     """MuJoCo resets the data when the state blows up (|qvel| > 1e10); the plant reports it."""
-    monkeypatch.chdir(tmp_path)     # MuJoCo writes its warning to MUJOCO_LOG.TXT in the cwd
+    monkeypatch.chdir(tmp_path)  # MuJoCo writes its warning to MUJOCO_LOG.TXT in the cwd
     plant = plant_of("five_bar")
     _, q, pose, tau = start("five_bar")
     data = plant.reset(q, pose, tau)
@@ -287,8 +296,7 @@ def paper_line(kind: str, link_mass: float = 1e-3):
     links, as in the paper)."""
     plant = make_plant(kind, FiveBar(), torque_limit=150.0, link_mass=link_mass)
     controller = TrajectoryForceController(FiveBar(), Line((0.1, 0.1), (0.9, 0.1), 1.0))
-    return simulate(plant, controller, initial_position=(0.05, 0.05), duration=0.2,
-                    control_period=1e-3)
+    return simulate(plant, controller, initial_position=(0.05, 0.05), duration=0.2, control_period=1e-3)
 
 
 def test_closed_loop_follows_the_reduced_plant():
@@ -309,8 +317,7 @@ def test_closed_loop_follows_the_reduced_plant():
     for mass in (1e-3, 1e-4):
         run_ = paper_line("mujoco", mass)
         position = np.linalg.norm(run_.position - reduced.position, axis=1)[late].max()
-        force = np.linalg.norm(run_.interaction_force - reduced.interaction_force,
-                               axis=1)[late].max()
+        force = np.linalg.norm(run_.interaction_force - reduced.interaction_force, axis=1)[late].max()
         gaps[mass] = (position, force)
     assert gaps[1e-3][0] < 2e-4 and gaps[1e-3][1] < 0.1
     ratio = np.array(gaps[1e-3]) / np.array(gaps[1e-4])

@@ -47,14 +47,13 @@ def test_the_path_check_gives_the_controllers_cond_phi_at_rest(checked):
 def test_a_limit_the_path_crosses_is_one_line_naming_time_and_outputs(checked):
     scenario, path = checked
     controller = scenario.controller()
-    limit = float(np.median(path.condition))          # crossed somewhere along the path
+    limit = float(np.median(path.condition))  # crossed somewhere along the path
     first = int(np.flatnonzero(path.condition >= limit)[0])
     with pytest.raises(SingularConfigurationError) as error:
         check_conditioning_3d(controller, path.q, path.tau, path.time, cond_limit=limit)
     text = str(error.value)
     n = scenario.mechanism.joint_count
-    phi = controller.linearization.Phi(np.concatenate([path.q[first], np.zeros(n),
-                                                       path.tau[first]]))
+    phi = controller.linearization.Phi(np.concatenate([path.q[first], np.zeros(n), path.tau[first]]))
     names = rank_loss(phi, [c.name for c in controller.system.channels])
     assert "\n" not in text and names
     assert text.startswith(f"desired path at t = {path.time[first]:.6g} s: cond(Phi) at rest")

@@ -31,15 +31,19 @@ from closedchain.model.internal import grasp_matrix  # noqa: E402
 from closedchain.model.mechanism import GraspKind, RigidObject  # noqa: E402
 from closedchain.model.planar import ArmState, object_terms  # noqa: E402
 from closedchain.simulation._engine_common import quaternion_z  # noqa: E402
-from closedchain.simulation.pinocchio_plant import (PinocchioPlant,  # noqa: E402
-                                                    mechanism_pinocchio_model)
+from closedchain.simulation.pinocchio_plant import (  # noqa: E402
+    PinocchioPlant,
+    mechanism_pinocchio_model,
+)
 from closedchain.simulation.plant import saturated_torque  # noqa: E402
 from closedchain.simulation.plants import make_plant  # noqa: E402
+
 
 @functools.lru_cache(maxsize=None)
 def plant_of(name: str, kind: str = "pinocchio"):
     if kind == "mujoco":
         from closedchain.simulation.mujoco_plant import MujocoPlant
+
         return MujocoPlant(CASES[name][0](), torque_limit=LIMIT)
     return PinocchioPlant(CASES[name][0](), torque_limit=LIMIT)
 
@@ -53,14 +57,14 @@ def start(name: str):
 def open_loop(name: str, kind: str):
     """Observations of the case's 100 ms open-loop run on ``kind``."""
     mech, q, pose, tau = start(name)
-    plant = (ReducedPlant(mech, torque_limit=LIMIT, substeps=10) if kind == "reduced"
-             else plant_of(name, kind))
+    plant = ReducedPlant(mech, torque_limit=LIMIT, substeps=10) if kind == "reduced" else plant_of(name, kind)
     return run(plant, q, pose, tau, torque_rate(name, mech))
 
 
 def worst(a, b, get, wrapped=False) -> float:
-    return max(float(np.max(np.abs(wrap(get(x) - get(y)) if wrapped else get(x) - get(y))))
-               for x, y in zip(a, b))
+    return max(
+        float(np.max(np.abs(wrap(get(x) - get(y)) if wrapped else get(x) - get(y)))) for x, y in zip(a, b)
+    )
 
 
 def moving_states(name, count=3, seed=3):
@@ -68,8 +72,9 @@ def moving_states(name, count=3, seed=3):
     mech, q, pose, _ = start(name)
     chart, rng = Chart(mech), np.random.default_rng(seed)
     for _ in range(count):
-        q_dot, pose_dot = (np.array(v, dtype=float)
-                           for v in chart.rates(q, pose, rng.standard_normal(chart.size)))
+        q_dot, pose_dot = (
+            np.array(v, dtype=float) for v in chart.rates(q, pose, rng.standard_normal(chart.size))
+        )
         yield q, q_dot, pose, pose_dot, 5.0 * rng.standard_normal(mech.joint_count)
 
 
@@ -89,11 +94,12 @@ def test_model_layout_and_masses(name):
     for grasp in mech.grasps:
         assert robot.existFrame(f"{grasp.arm}.tip") and robot.existFrame(f"object@{grasp.arm}")
     links = sum(link.mass for arm in mech.arms for link in arm.links)
-    assert sum(i.mass for i in robot.inertias) == pytest.approx(links + mech.object.mass,
-                                                                rel=1e-14)
+    assert sum(i.mass for i in robot.inertias) == pytest.approx(links + mech.object.mass, rel=1e-14)
     np.testing.assert_array_equal(robot.gravity.linear, [0.0, -mech.gravity, 0.0])
-    kinds = [pin.ContactType.CONTACT_6D if g.kind is GraspKind.RIGID
-             else pin.ContactType.CONTACT_3D for g in mech.grasps]
+    kinds = [
+        pin.ContactType.CONTACT_6D if g.kind is GraspKind.RIGID else pin.ContactType.CONTACT_3D
+        for g in mech.grasps
+    ]
     assert [c.type for c in plant.constraint_models] == kinds
 
 
@@ -119,16 +125,20 @@ def test_reset_is_the_given_configuration_at_rest(name):
         np.testing.assert_allclose(frame.translation, [*st.tip, 0.0], atol=1e-12)
         rotation = frame.rotation
         assert math.atan2(rotation[1, 0], rotation[0, 0]) == pytest.approx(
-            float(wrap(st.tip_angle)), abs=1e-12)
+            float(wrap(st.tip_angle)), abs=1e-12
+        )
 
 
 def test_reset_rejects_an_open_configuration_and_a_missing_pinocchio(monkeypatch):
     mech, q, pose, tau = start("three_finger_disc")
     with pytest.raises(ParameterError, match="does not close the chain"):
         plant_of("three_finger_disc").reset(q, pose + 1e-4, tau)
-    monkeypatch.setitem(sys.modules, "pinocchio", None)     # `import pinocchio` fails
-    with pytest.raises(ImportError, match=r"Pinocchio is not installed: pip install "
-                                          r"'closedchain\[pinocchio\]'"):
+    monkeypatch.setitem(sys.modules, "pinocchio", None)  # `import pinocchio` fails
+    with pytest.raises(
+        ImportError,
+        match=r"Pinocchio is not installed: pip install "
+        r"'closedchain\[pinocchio\]'",
+    ):
         PinocchioPlant(FiveBar())
     with pytest.raises(ImportError, match="Pinocchio is not installed"):
         make_plant("pinocchio", FiveBar())
@@ -163,15 +173,17 @@ def test_contact_forces_are_the_arms_wrenches_on_the_object(name):
         for grasp, constraint in zip(mech.grasps, data.constraint_datas):
             rows = slice(0, 6) if grasp.kind is GraspKind.RIGID else slice(0, 3)
             force = constraint.contact_force.vector[rows]
-            j_obj = pin.getFrameJacobian(robot, check, robot.getFrameId(f"object@{grasp.arm}"),
-                                         lwa)
+            j_obj = pin.getFrameJacobian(robot, check, robot.getFrameId(f"object@{grasp.arm}"), lwa)
             j_tip = pin.getFrameJacobian(robot, check, robot.getFrameId(f"{grasp.arm}.tip"), lwa)
             residual -= (j_obj[rows] - j_tip[rows]).T @ force
         np.testing.assert_allclose(residual, 0.0, atol=1e-8)
         m_o, h_o = object_terms(mech.object, pose, pose_dot, mech.gravity)
         newton = np.asarray(m_o) @ a[n:] + np.asarray(h_o)
-        np.testing.assert_allclose(np.asarray(grasp_matrix(mech, pose)) @ seen.wrenches, newton,
-                                   atol=1e-8 * (1 + np.abs(newton).max()))
+        np.testing.assert_allclose(
+            np.asarray(grasp_matrix(mech, pose)) @ seen.wrenches,
+            newton,
+            atol=1e-8 * (1 + np.abs(newton).max()),
+        )
 
 
 @pytest.mark.parametrize("name", list(CASES))
@@ -248,17 +260,17 @@ def test_quaternion_order_mujoco_wxyz_pinocchio_xyzw():
     w, x, y, z = quaternion_z(angle)
     m = mujoco.MjModel.from_xml_string(
         f'<mujoco><worldbody><body name="b" quat="{w!r} {x!r} {y!r} {z!r}">'
-        '<geom type="sphere" size="0.1"/></body></worldbody></mujoco>')
+        '<geom type="sphere" size="0.1"/></body></worldbody></mujoco>'
+    )
     d = mujoco.MjData(m)
     mujoco.mj_forward(m, d)
     np.testing.assert_allclose(d.xquat[1], [w, x, y, z], atol=1e-15)
     np.testing.assert_allclose(d.xmat[1].reshape(3, 3), _rz(angle), atol=1e-15)
     wxyz = d.xquat[1]
     xyzw = np.r_[wxyz[1:], wxyz[0]]
-    np.testing.assert_allclose(pin.XYZQUATToSE3(np.r_[0.0, 0.0, 0.0, xyzw]).rotation,
-                               _rz(angle), atol=1e-15)
+    np.testing.assert_allclose(pin.XYZQUATToSE3(np.r_[0.0, 0.0, 0.0, xyzw]).rotation, _rz(angle), atol=1e-15)
     np.testing.assert_allclose(pin.Quaternion(*wxyz).toRotationMatrix(), _rz(angle), atol=1e-15)
-    np.testing.assert_allclose(pin.Quaternion(wxyz).coeffs(), wxyz)   # a vector is (x,y,z,w)
+    np.testing.assert_allclose(pin.Quaternion(wxyz).coeffs(), wxyz)  # a vector is (x,y,z,w)
     wrong = pin.XYZQUATToSE3(np.r_[0.0, 0.0, 0.0, wxyz]).rotation
     assert np.abs(wrong - _rz(angle)).max() > 0.5
 
@@ -272,10 +284,10 @@ def test_quaternion_order_mujoco_wxyz_pinocchio_xyzw():
     for grasp in mech.grasps:
         expected = _rz(pose[2] + grasp.angle)
         site = mj_plant.mj_model.site(f"object@{grasp.arm}").id
-        np.testing.assert_allclose(mj_data.mjdata.site_xmat[site].reshape(3, 3), expected,
-                                   atol=1e-12)
-        np.testing.assert_allclose(check.oMf[robot.getFrameId(f"object@{grasp.arm}")].rotation,
-                                   expected, atol=1e-12)
+        np.testing.assert_allclose(mj_data.mjdata.site_xmat[site].reshape(3, 3), expected, atol=1e-12)
+        np.testing.assert_allclose(
+            check.oMf[robot.getFrameId(f"object@{grasp.arm}")].rotation, expected, atol=1e-12
+        )
     assert mech.grasps[1].angle == pytest.approx(math.pi)
 
 
@@ -295,7 +307,7 @@ def test_step_integrates_and_saturates_the_torque_state():
 def test_mechanism_pinocchio_model_gives_massless_links_the_floor():
     robot = mechanism_pinocchio_model(FiveBar(), link_mass=2e-3)
     assert [robot.inertias[i].mass for i in range(1, 5)] == [2e-3] * 4
-    assert robot.inertias[6].mass == 10.0                     # object on object.y
+    assert robot.inertias[6].mass == 10.0  # object on object.y
     assert isinstance(CASES["three_finger_disc"][0]().object, RigidObject)
 
 
@@ -304,8 +316,7 @@ def test_mechanism_pinocchio_model_gives_massless_links_the_floor():
 def paper_line(kind: str, link_mass: float = 1e-3):
     plant = make_plant(kind, FiveBar(), torque_limit=150.0, link_mass=link_mass)
     controller = TrajectoryForceController(FiveBar(), Line((0.1, 0.1), (0.9, 0.1), 1.0))
-    return simulate(plant, controller, initial_position=(0.05, 0.05), duration=0.2,
-                    control_period=1e-3)
+    return simulate(plant, controller, initial_position=(0.05, 0.05), duration=0.2, control_period=1e-3)
 
 
 def test_closed_loop_follows_the_reduced_plant():
@@ -320,9 +331,10 @@ def test_closed_loop_follows_the_reduced_plant():
     late = engine.time >= 0.1
 
     def gaps(run_, other):
-        return (np.linalg.norm(run_.position - other.position, axis=1)[late].max(),
-                np.linalg.norm(run_.interaction_force - other.interaction_force,
-                               axis=1)[late].max())
+        return (
+            np.linalg.norm(run_.position - other.position, axis=1)[late].max(),
+            np.linalg.norm(run_.interaction_force - other.interaction_force, axis=1)[late].max(),
+        )
 
     heavy, light = gaps(engine, reduced), gaps(paper_line("pinocchio", 1e-4), reduced)
     assert heavy[0] < 2e-4 and heavy[1] < 0.1

@@ -42,7 +42,7 @@ from closedchain.simulation.pinocchio_plant3d import PinocchioPlant3D  # noqa: E
 from closedchain.simulation.plant3d import ReducedPlant3D, simulate_3d  # noqa: E402
 
 MIXED = ("panda", "ur5", ("rigid", "point"))
-LOOP_DURATION = 0.04        # s: 80 samples of the controller of tests/test_control3d.py
+LOOP_DURATION = 0.04  # s: 80 samples of the controller of tests/test_control3d.py
 
 
 @pytest.fixture(scope="module")
@@ -55,14 +55,15 @@ def cases():
     out = {}
     for k, (left, right, kinds) in enumerate((("ur5", "ur5", ("rigid", "rigid")), MIXED)):
         mechanism = cs.pair(left, right, kinds)
-        out[kinds[1]] = (mechanism, cs.states(mechanism, (cs.SEEDS[left], cs.SEEDS[right]), 2,
-                                              np.random.default_rng(3 + k)))
+        out[kinds[1]] = (
+            mechanism,
+            cs.states(mechanism, (cs.SEEDS[left], cs.SEEDS[right]), 2, np.random.default_rng(3 + k)),
+        )
     return out
 
 
 def _rates(observation):
-    return np.concatenate([observation.theta_dot, observation.velocity,
-                           observation.angular_velocity])
+    return np.concatenate([observation.theta_dot, observation.velocity, observation.angular_velocity])
 
 
 @pytest.mark.parametrize("case", ["rigid", "point"])
@@ -87,7 +88,7 @@ def test_one_step_gives_the_models_accelerations(cases, case):
             differences.append((_rates(plant.observe(data)) - _rates(start)) / period)
         measured = 2 * differences[1] - differences[0]
         assert np.abs(measured - expected).max() < 1e-6 * np.abs(expected).max()
-        assert np.abs(expected).max() > 10.0               # not vacuous
+        assert np.abs(expected).max() > 10.0  # not vacuous
 
 
 @pytest.fixture(scope="module")
@@ -97,18 +98,26 @@ def loop_runs(cases):
     from closedchain.control.controller3d import TrajectoryForceController3D
     from closedchain.control.reference import ConstantForce
     from closedchain.model.statics3d import static_torques_3d
-    controller = TrajectoryForceController3D(tc.MECH, tc.TRAJECTORY, force_setpoint=ConstantForce(
-        tuple(tc.SETPOINT)))
+
+    controller = TrajectoryForceController3D(
+        tc.MECH, tc.TRAJECTORY, force_setpoint=ConstantForce(tuple(tc.SETPOINT))
+    )
     tau0 = static_torques_3d(tc.MECH, tc.Q0, tc.SETPOINT + tc.DELTA)
-    return [simulate_3d(plant, controller, q0=tc.Q0, tau0=tau0, duration=LOOP_DURATION,
-                        control_period=tc.H)
-            for plant in (ReducedPlant3D(tc.MECH), PinocchioPlant3D(tc.MECH))]
+    return [
+        simulate_3d(plant, controller, q0=tc.Q0, tau0=tau0, duration=LOOP_DURATION, control_period=tc.H)
+        for plant in (ReducedPlant3D(tc.MECH), PinocchioPlant3D(tc.MECH))
+    ]
 
 
 def test_closed_loop_agrees_with_the_reduced_plant(loop_runs):
     reduced, engine = loop_runs
-    for key, bound in (("com", 1e-9), ("chart", 1e-9), ("theta", 1e-9), ("internal", 1e-7),
-                       ("wrenches", 1e-7)):
+    for key, bound in (
+        ("com", 1e-9),
+        ("chart", 1e-9),
+        ("theta", 1e-9),
+        ("internal", 1e-7),
+        ("wrenches", 1e-7),
+    ):
         assert np.abs(getattr(reduced, key) - getattr(engine, key)).max() < bound, key
     assert engine.closure_error.max() < 1e-9 and reduced.closure_error.max() < 1e-9
     # not vacuous: the run moves, and the internal wrench converges from its offset
@@ -131,13 +140,18 @@ def test_open_loop_point_grasp_agrees_with_the_reduced_plant(cases):
         reduced.step(data_r, rate, 1e-3)
         engine.step(data_e, rate, 1e-3)
     a, b = reduced.observe(data_r), engine.observe(data_e)
-    for key, bound in (("theta", 1e-9), ("com", 1e-9), ("rotation", 1e-9), ("torque", 1e-12),
-                       ("wrenches", 1e-7)):
+    for key, bound in (
+        ("theta", 1e-9),
+        ("com", 1e-9),
+        ("rotation", 1e-9),
+        ("torque", 1e-12),
+        ("wrenches", 1e-7),
+    ):
         assert np.abs(getattr(a, key) - getattr(b, key)).max() < bound, key
     internal = [internal_matrix_3d(mechanism, o.rotation) @ o.wrenches for o in (a, b)]
     assert np.abs(internal[0] - internal[1]).max() < 1e-7
     assert a.closure_error < 1e-9 and b.closure_error < 1e-9
-    assert np.abs(b.theta - state.q).max() > 0.1           # it moved
+    assert np.abs(b.theta - state.q).max() > 0.1  # it moved
 
 
 def test_kinetic_energy_change_is_the_torques_work(cases):
@@ -154,7 +168,7 @@ def test_kinetic_energy_change_is_the_torques_work(cases):
         for _ in range(50):
             plant.step(data, np.zeros(n), 1e-3)
         work = state.tau @ (data.q[:n] - theta)
-        assert abs(work) > 1.0                               # not vacuous (J)
+        assert abs(work) > 1.0  # not vacuous (J)
         residuals.append(plant.kinetic_energy(data) - energy - work)
     assert abs(residuals[1]) < 1e-8
     assert abs(residuals[0]) > 8.0 * abs(residuals[1])

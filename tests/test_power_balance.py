@@ -21,8 +21,7 @@ import numpy as np
 import pytest
 
 from _mechanisms import CASES as MECHANISMS
-from _plant_flow import (ChartFlow, chart_states, closure_residual, energy_parts,
-                         mechanical_energy)
+from _plant_flow import ChartFlow, chart_states, closure_residual, energy_parts, mechanical_energy
 from _random_states import ELBOW_SETS, LINK_SETS, make_model, sample_state
 from closedchain import Circle, FiveBar, ReducedPlant, TrajectoryForceController, simulate
 from closedchain.analysis.config import load_scenario
@@ -53,8 +52,12 @@ def _power_terms(model, theta_L, w_L, tau):
     m, g = model.object_mass, model.gravity
     power = tau[:2] @ w_L + tau[2:] @ w_R
     energy_rate = m * (v @ a) + m * g * v[1]
-    scale = (np.abs(tau[:2] * w_L).sum() + np.abs(tau[2:] * w_R).sum()
-             + m * np.abs(v * a).sum() + m * g * abs(v[1]))
+    scale = (
+        np.abs(tau[:2] * w_L).sum()
+        + np.abs(tau[2:] * w_R).sum()
+        + m * np.abs(v * a).sum()
+        + m * g * abs(v[1])
+    )
     return power, energy_rate, scale, acc_L
 
 
@@ -100,7 +103,7 @@ def test_energy_is_kinetic_plus_potential():
 
 # ----------------------------------------------------- every mechanism, pointwise
 GENERAL_STATES = 12
-ENERGY_STEP = 2.5e-5    # s, along the plant's flow
+ENERGY_STEP = 2.5e-5  # s, along the plant's flow
 
 
 @pytest.mark.parametrize("name", list(MECHANISMS))
@@ -124,8 +127,9 @@ def test_power_balance_pointwise_every_mechanism(name):
     flow = ChartFlow(ReducedPlant(mech, torque_limit=1e9))
     rng = np.random.default_rng(300 + list(MECHANISMS).index(name))
 
-    heavier = dataclasses.replace(mech, object=dataclasses.replace(
-        mech.object, mass=mech.object.mass * (1.0 + 1e-5)))
+    heavier = dataclasses.replace(
+        mech, object=dataclasses.replace(mech.object, mass=mech.object.mass * (1.0 + 1e-5))
+    )
 
     def parts(state, tau, model=mech):
         q, q_dot, pose, pose_dot, _ = flow.outputs(state, tau)
@@ -139,8 +143,10 @@ def test_power_balance_pointwise_every_mechanism(name):
 
         def rates_of(model):
             def central(h):
-                return (parts(state + h * direction, tau, model)
-                        - parts(state - h * direction, tau, model)) / (2 * h)
+                return (
+                    parts(state + h * direction, tau, model) - parts(state - h * direction, tau, model)
+                ) / (2 * h)
+
             return (4.0 * central(ENERGY_STEP / 2) - central(ENERGY_STEP)) / 3.0
 
         rates = rates_of(mech)
@@ -156,8 +162,8 @@ def test_power_balance_pointwise_every_mechanism(name):
 
 # -------------------------------------------------------- closed-loop run
 PERIOD = 1e-3
-FIVE_BAR_DURATION = 0.5   # s of the paper's circle (runtime; the old test ran 1 s)
-BOX_DURATION = 0.3        # s of the dual-arm box scenario (runtime)
+FIVE_BAR_DURATION = 0.5  # s of the paper's circle (runtime; the old test ran 1 s)
+BOX_DURATION = 0.3  # s of the dual-arm box scenario (runtime)
 
 
 def _five_bar_run():
@@ -165,28 +171,33 @@ def _five_bar_run():
     and accelerations of all four joints from FiveBar's closed forms (eq. (4) and the
     tip closure), the energy of the object from FiveBar.mechanical_energy."""
     model = FiveBar()
-    result = simulate(ReducedPlant(FiveBar(), torque_limit=150.0),
-                      TrajectoryForceController(FiveBar(), Circle((0.5, 1.55), 0.25, 2.0)),
-                      initial_position=(0.8, 1.55), duration=FIVE_BAR_DURATION,
-                      control_period=PERIOD)
+    result = simulate(
+        ReducedPlant(FiveBar(), torque_limit=150.0),
+        TrajectoryForceController(FiveBar(), Circle((0.5, 1.55), 0.25, 2.0)),
+        initial_position=(0.8, 1.55),
+        duration=FIVE_BAR_DURATION,
+        control_period=PERIOD,
+    )
     assert result.success, result.message
     theta_L, w_L = result.theta[:, :2], result.theta_dot[:, :2]
     w_R = np.array([model.right_rates(t, w) for t, w in zip(theta_L, w_L)])
     omega = np.hstack([w_L, w_R])
     energy = np.array([model.mechanical_energy(t, w) for t, w in zip(theta_L, w_L)])
     # joint accelerations at the samples (left from eq. (4), right from the tip closure)
-    acc_L = np.array([model.joint_acceleration(t, w, tau)
-                      for t, w, tau in zip(theta_L, w_L, result.torque)])
+    acc_L = np.array([model.joint_acceleration(t, w, tau) for t, w, tau in zip(theta_L, w_L, result.torque)])
     acc_R = []
     for theta, w, wr, al in zip(result.theta, w_L, w_R, acc_L):
         tip_acc = model.Gamma1(theta[:2]) @ al + model.Gamma1_dot(theta[:2], w) @ w
         right = model.right_arm
-        acc_R.append(np.linalg.solve(right.jacobian(theta[2:]),
-                                     tip_acc - right.jacobian_rate(theta[2:], wr) @ wr))
+        acc_R.append(
+            np.linalg.solve(right.jacobian(theta[2:]), tip_acc - right.jacobian_rate(theta[2:], wr) @ wr)
+        )
     omega_dot = np.hstack([acc_L, np.array(acc_R)])
     # the general energy of the test agrees with the closed form (1e-12 J: same formula)
-    general = [mechanical_energy(model.mechanism(), q, w, p, v) for q, w, p, v in zip(
-        result.theta, omega, result.pose, result.pose_rate)]
+    general = [
+        mechanical_energy(model.mechanism(), q, w, p, v)
+        for q, w, p, v in zip(result.theta, omega, result.pose, result.pose_rate)
+    ]
     np.testing.assert_allclose(general, energy, rtol=0, atol=1e-12 * np.abs(energy).max())
     # the logged right-arm rates are the closure's (1e-9 rad/s: 2x2 solves, cond < 1e2)
     np.testing.assert_allclose(result.theta_dot[:, 2:], w_R, rtol=0, atol=1e-9)
@@ -201,25 +212,38 @@ def _box_run():
     scenario = load_scenario(resources.files("closedchain") / "scenarios" / "dual_arm_box.toml")
     scenario = dataclasses.replace(scenario, duration=BOX_DURATION)
     plant, controller = scenario.build()
-    result = simulate(plant, controller, initial_position=scenario.initial_position,
-                      duration=scenario.duration, control_period=PERIOD)
+    result = simulate(
+        plant,
+        controller,
+        initial_position=scenario.initial_position,
+        duration=scenario.duration,
+        control_period=PERIOD,
+    )
     assert result.success, result.message
     mech = plant.model
     omega = result.theta_dot
-    energy = np.array([mechanical_energy(mech, q, w, p, v) for q, w, p, v in zip(
-        result.theta, omega, result.pose, result.pose_rate)])
-    omega_dot = np.array([np.asarray(constrained_dynamics(mech, q, w, tau)[0], float).ravel()
-                          for q, w, tau in zip(result.theta, omega, result.torque)])
+    energy = np.array(
+        [
+            mechanical_energy(mech, q, w, p, v)
+            for q, w, p, v in zip(result.theta, omega, result.pose, result.pose_rate)
+        ]
+    )
+    omega_dot = np.array(
+        [
+            np.asarray(constrained_dynamics(mech, q, w, tau)[0], float).ravel()
+            for q, w, tau in zip(result.theta, omega, result.torque)
+        ]
+    )
     return result, omega, omega_dot, energy
 
 
 @pytest.fixture(scope="module", params=["five_bar_circle", "dual_arm_box"])
 def run(request):
-    result, omega, omega_dot, energy = (_five_bar_run if request.param == "five_bar_circle"
-                                        else _box_run)()
+    result, omega, omega_dot, energy = (_five_bar_run if request.param == "five_bar_circle" else _box_run)()
     power = np.einsum("ij,ij->i", result.torque, omega)
-    return dict(name=request.param, result=result, omega=omega, omega_dot=omega_dot,
-                power=power, energy=energy)
+    return dict(
+        name=request.param, result=result, omega=omega, omega_dot=omega_dot, power=power, energy=energy
+    )
 
 
 def test_run_arrays(run):
@@ -235,8 +259,7 @@ def test_run_arrays(run):
     # the logged joints close the loop: every tip on its grasp point (and at its angle),
     # by forward kinematics written in the test (1e-12 m, rad: rounding of O(1) sums)
     if mech is None:
-        mech = load_scenario(resources.files("closedchain") / "scenarios" /
-                             "dual_arm_box.toml").mechanism
+        mech = load_scenario(resources.files("closedchain") / "scenarios" / "dual_arm_box.toml").mechanism
     for q, pose in zip(result.theta[::50], result.pose[::50]):
         assert closure_residual(mech, q, pose) < 1e-12
 
@@ -248,8 +271,7 @@ def _power_rates(run):
     tau = result.torque
     h = np.diff(result.time)
     slope = np.diff(tau, axis=0) / h[:, None]
-    dp_start = np.einsum("ij,ij->i", slope, omega[:-1]) + np.einsum("ij,ij->i", tau[:-1],
-                                                                     omega_dot[:-1])
+    dp_start = np.einsum("ij,ij->i", slope, omega[:-1]) + np.einsum("ij,ij->i", tau[:-1], omega_dot[:-1])
     dp_end = np.einsum("ij,ij->i", slope, omega[1:]) + np.einsum("ij,ij->i", tau[1:], omega_dot[1:])
     return h, dp_start, dp_end
 
@@ -275,11 +297,11 @@ def test_work_equals_energy_change_trapezoid(run):
     work = _work(result.time, run["power"])
     change = run["energy"] - run["energy"][0]
     _, dp_start, dp_end = _power_rates(run)
-    tolerance = 2.0 * np.sum(np.diff(result.time)**2 / 12.0 * np.abs(dp_end - dp_start))
+    tolerance = 2.0 * np.sum(np.diff(result.time) ** 2 / 12.0 * np.abs(dp_end - dp_start))
     assert tolerance < 1e-3 * np.sum(np.abs(run["power"])) * PERIOD
     error = np.abs(work - change)
     assert error.max() <= tolerance, (error.max(), tolerance)
-    assert np.abs(work).max() > 100 * tolerance    # real work: the check is not vacuous
+    assert np.abs(work).max() > 100 * tolerance  # real work: the check is not vacuous
 
 
 def test_work_equals_energy_change_with_end_corrections(run):

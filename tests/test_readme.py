@@ -17,7 +17,7 @@ def test_the_readme_has_its_examples():
 
 @pytest.mark.parametrize("index", range(len(BLOCKS)))
 def test_readme_example_runs(index, tmp_path, monkeypatch, capsys):
-    monkeypatch.chdir(tmp_path)                 # write_csv writes where the example is run
+    monkeypatch.chdir(tmp_path)  # write_csv writes where the example is run
     namespace: dict = {}
     exec(compile(BLOCKS[index], f"README.md python block {index + 1}", "exec"), namespace)
     printed = capsys.readouterr().out

@@ -40,15 +40,14 @@ def test_files_written(reproduction):
         metrics = json.loads((run / "metrics.json").read_text())
         # the paper's runs succeed; the studies' variations may leave a tolerance (a mass
         # error: no integral action), and the 30 kg circle is lost (test_mass_claims)
-        allowed = ("success",) if run.name in ("line", "circle") else \
-            ("success", "out_of_tolerance")
+        allowed = ("success",) if run.name in ("line", "circle") else ("success", "out_of_tolerance")
         if run.name != "circle_mass_30kg":
             assert metrics["status"] in allowed, (run.name, metrics["message"])
         assert np.allclose(np.diff(table[:, 0]), metrics["scenario"]["simulation"]["control_period"])
     figures = sorted(p.name for p in (out / "figures").iterdir())
     for number in range(4, 18):
         assert any(name.startswith(f"fig{number:02d}_") for name in figures), number
-    for path in ("line", "circle"):               # the errors the mm-level claims rest on
+    for path in ("line", "circle"):  # the errors the mm-level claims rest on
         assert (out / "figures" / f"{path}_errors.png").stat().st_size > 10_000
     report = (out / "report.md").read_text()
     for name in figures:
@@ -62,10 +61,23 @@ def test_every_claim_is_in_the_report_with_its_verdict(reproduction):
     report = (out / "report.md").read_text()
     for claim in claims.values():
         assert f"| {claim['id']} |" in report and f"**{claim['verdict']}**" in report
-    expected = {"S3-1": "holds", "S4B-1": "does not hold", "L-1": "holds", "L-2": "does not hold",
-                "L-3": "holds", "L-4": "holds", "L-5": "does not hold", "L-6": "holds",
-                "C-1": "holds", "C-2": "holds", "C-3": "holds", "C-4": "holds",
-                "M-1": "does not hold", "M-2": "does not hold", "M-3": "does not hold"}
+    expected = {
+        "S3-1": "holds",
+        "S4B-1": "does not hold",
+        "L-1": "holds",
+        "L-2": "does not hold",
+        "L-3": "holds",
+        "L-4": "holds",
+        "L-5": "does not hold",
+        "L-6": "holds",
+        "C-1": "holds",
+        "C-2": "holds",
+        "C-3": "holds",
+        "C-4": "holds",
+        "M-1": "does not hold",
+        "M-2": "does not hold",
+        "M-3": "does not hold",
+    }
     assert {k: v["verdict"] for k, v in claims.items()} == expected
 
 
@@ -79,17 +91,17 @@ def test_section_three_and_poles(reproduction):
 
 def test_line_claims(reproduction):
     _, c = reproduction
-    assert c["L-1"]["values"]["settle_time_path_s"] <= 1 / 3          # the paper's claim
-    assert 0.22 <= c["L-1"]["values"]["settle_time_path_s"] <= 0.30   # regression (0.258)
-    assert 0.43 <= c["L-2"]["values"]["settle_time_position_s"] <= 0.52   # regression (0.472)
-    assert 3.0e-3 <= c["L-2"]["values"]["error_at_third_m"] <= 5.0e-3     # regression (3.97 mm)
+    assert c["L-1"]["values"]["settle_time_path_s"] <= 1 / 3  # the paper's claim
+    assert 0.22 <= c["L-1"]["values"]["settle_time_path_s"] <= 0.30  # regression (0.258)
+    assert 0.43 <= c["L-2"]["values"]["settle_time_position_s"] <= 0.52  # regression (0.472)
+    assert 3.0e-3 <= c["L-2"]["values"]["error_at_third_m"] <= 5.0e-3  # regression (3.97 mm)
     assert c["L-3"]["values"]["final_position_error_m"] < VIRTUALLY_ZERO
     # steady state judged over the last 0.1 s, not one sample: the worst of them is no
     # smaller than the last one, and still "virtually zero"
     steady = c["L-3"]["values"]["steady_state_max_error_m"]
     assert c["L-3"]["values"]["final_position_error_m"] <= steady < VIRTUALLY_ZERO
-    assert c["L-4"]["values"]["early_peak_Nm"] == pytest.approx(150.0)   # the torque limit
-    assert c["L-4"]["values"]["torque_limit_Nm"] == 150.0                # the scenario's
+    assert c["L-4"]["values"]["early_peak_Nm"] == pytest.approx(150.0)  # the torque limit
+    assert c["L-4"]["values"]["torque_limit_Nm"] == 150.0  # the scenario's
     assert c["L-4"]["values"]["late_peak_Nm"] < 75.0
     assert c["L-5"]["values"]["saturated_joints"] == [2, 3]
     assert c["L-5"]["values"]["joint1_any_mode"] is False
@@ -98,8 +110,8 @@ def test_line_claims(reproduction):
 
 def test_circle_claims(reproduction):
     _, c = reproduction
-    assert c["C-1"]["values"]["settle_time_position_s"] <= 0.5        # the paper's claim
-    assert 0.39 <= c["C-1"]["values"]["settle_time_position_s"] <= 0.48   # regression (0.434)
+    assert c["C-1"]["values"]["settle_time_position_s"] <= 0.5  # the paper's claim
+    assert 0.39 <= c["C-1"]["values"]["settle_time_position_s"] <= 0.48  # regression (0.434)
     assert c["C-2"]["values"]["force_error_after_0.1s_N"] < FORCE_HELD
     assert c["C-3"]["values"]["third_order_deviation"] < 0.05
     # Zero-order-hold theory of a first-order loop: 1 - k_F h = 1 - 300 * 0.001 per sample.
@@ -113,15 +125,14 @@ def test_mass_claims(reproduction):
     _, c = reproduction
     ten = c["M-1"]["values"]["ten_percent_tracking_m"]
     worst = c["M-1"]["values"]["worst_tracking_m"]
-    assert 1.5e-3 <= ten["line"] <= 3.0e-3 and 1.5e-3 <= ten["circle"] <= 3.0e-3   # ~2.2 mm
-    assert 0.035 <= worst["line"] <= 0.055          # regression (45 mm at 30 kg)
+    assert 1.5e-3 <= ten["line"] <= 3.0e-3 and 1.5e-3 <= ten["circle"] <= 3.0e-3  # ~2.2 mm
+    assert 0.035 <= worst["line"] <= 0.055  # regression (45 mm at 30 kg)
     # tracking lost at +200 % with saturation: the run fails when its error passes 0.1 m,
     # and keeps its samples up to the last one within that limit
     assert 0.09 < worst["circle"] <= 0.1
     assert c["M-1"]["values"]["failed"] == [c["M-1"]["values"]["failed"][0]]
-    assert c["M-1"]["values"]["failed"][0].startswith("circle at 30 kg failed "
-                                                      "(divergence_tracking at ")
-    assert 0.018 <= c["M-2"]["values"]["tracking_m"] <= 0.026   # regression (21.9 mm)
+    assert c["M-1"]["values"]["failed"][0].startswith("circle at 30 kg failed (divergence_tracking at ")
+    assert 0.018 <= c["M-2"]["values"]["tracking_m"] <= 0.026  # regression (21.9 mm)
     # Independent reason for the growth: the quasi-static offset (k2/k0) g |m/m_nom - 1| of a
     # loop without integral action. The measured RMS follows it for every mass within a
     # constant factor (1.13-1.16 measured; the path's motion adds to the static offset).

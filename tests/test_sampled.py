@@ -23,9 +23,16 @@ from closedchain.analysis.config import parse_scenario, scenario_document
 from closedchain.analysis.metrics import run_metrics
 from closedchain.control import OuterLoop
 from closedchain.control.outer_loop import PAPER_POSITION_POLES, triple_integrator_gains
-from closedchain.control.sampled import (GAIN_MARGIN, delay_split, force_loop_radius, loop_radii,
-                                         motion_loop_matrix, motion_loop_radius,
-                                         sampled_force_gain, sampled_outer_loop)
+from closedchain.control.sampled import (
+    GAIN_MARGIN,
+    delay_split,
+    force_loop_radius,
+    loop_radii,
+    motion_loop_matrix,
+    motion_loop_radius,
+    sampled_force_gain,
+    sampled_outer_loop,
+)
 from closedchain.errors import ConfigError, ParameterError
 from closedchain.simulation import simulate
 from closedchain.simulation.plants import make_plant
@@ -37,7 +44,7 @@ K_PAPER = triple_integrator_gains(PAPER_POSITION_POLES)
 
 def test_delay_split():
     assert delay_split(1e-3, 0.0) == (0, 0.0)
-    assert delay_split(1e-3, 2e-3) == (2, 0.0)        # 2e-3 / 1e-3 rounds below 2: still 2
+    assert delay_split(1e-3, 2e-3) == (2, 0.0)  # 2e-3 / 1e-3 rounds below 2: still 2
     m, f = delay_split(2e-3, 5e-3)
     assert m == 2 and f == pytest.approx(0.5, abs=1e-12)
     with pytest.raises(ParameterError, match="input_delay = -0.001"):
@@ -64,24 +71,31 @@ def _transition_by_integration(gains, period, delay):
     for j in range(size):
         z = np.zeros(size)
         z[j] = 1.0
-        x0, past = z[:3], z[3:]                       # past[i] = v_(-(i+1))
-        history = np.concatenate([[-k @ x0], past])    # history[i] = v_(-i)
+        x0, past = z[:3], z[3:]  # past[i] = v_(-(i+1))
+        history = np.concatenate([[-k @ x0], past])  # history[i] = v_(-i)
         x = x0
-        for start, stop, v in ((0.0, f * period, history[m + 1]),
-                               (f * period, period, history[m])):
+        for start, stop, v in ((0.0, f * period, history[m + 1]), (f * period, period, history[m])):
             if stop > start:
-                x = solve_ivp(lambda t, y, v=v: [y[1], y[2], v], (start, stop), x,
-                              rtol=1e-12, atol=1e-14, method="DOP853").y[:, -1]
-        columns.append(np.concatenate([x, history[:m + 1]]))
+                x = solve_ivp(
+                    lambda t, y, v=v: [y[1], y[2], v],
+                    (start, stop),
+                    x,
+                    rtol=1e-12,
+                    atol=1e-14,
+                    method="DOP853",
+                ).y[:, -1]
+        columns.append(np.concatenate([x, history[: m + 1]]))
     return np.array(columns).T
 
 
-@pytest.mark.parametrize("period, delay", [(1e-3, 0.0), (2e-3, 5e-3), (5e-3, 2e-3),
-                                           (10e-3, 1e-3)])
+@pytest.mark.parametrize("period, delay", [(1e-3, 0.0), (2e-3, 5e-3), (5e-3, 2e-3), (10e-3, 1e-3)])
 def test_motion_loop_matrix_is_the_integrated_transition(period, delay):
-    np.testing.assert_allclose(motion_loop_matrix(K_PAPER, period, delay),
-                               _transition_by_integration(K_PAPER, period, delay),
-                               rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(
+        motion_loop_matrix(K_PAPER, period, delay),
+        _transition_by_integration(K_PAPER, period, delay),
+        rtol=1e-9,
+        atol=1e-9,
+    )
 
 
 @pytest.mark.parametrize("period", [1e-4, 1e-5])
@@ -89,7 +103,7 @@ def test_motion_loop_poles_tend_to_exp_ph(period):
     """Without delay the hold perturbs each continuous pole p by O(p^2 h) (it delays the
     feedback by h/2 on average), so the sampled poles are exp(p h) + O((|p| h)^2)."""
     values = np.linalg.eigvals(motion_loop_matrix(K_PAPER, period, 0.0))
-    values = values[np.abs(values) > 0.5]                    # the stored input's root is 0
+    values = values[np.abs(values) > 0.5]  # the stored input's root is 0
     expected = np.exp(np.array(PAPER_POSITION_POLES) * period)
     bound = (max(abs(p) for p in PAPER_POSITION_POLES) * period) ** 2
     for z in expected:
@@ -119,24 +133,33 @@ def test_the_force_design_is_the_best_gain_up_to_the_papers(period, delay):
     best = sampled_force_gain(300.0, period, delay)
     value = _worst(lambda g: force_loop_radius(g * best, period, delay))
     grid = np.linspace(0.5, 300.0, 600)
-    assert value <= min(_worst(lambda g: force_loop_radius(g * k, period, delay))
-                        for k in grid) + 1e-9
+    assert value <= min(_worst(lambda g: force_loop_radius(g * k, period, delay)) for k in grid) + 1e-9
 
 
 def test_the_design_is_predicted_stable_in_every_cell_of_the_map():
     grid = predicted_map("sampled", PERIODS, DELAYS)
     assert grid.all()
     paper = predicted_map("paper", PERIODS, DELAYS)
-    assert paper.sum() == 13         # the comparison's measured map of the paper's law: 13
+    assert paper.sum() == 13  # the comparison's measured map of the paper's law: 13
 
 
 def _circle_run(outer_loop, period, delay):
     scenario = dataclasses.replace(paths()["circle"], outer_loop=outer_loop)
-    plant = make_plant("reduced", scenario.mechanism, torque_limit=scenario.torque_limit,
-                       substeps=max(1, math.ceil(period / MAX_PLANT_STEP - 1e-9)))
-    result = simulate(plant, scenario.controller(), initial_position=scenario.initial_position,
-                      duration=scenario.duration, control_period=period, input_delay=delay,
-                      limits=scenario.limits)
+    plant = make_plant(
+        "reduced",
+        scenario.mechanism,
+        torque_limit=scenario.torque_limit,
+        substeps=max(1, math.ceil(period / MAX_PLANT_STEP - 1e-9)),
+    )
+    result = simulate(
+        plant,
+        scenario.controller(),
+        initial_position=scenario.initial_position,
+        duration=scenario.duration,
+        control_period=period,
+        input_delay=delay,
+        limits=scenario.limits,
+    )
     return result, run_metrics(result, scenario.trajectory, scenario.duration)
 
 

@@ -30,11 +30,21 @@ from closedchain.trajectories import Line, Turning
 
 FOLDER = resources.files("closedchain") / "scenarios"
 #: The planar files (the 3-D ones, an [[arm]] from a URDF, are tests/test_scenario3d.py's).
-FILES = sorted(p.name for p in FOLDER.iterdir() if p.name.endswith(".toml")
-               and not is_3d_document(tomllib.loads(p.read_text())))
-EXPECTED = {"paper_line.toml", "paper_circle.toml", "sweep_line.toml", "heavy_five_bar.toml",
-            "dual_arm_box.toml", "three_finger_disc.toml", "biped_stance.toml"}
-SHORT_PERIODS = 20      # control periods of the short run
+FILES = sorted(
+    p.name
+    for p in FOLDER.iterdir()
+    if p.name.endswith(".toml") and not is_3d_document(tomllib.loads(p.read_text()))
+)
+EXPECTED = {
+    "paper_line.toml",
+    "paper_circle.toml",
+    "sweep_line.toml",
+    "heavy_five_bar.toml",
+    "dual_arm_box.toml",
+    "three_finger_disc.toml",
+    "biped_stance.toml",
+}
+SHORT_PERIODS = 20  # control periods of the short run
 
 
 def _load(name) -> Scenario:
@@ -64,11 +74,15 @@ def test_the_round_trip_comparison_is_not_vacuous():
     """Scenario equality sees a link's mass, a grasp's angle, a pole and the duration."""
     scenario = _load("dual_arm_box.toml")
     document = tomllib.loads(dump_scenario(scenario))
-    for table, change in (("arm", lambda d: d["arm"][0]["links"][2].update(mass=1.5)),
-                          ("grasp", lambda d: d["grasp"][1].update(angle=3.0)),
-                          ("controller", lambda d: d["controller"].update(
-                              position_poles=[[-11.0, 0.0], [-86.67, 50.0], [-86.67, -50.0]])),
-                          ("simulation", lambda d: d["simulation"].update(duration=2.0))):
+    for table, change in (
+        ("arm", lambda d: d["arm"][0]["links"][2].update(mass=1.5)),
+        ("grasp", lambda d: d["grasp"][1].update(angle=3.0)),
+        (
+            "controller",
+            lambda d: d["controller"].update(position_poles=[[-11.0, 0.0], [-86.67, 50.0], [-86.67, -50.0]]),
+        ),
+        ("simulation", lambda d: d["simulation"].update(duration=2.0)),
+    ):
         changed = tomllib.loads(dump_scenario(scenario))
         change(changed)
         assert parse_scenario(changed) != scenario, table
@@ -88,8 +102,7 @@ def test_scenario_passes_the_checks_and_has_the_relative_degrees(name):
     assert degrees == _degrees_expected(controller)
     assert len(degrees) == scenario.mechanism.joint_count
     assert sum(d == 1 for d in degrees) == scenario.mechanism.internal_count
-    nominal = scenario.nominal_mass if scenario.nominal_mass is not None else \
-        scenario.mechanism.object.mass
+    nominal = scenario.nominal_mass if scenario.nominal_mass is not None else scenario.mechanism.object.mass
     assert controller.system.mechanism.object.mass == nominal
 
 
@@ -111,8 +124,9 @@ def test_scenario_runs_briefly_on_the_reduced_plant(name):
     assert np.abs(result.torque).max() <= np.max(scenario.torque_limit)
     json.dumps(metrics)
     controller = scenario.controller()
-    assert metrics["relative_degrees"] == dict(zip(
-        (c.name for c in controller.system.channels), _degrees_expected(controller)))
+    assert metrics["relative_degrees"] == dict(
+        zip((c.name for c in controller.system.channels), _degrees_expected(controller))
+    )
 
 
 def test_sweep_line_is_the_paper_line():
@@ -130,17 +144,25 @@ def _redundant_scenario() -> Scenario:
     limited = dataclasses.replace(mechanism.arms[0], joint_limits=((-3.0, 3.0),) * 4)
     mechanism = dataclasses.replace(mechanism, arms=(limited, mechanism.arms[1]))
     assert isinstance(limited, Arm)
-    loop = OuterLoop(position_poles=((-5.0, -20.0 + 10j, -20.0 - 10j), (-6.0, -30.0, -31.0),
-                                     (-7.0, -8.0, -9.0)),
-                     force_gain=(100.0, 200.0, 300.0),
-                     self_motion_poles=(-11.0, -12.0 + 1j, -12.0 - 1j))
-    return Scenario(name="redundant_box", mechanism=mechanism, outer_loop=loop,
-                    trajectory=Turning(Line((0.0, 0.55), (0.05, 0.6), 1.0, "minimum_jerk"),
-                                       0.1, 0.2, 1.0),
-                    initial_position=(-0.005, 0.545, 0.08), duration=0.5,
-                    force_setpoint=(-10.0, 0.0, 0.0), initial_self_motion=(1.9, 1.25),
-                    self_motion_setpoint=(1.93, 1.22), torque_limit=(80.0,) * 8,
-                    rk4_substeps=2, method="rk4")
+    loop = OuterLoop(
+        position_poles=((-5.0, -20.0 + 10j, -20.0 - 10j), (-6.0, -30.0, -31.0), (-7.0, -8.0, -9.0)),
+        force_gain=(100.0, 200.0, 300.0),
+        self_motion_poles=(-11.0, -12.0 + 1j, -12.0 - 1j),
+    )
+    return Scenario(
+        name="redundant_box",
+        mechanism=mechanism,
+        outer_loop=loop,
+        trajectory=Turning(Line((0.0, 0.55), (0.05, 0.6), 1.0, "minimum_jerk"), 0.1, 0.2, 1.0),
+        initial_position=(-0.005, 0.545, 0.08),
+        duration=0.5,
+        force_setpoint=(-10.0, 0.0, 0.0),
+        initial_self_motion=(1.9, 1.25),
+        self_motion_setpoint=(1.93, 1.22),
+        torque_limit=(80.0,) * 8,
+        rk4_substeps=2,
+        method="rk4",
+    )
 
 
 def test_a_redundant_scenario_round_trips_and_runs():
@@ -149,27 +171,33 @@ def test_a_redundant_scenario_round_trips_and_runs():
     again = parse_scenario(tomllib.loads(text))
     assert again == scenario
     document = tomllib.loads(text)
-    assert document["controller"]["self_motion_poles"] == [[-11.0, 0.0], [-12.0, 1.0],
-                                                             [-12.0, -1.0]]
+    assert document["controller"]["self_motion_poles"] == [[-11.0, 0.0], [-12.0, 1.0], [-12.0, -1.0]]
     assert document["simulation"]["initial_self_motion"] == [1.9, 1.25]
     check_scenario(again)
     controller = again.controller()
     assert controller.linearization.relative_degrees == (3, 3, 3, 1, 1, 1, 3, 3)
     # one limit for the run: run_metrics fails on per-joint limits (xfail in
     # test_plant_and_metrics::test_run_metrics_with_a_torque_limit_per_joint)
-    run = run_scenario(dataclasses.replace(again, duration=SHORT_PERIODS * again.control_period,
-                                           torque_limit=80.0))
+    run = run_scenario(
+        dataclasses.replace(again, duration=SHORT_PERIODS * again.control_period, torque_limit=80.0)
+    )
     assert run.result.success, run.result.message
     np.testing.assert_allclose(run.result.theta[0, [0, 4]], [1.9, 1.25], atol=1e-12)
 
 
-@pytest.mark.parametrize("trajectory", [
-    "FigureEight((0.5, 1.55), 0.2, 0.1, 4.0)", "Hold((0.5, 1.5))",
-    "Turning(Circle((0.5, 1.55), 0.25, 2.0, 0.3, -1), 0.0, 0.2, 1.0, 'constant')"])
+@pytest.mark.parametrize(
+    "trajectory",
+    [
+        "FigureEight((0.5, 1.55), 0.2, 0.1, 4.0)",
+        "Hold((0.5, 1.5))",
+        "Turning(Circle((0.5, 1.55), 0.25, 2.0, 0.3, -1), 0.0, 0.2, 1.0, 'constant')",
+    ],
+)
 def test_every_trajectory_kind_round_trips(trajectory):
     """The file format covers every shipped trajectory kind (FigureEight had none), with
     every parameter: dump -> parse gives an equal trajectory, so an equal scenario."""
     from closedchain.trajectories import Circle, FigureEight, Hold  # noqa: F401 - eval
+
     base = load_scenario(resources.files("closedchain") / "scenarios" / "paper_circle.toml")
     scenario = dataclasses.replace(base, trajectory=eval(trajectory))
     again = parse_scenario(tomllib.loads(dump_scenario(scenario)))
@@ -182,8 +210,8 @@ def test_the_checks_are_still_importable_from_the_scenario_module():
     analysis.scenario (as the bring-your-own-mechanism tutorial does) keeps working."""
     import closedchain.analysis.path_checks as path_checks
     import closedchain.analysis.scenario as scenario_module
-    for name in ("check_scenario", "check_path", "check_start", "check_start_torques",
-                 "check_joint_limits"):
+
+    for name in ("check_scenario", "check_path", "check_start", "check_start_torques", "check_joint_limits"):
         assert getattr(scenario_module, name) is getattr(path_checks, name)
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
         scenario_module.nope  # noqa: B018

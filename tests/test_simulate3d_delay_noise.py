@@ -42,8 +42,17 @@ def loop(tmp_path_factory):
     start = scenario.start()
 
     def run(**options):
-        return simulate_3d(plant, controller, q0=start.q, tau0=start.tau, duration=DURATION,
-                           control_period=PERIOD, limits=scenario.limits, **options)
+        return simulate_3d(
+            plant,
+            controller,
+            q0=start.q,
+            tau0=start.tau,
+            duration=DURATION,
+            control_period=PERIOD,
+            limits=scenario.limits,
+            **options,
+        )
+
     return scenario, plant, start, run
 
 
@@ -74,8 +83,9 @@ def test_a_delay_of_one_period_shifts_the_commands_by_one_sample(loop):
     np.testing.assert_array_equal(_states(result), shifted)
     half = run(input_delay=PERIOD / 2)
     uh = half.torque_rate
-    split = _replay(plant, start, half, lambda k: [(uh[k - 1] if k else zero, PERIOD / 2),
-                                                  (uh[k], PERIOD - PERIOD / 2)])
+    split = _replay(
+        plant, start, half, lambda k: [(uh[k - 1] if k else zero, PERIOD / 2), (uh[k], PERIOD - PERIOD / 2)]
+    )
     np.testing.assert_array_equal(_states(half), split)
     # Not vacuous: the delayed run differs from the undelayed one.
     assert np.abs(_states(run()) - _states(result)).max() > 1e-6
@@ -92,42 +102,48 @@ def test_noise_is_reproducible_and_zero_noise_is_no_noise(loop):
         np.testing.assert_array_equal(_states(first), _states(other))
     zero = run(measurement_noise=SensorNoise(seed=7).samples(SAMPLES, n))
     np.testing.assert_array_equal(_states(zero), _states(clean))
-    assert np.abs(first.torque_rate - clean.torque_rate).max() > 1e-3    # it reached the law
+    assert np.abs(first.torque_rate - clean.torque_rate).max() > 1e-3  # it reached the law
     with pytest.raises(ParameterError, match=r"measurement_noise of shape \(10, 24\)"):
         run(measurement_noise=np.zeros((SAMPLES - 1, 2 * n)))
 
 
-SHORT = UR5.replace("duration = 2.0\ncontrol_period = 0.001",
-                    "duration = 0.01\ncontrol_period = 0.001")
+SHORT = UR5.replace("duration = 2.0\ncontrol_period = 0.001", "duration = 0.01\ncontrol_period = 0.001")
 
 
 def test_the_scenario_keys_round_trip_and_reach_metrics_json(tmp_path, capsys):
-    text = SHORT.replace("control_period = 0.001", "control_period = 0.001\ninput_delay = 0.002\n"
-                         "sensor_noise = {angle_std = 1e-6, rate_std = 1e-5, seed = 4}", 1)
+    text = SHORT.replace(
+        "control_period = 0.001",
+        "control_period = 0.001\ninput_delay = 0.002\n"
+        "sensor_noise = {angle_std = 1e-6, rate_std = 1e-5, seed = 4}",
+        1,
+    )
     path = tmp_path / "scenario.toml"
     path.write_text(text, encoding="utf-8")
     scenario = load_scenario_3d(path)
     assert scenario.input_delay == 0.002 and scenario.sensor_noise == SensorNoise(1e-6, 1e-5, 4)
     assert parse_scenario_3d(scenario_document_3d(scenario), folder=tmp_path) == scenario
     out = tmp_path / "out"
-    assert main(["simulate", str(path), "--out", str(out), "--quiet"]) in (0, 3), \
-        capsys.readouterr().err
+    assert main(["simulate", str(path), "--out", str(out), "--quiet"]) in (0, 3), capsys.readouterr().err
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["input_delay_s"] == 0.002
     assert metrics["sensor_noise"] == {"angle_std": 1e-6, "rate_std": 1e-5, "seed": 4}
     assert metrics["scenario"]["simulation"]["input_delay"] == 0.002
 
 
-@pytest.mark.parametrize("line, words", [
-    ("input_delay = -0.001", ["[simulation] input_delay", "-0.001"]),
-    ("input_delay = 0.01", ["input_delay = 0.01", "less than the duration"]),
-    ("sensor_noise = {angle_std = 1e-6, colour = 1}", ["[simulation] sensor_noise", "colour"]),
-    ("sensor_noise = {seed = -1}", ["[simulation] sensor_noise", "seed"]),
-])
+@pytest.mark.parametrize(
+    "line, words",
+    [
+        ("input_delay = -0.001", ["[simulation] input_delay", "-0.001"]),
+        ("input_delay = 0.01", ["input_delay = 0.01", "less than the duration"]),
+        ("sensor_noise = {angle_std = 1e-6, colour = 1}", ["[simulation] sensor_noise", "colour"]),
+        ("sensor_noise = {seed = -1}", ["[simulation] sensor_noise", "seed"]),
+    ],
+)
 def test_bad_delay_or_noise_is_one_line(tmp_path, capsys, line, words):
     path = tmp_path / "scenario.toml"
-    path.write_text(SHORT.replace("control_period = 0.001", f"control_period = 0.001\n{line}", 1),
-                    encoding="utf-8")
+    path.write_text(
+        SHORT.replace("control_period = 0.001", f"control_period = 0.001\n{line}", 1), encoding="utf-8"
+    )
     out = tmp_path / "out"
     assert main(["simulate", str(path), "--out", str(out), "--quiet"]) == 2
     err = capsys.readouterr().err.strip()
@@ -142,14 +158,22 @@ def test_a_delayed_baseline_torque_replaces_the_torque_state_when_it_arrives(loo
     (1e-12 of the torques)."""
     from closedchain.analysis.comparison.study3d import build_controller_3d
     from closedchain.simulation.torque_hold import TorqueHoldPlant
+
     scenario, plant, start, _ = loop
     short = dataclasses.replace(scenario, duration=0.005)
-    result = simulate_3d(TorqueHoldPlant(plant), build_controller_3d("minimum_norm", short),
-                         q0=start.q, tau0=start.tau, duration=0.005, control_period=PERIOD,
-                         limits=scenario.limits, input_delay=PERIOD)
+    result = simulate_3d(
+        TorqueHoldPlant(plant),
+        build_controller_3d("minimum_norm", short),
+        q0=start.q,
+        tau0=start.tau,
+        duration=0.005,
+        control_period=PERIOD,
+        limits=scenario.limits,
+        input_delay=PERIOD,
+    )
     assert result.completed, result.message
     command = result.torque + PERIOD * result.torque_rate
-    np.testing.assert_array_equal(result.torque[1], start.tau)        # the start torque held
+    np.testing.assert_array_equal(result.torque[1], start.tau)  # the start torque held
     scale = np.abs(result.torque).max()
     assert np.abs(result.torque[2:] - command[:-2]).max() <= 1e-12 * scale
     assert np.abs(command[1:-1] - command[:-2]).max() > 1e-6 * scale  # the commands move

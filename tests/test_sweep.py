@@ -19,10 +19,21 @@ import numpy as np
 import pytest
 
 from closedchain.analysis.metrics import run_metrics
-from closedchain.analysis.sweep import (METRICS, Distribution, columns, explained_variance, load_sweep,
-                                       noise_threshold,
-                                        parameter_columns, parse_sweep, run_chunk, run_sweep,
-                                        sample_run, sensitivity, summarize)
+from closedchain.analysis.sweep import (
+    METRICS,
+    Distribution,
+    columns,
+    explained_variance,
+    load_sweep,
+    noise_threshold,
+    parameter_columns,
+    parse_sweep,
+    run_chunk,
+    run_sweep,
+    sample_run,
+    sensitivity,
+    summarize,
+)
 from closedchain.analysis.sweep_engine import SUMMARY, _engine, run_one, summary_step_function
 from closedchain.analysis.sweep_summary import initial_accumulator
 from closedchain.control.compiled import build_library
@@ -59,8 +70,8 @@ def _box_document(duration: float = 0.2, **sweep) -> dict:
 
 def _same(a: dict, b: dict) -> bool:
     return a.keys() == b.keys() and all(
-        a[k] == b[k] or (isinstance(a[k], float) and math.isnan(a[k]) and math.isnan(b[k]))
-        for k in a)
+        a[k] == b[k] or (isinstance(a[k], float) and math.isnan(a[k]) and math.isnan(b[k])) for k in a
+    )
 
 
 def test_shipped_sweep_file_parses():
@@ -78,12 +89,18 @@ def test_columns_follow_the_scenario():
     line, _ = load_sweep(SWEEP_LINE)
     box, _ = parse_sweep(_box_document(object_mass=2.0))
     assert parameter_columns(line) == (
-        "object_mass_kg", "initial_x_m", "initial_y_m", "force_setpoint_FIx_N",
-        "force_setpoint_FIy_N", "control_period_s", "input_delay_s", "angle_noise_std_rad",
-        "rate_noise_std_rad_s")
+        "object_mass_kg",
+        "initial_x_m",
+        "initial_y_m",
+        "force_setpoint_FIx_N",
+        "force_setpoint_FIy_N",
+        "control_period_s",
+        "input_delay_s",
+        "angle_noise_std_rad",
+        "rate_noise_std_rad_s",
+    )
     names = parameter_columns(box)
-    assert names[1:5] == ("object_inertia_kg_m2", "initial_x_m", "initial_y_m",
-                          "initial_angle_rad")
+    assert names[1:5] == ("object_inertia_kg_m2", "initial_x_m", "initial_y_m", "initial_angle_rad")
     assert len([n for n in names if n.startswith("force_setpoint_")]) == 3
     for scenario in (line, box):
         table = columns(scenario)
@@ -91,23 +108,26 @@ def test_columns_follow_the_scenario():
         assert set(parameter_columns(scenario)) | set(METRICS) <= set(table)
 
 
-@pytest.mark.parametrize("sweep, fragment", [
-    ({"mass": 1.0}, "[sweep] mass: unknown key"),
-    ({"object_mass": {"gauss": [1, 2]}}, "[sweep] object_mass"),
-    ({"object_mass": {"uniform": [15.0, 5.0]}}, "low <= high"),
-    ({"object_mass": {"normal": [10.0, 1.0]}}, "non-positive"),
-    ({"object_mass": {"choice": [10.0, -1.0]}}, "positive"),
-    ({"initial_position": {"normal": [[0.05], 0.01]}}, "[sweep] initial_position.normal"),
-    ({"control_period": {"choice": [0.001, 0.5]}}, "at most the duration"),
-    ({"sensor_noise": {"angle_std": -1.0}}, "sensor_noise.angle_std = -1.0"),
-    ({"sensor_noise": {"position_std": 1.0}}, "sensor_noise.position_std"),
-    ({"sensor_noise": {"rate_std": {"normal": [1e-3, 1e-4]}}}, "can draw a negative"),
-    ({"sensor_noise": {"rate_std": {"uniform": [-1e-3, 1e-3]}}}, "non-negative values (rad/s)"),
-    ({"sensor_noise": 1e-3}, "expected a table"),
-    ({"force_setpoint": {"uniform": [[0.0, 0.0], [1e308, 1e308]]}}, "magnitude 1e-12 to 1e+12"),
-    ({"sensor_noise": {"angle_std": 1e308}}, "sensor_noise.angle_std = 1e+308"),
-    ({"control_period": {"uniform": [0.001, 5.0]}}, "at most the duration"),
-])
+@pytest.mark.parametrize(
+    "sweep, fragment",
+    [
+        ({"mass": 1.0}, "[sweep] mass: unknown key"),
+        ({"object_mass": {"gauss": [1, 2]}}, "[sweep] object_mass"),
+        ({"object_mass": {"uniform": [15.0, 5.0]}}, "low <= high"),
+        ({"object_mass": {"normal": [10.0, 1.0]}}, "non-positive"),
+        ({"object_mass": {"choice": [10.0, -1.0]}}, "positive"),
+        ({"initial_position": {"normal": [[0.05], 0.01]}}, "[sweep] initial_position.normal"),
+        ({"control_period": {"choice": [0.001, 0.5]}}, "at most the duration"),
+        ({"sensor_noise": {"angle_std": -1.0}}, "sensor_noise.angle_std = -1.0"),
+        ({"sensor_noise": {"position_std": 1.0}}, "sensor_noise.position_std"),
+        ({"sensor_noise": {"rate_std": {"normal": [1e-3, 1e-4]}}}, "can draw a negative"),
+        ({"sensor_noise": {"rate_std": {"uniform": [-1e-3, 1e-3]}}}, "non-negative values (rad/s)"),
+        ({"sensor_noise": 1e-3}, "expected a table"),
+        ({"force_setpoint": {"uniform": [[0.0, 0.0], [1e308, 1e308]]}}, "magnitude 1e-12 to 1e+12"),
+        ({"sensor_noise": {"angle_std": 1e308}}, "sensor_noise.angle_std = 1e+308"),
+        ({"control_period": {"uniform": [0.001, 5.0]}}, "at most the duration"),
+    ],
+)
 def test_bad_sweep_tables_raise_one_line_config_errors(sweep, fragment):
     with pytest.raises(ConfigError) as error:
         parse_sweep(_document(**sweep), source="s.toml")
@@ -130,7 +150,7 @@ def test_sampling_depends_only_on_seed_and_index():
     split = run_chunk(scenario, spec, 7, [3, 4, 5]) + run_chunk(scenario, spec, 7, [0, 1, 2])
     split.sort(key=lambda row: row["run"])
     assert all(_same(x, y) for x, y in zip(whole, split))
-    assert {row["control_period_s"] for row in whole} == {0.001, 0.002}   # one library, both
+    assert {row["control_period_s"] for row in whole} == {0.001, 0.002}  # one library, both
 
 
 @pytest.mark.parametrize("mass", [10.0, 13.0])
@@ -138,22 +158,30 @@ def test_compiled_sweep_run_matches_the_reference_simulation(mass):
     """No noise, fixed parameters: the row equals simulate() + run_metrics() of that plant
     (two implementations of the loop and of the metrics: 1e-7 on the metrics, whose
     force error is a difference of ~100 N wrenches resolved to ~1e-12 N)."""
-    scenario, spec = parse_sweep(_document(
-        duration=0.6, object_mass=mass, initial_position=[0.06, 0.04],
-        force_setpoint=[1.2, 1.4], control_period=0.002), source="fixed")
+    scenario, spec = parse_sweep(
+        _document(
+            duration=0.6,
+            object_mass=mass,
+            initial_position=[0.06, 0.04],
+            force_setpoint=[1.2, 1.4],
+            control_period=0.002,
+        ),
+        source="fixed",
+    )
     row = run_sweep(scenario, spec, 1, scheduler="none")[0]
-    reference = dataclasses.replace(scenario.with_plant_mass(mass, "ref"),
-                                    initial_position=(0.06, 0.04), force_setpoint=(1.2, 1.4),
-                                    control_period=0.002)
+    reference = dataclasses.replace(
+        scenario.with_plant_mass(mass, "ref"),
+        initial_position=(0.06, 0.04),
+        force_setpoint=(1.2, 1.4),
+        control_period=0.002,
+    )
     plant, controller = reference.build()
-    result = simulate(plant, controller, initial_position=(0.06, 0.04), duration=0.6,
-                      control_period=0.002)
+    result = simulate(plant, controller, initial_position=(0.06, 0.04), duration=0.6, control_period=0.002)
     metrics = run_metrics(result, reference.trajectory, 0.6)
     assert (row["status"], row["message"]) == (metrics["status"], metrics["message"])
     assert row["status"] == ("success" if mass == 10.0 else "out_of_tolerance")  # 5 mm
     assert row["samples"] == 301
-    for key in ("tracking_rms_after_0.5s_m", "tracking_max_after_0.5s_m",
-                "force_error_max_after_0.1s_N"):
+    for key in ("tracking_rms_after_0.5s_m", "tracking_max_after_0.5s_m", "force_error_max_after_0.1s_N"):
         assert row[key] == pytest.approx(metrics[key], rel=1e-7, abs=1e-12), key
     assert row["peak_torque_Nm"] == pytest.approx(max(metrics["peak_torque_Nm"]), rel=1e-9)
 
@@ -178,7 +206,7 @@ def test_the_step_law_sees_the_noisy_measurement(which):
     references = engine.references(0.001, 201, scenario.force_setpoint)
     k = 40
     x = engine.initial_state(10.0, np.array([0.05, 0.05]), np.array(scenario.force_setpoint))
-    x[2:4] = [0.4, -0.3]                                         # chart rates: moving
+    x[2:4] = [0.4, -0.3]  # chart rates: moving
     noise = np.zeros(2 * layout.joints)
     rng = np.random.default_rng(1)
     part = slice(0, layout.joints) if which == "angle" else slice(layout.joints, None)
@@ -186,11 +214,12 @@ def test_the_step_law_sees_the_noisy_measurement(which):
     p = layout.parameters_of(10.0, 0.001, noise, gains=engine.controller.gains)[0]
     _, u, _, observed = (np.asarray(v).ravel() for v in step(x, references[k], p))
     measured = np.concatenate([observed[layout.q], observed[layout.q_dot], x[layout.tau]])
-    measured[:2 * layout.joints] += noise
+    measured[: 2 * layout.joints] += noise
     expected = engine.controller.evaluate(k * 0.001, measured).u
     np.testing.assert_allclose(u, expected, rtol=1e-9, atol=1e-9 * np.abs(expected).max())
-    quiet = np.asarray(step(x, references[k], layout.parameters_of(
-        10.0, 0.001, gains=engine.controller.gains)[0])[1]).ravel()
+    quiet = np.asarray(
+        step(x, references[k], layout.parameters_of(10.0, 0.001, gains=engine.controller.gains)[0])[1]
+    ).ravel()
     assert np.abs(u - quiet).max() > 1e-3 * np.abs(quiet).max()
 
 
@@ -198,8 +227,13 @@ def test_noise_stds_are_drawn_per_run_and_recorded():
     """Each run draws its stds once; the noise it adds to every joint angle (first n_q
     columns) and rate (last n_q) has that std (1001 x 4 draws per std: the std of the
     sample std ~1.1 %, so 10 % is over 8 sigma)."""
-    scenario, spec = parse_sweep(_document(duration=1.0, control_period=0.001, sensor_noise={
-        "angle_std": {"choice": [0.0, 1e-4]}, "rate_std": {"uniform": [1e-3, 2e-3]}}))
+    scenario, spec = parse_sweep(
+        _document(
+            duration=1.0,
+            control_period=0.001,
+            sensor_noise={"angle_std": {"choice": [0.0, 1e-4]}, "rate_std": {"uniform": [1e-3, 2e-3]}},
+        )
+    )
     drawn = [sample_run(spec, scenario, 4, i) for i in range(12)]
     assert {p.angle_std for p in drawn} == {0.0, 1e-4}
     for params in drawn:
@@ -223,22 +257,27 @@ def _metrics_agree(a: dict, b: dict) -> None:
 
 def test_summary_rollout_gives_the_full_rollout_rows():
     """The shipped distributions (mass, start, set-point, 1 or 2 ms, noise), 12 runs."""
-    scenario, spec = parse_sweep(_document(duration=0.6, sensor_noise={
-        "angle_std": 1e-4, "rate_std": {"uniform": [5e-4, 2e-3]}}))
+    scenario, spec = parse_sweep(
+        _document(duration=0.6, sensor_noise={"angle_std": 1e-4, "rate_std": {"uniform": [5e-4, 2e-3]}})
+    )
     for index in range(12):
-        _metrics_agree(run_one(scenario, spec, 1, index),
-                       run_one(scenario, spec, 1, index, full_outputs=True))
+        _metrics_agree(
+            run_one(scenario, spec, 1, index), run_one(scenario, spec, 1, index, full_outputs=True)
+        )
 
 
 def test_a_general_chain_sweeps():
     """The rigid box held by two 3-R arms: its pose (with the angle) and its three internal
     coordinates sampled, noise on all six joints; the summary rows equal the full ones."""
-    scenario, spec = parse_sweep(_box_document(
-        object_mass={"uniform": [1.5, 2.5]}, initial_position={"normal": [[-0.01, 0.59, 0.02],
-                                                                          [0.005, 0.005, 0.01]]},
-        force_setpoint={"uniform": [[-25.0, -0.5, -0.5], [-15.0, 0.5, 0.5]]},
-        control_period={"choice": [0.001, 0.002]},
-        sensor_noise={"angle_std": 1e-5, "rate_std": 1e-4}))
+    scenario, spec = parse_sweep(
+        _box_document(
+            object_mass={"uniform": [1.5, 2.5]},
+            initial_position={"normal": [[-0.01, 0.59, 0.02], [0.005, 0.005, 0.01]]},
+            force_setpoint={"uniform": [[-25.0, -0.5, -0.5], [-15.0, 0.5, 0.5]]},
+            control_period={"choice": [0.001, 0.002]},
+            sensor_noise={"angle_std": 1e-5, "rate_std": 1e-4},
+        )
+    )
     rows = run_sweep(scenario, spec, 4, seed=3, scheduler="none")
     assert [row["status"] for row in rows] == ["success"] * 4, [r["message"] for r in rows]
     assert all(list(row) == list(columns(scenario)) for row in rows)
@@ -265,15 +304,19 @@ def test_a_run_failing_midway_is_flagged_and_checked_in_full():
     _, desired, windows, refused = engine.table(params.control_period, params.samples)
     assert len(desired) == 791 and str(refused).startswith("desired pose at t = 0.791 s")
     x0 = engine.initial_state(params.object_mass, params.initial_position, params.force_setpoint)
-    p = engine.layout.parameters_of(params.object_mass, params.control_period,
-                                    params.noise[:791], 791,
-                                    gains=engine.controller.gains)
-    final = engine.summary()(initial_accumulator(x0), engine.references(
-        params.control_period, params.samples, params.force_setpoint), desired, p, windows)
+    p = engine.layout.parameters_of(
+        params.object_mass, params.control_period, params.noise[:791], 791, gains=engine.controller.gains
+    )
+    final = engine.summary()(
+        initial_accumulator(x0),
+        engine.references(params.control_period, params.samples, params.force_setpoint),
+        desired,
+        p,
+        windows,
+    )
     assert final[engine.layout.state + FIRST] == math.inf
-    plant, controller = scenario.build()              # and simulate() agrees
-    reference = simulate(plant, controller, initial_position=scenario.initial_position,
-                         duration=1.0)
+    plant, controller = scenario.build()  # and simulate() agrees
+    reference = simulate(plant, controller, initial_position=scenario.initial_position, duration=1.0)
     assert (reference.message, len(reference.time)) == (row["message"], 791)
 
 
@@ -291,10 +334,16 @@ def test_a_run_flagged_midway_is_checked_in_full():
     engine = _engine(scenario)
     _, desired, windows, _ = engine.table(params.control_period, params.samples)
     x0 = engine.initial_state(params.object_mass, params.initial_position, params.force_setpoint)
-    p = engine.layout.parameters_of(params.object_mass, params.control_period, params.noise,
-                                    params.samples, gains=engine.controller.gains)
-    final = engine.summary()(initial_accumulator(x0), engine.references(
-        params.control_period, params.samples, params.force_setpoint), desired, p, windows)
+    p = engine.layout.parameters_of(
+        params.object_mass, params.control_period, params.noise, params.samples, gains=engine.controller.gains
+    )
+    final = engine.summary()(
+        initial_accumulator(x0),
+        engine.references(params.control_period, params.samples, params.force_setpoint),
+        desired,
+        p,
+        windows,
+    )
     assert final[engine.layout.state + FIRST] <= row["samples"]
 
 
@@ -302,11 +351,12 @@ def _summary_inputs(engine):
     """(x, reference, desired pose, p) at sample 40 of the line, the chain moving."""
     layout = engine.layout
     x = engine.initial_state(11.0, np.array([0.06, 0.05]), np.array([1.0, 1.5]))
-    x[2:4] = [0.3, -0.2]                                     # moving, so errors are non-zero
+    x[2:4] = [0.3, -0.2]  # moving, so errors are non-zero
     reference = engine.references(0.001, 201, [1.0, 1.5])[40]
     desired = engine.table(0.001, 201)[1][40]
-    p = layout.parameters_of(11.0, 0.001, np.r_[1e-4, -1e-4, 0, 0, 1e-3, 0, 0, 0],
-                             gains=engine.controller.gains)[0]
+    p = layout.parameters_of(
+        11.0, 0.001, np.r_[1e-4, -1e-4, 0, 0, 1e-3, 0, 0, 0], gains=engine.controller.gains
+    )[0]
     return x, reference, desired, p
 
 
@@ -333,28 +383,35 @@ def test_summary_step_accumulates_the_metrics_and_flags():
     tracking = np.linalg.norm(observed[layout.pose_slice][0:2] - desired[0:2])
     force_error = np.linalg.norm(observed[layout.internal_slice] - reference[8:10])
     before = np.array([2e-6, 1e-3, 0.5, 100.0, math.inf, 1e-9, 3.0, -1.0, 0.0, -1.0, 0.0])
-    after = np.asarray(summary(np.concatenate([x, before]), reference, desired, p,
-                               _window(7.0))).ravel()
+    after = np.asarray(summary(np.concatenate([x, before]), reference, desired, p, _window(7.0))).ravel()
     state = layout.state
     np.testing.assert_allclose(after[:state], x_next, rtol=1e-13, atol=1e-13)
-    np.testing.assert_allclose(after[state:state + 4], [2e-6 + tracking**2, max(1e-3, tracking),
-                                                        max(0.5, force_error), 100.0],
-                               rtol=1e-12)
+    np.testing.assert_allclose(
+        after[state : state + 4],
+        [2e-6 + tracking**2, max(1e-3, tracking), max(0.5, force_error), 100.0],
+        rtol=1e-12,
+    )
     assert after[state + FIRST] == math.inf
-    np.testing.assert_allclose(after[state + 5:], [tracking, 7.0, 0.0, 7.0, force_error, 7.0],
-                               rtol=1e-12)       # the point object's angle error is 0
-    outside = np.asarray(summary(np.concatenate([x, before]), reference, desired, p,
-                                 _window(7.0, inside=False))).ravel()
-    np.testing.assert_array_equal(outside[state:state + 3], before[0:3])
-    np.testing.assert_array_equal(outside[state + 5:], before[5:])
+    np.testing.assert_allclose(
+        after[state + 5 :], [tracking, 7.0, 0.0, 7.0, force_error, 7.0], rtol=1e-12
+    )  # the point object's angle error is 0
+    outside = np.asarray(
+        summary(np.concatenate([x, before]), reference, desired, p, _window(7.0, inside=False))
+    ).ravel()
+    np.testing.assert_array_equal(outside[state : state + 3], before[0:3])
+    np.testing.assert_array_equal(outside[state + 5 :], before[5:])
     bad, stretched = x.copy(), x.copy()
     bad[2] = np.nan
-    stretched[1] = 0.0                                       # the left elbow stretched
-    for flagged_x, window in ((bad, _window(7.0)), (stretched, _window(7.0)),
-                              (x, _window(7.0, divergence=(0.5 * tracking, 1000.0))),
-                              (x, _window(7.0, divergence=(0.1, 0.5 * force_error)))):
-        flagged = np.asarray(summary(np.concatenate([flagged_x, before]), reference, desired, p,
-                                     window)).ravel()
+    stretched[1] = 0.0  # the left elbow stretched
+    for flagged_x, window in (
+        (bad, _window(7.0)),
+        (stretched, _window(7.0)),
+        (x, _window(7.0, divergence=(0.5 * tracking, 1000.0))),
+        (x, _window(7.0, divergence=(0.1, 0.5 * force_error))),
+    ):
+        flagged = np.asarray(
+            summary(np.concatenate([flagged_x, before]), reference, desired, p, window)
+        ).ravel()
         assert flagged[state + FIRST] == 7.0
 
 
@@ -365,12 +422,12 @@ def test_nan_flags_survive_fast_math(tmp_path):
     scenario, _ = parse_sweep(_document())
     engine = _engine(scenario)
     step = summary_step_function(engine.plant, engine.controller)
-    library = build_library([step], backend="c", flags=("-O2", "-ffast-math"),
-                            directory=tmp_path)
+    library = build_library([step], backend="c", flags=("-O2", "-ffast-math"), directory=tmp_path)
     x, reference, desired, p = _summary_inputs(engine)
     x[3] = np.nan
-    after = np.asarray(library.fast["summary_step"](
-        initial_accumulator(x), reference, desired, p, _window(5.0))).ravel()
+    after = np.asarray(
+        library.fast["summary_step"](initial_accumulator(x), reference, desired, p, _window(5.0))
+    ).ravel()
     assert after[engine.layout.state + FIRST] == 5.0
     # ... and loading it left this process's floating point alone (no flush-to-zero from
     # gcc's crtfastmath.o: the build links apart from the -ffast-math compile)
@@ -385,14 +442,14 @@ def test_noise_that_breaks_the_loop_fails_runs_not_the_sweep():
     scenario, spec = parse_sweep(_document(duration=1.0, sensor_noise={"angle_std": 1.0}))
     rows = run_sweep(scenario, spec, 4, seed=11, scheduler="none")
     assert [row["status"] for row in rows] == ["failed"] * 4
-    assert all("diverged" in row["message"] or "Phi is singular" in row["message"]
-               for row in rows), [r["message"] for r in rows]
+    assert all("diverged" in row["message"] or "Phi is singular" in row["message"] for row in rows), [
+        r["message"] for r in rows
+    ]
     _metrics_agree(rows[0], run_one(scenario, spec, 11, 0, full_outputs=True))
 
 
 def test_failing_runs_are_rows_and_listed():
-    scenario, spec = parse_sweep(_document(initial_position={"choice": [[0.05, 0.05],
-                                                                        [5.0, 5.0]]}))
+    scenario, spec = parse_sweep(_document(initial_position={"choice": [[0.05, 0.05], [5.0, 5.0]]}))
     rows = run_sweep(scenario, spec, 8, seed=2, scheduler="none")
     summary = summarize(rows)
     failed = [row["run"] for row in rows if row["status"] == "failed"]
@@ -415,13 +472,11 @@ def test_explained_variance_sees_dependences_a_correlation_misses():
     assert abs(np.corrcoef(x, np.abs(x - 10.0))[0, 1]) < 0.05 and v_shape > 0.98
     assert floor == pytest.approx(19 / 4999)
     u = rng.uniform(0.0, 1.0, 5000)
-    assert explained_variance(u, u + rng.normal(0.0, 0.2, 5000))[0] == pytest.approx(0.676,
-                                                                                       abs=0.03)
+    assert explained_variance(u, u + rng.normal(0.0, 0.2, 5000))[0] == pytest.approx(0.676, abs=0.03)
     independent, floor = explained_variance(x, rng.normal(size=5000))
     assert independent < 3 * floor
     period = rng.choice([0.001, 0.002], 5000)
-    assert explained_variance(period, np.where(period > 0.0015, 3.0, 1.0))[0] == pytest.approx(
-        1.0, rel=1e-12)
+    assert explained_variance(period, np.where(period > 0.0015, 3.0, 1.0))[0] == pytest.approx(1.0, rel=1e-12)
 
 
 def test_the_noise_threshold_holds_the_null_distribution_of_s1():
@@ -432,20 +487,21 @@ def test_the_noise_threshold_holds_the_null_distribution_of_s1():
     them (a Beta is skewed: more than a normal's 0.13 %; at most 1.5 % allowed)."""
     rng = np.random.default_rng(11)
     n, draws = 400, 2000
-    values = np.array([explained_variance(rng.uniform(size=n), rng.normal(size=n))[0]
-                       for _ in range(draws)])
+    values = np.array([explained_variance(rng.uniform(size=n), rng.normal(size=n))[0] for _ in range(draws)])
     floor = explained_variance(rng.uniform(size=n), rng.normal(size=n))[1]
     one_sigma = (noise_threshold(floor, n) - floor) / 3.0
     assert floor == pytest.approx(19 / 399)
-    assert values.mean() == pytest.approx(floor, rel=0.03)        # sampling: ~0.5 %
-    assert values.std() == pytest.approx(one_sigma, rel=0.1)       # sampling: ~1.6 %
+    assert values.mean() == pytest.approx(floor, rel=0.03)  # sampling: ~0.5 %
+    assert values.std() == pytest.approx(one_sigma, rel=0.1)  # sampling: ~1.6 %
     assert np.mean(values > noise_threshold(floor, n)) < 0.015
 
 
 def test_sensitivity_leaves_out_constant_parameters_and_metrics():
     scenario, _ = load_sweep(SWEEP_LINE)
-    rows = [{"status": "success", **{p: 1.0 for p in parameter_columns(scenario)},
-             **{m: 1.0 for m in METRICS}} for _ in range(200)]
+    rows = [
+        {"status": "success", **{p: 1.0 for p in parameter_columns(scenario)}, **{m: 1.0 for m in METRICS}}
+        for _ in range(200)
+    ]
     rng = np.random.default_rng(0)
     for row in rows:
         row["object_mass_kg"] = rng.uniform(5.0, 15.0)
@@ -470,11 +526,9 @@ def test_existing_scheduler_address_gives_the_in_process_rows():
     distributed = pytest.importorskip("distributed")
     scenario, spec = parse_sweep(_document(duration=0.2), source="eq")
     here = run_sweep(scenario, spec, 6, seed=5, scheduler="none")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1,
-                                  dashboard_address=None) as cluster:
-        remote = run_sweep(scenario, spec, 6, seed=5, scheduler=cluster.scheduler_address,
-                           chunk_size=2)
-        assert len(cluster.scheduler.workers) == 2     # the sweep left the cluster running
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster:
+        remote = run_sweep(scenario, spec, 6, seed=5, scheduler=cluster.scheduler_address, chunk_size=2)
+        assert len(cluster.scheduler.workers) == 2  # the sweep left the cluster running
     assert [row["run"] for row in remote] == list(range(6))
     assert all(_same(a, b) for a, b in zip(here, remote))
 
@@ -495,8 +549,12 @@ def _short_file(tmp_path, text=None):
 def test_command_writes_table_summary_figure_and_report(tmp_path):
     config = _short_file(tmp_path)
     out = tmp_path / "out"
-    assert run_sweep_command(_args(str(config), "--n", "6", "--out", str(out), "--seed", "3",
-                                   "--scheduler", "none", "--quiet")) == 0
+    assert (
+        run_sweep_command(
+            _args(str(config), "--n", "6", "--out", str(out), "--seed", "3", "--scheduler", "none", "--quiet")
+        )
+        == 0
+    )
     scenario, _ = load_sweep(config)
     with open(out / "sweep.csv") as handle:
         assert handle.readline().strip() == ",".join(columns(scenario))
@@ -509,12 +567,12 @@ def test_command_writes_table_summary_figure_and_report(tmp_path):
     assert set(summary["sensitivity_over_completed_runs"]) >= {"object_mass_kg"}
     assert "Failure rate" in (out / "sweep.md").read_text()
     again = ["--n", "2", "--out", str(out), "--scheduler", "none", "--quiet"]
-    with pytest.raises(ConfigError, match="--force"):          # an existing folder is kept
+    with pytest.raises(ConfigError, match="--force"):  # an existing folder is kept
         run_sweep_command(_args(str(config), *again))
     assert run_sweep_command(_args(str(config), *again, "--force")) == 0
     assert len(json.loads((out / "summary.json").read_text())["failing_runs"]) == 0
     with open(out / "sweep.csv") as handle:
-        assert len(handle.readlines()) == 3                     # replaced whole
+        assert len(handle.readlines()) == 3  # replaced whole
 
 
 def test_parquet_table_holds_the_rows_with_nulls_and_units(tmp_path):
@@ -523,18 +581,32 @@ def test_parquet_table_holds_the_rows_with_nulls_and_units(tmp_path):
     pq = pytest.importorskip("pyarrow.parquet")
     text = SWEEP_LINE.read_text().replace(
         "initial_position = {normal = [[0.05, 0.05], 0.01]}",
-        "initial_position = {choice = [[0.05, 0.05], [5.0, 5.0]]}")
+        "initial_position = {choice = [[0.05, 0.05], [5.0, 5.0]]}",
+    )
     config = _short_file(tmp_path, text)
     out = tmp_path / "out"
-    status = run_sweep_command(_args(str(config), "--n", "8", "--out", str(out), "--seed", "2",
-                                     "--scheduler", "none", "--quiet", "--table", "parquet"))
+    status = run_sweep_command(
+        _args(
+            str(config),
+            "--n",
+            "8",
+            "--out",
+            str(out),
+            "--seed",
+            "2",
+            "--scheduler",
+            "none",
+            "--quiet",
+            "--table",
+            "parquet",
+        )
+    )
     scenario, spec = load_sweep(config)
     names = columns(scenario)
     table = pq.read_table(out / "sweep.parquet")
     assert not (out / "sweep.csv").exists() and table.column_names == list(names)
     assert str(table.schema.field("run").type) == "int64"
-    assert table.schema.field("object_mass_kg").metadata[b"description"] == \
-        names["object_mass_kg"].encode()
+    assert table.schema.field("object_mass_kg").metadata[b"description"] == names["object_mass_kg"].encode()
     expected = run_sweep(scenario, spec, 8, seed=2, scheduler="none")
     got = table.to_pylist()
     failed = [row["run"] for row in expected if row["status"] == "failed"]
@@ -550,28 +622,49 @@ def test_parquet_table_holds_the_rows_with_nulls_and_units(tmp_path):
 def test_parquet_without_pyarrow_is_refused_before_the_sweep(tmp_path, monkeypatch):
     import sys
     from closedchain.errors import MissingDependencyError
-    monkeypatch.setitem(sys.modules, "pyarrow", None)          # import pyarrow -> ImportError
+
+    monkeypatch.setitem(sys.modules, "pyarrow", None)  # import pyarrow -> ImportError
     with pytest.raises(MissingDependencyError, match=r"pip install 'closedchain\[parquet\]'"):
-        run_sweep_command(_args(str(SWEEP_LINE), "--n", "3", "--out", str(tmp_path / "o"),
-                                "--table", "parquet", "--scheduler", "none", "--quiet"))
+        run_sweep_command(
+            _args(
+                str(SWEEP_LINE),
+                "--n",
+                "3",
+                "--out",
+                str(tmp_path / "o"),
+                "--table",
+                "parquet",
+                "--scheduler",
+                "none",
+                "--quiet",
+            )
+        )
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize("argv, fragment", [
-    (["--n", "0"], "--n 0"),
-    (["--n", "3", "--workers", "0"], "--workers 0"),
-])
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["--n", "0"], "--n 0"),
+        (["--n", "3", "--workers", "0"], "--workers 0"),
+    ],
+)
 def test_command_bad_arguments_raise_config_error(tmp_path, argv, fragment):
     with pytest.raises(ConfigError, match=fragment):
         run_sweep_command(_args(str(SWEEP_LINE), "--out", str(tmp_path / "o"), *argv))
     assert not (tmp_path / "o").exists()
 
 
-@pytest.mark.parametrize("dist", [Distribution("uniform", (5.0, 15.0)),
-                                  Distribution("normal", (0.3, 0.02)),
-                                  Distribution("uniform", ((0.5, 1.0), (1.5, 2.0)), 2),
-                                  Distribution("normal", ((0.05, 0.05), 0.01), 2),
-                                  Distribution("normal", ((0.05, -0.1), (0.01, 0.2)), 2)])
+@pytest.mark.parametrize(
+    "dist",
+    [
+        Distribution("uniform", (5.0, 15.0)),
+        Distribution("normal", (0.3, 0.02)),
+        Distribution("uniform", ((0.5, 1.0), (1.5, 2.0)), 2),
+        Distribution("normal", ((0.05, 0.05), 0.01), 2),
+        Distribution("normal", ((0.05, -0.1), (0.01, 0.2)), 2),
+    ],
+)
 def test_distribution_draws_are_numpys_own(dist):
     """Distribution.sample takes numpy's scalar path and numpy's own formulas for the pairs:
     the values (exactly: a sweep's stream must not change) and the generator's state after
@@ -580,7 +673,6 @@ def test_distribution_draws_are_numpys_own(dist):
         ours, theirs = np.random.default_rng([7, seed]), np.random.default_rng([7, seed])
         value = dist.sample(ours)
         method = theirs.uniform if dist.kind == "uniform" else theirs.normal
-        expected = method(np.asarray(dist.args[0], float), np.asarray(dist.args[1], float),
-                          size=dist.size)
+        expected = method(np.asarray(dist.args[0], float), np.asarray(dist.args[1], float), size=dist.size)
         assert np.array_equal(np.reshape(value, -1), expected)
-        assert ours.random() == theirs.random()          # the same draws consumed
+        assert ours.random() == theirs.random()  # the same draws consumed

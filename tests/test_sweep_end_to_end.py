@@ -38,8 +38,8 @@ def _short_document() -> dict:
 
 def _same(a: dict, b: dict) -> bool:
     return a.keys() == b.keys() and all(
-        a[k] == b[k] or (isinstance(a[k], float) and math.isnan(a[k]) and math.isnan(b[k]))
-        for k in a)
+        a[k] == b[k] or (isinstance(a[k], float) and math.isnan(a[k]) and math.isnan(b[k])) for k in a
+    )
 
 
 def _args(*argv):
@@ -54,13 +54,29 @@ def test_the_local_cluster_command_writes_the_in_process_files(tmp_path):
     scheduler's name, and both figures."""
     pytest.importorskip("distributed")
     config = tmp_path / "short.toml"
-    config.write_text(SWEEP_LINE.read_text().replace("duration = 1.0\ncontrol",
-                                                     "duration = 0.2\ncontrol"))
+    config.write_text(SWEEP_LINE.read_text().replace("duration = 1.0\ncontrol", "duration = 0.2\ncontrol"))
     folders = {}
     for scheduler in ("none", "local"):
         folders[scheduler] = tmp_path / scheduler
-        assert run_sweep_command(_args(config, "--n", 12, "--seed", 4, "--out", folders[scheduler],
-                                       "--scheduler", scheduler, "--workers", 2, "--quiet")) == 0
+        assert (
+            run_sweep_command(
+                _args(
+                    config,
+                    "--n",
+                    12,
+                    "--seed",
+                    4,
+                    "--out",
+                    folders[scheduler],
+                    "--scheduler",
+                    scheduler,
+                    "--workers",
+                    2,
+                    "--quiet",
+                )
+            )
+            == 0
+        )
     here, cluster = folders["none"], folders["local"]
     assert (here / "sweep.csv").read_bytes() == (cluster / "sweep.csv").read_bytes()
     assert len((here / "sweep.csv").read_text().splitlines()) == 13
@@ -70,6 +86,7 @@ def test_the_local_cluster_command_writes_the_in_process_files(tmp_path):
         assert data.pop("scheduler") == folder.name
         data.pop("wall_time_s")
         return data
+
     assert summary(here) == summary(cluster)
     for name in ("sweep.png", "sensitivity.png"):
         assert (cluster / "figures" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -88,10 +105,11 @@ def test_a_worker_given_the_state_designs_no_gains_and_gives_the_same_rows(monke
 
     def refused(*_args, **_kwargs):
         raise AssertionError("a worker with the state designed or built this again")
+
     monkeypatch.setattr(scenario_module.Scenario, "designed_outer_loop", refused)
     monkeypatch.setattr(scenario_module.Scenario, "controller", refused)
     rows = [run_one(scenario, spec, 2, i, engine=worker) for i in range(6)]
-    assert {row["control_period_s"] for row in rows} == set(spec.periods())   # both drawn
+    assert {row["control_period_s"] for row in rows} == set(spec.periods())  # both drawn
     assert all(_same(a, b) for a, b in zip(rows, expected))
 
 
@@ -102,8 +120,7 @@ def study():
     return rows, summarize(rows)
 
 
-def test_the_child_draws_the_figure_this_process_draws_and_leaves_no_orphan(tmp_path, study,
-                                                                          monkeypatch):
+def test_the_child_draws_the_figure_this_process_draws_and_leaves_no_orphan(tmp_path, study, monkeypatch):
     """sensitivity.png drawn in the forked child has the bytes of the one this process draws
     when the child dies before drawing (status 1; matplotlib's PNG holds no time stamp).
     An error in this process's figure: the child is killed and reaped before it goes on."""
@@ -121,12 +138,12 @@ def test_the_child_draws_the_figure_this_process_draws_and_leaves_no_orphan(tmp_
             os._exit(1)
         children.append(pid)
         return pid
+
     monkeypatch.setattr(sweep_plots, "_fork", failing_child)
     with sweep_plots.sweep_figures(rows, summary, tmp_path / "here", "e2e"):
         pass
     for name in ("sweep.png", "sensitivity.png"):
-        assert ((tmp_path / "child" / name).read_bytes()
-                == (tmp_path / "here" / name).read_bytes())
+        assert (tmp_path / "child" / name).read_bytes() == (tmp_path / "here" / name).read_bytes()
 
     def counted(draw, *args):
         children.append(real_fork(draw, *args))
@@ -134,13 +151,14 @@ def test_the_child_draws_the_figure_this_process_draws_and_leaves_no_orphan(tmp_
 
     def broken(*_args, **_kwargs):
         raise ValueError("broken histogram")
+
     monkeypatch.setattr(sweep_plots, "_fork", counted)
     monkeypatch.setattr(sweep_plots, "sweep_figure", broken)
     with pytest.raises(ValueError, match="broken histogram"):
         with sweep_plots.sweep_figures(rows, summary, tmp_path / "broken", "e2e"):
             pass
     assert len(children) == 2 and children[-1] is not None
-    with pytest.raises(ChildProcessError):             # killed and reaped: no orphan
+    with pytest.raises(ChildProcessError):  # killed and reaped: no orphan
         os.waitpid(children[-1], os.WNOHANG)
 
 
@@ -149,13 +167,13 @@ def test_a_stuck_figure_child_is_killed_at_the_deadline():
     """A child that never finishes (stuck on a lock it inherited at the fork) does not hang
     the command: _wait kills and reaps it at the deadline and says it drew nothing."""
     child = os.fork()
-    if child == 0:                                   # pragma: no cover (the child)
+    if child == 0:  # pragma: no cover (the child)
         time.sleep(60)
         os._exit(0)
     start = time.monotonic()
     assert sweep_plots._wait(child, 0.2) is None
     assert time.monotonic() - start < 5.0
-    with pytest.raises(ChildProcessError):          # reaped: no zombie left
+    with pytest.raises(ChildProcessError):  # reaped: no zombie left
         os.waitpid(child, os.WNOHANG)
 
 
@@ -163,6 +181,7 @@ def test_no_figure_child_is_forked_from_a_process_with_other_threads():
     """A fork copies the locks other threads hold; with a second thread alive the figure is
     drawn in this process (_fork gives None and forks nothing)."""
     import threading
+
     release = threading.Event()
     worker = threading.Thread(target=release.wait, daemon=True)
     worker.start()

@@ -5,8 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from closedchain import (CallableTrajectory, Circle, FigureEight, Hold, Line, ParameterError,
-                         ShapeError, Turning)
+from closedchain import (
+    CallableTrajectory,
+    Circle,
+    FigureEight,
+    Hold,
+    Line,
+    ParameterError,
+    ShapeError,
+    Turning,
+)
 from closedchain.trajectories import path_distances, sampled_path
 
 # Central differences with step H have truncation error ~ H^2/6 |f'''| and
@@ -33,12 +41,14 @@ def test_derivatives_match_finite_differences(trajectory):
     times = np.linspace(0.05, 0.95, 13)  # inside the motion, away from the line's end points
     for t in times:
         sample = trajectory.sample(t)
-        for lower, upper in (("position", "velocity"), ("velocity", "acceleration"),
-                             ("acceleration", "jerk")):
+        for lower, upper in (
+            ("position", "velocity"),
+            ("velocity", "acceleration"),
+            ("acceleration", "jerk"),
+        ):
             numeric = _fd(lambda s: getattr(trajectory.sample(s), lower), t)
             exact = getattr(sample, upper)
-            np.testing.assert_allclose(numeric, exact, rtol=1e-6,
-                                       atol=1e-6 * (1 + np.abs(exact).max()))
+            np.testing.assert_allclose(numeric, exact, rtol=1e-6, atol=1e-6 * (1 + np.abs(exact).max()))
 
 
 def test_line_profiles_start_end_and_rest():
@@ -68,8 +78,12 @@ def test_circle_geometry_and_direction():
 
 def test_callable_trajectory_and_errors():
     def figure(t):
-        return ([0.5 + 0.1 * np.sin(t), 1.2], [0.1 * np.cos(t), 0.0],
-                [-0.1 * np.sin(t), 0.0], [-0.1 * np.cos(t), 0.0])
+        return (
+            [0.5 + 0.1 * np.sin(t), 1.2],
+            [0.1 * np.cos(t), 0.0],
+            [-0.1 * np.sin(t), 0.0],
+            [-0.1 * np.cos(t), 0.0],
+        )
 
     user = CallableTrajectory(figure)
     np.testing.assert_allclose(user.sample(0.0).velocity, [0.1, 0.0])
@@ -88,9 +102,9 @@ def test_figure_eight_geometry():
     eight = FigureEight((0.5, 1.2), 0.45, 0.3, 3.0)
     np.testing.assert_allclose(eight.sample(0.0).position, [0.5, 1.2])
     np.testing.assert_allclose(eight.sample(0.75).position, [0.95, 1.2], atol=1e-12)  # quarter
-    np.testing.assert_allclose(eight.sample(3.0).position, [0.5, 1.2], atol=1e-12)   # closed
+    np.testing.assert_allclose(eight.sample(3.0).position, [0.5, 1.2], atol=1e-12)  # closed
     assert eight.distance_to_path([0.5, 1.2]) < 1e-9
-    top = [0.5 + 0.45 * np.sin(np.pi / 4), 1.5]          # where sin(2 w t) = 1
+    top = [0.5 + 0.45 * np.sin(np.pi / 4), 1.5]  # where sin(2 w t) = 1
     # 2001 polyline samples: chord sag ~ (curve length / 2000)^2 / (8 R) << 1e-4 m.
     assert eight.distance_to_path([top[0], 1.7]) == pytest.approx(0.2, abs=1e-4)
 
@@ -110,8 +124,7 @@ def _forward(trajectory, lower, t):
 
 def _backward(trajectory, lower, t):
     """One-sided difference from the left of t, taken at t - EPS (away from the jump)."""
-    return (getattr(trajectory.sample(t - EPS), lower)
-            - getattr(trajectory.sample(t - 2 * EPS), lower)) / EPS
+    return (getattr(trajectory.sample(t - EPS), lower) - getattr(trajectory.sample(t - 2 * EPS), lower)) / EPS
 
 
 def test_constant_line_jumps_carry_the_value_after():
@@ -175,8 +188,7 @@ def test_periodic_paths_have_no_jump_at_the_start(trajectory):
     """Circle and figure-eight are smooth for every t (periodic): at t = 0 the one-sided
     differences from both sides agree with the sample, within EPS |next derivative| (the
     largest, r w^4 ~ 1e2 here, times EPS, plus rounding)."""
-    for lower, upper in (("position", "velocity"), ("velocity", "acceleration"),
-                         ("acceleration", "jerk")):
+    for lower, upper in (("position", "velocity"), ("velocity", "acceleration"), ("acceleration", "jerk")):
         exact = getattr(trajectory.sample(0.0), upper)
         scale = 1e-3 * (1 + np.abs(exact).max())
         np.testing.assert_allclose(_forward(trajectory, lower, 0.0), exact, atol=scale)
@@ -196,6 +208,7 @@ def test_hold_and_a_users_function_are_returned_as_they_are():
     def step(t):
         v = 1.0 if t >= 0.5 else 0.0
         return ([max(t - 0.5, 0.0), 0.0], [v, 0.0], [0.0, 0.0], [0.0, 0.0])
+
     user = CallableTrajectory(step)
     np.testing.assert_allclose(user.sample(0.5).velocity, [1.0, 0.0])
     np.testing.assert_allclose(user.sample(0.5 - EPS).velocity, [0.0, 0.0])
@@ -219,14 +232,20 @@ class _Wiggle:
         return Circle((0.1, 0.2), 0.3, 2.0).sample(t)
 
     def distance_to_path(self, point, duration):
-        assert np.shape(point) == (2,)         # the protocol's one point
+        assert np.shape(point) == (2,)  # the protocol's one point
         return Circle((0.1, 0.2), 0.3, 2.0).distance_to_path(point, duration)
 
 
-@pytest.mark.parametrize("trajectory,duration", [
-    (FigureEight((0.1, 0.2), 0.3, 0.2, 2.0), 3.0), (Circle((0.1, 0.2), 0.3, 2.0), 1.2),
-    (Line((0.0, 0.0), (0.4, 0.3), 1.0), 2.0), (Hold((0.1, -0.2)), 1.0),
-    (Turning(FigureEight((0.1, 0.2), 0.3, 0.2, 2.0), 0.0, 1.0, 1.0), 1.5)])
+@pytest.mark.parametrize(
+    "trajectory,duration",
+    [
+        (FigureEight((0.1, 0.2), 0.3, 0.2, 2.0), 3.0),
+        (Circle((0.1, 0.2), 0.3, 2.0), 1.2),
+        (Line((0.0, 0.0), (0.4, 0.3), 1.0), 2.0),
+        (Hold((0.1, -0.2)), 1.0),
+        (Turning(FigureEight((0.1, 0.2), 0.3, 0.2, 2.0), 0.0, 1.0, 1.0), 1.5),
+    ],
+)
 def test_path_distances_are_the_distances_to_the_sampled_path(trajectory, duration):
     """path_distances (the batched, k-d-tree-pruned scan the metrics use) against the
     distance to the same polyline computed per segment by the test's own formula, at
@@ -234,8 +253,14 @@ def test_path_distances_are_the_distances_to_the_sampled_path(trajectory, durati
     the pruning is exact, so only rounding separates them (1e-15 m on a 0.3 m scene)."""
     rng = np.random.default_rng(3)
     on = np.array([trajectory.sample(t).position for t in np.linspace(0.0, duration, 60)])
-    points = np.vstack([on, on + 1e-3 * rng.standard_normal(on.shape),
-                        on + 0.5 * rng.standard_normal(on.shape), [[0.1, 0.2]]])
+    points = np.vstack(
+        [
+            on,
+            on + 1e-3 * rng.standard_normal(on.shape),
+            on + 0.5 * rng.standard_normal(on.shape),
+            [[0.1, 0.2]],
+        ]
+    )
     batched = path_distances(trajectory, points, duration)
     assert batched.shape == (len(points),)
     path = getattr(trajectory, "path", trajectory)
@@ -244,8 +269,11 @@ def test_path_distances_are_the_distances_to_the_sampled_path(trajectory, durati
     elif isinstance(path, Circle) and duration >= path.period:
         expected = np.abs(np.hypot(*(points - np.array(path.center)).T) - path.radius)
     else:
-        vertices = (np.array([path.start, path.end]) if isinstance(path, Line)
-                    else sampled_path(path, min(duration, getattr(path, "period", duration))))
+        vertices = (
+            np.array([path.start, path.end])
+            if isinstance(path, Line)
+            else sampled_path(path, min(duration, getattr(path, "period", duration)))
+        )
         expected = np.array([_brute_distance(p, vertices) for p in points])
     np.testing.assert_allclose(batched, expected, rtol=0, atol=1e-15)
     one = [trajectory.distance_to_path(p, duration) for p in points[::7]]
@@ -254,5 +282,6 @@ def test_path_distances_are_the_distances_to_the_sampled_path(trajectory, durati
 
 def test_path_distances_ask_a_user_trajectory_point_by_point():
     points = np.array([[0.4, 0.2], [0.1, 0.6], [0.0, 0.0]])
-    np.testing.assert_allclose(path_distances(_Wiggle(), points, 3.0),
-                               np.abs(np.hypot(*(points - [0.1, 0.2]).T) - 0.3), atol=1e-15)
+    np.testing.assert_allclose(
+        path_distances(_Wiggle(), points, 3.0), np.abs(np.hypot(*(points - [0.1, 0.2]).T) - 0.3), atol=1e-15
+    )

@@ -22,8 +22,10 @@ from closedchain.model import urdf as u  # noqa: E402
 
 TOL = 1e-10
 PANDA_FINGERS = {"panda_finger_joint1": 0.03, "panda_finger_joint2": 0.01}
-BASE = dict(base_position=(0.3, -0.2, 0.5), base_orientation=tuple(
-    np.array([0.2, -0.4, 0.5, 0.7]) / np.linalg.norm([0.2, -0.4, 0.5, 0.7])))
+BASE = dict(
+    base_position=(0.3, -0.2, 0.5),
+    base_orientation=tuple(np.array([0.2, -0.4, 0.5, 0.7]) / np.linalg.norm([0.2, -0.4, 0.5, 0.7])),
+)
 
 
 def _robot(name):
@@ -34,8 +36,9 @@ def _robot(name):
 
 
 def panda(**options):
-    return u.UrdfArm(_robot("panda"), "panda_link0", "panda_hand", locked=PANDA_FINGERS,
-                     name="panda", **options)
+    return u.UrdfArm(
+        _robot("panda"), "panda_link0", "panda_hand", locked=PANDA_FINGERS, name="panda", **options
+    )
 
 
 def ur5(**options):
@@ -102,6 +105,7 @@ def pinocchio_model(arm):
     locked joints removed by buildReducedModel at their values, the base placed at the
     arm's base pose (the first joint's placement, from the root's pose of base_link)."""
     from closedchain.simulation.pinocchio3d import reduced_arm_model
+
     model = reduced_arm_model(arm)
     data = model.createData()
     pin.framesForwardKinematics(model, data, pin.neutral(model))
@@ -126,9 +130,15 @@ def pinocchio_values(model, frame, q, v):
     spatial = pin.getFrameAcceleration(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
     pin.computeJointJacobiansTimeVariation(model, data, q, v)
     jacobian_dot = pin.getFrameJacobianTimeVariation(model, data, frame, pin.LOCAL_WORLD_ALIGNED)
-    return dict(mass=mass, bias=bias, jacobian=jacobian, drift=classical.vector,
-                spatial=spatial.vector, jacobian_dot_v=jacobian_dot @ v,
-                pose=data.oMf[frame])
+    return dict(
+        mass=mass,
+        bias=bias,
+        jacobian=jacobian,
+        drift=classical.vector,
+        spatial=spatial.vector,
+        jacobian_dot_v=jacobian_dot @ v,
+        pose=data.oMf[frame],
+    )
 
 
 def states(arm, count, seed):
@@ -136,8 +146,7 @@ def states(arm, count, seed):
     rng = np.random.default_rng(seed)
     limits = arm.limits
     low, high = np.maximum(limits.lower, -2.5), np.minimum(limits.upper, 2.5)
-    return [(rng.uniform(low, high), rng.uniform(-2.0, 2.0, arm.n_joints))
-            for _ in range(count)]
+    return [(rng.uniform(low, high), rng.uniform(-2.0, 2.0, arm.n_joints)) for _ in range(count)]
 
 
 def _assert_agrees(arm, model, frame, count, seed):
@@ -175,8 +184,9 @@ def test_tip_offset_is_a_frame_on_the_tip_link():
     model = pinocchio_model(arm)
     link = model.frames[model.getFrameId("tool0")]
     offset = pin.XYZQUATToSE3(np.array([*arm.tip_position, *arm.tip_orientation]))
-    frame = model.addFrame(pin.Frame("offset_tip", link.parentJoint, link.placement * offset,
-                                     pin.FrameType.OP_FRAME))
+    frame = model.addFrame(
+        pin.Frame("offset_tip", link.parentJoint, link.placement * offset, pin.FrameType.OP_FRAME)
+    )
     _assert_agrees(arm, model, frame, 2, seed=5)
 
 
@@ -213,6 +223,7 @@ def test_adam_agrees():
     too)."""
     pytest.importorskip("adam")
     from _adam_reference import AdamArm
+
     for arm in (panda(**BASE),):
         adam = AdamArm(arm)
         for q, v in states(arm, 2, seed=11):
@@ -226,9 +237,9 @@ def test_adam_agrees():
 
 def test_quaternion_is_xyzw():
     from scipy.spatial.transform import Rotation
+
     quaternion = np.array([0.1, -0.5, 0.3, 0.8]) / np.linalg.norm([0.1, -0.5, 0.3, 0.8])
-    assert np.abs(u.quaternion_matrix(quaternion) - Rotation.from_quat(quaternion).as_matrix()
-                  ).max() < 1e-15
+    assert np.abs(u.quaternion_matrix(quaternion) - Rotation.from_quat(quaternion).as_matrix()).max() < 1e-15
     quarter_turn_z = u.quaternion_matrix((0.0, 0.0, np.sqrt(0.5), np.sqrt(0.5)))
     assert np.abs(quarter_turn_z @ [1, 0, 0] - [0, 1, 0]).max() < 1e-15
     with pytest.raises(ClosedChainError, match="unit quaternion"):
@@ -249,8 +260,9 @@ def test_moving_the_base_moves_the_tip_and_turns_gravity(small_urdf):
         assert np.abs(u.tip_drift(placed, q, v) - both @ u.tip_drift(at_origin, q, v)).max() < 1e-13
         assert np.abs(u.mass_matrix(placed, q) - u.mass_matrix(at_origin, q)).max() < 1e-14
         turned = rotation.T @ np.array(u.GRAVITY)
-        assert np.abs(u.bias_forces(placed, q, v)
-                      - u.bias_forces(at_origin, q, v, gravity=turned)).max() < 1e-12
+        assert (
+            np.abs(u.bias_forces(placed, q, v) - u.bias_forces(at_origin, q, v, gravity=turned)).max() < 1e-12
+        )
 
 
 @pytest.fixture(scope="module")
@@ -275,16 +287,20 @@ def test_energy_identity_and_rnea_equals_crba(panda_graphs):
     mass = u.mass_matrix(arm, q)
     mass_dot = casadi.jtimes(casadi.vec(mass), q, v)
     coriolis = u.bias_forces(arm, q, v, gravity=np.zeros(3))
-    power = casadi.Function("p", [q, v], [casadi.dot(v, casadi.reshape(mass_dot, arm.n_joints,
-                                                                       arm.n_joints) @ v)
-                                          - 2 * casadi.dot(v, coriolis)])
+    power = casadi.Function(
+        "p",
+        [q, v],
+        [
+            casadi.dot(v, casadi.reshape(mass_dot, arm.n_joints, arm.n_joints) @ v)
+            - 2 * casadi.dot(v, coriolis)
+        ],
+    )
     for qn, vn in states(arm, 3, seed=19):
         scale = vn @ u.mass_matrix(arm, qn) @ vn
         assert abs(float(power(qn, vn))) < 1e-12 * scale
         acceleration = np.random.default_rng(1).uniform(-3, 3, arm.n_joints)
         tau = u.inverse_dynamics(arm, qn, vn, acceleration)
-        assert np.abs(tau - u.mass_matrix(arm, qn) @ acceleration
-                      - u.bias_forces(arm, qn, vn)).max() < 1e-11
+        assert np.abs(tau - u.mass_matrix(arm, qn) @ acceleration - u.bias_forces(arm, qn, vn)).max() < 1e-11
 
 
 def test_jacobian_is_the_derivative_of_the_pose_and_drift_its_rate(panda_graphs):
@@ -294,8 +310,11 @@ def test_jacobian_is_the_derivative_of_the_pose_and_drift_its_rate(panda_graphs)
     pose = u.tip_pose(arm, q)
     rotation_rate = casadi.reshape(casadi.jtimes(casadi.vec(pose.rotation), q, v), 3, 3)
     omega = rotation_rate @ pose.rotation.T
-    check = casadi.Function("c", [q, v], [casadi.jacobian(pose.position, q),
-                                          casadi.vertcat(omega[2, 1], omega[0, 2], omega[1, 0])])
+    check = casadi.Function(
+        "c",
+        [q, v],
+        [casadi.jacobian(pose.position, q), casadi.vertcat(omega[2, 1], omega[0, 2], omega[1, 0])],
+    )
     for qn, vn in states(arm, 3, seed=23):
         jacobian = u.tip_jacobian(arm, qn)
         linear, angular_velocity = (np.array(x) for x in check(qn, vn))
@@ -326,35 +345,69 @@ def _write(tmp_path, text):
 
 
 def _two_links(joint_type="revolute", inertial=True, extra=""):
-    body = ('<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" '
-            'iyz="0"/></inertial>' if inertial else "")
-    return (f'<robot name="r"><link name="a"/><link name="b">{body}</link>'
-            f'<joint name="j" type="{joint_type}"><parent link="a"/><child link="b"/>'
-            f'<axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1" effort="1"/></joint>'
-            f'{extra}</robot>')
+    body = (
+        '<inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>'
+        if inertial
+        else ""
+    )
+    return (
+        f'<robot name="r"><link name="a"/><link name="b">{body}</link>'
+        f'<joint name="j" type="{joint_type}"><parent link="a"/><child link="b"/>'
+        f'<axis xyz="0 0 1"/><limit lower="-1" upper="1" velocity="1" effort="1"/></joint>'
+        f"{extra}</robot>"
+    )
 
 
-BRANCH = ('<link name="c"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" '
-          'ixz="0" iyz="0"/></inertial></link><joint name="k" type="revolute"><parent '
-          'link="b"/><child link="c"/><limit lower="-1" upper="1"/></joint>')
+BRANCH = (
+    '<link name="c"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" '
+    'ixz="0" iyz="0"/></inertial></link><joint name="k" type="revolute"><parent '
+    'link="b"/><child link="c"/><limit lower="-1" upper="1"/></joint>'
+)
 
 
-@pytest.mark.parametrize("text, base, tip, locked, pattern", [
-    (None, "a", "b", {}, r"missing\.urdf.*expected an existing file"),
-    (_two_links(), "a", "nowhere", {}, r"link 'nowhere': not in the file"),
-    (_two_links(), "b", "a", {}, r"tip_link 'a': expected a descendant of base_link 'b'"),
-    (_two_links("floating"), "a", "b", {}, r"type 'floating': expected revolute, continuous"),
-    (_two_links("planar"), "a", "b", {}, r"joint 'j' type 'planar'"),
-    (_two_links(inertial=False), "a", "b", {}, r"link 'b' \(moved by joint 'j'\): expected an "
-     r"<inertial>"),
-    (_two_links(), "a", "b", {"elbow": 0.1}, r"locked joint 'elbow': not in the chain"),
-    (_two_links(), "a", "b", {"j": 2.0}, r"locked joint 'j' = 2.0: expected a movable joint and "
-     r"a value in \[-1.0, 1.0\]"),
-    (_two_links(extra=BRANCH), "a", "b", {}, r"joint 'k' \(revolute\) branches off the chain"),
-    (_two_links("fixed"), "a", "b", {}, r"expected at least one revolute"),
-    ("<robot><link", "a", "b", {}, r"not readable XML"),
-], ids=["missing_file", "missing_link", "not_serial", "floating", "planar", "no_inertial",
-        "lock_unknown", "lock_out_of_range", "unlocked_branch", "no_joint", "bad_xml"])
+@pytest.mark.parametrize(
+    "text, base, tip, locked, pattern",
+    [
+        (None, "a", "b", {}, r"missing\.urdf.*expected an existing file"),
+        (_two_links(), "a", "nowhere", {}, r"link 'nowhere': not in the file"),
+        (_two_links(), "b", "a", {}, r"tip_link 'a': expected a descendant of base_link 'b'"),
+        (_two_links("floating"), "a", "b", {}, r"type 'floating': expected revolute, continuous"),
+        (_two_links("planar"), "a", "b", {}, r"joint 'j' type 'planar'"),
+        (
+            _two_links(inertial=False),
+            "a",
+            "b",
+            {},
+            r"link 'b' \(moved by joint 'j'\): expected an "
+            r"<inertial>",
+        ),
+        (_two_links(), "a", "b", {"elbow": 0.1}, r"locked joint 'elbow': not in the chain"),
+        (
+            _two_links(),
+            "a",
+            "b",
+            {"j": 2.0},
+            r"locked joint 'j' = 2.0: expected a movable joint and "
+            r"a value in \[-1.0, 1.0\]",
+        ),
+        (_two_links(extra=BRANCH), "a", "b", {}, r"joint 'k' \(revolute\) branches off the chain"),
+        (_two_links("fixed"), "a", "b", {}, r"expected at least one revolute"),
+        ("<robot><link", "a", "b", {}, r"not readable XML"),
+    ],
+    ids=[
+        "missing_file",
+        "missing_link",
+        "not_serial",
+        "floating",
+        "planar",
+        "no_inertial",
+        "lock_unknown",
+        "lock_out_of_range",
+        "unlocked_branch",
+        "no_joint",
+        "bad_xml",
+    ],
+)
 def test_bad_urdf_is_one_line(tmp_path, text, base, tip, locked, pattern):
     path = str(tmp_path / "missing.urdf") if text is None else _write(tmp_path, text)
     with pytest.raises(UrdfError, match=pattern) as error:
@@ -396,9 +449,10 @@ def test_readme_example_runs():
     comments' shapes are the shapes returned."""
     import re
     from pathlib import Path
+
     _robot("panda")
     text = (Path(__file__).resolve().parents[1] / "README.md").read_text(encoding="utf-8")
-    section = text[text.index("## 3-D arms from URDF"):]
+    section = text[text.index("## 3-D arms from URDF") :]
     block = re.search(r"```py\n(.*?)```", section, re.S).group(1)
     namespace: dict = {}
     exec(compile(block, "README.md URDF example", "exec"), namespace)
@@ -409,8 +463,9 @@ def test_readme_example_runs():
 
 
 def test_continuous_is_revolute_without_position_limits(tmp_path):
-    continuous = u.UrdfArm(_write(tmp_path, _two_links("continuous", extra=BRANCH)), "a", "b",
-                           locked={"k": 0.3})
+    continuous = u.UrdfArm(
+        _write(tmp_path, _two_links("continuous", extra=BRANCH)), "a", "b", locked={"k": 0.3}
+    )
     (tmp_path / "r.urdf").write_text(_two_links("revolute", extra=BRANCH))
     revolute = u.UrdfArm(str(tmp_path / "r.urdf"), "a", "b", locked={"k": 0.3})
     assert continuous.joint_kinds == ("revolute",)
@@ -426,6 +481,7 @@ def test_missing_robot_package_is_one_line(monkeypatch):
 
     def absent(name):
         raise metadata.PackageNotFoundError(name)
+
     monkeypatch.setattr(metadata, "distribution", absent)
     with pytest.raises(MissingDependencyError, match=r"pip install 'closedchain\[urdf\]'"):
         u.example_robot_urdf("panda")

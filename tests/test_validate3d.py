@@ -44,21 +44,25 @@ import _fingers3d as fh  # noqa: E402
 from closedchain.analysis.config3d import load_scenario_3d  # noqa: E402
 from closedchain.analysis.mechanism3d_file import parse_mechanism3d  # noqa: E402
 from closedchain.analysis.run3d_files import load_run_3d  # noqa: E402
-from closedchain.analysis.validation.study3d import (MUJOCO_WRENCH, Validation3D,  # noqa: E402
-                                                     run_validation_3d)
+from closedchain.analysis.validation.study3d import (  # noqa: E402
+    MUJOCO_WRENCH,
+    Validation3D,
+    run_validation_3d,
+)
 from closedchain.interfaces.cli import main  # noqa: E402
 
 FOLDER = resources.files("closedchain") / "scenarios"
 NAMES = ("ur5_box_circle", "three_finger_ball")
-SHORT = 0.1           # s of each scenario: enough samples for MuJoCo's fresh-state deficit
+SHORT = 0.1  # s of each scenario: enough samples for MuJoCo's fresh-state deficit
 #                       to relax (5e-4 s) and for the start offsets to move the chain
 FINGERS = (FOLDER / "three_finger_ball.toml").read_text(encoding="utf-8")
 
 
 @pytest.fixture(scope="module")
 def validation() -> Validation3D:
-    scenarios = {name: dataclasses.replace(load_scenario_3d(FOLDER / f"{name}.toml"),
-                                           duration=SHORT) for name in NAMES}
+    scenarios = {
+        name: dataclasses.replace(load_scenario_3d(FOLDER / f"{name}.toml"), duration=SHORT) for name in NAMES
+    }
     return run_validation_3d(scenarios)
 
 
@@ -72,9 +76,10 @@ def test_every_shipped_3d_scenario_agrees_across_the_plants(validation):
     # n/a only where the quantity does not exist: moments of the point-grasped ball
     assert {(c.scenario, c.quantity) for c in checks if c.verdict == "n/a"} == {
         ("three_finger_ball", "internal_moment_difference_Nm"),
-        ("three_finger_ball", "wrench_moment_difference_Nm")}
+        ("three_finger_ball", "wrench_moment_difference_Nm"),
+    }
     per_scenario = {name: sum(c.scenario == name for c in checks) for name in NAMES}
-    assert per_scenario == {name: 1 + 2 * 6 + 2 for name in NAMES}   # 15 checks each
+    assert per_scenario == {name: 1 + 2 * 6 + 2 for name in NAMES}  # 15 checks each
 
 
 def test_the_shipped_ball_is_the_tested_hand():
@@ -96,11 +101,11 @@ def test_the_table_discriminates(validation):
     """A 10 um shift of MuJoCo's centre of mass (10x its bound) is caught, and only there."""
     name = "ur5_box_circle_mujoco"
     run = validation.runs[name]
-    shifted = dataclasses.replace(run, result=dataclasses.replace(
-        run.result, com=run.result.com + np.array([1e-5, 0.0, 0.0])))
+    shifted = dataclasses.replace(
+        run, result=dataclasses.replace(run.result, com=run.result.com + np.array([1e-5, 0.0, 0.0]))
+    )
     changed = dataclasses.replace(validation, runs={**validation.runs, name: shifted})
-    over = [(c.scenario, c.compared, c.quantity) for c in changed.checks()
-            if c.verdict == "exceeds"]
+    over = [(c.scenario, c.compared, c.quantity) for c in changed.checks() if c.verdict == "exceeds"]
     assert over == [("ur5_box_circle", "mujoco vs reduced", "com_difference_m")]
 
 
@@ -122,10 +127,8 @@ def test_grasp_wrenches_sign_and_frame_pinned_by_newton(validation, name):
     for engine, tolerance in (("mujoco", MUJOCO_WRENCH * scale), ("pinocchio", 1e-4 * scale)):
         result = validation.runs[f"{name}_{engine}"].result
         h, velocity = result.control_period, result.com_rate
-        forces = sum(result.wrenches[:, piece][:, :3]
-                     for piece in mechanism.constraint_slices())
-        residual = (mass * (velocity[1:] - velocity[:-1]) / h - (forces[1:] + forces[:-1]) / 2
-                    - mass * gravity)
+        forces = sum(result.wrenches[:, piece][:, :3] for piece in mechanism.constraint_slices())
+        residual = mass * (velocity[1:] - velocity[:-1]) / h - (forces[1:] + forces[:-1]) / 2 - mass * gravity
         assert np.abs(residual).max() < tolerance, (engine, np.abs(residual).max())
         assert np.linalg.norm(forces, axis=1).min() > 0.9 * mass * 9.81
 
@@ -133,7 +136,7 @@ def test_grasp_wrenches_sign_and_frame_pinned_by_newton(validation, name):
 def test_engines_grasp_wrenches_agree_with_each_other(validation):
     rows = [c for c in validation.checks() if c.compared == "mujoco vs pinocchio"]
     assert {c.verdict for c in rows} <= {"within", "n/a"}
-    assert len([c for c in rows if c.verdict == "within"]) == 2 + 1   # UR5: f, m; ball: f
+    assert len([c for c in rows if c.verdict == "within"]) == 2 + 1  # UR5: f, m; ball: f
 
 
 def _write(tmp_path, text, name):
@@ -156,17 +159,31 @@ def test_cli_writes_the_agreement_table(written, capsys):
     code, out = written
     assert code == 0
     names = {p.name for p in out.iterdir()}
-    assert names == {"validation3d.md", "agreement3d.csv", "agreement3d.json", "runs3d.csv",
-                     "three_finger_ball_reduced", "three_finger_ball_mujoco",
-                     "three_finger_ball_pinocchio"}
+    assert names == {
+        "validation3d.md",
+        "agreement3d.csv",
+        "agreement3d.json",
+        "runs3d.csv",
+        "three_finger_ball_reduced",
+        "three_finger_ball_mujoco",
+        "three_finger_ball_pinocchio",
+    }
     with (out / "agreement3d.csv").open(encoding="utf-8") as handle:
         rows = list(csv.DictReader(handle))
     table = json.loads((out / "agreement3d.json").read_text(encoding="utf-8"))
     assert [r["quantity"] for r in rows] == [r["quantity"] for r in table]
-    assert list(rows[0]) == ["scenario", "compared", "quantity", "unit", "value", "bound",
-                             "bound_rule", "verdict"]
+    assert list(rows[0]) == [
+        "scenario",
+        "compared",
+        "quantity",
+        "unit",
+        "value",
+        "bound",
+        "bound_rule",
+        "verdict",
+    ]
     assert {r["verdict"] for r in rows} == {"within", "n/a"}
-    for row in table:                               # a value is a number or null, never NaN
+    for row in table:  # a value is a number or null, never NaN
         assert row["value"] is None or np.isfinite(row["value"])
     markdown = (out / "validation3d.md").read_text(encoding="utf-8")
     assert "| mujoco vs pinocchio | wrench_force_difference_N |" in markdown
@@ -178,6 +195,7 @@ def test_cli_exit_3_names_a_check_over_its_bound(tmp_path, capsys, monkeypatch):
     """A bound tightened below MuJoCo's closure residual (~3e-8 m on the ball): exit 3, one
     error line naming the check, the table still written."""
     from closedchain.analysis.validation import study3d
+
     monkeypatch.setitem(study3d.BOUNDS, ("mujoco", "closure_error_m"), study3d.Bound(1e-12))
     path = _write(tmp_path, FINGERS.replace("duration = 0.7", "duration = 0.05"), "ball.toml")
     out = tmp_path / "out"
@@ -210,25 +228,36 @@ def test_bad_3d_file_is_one_line_exit_2_nothing_written(tmp_path, capsys, change
 
 def test_planar_among_3d_files_is_one_line(tmp_path, capsys):
     out = tmp_path / "out"
-    code = main(["validate", str(FOLDER / "dual_arm_box.toml"),
-                 str(FOLDER / "three_finger_ball.toml"), "--out", str(out), "--quiet"])
+    code = main(
+        [
+            "validate",
+            str(FOLDER / "dual_arm_box.toml"),
+            str(FOLDER / "three_finger_ball.toml"),
+            "--out",
+            str(out),
+            "--quiet",
+        ]
+    )
     err = capsys.readouterr().err.strip()
     assert code == 2 and "\n" not in err and "a planar scenario among 3-D ones" in err, err
     assert not out.exists()
 
 
 def test_view_without_viser_names_the_extra(written, capsys, monkeypatch):
-    monkeypatch.setitem(sys.modules, "viser", None)       # import viser -> ImportError
+    monkeypatch.setitem(sys.modules, "viser", None)  # import viser -> ImportError
     code = main(["view", str(written[1] / "three_finger_ball_reduced"), "--port", "8123"])
     err = capsys.readouterr().err.strip()
     assert code == 2 and "\n" not in err and "pip install 'closedchain[viewer]'" in err, err
 
 
-@pytest.mark.parametrize("argv, words", [
-    (["--port", "0"], ["--port 0", "1 to 65535"]),
-    (["--port", "70000"], ["--port 70000", "1 to 65535"]),
-    ([], ["not a 3-D run folder", "scenario.toml"]),
-])
+@pytest.mark.parametrize(
+    "argv, words",
+    [
+        (["--port", "0"], ["--port 0", "1 to 65535"]),
+        (["--port", "70000"], ["--port 70000", "1 to 65535"]),
+        ([], ["not a 3-D run folder", "scenario.toml"]),
+    ],
+)
 def test_view_argument_errors(tmp_path, capsys, argv, words):
     code = main(["view", str(tmp_path), *argv])
     err = capsys.readouterr().err.strip()

@@ -35,7 +35,8 @@ def validation(tmp_path_factory):
 def test_files(validation):
     out, agreement, link_mass = validation
     assert {(r["path"], r["plant"]) for r in agreement} == {
-        (p, k) for p in ("line", "circle") for k in ("reduced", "mujoco", "pinocchio")}
+        (p, k) for p in ("line", "circle") for k in ("reduced", "mujoco", "pinocchio")
+    }
     assert len(link_mass) == 10
     for name in ("line_mujoco", "circle_pinocchio"):
         with open(out / name / "timeseries.csv") as handle:
@@ -57,8 +58,11 @@ def test_engines_agree_with_the_reduced_model(validation):
         assert float(row["max_closure_error_m"]) < 1e-5, row
         reduced = next(r for r in agreement if r["path"] == row["path"] and r["plant"] == "reduced")
         assert row["saturated_joints"] == reduced["saturated_joints"]
-        np.testing.assert_allclose(np.array(row["peak_torque_Nm"].split(), float),
-                                   np.array(reduced["peak_torque_Nm"].split(), float), atol=0.5)
+        np.testing.assert_allclose(
+            np.array(row["peak_torque_Nm"].split(), float),
+            np.array(reduced["peak_torque_Nm"].split(), float),
+            atol=0.5,
+        )
 
 
 def test_the_two_engines_agree_with_each_other_far_better(validation):
@@ -74,8 +78,11 @@ def test_the_two_engines_agree_with_each_other_far_better(validation):
         b = np.loadtxt(out / f"{path}_pinocchio" / "timeseries.csv", delimiter=",", skiprows=1)
         late = a[:, 0] >= 0.5
         between = np.linalg.norm(a[late, 1:3] - b[late, 1:3], axis=1).max()
-        to_reduced = float(next(r for r in agreement if r["path"] == path and
-                                r["plant"] == "mujoco")["position_difference_after_0.5s_m"])
+        to_reduced = float(
+            next(r for r in agreement if r["path"] == path and r["plant"] == "mujoco")[
+                "position_difference_after_0.5s_m"
+            ]
+        )
         assert between < 1e-6
         assert between < 0.2 * to_reduced
 
@@ -95,11 +102,15 @@ def test_link_mass_study(validation):
         # < 1 % of the ~1 mm tracking error, so 5 %).
         engine = next(r for r in agreement if r["path"] == path and r["plant"] == "mujoco")
         reduced = next(r for r in agreement if r["path"] == path and r["plant"] == "reduced")
-        for key in ("tracking_max_after_0.5s_m", "position_difference_after_0.5s_m",
-                    "force_difference_after_0.1s_N"):
+        for key in (
+            "tracking_max_after_0.5s_m",
+            "position_difference_after_0.5s_m",
+            "force_difference_after_0.1s_N",
+        ):
             assert float(mine[0][key]) == pytest.approx(float(engine[key]), rel=1e-9), key
         assert float(reduced["tracking_max_after_0.5s_m"]) == pytest.approx(
-            float(mine[0]["tracking_max_after_0.5s_m"]), rel=0.05)
+            float(mine[0]["tracking_max_after_0.5s_m"]), rel=0.05
+        )
         # Beyond ~0.1 kg the unmodelled link weight dominates and the errors grow linearly
         # with it (the offset of a loop without integral action is proportional to the
         # unmodelled force): doubling 1 -> 2 kg doubles them within 10 %.

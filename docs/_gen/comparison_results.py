@@ -28,8 +28,13 @@ OUT = Path(__file__).resolve().parents[1] / "data" / "comparison_results.json"
 
 def _revision() -> str:
     try:
-        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True,
-                              text=True, check=True, cwd=OUT.parent).stdout.strip()
+        return subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=OUT.parent,
+        ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
 
@@ -41,12 +46,14 @@ def main() -> int:
     data = {
         "elapsed_s": elapsed,
         "revision": _revision(),
-        "machine": {"cpu_count": os.cpu_count(), "platform": platform.platform(),
-                    "python": sys.version.split()[0],
-                    "load_average": list(os.getloadavg())},
+        "machine": {
+            "cpu_count": os.cpu_count(),
+            "platform": platform.platform(),
+            "python": sys.version.split()[0],
+            "load_average": list(os.getloadavg()),
+        },
         "date": time.strftime("%Y-%m-%d", time.gmtime()),
-        "results": [{"case": dataclasses.asdict(r.case), "metrics": r.metrics}
-                    for r in comparison.results],
+        "results": [{"case": dataclasses.asdict(r.case), "metrics": r.metrics} for r in comparison.results],
     }
     OUT.write_text(json.dumps(data, indent=1, default=float) + "\n", encoding="utf-8")
     print(f"wrote {OUT} ({len(comparison.results)} cases) in {elapsed:.0f} s")

@@ -24,8 +24,10 @@ _INLINE = re.compile(r'<span class="arithmatex">\\\((.*?)\\\)</span>', re.S)
 
 #: Tags and attributes that load a resource when the page is shown.
 REMOTE = re.compile(
-    r'<(script|link|img|source|iframe|video|audio|embed)\b[^>]*?\b(src|href|srcset)\s*=\s*'
-    r'["\']?\s*((?:https?:)?//[^"\'\s>]+)', re.I)
+    r"<(script|link|img|source|iframe|video|audio|embed)\b[^>]*?\b(src|href|srcset)\s*=\s*"
+    r'["\']?\s*((?:https?:)?//[^"\'\s>]+)',
+    re.I,
+)
 CSS_REMOTE = re.compile(r'(@import\s+(?:url\()?|url\()\s*["\']?((?:https?:)?//[^"\')\s]+)', re.I)
 
 
@@ -35,17 +37,24 @@ class MathError(Exception):
 
 def to_mathml(latex: str, *, display: bool) -> str:
     """MathML of one formula (latex2mathml), display or inline."""
-    from latex2mathml.converter import convert      # the docs extra; not needed to scan
+    from latex2mathml.converter import convert  # the docs extra; not needed to scan
+
     source = html.unescape(latex).strip()
     try:
         mathml = convert(source, display="block" if display else "inline")
-    except Exception as error:                    # latex2mathml raises many kinds
+    except Exception as error:  # latex2mathml raises many kinds
         raise MathError(f"cannot render {source!r}: {error}") from error
     # a matrix's brackets stretch to its height (latex2mathml leaves them plain)
-    mathml = re.sub(r"<mo>(&#x0005B;|&#x00028;)</mo><mtable",
-                    r'<mo stretchy="true" fence="true" form="prefix">\1</mo><mtable', mathml)
-    return re.sub(r"</mtable><mo>(&#x0005D;|&#x00029;)</mo>",
-                  r'</mtable><mo stretchy="true" fence="true" form="postfix">\1</mo>', mathml)
+    mathml = re.sub(
+        r"<mo>(&#x0005B;|&#x00028;)</mo><mtable",
+        r'<mo stretchy="true" fence="true" form="prefix">\1</mo><mtable',
+        mathml,
+    )
+    return re.sub(
+        r"</mtable><mo>(&#x0005D;|&#x00029;)</mo>",
+        r'</mtable><mo stretchy="true" fence="true" form="postfix">\1</mo>',
+        mathml,
+    )
 
 
 #: A Sphinx role left in a docstring (the docstrings are prose, not yet numpydoc), as
@@ -64,6 +73,7 @@ def _role(match) -> str:
 
 def on_page_content(content: str, page, config, files) -> str:
     content = _ROLE.sub(_role, content)
+
     def block(match):
         return f'<div class="math">{to_mathml(match.group(1), display=True)}</div>'
 
@@ -85,8 +95,10 @@ def remote_references(site_dir: Path) -> list[str]:
             continue
         text = path.read_text(encoding="utf-8", errors="replace")
         if path.suffix == ".html":
-            found += [f"{path.relative_to(site_dir)}: <{m.group(1)} {m.group(2)}={m.group(3)}>"
-                      for m in REMOTE.finditer(text)]
+            found += [
+                f"{path.relative_to(site_dir)}: <{m.group(1)} {m.group(2)}={m.group(3)}>"
+                for m in REMOTE.finditer(text)
+            ]
         found += [f"{path.relative_to(site_dir)}: {m.group(2)}" for m in CSS_REMOTE.finditer(text)]
     return found
 
@@ -94,6 +106,7 @@ def remote_references(site_dir: Path) -> list[str]:
 def on_post_build(config) -> None:
     remote = remote_references(Path(config["site_dir"]))
     if remote:
-        raise SystemExit("the site loads remote resources (it must build and work offline):\n  "
-                         + "\n  ".join(remote[:20]))
+        raise SystemExit(
+            "the site loads remote resources (it must build and work offline):\n  " + "\n  ".join(remote[:20])
+        )
     log.info("offline check: no remote scripts, styles, fonts or images")

@@ -41,8 +41,7 @@ _RULE = re.compile(r"^\s*-{3,}\s*$")
 def titles(doc: str | None) -> set[str]:
     """The section titles of a numpydoc docstring (a line underlined by dashes)."""
     lines = inspect.cleandoc(doc or "").splitlines()
-    return {lines[i].strip() for i in range(len(lines) - 1) if _RULE.match(lines[i + 1])
-            and lines[i].strip()}
+    return {lines[i].strip() for i in range(len(lines) - 1) if _RULE.match(lines[i + 1]) and lines[i].strip()}
 
 
 def _body_needs(function) -> set[str]:
@@ -54,12 +53,15 @@ def _body_needs(function) -> set[str]:
     top = tree.body[0]
     needs = set()
     stack = list(ast.iter_child_nodes(top))
-    while stack:                                   # not into nested functions or classes
+    while stack:  # not into nested functions or classes
         node = stack.pop()
         if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda, ast.ClassDef)):
             continue
-        if isinstance(node, ast.Return) and node.value is not None and not (
-                isinstance(node.value, ast.Constant) and node.value.value is None):
+        if (
+            isinstance(node, ast.Return)
+            and node.value is not None
+            and not (isinstance(node.value, ast.Constant) and node.value.value is None)
+        ):
             needs.add("Returns")
         elif isinstance(node, (ast.Yield, ast.YieldFrom)):
             needs.add("Returns")
@@ -90,14 +92,21 @@ def class_lacks(cls) -> list[str]:
         return []
     have = titles(cls.__doc__)
     record = dataclasses.is_dataclass(cls) or hasattr(cls, "_fields")
-    fields = ([f.name for f in dataclasses.fields(cls)] if dataclasses.is_dataclass(cls)
-              else list(getattr(cls, "_fields", ())))
+    fields = (
+        [f.name for f in dataclasses.fields(cls)]
+        if dataclasses.is_dataclass(cls)
+        else list(getattr(cls, "_fields", ()))
+    )
     if "Parameters" in have:
-        have.add("Attributes")                 # a record documented by its constructor
+        have.add("Attributes")  # a record documented by its constructor
     needs = {"Attributes"} if fields else set()
     init = vars(cls).get("__init__")
-    if init is not None and inspect.isfunction(init) and not record and \
-            not getattr(cls, "_is_protocol", False):
+    if (
+        init is not None
+        and inspect.isfunction(init)
+        and not record
+        and not getattr(cls, "_is_protocol", False)
+    ):
         have |= titles(init.__doc__)
         if _arguments(init):
             needs.add("Parameters")
@@ -110,8 +119,11 @@ def class_lacks(cls) -> list[str]:
 def modules(private: bool = False):
     for path in sorted(PACKAGE.rglob("*.py")):
         parts = path.relative_to(PACKAGE).with_suffix("").parts
-        if parts[-1] == "__main__" or not private and any(
-                p.startswith("_") and p != "__init__" for p in parts):
+        if (
+            parts[-1] == "__main__"
+            or not private
+            and any(p.startswith("_") and p != "__init__" for p in parts)
+        ):
             continue
         name = ".".join(("closedchain",) + parts).removesuffix(".__init__")
         yield name, importlib.import_module(name)

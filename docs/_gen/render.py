@@ -51,6 +51,7 @@ def _description(scenario: Path) -> str:
 def _frame(gif: Path, png: Path) -> None:
     """The GIF's middle frame as a PNG (Pillow, which matplotlib already needs)."""
     from PIL import Image
+
     with Image.open(gif) as image:
         image.seek(image.n_frames // 2)
         image.convert("RGB").save(png)
@@ -68,18 +69,31 @@ def gallery_page(name: str, scenario: Path, run: Path, folder: Path) -> None:
     if name.startswith("sweep"):
         for figure in ("sweep.png", "sensitivity.png"):
             shutil.copyfile(run / "figures" / figure, images / figure)
-        lines += [f"A Monte Carlo study on the compiled loop ({source}); the docs build runs "
-                  "a small one in this process:", "", _snippet(f"sweep_{name}.txt"), "",
-                  f"![Distributions of the metrics]({name}/sweep.png)", "",
-                  f"![First-order sensitivities]({name}/sensitivity.png)", "",
-                  "See the [sweep tutorial](../tutorials/sweep.md) for the files it writes.", ""]
+        lines += [
+            f"A Monte Carlo study on the compiled loop ({source}); the docs build runs "
+            "a small one in this process:",
+            "",
+            _snippet(f"sweep_{name}.txt"),
+            "",
+            f"![Distributions of the metrics]({name}/sweep.png)",
+            "",
+            f"![First-order sensitivities]({name}/sensitivity.png)",
+            "",
+            "See the [sweep tutorial](../tutorials/sweep.md) for the files it writes.",
+            "",
+        ]
     else:
         shutil.copyfile(run / "overview.png", images / "overview.png")
         _frame(run / "run.gif", images / "frame.png")
         metrics = json.loads((run / "metrics.json").read_text(encoding="utf-8"))
-        lines += ["Run on the reduced plant by the docs build:", "",
-                  _snippet(f"simulate_{name}.txt"), "",
-                  "| metric | value |", "|---|---|"]
+        lines += [
+            "Run on the reduced plant by the docs build:",
+            "",
+            _snippet(f"simulate_{name}.txt"),
+            "",
+            "| metric | value |",
+            "|---|---|",
+        ]
         for key, label, scale, unit in METRICS:
             if key in metrics:
                 lines.append(f"| {label} | {_number(metrics[key], scale, unit)} |")
@@ -88,26 +102,42 @@ def gallery_page(name: str, scenario: Path, run: Path, folder: Path) -> None:
             lines.append(f"| peak torque per joint | {_number(peak, 1.0, 'N m')} |")
         degrees = metrics.get("relative_degrees")
         if degrees:
-            shown = ", ".join(f"{k} ({v})" for k, v in degrees.items()) \
-                if isinstance(degrees, dict) else str(degrees)
+            shown = (
+                ", ".join(f"{k} ({v})" for k, v in degrees.items())
+                if isinstance(degrees, dict)
+                else str(degrees)
+            )
             lines.append(f"| outputs (relative degree) | {shown} |")
-        lines += ["", f"![overview.png of the run]({name}/overview.png)", "",
-                  "*`overview.png`, as `closedchain simulate` writes it.*", "",
-                  f"![A frame of the animation]({name}/frame.png)", "",
-                  "*The middle frame of `closedchain animate` on the run:*", "",
-                  _snippet(f"animate_{name}.txt"), ""]
-    lines += [f"??? note \"The scenario file: {source}\"", "", "    ```toml"]
-    lines += ["    " + line if line else "" for line in
-              scenario.read_text(encoding="utf-8").splitlines()]
+        lines += [
+            "",
+            f"![overview.png of the run]({name}/overview.png)",
+            "",
+            "*`overview.png`, as `closedchain simulate` writes it.*",
+            "",
+            f"![A frame of the animation]({name}/frame.png)",
+            "",
+            "*The middle frame of `closedchain animate` on the run:*",
+            "",
+            _snippet(f"animate_{name}.txt"),
+            "",
+        ]
+    lines += [f'??? note "The scenario file: {source}"', "", "    ```toml"]
+    lines += ["    " + line if line else "" for line in scenario.read_text(encoding="utf-8").splitlines()]
     lines += ["    ```", ""]
     (folder / f"{name}.md").write_text("\n".join(lines), encoding="utf-8")
 
 
 def gallery_index(names: list[str], scenarios: Path, folder: Path) -> None:
-    lines = ["# Gallery", "",
-             "Every scenario shipped in `src/closedchain/scenarios/`, run by `make docs` "
-             "(reduced plant) with the command line; the figures are the files the commands "
-             "write.", "", "| scenario | what it is |", "|---|---|"]
+    lines = [
+        "# Gallery",
+        "",
+        "Every scenario shipped in `src/closedchain/scenarios/`, run by `make docs` "
+        "(reduced plant) with the command line; the figures are the files the commands "
+        "write.",
+        "",
+        "| scenario | what it is |",
+        "|---|---|",
+    ]
     for name in names:
         lines.append(f"| [{name}]({name}.md) | {_description(scenarios / f'{name}.toml')} |")
     (folder / "index.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
@@ -121,42 +151,52 @@ def reproduction_page(report_dir: Path, folder: Path) -> None:
             shutil.copyfile(item, folder / item.name)
         elif item.is_dir() and item.name == "figures":
             shutil.copytree(item, folder / "figures", dirs_exist_ok=True)
-    note = ("!!! info \"Generated\"\n    This page is `report.md` as `closedchain reproduce` "
-            "writes it (`closedchain.analysis.reproduction.render_report`), run by "
-            "`make docs`.\n\n")
+    note = (
+        '!!! info "Generated"\n    This page is `report.md` as `closedchain reproduce` '
+        "writes it (`closedchain.analysis.reproduction.render_report`), run by "
+        "`make docs`.\n\n"
+    )
     title, _, rest = text.partition("\n")
     (folder / "claims.md").write_text(f"{title}\n\n{note}{rest}", encoding="utf-8")
 
 
 def comparison_page(results: Path, folder: Path) -> None:
     """comparison.md from the committed results of a full ``closedchain compare``."""
-    from closedchain.analysis.comparison import (Case, CaseResult, Comparison,
-                                                 comparison_claims, render_comparison)
+    from closedchain.analysis.comparison import (
+        Case,
+        CaseResult,
+        Comparison,
+        comparison_claims,
+        render_comparison,
+    )
     from closedchain.analysis.batch import run_many_calls
     from closedchain.analysis.comparison.extras import EXTRA_RUNS
     from closedchain.interfaces.comparison_plots import comparison_figures
+
     data = json.loads(results.read_text(encoding="utf-8"))
     extras = run_many_calls(EXTRA_RUNS, workers=max(1, min(2, os.cpu_count() or 1)))
-    comparison = Comparison([CaseResult(Case(**r["case"]), r["metrics"])
-                             for r in data["results"]], extras)
+    comparison = Comparison([CaseResult(Case(**r["case"]), r["metrics"]) for r in data["results"]], extras)
     claims = comparison_claims(comparison)
-    drawn = folder / "comparison_figures"        # results/figures is the reproduction's
+    drawn = folder / "comparison_figures"  # results/figures is the reproduction's
     drawn.mkdir(parents=True, exist_ok=True)
-    figures = [(f"comparison_figures/{name}", caption)
-               for name, caption in comparison_figures(comparison, drawn)]
+    figures = [
+        (f"comparison_figures/{name}", caption) for name, caption in comparison_figures(comparison, drawn)
+    ]
     text = render_comparison(comparison, claims, figures=figures, elapsed_s=data["elapsed_s"])
     machine = data["machine"]
-    note = ("!!! info \"From a committed run\"\n"
-            f"    A full `closedchain compare` takes minutes, too long for every docs build. "
-            f"This page is rendered by `render_comparison` and `comparison_claims` (the "
-            f"functions that write `comparison.md`) from `docs/data/comparison_results.json`: "
-            f"the metrics of the full study ({len(data['results'])} runs), run on "
-            f"{data['date']} at revision {data['revision']} ({machine['cpu_count']} cores, "
-            f"load {machine['load_average'][0]:.1f}) by `docs/_gen/comparison_results.py`. "
-            "Its figures are drawn by `comparison_figures` from those metrics (the stability "
-            "map, mass robustness) and from the friction and actuator-loss runs, which the "
-            "build makes (`closedchain.analysis.comparison.extras`); the errors over time per "
-            "path need every run's time series and are left to `closedchain compare`.\n\n")
+    note = (
+        '!!! info "From a committed run"\n'
+        f"    A full `closedchain compare` takes minutes, too long for every docs build. "
+        f"This page is rendered by `render_comparison` and `comparison_claims` (the "
+        f"functions that write `comparison.md`) from `docs/data/comparison_results.json`: "
+        f"the metrics of the full study ({len(data['results'])} runs), run on "
+        f"{data['date']} at revision {data['revision']} ({machine['cpu_count']} cores, "
+        f"load {machine['load_average'][0]:.1f}) by `docs/_gen/comparison_results.py`. "
+        "Its figures are drawn by `comparison_figures` from those metrics (the stability "
+        "map, mass robustness) and from the friction and actuator-loss runs, which the "
+        "build makes (`closedchain.analysis.comparison.extras`); the errors over time per "
+        "path need every run's time series and are left to `closedchain compare`.\n\n"
+    )
     title, _, rest = text.partition("\n")
     (folder / "comparison.md").write_text(f"{title}\n\n{note}{rest}", encoding="utf-8")
 
@@ -175,38 +215,53 @@ def benchmarks_page(results: Path, folder: Path) -> None:
     info = data["info"]
     compiler = info.get("compiler", {})
     source = results.relative_to(ROOT)
-    lines = ["# Benchmarks", "",
-             f"From `{source}`, written by `make bench` (`benchmarks/bench_compiled.py`; "
-             "medians over repeats after a warm-up, wall and thread CPU time; see "
-             "`benchmarks/README.md`). Absolute times depend on the machine and its load; "
-             "compare ratios measured in one run.", "",
-             "## The machine", "", "| | |", "|---|---|",
-             f"| measured | {info.get('time', '?')} |",
-             f"| CPU | {compiler.get('cpu', '?')}, {info.get('cores', '?')} cores |",
-             f"| load average (1, 5, 15 min) before / after | "
-             f"{', '.join(f'{v:.2f}' for v in info.get('load_average', []))} / "
-             f"{', '.join(f'{v:.2f}' for v in info.get('load_average_after', []))} |",
-             f"| platform | {info.get('platform', '?')} |",
-             f"| Python, CasADi, numpy | {info.get('python', '?')}, {info.get('casadi', '?')}, "
-             f"{info.get('numpy', '?')} |",
-             f"| compiler | {compiler.get('version', '?')} `{' '.join(compiler.get('flags', []))}` |",
-             ""]
+    lines = [
+        "# Benchmarks",
+        "",
+        f"From `{source}`, written by `make bench` (`benchmarks/bench_compiled.py`; "
+        "medians over repeats after a warm-up, wall and thread CPU time; see "
+        "`benchmarks/README.md`). Absolute times depend on the machine and its load; "
+        "compare ratios measured in one run.",
+        "",
+        "## The machine",
+        "",
+        "| | |",
+        "|---|---|",
+        f"| measured | {info.get('time', '?')} |",
+        f"| CPU | {compiler.get('cpu', '?')}, {info.get('cores', '?')} cores |",
+        f"| load average (1, 5, 15 min) before / after | "
+        f"{', '.join(f'{v:.2f}' for v in info.get('load_average', []))} / "
+        f"{', '.join(f'{v:.2f}' for v in info.get('load_average_after', []))} |",
+        f"| platform | {info.get('platform', '?')} |",
+        f"| Python, CasADi, numpy | {info.get('python', '?')}, {info.get('casadi', '?')}, "
+        f"{info.get('numpy', '?')} |",
+        f"| compiler | {compiler.get('version', '?')} `{' '.join(compiler.get('flags', []))}` |",
+        "",
+    ]
     blocks: dict[str, list[dict]] = {}
     for row in data.get("rows", []):
         blocks.setdefault(row["block"], []).append(row)
     for block, rows in blocks.items():
-        lines += [f"## {block}", "", "| measurement | median (wall) | CPU | x faster |",
-                  "|---|---:|---:|---:|"]
+        lines += [
+            f"## {block}",
+            "",
+            "| measurement | median (wall) | CPU | x faster |",
+            "|---|---:|---:|---:|",
+        ]
         for row in rows:
             faster = row.get("x_faster")
-            lines.append(f"| {row['name'].replace('|', '/')} | {_seconds(row.get('median_s'))} | "
-                         f"{_seconds(row.get('cpu_s'))} | "
-                         f"{'-' if faster is None else f'{faster:.3g}'} |")
+            lines.append(
+                f"| {row['name'].replace('|', '/')} | {_seconds(row.get('median_s'))} | "
+                f"{_seconds(row.get('cpu_s'))} | "
+                f"{'-' if faster is None else f'{faster:.3g}'} |"
+            )
         lines.append("")
     if data.get("targets"):
         lines += ["## Targets", "", "| target | wall | CPU | met |", "|---|---:|---:|---|"]
-        lines += [f"| {t['target']} | {t['wall']} | {t['cpu']} | {'yes' if t['met'] else 'no'} |"
-                  for t in data["targets"]]
+        lines += [
+            f"| {t['target']} | {t['wall']} | {t['cpu']} | {'yes' if t['met'] else 'no'} |"
+            for t in data["targets"]
+        ]
         lines.append("")
     if data.get("build"):
         lines += ["## Building and compiling", "", "| mechanism | step | s |", "|---|---|---:|"]
@@ -214,8 +269,7 @@ def benchmarks_page(results: Path, folder: Path) -> None:
             lines += [f"| {mechanism} | {k} | {v:.3g} |" for k, v in steps.items()]
         lines.append("")
     if data.get("cpu_ns_per_op"):
-        lines += ["## This CPU's throughput (C micro-benchmark)", "", "| operation | ns |",
-                  "|---|---:|"]
+        lines += ["## This CPU's throughput (C micro-benchmark)", "", "| operation | ns |", "|---|---:|"]
         lines += [f"| {k} | {v:.3g} |" for k, v in data["cpu_ns_per_op"].items()]
         lines.append("")
     (folder / "benchmarks.md").write_text("\n".join(lines), encoding="utf-8")

@@ -9,5 +9,5 @@ import casadi as _casadi
 try:
     if _casadi.GlobalOptions.getNumpyMode() == 0:
         _casadi.GlobalOptions.setNumpyMode(-1)
-except AttributeError:   # older CasADi: that behaviour is the only one
+except AttributeError:  # older CasADi: that behaviour is the only one
     pass

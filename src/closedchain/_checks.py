@@ -36,7 +36,8 @@ def as_vector(value, size: int, name: str) -> np.ndarray:
 def is_real(value) -> bool:
     """True for an int, a float or a numpy real scalar (not a bool, a string or complex)."""
     return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(
-        value, (bool, np.bool_))
+        value, (bool, np.bool_)
+    )
 
 
 def positive(value, name: str, unit: str) -> float:
@@ -84,8 +85,7 @@ def has_methods(value, methods: tuple[str, ...], name: str, expected: str) -> No
     of ``methods`` (duck typing for protocols: Plant, Controller, Trajectory)."""
     missing = [m for m in methods if not callable(getattr(value, m, None))]
     if missing:
-        raise ParameterError(f"{name} = {_short(value)}: expected {expected}; it has no "
-                             f"{', '.join(missing)}")
+        raise ParameterError(f"{name} = {_short(value)}: expected {expected}; it has no {', '.join(missing)}")
 
 
 def callable_of_t(value, name: str, example: str) -> None:
@@ -107,17 +107,22 @@ def sample_count(duration: float, period: float, *, name: str = "duration") -> i
     Raises :class:`ParameterError` naming ``name``; both arguments already positive."""
     periods = duration / period
     if abs(periods - round(periods)) > 1e-9 * periods:
-        raise ParameterError(f"{name} = {duration!r}: expected a whole number of control periods "
-                             f"({period:g} s), e.g. {round(periods) * period:.12g} s")
+        raise ParameterError(
+            f"{name} = {duration!r}: expected a whole number of control periods "
+            f"({period:g} s), e.g. {round(periods) * period:.12g} s"
+        )
     if round(periods) + 1 > MAX_SAMPLES:
-        raise ParameterError(f"{name} = {duration!r}: {periods + 1:.3g} control samples at "
-                             f"{period:g} s; expected at most {MAX_SAMPLES:.0e} "
-                             f"({(MAX_SAMPLES - 1) * period:g} s)")
+        raise ParameterError(
+            f"{name} = {duration!r}: {periods + 1:.3g} control samples at "
+            f"{period:g} s; expected at most {MAX_SAMPLES:.0e} "
+            f"({(MAX_SAMPLES - 1) * period:g} s)"
+        )
     return int(round(periods))
 
 
-def mass_scale_note(phi_at, mass: float, limit: float, name: str = "object_mass", *,
-                    split: tuple[int, int] = (2, 4)) -> str | None:
+def mass_scale_note(
+    phi_at, mass: float, limit: float, name: str = "object_mass", *, split: tuple[int, int] = (2, 4)
+) -> str | None:
     """Why ``Phi = [A; D]`` is ill-conditioned, when the object's mass is the reason.
 
     ``phi_at(m)``: Phi at one configuration with object mass ``m``, its motion rows first
@@ -128,7 +133,7 @@ def mass_scale_note(phi_at, mass: float, limit: float, name: str = "object_mass"
     (the configuration is fine, the mass is not); None when the geometry is singular.
     """
     phi = np.asarray(phi_at(mass), float)
-    a_norm, d_norm = np.linalg.norm(phi[0:split[0]]), np.linalg.norm(phi[split[0]:split[1]])
+    a_norm, d_norm = np.linalg.norm(phi[0 : split[0]]), np.linalg.norm(phi[split[0] : split[1]])
     if not (np.all(np.isfinite(phi)) and a_norm > 0.0 and d_norm > 0.0):
         return None
     balanced = float(mass * a_norm / d_norm)
@@ -138,16 +143,25 @@ def mass_scale_note(phi_at, mass: float, limit: float, name: str = "object_mass"
     cond = singular[0] / singular[-1] if singular[-1] > 0.0 else np.inf
     if not cond < limit:
         return None
-    return (f"{name} = {mass:g} kg makes Phi = [A; D] ill-conditioned (A scales as 1/m, D "
-            f"does not; here cond(Phi) would be {cond:.3g} with a {balanced:.3g} kg object)")
+    return (
+        f"{name} = {mass:g} kg makes Phi = [A; D] ill-conditioned (A scales as 1/m, D "
+        f"does not; here cond(Phi) would be {cond:.3g} with a {balanced:.3g} kg object)"
+    )
 
 
 def rotation_matrix(value, name: str) -> tuple:
     """``value`` as a rotation matrix (a tuple of 3 rows), raising :class:`ParameterError`
     naming ``name`` unless a finite (3, 3) orthonormal matrix of determinant +1 (1e-9)."""
     array = np.asarray(value, dtype=float) if not isinstance(value, (str, bytes)) else None
-    if array is None or array.shape != (3, 3) or not np.all(np.isfinite(array)) or \
-            not np.allclose(array.T @ array, np.eye(3), atol=1e-9) or np.linalg.det(array) <= 0:
-        raise ParameterError(f"{name} = {np.asarray(value).tolist()!r}: expected a rotation "
-                             "matrix (3, 3): orthonormal, determinant +1")
+    if (
+        array is None
+        or array.shape != (3, 3)
+        or not np.all(np.isfinite(array))
+        or not np.allclose(array.T @ array, np.eye(3), atol=1e-9)
+        or np.linalg.det(array) <= 0
+    ):
+        raise ParameterError(
+            f"{name} = {np.asarray(value).tolist()!r}: expected a rotation "
+            "matrix (3, 3): orthonormal, determinant +1"
+        )
     return tuple(map(tuple, array.tolist()))

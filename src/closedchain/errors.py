@@ -88,7 +88,8 @@ def is_interrupt(error: BaseException | None) -> bool:
     """
     while error is not None:
         if isinstance(error, KeyboardInterrupt) or (
-                type(error).__name__ == "SchemaError" and "KeyboardInterrupt" in str(error)):
+            type(error).__name__ == "SchemaError" and "KeyboardInterrupt" in str(error)
+        ):
             return True
         error = error.__cause__ or error.__context__
     return False

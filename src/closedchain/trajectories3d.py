@@ -117,8 +117,7 @@ class Hold3D:
     rotation: tuple = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
 
     def __post_init__(self):
-        object.__setattr__(self, "position", tuple(as_vector(self.position, 3,
-                                                             "position").tolist()))
+        object.__setattr__(self, "position", tuple(as_vector(self.position, 3, "position").tolist()))
         object.__setattr__(self, "rotation", rotation_matrix(self.rotation, "rotation"))
 
     def sample(self, t: float) -> PoseSample3D:
@@ -135,8 +134,9 @@ class Hold3D:
             The pose, every derivative zero.
         """
         zero = np.zeros(3)
-        return PoseSample3D(np.array(self.position), zero, zero, zero,
-                            np.array(self.rotation), zero, zero, zero)
+        return PoseSample3D(
+            np.array(self.position), zero, zero, zero, np.array(self.rotation), zero, zero, zero
+        )
 
 
 @dataclass(frozen=True)
@@ -185,11 +185,9 @@ class LineTurn3D:
         object.__setattr__(self, "duration", positive(self.duration, "duration", "s"))
         object.__setattr__(self, "axis", _axis(self.axis))
         object.__setattr__(self, "angle", float(as_vector([self.angle], 1, "angle")[0]))
-        object.__setattr__(self, "start_rotation", rotation_matrix(self.start_rotation,
-                                                             "start_rotation"))
+        object.__setattr__(self, "start_rotation", rotation_matrix(self.start_rotation, "start_rotation"))
         if self.profile not in PROFILES:
-            raise ParameterError(
-                f"profile = {self.profile!r}: expected one of {', '.join(PROFILES)}")
+            raise ParameterError(f"profile = {self.profile!r}: expected one of {', '.join(PROFILES)}")
 
     def sample(self, t: float) -> PoseSample3D:
         """The desired motion at time ``t``.
@@ -208,9 +206,16 @@ class LineTurn3D:
         start, delta = np.array(self.start), np.subtract(self.end, self.start)
         axis = np.array(self.axis)
         rotation = axis_rotation(axis, s * self.angle) @ np.array(self.start_rotation)
-        return PoseSample3D(start + s * delta, ds * delta, dds * delta, ddds * delta, rotation,
-                            ds * self.angle * axis, dds * self.angle * axis,
-                            ddds * self.angle * axis)
+        return PoseSample3D(
+            start + s * delta,
+            ds * delta,
+            dds * delta,
+            ddds * delta,
+            rotation,
+            ds * self.angle * axis,
+            dds * self.angle * axis,
+            ddds * self.angle * axis,
+        )
 
 
 def plane_axes(normal) -> tuple[np.ndarray, np.ndarray]:
@@ -303,11 +308,9 @@ class Circle3D:
         object.__setattr__(self, "turn_axis", _axis(self.turn_axis, "turn_axis"))
         for key in ("start_angle", "turn_angle"):
             object.__setattr__(self, key, float(as_vector([getattr(self, key)], 1, key)[0]))
-        object.__setattr__(self, "start_rotation", rotation_matrix(self.start_rotation,
-                                                                   "start_rotation"))
+        object.__setattr__(self, "start_rotation", rotation_matrix(self.start_rotation, "start_rotation"))
         if self.profile not in PROFILES:
-            raise ParameterError(
-                f"profile = {self.profile!r}: expected one of {', '.join(PROFILES)}")
+            raise ParameterError(f"profile = {self.profile!r}: expected one of {', '.join(PROFILES)}")
 
     def sample(self, t: float) -> PoseSample3D:
         """The desired motion at time ``t``.
@@ -329,8 +332,13 @@ class Circle3D:
         e1, e2 = np.cos(phi) * u + np.sin(phi) * v, -np.sin(phi) * u + np.cos(phi) * v
         r, axis = self.radius, np.array(self.turn_axis)
         rotation = axis_rotation(axis, s * self.turn_angle) @ np.array(self.start_rotation)
-        return PoseSample3D(np.array(self.center) + r * e1, r * d1 * e2,
-                            r * (d2 * e2 - d1 * d1 * e1),
-                            r * ((d3 - d1 ** 3) * e2 - 3 * d1 * d2 * e1), rotation,
-                            ds * self.turn_angle * axis, dds * self.turn_angle * axis,
-                            ddds * self.turn_angle * axis)
+        return PoseSample3D(
+            np.array(self.center) + r * e1,
+            r * d1 * e2,
+            r * (d2 * e2 - d1 * d1 * e1),
+            r * ((d3 - d1**3) * e2 - 3 * d1 * d2 * e1),
+            rotation,
+            ds * self.turn_angle * axis,
+            dds * self.turn_angle * axis,
+            ddds * self.turn_angle * axis,
+        )

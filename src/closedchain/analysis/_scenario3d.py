@@ -22,15 +22,17 @@ if TYPE_CHECKING:
 
 @functools.lru_cache(maxsize=16)
 def _start(scenario: Scenario3D) -> Start3D:
-    from .scenario3d import Start3D, closure_configuration      # the public module's
+    from .scenario3d import Start3D, closure_configuration  # the public module's
+
     com, rotation = scenario.start_pose()
-    q = closure_configuration(scenario.mechanism, com, rotation, scenario.seeds(),
-                              scenario.fixed_joints())
+    q = closure_configuration(scenario.mechanism, com, rotation, scenario.seeds(), scenario.fixed_joints())
     names = scenario.mechanism.joint_names
-    setpoint = (scenario.self_motion_setpoint if scenario.self_motion_setpoint is not None
-                else tuple(float(q[names.index(j)]) for j in scenario.self_motion))
-    return Start3D(q, static_torques_3d(scenario.mechanism, q, scenario.internal_setpoint),
-                   setpoint)
+    setpoint = (
+        scenario.self_motion_setpoint
+        if scenario.self_motion_setpoint is not None
+        else tuple(float(q[names.index(j)]) for j in scenario.self_motion)
+    )
+    return Start3D(q, static_torques_3d(scenario.mechanism, q, scenario.internal_setpoint), setpoint)
 
 
 @functools.lru_cache(maxsize=32)
@@ -38,35 +40,48 @@ def _locked(mechanism: Mechanism3D, fixed: tuple) -> Mechanism3D:
     """The mechanism with the joints ``fixed`` ((``arm.joint``, value rad), ...) locked."""
     arms = []
     for arm in mechanism.arms:
-        extra = tuple((name.split(".", 1)[1], value) for name, value in fixed
-                      if name.split(".", 1)[0] == arm.name)
+        extra = tuple(
+            (name.split(".", 1)[1], value) for name, value in fixed if name.split(".", 1)[0] == arm.name
+        )
         arms.append(dataclasses.replace(arm, locked=arm.locked + extra) if extra else arm)
     return dataclasses.replace(mechanism, arms=tuple(arms))
 
 
 def _controller(scenario: Scenario3D) -> TrajectoryForceController3D:
     reference = tuple(map(tuple, scenario.chart_reference().tolist()))
-    return _build_controller(scenario.mechanism, scenario.trajectory, scenario.outer_loop,
-                             scenario.internal_setpoint, scenario.self_motion,
-                             scenario.start().self_motion_setpoint, reference)
+    return _build_controller(
+        scenario.mechanism,
+        scenario.trajectory,
+        scenario.outer_loop,
+        scenario.internal_setpoint,
+        scenario.self_motion,
+        scenario.start().self_motion_setpoint,
+        reference,
+    )
 
 
 @functools.lru_cache(maxsize=16)
-def _build_controller(mechanism, trajectory, outer_loop, internal, joints, setpoint,
-                      reference) -> TrajectoryForceController3D:
+def _build_controller(
+    mechanism, trajectory, outer_loop, internal, joints, setpoint, reference
+) -> TrajectoryForceController3D:
     """One controller per distinct set of what it depends on (scenarios that differ in
     their limits, duration or plant share it)."""
     return TrajectoryForceController3D(
-        mechanism, trajectory, outer_loop=outer_loop, force_setpoint=ConstantForce(internal),
-        self_motion=joints, self_motion_setpoint=setpoint or None,
-        orientation_reference=reference)
+        mechanism,
+        trajectory,
+        outer_loop=outer_loop,
+        force_setpoint=ConstantForce(internal),
+        self_motion=joints,
+        self_motion_setpoint=setpoint or None,
+        orientation_reference=reference,
+    )
 
 
 def _stat(values, mask, kind):
     if not mask.any():
         return None
     chosen = values[mask]
-    return float(np.sqrt(np.mean(chosen ** 2)) if kind == "rms" else np.max(chosen))
+    return float(np.sqrt(np.mean(chosen**2)) if kind == "rms" else np.max(chosen))
 
 
 def _metrics_3d(result, scenario) -> dict:
@@ -77,11 +92,11 @@ def _metrics_3d(result, scenario) -> dict:
     every = np.ones(len(time), bool)
     any_samples = len(time) > 0
     metrics = {
-        "status": result.status.value, "message": result.message,
+        "status": result.status.value,
+        "message": result.message,
         "failure": None if result.failure is None else result.failure.as_dict(),
         "samples": int(len(time)),
-        "settle_time_position_s": settling_time(time, tracking, 1e-3) if result.completed
-        else None,
+        "settle_time_position_s": settling_time(time, tracking, 1e-3) if result.completed else None,
         "tracking_rms_after_0.5s_m": _stat(tracking, late, "rms"),
         "tracking_max_after_0.5s_m": _stat(tracking, late, "max"),
         "angle_error_max_after_0.5s_rad": _stat(angle, late, "max"),
@@ -94,8 +109,7 @@ def _metrics_3d(result, scenario) -> dict:
         "max_condition_number": _stat(result.condition_number, every, "max"),
         "max_closure_error_m": _stat(result.closure_error, every, "max"),
         "input_delay_s": float(scenario.input_delay),
-        "sensor_noise": None if scenario.sensor_noise is None else dataclasses.asdict(
-            scenario.sensor_noise),
+        "sensor_noise": None if scenario.sensor_noise is None else dataclasses.asdict(scenario.sensor_noise),
     }
     for key, value in metrics.items():
         if isinstance(value, float) and not np.isfinite(value):

@@ -22,8 +22,16 @@ from ..simulation.failing_plant import FailingPlant
 from ..simulation.result import RunStatus, SimulationResult
 from ..simulation.simulate import judge
 
-__all__ = ["SETTLE_S", "detection_from_table", "detection_metrics", "failing_build",
-           "failure_document", "failure_metrics", "failure_selection", "judge_failure"]
+__all__ = [
+    "SETTLE_S",
+    "detection_from_table",
+    "detection_metrics",
+    "failing_build",
+    "failure_document",
+    "failure_metrics",
+    "failure_selection",
+    "judge_failure",
+]
 
 _DETECTION_KEYS = ("threshold", "consecutive", "window", "armed_after", "time_constant")
 
@@ -44,16 +52,20 @@ def failure_selection(scenario) -> InternalSelection | None:
     if failure is None or not failure.switch:
         return None
     from .path_checks import _path_times, _rest_function, unstack
+
     controller = scenario.controller()
     model = controller.system.mechanism
     size = model.object.pose_size
     times = _path_times(scenario)
     after = np.array([failure.active(t) for t in times], dtype=bool)
-    times = times[after] if after.any() else times[-1:]   # a run cut before the failure
+    times = times[after] if after.any() else times[-1:]  # a run cut before the failure
     setpoint = controller.reference.self_motion_setpoint
     poses = np.array([scenario.trajectory.sample(t).pose_jet(size)[0] for t in times])
-    angles = (np.array([np.asarray(setpoint(t))[0] for t in times]) if setpoint is not None
-              else np.zeros((len(times), 0)))
+    angles = (
+        np.array([np.asarray(setpoint(t))[0] for t in times])
+        if setpoint is not None
+        else np.zeros((len(times), 0))
+    )
     _, phi = _rest_function(controller).map(len(times))(poses.T, angles.T)
     phi = unstack(phi, len(times))
     return select_internal(controller, failure, phi)
@@ -67,28 +79,37 @@ def detection_from_table(table, failure, control_period: float) -> ResidualDetec
     given = {key: getattr(table, key) for key in _DETECTION_KEYS if getattr(table, key) is not None}
     if table.detect == "declared":
         if given:
-            raise ParameterError(f"actuator_failure {next(iter(given))} = "
-                                 f"{next(iter(given.values()))!r}: a detector's key; expected "
-                                 'detect = "residual" with it')
+            raise ParameterError(
+                f"actuator_failure {next(iter(given))} = "
+                f"{next(iter(given.values()))!r}: a detector's key; expected "
+                'detect = "residual" with it'
+            )
         return None
     if not failure.switch:
-        raise ParameterError('actuator_failure detect = "residual": expected switch = true (the '
-                             "detector's alarm switches the law)")
+        raise ParameterError(
+            'actuator_failure detect = "residual": expected switch = true (the '
+            "detector's alarm switches the law)"
+        )
     detection = ResidualDetection(**given)
     if detection.armed_after > failure.time:
-        raise ParameterError(f"actuator_failure armed_after = {detection.armed_after:g} s: "
-                             f"expected at most the failure time {failure.time:g} s")
+        raise ParameterError(
+            f"actuator_failure armed_after = {detection.armed_after:g} s: "
+            f"expected at most the failure time {failure.time:g} s"
+        )
     detection.check_period(control_period)
     return detection
 
 
 def failure_document(failure, detection) -> dict:
     """The ``[actuator_failure]`` table of a failure and its detector (None: declared)."""
-    return {"time": failure.time, "joint": failure.joint, "mode": failure.mode.value,
-            "switch": failure.switch, **({} if failure.keep is None else {
-                "keep": list(failure.keep)}),
-            **({} if detection is None else {"detect": "residual", **dataclasses.asdict(
-                detection)})}
+    return {
+        "time": failure.time,
+        "joint": failure.joint,
+        "mode": failure.mode.value,
+        "switch": failure.switch,
+        **({} if failure.keep is None else {"keep": list(failure.keep)}),
+        **({} if detection is None else {"detect": "residual", **dataclasses.asdict(detection)}),
+    }
 
 
 def failing_build(scenario, plant, controller):
@@ -100,13 +121,18 @@ def failing_build(scenario, plant, controller):
     its alarm's failure gets the reduced set over the rest of the path, as a declared one)."""
     failure, detection = scenario.actuator_failure, scenario.failure_detection
     if detection is None:
-        return (FailingPlant(plant, failure),
-                FailoverController(controller, failure, failure_selection(scenario)))
+        return (
+            FailingPlant(plant, failure),
+            FailoverController(controller, failure, failure_selection(scenario)),
+        )
 
     def selector(found):
         return failure_selection(dataclasses.replace(scenario, actuator_failure=found))
-    return (FailingPlant(plant, failure),
-            DetectingFailoverController(controller, detection, selector, keep=failure.keep))
+
+    return (
+        FailingPlant(plant, failure),
+        DetectingFailoverController(controller, detection, selector, keep=failure.keep),
+    )
 
 
 def detection_metrics(result: SimulationResult, scenario) -> dict | None:
@@ -123,38 +149,59 @@ def detection_metrics(result: SimulationResult, scenario) -> dict | None:
     out = {**dataclasses.asdict(detection), "detected": found is not None}
     if found is not None:
         delay = found.time - failure.time
-        out.update(time_s=found.time, first_over_s=found.first, onset_s=found.onset, delay_s=delay,
-                   delay_samples=int(round(delay / scenario.control_period)),
-                   joint=found.joint, mode=found.mode, joint_correct=found.joint == failure.joint,
-                   mode_correct=found.mode == failure.mode.value, torque_Nm=found.torque,
-                   statistic_Nm=found.statistic, misfit=list(found.misfit))
+        out.update(
+            time_s=found.time,
+            first_over_s=found.first,
+            onset_s=found.onset,
+            delay_s=delay,
+            delay_samples=int(round(delay / scenario.control_period)),
+            joint=found.joint,
+            mode=found.mode,
+            joint_correct=found.joint == failure.joint,
+            mode_correct=found.mode == failure.mode.value,
+            torque_Nm=found.torque,
+            statistic_Nm=found.statistic,
+            misfit=list(found.misfit),
+        )
     return out
 
 
-def judge_failure(result: SimulationResult, scenario, *,
-                  settle_s: float = SETTLE_S) -> SimulationResult:
+def judge_failure(result: SimulationResult, scenario, *, settle_s: float = SETTLE_S) -> SimulationResult:
     """A completed run with an actuator failure judged against its tolerances outside the
     ``settle_s`` after the failure (the new transient the failure starts, as the start's is
     outside the limits' windows); failures (divergence, singularity) stand as they are."""
     if not result.completed:
         return result
     failure = scenario.actuator_failure
-    keep = ~np.array([failure.active(t) and t < failure.time + settle_s - 1e-12
-                      for t in result.time], dtype=bool)
-    arrays = {f.name: getattr(result, f.name)[keep] for f in dataclasses.fields(result)
-              if isinstance(getattr(result, f.name), np.ndarray)}
-    outside = judge(dataclasses.replace(result, **arrays, status=RunStatus.SUCCESS, message="",
-                                        failure=None), scenario.limits)
-    return dataclasses.replace(result, status=outside.status, message=outside.message,
-                               failure=outside.failure)
+    keep = ~np.array(
+        [failure.active(t) and t < failure.time + settle_s - 1e-12 for t in result.time], dtype=bool
+    )
+    arrays = {
+        f.name: getattr(result, f.name)[keep]
+        for f in dataclasses.fields(result)
+        if isinstance(getattr(result, f.name), np.ndarray)
+    }
+    outside = judge(
+        dataclasses.replace(result, **arrays, status=RunStatus.SUCCESS, message="", failure=None),
+        scenario.limits,
+    )
+    return dataclasses.replace(
+        result, status=outside.status, message=outside.message, failure=outside.failure
+    )
 
 
 def _window(values: np.ndarray, mask: np.ndarray) -> float | None:
     return float(np.max(values[mask])) if mask.any() else None
 
 
-def failure_metrics(result: SimulationResult, scenario, *, settle_s: float = SETTLE_S,
-                    tracking_after_s: float = 0.5, force_after_s: float = 0.1) -> dict:
+def failure_metrics(
+    result: SimulationResult,
+    scenario,
+    *,
+    settle_s: float = SETTLE_S,
+    tracking_after_s: float = 0.5,
+    force_after_s: float = 0.1,
+) -> dict:
     """The run before and after its actuator failure (JSON-ready; m, N, N m, s; force
     errors mix N and N m as the run's force error does, a dropped coordinate names its unit):
 
@@ -168,7 +215,7 @@ def failure_metrics(result: SimulationResult, scenario, *, settle_s: float = SET
     set-point; the peak torque per joint after the failure."""
     failure = scenario.actuator_failure
     selection = failure_selection(scenario)
-    if scenario.failure_detection is not None:      # the alarm's own set, as the run used it
+    if scenario.failure_detection is not None:  # the alarm's own set, as the run used it
         memory = result.controller_memory[-1] if result.controller_memory else None
         failover = getattr(memory, "failover", None)
         selection = failover.selection if failover is not None else None
@@ -179,20 +226,24 @@ def failure_metrics(result: SimulationResult, scenario, *, settle_s: float = SET
     tracking, force = result.position_error, result.force_error
     names = list(result.layout.internal)
     dropped = selection.dropped if selection is not None else ()
-    metrics = {"time_s": failure.time, "joint": failure.joint, "mode": failure.mode.value,
-               "switch": failure.switch,
-               "kept_internal": list(selection.kept) if selection is not None else names,
-               "dropped_internal": list(dropped), "settle_s": settle_s,
-               "worst_cond_by_subset": (selection.as_dict()["worst_cond_by_subset"]
-                                        if selection is not None else None),
-               "before": {"tracking_max_m": _window(tracking, ~at & (time >= tracking_after_s
-                                                                     - 1e-12)),
-                          "force_error_max_N": _window(force, ~at & (time >= force_after_s
-                                                                     - 1e-12))},
-               "transient": {"tracking_max_m": _window(tracking, early),
-                             "force_error_max_N": _window(force, early)},
-               "after": {"tracking_max_m": _window(tracking, later),
-                         "force_error_max_N": _window(force, later)}}
+    metrics = {
+        "time_s": failure.time,
+        "joint": failure.joint,
+        "mode": failure.mode.value,
+        "switch": failure.switch,
+        "kept_internal": list(selection.kept) if selection is not None else names,
+        "dropped_internal": list(dropped),
+        "settle_s": settle_s,
+        "worst_cond_by_subset": (
+            selection.as_dict()["worst_cond_by_subset"] if selection is not None else None
+        ),
+        "before": {
+            "tracking_max_m": _window(tracking, ~at & (time >= tracking_after_s - 1e-12)),
+            "force_error_max_N": _window(force, ~at & (time >= force_after_s - 1e-12)),
+        },
+        "transient": {"tracking_max_m": _window(tracking, early), "force_error_max_N": _window(force, early)},
+        "after": {"tracking_max_m": _window(tracking, later), "force_error_max_N": _window(force, later)},
+    }
     first = int(np.argmax(at)) if at.any() else None
     metrics["dropped"] = {}
     units = {c.name: c.unit for c in scenario.controller().system.channels}
@@ -200,12 +251,16 @@ def failure_metrics(result: SimulationResult, scenario, *, settle_s: float = SET
         k = names.index(name)
         values = result.internal[at, k]
         metrics["dropped"][name] = {
-            "unit": units[name], "at_failure": float(values[0]), "min": float(np.min(values)),
-            "max": float(np.max(values)), "final": float(values[-1]),
+            "unit": units[name],
+            "at_failure": float(values[0]),
+            "min": float(np.min(values)),
+            "max": float(np.max(values)),
+            "final": float(values[-1]),
             "setpoint": float(result.internal_desired[first, k]),
-            "max_deviation": float(np.max(np.abs(values - result.internal_desired[at, k])))}
-    metrics["peak_torque_after_Nm"] = ([float(v) for v in np.max(np.abs(result.torque[at]),
-                                                                  axis=0)]
-                                       if at.any() else None)
+            "max_deviation": float(np.max(np.abs(values - result.internal_desired[at, k]))),
+        }
+    metrics["peak_torque_after_Nm"] = (
+        [float(v) for v in np.max(np.abs(result.torque[at]), axis=0)] if at.any() else None
+    )
     metrics["detection"] = detection_metrics(result, scenario)
     return metrics

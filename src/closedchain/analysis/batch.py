@@ -36,8 +36,12 @@ def _scenario_job(job: tuple[Scenario, dict]) -> ScenarioRun:
     return run_scenario(scenario, **options)
 
 
-def run_many(jobs: dict[str, tuple[Scenario, dict]], *, workers: int | None = None,
-             progress: Callable[[str, int, int], None] | None = None) -> dict[str, ScenarioRun]:
+def run_many(
+    jobs: dict[str, tuple[Scenario, dict]],
+    *,
+    workers: int | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> dict[str, ScenarioRun]:
     """Run scenario ``jobs`` (name -> (scenario, run_scenario options)); see :func:`run_many_calls`.
 
     Parameters
@@ -59,8 +63,9 @@ def run_many(jobs: dict[str, tuple[Scenario, dict]], *, workers: int | None = No
     Interrupted
         Ctrl-C (``finished``: the runs so far).
     """
-    return run_many_calls({name: (_scenario_job, job) for name, job in jobs.items()},
-                          workers=workers, progress=progress)
+    return run_many_calls(
+        {name: (_scenario_job, job) for name, job in jobs.items()}, workers=workers, progress=progress
+    )
 
 
 def stop_workers(processes) -> None:
@@ -82,8 +87,12 @@ def stop_workers(processes) -> None:
             process.join(STOP_GRACE)
 
 
-def run_many_calls(jobs: Mapping[str, tuple[Callable[..., Any], object]], *, workers: int | None = None,
-                   progress: Callable[[str, int, int], None] | None = None) -> dict:
+def run_many_calls(
+    jobs: Mapping[str, tuple[Callable[..., Any], object]],
+    *,
+    workers: int | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> dict:
     """Evaluate ``jobs`` (name -> (module-level function, argument)); results in the jobs' order.
 
     workers: processes (default one per CPU core; 1 runs in this process). Runs are

@@ -67,8 +67,7 @@ from ..control import OuterLoop
 from ..control.actuator_loss import ActuatorFailure
 from ..errors import ClosedChainError, ConfigError, ParameterError
 from ..model import FiveBar
-from ..model.mechanism import (Arm, Grasp, GraspKind, Link, Mechanism, PointObject,
-                               RigidObject)
+from ..model.mechanism import Arm, Grasp, GraspKind, Link, Mechanism, PointObject, RigidObject
 from ..simulation import RunLimits, SensorNoise
 from ..trajectories import Circle, FigureEight, Hold, Line, Turning
 from .actuator_loss import detection_from_table, failure_document
@@ -78,15 +77,24 @@ from . import remedy_options as remedies
 from .schema import MAGNITUDE, MAX_SUBSTEPS, ScenarioFile, first_error, is_number
 from .scenario import Scenario
 
-__all__ = ["MAGNITUDE", "MAX_SUBSTEPS", "dump_scenario", "is_3d_document", "is_number",
-           "load_scenario", "parse_scenario", "read_toml", "scenario_document"]
+__all__ = [
+    "MAGNITUDE",
+    "MAX_SUBSTEPS",
+    "dump_scenario",
+    "is_3d_document",
+    "is_number",
+    "load_scenario",
+    "parse_scenario",
+    "read_toml",
+    "scenario_document",
+]
 
 _PRESET_KEYS = ("base_separation", "left_links", "right_links", "object_mass", "elbow_signs")
 
 
 def parse_scenario(document: dict, *, source: str = "<config>") -> Scenario:
     """Validate a parsed TOML ``document`` and build its :class:`Scenario`."""
-    planar_only(document, source)                # a 3-D file: closedchain.analysis.config3d
+    planar_only(document, source)  # a 3-D file: closedchain.analysis.config3d
     try:
         spec = ScenarioFile.model_validate(document)
     except ValidationError as error:
@@ -105,8 +113,11 @@ def parse_scenario(document: dict, *, source: str = "<config>") -> Scenario:
         where = "[friction]"
         friction = friction_spec(spec.friction, mechanism)
         where = "[simulation]"
-        return remedies.with_remedies(_scenario(spec, name, mechanism, outer, trajectory,
-                                                default_duration, friction), integral, adaptation)
+        return remedies.with_remedies(
+            _scenario(spec, name, mechanism, outer, trajectory, default_duration, friction),
+            integral,
+            adaptation,
+        )
     except ConfigError as error:
         raise ConfigError(f"{source}: {error}") from None
     except ClosedChainError as error:
@@ -120,20 +131,37 @@ def _mechanism(spec: ScenarioFile) -> Mechanism:
         if spec.object is not None or spec.grasp:
             raise ConfigError("[object] and [[grasp]] need [[arm]] tables")
         # (ignores here) the schema checked each list's length; the dataclasses convert at init
-        five = FiveBar(**{k: tuple(v) if isinstance(v, list) else v for k, v in preset.items()},  # type: ignore[arg-type]
-                       gravity=table.gravity)
+        five = FiveBar(
+            **{k: tuple(v) if isinstance(v, list) else v for k, v in preset.items()},  # type: ignore[arg-type]
+            gravity=table.gravity,
+        )
         return five.mechanism()
     if preset:
-        raise ConfigError(f"[mechanism] {', '.join(preset)}: the five-bar preset's keys cannot "
-                          "go with [[arm]] tables")
+        raise ConfigError(
+            f"[mechanism] {', '.join(preset)}: the five-bar preset's keys cannot go with [[arm]] tables"
+        )
     if spec.object is None:
         raise ConfigError("[object]: missing (the mechanism has [[arm]] tables)")
-    arms = tuple(Arm(a.name, tuple(Link(k.length, k.mass, None if k.com is None else tuple(k.com),  # type: ignore[arg-type]
-                                        k.inertia) for k in a.links),
-                     tuple(a.base), a.base_angle,  # type: ignore[arg-type]
-                     None if a.joint_offsets is None else tuple(a.joint_offsets),  # type: ignore[arg-type]
-                     None if a.joint_limits is None else tuple(map(tuple, a.joint_limits)),  # type: ignore[arg-type]
-                     a.elbow) for a in spec.arm)
+    arms = tuple(
+        Arm(
+            a.name,
+            tuple(
+                Link(
+                    k.length,
+                    k.mass,
+                    None if k.com is None else tuple(k.com),  # type: ignore[arg-type]
+                    k.inertia,
+                )
+                for k in a.links
+            ),
+            tuple(a.base),  # type: ignore[arg-type]
+            a.base_angle,
+            None if a.joint_offsets is None else tuple(a.joint_offsets),  # type: ignore[arg-type]
+            None if a.joint_limits is None else tuple(map(tuple, a.joint_limits)),  # type: ignore[arg-type]
+            a.elbow,
+        )
+        for a in spec.arm
+    )
     obj = spec.object
     if obj.kind == "point":
         if obj.inertia is not None or obj.com != [0.0, 0.0]:
@@ -144,9 +172,15 @@ def _mechanism(spec: ScenarioFile) -> Mechanism:
             raise ConfigError("[object] inertia: missing; a rigid object needs it (kg m^2)")
         body = RigidObject(obj.mass, obj.inertia, tuple(obj.com))  # type: ignore[arg-type, assignment]
     grasps = tuple(Grasp(g.arm, tuple(g.point), GraspKind(g.kind), g.angle) for g in spec.grasp)  # type: ignore[arg-type]
-    return Mechanism(arms, body, grasps, gravity=table.gravity,
-                     self_motion=tuple(table.self_motion), coordinates=table.coordinates,
-                     name=spec.name or "mechanism")
+    return Mechanism(
+        arms,
+        body,
+        grasps,
+        gravity=table.gravity,
+        self_motion=tuple(table.self_motion),
+        coordinates=table.coordinates,
+        name=spec.name or "mechanism",
+    )
 
 
 def _poles(value):
@@ -164,77 +198,109 @@ def _outer_loop(table) -> OuterLoop:
     if table.self_motion_poles is not None:
         options["self_motion_poles"] = _poles(table.self_motion_poles)
     if table.force_gain is not None:
-        options["force_gain"] = (table.force_gain if not isinstance(table.force_gain, list)
-                                 else tuple(table.force_gain))
+        options["force_gain"] = (
+            table.force_gain if not isinstance(table.force_gain, list) else tuple(table.force_gain)
+        )
     return OuterLoop(**options)
 
 
 def _trajectory(table):
     kind = table.kind
     if kind == "line":
-        path, duration = Line(tuple(table.start), tuple(table.end), table.duration,
-                              table.profile), table.duration
+        path, duration = (
+            Line(tuple(table.start), tuple(table.end), table.duration, table.profile),
+            table.duration,
+        )
     elif kind == "circle":
-        path, duration = Circle(tuple(table.center), table.radius, table.period,
-                                table.start_angle, table.direction), table.period
+        path, duration = (
+            Circle(tuple(table.center), table.radius, table.period, table.start_angle, table.direction),
+            table.period,
+        )
     elif kind == "figure_eight":
-        path, duration = FigureEight(tuple(table.center), table.half_width, table.half_height,
-                                     table.period), table.period
+        path, duration = (
+            FigureEight(tuple(table.center), table.half_width, table.half_height, table.period),
+            table.period,
+        )
     else:
         path, duration = Hold(tuple(table.point)), table.duration
     if table.rotation is not None:
         rotation = table.rotation
-        path = Turning(path, rotation.start_angle, rotation.end_angle, rotation.duration,
-                       rotation.profile)
+        path = Turning(path, rotation.start_angle, rotation.end_angle, rotation.duration, rotation.profile)
     return path, duration
 
 
-def _scenario(spec, name, mechanism, outer, trajectory, default_duration,
-              friction=None) -> Scenario:
+def _scenario(spec, name, mechanism, outer, trajectory, default_duration, friction=None) -> Scenario:
     sim, controller = spec.simulation, spec.controller
     duration = float(sim.duration if sim.duration is not None else default_duration)
     period = float(sim.control_period)
     if period > duration:
-        raise ConfigError(f"[simulation] control_period = {period!r}: expected at most the "
-                          f"duration {duration:g} s")
+        raise ConfigError(
+            f"[simulation] control_period = {period!r}: expected at most the duration {duration:g} s"
+        )
     try:
-        sample_count(duration, period, name="duration" if sim.duration is not None else
-                     "duration (not given: the trajectory's)")
+        sample_count(
+            duration,
+            period,
+            name="duration" if sim.duration is not None else "duration (not given: the trajectory's)",
+        )
     except ParameterError as error:
         raise ConfigError(f"[simulation] {error}") from None
     size = mechanism.object.pose_size
-    start = (sim.initial_position if sim.initial_position is not None
-             else trajectory.sample(0.0).pose_jet(size)[0].tolist())
+    start = (
+        sim.initial_position
+        if sim.initial_position is not None
+        else trajectory.sample(0.0).pose_jet(size)[0].tolist()
+    )
     if len(start) != size:
-        raise ConfigError(f"[simulation] initial_position = {start!r}: expected {size} values "
-                          f"(the object's pose: {'x, y, angle' if size == 3 else 'x, y'})")
+        raise ConfigError(
+            f"[simulation] initial_position = {start!r}: expected {size} values "
+            f"(the object's pose: {'x, y, angle' if size == 3 else 'x, y'})"
+        )
     motion = tuple(sim.initial_self_motion or ())
     if len(motion) != len(mechanism.self_motion):
-        raise ConfigError(f"[simulation] initial_self_motion = {list(motion)!r}: expected "
-                          f"{len(mechanism.self_motion)} angles (rad) for "
-                          f"{', '.join(mechanism.self_motion) or 'no self-motion joints'}")
+        raise ConfigError(
+            f"[simulation] initial_self_motion = {list(motion)!r}: expected "
+            f"{len(mechanism.self_motion)} angles (rad) for "
+            f"{', '.join(mechanism.self_motion) or 'no self-motion joints'}"
+        )
     scenario = Scenario(
-        name=name, trajectory=trajectory, initial_position=tuple(float(v) for v in start),
-        duration=duration, mechanism=mechanism, nominal_mass=controller.nominal_mass,
-        nominal_inertia=controller.nominal_inertia, controller_links=controller.links,
-        outer_loop=outer, force_setpoint=tuple(controller.force_setpoint or (1.0, 1.5)),
-        internal_forces=controller.internal_forces, motion=controller.motion,
-        initial_self_motion=motion, nominal_com=controller.nominal_com,
-        self_motion_setpoint=(None if controller.self_motion_setpoint is None
-                              else tuple(controller.self_motion_setpoint)),
+        name=name,
+        trajectory=trajectory,
+        initial_position=tuple(float(v) for v in start),
+        duration=duration,
+        mechanism=mechanism,
+        nominal_mass=controller.nominal_mass,
+        nominal_inertia=controller.nominal_inertia,
+        controller_links=controller.links,
+        outer_loop=outer,
+        force_setpoint=tuple(controller.force_setpoint or (1.0, 1.5)),
+        internal_forces=controller.internal_forces,
+        motion=controller.motion,
+        initial_self_motion=motion,
+        nominal_com=controller.nominal_com,
+        self_motion_setpoint=(
+            None if controller.self_motion_setpoint is None else tuple(controller.self_motion_setpoint)
+        ),
         control_period=period,
-        torque_limit=(sim.torque_limit if not isinstance(sim.torque_limit, list)
-                      else tuple(sim.torque_limit)),
-        initial_torques=sim.initial_torques, rk4_substeps=sim.rk4_substeps, method=sim.integrator,
-        limits=RunLimits(**spec.limits.model_dump()), input_delay=float(sim.input_delay),
-        sensor_noise=(None if sim.sensor_noise is None
-                      else SensorNoise(**sim.sensor_noise.model_dump())),
-        gain_design=controller.gain_design, friction=friction)
+        torque_limit=(
+            sim.torque_limit if not isinstance(sim.torque_limit, list) else tuple(sim.torque_limit)
+        ),
+        initial_torques=sim.initial_torques,
+        rk4_substeps=sim.rk4_substeps,
+        method=sim.integrator,
+        limits=RunLimits(**spec.limits.model_dump()),
+        input_delay=float(sim.input_delay),
+        sensor_noise=(None if sim.sensor_noise is None else SensorNoise(**sim.sensor_noise.model_dump())),
+        gain_design=controller.gain_design,
+        friction=friction,
+    )
     if scenario.input_delay >= duration:
-        raise ConfigError(f"[simulation] input_delay = {scenario.input_delay!r}: expected less "
-                          f"than the duration {duration:g} s (no command would reach the plant)")
+        raise ConfigError(
+            f"[simulation] input_delay = {scenario.input_delay!r}: expected less "
+            f"than the duration {duration:g} s (no command would reach the plant)"
+        )
     try:
-        controller = scenario.controller()   # outputs, counts, set-point sizes: its checks
+        controller = scenario.controller()  # outputs, counts, set-point sizes: its checks
     except ClosedChainError as error:
         raise ConfigError(f"[controller] {error}") from None
     return _with_failure(spec, scenario, controller)
@@ -246,13 +312,17 @@ def _with_failure(spec, scenario: Scenario, controller) -> Scenario:
     if table is None:
         return scenario
     try:
-        failure = ActuatorFailure(table.time, table.joint, table.mode, table.switch,
-                                  None if table.keep is None else tuple(table.keep))
+        failure = ActuatorFailure(
+            table.time,
+            table.joint,
+            table.mode,
+            table.switch,
+            None if table.keep is None else tuple(table.keep),
+        )
         failure.check(controller.system, scenario.duration)
         detection = detection_from_table(table, failure, scenario.control_period)
     except ClosedChainError as error:
-        raise ConfigError(str(error).replace("actuator_failure ", "[actuator_failure] ", 1)
-                          ) from None
+        raise ConfigError(str(error).replace("actuator_failure ", "[actuator_failure] ", 1)) from None
     return dataclasses.replace(scenario, actuator_failure=failure, failure_detection=detection)
 
 
@@ -260,41 +330,79 @@ def _with_failure(spec, scenario: Scenario, controller) -> Scenario:
 def _trajectory_document(trajectory) -> dict:
     rotation = None
     if isinstance(trajectory, Turning):
-        rotation = {"start_angle": trajectory.start_angle, "end_angle": trajectory.end_angle,
-                    "duration": trajectory.duration, "profile": trajectory.profile}
+        rotation = {
+            "start_angle": trajectory.start_angle,
+            "end_angle": trajectory.end_angle,
+            "duration": trajectory.duration,
+            "profile": trajectory.profile,
+        }
         trajectory = trajectory.path
     if isinstance(trajectory, Line):
-        table = {"kind": "line", "start": list(trajectory.start), "end": list(trajectory.end),
-                 "duration": trajectory.duration, "profile": trajectory.profile}
+        table = {
+            "kind": "line",
+            "start": list(trajectory.start),
+            "end": list(trajectory.end),
+            "duration": trajectory.duration,
+            "profile": trajectory.profile,
+        }
     elif isinstance(trajectory, Circle):
-        table = {"kind": "circle", "center": list(trajectory.center), "radius": trajectory.radius,
-                 "period": trajectory.period, "start_angle": trajectory.start_angle,
-                 "direction": trajectory.direction}
+        table = {
+            "kind": "circle",
+            "center": list(trajectory.center),
+            "radius": trajectory.radius,
+            "period": trajectory.period,
+            "start_angle": trajectory.start_angle,
+            "direction": trajectory.direction,
+        }
     elif isinstance(trajectory, FigureEight):
-        table = {"kind": "figure_eight", "center": list(trajectory.center),
-                 "half_width": trajectory.half_width, "half_height": trajectory.half_height,
-                 "period": trajectory.period}
+        table = {
+            "kind": "figure_eight",
+            "center": list(trajectory.center),
+            "half_width": trajectory.half_width,
+            "half_height": trajectory.half_height,
+            "period": trajectory.period,
+        }
     elif isinstance(trajectory, Hold):
         table = {"kind": "hold", "point": list(trajectory.point)}
     else:
-        raise ConfigError(f"trajectory {type(trajectory).__name__}: not expressible in a "
-                          "scenario file (a Python callable)")
+        raise ConfigError(
+            f"trajectory {type(trajectory).__name__}: not expressible in a scenario file (a Python callable)"
+        )
     return {**table, **({"rotation": rotation} if rotation else {})}
 
 
 def _mechanism_document(mechanism: Mechanism) -> dict:
-    arms = [{"name": a.name, "base": list(a.base), "base_angle": a.base_angle,
-             "elbow": a.elbow, "joint_offsets": list(a.joint_offsets),
-             # com: None at input, a pair after Link's init (type: ignore below)
-             "links": [{"length": k.length, "mass": k.mass, "com": list(k.com),  # type: ignore[arg-type]
-                        "inertia": k.inertia} for k in a.links],
-             **({"joint_limits": [list(j) for j in a.joint_limits]} if a.joint_limits else {})}
-            for a in mechanism.arms]
+    arms = [
+        {
+            "name": a.name,
+            "base": list(a.base),
+            "base_angle": a.base_angle,
+            "elbow": a.elbow,
+            "joint_offsets": list(a.joint_offsets),
+            # com: None at input, a pair after Link's init (type: ignore below)
+            "links": [
+                {
+                    "length": k.length,
+                    "mass": k.mass,
+                    "com": list(k.com),  # type: ignore[arg-type]
+                    "inertia": k.inertia,
+                }
+                for k in a.links
+            ],
+            **({"joint_limits": [list(j) for j in a.joint_limits]} if a.joint_limits else {}),
+        }
+        for a in mechanism.arms
+    ]
     obj = mechanism.object
-    body = ({"kind": "point", "mass": obj.mass} if isinstance(obj, PointObject) else
-            {"kind": "rigid", "mass": obj.mass, "inertia": obj.inertia, "com": list(obj.com)})
-    grasps = [{"arm": g.arm, "point": list(g.point), "kind": g.kind.value, "angle": g.angle}
-              for g in mechanism.grasps]
+    body = (
+        {"kind": "point", "mass": obj.mass}
+        if isinstance(obj, PointObject)
+        else {"kind": "rigid", "mass": obj.mass, "inertia": obj.inertia, "com": list(obj.com)}
+    )
+    grasps = [
+        {"arm": g.arm, "point": list(g.point), "kind": g.kind.value, "angle": g.angle}
+        for g in mechanism.grasps
+    ]
     table = {"gravity": mechanism.gravity, "self_motion": list(mechanism.self_motion)}
     if mechanism.coordinates is not None:
         table["coordinates"] = mechanism.coordinates
@@ -311,47 +419,67 @@ def scenario_document(scenario: Scenario) -> dict:
     """The scenario as a TOML-ready document (SI units): what :func:`parse_scenario` reads
     back to an equal scenario; also stored beside every run's metrics."""
     loop = scenario.outer_loop
-    controller = {"links": scenario.controller_links,
-                  "position_poles": _poles_document(loop.position_poles),
-                  "force_gain": (loop.force_gain if not isinstance(loop.force_gain, tuple)
-                                 else list(loop.force_gain)),
-                  "force_setpoint": list(scenario.force_setpoint),
-                  "gain_design": scenario.gain_design}
-    optional = {"nominal_mass": scenario.nominal_mass, "nominal_inertia": scenario.nominal_inertia,
-                "internal_forces": getattr(scenario.internal_forces, "value",
-                                           scenario.internal_forces),
-                "motion": scenario.motion, "nominal_com": list(scenario.nominal_com or ()) or None,
-                "self_motion_setpoint": (None if scenario.self_motion_setpoint is None
-                                         else list(scenario.self_motion_setpoint))}
+    controller = {
+        "links": scenario.controller_links,
+        "position_poles": _poles_document(loop.position_poles),
+        "force_gain": (loop.force_gain if not isinstance(loop.force_gain, tuple) else list(loop.force_gain)),
+        "force_setpoint": list(scenario.force_setpoint),
+        "gain_design": scenario.gain_design,
+    }
+    optional = {
+        "nominal_mass": scenario.nominal_mass,
+        "nominal_inertia": scenario.nominal_inertia,
+        "internal_forces": getattr(scenario.internal_forces, "value", scenario.internal_forces),
+        "motion": scenario.motion,
+        "nominal_com": list(scenario.nominal_com or ()) or None,
+        "self_motion_setpoint": (
+            None if scenario.self_motion_setpoint is None else list(scenario.self_motion_setpoint)
+        ),
+    }
     if loop.self_motion_poles is not None:
         optional["self_motion_poles"] = _poles_document(loop.self_motion_poles)
     optional.update(remedies.integral_document(scenario.integral))
     controller.update({k: v for k, v in optional.items() if v is not None})
-    simulation = {"initial_position": list(scenario.initial_position),
-                  "duration": scenario.duration, "control_period": scenario.control_period,
-                  "torque_limit": (scenario.torque_limit if not isinstance(scenario.torque_limit,
-                                                                           tuple)
-                                   else list(scenario.torque_limit)),
-                  "initial_torques": scenario.initial_torques,
-                  "rk4_substeps": scenario.rk4_substeps, "integrator": scenario.method,
-                  "input_delay": scenario.input_delay}
+    simulation = {
+        "initial_position": list(scenario.initial_position),
+        "duration": scenario.duration,
+        "control_period": scenario.control_period,
+        "torque_limit": (
+            scenario.torque_limit
+            if not isinstance(scenario.torque_limit, tuple)
+            else list(scenario.torque_limit)
+        ),
+        "initial_torques": scenario.initial_torques,
+        "rk4_substeps": scenario.rk4_substeps,
+        "integrator": scenario.method,
+        "input_delay": scenario.input_delay,
+    }
     if scenario.sensor_noise is not None:
         simulation["sensor_noise"] = dataclasses.asdict(scenario.sensor_noise)
     if scenario.initial_self_motion:
         simulation["initial_self_motion"] = list(scenario.initial_self_motion)
     failure = scenario.actuator_failure
-    return {"name": scenario.name, **_mechanism_document(scenario.mechanism),
-            "controller": controller, "trajectory": _trajectory_document(scenario.trajectory),
-            "simulation": simulation, "limits": dataclasses.asdict(scenario.limits),
-            **({"friction": friction_document(scenario.friction)} if scenario.friction else {}),
-            **({} if failure is None else {"actuator_failure": failure_document(
-                failure, scenario.failure_detection)}),
-            **remedies.adaptation_document(scenario.adaptation)}
+    return {
+        "name": scenario.name,
+        **_mechanism_document(scenario.mechanism),
+        "controller": controller,
+        "trajectory": _trajectory_document(scenario.trajectory),
+        "simulation": simulation,
+        "limits": dataclasses.asdict(scenario.limits),
+        **({"friction": friction_document(scenario.friction)} if scenario.friction else {}),
+        **(
+            {}
+            if failure is None
+            else {"actuator_failure": failure_document(failure, scenario.failure_detection)}
+        ),
+        **remedies.adaptation_document(scenario.adaptation),
+    }
 
 
 def dump_scenario(scenario: Scenario) -> str:
     """The scenario as TOML text (see :func:`scenario_document`)."""
     import tomli_w
+
     document = scenario_document(scenario)
     for value in _numbers(document):
         if not math.isfinite(value):
@@ -373,8 +501,10 @@ def _numbers(value):
 def read_toml(path, what: str = "scenario file") -> dict:
     """The parsed TOML document at ``path``; :class:`ConfigError` if missing or malformed."""
     if str(path) == "-":
-        raise ConfigError(f"-: reading the {what} from standard input is not supported; give its "
-                          "path (./- for a file named -)")
+        raise ConfigError(
+            f"-: reading the {what} from standard input is not supported; give its "
+            "path (./- for a file named -)"
+        )
     path = Path(path)
     try:
         mode = path.stat().st_mode
@@ -383,12 +513,20 @@ def read_toml(path, what: str = "scenario file") -> dict:
     except OSError as error:
         raise ConfigError(f"{path}: cannot read the {what}: {error.strerror}") from None
     if not stat.S_ISREG(mode):
-        kind = ("a folder" if stat.S_ISDIR(mode) else "a FIFO (named pipe)" if stat.S_ISFIFO(mode)
-                else "a socket" if stat.S_ISSOCK(mode) else "a device" if stat.S_ISCHR(mode) or
-                stat.S_ISBLK(mode) else "not a regular file")
+        kind = (
+            "a folder"
+            if stat.S_ISDIR(mode)
+            else "a FIFO (named pipe)"
+            if stat.S_ISFIFO(mode)
+            else "a socket"
+            if stat.S_ISSOCK(mode)
+            else "a device"
+            if stat.S_ISCHR(mode) or stat.S_ISBLK(mode)
+            else "not a regular file"
+        )
         raise ConfigError(f"{path}: is {kind}, not a {what} (expected a TOML file)")
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8-sig"))   # a BOM is not an error
+        return tomllib.loads(path.read_text(encoding="utf-8-sig"))  # a BOM is not an error
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
         raise ConfigError(f"{path}: not valid TOML: {error}") from None
     except OSError as error:

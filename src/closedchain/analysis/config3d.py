@@ -59,22 +59,31 @@ from ..model.urdf import quaternion_matrix
 from ..simulation import RunLimits, SensorNoise
 from ..trajectories3d import Circle3D, Hold3D, LineTurn3D
 from .config import _poles, _poles_document
-from .mechanism3d_file import (Triple, is_3d_document, mechanism3d_document, parse_mechanism3d,
-                               planar_only)
-from .schema import (MAX_SUBSTEPS, LimitsFile, NonNegative, Number, Pair, Positive, Profile,
-                     SensorNoiseFile, Table, first_error)
+from .mechanism3d_file import Triple, is_3d_document, mechanism3d_document, parse_mechanism3d, planar_only
+from .schema import (
+    MAX_SUBSTEPS,
+    LimitsFile,
+    NonNegative,
+    Number,
+    Pair,
+    Positive,
+    Profile,
+    SensorNoiseFile,
+    Table,
+    first_error,
+)
 from .scenario3d import PLANTS_3D, Scenario3D
 
-__all__ = ["is_3d_document", "load_scenario_3d", "parse_scenario_3d", "planar_only",
-           "scenario_document_3d"]
+__all__ = ["is_3d_document", "load_scenario_3d", "parse_scenario_3d", "planar_only", "scenario_document_3d"]
 
-_TABLES = ("name", "mechanism", "arm", "object", "grasp", "controller", "trajectory",
-           "simulation", "limits")
+_TABLES = ("name", "mechanism", "arm", "object", "grasp", "controller", "trajectory", "simulation", "limits")
 _IDENTITY = [0.0, 0.0, 0.0, 1.0]
 #: Scenario3D's keys that come from [controller] (its messages start with the key).
 _CONTROLLER_KEYS = ("self_motion", "self_motion_setpoint", "internal_setpoint")
-Orientation = Union[Annotated[list[Number], Field(min_length=4, max_length=4)],
-                    Annotated[list[Triple], Field(min_length=3, max_length=3)]]
+Orientation = Union[
+    Annotated[list[Number], Field(min_length=4, max_length=4)],
+    Annotated[list[Triple], Field(min_length=3, max_length=3)],
+]
 Poles = list[Pair]
 
 
@@ -139,8 +148,7 @@ class Scenario3DFile(Table):
     object: dict | None = None
     grasp: list = []
     controller: Controller3DFile = Controller3DFile()
-    trajectory: Annotated[Union[Hold3DFile, LineTurn3DFile, Circle3DFile],
-                          Field(discriminator="kind")]
+    trajectory: Annotated[Union[Hold3DFile, LineTurn3DFile, Circle3DFile], Field(discriminator="kind")]
     simulation: Simulation3DFile
     limits: LimitsFile = LimitsFile()
 
@@ -161,11 +169,26 @@ def _trajectory(table):
         return Hold3D(tuple(table.position), _rotation(table.orientation, where)), table.duration
     start = _rotation(table.start_orientation, "[trajectory] start_orientation")
     if table.kind == "line_turn":
-        return LineTurn3D(tuple(table.start), tuple(table.end), table.duration,
-                          tuple(table.axis), table.angle, start, table.profile), table.duration
-    return Circle3D(tuple(table.center), table.radius, tuple(table.normal), table.period,
-                    table.start_angle, tuple(table.turn_axis), table.turn_angle, start,
-                    table.profile), table.period
+        return LineTurn3D(
+            tuple(table.start),
+            tuple(table.end),
+            table.duration,
+            tuple(table.axis),
+            table.angle,
+            start,
+            table.profile,
+        ), table.duration
+    return Circle3D(
+        tuple(table.center),
+        table.radius,
+        tuple(table.normal),
+        table.period,
+        table.start_angle,
+        tuple(table.turn_axis),
+        table.turn_angle,
+        start,
+        table.profile,
+    ), table.period
 
 
 def _internal_setpoint(value, mechanism) -> tuple:
@@ -179,13 +202,17 @@ def _internal_setpoint(value, mechanism) -> tuple:
         except ValueError:
             squeeze = float("nan")
         if not np.isfinite(squeeze) or squeeze < 0:
-            raise ConfigError(f"[controller] internal_setpoint = {value!r}: expected 'squeeze N' "
-                              "(N >= 0 newtons of compression) or one number per internal "
-                              f"coordinate ({', '.join(names)})")
+            raise ConfigError(
+                f"[controller] internal_setpoint = {value!r}: expected 'squeeze N' "
+                "(N >= 0 newtons of compression) or one number per internal "
+                f"coordinate ({', '.join(names)})"
+            )
         return tuple(-squeeze if n.startswith("tension") else 0.0 for n in names)
     if len(value) != len(names):
-        raise ConfigError(f"[controller] internal_setpoint = {value!r}: expected {len(names)} "
-                          f"values (N, N m), one per internal coordinate ({', '.join(names)})")
+        raise ConfigError(
+            f"[controller] internal_setpoint = {value!r}: expected {len(names)} "
+            f"values (N, N m), one per internal coordinate ({', '.join(names)})"
+        )
     return tuple(float(v) for v in value)
 
 
@@ -196,25 +223,28 @@ def _outer_loop(table) -> OuterLoop:
     if table.self_motion_poles is not None:
         options["self_motion_poles"] = _poles(table.self_motion_poles)
     if table.force_gain is not None:
-        options["force_gain"] = (table.force_gain if not isinstance(table.force_gain, list)
-                                 else tuple(table.force_gain))
+        options["force_gain"] = (
+            table.force_gain if not isinstance(table.force_gain, list) else tuple(table.force_gain)
+        )
     return OuterLoop(**options)
 
 
 def _seeds(table, mechanism) -> tuple:
     names = [a.name for a in mechanism.arms]
     if sorted(table) != sorted(names):
-        raise ConfigError(f"[simulation] ik_seed = {sorted(table)!r}: expected one seed per "
-                          f"arm ({', '.join(names)})")
+        raise ConfigError(
+            f"[simulation] ik_seed = {sorted(table)!r}: expected one seed per arm ({', '.join(names)})"
+        )
     for arm in mechanism.arms:
         if len(table[arm.name]) != arm.n_joints:
-            raise ConfigError(f"[simulation] ik_seed {arm.name} = {table[arm.name]!r}: expected "
-                              f"{arm.n_joints} angles (rad: {', '.join(arm.joint_names)})")
+            raise ConfigError(
+                f"[simulation] ik_seed {arm.name} = {table[arm.name]!r}: expected "
+                f"{arm.n_joints} angles (rad: {', '.join(arm.joint_names)})"
+            )
     return tuple((a.name, tuple(float(v) for v in table[a.name])) for a in mechanism.arms)
 
 
-def parse_scenario_3d(document: dict, *, source: str = "<config>",
-                      folder: str | Path = ".") -> Scenario3D:
+def parse_scenario_3d(document: dict, *, source: str = "<config>", folder: str | Path = ".") -> Scenario3D:
     """Validate a parsed 3-D TOML ``document`` (relative urdf paths from ``folder``) and
     build its :class:`Scenario3D`.
 
@@ -239,8 +269,10 @@ def parse_scenario_3d(document: dict, *, source: str = "<config>",
     """
     unknown = [k for k in document if k not in _TABLES]
     if unknown:
-        raise ConfigError(f"{source}: unknown table or key {unknown[0]!r}; a 3-D scenario has "
-                          f"{', '.join(k if k == 'name' else f'[{k}]' for k in _TABLES)}")
+        raise ConfigError(
+            f"{source}: unknown table or key {unknown[0]!r}; a 3-D scenario has "
+            f"{', '.join(k if k == 'name' else f'[{k}]' for k in _TABLES)}"
+        )
     mechanism = parse_mechanism3d(document, source=source, folder=folder)
     try:
         spec = Scenario3DFile.model_validate(document)
@@ -250,37 +282,48 @@ def parse_scenario_3d(document: dict, *, source: str = "<config>",
     try:
         controller, sim = spec.controller, spec.simulation
         outer = _outer_loop(controller)
-        reference = (None if controller.orientation_reference is None else
-                     _rotation(controller.orientation_reference,
-                               "[controller] orientation_reference"))
+        reference = (
+            None
+            if controller.orientation_reference is None
+            else _rotation(controller.orientation_reference, "[controller] orientation_reference")
+        )
         setpoint = _internal_setpoint(controller.internal_setpoint, mechanism)
         where = "[trajectory]"
         trajectory, default_duration = _trajectory(spec.trajectory)
         where = "[simulation]"
         scenario = Scenario3D(
             name=spec.name if spec.name is not None else Path(source).stem,
-            mechanism=mechanism, trajectory=trajectory,
+            mechanism=mechanism,
+            trajectory=trajectory,
             duration=float(sim.duration if sim.duration is not None else default_duration),
-            ik_seed=_seeds(sim.ik_seed, mechanism), outer_loop=outer,
-            internal_setpoint=setpoint, self_motion=tuple(controller.self_motion),
-            self_motion_setpoint=(None if controller.self_motion_setpoint is None
-                                  else tuple(controller.self_motion_setpoint)),
-            orientation_reference=reference, control_period=float(sim.control_period),
-            torque_limit=(sim.torque_limit if not isinstance(sim.torque_limit, list)
-                          else tuple(sim.torque_limit)),
-            rk4_substeps=sim.rk4_substeps, plant=sim.plant,
+            ik_seed=_seeds(sim.ik_seed, mechanism),
+            outer_loop=outer,
+            internal_setpoint=setpoint,
+            self_motion=tuple(controller.self_motion),
+            self_motion_setpoint=(
+                None if controller.self_motion_setpoint is None else tuple(controller.self_motion_setpoint)
+            ),
+            orientation_reference=reference,
+            control_period=float(sim.control_period),
+            torque_limit=(
+                sim.torque_limit if not isinstance(sim.torque_limit, list) else tuple(sim.torque_limit)
+            ),
+            rk4_substeps=sim.rk4_substeps,
+            plant=sim.plant,
             limits=RunLimits(**spec.limits.model_dump()),
-            initial_position=(None if sim.initial_position is None
-                              else tuple(sim.initial_position)),
-            initial_orientation=(None if sim.initial_orientation is None else _rotation(
-                sim.initial_orientation, "[simulation] initial_orientation")),
+            initial_position=(None if sim.initial_position is None else tuple(sim.initial_position)),
+            initial_orientation=(
+                None
+                if sim.initial_orientation is None
+                else _rotation(sim.initial_orientation, "[simulation] initial_orientation")
+            ),
             input_delay=float(sim.input_delay),
-            sensor_noise=(None if sim.sensor_noise is None
-                          else SensorNoise(**sim.sensor_noise.model_dump())))
+            sensor_noise=(None if sim.sensor_noise is None else SensorNoise(**sim.sensor_noise.model_dump())),
+        )
     except ConfigError as error:
         raise ConfigError(f"{source}: {error}") from None
     except ClosedChainError as error:
-        if str(error).split(" ", 1)[0] in _CONTROLLER_KEYS:      # Scenario3D's own checks
+        if str(error).split(" ", 1)[0] in _CONTROLLER_KEYS:  # Scenario3D's own checks
             where = "[controller]"
         raise ConfigError(f"{source}: {where} {error}") from None
     return scenario
@@ -292,18 +335,31 @@ def _matrix(rotation) -> list:
 
 def _trajectory_document(path) -> dict:
     if isinstance(path, Hold3D):
-        return {"kind": "hold", "position": list(path.position),
-                "orientation": _matrix(path.rotation)}
+        return {"kind": "hold", "position": list(path.position), "orientation": _matrix(path.rotation)}
     if isinstance(path, LineTurn3D):
-        return {"kind": "line_turn", "start": list(path.start), "end": list(path.end),
-                "duration": path.duration, "axis": list(path.axis), "angle": path.angle,
-                "start_orientation": _matrix(path.start_rotation), "profile": path.profile}
+        return {
+            "kind": "line_turn",
+            "start": list(path.start),
+            "end": list(path.end),
+            "duration": path.duration,
+            "axis": list(path.axis),
+            "angle": path.angle,
+            "start_orientation": _matrix(path.start_rotation),
+            "profile": path.profile,
+        }
     if isinstance(path, Circle3D):
-        return {"kind": "circle", "center": list(path.center), "radius": path.radius,
-                "period": path.period, "normal": list(path.normal),
-                "start_angle": path.start_angle, "turn_axis": list(path.turn_axis),
-                "turn_angle": path.turn_angle,
-                "start_orientation": _matrix(path.start_rotation), "profile": path.profile}
+        return {
+            "kind": "circle",
+            "center": list(path.center),
+            "radius": path.radius,
+            "period": path.period,
+            "normal": list(path.normal),
+            "start_angle": path.start_angle,
+            "turn_axis": list(path.turn_axis),
+            "turn_angle": path.turn_angle,
+            "start_orientation": _matrix(path.start_rotation),
+            "profile": path.profile,
+        }
     raise ConfigError(f"trajectory {type(path).__name__}: not expressible in a scenario file")
 
 
@@ -327,11 +383,12 @@ def scenario_document_3d(scenario: Scenario3D) -> dict:
         A trajectory not expressible in a scenario file (a user's callable).
     """
     loop = scenario.outer_loop
-    controller = {"position_poles": _poles_document(loop.position_poles),
-                  "force_gain": (loop.force_gain if not isinstance(loop.force_gain, tuple)
-                                 else list(loop.force_gain)),
-                  "internal_setpoint": list(scenario.internal_setpoint),
-                  "self_motion": list(scenario.self_motion)}
+    controller = {
+        "position_poles": _poles_document(loop.position_poles),
+        "force_gain": (loop.force_gain if not isinstance(loop.force_gain, tuple) else list(loop.force_gain)),
+        "internal_setpoint": list(scenario.internal_setpoint),
+        "self_motion": list(scenario.self_motion),
+    }
     if loop.self_motion_poles is not None:
         controller["self_motion_poles"] = _poles_document(loop.self_motion_poles)
     if scenario.self_motion_setpoint is not None:
@@ -339,11 +396,14 @@ def scenario_document_3d(scenario: Scenario3D) -> dict:
     if scenario.orientation_reference is not None:
         controller["orientation_reference"] = _matrix(scenario.orientation_reference)
     limit = scenario.torque_limit
-    simulation = {"ik_seed": {name: list(seed) for name, seed in scenario.ik_seed},
-                  "duration": scenario.duration, "control_period": scenario.control_period,
-                  "rk4_substeps": scenario.rk4_substeps, "plant": scenario.plant,
-                  **({} if limit is None else {"torque_limit": list(limit) if isinstance(
-                      limit, tuple) else limit})}
+    simulation = {
+        "ik_seed": {name: list(seed) for name, seed in scenario.ik_seed},
+        "duration": scenario.duration,
+        "control_period": scenario.control_period,
+        "rk4_substeps": scenario.rk4_substeps,
+        "plant": scenario.plant,
+        **({} if limit is None else {"torque_limit": list(limit) if isinstance(limit, tuple) else limit}),
+    }
     if scenario.initial_position is not None:
         simulation["initial_position"] = list(scenario.initial_position)
     if scenario.initial_orientation is not None:
@@ -352,9 +412,14 @@ def scenario_document_3d(scenario: Scenario3D) -> dict:
         simulation["input_delay"] = scenario.input_delay
     if scenario.sensor_noise is not None:
         simulation["sensor_noise"] = dataclasses.asdict(scenario.sensor_noise)
-    return {"name": scenario.name, **mechanism3d_document(scenario.mechanism),
-            "controller": controller, "trajectory": _trajectory_document(scenario.trajectory),
-            "simulation": simulation, "limits": dataclasses.asdict(scenario.limits)}
+    return {
+        "name": scenario.name,
+        **mechanism3d_document(scenario.mechanism),
+        "controller": controller,
+        "trajectory": _trajectory_document(scenario.trajectory),
+        "simulation": simulation,
+        "limits": dataclasses.asdict(scenario.limits),
+    }
 
 
 def load_scenario_3d(path) -> Scenario3D:
@@ -375,4 +440,5 @@ def load_scenario_3d(path) -> Scenario3D:
         An unreadable file or a bad scenario (:func:`parse_scenario_3d`).
     """
     from .config import read_toml
+
     return parse_scenario_3d(read_toml(path), source=str(path), folder=Path(path).parent)

@@ -29,8 +29,16 @@ from ..model.mechanism import RigidObject
 from .config import load_scenario
 from .scenario import Scenario, ScenarioRun, run_scenario
 
-__all__ = ["FIRST_MOMENT_LAWS", "LAW_LABELS", "STUDY_COMS", "com_offset_case", "first_moment_rows",
-           "first_moment_runs", "law_scenario", "render_table"]
+__all__ = [
+    "FIRST_MOMENT_LAWS",
+    "LAW_LABELS",
+    "STUDY_COMS",
+    "com_offset_case",
+    "first_moment_rows",
+    "first_moment_runs",
+    "law_scenario",
+    "render_table",
+]
 
 #: The laws compared, in the table's order.
 FIRST_MOMENT_LAWS = ("paper", "mass_inertia", "first_moment", "exact")
@@ -38,8 +46,12 @@ FIRST_MOMENT_LAWS = ("paper", "mass_inertia", "first_moment", "exact")
 #: box and the 0.05 m disc.
 STUDY_COMS = {"dual_arm_box": (0.04, 0.02), "three_finger_disc": (0.01, 0.005)}
 #: The laws' labels in the table.
-LAW_LABELS = {"paper": "paper", "mass_inertia": "mass + inertia", "first_moment": "+ first moment",
-              "exact": "exact"}
+LAW_LABELS = {
+    "paper": "paper",
+    "mass_inertia": "mass + inertia",
+    "first_moment": "+ first moment",
+    "exact": "exact",
+}
 #: The issue's measuring times (s): tracking after 1 s, internal force after 0.1 s.
 TRACKING_AFTER, FORCE_AFTER = 1.0, 0.1
 
@@ -74,9 +86,15 @@ def com_offset_case(name: str, com, factor: float, *, duration: float = 1.2) -> 
     # the shipped rigid-box and disc scenarios (a com offset needs a rigid object)
     obj = dataclasses.replace(cast(RigidObject, scenario.mechanism.object), com=tuple(com))
     plant = dataclasses.replace(scenario.mechanism, object=obj)
-    return dataclasses.replace(scenario, name=f"{name}_x{factor:g}", mechanism=plant,
-                               nominal_mass=obj.mass * factor, nominal_inertia=obj.inertia * factor,
-                               nominal_com=tuple(factor * np.asarray(obj.com)), duration=duration)
+    return dataclasses.replace(
+        scenario,
+        name=f"{name}_x{factor:g}",
+        mechanism=plant,
+        nominal_mass=obj.mass * factor,
+        nominal_inertia=obj.inertia * factor,
+        nominal_com=tuple(factor * np.asarray(obj.com)),
+        duration=duration,
+    )
 
 
 def law_scenario(case: Scenario, law: str) -> Scenario:
@@ -102,18 +120,18 @@ def law_scenario(case: Scenario, law: str) -> Scenario:
     """
     if law == "exact":
         return dataclasses.replace(case, nominal_mass=None, nominal_inertia=None, nominal_com=None)
-    parameters = {"paper": None, "mass_inertia": ("mass", "inertia"),
-                  "first_moment": ("mass", "first_moment", "inertia")}
+    parameters = {
+        "paper": None,
+        "mass_inertia": ("mass", "inertia"),
+        "first_moment": ("mass", "first_moment", "inertia"),
+    }
     if law not in parameters:
-        raise ParameterError(f"law = {law!r}: expected one of "
-                             f"{', '.join(map(repr, FIRST_MOMENT_LAWS))}")
+        raise ParameterError(f"law = {law!r}: expected one of {', '.join(map(repr, FIRST_MOMENT_LAWS))}")
     chosen = parameters[law]
-    return dataclasses.replace(case, adaptation=None if chosen is None else
-                               MassAdaptation(parameters=chosen))
+    return dataclasses.replace(case, adaptation=None if chosen is None else MassAdaptation(parameters=chosen))
 
 
-def first_moment_runs(names=tuple(STUDY_COMS), factors=(1.5, 0.5), *,
-                      duration: float = 1.2) -> dict:
+def first_moment_runs(names=tuple(STUDY_COMS), factors=(1.5, 0.5), *, duration: float = 1.2) -> dict:
     """Every case of the study run by every law.
 
     Parameters
@@ -146,9 +164,8 @@ def _estimate_errors(run: ScenarioRun) -> tuple:
     last = memory[-1] if memory else None
     if last is None or last.parameters is None:
         return None, None, None
-    obj = cast(RigidObject, run.scenario.mechanism.object)     # the study's rigid objects
-    com = (None if last.com is None else
-           float(np.hypot(*np.subtract(last.com, obj.com)) / np.hypot(*obj.com)))
+    obj = cast(RigidObject, run.scenario.mechanism.object)  # the study's rigid objects
+    com = None if last.com is None else float(np.hypot(*np.subtract(last.com, obj.com)) / np.hypot(*obj.com))
     return last.mass / obj.mass - 1.0, com, last.inertia / obj.inertia - 1.0
 
 
@@ -177,11 +194,20 @@ def first_moment_rows(runs: dict) -> list[dict]:
         exact = runs[name, factor, "exact"].result
         reference = float(exact.force_error[exact.time >= FORCE_AFTER - 1e-12].max())
         mass, com, inertia = _estimate_errors(run)
-        rows.append({"scenario": name, "factor": factor, "law": law,
-                     "status": str(result.status),
-                     "tracking_mm": 1e3 * float(result.position_error[late].max()),
-                     "force_N": force, "force_ratio": force / reference,
-                     "mass_error": mass, "com_error": com, "inertia_error": inertia})
+        rows.append(
+            {
+                "scenario": name,
+                "factor": factor,
+                "law": law,
+                "status": str(result.status),
+                "tracking_mm": 1e3 * float(result.position_error[late].max()),
+                "force_N": force,
+                "force_ratio": force / reference,
+                "mass_error": mass,
+                "com_error": com,
+                "inertia_error": inertia,
+            }
+        )
     return rows
 
 
@@ -203,11 +229,16 @@ def render_table(rows: list[dict]) -> str:
         One line per row: tracking mm, force N with its ratio to the exact run's, the final
         estimates' relative errors (%).
     """
-    lines = ["| scenario | model | law | max err after 1 s mm | force err after 0.1 s N (x exact) "
-             "| m, c, I_c final error |", "|---|---|---|---|---|---|"]
+    lines = [
+        "| scenario | model | law | max err after 1 s mm | force err after 0.1 s N (x exact) "
+        "| m, c, I_c final error |",
+        "|---|---|---|---|---|---|",
+    ]
     for row in rows:
         estimates = ", ".join(_percent(row[k]) for k in ("mass_error", "com_error", "inertia_error"))
-        lines.append(f"| `{row['scenario']}` | x{row['factor']:g} | {LAW_LABELS[row['law']]} | "
-                     f"{row['tracking_mm']:.2g} | {row['force_N']:.2g} ({row['force_ratio']:.3g}) | "
-                     f"{estimates} |")
+        lines.append(
+            f"| `{row['scenario']}` | x{row['factor']:g} | {LAW_LABELS[row['law']]} | "
+            f"{row['tracking_mm']:.2g} | {row['force_N']:.2g} ({row['force_ratio']:.3g}) | "
+            f"{estimates} |"
+        )
     return "\n".join(lines)

@@ -25,9 +25,17 @@ from ..errors import ParameterError
 from ..model.contact import Contact, check_contacts, contact_normal, friction_margin
 from ..model.mechanism import Mechanism
 
-__all__ = ["FRICTION_SETPOINTS", "FrictionReport", "FrictionSpec", "check_friction_path",
-           "friction_document", "friction_metrics", "friction_report", "friction_spec",
-           "infeasible_samples"]
+__all__ = [
+    "FRICTION_SETPOINTS",
+    "FrictionReport",
+    "FrictionSpec",
+    "check_friction_path",
+    "friction_document",
+    "friction_metrics",
+    "friction_report",
+    "friction_spec",
+    "infeasible_samples",
+]
 
 #: How the internal-force set-point is chosen when contacts are declared.
 FRICTION_SETPOINTS = ("online", "constant")
@@ -58,8 +66,10 @@ class FrictionSpec:
 
     def __post_init__(self):
         if self.setpoint not in FRICTION_SETPOINTS:
-            raise ParameterError(f"[friction] setpoint = {self.setpoint!r}: expected one of "
-                                 f"{', '.join(map(repr, FRICTION_SETPOINTS))}")
+            raise ParameterError(
+                f"[friction] setpoint = {self.setpoint!r}: expected one of "
+                f"{', '.join(map(repr, FRICTION_SETPOINTS))}"
+            )
         object.__setattr__(self, "contacts", tuple(self.contacts))
 
     def setpoint_for(self, model: Mechanism, trajectory, definition) -> FrictionSetpoint:
@@ -102,8 +112,7 @@ def friction_spec(table, mechanism: Mechanism) -> FrictionSpec | None:
     """
     if table is None:
         return None
-    contacts = tuple(Contact(c.grasp, tuple(c.normal), c.mu, c.crush_limit)
-                     for c in table.contact)
+    contacts = tuple(Contact(c.grasp, tuple(c.normal), c.mu, c.crush_limit) for c in table.contact)
     return FrictionSpec(check_contacts(mechanism, contacts), table.setpoint, table.margin)
 
 
@@ -119,9 +128,14 @@ def friction_document(spec: FrictionSpec) -> dict:
     dict
         setpoint, margin (N), contact (grasp, normal, mu, crush_limit N).
     """
-    return {"setpoint": spec.setpoint, "margin": spec.margin,
-            "contact": [{"grasp": c.grasp, "normal": list(c.normal), "mu": c.mu,
-                         "crush_limit": c.crush_limit} for c in spec.contacts]}
+    return {
+        "setpoint": spec.setpoint,
+        "margin": spec.margin,
+        "contact": [
+            {"grasp": c.grasp, "normal": list(c.normal), "mu": c.mu, "crush_limit": c.crush_limit}
+            for c in spec.contacts
+        ],
+    }
 
 
 def infeasible_samples(setpoint: FrictionSetpoint, times) -> tuple:
@@ -144,8 +158,11 @@ def infeasible_samples(setpoint: FrictionSetpoint, times) -> tuple:
     for t in np.asarray(times, dtype=float):
         solution = setpoint.solve(float(t))
         if not solution.feasible:
-            flags += [(float(t), c.grasp, float(v)) for c, v in
-                      zip(setpoint.contacts, solution.violation) if v > 0.0]
+            flags += [
+                (float(t), c.grasp, float(v))
+                for c, v in zip(setpoint.contacts, solution.violation)
+                if v > 0.0
+            ]
     return tuple(flags)
 
 
@@ -172,15 +189,17 @@ def check_friction_path(setpoint: FrictionSetpoint, times) -> None:
         which = []
         for contact, slack in zip(setpoint.contacts, solution.slack):  # type: ignore[arg-type]
             if slack[:-1].max() > tolerance:
-                which.append(f"contact {contact.grasp!r} inside its friction cone (mu = "
-                             f"{contact.mu:g}, margin {setpoint.margin:g} N)")
+                which.append(
+                    f"contact {contact.grasp!r} inside its friction cone (mu = "
+                    f"{contact.mu:g}, margin {setpoint.margin:g} N)"
+                )
             if slack[-1] > tolerance:
-                which.append(f"contact {contact.grasp!r} below its crush limit "
-                             f"({contact.crush_limit:g} N)")
+                which.append(f"contact {contact.grasp!r} below its crush limit ({contact.crush_limit:g} N)")
         raise ParameterError(
             f"[friction] desired path at t = {t:.6g} s: no squeeze keeps {' and '.join(which)} "
             f"(least violation {solution.violation.max():.3g} N); slow the motion, raise mu or "
-            "crush_limit, or lower the margin")
+            "crush_limit, or lower the margin"
+        )
 
 
 @dataclass(frozen=True)
@@ -229,18 +248,19 @@ class FrictionReport:
             rows[name] = {
                 "min_friction_margin_N": float(self.margin[worst, k]) if len(self.time) else None,
                 "min_friction_margin_time_s": float(self.time[worst]) if len(self.time) else None,
-                "max_normal_force_N": float(self.normal_force[:, k].max()) if len(self.time)
-                else None,
-                "max_abs_moment_Nm": float(np.abs(self.moment[:, k]).max()) if len(self.time)
-                else None}
-        return {"contacts": rows, "min_friction_margin_N": float(self.margin.min())
-                if self.margin.size else None,
-                "infeasible": [{"time_s": t, "contact": c, "violation_N": v}
-                               for t, c, v in self.infeasible]}
+                "max_normal_force_N": float(self.normal_force[:, k].max()) if len(self.time) else None,
+                "max_abs_moment_Nm": float(np.abs(self.moment[:, k]).max()) if len(self.time) else None,
+            }
+        return {
+            "contacts": rows,
+            "min_friction_margin_N": float(self.margin.min()) if self.margin.size else None,
+            "infeasible": [{"time_s": t, "contact": c, "violation_N": v} for t, c, v in self.infeasible],
+        }
 
 
-def friction_report(result, mechanism: Mechanism, spec: FrictionSpec, *,
-                    setpoint: FrictionSetpoint | None = None) -> FrictionReport:
+def friction_report(
+    result, mechanism: Mechanism, spec: FrictionSpec, *, setpoint: FrictionSetpoint | None = None
+) -> FrictionReport:
     """The friction margins of ``result`` (a SimulationResult of the plant ``mechanism``)
     at every sample, with the online ``setpoint``'s infeasible samples (None: none).
 
@@ -262,16 +282,18 @@ def friction_report(result, mechanism: Mechanism, spec: FrictionSpec, *,
     margin, normal_force, crush, moment = (np.zeros((n, len(contacts))) for _ in range(4))
     for k, contact in enumerate(contacts):
         wrench = result.grasp_wrench(k)
-        normals = np.array([contact_normal(mechanism, contact, pose) for pose in result.pose],
-                           dtype=float).reshape(n, 2)
+        normals = np.array(
+            [contact_normal(mechanism, contact, pose) for pose in result.pose], dtype=float
+        ).reshape(n, 2)
         margin[:, k] = friction_margin(wrench[:, 0:2], normals, contact.mu)
         normal_force[:, k] = np.sum(wrench[:, 0:2] * normals, axis=1)
         crush[:, k] = contact.crush_limit - normal_force[:, k]
         if wrench.shape[1] > 2:
             moment[:, k] = wrench[:, 2]
     flags = infeasible_samples(setpoint, result.time) if setpoint is not None else ()
-    return FrictionReport(np.asarray(result.time), margin, normal_force, crush, moment,
-                          tuple(c.grasp for c in contacts), flags)
+    return FrictionReport(
+        np.asarray(result.time), margin, normal_force, crush, moment, tuple(c.grasp for c in contacts), flags
+    )
 
 
 def friction_metrics(result, mechanism: Mechanism, spec: FrictionSpec, force_setpoint) -> dict:

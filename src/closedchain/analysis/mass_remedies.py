@@ -28,8 +28,19 @@ from .metrics import SATURATION_SLACK
 from .reproduction.study import UNLIMITED_TORQUE, planned_scenarios
 from .scenario import Scenario, ScenarioRun
 
-__all__ = ["HOLD_INTEGRAL", "LAWS", "PLANAR_LAWS", "PLANAR_SCENARIOS", "REMEDY_MASSES", "REMEDY_PATHS",
-           "MassRemedies", "planar_plan", "remedy_plan", "remedy_scenario", "run_mass_remedies"]
+__all__ = [
+    "HOLD_INTEGRAL",
+    "LAWS",
+    "PLANAR_LAWS",
+    "PLANAR_SCENARIOS",
+    "REMEDY_MASSES",
+    "REMEDY_PATHS",
+    "MassRemedies",
+    "planar_plan",
+    "remedy_plan",
+    "remedy_scenario",
+    "run_mass_remedies",
+]
 
 #: Plant object masses (kg) of the issue's targets, against the nominal 10 kg.
 REMEDY_MASSES = (1.0, 5.0, 15.0, 20.0, 30.0)
@@ -41,8 +52,7 @@ LAWS = ("paper", "integral", "integral_hold", "adaptive", "exact", "unlimited")
 #: Integral action with its pole three times the default's and the "hold" anti-windup
 #: (:mod:`closedchain.control.integral`): a third of the default's residual on a varying
 #: bias, and at the exact mass near the paper's law through the saturated start.
-HOLD_INTEGRAL = IntegralAction(integral_pole=3.0 * IntegralAction().integral_pole,
-                               anti_windup="hold")
+HOLD_INTEGRAL = IntegralAction(integral_pole=3.0 * IntegralAction().integral_pole, anti_windup="hold")
 #: The paths of the mass study: the paper's two and compare's figure-eight.
 REMEDY_PATHS = ("line", "circle", "figure_eight")
 #: The planar scenarios' laws: those, and ``inertial`` (mass and inertia adapted).
@@ -61,24 +71,29 @@ def remedy_scenario(scenario: Scenario, law: str) -> Scenario:
     if law == "paper":
         return scenario
     if law in ("integral", "integral_hold"):
-        return dataclasses.replace(scenario, name=f"{scenario.name}_{law}", integral=(
-            IntegralAction() if law == "integral" else HOLD_INTEGRAL))
+        return dataclasses.replace(
+            scenario,
+            name=f"{scenario.name}_{law}",
+            integral=(IntegralAction() if law == "integral" else HOLD_INTEGRAL),
+        )
     if law == "adaptive":
-        return dataclasses.replace(scenario, name=f"{scenario.name}_adaptive",
-                                   adaptation=MassAdaptation())
+        return dataclasses.replace(scenario, name=f"{scenario.name}_adaptive", adaptation=MassAdaptation())
     if law == "inertial":
-        return dataclasses.replace(scenario, name=f"{scenario.name}_inertial",
-                                   adaptation=MassAdaptation(parameters=("mass", "inertia")))
+        return dataclasses.replace(
+            scenario,
+            name=f"{scenario.name}_inertial",
+            adaptation=MassAdaptation(parameters=("mass", "inertia")),
+        )
     if law in ("exact", "unlimited"):
         obj = scenario.mechanism.object
-        inertia = getattr(obj, "inertia", None)          # a rigid object's, kg m^2
+        inertia = getattr(obj, "inertia", None)  # a rigid object's, kg m^2
         told: dict[str, Any] = {"nominal_inertia": inertia} if hasattr(obj, "inertia") else {}
         if law == "unlimited":
             told["torque_limit"] = UNLIMITED_TORQUE
-        return dataclasses.replace(scenario, name=f"{scenario.name}_{law}",
-                                   nominal_mass=obj.mass, **told)
-    raise ValueError(f"law = {law!r}: expected one of "
-                     f"{', '.join(map(repr, dict.fromkeys((*LAWS, *PLANAR_LAWS))))}")
+        return dataclasses.replace(scenario, name=f"{scenario.name}_{law}", nominal_mass=obj.mass, **told)
+    raise ValueError(
+        f"law = {law!r}: expected one of {', '.join(map(repr, dict.fromkeys((*LAWS, *PLANAR_LAWS))))}"
+    )
 
 
 def remedy_plan(masses=REMEDY_MASSES, paths=REMEDY_PATHS, laws=LAWS) -> dict:
@@ -86,16 +101,21 @@ def remedy_plan(masses=REMEDY_MASSES, paths=REMEDY_PATHS, laws=LAWS) -> dict:
     ``{path}_mass_{m}kg`` scenarios, and the exact-mass ``{path}``) under each law; the
     figure-eight's (compare's path) with its plant's mass changed the same way."""
     from .comparison.study import paths as compare_paths
+
     reproduction = dict(planned_scenarios())
     eight = compare_paths()["figure_eight"]
     reproduction["figure_eight"] = eight
-    reproduction.update({f"figure_eight_mass_{m:g}kg": eight.with_plant_mass(
-        m, f"figure_eight_mass_{m:g}kg") for m in masses})
+    reproduction.update(
+        {f"figure_eight_mass_{m:g}kg": eight.with_plant_mass(m, f"figure_eight_mass_{m:g}kg") for m in masses}
+    )
     plan = {}
     for path in paths:
         for mass in (*masses, reproduction[path].nominal_mass):
-            base = (reproduction[path] if mass == reproduction[path].nominal_mass
-                    else reproduction[f"{path}_mass_{mass:g}kg"])
+            base = (
+                reproduction[path]
+                if mass == reproduction[path].nominal_mass
+                else reproduction[f"{path}_mass_{mass:g}kg"]
+            )
             for law in laws:
                 scenario = remedy_scenario(base, law)
                 plan[scenario.name] = (path, float(mass), law, scenario)  # type: ignore[arg-type]
@@ -114,20 +134,30 @@ def planar_plan(laws=PLANAR_LAWS, scenarios=PLANAR_SCENARIOS, factors=PLANAR_FAC
     x0.5": mass and inertia times the factor) off, per law."""
     from importlib import resources
     from .config import load_scenario
+
     plan = {}
     for name in scenarios:
         base = load_scenario(resources.files("closedchain") / "scenarios" / f"{name}.toml")
         obj = base.mechanism.object
         for factor in factors:
             heavier = base.with_plant_mass(obj.mass * factor, f"{name}_mass_x{factor:g}")
-            turned, both = (dataclasses.replace(
-                start, name=f"{name}_{what}_x{factor:g}", nominal_inertia=obj.inertia,  # type: ignore[union-attr]
-                mechanism=dataclasses.replace(start.mechanism, object=dataclasses.replace(
-                    start.mechanism.object, inertia=obj.inertia * factor)))  # type: ignore[union-attr]
-                for what, start in (("inertia", base), ("both", heavier)))
-            for error, scenario in ((f"mass x{factor:g}", heavier),
-                                    (f"inertia x{factor:g}", turned),
-                                    (f"both x{factor:g}", both)):
+            turned, both = (
+                dataclasses.replace(
+                    start,
+                    name=f"{name}_{what}_x{factor:g}",
+                    nominal_inertia=obj.inertia,  # type: ignore[union-attr]
+                    mechanism=dataclasses.replace(
+                        start.mechanism,
+                        object=dataclasses.replace(start.mechanism.object, inertia=obj.inertia * factor),  # type: ignore[union-attr]
+                    ),
+                )
+                for what, start in (("inertia", base), ("both", heavier))
+            )
+            for error, scenario in (
+                (f"mass x{factor:g}", heavier),
+                (f"inertia x{factor:g}", turned),
+                (f"both x{factor:g}", both),
+            ):
                 for law in laws:
                     ruled = remedy_scenario(scenario, law)
                     plan[ruled.name] = (name, error, law, ruled)
@@ -166,44 +196,64 @@ class MassRemedies:
             def largest(values, after, time=time):
                 window = values[time >= after - 1e-12]
                 return float(window.max()) if window.size else None
+
             limit = np.asarray(result.torque_limit, dtype=float)
             torque = np.abs(result.torque)
             at_limit = np.any(torque >= limit - SATURATION_SLACK, axis=1)
             late = time >= SETTLED_AFTER - 1e-12
-            rows.append({
-                "path": path, "plant_mass_kg": mass, "error": error, "law": law,
-                "status": str(result.status),
-                "criterion": None if result.failure is None else result.failure.criterion.value,
-                "tracking_max_after_1s_m": largest(result.position_error, TRACKING_AFTER),
-                "tracking_max_after_0.5s_m": largest(result.position_error, 0.5),
-                "force_error_max_after_0.1s_N": largest(result.force_error, FORCE_AFTER),
-                "force_error_max_after_0.3s_N": largest(result.force_error, SETTLED_AFTER),
-                "angle_max_after_0.5s_rad": (largest(result.angle_error, 0.5)
-                                             if result.angle_error is not None else None),
-                "final_mass_estimate_kg": (memory[-1].mass if memory and law in (
-                    "adaptive", "inertial") else None),
-                "plant_inertia_kg_m2": getattr(run.scenario.mechanism.object, "inertia", None),
-                "final_inertia_estimate_kg_m2": (memory[-1].inertia if memory and
-                                                 law == "inertial" else None),
-                "integral_max": (float(max(np.abs(m.integral).max() for m in memory))
-                                 if memory and law.startswith("integral") else None),
-                "peak_torque_over_limit": largest((torque / limit).max(axis=1), 0.0),
-                "peak_torque_over_limit_after_0.3s": largest((torque / limit).max(axis=1),
-                                                             SETTLED_AFTER),
-                "peak_torque_after_0.1s_Nm": largest(torque.max(axis=1), FORCE_AFTER),
-                "time_at_limit_s": float(np.count_nonzero(at_limit) * result.control_period),
-                "time_at_limit_after_0.3s_s": float(np.count_nonzero(at_limit & late)
-                                                    * result.control_period)})
+            rows.append(
+                {
+                    "path": path,
+                    "plant_mass_kg": mass,
+                    "error": error,
+                    "law": law,
+                    "status": str(result.status),
+                    "criterion": None if result.failure is None else result.failure.criterion.value,
+                    "tracking_max_after_1s_m": largest(result.position_error, TRACKING_AFTER),
+                    "tracking_max_after_0.5s_m": largest(result.position_error, 0.5),
+                    "force_error_max_after_0.1s_N": largest(result.force_error, FORCE_AFTER),
+                    "force_error_max_after_0.3s_N": largest(result.force_error, SETTLED_AFTER),
+                    "angle_max_after_0.5s_rad": (
+                        largest(result.angle_error, 0.5) if result.angle_error is not None else None
+                    ),
+                    "final_mass_estimate_kg": (
+                        memory[-1].mass if memory and law in ("adaptive", "inertial") else None
+                    ),
+                    "plant_inertia_kg_m2": getattr(run.scenario.mechanism.object, "inertia", None),
+                    "final_inertia_estimate_kg_m2": (
+                        memory[-1].inertia if memory and law == "inertial" else None
+                    ),
+                    "integral_max": (
+                        float(max(np.abs(m.integral).max() for m in memory))
+                        if memory and law.startswith("integral")
+                        else None
+                    ),
+                    "peak_torque_over_limit": largest((torque / limit).max(axis=1), 0.0),
+                    "peak_torque_over_limit_after_0.3s": largest((torque / limit).max(axis=1), SETTLED_AFTER),
+                    "peak_torque_after_0.1s_Nm": largest(torque.max(axis=1), FORCE_AFTER),
+                    "time_at_limit_s": float(np.count_nonzero(at_limit) * result.control_period),
+                    "time_at_limit_after_0.3s_s": float(
+                        np.count_nonzero(at_limit & late) * result.control_period
+                    ),
+                }
+            )
         return rows
 
 
-def run_mass_remedies(*, masses=REMEDY_MASSES, paths=REMEDY_PATHS, laws=LAWS,
-                      workers: int | None = None, progress=None,
-                      planar: bool = False) -> MassRemedies:
+def run_mass_remedies(
+    *,
+    masses=REMEDY_MASSES,
+    paths=REMEDY_PATHS,
+    laws=LAWS,
+    workers: int | None = None,
+    progress=None,
+    planar: bool = False,
+) -> MassRemedies:
     """Run :func:`remedy_plan` (one process per core by default), or with ``planar``
     :func:`planar_plan` (rows then hold the scenario as ``path`` and the error as
     ``plant_mass_kg``'s neighbour ``error``)."""
     plan = planar_plan() if planar else remedy_plan(masses, paths, laws)
-    runs = run_many({name: (entry[3], {}) for name, entry in plan.items()}, workers=workers,
-                    progress=progress)
+    runs = run_many(
+        {name: (entry[3], {}) for name, entry in plan.items()}, workers=workers, progress=progress
+    )
     return MassRemedies(runs, {name: entry[:3] for name, entry in plan.items()})

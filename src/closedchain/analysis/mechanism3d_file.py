@@ -52,10 +52,11 @@ __all__ = ["is_3d_document", "mechanism3d_document", "parse_mechanism3d", "plana
 Triple = Annotated[list[Number], Field(min_length=3, max_length=3)]
 Quaternion = Annotated[list[Number], Field(min_length=4, max_length=4)]
 #: robot -> (base_link, tip_link, default locked joints).
-ROBOTS = {"panda": ("panda_link0", "panda_hand",
-                    {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}),
-          "ur5": ("base_link", "tool0", {}),
-          "finger": ("palm", "fingertip", {})}
+ROBOTS = {
+    "panda": ("panda_link0", "panda_hand", {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}),
+    "ur5": ("base_link", "tool0", {}),
+    "finger": ("palm", "fingertip", {}),
+}
 
 
 def is_3d_document(document: dict) -> bool:
@@ -72,8 +73,7 @@ def is_3d_document(document: dict) -> bool:
     bool
     """
     arms = document.get("arm")
-    return isinstance(arms, list) and any(isinstance(a, dict) and ("robot" in a or "urdf" in a)
-                                          for a in arms)
+    return isinstance(arms, list) and any(isinstance(a, dict) and ("robot" in a or "urdf" in a) for a in arms)
 
 
 def planar_only(document: dict, source: str) -> None:
@@ -92,8 +92,10 @@ def planar_only(document: dict, source: str) -> None:
         ``document`` is 3-D (:func:`is_3d_document`).
     """
     if is_3d_document(document):
-        raise ConfigError(f"{source}: a 3-D scenario (an [[arm]] with robot or urdf): only "
-                          "`closedchain simulate` and `validate` run 3-D scenarios so far")
+        raise ConfigError(
+            f"{source}: a 3-D scenario (an [[arm]] with robot or urdf): only "
+            "`closedchain simulate` and `validate` run 3-D scenarios so far"
+        )
 
 
 class Arm3DFile(Table):
@@ -137,12 +139,15 @@ class Mechanism3DFile(Table):
 def _arm(table: Arm3DFile, index: int, folder: Path) -> UrdfArm:
     where = f"[arm {index}]"
     if (table.robot is None) == (table.urdf is None):
-        raise ConfigError(f"{where} robot, urdf: expected exactly one of them (got "
-                          f"robot = {table.robot!r}, urdf = {table.urdf!r})")
+        raise ConfigError(
+            f"{where} robot, urdf: expected exactly one of them (got "
+            f"robot = {table.robot!r}, urdf = {table.urdf!r})"
+        )
     if table.robot is not None:
         base, tip, locked = ROBOTS[table.robot]
-        path = str(shipped_urdf(table.robot) if table.robot in SHIPPED_ROBOTS
-                   else example_robot_urdf(table.robot))
+        path = str(
+            shipped_urdf(table.robot) if table.robot in SHIPPED_ROBOTS else example_robot_urdf(table.robot)
+        )
     else:
         # (ignores here) the schema gives urdf or robot; the lengths are checked there
         base = tip = None  # type: ignore[assignment]  # schema-checked; converted at init
@@ -153,17 +158,22 @@ def _arm(table: Arm3DFile, index: int, folder: Path) -> UrdfArm:
                 raise ConfigError(f"{where} {key}: missing (an arm from urdf needs it)")
     locked = locked if table.locked is None else table.locked
     try:
-        return UrdfArm(path, table.base_link or base, table.tip_link or tip,  # type: ignore[arg-type]
-                       base_position=tuple(table.base_position),  # type: ignore[arg-type]
-                       base_orientation=tuple(table.base_orientation),  # type: ignore[arg-type]
-                       locked=tuple(locked.items()), tip_position=tuple(table.tip_position),  # type: ignore[arg-type]
-                       tip_orientation=tuple(table.tip_orientation), name=table.name)  # type: ignore[arg-type]
+        return UrdfArm(
+            path,
+            table.base_link or base,
+            table.tip_link or tip,  # type: ignore[arg-type]
+            base_position=tuple(table.base_position),  # type: ignore[arg-type]
+            base_orientation=tuple(table.base_orientation),  # type: ignore[arg-type]
+            locked=tuple(locked.items()),
+            tip_position=tuple(table.tip_position),  # type: ignore[arg-type]
+            tip_orientation=tuple(table.tip_orientation),  # type: ignore[arg-type]
+            name=table.name,
+        )
     except ClosedChainError as error:
         raise ConfigError(f"{where} {error}") from None
 
 
-def parse_mechanism3d(document: dict, *, source: str = "<config>",
-                      folder: str | Path = ".") -> Mechanism3D:
+def parse_mechanism3d(document: dict, *, source: str = "<config>", folder: str | Path = ".") -> Mechanism3D:
     """The :class:`Mechanism3D` of a parsed TOML ``document``'s ``[mechanism]``,
     ``[[arm]]``, ``[object]`` and ``[[grasp]]`` tables (other tables ignored; relative
     ``urdf`` paths from ``folder``).
@@ -200,11 +210,16 @@ def parse_mechanism3d(document: dict, *, source: str = "<config>",
             raise ConfigError("[object] size, inertia: expected exactly one of them")
         where = "[object]"
         # (ignores here) the schema checked the lengths and kinds; converted at init
-        body = (RigidBody.box(obj.mass, tuple(obj.size), com=tuple(obj.com)) if obj.size
-                else RigidBody(obj.mass, tuple(map(tuple, obj.inertia)), tuple(obj.com)))  # type: ignore[arg-type]
+        body = (
+            RigidBody.box(obj.mass, tuple(obj.size), com=tuple(obj.com))
+            if obj.size
+            else RigidBody(obj.mass, tuple(map(tuple, obj.inertia)), tuple(obj.com))  # type: ignore[arg-type]
+        )
         where = "[[grasp]]"
-        grasps = tuple(Grasp3D(g.arm, tuple(g.position), g.kind, tuple(g.orientation))  # type: ignore[arg-type]
-                       for g in spec.grasp)
+        grasps = tuple(
+            Grasp3D(g.arm, tuple(g.position), g.kind, tuple(g.orientation))  # type: ignore[arg-type]
+            for g in spec.grasp
+        )
         where = "[mechanism]"
         return Mechanism3D(arms, body, grasps, gravity=tuple(spec.mechanism.gravity))  # type: ignore[arg-type]
     except ConfigError as error:
@@ -226,13 +241,32 @@ def mechanism3d_document(mechanism: Mechanism3D) -> dict:
     dict
         The ``mechanism``, ``arm``, ``object`` and ``grasp`` tables (SI units).
     """
-    arms = [{"name": a.name, "urdf": a.urdf, "base_link": a.base_link, "tip_link": a.tip_link,
-             "base_position": list(a.base_position), "base_orientation": list(a.base_orientation),
-             "locked": dict(a.locked), "tip_position": list(a.tip_position),
-             "tip_orientation": list(a.tip_orientation)} for a in mechanism.arms]
+    arms = [
+        {
+            "name": a.name,
+            "urdf": a.urdf,
+            "base_link": a.base_link,
+            "tip_link": a.tip_link,
+            "base_position": list(a.base_position),
+            "base_orientation": list(a.base_orientation),
+            "locked": dict(a.locked),
+            "tip_position": list(a.tip_position),
+            "tip_orientation": list(a.tip_orientation),
+        }
+        for a in mechanism.arms
+    ]
     body = mechanism.object
-    return {"mechanism": {"gravity": list(mechanism.gravity)}, "arm": arms,
-            "object": {"mass": body.mass, "inertia": [list(r) for r in body.inertia],
-                       "com": list(body.com)},
-            "grasp": [{"arm": g.arm, "position": list(g.position), "kind": g.kind.value,
-                       "orientation": list(g.orientation)} for g in mechanism.grasps]}
+    return {
+        "mechanism": {"gravity": list(mechanism.gravity)},
+        "arm": arms,
+        "object": {"mass": body.mass, "inertia": [list(r) for r in body.inertia], "com": list(body.com)},
+        "grasp": [
+            {
+                "arm": g.arm,
+                "position": list(g.position),
+                "kind": g.kind.value,
+                "orientation": list(g.orientation),
+            }
+            for g in mechanism.grasps
+        ],
+    }

@@ -17,10 +17,10 @@ from ..trajectories import Trajectory, path_distances
 
 __all__ = ["run_metrics", "settling_time", "saturation_intervals", "POSITION_TOLERANCE"]
 
-POSITION_TOLERANCE = 1e-3      # m: "on the desired position / on the path"
-TRACKING_AFTER = 0.5           # s: tracking statistics after the transient
-FORCE_AFTER = (0.1, 0.5)       # s: interaction-force statistics after these times
-SATURATION_SLACK = 1e-9        # N m: |tau| >= limit - slack counts as saturated
+POSITION_TOLERANCE = 1e-3  # m: "on the desired position / on the path"
+TRACKING_AFTER = 0.5  # s: tracking statistics after the transient
+FORCE_AFTER = (0.1, 0.5)  # s: interaction-force statistics after these times
+SATURATION_SLACK = 1e-9  # N m: |tau| >= limit - slack counts as saturated
 
 
 def settling_time(time: np.ndarray, error: np.ndarray, tolerance: float) -> float | None:
@@ -134,16 +134,17 @@ def run_metrics(result: SimulationResult, trajectory: Trajectory, duration: floa
         "final_position_error_m": float(error[-1]) if len(error) else None,
     }
     for start in FORCE_AFTER:
-        metrics[f"force_error_max_after_{start:g}s_N"] = _stat(
-            force_error, time >= start - 1e-12, "max")
+        metrics[f"force_error_max_after_{start:g}s_N"] = _stat(force_error, time >= start - 1e-12, "max")
     metrics["force_error_max_N"] = _stat(force_error, np.ones_like(time, bool), "max")
-    metrics["peak_torque_Nm"] = [float(v) for v in np.max(np.abs(result.torque), axis=0)] if len(
-        time) else None
+    metrics["peak_torque_Nm"] = (
+        [float(v) for v in np.max(np.abs(result.torque), axis=0)] if len(time) else None
+    )
     saturated = np.abs(result.torque) >= np.asarray(result.torque_limit, dtype=float) - SATURATION_SLACK
     saturation = {}
     for joint in range(result.torque.shape[1]):
-        intervals = saturation_intervals(time, saturated[:, joint], result.control_period) if len(
-            time) else []
+        intervals = (
+            saturation_intervals(time, saturated[:, joint], result.control_period) if len(time) else []
+        )
         saturation[f"tau{joint + 1}"] = {
             "saturated": bool(intervals),
             "first_s": intervals[0][0] if intervals else None,

@@ -21,8 +21,14 @@ from ..control.friction import FrictionSetpoint
 from .friction import check_friction_path
 from .scenario import Scenario
 
-__all__ = ["check_joint_limits", "check_path", "check_scenario", "check_start",
-           "check_start_torques", "unstack"]
+__all__ = [
+    "check_joint_limits",
+    "check_path",
+    "check_scenario",
+    "check_start",
+    "check_start_torques",
+    "unstack",
+]
 
 
 def _path_times(scenario: Scenario) -> np.ndarray:
@@ -56,18 +62,19 @@ def check_scenario(scenario: Scenario, *, cond_limit: float = DEFAULT_COND_LIMIT
         does not fit the path.
     """
     controller = scenario.controller()
-    check_start(scenario, scenario.initial_position, controller=controller,
-                cond_limit=cond_limit)
+    check_start(scenario, scenario.initial_position, controller=controller, cond_limit=cond_limit)
     check_path(scenario, controller=controller, cond_limit=cond_limit)
     if isinstance(controller.force_setpoint, FrictionSetpoint):
         check_friction_path(controller.force_setpoint, _path_times(scenario))
-    if scenario.actuator_failure is not None:      # the reduced outputs along the rest of it
+    if scenario.actuator_failure is not None:  # the reduced outputs along the rest of it
         from .actuator_loss import failure_selection
+
         failure_selection(scenario)
 
 
-def check_start(scenario: Scenario, position, *, controller=None,
-                cond_limit: float = DEFAULT_COND_LIMIT) -> None:
+def check_start(
+    scenario: Scenario, position, *, controller=None, cond_limit: float = DEFAULT_COND_LIMIT
+) -> None:
     """Raise if the start pose ``position`` is unreachable or singular at rest.
 
     Parameters
@@ -92,10 +99,14 @@ def check_start(scenario: Scenario, position, *, controller=None,
         A joint leaves its ``joint_limits``.
     """
     controller = controller or scenario.controller()
-    q, pose = assemble(scenario.controller_model(), position, scenario.initial_self_motion,
-                       what="initial_position")
-    name = ("nominal_mass" if scenario.nominal_mass is not None and
-            scenario.nominal_mass != scenario.mechanism.object.mass else "object_mass")
+    q, pose = assemble(
+        scenario.controller_model(), position, scenario.initial_self_motion, what="initial_position"
+    )
+    name = (
+        "nominal_mass"
+        if scenario.nominal_mass is not None and scenario.nominal_mass != scenario.mechanism.object.mass
+        else "object_mass"
+    )
     _check_conditioning(controller, q, pose, "initial_position", cond_limit, name)
     check_joint_limits(scenario.mechanism, q)
 
@@ -119,14 +130,18 @@ def check_start_torques(scenario: Scenario) -> None:
     from types import SimpleNamespace
 
     from ..simulation.simulate import start_state
+
     plant = SimpleNamespace(model=scenario.mechanism, torque_limit=scenario.torque_limit)
-    start_state(plant, scenario.controller(), scenario.initial_position,
-                self_motion=scenario.initial_self_motion,
-                initial_torques=scenario.initial_torques)
+    start_state(
+        plant,
+        scenario.controller(),
+        scenario.initial_position,
+        self_motion=scenario.initial_self_motion,
+        initial_torques=scenario.initial_torques,
+    )
 
 
-def check_path(scenario: Scenario, *, controller=None,
-               cond_limit: float = DEFAULT_COND_LIMIT) -> None:
+def check_path(scenario: Scenario, *, controller=None, cond_limit: float = DEFAULT_COND_LIMIT) -> None:
     """Raise if a desired pose at a control sample is unreachable or singular at rest.
 
     Every sample is screened at once (:func:`_rest_function` mapped over the path: the
@@ -157,8 +172,11 @@ def check_path(scenario: Scenario, *, controller=None,
     setpoint = controller.reference.self_motion_setpoint
     times = _path_times(scenario)
     poses = np.array([scenario.trajectory.sample(t).pose_jet(size)[0] for t in times])
-    angles = (np.array([np.asarray(setpoint(t))[0] for t in times]) if setpoint is not None
-              else np.zeros((len(times), 0)))
+    angles = (
+        np.array([np.asarray(setpoint(t))[0] for t in times])
+        if setpoint is not None
+        else np.zeros((len(times), 0))
+    )
     q, phi = _rest_function(controller).map(len(times))(poses.T, angles.T)
     q = np.asarray(q).T
     phi = unstack(phi, len(times))
@@ -169,7 +187,7 @@ def check_path(scenario: Scenario, *, controller=None,
     for k in flagged:
         _check_sample(scenario, controller, times[k], poses[k], angles[k], cond_limit)
     check_joint_limits(model, q, times)
-    if controller.system.motion != "object":         # the motion arm's own reference
+    if controller.system.motion != "object":  # the motion arm's own reference
         for t in times[np.flatnonzero(_reference_suspects(controller, times, cond_limit))]:
             _check_sample(scenario, controller, t, None, None, cond_limit)
 
@@ -205,7 +223,8 @@ def check_joint_limits(mechanism, q, times=None) -> None:
             when = "at the start" if times is None else f"at t = {times[k]:.6g} s"
             raise ParameterError(
                 f"desired path {when}: joint {arm.name}.{j + 1} = {angles[k, j]:.6g} rad "
-                f"leaves its joint_limits [{low[j]:.6g}, {high[j]:.6g}] rad")
+                f"leaves its joint_limits [{low[j]:.6g}, {high[j]:.6g}] rad"
+            )
 
 
 def _check_sample(scenario, controller, t, pose, angles, cond_limit) -> None:
@@ -263,36 +282,37 @@ def _rest_function(controller) -> ca.Function:
 def _reference_suspects(controller, times, cond_limit) -> np.ndarray:
     """Samples whose arm-joint reference is not finite or near singular (a cheap screen)."""
     from ..control.reference import arm_reference_function
+
     model = controller.system.mechanism
     size = model.object.pose_size
     jets = np.array([controller.trajectory.sample(t).pose_jet(size).ravel() for t in times])
-    rows, jacobian = arm_reference_function(model, controller.system.motion).map(len(times))(
-        jets.T)
+    rows, jacobian = arm_reference_function(model, controller.system.motion).map(len(times))(jets.T)
     rows, jacobian = np.asarray(rows), np.asarray(jacobian)
     stacked = unstack(jacobian, len(times))
-    finite = np.isfinite(unstack(rows, len(times))).all(axis=(1, 2)) & np.isfinite(
-        stacked).all(axis=(1, 2))
+    finite = np.isfinite(unstack(rows, len(times))).all(axis=(1, 2)) & np.isfinite(stacked).all(axis=(1, 2))
     cond = np.full(len(times), np.inf)
     cond[finite] = np.linalg.cond(stacked[finite])
     return ~(cond < 0.5 * cond_limit)
 
 
-def _check_conditioning(controller, q, pose, what: str, cond_limit: float,
-                        mass_name: str = "object_mass") -> None:
+def _check_conditioning(
+    controller, q, pose, what: str, cond_limit: float, mass_name: str = "object_mass"
+) -> None:
     n = len(q)
     state = np.concatenate([q, np.zeros(n), np.zeros(n)])
     phi = controller.linearization.Phi(state)
     cond = condition_number(phi)
     if not cond < cond_limit:
         names = [c.name for c in controller.system.channels]
-        where = (f"{what} ({', '.join(f'{v:.6g}' for v in pose)}) "
-                 f"{'m' if len(pose) == 2 else 'm, rad'}")
+        where = f"{what} ({', '.join(f'{v:.6g}' for v in pose)}) {'m' if len(pose) == 2 else 'm, rad'}"
         angles = f"theta = ({', '.join(f'{a:.6g}' for a in q)}) rad"
         note = controller.mass_note(state, name=mass_name)
         if note:
             raise SingularConfigurationError(
-                f"{where}: cond(Phi) = {cond:.3g} > {cond_limit:.3g} at {angles}: {note}")
+                f"{where}: cond(Phi) = {cond:.3g} > {cond_limit:.3g} at {angles}: {note}"
+            )
         raise SingularConfigurationError(
             f"{where} is a singular configuration: {angles}, cond(Phi) = {cond:.3g} > "
             f"{cond_limit:.3g} (an arm is stretched or folded; outputs losing rank: "
-            f"{', '.join(rank_loss(phi, names))})")
+            f"{', '.join(rank_loss(phi, names))})"
+        )

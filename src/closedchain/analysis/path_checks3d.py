@@ -38,8 +38,13 @@ from ..model.statics3d import static_torques_3d
 from .path_checks import unstack
 from .scenario3d import Scenario3D, closure_configuration
 
-__all__ = ["PathCheck3D", "check_conditioning_3d", "check_joint_limits_3d", "check_scenario_3d",
-           "check_torques_3d"]
+__all__ = [
+    "PathCheck3D",
+    "check_conditioning_3d",
+    "check_joint_limits_3d",
+    "check_scenario_3d",
+    "check_torques_3d",
+]
 
 
 class PathCheck3D(NamedTuple):
@@ -98,7 +103,8 @@ def check_joint_limits_3d(mechanism: Mechanism3D, q, times=None) -> None:
         k, j = np.argwhere(outside)[0]
         raise ParameterError(
             f"desired path {_when(times, k)}: joint {mechanism.joint_names[j]} = "
-            f"{q[k, j]:.6g} rad leaves its URDF limits [{low[j]:.6g}, {high[j]:.6g}] rad")
+            f"{q[k, j]:.6g} rad leaves its URDF limits [{low[j]:.6g}, {high[j]:.6g}] rad"
+        )
 
 
 @functools.lru_cache(maxsize=16)
@@ -146,7 +152,8 @@ def check_torques_3d(mechanism: Mechanism3D, q, internal, limits, times=None) ->
         raise ParameterError(
             f"desired path {_when(times, k)}: static torque of joint {mechanism.joint_names[j]} "
             f"= {tau[k, j]:.6g} N m exceeds its torque limit {limits[j]:.6g} N m (holding the "
-            "object at rest there with the internal set-point)")
+            "object at rest there with the internal set-point)"
+        )
     return tau
 
 
@@ -158,8 +165,7 @@ def _rest_phi(controller) -> ca.Function:
     return ca.Function("phi_3d", [symbolic.x], [ca.densify(symbolic.Phi)])
 
 
-def check_conditioning_3d(controller, q, tau, times, *, cond_limit: float | None = None
-                          ) -> np.ndarray:
+def check_conditioning_3d(controller, q, tau, times, *, cond_limit: float | None = None) -> np.ndarray:
     """cond(Phi) (k,) of ``controller`` (a TrajectoryForceController3D) at rest at the rows
     of q (k, n) rad with torques tau (k, n) N m (sample times ``times`` (k,) s); a one-line
     SingularConfigurationError at the first sample where it is not below ``cond_limit``
@@ -202,7 +208,8 @@ def check_conditioning_3d(controller, q, tau, times, *, cond_limit: float | None
         raise SingularConfigurationError(
             f"desired path at t = {times[k]:.6g} s: cond(Phi) at rest = "
             f"{condition_number(phi[k]):.3g} >= limit {limit:.3g} (an arm near a singular "
-            f"pose; outputs losing rank: {', '.join(rank_loss(phi[k], names))})")
+            f"pose; outputs losing rank: {', '.join(rank_loss(phi[k], names))})"
+        )
     return cond
 
 
@@ -230,8 +237,9 @@ def check_scenario_3d(scenario: Scenario3D) -> PathCheck3D:
         cond(Phi) at rest reaches the limit at a sample.
     """
     mechanism, trajectory = scenario.mechanism, scenario.trajectory
-    angle = check_chart_path(trajectory, scenario.chart_reference(), scenario.duration,
-                             step=scenario.control_period)
+    angle = check_chart_path(
+        trajectory, scenario.chart_reference(), scenario.duration, step=scenario.control_period
+    )
     limits = scenario.torque_limits()
     try:
         start = scenario.start()
@@ -247,8 +255,7 @@ def check_scenario_3d(scenario: Scenario3D) -> PathCheck3D:
         sample = trajectory.sample(t)
         seeds = [previous[mechanism.joint_slice(a.name)] for a in mechanism.arms]
         try:
-            previous = closure_configuration(mechanism, sample.position, sample.rotation,
-                                             seeds, fixed)
+            previous = closure_configuration(mechanism, sample.position, sample.rotation, seeds, fixed)
         except UnreachableError as error:
             raise UnreachableError(f"desired path at t = {t:.6g} s: {error}") from None
         rows.append(previous)

@@ -15,8 +15,10 @@ __all__ = ["ENGINE_PLANTS", "PLANTS_3D", "make_plant_3d", "plant_class_3d"]
 PLANTS_3D = ("reduced", "mujoco", "pinocchio")
 #: plant -> (module, class) of the engines' 3-D plants, constructed as
 #: ``cls(mechanism, torque_limit=...)``.
-ENGINE_PLANTS = {"mujoco": ("closedchain.simulation.mujoco3d", "MujocoPlant3D"),
-                 "pinocchio": ("closedchain.simulation.pinocchio_plant3d", "PinocchioPlant3D")}
+ENGINE_PLANTS = {
+    "mujoco": ("closedchain.simulation.mujoco3d", "MujocoPlant3D"),
+    "pinocchio": ("closedchain.simulation.pinocchio_plant3d", "PinocchioPlant3D"),
+}
 
 
 def plant_class_3d(kind: str):
@@ -44,8 +46,9 @@ def plant_class_3d(kind: str):
     try:
         return getattr(importlib.import_module(module), name)
     except (ImportError, AttributeError):
-        raise ConfigError(f"plant {kind!r} for a 3-D scenario: not available in this build "
-                          f"({module}.{name} is missing)") from None
+        raise ConfigError(
+            f"plant {kind!r} for a 3-D scenario: not available in this build ({module}.{name} is missing)"
+        ) from None
 
 
 def make_plant_3d(kind: str, mechanism: Mechanism3D, *, torque_limit, substeps: int = 4):

@@ -23,8 +23,13 @@ from ..control.adaptive import MassAdaptation
 from ..control.integral import IntegralAction
 from ..errors import ClosedChainError, ConfigError
 
-__all__ = ["adaptation_document", "adaptation_option", "integral_document", "integral_option",
-           "with_remedies"]
+__all__ = [
+    "adaptation_document",
+    "adaptation_option",
+    "integral_document",
+    "integral_option",
+    "with_remedies",
+]
 
 
 def with_remedies(scenario, integral: IntegralAction | None, adaptation: MassAdaptation | None):
@@ -108,10 +113,16 @@ def adaptation_option(table) -> MassAdaptation | None:
         return None
     bounds = None if table.mass_bounds is None else tuple(table.mass_bounds)
     turning = None if table.inertia_bounds is None else tuple(table.inertia_bounds)
-    return MassAdaptation(gain=table.gain, initial_mass=table.initial_mass, mass_bounds=bounds,
-                          parameters=tuple(table.parameters), initial_inertia=table.initial_inertia,
-                          inertia_bounds=turning, prior_spread=table.prior_spread,
-                          com_radius=table.com_radius)
+    return MassAdaptation(
+        gain=table.gain,
+        initial_mass=table.initial_mass,
+        mass_bounds=bounds,
+        parameters=tuple(table.parameters),
+        initial_inertia=table.initial_inertia,
+        inertia_bounds=turning,
+        prior_spread=table.prior_spread,
+        com_radius=table.com_radius,
+    )
 
 
 def integral_document(integral: IntegralAction | None) -> dict:
@@ -128,8 +139,7 @@ def integral_document(integral: IntegralAction | None) -> dict:
     """
     if integral is None:
         return {}
-    return {"integral": True, "integral_pole": integral.integral_pole,
-            "anti_windup": integral.anti_windup}
+    return {"integral": True, "integral_pole": integral.integral_pole, "anti_windup": integral.anti_windup}
 
 
 def adaptation_document(adaptation: MassAdaptation | None) -> dict:

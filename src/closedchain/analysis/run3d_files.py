@@ -52,18 +52,31 @@ QUATERNION = ("x", "y", "z", "w")
 def _blocks(mechanism: Mechanism3D, self_motion) -> list[tuple[str, str, tuple]]:
     """(result field, column prefix, components) in column order."""
     joints, internal = mechanism.joint_names, internal_names_3d(mechanism)
-    wrench = tuple(f"{g.arm}.{c}" for g in mechanism.grasps
-                   for c in ("fx", "fy", "fz", "mx", "my", "mz")[:g.kind.constraints])
-    return [("com", "com", XYZ), ("com_desired", "com_d", XYZ), ("com_rate", "com_rate", XYZ),
-            ("com_rate_desired", "com_rate_d", XYZ), ("rotation", "quat", QUATERNION),
-            ("rotation_desired", "quat_d", QUATERNION), ("angular_velocity", "omega", XYZ),
-            ("chart", "chart", XYZ), ("chart_desired", "chart_d", XYZ),
-            ("theta", "theta", joints), ("theta_dot", "theta_dot", joints),
-            ("torque", "tau", joints), ("torque_rate", "torque_rate", joints),
-            ("self_motion", "self_motion", tuple(self_motion)),
-            ("self_motion_desired", "self_motion_d", tuple(self_motion)),
-            ("internal", "internal", internal), ("internal_desired", "internal_d", internal),
-            ("wrenches", "wrench", wrench)]
+    wrench = tuple(
+        f"{g.arm}.{c}"
+        for g in mechanism.grasps
+        for c in ("fx", "fy", "fz", "mx", "my", "mz")[: g.kind.constraints]
+    )
+    return [
+        ("com", "com", XYZ),
+        ("com_desired", "com_d", XYZ),
+        ("com_rate", "com_rate", XYZ),
+        ("com_rate_desired", "com_rate_d", XYZ),
+        ("rotation", "quat", QUATERNION),
+        ("rotation_desired", "quat_d", QUATERNION),
+        ("angular_velocity", "omega", XYZ),
+        ("chart", "chart", XYZ),
+        ("chart_desired", "chart_d", XYZ),
+        ("theta", "theta", joints),
+        ("theta_dot", "theta_dot", joints),
+        ("torque", "tau", joints),
+        ("torque_rate", "torque_rate", joints),
+        ("self_motion", "self_motion", tuple(self_motion)),
+        ("self_motion_desired", "self_motion_d", tuple(self_motion)),
+        ("internal", "internal", internal),
+        ("internal_desired", "internal_d", internal),
+        ("wrenches", "wrench", wrench),
+    ]
 
 
 def timeseries_columns_3d(mechanism: Mechanism3D, self_motion=()) -> list[str]:
@@ -82,18 +95,20 @@ def timeseries_columns_3d(mechanism: Mechanism3D, self_motion=()) -> list[str]:
         ``t``, the blocks' ``prefix.component`` names, ``closure_error``,
         ``condition_number``.
     """
-    return (["t"] + [f"{prefix}.{c}" for _, prefix, parts in _blocks(mechanism, self_motion)
-                     for c in parts] + ["closure_error", "condition_number"])
+    return (
+        ["t"]
+        + [f"{prefix}.{c}" for _, prefix, parts in _blocks(mechanism, self_motion) for c in parts]
+        + ["closure_error", "condition_number"]
+    )
 
 
 def _quaternions(rotations: np.ndarray) -> np.ndarray:
     if not len(rotations):
         return np.zeros((0, 4))
-    return Rotation.from_matrix(rotations).as_quat()          # scalar last: (x, y, z, w)
+    return Rotation.from_matrix(rotations).as_quat()  # scalar last: (x, y, z, w)
 
 
-def write_timeseries_3d(path, result: SimulationResult3D, mechanism: Mechanism3D,
-                        self_motion=()) -> None:
+def write_timeseries_3d(path, result: SimulationResult3D, mechanism: Mechanism3D, self_motion=()) -> None:
     """Write ``result`` as ``timeseries.csv`` at ``path`` (refusing non-finite values).
 
     Parameters
@@ -120,13 +135,26 @@ def write_timeseries_3d(path, result: SimulationResult3D, mechanism: Mechanism3D
     table = np.hstack(columns)
     if not np.all(np.isfinite(table)):
         raise ValueError("refusing to write non-finite values to timeseries.csv")
-    np.savetxt(path, table, delimiter=",", fmt="%.12g", comments="",
-               header=",".join(timeseries_columns_3d(mechanism, self_motion)))
+    np.savetxt(
+        path,
+        table,
+        delimiter=",",
+        fmt="%.12g",
+        comments="",
+        header=",".join(timeseries_columns_3d(mechanism, self_motion)),
+    )
 
 
-def read_timeseries_3d(path, mechanism: Mechanism3D, self_motion=(), *,
-                       control_period: float, status=RunStatus.SUCCESS, message: str = "",
-                       failure=None) -> SimulationResult3D:
+def read_timeseries_3d(
+    path,
+    mechanism: Mechanism3D,
+    self_motion=(),
+    *,
+    control_period: float,
+    status=RunStatus.SUCCESS,
+    message: str = "",
+    failure=None,
+) -> SimulationResult3D:
     """The :class:`SimulationResult3D` of a ``timeseries.csv`` written for ``mechanism``.
 
     Parameters
@@ -159,20 +187,26 @@ def read_timeseries_3d(path, mechanism: Mechanism3D, self_motion=(), *,
         raise ConfigError(f"{path}: cannot read it: {error.strerror}") from None
     expected = timeseries_columns_3d(mechanism, self_motion)
     if header != expected:
-        wrong = next((f"{a!r} where {b!r} was expected" for a, b in zip(header, expected)
-                      if a != b), f"{len(header)} columns, expected {len(expected)}")
+        wrong = next(
+            (f"{a!r} where {b!r} was expected" for a, b in zip(header, expected) if a != b),
+            f"{len(header)} columns, expected {len(expected)}",
+        )
         raise ConfigError(f"{path}: not the timeseries.csv of this 3-D run ({wrong})")
     table = np.atleast_2d(np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2))
     k = len(table)
     fields, start = {"time": table[:, 0]}, 1
     for name, _, parts in _blocks(mechanism, self_motion):
-        block = table[:, start:start + len(parts)]
+        block = table[:, start : start + len(parts)]
         start += len(parts)
-        fields[name] = (np.array([quaternion_matrix(v / np.linalg.norm(v)) for v in block])
-                        .reshape(k, 3, 3) if name.startswith("rotation") else block)
+        fields[name] = (
+            np.array([quaternion_matrix(v / np.linalg.norm(v)) for v in block]).reshape(k, 3, 3)
+            if name.startswith("rotation")
+            else block
+        )
     fields["closure_error"], fields["condition_number"] = table[:, start], table[:, start + 1]
-    return SimulationResult3D(**fields, control_period=control_period, status=status,
-                              message=message, failure=failure)
+    return SimulationResult3D(
+        **fields, control_period=control_period, status=status, message=message, failure=failure
+    )
 
 
 def load_run_3d(folder) -> tuple[Mechanism3D, SimulationResult3D]:
@@ -195,6 +229,7 @@ def load_run_3d(folder) -> tuple[Mechanism3D, SimulationResult3D]:
         A missing file, a bad scenario, metrics or time series (one line).
     """
     from .config3d import load_scenario_3d
+
     folder = Path(folder)
     for name in ("scenario.toml", "timeseries.csv", "metrics.json"):
         if not (folder / name).is_file():
@@ -203,14 +238,27 @@ def load_run_3d(folder) -> tuple[Mechanism3D, SimulationResult3D]:
     try:
         metrics = json.loads((folder / "metrics.json").read_text(encoding="utf-8"))
         failure = metrics.get("failure")
-        failure = None if failure is None else Failure(
-            Criterion(failure["criterion"]), failure["time_s"], failure["value"],
-            failure["limit"], failure.get("detail", ""))
+        failure = (
+            None
+            if failure is None
+            else Failure(
+                Criterion(failure["criterion"]),
+                failure["time_s"],
+                failure["value"],
+                failure["limit"],
+                failure.get("detail", ""),
+            )
+        )
         status = RunStatus(metrics["status"])
     except (ValueError, KeyError, TypeError) as error:
         raise ConfigError(f"{folder / 'metrics.json'}: not a run's metrics ({error})") from None
-    result = read_timeseries_3d(folder / "timeseries.csv", scenario.mechanism,
-                                scenario.self_motion, control_period=scenario.control_period,
-                                status=status, message=metrics.get("message", ""),
-                                failure=failure)
+    result = read_timeseries_3d(
+        folder / "timeseries.csv",
+        scenario.mechanism,
+        scenario.self_motion,
+        control_period=scenario.control_period,
+        status=status,
+        message=metrics.get("message", ""),
+        failure=failure,
+    )
     return scenario.mechanism, result

@@ -38,15 +38,16 @@ __all__ = ["CONTROLLER_LINKS", "GAIN_DESIGNS", "Scenario", "ScenarioRun", "run_s
 
 #: The pre-run checks live in :mod:`.path_checks` (which imports this module); they are
 #: still importable from here, loaded on first use (PEP 562).
-_CHECKS = ("check_joint_limits", "check_path", "check_scenario", "check_start",
-           "check_start_torques")
+_CHECKS = ("check_joint_limits", "check_path", "check_scenario", "check_start", "check_start_torques")
 
 
 def __getattr__(name: str):
     if name in _CHECKS:
         from . import path_checks
+
         return getattr(path_checks, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 #: How the controller's model treats the links: "plant" - as the plant's description has
 #: them; "massless" - the paper's massless-link approximation.
@@ -162,20 +163,22 @@ class Scenario:
 
     def __post_init__(self):
         if self.nominal_com is not None:
-            object.__setattr__(self, "nominal_com", tuple(
-                as_vector(self.nominal_com, 2, "nominal_com").tolist()))
+            object.__setattr__(
+                self, "nominal_com", tuple(as_vector(self.nominal_com, 2, "nominal_com").tolist())
+            )
         if self.controller_links not in CONTROLLER_LINKS:
-            raise ParameterError(f"controller links = {self.controller_links!r}: expected one "
-                                 f"of {', '.join(map(repr, CONTROLLER_LINKS))}")
+            raise ParameterError(
+                f"controller links = {self.controller_links!r}: expected one "
+                f"of {', '.join(map(repr, CONTROLLER_LINKS))}"
+            )
         if self.gain_design not in GAIN_DESIGNS:
-            raise ParameterError(f"gain_design = {self.gain_design!r}: expected one of "
-                                 f"{', '.join(map(repr, GAIN_DESIGNS))}")
+            raise ParameterError(
+                f"gain_design = {self.gain_design!r}: expected one of {', '.join(map(repr, GAIN_DESIGNS))}"
+            )
         if self.integral is not None and not isinstance(self.integral, IntegralAction):
-            raise ParameterError(f"integral = {self.integral!r}: expected an IntegralAction or "
-                                 "None")
+            raise ParameterError(f"integral = {self.integral!r}: expected an IntegralAction or None")
         if self.adaptation is not None and not isinstance(self.adaptation, MassAdaptation):
-            raise ParameterError(f"adaptation = {self.adaptation!r}: expected a MassAdaptation "
-                                 "or None")
+            raise ParameterError(f"adaptation = {self.adaptation!r}: expected a MassAdaptation or None")
         if self.actuator_failure is not None:
             instance_of(self.actuator_failure, ActuatorFailure, "actuator_failure")
         if self.sensor_noise is not None:
@@ -217,20 +220,29 @@ class Scenario:
             changes["mass"] = self.nominal_mass
         if self.nominal_inertia is not None:
             if not isinstance(obj, RigidObject):
-                raise ParameterError(f"nominal_inertia = {self.nominal_inertia!r}: the object is "
-                                     "a point mass (no inertia)")
+                raise ParameterError(
+                    f"nominal_inertia = {self.nominal_inertia!r}: the object is a point mass (no inertia)"
+                )
             changes["inertia"] = self.nominal_inertia
         if self.nominal_com is not None:
             if not isinstance(obj, RigidObject):
-                raise ParameterError(f"nominal_com = {list(self.nominal_com)!r}: the object is a "
-                                     "point mass (its centre of mass is its position)")
+                raise ParameterError(
+                    f"nominal_com = {list(self.nominal_com)!r}: the object is a "
+                    "point mass (its centre of mass is its position)"
+                )
             changes["com"] = self.nominal_com
         model = dataclasses.replace(mech, object=dataclasses.replace(obj, **changes))
         if self.controller_links == "massless":
-            model = dataclasses.replace(model, arms=tuple(
-                dataclasses.replace(arm, links=tuple(
-                    dataclasses.replace(link, mass=0.0, inertia=0.0) for link in arm.links))
-                for arm in model.arms))
+            model = dataclasses.replace(
+                model,
+                arms=tuple(
+                    dataclasses.replace(
+                        arm,
+                        links=tuple(dataclasses.replace(link, mass=0.0, inertia=0.0) for link in arm.links),
+                    )
+                    for arm in model.arms
+                ),
+            )
         return model
 
     def with_plant_mass(self, mass: float, name: str) -> "Scenario":
@@ -265,23 +277,37 @@ class Scenario:
         return _controller(self)
 
     def _build_controller(self) -> TrajectoryForceController:
-        setpoint = (self.self_motion_setpoint if self.self_motion_setpoint is not None
-                    else (self.initial_self_motion or None))
+        setpoint = (
+            self.self_motion_setpoint
+            if self.self_motion_setpoint is not None
+            else (self.initial_self_motion or None)
+        )
         force: Callable = ConstantForce(self.force_setpoint)
         if self.friction is not None and self.friction.setpoint == "online":
             model = self.controller_model()
-            force = self.friction.setpoint_for(model, self.trajectory, self.internal_forces or
-                                               _default_internal(model))
-        options: dict[str, Any] = dict(outer_loop=self.designed_outer_loop(), force_setpoint=force,
-                       self_motion_setpoint=setpoint, motion=self.motion,
-                       internal_forces=self.internal_forces)
+            force = self.friction.setpoint_for(
+                model, self.trajectory, self.internal_forces or _default_internal(model)
+            )
+        options: dict[str, Any] = dict(
+            outer_loop=self.designed_outer_loop(),
+            force_setpoint=force,
+            self_motion_setpoint=setpoint,
+            motion=self.motion,
+            internal_forces=self.internal_forces,
+        )
         if self.integral is None and self.adaptation is None:
             return TrajectoryForceController(self.controller_model(), self.trajectory, **options)
-        return AugmentedController(self.controller_model(), self.trajectory, **options,
-                                   integral=self.integral, adaptation=self.adaptation)
+        return AugmentedController(
+            self.controller_model(),
+            self.trajectory,
+            **options,
+            integral=self.integral,
+            adaptation=self.adaptation,
+        )
 
-    def build(self, *, plant: str = "reduced",
-              link_mass: float = 1e-3) -> tuple[Plant, TrajectoryForceController]:
+    def build(
+        self, *, plant: str = "reduced", link_mass: float = 1e-3
+    ) -> tuple[Plant, TrajectoryForceController]:
         """The plant and the controller of a run.
 
         Parameters
@@ -297,11 +323,20 @@ class Scenario:
             Failing where ``actuator_failure`` says so.
         controller : TrajectoryForceController
         """
-        built = make_plant(plant, self.mechanism, torque_limit=self.torque_limit,
-                           link_mass=link_mass, substeps=self.rk4_substeps,
-                           method=self.method), self.controller()
-        if self.actuator_failure is not None:        # the plant fails, the controller knows
+        built = (
+            make_plant(
+                plant,
+                self.mechanism,
+                torque_limit=self.torque_limit,
+                link_mass=link_mass,
+                substeps=self.rk4_substeps,
+                method=self.method,
+            ),
+            self.controller(),
+        )
+        if self.actuator_failure is not None:  # the plant fails, the controller knows
             from .actuator_loss import failing_build
+
             return failing_build(self, *built)
         return built
 
@@ -340,8 +375,13 @@ def _noise(scenario: Scenario):
     return scenario.sensor_noise.samples(samples, scenario.mechanism.joint_count)
 
 
-def run_scenario(scenario: Scenario, *, plant: str = "reduced", link_mass: float = 1e-3,
-                 progress: Callable[[int, int], None] | None = None) -> ScenarioRun:
+def run_scenario(
+    scenario: Scenario,
+    *,
+    plant: str = "reduced",
+    link_mass: float = 1e-3,
+    progress: Callable[[int, int], None] | None = None,
+) -> ScenarioRun:
     """Check, build and simulate a scenario.
 
     Parameters
@@ -363,28 +403,52 @@ def run_scenario(scenario: Scenario, *, plant: str = "reduced", link_mass: float
     UnreachableError, SingularConfigurationError, ParameterError
         The pre-run checks (:func:`~.path_checks.check_scenario`) reject the task.
     """
-    from .path_checks import check_scenario     # it imports this module
+    from .path_checks import check_scenario  # it imports this module
+
     check_scenario(scenario)
     engine, controller = scenario.build(plant=plant, link_mass=link_mass)
-    result = simulate(engine, controller, initial_position=scenario.initial_position,
-                      duration=scenario.duration, control_period=scenario.control_period,
-                      initial_torques=scenario.initial_torques,
-                      self_motion=scenario.initial_self_motion, limits=scenario.limits,
-                      input_delay=scenario.input_delay, progress=progress,
-                      measurement_noise=_noise(scenario))
-    if scenario.actuator_failure is not None:      # its transient is judged apart
+    result = simulate(
+        engine,
+        controller,
+        initial_position=scenario.initial_position,
+        duration=scenario.duration,
+        control_period=scenario.control_period,
+        initial_torques=scenario.initial_torques,
+        self_motion=scenario.initial_self_motion,
+        limits=scenario.limits,
+        input_delay=scenario.input_delay,
+        progress=progress,
+        measurement_noise=_noise(scenario),
+    )
+    if scenario.actuator_failure is not None:  # its transient is judged apart
         from .actuator_loss import judge_failure
+
         result = judge_failure(result, scenario)
     metrics = run_metrics(result, scenario.trajectory, scenario.duration)
     if scenario.friction is not None:
-        metrics["friction"] = friction_metrics(result, scenario.mechanism, scenario.friction,
-                                               controller.force_setpoint)
-    degrees = dict(zip((c.name for c in controller.system.channels),
-                       controller.linearization.relative_degrees))
+        metrics["friction"] = friction_metrics(
+            result, scenario.mechanism, scenario.friction, controller.force_setpoint
+        )
+    degrees = dict(
+        zip((c.name for c in controller.system.channels), controller.linearization.relative_degrees)
+    )
     if scenario.actuator_failure is not None:
         from .actuator_loss import failure_metrics
+
         metrics["actuator_failure"] = failure_metrics(
-            result, scenario, tracking_after_s=scenario.limits.tracking_after_s,
-            force_after_s=scenario.limits.force_after_s)
-    return ScenarioRun(scenario, result, {**metrics, "plant": plant, "link_mass_kg": (
-        link_mass if plant != "reduced" else 0.0), "relative_degrees": degrees}, plant=plant)
+            result,
+            scenario,
+            tracking_after_s=scenario.limits.tracking_after_s,
+            force_after_s=scenario.limits.force_after_s,
+        )
+    return ScenarioRun(
+        scenario,
+        result,
+        {
+            **metrics,
+            "plant": plant,
+            "link_mass_kg": (link_mass if plant != "reduced" else 0.0),
+            "relative_degrees": degrees,
+        },
+        plant=plant,
+    )

@@ -31,8 +31,19 @@ from ..simulation.plant3d import SimulationResult3D, simulate_3d
 from ._scenario3d import _controller, _locked, _metrics_3d, _start
 from .plants3d import ENGINE_PLANTS, PLANTS_3D, make_plant_3d, plant_class_3d
 
-__all__ = ["ENGINE_PLANTS", "PLANTS_3D", "Scenario3D", "ScenarioRun3D", "Start3D",
-           "closure_configuration", "make_plant_3d", "plant_class_3d", "run_metrics_3d", "run_scenario_3d"]
+__all__ = [
+    "ENGINE_PLANTS",
+    "PLANTS_3D",
+    "Scenario3D",
+    "ScenarioRun3D",
+    "Start3D",
+    "closure_configuration",
+    "make_plant_3d",
+    "plant_class_3d",
+    "run_metrics_3d",
+    "run_scenario_3d",
+]
+
 
 def closure_configuration(mechanism: Mechanism3D, com, rotation, seeds, fixed=()) -> np.ndarray:
     """Joints of the closed chain with the object's centre of mass at ``com`` and its
@@ -68,8 +79,9 @@ def closure_configuration(mechanism: Mechanism3D, com, rotation, seeds, fixed=()
     names = mechanism.joint_names
     free = np.array([name not in held for name in names])
     flat = np.concatenate([np.asarray(s, dtype=float) for s in seeds])
-    reduced = [flat[mechanism.joint_slice(a.name)][free[mechanism.joint_slice(a.name)]]
-               for a in mechanism.arms]
+    reduced = [
+        flat[mechanism.joint_slice(a.name)][free[mechanism.joint_slice(a.name)]] for a in mechanism.arms
+    ]
     q = np.array([held.get(name, 0.0) for name in names])
     q[free] = assemble_3d(_locked(mechanism, tuple(fixed)), origin, rotation, reduced)
     return q
@@ -141,7 +153,7 @@ class Scenario3D:
 
     name: str
     mechanism: Mechanism3D
-    trajectory: Any         # a closedchain.trajectories3d trajectory: sample(t) -> PoseSample3D
+    trajectory: Any  # a closedchain.trajectories3d trajectory: sample(t) -> PoseSample3D
     duration: float
     ik_seed: tuple
     outer_loop: OuterLoop = field(default_factory=OuterLoop)
@@ -162,32 +174,39 @@ class Scenario3D:
     def __post_init__(self):
         instance_of(self.mechanism, Mechanism3D, "mechanism")
         if self.plant not in PLANTS_3D:
-            raise ParameterError(f"plant = {self.plant!r}: expected one of "
-                                 f"{', '.join(map(repr, PLANTS_3D))}")
+            raise ParameterError(f"plant = {self.plant!r}: expected one of {', '.join(map(repr, PLANTS_3D))}")
         duration = positive(self.duration, "duration", "s")
         if self.control_period > duration:
-            raise ParameterError(f"control_period = {self.control_period!r}: expected at most "
-                                 f"the duration {duration:g} s")
+            raise ParameterError(
+                f"control_period = {self.control_period!r}: expected at most the duration {duration:g} s"
+            )
         sample_count(duration, self.control_period)
         if not non_negative(self.input_delay, "input_delay", "s") < duration:
-            raise ParameterError(f"input_delay = {self.input_delay!r}: expected less than the "
-                                 f"duration {duration:g} s (no command would reach the plant)")
+            raise ParameterError(
+                f"input_delay = {self.input_delay!r}: expected less than the "
+                f"duration {duration:g} s (no command would reach the plant)"
+            )
         if self.sensor_noise is not None:
             instance_of(self.sensor_noise, SensorNoise, "sensor_noise")
         names = self.mechanism.joint_names
         for joint in self.self_motion:
             if joint not in names:
-                raise ParameterError(f"self_motion = {list(self.self_motion)!r}: {joint!r} is "
-                                     f"not a joint of the chain (expected arm.joint, e.g. "
-                                     f"{names[-1]!r})")
-        if self.self_motion_setpoint is not None and len(self.self_motion_setpoint) != len(
-                self.self_motion):
-            raise ParameterError(f"self_motion_setpoint = {list(self.self_motion_setpoint)!r}: "
-                                 f"expected {len(self.self_motion)} angles (rad), one per "
-                                 "self_motion joint")
+                raise ParameterError(
+                    f"self_motion = {list(self.self_motion)!r}: {joint!r} is "
+                    f"not a joint of the chain (expected arm.joint, e.g. "
+                    f"{names[-1]!r})"
+                )
+        if self.self_motion_setpoint is not None and len(self.self_motion_setpoint) != len(self.self_motion):
+            raise ParameterError(
+                f"self_motion_setpoint = {list(self.self_motion_setpoint)!r}: "
+                f"expected {len(self.self_motion)} angles (rad), one per "
+                "self_motion joint"
+            )
         if len(self.internal_setpoint) != self.mechanism.internal_count:
-            raise ParameterError(f"internal_setpoint = {list(self.internal_setpoint)!r}: "
-                                 f"expected {self.mechanism.internal_count} values")
+            raise ParameterError(
+                f"internal_setpoint = {list(self.internal_setpoint)!r}: "
+                f"expected {self.mechanism.internal_count} values"
+            )
         self.torque_limits()
 
     def measurement_noise(self) -> np.ndarray | None:
@@ -221,8 +240,10 @@ class Scenario3D:
             return np.concatenate([arm.limits.effort for arm in self.mechanism.arms])
         limit = np.atleast_1d(np.asarray(self.torque_limit, dtype=float))
         if limit.shape not in ((1,), (n,)):
-            raise ParameterError(f"torque_limit = {list(limit)!r}: expected one value or {n} "
-                                 f"(one per joint: {', '.join(self.mechanism.joint_names)})")
+            raise ParameterError(
+                f"torque_limit = {list(limit)!r}: expected one value or {n} "
+                f"(one per joint: {', '.join(self.mechanism.joint_names)})"
+            )
         return np.broadcast_to(limit, (n,)).copy()
 
     def seeds(self) -> list[np.ndarray]:
@@ -245,10 +266,15 @@ class Scenario3D:
         rotation : ndarray, shape (3, 3)
         """
         sample = self.trajectory.sample(0.0)
-        return (np.array(self.initial_position if self.initial_position is not None
-                         else sample.position, dtype=float),
-                np.array(self.initial_orientation if self.initial_orientation is not None
-                         else sample.rotation, dtype=float))
+        return (
+            np.array(
+                self.initial_position if self.initial_position is not None else sample.position, dtype=float
+            ),
+            np.array(
+                self.initial_orientation if self.initial_orientation is not None else sample.rotation,
+                dtype=float,
+            ),
+        )
 
     def fixed_joints(self, setpoint=None) -> tuple:
         """The joints the inverse kinematics holds: the self-motion set-point.
@@ -287,8 +313,12 @@ class Scenario3D:
         -------
         ndarray, shape (3, 3)
         """
-        return np.array(self.orientation_reference if self.orientation_reference is not None
-                        else self.trajectory.sample(0.0).rotation, dtype=float)
+        return np.array(
+            self.orientation_reference
+            if self.orientation_reference is not None
+            else self.trajectory.sample(0.0).rotation,
+            dtype=float,
+        )
 
     def controller(self) -> TrajectoryForceController3D:
         """The scenario's controller (built once per scenario: its graphs take seconds).
@@ -312,8 +342,12 @@ class Scenario3D:
         plant : ReducedPlant3D or an engine's 3-D plant
         controller : TrajectoryForceController3D
         """
-        return make_plant_3d(plant or self.plant, self.mechanism, torque_limit=tuple(
-            self.torque_limits()), substeps=self.rk4_substeps), self.controller()
+        return make_plant_3d(
+            plant or self.plant,
+            self.mechanism,
+            torque_limit=tuple(self.torque_limits()),
+            substeps=self.rk4_substeps,
+        ), self.controller()
 
 
 @dataclass(frozen=True)
@@ -336,8 +370,9 @@ class ScenarioRun3D:
     plant: str = "reduced"
 
 
-def run_scenario_3d(scenario: Scenario3D, *, plant: str | None = None,
-                    progress: Callable[[int, int], None] | None = None) -> ScenarioRun3D:
+def run_scenario_3d(
+    scenario: Scenario3D, *, plant: str | None = None, progress: Callable[[int, int], None] | None = None
+) -> ScenarioRun3D:
     """Check, build and simulate ``scenario`` on ``plant``.
 
     Parameters
@@ -358,19 +393,30 @@ def run_scenario_3d(scenario: Scenario3D, *, plant: str | None = None,
         The path checks reject the task (:func:`.path_checks3d.check_scenario_3d`).
     """
     from .path_checks3d import check_scenario_3d
+
     check_scenario_3d(scenario)
     kind = plant or scenario.plant
     engine, controller = scenario.build(kind)
     start = scenario.start()
-    result = simulate_3d(engine, controller, q0=start.q, tau0=start.tau,
-                         duration=scenario.duration, control_period=scenario.control_period,
-                         limits=scenario.limits, input_delay=scenario.input_delay,
-                         measurement_noise=scenario.measurement_noise(), progress=progress)
+    result = simulate_3d(
+        engine,
+        controller,
+        q0=start.q,
+        tau0=start.tau,
+        duration=scenario.duration,
+        control_period=scenario.control_period,
+        limits=scenario.limits,
+        input_delay=scenario.input_delay,
+        measurement_noise=scenario.measurement_noise(),
+        progress=progress,
+    )
     metrics = run_metrics_3d(result, scenario)
-    degrees = dict(zip((c.name for c in controller.system.channels),
-                       controller.linearization.relative_degrees))
-    return ScenarioRun3D(scenario, result, {**metrics, "plant": kind,
-                                            "relative_degrees": degrees}, plant=kind)
+    degrees = dict(
+        zip((c.name for c in controller.system.channels), controller.linearization.relative_degrees)
+    )
+    return ScenarioRun3D(
+        scenario, result, {**metrics, "plant": kind, "relative_degrees": degrees}, plant=kind
+    )
 
 
 def run_metrics_3d(result: SimulationResult3D, scenario: Scenario3D) -> dict:

@@ -11,8 +11,16 @@ from __future__ import annotations
 import dataclasses
 from typing import Annotated, Literal, Union
 
-from pydantic import (AfterValidator, BaseModel, ConfigDict, Field, StrictFloat, StrictInt,
-                      ValidationError, create_model)
+from pydantic import (
+    AfterValidator,
+    BaseModel,
+    ConfigDict,
+    Field,
+    StrictFloat,
+    StrictInt,
+    ValidationError,
+    create_model,
+)
 
 from ..simulation.limits import RunLimits
 
@@ -43,15 +51,16 @@ def is_number(value) -> bool:
         return False
     try:
         magnitude = abs(float(value))
-    except OverflowError:                          # a 400-digit TOML integer
+    except OverflowError:  # a 400-digit TOML integer
         return False
     return magnitude == 0.0 or MAGNITUDE[0] <= magnitude <= MAGNITUDE[1]
 
 
 def _number(value):
     if not is_number(value):
-        raise ValueError(f"expected a finite number (0, or of magnitude {MAGNITUDE[0]:g} to "
-                         f"{MAGNITUDE[1]:g})")
+        raise ValueError(
+            f"expected a finite number (0, or of magnitude {MAGNITUDE[0]:g} to {MAGNITUDE[1]:g})"
+        )
     return float(value)
 
 
@@ -200,8 +209,9 @@ class HoldFile(Table):
     rotation: RotationFile | None = None
 
 
-TrajectoryFile = Annotated[Union[LineFile, CircleFile, FigureEightFile, HoldFile],
-                           Field(discriminator="kind")]
+TrajectoryFile = Annotated[
+    Union[LineFile, CircleFile, FigureEightFile, HoldFile], Field(discriminator="kind")
+]
 
 
 class SimulationFile(Table):
@@ -244,9 +254,14 @@ class ActuatorFailureFile(Table):
 #: ``[limits]``: the fields and defaults of closedchain.simulation.limits.RunLimits, each
 #: positive except the windows (``*_after_s``, non-negative).
 LimitsFile = create_model(  # type: ignore[call-overload]  # pydantic's dynamic model
-    "LimitsFile", __base__=Table, __doc__="The failure and tolerance criteria (RunLimits).",
-    **{f.name: (NonNegative if f.name.endswith("_after_s") else Positive, f.default)
-       for f in dataclasses.fields(RunLimits)})
+    "LimitsFile",
+    __base__=Table,
+    __doc__="The failure and tolerance criteria (RunLimits).",
+    **{
+        f.name: (NonNegative if f.name.endswith("_after_s") else Positive, f.default)
+        for f in dataclasses.fields(RunLimits)
+    },
+)
 
 
 class ContactFile(Table):
@@ -280,22 +295,42 @@ class ScenarioFile(Table):
     actuator_failure: ActuatorFailureFile | None = None
 
 
-_TABLES = {"arm", "grasp", "mechanism", "object", "controller", "trajectory", "simulation",
-           "limits", "sweep", "friction", "actuator_failure", "adaptation"}
+_TABLES = {
+    "arm",
+    "grasp",
+    "mechanism",
+    "object",
+    "controller",
+    "trajectory",
+    "simulation",
+    "limits",
+    "sweep",
+    "friction",
+    "actuator_failure",
+    "adaptation",
+}
 
 
 def _is_tag(part) -> bool:
     """A pydantic union/validator tag in an error location (not a key or an index)."""
-    return isinstance(part, str) and (part in ("int", "float", "str", "bool") or any(
-        c in part for c in "[](),") or part.endswith("File") or part in (
-        "line", "circle", "figure_eight", "hold") and False)
+    return isinstance(part, str) and (
+        part in ("int", "float", "str", "bool")
+        or any(c in part for c in "[](),")
+        or part.endswith("File")
+        or part in ("line", "circle", "figure_eight", "hold")
+        and False
+    )
 
 
 def _where(location: tuple) -> str:
     """``[table] key`` (1-based entries of arrays: ``[arm 2] links 1 mass``)."""
     parts = [p for p in location if not _is_tag(p)]
-    if parts and parts[0] == "trajectory" and len(parts) > 1 and parts[1] in (
-            "line", "circle", "figure_eight", "hold", "line_turn"):
+    if (
+        parts
+        and parts[0] == "trajectory"
+        and len(parts) > 1
+        and parts[1] in ("line", "circle", "figure_eight", "hold", "line_turn")
+    ):
         parts = [parts[0], *parts[2:]]
     if not parts:
         return "file"
@@ -309,19 +344,52 @@ def _where(location: tuple) -> str:
 
 
 #: Units of the keys, for the messages (SI).
-UNITS = {"mass": "kg", "object_mass": "kg", "nominal_mass": "kg", "inertia": "kg m^2",
-         "nominal_inertia": "kg m^2", "nominal_com": "m", "com_radius": "m", "length": "m",
-         "base_separation": "m", "left_links": "m",
-         "right_links": "m", "radius": "m", "half_width": "m", "half_height": "m",
-         "duration": "s", "period": "s", "control_period": "s", "gravity": "m/s^2",
-         "force_gain": "1/s", "torque_limit": "N m", "rk4_substeps": "steps", "base": "m",
-         "point": "m", "com": "m", "start": "m", "end": "m", "center": "m",
-         "initial_position": "m, rad", "base_angle": "rad", "angle": "rad",
-         "start_angle": "rad", "end_angle": "rad", "force_setpoint": "N, N m",
-         "tracking_tolerance_m": "m", "angle_tolerance_rad": "rad", "force_tolerance_N": "N",
-         "tracking_after_s": "s", "force_after_s": "s", "closure_limit_m": "m",
-         "mu": "-", "crush_limit": "N", "margin": "N", "normal": "object frame",
-         "time": "s"}
+UNITS = {
+    "mass": "kg",
+    "object_mass": "kg",
+    "nominal_mass": "kg",
+    "inertia": "kg m^2",
+    "nominal_inertia": "kg m^2",
+    "nominal_com": "m",
+    "com_radius": "m",
+    "length": "m",
+    "base_separation": "m",
+    "left_links": "m",
+    "right_links": "m",
+    "radius": "m",
+    "half_width": "m",
+    "half_height": "m",
+    "duration": "s",
+    "period": "s",
+    "control_period": "s",
+    "gravity": "m/s^2",
+    "force_gain": "1/s",
+    "torque_limit": "N m",
+    "rk4_substeps": "steps",
+    "base": "m",
+    "point": "m",
+    "com": "m",
+    "start": "m",
+    "end": "m",
+    "center": "m",
+    "initial_position": "m, rad",
+    "base_angle": "rad",
+    "angle": "rad",
+    "start_angle": "rad",
+    "end_angle": "rad",
+    "force_setpoint": "N, N m",
+    "tracking_tolerance_m": "m",
+    "angle_tolerance_rad": "rad",
+    "force_tolerance_N": "N",
+    "tracking_after_s": "s",
+    "force_after_s": "s",
+    "closure_limit_m": "m",
+    "mu": "-",
+    "crush_limit": "N",
+    "margin": "N",
+    "normal": "object frame",
+    "time": "s",
+}
 
 
 def _unit(location) -> str:
@@ -329,9 +397,17 @@ def _unit(location) -> str:
     return f" ({UNITS[keys[-1]]})" if keys else ""
 
 
-_TYPES = {"int_type": "an integer", "int_from_float": "an integer", "float_type": "a number",
-          "list_type": "an array", "string_type": "a string", "model_type": "a table",
-          "model_attributes_type": "a table", "dict_type": "a table", "bool_type": "a boolean"}
+_TYPES = {
+    "int_type": "an integer",
+    "int_from_float": "an integer",
+    "float_type": "a number",
+    "list_type": "an array",
+    "string_type": "a string",
+    "model_type": "a table",
+    "model_attributes_type": "a table",
+    "dict_type": "a table",
+    "bool_type": "a boolean",
+}
 
 
 def first_error(error: ValidationError, document: dict) -> str:
@@ -357,8 +433,10 @@ def first_error(error: ValidationError, document: dict) -> str:
     ctx = item.get("ctx", {})
     if kind == "extra_forbidden":
         if len([p for p in location if not _is_tag(p)]) == 1:
-            return (f"unknown table or key {where!r}; expected name or one of "
-                    f"{', '.join(f'[{t}]' for t in sorted(_TABLES))}")
+            return (
+                f"unknown table or key {where!r}; expected name or one of "
+                f"{', '.join(f'[{t}]' for t in sorted(_TABLES))}"
+            )
         if location and location[0] == "trajectory" and len(location) > 1:
             return f"{where}: not a key of kind = {location[1]!r}"
         return f"{where}: unknown key"
@@ -367,14 +445,20 @@ def first_error(error: ValidationError, document: dict) -> str:
     if kind in ("union_tag_invalid", "union_tag_not_found"):
         shown = value.get("kind") if isinstance(value, dict) else value
         return f"{where} kind = {shown!r}: expected one of {ctx.get('expected_tags', '')}"
-    siblings = {e["type"] for e in errors if [p for p in e["loc"] if not _is_tag(p)] ==
-                [p for p in location if not _is_tag(p)]}
+    siblings = {
+        e["type"]
+        for e in errors
+        if [p for p in e["loc"] if not _is_tag(p)] == [p for p in location if not _is_tag(p)]
+    }
     message = item["msg"].removeprefix("Value error, ")
     if kind == "literal_error":
         message = f"expected {ctx.get('expected', message)}"
     elif kind in _TYPES:
-        message = ("expected a number" if {"int_type", "float_type"} & siblings and kind in (
-            "int_type", "float_type") else f"expected {_TYPES[kind]}")
+        message = (
+            "expected a number"
+            if {"int_type", "float_type"} & siblings and kind in ("int_type", "float_type")
+            else f"expected {_TYPES[kind]}"
+        )
     elif kind in ("too_short", "too_long"):
         low, high = ctx.get("min_length"), ctx.get("max_length")
         count = high if kind == "too_long" else low
@@ -384,8 +468,15 @@ def first_error(error: ValidationError, document: dict) -> str:
         message = f"expected an integer {'>=' if kind == 'greater_than_equal' else '<='} {bound}"
     elif not message.startswith("expected"):
         message = "expected " + message[0].lower() + message[1:]
-    if message.startswith(("expected a positive", "expected a non-negative",
-                           "expected a finite", "expected a number", "expected an integer")):
+    if message.startswith(
+        (
+            "expected a positive",
+            "expected a non-negative",
+            "expected a finite",
+            "expected a number",
+            "expected an integer",
+        )
+    ):
         message += _unit(location)
     shown = value if not isinstance(value, dict) else "{...}"
     return f"{where} = {shown!r}: {message}"

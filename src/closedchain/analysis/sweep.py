@@ -57,16 +57,46 @@ from ._sweep_dask import LOCAL_CLUSTER_CONFIG, run_dask
 from .path_checks import check_path, check_start
 from .scenario import Scenario
 from .sweep_engine import run_chunk, run_one, warm
-from .sweep_spec import (DEFAULT_CHUNK, METRICS, PERCENTILES, Distribution, RunParameters,
-                         SweepSpec, columns, load_sweep, parameter_columns, parse_sweep,
-                         sample_run)
+from .sweep_spec import (
+    DEFAULT_CHUNK,
+    METRICS,
+    PERCENTILES,
+    Distribution,
+    RunParameters,
+    SweepSpec,
+    columns,
+    load_sweep,
+    parameter_columns,
+    parse_sweep,
+    sample_run,
+)
 
-__all__ = ["COMPLETED", "LOCAL_CLUSTER_CONFIG", "METRICS", "NOT_PARAMETERS", "PERCENTILES", "columns",
-           "parameter_columns",
-           "SENSITIVITY_BINS", "THRESHOLD_SIGMAS", "Distribution", "RunParameters", "SweepSpec", "chunks",
-           "explained_variance", "noise_threshold", "load_sweep", "parse_sweep", "run_chunk",
-           "run_one", "run_sweep",
-           "sample_run", "sensitivity", "summarize", "warm_sweep"]
+__all__ = [
+    "COMPLETED",
+    "LOCAL_CLUSTER_CONFIG",
+    "METRICS",
+    "NOT_PARAMETERS",
+    "PERCENTILES",
+    "columns",
+    "parameter_columns",
+    "SENSITIVITY_BINS",
+    "THRESHOLD_SIGMAS",
+    "Distribution",
+    "RunParameters",
+    "SweepSpec",
+    "chunks",
+    "explained_variance",
+    "noise_threshold",
+    "load_sweep",
+    "parse_sweep",
+    "run_chunk",
+    "run_one",
+    "run_sweep",
+    "sample_run",
+    "sensitivity",
+    "summarize",
+    "warm_sweep",
+]
 
 
 #: Most runs of one sweep (the rows are held in memory: ~1 kB each).
@@ -85,10 +115,17 @@ def warm_sweep(scenario: Scenario, spec: SweepSpec) -> dict:
     return warm(scenario, spec.periods(), spec.delays())
 
 
-def run_sweep(scenario: Scenario, spec: SweepSpec, n: int, *, seed: int = 0,
-              scheduler: str | None = "local", workers: int | None = None,
-              chunk_size: int = DEFAULT_CHUNK,
-              progress: Callable[[int, int], None] | None = None) -> list[dict]:
+def run_sweep(
+    scenario: Scenario,
+    spec: SweepSpec,
+    n: int,
+    *,
+    seed: int = 0,
+    scheduler: str | None = "local",
+    workers: int | None = None,
+    chunk_size: int = DEFAULT_CHUNK,
+    progress: Callable[[int, int], None] | None = None,
+) -> list[dict]:
     """Rows of runs 0 .. n-1 (sorted by run index).
 
     scheduler: "none" (in this process), "local" (a new Dask LocalCluster of
@@ -101,7 +138,7 @@ def run_sweep(scenario: Scenario, spec: SweepSpec, n: int, *, seed: int = 0,
         raise ConfigError(f"--n {n!r}: expected a positive integer, at most {MAX_RUNS:.0e}")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
         raise ConfigError(f"--seed {seed!r}: expected a non-negative integer")
-    check_path(scenario)                 # the fixed desired path: bad input, not n failed runs
+    check_path(scenario)  # the fixed desired path: bad input, not n failed runs
     if spec.initial_position.kind == "constant":
         check_start(scenario, spec.initial_position.args[0])
     parts = chunks(n, chunk_size)
@@ -120,8 +157,9 @@ def run_sweep(scenario: Scenario, spec: SweepSpec, n: int, *, seed: int = 0,
                 raise
             raise Interrupted(sorted(rows, key=lambda row: row["run"]), n) from None
     else:
-        rows = run_dask(scenario, spec, seed, parts, n, scheduler, workers, progress,
-                        lambda: warm_sweep(scenario, spec))
+        rows = run_dask(
+            scenario, spec, seed, parts, n, scheduler, workers, progress, lambda: warm_sweep(scenario, spec)
+        )
     rows.sort(key=lambda row: row["run"])
     return rows
 
@@ -131,8 +169,7 @@ def run_sweep(scenario: Scenario, spec: SweepSpec, n: int, *, seed: int = 0,
 COMPLETED = ("success", "out_of_tolerance")
 
 #: Columns of a row that are not sampled parameters.
-NOT_PARAMETERS = ("run", "status", "samples", "failure_time_s", "criterion", "message",
-                  *METRICS)
+NOT_PARAMETERS = ("run", "status", "samples", "failure_time_s", "criterion", "message", *METRICS)
 
 
 #: Most bins of :func:`sensitivity`'s estimate (fewer for few runs: >= 10 runs per bin).
@@ -159,15 +196,16 @@ def explained_variance(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     |m - m_nominal|). x, y: (n,) finite, n >= 2, y not constant."""
     x, y = np.asarray(x, float), np.asarray(y, float)
     if x.ndim != 1 or x.shape != y.shape or len(x) < 2:
-        raise ParameterError(f"explained_variance: expected x and y of one shape (n,), n >= 2; "
-                             f"got {x.shape} and {y.shape}")
+        raise ParameterError(
+            f"explained_variance: expected x and y of one shape (n,), n >= 2; got {x.shape} and {y.shape}"
+        )
     if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y))) or np.ptp(y) == 0.0:
         raise ParameterError("explained_variance: expected finite x and y and a y that varies")
     labels = _bins(x)
     counts = np.bincount(labels)
     used = counts > 0
     means = np.bincount(labels, weights=y)[used] / counts[used]
-    between = float(np.sum(counts[used] * (means - y.mean())**2)) / len(y)
+    between = float(np.sum(counts[used] * (means - y.mean()) ** 2)) / len(y)
     return min(1.0, between / float(np.var(y))), (used.sum() - 1) / (len(y) - 1)
 
 
@@ -187,7 +225,7 @@ def noise_threshold(floor: float, runs: int, *, sigmas: float = THRESHOLD_SIGMAS
     :func:`explained_variance`; runs: n (>= 3)."""
     a = floor * (runs - 1) / 2.0
     c = (runs - 1) / 2.0 - a
-    return floor + sigmas * math.sqrt(a * c / ((a + c)**2 * (a + c + 1.0)))
+    return floor + sigmas * math.sqrt(a * c / ((a + c) ** 2 * (a + c + 1.0)))
 
 
 def sensitivity(rows: Iterable[dict]) -> dict:
@@ -217,8 +255,9 @@ def sensitivity(rows: Iterable[dict]) -> dict:
                 continue
             table[parameter][metric], floor = explained_variance(x[keep], y[keep])
             table[parameter]["floor"] = max(floor, table[parameter].get("floor", 0.0))
-            table[parameter]["threshold"] = max(noise_threshold(floor, int(keep.sum())),
-                                                table[parameter].get("threshold", 0.0))
+            table[parameter]["threshold"] = max(
+                noise_threshold(floor, int(keep.sum())), table[parameter].get("threshold", 0.0)
+            )
     return table
 
 
@@ -241,9 +280,14 @@ def summarize(rows: Iterable[dict]) -> dict:
     for name in METRICS:
         values = np.array([row[name] for row in good], float)
         values = values[np.isfinite(values)]
-        percentiles[name] = ({f"p{q}": float(np.percentile(values, q)) for q in PERCENTILES}
-                             | {"min": float(values.min()), "max": float(values.max()),
-                                "mean": float(values.mean())}) if len(values) else None
+        percentiles[name] = (
+            (
+                {f"p{q}": float(np.percentile(values, q)) for q in PERCENTILES}
+                | {"min": float(values.min()), "max": float(values.max()), "mean": float(values.mean())}
+            )
+            if len(values)
+            else None
+        )
     return {
         "runs": len(rows),
         "failures": len(failed),

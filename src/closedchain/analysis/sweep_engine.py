@@ -38,8 +38,15 @@ from ..simulation.compiled_loop import reference_table
 from ..simulation.compiled_checks import check_rollout, tolerance_message
 from ..control.augmented import integral_channel_gains
 from ..control.inertial import FIRST_MOMENT_PARAMETERS, INERTIAL_PARAMETERS
-from ..simulation.compiled_step import (StepLayout, compiled_start, gain_vector, start_function,
-                                        step_function, step_library, with_object_mass)
+from ..simulation.compiled_step import (
+    StepLayout,
+    compiled_start,
+    gain_vector,
+    start_function,
+    step_function,
+    step_library,
+    with_object_mass,
+)
 from ..simulation.limits import Criterion
 from ..simulation.plants import make_plant
 from ..simulation.reduced_plant import ReducedPlant
@@ -48,8 +55,13 @@ from ..simulation.simulate import delay_periods
 from .metrics import FORCE_AFTER, TRACKING_AFTER
 from .scenario import Scenario
 from .sweep_spec import METRICS, RunParameters, SweepSpec, parameter_columns, sample_run
-from .sweep_summary import (SUMMARY, initial_accumulator, summary_row, summary_step_function,
-                            windows as window_table)
+from .sweep_summary import (
+    SUMMARY,
+    initial_accumulator,
+    summary_row,
+    summary_step_function,
+    windows as window_table,
+)
 
 __all__ = ["SUMMARY", "install", "run_chunk", "run_one", "summary_step_function", "warm"]
 
@@ -68,7 +80,7 @@ class _Engine:
     plant: ReducedPlant = field(init=False)
     system: ExtendedSystem = field(init=False)
     layout: StepLayout = field(init=False)
-    columns: tuple[str, ...] = field(init=False)     # parameter_columns, made once
+    columns: tuple[str, ...] = field(init=False)  # parameter_columns, made once
     _controller: TrajectoryForceController | None = None
     _rollouts: dict = field(default_factory=dict)
     _tables: dict = field(default_factory=dict)
@@ -77,21 +89,27 @@ class _Engine:
 
     def __post_init__(self):
         scenario = self.scenario
-        self.plant = make_plant("reduced", scenario.mechanism, torque_limit=scenario.torque_limit,
-                                substeps=scenario.rk4_substeps, method=scenario.method)
+        self.plant = make_plant(
+            "reduced",
+            scenario.mechanism,
+            torque_limit=scenario.torque_limit,
+            substeps=scenario.rk4_substeps,
+            method=scenario.method,
+        )
         self.columns = parameter_columns(scenario)
-        self.system = ExtendedSystem(scenario.controller_model(), scenario.motion,
-                                     scenario.internal_forces)
-        self.layout = StepLayout.of(self.plant, integral=self.system.count(ChannelKind.MOTION)
-                                    if scenario.integral is not None else 0,
-                                    adaptation=len(self.system.third_order)
-                                    if scenario.adaptation is not None
-                                    and not scenario.adaptation.inertial else 0,
-                                    inertial=(len(FIRST_MOMENT_PARAMETERS)
-                                              if scenario.adaptation.first_moment else
-                                              len(INERTIAL_PARAMETERS))
-                                    if scenario.adaptation is not None
-                                    and scenario.adaptation.inertial else 0)
+        self.system = ExtendedSystem(scenario.controller_model(), scenario.motion, scenario.internal_forces)
+        self.layout = StepLayout.of(
+            self.plant,
+            integral=self.system.count(ChannelKind.MOTION) if scenario.integral is not None else 0,
+            adaptation=len(self.system.third_order)
+            if scenario.adaptation is not None and not scenario.adaptation.inertial
+            else 0,
+            inertial=(
+                len(FIRST_MOMENT_PARAMETERS) if scenario.adaptation.first_moment else len(INERTIAL_PARAMETERS)
+            )
+            if scenario.adaptation is not None and scenario.adaptation.inertial
+            else 0,
+        )
 
     @property
     def controller(self) -> TrajectoryForceController:
@@ -115,21 +133,25 @@ class _Engine:
         designs it for each drawn period and input ``delay``, s), per channel of the
         controller's system, and the integral action's gains from its poles."""
         if (period, delay) not in self._gains:
-            loop = dataclasses.replace(self.scenario, control_period=period,
-                                       input_delay=delay).designed_outer_loop()
+            loop = dataclasses.replace(
+                self.scenario, control_period=period, input_delay=delay
+            ).designed_outer_loop()
             system, integral = self.system, self.scenario.integral
             motion = system.count(ChannelKind.MOTION)
             self._gains[period, delay] = gain_vector(
-                loop.channel_gains(motion, len(system.internal),
-                                   system.count(ChannelKind.SELF_MOTION)),
-                None if integral is None else integral_channel_gains(integral, loop, motion))
+                loop.channel_gains(motion, len(system.internal), system.count(ChannelKind.SELF_MOTION)),
+                None if integral is None else integral_channel_gains(integral, loop, motion),
+            )
         return self._gains[period, delay]
 
     def state(self) -> dict:
         """What a worker needs (picklable): the compiled libraries' handles, the tables and
         the gains of the periods (and delays) designed so far."""
-        return {"libraries": {k: v.handle() for k, v in self._rollouts.items()},
-                "tables": dict(self._tables), "gains": dict(self._gains)}
+        return {
+            "libraries": {k: v.handle() for k, v in self._rollouts.items()},
+            "tables": dict(self._tables),
+            "gains": dict(self._gains),
+        }
 
     def install(self, state: dict) -> None:
         """Take the libraries (where their files are on this machine), the tables and the
@@ -153,17 +175,20 @@ class _Engine:
         if key not in self._rollouts:
             step = step_function(self.plant, self.controller, layout=layout)
             self._rollouts[key] = build_library(
-                [summary_step_function(self.plant, self.controller, step=step,
-                                       layout=layout),
-                 start_function(self.plant, self.controller)],
-                scans=[Scan("summary", "summary_step", keep=False)])
+                [
+                    summary_step_function(self.plant, self.controller, step=step, layout=layout),
+                    start_function(self.plant, self.controller),
+                ],
+                scans=[Scan("summary", "summary_step", keep=False)],
+            )
         return self._rollouts[key]
 
     def start(self, layout: StepLayout | None = None):
         return self.summary_library(layout).fast["start"]
 
-    def initial_state(self, mass: float, pose, force, layout: StepLayout | None = None,
-                      inertia: float | None = None) -> np.ndarray:
+    def initial_state(
+        self, mass: float, pose, force, layout: StepLayout | None = None, inertia: float | None = None
+    ) -> np.ndarray:
         """x0 (of ``layout``, default the scenario's): at rest at ``pose`` held with
         internal coordinates ``force`` by the plant of ``mass`` (and ``inertia``, which the
         statics do not see); raises as simulate() does."""
@@ -171,10 +196,19 @@ class _Engine:
         # the controller only where the layout's estimator starts from its memory (a worker
         # given the state builds none otherwise)
         memory = self.controller if layout.adaptation or layout.inertial else None
-        return layout.start_of(memory, compiled_start(
-            self.start(layout), self.plant, lambda: self._start_controller(force), pose,
-            self.scenario.initial_self_motion, force, mass=mass,
-            reference_plant=lambda: self.reference_plant(mass, inertia)))
+        return layout.start_of(
+            memory,
+            compiled_start(
+                self.start(layout),
+                self.plant,
+                lambda: self._start_controller(force),
+                pose,
+                self.scenario.initial_self_motion,
+                force,
+                mass=mass,
+                reference_plant=lambda: self.reference_plant(mass, inertia),
+            ),
+        )
 
     def rollout(self, layout: StepLayout | None = None):
         """The FULL rollout: (x0, references, p) -> (x after each step, u, cond, observed)
@@ -197,20 +231,22 @@ class _Engine:
         the path first, so only a direct run_one meets one)."""
         key = (period, samples)
         if key not in self._tables:
-            references, poses, _, refused = reference_table(self.controller,
-                                                            np.arange(samples) * period)
+            references, poses, _, refused = reference_table(self.controller, np.arange(samples) * period)
             time = np.arange(len(references)) * period
-            self._tables[key] = (references, np.ascontiguousarray(poses[:, 0, :]),
-                                 window_table(time, (TRACKING_AFTER, FORCE_AFTER[0]),
-                                              self.scenario.limits), refused)
+            self._tables[key] = (
+                references,
+                np.ascontiguousarray(poses[:, 0, :]),
+                window_table(time, (TRACKING_AFTER, FORCE_AFTER[0]), self.scenario.limits),
+                refused,
+            )
         return self._tables[key]
 
     def references(self, period: float, samples: int, force) -> np.ndarray:
         """The reference table with the run's constant internal set-point ``force``."""
         references = self.table(period, samples)[0].copy()
         start = 4 * len(self.system.third_order)
-        references[:, start:start + len(force)] = force
-        references[:, start + len(force):start + 2 * len(force)] = 0.0
+        references[:, start : start + len(force)] = force
+        references[:, start + len(force) : start + 2 * len(force)] = 0.0
         return references
 
     def reference_plant(self, mass: float, inertia: float | None = None) -> ReducedPlant:
@@ -227,8 +263,10 @@ class _Engine:
         """What the reference start reads of a controller: its set-point ``force`` and its
         internal-force definition (a whole controller per drawn set-point would derive its
         linearization again, seconds, for the same static torques)."""
-        return SimpleNamespace(force_setpoint=ConstantForce(tuple(map(float, force))),
-                               internal_forces=self.system.internal_forces)
+        return SimpleNamespace(
+            force_setpoint=ConstantForce(tuple(map(float, force))),
+            internal_forces=self.system.internal_forces,
+        )
 
 
 _ENGINES: dict = {}
@@ -245,17 +283,37 @@ def _engine(scenario: Scenario) -> _Engine:
 
 def _row(columns: Sequence[str], params: RunParameters) -> dict:
     inertia = [] if params.object_inertia is None else [params.object_inertia]
-    values = [params.object_mass, *inertia, *map(float, params.initial_position),
-              *map(float, params.force_setpoint), params.control_period, params.input_delay,
-              params.angle_std, params.rate_std]
-    return {"run": params.index, "status": "success",
-            **dict(zip(columns, values)), "samples": 0,
-            "failure_time_s": math.nan, "criterion": "", **{name: math.nan for name in METRICS},
-            "message": ""}
+    values = [
+        params.object_mass,
+        *inertia,
+        *map(float, params.initial_position),
+        *map(float, params.force_setpoint),
+        params.control_period,
+        params.input_delay,
+        params.angle_std,
+        params.rate_std,
+    ]
+    return {
+        "run": params.index,
+        "status": "success",
+        **dict(zip(columns, values)),
+        "samples": 0,
+        "failure_time_s": math.nan,
+        "criterion": "",
+        **{name: math.nan for name in METRICS},
+        "message": "",
+    }
 
 
-def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
-            engine: "_Engine | None" = None, full_outputs: bool = False) -> dict:
+def run_one(
+    scenario: Scenario,
+    spec: SweepSpec,
+    seed: int,
+    index: int,
+    *,
+    engine: "_Engine | None" = None,
+    full_outputs: bool = False,
+) -> dict:
     """One rollout's row (see :func:`.sweep_spec.columns`).
 
     The summary rollout decides a run nothing flags; ``full_outputs=True`` always takes
@@ -269,22 +327,32 @@ def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
     _, desired, windows, refused = engine.table(period, params.samples)
     references = engine.references(period, params.samples, params.force_setpoint)
     samples = len(references)
-    try:                                            # the start: as simulate() checks it
-        x0 = engine.initial_state(params.object_mass, params.initial_position,
-                                  params.force_setpoint, layout, params.object_inertia)
+    try:  # the start: as simulate() checks it
+        x0 = engine.initial_state(
+            params.object_mass, params.initial_position, params.force_setpoint, layout, params.object_inertia
+        )
     except (ClosedChainError, FloatingPointError) as error:
-        row.update(status="failed", failure_time_s=0.0, message=f"start: {error}",
-                   criterion=Criterion.of_error(error).value)
+        row.update(
+            status="failed",
+            failure_time_s=0.0,
+            message=f"start: {error}",
+            criterion=Criterion.of_error(error).value,
+        )
         return row
-    p = layout.parameters_of(params.object_mass, period, params.noise[:samples], samples,
-                             gains=engine.gains(period, delay),
-                             remainder=delay_periods(delay, period)[1] if delay else 0.0,
-                             inertia=params.object_inertia)
+    p = layout.parameters_of(
+        params.object_mass,
+        period,
+        params.noise[:samples],
+        samples,
+        gains=engine.gains(period, delay),
+        remainder=delay_periods(delay, period)[1] if delay else 0.0,
+        inertia=params.object_inertia,
+    )
     limits = scenario.limits
     if not (full_outputs or refused is not None):
         final = engine.summary(layout)(initial_accumulator(x0), references, desired, p, windows)
         decided = summary_row(final, layout.state, windows, period, limits)
-        if decided is not None:                     # no sample flagged: the summary is the row
+        if decided is not None:  # no sample flagged: the summary is the row
             row.update(decided)
             return row
     after, u, cond, observed = engine.rollout(layout)(x0, references, p)
@@ -292,28 +360,43 @@ def run_one(scenario: Scenario, spec: SweepSpec, seed: int, index: int, *,
     time = np.arange(samples) * period
     tracking = tracking_error(observed[:, layout.pose_slice][:, 0:2], desired[:, 0:2])
     start = 4 * len(engine.system.third_order)
-    force = force_error(observed[:, layout.internal_slice],
-                        references[:, start:start + layout.internal])
+    force = force_error(observed[:, layout.internal_slice], references[:, start : start + layout.internal])
     # the checks' outcome does not depend on the set-point (it only shifts u): the
     # scenario's own controller decides
-    end, message, failure = check_rollout(engine.reference_plant(params.object_mass,
-                                                                 params.object_inertia),
-                                    engine.controller, states, after[-1] if len(after) else x0,
-                                    u, cond, observed, period, refused=refused,
-                                    noise=params.noise, limits=limits,
-                                    errors=(observed[:, layout.q], tracking, force))
+    end, message, failure = check_rollout(
+        engine.reference_plant(params.object_mass, params.object_inertia),
+        engine.controller,
+        states,
+        after[-1] if len(after) else x0,
+        u,
+        cond,
+        observed,
+        period,
+        refused=refused,
+        noise=params.noise,
+        limits=limits,
+        errors=(observed[:, layout.q], tracking, force),
+    )
     row["samples"] = int(end)
     if message:
-        row.update(status="failed", failure_time_s=end * period, message=message,
-                   criterion=failure.criterion.value if failure is not None else "")
-    else:                                           # completed: its tolerances, as judge()
+        row.update(
+            status="failed",
+            failure_time_s=end * period,
+            message=message,
+            criterion=failure.criterion.value if failure is not None else "",
+        )
+    else:  # completed: its tolerances, as judge()
         pose = observed[:, layout.pose_slice]
-        angle = (np.abs(np.angle(np.exp(1j * (pose[:, 2] - desired[:, 2]))))
-                 if layout.pose > 2 else np.zeros(samples))
+        angle = (
+            np.abs(np.angle(np.exp(1j * (pose[:, 2] - desired[:, 2]))))
+            if layout.pose > 2
+            else np.zeros(samples)
+        )
         miss = limits.tolerance_miss(time, tracking, angle, force)
         if miss is not None:
-            row.update(status="out_of_tolerance", message=tolerance_message(miss),
-                       criterion=miss.criterion.value)
+            row.update(
+                status="out_of_tolerance", message=tolerance_message(miss), criterion=miss.criterion.value
+            )
     _numpy_metrics(row, layout, tracking[:end], force[:end], states[:end], time[:end])
     return row
 
@@ -323,7 +406,7 @@ def _numpy_metrics(row, layout, tracking, force, states, time) -> None:
     after_tracking = time >= TRACKING_AFTER - 1e-12
     after_force = time >= FORCE_AFTER[0] - 1e-12
     if after_tracking.any():
-        row["tracking_rms_after_0.5s_m"] = float(np.sqrt(np.mean(tracking[after_tracking]**2)))
+        row["tracking_rms_after_0.5s_m"] = float(np.sqrt(np.mean(tracking[after_tracking] ** 2)))
         row["tracking_max_after_0.5s_m"] = float(np.max(tracking[after_tracking]))
     if after_force.any():
         row["force_error_max_after_0.1s_N"] = float(np.max(force[after_force]))
@@ -353,8 +436,7 @@ def install(scenario: Scenario, state: dict) -> None:
     _engine(scenario).install(state)
 
 
-def run_chunk(scenario: Scenario, spec: SweepSpec, seed: int,
-              indices: Sequence[int]) -> list[dict]:
+def run_chunk(scenario: Scenario, spec: SweepSpec, seed: int, indices: Sequence[int]) -> list[dict]:
     """Rows of the runs ``indices`` (the unit of work sent to a worker)."""
     engine = _engine(scenario)
     return [run_one(scenario, spec, seed, int(i), engine=engine) for i in indices]

@@ -29,17 +29,29 @@ from ..simulation.result import force_error, tracking_error
 __all__ = ["SUMMARY", "WINDOW", "summary_row", "summary_step_function", "windows"]
 
 #: The summary rollout's accumulator after the state x, in order.
-SUMMARY = ("tracking_sum_sq_m2",      # sum of |p - p_d|^2 over the metrics' tracking window
-           "tracking_max_m",          # max of |p - p_d| over that window (m)
-           "force_error_max_N",       # max of |t - t_d| over the metrics' force window (N)
-           "torque_peak_Nm",          # max of |tau| over joints and samples (N m)
-           "first_flagged_sample",    # index of the first flagged sample; +inf if none
-           "tolerance_tracking_m", "tolerance_tracking_sample",   # worst after the limits'
-           "tolerance_angle_rad", "tolerance_angle_sample",       # windows, and its first
-           "tolerance_force_N", "tolerance_force_sample")         # sample
+SUMMARY = (
+    "tracking_sum_sq_m2",  # sum of |p - p_d|^2 over the metrics' tracking window
+    "tracking_max_m",  # max of |p - p_d| over that window (m)
+    "force_error_max_N",  # max of |t - t_d| over the metrics' force window (N)
+    "torque_peak_Nm",  # max of |tau| over joints and samples (N m)
+    "first_flagged_sample",  # index of the first flagged sample; +inf if none
+    "tolerance_tracking_m",
+    "tolerance_tracking_sample",  # worst after the limits'
+    "tolerance_angle_rad",
+    "tolerance_angle_sample",  # windows, and its first
+    "tolerance_force_N",
+    "tolerance_force_sample",
+)  # sample
 #: The per-sample window input, in order.
-WINDOW = ("sample", "metrics_tracking", "metrics_force", "limits_tracking", "limits_force",
-          "divergence_tracking_m", "divergence_force_N")
+WINDOW = (
+    "sample",
+    "metrics_tracking",
+    "metrics_force",
+    "limits_tracking",
+    "limits_force",
+    "divergence_tracking_m",
+    "divergence_force_N",
+)
 
 
 def _branch_witness(plant, q):
@@ -50,13 +62,13 @@ def _branch_witness(plant, q):
     if mech.coordinates is None:
         return None
     arm = mech.arm(mech.coordinates)
-    jacobian = ArmState(arm, q[mech.joint_slice(arm.name)]).tip_jacobian(
-        mech.grasp_of(arm.name).kind)
+    jacobian = ArmState(arm, q[mech.joint_slice(arm.name)]).tip_jacobian(mech.grasp_of(arm.name).kind)
     return arm.elbow * ca.det(ops_for(q).matrix(jacobian))
 
 
-def summary_step_function(plant, controller, *, step: ca.Function | None = None,
-                          layout: StepLayout | None = None) -> ca.Function:
+def summary_step_function(
+    plant, controller, *, step: ca.Function | None = None, layout: StepLayout | None = None
+) -> ca.Function:
     """``summary_step(acc, reference, desired (pose size), p, window (WINDOW)) -> acc_next``.
 
     ``acc = [x, SUMMARY]``; ``desired`` the desired pose; ``p`` the step's (mass, period,
@@ -74,23 +86,35 @@ def summary_step_function(plant, controller, *, step: ca.Function | None = None,
     reference = ca.SX.sym("reference", step.size1_in(1))
     desired, p = ca.SX.sym("desired", layout.pose), ca.SX.sym("p", layout.parameters)
     window = ca.SX.sym("window", len(WINDOW))
-    k, metric_track, metric_force, limit_track, limit_force, div_track, div_force = \
-        ca.vertsplit(window, 1)
-    x = acc[0:layout.state]
-    sum_sq, track_max, force_max, peak, first, tol_track, tol_track_k, tol_angle, \
-        tol_angle_k, tol_force, tol_force_k = ca.vertsplit(acc[layout.state:], 1)
+    k, metric_track, metric_force, limit_track, limit_force, div_track, div_force = ca.vertsplit(window, 1)
+    x = acc[0 : layout.state]
+    (
+        sum_sq,
+        track_max,
+        force_max,
+        peak,
+        first,
+        tol_track,
+        tol_track_k,
+        tol_angle,
+        tol_angle_k,
+        tol_force,
+        tol_force_k,
+    ) = ca.vertsplit(acc[layout.state :], 1)
     x_next, u, cond, observed = step(x, reference, p)
     pose = observed[layout.pose_slice]
     tracking = tracking_error(pose[0:2], desired[0:2])
     angle = ca.fabs(wrap_angle(pose[2] - desired[2])) if layout.pose > 2 else ca.SX(0.0)
     start = 4 * len(controller.system.third_order)
-    force = force_error(observed[layout.internal_slice], reference[start:start + layout.internal])
+    force = force_error(observed[layout.internal_slice], reference[start : start + layout.internal])
     values = ca.vertcat(x, observed, u, cond)
     # the divergence flags a hair early (rounding: the full path's numpy compares exactly)
-    checks = [ca.sum1(ca.fabs(values)) < ca.inf,
-              cond < (1.0 - COND_SLACK) * controller.cond_limit,
-              ca.logic_not(ca.logic_and(limit_track, tracking > (1 - 1e-9) * div_track)),
-              ca.logic_not(ca.logic_and(limit_force, force > (1 - 1e-9) * div_force))]
+    checks = [
+        ca.sum1(ca.fabs(values)) < ca.inf,
+        cond < (1.0 - COND_SLACK) * controller.cond_limit,
+        ca.logic_not(ca.logic_and(limit_track, tracking > (1 - 1e-9) * div_track)),
+        ca.logic_not(ca.logic_and(limit_force, force > (1 - 1e-9) * div_force)),
+    ]
     witness = _branch_witness(plant, observed[layout.q])
     if witness is not None:
         checks.append(witness > 0)
@@ -98,9 +122,10 @@ def summary_step_function(plant, controller, *, step: ca.Function | None = None,
     for check in checks[1:]:
         clear = ca.logic_and(clear, check)
 
-    def worst(value, so_far, where, inside):    # the first sample of the largest value
+    def worst(value, so_far, where, inside):  # the first sample of the largest value
         better = ca.logic_and(inside, value > so_far)
         return ca.if_else(better, value, so_far), ca.if_else(better, k, where)
+
     acc_next = ca.vertcat(
         x_next,
         sum_sq + ca.if_else(metric_track, tracking**2, 0.0),
@@ -110,11 +135,17 @@ def summary_step_function(plant, controller, *, step: ca.Function | None = None,
         ca.if_else(clear, first, ca.fmin(first, k)),
         *worst(tracking, tol_track, tol_track_k, limit_track),
         *worst(angle, tol_angle, tol_angle_k, limit_track),
-        *worst(force, tol_force, tol_force_k, limit_force))
+        *worst(force, tol_force, tol_force_k, limit_force),
+    )
     # built without CSE and then rewritten: inlining the step rebuilds its nodes, and
     # CasADi folds its reciprocal products back into divisions on the way
-    function = ca.Function("summary_step", [acc, reference, desired, p, window], [acc_next],
-                           ["acc", "reference", "desired", "p", "window"], ["acc_next"])
+    function = ca.Function(
+        "summary_step",
+        [acc, reference, desired, p, window],
+        [acc_next],
+        ["acc", "reference", "desired", "p", "window"],
+        ["acc_next"],
+    )
     return optimize(function)
 
 
@@ -122,41 +153,61 @@ def windows(time: np.ndarray, metrics_after: tuple[float, float], limits: RunLim
     """The WINDOW rows (n, 7) of a run sampled at ``time`` (s): the metrics' windows
     (tracking, force), the limits' windows and their divergence thresholds."""
     eps = 1e-12
-    return np.column_stack([
-        np.arange(len(time)), time >= metrics_after[0] - eps, time >= metrics_after[1] - eps,
-        time >= limits.tracking_after_s - eps, time >= limits.force_after_s - eps,
-        np.full(len(time), limits.divergence_factor_tracking * limits.tracking_tolerance_m),
-        np.full(len(time), limits.divergence_factor_force * limits.force_tolerance_N)
-    ]).astype(float)
+    return np.column_stack(
+        [
+            np.arange(len(time)),
+            time >= metrics_after[0] - eps,
+            time >= metrics_after[1] - eps,
+            time >= limits.tracking_after_s - eps,
+            time >= limits.force_after_s - eps,
+            np.full(len(time), limits.divergence_factor_tracking * limits.tracking_tolerance_m),
+            np.full(len(time), limits.divergence_factor_force * limits.force_tolerance_N),
+        ]
+    ).astype(float)
 
 
 def initial_accumulator(x0) -> np.ndarray:
     """[x0, SUMMARY] before the first sample (the maxima below any error)."""
-    return np.concatenate([x0, [0.0, 0.0, 0.0, 0.0, math.inf, -1.0, 0.0, -1.0, 0.0, -1.0,
-                                0.0]])
+    return np.concatenate([x0, [0.0, 0.0, 0.0, 0.0, math.inf, -1.0, 0.0, -1.0, 0.0, -1.0, 0.0]])
 
 
-def summary_row(final: np.ndarray, state: int, win: np.ndarray, period: float,
-                limits: RunLimits) -> dict | None:
+def summary_row(
+    final: np.ndarray, state: int, win: np.ndarray, period: float, limits: RunLimits
+) -> dict | None:
     """The row entries of an unflagged run from its final accumulator (None if a sample
     was flagged): metrics, and status / message as judge() gives them."""
-    (sum_sq, track_max, force_max, peak, first, tol_track, tol_track_k, tol_angle,
-     tol_angle_k, tol_force, tol_force_k) = final[state:]
+    (
+        sum_sq,
+        track_max,
+        force_max,
+        peak,
+        first,
+        tol_track,
+        tol_track_k,
+        tol_angle,
+        tol_angle_k,
+        tol_force,
+        tol_force_k,
+    ) = final[state:]
     if first != math.inf:
         return None
     tracked, forced = win[:, 1].sum(), win[:, 2].sum()
-    row: dict[str, Any] = {"samples": len(win), "peak_torque_Nm": float(peak),
-           "tracking_rms_after_0.5s_m": float(math.sqrt(sum_sq / tracked)) if tracked else
-           math.nan,
-           "tracking_max_after_0.5s_m": float(track_max) if tracked else math.nan,
-           "force_error_max_after_0.1s_N": float(force_max) if forced else math.nan}
+    row: dict[str, Any] = {
+        "samples": len(win),
+        "peak_torque_Nm": float(peak),
+        "tracking_rms_after_0.5s_m": float(math.sqrt(sum_sq / tracked)) if tracked else math.nan,
+        "tracking_max_after_0.5s_m": float(track_max) if tracked else math.nan,
+        "force_error_max_after_0.1s_N": float(force_max) if forced else math.nan,
+    }
     for criterion, value, sample, limit in (
-            (Criterion.TOLERANCE_TRACKING, tol_track, tol_track_k, limits.tracking_tolerance_m),
-            (Criterion.TOLERANCE_ANGLE, tol_angle, tol_angle_k, limits.angle_tolerance_rad),
-            (Criterion.TOLERANCE_FORCE, tol_force, tol_force_k, limits.force_tolerance_N)):
-        if value > limit:                           # tolerance_miss's order and test
+        (Criterion.TOLERANCE_TRACKING, tol_track, tol_track_k, limits.tracking_tolerance_m),
+        (Criterion.TOLERANCE_ANGLE, tol_angle, tol_angle_k, limits.angle_tolerance_rad),
+        (Criterion.TOLERANCE_FORCE, tol_force, tol_force_k, limits.force_tolerance_N),
+    ):
+        if value > limit:  # tolerance_miss's order and test
             miss = Failure(criterion, float(sample) * period, float(value), limit)
-            row.update(status="out_of_tolerance", message=tolerance_message(miss),
-                       criterion=miss.criterion.value)
+            row.update(
+                status="out_of_tolerance", message=tolerance_message(miss), criterion=miss.criterion.value
+            )
             break
     return row

@@ -4,8 +4,7 @@ from .. import _casadi_setup  # noqa: F401  (CasADi's numpy mode, chosen explici
 from .adaptive import MassAdaptation
 from .augmented import AugmentedController, ControllerMemory
 from .compiled import CompiledController, CompiledLaw
-from .controller import (ConstantForce, ControlOutput, Controller, TrajectoryForceController,
-                         condition_number)
+from .controller import ConstantForce, ControlOutput, Controller, TrajectoryForceController, condition_number
 from .feedback import LinearizingFeedback
 from .integral import IntegralAction
 from .lie import IOLinearization, io_linearize, lie_derivative
@@ -16,12 +15,31 @@ from .controller3d import TrajectoryForceController3D
 from .reference import ChannelReference, ConstantSetpoint, ReferenceGenerator
 
 __all__ = [
-    "AugmentedController", "ControllerMemory", "IntegralAction", "MassAdaptation",
-    "Channel", "ChannelKind", "ChannelReference", "CompiledController", "CompiledLaw",
-    "ConstantForce", "ConstantSetpoint", "ControlOutput", "Controller", "ExtendedSystem",
+    "AugmentedController",
+    "ControllerMemory",
+    "IntegralAction",
+    "MassAdaptation",
+    "Channel",
+    "ChannelKind",
+    "ChannelReference",
+    "CompiledController",
+    "CompiledLaw",
+    "ConstantForce",
+    "ConstantSetpoint",
+    "ControlOutput",
+    "Controller",
+    "ExtendedSystem",
     "ExtendedSystem3D",
-    "IOLinearization", "LinearizingFeedback", "OuterLoop", "ReferenceGenerator", "StateLayout",
-    "TrajectoryForceController", "TrajectoryForceController3D", "as_mechanism",
-    "condition_number", "io_linearize",
-    "lie_derivative", "triple_integrator_gains",
+    "IOLinearization",
+    "LinearizingFeedback",
+    "OuterLoop",
+    "ReferenceGenerator",
+    "StateLayout",
+    "TrajectoryForceController",
+    "TrajectoryForceController3D",
+    "as_mechanism",
+    "condition_number",
+    "io_linearize",
+    "lie_derivative",
+    "triple_integrator_gains",
 ]

@@ -12,8 +12,7 @@ from ..model._numeric import FastFunction
 from ._channels3d import ChannelMap3D, ChannelValues3D
 from .baselines._common import DEFAULT_PD_POLES, pd_gains, raise_singular
 from .controller import DEFAULT_COND_LIMIT, ControlOutput, condition_number
-from .controller3d import (channel_reference_3d, chart_jet_function, check_chart_path,
-                           checked_setpoints_3d)
+from .controller3d import channel_reference_3d, chart_jet_function, check_chart_path, checked_setpoints_3d
 from .outputs3d import ExtendedSystem3D
 from .reference import ChannelReference
 
@@ -73,19 +72,26 @@ class Baseline3D:
     def __post_init__(self):
         has_methods(self.trajectory, ("sample",), "trajectory", "a 3-D trajectory (sample(t))")
         kp, kd = pd_gains(self.position_poles)
-        reference = (self.trajectory.sample(0.0).rotation if self.orientation_reference is None
-                     else self.orientation_reference)
+        reference = (
+            self.trajectory.sample(0.0).rotation
+            if self.orientation_reference is None
+            else self.orientation_reference
+        )
         system = ExtendedSystem3D(self.model, self.self_motion, reference)
-        setpoint, motion = checked_setpoints_3d(system, self.force_setpoint,
-                                                self.self_motion_setpoint)
+        setpoint, motion = checked_setpoints_3d(system, self.force_setpoint, self.self_motion_setpoint)
         check_chart_path(self.trajectory, system.reference_rotation, 0.0)
-        for name, value in (("orientation_reference", system.orientation_reference),
-                            ("self_motion", system.self_motion), ("force_setpoint", setpoint),
-                            ("self_motion_setpoint", motion), ("system", system),
-                            ("kp", kp), ("kd", kd), ("channel_map", ChannelMap3D(system)),
-                            ("control_period", positive(self.control_period,
-                                                        "control_period", "s")),
-                            ("cond_limit", positive(self.cond_limit, "cond_limit", "-"))):
+        for name, value in (
+            ("orientation_reference", system.orientation_reference),
+            ("self_motion", system.self_motion),
+            ("force_setpoint", setpoint),
+            ("self_motion_setpoint", motion),
+            ("system", system),
+            ("kp", kp),
+            ("kd", kd),
+            ("channel_map", ChannelMap3D(system)),
+            ("control_period", positive(self.control_period, "control_period", "s")),
+            ("cond_limit", positive(self.cond_limit, "cond_limit", "-")),
+        ):
             object.__setattr__(self, name, value)
 
     @property
@@ -114,11 +120,11 @@ class Baseline3D:
         -------
         ChannelReference
         """
-        return channel_reference_3d(self.system, self.trajectory, self._chart_jet,
-                                    self.force_setpoint, self.self_motion_setpoint, t)
+        return channel_reference_3d(
+            self.system, self.trajectory, self._chart_jet, self.force_setpoint, self.self_motion_setpoint, t
+        )
 
-    def acceleration_command(self, reference: ChannelReference,
-                             values: ChannelValues3D) -> np.ndarray:
+    def acceleration_command(self, reference: ChannelReference, values: ChannelValues3D) -> np.ndarray:
         """a_cmd = y_d'' + Kd (y_d' - y') + Kp (y_d - y): errors in the chart (a linear
         output: no wrapping).
 
@@ -166,8 +172,9 @@ class Baseline3D:
             raise_singular(t, "A", cond, self.cond_limit, x[self.system.layout.q])
         return values, cond
 
-    def command(self, torque, x, reference: ChannelReference, values: ChannelValues3D,
-                cond: float) -> ControlOutput:
+    def command(
+        self, torque, x, reference: ChannelReference, values: ChannelValues3D, cond: float
+    ) -> ControlOutput:
         """The ControlOutput of a torque command ``torque`` (n,) N m at state x.
 
         The 3-D loop (:func:`~closedchain.simulation.plant3d.simulate_3d`) passes on a
@@ -195,9 +202,14 @@ class Baseline3D:
         """
         tau = x[self.system.layout.tau]
         u = (np.asarray(torque, float) - tau) / self.control_period
-        return ControlOutput(reference.sample, reference.internal[0], u=u,
-                             condition_number=cond, z=values.z(),
-                             outputs_desired=reference.third)
+        return ControlOutput(
+            reference.sample,
+            reference.internal[0],
+            u=u,
+            condition_number=cond,
+            z=values.z(),
+            outputs_desired=reference.third,
+        )
 
     def __call__(self, t: float, x) -> np.ndarray:
         """Torque rates u at time t and state x (:meth:`command`).

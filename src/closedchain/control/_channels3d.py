@@ -48,8 +48,7 @@ class ChannelValues3D(NamedTuple):
     def z(self) -> np.ndarray:
         """The normal coordinates as :attr:`ChannelMap3D.layout` orders them:
         (y_i, y_i', y_i'') for each third-order channel, then t."""
-        return np.concatenate([np.column_stack([self.y, self.y_dot, self.y_ddot]).ravel(),
-                               self.t])
+        return np.concatenate([np.column_stack([self.y, self.y_dot, self.y_ddot]).ravel(), self.t])
 
 
 class ChannelMap3D:
@@ -68,20 +67,30 @@ class ChannelMap3D:
         y_ddot = lie_derivative(y_dot, f, x)
         internal = h[system.internal]
         zero = ca.SX.zeros(tau.shape[0])
-        parts = [y, y_dot, y_ddot, ca.jacobian(y_ddot, tau), ca.substitute(y_ddot, tau, zero),
-                 internal, ca.jacobian(internal, tau), ca.substitute(internal, tau, zero)]
+        parts = [
+            y,
+            y_dot,
+            y_ddot,
+            ca.jacobian(y_ddot, tau),
+            ca.substitute(y_ddot, tau, zero),
+            internal,
+            ca.jacobian(internal, tau),
+            ca.substitute(internal, tau, zero),
+        ]
         self.shapes = [p.shape for p in parts]
-        self.function = FastFunction(ca.Function(
-            "channel_map_3d", [x], [ca.vertcat(*[ca.vec(p) for p in parts])], {"cse": True}))
+        self.function = FastFunction(
+            ca.Function("channel_map_3d", [x], [ca.vertcat(*[ca.vec(p) for p in parts])], {"cse": True})
+        )
         third = len(system.third_order)
-        self.layout = NormalLayout(np.arange(3 * third).reshape(third, 3),
-                                   3 * third + np.arange(len(system.internal)))
+        self.layout = NormalLayout(
+            np.arange(3 * third).reshape(third, 3), 3 * third + np.arange(len(system.internal))
+        )
 
     def values(self, x) -> ChannelValues3D:
-        flat = np.array(self.function(np.asarray(x, float))[0], dtype=float).ravel()   # a copy
+        flat = np.array(self.function(np.asarray(x, float))[0], dtype=float).ravel()  # a copy
         out, start = [], 0
         for rows, cols in self.shapes:
-            block = flat[start:start + rows * cols]
+            block = flat[start : start + rows * cols]
             out.append(block.reshape(cols, rows).T if cols > 1 else block)
             start += rows * cols
         return ChannelValues3D(*out)

@@ -42,8 +42,9 @@ def lagged(errors: np.ndarray, alpha: float) -> np.ndarray:
     return out
 
 
-def fit_onset(change: np.ndarray, column: np.ndarray, commanded: np.ndarray,
-              alpha: float) -> tuple[str, int, float, float]:
+def fit_onset(
+    change: np.ndarray, column: np.ndarray, commanded: np.ndarray, alpha: float
+) -> tuple[str, int, float, float]:
     """The best hypothesis "the joint failed at row s in mode m" for a residual's change.
 
     Each hypothesis's prediction is beta A_j l_i + b i: beta >= 0 a free scale (the plant's
@@ -84,7 +85,7 @@ def fit_onset(change: np.ndarray, column: np.ndarray, commanded: np.ndarray,
             signature = (lagged(errors, alpha)[:, None] * column[None, :]).ravel()
             design = np.column_stack([signature, drift])
             solution, *_ = np.linalg.lstsq(design, change.ravel(), rcond=None)
-            if solution[0] <= 0:                      # the signature's sign is the model's
+            if solution[0] <= 0:  # the signature's sign is the model's
                 continue
             misfit = float(np.linalg.norm(design @ solution - change.ravel())) / size
             if misfit < best[3]:

@@ -47,6 +47,7 @@ def _current_versions() -> dict[str, str]:
 
 def _path() -> Path:
     from .compiled import cache_dir
+
     return cache_dir() / _FILE
 
 
@@ -56,8 +57,11 @@ def _read() -> dict[str, list[float]]:
         if document.get("versions") != _current_versions():
             return {}
         gains = document["gains"]
-        return {key: value for key, value in gains.items()
-                if isinstance(value, list) and all(isinstance(v, float) for v in value)}
+        return {
+            key: value
+            for key, value in gains.items()
+            if isinstance(value, list) and all(isinstance(v, float) for v in value)
+        }
     except (OSError, ValueError, TypeError, KeyError, AttributeError):
         return {}
 
@@ -86,7 +90,7 @@ def remember(poles, gains) -> None:
     try:
         with os.fdopen(descriptor, "w", encoding="utf-8") as handle:
             json.dump({"versions": _current_versions(), "gains": entries}, handle)
-        os.replace(scratch, path)                  # atomic: a concurrent reader sees one file
+        os.replace(scratch, path)  # atomic: a concurrent reader sees one file
     except OSError:
         with contextlib.suppress(OSError):
             os.unlink(scratch)

@@ -35,8 +35,10 @@ def rotation_jet(sample) -> np.ndarray:
         R and its derivatives (1/s, 1/s^2, 1/s^3).
     """
     r = np.asarray(sample.rotation, float)
-    w, w1, w2 = (_skew(np.asarray(v, float)) for v in (
-        sample.angular_velocity, sample.angular_acceleration, sample.angular_jerk))
+    w, w1, w2 = (
+        _skew(np.asarray(v, float))
+        for v in (sample.angular_velocity, sample.angular_acceleration, sample.angular_jerk)
+    )
     return np.array([r, w @ r, (w1 + w @ w) @ r, (w2 + 2 * w1 @ w + w @ w1 + w @ w @ w) @ r])
 
 
@@ -63,8 +65,9 @@ def chart_jet_function(reference: tuple) -> ca.Function:
     return ca.Function("chart_jet", [jet], [ca.horzcat(*rows).T], {"cse": True})
 
 
-def check_chart_path(trajectory, reference, duration: float, *, step: float = 1e-2,
-                     limit: float = CHART_LIMIT) -> float:
+def check_chart_path(
+    trajectory, reference, duration: float, *, step: float = 1e-2, limit: float = CHART_LIMIT
+) -> float:
     """The largest turn of ``trajectory``'s rotation from ``reference`` over [0, duration]
     (sampled every ``step`` and at the end).
 
@@ -99,7 +102,8 @@ def check_chart_path(trajectory, reference, duration: float, *, step: float = 1e
             f"trajectory at t = {times[worst]:.6g} s: turned {np.degrees(angles[worst]):.4g} deg "
             f"from the chart's reference rotation; expected at most {np.degrees(limit):.4g} deg "
             "(the Gibbs chart is singular at 180 deg: choose orientation_reference nearer the "
-            "path)")
+            "path)"
+        )
     return float(angles[worst])
 
 
@@ -131,22 +135,23 @@ def checked_setpoints_3d(system: ExtendedSystem3D, force_setpoint, self_motion_s
     callable_of_t(setpoint, "force_setpoint", f"ConstantForce({len(names)} values)")
     force, _ = setpoint(0.0)
     if np.shape(force) != (len(names),):
-        raise ParameterError(f"force_setpoint = {np.asarray(force).tolist()}: expected "
-                             f"{len(names)} values, one per internal coordinate "
-                             f"({', '.join(names)})")
+        raise ParameterError(
+            f"force_setpoint = {np.asarray(force).tolist()}: expected "
+            f"{len(names)} values, one per internal coordinate "
+            f"({', '.join(names)})"
+        )
     joints, motion = system.self_motion, self_motion_setpoint
     if joints and motion is None:
-        raise ParameterError(f"self_motion_setpoint: missing; expected angles (rad) for "
-                             f"{', '.join(joints)}")
+        raise ParameterError(f"self_motion_setpoint: missing; expected angles (rad) for {', '.join(joints)}")
     motion = motion if motion is None or callable(motion) else ConstantSetpoint(motion)
     if joints and np.shape(motion(0.0)) != (4, len(joints)):
-        raise ParameterError(f"self_motion_setpoint: expected {len(joints)} angles for "
-                             f"{', '.join(joints)}")
+        raise ParameterError(f"self_motion_setpoint: expected {len(joints)} angles for {', '.join(joints)}")
     return setpoint, motion
 
 
-def channel_reference_3d(system: ExtendedSystem3D, trajectory, chart_jet, force_setpoint,
-                         self_motion_setpoint, t: float) -> ChannelReference:
+def channel_reference_3d(
+    system: ExtendedSystem3D, trajectory, chart_jet, force_setpoint, self_motion_setpoint, t: float
+) -> ChannelReference:
     """The desired outputs of ``system``'s channels at t, the one reference of the paper's
     controller and the 3-D baselines.
 
@@ -179,7 +184,8 @@ def channel_reference_3d(system: ExtendedSystem3D, trajectory, chart_jet, force_
     if not angle <= CHART_LIMIT:
         raise SingularConfigurationError(
             f"t = {t:.6g} s: the desired rotation is {np.degrees(angle):.4g} deg from the "
-            f"chart's reference (limit {np.degrees(CHART_LIMIT):.4g} deg; singular at 180)")
+            f"chart's reference (limit {np.degrees(CHART_LIMIT):.4g} deg; singular at 180)"
+        )
     jet = rotation_jet(sample)
     chart = np.atleast_2d(chart_jet(np.concatenate([m.ravel(order="F") for m in jet]))[0])
     blocks = [sample.position_jet(), chart]

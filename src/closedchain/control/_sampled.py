@@ -33,7 +33,7 @@ def _argmin(function, upper: float) -> float:
             b = lo + ratio * (hi - lo)
             fb = function(b)
     x, fx = (a, fa) if fa < fb else (b, fb)
-    if values[best] < fx:                 # the grid's point was better: keep it
+    if values[best] < fx:  # the grid's point was better: keep it
         x, fx = grid[best], values[best]
     return upper if function(upper) <= fx + 1e-12 else float(x)
 

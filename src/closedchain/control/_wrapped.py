@@ -12,7 +12,7 @@ class _WrappedController:
     of the wrapped ``controller``: its force set-point, internal-force definition,
     extended system, linearization and state size."""
 
-    controller: Any                    # the wrapper's field: the TrajectoryForceController
+    controller: Any  # the wrapper's field: the TrajectoryForceController
 
     @property
     def force_setpoint(self):

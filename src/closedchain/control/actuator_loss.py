@@ -40,8 +40,14 @@ from ..model.mechanism import JointRef, Mechanism
 from .controller import ControlOutput, TrajectoryForceController, condition_number, rank_loss
 from .outputs import ExtendedSystem
 
-__all__ = ["ActuatorFailure", "FailoverController", "FailureMode", "InternalSelection",
-           "reduced_rate", "select_internal"]
+__all__ = [
+    "ActuatorFailure",
+    "FailoverController",
+    "FailureMode",
+    "InternalSelection",
+    "reduced_rate",
+    "select_internal",
+]
 
 #: Relative tolerance on the failure time: a sample at t >= time (1 - 1e-9) is after it
 #: (control samples k h and sums of periods differ from the declared time by rounding).
@@ -80,20 +86,23 @@ class ActuatorFailure:
         try:
             object.__setattr__(self, "joint", str(JointRef.parse(self.joint)))
         except ParameterError:
-            raise ParameterError(f"actuator_failure joint = {self.joint!r}: expected 'arm.k' (an "
-                                 "arm name and a 1-based joint number)") from None
+            raise ParameterError(
+                f"actuator_failure joint = {self.joint!r}: expected 'arm.k' (an "
+                "arm name and a 1-based joint number)"
+            ) from None
         try:
             object.__setattr__(self, "mode", FailureMode(self.mode))
         except ValueError:
-            raise ParameterError(f"actuator_failure mode = {self.mode!r}: expected 'zero' or "
-                                 "'stuck'") from None
+            raise ParameterError(
+                f"actuator_failure mode = {self.mode!r}: expected 'zero' or 'stuck'"
+            ) from None
         if not isinstance(self.switch, bool):
-            raise ParameterError(f"actuator_failure switch = {self.switch!r}: expected true or "
-                                 "false")
+            raise ParameterError(f"actuator_failure switch = {self.switch!r}: expected true or false")
         if self.keep is not None:
             if isinstance(self.keep, str) or not all(isinstance(k, str) for k in self.keep):
-                raise ParameterError(f"actuator_failure keep = {self.keep!r}: expected a list "
-                                     "of internal coordinate names")
+                raise ParameterError(
+                    f"actuator_failure keep = {self.keep!r}: expected a list of internal coordinate names"
+                )
             object.__setattr__(self, "keep", tuple(self.keep))
 
     def active(self, t: float) -> bool:
@@ -105,9 +114,11 @@ class ActuatorFailure:
         try:
             return mechanism.joint_index(self.joint)
         except ParameterError as error:
-            raise ParameterError(f"actuator_failure joint = {self.joint!r}: not a joint of the "
-                                 f"mechanism ({error}); expected one of "
-                                 f"{', '.join(mechanism.joint_names)}") from None
+            raise ParameterError(
+                f"actuator_failure joint = {self.joint!r}: not a joint of the "
+                f"mechanism ({error}); expected one of "
+                f"{', '.join(mechanism.joint_names)}"
+            ) from None
 
     def check(self, system: ExtendedSystem, duration: float | None = None) -> int:
         """The dead joint's index, after checking the failure against the chain's outputs
@@ -115,8 +126,10 @@ class ActuatorFailure:
         the failure must happen within it). Raises ParameterError with one line."""
         index = self.joint_index(system.mechanism)
         if duration is not None and not self.time < duration:
-            raise ParameterError(f"actuator_failure time = {self.time:g} s: expected a time "
-                                 f"within the run, 0 <= time < duration {duration:g} s")
+            raise ParameterError(
+                f"actuator_failure time = {self.time:g} s: expected a time "
+                f"within the run, 0 <= time < duration {duration:g} s"
+            )
         third = len(system.third_order)
         left = system.layout.joints - 1
         if left < third:
@@ -124,14 +137,19 @@ class ActuatorFailure:
             raise ParameterError(
                 f"actuator_failure joint = {self.joint!r}: {left} actuators would remain for "
                 f"{third} motion outputs ({', '.join(names)}): the motion is no longer "
-                "controllable")
+                "controllable"
+            )
         internal = [system.channels[i].name for i in system.internal]
-        if self.keep is not None and (len(set(self.keep)) != len(self.keep) or len(
-                self.keep) != left - third or not set(self.keep) <= set(internal)):
+        if self.keep is not None and (
+            len(set(self.keep)) != len(self.keep)
+            or len(self.keep) != left - third
+            or not set(self.keep) <= set(internal)
+        ):
             raise ParameterError(
                 f"actuator_failure keep = {list(self.keep)!r}: expected {left - third} distinct "
                 f"internal coordinates of {', '.join(internal)} (the actuators left after the "
-                "motion outputs)")
+                "motion outputs)"
+            )
         return index
 
 
@@ -159,14 +177,17 @@ class InternalSelection:
 
     def as_dict(self) -> dict:
         """JSON-ready: the failure, the kept and dropped coordinates, every subset's cond."""
-        return {"time_s": self.failure.time, "joint": self.failure.joint,
-                "mode": self.failure.mode.value,  # type: ignore[attr-defined]  # enum after init
-                "switch": self.failure.switch,
-                "chosen_by": "cond" if self.failure.keep is None else "keep",
-                "kept_internal": list(self.kept), "dropped_internal": list(self.dropped),
-                "worst_cond_by_subset": {"+".join(names) or "-": cond
-                                         for names, cond in self.worst_cond},
-                "design_samples": self.samples}
+        return {
+            "time_s": self.failure.time,
+            "joint": self.failure.joint,
+            "mode": self.failure.mode.value,  # type: ignore[attr-defined]  # enum after init
+            "switch": self.failure.switch,
+            "chosen_by": "cond" if self.failure.keep is None else "keep",
+            "kept_internal": list(self.kept),
+            "dropped_internal": list(self.dropped),
+            "worst_cond_by_subset": {"+".join(names) or "-": cond for names, cond in self.worst_cond},
+            "design_samples": self.samples,
+        }
 
 
 def _reduced(phi: np.ndarray, rows, columns) -> np.ndarray:
@@ -192,8 +213,9 @@ def reduced_rate(phi, drift, v, selection: InternalSelection):
     return ops.vector(u)
 
 
-def select_internal(controller: TrajectoryForceController, failure: ActuatorFailure,
-                    phi) -> InternalSelection:
+def select_internal(
+    controller: TrajectoryForceController, failure: ActuatorFailure, phi
+) -> InternalSelection:
     """The internal coordinates to keep after ``failure``: of every subset of
     ``n_q - 1 - n_third`` internal coordinates, the one whose reduced decoupling matrix
     has the smallest worst-case condition number over the design matrices ``phi`` (m, n_q,
@@ -210,8 +232,7 @@ def select_internal(controller: TrajectoryForceController, failure: ActuatorFail
     if phi.ndim == 2:
         phi = phi[None]
     if phi.ndim != 3 or phi.shape[1:] != (n, n) or not len(phi):
-        raise ParameterError(f"phi: expected design matrices of shape (m, {n}, {n}), got "
-                             f"{phi.shape}")
+        raise ParameterError(f"phi: expected design matrices of shape (m, {n}, {n}), got {phi.shape}")
     third, internal = list(system.third_order), list(system.internal)
     columns = tuple(k for k in range(n) if k != dead)
     size = len(columns) - len(third)
@@ -227,16 +248,21 @@ def select_internal(controller: TrajectoryForceController, failure: ActuatorFail
             with np.errstate(divide="ignore"):
                 conds[finite] = singular[:, 0] / singular[:, -1]
         candidates.append((rows, tuple(names[i] for i in subset), float(np.max(conds))))
-    rows, kept, worst = (min(candidates, key=lambda c: c[2]) if failure.keep is None else
-                         next(c for c in candidates if set(c[1]) == set(failure.keep)))
+    rows, kept, worst = (
+        min(candidates, key=lambda c: c[2])
+        if failure.keep is None
+        else next(c for c in candidates if set(c[1]) == set(failure.keep))
+    )
     if not worst < controller.cond_limit:
         raise ParameterError(
             f"actuator_failure joint = {failure.joint!r}: without it no subset of "
             f"{size} internal coordinates keeps the reduced decoupling matrix regular over the "
-            f"design states (best worst-case cond {worst:.3g} > {controller.cond_limit:.3g})")
+            f"design states (best worst-case cond {worst:.3g} > {controller.cond_limit:.3g})"
+        )
     dropped = tuple(names[i] for i in internal if names[i] not in kept)
-    return InternalSelection(failure, rows, columns, kept, dropped,
-                             tuple((c[1], c[2]) for c in candidates), len(phi))
+    return InternalSelection(
+        failure, rows, columns, kept, dropped, tuple((c[1], c[2]) for c in candidates), len(phi)
+    )
 
 
 @dataclass(frozen=True)
@@ -262,8 +288,9 @@ class FailoverController(_WrappedController):
         if self.failure.switch:
             instance_of(self.selection, InternalSelection, "selection")
             if self.selection.failure != self.failure:
-                raise ParameterError("selection: made for another failure "
-                                     f"({self.selection.failure}); expected {self.failure}")
+                raise ParameterError(
+                    f"selection: made for another failure ({self.selection.failure}); expected {self.failure}"
+                )
         system = self.controller.system
         kept = set(self.selection.rows) if self.failure.switch else set(system.internal)
         object.__setattr__(self, "_mask", np.array([i in kept for i in system.internal]))
@@ -283,7 +310,7 @@ class FailoverController(_WrappedController):
         if not self.switched(t):
             return self.controller.evaluate(t, x)
         base, selection = self.controller, self.selection
-        assert selection is not None                  # required with switching (__post_init__)
+        assert selection is not None  # required with switching (__post_init__)
         x = as_vector(x, base.state_size, "x")
         phi, drift, z = base.linearization.evaluate(x)
         reduced = _reduced(phi, selection.rows, selection.columns)
@@ -293,19 +320,26 @@ class FailoverController(_WrappedController):
             raise SingularConfigurationError(
                 f"t = {t:.6g} s: the reduced decoupling matrix (joint {self.failure.joint} "
                 f"lost) is singular: cond = {cond:.3g} > limit {base.cond_limit:.3g} "
-                f"(outputs losing rank: {', '.join(rank_loss(reduced, names))})")
+                f"(outputs losing rank: {', '.join(rank_loss(reduced, names))})"
+            )
         reference = base.reference.sample(t)
         n = len(drift)
         # the outer loop's v of every channel: the law with Phi = I and b = 0 returns u = v
         _, v = base.law(x, reference, np.eye(n), np.zeros(n), z)
         u = reduced_rate(phi, drift, v, selection)
-        return ControlOutput(reference.sample, reference.internal[0], u=u, condition_number=cond,
-                             v=v, z=z, outputs_desired=reference.third,
-                             force_controlled=self._mask.copy())
+        return ControlOutput(
+            reference.sample,
+            reference.internal[0],
+            u=u,
+            condition_number=cond,
+            v=v,
+            z=z,
+            outputs_desired=reference.third,
+            force_controlled=self._mask.copy(),
+        )
 
     def __call__(self, t: float, x) -> np.ndarray:
         """Torque rates u (n_q,) N m/s at time t (s) and state x (3 n_q,)."""
         u = self.evaluate(t, x).u
         assert u is not None
         return u
-

@@ -107,12 +107,13 @@ class MassAdaptation:
         _check_parameters(self)
         gain = _positive(self.gain, "gain", "-")
         if not gain < 2.0:
-            raise ParameterError(f"gain = {self.gain!r}: expected a number in (0, 2) (the "
-                                 "normalized gradient diverges from 2 on)")
+            raise ParameterError(
+                f"gain = {self.gain!r}: expected a number in (0, 2) (the "
+                "normalized gradient diverges from 2 on)"
+            )
         object.__setattr__(self, "gain", gain)
         if self.initial_mass is not None:
-            object.__setattr__(self, "initial_mass",
-                               _positive(self.initial_mass, "initial_mass", "kg"))
+            object.__setattr__(self, "initial_mass", _positive(self.initial_mass, "initial_mass", "kg"))
         if self.mass_bounds is not None:
             object.__setattr__(self, "mass_bounds", _bounds(self.mass_bounds, "mass_bounds", "kg"))
 
@@ -129,13 +130,18 @@ class MassAdaptation:
     def start_and_bounds(self, nominal: float, which: str = "mass") -> tuple[float, float, float]:
         """(initial value, min, max) of ``which`` ("mass", kg, or "inertia", kg m^2) for a
         controller of nominal value ``nominal``; raises when it lies outside the bounds."""
-        initial, bounds = ((self.initial_mass, self.mass_bounds) if which == "mass"
-                           else (self.initial_inertia, self.inertia_bounds))
+        initial, bounds = (
+            (self.initial_mass, self.mass_bounds)
+            if which == "mass"
+            else (self.initial_inertia, self.inertia_bounds)
+        )
         start = initial if initial is not None else float(nominal)
         low, high = bounds if bounds is not None else (0.01 * start, 100.0 * start)
         if not low <= start <= high:
-            raise ParameterError(f"initial_{which} = {start!r}: expected within {which}_bounds "
-                                 f"[{low:g}, {high:g}] {'kg' if which == 'mass' else 'kg m^2'}")
+            raise ParameterError(
+                f"initial_{which} = {start!r}: expected within {which}_bounds "
+                f"[{low:g}, {high:g}] {'kg' if which == 'mass' else 'kg m^2'}"
+            )
         return start, low, high
 
 
@@ -151,24 +157,36 @@ def _bounds(value, name, unit):
 def _check_parameters(options: MassAdaptation) -> None:
     """The inertial law's options of :class:`MassAdaptation`, checked and normalized."""
     from .inertial import ADAPTED_PARAMETERS
+
     names = options.parameters
     shown = list(names) if isinstance(names, tuple) else names
-    if isinstance(names, (str, bytes)) or not hasattr(names, "__len__") or not names or \
-            any(n not in ADAPTED_PARAMETERS for n in names) or len(set(names)) != len(names):
-        raise ParameterError(f"parameters = {shown!r}: expected distinct names among "
-                             f"{', '.join(map(repr, ADAPTED_PARAMETERS))}")
+    if (
+        isinstance(names, (str, bytes))
+        or not hasattr(names, "__len__")
+        or not names
+        or any(n not in ADAPTED_PARAMETERS for n in names)
+        or len(set(names)) != len(names)
+    ):
+        raise ParameterError(
+            f"parameters = {shown!r}: expected distinct names among "
+            f"{', '.join(map(repr, ADAPTED_PARAMETERS))}"
+        )
     if "first_moment" in names and "inertia" not in names:
-        raise ParameterError(f"parameters = {shown!r}: expected 'inertia' with 'first_moment' "
-                             "(the inertia about the frame origin moves with the centre of mass)")
+        raise ParameterError(
+            f"parameters = {shown!r}: expected 'inertia' with 'first_moment' "
+            "(the inertia about the frame origin moves with the centre of mass)"
+        )
     object.__setattr__(options, "parameters", tuple(names))
     if options.com_radius is not None:
         object.__setattr__(options, "com_radius", _positive(options.com_radius, "com_radius", "m"))
     if options.initial_inertia is not None:
-        object.__setattr__(options, "initial_inertia",
-                           _positive(options.initial_inertia, "initial_inertia", "kg m^2"))
+        object.__setattr__(
+            options, "initial_inertia", _positive(options.initial_inertia, "initial_inertia", "kg m^2")
+        )
     if options.inertia_bounds is not None:
-        object.__setattr__(options, "inertia_bounds",
-                           _bounds(options.inertia_bounds, "inertia_bounds", "kg m^2"))
+        object.__setattr__(
+            options, "inertia_bounds", _bounds(options.inertia_bounds, "inertia_bounds", "kg m^2")
+        )
     object.__setattr__(options, "prior_spread", _positive(options.prior_spread, "prior_spread", "-"))
 
 
@@ -190,9 +208,14 @@ class ParametricLinearization:
         x = ca.SX.sym("x", symbolic.layout.size)
         derived = io_linearize(*symbolic.dynamics(x), x)
         z = derived.normal_coordinates
-        function = ca.Function("parametric_linearization", [x, phi],
-                               [derived.Phi, derived.drift, z, ca.jacobian(z, phi)],
-                               ["x", "phi"], ["Phi", "drift", "z", "dz_dphi"], {"cse": True})
+        function = ca.Function(
+            "parametric_linearization",
+            [x, phi],
+            [derived.Phi, derived.drift, z, ca.jacobian(z, phi)],
+            ["x", "phi"],
+            ["Phi", "drift", "z", "dz_dphi"],
+            {"cse": True},
+        )
         object.__setattr__(self, "_evaluate", FastFunction(function))
 
     @property
@@ -203,17 +226,17 @@ class ParametricLinearization:
 
     def evaluate(self, x, phi: float):
         phi_, drift, z, dz = self._evaluate(x, phi)
-        return (np.atleast_2d(phi_), np.atleast_1d(drift), np.atleast_1d(z),
-                np.atleast_1d(np.ravel(dz)))
+        return (np.atleast_2d(phi_), np.atleast_1d(drift), np.atleast_1d(z), np.atleast_1d(np.ravel(dz)))
 
 
-def nlms_step(phi_hat: float, measured, predicted, regressor, gain: float,
-              bounds: tuple[float, float]) -> float:
+def nlms_step(
+    phi_hat: float, measured, predicted, regressor, gain: float, bounds: tuple[float, float]
+) -> float:
     """One projected normalized-gradient step (see the module docstring): ``phi_hat``
     (1/kg) moved by ``gain W^T (measured - predicted) / (mu + |W|^2)`` and clipped to
     ``bounds`` (1/kg, (low, high)). measured, predicted, regressor: (n_y,) arrays (or
     CasADi columns, with a symbolic ``phi_hat``)."""
-    if isinstance(phi_hat, (ca.SX, ca.MX)):       # the compiled step: the same step
+    if isinstance(phi_hat, (ca.SX, ca.MX)):  # the compiled step: the same step
         error = measured - predicted
         step = gain * ca.dot(regressor, error) / (NLMS_MU + ca.dot(regressor, regressor))
         return ca.fmin(ca.fmax(phi_hat + step, bounds[0]), bounds[1])

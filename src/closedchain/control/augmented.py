@@ -23,15 +23,21 @@ from ..errors import ParameterError
 from .adaptive import MassAdaptation, ParametricLinearization, nlms_step
 from .inertial import INERTIAL_PARAMETERS, InertialRegression, barycentric, estimate_in_use, rls_step
 from .controller import ControlOutput, TrajectoryForceController
-from .integral import (SATURATION_TOLERANCE, IntegralAction, bumpless_integral, integral_in_use,
-                       integral_input, integral_update, torques_at_limit)
+from .integral import (
+    SATURATION_TOLERANCE,
+    IntegralAction,
+    bumpless_integral,
+    integral_in_use,
+    integral_input,
+    integral_update,
+    torques_at_limit,
+)
 from .outer_loop import outer_inputs
 from ..model._ops import wrap_angle
 from ..model.mechanism import RigidObject
 from .outputs import ChannelKind
 
-__all__ = ["AugmentedController", "ControllerMemory", "SATURATION_TOLERANCE",
-           "integral_channel_gains"]
+__all__ = ["AugmentedController", "ControllerMemory", "SATURATION_TOLERANCE", "integral_channel_gains"]
 
 
 def integral_channel_gains(integral: IntegralAction, outer_loop, motion: int) -> np.ndarray:
@@ -115,19 +121,25 @@ class AugmentedController(TrajectoryForceController):
         if self.adaptation is not None:
             instance_of(self.adaptation, MassAdaptation, "adaptation")
         motion = self.system.count(ChannelKind.MOTION)
-        gains = (None if self.integral is None else
-                 integral_channel_gains(self.integral, self.outer_loop, motion))
+        gains = (
+            None if self.integral is None else integral_channel_gains(self.integral, self.outer_loop, motion)
+        )
         object.__setattr__(self, "integral_gains", gains)
         parametric, mass_range, inertial, ranges, radius = None, None, None, None, None
         if self.adaptation is not None and self.adaptation.inertial:
             if self.system.point_object:
-                raise ParameterError(f"parameters = {list(self.adaptation.parameters)!r}: the "
-                                     "object is a point mass (no first moment or inertia); "
-                                     "expected a rigid object")
+                raise ParameterError(
+                    f"parameters = {list(self.adaptation.parameters)!r}: the "
+                    "object is a point mass (no first moment or inertia); "
+                    "expected a rigid object"
+                )
             obj = self.model.object
-            ranges = np.array([self.adaptation.start_and_bounds(float(nominal), which)
-                               for which, nominal in zip(INERTIAL_PARAMETERS,
-                                                         (obj.mass, obj.inertia))])
+            ranges = np.array(
+                [
+                    self.adaptation.start_and_bounds(float(nominal), which)
+                    for which, nominal in zip(INERTIAL_PARAMETERS, (obj.mass, obj.inertia))
+                ]
+            )
             inertial = InertialRegression(self.system, first_moment=self.adaptation.first_moment)
             mass_range = tuple(ranges[0])
             radius = self._com_radius(ranges) if self.adaptation.first_moment else None
@@ -146,16 +158,24 @@ class AugmentedController(TrajectoryForceController):
         # (the first moment is a rigid object's: MassAdaptation refuses it on a point)
         obj = cast(RigidObject, self.model.object)
         given = self.adaptation.com_radius  # type: ignore[union-attr]
-        radius = given if given is not None else max(
-            [float(np.hypot(*g.point)) for g in self.model.grasps] +
-            [float(np.sqrt(ranges[1][0] / ranges[0][0]))])
+        radius = (
+            given
+            if given is not None
+            else max(
+                [float(np.hypot(*g.point)) for g in self.model.grasps]
+                + [float(np.sqrt(ranges[1][0] / ranges[0][0]))]
+            )
+        )
         if np.hypot(*obj.com) > radius:
-            raise ParameterError(f"com_radius = {radius!r}: expected at least the nominal centre "
-                                 f"of mass's distance {np.hypot(*obj.com):g} m")
+            raise ParameterError(
+                f"com_radius = {radius!r}: expected at least the nominal centre "
+                f"of mass's distance {np.hypot(*obj.com):g} m"
+            )
         return float(radius)
 
-    def initial_memory(self, x=None, *, torque_limit=np.inf,
-                       control_period: float = 1e-3) -> ControllerMemory:
+    def initial_memory(
+        self, x=None, *, torque_limit=np.inf, control_period: float = 1e-3
+    ) -> ControllerMemory:
         """The memory at the start: integrators unset (the first sample sets them), the
         estimate at its initial mass.
         torque_limit: N m (one or one per joint); control_period: s."""
@@ -170,26 +190,30 @@ class AugmentedController(TrajectoryForceController):
         start = self.inertial_range[:, 0]  # type: ignore[index]  # set with its option (__post_init__)
         names, scale, com = self.adaptation.parameters, start, None  # type: ignore[union-attr]
         free = np.array([name in names for name in INERTIAL_PARAMETERS])
-        if self.com_radius is not None:         # pi; prior scales m, m r, m r, I_o (r: the radius)
-            rigid = cast(RigidObject, self.model.object)          # first moment: rigid only
+        if self.com_radius is not None:  # pi; prior scales m, m r, m r, I_o (r: the radius)
+            rigid = cast(RigidObject, self.model.object)  # first moment: rigid only
             com = rigid.com
-            start = barycentric(dataclasses.replace(rigid, mass=start[0],
-                                                    inertia=start[1]))
+            start = barycentric(dataclasses.replace(rigid, mass=start[0], inertia=start[1]))
             radius = self.com_radius
             scale = np.array([start[0], start[0] * radius, start[0] * radius, start[3]])
-            free = np.array([part in names for part in ("mass", "first_moment", "first_moment",
-                                                        "inertia")])
+            free = np.array([part in names for part in ("mass", "first_moment", "first_moment", "inertia")])
         covariance = np.diag(np.where(free, self.adaptation.prior_spread * scale, 0.0) ** 2)  # type: ignore[union-attr]
-        return dataclasses.replace(memory, parameters=start.copy(), covariance=covariance,
-                                   inertia=float(self.inertial_range[1, 0]), com=com)  # type: ignore[index]
+        return dataclasses.replace(
+            memory,
+            parameters=start.copy(),
+            covariance=covariance,
+            inertia=float(self.inertial_range[1, 0]),  # type: ignore[index]
+            com=com,
+        )
 
     def _in_use(self, memory: ControllerMemory) -> list | np.ndarray:
         """The inertial linearization's theta at the memory's clipped estimates."""
         if memory.com is None:
             return [memory.mass, memory.inertia]
-        rigid = cast(RigidObject, self.model.object)   # a com in memory: the first-moment law
-        return barycentric(dataclasses.replace(rigid, mass=memory.mass,
-                                               inertia=cast(float, memory.inertia), com=memory.com))
+        rigid = cast(RigidObject, self.model.object)  # a com in memory: the first-moment law
+        return barycentric(
+            dataclasses.replace(rigid, mass=memory.mass, inertia=cast(float, memory.inertia), com=memory.com)
+        )
 
     def evaluate(self, t: float, x, memory: ControllerMemory | None = None) -> ControlOutput:
         """Output at time t (s), state x (3 n_q,) and ``memory`` (default: the start's);
@@ -213,36 +237,59 @@ class AugmentedController(TrajectoryForceController):
         error = reference.third[0] - y[:, 0]
         error = np.where(angular, wrap_angle(error), error)
         error_dot, error_ddot = reference.third[1] - y[:, 1], reference.third[2] - y[:, 2]
-        v_third, v_force = outer_inputs(self.gains, error, error_dot, error_ddot,
-                                        reference.third[3], z[layout.internal],
-                                        reference.internal[0], reference.internal[1])
+        v_third, v_force = outer_inputs(
+            self.gains,
+            error,
+            error_dot,
+            error_ddot,
+            reference.third[3],
+            z[layout.internal],
+            reference.internal[0],
+            reference.internal[1],
+        )
         motion = system.count(ChannelKind.MOTION)
         integral = memory.integral
         if self.integral_gains is not None:
             bumpless = self._bumpless(error[:motion], error_dot[:motion], error_ddot[:motion])
-            integral = integral_in_use(integral, bumpless, started=integral is not None,
-                                       saturated=memory.saturated,
-                                       # integral_gains is set exactly when integral is
-                                       anti_windup=self.integral.anti_windup)  # type: ignore[union-attr]
-            v_third[:motion] = integral_input(self.integral_gains.T, reference.third[3][:motion],
-                                              error[:motion], error_dot[:motion],
-                                              error_ddot[:motion], integral)
+            integral = integral_in_use(
+                integral,
+                bumpless,
+                started=integral is not None,
+                saturated=memory.saturated,
+                # integral_gains is set exactly when integral is
+                anti_windup=self.integral.anti_windup,  # type: ignore[union-attr]
+            )
+            v_third[:motion] = integral_input(
+                self.integral_gains.T,
+                reference.third[3][:motion],
+                error[:motion],
+                error_dot[:motion],
+                error_ddot[:motion],
+                integral,
+            )
             memory = dataclasses.replace(memory, integral=integral, bumpless=bumpless)
         v = np.empty(len(drift))
         v[system.third_order] = v_third
         v[system.internal] = v_force
         u = np.linalg.solve(phi, v - drift)
         following = self._next_memory(memory, x, error[:motion], y, dz)
-        return ControlOutput(reference.sample, reference.internal[0], u=u, condition_number=cond,
-                             v=v, z=z, outputs_desired=reference.third, memory=following)
+        return ControlOutput(
+            reference.sample,
+            reference.internal[0],
+            u=u,
+            condition_number=cond,
+            v=v,
+            z=z,
+            outputs_desired=reference.third,
+            memory=following,
+        )
 
     def _bumpless(self, error, error_dot, error_ddot) -> np.ndarray:
         """xi_b (n_motion,): the integrator value at which the law equals the paper's law,
         -(e'' + k2 e' + k1 e) / k0 with the paper's gains (:mod:`.integral`)."""
         g = self.gains
         motion = len(error)
-        return bumpless_integral(g.k0[:motion], g.k1[:motion], g.k2[:motion], error, error_dot,
-                                 error_ddot)
+        return bumpless_integral(g.k0[:motion], g.k1[:motion], g.k2[:motion], error, error_dot, error_ddot)
 
     def _next_memory(self, memory: ControllerMemory, x, error, y, dz) -> ControllerMemory:
         h = memory.control_period
@@ -251,9 +298,14 @@ class AugmentedController(TrajectoryForceController):
         saturated = bool(np.any(at_limit))
         integral = memory.integral
         if self.integral is not None:
-            integral = integral_update(integral, error, h, saturated=saturated,
-                                       anti_windup=self.integral.anti_windup,
-                                       bumpless=memory.bumpless)
+            integral = integral_update(
+                integral,
+                error,
+                h,
+                saturated=saturated,
+                anti_windup=self.integral.anti_windup,
+                bumpless=memory.bumpless,
+            )
         changes = {"integral": integral, "at_limit": at_limit}
         if self.inertial is not None:
             changes.update(self._inertial_update(memory, x, at_limit))
@@ -265,14 +317,24 @@ class AugmentedController(TrajectoryForceController):
             if memory.rate is not None and not entered:
                 # (type: ignore: the regressor, rates and mass range are set with the adaptation)
                 earlier = memory.acceleration + memory.regressor * (  # type: ignore[operator]
-                    estimate - memory.inverse_mass_then)  # type: ignore[operator]
+                    estimate - memory.inverse_mass_then  # type: ignore[operator]
+                )
                 low, high = self.mass_range[1:]  # type: ignore[index]  # set with its option (__post_init__)
-                estimate = nlms_step(estimate, (rate - memory.rate) / h,
-                                     0.5 * (acceleration + earlier),
-                                     0.5 * (regressor + memory.regressor),
-                                     self.adaptation.gain, (1.0 / high, 1.0 / low))  # type: ignore[union-attr]
-            changes.update(rate=rate, acceleration=acceleration, regressor=regressor,
-                           inverse_mass_then=memory.inverse_mass, inverse_mass=estimate)
+                estimate = nlms_step(
+                    estimate,
+                    (rate - memory.rate) / h,
+                    0.5 * (acceleration + earlier),
+                    0.5 * (regressor + memory.regressor),
+                    self.adaptation.gain,  # type: ignore[union-attr]
+                    (1.0 / high, 1.0 / low),
+                )
+            changes.update(
+                rate=rate,
+                acceleration=acceleration,
+                regressor=regressor,
+                inverse_mass_then=memory.inverse_mass,
+                inverse_mass=estimate,
+            )
         return dataclasses.replace(memory, **changes)
 
     def _inertial_update(self, memory: ControllerMemory, x, at_limit) -> dict:
@@ -287,9 +349,11 @@ class AugmentedController(TrajectoryForceController):
         mean = (rate - memory.rate) / memory.control_period
         _, rho_now, y_now = self.inertial.regression(x, mean)  # type: ignore[union-attr]
         _, rho_then, y_then = self.inertial.regression(memory.state, mean)  # type: ignore[union-attr]
-        theta, covariance = rls_step(memory.parameters, memory.covariance,
-                                     0.5 * (y_now + y_then), -0.5 * (rho_now + rho_then))
+        theta, covariance = rls_step(
+            memory.parameters, memory.covariance, 0.5 * (y_now + y_then), -0.5 * (rho_now + rho_then)
+        )
         mass, inertia, com = estimate_in_use(theta, self.inertial_range, self.com_radius)
-        changes.update(parameters=theta, covariance=covariance, inverse_mass=1.0 / mass,
-                       inertia=inertia, com=com)
+        changes.update(
+            parameters=theta, covariance=covariance, inverse_mass=1.0 / mass, inertia=inertia, com=com
+        )
         return changes

@@ -54,14 +54,19 @@ from ..errors import MissingDependencyError
 from ._baseline3d import Baseline3D
 from ._channels3d import ChannelValues3D
 from .baselines.computed_torque import algebraic_torques, least_norm_torques, torque_weights
-from .baselines.optimal import (InfeasibleLoadDistributionError, SolverStats, _qpsolvers,
-                                load_distribution_qp)
+from .baselines.optimal import InfeasibleLoadDistributionError, SolverStats, _qpsolvers, load_distribution_qp
 from .baselines._common import positive_option, raise_singular, torque_limits
 from .controller import ControlOutput, condition_number
 from .reference import ChannelReference
 
-__all__ = ["AlgebraicForceController3D", "BASELINES_3D", "DEFAULT_WRENCH_WEIGHT",
-           "MinimumNormController3D", "OptimalLoadController3D", "make_controller_3d"]
+__all__ = [
+    "AlgebraicForceController3D",
+    "BASELINES_3D",
+    "DEFAULT_WRENCH_WEIGHT",
+    "MinimumNormController3D",
+    "OptimalLoadController3D",
+    "make_controller_3d",
+]
 
 #: w_t of the QP's internal-wrench term, (N m / N)^2 (module docstring).
 DEFAULT_WRENCH_WEIGHT = 1e4
@@ -85,8 +90,9 @@ class MinimumNormController3D(Baseline3D):
 
     def __post_init__(self):
         super().__post_init__()
-        object.__setattr__(self, "torque_weights", torque_weights(
-            self.torque_weights, self.system.mechanism.joint_count))
+        object.__setattr__(
+            self, "torque_weights", torque_weights(self.torque_weights, self.system.mechanism.joint_count)
+        )
 
     def torques(self, t: float, x) -> tuple[np.ndarray, ChannelReference, ChannelValues3D, float]:
         """(torques, reference, channel values, cond(A)) at time t and state x.
@@ -178,14 +184,17 @@ class AlgebraicForceController3D(Baseline3D):
             cond(Phi) not below ``cond_limit``.
         """
         x = np.asarray(x, float)
-        values, _ = self.channels(t, x)         # cond(A) <= cond(Phi): A's rows are Phi's
+        values, _ = self.channels(t, x)  # cond(A) <= cond(Phi): A's rows are Phi's
         phi = np.vstack([values.A, values.D])
         cond = condition_number(phi)
         if not cond < self.cond_limit:
             raise_singular(t, "Phi", cond, self.cond_limit, x[self.system.layout.q])
         reference = self.reference(t)
-        tau = algebraic_torques(phi, self.acceleration_command(reference, values) - values.B,
-                                reference.internal[0] - values.offset)
+        tau = algebraic_torques(
+            phi,
+            self.acceleration_command(reference, values) - values.B,
+            reference.internal[0] - values.offset,
+        )
         return self.command(tau, x, reference, values, cond)
 
 
@@ -225,19 +234,23 @@ class OptimalLoadController3D(Baseline3D):
     def __post_init__(self):
         super().__post_init__()
         mech = self.system.mechanism
-        limit = (np.concatenate([arm.limits.effort for arm in mech.arms]).tolist()
-                 if self.torque_limit is None else self.torque_limit)
+        limit = (
+            np.concatenate([arm.limits.effort for arm in mech.arms]).tolist()
+            if self.torque_limit is None
+            else self.torque_limit
+        )
         object.__setattr__(self, "torque_limit", torque_limits(limit, mech.joint_count))
-        object.__setattr__(self, "wrench_weight", positive_option(
-            self.wrench_weight, "wrench_weight", "(N m / N)^2"))
-        object.__setattr__(self, "torque_weights", torque_weights(
-            self.torque_weights, mech.joint_count))
+        object.__setattr__(
+            self, "wrench_weight", positive_option(self.wrench_weight, "wrench_weight", "(N m / N)^2")
+        )
+        object.__setattr__(self, "torque_weights", torque_weights(self.torque_weights, mech.joint_count))
         qpsolvers = _qpsolvers()
         if self.solver not in qpsolvers.available_solvers:
             raise MissingDependencyError(
                 f"solver = {self.solver!r} is not installed for qpsolvers (available: "
                 f"{', '.join(qpsolvers.available_solvers) or 'none'}); "
-                f"pip install 'qpsolvers[{self.solver}]'")
+                f"pip install 'qpsolvers[{self.solver}]'"
+            )
 
     def problem(self, a_matrix, rhs, d_matrix, offset, force_desired, *, soft=False) -> tuple:
         """The QP (P, q, G, h, A_eq, b_eq, lb, ub) as qpsolvers arrays (module docstring):
@@ -265,8 +278,15 @@ class OptimalLoadController3D(Baseline3D):
             returns them (A_eq, b_eq None where ``soft``).
         """
         p_matrix, q, g, h, a_eq, b_eq, lb, ub = load_distribution_qp(
-            a_matrix, rhs, d_matrix, None, None, self.torque_limit,
-            weights=self.torque_weights, soft_motion=soft)
+            a_matrix,
+            rhs,
+            d_matrix,
+            None,
+            None,
+            self.torque_limit,
+            weights=self.torque_weights,
+            soft_motion=soft,
+        )
         d_matrix = np.asarray(d_matrix, float)
         p_matrix = p_matrix + self.wrench_weight * d_matrix.T @ d_matrix
         q = q + self.wrench_weight * d_matrix.T @ (np.asarray(offset) - force_desired)
@@ -300,14 +320,14 @@ class OptimalLoadController3D(Baseline3D):
             if tau is None:
                 raise InfeasibleLoadDistributionError(
                     f"t = {t:.6g} s: the load-distribution QP has no solution within the "
-                    f"torque limits {list(np.atleast_1d(self.torque_limit))} N m")  # type: ignore[arg-type]
+                    f"torque limits {list(np.atleast_1d(self.torque_limit))} N m"  # type: ignore[arg-type]
+                )
         return tau
 
     def _solve_once(self, a_matrix, rhs, d_matrix, offset, force_desired, *, soft):
         qpsolvers = _qpsolvers()
         start = time.perf_counter()
-        problem = qpsolvers.Problem(*self.problem(a_matrix, rhs, d_matrix, offset,
-                                                  force_desired, soft=soft))
+        problem = qpsolvers.Problem(*self.problem(a_matrix, rhs, d_matrix, offset, force_desired, soft=soft))
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             solution = qpsolvers.solve_problem(problem, solver=self.solver)
@@ -348,9 +368,11 @@ class OptimalLoadController3D(Baseline3D):
 
 #: 3-D controller factories by name, each called as ``factory(model, trajectory, **options)``
 #: ("paper": :class:`~.controller3d.TrajectoryForceController3D`, built by the scenario).
-BASELINES_3D = {"minimum_norm": MinimumNormController3D,
-                "algebraic_force": AlgebraicForceController3D,
-                "optimal_load": OptimalLoadController3D}
+BASELINES_3D = {
+    "minimum_norm": MinimumNormController3D,
+    "algebraic_force": AlgebraicForceController3D,
+    "optimal_load": OptimalLoadController3D,
+}
 
 
 def make_controller_3d(name: str, model, trajectory, **options):
@@ -379,6 +401,7 @@ def make_controller_3d(name: str, model, trajectory, **options):
         Another name (or a bad option).
     """
     from ..errors import ParameterError
+
     if name not in BASELINES_3D:
         raise ParameterError(f"controller = {name!r}: expected one of {', '.join(BASELINES_3D)}")
     return BASELINES_3D[name](model, trajectory, **options)

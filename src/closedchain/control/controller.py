@@ -15,8 +15,7 @@ from typing import Callable, Protocol
 
 import numpy as np
 
-from .._checks import (as_vector, callable_of_t, has_methods, instance_of, mass_scale_note,
-                       positive)
+from .._checks import as_vector, callable_of_t, has_methods, instance_of, mass_scale_note, positive
 from ..errors import SingularConfigurationError
 from ..model._linalg import condition_numbers
 from ..model._ops import wrap_angle
@@ -27,8 +26,15 @@ from .outer_loop import ChannelGains, OuterLoop, outer_inputs
 from .outputs import ChannelKind, ExtendedSystem, as_mechanism
 from .reference import ChannelReference, ConstantForce, ReferenceGenerator, checked_setpoints
 
-__all__ = ["ConstantForce", "ControlOutput", "Controller", "DEFAULT_COND_LIMIT", "TrajectoryForceController",
-           "condition_number", "rank_loss"]
+__all__ = [
+    "ConstantForce",
+    "ControlOutput",
+    "Controller",
+    "DEFAULT_COND_LIMIT",
+    "TrajectoryForceController",
+    "condition_number",
+    "rank_loss",
+]
 
 #: Largest condition number of Phi accepted before the controller refuses to act. The
 #: paper's paths stay below ~2e2 (the line's start, a near-folded left elbow, is the
@@ -193,7 +199,7 @@ class TrajectoryForceController:
         output whose relative degree does not fit.
     """
 
-    model: Mechanism                # (a FiveBar too: made a Mechanism at init)
+    model: Mechanism  # (a FiveBar too: made a Mechanism at init)
     trajectory: Trajectory
     outer_loop: OuterLoop = field(default_factory=OuterLoop)
     force_setpoint: Callable = field(default_factory=ConstantForce)
@@ -207,8 +213,12 @@ class TrajectoryForceController:
 
     def __post_init__(self):
         object.__setattr__(self, "model", as_mechanism(self.model))
-        has_methods(self.trajectory, ("sample",), "trajectory",
-                    "a trajectory (Line, Circle, CallableTrajectory: sample(t))")
+        has_methods(
+            self.trajectory,
+            ("sample",),
+            "trajectory",
+            "a trajectory (Line, Circle, CallableTrajectory: sample(t))",
+        )
         instance_of(self.outer_loop, OuterLoop, "outer_loop")
         callable_of_t(self.force_setpoint, "force_setpoint", "ConstantForce((1.0, 1.5))")
         object.__setattr__(self, "cond_limit", positive(self.cond_limit, "cond_limit", "-"))
@@ -217,14 +227,18 @@ class TrajectoryForceController:
         names = [c.name for c in system.channels if c.kind is ChannelKind.INTERNAL]
         setpoint = checked_setpoints(system, self.force_setpoint, self.self_motion_setpoint)
         object.__setattr__(self, "self_motion_setpoint", setpoint)
-        gains = self.outer_loop.channel_gains(system.count(ChannelKind.MOTION), len(names),
-                                              system.count(ChannelKind.SELF_MOTION))
+        gains = self.outer_loop.channel_gains(
+            system.count(ChannelKind.MOTION), len(names), system.count(ChannelKind.SELF_MOTION)
+        )
         object.__setattr__(self, "motion", system.motion)
         object.__setattr__(self, "internal_forces", system.internal_forces)
         object.__setattr__(self, "linearization", linearization)
         object.__setattr__(self, "gains", gains)
-        object.__setattr__(self, "reference", ReferenceGenerator(
-            system, self.trajectory, self.force_setpoint, setpoint, self.cond_limit))
+        object.__setattr__(
+            self,
+            "reference",
+            ReferenceGenerator(system, self.trajectory, self.force_setpoint, setpoint, self.cond_limit),
+        )
 
     @property
     def system(self) -> ExtendedSystem:
@@ -262,8 +276,11 @@ class TrajectoryForceController:
         if not cond < self.cond_limit:
             q = x[self.system.layout.q]
             names = [c.name for c in self.system.channels]
-            why = ("Phi is not finite: the closure is lost" if not np.all(np.isfinite(phi))
-                   else "an arm is stretched or folded")
+            why = (
+                "Phi is not finite: the closure is lost"
+                if not np.all(np.isfinite(phi))
+                else "an arm is stretched or folded"
+            )
             if np.all(np.isfinite(phi)):
                 note = self.mass_note(x, name="the controller's object_mass")
                 why = note if note else why
@@ -271,7 +288,8 @@ class TrajectoryForceController:
                 f"t = {t:.6g} s: decoupling matrix Phi is singular at theta = "
                 f"({', '.join(f'{a:.6g}' for a in q)}) rad: cond(Phi) = {cond:.3g} > limit "
                 f"{self.cond_limit:.3g} ({why}; outputs losing rank: "
-                f"{', '.join(rank_loss(phi, names))})")
+                f"{', '.join(rank_loss(phi, names))})"
+            )
         return cond
 
     def mass_note(self, x, *, name: str = "object_mass") -> str | None:
@@ -299,14 +317,18 @@ class TrajectoryForceController:
         x = np.asarray(x, dtype=float)
 
         def phi_at(mass):
-            model = dataclasses.replace(mechanism, object=dataclasses.replace(
-                mechanism.object, mass=mass))
-            phi = LinearizingFeedback(ExtendedSystem(model, system.motion,
-                                                     system.internal_forces)).Phi(x)
+            model = dataclasses.replace(mechanism, object=dataclasses.replace(mechanism.object, mass=mass))
+            phi = LinearizingFeedback(ExtendedSystem(model, system.motion, system.internal_forces)).Phi(x)
             return phi[rows]
+
         motion = len(system.third_order)
-        return mass_scale_note(phi_at, float(mechanism.object.mass), self.cond_limit, name,
-                               split=(motion, motion + len(system.internal)))
+        return mass_scale_note(
+            phi_at,
+            float(mechanism.object.mass),
+            self.cond_limit,
+            name,
+            split=(motion, motion + len(system.internal)),
+        )
 
     def law(self, x, reference: ChannelReference, phi, drift, z) -> tuple[np.ndarray, np.ndarray]:
         """The law, eq. (14) with the outer loop of Section IV.B, at the state x.
@@ -332,12 +354,19 @@ class TrajectoryForceController:
         """
         system, layout = self.system, self.linearization.layout
         angular = np.array([system.channels[i].angular for i in system.third_order])
-        y = z[layout.third]                                   # (n_third, 3): y, y', y''
+        y = z[layout.third]  # (n_third, 3): y, y', y''
         error = reference.third[0] - y[:, 0]
         error = np.where(angular, wrap_angle(error), error)
         v_third, v_force = outer_inputs(
-            self.gains, error, reference.third[1] - y[:, 1], reference.third[2] - y[:, 2],
-            reference.third[3], z[layout.internal], reference.internal[0], reference.internal[1])
+            self.gains,
+            error,
+            reference.third[1] - y[:, 1],
+            reference.third[2] - y[:, 2],
+            reference.third[3],
+            z[layout.internal],
+            reference.internal[0],
+            reference.internal[1],
+        )
         v = np.empty(len(drift))
         v[system.third_order] = v_third
         v[system.internal] = v_force
@@ -371,8 +400,15 @@ class TrajectoryForceController:
         cond = self.check_conditioning(t, x, phi)
         reference = self.reference.sample(t)
         u, v = self.law(x, reference, phi, drift, z)
-        return ControlOutput(reference.sample, reference.internal[0], u=u, condition_number=cond,
-                             v=v, z=z, outputs_desired=reference.third)
+        return ControlOutput(
+            reference.sample,
+            reference.internal[0],
+            u=u,
+            condition_number=cond,
+            v=v,
+            z=z,
+            outputs_desired=reference.third,
+        )
 
     def __call__(self, t: float, x) -> np.ndarray:
         """Torque rates at a time and state: ``evaluate(t, x).u``.

@@ -33,11 +33,22 @@ from .outer_loop import ChannelGains, OuterLoop, outer_inputs
 from .outputs import ChannelKind
 from .outputs3d import ExtendedSystem3D
 from .reference import ChannelReference
-from ._reference3d import (channel_reference_3d, chart_jet_function, check_chart_path,  # noqa: F401
-                           checked_setpoints_3d, rotation_jet)
+from ._reference3d import (  # noqa: F401
+    channel_reference_3d,
+    chart_jet_function,
+    check_chart_path,
+    checked_setpoints_3d,
+    rotation_jet,
+)
 
-__all__ = ["TrajectoryForceController3D", "channel_reference_3d", "chart_jet_function",
-           "check_chart_path", "checked_setpoints_3d", "rotation_jet"]
+__all__ = [
+    "TrajectoryForceController3D",
+    "channel_reference_3d",
+    "chart_jet_function",
+    "check_chart_path",
+    "checked_setpoints_3d",
+    "rotation_jet",
+]
 
 
 @dataclass(frozen=True)
@@ -87,19 +98,24 @@ class TrajectoryForceController3D:
         has_methods(self.trajectory, ("sample",), "trajectory", "a 3-D trajectory (sample(t))")
         instance_of(self.outer_loop, OuterLoop, "outer_loop")
         object.__setattr__(self, "cond_limit", positive(self.cond_limit, "cond_limit", "-"))
-        reference = (self.trajectory.sample(0.0).rotation if self.orientation_reference is None
-                     else self.orientation_reference)
+        reference = (
+            self.trajectory.sample(0.0).rotation
+            if self.orientation_reference is None
+            else self.orientation_reference
+        )
         system = ExtendedSystem3D(self.model, self.self_motion, reference)
         object.__setattr__(self, "orientation_reference", system.orientation_reference)
         object.__setattr__(self, "self_motion", system.self_motion)
-        setpoint, motion = checked_setpoints_3d(system, self.force_setpoint,
-                                                self.self_motion_setpoint)
+        setpoint, motion = checked_setpoints_3d(system, self.force_setpoint, self.self_motion_setpoint)
         object.__setattr__(self, "force_setpoint", setpoint)
         object.__setattr__(self, "self_motion_setpoint", motion)
         check_chart_path(self.trajectory, system.reference_rotation, 0.0)
         object.__setattr__(self, "system", system)
-        object.__setattr__(self, "gains", self.outer_loop.channel_gains(
-            6, system.count(ChannelKind.INTERNAL), len(system.self_motion)))
+        object.__setattr__(
+            self,
+            "gains",
+            self.outer_loop.channel_gains(6, system.count(ChannelKind.INTERNAL), len(system.self_motion)),
+        )
 
     @functools.cached_property
     def linearization(self) -> LinearizingFeedback:
@@ -138,8 +154,9 @@ class TrajectoryForceController3D:
         SingularConfigurationError
             The desired rotation is beyond CHART_LIMIT.
         """
-        return channel_reference_3d(self.system, self.trajectory, self._chart_jet,
-                                    self.force_setpoint, self.self_motion_setpoint, t)
+        return channel_reference_3d(
+            self.system, self.trajectory, self._chart_jet, self.force_setpoint, self.self_motion_setpoint, t
+        )
 
     def check_conditioning(self, t: float, x, phi) -> float:
         """cond(Phi), checked against ``cond_limit``.
@@ -167,12 +184,16 @@ class TrajectoryForceController3D:
         cond = condition_number(phi)
         if not cond < self.cond_limit:
             names = [c.name for c in self.system.channels]
-            why = ("Phi is not finite: the closure is lost" if not np.all(np.isfinite(phi))
-                   else "an arm is at a singular pose")
+            why = (
+                "Phi is not finite: the closure is lost"
+                if not np.all(np.isfinite(phi))
+                else "an arm is at a singular pose"
+            )
             raise SingularConfigurationError(
                 f"t = {t:.6g} s: decoupling matrix Phi is singular: cond(Phi) = {cond:.3g} > "
                 f"limit {self.cond_limit:.3g} ({why}; outputs losing rank: "
-                f"{', '.join(rank_loss(phi, names))})")
+                f"{', '.join(rank_loss(phi, names))})"
+            )
         return cond
 
     def law(self, reference: ChannelReference, phi, drift, z) -> tuple[np.ndarray, np.ndarray]:
@@ -199,9 +220,15 @@ class TrajectoryForceController3D:
         layout, system = self.linearization.layout, self.system
         y = z[layout.third]
         v_third, v_force = outer_inputs(
-            self.gains, reference.third[0] - y[:, 0], reference.third[1] - y[:, 1],
-            reference.third[2] - y[:, 2], reference.third[3], z[layout.internal],
-            reference.internal[0], reference.internal[1])
+            self.gains,
+            reference.third[0] - y[:, 0],
+            reference.third[1] - y[:, 1],
+            reference.third[2] - y[:, 2],
+            reference.third[3],
+            z[layout.internal],
+            reference.internal[0],
+            reference.internal[1],
+        )
         v = np.empty(len(drift))
         v[system.third_order] = v_third
         v[system.internal] = v_force
@@ -234,8 +261,15 @@ class TrajectoryForceController3D:
         cond = self.check_conditioning(t, x, phi)
         reference = self.reference(t)
         u, v = self.law(reference, phi, drift, z)
-        return ControlOutput(reference.sample, reference.internal[0], u=u, condition_number=cond,
-                             v=v, z=z, outputs_desired=reference.third)
+        return ControlOutput(
+            reference.sample,
+            reference.internal[0],
+            u=u,
+            condition_number=cond,
+            v=v,
+            z=z,
+            outputs_desired=reference.third,
+        )
 
     def __call__(self, t: float, x) -> np.ndarray:
         """Torque rates at a time and state.
@@ -253,4 +287,3 @@ class TrajectoryForceController3D:
             u, N m/s.
         """
         return self.evaluate(t, x).u  # type: ignore[return-value]  # u is set (not torque)
-

@@ -21,7 +21,7 @@ from ..errors import ParameterError
 from .lie import IOLinearization, io_linearize
 from .outputs import ChannelKind, ExtendedSystem
 
-if TYPE_CHECKING:                   # imported where it is used (__post_init__)
+if TYPE_CHECKING:  # imported where it is used (__post_init__)
     from .outputs3d import ExtendedSystem3D
 
 __all__ = ["EXPECTED_DEGREES", "LinearizingFeedback", "NormalLayout"]
@@ -73,8 +73,12 @@ class LinearizingFeedback:
 
     def __post_init__(self):
         from .outputs3d import ExtendedSystem3D
-        system = self.system if isinstance(self.system, (ExtendedSystem, ExtendedSystem3D)) \
+
+        system = (
+            self.system
+            if isinstance(self.system, (ExtendedSystem, ExtendedSystem3D))
             else ExtendedSystem(self.system)
+        )
         object.__setattr__(self, "system", system)
         x = ca.SX.sym("x", system.layout.size)
         derived = io_linearize(*system.dynamics(x), x)
@@ -83,14 +87,23 @@ class LinearizingFeedback:
                 raise ParameterError(
                     f"output {channel.name} ({channel.kind.value}) has relative degree {degree}; "
                     f"the controller needs {EXPECTED_DEGREES[channel.kind]} (relative degrees "
-                    f"{dict(zip((c.name for c in system.channels), derived.relative_degrees))})")
+                    f"{dict(zip((c.name for c in system.channels), derived.relative_degrees))})"
+                )
         starts = np.cumsum([0, *derived.relative_degrees])[:-1]
         third = [starts[i] + np.arange(3) for i in system.third_order]
-        object.__setattr__(self, "layout", NormalLayout(
-            np.array(third, dtype=int).reshape(-1, 3), starts[system.internal].astype(int)))
-        evaluate = ca.Function("linearization", [x], [derived.Phi, derived.drift,
-                                                      derived.normal_coordinates],
-                               ["x"], ["Phi", "drift", "z"], {"cse": True})
+        object.__setattr__(
+            self,
+            "layout",
+            NormalLayout(np.array(third, dtype=int).reshape(-1, 3), starts[system.internal].astype(int)),
+        )
+        evaluate = ca.Function(
+            "linearization",
+            [x],
+            [derived.Phi, derived.drift, derived.normal_coordinates],
+            ["x"],
+            ["Phi", "drift", "z"],
+            {"cse": True},
+        )
         object.__setattr__(self, "symbolic", derived)
         object.__setattr__(self, "_evaluate", FastFunction(evaluate))
 

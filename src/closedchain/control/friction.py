@@ -58,8 +58,7 @@ from .._checks import has_methods, non_negative
 from ..errors import MissingDependencyError, ParameterError
 from ..model._numeric import FastFunction
 from ..model._ops import ops_for
-from ..model.contact import (check_contacts, cone_rows, contact_normal, friction_margin,
-                             planar_tangents)
+from ..model.contact import check_contacts, cone_rows, contact_normal, friction_margin, planar_tangents
 from ..model.internal import check_internal_definition, grasp_offsets, wrench_map
 from ..model.mechanism import GraspKind, Mechanism
 from ..model.planar import object_terms
@@ -125,8 +124,7 @@ class SqueezeSolution:
 
 
 @functools.lru_cache(maxsize=16)
-def squeeze_data_function(mechanism: Mechanism, definition, contacts: tuple,
-                          margin: float) -> ca.Function:
+def squeeze_data_function(mechanism: Mechanism, definition, contacts: tuple, margin: float) -> ca.Function:
     """``data(jet (4 pose size)) -> (P, q, G, h, A, b, a, N, normals)`` and the time
     derivatives of the first six (``dP, dq, dG, dh, dA, db``) along the jet: the QP of the
     module docstring in qpsolvers' form (min 1/2 t^T P t + q^T t, G t <= h, A t = b; A has
@@ -137,19 +135,19 @@ def squeeze_data_function(mechanism: Mechanism, definition, contacts: tuple,
     ops = ops_for(jet)
     pose, rate, accel = ([jet[k * size + i] for i in range(size)] for k in range(3))
     mass_matrix, bias = object_terms(mechanism.object, pose, rate, mechanism.gravity, ops)
-    wrench = ca.vertcat(*[sum((mass_matrix[i][j] * accel[j] for j in range(size)), bias[i])
-                          for i in range(size)])
+    wrench = ca.vertcat(
+        *[sum((mass_matrix[i][j] * accel[j] for j in range(size)), bias[i]) for i in range(size)]
+    )
     w_g, basis = wrench_map(mechanism, definition, pose)
     a = w_g @ wrench
     rows_g, rows_h, rows_a, rows_b, normals = [], [], [], [], []
     for contact, start, grasp in zip(contacts, grasp_offsets(mechanism), mechanism.grasps):
         normal = contact_normal(mechanism, contact, pose)
         normals.append(ca.vertcat(*normal))
-        c_rows, c_bounds = cone_rows(normal, planar_tangents(normal), contact.mu,
-                                     contact.crush_limit, margin)
+        c_rows, c_bounds = cone_rows(normal, planar_tangents(normal), contact.mu, contact.crush_limit, margin)
         c_matrix = ca.vertcat(*[ca.horzcat(*row) for row in c_rows])
-        rows_g.append(c_matrix @ basis[start:start + 2, :])
-        rows_h.append(ca.vertcat(*c_bounds) - c_matrix @ a[start:start + 2])
+        rows_g.append(c_matrix @ basis[start : start + 2, :])
+        rows_h.append(ca.vertcat(*c_bounds) - c_matrix @ a[start : start + 2])
         if grasp.kind is GraspKind.RIGID:
             rows_a.append(basis[start + 2, :])
             rows_b.append(-a[start + 2])
@@ -159,19 +157,24 @@ def squeeze_data_function(mechanism: Mechanism, definition, contacts: tuple,
         values += [ca.vertcat(*rows_a), ca.vertcat(*rows_b)]
     rates = ca.vertcat(jet[size:], ca.SX.zeros(size))
     derivatives = [ca.jtimes(value, jet, rates) for value in values]
-    names = ["P", "q", "G", "h", "A", "b"][:len(values)]
-    return ca.Function("squeeze_data", [jet],
-                       [*values, a, basis, ca.horzcat(*normals), *derivatives],
-                       ["jet"], [*names, "a", "N", "normals", *("d" + n for n in names)],
-                       {"cse": True})
+    names = ["P", "q", "G", "h", "A", "b"][: len(values)]
+    return ca.Function(
+        "squeeze_data",
+        [jet],
+        [*values, a, basis, ca.horzcat(*normals), *derivatives],
+        ["jet"],
+        [*names, "a", "N", "normals", *("d" + n for n in names)],
+        {"cse": True},
+    )
 
 
 def _qpsolvers():
     try:
         import qpsolvers
-    except ImportError as error:   # pragma: no cover - depends on the installation
-        raise MissingDependencyError("the online squeeze needs qpsolvers and a QP solver: "
-                                     "pip install 'qpsolvers[quadprog]'") from error
+    except ImportError as error:  # pragma: no cover - depends on the installation
+        raise MissingDependencyError(
+            "the online squeeze needs qpsolvers and a QP solver: pip install 'qpsolvers[quadprog]'"
+        ) from error
     return qpsolvers
 
 
@@ -187,25 +190,23 @@ def kkt_rate(data: dict, x: np.ndarray, z: np.ndarray, y: np.ndarray) -> np.ndar
     active = z > ACTIVE_TOLERANCE * max(1.0, scale)
     touching = np.abs(g @ x - h) <= PRIMAL_TOLERANCE * (1.0 + np.abs(h))
     if np.any(touching & ~active):
-        return None                         # weakly active rows: the rate is one-sided
+        return None  # weakly active rows: the rate is one-sided
     if "A" in data:
         a_matrix = np.vstack([g[active], data["A"]])
         da_matrix = np.vstack([data["dG"][active], data["dA"]])
         db = np.concatenate([data["dh"][active], data["db"]])
         duals = np.concatenate([z[active], y])
     else:
-        a_matrix, da_matrix, db, duals = g[active], data["dG"][active], data["dh"][active], \
-            z[active]
+        a_matrix, da_matrix, db, duals = g[active], data["dG"][active], data["dh"][active], z[active]
     m = len(a_matrix)
     if m > n:
-        return None                         # more active rows than unknowns
+        return None  # more active rows than unknowns
     kkt = np.zeros((n + m, n + m))
     kkt[:n, :n], kkt[:n, n:], kkt[n:, :n] = data["P"], a_matrix.T, a_matrix
-    rhs = np.concatenate([-data["dq"] - data["dP"] @ x - da_matrix.T @ duals,
-                          db - da_matrix @ x])
+    rhs = np.concatenate([-data["dq"] - data["dP"] @ x - da_matrix.T @ duals, db - da_matrix @ x])
     try:
         return np.linalg.solve(kkt, rhs)[:n]
-    except np.linalg.LinAlgError:           # dependent active rows
+    except np.linalg.LinAlgError:  # dependent active rows
         return None
 
 
@@ -257,19 +258,23 @@ class FrictionSetpoint:
             raise ParameterError(f"model = {self.model!r}: expected a Mechanism")
         has_methods(self.trajectory, ("sample",), "trajectory", "a trajectory (sample(t))")
         object.__setattr__(self, "contacts", check_contacts(self.model, self.contacts))
-        object.__setattr__(self, "internal_forces",
-                           check_internal_definition(self.model, self.internal_forces))
+        object.__setattr__(
+            self, "internal_forces", check_internal_definition(self.model, self.internal_forces)
+        )
         object.__setattr__(self, "margin", non_negative(self.margin, "friction margin", "N"))
         qpsolvers = _qpsolvers()
         if self.solver not in qpsolvers.available_solvers:
             raise MissingDependencyError(
                 f"solver = {self.solver!r} is not installed for qpsolvers (available: "
-                f"{', '.join(qpsolvers.available_solvers) or 'none'})")
-        object.__setattr__(self, "_force_rows", np.array(
-            [[s, s + 1] for s in grasp_offsets(self.model)]))
+                f"{', '.join(qpsolvers.available_solvers) or 'none'})"
+            )
+        object.__setattr__(self, "_force_rows", np.array([[s, s + 1] for s in grasp_offsets(self.model)]))
         object.__setattr__(self, "_mu", np.array([c.mu for c in self.contacts]))
-        object.__setattr__(self, "_data", FastFunction(squeeze_data_function(
-            self.model, self.internal_forces, self.contacts, self.margin)))
+        object.__setattr__(
+            self,
+            "_data",
+            FastFunction(squeeze_data_function(self.model, self.internal_forces, self.contacts, self.margin)),
+        )
 
     def __call__(self, t: float) -> tuple[np.ndarray, np.ndarray]:
         """(t_d, t_d') at time t.
@@ -306,9 +311,10 @@ class FrictionSetpoint:
         size = self.model.object.pose_size
         jet = self.trajectory.sample(t).pose_jet(size).ravel()
         function = self._data.function
-        return {name: np.reshape(value, function.size_out(i) if name in _MATRICES else -1,
-                                 order="F")
-                for i, (name, value) in enumerate(zip(function.name_out(), self._data(jet)))}
+        return {
+            name: np.reshape(value, function.size_out(i) if name in _MATRICES else -1, order="F")
+            for i, (name, value) in enumerate(zip(function.name_out(), self._data(jet)))
+        }
 
     def solve(self, t: float, *, cached: bool = True) -> SqueezeSolution:
         """The set-point at time t (s) with its feasibility and the contact forces it gives
@@ -346,8 +352,7 @@ class FrictionSetpoint:
     def _solve(self, t: float, *, differences: bool = True) -> SqueezeSolution:
         qpsolvers = _qpsolvers()
         data = self.data(t)
-        problem = qpsolvers.Problem(data["P"], data["q"], data["G"], data["h"],
-                                    data.get("A"), data.get("b"))
+        problem = qpsolvers.Problem(data["P"], data["q"], data["G"], data["h"], data.get("A"), data.get("b"))
         start = time.perf_counter()
         solution = qpsolvers.solve_problem(problem, solver=self.solver)
         elapsed = time.perf_counter() - start
@@ -360,13 +365,26 @@ class FrictionSetpoint:
             x, rate, slack = self._least_violation(data, qpsolvers)
             slack = slack.reshape(len(self.contacts), -1)
             violation = slack.max(axis=1)
-        if rate is None:                    # degenerate active set: forward difference
-            rate = np.zeros_like(x) if not differences else (self._solve(
-                t + DIFFERENCE_STEP, differences=False).internal - x) / DIFFERENCE_STEP
+        if rate is None:  # degenerate active set: forward difference
+            rate = (
+                np.zeros_like(x)
+                if not differences
+                else (self._solve(t + DIFFERENCE_STEP, differences=False).internal - x) / DIFFERENCE_STEP
+            )
         forces = (data["a"] + data["N"] @ x)[self._force_rows]
         normals = data["normals"].T
-        return SqueezeSolution(float(t), x, rate, feasible, violation, forces, normals,
-                               friction_margin(forces, normals, self._mu), elapsed, slack)
+        return SqueezeSolution(
+            float(t),
+            x,
+            rate,
+            feasible,
+            violation,
+            forces,
+            normals,
+            friction_margin(forces, normals, self._mu),
+            elapsed,
+            slack,
+        )
 
     def _least_violation(self, data: dict, qpsolvers):
         """(t, t', slacks (rows,)) of the QP with a slack per inequality row (module doc)."""
@@ -381,18 +399,25 @@ class FrictionSetpoint:
             "dP": np.zeros((n + rows, n + rows)),
             "dq": np.concatenate([data["dq"], np.zeros(rows)]),
             "dG": np.block([[data["dG"], np.zeros((rows, rows))], [np.zeros((rows, n + rows))]]),
-            "dh": np.concatenate([data["dh"], np.zeros(rows)])}
+            "dh": np.concatenate([data["dh"], np.zeros(rows)]),
+        }
         relaxed["dP"][:n, :n] = data["dP"]
         if "A" in data:
             pad = np.zeros((len(data["A"]), rows))
-            relaxed.update(A=np.hstack([data["A"], pad]), b=data["b"],
-                           dA=np.hstack([data["dA"], pad]), db=data["db"])
-        solution = qpsolvers.solve_problem(qpsolvers.Problem(
-            relaxed["P"], relaxed["q"], relaxed["G"], relaxed["h"], relaxed.get("A"),
-            relaxed.get("b")), solver=self.solver)
-        if not solution.found:       # only the moment equalities can be inconsistent
-            raise ParameterError("friction: the grasp moments cannot all be zero for this "
-                                 "chain (point contacts on rigid grasps)")
+            relaxed.update(
+                A=np.hstack([data["A"], pad]), b=data["b"], dA=np.hstack([data["dA"], pad]), db=data["db"]
+            )
+        solution = qpsolvers.solve_problem(
+            qpsolvers.Problem(
+                relaxed["P"], relaxed["q"], relaxed["G"], relaxed["h"], relaxed.get("A"), relaxed.get("b")
+            ),
+            solver=self.solver,
+        )
+        if not solution.found:  # only the moment equalities can be inconsistent
+            raise ParameterError(
+                "friction: the grasp moments cannot all be zero for this "
+                "chain (point contacts on rigid grasps)"
+            )
         x = solution.x
         rate = kkt_rate(relaxed, x, solution.z, solution.y if "A" in data else np.zeros(0))
         return x[:n], None if rate is None else rate[:n], np.maximum(x[n:], 0.0)

@@ -97,9 +97,17 @@ from ..model.planar import object_terms
 from .lie import io_linearize
 from .outputs import ExtendedSystem
 
-__all__ = ["ADAPTED_PARAMETERS", "FIRST_MOMENT_PARAMETERS", "INERTIAL_PARAMETERS",
-           "InertialRegression", "barycentric", "estimate_in_use", "physical", "rigid_object",
-           "rls_step"]
+__all__ = [
+    "ADAPTED_PARAMETERS",
+    "FIRST_MOMENT_PARAMETERS",
+    "INERTIAL_PARAMETERS",
+    "InertialRegression",
+    "barycentric",
+    "estimate_in_use",
+    "physical",
+    "rigid_object",
+    "rls_step",
+]
 
 #: The estimated parameters, in theta's order: mass (kg), inertia about the centre of mass
 #: (kg m^2).
@@ -128,8 +136,7 @@ def physical(pi) -> tuple:
     inertia about it I_o - |h|^2 / m, the inverse of :func:`barycentric`. pi: (4,) numbers
     or CasADi entries."""
     mass, first_x, first_y, origin = (pi[k] for k in range(4))
-    return (mass, (first_x / mass, first_y / mass),
-            origin - (first_x * first_x + first_y * first_y) / mass)
+    return (mass, (first_x / mass, first_y / mass), origin - (first_x * first_x + first_y * first_y) / mass)
 
 
 def rigid_object(obj: RigidObject, pi) -> RigidObject:
@@ -153,6 +160,7 @@ def estimate_in_use(theta, ranges, com_radius: float | None = None) -> tuple:
     def clip(value, row):
         low, high = ranges[row][1], ranges[row][2]
         return ca.fmin(ca.fmax(value, low), high) if symbolic else float(np.clip(value, low, high))
+
     mass = clip(theta[0], 0)
     if theta.shape[0] == 2:
         return mass, clip(theta[1], 1), None
@@ -193,29 +201,43 @@ class InertialRegression:
     def __post_init__(self):
         mech = self.system.mechanism
         theta = ca.SX.sym("theta", len(self.names))
-        body = (rigid_object(mech.object, theta) if self.first_moment else
-                dataclasses.replace(mech.object, mass=theta[0], inertia=theta[1]))
+        body = (
+            rigid_object(mech.object, theta)
+            if self.first_moment
+            else dataclasses.replace(mech.object, mass=theta[0], inertia=theta[1])
+        )
         model = dataclasses.replace(mech, object=body)
         symbolic = ExtendedSystem(model, self.system.motion, self.system.internal_forces)
         x = ca.SX.sym("x", symbolic.layout.size)
         derived = io_linearize(*symbolic.dynamics(x), x)
-        linearize = ca.Function("inertial_linearization", [x, theta],
-                                [derived.Phi, derived.drift, derived.normal_coordinates],
-                                ["x", "theta"], ["Phi", "drift", "z"], {"cse": True})
+        linearize = ca.Function(
+            "inertial_linearization",
+            [x, theta],
+            [derived.Phi, derived.drift, derived.normal_coordinates],
+            ["x", "theta"],
+            ["Phi", "drift", "z"],
+            {"cse": True},
+        )
         layout = symbolic.layout
         q, q_dot, tau = x[layout.q], x[layout.q_dot], x[layout.tau]
         a = ca.SX.sym("a", model.object.pose_size)
         rate = ca.vertcat(*pose_rates_from_joints(model, q, q_dot, pose_from_joints(model, q)))
         residual = object_residual(model, q, q_dot, tau, a)
         regressor = ca.jacobian(residual, theta)
-        if self.first_moment:        # rational graph, affine value: Y at pi_ref (docstring)
+        if self.first_moment:  # rational graph, affine value: Y at pi_ref (docstring)
             reference = ca.DM(barycentric(mech.object))
             regressor = ca.substitute(regressor, theta, reference)
             at_zero = ca.substitute(residual, theta, reference) - ca.mtimes(regressor, reference)
         else:
             at_zero = ca.substitute(residual, theta, ca.SX.zeros(2))
-        regression = ca.Function("inertial_regression", [x, a], [rate, at_zero, regressor],
-                                 ["x", "a"], ["rate", "rho0", "Y"], {"cse": True})
+        regression = ca.Function(
+            "inertial_regression",
+            [x, a],
+            [rate, at_zero, regressor],
+            ["x", "a"],
+            ["rate", "rho0", "Y"],
+            {"cse": True},
+        )
         object.__setattr__(self, "_linearize", FastFunction(linearize))
         object.__setattr__(self, "_regression", FastFunction(regression))
 

@@ -52,10 +52,20 @@ import numpy as np
 from .._checks import is_real
 from ..errors import ParameterError
 
-__all__ = ["ANTI_WINDUP", "DEFAULT_INTEGRAL_POLE", "IntegralAction", "QUADRUPLE_INTEGRATOR_A",
-           "QUADRUPLE_INTEGRATOR_B", "SATURATION_TOLERANCE", "bumpless_integral",
-           "integral_in_use", "integral_input", "integral_update", "quadruple_integrator_gains",
-           "torques_at_limit"]
+__all__ = [
+    "ANTI_WINDUP",
+    "DEFAULT_INTEGRAL_POLE",
+    "IntegralAction",
+    "QUADRUPLE_INTEGRATOR_A",
+    "QUADRUPLE_INTEGRATOR_B",
+    "SATURATION_TOLERANCE",
+    "bumpless_integral",
+    "integral_in_use",
+    "integral_input",
+    "integral_update",
+    "quadruple_integrator_gains",
+    "torques_at_limit",
+]
 
 #: Anti-windup choices: "conditional" (freeze the integrator while a torque saturates),
 #: "bumpless" (hold it where the law is the paper's while saturated), "hold" (hold the
@@ -80,11 +90,13 @@ def quadruple_integrator_gains(poles) -> np.ndarray:
     if poles.shape != (4,) or not np.all(np.isfinite(poles)) or np.any(poles.real >= 0.0):
         raise ParameterError(f"poles = {list(poles)}: expected 4 poles with negative real part")
     import control
+
     wanted = np.real(np.poly(poles))[:0:-1]
     for method in (control.place, control.acker):
         try:
-            gain = np.asarray(method(QUADRUPLE_INTEGRATOR_A, QUADRUPLE_INTEGRATOR_B, poles),
-                              dtype=float).ravel()
+            gain = np.asarray(
+                method(QUADRUPLE_INTEGRATOR_A, QUADRUPLE_INTEGRATOR_B, poles), dtype=float
+            ).ravel()
         except ValueError:
             continue
         if np.allclose(gain, wanted, rtol=1e-9, atol=0.0):
@@ -109,8 +121,9 @@ class IntegralAction:
             raise ParameterError(f"integral_pole = {pole!r}: expected a negative number (1/s)")
         object.__setattr__(self, "integral_pole", float(pole))
         if self.anti_windup not in ANTI_WINDUP:
-            raise ParameterError(f"anti_windup = {self.anti_windup!r}: expected one of "
-                                 f"{', '.join(map(repr, ANTI_WINDUP))}")
+            raise ParameterError(
+                f"anti_windup = {self.anti_windup!r}: expected one of {', '.join(map(repr, ANTI_WINDUP))}"
+            )
 
     def gains(self, position_poles) -> np.ndarray:
         """(n_channels, 4) gains (k0, k1, k2, k3): each channel's three poles plus the
@@ -153,6 +166,7 @@ def integral_in_use(integral, bumpless, *, started, saturated, anti_windup: str)
             return bumpless
         return bumpless + integral if saturated and hold else integral
     import casadi as ca
+
     condition = ca.logic_or(ca.logic_not(started), saturated) if reset else ca.logic_not(started)
     if hold:
         integral = ca.if_else(saturated, bumpless + integral, integral)
@@ -170,6 +184,7 @@ def integral_update(integral, error, period, *, saturated, anti_windup: str, bum
     if _numeric(saturated):
         return held if saturated else integral + period * error
     import casadi as ca
+
     return ca.if_else(saturated, held, integral + period * error)
 
 
@@ -179,4 +194,5 @@ def torques_at_limit(tau, limit):
     if isinstance(tau, np.ndarray):
         return np.abs(tau) >= limit * (1.0 - SATURATION_TOLERANCE)
     import casadi as ca
+
     return ca.fabs(tau) >= limit * (1.0 - SATURATION_TOLERANCE)

@@ -106,7 +106,7 @@ def io_linearize(f: ca.SX, g: ca.SX, h: ca.SX, x: ca.SX) -> IOLinearization:
         current = h[i]
         for rho in range(1, n + 1):
             coordinates.append(current)
-            decoupling_row = ca.jacobian(current, x) @ g        # L_g, one row per input
+            decoupling_row = ca.jacobian(current, x) @ g  # L_g, one row per input
             next_derivative = lie_derivative(current, f, x)
             if ca.sparsify(decoupling_row).nnz() > 0:
                 degrees.append(rho)

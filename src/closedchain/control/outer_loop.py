@@ -62,28 +62,32 @@ def triple_integrator_gains(poles) -> np.ndarray:
         raise ParameterError(f"position_poles: expected 3 poles, got {poles.shape[0] if poles.ndim else 0}")
     if not np.all(np.isfinite(poles)) or np.any(poles.real >= 0.0):
         raise ParameterError(
-            f"position_poles = {[complex(p) for p in poles]}: expected poles with negative real part")
+            f"position_poles = {[complex(p) for p in poles]}: expected poles with negative real part"
+        )
     if not np.allclose(np.sort_complex(poles), np.sort_complex(poles.conj())):
         raise ParameterError(
-            f"position_poles = {[complex(p) for p in poles]}: complex poles must come in conjugate pairs")
+            f"position_poles = {[complex(p) for p in poles]}: complex poles must come in conjugate pairs"
+        )
     import control  # imported here: python-control takes ~1 s to import (it loads
+
     #                 matplotlib.pyplot and scipy.signal), and a built OuterLoop, e.g. one
     #                 unpickled on a sweep worker, never needs it again
-    wanted = np.real(np.poly(poles))[:0:-1]            # (k0, k1, k2) of prod (s - p_i)
+    wanted = np.real(np.poly(poles))[:0:-1]  # (k0, k1, k2) of prod (s - p_i)
 
     def placed(method):
         try:
-            gain = np.asarray(method(TRIPLE_INTEGRATOR_A, TRIPLE_INTEGRATOR_B, poles),
-                              dtype=float).ravel()
-        except ValueError:                              # place: repeated poles
+            gain = np.asarray(method(TRIPLE_INTEGRATOR_A, TRIPLE_INTEGRATOR_B, poles), dtype=float).ravel()
+        except ValueError:  # place: repeated poles
             return None
         return gain if np.allclose(gain, wanted, rtol=1e-9, atol=0.0) else None
 
     gain = placed(control.place)
     gain = placed(control.acker) if gain is None else gain
     if gain is None:
-        raise ParameterError(f"position_poles = {[complex(p) for p in poles]}: pole placement "
-                             "failed to reach these poles to 1e-9 (badly scaled?)")
+        raise ParameterError(
+            f"position_poles = {[complex(p) for p in poles]}: pole placement "
+            "failed to reach these poles to 1e-9 (badly scaled?)"
+        )
     return gain
 
 
@@ -118,7 +122,8 @@ class ChannelGains:
 
 def _pole(value, name):
     if isinstance(value, (bool, str, bytes)) or not (
-            is_real(value) or isinstance(value, (complex, np.complexfloating))):
+        is_real(value) or isinstance(value, (complex, np.complexfloating))
+    ):
         raise ParameterError(f"{name} = {value!r}: expected numbers (poles, 1/s)")
     return complex(value)
 
@@ -126,8 +131,9 @@ def _pole(value, name):
 def _pole_sets(poles, name: str) -> tuple[tuple[complex, ...], ...]:
     """One set of three poles, or one set per channel, as a tuple of 3-tuples."""
     if isinstance(poles, (str, bytes)) or not hasattr(poles, "__len__"):
-        raise ParameterError(f"{name} = {poles!r}: expected three poles (1/s) or one set of "
-                             "three per channel")
+        raise ParameterError(
+            f"{name} = {poles!r}: expected three poles (1/s) or one set of three per channel"
+        )
     if len(poles) and all(np.ndim(p) == 0 for p in poles):
         return (tuple(_pole(p, name) for p in poles),)
     sets = tuple(tuple(_pole(p, name) for p in entry) for entry in poles)
@@ -137,8 +143,12 @@ def _pole_sets(poles, name: str) -> tuple[tuple[complex, ...], ...]:
 
 
 def _positive_gain(value, name: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not np.isfinite(value) or value <= 0:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.integer, np.floating))
+        or not np.isfinite(value)
+        or value <= 0
+    ):
         raise ParameterError(f"{name} = {value!r}: expected a positive number (1/s)")
     return float(value)
 
@@ -181,8 +191,9 @@ class OuterLoop:
         if np.ndim(self.force_gain) == 0:
             object.__setattr__(self, "force_gain", _positive_gain(self.force_gain, "force_gain"))
         else:
-            object.__setattr__(self, "force_gain", tuple(
-                _positive_gain(k, "force_gain") for k in self.force_gain))
+            object.__setattr__(
+                self, "force_gain", tuple(_positive_gain(k, "force_gain") for k in self.force_gain)
+            )
         object.__setattr__(self, "position_gains", gains[0] if len(gains) == 1 else np.array(gains))
 
     def channel_gains(self, motion: int, internal: int, self_motion: int = 0) -> ChannelGains:
@@ -206,6 +217,7 @@ class OuterLoop:
         ParameterError
             A per-channel setting whose count does not match.
         """
+
         def expand(sets, count, name):
             sets = _pole_sets(sets, name)
             if len(sets) == 1:
@@ -213,12 +225,19 @@ class OuterLoop:
             if len(sets) != count:
                 raise ParameterError(f"{name}: {len(sets)} pole sets for {count} channels")
             return [_remembered_gains(p) for p in sets]
+
         third = expand(self.position_poles, motion, "position_poles")
         if self_motion:
-            third += expand(self.self_motion_poles if self.self_motion_poles is not None
-                            else self.position_poles, self_motion, "self_motion_poles")
-        force = (np.full(internal, self.force_gain) if np.ndim(self.force_gain) == 0
-                 else np.asarray(self.force_gain, float))
+            third += expand(
+                self.self_motion_poles if self.self_motion_poles is not None else self.position_poles,
+                self_motion,
+                "self_motion_poles",
+            )
+        force = (
+            np.full(internal, self.force_gain)
+            if np.ndim(self.force_gain) == 0
+            else np.asarray(self.force_gain, float)
+        )
         if force.shape != (internal,):
             raise ParameterError(f"force_gain: {force.size} gains for {internal} internal channels")
         k = np.array(third).reshape(-1, 3)
@@ -260,8 +279,16 @@ class OuterLoop:
         return force_desired_dot + self.force_gain * (force_desired - force)
 
 
-def outer_inputs(gains: ChannelGains, error, error_dot, error_ddot, reference_dddot, internal,
-                 internal_desired, internal_desired_dot):
+def outer_inputs(
+    gains: ChannelGains,
+    error,
+    error_dot,
+    error_ddot,
+    reference_dddot,
+    internal,
+    internal_desired,
+    internal_desired_dot,
+):
     """v of every channel (numpy arrays or CasADi columns), Section IV.B per channel.
 
     Third-order channels: v = y_d''' + k2 e'' + k1 e' + k0 e with e = y_d - y;
@@ -286,12 +313,16 @@ def outer_inputs(gains: ChannelGains, error, error_dot, error_ddot, reference_dd
     v_F : ndarray, shape (n_int,)
         N/s [, N m/s]; the caller places both in output order.
     """
+
     def times(k, value):
         if isinstance(value, np.ndarray) or not isinstance(k, np.ndarray):
-            return k * value             # numbers, or CasADi gains (runtime inputs)
+            return k * value  # numbers, or CasADi gains (runtime inputs)
         import casadi as ca
+
         return ca.DM(k) * value
-    v_third = (reference_dddot + times(gains.k2, error_ddot) + times(gains.k1, error_dot)
-               + times(gains.k0, error))
+
+    v_third = (
+        reference_dddot + times(gains.k2, error_ddot) + times(gains.k1, error_dot) + times(gains.k0, error)
+    )
     v_force = internal_desired_dot + times(gains.force, internal_desired - internal)
     return v_third, v_force

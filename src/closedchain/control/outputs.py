@@ -161,38 +161,46 @@ class ExtendedSystem(ChannelCounts):
     def __post_init__(self):
         mechanism = as_mechanism(self.mechanism)
         object.__setattr__(self, "mechanism", mechanism)
-        definition = (_default_internal(mechanism) if self.internal_forces is None else
-                      check_internal_definition(mechanism, self.internal_forces))
+        definition = (
+            _default_internal(mechanism)
+            if self.internal_forces is None
+            else check_internal_definition(mechanism, self.internal_forces)
+        )
         object.__setattr__(self, "internal_forces", definition)
         if self.motion is None:
             object.__setattr__(self, "motion", mechanism.coordinates or "object")
         if self.motion != "object":
             arm = mechanism.arm(self.motion) if isinstance(self.motion, str) else None
-            if arm is None or mechanism.grasp_of(arm.name).kind.constraints != \
-                    mechanism.object.pose_size or any(
-                    j.split(".")[0] == arm.name for j in mechanism.self_motion):
+            if (
+                arm is None
+                or mechanism.grasp_of(arm.name).kind.constraints != mechanism.object.pose_size
+                or any(j.split(".")[0] == arm.name for j in mechanism.self_motion)
+            ):
                 raise ParameterError(
                     f"motion = {self.motion!r}: expected 'object' or an arm whose grasp alone "
-                    "fixes the object pose (its joints then stand for the pose, as the paper's)")
+                    "fixes the object pose (its joints then stand for the pose, as the paper's)"
+                )
         object.__setattr__(self, "layout", StateLayout(mechanism.joint_count))
         object.__setattr__(self, "channels", self._channels())
 
     def _channels(self) -> tuple[Channel, ...]:
         mech = self.mechanism
         if self.motion == "object":
-            names = ("x", "y", "angle")[:mech.object.pose_size]
-            motion = [Channel(n, ChannelKind.MOTION, "rad" if n == "angle" else "m",
-                              n == "angle") for n in names]
+            names = ("x", "y", "angle")[: mech.object.pose_size]
+            motion = [
+                Channel(n, ChannelKind.MOTION, "rad" if n == "angle" else "m", n == "angle") for n in names
+            ]
         else:
             sl = mech.joint_slice(self.motion)
-            motion = [Channel(mech.joint_names[k], ChannelKind.MOTION, "rad", True)
-                      for k in range(sl.start, sl.stop)]
+            motion = [
+                Channel(mech.joint_names[k], ChannelKind.MOTION, "rad", True)
+                for k in range(sl.start, sl.stop)
+            ]
         internal = []
         for name in internal_names(mech, self.internal_forces):
             moment = name.startswith("MI") or name.startswith("moment.")
             internal.append(Channel(name, ChannelKind.INTERNAL, "N m" if moment else "N", False))
-        motion_joints = [Channel(j, ChannelKind.SELF_MOTION, "rad", True)
-                         for j in mech.self_motion]
+        motion_joints = [Channel(j, ChannelKind.SELF_MOTION, "rad", True) for j in mech.self_motion]
         return tuple(motion + internal + motion_joints)
 
     # ---------------------------------------------------------- symbolic

@@ -122,37 +122,50 @@ class ExtendedSystem3D(ChannelCounts):
         mech = self.mechanism
         if not isinstance(mech, Mechanism3D):
             raise ParameterError(f"mechanism = {type(mech).__name__}: expected a Mechanism3D")
-        joints = (self.self_motion,) if isinstance(self.self_motion, str) else tuple(
-            self.self_motion)
+        joints = (self.self_motion,) if isinstance(self.self_motion, str) else tuple(self.self_motion)
         unknown = [j for j in joints if j not in mech.joint_names]
         if unknown or len(set(joints)) != len(joints):
-            raise ParameterError(f"self_motion = {list(joints)}: expected distinct joints of "
-                                 f"{list(mech.joint_names)}")
+            raise ParameterError(
+                f"self_motion = {list(joints)}: expected distinct joints of {list(mech.joint_names)}"
+            )
         if len(joints) != mech.self_motion_count:
             raise ParameterError(
                 f"self_motion = {list(joints)}: expected {mech.self_motion_count} joints "
                 f"(n - n_c = {mech.joint_count} - {mech.constraint_count}: one per redundant "
-                "degree of freedom)")
-        per_arm = [(arm.name, arm.n_joints - grasp.kind.constraints,
-                    sum(j.split(".", 1)[0] == arm.name for j in joints))
-                   for arm, grasp in zip(mech.arms, mech.grasps)]
+                "degree of freedom)"
+            )
+        per_arm = [
+            (
+                arm.name,
+                arm.n_joints - grasp.kind.constraints,
+                sum(j.split(".", 1)[0] == arm.name for j in joints),
+            )
+            for arm, grasp in zip(mech.arms, mech.grasps)
+        ]
         if any(free != chosen for _, free, chosen in per_arm):
             counts = ", ".join(f"{name}: {chosen} for {free}" for name, free, chosen in per_arm)
             raise ParameterError(
                 f"self_motion = {list(joints)}: a rank-deficient output set (per arm, outputs "
                 f"for redundant degrees of freedom: {counts}); expected n_i - c_i joints of "
-                "each arm (its self-motion once the object is fixed)")
+                "each arm (its self-motion once the object is fixed)"
+            )
         object.__setattr__(self, "self_motion", joints)
-        object.__setattr__(self, "orientation_reference", rotation_matrix(
-            self.orientation_reference, "orientation_reference"))
+        object.__setattr__(
+            self,
+            "orientation_reference",
+            rotation_matrix(self.orientation_reference, "orientation_reference"),
+        )
         object.__setattr__(self, "layout", StateLayout(mech.joint_count))
-        internal = [Channel(name, ChannelKind.INTERNAL,
-                            "N" if name.startswith("tension") else "N m", False)
-                    for name in internal_names_3d(mech)]
-        channels = ([Channel(f"com.{a}", ChannelKind.MOTION, "m", False) for a in "xyz"]
-                    + [Channel(f"chart.{a}", ChannelKind.MOTION, "-", False) for a in "xyz"]
-                    + internal
-                    + [Channel(j, ChannelKind.SELF_MOTION, "rad", False) for j in joints])
+        internal = [
+            Channel(name, ChannelKind.INTERNAL, "N" if name.startswith("tension") else "N m", False)
+            for name in internal_names_3d(mech)
+        ]
+        channels = (
+            [Channel(f"com.{a}", ChannelKind.MOTION, "m", False) for a in "xyz"]
+            + [Channel(f"chart.{a}", ChannelKind.MOTION, "-", False) for a in "xyz"]
+            + internal
+            + [Channel(j, ChannelKind.SELF_MOTION, "rad", False) for j in joints]
+        )
         object.__setattr__(self, "channels", tuple(channels))
 
     @property

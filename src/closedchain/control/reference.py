@@ -32,8 +32,14 @@ from ..model.planar import ArmState, grasp_point_terms
 from ..trajectories import Trajectory, TrajectorySample
 from .outputs import ChannelKind, ExtendedSystem
 
-__all__ = ["ChannelReference", "ConstantForce", "ConstantSetpoint", "ReferenceGenerator",
-           "arm_reference_function", "checked_setpoints"]
+__all__ = [
+    "ChannelReference",
+    "ConstantForce",
+    "ConstantSetpoint",
+    "ReferenceGenerator",
+    "arm_reference_function",
+    "checked_setpoints",
+]
 
 
 def _values(value, name: str, unit: str, *, allow_empty: bool = False) -> tuple[float, ...]:
@@ -98,8 +104,9 @@ class ConstantSetpoint:
     value: tuple[float, ...] = ()
 
     def __post_init__(self):
-        object.__setattr__(self, "value", _values(self.value, "self_motion_setpoint", "rad",
-                                                  allow_empty=True))
+        object.__setattr__(
+            self, "value", _values(self.value, "self_motion_setpoint", "rad", allow_empty=True)
+        )
 
     def __call__(self, t: float) -> np.ndarray:
         """The set-point's jet at a time.
@@ -119,8 +126,9 @@ class ConstantSetpoint:
         return rows
 
 
-def checked_setpoints(system: ExtendedSystem, force_setpoint: Callable,
-                      self_motion_setpoint) -> Callable | None:
+def checked_setpoints(
+    system: ExtendedSystem, force_setpoint: Callable, self_motion_setpoint
+) -> Callable | None:
     """Check a controller's set-points against its channels.
 
     Parameters
@@ -148,16 +156,15 @@ def checked_setpoints(system: ExtendedSystem, force_setpoint: Callable,
     if np.shape(force) != (len(names),):
         raise ParameterError(
             f"force_setpoint = {np.asarray(force).tolist()}: expected {len(names)} values, "
-            f"one per internal coordinate ({', '.join(names)})")
+            f"one per internal coordinate ({', '.join(names)})"
+        )
     joints, setpoint = system.mechanism.self_motion, self_motion_setpoint
     if joints and setpoint is None:
-        raise ParameterError(f"self_motion_setpoint: missing; expected angles (rad) for "
-                             f"{', '.join(joints)}")
+        raise ParameterError(f"self_motion_setpoint: missing; expected angles (rad) for {', '.join(joints)}")
     if setpoint is not None and not callable(setpoint):
         setpoint = ConstantSetpoint(setpoint)
     if joints and np.shape(setpoint(0.0)) != (4, len(joints)):
-        raise ParameterError(f"self_motion_setpoint: expected {len(joints)} angles for "
-                             f"{', '.join(joints)}")
+        raise ParameterError(f"self_motion_setpoint: expected {len(joints)} angles for {', '.join(joints)}")
     return setpoint
 
 
@@ -221,8 +228,9 @@ def arm_reference_function(mechanism: Mechanism, arm_name: str) -> ca.Function:
     rates = ca.vertcat(jet[size:], ca.SX(size, 1))
     pose = [jet[i] for i in range(size)]
     target, _, _ = grasp_point_terms(mechanism.object, grasp, pose, [0.0] * size, ops_for(jet))
-    joints = arm_inverse_kinematics(arm, grasp.kind, target, list(range(arm.joint_count)),
-                                    [0.0] * arm.joint_count, what="desired pose")
+    joints = arm_inverse_kinematics(
+        arm, grasp.kind, target, list(range(arm.joint_count)), [0.0] * arm.joint_count, what="desired pose"
+    )
     rows: list = [ca.vertcat(*joints)]
     for _ in range(3):
         rows.append(ca.jtimes(rows[-1], jet, rates))
@@ -278,12 +286,19 @@ class ReferenceGenerator:
         arm, grasp = mechanism.arm(self.system.motion), mechanism.grasp_of(self.system.motion)
         target, _, _ = grasp_point_terms(mechanism.object, grasp, list(pose), [0.0] * len(pose))
         what = f"desired pose at t = {t:.6g} s"
-        if len(pose) != 2:       # a rigid object's grasp point is not its pose
+        if len(pose) != 2:  # a rigid object's grasp point is not its pose
             what += f": its {arm.name} grasp point"
-        arm_inverse_kinematics(arm, grasp.kind, [float(v) for v in target],
-                               list(range(arm.joint_count)), [0.0] * arm.joint_count, what=what)
-        raise SingularConfigurationError(f"t = {t:.6g} s: the {arm.name} arm's desired pose "
-                                         "gives non-finite joint angles")
+        arm_inverse_kinematics(
+            arm,
+            grasp.kind,
+            [float(v) for v in target],
+            list(range(arm.joint_count)),
+            [0.0] * arm.joint_count,
+            what=what,
+        )
+        raise SingularConfigurationError(
+            f"t = {t:.6g} s: the {arm.name} arm's desired pose gives non-finite joint angles"
+        )
 
     def __getstate__(self) -> dict:
         """Pickled without its kept samples (a worker process keeps its own)."""
@@ -349,9 +364,10 @@ class ReferenceGenerator:
                 raise SingularConfigurationError(
                     f"t = {t:.6g} s: the {system.motion} arm's desired pose is singular: joints "
                     f"({', '.join(f'{a:.6g}' for a in motion[0])}) rad, cond = {cond:.3g} > "
-                    f"{self.cond_limit:.3g} (arm stretched or folded)")
+                    f"{self.cond_limit:.3g} (arm stretched or folded)"
+                )
             motion = motion.copy()
-            motion[0] = np.angle(np.exp(1j * motion[0]))      # angles wrapped to (-pi, pi]
+            motion[0] = np.angle(np.exp(1j * motion[0]))  # angles wrapped to (-pi, pi]
         blocks = [motion]
         if system.count(ChannelKind.SELF_MOTION):
             blocks.append(np.asarray(self.self_motion_setpoint(t), dtype=float))  # type: ignore[misc]  # set

@@ -45,12 +45,27 @@ import numpy as np
 
 from ..errors import ParameterError
 from ._sampled import _argmin, _companion
-from .outer_loop import (TRIPLE_INTEGRATOR_A, TRIPLE_INTEGRATOR_B, OuterLoop, _pole_sets,
-                         triple_integrator_gains)
+from .outer_loop import (
+    TRIPLE_INTEGRATOR_A,
+    TRIPLE_INTEGRATOR_B,
+    OuterLoop,
+    _pole_sets,
+    triple_integrator_gains,
+)
 
-__all__ = ["GAIN_MARGIN", "delay_split", "force_loop_polynomial", "force_loop_radius", "loop_radii",
-           "motion_loop_matrix", "motion_loop_radius", "sampled_force_gain", "sampled_outer_loop",
-           "sampled_pole_scale", "spectral_radius"]
+__all__ = [
+    "GAIN_MARGIN",
+    "delay_split",
+    "force_loop_polynomial",
+    "force_loop_radius",
+    "loop_radii",
+    "motion_loop_matrix",
+    "motion_loop_radius",
+    "sampled_force_gain",
+    "sampled_outer_loop",
+    "sampled_pole_scale",
+    "spectral_radius",
+]
 
 #: The loop-gain errors the design is robust to (factors on each channel's input gain).
 GAIN_MARGIN = (0.5, 1.5)
@@ -172,10 +187,11 @@ def _held_input_response(seconds: float) -> tuple[np.ndarray, np.ndarray]:
     augmented = np.zeros((size + 1, size + 1))
     augmented[:size, :size] = TRIPLE_INTEGRATOR_A
     augmented[:size, size:] = TRIPLE_INTEGRATOR_B
-    from scipy.linalg import expm    # here, not at import: ~0.3 s that a loop designed
+    from scipy.linalg import expm  # here, not at import: ~0.3 s that a loop designed
+
     #                                    for continuous time never needs
     exponential = expm(augmented * seconds)
-    exponential.setflags(write=False)        # cached: shared by every caller
+    exponential.setflags(write=False)  # cached: shared by every caller
     return exponential[:size, :size], exponential[:size, size]
 
 
@@ -206,20 +222,21 @@ def motion_loop_matrix(gains, period: float, delay: float) -> np.ndarray:
     m, f = delay_split(period, delay)
     phi, _ = _held_input_response(float(period))
     late_phi, late_gamma = _held_input_response(float((1.0 - f) * period))  # v_(k-m), last
-    _, early_gamma = _held_input_response(float(f * period))               # v_(k-m-1), first
+    _, early_gamma = _held_input_response(float(f * period))  # v_(k-m-1), first
     early_gamma = late_phi @ early_gamma
     size = 3 + m + 1
     matrix = np.zeros((size, size))
     matrix[:3, :3] = phi
 
-    def enter(lag: int, gamma: np.ndarray) -> None:      # v_(k-lag) drives x_(k+1)
+    def enter(lag: int, gamma: np.ndarray) -> None:  # v_(k-lag) drives x_(k+1)
         if lag == 0:
             matrix[:3, :3] -= np.outer(gamma, k)
         else:
             matrix[:3, 3 + lag - 1] += gamma
+
     enter(m, late_gamma)
     enter(m + 1, early_gamma)
-    matrix[3, :3] = -k                                    # v_k, stored as v_((k+1)-1)
+    matrix[3, :3] = -k  # v_k, stored as v_((k+1)-1)
     for lag in range(2, m + 2):
         matrix[3 + lag - 1, 3 + lag - 2] = 1.0
     return matrix
@@ -264,8 +281,10 @@ def loop_radii(outer_loop: OuterLoop, period: float, delay: float) -> tuple[floa
     sets = list(_pole_sets(outer_loop.position_poles, "position_poles"))
     if outer_loop.self_motion_poles is not None:
         sets += list(_pole_sets(outer_loop.self_motion_poles, "self_motion_poles"))
-    return (max(force_loop_radius(k, period, delay) for k in forces),
-            max(motion_loop_radius(triple_integrator_gains(p), period, delay) for p in sets))
+    return (
+        max(force_loop_radius(k, period, delay) for k in forces),
+        max(motion_loop_radius(triple_integrator_gains(p), period, delay) for p in sets),
+    )
 
 
 def _worst_radius(zero_gain: np.ndarray, unit_gain: np.ndarray) -> float:
@@ -300,8 +319,12 @@ def sampled_force_gain(gain: float, period: float, delay: float) -> float:
     """
     _check(period, delay)
     open_loop = _companion(force_loop_polynomial(0.0, period, delay))
-    return float(_argmin(lambda k: _worst_radius(
-        open_loop, _companion(force_loop_polynomial(k, period, delay))), float(gain)))
+    return float(
+        _argmin(
+            lambda k: _worst_radius(open_loop, _companion(force_loop_polynomial(k, period, delay))),
+            float(gain),
+        )
+    )
 
 
 def sampled_pole_scale(poles, period: float, delay: float) -> float:
@@ -329,13 +352,21 @@ def sampled_pole_scale(poles, period: float, delay: float) -> float:
     _check(period, delay)
     poles = np.asarray(poles, dtype=complex)
     open_loop = motion_loop_matrix(np.zeros(3), period, delay)
-    return float(_argmin(lambda a: _worst_radius(open_loop, motion_loop_matrix(
-        np.real(np.poly(a * poles))[:0:-1], period, delay)), 1.0))
+    return float(
+        _argmin(
+            lambda a: _worst_radius(
+                open_loop, motion_loop_matrix(np.real(np.poly(a * poles))[:0:-1], period, delay)
+            ),
+            1.0,
+        )
+    )
 
 
 def _scaled(sets, period, delay, name):
-    scaled = tuple(tuple(complex(sampled_pole_scale(p, period, delay)) * complex(x) for x in p)
-                   for p in _pole_sets(sets, name))
+    scaled = tuple(
+        tuple(complex(sampled_pole_scale(p, period, delay)) * complex(x) for x in p)
+        for p in _pole_sets(sets, name)
+    )
     for poles in scaled:
         triple_integrator_gains(poles)
     return scaled[0] if len(scaled) == 1 else scaled
@@ -368,11 +399,20 @@ def sampled_outer_loop(outer_loop: OuterLoop, period: float, delay: float = 0.0)
     """
     if not isinstance(outer_loop, OuterLoop):
         raise ParameterError(f"outer_loop = {outer_loop!r}: expected an OuterLoop")
-    gain = outer_loop.force_gain        # a float or one per internal channel
-    force = (sampled_force_gain(gain, period, delay) if np.ndim(gain) == 0 else  # type: ignore[arg-type]
-             tuple(sampled_force_gain(k, period, delay) for k in gain))  # type: ignore[union-attr]
-    motion = (None if outer_loop.self_motion_poles is None else
-              _scaled(outer_loop.self_motion_poles, period, delay, "self_motion_poles"))
-    return dataclasses.replace(outer_loop, force_gain=force, self_motion_poles=motion,
-                               position_poles=_scaled(outer_loop.position_poles, period, delay,
-                                                      "position_poles"))
+    gain = outer_loop.force_gain  # a float or one per internal channel
+    force = (
+        sampled_force_gain(gain, period, delay)  # type: ignore[arg-type]
+        if np.ndim(gain) == 0
+        else tuple(sampled_force_gain(k, period, delay) for k in gain)  # type: ignore[union-attr]
+    )
+    motion = (
+        None
+        if outer_loop.self_motion_poles is None
+        else _scaled(outer_loop.self_motion_poles, period, delay, "self_motion_poles")
+    )
+    return dataclasses.replace(
+        outer_loop,
+        force_gain=force,
+        self_motion_poles=motion,
+        position_poles=_scaled(outer_loop.position_poles, period, delay, "position_poles"),
+    )

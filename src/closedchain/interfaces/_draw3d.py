@@ -24,9 +24,16 @@ from ..model.urdf import link_frames
 __all__ = ["ArrowKind", "Scene3D", "arrow_scale", "box_corners", "equivalent_box", "scene_3d"]
 
 #: Fields of SimulationResult3D the scene reads, with their shapes (k samples).
-_FIELDS = {"time": ("k",), "theta": ("k", "n"), "com": ("k", 3), "com_desired": ("k", 3),
-           "rotation": ("k", 3, 3), "wrenches": ("k", "n_c"), "internal": ("k", "n_int"),
-           "internal_desired": ("k", "n_int")}
+_FIELDS = {
+    "time": ("k",),
+    "theta": ("k", "n"),
+    "com": ("k", 3),
+    "com_desired": ("k", 3),
+    "rotation": ("k", 3, 3),
+    "wrenches": ("k", "n_c"),
+    "internal": ("k", "n_int"),
+    "internal_desired": ("k", "n_int"),
+}
 
 
 class ArrowKind(str, Enum):
@@ -117,8 +124,7 @@ class Scene3D:
         """
         points = [p.reshape(-1, 3) for p in self.frame_positions]
         corners = box_corners(self.box_centre, self.box_rotation, self.box_size)
-        points += [corners.reshape(-1, 3), self.grasp_points.reshape(-1, 3), self.path,
-                   self.path_desired]
+        points += [corners.reshape(-1, 3), self.grasp_points.reshape(-1, 3), self.path, self.path_desired]
         stacked = np.concatenate(points)
         return stacked.min(axis=0), stacked.max(axis=0)
 
@@ -133,24 +139,33 @@ def _checked(result, mechanism: Mechanism3D) -> dict:
         raise ParameterError(f"mechanism = {type(mechanism).__name__}: expected a Mechanism3D")
     missing = [k for k in _FIELDS if not hasattr(result, k)]
     if missing:
-        raise ParameterError(f"result = {type(result).__name__}: expected a SimulationResult3D "
-                             f"(missing {', '.join(missing)})")
+        raise ParameterError(
+            f"result = {type(result).__name__}: expected a SimulationResult3D (missing {', '.join(missing)})"
+        )
     rows = np.shape(result.time)
-    sizes = {"k": rows[0] if rows else 0, "n": mechanism.joint_count,
-             "n_c": mechanism.constraint_count, "n_int": mechanism.internal_count}
+    sizes = {
+        "k": rows[0] if rows else 0,
+        "n": mechanism.joint_count,
+        "n_c": mechanism.constraint_count,
+        "n_int": mechanism.internal_count,
+    }
     out = {}
     for key, shape in _FIELDS.items():
         value = np.asarray(getattr(result, key))
         expected = _size(shape, sizes)
         if value.dtype.kind not in "iuf" or value.shape != expected:
-            raise ShapeError(f"result.{key}: expected shape {expected} for this mechanism "
-                             f"({mechanism.joint_count} joints, {mechanism.constraint_count} "
-                             f"grasp constraints), got {value.shape} {value.dtype}")
+            raise ShapeError(
+                f"result.{key}: expected shape {expected} for this mechanism "
+                f"({mechanism.joint_count} joints, {mechanism.constraint_count} "
+                f"grasp constraints), got {value.shape} {value.dtype}"
+            )
         value = value.astype(float)
         bad = ~np.isfinite(value.reshape(len(value), -1)).all(axis=1) if value.size else []
         if np.any(bad):
-            raise ShapeError(f"result.{key}: non-finite values from row {int(np.argmax(bad))}: "
-                             "expected finite samples (a failed run's rows up to its failure)")
+            raise ShapeError(
+                f"result.{key}: non-finite values from row {int(np.argmax(bad))}: "
+                "expected finite samples (a failed run's rows up to its failure)"
+            )
         out[key] = value
     if sizes["k"] < 1:
         raise ShapeError("result.time: expected at least one sample, got none")
@@ -192,22 +207,20 @@ def equivalent_box(mechanism: Mechanism3D, object_size=None):
     """
     body = mechanism.object
     if object_size is not None:
-        size = np.asarray(object_size, dtype=float) if np.asarray(object_size).dtype.kind in \
-            "iuf" else None
+        size = np.asarray(object_size, dtype=float) if np.asarray(object_size).dtype.kind in "iuf" else None
         if size is None or size.shape != (3,) or not np.all(np.isfinite(size) & (size > 0)):
-            raise ParameterError(f"object_size = {object_size!r}: expected 3 positive edge "
-                                 "lengths (m)")
+            raise ParameterError(f"object_size = {object_size!r}: expected 3 positive edge lengths (m)")
         return size, np.eye(3), np.zeros(3), "box: the given size"
     inertia = np.array(body.inertia)
     off = inertia - np.diag(np.diag(inertia))
     if np.abs(off).max() <= 1e-12 * np.abs(inertia).max():
-        moments, axes = np.diag(inertia).copy(), np.eye(3)     # keep the object's own axes
+        moments, axes = np.diag(inertia).copy(), np.eye(3)  # keep the object's own axes
     else:
         moments, axes = np.linalg.eigh(inertia)
-        axes[:, 2] *= np.sign(np.linalg.det(axes))              # a rotation, not a reflection
+        axes[:, 2] *= np.sign(np.linalg.det(axes))  # a rotation, not a reflection
     squares = [6.0 * (moments.sum() - 2.0 * moments[i]) / body.mass for i in range(3)]
     size = np.sqrt(np.maximum(squares, 0.0))
-    size = np.maximum(size, 1e-3 * size.max())                  # a plate stays visible
+    size = np.maximum(size, 1e-3 * size.max())  # a plate stays visible
     return size, axes, np.array(body.com), "box: equal mass and inertia"
 
 
@@ -238,8 +251,9 @@ def box_corners(centre, rotation, size) -> np.ndarray:
 BOX_FACES = ((0, 1, 3, 2), (4, 5, 7, 6), (0, 1, 5, 4), (2, 3, 7, 6), (0, 2, 6, 4), (1, 3, 7, 5))
 
 
-def scene_3d(result, mechanism: Mechanism3D, *, samples=None, object_size=None,
-             arrows: ArrowKind = ArrowKind.FORCE) -> Scene3D:
+def scene_3d(
+    result, mechanism: Mechanism3D, *, samples=None, object_size=None, arrows: ArrowKind = ArrowKind.FORCE
+) -> Scene3D:
     """The scene of ``result`` (a SimulationResult3D of ``mechanism``) at the row indices
     ``samples`` (default every row). One-line ParameterError/ShapeError for a result that
     does not belong to the mechanism, non-finite rows, a bad size or arrow kind.
@@ -273,17 +287,21 @@ def scene_3d(result, mechanism: Mechanism3D, *, samples=None, object_size=None,
     try:
         arrows = ArrowKind(arrows)
     except ValueError:
-        raise ParameterError(f"arrows = {arrows!r}: expected one of "
-                             f"{[k.value for k in ArrowKind]}") from None
+        raise ParameterError(f"arrows = {arrows!r}: expected one of {[k.value for k in ArrowKind]}") from None
     k = len(data["time"])
     samples = np.arange(k) if samples is None else np.asarray(samples)
-    if samples.dtype.kind not in "iu" or samples.ndim != 1 or not samples.size or \
-            samples.min() < 0 or samples.max() >= k:
+    if (
+        samples.dtype.kind not in "iu"
+        or samples.ndim != 1
+        or not samples.size
+        or samples.min() < 0
+        or samples.max() >= k
+    ):
         raise ParameterError(f"samples: expected row indices in 0..{k - 1}")
     size, axes, centre_local, source = equivalent_box(mechanism, object_size)
     body_com = np.array(mechanism.object.com)
     rotation = data["rotation"][samples]
-    origin = data["com"][samples] - rotation @ body_com        # the object frame's origin
+    origin = data["com"][samples] - rotation @ body_com  # the object frame's origin
     frames = []
     for arm in mechanism.arms:
         q = data["theta"][samples][:, mechanism.joint_slice(arm.name)]
@@ -291,13 +309,26 @@ def scene_3d(result, mechanism: Mechanism3D, *, samples=None, object_size=None,
     local = np.array([g.position for g in mechanism.grasps])
     points = origin[:, None, :] + np.einsum("sij,gj->sgi", rotation, local)
     forces = _arrow_forces(mechanism, data, samples, arrows)
-    return Scene3D(samples, data["time"][samples],
-                   tuple(np.array([f.positions for f in arm]) for arm in frames),
-                   tuple(np.array([f.rotations for f in arm]) for arm in frames),
-                   origin + rotation @ centre_local, rotation @ axes, size, source, points,
-                   forces, arrows, data["com"][samples], data["com"], data["com_desired"],
-                   data["internal"], data["internal_desired"], internal_names_3d(mechanism),
-                   data["time"])
+    return Scene3D(
+        samples,
+        data["time"][samples],
+        tuple(np.array([f.positions for f in arm]) for arm in frames),
+        tuple(np.array([f.rotations for f in arm]) for arm in frames),
+        origin + rotation @ centre_local,
+        rotation @ axes,
+        size,
+        source,
+        points,
+        forces,
+        arrows,
+        data["com"][samples],
+        data["com"],
+        data["com_desired"],
+        data["internal"],
+        data["internal_desired"],
+        internal_names_3d(mechanism),
+        data["time"],
+    )
 
 
 def _arrow_forces(mechanism, data, samples, kind: ArrowKind) -> np.ndarray:
@@ -315,12 +346,12 @@ def _round_125(value: float, *, up: bool = False) -> float:
     """The 1-2-5 number nearest ``value`` > 0 on a log scale (``up``: the least one at or
     above it)."""
     exponent = math.floor(math.log10(value))
-    mantissa = value / 10.0 ** exponent
+    mantissa = value / 10.0**exponent
     if up:
         step = min(m for m in (1.0, 2.0, 5.0, 10.0) if m >= mantissa * (1 - 1e-12))
     else:
         step = min((1.0, 2.0, 5.0, 10.0), key=lambda m: abs(math.log(mantissa / m)))
-    return step * 10.0 ** exponent
+    return step * 10.0**exponent
 
 
 def arrow_scale(scene: Scene3D, span: float, *, share: float = 0.25) -> tuple[float, str]:
@@ -352,7 +383,7 @@ def arrow_scale(scene: Scene3D, span: float, *, share: float = 0.25) -> tuple[fl
     if len(points) > 1:
         gaps = np.linalg.norm(points[:, None] - points[None], axis=-1)
         target = min(target, 0.45 * float(gaps[np.triu_indices(len(points), 1)].min()))
-    length = _round_125(0.1 * span)                 # the stated reference length (m)
+    length = _round_125(0.1 * span)  # the stated reference length (m)
     if typical <= 1e-9:
         return length, f"1 N per {length:g} m (no force)"
     newtons = _round_125(typical * length / target, up=True)

@@ -65,8 +65,10 @@ def read_run(run_dir: Path) -> tuple[dict[str, np.ndarray], Mechanism, str]:
     run_dir = Path(run_dir)
     csv = run_dir / "timeseries.csv"
     if not csv.is_file():
-        raise ConfigError(f"{run_dir}: no timeseries.csv (expected a run folder written by "
-                          "closedchain simulate or reproduce)")
+        raise ConfigError(
+            f"{run_dir}: no timeseries.csv (expected a run folder written by "
+            "closedchain simulate or reproduce)"
+        )
     try:
         with csv.open(encoding="utf-8") as handle:
             header = handle.readline().strip().split(",")
@@ -87,14 +89,15 @@ def read_run(run_dir: Path) -> tuple[dict[str, np.ndarray], Mechanism, str]:
     note = ""
     metrics = run_dir / "metrics.json"
     try:
-        model = parse_scenario(json.loads(metrics.read_text())["scenario"],
-                               source=str(metrics)).mechanism
+        model = parse_scenario(json.loads(metrics.read_text())["scenario"], source=str(metrics)).mechanism
     except (OSError, KeyError, ValueError, TypeError, ClosedChainError):
         model, note = FiveBar().mechanism(), "no usable metrics.json: drawn as the paper's five-bar"
     joints = sum(1 for name in columns if name.startswith("theta"))
     if joints != model.joint_count:
-        raise ConfigError(f"{csv}: {joints} joint columns, but the mechanism of {metrics.name} "
-                          f"has {model.joint_count} joints")
+        raise ConfigError(
+            f"{csv}: {joints} joint columns, but the mechanism of {metrics.name} "
+            f"has {model.joint_count} joints"
+        )
     return columns, model, note
 
 
@@ -130,48 +133,72 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
     if not 1 <= fps <= MAX_FPS:
         raise ConfigError(f"--fps {fps}: expected 1 to {MAX_FPS} frames per second")
     if not (math.isfinite(speed) and speed > 0):
-        raise ConfigError(f"--speed {speed}: expected a positive finite number (simulated "
-                          "seconds per second of GIF)")
-    if (Path(run_dir) / "scenario.toml").is_file():    # a 3-D run (analysis.run3d_files)
+        raise ConfigError(
+            f"--speed {speed}: expected a positive finite number (simulated seconds per second of GIF)"
+        )
+    if (Path(run_dir) / "scenario.toml").is_file():  # a 3-D run (analysis.run3d_files)
         from ..analysis.run3d_files import load_run_3d
         from .animate3d import animate_3d
+
         mechanism, result = load_run_3d(run_dir)
-        return animate_3d(result, mechanism, out, fps=fps, speed=speed,
-                          status=run_status(run_dir))
+        return animate_3d(result, mechanism, out, fps=fps, speed=speed, status=run_status(run_dir))
     columns, model, _ = read_run(run_dir)
     time = columns["t"]
     count = (time[-1] - time[0]) * fps / speed
     if count > MAX_FRAMES:
-        raise ConfigError(f"--fps {fps} / --speed {speed:g}: {count:.3g} frames for "
-                          f"{time[-1] - time[0]:g} s of run; expected at most {MAX_FRAMES} "
-                          "(raise --speed or lower --fps)")
+        raise ConfigError(
+            f"--fps {fps} / --speed {speed:g}: {count:.3g} frames for "
+            f"{time[-1] - time[0]:g} s of run; expected at most {MAX_FRAMES} "
+            "(raise --speed or lower --fps)"
+        )
     frame_times = np.arange(time[0], time[-1] + 1e-12, speed / fps)
     frames = np.searchsorted(time, frame_times).clip(0, len(time) - 1)
     theta = np.column_stack([columns[f"theta{i + 1}"] for i in range(model.joint_count)])
-    pose_names = ("x", "y", "angle")[:model.object.pose_size]
+    pose_names = ("x", "y", "angle")[: model.object.pose_size]
     pose = np.column_stack([columns[n] for n in pose_names])
-    forces = [np.column_stack([columns[f"F{k + 1}x"], columns[f"F{k + 1}y"]])
-              for k in range(len(model.grasps))]
+    forces = [
+        np.column_stack([columns[f"F{k + 1}x"], columns[f"F{k + 1}y"]]) for k in range(len(model.grasps))
+    ]
     low, high = scene_limits(model, theta[frames])
     span = float(np.max(high - low))
     largest = max(1e-9, max(float(np.percentile(np.linalg.norm(f, axis=1), 95)) for f in forces))
-    scale = 0.25 * span / largest                      # m of arrow per N
+    scale = 0.25 * span / largest  # m of arrow per N
 
     fig = Figure(figsize=(6.4, 6.4))
     ax = fig.add_subplot()
     ax.plot(columns["x_d"], columns["y_d"], color="0.6", lw=1.0, label="desired path")
-    trace, = ax.plot([], [], color="tab:red", lw=1.2, label="object")
-    lines = [ax.plot([], [], "-o", color=ARM_COLORS[i % len(ARM_COLORS)], lw=2.5, ms=5,
-                     label=arm.name)[0] for i, arm in enumerate(model.arms)]
-    body, = ax.plot([], [], "-o" if model.object.pose_size == 2 else "-", color="black", ms=9,
-                    lw=2.0)
-    arrows = [ax.quiver([0], [0], [0], [0], angles="xy", scale_units="xy", scale=1.0,
-                        color=ARM_COLORS[i % len(ARM_COLORS)], width=0.006, zorder=5)
-              for i in range(len(forces))]
-    for i, grasp in enumerate(model.grasps):      # legend entries for the arrows
-        ax.plot([], [], color=ARM_COLORS[i % len(ARM_COLORS)], lw=1.0, marker=">", ms=5,
-                label=f"F{i + 1} on the object ({grasp.arm})")
-    longest = ARROW_SHARE * span                   # arrows are clipped to this length (m)
+    (trace,) = ax.plot([], [], color="tab:red", lw=1.2, label="object")
+    lines = [
+        ax.plot([], [], "-o", color=ARM_COLORS[i % len(ARM_COLORS)], lw=2.5, ms=5, label=arm.name)[0]
+        for i, arm in enumerate(model.arms)
+    ]
+    (body,) = ax.plot([], [], "-o" if model.object.pose_size == 2 else "-", color="black", ms=9, lw=2.0)
+    arrows = [
+        ax.quiver(
+            [0],
+            [0],
+            [0],
+            [0],
+            angles="xy",
+            scale_units="xy",
+            scale=1.0,
+            color=ARM_COLORS[i % len(ARM_COLORS)],
+            width=0.006,
+            zorder=5,
+        )
+        for i in range(len(forces))
+    ]
+    for i, grasp in enumerate(model.grasps):  # legend entries for the arrows
+        ax.plot(
+            [],
+            [],
+            color=ARM_COLORS[i % len(ARM_COLORS)],
+            lw=1.0,
+            marker=">",
+            ms=5,
+            label=f"F{i + 1} on the object ({grasp.arm})",
+        )
+    longest = ARROW_SHARE * span  # arrows are clipped to this length (m)
     # grasps at one point (a point object): side by side, not one arrow hiding the other
     shift = SIDE_BY_SIDE * span * (np.arange(len(forces)) - (len(forces) - 1) / 2.0)
     label = ax.text(0.02, 0.98, "", transform=ax.transAxes, va="top", fontsize="small")
@@ -182,8 +209,13 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
     ax.legend(loc="lower right", fontsize="small")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    internal = [name for name in columns if name.endswith("_d") and name[:-2] in columns
-                and name[:-2] not in ("x", "y", "angle", "vx", "vy", "omega")]
+    internal = [
+        name
+        for name in columns
+        if name.endswith("_d")
+        and name[:-2] in columns
+        and name[:-2] not in ("x", "y", "angle", "vx", "vy", "omega")
+    ]
     status = run_status(run_dir)
     if status:
         ax.set_title(status, color="crimson", fontsize="medium")
@@ -195,9 +227,12 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
         outline = object_outline(model, pose[k])
         body.set_data(outline[:, 0], outline[:, 1])
         trace.set_data(columns["x"][: k + 1], columns["y"][: k + 1])
-        points = [np.array(grasp_point_terms(model.object, grasp, pose[k],
-                                             [0.0] * len(pose[k]))[0][0:2], dtype=float)
-                  for grasp in model.grasps]
+        points = [
+            np.array(
+                grasp_point_terms(model.object, grasp, pose[k], [0.0] * len(pose[k]))[0][0:2], dtype=float
+            )
+            for grasp in model.grasps
+        ]
         together = max(np.linalg.norm(p - points[0]) for p in points) < 1e-3 * span
         clipped = False
         for i, (arrow, point, force) in enumerate(zip(arrows, points, forces)):
@@ -205,20 +240,21 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
             length = float(np.linalg.norm(vector))
             if length > longest:
                 vector, clipped = vector * (longest / length), True
-            if together and length > 0.0:        # shift across the arrow's direction
-                point = point + shift[i] * np.array([-vector[1], vector[0]]) / np.linalg.norm(
-                    vector)
+            if together and length > 0.0:  # shift across the arrow's direction
+                point = point + shift[i] * np.array([-vector[1], vector[0]]) / np.linalg.norm(vector)
             inside = _inside_factor(point, vector, low, high)
-            if inside < 1.0:                     # the tip stays in the frame
+            if inside < 1.0:  # the tip stays in the frame
                 vector, clipped = vector * inside, True
             arrow.set_offsets(point)
             arrow.set_UVC(vector[0], vector[1])
         values = ", ".join(f"{name[:-2]} {columns[name[:-2]][k]:.2f}" for name in internal[:3])
         failing = status.startswith("FAILED") and k == len(time) - 1
-        label.set_text(f"t = {time[k]:.3f} s{'  <- the run fails here' if failing else ''}\n"
-                       f"{values}\n"
-                       f"arrows: grasp forces on the object, 1 N = {scale * 1e3:.3g} mm"
-                       + ("; longer ones clipped" if clipped else ""))
+        label.set_text(
+            f"t = {time[k]:.3f} s{'  <- the run fails here' if failing else ''}\n"
+            f"{values}\n"
+            f"arrows: grasp forces on the object, 1 N = {scale * 1e3:.3g} mm"
+            + ("; longer ones clipped" if clipped else "")
+        )
         return [*lines, body, trace, label, *arrows]
 
     animation = FuncAnimation(fig, draw, frames=len(frames), blit=False)

@@ -84,9 +84,11 @@ def frame_samples(time, *, fps: float, speed: float) -> np.ndarray:
     time = np.asarray(time, dtype=float)
     count = (time[-1] - time[0]) * fps / speed
     if count > MAX_FRAMES:
-        raise ParameterError(f"fps {fps} / speed {speed:g}: {count:.3g} frames for "
-                             f"{time[-1] - time[0]:g} s of run; expected at most {MAX_FRAMES} "
-                             "(raise speed or lower fps)")
+        raise ParameterError(
+            f"fps {fps} / speed {speed:g}: {count:.3g} frames for "
+            f"{time[-1] - time[0]:g} s of run; expected at most {MAX_FRAMES} "
+            "(raise speed or lower fps)"
+        )
     frame_times = np.arange(time[0], time[-1] + 1e-12, speed / fps)
     return np.searchsorted(time, frame_times - 1e-12).clip(0, len(time) - 1)
 
@@ -99,25 +101,29 @@ class _Frames:
         self.failed = status.upper().startswith("FAILED")
         self.fig = Figure(figsize=FIGURE_SIZE, dpi=DPI)
         names = scene.internal_names
-        groups = [[i for i, n in enumerate(names) if n.startswith("tension")],
-                  [i for i, n in enumerate(names) if not n.startswith("tension")]]
+        groups = [
+            [i for i, n in enumerate(names) if n.startswith("tension")],
+            [i for i, n in enumerate(names) if not n.startswith("tension")],
+        ]
         groups = [g for g in groups if g]
-        grid = self.fig.add_gridspec(len(groups) + 1, 1, left=0.655, right=0.98, top=0.91,
-                                     bottom=0.08, hspace=0.45)
+        grid = self.fig.add_gridspec(
+            len(groups) + 1, 1, left=0.655, right=0.98, top=0.91, bottom=0.08, hspace=0.45
+        )
         self.ax = self.fig.add_axes((-0.03, 0.14, 0.64, 0.8), projection="3d")
         low, high = scene.bounds()
         self.span = float(np.max(high - low)) or 1.0
         self.scale, phrase = arrow_scale(scene, self.span)
         tips = scene.grasp_points + _shortened(scene.arrows * self.scale, ARROW_SHARE * self.span)
-        low = np.minimum(low, tips.reshape(-1, 3).min(axis=0))       # room for the arrows
+        low = np.minimum(low, tips.reshape(-1, 3).min(axis=0))  # room for the arrows
         high = np.maximum(high, tips.reshape(-1, 3).max(axis=0))
         centre, half = (low + high) / 2, np.maximum((high - low) / 2, 0.05 * self.span) * 1.05
         self.low, self.high = centre - half, centre + half
         self._scene_axes(mechanism, view, phrase)
         self.cursors = [self._panel(grid[i, 0], group) for i, group in enumerate(groups)]
         self.cursors.append(self._error_panel(grid[len(groups), 0]))
-        self.title = self.fig.text(0.01, 0.965, "", fontsize="large", va="center",
-                                   color="crimson" if self.failed else "black")
+        self.title = self.fig.text(
+            0.01, 0.965, "", fontsize="large", va="center", color="crimson" if self.failed else "black"
+        )
         if self.failed:
             self.fig.patch.set_edgecolor("crimson")
             self.fig.patch.set_linewidth(6)
@@ -125,52 +131,61 @@ class _Frames:
     def _scene_axes(self, mechanism, view, phrase):
         ax, scene = self.ax, self.scene
         ax.set_proj_type("ortho")
-        ax.computed_zorder = False          # drawn in the order of animated(): arrows on top
+        ax.computed_zorder = False  # drawn in the order of animated(): arrows on top
         for axis, lo, hi in zip("xyz", self.low, self.high):
             getattr(ax, f"set_{axis}lim")(lo, hi)
             getattr(ax, f"set_{axis}label")(f"{axis} (m)", fontsize="small", labelpad=-4)
-        ax.set_box_aspect(self.high - self.low, zoom=1.12)    # equal scaling on x, y, z
+        ax.set_box_aspect(self.high - self.low, zoom=1.12)  # equal scaling on x, y, z
         ax.view_init(*view)
         ax.tick_params(labelsize="x-small", pad=-2)
         for axis in (ax.xaxis, ax.yaxis, ax.zaxis):
             axis.set_major_locator(MaxNLocator(3))
         ax.plot(*scene.path_desired.T, "--", color="0.45", lw=1.2)
-        self.trace, = ax.plot([], [], [], color="tab:red", lw=1.5, zorder=2)
+        (self.trace,) = ax.plot([], [], [], color="tab:red", lw=1.5, zorder=2)
         colours = [ARM_COLORS[i % len(ARM_COLORS)] for i in range(len(mechanism.arms))]
-        self.arms = [ax.plot([], [], [], "-o", color=c, lw=2.5, ms=3.5, zorder=3)[0]
-                     for c in colours]
+        self.arms = [ax.plot([], [], [], "-o", color=c, lw=2.5, ms=3.5, zorder=3)[0] for c in colours]
         self.triads = Line3DCollection([], lw=1.2, zorder=4)
         ax.add_collection3d(self.triads, autolim=False)
-        self.box = Poly3DCollection([], facecolor="0.6", edgecolor="0.15", alpha=0.35, lw=0.8,
-                                    zorder=1)
+        self.box = Poly3DCollection([], facecolor="0.6", edgecolor="0.15", alpha=0.35, lw=0.8, zorder=1)
         ax.add_collection3d(self.box, autolim=False)
         self.quivers = []
-        handles = [Line2D([], [], color=c, lw=2.5, marker="o", ms=3.5, label=f"arm {a.name}")
-                   for c, a in zip(colours, mechanism.arms)]
-        handles += [Line2D([], [], color="0.45", ls="--", label="desired path (com)"),
-                    Line2D([], [], color="tab:red", label="centre of mass"),
-                    Patch(facecolor="0.6", edgecolor="0.15", alpha=0.5,
-                          label=scene.box_source)]
-        what = "force on the object" if scene.arrow_kind is ArrowKind.FORCE else \
-            "internal force"
-        handles += [Line2D([], [], color=c, lw=1.5, marker=">", ms=5, label=f"{what} ({a.name})")
-                    for c, a in zip(colours, mechanism.arms)]
-        self.legend = self.fig.legend(handles=handles, loc="lower left", fontsize="x-small",
-                                      ncol=3, title=f"arrows (from the grasp point): {phrase}",
-                                      title_fontsize="small", bbox_to_anchor=(0.005, 0.0))
-        self.note = ax.text2D(0.02, 0.02, "", transform=ax.transAxes, fontsize="small",
-                              color="crimson")
+        handles = [
+            Line2D([], [], color=c, lw=2.5, marker="o", ms=3.5, label=f"arm {a.name}")
+            for c, a in zip(colours, mechanism.arms)
+        ]
+        handles += [
+            Line2D([], [], color="0.45", ls="--", label="desired path (com)"),
+            Line2D([], [], color="tab:red", label="centre of mass"),
+            Patch(facecolor="0.6", edgecolor="0.15", alpha=0.5, label=scene.box_source),
+        ]
+        what = "force on the object" if scene.arrow_kind is ArrowKind.FORCE else "internal force"
+        handles += [
+            Line2D([], [], color=c, lw=1.5, marker=">", ms=5, label=f"{what} ({a.name})")
+            for c, a in zip(colours, mechanism.arms)
+        ]
+        self.legend = self.fig.legend(
+            handles=handles,
+            loc="lower left",
+            fontsize="x-small",
+            ncol=3,
+            title=f"arrows (from the grasp point): {phrase}",
+            title_fontsize="small",
+            bbox_to_anchor=(0.005, 0.0),
+        )
+        self.note = ax.text2D(0.02, 0.02, "", transform=ax.transAxes, fontsize="small", color="crimson")
 
     def _panel(self, cell, group):
         ax = self.fig.add_subplot(cell)
         scene, time = self.scene, self.scene.all_time
         for i in group:
-            line, = ax.plot(time, scene.internal[:, i], lw=1.3, label=scene.internal_names[i])
+            (line,) = ax.plot(time, scene.internal[:, i], lw=1.3, label=scene.internal_names[i])
             ax.plot(time, scene.internal_desired[:, i], "--", lw=0.9, color=line.get_color())
         tension = scene.internal_names[group[0]].startswith("tension")
         ax.set_ylabel("tension (N)" if tension else "moment (N m)", fontsize="small")
-        ax.set_title("internal wrench (dashed: desired)" if tension or len(self.fig.axes) == 2
-                     else "", fontsize="small")
+        ax.set_title(
+            "internal wrench (dashed: desired)" if tension or len(self.fig.axes) == 2 else "",
+            fontsize="small",
+        )
         return self._finish(ax)
 
     def _error_panel(self, cell):
@@ -185,16 +200,23 @@ class _Frames:
     def _finish(self, ax):
         ax.tick_params(labelsize="x-small")
         ax.grid(alpha=0.3)
-        ax.set_xlim(self.scene.all_time[0], max(self.scene.all_time[-1], self.scene.all_time[0]
-                                                 + 1e-9))
+        ax.set_xlim(self.scene.all_time[0], max(self.scene.all_time[-1], self.scene.all_time[0] + 1e-9))
         ax.legend(fontsize="xx-small", ncol=3, loc="best", framealpha=0.7)
         return ax.axvline(self.scene.all_time[0], color="k", lw=0.9)
 
     def animated(self) -> list:
         """The artists a frame changes, in drawing order (the arrows on top, never hidden
         by the box): everything else is drawn once."""
-        return [self.trace, self.box, *self.arms, self.triads, *self.quivers, self.note,
-                *self.cursors, self.title]
+        return [
+            self.trace,
+            self.box,
+            *self.arms,
+            self.triads,
+            *self.quivers,
+            self.note,
+            *self.cursors,
+            self.title,
+        ]
 
     def draw(self, index: int):
         scene = self.scene
@@ -219,9 +241,10 @@ class _Frames:
         for cursor in self.cursors:
             cursor.set_xdata([t, t])
         failing = self.failed and k == len(scene.all_time) - 1
-        self.title.set_text(f"t = {t:.3f} s of {scene.all_time[-1]:.3f} s   "
-                            f"{self.status or 'completed'}"
-                            + ("   <- the run fails here" if failing else ""))
+        self.title.set_text(
+            f"t = {t:.3f} s of {scene.all_time[-1]:.3f} s   "
+            f"{self.status or 'completed'}" + ("   <- the run fails here" if failing else "")
+        )
         return []
 
     def _arrows(self, index) -> bool:
@@ -229,17 +252,25 @@ class _Frames:
             quiver.remove()
         self.quivers, clipped = [], False
         longest = ARROW_SHARE * self.span
-        for i, (point, force) in enumerate(zip(self.scene.grasp_points[index],
-                                               self.scene.arrows[index])):
+        for i, (point, force) in enumerate(zip(self.scene.grasp_points[index], self.scene.arrows[index])):
             vector = _shortened(force * self.scale, longest)
             clipped |= bool(np.linalg.norm(vector) < np.linalg.norm(force * self.scale))
             inside = _inside_factor(point, vector, self.low, self.high)
-            if inside < 1.0:                                   # the tip stays in the axes
+            if inside < 1.0:  # the tip stays in the axes
                 vector, clipped = vector * inside, True
             if np.linalg.norm(vector) > 1e-12:
-                self.quivers.append(self.ax.quiver(*point, *vector, color=ARM_COLORS[
-                    i % len(ARM_COLORS)], lw=2.5, arrow_length_ratio=0.3, normalize=False,
-                    animated=self.blitting, zorder=5))
+                self.quivers.append(
+                    self.ax.quiver(
+                        *point,
+                        *vector,
+                        color=ARM_COLORS[i % len(ARM_COLORS)],
+                        lw=2.5,
+                        arrow_length_ratio=0.3,
+                        normalize=False,
+                        animated=self.blitting,
+                        zorder=5,
+                    )
+                )
         return clipped
 
 
@@ -251,18 +282,26 @@ def _shortened(vectors, longest: float) -> np.ndarray:
 
 def _options(status, view):
     if not isinstance(status, str) or "\n" in status:
-        raise ParameterError(f"status = {status!r}: expected one line of text ('' for a "
-                             "completed run, e.g. 'FAILED at t = 0.4 s (closure)')")
+        raise ParameterError(
+            f"status = {status!r}: expected one line of text ('' for a "
+            "completed run, e.g. 'FAILED at t = 0.4 s (closure)')"
+        )
     view = np.asarray(view)
     if view.shape != (2,) or view.dtype.kind not in "iuf" or not np.all(np.isfinite(view)):
-        raise ParameterError(f"view = {view.tolist()!r}: expected (elevation, azimuth) in "
-                             "degrees")
+        raise ParameterError(f"view = {view.tolist()!r}: expected (elevation, azimuth) in degrees")
     return status, tuple(float(v) for v in view)
 
 
-def frame_figure_3d(result, mechanism, *, time: float | None = None, status: str = "",
-                    object_size=None, arrows: ArrowKind = ArrowKind.FORCE,
-                    view=VIEW) -> Figure:
+def frame_figure_3d(
+    result,
+    mechanism,
+    *,
+    time: float | None = None,
+    status: str = "",
+    object_size=None,
+    arrows: ArrowKind = ArrowKind.FORCE,
+    view=VIEW,
+) -> Figure:
     """One frame of :func:`animate_3d` as a matplotlib Figure (1000 x 560 px), at the
     first sample at or after ``time`` s (default the last). Options as there.
 
@@ -292,18 +331,36 @@ def frame_figure_3d(result, mechanism, *, time: float | None = None, status: str
     all_time = np.asarray(getattr(result, "time", []), dtype=float)
     if time is not None and not (is_real(time) and math.isfinite(time)):
         raise ParameterError(f"time = {time!r}: expected a number (s)")
-    row = len(all_time) - 1 if time is None else int(min(np.searchsorted(all_time, time),  # type: ignore[call-overload]
-                                                         len(all_time) - 1))
-    scene = scene_3d(result, mechanism, samples=np.array([max(row, 0)]),
-                     object_size=object_size, arrows=arrows)
+    row = (
+        len(all_time) - 1
+        if time is None
+        else int(
+            min(
+                np.searchsorted(all_time, time),  # type: ignore[call-overload]
+                len(all_time) - 1,
+            )
+        )
+    )
+    scene = scene_3d(
+        result, mechanism, samples=np.array([max(row, 0)]), object_size=object_size, arrows=arrows
+    )
     frames = _Frames(scene, mechanism, status, view)
     frames.draw(0)
     return frames.fig
 
 
-def animate_3d(result, mechanism, out, *, fps: float = 20, speed: float = 0.5,
-               status: str = "", object_size=None, arrows: ArrowKind = ArrowKind.FORCE,
-               view=VIEW) -> int:
+def animate_3d(
+    result,
+    mechanism,
+    out,
+    *,
+    fps: float = 20,
+    speed: float = 0.5,
+    status: str = "",
+    object_size=None,
+    arrows: ArrowKind = ArrowKind.FORCE,
+    view=VIEW,
+) -> int:
     """Write a GIF of the 3-D run ``result`` (a SimulationResult3D of ``mechanism``, a
     Mechanism3D) to ``out`` (a ``.gif`` path); returns the number of frames (the module
     doc says what is drawn).
@@ -355,17 +412,22 @@ def animate_3d(result, mechanism, out, *, fps: float = 20, speed: float = 0.5,
         raise ParameterError(f"out = {str(out)!r}: expected a file name ending in .gif")
     status, view = _options(status, view)
     time = np.asarray(getattr(result, "time", []), dtype=float)
-    scene = scene_3d(result, mechanism, samples=np.array([0]), object_size=object_size,
-                     arrows=arrows)                            # checks before any drawing
-    scene = scene_3d(result, mechanism, samples=frame_samples(time, fps=fps, speed=speed),
-                     object_size=object_size, arrows=arrows)
+    scene = scene_3d(
+        result, mechanism, samples=np.array([0]), object_size=object_size, arrows=arrows
+    )  # checks before any drawing
+    scene = scene_3d(
+        result,
+        mechanism,
+        samples=frame_samples(time, fps=fps, speed=speed),
+        object_size=object_size,
+        arrows=arrows,
+    )
     frames = _Frames(scene, mechanism, status, view)
     out.parent.mkdir(parents=True, exist_ok=True)
     partial = out.with_name(f".{out.name}.partial.gif")
     images = _images(frames)
     try:
-        next(images).save(partial, save_all=True, append_images=images, loop=0,
-                          duration=round(1000.0 / fps))
+        next(images).save(partial, save_all=True, append_images=images, loop=0, duration=round(1000.0 / fps))
         partial.replace(out)
     finally:
         partial.unlink(missing_ok=True)
@@ -378,6 +440,7 @@ def _images(frames: _Frames):
     only the changing artists on it (matplotlib's blitting; one full draw per frame
     would cost ~1 s, mostly text layout)."""
     from PIL import Image
+
     canvas = FigureCanvasAgg(frames.fig)
     frames.blitting = True
     frames.draw(0)

@@ -35,6 +35,7 @@ __all__ = ["main"]
 
 def _versions() -> dict[str, str]:
     from importlib import metadata
+
     names = ("closedchain", "numpy", "scipy", "casadi", "control")
     return {name: metadata.version(name) for name in names}
 
@@ -49,8 +50,9 @@ def _write_runs_and_figures(folder: Path, runs: dict, draw, study) -> list[tuple
     return [(f"figures/{name}", caption) for name, caption in draw(study, figures_folder)]
 
 
-def _interrupted(args, interrupt: Interrupted, write, what: str,
-                 note: str = "no report: it needs every run") -> int:
+def _interrupted(
+    args, interrupt: Interrupted, write, what: str, note: str = "no report: it needs every run"
+) -> int:
     """Ctrl-C during a batch: the finished runs written by ``write(folder)`` (when there
     are any), one line, exit status 130."""
     interrupts.clear()
@@ -60,8 +62,7 @@ def _interrupted(args, interrupt: Interrupted, write, what: str,
         with staged_output(args.out, force=args.force) as folder:
             write(folder)
         where = f"{what} written to {args.out} ({note})"
-    print(f"error: interrupted (Ctrl-C): {done} of {interrupt.total} runs finished, {where}",
-          file=sys.stderr)
+    print(f"error: interrupted (Ctrl-C): {done} of {interrupt.total} runs finished, {where}", file=sys.stderr)
     return 130
 
 
@@ -69,32 +70,35 @@ def _write_finished_runs(runs: dict):
     def write(folder):
         for name, run in runs.items():
             write_run(folder / name, run)
+
     return write
 
 
 def _reproduce(args) -> int:
-    from ..analysis.reproduction import claims_json, evaluate_claims, render_report, \
-        run_reproduction
+    from ..analysis.reproduction import claims_json, evaluate_claims, render_report, run_reproduction
     from .plots import paper_figures
+
     check_jobs(args)
     start = time.perf_counter()
     try:
         with _run_bar("reproduce", args.quiet) as progress:
             reproduction = run_reproduction(workers=args.jobs, progress=progress)
     except Interrupted as interrupt:
-        return _interrupted(args, interrupt, _write_finished_runs(interrupt.finished),
-                            "their run folders")
+        return _interrupted(args, interrupt, _write_finished_runs(interrupt.finished), "their run folders")
     claims = evaluate_claims(reproduction)
     with staged_output(args.out, force=args.force) as folder:
         figures = _write_runs_and_figures(folder, reproduction.runs, paper_figures, reproduction)
         write_json(folder / "claims.json", claims_json(claims))
         _write_mass_csv(folder / "mass_study.csv", reproduction)
-        report = render_report(reproduction, claims, figures=figures,
-                               elapsed_s=time.perf_counter() - start, versions=_versions())
+        report = render_report(
+            reproduction, claims, figures=figures, elapsed_s=time.perf_counter() - start, versions=_versions()
+        )
         (folder / "report.md").write_text(report, encoding="utf-8")
-    print(f"wrote {args.out}/report.md ({len(reproduction.runs)} runs, "
-          f"{sum(c.verdict == 'holds' for c in claims)}/{len(claims)} claims hold) in "
-          f"{time.perf_counter() - start:.1f} s")
+    print(
+        f"wrote {args.out}/report.md ({len(reproduction.runs)} runs, "
+        f"{sum(c.verdict == 'holds' for c in claims)}/{len(claims)} claims hold) in "
+        f"{time.perf_counter() - start:.1f} s"
+    )
     return _study_status(reproduction.runs, essential=("line", "circle"))
 
 
@@ -108,8 +112,11 @@ def _study_status(runs: dict, essential) -> int:
             continue
         essential_run = name in essential and not run.result.completed
         status = 1 if essential_run else status
-        print(f"{'error' if essential_run else 'note'}: run {name} {run.result.status.value}: "
-              f"{run.result.message}", file=sys.stderr)
+        print(
+            f"{'error' if essential_run else 'note'}: run {name} {run.result.status.value}: "
+            f"{run.result.message}",
+            file=sys.stderr,
+        )
     return status
 
 
@@ -123,34 +130,39 @@ def _write_rows(path: Path, rows: list[dict]) -> None:
         writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
         writer.writeheader()
         for row in rows:
-            writer.writerow({k: " ".join(map(str, v)) if isinstance(v, list) else v
-                             for k, v in row.items()})
+            writer.writerow({k: " ".join(map(str, v)) if isinstance(v, list) else v for k, v in row.items()})
 
 
 def _validate(args) -> int:
     from ..analysis.config import is_3d_document, read_toml
+
     documents = [read_toml(path) for path in args.scenarios]
-    if any(map(is_3d_document, documents)):          # 3-D files: interfaces.validate3d
+    if any(map(is_3d_document, documents)):  # 3-D files: interfaces.validate3d
         from .validate3d import validate_3d_command
+
         return validate_3d_command(args, documents)
     from ..analysis.validation import available_plants, render_validation, run_validation
     from .plots import validation_figures
+
     check_jobs(args)
     start = time.perf_counter()
     plants = available_plants()
     missing = [kind for kind in PLANTS if kind not in plants]
     for kind in missing:
-        print(f"note: {kind} is not installed (pip install 'closedchain[{kind}]'); its runs are "
-              "skipped", file=sys.stderr)
+        print(
+            f"note: {kind} is not installed (pip install 'closedchain[{kind}]'); its runs are skipped",
+            file=sys.stderr,
+        )
     scenarios = None
     if args.scenarios:
         from ..analysis.config import load_scenario
         from ..analysis.path_checks import check_scenario
+
         scenarios = {}
         for path in args.scenarios:
             scenario = load_scenario(path)
             try:
-                check_scenario(scenario)               # bad input before any run
+                check_scenario(scenario)  # bad input before any run
             except ClosedChainError as error:
                 raise type(error)(f"{path}: {error}") from None
             if scenario.name in scenarios:
@@ -158,11 +170,9 @@ def _validate(args) -> int:
             scenarios[scenario.name] = scenario
     try:
         with _run_bar("validate", args.quiet) as progress:
-            validation = run_validation(scenarios, plants=plants, workers=args.jobs,
-                                        progress=progress)
+            validation = run_validation(scenarios, plants=plants, workers=args.jobs, progress=progress)
     except Interrupted as interrupt:
-        return _interrupted(args, interrupt, _write_finished_runs(interrupt.finished),
-                            "their run folders")
+        return _interrupted(args, interrupt, _write_finished_runs(interrupt.finished), "their run folders")
     with staged_output(args.out, force=args.force) as folder:
         figures = _write_runs_and_figures(folder, validation.runs, validation_figures, validation)
         _write_rows(folder / "agreement.csv", validation.agreement_rows())
@@ -170,58 +180,88 @@ def _validate(args) -> int:
             _write_rows(folder / "link_mass.csv", validation.link_mass_rows())
         if validation.heavy_rows():
             _write_rows(folder / "heavy_links.csv", validation.heavy_rows())
-        (folder / "validation.md").write_text(render_validation(
-            validation, figures=figures, missing=missing,
-            elapsed_s=time.perf_counter() - start), encoding="utf-8")
-    print(f"wrote {args.out}/validation.md ({len(validation.runs)} runs on "
-          f"{', '.join(validation.plants)}) in {time.perf_counter() - start:.1f} s")
+        (folder / "validation.md").write_text(
+            render_validation(
+                validation, figures=figures, missing=missing, elapsed_s=time.perf_counter() - start
+            ),
+            encoding="utf-8",
+        )
+    print(
+        f"wrote {args.out}/validation.md ({len(validation.runs)} runs on "
+        f"{', '.join(validation.plants)}) in {time.perf_counter() - start:.1f} s"
+    )
     agreement = [f"{name}_{plant}" for name in validation.names for plant in validation.plants]
     return _study_status(validation.runs, essential=agreement)
 
 
 def _compare(args) -> int:
-    if args.config is not None:                  # a 3-D scenario file: .compare3d
+    if args.config is not None:  # a 3-D scenario file: .compare3d
         return compare3d.compare_3d_command(args)
     if args.plant is not None:
-        raise ConfigError(f"--plant {args.plant} without a scenario file: expected a 3-D file "
-                          "(the planar comparison runs its own grid on the reduced plant)")
-    from ..analysis.comparison import (CaseResult, comparison_claims, plan_cases, render_comparison,
-                                       run_comparison)
+        raise ConfigError(
+            f"--plant {args.plant} without a scenario file: expected a 3-D file "
+            "(the planar comparison runs its own grid on the reduced plant)"
+        )
+    from ..analysis.comparison import (
+        CaseResult,
+        comparison_claims,
+        plan_cases,
+        render_comparison,
+        run_comparison,
+    )
     from ..analysis.reproduction import claims_json
     from .comparison_plots import comparison_figures
+
     check_jobs(args)
     start = time.perf_counter()
-    grid: dict[str, Any] = dict(masses=(1.0, 20.0), periods=(1e-3, 5e-3, 20e-3), delays=(0.0, 2e-3)) if \
-        args.quick else {}
+    grid: dict[str, Any] = (
+        dict(masses=(1.0, 20.0), periods=(1e-3, 5e-3, 20e-3), delays=(0.0, 2e-3)) if args.quick else {}
+    )
     try:
         with _run_bar("compare", args.quiet) as progress:
-            comparison = run_comparison(cases=plan_cases(**grid), workers=args.jobs,
-                                        progress=progress, extras=True)
+            comparison = run_comparison(
+                cases=plan_cases(**grid), workers=args.jobs, progress=progress, extras=True
+            )
     except Interrupted as interrupt:
         finished = interrupt.finished
-        return _interrupted(args, interrupt, lambda folder: _write_rows(
-            folder / "comparison.csv", [{k: v for k, v in r.metrics.items()
-                                         if k not in ("saturation", "message")}
-                                        for r in finished.values()
-                                        if isinstance(r, CaseResult)]),   # not the extras
-            "their rows of comparison.csv")
+        return _interrupted(
+            args,
+            interrupt,
+            lambda folder: _write_rows(
+                folder / "comparison.csv",
+                [
+                    {k: v for k, v in r.metrics.items() if k not in ("saturation", "message")}
+                    for r in finished.values()
+                    if isinstance(r, CaseResult)
+                ],
+            ),  # not the extras
+            "their rows of comparison.csv",
+        )
     claims = comparison_claims(comparison)
     with staged_output(args.out, force=args.force) as folder:
         figures = _write_runs_and_figures(folder, {}, comparison_figures, comparison)
-        _write_rows(folder / "comparison.csv", [
-            {k: v for k, v in row.items() if k not in ("saturation", "message")}
-            for row in comparison.rows()])
+        _write_rows(
+            folder / "comparison.csv",
+            [
+                {k: v for k, v in row.items() if k not in ("saturation", "message")}
+                for row in comparison.rows()
+            ],
+        )
         write_json(folder / "comparison_claims.json", claims_json(claims))
-        (folder / "comparison.md").write_text(render_comparison(
-            comparison, claims, figures=figures, elapsed_s=time.perf_counter() - start),
-            encoding="utf-8")
-    print(f"wrote {args.out}/comparison.md ({len(comparison.results)} runs) in "
-          f"{time.perf_counter() - start:.0f} s")
+        (folder / "comparison.md").write_text(
+            render_comparison(comparison, claims, figures=figures, elapsed_s=time.perf_counter() - start),
+            encoding="utf-8",
+        )
+    print(
+        f"wrote {args.out}/comparison.md ({len(comparison.results)} runs) in "
+        f"{time.perf_counter() - start:.0f} s"
+    )
     return 0
 
 
 def _animate(args) -> int:
     from .animate import animate_run
+
     frames = animate_run(args.run_dir, args.out, fps=args.fps, speed=args.speed)
     print(f"wrote {args.out} ({frames} frames)")
     return 0
@@ -232,6 +272,7 @@ def _view(args) -> int:
     from ..analysis.run3d_files import load_run_3d
     from .animate import run_status
     from .viewer3d import view_3d
+
     if not 1 <= args.port <= 65535:
         raise ParameterError(f"--port {args.port}: expected 1 to 65535")
     mechanism, result = load_run_3d(args.run_dir)
@@ -242,38 +283,46 @@ def _view(args) -> int:
 
 def _simulate(args) -> int:
     if args.link_mass is not None and args.plant == "reduced":
-        raise ParameterError(f"--link-mass {args.link_mass:g}: applies to --plant mujoco or "
-                             "pinocchio (the mass they give links that are massless in the "
-                             "description); the reduced plant uses the description's masses")
+        raise ParameterError(
+            f"--link-mass {args.link_mass:g}: applies to --plant mujoco or "
+            "pinocchio (the mass they give links that are massless in the "
+            "description); the reduced plant uses the description's masses"
+        )
     link_mass = ENGINE_LINK_MASS if args.link_mass is None else args.link_mass
     if not (1e-6 <= link_mass <= 1e3):
-        raise ParameterError(f"--link-mass {link_mass}: expected 1e-6 to 1e3 kg per link "
-                             "(the engines need a positive mass)")
+        raise ParameterError(
+            f"--link-mass {link_mass}: expected 1e-6 to 1e3 kg per link (the engines need a positive mass)"
+        )
     from ..analysis.config import is_3d_document, parse_scenario, read_toml
     from .simulate3d import simulate_3d_command
     from ..analysis.path_checks import check_scenario, check_start_torques
     from ..analysis.scenario import run_scenario
     from .plots import run_overview
+
     document = read_toml(args.config)
-    if is_3d_document(document):                 # analysis.mechanism3d_file's rule
+    if is_3d_document(document):  # analysis.mechanism3d_file's rule
         return simulate_3d_command(args, document)
     scenario = parse_scenario(document, source=str(args.config))
     try:
-        check_scenario(scenario)                 # before anything starts: one line, no bar
+        check_scenario(scenario)  # before anything starts: one line, no bar
         check_start_torques(scenario)
     except ClosedChainError as error:
         raise type(error)(f"{args.config}: {error}") from None
     if "sweep" in document:
-        print(f"note: {args.config}: its [sweep] table is for `closedchain sweep`; simulate "
-              "runs the scenario once with the values of the other tables", file=sys.stderr)
+        print(
+            f"note: {args.config}: its [sweep] table is for `closedchain sweep`; simulate "
+            "runs the scenario once with the values of the other tables",
+            file=sys.stderr,
+        )
     if args.plant != "reduced" and scenario.method != "rk4":
-        raise ConfigError(f"{args.config}: [simulation] integrator = {scenario.method!r}: only "
-                          f"--plant reduced offers it; --plant {args.plant} integrates with its "
-                          "own RK4 (use integrator = 'rk4')")
+        raise ConfigError(
+            f"{args.config}: [simulation] integrator = {scenario.method!r}: only "
+            f"--plant reduced offers it; --plant {args.plant} integrates with its "
+            "own RK4 (use integrator = 'rk4')"
+        )
     with _sample_bar(scenario.name, args.quiet) as progress:
         try:
-            run = run_scenario(scenario, plant=args.plant, link_mass=link_mass,
-                               progress=progress)
+            run = run_scenario(scenario, plant=args.plant, link_mass=link_mass, progress=progress)
         except ClosedChainError as error:
             raise type(error)(f"{args.config}: {error}") from None
     if run.result.status == "interrupted":
@@ -282,20 +331,27 @@ def _simulate(args) -> int:
         print(f"error: {run.result.message}: nothing written", file=sys.stderr)
         return 130
     from .friction_plots import friction_figure, friction_reports
-    reports = friction_reports(run, plant=args.plant, link_mass=link_mass)   # None: no [friction]
+
+    reports = friction_reports(run, plant=args.plant, link_mass=link_mass)  # None: no [friction]
     with staged_output(args.out, force=args.force) as folder:
         write_run(folder, run)
-        run_overview(run, folder / "overview.png", args.config.name + (
-            f" (--plant {args.plant})" if args.plant != "reduced" else ""))
+        run_overview(
+            run,
+            folder / "overview.png",
+            args.config.name + (f" (--plant {args.plant})" if args.plant != "reduced" else ""),
+        )
         if reports is not None and scenario.friction is not None:
             friction_figure(reports, scenario.friction, folder / "friction.png", args.config.name)
     if run.result.status == "interrupted":
-        print(f"error: {run.result.message}: the samples before it written to {args.out} "
-              "(status: interrupted)", file=sys.stderr)
+        print(
+            f"error: {run.result.message}: the samples before it written to {args.out} (status: interrupted)",
+            file=sys.stderr,
+        )
         return 130
     if not run.result.completed:
-        print(f"error: {run.result.message} (results up to the failure written to {args.out})",
-              file=sys.stderr)
+        print(
+            f"error: {run.result.message} (results up to the failure written to {args.out})", file=sys.stderr
+        )
         return 1
     if not run.result.success:
         print(f"error: {run.result.message} (results written to {args.out})", file=sys.stderr)
@@ -312,40 +368,62 @@ def _quantity(value, unit: str) -> str:
 def _summary(metrics: dict) -> str:
     """The one-line summary of a run's metrics, numbers to 3 significant digits."""
     settle = metrics["settle_time_path_s"]
-    settle = ("never settles on the path within the run" if settle is None else
-              f"on the path (1 mm) from t = {settle:.3g} s")
+    settle = (
+        "never settles on the path within the run"
+        if settle is None
+        else f"on the path (1 mm) from t = {settle:.3g} s"
+    )
     lost = metrics.get("actuator_failure")
-    lost = "" if lost is None else (
-        f"; joint {lost['joint']} lost at {lost['time_s']:g} s ({lost['mode']}): "
-        + (f"kept {', '.join(lost['kept_internal']) or 'no internal coordinate'}, max tracking "
-           f"error from {lost['time_s'] + lost['settle_s']:g} s "
-           f"{_quantity(lost['after']['tracking_max_m'], 'm')}" if lost["switch"] else
-           "no switch"))
-    return (f"{settle}; max tracking error after 0.5 s "
-            f"{_quantity(metrics['tracking_max_after_0.5s_m'], 'm')}, max internal-force error "
-            f"after 0.1 s {_quantity(metrics['force_error_max_after_0.1s_N'], 'N')}{lost}")
+    lost = (
+        ""
+        if lost is None
+        else (
+            f"; joint {lost['joint']} lost at {lost['time_s']:g} s ({lost['mode']}): "
+            + (
+                f"kept {', '.join(lost['kept_internal']) or 'no internal coordinate'}, max tracking "
+                f"error from {lost['time_s'] + lost['settle_s']:g} s "
+                f"{_quantity(lost['after']['tracking_max_m'], 'm')}"
+                if lost["switch"]
+                else "no switch"
+            )
+        )
+    )
+    return (
+        f"{settle}; max tracking error after 0.5 s "
+        f"{_quantity(metrics['tracking_max_after_0.5s_m'], 'm')}, max internal-force error "
+        f"after 0.1 s {_quantity(metrics['force_error_max_after_0.1s_N'], 'N')}{lost}"
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``closedchain`` command; returns the exit status."""
     args = _parser().parse_args(argv)
-    handler = {"reproduce": _reproduce, "simulate": _simulate, "validate": _validate,
-               "compare": _compare, "animate": _animate, "view": _view,
-               "sweep": run_sweep_command}[args.command]
+    handler = {
+        "reproduce": _reproduce,
+        "simulate": _simulate,
+        "validate": _validate,
+        "compare": _compare,
+        "animate": _animate,
+        "view": _view,
+        "sweep": run_sweep_command,
+    }[args.command]
     try:
-        with interrupts.sigint_guard(ignore_after=argv is None), \
-                contextlib.ExitStack() as stack:
-            if getattr(args, "out", None) is not None:      # before any work, not after it
-                inputs = [getattr(args, name) for name in ("config", "run_dir")
-                          if getattr(args, name, None) is not None]
-                args.out = check_output(args.out, is_file=args.command == "animate",
-                                        force=args.force, keep=inputs)
+        with interrupts.sigint_guard(ignore_after=argv is None), contextlib.ExitStack() as stack:
+            if getattr(args, "out", None) is not None:  # before any work, not after it
+                inputs = [
+                    getattr(args, name)
+                    for name in ("config", "run_dir")
+                    if getattr(args, name, None) is not None
+                ]
+                args.out = check_output(
+                    args.out, is_file=args.command == "animate", force=args.force, keep=inputs
+                )
                 stack.enter_context(output_lock(args.out))
             return handler(args)
     except ClosedChainError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    except (KeyboardInterrupt, Exception) as error:           # is_interrupt: which are Ctrl-C
+    except (KeyboardInterrupt, Exception) as error:  # is_interrupt: which are Ctrl-C
         if not is_interrupt(error):
             raise
         print("error: interrupted (Ctrl-C); nothing written", file=sys.stderr)

@@ -40,26 +40,34 @@ def _scenario(args):
     from ..analysis.config3d import parse_scenario_3d
     from ..analysis.mechanism3d_file import is_3d_document
     from ..analysis.path_checks3d import check_scenario_3d
-    given = [flag for flag, used in (("--quick", args.quick), ("--jobs", args.jobs is not None))
-             if used]
+
+    given = [flag for flag, used in (("--quick", args.quick), ("--jobs", args.jobs is not None)) if used]
     if given:
-        raise ConfigError(f"{given[0]} with a scenario file: expected no {given[0]} (it sizes "
-                          "the planar study; a 3-D file runs its three controllers once)")
+        raise ConfigError(
+            f"{given[0]} with a scenario file: expected no {given[0]} (it sizes "
+            "the planar study; a 3-D file runs its three controllers once)"
+        )
     document = read_toml(args.config)
     if not is_3d_document(document):
-        raise ConfigError(f"{args.config}: a planar scenario file; expected a 3-D one ([[arm]] "
-                          "with robot or urdf): the planar comparison takes no file")
+        raise ConfigError(
+            f"{args.config}: a planar scenario file; expected a 3-D one ([[arm]] "
+            "with robot or urdf): the planar comparison takes no file"
+        )
     scenario = parse_scenario_3d(document, source=str(args.config), folder=args.config.parent)
     try:
-        check_scenario_3d(scenario)          # before anything starts: one line, no bar
+        check_scenario_3d(scenario)  # before anything starts: one line, no bar
     except ClosedChainError as error:
         raise type(error)(f"{args.config}: {error}") from None
     plant = args.plant or "reduced"
     if scenario.plant != plant:
-        print(f"note: {args.config}: [simulation] plant = {scenario.plant!r}; the comparison "
-              f"runs every controller on the {plant} plant (--plant)", file=sys.stderr)
+        print(
+            f"note: {args.config}: [simulation] plant = {scenario.plant!r}; the comparison "
+            f"runs every controller on the {plant} plant (--plant)",
+            file=sys.stderr,
+        )
     from ..analysis.scenario3d import plant_class_3d
-    plant_class_3d(plant)                    # an engine not installed: one line, now
+
+    plant_class_3d(plant)  # an engine not installed: one line, now
     return scenario
 
 
@@ -84,9 +92,9 @@ def compare_3d_command(args) -> int:
         the controller; exit status 2).
     """
     from ..analysis.comparison.report3d import render_comparison_3d
-    from ..analysis.comparison.study3d import (CONTROLLERS_3D, Comparison3D,
-                                               run_controller_3d)
+    from ..analysis.comparison.study3d import CONTROLLERS_3D, Comparison3D, run_controller_3d
     from .comparison_plots3d import comparison_figures_3d
+
     start = time.perf_counter()
     scenario = _scenario(args)
     plant = args.plant or "reduced"
@@ -99,26 +107,34 @@ def compare_3d_command(args) -> int:
                 raise type(error)(f"{args.config}: {name}: {error}") from None
         if runs[name].result.status == "interrupted":
             interrupts.clear()
-            print(f"error: {runs[name].result.message} ({name}): nothing written",
-                  file=sys.stderr)
+            print(f"error: {runs[name].result.message} ({name}): nothing written", file=sys.stderr)
             return 130
     comparison = Comparison3D(scenario, runs, plant)
     with staged_output(args.out, force=args.force) as folder:
         figures_folder = folder / "figures"
         figures_folder.mkdir()
-        figures = [(f"figures/{path}", caption)
-                   for path, caption in comparison_figures_3d(comparison, figures_folder)]
+        figures = [
+            (f"figures/{path}", caption)
+            for path, caption in comparison_figures_3d(comparison, figures_folder)
+        ]
         _write_rows(folder / "comparison.csv", comparison.rows())
         _write_rows(folder / "errors.csv", comparison.error_rows())
-        (folder / "comparison.md").write_text(render_comparison_3d(
-            comparison, source=args.config.name, figures=figures,
-            elapsed_s=time.perf_counter() - start), encoding="utf-8")
+        (folder / "comparison.md").write_text(
+            render_comparison_3d(
+                comparison, source=args.config.name, figures=figures, elapsed_s=time.perf_counter() - start
+            ),
+            encoding="utf-8",
+        )
     paper = runs["paper"].result
     if not paper.completed:
-        print(f"error: the paper's controller: {paper.message} (the comparison is written to "
-              f"{args.out})", file=sys.stderr)
+        print(
+            f"error: the paper's controller: {paper.message} (the comparison is written to {args.out})",
+            file=sys.stderr,
+        )
         return 1
-    print(f"wrote {args.out}/comparison.md ({len(runs)} controllers on {scenario.name}, "
-          f"{plant} plant) in "
-          f"{time.perf_counter() - start:.0f} s")
+    print(
+        f"wrote {args.out}/comparison.md ({len(runs)} controllers on {scenario.name}, "
+        f"{plant} plant) in "
+        f"{time.perf_counter() - start:.0f} s"
+    )
     return 0

@@ -23,7 +23,7 @@ def _save(fig: Figure, folder: Path, name: str) -> str:
 
 
 def _legend(ax) -> None:
-    if ax.get_legend_handles_labels()[0]:        # a path or mass with no runs has none
+    if ax.get_legend_handles_labels()[0]:  # a path or mass with no runs has none
         ax.legend(fontsize="x-small")
 
 
@@ -44,7 +44,7 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
     for path in PATHS:
         rows = [r for r in comparison.results if r.case.path == path]
         if rows and all(r.result is None for r in rows):
-            continue                          # metrics only (the docs' committed study)
+            continue  # metrics only (the docs' committed study)
         fig = Figure(figsize=(12, 4))
         track, force = fig.subplots(1, 2)
         internal = ()
@@ -53,7 +53,7 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
                 result = comparison.find(name, path).result
             except KeyError:
                 continue
-            if result is None:                # metrics only (the docs' committed study)
+            if result is None:  # metrics only (the docs' committed study)
                 continue
             internal = result.layout.internal  # type: ignore[attr-defined]  # comparison run (object there)
             track.semilogy(result.time, np.maximum(result.position_error, 1e-9), label=name)  # type: ignore[attr-defined]
@@ -65,23 +65,26 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
             ax.grid(alpha=0.3, which="both")
             _legend(ax)
         fig.suptitle(f"All controllers on the {path.replace('_', '-')}")
-        figures.append((_save(fig, folder, f"errors_{path}.png"),
-                        f"Tracking and interaction-force errors, {path.replace('_', '-')}"))
+        figures.append(
+            (
+                _save(fig, folder, f"errors_{path}.png"),
+                f"Tracking and interaction-force errors, {path.replace('_', '-')}",
+            )
+        )
     swept = [name for name in names if name not in NO_MASS_SWEEP]
-    columns = min(len(names), 4)                  # a grid, not one row of 11 panels
+    columns = min(len(names), 4)  # a grid, not one row of 11 panels
     panel_rows = -(-len(names) // columns)
     fig = Figure(figsize=(3.2 * columns, 3.0 * panel_rows + 0.6))
     grid_axes = fig.subplots(nrows=panel_rows, ncols=columns, squeeze=False).ravel()
-    for spare in grid_axes[len(names):]:
+    for spare in grid_axes[len(names) :]:
         spare.set_visible(False)
-    axes = grid_axes[:len(names)]
+    axes = grid_axes[: len(names)]
     cmap = matplotlib.colormaps["RdYlGn"].with_extremes(bad="lightgray")
-    for ax, name in zip(axes, names):             # every controller has its panel
+    for ax, name in zip(axes, names):  # every controller has its panel
         periods, delays, grid = comparison.stability(name)
         ax.set_title(name, fontsize="small")
         if grid.size == 0:
-            ax.text(0.5, 0.5, "no runs", ha="center", va="center", transform=ax.transAxes,
-                    fontsize="small")
+            ax.text(0.5, 0.5, "no runs", ha="center", va="center", transform=ax.transAxes, fontsize="small")
             ax.set_xticks([])
             ax.set_yticks([])
             continue
@@ -93,8 +96,12 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
     for ax in axes[::columns]:
         ax.set_ylabel("control period (ms)")
     fig.suptitle("Stability map on the circle (green: stable, gray: not run)")
-    figures.append((_save(fig, folder, "stability_map.png"),
-                    "Stability map: control period x input delay (green: stable, gray: not run)"))
+    figures.append(
+        (
+            _save(fig, folder, "stability_map.png"),
+            "Stability map: control period x input delay (green: stable, gray: not run)",
+        )
+    )
     masses = sorted({r.case.plant_mass for r in comparison.results})
     fig = Figure(figsize=(12, 7))
     axes = fig.subplots(2, len(PATHS))
@@ -119,8 +126,7 @@ def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, 
             ax.set_xlabel("plant object mass (kg); controllers assume 10 kg")
             ax.grid(alpha=0.3, which="both")
     _legend(axes[0, 0])
-    figures.append((_save(fig, folder, "mass_robustness.png"),
-                    "Robustness to the object mass"))
+    figures.append((_save(fig, folder, "mass_robustness.png"), "Robustness to the object mass"))
     return figures + _extra_figures(comparison.extras, folder)
 
 
@@ -128,8 +134,9 @@ def _extra_figures(extras: dict, folder: Path) -> list[tuple[str, str]]:
     """The friction-margin and actuator-loss figures of the comparison's own runs
     (:mod:`closedchain.analysis.comparison.extras`), where it has them."""
     figures = []
-    friction = {mode: extras[f"friction_{mode}"] for mode in ("constant", "online")
-                if f"friction_{mode}" in extras}
+    friction = {
+        mode: extras[f"friction_{mode}"] for mode in ("constant", "online") if f"friction_{mode}" in extras
+    }
     if friction:
         spec = next(iter(friction.values())).spec
         fig = Figure(figsize=(4.8 * len(spec.contacts), 3.8))
@@ -138,13 +145,19 @@ def _extra_figures(extras: dict, folder: Path) -> list[tuple[str, str]]:
         for k, ax in enumerate(axes):
             plot_friction_margin(ax, reports, k, spec)
         axes[0].legend(fontsize="x-small")
-        fig.suptitle("dual_arm_box_friction: friction margin, constant set-point vs online "
-                     "squeeze")
-        figures.append((_save(fig, folder, "friction_margin.png"),
-                        "Friction margin mu f_n - |f_t| per contact: constant internal-force "
-                        "set-point against the online squeeze (below 0: slip)"))
-    lost = {mode: extras[f"actuator_loss_{mode}"] for mode in ("switched", "unswitched")
-            if f"actuator_loss_{mode}" in extras}
+        fig.suptitle("dual_arm_box_friction: friction margin, constant set-point vs online squeeze")
+        figures.append(
+            (
+                _save(fig, folder, "friction_margin.png"),
+                "Friction margin mu f_n - |f_t| per contact: constant internal-force "
+                "set-point against the online squeeze (below 0: slip)",
+            )
+        )
+    lost = {
+        mode: extras[f"actuator_loss_{mode}"]
+        for mode in ("switched", "unswitched")
+        if f"actuator_loss_{mode}" in extras
+    }
     if lost:
         fig = Figure(figsize=(12, 4))
         track, force = fig.subplots(1, 2)
@@ -156,13 +169,16 @@ def _extra_figures(extras: dict, folder: Path) -> list[tuple[str, str]]:
         track.set_ylabel("|p - p_d| (m)")
         force.set_ylabel("controlled |t - t_d| (N)")
         for ax in (track, force):
-            ax.axvline(failure.time, color="black", lw=0.8, ls="--",
-                       label=f"joint {failure.joint} lost")
+            ax.axvline(failure.time, color="black", lw=0.8, ls="--", label=f"joint {failure.joint} lost")
             ax.set_xlabel("t (s)")
             ax.grid(alpha=0.3, which="both")
             _legend(ax)
         fig.suptitle("paper_circle_actuator_loss: switched to the reduced output set vs not")
-        figures.append((_save(fig, folder, "actuator_loss.png"),
-                        f"One actuator lost at {failure.time:g} s: tracking and force errors, "
-                        "switched vs unswitched controller"))
+        figures.append(
+            (
+                _save(fig, folder, "actuator_loss.png"),
+                f"One actuator lost at {failure.time:g} s: tracking and force errors, "
+                "switched vs unswitched controller",
+            )
+        )
     return figures

@@ -34,8 +34,11 @@ def comparison_figures_3d(comparison: Comparison3D, folder: Path) -> list[tuple[
     """
     fig = Figure(figsize=(14, 4))
     axes = fig.subplots(1, 3)
-    panels = (("position_error", "|com - com_d| (m)"), ("angle_error", "angle of R_d^T R (rad)"),
-              ("force_error", "|t - t_d| (N, N m)"))
+    panels = (
+        ("position_error", "|com - com_d| (m)"),
+        ("angle_error", "angle of R_d^T R (rad)"),
+        ("force_error", "|t - t_d| (N, N m)"),
+    )
     for name, run in comparison.runs.items():
         for ax, (key, _) in zip(axes, panels):
             ax.semilogy(run.result.time, np.maximum(getattr(run.result, key), FLOOR), label=name)
@@ -47,5 +50,10 @@ def comparison_figures_3d(comparison: Comparison3D, folder: Path) -> list[tuple[
     fig.suptitle(f"{comparison.scenario.name}: errors on the reduced plant")
     fig.tight_layout()
     fig.savefig(Path(folder) / "errors.png", dpi=100)
-    return [("errors.png", f"{comparison.scenario.name}: tracking, angle and internal-wrench "
-                           "errors against time, one curve per controller (log scale)")]
+    return [
+        (
+            "errors.png",
+            f"{comparison.scenario.name}: tracking, angle and internal-wrench "
+            "errors against time, one curve per controller (log scale)",
+        )
+    ]

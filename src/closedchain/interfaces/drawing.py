@@ -33,8 +33,10 @@ def arm_points(mechanism: Mechanism, q) -> list[np.ndarray]:
         One per arm, in arm order: shape (n_arm + 1, 2), m (base, joint axes, tip).
     """
     q = np.asarray(q, dtype=float)
-    return [np.array(ArmState(arm, q[mechanism.joint_slice(arm.name)]).points, dtype=float)
-            for arm in mechanism.arms]
+    return [
+        np.array(ArmState(arm, q[mechanism.joint_slice(arm.name)]).points, dtype=float)
+        for arm in mechanism.arms
+    ]
 
 
 def object_outline(mechanism: Mechanism, pose) -> np.ndarray:
@@ -61,11 +63,10 @@ def object_outline(mechanism: Mechanism, pose) -> np.ndarray:
     centre = local.mean(axis=0)
     order = np.argsort(np.arctan2(local[:, 1] - centre[1], local[:, 0] - centre[0]))
     local = local[order]
-    if len(local) == 2:                    # a bar, drawn with a little width
+    if len(local) == 2:  # a bar, drawn with a little width
         axis = local[1] - local[0]
         normal = 0.08 * np.array([-axis[1], axis[0]])
-        local = np.array([local[0] - normal, local[1] - normal, local[1] + normal,
-                          local[0] + normal])
+        local = np.array([local[0] - normal, local[1] - normal, local[1] + normal, local[0] + normal])
     c, s = np.cos(pose[2]), np.sin(pose[2])
     world = local @ np.array([[c, s], [-s, c]]) + pose[0:2]
     return np.vstack([world, world[:1]])

@@ -14,12 +14,13 @@ from ..analysis.scenario import ScenarioRun, run_scenario
 from ..control.friction import FrictionSetpoint
 from ..errors import ClosedChainError
 
-__all__ = ["STYLES", "friction_figure", "friction_reports", "plot_friction_margin",
-           "plot_normal_force"]
+__all__ = ["STYLES", "friction_figure", "friction_reports", "plot_friction_margin", "plot_normal_force"]
 
 #: Line style per set-point mode.
-STYLES = {"online": dict(color="tab:blue", lw=1.4, label="online squeeze (QP)"),
-          "constant": dict(color="tab:red", lw=1.4, ls="--", label="constant set-point")}
+STYLES = {
+    "online": dict(color="tab:blue", lw=1.4, label="online squeeze (QP)"),
+    "constant": dict(color="tab:red", lw=1.4, ls="--", label="constant set-point"),
+}
 
 
 def plot_friction_margin(ax, reports: dict, k: int, spec: FrictionSpec) -> None:
@@ -69,8 +70,7 @@ def plot_normal_force(ax, reports: dict, k: int, spec: FrictionSpec) -> None:
     ax.grid(alpha=0.3)
 
 
-def friction_figure(reports: dict[str, FrictionReport], spec: FrictionSpec, path: Path,
-                    name: str) -> None:
+def friction_figure(reports: dict[str, FrictionReport], spec: FrictionSpec, path: Path, name: str) -> None:
     """Write the figure (PNG) titled with the scenario file's ``name``: per contact a
     column, margins above, normal forces below; ``reports`` by set-point mode ("online",
     "constant").
@@ -99,12 +99,17 @@ def friction_figure(reports: dict[str, FrictionReport], spec: FrictionSpec, path
 
 def _report(run: ScenarioRun) -> FrictionReport:
     online = run.scenario.controller().force_setpoint
-    return friction_report(run.result, run.scenario.mechanism, run.scenario.friction,  # type: ignore[arg-type]
-                           setpoint=online if isinstance(online, FrictionSetpoint) else None)
+    return friction_report(
+        run.result,
+        run.scenario.mechanism,
+        run.scenario.friction,  # type: ignore[arg-type]
+        setpoint=online if isinstance(online, FrictionSetpoint) else None,
+    )
 
 
-def friction_reports(run: ScenarioRun, *, plant: str = "reduced",
-                     link_mass: float = 1e-3) -> dict[str, FrictionReport] | None:
+def friction_reports(
+    run: ScenarioRun, *, plant: str = "reduced", link_mass: float = 1e-3
+) -> dict[str, FrictionReport] | None:
     """The friction reports of ``run`` and of the same scenario with the other set-point
     mode, run on the same plant, by mode; the other run's summary goes into
     ``run.metrics["friction"]["other_setpoint"]`` (its error message where it cannot run:
@@ -130,8 +135,7 @@ def friction_reports(run: ScenarioRun, *, plant: str = "reduced",
         return None
     reports = {spec.setpoint: _report(run)}
     other = "constant" if spec.setpoint == "online" else "online"
-    scenario = dataclasses.replace(run.scenario, friction=dataclasses.replace(
-        spec, setpoint=other))
+    scenario = dataclasses.replace(run.scenario, friction=dataclasses.replace(spec, setpoint=other))
     try:
         other_run = run_scenario(scenario, plant=plant, link_mass=link_mass)
     except ClosedChainError as error:
@@ -139,6 +143,8 @@ def friction_reports(run: ScenarioRun, *, plant: str = "reduced",
         return reports
     reports[other] = _report(other_run)
     run.metrics["friction"]["other_setpoint"] = {
-        "setpoint": other, "status": other_run.result.status.value,
-        **{k: v for k, v in reports[other].metrics().items() if k != "infeasible"}}
+        "setpoint": other,
+        "status": other_run.result.status.value,
+        **{k: v for k, v in reports[other].metrics().items() if k != "infeasible"},
+    }
     return reports

@@ -17,7 +17,7 @@ import threading
 __all__ = ["check", "clear", "sigint_guard"]
 
 _pending = threading.Event()
-_seen = threading.Event()          # a Ctrl-C came during the guarded command (not cleared)
+_seen = threading.Event()  # a Ctrl-C came during the guarded command (not cleared)
 
 
 def _handler(signum, frame):
@@ -71,8 +71,10 @@ def sigint_guard(*, ignore_after: bool = False):
     """
     clear()
     _seen.clear()
-    if (threading.current_thread() is not threading.main_thread()
-            or signal.getsignal(signal.SIGINT) is not signal.default_int_handler):
+    if (
+        threading.current_thread() is not threading.main_thread()
+        or signal.getsignal(signal.SIGINT) is not signal.default_int_handler
+    ):
         yield
         return
     previous = signal.signal(signal.SIGINT, _handler)
@@ -94,6 +96,7 @@ def _forget_unhandled() -> None:
     absent (another interpreter)."""
     try:
         import ctypes
+
         ctypes.c_int.in_dll(ctypes.pythonapi, "_Py_UnhandledKeyboardInterrupt").value = 0
     except (ImportError, ValueError, AttributeError, OSError):
         pass

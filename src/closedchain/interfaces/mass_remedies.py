@@ -22,8 +22,7 @@ from ..analysis.mass_remedies import MassRemedies, run_mass_remedies
 from ..errors import ClosedChainError
 from .output import check_jobs, check_output, output_lock, staged_output, write_json
 
-__all__ = ["inertial_estimate_figure", "main", "mass_estimate_figure", "render_planar",
-           "render_remedies"]
+__all__ = ["inertial_estimate_figure", "main", "mass_estimate_figure", "render_planar", "render_remedies"]
 
 
 def _mm(value) -> str:
@@ -42,18 +41,28 @@ def render_remedies(remedies: MassRemedies) -> str:
     torque the path needs after 0.1 s (the ``unlimited`` law's, N m), the final mass
     estimate (kg) and the status."""
     rows = remedies.rows()
-    exact = {(r["path"], r["plant_mass_kg"]): r["force_error_max_after_0.1s_N"] for r in rows
-             if r["law"] == "exact"}
-    needed = {(r["path"], r["plant_mass_kg"]): r["peak_torque_after_0.1s_Nm"] for r in rows
-              if r["law"] == "unlimited"}
-    lines = ["# The paper's law, integral action and mass adaptation under a wrong load mass",
-             "", "Nominal (controller) mass 10 kg, 150 N m limit, reduced plant, 1 ms. "
-             "`needed`: the largest torque after 0.1 s of the paper's law told the true mass "
-             "without a limit (what the path itself asks).", "",
-             "| path | plant mass kg | law | max err after 0.5 s mm | after 1 s mm "
-             "| force err after 0.1 s N | / exact | peak torque / limit after 0.3 s "
-             "| time at limit s (after 0.3 s) | needed N m | final estimate kg | status |",
-             "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+    exact = {
+        (r["path"], r["plant_mass_kg"]): r["force_error_max_after_0.1s_N"]
+        for r in rows
+        if r["law"] == "exact"
+    }
+    needed = {
+        (r["path"], r["plant_mass_kg"]): r["peak_torque_after_0.1s_Nm"]
+        for r in rows
+        if r["law"] == "unlimited"
+    }
+    lines = [
+        "# The paper's law, integral action and mass adaptation under a wrong load mass",
+        "",
+        "Nominal (controller) mass 10 kg, 150 N m limit, reduced plant, 1 ms. "
+        "`needed`: the largest torque after 0.1 s of the paper's law told the true mass "
+        "without a limit (what the path itself asks).",
+        "",
+        "| path | plant mass kg | law | max err after 0.5 s mm | after 1 s mm "
+        "| force err after 0.1 s N | / exact | peak torque / limit after 0.3 s "
+        "| time at limit s (after 0.3 s) | needed N m | final estimate kg | status |",
+        "|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---|",
+    ]
     for r in sorted(rows, key=lambda r: (r["path"], r["plant_mass_kg"])):
         if r["law"] == "unlimited":
             continue
@@ -61,13 +70,15 @@ def render_remedies(remedies: MassRemedies) -> str:
         force, reference = r["force_error_max_after_0.1s_N"], exact.get(key)
         ratio = "-" if force is None or not reference else f"{force / reference:.3g}"
         status = r["status"] + (f" ({r['criterion']})" if r["criterion"] else "")
-        lines.append(f"| {r['path']} | {r['plant_mass_kg']:g} | {r['law']} | "
-                     f"{_mm(r['tracking_max_after_0.5s_m'])} | "
-                     f"{_mm(r['tracking_max_after_1s_m'])} | {_n(force)} | {ratio} | "
-                     f"{_n(r['peak_torque_over_limit_after_0.3s'])} | "
-                     f"{r['time_at_limit_s']:.3f} ({r['time_at_limit_after_0.3s_s']:.3f}) | "
-                     f"{_n(needed.get(key))} | "
-                     f"{_n(r['final_mass_estimate_kg'])} | {status} |")
+        lines.append(
+            f"| {r['path']} | {r['plant_mass_kg']:g} | {r['law']} | "
+            f"{_mm(r['tracking_max_after_0.5s_m'])} | "
+            f"{_mm(r['tracking_max_after_1s_m'])} | {_n(force)} | {ratio} | "
+            f"{_n(r['peak_torque_over_limit_after_0.3s'])} | "
+            f"{r['time_at_limit_s']:.3f} ({r['time_at_limit_after_0.3s_s']:.3f}) | "
+            f"{_n(needed.get(key))} | "
+            f"{_n(r['final_mass_estimate_kg'])} | {status} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -81,23 +92,27 @@ def render_planar(remedies: MassRemedies) -> str:
     error after 0.1 s (N) and its ratio to the exact-model run's, the final mass and
     inertia estimates (relative to the plant's) and status."""
     rows = remedies.rows()
-    exact = {(r["path"], r["error"]): r["force_error_max_after_0.1s_N"] for r in rows
-             if r["law"] == "exact"}
-    lines = ["# Integral action, mass and inertia adaptation on the planar scenarios", "",
-             "The plant's object mass and/or inertia off by the factor; the controller "
-             "keeps the file's.", "",
-             "| scenario | error | law | max err after 1 s mm | angle err after 0.5 s rad | "
-             "force err after 0.1 s N | / exact | mass estimate | inertia estimate | status |",
-             "|---|---|---|---:|---:|---:|---:|---:|---:|---|"]
+    exact = {(r["path"], r["error"]): r["force_error_max_after_0.1s_N"] for r in rows if r["law"] == "exact"}
+    lines = [
+        "# Integral action, mass and inertia adaptation on the planar scenarios",
+        "",
+        "The plant's object mass and/or inertia off by the factor; the controller keeps the file's.",
+        "",
+        "| scenario | error | law | max err after 1 s mm | angle err after 0.5 s rad | "
+        "force err after 0.1 s N | / exact | mass estimate | inertia estimate | status |",
+        "|---|---|---|---:|---:|---:|---:|---:|---:|---|",
+    ]
     for r in rows:
         force, reference = r["force_error_max_after_0.1s_N"], exact.get((r["path"], r["error"]))
         ratio = "-" if force is None or not reference else f"{force / reference:.3g}"
-        lines.append(f"| {r['path']} | {r['error']} | {r['law']} | "
-                     f"{_mm(r['tracking_max_after_1s_m'])} | "
-                     f"{_n(r['angle_max_after_0.5s_rad'])} | {_n(force)} | {ratio} | "
-                     f"{_relative(r['final_mass_estimate_kg'], r['plant_mass_kg'])} | "
-                     f"{_relative(r['final_inertia_estimate_kg_m2'], r['plant_inertia_kg_m2'])}"
-                     f" | {r['status']} |")
+        lines.append(
+            f"| {r['path']} | {r['error']} | {r['law']} | "
+            f"{_mm(r['tracking_max_after_1s_m'])} | "
+            f"{_n(r['angle_max_after_0.5s_rad'])} | {_n(force)} | {ratio} | "
+            f"{_relative(r['final_mass_estimate_kg'], r['plant_mass_kg'])} | "
+            f"{_relative(r['final_inertia_estimate_kg_m2'], r['plant_inertia_kg_m2'])}"
+            f" | {r['status']} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -113,13 +128,14 @@ def inertial_estimate_figure(remedies: MassRemedies, target: Path) -> None:
                 continue
             run = remedies.runs[name]
             obj, memory = run.scenario.mechanism.object, run.result.controller_memory
-            for ax, values, truth in ((axes[0], [m.mass for m in memory], obj.mass),
-                                      (axes[1], [m.inertia for m in memory], obj.inertia)):  # type: ignore[union-attr]
+            for ax, values, truth in (
+                (axes[0], [m.mass for m in memory], obj.mass),
+                (axes[1], [m.inertia for m in memory], obj.inertia),  # type: ignore[union-attr]
+            ):
                 ax.plot(run.result.time, np.asarray(values) / truth, label=error)
         for ax, what in zip(axes, ("mass", "inertia")):
             ax.axhline(1.0, color="k", linestyle="--", linewidth=0.8)
-            ax.set(title=f"{scenario}: {what} estimate / plant's", xlabel="t (s)",
-                   ylabel="estimate / true")
+            ax.set(title=f"{scenario}: {what} estimate / plant's", xlabel="t (s)", ylabel="estimate / true")
             ax.set_xscale("symlog", linthresh=0.01)
             ax.set_xlim(left=0.0)
             ax.legend(fontsize="x-small")
@@ -140,8 +156,11 @@ def mass_estimate_figure(remedies: MassRemedies, target: Path) -> None:
             run = remedies.runs[name]
             mass = float(run.scenario.mechanism.object.mass)
             label = error if isinstance(error, str) else f"plant {mass:g} kg"
-            line, = ax.plot(run.result.time, [m.mass for m in run.result.controller_memory],
-                            label=f"{label} ({run.result.status})")
+            (line,) = ax.plot(
+                run.result.time,
+                [m.mass for m in run.result.controller_memory],
+                label=f"{label} ({run.result.status})",
+            )
             ax.axhline(mass, color=line.get_color(), linestyle="--", linewidth=0.8)
         ax.set(title=f"{path}: mass estimate", xlabel="t (s)", ylabel="estimate (kg)")
         ax.legend(fontsize="x-small")
@@ -150,13 +169,17 @@ def mass_estimate_figure(remedies: MassRemedies, target: Path) -> None:
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m closedchain.interfaces.mass_remedies",
-                                     description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="python -m closedchain.interfaces.mass_remedies", description=__doc__.splitlines()[0]
+    )
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--force", action="store_true", help="replace an existing --out")
     parser.add_argument("--jobs", type=int, default=None, help="worker processes")
-    parser.add_argument("--planar", action="store_true",
-                        help="the box and three-finger scenarios with mass and inertia errors")
+    parser.add_argument(
+        "--planar",
+        action="store_true",
+        help="the box and three-finger scenarios with mass and inertia errors",
+    )
     args = parser.parse_args(argv)
     try:
         check_jobs(args)
@@ -174,8 +197,7 @@ def main(argv=None) -> int:
     except ClosedChainError as error:
         print(f"error: {error}", file=sys.stderr)
         return 2
-    print(f"wrote {args.out}/remedies.md ({len(remedies.runs)} runs) in "
-          f"{time.perf_counter() - start:.0f} s")
+    print(f"wrote {args.out}/remedies.md ({len(remedies.runs)} runs) in {time.perf_counter() - start:.0f} s")
     return 0
 
 

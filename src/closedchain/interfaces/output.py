@@ -33,8 +33,15 @@ from ..errors import ConfigError
 if TYPE_CHECKING:  # the analysis layer is imported where it is used: ``--help`` stays light
     from ..analysis.scenario import ScenarioRun
 
-__all__ = ["check_jobs", "check_output", "output_lock", "scenario_json", "staged_output", "write_json",
-           "write_run"]
+__all__ = [
+    "check_jobs",
+    "check_output",
+    "output_lock",
+    "scenario_json",
+    "staged_output",
+    "write_json",
+    "write_run",
+]
 
 
 def _show(target: Path) -> str:
@@ -88,20 +95,26 @@ def check_output(target, *, is_file: bool = False, force: bool = False, keep=())
         raise ConfigError(f"--out '': expected {'a file' if is_file else 'a folder'} name")
     target = Path(target)
     kind = "a file path" if is_file else "a folder"
-    exists, is_dir = os.path.lexists(target), os.path.isdir(target)   # no OSError: ENAMETOOLONG
+    exists, is_dir = os.path.lexists(target), os.path.isdir(target)  # no OSError: ENAMETOOLONG
     if exists and (is_dir if is_file else not is_dir):
-        raise ConfigError(f"--out {_show(target)}: exists and is "
-                          f"{'a folder' if is_file else 'not a folder'}; expected {kind}")
+        raise ConfigError(
+            f"--out {_show(target)}: exists and is "
+            f"{'a folder' if is_file else 'not a folder'}; expected {kind}"
+        )
     here = target.resolve()
     for path in (Path.cwd(), *map(Path, keep)):
         path = path.resolve()
         if path == here or here in path.parents:
             what = "the current folder" if path == Path.cwd().resolve() else str(path)
-            raise ConfigError(f"--out {_show(target)}: is or holds {what}; expected a folder of "
-                              "its own (it is replaced whole)")
+            raise ConfigError(
+                f"--out {_show(target)}: is or holds {what}; expected a folder of "
+                "its own (it is replaced whole)"
+            )
     if exists and not force and (is_file or any(target.iterdir())):
-        raise ConfigError(f"--out {_show(target)}: exists{'' if is_file else ' and is not empty'}"
-                          "; use --force to replace it")
+        raise ConfigError(
+            f"--out {_show(target)}: exists{'' if is_file else ' and is not empty'}"
+            "; use --force to replace it"
+        )
     parent = _existing_ancestor(target)
     if not parent.is_dir():
         raise ConfigError(f"--out {_show(target)}: {parent} is a file, not a folder")
@@ -118,8 +131,9 @@ def _probe(target: Path, parent: Path) -> None:
         probe = Path(tempfile.mkdtemp(prefix=f"{_prefix(target)}-probe-", dir=parent))
         (probe / target.resolve().relative_to(parent.resolve())).mkdir(parents=True)
     except OSError as error:
-        raise ConfigError(f"--out {_show(target)}: cannot create it in {parent}: "
-                          f"{error.strerror or error}") from None
+        raise ConfigError(
+            f"--out {_show(target)}: cannot create it in {parent}: {error.strerror or error}"
+        ) from None
     finally:
         if probe is not None:
             shutil.rmtree(probe, ignore_errors=True)
@@ -148,21 +162,26 @@ def output_lock(target):
     target = Path(target)
     parent = _existing_ancestor(target)
     relative = target.resolve().relative_to(parent.resolve())
-    name = _prefix(target) if len(relative.parts) == 1 else \
-        f".{hashlib.sha1(os.fsencode(str(relative))).hexdigest()[:16]}"
+    name = (
+        _prefix(target)
+        if len(relative.parts) == 1
+        else f".{hashlib.sha1(os.fsencode(str(relative))).hexdigest()[:16]}"
+    )
     path = parent / f"{name}.lock"
-    for _ in range(10):        # another run may remove the file between our open and flock
+    for _ in range(10):  # another run may remove the file between our open and flock
         try:
             handle = open(path, "a+")
         except OSError as error:
-            raise ConfigError(f"--out {_show(target)}: cannot create its lock file {path}: "
-                              f"{error.strerror}") from None
+            raise ConfigError(
+                f"--out {_show(target)}: cannot create its lock file {path}: {error.strerror}"
+            ) from None
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
             handle.close()
-            raise ConfigError(f"--out {_show(target)}: another closedchain run is writing it "
-                              f"(it holds {path})") from None
+            raise ConfigError(
+                f"--out {_show(target)}: another closedchain run is writing it (it holds {path})"
+            ) from None
         try:
             same = os.stat(path).st_ino == os.fstat(handle.fileno()).st_ino
         except FileNotFoundError:
@@ -176,7 +195,7 @@ def output_lock(target):
         yield path
     finally:
         with contextlib.suppress(OSError):
-            path.unlink()           # while still holding it: a waiting run retries on a new file
+            path.unlink()  # while still holding it: a waiting run retries on a new file
         handle.close()
 
 
@@ -212,12 +231,14 @@ def staged_output(target, *, force: bool = False):
         staging = Path(tempfile.mkdtemp(prefix=f"{_prefix(target)}-", dir=target.parent))
         umask = os.umask(0)
         os.umask(umask)
-        staging.chmod(0o777 & ~umask)       # mkdtemp makes it 0700; the result is not secret
+        staging.chmod(0o777 & ~umask)  # mkdtemp makes it 0700; the result is not secret
         yield staging
         if target.exists() or target.is_symlink():
             if not (force or (target.is_dir() and not any(target.iterdir()))):
-                raise ConfigError(f"--out {_show(target)}: appeared while running and is not "
-                                  "empty; use --force to replace it")
+                raise ConfigError(
+                    f"--out {_show(target)}: appeared while running and is not "
+                    "empty; use --force to replace it"
+                )
             old = Path(tempfile.mkdtemp(prefix=f"{_prefix(target)}-old-", dir=target.parent))
             target.rename(old / "old")
             staging.rename(target)
@@ -225,10 +246,10 @@ def staged_output(target, *, force: bool = False):
         else:
             staging.rename(target)
     except OSError as error:
-        what = {errno.ENOSPC: "no space left on the device",
-                errno.EDQUOT: "disk quota exceeded"}.get(error.errno or 0, error.strerror or str(error))
-        raise ConfigError(f"--out {_show(target)}: writing failed ({what}); nothing written") \
-            from None
+        what = {errno.ENOSPC: "no space left on the device", errno.EDQUOT: "disk quota exceeded"}.get(
+            error.errno or 0, error.strerror or str(error)
+        )
+        raise ConfigError(f"--out {_show(target)}: writing failed ({what}); nothing written") from None
     finally:
         if staging is not None and staging.exists():
             shutil.rmtree(staging, ignore_errors=True)
@@ -282,6 +303,7 @@ def scenario_json(scenario) -> dict:
         The scenario file's document, or ``{"name": ..., "note": why not}``.
     """
     from ..analysis.config import scenario_document
+
     try:
         return scenario_document(scenario)
     except ConfigError as error:
@@ -311,6 +333,5 @@ def check_jobs(args, option: str = "--jobs", key: str = "jobs") -> None:
         raise ConfigError(f"{option} {jobs!r}: expected at least 1")
     cores = os.cpu_count() or 1
     if jobs is not None and jobs > cores:
-        print(f"note: {option} {jobs} is more than the {cores} CPU cores; using {cores}",
-              file=sys.stderr)
+        print(f"note: {option} {jobs} is more than the {cores} CPU cores; using {cores}", file=sys.stderr)
         setattr(args, key, cores)

@@ -16,11 +16,30 @@ from matplotlib.figure import Figure
 
 from ..analysis.reproduction import PAPER_MASSES, Reproduction, early_force_error
 from ..analysis.scenario import ScenarioRun
-from .run_plots import (plot_errors, plot_force_error, plot_forces, plot_path, plot_torques,
-                        plot_tracking_error, plot_velocity, run_overview)
+from .run_plots import (
+    plot_errors,
+    plot_force_error,
+    plot_forces,
+    plot_path,
+    plot_torques,
+    plot_tracking_error,
+    plot_velocity,
+    run_overview,
+)
 
-__all__ = ["error_figure", "force_figure", "paper_figures", "plot_errors", "plot_forces",
-           "plot_path", "plot_torques", "plot_velocity", "run_overview", "validation_figures"]
+__all__ = [
+    "error_figure",
+    "force_figure",
+    "paper_figures",
+    "plot_errors",
+    "plot_forces",
+    "plot_path",
+    "plot_torques",
+    "plot_velocity",
+    "run_overview",
+    "validation_figures",
+]
+
 
 def _save(fig: Figure, folder: Path, name: str) -> str:
     fig.tight_layout()
@@ -108,19 +127,22 @@ def _mass_summary(rep: Reproduction, folder: Path) -> str:
         rows = rep.mass_rows(path)
         nominal = rep.runs[path]
         mass = [r["plant_mass_kg"] for r in rows]
-        with_nominal = sorted([*zip(mass, rows), (nominal.scenario.nominal_mass, None)],
-                              key=lambda pair: pair[0])  # type: ignore[arg-type, return-value]
+        with_nominal = sorted(
+            [*zip(mass, rows), (nominal.scenario.nominal_mass, None)],
+            key=lambda pair: pair[0],  # type: ignore[arg-type, return-value]
+        )
         masses = [m for m, _ in with_nominal]
-        track = [1e3 * (r["tracking_max_after_0.5s_m"] if r else
-                        nominal.metrics["tracking_max_after_0.5s_m"]) for _, r in with_nominal]
-        early = [r["force_error_max_first_0.1s_N"] if r else early_force_error(nominal)
-                 for _, r in with_nominal]
+        track = [
+            1e3 * (r["tracking_max_after_0.5s_m"] if r else nominal.metrics["tracking_max_after_0.5s_m"])
+            for _, r in with_nominal
+        ]
+        early = [
+            r["force_error_max_first_0.1s_N"] if r else early_force_error(nominal) for _, r in with_nominal
+        ]
         limited = dict(color=color, marker=marker, ls="-", label=f"{path}, 150 N m limit")
-        free = dict(color=color, marker=marker, ls="--", mfc="none", ms=9, lw=1.0,
-                    label=f"{path}, no limit")
+        free = dict(color=color, marker=marker, ls="--", mfc="none", ms=9, lw=1.0, label=f"{path}, no limit")
         left.semilogy(masses, track, **limited)
-        left.semilogy(mass, [1e3 * r["unlimited_tracking_max_after_0.5s_m"] for r in rows],
-                      **free)
+        left.semilogy(mass, [1e3 * r["unlimited_tracking_max_after_0.5s_m"] for r in rows], **free)
         right.semilogy(masses, early, **limited)
         right.semilogy(mass, [r["unlimited_force_error_max_N"] for r in rows], **free)
     left.set_ylabel("max |p - p_d| after 0.5 s (mm)")
@@ -129,12 +151,20 @@ def _mass_summary(rep: Reproduction, folder: Path) -> str:
     right.set_title("force error: t < 0.1 s (limit), whole run (no limit)", fontsize="medium")
     for ax in (left, right):
         ax.axvline(10.0, color="gray", lw=0.8, ls=":")
-        ax.text(10.0, 1.0, " nominal", transform=ax.get_xaxis_transform(), va="top",
-                fontsize="small", color="gray")
+        ax.text(
+            10.0,
+            1.0,
+            " nominal",
+            transform=ax.get_xaxis_transform(),
+            va="top",
+            fontsize="small",
+            color="gray",
+        )
         ax.set_xlabel("plant object mass (kg); controller assumes 10 kg")
         ax.set_xticks(sorted({*PAPER_MASSES, 10.0}))
-        ax.set_xticklabels([f"{m:g}" if m not in (9.0, 11.0) else "" for m in
-                            sorted({*PAPER_MASSES, 10.0})])     # 9 and 11 crowd the 10
+        ax.set_xticklabels(
+            [f"{m:g}" if m not in (9.0, 11.0) else "" for m in sorted({*PAPER_MASSES, 10.0})]
+        )  # 9 and 11 crowd the 10
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize="small")
     fig.suptitle("Mass-error study")
@@ -166,35 +196,59 @@ def paper_figures(rep: Reproduction, folder: Path) -> list[tuple[str, str]]:
             ("path", lambda ax, r=run: plot_path(ax, r), f"Actual and desired {label}"),
             ("vx", lambda ax, r=run: plot_velocity(ax, r, 0), f"Velocity in x, {label}"),
             ("vy", lambda ax, r=run: plot_velocity(ax, r, 1), f"Velocity in y, {label}"),
-            ("torques_left", lambda ax, r=run: plot_torques(ax, r, "left"),
-             f"Joint torques of the left arm, {label}"),
-            ("torques_right", lambda ax, r=run: plot_torques(ax, r, "right"),
-             f"Joint torques of the right arm, {label}"),
+            (
+                "torques_left",
+                lambda ax, r=run: plot_torques(ax, r, "left"),
+                f"Joint torques of the left arm, {label}",
+            ),
+            (
+                "torques_right",
+                lambda ax, r=run: plot_torques(ax, r, "right"),
+                f"Joint torques of the right arm, {label}",
+            ),
         ]
         for offset, (key, draw, caption) in enumerate(specs):
             number = first + offset
-            name = _single(folder, f"fig{number:02d}_{path}_{key}.png", draw,
-                           f"Fig. {number}: {caption}")
+            name = _single(folder, f"fig{number:02d}_{path}_{key}.png", draw, f"Fig. {number}: {caption}")
             figures.append((name, f"Fig. {number} (reproduced): {caption}"))
         number, caption = first + len(specs), f"Interaction forces, {label}"
         name = f"fig{number:02d}_{path}_forces.png"
         force_figure(run, folder, name, f"Fig. {number}: {caption}")
-        figures.append((name, f"Fig. {number} (reproduced): {caption}, full range (the paper's "
-                              "axis, -0.5 to 3 N, hides the saturation transient) and zoomed"))
+        figures.append(
+            (
+                name,
+                f"Fig. {number} (reproduced): {caption}, full range (the paper's "
+                "axis, -0.5 to 3 N, hides the saturation transient) and zoomed",
+            )
+        )
         name = f"{path}_errors.png"
         error_figure(run, folder, name, f"Paper's {path}: tracking and internal-force errors")
-        figures.append((name, f"The {path}'s tracking error (log, 1 mm line) and internal-force "
-                              "error against time"))
+        figures.append(
+            (name, f"The {path}'s tracking error (log, 1 mm line) and internal-force error against time")
+        )
     heavy = rep.runs["circle_mass_20kg"]
-    figures.append((_single(folder, "fig16_circle_mass_100pct_path.png",
-                            lambda ax: plot_path(ax, heavy),
-                            "Fig. 16: circle with 100 % mass error (plant 20 kg)"),
-                    "Fig. 16 (reproduced): circle with 100 % error in the load mass"))
-    force_figure(heavy, folder, "fig17_circle_mass_100pct_forces.png",
-                 "Fig. 17: interaction forces, 100 % mass error")
-    figures.append(("fig17_circle_mass_100pct_forces.png", "Fig. 17 (reproduced): interaction "
-                    "forces with 100 % error in the load mass, full range and zoomed (as "
-                    "Figs. 9 and 15)"))
+    figures.append(
+        (
+            _single(
+                folder,
+                "fig16_circle_mass_100pct_path.png",
+                lambda ax: plot_path(ax, heavy),
+                "Fig. 16: circle with 100 % mass error (plant 20 kg)",
+            ),
+            "Fig. 16 (reproduced): circle with 100 % error in the load mass",
+        )
+    )
+    force_figure(
+        heavy, folder, "fig17_circle_mass_100pct_forces.png", "Fig. 17: interaction forces, 100 % mass error"
+    )
+    figures.append(
+        (
+            "fig17_circle_mass_100pct_forces.png",
+            "Fig. 17 (reproduced): interaction "
+            "forces with 100 % error in the load mass, full range and zoomed (as "
+            "Figs. 9 and 15)",
+        )
+    )
     figures.append((_mass_summary(rep, folder), "Mass-error study: tracking and force errors"))
     for path in numbers:
         name = f"{path}_overview.png"
@@ -229,14 +283,24 @@ def validation_figures(validation, folder: Path) -> list[tuple[str, str]]:
             n = min(len(result.time), len(reference.time))
             track.semilogy(result.time, np.maximum(result.position_error, 1e-12), label=plant)
             for axis, name in enumerate(result.layout.internal[:2]):
-                force.plot(result.time, result.interaction_force[:, axis],
-                           ls="-" if axis == 0 else "--", label=f"{plant} {name}")
+                force.plot(
+                    result.time,
+                    result.interaction_force[:, axis],
+                    ls="-" if axis == 0 else "--",
+                    label=f"{plant} {name}",
+                )
             if plant != "reduced":
-                closure.semilogy(result.time[:n], np.maximum(np.linalg.norm(
-                    result.position[:n] - reference.position[:n], axis=1), 1e-15),
-                    label=f"{plant}: |p - p_reduced|")
-                closure.semilogy(result.time, np.maximum(result.closure_error, 1e-15), ls=":",
-                                 label=f"{plant}: closure error")
+                closure.semilogy(
+                    result.time[:n],
+                    np.maximum(np.linalg.norm(result.position[:n] - reference.position[:n], axis=1), 1e-15),
+                    label=f"{plant}: |p - p_reduced|",
+                )
+                closure.semilogy(
+                    result.time,
+                    np.maximum(result.closure_error, 1e-15),
+                    ls=":",
+                    label=f"{plant}: closure error",
+                )
         track.set_ylabel("|p - p_d| (m)")
         force.set_ylabel("internal force (N)")
         closure.set_ylabel("m")
@@ -245,8 +309,12 @@ def validation_figures(validation, folder: Path) -> list[tuple[str, str]]:
             ax.grid(alpha=0.3)
             ax.legend(fontsize="x-small")
         fig.suptitle(f"{path} on every plant")
-        figures.append((_save(fig, folder, f"overlay_{path}.png"),
-                        f"{path}: tracking error, internal forces and engine differences"))
+        figures.append(
+            (
+                _save(fig, folder, f"overlay_{path}.png"),
+                f"{path}: tracking error, internal forces and engine differences",
+            )
+        )
     if validation.link_masses:
         rows = validation.link_mass_rows()
         fig = Figure(figsize=(11, 4))
@@ -254,10 +322,8 @@ def validation_figures(validation, folder: Path) -> list[tuple[str, str]]:
         for path, marker in (("line", "o"), ("circle", "s")):
             mine = [r for r in rows if r["path"] == path]
             mass = [r["link_mass_kg"] for r in mine]
-            left.loglog(mass, [r["tracking_rms_after_0.5s_m"] for r in mine], marker + "-",
-                        label=path)
-            right.loglog(mass, [r["force_error_max_after_0.5s_N"] for r in mine], marker + "-",
-                         label=path)
+            left.loglog(mass, [r["tracking_rms_after_0.5s_m"] for r in mine], marker + "-", label=path)
+            right.loglog(mass, [r["force_error_max_after_0.5s_N"] for r in mine], marker + "-", label=path)
         left.set_ylabel("RMS |p - p_d| after 0.5 s (m)")
         right.set_ylabel("max |F_I - F_I,d| after 0.5 s (N)")
         for ax in (left, right):
@@ -265,6 +331,10 @@ def validation_figures(validation, folder: Path) -> list[tuple[str, str]]:
             ax.grid(alpha=0.3, which="both")
             ax.legend(fontsize="small")
         fig.suptitle("How far the massless-link assumption carries")
-        figures.append((_save(fig, folder, "link_mass_study.png"),
-                        "Tracking and force errors against link mass (MuJoCo)"))
+        figures.append(
+            (
+                _save(fig, folder, "link_mass_study.png"),
+                "Tracking and force errors against link mass (MuJoCo)",
+            )
+        )
     return figures

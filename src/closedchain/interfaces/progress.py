@@ -20,9 +20,12 @@ def _lazy_bar(description: str, quiet: bool, unit: str, **options):
     def bar_for(total):
         if not bars:
             from tqdm import tqdm
-            bars.append(tqdm(total=total, desc=description, unit=unit, disable=quiet,
-                             file=sys.stderr, **options))
+
+            bars.append(
+                tqdm(total=total, desc=description, unit=unit, disable=quiet, file=sys.stderr, **options)
+            )
         return bars[0]
+
     try:
         yield bar_for
     finally:
@@ -52,6 +55,7 @@ def run_bar(description: str, quiet: bool):
         From the callback, where a Ctrl-C is pending (:func:`.interrupts.check`).
     """
     with _lazy_bar(description, quiet, "run") as bar_for:
+
         def progress(name, done, total):
             interrupts.check()
             bar = bar_for(total)
@@ -59,6 +63,7 @@ def run_bar(description: str, quiet: bool):
             bar.n = done
             bar.set_postfix_str(name)
             bar.refresh()
+
         yield progress
 
 
@@ -84,8 +89,10 @@ def sample_bar(description: str, quiet: bool):
         From the callback, where a Ctrl-C is pending (:func:`.interrupts.check`).
     """
     with _lazy_bar(description, quiet, "sample", mininterval=0.2) as bar_for:
+
         def progress(done, total):
-            interrupts.check()           # a Ctrl-C that CasADi swallowed
+            interrupts.check()  # a Ctrl-C that CasADi swallowed
             bar = bar_for(total)
             bar.update(done - bar.n)
+
         yield progress

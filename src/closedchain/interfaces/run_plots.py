@@ -21,16 +21,37 @@ from ..analysis.scenario import ScenarioRun
 from ..trajectories import path_distances
 from .drawing import arm_points, object_outline
 
-__all__ = ["ACTUAL", "DESIRED", "mark_failure", "plot_errors", "plot_force_error",
-           "plot_forces", "plot_path", "plot_torques", "plot_tracking_error", "plot_velocity",
-           "run_overview", "time_ticks"]
+__all__ = [
+    "ACTUAL",
+    "DESIRED",
+    "mark_failure",
+    "plot_errors",
+    "plot_force_error",
+    "plot_forces",
+    "plot_path",
+    "plot_torques",
+    "plot_tracking_error",
+    "plot_velocity",
+    "run_overview",
+    "time_ticks",
+]
 
 DESIRED = dict(color="black", lw=3.0, alpha=0.3, solid_capstyle="butt", label="desired")
 ACTUAL = dict(color="tab:red", lw=1.1, label="actual")
 FAILED: dict[str, Any] = dict(color="crimson", lw=1.2, ls="-.")
 LOST = dict(color="tab:purple", lw=1.2, ls="--")
-COLORS = ("tab:blue", "tab:green", "tab:orange", "tab:purple", "tab:red", "tab:brown",
-          "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
+COLORS = (
+    "tab:blue",
+    "tab:green",
+    "tab:orange",
+    "tab:purple",
+    "tab:red",
+    "tab:brown",
+    "tab:pink",
+    "tab:gray",
+    "tab:olive",
+    "tab:cyan",
+)
 
 
 def _held(time: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -75,8 +96,12 @@ def mark_failure(ax, run: ScenarioRun) -> None:
     """
     lost = getattr(run.scenario, "actuator_failure", None)
     if lost is not None:
-        ax.axvline(lost.time, **LOST, label=f"joint {lost.joint} lost ({lost.mode.value}) at "
-                   f"{lost.time:g} s{'' if lost.switch else ', no switch'}")
+        ax.axvline(
+            lost.time,
+            **LOST,
+            label=f"joint {lost.joint} lost ({lost.mode.value}) at "
+            f"{lost.time:g} s{'' if lost.switch else ', no switch'}",
+        )
     result = run.result
     if result.completed or not len(result.time):
         return
@@ -107,29 +132,67 @@ def plot_path(ax, run: ScenarioRun, *, draw_linkage: bool = True) -> None:
         step = time_ticks(float(result.time[-1]) or 1.0)
         ticks = np.arange(0.0, result.time[-1] + 0.5 * result.control_period, step)
         marks = np.searchsorted(result.time, ticks - 0.5 * result.control_period)
-        marks = marks[marks < len(result.time)]         # the samples nearest the round times
+        marks = marks[marks < len(result.time)]  # the samples nearest the round times
         for k in marks:
-            ax.plot([desired[k, 0], actual[k, 0]], [desired[k, 1], actual[k, 1]], color="0.5",
-                    lw=0.6, zorder=2)
-        ax.plot(desired[marks, 0], desired[marks, 1], "o", mfc="white", mec="black", ms=4.5,
-                zorder=3, label=f"p_d(t) every {step:g} s")
-        ax.plot(actual[marks, 0], actual[marks, 1], "x", color="tab:red", ms=4.5, zorder=3,
-                label=f"p(t) every {step:g} s")
+            ax.plot(
+                [desired[k, 0], actual[k, 0]], [desired[k, 1], actual[k, 1]], color="0.5", lw=0.6, zorder=2
+            )
+        ax.plot(
+            desired[marks, 0],
+            desired[marks, 1],
+            "o",
+            mfc="white",
+            mec="black",
+            ms=4.5,
+            zorder=3,
+            label=f"p_d(t) every {step:g} s",
+        )
+        ax.plot(
+            actual[marks, 0],
+            actual[marks, 1],
+            "x",
+            color="tab:red",
+            ms=4.5,
+            zorder=3,
+            label=f"p(t) every {step:g} s",
+        )
     if draw_linkage and len(result.time):
         model = run.scenario.mechanism
-        for index, shade, when, offset in ((0, 0.7, "t = 0", (6, -12)),
-                                           (-1, 0.4, f"t = {result.time[-1]:g} s", (-6, 8))):
+        for index, shade, when, offset in (
+            (0, 0.7, "t = 0", (6, -12)),
+            (-1, 0.4, f"t = {result.time[-1]:g} s", (-6, 8)),
+        ):
             for k, points in enumerate(arm_points(model, result.theta[index])):
-                ax.plot(points[:, 0], points[:, 1], "-o", color=str(shade), lw=1.0, ms=3,
-                        zorder=0, label=f"linkage at {when}" if k == 0 else None)
+                ax.plot(
+                    points[:, 0],
+                    points[:, 1],
+                    "-o",
+                    color=str(shade),
+                    lw=1.0,
+                    ms=3,
+                    zorder=0,
+                    label=f"linkage at {when}" if k == 0 else None,
+                )
             outline = object_outline(model, result.pose[index])
             ax.plot(outline[:, 0], outline[:, 1], "-", color=str(shade), lw=1.6, zorder=0)
-            ax.annotate(f"linkage at {when}", xy=result.pose[index][0:2], xytext=offset,
-                        textcoords="offset points", fontsize="x-small", color=str(shade - 0.3),
-                        ha="left" if offset[0] > 0 else "right")
+            ax.annotate(
+                f"linkage at {when}",
+                xy=result.pose[index][0:2],
+                xytext=offset,
+                textcoords="offset points",
+                fontsize="x-small",
+                color=str(shade - 0.3),
+                ha="left" if offset[0] > 0 else "right",
+            )
     if not result.completed and len(result.time):
-        ax.plot(*actual[-1], "X", color=FAILED["color"], ms=9, zorder=4,
-                label=f"FAILED: last sample before it (t = {result.time[-1]:.3g} s)")
+        ax.plot(
+            *actual[-1],
+            "X",
+            color=FAILED["color"],
+            ms=9,
+            zorder=4,
+            label=f"FAILED: last sample before it (t = {result.time[-1]:.3g} s)",
+        )
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
@@ -149,8 +212,7 @@ def plot_velocity(ax, run: ScenarioRun, component: int) -> None:
         0 (x) or 1 (y).
     """
     result = run.result
-    ax.step(*_held(result.time, result.velocity_desired[:, component]), where="post",
-            **DESIRED)
+    ax.step(*_held(result.time, result.velocity_desired[:, component]), where="post", **DESIRED)
     ax.plot(result.time, result.velocity[:, component], **ACTUAL)
     mark_failure(ax, run)
     ax.set_xlabel("t (s)")
@@ -173,8 +235,13 @@ def plot_torques(ax, run: ScenarioRun, arm: str | None = None) -> None:
     result, mechanism = run.result, run.scenario.mechanism
     sl = mechanism.joint_slice(arm) if arm is not None else slice(0, mechanism.joint_count)
     for joint in range(sl.start, sl.stop):
-        ax.plot(result.time, result.torque[:, joint], color=COLORS[joint % len(COLORS)], lw=1.2,
-                label=f"tau{joint + 1} ({mechanism.joint_names[joint]})")
+        ax.plot(
+            result.time,
+            result.torque[:, joint],
+            color=COLORS[joint % len(COLORS)],
+            lw=1.2,
+            label=f"tau{joint + 1} ({mechanism.joint_names[joint]})",
+        )
     limit = float(np.max(result.torque_limit))
     if limit < 1e6:
         for sign in (1, -1):
@@ -209,10 +276,12 @@ def plot_forces(ax, run: ScenarioRun, *, zoom_ax=None) -> None:
     for target in (ax,) if zoom_ax is None else (ax, zoom_ax):
         for axis, name in enumerate(result.layout.internal):
             color = COLORS[axis % len(COLORS)]
-            target.step(*_held(result.time, result.interaction_force_desired[:, axis]),
-                        where="post", **{**DESIRED, "color": color, "label": f"{name} desired"})
-            target.plot(result.time, result.interaction_force[:, axis], color=color, lw=1.1,
-                        label=name)
+            target.step(
+                *_held(result.time, result.interaction_force_desired[:, axis]),
+                where="post",
+                **{**DESIRED, "color": color, "label": f"{name} desired"},
+            )
+            target.plot(result.time, result.interaction_force[:, axis], color=color, lw=1.1, label=name)
         mark_failure(target, run)
         target.set_xlabel("t (s)")
     ax.set_ylabel("internal force (N, N m)")
@@ -223,8 +292,9 @@ def plot_forces(ax, run: ScenarioRun, *, zoom_ax=None) -> None:
         ax.legend(loc="best", fontsize="small")
         zoom_ax.set_ylim(low, high)
         zoom_ax.set_ylabel("zoom (N, N m)")
-        zoom_ax.set_title(f"zoom to the set-points: {low:g} to {high:g} (the panel above: "
-                          "full range)", fontsize="small")
+        zoom_ax.set_title(
+            f"zoom to the set-points: {low:g} to {high:g} (the panel above: full range)", fontsize="small"
+        )
 
 
 def plot_tracking_error(ax, run: ScenarioRun) -> None:
@@ -239,12 +309,17 @@ def plot_tracking_error(ax, run: ScenarioRun) -> None:
         The run.
     """
     result = run.result
-    ax.semilogy(result.time, np.maximum(result.position_error, 1e-12), color="tab:red",
-                label="|p - p_d| (to the trajectory)")
+    ax.semilogy(
+        result.time,
+        np.maximum(result.position_error, 1e-12),
+        color="tab:red",
+        label="|p - p_d| (to the trajectory)",
+    )
     trajectory, duration = run.scenario.trajectory, run.scenario.duration
     path = path_distances(trajectory, result.position, duration)
-    ax.semilogy(result.time, np.maximum(path, 1e-12), color="tab:blue", lw=1.0, ls="--",
-                label="distance to the path")
+    ax.semilogy(
+        result.time, np.maximum(path, 1e-12), color="tab:blue", lw=1.0, ls="--", label="distance to the path"
+    )
     ax.axhline(POSITION_TOLERANCE, color="black", ls=":", lw=1.0, label="1 mm")
     mark_failure(ax, run)
     ax.set_xlabel("t (s)")
@@ -263,8 +338,12 @@ def plot_force_error(ax, run: ScenarioRun) -> None:
         The run.
     """
     result = run.result
-    ax.semilogy(result.time, np.maximum(result.force_error, 1e-12), color="tab:blue",
-                label="|F_I - F_I,d|" if len(result.layout.internal) == 2 else "|t - t_d|")
+    ax.semilogy(
+        result.time,
+        np.maximum(result.force_error, 1e-12),
+        color="tab:blue",
+        label="|F_I - F_I,d|" if len(result.layout.internal) == 2 else "|t - t_d|",
+    )
     ax.axvline(0.1, color="gray", ls=":", lw=0.8, label="t = 0.1 s")
     mark_failure(ax, run)
     ax.set_xlabel("t (s)")
@@ -283,10 +362,8 @@ def plot_errors(ax, run: ScenarioRun) -> None:
         The run.
     """
     result = run.result
-    ax.semilogy(result.time, np.maximum(result.position_error, 1e-12), color="tab:red",
-                label="|p - p_d| (m)")
-    ax.semilogy(result.time, np.maximum(result.force_error, 1e-12), color="tab:blue",
-                label="|t - t_d| (N)")
+    ax.semilogy(result.time, np.maximum(result.position_error, 1e-12), color="tab:red", label="|p - p_d| (m)")
+    ax.semilogy(result.time, np.maximum(result.force_error, 1e-12), color="tab:blue", label="|t - t_d| (N)")
     ax.axhline(POSITION_TOLERANCE, color="gray", ls=":", lw=0.8, label="1 mm")
     mark_failure(ax, run)
     ax.set_xlabel("t (s)")

@@ -39,6 +39,7 @@ def run_overview_3d(run, path: Path, title: str) -> Figure:
     matplotlib.figure.Figure
     """
     from ..model.internal3d import internal_names_3d
+
     result, scenario = run.result, run.scenario
     time = result.time
     fig = Figure(figsize=(13, 7.5))
@@ -47,13 +48,10 @@ def run_overview_3d(run, path: Path, title: str) -> Figure:
     _lines(axes[0, 0], time, error, ["x", "y", "z"])
     axes[0, 0].plot(time, np.linalg.norm(error, axis=1), color="black", lw=1.4, label="|e|")
     axes[0, 0].set(title="centre-of-mass error com - com_d", xlabel="t [s]", ylabel="mm")
-    axes[0, 1].plot(time, result.angle_error * 1e3, color="tab:red", lw=1.2,
-                    label="angle of R_d^T R")
+    axes[0, 1].plot(time, result.angle_error * 1e3, color="tab:red", lw=1.2, label="angle of R_d^T R")
     axes[0, 1].set(title="rotation error", xlabel="t [s]", ylabel="mrad")
-    _lines(axes[1, 0], time, result.internal - result.internal_desired,
-           internal_names_3d(scenario.mechanism))
-    axes[1, 0].set(title="internal-wrench error t - t_d", xlabel="t [s]",
-                   ylabel="N (tension), N m (moments)")
+    _lines(axes[1, 0], time, result.internal - result.internal_desired, internal_names_3d(scenario.mechanism))
+    axes[1, 0].set(title="internal-wrench error t - t_d", xlabel="t [s]", ylabel="N (tension), N m (moments)")
     axes[1, 0].ticklabel_format(axis="y", style="sci", scilimits=(-2, 3))
     limits = scenario.torque_limits()
     _lines(axes[1, 1], time, result.torque / limits, scenario.mechanism.joint_names)

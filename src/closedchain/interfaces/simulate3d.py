@@ -48,14 +48,16 @@ def simulate_3d_command(args, document: dict) -> int:
     from ..analysis.path_checks3d import check_scenario_3d
     from ..analysis.scenario3d import plant_class_3d, run_scenario_3d
     from .run_plots3d import run_overview_3d
+
     if args.link_mass is not None:
-        raise ConfigError(f"--link-mass {args.link_mass:g}: a 3-D scenario takes its link "
-                          "masses from the URDF")
+        raise ConfigError(
+            f"--link-mass {args.link_mass:g}: a 3-D scenario takes its link masses from the URDF"
+        )
     scenario = parse_scenario_3d(document, source=str(args.config), folder=args.config.parent)
     plant = args.plant if args.plant != "reduced" else scenario.plant
     try:
-        plant_class_3d(plant)                # an engine missing from this build: one line
-        check_scenario_3d(scenario)          # before anything starts: one line, no bar
+        plant_class_3d(plant)  # an engine missing from this build: one line
+        check_scenario_3d(scenario)  # before anything starts: one line, no bar
     except ClosedChainError as error:
         raise type(error)(f"{args.config}: {error}") from None
     with sample_bar(scenario.name, args.quiet) as progress:
@@ -71,15 +73,19 @@ def simulate_3d_command(args, document: dict) -> int:
             return 130
     with staged_output(args.out, force=args.force) as folder:
         write_run_3d(folder, run)
-        run_overview_3d(run, folder / "overview.png", args.config.name + (
-            f" (--plant {plant})" if plant != "reduced" else ""))
+        run_overview_3d(
+            run,
+            folder / "overview.png",
+            args.config.name + (f" (--plant {plant})" if plant != "reduced" else ""),
+        )
     if result.status == "interrupted":
-        print(f"error: {result.message}: the samples before it written to {args.out} "
-              "(status: interrupted)", file=sys.stderr)
+        print(
+            f"error: {result.message}: the samples before it written to {args.out} (status: interrupted)",
+            file=sys.stderr,
+        )
         return 130
     if not result.completed:
-        print(f"error: {result.message} (results up to the failure written to {args.out})",
-              file=sys.stderr)
+        print(f"error: {result.message} (results up to the failure written to {args.out})", file=sys.stderr)
         return 1
     if not result.success:
         print(f"error: {result.message} (results written to {args.out})", file=sys.stderr)
@@ -103,10 +109,10 @@ def write_run_3d(folder, run) -> None:
 
     from ..analysis.config3d import scenario_document_3d
     from ..analysis.run3d_files import write_timeseries_3d
+
     scenario = run.scenario
     document = scenario_document_3d(scenario)
-    write_timeseries_3d(folder / "timeseries.csv", run.result, scenario.mechanism,
-                        scenario.self_motion)
+    write_timeseries_3d(folder / "timeseries.csv", run.result, scenario.mechanism, scenario.self_motion)
     write_json(folder / "metrics.json", {**run.metrics, "scenario": document})
     (folder / "scenario.toml").write_text(tomli_w.dumps(document), encoding="utf-8")
 
@@ -129,10 +135,15 @@ def summary_3d(metrics: dict) -> str:
         One line (s, mm, mrad, N).
     """
     settle = metrics["settle_time_position_s"]
-    settle = ("never within 1 mm of the desired centre of mass" if settle is None else
-              f"centre of mass within 1 mm from t = {settle:.3g} s")
-    return (f"{settle}; after 0.5 s max tracking error "
-            f"{_quantity(metrics['tracking_max_after_0.5s_m'], 1e3, 'mm')}, max angle error "
-            f"{_quantity(metrics['angle_error_max_after_0.5s_rad'], 1e3, 'mrad')}; max "
-            f"internal-wrench error after 0.1 s "
-            f"{_quantity(metrics['force_error_max_after_0.1s_N'], 1.0, 'N')}")
+    settle = (
+        "never within 1 mm of the desired centre of mass"
+        if settle is None
+        else f"centre of mass within 1 mm from t = {settle:.3g} s"
+    )
+    return (
+        f"{settle}; after 0.5 s max tracking error "
+        f"{_quantity(metrics['tracking_max_after_0.5s_m'], 1e3, 'mm')}, max angle error "
+        f"{_quantity(metrics['angle_error_max_after_0.5s_rad'], 1e3, 'mrad')}; max "
+        f"internal-wrench error after 0.1 s "
+        f"{_quantity(metrics['force_error_max_after_0.1s_N'], 1.0, 'N')}"
+    )

@@ -40,8 +40,7 @@ from ..errors import ConfigError, Interrupted, MissingDependencyError
 from . import interrupts
 from .output import check_jobs, check_output, scenario_json, staged_output, write_json
 
-__all__ = ["TABLE_FORMATS", "add_sweep_parser", "run_sweep_command", "write_csv",
-           "write_parquet"]
+__all__ = ["TABLE_FORMATS", "add_sweep_parser", "run_sweep_command", "write_csv", "write_parquet"]
 
 TABLE_FORMATS = ("csv", "parquet")
 #: Columns of the per-run table that are not float64 (SI units, see ``columns``).
@@ -51,21 +50,31 @@ _TEXT_COLUMNS = ("status", "criterion", "message")
 
 def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
     """Add the ``sweep`` subcommand to an ``add_subparsers()`` object; returns its parser."""
-    sweep = subparsers.add_parser(
-        "sweep", help="Monte Carlo sweep of a scenario file with a [sweep] table")
+    sweep = subparsers.add_parser("sweep", help="Monte Carlo sweep of a scenario file with a [sweep] table")
     sweep.add_argument("config", type=Path, help="scenario file (TOML) with a [sweep] table")
     sweep.add_argument("--n", type=int, required=True, help="number of rollouts")
     sweep.add_argument("--out", required=True, type=Path, help="output folder")
-    sweep.add_argument("--force", action="store_true",
-                       help="replace an existing --out whole (default: refuse it unless empty)")
+    sweep.add_argument(
+        "--force",
+        action="store_true",
+        help="replace an existing --out whole (default: refuse it unless empty)",
+    )
     sweep.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    sweep.add_argument("--scheduler", default="local",
-                       help="'local' (default: a local Dask cluster, one worker per core), "
-                            "'none' (in this process) or a Dask scheduler address")
-    sweep.add_argument("--workers", type=int, default=None,
-                       help="workers of the local cluster (default: one per CPU core)")
-    sweep.add_argument("--table", choices=TABLE_FORMATS, default="csv",
-                       help="per-run table: sweep.csv (default) or sweep.parquet (needs pyarrow)")
+    sweep.add_argument(
+        "--scheduler",
+        default="local",
+        help="'local' (default: a local Dask cluster, one worker per core), "
+        "'none' (in this process) or a Dask scheduler address",
+    )
+    sweep.add_argument(
+        "--workers", type=int, default=None, help="workers of the local cluster (default: one per CPU core)"
+    )
+    sweep.add_argument(
+        "--table",
+        choices=TABLE_FORMATS,
+        default="csv",
+        help="per-run table: sweep.csv (default) or sweep.parquet (needs pyarrow)",
+    )
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     return sweep
 
@@ -78,8 +87,9 @@ def write_csv(path: Path, rows: list[dict], names: dict) -> None:
         writer = csv.DictWriter(handle, fieldnames=list(names))
         writer.writeheader()
         for row in rows:
-            writer.writerow({k: ("" if v != v else repr(v)) if isinstance(v, float) else v
-                             for k, v in row.items()})
+            writer.writerow(
+                {k: ("" if v != v else repr(v)) if isinstance(v, float) else v for k, v in row.items()}
+            )
 
 
 def _pyarrow():
@@ -87,8 +97,9 @@ def _pyarrow():
         import pyarrow
         import pyarrow.parquet
     except ImportError:
-        raise MissingDependencyError("--table parquet: pyarrow is not installed: "
-                                     "pip install 'closedchain[parquet]'") from None
+        raise MissingDependencyError(
+            "--table parquet: pyarrow is not installed: pip install 'closedchain[parquet]'"
+        ) from None
     return pyarrow
 
 
@@ -99,8 +110,9 @@ def write_parquet(path: Path, rows: list[dict], names: dict) -> None:
     pa = _pyarrow()
     fields, arrays = [], []
     for name, meaning in names.items():
-        kind = (pa.int64() if name in _INTEGER_COLUMNS else
-                pa.string() if name in _TEXT_COLUMNS else pa.float64())
+        kind = (
+            pa.int64() if name in _INTEGER_COLUMNS else pa.string() if name in _TEXT_COLUMNS else pa.float64()
+        )
         values = [row[name] for row in rows]
         if kind == pa.float64():
             values = [None if value != value else float(value) for value in values]
@@ -121,42 +133,63 @@ def _json_ready(value):
 
 def _by(counts: dict) -> str:
     """': 3 divergence_force, 1 singular' (empty for no runs)."""
-    return (": " + ", ".join(f"{n} {criterion or 'unknown'}" for criterion, n in counts.items())
-            if counts else "")
+    return (
+        ": " + ", ".join(f"{n} {criterion or 'unknown'}" for criterion, n in counts.items()) if counts else ""
+    )
 
 
 def _report(name: str, summary: dict, args, elapsed: float, names: dict) -> str:
     from ..analysis.sweep import METRICS, PERCENTILES
-    lines = [f"# Monte Carlo sweep: {name}", "",
-             f"{summary['runs']} rollouts, seed {args.seed}, scheduler `{args.scheduler}`, "
-             f"{elapsed:.1f} s wall time.", "",
-             f"Failure rate: {100 * summary['failure_rate']:.2f} % ({summary['failures']} runs"
-             f"{_by(summary['failures_by_criterion'])}).", "",
-             f"Out of tolerance (completed, a tolerance missed): "
-             f"{100 * summary['out_of_tolerance_rate']:.2f} % ({summary['out_of_tolerance']} "
-             f"runs{_by(summary['out_of_tolerance_by_criterion'])}).", "",
-             "![histograms](figures/sweep.png)", "",
-             "Percentiles over the completed runs (SI units):", "",
-             "| metric | " + " | ".join(f"p{q}" for q in PERCENTILES) + " | max |",
-             "|---|" + "---|" * (len(PERCENTILES) + 1)]
+
+    lines = [
+        f"# Monte Carlo sweep: {name}",
+        "",
+        f"{summary['runs']} rollouts, seed {args.seed}, scheduler `{args.scheduler}`, "
+        f"{elapsed:.1f} s wall time.",
+        "",
+        f"Failure rate: {100 * summary['failure_rate']:.2f} % ({summary['failures']} runs"
+        f"{_by(summary['failures_by_criterion'])}).",
+        "",
+        f"Out of tolerance (completed, a tolerance missed): "
+        f"{100 * summary['out_of_tolerance_rate']:.2f} % ({summary['out_of_tolerance']} "
+        f"runs{_by(summary['out_of_tolerance_by_criterion'])}).",
+        "",
+        "![histograms](figures/sweep.png)",
+        "",
+        "Percentiles over the completed runs (SI units):",
+        "",
+        "| metric | " + " | ".join(f"p{q}" for q in PERCENTILES) + " | max |",
+        "|---|" + "---|" * (len(PERCENTILES) + 1),
+    ]
     for metric in METRICS:
         values = summary["percentiles_over_completed_runs"][metric]
-        cells = ([f"{values[f'p{q}']:.4g}" for q in PERCENTILES] + [f"{values['max']:.4g}"]
-                 if values else ["-"] * (len(PERCENTILES) + 1))
+        cells = (
+            [f"{values[f'p{q}']:.4g}" for q in PERCENTILES] + [f"{values['max']:.4g}"]
+            if values
+            else ["-"] * (len(PERCENTILES) + 1)
+        )
         lines.append(f"| {metric} | " + " | ".join(cells) + " |")
     correlation = summary["sensitivity_over_completed_runs"]
     if correlation:
         floor = max(values.get("floor", 0.0) for values in correlation.values())
-        lines += ["", "First-order sensitivity S1 of each metric to each sampled parameter: the "
-                  "share of the metric's variance explained by that parameter alone (binned "
-                  f"estimate over the completed runs; a parameter it does not depend on "
-                  f"gives about {floor:.3f}):", "",
-                  "![sensitivity](figures/sensitivity.png)", "",
-                  "| parameter | " + " | ".join(METRICS) + " |",
-                  "|---|" + "---|" * len(METRICS)]
+        lines += [
+            "",
+            "First-order sensitivity S1 of each metric to each sampled parameter: the "
+            "share of the metric's variance explained by that parameter alone (binned "
+            f"estimate over the completed runs; a parameter it does not depend on "
+            f"gives about {floor:.3f}):",
+            "",
+            "![sensitivity](figures/sensitivity.png)",
+            "",
+            "| parameter | " + " | ".join(METRICS) + " |",
+            "|---|" + "---|" * len(METRICS),
+        ]
         for parameter, values in correlation.items():
-            lines.append(f"| {parameter} | " + " | ".join(
-                "-" if values[m] is None else f"{values[m]:.3f}" for m in METRICS) + " |")
+            lines.append(
+                f"| {parameter} | "
+                + " | ".join("-" if values[m] is None else f"{values[m]:.3f}" for m in METRICS)
+                + " |"
+            )
     if summary["failures"]:
         lines += ["", "Failing runs (index: message; all in summary.json):", ""]
         for run, message in list(summary["failing_messages"].items())[:50]:
@@ -173,11 +206,11 @@ def _write_table(folder: Path, table: str, rows: list[dict], names: dict) -> Non
         write_csv(folder / "sweep.csv", rows, names)
 
 
-def _interrupted(args, interrupt: Interrupted, scenario, table: str, force: bool,
-                 elapsed: float) -> int:
+def _interrupted(args, interrupt: Interrupted, scenario, table: str, force: bool, elapsed: float) -> int:
     """Ctrl-C: the finished runs' rows and their summary (``interrupted``, ``runs_planned``)
     written (no figures or report: they describe every run), one line, exit status 130."""
     from ..analysis.sweep import columns, summarize
+
     interrupts.clear()
     rows, total = interrupt.finished, interrupt.total
     where = "nothing written"
@@ -185,14 +218,26 @@ def _interrupted(args, interrupt: Interrupted, scenario, table: str, force: bool
         names = columns(scenario)
         with staged_output(args.out, force=force) as folder:
             _write_table(folder, table, rows, names)  # type: ignore[arg-type]  # a list of rows
-            write_json(folder / "summary.json", _json_ready({
-                **summarize(rows), "interrupted": True, "runs_planned": total,
-                "seed": args.seed, "scheduler": args.scheduler, "wall_time_s": elapsed,
-                "columns": names, "scenario": scenario_json(scenario)}))
-        where = (f"their rows written to {args.out} (sweep.{table} and summary.json; no "
-                 "figures or report: they need every run)")
-    print(f"error: interrupted (Ctrl-C): {len(rows)} of {total} runs finished, {where}",
-          file=sys.stderr)
+            write_json(
+                folder / "summary.json",
+                _json_ready(
+                    {
+                        **summarize(rows),
+                        "interrupted": True,
+                        "runs_planned": total,
+                        "seed": args.seed,
+                        "scheduler": args.scheduler,
+                        "wall_time_s": elapsed,
+                        "columns": names,
+                        "scenario": scenario_json(scenario),
+                    }
+                ),
+            )
+        where = (
+            f"their rows written to {args.out} (sweep.{table} and summary.json; no "
+            "figures or report: they need every run)"
+        )
+    print(f"error: interrupted (Ctrl-C): {len(rows)} of {total} runs finished, {where}", file=sys.stderr)
     return 130
 
 
@@ -205,6 +250,7 @@ def run_sweep_command(args) -> int:
     from tqdm import tqdm
 
     from .sweep_plots import sweep_figures
+
     if isinstance(args.n, bool) or not isinstance(args.n, int) or args.n < 1:
         raise ConfigError(f"--n {args.n!r}: expected a positive integer")
     check_jobs(args, "--workers", "workers")
@@ -217,36 +263,67 @@ def run_sweep_command(args) -> int:
     if table not in TABLE_FORMATS:
         raise ConfigError(f"--table {table!r}: expected one of {', '.join(TABLE_FORMATS)}")
     if table == "parquet":
-        _pyarrow()                                  # before the sweep, not after it
+        _pyarrow()  # before the sweep, not after it
     scenario, spec = load_sweep(args.config)
     start = time.perf_counter()
     try:
-        with tqdm(total=args.n, desc=f"sweep {scenario.name}", unit="run", disable=args.quiet,
-                  file=sys.stderr, mininterval=0.2) as bar:
+        with tqdm(
+            total=args.n,
+            desc=f"sweep {scenario.name}",
+            unit="run",
+            disable=args.quiet,
+            file=sys.stderr,
+            mininterval=0.2,
+        ) as bar:
+
             def progress(done, total):
-                interrupts.check()                  # a Ctrl-C CasADi swallowed, again
+                interrupts.check()  # a Ctrl-C CasADi swallowed, again
                 bar.update(done - bar.n)
-            rows = run_sweep(scenario, spec, args.n, seed=args.seed, scheduler=args.scheduler,
-                             workers=workers, progress=progress)
+
+            rows = run_sweep(
+                scenario,
+                spec,
+                args.n,
+                seed=args.seed,
+                scheduler=args.scheduler,
+                workers=workers,
+                progress=progress,
+            )
     except Interrupted as interrupt:
-        return _interrupted(args, interrupt, scenario, table, force,
-                            time.perf_counter() - start)
+        return _interrupted(args, interrupt, scenario, table, force, time.perf_counter() - start)
     elapsed = time.perf_counter() - start
     summary = summarize(rows)
     names = columns(scenario)
-    with staged_output(args.out, force=force) as folder, \
-            sweep_figures(rows, summary, folder / "figures", scenario.name):
-        _write_table(folder, table, rows, names)     # while a child draws a figure
-        write_json(folder / "summary.json", _json_ready({
-            **summary, "seed": args.seed, "scheduler": args.scheduler,
-            "wall_time_s": elapsed, "columns": names, "scenario": scenario_json(scenario)}))
-        (folder / "sweep.md").write_text(_report(scenario.name, summary, args, elapsed, names),
-                                         encoding="utf-8")
-    print(f"wrote {args.out}/sweep.md ({summary['runs']} runs, {summary['failures']} failed, "
-          f"{summary['out_of_tolerance']} out of tolerance) in {elapsed:.1f} s")
+    with (
+        staged_output(args.out, force=force) as folder,
+        sweep_figures(rows, summary, folder / "figures", scenario.name),
+    ):
+        _write_table(folder, table, rows, names)  # while a child draws a figure
+        write_json(
+            folder / "summary.json",
+            _json_ready(
+                {
+                    **summary,
+                    "seed": args.seed,
+                    "scheduler": args.scheduler,
+                    "wall_time_s": elapsed,
+                    "columns": names,
+                    "scenario": scenario_json(scenario),
+                }
+            ),
+        )
+        (folder / "sweep.md").write_text(
+            _report(scenario.name, summary, args, elapsed, names), encoding="utf-8"
+        )
+    print(
+        f"wrote {args.out}/sweep.md ({summary['runs']} runs, {summary['failures']} failed, "
+        f"{summary['out_of_tolerance']} out of tolerance) in {elapsed:.1f} s"
+    )
     if summary["failures"]:
         shown = ", ".join(map(str, summary["failing_runs"][:20]))
-        print(f"error: {summary['failures']} runs failed: {shown}"
-              f"{' ...' if summary['failures'] > 20 else ''}", file=sys.stderr)
+        print(
+            f"error: {summary['failures']} runs failed: {shown}{' ...' if summary['failures'] > 20 else ''}",
+            file=sys.stderr,
+        )
         return 1
     return 0

@@ -47,7 +47,7 @@ def _parameter_label(column: str) -> tuple[str, str, float]:
         return _PARAMETER_LABELS[column]
     for prefix, what in (("initial_", "initial"), ("force_setpoint_", "set-point")):
         if column.startswith(prefix):
-            name, unit = column[len(prefix):].rsplit("_", 1)
+            name, unit = column[len(prefix) :].rsplit("_", 1)
             shown, scale = _UNITS.get(unit, (unit, 1.0))
             return f"{what} {name}", shown, scale
     return column, "", 1.0
@@ -64,38 +64,43 @@ def sweep_figure(rows: list[dict], summary: dict, path: Path, title: str = "swee
         label, unit, scale = _LABELS[name]
         values = np.array([row[name] for row in good], float) * scale
         values = values[np.isfinite(values)]
-        if len(values) and np.ptp(values) == 0.0:     # no histogram of a constant
-            ax.text(0.5, 0.5, f"{values[0]:.4g} {unit} in every completed run",
-                    ha="center", va="center", transform=ax.transAxes)
+        if len(values) and np.ptp(values) == 0.0:  # no histogram of a constant
+            ax.text(
+                0.5,
+                0.5,
+                f"{values[0]:.4g} {unit} in every completed run",
+                ha="center",
+                va="center",
+                transform=ax.transAxes,
+            )
             ax.set_xticks([])
             ax.set_yticks([])
         elif len(values):
-            ax.hist(values, bins=min(60, max(10, int(np.sqrt(len(values))))), color="#4c72b0",
-                    alpha=0.85)
+            ax.hist(values, bins=min(60, max(10, int(np.sqrt(len(values))))), color="#4c72b0", alpha=0.85)
             for q, style in zip(_MARKS, ("-", "--", ":")):
                 value = np.percentile(values, q)
-                ax.axvline(value, color="#c44e52", linestyle=style,
-                           label=f"p{q} = {value:.4g} {unit}")
+                ax.axvline(value, color="#c44e52", linestyle=style, label=f"p{q} = {value:.4g} {unit}")
             ax.legend(fontsize=8)
         else:
-            ax.text(0.5, 0.5, "no completed runs", ha="center", va="center",
-                    transform=ax.transAxes)
+            ax.text(0.5, 0.5, "no completed runs", ha="center", va="center", transform=ax.transAxes)
         ax.set_xlabel(f"{label} ({unit})")
         ax.set_ylabel("runs")
         ax.grid(alpha=0.3)
     failing = summary["failing_runs"]
     listed = ", ".join(map(str, failing[:12])) + (" ..." if len(failing) > 12 else "")
-    figure.suptitle(f"{title}: {summary['runs']} runs, failure rate "
-                    f"{100 * summary['failure_rate']:.2f} % ({summary['failures']})"
-                    + (f"; failing runs {listed}" if failing else ""), fontsize=11)
+    figure.suptitle(
+        f"{title}: {summary['runs']} runs, failure rate "
+        f"{100 * summary['failure_rate']:.2f} % ({summary['failures']})"
+        + (f"; failing runs {listed}" if failing else ""),
+        fontsize=11,
+    )
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=110)
     return path
 
 
-def sensitivity_figure(rows: list[dict], summary: dict, path: Path,
-                       title: str = "sweep") -> Path:
+def sensitivity_figure(rows: list[dict], summary: dict, path: Path, title: str = "sweep") -> Path:
     """Write a PNG: left, the first-order sensitivity S1 (share of the variance explained)
     of each metric (rows) to each sampled parameter (columns;
     ``summary["sensitivity_over_completed_runs"]``), with each row's sum over the cells
@@ -105,53 +110,67 @@ def sensitivity_figure(rows: list[dict], summary: dict, path: Path,
     correlation = summary["sensitivity_over_completed_runs"]
     parameters = list(correlation)
     figure = Figure(figsize=(14, 7), layout="constrained")
-    axes = figure.subplot_mosaic([["heat", "m0", "m1"], ["heat", "m2", "m3"]],
-                                 width_ratios=[1.1, 1, 1])
+    axes = figure.subplot_mosaic([["heat", "m0", "m1"], ["heat", "m2", "m3"]], width_ratios=[1.1, 1, 1])
     heat = axes["heat"]
     if parameters:
         # rows: metrics, columns: parameters, then their sum. Each row is one metric's
         # variance shared out over the parameters: it sums to at most 1 (the rest is
         # interactions) but for each estimate's noise; a cell below the noise threshold
         # (analysis.sweep.noise_threshold) is no evidence of an effect: greyed, not summed.
-        s1 = np.array([[np.nan if correlation[p][m] is None else correlation[p][m]
-                        for p in parameters] for m in METRICS])
+        s1 = np.array(
+            [
+                [np.nan if correlation[p][m] is None else correlation[p][m] for p in parameters]
+                for m in METRICS
+            ]
+        )
         threshold = np.array([correlation[p].get("threshold", 0.0) for p in parameters])
         effect = s1 > threshold
-        sums = np.where(np.all(np.isnan(s1), axis=1), np.nan,
-                        np.sum(np.where(effect, s1, 0.0), axis=1))
+        sums = np.where(np.all(np.isnan(s1), axis=1), np.nan, np.sum(np.where(effect, s1, 0.0), axis=1))
         table = np.column_stack([s1, sums])
         shown = np.column_stack([np.where(effect, s1, np.nan), table[:, -1]])
         image = heat.imshow(shown, cmap="viridis", vmin=0.0, vmax=1.0, aspect="auto")
         for (i, j), value in np.ndenumerate(table):
             noise = j < len(parameters) and not np.isnan(value) and not effect[i, j]
-            heat.text(j, i, "-" if np.isnan(value) else f"{value:.2f}", ha="center",
-                      va="center", fontsize=9, color="0.55" if noise or np.isnan(value) else
-                      ("black" if value > 0.6 else "white"))
+            heat.text(
+                j,
+                i,
+                "-" if np.isnan(value) else f"{value:.2f}",
+                ha="center",
+                va="center",
+                fontsize=9,
+                color="0.55" if noise or np.isnan(value) else ("black" if value > 0.6 else "white"),
+            )
         heat.axvline(len(parameters) - 0.5, color="white", linewidth=3)
         heat.set_yticks(range(len(METRICS)), [_LABELS[m][0] for m in METRICS], fontsize=8)
-        heat.set_xticks(range(len(parameters) + 1),
-                        [_parameter_label(p)[0] for p in parameters] + ["sum of effects"],
-                        rotation=30, ha="right", fontsize=9)
-        figure.colorbar(image, ax=heat, shrink=0.6,
-                        label="S1, share of the metric's variance explained")
-        heat.set_xlabel(f"grey: below the noise threshold ({THRESHOLD_SIGMAS:g} sigma above "
-                        f"the floor; at most {max(threshold):.3f}): no evidence of an effect",
-                        fontsize=8)
+        heat.set_xticks(
+            range(len(parameters) + 1),
+            [_parameter_label(p)[0] for p in parameters] + ["sum of effects"],
+            rotation=30,
+            ha="right",
+            fontsize=9,
+        )
+        figure.colorbar(image, ax=heat, shrink=0.6, label="S1, share of the metric's variance explained")
+        heat.set_xlabel(
+            f"grey: below the noise threshold ({THRESHOLD_SIGMAS:g} sigma above "
+            f"the floor; at most {max(threshold):.3f}): no evidence of an effect",
+            fontsize=8,
+        )
     else:
-        heat.text(0.5, 0.5, "no parameter varies", ha="center", va="center",
-                  transform=heat.transAxes)
+        heat.text(0.5, 0.5, "no parameter varies", ha="center", va="center", transform=heat.transAxes)
     heat.set_title("first-order sensitivity, completed runs", fontsize=10)
     good = [row for row in rows if row["status"] in COMPLETED]
     for k, metric in enumerate(METRICS):
         ax = axes[f"m{k}"]
         label, unit, scale = _LABELS[metric]
-        ranked = [(correlation[p][metric], p) for p in parameters
-                  if correlation[p][metric] is not None]
+        ranked = [(correlation[p][metric], p) for p in parameters if correlation[p][metric] is not None]
         if not ranked or not good:
             values = np.array([row[metric] for row in good], float) * scale
             values = values[np.isfinite(values)]
-            text = (f"constant over the runs:\n{values[0]:.4g} {unit}"
-                    if len(values) and np.ptp(values) == 0.0 else "no varying parameter")
+            text = (
+                f"constant over the runs:\n{values[0]:.4g} {unit}"
+                if len(values) and np.ptp(values) == 0.0
+                else "no varying parameter"
+            )
             ax.text(0.5, 0.5, text, ha="center", va="center", transform=ax.transAxes)
             ax.set_axis_off()
             ax.set_title(label, fontsize=9)
@@ -165,8 +184,7 @@ def sensitivity_figure(rows: list[dict], summary: dict, path: Path,
         ax.set_ylabel(f"{label} ({unit})")
         ax.set_title(f"S1 = {strength:.2f}", fontsize=9)
         ax.grid(alpha=0.3)
-    figure.suptitle(f"{title}: what the metrics depend on ({len(good)} completed runs)",
-                    fontsize=11)
+    figure.suptitle(f"{title}: what the metrics depend on ({len(good)} completed runs)", fontsize=11)
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     figure.savefig(path, dpi=110)
@@ -180,8 +198,7 @@ def _fork(draw, *args) -> int | None:
     (this process then draws again, and raises what it raises)."""
     # only from a single-threaded process: a fork copies the locks other threads hold (a
     # local cluster's event loop, a progress bar's monitor), which the child could wait on
-    if not hasattr(os, "fork") or not sys.platform.startswith("linux") or \
-            threading.active_count() > 1:
+    if not hasattr(os, "fork") or not sys.platform.startswith("linux") or threading.active_count() > 1:
         return None
     pid = os.fork()
     if pid:
@@ -191,7 +208,7 @@ def _fork(draw, *args) -> int | None:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
         draw(*args)
         code = 0
-    except BaseException:                      # noqa: BLE001 - drawn again by the parent
+    except BaseException:  # noqa: BLE001 - drawn again by the parent
         pass
     finally:
         os._exit(code)
@@ -217,7 +234,7 @@ def sweep_figures(rows: list[dict], summary: dict, folder: Path, title: str = "s
             status, child = _wait(child, CHILD_DEADLINE), None
             drawn = status == 0
     except BaseException:
-        if child is not None:                   # a Ctrl-C or an error: no orphan left
+        if child is not None:  # a Ctrl-C or an error: no orphan left
             os.kill(child, signal.SIGKILL)
             os.waitpid(child, 0)
         raise

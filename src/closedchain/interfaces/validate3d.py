@@ -36,14 +36,17 @@ def _scenarios(paths, documents) -> dict:
     from ..analysis.config3d import parse_scenario_3d
     from ..analysis.mechanism3d_file import is_3d_document
     from ..analysis.path_checks3d import check_scenario_3d
+
     scenarios = {}
     for path, document in zip(paths, documents):
         if not is_3d_document(document):
-            raise ConfigError(f"{path}: a planar scenario among 3-D ones: validate the planar "
-                              "and the 3-D files in separate calls")
+            raise ConfigError(
+                f"{path}: a planar scenario among 3-D ones: validate the planar "
+                "and the 3-D files in separate calls"
+            )
         scenario = parse_scenario_3d(document, source=str(path), folder=path.parent)
         try:
-            check_scenario_3d(scenario)             # bad input before any run
+            check_scenario_3d(scenario)  # bad input before any run
         except ClosedChainError as error:
             raise type(error)(f"{path}: {error}") from None
         if scenario.name in scenarios:
@@ -61,6 +64,7 @@ def _write_rows(path, rows: list[dict]) -> None:
 
 def _write_runs(folder, runs: dict) -> None:
     from .simulate3d import write_run_3d
+
     for name, run in runs.items():
         (folder / name).mkdir()
         write_run_3d(folder / name, run)
@@ -84,27 +88,34 @@ def validate_3d_command(args, documents: list[dict]) -> int:
     """
     from ..analysis.validation.report3d import render_validation_3d
     from ..analysis.validation.study3d import ENGINES, available_plants_3d, run_validation_3d
+
     check_jobs(args)
     start = time.perf_counter()
     scenarios = _scenarios(args.scenarios, documents)
     plants = available_plants_3d()
     missing = [engine for engine in ENGINES if engine not in plants]
     for engine in missing:
-        print(f"note: {engine} is not installed (pip install 'closedchain[{engine}]'); its runs "
-              "are skipped", file=sys.stderr)
+        print(
+            f"note: {engine} is not installed (pip install 'closedchain[{engine}]'); its runs are skipped",
+            file=sys.stderr,
+        )
     try:
         with run_bar("validate", args.quiet) as progress:
-            validation = run_validation_3d(scenarios, plants=plants, workers=args.jobs or 1,
-                                           progress=progress)
+            validation = run_validation_3d(
+                scenarios, plants=plants, workers=args.jobs or 1, progress=progress
+            )
     except Interrupted as interrupt:
         interrupts.clear()
         done = len(interrupt.finished)
         if done:
             with staged_output(args.out, force=args.force) as folder:
                 _write_runs(folder, interrupt.finished)
-        print(f"error: interrupted (Ctrl-C): {done} of {interrupt.total} runs finished, "
-              f"{'their run folders written to ' + str(args.out) if done else 'nothing written'}"
-              " (no table: it needs every run)", file=sys.stderr)
+        print(
+            f"error: interrupted (Ctrl-C): {done} of {interrupt.total} runs finished, "
+            f"{'their run folders written to ' + str(args.out) if done else 'nothing written'}"
+            " (no table: it needs every run)",
+            file=sys.stderr,
+        )
         return 130
     rows = validation.rows()
     with staged_output(args.out, force=args.force) as folder:
@@ -112,21 +123,28 @@ def validate_3d_command(args, documents: list[dict]) -> int:
         _write_rows(folder / "agreement3d.csv", rows)
         write_json(folder / "agreement3d.json", rows)
         _write_rows(folder / "runs3d.csv", validation.run_rows())
-        (folder / "validation3d.md").write_text(render_validation_3d(
-            validation, missing=missing, elapsed_s=time.perf_counter() - start),
-            encoding="utf-8")
+        (folder / "validation3d.md").write_text(
+            render_validation_3d(validation, missing=missing, elapsed_s=time.perf_counter() - start),
+            encoding="utf-8",
+        )
     exceeded = [row for row in rows if row["verdict"] == "exceeds"]
-    print(f"wrote {args.out}/validation3d.md ({len(validation.runs)} runs on "
-          f"{', '.join(validation.plants)}; {len(rows) - len(exceeded)} of {len(rows)} checks "
-          f"within their bounds or n/a) in {time.perf_counter() - start:.1f} s")
+    print(
+        f"wrote {args.out}/validation3d.md ({len(validation.runs)} runs on "
+        f"{', '.join(validation.plants)}; {len(rows) - len(exceeded)} of {len(rows)} checks "
+        f"within their bounds or n/a) in {time.perf_counter() - start:.1f} s"
+    )
     status = 0
     for row in validation.run_rows():
         if row["status"] not in ("success", "out_of_tolerance"):
-            print(f"error: run {row['scenario']}_{row['plant']} {row['status']}: "
-                  f"{row['message']}", file=sys.stderr)
+            print(
+                f"error: run {row['scenario']}_{row['plant']} {row['status']}: {row['message']}",
+                file=sys.stderr,
+            )
             status = 1
     for row in exceeded:
-        print(f"error: {row['scenario']}: {row['compared']} {row['quantity']} = "
-              f"{row['value']:.3g} exceeds its bound {row['bound']:.3g} ({row['bound_rule']})",
-              file=sys.stderr)
+        print(
+            f"error: {row['scenario']}: {row['compared']} {row['quantity']} = "
+            f"{row['value']:.3g} exceeds its bound {row['bound']:.3g} ({row['bound_rule']})",
+            file=sys.stderr,
+        )
     return status or (3 if exceeded else 0)

@@ -105,29 +105,43 @@ def viewer_items(scene: Scene3D, index: int, *, scale: float, longest: float) ->
     -------
     ViewerItems
     """
-    segments = tuple(np.stack([p[index][:-1], p[index][1:]], axis=1)
-                     for p in scene.frame_positions)
+    segments = tuple(np.stack([p[index][:-1], p[index][1:]], axis=1) for p in scene.frame_positions)
     positions = np.concatenate([p[index] for p in scene.frame_positions])
     rotations = np.concatenate([r[index] for r in scene.frame_rotations])
     tails = scene.grasp_points[index]
     heads = tails + _shortened(scene.arrows[index] * scale, longest)
-    return ViewerItems(segments, positions, _wxyz(rotations), scene.box_centre[index].copy(),
-                       _wxyz(scene.box_rotation[index]), np.stack([tails, heads], axis=1),
-                       float(scene.time[index]))
+    return ViewerItems(
+        segments,
+        positions,
+        _wxyz(rotations),
+        scene.box_centre[index].copy(),
+        _wxyz(scene.box_rotation[index]),
+        np.stack([tails, heads], axis=1),
+        float(scene.time[index]),
+    )
 
 
 def _import_viser():
     try:
         import viser
     except ImportError:
-        raise MissingDependencyError(f"the interactive viewer needs viser, which is not "
-                                     f"installed: {INSTALL}") from None
+        raise MissingDependencyError(
+            f"the interactive viewer needs viser, which is not installed: {INSTALL}"
+        ) from None
     return viser
 
 
-def view_3d(result, mechanism, *, port: int = 8080, host: str = "127.0.0.1",
-            object_size=None, arrows: ArrowKind = ArrowKind.FORCE, status: str = "",
-            block: bool = True):
+def view_3d(
+    result,
+    mechanism,
+    *,
+    port: int = 8080,
+    host: str = "127.0.0.1",
+    object_size=None,
+    arrows: ArrowKind = ArrowKind.FORCE,
+    status: str = "",
+    block: bool = True,
+):
     """Serve the run ``result`` (a SimulationResult3D of ``mechanism``) at
     ``http://host:port`` with a time slider; ``block`` (default) serves until Ctrl-C, else
     returns at once; either way a :class:`Viewer3D` (``.server.stop()`` ends it).
@@ -163,32 +177,48 @@ def view_3d(result, mechanism, *, port: int = 8080, host: str = "127.0.0.1",
     if not isinstance(status, str) or "\n" in status:
         raise ParameterError(f"status = {status!r}: expected one line of text")
     rows = len(np.atleast_1d(getattr(result, "time", [])))
-    samples = np.unique(np.linspace(0, max(rows - 1, 0), min(max(rows, 1), MAX_POSITIONS))
-                        .round().astype(int))
-    scene = scene_3d(result, mechanism, samples=samples, object_size=object_size,
-                     arrows=arrows)
+    samples = np.unique(
+        np.linspace(0, max(rows - 1, 0), min(max(rows, 1), MAX_POSITIONS)).round().astype(int)
+    )
+    scene = scene_3d(result, mechanism, samples=samples, object_size=object_size, arrows=arrows)
     low, high = scene.bounds()
     span = float(np.max(high - low)) or 1.0
     scale, phrase = arrow_scale(scene, span)
     server = viser.ViserServer(host=host, port=port, verbose=False)
     server.scene.set_up_direction("+z")
     centre = (low + high) / 2
-    elevation, azimuth = np.radians(VIEW)             # the GIF's default view
+    elevation, azimuth = np.radians(VIEW)  # the GIF's default view
     server.initial_camera.look_at = tuple(centre)
-    server.initial_camera.position = tuple(centre + 1.8 * span * np.array([
-        np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth),
-        np.sin(elevation)]))
-    server.scene.add_grid("/floor", 2 * span, 2 * span, cell_size=0.1, section_size=0.5,
-                          position=(centre[0], centre[1], min(low[2], 0.0)))
+    server.initial_camera.position = tuple(
+        centre
+        + 1.8
+        * span
+        * np.array(
+            [np.cos(elevation) * np.cos(azimuth), np.cos(elevation) * np.sin(azimuth), np.sin(elevation)]
+        )
+    )
+    server.scene.add_grid(
+        "/floor",
+        2 * span,
+        2 * span,
+        cell_size=0.1,
+        section_size=0.5,
+        position=(centre[0], centre[1], min(low[2], 0.0)),
+    )
     show = _build(server, scene, mechanism, scale=scale, span=span)
     what = "force on the object" if scene.arrow_kind is ArrowKind.FORCE else "internal force"
-    server.gui.add_markdown(f"**{status or 'completed'}**  \narrows: {what} from the grasp "
-                            f"point, {phrase}  \n{scene.box_source}")
+    server.gui.add_markdown(
+        f"**{status or 'completed'}**  \narrows: {what} from the grasp point, {phrase}  \n{scene.box_source}"
+    )
     times = scene.time
     step = float(np.min(np.diff(times))) if len(times) > 1 else 1.0
-    slider = server.gui.add_slider("time (s)", min=float(times[0]),
-                                   max=float(max(times[-1], times[0] + step)), step=step,
-                                   initial_value=float(times[0]))
+    slider = server.gui.add_slider(
+        "time (s)",
+        min=float(times[0]),
+        max=float(max(times[-1], times[0] + step)),
+        step=step,
+        initial_value=float(times[0]),
+    )
     play = server.gui.add_checkbox("play", initial_value=False)
 
     def nearest() -> int:
@@ -202,7 +232,7 @@ def view_3d(result, mechanism, *, port: int = 8080, host: str = "127.0.0.1",
     try:
         while True:
             _time.sleep(0.05)
-            if play.value:                       # the slider's callback moves the scene
+            if play.value:  # the slider's callback moves the scene
                 slider.value = float(times[(nearest() + 1) % len(times)])
     except KeyboardInterrupt:
         server.stop()
@@ -212,23 +242,31 @@ def view_3d(result, mechanism, *, port: int = 8080, host: str = "127.0.0.1",
 def _build(server, scene: Scene3D, mechanism, *, scale: float, span: float):
     """Add the scene's nodes; returns show(index), which moves them to a drawn sample."""
     add = server.scene
-    add.add_line_segments("/path/desired", np.stack([scene.path_desired[:-1],
-                                                     scene.path_desired[1:]], axis=1),
-                          (128, 128, 128), thickness=0.003)
-    add.add_line_segments("/path/com", np.stack([scene.path[:-1], scene.path[1:]], axis=1),
-                          (214, 39, 40), thickness=0.003)
+    add.add_line_segments(
+        "/path/desired",
+        np.stack([scene.path_desired[:-1], scene.path_desired[1:]], axis=1),
+        (128, 128, 128),
+        thickness=0.003,
+    )
+    add.add_line_segments(
+        "/path/com", np.stack([scene.path[:-1], scene.path[1:]], axis=1), (214, 39, 40), thickness=0.003
+    )
     first = viewer_items(scene, 0, scale=scale, longest=ARROW_SHARE * span)
-    arms = [add.add_line_segments(f"/arms/{arm.name}", first.segments[i],
-                                  _COLOURS[i % len(_COLOURS)], thickness=0.012)
-            for i, arm in enumerate(mechanism.arms)]
+    arms = [
+        add.add_line_segments(
+            f"/arms/{arm.name}", first.segments[i], _COLOURS[i % len(_COLOURS)], thickness=0.012
+        )
+        for i, arm in enumerate(mechanism.arms)
+    ]
     length = TRIAD_SHARE * span
-    frames = add.add_batched_axes("/arms/frames", first.frame_wxyz, first.frame_positions,
-                                  axes_length=length, axes_radius=0.06 * length)
+    frames = add.add_batched_axes(
+        "/arms/frames", first.frame_wxyz, first.frame_positions, axes_length=length, axes_radius=0.06 * length
+    )
     box = add.add_box("/object/box", (160, 160, 160), tuple(scene.box_size), opacity=0.5)
-    colours = np.array([_COLOURS[i % len(_COLOURS)] for i in range(len(mechanism.grasps))],
-                       dtype=np.uint8)
-    arrows = add.add_arrows("/object/arrows", first.arrows, colours, shaft_radius=0.004,
-                            head_radius=0.012, head_length=0.03)
+    colours = np.array([_COLOURS[i % len(_COLOURS)] for i in range(len(mechanism.grasps))], dtype=np.uint8)
+    arrows = add.add_arrows(
+        "/object/arrows", first.arrows, colours, shaft_radius=0.004, head_radius=0.012, head_length=0.03
+    )
 
     def show(index: int) -> None:
         items = viewer_items(scene, index, scale=scale, longest=ARROW_SHARE * span)

@@ -31,7 +31,7 @@ def _segment(arm: Arm, q, start: int, stop: int, ops):
 def _polar(vector, ops):
     x, y = vector
     if not (is_symbolic(x) or is_symbolic(y)) and y == 0.0 and x > 0.0:
-        return float(x), 0.0                       # a straight link: no sqrt or atan2
+        return float(x), 0.0  # a straight link: no sqrt or atan2
     return ops.sqrt(x * x + y * y), ops.arctan2(y, x)
 
 
@@ -48,14 +48,17 @@ def _two_link(arm: Arm, origin, target, s1, s2, ops, what: str, axis: int, via=N
         if not (inner + margin < r < outer - margin):
             place = "base" if axis == 0 else f"joint {axis + 1} axis"
             point = f"({float(target[0]):.6g}, {float(target[1]):.6g}) m"
-            subject = (f"{what} {point} is" if via is None else
-                       f"{what} ({float(via[0][0]):.6g}, {float(via[0][1]):.6g}) m puts "
-                       f"{via[1]} at {point},")
+            subject = (
+                f"{what} {point} is"
+                if via is None
+                else f"{what} ({float(via[0][0]):.6g}, {float(via[0][1]):.6g}) m puts {via[1]} at {point},"
+            )
             raise UnreachableError(
                 f"{subject} at distance {r:.6g} m from "
                 f"the {arm.name} {place} ({float(origin[0]):.6g}, {float(origin[1]):.6g}); the "
                 f"{arm.name} arm reaches only distances strictly between {inner:.6g} and "
-                f"{outer:.6g} m")
+                f"{outer:.6g} m"
+            )
     cos_psi = (dx * dx + dy * dy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
     psi = arm.elbow * ops.arccos(cos_psi)
     a1 = ops.arctan2(dy, dx) - ops.arctan2(l2 * ops.sin(psi), l1 + l2 * ops.cos(psi))

@@ -87,8 +87,11 @@ class _FiveBarKinematics:
             self.right_arm.check_reachable(point, what="object position")
         theta_L = self.left_arm.inverse_kinematics(point)
         theta_R = self.right_arm.inverse_kinematics(point)
-        return ops_for(point).vstack([theta_L, theta_R]) if is_symbolic(point) else np.concatenate(
-            [theta_L, theta_R])
+        return (
+            ops_for(point).vstack([theta_L, theta_R])
+            if is_symbolic(point)
+            else np.concatenate([theta_L, theta_R])
+        )
 
     def Gamma1(self, theta_L):
         """Left-arm Jacobian Gamma1 (paper Section II).
@@ -135,8 +138,7 @@ class _FiveBarKinematics:
         ndarray, shape (2, 2)
             m/(rad s).
         """
-        return self.left_arm.jacobian_rate(_vec(theta_L, 2, "theta_L"),
-                                           _vec(theta_L_dot, 2, "theta_L_dot"))
+        return self.left_arm.jacobian_rate(_vec(theta_L, 2, "theta_L"), _vec(theta_L_dot, 2, "theta_L_dot"))
 
     def right_rates(self, theta_L, theta_L_dot):
         """Right-arm rates from equal tip velocities Gamma2 w_R = Gamma1 w_L.

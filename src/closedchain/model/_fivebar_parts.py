@@ -28,7 +28,7 @@ def _check_fields(bar) -> None:
     mass = bar.object_mass
     if not is_symbolic(mass):
         mass = positive(mass, "object_mass", "kg")
-    elif mass.is_constant():          # SX(3.0), sympy.Integer(3): a number in disguise
+    elif mass.is_constant():  # SX(3.0), sympy.Integer(3): a number in disguise
         positive(float(mass), "object_mass", "kg")
     gravity = non_negative(bar.gravity, "gravity", "m/s^2")
     signs = bar.elbow_signs
@@ -47,23 +47,33 @@ def _check_fields(bar) -> None:
             positive(length, f"{key} ({symbol})", "m") for length, symbol in zip(value, symbols)
         )
     for name, value in (
-        ("base_separation", l0), ("object_mass", mass), ("gravity", gravity),
-        ("elbow_signs", (int(signs[0]), int(signs[1]))), *links.items(),
+        ("base_separation", l0),
+        ("object_mass", mass),
+        ("gravity", gravity),
+        ("elbow_signs", (int(signs[0]), int(signs[1]))),
+        *links.items(),
     ):
         object.__setattr__(bar, name, value)
-    object.__setattr__(bar, "left_arm", TwoLinkArm(
-        (0.0, 0.0), bar.left_links, bar.elbow_signs[0], name="left arm"))
-    object.__setattr__(bar, "right_arm", TwoLinkArm(
-        (l0, 0.0), bar.right_links, bar.elbow_signs[1], name="right arm"))
+    object.__setattr__(
+        bar, "left_arm", TwoLinkArm((0.0, 0.0), bar.left_links, bar.elbow_signs[0], name="left arm")
+    )
+    object.__setattr__(
+        bar, "right_arm", TwoLinkArm((l0, 0.0), bar.right_links, bar.elbow_signs[1], name="right arm")
+    )
 
 
 def _is_fivebar(mechanism) -> bool:
     """Whether a Mechanism is the paper's five-bar (see :meth:`FiveBar.from_mechanism`)."""
     arms = mechanism.arms
-    simple = (len(arms) == 2 and all(a.joint_count == 2 and a.base_angle == 0.0 and
-                                     a.joint_offsets == (0.0, 0.0) and a.base[1] == 0.0
-                                     for a in arms) and arms[0].base == (0.0, 0.0)
-              and all(g.kind.value == "pin" for g in mechanism.grasps)
-              and type(mechanism.object).__name__ == "PointObject"
-              and all(k.mass == 0.0 and k.inertia == 0.0 for a in arms for k in a.links))
+    simple = (
+        len(arms) == 2
+        and all(
+            a.joint_count == 2 and a.base_angle == 0.0 and a.joint_offsets == (0.0, 0.0) and a.base[1] == 0.0
+            for a in arms
+        )
+        and arms[0].base == (0.0, 0.0)
+        and all(g.kind.value == "pin" for g in mechanism.grasps)
+        and type(mechanism.object).__name__ == "PointObject"
+        and all(k.mass == 0.0 and k.inertia == 0.0 for a in arms for k in a.links)
+    )
     return simple

@@ -24,8 +24,16 @@ import numpy as np
 from ._ops import ops_for
 
 
-__all__ = ["condition_numbers", "frobenius_condition", "householder_least_norm",
-           "householder_solve", "inverse_small", "ldlt_solve", "solve_small", "solve_spd"]
+__all__ = [
+    "condition_numbers",
+    "frobenius_condition",
+    "householder_least_norm",
+    "householder_solve",
+    "inverse_small",
+    "ldlt_solve",
+    "solve_small",
+    "solve_spd",
+]
 
 
 def condition_numbers(matrices) -> np.ndarray:
@@ -54,9 +62,14 @@ def inverse_small(matrix):
         det = m[0][0] * m[1][1] - m[0][1] * m[1][0]
         return ops.matrix([[m[1][1] / det, -m[0][1] / det], [-m[1][0] / det, m[0][0] / det]])
     if n == 3:
-        cof = [[m[(i + 1) % 3][(j + 1) % 3] * m[(i + 2) % 3][(j + 2) % 3]
+        cof = [
+            [
+                m[(i + 1) % 3][(j + 1) % 3] * m[(i + 2) % 3][(j + 2) % 3]
                 - m[(i + 1) % 3][(j + 2) % 3] * m[(i + 2) % 3][(j + 1) % 3]
-                for j in range(3)] for i in range(3)]
+                for j in range(3)
+            ]
+            for i in range(3)
+        ]
         det = m[0][0] * cof[0][0] + m[0][1] * cof[0][1] + m[0][2] * cof[0][2]
         return ops.matrix([[cof[j][i] / det for j in range(3)] for i in range(3)])
     raise ValueError(f"inverse_small: {n}x{n} matrix; use solve_small for n > 3")
@@ -80,11 +93,13 @@ def ldlt_solve(matrix, rhs):
     lower = [[None] * n for _ in range(n)]
     diagonal = [None] * n
     for j in range(n):
-        diagonal[j] = matrix[j, j] - sum((lower[j][m] * lower[j][m] * diagonal[m]
-                                          for m in range(j)), ca.SX(0))
+        diagonal[j] = matrix[j, j] - sum(
+            (lower[j][m] * lower[j][m] * diagonal[m] for m in range(j)), ca.SX(0)
+        )
         for i in range(j + 1, n):
-            lower[i][j] = (matrix[i, j] - sum((lower[i][m] * lower[j][m] * diagonal[m]
-                                               for m in range(j)), ca.SX(0))) / diagonal[j]
+            lower[i][j] = (
+                matrix[i, j] - sum((lower[i][m] * lower[j][m] * diagonal[m] for m in range(j)), ca.SX(0))
+            ) / diagonal[j]
     solution = []
     for c in range(columns):
         y = []
@@ -92,8 +107,7 @@ def ldlt_solve(matrix, rhs):
             y.append(rhs[i, c] - sum((lower[i][m] * y[m] for m in range(i)), ca.SX(0)))
         x = [None] * n
         for i in reversed(range(n)):
-            x[i] = y[i] / diagonal[i] - sum((lower[m][i] * x[m] for m in range(i + 1, n)),
-                                            ca.SX(0))
+            x[i] = y[i] / diagonal[i] - sum((lower[m][i] * x[m] for m in range(i + 1, n)), ca.SX(0))
         solution.append(ca.vertcat(*x))
     return ca.horzcat(*solution)
 
@@ -166,19 +180,19 @@ def householder_least_norm(matrix, rhs):
     import casadi as ca
 
     m, n = matrix.shape
-    t = [[matrix[k, i] for k in range(m)] for i in range(n)]       # A^T, n x m
+    t = [[matrix[k, i] for k in range(m)] for i in range(n)]  # A^T, n x m
     reflectors = []
     for k in range(m):
         v, scale = _reflect(t, k, m)
         reflectors.append((k, v, scale))
     z = []
-    for i in range(m):                                 # R^T w = rhs (R^T lower triangular)
+    for i in range(m):  # R^T w = rhs (R^T lower triangular)
         acc = rhs[i]
         for j in range(i):
             acc = acc - t[j][i] * z[j]
         z.append(acc / t[i][i])
     z += [ca.SX(0.0)] * (n - m)
-    for k, v, scale in reversed(reflectors):           # x = H_0 ... H_{m-1} [w; 0]
+    for k, v, scale in reversed(reflectors):  # x = H_0 ... H_{m-1} [w; 0]
         dot = sum(v[i - k] * z[i] for i in range(k, n)) * scale
         z = z[:k] + [z[i] - v[i - k] * dot for i in range(k, n)]
     return ca.vertcat(*z)

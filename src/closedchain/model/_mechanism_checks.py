@@ -20,22 +20,27 @@ def _check_redundant_inertia(mechanism) -> None:
     driven through M_i^-1 (``model/dynamics.py``), so massless links leave it undefined.
     Checked at a generic configuration (0.3 + 0.7 k rad at joint k)."""
     from .planar import ArmState
+
     for arm in mechanism.arms:
         if arm.joint_count == mechanism.grasp_of(arm.name).kind.constraints or any(
-                is_symbolic(x) for link in arm.links for x in (link.mass, link.inertia)):
+            is_symbolic(x) for link in arm.links for x in (link.mass, link.inertia)
+        ):
             continue
         q = 0.3 + 0.7 * np.arange(arm.joint_count)
-        eig = np.linalg.eigvalsh(np.array(ArmState(arm, q, 0.0 * q).dynamics_terms(0.0)[0],
-                                          dtype=float))
+        eig = np.linalg.eigvalsh(np.array(ArmState(arm, q, 0.0 * q).dynamics_terms(0.0)[0], dtype=float))
         if eig[0] <= 1e-12 * max(eig[-1], 1e-300):
             grasp = mechanism.grasp_of(arm.name).kind.value
-            raise ParameterError(f"arm {arm.name!r}: {arm.joint_count} joints for a {grasp} "
-                                 "grasp (redundant) but its links' inertia matrix is singular "
-                                 f"(smallest eigenvalue {eig[0]:.3g} kg m^2): expected links "
-                                 "with mass or inertia (the self-motion needs it)")
+            raise ParameterError(
+                f"arm {arm.name!r}: {arm.joint_count} joints for a {grasp} "
+                "grasp (redundant) but its links' inertia matrix is singular "
+                f"(smallest eigenvalue {eig[0]:.3g} kg m^2): expected links "
+                "with mass or inertia (the self-motion needs it)"
+            )
+
 
 def _check_grasps(mechanism) -> None:
     from .mechanism import GraspKind, PointObject
+
     held = {}
     for grasp in mechanism.grasps:
         if grasp.arm not in mechanism._index:
@@ -45,28 +50,35 @@ def _check_grasps(mechanism) -> None:
         held[grasp.arm] = grasp
     for arm in mechanism.arms:
         if arm.name not in held:
-            raise ParameterError(f"arm {arm.name!r} holds nothing: every arm must grasp "
-                                 "the object (a free arm is not part of the closed chain)")
+            raise ParameterError(
+                f"arm {arm.name!r} holds nothing: every arm must grasp "
+                "the object (a free arm is not part of the closed chain)"
+            )
         need = held[arm.name].kind.constraints
         if arm.joint_count < need:
             raise ParameterError(
                 f"arm {arm.name!r} has {arm.joint_count} joint(s), but its "
                 f"{held[arm.name].kind.value} grasp constrains {need}: expected at least "
-                f"{need} joints")
+                f"{need} joints"
+            )
     if isinstance(mechanism.object, PointObject):
         for grasp in mechanism.grasps:
             if grasp.kind is not GraspKind.PIN:
-                _bad(f"grasp of {grasp.arm!r} kind", grasp.kind.value,
-                     "'pin' on a point object (a point mass takes no moment)")
+                _bad(
+                    f"grasp of {grasp.arm!r} kind",
+                    grasp.kind.value,
+                    "'pin' on a point object (a point mass takes no moment)",
+                )
             if grasp.point != (0.0, 0.0):
-                _bad(f"grasp of {grasp.arm!r} point", list(grasp.point),
-                     "(0, 0) on a point object")
+                _bad(f"grasp of {grasp.arm!r} point", list(grasp.point), "(0, 0) on a point object")
     elif not any(g.kind is GraspKind.RIGID for g in mechanism.grasps):
         points = {g.point for g in mechanism.grasps}
         if len(points) < 2:
             raise ParameterError(
                 "grasps: a rigid object held by pins needs at least two distinct grasp "
-                f"points (got {sorted(points)}); its rotation is otherwise free")
+                f"points (got {sorted(points)}); its rotation is otherwise free"
+            )
+
 
 def _check_coordinates(mechanism) -> None:
     if mechanism.coordinates is None:
@@ -74,10 +86,14 @@ def _check_coordinates(mechanism) -> None:
     arm = mechanism.arm(mechanism.coordinates)
     grasp = mechanism.grasp_of(arm.name)
     if grasp.kind.constraints != mechanism.object.pose_size or any(
-            j.split(".")[0] == arm.name for j in mechanism.self_motion):
-        _bad("coordinates", mechanism.coordinates,
-             "None or an arm whose grasp alone fixes the object's pose (a pin on a point "
-             "object, a rigid grasp on a rigid object) and has no self-motion joint")
+        j.split(".")[0] == arm.name for j in mechanism.self_motion
+    ):
+        _bad(
+            "coordinates",
+            mechanism.coordinates,
+            "None or an arm whose grasp alone fixes the object's pose (a pin on a point "
+            "object, a rigid grasp on a rigid object) and has no self-motion joint",
+        )
 
 
 def _pair(value, name: str) -> tuple[float, float]:
@@ -94,15 +110,18 @@ def _com(value, name: str) -> tuple:
 
 
 def _angle(value, name: str) -> float:
-    return float(as_vector([value], 1, name)[0]) if not isinstance(value, bool) else _bad(
-        name, value, "an angle (rad)")
+    return (
+        float(as_vector([value], 1, name)[0])
+        if not isinstance(value, bool)
+        else _bad(name, value, "an angle (rad)")
+    )
 
 
 def _mass(value, name: str, *, allow_zero: bool, unit: str = "kg"):
     """A mass (kg) or an inertia (``unit``): a number, or a CasADi/sympy symbol (runtime
     inputs of generated code, the parameters of an estimator)."""
     if is_symbolic(value):
-        if value.is_constant():                 # SX(3.0), sympy.Integer(3): a number in disguise
+        if value.is_constant():  # SX(3.0), sympy.Integer(3): a number in disguise
             _mass(float(value), name, allow_zero=allow_zero, unit=unit)
         return value
     return non_negative(value, name, unit) if allow_zero else positive(value, name, unit)
@@ -112,13 +131,13 @@ def _init_link(item) -> None:
     length = positive(item.length, "length", "m")
     object.__setattr__(item, "length", length)
     object.__setattr__(item, "mass", _mass(item.mass, "mass", allow_zero=True))
-    object.__setattr__(item, "com", (length / 2.0, 0.0) if item.com is None
-                       else _pair(item.com, "com"))
+    object.__setattr__(item, "com", (length / 2.0, 0.0) if item.com is None else _pair(item.com, "com"))
     object.__setattr__(item, "inertia", non_negative(item.inertia, "inertia", "kg m^2"))
 
 
 def _init_arm(item) -> None:
     from .mechanism import Link
+
     if not isinstance(item.name, str) or not item.name or "." in item.name:
         _bad("arm name", item.name, "a non-empty string without '.'")
     where = f"arm {item.name!r}"
@@ -130,13 +149,13 @@ def _init_arm(item) -> None:
     object.__setattr__(item, "base", _pair(item.base, f"{where} base"))
     object.__setattr__(item, "base_angle", _angle(item.base_angle, f"{where} base_angle"))
     offsets = (0.0,) * n if item.joint_offsets is None else item.joint_offsets
-    object.__setattr__(item, "joint_offsets", tuple(
-        float(v) for v in as_vector(offsets, n, f"{where} joint_offsets")))
+    object.__setattr__(
+        item, "joint_offsets", tuple(float(v) for v in as_vector(offsets, n, f"{where} joint_offsets"))
+    )
     if item.joint_limits is not None:
         limits = np.asarray(item.joint_limits, dtype=float)
         if limits.shape != (n, 2) or not np.all(limits[:, 0] < limits[:, 1]):
-            _bad(f"{where} joint_limits", item.joint_limits,
-                 f"{n} pairs (low, high) rad with low < high")
+            _bad(f"{where} joint_limits", item.joint_limits, f"{n} pairs (low, high) rad with low < high")
         object.__setattr__(item, "joint_limits", tuple(map(tuple, limits.tolist())))
     if isinstance(item.elbow, bool) or item.elbow not in (-1, 1):
         _bad(f"{where} elbow", item.elbow, "-1 or 1")
@@ -145,6 +164,7 @@ def _init_arm(item) -> None:
 
 def _init_grasp(item) -> None:
     from .mechanism import GraspKind
+
     try:
         kind = GraspKind(item.kind)
     except ValueError:
@@ -156,6 +176,7 @@ def _init_grasp(item) -> None:
 
 def _init_mechanism(item) -> None:
     from .mechanism import Arm, Grasp, JointRef, PointObject, RigidObject
+
     arms, grasps = tuple(item.arms), tuple(item.grasps)
     if not arms or not all(isinstance(a, Arm) for a in arms):
         _bad("arms", item.arms, "a non-empty sequence of Arm")
@@ -182,12 +203,14 @@ def _init_mechanism(item) -> None:
     if surplus < 0:
         raise ParameterError(
             f"mobility = {item.mobility}: the grasps leave the chain fewer degrees of freedom "
-            f"than the object's {item.object.pose_size} pose coordinates (over-constrained)")
+            f"than the object's {item.object.pose_size} pose coordinates (over-constrained)"
+        )
     if len(motion) != surplus:
         raise ParameterError(
             f"self_motion = {list(motion)}: the chain has mobility {item.mobility}, "
             f"{surplus} more than the object's pose; expected {surplus} self-motion "
-            f"joint(s) so that the actuators ({item.joint_count}) equal the outputs")
+            f"joint(s) so that the actuators ({item.joint_count}) equal the outputs"
+        )
     for arm in arms:
         free = arm.joint_count - sum(1 for j in motion if j.split(".")[0] == arm.name)
         need = item.grasp_of(arm.name).kind.constraints
@@ -195,6 +218,7 @@ def _init_mechanism(item) -> None:
             raise ParameterError(
                 f"self_motion = {list(motion)}: arm {arm.name!r} keeps {free} joint(s) "
                 f"free for its {item.grasp_of(arm.name).kind.value} grasp, which needs "
-                f"exactly {need}; name {arm.joint_count - need} of its joints")
+                f"exactly {need}; name {arm.joint_count - need} of its joints"
+            )
     _check_coordinates(item)
     _check_redundant_inertia(item)

@@ -61,7 +61,7 @@ class _MechanismLookup:
         ParameterError
             No arm of that name (names the arms).
         """
-        self.arm(arm_name)                              # the one-line error of an unknown name
+        self.arm(arm_name)  # the one-line error of an unknown name
         return next(g for g in self.grasps if g.arm == arm_name)
 
     def joint_slice(self, arm_name: str) -> slice:
@@ -76,5 +76,5 @@ class _MechanismLookup:
         slice
             Into q (n_q,).
         """
-        start = sum(a.joint_count for a in self.arms[:self._index[self.arm(arm_name).name]])
+        start = sum(a.joint_count for a in self.arms[: self._index[self.arm(arm_name).name]])
         return slice(start, start + self.arm(arm_name).joint_count)

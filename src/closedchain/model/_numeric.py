@@ -29,12 +29,12 @@ class FastFunction:
         self.function = function
         dense = all(function.sparsity_out(i).is_dense() for i in range(function.n_out()))
         if not dense:
-            symbols = [ca.MX.sym(function.name_in(i), function.sparsity_in(i))
-                       for i in range(function.n_in())]
+            symbols = [
+                ca.MX.sym(function.name_in(i), function.sparsity_in(i)) for i in range(function.n_in())
+            ]
             result = function(*symbols)
             outputs = result if isinstance(result, (list, tuple)) else [result]
-            function = ca.Function(f"{function.name()}_dense", symbols,
-                                   [ca.densify(o) for o in outputs])
+            function = ca.Function(f"{function.name()}_dense", symbols, [ca.densify(o) for o in outputs])
         self._inputs = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
         self._outputs = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
         self._shapes = [function.size_out(i) for i in range(function.n_out())]

@@ -93,6 +93,7 @@ class CasadiOps:
     def solve(self, matrix, rhs):
         """Householder QR solve written out in the graph (see :func:`._linalg.householder_solve`)."""
         from ._linalg import householder_solve
+
         return householder_solve(matrix, rhs)[0]
 
     def fabs(self, value):
@@ -125,8 +126,9 @@ class SympyOps:
         return self._sp.Matrix.vstack(*blocks)
 
     def concat(self, vectors):
-        return self._sp.Matrix.vstack(*[v if isinstance(v, self._sp.MatrixBase)
-                                        else self._sp.Matrix([v]) for v in vectors])
+        return self._sp.Matrix.vstack(
+            *[v if isinstance(v, self._sp.MatrixBase) else self._sp.Matrix([v]) for v in vectors]
+        )
 
     def zeros(self, rows, cols=None):
         return self._sp.zeros(rows, 1 if cols is None else cols)
@@ -186,6 +188,7 @@ def wrap_angle(angle):
     engines' chart angles)."""
     if _is_casadi(angle):
         import casadi as ca
+
         rest = ca.fmod(angle + np.pi, 2.0 * np.pi)
         return ca.if_else(rest < 0, rest + 2.0 * np.pi, rest) - np.pi
     return (angle + np.pi) % (2.0 * np.pi) - np.pi

@@ -24,8 +24,9 @@ def _spin(points, rates):
     points not on one line), solved by Cramer's rule on K's columns."""
     arms = [(p - points[0], v - rates[0]) for p, v in zip(points[1:], rates[1:])]
     rhs = sum(ca.cross(r, dv) for r, dv in arms)
-    columns = [sum(ca.dot(r, r) * ca.DM(np.eye(3)[:, i]) - r * r[i] for r, _ in arms)
-               for i in range(3)]
+    columns = [sum(ca.dot(r, r) * ca.DM(np.eye(3)[:, i]) - r * r[i] for r, _ in arms) for i in range(3)]
     det = ca.dot(columns[0], ca.cross(columns[1], columns[2]))
-    return ca.vertcat(*(ca.dot(rhs, ca.cross(columns[(i + 1) % 3], columns[(i + 2) % 3]))
-                        for i in range(3))) / det
+    return (
+        ca.vertcat(*(ca.dot(rhs, ca.cross(columns[(i + 1) % 3], columns[(i + 2) % 3])) for i in range(3)))
+        / det
+    )

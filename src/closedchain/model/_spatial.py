@@ -79,9 +79,11 @@ def _neg(vector):
 
 def _cross(a, b):
     """a x b for 3-vectors, written out so that numbers multiply out."""
-    return [_sum([_product(a[1], b[2]), -_product(a[2], b[1])]),
-            _sum([_product(a[2], b[0]), -_product(a[0], b[2])]),
-            _sum([_product(a[0], b[1]), -_product(a[1], b[0])])]
+    return [
+        _sum([_product(a[1], b[2]), -_product(a[2], b[1])]),
+        _sum([_product(a[2], b[0]), -_product(a[0], b[2])]),
+        _sum([_product(a[0], b[1]), -_product(a[1], b[0])]),
+    ]
 
 
 def _dot(a, b):
@@ -129,8 +131,13 @@ def _axis_rotation(axis, q):
             return rows
     outer = np.outer(axis, axis)
     k = _skew([float(a) for a in axis])
-    return [[_sum([_product(c, 1.0 * (i == j) - float(outer[i, j])), _product(s, k[i][j]),
-                   float(outer[i, j])]) for j in range(3)] for i in range(3)]
+    return [
+        [
+            _sum([_product(c, 1.0 * (i == j) - float(outer[i, j])), _product(s, k[i][j]), float(outer[i, j])])
+            for j in range(3)
+        ]
+        for i in range(3)
+    ]
 
 
 def _placements(chain, q):
@@ -180,8 +187,10 @@ def _forward(chain, placements, q_dot, q_ddot, base_acceleration):
 def _inertia_times(body, w, v):
     """Spatial inertia times the motion (w, v): (I w + h x v, m v - h x w)."""
     h = _entries(body.first_moment, (3,))
-    return (_add(_mul(_entries(body.inertia, (3, 3)), w), _cross(h, v)),
-            _add(_scale(float(body.mass), v), _neg(_cross(h, w))))
+    return (
+        _add(_mul(_entries(body.inertia, (3, 3)), w), _cross(h, v)),
+        _add(_scale(float(body.mass), v), _neg(_cross(h, w))),
+    )
 
 
 def bias_and_inverse_dynamics(chain, base_rotation, q, q_dot, q_ddot, gravity):
@@ -189,8 +198,7 @@ def bias_and_inverse_dynamics(chain, base_rotation, q, q_dot, q_ddot, gravity):
     RNEA (Featherstone Table 5.1) with the base accelerating at -gravity (world, m/s^2);
     ``q_ddot = None`` gives the bias forces h = C q_dot + g."""
     placements = _placements(chain, q)
-    base = _neg(_mul(_transpose(_entries(np.asarray(base_rotation), (3, 3))),
-                     _entries(gravity, (3,))))
+    base = _neg(_mul(_transpose(_entries(np.asarray(base_rotation), (3, 3))), _entries(gravity, (3,))))
     motion = _forward(chain, placements, q_dot, q_ddot, base)
     forces = []
     for body, (w, v, w_dot, a) in zip(chain.bodies, motion):
@@ -218,13 +226,12 @@ def crba(chain, q):
     composite = [None] * count
     m, h, inertia = 0.0, [0.0] * 3, [[0.0] * 3 for _ in range(3)]
     for i in range(count - 1, -1, -1):
-        if i < count - 1:                       # carry the outer composite into frame i
+        if i < count - 1:  # carry the outer composite into frame i
             rotation, p = placements[i + 1]
             h_rotated = _mul(rotation, h)
             p_skew, h_skew = _skew(p), _skew(h_rotated)
             turned = _matmul(_matmul(rotation, inertia), _transpose(rotation))
-            cross_terms = [_add(x, y) for x, y in zip(_matmul(p_skew, h_skew),
-                                                       _matmul(h_skew, p_skew))]
+            cross_terms = [_add(x, y) for x, y in zip(_matmul(p_skew, h_skew), _matmul(h_skew, p_skew))]
             shift = [_scale(m, row) for row in _matmul(p_skew, p_skew)]
             inertia = [_add(a, _neg(b), _neg(c)) for a, b, c in zip(turned, cross_terms, shift)]
             h = _add(h_rotated, _scale(m, p))
@@ -274,12 +281,17 @@ def link_frames(chain, base_rotation, base_position, q):
     frames = _body_frames(chain, base_rotation, base_position, _placements(chain, q))
     base = (_entries(np.asarray(base_position), (3,)), _entries(np.asarray(base_rotation), (3, 3)))
     origin, rotation = frames[-1]
-    tip = (_add(origin, _mul(rotation, _entries(chain.tip_translation, (3,)))),
-           _matmul(rotation, _entries(chain.tip_rotation, (3, 3))))
+    tip = (
+        _add(origin, _mul(rotation, _entries(chain.tip_translation, (3,)))),
+        _matmul(rotation, _entries(chain.tip_rotation, (3, 3))),
+    )
     every = [base, *frames, tip]
     axes = [_mul(r, _entries(body.axis, (3,))) for body, (_, r) in zip(chain.bodies, frames)]
-    return (ca.horzcat(*[_column(o) for o, _ in every]),
-            ca.vertcat(*[_matrix(r) for _, r in every]), ca.horzcat(*[_column(a) for a in axes]))
+    return (
+        ca.horzcat(*[_column(o) for o, _ in every]),
+        ca.vertcat(*[_matrix(r) for _, r in every]),
+        ca.horzcat(*[_column(a) for a in axes]),
+    )
 
 
 def tip_kinematics(chain, base_rotation, base_position, q, q_dot=None):

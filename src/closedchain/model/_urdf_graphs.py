@@ -22,8 +22,7 @@ def _columns(arm, values):
     for name, value in values:
         if is_symbolic(value):
             if value.shape not in ((arm.n_joints, 1), (1, arm.n_joints)):
-                raise ParameterError(f"{name}: expected {arm.n_joints} entries, got shape "
-                                     f"{value.shape}")
+                raise ParameterError(f"{name}: expected {arm.n_joints} entries, got shape {value.shape}")
             out.append(ca.vec(value))
         else:
             out.append(as_vector(value, arm.n_joints, name))
@@ -41,22 +40,37 @@ def _symbols(arm) -> dict:
     q, q_dot, q_ddot = (ca.SX.sym(key, n) for key in ("q", "q_dot", "q_ddot"))
     g = ca.SX.sym("g", 3)
     position, rotation, jacobian, drift = _tip(arm, q, q_dot)
-    origins, rotations, axes = _spatial.link_frames(arm.chain, arm.base_rotation,
-                                                    np.array(arm.base_position), q)
-    return dict(q=q, q_dot=q_dot, q_ddot=q_ddot, g=g, mass_matrix=_mass_matrix(arm, q),
-                bias=_rnea(arm, q, q_dot, None, g), inverse=_rnea(arm, q, q_dot, q_ddot, g),
-                position=position, rotation=rotation, jacobian=jacobian, drift=drift,
-                origins=origins, rotations=rotations, axes=axes)
+    origins, rotations, axes = _spatial.link_frames(
+        arm.chain, arm.base_rotation, np.array(arm.base_position), q
+    )
+    return dict(
+        q=q,
+        q_dot=q_dot,
+        q_ddot=q_ddot,
+        g=g,
+        mass_matrix=_mass_matrix(arm, q),
+        bias=_rnea(arm, q, q_dot, None, g),
+        inverse=_rnea(arm, q, q_dot, q_ddot, g),
+        position=position,
+        rotation=rotation,
+        jacobian=jacobian,
+        drift=drift,
+        origins=origins,
+        rotations=rotations,
+        axes=axes,
+    )
 
 
 #: quantity -> (its inputs, its outputs) among :func:`_symbols`.
-_QUANTITIES = {"mass_matrix": (("q",), ("mass_matrix",)),
-               "bias": (("q", "q_dot", "g"), ("bias",)),
-               "inverse": (("q", "q_dot", "q_ddot", "g"), ("inverse",)),
-               "pose": (("q",), ("position", "rotation")),
-               "frames": (("q",), ("origins", "rotations", "axes")),
-               "jacobian": (("q",), ("jacobian",)),
-               "drift": (("q", "q_dot"), ("drift",))}
+_QUANTITIES = {
+    "mass_matrix": (("q",), ("mass_matrix",)),
+    "bias": (("q", "q_dot", "g"), ("bias",)),
+    "inverse": (("q", "q_dot", "q_ddot", "g"), ("inverse",)),
+    "pose": (("q",), ("position", "rotation")),
+    "frames": (("q",), ("origins", "rotations", "axes")),
+    "jacobian": (("q",), ("jacobian",)),
+    "drift": (("q", "q_dot"), ("drift",)),
+}
 
 
 @functools.lru_cache(maxsize=64)
@@ -80,10 +94,8 @@ def _mass_matrix(arm, q: Vector):
 
 
 def _rnea(arm, q: Vector, q_dot: Vector, q_ddot: Vector, gravity):
-    return _spatial.bias_and_inverse_dynamics(arm.chain, arm.base_rotation, q, q_dot,
-                                              q_ddot, gravity)
+    return _spatial.bias_and_inverse_dynamics(arm.chain, arm.base_rotation, q, q_dot, q_ddot, gravity)
 
 
-def _tip(arm, q: Vector, q_dot: Vector=None):
-    return _spatial.tip_kinematics(arm.chain, arm.base_rotation, np.array(arm.base_position),
-                                   q, q_dot)
+def _tip(arm, q: Vector, q_dot: Vector = None):
+    return _spatial.tip_kinematics(arm.chain, arm.base_rotation, np.array(arm.base_position), q, q_dot)

@@ -52,11 +52,14 @@ def rpy_matrix(rpy) -> np.ndarray:
     ndarray, shape (3, 3)
     """
     r, p, y = (float(v) for v in rpy)
-    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), \
-        math.cos(y), math.sin(y)
-    return np.array([[cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
-                     [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
-                     [-sp, cp * sr, cp * cr]])
+    cr, sr, cp, sp, cy, sy = math.cos(r), math.sin(r), math.cos(p), math.sin(p), math.cos(y), math.sin(y)
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
 
 
 def axis_rotation(axis, angle: float) -> np.ndarray:
@@ -156,7 +159,7 @@ class _Joint:
     rotation: np.ndarray
     translation: np.ndarray
     axis: np.ndarray
-    limits: tuple[float, ...]                       # lower, upper, velocity, effort
+    limits: tuple[float, ...]  # lower, upper, velocity, effort
 
 
 def _floats(element, attribute: str, count: int, default: str, where: str) -> np.ndarray:
@@ -172,8 +175,7 @@ def _floats(element, attribute: str, count: int, default: str, where: str) -> np
 
 def _origin(element, where: str) -> tuple[np.ndarray, np.ndarray]:
     origin = element.find("origin")
-    return (rpy_matrix(_floats(origin, "rpy", 3, "0 0 0", where)),
-            _floats(origin, "xyz", 3, "0 0 0", where))
+    return (rpy_matrix(_floats(origin, "rpy", 3, "0 0 0", where)), _floats(origin, "xyz", 3, "0 0 0", where))
 
 
 def _read_joint(element, path: Path) -> _Joint:
@@ -189,14 +191,26 @@ def _read_joint(element, path: Path) -> _Joint:
         raise UrdfError(f"{where}: axis {axis.tolist()}: expected a non-zero vector")
     limit = element.find("limit")
     values = []
-    for key, default in (("lower", -math.inf), ("upper", math.inf), ("velocity", math.inf),
-                         ("effort", math.inf)):
-        text = None if limit is None or (kind == "continuous" and key in ("lower", "upper")) \
-            else limit.get(key)
-        values.append(default if text is None else
-                      float(_floats(limit, key, 1, "", f"{where} limit")[0]))
-    return _Joint(name, kind, parent.get("link"), child.get("link"), rotation, translation,
-                  axis / max(np.linalg.norm(axis), 1e-300), tuple(values))
+    for key, default in (
+        ("lower", -math.inf),
+        ("upper", math.inf),
+        ("velocity", math.inf),
+        ("effort", math.inf),
+    ):
+        text = (
+            None if limit is None or (kind == "continuous" and key in ("lower", "upper")) else limit.get(key)
+        )
+        values.append(default if text is None else float(_floats(limit, key, 1, "", f"{where} limit")[0]))
+    return _Joint(
+        name,
+        kind,
+        parent.get("link"),
+        child.get("link"),
+        rotation,
+        translation,
+        axis / max(np.linalg.norm(axis), 1e-300),
+        tuple(values),
+    )
 
 
 def _read_inertial(link, path: Path):
@@ -211,10 +225,13 @@ def _read_inertial(link, path: Path):
     if mass_element is None or tensor is None:
         raise UrdfError(f"{where}: expected <mass value=...> and <inertia ixx=... izz=...>")
     mass = float(_floats(mass_element, "value", 1, "", where)[0])
-    i = {key: float(_floats(tensor, key, 1, "0", where)[0])
-         for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
-    local = np.array([[i["ixx"], i["ixy"], i["ixz"]], [i["ixy"], i["iyy"], i["iyz"]],
-                      [i["ixz"], i["iyz"], i["izz"]]])
+    i = {
+        key: float(_floats(tensor, key, 1, "0", where)[0])
+        for key in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
+    }
+    local = np.array(
+        [[i["ixx"], i["ixy"], i["ixz"]], [i["ixy"], i["iyy"], i["iyz"]], [i["ixz"], i["iyz"], i["izz"]]]
+    )
     if mass < 0.0:
         raise UrdfError(f"{where}: mass {mass}: expected a non-negative number (kg)")
     return mass, com, rotation @ local @ rotation.T
@@ -246,15 +263,18 @@ def _motion(joint: _Joint, value: float) -> tuple[np.ndarray, np.ndarray]:
 def _path(joints, base_link: str, tip_link: str, links, path: Path) -> list[_Joint]:
     for link in (base_link, tip_link):
         if link not in links:
-            raise UrdfError(f"{path.name}: link {link!r}: not in the file (links: "
-                            f"{', '.join(sorted(links))})")
+            raise UrdfError(
+                f"{path.name}: link {link!r}: not in the file (links: {', '.join(sorted(links))})"
+            )
     by_child = {joint.child: joint for joint in joints}
     chain: list[_Joint] = []
     link = tip_link
     while link != base_link:
         if link not in by_child:
-            raise UrdfError(f"{path.name}: tip_link {tip_link!r}: expected a descendant of "
-                            f"base_link {base_link!r} (no serial chain between them)")
+            raise UrdfError(
+                f"{path.name}: tip_link {tip_link!r}: expected a descendant of "
+                f"base_link {base_link!r} (no serial chain between them)"
+            )
         chain.insert(0, by_child[link])
         link = by_child[link].parent
     return chain
@@ -294,20 +314,24 @@ def parse_chain(path, base_link: str, tip_link: str, locked: dict[str, float]) -
     def check(joint: _Joint) -> None:
         used.add(joint.name)
         if joint.kind not in KNOWN:
-            raise UrdfError(f"{path.name}: joint {joint.name!r} type {joint.kind!r}: expected "
-                            f"revolute, continuous, prismatic or fixed")
+            raise UrdfError(
+                f"{path.name}: joint {joint.name!r} type {joint.kind!r}: expected "
+                f"revolute, continuous, prismatic or fixed"
+            )
         if joint.name in locked:
             low, high = joint.limits[:2]
             if joint.kind == "fixed" or not low - 1e-12 <= locked[joint.name] <= high + 1e-12:
-                raise UrdfError(f"{path.name}: locked joint {joint.name!r} = "
-                                f"{locked[joint.name]!r}: expected a movable joint and a value "
-                                f"in [{low}, {high}]")
+                raise UrdfError(
+                    f"{path.name}: locked joint {joint.name!r} = "
+                    f"{locked[joint.name]!r}: expected a movable joint and a value "
+                    f"in [{low}, {high}]"
+                )
 
     def rigid(joint: _Joint) -> bool:
         return joint.kind == "fixed" or joint.name in locked
 
     bodies: list[dict] = []
-    frame_r, frame_p = np.eye(3), np.zeros(3)   # current link in the current body's frame
+    frame_r, frame_p = np.eye(3), np.zeros(3)  # current link in the current body's frame
     on_path = {joint.name for joint in chain}
 
     def attach(link: str, rotation, translation) -> None:
@@ -320,23 +344,27 @@ def parse_chain(path, base_link: str, tip_link: str, locked: dict[str, float]) -
             c = rotation @ com + translation
             body["mass"] += mass
             body["first_moment"] += mass * c
-            body["inertia"] += rotation @ tensor @ rotation.T + mass * (c @ c * np.eye(3)
-                                                                        - np.outer(c, c))
+            body["inertia"] += rotation @ tensor @ rotation.T + mass * (c @ c * np.eye(3) - np.outer(c, c))
         for joint in children.get(link, []):
             if joint.name in on_path:
                 continue
             check(joint)
             if not rigid(joint):
-                raise UrdfError(f"{path.name}: joint {joint.name!r} ({joint.kind}) branches off "
-                                f"the chain {base_link!r} -> {tip_link!r}: expected it locked "
-                                f"(locked={{{joint.name!r}: value}})")
+                raise UrdfError(
+                    f"{path.name}: joint {joint.name!r} ({joint.kind}) branches off "
+                    f"the chain {base_link!r} -> {tip_link!r}: expected it locked "
+                    f"(locked={{{joint.name!r}: value}})"
+                )
             r, p = _motion(joint, locked.get(joint.name, 0.0))
             attach(joint.child, rotation @ r, rotation @ p + translation)
 
     for joint in chain:
         check(joint)
-        r, p = _motion(joint, locked.get(joint.name, 0.0)) if rigid(joint) else \
-            (joint.rotation, joint.translation)
+        r, p = (
+            _motion(joint, locked.get(joint.name, 0.0))
+            if rigid(joint)
+            else (joint.rotation, joint.translation)
+        )
         r, p = frame_r @ r, frame_r @ p + frame_p
         if rigid(joint):
             frame_r, frame_p = r, p
@@ -344,23 +372,40 @@ def parse_chain(path, base_link: str, tip_link: str, locked: dict[str, float]) -
                 attach(joint.child, frame_r, frame_p)
             continue
         if _read_inertial(links[joint.child], path) is None:
-            raise UrdfError(f"{path.name}: link {joint.child!r} (moved by joint "
-                            f"{joint.name!r}): expected an <inertial> (mass, inertia)")
+            raise UrdfError(
+                f"{path.name}: link {joint.child!r} (moved by joint "
+                f"{joint.name!r}): expected an <inertial> (mass, inertia)"
+            )
         low, high, velocity, effort = joint.limits
-        bodies.append(dict(name=joint.name, kind="prismatic" if joint.kind == "prismatic"
-                           else "revolute", axis=_snap(joint.axis), rotation=_snap(r),
-                           translation=_snap(p), mass=0.0, first_moment=np.zeros(3),
-                           inertia=np.zeros((3, 3)), lower=low, upper=high,
-                           velocity=velocity, effort=effort))
+        bodies.append(
+            dict(
+                name=joint.name,
+                kind="prismatic" if joint.kind == "prismatic" else "revolute",
+                axis=_snap(joint.axis),
+                rotation=_snap(r),
+                translation=_snap(p),
+                mass=0.0,
+                first_moment=np.zeros(3),
+                inertia=np.zeros((3, 3)),
+                lower=low,
+                upper=high,
+                velocity=velocity,
+                effort=effort,
+            )
+        )
         frame_r, frame_p = np.eye(3), np.zeros(3)
         attach(joint.child, frame_r, frame_p)
     if not bodies:
-        raise UrdfError(f"{path.name}: chain {base_link!r} -> {tip_link!r}: expected at least "
-                        f"one revolute, continuous or prismatic joint that is not locked")
+        raise UrdfError(
+            f"{path.name}: chain {base_link!r} -> {tip_link!r}: expected at least "
+            f"one revolute, continuous or prismatic joint that is not locked"
+        )
     unknown = sorted(set(locked) - used)
     if unknown:
-        raise UrdfError(f"{path.name}: locked joint {unknown[0]!r}: not in the chain "
-                        f"{base_link!r} -> {tip_link!r} or a branch it carries")
+        raise UrdfError(
+            f"{path.name}: locked joint {unknown[0]!r}: not in the chain "
+            f"{base_link!r} -> {tip_link!r} or a branch it carries"
+        )
     return SerialChain(tuple(Body(**body) for body in bodies), _snap(frame_r), _snap(frame_p))
 
 
@@ -370,8 +415,7 @@ def checked_fields(arm, quaternion_matrix) -> dict:
     ShapeError / UrdfError naming the field otherwise."""
     for key in ("base_link", "tip_link", "name"):
         if not isinstance(getattr(arm, key), str) or not getattr(arm, key):
-            raise ParameterError(f"{key} = {getattr(arm, key)!r}: expected a non-empty "
-                                 f"string")
+            raise ParameterError(f"{key} = {getattr(arm, key)!r}: expected a non-empty string")
     out: dict = {}
     set_ = out.__setitem__
     set_("urdf", str(arm.urdf))
@@ -379,12 +423,15 @@ def checked_fields(arm, quaternion_matrix) -> dict:
     locked = {}
     for item in items:
         if not (isinstance(item, tuple) and len(item) == 2 and isinstance(item[0], str)):
-            raise ParameterError(f"locked = {arm.locked!r}: expected a mapping joint "
-                                 f"name -> value")
+            raise ParameterError(f"locked = {arm.locked!r}: expected a mapping joint name -> value")
         locked[item[0]] = float(as_vector([item[1]], 1, f"locked[{item[0]!r}]")[0])
     set_("locked", tuple(sorted(locked.items())))
-    for key, size in (("base_position", 3), ("base_orientation", 4), ("tip_position", 3),
-                      ("tip_orientation", 4)):
+    for key, size in (
+        ("base_position", 3),
+        ("base_orientation", 4),
+        ("tip_position", 3),
+        ("tip_orientation", 4),
+    ):
         set_(key, tuple(float(v) for v in as_vector(getattr(arm, key), size, key)))
     for key in ("base_orientation", "tip_orientation"):
         try:
@@ -393,7 +440,12 @@ def checked_fields(arm, quaternion_matrix) -> dict:
             raise ParameterError(f"{key}: {error}") from None
     chain = parse_chain(arm.urdf, arm.base_link, arm.tip_link, locked)
     tip = quaternion_matrix(arm.tip_orientation)
-    set_("chain", SerialChain(chain.bodies, chain.tip_rotation @ tip,
-                              chain.tip_translation + chain.tip_rotation
-                              @ np.array(arm.tip_position)))
+    set_(
+        "chain",
+        SerialChain(
+            chain.bodies,
+            chain.tip_rotation @ tip,
+            chain.tip_translation + chain.tip_rotation @ np.array(arm.tip_position),
+        ),
+    )
     return out

@@ -10,8 +10,7 @@ from ..errors import MissingDependencyError, UrdfError
 
 
 #: Packaged robots of ``example-robot-data``: name -> path below its ``robots`` folder.
-EXAMPLE_ROBOTS = {"panda": "panda_description/urdf/panda.urdf",
-                  "ur5": "ur_description/urdf/ur5_robot.urdf"}
+EXAMPLE_ROBOTS = {"panda": "panda_description/urdf/panda.urdf", "ur5": "ur_description/urdf/ur5_robot.urdf"}
 
 
 def example_robot_urdf(robot: str) -> Path:
@@ -41,15 +40,18 @@ def example_robot_urdf(robot: str) -> Path:
         files = metadata.distribution("example-robot-data").files or []
     except metadata.PackageNotFoundError:
         raise MissingDependencyError(
-            "example-robot-data is not installed: pip install 'closedchain[urdf]'") from None
+            "example-robot-data is not installed: pip install 'closedchain[urdf]'"
+        ) from None
     suffix = "example-robot-data/robots/" + relative
     for file in files:
         if str(file).replace("\\", "/").endswith(suffix):
             path = Path(file.locate())
             if path.is_file():
                 return path
-    raise UrdfError(f"robot {robot!r}: no file robots/{relative} in the installed "
-                    f"example-robot-data (known names: {', '.join(EXAMPLE_ROBOTS)})")
+    raise UrdfError(
+        f"robot {robot!r}: no file robots/{relative} in the installed "
+        f"example-robot-data (known names: {', '.join(EXAMPLE_ROBOTS)})"
+    )
 
 
 def panda_arm(*, tip_link: str = "panda_hand", finger_opening: float = 0.0, **options):
@@ -69,10 +71,12 @@ def panda_arm(*, tip_link: str = "panda_hand", finger_opening: float = 0.0, **op
     UrdfArm
         The arm (7 joints).
     """
-    from .urdf import UrdfArm           # urdf re-exports this module
+    from .urdf import UrdfArm  # urdf re-exports this module
+
     locked = {"panda_finger_joint1": finger_opening, "panda_finger_joint2": finger_opening}
-    return UrdfArm(str(example_robot_urdf("panda")), "panda_link0", tip_link,
-                   locked=tuple(locked.items()), **options)
+    return UrdfArm(
+        str(example_robot_urdf("panda")), "panda_link0", tip_link, locked=tuple(locked.items()), **options
+    )
 
 
 def ur5_arm(*, tip_link: str = "tool0", **options):
@@ -90,7 +94,8 @@ def ur5_arm(*, tip_link: str = "tool0", **options):
     UrdfArm
         The arm (6 joints).
     """
-    from .urdf import UrdfArm           # urdf re-exports this module
+    from .urdf import UrdfArm  # urdf re-exports this module
+
     return UrdfArm(str(example_robot_urdf("ur5")), "base_link", tip_link, **options)
 
 
@@ -118,8 +123,9 @@ def shipped_urdf(robot: str) -> Path:
         An unknown name, or the file is missing from the installation.
     """
     if robot not in SHIPPED_ROBOTS:
-        raise UrdfError(f"robot {robot!r}: not shipped with closedchain (expected one of "
-                        f"{', '.join(SHIPPED_ROBOTS)})")
+        raise UrdfError(
+            f"robot {robot!r}: not shipped with closedchain (expected one of {', '.join(SHIPPED_ROBOTS)})"
+        )
     path = Path(str(resources.files("closedchain").joinpath("robots", SHIPPED_ROBOTS[robot])))
     if not path.is_file():
         raise UrdfError(f"robot {robot!r}: {path} is missing from the installed closedchain")
@@ -143,5 +149,6 @@ def finger_arm(**options):
     UrdfArm
         The finger (3 joints).
     """
-    from .urdf import UrdfArm           # urdf re-exports this module
+    from .urdf import UrdfArm  # urdf re-exports this module
+
     return UrdfArm(str(shipped_urdf("finger")), "palm", "fingertip", **options)

@@ -67,9 +67,7 @@ class TwoLinkArm:
             for i, length in enumerate(_pair(self.links, f"{self.name} links"))
         )
         if self.elbow_sign not in (-1, 1) or isinstance(self.elbow_sign, bool):
-            raise ParameterError(
-                f"{self.name} elbow sign = {self.elbow_sign!r}: expected -1 or 1"
-            )
+            raise ParameterError(f"{self.name} elbow sign = {self.elbow_sign!r}: expected -1 or 1")
         object.__setattr__(self, "base", base)
         object.__setattr__(self, "links", links)
         object.__setattr__(self, "elbow_sign", int(self.elbow_sign))
@@ -172,10 +170,7 @@ class TwoLinkArm:
         """
         q = _vec2(q, "q")
         ops, a1, a2 = self._link_vectors(q)
-        return ops.matrix(
-            [[-(a1[1] + a2[1]), -a2[1]],
-             [a1[0] + a2[0], a2[0]]]
-        )
+        return ops.matrix([[-(a1[1] + a2[1]), -a2[1]], [a1[0] + a2[0], a2[0]]])
 
     def jacobian_rate(self, q: Vector, q_dot: Vector):
         """d/dt Gamma along a joint velocity.
@@ -195,8 +190,7 @@ class TwoLinkArm:
         w1, w12 = q_dot[0], q_dot[0] + q_dot[1]
         # d/dt perp(a_i) = -w_i a_i
         return ops.matrix(
-            [[-(w1 * a1[0] + w12 * a2[0]), -w12 * a2[0]],
-             [-(w1 * a1[1] + w12 * a2[1]), -w12 * a2[1]]]
+            [[-(w1 * a1[0] + w12 * a2[0]), -w12 * a2[0]], [-(w1 * a1[1] + w12 * a2[1]), -w12 * a2[1]]]
         )
 
     def jacobian_second_rate(self, q: Vector, q_dot: Vector, q_ddot: Vector):
@@ -253,8 +247,9 @@ class TwoLinkArm:
             q1 = float(np.angle(np.exp(1j * q1)))
         return ops.vector([q1, q2])
 
-    def inverse_kinematics_derivatives(self, p: Vector, v: Vector, a: Vector, j: Vector, *,
-                                       cond_limit: float = 1e8):
+    def inverse_kinematics_derivatives(
+        self, p: Vector, v: Vector, a: Vector, j: Vector, *, cond_limit: float = 1e8
+    ):
         """Joint angles and their first three time derivatives for a tip motion.
 
         From differentiating ``p = fk(q)`` three times: ``v = Gamma q'``,

@@ -33,9 +33,15 @@ def _residual(arm, rigid: bool) -> FastFunction:
     return FastFunction(ca.Function("ik", [q, p, r], [residual, ca.jacobian(residual, q)]))
 
 
-def assemble_3d(mechanism: Mechanism3D, position: Vector, rotation: Vector, seeds, *,
-                tolerance: float = 1e-12,
-                iterations: int = 100) -> np.ndarray:
+def assemble_3d(
+    mechanism: Mechanism3D,
+    position: Vector,
+    rotation: Vector,
+    seeds,
+    *,
+    tolerance: float = 1e-12,
+    iterations: int = 100,
+) -> np.ndarray:
     """Joints holding the object frame at a given pose: per arm, Gauss-Newton from a seed
     (see the module docstring).
 
@@ -71,13 +77,13 @@ def assemble_3d(mechanism: Mechanism3D, position: Vector, rotation: Vector, seed
     """
     if not isinstance(mechanism, Mechanism3D):
         from ..errors import ParameterError
+
         raise ParameterError(f"mechanism = {type(mechanism).__name__}: expected a Mechanism3D")
     position = as_vector(position, 3, "position")
     rotation = np.array(rotation_matrix(rotation, "rotation"))
     seeds = list(seeds)
     if len(seeds) != len(mechanism.arms):
-        raise UnreachableError(f"seeds: expected {len(mechanism.arms)} (one per arm), got "
-                               f"{len(seeds)}")
+        raise UnreachableError(f"seeds: expected {len(mechanism.arms)} (one per arm), got {len(seeds)}")
     out = []
     for arm, grasp, seed in zip(mechanism.arms, mechanism.grasps, seeds):
         function = _residual(arm, grasp.kind is GraspKind3D.RIGID)
@@ -95,6 +101,7 @@ def assemble_3d(mechanism: Mechanism3D, position: Vector, rotation: Vector, seed
             raise UnreachableError(
                 f"arm {arm.name!r}: its grasp frame at {np.round(target, 6).tolist()} m is not "
                 f"reached from the seed (residual {error:.3g} after {iterations} Gauss-Newton "
-                f"steps; expected < {tolerance:g}: out of reach, or another seed)")
+                f"steps; expected < {tolerance:g}: out of reach, or another seed)"
+            )
         out.append(q)
     return np.concatenate(out)

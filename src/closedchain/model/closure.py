@@ -29,15 +29,21 @@ from __future__ import annotations
 import numpy as np
 
 from .._types import Vector
-from ._closure_parts import (REACH_MARGIN, _pin_pair, _polar, _pose_arm, _segment, _two_link,
-                             _unpack_chart)
+from ._closure_parts import REACH_MARGIN, _pin_pair, _polar, _pose_arm, _segment, _two_link, _unpack_chart
 from ._linalg import inverse_small
 from ._ops import NUMPY, ops_for
 from .mechanism import Arm, GraspKind, Mechanism, PointObject
 from .planar import ArmState, grasp_point_terms, rotate
 
-__all__ = ["Chart", "REACH_MARGIN", "arm_branches", "arm_inverse_kinematics", "free_joints",
-           "pose_from_joints", "pose_rates_from_joints"]
+__all__ = [
+    "Chart",
+    "REACH_MARGIN",
+    "arm_branches",
+    "arm_inverse_kinematics",
+    "free_joints",
+    "pose_from_joints",
+    "pose_rates_from_joints",
+]
 
 
 def free_joints(mechanism: Mechanism, arm: Arm) -> list[int]:
@@ -58,8 +64,9 @@ def free_joints(mechanism: Mechanism, arm: Arm) -> list[int]:
     return [k for k in range(arm.joint_count) if k not in fixed]
 
 
-def arm_inverse_kinematics(arm: Arm, kind: GraspKind, target: Vector, free: list[int], fixed: Vector,
-                           *, what: str = "grasp point") -> list[Vector]:
+def arm_inverse_kinematics(
+    arm: Arm, kind: GraspKind, target: Vector, free: list[int], fixed: Vector, *, what: str = "grasp point"
+) -> list[Vector]:
     """Joint angles of ``arm`` putting its tip at ``target`` (see the module docstring).
 
     Parameters
@@ -105,7 +112,7 @@ def arm_inverse_kinematics(arm: Arm, kind: GraspKind, target: Vector, free: list
         after = 0.0
         for k in range(j3 + 1, n):
             after = after + q[k] + arm.joint_offsets[k]
-        theta3 = target[2] - after                  # absolute angle of link j3
+        theta3 = target[2] - after  # absolute angle of link j3
         s3, _ = _segment(arm, q, j3, n, ops)
         reach = rotate(ops, ops.cos(theta3), ops.sin(theta3), s3)
         point = (target[0] - reach[0], target[1] - reach[1])
@@ -149,8 +156,7 @@ def arm_branches(mechanism: Mechanism, q: Vector) -> np.ndarray:
         kind = mechanism.grasp_of(arm.name).kind
         j1, j2 = free[0], free[1]
         s1, delta12 = _segment(arm, angles, j1, j2, NUMPY)
-        s2, _ = _segment(arm, angles, j2, arm.joint_count if kind is GraspKind.PIN else free[2],
-                         NUMPY)
+        s2, _ = _segment(arm, angles, j2, arm.joint_count if kind is GraspKind.PIN else free[2], NUMPY)
         (_, g1), (_, g2) = _polar(s1, NUMPY), _polar(s2, NUMPY)
         psis.append(angles[j2] + arm.joint_offsets[j2] + delta12 + g2 - g1)
     return np.array(psis, dtype=float)
@@ -263,7 +269,7 @@ class Chart:
         self.arm = mechanism.coordinates
         motion = [j for j in mechanism.self_motion]
         if self.arm is None:
-            pose_names = ["x", "y", "angle"][:mechanism.object.pose_size]
+            pose_names = ["x", "y", "angle"][: mechanism.object.pose_size]
             self.names = tuple(pose_names + motion)
         else:
             arm = mechanism.arm(self.arm)
@@ -310,8 +316,7 @@ class Chart:
             fixed = [q[k] if q[k] is not None else 0.0 for k in range(sl.start, sl.stop)]
             # a rigid object's grasp points are not its pose: say which point is out of reach
             where = what if mech.object.pose_size == 2 else f"{what}: its {arm.name} grasp point"
-            solved = arm_inverse_kinematics(arm, grasp.kind, target, self.free[arm.name], fixed,
-                                            what=where)
+            solved = arm_inverse_kinematics(arm, grasp.kind, target, self.free[arm.name], fixed, what=where)
             q[sl] = solved
         return q, pose
 
@@ -348,13 +353,13 @@ class Chart:
             st = ArmState(arm, q[sl])
             jac = st.tip_jacobian(grasp.kind)
             free = self.free[arm.name]
-            twist = [sum(g_t[r][c] * pose_dot[c] for c in range(mech.object.pose_size))
-                     for r in range(len(jac))]
+            twist = [
+                sum(g_t[r][c] * pose_dot[c] for c in range(mech.object.pose_size)) for r in range(len(jac))
+            ]
             for k in range(arm.joint_count):
                 if k not in free:
                     twist = [twist[r] - jac[r][k] * q_dot[sl.start + k] for r in range(len(jac))]
-            inverse = inverse_small(ops.matrix([[jac[r][k] for k in free]
-                                                for r in range(len(jac))]))
+            inverse = inverse_small(ops.matrix([[jac[r][k] for k in free] for r in range(len(jac))]))
             solved = inverse @ ops.vector(twist)
             for i, k in enumerate(free):
                 q_dot[sl.start + k] = solved[i]
@@ -397,4 +402,3 @@ class Chart:
             s''.
         """
         return self.from_configuration(q_ddot, pose_ddot)
-

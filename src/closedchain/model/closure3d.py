@@ -35,8 +35,14 @@ from ._ops import is_symbolic
 from ._rigid3d import _spin, _triangle
 from .mechanism3d import GraspKind3D, Mechanism3D
 
-__all__ = ["ObjectState3D", "closure_errors_3d", "closure_rate_errors_3d", "object_state_3d",
-           "tip_terms", "vee"]
+__all__ = [
+    "ObjectState3D",
+    "closure_errors_3d",
+    "closure_rate_errors_3d",
+    "object_state_3d",
+    "tip_terms",
+    "vee",
+]
 
 
 class ObjectState3D(NamedTuple):
@@ -98,11 +104,12 @@ def vee(matrix: Vector):
     casadi.SX, shape (3, 1)
         (a DM for numeric input).
     """
-    return 0.5 * ca.vertcat(matrix[2, 1] - matrix[1, 2], matrix[0, 2] - matrix[2, 0],
-                            matrix[1, 0] - matrix[0, 1])
+    return 0.5 * ca.vertcat(
+        matrix[2, 1] - matrix[1, 2], matrix[0, 2] - matrix[2, 0], matrix[1, 0] - matrix[0, 1]
+    )
 
 
-def tip_terms(mechanism: Mechanism3D, q: Vector, q_dot: Vector=None) -> list[TipTerms]:
+def tip_terms(mechanism: Mechanism3D, q: Vector, q_dot: Vector = None) -> list[TipTerms]:
     """Per arm, its :class:`TipTerms` from the arm's own graphs (:mod:`.urdf`).
 
     Parameters
@@ -156,8 +163,9 @@ def _object_state(mechanism: Mechanism3D, q: Vector, q_dot: Vector, tips) -> Obj
         omega, reference = twist[3:], twist[:3]
         point = tips[k].position
     else:
-        rates = [t.jacobian[:3, :] @ q_dot[mechanism.joint_slice(a.name)]
-                 for a, t in zip(mechanism.arms[:3], tips)]
+        rates = [
+            t.jacobian[:3, :] @ q_dot[mechanism.joint_slice(a.name)] for a, t in zip(mechanism.arms[:3], tips)
+        ]
         omega = _spin(points, rates)
         reference, point = rates[0], points[0]
     velocity = reference + ca.cross(omega, centre - point)
@@ -184,8 +192,7 @@ def grasp_twists(mechanism: Mechanism3D, state: ObjectState3D) -> list:
     for grasp in mechanism.grasps:
         arm_point = state.position + state.rotation @ ca.DM(grasp.position)
         linear = state.velocity + ca.cross(state.angular_velocity, arm_point - state.com)
-        out.append(linear if grasp.kind is GraspKind3D.POINT
-                   else ca.vertcat(linear, state.angular_velocity))
+        out.append(linear if grasp.kind is GraspKind3D.POINT else ca.vertcat(linear, state.angular_velocity))
     return out
 
 
@@ -203,14 +210,16 @@ def _closure(mechanism: Mechanism3D, state: ObjectState3D, tips):
 def _closure_rates(mechanism: Mechanism3D, q_dot: Vector, state: ObjectState3D, tips):
     """Stacked twist mismatches (n_c, 1) (see :func:`closure_rate_errors_3d`)."""
     errors = []
-    for arm, grasp, tip, target in zip(mechanism.arms, mechanism.grasps, tips,
-                                       grasp_twists(mechanism, state)):
-        jacobian = tip.jacobian[:grasp.kind.constraints, :]
+    for arm, grasp, tip, target in zip(
+        mechanism.arms, mechanism.grasps, tips, grasp_twists(mechanism, state)
+    ):
+        jacobian = tip.jacobian[: grasp.kind.constraints, :]
         errors.append(jacobian @ q_dot[mechanism.joint_slice(arm.name)] - target)
     return ca.vertcat(*errors)
 
 
 # ------------------------------------------------------------------ numeric evaluation
+
 
 @functools.lru_cache(maxsize=64)
 def function_3d(mechanism: Mechanism3D, quantity: str) -> ca.Function:
@@ -281,13 +290,14 @@ def check_symbolic(mechanism: Mechanism3D, values: dict) -> None:
         One line naming the vector and its shape.
     """
     from ..errors import ShapeError
+
     n = mechanism.joint_count
     for name, value in values.items():
         if value.shape not in ((n, 1), (1, n)):
             raise ShapeError(f"{name}: expected {n} entries, got shape {value.shape}")
 
 
-def _state_outputs(mechanism, q: Vector, q_dot: Vector=None):
+def _state_outputs(mechanism, q: Vector, q_dot: Vector = None):
     state = _object_state(mechanism, q, q_dot, tip_terms(mechanism, q, q_dot))
     return tuple(x for x in state if x is not None)
 
@@ -305,22 +315,26 @@ def _rate_outputs(mechanism, q: Vector, q_dot: Vector):
 
 #: quantity -> (input names, builder on SX columns).
 QUANTITIES: dict[str, tuple[tuple[str, ...], Callable[..., tuple]]] = {
-    "pose": (("q",), _state_outputs), "state": (("q", "q_dot"), _state_outputs),
-    "closure": (("q",), _closure_outputs), "closure_rate": (("q", "q_dot"), _rate_outputs)}
+    "pose": (("q",), _state_outputs),
+    "state": (("q", "q_dot"), _state_outputs),
+    "closure": (("q",), _closure_outputs),
+    "closure_rate": (("q", "q_dot"), _rate_outputs),
+}
 
 
 def _dispatch(mechanism, quantity, args):
     symbolic = [v for v in args.values() if is_symbolic(v)]
     if symbolic:
         check_symbolic(mechanism, args)
-        columns = [ca.vec(v) if is_symbolic(v) else ca.DM(as_vector(v, mechanism.joint_count,
-                                                                      k))
-                   for k, v in args.items()]
+        columns = [
+            ca.vec(v) if is_symbolic(v) else ca.DM(as_vector(v, mechanism.joint_count, k))
+            for k, v in args.items()
+        ]
         return list(QUANTITIES[quantity][1](mechanism, *columns))
     return evaluate_3d(mechanism, quantity, args)
 
 
-def object_state_3d(mechanism: Mechanism3D, q: Vector, q_dot: Vector=None) -> ObjectState3D:
+def object_state_3d(mechanism: Mechanism3D, q: Vector, q_dot: Vector = None) -> ObjectState3D:
     """The object's pose (and with ``q_dot`` its twist) by the chart of the module docstring.
 
     Parameters

@@ -37,8 +37,7 @@ from ._ops import ops_for
 from .mechanism import Mechanism, RigidObject
 from .planar import rotate
 
-__all__ = ["Contact", "check_contacts", "cone_rows", "contact_normal", "friction_margin",
-           "planar_tangents"]
+__all__ = ["Contact", "check_contacts", "cone_rows", "contact_normal", "friction_margin", "planar_tangents"]
 
 
 def _positive(value, name: str, unit: str) -> float:
@@ -82,12 +81,13 @@ class Contact:
         vector = np.asarray(values, dtype=float)
         length = float(np.hypot(*vector)) if np.all(np.isfinite(vector)) else float("nan")
         if not length > 1e-12:
-            raise ParameterError(f"{where} normal = {list(values)!r}: expected a nonzero, "
-                                 "finite direction (object frame, pointing into the object)")
+            raise ParameterError(
+                f"{where} normal = {list(values)!r}: expected a nonzero, "
+                "finite direction (object frame, pointing into the object)"
+            )
         object.__setattr__(self, "normal", tuple((vector / length).tolist()))
         object.__setattr__(self, "mu", _positive(self.mu, f"{where} mu", "-"))
-        object.__setattr__(self, "crush_limit",
-                           _positive(self.crush_limit, f"{where} crush_limit", "N"))
+        object.__setattr__(self, "crush_limit", _positive(self.crush_limit, f"{where} crush_limit", "N"))
 
 
 def check_contacts(mechanism: Mechanism, contacts) -> tuple[Contact, ...]:
@@ -115,15 +115,15 @@ def check_contacts(mechanism: Mechanism, contacts) -> tuple[Contact, ...]:
         if not isinstance(contact, Contact):
             raise ParameterError(f"contacts: {contact!r}: expected a Contact")
         if contact.grasp not in names:
-            raise ParameterError(f"contact of {contact.grasp!r}: no such grasp (grasps: "
-                                 f"{', '.join(names)})")
+            raise ParameterError(f"contact of {contact.grasp!r}: no such grasp (grasps: {', '.join(names)})")
         if contact.grasp in by_grasp:
             raise ParameterError(f"contact of {contact.grasp!r}: declared twice")
         by_grasp[contact.grasp] = contact
     missing = [name for name in names if name not in by_grasp]
     if missing:
-        raise ParameterError(f"contacts: missing for grasp(s) {', '.join(missing)}; expected "
-                             "one contact per grasp")
+        raise ParameterError(
+            f"contacts: missing for grasp(s) {', '.join(missing)}; expected one contact per grasp"
+        )
     return tuple(by_grasp[name] for name in names)
 
 

@@ -79,8 +79,9 @@ def is_massless(arm) -> bool:
     bool
         True for the paper's massless links (symbolic masses count as massive).
     """
-    return all(isinstance(link.mass, (int, float)) and link.mass == 0.0 and link.inertia == 0.0
-               for link in arm.links)
+    return all(
+        isinstance(link.mass, (int, float)) and link.mass == 0.0 and link.inertia == 0.0 for link in arm.links
+    )
 
 
 def _column(vector: Vector):
@@ -88,8 +89,9 @@ def _column(vector: Vector):
     return vector.reshape(-1, 1) if isinstance(vector, np.ndarray) and vector.ndim == 1 else vector
 
 
-def _arm_terms(mechanism: Mechanism, q: Vector, q_dot: Vector, pose: Vector, pose_dot: Vector,
-               tau: Vector, ops) -> list:
+def _arm_terms(
+    mechanism: Mechanism, q: Vector, q_dot: Vector, pose: Vector, pose_dot: Vector, tau: Vector, ops
+) -> list:
     """Per arm (slice, J^-1 or None, J' q', G^T, d, Lambda or None, w0, redundant parts):
     the terms of ``w_i = w0_i - Lambda_i a_i`` (module docstring); they hold no object
     parameter."""
@@ -109,8 +111,10 @@ def _arm_terms(mechanism: Mechanism, q: Vector, q_dot: Vector, pose: Vector, pos
             if is_massless(arm):
                 lam, w0 = None, jinv.T @ tau_i
             else:
-                m_i, h_i = (ops.matrix(x) if k == 0 else ops.vector(x)
-                            for k, x in enumerate(st.dynamics_terms(gravity)))
+                m_i, h_i = (
+                    ops.matrix(x) if k == 0 else ops.vector(x)
+                    for k, x in enumerate(st.dynamics_terms(gravity))
+                )
                 lam = jinv.T @ m_i @ jinv
                 w0 = jinv.T @ (tau_i - h_i + m_i @ (jinv @ jdq))
             arms.append((sl, jinv, jdq, g_t, d, lam, w0, None))
@@ -118,7 +122,7 @@ def _arm_terms(mechanism: Mechanism, q: Vector, q_dot: Vector, pose: Vector, pos
             m_i, h_i = st.dynamics_terms(gravity)
             m_i, h_i = ops.matrix(m_i), ops.vector(h_i)
             solved = solve_small(m_i, ops.hstack([jac.T, _column(tau_i - h_i)]))
-            x_j, x_tau = solved[:, 0:jac.shape[0]], solved[:, jac.shape[0]]
+            x_j, x_tau = solved[:, 0 : jac.shape[0]], solved[:, jac.shape[0]]
             lam = inverse_small(jac @ x_j)
             w0 = lam @ (jac @ x_tau + jdq)
             arms.append((sl, None, jdq, g_t, d, lam, w0, (x_j, x_tau)))
@@ -142,8 +146,9 @@ def _object_system(mechanism: Mechanism, arms, pose: Vector, pose_dot: Vector, o
     return lhs, rhs
 
 
-def chain_dynamics(mechanism: Mechanism, q: Vector, q_dot: Vector, pose: Vector, pose_dot: Vector,
-                   tau: Vector) -> ChainMotion:
+def chain_dynamics(
+    mechanism: Mechanism, q: Vector, q_dot: Vector, pose: Vector, pose_dot: Vector, tau: Vector
+) -> ChainMotion:
     """Constrained accelerations and grasp wrenches (see the module docstring).
 
     Parameters
@@ -164,8 +169,7 @@ def chain_dynamics(mechanism: Mechanism, q: Vector, q_dot: Vector, pose: Vector,
     ops = ops_for(q, q_dot, tau, pose)
     arms = _arm_terms(mechanism, q, q_dot, pose, pose_dot, tau, ops)
     lhs, rhs = _object_system(mechanism, arms, pose, pose_dot, ops)
-    pose_ddot = (inverse_small(lhs) @ rhs if mechanism.object.pose_size <= 3
-                 else solve_small(lhs, rhs))
+    pose_ddot = inverse_small(lhs) @ rhs if mechanism.object.pose_size <= 3 else solve_small(lhs, rhs)
     q_ddot = [None] * len(arms)
     wrenches = []
     for i, (_, jinv, jdq, g_t, d, lam, w0, redundant) in enumerate(arms):

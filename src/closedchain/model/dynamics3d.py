@@ -80,12 +80,15 @@ class ChainMotion3D(NamedTuple):
 
 def _stabilization(value) -> tuple[float, float]:
     kp, kd = as_vector(value, 2, "stabilization (kp, kd)")
-    return (non_negative(float(kp), "stabilization kp", "1/s^2"),
-            non_negative(float(kd), "stabilization kd", "1/s"))
+    return (
+        non_negative(float(kp), "stabilization kp", "1/s^2"),
+        non_negative(float(kd), "stabilization kd", "1/s"),
+    )
 
 
-def dynamics_graph(mechanism: Mechanism3D, q: Vector, q_dot: Vector, tau: Vector, *,
-                   stabilization=(0.0, 0.0)) -> ChainMotion3D:
+def dynamics_graph(
+    mechanism: Mechanism3D, q: Vector, q_dot: Vector, tau: Vector, *, stabilization=(0.0, 0.0)
+) -> ChainMotion3D:
     """The module's equations on CasADi columns.
 
     Parameters
@@ -118,11 +121,11 @@ def dynamics_graph(mechanism: Mechanism3D, q: Vector, q_dot: Vector, tau: Vector
     correction = None
     if kp or kd:
         correction = kp * _closure(mechanism, state, tips) + kd * _closure_rates(
-            mechanism, q_dot, state, tips)
+            mechanism, q_dot, state, tips
+        )
     blocks, offsets = grasp_blocks(mechanism, rotation), mechanism.constraint_slices()
     solved = []
-    for arm, grasp, tip, (g_i, lever), rows in zip(mechanism.arms, mechanism.grasps, tips,
-                                                    blocks, offsets):
+    for arm, grasp, tip, (g_i, lever), rows in zip(mechanism.arms, mechanism.grasps, tips, blocks, offsets):
         c = grasp.kind.constraints
         sl = mechanism.joint_slice(arm.name)
         m_i = _urdf._mass_matrix(arm, q[sl])
@@ -134,7 +137,7 @@ def dynamics_graph(mechanism: Mechanism3D, q: Vector, q_dot: Vector, tau: Vector
         d_i = centripetal if c == 3 else ca.vertcat(centripetal, ca.DM.zeros(3))
         b_i = jacobian @ x_tau + drift - d_i
         if correction is not None:
-            b_i = b_i + correction[rows.start:rows.stop]
+            b_i = b_i + correction[rows.start : rows.stop]
         y = solve_spd(jacobian @ x_j, ca.horzcat(g_i.T, b_i))
         lhs = lhs + g_i @ y[:, :6]
         rhs = rhs + g_i @ y[:, 6]
@@ -167,15 +170,18 @@ def dynamics_function(mechanism: Mechanism3D, stabilization=(0.0, 0.0)) -> ca.Fu
     n = mechanism.joint_count
     q, q_dot, tau = (ca.SX.sym(name, n) for name in ("q", "q_dot", "tau"))
     motion = dynamics_graph(mechanism, q, q_dot, tau, stabilization=stabilization)
-    return ca.Function("constrained_dynamics_3d", [q, q_dot, tau],
-                       [motion.q_ddot, motion.object_acceleration, *motion.wrenches],
-                       ["q", "q_dot", "tau"],
-                       ["q_ddot", "object_acceleration",
-                        *(f"wrench_{g.arm}" for g in mechanism.grasps)])
+    return ca.Function(
+        "constrained_dynamics_3d",
+        [q, q_dot, tau],
+        [motion.q_ddot, motion.object_acceleration, *motion.wrenches],
+        ["q", "q_dot", "tau"],
+        ["q_ddot", "object_acceleration", *(f"wrench_{g.arm}" for g in mechanism.grasps)],
+    )
 
 
-def constrained_dynamics_3d(mechanism: Mechanism3D, q: Vector, q_dot: Vector, tau: Vector, *,
-                            stabilization=(0.0, 0.0)) -> ChainMotion3D:
+def constrained_dynamics_3d(
+    mechanism: Mechanism3D, q: Vector, q_dot: Vector, tau: Vector, *, stabilization=(0.0, 0.0)
+) -> ChainMotion3D:
     """Joint accelerations, the object's acceleration and the grasp wrenches at a
     closure-consistent state (see the module docstring and :class:`ChainMotion3D`).
 
@@ -203,13 +209,16 @@ def constrained_dynamics_3d(mechanism: Mechanism3D, q: Vector, q_dot: Vector, ta
     """
     if not isinstance(mechanism, Mechanism3D):
         from ..errors import ParameterError
+
         raise ParameterError(f"mechanism = {type(mechanism).__name__}: expected a Mechanism3D")
     gains = _stabilization(stabilization)
     args = {"q": q, "q_dot": q_dot, "tau": tau}
     if any(is_symbolic(v) for v in args.values()):
         check_symbolic(mechanism, args)
-        columns = [ca.vec(v) if is_symbolic(v) else ca.DM(as_vector(v, mechanism.joint_count, k))
-                   for k, v in args.items()]
+        columns = [
+            ca.vec(v) if is_symbolic(v) else ca.DM(as_vector(v, mechanism.joint_count, k))
+            for k, v in args.items()
+        ]
         return dynamics_graph(mechanism, *columns, stabilization=gains)
     values = [as_vector(v, mechanism.joint_count, k) for k, v in args.items()]
     out = [np.array(v.full())[:, 0] for v in dynamics_function(mechanism, gains)(*values)]

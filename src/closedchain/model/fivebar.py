@@ -98,12 +98,19 @@ class FiveBar(_FiveBarKinematics):
         """
         simple = _is_fivebar(mechanism)
         if not simple:
-            raise ParameterError(f"mechanism {mechanism.name!r}: not the paper's five-bar (two "
-                                 "massless 2-R arms on the x axis, pins on a point object)")
+            raise ParameterError(
+                f"mechanism {mechanism.name!r}: not the paper's five-bar (two "
+                "massless 2-R arms on the x axis, pins on a point object)"
+            )
         left, right = mechanism.arms
-        return cls(right.base[0], tuple(k.length for k in left.links),
-                   tuple(k.length for k in right.links), mechanism.object.mass,
-                   mechanism.gravity, (left.elbow, right.elbow))
+        return cls(
+            right.base[0],
+            tuple(k.length for k in left.links),
+            tuple(k.length for k in right.links),
+            mechanism.object.mass,
+            mechanism.gravity,
+            (left.elbow, right.elbow),
+        )
 
     def mechanism(self) -> "Mechanism":
         """This five-bar as a general :class:`~closedchain.model.Mechanism` (the paper's preset).
@@ -118,12 +125,29 @@ class FiveBar(_FiveBarKinematics):
             right.2.
         """
         from .mechanism import Arm, Grasp, Link, Mechanism, PointObject
-        arms = (Arm("left", tuple(Link(length) for length in self.left_links), (0.0, 0.0),
-                    elbow=self.elbow_signs[0]),
-                Arm("right", tuple(Link(length) for length in self.right_links),
-                    (self.base_separation, 0.0), elbow=self.elbow_signs[1]))
-        return Mechanism(arms, PointObject(self.object_mass), (Grasp("left"), Grasp("right")),
-                         gravity=self.gravity, coordinates="left", name="five-bar")
+
+        arms = (
+            Arm(
+                "left",
+                tuple(Link(length) for length in self.left_links),
+                (0.0, 0.0),
+                elbow=self.elbow_signs[0],
+            ),
+            Arm(
+                "right",
+                tuple(Link(length) for length in self.right_links),
+                (self.base_separation, 0.0),
+                elbow=self.elbow_signs[1],
+            ),
+        )
+        return Mechanism(
+            arms,
+            PointObject(self.object_mass),
+            (Grasp("left"), Grasp("right")),
+            gravity=self.gravity,
+            coordinates="left",
+            name="five-bar",
+        )
 
     # -------------------------------------------------------------- dynamics
     def H(self, theta_L):
@@ -159,7 +183,8 @@ class FiveBar(_FiveBarKinematics):
         """
         theta_L_dot = _vec(theta_L_dot, 2, "theta_L_dot")
         return self.object_mass * (
-            self.Gamma1(theta_L).T @ (self.Gamma1_dot(theta_L, theta_L_dot) @ theta_L_dot))
+            self.Gamma1(theta_L).T @ (self.Gamma1_dot(theta_L, theta_L_dot) @ theta_L_dot)
+        )
 
     def G(self, theta_L):
         """Gravity vector G = m Gamma1^T (0, g), eq. (1).
@@ -354,12 +379,18 @@ class FiveBar(_FiveBarKinematics):
         phi = np.vstack([self.A(theta_L), self.D(theta_L)])
         cond = np.linalg.cond(phi) if np.all(np.isfinite(phi)) else np.inf
         if not cond < cond_limit:
-            note = mass_scale_note(lambda m: np.vstack([
-                (model := dataclasses.replace(self, object_mass=m)).A(theta_L), model.D(theta_L)]),
-                self.object_mass, cond_limit)
+            note = mass_scale_note(
+                lambda m: np.vstack(
+                    [(model := dataclasses.replace(self, object_mass=m)).A(theta_L), model.D(theta_L)]
+                ),
+                self.object_mass,
+                cond_limit,
+            )
             where = f"configuration theta_L = ({theta_L[0]:.6g}, {theta_L[1]:.6g}) rad"
             raise SingularConfigurationError(
-                f"{where}: cond [A; D] = {cond:.3g}, no static torques exist: {note}" if note else
-                f"{where} is singular (cond [A; D] = {cond:.3g}); no static torques exist")
+                f"{where}: cond [A; D] = {cond:.3g}, no static torques exist: {note}"
+                if note
+                else f"{where} is singular (cond [A; D] = {cond:.3g}); no static torques exist"
+            )
         rhs = np.concatenate([-self.B(theta_L, np.zeros(2)), force])
         return np.linalg.solve(phi, rhs)

@@ -44,8 +44,16 @@ from ._ops import NUMPY, ops_for
 from .mechanism import GraspKind, Mechanism, PointObject
 from .planar import grasp_point_terms, rotate
 
-__all__ = ["InternalForces", "check_internal_definition", "grasp_matrix", "internal_basis",
-           "internal_matrix", "internal_names", "members", "wrench_map"]
+__all__ = [
+    "InternalForces",
+    "check_internal_definition",
+    "grasp_matrix",
+    "internal_basis",
+    "internal_matrix",
+    "internal_names",
+    "members",
+    "wrench_map",
+]
 
 
 class InternalForces(str, Enum):
@@ -99,20 +107,22 @@ def check_internal_definition(mechanism: Mechanism, definition) -> "InternalForc
     try:
         definition = InternalForces(definition)
     except ValueError:
-        raise ParameterError(f"internal_forces = {definition!r}: expected one of "
-                             f"{', '.join(repr(d.value) for d in InternalForces)}") from None
+        raise ParameterError(
+            f"internal_forces = {definition!r}: expected one of "
+            f"{', '.join(repr(d.value) for d in InternalForces)}"
+        ) from None
     grasps = mechanism.grasps
     if definition is InternalForces.PAPER:
         kinds = {g.kind for g in grasps}
         width = grasps[0].kind.constraints
-        if len(grasps) < 2 or len(kinds) != 1 or width * (len(grasps) - 1) != \
-                mechanism.internal_count:
+        if len(grasps) < 2 or len(kinds) != 1 or width * (len(grasps) - 1) != mechanism.internal_count:
             raise ParameterError(
                 "internal_forces = 'paper': the differences of consecutive grasp wrenches "
                 f"count {width * (len(grasps) - 1)}, but this chain has "
                 f"{mechanism.internal_count} internal wrench coordinates (it needs grasps of "
                 "one kind: pins on a point object or rigid grasps on a rigid one); use "
-                "'virtual_linkage'")
+                "'virtual_linkage'"
+            )
     else:
         points = [g.point for g in grasps]
         if isinstance(mechanism.object, PointObject) or len(set(points)) != len(points):
@@ -120,7 +130,8 @@ def check_internal_definition(mechanism: Mechanism, definition) -> "InternalForc
                 "internal_forces = 'virtual_linkage': it needs distinct grasp points on a "
                 f"rigid object (got "
                 f"{'a point object' if isinstance(mechanism.object, PointObject) else points}); "
-                "use 'paper'")
+                "use 'paper'"
+            )
     return definition
 
 
@@ -149,11 +160,12 @@ def internal_names(mechanism: Mechanism, definition) -> tuple[str, ...]:
     definition = check_internal_definition(mechanism, definition)
     grasps = mechanism.grasps
     if definition is InternalForces.PAPER:
-        axes = ("x", "y", "m")[:grasps[0].kind.constraints]
+        axes = ("x", "y", "m")[: grasps[0].kind.constraints]
         if len(grasps) == 2:
             return tuple("FI" + a if a != "m" else "MI" for a in axes)
-        return tuple(f"FI{k + 1}" + a if a != "m" else f"MI{k + 1}"
-                     for k in range(len(grasps) - 1) for a in axes)
+        return tuple(
+            f"FI{k + 1}" + a if a != "m" else f"MI{k + 1}" for k in range(len(grasps) - 1) for a in axes
+        )
     names = [f"tension.{grasps[i].arm}-{grasps[j].arm}" for i, j in members(len(grasps))]
     return tuple(names + [f"moment.{g.arm}" for g in grasps if g.kind is GraspKind.RIGID])
 
@@ -239,8 +251,8 @@ def internal_matrix(mechanism: Mechanism, definition, pose: Vector):
     body = [_unit(grasps[j].point, grasps[i].point) for i, j in pairs]
     patterns = np.zeros((2 * len(grasps), len(pairs)))
     for m, ((i, j), e) in enumerate(zip(pairs, body)):
-        patterns[2 * i:2 * i + 2, m], patterns[2 * j:2 * j + 2, m] = -e, e
-    scale = np.linalg.inv(patterns.T @ patterns)      # rotation invariant: a constant
+        patterns[2 * i : 2 * i + 2, m], patterns[2 * j : 2 * j + 2, m] = -e, e
+    scale = np.linalg.inv(patterns.T @ patterns)  # rotation invariant: a constant
     c, s = ops.cos(pose[2]), ops.sin(pose[2])
     world = [rotate(ops, c, s, e) for e in body]
     for m in range(len(pairs)):
@@ -268,8 +280,7 @@ def _unit(to_point, from_point) -> np.ndarray:
 def _stacked(mechanism: Mechanism, definition, pose: Vector):
     """[G; E] (n_c x n_c) at ``pose``, any back-end."""
     ops = ops_for(pose)
-    return ops.vstack([grasp_matrix(mechanism, pose), internal_matrix(mechanism, definition,
-                                                                      pose)])
+    return ops.vstack([grasp_matrix(mechanism, pose), internal_matrix(mechanism, definition, pose)])
 
 
 def wrench_map(mechanism: Mechanism, definition, pose: Vector):
@@ -297,11 +308,11 @@ def wrench_map(mechanism: Mechanism, definition, pose: Vector):
         Internal-wrench basis.
     """
     from ._linalg import solve_small
+
     stacked = _stacked(mechanism, definition, pose)
     ops = ops_for(pose)
     n_c = mechanism.constraint_count
-    inverse = solve_small(stacked, ops.matrix(np.eye(n_c).tolist()) if ops is not NUMPY
-                          else np.eye(n_c))
+    inverse = solve_small(stacked, ops.matrix(np.eye(n_c).tolist()) if ops is not NUMPY else np.eye(n_c))
     size = mechanism.object.pose_size
     return inverse[:, :size], inverse[:, size:]
 
@@ -333,6 +344,8 @@ def internal_basis(mechanism: Mechanism, definition, pose: Vector) -> np.ndarray
     pose = np.asarray(pose, dtype=float)
     cond = np.linalg.cond(_stacked(mechanism, definition, pose))
     if not cond < 1e12:
-        raise ParameterError(f"grasps: the grasp matrix and the internal coordinates are "
-                             f"degenerate at pose {pose.tolist()} (cond {cond:.3g})")
+        raise ParameterError(
+            f"grasps: the grasp matrix and the internal coordinates are "
+            f"degenerate at pose {pose.tolist()} (cond {cond:.3g})"
+        )
     return np.asarray(wrench_map(mechanism, definition, pose)[1])

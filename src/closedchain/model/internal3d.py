@@ -49,8 +49,15 @@ import numpy as np
 from .._types import Vector
 from ..errors import ParameterError
 
-__all__ = ["grasp_blocks", "grasp_matrix_3d", "internal_basis_3d", "internal_matrix_3d",
-           "internal_names_3d", "line_frame", "members_3d"]
+__all__ = [
+    "grasp_blocks",
+    "grasp_matrix_3d",
+    "internal_basis_3d",
+    "internal_matrix_3d",
+    "internal_names_3d",
+    "line_frame",
+    "members_3d",
+]
 
 
 def _rotation(rotation: Vector):
@@ -88,8 +95,11 @@ def grasp_blocks(mechanism, rotation: Vector) -> list:
     for grasp in mechanism.grasps:
         lever = rotation @ ca.DM(np.array(grasp.position) - com)
         force = ca.vertcat(ca.DM.eye(3), ca.skew(lever))
-        block = force if grasp.kind.constraints == 3 else ca.horzcat(
-            force, ca.vertcat(ca.DM.zeros(3, 3), ca.DM.eye(3)))
+        block = (
+            force
+            if grasp.kind.constraints == 3
+            else ca.horzcat(force, ca.vertcat(ca.DM.zeros(3, 3), ca.DM.eye(3)))
+        )
         out.append((block, lever))
     return out
 
@@ -211,7 +221,7 @@ def internal_matrix_3d(mechanism, rotation: Vector):
     n_c = mechanism.constraint_count
     rows = []
 
-    def row(entries):                  # entries: (start index, (3, 1) coefficients)
+    def row(entries):  # entries: (start index, (3, 1) coefficients)
         line = [ca.DM.zeros(1, 1)] * n_c
         for start, vector in entries:
             for a in range(3):
@@ -232,19 +242,20 @@ def internal_matrix_3d(mechanism, rotation: Vector):
     else:
         pairs = members_3d(len(grasps))
         points = [np.array(g.position) for g in grasps]
-        body = [(points[j] - points[i]) / np.linalg.norm(points[j] - points[i])
-                for i, j in pairs]
+        body = [(points[j] - points[i]) / np.linalg.norm(points[j] - points[i]) for i, j in pairs]
         patterns = np.zeros((3 * len(grasps), len(pairs)))
         for m, ((i, j), e) in enumerate(zip(pairs, body)):
-            patterns[3 * i:3 * i + 3, m], patterns[3 * j:3 * j + 3, m] = -e, e
-        scale = np.linalg.inv(patterns.T @ patterns)    # rotation invariant: a constant
+            patterns[3 * i : 3 * i + 3, m], patterns[3 * j : 3 * j + 3, m] = -e, e
+        scale = np.linalg.inv(patterns.T @ patterns)  # rotation invariant: a constant
         world = [rotation @ ca.DM(e) for e in body]
         for m in range(len(pairs)):
             entries = []
             for k, (i, j) in enumerate(pairs):
                 if scale[m, k] != 0.0:
-                    entries += [(slices[i].start, -scale[m, k] * world[k]),
-                                (slices[j].start, scale[m, k] * world[k])]
+                    entries += [
+                        (slices[i].start, -scale[m, k] * world[k]),
+                        (slices[j].start, scale[m, k] * world[k]),
+                    ]
             row(entries)
         for sl, grasp in zip(slices, grasps):
             if grasp.kind.constraints == 6:
@@ -274,10 +285,10 @@ def internal_basis_3d(mechanism, rotation: Vector) -> np.ndarray:
         [G; E] is singular (degenerate grasps; gives its condition number).
     """
     rotation = np.asarray(rotation, dtype=float)
-    stacked = np.vstack([grasp_matrix_3d(mechanism, rotation),
-                         internal_matrix_3d(mechanism, rotation)])
+    stacked = np.vstack([grasp_matrix_3d(mechanism, rotation), internal_matrix_3d(mechanism, rotation)])
     cond = np.linalg.cond(stacked)
     if not cond < 1e12:
-        raise ParameterError(f"grasps: the grasp matrix and the internal coordinates are "
-                             f"degenerate (cond [G; E] = {cond:.3g})")
+        raise ParameterError(
+            f"grasps: the grasp matrix and the internal coordinates are degenerate (cond [G; E] = {cond:.3g})"
+        )
     return np.linalg.inv(stacked)[:, 6:]

@@ -34,8 +34,17 @@ from ..errors import ParameterError
 from ._mechanism_checks import _bad, _init_arm, _init_grasp, _init_link, _init_mechanism, _mass, _com
 from ._mechanism_lookup import _MechanismLookup
 
-__all__ = ["Arm", "Grasp", "GraspKind", "JointRef", "Link", "Mechanism", "PointObject",
-           "RigidObject", "as_mechanism"]
+__all__ = [
+    "Arm",
+    "Grasp",
+    "GraspKind",
+    "JointRef",
+    "Link",
+    "Mechanism",
+    "PointObject",
+    "RigidObject",
+    "as_mechanism",
+]
 
 
 class GraspKind(str, Enum):
@@ -180,8 +189,9 @@ class RigidObject:
 
     def __post_init__(self):
         object.__setattr__(self, "mass", _mass(self.mass, "object mass", allow_zero=False))
-        object.__setattr__(self, "inertia", _mass(self.inertia, "object inertia", allow_zero=False,
-                                                  unit="kg m^2"))
+        object.__setattr__(
+            self, "inertia", _mass(self.inertia, "object inertia", allow_zero=False, unit="kg m^2")
+        )
         object.__setattr__(self, "com", _com(self.com, "object com"))
 
     pose_size = 3
@@ -371,6 +381,7 @@ def as_mechanism(model) -> Mechanism:
     if isinstance(model, Mechanism):
         return model
     from .fivebar import FiveBar
+
     if isinstance(model, FiveBar):
         return model.mechanism()
     raise ParameterError(f"model = {model!r}: expected a Mechanism or a FiveBar")

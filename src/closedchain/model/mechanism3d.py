@@ -113,12 +113,19 @@ class RigidBody:
             _bad("object inertia", inertia.tolist(), "a symmetric matrix")
         moments = np.linalg.eigvalsh(inertia)
         if not moments[0] > 0.0:
-            _bad("object inertia", inertia.tolist(), f"a positive-definite matrix (principal "
-                 f"moments {moments.tolist()} kg m^2)")
+            _bad(
+                "object inertia",
+                inertia.tolist(),
+                f"a positive-definite matrix (principal moments {moments.tolist()} kg m^2)",
+            )
         if moments[2] > moments[0] + moments[1] + 1e-12 * moments[2]:
-            _bad("object inertia", inertia.tolist(), "principal moments satisfying the "
-                 f"triangle inequality (got {moments.tolist()} kg m^2: the largest exceeds "
-                 "the sum of the other two)")
+            _bad(
+                "object inertia",
+                inertia.tolist(),
+                "principal moments satisfying the "
+                f"triangle inequality (got {moments.tolist()} kg m^2: the largest exceeds "
+                "the sum of the other two)",
+            )
         object.__setattr__(self, "inertia", tuple(map(tuple, inertia.tolist())))
 
     @classmethod
@@ -204,10 +211,10 @@ class Grasp3D:
         except ValueError:
             _bad(f"grasp of {self.arm!r} kind", self.kind, "'rigid' or 'point'")
         object.__setattr__(self, "kind", kind)
-        object.__setattr__(self, "position", _vector(self.position, 3,
-                                                     f"grasp of {self.arm!r} position"))
-        object.__setattr__(self, "orientation", _unit_quaternion(
-            self.orientation, f"grasp of {self.arm!r} orientation"))
+        object.__setattr__(self, "position", _vector(self.position, 3, f"grasp of {self.arm!r} position"))
+        object.__setattr__(
+            self, "orientation", _unit_quaternion(self.orientation, f"grasp of {self.arm!r} orientation")
+        )
 
     @property
     def rotation(self) -> np.ndarray:
@@ -269,18 +276,25 @@ class Mechanism3D:
         grasps = tuple(by_arm[n] for n in names)
         for arm, grasp in zip(arms, grasps):
             if arm.n_joints < grasp.kind.constraints:
-                _bad(f"grasp of {arm.name!r} kind", grasp.kind.value,
-                     f"a grasp its {arm.n_joints} joints can follow (a {grasp.kind.value} "
-                     f"grasp needs {grasp.kind.constraints})")
+                _bad(
+                    f"grasp of {arm.name!r} kind",
+                    grasp.kind.value,
+                    f"a grasp its {arm.n_joints} joints can follow (a {grasp.kind.value} "
+                    f"grasp needs {grasp.kind.constraints})",
+                )
         object.__setattr__(self, "arms", arms)
         object.__setattr__(self, "grasps", grasps)
         object.__setattr__(self, "gravity", _vector(self.gravity, 3, "gravity"))
-        from .internal3d import grasp_matrix_3d      # the rank check needs the grasp matrix
+        from .internal3d import grasp_matrix_3d  # the rank check needs the grasp matrix
+
         rank = np.linalg.matrix_rank(grasp_matrix_3d(self, np.eye(3)), tol=1e-9)
         if rank < 6:
-            _bad("grasps", [(g.arm, g.kind.value, g.position) for g in grasps],
-                 f"grasps that fix the object's 6 degrees of freedom (grasp matrix rank "
-                 f"{rank}: e.g. point grasps need 3 points not on one line)")
+            _bad(
+                "grasps",
+                [(g.arm, g.kind.value, g.position) for g in grasps],
+                f"grasps that fix the object's 6 degrees of freedom (grasp matrix rank "
+                f"{rank}: e.g. point grasps need 3 points not on one line)",
+            )
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -330,8 +344,7 @@ class Mechanism3D:
             if arm.name == name:
                 return slice(start, start + arm.n_joints)
             start += arm.n_joints
-        raise ParameterError(f"arm {name!r}: no such arm (expected one of "
-                             f"{[a.name for a in self.arms]})")
+        raise ParameterError(f"arm {name!r}: no such arm (expected one of {[a.name for a in self.arms]})")
 
     def constraint_slices(self) -> tuple[slice, ...]:
         """Per grasp, its entries in the stacked grasp wrenches / closure errors.

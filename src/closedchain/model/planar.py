@@ -48,8 +48,7 @@ def rotate(ops, angle_cos, angle_sin, vector: Vector):
     tuple, shape (2,)
         The rotated vector, same unit.
     """
-    return (angle_cos * vector[0] - angle_sin * vector[1],
-            angle_sin * vector[0] + angle_cos * vector[1])
+    return (angle_cos * vector[0] - angle_sin * vector[1], angle_sin * vector[0] + angle_cos * vector[1])
 
 
 class ArmState:
@@ -68,7 +67,7 @@ class ArmState:
         Joint rates, rad/s (needed for the velocity products and dynamics).
     """
 
-    def __init__(self, arm: Arm, q: Vector, q_dot: Vector=None):
+    def __init__(self, arm: Arm, q: Vector, q_dot: Vector = None):
         self.arm = arm
         self.ops = ops_for(q, q_dot) if q_dot is not None else ops_for(q)
         n = arm.joint_count
@@ -82,15 +81,14 @@ class ArmState:
         points = [arm.base]
         for k in range(n):
             length = arm.links[k].length
-            points.append((points[-1][0] + length * self.cos[k],
-                           points[-1][1] + length * self.sin[k]))
-        self.points = points                 # joint axes P_0 .. P_{n-1}, then the tip
+            points.append((points[-1][0] + length * self.cos[k], points[-1][1] + length * self.sin[k]))
+        self.points = points  # joint axes P_0 .. P_{n-1}, then the tip
         if q_dot is not None:
             rates, acc = [], 0.0
             for k in range(n):
                 acc = acc + q_dot[k]
                 rates.append(acc)
-            self.rates = rates               # omega_k = sum_{j<=k} q'_j (rad/s)
+            self.rates = rates  # omega_k = sum_{j<=k} q'_j (rad/s)
             self.q_dot = q_dot
 
     # --------------------------------------------------------------- points
@@ -326,8 +324,16 @@ def object_terms(obj, pose: Vector, pose_dot: Vector, gravity, ops=None) -> tupl
     arm_c = rotate(ops, c, s, obj.com)
     jac_v = [[1.0, 0.0, -arm_c[1]], [0.0, 1.0, arm_c[0]]]
     w2 = pose_dot[2] * pose_dot[2]
-    body_terms(mass_matrix, bias, obj.mass, obj.inertia, jac_v, [0.0, 0.0, 1.0],
-               (-w2 * arm_c[0], -w2 * arm_c[1]), gravity)
+    body_terms(
+        mass_matrix,
+        bias,
+        obj.mass,
+        obj.inertia,
+        jac_v,
+        [0.0, 0.0, 1.0],
+        (-w2 * arm_c[0], -w2 * arm_c[1]),
+        gravity,
+    )
     return mass_matrix, bias
 
 

@@ -75,6 +75,7 @@ def assemble(mechanism: Mechanism, pose: Vector, self_motion=(), *, what: str = 
 
 def _object_chart(mechanism: Mechanism) -> Mechanism:
     import dataclasses
+
     return dataclasses.replace(mechanism, coordinates=None)
 
 
@@ -110,13 +111,19 @@ def static_system(mechanism: Mechanism, q: Vector, pose: Vector, definition):
 
     def response(tau: Vector):
         motion = chain_dynamics(mechanism, q, zero_q, pose, zero_pose, tau)
-        return ops.concat([motion.pose_ddot, matrix @ ops.concat(list(motion.wrenches)),
-                           *[motion.q_ddot[k] for k in motion_rows]])
+        return ops.concat(
+            [
+                motion.pose_ddot,
+                matrix @ ops.concat(list(motion.wrenches)),
+                *[motion.q_ddot[k] for k in motion_rows],
+            ]
+        )
 
     if ops is NUMPY:
         offset = response(np.zeros(n))
         return np.column_stack([response(np.eye(n)[k]) - offset for k in range(n)]), offset
     import casadi as ca
+
     tau = ca.SX.sym("tau", n)
     value = response(tau)
     columns = ca.jacobian(value, tau)
@@ -145,8 +152,15 @@ def static_target(mechanism: Mechanism, internal: Vector):
     return ops.concat([ops.zeros(size), internal, ops.zeros(rest)])
 
 
-def static_torques(mechanism: Mechanism, q: Vector, pose: Vector, internal: Vector, definition, *,
-                   cond_limit: float = STATIC_COND_LIMIT) -> np.ndarray:
+def static_torques(
+    mechanism: Mechanism,
+    q: Vector,
+    pose: Vector,
+    internal: Vector,
+    definition,
+    *,
+    cond_limit: float = STATIC_COND_LIMIT,
+) -> np.ndarray:
     """Torques holding the chain at rest at (q, pose) with given internal coordinates.
 
     Parameters
@@ -187,15 +201,18 @@ def static_torques(mechanism: Mechanism, q: Vector, pose: Vector, internal: Vect
         size, count = mechanism.object.pose_size, mechanism.internal_count
 
         def at_mass(mass):
-            model = dataclasses.replace(mechanism, object=dataclasses.replace(
-                mechanism.object, mass=mass))
+            model = dataclasses.replace(mechanism, object=dataclasses.replace(mechanism.object, mass=mass))
             return static_system(model, q, pose, definition)[0]
-        note = mass_scale_note(at_mass, float(mechanism.object.mass), cond_limit,
-                               split=(size, size + count)) if np.all(np.isfinite(columns)) \
+
+        note = (
+            mass_scale_note(at_mass, float(mechanism.object.mass), cond_limit, split=(size, size + count))
+            if np.all(np.isfinite(columns))
             else None
+        )
         where = f"configuration theta = ({', '.join(f'{a:.6g}' for a in q)}) rad"
         raise SingularConfigurationError(
-            f"{where}: cond of the static map = {cond:.3g}: {note}" if note else
-            f"{where} is singular (cond of the static map = {cond:.3g}); no static torques "
-            "exist")
+            f"{where}: cond of the static map = {cond:.3g}: {note}"
+            if note
+            else f"{where} is singular (cond of the static map = {cond:.3g}); no static torques exist"
+        )
     return np.linalg.solve(columns, static_target(mechanism, internal) - offset)

@@ -28,7 +28,7 @@ from .urdf import bias_forces, tip_jacobian
 __all__ = ["static_torques_3d"]
 
 
-def static_torques_3d(mechanism: Mechanism3D, q: Vector, internal: Vector=None):
+def static_torques_3d(mechanism: Mechanism3D, q: Vector, internal: Vector = None):
     """Joint torques holding the object at rest with chosen internal coordinates (the module
     docstring's equations).
 
@@ -56,9 +56,13 @@ def static_torques_3d(mechanism: Mechanism3D, q: Vector, internal: Vector=None):
     n_int = mechanism.internal_count
     if symbolic:
         q = ca.vec(q) if is_symbolic(q) else ca.DM(as_vector(q, mechanism.joint_count, "q"))
-        t_d: Vector = ca.DM.zeros(n_int) if internal is None else (
-            ca.vec(internal) if is_symbolic(internal) else ca.DM(as_vector(internal, n_int,
-                                                                            "internal")))
+        t_d: Vector = (
+            ca.DM.zeros(n_int)
+            if internal is None
+            else (
+                ca.vec(internal) if is_symbolic(internal) else ca.DM(as_vector(internal, n_int, "internal"))
+            )
+        )
         stack, solve, concat = ca.vertcat, ca.solve, ca.vertcat
     else:
         q = as_vector(q, mechanism.joint_count, "q")
@@ -71,10 +75,11 @@ def static_torques_3d(mechanism: Mechanism3D, q: Vector, internal: Vector=None):
     load = np.concatenate([-mechanism.object.mass * np.asarray(mechanism.gravity), np.zeros(3)])
     wrenches = solve(stacked, concat(load, t_d))
     tau = []
-    for arm, grasp, rows in zip(mechanism.arms, mechanism.grasps,
-                                mechanism.constraint_slices()):
+    for arm, grasp, rows in zip(mechanism.arms, mechanism.grasps, mechanism.constraint_slices()):
         q_i = q[mechanism.joint_slice(arm.name)]
         c = grasp.kind.constraints
-        tau.append(bias_forces(arm, q_i, np.zeros(arm.n_joints), gravity=mechanism.gravity)
-                   + tip_jacobian(arm, q_i)[:c, :].T @ wrenches[rows])
+        tau.append(
+            bias_forces(arm, q_i, np.zeros(arm.n_joints), gravity=mechanism.gravity)
+            + tip_jacobian(arm, q_i)[:c, :].T @ wrenches[rows]
+        )
     return concat(*tau)

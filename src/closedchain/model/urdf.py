@@ -37,12 +37,35 @@ from . import _spatial
 from ._ops import is_symbolic
 from ._urdf_graphs import _columns, _evaluate, _function, _gravity, _mass_matrix, _rnea, _tip
 from ._urdf_parse import SerialChain, checked_fields
-from ._urdf_robots import (EXAMPLE_ROBOTS, SHIPPED_ROBOTS, example_robot_urdf, finger_arm,  # noqa: F401
-                           panda_arm, shipped_urdf, ur5_arm)
+from ._urdf_robots import (  # noqa: F401
+    EXAMPLE_ROBOTS,
+    SHIPPED_ROBOTS,
+    example_robot_urdf,
+    finger_arm,
+    panda_arm,
+    shipped_urdf,
+    ur5_arm,
+)
 
-__all__ = ["JointLimits", "LinkFrames", "TipPose", "UrdfArm", "bias_forces", "example_robot_urdf",
-           "finger_arm", "inverse_dynamics", "link_frames", "mass_matrix", "panda_arm",
-           "quaternion_matrix", "shipped_urdf", "tip_drift", "tip_jacobian", "tip_pose", "ur5_arm"]
+__all__ = [
+    "JointLimits",
+    "LinkFrames",
+    "TipPose",
+    "UrdfArm",
+    "bias_forces",
+    "example_robot_urdf",
+    "finger_arm",
+    "inverse_dynamics",
+    "link_frames",
+    "mass_matrix",
+    "panda_arm",
+    "quaternion_matrix",
+    "shipped_urdf",
+    "tip_drift",
+    "tip_jacobian",
+    "tip_pose",
+    "ur5_arm",
+]
 
 #: Default gravity (world, m/s^2): -z.
 GRAVITY = (0.0, 0.0, -9.81)
@@ -71,11 +94,16 @@ def quaternion_matrix(quaternion) -> np.ndarray:
     x, y, z, w = as_vector(quaternion, 4, "quaternion (x, y, z, w)")
     norm = math.sqrt(x * x + y * y + z * z + w * w)
     if abs(norm - 1.0) > 1e-9:
-        raise ParameterError(f"quaternion (x, y, z, w) = {[x, y, z, w]}: expected a unit "
-                             f"quaternion (norm {norm:.6g})")
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-                     [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-                     [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
+        raise ParameterError(
+            f"quaternion (x, y, z, w) = {[x, y, z, w]}: expected a unit quaternion (norm {norm:.6g})"
+        )
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 class JointLimits(NamedTuple):
@@ -197,14 +225,18 @@ class UrdfArm:
 
     @property
     def joint_kinds(self) -> tuple[str, ...]:
-        """"revolute" (continuous included) or "prismatic" per joint."""
+        """ "revolute" (continuous included) or "prismatic" per joint."""
         return tuple(body.kind for body in self.chain.bodies)
 
     @property
     def limits(self) -> JointLimits:
         """The URDF's joint limits (see :class:`JointLimits`)."""
-        return JointLimits(*(np.array([getattr(b, key) for b in self.chain.bodies])
-                             for key in ("lower", "upper", "velocity", "effort")))
+        return JointLimits(
+            *(
+                np.array([getattr(b, key) for b in self.chain.bodies])
+                for key in ("lower", "upper", "velocity", "effort")
+            )
+        )
 
     @property
     def mass(self) -> float:
@@ -343,10 +375,8 @@ def link_frames(arm: UrdfArm, q: Vector) -> LinkFrames:
     """
     (q,) = _columns(arm, [("q", q)])
     if is_symbolic(q):
-        return LinkFrames(*_spatial.link_frames(arm.chain, arm.base_rotation,
-                                                np.array(arm.base_position), q))
-    origins, rotations, axes = (np.array(_function(arm, "frames")(q)[i].full())
-                                for i in range(3))
+        return LinkFrames(*_spatial.link_frames(arm.chain, arm.base_rotation, np.array(arm.base_position), q))
+    origins, rotations, axes = (np.array(_function(arm, "frames")(q)[i].full()) for i in range(3))
     return LinkFrames(origins.T, rotations.reshape(-1, 3, 3), axes.T)
 
 

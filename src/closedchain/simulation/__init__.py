@@ -11,9 +11,28 @@ from .noise import SensorNoise
 from .simulate import judge, simulate, start_state, start_torques
 from .plant3d import ReducedPlant3D, SimulationResult3D, simulate_3d
 
-__all__ = ["CompiledClosedLoop", "Observation", "Plant", "ReducedPlant", "ReducedPlantData",
-           "SensorNoise",
-           "RunLayout", "RunStatus", "SimulationResult", "rk4_period", "saturated_torque", "simulate",
-           "simulate_compiled", "start_state", "start_torques", "timeseries_columns",
-           "Criterion", "Failure", "RunLimits", "judge", "ReducedPlant3D", "SimulationResult3D",
-           "simulate_3d"]
+__all__ = [
+    "CompiledClosedLoop",
+    "Observation",
+    "Plant",
+    "ReducedPlant",
+    "ReducedPlantData",
+    "SensorNoise",
+    "RunLayout",
+    "RunStatus",
+    "SimulationResult",
+    "rk4_period",
+    "saturated_torque",
+    "simulate",
+    "simulate_compiled",
+    "start_state",
+    "start_torques",
+    "timeseries_columns",
+    "Criterion",
+    "Failure",
+    "RunLimits",
+    "judge",
+    "ReducedPlant3D",
+    "SimulationResult3D",
+    "simulate_3d",
+]

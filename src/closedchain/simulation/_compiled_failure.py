@@ -28,15 +28,19 @@ def unwrap(plant, controller) -> tuple:
     detector, raises ParameterError with one line."""
     failing, failover = isinstance(plant, FailingPlant), isinstance(controller, FailoverController)
     if hasattr(controller, "detection") and hasattr(controller, "selector"):
-        raise ParameterError(f"controller = {type(controller).__name__}: the compiled loop "
-                             "runs a declared failure (FailoverController); run the residual "
-                             "detector with simulate")
+        raise ParameterError(
+            f"controller = {type(controller).__name__}: the compiled loop "
+            "runs a declared failure (FailoverController); run the residual "
+            "detector with simulate"
+        )
     if not (failing or failover):
         return plant, controller, None
     if not (failing and failover) or plant.failure != controller.failure:
-        raise ParameterError(f"plant = {type(plant).__name__}, controller = "
-                             f"{type(controller).__name__}: the compiled loop needs the "
-                             "FailingPlant and the FailoverController of one failure")
+        raise ParameterError(
+            f"plant = {type(plant).__name__}, controller = "
+            f"{type(controller).__name__}: the compiled loop needs the "
+            "FailingPlant and the FailoverController of one failure"
+        )
     return plant.plant, controller.controller, controller
 
 
@@ -46,25 +50,29 @@ class FailureRun:
 
     def __init__(self, failover: FailoverController, plant, period: float):
         if not isinstance(failover, FailoverController):
-            raise ParameterError(f"failover = {type(failover).__name__}: expected a "
-                                 "FailoverController (a declared failure)")
+            raise ParameterError(
+                f"failover = {type(failover).__name__}: expected a FailoverController (a declared failure)"
+            )
         base = failover.controller
-        if getattr(base, "integral", None) is not None or \
-                getattr(base, "adaptation", None) is not None:
-            raise ParameterError("[actuator_failure] with integral action or [adaptation]: the "
-                                 "compiled loop switches the paper's law only; run it with "
-                                 "simulate")
+        if getattr(base, "integral", None) is not None or getattr(base, "adaptation", None) is not None:
+            raise ParameterError(
+                "[actuator_failure] with integral action or [adaptation]: the "
+                "compiled loop switches the paper's law only; run it with "
+                "simulate"
+            )
         failure = failover.failure
         self.failover, self.failure = failover, failure
         self.dead = failure.joint_index(plant.model)
         k = int(np.ceil(failure.time / period - TIME_TOLERANCE))
         if not failure.active(k * period) or k * period - failure.time > TIME_TOLERANCE * period:
-            raise ParameterError(f"actuator_failure time = {failure.time:g} s: the compiled "
-                                 f"loop fails a joint at a control sample (a multiple of the "
-                                 f"{period:g} s period); run it with simulate")
+            raise ParameterError(
+                f"actuator_failure time = {failure.time:g} s: the compiled "
+                f"loop fails a joint at a control sample (a multiple of the "
+                f"{period:g} s period); run it with simulate"
+            )
         self.sample = k
         internal = base.system.internal
-        selection = failover.selection          # set where the failure switches
+        selection = failover.selection  # set where the failure switches
         kept = set(selection.rows) if failure.switch and selection else set(internal)
         self.kept = np.array([i in kept for i in internal])
 
@@ -83,5 +91,5 @@ class FailureRun:
     def controlled(self, n: int, count: int) -> np.ndarray:
         """(n, count) bool: the internal coordinates the law controls at each sample."""
         mask = np.ones((n, count), dtype=bool)
-        mask[min(self.sample, n):] = self.kept
+        mask[min(self.sample, n) :] = self.kept
         return mask

@@ -36,8 +36,10 @@ def delay_split(input_delay, duration: float, control_period: float) -> tuple[in
     ``duration`` s; ParameterError otherwise)."""
     input_delay = non_negative(input_delay, "input_delay", "s")
     if input_delay >= duration:
-        raise ParameterError(f"input_delay = {input_delay:g} s: expected less than the duration "
-                             f"{duration:g} s (no command would reach the plant)")
+        raise ParameterError(
+            f"input_delay = {input_delay:g} s: expected less than the duration "
+            f"{duration:g} s (no command would reach the plant)"
+        )
     return delay_periods(input_delay, control_period)
 
 
@@ -47,9 +49,15 @@ def noise_rows(measurement_noise, steps: int, joints: int) -> np.ndarray | None:
     if measurement_noise is None:
         return None
     noise = np.asarray(measurement_noise, dtype=float)
-    if (noise.ndim != 2 or noise.shape[0] < steps + 1 or noise.shape[1] != 2 * joints
-            or not np.all(np.isfinite(noise))):
-        raise ParameterError(f"measurement_noise of shape {noise.shape}: expected finite values "
-                             f"of shape ({steps + 1}, {2 * joints}) (a row per control sample: "
-                             "joint angles, then rates)")
+    if (
+        noise.ndim != 2
+        or noise.shape[0] < steps + 1
+        or noise.shape[1] != 2 * joints
+        or not np.all(np.isfinite(noise))
+    ):
+        raise ParameterError(
+            f"measurement_noise of shape {noise.shape}: expected finite values "
+            f"of shape ({steps + 1}, {2 * joints}) (a row per control sample: "
+            "joint angles, then rates)"
+        )
     return noise

@@ -28,9 +28,20 @@ from ..model.planar import ArmState, grasp_point_terms
 from .plant import saturated_torque
 from .reduced_plant import _torque_limit
 
-__all__ = ["DEFAULT_LINK_MASS", "RESET_TOLERANCE", "closure_residual", "engine_mechanism",
-           "import_engine", "midpoint_torques", "model_residual", "quaternion_z", "start_state",
-           "step_count", "torque_limit", "wrap"]
+__all__ = [
+    "DEFAULT_LINK_MASS",
+    "RESET_TOLERANCE",
+    "closure_residual",
+    "engine_mechanism",
+    "import_engine",
+    "midpoint_torques",
+    "model_residual",
+    "quaternion_z",
+    "start_state",
+    "step_count",
+    "torque_limit",
+    "wrap",
+]
 
 #: kg given to each massless link by default (1e-3 kg against the paper's 10 kg object).
 DEFAULT_LINK_MASS = 1e-3
@@ -39,8 +50,10 @@ DEFAULT_LINK_MASS = 1e-3
 #: observed state ~1e-7 m).
 RESET_TOLERANCE = 1e-6
 
-_INSTALL = {"mujoco": "MuJoCo is not installed: pip install 'closedchain[mujoco]'",
-            "pinocchio": "Pinocchio is not installed: pip install 'closedchain[pinocchio]'"}
+_INSTALL = {
+    "mujoco": "MuJoCo is not installed: pip install 'closedchain[mujoco]'",
+    "pinocchio": "Pinocchio is not installed: pip install 'closedchain[pinocchio]'",
+}
 
 
 def import_engine(name: str):
@@ -70,8 +83,7 @@ def engine_mechanism(model, link_mass: float = DEFAULT_LINK_MASS) -> Mechanism:
         for k, link in enumerate(arm.links):
             mass = _number(link.mass, f"arm {arm.name!r} link {k + 1} mass")
             if mass == 0.0:
-                link = Link(link.length, link_mass, None,
-                            link.inertia + link_mass * link.length**2 / 12.0)
+                link = Link(link.length, link_mass, None, link.inertia + link_mass * link.length**2 / 12.0)
             links.append(link)
         arms.append(dataclasses.replace(arm, links=tuple(links)))
     _number(mechanism.object.mass, "object mass")
@@ -95,12 +107,14 @@ def midpoint_torques(tau0, u, period: float, steps: int, limit) -> np.ndarray:
     applies that step's exact impulse of the (unclipped) ramp: second-order accurate."""
     h = period / steps
     times = ((np.arange(steps) + 0.5) * h)[:, None]
-    return saturated_torque(np.asarray(tau0, dtype=float), np.asarray(u, dtype=float), times,
-                            np.asarray(limit, dtype=float))
+    return saturated_torque(
+        np.asarray(tau0, dtype=float), np.asarray(u, dtype=float), times, np.asarray(limit, dtype=float)
+    )
 
 
-def mujoco_period(mj_model, data, u, period: float, timestep: float, actuators,
-                  torque_limit, *, hint: str = "") -> None:
+def mujoco_period(
+    mj_model, data, u, period: float, timestep: float, actuators, torque_limit, *, hint: str = ""
+) -> None:
     """One control period of held torque rate ``u`` (n_q,) N m/s on a MuJoCo plant's
     ``data`` (``mjdata``, ``tau``, ``failure``), shared by the planar and 3-D plants: n =
     :func:`step_count` MuJoCo steps of period / n s, step i applying the torque state at its
@@ -110,7 +124,7 @@ def mujoco_period(mj_model, data, u, period: float, timestep: float, actuators,
     mujoco = import_engine("mujoco")
     m, d = mj_model, data.mjdata
     n = step_count(period, timestep)
-    m.opt.timestep = period / n      # every step sets it: plants may share the model
+    m.opt.timestep = period / n  # every step sets it: plants may share the model
     warnings = mujoco.mjtWarning
     bad = (warnings.mjWARN_BADQACC, warnings.mjWARN_BADQVEL, warnings.mjWARN_BADQPOS)
     before = [d.warning[w].number for w in bad]
@@ -118,7 +132,8 @@ def mujoco_period(mj_model, data, u, period: float, timestep: float, actuators,
         d.ctrl[actuators] = torque
         mujoco.mj_step(m, d)
     if [d.warning[w].number for w in bad] != before or not (
-            np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))):
+        np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel))
+    ):
         data.failure = f"MuJoCo's state became non-finite or unstable during the last control period{hint}"
     data.tau = saturated_torque(data.tau, u, period, np.asarray(torque_limit, float))
 
@@ -176,5 +191,6 @@ def start_state(mechanism: Mechanism, q, pose, tau) -> tuple[np.ndarray, np.ndar
     if not residual <= RESET_TOLERANCE * scale:
         raise ParameterError(
             f"reset: (q, pose) does not close the chain (grasp residual {residual:.3g} m); "
-            "expected a closed configuration, e.g. from closedchain.model.assemble")
+            "expected a closed configuration, e.g. from closedchain.model.assemble"
+        )
     return q, pose, tau

@@ -98,8 +98,18 @@ def _compiler(mujoco, compiler) -> None:
     compiler.autolimits = True
 
 
-def build_spec(mujoco, mechanism, *, timestep: float, integrator: str, solref, solimp,
-               iterations: int, tolerance: float, torque_limit):
+def build_spec(
+    mujoco,
+    mechanism,
+    *,
+    timestep: float,
+    integrator: str,
+    solref,
+    solimp,
+    iterations: int,
+    tolerance: float,
+    torque_limit,
+):
     """The ``MjSpec`` of ``mechanism`` (a Mechanism3D): arms (module docstring), the object
     as a free body ``object`` (frame = object frame, the RigidBody's mass, com and full
     inertia), sites ``object@{arm}`` at the grasp frames, one equality ``grasp.{arm}``
@@ -119,8 +129,7 @@ def build_spec(mujoco, mechanism, *, timestep: float, integrator: str, solref, s
     option.disableflags |= mujoco.mjtDisableBit.mjDSBL_CONTACT
     for arm in mechanism.arms:
         child = _arm_spec(mujoco, arm)
-        frame = spec.worldbody.add_frame(pos=list(arm.base_position),
-                                         quat=wxyz(arm.base_orientation))
+        frame = spec.worldbody.add_frame(pos=list(arm.base_position), quat=wxyz(arm.base_orientation))
         frame.attach_body(child.body(arm.base_link), f"{arm.name}.", "")
     body = mechanism.object
     obj = spec.worldbody.add_body(name="object")
@@ -129,18 +138,33 @@ def build_spec(mujoco, mechanism, *, timestep: float, integrator: str, solref, s
     obj.explicitinertial = True
     obj.mass = body.mass
     obj.ipos = list(body.com)
-    obj.fullinertia = [inertia[0, 0], inertia[1, 1], inertia[2, 2], inertia[0, 1],
-                       inertia[0, 2], inertia[1, 2]]
+    obj.fullinertia = [
+        inertia[0, 0],
+        inertia[1, 1],
+        inertia[2, 2],
+        inertia[0, 1],
+        inertia[0, 2],
+        inertia[1, 2],
+    ]
     for grasp in mechanism.grasps:
-        obj.add_site(name=f"object@{grasp.arm}", pos=list(grasp.position),
-                     quat=wxyz(grasp.orientation))
-        kind = (mujoco.mjtEq.mjEQ_WELD if grasp.kind is GraspKind3D.RIGID
-                else mujoco.mjtEq.mjEQ_CONNECT)
-        spec.add_equality(name=f"grasp.{grasp.arm}", type=kind,
-                          objtype=mujoco.mjtObj.mjOBJ_SITE, name1=f"object@{grasp.arm}",
-                          name2=f"{grasp.arm}.tip", solref=list(solref), solimp=list(solimp))
+        obj.add_site(name=f"object@{grasp.arm}", pos=list(grasp.position), quat=wxyz(grasp.orientation))
+        kind = mujoco.mjtEq.mjEQ_WELD if grasp.kind is GraspKind3D.RIGID else mujoco.mjtEq.mjEQ_CONNECT
+        spec.add_equality(
+            name=f"grasp.{grasp.arm}",
+            type=kind,
+            objtype=mujoco.mjtObj.mjOBJ_SITE,
+            name1=f"object@{grasp.arm}",
+            name2=f"{grasp.arm}.tip",
+            solref=list(solref),
+            solimp=list(solimp),
+        )
     for name, limit in zip(mechanism.joint_names, torque_limit):
-        spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT,
-                          gear=[1.0, 0, 0, 0, 0, 0], ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,
-                          ctrlrange=[-float(limit), float(limit)])
+        spec.add_actuator(
+            name=name,
+            target=name,
+            trntype=mujoco.mjtTrn.mjTRN_JOINT,
+            gear=[1.0, 0, 0, 0, 0, 0],
+            ctrllimited=mujoco.mjtLimited.mjLIMITED_TRUE,
+            ctrlrange=[-float(limit), float(limit)],
+        )
     return spec

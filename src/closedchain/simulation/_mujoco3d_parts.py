@@ -18,19 +18,28 @@ def solref_of(value, timestep: float) -> tuple:
         return (SOLREF_STEPS * timestep, 1.0)
     timeconst, ratio = _numbers(value, "solref", 2)
     if not (timeconst >= 2.0 * timestep and ratio > 0.0):
-        raise ParameterError(f"solref = {value!r}: expected (timeconst s, dampratio) with "
-                             f"timeconst >= 2 timestep = {2 * timestep:g} s (MuJoCo would clamp "
-                             "it) and dampratio > 0")
+        raise ParameterError(
+            f"solref = {value!r}: expected (timeconst s, dampratio) with "
+            f"timeconst >= 2 timestep = {2 * timestep:g} s (MuJoCo would clamp "
+            "it) and dampratio > 0"
+        )
     return (timeconst, ratio)
 
 
 def solimp_of(value) -> tuple:
     dmin, dmax, width, midpoint, power = numbers = _numbers(value, "solimp", 5)
-    if not (1e-4 <= dmin <= 0.9999 and 1e-4 <= dmax <= 0.9999 and width > 0.0
-            and 0.0 <= midpoint <= 1.0 and power >= 1.0):
-        raise ParameterError(f"solimp = {value!r}: expected (dmin, dmax, width m, midpoint, "
-                             "power) with dmin, dmax in [1e-4, 0.9999] (MuJoCo's range), "
-                             "width > 0, midpoint in [0, 1], power >= 1")
+    if not (
+        1e-4 <= dmin <= 0.9999
+        and 1e-4 <= dmax <= 0.9999
+        and width > 0.0
+        and 0.0 <= midpoint <= 1.0
+        and power >= 1.0
+    ):
+        raise ParameterError(
+            f"solimp = {value!r}: expected (dmin, dmax, width m, midpoint, "
+            "power) with dmin, dmax in [1e-4, 0.9999] (MuJoCo's range), "
+            "width > 0, midpoint in [0, 1], power >= 1"
+        )
     return numbers
 
 
@@ -57,7 +66,8 @@ def addresses(mujoco, m, mechanism) -> dict:
         frame_site=[ident("mjOBJ_SITE", f"object@{a}") for a in arms],
         actuators=np.array([ident("mjOBJ_ACTUATOR", name) for name in names]),
         equality_type=int(mujoco.mjtConstraint.mjCNSTR_EQUALITY),
-        closure=closure_function(mechanism))
+        closure=closure_function(mechanism),
+    )
 
 
 def closure_function(mechanism) -> FastFunction:
@@ -70,8 +80,7 @@ def closure_function(mechanism) -> FastFunction:
         tips.append(TipTerms(p, r, None, None))
         inputs += [p, r]
     state = ObjectState3D(position, rotation, position + rotation @ ca.DM(mechanism.object.com))
-    return FastFunction(ca.Function("closure_mujoco_3d", inputs,
-                                    [_closure(mechanism, state, tips)]))
+    return FastFunction(ca.Function("closure_mujoco_3d", inputs, [_closure(mechanism, state, tips)]))
 
 
 def grasp_wrenches(mechanism, m, ids, d) -> list[np.ndarray]:
@@ -81,7 +90,7 @@ def grasp_wrenches(mechanism, m, ids, d) -> list[np.ndarray]:
     force = d.efc_force[:nefc]
     equality = d.efc_type[:nefc] == ids["equality_type"]
     which = d.efc_id[:nefc]
-    jacobian = d.efc_J[:nefc * m.nv].reshape(nefc, m.nv)[:, ids["object_dof"]]  # dense
+    jacobian = d.efc_J[: nefc * m.nv].reshape(nefc, m.nv)[:, ids["object_dof"]]  # dense
     rotation, origin = d.xmat[body].reshape(3, 3), d.xpos[body]
     out = []
     for grasp, eq, site in zip(mechanism.grasps, ids["equality"], ids["frame_site"]):
@@ -89,7 +98,7 @@ def grasp_wrenches(mechanism, m, ids, d) -> list[np.ndarray]:
         generalized = jacobian[rows].T @ force[rows]
         f = generalized[:3]
         if grasp.kind is GraspKind3D.RIGID:
-            x, y, z = d.site_xpos[site] - origin               # lever r; r x f inline:
+            x, y, z = d.site_xpos[site] - origin  # lever r; r x f inline:
             turn = np.array([y * f[2] - z * f[1], z * f[0] - x * f[2], x * f[1] - y * f[0]])
             out.append(np.concatenate([f, rotation @ generalized[3:] - turn]))
         else:

@@ -37,8 +37,10 @@ def _quat(angle: float) -> str:
 
 def _link_inertial(link) -> str:
     izz = max(float(link.inertia), INERTIA_FLOOR * float(link.mass) * link.length**2)
-    return (f'<inertial pos="{_vec(*link.com, 0.0)}" mass="{_f(link.mass)}" '
-            f'diaginertia="{_vec(ROD_AXIAL * izz, izz, izz)}"/>')
+    return (
+        f'<inertial pos="{_vec(*link.com, 0.0)}" mass="{_f(link.mass)}" '
+        f'diaginertia="{_vec(ROD_AXIAL * izz, izz, izz)}"/>'
+    )
 
 
 def _arm_xml(arm) -> str:
@@ -49,32 +51,38 @@ def _arm_xml(arm) -> str:
             pos, angle = (*arm.base, 0.0), arm.base_angle + arm.joint_offsets[0]
         else:
             pos, angle = (arm.links[k - 1].length, 0.0, 0.0), arm.joint_offsets[k]
-        opening += (f'<body name="{name}" pos="{_vec(*pos)}" quat="{_quat(angle)}">'
-                    f'<joint name="{name}" type="hinge" axis="0 0 1"/>{_link_inertial(link)}'
-                    f'<geom type="capsule" fromto="0 0 0 {_f(link.length)} 0 0" '
-                    f'size="{_f(0.02 * link.length)}"/>')
+        opening += (
+            f'<body name="{name}" pos="{_vec(*pos)}" quat="{_quat(angle)}">'
+            f'<joint name="{name}" type="hinge" axis="0 0 1"/>{_link_inertial(link)}'
+            f'<geom type="capsule" fromto="0 0 0 {_f(link.length)} 0 0" '
+            f'size="{_f(0.02 * link.length)}"/>'
+        )
     tip = f'<site name="{arm.name}.tip" pos="{_f(arm.links[-1].length)} 0 0"/>'
     return opening + tip + "</body>" * arm.joint_count
 
 
 def _object_xml(mechanism) -> str:
     obj = mechanism.object
-    joints = ('<joint name="object.x" type="slide" axis="1 0 0"/>'
-              '<joint name="object.y" type="slide" axis="0 1 0"/>')
+    joints = (
+        '<joint name="object.x" type="slide" axis="1 0 0"/><joint name="object.y" type="slide" axis="0 1 0"/>'
+    )
     if isinstance(obj, RigidObject):
         joints += '<joint name="object.angle" type="hinge" axis="0 0 1"/>'
-        inertial = (f'<inertial pos="{_vec(*obj.com, 0.0)}" mass="{_f(obj.mass)}" '
-                    f'diaginertia="{_vec(obj.inertia / 2, obj.inertia / 2, obj.inertia)}"/>')
+        inertial = (
+            f'<inertial pos="{_vec(*obj.com, 0.0)}" mass="{_f(obj.mass)}" '
+            f'diaginertia="{_vec(obj.inertia / 2, obj.inertia / 2, obj.inertia)}"/>'
+        )
     else:
         small = OBJECT_GYRATION2 * obj.mass
-        inertial = (f'<inertial pos="0 0 0" mass="{_f(obj.mass)}" '
-                    f'diaginertia="{_vec(small, small, small)}"/>')
+        inertial = f'<inertial pos="0 0 0" mass="{_f(obj.mass)}" diaginertia="{_vec(small, small, small)}"/>'
     sites = "".join(
         f'<site name="object@{g.arm}" pos="{_vec(*g.point, 0.0)}" '
         f'quat="{_quat(g.angle if g.kind is GraspKind.RIGID else 0.0)}"/>'
-        for g in mechanism.grasps)
-    return (f'<body name="object" pos="0 0 0">{joints}{inertial}'
-            f'<geom type="sphere" size="0.02"/>{sites}</body>')
+        for g in mechanism.grasps
+    )
+    return (
+        f'<body name="object" pos="0 0 0">{joints}{inertial}<geom type="sphere" size="0.02"/>{sites}</body>'
+    )
 
 
 def _safe(name: str) -> str:
@@ -102,8 +110,7 @@ def model_ids(mujoco, m, mechanism) -> dict:
 
     size = mechanism.object.pose_size
     joints = [ident("mjOBJ_JOINT", n) for n in mechanism.joint_names]
-    pose_joints = [ident("mjOBJ_JOINT", n) for n in ("object.x", "object.y",
-                                                    "object.angle")[:size]]
+    pose_joints = [ident("mjOBJ_JOINT", n) for n in ("object.x", "object.y", "object.angle")[:size]]
     grasps = mechanism.grasps
     return dict(
         qpos=np.array([m.jnt_qposadr[j] for j in joints]),
@@ -114,14 +121,15 @@ def model_ids(mujoco, m, mechanism) -> dict:
         equality=[ident("mjOBJ_EQUALITY", f"grasp.{g.arm}") for g in grasps],
         tip_site=[ident("mjOBJ_SITE", f"{g.arm}.tip") for g in grasps],
         frame_site=[ident("mjOBJ_SITE", f"object@{g.arm}") for g in grasps],
-        actuators=np.array([ident("mjOBJ_ACTUATOR", n) for n in mechanism.joint_names]))
+        actuators=np.array([ident("mjOBJ_ACTUATOR", n) for n in mechanism.joint_names]),
+    )
 
 
 def grasp_wrenches(mujoco, m, d, mechanism, ids) -> list[np.ndarray]:
     """Each grasp's wrench of the arm on the object from its constraint rows, Q = J_obj^T
     efc_force (module docstring of :mod:`.mujoco_plant`): (fx, fy) N, and m N m about the
     grasp point for a rigid grasp."""
-    jac = d.efc_J[:d.nefc * m.nv].reshape(d.nefc, m.nv)
+    jac = d.efc_J[: d.nefc * m.nv].reshape(d.nefc, m.nv)
     equality = d.efc_type == mujoco.mjtConstraint.mjCNSTR_EQUALITY
     origin = d.xpos[ids["object_body"], 0:2]
     out = []

@@ -20,8 +20,7 @@ def _rz(angle: float) -> np.ndarray:
 
 
 def _inertia(pin, mass, com, izz):
-    return pin.Inertia(float(mass), np.array([com[0], com[1], 0.0]),
-                       np.diag([ROD_AXIAL * izz, izz, izz]))
+    return pin.Inertia(float(mass), np.array([com[0], com[1], 0.0]), np.diag([ROD_AXIAL * izz, izz, izz]))
 
 
 def build_model(pin, mechanism, object_joints):
@@ -36,14 +35,15 @@ def build_model(pin, mechanism, object_joints):
         parent = 0
         for k, link in enumerate(arm.links):
             if k == 0:
-                place = pin.SE3(_rz(arm.base_angle + arm.joint_offsets[0]),
-                                np.array([arm.base[0], arm.base[1], 0.0]))
+                place = pin.SE3(
+                    _rz(arm.base_angle + arm.joint_offsets[0]), np.array([arm.base[0], arm.base[1], 0.0])
+                )
             else:
-                place = pin.SE3(_rz(arm.joint_offsets[k]),
-                                np.array([arm.links[k - 1].length, 0.0, 0.0]))
+                place = pin.SE3(_rz(arm.joint_offsets[k]), np.array([arm.links[k - 1].length, 0.0, 0.0]))
             parent = robot.addJoint(parent, pin.JointModelRZ(), place, f"{arm.name}.{k + 1}")
-            robot.appendBodyToJoint(parent, _inertia(pin, link.mass, link.com, link.inertia),
-                                    pin.SE3.Identity())
+            robot.appendBodyToJoint(
+                parent, _inertia(pin, link.mass, link.com, link.inertia), pin.SE3.Identity()
+            )
         tip = pin.SE3(np.eye(3), np.array([arm.links[-1].length, 0.0, 0.0]))
         robot.addFrame(pin.Frame(f"{arm.name}.tip", parent, tip, frame_type), False)
     obj = mechanism.object
@@ -51,8 +51,11 @@ def build_model(pin, mechanism, object_joints):
     body = robot.addJoint(body, pin.JointModelPY(), pin.SE3.Identity(), object_joints[1])
     if isinstance(obj, RigidObject):
         body = robot.addJoint(body, pin.JointModelRZ(), pin.SE3.Identity(), object_joints[2])
-        inertia = pin.Inertia(obj.mass, np.array([obj.com[0], obj.com[1], 0.0]),
-                              np.diag([obj.inertia / 2, obj.inertia / 2, obj.inertia]))
+        inertia = pin.Inertia(
+            obj.mass,
+            np.array([obj.com[0], obj.com[1], 0.0]),
+            np.diag([obj.inertia / 2, obj.inertia / 2, obj.inertia]),
+        )
     else:
         inertia = pin.Inertia(obj.mass, np.zeros(3), np.zeros((3, 3)))
     robot.appendBodyToJoint(body, inertia, pin.SE3.Identity())
@@ -78,5 +81,4 @@ def frames_residual(mechanism, placements, frames) -> float:
         world = placements[joint] * place
         return world.translation[0:2], math.atan2(world.rotation[1, 0], world.rotation[0, 0])
 
-    return closure_residual(mechanism, [frame(t) for t, _ in frames],
-                            [frame(o) for _, o in frames])
+    return closure_residual(mechanism, [frame(t) for t, _ in frames], [frame(o) for _, o in frames])

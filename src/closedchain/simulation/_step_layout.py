@@ -19,8 +19,9 @@ def gain_vector(gains, integral_gains=None) -> np.ndarray:
     the columns (k0, k1, k2, k3) of the integral action's ``integral_gains`` (n_motion, 4)
     where given."""
     extra = [] if integral_gains is None else [np.ravel(np.asarray(integral_gains).T)]
-    return np.concatenate([np.ravel(gains.k0), np.ravel(gains.k1), np.ravel(gains.k2),
-                           np.ravel(gains.force), *extra]).astype(float)
+    return np.concatenate(
+        [np.ravel(gains.k0), np.ravel(gains.k1), np.ravel(gains.k2), np.ravel(gains.force), *extra]
+    ).astype(float)
 
 
 @dataclass(frozen=True)
@@ -52,12 +53,22 @@ class StepLayout:
     rigid: bool = False
 
     @classmethod
-    def of(cls, plant, *, slots: int = 0, integral: int = 0, adaptation: int = 0,
-           inertial: int = 0) -> "StepLayout":
+    def of(
+        cls, plant, *, slots: int = 0, integral: int = 0, adaptation: int = 0, inertial: int = 0
+    ) -> "StepLayout":
         mech = plant.model
-        return cls(plant.chart.size, mech.joint_count, mech.object.pose_size,
-                   mech.constraint_count, mech.internal_count, int(slots), int(integral),
-                   int(adaptation), int(inertial), isinstance(mech.object, RigidObject))
+        return cls(
+            plant.chart.size,
+            mech.joint_count,
+            mech.object.pose_size,
+            mech.constraint_count,
+            mech.internal_count,
+            int(slots),
+            int(integral),
+            int(adaptation),
+            int(inertial),
+            isinstance(mech.object, RigidObject),
+        )
 
     @property
     def chart(self) -> slice:
@@ -95,8 +106,7 @@ class StepLayout:
         [theta (``inertial`` = p: its raw estimate, SI units of each parameter), P (p x p,
         column-major), started, the previous sample's object pose rate (pose size) and
         measured state x (3 n_q), its torques at the limit (n_q)] (empty without it)."""
-        size = (self.inertial * (self.inertial + 1) + 1 + self.pose + 4 * self.joints
-                if self.inertial else 0)
+        size = self.inertial * (self.inertial + 1) + 1 + self.pose + 4 * self.joints if self.inertial else 0
         return slice(self.estimator.stop, self.estimator.stop + size)
 
     @property
@@ -107,7 +117,7 @@ class StepLayout:
     @property
     def covariance(self) -> slice:
         """P (p x p, column-major) of :attr:`least_squares` in x."""
-        return slice(self.theta.stop, self.theta.stop + self.inertial ** 2)
+        return slice(self.theta.stop, self.theta.stop + self.inertial**2)
 
     @property
     def least_squares_started(self) -> int:
@@ -133,8 +143,7 @@ class StepLayout:
     def state(self) -> int:
         return self.least_squares.stop
 
-    def extended(self, x0, *, inverse_mass: float | None = None, theta=None,
-                 covariance=None) -> np.ndarray:
+    def extended(self, x0, *, inverse_mass: float | None = None, theta=None, covariance=None) -> np.ndarray:
         """The step's x0 of a chart-and-torque start (2 mobility + n_q,): no command
         pending (a torque rate 0, as :func:`~.simulate.simulate` starts its queue), the
         integrators and the estimators not started, the mass estimate ``inverse_mass``
@@ -142,7 +151,7 @@ class StepLayout:
         start: :meth:`~closedchain.control.augmented.AugmentedController.initial_memory`)."""
         x = np.concatenate([np.asarray(x0, float), np.zeros(self.state - self.tau.stop)])
         if self.adaptation:
-            x[self.estimator.start:self.estimator.start + 2] = inverse_mass
+            x[self.estimator.start : self.estimator.start + 2] = inverse_mass
         if self.inertial:
             x[self.theta] = theta
             x[self.covariance] = np.ravel(np.asarray(covariance, float), order="F")
@@ -154,8 +163,9 @@ class StepLayout:
         if not (self.adaptation or self.inertial):
             return self.extended(x0)
         memory = controller.initial_memory()
-        return self.extended(x0, inverse_mass=memory.inverse_mass, theta=memory.parameters,
-                             covariance=memory.covariance)
+        return self.extended(
+            x0, inverse_mass=memory.inverse_mass, theta=memory.parameters, covariance=memory.covariance
+        )
 
     # observed = [q, q_dot, pose, pose_dot, wrenches, internal]
     @property
@@ -201,8 +211,7 @@ class StepLayout:
 
     @property
     def gains(self) -> slice:
-        return slice(self.noise.stop,
-                     self.noise.stop + 3 * self.third + self.internal + 4 * self.integral)
+        return slice(self.noise.stop, self.noise.stop + 3 * self.third + self.internal + 4 * self.integral)
 
     @property
     def remainder(self) -> int:
@@ -219,8 +228,17 @@ class StepLayout:
     def parameters(self) -> int:
         return self.remainder + 1 + int(self.rigid)
 
-    def parameters_of(self, mass: float, period: float, noise=None, samples: int = 1, *,
-                      gains, remainder: float = 0.0, inertia: float | None = None):
+    def parameters_of(
+        self,
+        mass: float,
+        period: float,
+        noise=None,
+        samples: int = 1,
+        *,
+        gains,
+        remainder: float = 0.0,
+        inertia: float | None = None,
+    ):
         """p (samples, parameters) for a plant of object ``mass`` (kg), a control ``period``
         (s), measurement ``noise`` ((samples, 2 n_q) or (2 n_q,); default 0), the law's
         ``gains`` (a ChannelGains or :func:`gain_vector`, which also holds the integral
@@ -228,15 +246,22 @@ class StepLayout:
         ``remainder`` (s, in [0, period)) and the object's ``inertia`` (kg m^2; required
         for a rigid object, None for a point mass)."""
         if self.rigid != (inertia is not None):
-            raise ParameterError(f"inertia = {inertia!r}: expected " + (
-                "the rigid object's inertia (kg m^2)" if self.rigid else
-                "None (the object is a point mass)"))
+            raise ParameterError(
+                f"inertia = {inertia!r}: expected "
+                + (
+                    "the rigid object's inertia (kg m^2)"
+                    if self.rigid
+                    else "None (the object is a point mass)"
+                )
+            )
         gains = gain_vector(gains) if hasattr(gains, "k0") else np.asarray(gains, float)
         if gains.shape[-1] != self.gains.stop - self.gains.start:
-            raise ParameterError(f"gains of shape {gains.shape}: expected "
-                                 f"{self.gains.stop - self.gains.start} (k0, k1, k2 per "
-                                 "third-order channel, k_F per internal channel, 4 per "
-                                 "motion channel with integral action)")
+            raise ParameterError(
+                f"gains of shape {gains.shape}: expected "
+                f"{self.gains.stop - self.gains.start} (k0, k1, k2 per "
+                "third-order channel, k_F per internal channel, 4 per "
+                "motion channel with integral action)"
+            )
         p = np.zeros((samples, self.parameters))
         p[:, 0], p[:, 1], p[:, self.gains], p[:, self.remainder] = mass, period, gains, remainder
         if self.rigid:

@@ -45,8 +45,7 @@ def theta_in_use(controller, theta) -> tuple:
     mass, inertia, com = estimate_in_use(theta, controller.inertial_range, controller.com_radius)
     if com is None:
         return [mass, inertia], (mass, inertia, None)
-    pi = barycentric(dataclasses.replace(controller.model.object, mass=mass, inertia=inertia,
-                                         com=com))
+    pi = barycentric(dataclasses.replace(controller.model.object, mass=mass, inertia=inertia, com=com))
     return [pi[i] for i in range(4)], (mass, inertia, com)
 
 
@@ -59,28 +58,41 @@ def next_memory(controller, layout: StepLayout, x, tau, limits, period, out: dic
     saturated = ca.mmax(at_limit)
     pieces = []
     if layout.integral:
-        pieces += [integral_update(out["xi"], out["error"], period, saturated=saturated,
-                                   anti_windup=controller.integral.anti_windup,
-                                   bumpless=out["xi_b"]),
-                   ca.SX(1.0), saturated]
+        pieces += [
+            integral_update(
+                out["xi"],
+                out["error"],
+                period,
+                saturated=saturated,
+                anti_windup=controller.integral.anti_windup,
+                bumpless=out["xi_b"],
+            ),
+            ca.SX(1.0),
+            saturated,
+        ]
     if layout.adaptation:
         n3, n = layout.adaptation, layout.joints
         est = x[layout.estimator]
         estimate, estimate_then, started = est[0], est[1], est[2]
-        rate_then, acc_then, reg_then = (est[3 + k * n3:3 + (k + 1) * n3] for k in range(3))
-        limit_then = est[3 + 3 * n3:3 + 3 * n3 + n]
+        rate_then, acc_then, reg_then = (est[3 + k * n3 : 3 + (k + 1) * n3] for k in range(3))
+        limit_then = est[3 + 3 * n3 : 3 + 3 * n3 + n]
         third = controller.linearization.layout.third
         zs = out["z"]
         size = zs.shape[0] // 2
         z, dz = zs[0:size], zs[size:]
         rate, acc = (ca.vertcat(*[z[int(i)] for i in third[:, k]]) for k in (1, 2))
         regressor = ca.vertcat(*[dz[int(i)] for i in third[:, 2]])
-        entered = ca.mmax(at_limit * (1 - limit_then)) > 0    # a torque reached its limit
+        entered = ca.mmax(at_limit * (1 - limit_then)) > 0  # a torque reached its limit
         earlier = acc_then + reg_then * (estimate - estimate_then)
         low, high = controller.mass_range[1:]
-        candidate = nlms_step(estimate, (rate - rate_then) / period, 0.5 * (acc + earlier),
-                              0.5 * (regressor + reg_then), controller.adaptation.gain,
-                              (1.0 / high, 1.0 / low))
+        candidate = nlms_step(
+            estimate,
+            (rate - rate_then) / period,
+            0.5 * (acc + earlier),
+            0.5 * (regressor + reg_then),
+            controller.adaptation.gain,
+            (1.0 / high, 1.0 / low),
+        )
         updated = ca.if_else(ca.logic_and(started, ca.logic_not(entered)), candidate, estimate)
         pieces += [updated, estimate, ca.SX(1.0), rate, acc, regressor, at_limit]
     if layout.inertial:
@@ -103,17 +115,22 @@ def _least_squares(controller, layout: StepLayout, x, at_limit, period, measured
     mean = (rate - rate_then) / period
     _, rho_now, y_now = regression(measured, mean)
     _, rho_then, y_then = regression(state_then, mean)
-    new_theta, new_covariance = rls_step(theta, covariance, 0.5 * (y_now + y_then),
-                                         -0.5 * (rho_now + rho_then))
-    entered = ca.mmax(at_limit * (1 - limit_then)) > 0    # a torque reached its limit
+    new_theta, new_covariance = rls_step(
+        theta, covariance, 0.5 * (y_now + y_then), -0.5 * (rho_now + rho_then)
+    )
+    entered = ca.mmax(at_limit * (1 - limit_then)) > 0  # a torque reached its limit
     update = ca.logic_and(started, ca.logic_not(entered))
-    return [ca.if_else(update, new_theta, theta),
-            ca.vec(ca.if_else(update, new_covariance, covariance)), ca.SX(1.0), rate,
-            measured, at_limit]
+    return [
+        ca.if_else(update, new_theta, theta),
+        ca.vec(ca.if_else(update, new_covariance, covariance)),
+        ca.SX(1.0),
+        rate,
+        measured,
+        at_limit,
+    ]
 
 
-def step_memories(controller, layout: StepLayout, states, after, torque_limit,
-                  period: float) -> tuple:
+def step_memories(controller, layout: StepLayout, states, after, torque_limit, period: float) -> tuple:
     """Per sample k, the :class:`~closedchain.control.augmented.ControllerMemory` after its
     update, read from the step's state: ``states`` (n, state) x at each sample and ``after``
     (n, state) the state one period later (its xi, phi_hat and the estimator's previous
@@ -124,25 +141,44 @@ def step_memories(controller, layout: StepLayout, states, after, torque_limit,
         return ()
     start = controller.initial_memory(torque_limit=torque_limit, control_period=period)
     n3, limit = layout.adaptation, start.torque_limit
-    at_limit = torques_at_limit(states[:, layout.tau], limit)        # (n, n_q)
+    at_limit = torques_at_limit(states[:, layout.tau], limit)  # (n, n_q)
     xi = after[:, layout.xi].copy() if layout.integral else None
     est = after[:, layout.estimator].copy() if n3 else None
     rows = []
-    for k in range(len(states)):       # the constructor: dataclasses.replace costs ~10x more
-        estimator = {} if est is None else dict(
-            inverse_mass=float(est[k, 0]), inverse_mass_then=float(est[k, 1]),
-            rate=est[k, 3:3 + n3], acceleration=est[k, 3 + n3:3 + 2 * n3],
-            regressor=est[k, 3 + 2 * n3:3 + 3 * n3])
-        if layout.inertial:        # the raw estimate and P after the sample, and what is used
+    for k in range(len(states)):  # the constructor: dataclasses.replace costs ~10x more
+        estimator = (
+            {}
+            if est is None
+            else dict(
+                inverse_mass=float(est[k, 0]),
+                inverse_mass_then=float(est[k, 1]),
+                rate=est[k, 3 : 3 + n3],
+                acceleration=est[k, 3 + n3 : 3 + 2 * n3],
+                regressor=est[k, 3 + 2 * n3 : 3 + 3 * n3],
+            )
+        )
+        if layout.inertial:  # the raw estimate and P after the sample, and what is used
             theta = after[k, layout.theta]
             mass, inertia, com = theta_in_use(controller, theta)[1]
-            estimator.update(parameters=theta.copy(), covariance=after[k, layout.covariance]
-                             .reshape(layout.inertial, layout.inertial, order="F"),
-                             inverse_mass=1.0 / float(mass), inertia=float(inertia), com=com,
-                             rate=after[k, layout.least_squares_rate].copy(),
-                             state=after[k, layout.least_squares_state].copy())
-        rows.append(ControllerMemory(**{
-            "integral": start.integral if xi is None else xi[k],
-            "inverse_mass": start.inverse_mass, "torque_limit": limit,
-            "control_period": start.control_period, "at_limit": at_limit[k], **estimator}))
+            estimator.update(
+                parameters=theta.copy(),
+                covariance=after[k, layout.covariance].reshape(layout.inertial, layout.inertial, order="F"),
+                inverse_mass=1.0 / float(mass),
+                inertia=float(inertia),
+                com=com,
+                rate=after[k, layout.least_squares_rate].copy(),
+                state=after[k, layout.least_squares_state].copy(),
+            )
+        rows.append(
+            ControllerMemory(
+                **{
+                    "integral": start.integral if xi is None else xi[k],
+                    "inverse_mass": start.inverse_mass,
+                    "torque_limit": limit,
+                    "control_period": start.control_period,
+                    "at_limit": at_limit[k],
+                    **estimator,
+                }
+            )
+        )
     return tuple(rows)

@@ -27,8 +27,14 @@ from ..model.closure import arm_branches
 from .limits import Criterion, Failure, RunLimits
 from .reduced_plant import ReducedPlant, ReducedPlantData
 
-__all__ = ["COND_SLACK", "check_rollout", "first_failure", "limit_failure", "suspect_samples",
-           "tolerance_message"]
+__all__ = [
+    "COND_SLACK",
+    "check_rollout",
+    "first_failure",
+    "limit_failure",
+    "suspect_samples",
+    "tolerance_message",
+]
 
 #: The compiled cond_phi bound may exceed the reference's SVD value by rounding: a sample
 #: is suspect from (1 - COND_SLACK) x the limit on.
@@ -48,8 +54,9 @@ def suspect_samples(controller, u, cond, states, observed) -> np.ndarray:
     return np.flatnonzero(flagged)
 
 
-def first_failure(plant: ReducedPlant, controller, states, suspects, period: float,
-                  noise=None) -> tuple[int, str, Failure | None]:
+def first_failure(
+    plant: ReducedPlant, controller, states, suspects, period: float, noise=None
+) -> tuple[int, str, Failure | None]:
     """(number of good samples, message, failure): the reference plant's and controller's
     checks at each suspect sample in turn (the measured state with ``noise`` (n, 2 n_q)
     added); ``(len(states), "", None)`` where all pass."""
@@ -64,7 +71,7 @@ def first_failure(plant: ReducedPlant, controller, states, suspects, period: flo
             return int(k), f"t = {t:.6g} s: {error}", Failure(Criterion.of_error(error), t)
         measured = seen.controller_state.copy()
         if noise is not None:
-            measured[:2 * layout[1]] += noise[k]
+            measured[: 2 * layout[1]] += noise[k]
         try:
             controller.evaluate(t, measured)
         except ClosedChainError as error:
@@ -79,17 +86,16 @@ def _branch_sines(mechanism, theta: np.ndarray) -> np.ndarray | None:
     theta (n, n_q), or None where no arm can change its assembly mode (an object chart)."""
     if mechanism.coordinates is None or len(theta) == 0:
         return None
-    try:                # arm_branches is numpy arithmetic: all samples in one call
+    try:  # arm_branches is numpy arithmetic: all samples in one call
         psi = np.asarray(arm_branches(mechanism, theta.T), dtype=float)
         if psi.shape != (len(mechanism.arms), len(theta)):
             raise ValueError(psi.shape)
-    except (ValueError, TypeError):       # an arm whose segments are not constants
+    except (ValueError, TypeError):  # an arm whose segments are not constants
         psi = np.array([arm_branches(mechanism, q) for q in theta]).T
     return np.sin(psi)
 
 
-def limit_failure(mechanism, limits: RunLimits, time, theta, tracking, force
-                  ) -> tuple[int, Failure | None]:
+def limit_failure(mechanism, limits: RunLimits, time, theta, tracking, force) -> tuple[int, Failure | None]:
     """(first sample, failure) of :meth:`RunLimits.sample_failure` over all samples at
     once (time (n,) s, theta (n, n_q), tracking and internal-force errors (n,)), in its
     order at a sample; ``(n, None)`` where none is met (the closure error is zero)."""
@@ -103,29 +109,61 @@ def limit_failure(mechanism, limits: RunLimits, time, theta, tracking, force
             k = int(flipped[0])
             a = int(np.flatnonzero(elbow[:, 0] * sines[:, k] < 0.0)[0])
             arm = mechanism.arms[a]
-            firsts.append((k, 0, Failure(Criterion.ASSEMBLY_MODE, float(time[k]),
-                                         float(sines[a, k]), 0.0,
-                                         f"arm {arm.name}: elbow {arm.elbow:+d}")))
-    for order, (criterion, errors, start, limit) in enumerate((
-            (Criterion.DIVERGENCE_TRACKING, tracking, limits.tracking_after_s,
-             limits.divergence_factor_tracking * limits.tracking_tolerance_m),
-            (Criterion.DIVERGENCE_FORCE, force, limits.force_after_s,
-             limits.divergence_factor_force * limits.force_tolerance_N)), start=1):
+            firsts.append(
+                (
+                    k,
+                    0,
+                    Failure(
+                        Criterion.ASSEMBLY_MODE,
+                        float(time[k]),
+                        float(sines[a, k]),
+                        0.0,
+                        f"arm {arm.name}: elbow {arm.elbow:+d}",
+                    ),
+                )
+            )
+    for order, (criterion, errors, start, limit) in enumerate(
+        (
+            (
+                Criterion.DIVERGENCE_TRACKING,
+                tracking,
+                limits.tracking_after_s,
+                limits.divergence_factor_tracking * limits.tracking_tolerance_m,
+            ),
+            (
+                Criterion.DIVERGENCE_FORCE,
+                force,
+                limits.force_after_s,
+                limits.divergence_factor_force * limits.force_tolerance_N,
+            ),
+        ),
+        start=1,
+    ):
         over = np.flatnonzero((time >= start - 1e-12) & (errors > limit))
         if len(over):
             k = int(over[0])
-            firsts.append((k, order, Failure(criterion, float(time[k]), float(errors[k]),
-                                             limit)))
+            firsts.append((k, order, Failure(criterion, float(time[k]), float(errors[k]), limit)))
     if not firsts:
         return n, None
     k, _, failure = min(firsts, key=lambda entry: entry[:2])
     return k, failure
 
 
-def check_rollout(plant: ReducedPlant, controller, states, final, u, cond, observed,
-                  period: float, *, refused: Exception | None = None, noise=None,
-                  limits: RunLimits | None = None, errors=None
-                  ) -> tuple[int, str, Failure | None]:
+def check_rollout(
+    plant: ReducedPlant,
+    controller,
+    states,
+    final,
+    u,
+    cond,
+    observed,
+    period: float,
+    *,
+    refused: Exception | None = None,
+    noise=None,
+    limits: RunLimits | None = None,
+    errors=None,
+) -> tuple[int, str, Failure | None]:
     """(number of good samples, message, failure) of a rollout of ``len(states)`` samples
     (``final``: the state after the last), as :func:`closedchain.simulate` decides it
     (module docstring): :func:`first_failure` at the :func:`suspect_samples` and, where
@@ -138,14 +176,12 @@ def check_rollout(plant: ReducedPlant, controller, states, final, u, cond, obser
         states = np.vstack([states, final])
         suspects = np.append(suspects, n)
     end, message, failure = first_failure(plant, controller, states, suspects, period, noise)
-    if refused is not None and end == len(states):        # (the checks agree: not reached)
-        end, message, failure = n, str(refused), Failure(Criterion.of_error(refused),
-                                                         n * period)
+    if refused is not None and end == len(states):  # (the checks agree: not reached)
+        end, message, failure = n, str(refused), Failure(Criterion.of_error(refused), n * period)
     if limits is not None and errors is not None:
         theta, tracking, force = errors
-        k, crossed = limit_failure(plant.model, limits, np.arange(n) * period, theta,
-                                   tracking, force)
-        if crossed is not None and k < end:     # at one sample the plant's checks come first
+        k, crossed = limit_failure(plant.model, limits, np.arange(n) * period, theta, tracking, force)
+        if crossed is not None and k < end:  # at one sample the plant's checks come first
             end, message, failure = k, limits.message(crossed), crossed
     return end, message, failure
 
@@ -155,5 +191,7 @@ def tolerance_message(miss: Failure) -> str:
     :func:`~.simulate.judge` writes it: the sweep's summary rows use it without building
     a result; a test holds the two equal)."""
     unit = {"tolerance_tracking": "m", "tolerance_angle": "rad"}.get(miss.criterion.value, "N")
-    return (f"out of tolerance: {miss.criterion.value.split('_')[1]} error "
-            f"{miss.value:.3g} {unit} at t = {miss.time_s:.6g} s > {miss.limit:.3g} {unit}")
+    return (
+        f"out of tolerance: {miss.criterion.value.split('_')[1]} error "
+        f"{miss.value:.3g} {unit} at t = {miss.time_s:.6g} s > {miss.limit:.3g} {unit}"
+    )

@@ -66,12 +66,13 @@ def reference_table(controller, times, *, vector=None, width: int | None = None)
             break
     if width is None:
         width = 4 * len(controller.system.third_order) + 2 * len(controller.system.internal)
-    references = np.array([s.vector() if vector is None else vector(s)
-                           for s in samples]).reshape(len(samples), width)
-    poses = np.array([s.sample.pose_jet(size)[0:2] for s in samples]).reshape(
-        len(samples), 2, size)
+    references = np.array([s.vector() if vector is None else vector(s) for s in samples]).reshape(
+        len(samples), width
+    )
+    poses = np.array([s.sample.pose_jet(size)[0:2] for s in samples]).reshape(len(samples), 2, size)
     internal = np.array([s.internal[0] for s in samples]).reshape(
-        len(samples), len(controller.system.internal))
+        len(samples), len(controller.system.internal)
+    )
     return references, poses, internal, error
 
 
@@ -137,10 +138,10 @@ class CompiledClosedLoop:
         """Check the plant, the period and the delay (one line each), keep the delay's
         remainder; the pending commands' slots the delay needs (0 without one)."""
         if not isinstance(self.plant, ReducedPlant):
-            raise ParameterError(f"plant = {type(self.plant).__name__}: the compiled closed "
-                                 "loop needs a ReducedPlant")
-        object.__setattr__(self, "control_period",
-                           positive(self.control_period, "control_period", "s"))
+            raise ParameterError(
+                f"plant = {type(self.plant).__name__}: the compiled closed loop needs a ReducedPlant"
+            )
+        object.__setattr__(self, "control_period", positive(self.control_period, "control_period", "s"))
         delay = non_negative(self.input_delay, "input_delay", "s")
         whole, remainder = delay_periods(delay, self.control_period)
         object.__setattr__(self, "input_delay", delay)
@@ -149,37 +150,58 @@ class CompiledClosedLoop:
 
     def __post_init__(self):
         if not isinstance(self.controller, TrajectoryForceController):
-            raise ParameterError(f"controller = {type(self.controller).__name__}: the compiled "
-                                 "closed loop compiles a TrajectoryForceController")
+            raise ParameterError(
+                f"controller = {type(self.controller).__name__}: the compiled "
+                "closed loop compiles a TrajectoryForceController"
+            )
         slots = self._checked_timing()
         integral = getattr(self.controller, "integral_gains", None)
-        object.__setattr__(self, "layout", StepLayout.of(
-            self.plant, slots=slots,
-            integral=0 if integral is None else len(integral),
-            adaptation=(len(self.controller.system.third_order)
-                        if getattr(self.controller, "parametric", None) is not None else 0),
-            inertial=inertial_size(self.controller)))
-        if self.failover is not None:          # checked before anything is compiled
+        object.__setattr__(
+            self,
+            "layout",
+            StepLayout.of(
+                self.plant,
+                slots=slots,
+                integral=0 if integral is None else len(integral),
+                adaptation=(
+                    len(self.controller.system.third_order)
+                    if getattr(self.controller, "parametric", None) is not None
+                    else 0
+                ),
+                inertial=inertial_size(self.controller),
+            ),
+        )
+        if self.failover is not None:  # checked before anything is compiled
             if getattr(self.failover, "controller", None) is not self.controller:
-                raise ParameterError(f"failover = {type(self.failover).__name__}: expected "
-                                     "the FailoverController of this loop's controller")
-            object.__setattr__(self, "_failure", FailureRun(self.failover, self.plant,
-                                                            self.control_period))
-        object.__setattr__(self, "library", step_library(self.plant, self.controller,
-                                                         backend=self.backend,
-                                                         layout=self.layout))
+                raise ParameterError(
+                    f"failover = {type(self.failover).__name__}: expected "
+                    "the FailoverController of this loop's controller"
+                )
+            object.__setattr__(self, "_failure", FailureRun(self.failover, self.plant, self.control_period))
+        object.__setattr__(
+            self,
+            "library",
+            step_library(self.plant, self.controller, backend=self.backend, layout=self.layout),
+        )
         if self._failure is not None:
-            object.__setattr__(self, "after", step_library(
-                self.plant, self._failure.law(), backend=self.backend, layout=self.layout,
-                dead=self._failure.dead))
+            object.__setattr__(
+                self,
+                "after",
+                step_library(
+                    self.plant,
+                    self._failure.law(),
+                    backend=self.backend,
+                    layout=self.layout,
+                    dead=self._failure.dead,
+                ),
+            )
 
     @property
     def step(self) -> ca.Function:
         """The step function (as compiled: ``casadi.external``, or the SX function on the VM)."""
         return self.library.functions["step"]
 
-    def initial_state(self, initial_position, initial_torques="equilibrium",
-                      self_motion=()) -> np.ndarray:
+    def initial_state(self, initial_position, initial_torques="equilibrium", self_motion=()) -> np.ndarray:
         """x0 of :func:`closedchain.simulate`: at rest with the object at ``initial_position``.
 
         Raises as the reference does (unreachable start, singular statics, torques over the
@@ -188,21 +210,43 @@ class CompiledClosedLoop:
         """
         plant, controller = self.plant, self.controller
         if not (isinstance(initial_torques, str) and initial_torques == "equilibrium"):
-            return self._chart_state(*start_state(plant, controller, initial_position,
-                                                  self_motion=self_motion,
-                                                  initial_torques=initial_torques))
+            return self._chart_state(
+                *start_state(
+                    plant,
+                    controller,
+                    initial_position,
+                    self_motion=self_motion,
+                    initial_torques=initial_torques,
+                )
+            )
         force_d, _ = controller.force_setpoint(0.0)
         key = (_key(initial_position), _key(self_motion), _key(force_d))
-        if None in key:                   # not numbers: compiled_start raises the reference's
-            return self.layout.start_of(controller, compiled_start(
-                self.library.fast["start"], plant, lambda: controller, initial_position,
-                self_motion, force_d))
-        if key not in self._starts:       # deterministic: a repeated start is not redone
+        if None in key:  # not numbers: compiled_start raises the reference's
+            return self.layout.start_of(
+                controller,
+                compiled_start(
+                    self.library.fast["start"],
+                    plant,
+                    lambda: controller,
+                    initial_position,
+                    self_motion,
+                    force_d,
+                ),
+            )
+        if key not in self._starts:  # deterministic: a repeated start is not redone
             if len(self._starts) >= 64:
                 self._starts.clear()
-            x0 = self.layout.start_of(controller, compiled_start(
-                self.library.fast["start"], plant, lambda: controller, initial_position,
-                self_motion, force_d))
+            x0 = self.layout.start_of(
+                controller,
+                compiled_start(
+                    self.library.fast["start"],
+                    plant,
+                    lambda: controller,
+                    initial_position,
+                    self_motion,
+                    force_d,
+                ),
+            )
             x0.setflags(write=False)
             self._starts[key] = x0
         return self._starts[key].copy()
@@ -216,11 +260,15 @@ class CompiledClosedLoop:
         (default none), the controller's gains, the delay's remainder and the plant's
         inertia (a rigid object's) (:meth:`~.compiled_step.StepLayout.parameters_of`)."""
         obj = self.plant.model.object
-        return self.layout.parameters_of(obj.mass, self.control_period, noise, samples,
-                                         remainder=self._remainder,
-                                         gains=gain_vector(self.controller.gains, getattr(
-                                             self.controller, "integral_gains", None)),
-                                         inertia=getattr(obj, "inertia", None))
+        return self.layout.parameters_of(
+            obj.mass,
+            self.control_period,
+            noise,
+            samples,
+            remainder=self._remainder,
+            gains=gain_vector(self.controller.gains, getattr(self.controller, "integral_gains", None)),
+            inertia=getattr(obj, "inertia", None),
+        )
 
     def rollout(self, x0, references, parameters) -> Rollout:
         """Run ``len(references)`` samples from x0 in one call; references (n, reference
@@ -232,12 +280,16 @@ class CompiledClosedLoop:
             return self._rollout(self.library, x0, references, parameters)
         k = min(self._failure.sample, len(references))
         before = self._rollout(self.library, x0, references[:k], parameters[:k])
-        failed = self._rollout(self.after, self._failure.failed(before.final, self.layout),
-                               references[k:], parameters[k:])
-        return Rollout(np.concatenate([before.states, failed.states]),
-                       np.concatenate([before.u, failed.u]),
-                       np.concatenate([before.cond, failed.cond]),
-                       np.concatenate([before.observed, failed.observed]), failed.final)
+        failed = self._rollout(
+            self.after, self._failure.failed(before.final, self.layout), references[k:], parameters[k:]
+        )
+        return Rollout(
+            np.concatenate([before.states, failed.states]),
+            np.concatenate([before.u, failed.u]),
+            np.concatenate([before.cond, failed.cond]),
+            np.concatenate([before.observed, failed.observed]),
+            failed.final,
+        )
 
     @staticmethod
     def _rollout(library, x0, references, parameters) -> Rollout:
@@ -246,22 +298,31 @@ class CompiledClosedLoop:
         x0 = np.ascontiguousarray(x0, dtype=float)
         if not len(references):
             width = library.functions["step"].size1_out(3)
-            return Rollout(np.empty((0, len(x0))), np.empty((0, library.functions[
-                "step"].size1_out(1))), np.empty(0), np.empty((0, width)), x0.copy())
+            return Rollout(
+                np.empty((0, len(x0))),
+                np.empty((0, library.functions["step"].size1_out(1))),
+                np.empty(0),
+                np.empty((0, width)),
+                x0.copy(),
+            )
         after, u, cond, observed = library.fast["rollout"](x0, references, parameters)
         states = np.empty_like(after)
         if len(after):
             states[0] = x0
             states[1:] = after[:-1]
-        return Rollout(states, u, np.ravel(cond), observed,
-                       after[-1].copy() if len(after) else x0.copy())
+        return Rollout(states, u, np.ravel(cond), observed, after[-1].copy() if len(after) else x0.copy())
 
     def table(self, samples: int):
         """:func:`reference_table` of ``samples`` samples (cached per trajectory, set-points
         and length)."""
         controller = self.controller
-        key = (controller.trajectory, controller.force_setpoint,
-               controller.self_motion_setpoint, self.control_period, samples)
+        key = (
+            controller.trajectory,
+            controller.force_setpoint,
+            controller.self_motion_setpoint,
+            self.control_period,
+            samples,
+        )
         times = np.arange(samples) * self.control_period
         if not _hashable(key):
             return self._tabulate(times)
@@ -275,9 +336,16 @@ class CompiledClosedLoop:
     def _tabulate(self, times) -> tuple:
         return reference_table(self.controller, times)
 
-    def simulate(self, *, initial_position, duration: float, initial_torques="equilibrium",
-                 self_motion=(), limits: RunLimits | None = None,
-                 exact_condition: bool = False) -> SimulationResult:
+    def simulate(
+        self,
+        *,
+        initial_position,
+        duration: float,
+        initial_torques="equilibrium",
+        self_motion=(),
+        limits: RunLimits | None = None,
+        exact_condition: bool = False,
+    ) -> SimulationResult:
         """:func:`closedchain.simulate` of this plant and controller, compiled (same
         arguments and result: its failures and tolerances by :mod:`.compiled_checks` and
         :func:`~.simulate.judge`; bad arguments and an unreachable or singular start raise
@@ -287,31 +355,46 @@ class CompiledClosedLoop:
         duration = positive(duration, "duration", "s")
         if period > duration:
             raise ParameterError(
-                f"control_period = {period:g} s: expected at most the duration {duration:g} s")
+                f"control_period = {period:g} s: expected at most the duration {duration:g} s"
+            )
         samples = int(round(duration / period)) + 1
         x0 = self.initial_state(initial_position, initial_torques, self_motion)
         references, poses, internal_d, refused = self.table(samples)
         layout = self.layout
-        if refused is not None and len(references) == 0:    # the reference's start error
+        if refused is not None and len(references) == 0:  # the reference's start error
             controller.evaluate(0.0, self._measured(x0))
         if self.input_delay >= duration:
-            raise ParameterError(f"input_delay = {self.input_delay:g} s: expected less than "
-                                 f"the duration {duration:g} s (no command would reach the "
-                                 "plant)")
+            raise ParameterError(
+                f"input_delay = {self.input_delay:g} s: expected less than "
+                f"the duration {duration:g} s (no command would reach the "
+                "plant)"
+            )
         parameters = self.parameters(len(references))
         run = self.rollout(x0, references, parameters)
-        if len(suspect_samples(controller, run.u[:1], run.cond[:1], run.states[:1],
-                               run.observed[:1])):         # the reference's singular-start error
+        if len(
+            suspect_samples(controller, run.u[:1], run.cond[:1], run.states[:1], run.observed[:1])
+        ):  # the reference's singular-start error
             controller.evaluate(0.0, self._measured(x0))
         n = len(references)
-        controlled = (None if self._failure is None else
-                      self._failure.controlled(n, layout.internal))
-        errors = (run.observed[:, layout.q],
-                  tracking_error(run.observed[:, layout.pose_slice][:, 0:2], poses[:n, 0, 0:2]),
-                  force_error(run.observed[:, layout.internal_slice], internal_d[:n], controlled))
-        end, message, failure = check_rollout(self.plant, controller, run.states, run.final,
-                                              run.u, run.cond, run.observed, period,
-                                              refused=refused, limits=limits, errors=errors)
+        controlled = None if self._failure is None else self._failure.controlled(n, layout.internal)
+        errors = (
+            run.observed[:, layout.q],
+            tracking_error(run.observed[:, layout.pose_slice][:, 0:2], poses[:n, 0, 0:2]),
+            force_error(run.observed[:, layout.internal_slice], internal_d[:n], controlled),
+        )
+        end, message, failure = check_rollout(
+            self.plant,
+            controller,
+            run.states,
+            run.final,
+            run.u,
+            run.cond,
+            run.observed,
+            period,
+            refused=refused,
+            limits=limits,
+            errors=errors,
+        )
         result = self._result(run, poses, internal_d, end, message, failure, exact_condition)
         if controlled is not None:
             result = dataclasses.replace(result, internal_controlled=controlled[:end])
@@ -319,32 +402,38 @@ class CompiledClosedLoop:
 
     def _measured(self, x0) -> np.ndarray:
         """The controller's state [q, q_dot, tau] at the chart state x0."""
-        seen = self.plant.observe(ReducedPlantData(x0[self.layout.chart].copy(),
-                                                   x0[self.layout.tau].copy()))
+        seen = self.plant.observe(ReducedPlantData(x0[self.layout.chart].copy(), x0[self.layout.tau].copy()))
         return seen.controller_state
 
-    def _result(self, run: Rollout, poses, internal_d, end: int, message: str, failure,
-                exact_condition: bool) -> SimulationResult:
+    def _result(
+        self, run: Rollout, poses, internal_d, end: int, message: str, failure, exact_condition: bool
+    ) -> SimulationResult:
         layout, mech = self.layout, self.plant.model
         observed, states = run.observed[:end], run.states[:end]
         definition = self.controller.internal_forces
         pose, wrenches = observed[:, layout.pose_slice], observed[:, layout.wrenches]
         internal = observed[:, layout.internal_slice]
-        measured = np.column_stack([observed[:, layout.q], observed[:, layout.q_dot],
-                                    states[:, layout.tau]])
-        if exact_condition and self.failover is not None:   # the switched law's own cond
-            condition = np.array([self.failover.evaluate(k * self.control_period, x)
-                                  .condition_number for k, x in enumerate(measured)])
-        elif exact_condition:        # Phi of the law: with the estimate in use at each sample
+        measured = np.column_stack([observed[:, layout.q], observed[:, layout.q_dot], states[:, layout.tau]])
+        if exact_condition and self.failover is not None:  # the switched law's own cond
+            condition = np.array(
+                [
+                    self.failover.evaluate(k * self.control_period, x).condition_number
+                    for k, x in enumerate(measured)
+                ]
+            )
+        elif exact_condition:  # Phi of the law: with the estimate in use at each sample
             phis: Iterable[np.ndarray]
-            augmented: Any = self.controller      # an AugmentedController where it has memory
+            augmented: Any = self.controller  # an AugmentedController where it has memory
             if layout.adaptation:
-                phis = (augmented.parametric.evaluate(x, estimate)[0] for x, estimate in
-                        zip(measured, states[:, layout.estimator.start]))
+                phis = (
+                    augmented.parametric.evaluate(x, estimate)[0]
+                    for x, estimate in zip(measured, states[:, layout.estimator.start])
+                )
             elif layout.inertial:
-                phis = (augmented.inertial.linearize(x, theta_in_use(
-                    augmented, theta)[0])[0] for x, theta in
-                    zip(measured, states[:, layout.theta]))
+                phis = (
+                    augmented.inertial.linearize(x, theta_in_use(augmented, theta)[0])[0]
+                    for x, theta in zip(measured, states[:, layout.theta])
+                )
             else:
                 phis = map(self.controller.linearization.Phi, measured)
             # one batched SVD (inf where a Phi is singular or not finite, as no error)
@@ -353,29 +442,55 @@ class CompiledClosedLoop:
             condition = run.cond[:end]
         # views of this rollout's own arrays (made for this call); the cached tables copied
         return SimulationResult(
-            time=np.arange(end) * self.control_period, pose=pose,
-            pose_desired=poses[:end, 0].copy(), pose_rate=observed[:, layout.pose_dot],
-            pose_rate_desired=poses[:end, 1].copy(), theta=observed[:, layout.q],
-            theta_dot=observed[:, layout.q_dot], torque=states[:, layout.tau],
-            torque_rate=run.u[:end], wrenches=wrenches, internal=internal,
-            internal_desired=internal_d[:end].copy(), condition_number=condition,
+            time=np.arange(end) * self.control_period,
+            pose=pose,
+            pose_desired=poses[:end, 0].copy(),
+            pose_rate=observed[:, layout.pose_dot],
+            pose_rate_desired=poses[:end, 1].copy(),
+            theta=observed[:, layout.q],
+            theta_dot=observed[:, layout.q_dot],
+            torque=states[:, layout.tau],
+            torque_rate=run.u[:end],
+            wrenches=wrenches,
+            internal=internal,
+            internal_desired=internal_d[:end].copy(),
+            condition_number=condition,
             closure_error=np.zeros(end),
             layout=RunLayout.of(mech, internal_names(mech, definition)),
-            torque_limit=self.plant.torque_limit, control_period=self.control_period,
-            reports_closure=False, status=RunStatus.FAILED if message else RunStatus.SUCCESS,
-            message=message, failure=failure, controller_memory=step_memories(
-                self.controller, layout, states, np.vstack([run.states[1:], run.final])[:end],
-                self.plant.torque_limit, self.control_period))
+            torque_limit=self.plant.torque_limit,
+            control_period=self.control_period,
+            reports_closure=False,
+            status=RunStatus.FAILED if message else RunStatus.SUCCESS,
+            message=message,
+            failure=failure,
+            controller_memory=step_memories(
+                self.controller,
+                layout,
+                states,
+                np.vstack([run.states[1:], run.final])[:end],
+                self.plant.torque_limit,
+                self.control_period,
+            ),
+        )
 
 
 _LOOPS: dict = {}
 
 
-def simulate_compiled(plant: ReducedPlant, controller: TrajectoryForceController, *,
-                      initial_position, duration: float, control_period: float = 1e-3,
-                      initial_torques="equilibrium", self_motion=(), backend: str = "auto",
-                      limits: RunLimits | None = None, input_delay: float = 0.0,
-                      exact_condition: bool = False) -> SimulationResult:
+def simulate_compiled(
+    plant: ReducedPlant,
+    controller: TrajectoryForceController,
+    *,
+    initial_position,
+    duration: float,
+    control_period: float = 1e-3,
+    initial_torques="equilibrium",
+    self_motion=(),
+    backend: str = "auto",
+    limits: RunLimits | None = None,
+    input_delay: float = 0.0,
+    exact_condition: bool = False,
+) -> SimulationResult:
     """:func:`closedchain.simulate` through a (cached) :class:`CompiledClosedLoop`; a
     scenario's FailingPlant and FailoverController (a declared actuator failure) run as
     its ``failover``."""
@@ -383,12 +498,16 @@ def simulate_compiled(plant: ReducedPlant, controller: TrajectoryForceController
     key = (plant, controller, float(control_period), backend, input_delay, failover)
     loop = _LOOPS.get(key) if _hashable(key) else None
     if loop is None:
-        loop = CompiledClosedLoop(plant, controller, control_period, backend, input_delay,
-                                  failover)
+        loop = CompiledClosedLoop(plant, controller, control_period, backend, input_delay, failover)
         if _hashable(key):
             if len(_LOOPS) >= 32:
                 _LOOPS.clear()
             _LOOPS[key] = loop
-    return loop.simulate(initial_position=initial_position, duration=duration,
-                         initial_torques=initial_torques, self_motion=self_motion,
-                         limits=limits, exact_condition=exact_condition)
+    return loop.simulate(
+        initial_position=initial_position,
+        duration=duration,
+        initial_torques=initial_torques,
+        self_motion=self_motion,
+        limits=limits,
+        exact_condition=exact_condition,
+    )

@@ -60,11 +60,15 @@ def reference_table_3d(controller, times) -> Reference3D:
     def rows(value, *shape):
         return np.array([value(s) for s in samples], dtype=float).reshape(k, *shape)
 
-    return Reference3D(rows(lambda s: s.vector(), reference_size(controller)),
-                       rows(lambda s: s.sample.position, 3), rows(lambda s: s.sample.velocity, 3),
-                       rows(lambda s: s.sample.rotation, 3, 3), rows(lambda s: s.third[0, 3:6], 3),
-                       rows(lambda s: s.third[0, 6:n3], n3 - 6),
-                       rows(lambda s: s.internal[0], len(controller.system.internal)))
+    return Reference3D(
+        rows(lambda s: s.vector(), reference_size(controller)),
+        rows(lambda s: s.sample.position, 3),
+        rows(lambda s: s.sample.velocity, 3),
+        rows(lambda s: s.sample.rotation, 3, 3),
+        rows(lambda s: s.third[0, 3:6], 3),
+        rows(lambda s: s.third[0, 6:n3], n3 - 6),
+        rows(lambda s: s.internal[0], len(controller.system.internal)),
+    )
 
 
 @dataclass(frozen=True)
@@ -101,37 +105,38 @@ class CompiledClosedLoop3D:
 
     def __post_init__(self):
         if not isinstance(self.plant, ReducedPlant3D):
-            raise ParameterError(f"plant = {type(self.plant).__name__}: the compiled 3-D loop "
-                                 "needs a ReducedPlant3D")
+            raise ParameterError(
+                f"plant = {type(self.plant).__name__}: the compiled 3-D loop needs a ReducedPlant3D"
+            )
         if not isinstance(self.controller, TrajectoryForceController3D):
-            raise ParameterError(f"controller = {type(self.controller).__name__}: expected a "
-                                 "TrajectoryForceController3D")
-        object.__setattr__(self, "control_period",
-                           positive(self.control_period, "control_period", "s"))
+            raise ParameterError(
+                f"controller = {type(self.controller).__name__}: expected a TrajectoryForceController3D"
+            )
+        object.__setattr__(self, "control_period", positive(self.control_period, "control_period", "s"))
         object.__setattr__(self, "layout", StepLayout3D.of(self.plant))
-        object.__setattr__(self, "library", step_library_3d(
-            self.plant, self.controller, backend=self.backend, flags=self.flags))
+        object.__setattr__(
+            self,
+            "library",
+            step_library_3d(self.plant, self.controller, backend=self.backend, flags=self.flags),
+        )
 
     def rollout(self, x0, references) -> Rollout3D:
         """Run ``len(references)`` samples from x0 (3 n,) in one call; references (k,
         reference size). No failure checks."""
         references = np.ascontiguousarray(references, dtype=float)
         x0 = np.ascontiguousarray(x0, dtype=float)
-        parameters = self.layout.parameters_of(self.control_period, self.plant.torque_limit,
-                                               len(references))
+        parameters = self.layout.parameters_of(self.control_period, self.plant.torque_limit, len(references))
         after, u, cond, observed = self.library.fast["rollout"](x0, references, parameters)
         states = np.empty_like(after)
         if len(after):
             states[0], states[1:] = x0, after[:-1]
-        return Rollout3D(states, u, np.ravel(cond), observed,
-                         after[-1].copy() if len(after) else x0.copy())
+        return Rollout3D(states, u, np.ravel(cond), observed, after[-1].copy() if len(after) else x0.copy())
 
     def table(self, samples: int) -> Reference3D:
         """:func:`reference_table_3d` of ``samples`` samples (cached per trajectory,
         set-points, period and length)."""
         c = self.controller
-        key = (c.trajectory, c.force_setpoint, c.self_motion_setpoint, self.control_period,
-               samples)
+        key = (c.trajectory, c.force_setpoint, c.self_motion_setpoint, self.control_period, samples)
         times = np.arange(samples) * self.control_period
         if not _hashable(key):
             return reference_table_3d(c, times)
@@ -149,32 +154,31 @@ class CompiledClosedLoop3D:
             if not finite[k]:
                 raise FloatingPointError("the 3-D plant's state became non-finite")
             t = k * self.control_period
-            self.controller.evaluate(t, run.states[k])          # raises the reference's error
+            self.controller.evaluate(t, run.states[k])  # raises the reference's error
             if not np.all(np.isfinite(run.u[k])):
-                raise SingularConfigurationError(f"t = {t:.6g} s: compiled 3-D law gave u = "
-                                                 f"{run.u[k].tolist()}")
+                raise SingularConfigurationError(
+                    f"t = {t:.6g} s: compiled 3-D law gave u = {run.u[k].tolist()}"
+                )
 
-    def simulate(self, *, q0, tau0, duration: float,
-                 exact_condition: bool = False) -> SimulationResult3D:
+    def simulate(self, *, q0, tau0, duration: float, exact_condition: bool = False) -> SimulationResult3D:
         """:func:`~.plant3d.simulate_3d` from rest at joints q0 (n,) rad with torques tau0
         (n,) N m for ``duration`` s (a whole number of control periods), compiled."""
         n = self.layout.joints
         duration = positive(duration, "duration", "s")
         steps = sample_count(duration, self.control_period)
-        check_chart_path(self.controller.trajectory, self.controller.system.reference_rotation,
-                         duration)
+        check_chart_path(self.controller.trajectory, self.controller.system.reference_rotation, duration)
         x0 = np.concatenate([as_vector(q0, n, "q"), np.zeros(n), as_vector(tau0, n, "tau")])
         reference = self.table(steps + 1)
         run = self.rollout(x0, reference.vector)
         self._check(run)
         return self._result(run, reference, exact_condition)
 
-    def _result(self, run: Rollout3D, reference: Reference3D,
-                exact_condition: bool) -> SimulationResult3D:
+    def _result(self, run: Rollout3D, reference: Reference3D, exact_condition: bool) -> SimulationResult3D:
         layout, observed, states = self.layout, run.observed, run.states
         k = len(states)
-        joints = [self.controller.system.mechanism.joint_names.index(j)
-                  for j in self.controller.system.self_motion]
+        joints = [
+            self.controller.system.mechanism.joint_names.index(j) for j in self.controller.system.self_motion
+        ]
         if exact_condition:
             linearization = self.controller.linearization
             condition = np.array([condition_number(linearization.evaluate(x)[0]) for x in states])
@@ -182,16 +186,26 @@ class CompiledClosedLoop3D:
             condition = run.cond.copy()
         theta = states[:, layout.q]
         return SimulationResult3D(
-            time=np.arange(k) * self.control_period, theta=theta,
-            theta_dot=states[:, layout.q_dot], torque=states[:, layout.tau], torque_rate=run.u,
-            com=observed[:, layout.com], com_desired=reference.com.copy(),
-            com_rate=observed[:, layout.velocity], com_rate_desired=reference.com_rate.copy(),
+            time=np.arange(k) * self.control_period,
+            theta=theta,
+            theta_dot=states[:, layout.q_dot],
+            torque=states[:, layout.tau],
+            torque_rate=run.u,
+            com=observed[:, layout.com],
+            com_desired=reference.com.copy(),
+            com_rate=observed[:, layout.velocity],
+            com_rate_desired=reference.com_rate.copy(),
             rotation=observed[:, layout.rotation].reshape(k, 3, 3).transpose(0, 2, 1),
             rotation_desired=reference.rotation.copy(),
             angular_velocity=observed[:, layout.angular_velocity],
-            chart=observed[:, layout.chart], chart_desired=reference.chart.copy(),
-            self_motion=theta[:, joints], self_motion_desired=reference.self_motion.copy(),
-            internal=observed[:, layout.internal], internal_desired=reference.internal.copy(),
+            chart=observed[:, layout.chart],
+            chart_desired=reference.chart.copy(),
+            self_motion=theta[:, joints],
+            self_motion_desired=reference.self_motion.copy(),
+            internal=observed[:, layout.internal],
+            internal_desired=reference.internal.copy(),
             wrenches=observed[:, layout.wrenches],
             closure_error=observed[:, layout.closure_error][:, 0],
-            condition_number=condition, control_period=self.control_period)
+            condition_number=condition,
+            control_period=self.control_period,
+        )

@@ -42,9 +42,18 @@ import casadi as ca
 import numpy as np
 
 from ..control.actuator_loss import FailoverController
-from ..control.compiled import (Library, Scan, build_library, failover_key,
-                                failover_law_function, law_function, law_key,
-                                memory_law_function, optimize, reference_size)
+from ..control.compiled import (
+    Library,
+    Scan,
+    build_library,
+    failover_key,
+    failover_law_function,
+    law_function,
+    law_key,
+    memory_law_function,
+    optimize,
+    reference_size,
+)
 from ._step_memory import law_memory, next_memory
 from ._step_layout import StepLayout, gain_vector
 from .._checks import as_vector
@@ -58,8 +67,15 @@ from .plant import rk4_period
 from .reduced_plant import ReducedPlant
 from .simulate import start_state, start_torques
 
-__all__ = ["StepLayout", "compiled_start", "gain_vector", "start_function", "step_function",
-           "step_library", "with_object_mass"]
+__all__ = [
+    "StepLayout",
+    "compiled_start",
+    "gain_vector",
+    "start_function",
+    "step_function",
+    "step_library",
+    "with_object_mass",
+]
 
 
 def with_object_mass(plant: ReducedPlant, mass, inertia=None) -> ReducedPlant:
@@ -67,8 +83,9 @@ def with_object_mass(plant: ReducedPlant, mass, inertia=None) -> ReducedPlant:
     inertia (kg m^2, a rigid object's) where ``inertia`` is given."""
     mech = plant.model
     changes = {"mass": mass} if inertia is None else {"mass": mass, "inertia": inertia}
-    return dataclasses.replace(plant, model=dataclasses.replace(
-        mech, object=dataclasses.replace(mech.object, **changes)))
+    return dataclasses.replace(
+        plant, model=dataclasses.replace(mech, object=dataclasses.replace(mech.object, **changes))
+    )
 
 
 def _object_of(layout: StepLayout, p) -> tuple:
@@ -83,16 +100,18 @@ def plant_parts(plant: ReducedPlant, internal_forces, simplify: bool) -> tuple:
     s'`` (``object`` = [mass (kg), inertia (kg m^2, a rigid object only)]; the
     torque-commanding loop's too: :mod:`.compiled_torque`)."""
     layout = StepLayout.of(plant)
-    s, tau, obj = (ca.SX.sym("s", 2 * layout.mobility), ca.SX.sym("tau", layout.joints),
-                   ca.SX.sym("object", 1 + int(layout.rigid)))
+    s, tau, obj = (
+        ca.SX.sym("s", 2 * layout.mobility),
+        ca.SX.sym("tau", layout.joints),
+        ca.SX.sym("object", 1 + int(layout.rigid)),
+    )
     splant = with_object_mass(plant, obj[0], obj[1] if layout.rigid else None)
     q, q_dot, pose, pose_dot, wrenches = splant.outputs(s, tau)
     internal = internal_matrix(splant.model, internal_forces, pose) @ wrenches
-    observe = ca.Function("observe", [s, tau, obj],
-                          [ca.vertcat(q, q_dot, pose, pose_dot, wrenches, internal)],
-                          {"cse": True})
-    derivative = ca.Function("derivative", [s, tau, obj], [splant.derivative(s, tau)],
-                             {"cse": True})
+    observe = ca.Function(
+        "observe", [s, tau, obj], [ca.vertcat(q, q_dot, pose, pose_dot, wrenches, internal)], {"cse": True}
+    )
+    derivative = ca.Function("derivative", [s, tau, obj], [splant.derivative(s, tau)], {"cse": True})
     if simplify:
         observe, derivative = optimize(observe, ("trig",)), optimize(derivative, ("trig",))
     return observe, derivative
@@ -104,12 +123,14 @@ def _parts(plant: ReducedPlant, controller, simplify: bool) -> tuple:
     (:func:`~closedchain.control.compiled.optimize`; the trig rule removes the closure's
     angles from the plant) and then inlined where the step calls them."""
     observe, derivative = plant_parts(plant, controller.internal_forces, simplify)
-    if isinstance(controller, FailoverController):       # its reduced law (after the switch)
+    if isinstance(controller, FailoverController):  # its reduced law (after the switch)
         return observe, derivative, failover_law_function(controller, simplify=simplify)
-    law = (memory_law_function(controller, simplify=simplify)
-           if getattr(controller, "integral", None) is not None
-           or getattr(controller, "adaptation", None) is not None else
-           law_function(controller, simplify=simplify, runtime_gains=True))
+    law = (
+        memory_law_function(controller, simplify=simplify)
+        if getattr(controller, "integral", None) is not None
+        or getattr(controller, "adaptation", None) is not None
+        else law_function(controller, simplify=simplify, runtime_gains=True)
+    )
     return observe, derivative, law
 
 
@@ -118,12 +139,20 @@ def _without(command, dead: int | None):
     torque state then holds: :class:`~.failing_plant.FailingPlant`'s rule)."""
     if dead is None:
         return command
-    return ca.vertcat(command[:dead], ca.SX(1, 1), command[dead + 1:])
+    return ca.vertcat(command[:dead], ca.SX(1, 1), command[dead + 1 :])
 
 
-def step_expressions(plant: ReducedPlant, controller, x, reference, p, *,
-                     simplify: bool = True, layout: StepLayout | None = None,
-                     dead: int | None = None) -> dict:
+def step_expressions(
+    plant: ReducedPlant,
+    controller,
+    x,
+    reference,
+    p,
+    *,
+    simplify: bool = True,
+    layout: StepLayout | None = None,
+    dead: int | None = None,
+) -> dict:
     """The symbolic step (see the module docstring): x_next, u, cond_phi, observed.
     ``layout`` (default :meth:`StepLayout.of` the plant): with ``slots`` the input delay's
     queue of pending commands. ``dead``: a failed joint's index (its actuator lost: the
@@ -138,42 +167,60 @@ def step_expressions(plant: ReducedPlant, controller, x, reference, p, *,
     period, n, noise = p[1], layout.joints, p[layout.noise]
     state, tau = x[layout.chart], x[layout.tau]
     observed = observe(state, tau, obj)
-    measured = ca.vertcat(observed[layout.q] + noise[0:n], observed[layout.q_dot] + noise[n:],
-                          tau)
+    measured = ca.vertcat(observed[layout.q] + noise[0:n], observed[layout.q_dot] + noise[n:], tau)
     memory = []
-    if layout.integral or layout.adaptation or layout.inertial:   # its memory (_step_memory)
-        u, cond_phi, xi, xi_b, error, z = law(measured, reference, p[layout.gains],
-                                              law_memory(controller, layout, x))
-        memory = next_memory(controller, layout, x, tau, splant.limits, period,
-                             {"xi": xi, "xi_b": xi_b, "error": error, "z": z,
-                              "measured": measured})
+    if layout.integral or layout.adaptation or layout.inertial:  # its memory (_step_memory)
+        u, cond_phi, xi, xi_b, error, z = law(
+            measured, reference, p[layout.gains], law_memory(controller, layout, x)
+        )
+        memory = next_memory(
+            controller,
+            layout,
+            x,
+            tau,
+            splant.limits,
+            period,
+            {"xi": xi, "xi_b": xi_b, "error": error, "z": z, "measured": measured},
+        )
     else:
         u, cond_phi = law(measured, reference, p[layout.gains])
-    rhs = lambda s, t: derivative(s, t, obj)                 # noqa: E731
+    rhs = lambda s, t: derivative(s, t, obj)  # noqa: E731
     if not layout.slots:
         applied = _without(u, dead)
-        final = rk4_period(rhs, state, lambda s: splant.torque_at(tau, applied, s), period,
-                           splant.substeps)
-        return {"x_next": ca.vertcat(final, splant.torque_at(tau, applied, period), *memory),
-                "u": u, "cond_phi": cond_phi, "observed": observed}
+        final = rk4_period(rhs, state, lambda s: splant.torque_at(tau, applied, s), period, splant.substeps)
+        return {
+            "x_next": ca.vertcat(final, splant.torque_at(tau, applied, period), *memory),
+            "u": u,
+            "cond_phi": cond_phi,
+            "observed": observed,
+        }
     # the input delay (simulate's queue): the oldest pending command acts for the
     # remainder r, then the next one for the rest of the period; u joins the queue's end
     pending = x[layout.pending]
-    queue = [pending[k * n:(k + 1) * n] for k in range(layout.slots)] + [u]
+    queue = [pending[k * n : (k + 1) * n] for k in range(layout.slots)] + [u]
     r = p[layout.remainder]
     first, second = _without(queue[0], dead), _without(queue[1], dead)
-    middle = rk4_period(rhs, state, lambda s: splant.torque_at(tau, first, s), r,
-                        splant.substeps)
+    middle = rk4_period(rhs, state, lambda s: splant.torque_at(tau, first, s), r, splant.substeps)
     tau_middle = splant.torque_at(tau, first, r)
-    final = rk4_period(rhs, middle, lambda s: splant.torque_at(tau_middle, second, s),
-                       period - r, splant.substeps)
-    return {"x_next": ca.vertcat(final, splant.torque_at(tau_middle, second, period - r),
-                                 *queue[1:], *memory),
-            "u": u, "cond_phi": cond_phi, "observed": observed}
+    final = rk4_period(
+        rhs, middle, lambda s: splant.torque_at(tau_middle, second, s), period - r, splant.substeps
+    )
+    return {
+        "x_next": ca.vertcat(final, splant.torque_at(tau_middle, second, period - r), *queue[1:], *memory),
+        "u": u,
+        "cond_phi": cond_phi,
+        "observed": observed,
+    }
 
 
-def step_function(plant: ReducedPlant, controller, *, simplify: bool = True,
-                  layout: StepLayout | None = None, dead: int | None = None) -> ca.Function:
+def step_function(
+    plant: ReducedPlant,
+    controller,
+    *,
+    simplify: bool = True,
+    layout: StepLayout | None = None,
+    dead: int | None = None,
+) -> ca.Function:
     """``step(x, reference, p) -> (x_next, u, cond_phi, observed)`` (module docstring;
     ``layout``, ``dead``: see :func:`step_expressions`);
     ``simplify=False`` skips :func:`~closedchain.control.compiled.optimize` on its parts
@@ -181,18 +228,20 @@ def step_function(plant: ReducedPlant, controller, *, simplify: bool = True,
     nodes (CasADi folds the law's reciprocal products back into divisions), and a second
     walk over the step's graph cost ~1 s per build for no measured gain in run time."""
     if plant.method != "rk4":
-        raise ParameterError(f"compiled closed loop: plant method = {plant.method!r}; "
-                             "only 'rk4' is compiled")
+        raise ParameterError(f"compiled closed loop: plant method = {plant.method!r}; only 'rk4' is compiled")
     layout = layout if layout is not None else StepLayout.of(plant)
     x = ca.SX.sym("x", layout.state)
     reference = ca.SX.sym("reference", reference_size(controller))
     p = ca.SX.sym("p", layout.parameters)
-    out = step_expressions(plant, controller, x, reference, p, simplify=simplify,
-                           layout=layout, dead=dead)
-    return ca.Function("step", [x, reference, p],
-                       [out["x_next"], out["u"], out["cond_phi"], out["observed"]],
-                       ["x", "reference", "p"], ["x_next", "u", "cond", "observed"],
-                       {"cse": True})
+    out = step_expressions(plant, controller, x, reference, p, simplify=simplify, layout=layout, dead=dead)
+    return ca.Function(
+        "step",
+        [x, reference, p],
+        [out["x_next"], out["u"], out["cond_phi"], out["observed"]],
+        ["x", "reference", "p"],
+        ["x_next", "u", "cond", "observed"],
+        {"cse": True},
+    )
 
 
 def start_function(plant: ReducedPlant, controller) -> ca.Function:
@@ -220,8 +269,14 @@ def start_function(plant: ReducedPlant, controller) -> ca.Function:
             wrapped[start + k] = ca.atan2(ca.sin(q[start + k]), ca.cos(q[start + k]))
     chart = plant.chart.from_configuration(wrapped, [pose[i] for i in range(pose.shape[0])])
     x0 = ca.vertcat(*chart, ca.SX.zeros(plant.chart.size), tau)
-    function = ca.Function("start", [pose, motion, force, mass], [x0, frobenius_condition(r)],
-                           ["pose", "self_motion", "force", "mass"], ["x0", "cond"], {"cse": True})
+    function = ca.Function(
+        "start",
+        [pose, motion, force, mass],
+        [x0, frobenius_condition(r)],
+        ["pose", "self_motion", "force", "mass"],
+        ["x0", "cond"],
+        {"cse": True},
+    )
     return optimize(function)
 
 
@@ -235,15 +290,28 @@ def _object_chart(mechanism: Mechanism) -> Chart:
     if entry is None or entry[0] is not mechanism:
         if len(_CHARTS) >= 64:
             _CHARTS.clear()
-        entry = _CHARTS[id(mechanism)] = (mechanism, Chart(
-            dataclasses.replace(mechanism, coordinates=None)
-            if mechanism.coordinates is not None else mechanism))
+        entry = _CHARTS[id(mechanism)] = (
+            mechanism,
+            Chart(
+                dataclasses.replace(mechanism, coordinates=None)
+                if mechanism.coordinates is not None
+                else mechanism
+            ),
+        )
     return entry[1]
 
 
-def compiled_start(start: Callable, plant: ReducedPlant, controller: Callable, pose,
-                   self_motion, force, *, mass: float | None = None,
-                   reference_plant: Callable | None = None) -> np.ndarray:
+def compiled_start(
+    start: Callable,
+    plant: ReducedPlant,
+    controller: Callable,
+    pose,
+    self_motion,
+    force,
+    *,
+    mass: float | None = None,
+    reference_plant: Callable | None = None,
+) -> np.ndarray:
     """x0 (state,) of a start at rest at ``pose`` held by the static torques of ``plant``
     (of object ``mass``: default the plant's) with internal set-point ``force``, from the
     compiled ``start``; raises as :func:`~.simulate.start_state` does (an unreachable pose,
@@ -255,15 +323,16 @@ def compiled_start(start: Callable, plant: ReducedPlant, controller: Callable, p
     mass = float(mech.object.mass) if mass is None else float(mass)
     pose = as_vector(pose, mech.object.pose_size, "initial_position")
     motion = as_vector(self_motion, len(mech.self_motion), "self_motion start")
-    _object_chart(mech).configuration(np.concatenate([pose, motion]),
-                                      what="initial_position")   # unreachable: raises here
+    _object_chart(mech).configuration(
+        np.concatenate([pose, motion]), what="initial_position"
+    )  # unreachable: raises here
     x0, cond = start(pose, motion, np.asarray(force, float), mass)
-    if not (cond < STATIC_COND_LIMIT and np.all(np.isfinite(x0))):   # the reference decides
+    if not (cond < STATIC_COND_LIMIT and np.all(np.isfinite(x0))):  # the reference decides
         numeric = reference_plant() if reference_plant is not None else plant
         q, pose, tau = start_state(numeric, controller(), pose, self_motion=motion)
         data = numeric.reset(q, pose, tau)
         return np.concatenate([data.state, data.tau])
-    start_torques(plant, None, None, None, x0[2 * plant.chart.size:])   # the limits
+    start_torques(plant, None, None, None, x0[2 * plant.chart.size :])  # the limits
     return x0
 
 
@@ -278,8 +347,14 @@ def _hashable(value) -> bool:
 _LIBRARIES: dict = {}
 
 
-def step_library(plant: ReducedPlant, controller, *, backend: str = "auto",
-                 layout: StepLayout | None = None, dead: int | None = None) -> Library:
+def step_library(
+    plant: ReducedPlant,
+    controller,
+    *,
+    backend: str = "auto",
+    layout: StepLayout | None = None,
+    dead: int | None = None,
+) -> Library:
     """The compiled ``step``, ``start`` and the rollout scan ``rollout(x0, references (n,
     ·), p (n, ·)) -> (x after each step (n, state), u (n, n_q), cond (n, 1), observed (n,
     ·))`` of ``plant`` and ``controller``: one compilation (cached in this process and on
@@ -292,15 +367,19 @@ def step_library(plant: ReducedPlant, controller, *, backend: str = "auto",
     commands). ``dead``, a FailoverController: the loop after an actuator failure
     (:func:`step_expressions`)."""
     layout = layout if layout is not None else StepLayout.of(plant)
-    law = (failover_key(controller) if isinstance(controller, FailoverController) else
-           law_key(controller, runtime_gains=True))
-    key = (with_object_mass(plant, 1.0, 1.0 if layout.rigid else None), law, backend, layout,
-           dead)
+    law = (
+        failover_key(controller)
+        if isinstance(controller, FailoverController)
+        else law_key(controller, runtime_gains=True)
+    )
+    key = (with_object_mass(plant, 1.0, 1.0 if layout.rigid else None), law, backend, layout, dead)
     if key[1] is not None and _hashable(key) and key in _LIBRARIES:
         return _LIBRARIES[key]
-    library = build_library([step_function(plant, controller, layout=layout, dead=dead),
-                             start_function(plant, controller)],
-                            backend=backend, scans=[Scan("rollout", "step")])
+    library = build_library(
+        [step_function(plant, controller, layout=layout, dead=dead), start_function(plant, controller)],
+        backend=backend,
+        scans=[Scan("rollout", "step")],
+    )
     if key[1] is not None and _hashable(key):
         if len(_LIBRARIES) >= 32:
             _LIBRARIES.clear()

@@ -40,8 +40,16 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..control.compiled import (Library, Scan, law_function, law_key, model_key,
-                                model_library, optimize, reference_size)
+from ..control.compiled import (
+    Library,
+    Scan,
+    law_function,
+    law_key,
+    model_key,
+    model_library,
+    optimize,
+    reference_size,
+)
 from ..errors import ParameterError
 from ..model.internal3d import internal_matrix_3d
 from .plant3d import ReducedPlant3D
@@ -116,26 +124,30 @@ def _observe_function(plant: ReducedPlant3D, controller) -> ca.Function:
     x = ca.SX.sym("x", layout.state)
     q = x[layout.q]
     com, rotation, velocity, omega, wrenches, closure = plant.outputs_function()(
-        q, x[layout.q_dot], x[layout.tau])
+        q, x[layout.q_dot], x[layout.tau]
+    )
     internal = internal_matrix_3d(plant.model, rotation) @ wrenches
     _, chart = controller.system.pose_outputs(q)
-    return ca.Function("observe", [x], [ca.vertcat(com, ca.vec(rotation), velocity, omega,
-                                                   wrenches, internal, closure, chart)],
-                       {"cse": True})
+    return ca.Function(
+        "observe",
+        [x],
+        [ca.vertcat(com, ca.vec(rotation), velocity, omega, wrenches, internal, closure, chart)],
+        {"cse": True},
+    )
 
 
-def step_function_3d(plant: ReducedPlant3D, controller, *, simplify: bool = True,
-                     parts: bool = False):
+def step_function_3d(plant: ReducedPlant3D, controller, *, simplify: bool = True, parts: bool = False):
     """``step3d(x, reference, p) -> (x_next, u, cond, observed)`` (module docstring), an MX
     function calling the law, the plant's derivative and the observation (SX);
     ``simplify=False`` skips :func:`~closedchain.control.compiled.optimize` (CSE only).
     ``parts=True``: (step3d, law, derivative, observe), the functions it calls."""
     if not isinstance(plant, ReducedPlant3D):
-        raise ParameterError(f"plant = {type(plant).__name__}: the compiled 3-D loop needs a "
-                             "ReducedPlant3D")
+        raise ParameterError(f"plant = {type(plant).__name__}: the compiled 3-D loop needs a ReducedPlant3D")
     if plant.model.joint_count != controller.system.mechanism.joint_count:
-        raise ParameterError(f"controller: {controller.system.mechanism.joint_count} joints, "
-                             f"expected the plant's {plant.model.joint_count}")
+        raise ParameterError(
+            f"controller: {controller.system.mechanism.joint_count} joints, "
+            f"expected the plant's {plant.model.joint_count}"
+        )
     layout = StepLayout3D.of(plant)
     law = law_function(controller, simplify=simplify)
     derivative, observe = plant.derivative_function(), _observe_function(plant, controller)
@@ -145,10 +157,14 @@ def step_function_3d(plant: ReducedPlant3D, controller, *, simplify: bool = True
     reference = ca.MX.sym("reference", reference_size(controller))
     p = ca.MX.sym("p", layout.parameters)
     u, cond = law(x, reference)
-    final, tau = plant.period_graph(x[:2 * layout.joints], x[layout.tau], u, p[0], derivative,
-                                    p[1:])
-    step = ca.Function("step3d", [x, reference, p], [ca.vertcat(final, tau), u, cond, observe(x)],
-                       ["x", "reference", "p"], ["x_next", "u", "cond", "observed"])
+    final, tau = plant.period_graph(x[: 2 * layout.joints], x[layout.tau], u, p[0], derivative, p[1:])
+    step = ca.Function(
+        "step3d",
+        [x, reference, p],
+        [ca.vertcat(final, tau), u, cond, observe(x)],
+        ["x", "reference", "p"],
+        ["x_next", "u", "cond", "observed"],
+    )
     return (step, law, derivative, observe) if parts else step
 
 
@@ -162,14 +178,13 @@ def step_key_3d(plant: ReducedPlant3D, controller, *, simplify: bool = True) -> 
     law = law_key(controller)
     if law is None:
         return None
-    files = sorted({arm.urdf for mech in (plant.model, controller.system.mechanism)
-                    for arm in mech.arms})
-    return model_key("step3d", plant.model, plant.substeps, plant.stabilization, law, simplify,
-                     files=files)
+    files = sorted({arm.urdf for mech in (plant.model, controller.system.mechanism) for arm in mech.arms})
+    return model_key("step3d", plant.model, plant.substeps, plant.stabilization, law, simplify, files=files)
 
 
-def step_library_3d(plant: ReducedPlant3D, controller, *, backend: str = "auto",
-                    flags=None, simplify: bool = True) -> Library:
+def step_library_3d(
+    plant: ReducedPlant3D, controller, *, backend: str = "auto", flags=None, simplify: bool = True
+) -> Library:
     """The compiled ``step3d`` and its rollout ``rollout(x0, references (k, ·), p (k, ·)) ->
     (x after each step (k, 3 n), u (k, n), cond (k, 1), observed (k, ·))``, and the
     functions the step calls (``law``, ``derivative``, ``observe``: generated once, the
@@ -177,11 +192,12 @@ def step_library_3d(plant: ReducedPlant3D, controller, *, backend: str = "auto",
     for every run length and period, found by :func:`step_key_3d` in this process and on
     disk (``Library.model_cache`` says whether the law was derived now)."""
     key = step_key_3d(plant, controller, simplify=simplify)
-    build = lambda: list(step_function_3d(plant, controller, simplify=simplify,  # noqa: E731
-                                          parts=True))
+
+    def build() -> list:
+        return list(step_function_3d(plant, controller, simplify=simplify, parts=True))
+
     if key is None:
         from ..control.compiled import build_library
-        return build_library(build(), backend=backend, flags=flags,
-                             scans=[Scan("rollout", "step3d")])
-    return model_library(key, build, scans=[Scan("rollout", "step3d")], backend=backend,
-                         flags=flags)
+
+        return build_library(build(), backend=backend, flags=flags, scans=[Scan("rollout", "step3d")])
+    return model_library(key, build, scans=[Scan("rollout", "step3d")], backend=backend, flags=flags)

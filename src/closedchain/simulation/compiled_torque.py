@@ -52,19 +52,33 @@ from .compiled_step import StepLayout, _hashable, _object_of, plant_parts, with_
 from .plant import clip_torque, rk4_period
 from .reduced_plant import ReducedPlant
 
-__all__ = ["CompiledTorqueLoop", "compiles_torque_law", "simulate_torque_compiled",
-           "torque_step_function", "torque_step_library"]
+__all__ = [
+    "CompiledTorqueLoop",
+    "compiles_torque_law",
+    "simulate_torque_compiled",
+    "torque_step_function",
+    "torque_step_library",
+]
 
 #: Fields of a baseline that do not enter its law's graph (they enter through the
 #: reference input, or are derived from fields that are in the library's key).
-_NOT_IN_GRAPH = ("trajectory", "force_setpoint", "self_motion_setpoint", "reference",
-                 "channel_map", "system", "_terms", "cond_limit")
+_NOT_IN_GRAPH = (
+    "trajectory",
+    "force_setpoint",
+    "self_motion_setpoint",
+    "reference",
+    "channel_map",
+    "system",
+    "_terms",
+    "cond_limit",
+)
 
 
 def compiles_torque_law(controller) -> bool:
     """Whether ``controller`` has a law graph (a baseline whose law is algebra, not a QP)."""
     return isinstance(controller, ComputedTorqueBase) and (
-        type(controller).torque_graph is not ComputedTorqueBase.torque_graph)
+        type(controller).torque_graph is not ComputedTorqueBase.torque_graph
+    )
 
 
 def _law(controller, simplify: bool):
@@ -73,54 +87,56 @@ def _law(controller, simplify: bool):
     reference = ca.SX.sym("reference", controller.torque_reference_size())
     graph = controller.torque_graph(x, reference)
     shapes = tuple(block.shape for block in graph.blocks)
-    flat = ca.vertcat(*[ca.vec(ca.SX(block)) for block in graph.blocks]) if graph.blocks \
-        else ca.SX(0, 1)
+    flat = ca.vertcat(*[ca.vec(ca.SX(block)) for block in graph.blocks]) if graph.blocks else ca.SX(0, 1)
     law = ca.Function("torque_law", [x, reference], [graph.tau, flat], {"cse": True})
     return (optimize(law) if simplify else law), shapes, graph.condition
 
 
-def torque_step_function(plant: ReducedPlant, controller, *, simplify: bool = True,
-                         layout: StepLayout | None = None) -> ca.Function:
+def torque_step_function(
+    plant: ReducedPlant, controller, *, simplify: bool = True, layout: StepLayout | None = None
+) -> ca.Function:
     """``step(x, reference, p) -> (x_next, tau_cmd, blocks, observed)`` (module docstring)."""
     if plant.method != "rk4":
-        raise ParameterError(f"compiled closed loop: plant method = {plant.method!r}; "
-                             "only 'rk4' is compiled")
+        raise ParameterError(f"compiled closed loop: plant method = {plant.method!r}; only 'rk4' is compiled")
     layout = layout if layout is not None else StepLayout.of(plant)
     observe, derivative = plant_parts(plant, controller.internal_forces, simplify)
     law, _, _ = _law(controller, simplify)
     x = ca.SX.sym("x", layout.state)
     reference = ca.SX.sym("reference", controller.torque_reference_size())
     p = ca.SX.sym("p", layout.parameters)
-    mass, inertia = _object_of(layout, p)         # the plant object's runtime parameters
+    mass, inertia = _object_of(layout, p)  # the plant object's runtime parameters
     obj = mass if inertia is None else ca.vertcat(mass, inertia)
     splant = with_object_mass(plant, mass, inertia)
     period, n, noise = p[1], layout.joints, p[layout.noise]
     state, tau = x[layout.chart], x[layout.tau]
     observed = observe(state, tau, obj)
-    measured = ca.vertcat(observed[layout.q] + noise[0:n], observed[layout.q_dot] + noise[n:],
-                          tau)
+    measured = ca.vertcat(observed[layout.q] + noise[0:n], observed[layout.q_dot] + noise[n:], tau)
     command, blocks = law(measured, reference)
     limit, hold = ca.DM(splant.limits), ca.SX.zeros(n)
-    rhs = lambda s, t: derivative(s, t, obj)                 # noqa: E731
+    rhs = lambda s, t: derivative(s, t, obj)  # noqa: E731
     # simulate's _apply: the torque state becomes the clipped command, then the plant
     # steps with a zero torque rate (plant.torque_at(tau, 0, s) = tau)
-    queue = [x[layout.pending][k * n:(k + 1) * n] for k in range(layout.slots)] + [command]
+    queue = [x[layout.pending][k * n : (k + 1) * n] for k in range(layout.slots)] + [command]
     if not layout.slots:
         applied = clip_torque(command, limit)
-        final = rk4_period(rhs, state, lambda s: splant.torque_at(applied, hold, s), period,
-                           splant.substeps)
+        final = rk4_period(rhs, state, lambda s: splant.torque_at(applied, hold, s), period, splant.substeps)
         x_next = ca.vertcat(final, splant.torque_at(applied, hold, period))
-    else:       # the input delay: the oldest pending command for r, the next for the rest
+    else:  # the input delay: the oldest pending command for r, the next for the rest
         r = p[layout.remainder]
         first, second = clip_torque(queue[0], limit), clip_torque(queue[1], limit)
-        middle = rk4_period(rhs, state, lambda s: splant.torque_at(first, hold, s), r,
-                            splant.substeps)
-        final = rk4_period(rhs, middle, lambda s: splant.torque_at(second, hold, s),
-                           period - r, splant.substeps)
+        middle = rk4_period(rhs, state, lambda s: splant.torque_at(first, hold, s), r, splant.substeps)
+        final = rk4_period(
+            rhs, middle, lambda s: splant.torque_at(second, hold, s), period - r, splant.substeps
+        )
         x_next = ca.vertcat(final, splant.torque_at(second, hold, period - r), *queue[1:])
-    return ca.Function("step", [x, reference, p], [x_next, command, blocks, observed],
-                       ["x", "reference", "p"], ["x_next", "tau", "blocks", "observed"],
-                       {"cse": True})
+    return ca.Function(
+        "step",
+        [x, reference, p],
+        [x_next, command, blocks, observed],
+        ["x", "reference", "p"],
+        ["x_next", "tau", "blocks", "observed"],
+        {"cse": True},
+    )
 
 
 def _described(value):
@@ -133,24 +149,38 @@ def _described(value):
 def law_description(controller) -> tuple:
     """What a baseline's law graph depends on: its class and every field but the task's
     (:data:`_NOT_IN_GRAPH`), arrays by their bytes (for the library's key)."""
-    return (type(controller).__name__, *(
-        (f.name, _described(getattr(controller, f.name)))
-        for f in dataclasses.fields(controller) if f.name not in _NOT_IN_GRAPH))
+    return (
+        type(controller).__name__,
+        *(
+            (f.name, _described(getattr(controller, f.name)))
+            for f in dataclasses.fields(controller)
+            if f.name not in _NOT_IN_GRAPH
+        ),
+    )
 
 
-def torque_step_library(plant: ReducedPlant, controller, *, backend: str = "auto",
-                        layout: StepLayout | None = None) -> Library:
+def torque_step_library(
+    plant: ReducedPlant, controller, *, backend: str = "auto", layout: StepLayout | None = None
+) -> Library:
     """The compiled step, the start (:func:`~.compiled_step.start_function`) and the rollout
     scan of ``plant`` and ``controller``, as :func:`~.compiled_step.step_library` (the
     object's mass, a rigid object's inertia and the period are runtime inputs), found by
     :func:`law_description` and the plant (mass and inertia set to 1) in the model cache."""
     from .compiled_step import start_function
+
     layout = layout if layout is not None else StepLayout.of(plant)
-    key = model_key("torque_step", with_object_mass(plant, 1.0, 1.0 if layout.rigid else None),
-                    law_description(controller), layout)
-    return model_library(key, lambda: [torque_step_function(plant, controller, layout=layout),
-                                       start_function(plant, controller)],
-                         scans=[Scan("rollout", "step")], backend=backend)
+    key = model_key(
+        "torque_step",
+        with_object_mass(plant, 1.0, 1.0 if layout.rigid else None),
+        law_description(controller),
+        layout,
+    )
+    return model_library(
+        key,
+        lambda: [torque_step_function(plant, controller, layout=layout), start_function(plant, controller)],
+        scans=[Scan("rollout", "step")],
+        backend=backend,
+    )
 
 
 @dataclass(frozen=True)
@@ -163,14 +193,18 @@ class CompiledTorqueLoop(CompiledClosedLoop):
 
     def __post_init__(self):
         if not compiles_torque_law(self.controller):
-            raise ParameterError(f"controller = {type(self.controller).__name__}: the compiled "
-                                 "torque loop needs a baseline whose law has a graph (not a QP)")
+            raise ParameterError(
+                f"controller = {type(self.controller).__name__}: the compiled "
+                "torque loop needs a baseline whose law has a graph (not a QP)"
+            )
         object.__setattr__(self, "layout", StepLayout.of(self.plant, slots=self._checked_timing()))
-        object.__setattr__(self, "library", torque_step_library(
-            self.plant, self.controller, backend=self.backend, layout=self.layout))
+        object.__setattr__(
+            self,
+            "library",
+            torque_step_library(self.plant, self.controller, backend=self.backend, layout=self.layout),
+        )
 
-    def initial_state(self, initial_position, initial_torques="equilibrium",
-                      self_motion=()) -> np.ndarray:
+    def initial_state(self, initial_position, initial_torques="equilibrium", self_motion=()) -> np.ndarray:
         """x0 as :meth:`CompiledClosedLoop.initial_state`, the pending commands (with an
         input delay) the start torques."""
         x0 = super().initial_state(initial_position, initial_torques, self_motion)
@@ -182,15 +216,21 @@ class CompiledTorqueLoop(CompiledClosedLoop):
         """p (samples, ·): the plant's mass, the period, ``noise``, the delay's remainder
         and the plant's inertia (a rigid object's; the gain slots zero)."""
         layout, obj = self.layout, self.plant.model.object
-        return layout.parameters_of(obj.mass, self.control_period, noise, samples,
-                                    remainder=self._remainder,
-                                    gains=np.zeros(layout.gains.stop - layout.gains.start),
-                                    inertia=getattr(obj, "inertia", None))
+        return layout.parameters_of(
+            obj.mass,
+            self.control_period,
+            noise,
+            samples,
+            remainder=self._remainder,
+            gains=np.zeros(layout.gains.stop - layout.gains.start),
+            inertia=getattr(obj, "inertia", None),
+        )
 
     def _tabulate(self, times) -> tuple:
-        controller = cast(ComputedTorqueBase, self.controller)     # this loop's: a baseline
-        return reference_table(controller, times, vector=controller.torque_reference,
-                               width=controller.torque_reference_size())
+        controller = cast(ComputedTorqueBase, self.controller)  # this loop's: a baseline
+        return reference_table(
+            controller, times, vector=controller.torque_reference, width=controller.torque_reference_size()
+        )
 
     def rollout(self, x0, references, parameters) -> Rollout:
         """``len(references)`` samples from x0 in one call (as
@@ -204,8 +244,13 @@ class CompiledTorqueLoop(CompiledClosedLoop):
         if len(after):
             states[0] = x0
             states[1:] = after[:-1]
-        return Rollout(states, tau, self._conditions(np.reshape(blocks, (len(after), -1))),
-                       observed, after[-1].copy() if len(after) else x0.copy())
+        return Rollout(
+            states,
+            tau,
+            self._conditions(np.reshape(blocks, (len(after), -1))),
+            observed,
+            after[-1].copy() if len(after) else x0.copy(),
+        )
 
     def _conditions(self, blocks) -> np.ndarray:
         """The law's condition number per sample from its blocks' entries (k, ·)."""
@@ -214,7 +259,7 @@ class CompiledTorqueLoop(CompiledClosedLoop):
             return np.full(len(blocks), float(constant))
         out, start = np.zeros(len(blocks)), 0
         for rows, cols in shapes:
-            part = blocks[:, start:start + rows * cols].reshape(len(blocks), cols, rows)
+            part = blocks[:, start : start + rows * cols].reshape(len(blocks), cols, rows)
             out = np.maximum(out, condition_numbers(np.swapaxes(part, 1, 2)))
             start += rows * cols
         return out
@@ -242,11 +287,20 @@ def _block_shapes(controller) -> tuple:
 _LOOPS: dict = {}
 
 
-def simulate_torque_compiled(plant: ReducedPlant, controller, *, initial_position,
-                             duration: float, control_period: float = 1e-3,
-                             initial_torques="equilibrium", self_motion=(),
-                             backend: str = "auto", limits=None, input_delay: float = 0.0,
-                             exact_condition: bool = True):
+def simulate_torque_compiled(
+    plant: ReducedPlant,
+    controller,
+    *,
+    initial_position,
+    duration: float,
+    control_period: float = 1e-3,
+    initial_torques="equilibrium",
+    self_motion=(),
+    backend: str = "auto",
+    limits=None,
+    input_delay: float = 0.0,
+    exact_condition: bool = True,
+):
     """:func:`closedchain.simulate` of a torque-commanding baseline through a (cached)
     :class:`CompiledTorqueLoop` (``exact_condition``: accepted for the compiled loop's
     signature; the condition number is always the law's own)."""
@@ -258,6 +312,10 @@ def simulate_torque_compiled(plant: ReducedPlant, controller, *, initial_positio
             if len(_LOOPS) >= 32:
                 _LOOPS.clear()
             _LOOPS[key] = loop
-    return loop.simulate(initial_position=initial_position, duration=duration,
-                         initial_torques=initial_torques, self_motion=self_motion,
-                         limits=limits)
+    return loop.simulate(
+        initial_position=initial_position,
+        duration=duration,
+        initial_torques=initial_torques,
+        self_motion=self_motion,
+        limits=limits,
+    )

@@ -45,7 +45,7 @@ class FailingPlantData:
         The dead joint's torque from then on, N m.
     """
 
-    inner: Any                 # the wrapped plant's own data (whatever its reset returns)
+    inner: Any  # the wrapped plant's own data (whatever its reset returns)
     joint: int
     time: float = 0.0
     failed: bool = False
@@ -79,13 +79,12 @@ class FailingPlant:
         The dead joint's index (set at init).
     """
 
-    plant: Any                 # any Plant (checked by has_methods; duck-typed like simulate's)
+    plant: Any  # any Plant (checked by has_methods; duck-typed like simulate's)
     failure: ActuatorFailure
     joint: int = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        has_methods(self.plant, ("reset", "step", "observe"), "plant",
-                    "a Plant (reset, step, observe)")
+        has_methods(self.plant, ("reset", "step", "observe"), "plant", "a Plant (reset, step, observe)")
         instance_of(self.failure, ActuatorFailure, "failure")
         object.__setattr__(self, "joint", self.failure.joint_index(self.plant.model))
 
@@ -142,19 +141,19 @@ class FailingPlant:
             s.
         """
         u = np.array(u, dtype=float)
-        end, shortest = data.time + period, TIME_TOLERANCE * period   # shorter: rounding
+        end, shortest = data.time + period, TIME_TOLERANCE * period  # shorter: rounding
         if not data.failed and self.failure.active(end):
             before = self.failure.time - data.time
-            if before >= period - shortest:                  # at the end of this period
+            if before >= period - shortest:  # at the end of this period
                 self.plant.step(data.inner, u, period)
                 period = 0.0
-            elif before > shortest:                          # inside it: split there
+            elif before > shortest:  # inside it: split there
                 self.plant.step(data.inner, u, before)
                 period -= before
             self._fail(data)
         if data.failed:
             u[self.joint] = 0.0
-            data.tau = data.inner.tau                 # held exactly, whatever was written
+            data.tau = data.inner.tau  # held exactly, whatever was written
         if period > 0.0:
             self.plant.step(data.inner, u, period)
         if data.failed:

@@ -113,8 +113,13 @@ class Failure:
         dict
             ``criterion`` (its value string), ``time_s``, ``value``, ``limit``, ``detail``.
         """
-        return {"criterion": self.criterion.value, "time_s": self.time_s, "value": self.value,
-                "limit": self.limit, "detail": self.detail}
+        return {
+            "criterion": self.criterion.value,
+            "time_s": self.time_s,
+            "value": self.value,
+            "limit": self.limit,
+            "detail": self.detail,
+        }
 
 
 @dataclass(frozen=True)
@@ -153,19 +158,26 @@ class RunLimits:
     closure_limit_m: float = 1e-4
 
     def __post_init__(self):
-        for name, unit in (("tracking_tolerance_m", "m"), ("angle_tolerance_rad", "rad"),
-                           ("force_tolerance_N", "N"), ("divergence_factor_tracking", "-"),
-                           ("divergence_factor_force", "-"), ("closure_limit_m", "m")):
+        for name, unit in (
+            ("tracking_tolerance_m", "m"),
+            ("angle_tolerance_rad", "rad"),
+            ("force_tolerance_N", "N"),
+            ("divergence_factor_tracking", "-"),
+            ("divergence_factor_force", "-"),
+            ("closure_limit_m", "m"),
+        ):
             object.__setattr__(self, name, positive(getattr(self, name), name, unit))
         for name in ("tracking_after_s", "force_after_s"):
             value = getattr(self, name)
             if isinstance(value, bool) or not np.isfinite(value) or value < 0:
                 from ..errors import ParameterError
+
                 raise ParameterError(f"{name} = {value!r}: expected a non-negative number (s)")
             object.__setattr__(self, name, float(value))
 
-    def sample_failure(self, mechanism, t: float, theta, closure_error: float,
-                       tracking: float, force: float) -> Failure | None:
+    def sample_failure(
+        self, mechanism, t: float, theta, closure_error: float, tracking: float, force: float
+    ) -> Failure | None:
         """The failure criterion met at one sample (time t s, joint angles theta (n_q,) rad,
         closure error m, tracking and internal-force errors m, N), or None.
 
@@ -195,8 +207,13 @@ class RunLimits:
         flipped = np.flatnonzero(elbow * sines < 0.0)
         if len(flipped):
             arm = mechanism.arms[flipped[0]]
-            return Failure(Criterion.ASSEMBLY_MODE, t, float(sines[flipped[0]]), 0.0,
-                           f"arm {arm.name}: elbow {arm.elbow:+d}")
+            return Failure(
+                Criterion.ASSEMBLY_MODE,
+                t,
+                float(sines[flipped[0]]),
+                0.0,
+                f"arm {arm.name}: elbow {arm.elbow:+d}",
+            )
         if closure_error > self.closure_limit_m:
             return Failure(Criterion.CLOSURE_ERROR, t, float(closure_error), self.closure_limit_m)
         limit = self.divergence_factor_tracking * self.tracking_tolerance_m
@@ -230,9 +247,10 @@ class RunLimits:
         late = time >= self.tracking_after_s - 1e-12
         settled = time >= self.force_after_s - 1e-12
         for criterion, errors, mask, limit in (
-                (Criterion.TOLERANCE_TRACKING, tracking, late, self.tracking_tolerance_m),
-                (Criterion.TOLERANCE_ANGLE, angle, late, self.angle_tolerance_rad),
-                (Criterion.TOLERANCE_FORCE, force, settled, self.force_tolerance_N)):
+            (Criterion.TOLERANCE_TRACKING, tracking, late, self.tracking_tolerance_m),
+            (Criterion.TOLERANCE_ANGLE, angle, late, self.angle_tolerance_rad),
+            (Criterion.TOLERANCE_FORCE, force, settled, self.force_tolerance_N),
+        ):
             if mask.any() and np.max(errors[mask]) > limit:
                 k = np.flatnonzero(mask)[int(np.argmax(errors[mask]))]
                 return Failure(criterion, float(time[k]), float(errors[k]), limit)
@@ -253,13 +271,17 @@ class RunLimits:
         """
         t = f"t = {failure.time_s:.6g} s"
         if failure.criterion is Criterion.ASSEMBLY_MODE:
-            return (f"{t}: assembly mode changed: {failure.detail} flipped (the arm passed its "
-                    "stretched or folded pose between samples)")
+            return (
+                f"{t}: assembly mode changed: {failure.detail} flipped (the arm passed its "
+                "stretched or folded pose between samples)"
+            )
         if failure.criterion is Criterion.CLOSURE_ERROR:
-            return (f"{t}: the closure opened by {failure.value:.3g} m (limit "
-                    f"{failure.limit:.3g} m)")
-        what = "tracking error" if failure.criterion is Criterion.DIVERGENCE_TRACKING else \
-            "internal-force error"
+            return f"{t}: the closure opened by {failure.value:.3g} m (limit {failure.limit:.3g} m)"
+        what = (
+            "tracking error" if failure.criterion is Criterion.DIVERGENCE_TRACKING else "internal-force error"
+        )
         unit = "m" if failure.criterion is Criterion.DIVERGENCE_TRACKING else "N"
-        return (f"{t}: diverged: {what} {failure.value:.3g} {unit} > {failure.limit:.3g} {unit} "
-                "(the divergence limit)")
+        return (
+            f"{t}: diverged: {what} {failure.value:.3g} {unit} > {failure.limit:.3g} {unit} "
+            "(the divergence limit)"
+        )

@@ -136,10 +136,20 @@ class SimulationResult3D:
         """|t - t_d| (n,) N (N m mixed in for the internal moments: the Euclidean norm)."""
         return np.linalg.norm(self.internal - self.internal_desired, axis=-1)
 
-def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
-                control_period: float = 1e-3, limits: RunLimits | None = None,
-                input_delay: float = 0.0, measurement_noise=None,
-                progress=None) -> SimulationResult3D:
+
+def simulate_3d(
+    plant: ReducedPlant3D,
+    controller,
+    *,
+    q0,
+    tau0,
+    duration: float,
+    control_period: float = 1e-3,
+    limits: RunLimits | None = None,
+    input_delay: float = 0.0,
+    measurement_noise=None,
+    progress=None,
+) -> SimulationResult3D:
     """Run the closed loop from rest (module docstring).
 
     The controller's chart is checked along the desired path first
@@ -185,6 +195,7 @@ def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
         plant or controller without the methods, or a desired path beyond the chart's limit.
     """
     from ..control.controller3d import check_chart_path
+
     has_methods(plant, ("reset", "step", "observe"), "plant", "a ReducedPlant3D")
     has_methods(controller, ("evaluate",), "controller", "a TrajectoryForceController3D")
     duration = positive(duration, "duration", "s")
@@ -199,8 +210,11 @@ def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
     data = plant.reset(q0, tau0)
     joints = [system.mechanism.joint_names.index(j) for j in system.self_motion]
     third = np.array(system.third_order)
-    rows: dict[str, list] = {k: [] for k in SimulationResult3D.__dataclass_fields__ if k not in (
-        "control_period", "status", "message", "failure")}
+    rows: dict[str, list] = {
+        k: []
+        for k in SimulationResult3D.__dataclass_fields__
+        if k not in ("control_period", "status", "message", "failure")
+    }
     status, message, failure, t = RunStatus.SUCCESS, "", None, 0.0
     # (u, the torque state it was computed at): the command in force, then the pending ones.
     queue: list[tuple[np.ndarray, np.ndarray | None]] = [(np.zeros(n), None)] * (whole + 1)
@@ -213,7 +227,7 @@ def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
                 measured = seen.controller_state
                 if noise is not None:
                     measured = measured.copy()
-                    measured[:2 * n] += noise[k]
+                    measured[: 2 * n] += noise[k]
                 output = controller.evaluate(t, measured)
             except (ClosedChainError, FloatingPointError) as error:
                 text = str(error)
@@ -227,17 +241,29 @@ def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
             if failure is not None:
                 status, message = RunStatus.FAILED, limits.message(failure)
                 break
-            values = dict(time=t, theta=seen.theta, theta_dot=seen.theta_dot,
-                          torque=seen.torque, torque_rate=output.u, com=seen.com,
-                          com_desired=sample.position, com_rate=seen.velocity,
-                          com_rate_desired=sample.velocity, rotation=seen.rotation,
-                          rotation_desired=sample.rotation,
-                          angular_velocity=seen.angular_velocity, chart=y[3:6],
-                          chart_desired=desired[0, 3:6], self_motion=seen.theta[joints],
-                          self_motion_desired=desired[0, 6:len(third)], internal=internal,
-                          internal_desired=output.force_desired, wrenches=seen.wrenches,
-                          closure_error=seen.closure_error,
-                          condition_number=output.condition_number)
+            values = dict(
+                time=t,
+                theta=seen.theta,
+                theta_dot=seen.theta_dot,
+                torque=seen.torque,
+                torque_rate=output.u,
+                com=seen.com,
+                com_desired=sample.position,
+                com_rate=seen.velocity,
+                com_rate_desired=sample.velocity,
+                rotation=seen.rotation,
+                rotation_desired=sample.rotation,
+                angular_velocity=seen.angular_velocity,
+                chart=y[3:6],
+                chart_desired=desired[0, 3:6],
+                self_motion=seen.theta[joints],
+                self_motion_desired=desired[0, 6 : len(third)],
+                internal=internal,
+                internal_desired=output.force_desired,
+                wrenches=seen.wrenches,
+                closure_error=seen.closure_error,
+                condition_number=output.condition_number,
+            )
             for key, value in values.items():
                 rows[key].append(value)
             if progress is not None:
@@ -246,8 +272,7 @@ def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
                 queue.append((output.u, seen.torque))
                 if remainder > 0.0:
                     _apply_3d(plant, data, queue.pop(0), remainder, control_period, hold)
-                    _apply_3d(plant, data, queue[0], control_period - remainder, control_period,
-                              hold)
+                    _apply_3d(plant, data, queue[0], control_period - remainder, control_period, hold)
                 else:
                     queue.pop(0)
                     _apply_3d(plant, data, queue[0], control_period, control_period, hold)
@@ -258,10 +283,13 @@ def simulate_3d(plant: ReducedPlant3D, controller, *, q0, tau0, duration: float,
         kept = min(len(value) for value in rows.values())
         rows = {key: value[:kept] for key, value in rows.items()}
     widths = _widths(plant.model, len(joints))
-    result = SimulationResult3D(**{k: np.array(v, dtype=float).reshape(len(v), *widths[k])
-                                   for k, v in rows.items()},
-                                control_period=control_period, status=status,
-                                message=message, failure=failure)
+    result = SimulationResult3D(
+        **{k: np.array(v, dtype=float).reshape(len(v), *widths[k]) for k, v in rows.items()},
+        control_period=control_period,
+        status=status,
+        message=message,
+        failure=failure,
+    )
     return judge(result, limits)  # type: ignore[arg-type, return-value]  # the planar rule (duck-typed)
 
 
@@ -270,8 +298,11 @@ def _apply_3d(plant, data, command, duration: float, period: float, hold: bool) 
     a TorqueHoldPlant u is a torque ``tau + u period`` (a baseline's) that replaces the
     torque state when it arrives (the planar rule), whatever the state is by then."""
     u, computed_at = command
-    if hold and computed_at is not None and not (
-            duration == period and np.array_equal(computed_at, data.tau)):
+    if (
+        hold
+        and computed_at is not None
+        and not (duration == period and np.array_equal(computed_at, data.tau))
+    ):
         u = (computed_at + u * period - data.tau) / duration
     plant.step(data, u, duration)
 
@@ -280,22 +311,36 @@ def _widths(model: Mechanism3D, n_self: int) -> dict:
     """Each result array's shape after its sample axis (so that a run that failed at its
     first sample still has its arrays' widths)."""
     n, three = (model.joint_count,), (3,)
-    keys = ("com", "com_desired", "com_rate", "com_rate_desired", "angular_velocity", "chart",
-            "chart_desired")
+    keys = (
+        "com",
+        "com_desired",
+        "com_rate",
+        "com_rate_desired",
+        "angular_velocity",
+        "chart",
+        "chart_desired",
+    )
     widths: dict[str, tuple[int, ...]] = {key: three for key in keys}
     widths.update({key: n for key in ("theta", "theta_dot", "torque", "torque_rate")})
-    widths.update(time=(), closure_error=(), condition_number=(), rotation=(3, 3),
-                  rotation_desired=(3, 3), self_motion=(n_self,), self_motion_desired=(n_self,),
-                  internal=(model.internal_count,), internal_desired=(model.internal_count,),
-                  wrenches=(model.constraint_count,))
+    widths.update(
+        time=(),
+        closure_error=(),
+        condition_number=(),
+        rotation=(3, 3),
+        rotation_desired=(3, 3),
+        self_motion=(n_self,),
+        self_motion_desired=(n_self,),
+        internal=(model.internal_count,),
+        internal_desired=(model.internal_count,),
+        wrenches=(model.constraint_count,),
+    )
     return widths
 
 
 def _sample_failure(limits: RunLimits, t, seen, sample, internal, internal_desired):
     """The failure criterion met at one sample (the closure, the divergences), or None."""
     if seen.closure_error > limits.closure_limit_m:
-        return Failure(Criterion.CLOSURE_ERROR, t, float(seen.closure_error),
-                       limits.closure_limit_m)
+        return Failure(Criterion.CLOSURE_ERROR, t, float(seen.closure_error), limits.closure_limit_m)
     tracking = float(np.linalg.norm(seen.com - sample.position))
     bound = limits.divergence_factor_tracking * limits.tracking_tolerance_m
     if t >= limits.tracking_after_s - 1e-12 and tracking > bound:

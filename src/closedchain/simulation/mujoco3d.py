@@ -141,8 +141,9 @@ class MujocoPlant3D:
         set_(self, "torque_limit", _limit(self.torque_limit, n))
         set_(self, "timestep", positive(self.timestep, "timestep", "s"))
         if self.integrator not in INTEGRATORS:
-            raise ParameterError(f"integrator = {self.integrator!r}: expected one of "
-                                 f"{', '.join(INTEGRATORS)}")
+            raise ParameterError(
+                f"integrator = {self.integrator!r}: expected one of {', '.join(INTEGRATORS)}"
+            )
         set_(self, "solref", solref_of(self.solref, self.timestep))
         set_(self, "solimp", solimp_of(self.solimp))
         set_(self, "iterations", positive_integer(self.iterations, "iterations"))
@@ -158,10 +159,17 @@ class MujocoPlant3D:
 
     def _spec(self, mujoco):
         limits = np.broadcast_to(np.asarray(self.torque_limit, float), (self.model.joint_count,))
-        return build_spec(mujoco, self.model, timestep=self.timestep,
-                          integrator=self.integrator, solref=self.solref, solimp=self.solimp,
-                          iterations=self.iterations, tolerance=self.tolerance,
-                          torque_limit=limits)
+        return build_spec(
+            mujoco,
+            self.model,
+            timestep=self.timestep,
+            integrator=self.integrator,
+            solref=self.solref,
+            solimp=self.solimp,
+            iterations=self.iterations,
+            tolerance=self.tolerance,
+            torque_limit=limits,
+        )
 
     def mjcf(self) -> str:
         """The MJCF of the model this plant simulates (MuJoCo's ``MjSpec.to_xml``), for reading:
@@ -222,14 +230,17 @@ class MujocoPlant3D:
         n = self.model.joint_count
         q, tau = as_vector(q, n, "q"), as_vector(tau, n, "tau").copy()
         q_dot = np.zeros(n) if q_dot is None else as_vector(q_dot, n, "q_dot")
-        for name, errors, unit in (("q", closure_errors_3d(self.model, q), "m"),
-                                   ("q_dot", closure_rate_errors_3d(self.model, q, q_dot), "m/s")):
+        for name, errors, unit in (
+            ("q", closure_errors_3d(self.model, q), "m"),
+            ("q_dot", closure_rate_errors_3d(self.model, q, q_dot), "m/s"),
+        ):
             worst = float(np.abs(errors).max())
             if not worst <= RESET_TOLERANCE:
                 raise ParameterError(
                     f"reset: {name} does not close the chain (largest grasp mismatch {worst:.3g} "
                     f"{unit}); expected a closed configuration, e.g. from "
-                    "closedchain.model.assembly3d.assemble_3d")
+                    "closedchain.model.assembly3d.assemble_3d"
+                )
         state = object_state_3d(self.model, q, q_dot)
         rotation = np.asarray(state.rotation)
         quaternion = np.zeros(4)
@@ -263,8 +274,9 @@ class MujocoPlant3D:
         if data.failure:
             return
         u = as_vector(u, self.model.joint_count, "u")
-        mujoco_period(self.mj_model, data, u, period, self.timestep, self._ids["actuators"],
-                      self.torque_limit)
+        mujoco_period(
+            self.mj_model, data, u, period, self.timestep, self._ids["actuators"], self.torque_limit
+        )
 
     def _forward(self, data: MujocoPlantData3D):
         if data.failure:
@@ -299,9 +311,16 @@ class MujocoPlant3D:
         twist = np.zeros(6)
         mujoco.mj_objectVelocity(m, d, mujoco.mjtObj.mjOBJ_BODY, body, twist, 0)
         return Observation3D(
-            d.qpos[ids["qpos"]].copy(), d.qvel[ids["dof"]].copy(), data.tau.copy(),
-            d.xipos[body].copy(), d.xmat[body].reshape(3, 3).copy(), twist[3:].copy(),
-            twist[:3].copy(), np.concatenate(grasp_wrenches(self.model, m, ids, d)), closure_error(ids, d))
+            d.qpos[ids["qpos"]].copy(),
+            d.qvel[ids["dof"]].copy(),
+            data.tau.copy(),
+            d.xipos[body].copy(),
+            d.xmat[body].reshape(3, 3).copy(),
+            twist[3:].copy(),
+            twist[:3].copy(),
+            np.concatenate(grasp_wrenches(self.model, m, ids, d)),
+            closure_error(ids, d),
+        )
 
     def accelerations(self, data: MujocoPlantData3D) -> tuple[np.ndarray, np.ndarray]:
         """The accelerations MuJoCo computes at the data's state and torque state, as
@@ -329,7 +348,8 @@ class MujocoPlant3D:
         m, d = self.mj_model, data.mjdata
         mujoco.mj_rnePostConstraint(m, d)
         acceleration = np.zeros(6)
-        mujoco.mj_objectAcceleration(m, d, mujoco.mjtObj.mjOBJ_BODY, self._ids["object_body"],
-                                     acceleration, 0)
-        linear = acceleration[3:] + np.asarray(self.model.gravity)    # proper -> classical
+        mujoco.mj_objectAcceleration(
+            m, d, mujoco.mjtObj.mjOBJ_BODY, self._ids["object_body"], acceleration, 0
+        )
+        linear = acceleration[3:] + np.asarray(self.model.gravity)  # proper -> classical
         return d.qacc[self._ids["dof"]].copy(), np.concatenate([linear, acceleration[:3]])

@@ -79,15 +79,39 @@ import numpy as np
 from .._checks import as_vector, positive
 from ..errors import ParameterError
 from ..model.mechanism import GraspKind, Mechanism
-from ._engine_common import (DEFAULT_LINK_MASS, _INSTALL, closure_residual, engine_mechanism,
-                             import_engine, mujoco_period, start_state)
+from ._engine_common import (
+    DEFAULT_LINK_MASS,
+    _INSTALL,
+    closure_residual,
+    engine_mechanism,
+    import_engine,
+    mujoco_period,
+    start_state,
+)
 from ._engine_common import torque_limit as _limit
-from ._mujoco_parts import (INERTIA_FLOOR, OBJECT_GYRATION2, ROD_AXIAL, _arm_xml,  # noqa: F401
-                            _f, _numbers, _object_xml, _safe, _vec, grasp_wrenches, model_ids)
+from ._mujoco_parts import (  # noqa: F401
+    INERTIA_FLOOR,
+    OBJECT_GYRATION2,
+    ROD_AXIAL,
+    _arm_xml,
+    _f,
+    _numbers,
+    _object_xml,
+    _safe,
+    _vec,
+    grasp_wrenches,
+    model_ids,
+)
 from .plant import Observation
 
-__all__ = ["INSTALL_MESSAGE", "INTEGRATORS", "MujocoPlant", "MujocoPlantData", "RIGID_SOLIMP",
-           "mechanism_mjcf"]
+__all__ = [
+    "INSTALL_MESSAGE",
+    "INTEGRATORS",
+    "MujocoPlant",
+    "MujocoPlantData",
+    "RIGID_SOLIMP",
+    "mechanism_mjcf",
+]
 
 INSTALL_MESSAGE = _INSTALL["mujoco"]
 INTEGRATORS = ("RK4", "implicitfast", "implicit", "Euler")
@@ -95,9 +119,20 @@ INTEGRATORS = ("RK4", "implicitfast", "implicit", "Euler")
 SOLREF_STEPS = 5.0
 #: Near-rigid impedance: MuJoCo's largest d (0.9999) at every violation.
 RIGID_SOLIMP = (0.9999, 0.9999, 0.001, 0.5, 2.0)
-def mechanism_mjcf(model, *, link_mass: float = DEFAULT_LINK_MASS, torque_limit=150.0,
-                   timestep: float = 1e-4, integrator: str = "RK4", solref=None,
-                   solimp=RIGID_SOLIMP, iterations: int = 100, tolerance: float = 1e-12) -> str:
+
+
+def mechanism_mjcf(
+    model,
+    *,
+    link_mass: float = DEFAULT_LINK_MASS,
+    torque_limit=150.0,
+    timestep: float = 1e-4,
+    integrator: str = "RK4",
+    solref=None,
+    solimp=RIGID_SOLIMP,
+    iterations: int = 100,
+    tolerance: float = 1e-12,
+) -> str:
     """MJCF (a string, no assets) of ``model`` (a Mechanism or a FiveBar), massless links
     given ``link_mass`` kg (see the module docstring for the layout and the defaults).
 
@@ -134,25 +169,27 @@ def mechanism_mjcf(model, *, link_mass: float = DEFAULT_LINK_MASS, torque_limit=
         count or tolerance (the message names it).
     """
     mechanism = engine_mechanism(model, link_mass)
-    limits = np.broadcast_to(np.asarray(_limit(torque_limit, mechanism.joint_count), float),
-                             (mechanism.joint_count,))
+    limits = np.broadcast_to(
+        np.asarray(_limit(torque_limit, mechanism.joint_count), float), (mechanism.joint_count,)
+    )
     timestep = positive(timestep, "timestep", "s")
     if integrator not in INTEGRATORS:
         raise ParameterError(f"integrator = {integrator!r}: expected one of {', '.join(INTEGRATORS)}")
     solref = (SOLREF_STEPS * timestep, 1.0) if solref is None else _numbers(solref, "solref", 2)
     solimp = _numbers(solimp, "solimp", 5)
-    if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) \
-            or iterations < 1:
+    if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 1:
         raise ParameterError(f"iterations = {iterations!r}: expected a positive integer")
     tolerance = positive(tolerance, "tolerance", "")
     impedance = f'solref="{_vec(*solref)}" solimp="{_vec(*solimp)}"'
     equalities = "".join(
         f'<{"weld" if g.kind is GraspKind.RIGID else "connect"} name="grasp.{g.arm}" '
-        f'site1="object@{g.arm}" site2="{g.arm}.tip" {impedance}/>' for g in mechanism.grasps)
+        f'site1="object@{g.arm}" site2="{g.arm}.tip" {impedance}/>'
+        for g in mechanism.grasps
+    )
     motors = "".join(
-        f'<motor name="{name}" joint="{name}" gear="1" ctrllimited="true" '
-        f'ctrlrange="{_vec(-limit, limit)}"/>'
-        for name, limit in zip(mechanism.joint_names, limits))
+        f'<motor name="{name}" joint="{name}" gear="1" ctrllimited="true" ctrlrange="{_vec(-limit, limit)}"/>'
+        for name, limit in zip(mechanism.joint_names, limits)
+    )
     return (
         f'<mujoco model="{_safe(mechanism.name)}">'
         '<compiler angle="radian" inertiafromgeom="false" autolimits="true"/>'
@@ -161,8 +198,9 @@ def mechanism_mjcf(model, *, link_mass: float = DEFAULT_LINK_MASS, torque_limit=
         f'tolerance="{_f(tolerance)}" jacobian="dense"><flag contact="disable"/></option>'
         '<default><joint damping="0" armature="0" limited="false"/>'
         '<geom contype="0" conaffinity="0" group="1" mass="0"/></default>'
-        f'<worldbody>{"".join(_arm_xml(a) for a in mechanism.arms)}{_object_xml(mechanism)}'
-        f'</worldbody><equality>{equalities}</equality><actuator>{motors}</actuator></mujoco>')
+        f"<worldbody>{''.join(_arm_xml(a) for a in mechanism.arms)}{_object_xml(mechanism)}"
+        f"</worldbody><equality>{equalities}</equality><actuator>{motors}</actuator></mujoco>"
+    )
 
 
 @dataclass
@@ -210,7 +248,7 @@ class MujocoPlant:
         A bad setting (see :func:`mechanism_mjcf`).
     """
 
-    model: Mechanism                # (a FiveBar too: made a Mechanism at init)
+    model: Mechanism  # (a FiveBar too: made a Mechanism at init)
     torque_limit: float | tuple = 150.0
     link_mass: float = DEFAULT_LINK_MASS
     timestep: float = 1e-4
@@ -240,10 +278,17 @@ class MujocoPlant:
         str
             :func:`mechanism_mjcf` of the plant's model and settings.
         """
-        return mechanism_mjcf(self.model, link_mass=self.link_mass, torque_limit=self.torque_limit,
-                              timestep=self.timestep, integrator=self.integrator,
-                              solref=self.solref, solimp=self.solimp, iterations=self.iterations,
-                              tolerance=self.tolerance)
+        return mechanism_mjcf(
+            self.model,
+            link_mass=self.link_mass,
+            torque_limit=self.torque_limit,
+            timestep=self.timestep,
+            integrator=self.integrator,
+            solref=self.solref,
+            solimp=self.solimp,
+            iterations=self.iterations,
+            tolerance=self.tolerance,
+        )
 
     @property
     def qpos_addresses(self) -> tuple[np.ndarray, np.ndarray]:
@@ -306,8 +351,16 @@ class MujocoPlant:
         if data.failure:
             return
         u = as_vector(u, self.model.joint_count, "u")
-        mujoco_period(self.mj_model, data, u, period, self.timestep, self._ids["actuators"],
-                      self.torque_limit, hint=" (an arm passed a stretched or folded pose?)")
+        mujoco_period(
+            self.mj_model,
+            data,
+            u,
+            period,
+            self.timestep,
+            self._ids["actuators"],
+            self.torque_limit,
+            hint=" (an arm passed a stretched or folded pose?)",
+        )
 
     def _forward(self, data: MujocoPlantData) -> None:
         if data.failure:
@@ -337,10 +390,14 @@ class MujocoPlant:
         self._forward(data)
         d, ids = data.mjdata, self._ids
         return Observation(
-            theta=d.qpos[ids["qpos"]].copy(), theta_dot=d.qvel[ids["dof"]].copy(),
-            torque=data.tau.copy(), pose=d.qpos[ids["pose_qpos"]].copy(),
+            theta=d.qpos[ids["qpos"]].copy(),
+            theta_dot=d.qvel[ids["dof"]].copy(),
+            torque=data.tau.copy(),
+            pose=d.qpos[ids["pose_qpos"]].copy(),
             pose_dot=d.qvel[ids["pose_dof"]].copy(),
-            wrenches=np.concatenate(self._wrenches(d)), closure_error=self._closure(d))
+            wrenches=np.concatenate(self._wrenches(d)),
+            closure_error=self._closure(d),
+        )
 
     def accelerations(self, data: MujocoPlantData) -> tuple[np.ndarray, np.ndarray]:
         """(q_ddot (n_q,), pose_ddot) MuJoCo computes at the data's state and torque state.
@@ -375,5 +432,6 @@ class MujocoPlant:
             rotation = d.site_xmat[site]
             return d.site_xpos[site, 0:2], math.atan2(rotation[3], rotation[0])
 
-        return closure_residual(self.model, [frame(s) for s in ids["tip_site"]],
-                                [frame(s) for s in ids["frame_site"]])
+        return closure_residual(
+            self.model, [frame(s) for s in ids["tip_site"]], [frame(s) for s in ids["frame_site"]]
+        )

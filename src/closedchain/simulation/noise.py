@@ -44,8 +44,7 @@ class SensorNoise:
     def __post_init__(self):
         object.__setattr__(self, "angle_std", non_negative(self.angle_std, "angle_std", "rad"))
         object.__setattr__(self, "rate_std", non_negative(self.rate_std, "rate_std", "rad/s"))
-        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) \
-                or self.seed < 0:
+        if isinstance(self.seed, bool) or not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
             raise ParameterError(f"sensor noise seed = {self.seed!r}: expected an integer >= 0")
 
     def samples(self, count: int, joints: int) -> np.ndarray:

@@ -29,9 +29,15 @@ from ..model.mechanism3d import GraspKind3D, Mechanism3D
 from ..model.urdf import quaternion_matrix
 from ._engine_common import import_engine
 
-__all__ = ["constraint_dynamics_3d", "constraint_workspace_3d", "contact_wrenches_3d",
-           "grasp_constraints_3d", "pinocchio_model_3d", "pinocchio_state_3d",
-           "reduced_arm_model"]
+__all__ = [
+    "constraint_dynamics_3d",
+    "constraint_workspace_3d",
+    "contact_wrenches_3d",
+    "grasp_constraints_3d",
+    "pinocchio_model_3d",
+    "pinocchio_state_3d",
+    "reduced_arm_model",
+]
 
 
 def reduced_arm_model(arm):
@@ -59,8 +65,7 @@ def reduced_arm_model(arm):
     q0 = pin.neutral(full)
     for name, value in locked.items():
         q0[full.joints[full.getJointId(name)].idx_q] = value
-    return pin.buildReducedModel(full, [full.getJointId(k) for k in locked], q0) \
-        if locked else full
+    return pin.buildReducedModel(full, [full.getJointId(k) for k in locked], q0) if locked else full
 
 
 def _arm_model(pin, arm):
@@ -68,8 +73,9 @@ def _arm_model(pin, arm):
     model = reduced_arm_model(arm)
     names = [model.names[i] for i in range(1, model.njoints)]
     if names != list(arm.joint_names):
-        raise ValueError(f"arm {arm.name!r}: Pinocchio's joints {names} are not the chain "
-                         f"{list(arm.joint_names)}")
+        raise ValueError(
+            f"arm {arm.name!r}: Pinocchio's joints {names} are not the chain {list(arm.joint_names)}"
+        )
     data = model.createData()
     pin.framesForwardKinematics(model, data, pin.neutral(model))
     root_to_base = data.oMf[model.getFrameId(arm.base_link)]
@@ -106,21 +112,26 @@ def pinocchio_model_3d(mechanism: Mechanism3D):
         model, tip_joint, tip_placement = _arm_model(pin, arm)
         mapped = {0: 0}
         for j in range(1, model.njoints):
-            jid = robot.addJoint(mapped[model.parents[j]], model.joints[j],
-                                 model.jointPlacements[j], f"{arm.name}.{model.names[j]}")
+            jid = robot.addJoint(
+                mapped[model.parents[j]],
+                model.joints[j],
+                model.jointPlacements[j],
+                f"{arm.name}.{model.names[j]}",
+            )
             robot.appendBodyToJoint(jid, model.inertias[j], pin.SE3.Identity())
             mapped[j] = jid
-        robot.addFrame(pin.Frame(f"{arm.name}.tip", mapped[tip_joint], tip_placement,
-                                 pin.FrameType.OP_FRAME))
+        robot.addFrame(pin.Frame(f"{arm.name}.tip", mapped[tip_joint], tip_placement, pin.FrameType.OP_FRAME))
     body = mechanism.object
     jid = robot.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "object")
-    robot.appendBodyToJoint(jid, pin.Inertia(body.mass, np.array(body.com),
-                                             np.array(body.inertia)), pin.SE3.Identity())
+    robot.appendBodyToJoint(
+        jid, pin.Inertia(body.mass, np.array(body.com), np.array(body.inertia)), pin.SE3.Identity()
+    )
     for grasp in mechanism.grasps:
         placement = pin.SE3(grasp.rotation, np.array(grasp.position))
         robot.addFrame(pin.Frame(f"object@{grasp.arm}", jid, placement, pin.FrameType.OP_FRAME))
-    robot.addFrame(pin.Frame("object.com", jid, pin.SE3(np.eye(3), np.array(body.com)),
-                             pin.FrameType.OP_FRAME))
+    robot.addFrame(
+        pin.Frame("object.com", jid, pin.SE3(np.eye(3), np.array(body.com)), pin.FrameType.OP_FRAME)
+    )
     robot.gravity.linear[:] = mechanism.gravity
     return robot
 
@@ -150,14 +161,16 @@ def grasp_constraints_3d(robot, mechanism: Mechanism3D, *, reference: str = "loc
         One per grasp, named ``grasp.<arm>``.
     """
     pin = import_engine("pinocchio")
-    frame = {"local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
-             "local": pin.ReferenceFrame.LOCAL}[reference]
+    frame = {
+        "local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+        "local": pin.ReferenceFrame.LOCAL,
+    }[reference]
     constraints = pin.StdVec_RigidConstraintModel()
     for grasp in mechanism.grasps:
-        kind = (pin.ContactType.CONTACT_6D if grasp.kind is GraspKind3D.RIGID
-                else pin.ContactType.CONTACT_3D)
-        c = pin.RigidConstraintModel(kind, robot, *_frame(robot, f"object@{grasp.arm}"),
-                                     *_frame(robot, f"{grasp.arm}.tip"), frame)
+        kind = pin.ContactType.CONTACT_6D if grasp.kind is GraspKind3D.RIGID else pin.ContactType.CONTACT_3D
+        c = pin.RigidConstraintModel(
+            kind, robot, *_frame(robot, f"object@{grasp.arm}"), *_frame(robot, f"{grasp.arm}.tip"), frame
+        )
         c.name = f"grasp.{grasp.arm}"
         constraints.append(c)
     return constraints
@@ -186,12 +199,12 @@ def pinocchio_state_3d(mechanism: Mechanism3D, q, q_dot):
     pin = import_engine("pinocchio")
     state = object_state_3d(mechanism, q, q_dot)
     rotation = state.rotation
-    origin_velocity = state.velocity - np.cross(state.angular_velocity,
-                                                state.com - state.position)
+    origin_velocity = state.velocity - np.cross(state.angular_velocity, state.com - state.position)
     quaternion = pin.Quaternion(rotation).coeffs()
-    return (np.concatenate([q, state.position, quaternion]),
-            np.concatenate([q_dot, rotation.T @ origin_velocity,
-                            rotation.T @ state.angular_velocity]))
+    return (
+        np.concatenate([q, state.position, quaternion]),
+        np.concatenate([q_dot, rotation.T @ origin_velocity, rotation.T @ state.angular_velocity]),
+    )
 
 
 def constraint_workspace_3d(robot, constraints):
@@ -245,12 +258,13 @@ def contact_wrenches_3d(mechanism: Mechanism3D, constraints, datas) -> tuple:
         if constraint.reference_frame == pin.ReferenceFrame.LOCAL:
             turn = cdata.oMc1.rotation
             wrench = np.concatenate([turn @ force.linear, turn @ force.angular])
-        wrenches.append(wrench[:grasp.kind.constraints])
+        wrenches.append(wrench[: grasp.kind.constraints])
     return tuple(wrenches)
 
 
-def constraint_dynamics_3d(mechanism: Mechanism3D, robot, constraints, q, q_dot, tau, *,
-                           settings=None) -> ChainMotion3D:
+def constraint_dynamics_3d(
+    mechanism: Mechanism3D, robot, constraints, q, q_dot, tau, *, settings=None
+) -> ChainMotion3D:
     """Pinocchio's ``constraintDynamics`` at the chain's state, in the model's conventions
     (:class:`~closedchain.model.dynamics3d.ChainMotion3D`): joint accelerations, the centre
     of mass's classical acceleration and angular acceleration (world), and per grasp the
@@ -281,12 +295,15 @@ def constraint_dynamics_3d(mechanism: Mechanism3D, robot, constraints, q, q_dot,
     settings = settings or pin.ProximalSettings(1e-14, 0.0, 1)
     q_pin, v_pin = pinocchio_state_3d(mechanism, q, q_dot)
     tau_pin = np.concatenate([tau, np.zeros(6)])
-    a_pin = pin.constraintDynamics(robot, data, q_pin, v_pin, tau_pin, constraints, datas,
-                                   settings).copy()
+    a_pin = pin.constraintDynamics(robot, data, q_pin, v_pin, tau_pin, constraints, datas, settings).copy()
     pin.forwardKinematics(robot, data, q_pin, v_pin, a_pin)
     pin.updateFramePlacements(robot, data)
-    com = pin.getFrameClassicalAcceleration(robot, data, robot.getFrameId("object.com"),
-                                            pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+    com = pin.getFrameClassicalAcceleration(
+        robot, data, robot.getFrameId("object.com"), pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    )
     n = mechanism.joint_count
-    return ChainMotion3D(a_pin[:n], np.concatenate([com.linear, com.angular]),
-                         contact_wrenches_3d(mechanism, constraints, datas))
+    return ChainMotion3D(
+        a_pin[:n],
+        np.concatenate([com.linear, com.angular]),
+        contact_wrenches_3d(mechanism, constraints, datas),
+    )

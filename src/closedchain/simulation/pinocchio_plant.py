@@ -58,14 +58,26 @@ import numpy as np
 
 from .._checks import as_vector, non_negative, positive
 from ..model.mechanism import GraspKind, Mechanism, as_mechanism
-from ._engine_common import (DEFAULT_LINK_MASS, _INSTALL, engine_mechanism,
-                             import_engine, start_state, step_count)
+from ._engine_common import (
+    DEFAULT_LINK_MASS,
+    _INSTALL,
+    engine_mechanism,
+    import_engine,
+    start_state,
+    step_count,
+)
 from ._engine_common import torque_limit as _limit
 from ._pinocchio_parts import ROD_AXIAL, _frame, build_model, frames_residual  # noqa: F401
 from .plant import Observation, rk4_period, saturated_torque
 
-__all__ = ["INSTALL_MESSAGE", "PinocchioPlant", "PinocchioPlantData", "grasp_constraints",
-           "import_pinocchio", "mechanism_pinocchio_model"]
+__all__ = [
+    "INSTALL_MESSAGE",
+    "PinocchioPlant",
+    "PinocchioPlantData",
+    "grasp_constraints",
+    "import_pinocchio",
+    "mechanism_pinocchio_model",
+]
 
 INSTALL_MESSAGE = _INSTALL["pinocchio"]
 #: Proximal settings: regularisation mu, stop when lambda changes < 1e-10 N, at most 10 iterations.
@@ -145,11 +157,14 @@ def grasp_constraints(robot, model, *, baumgarte_frequency: float = 100.0):
     w = non_negative(baumgarte_frequency, "baumgarte_frequency", "rad/s")
     constraints = pin.StdVec_RigidConstraintModel()
     for grasp in as_mechanism(model).grasps:
-        kind = (pin.ContactType.CONTACT_6D if grasp.kind is GraspKind.RIGID
-                else pin.ContactType.CONTACT_3D)
-        c = pin.RigidConstraintModel(kind, robot, *_frame(robot, f"object@{grasp.arm}"),
-                                     *_frame(robot, f"{grasp.arm}.tip"),
-                                     pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        kind = pin.ContactType.CONTACT_6D if grasp.kind is GraspKind.RIGID else pin.ContactType.CONTACT_3D
+        c = pin.RigidConstraintModel(
+            kind,
+            robot,
+            *_frame(robot, f"object@{grasp.arm}"),
+            *_frame(robot, f"{grasp.arm}.tip"),
+            pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
+        )
         c.name = f"grasp.{grasp.arm}"
         c.setBaumgarteCorrectorParameters(pin.BaumgarteCorrectorParameters(w * w, 2.0 * w))
         constraints.append(c)
@@ -208,7 +223,7 @@ class PinocchioPlant:
         A bad torque limit, timestep or Baumgarte frequency (the message names it).
     """
 
-    model: Mechanism                # (a FiveBar too: made a Mechanism at init)
+    model: Mechanism  # (a FiveBar too: made a Mechanism at init)
     torque_limit: float | tuple = 150.0
     link_mass: float = DEFAULT_LINK_MASS
     timestep: float = 2.5e-4
@@ -223,10 +238,8 @@ class PinocchioPlant:
         object.__setattr__(self, "torque_limit", _limit(self.torque_limit, mechanism.joint_count))
         object.__setattr__(self, "timestep", positive(self.timestep, "timestep", "s"))
         robot = mechanism_pinocchio_model(mechanism)
-        constraints = grasp_constraints(robot, mechanism,
-                                        baumgarte_frequency=self.baumgarte_frequency)
-        frames = [(_frame(robot, f"{g.arm}.tip"), _frame(robot, f"object@{g.arm}"))
-                  for g in mechanism.grasps]
+        constraints = grasp_constraints(robot, mechanism, baumgarte_frequency=self.baumgarte_frequency)
+        frames = [(_frame(robot, f"{g.arm}.tip"), _frame(robot, f"object@{g.arm}")) for g in mechanism.grasps]
         self._pin.update(module=pin, robot=robot, constraints=constraints, frames=frames)
 
     @property
@@ -254,8 +267,7 @@ class PinocchioPlant:
         for constraint in constraints:
             datas.append(constraint.createData())
         pin.initConstraintDynamics(robot, pin_data, constraints, datas)
-        settings = pin.ProximalSettings(PROXIMAL_ACCURACY, PROXIMAL_ACCURACY, PROXIMAL_MU,
-                                        PROXIMAL_MAX_ITER)
+        settings = pin.ProximalSettings(PROXIMAL_ACCURACY, PROXIMAL_ACCURACY, PROXIMAL_MU, PROXIMAL_MAX_ITER)
         return pin_data, datas, settings
 
     def _full_torque(self, tau) -> np.ndarray:
@@ -263,9 +275,16 @@ class PinocchioPlant:
 
     def _dynamics(self, data: PinocchioPlantData, q, v, tau) -> np.ndarray:
         pin = self._pin["module"]
-        return pin.constraintDynamics(self._pin["robot"], data.pin_data, q, v,
-                                      self._full_torque(tau), self._pin["constraints"],
-                                      data.constraint_datas, data.settings).copy()
+        return pin.constraintDynamics(
+            self._pin["robot"],
+            data.pin_data,
+            q,
+            v,
+            self._full_torque(tau),
+            self._pin["constraints"],
+            data.constraint_datas,
+            data.settings,
+        ).copy()
 
     # ------------------------------------------------------------ Plant protocol
     def reset(self, q, pose, tau) -> PinocchioPlantData:
@@ -312,19 +331,21 @@ class PinocchioPlant:
         limit = np.asarray(self.torque_limit, dtype=float)
 
         def derivative(state, tau):
-            return np.concatenate([state[size:], self._dynamics(data, state[:size],
-                                                                state[size:], tau)])
+            return np.concatenate([state[size:], self._dynamics(data, state[:size], state[size:], tau)])
 
-        state = rk4_period(derivative, np.concatenate([data.q, data.v]),
-                           lambda s: saturated_torque(tau0, u, s, limit), period,
-                           step_count(period, self.timestep))
+        state = rk4_period(
+            derivative,
+            np.concatenate([data.q, data.v]),
+            lambda s: saturated_torque(tau0, u, s, limit),
+            period,
+            step_count(period, self.timestep),
+        )
         data.q, data.v = state[:size], state[size:]
         data.tau = saturated_torque(tau0, u, period, limit)
 
     def _check(self, data: PinocchioPlantData) -> None:
         if not (np.all(np.isfinite(data.q)) and np.all(np.isfinite(data.v))):
-            raise FloatingPointError(
-                "the plant state became non-finite during the last control period")
+            raise FloatingPointError("the plant state became non-finite during the last control period")
 
     def accelerations(self, data: PinocchioPlantData) -> tuple[np.ndarray, np.ndarray]:
         """(q_ddot (n_q,), pose_ddot) at the data's state and torque state.
@@ -369,15 +390,22 @@ class PinocchioPlant:
             The state is not finite (the last period failed).
         """
         self._check(data)
-        self._dynamics(data, data.q, data.v, data.tau)   # forces, and oMi at q
+        self._dynamics(data, data.q, data.v, data.tau)  # forces, and oMi at q
         n = self.model.joint_count
         wrenches = []
         for grasp, constraint in zip(self.model.grasps, data.constraint_datas):
             f = constraint.contact_force
-            wrenches.append(np.array([f.linear[0], f.linear[1], f.angular[2]])
-                            if grasp.kind is GraspKind.RIGID else f.linear[0:2].copy())
+            wrenches.append(
+                np.array([f.linear[0], f.linear[1], f.angular[2]])
+                if grasp.kind is GraspKind.RIGID
+                else f.linear[0:2].copy()
+            )
         return Observation(
-            theta=data.q[:n].copy(), theta_dot=data.v[:n].copy(), torque=data.tau.copy(),
-            pose=data.q[n:].copy(), pose_dot=data.v[n:].copy(),
-            wrenches=np.concatenate(wrenches), closure_error=frames_residual(
-                self.model, data.pin_data.oMi, self._pin["frames"]))
+            theta=data.q[:n].copy(),
+            theta_dot=data.v[:n].copy(),
+            torque=data.tau.copy(),
+            pose=data.q[n:].copy(),
+            pose_dot=data.v[n:].copy(),
+            wrenches=np.concatenate(wrenches),
+            closure_error=frames_residual(self.model, data.pin_data.oMi, self._pin["frames"]),
+        )

@@ -52,8 +52,13 @@ from .._checks import as_vector, non_negative, positive, positive_integer
 from ..errors import ParameterError
 from ..model.mechanism3d import GraspKind3D, Mechanism3D
 from ._engine_common import import_engine
-from .pinocchio3d import (constraint_workspace_3d, contact_wrenches_3d, grasp_constraints_3d,
-                          pinocchio_model_3d, pinocchio_state_3d)
+from .pinocchio3d import (
+    constraint_workspace_3d,
+    contact_wrenches_3d,
+    grasp_constraints_3d,
+    pinocchio_model_3d,
+    pinocchio_state_3d,
+)
 from .plant import saturated_torque
 from .plant3d import DEFAULT_STABILIZATION, Observation3D, check_chain_and_limit
 
@@ -133,23 +138,33 @@ class PinocchioPlant3D:
         check_chain_and_limit(self.model, self.torque_limit)
         object.__setattr__(self, "substeps", positive_integer(self.substeps, "substeps"))
         kp, kd = as_vector(self.stabilization, 2, "stabilization (kp, kd)")
-        object.__setattr__(self, "stabilization", (non_negative(kp, "stabilization kp", "1/s^2"),
-                                                   non_negative(kd, "stabilization kd", "1/s")))
+        object.__setattr__(
+            self,
+            "stabilization",
+            (non_negative(kp, "stabilization kp", "1/s^2"), non_negative(kd, "stabilization kd", "1/s")),
+        )
         object.__setattr__(self, "proximal_mu", non_negative(self.proximal_mu, "proximal_mu", "N^-1"))
-        object.__setattr__(self, "proximal_accuracy", positive(
-            self.proximal_accuracy, "proximal_accuracy", "N"))
-        object.__setattr__(self, "proximal_max_iter", positive_integer(
-            self.proximal_max_iter, "proximal_max_iter"))
+        object.__setattr__(
+            self, "proximal_accuracy", positive(self.proximal_accuracy, "proximal_accuracy", "N")
+        )
+        object.__setattr__(
+            self, "proximal_max_iter", positive_integer(self.proximal_max_iter, "proximal_max_iter")
+        )
         pin = import_engine("pinocchio")
         robot = pinocchio_model_3d(self.model)
         constraints = grasp_constraints_3d(robot, self.model)
         for constraint in constraints:
-            constraint.setBaumgarteCorrectorParameters(
-                pin.BaumgarteCorrectorParameters(*self.stabilization))
-        frames = [(robot.getFrameId(f"{g.arm}.tip"), robot.getFrameId(f"object@{g.arm}"))
-                  for g in self.model.grasps]
-        self._pin.update(module=pin, robot=robot, constraints=constraints, frames=frames,
-                         com=robot.getFrameId("object.com"))
+            constraint.setBaumgarteCorrectorParameters(pin.BaumgarteCorrectorParameters(*self.stabilization))
+        frames = [
+            (robot.getFrameId(f"{g.arm}.tip"), robot.getFrameId(f"object@{g.arm}")) for g in self.model.grasps
+        ]
+        self._pin.update(
+            module=pin,
+            robot=robot,
+            constraints=constraints,
+            frames=frames,
+            com=robot.getFrameId("object.com"),
+        )
         start = robot.joints[robot.getJointId("object")].idx_v
         self._pin["object_v"] = slice(start, start + 6)
 
@@ -167,10 +182,16 @@ class PinocchioPlant3D:
     def _acceleration(self, data: PinocchioPlantData3D, q, v, tau) -> np.ndarray:
         """Pinocchio's constrained acceleration (n + 6,) at (q, v) and joint torques tau."""
         pin = self._pin["module"]
-        return pin.constraintDynamics(self._pin["robot"], data.pin_data, q, v,
-                                      np.concatenate([tau, np.zeros(6)]),
-                                      self._pin["constraints"], data.constraint_datas,
-                                      data.settings).copy()
+        return pin.constraintDynamics(
+            self._pin["robot"],
+            data.pin_data,
+            q,
+            v,
+            np.concatenate([tau, np.zeros(6)]),
+            self._pin["constraints"],
+            data.constraint_datas,
+            data.settings,
+        ).copy()
 
     def _rkmk4(self, data: PinocchioPlantData3D, q0, v0, torque_at, h):
         """One RK4 step of length h s in the exponential coordinates delta centred at q0
@@ -187,7 +208,7 @@ class PinocchioPlant3D:
             rate_delta[body] = pin.Jlog6(pin.exp6(delta[body])) @ v[body]
             return rate_delta, self._acceleration(data, q, v, torque_at(s))
 
-        d1, a1 = v0, self._acceleration(data, q0, v0, torque_at(0.0))   # delta = 0: v
+        d1, a1 = v0, self._acceleration(data, q0, v0, torque_at(0.0))  # delta = 0: v
         d2, a2 = rate(0.5 * h * d1, v0 + 0.5 * h * a1, 0.5 * h)
         d3, a3 = rate(0.5 * h * d2, v0 + 0.5 * h * a2, 0.5 * h)
         d4, a4 = rate(h * d3, v0 + h * a3, h)
@@ -226,16 +247,16 @@ class PinocchioPlant3D:
         q_dot = np.zeros(n) if q_dot is None else as_vector(q_dot, n, "q_dot")
         q_pin, v_pin = pinocchio_state_3d(self.model, q, q_dot)
         pin_data, datas = constraint_workspace_3d(self._pin["robot"], self._pin["constraints"])
-        settings = pin.ProximalSettings(self.proximal_accuracy, self.proximal_mu,
-                                        self.proximal_max_iter)
-        data = PinocchioPlantData3D(q_pin, v_pin, as_vector(tau, n, "tau").copy(), pin_data,
-                                    datas, settings)
+        settings = pin.ProximalSettings(self.proximal_accuracy, self.proximal_mu, self.proximal_max_iter)
+        data = PinocchioPlantData3D(q_pin, v_pin, as_vector(tau, n, "tau").copy(), pin_data, datas, settings)
         pin.framesForwardKinematics(self._pin["robot"], pin_data, q_pin)
         error, grasp = self._closure(data)
         if error > RESET_TOLERANCE:
-            raise ParameterError(f"q = {np.round(q, 6).tolist()}: expected joints that close "
-                                 f"the chain (grasp {grasp!r} is {error:.3g} m or sin(angle) "
-                                 f"off; see model.assembly3d.assemble_3d)")
+            raise ParameterError(
+                f"q = {np.round(q, 6).tolist()}: expected joints that close "
+                f"the chain (grasp {grasp!r} is {error:.3g} m or sin(angle) "
+                f"off; see model.assembly3d.assemble_3d)"
+            )
         return data
 
     def step(self, data: PinocchioPlantData3D, u, period: float) -> None:
@@ -262,8 +283,9 @@ class PinocchioPlant3D:
         h = period / self.substeps
         q, v = data.q, data.v
         for i in range(self.substeps):
-            q, v = self._rkmk4(data, q, v,
-                               lambda s, start=i * h: saturated_torque(tau0, u, start + s, limit), h)
+            q, v = self._rkmk4(
+                data, q, v, lambda s, start=i * h: saturated_torque(tau0, u, start + s, limit), h
+            )
         data.q, data.v = q, v
         data.tau = saturated_torque(tau0, u, period, limit)
 
@@ -316,16 +338,23 @@ class PinocchioPlant3D:
         pin, robot = self._pin["module"], self._pin["robot"]
         if not (np.all(np.isfinite(data.q)) and np.all(np.isfinite(data.v))):
             raise FloatingPointError("the 3-D Pinocchio plant's state became non-finite")
-        self._acceleration(data, data.q, data.v, data.tau)           # the contact forces
+        self._acceleration(data, data.q, data.v, data.tau)  # the contact forces
         pin.forwardKinematics(robot, data.pin_data, data.q, data.v)
         pin.updateFramePlacements(robot, data.pin_data)
         com = data.pin_data.oMf[self._pin["com"]]
-        twist = pin.getFrameVelocity(robot, data.pin_data, self._pin["com"],
-                                     pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        twist = pin.getFrameVelocity(
+            robot, data.pin_data, self._pin["com"], pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        )
         n = self.model.joint_count
-        wrenches = contact_wrenches_3d(self.model, self._pin["constraints"],
-                                       data.constraint_datas)
-        return Observation3D(data.q[:n].copy(), data.v[:n].copy(), data.tau.copy(),
-                             com.translation.copy(), com.rotation.copy(), twist.linear.copy(),
-                             twist.angular.copy(), np.concatenate(wrenches),
-                             self._closure(data)[0])
+        wrenches = contact_wrenches_3d(self.model, self._pin["constraints"], data.constraint_datas)
+        return Observation3D(
+            data.q[:n].copy(),
+            data.v[:n].copy(),
+            data.tau.copy(),
+            com.translation.copy(),
+            com.rotation.copy(),
+            twist.linear.copy(),
+            twist.angular.copy(),
+            np.concatenate(wrenches),
+            self._closure(data)[0],
+        )

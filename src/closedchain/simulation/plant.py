@@ -34,7 +34,7 @@ IVP_RTOL, IVP_ATOL = 1e-10, 1e-12
 #: of the paper's paths takes 14, the worst seen 338): beyond it the step size has
 #: collapsed at a singular configuration, and the run fails instead of hanging.
 IVP_MAX_EVALUATIONS = 10_000
-UNROLL_LIMIT = 8        # RK4 steps per period compiled as one unrolled graph
+UNROLL_LIMIT = 8  # RK4 steps per period compiled as one unrolled graph
 
 
 class _StepCollapse(Exception):
@@ -42,12 +42,15 @@ class _StepCollapse(Exception):
 
 
 def _torque_limit(limit, joints: int):
-    values = np.atleast_1d(np.asarray(limit, dtype=float)) if not isinstance(limit, (bool, str)) \
+    values = (
+        np.atleast_1d(np.asarray(limit, dtype=float))
+        if not isinstance(limit, (bool, str))
         else np.array([np.nan])
-    if values.shape not in ((1,), (joints,)) or not np.all(np.isfinite(values)) or \
-            not np.all(values > 0):
-        raise ParameterError(f"torque_limit = {limit!r}: expected a positive number (N m) or "
-                             f"one per joint ({joints})")
+    )
+    if values.shape not in ((1,), (joints,)) or not np.all(np.isfinite(values)) or not np.all(values > 0):
+        raise ParameterError(
+            f"torque_limit = {limit!r}: expected a positive number (N m) or one per joint ({joints})"
+        )
     return float(values[0]) if values.shape == (1,) else tuple(values.tolist())
 
 
@@ -157,9 +160,9 @@ class Plant(Protocol):
 
     # read-only members (the plants are frozen dataclasses)
     @property
-    def model(self) -> Mechanism: ...       # the plant's Mechanism: geometry, masses, start
+    def model(self) -> Mechanism: ...  # the plant's Mechanism: geometry, masses, start
     @property
-    def torque_limit(self) -> float | tuple: ...    # N m, one for every joint or one per joint
+    def torque_limit(self) -> float | tuple: ...  # N m, one for every joint or one per joint
     @property
     def reports_closure(self) -> bool: ...  # True when the closure is enforced (engines)
 

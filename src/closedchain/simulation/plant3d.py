@@ -33,8 +33,7 @@ from ..errors import ParameterError
 from .plant import rk4_period, saturated_torque
 from .loop3d import SimulationResult3D, simulate_3d  # noqa: F401  (their home before)
 
-__all__ = ["DEFAULT_STABILIZATION", "Observation3D", "ReducedPlant3D", "SimulationResult3D",
-           "simulate_3d"]
+__all__ = ["DEFAULT_STABILIZATION", "Observation3D", "ReducedPlant3D", "SimulationResult3D", "simulate_3d"]
 
 #: Baumgarte gains (kp 1/s^2, kd 1/s) of the plant: a double pole at -20 1/s.
 DEFAULT_STABILIZATION = (400.0, 40.0)
@@ -101,8 +100,9 @@ def check_chain_and_limit(model, torque_limit) -> None:
     n = model.joint_count
     limit = np.atleast_1d(np.asarray(torque_limit, dtype=float))
     if limit.shape not in ((1,), (n,)) or not np.all(limit > 0):
-        raise ParameterError(f"torque_limit = {torque_limit!r}: expected a positive "
-                             f"number (N m) or one per joint ({n})")
+        raise ParameterError(
+            f"torque_limit = {torque_limit!r}: expected a positive number (N m) or one per joint ({n})"
+        )
 
 
 @dataclass(frozen=True)
@@ -138,8 +138,11 @@ class ReducedPlant3D:
     def __post_init__(self):
         check_chain_and_limit(self.model, self.torque_limit)
         object.__setattr__(self, "substeps", positive_integer(self.substeps, "rk4_substeps"))
-        object.__setattr__(self, "stabilization", tuple(float(v) for v in as_vector(
-            self.stabilization, 2, "stabilization (kp, kd)")))
+        object.__setattr__(
+            self,
+            "stabilization",
+            tuple(float(v) for v in as_vector(self.stabilization, 2, "stabilization (kp, kd)")),
+        )
 
     def derivative(self, state, tau):
         """s' with the Baumgarte terms, on CasADi columns.
@@ -157,8 +160,7 @@ class ReducedPlant3D:
             (q_dot, q_ddot).
         """
         n = self.model.joint_count
-        motion = dynamics_graph(self.model, state[:n], state[n:], tau,
-                                stabilization=self.stabilization)
+        motion = dynamics_graph(self.model, state[:n], state[n:], tau, stabilization=self.stabilization)
         return ca.vertcat(state[n:], motion.q_ddot)
 
     def _function(self, key, build) -> FastFunction:
@@ -208,8 +210,9 @@ class ReducedPlant3D:
         derivative = derivative if derivative is not None else self.derivative_function()
         if limit is None:
             limit = ca.DM(np.broadcast_to(np.asarray(self.torque_limit, float), (n,)))
-        final = rk4_period(derivative, state, lambda e: saturated_torque(tau0, u, e, limit),
-                           period, self.substeps)
+        final = rk4_period(
+            derivative, state, lambda e: saturated_torque(tau0, u, e, limit), period, self.substeps
+        )
         return final, saturated_torque(tau0, u, period, limit)
 
     def _rk4(self, period: float) -> ca.Function:
@@ -232,10 +235,19 @@ class ReducedPlant3D:
         tips = tip_terms(mech, q, q_dot)
         state = _object_state(mech, q, q_dot, tips)
         motion = dynamics_graph(mech, q, q_dot, tau, stabilization=self.stabilization)
-        return ca.Function("observe_3d", [q, q_dot, tau], [
-            state.com, state.rotation, state.velocity, state.angular_velocity,
-            ca.vertcat(*motion.wrenches), ca.mmax(ca.fabs(_closure(mech, state, tips)))],
-            {"cse": True})
+        return ca.Function(
+            "observe_3d",
+            [q, q_dot, tau],
+            [
+                state.com,
+                state.rotation,
+                state.velocity,
+                state.angular_velocity,
+                ca.vertcat(*motion.wrenches),
+                ca.mmax(ca.fabs(_closure(mech, state, tips))),
+            ],
+            {"cse": True},
+        )
 
     def reset(self, q, tau) -> PlantData3D:
         """Data of the chain at rest.
@@ -258,8 +270,9 @@ class ReducedPlant3D:
             An argument of the wrong size.
         """
         n = self.model.joint_count
-        return PlantData3D(np.concatenate([as_vector(q, n, "q"), np.zeros(n)]),
-                           as_vector(tau, n, "tau").copy())
+        return PlantData3D(
+            np.concatenate([as_vector(q, n, "q"), np.zeros(n)]), as_vector(tau, n, "tau").copy()
+        )
 
     def step(self, data: PlantData3D, u, period: float) -> None:
         """Advance ``data`` in place by one period of held torque rate.
@@ -280,8 +293,7 @@ class ReducedPlant3D:
         """
         n = self.model.joint_count
         u = as_vector(u, n, "u")
-        data.state = self._function(("rk4", period), lambda: self._rk4(period))(
-            data.state, data.tau, u)[0]
+        data.state = self._function(("rk4", period), lambda: self._rk4(period))(data.state, data.tau, u)[0]
         limit = np.asarray(self.torque_limit, float)
         data.tau = saturated_torque(data.tau, u, period, limit)
 
@@ -307,7 +319,9 @@ class ReducedPlant3D:
         if not np.all(np.isfinite(data.state)):
             raise FloatingPointError("the 3-D plant's state became non-finite")
         q, q_dot = data.state[:n], data.state[n:]
-        com, rotation, velocity, omega, wrenches, closure = self._function(
-            "outputs", self.outputs_function)(q, q_dot, data.tau)
-        return Observation3D(q.copy(), q_dot.copy(), data.tau.copy(), com, rotation, velocity,
-                             omega, wrenches, float(closure))
+        com, rotation, velocity, omega, wrenches, closure = self._function("outputs", self.outputs_function)(
+            q, q_dot, data.tau
+        )
+        return Observation3D(
+            q.copy(), q_dot.copy(), data.tau.copy(), com, rotation, velocity, omega, wrenches, float(closure)
+        )

@@ -16,8 +16,7 @@ from ._engine_common import DEFAULT_LINK_MASS, engine_mechanism, import_engine
 from .plant import Plant
 from .reduced_plant import ReducedPlant
 
-__all__ = ["DEFAULT_LINK_MASS", "ENGINES", "PLANTS", "engine_available", "engine_mechanism",
-           "make_plant"]
+__all__ = ["DEFAULT_LINK_MASS", "ENGINES", "PLANTS", "engine_available", "engine_mechanism", "make_plant"]
 
 PLANTS = ("reduced", "mujoco", "pinocchio")
 ENGINES = PLANTS[1:]
@@ -45,8 +44,15 @@ def engine_available(kind: str) -> bool:
     return importlib.util.find_spec(kind) is not None
 
 
-def make_plant(kind: str, mechanism, *, torque_limit=150.0, link_mass: float = DEFAULT_LINK_MASS,
-               substeps: int = 4, method: str = "rk4") -> Plant:
+def make_plant(
+    kind: str,
+    mechanism,
+    *,
+    torque_limit=150.0,
+    link_mass: float = DEFAULT_LINK_MASS,
+    substeps: int = 4,
+    method: str = "rk4",
+) -> Plant:
     """A plant of ``kind`` ("reduced", "mujoco" or "pinocchio") for ``mechanism`` (a
     Mechanism or a FiveBar).
 
@@ -79,17 +85,20 @@ def make_plant(kind: str, mechanism, *, torque_limit=150.0, link_mass: float = D
         The engine is not installed (with the install line).
     """
     if kind in ENGINES and method != "rk4":
-        raise ParameterError(f"integrator = {method!r}: only the reduced plant offers it; "
-                             f"the {kind} plant integrates with its own RK4 "
-                             "(use integrator = 'rk4')")
+        raise ParameterError(
+            f"integrator = {method!r}: only the reduced plant offers it; "
+            f"the {kind} plant integrates with its own RK4 "
+            "(use integrator = 'rk4')"
+        )
     if kind == "reduced":
-        return ReducedPlant(mechanism, torque_limit=torque_limit, substeps=substeps,
-                            method=method)
+        return ReducedPlant(mechanism, torque_limit=torque_limit, substeps=substeps, method=method)
     if kind not in ENGINES:
         raise ParameterError(f"plant = {kind!r}: expected one of {', '.join(PLANTS)}")
-    import_engine(kind)      # MissingDependencyError with the install line
+    import_engine(kind)  # MissingDependencyError with the install line
     if kind == "mujoco":
         from .mujoco_plant import MujocoPlant
+
         return MujocoPlant(mechanism, torque_limit=torque_limit, link_mass=link_mass)
     from .pinocchio_plant import PinocchioPlant
+
     return PinocchioPlant(mechanism, torque_limit=torque_limit, link_mass=link_mass)

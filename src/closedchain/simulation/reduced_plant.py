@@ -31,8 +31,19 @@ from ..model._ops import ops_for
 from ..model.closure import Chart
 from ..model.dynamics import chain_dynamics
 from ..model.mechanism import Mechanism, as_mechanism
-from .plant import (BACKENDS, IVP_ATOL, IVP_MAX_EVALUATIONS, IVP_RTOL, METHODS, UNROLL_LIMIT,
-                    Observation, _StepCollapse, _torque_limit, rk4_period, saturated_torque)
+from .plant import (
+    BACKENDS,
+    IVP_ATOL,
+    IVP_MAX_EVALUATIONS,
+    IVP_RTOL,
+    METHODS,
+    UNROLL_LIMIT,
+    Observation,
+    _StepCollapse,
+    _torque_limit,
+    rk4_period,
+    saturated_torque,
+)
 
 __all__ = ["ReducedPlant", "ReducedPlantData"]
 
@@ -74,7 +85,7 @@ class ReducedPlant:
         A non-positive or mis-sized torque limit, an unknown method or backend, substeps < 1.
     """
 
-    model: Mechanism                # (a FiveBar too: made a Mechanism at init)
+    model: Mechanism  # (a FiveBar too: made a Mechanism at init)
     torque_limit: float | tuple = 150.0
     substeps: int = 4
     method: str = "rk4"
@@ -86,8 +97,7 @@ class ReducedPlant:
     def __post_init__(self):
         mechanism = as_mechanism(self.model)
         object.__setattr__(self, "model", mechanism)
-        object.__setattr__(self, "torque_limit", _torque_limit(self.torque_limit,
-                                                               mechanism.joint_count))
+        object.__setattr__(self, "torque_limit", _torque_limit(self.torque_limit, mechanism.joint_count))
         if self.backend not in BACKENDS:
             raise ParameterError(f"backend = {self.backend!r}: expected one of {', '.join(BACKENDS)}")
         if self.method not in METHODS:
@@ -129,7 +139,7 @@ class ReducedPlant:
         ops = ops_for(state)
         m = self.chart.size
         q, pose = self.chart.configuration(state[0:m], what="the plant's object pose")
-        q_dot, pose_dot = self.chart.rates(q, pose, state[m:2 * m])
+        q_dot, pose_dot = self.chart.rates(q, pose, state[m : 2 * m])
         return (ops.vector(q), ops.vector(q_dot), ops.vector(pose), ops.vector(pose_dot))
 
     def derivative(self, state, tau):
@@ -151,9 +161,11 @@ class ReducedPlant:
         q, q_dot, pose, pose_dot = self.configuration(state)
         motion = chain_dynamics(self.model, q, q_dot, pose, pose_dot, tau)
         size = self.model.object.pose_size
-        accel = self.chart.acceleration([motion.q_ddot[k] for k in range(self.model.joint_count)],
-                                        [motion.pose_ddot[k] for k in range(size)])
-        return ops.concat([state[self.chart.size:], ops.vector(accel)])
+        accel = self.chart.acceleration(
+            [motion.q_ddot[k] for k in range(self.model.joint_count)],
+            [motion.pose_ddot[k] for k in range(size)],
+        )
+        return ops.concat([state[self.chart.size :], ops.vector(accel)])
 
     def outputs(self, state, tau):
         """What :meth:`observe` reports, at a state.
@@ -199,8 +211,11 @@ class ReducedPlant:
 
     # ------------------------------------------------------------ compiled
     def _symbols(self):
-        return (ca.SX.sym("s", 2 * self.chart.size), ca.SX.sym("tau", self.model.joint_count),
-                ca.SX.sym("u", self.model.joint_count))
+        return (
+            ca.SX.sym("s", 2 * self.chart.size),
+            ca.SX.sym("tau", self.model.joint_count),
+            ca.SX.sym("u", self.model.joint_count),
+        )
 
     def derivative_function(self) -> ca.Function:
         """:meth:`derivative` as one CasADi function ``f(s, tau)``.
@@ -215,9 +230,9 @@ class ReducedPlant:
         """
         if "derivative" not in self._compiled:
             state, tau, _ = self._symbols()
-            self._compiled["derivative"] = ca.Function("derivative", [state, tau],
-                                                       [self.derivative(state, tau)],
-                                                       {"cse": True})
+            self._compiled["derivative"] = ca.Function(
+                "derivative", [state, tau], [self.derivative(state, tau)], {"cse": True}
+            )
         return self._compiled["derivative"]
 
     def _rk4_function(self, period: float, substeps: int) -> ca.Function:
@@ -228,29 +243,27 @@ class ReducedPlant:
             state, tau0, u = self._symbols()
             derivative = self.derivative_function()
             if substeps <= UNROLL_LIMIT:
-                final = rk4_period(derivative, state, lambda s: self.torque_at(tau0, u, s),
-                                   period, substeps)
-                self._compiled[key] = ca.Function("rk4_period", [state, tau0, u], [final],
-                                                  {"cse": True})
+                final = rk4_period(derivative, state, lambda s: self.torque_at(tau0, u, s), period, substeps)
+                self._compiled[key] = ca.Function("rk4_period", [state, tau0, u], [final], {"cse": True})
             else:
                 start, h = ca.SX.sym("start"), period / substeps
-                one = rk4_period(derivative, state,
-                                 lambda s: self.torque_at(tau0, u, start + s), h, 1)
+                one = rk4_period(derivative, state, lambda s: self.torque_at(tau0, u, start + s), h, 1)
                 step = ca.Function("rk4_step", [state, tau0, u, start], [one], {"cse": True})
                 chain = step.mapaccum("rk4_steps", substeps)
                 starts = ca.DM([[i * h for i in range(substeps)]])
                 self._compiled[key] = ca.Function(
-                    "rk4_period", [state, tau0, u],
-                    [chain(state, ca.repmat(tau0, 1, substeps), ca.repmat(u, 1, substeps),
-                           starts)[:, -1]])
+                    "rk4_period",
+                    [state, tau0, u],
+                    [chain(state, ca.repmat(tau0, 1, substeps), ca.repmat(u, 1, substeps), starts)[:, -1]],
+                )
         return self._compiled[key]
 
     def _outputs_function(self) -> ca.Function:
         if "outputs" not in self._compiled:
             state, tau, _ = self._symbols()
-            self._compiled["outputs"] = ca.Function("outputs", [state, tau],
-                                                    [ca.vertcat(*self.outputs(state, tau))],
-                                                    {"cse": True})
+            self._compiled["outputs"] = ca.Function(
+                "outputs", [state, tau], [ca.vertcat(*self.outputs(state, tau))], {"cse": True}
+            )
         return self._compiled["outputs"]
 
     def _fast(self, key, build) -> FastFunction:
@@ -292,11 +305,13 @@ class ReducedPlant:
         u = as_vector(u, n, "u")
         if self.method == "rk4":
             if self.backend == "casadi":
-                final = self._fast(("rk4", period, self.substeps),
-                                   lambda: self._rk4_function(period, self.substeps))(state, tau, u)[0]
+                final = self._fast(
+                    ("rk4", period, self.substeps), lambda: self._rk4_function(period, self.substeps)
+                )(state, tau, u)[0]
             else:
-                final = rk4_period(self.derivative, state,
-                                   lambda s: self.torque_at(tau, u, s), period, self.substeps)
+                final = rk4_period(
+                    self.derivative, state, lambda s: self.torque_at(tau, u, s), period, self.substeps
+                )
         else:
             final = self._solve_ivp(state, tau, u, period)
         return final, self.torque_at(tau, u, period)
@@ -306,6 +321,7 @@ class ReducedPlant:
         right-hand-side evaluations (beyond them the step size has collapsed at a singular
         configuration: the run fails instead of hanging)."""
         from scipy.integrate import solve_ivp  # here: 0.3 s to import, rk4 needs none
+
         count = [0]
 
         def rhs(s, y):
@@ -313,14 +329,15 @@ class ReducedPlant:
             if count[0] > IVP_MAX_EVALUATIONS:
                 raise _StepCollapse
             return self.derivative(y, self.torque_at(tau, u, s))
+
         try:
-            solution = solve_ivp(rhs, (0.0, period), state, method="DOP853", rtol=IVP_RTOL,
-                                 atol=IVP_ATOL)
+            solution = solve_ivp(rhs, (0.0, period), state, method="DOP853", rtol=IVP_RTOL, atol=IVP_ATOL)
         except _StepCollapse:
             raise FloatingPointError(
                 f"solve_ivp took more than {IVP_MAX_EVALUATIONS} evaluations in one control "
                 "period (its step size collapsed: an arm is at or near a stretched or folded "
-                "pose)") from None
+                "pose)"
+            ) from None
         if not solution.success or not np.all(np.isfinite(solution.y[:, -1])):
             raise FloatingPointError(f"solve_ivp failed: {solution.message}")
         return solution.y[:, -1]
@@ -342,10 +359,13 @@ class ReducedPlant:
         -------
         ReducedPlantData
         """
-        chart = self.chart.from_configuration(list(as_vector(q, self.model.joint_count, "q")),
-                                              list(np.asarray(pose, dtype=float)))
-        return ReducedPlantData(np.concatenate([chart, np.zeros(self.chart.size)]),
-                              as_vector(tau, self.model.joint_count, "tau").copy())
+        chart = self.chart.from_configuration(
+            list(as_vector(q, self.model.joint_count, "q")), list(np.asarray(pose, dtype=float))
+        )
+        return ReducedPlantData(
+            np.concatenate([chart, np.zeros(self.chart.size)]),
+            as_vector(tau, self.model.joint_count, "tau").copy(),
+        )
 
     def step(self, data: ReducedPlantData, u, period: float) -> None:
         """Advance ``data`` in place by one control period of held ``u``.
@@ -382,7 +402,8 @@ class ReducedPlant:
         if not np.all(np.isfinite(state)):
             raise FloatingPointError(
                 "the plant state became non-finite during the last control period (an arm "
-                "passed a stretched or folded pose between samples)")
+                "passed a stretched or folded pose between samples)"
+            )
         n, size = self.model.joint_count, self.model.object.pose_size
         values = None
         if self.backend == "casadi":
@@ -391,7 +412,7 @@ class ReducedPlant:
                 cuts = np.cumsum([n, n, size, size])
                 values = np.split(flat, cuts)
         if values is None:
-            try:   # numpy path: the closure check names the arm, the point and the reach
+            try:  # numpy path: the closure check names the arm, the point and the reach
                 values = [np.asarray(v, dtype=float) for v in self.outputs(state, tau)]
             except UnreachableError as error:
                 raise UnreachableError(f"the plant left the closure: {error}") from None

@@ -13,8 +13,14 @@ import numpy as np
 if TYPE_CHECKING:
     from .limits import Failure
 
-__all__ = ["RunLayout", "RunStatus", "SimulationResult", "force_error", "timeseries_columns",
-           "tracking_error"]
+__all__ = [
+    "RunLayout",
+    "RunStatus",
+    "SimulationResult",
+    "force_error",
+    "timeseries_columns",
+    "tracking_error",
+]
 
 
 class RunStatus(str, Enum):
@@ -50,6 +56,7 @@ def tracking_error(position, desired):
     if isinstance(position, np.ndarray):
         return np.linalg.norm(position - desired, axis=-1)
     import casadi as ca
+
     return ca.norm_2(position - desired)
 
 
@@ -75,6 +82,7 @@ def force_error(internal, desired, controlled=None):
             difference = np.where(controlled, difference, 0.0)
         return np.linalg.norm(difference, axis=-1)
     import casadi as ca
+
     return ca.norm_2(internal - desired)
 
 
@@ -113,7 +121,7 @@ class RunLayout:
         -------
         RunLayout
         """
-        pose = ("x", "y", "angle")[:mechanism.object.pose_size]
+        pose = ("x", "y", "angle")[: mechanism.object.pose_size]
         wrenches = []
         for k, grasp in enumerate(mechanism.grasps, start=1):
             wrenches += [f"F{k}x", f"F{k}y"] + ([f"M{k}"] if grasp.kind.constraints == 3 else [])
@@ -140,12 +148,21 @@ def timeseries_columns(layout: RunLayout, *, closure: bool = False) -> list[str]
     list of str
         1 + 4 pose_size + 2 n_q + n_c + 2 n_int names (+ 1 with ``closure``).
     """
-    rates = ("vx", "vy", "omega")[:len(layout.pose)]
+    rates = ("vx", "vy", "omega")[: len(layout.pose)]
     joints = [f"theta{k + 1}" for k in range(len(layout.joints))]
     torques = [f"tau{k + 1}" for k in range(len(layout.joints))]
-    return (["t", *layout.pose, *(f"{p}_d" for p in layout.pose), *rates,
-             *(f"{r}_d" for r in rates), *joints, *torques, *layout.wrenches, *layout.internal,
-             *(f"{i}_d" for i in layout.internal)] + (["closure_error"] if closure else []))
+    return [
+        "t",
+        *layout.pose,
+        *(f"{p}_d" for p in layout.pose),
+        *rates,
+        *(f"{r}_d" for r in rates),
+        *joints,
+        *torques,
+        *layout.wrenches,
+        *layout.internal,
+        *(f"{i}_d" for i in layout.internal),
+    ] + (["closure_error"] if closure else [])
 
 
 @dataclass(frozen=True)
@@ -322,9 +339,18 @@ class SimulationResult:
         ndarray, shape (n, n_columns)
             SI units; n_columns = len(:attr:`columns`).
         """
-        blocks = [self.time, self.pose, self.pose_desired, self.pose_rate,
-                  self.pose_rate_desired, self.theta, self.torque, self.wrenches, self.internal,
-                  self.internal_desired]
+        blocks = [
+            self.time,
+            self.pose,
+            self.pose_desired,
+            self.pose_rate,
+            self.pose_rate_desired,
+            self.theta,
+            self.torque,
+            self.wrenches,
+            self.internal,
+            self.internal_desired,
+        ]
         if self.reports_closure:
             blocks.append(self.closure_error)
         return np.column_stack(blocks)
@@ -344,5 +370,4 @@ class SimulationResult:
         table = self.table()
         if not np.all(np.isfinite(table)):
             raise ValueError("refusing to write non-finite values to timeseries.csv")
-        np.savetxt(path, table, delimiter=",", header=",".join(self.columns),
-                   comments="", fmt="%.10g")
+        np.savetxt(path, table, delimiter=",", header=",".join(self.columns), comments="", fmt="%.10g")

@@ -35,6 +35,7 @@ INITIAL_TORQUES = ("equilibrium", "zero")
 
 def _definition(controller, mechanism):
     from ..control.outputs import _default_internal
+
     definition = getattr(controller, "internal_forces", None)
     return definition if definition is not None else _default_internal(mechanism)
 
@@ -75,8 +76,10 @@ def start_torques(plant, controller, q, pose, choice="equilibrium") -> np.ndarra
         elif choice == "zero":
             tau = np.zeros(n)
         else:
-            raise ParameterError(f"initial_torques = {choice!r}: expected "
-                                 f"{' or '.join(map(repr, INITIAL_TORQUES))} or {n} torques (N m)")
+            raise ParameterError(
+                f"initial_torques = {choice!r}: expected "
+                f"{' or '.join(map(repr, INITIAL_TORQUES))} or {n} torques (N m)"
+            )
     else:
         tau = as_vector(choice, n, "initial_torques")
     limits = np.broadcast_to(np.asarray(plant.torque_limit, dtype=float), (n,))
@@ -84,7 +87,8 @@ def start_torques(plant, controller, q, pose, choice="equilibrium") -> np.ndarra
     if abs(tau[worst]) > limits[worst]:
         raise ParameterError(
             f"initial torque tau{worst + 1} = {tau[worst]:.6g} N m exceeds torque_limit "
-            f"{limits[worst]:.6g} N m: the actuators cannot hold the object at the start")
+            f"{limits[worst]:.6g} N m: the actuators cannot hold the object at the start"
+        )
     return tau
 
 
@@ -122,11 +126,20 @@ def start_state(plant, controller, initial_pose, *, self_motion=(), initial_torq
     return q, pose, start_torques(plant, controller, q, pose, initial_torques)
 
 
-def simulate(plant, controller, *, initial_position, duration: float,
-             control_period: float = 1e-3, initial_torques="equilibrium", self_motion=(),
-             input_delay: float = 0.0, limits: RunLimits | None = None,
-             measurement_noise=None,
-             progress: Callable[[int, int], None] | None = None) -> SimulationResult:
+def simulate(
+    plant,
+    controller,
+    *,
+    initial_position,
+    duration: float,
+    control_period: float = 1e-3,
+    initial_torques="equilibrium",
+    self_motion=(),
+    input_delay: float = 0.0,
+    limits: RunLimits | None = None,
+    measurement_noise=None,
+    progress: Callable[[int, int], None] | None = None,
+) -> SimulationResult:
     """Run the closed loop from rest (see the module docstring).
 
     Parameters
@@ -174,36 +187,46 @@ def simulate(plant, controller, *, initial_position, duration: float,
         A singular start (before the run).
     """
     if callable(getattr(plant, "evaluate", None)) and callable(getattr(controller, "reset", None)):
-        raise ParameterError(f"plant = a {type(plant).__name__}, controller = a "
-                             f"{type(controller).__name__}: swapped (simulate(plant, controller))")
+        raise ParameterError(
+            f"plant = a {type(plant).__name__}, controller = a "
+            f"{type(controller).__name__}: swapped (simulate(plant, controller))"
+        )
     has_methods(plant, ("reset", "step", "observe"), "plant", "a Plant (reset, step, observe)")
-    has_methods(controller, ("evaluate", "force_setpoint"), "controller",
-                "a Controller (evaluate, force_setpoint)")
+    has_methods(
+        controller, ("evaluate", "force_setpoint"), "controller", "a Controller (evaluate, force_setpoint)"
+    )
     duration = positive(duration, "duration", "s")
     control_period = positive(control_period, "control_period", "s")
     if control_period > duration:
         raise ParameterError(
-            f"control_period = {control_period:g} s: expected at most the duration {duration:g} s")
+            f"control_period = {control_period:g} s: expected at most the duration {duration:g} s"
+        )
     steps = sample_count(duration, control_period)
     whole, remainder = delay_split(input_delay, duration, control_period)
     mechanism = plant.model
     n = mechanism.joint_count
     measurement_noise = noise_rows(measurement_noise, steps, n)
-    q0, pose0, tau = start_state(plant, controller, initial_position, self_motion=self_motion,
-                                 initial_torques=initial_torques)
-    controller.evaluate(0.0, np.concatenate([q0, np.zeros(n), tau]))   # a singular start raises
+    q0, pose0, tau = start_state(
+        plant, controller, initial_position, self_motion=self_motion, initial_torques=initial_torques
+    )
+    controller.evaluate(0.0, np.concatenate([q0, np.zeros(n), tau]))  # a singular start raises
     # A controller with a state (integrators, estimates) gets its memory here and carries it
     # from sample to sample (ControlOutput.memory), as the plant carries its own data.
-    memory = (controller.initial_memory(np.concatenate([q0, np.zeros(n), tau]),
-                                        torque_limit=plant.torque_limit,
-                                        control_period=control_period)
-              if callable(getattr(controller, "initial_memory", None)) else None)
+    memory = (
+        controller.initial_memory(
+            np.concatenate([q0, np.zeros(n), tau]),
+            torque_limit=plant.torque_limit,
+            control_period=control_period,
+        )
+        if callable(getattr(controller, "initial_memory", None))
+        else None
+    )
     memories = []
     data = plant.reset(q0, pose0, tau)
     definition = _definition(controller, mechanism)
     layout = RunLayout.of(mechanism, internal_names(mechanism, definition))
     # A delay of whole periods shifts the commands; the remainder splits each period in two.
-    queue = [("u", np.zeros(n))] * (whole + 1)   # the command in force, then the pending
+    queue = [("u", np.zeros(n))] * (whole + 1)  # the command in force, then the pending
     rows: dict[str, list] = {key: [] for key in _FIELDS}
     status, message, t, failure = RunStatus.SUCCESS, "", 0.0, None
     limits = limits if limits is not None else RunLimits()
@@ -221,33 +244,50 @@ def simulate(plant, controller, *, initial_position, duration: float,
                 measured = seen.controller_state
                 if measurement_noise is not None:
                     measured = measured.copy()
-                    measured[:2 * n] += measurement_noise[k]
-                output = (controller.evaluate(t, measured) if memory is None else
-                          controller.evaluate(t, measured, memory))   # its errors name t
+                    measured[: 2 * n] += measurement_noise[k]
+                output = (
+                    controller.evaluate(t, measured)
+                    if memory is None
+                    else controller.evaluate(t, measured, memory)
+                )  # its errors name t
             except ClosedChainError as error:
-                status, message, failure = RunStatus.FAILED, str(error), Failure(
-                    Criterion.of_error(error), t)
+                status, message, failure = RunStatus.FAILED, str(error), Failure(Criterion.of_error(error), t)
                 break
             jet = output.reference.pose_jet(size)
             rate = output.u if output.u is not None else np.zeros(n)
             internal = internal_matrix(mechanism, definition, seen.pose) @ seen.wrenches
-            controlled = (np.ones(len(internal), bool) if output.force_controlled is None
-                          else np.asarray(output.force_controlled, bool))
+            controlled = (
+                np.ones(len(internal), bool)
+                if output.force_controlled is None
+                else np.asarray(output.force_controlled, bool)
+            )
             failure = limits.sample_failure(
-                mechanism, t, seen.theta, seen.closure_error,
+                mechanism,
+                t,
+                seen.theta,
+                seen.closure_error,
                 float(tracking_error(seen.pose[0:2], jet[0][0:2])),
-                float(force_error(internal, output.force_desired, controlled)))
+                float(force_error(internal, output.force_desired, controlled)),
+            )
             if failure is not None:
                 status, message = RunStatus.FAILED, limits.message(failure)
                 break
             for key, value in (
-                ("time", t), ("pose", seen.pose), ("pose_desired", jet[0]),
-                ("pose_rate", seen.pose_dot), ("pose_rate_desired", jet[1]),
-                ("theta", seen.theta), ("theta_dot", seen.theta_dot), ("torque", seen.torque),
-                ("torque_rate", rate), ("wrenches", seen.wrenches), ("internal", internal),
+                ("time", t),
+                ("pose", seen.pose),
+                ("pose_desired", jet[0]),
+                ("pose_rate", seen.pose_dot),
+                ("pose_rate_desired", jet[1]),
+                ("theta", seen.theta),
+                ("theta_dot", seen.theta_dot),
+                ("torque", seen.torque),
+                ("torque_rate", rate),
+                ("wrenches", seen.wrenches),
+                ("internal", internal),
                 ("internal_desired", output.force_desired),
                 ("condition_number", output.condition_number),
-                ("closure_error", seen.closure_error), ("internal_controlled", controlled),
+                ("closure_error", seen.closure_error),
+                ("internal_controlled", controlled),
             ):
                 rows[key].append(value)
             if memory is not None:
@@ -266,7 +306,7 @@ def simulate(plant, controller, *, initial_position, duration: float,
                 else:
                     queue.pop(0)
                     _apply(plant, data, queue[0], control_period)
-            except (ClosedChainError, FloatingPointError) as error:   # solve_ivp's bound
+            except (ClosedChainError, FloatingPointError) as error:  # solve_ivp's bound
                 status, message = RunStatus.FAILED, f"t = {t + control_period:.6g} s: {error}"
                 failure = Failure(Criterion.of_error(error), t + control_period)
                 break
@@ -274,14 +314,20 @@ def simulate(plant, controller, *, initial_position, duration: float,
         if not is_interrupt(error):
             raise
         status, message = RunStatus.INTERRUPTED, f"interrupted (Ctrl-C) at t = {t:.6g} s"
-        kept = min(len(value) for value in rows.values())        # a sample cut mid-way
+        kept = min(len(value) for value in rows.values())  # a sample cut mid-way
         rows = {key: value[:kept] for key, value in rows.items()}
     arrays = {key: _stack(value, key, n, size, layout) for key, value in rows.items()}
-    result = SimulationResult(**arrays, layout=layout, torque_limit=plant.torque_limit,
-                              control_period=control_period,
-                              reports_closure=plant.reports_closure, status=status,
-                              message=message, failure=failure,
-                              controller_memory=tuple(memories[:len(arrays["time"])]))
+    result = SimulationResult(
+        **arrays,
+        layout=layout,
+        torque_limit=plant.torque_limit,
+        control_period=control_period,
+        reports_closure=plant.reports_closure,
+        status=status,
+        message=message,
+        failure=failure,
+        controller_memory=tuple(memories[: len(arrays["time"])]),
+    )
     return judge(result, limits)
 
 
@@ -303,20 +349,34 @@ def judge(result: SimulationResult, limits: RunLimits) -> SimulationResult:
     """
     if result.status != RunStatus.SUCCESS:
         return result
-    miss = limits.tolerance_miss(result.time, result.position_error, result.angle_error,
-                                 result.force_error)
+    miss = limits.tolerance_miss(result.time, result.position_error, result.angle_error, result.force_error)
     if miss is None:
         return result
     unit = {"tolerance_tracking": "m", "tolerance_angle": "rad"}.get(miss.criterion.value, "N")
-    message = (f"out of tolerance: {miss.criterion.value.split('_')[1]} error "
-               f"{miss.value:.3g} {unit} at t = {miss.time_s:.6g} s > {miss.limit:.3g} {unit}")
-    return dataclasses.replace(result, status=RunStatus.OUT_OF_TOLERANCE, message=message,
-                               failure=miss)
+    message = (
+        f"out of tolerance: {miss.criterion.value.split('_')[1]} error "
+        f"{miss.value:.3g} {unit} at t = {miss.time_s:.6g} s > {miss.limit:.3g} {unit}"
+    )
+    return dataclasses.replace(result, status=RunStatus.OUT_OF_TOLERANCE, message=message, failure=miss)
 
 
-_FIELDS = ("time", "pose", "pose_desired", "pose_rate", "pose_rate_desired", "theta",
-           "theta_dot", "torque", "torque_rate", "wrenches", "internal", "internal_desired",
-           "condition_number", "closure_error", "internal_controlled")
+_FIELDS = (
+    "time",
+    "pose",
+    "pose_desired",
+    "pose_rate",
+    "pose_rate_desired",
+    "theta",
+    "theta_dot",
+    "torque",
+    "torque_rate",
+    "wrenches",
+    "internal",
+    "internal_desired",
+    "condition_number",
+    "closure_error",
+    "internal_controlled",
+)
 
 
 def _stack(values, key, n, size, layout):
@@ -324,11 +384,19 @@ def _stack(values, key, n, size, layout):
     kind = bool if key == "internal_controlled" else float
     if values:
         return np.array(values, dtype=kind)
-    width = {"time": None, "condition_number": None, "closure_error": None,
-             "pose": size, "pose_desired": size, "pose_rate": size, "pose_rate_desired": size,
-             "wrenches": len(layout.wrenches), "internal": len(layout.internal),
-             "internal_desired": len(layout.internal),
-             "internal_controlled": len(layout.internal)}.get(key, n)
+    width = {
+        "time": None,
+        "condition_number": None,
+        "closure_error": None,
+        "pose": size,
+        "pose_desired": size,
+        "pose_rate": size,
+        "pose_rate_desired": size,
+        "wrenches": len(layout.wrenches),
+        "internal": len(layout.internal),
+        "internal_desired": len(layout.internal),
+        "internal_controlled": len(layout.internal),
+    }.get(key, n)
     return np.zeros(0) if width is None else np.zeros((0, width), dtype=kind)
 
 

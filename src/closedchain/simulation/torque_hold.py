@@ -42,7 +42,7 @@ class TorqueHoldPlant:
         A plant without ``reset``, ``step`` or ``observe``.
     """
 
-    plant: Any          # a 3-D plant (duck-typed: model, torque_limit, reset, step, observe)
+    plant: Any  # a 3-D plant (duck-typed: model, torque_limit, reset, step, observe)
     # simulate_3d recognises this class: a delayed command from it is a torque (module doc).
 
     def __post_init__(self):

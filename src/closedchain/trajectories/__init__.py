@@ -29,10 +29,29 @@ the sample, the protocol, the profiles, :class:`CallableTrajectory`; ``_lines``:
 
 from __future__ import annotations
 
-from ._base import PROFILES, CallableTrajectory, Trajectory, TrajectorySample, path_distances, \
-    profile_value, sampled_path
+from ._base import (
+    PROFILES,
+    CallableTrajectory,
+    Trajectory,
+    TrajectorySample,
+    path_distances,
+    profile_value,
+    sampled_path,
+)
 from ._curves import Circle, FigureEight
 from ._lines import Hold, Line, Turning
 
-__all__ = ["TrajectorySample", "Trajectory", "Line", "Circle", "FigureEight", "CallableTrajectory",
-           "Hold", "Turning", "path_distances", "profile_value", "sampled_path", "PROFILES"]
+__all__ = [
+    "TrajectorySample",
+    "Trajectory",
+    "Line",
+    "Circle",
+    "FigureEight",
+    "CallableTrajectory",
+    "Hold",
+    "Turning",
+    "path_distances",
+    "profile_value",
+    "sampled_path",
+    "PROFILES",
+]

@@ -137,13 +137,14 @@ def _polyline_distance(point: np.ndarray, vertices: np.ndarray):
     elif len(points) == 1 or len(vertices) <= 64:
         distances = _full_scan(points, vertices)
     else:
-        from scipy.spatial import cKDTree       # (scipy: imported only where a run is measured)
+        from scipy.spatial import cKDTree  # (scipy: imported only where a run is measured)
+
         half = 0.5 * float(np.max(np.linalg.norm(np.diff(vertices, axis=0), axis=1)))
-        near, index = cKDTree(vertices).query(points, k=16)                    # (m, 16)
+        near, index = cKDTree(vertices).query(points, k=16)  # (m, 16)
         # slack: the bound's own rounding (ulps of the scene's size), never a lost segment
         covered = near[:, -1] > near[:, 0] + half + 1e-9 * (1.0 + float(np.max(np.abs(vertices))))
         segments = np.clip(np.concatenate([index - 1, index], axis=1), 0, len(vertices) - 2)
-        starts = vertices[segments]                                             # (m, 32, 2)
+        starts = vertices[segments]  # (m, 32, 2)
         segment = vertices[segments + 1] - starts
         length_sq = np.einsum("mki,mki->mk", segment, segment)
         safe = np.where(length_sq > 0.0, length_sq, 1.0)
@@ -164,14 +165,15 @@ def _full_scan(points: np.ndarray, vertices: np.ndarray) -> np.ndarray:
     safe = np.where(length_sq > 0.0, length_sq, 1.0)
     distances = np.empty(len(points))
     for first in range(0, len(points), 128):
-        relative = points[first:first + 128, None, :] - starts                  # (c, k, 2)
+        relative = points[first : first + 128, None, :] - starts  # (c, k, 2)
         s = np.clip(np.einsum("cki,ki->ck", relative, segment) / safe, 0.0, 1.0)
-        distances[first:first + 128] = np.min(
-            np.linalg.norm(relative - s[..., None] * segment, axis=2), axis=1)
+        distances[first : first + 128] = np.min(
+            np.linalg.norm(relative - s[..., None] * segment, axis=2), axis=1
+        )
     return distances
 
 
-def _point_distance(point, centre) -> Any:          # float, or (m,) for (m, 2) points
+def _point_distance(point, centre) -> Any:  # float, or (m,) for (m, 2) points
     """|point - centre| (m): a float for a point (2,), (m,) for points (m, 2)."""
     offset = np.subtract(point, centre)
     distance = np.hypot(offset[..., 0], offset[..., 1])
@@ -201,7 +203,7 @@ def path_distances(trajectory, points, duration: float) -> np.ndarray:
     """
     points = np.asarray(points, dtype=float).reshape(-1, 2)
     inner = trajectory
-    while getattr(type(inner), "_turns", False):          # a Turning: its path's distance
+    while getattr(type(inner), "_turns", False):  # a Turning: its path's distance
         inner = inner.path
     if getattr(type(inner), "_batched_distance", False):
         return np.asarray(trajectory.distance_to_path(points, duration), float).reshape(len(points))
@@ -297,7 +299,8 @@ class CallableTrajectory:
         if not isinstance(values, (tuple, list)) or len(values) != 4:
             raise ShapeError(
                 f"trajectory function at t = {t:g} s returned {type(values).__name__}; "
-                "expected a tuple (position, velocity, acceleration, jerk)")
+                "expected a tuple (position, velocity, acceleration, jerk)"
+            )
         names = ("position", "velocity", "acceleration", "jerk")
         p, v, a, j = (as_vector(v, 2, f"trajectory {n} at t = {t:g} s") for v, n in zip(values, names))
         return TrajectorySample(p, v, a, j)
@@ -317,5 +320,4 @@ class CallableTrajectory:
         float
             m.
         """
-        return _polyline_distance(np.asarray(point, float),
-                                  sampled_path(self, duration, self.path_samples))
+        return _polyline_distance(np.asarray(point, float), sampled_path(self, duration, self.path_samples))

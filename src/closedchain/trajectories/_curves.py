@@ -57,7 +57,8 @@ class Circle:
         object.__setattr__(self, "start_angle", float(angle))
         if isinstance(self.direction, bool) or self.direction not in (-1, 1):
             raise ParameterError(
-                f"direction = {self.direction!r}: expected 1 (counter-clockwise) or -1 (clockwise)")
+                f"direction = {self.direction!r}: expected 1 (counter-clockwise) or -1 (clockwise)"
+            )
 
     def sample(self, t: float) -> TrajectorySample:
         """The point on the circle at angle phi(t), with its derivatives.
@@ -78,8 +79,12 @@ class Circle:
         radial = np.array([math.cos(phi), math.sin(phi)])
         tangent = np.array([-math.sin(phi), math.cos(phi)])
         r = self.radius
-        return TrajectorySample(np.asarray(self.center) + r * radial, r * omega * tangent,
-                                -r * omega**2 * radial, -r * omega**3 * tangent)
+        return TrajectorySample(
+            np.asarray(self.center) + r * radial,
+            r * omega * tangent,
+            -r * omega**2 * radial,
+            -r * omega**3 * tangent,
+        )
 
     def distance_to_path(self, point, duration: float = math.inf) -> float:
         """Distance from a point to the circle, or to the arc traced in a shorter run.
@@ -158,10 +163,12 @@ class FigureEight:
         a, b = self.half_width, self.half_height
         s1, c1 = math.sin(w * t), math.cos(w * t)
         s2, c2 = math.sin(2 * w * t), math.cos(2 * w * t)
-        return TrajectorySample(np.asarray(self.center) + np.array([a * s1, b * s2]),
-                                np.array([a * w * c1, 2 * b * w * c2]),
-                                np.array([-a * w**2 * s1, -4 * b * w**2 * s2]),
-                                np.array([-a * w**3 * c1, -8 * b * w**3 * c2]))
+        return TrajectorySample(
+            np.asarray(self.center) + np.array([a * s1, b * s2]),
+            np.array([a * w * c1, 2 * b * w * c2]),
+            np.array([-a * w**2 * s1, -4 * b * w**2 * s2]),
+            np.array([-a * w**3 * c1, -8 * b * w**3 * c2]),
+        )
 
     def distance_to_path(self, point, duration: float = math.inf) -> float:
         """Distance from a point to the curve traced over [0, min(duration, period)].
@@ -178,5 +185,4 @@ class FigureEight:
         float
             m, to the polyline of 2001 samples of the curve.
         """
-        return _polyline_distance(np.asarray(point, float),
-                                  sampled_path(self, min(duration, self.period)))
+        return _polyline_distance(np.asarray(point, float), sampled_path(self, min(duration, self.period)))

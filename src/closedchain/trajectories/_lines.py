@@ -14,8 +14,7 @@ import numpy as np
 
 from .._checks import as_vector, positive
 from ..errors import ParameterError
-from ._base import PROFILES, Trajectory, TrajectorySample, _point_distance, _polyline_distance, \
-    profile_value
+from ._base import PROFILES, Trajectory, TrajectorySample, _point_distance, _polyline_distance, profile_value
 
 
 @dataclass(frozen=True)
@@ -57,8 +56,7 @@ class Line:
         object.__setattr__(self, "end", tuple(as_vector(self.end, 2, "end").tolist()))
         object.__setattr__(self, "duration", positive(self.duration, "duration", "s"))
         if self.profile not in self.PROFILES:
-            raise ParameterError(
-                f"profile = {self.profile!r}: expected one of {', '.join(self.PROFILES)}")
+            raise ParameterError(f"profile = {self.profile!r}: expected one of {', '.join(self.PROFILES)}")
 
     def sample(self, t: float) -> TrajectorySample:
         """The point along the line at time ``t``: start + s(t) (end - start).
@@ -195,8 +193,7 @@ class Turning:
             object.__setattr__(self, key, float(as_vector([getattr(self, key)], 1, key)[0]))
         object.__setattr__(self, "duration", positive(self.duration, "duration", "s"))
         if self.profile not in PROFILES:
-            raise ParameterError(
-                f"profile = {self.profile!r}: expected one of {', '.join(PROFILES)}")
+            raise ParameterError(f"profile = {self.profile!r}: expected one of {', '.join(PROFILES)}")
 
     def sample(self, t: float) -> TrajectorySample:
         """The path's sample at time ``t`` with the turn's angle and its derivatives.
@@ -216,8 +213,16 @@ class Turning:
         inner = self.path.sample(t)
         s, ds, dds, ddds = profile_value(float(t), self.duration, self.profile)
         turn = self.end_angle - self.start_angle
-        return TrajectorySample(inner.position, inner.velocity, inner.acceleration, inner.jerk,
-                                self.start_angle + s * turn, ds * turn, dds * turn, ddds * turn)
+        return TrajectorySample(
+            inner.position,
+            inner.velocity,
+            inner.acceleration,
+            inner.jerk,
+            self.start_angle + s * turn,
+            ds * turn,
+            dds * turn,
+            ddds * turn,
+        )
 
     def distance_to_path(self, point, duration: float = math.inf) -> float:
         """Distance from a point to ``path``'s path (the turn does not move the position).

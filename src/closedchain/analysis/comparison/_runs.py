@@ -22,7 +22,7 @@ class _Timed:
     def __getattr__(self, name):
         return getattr(self.inner, name)
 
-    def evaluate(self, t, x, *memory):          # memory: a controller with a state
+    def evaluate(self, t, x, *memory):  # memory: a controller with a state
         start = time.perf_counter()
         try:
             return self.inner.evaluate(t, x, *memory)
@@ -44,7 +44,7 @@ def _python_step_times(controller, result) -> list[float]:
         start = time.perf_counter()
         try:
             controller.evaluate(float(result.time[k]), x)
-        except ClosedChainError:          # a failed run's last state: not a timed step
+        except ClosedChainError:  # a failed run's last state: not a timed step
             continue
         seconds.append(time.perf_counter() - start)
     return seconds
@@ -55,6 +55,7 @@ def _remedy_metrics(result, time_grid, *, adapting: bool) -> dict:
     last sample) and the mass estimate at the end (kg; None without adaptation)."""
     late = time_grid >= 1.0 - 1e-12
     memory = tuple(getattr(result, "controller_memory", None) or ())
-    return {"tracking_max_after_1s_m": float(np.max(result.position_error[late]))
-            if late.any() else None,
-            "final_mass_estimate_kg": float(memory[-1].mass) if adapting and memory else None}
+    return {
+        "tracking_max_after_1s_m": float(np.max(result.position_error[late])) if late.any() else None,
+        "final_mass_estimate_kg": float(memory[-1].mass) if adapting and memory else None,
+    }

@@ -21,8 +21,15 @@ from ...control.friction import FrictionSetpoint
 from ..friction import FrictionReport, FrictionSpec, friction_report
 from ..scenario import Scenario, ScenarioRun, run_scenario
 
-__all__ = ["ACTUATOR_LOSS_SCENARIO", "EXTRA_RUNS", "FRICTION_SCENARIO", "FrictionRun",
-           "actuator_loss_run", "extras_lines", "friction_run"]
+__all__ = [
+    "ACTUATOR_LOSS_SCENARIO",
+    "EXTRA_RUNS",
+    "FRICTION_SCENARIO",
+    "FrictionRun",
+    "actuator_loss_run",
+    "extras_lines",
+    "friction_run",
+]
 
 FRICTION_SCENARIO = "dual_arm_box_friction"
 ACTUATOR_LOSS_SCENARIO = "paper_circle_actuator_loss"
@@ -32,6 +39,7 @@ ACTUATOR_LOSS_SCENARIO = "paper_circle_actuator_loss"
 def _shipped(name: str) -> Scenario:
     """A shipped scenario file, loaded once per process."""
     from ..config import load_scenario
+
     return load_scenario(resources.files("closedchain") / "scenarios" / f"{name}.toml")
 
 
@@ -52,13 +60,17 @@ def friction_run(setpoint: str) -> FrictionRun:
     ``setpoint`` ("online": the least squeeze solved at every sample; "constant": the
     file's ``force_setpoint``); its friction margins at every sample."""
     base = _shipped(FRICTION_SCENARIO)
-    assert base.friction is not None              # the shipped file has its [friction]
+    assert base.friction is not None  # the shipped file has its [friction]
     spec = dataclasses.replace(base.friction, setpoint=setpoint)
     scenario = dataclasses.replace(base, friction=spec)
     run = run_scenario(scenario)
     online = run.scenario.controller().force_setpoint
-    report = friction_report(run.result, scenario.mechanism, spec,
-                             setpoint=online if isinstance(online, FrictionSetpoint) else None)
+    report = friction_report(
+        run.result,
+        scenario.mechanism,
+        spec,
+        setpoint=online if isinstance(online, FrictionSetpoint) else None,
+    )
     return FrictionRun(setpoint, spec, report, str(run.result.status.value))
 
 
@@ -66,7 +78,7 @@ def actuator_loss_run(switch: bool) -> ScenarioRun:
     """:data:`ACTUATOR_LOSS_SCENARIO` on the reduced plant, the controller switching to the
     reduced output set at the failure (``switch``) or commanding the dead joint as before."""
     base = _shipped(ACTUATOR_LOSS_SCENARIO)
-    assert base.actuator_failure is not None      # the shipped file has its failure
+    assert base.actuator_failure is not None  # the shipped file has its failure
     failure = dataclasses.replace(base.actuator_failure, switch=switch)
     return run_scenario(dataclasses.replace(base, actuator_failure=failure))
 
@@ -77,7 +89,8 @@ EXTRA_RUNS: dict[str, tuple[Callable[..., Any], object]] = {
     "friction_constant": (friction_run, "constant"),
     "friction_online": (friction_run, "online"),
     "actuator_loss_switched": (actuator_loss_run, True),
-    "actuator_loss_unswitched": (actuator_loss_run, False)}
+    "actuator_loss_unswitched": (actuator_loss_run, False),
+}
 
 
 def _fmt(value, scale: float = 1.0) -> str:
@@ -89,30 +102,43 @@ def extras_lines(extras: dict) -> list[str]:
     friction margin per set-point mode and contact, and the actuator-loss run's errors
     before and after the failure, with and without the switch."""
     lines = []
-    friction = {k: extras[f"friction_{k}"] for k in ("constant", "online")
-                if f"friction_{k}" in extras}
+    friction = {k: extras[f"friction_{k}"] for k in ("constant", "online") if f"friction_{k}" in extras}
     if friction:
         contacts = next(iter(friction.values())).report.contacts
-        lines += ["", f"## Friction margins (`{FRICTION_SCENARIO}`)", "",
-                  "Minimum over the run of mu f_n - |f_t| (N; negative: the contact slips) on "
-                  "the plant's grasp forces, constant set-point against the online squeeze "
-                  "(figure `friction_margin.png`):", "",
-                  "| set-point | status | " + " | ".join(f"{c} N" for c in contacts) +
-                  " | infeasible samples |", "|---|---|" + "---|" * (len(contacts) + 1)]
+        lines += [
+            "",
+            f"## Friction margins (`{FRICTION_SCENARIO}`)",
+            "",
+            "Minimum over the run of mu f_n - |f_t| (N; negative: the contact slips) on "
+            "the plant's grasp forces, constant set-point against the online squeeze "
+            "(figure `friction_margin.png`):",
+            "",
+            "| set-point | status | " + " | ".join(f"{c} N" for c in contacts) + " | infeasible samples |",
+            "|---|---|" + "---|" * (len(contacts) + 1),
+        ]
         for mode, run in friction.items():
             metrics = run.report.metrics()
-            lines.append(f"| {mode} | {run.status} | " + " | ".join(
-                _fmt(metrics["contacts"][c]["min_friction_margin_N"]) for c in contacts) +
-                f" | {len(metrics['infeasible'])} |")
-    lost = {k: extras[f"actuator_loss_{k}"] for k in ("switched", "unswitched")
-            if f"actuator_loss_{k}" in extras}
+            lines.append(
+                f"| {mode} | {run.status} | "
+                + " | ".join(_fmt(metrics["contacts"][c]["min_friction_margin_N"]) for c in contacts)
+                + f" | {len(metrics['infeasible'])} |"
+            )
+    lost = {
+        k: extras[f"actuator_loss_{k}"] for k in ("switched", "unswitched") if f"actuator_loss_{k}" in extras
+    }
     if lost:
         first = next(iter(lost.values())).metrics["actuator_failure"]
-        lines += ["", f"## One actuator lost (`{ACTUATOR_LOSS_SCENARIO}`)", "",
-                  f"Joint {first['joint']} lost at {first['time_s']:g} s ({first['mode']}); "
-                  "max tracking error mm / max controlled force error N, before the failure "
-                  f"and from {first['settle_s']:g} s after it (figure `actuator_loss.png`):", "",
-                  "| controller | status | kept internal | before | after |", "|---|---|---|---|---|"]
+        lines += [
+            "",
+            f"## One actuator lost (`{ACTUATOR_LOSS_SCENARIO}`)",
+            "",
+            f"Joint {first['joint']} lost at {first['time_s']:g} s ({first['mode']}); "
+            "max tracking error mm / max controlled force error N, before the failure "
+            f"and from {first['settle_s']:g} s after it (figure `actuator_loss.png`):",
+            "",
+            "| controller | status | kept internal | before | after |",
+            "|---|---|---|---|---|",
+        ]
         for mode, run in lost.items():
             m = run.metrics["actuator_failure"]
             lines.append(
@@ -120,5 +146,6 @@ def extras_lines(extras: dict) -> list[str]:
                 f"{_fmt(m['before']['tracking_max_m'], 1e3)} / "
                 f"{_fmt(m['before']['force_error_max_N'])} | "
                 f"{_fmt(m['after']['tracking_max_m'], 1e3)} / "
-                f"{_fmt(m['after']['force_error_max_N'])} |")
+                f"{_fmt(m['after']['force_error_max_N'])} |"
+            )
     return lines

@@ -10,11 +10,28 @@ import numpy as np
 from ...control.sampled import force_loop_radius, loop_radii, sampled_outer_loop
 from ..reproduction.claims import FAILS, HOLDS, Claim
 from .extras import extras_lines
-from .study import (CONTROLLERS, DELAYS, FORCE_LIMIT, NO_MASS_SWEEP, PERIODS, REMEDIES,
-                    TIMING_ONLY, TRACKING_LIMIT, Comparison, paths)
+from .study import (
+    CONTROLLERS,
+    DELAYS,
+    FORCE_LIMIT,
+    NO_MASS_SWEEP,
+    PERIODS,
+    REMEDIES,
+    TIMING_ONLY,
+    TRACKING_LIMIT,
+    Comparison,
+    paths,
+)
 
-__all__ = ["comparison_claims", "force_gains", "force_loop_stable", "force_loops_stable",
-           "predicted_map", "render_comparison", "sampled_design_summary"]
+__all__ = [
+    "comparison_claims",
+    "force_gains",
+    "force_loop_stable",
+    "force_loops_stable",
+    "predicted_map",
+    "render_comparison",
+    "sampled_design_summary",
+]
 
 
 def force_loop_stable(gain: float, period: float, delay: float) -> bool:
@@ -37,10 +54,11 @@ def force_loops_stable(gains, period: float, delay: float) -> bool:
     after the linearization the channels are decoupled, so the map is their intersection."""
     return all(force_loop_stable(k, period, delay) for k in dict.fromkeys(gains))
 
+
 PATHS = ("line", "circle", "figure_eight")
-LARGE_FORCE = 0.5      # N: RMS |F_I - F_I,d| above this (over a quarter of |F_I,d| = 1.8 N)
-                       # counts as "large or arbitrary"
-DEGRADES = 3.0         # x: LQR's error away from its operating point vs the paper's
+LARGE_FORCE = 0.5  # N: RMS |F_I - F_I,d| above this (over a quarter of |F_I,d| = 1.8 N)
+# counts as "large or arbitrary"
+DEGRADES = 3.0  # x: LQR's error away from its operating point vs the paper's
 
 
 def _fmt(value, scale=1.0, digits=3) -> str:
@@ -78,30 +96,42 @@ def sampled_design_summary(comparison: Comparison) -> dict | None:
     for p in periods:
         for d in delays:
             try:
-                status = comparison.find("sampled", "circle", control_period=p,
-                                         input_delay=d).metrics["status"]
-            except KeyError:                  # a cell not run: not completed
+                status = comparison.find("sampled", "circle", control_period=p, input_delay=d).metrics[
+                    "status"
+                ]
+            except KeyError:  # a cell not run: not completed
                 continue
             completed.append(status in ("success", "out_of_tolerance"))
-    force_only = np.array([[force_loops_stable(force_gains("circle"), p, d) for d in delays]
-                           for p in periods])
-    nominal = {name: comparison.find(name, "circle").metrics["force_error_max_after_0.1s_N"]
-               for name in ("paper", "sampled")}
+    force_only = np.array(
+        [[force_loops_stable(force_gains("circle"), p, d) for d in delays] for p in periods]
+    )
+    nominal = {
+        name: comparison.find(name, "circle").metrics["force_error_max_after_0.1s_N"]
+        for name in ("paper", "sampled")
+    }
     summary = {}
     if "sampled_force" in comparison.controllers:
         _, _, force_design = comparison.stability("sampled_force")
-        summary = {"sampled_force_stable": int(force_design.sum()),
-                   "sampled_force_agrees": int(np.sum(
-                       predicted_map("sampled_force", periods, delays) == force_design))}
-    return {**summary, "cells": int(grid.size), "sampled_stable": int(grid.sum()),
-            "paper_stable": int(paper.sum()), "sampled_completed": int(sum(completed)),
-            "sampled_predicted": int(predicted_map("sampled", periods, delays).sum()),
-            "paper_agrees_force_and_motion": int(np.sum(
-                predicted_map("paper", periods, delays) == paper)),
-            "paper_agrees_force_only": int(np.sum(force_only == paper)),
-            "unstable_cells_ms": [[1e3 * p, 1e3 * d] for i, p in enumerate(periods)
-                                  for j, d in enumerate(delays) if not grid[i, j]],
-            "nominal_force_error_N": nominal}
+        summary = {
+            "sampled_force_stable": int(force_design.sum()),
+            "sampled_force_agrees": int(
+                np.sum(predicted_map("sampled_force", periods, delays) == force_design)
+            ),
+        }
+    return {
+        **summary,
+        "cells": int(grid.size),
+        "sampled_stable": int(grid.sum()),
+        "paper_stable": int(paper.sum()),
+        "sampled_completed": int(sum(completed)),
+        "sampled_predicted": int(predicted_map("sampled", periods, delays).sum()),
+        "paper_agrees_force_and_motion": int(np.sum(predicted_map("paper", periods, delays) == paper)),
+        "paper_agrees_force_only": int(np.sum(force_only == paper)),
+        "unstable_cells_ms": [
+            [1e3 * p, 1e3 * d] for i, p in enumerate(periods) for j, d in enumerate(delays) if not grid[i, j]
+        ],
+        "nominal_force_error_N": nominal,
+    }
 
 
 def comparison_claims(comparison: Comparison) -> list[Claim]:
@@ -110,8 +140,7 @@ def comparison_claims(comparison: Comparison) -> list[Claim]:
     A claim whose runs are not all in ``comparison`` is skipped.
     """
     claims = []
-    for evaluate in (_claim_minimum_norm, _claim_leader_follower, _claim_qp, _claim_lqr,
-                     _claim_delay):
+    for evaluate in (_claim_minimum_norm, _claim_leader_follower, _claim_qp, _claim_lqr, _claim_delay):
         try:
             claims.append(evaluate(comparison))
         except KeyError:
@@ -127,8 +156,9 @@ def _claim_minimum_norm(comparison: Comparison) -> Claim:
     rms = [_nominal(comparison, "minimum_norm", p)["force_rms_after_0.1s_N"] for p in PATHS]
     paper = [_nominal(comparison, "paper", p)["force_rms_after_0.1s_N"] for p in PATHS]
     return Claim(
-        "A-1", "Sec. I.B", "When the trajectory errors determine the force distribution, "
-        "large internal forces can result.",
+        "A-1",
+        "Sec. I.B",
+        "When the trajectory errors determine the force distribution, large internal forces can result.",
         f"minimum-norm computed torque: RMS |F_I - F_I,d| after 0.1 s = "
         f"{', '.join(f'{v:.2f}' for v in rms)} N (line, circle, figure-eight); the paper's "
         f"controller: {', '.join(f'{v:.4f}' for v in paper)} N",
@@ -136,35 +166,40 @@ def _claim_minimum_norm(comparison: Comparison) -> Claim:
         f"Criterion: RMS force error above {LARGE_FORCE:g} N (over a quarter of |F_I,d|) on "
         "every path. The minimum-norm torques leave the squeeze to whatever the "
         "pseudo-inverse gives.",
-        {"min_norm_force_rms_N": rms, "paper_force_rms_N": paper})
+        {"min_norm_force_rms_N": rms, "paper_force_rms_N": paper},
+    )
 
 
 def _claim_leader_follower(comparison: Comparison) -> Claim:
     rms = [_nominal(comparison, "leader_follower", p)["force_rms_after_0.1s_N"] for p in PATHS]
     return Claim(
-        "A-2", "Sec. I.B", "This is also true when the arms are a master (leader) and a "
+        "A-2",
+        "Sec. I.B",
+        "This is also true when the arms are a master (leader) and a "
         "slave (follower): large or arbitrary internal forces.",
-        f"leader-follower: RMS |F_I - F_I,d| after 0.1 s = "
-        f"{', '.join(f'{v:.3f}' for v in rms)} N",
+        f"leader-follower: RMS |F_I - F_I,d| after 0.1 s = {', '.join(f'{v:.3f}' for v in rms)} N",
         HOLDS if min(rms) > LARGE_FORCE else FAILS,
         f"Criterion: RMS force error above {LARGE_FORCE:g} N on every path. The follower's "
         "impedance turns every tracking error into squeeze: F_I = F_I,d + m (p'' - a_d) "
         "- 2 K e_p - 2 B e_v.",
-        {"leader_follower_force_rms_N": rms})
+        {"leader_follower_force_rms_N": rms},
+    )
 
 
 def _claim_qp(comparison: Comparison) -> Claim:
     qp = np.median([_nominal(comparison, "optimal_load", p)["step_time_median_s"] for p in PATHS])
     paper = np.median([_nominal(comparison, "paper", p)["step_time_median_s"] for p in PATHS])
     return Claim(
-        "A-3", "Sec. I.B", "Optimal load distribution (a linear program in [18]) is "
-        "computationally prohibitive.",
+        "A-3",
+        "Sec. I.B",
+        "Optimal load distribution (a linear program in [18]) is computationally prohibitive.",
         f"QP load distribution: {1e6 * qp:.0f} us per control step against {1e6 * paper:.0f} us "
         f"for the paper's controller ({qp / paper:.2f}x)",
         HOLDS if qp > 1e-3 else FAILS,
         "Criterion: more than the 1 ms control period on this machine. A modern QP "
         "solver makes the optimisation affordable at 1 kHz; the claim is of its time.",
-        {"qp_step_s": float(qp), "paper_step_s": float(paper)})
+        {"qp_step_s": float(qp), "paper_step_s": float(paper)},
+    )
 
 
 def _claim_lqr(comparison: Comparison) -> Claim:
@@ -172,14 +207,17 @@ def _claim_lqr(comparison: Comparison) -> Claim:
     paper = {p: _nominal(comparison, "paper", p)["tracking_max_after_0.5s_m"] for p in PATHS}
     ratio = {p: lqr[p] / paper[p] for p in PATHS}
     return Claim(
-        "A-4", "Sec. III", "Linearization about an operating point [11] leads to "
+        "A-4",
+        "Sec. III",
+        "Linearization about an operating point [11] leads to "
         "unacceptable performance at points far away from the operating point.",
         f"max tracking error after 0.5 s, LQR / paper: "
         f"{', '.join(f'{p}: {1e3 * lqr[p]:.2f} / {1e3 * paper[p]:.2f} mm' for p in PATHS)}",
         HOLDS if ratio["figure_eight"] > DEGRADES else FAILS,
         f"Criterion: on the figure-eight (the largest excursion from the operating point) "
         f"the LQR's error is more than {DEGRADES:g}x the paper's.",
-        {"lqr_tracking_m": lqr, "paper_tracking_m": paper})
+        {"lqr_tracking_m": lqr, "paper_tracking_m": paper},
+    )
 
 
 def _claim_delay(comparison: Comparison) -> Claim:
@@ -192,7 +230,9 @@ def _claim_delay(comparison: Comparison) -> Claim:
     predicted = np.array([[force_loops_stable(gains, p, d) for d in delays] for p in periods])
     agree = int(np.sum(predicted == grid))
     return Claim(
-        "A-5", "Sec. I.B, III, V", "The first-order force loop with integrators alleviates "
+        "A-5",
+        "Sec. I.B, III, V",
+        "The first-order force loop with integrators alleviates "
         "the instability that sampling delay causes in algebraic force distribution.",
         f"stable cells of the period x delay map: paper {paper_cells}, algebraic {alg_cells}; "
         f"largest stable period without delay {_fmt(paper_period, 1e3)} vs "
@@ -208,10 +248,16 @@ def _claim_delay(comparison: Comparison) -> Claim:
         f"{agree} of the {grid.size} cells of the paper's measured map. Algebraic "
         "distribution solves for the force at each sample and has no such loop: a delay "
         "only makes its force lag. A lower force gain would widen the paper's region.",
-        {"paper_cells": paper_cells, "algebraic_cells": alg_cells,
-         "paper_largest": [paper_period, paper_delay],
-         "algebraic_largest": [alg_period, alg_delay],
-         "predicted_cells_agreeing": agree, "cells": int(grid.size), "force_gains": list(gains)})
+        {
+            "paper_cells": paper_cells,
+            "algebraic_cells": alg_cells,
+            "paper_largest": [paper_period, paper_delay],
+            "algebraic_largest": [alg_period, alg_delay],
+            "predicted_cells_agreeing": agree,
+            "cells": int(grid.size),
+            "force_gains": list(gains),
+        },
+    )
 
 
 def _offset_lines(comparison: Comparison, masses) -> list[str]:
@@ -220,13 +266,18 @@ def _offset_lines(comparison: Comparison, masses) -> list[str]:
     laws = [name for name in ("paper", *REMEDIES) if name in comparison.controllers]
     if not any(name in REMEDIES for name in laws):
         return []
-    lines = ["### The steady offset and its remedies", "",
-             "Max tracking error after 1 s (mm), " + " / ".join(f"`{n}`" for n in laws) +
-             "; the adaptive law's final mass estimate (kg) in brackets. The offset of the "
-             "paper's law is proportional to the mass error; integral action and mass "
-             "adaptation remove it (`closedchain.control.integral`, `.adaptive`).", "",
-             "| path | " + " | ".join(f"{m:g} kg" for m in masses) + " |",
-             "|---|" + "---|" * len(masses)]
+    lines = [
+        "### The steady offset and its remedies",
+        "",
+        "Max tracking error after 1 s (mm), "
+        + " / ".join(f"`{n}`" for n in laws)
+        + "; the adaptive law's final mass estimate (kg) in brackets. The offset of the "
+        "paper's law is proportional to the mass error; integral action and mass "
+        "adaptation remove it (`closedchain.control.integral`, `.adaptive`).",
+        "",
+        "| path | " + " | ".join(f"{m:g} kg" for m in masses) + " |",
+        "|---|" + "---|" * len(masses),
+    ]
     for path in ("line", "circle"):
         cells = []
         for mass in masses:
@@ -238,31 +289,35 @@ def _offset_lines(comparison: Comparison, masses) -> list[str]:
                     values.append("-")
                     continue
                 done = m["status"] in ("success", "out_of_tolerance")
-                values.append(_fmt(m.get("tracking_max_after_1s_m"), 1e3) if done
-                              else "lost")
+                values.append(_fmt(m.get("tracking_max_after_1s_m"), 1e3) if done else "lost")
                 estimate = m.get("final_mass_estimate_kg") if name == "adaptive" else estimate
-            cells.append(" / ".join(values) + (f" ({estimate:.4g})" if estimate is not None
-                                               else ""))
+            cells.append(" / ".join(values) + (f" ({estimate:.4g})" if estimate is not None else ""))
         lines.append(f"| {path} | " + " | ".join(cells) + " |")
     return lines + [""]
 
 
-def render_comparison(comparison: Comparison, claims: list[Claim], *,
-                      figures: list[tuple[str, str]], elapsed_s: float) -> str:
+def render_comparison(
+    comparison: Comparison, claims: list[Claim], *, figures: list[tuple[str, str]], elapsed_s: float
+) -> str:
     """The whole ``comparison.md``."""
     base = paths()["circle"]
-    lines = ["# The paper's controller against the alternatives", "",
-             f"Made by `closedchain compare` in {elapsed_s:.0f} s: {len(comparison.results)} "
-             "runs on the reduced plant and, nominal only, on MuJoCo "
-             f"({_limit(base.torque_limit)} N m limit, 1 ms control period unless stated), "
-             "the same reference trajectories and "
-             f"internal-force set-point ({', '.join(f'{v:g}' for v in base.force_setpoint)}) "
-             "for every controller.", "",
-             "## Nominal conditions", "",
-             "| controller | path | max err after 0.5 s mm | RMS err after 0.5 s mm | RMS F_I err "
-             "after 0.1 s N | max F_I err after 0.1 s N | peak torque N m | time at limit s | "
-             "int tau^2 dt N^2 m^2 s | step time us |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "# The paper's controller against the alternatives",
+        "",
+        f"Made by `closedchain compare` in {elapsed_s:.0f} s: {len(comparison.results)} "
+        "runs on the reduced plant and, nominal only, on MuJoCo "
+        f"({_limit(base.torque_limit)} N m limit, 1 ms control period unless stated), "
+        "the same reference trajectories and "
+        f"internal-force set-point ({', '.join(f'{v:g}' for v in base.force_setpoint)}) "
+        "for every controller.",
+        "",
+        "## Nominal conditions",
+        "",
+        "| controller | path | max err after 0.5 s mm | RMS err after 0.5 s mm | RMS F_I err "
+        "after 0.1 s N | max F_I err after 0.1 s N | peak torque N m | time at limit s | "
+        "int tau^2 dt N^2 m^2 s | step time us |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for name in comparison.controllers:
         for path in PATHS:
             try:
@@ -274,67 +329,96 @@ def render_comparison(comparison: Comparison, claims: list[Claim], *,
                 f"{_fmt(m['tracking_rms_after_0.5s_m'], 1e3)} | {_fmt(m['force_rms_after_0.1s_N'])} | "
                 f"{_fmt(m['force_error_max_after_0.1s_N'])} | {_fmt(m['peak_torque_max_Nm'])} | "
                 f"{_fmt(m['time_at_limit_s'])} | {_fmt(m['torque_squared_integral_N2m2s'])} | "
-                f"{_fmt(m['step_time_median_s'], 1e6)} |")
+                f"{_fmt(m['step_time_median_s'], 1e6)} |"
+            )
     engine_rows = [r for r in comparison.results if r.case.plant != "reduced"]
     if engine_rows:
-        lines += ["", "The same on MuJoCo (1e-3 kg links; F_I from the engine's constraint "
-                  "force):", "",
-                  "| controller | path | max err after 0.5 s mm | RMS F_I err after 0.1 s N | "
-                  "max F_I err after 0.1 s N | max closure error um |", "|---|---|---|---|---|---|"]
+        lines += [
+            "",
+            "The same on MuJoCo (1e-3 kg links; F_I from the engine's constraint force):",
+            "",
+            "| controller | path | max err after 0.5 s mm | RMS F_I err after 0.1 s N | "
+            "max F_I err after 0.1 s N | max closure error um |",
+            "|---|---|---|---|---|---|",
+        ]
         for r in engine_rows:
             m = r.metrics
             lines.append(
                 f"| {r.case.controller} | {r.case.path} | "
                 f"{_fmt(m['tracking_max_after_0.5s_m'], 1e3)} | {_fmt(m['force_rms_after_0.1s_N'])} | "
                 f"{_fmt(m['force_error_max_after_0.1s_N'])} | "
-                f"{_fmt(m['max_closure_error_m'], 1e6)} |")
+                f"{_fmt(m['max_closure_error_m'], 1e6)} |"
+            )
     lines += ["", "Controllers:", ""]
     lines += [f"- `{name}`: {CONTROLLERS[name]}" for name in comparison.controllers]
-    lines += ["", "The laws, their gains and how they were matched to the paper's bandwidth are "
-              "documented in `closedchain.control.baselines`."]
-    lines += ["", "## Stability map (circle): control period x input delay", "",
-              f"Stable = the run completes, tracking error after 0.5 s < {100 * TRACKING_LIMIT:g} cm "
-              f"and force error after 0.5 s less than {FORCE_LIMIT:g} N above the same "
-              "controller's in nominal conditions (for the laws that hold F_I,d: force error "
-              f"< {FORCE_LIMIT:g} N).", "",
-              "| controller | largest stable period (no delay) ms | largest stable delay (1 ms) ms |"
-              " map (rows: periods ms; columns: delays ms; S stable, . not, - not run) |",
-              "|---|---|---|---|"]
+    lines += [
+        "",
+        "The laws, their gains and how they were matched to the paper's bandwidth are "
+        "documented in `closedchain.control.baselines`.",
+    ]
+    lines += [
+        "",
+        "## Stability map (circle): control period x input delay",
+        "",
+        f"Stable = the run completes, tracking error after 0.5 s < {100 * TRACKING_LIMIT:g} cm "
+        f"and force error after 0.5 s less than {FORCE_LIMIT:g} N above the same "
+        "controller's in nominal conditions (for the laws that hold F_I,d: force error "
+        f"< {FORCE_LIMIT:g} N).",
+        "",
+        "| controller | largest stable period (no delay) ms | largest stable delay (1 ms) ms |"
+        " map (rows: periods ms; columns: delays ms; S stable, . not, - not run) |",
+        "|---|---|---|---|",
+    ]
     for name in comparison.controllers:
         periods, delays, grid = comparison.stability(name)
         ran = comparison.ran(name)
         period, delay = comparison.largest_stable(name)
-        cells = "<br>".join(f"{1e3 * p:g}: " + " ".join(
-            ("S" if ok else ".") if done else "-" for ok, done in zip(row, done_row))
-            for p, row, done_row in zip(periods, grid, ran))
-        lines.append(f"| {name} | {_fmt(period, 1e3)} | {_fmt(delay, 1e3)} | delays "
-                     f"{' '.join(f'{1e3 * d:g}' for d in delays)}<br>{cells} |")
+        cells = "<br>".join(
+            f"{1e3 * p:g}: "
+            + " ".join(("S" if ok else ".") if done else "-" for ok, done in zip(row, done_row))
+            for p, row, done_row in zip(periods, grid, ran)
+        )
+        lines.append(
+            f"| {name} | {_fmt(period, 1e3)} | {_fmt(delay, 1e3)} | delays "
+            f"{' '.join(f'{1e3 * d:g}' for d in delays)}<br>{cells} |"
+        )
     design = sampled_design_summary(comparison)
     if design is not None:
-        lines += ["", f"The sampled-data design (`sampled`: the paper's law, its gains "
-                  "re-designed for the period and the delay, `closedchain.control.sampled`) "
-                  f"is stable in {design['sampled_stable']} of {design['cells']} cells "
-                  f"(the paper's law: {design['paper_stable']}); "
-                  f"{design['sampled_completed']} of its runs complete, and the channel "
-                  f"models predict {design['sampled_predicted']} stable. Cells it misses "
-                  "(period, delay ms): "
-                  f"{', '.join(f'({p:g}, {d:g})' for p, d in design['unstable_cells_ms']) or 'none'}. "
-                  "The paper's measured map agrees with the force and motion loops' prediction "
-                  f"in {design['paper_agrees_force_and_motion']} cells (force loop alone: "
-                  f"{design['paper_agrees_force_only']}). Nominal (1 ms, no delay) max force "
-                  "error after 0.1 s: "
-                  f"{_fmt(design['nominal_force_error_N']['sampled'])} N against the paper's "
-                  f"{_fmt(design['nominal_force_error_N']['paper'])} N (the same gains)."]
+        lines += [
+            "",
+            f"The sampled-data design (`sampled`: the paper's law, its gains "
+            "re-designed for the period and the delay, `closedchain.control.sampled`) "
+            f"is stable in {design['sampled_stable']} of {design['cells']} cells "
+            f"(the paper's law: {design['paper_stable']}); "
+            f"{design['sampled_completed']} of its runs complete, and the channel "
+            f"models predict {design['sampled_predicted']} stable. Cells it misses "
+            "(period, delay ms): "
+            f"{', '.join(f'({p:g}, {d:g})' for p, d in design['unstable_cells_ms']) or 'none'}. "
+            "The paper's measured map agrees with the force and motion loops' prediction "
+            f"in {design['paper_agrees_force_and_motion']} cells (force loop alone: "
+            f"{design['paper_agrees_force_only']}). Nominal (1 ms, no delay) max force "
+            "error after 0.1 s: "
+            f"{_fmt(design['nominal_force_error_N']['sampled'])} N against the paper's "
+            f"{_fmt(design['nominal_force_error_N']['paper'])} N (the same gains).",
+        ]
         if "sampled_force_stable" in design:
-            lines += ["", "The motion loop has its own limit: with only the force gain "
-                      "re-designed (`sampled_force`, the paper's poles) "
-                      f"{design['sampled_force_stable']} of {design['cells']} cells are stable, "
-                      "and the motion loop's model (the triple integrator held and delayed) "
-                      f"predicts {design['sampled_force_agrees']} of them right."]
-    lines += ["", "## Robustness to the object mass (controllers assume 10 kg)", "",
-              "| controller | path | " + " | ".join(
-                  f"{m:g} kg" for m in sorted({r.case.plant_mass for r in comparison.results})) +
-              " |", "|---|---|" + "---|" * len({r.case.plant_mass for r in comparison.results})]
+            lines += [
+                "",
+                "The motion loop has its own limit: with only the force gain "
+                "re-designed (`sampled_force`, the paper's poles) "
+                f"{design['sampled_force_stable']} of {design['cells']} cells are stable, "
+                "and the motion loop's model (the triple integrator held and delayed) "
+                f"predicts {design['sampled_force_agrees']} of them right.",
+            ]
+    lines += [
+        "",
+        "## Robustness to the object mass (controllers assume 10 kg)",
+        "",
+        "| controller | path | "
+        + " | ".join(f"{m:g} kg" for m in sorted({r.case.plant_mass for r in comparison.results}))
+        + " |",
+        "|---|---|" + "---|" * len({r.case.plant_mass for r in comparison.results}),
+    ]
     masses = sorted({r.case.plant_mass for r in comparison.results})
     for name in comparison.controllers:
         if name in NO_MASS_SWEEP or name in TIMING_ONLY:
@@ -344,22 +428,30 @@ def render_comparison(comparison: Comparison, claims: list[Claim], *,
             for mass in masses:
                 try:
                     m = comparison.find(name, path, plant_mass=mass).metrics
-                    row_cells.append(f"{_fmt(m['tracking_max_after_0.5s_m'], 1e3)} mm / "
-                                     f"{_fmt(m['force_error_max_after_0.5s_N'])} N")
+                    row_cells.append(
+                        f"{_fmt(m['tracking_max_after_0.5s_m'], 1e3)} mm / "
+                        f"{_fmt(m['force_error_max_after_0.5s_N'])} N"
+                    )
                 except KeyError:
                     row_cells.append("-")
             lines.append(f"| {name} | {path} | " + " | ".join(row_cells) + " |")
     lines += ["", "Cells: max tracking error after 0.5 s / max force error after 0.5 s.", ""]
     lines += _offset_lines(comparison, masses)
-    lines += ["## The paper's claims about the alternatives", "",
-              "| id | where | the paper says | measured | verdict |", "|---|---|---|---|---|"]
+    lines += [
+        "## The paper's claims about the alternatives",
+        "",
+        "| id | where | the paper says | measured | verdict |",
+        "|---|---|---|---|---|",
+    ]
     for c in claims:
-        lines.append(f"| {c.id} | {c.source} | {c.text} | {c.measured.replace('|', '/')} | "
-                     f"**{c.verdict}** |")
+        lines.append(f"| {c.id} | {c.source} | {c.text} | {c.measured.replace('|', '/')} | **{c.verdict}** |")
     lines += [""] + [f"- **{c.id}** ({c.verdict}): {c.explanation}" for c in claims]
     lines += extras_lines(comparison.extras)
     lines += ["", "## Figures", ""]
     lines += [f"![{caption}]({name})\n\n*{caption}*\n" for name, caption in figures]
-    lines += [f"Grid of the full study: periods {', '.join(f'{1e3 * p:g}' for p in PERIODS)} ms, "
-              f"delays {', '.join(f'{1e3 * d:g}' for d in DELAYS)} ms.", ""]
+    lines += [
+        f"Grid of the full study: periods {', '.join(f'{1e3 * p:g}' for p in PERIODS)} ms, "
+        f"delays {', '.join(f'{1e3 * d:g}' for d in DELAYS)} ms.",
+        "",
+    ]
     return "\n".join(lines)

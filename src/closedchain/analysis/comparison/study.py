@@ -47,16 +47,29 @@ from ..path_checks import check_scenario
 from ..scenario import Scenario
 from ._runs import _python_step_times, _remedy_metrics, _Timed
 
-__all__ = ["COMPILED", "Case", "CaseResult", "CONTROLLERS", "Comparison", "build_controller", "compiles",
-           "NO_MASS_SWEEP", "REMEDIES", "plan_cases", "run_case", "run_comparison", "paths"]
+__all__ = [
+    "COMPILED",
+    "Case",
+    "CaseResult",
+    "CONTROLLERS",
+    "Comparison",
+    "build_controller",
+    "compiles",
+    "NO_MASS_SWEEP",
+    "REMEDIES",
+    "plan_cases",
+    "run_case",
+    "run_comparison",
+    "paths",
+]
 
-NOMINAL_MASS = 10.0                                  # kg: the paper's scenarios' nominal mass
-MASSES = (1.0, 5.0, 10.0, 15.0, 20.0, 30.0)          # kg, plant; the controllers assume 10 kg
-PERIODS = (0.5e-3, 1e-3, 2e-3, 5e-3, 10e-3, 20e-3)   # s
-DELAYS = (0.0, 1e-3, 2e-3, 5e-3)                     # s
-TRACKING_LIMIT = 0.05                                # m, after 0.5 s
-FORCE_LIMIT = 1.0                                    # N, after 0.5 s
-MAX_PLANT_STEP = 0.25e-3                             # s: RK4 step of the plant, whatever the period
+NOMINAL_MASS = 10.0  # kg: the paper's scenarios' nominal mass
+MASSES = (1.0, 5.0, 10.0, 15.0, 20.0, 30.0)  # kg, plant; the controllers assume 10 kg
+PERIODS = (0.5e-3, 1e-3, 2e-3, 5e-3, 10e-3, 20e-3)  # s
+DELAYS = (0.0, 1e-3, 2e-3, 5e-3)  # s
+TRACKING_LIMIT = 0.05  # m, after 0.5 s
+FORCE_LIMIT = 1.0  # N, after 0.5 s
+MAX_PLANT_STEP = 0.25e-3  # s: RK4 step of the plant, whatever the period
 
 
 #: name (a key of closedchain.control.baselines.BASELINES) -> label
@@ -69,11 +82,11 @@ CONTROLLERS: dict[str, str] = {
     "optimal_load_minimax": "optimal load distribution: QP, least largest torque",
     "lqr": "LQR designed at one operating point",
     "sampled": "paper's law, outer loop re-designed for the sampled, delayed loop "
-               "(closedchain.control.sampled)",
+    "(closedchain.control.sampled)",
     "sampled_force": "paper's law, only its force gain re-designed for the sampled loop "
-                     "(the motion loop's own limit)",
+    "(the motion loop's own limit)",
     "integral": "paper's law + integral action on the motion channels, conditional "
-                "anti-windup (closedchain.control.integral)",
+    "anti-windup (closedchain.control.integral)",
     "adaptive": "paper's law + object-mass adaptation (closedchain.control.adaptive)",
 }
 #: The controllers that are the paper's law (its outer loop designed one way or another):
@@ -95,8 +108,9 @@ TIMING_ONLY = ("sampled_force",)
 REMEDIES = ("integral", "adaptive")
 
 
-def build_controller(name: str, scenario: Scenario, *, control_period: float | None = None,
-                     input_delay: float = 0.0):
+def build_controller(
+    name: str, scenario: Scenario, *, control_period: float | None = None, input_delay: float = 0.0
+):
     """The controller ``name`` (a key of :data:`CONTROLLERS`) for ``scenario``: its nominal
     model, trajectory, force and self-motion set-points, channels and torque limit (the
     paper's controller is the scenario's own, with its outer loop; ``sampled`` is that law
@@ -106,26 +120,42 @@ def build_controller(name: str, scenario: Scenario, *, control_period: float | N
     :class:`~closedchain.control.adaptive.MassAdaptation`, the scenario files' options)."""
     if name == "paper":
         return scenario.controller()
-    if name in REMEDIES:             # the mass study's own scenarios (IntegralAction(), ...)
+    if name in REMEDIES:  # the mass study's own scenarios (IntegralAction(), ...)
         from ..mass_remedies import remedy_scenario
+
         return remedy_scenario(scenario, name).controller()
     if name in ("sampled", "sampled_force"):
         designed = dataclasses.replace(
-            scenario, gain_design="sampled", input_delay=input_delay,
-            control_period=scenario.control_period if control_period is None
-            else control_period)
+            scenario,
+            gain_design="sampled",
+            input_delay=input_delay,
+            control_period=scenario.control_period if control_period is None else control_period,
+        )
         if name == "sampled_force":
-            designed = dataclasses.replace(scenario, outer_loop=dataclasses.replace(
-                scenario.outer_loop, force_gain=designed.designed_outer_loop().force_gain))
+            designed = dataclasses.replace(
+                scenario,
+                outer_loop=dataclasses.replace(
+                    scenario.outer_loop, force_gain=designed.designed_outer_loop().force_gain
+                ),
+            )
         return designed.controller()
     from ...control.baselines import make_controller
-    setpoint = (scenario.self_motion_setpoint if scenario.self_motion_setpoint is not None
-                else (scenario.initial_self_motion or None))
-    return make_controller(name, scenario.controller_model(), scenario.trajectory,
-                           torque_limit=scenario.torque_limit,
-                           force_setpoint=ConstantForce(scenario.force_setpoint),
-                           self_motion_setpoint=setpoint, motion=scenario.motion,
-                           internal_forces=scenario.internal_forces)
+
+    setpoint = (
+        scenario.self_motion_setpoint
+        if scenario.self_motion_setpoint is not None
+        else (scenario.initial_self_motion or None)
+    )
+    return make_controller(
+        name,
+        scenario.controller_model(),
+        scenario.trajectory,
+        torque_limit=scenario.torque_limit,
+        force_setpoint=ConstantForce(scenario.force_setpoint),
+        self_motion_setpoint=setpoint,
+        motion=scenario.motion,
+        internal_forces=scenario.internal_forces,
+    )
 
 
 @functools.lru_cache(maxsize=None)
@@ -135,9 +165,14 @@ def paths() -> dict[str, Scenario]:
     base = paper_scenarios()
     eight = FigureEight((0.5, 1.1), 0.5, 0.35, 3.0)
     base["figure_eight"] = dataclasses.replace(
-        base["circle"], name="figure_eight", trajectory=eight,
-        initial_position=tuple(eight.sample(0.0).pose_jet(
-            base["circle"].mechanism.object.pose_size)[0].tolist()), duration=3.0)
+        base["circle"],
+        name="figure_eight",
+        trajectory=eight,
+        initial_position=tuple(
+            eight.sample(0.0).pose_jet(base["circle"].mechanism.object.pose_size)[0].tolist()
+        ),
+        duration=3.0,
+    )
     return base
 
 
@@ -156,16 +191,18 @@ class Case:
 
     controller: str
     path: str
-    condition: str = "nominal"      # "nominal", "mass" or "timing"
+    condition: str = "nominal"  # "nominal", "mass" or "timing"
     plant_mass: float = NOMINAL_MASS
     control_period: float = 1e-3
     input_delay: float = 0.0
-    plant: str = "reduced"          # or "mujoco" (1e-3 kg links)
+    plant: str = "reduced"  # or "mujoco" (1e-3 kg links)
 
     @property
     def name(self) -> str:
-        return (f"{self.controller}_{self.path}_{self.condition}_m{self.plant_mass:g}"
-                f"_T{1e3 * self.control_period:g}ms_d{1e3 * self.input_delay:g}ms_{self.plant}")
+        return (
+            f"{self.controller}_{self.path}_{self.condition}_m{self.plant_mass:g}"
+            f"_T{1e3 * self.control_period:g}ms_d{1e3 * self.input_delay:g}ms_{self.plant}"
+        )
 
 
 @dataclass(frozen=True)
@@ -190,10 +227,12 @@ def compiles(case: Case) -> bool:
     under the same conditions; the QPs (a solver with bounds) run with
     :func:`~closedchain.simulate`."""
     scenario = paths()[case.path]
-    return ((case.controller in COMPILED or case.controller in REMEDIES
-             or case.controller in TORQUE_COMPILED)
-            and case.plant == "reduced" and scenario.method == "rk4"
-            and case.control_period <= scenario.control_period * (1 + 1e-9))
+    return (
+        (case.controller in COMPILED or case.controller in REMEDIES or case.controller in TORQUE_COMPILED)
+        and case.plant == "reduced"
+        and scenario.method == "rk4"
+        and case.control_period <= scenario.control_period * (1 + 1e-9)
+    )
 
 
 def run_case(case: Case, *, compiled: bool | None = None) -> CaseResult:
@@ -201,23 +240,33 @@ def run_case(case: Case, *, compiled: bool | None = None) -> CaseResult:
     :func:`compiles`), False (always :func:`~closedchain.simulate`) or True (the compiled
     loop; raises where it does not apply). The row's ``loop`` says which ran."""
     scenario = _checked(case.path)
-    controller = build_controller(case.controller, scenario, control_period=case.control_period,
-                                  input_delay=case.input_delay)
+    controller = build_controller(
+        case.controller, scenario, control_period=case.control_period, input_delay=case.input_delay
+    )
     plant_scenario = scenario.with_plant_mass(case.plant_mass, scenario.name)
-    plant = make_plant(case.plant, plant_scenario.mechanism, torque_limit=scenario.torque_limit,
-                       substeps=max(1, math.ceil(case.control_period / MAX_PLANT_STEP - 1e-9)),
-                       method=scenario.method)
-    run: dict[str, Any] = dict(initial_position=scenario.initial_position, duration=scenario.duration,
-               control_period=case.control_period, initial_torques=scenario.initial_torques,
-               self_motion=scenario.initial_self_motion, limits=scenario.limits)
+    plant = make_plant(
+        case.plant,
+        plant_scenario.mechanism,
+        torque_limit=scenario.torque_limit,
+        substeps=max(1, math.ceil(case.control_period / MAX_PLANT_STEP - 1e-9)),
+        method=scenario.method,
+    )
+    run: dict[str, Any] = dict(
+        initial_position=scenario.initial_position,
+        duration=scenario.duration,
+        control_period=case.control_period,
+        initial_torques=scenario.initial_torques,
+        self_motion=scenario.initial_self_motion,
+        limits=scenario.limits,
+    )
     if compiled is None:
         compiled = compiles(case)
     if compiled:
         # compiles(case): the reduced RK4 plant, the only one the compiled loops take
-        loop = (simulate_torque_compiled if case.controller in TORQUE_COMPILED
-                else simulate_compiled)
-        result = loop(cast(ReducedPlant, plant), controller, exact_condition=True,
-                      input_delay=case.input_delay, **run)
+        loop = simulate_torque_compiled if case.controller in TORQUE_COMPILED else simulate_compiled
+        result = loop(
+            cast(ReducedPlant, plant), controller, exact_condition=True, input_delay=case.input_delay, **run
+        )
         seconds = _python_step_times(controller, result)
     else:
         timed = _Timed(controller)
@@ -229,24 +278,37 @@ def run_case(case: Case, *, compiled: bool | None = None) -> CaseResult:
     saturated = np.any(np.abs(torque) >= limit - SATURATION_SLACK, axis=1)
     after = time_grid >= 0.1 - 1e-12
     force_error = result.force_error
-    metrics.update({
-        "controller": case.controller, "path": case.path, "condition": case.condition,
-        "plant_mass_kg": case.plant_mass, "control_period_s": case.control_period,
-        "input_delay_s": case.input_delay, "plant": case.plant,
-        "loop": "compiled" if compiled else "python",
-        "force_rms_after_0.1s_N": float(np.sqrt(np.mean(force_error[after] ** 2)))
-        if after.any() else None,
-        "peak_torque_max_Nm": float(np.max(np.abs(torque))) if len(torque) else None,
-        "time_at_limit_s": float(np.count_nonzero(saturated) * case.control_period),
-        "torque_squared_integral_N2m2s": float(np.sum(torque**2) * case.control_period),
-        "step_time_median_s": float(np.median(seconds)) if seconds else None,
-        **_remedy_metrics(result, time_grid, adapting=case.controller == "adaptive"),
-    })
+    metrics.update(
+        {
+            "controller": case.controller,
+            "path": case.path,
+            "condition": case.condition,
+            "plant_mass_kg": case.plant_mass,
+            "control_period_s": case.control_period,
+            "input_delay_s": case.input_delay,
+            "plant": case.plant,
+            "loop": "compiled" if compiled else "python",
+            "force_rms_after_0.1s_N": float(np.sqrt(np.mean(force_error[after] ** 2)))
+            if after.any()
+            else None,
+            "peak_torque_max_Nm": float(np.max(np.abs(torque))) if len(torque) else None,
+            "time_at_limit_s": float(np.count_nonzero(saturated) * case.control_period),
+            "torque_squared_integral_N2m2s": float(np.sum(torque**2) * case.control_period),
+            "step_time_median_s": float(np.median(seconds)) if seconds else None,
+            **_remedy_metrics(result, time_grid, adapting=case.controller == "adaptive"),
+        }
+    )
     return CaseResult(case, metrics, result if case.condition == "nominal" else None)
 
 
-def plan_cases(*, controllers=tuple(CONTROLLERS), masses=MASSES, periods=PERIODS,
-               delays=DELAYS, engines: tuple[str, ...] | None = None) -> list[Case]:
+def plan_cases(
+    *,
+    controllers=tuple(CONTROLLERS),
+    masses=MASSES,
+    periods=PERIODS,
+    delays=DELAYS,
+    engines: tuple[str, ...] | None = None,
+) -> list[Case]:
     """Nominal cases on every path (on the reduced plant and on ``engines``, default MuJoCo
     when installed), the mass sweep on every path, the timing grid on the circle."""
     if engines is None:
@@ -255,19 +317,27 @@ def plan_cases(*, controllers=tuple(CONTROLLERS), masses=MASSES, periods=PERIODS
     for controller in controllers:
         if controller in TIMING_ONLY:
             cases += [Case(controller, "circle")]
-            cases += [Case(controller, "circle", "timing", control_period=p, input_delay=d)
-                      for p in periods for d in delays if (p, d) != (1e-3, 0.0)]
+            cases += [
+                Case(controller, "circle", "timing", control_period=p, input_delay=d)
+                for p in periods
+                for d in delays
+                if (p, d) != (1e-3, 0.0)
+            ]
             continue
-        cases += [Case(controller, path, plant=plant) for plant in ("reduced", *(
-                      () if controller in REMEDIES else engines))
-                  for path in ("line", "circle", "figure_eight")]
+        cases += [
+            Case(controller, path, plant=plant)
+            for plant in ("reduced", *(() if controller in REMEDIES else engines))
+            for path in ("line", "circle", "figure_eight")
+        ]
         if controller not in NO_MASS_SWEEP:
             for path in ("line", "circle", "figure_eight"):
-                cases += [Case(controller, path, "mass", plant_mass=m) for m in masses
-                          if m != NOMINAL_MASS]
-        cases += [Case(controller, "circle", "timing", control_period=p, input_delay=d)
-                  for p in periods for d in delays if (p, d) != (1e-3, 0.0) and (
-                      controller not in REMEDIES or math.isclose(p, 1e-3) or d == 0.0)]
+                cases += [Case(controller, path, "mass", plant_mass=m) for m in masses if m != NOMINAL_MASS]
+        cases += [
+            Case(controller, "circle", "timing", control_period=p, input_delay=d)
+            for p in periods
+            for d in delays
+            if (p, d) != (1e-3, 0.0) and (controller not in REMEDIES or math.isclose(p, 1e-3) or d == 0.0)
+        ]
     return cases
 
 
@@ -280,26 +350,37 @@ class Comparison:
     results: list[CaseResult]
     extras: dict = dataclasses.field(default_factory=dict)
 
-    def find(self, controller: str, path: str, *, plant_mass=NOMINAL_MASS,
-             control_period=1e-3, input_delay=0.0, plant="reduced") -> CaseResult:
+    def find(
+        self,
+        controller: str,
+        path: str,
+        *,
+        plant_mass=NOMINAL_MASS,
+        control_period=1e-3,
+        input_delay=0.0,
+        plant="reduced",
+    ) -> CaseResult:
         for r in self.results:
             c = r.case
-            if (c.controller, c.path, c.plant) == (controller, path, plant) and math.isclose(
-                    c.plant_mass, plant_mass) and math.isclose(
-                    c.control_period, control_period) and math.isclose(c.input_delay, input_delay):
+            if (
+                (c.controller, c.path, c.plant) == (controller, path, plant)
+                and math.isclose(c.plant_mass, plant_mass)
+                and math.isclose(c.control_period, control_period)
+                and math.isclose(c.input_delay, input_delay)
+            ):
                 return r
         raise KeyError((controller, path, plant_mass, control_period, input_delay))
 
     def stable(self, result: CaseResult) -> bool:
         """The stability criterion of the module docstring."""
         m = result.metrics
-        if m["status"] not in ("success", "out_of_tolerance") or \
-                m["tracking_max_after_0.5s_m"] is None:
+        if m["status"] not in ("success", "out_of_tolerance") or m["tracking_max_after_0.5s_m"] is None:
             return False
         nominal = self.find(result.case.controller, result.case.path).metrics
-        return bool(m["tracking_max_after_0.5s_m"] < TRACKING_LIMIT and
-                    m["force_error_max_after_0.5s_N"] <
-                    nominal["force_error_max_after_0.5s_N"] + FORCE_LIMIT)
+        return bool(
+            m["tracking_max_after_0.5s_m"] < TRACKING_LIMIT
+            and m["force_error_max_after_0.5s_N"] < nominal["force_error_max_after_0.5s_N"] + FORCE_LIMIT
+        )
 
     @property
     def controllers(self) -> list[str]:
@@ -311,18 +392,29 @@ class Comparison:
 
     def stability(self, controller: str) -> tuple[list[float], list[float], np.ndarray]:
         """(periods, delays, stable[period, delay]) on the circle; nominal included."""
-        periods = sorted({r.case.control_period for r in self.results
-                          if r.case.controller == controller and r.case.path == "circle"
-                          and r.case.plant_mass == NOMINAL_MASS})
-        delays = sorted({r.case.input_delay for r in self.results
-                         if r.case.controller == controller and r.case.path == "circle"
-                         and r.case.plant_mass == NOMINAL_MASS})
+        periods = sorted(
+            {
+                r.case.control_period
+                for r in self.results
+                if r.case.controller == controller
+                and r.case.path == "circle"
+                and r.case.plant_mass == NOMINAL_MASS
+            }
+        )
+        delays = sorted(
+            {
+                r.case.input_delay
+                for r in self.results
+                if r.case.controller == controller
+                and r.case.path == "circle"
+                and r.case.plant_mass == NOMINAL_MASS
+            }
+        )
         grid = np.zeros((len(periods), len(delays)), bool)
         for i, p in enumerate(periods):
             for j, d in enumerate(delays):
                 try:
-                    grid[i, j] = self.stable(self.find(controller, "circle", control_period=p,
-                                                       input_delay=d))
+                    grid[i, j] = self.stable(self.find(controller, "circle", control_period=p, input_delay=d))
                 except KeyError:
                     grid[i, j] = False
         return periods, delays, grid
@@ -331,11 +423,16 @@ class Comparison:
         """ran[period, delay] on :meth:`stability`'s grid: whether that cell was run (the
         remedies run only two lines of it; a cell not run is not "unstable")."""
         periods, delays, _ = self.stability(controller)
-        run = {(round(r.case.control_period, 9), round(r.case.input_delay, 9))
-               for r in self.results if r.case.controller == controller
-               and r.case.path == "circle" and r.case.plant_mass == NOMINAL_MASS}
-        return np.array([[(round(p, 9), round(d, 9)) in run for d in delays] for p in periods],
-                        dtype=bool).reshape(len(periods), len(delays))
+        run = {
+            (round(r.case.control_period, 9), round(r.case.input_delay, 9))
+            for r in self.results
+            if r.case.controller == controller
+            and r.case.path == "circle"
+            and r.case.plant_mass == NOMINAL_MASS
+        }
+        return np.array(
+            [[(round(p, 9), round(d, 9)) in run for d in delays] for p in periods], dtype=bool
+        ).reshape(len(periods), len(delays))
 
     def largest_stable(self, controller: str) -> tuple[float | None, float | None]:
         """(largest period stable with no delay, largest delay stable at 1 ms), s."""
@@ -345,21 +442,26 @@ class Comparison:
         return (max(no_delay) if no_delay else None, max(at_1ms) if at_1ms else None)
 
 
-def run_comparison(*, cases: list[Case] | None = None, workers: int | None = None,
-                   progress: Callable[[str, int, int], None] | None = None,
-                   extras: bool = False) -> Comparison:
+def run_comparison(
+    *,
+    cases: list[Case] | None = None,
+    workers: int | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
+    extras: bool = False,
+) -> Comparison:
     """Run ``cases`` (default :func:`plan_cases`) in parallel; see :mod:`.batch`. extras:
     also the figures' own runs (:data:`.extras.EXTRA_RUNS`), in the same batch."""
     from .extras import EXTRA_RUNS
+
     cases = plan_cases() if cases is None else cases
     # longest first (a pool that starts the long runs last idles a core at the end); the
     # results keep the cases' order; the extras (a few seconds each) go first
     ordered = sorted(cases, key=_cost, reverse=True)
     jobs: dict[str, tuple[Callable[..., Any], object]] = dict(EXTRA_RUNS) if extras else {}
-    results = run_many_calls({**jobs, **{case.name: (run_case, case) for case in ordered}},
-                             workers=workers, progress=progress)
-    return Comparison([results[case.name] for case in cases],
-                      {name: results[name] for name in jobs})
+    results = run_many_calls(
+        {**jobs, **{case.name: (run_case, case) for case in ordered}}, workers=workers, progress=progress
+    )
+    return Comparison([results[case.name] for case in cases], {name: results[name] for name in jobs})
 
 
 def _cost(case: Case) -> float:

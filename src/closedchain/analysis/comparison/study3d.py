@@ -33,17 +33,24 @@ from ...simulation.torque_hold import TorqueHoldPlant
 from ..metrics import SATURATION_SLACK
 from ..scenario3d import Scenario3D, make_plant_3d, run_metrics_3d
 
-__all__ = ["COLUMNS", "CONTROLLERS_3D", "Comparison3D", "ControllerRun3D", "ERROR_COLUMNS",
-           "build_controller_3d", "run_comparison_3d", "run_controller_3d"]
+__all__ = [
+    "COLUMNS",
+    "CONTROLLERS_3D",
+    "Comparison3D",
+    "ControllerRun3D",
+    "ERROR_COLUMNS",
+    "build_controller_3d",
+    "run_comparison_3d",
+    "run_controller_3d",
+]
 
 #: name -> label of the controllers compared.
 CONTROLLERS_3D = {
     "paper": "paper: linearizing feedback + force integrators",
     "minimum_norm": "computed torque, minimum-norm distribution (no force control)",
-    "algebraic_force": "computed torque, algebraic force distribution [A; D] tau = "
-                       "[a - B; t_d - d0]",
+    "algebraic_force": "computed torque, algebraic force distribution [A; D] tau = [a - B; t_d - d0]",
     "optimal_load": "QP load distribution (TSID / LASA style): motion equality, "
-                    "internal-wrench tracking + least squared torques, torque bounds",
+    "internal-wrench tracking + least squared torques, torque bounds",
 }
 #: comparison.csv: column -> meaning (SI units).
 COLUMNS = {
@@ -54,11 +61,10 @@ COLUMNS = {
     "tracking_max_after_0.5s_m": "max |com - com_d| after the transient (0.5 s), m",
     "angle_error_max_after_0.5s_rad": "max angle of R_d^T R after 0.5 s, rad",
     "force_error_max_after_0.1s_N": "max |t - t_d| (internal wrench coordinates) after 0.1 s, "
-                                    "N (N m mixed in for the internal moments)",
+    "N (N m mixed in for the internal moments)",
     "peak_torque_ratio": "max over joints and samples of |tau| / limit (1: at the limit)",
     "saturated_time_s": "time with some joint at its limit (|tau| >= limit - 1e-9 N m), s",
-    "step_time_median_s": "median wall time of one controller evaluation (one control "
-                          "sample), s",
+    "step_time_median_s": "median wall time of one controller evaluation (one control sample), s",
     "qp_solve_median_s": "median time of the QP solver itself per sample, s (optimal_load)",
     "qp_relaxed_samples": "samples whose motion equality had to be softened (optimal_load)",
 }
@@ -94,11 +100,13 @@ def build_controller_3d(name: str, scenario: Scenario3D):
     if name == "paper":
         return scenario.controller()
     start = scenario.start()
-    options = dict(force_setpoint=ConstantForce(scenario.internal_setpoint),
-                   self_motion=scenario.self_motion,
-                   self_motion_setpoint=start.self_motion_setpoint or None,
-                   orientation_reference=scenario.chart_reference(),
-                   control_period=scenario.control_period)
+    options = dict(
+        force_setpoint=ConstantForce(scenario.internal_setpoint),
+        self_motion=scenario.self_motion,
+        self_motion_setpoint=start.self_motion_setpoint or None,
+        orientation_reference=scenario.chart_reference(),
+        control_period=scenario.control_period,
+    )
     if name == "optimal_load":
         options["torque_limit"] = tuple(scenario.torque_limits().tolist())
     return make_controller_3d(name, scenario.mechanism, scenario.trajectory, **options)
@@ -140,8 +148,13 @@ class ControllerRun3D:
     metrics: dict
 
 
-def run_controller_3d(scenario: Scenario3D, name: str, *, plant: str = "reduced",
-                      progress: Callable[[int, int], None] | None = None) -> ControllerRun3D:
+def run_controller_3d(
+    scenario: Scenario3D,
+    name: str,
+    *,
+    plant: str = "reduced",
+    progress: Callable[[int, int], None] | None = None,
+) -> ControllerRun3D:
     """Build and run the controller ``name`` on ``scenario``'s plant ``plant`` (one of
     :data:`~..scenario3d.PLANTS_3D`; the baselines through a TorqueHoldPlant of it).
 
@@ -160,36 +173,50 @@ def run_controller_3d(scenario: Scenario3D, name: str, *, plant: str = "reduced"
     ControllerRun3D
     """
     controller = _Timed(build_controller_3d(name, scenario))
-    engine = make_plant_3d(plant, scenario.mechanism, torque_limit=tuple(
-        scenario.torque_limits()), substeps=scenario.rk4_substeps)
+    engine = make_plant_3d(
+        plant,
+        scenario.mechanism,
+        torque_limit=tuple(scenario.torque_limits()),
+        substeps=scenario.rk4_substeps,
+    )
     if name != "paper":
         engine = TorqueHoldPlant(engine)
     stats = getattr(controller.inner, "stats", None)
     if stats is not None:
         stats.reset()
     start = scenario.start()
-    result = simulate_3d(engine, controller, q0=start.q, tau0=start.tau,
-                         duration=scenario.duration, control_period=scenario.control_period,
-                         limits=scenario.limits, input_delay=scenario.input_delay,
-                         measurement_noise=scenario.measurement_noise(), progress=progress)
+    result = simulate_3d(
+        engine,
+        controller,
+        q0=start.q,
+        tau0=start.tau,
+        duration=scenario.duration,
+        control_period=scenario.control_period,
+        limits=scenario.limits,
+        input_delay=scenario.input_delay,
+        measurement_noise=scenario.measurement_noise(),
+        progress=progress,
+    )
     base = run_metrics_3d(result, scenario)
     limit = scenario.torque_limits()
     torque = np.abs(result.torque)
     saturated = np.any(torque >= limit - SATURATION_SLACK, axis=1)
     summary = stats.summary() if stats is not None else {}
-    row = {"controller": name, "status": base["status"], "message": base["message"],
-           "samples": base["samples"],
-           "tracking_max_after_0.5s_m": base["tracking_max_after_0.5s_m"],
-           "angle_error_max_after_0.5s_rad": base["angle_error_max_after_0.5s_rad"],
-           "force_error_max_after_0.1s_N": base["force_error_max_after_0.1s_N"],
-           "peak_torque_ratio": float(np.max(torque / limit)) if len(torque) else None,
-           "saturated_time_s": float(np.count_nonzero(saturated) * scenario.control_period),
-           "step_time_median_s": float(np.median(controller.seconds))
-           if controller.seconds else None,
-           "qp_solve_median_s": summary.get("solve_median_s"),
-           "qp_relaxed_samples": summary.get("relaxed")}
-    return ControllerRun3D(name, result, {**row, **{k: v for k, v in base.items()
-                                                   if k not in row}})
+    row = {
+        "controller": name,
+        "status": base["status"],
+        "message": base["message"],
+        "samples": base["samples"],
+        "tracking_max_after_0.5s_m": base["tracking_max_after_0.5s_m"],
+        "angle_error_max_after_0.5s_rad": base["angle_error_max_after_0.5s_rad"],
+        "force_error_max_after_0.1s_N": base["force_error_max_after_0.1s_N"],
+        "peak_torque_ratio": float(np.max(torque / limit)) if len(torque) else None,
+        "saturated_time_s": float(np.count_nonzero(saturated) * scenario.control_period),
+        "step_time_median_s": float(np.median(controller.seconds)) if controller.seconds else None,
+        "qp_solve_median_s": summary.get("solve_median_s"),
+        "qp_relaxed_samples": summary.get("relaxed"),
+    }
+    return ControllerRun3D(name, result, {**row, **{k: v for k, v in base.items() if k not in row}})
 
 
 @dataclass(frozen=True)
@@ -236,17 +263,23 @@ class Comparison3D:
             for name, run in self.runs.items():
                 r = run.result
                 inside = k < len(r.time)
-                for key, values in (("position_error_m", r.position_error),
-                                    ("angle_error_rad", r.angle_error),
-                                    ("force_error_N", r.force_error)):
+                for key, values in (
+                    ("position_error_m", r.position_error),
+                    ("angle_error_rad", r.angle_error),
+                    ("force_error_N", r.force_error),
+                ):
                     row[f"{name}.{key}"] = float(values[k]) if inside else ""
             rows.append(row)
         return rows
 
 
-def run_comparison_3d(scenario: Scenario3D, *, controllers=tuple(CONTROLLERS_3D),
-                      plant: str = "reduced",
-                      progress: Callable[[str, int, int], None] | None = None) -> Comparison3D:
+def run_comparison_3d(
+    scenario: Scenario3D,
+    *,
+    controllers=tuple(CONTROLLERS_3D),
+    plant: str = "reduced",
+    progress: Callable[[str, int, int], None] | None = None,
+) -> Comparison3D:
     """Check ``scenario`` (:func:`~..path_checks3d.check_scenario_3d`) and run each of
     ``controllers`` on it, on ``plant`` (:func:`run_controller_3d`). progress:
     ``progress(name, done, total)`` in control samples of the run of controller ``name``.
@@ -273,13 +306,22 @@ def run_comparison_3d(scenario: Scenario3D, *, controllers=tuple(CONTROLLERS_3D)
         ParameterError too).
     """
     from ..path_checks3d import check_scenario_3d
+
     check_scenario_3d(scenario)
     unknown = [c for c in controllers if c not in CONTROLLERS_3D]
     if unknown:
         from ...errors import ParameterError
-        raise ParameterError(f"controllers = {list(controllers)}: {unknown[0]!r} is not one of "
-                             f"{', '.join(CONTROLLERS_3D)}")
-    runs = {name: run_controller_3d(scenario, name, plant=plant,
-                                    progress=None if progress is None else
-                                    functools.partial(progress, name)) for name in controllers}
+
+        raise ParameterError(
+            f"controllers = {list(controllers)}: {unknown[0]!r} is not one of {', '.join(CONTROLLERS_3D)}"
+        )
+    runs = {
+        name: run_controller_3d(
+            scenario,
+            name,
+            plant=plant,
+            progress=None if progress is None else functools.partial(progress, name),
+        )
+        for name in controllers
+    }
     return Comparison3D(scenario, runs, plant)

@@ -16,17 +16,29 @@ from .study import Reproduction
 __all__ = ["claims_json", "render_report"]
 
 UNSTATED = [
-    ("Assembly mode", "elbow signs (-1, 1): theta2 < 0, theta4 > 0, both elbows up and out; "
-     "the other three modes are run for the line (table below)."),
-    ("Line velocity profile", "constant velocity 0.8 m/s from t = 0 (the desired point starts "
-     "moving at once, while the object starts at rest 7 cm away)."),
+    (
+        "Assembly mode",
+        "elbow signs (-1, 1): theta2 < 0, theta4 > 0, both elbows up and out; "
+        "the other three modes are run for the line (table below).",
+    ),
+    (
+        "Line velocity profile",
+        "constant velocity 0.8 m/s from t = 0 (the desired point starts "
+        "moving at once, while the object starts at rest 7 cm away).",
+    ),
     ("Circle", "desired start angle 0 (point (0.75, 1.55)), counter-clockwise."),
-    ("Initial torques", "the static torques holding the object at rest with F_I = (1.0, 1.5) N "
-     "(computed with the plant's mass); zero initial torques are run too (table below)."),
+    (
+        "Initial torques",
+        "the static torques holding the object at rest with F_I = (1.0, 1.5) N "
+        "(computed with the plant's mass); zero initial torques are run too (table below).",
+    ),
     ("Saturation", "the torque integrator states are clipped at +/-150 N m (no wind-up)."),
     ("Sampling", "controller every 1 ms, zero-order hold; plant by RK4, 4 steps per period."),
-    ("Mass study", "the plant's mass is 1, 5, 9, 11, 15, 20, 30 kg; the controller keeps 10 kg; "
-     "initial torques are the plant's static torques."),
+    (
+        "Mass study",
+        "the plant's mass is 1, 5, 9, 11, 15, 20, 30 kg; the controller keeps 10 kg; "
+        "initial torques are the plant's static torques.",
+    ),
 ]
 
 
@@ -46,44 +58,54 @@ def _cell(text: str) -> str:
 def _claims_table(claims: list[Claim]) -> list[str]:
     lines = ["| id | where | the paper says | measured | verdict |", "|---|---|---|---|---|"]
     for c in claims:
-        lines.append(f"| {c.id} | {c.source} | {_cell(c.text)} | {_cell(c.measured)} | "
-                     f"**{c.verdict}** |")
+        lines.append(f"| {c.id} | {c.source} | {_cell(c.text)} | {_cell(c.measured)} | **{c.verdict}** |")
     lines += ["", "Why, claim by claim:", ""]
     lines += [f"- **{c.id}** ({c.verdict}): {c.explanation}" for c in claims]
     return lines
 
 
 def _runs_table(rep: Reproduction, names: list[str]) -> list[str]:
-    lines = ["| run | on path (1 mm) s | on trajectory (1 mm) s | max err after 0.5 s mm | "
-             "RMS err after 0.5 s mm | max F_I err after 0.1 s N | peak torques N m | "
-             "saturated (first at, s) | max cond(Phi) |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| run | on path (1 mm) s | on trajectory (1 mm) s | max err after 0.5 s mm | "
+        "RMS err after 0.5 s mm | max F_I err after 0.1 s N | peak torques N m | "
+        "saturated (first at, s) | max cond(Phi) |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for name in names:
         m = rep.runs[name].metrics
-        sat = ", ".join(f"tau{k[3:]} ({v['first_s']:.3f})" for k, v in m["saturation"].items()
-                        if v["saturated"]) or "none"
+        sat = (
+            ", ".join(
+                f"tau{k[3:]} ({v['first_s']:.3f})" for k, v in m["saturation"].items() if v["saturated"]
+            )
+            or "none"
+        )
         lines.append(
             f"| {name} | {_s(m['settle_time_path_s'])} | {_s(m['settle_time_position_s'])} | "
             f"{_mm(m['tracking_max_after_0.5s_m'])} | {_mm(m['tracking_rms_after_0.5s_m'])} | "
             f"{m['force_error_max_after_0.1s_N']:.4f} | "
             f"{', '.join(f'{v:.0f}' for v in m['peak_torque_Nm'])} | {sat} | "
-            f"{m['max_condition_number']:.0f} |")
+            f"{m['max_condition_number']:.0f} |"
+        )
     return lines
 
 
 def _mass_table(rep: Reproduction, path: str) -> list[str]:
-    lines = [f"**{path}** (nominal 10 kg)", "",
-             "| plant mass kg | error % | max err after 0.5 s mm | RMS err after 0.5 s mm | "
-             "max F_I err t < 0.1 s N | max F_I err after 0.1 s N | saturated joints | "
-             "no limit: max err after 0.5 s mm | no limit: max F_I err N | status |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+    lines = [
+        f"**{path}** (nominal 10 kg)",
+        "",
+        "| plant mass kg | error % | max err after 0.5 s mm | RMS err after 0.5 s mm | "
+        "max F_I err t < 0.1 s N | max F_I err after 0.1 s N | saturated joints | "
+        "no limit: max err after 0.5 s mm | no limit: max F_I err N | status |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rep.mass_rows(path):
         lines.append(
             f"| {r['plant_mass_kg']:g} | {r['mass_error_percent']:+.0f} | "
             f"{_mm(r['tracking_max_after_0.5s_m'])} | {_mm(r['tracking_rms_after_0.5s_m'])} | "
             f"{r['force_error_max_first_0.1s_N']:.1f} | {r['force_error_max_after_0.1s_N']:.3f} | "
             f"{r['saturated_joints'] or 'none'} | {_mm(r['unlimited_tracking_max_after_0.5s_m'])} | "
-            f"{r['unlimited_force_error_max_N']:.3f} | {_status(r)} |")
+            f"{r['unlimited_force_error_max_N']:.3f} | {_status(r)} |"
+        )
     return lines
 
 
@@ -91,12 +113,17 @@ def _status(row: dict) -> str:
     """A run's status with the criterion that decided it (closedchain.simulation.limits)."""
     if row["failure_criterion"] is None:
         return row["status"]
-    return (f"{row['status'].replace('_', ' ')}: {row['failure_criterion']} at "
-            f"{row['failure_time_s']:.3g} s")
+    return f"{row['status'].replace('_', ' ')}: {row['failure_criterion']} at {row['failure_time_s']:.3g} s"
 
 
-def render_report(rep: Reproduction, claims: list[Claim], *, figures: list[tuple[str, str]],
-                  elapsed_s: float, versions: dict[str, str]) -> str:
+def render_report(
+    rep: Reproduction,
+    claims: list[Claim],
+    *,
+    figures: list[tuple[str, str]],
+    elapsed_s: float,
+    versions: dict[str, str],
+) -> str:
     """The whole ``report.md`` as a string. ``figures``: (file name, caption) pairs.
 
     Parameters
@@ -117,8 +144,7 @@ def render_report(rep: Reproduction, claims: list[Claim], *, figures: list[tuple
     str
         Markdown.
     """
-    counts = {v: sum(c.verdict == v for c in claims) for v in ("holds", "does not hold",
-                                                               "not measurable")}
+    counts = {v: sum(c.verdict == v for c in claims) for v in ("holds", "does not hold", "not measurable")}
     lines = [
         "# Reproduction of Yun & Kumar (1991), Section IV",
         "",
@@ -147,21 +173,23 @@ def render_report(rep: Reproduction, claims: list[Claim], *, figures: list[tuple
         "",
         "## What the paper does not state, and how much it matters",
         "",
-        "| choice | used here |", "|---|---|",
+        "| choice | used here |",
+        "|---|---|",
         *[f"| {k} | {v} |" for k, v in UNSTATED],
         "",
         "Assembly mode, line:",
         "",
         "| elbow signs (theta2, theta4) | saturated joints | peak torques N m | on path (1 mm) s |",
         "|---|---|---|---|",
-        *[f"| {tuple(r['elbow_signs'])} | {r['saturated_joints']} | "
-          f"{', '.join(f'{v:.0f}' for v in r['peak_torque_Nm'])} | {_s(r['settle_time_path_s'])} |"
-          for r in rep.assembly_rows()],
+        *[
+            f"| {tuple(r['elbow_signs'])} | {r['saturated_joints']} | "
+            f"{', '.join(f'{v:.0f}' for v in r['peak_torque_Nm'])} | {_s(r['settle_time_path_s'])} |"
+            for r in rep.assembly_rows()
+        ],
         "",
         "Initial torques:",
         "",
-        *_runs_table(rep, ["line", "line_zero_initial_torques", "circle",
-                           "circle_zero_initial_torques"]),
+        *_runs_table(rep, ["line", "line_zero_initial_torques", "circle", "circle_zero_initial_torques"]),
         "",
         "## Figures",
         "",
@@ -188,6 +216,7 @@ def claims_json(claims: list[Claim]) -> list[dict]:
     list of dict
         One per claim: its fields, ``values`` with numpy numbers made floats and lists.
     """
+
     def clean(value):
         if isinstance(value, dict):
             return {k: clean(v) for k, v in value.items()}
@@ -196,6 +225,16 @@ def claims_json(claims: list[Claim]) -> list[dict]:
         if isinstance(value, (np.floating, np.integer)):
             return value.item()
         return value
-    return [{"id": c.id, "source": c.source, "text": c.text, "measured": c.measured,
-             "verdict": c.verdict, "explanation": c.explanation, "values": clean(c.values)}
-            for c in claims]
+
+    return [
+        {
+            "id": c.id,
+            "source": c.source,
+            "text": c.text,
+            "measured": c.measured,
+            "verdict": c.verdict,
+            "explanation": c.explanation,
+            "values": clean(c.values),
+        }
+        for c in claims
+    ]

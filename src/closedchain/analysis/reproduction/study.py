@@ -20,11 +20,17 @@ from ..config import load_scenario
 from ..batch import run_many
 from ..scenario import Scenario, ScenarioRun
 
-__all__ = ["PAPER_MASSES", "Reproduction", "paper_scenarios", "planned_scenarios",
-           "run_reproduction", "UNLIMITED_TORQUE"]
+__all__ = [
+    "PAPER_MASSES",
+    "Reproduction",
+    "paper_scenarios",
+    "planned_scenarios",
+    "run_reproduction",
+    "UNLIMITED_TORQUE",
+]
 
-PAPER_MASSES = (1.0, 5.0, 9.0, 11.0, 15.0, 20.0, 30.0)   # kg, against a nominal 10 kg
-UNLIMITED_TORQUE = 1e9                                   # N m: "no torque limit"
+PAPER_MASSES = (1.0, 5.0, 9.0, 11.0, 15.0, 20.0, 30.0)  # kg, against a nominal 10 kg
+UNLIMITED_TORQUE = 1e9  # N m: "no torque limit"
 ASSEMBLY_MODES = ((-1, 1), (1, -1), (1, 1), (-1, -1))
 
 
@@ -57,19 +63,26 @@ def planned_scenarios() -> dict[str, Scenario]:
             plan[name] = scenario.with_plant_mass(mass, name)
         for mass in (*PAPER_MASSES, scenario.nominal_mass):  # type: ignore[assignment]
             name = f"{path}_mass_{mass:g}kg_unlimited"
-            plan[name] = dataclasses.replace(scenario.with_plant_mass(mass, name),
-                                             torque_limit=UNLIMITED_TORQUE)
+            plan[name] = dataclasses.replace(
+                scenario.with_plant_mass(mass, name), torque_limit=UNLIMITED_TORQUE
+            )
         name = f"{path}_zero_initial_torques"
         plan[name] = dataclasses.replace(scenario, name=name, initial_torques="zero")
         name = f"{path}_zero_initial_torques_unlimited"
-        plan[name] = dataclasses.replace(scenario, name=name, initial_torques="zero",
-                                         torque_limit=UNLIMITED_TORQUE)
+        plan[name] = dataclasses.replace(
+            scenario, name=name, initial_torques="zero", torque_limit=UNLIMITED_TORQUE
+        )
     for signs in ASSEMBLY_MODES[1:]:
         name = f"line_elbows_{signs[0]:+d}{signs[1]:+d}"
         mechanism = base["line"].mechanism
-        plan[name] = dataclasses.replace(base["line"], name=name, mechanism=dataclasses.replace(
-            mechanism, arms=tuple(dataclasses.replace(arm, elbow=sign)
-                                  for arm, sign in zip(mechanism.arms, signs))))
+        plan[name] = dataclasses.replace(
+            base["line"],
+            name=name,
+            mechanism=dataclasses.replace(
+                mechanism,
+                arms=tuple(dataclasses.replace(arm, elbow=sign) for arm, sign in zip(mechanism.arms, signs)),
+            ),
+        )
     return plan
 
 
@@ -104,22 +117,24 @@ class Reproduction:
         for mass in PAPER_MASSES:
             limited = self.runs[f"{path}_mass_{mass:g}kg"]
             free = self.runs[f"{path}_mass_{mass:g}kg_unlimited"]
-            rows.append({
-                "path": path,
-                "plant_mass_kg": mass,
-                "mass_error_percent": 100.0 * (mass - nominal) / nominal,  # type: ignore[operator]
-                "tracking_max_after_0.5s_m": limited.metrics["tracking_max_after_0.5s_m"],
-                "tracking_rms_after_0.5s_m": limited.metrics["tracking_rms_after_0.5s_m"],
-                "settle_time_path_s": limited.metrics["settle_time_path_s"],
-                "force_error_max_first_0.1s_N": early_force_error(limited),
-                "force_error_max_after_0.1s_N": limited.metrics["force_error_max_after_0.1s_N"],
-                "saturated_joints": saturated_joints(limited),
-                "unlimited_tracking_max_after_0.5s_m": free.metrics["tracking_max_after_0.5s_m"],
-                "unlimited_force_error_max_N": free.metrics["force_error_max_N"],
-                "status": limited.metrics["status"],
-                "failure_criterion": (limited.metrics["failure"] or {}).get("criterion"),
-                "failure_time_s": (limited.metrics["failure"] or {}).get("time_s"),
-            })
+            rows.append(
+                {
+                    "path": path,
+                    "plant_mass_kg": mass,
+                    "mass_error_percent": 100.0 * (mass - nominal) / nominal,  # type: ignore[operator]
+                    "tracking_max_after_0.5s_m": limited.metrics["tracking_max_after_0.5s_m"],
+                    "tracking_rms_after_0.5s_m": limited.metrics["tracking_rms_after_0.5s_m"],
+                    "settle_time_path_s": limited.metrics["settle_time_path_s"],
+                    "force_error_max_first_0.1s_N": early_force_error(limited),
+                    "force_error_max_after_0.1s_N": limited.metrics["force_error_max_after_0.1s_N"],
+                    "saturated_joints": saturated_joints(limited),
+                    "unlimited_tracking_max_after_0.5s_m": free.metrics["tracking_max_after_0.5s_m"],
+                    "unlimited_force_error_max_N": free.metrics["force_error_max_N"],
+                    "status": limited.metrics["status"],
+                    "failure_criterion": (limited.metrics["failure"] or {}).get("criterion"),
+                    "failure_time_s": (limited.metrics["failure"] or {}).get("time_s"),
+                }
+            )
         return rows
 
     def assembly_rows(self) -> list[dict]:
@@ -135,9 +150,14 @@ class Reproduction:
         for signs in ASSEMBLY_MODES:
             name = "line" if signs == ASSEMBLY_MODES[0] else f"line_elbows_{signs[0]:+d}{signs[1]:+d}"
             run = self.runs[name]
-            rows.append({"elbow_signs": list(signs), "saturated_joints": saturated_joints(run),
-                         "peak_torque_Nm": run.metrics["peak_torque_Nm"],
-                         "settle_time_path_s": run.metrics["settle_time_path_s"]})
+            rows.append(
+                {
+                    "elbow_signs": list(signs),
+                    "saturated_joints": saturated_joints(run),
+                    "peak_torque_Nm": run.metrics["peak_torque_Nm"],
+                    "settle_time_path_s": run.metrics["settle_time_path_s"],
+                }
+            )
         return rows
 
 
@@ -152,8 +172,9 @@ def early_force_error(run: ScenarioRun, until: float = 0.1) -> float:
     return float(np.max(result.force_error[result.time < until]))
 
 
-def run_reproduction(*, workers: int | None = None,
-                     progress: Callable[[str, int, int], None] | None = None) -> Reproduction:
+def run_reproduction(
+    *, workers: int | None = None, progress: Callable[[str, int, int], None] | None = None
+) -> Reproduction:
     """Run every scenario of :func:`planned_scenarios` (see :func:`.batch.run_many`).
 
     Parameters

@@ -11,8 +11,9 @@ def _num(value, scale=1.0, digits=3) -> str:
     return "n/a" if value is None else f"{value * scale:.{digits}g}"
 
 
-def render_validation(validation: Validation, *, figures: list[tuple[str, str]],
-                      missing: list[str], elapsed_s: float) -> str:
+def render_validation(
+    validation: Validation, *, figures: list[tuple[str, str]], missing: list[str], elapsed_s: float
+) -> str:
     """The whole ``validation.md`` as a string; ``missing``: engines not installed.
 
     Parameters
@@ -45,8 +46,11 @@ def render_validation(validation: Validation, *, figures: list[tuple[str, str]],
         "",
     ]
     if missing:
-        lines += [f"Not run (not installed): {', '.join(missing)}. Install with "
-                  "`pip install 'closedchain[mujoco,pinocchio]'`.", ""]
+        lines += [
+            f"Not run (not installed): {', '.join(missing)}. Install with "
+            "`pip install 'closedchain[mujoco,pinocchio]'`.",
+            "",
+        ]
     lines += [
         "## Agreement",
         "",
@@ -60,16 +64,25 @@ def render_validation(validation: Validation, *, figures: list[tuple[str, str]],
             f"| {r['path']} | {r['plant']} | {_num(r['position_difference_max_m'], 1e3)} | "
             f"{_num(r['position_difference_after_0.5s_m'], 1e6)} | "
             f"{_num(r['force_difference_after_0.1s_N'])} | {_num(r['max_closure_error_m'], 1e6)} | "
-            f"{', '.join(f'{v:.1f}' for v in r['peak_torque_Nm'])} | {r['saturated_joints']} |")
+            f"{', '.join(f'{v:.1f}' for v in r['peak_torque_Nm'])} | {r['saturated_joints']} |"
+        )
     engines = validation.engine_rows()
     if engines:
-        lines += ["", "The two engines against each other (same 1e-3 kg links, so the link-mass "
-                  "effect cancels and what remains is how each engine closes the loop):", "",
-                  "| path | plants | max position diff um | position diff after 0.5 s um | "
-                  "F_I diff after 0.1 s N |", "|---|---|---|---|---|"]
-        lines += [f"| {r['path']} | {r['plants']} | {_num(r['position_difference_max_m'], 1e6)} | "
-                  f"{_num(r['position_difference_after_0.5s_m'], 1e6)} | "
-                  f"{_num(r['force_difference_after_0.1s_N'])} |" for r in engines]
+        lines += [
+            "",
+            "The two engines against each other (same 1e-3 kg links, so the link-mass "
+            "effect cancels and what remains is how each engine closes the loop):",
+            "",
+            "| path | plants | max position diff um | position diff after 0.5 s um | "
+            "F_I diff after 0.1 s N |",
+            "|---|---|---|---|---|",
+        ]
+        lines += [
+            f"| {r['path']} | {r['plants']} | {_num(r['position_difference_max_m'], 1e6)} | "
+            f"{_num(r['position_difference_after_0.5s_m'], 1e6)} | "
+            f"{_num(r['force_difference_after_0.1s_N'])} |"
+            for r in engines
+        ]
     if validation.link_masses:
         lines += [
             "",
@@ -89,23 +102,34 @@ def render_validation(validation: Validation, *, figures: list[tuple[str, str]],
                 f"{_num(r['tracking_max_after_0.5s_m'], 1e3)} | "
                 f"{_num(r['force_error_max_after_0.1s_N'])} | "
                 f"{_num(r['force_error_max_after_0.5s_N'])} | {r['saturated_joints']} | "
-                f"{r['status']} |")
+                f"{r['status']} |"
+            )
     heavy = validation.heavy_rows()
     if heavy:
         lines += [
-            "", "## Heavy links: the massless-link controller against a link-mass-aware one",
-            "", "The paper's five-bar and circle with 2.0/1.0 kg (left) and 1.5/0.5 kg (right) "
-            "links (`heavy_five_bar.toml`), the same plant for both controllers:", "",
+            "",
+            "## Heavy links: the massless-link controller against a link-mass-aware one",
+            "",
+            "The paper's five-bar and circle with 2.0/1.0 kg (left) and 1.5/0.5 kg (right) "
+            "links (`heavy_five_bar.toml`), the same plant for both controllers:",
+            "",
             "| controller's links | plant | RMS tracking err after 0.5 s mm | max tracking err "
             "after 0.5 s mm | max F_I err after 0.1 s N | max F_I err after 0.5 s N | status |",
-            "|---|---|---|---|---|---|---|"]
-        lines += [f"| {r['controller_links']} | {r['plant']} | "
-                  f"{_num(r['tracking_rms_after_0.5s_m'], 1e3)} | "
-                  f"{_num(r['tracking_max_after_0.5s_m'], 1e3)} | "
-                  f"{_num(r['force_error_max_after_0.1s_N'])} | "
-                  f"{_num(r['force_error_max_after_0.5s_N'])} | {r['status']} |" for r in heavy]
+            "|---|---|---|---|---|---|---|",
+        ]
+        lines += [
+            f"| {r['controller_links']} | {r['plant']} | "
+            f"{_num(r['tracking_rms_after_0.5s_m'], 1e3)} | "
+            f"{_num(r['tracking_max_after_0.5s_m'], 1e3)} | "
+            f"{_num(r['force_error_max_after_0.1s_N'])} | "
+            f"{_num(r['force_error_max_after_0.5s_N'])} | {r['status']} |"
+            for r in heavy
+        ]
     lines += ["", "## Figures", ""]
     lines += [f"![{caption}]({name})\n\n*{caption}*\n" for name, caption in figures]
-    lines += ["Files: one folder per run (`timeseries.csv` with a `closure_error` column on the "
-              "engines, `metrics.json`), `agreement.csv`, `link_mass.csv`.", ""]
+    lines += [
+        "Files: one folder per run (`timeseries.csv` with a `closure_error` column on the "
+        "engines, `metrics.json`), `agreement.csv`, `link_mass.csv`.",
+        "",
+    ]
     return "\n".join(lines)

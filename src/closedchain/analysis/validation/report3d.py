@@ -12,8 +12,7 @@ def _num(value) -> str:
     return "n/a" if value is None else f"{value:.3g}"
 
 
-def render_validation_3d(validation: Validation3D, *, missing: list[str],
-                         elapsed_s: float) -> str:
+def render_validation_3d(validation: Validation3D, *, missing: list[str], elapsed_s: float) -> str:
     """The whole ``validation3d.md`` as a string; ``missing``: engines not installed.
 
     Parameters
@@ -56,23 +55,39 @@ def render_validation_3d(validation: Validation3D, *, missing: list[str],
         "",
     ]
     if missing:
-        lines += [f"Not run (not installed): {', '.join(missing)}. Install with "
-                  "`pip install 'closedchain[mujoco,pinocchio]'`.", ""]
-    lines += ["## Runs", "", "| scenario | plant | status | samples | simulated s |",
-              "|---|---|---|---|---|"]
-    lines += [f"| {r['scenario']} | {r['plant']} | {r['status']} | {r['samples']} | "
-              f"{r['simulated_s']:g} |" for r in validation.run_rows()]
+        lines += [
+            f"Not run (not installed): {', '.join(missing)}. Install with "
+            "`pip install 'closedchain[mujoco,pinocchio]'`.",
+            "",
+        ]
+    lines += ["## Runs", "", "| scenario | plant | status | samples | simulated s |", "|---|---|---|---|---|"]
+    lines += [
+        f"| {r['scenario']} | {r['plant']} | {r['status']} | {r['samples']} | {r['simulated_s']:g} |"
+        for r in validation.run_rows()
+    ]
     for name in validation.names:
         scales = validation.scales(name)
-        lines += ["", f"## {name}", "",
-                  f"F = {scales['F']:.3g} N, M = {scales['M']:.3g} N m, "
-                  f"T = {scales['T']:.3g} N m.", "",
-                  "| compared | quantity | value | bound | bound rule | verdict |",
-                  "|---|---|---|---|---|---|"]
-        lines += [f"| {c.compared} | {c.quantity} | {_num(c.value)} | {c.bound:.3g} | "
-                  f"{c.bound_text} | {c.verdict} |" for c in checks if c.scenario == name]
-    lines += ["", "Files: `agreement3d.csv` and `agreement3d.json` (one row per check: "
-              "scenario, compared, quantity, unit, value, bound, bound_rule, verdict), "
-              "`runs3d.csv`, and one run folder per scenario and plant (`timeseries.csv`, "
-              "`metrics.json`, `scenario.toml`, as `closedchain simulate` writes them).", ""]
+        lines += [
+            "",
+            f"## {name}",
+            "",
+            f"F = {scales['F']:.3g} N, M = {scales['M']:.3g} N m, T = {scales['T']:.3g} N m.",
+            "",
+            "| compared | quantity | value | bound | bound rule | verdict |",
+            "|---|---|---|---|---|---|",
+        ]
+        lines += [
+            f"| {c.compared} | {c.quantity} | {_num(c.value)} | {c.bound:.3g} | "
+            f"{c.bound_text} | {c.verdict} |"
+            for c in checks
+            if c.scenario == name
+        ]
+    lines += [
+        "",
+        "Files: `agreement3d.csv` and `agreement3d.json` (one row per check: "
+        "scenario, compared, quantity, unit, value, bound, bound_rule, verdict), "
+        "`runs3d.csv`, and one run folder per scenario and plant (`timeseries.csv`, "
+        "`metrics.json`, `scenario.toml`, as `closedchain simulate` writes them).",
+        "",
+    ]
     return "\n".join(lines)

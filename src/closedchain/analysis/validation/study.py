@@ -25,11 +25,17 @@ from ..config import load_scenario
 from ..reproduction.study import paper_scenarios, saturated_joints
 from ..scenario import Scenario, ScenarioRun
 
-__all__ = ["ENGINE_LINK_MASS", "LINK_MASSES", "Validation", "available_plants",
-           "heavy_scenarios", "run_validation"]
+__all__ = [
+    "ENGINE_LINK_MASS",
+    "LINK_MASSES",
+    "Validation",
+    "available_plants",
+    "heavy_scenarios",
+    "run_validation",
+]
 
-ENGINE_LINK_MASS = 1e-3                       # kg per massless link for the agreement runs
-LINK_MASSES = (1e-3, 0.1, 0.5, 1.0, 2.0)      # kg per link for the MuJoCo study
+ENGINE_LINK_MASS = 1e-3  # kg per massless link for the agreement runs
+LINK_MASSES = (1e-3, 0.1, 0.5, 1.0, 2.0)  # kg per link for the MuJoCo study
 PATHS = ("line", "circle")
 #: The heavy-link study's controllers: the paper's massless-link model, and the plant's.
 HEAVY_CONTROLLERS = ("massless", "plant")
@@ -44,9 +50,12 @@ def heavy_scenarios() -> dict[str, Scenario]:
         ``heavy_massless`` and ``heavy_plant``.
     """
     scenario = load_scenario(resources.files("closedchain") / "scenarios" / "heavy_five_bar.toml")
-    return {f"heavy_{links}": dataclasses.replace(scenario, name=f"heavy_{links}",
-                                                  controller_links=links)
-            for links in HEAVY_CONTROLLERS}
+    return {
+        f"heavy_{links}": dataclasses.replace(scenario, name=f"heavy_{links}", controller_links=links)
+        for links in HEAVY_CONTROLLERS
+    }
+
+
 _MODULES = {"mujoco": "mujoco", "pinocchio": "pinocchio"}
 
 
@@ -58,8 +67,9 @@ def available_plants() -> tuple[str, ...]:
     tuple of str
         ``"reduced"``, then ``"mujoco"``, ``"pinocchio"`` where installed.
     """
-    return ("reduced",) + tuple(kind for kind, module in _MODULES.items()
-                                if importlib.util.find_spec(module) is not None)
+    return ("reduced",) + tuple(
+        kind for kind, module in _MODULES.items() if importlib.util.find_spec(module) is not None
+    )
 
 
 @dataclass(frozen=True)
@@ -102,12 +112,18 @@ class Validation:
             reference = self.runs[f"{path}_reduced"].result
             for plant in self.plants:
                 run = self.runs[f"{path}_{plant}"]
-                rows.append({"path": path, "plant": plant, **_differences(run, reference),
-                             "max_closure_error_m": run.metrics["max_closure_error_m"],
-                             "peak_torque_Nm": run.metrics["peak_torque_Nm"],
-                             "saturated_joints": saturated_joints(run),
-                             "tracking_max_after_0.5s_m": run.metrics["tracking_max_after_0.5s_m"],
-                             "status": run.metrics["status"]})
+                rows.append(
+                    {
+                        "path": path,
+                        "plant": plant,
+                        **_differences(run, reference),
+                        "max_closure_error_m": run.metrics["max_closure_error_m"],
+                        "peak_torque_Nm": run.metrics["peak_torque_Nm"],
+                        "saturated_joints": saturated_joints(run),
+                        "tracking_max_after_0.5s_m": run.metrics["tracking_max_after_0.5s_m"],
+                        "status": run.metrics["status"],
+                    }
+                )
         return rows
 
     def engine_rows(self) -> list[dict]:
@@ -121,9 +137,14 @@ class Validation:
         """
         if not {"mujoco", "pinocchio"} <= set(self.plants):
             return []
-        return [{"path": path, "plants": "mujoco vs pinocchio",
-                 **_differences(self.runs[f"{path}_mujoco"], self.runs[f"{path}_pinocchio"].result)}
-                for path in self.names]
+        return [
+            {
+                "path": path,
+                "plants": "mujoco vs pinocchio",
+                **_differences(self.runs[f"{path}_mujoco"], self.runs[f"{path}_pinocchio"].result),
+            }
+            for path in self.names
+        ]
 
     def heavy_rows(self) -> list[dict]:
         """The heavy-link five-bar: each controller on each plant (the massless-link model
@@ -142,13 +163,18 @@ class Validation:
                 if run is None:
                     continue
                 m = run.metrics
-                rows.append({"controller_links": links, "plant": plant,
-                             "tracking_rms_after_0.5s_m": m["tracking_rms_after_0.5s_m"],
-                             "tracking_max_after_0.5s_m": m["tracking_max_after_0.5s_m"],
-                             "force_error_max_after_0.1s_N": m["force_error_max_after_0.1s_N"],
-                             "force_error_max_after_0.5s_N": m["force_error_max_after_0.5s_N"],
-                             "max_closure_error_m": m["max_closure_error_m"],
-                             "status": m["status"]})
+                rows.append(
+                    {
+                        "controller_links": links,
+                        "plant": plant,
+                        "tracking_rms_after_0.5s_m": m["tracking_rms_after_0.5s_m"],
+                        "tracking_max_after_0.5s_m": m["tracking_max_after_0.5s_m"],
+                        "force_error_max_after_0.1s_N": m["force_error_max_after_0.1s_N"],
+                        "force_error_max_after_0.5s_N": m["force_error_max_after_0.5s_N"],
+                        "max_closure_error_m": m["max_closure_error_m"],
+                        "status": m["status"],
+                    }
+                )
         return rows
 
     def link_mass_rows(self) -> list[dict]:
@@ -166,14 +192,20 @@ class Validation:
             for mass in self.link_masses:
                 run = self.runs[_link_run(path, mass)]
                 m = run.metrics
-                rows.append({"path": path, "link_mass_kg": mass,
-                             "tracking_rms_after_0.5s_m": m["tracking_rms_after_0.5s_m"],
-                             "tracking_max_after_0.5s_m": m["tracking_max_after_0.5s_m"],
-                             "force_error_max_after_0.1s_N": m["force_error_max_after_0.1s_N"],
-                             "force_error_max_after_0.5s_N": m["force_error_max_after_0.5s_N"],
-                             "max_closure_error_m": m["max_closure_error_m"],
-                             "saturated_joints": saturated_joints(run),
-                             **_differences(run, reference), "status": m["status"]})
+                rows.append(
+                    {
+                        "path": path,
+                        "link_mass_kg": mass,
+                        "tracking_rms_after_0.5s_m": m["tracking_rms_after_0.5s_m"],
+                        "tracking_max_after_0.5s_m": m["tracking_max_after_0.5s_m"],
+                        "force_error_max_after_0.1s_N": m["force_error_max_after_0.1s_N"],
+                        "force_error_max_after_0.5s_N": m["force_error_max_after_0.5s_N"],
+                        "max_closure_error_m": m["max_closure_error_m"],
+                        "saturated_joints": saturated_joints(run),
+                        **_differences(run, reference),
+                        "status": m["status"],
+                    }
+                )
         return rows
 
 
@@ -189,16 +221,22 @@ def _differences(run: ScenarioRun, reference) -> dict:
     position = np.linalg.norm(result.position[:n] - reference.position[:n], axis=1)
     force = np.linalg.norm(result.interaction_force[:n] - reference.interaction_force[:n], axis=1)
     late, settled = time >= 0.5 - 1e-12, time >= 0.1 - 1e-12
-    return {"position_difference_max_m": float(position.max()),
-            "position_difference_after_0.5s_m": float(position[late].max()) if late.any() else None,
-            "force_difference_after_0.1s_N": float(force[settled].max()) if settled.any() else None}
+    return {
+        "position_difference_max_m": float(position.max()),
+        "position_difference_after_0.5s_m": float(position[late].max()) if late.any() else None,
+        "force_difference_after_0.1s_N": float(force[settled].max()) if settled.any() else None,
+    }
 
 
-def run_validation(scenarios: dict[str, Scenario] | None = None, *,
-                   plants: tuple[str, ...] | None = None,
-                   link_masses: tuple[float, ...] | None = LINK_MASSES, heavy: bool = True,
-                   workers: int | None = None,
-                   progress: Callable[[str, int, int], None] | None = None) -> Validation:
+def run_validation(
+    scenarios: dict[str, Scenario] | None = None,
+    *,
+    plants: tuple[str, ...] | None = None,
+    link_masses: tuple[float, ...] | None = LINK_MASSES,
+    heavy: bool = True,
+    workers: int | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> Validation:
     """Run ``scenarios`` (name -> Scenario; default: the paper's line and circle) on ``plants``
     (default: all installed). For the default scenarios, when MuJoCo is among the plants,
     also the link-mass study over ``link_masses`` (None or () to skip) and, with ``heavy``,
@@ -233,8 +271,11 @@ def run_validation(scenarios: dict[str, Scenario] | None = None, *,
         plants = ("reduced",) + plants
     default = scenarios is None
     scenarios = paper_scenarios() if scenarios is None else dict(scenarios)
-    jobs = {f"{name}_{plant}": (scenario, {"plant": plant, "link_mass": ENGINE_LINK_MASS})
-            for name, scenario in scenarios.items() for plant in plants}
+    jobs = {
+        f"{name}_{plant}": (scenario, {"plant": plant, "link_mass": ENGINE_LINK_MASS})
+        for name, scenario in scenarios.items()
+        for plant in plants
+    }
     masses = tuple(link_masses or ()) if default and "mujoco" in plants else ()
     for path in PATHS if masses else ():
         for mass in masses:
@@ -243,7 +284,7 @@ def run_validation(scenarios: dict[str, Scenario] | None = None, *,
     if heavy:
         for name, scenario in heavy_scenarios().items():
             for plant in plants:
-                jobs[f"{name}_{plant}"] = (scenario, {"plant": plant,
-                                                      "link_mass": ENGINE_LINK_MASS})
-    return Validation(run_many(jobs, workers=workers, progress=progress), plants, masses,
-                      tuple(scenarios), heavy)
+                jobs[f"{name}_{plant}"] = (scenario, {"plant": plant, "link_mass": ENGINE_LINK_MASS})
+    return Validation(
+        run_many(jobs, workers=workers, progress=progress), plants, masses, tuple(scenarios), heavy
+    )

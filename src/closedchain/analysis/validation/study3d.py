@@ -44,8 +44,7 @@ from ...model.internal3d import internal_names_3d
 from ..batch import run_many_calls
 from ..scenario3d import PLANTS_3D, Scenario3D, ScenarioRun3D, run_scenario_3d
 
-__all__ = ["BOUNDS", "Bound", "Check", "ENGINES", "Validation3D", "available_plants_3d",
-           "run_validation_3d"]
+__all__ = ["BOUNDS", "Bound", "Check", "ENGINES", "Validation3D", "available_plants_3d", "run_validation_3d"]
 
 ENGINES = ("mujoco", "pinocchio")
 #: MuJoCo's soft equalities at a fresh state (no residual yet) deliver (A + R)^-1 A of
@@ -103,7 +102,8 @@ class Bound:
         str
         """
         parts = ([f"{self.absolute:g}"] if self.absolute else []) + (
-            [f"{self.relative:g} {self.scale}"] if self.scale else [])
+            [f"{self.relative:g} {self.scale}"] if self.scale else []
+        )
         return " + ".join(parts) or "0"
 
 
@@ -126,15 +126,12 @@ BOUNDS = {
     ("pinocchio", "com_difference_m"): Bound(1e-9),
     ("pinocchio", "angle_difference_rad"): Bound(1e-8),
     ("pinocchio", "internal_force_difference_N"): Bound(relative=PINOCCHIO_RELATIVE, scale="F"),
-    ("pinocchio", "internal_moment_difference_Nm"): Bound(relative=PINOCCHIO_RELATIVE,
-                                                          scale="M"),
+    ("pinocchio", "internal_moment_difference_Nm"): Bound(relative=PINOCCHIO_RELATIVE, scale="M"),
     ("pinocchio", "torque_difference_Nm"): Bound(relative=PINOCCHIO_RELATIVE, scale="T"),
     ("pinocchio", "closure_error_m"): Bound(1e-9),
     ("reduced", "closure_error_m"): Bound(1e-9),
-    ("mujoco vs pinocchio", "wrench_force_difference_N"): Bound(relative=MUJOCO_WRENCH,
-                                                                scale="F"),
-    ("mujoco vs pinocchio", "wrench_moment_difference_Nm"): Bound(relative=MUJOCO_WRENCH,
-                                                                  scale="M"),
+    ("mujoco vs pinocchio", "wrench_force_difference_N"): Bound(relative=MUJOCO_WRENCH, scale="F"),
+    ("mujoco vs pinocchio", "wrench_moment_difference_Nm"): Bound(relative=MUJOCO_WRENCH, scale="M"),
 }
 UNITS = {"m": "m", "rad": "rad", "N": "N", "Nm": "N m"}
 
@@ -186,9 +183,16 @@ class Check:
         dict
             scenario, compared, quantity, unit, value, bound, bound_rule, verdict.
         """
-        return {"scenario": self.scenario, "compared": self.compared,
-                "quantity": self.quantity, "unit": self.unit, "value": self.value,
-                "bound": self.bound, "bound_rule": self.bound_text, "verdict": self.verdict}
+        return {
+            "scenario": self.scenario,
+            "compared": self.compared,
+            "quantity": self.quantity,
+            "unit": self.unit,
+            "value": self.value,
+            "bound": self.bound,
+            "bound_rule": self.bound_text,
+            "verdict": self.verdict,
+        }
 
 
 def available_plants_3d() -> tuple[str, ...]:
@@ -217,8 +221,7 @@ def _largest(values: np.ndarray) -> float | None:
 
 def _angle(result, reference, n: int) -> np.ndarray:
     """The angle of R_r^T R_e per sample, by SimulationResult3D.angle_error's formula."""
-    pair = dataclasses.replace(result, rotation=result.rotation[:n],
-                               rotation_desired=reference.rotation[:n])
+    pair = dataclasses.replace(result, rotation=result.rotation[:n], rotation_desired=reference.rotation[:n])
     return pair.angle_error
 
 
@@ -257,8 +260,9 @@ class Validation3D:
         run = self.runs[f"{name}_reduced"]
         mechanism = run.scenario.mechanism
         force = _largest(_split(mechanism, run.result.wrenches)[0]) or 0.0
-        lever = max(float(np.linalg.norm(np.subtract(g.position, mechanism.object.com)))
-                    for g in mechanism.grasps)
+        lever = max(
+            float(np.linalg.norm(np.subtract(g.position, mechanism.object.com))) for g in mechanism.grasps
+        )
         return {"F": force, "M": force * lever, "T": _largest(run.result.torque) or 0.0}
 
     def _check(self, name, compared, plant, quantity, value, scales) -> Check:
@@ -277,34 +281,50 @@ class Validation3D:
             scales = self.scales(name)
             reference = self.runs[f"{name}_reduced"]
             mechanism = reference.scenario.mechanism
-            moments = np.array([not n.startswith("tension") for n in
-                                internal_names_3d(mechanism)], dtype=bool)
-            out.append(self._check(name, "reduced", "reduced", "closure_error_m",
-                                   _largest(reference.result.closure_error), scales))
+            moments = np.array(
+                [not n.startswith("tension") for n in internal_names_3d(mechanism)], dtype=bool
+            )
+            out.append(
+                self._check(
+                    name,
+                    "reduced",
+                    "reduced",
+                    "closure_error_m",
+                    _largest(reference.result.closure_error),
+                    scales,
+                )
+            )
             for plant in self.plants[1:]:
                 result, ref = self.runs[f"{name}_{plant}"].result, reference.result
                 n = min(len(result.time), len(ref.time))
                 internal = result.internal[:n] - ref.internal[:n]
                 values = {
-                    "com_difference_m": _largest(np.linalg.norm(
-                        result.com[:n] - ref.com[:n], axis=1)),
+                    "com_difference_m": _largest(np.linalg.norm(result.com[:n] - ref.com[:n], axis=1)),
                     "angle_difference_rad": _largest(_angle(result, ref, n)),
                     "internal_force_difference_N": _largest(internal[:, ~moments]),
                     "internal_moment_difference_Nm": _largest(internal[:, moments]),
-                    "torque_difference_Nm": _largest(result.torque[:n] - ref.torque[:n])}
-                out += [self._check(name, f"{plant} vs reduced", plant, quantity, value, scales)
-                        for quantity, value in values.items()]
-                out.append(self._check(name, plant, plant, "closure_error_m",
-                                       _largest(result.closure_error), scales))
+                    "torque_difference_Nm": _largest(result.torque[:n] - ref.torque[:n]),
+                }
+                out += [
+                    self._check(name, f"{plant} vs reduced", plant, quantity, value, scales)
+                    for quantity, value in values.items()
+                ]
+                out.append(
+                    self._check(name, plant, plant, "closure_error_m", _largest(result.closure_error), scales)
+                )
             if set(ENGINES) <= set(self.plants):
                 a, b = (self.runs[f"{name}_{e}"].result for e in ENGINES)
                 n = min(len(a.time), len(b.time))
                 forces, moments_w = _split(mechanism, a.wrenches[:n] - b.wrenches[:n])
                 compared = " vs ".join(ENGINES)
-                out += [self._check(name, compared, compared, "wrench_force_difference_N",
-                                    _largest(forces), scales),
-                        self._check(name, compared, compared, "wrench_moment_difference_Nm",
-                                    _largest(moments_w), scales)]
+                out += [
+                    self._check(
+                        name, compared, compared, "wrench_force_difference_N", _largest(forces), scales
+                    ),
+                    self._check(
+                        name, compared, compared, "wrench_moment_difference_Nm", _largest(moments_w), scales
+                    ),
+                ]
         return out
 
     def rows(self) -> list[dict]:
@@ -325,12 +345,19 @@ class Validation3D:
         list of dict
             scenario, plant, status, samples, simulated_s (s), message.
         """
-        return [{"scenario": name, "plant": plant, "status": run.result.status.value,
-                 "samples": int(len(run.result.time)),
-                 "simulated_s": float(run.result.time[-1]) if len(run.result.time) else 0.0,
-                 "message": run.result.message}
-                for name in self.names for plant in self.plants
-                for run in [self.runs[f"{name}_{plant}"]]]
+        return [
+            {
+                "scenario": name,
+                "plant": plant,
+                "status": run.result.status.value,
+                "samples": int(len(run.result.time)),
+                "simulated_s": float(run.result.time[-1]) if len(run.result.time) else 0.0,
+                "message": run.result.message,
+            }
+            for name in self.names
+            for plant in self.plants
+            for run in [self.runs[f"{name}_{plant}"]]
+        ]
 
 
 def _run_job(job: tuple[Scenario3D, str]) -> ScenarioRun3D:
@@ -338,9 +365,13 @@ def _run_job(job: tuple[Scenario3D, str]) -> ScenarioRun3D:
     return run_scenario_3d(scenario, plant=plant)
 
 
-def run_validation_3d(scenarios: dict[str, Scenario3D], *, plants: tuple[str, ...] | None = None,
-                      workers: int | None = 1,
-                      progress: Callable[[str, int, int], None] | None = None) -> Validation3D:
+def run_validation_3d(
+    scenarios: dict[str, Scenario3D],
+    *,
+    plants: tuple[str, ...] | None = None,
+    workers: int | None = 1,
+    progress: Callable[[str, int, int], None] | None = None,
+) -> Validation3D:
     """Run every scenario (name -> Scenario3D) on ``plants`` (default: the reduced plant
     and every installed engine; the reduced one is always run, first). workers: processes
     (:func:`~closedchain.analysis.batch.run_many_calls`; 1, the default, runs here and
@@ -373,7 +404,9 @@ def run_validation_3d(scenarios: dict[str, Scenario3D], *, plants: tuple[str, ..
         if plant not in PLANTS_3D:
             raise ParameterError(f"plant {plant!r}: expected one of {', '.join(PLANTS_3D)}")
     plants = ("reduced",) + tuple(p for p in plants if p != "reduced")
-    jobs = {f"{name}_{plant}": (_run_job, (scenario, plant))
-            for name, scenario in scenarios.items() for plant in plants}
-    return Validation3D(run_many_calls(jobs, workers=workers, progress=progress),
-                        tuple(scenarios), plants)
+    jobs = {
+        f"{name}_{plant}": (_run_job, (scenario, plant))
+        for name, scenario in scenarios.items()
+        for plant in plants
+    }
+    return Validation3D(run_many_calls(jobs, workers=workers, progress=progress), tuple(scenarios), plants)

@@ -40,22 +40,46 @@ from functools import partial
 from typing import Any, Callable
 
 from ..controller import TrajectoryForceController
-from ._common import (DEFAULT_PD_POLES, PAPER_TORQUE_LIMIT, ChannelMap, ChannelValues,
-                      ComputedTorqueBase, pd_gains)
-from .computed_torque import (AlgebraicForceController, MinimumNormController, algebraic_torques,
-                              least_norm_torques)
+from ._common import (
+    DEFAULT_PD_POLES,
+    PAPER_TORQUE_LIMIT,
+    ChannelMap,
+    ChannelValues,
+    ComputedTorqueBase,
+    pd_gains,
+)
+from .computed_torque import (
+    AlgebraicForceController,
+    MinimumNormController,
+    algebraic_torques,
+    least_norm_torques,
+)
 from .leader_follower import LeaderFollowerController, leader_arm
 from .lqr import LQRController, linearize
-from .optimal import (InfeasibleLoadDistributionError, OptimalLoadController, SolverStats,
-                      load_distribution_qp)
+from .optimal import InfeasibleLoadDistributionError, OptimalLoadController, SolverStats, load_distribution_qp
 
 __all__ = [
-    "BASELINES", "DEFAULT_PD_POLES", "PAPER_TORQUE_LIMIT", "AlgebraicForceController",
-    "ChannelMap", "ChannelValues", "ComputedTorqueBase", "InfeasibleLoadDistributionError",
-    "LQRController", "LeaderFollowerController", "MinimumNormController",
-    "OptimalLoadController", "SolverStats", "algebraic_torques", "leader_arm",
-    "least_norm_torques", "linearize",
-    "load_distribution_qp", "make_controller", "pd_gains", "uses_torque_limit",
+    "BASELINES",
+    "DEFAULT_PD_POLES",
+    "PAPER_TORQUE_LIMIT",
+    "AlgebraicForceController",
+    "ChannelMap",
+    "ChannelValues",
+    "ComputedTorqueBase",
+    "InfeasibleLoadDistributionError",
+    "LQRController",
+    "LeaderFollowerController",
+    "MinimumNormController",
+    "OptimalLoadController",
+    "SolverStats",
+    "algebraic_torques",
+    "leader_arm",
+    "least_norm_torques",
+    "linearize",
+    "load_distribution_qp",
+    "make_controller",
+    "pd_gains",
+    "uses_torque_limit",
 ]
 
 #: Controller factories by name: each is called as ``factory(model, trajectory, **options)``.
@@ -75,11 +99,11 @@ def uses_torque_limit(name: str) -> bool:
     factory = BASELINES[name]
     cls = getattr(factory, "func", factory)
     return dataclasses.is_dataclass(cls) and any(
-        f.name == "torque_limit" and f.init for f in dataclasses.fields(cls))
+        f.name == "torque_limit" and f.init for f in dataclasses.fields(cls)
+    )
 
 
-def make_controller(name: str, model, trajectory, *, torque_limit: float | tuple | None = None,
-                    **options):
+def make_controller(name: str, model, trajectory, *, torque_limit: float | tuple | None = None, **options):
     """The controller ``name`` (a key of :data:`BASELINES`) for ``model`` and ``trajectory``.
 
     torque_limit: N m, the plant's actuator limit, passed on to the controllers

@@ -59,9 +59,20 @@ from ..outputs import ChannelKind, ExtendedSystem, as_mechanism
 from ..reference import ChannelReference, ReferenceGenerator, checked_setpoints
 from ._generic import split, vec, wrap, wrap_channels
 
-__all__ = ["ChannelMap", "ChannelValues", "DEFAULT_PD_POLES", "PAPER_TORQUE_LIMIT",
-           "ComputedTorqueBase", "TorqueGraph", "condition_number", "pd_gains",
-           "raise_singular", "third_order", "torque_limits", "wrap"]
+__all__ = [
+    "ChannelMap",
+    "ChannelValues",
+    "DEFAULT_PD_POLES",
+    "PAPER_TORQUE_LIMIT",
+    "ComputedTorqueBase",
+    "TorqueGraph",
+    "condition_number",
+    "pd_gains",
+    "raise_singular",
+    "third_order",
+    "torque_limits",
+    "wrap",
+]
 
 #: Poles (1/s) of each channel's error under the computed-torque baselines (see module doc).
 DEFAULT_PD_POLES = (-10.0, -86.67)
@@ -78,11 +89,13 @@ def pd_gains(poles) -> tuple[float, float]:
     if poles.shape != (2,):
         raise ParameterError(f"position_poles = {poles.tolist()}: expected two poles (1/s)")
     if not np.all(np.isfinite(poles)) or np.any(poles.real >= 0.0):
-        raise ParameterError(f"position_poles = {poles.tolist()}: expected two poles with "
-                             "negative real part (1/s)")
+        raise ParameterError(
+            f"position_poles = {poles.tolist()}: expected two poles with negative real part (1/s)"
+        )
     if not np.allclose(np.sort_complex(poles), np.sort_complex(poles.conj())):
-        raise ParameterError(f"position_poles = {poles.tolist()}: expected two real poles "
-                             "or a conjugate pair")
+        raise ParameterError(
+            f"position_poles = {poles.tolist()}: expected two real poles or a conjugate pair"
+        )
     return float((poles[0] * poles[1]).real), float(-(poles[0] + poles[1]).real)
 
 
@@ -91,12 +104,17 @@ def raise_singular(t: float, what: str, cond: float, limit: float, q):
     raise SingularConfigurationError(
         f"t = {t:.6g} s: {what} is singular at theta = "
         f"({', '.join(f'{a:.6g}' for a in np.asarray(q))}) rad: cond({what}) = {cond:.3g} > "
-        f"limit {limit:.3g} (an arm is stretched or folded)")
+        f"limit {limit:.3g} (an arm is stretched or folded)"
+    )
 
 
 def positive_option(value, name: str, unit: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
-            or not np.isfinite(value) or value <= 0:
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, (int, float, np.integer, np.floating))
+        or not np.isfinite(value)
+        or value <= 0
+    ):
         raise ParameterError(f"{name} = {value!r}: expected a positive number ({unit})")
     return float(value)
 
@@ -109,8 +127,9 @@ def torque_limits(value, joints: int):
         return positive_option(value, "torque_limit", "N m")
     values = tuple(positive_option(v, "torque_limit", "N m") for v in value)
     if len(values) != joints:
-        raise ParameterError(f"torque_limit = {list(values)}: expected one number or one per "
-                             f"joint ({joints})")
+        raise ParameterError(
+            f"torque_limit = {list(values)}: expected one number or one per joint ({joints})"
+        )
     return values
 
 
@@ -156,15 +175,22 @@ class ChannelMap:
         q, q_dot, tau, pose, pose_dot, motion = system.motion_terms(x)
         accel = third_order(system, motion.q_ddot, motion.pose_ddot)
         internal = internal_matrix(system.mechanism, system.internal_forces, pose) @ ca.vertcat(
-            *motion.wrenches)
+            *motion.wrenches
+        )
         zero = ca.SX.zeros(tau.shape[0])
-        parts = [third_order(system, q, pose), third_order(system, q_dot, pose_dot),
-                 ca.jacobian(accel, tau), ca.substitute(accel, tau, zero),
-                 ca.jacobian(internal, tau), ca.substitute(internal, tau, zero)]
+        parts = [
+            third_order(system, q, pose),
+            third_order(system, q_dot, pose_dot),
+            ca.jacobian(accel, tau),
+            ca.substitute(accel, tau, zero),
+            ca.jacobian(internal, tau),
+            ca.substitute(internal, tau, zero),
+        ]
         self.shapes = [p.shape for p in parts]
-        self.function = ca.Function("channel_map", [x], [ca.vertcat(*[ca.vec(p) for p in parts])],
-                                    {"cse": True})
-        self._fast = FastFunction(self.function)    # numpy buffers: no DM conversions per call
+        self.function = ca.Function(
+            "channel_map", [x], [ca.vertcat(*[ca.vec(p) for p in parts])], {"cse": True}
+        )
+        self._fast = FastFunction(self.function)  # numpy buffers: no DM conversions per call
 
     def values(self, x) -> ChannelValues:
         """The map at a numeric state x (3 n_q,)."""
@@ -176,8 +202,9 @@ class ChannelMap:
 
     def _unpack(self, flat) -> ChannelValues:
         parts = split(flat, self.shapes)
-        return ChannelValues(*[part if cols > 1 else vec(part)
-                               for part, (_, cols) in zip(parts, self.shapes)])
+        return ChannelValues(
+            *[part if cols > 1 else vec(part) for part, (_, cols) in zip(parts, self.shapes)]
+        )
 
 
 @dataclass(frozen=True)
@@ -195,7 +222,7 @@ class ComputedTorqueBase:
         inverts (and of the motion arm's desired tip Jacobian), default 1e6.
     """
 
-    model: Mechanism                # (a FiveBar too: made a Mechanism at init)
+    model: Mechanism  # (a FiveBar too: made a Mechanism at init)
     trajectory: Trajectory
     _: KW_ONLY
     force_setpoint: Callable[[float], tuple] = field(default_factory=ConstantForce)
@@ -213,24 +240,35 @@ class ComputedTorqueBase:
     def __post_init__(self):
         model = as_mechanism(self.model)
         if not callable(getattr(self.trajectory, "sample", None)):
-            raise ParameterError(f"trajectory = {self.trajectory!r}: expected an object with "
-                                 "sample(t)")
+            raise ParameterError(f"trajectory = {self.trajectory!r}: expected an object with sample(t)")
         if not callable(self.force_setpoint):
-            raise ParameterError(f"force_setpoint = {self.force_setpoint!r}: expected a "
-                                 "ConstantForce or a callable t -> (t_d, t_d')")
+            raise ParameterError(
+                f"force_setpoint = {self.force_setpoint!r}: expected a "
+                "ConstantForce or a callable t -> (t_d, t_d')"
+            )
         kp, kd = pd_gains(self.position_poles)
-        object.__setattr__(self, "position_poles", tuple(
-            complex(p) if complex(p).imag else float(complex(p).real) for p in self.position_poles))
+        object.__setattr__(
+            self,
+            "position_poles",
+            tuple(complex(p) if complex(p).imag else float(complex(p).real) for p in self.position_poles),
+        )
         object.__setattr__(self, "cond_limit", positive_option(self.cond_limit, "cond_limit", "-"))
         system = ExtendedSystem(model, self.motion, self.internal_forces)
         setpoint = checked_setpoints(system, self.force_setpoint, self.self_motion_setpoint)
-        for name, value in (("model", system.mechanism), ("self_motion_setpoint", setpoint),
-                            ("motion", system.motion), ("internal_forces", system.internal_forces),
-                            ("system", system), ("kp", kp), ("kd", kd),
-                            ("reference", ReferenceGenerator(system, self.trajectory,
-                                                             self.force_setpoint, setpoint,
-                                                             self.cond_limit)),
-                            ("channel_map", ChannelMap(system))):
+        for name, value in (
+            ("model", system.mechanism),
+            ("self_motion_setpoint", setpoint),
+            ("motion", system.motion),
+            ("internal_forces", system.internal_forces),
+            ("system", system),
+            ("kp", kp),
+            ("kd", kd),
+            (
+                "reference",
+                ReferenceGenerator(system, self.trajectory, self.force_setpoint, setpoint, self.cond_limit),
+            ),
+            ("channel_map", ChannelMap(system)),
+        ):
             object.__setattr__(self, name, value)
 
     @property
@@ -242,12 +280,11 @@ class ComputedTorqueBase:
         """Which third-order channels are angles (their errors are wrapped)."""
         return np.array([self.system.channels[i].angular for i in self.system.third_order])
 
-    def acceleration_command(self, reference: ChannelReference,
-                             values: ChannelValues) -> np.ndarray:
+    def acceleration_command(self, reference: ChannelReference, values: ChannelValues) -> np.ndarray:
         """a_cmd = y_d'' + Kd (y_d' - y') + Kp e, e = y_d - y (angles wrapped), (n_third,).
         ``reference``: a ChannelReference, or its rows ``third`` (4, n_third) (numpy, or
         four SX columns with ``values`` from :meth:`ChannelMap.symbolic`)."""
-        third: Any = getattr(reference, "third", reference)     # (4, n_third) rows either way
+        third: Any = getattr(reference, "third", reference)  # (4, n_third) rows either way
         error = wrap_channels(third[0] - values.y, self.angular)
         return third[2] + self.kd * (third[1] - values.y_dot) + self.kp * error
 
@@ -256,8 +293,7 @@ class ComputedTorqueBase:
         t_d, t_d' (2 n_int), the desired pose, rate and acceleration (3 pose size)]``
         (:meth:`torque_reference`)."""
         system = self.system
-        return (4 * len(system.third_order) + 2 * len(system.internal)
-                + 3 * system.mechanism.object.pose_size)
+        return 4 * len(system.third_order) + 2 * len(system.internal) + 3 * system.mechanism.object.pose_size
 
     def torque_reference(self, reference: ChannelReference) -> np.ndarray:
         """A sample of the reference generator as :meth:`torque_graph`'s reference input
@@ -271,10 +307,10 @@ class ComputedTorqueBase:
         system = self.system
         n3, ni = len(system.third_order), len(system.internal)
         size = system.mechanism.object.pose_size
-        rows = [reference[k * n3:(k + 1) * n3] for k in range(4)]
+        rows = [reference[k * n3 : (k + 1) * n3] for k in range(4)]
         start = 4 * n3 + 2 * ni
-        jet = [reference[start + k * size:start + (k + 1) * size] for k in range(3)]
-        return rows, reference[4 * n3:4 * n3 + ni], jet
+        jet = [reference[start + k * size : start + (k + 1) * size] for k in range(3)]
+        return rows, reference[4 * n3 : 4 * n3 + ni], jet
 
     def torque_graph(self, x, reference) -> TorqueGraph:
         """The law at a CasADi state x (3 n_q, 1) and reference (:meth:`torque_reference_size`,

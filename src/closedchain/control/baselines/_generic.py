@@ -13,8 +13,20 @@ import numpy as np
 
 from ...model._ops import is_symbolic, wrap_angle
 
-__all__ = ["clip", "concat", "const", "least_norm", "matvec", "scale_columns", "solve", "split",
-           "vec", "vstack", "wrap", "wrap_channels"]
+__all__ = [
+    "clip",
+    "concat",
+    "const",
+    "least_norm",
+    "matvec",
+    "scale_columns",
+    "solve",
+    "split",
+    "vec",
+    "vstack",
+    "wrap",
+    "wrap_channels",
+]
 
 
 def const(value, like):
@@ -22,6 +34,7 @@ def const(value, like):
     ``like`` is symbolic (numpy arrays do not mix with SX), else itself."""
     if is_symbolic(like) and not is_symbolic(value):
         import casadi as ca
+
         return ca.DM(np.asarray(value, float))
     return value
 
@@ -35,6 +48,7 @@ def matvec(matrix, vector):
     """``matrix @ vector``: a numpy matrix (constant) or a symbolic one."""
     if is_symbolic(vector) or is_symbolic(matrix):
         import casadi as ca
+
         return ca.mtimes(const(matrix, vector) if not is_symbolic(matrix) else matrix, vector)
     return matrix @ vector
 
@@ -43,6 +57,7 @@ def concat(vectors):
     """One vector of several (1-D numpy arrays, or SX columns)."""
     if any(is_symbolic(v) for v in vectors):
         import casadi as ca
+
         return ca.vertcat(*[v if is_symbolic(v) else ca.DM(np.ravel(v)) for v in vectors])
     return np.concatenate([np.ravel(v) for v in vectors])
 
@@ -51,6 +66,7 @@ def vstack(blocks):
     """Matrices stacked by rows (numpy or SX)."""
     if any(is_symbolic(b) for b in blocks):
         import casadi as ca
+
         return ca.vertcat(*blocks)
     return np.vstack(blocks)
 
@@ -60,6 +76,7 @@ def scale_columns(matrix, scale):
     on CasADi)."""
     if is_symbolic(matrix):
         import casadi as ca
+
         return ca.mtimes(matrix, ca.diag(ca.DM(np.asarray(scale, float))))
     return matrix * scale
 
@@ -69,6 +86,7 @@ def least_norm(matrix, rhs):
     (SVD), Householder QR of ``matrix^T`` on CasADi."""
     if is_symbolic(matrix) or is_symbolic(rhs):
         from ...model._linalg import householder_least_norm
+
         return householder_least_norm(matrix, rhs)
     return np.linalg.lstsq(matrix, np.asarray(rhs, float), rcond=None)[0]
 
@@ -78,6 +96,7 @@ def solve(matrix, rhs):
     if is_symbolic(matrix) or is_symbolic(rhs):
         import casadi as ca
         from ...model._linalg import householder_solve
+
         symbolic = matrix if is_symbolic(matrix) else ca.SX(const(matrix, rhs))
         return householder_solve(symbolic, rhs)[0]
     return np.linalg.solve(matrix, rhs)
@@ -87,6 +106,7 @@ def clip(value, lower, upper):
     """``np.clip``; ``fmin(fmax(value, lower), upper)`` on CasADi (the same numbers)."""
     if is_symbolic(value):
         import casadi as ca
+
         return ca.fmin(ca.fmax(value, const(lower, value)), const(upper, value))
     return np.clip(value, lower, upper)
 
@@ -101,8 +121,8 @@ def wrap_channels(error, angular):
     """``error`` (n,) with the entries where ``angular`` (n,) bool is set wrapped."""
     if is_symbolic(error):
         import casadi as ca
-        return ca.vertcat(*[wrap(error[k]) if angular[k] else error[k]
-                            for k in range(error.shape[0])])
+
+        return ca.vertcat(*[wrap(error[k]) if angular[k] else error[k] for k in range(error.shape[0])])
     return np.where(angular, wrap(error), error)
 
 
@@ -110,9 +130,10 @@ def split(flat, shapes) -> list:
     """The parts of a flat column-major vector (numpy or SX), each (rows, cols) in turn."""
     out, start = [], 0
     for rows, cols in shapes:
-        block = flat[start:start + rows * cols]
+        block = flat[start : start + rows * cols]
         if is_symbolic(flat):
             import casadi as ca
+
             out.append(ca.reshape(block, rows, cols))
         else:
             out.append(block.reshape(cols, rows).T)

@@ -36,8 +36,7 @@ from ..controller import ControlOutput
 from ._common import ComputedTorqueBase, TorqueGraph, condition_number, raise_singular
 from ._generic import concat, const, least_norm, scale_columns, solve, vstack
 
-__all__ = ["AlgebraicForceController", "MinimumNormController", "algebraic_torques",
-           "least_norm_torques"]
+__all__ = ["AlgebraicForceController", "MinimumNormController", "algebraic_torques", "least_norm_torques"]
 
 
 def least_norm_torques(a_matrix, rhs, weights=None) -> np.ndarray:
@@ -50,8 +49,8 @@ def least_norm_torques(a_matrix, rhs, weights=None) -> np.ndarray:
     """
     a_matrix = a_matrix if is_symbolic(a_matrix) else np.asarray(a_matrix, float)
     scale = np.ones(a_matrix.shape[1]) if weights is None else 1.0 / np.sqrt(np.asarray(weights))
-    scaled = scale_columns(a_matrix, scale)              # A W^-1/2
-    y = least_norm(scaled, rhs)                          # min-norm in W^1/2 tau
+    scaled = scale_columns(a_matrix, scale)  # A W^-1/2
+    y = least_norm(scaled, rhs)  # min-norm in W^1/2 tau
     return const(scale, y) * y
 
 
@@ -75,8 +74,9 @@ def torque_weights(value, joints: int, name="torque_weights") -> tuple[float, ..
         return (1.0,) * joints
     weights = np.asarray(value, dtype=float)
     if weights.shape != (joints,) or not np.all(np.isfinite(weights)) or np.any(weights <= 0):
-        raise ParameterError(f"{name} = {value!r}: expected {joints} positive weights "
-                             "(1/(N m)^2), one per joint")
+        raise ParameterError(
+            f"{name} = {value!r}: expected {joints} positive weights (1/(N m)^2), one per joint"
+        )
     return tuple(weights.tolist())
 
 
@@ -96,8 +96,9 @@ class MinimumNormController(ComputedTorqueBase):
 
     def __post_init__(self):
         super().__post_init__()
-        object.__setattr__(self, "torque_weights", torque_weights(
-            self.torque_weights, self.system.mechanism.joint_count))
+        object.__setattr__(
+            self, "torque_weights", torque_weights(self.torque_weights, self.system.mechanism.joint_count)
+        )
 
     def evaluate(self, t: float, x) -> ControlOutput:
         """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m)."""
@@ -108,8 +109,13 @@ class MinimumNormController(ComputedTorqueBase):
             raise_singular(t, "A", cond, self.cond_limit, self._joints(x))
         reference = self.reference.sample(t)
         tau = self._torques(values, reference.third)
-        return ControlOutput(reference.sample, reference.internal[0], torque=tau,
-                             condition_number=cond, outputs_desired=reference.third)
+        return ControlOutput(
+            reference.sample,
+            reference.internal[0],
+            torque=tau,
+            condition_number=cond,
+            outputs_desired=reference.third,
+        )
 
     def _weighted(self, a_matrix):
         """A W^-1/2 (numpy or SX): the matrix whose conditioning the law checks."""
@@ -149,12 +155,14 @@ class AlgebraicForceController(ComputedTorqueBase):
         reference = self.reference.sample(t)
         force_d = reference.internal[0]
         tau = self._torques(phi, values, reference.third, force_d)
-        return ControlOutput(reference.sample, force_d, torque=tau, condition_number=cond,
-                             outputs_desired=reference.third)
+        return ControlOutput(
+            reference.sample, force_d, torque=tau, condition_number=cond, outputs_desired=reference.third
+        )
 
     def _torques(self, phi, values, third, force_d):
-        return algebraic_torques(phi, self.acceleration_command(third, values) - values.B,
-                                 force_d - values.offset)
+        return algebraic_torques(
+            phi, self.acceleration_command(third, values) - values.B, force_d - values.offset
+        )
 
     def torque_graph(self, x, reference) -> TorqueGraph:
         """The law on CasADi symbols (:meth:`~._common.ComputedTorqueBase.torque_graph`)."""

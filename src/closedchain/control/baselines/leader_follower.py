@@ -68,8 +68,15 @@ from ...model.internal import grasp_matrix, internal_matrix
 from ...model.mechanism import RigidObject
 from ...model.planar import ArmState, grasp_point_terms, object_terms
 from ..controller import ControlOutput
-from ._common import (PAPER_TORQUE_LIMIT, ComputedTorqueBase, TorqueGraph, condition_number,
-                      positive_option, raise_singular, torque_limits)
+from ._common import (
+    PAPER_TORQUE_LIMIT,
+    ComputedTorqueBase,
+    TorqueGraph,
+    condition_number,
+    positive_option,
+    raise_singular,
+    torque_limits,
+)
 from ._generic import clip, concat, const, matvec, solve, split, vec, wrap_channels
 
 __all__ = ["LeaderFollowerController", "leader_arm"]
@@ -80,19 +87,25 @@ def leader_arm(mechanism, preferred: str | None = None) -> str:
     alone fixes the object pose. Raises ParameterError where leader-follower does not apply."""
     where = f"leader_follower: mechanism {mechanism.name!r}"
     if mechanism.self_motion:
-        raise ParameterError(f"{where} has self-motion joints ({', '.join(mechanism.self_motion)}):"
-                             " a leader fixes only the pose and a follower's tip impedance leaves"
-                             " a redundant arm's self-motion uncontrolled")
+        raise ParameterError(
+            f"{where} has self-motion joints ({', '.join(mechanism.self_motion)}):"
+            " a leader fixes only the pose and a follower's tip impedance leaves"
+            " a redundant arm's self-motion uncontrolled"
+        )
     size = mechanism.object.pose_size
     candidates = [g.arm for g in mechanism.grasps if g.kind.constraints == size]
     if preferred is not None:
         if preferred not in candidates:
-            raise ParameterError(f"leader = {preferred!r}: expected an arm whose grasp alone fixes "
-                                 f"the object pose ({', '.join(candidates) or 'none in ' + where})")
+            raise ParameterError(
+                f"leader = {preferred!r}: expected an arm whose grasp alone fixes "
+                f"the object pose ({', '.join(candidates) or 'none in ' + where})"
+            )
         return preferred
     if not candidates:
-        raise ParameterError(f"{where} has no arm whose joints alone fix the object pose (its "
-                             "grasps are pins on a rigid object): no arm can lead the path alone")
+        raise ParameterError(
+            f"{where} has no arm whose joints alone fix the object pose (its "
+            "grasps are pins on a rigid object): no arm can lead the path alone"
+        )
     return mechanism.coordinates if mechanism.coordinates in candidates else candidates[0]
 
 
@@ -112,11 +125,11 @@ def _functions(mechanism, definition, followers):
     n, size = mechanism.joint_count, mechanism.object.pose_size
     x = ca.SX.sym("x", 3 * n)
     ops = ops_for(x)
-    q, q_dot = x[0:n], x[n:2 * n]
+    q, q_dot = x[0:n], x[n : 2 * n]
     pose = ca.vertcat(*pose_from_joints(mechanism, q))
     pose_dot = ca.vertcat(*pose_rates_from_joints(mechanism, q, q_dot, pose))
     jet = ca.SX.sym("jet", 3 * size)
-    pose_d, rate_d, accel_d = jet[0:size], jet[size:2 * size], jet[2 * size:]
+    pose_d, rate_d, accel_d = jet[0:size], jet[size : 2 * size], jet[2 * size :]
     measured, planned = [], []
     for name in followers:
         sl, grasp = mechanism.joint_slice(name), mechanism.grasp_of(name)
@@ -127,12 +140,10 @@ def _functions(mechanism, definition, followers):
             target, g_t, _ = grasp_point_terms(mechanism.object, grasp, p, p_dot, ops)
             out += [ca.vertcat(*target), ops.matrix(g_t) @ p_dot]
     m_o, h_o = object_terms(mechanism.object, pose_d, rate_d, mechanism.gravity, ops)
-    stack = ca.vertcat(grasp_matrix(mechanism, pose_d), internal_matrix(mechanism, definition,
-                                                                       pose_d))
+    stack = ca.vertcat(grasp_matrix(mechanism, pose_d), internal_matrix(mechanism, definition, pose_d))
     parts = measured + planned + [stack, ops.matrix(m_o) @ accel_d + ops.vector(h_o)]
     flat = ca.vertcat(*[ca.vec(ca.SX(p)) for p in parts])
-    return ca.Function("follower_terms", [x, jet], [flat], {"cse": True}), [
-        ca.SX(p).shape for p in parts]
+    return ca.Function("follower_terms", [x, jet], [flat], {"cse": True}), [ca.SX(p).shape for p in parts]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -166,16 +177,26 @@ class LeaderFollowerController(ComputedTorqueBase):
         mech = self.system.mechanism
         leader = leader_arm(mech, self.leader)
         share = mech.object.mass / len(mech.arms)
-        stiffness = (share * self.kp if self.follower_stiffness is None else
-                     positive_option(self.follower_stiffness, "follower_stiffness", "N/m"))
-        damping = (share * self.kd if self.follower_damping is None else
-                   positive_option(self.follower_damping, "follower_damping", "N s/m"))
+        stiffness = (
+            share * self.kp
+            if self.follower_stiffness is None
+            else positive_option(self.follower_stiffness, "follower_stiffness", "N/m")
+        )
+        damping = (
+            share * self.kd
+            if self.follower_damping is None
+            else positive_option(self.follower_damping, "follower_damping", "N s/m")
+        )
         followers = tuple(a.name for a in mech.arms if a.name != leader)
-        for name, value in (("leader", leader), ("followers", followers),
-                            ("torque_limit", torque_limits(self.torque_limit, mech.joint_count)),
-                            ("load_share", bool(self.load_share)), ("stiffness", stiffness),
-                            ("damping", damping),
-                            ("_terms", _functions(mech, self.system.internal_forces, followers))):
+        for name, value in (
+            ("leader", leader),
+            ("followers", followers),
+            ("torque_limit", torque_limits(self.torque_limit, mech.joint_count)),
+            ("load_share", bool(self.load_share)),
+            ("stiffness", stiffness),
+            ("damping", damping),
+            ("_terms", _functions(mech, self.system.internal_forces, followers)),
+        ):
             object.__setattr__(self, name, value)
 
     def _gains(self, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -196,29 +217,32 @@ class LeaderFollowerController(ComputedTorqueBase):
     def _follower_commands(self, t, x, reference=None):
         reference = self.reference.sample(t) if reference is None else reference
         jet = reference.sample.pose_jet(self.system.mechanism.object.pose_size)
-        return self._commands(self._terms[0](x, jet[0:3].ravel()).full().ravel(),
-                              reference.internal[0])
+        return self._commands(self._terms[0](x, jet[0:3].ravel()).full().ravel(), reference.internal[0])
 
     def _commands(self, flat, force_d):
         """(w_f,cmd, J_f, h_f per follower) from the follower terms' flat output at the
         state and the desired jet, and t_d (numpy or SX)."""
         parts = split(flat, self._terms[1])
         count = len(self.followers)
-        measured, planned = parts[:4 * count], parts[4 * count:]
+        measured, planned = parts[: 4 * count], parts[4 * count :]
         stack, load = planned[-2], vec(planned[-1])
-        plan = solve(stack, concat([load if self.load_share else
-                                    const(np.zeros(load.shape[0]), load), force_d]))
+        plan = solve(
+            stack, concat([load if self.load_share else const(np.zeros(load.shape[0]), load), force_d])
+        )
         offsets = _offsets(self.system.mechanism)
         wrenches, jacobians, biases = [], [], []
         for k, name in enumerate(self.followers):
-            jac, bias, target, rate = measured[4 * k:4 * k + 4]
+            jac, bias, target, rate = measured[4 * k : 4 * k + 4]
             target_d, rate_d = vec(planned[2 * k]), vec(planned[2 * k + 1])
             error = target_d - vec(target)
             if error.shape[0] == 3:
                 error = wrap_channels(error, np.array([False, False, True]))
             stiffness, damping = self._gains(name)
-            wrenches.append(const(stiffness, error) * error
-                            + const(damping, error) * (rate_d - vec(rate)) + plan[offsets[name]])
+            wrenches.append(
+                const(stiffness, error) * error
+                + const(damping, error) * (rate_d - vec(rate))
+                + plan[offsets[name]]
+            )
             jacobians.append(jac)
             biases.append(vec(bias))
         return wrenches, jacobians, biases
@@ -227,8 +251,11 @@ class LeaderFollowerController(ComputedTorqueBase):
         """Each arm's torques: the followers' J_f^T w_f,cmd + h_f clipped at the torque
         limit, the leader's zero (numpy or SX)."""
         mech = self.system.mechanism
-        limit = None if self.torque_limit is None else np.broadcast_to(
-            np.asarray(self.torque_limit, float), (mech.joint_count,))
+        limit = (
+            None
+            if self.torque_limit is None
+            else np.broadcast_to(np.asarray(self.torque_limit, float), (mech.joint_count,))
+        )
         lead = mech.joint_slice(self.leader)
         pieces = {self.leader: const(np.zeros(lead.stop - lead.start), wrenches[0])}
         for name, jac, bias, wrench in zip(self.followers, jacobians, biases, wrenches):
@@ -247,8 +274,7 @@ class LeaderFollowerController(ComputedTorqueBase):
     def _leader_torques(self, values, third, pieces):
         """tau (n_q,): the leader's computed torque given the followers' ``pieces``."""
         lead = self.system.mechanism.joint_slice(self.leader)
-        rhs = self.acceleration_command(third, values) - values.B - matvec(
-            values.A, self._joined(pieces))
+        rhs = self.acceleration_command(third, values) - values.B - matvec(values.A, self._joined(pieces))
         return self._joined({**pieces, self.leader: solve(values.A[:, lead], rhs)})
 
     def evaluate(self, t: float, x) -> ControlOutput:
@@ -269,16 +295,22 @@ class LeaderFollowerController(ComputedTorqueBase):
         if not conds[-1] < self.cond_limit:
             raise_singular(t, f"A_{self.leader}", conds[-1], self.cond_limit, q)
         tau = self._leader_torques(values, reference.third, pieces)
-        return ControlOutput(reference.sample, reference.internal[0], torque=tau,
-                             condition_number=max(conds), outputs_desired=reference.third)
+        return ControlOutput(
+            reference.sample,
+            reference.internal[0],
+            torque=tau,
+            condition_number=max(conds),
+            outputs_desired=reference.third,
+        )
 
     def torque_graph(self, x, reference) -> TorqueGraph:
         """The law on CasADi symbols (:meth:`~._common.ComputedTorqueBase.torque_graph`):
         its blocks the followers' J_f, then A_L."""
         third, force_d, jet = self.reference_parts(reference)
-        wrenches, jacobians, biases = self._commands(
-            self._terms[0](x, ca.vertcat(*jet)), force_d)
+        wrenches, jacobians, biases = self._commands(self._terms[0](x, ca.vertcat(*jet)), force_d)
         values = self.channel_map.symbolic(x)
         pieces = self._follower_torques(jacobians, biases, wrenches)
-        return TorqueGraph(self._leader_torques(values, third, pieces), (
-            *jacobians, values.A[:, self.system.mechanism.joint_slice(self.leader)]))
+        return TorqueGraph(
+            self._leader_torques(values, third, pieces),
+            (*jacobians, values.A[:, self.system.mechanism.joint_slice(self.leader)]),
+        )

@@ -94,13 +94,21 @@ def linearize(system, y0, tau0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.
     q_dot, pose_dot = chart.rates(q, pose, s[m:])
     q, q_dot, pose, pose_dot = (ops.vector(v) for v in (q, q_dot, pose, pose_dot))
     motion = chain_dynamics(mech, q, q_dot, pose, pose_dot, tau)
-    accel = chart.acceleration([motion.q_ddot[k] for k in range(n)],
-                               [motion.pose_ddot[k] for k in range(size)])
+    accel = chart.acceleration(
+        [motion.q_ddot[k] for k in range(n)], [motion.pose_ddot[k] for k in range(size)]
+    )
     rate = ca.vertcat(s[m:], ops.vector(accel))
     force = internal_matrix(mech, system.internal_forces, pose) @ ca.vertcat(*motion.wrenches)
-    function = ca.Function("linearization", [s, tau], [
-        ca.jacobian(rate, s), ca.jacobian(rate, tau), ca.jacobian(force, s)[:, 0:m],
-        ca.jacobian(force, tau)])
+    function = ca.Function(
+        "linearization",
+        [s, tau],
+        [
+            ca.jacobian(rate, s),
+            ca.jacobian(rate, tau),
+            ca.jacobian(force, s)[:, 0:m],
+            ca.jacobian(force, tau),
+        ],
+    )
     point = np.concatenate([as_vector(y0, m, "y0"), np.zeros(m)])
     a_s, b_s, c_s, d_s = (np.asarray(v, float) for v in function(point, as_vector(tau0, n, "tau0")))
     return a_s, b_s, c_s, d_s
@@ -110,8 +118,7 @@ def _weight(value, name, shape):
     if value is None:
         return None
     matrix = np.asarray(value, dtype=float)
-    if matrix.shape != shape or not np.all(np.isfinite(matrix)) or \
-            not np.allclose(matrix, matrix.T):
+    if matrix.shape != shape or not np.all(np.isfinite(matrix)) or not np.allclose(matrix, matrix.T):
         raise ParameterError(f"{name}: expected a finite symmetric {shape} matrix")
     return matrix
 
@@ -159,8 +166,11 @@ class LQRController(ComputedTorqueBase):
         time_op = self.operating_time
         if self.operating_point is None:
             if time_op is None:
-                span = getattr(self.trajectory, "duration", None) or getattr(
-                    self.trajectory, "period", None) or 0.0
+                span = (
+                    getattr(self.trajectory, "duration", None)
+                    or getattr(self.trajectory, "period", None)
+                    or 0.0
+                )
                 time_op = 0.5 * float(span)
             pose = self.trajectory.sample(float(time_op)).pose_jet(size)[0]
         else:
@@ -171,8 +181,7 @@ class LQRController(ComputedTorqueBase):
         angles = self.self_motion_setpoint(time_op)[0] if mech.self_motion else ()
         q0, pose0 = assemble(mech, pose, angles, what="operating_point")
         force0, _ = self.force_desired(time_op)
-        tau0 = static_torques(mech, q0, pose0, force0, system.internal_forces,
-                              cond_limit=self.cond_limit)
+        tau0 = static_torques(mech, q0, pose0, force0, system.internal_forces, cond_limit=self.cond_limit)
         y0 = self.channel_map.values(np.concatenate([q0, np.zeros(n), tau0])).y
         a_lin, b_lin, force_jacobian, d0 = linearize(system, y0, tau0)
         m = len(y0)
@@ -189,19 +198,32 @@ class LQRController(ComputedTorqueBase):
             if velocity_weight < 0.0:
                 raise ParameterError(
                     f"position_poles = {self.position_poles}: the default LQR weights need "
-                    "Kd^2 >= 2 Kp (damping ratio >= 0.707); give state_weight instead")
+                    "Kd^2 >= 2 Kp (damping ratio >= 0.707); give state_weight instead"
+                )
             metric = np.linalg.inv(a0 @ np.linalg.solve(r_matrix, a0.T))
             metric = 0.5 * (metric + metric.T)
-            q_matrix = np.block([[self.kp**2 * metric, np.zeros((m, m))],
-                                 [np.zeros((m, m)), velocity_weight * metric]])
+            q_matrix = np.block(
+                [[self.kp**2 * metric, np.zeros((m, m))], [np.zeros((m, m)), velocity_weight * metric]]
+            )
         import control  # here, not at the top: see closedchain.control.outer_loop
+
         gain, _, poles = control.lqr(a_lin, b_lin, q_matrix, r_matrix)
-        for name, value in (("y0", y0), ("q0", q0), ("pose0", np.asarray(pose0, float)),
-                            ("tau0", tau0), ("force0", force0), ("a_lin", a_lin),
-                            ("b_lin", b_lin), ("force_jacobian", force_jacobian),
-                            ("phi0", phi0), ("q_matrix", q_matrix), ("r_matrix", r_matrix),
-                            ("gain", np.asarray(gain, float)),
-                            ("closed_loop_poles", np.asarray(poles)), ("phi0_condition", cond)):
+        for name, value in (
+            ("y0", y0),
+            ("q0", q0),
+            ("pose0", np.asarray(pose0, float)),
+            ("tau0", tau0),
+            ("force0", force0),
+            ("a_lin", a_lin),
+            ("b_lin", b_lin),
+            ("force_jacobian", force_jacobian),
+            ("phi0", phi0),
+            ("q_matrix", q_matrix),
+            ("r_matrix", r_matrix),
+            ("gain", np.asarray(gain, float)),
+            ("closed_loop_poles", np.asarray(poles)),
+            ("phi0_condition", cond),
+        ):
             object.__setattr__(self, name, value)
 
     def _delta(self, value, reference):
@@ -217,8 +239,12 @@ class LQRController(ComputedTorqueBase):
         m = len(self.y0)
         delta = self._delta(desired[0], self.y0)
         stiffness, rate_gain = self.a_lin[m:, 0:m], self.a_lin[m:, m:]
-        rhs = concat([desired[2] - matvec(stiffness, delta) - matvec(rate_gain, desired[1]),
-                      force_d - const(self.force0, force_d) - matvec(self.force_jacobian, delta)])
+        rhs = concat(
+            [
+                desired[2] - matvec(stiffness, delta) - matvec(rate_gain, desired[1]),
+                force_d - const(self.force0, force_d) - matvec(self.force_jacobian, delta),
+            ]
+        )
         return const(self.tau0, rhs) + solve(self.phi0, rhs)
 
     def _torques(self, values, desired, force_d):
@@ -231,13 +257,19 @@ class LQRController(ComputedTorqueBase):
         values = self.channel_map.values(x)
         reference = self.reference.sample(t)
         tau = self._torques(values, reference.third, self.force_desired(t)[0])
-        return ControlOutput(reference.sample, reference.internal[0], torque=tau,
-                             condition_number=self.phi0_condition, outputs_desired=reference.third)
+        return ControlOutput(
+            reference.sample,
+            reference.internal[0],
+            torque=tau,
+            condition_number=self.phi0_condition,
+            outputs_desired=reference.third,
+        )
 
     def torque_graph(self, x, reference) -> TorqueGraph:
         """The law on CasADi symbols (:meth:`~._common.ComputedTorqueBase.torque_graph`;
         t_d from the reference input: the reference generator's, which is ``evaluate``'s
         force set-point at the sample)."""
         third, force_d, _ = self.reference_parts(reference)
-        return TorqueGraph(self._torques(self.channel_map.symbolic(x), third, force_d), (),
-                           self.phi0_condition)
+        return TorqueGraph(
+            self._torques(self.channel_map.symbolic(x), third, force_d), (), self.phi0_condition
+        )

@@ -46,12 +46,16 @@ import numpy as np
 
 from ...errors import ClosedChainError, MissingDependencyError, ParameterError
 from ..controller import ControlOutput
-from ._common import (PAPER_TORQUE_LIMIT, ComputedTorqueBase, condition_number, raise_singular,
-                      torque_limits)
+from ._common import PAPER_TORQUE_LIMIT, ComputedTorqueBase, condition_number, raise_singular, torque_limits
 from .computed_torque import torque_weights
 
-__all__ = ["InfeasibleLoadDistributionError", "OBJECTIVES", "OptimalLoadController",
-           "SolverStats", "load_distribution_qp"]
+__all__ = [
+    "InfeasibleLoadDistributionError",
+    "OBJECTIVES",
+    "OptimalLoadController",
+    "SolverStats",
+    "load_distribution_qp",
+]
 
 OBJECTIVES = ("sum_squares", "max_abs")
 #: Regularisation of the min-max objective (see module doc).
@@ -67,10 +71,10 @@ class InfeasibleLoadDistributionError(ClosedChainError, RuntimeError):
 def _qpsolvers():
     try:
         import qpsolvers
-    except ImportError as error:   # pragma: no cover - depends on the installation
+    except ImportError as error:  # pragma: no cover - depends on the installation
         raise MissingDependencyError(
-            "the optimal load distribution needs qpsolvers and a QP solver: "
-            "pip install 'qpsolvers[quadprog]'") from error
+            "the optimal load distribution needs qpsolvers and a QP solver: pip install 'qpsolvers[quadprog]'"
+        ) from error
     return qpsolvers
 
 
@@ -97,14 +101,30 @@ class SolverStats:
         solve, call = np.asarray(self.solve_time), np.asarray(self.call_time)
         if solve.size == 0:
             return {"solves": 0, "relaxed": self.relaxed}
-        return {"solves": int(solve.size), "relaxed": self.relaxed,
-                "solve_median_s": float(np.median(solve)), "solve_mean_s": float(solve.mean()),
-                "solve_max_s": float(solve.max()), "call_median_s": float(np.median(call)),
-                "call_mean_s": float(call.mean()), "call_max_s": float(call.max())}
+        return {
+            "solves": int(solve.size),
+            "relaxed": self.relaxed,
+            "solve_median_s": float(np.median(solve)),
+            "solve_mean_s": float(solve.mean()),
+            "solve_max_s": float(solve.max()),
+            "call_median_s": float(np.median(call)),
+            "call_mean_s": float(call.mean()),
+            "call_max_s": float(call.max()),
+        }
 
 
-def load_distribution_qp(a_matrix, rhs, d_matrix, force_low, force_high, torque_limit, *,
-                         weights=None, objective="sum_squares", soft_motion=False):
+def load_distribution_qp(
+    a_matrix,
+    rhs,
+    d_matrix,
+    force_low,
+    force_high,
+    torque_limit,
+    *,
+    weights=None,
+    objective="sum_squares",
+    soft_motion=False,
+):
     """The QP of the module doc as qpsolvers arrays: (P, q, G, h, A_eq, b_eq, lb, ub).
 
     a_matrix (m, n), rhs (m,), d_matrix (k, n), force_low/force_high (k,) bounds on
@@ -143,7 +163,7 @@ def load_distribution_qp(a_matrix, rhs, d_matrix, force_low, force_high, torque_
         a_eq, b_eq = None, None
     else:
         b_eq = rhs
-    if torque_limit is None:      # for "max_abs", -s <= tau_i <= s already gives s >= 0
+    if torque_limit is None:  # for "max_abs", -s <= tau_i <= s already gives s >= 0
         lb = ub = None
     else:
         limit = np.broadcast_to(np.asarray(torque_limit, float), (joints,))
@@ -178,20 +198,23 @@ class OptimalLoadController(ComputedTorqueBase):
     def __post_init__(self):
         super().__post_init__()
         if self.objective not in OBJECTIVES:
-            raise ParameterError(f"objective = {self.objective!r}: expected one of "
-                                 f"{', '.join(OBJECTIVES)}")
+            raise ParameterError(f"objective = {self.objective!r}: expected one of {', '.join(OBJECTIVES)}")
         joints = self.system.mechanism.joint_count
         object.__setattr__(self, "torque_limit", torque_limits(self.torque_limit, joints))
         if self.force_tolerance is not None:
             count = self.system.mechanism.internal_count
-            tolerance = np.atleast_1d(np.asarray(self.force_tolerance, dtype=float)) if not \
-                isinstance(self.force_tolerance, (str, bytes, bool)) else np.array([np.nan])
+            tolerance = (
+                np.atleast_1d(np.asarray(self.force_tolerance, dtype=float))
+                if not isinstance(self.force_tolerance, (str, bytes, bool))
+                else np.array([np.nan])
+            )
             if tolerance.shape == (1,):
                 tolerance = np.full(count, tolerance[0])
-            if tolerance.shape != (count,) or not np.all(np.isfinite(tolerance)) or \
-                    np.any(tolerance < 0):
-                raise ParameterError(f"force_tolerance = {self.force_tolerance!r}: expected one "
-                                     f"non-negative half-width or {count} (N, N m), or None")
+            if tolerance.shape != (count,) or not np.all(np.isfinite(tolerance)) or np.any(tolerance < 0):
+                raise ParameterError(
+                    f"force_tolerance = {self.force_tolerance!r}: expected one "
+                    f"non-negative half-width or {count} (N, N m), or None"
+                )
             object.__setattr__(self, "force_tolerance", tuple(tolerance.tolist()))
         object.__setattr__(self, "torque_weights", torque_weights(self.torque_weights, joints))
         qpsolvers = _qpsolvers()
@@ -199,7 +222,8 @@ class OptimalLoadController(ComputedTorqueBase):
             raise MissingDependencyError(
                 f"solver = {self.solver!r} is not installed for qpsolvers (available: "
                 f"{', '.join(qpsolvers.available_solvers) or 'none'}); "
-                f"pip install 'qpsolvers[{self.solver}]'")
+                f"pip install 'qpsolvers[{self.solver}]'"
+            )
 
     def band(self, t: float):
         """(t_low, t_high) (n_int,) of the internal-force band at t, or (None, None)."""
@@ -223,15 +247,26 @@ class OptimalLoadController(ComputedTorqueBase):
                 shift = 0.0 if offset is None else offset
                 raise InfeasibleLoadDistributionError(
                     f"t = {t:.6g} s: no torques within +/-{self.torque_limit} N m keep the "
-                    f"internal force in [{low + shift}, {high + shift}]")
-        return tau[:a_matrix.shape[1]]
+                    f"internal force in [{low + shift}, {high + shift}]"
+                )
+        return tau[: a_matrix.shape[1]]
 
     def _solve_once(self, a_matrix, rhs, d_matrix, low, high, *, soft):
         qpsolvers = _qpsolvers()
         start = time.perf_counter()
-        problem = qpsolvers.Problem(*load_distribution_qp(
-            a_matrix, rhs, d_matrix, low, high, self.torque_limit, weights=self.torque_weights,
-            objective=self.objective, soft_motion=soft))
+        problem = qpsolvers.Problem(
+            *load_distribution_qp(
+                a_matrix,
+                rhs,
+                d_matrix,
+                low,
+                high,
+                self.torque_limit,
+                weights=self.torque_weights,
+                objective=self.objective,
+                soft_motion=soft,
+            )
+        )
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             solution = qpsolvers.solve_problem(problem, solver=self.solver)
@@ -246,11 +281,19 @@ class OptimalLoadController(ComputedTorqueBase):
         x = self._state(x)
         values = self.channel_map.values(x)
         cond = condition_number(values.A / np.sqrt(np.asarray(self.torque_weights)))
-        if not cond < self.cond_limit or not np.all(np.isfinite(values.D)) or \
-                not np.all(np.isfinite(values.offset)):
+        if (
+            not cond < self.cond_limit
+            or not np.all(np.isfinite(values.D))
+            or not np.all(np.isfinite(values.offset))
+        ):
             raise_singular(t, "A", cond, self.cond_limit, self._joints(x))
         reference = self.reference.sample(t)
         rhs = self.acceleration_command(reference, values) - values.B
         tau = self.solve(t, values.A, rhs, values.D, values.offset)
-        return ControlOutput(reference.sample, reference.internal[0], torque=tau,
-                             condition_number=cond, outputs_desired=reference.third)
+        return ControlOutput(
+            reference.sample,
+            reference.internal[0],
+            torque=tau,
+            condition_number=cond,
+            outputs_desired=reference.third,
+        )

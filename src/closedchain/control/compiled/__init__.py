@@ -71,25 +71,64 @@ fallback, :func:`build_library`, :func:`load_library`, :func:`compiler_info`), `
 description, so a second process loads a compiled library without building its graph).
 """
 
-from ._codegen import (BACKENDS, DEFAULT_FLAGS, CompilationWarning, Library, build_library,
-                       cache_dir, compiler_info, load_library)
+from ._codegen import (
+    BACKENDS,
+    DEFAULT_FLAGS,
+    CompilationWarning,
+    Library,
+    build_library,
+    cache_dir,
+    compiler_info,
+    load_library,
+)
 from ._law import CompiledController, CompiledLaw
 from ._model_cache import model_key, model_library, source_digest
 from ._opcount import operation_count
 from ._rewrite import RULES, optimize
 from ._failover_law import failover_key, failover_law_function
 from ._memory_law import inertial_size, integral_gain_size, memory_law_function, memory_size
-from ._symbolic import (gain_size, law_expressions, law_function, law_key, reference_size,
-                        symbolic_gains, wrap_angle)
+from ._symbolic import (
+    gain_size,
+    law_expressions,
+    law_function,
+    law_key,
+    reference_size,
+    symbolic_gains,
+    wrap_angle,
+)
 from ._trig import simplify_trigonometry
 from ._wrapper import Scan
 
 __all__ = [
-    "BACKENDS", "CompilationWarning", "CompiledController", "CompiledLaw", "DEFAULT_FLAGS",
-    "Library", "RULES", "Scan", "build_library", "cache_dir", "compiler_info", "failover_key",
-    "failover_law_function", "gain_size",
-    "integral_gain_size", "law_expressions", "law_function", "law_key", "load_library",
-    "inertial_size", "memory_law_function", "memory_size", "model_key", "model_library",
-    "operation_count", "optimize", "reference_size", "simplify_trigonometry", "source_digest",
-    "symbolic_gains", "wrap_angle",
+    "BACKENDS",
+    "CompilationWarning",
+    "CompiledController",
+    "CompiledLaw",
+    "DEFAULT_FLAGS",
+    "Library",
+    "RULES",
+    "Scan",
+    "build_library",
+    "cache_dir",
+    "compiler_info",
+    "failover_key",
+    "failover_law_function",
+    "gain_size",
+    "integral_gain_size",
+    "law_expressions",
+    "law_function",
+    "law_key",
+    "load_library",
+    "inertial_size",
+    "memory_law_function",
+    "memory_size",
+    "model_key",
+    "model_library",
+    "operation_count",
+    "optimize",
+    "reference_size",
+    "simplify_trigonometry",
+    "source_digest",
+    "symbolic_gains",
+    "wrap_angle",
 ]

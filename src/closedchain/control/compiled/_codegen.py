@@ -33,8 +33,14 @@ DEFAULT_FLAGS = ("-O2", "-march=native")
 #: -fno-semantic-interposition, -O2 calls the generated ``step`` through the PLT, and in a
 #: process where the library was loaded by the CPython importer alone (``load_library``)
 #: that resolved to glibc's regexp ``step`` (a hang, seen on the 3-D rollout).
-_BASE_FLAGS = ("-shared", "-fPIC", "-fvisibility=hidden", "-DGCC_HASCLASSVISIBILITY",
-               "-fno-math-errno", "-fno-semantic-interposition")
+_BASE_FLAGS = (
+    "-shared",
+    "-fPIC",
+    "-fvisibility=hidden",
+    "-DGCC_HASCLASSVISIBILITY",
+    "-fno-math-errno",
+    "-fno-semantic-interposition",
+)
 #: Flags added AFTER the user's: the failure flags of the compiled loops test for NaN
 #: and inf by comparisons, which -ffast-math (-ffinite-math-only) would fold away.
 _FINAL_FLAGS = ("-fno-finite-math-only",)
@@ -65,8 +71,9 @@ def _compiler() -> str | None:
 @functools.cache
 def _compiler_identity(compiler: str) -> str:
     try:
-        return subprocess.run([*shlex.split(compiler), "--version"], capture_output=True,
-                              text=True, timeout=30).stdout.splitlines()[0]
+        return subprocess.run(
+            [*shlex.split(compiler), "--version"], capture_output=True, text=True, timeout=30
+        ).stdout.splitlines()[0]
     except (OSError, subprocess.SubprocessError, IndexError):
         return compiler
 
@@ -82,8 +89,11 @@ def _cpu_identity() -> str:
 
 
 def _flags() -> tuple[str, ...]:
-    return tuple(shlex.split(os.environ["CLOSEDCHAIN_CFLAGS"])) if os.environ.get(
-        "CLOSEDCHAIN_CFLAGS") else DEFAULT_FLAGS
+    return (
+        tuple(shlex.split(os.environ["CLOSEDCHAIN_CFLAGS"]))
+        if os.environ.get("CLOSEDCHAIN_CFLAGS")
+        else DEFAULT_FLAGS
+    )
 
 
 def compiler_info() -> dict:
@@ -91,9 +101,12 @@ def compiler_info() -> dict:
     first ``--version`` line, "flags": the flags used, "cpu": the CPU model name}."""
     compiler = _compiler()
     cpu = (_cpu_identity().splitlines() or [""])[0].split(":")[-1].strip()
-    return {"compiler": compiler, "version": _compiler_identity(compiler) if compiler else "none",
-            "flags": list(_flags()), "cpu": cpu}
-
+    return {
+        "compiler": compiler,
+        "version": _compiler_identity(compiler) if compiler else "none",
+        "flags": list(_flags()),
+        "cpu": cpu,
+    }
 
 
 @dataclass
@@ -139,16 +152,25 @@ def _vm_fast(function: ca.Function) -> Callable:
     outputs = [function.size_out(i) for i in range(function.n_out())]
 
     def call(*args):
-        values = function(*[np.asarray(a, dtype=float).reshape(-1, order="C")
-                            if function.size_in(i)[1] == 1 else
-                            np.asarray(a, dtype=float).reshape(function.size_in(i)[::-1]).T
-                            for i, a in enumerate(args)])
+        values = function(
+            *[
+                np.asarray(a, dtype=float).reshape(-1, order="C")
+                if function.size_in(i)[1] == 1
+                else np.asarray(a, dtype=float).reshape(function.size_in(i)[::-1]).T
+                for i, a in enumerate(args)
+            ]
+        )
         values = values if isinstance(values, (list, tuple)) else [values]
         converted = []
         for (rows, cols), value in zip(outputs, values):
             array = np.asarray(value, dtype=float)
-            converted.append(float(array.reshape(())) if rows == cols == 1 else
-                             array.ravel() if cols == 1 else np.ascontiguousarray(array.T))
+            converted.append(
+                float(array.reshape(()))
+                if rows == cols == 1
+                else array.ravel()
+                if cols == 1
+                else np.ascontiguousarray(array.T)
+            )
         return converted[0] if len(converted) == 1 else tuple(converted)
 
     return call
@@ -162,8 +184,7 @@ def _vm_scan(function: ca.Function, keep: bool) -> Callable:
     sizes = [function.numel_in(i) for i in range(function.n_in())]
 
     def call(acc0, *sequences):
-        sequences = [np.asarray(s, dtype=float).reshape(-1, size)
-                     for s, size in zip(sequences, sizes[1:])]
+        sequences = [np.asarray(s, dtype=float).reshape(-1, size) for s, size in zip(sequences, sizes[1:])]
         n = sequences[0].shape[0] if sequences else 0
         if any(s.shape[0] != n for s in sequences):
             raise ShapeError(f"{function.name()} scan: inputs of different sample counts")
@@ -175,8 +196,7 @@ def _vm_scan(function: ca.Function, keep: bool) -> Callable:
         if n not in built:
             if len(built) > 16:
                 built.clear()
-            looped = function.mapaccum(f"{function.name()}_scan", n) if keep else \
-                function.fold(n)
+            looped = function.mapaccum(f"{function.name()}_scan", n) if keep else function.fold(n)
             built[n] = looped
         values = built[n](np.asarray(acc0, dtype=float).ravel(), *[s.T for s in sequences])
         values = values if isinstance(values, (list, tuple)) else [values]
@@ -191,11 +211,14 @@ def _scans(functions: dict, scans: Sequence[Scan]) -> dict:
     return {scan.name: _vm_scan(functions[scan.function], scan.keep) for scan in scans}
 
 
-def _vm_library(functions: Sequence[ca.Function], message: str,
-                scans: Sequence[Scan] = ()) -> Library:
+def _vm_library(functions: Sequence[ca.Function], message: str, scans: Sequence[Scan] = ()) -> Library:
     by_name = {f.name(): f for f in functions}
-    return Library("vm", by_name, {**{f.name(): _vm_fast(f) for f in functions},
-                                   **_scans(by_name, scans)}, message=message)
+    return Library(
+        "vm",
+        by_name,
+        {**{f.name(): _vm_fast(f) for f in functions}, **_scans(by_name, scans)},
+        message=message,
+    )
 
 
 def _load_extension(module: str, path: Path):
@@ -207,20 +230,33 @@ def _load_extension(module: str, path: Path):
     return extension
 
 
-def _compile(compiler: str, flags: Sequence[str], source: Path, target: Path,
-             include: Sequence[str]) -> subprocess.CompletedProcess:
+def _compile(
+    compiler: str, flags: Sequence[str], source: Path, target: Path, include: Sequence[str]
+) -> subprocess.CompletedProcess:
     """Compile (the user's flags) and then link (``-shared`` alone): linked with -ffast-math,
     gcc < 13 adds crtfastmath.o, whose constructor sets flush-to-zero and denormals-are-zero
     for the WHOLE process when the library loads (1e-320 then compares equal to 0 in every
     later Python float operation)."""
     program = shlex.split(compiler)
     compiled = target.with_name(target.name + ".o")
-    command = [*program, *[f for f in _BASE_FLAGS if f != "-shared"], *flags, *_FINAL_FLAGS,
-               *[f"-I{path}" for path in include], "-c", str(source), "-o", str(compiled)]
+    command = [
+        *program,
+        *[f for f in _BASE_FLAGS if f != "-shared"],
+        *flags,
+        *_FINAL_FLAGS,
+        *[f"-I{path}" for path in include],
+        "-c",
+        str(source),
+        "-o",
+        str(compiled),
+    ]
     process = subprocess.run(command, capture_output=True, text=True)
     if process.returncode == 0:
-        process = subprocess.run([*program, "-shared", "-fPIC", str(compiled), "-o", str(target),
-                                  "-lm"], capture_output=True, text=True)
+        process = subprocess.run(
+            [*program, "-shared", "-fPIC", str(compiled), "-o", str(target), "-lm"],
+            capture_output=True,
+            text=True,
+        )
     compiled.unlink(missing_ok=True)
     return process
 
@@ -242,15 +278,20 @@ def load_library(handle) -> Library | None:
     loaded = _load_extension(path.stem, path)
     external = {name: ca.external(name, str(path)) for name in names}
     fast = {name: getattr(loaded, name) for name in [*names, *(scan.name for scan in scans)]}
-    library = Library("c-extension", external, fast, path, 0.0, tuple(flags), "", True,
-                      tuple(scans))
+    library = Library("c-extension", external, fast, path, 0.0, tuple(flags), "", True, tuple(scans))
     _LOADED[path] = library
     return library
 
 
-def build_library(functions: Sequence[ca.Function], *, backend: str = "auto",
-                  flags: Sequence[str] | None = None, directory: str | os.PathLike | None = None,
-                  extension: bool = True, scans: Sequence[Scan] = ()) -> Library:
+def build_library(
+    functions: Sequence[ca.Function],
+    *,
+    backend: str = "auto",
+    flags: Sequence[str] | None = None,
+    directory: str | os.PathLike | None = None,
+    extension: bool = True,
+    scans: Sequence[Scan] = (),
+) -> Library:
     """Generate C for ``functions``, compile it (or reuse the cache) and load it.
 
     backend: "auto" (C if a compiler works, else the VM with a
@@ -268,9 +309,11 @@ def build_library(functions: Sequence[ca.Function], *, backend: str = "auto",
         return _vm_library(functions, "backend='vm' requested", scans)
     compiler = _compiler()
     if compiler is None:
-        message = ("no C compiler found ($CC, cc, gcc, clang): the compiled control law and "
-                   "closed loop run on CasADi's virtual machine instead (same numbers, ~10x "
-                   "slower); install gcc to compile them")
+        message = (
+            "no C compiler found ($CC, cc, gcc, clang): the compiled control law and "
+            "closed loop run on CasADi's virtual machine instead (same numbers, ~10x "
+            "slower); install gcc to compile them"
+        )
         if backend == "c":
             raise RuntimeError(message)
         warnings.warn(message, CompilationWarning, stacklevel=2)
@@ -283,11 +326,19 @@ def build_library(functions: Sequence[ca.Function], *, backend: str = "auto",
     generated = generator.dump()
     bindings = [_binding(function) for function in functions]
     wrapper = _WRAPPER_HEAD + _wrapper_source(bindings, "_closedchain_MODULE", scans)
-    identity = "\n".join([generated, wrapper, compiler, _compiler_identity(compiler),
-                          " ".join(flags),
-                          " ".join(_BASE_FLAGS + _FINAL_FLAGS) + " link-apart",
-                          sys.version, np.__version__,
-                          _cpu_identity() if any("native" in flag for flag in flags) else ""])
+    identity = "\n".join(
+        [
+            generated,
+            wrapper,
+            compiler,
+            _compiler_identity(compiler),
+            " ".join(flags),
+            " ".join(_BASE_FLAGS + _FINAL_FLAGS) + " link-apart",
+            sys.version,
+            np.__version__,
+            _cpu_identity() if any("native" in flag for flag in flags) else "",
+        ]
+    )
     digest = hashlib.sha256(identity.encode()).hexdigest()[:20]
     module = f"_closedchain_{digest}"
     folder = Path(directory) if directory is not None else cache_dir()
@@ -312,23 +363,23 @@ def build_library(functions: Sequence[ca.Function], *, backend: str = "auto",
                 if process.returncode != 0:
                     errors.append(f"{kind}: {process.stderr.strip()[-600:]}")
                     continue
-                os.replace(partial, target)   # atomic: concurrent builders agree
+                os.replace(partial, target)  # atomic: concurrent builders agree
                 shutil.copyfile(source_path, target.with_suffix(".c"))
         elapsed = 0.0 if cached else time.perf_counter() - started
         external = {f.name(): ca.external(f.name(), str(target)) for f in functions}
         if kind == "c-extension":
             loaded = _load_extension(module, target)
-            fast = {name: getattr(loaded, name)
-                    for name in [*external, *(scan.name for scan in scans)]}
+            fast = {name: getattr(loaded, name) for name in [*external, *(scan.name for scan in scans)]}
         else:
-            fast = {**{name: _vm_fast(f) for name, f in external.items()},
-                    **_scans(external, scans)}
-        library = Library(kind, external, fast, target, elapsed, flags,
-                          "; ".join(errors), cached, scans)
+            fast = {**{name: _vm_fast(f) for name, f in external.items()}, **_scans(external, scans)}
+        library = Library(kind, external, fast, target, elapsed, flags, "; ".join(errors), cached, scans)
         if errors and kind == "c":
-            warnings.warn("the CPython wrapper did not compile (Python or numpy headers "
-                          "missing?); calls go through casadi.external (slower): "
-                          + errors[-1], CompilationWarning, stacklevel=2)
+            warnings.warn(
+                "the CPython wrapper did not compile (Python or numpy headers "
+                "missing?); calls go through casadi.external (slower): " + errors[-1],
+                CompilationWarning,
+                stacklevel=2,
+            )
         _LOADED[target] = library
         return library
     message = "compilation failed: " + " | ".join(errors)

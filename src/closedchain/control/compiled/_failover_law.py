@@ -39,13 +39,18 @@ def failover_law_function(failover, *, simplify: bool = True) -> ca.Function:
     read), with the outer loop's gains a runtime input
     (:func:`~._symbolic.symbolic_gains`). Cached per :func:`failover_key`."""
     from ..actuator_loss import reduced_rate
+
     if not failover.failure.switch:
-        raise ParameterError("failover_law_function: a failure with switch = false keeps the "
-                             "full law; expected a switching FailoverController")
+        raise ParameterError(
+            "failover_law_function: a failure with switch = false keeps the "
+            "full law; expected a switching FailoverController"
+        )
     base = failover.controller
     if getattr(base, "integral", None) is not None or getattr(base, "adaptation", None) is not None:
-        raise ParameterError("[actuator_failure] with integral action or [adaptation]: the "
-                             "compiled loop switches the paper's law only; run it with simulate")
+        raise ParameterError(
+            "[actuator_failure] with integral action or [adaptation]: the "
+            "compiled loop switches the paper's law only; run it with simulate"
+        )
     key = failover_key(failover)
     if key is not None and (key, simplify) in _LAWS:
         return _LAWS[key, simplify]
@@ -53,15 +58,22 @@ def failover_law_function(failover, *, simplify: bool = True) -> ca.Function:
     reference = ca.SX.sym("reference", reference_size(base))
     gains = ca.SX.sym("gains", gain_size(base))
     symbolic = base.linearization.symbolic
-    phi, drift, z = ca.Function("linearization", [symbolic.x], [
-        symbolic.Phi, symbolic.drift, symbolic.normal_coordinates])(x)
+    phi, drift, z = ca.Function(
+        "linearization", [symbolic.x], [symbolic.Phi, symbolic.drift, symbolic.normal_coordinates]
+    )(x)
     v = law_expressions(base, x, reference, gains, linearized=(phi, drift, z))["v"]
     u = reduced_rate(phi, drift, v, failover.selection)
     rows, columns = failover.selection.rows, failover.selection.columns
     reduced = ca.vertcat(*[ca.horzcat(*[phi[int(i), int(j)] for j in columns]) for i in rows])
     _, r = householder_solve(reduced, ca.SX.zeros(len(rows)))  # its R: the solve's own
-    function = ca.Function("failover_law", [x, reference, gains], [u, frobenius_condition(r)],
-                           ["x", "reference", "gains"], ["u", "cond_phi"], {"cse": True})
+    function = ca.Function(
+        "failover_law",
+        [x, reference, gains],
+        [u, frobenius_condition(r)],
+        ["x", "reference", "gains"],
+        ["u", "cond_phi"],
+        {"cse": True},
+    )
     function = optimize(function) if simplify else function
     if key is not None:
         if len(_LAWS) >= 32:

@@ -37,15 +37,14 @@ class CompiledLaw:
     _fast: Callable = field(init=False, repr=False, compare=False)
 
     def __post_init__(self):
-        library = build_library([law_function(self.controller)], backend=self.backend,
-                                flags=self.flags)
+        library = build_library([law_function(self.controller)], backend=self.backend, flags=self.flags)
         object.__setattr__(self, "library", library)
         object.__setattr__(self, "function", library.functions["law"])
         object.__setattr__(self, "_fast", library.fast["law"])
 
     @property
     def kind(self) -> str:
-        """"c-extension", "c" or "vm" (see :class:`Library`)."""
+        """ "c-extension", "c" or "vm" (see :class:`Library`)."""
         return self.library.kind
 
     @property
@@ -63,7 +62,7 @@ class CompiledLaw:
             return u
         x = np.asarray(x, dtype=float)
         phi, _, _ = self.controller.linearization.evaluate(x)
-        self.controller.check_conditioning(0.0, x, phi)       # raises the reference's error
+        self.controller.check_conditioning(0.0, x, phi)  # raises the reference's error
         if not np.all(np.isfinite(u)):
             raise SingularConfigurationError(f"compiled control law gave u = {u.tolist()}")
         return u
@@ -87,8 +86,9 @@ class CompiledController:
         object.__setattr__(self, "law", CompiledLaw(self.controller, self.backend))
 
     @classmethod
-    def from_controller(cls, controller: TrajectoryForceController, *,
-                        backend: str = "auto") -> "CompiledController":
+    def from_controller(
+        cls, controller: TrajectoryForceController, *, backend: str = "auto"
+    ) -> "CompiledController":
         return cls(controller, backend)
 
     @property
@@ -108,12 +108,16 @@ class CompiledController:
         reference = self.controller.reference.sample(t)
         u, cond_phi = self.law.evaluate(x, reference.vector())
         if not (cond_phi < self.controller.cond_limit and np.all(np.isfinite(u))):
-            self.controller.evaluate(t, x)                # raises the reference's error
+            self.controller.evaluate(t, x)  # raises the reference's error
             if not np.all(np.isfinite(u)):
-                raise SingularConfigurationError(f"t = {t:.6g} s: compiled law gave u = "
-                                                 f"{u.tolist()}")
-        return ControlOutput(reference.sample, reference.internal[0], u=u,
-                             condition_number=cond_phi, outputs_desired=reference.third)
+                raise SingularConfigurationError(f"t = {t:.6g} s: compiled law gave u = {u.tolist()}")
+        return ControlOutput(
+            reference.sample,
+            reference.internal[0],
+            u=u,
+            condition_number=cond_phi,
+            outputs_desired=reference.third,
+        )
 
     def __call__(self, t: float, x) -> np.ndarray:
         """Torque rates u (n_q,) N m/s at time t (s) and state x (3 n_q,)."""

@@ -34,9 +34,10 @@ def memory_size(controller) -> tuple[int, int]:
     estimator (1) or ``theta`` (p) with the inertial least squares (the clipped estimate
     the law linearizes with)."""
     integral = integral_gain_size(controller) // 4
-    return (integral + 2 if integral else 0,
-            1 if getattr(controller, "parametric", None) is not None else
-            inertial_size(controller))
+    return (
+        integral + 2 if integral else 0,
+        1 if getattr(controller, "parametric", None) is not None else inertial_size(controller),
+    )
 
 
 _LAWS: dict = {}
@@ -73,6 +74,7 @@ def memory_law_function(controller, *, simplify: bool = True) -> ca.Function:
 def _memory_law(controller) -> ca.Function:
     from ..integral import bumpless_integral, integral_in_use, integral_input
     from ..outputs import ChannelKind
+
     system = controller.system
     n3, ni, motion = len(system.third_order), len(system.internal), system.count(ChannelKind.MOTION)
     base = gain_size(controller)
@@ -85,25 +87,34 @@ def _memory_law(controller) -> ca.Function:
     used = {"xi": ca.SX(0, 1), "xi_b": ca.SX(0, 1)}
     v_motion, linearized, extra = None, None, ca.SX(0, 1)
     if sizes[0]:
-        columns = [gains[base + j * motion:base + (j + 1) * motion] for j in range(4)]
+        columns = [gains[base + j * motion : base + (j + 1) * motion] for j in range(4)]
 
         def v_motion(error, error_dot, error_ddot, dddot):
             e, e_dot, e_ddot = error[0:motion], error_dot[0:motion], error_ddot[0:motion]
-            bumpless = bumpless_integral(channel.k0[0:motion], channel.k1[0:motion],
-                                         channel.k2[0:motion], e, e_dot, e_ddot)
+            bumpless = bumpless_integral(
+                channel.k0[0:motion], channel.k1[0:motion], channel.k2[0:motion], e, e_dot, e_ddot
+            )
             used["xi_b"] = bumpless
-            used["xi"] = integral_in_use(memory[0:motion], bumpless, started=memory[motion],
-                                         saturated=memory[motion + 1],
-                                         anti_windup=controller.integral.anti_windup)
+            used["xi"] = integral_in_use(
+                memory[0:motion],
+                bumpless,
+                started=memory[motion],
+                saturated=memory[motion + 1],
+                anti_windup=controller.integral.anti_windup,
+            )
             return integral_input(columns, dddot[0:motion], e, e_dot, e_ddot, used["xi"])
+
     if sizes[1] and controller.parametric is not None:
         phi, drift, z, dz = controller.parametric.function(x, memory[sizes[0]])
         linearized, extra = (phi, drift, z), ca.vertcat(z, dz)
     elif sizes[1]:
-        linearized = tuple(controller.inertial.functions[0](x, memory[sizes[0]:]))
-    out = law_expressions(controller, x, reference, gains[0:base], v_motion=v_motion,
-                          linearized=linearized)
-    return ca.Function("memory_law", [x, reference, gains, memory],
-                       [out["u"], out["cond_phi"], used["xi"], used["xi_b"], out["error"][0:motion],
-                        extra], ["x", "reference", "gains", "memory"],
-                       ["u", "cond_phi", "xi", "xi_b", "error", "z"], {"cse": True})
+        linearized = tuple(controller.inertial.functions[0](x, memory[sizes[0] :]))
+    out = law_expressions(controller, x, reference, gains[0:base], v_motion=v_motion, linearized=linearized)
+    return ca.Function(
+        "memory_law",
+        [x, reference, gains, memory],
+        [out["u"], out["cond_phi"], used["xi"], used["xi_b"], out["error"][0:motion], extra],
+        ["x", "reference", "gains", "memory"],
+        ["u", "cond_phi", "xi", "xi_b", "error", "z"],
+        {"cse": True},
+    )

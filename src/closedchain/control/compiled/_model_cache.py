@@ -33,8 +33,16 @@ from typing import Callable, Sequence
 
 import casadi as ca
 
-from ._codegen import (Library, _compiler, _compiler_identity, _cpu_identity, _flags,
-                       build_library, cache_dir, load_library)
+from ._codegen import (
+    Library,
+    _compiler,
+    _compiler_identity,
+    _cpu_identity,
+    _flags,
+    build_library,
+    cache_dir,
+    load_library,
+)
 from ._wrapper import Scan
 
 __all__ = ["model_key", "model_library", "source_digest"]
@@ -45,6 +53,7 @@ def source_digest() -> str:
     """sha256 (hex) of closedchain's version and every ``.py`` file of the installed package
     (relative path and bytes): the version of the code that generates the graphs."""
     from ... import __version__
+
     digest = hashlib.sha256(__version__.encode())
     root = resources.files("closedchain")
     for path in sorted(Path(str(root)).rglob("*.py")):
@@ -76,26 +85,40 @@ def _write_atomic(path: Path, write: Callable[[Path], object]) -> None:
     with tempfile.TemporaryDirectory(dir=path.parent) as scratch:
         partial = Path(scratch) / path.name
         write(partial)
-        os.replace(partial, path)     # concurrent builders agree
+        os.replace(partial, path)  # concurrent builders agree
 
 
 def _scan_of(entry) -> Scan:
     return Scan(*entry) if isinstance(entry, (list, tuple)) else entry
 
 
-def model_library(key: str, build: Callable[[], Sequence[ca.Function]], *,
-                  scans: Sequence[Scan] = (), backend: str = "auto",
-                  flags: Sequence[str] | None = None,
-                  directory: str | os.PathLike | None = None) -> Library:
+def model_library(
+    key: str,
+    build: Callable[[], Sequence[ca.Function]],
+    *,
+    scans: Sequence[Scan] = (),
+    backend: str = "auto",
+    flags: Sequence[str] | None = None,
+    directory: str | os.PathLike | None = None,
+) -> Library:
     """The library of the functions ``build()`` makes, found by ``key`` (:func:`model_key`)
     where a process of this installation built it before (module docstring); otherwise
     ``build()`` runs and :func:`build_library` compiles (backend, flags, scans, directory:
     as there)."""
     flags = tuple(flags) if flags is not None else _flags()
     compiler = _compiler() or ""
-    full = hashlib.sha256("\n".join([
-        key, backend, " ".join(flags), compiler, _compiler_identity(compiler) if compiler else "",
-        _cpu_identity() if any("native" in f for f in flags) else ""]).encode()).hexdigest()[:24]
+    full = hashlib.sha256(
+        "\n".join(
+            [
+                key,
+                backend,
+                " ".join(flags),
+                compiler,
+                _compiler_identity(compiler) if compiler else "",
+                _cpu_identity() if any("native" in f for f in flags) else "",
+            ]
+        ).encode()
+    ).hexdigest()[:24]
     folder = (Path(directory) if directory is not None else cache_dir()) / "models"
     if full in _BY_KEY:
         return _BY_KEY[full]
@@ -105,9 +128,14 @@ def model_library(key: str, build: Callable[[], Sequence[ca.Function]], *,
     if backend != "vm" and handle_path.exists():
         try:
             entry = json.loads(handle_path.read_text())
-            loaded = load_library((entry["path"], tuple(entry["functions"]),
-                                   tuple(_scan_of(s) for s in entry["scans"]),
-                                   tuple(entry["flags"])))
+            loaded = load_library(
+                (
+                    entry["path"],
+                    tuple(entry["functions"]),
+                    tuple(_scan_of(s) for s in entry["scans"]),
+                    tuple(entry["flags"]),
+                )
+            )
         except (OSError, ValueError, KeyError, ImportError):
             loaded = None
         if loaded is not None:
@@ -126,18 +154,22 @@ def model_library(key: str, build: Callable[[], Sequence[ca.Function]], *,
             def write(path: Path) -> None:
                 serializer = ca.FileSerializer(str(path))
                 serializer.pack(list(functions))
-                del serializer                       # flushes and closes the file
+                del serializer  # flushes and closes the file
 
             _write_atomic(graph_path, write)
-        library = build_library(functions, backend=backend, flags=flags,
-                                directory=directory, scans=scans)
+        library = build_library(functions, backend=backend, flags=flags, directory=directory, scans=scans)
         library = dataclasses.replace(library, model_cache=source)
         handle = library.handle()
         if handle is not None:
             path, names, scan_list, used = handle
-            text = json.dumps({"path": path, "functions": list(names),
-                               "scans": [[s.name, s.function, s.keep] for s in scan_list],
-                               "flags": list(used)})
+            text = json.dumps(
+                {
+                    "path": path,
+                    "functions": list(names),
+                    "scans": [[s.name, s.function, s.keep] for s in scan_list],
+                    "flags": list(used),
+                }
+            )
             _write_atomic(handle_path, lambda p: p.write_text(text))
     if len(_BY_KEY) >= 32:
         _BY_KEY.clear()

@@ -7,8 +7,26 @@ import functools
 import casadi as ca
 
 _ARITHMETIC = {"ADD", "SUB", "MUL", "DIV", "NEG", "SQ", "TWICE", "INV", "FABS", "FMIN", "FMAX"}
-_TRANSCENDENTAL = {"SIN", "COS", "TAN", "ASIN", "ACOS", "ATAN", "ATAN2", "SQRT", "EXP", "LOG",
-                   "POW", "CONSTPOW", "FMOD", "HYPOT", "SINH", "COSH", "TANH", "ERF"}
+_TRANSCENDENTAL = {
+    "SIN",
+    "COS",
+    "TAN",
+    "ASIN",
+    "ACOS",
+    "ATAN",
+    "ATAN2",
+    "SQRT",
+    "EXP",
+    "LOG",
+    "POW",
+    "CONSTPOW",
+    "FMOD",
+    "HYPOT",
+    "SINH",
+    "COSH",
+    "TANH",
+    "ERF",
+}
 _LOGIC = {"LT", "LE", "EQ", "NE", "NOT", "AND", "OR", "IF_ELSE_ZERO", "SIGN"}
 
 
@@ -39,9 +57,11 @@ def operation_count(function: ca.Function) -> dict:
         "division": by_op.get("DIV", 0) + by_op.get("INV", 0),
         "transcendental": sum(v for k, v in by_op.items() if k in _TRANSCENDENTAL),
         "logic": sum(v for k, v in by_op.items() if k in _LOGIC),
-        "other": sum(v for k, v in by_op.items()
-                     if k not in _ARITHMETIC | _TRANSCENDENTAL | _LOGIC
-                     and k not in ("INPUT", "OUTPUT", "CONST")),
+        "other": sum(
+            v
+            for k, v in by_op.items()
+            if k not in _ARITHMETIC | _TRANSCENDENTAL | _LOGIC and k not in ("INPUT", "OUTPUT", "CONST")
+        ),
     }
     count["by_op"] = dict(sorted(by_op.items(), key=lambda item: -item[1]))
     return count

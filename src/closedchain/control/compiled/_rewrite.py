@@ -72,12 +72,11 @@ def optimize(function: ca.Function, rules=RULES, *, options: dict | None = None)
     trig = TrigRules() if "trig" in rules else None
     shared = _shared_denominators(function) if "reciprocals" in rules else set()
     commutative = "commutative" in rules
-    inputs = [ca.SX.sym(function.name_in(i), function.sparsity_in(i))
-              for i in range(function.n_in())]
+    inputs = [ca.SX.sym(function.name_in(i), function.sparsity_in(i)) for i in range(function.n_in())]
     outputs = [ca.SX(function.sparsity_out(i)) for i in range(function.n_out())]
     # each slot is written before it is read (the instructions come in topological order)
     work: list[Node] = [None] * function.sz_w()  # type: ignore[list-item]
-    reciprocal: dict[int, ca.SX] = {}                 # defining instruction -> 1 / value
+    reciprocal: dict[int, ca.SX] = {}  # defining instruction -> 1 / value
     for k in range(function.n_instructions()):
         op = function.instruction_id(k)
         i_in, i_out = function.instruction_input(k), function.instruction_output(k)
@@ -93,12 +92,11 @@ def optimize(function: ca.Function, rules=RULES, *, options: dict | None = None)
             continue
         args = tuple(work[i] for i in i_in)
         node = trig.apply(op, args) if trig is not None else None
-        if node is None and op == ca.OP_DIV and (args[1].constant is not None
-                                                  or args[1].rank in shared):
+        if node is None and op == ca.OP_DIV and (args[1].constant is not None or args[1].rank in shared):
             den = args[1]
             if den.constant is not None:
                 factor = ca.SX(1.0 / den.constant) if den.constant != 0.0 else None
-            else:               # a node in work has its rank (set below when it is made)
+            else:  # a node in work has its rank (set below when it is made)
                 rank = cast(int, den.rank)
                 if rank not in reciprocal:
                     reciprocal[rank] = ca.SX.unary(ca.OP_INV, den.value)
@@ -125,5 +123,6 @@ def optimize(function: ca.Function, rules=RULES, *, options: dict | None = None)
     names_in = [function.name_in(i) for i in range(function.n_in())]
     names_out = [function.name_out(i) for i in range(function.n_out())]
     with _no_simplification():
-        return ca.Function(function.name(), inputs, outputs, names_in, names_out,
-                           {"cse": True, **(options or {})})
+        return ca.Function(
+            function.name(), inputs, outputs, names_in, names_out, {"cse": True, **(options or {})}
+        )

@@ -16,8 +16,15 @@ from ...model._ops import wrap_angle as _wrap_angle
 from ..outer_loop import ChannelGains, outer_inputs
 from ._rewrite import optimize
 
-__all__ = ["gain_size", "law_expressions", "law_function", "law_key", "reference_size",
-           "symbolic_gains", "wrap_angle"]
+__all__ = [
+    "gain_size",
+    "law_expressions",
+    "law_function",
+    "law_key",
+    "reference_size",
+    "symbolic_gains",
+    "wrap_angle",
+]
 
 
 def reference_size(controller) -> int:
@@ -36,13 +43,20 @@ def wrap_angle(angle: ca.SX) -> ca.SX:
 def symbolic_gains(gains: ca.SX, third: int, internal: int) -> ChannelGains:
     """The outer loop's :class:`~..outer_loop.ChannelGains` as slices of a runtime gain
     vector ``[k0, k1, k2 (third each), k_F (internal)]`` (1/s^3, 1/s^2, 1/s, 1/s)."""
-    k0, k1, k2 = (gains[k * third:(k + 1) * third] for k in range(3))
+    k0, k1, k2 = (gains[k * third : (k + 1) * third] for k in range(3))
     # SX slices where the numpy law has arrays: the outer loop's formula is the same on both
-    return ChannelGains(k0, k1, k2, gains[3 * third:3 * third + internal])  # type: ignore[arg-type]
+    return ChannelGains(k0, k1, k2, gains[3 * third : 3 * third + internal])  # type: ignore[arg-type]
 
 
-def law_expressions(controller, x: ca.SX, reference: ca.SX, gains: ca.SX | None = None,
-                    *, v_motion=None, linearized: tuple | None = None) -> dict:
+def law_expressions(
+    controller,
+    x: ca.SX,
+    reference: ca.SX,
+    gains: ca.SX | None = None,
+    *,
+    v_motion=None,
+    linearized: tuple | None = None,
+) -> dict:
     """The controller at the symbolic state x (3 n_q, 1) and reference (reference_size, 1):
     u (n_q, 1) by Householder QR of Phi, v, z and ``cond_phi = ||Phi||_F ||Phi^-1||_F``
     (between cond_2(Phi) and n cond_2(Phi)). ``gains``: the outer loop's gains as a runtime
@@ -53,27 +67,31 @@ def law_expressions(controller, x: ca.SX, reference: ca.SX, gains: ca.SX | None 
     in place of the controller's own (the mass estimator's, at its estimate)."""
     linearization, system = controller.linearization, controller.system
     symbolic = linearization.symbolic
-    phi, drift, z = linearized if linearized is not None else ca.Function(
-        "linearization", [symbolic.x],
-        [symbolic.Phi, symbolic.drift, symbolic.normal_coordinates])(x)
+    phi, drift, z = (
+        linearized
+        if linearized is not None
+        else ca.Function(
+            "linearization", [symbolic.x], [symbolic.Phi, symbolic.drift, symbolic.normal_coordinates]
+        )(x)
+    )
     third, internal = system.third_order, system.internal
     n3, ni = len(third), len(internal)
-    rows = [reference[k * n3:(k + 1) * n3] for k in range(4)]
-    t_d, t_d_dot = reference[4 * n3:4 * n3 + ni], reference[4 * n3 + ni:4 * n3 + 2 * ni]
+    rows = [reference[k * n3 : (k + 1) * n3] for k in range(4)]
+    t_d, t_d_dot = reference[4 * n3 : 4 * n3 + ni], reference[4 * n3 + ni : 4 * n3 + 2 * ni]
     layout = linearization.layout
     y = [ca.vertcat(*[z[int(i)] for i in layout.third[:, k]]) for k in range(3)]
     error = rows[0] - y[0]
     angular = [system.channels[i].angular for i in third]
     error = ca.vertcat(*[wrap_angle(error[k]) if angular[k] else error[k] for k in range(n3)])
     forces = ca.vertcat(*[z[int(i)] for i in layout.internal])
-    channel_gains = (controller.gains if gains is None else
-                     symbolic_gains(gains, n3, ni))
-    v_third, v_force = outer_inputs(channel_gains, error, rows[1] - y[1], rows[2] - y[2],
-                                    rows[3], forces, t_d, t_d_dot)
+    channel_gains = controller.gains if gains is None else symbolic_gains(gains, n3, ni)
+    v_third, v_force = outer_inputs(
+        channel_gains, error, rows[1] - y[1], rows[2] - y[2], rows[3], forces, t_d, t_d_dot
+    )
     if v_motion is not None:
         motion = v_motion(error, rows[1] - y[1], rows[2] - y[2], rows[3])
-        v_third = ca.vertcat(motion, v_third[motion.shape[0]:])
-    v: list = [None] * (n3 + ni)   # every slot filled below (third and internal channels)
+        v_third = ca.vertcat(motion, v_third[motion.shape[0] :])
+    v: list = [None] * (n3 + ni)  # every slot filled below (third and internal channels)
     for k, i in enumerate(third):
         v[i] = v_third[k]
     for k, i in enumerate(internal):
@@ -90,10 +108,22 @@ def law_key(controller, *, runtime_gains: bool = False):
     outer loop), or None if that is not hashable.
     Controllers of equal keys have the same law: built once per process."""
     loop = None if runtime_gains else controller.outer_loop
-    key = (type(controller).__name__, controller.model, loop,
-           *(getattr(controller, name, None) for name in (
-               "motion", "internal_forces", "self_motion", "orientation_reference",
-               "integral", "adaptation")))
+    key = (
+        type(controller).__name__,
+        controller.model,
+        loop,
+        *(
+            getattr(controller, name, None)
+            for name in (
+                "motion",
+                "internal_forces",
+                "self_motion",
+                "orientation_reference",
+                "integral",
+                "adaptation",
+            )
+        ),
+    )
     try:
         hash(key)
     except TypeError:
@@ -110,8 +140,9 @@ def gain_size(controller) -> int:
     return 3 * len(system.third_order) + len(system.internal)
 
 
-def law_function(controller, *, simplify: bool = True, name: str = "law",
-                 runtime_gains: bool = False) -> ca.Function:
+def law_function(
+    controller, *, simplify: bool = True, name: str = "law", runtime_gains: bool = False
+) -> ca.Function:
     """``law(x (3 n_q), reference) -> (u (n_q), cond_phi)`` as a CasADi SX function
     (``runtime_gains``: ``law(x, reference, gains)``, the outer loop's gains an input,
     :func:`symbolic_gains`, so that one graph serves every gain design);
@@ -119,11 +150,15 @@ def law_function(controller, *, simplify: bool = True, name: str = "law",
     :func:`law_key`. A controller with a memory (integral action, mass adaptation) is
     refused with one line: this law is a function of the state alone (the compiled step
     carries the memory: :func:`~._memory_law.memory_law_function`)."""
-    if getattr(controller, "integral", None) is not None or \
-            getattr(controller, "adaptation", None) is not None:
-        raise ParameterError("integral action / [adaptation]: the compiled law (u of the state "
-                             "alone) carries no controller state; run these controllers with "
-                             "simulate_compiled or simulate")
+    if (
+        getattr(controller, "integral", None) is not None
+        or getattr(controller, "adaptation", None) is not None
+    ):
+        raise ParameterError(
+            "integral action / [adaptation]: the compiled law (u of the state "
+            "alone) carries no controller state; run these controllers with "
+            "simulate_compiled or simulate"
+        )
     key = law_key(controller, runtime_gains=runtime_gains)
     if key is not None and (key, simplify, name, runtime_gains) in _LAWS:
         return _LAWS[key, simplify, name, runtime_gains]
@@ -143,7 +178,5 @@ def _law_function(controller, simplify: bool, name: str, runtime_gains: bool) ->
     inputs, names = ([x, reference], ["x", "reference"])
     if gains is not None:
         inputs, names = inputs + [gains], names + ["gains"]
-    function = ca.Function(name, inputs, [out["u"], out["cond_phi"]],
-                           names, ["u", "cond_phi"], {"cse": True})
+    function = ca.Function(name, inputs, [out["u"], out["cond_phi"]], names, ["u", "cond_phi"], {"cse": True})
     return optimize(function) if simplify else function
-

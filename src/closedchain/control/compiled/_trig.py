@@ -43,7 +43,7 @@ class TrigRules:
 
     def algebraic(self, node: Node) -> bool:
         """True if sin and cos of ``node`` need no transcendental call (memoized)."""
-        key = node.value.element_hash()     # node address: kept alive by the memo entry
+        key = node.value.element_hash()  # node address: kept alive by the memo entry
         if key not in self._known:
             if node.op in (ca.OP_ACOS, ca.OP_ATAN2):
                 result = True
@@ -96,8 +96,11 @@ class TrigRules:
         if op == ca.OP_MUL:
             for sign, inner in ((args[0], args[1]), (args[1], args[0])):
                 if sign.constant is not None and abs(sign.constant) == 1.0:
-                    return (Node(node.value, inner.op, inner.args) if sign.constant == 1.0
-                            else Node(node.value, ca.OP_NEG, (inner,)))
+                    return (
+                        Node(node.value, inner.op, inner.args)
+                        if sign.constant == 1.0
+                        else Node(node.value, ca.OP_NEG, (inner,))
+                    )
         return node
 
 
@@ -105,4 +108,5 @@ def simplify_trigonometry(function: ca.Function) -> ca.Function:
     """``function`` with the trig rules alone applied (see the module docstring), then
     common subexpressions merged; inputs, outputs and their names are ``function``'s."""
     from ._rewrite import optimize
+
     return optimize(function, ("trig",))

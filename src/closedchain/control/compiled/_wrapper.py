@@ -22,7 +22,7 @@ class _Binding:
     """How the CPython wrapper calls one generated function."""
 
     name: str
-    inputs: tuple[tuple[int, int], ...]    # (rows, columns) per input
+    inputs: tuple[tuple[int, int], ...]  # (rows, columns) per input
     outputs: tuple[tuple[int, int], ...]
     sz_arg: int
     sz_res: int
@@ -274,7 +274,7 @@ PyMODINIT_FUNC PyInit_{module}(void) {{
 }}
 """
 
-_STACK_LIMIT = 8192   # work entries kept on the C stack; larger work goes on the heap
+_STACK_LIMIT = 8192  # work entries kept on the C stack; larger work goes on the heap
 
 
 def _binding(function: ca.Function) -> _Binding:
@@ -288,50 +288,73 @@ def _binding(function: ca.Function) -> _Binding:
         name=function.name(),
         inputs=tuple(function.size_in(i) for i in range(function.n_in())),
         outputs=tuple(function.size_out(i) for i in range(function.n_out())),
-        sz_arg=function.sz_arg(), sz_res=function.sz_res(), sz_iw=function.sz_iw(),
+        sz_arg=function.sz_arg(),
+        sz_res=function.sz_res(),
+        sz_iw=function.sz_iw(),
         sz_w=function.sz_w(),
-        release_gil=function.n_instructions() > 5000 or function.sz_w() > _STACK_LIMIT
-        or not function.is_a("SXFunction"))
+        release_gil=function.n_instructions() > 5000
+        or function.sz_w() > _STACK_LIMIT
+        or not function.is_a("SXFunction"),
+    )
 
 
 def _scan_source(scan: Scan, b: _Binding) -> str:
     sizes_in = [r * c for r, c in b.inputs]
     sizes_out = [r * c for r, c in b.outputs]
     if not sizes_in or not sizes_out or sizes_in[0] != sizes_out[0]:
-        raise ValueError(f"scan {scan.name}: {b.name}'s first input and output (the "
-                         "accumulator) must have the same size")
+        raise ValueError(
+            f"scan {scan.name}: {b.name}'s first input and output (the accumulator) must have the same size"
+        )
     if len(sizes_in) < 2:
         raise ValueError(f"scan {scan.name}: {b.name} needs a per-sample input")
     extra = sum(sizes_out[1:])
     return _WRAPPER_SCAN.format(
-        scan=scan.name, name=b.name, sz_arg=max(b.sz_arg, 1), sz_res=max(b.sz_res, 1),
-        sz_iw_1=max(b.sz_iw, 1), sz_w_1=max(b.sz_w, 1), n_in=len(sizes_in),
-        n_out=len(sizes_out), in_sizes=", ".join(map(str, sizes_in)),
-        out_sizes=", ".join(map(str, sizes_out)), keep_all=int(scan.keep),
-        scratch_outputs=extra, scratch_1=max(extra + 2 * sizes_out[0], 1))
+        scan=scan.name,
+        name=b.name,
+        sz_arg=max(b.sz_arg, 1),
+        sz_res=max(b.sz_res, 1),
+        sz_iw_1=max(b.sz_iw, 1),
+        sz_w_1=max(b.sz_w, 1),
+        n_in=len(sizes_in),
+        n_out=len(sizes_out),
+        in_sizes=", ".join(map(str, sizes_in)),
+        out_sizes=", ".join(map(str, sizes_out)),
+        keep_all=int(scan.keep),
+        scratch_outputs=extra,
+        scratch_1=max(extra + 2 * sizes_out[0], 1),
+    )
 
 
-def _wrapper_source(bindings: Sequence[_Binding], module: str,
-                    scans: Sequence[Scan] = ()) -> str:
+def _wrapper_source(bindings: Sequence[_Binding], module: str, scans: Sequence[Scan] = ()) -> str:
     parts = [_WRAPPER_COMMON]
     for b in bindings:
         heap = int(b.sz_w > _STACK_LIMIT or b.sz_iw > _STACK_LIMIT)
-        parts.append(_WRAPPER_FUNCTION.format(
-            name=b.name, sz_arg=max(b.sz_arg, 1), sz_res=max(b.sz_res, 1),
-            iw_stack=1 if heap else max(b.sz_iw, 1), w_stack=1 if heap else max(b.sz_w, 1),
-            sz_iw_1=max(b.sz_iw, 1), sz_w_1=max(b.sz_w, 1), heap=heap,
-            n_in=len(b.inputs), n_out=len(b.outputs),
-            in_sizes=", ".join(str(r * c) for r, c in b.inputs),
-            out_rows=", ".join(str(r) for r, _ in b.outputs),
-            out_cols=", ".join(str(c) for _, c in b.outputs),
-            gil_release="Py_BEGIN_ALLOW_THREADS" if b.release_gil else "",
-            gil_acquire="Py_END_ALLOW_THREADS" if b.release_gil else ""))
+        parts.append(
+            _WRAPPER_FUNCTION.format(
+                name=b.name,
+                sz_arg=max(b.sz_arg, 1),
+                sz_res=max(b.sz_res, 1),
+                iw_stack=1 if heap else max(b.sz_iw, 1),
+                w_stack=1 if heap else max(b.sz_w, 1),
+                sz_iw_1=max(b.sz_iw, 1),
+                sz_w_1=max(b.sz_w, 1),
+                heap=heap,
+                n_in=len(b.inputs),
+                n_out=len(b.outputs),
+                in_sizes=", ".join(str(r * c) for r, c in b.inputs),
+                out_rows=", ".join(str(r) for r, _ in b.outputs),
+                out_cols=", ".join(str(c) for _, c in b.outputs),
+                gil_release="Py_BEGIN_ALLOW_THREADS" if b.release_gil else "",
+                gil_acquire="Py_END_ALLOW_THREADS" if b.release_gil else "",
+            )
+        )
     by_name = {b.name: b for b in bindings}
     for scan in scans:
         parts.append(_scan_source(scan, by_name[scan.function]))
     names = [b.name for b in bindings] + [scan.name for scan in scans]
     entries = "\n".join(
-        f'  {{"{name}", (PyCFunction)(void(*)(void))cc_py_{name}, METH_FASTCALL, '
-        f'"generated {name}"}},' for name in names)
+        f'  {{"{name}", (PyCFunction)(void(*)(void))cc_py_{name}, METH_FASTCALL, "generated {name}"}},'
+        for name in names
+    )
     parts.append(_WRAPPER_MODULE.format(entries=entries, module=module))
     return "".join(parts)

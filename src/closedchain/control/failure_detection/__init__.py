@@ -69,8 +69,14 @@ not part of the API.
 from __future__ import annotations
 
 from ._controller import LOOK_BACK, DetectingFailoverController
-from ._records import DetectedFailure, DetectionMemory, ResidualDetection, motion_residual, \
-    single_joint_fit
+from ._records import DetectedFailure, DetectionMemory, ResidualDetection, motion_residual, single_joint_fit
 
-__all__ = ["DetectedFailure", "DetectingFailoverController", "DetectionMemory",
-           "ResidualDetection", "motion_residual", "single_joint_fit", "LOOK_BACK"]
+__all__ = [
+    "DetectedFailure",
+    "DetectingFailoverController",
+    "DetectionMemory",
+    "ResidualDetection",
+    "motion_residual",
+    "single_joint_fit",
+    "LOOK_BACK",
+]

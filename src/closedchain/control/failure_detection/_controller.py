@@ -16,8 +16,7 @@ from .._failure_fit import fit_onset
 from .._wrapped import _WrappedController
 from ..actuator_loss import ActuatorFailure, FailoverController, InternalSelection, select_internal
 from ..controller import ControlOutput, TrajectoryForceController
-from ._records import DetectedFailure, DetectionMemory, ResidualDetection, motion_residual, \
-    single_joint_fit
+from ._records import DetectedFailure, DetectionMemory, ResidualDetection, motion_residual, single_joint_fit
 
 #: Windows of observer residuals the onset fit looks back over (:mod:`closedchain.control.
 #: _failure_fit`): a stuck joint's alarm comes up to a window after its onset, and the fit
@@ -51,19 +50,18 @@ class DetectingFailoverController(_WrappedController):
 
     controller: TrajectoryForceController
     detection: ResidualDetection = field(default_factory=ResidualDetection)
-    selector: Callable[[ActuatorFailure], InternalSelection] | None = field(
-        default=None, compare=False)
+    selector: Callable[[ActuatorFailure], InternalSelection] | None = field(default=None, compare=False)
     keep: tuple[str, ...] | None = None
 
     def __post_init__(self):
         instance_of(self.controller, TrajectoryForceController, "controller")
         instance_of(self.detection, ResidualDetection, "detection")
         if self.selector is not None and not callable(self.selector):
-            raise ParameterError(f"selector = {self.selector!r}: expected a callable "
-                                 "selector(failure) -> InternalSelection")
+            raise ParameterError(
+                f"selector = {self.selector!r}: expected a callable selector(failure) -> InternalSelection"
+            )
 
-    def initial_memory(self, x=None, *, torque_limit=np.inf,
-                       control_period: float = 1e-3) -> DetectionMemory:
+    def initial_memory(self, x=None, *, torque_limit=np.inf, control_period: float = 1e-3) -> DetectionMemory:
         """The detector's state at the start.
 
         Parameters
@@ -87,8 +85,7 @@ class DetectingFailoverController(_WrappedController):
             (:meth:`ResidualDetection.check_period`).
         """
         n = self.system.layout.joints
-        tau = (np.zeros(n) if x is None else
-               as_vector(x, self.state_size, "x")[self.system.layout.tau].copy())
+        tau = np.zeros(n) if x is None else as_vector(x, self.state_size, "x")[self.system.layout.tau].copy()
         limit = np.broadcast_to(np.asarray(torque_limit, dtype=float), (n,)).copy()
         period = positive(control_period, "control_period", "s")
         self.detection.check_period(period)
@@ -100,9 +97,12 @@ class DetectingFailoverController(_WrappedController):
         _, misfit = single_joint_fit(matrix, change)
         dead = int(np.argmin(misfit))
         assert memory.history is not None and memory.commanded is not None
-        mode, onset, torque, _ = fit_onset(memory.history - memory.history[0], matrix[:, dead],
-                                           memory.commanded[:, dead],
-                                           self.detection.gain(memory.period))
+        mode, onset, torque, _ = fit_onset(
+            memory.history - memory.history[0],
+            matrix[:, dead],
+            memory.commanded[:, dead],
+            self.detection.gain(memory.period),
+        )
         name = self.system.mechanism.joint_names[dead]
         failure = ActuatorFailure(t, name, mode, keep=self.keep)
         if self.selector is not None:
@@ -111,10 +111,16 @@ class DetectingFailoverController(_WrappedController):
             selection = select_internal(self.controller, failure, self.linearization.Phi(x))
         # mode: a string in the signature, the enum after ActuatorFailure's init
         start = t - (len(memory.commanded) - onset) * memory.period
-        found = DetectedFailure(t, memory.first, start, name,
-                                failure.mode.value,  # type: ignore[attr-defined]
-                                torque,
-                                memory.statistic, tuple(float(m) for m in misfit))
+        found = DetectedFailure(
+            t,
+            memory.first,
+            start,
+            name,
+            failure.mode.value,  # type: ignore[attr-defined]
+            torque,
+            memory.statistic,
+            tuple(float(m) for m in misfit),
+        )
         return found, FailoverController(self.controller, failure, selection)
 
     def _detect(self, t: float, x: np.ndarray, memory: DetectionMemory) -> DetectionMemory:
@@ -125,27 +131,37 @@ class DetectingFailoverController(_WrappedController):
         history, commanded, filtered = memory.history, memory.commanded, memory.filtered
         if memory.rate is not None:
             residual = motion_residual(rate, accel, memory.rate, memory.accel, memory.period)
-            filtered = residual if filtered is None else \
-                filtered + rule.gain(memory.period) * (residual - filtered)
+            filtered = (
+                residual if filtered is None else filtered + rule.gain(memory.period) * (residual - filtered)
+            )
             tau = x[system.layout.tau]
-            history = (filtered[None] if history is None else
-                       np.vstack([history, filtered])[-(LOOK_BACK * rule.window + 1):])
-            commanded = (tau[None] if commanded is None else
-                         np.vstack([commanded, tau])[-(LOOK_BACK * rule.window + 1):])
-        changes = {"rate": rate, "accel": accel, "history": history, "commanded": commanded,
-                   "filtered": filtered}
-        armed = t >= rule.armed_after * (1 - 1e-12) and history is not None and \
-            len(history) > rule.window
+            history = (
+                filtered[None]
+                if history is None
+                else np.vstack([history, filtered])[-(LOOK_BACK * rule.window + 1) :]
+            )
+            commanded = (
+                tau[None]
+                if commanded is None
+                else np.vstack([commanded, tau])[-(LOOK_BACK * rule.window + 1) :]
+            )
+        changes = {
+            "rate": rate,
+            "accel": accel,
+            "history": history,
+            "commanded": commanded,
+            "filtered": filtered,
+        }
+        armed = t >= rule.armed_after * (1 - 1e-12) and history is not None and len(history) > rule.window
         if not armed:
             return dataclasses.replace(memory, **changes)
-        assert history is not None                        # armed implies a history
+        assert history is not None  # armed implies a history
         matrix = phi[system.third_order]
         change = history[-1] - history[-(rule.window + 1)]
         statistic = float(np.linalg.norm(np.linalg.lstsq(matrix, change, rcond=None)[0]))
         count = memory.count + 1 if statistic > rule.threshold else 0
         first = t if count == 1 else memory.first
-        memory = dataclasses.replace(memory, **changes, count=count, first=first,
-                                     statistic=statistic)
+        memory = dataclasses.replace(memory, **changes, count=count, first=first, statistic=statistic)
         if count >= rule.consecutive:
             found, failover = self._identify(t, memory, matrix, change, x)
             memory = dataclasses.replace(memory, detected=found, failover=failover)
@@ -179,11 +195,10 @@ class DetectingFailoverController(_WrappedController):
         if memory is None:
             memory = self.initial_memory(x)
         elif not isinstance(memory, DetectionMemory):
-            raise ParameterError(f"memory = a {type(memory).__name__}: expected a "
-                                 "DetectionMemory")
+            raise ParameterError(f"memory = a {type(memory).__name__}: expected a DetectionMemory")
         layout = self.system.layout
         tau = memory.tau.copy()
-        failover = memory.failover                       # set together with memory.detected
+        failover = memory.failover  # set together with memory.detected
         if memory.detected is not None:
             assert failover is not None
             tau[failover.failure.joint_index(self.system.mechanism)] = memory.detected.torque
@@ -199,7 +214,7 @@ class DetectingFailoverController(_WrappedController):
             tau[dead] = memory.detected.torque
             own[layout.tau] = tau
             output = failover.evaluate(t, own)
-        assert output.u is not None                      # the laws wrapped here give rates
+        assert output.u is not None  # the laws wrapped here give rates
         following = np.clip(tau + output.u * memory.period, -memory.limit, memory.limit)
         return dataclasses.replace(output, memory=dataclasses.replace(memory, tau=following))
 

@@ -45,15 +45,15 @@ class ResidualDetection:
     time_constant: float = 0.01
 
     def __post_init__(self):
-        object.__setattr__(self, "threshold", positive(self.threshold,
-                                                       "actuator_failure threshold", "N m"))
+        object.__setattr__(self, "threshold", positive(self.threshold, "actuator_failure threshold", "N m"))
         for name in ("consecutive", "window"):
-            object.__setattr__(self, name, positive_integer(getattr(self, name),
-                                                            f"actuator_failure {name}"))
-        object.__setattr__(self, "armed_after", non_negative(
-            self.armed_after, "actuator_failure armed_after", "s"))
-        object.__setattr__(self, "time_constant", non_negative(
-            self.time_constant, "actuator_failure time_constant", "s"))
+            object.__setattr__(self, name, positive_integer(getattr(self, name), f"actuator_failure {name}"))
+        object.__setattr__(
+            self, "armed_after", non_negative(self.armed_after, "actuator_failure armed_after", "s")
+        )
+        object.__setattr__(
+            self, "time_constant", non_negative(self.time_constant, "actuator_failure time_constant", "s")
+        )
 
     def check_period(self, control_period: float) -> None:
         """Check the observer's time constant against the window it is compared over.
@@ -74,7 +74,8 @@ class ResidualDetection:
             raise ParameterError(
                 f"actuator_failure time_constant = {self.time_constant:g} s: expected at most "
                 f"a third of window x control_period = {self.window} x {control_period:g} s "
-                f"/ 3 = {span / 3:g} s (the alarm compares the residual over the window)")
+                f"/ 3 = {span / 3:g} s (the alarm compares the residual over the window)"
+            )
 
     def gain(self, control_period: float) -> float:
         """The observer's per-sample gain: the exact sampling of the lag 1 / (1 + s T).
