@@ -52,7 +52,7 @@ from closedchain.control.compiled import (
 )
 from closedchain.control.controller import condition_number
 from closedchain.control.reference import ChannelReference
-from closedchain.errors import ShapeError, SingularConfigurationError, UnreachableError
+from closedchain.errors import ParameterError, ShapeError, SingularConfigurationError, UnreachableError
 from closedchain.model.closure import Chart, pose_from_joints
 from closedchain.model.statics import assemble
 from closedchain.simulation.compiled_loop import CompiledClosedLoop, simulate_compiled
@@ -316,6 +316,23 @@ def test_scan_is_mapaccum_and_fold_of_any_length(backend, tmp_path):
         library.fast["every"](x0, np.zeros((3, 3)), np.zeros((2, 1)))
 
 
+@pytest.mark.parametrize("flags", [["-O0"], ["-O2", "-march=native"]])
+def test_inlined_fmax_fmin_keep_c99_semantics(flags, tmp_path):
+    """The generated fmax/fmin bodies are comparisons (no libm call) that still return the
+    other operand for a NaN (C99 7.12.12.2-3, as numpy's fmax/fmin), at -O0 and at the
+    default flags; zeros compare equal whichever sign comes back (C99 leaves it open)."""
+    x, y = ca.SX.sym("x"), ca.SX.sym("y")
+    function = ca.Function("minmax", [x, y], [ca.fmax(x, y), ca.fmin(x, y)])
+    library = build_library([function], backend="c", directory=tmp_path, flags=flags)
+    assert "C99 fmax, inlined" in library.path.with_suffix(".c").read_text()
+    values = [np.nan, np.inf, -np.inf, 0.0, -0.0, 1.5, -2.0, 1e-308, 5e-324]
+    for a in values:
+        for b in values:
+            got_max, got_min = (float(v) for v in library.fast["minmax"](np.array([a]), np.array([b])))
+            for got, expected in ((got_max, np.fmax(a, b)), (got_min, np.fmin(a, b))):
+                assert got == expected or (np.isnan(got) and np.isnan(expected)), (a, b, got)
+
+
 def test_library_cache_and_compiler_info(tmp_path, monkeypatch):
     info = compiler_info()
     assert set(info) == {"compiler", "version", "flags", "cpu"} and info["compiler"]
@@ -390,6 +407,24 @@ def test_start_state_matches_reference(name):
     with pytest.raises(UnreachableError) as raised:
         compiled_start(start, plant, lambda: forced, far, motion, force)
     assert str(raised.value) == str(expected.value)
+    # compiled_start runs the numpy reachability check only where the compiled start is
+    # not finite and well conditioned: at poses spread over and beyond the workspace
+    # (most unreachable, some just outside the reach), it must raise exactly where the
+    # reference does, with its message
+    unreachable = 0
+    for _ in range(60):
+        pose = np.array(pose_from_joints(mechanism, q), float)
+        pose[0:2] += rng.normal(scale=1.2 * _length_scale(mechanism), size=2)
+        try:
+            start_state(plant, forced, pose, self_motion=motion)
+        except UnreachableError as error:
+            unreachable += 1
+            with pytest.raises(UnreachableError) as raised:
+                compiled_start(start, plant, lambda: forced, pose, motion, force)
+            assert str(raised.value) == str(error)
+        except (SingularConfigurationError, ParameterError):
+            pass  # singular statics or torques over the limit: the reference path decides
+    assert unreachable >= 10
 
 
 # ------------------------------------------------------------------ the closed loop

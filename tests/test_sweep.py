@@ -33,6 +33,7 @@ from closedchain.analysis.sweep import (
     sample_run,
     sensitivity,
     summarize,
+    warm_sweep,
 )
 from closedchain.analysis.sweep_engine import SUMMARY, _engine, run_one, summary_step_function
 from closedchain.analysis.sweep_summary import initial_accumulator
@@ -520,6 +521,53 @@ def test_local_dask_cluster_gives_the_in_process_rows():
     dask = run_sweep(scenario, spec, 12, seed=11, scheduler="local", workers=2, chunk_size=3)
     assert [row["run"] for row in dask] == list(range(12))
     assert all(_same(a, b) for a, b in zip(here, dask))
+
+
+def test_threads_give_the_in_process_rows():
+    """Two threads of this process (the compiled rollout releases the GIL) give the rows of
+    the in-process sweep, in order, also where every run is flagged and re-run in full
+    (the line leaving the workspace of the next test but one), from an engine without its full
+    rollout or controller, so both threads meet them unbuilt (one build: the engine's
+    lock)."""
+    scenario, spec = parse_sweep(_document(duration=0.2), source="eq")
+    here = run_sweep(scenario, spec, 12, seed=11, scheduler="none", chunk_size=5)
+    threads = run_sweep(scenario, spec, 12, seed=11, scheduler="threads", workers=2, chunk_size=3)
+    assert [row["run"] for row in threads] == list(range(12))
+    assert all(_same(a, b) for a, b in zip(here, threads))
+    from closedchain.analysis._sweep_threads import run_threads
+
+    document = _document(duration=1.0, object_mass=10.0, control_period=0.001)
+    document["trajectory"]["end"] = [2.5, 0.1]  # run_sweep would refuse the path up front
+    failing, failing_spec = parse_sweep(document, source="failing")
+    warm_sweep(failing, failing_spec)
+    engine = _engine(failing)
+    engine._controller = None
+    engine._rollouts = {k: v for k, v in engine._rollouts.items() if not k.startswith("full")}
+    parts = [range(i, i + 1) for i in range(4)]
+    threads = sorted(
+        run_threads(failing, failing_spec, 0, parts, 4, 2, None, lambda: None), key=lambda row: row["run"]
+    )
+    here = run_chunk(failing, failing_spec, 0, range(4))
+    assert all(row["status"] == "failed" and row["samples"] == 791 for row in threads), threads
+    assert all(_same(a, b) for a, b in zip(here, threads))
+
+
+def test_an_error_in_a_thread_is_raised_in_the_caller(monkeypatch):
+    """An error in one thread's chunk is raised in the caller, not swallowed or turned into
+    rows."""
+    from closedchain.analysis import _sweep_threads
+
+    scenario, spec = parse_sweep(_document(duration=0.2), source="eq")
+    real = _sweep_threads.run_chunk
+
+    def chunk(scenario, spec, seed, part, *, stop):
+        if part.start == 3:
+            raise ValueError("boom in chunk 3")
+        return real(scenario, spec, seed, part, stop=stop)
+
+    monkeypatch.setattr(_sweep_threads, "run_chunk", chunk)
+    with pytest.raises(ValueError, match="boom in chunk 3"):
+        run_sweep(scenario, spec, 12, seed=1, scheduler="threads", workers=2, chunk_size=3)
 
 
 def test_existing_scheduler_address_gives_the_in_process_rows():

@@ -12,6 +12,7 @@ import argparse
 import json
 import math
 import os
+import sys
 import time
 import tomllib
 from importlib import resources
@@ -48,15 +49,27 @@ def _args(*argv):
     return parser.parse_args(["sweep", *map(str, argv)])
 
 
-def test_the_local_cluster_command_writes_the_in_process_files(tmp_path):
-    """The whole command on the forked local cluster against ``--scheduler none``: the
-    same sweep.csv, byte for byte, the same summary.json but for the wall time and the
-    scheduler's name, and both figures."""
+def test_threads_and_the_local_cluster_write_the_in_process_files(tmp_path, monkeypatch):
+    """The whole command in threads and on the local cluster against ``--scheduler none``:
+    the same sweep.csv, byte for byte, the same summary.json but for the wall time and the
+    scheduler's name, and both figures; in threads and in process the second figure's
+    child is forked from a single-threaded process (the pool's threads joined, no tqdm
+    monitor thread left: both made the command draw both figures itself)."""
     pytest.importorskip("distributed")
     config = tmp_path / "short.toml"
     config.write_text(SWEEP_LINE.read_text().replace("duration = 1.0\ncontrol", "duration = 0.2\ncontrol"))
+    forked = {}
+    real_fork = sweep_plots._fork
+
+    def fork(*args):
+        pid = real_fork(*args)
+        forked[current] = pid is not None
+        return pid
+
+    monkeypatch.setattr(sweep_plots, "_fork", fork)
     folders = {}
-    for scheduler in ("none", "local"):
+    for scheduler in ("none", "threads", "local"):
+        current = scheduler
         folders[scheduler] = tmp_path / scheduler
         assert (
             run_sweep_command(
@@ -77,8 +90,7 @@ def test_the_local_cluster_command_writes_the_in_process_files(tmp_path):
             )
             == 0
         )
-    here, cluster = folders["none"], folders["local"]
-    assert (here / "sweep.csv").read_bytes() == (cluster / "sweep.csv").read_bytes()
+    here = folders["none"]
     assert len((here / "sweep.csv").read_text().splitlines()) == 13
 
     def summary(folder):
@@ -87,9 +99,13 @@ def test_the_local_cluster_command_writes_the_in_process_files(tmp_path):
         data.pop("wall_time_s")
         return data
 
-    assert summary(here) == summary(cluster)
-    for name in ("sweep.png", "sensitivity.png"):
-        assert (cluster / "figures" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    for other in (folders["threads"], folders["local"]):
+        assert (here / "sweep.csv").read_bytes() == (other / "sweep.csv").read_bytes()
+        assert summary(here) == summary(other)
+        for name in ("sweep.png", "sensitivity.png"):
+            assert (other / "figures" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    if hasattr(os, "fork") and sys.platform.startswith("linux"):
+        assert forked["none"] and forked["threads"], forked
 
 
 def test_a_worker_given_the_state_designs_no_gains_and_gives_the_same_rows(monkeypatch):

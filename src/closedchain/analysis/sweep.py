@@ -54,6 +54,7 @@ import numpy as np
 
 from ..errors import ConfigError, Interrupted, ParameterError, is_interrupt
 from ._sweep_dask import LOCAL_CLUSTER_CONFIG, run_dask
+from ._sweep_threads import run_threads
 from .path_checks import check_path, check_start
 from .scenario import Scenario
 from .sweep_engine import run_chunk, run_one, warm
@@ -128,7 +129,8 @@ def run_sweep(
 ) -> list[dict]:
     """Rows of runs 0 .. n-1 (sorted by run index).
 
-    scheduler: "none" (in this process), "local" (a new Dask LocalCluster of
+    scheduler: "none" (in this process), "threads" (``workers`` threads of this process,
+    default one per core: :mod:`._sweep_threads`), "local" (a new Dask LocalCluster of
     ``workers`` single-threaded processes, default one per core) or the address
     of an existing Dask scheduler ("tcp://host:8786"). progress(done, total) in runs.
     Ctrl-C raises :class:`~closedchain.errors.Interrupted` (``finished``: the rows done
@@ -156,6 +158,10 @@ def run_sweep(
             if not is_interrupt(error):
                 raise
             raise Interrupted(sorted(rows, key=lambda row: row["run"]), n) from None
+    elif scheduler == "threads":
+        rows = run_threads(
+            scenario, spec, seed, parts, n, workers, progress, lambda: warm_sweep(scenario, spec)
+        )
     else:
         rows = run_dask(
             scenario, spec, seed, parts, n, scheduler, workers, progress, lambda: warm_sweep(scenario, spec)

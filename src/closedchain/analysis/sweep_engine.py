@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 from dataclasses import dataclass, field
 from types import SimpleNamespace
 from typing import Sequence
@@ -83,6 +84,9 @@ class _Engine:
     columns: tuple[str, ...] = field(init=False)  # parameter_columns, made once
     _controller: TrajectoryForceController | None = None
     _rollouts: dict = field(default_factory=dict)
+    #: held while a controller or a rollout is built on first use (the threaded sweep's
+    #: threads share this engine: one build, not one per thread)
+    _build_lock: threading.RLock = field(default_factory=threading.RLock, repr=False)
     _tables: dict = field(default_factory=dict)
     _plants: dict = field(default_factory=dict)
     _gains: dict = field(default_factory=dict)
@@ -114,7 +118,9 @@ class _Engine:
     @property
     def controller(self) -> TrajectoryForceController:
         if self._controller is None:
-            self._controller = self.scenario.controller()
+            with self._build_lock:
+                if self._controller is None:
+                    self._controller = self.scenario.controller()
         return self._controller
 
     def layout_for(self, period: float, delay: float) -> StepLayout:
@@ -173,14 +179,16 @@ class _Engine:
         layout = layout or self.layout
         key = "summary" if not layout.slots else f"summary_{layout.slots}"
         if key not in self._rollouts:
-            step = step_function(self.plant, self.controller, layout=layout)
-            self._rollouts[key] = build_library(
-                [
-                    summary_step_function(self.plant, self.controller, step=step, layout=layout),
-                    start_function(self.plant, self.controller),
-                ],
-                scans=[Scan("summary", "summary_step", keep=False)],
-            )
+            with self._build_lock:
+                if key not in self._rollouts:
+                    step = step_function(self.plant, self.controller, layout=layout)
+                    self._rollouts[key] = build_library(
+                        [
+                            summary_step_function(self.plant, self.controller, step=step, layout=layout),
+                            start_function(self.plant, self.controller),
+                        ],
+                        scans=[Scan("summary", "summary_step", keep=False)],
+                    )
         return self._rollouts[key]
 
     def start(self, layout: StepLayout | None = None):
@@ -216,7 +224,9 @@ class _Engine:
         layout = layout or self.layout
         key = "full" if not layout.slots else f"full_{layout.slots}"
         if key not in self._rollouts:
-            self._rollouts[key] = step_library(self.plant, self.controller, layout=layout)
+            with self._build_lock:
+                if key not in self._rollouts:
+                    self._rollouts[key] = step_library(self.plant, self.controller, layout=layout)
         return self._rollouts[key].fast["rollout"]
 
     def summary(self, layout: StepLayout | None = None):
@@ -436,7 +446,15 @@ def install(scenario: Scenario, state: dict) -> None:
     _engine(scenario).install(state)
 
 
-def run_chunk(scenario: Scenario, spec: SweepSpec, seed: int, indices: Sequence[int]) -> list[dict]:
-    """Rows of the runs ``indices`` (the unit of work sent to a worker)."""
+def run_chunk(
+    scenario: Scenario, spec: SweepSpec, seed: int, indices: Sequence[int], *, stop=None
+) -> list[dict]:
+    """Rows of the runs ``indices`` (the unit of work sent to a worker); ``stop``, a
+    :class:`threading.Event` (the threaded sweep's): the rows done before it was set."""
     engine = _engine(scenario)
-    return [run_one(scenario, spec, seed, int(i), engine=engine) for i in indices]
+    rows = []
+    for i in indices:
+        if stop is not None and stop.is_set():
+            break
+        rows.append(run_one(scenario, spec, seed, int(i), engine=engine))
+    return rows

@@ -266,8 +266,14 @@ def run_sweep_command(args) -> int:
         _pyarrow()  # before the sweep, not after it
     scenario, spec = load_sweep(args.config)
     start = time.perf_counter()
+
+    class Bar(tqdm):
+        # no monitor thread (tqdm's default starts one, alive ~10 s after the bar): the
+        # figures' child is forked only from a single-threaded process (sweep_plots._fork)
+        monitor_interval = 0
+
     try:
-        with tqdm(
+        with Bar(
             total=args.n,
             desc=f"sweep {scenario.name}",
             unit="run",

@@ -323,11 +323,13 @@ def compiled_start(
     mass = float(mech.object.mass) if mass is None else float(mass)
     pose = as_vector(pose, mech.object.pose_size, "initial_position")
     motion = as_vector(self_motion, len(mech.self_motion), "self_motion start")
-    _object_chart(mech).configuration(
-        np.concatenate([pose, motion]), what="initial_position"
-    )  # unreachable: raises here
     x0, cond = start(pose, motion, np.asarray(force, float), mass)
+    # An unreachable pose leaves the compiled inverse kinematics outside acos's or sqrt's
+    # domain (NaN, or a singular configuration at the reach's edge), so the numpy
+    # reachability check (~0.1 ms, most of a sweep run's start) runs only where the
+    # compiled start is not finite and well conditioned: it raises the one-line error.
     if not (cond < STATIC_COND_LIMIT and np.all(np.isfinite(x0))):  # the reference decides
+        _object_chart(mech).configuration(np.concatenate([pose, motion]), what="initial_position")
         numeric = reference_plant() if reference_plant is not None else plant
         q, pose, tau = start_state(numeric, controller(), pose, self_motion=motion)
         data = numeric.reset(q, pose, tau)

@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 
 from ...errors import ParameterError, ShapeError
-from ._wrapper import _WRAPPER_HEAD, Scan, _binding, _wrapper_source
+from ._wrapper import _WRAPPER_HEAD, Scan, _binding, _wrapper_source, inline_min_max
 
 DEFAULT_FLAGS = ("-O2", "-march=native")
 #: Flags always added: position-independent code, only the API exported (so
@@ -323,7 +323,7 @@ def build_library(
     generator = ca.CodeGenerator("closedchain_generated", {"with_header": False})
     for function in functions:
         generator.add(function)
-    generated = generator.dump()
+    generated = inline_min_max(generator.dump())
     bindings = [_binding(function) for function in functions]
     wrapper = _WRAPPER_HEAD + _wrapper_source(bindings, "_closedchain_MODULE", scans)
     identity = "\n".join(
