@@ -23,6 +23,7 @@ from pydantic import (
 )
 
 from ..simulation.limits import RunLimits
+from ._schema_errors import _TABLES, _TYPES, _is_tag, _unit, _where
 
 __all__ = ["MAGNITUDE", "MAX_SUBSTEPS", "ScenarioFile", "first_error", "is_number"]
 
@@ -293,121 +294,6 @@ class ScenarioFile(Table):
     adaptation: AdaptationFile | None = None
     sweep: dict | None = None
     actuator_failure: ActuatorFailureFile | None = None
-
-
-_TABLES = {
-    "arm",
-    "grasp",
-    "mechanism",
-    "object",
-    "controller",
-    "trajectory",
-    "simulation",
-    "limits",
-    "sweep",
-    "friction",
-    "actuator_failure",
-    "adaptation",
-}
-
-
-def _is_tag(part) -> bool:
-    """A pydantic union/validator tag in an error location (not a key or an index)."""
-    return isinstance(part, str) and (
-        part in ("int", "float", "str", "bool")
-        or any(c in part for c in "[](),")
-        or part.endswith("File")
-        or part in ("line", "circle", "figure_eight", "hold")
-        and False
-    )
-
-
-def _where(location: tuple) -> str:
-    """``[table] key`` (1-based entries of arrays: ``[arm 2] links 1 mass``)."""
-    parts = [p for p in location if not _is_tag(p)]
-    if (
-        parts
-        and parts[0] == "trajectory"
-        and len(parts) > 1
-        and parts[1] in ("line", "circle", "figure_eight", "hold", "line_turn")
-    ):
-        parts = [parts[0], *parts[2:]]
-    if not parts:
-        return "file"
-    head, rest = parts[0], parts[1:]
-    if head in ("arm", "grasp") and rest and isinstance(rest[0], int):
-        head, rest = f"{head} {rest[0] + 1}", rest[1:]
-    words = [str(p + 1) if isinstance(p, int) else str(p) for p in rest]
-    if head.split(" ")[0] in _TABLES:
-        return f"[{head}]" + (" " + " ".join(words) if words else "")
-    return " ".join([str(head), *words])
-
-
-#: Units of the keys, for the messages (SI).
-UNITS = {
-    "mass": "kg",
-    "object_mass": "kg",
-    "nominal_mass": "kg",
-    "inertia": "kg m^2",
-    "nominal_inertia": "kg m^2",
-    "nominal_com": "m",
-    "com_radius": "m",
-    "length": "m",
-    "base_separation": "m",
-    "left_links": "m",
-    "right_links": "m",
-    "radius": "m",
-    "half_width": "m",
-    "half_height": "m",
-    "duration": "s",
-    "period": "s",
-    "control_period": "s",
-    "gravity": "m/s^2",
-    "force_gain": "1/s",
-    "torque_limit": "N m",
-    "rk4_substeps": "steps",
-    "base": "m",
-    "point": "m",
-    "com": "m",
-    "start": "m",
-    "end": "m",
-    "center": "m",
-    "initial_position": "m, rad",
-    "base_angle": "rad",
-    "angle": "rad",
-    "start_angle": "rad",
-    "end_angle": "rad",
-    "force_setpoint": "N, N m",
-    "tracking_tolerance_m": "m",
-    "angle_tolerance_rad": "rad",
-    "force_tolerance_N": "N",
-    "tracking_after_s": "s",
-    "force_after_s": "s",
-    "closure_limit_m": "m",
-    "mu": "-",
-    "crush_limit": "N",
-    "margin": "N",
-    "normal": "object frame",
-    "time": "s",
-}
-
-
-def _unit(location) -> str:
-    keys = [p for p in location if isinstance(p, str) and p in UNITS]
-    return f" ({UNITS[keys[-1]]})" if keys else ""
-
-
-_TYPES = {
-    "int_type": "an integer",
-    "int_from_float": "an integer",
-    "float_type": "a number",
-    "list_type": "an array",
-    "string_type": "a string",
-    "model_type": "a table",
-    "model_attributes_type": "a table",
-    "dict_type": "a table",
-    "bool_type": "a boolean",
-}
 
 
 def first_error(error: ValidationError, document: dict) -> str:
