@@ -58,7 +58,8 @@ from ..model.internal3d import internal_names_3d
 from ..model.urdf import quaternion_matrix
 from ..simulation import RunLimits, SensorNoise
 from ..trajectories3d import Circle3D, Hold3D, LineTurn3D
-from .config import _poles, _poles_document
+from ._config_build import _poles
+from .config import _poles_document
 from .mechanism3d_file import Triple, is_3d_document, mechanism3d_document, parse_mechanism3d, planar_only
 from .schema import (
     MAX_SUBSTEPS,
