@@ -46,10 +46,9 @@ from __future__ import annotations
 import dataclasses
 import re
 from pathlib import Path
-from typing import Annotated, Literal, Union
 
 import numpy as np
-from pydantic import Field, StrictInt, ValidationError
+from pydantic import ValidationError
 
 from .._checks import rotation_matrix
 from ..control import OuterLoop
@@ -59,99 +58,17 @@ from ..model.urdf import quaternion_matrix
 from ..simulation import RunLimits, SensorNoise
 from ..trajectories3d import Circle3D, Hold3D, LineTurn3D
 from ._config_build import _poles
+from ._schema3d import Scenario3DFile
 from .config import _poles_document
-from .mechanism3d_file import Triple, is_3d_document, mechanism3d_document, parse_mechanism3d, planar_only
-from .schema import (
-    MAX_SUBSTEPS,
-    LimitsFile,
-    NonNegative,
-    Number,
-    Pair,
-    Positive,
-    Profile,
-    SensorNoiseFile,
-    Table,
-    first_error,
-)
-from .scenario3d import PLANTS_3D, Scenario3D
+from .mechanism3d_file import is_3d_document, mechanism3d_document, parse_mechanism3d, planar_only
+from .schema import first_error
+from .scenario3d import Scenario3D
 
 __all__ = ["is_3d_document", "load_scenario_3d", "parse_scenario_3d", "planar_only", "scenario_document_3d"]
 
 _TABLES = ("name", "mechanism", "arm", "object", "grasp", "controller", "trajectory", "simulation", "limits")
-_IDENTITY = [0.0, 0.0, 0.0, 1.0]
 #: Scenario3D's keys that come from [controller] (its messages start with the key).
 _CONTROLLER_KEYS = ("self_motion", "self_motion_setpoint", "internal_setpoint")
-Orientation = Union[
-    Annotated[list[Number], Field(min_length=4, max_length=4)],
-    Annotated[list[Triple], Field(min_length=3, max_length=3)],
-]
-Poles = list[Pair]
-
-
-class Controller3DFile(Table):
-    position_poles: Poles | list[Poles] | None = None
-    self_motion_poles: Poles | list[Poles] | None = None
-    force_gain: Positive | list[Positive] | None = None
-    internal_setpoint: str | list[Number] | None = None
-    self_motion: list[str] = []
-    self_motion_setpoint: list[Number] | None = None
-    orientation_reference: Orientation | None = None
-
-
-class Hold3DFile(Table):
-    kind: Literal["hold"]
-    position: Triple
-    orientation: Orientation = _IDENTITY
-    duration: Positive = 1.0
-
-
-class LineTurn3DFile(Table):
-    kind: Literal["line_turn"]
-    start: Triple
-    end: Triple
-    duration: Positive
-    axis: Triple = [0.0, 0.0, 1.0]
-    angle: Number = 0.0
-    start_orientation: Orientation = _IDENTITY
-    profile: Profile = "minimum_jerk"
-
-
-class Circle3DFile(Table):
-    kind: Literal["circle"]
-    center: Triple
-    radius: Positive
-    period: Positive
-    normal: Triple = [1.0, 0.0, 0.0]
-    start_angle: Number = 0.0
-    turn_axis: Triple = [0.0, 0.0, 1.0]
-    turn_angle: Number = 0.0
-    start_orientation: Orientation = _IDENTITY
-    profile: Profile = "minimum_jerk"
-
-
-class Simulation3DFile(Table):
-    ik_seed: dict[str, list[Number]]
-    duration: Positive | None = None
-    control_period: Positive = 1e-3
-    torque_limit: Positive | list[Positive] | None = None
-    rk4_substeps: Annotated[StrictInt, Field(ge=1, le=MAX_SUBSTEPS)] = 4
-    plant: Literal[PLANTS_3D] = "reduced"  # type: ignore[valid-type]  # pydantic reads the names
-    initial_position: Triple | None = None
-    initial_orientation: Orientation | None = None
-    input_delay: NonNegative = 0.0
-    sensor_noise: SensorNoiseFile | None = None
-
-
-class Scenario3DFile(Table):
-    name: str | None = None
-    mechanism: dict = {}
-    arm: list = []
-    object: dict | None = None
-    grasp: list = []
-    controller: Controller3DFile = Controller3DFile()
-    trajectory: Annotated[Union[Hold3DFile, LineTurn3DFile, Circle3DFile], Field(discriminator="kind")]
-    simulation: Simulation3DFile
-    limits: LimitsFile = LimitsFile()
 
 
 def _rotation(value, where: str) -> tuple:
