@@ -11,28 +11,24 @@ start), before anything runs.
 from __future__ import annotations
 
 import dataclasses
-import functools
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Callable
 
 
-from .._checks import as_vector, instance_of, sample_count
-from ..control import ConstantForce, OuterLoop, TrajectoryForceController
+from .._checks import as_vector, instance_of
+from ..control import OuterLoop, TrajectoryForceController
 from ..control.adaptive import MassAdaptation
-from ..control.augmented import AugmentedController
 from ..control.integral import IntegralAction
 from ..control.actuator_loss import ActuatorFailure
 from ..control.failure_detection import ResidualDetection
 from ..control.sampled import sampled_outer_loop
 from ..errors import ParameterError
 from ..model import FiveBar, Mechanism
-from ..model.mechanism import RigidObject
 from ..simulation import Plant, RunLimits, SensorNoise, SimulationResult, simulate
 from ..simulation.plants import make_plant
 from ..trajectories import Trajectory
-from ..control.outputs import _default_internal
-from .friction import FrictionSpec, friction_metrics
-from .metrics import run_metrics
+from ._scenario import _controller, _controller_model, _noise, _run_metrics
+from .friction import FrictionSpec
 
 __all__ = ["CONTROLLER_LINKS", "GAIN_DESIGNS", "Scenario", "ScenarioRun", "run_scenario"]
 
@@ -213,37 +209,7 @@ class Scenario:
         ParameterError
             A nominal inertia or com for a point object.
         """
-        mech = self.mechanism
-        obj = mech.object
-        changes: dict[str, Any] = {}
-        if self.nominal_mass is not None:
-            changes["mass"] = self.nominal_mass
-        if self.nominal_inertia is not None:
-            if not isinstance(obj, RigidObject):
-                raise ParameterError(
-                    f"nominal_inertia = {self.nominal_inertia!r}: the object is a point mass (no inertia)"
-                )
-            changes["inertia"] = self.nominal_inertia
-        if self.nominal_com is not None:
-            if not isinstance(obj, RigidObject):
-                raise ParameterError(
-                    f"nominal_com = {list(self.nominal_com)!r}: the object is a "
-                    "point mass (its centre of mass is its position)"
-                )
-            changes["com"] = self.nominal_com
-        model = dataclasses.replace(mech, object=dataclasses.replace(obj, **changes))
-        if self.controller_links == "massless":
-            model = dataclasses.replace(
-                model,
-                arms=tuple(
-                    dataclasses.replace(
-                        arm,
-                        links=tuple(dataclasses.replace(link, mass=0.0, inertia=0.0) for link in arm.links),
-                    )
-                    for arm in model.arms
-                ),
-            )
-        return model
+        return _controller_model(self)
 
     def with_plant_mass(self, mass: float, name: str) -> "Scenario":
         """The same scenario with the plant's object mass changed.
@@ -275,35 +241,6 @@ class Scenario:
             immutable, so runs of one scenario share it).
         """
         return _controller(self)
-
-    def _build_controller(self) -> TrajectoryForceController:
-        setpoint = (
-            self.self_motion_setpoint
-            if self.self_motion_setpoint is not None
-            else (self.initial_self_motion or None)
-        )
-        force: Callable = ConstantForce(self.force_setpoint)
-        if self.friction is not None and self.friction.setpoint == "online":
-            model = self.controller_model()
-            force = self.friction.setpoint_for(
-                model, self.trajectory, self.internal_forces or _default_internal(model)
-            )
-        options: dict[str, Any] = dict(
-            outer_loop=self.designed_outer_loop(),
-            force_setpoint=force,
-            self_motion_setpoint=setpoint,
-            motion=self.motion,
-            internal_forces=self.internal_forces,
-        )
-        if self.integral is None and self.adaptation is None:
-            return TrajectoryForceController(self.controller_model(), self.trajectory, **options)
-        return AugmentedController(
-            self.controller_model(),
-            self.trajectory,
-            **options,
-            integral=self.integral,
-            adaptation=self.adaptation,
-        )
 
     def build(
         self, *, plant: str = "reduced", link_mass: float = 1e-3
@@ -341,11 +278,6 @@ class Scenario:
         return built
 
 
-@functools.lru_cache(maxsize=64)
-def _controller(scenario: Scenario) -> TrajectoryForceController:
-    return scenario._build_controller()
-
-
 @dataclass(frozen=True)
 class ScenarioRun:
     """A scenario with its simulation result and metrics.
@@ -365,14 +297,6 @@ class ScenarioRun:
     result: SimulationResult
     metrics: dict
     plant: str = "reduced"
-
-
-def _noise(scenario: Scenario):
-    """The run's measurement noise (samples, 2 n_q), or None without sensor noise."""
-    if scenario.sensor_noise is None:
-        return None
-    samples = sample_count(scenario.duration, scenario.control_period) + 1
-    return scenario.sensor_noise.samples(samples, scenario.mechanism.joint_count)
 
 
 def run_scenario(
@@ -424,31 +348,6 @@ def run_scenario(
         from .actuator_loss import judge_failure
 
         result = judge_failure(result, scenario)
-    metrics = run_metrics(result, scenario.trajectory, scenario.duration)
-    if scenario.friction is not None:
-        metrics["friction"] = friction_metrics(
-            result, scenario.mechanism, scenario.friction, controller.force_setpoint
-        )
-    degrees = dict(
-        zip((c.name for c in controller.system.channels), controller.linearization.relative_degrees)
-    )
-    if scenario.actuator_failure is not None:
-        from .actuator_loss import failure_metrics
-
-        metrics["actuator_failure"] = failure_metrics(
-            result,
-            scenario,
-            tracking_after_s=scenario.limits.tracking_after_s,
-            force_after_s=scenario.limits.force_after_s,
-        )
     return ScenarioRun(
-        scenario,
-        result,
-        {
-            **metrics,
-            "plant": plant,
-            "link_mass_kg": (link_mass if plant != "reduced" else 0.0),
-            "relative_degrees": degrees,
-        },
-        plant=plant,
+        scenario, result, _run_metrics(scenario, result, controller, plant, link_mass), plant=plant
     )
