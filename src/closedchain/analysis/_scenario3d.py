@@ -1,23 +1,90 @@
-"""Private helpers of :mod:`closedchain.analysis.scenario3d`: the locked mechanism of the
-closure's inverse kinematics, the scenario's controller (one per distinct set of what it
-depends on), the start at rest and the run's metrics."""
+"""Private helpers of :mod:`closedchain.analysis.scenario3d` (the public module is the API):
+the checks of a scenario's fields, the closure's inverse kinematics and its locked
+mechanism, the scenario's controller (one per distinct set of what it depends on), the
+start at rest, the run and its metrics."""
 
 from __future__ import annotations
 
 import dataclasses
 import functools
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
+from .._checks import instance_of, non_negative, positive, sample_count
 from ..control import ConstantForce
 from ..control.controller3d import TrajectoryForceController3D
+from ..errors import ParameterError
+from ..model.assembly3d import assemble_3d
 from ..model.mechanism3d import Mechanism3D
 from ..model.statics3d import static_torques_3d
+from ..simulation import SensorNoise
+from ..simulation.plant3d import simulate_3d
 from .metrics import TRACKING_AFTER, settling_time
+from .plants3d import PLANTS_3D
 
 if TYPE_CHECKING:
-    from .scenario3d import Scenario3D, Start3D
+    from .scenario3d import Scenario3D, ScenarioRun3D, Start3D
+
+
+def _check_fields(scenario: Scenario3D) -> None:
+    """The checks of :class:`~closedchain.analysis.scenario3d.Scenario3D`'s fields (its
+    ``Raises`` section)."""
+    instance_of(scenario.mechanism, Mechanism3D, "mechanism")
+    if scenario.plant not in PLANTS_3D:
+        raise ParameterError(f"plant = {scenario.plant!r}: expected one of {', '.join(map(repr, PLANTS_3D))}")
+    duration = positive(scenario.duration, "duration", "s")
+    if scenario.control_period > duration:
+        raise ParameterError(
+            f"control_period = {scenario.control_period!r}: expected at most the duration {duration:g} s"
+        )
+    sample_count(duration, scenario.control_period)
+    if not non_negative(scenario.input_delay, "input_delay", "s") < duration:
+        raise ParameterError(
+            f"input_delay = {scenario.input_delay!r}: expected less than the "
+            f"duration {duration:g} s (no command would reach the plant)"
+        )
+    if scenario.sensor_noise is not None:
+        instance_of(scenario.sensor_noise, SensorNoise, "sensor_noise")
+    names = scenario.mechanism.joint_names
+    for joint in scenario.self_motion:
+        if joint not in names:
+            raise ParameterError(
+                f"self_motion = {list(scenario.self_motion)!r}: {joint!r} is "
+                f"not a joint of the chain (expected arm.joint, e.g. "
+                f"{names[-1]!r})"
+            )
+    setpoint = scenario.self_motion_setpoint
+    if setpoint is not None and len(setpoint) != len(scenario.self_motion):
+        raise ParameterError(
+            f"self_motion_setpoint = {list(setpoint)!r}: "
+            f"expected {len(scenario.self_motion)} angles (rad), one per "
+            "self_motion joint"
+        )
+    if len(scenario.internal_setpoint) != scenario.mechanism.internal_count:
+        raise ParameterError(
+            f"internal_setpoint = {list(scenario.internal_setpoint)!r}: "
+            f"expected {scenario.mechanism.internal_count} values"
+        )
+    scenario.torque_limits()
+
+
+def _closure_configuration(mechanism: Mechanism3D, com, rotation, seeds, fixed=()) -> np.ndarray:
+    """The body of :func:`~.scenario3d.closure_configuration`."""
+    rotation = np.asarray(rotation, dtype=float)
+    origin = np.asarray(com, dtype=float) - rotation @ np.array(mechanism.object.com)
+    if not fixed:
+        return assemble_3d(mechanism, origin, rotation, seeds)
+    held = dict(fixed)
+    names = mechanism.joint_names
+    free = np.array([name not in held for name in names])
+    flat = np.concatenate([np.asarray(s, dtype=float) for s in seeds])
+    reduced = [
+        flat[mechanism.joint_slice(a.name)][free[mechanism.joint_slice(a.name)]] for a in mechanism.arms
+    ]
+    q = np.array([held.get(name, 0.0) for name in names])
+    q[free] = assemble_3d(_locked(mechanism, tuple(fixed)), origin, rotation, reduced)
+    return q
 
 
 @functools.lru_cache(maxsize=16)
@@ -115,3 +182,35 @@ def _metrics_3d(result, scenario) -> dict:
         if isinstance(value, float) and not np.isfinite(value):
             raise ValueError(f"metric {key} is not finite ({value})")
     return metrics
+
+
+def _run(
+    scenario: Scenario3D, plant: str | None, progress: Callable[[int, int], None] | None
+) -> ScenarioRun3D:
+    """The body of :func:`~.scenario3d.run_scenario_3d`."""
+    from .path_checks3d import check_scenario_3d  # it imports the public module
+    from .scenario3d import ScenarioRun3D  # the public module's
+
+    check_scenario_3d(scenario)
+    kind = plant or scenario.plant
+    engine, controller = scenario.build(kind)
+    start = scenario.start()
+    result = simulate_3d(
+        engine,
+        controller,
+        q0=start.q,
+        tau0=start.tau,
+        duration=scenario.duration,
+        control_period=scenario.control_period,
+        limits=scenario.limits,
+        input_delay=scenario.input_delay,
+        measurement_noise=scenario.measurement_noise(),
+        progress=progress,
+    )
+    metrics = _metrics_3d(result, scenario)
+    degrees = dict(
+        zip((c.name for c in controller.system.channels), controller.linearization.relative_degrees)
+    )
+    return ScenarioRun3D(
+        scenario, result, {**metrics, "plant": kind, "relative_degrees": degrees}, plant=kind
+    )

@@ -20,15 +20,14 @@ from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
-from .._checks import instance_of, non_negative, positive, sample_count
+from .._checks import sample_count
 from ..control import OuterLoop
 from ..control.controller3d import TrajectoryForceController3D
 from ..errors import ParameterError
-from ..model.assembly3d import assemble_3d
 from ..model.mechanism3d import Mechanism3D
 from ..simulation import RunLimits, SensorNoise
-from ..simulation.plant3d import SimulationResult3D, simulate_3d
-from ._scenario3d import _controller, _locked, _metrics_3d, _start
+from ..simulation.plant3d import SimulationResult3D
+from ._scenario3d import _check_fields, _closure_configuration, _controller, _metrics_3d, _run, _start
 from .plants3d import ENGINE_PLANTS, PLANTS_3D, make_plant_3d, plant_class_3d
 
 __all__ = [
@@ -71,20 +70,7 @@ def closure_configuration(mechanism: Mechanism3D, com, rotation, seeds, fixed=()
     UnreachableError
         No closed configuration from the seeds (one line, naming the arm).
     """
-    rotation = np.asarray(rotation, dtype=float)
-    origin = np.asarray(com, dtype=float) - rotation @ np.array(mechanism.object.com)
-    if not fixed:
-        return assemble_3d(mechanism, origin, rotation, seeds)
-    held = dict(fixed)
-    names = mechanism.joint_names
-    free = np.array([name not in held for name in names])
-    flat = np.concatenate([np.asarray(s, dtype=float) for s in seeds])
-    reduced = [
-        flat[mechanism.joint_slice(a.name)][free[mechanism.joint_slice(a.name)]] for a in mechanism.arms
-    ]
-    q = np.array([held.get(name, 0.0) for name in names])
-    q[free] = assemble_3d(_locked(mechanism, tuple(fixed)), origin, rotation, reduced)
-    return q
+    return _closure_configuration(mechanism, com, rotation, seeds, fixed)
 
 
 class Start3D(NamedTuple):
@@ -172,42 +158,7 @@ class Scenario3D:
     sensor_noise: SensorNoise | None = None
 
     def __post_init__(self):
-        instance_of(self.mechanism, Mechanism3D, "mechanism")
-        if self.plant not in PLANTS_3D:
-            raise ParameterError(f"plant = {self.plant!r}: expected one of {', '.join(map(repr, PLANTS_3D))}")
-        duration = positive(self.duration, "duration", "s")
-        if self.control_period > duration:
-            raise ParameterError(
-                f"control_period = {self.control_period!r}: expected at most the duration {duration:g} s"
-            )
-        sample_count(duration, self.control_period)
-        if not non_negative(self.input_delay, "input_delay", "s") < duration:
-            raise ParameterError(
-                f"input_delay = {self.input_delay!r}: expected less than the "
-                f"duration {duration:g} s (no command would reach the plant)"
-            )
-        if self.sensor_noise is not None:
-            instance_of(self.sensor_noise, SensorNoise, "sensor_noise")
-        names = self.mechanism.joint_names
-        for joint in self.self_motion:
-            if joint not in names:
-                raise ParameterError(
-                    f"self_motion = {list(self.self_motion)!r}: {joint!r} is "
-                    f"not a joint of the chain (expected arm.joint, e.g. "
-                    f"{names[-1]!r})"
-                )
-        if self.self_motion_setpoint is not None and len(self.self_motion_setpoint) != len(self.self_motion):
-            raise ParameterError(
-                f"self_motion_setpoint = {list(self.self_motion_setpoint)!r}: "
-                f"expected {len(self.self_motion)} angles (rad), one per "
-                "self_motion joint"
-            )
-        if len(self.internal_setpoint) != self.mechanism.internal_count:
-            raise ParameterError(
-                f"internal_setpoint = {list(self.internal_setpoint)!r}: "
-                f"expected {self.mechanism.internal_count} values"
-            )
-        self.torque_limits()
+        _check_fields(self)
 
     def measurement_noise(self) -> np.ndarray | None:
         """The run's noise rows (:meth:`SensorNoise.samples`, one per control sample).
@@ -392,31 +343,7 @@ def run_scenario_3d(
     ParameterError, UnreachableError, SingularConfigurationError
         The path checks reject the task (:func:`.path_checks3d.check_scenario_3d`).
     """
-    from .path_checks3d import check_scenario_3d
-
-    check_scenario_3d(scenario)
-    kind = plant or scenario.plant
-    engine, controller = scenario.build(kind)
-    start = scenario.start()
-    result = simulate_3d(
-        engine,
-        controller,
-        q0=start.q,
-        tau0=start.tau,
-        duration=scenario.duration,
-        control_period=scenario.control_period,
-        limits=scenario.limits,
-        input_delay=scenario.input_delay,
-        measurement_noise=scenario.measurement_noise(),
-        progress=progress,
-    )
-    metrics = run_metrics_3d(result, scenario)
-    degrees = dict(
-        zip((c.name for c in controller.system.channels), controller.linearization.relative_degrees)
-    )
-    return ScenarioRun3D(
-        scenario, result, {**metrics, "plant": kind, "relative_degrees": degrees}, plant=kind
-    )
+    return _run(scenario, plant, progress)
 
 
 def run_metrics_3d(result: SimulationResult3D, scenario: Scenario3D) -> dict:
