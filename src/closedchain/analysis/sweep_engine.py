@@ -23,7 +23,6 @@ tolerance missed, as :func:`~closedchain.simulation.simulate.judge` decides) or 
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass, field
 from types import SimpleNamespace
 from typing import Sequence
@@ -35,7 +34,7 @@ from ..control.compiled import Scan, build_library, load_library
 from ..control.outputs import ChannelKind, ExtendedSystem
 from ..errors import ClosedChainError
 from ..simulation.compiled_loop import reference_table
-from ..simulation.compiled_checks import check_rollout, tolerance_message
+from ..simulation.compiled_checks import check_rollout
 from ..control.augmented import integral_channel_gains
 from ..control.inertial import FIRST_MOMENT_PARAMETERS, INERTIAL_PARAMETERS
 from ..simulation.compiled_step import (
@@ -52,9 +51,10 @@ from ..simulation.plants import make_plant
 from ..simulation.reduced_plant import ReducedPlant
 from ..simulation.result import force_error, tracking_error
 from ..simulation.simulate import delay_periods
+from ._sweep_engine import _engine, _judge_tolerances, _numpy_metrics, _row, _warm
 from .metrics import FORCE_AFTER, TRACKING_AFTER
 from .scenario import Scenario
-from .sweep_spec import METRICS, RunParameters, SweepSpec, parameter_columns, sample_run
+from .sweep_spec import SweepSpec, parameter_columns, sample_run
 from .sweep_summary import (
     SUMMARY,
     initial_accumulator,
@@ -269,42 +269,6 @@ class _Engine:
         )
 
 
-_ENGINES: dict = {}
-
-
-def _engine(scenario: Scenario) -> _Engine:
-    key = repr(scenario)
-    if key not in _ENGINES:
-        if len(_ENGINES) >= 8:
-            _ENGINES.clear()
-        _ENGINES[key] = _Engine(scenario)
-    return _ENGINES[key]
-
-
-def _row(columns: Sequence[str], params: RunParameters) -> dict:
-    inertia = [] if params.object_inertia is None else [params.object_inertia]
-    values = [
-        params.object_mass,
-        *inertia,
-        *map(float, params.initial_position),
-        *map(float, params.force_setpoint),
-        params.control_period,
-        params.input_delay,
-        params.angle_std,
-        params.rate_std,
-    ]
-    return {
-        "run": params.index,
-        "status": "success",
-        **dict(zip(columns, values)),
-        "samples": 0,
-        "failure_time_s": math.nan,
-        "criterion": "",
-        **{name: math.nan for name in METRICS},
-        "message": "",
-    }
-
-
 def run_one(
     scenario: Scenario,
     spec: SweepSpec,
@@ -386,32 +350,9 @@ def run_one(
             criterion=failure.criterion.value if failure is not None else "",
         )
     else:  # completed: its tolerances, as judge()
-        pose = observed[:, layout.pose_slice]
-        angle = (
-            np.abs(np.angle(np.exp(1j * (pose[:, 2] - desired[:, 2]))))
-            if layout.pose > 2
-            else np.zeros(samples)
-        )
-        miss = limits.tolerance_miss(time, tracking, angle, force)
-        if miss is not None:
-            row.update(
-                status="out_of_tolerance", message=tolerance_message(miss), criterion=miss.criterion.value
-            )
+        _judge_tolerances(row, limits, layout, observed, desired, time, tracking, force)
     _numpy_metrics(row, layout, tracking[:end], force[:end], states[:end], time[:end])
     return row
-
-
-def _numpy_metrics(row, layout, tracking, force, states, time) -> None:
-    """The summary's metrics from every sample (the full rollout's path)."""
-    after_tracking = time >= TRACKING_AFTER - 1e-12
-    after_force = time >= FORCE_AFTER[0] - 1e-12
-    if after_tracking.any():
-        row["tracking_rms_after_0.5s_m"] = float(np.sqrt(np.mean(tracking[after_tracking] ** 2)))
-        row["tracking_max_after_0.5s_m"] = float(np.max(tracking[after_tracking]))
-    if after_force.any():
-        row["force_error_max_after_0.1s_N"] = float(np.max(force[after_force]))
-    if len(time):
-        row["peak_torque_Nm"] = float(np.max(np.abs(states[:, layout.tau])))
 
 
 def warm(scenario: Scenario, periods: Sequence[float], delays: Sequence[float] = ()) -> dict:
@@ -420,15 +361,7 @@ def warm(scenario: Scenario, periods: Sequence[float], delays: Sequence[float] =
     ``delays``), tabulate the references of ``periods`` and design their gains (with each
     of ``delays``) in this process; returns the engine's :meth:`~_Engine.state` for the
     workers. (The full rollout, needed only by flagged runs, is built on first use.)"""
-    engine = _engine(scenario)
-    engine.summary()
-    for period in periods:
-        for delay in delays:
-            engine.summary(engine.layout_for(period, delay))
-            engine.gains(period, delay)
-    for period in periods:
-        engine.table(period, int(round(scenario.duration / period)) + 1)
-    return engine.state()
+    return _warm(scenario, periods, delays)
 
 
 def install(scenario: Scenario, state: dict) -> None:
