@@ -12,7 +12,7 @@ import argparse
 import json
 import math
 import os
-import sys
+import threading
 import time
 import tomllib
 from importlib import resources
@@ -52,24 +52,24 @@ def _args(*argv):
 def test_threads_and_the_local_cluster_write_the_in_process_files(tmp_path, monkeypatch):
     """The whole command in threads and on the local cluster against ``--scheduler none``:
     the same sweep.csv, byte for byte, the same summary.json but for the wall time and the
-    scheduler's name, and both figures; in threads and in process the second figure's
-    child is forked from a single-threaded process (the pool's threads joined, no tqdm
-    monitor thread left: both made the command draw both figures itself)."""
+    scheduler's name, and both figures; in threads and in process the command has no thread
+    of its own left when the second figure's child would be forked (the pool's threads
+    joined, no tqdm monitor thread: either made it draw both figures itself)."""
     pytest.importorskip("distributed")
     config = tmp_path / "short.toml"
     config.write_text(SWEEP_LINE.read_text().replace("duration = 1.0\ncontrol", "duration = 0.2\ncontrol"))
-    forked = {}
+    threads_at_fork, threads_before = {}, {}
     real_fork = sweep_plots._fork
 
     def fork(*args):
-        pid = real_fork(*args)
-        forked[current] = pid is not None
-        return pid
+        threads_at_fork[current] = threading.active_count()
+        return real_fork(*args)
 
     monkeypatch.setattr(sweep_plots, "_fork", fork)
     folders = {}
     for scheduler in ("none", "threads", "local"):
         current = scheduler
+        threads_before[scheduler] = threading.active_count()  # other tests' may still run
         folders[scheduler] = tmp_path / scheduler
         assert (
             run_sweep_command(
@@ -104,8 +104,8 @@ def test_threads_and_the_local_cluster_write_the_in_process_files(tmp_path, monk
         assert summary(here) == summary(other)
         for name in ("sweep.png", "sensitivity.png"):
             assert (other / "figures" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    if hasattr(os, "fork") and sys.platform.startswith("linux"):
-        assert forked["none"] and forked["threads"], forked
+    for scheduler in ("none", "threads"):  # the command left no thread of its own running
+        assert threads_at_fork[scheduler] <= threads_before[scheduler], (threads_at_fork, threads_before)
 
 
 def test_a_worker_given_the_state_designs_no_gains_and_gives_the_same_rows(monkeypatch):
