@@ -76,7 +76,9 @@ def sweep_figure(rows: list[dict], summary: dict, path: Path, title: str = "swee
             ax.set_xticks([])
             ax.set_yticks([])
         elif len(values):
-            ax.hist(values, bins=min(60, max(10, int(np.sqrt(len(values))))), color="#4c72b0", alpha=0.85)
+            # one filled outline, not a patch per bar (ax.hist: ~0.1 s a panel at 60 bins)
+            counts, edges = np.histogram(values, bins=min(60, max(10, int(np.sqrt(len(values))))))
+            ax.stairs(counts, edges, fill=True, color="#4c72b0", alpha=0.85)
             for q, style in zip(_MARKS, ("-", "--", ":")):
                 value = np.percentile(values, q)
                 ax.axvline(value, color="#c44e52", linestyle=style, label=f"p{q} = {value:.4g} {unit}")
