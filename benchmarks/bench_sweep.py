@@ -17,7 +17,9 @@ time; ``common.py``'s machine information and the load average are recorded):
 * ``cli``: ``closedchain sweep sweep_line.toml --n N --out DIR --quiet`` as a new
   process, end to end (Python start, imports, the sweep, sweep.csv, summary.json,
   the figures and the report): its wall time, and its CPU time with its children's
-  (the workers: steadier than wall time on a shared machine).
+  (the workers: steadier than wall time on a shared machine), with the default
+  ``--scheduler threads`` and, as the baseline, ``--scheduler local`` (the Dask cluster
+  of worker processes that was the default), alternating.
 
 ``--only cli`` (a comma list of ``in_process``, ``local_cluster``, ``split``, ``cli``)
 runs only those entries (the others are left out of the JSON).
@@ -96,9 +98,10 @@ def _children_cpu() -> float:
     return usage.ru_utime + usage.ru_stime
 
 
-def _cli(n: int, workers: int, repeat: int) -> tuple[float, float, list[float]]:
-    """(median wall time, median CPU time with the workers', the wall times) of the command
-    as a new process, s."""
+def _cli(n: int, workers: int, repeat: int, schedulers: tuple[str, ...]) -> dict[str, tuple]:
+    """Per scheduler: (median wall time, median CPU time with the workers', the wall times)
+    of the command as a new process, s; the schedulers alternate within each repeat (so a
+    change of the machine's load hits them alike)."""
     command = [
         sys.executable,
         "-m",
@@ -111,16 +114,23 @@ def _cli(n: int, workers: int, repeat: int) -> tuple[float, float, list[float]]:
         str(workers),
         "--quiet",
     ]
-    walls, cpus = [], []
+    walls: dict[str, list[float]] = {name: [] for name in schedulers}
+    cpus: dict[str, list[float]] = {name: [] for name in schedulers}
     with tempfile.TemporaryDirectory() as scratch:
         for _ in range(repeat):
-            start, start_cpu = time.perf_counter(), _children_cpu()
-            subprocess.run(
-                command + ["--out", str(Path(scratch) / "out"), "--force"], check=True, capture_output=True
-            )
-            walls.append(time.perf_counter() - start)
-            cpus.append(_children_cpu() - start_cpu)
-    return statistics.median(walls), statistics.median(cpus), walls
+            for name in schedulers:
+                start, start_cpu = time.perf_counter(), _children_cpu()
+                subprocess.run(
+                    command + ["--scheduler", name, "--out", str(Path(scratch) / "out"), "--force"],
+                    check=True,
+                    capture_output=True,
+                )
+                walls[name].append(time.perf_counter() - start)
+                cpus[name].append(_children_cpu() - start_cpu)
+    return {
+        name: (statistics.median(walls[name]), statistics.median(cpus[name]), walls[name])
+        for name in schedulers
+    }
 
 
 def main() -> None:
@@ -174,10 +184,17 @@ def main() -> None:
         results["local_cluster_rollouts_only_s"] = rollouts
         results["parallel_efficiency"] = (summary / args.n_serial * args.n) / (args.workers * rollouts)
     if "cli" in only:
-        wall, cpu, walls = _cli(args.n, args.workers, args.repeat)
+        # the default (threads) against the local Dask cluster it replaced as the default
+        timed = _cli(args.n, args.workers, args.repeat, ("threads", "local"))
+        wall, cpu, walls = timed["threads"]
         results["cli_end_to_end_s"] = wall
         results["cli_cpu_s (with the workers')"] = cpu
         results["cli_end_to_end_each_s"] = walls
+        wall, cpu, walls = timed["local"]
+        results["cli_local_cluster_end_to_end_s (baseline)"] = wall
+        results["cli_local_cluster_cpu_s (baseline)"] = cpu
+        results["cli_local_cluster_end_to_end_each_s"] = walls
+        results["cli_speedup_over_local_cluster"] = wall / timed["threads"][0]
     results["load_average_after"] = os.getloadavg()
     results["target_s"] = 8.0
     results["before_this_port"] = {

@@ -173,6 +173,8 @@ def test_sigint_stops_the_sweep_cluster_at_once(tmp_path, wait):
             "--quiet",
             "--workers",
             "2",
+            "--scheduler",
+            "local",
         ],
         tmp_path,
     )
@@ -187,6 +189,25 @@ def test_sigint_stops_the_sweep_cluster_at_once(tmp_path, wait):
         summary = json.loads((tmp_path / "out" / "summary.json").read_text())
         assert summary["interrupted"] is True and summary["runs_planned"] == 100000
         assert summary["runs"] == len((tmp_path / "out" / "sweep.csv").read_text().splitlines()) - 1
+
+
+def test_sigint_stops_the_threaded_sweep_at_once(tmp_path):
+    """The default scheduler (threads of the command): once runs are finishing (the
+    progress bar moved), SIGINT ends the command within 2 s, one line, exit 130, the
+    finished runs' rows and summary written."""
+    process, chunks = _start(
+        ["sweep", str(SCENARIOS / "sweep_line.toml"), "--n", "100000", "--out", "out", "--workers", "2"],
+        tmp_path,
+    )
+    _wait_for(lambda: re.search(r"\b[1-9]\d*/100000\b", "".join(chunks)), "finished runs on the bar")
+    sent = time.monotonic()
+    process.send_signal(signal.SIGINT)
+    lines = _finish(process, chunks)
+    assert time.monotonic() - sent < STOP_WITHIN + 0.5
+    assert re.match(r"error: interrupted \(Ctrl-C\): \d+ of 100000 runs finished, ", lines[-1])
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["interrupted"] is True and summary["runs"] > 0
+    assert summary["runs"] == len((tmp_path / "out" / "sweep.csv").read_text().splitlines()) - 1
 
 
 def test_a_ctrl_c_that_casadi_swallows_still_stops_the_run(tmp_path, capsys, monkeypatch):

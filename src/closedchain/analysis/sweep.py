@@ -122,7 +122,7 @@ def run_sweep(
     n: int,
     *,
     seed: int = 0,
-    scheduler: str | None = "local",
+    scheduler: str | None = "threads",
     workers: int | None = None,
     chunk_size: int = DEFAULT_CHUNK,
     progress: Callable[[int, int], None] | None = None,

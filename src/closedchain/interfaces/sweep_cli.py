@@ -16,9 +16,11 @@ Writes, all-or-nothing (see :func:`.output.staged_output`):
   sampled parameters and the strongest dependences (see :mod:`.sweep_plots`);
 * ``DIR/sweep.md``: a short report.
 
-``--scheduler``: "local" (default: a Dask LocalCluster, one single-threaded
-worker process per core), "none" (in this process) or the address of an
-existing Dask scheduler. The same ``--seed`` gives the same rows on any of them.
+``--scheduler``: "threads" (default: one thread of this process per core; the compiled
+rollout releases the GIL, so they run in parallel and nothing is started or pickled),
+"local" (a Dask LocalCluster, one single-threaded worker process per core), "none" (in
+this process, one thread) or the address of an existing Dask scheduler (the way beyond
+one machine). The same ``--seed`` gives the same rows on any of them.
 ``--force`` replaces an existing ``--out`` whole; ``--workers`` beyond the CPU cores is
 capped, with a note. Exit status: 0 no run failed (runs out of tolerance are counted in the
 report: a sweep studies them), 1 some runs failed (listed), 2 bad
@@ -62,12 +64,16 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
     sweep.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     sweep.add_argument(
         "--scheduler",
-        default="local",
-        help="'local' (default: a local Dask cluster, one worker per core), "
-        "'none' (in this process) or a Dask scheduler address",
+        default="threads",
+        help="'threads' (default: threads of this process, one per core), 'local' (a local "
+        "Dask cluster, one worker process per core), 'none' (in this process, one thread) or "
+        "a Dask scheduler address",
     )
     sweep.add_argument(
-        "--workers", type=int, default=None, help="workers of the local cluster (default: one per CPU core)"
+        "--workers",
+        type=int,
+        default=None,
+        help="threads or local-cluster workers (default: one per CPU core)",
     )
     sweep.add_argument(
         "--table",
@@ -256,7 +262,9 @@ def run_sweep_command(args) -> int:
     check_jobs(args, "--workers", "workers")
     workers = getattr(args, "workers", None)
     if not isinstance(args.scheduler, str) or not args.scheduler:
-        raise ConfigError(f"--scheduler {args.scheduler!r}: expected 'local', 'none' or an address")
+        raise ConfigError(
+            f"--scheduler {args.scheduler!r}: expected 'threads', 'local', 'none' or an address"
+        )
     force = getattr(args, "force", False)
     check_output(args.out, force=force)
     table = getattr(args, "table", "csv")
