@@ -73,6 +73,7 @@ MODULES = (
     "interfaces.progress",
     "interfaces.interrupts",
     "model._urdf_parse",
+    "model._urdf_xml",
     "model._urdf_robots",
     "simulation.mujoco_plant",
     "simulation.pinocchio_plant",
