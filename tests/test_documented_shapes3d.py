@@ -49,6 +49,7 @@ from closedchain.simulation.plant3d import ReducedPlant3D
 #: documented Returns shape is evaluated here or by :func:`controller_cases`.
 MODULES = (
     "model.urdf",
+    "model._urdf_records",
     "model.mechanism3d",
     "model.closure3d",
     "model.dynamics3d",

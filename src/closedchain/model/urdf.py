@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import NamedTuple
 
 import numpy as np
 
@@ -37,6 +36,7 @@ from . import _spatial
 from ._ops import is_symbolic
 from ._urdf_graphs import _columns, _evaluate, _function, _gravity, _mass_matrix, _rnea, _tip
 from ._urdf_parse import SerialChain, checked_fields
+from ._urdf_records import JointLimits, LinkFrames, TipPose
 from ._urdf_robots import (  # noqa: F401
     EXAMPLE_ROBOTS,
     SHIPPED_ROBOTS,
@@ -104,61 +104,6 @@ def quaternion_matrix(quaternion) -> np.ndarray:
             [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
         ]
     )
-
-
-class JointLimits(NamedTuple):
-    """The URDF's limits per joint, in chain order.
-
-    Attributes
-    ----------
-    lower, upper : ndarray, shape (n_arm,)
-        Position limits, rad or m; +-inf for a continuous joint.
-    velocity : ndarray, shape (n_arm,)
-        Rate limits, rad/s or m/s; +inf where the file gives none.
-    effort : ndarray, shape (n_arm,)
-        Force limits, N m or N; +inf where the file gives none.
-    """
-
-    lower: np.ndarray
-    upper: np.ndarray
-    velocity: np.ndarray
-    effort: np.ndarray
-
-
-class LinkFrames(NamedTuple):
-    """Every frame of the chain in the world, base to tip.
-
-    n_arm + 2 frames: the base link's, each joint's after its motion (the URDF child link's
-    frame, fixed joints merged) and the tip frame.
-
-    Attributes
-    ----------
-    positions : ndarray, shape (n_arm + 2, 3)
-        The frames' origins, m.
-    rotations : ndarray, shape (n_arm + 2, 3, 3)
-        Frame coordinates to world coordinates.
-    axes : ndarray, shape (n_arm, 3)
-        Each joint's unit axis in the world.
-    """
-
-    positions: np.ndarray
-    rotations: np.ndarray
-    axes: np.ndarray
-
-
-class TipPose(NamedTuple):
-    """The tip frame in the world (CasADi expressions for symbolic joints).
-
-    Attributes
-    ----------
-    position : ndarray, shape (3,)
-        The tip point, m.
-    rotation : ndarray, shape (3, 3)
-        Tip-frame coordinates to world coordinates.
-    """
-
-    position: Vector
-    rotation: Vector
 
 
 @dataclass(frozen=True)
