@@ -1,9 +1,12 @@
-"""Private parts of :mod:`.closure`: the two-link solve and its segments, the pose arm."""
+"""Private parts of :mod:`.closure`: the two-link solve and its segments, the pose arm, and
+the layout of the chart's coordinates (:class:`_ChartLayout`, a base class of
+:class:`~closedchain.model.closure.Chart`, which is the API)."""
 
 from __future__ import annotations
 
 import numpy as np
 
+from .._types import Vector
 from ..errors import UnreachableError
 from ._ops import is_symbolic
 from .mechanism import Arm, Mechanism
@@ -81,19 +84,66 @@ def _pin_pair(mechanism: Mechanism):
     return first, second
 
 
-def _unpack_chart(self, s):
-    """(q, pose) lists of chart values s (or of their rates): the chart arm's and the
-    self-motion joints set, the others None; pose None on an arm chart (it follows
-    from the chart arm's joints)."""
-    mech = self.mechanism
-    q = [None] * mech.joint_count
-    if self.arm is None:
-        pose, offset = [s[i] for i in range(mech.object.pose_size)], mech.object.pose_size
-    else:
-        sl = mech.joint_slice(self.arm)
-        for offset, k in enumerate(range(sl.start, sl.stop)):
-            q[k] = s[offset]
-        pose, offset = None, sl.stop - sl.start
-    for i, index in enumerate(self.motion_indices):
-        q[index] = s[offset + i]
-    return q, pose
+class _ChartLayout:
+    """The layout of :class:`~.closure.Chart`'s coordinates s (a base class; its fields are
+    Chart's): s to (q, pose) and back."""
+
+    # Chart's fields, declared for the type checker (set by Chart.__init__)
+    mechanism: Mechanism
+    arm: str | None
+    motion_indices: list[int]
+
+    def _unpack(self, s):
+        """(q, pose) lists of chart values s (or of their rates): the chart arm's and the
+        self-motion joints set, the others None; pose None on an arm chart (it follows
+        from the chart arm's joints)."""
+        mech = self.mechanism
+        q = [None] * mech.joint_count
+        if self.arm is None:
+            pose, offset = [s[i] for i in range(mech.object.pose_size)], mech.object.pose_size
+        else:
+            sl = mech.joint_slice(self.arm)
+            for offset, k in enumerate(range(sl.start, sl.stop)):
+                q[k] = s[offset]
+            pose, offset = None, sl.stop - sl.start
+        for i, index in enumerate(self.motion_indices):
+            q[index] = s[offset + i]
+        return q, pose
+
+    def from_configuration(self, q: Vector, pose: Vector) -> list:
+        """Chart coordinates of a configuration: the inverse of :meth:`configuration`.
+
+        Parameters
+        ----------
+        q : sequence, shape (n_q,)
+            Joint angles, rad.
+        pose : sequence, shape (pose_size,)
+            Object pose, m [, rad].
+
+        Returns
+        -------
+        list, shape (mobility,)
+            s.
+        """
+        if self.arm is None:
+            head = list(pose)
+        else:
+            head = [q[k] for k in range(*self.mechanism.joint_slice(self.arm).indices(len(q)))]
+        return head + [q[k] for k in self.motion_indices]
+
+    def acceleration(self, q_ddot: Vector, pose_ddot: Vector) -> list:
+        """Chart accelerations from all joints' and the object's accelerations.
+
+        Parameters
+        ----------
+        q_ddot : sequence, shape (n_q,)
+            rad/s^2.
+        pose_ddot : sequence, shape (pose_size,)
+            m/s^2 [, rad/s^2].
+
+        Returns
+        -------
+        list, shape (mobility,)
+            s''.
+        """
+        return self.from_configuration(q_ddot, pose_ddot)

@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._types import Vector
-from ._closure_parts import REACH_MARGIN, _pin_pair, _polar, _pose_arm, _segment, _two_link, _unpack_chart
+from ._closure_parts import REACH_MARGIN, _ChartLayout, _pin_pair, _polar, _pose_arm, _segment, _two_link
 from ._linalg import inverse_small
 from ._ops import NUMPY, ops_for
 from .mechanism import Arm, GraspKind, Mechanism, PointObject
@@ -246,7 +246,7 @@ def pose_rates_from_joints(mechanism: Mechanism, q: Vector, q_dot: Vector, pose:
     return [v1[0] + omega * r[1], v1[1] - omega * r[0], omega]
 
 
-class Chart:
+class Chart(_ChartLayout):
     """The reduced plant's independent coordinates s (size: the mobility) and the closure.
 
     Layout: the object pose then the self-motion joints (``Mechanism.coordinates`` None),
@@ -277,8 +277,6 @@ class Chart:
         self.size = len(self.names)
         self.motion_indices = [mechanism.joint_index(j) for j in motion]
         self.free = {a.name: free_joints(mechanism, a) for a in mechanism.arms}
-
-    _unpack = _unpack_chart
 
     def configuration(self, s: Vector, *, what: str = "object pose"):
         """The configuration at chart coordinates s (any back-end).
@@ -364,41 +362,3 @@ class Chart:
             for i, k in enumerate(free):
                 q_dot[sl.start + k] = solved[i]
         return q_dot, pose_dot
-
-    def from_configuration(self, q: Vector, pose: Vector) -> list:
-        """Chart coordinates of a configuration: the inverse of :meth:`configuration`.
-
-        Parameters
-        ----------
-        q : sequence, shape (n_q,)
-            Joint angles, rad.
-        pose : sequence, shape (pose_size,)
-            Object pose, m [, rad].
-
-        Returns
-        -------
-        list, shape (mobility,)
-            s.
-        """
-        if self.arm is None:
-            head = list(pose)
-        else:
-            head = [q[k] for k in range(*self.mechanism.joint_slice(self.arm).indices(len(q)))]
-        return head + [q[k] for k in self.motion_indices]
-
-    def acceleration(self, q_ddot: Vector, pose_ddot: Vector) -> list:
-        """Chart accelerations from all joints' and the object's accelerations.
-
-        Parameters
-        ----------
-        q_ddot : sequence, shape (n_q,)
-            rad/s^2.
-        pose_ddot : sequence, shape (pose_size,)
-            m/s^2 [, rad/s^2].
-
-        Returns
-        -------
-        list, shape (mobility,)
-            s''.
-        """
-        return self.from_configuration(q_ddot, pose_ddot)
