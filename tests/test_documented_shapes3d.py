@@ -52,6 +52,7 @@ MODULES = (
     "model._urdf_records",
     "model.mechanism3d",
     "model.closure3d",
+    "model._closure3d_records",
     "model.dynamics3d",
     "model.internal3d",
     "model.assembly3d",

@@ -23,7 +23,7 @@ points' velocities (:func:`_spin`, exact for closure-consistent rates).
 from __future__ import annotations
 
 import functools
-from typing import Callable, NamedTuple
+from typing import Callable
 
 import casadi as ca
 import numpy as np
@@ -32,6 +32,7 @@ from .._types import Vector
 from .._checks import as_vector
 from . import urdf as _urdf
 from ._ops import is_symbolic
+from ._closure3d_records import ObjectState3D, TipTerms
 from ._rigid3d import _spin, _triangle
 from .mechanism3d import GraspKind3D, Mechanism3D
 
@@ -43,51 +44,6 @@ __all__ = [
     "tip_terms",
     "vee",
 ]
-
-
-class ObjectState3D(NamedTuple):
-    """The object in the world (numpy, or CasADi for symbolic joints).
-
-    Attributes
-    ----------
-    position : ndarray, shape (3,)
-        Its frame's origin, m.
-    rotation : ndarray, shape (3, 3)
-        Object to world coordinates.
-    com : ndarray, shape (3,)
-        Its centre of mass, m.
-    velocity : ndarray, shape (3,)
-        The centre of mass's velocity, m/s (None without q_dot).
-    angular_velocity : ndarray, shape (3,)
-        rad/s (None without q_dot).
-    """
-
-    position: Vector
-    rotation: Vector
-    com: Vector
-    velocity: Vector = None
-    angular_velocity: Vector = None
-
-
-class TipTerms(NamedTuple):
-    """One arm's tip at (q_i, q_dot_i), CasADi.
-
-    Attributes
-    ----------
-    position : casadi.SX, shape (3, 1)
-        m, world.
-    rotation : casadi.SX, shape (3, 3)
-        Tip to world coordinates.
-    jacobian : casadi.SX, shape (6, n_arm)
-        World-aligned (linear; angular).
-    drift : casadi.SX, shape (6, 1)
-        J_dot q_dot (None without rates).
-    """
-
-    position: Vector
-    rotation: Vector
-    jacobian: Vector
-    drift: Vector
 
 
 def vee(matrix: Vector):
