@@ -68,6 +68,7 @@ MODULES = (
     "simulation.reduced_plant",
     "simulation.plant",
     "control.controller",
+    "control._conditioning",
     "control.outer_loop",
     "control.reference",
     "control.feedback",

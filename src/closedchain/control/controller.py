@@ -9,18 +9,18 @@ its own :class:`~closedchain.model.Mechanism` (nominal masses), apart from the p
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable, Protocol
 
 import numpy as np
 
-from .._checks import as_vector, callable_of_t, has_methods, instance_of, mass_scale_note, positive
+from .._checks import as_vector, callable_of_t, has_methods, instance_of, positive
 from ..errors import SingularConfigurationError
 from ..model._linalg import condition_numbers
 from ..model._ops import wrap_angle
 from ..model.mechanism import Mechanism
 from ..trajectories import Trajectory, TrajectorySample
+from ._conditioning import _MassNote, rank_loss
 from .feedback import LinearizingFeedback
 from .outer_loop import ChannelGains, OuterLoop, outer_inputs
 from .outputs import ChannelKind, ExtendedSystem, as_mechanism
@@ -142,33 +142,8 @@ def condition_number(matrix) -> float:
     return float(condition_numbers(np.asarray(matrix, dtype=float)[None])[0])
 
 
-def rank_loss(matrix, names) -> list[str]:
-    """The outputs that lose rank in a matrix whose rows are outputs.
-
-    Those whose share of the left singular vector of the smallest singular value exceeds
-    1/sqrt(2 n).
-
-    Parameters
-    ----------
-    matrix : array_like, shape (n, n)
-    names : sequence of str, shape (n,)
-        The outputs' names.
-
-    Returns
-    -------
-    list of str
-        All of them for a non-finite matrix.
-    """
-    matrix = np.asarray(matrix, dtype=float)
-    if not np.all(np.isfinite(matrix)):
-        return list(names)
-    left, _, _ = np.linalg.svd(matrix)
-    weights = np.abs(left[:, -1])
-    return [name for name, w in zip(names, weights) if w > 1.0 / np.sqrt(2 * len(names))]
-
-
 @dataclass(frozen=True)
-class TrajectoryForceController:
+class TrajectoryForceController(_MassNote):
     """u = alpha(x) + beta(x) v with v from pole placement (Yun & Kumar 1991, Fig. 3).
 
     For an object path, an internal-force set-point and (redundant chains) self-motion
@@ -291,44 +266,6 @@ class TrajectoryForceController:
                 f"{', '.join(rank_loss(phi, names))})"
             )
         return cond
-
-    def mass_note(self, x, *, name: str = "object_mass") -> str | None:
-        """The model's object mass named as the cause of an ill-conditioned Phi, if it is.
-
-        When the same state with a mass that balances the motion and force rows is fine
-        (:func:`~closedchain._checks.mass_scale_note`). Derives the linearization at that
-        mass: for error messages only.
-
-        Parameters
-        ----------
-        x : array_like, shape (3 n_q,)
-            [q, q_dot, tau]: rad, rad/s, N m.
-        name : str
-            How the mass is named.
-
-        Returns
-        -------
-        str or None
-            The note; None when the geometry is the cause.
-        """
-        system = self.system
-        mechanism = system.mechanism
-        rows = list(system.third_order) + list(system.internal)
-        x = np.asarray(x, dtype=float)
-
-        def phi_at(mass):
-            model = dataclasses.replace(mechanism, object=dataclasses.replace(mechanism.object, mass=mass))
-            phi = LinearizingFeedback(ExtendedSystem(model, system.motion, system.internal_forces)).Phi(x)
-            return phi[rows]
-
-        motion = len(system.third_order)
-        return mass_scale_note(
-            phi_at,
-            float(mechanism.object.mass),
-            self.cond_limit,
-            name,
-            split=(motion, motion + len(system.internal)),
-        )
 
     def law(self, x, reference: ChannelReference, phi, drift, z) -> tuple[np.ndarray, np.ndarray]:
         """The law, eq. (14) with the outer loop of Section IV.B, at the state x.
