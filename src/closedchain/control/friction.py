@@ -63,22 +63,16 @@ from ..model.internal import check_internal_definition, grasp_offsets, wrench_ma
 from ..model.mechanism import GraspKind, Mechanism
 from ..model.planar import object_terms
 from ..trajectories import Trajectory
+from ._squeeze_qp import SLACK_WEIGHT, _least_violation, _qpsolvers, kkt_rate
 
 __all__ = ["FrictionSetpoint", "SLACK_WEIGHT", "SqueezeSolution", "squeeze_data_function"]
 
-#: Weight of the squared slacks (per N^2) relative to the largest entry of P in the
-#: least-violation re-solve of an infeasible sample.
-SLACK_WEIGHT = 1e4
 #: Step (s) of the forward difference that gives the rate where the active set is
 #: degenerate (e.g. both contacts of a symmetric grasp at rest on their margins).
 DIFFERENCE_STEP = 1e-6
 #: Solutions kept per set-point (about 1 kB each).
 CACHE_SIZE = 8192
 _MATRICES = ("P", "dP", "G", "dG", "A", "dA", "N", "normals")
-#: Dual values below this (relative) count as inactive constraints.
-ACTIVE_TOLERANCE = 1e-9
-#: Rows within this (relative) of their bound touch it.
-PRIMAL_TOLERANCE = 1e-9
 
 
 @dataclass(frozen=True)
@@ -166,48 +160,6 @@ def squeeze_data_function(mechanism: Mechanism, definition, contacts: tuple, mar
         [*names, "a", "N", "normals", *("d" + n for n in names)],
         {"cse": True},
     )
-
-
-def _qpsolvers():
-    try:
-        import qpsolvers
-    except ImportError as error:  # pragma: no cover - depends on the installation
-        raise MissingDependencyError(
-            "the online squeeze needs qpsolvers and a QP solver: pip install 'qpsolvers[quadprog]'"
-        ) from error
-    return qpsolvers
-
-
-def kkt_rate(data: dict, x: np.ndarray, z: np.ndarray, y: np.ndarray) -> np.ndarray | None:
-    """x' of the QP solution x (duals z of G x <= h, y of A x = b) from the data's time
-    derivatives (keys P, q, G, h, [A, b] and d-prefixed): the differentiated KKT system of
-    the active constraints (module docstring); None where the active set is degenerate
-    (a row on its bound with a zero multiplier, more active rows than unknowns, or
-    dependent ones: the rate is one-sided and the multipliers may not be unique)."""
-    n = len(x)
-    g, h = data["G"], data["h"]
-    scale = float(np.abs(z).max()) if len(z) else 0.0
-    active = z > ACTIVE_TOLERANCE * max(1.0, scale)
-    touching = np.abs(g @ x - h) <= PRIMAL_TOLERANCE * (1.0 + np.abs(h))
-    if np.any(touching & ~active):
-        return None  # weakly active rows: the rate is one-sided
-    if "A" in data:
-        a_matrix = np.vstack([g[active], data["A"]])
-        da_matrix = np.vstack([data["dG"][active], data["dA"]])
-        db = np.concatenate([data["dh"][active], data["db"]])
-        duals = np.concatenate([z[active], y])
-    else:
-        a_matrix, da_matrix, db, duals = g[active], data["dG"][active], data["dh"][active], z[active]
-    m = len(a_matrix)
-    if m > n:
-        return None  # more active rows than unknowns
-    kkt = np.zeros((n + m, n + m))
-    kkt[:n, :n], kkt[:n, n:], kkt[n:, :n] = data["P"], a_matrix.T, a_matrix
-    rhs = np.concatenate([-data["dq"] - data["dP"] @ x - da_matrix.T @ duals, db - da_matrix @ x])
-    try:
-        return np.linalg.solve(kkt, rhs)[:n]
-    except np.linalg.LinAlgError:  # dependent active rows
-        return None
 
 
 @dataclass(frozen=True)
@@ -362,7 +314,7 @@ class FrictionSetpoint:
             x = solution.x
             rate = kkt_rate(data, x, solution.z, solution.y if "A" in data else np.zeros(0))
         else:
-            x, rate, slack = self._least_violation(data, qpsolvers)
+            x, rate, slack = _least_violation(data, qpsolvers, self.solver)
             slack = slack.reshape(len(self.contacts), -1)
             violation = slack.max(axis=1)
         if rate is None:  # degenerate active set: forward difference
@@ -385,39 +337,3 @@ class FrictionSetpoint:
             elapsed,
             slack,
         )
-
-    def _least_violation(self, data: dict, qpsolvers):
-        """(t, t', slacks (rows,)) of the QP with a slack per inequality row (module doc)."""
-        n, rows = data["P"].shape[0], len(data["h"])
-        weight = SLACK_WEIGHT * max(1.0, float(np.max(np.abs(data["P"]))))
-        eye = np.eye(rows)
-        relaxed = {
-            "P": np.block([[data["P"], np.zeros((n, rows))], [np.zeros((rows, n)), weight * eye]]),
-            "q": np.concatenate([data["q"], np.zeros(rows)]),
-            "G": np.block([[data["G"], -eye], [np.zeros((rows, n)), -eye]]),
-            "h": np.concatenate([data["h"], np.zeros(rows)]),
-            "dP": np.zeros((n + rows, n + rows)),
-            "dq": np.concatenate([data["dq"], np.zeros(rows)]),
-            "dG": np.block([[data["dG"], np.zeros((rows, rows))], [np.zeros((rows, n + rows))]]),
-            "dh": np.concatenate([data["dh"], np.zeros(rows)]),
-        }
-        relaxed["dP"][:n, :n] = data["dP"]
-        if "A" in data:
-            pad = np.zeros((len(data["A"]), rows))
-            relaxed.update(
-                A=np.hstack([data["A"], pad]), b=data["b"], dA=np.hstack([data["dA"], pad]), db=data["db"]
-            )
-        solution = qpsolvers.solve_problem(
-            qpsolvers.Problem(
-                relaxed["P"], relaxed["q"], relaxed["G"], relaxed["h"], relaxed.get("A"), relaxed.get("b")
-            ),
-            solver=self.solver,
-        )
-        if not solution.found:  # only the moment equalities can be inconsistent
-            raise ParameterError(
-                "friction: the grasp moments cannot all be zero for this "
-                "chain (point contacts on rigid grasps)"
-            )
-        x = solution.x
-        rate = kkt_rate(relaxed, x, solution.z, solution.y if "A" in data else np.zeros(0))
-        return x[:n], None if rate is None else rate[:n], np.maximum(x[n:], 0.0)
