@@ -38,20 +38,12 @@ and the saturated start rings there; with it the design keeps its distance. At t
 from __future__ import annotations
 
 import dataclasses
-import functools
-import math
 
 import numpy as np
 
 from ..errors import ParameterError
-from ._sampled import _argmin, _companion
-from .outer_loop import (
-    TRIPLE_INTEGRATOR_A,
-    TRIPLE_INTEGRATOR_B,
-    OuterLoop,
-    _pole_sets,
-    triple_integrator_gains,
-)
+from ._sampled import GAIN_MARGIN, _argmin, _check, _companion, _held_input_response, _worst_radius
+from .outer_loop import OuterLoop, _pole_sets, triple_integrator_gains
 
 __all__ = [
     "GAIN_MARGIN",
@@ -66,17 +58,6 @@ __all__ = [
     "sampled_pole_scale",
     "spectral_radius",
 ]
-
-#: The loop-gain errors the design is robust to (factors on each channel's input gain).
-GAIN_MARGIN = (0.5, 1.5)
-_MARGIN_POINTS = np.linspace(GAIN_MARGIN[0], GAIN_MARGIN[1], 5)
-
-
-def _check(period: float, delay: float) -> None:
-    if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
-        raise ParameterError(f"control_period = {period!r}: expected a positive number (s)")
-    if not (isinstance(delay, (int, float)) and math.isfinite(delay) and delay >= 0):
-        raise ParameterError(f"input_delay = {delay!r}: expected a non-negative number (s)")
 
 
 def delay_split(period: float, delay: float) -> tuple[int, float]:
@@ -178,23 +159,6 @@ def force_loop_radius(gain: float, period: float, delay: float) -> float:
     return spectral_radius(force_loop_polynomial(gain, period, delay))
 
 
-@functools.lru_cache(maxsize=256)
-def _held_input_response(seconds: float) -> tuple[np.ndarray, np.ndarray]:
-    """(e^(A s), integral_0^s e^(A r) dr B) of the outer loop's triple integrator (A, B of
-    eq. (19): :data:`~.outer_loop.TRIPLE_INTEGRATOR_A`, ``_B``), from the exponential of
-    the augmented matrix [[A, B], [0, 0]] s (Van Loan)."""
-    size = TRIPLE_INTEGRATOR_A.shape[0]
-    augmented = np.zeros((size + 1, size + 1))
-    augmented[:size, :size] = TRIPLE_INTEGRATOR_A
-    augmented[:size, size:] = TRIPLE_INTEGRATOR_B
-    from scipy.linalg import expm  # here, not at import: ~0.3 s that a loop designed
-
-    #                                    for continuous time never needs
-    exponential = expm(augmented * seconds)
-    exponential.setflags(write=False)  # cached: shared by every caller
-    return exponential[:size, :size], exponential[:size, size]
-
-
 def motion_loop_matrix(gains, period: float, delay: float) -> np.ndarray:
     """Transition over one period of a motion channel's error under
     ``v = -(k0 e + k1 e' + k2 e'')`` (the feed-forward ``y_d'''`` cancels), sampled, held
@@ -285,14 +249,6 @@ def loop_radii(outer_loop: OuterLoop, period: float, delay: float) -> tuple[floa
         max(force_loop_radius(k, period, delay) for k in forces),
         max(motion_loop_radius(triple_integrator_gains(p), period, delay) for p in sets),
     )
-
-
-def _worst_radius(zero_gain: np.ndarray, unit_gain: np.ndarray) -> float:
-    """Largest spectral radius of ``zero_gain + g (unit_gain - zero_gain)`` over the margin's
-    gains g: a loop's transition is affine in its feedback gain, so one batched eigenvalue
-    call covers them."""
-    stack = zero_gain + _MARGIN_POINTS[:, None, None] * (unit_gain - zero_gain)
-    return float(np.max(np.abs(np.linalg.eigvals(stack))))
 
 
 def sampled_force_gain(gain: float, period: float, delay: float) -> float:
