@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from typing import Any, Iterable
 
 import casadi as ca
 import numpy as np
@@ -33,15 +32,14 @@ from ..control import TrajectoryForceController
 from ..control.actuator_loss import FailoverController
 from ..control.compiled import Library, inertial_size
 from ..errors import ClosedChainError, ParameterError
-from ..model._linalg import condition_numbers
-from ..model.internal import internal_names
 from ._compiled_failure import FailureRun, unwrap
-from ._step_memory import step_memories, theta_in_use
+from ._compiled_rollout import Rollout, loop_result, run_rollout
+from ._compiled_start import equilibrium_start
 from .compiled_checks import check_rollout, suspect_samples
-from .compiled_step import StepLayout, _hashable, compiled_start, gain_vector, step_library
+from .compiled_step import StepLayout, _hashable, gain_vector, step_library
 from .limits import RunLimits
 from .reduced_plant import ReducedPlant, ReducedPlantData
-from .result import RunLayout, RunStatus, SimulationResult, force_error, tracking_error
+from .result import SimulationResult, force_error, tracking_error
 from .simulate import delay_periods, judge, start_state
 
 __all__ = ["CompiledClosedLoop", "Rollout", "reference_table", "simulate_compiled"]
@@ -74,28 +72,6 @@ def reference_table(controller, times, *, vector=None, width: int | None = None)
         len(samples), len(controller.system.internal)
     )
     return references, poses, internal, error
-
-
-def _key(values) -> tuple | None:
-    """A start argument as a hashable key (None where it is not an array of numbers)."""
-    try:
-        return tuple(float(v) for v in np.ravel(np.asarray(values, dtype=float)))
-    except (TypeError, ValueError):
-        return None
-
-
-@dataclass(frozen=True)
-class Rollout:
-    """Raw output of one compiled rollout of ``n`` samples (time-major arrays): states (n,
-    state size): x at each sample (x_0 first); u (n, n_q) N m/s; cond (n,) the bound on
-    cond(Phi); observed (n, observed size): see :class:`~.compiled_step.StepLayout`;
-    final: the state one period after the last sample."""
-
-    states: np.ndarray
-    u: np.ndarray
-    cond: np.ndarray
-    observed: np.ndarray
-    final: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -219,37 +195,7 @@ class CompiledClosedLoop:
                     initial_torques=initial_torques,
                 )
             )
-        force_d, _ = controller.force_setpoint(0.0)
-        key = (_key(initial_position), _key(self_motion), _key(force_d))
-        if None in key:  # not numbers: compiled_start raises the reference's
-            return self.layout.start_of(
-                controller,
-                compiled_start(
-                    self.library.fast["start"],
-                    plant,
-                    lambda: controller,
-                    initial_position,
-                    self_motion,
-                    force_d,
-                ),
-            )
-        if key not in self._starts:  # deterministic: a repeated start is not redone
-            if len(self._starts) >= 64:
-                self._starts.clear()
-            x0 = self.layout.start_of(
-                controller,
-                compiled_start(
-                    self.library.fast["start"],
-                    plant,
-                    lambda: controller,
-                    initial_position,
-                    self_motion,
-                    force_d,
-                ),
-            )
-            x0.setflags(write=False)
-            self._starts[key] = x0
-        return self._starts[key].copy()
+        return equilibrium_start(self, initial_position, self_motion)
 
     def _chart_state(self, q, pose, tau) -> np.ndarray:
         data = self.plant.reset(q, pose, tau)
@@ -277,10 +223,10 @@ class CompiledClosedLoop:
         failure checks. With a ``failover``: two calls, split at the failure sample (the
         state there with the joint's torque failed)."""
         if self._failure is None:
-            return self._rollout(self.library, x0, references, parameters)
+            return run_rollout(self.library, x0, references, parameters)
         k = min(self._failure.sample, len(references))
-        before = self._rollout(self.library, x0, references[:k], parameters[:k])
-        failed = self._rollout(
+        before = run_rollout(self.library, x0, references[:k], parameters[:k])
+        failed = run_rollout(
             self.after, self._failure.failed(before.final, self.layout), references[k:], parameters[k:]
         )
         return Rollout(
@@ -290,27 +236,6 @@ class CompiledClosedLoop:
             np.concatenate([before.observed, failed.observed]),
             failed.final,
         )
-
-    @staticmethod
-    def _rollout(library, x0, references, parameters) -> Rollout:
-        references = np.ascontiguousarray(references, dtype=float)
-        parameters = np.ascontiguousarray(parameters, dtype=float)
-        x0 = np.ascontiguousarray(x0, dtype=float)
-        if not len(references):
-            width = library.functions["step"].size1_out(3)
-            return Rollout(
-                np.empty((0, len(x0))),
-                np.empty((0, library.functions["step"].size1_out(1))),
-                np.empty(0),
-                np.empty((0, width)),
-                x0.copy(),
-            )
-        after, u, cond, observed = library.fast["rollout"](x0, references, parameters)
-        states = np.empty_like(after)
-        if len(after):
-            states[0] = x0
-            states[1:] = after[:-1]
-        return Rollout(states, u, np.ravel(cond), observed, after[-1].copy() if len(after) else x0.copy())
 
     def table(self, samples: int):
         """:func:`reference_table` of ``samples`` samples (cached per trajectory, set-points
@@ -395,7 +320,7 @@ class CompiledClosedLoop:
             limits=limits,
             errors=errors,
         )
-        result = self._result(run, poses, internal_d, end, message, failure, exact_condition)
+        result = loop_result(self, run, poses, internal_d, end, message, failure, exact_condition)
         if controlled is not None:
             result = dataclasses.replace(result, internal_controlled=controlled[:end])
         return judge(result, limits)
@@ -404,74 +329,6 @@ class CompiledClosedLoop:
         """The controller's state [q, q_dot, tau] at the chart state x0."""
         seen = self.plant.observe(ReducedPlantData(x0[self.layout.chart].copy(), x0[self.layout.tau].copy()))
         return seen.controller_state
-
-    def _result(
-        self, run: Rollout, poses, internal_d, end: int, message: str, failure, exact_condition: bool
-    ) -> SimulationResult:
-        layout, mech = self.layout, self.plant.model
-        observed, states = run.observed[:end], run.states[:end]
-        definition = self.controller.internal_forces
-        pose, wrenches = observed[:, layout.pose_slice], observed[:, layout.wrenches]
-        internal = observed[:, layout.internal_slice]
-        measured = np.column_stack([observed[:, layout.q], observed[:, layout.q_dot], states[:, layout.tau]])
-        if exact_condition and self.failover is not None:  # the switched law's own cond
-            condition = np.array(
-                [
-                    self.failover.evaluate(k * self.control_period, x).condition_number
-                    for k, x in enumerate(measured)
-                ]
-            )
-        elif exact_condition:  # Phi of the law: with the estimate in use at each sample
-            phis: Iterable[np.ndarray]
-            augmented: Any = self.controller  # an AugmentedController where it has memory
-            if layout.adaptation:
-                phis = (
-                    augmented.parametric.evaluate(x, estimate)[0]
-                    for x, estimate in zip(measured, states[:, layout.estimator.start])
-                )
-            elif layout.inertial:
-                phis = (
-                    augmented.inertial.linearize(x, theta_in_use(augmented, theta)[0])[0]
-                    for x, theta in zip(measured, states[:, layout.theta])
-                )
-            else:
-                phis = map(self.controller.linearization.Phi, measured)
-            # one batched SVD (inf where a Phi is singular or not finite, as no error)
-            condition = condition_numbers(np.array(list(phis))) if end else np.zeros(0)
-        else:
-            condition = run.cond[:end]
-        # views of this rollout's own arrays (made for this call); the cached tables copied
-        return SimulationResult(
-            time=np.arange(end) * self.control_period,
-            pose=pose,
-            pose_desired=poses[:end, 0].copy(),
-            pose_rate=observed[:, layout.pose_dot],
-            pose_rate_desired=poses[:end, 1].copy(),
-            theta=observed[:, layout.q],
-            theta_dot=observed[:, layout.q_dot],
-            torque=states[:, layout.tau],
-            torque_rate=run.u[:end],
-            wrenches=wrenches,
-            internal=internal,
-            internal_desired=internal_d[:end].copy(),
-            condition_number=condition,
-            closure_error=np.zeros(end),
-            layout=RunLayout.of(mech, internal_names(mech, definition)),
-            torque_limit=self.plant.torque_limit,
-            control_period=self.control_period,
-            reports_closure=False,
-            status=RunStatus.FAILED if message else RunStatus.SUCCESS,
-            message=message,
-            failure=failure,
-            controller_memory=step_memories(
-                self.controller,
-                layout,
-                states,
-                np.vstack([run.states[1:], run.final])[:end],
-                self.plant.torque_limit,
-                self.control_period,
-            ),
-        )
 
 
 _LOOPS: dict = {}
