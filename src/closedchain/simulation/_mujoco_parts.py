@@ -1,6 +1,8 @@
 """Private parts of :mod:`.mujoco_plant` (whose module docstring gives the layout and the
-readout): the planar MJCF's pieces (numbers, links, arms and the object as XML strings),
-the model's name-to-address table and the grasp wrenches read from the constraint rows."""
+readout): the planar MJCF's pieces (numbers, links, arms and the object as XML strings)
+and the document made of them, the model's name-to-address table, the data at rest, and
+the readout: the grasp wrenches read from the constraint rows and the closure residual
+of the sites' frames."""
 
 from __future__ import annotations
 
@@ -10,7 +12,8 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..model.mechanism import GraspKind, RigidObject
-from ._engine_common import quaternion_z
+from ._engine_common import closure_residual, quaternion_z
+from .plant import Observation
 
 #: A point object's (unused: it has no hinge) inertia per kg, kg m^2 / kg: MuJoCo rejects
 #: moving bodies whose inertia is below mjMINVAL.
@@ -99,6 +102,34 @@ def _numbers(value, name: str, size: int) -> tuple:
     return numbers
 
 
+def mjcf_document(mechanism, limits, timestep, integrator, solref, solimp, iterations, tolerance) -> str:
+    """The MJCF of :func:`~.mujoco_plant.mechanism_mjcf` for an engine mechanism (massless
+    links already given a mass) and checked settings: ``limits`` (n_q,) N m, ``timestep``
+    s, ``solref`` (2,), ``solimp`` (5,), the Newton solver's ``iterations`` and
+    ``tolerance``."""
+    impedance = f'solref="{_vec(*solref)}" solimp="{_vec(*solimp)}"'
+    equalities = "".join(
+        f'<{"weld" if g.kind is GraspKind.RIGID else "connect"} name="grasp.{g.arm}" '
+        f'site1="object@{g.arm}" site2="{g.arm}.tip" {impedance}/>'
+        for g in mechanism.grasps
+    )
+    motors = "".join(
+        f'<motor name="{name}" joint="{name}" gear="1" ctrllimited="true" ctrlrange="{_vec(-limit, limit)}"/>'
+        for name, limit in zip(mechanism.joint_names, limits)
+    )
+    return (
+        f'<mujoco model="{_safe(mechanism.name)}">'
+        '<compiler angle="radian" inertiafromgeom="false" autolimits="true"/>'
+        f'<option timestep="{_f(timestep)}" integrator="{integrator}" '
+        f'gravity="0 {_f(-mechanism.gravity)} 0" solver="Newton" iterations="{int(iterations)}" '
+        f'tolerance="{_f(tolerance)}" jacobian="dense"><flag contact="disable"/></option>'
+        '<default><joint damping="0" armature="0" limited="false"/>'
+        '<geom contype="0" conaffinity="0" group="1" mass="0"/></default>'
+        f"<worldbody>{''.join(_arm_xml(a) for a in mechanism.arms)}{_object_xml(mechanism)}"
+        f"</worldbody><equality>{equalities}</equality><actuator>{motors}</actuator></mujoco>"
+    )
+
+
 def model_ids(mujoco, m, mechanism) -> dict:
     """{what: MuJoCo addresses} of the planar model ``m`` of ``mechanism`` (joints' qpos and
     dof addresses in the model's order, the object's, the grasps' equalities and sites, the
@@ -143,3 +174,44 @@ def grasp_wrenches(mujoco, m, d, mechanism, ids) -> list[np.ndarray]:
         else:
             out.append(force[0:2].copy())
     return out
+
+
+def rest_data(mujoco, m, ids, q, pose, tau):
+    """A ``mujoco.MjData`` of ``m`` at rest at (q (n_q,) rad, pose m [, rad]) with the
+    motors at ``tau`` (n_q,) N m, forward-computed (``ids``: :func:`model_ids`)."""
+    data = mujoco.MjData(m)
+    data.qpos[ids["qpos"]] = q
+    data.qpos[ids["pose_qpos"]] = pose
+    data.qvel[:] = 0.0
+    data.ctrl[ids["actuators"]] = tau
+    mujoco.mj_forward(m, data)
+    return data
+
+
+def closure_of(d, mechanism, ids) -> float:
+    """The closure residual, m (:func:`~._engine_common.closure_residual`), of the tip and
+    object sites' frames of the data ``d`` (``ids``: :func:`model_ids`)."""
+
+    def frame(site):
+        rotation = d.site_xmat[site]
+        return d.site_xpos[site, 0:2], math.atan2(rotation[3], rotation[0])
+
+    return closure_residual(
+        mechanism, [frame(s) for s in ids["tip_site"]], [frame(s) for s in ids["frame_site"]]
+    )
+
+
+def readout(mujoco, m, d, tau, mechanism, ids) -> Observation:
+    """The :class:`~.plant.Observation` of :meth:`~.mujoco_plant.MujocoPlant.observe` of the
+    forward-computed data ``d`` at the torque state ``tau`` (n_q,) N m: joints, the object's
+    pose and rate (model order), the grasp wrenches (:func:`grasp_wrenches`) and the closure
+    residual (:func:`closure_of`)."""
+    return Observation(
+        theta=d.qpos[ids["qpos"]].copy(),
+        theta_dot=d.qvel[ids["dof"]].copy(),
+        torque=tau.copy(),
+        pose=d.qpos[ids["pose_qpos"]].copy(),
+        pose_dot=d.qvel[ids["pose_dof"]].copy(),
+        wrenches=np.concatenate(grasp_wrenches(mujoco, m, d, mechanism, ids)),
+        closure_error=closure_of(d, mechanism, ids),
+    )

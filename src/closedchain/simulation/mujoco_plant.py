@@ -70,7 +70,6 @@ closure_error: :func:`~._engine_common.closure_residual` of the sites' frames.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -78,30 +77,18 @@ import numpy as np
 
 from .._checks import as_vector, positive
 from ..errors import ParameterError
-from ..model.mechanism import GraspKind, Mechanism
+from ..model.mechanism import Mechanism
 from ._engine_common import (
     DEFAULT_LINK_MASS,
     _INSTALL,
-    closure_residual,
     engine_mechanism,
     import_engine,
     mujoco_period,
     start_state,
 )
 from ._engine_common import torque_limit as _limit
-from ._mujoco_parts import (  # noqa: F401
-    INERTIA_FLOOR,
-    OBJECT_GYRATION2,
-    ROD_AXIAL,
-    _arm_xml,
-    _f,
-    _numbers,
-    _object_xml,
-    _safe,
-    _vec,
-    grasp_wrenches,
-    model_ids,
-)
+from ._mujoco_parts import INERTIA_FLOOR, OBJECT_GYRATION2, ROD_AXIAL, grasp_wrenches  # noqa: F401
+from ._mujoco_parts import _numbers, mjcf_document, model_ids, readout, rest_data
 from .plant import Observation
 
 __all__ = [
@@ -180,27 +167,7 @@ def mechanism_mjcf(
     if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) or iterations < 1:
         raise ParameterError(f"iterations = {iterations!r}: expected a positive integer")
     tolerance = positive(tolerance, "tolerance", "")
-    impedance = f'solref="{_vec(*solref)}" solimp="{_vec(*solimp)}"'
-    equalities = "".join(
-        f'<{"weld" if g.kind is GraspKind.RIGID else "connect"} name="grasp.{g.arm}" '
-        f'site1="object@{g.arm}" site2="{g.arm}.tip" {impedance}/>'
-        for g in mechanism.grasps
-    )
-    motors = "".join(
-        f'<motor name="{name}" joint="{name}" gear="1" ctrllimited="true" ctrlrange="{_vec(-limit, limit)}"/>'
-        for name, limit in zip(mechanism.joint_names, limits)
-    )
-    return (
-        f'<mujoco model="{_safe(mechanism.name)}">'
-        '<compiler angle="radian" inertiafromgeom="false" autolimits="true"/>'
-        f'<option timestep="{_f(timestep)}" integrator="{integrator}" '
-        f'gravity="0 {_f(-mechanism.gravity)} 0" solver="Newton" iterations="{int(iterations)}" '
-        f'tolerance="{_f(tolerance)}" jacobian="dense"><flag contact="disable"/></option>'
-        '<default><joint damping="0" armature="0" limited="false"/>'
-        '<geom contype="0" conaffinity="0" group="1" mass="0"/></default>'
-        f"<worldbody>{''.join(_arm_xml(a) for a in mechanism.arms)}{_object_xml(mechanism)}"
-        f"</worldbody><equality>{equalities}</equality><actuator>{motors}</actuator></mujoco>"
-    )
+    return mjcf_document(mechanism, limits, timestep, integrator, solref, solimp, iterations, tolerance)
 
 
 @dataclass
@@ -326,12 +293,7 @@ class MujocoPlant:
         """
         mujoco = import_engine("mujoco")
         q, pose, tau = start_state(self.model, q, pose, tau)
-        data = mujoco.MjData(self.mj_model)
-        data.qpos[self._ids["qpos"]] = q
-        data.qpos[self._ids["pose_qpos"]] = pose
-        data.qvel[:] = 0.0
-        data.ctrl[self._ids["actuators"]] = tau
-        mujoco.mj_forward(self.mj_model, data)
+        data = rest_data(mujoco, self.mj_model, self._ids, q, pose, tau)
         return MujocoPlantData(data, tau)
 
     def step(self, data: MujocoPlantData, u, period: float) -> None:
@@ -388,16 +350,7 @@ class MujocoPlant:
             The last step failed (``data.failure``).
         """
         self._forward(data)
-        d, ids = data.mjdata, self._ids
-        return Observation(
-            theta=d.qpos[ids["qpos"]].copy(),
-            theta_dot=d.qvel[ids["dof"]].copy(),
-            torque=data.tau.copy(),
-            pose=d.qpos[ids["pose_qpos"]].copy(),
-            pose_dot=d.qvel[ids["pose_dof"]].copy(),
-            wrenches=np.concatenate(self._wrenches(d)),
-            closure_error=self._closure(d),
-        )
+        return readout(import_engine("mujoco"), self.mj_model, data.mjdata, data.tau, self.model, self._ids)
 
     def accelerations(self, data: MujocoPlantData) -> tuple[np.ndarray, np.ndarray]:
         """(q_ddot (n_q,), pose_ddot) MuJoCo computes at the data's state and torque state.
@@ -421,17 +374,3 @@ class MujocoPlant:
         self._forward(data)
         qacc = data.mjdata.qacc
         return qacc[self._ids["dof"]].copy(), qacc[self._ids["pose_dof"]].copy()
-
-    def _wrenches(self, d) -> list[np.ndarray]:
-        return grasp_wrenches(import_engine("mujoco"), self.mj_model, d, self.model, self._ids)
-
-    def _closure(self, d) -> float:
-        ids = self._ids
-
-        def frame(site):
-            rotation = d.site_xmat[site]
-            return d.site_xpos[site, 0:2], math.atan2(rotation[3], rotation[0])
-
-        return closure_residual(
-            self.model, [frame(s) for s in ids["tip_site"]], [frame(s) for s in ids["frame_site"]]
-        )
