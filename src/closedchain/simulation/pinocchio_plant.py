@@ -57,7 +57,7 @@ from typing import Any
 import numpy as np
 
 from .._checks import as_vector, non_negative, positive
-from ..model.mechanism import GraspKind, Mechanism, as_mechanism
+from ..model.mechanism import Mechanism, as_mechanism
 from ._engine_common import (
     DEFAULT_LINK_MASS,
     _INSTALL,
@@ -67,7 +67,8 @@ from ._engine_common import (
     step_count,
 )
 from ._engine_common import torque_limit as _limit
-from ._pinocchio_parts import ROD_AXIAL, _frame, build_model, frames_residual  # noqa: F401
+from ._pinocchio_parts import PROXIMAL_ACCURACY, PROXIMAL_MAX_ITER, PROXIMAL_MU, ROD_AXIAL  # noqa: F401
+from ._pinocchio_parts import _frame, build_model, constraint_dynamics, constraint_models, readout, workspace
 from .plant import Observation, rk4_period, saturated_torque
 
 __all__ = [
@@ -80,8 +81,6 @@ __all__ = [
 ]
 
 INSTALL_MESSAGE = _INSTALL["pinocchio"]
-#: Proximal settings: regularisation mu, stop when lambda changes < 1e-10 N, at most 10 iterations.
-PROXIMAL_MU, PROXIMAL_ACCURACY, PROXIMAL_MAX_ITER = 1e-8, 1e-10, 10
 OBJECT_JOINTS = ("object.x", "object.y", "object.angle")
 
 
@@ -155,20 +154,7 @@ def grasp_constraints(robot, model, *, baumgarte_frequency: float = 100.0):
     """
     pin = import_pinocchio()
     w = non_negative(baumgarte_frequency, "baumgarte_frequency", "rad/s")
-    constraints = pin.StdVec_RigidConstraintModel()
-    for grasp in as_mechanism(model).grasps:
-        kind = pin.ContactType.CONTACT_6D if grasp.kind is GraspKind.RIGID else pin.ContactType.CONTACT_3D
-        c = pin.RigidConstraintModel(
-            kind,
-            robot,
-            *_frame(robot, f"object@{grasp.arm}"),
-            *_frame(robot, f"{grasp.arm}.tip"),
-            pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
-        )
-        c.name = f"grasp.{grasp.arm}"
-        c.setBaumgarteCorrectorParameters(pin.BaumgarteCorrectorParameters(w * w, 2.0 * w))
-        constraints.append(c)
-    return constraints
+    return constraint_models(pin, robot, as_mechanism(model).grasps, w)
 
 
 @dataclass
@@ -261,30 +247,13 @@ class PinocchioPlant:
         constraint_datas : pinocchio.StdVec_RigidConstraintData
         settings : pinocchio.ProximalSettings
         """
-        pin, robot, constraints = (self._pin[k] for k in ("module", "robot", "constraints"))
-        pin_data = robot.createData()
-        datas = pin.StdVec_RigidConstraintData()
-        for constraint in constraints:
-            datas.append(constraint.createData())
-        pin.initConstraintDynamics(robot, pin_data, constraints, datas)
-        settings = pin.ProximalSettings(PROXIMAL_ACCURACY, PROXIMAL_ACCURACY, PROXIMAL_MU, PROXIMAL_MAX_ITER)
-        return pin_data, datas, settings
+        return workspace(*(self._pin[k] for k in ("module", "robot", "constraints")))
 
     def _full_torque(self, tau) -> np.ndarray:
         return np.concatenate([tau, np.zeros(self.model.object.pose_size)])
 
     def _dynamics(self, data: PinocchioPlantData, q, v, tau) -> np.ndarray:
-        pin = self._pin["module"]
-        return pin.constraintDynamics(
-            self._pin["robot"],
-            data.pin_data,
-            q,
-            v,
-            self._full_torque(tau),
-            self._pin["constraints"],
-            data.constraint_datas,
-            data.settings,
-        ).copy()
+        return constraint_dynamics(self._pin, data, q, v, self._full_torque(tau))
 
     # ------------------------------------------------------------ Plant protocol
     def reset(self, q, pose, tau) -> PinocchioPlantData:
@@ -391,21 +360,4 @@ class PinocchioPlant:
         """
         self._check(data)
         self._dynamics(data, data.q, data.v, data.tau)  # forces, and oMi at q
-        n = self.model.joint_count
-        wrenches = []
-        for grasp, constraint in zip(self.model.grasps, data.constraint_datas):
-            f = constraint.contact_force
-            wrenches.append(
-                np.array([f.linear[0], f.linear[1], f.angular[2]])
-                if grasp.kind is GraspKind.RIGID
-                else f.linear[0:2].copy()
-            )
-        return Observation(
-            theta=data.q[:n].copy(),
-            theta_dot=data.v[:n].copy(),
-            torque=data.tau.copy(),
-            pose=data.q[n:].copy(),
-            pose_dot=data.v[n:].copy(),
-            wrenches=np.concatenate(wrenches),
-            closure_error=frames_residual(self.model, data.pin_data.oMi, self._pin["frames"]),
-        )
+        return readout(self.model, data, self._pin["frames"])
