@@ -33,17 +33,14 @@ from ..model.dynamics import chain_dynamics
 from ..model.mechanism import Mechanism, as_mechanism
 from .plant import (
     BACKENDS,
-    IVP_ATOL,
     IVP_MAX_EVALUATIONS,
-    IVP_RTOL,
     METHODS,
-    UNROLL_LIMIT,
     Observation,
-    _StepCollapse,
     _torque_limit,
     rk4_period,
     saturated_torque,
 )
+from ._reduced_parts import rk4_period_function, solve_ivp_period
 
 __all__ = ["ReducedPlant", "ReducedPlantData"]
 
@@ -236,26 +233,11 @@ class ReducedPlant:
         return self._compiled["derivative"]
 
     def _rk4_function(self, period: float, substeps: int) -> ca.Function:
-        """One compiled call per control period: unrolled up to :data:`UNROLL_LIMIT` RK4
+        """One compiled call per control period: unrolled up to :data:`~.plant.UNROLL_LIMIT` RK4
         steps, a ``mapaccum`` of one step beyond."""
         key = (period, substeps)
         if key not in self._compiled:
-            state, tau0, u = self._symbols()
-            derivative = self.derivative_function()
-            if substeps <= UNROLL_LIMIT:
-                final = rk4_period(derivative, state, lambda s: self.torque_at(tau0, u, s), period, substeps)
-                self._compiled[key] = ca.Function("rk4_period", [state, tau0, u], [final], {"cse": True})
-            else:
-                start, h = ca.SX.sym("start"), period / substeps
-                one = rk4_period(derivative, state, lambda s: self.torque_at(tau0, u, start + s), h, 1)
-                step = ca.Function("rk4_step", [state, tau0, u, start], [one], {"cse": True})
-                chain = step.mapaccum("rk4_steps", substeps)
-                starts = ca.DM([[i * h for i in range(substeps)]])
-                self._compiled[key] = ca.Function(
-                    "rk4_period",
-                    [state, tau0, u],
-                    [chain(state, ca.repmat(tau0, 1, substeps), ca.repmat(u, 1, substeps), starts)[:, -1]],
-                )
+            self._compiled[key] = rk4_period_function(self, period, substeps)
         return self._compiled[key]
 
     def _outputs_function(self) -> ca.Function:
@@ -313,34 +295,8 @@ class ReducedPlant:
                     self.derivative, state, lambda s: self.torque_at(tau, u, s), period, self.substeps
                 )
         else:
-            final = self._solve_ivp(state, tau, u, period)
+            final = solve_ivp_period(self, state, tau, u, period, IVP_MAX_EVALUATIONS)
         return final, self.torque_at(tau, u, period)
-
-    def _solve_ivp(self, state, tau, u, period: float) -> np.ndarray:
-        """``solve_ivp`` over one period, at most :data:`~.plant.IVP_MAX_EVALUATIONS`
-        right-hand-side evaluations (beyond them the step size has collapsed at a singular
-        configuration: the run fails instead of hanging)."""
-        from scipy.integrate import solve_ivp  # here: 0.3 s to import, rk4 needs none
-
-        count = [0]
-
-        def rhs(s, y):
-            count[0] += 1
-            if count[0] > IVP_MAX_EVALUATIONS:
-                raise _StepCollapse
-            return self.derivative(y, self.torque_at(tau, u, s))
-
-        try:
-            solution = solve_ivp(rhs, (0.0, period), state, method="DOP853", rtol=IVP_RTOL, atol=IVP_ATOL)
-        except _StepCollapse:
-            raise FloatingPointError(
-                f"solve_ivp took more than {IVP_MAX_EVALUATIONS} evaluations in one control "
-                "period (its step size collapsed: an arm is at or near a stretched or folded "
-                "pose)"
-            ) from None
-        if not solution.success or not np.all(np.isfinite(solution.y[:, -1])):
-            raise FloatingPointError(f"solve_ivp failed: {solution.message}")
-        return solution.y[:, -1]
 
     # ------------------------------------------------------------ Plant protocol
     def reset(self, q, pose, tau) -> ReducedPlantData:
