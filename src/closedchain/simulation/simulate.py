@@ -24,8 +24,8 @@ from ..errors import ClosedChainError, ParameterError, is_interrupt
 from ..model.internal import internal_matrix, internal_names
 from ..model.statics import assemble, static_torques
 from ._delay import delay_periods, delay_split, noise_rows
+from ._simulate_parts import _FIELDS, _apply, _stack
 from .limits import Criterion, Failure, RunLimits
-from .plant import clip_torque
 from .result import RunLayout, RunStatus, SimulationResult, force_error, tracking_error
 
 __all__ = ["INITIAL_TORQUES", "delay_periods", "judge", "simulate", "start_state", "start_torques"]
@@ -358,53 +358,3 @@ def judge(result: SimulationResult, limits: RunLimits) -> SimulationResult:
         f"{miss.value:.3g} {unit} at t = {miss.time_s:.6g} s > {miss.limit:.3g} {unit}"
     )
     return dataclasses.replace(result, status=RunStatus.OUT_OF_TOLERANCE, message=message, failure=miss)
-
-
-_FIELDS = (
-    "time",
-    "pose",
-    "pose_desired",
-    "pose_rate",
-    "pose_rate_desired",
-    "theta",
-    "theta_dot",
-    "torque",
-    "torque_rate",
-    "wrenches",
-    "internal",
-    "internal_desired",
-    "condition_number",
-    "closure_error",
-    "internal_controlled",
-)
-
-
-def _stack(values, key, n, size, layout):
-    """Rows as an array; an empty run keeps its column count."""
-    kind = bool if key == "internal_controlled" else float
-    if values:
-        return np.array(values, dtype=kind)
-    width = {
-        "time": None,
-        "condition_number": None,
-        "closure_error": None,
-        "pose": size,
-        "pose_desired": size,
-        "pose_rate": size,
-        "pose_rate_desired": size,
-        "wrenches": len(layout.wrenches),
-        "internal": len(layout.internal),
-        "internal_desired": len(layout.internal),
-        "internal_controlled": len(layout.internal),
-    }.get(key, n)
-    return np.zeros(0) if width is None else np.zeros((0, width), dtype=kind)
-
-
-def _apply(plant, data, command: tuple[str, np.ndarray], duration: float) -> None:
-    """Step ``plant`` for ``duration`` s under a torque-rate or a torque command."""
-    kind, value = command
-    if kind == "torque":
-        limit = np.asarray(plant.torque_limit, dtype=float)
-        data.tau = clip_torque(np.asarray(value, float), limit)
-        value = np.zeros(len(data.tau))
-    plant.step(data, value, duration)
