@@ -46,6 +46,9 @@ from ..reproduction.study import paper_scenarios
 from ..path_checks import check_scenario
 from ..scenario import Scenario
 from ._runs import _python_step_times, _remedy_metrics, _Timed
+from ._tables import FORCE_LIMIT as FORCE_LIMIT  # re-exported: the report reads them here
+from ._tables import NOMINAL_MASS, Comparison
+from ._tables import TRACKING_LIMIT as TRACKING_LIMIT
 
 __all__ = [
     "COMPILED",
@@ -63,12 +66,9 @@ __all__ = [
     "paths",
 ]
 
-NOMINAL_MASS = 10.0  # kg: the paper's scenarios' nominal mass
 MASSES = (1.0, 5.0, 10.0, 15.0, 20.0, 30.0)  # kg, plant; the controllers assume 10 kg
 PERIODS = (0.5e-3, 1e-3, 2e-3, 5e-3, 10e-3, 20e-3)  # s
 DELAYS = (0.0, 1e-3, 2e-3, 5e-3)  # s
-TRACKING_LIMIT = 0.05  # m, after 0.5 s
-FORCE_LIMIT = 1.0  # N, after 0.5 s
 MAX_PLANT_STEP = 0.25e-3  # s: RK4 step of the plant, whatever the period
 
 
@@ -339,107 +339,6 @@ def plan_cases(
             if (p, d) != (1e-3, 0.0) and (controller not in REMEDIES or math.isclose(p, 1e-3) or d == 0.0)
         ]
     return cases
-
-
-@dataclass(frozen=True)
-class Comparison:
-    """All case results, with the tables the report needs; ``extras``: the figures' own
-    runs by name (:mod:`.extras`: the friction margins, the actuator loss), empty unless
-    :func:`run_comparison` was asked for them."""
-
-    results: list[CaseResult]
-    extras: dict = dataclasses.field(default_factory=dict)
-
-    def find(
-        self,
-        controller: str,
-        path: str,
-        *,
-        plant_mass=NOMINAL_MASS,
-        control_period=1e-3,
-        input_delay=0.0,
-        plant="reduced",
-    ) -> CaseResult:
-        for r in self.results:
-            c = r.case
-            if (
-                (c.controller, c.path, c.plant) == (controller, path, plant)
-                and math.isclose(c.plant_mass, plant_mass)
-                and math.isclose(c.control_period, control_period)
-                and math.isclose(c.input_delay, input_delay)
-            ):
-                return r
-        raise KeyError((controller, path, plant_mass, control_period, input_delay))
-
-    def stable(self, result: CaseResult) -> bool:
-        """The stability criterion of the module docstring."""
-        m = result.metrics
-        if m["status"] not in ("success", "out_of_tolerance") or m["tracking_max_after_0.5s_m"] is None:
-            return False
-        nominal = self.find(result.case.controller, result.case.path).metrics
-        return bool(
-            m["tracking_max_after_0.5s_m"] < TRACKING_LIMIT
-            and m["force_error_max_after_0.5s_N"] < nominal["force_error_max_after_0.5s_N"] + FORCE_LIMIT
-        )
-
-    @property
-    def controllers(self) -> list[str]:
-        return list(dict.fromkeys(r.case.controller for r in self.results))
-
-    def rows(self) -> list[dict]:
-        """comparison.csv: one row per controller x path x condition."""
-        return [{**r.metrics, "stable": self.stable(r)} for r in self.results]
-
-    def stability(self, controller: str) -> tuple[list[float], list[float], np.ndarray]:
-        """(periods, delays, stable[period, delay]) on the circle; nominal included."""
-        periods = sorted(
-            {
-                r.case.control_period
-                for r in self.results
-                if r.case.controller == controller
-                and r.case.path == "circle"
-                and r.case.plant_mass == NOMINAL_MASS
-            }
-        )
-        delays = sorted(
-            {
-                r.case.input_delay
-                for r in self.results
-                if r.case.controller == controller
-                and r.case.path == "circle"
-                and r.case.plant_mass == NOMINAL_MASS
-            }
-        )
-        grid = np.zeros((len(periods), len(delays)), bool)
-        for i, p in enumerate(periods):
-            for j, d in enumerate(delays):
-                try:
-                    grid[i, j] = self.stable(self.find(controller, "circle", control_period=p, input_delay=d))
-                except KeyError:
-                    grid[i, j] = False
-        return periods, delays, grid
-
-    def ran(self, controller: str) -> np.ndarray:
-        """ran[period, delay] on :meth:`stability`'s grid: whether that cell was run (the
-        remedies run only two lines of it; a cell not run is not "unstable")."""
-        periods, delays, _ = self.stability(controller)
-        run = {
-            (round(r.case.control_period, 9), round(r.case.input_delay, 9))
-            for r in self.results
-            if r.case.controller == controller
-            and r.case.path == "circle"
-            and r.case.plant_mass == NOMINAL_MASS
-        }
-        return np.array(
-            [[(round(p, 9), round(d, 9)) in run for d in delays] for p in periods], dtype=bool
-        ).reshape(len(periods), len(delays))
-
-    def largest_stable(self, controller: str) -> tuple[float | None, float | None]:
-        """(largest period stable with no delay, largest delay stable at 1 ms), s."""
-        periods, delays, grid = self.stability(controller)
-        no_delay = [p for i, p in enumerate(periods) if grid[i, delays.index(0.0)]]
-        at_1ms = [d for j, d in enumerate(delays) if grid[periods.index(1e-3), j]]
-        return (max(no_delay) if no_delay else None, max(at_1ms) if at_1ms else None)
 
 
 def run_comparison(

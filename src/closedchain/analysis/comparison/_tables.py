@@ -1,0 +1,126 @@
+"""The comparison's results and the report's tables (private: :mod:`.study` is the API).
+
+:class:`Comparison` holds every case's result and answers the report's questions (one
+case's row, the stability criterion of :mod:`.study`'s docstring, the period x delay
+stability map); the criterion's limits live here with it, and :mod:`.study` re-exports
+them all. Units: kg, m, N, s.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+if TYPE_CHECKING:
+    from .study import CaseResult
+
+__all__: list[str] = []
+
+NOMINAL_MASS = 10.0  # kg: the paper's scenarios' nominal mass
+TRACKING_LIMIT = 0.05  # m, after 0.5 s
+FORCE_LIMIT = 1.0  # N, after 0.5 s
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """All case results, with the tables the report needs; ``extras``: the figures' own
+    runs by name (:mod:`.extras`: the friction margins, the actuator loss), empty unless
+    :func:`~.study.run_comparison` was asked for them."""
+
+    results: list[CaseResult]
+    extras: dict = dataclasses.field(default_factory=dict)
+
+    def find(
+        self,
+        controller: str,
+        path: str,
+        *,
+        plant_mass=NOMINAL_MASS,
+        control_period=1e-3,
+        input_delay=0.0,
+        plant="reduced",
+    ) -> CaseResult:
+        for r in self.results:
+            c = r.case
+            if (
+                (c.controller, c.path, c.plant) == (controller, path, plant)
+                and math.isclose(c.plant_mass, plant_mass)
+                and math.isclose(c.control_period, control_period)
+                and math.isclose(c.input_delay, input_delay)
+            ):
+                return r
+        raise KeyError((controller, path, plant_mass, control_period, input_delay))
+
+    def stable(self, result: CaseResult) -> bool:
+        """The stability criterion of :mod:`.study`'s docstring."""
+        m = result.metrics
+        if m["status"] not in ("success", "out_of_tolerance") or m["tracking_max_after_0.5s_m"] is None:
+            return False
+        nominal = self.find(result.case.controller, result.case.path).metrics
+        return bool(
+            m["tracking_max_after_0.5s_m"] < TRACKING_LIMIT
+            and m["force_error_max_after_0.5s_N"] < nominal["force_error_max_after_0.5s_N"] + FORCE_LIMIT
+        )
+
+    @property
+    def controllers(self) -> list[str]:
+        return list(dict.fromkeys(r.case.controller for r in self.results))
+
+    def rows(self) -> list[dict]:
+        """comparison.csv: one row per controller x path x condition."""
+        return [{**r.metrics, "stable": self.stable(r)} for r in self.results]
+
+    def stability(self, controller: str) -> tuple[list[float], list[float], np.ndarray]:
+        """(periods, delays, stable[period, delay]) on the circle; nominal included."""
+        periods = sorted(
+            {
+                r.case.control_period
+                for r in self.results
+                if r.case.controller == controller
+                and r.case.path == "circle"
+                and r.case.plant_mass == NOMINAL_MASS
+            }
+        )
+        delays = sorted(
+            {
+                r.case.input_delay
+                for r in self.results
+                if r.case.controller == controller
+                and r.case.path == "circle"
+                and r.case.plant_mass == NOMINAL_MASS
+            }
+        )
+        grid = np.zeros((len(periods), len(delays)), bool)
+        for i, p in enumerate(periods):
+            for j, d in enumerate(delays):
+                try:
+                    grid[i, j] = self.stable(self.find(controller, "circle", control_period=p, input_delay=d))
+                except KeyError:
+                    grid[i, j] = False
+        return periods, delays, grid
+
+    def ran(self, controller: str) -> np.ndarray:
+        """ran[period, delay] on :meth:`stability`'s grid: whether that cell was run (the
+        remedies run only two lines of it; a cell not run is not "unstable")."""
+        periods, delays, _ = self.stability(controller)
+        run = {
+            (round(r.case.control_period, 9), round(r.case.input_delay, 9))
+            for r in self.results
+            if r.case.controller == controller
+            and r.case.path == "circle"
+            and r.case.plant_mass == NOMINAL_MASS
+        }
+        return np.array(
+            [[(round(p, 9), round(d, 9)) in run for d in delays] for p in periods], dtype=bool
+        ).reshape(len(periods), len(delays))
+
+    def largest_stable(self, controller: str) -> tuple[float | None, float | None]:
+        """(largest period stable with no delay, largest delay stable at 1 ms), s."""
+        periods, delays, grid = self.stability(controller)
+        no_delay = [p for i, p in enumerate(periods) if grid[i, delays.index(0.0)]]
+        at_1ms = [d for j, d in enumerate(delays) if grid[periods.index(1e-3), j]]
+        return (max(no_delay) if no_delay else None, max(at_1ms) if at_1ms else None)
