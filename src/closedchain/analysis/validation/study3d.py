@@ -42,6 +42,8 @@ import numpy as np
 from ...errors import ParameterError
 from ...model.internal3d import internal_names_3d
 from ..batch import run_many_calls
+from ._checks3d import UNITS as UNITS  # re-exported
+from ._checks3d import Check
 from ..scenario3d import PLANTS_3D, Scenario3D, ScenarioRun3D, run_scenario_3d
 
 __all__ = ["BOUNDS", "Bound", "Check", "ENGINES", "Validation3D", "available_plants_3d", "run_validation_3d"]
@@ -133,66 +135,6 @@ BOUNDS = {
     ("mujoco vs pinocchio", "wrench_force_difference_N"): Bound(relative=MUJOCO_WRENCH, scale="F"),
     ("mujoco vs pinocchio", "wrench_moment_difference_Nm"): Bound(relative=MUJOCO_WRENCH, scale="M"),
 }
-UNITS = {"m": "m", "rad": "rad", "N": "N", "Nm": "N m"}
-
-
-@dataclass(frozen=True)
-class Check:
-    """One compared quantity: scenario, compared ("mujoco vs reduced", "mujoco vs
-    pinocchio", or a plant for its own closure), quantity (its name ends in its unit),
-    value (None: not defined), bound (same unit), bound_text (how it is made).
-
-    Attributes
-    ----------
-    scenario : str
-        The scenario's name.
-    compared : str
-        ``"mujoco vs reduced"``, ``"mujoco vs pinocchio"``, or a plant for its own closure.
-    quantity : str
-        Its name ends in its unit (``_m``, ``_rad``, ``_N``, ``_Nm``).
-    value : float, optional
-        The largest difference over the common samples (None: not defined).
-    bound : float
-        Same unit.
-    bound_text : str
-        How the bound is made (:meth:`Bound.text`).
-    """
-
-    scenario: str
-    compared: str
-    quantity: str
-    value: float | None
-    bound: float
-    bound_text: str
-
-    @property
-    def unit(self) -> str:
-        return UNITS[self.quantity.rsplit("_", 1)[1]]
-
-    @property
-    def verdict(self) -> str:
-        if self.value is None:
-            return "n/a"
-        return "within" if self.value <= self.bound else "exceeds"
-
-    def row(self) -> dict:
-        """The check as a CSV/JSON row (the columns of ``agreement3d.csv``).
-
-        Returns
-        -------
-        dict
-            scenario, compared, quantity, unit, value, bound, bound_rule, verdict.
-        """
-        return {
-            "scenario": self.scenario,
-            "compared": self.compared,
-            "quantity": self.quantity,
-            "unit": self.unit,
-            "value": self.value,
-            "bound": self.bound,
-            "bound_rule": self.bound_text,
-            "verdict": self.verdict,
-        }
 
 
 def available_plants_3d() -> tuple[str, ...]:
