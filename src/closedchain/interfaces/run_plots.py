@@ -9,9 +9,7 @@ signals are drawn as held steps ending at the run's last instant; full ranges ar
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
-from typing import Any
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -19,6 +17,8 @@ from matplotlib.figure import Figure
 from ..analysis.metrics import POSITION_TOLERANCE
 from ..analysis.scenario import ScenarioRun
 from ..trajectories import path_distances
+from ._panel_style import ACTUAL, COLORS, DESIRED, FAILED, _held, mark_failure, time_ticks
+from ._panel_style import LOST as LOST  # re-exported, with the others
 from .drawing import arm_points, object_outline
 
 __all__ = [
@@ -35,79 +35,6 @@ __all__ = [
     "run_overview",
     "time_ticks",
 ]
-
-DESIRED = dict(color="black", lw=3.0, alpha=0.3, solid_capstyle="butt", label="desired")
-ACTUAL = dict(color="tab:red", lw=1.1, label="actual")
-FAILED: dict[str, Any] = dict(color="crimson", lw=1.2, ls="-.")
-LOST = dict(color="tab:purple", lw=1.2, ls="--")
-COLORS = (
-    "tab:blue",
-    "tab:green",
-    "tab:orange",
-    "tab:purple",
-    "tab:red",
-    "tab:brown",
-    "tab:pink",
-    "tab:gray",
-    "tab:olive",
-    "tab:cyan",
-)
-
-
-def _held(time: np.ndarray, values: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(t, v) of a held desired signal for a ``steps-post`` plot over [t_0, t_N]: the last
-    sample's value holds after the run (the trajectory's value just after t_N), so the
-    last step carries the previous sample's value to t_N (no drop at the last sample)."""
-    if len(time) < 2:
-        return time, values
-    return time, np.concatenate([values[:-1], values[-2:-1]])
-
-
-def time_ticks(duration: float) -> float:
-    """A round interval (s) giving 5 to 10 marks over ``duration``.
-
-    Parameters
-    ----------
-    duration : float
-        s.
-
-    Returns
-    -------
-    float
-        1, 2 or 5 times a power of ten, s.
-    """
-    step = 10.0 ** math.floor(math.log10(max(duration, 1e-9) / 5))
-    for factor in (1, 2, 5, 10):
-        if duration / (factor * step) <= 10:
-            return factor * step
-    return 10 * step
-
-
-def mark_failure(ax, run: ScenarioRun) -> None:
-    """A failed run: a vertical line at its failure time, labelled (time axes); a scenario's
-    actuator failure: a dashed line at its time.
-
-    Parameters
-    ----------
-    ax : matplotlib.axes.Axes
-        Drawn on.
-    run : ScenarioRun
-        The run.
-    """
-    lost = getattr(run.scenario, "actuator_failure", None)
-    if lost is not None:
-        ax.axvline(
-            lost.time,
-            **LOST,
-            label=f"joint {lost.joint} lost ({lost.mode.value}) at "
-            f"{lost.time:g} s{'' if lost.switch else ', no switch'}",
-        )
-    result = run.result
-    if result.completed or not len(result.time):
-        return
-    when = result.failure.time_s if result.failure is not None else float(result.time[-1])
-    criterion = result.failure.criterion.value if result.failure is not None else "failed"
-    ax.axvline(when, **FAILED, label=f"FAILED at {when:.3g} s ({criterion})")
 
 
 def plot_path(ax, run: ScenarioRun, *, draw_linkage: bool = True) -> None:
