@@ -9,6 +9,16 @@ import numpy as np
 
 from ...control.sampled import force_loop_radius, loop_radii, sampled_outer_loop
 from ..reproduction.claims import FAILS, HOLDS, Claim
+from ._claims import (
+    PATHS,
+    _claim_leader_follower,
+    _claim_lqr,
+    _claim_minimum_norm,
+    _claim_qp,
+)
+from ._claims import DEGRADES as DEGRADES  # the criteria, re-exported
+from ._claims import LARGE_FORCE as LARGE_FORCE
+from ._render import _fmt, _limit, _offset_lines
 from .extras import extras_lines
 from .study import (
     CONTROLLERS,
@@ -16,7 +26,6 @@ from .study import (
     FORCE_LIMIT,
     NO_MASS_SWEEP,
     PERIODS,
-    REMEDIES,
     TIMING_ONLY,
     TRACKING_LIMIT,
     Comparison,
@@ -53,20 +62,6 @@ def force_loops_stable(gains, period: float, delay: float) -> bool:
     """Whether every force channel (one gain each, :func:`force_loop_stable`) is stable:
     after the linearization the channels are decoupled, so the map is their intersection."""
     return all(force_loop_stable(k, period, delay) for k in dict.fromkeys(gains))
-
-
-PATHS = ("line", "circle", "figure_eight")
-LARGE_FORCE = 0.5  # N: RMS |F_I - F_I,d| above this (over a quarter of |F_I,d| = 1.8 N)
-# counts as "large or arbitrary"
-DEGRADES = 3.0  # x: LQR's error away from its operating point vs the paper's
-
-
-def _fmt(value, scale=1.0, digits=3) -> str:
-    return "n/a" if value is None else f"{value * scale:.{digits}g}"
-
-
-def _limit(value) -> str:
-    return f"{value:g}" if np.ndim(value) == 0 else "/".join(f"{v:g}" for v in value)
 
 
 def predicted_map(name: str, periods, delays) -> np.ndarray:
@@ -148,78 +143,6 @@ def comparison_claims(comparison: Comparison) -> list[Claim]:
     return claims
 
 
-def _nominal(comparison, controller, path):
-    return comparison.find(controller, path).metrics
-
-
-def _claim_minimum_norm(comparison: Comparison) -> Claim:
-    rms = [_nominal(comparison, "minimum_norm", p)["force_rms_after_0.1s_N"] for p in PATHS]
-    paper = [_nominal(comparison, "paper", p)["force_rms_after_0.1s_N"] for p in PATHS]
-    return Claim(
-        "A-1",
-        "Sec. I.B",
-        "When the trajectory errors determine the force distribution, large internal forces can result.",
-        f"minimum-norm computed torque: RMS |F_I - F_I,d| after 0.1 s = "
-        f"{', '.join(f'{v:.2f}' for v in rms)} N (line, circle, figure-eight); the paper's "
-        f"controller: {', '.join(f'{v:.4f}' for v in paper)} N",
-        HOLDS if min(rms) > LARGE_FORCE else FAILS,
-        f"Criterion: RMS force error above {LARGE_FORCE:g} N (over a quarter of |F_I,d|) on "
-        "every path. The minimum-norm torques leave the squeeze to whatever the "
-        "pseudo-inverse gives.",
-        {"min_norm_force_rms_N": rms, "paper_force_rms_N": paper},
-    )
-
-
-def _claim_leader_follower(comparison: Comparison) -> Claim:
-    rms = [_nominal(comparison, "leader_follower", p)["force_rms_after_0.1s_N"] for p in PATHS]
-    return Claim(
-        "A-2",
-        "Sec. I.B",
-        "This is also true when the arms are a master (leader) and a "
-        "slave (follower): large or arbitrary internal forces.",
-        f"leader-follower: RMS |F_I - F_I,d| after 0.1 s = {', '.join(f'{v:.3f}' for v in rms)} N",
-        HOLDS if min(rms) > LARGE_FORCE else FAILS,
-        f"Criterion: RMS force error above {LARGE_FORCE:g} N on every path. The follower's "
-        "impedance turns every tracking error into squeeze: F_I = F_I,d + m (p'' - a_d) "
-        "- 2 K e_p - 2 B e_v.",
-        {"leader_follower_force_rms_N": rms},
-    )
-
-
-def _claim_qp(comparison: Comparison) -> Claim:
-    qp = np.median([_nominal(comparison, "optimal_load", p)["step_time_median_s"] for p in PATHS])
-    paper = np.median([_nominal(comparison, "paper", p)["step_time_median_s"] for p in PATHS])
-    return Claim(
-        "A-3",
-        "Sec. I.B",
-        "Optimal load distribution (a linear program in [18]) is computationally prohibitive.",
-        f"QP load distribution: {1e6 * qp:.0f} us per control step against {1e6 * paper:.0f} us "
-        f"for the paper's controller ({qp / paper:.2f}x)",
-        HOLDS if qp > 1e-3 else FAILS,
-        "Criterion: more than the 1 ms control period on this machine. A modern QP "
-        "solver makes the optimisation affordable at 1 kHz; the claim is of its time.",
-        {"qp_step_s": float(qp), "paper_step_s": float(paper)},
-    )
-
-
-def _claim_lqr(comparison: Comparison) -> Claim:
-    lqr = {p: _nominal(comparison, "lqr", p)["tracking_max_after_0.5s_m"] for p in PATHS}
-    paper = {p: _nominal(comparison, "paper", p)["tracking_max_after_0.5s_m"] for p in PATHS}
-    ratio = {p: lqr[p] / paper[p] for p in PATHS}
-    return Claim(
-        "A-4",
-        "Sec. III",
-        "Linearization about an operating point [11] leads to "
-        "unacceptable performance at points far away from the operating point.",
-        f"max tracking error after 0.5 s, LQR / paper: "
-        f"{', '.join(f'{p}: {1e3 * lqr[p]:.2f} / {1e3 * paper[p]:.2f} mm' for p in PATHS)}",
-        HOLDS if ratio["figure_eight"] > DEGRADES else FAILS,
-        f"Criterion: on the figure-eight (the largest excursion from the operating point) "
-        f"the LQR's error is more than {DEGRADES:g}x the paper's.",
-        {"lqr_tracking_m": lqr, "paper_tracking_m": paper},
-    )
-
-
 def _claim_delay(comparison: Comparison) -> Claim:
     paper_period, paper_delay = comparison.largest_stable("paper")
     alg_period, alg_delay = comparison.largest_stable("algebraic_force")
@@ -258,42 +181,6 @@ def _claim_delay(comparison: Comparison) -> Claim:
             "force_gains": list(gains),
         },
     )
-
-
-def _offset_lines(comparison: Comparison, masses) -> list[str]:
-    """The mass remedies against the paper's law: max tracking error after 1 s (the steady
-    offset; the line ends at 1 s, its last sample) and the adaptive law's final estimate."""
-    laws = [name for name in ("paper", *REMEDIES) if name in comparison.controllers]
-    if not any(name in REMEDIES for name in laws):
-        return []
-    lines = [
-        "### The steady offset and its remedies",
-        "",
-        "Max tracking error after 1 s (mm), "
-        + " / ".join(f"`{n}`" for n in laws)
-        + "; the adaptive law's final mass estimate (kg) in brackets. The offset of the "
-        "paper's law is proportional to the mass error; integral action and mass "
-        "adaptation remove it (`closedchain.control.integral`, `.adaptive`).",
-        "",
-        "| path | " + " | ".join(f"{m:g} kg" for m in masses) + " |",
-        "|---|" + "---|" * len(masses),
-    ]
-    for path in ("line", "circle"):
-        cells = []
-        for mass in masses:
-            values, estimate = [], None
-            for name in laws:
-                try:
-                    m = comparison.find(name, path, plant_mass=mass).metrics
-                except KeyError:
-                    values.append("-")
-                    continue
-                done = m["status"] in ("success", "out_of_tolerance")
-                values.append(_fmt(m.get("tracking_max_after_1s_m"), 1e3) if done else "lost")
-                estimate = m.get("final_mass_estimate_kg") if name == "adaptive" else estimate
-            cells.append(" / ".join(values) + (f" ({estimate:.4g})" if estimate is not None else ""))
-        lines.append(f"| {path} | " + " | ".join(cells) + " |")
-    return lines + [""]
 
 
 def render_comparison(
