@@ -320,10 +320,15 @@ class CompiledClosedLoop:
             limits=limits,
             errors=errors,
         )
-        result = loop_result(self, run, poses, internal_d, end, message, failure, exact_condition)
+        result = self._result(run, poses, internal_d, end, message, failure, exact_condition)
         if controlled is not None:
             result = dataclasses.replace(result, internal_controlled=controlled[:end])
         return judge(result, limits)
+
+    def _result(self, run, poses, internal_d, end, message, failure, exact_condition) -> SimulationResult:
+        """The run's result (:func:`._compiled_rollout.loop_result`); a hook that subclasses
+        override (:class:`~.compiled_torque.CompiledTorqueLoop` zeroes ``torque_rate``)."""
+        return loop_result(self, run, poses, internal_d, end, message, failure, exact_condition)
 
     def _measured(self, x0) -> np.ndarray:
         """The controller's state [q, q_dot, tau] at the chart state x0."""
