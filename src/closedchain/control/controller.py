@@ -9,26 +9,32 @@ its own :class:`~closedchain.model.Mechanism` (nominal masses), apart from the p
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Callable, Protocol
 
 import numpy as np
 
-from .._checks import (as_vector, callable_of_t, has_methods, instance_of, mass_scale_note,
-                       positive)
+from .._checks import as_vector, callable_of_t, has_methods, instance_of, positive
 from ..errors import SingularConfigurationError
 from ..model._linalg import condition_numbers
 from ..model._ops import wrap_angle
 from ..model.mechanism import Mechanism
 from ..trajectories import Trajectory, TrajectorySample
+from ._conditioning import _MassNote, rank_loss
 from .feedback import LinearizingFeedback
 from .outer_loop import ChannelGains, OuterLoop, outer_inputs
 from .outputs import ChannelKind, ExtendedSystem, as_mechanism
 from .reference import ChannelReference, ConstantForce, ReferenceGenerator, checked_setpoints
 
-__all__ = ["ConstantForce", "ControlOutput", "Controller", "DEFAULT_COND_LIMIT", "TrajectoryForceController",
-           "condition_number", "rank_loss"]
+__all__ = [
+    "ConstantForce",
+    "ControlOutput",
+    "Controller",
+    "DEFAULT_COND_LIMIT",
+    "TrajectoryForceController",
+    "condition_number",
+    "rank_loss",
+]
 
 #: Largest condition number of Phi accepted before the controller refuses to act. The
 #: paper's paths stay below ~2e2 (the line's start, a near-folded left elbow, is the
@@ -136,33 +142,8 @@ def condition_number(matrix) -> float:
     return float(condition_numbers(np.asarray(matrix, dtype=float)[None])[0])
 
 
-def rank_loss(matrix, names) -> list[str]:
-    """The outputs that lose rank in a matrix whose rows are outputs.
-
-    Those whose share of the left singular vector of the smallest singular value exceeds
-    1/sqrt(2 n).
-
-    Parameters
-    ----------
-    matrix : array_like, shape (n, n)
-    names : sequence of str, shape (n,)
-        The outputs' names.
-
-    Returns
-    -------
-    list of str
-        All of them for a non-finite matrix.
-    """
-    matrix = np.asarray(matrix, dtype=float)
-    if not np.all(np.isfinite(matrix)):
-        return list(names)
-    left, _, _ = np.linalg.svd(matrix)
-    weights = np.abs(left[:, -1])
-    return [name for name, w in zip(names, weights) if w > 1.0 / np.sqrt(2 * len(names))]
-
-
 @dataclass(frozen=True)
-class TrajectoryForceController:
+class TrajectoryForceController(_MassNote):
     """u = alpha(x) + beta(x) v with v from pole placement (Yun & Kumar 1991, Fig. 3).
 
     For an object path, an internal-force set-point and (redundant chains) self-motion
@@ -193,7 +174,7 @@ class TrajectoryForceController:
         output whose relative degree does not fit.
     """
 
-    model: Mechanism                # (a FiveBar too: made a Mechanism at init)
+    model: Mechanism  # (a FiveBar too: made a Mechanism at init)
     trajectory: Trajectory
     outer_loop: OuterLoop = field(default_factory=OuterLoop)
     force_setpoint: Callable = field(default_factory=ConstantForce)
@@ -207,8 +188,12 @@ class TrajectoryForceController:
 
     def __post_init__(self):
         object.__setattr__(self, "model", as_mechanism(self.model))
-        has_methods(self.trajectory, ("sample",), "trajectory",
-                    "a trajectory (Line, Circle, CallableTrajectory: sample(t))")
+        has_methods(
+            self.trajectory,
+            ("sample",),
+            "trajectory",
+            "a trajectory (Line, Circle, CallableTrajectory: sample(t))",
+        )
         instance_of(self.outer_loop, OuterLoop, "outer_loop")
         callable_of_t(self.force_setpoint, "force_setpoint", "ConstantForce((1.0, 1.5))")
         object.__setattr__(self, "cond_limit", positive(self.cond_limit, "cond_limit", "-"))
@@ -217,14 +202,18 @@ class TrajectoryForceController:
         names = [c.name for c in system.channels if c.kind is ChannelKind.INTERNAL]
         setpoint = checked_setpoints(system, self.force_setpoint, self.self_motion_setpoint)
         object.__setattr__(self, "self_motion_setpoint", setpoint)
-        gains = self.outer_loop.channel_gains(system.count(ChannelKind.MOTION), len(names),
-                                              system.count(ChannelKind.SELF_MOTION))
+        gains = self.outer_loop.channel_gains(
+            system.count(ChannelKind.MOTION), len(names), system.count(ChannelKind.SELF_MOTION)
+        )
         object.__setattr__(self, "motion", system.motion)
         object.__setattr__(self, "internal_forces", system.internal_forces)
         object.__setattr__(self, "linearization", linearization)
         object.__setattr__(self, "gains", gains)
-        object.__setattr__(self, "reference", ReferenceGenerator(
-            system, self.trajectory, self.force_setpoint, setpoint, self.cond_limit))
+        object.__setattr__(
+            self,
+            "reference",
+            ReferenceGenerator(system, self.trajectory, self.force_setpoint, setpoint, self.cond_limit),
+        )
 
     @property
     def system(self) -> ExtendedSystem:
@@ -262,8 +251,11 @@ class TrajectoryForceController:
         if not cond < self.cond_limit:
             q = x[self.system.layout.q]
             names = [c.name for c in self.system.channels]
-            why = ("Phi is not finite: the closure is lost" if not np.all(np.isfinite(phi))
-                   else "an arm is stretched or folded")
+            why = (
+                "Phi is not finite: the closure is lost"
+                if not np.all(np.isfinite(phi))
+                else "an arm is stretched or folded"
+            )
             if np.all(np.isfinite(phi)):
                 note = self.mass_note(x, name="the controller's object_mass")
                 why = note if note else why
@@ -271,42 +263,9 @@ class TrajectoryForceController:
                 f"t = {t:.6g} s: decoupling matrix Phi is singular at theta = "
                 f"({', '.join(f'{a:.6g}' for a in q)}) rad: cond(Phi) = {cond:.3g} > limit "
                 f"{self.cond_limit:.3g} ({why}; outputs losing rank: "
-                f"{', '.join(rank_loss(phi, names))})")
+                f"{', '.join(rank_loss(phi, names))})"
+            )
         return cond
-
-    def mass_note(self, x, *, name: str = "object_mass") -> str | None:
-        """The model's object mass named as the cause of an ill-conditioned Phi, if it is.
-
-        When the same state with a mass that balances the motion and force rows is fine
-        (:func:`~closedchain._checks.mass_scale_note`). Derives the linearization at that
-        mass: for error messages only.
-
-        Parameters
-        ----------
-        x : array_like, shape (3 n_q,)
-            [q, q_dot, tau]: rad, rad/s, N m.
-        name : str
-            How the mass is named.
-
-        Returns
-        -------
-        str or None
-            The note; None when the geometry is the cause.
-        """
-        system = self.system
-        mechanism = system.mechanism
-        rows = list(system.third_order) + list(system.internal)
-        x = np.asarray(x, dtype=float)
-
-        def phi_at(mass):
-            model = dataclasses.replace(mechanism, object=dataclasses.replace(
-                mechanism.object, mass=mass))
-            phi = LinearizingFeedback(ExtendedSystem(model, system.motion,
-                                                     system.internal_forces)).Phi(x)
-            return phi[rows]
-        motion = len(system.third_order)
-        return mass_scale_note(phi_at, float(mechanism.object.mass), self.cond_limit, name,
-                               split=(motion, motion + len(system.internal)))
 
     def law(self, x, reference: ChannelReference, phi, drift, z) -> tuple[np.ndarray, np.ndarray]:
         """The law, eq. (14) with the outer loop of Section IV.B, at the state x.
@@ -332,12 +291,19 @@ class TrajectoryForceController:
         """
         system, layout = self.system, self.linearization.layout
         angular = np.array([system.channels[i].angular for i in system.third_order])
-        y = z[layout.third]                                   # (n_third, 3): y, y', y''
+        y = z[layout.third]  # (n_third, 3): y, y', y''
         error = reference.third[0] - y[:, 0]
         error = np.where(angular, wrap_angle(error), error)
         v_third, v_force = outer_inputs(
-            self.gains, error, reference.third[1] - y[:, 1], reference.third[2] - y[:, 2],
-            reference.third[3], z[layout.internal], reference.internal[0], reference.internal[1])
+            self.gains,
+            error,
+            reference.third[1] - y[:, 1],
+            reference.third[2] - y[:, 2],
+            reference.third[3],
+            z[layout.internal],
+            reference.internal[0],
+            reference.internal[1],
+        )
         v = np.empty(len(drift))
         v[system.third_order] = v_third
         v[system.internal] = v_force
@@ -371,8 +337,15 @@ class TrajectoryForceController:
         cond = self.check_conditioning(t, x, phi)
         reference = self.reference.sample(t)
         u, v = self.law(x, reference, phi, drift, z)
-        return ControlOutput(reference.sample, reference.internal[0], u=u, condition_number=cond,
-                             v=v, z=z, outputs_desired=reference.third)
+        return ControlOutput(
+            reference.sample,
+            reference.internal[0],
+            u=u,
+            condition_number=cond,
+            v=v,
+            z=z,
+            outputs_desired=reference.third,
+        )
 
     def __call__(self, t: float, x) -> np.ndarray:
         """Torque rates at a time and state: ``evaluate(t, x).u``.

@@ -29,15 +29,21 @@ from __future__ import annotations
 import numpy as np
 
 from .._types import Vector
-from ._closure_parts import (REACH_MARGIN, _pin_pair, _polar, _pose_arm, _segment, _two_link,
-                             _unpack_chart)
+from ._closure_parts import REACH_MARGIN, _ChartLayout, _pin_pair, _polar, _pose_arm, _segment, _two_link
 from ._linalg import inverse_small
 from ._ops import NUMPY, ops_for
 from .mechanism import Arm, GraspKind, Mechanism, PointObject
 from .planar import ArmState, grasp_point_terms, rotate
 
-__all__ = ["Chart", "REACH_MARGIN", "arm_branches", "arm_inverse_kinematics", "free_joints",
-           "pose_from_joints", "pose_rates_from_joints"]
+__all__ = [
+    "Chart",
+    "REACH_MARGIN",
+    "arm_branches",
+    "arm_inverse_kinematics",
+    "free_joints",
+    "pose_from_joints",
+    "pose_rates_from_joints",
+]
 
 
 def free_joints(mechanism: Mechanism, arm: Arm) -> list[int]:
@@ -58,8 +64,9 @@ def free_joints(mechanism: Mechanism, arm: Arm) -> list[int]:
     return [k for k in range(arm.joint_count) if k not in fixed]
 
 
-def arm_inverse_kinematics(arm: Arm, kind: GraspKind, target: Vector, free: list[int], fixed: Vector,
-                           *, what: str = "grasp point") -> list[Vector]:
+def arm_inverse_kinematics(
+    arm: Arm, kind: GraspKind, target: Vector, free: list[int], fixed: Vector, *, what: str = "grasp point"
+) -> list[Vector]:
     """Joint angles of ``arm`` putting its tip at ``target`` (see the module docstring).
 
     Parameters
@@ -105,7 +112,7 @@ def arm_inverse_kinematics(arm: Arm, kind: GraspKind, target: Vector, free: list
         after = 0.0
         for k in range(j3 + 1, n):
             after = after + q[k] + arm.joint_offsets[k]
-        theta3 = target[2] - after                  # absolute angle of link j3
+        theta3 = target[2] - after  # absolute angle of link j3
         s3, _ = _segment(arm, q, j3, n, ops)
         reach = rotate(ops, ops.cos(theta3), ops.sin(theta3), s3)
         point = (target[0] - reach[0], target[1] - reach[1])
@@ -149,8 +156,7 @@ def arm_branches(mechanism: Mechanism, q: Vector) -> np.ndarray:
         kind = mechanism.grasp_of(arm.name).kind
         j1, j2 = free[0], free[1]
         s1, delta12 = _segment(arm, angles, j1, j2, NUMPY)
-        s2, _ = _segment(arm, angles, j2, arm.joint_count if kind is GraspKind.PIN else free[2],
-                         NUMPY)
+        s2, _ = _segment(arm, angles, j2, arm.joint_count if kind is GraspKind.PIN else free[2], NUMPY)
         (_, g1), (_, g2) = _polar(s1, NUMPY), _polar(s2, NUMPY)
         psis.append(angles[j2] + arm.joint_offsets[j2] + delta12 + g2 - g1)
     return np.array(psis, dtype=float)
@@ -240,7 +246,7 @@ def pose_rates_from_joints(mechanism: Mechanism, q: Vector, q_dot: Vector, pose:
     return [v1[0] + omega * r[1], v1[1] - omega * r[0], omega]
 
 
-class Chart:
+class Chart(_ChartLayout):
     """The reduced plant's independent coordinates s (size: the mobility) and the closure.
 
     Layout: the object pose then the self-motion joints (``Mechanism.coordinates`` None),
@@ -263,7 +269,7 @@ class Chart:
         self.arm = mechanism.coordinates
         motion = [j for j in mechanism.self_motion]
         if self.arm is None:
-            pose_names = ["x", "y", "angle"][:mechanism.object.pose_size]
+            pose_names = ["x", "y", "angle"][: mechanism.object.pose_size]
             self.names = tuple(pose_names + motion)
         else:
             arm = mechanism.arm(self.arm)
@@ -271,8 +277,6 @@ class Chart:
         self.size = len(self.names)
         self.motion_indices = [mechanism.joint_index(j) for j in motion]
         self.free = {a.name: free_joints(mechanism, a) for a in mechanism.arms}
-
-    _unpack = _unpack_chart
 
     def configuration(self, s: Vector, *, what: str = "object pose"):
         """The configuration at chart coordinates s (any back-end).
@@ -310,8 +314,7 @@ class Chart:
             fixed = [q[k] if q[k] is not None else 0.0 for k in range(sl.start, sl.stop)]
             # a rigid object's grasp points are not its pose: say which point is out of reach
             where = what if mech.object.pose_size == 2 else f"{what}: its {arm.name} grasp point"
-            solved = arm_inverse_kinematics(arm, grasp.kind, target, self.free[arm.name], fixed,
-                                            what=where)
+            solved = arm_inverse_kinematics(arm, grasp.kind, target, self.free[arm.name], fixed, what=where)
             q[sl] = solved
         return q, pose
 
@@ -348,53 +351,14 @@ class Chart:
             st = ArmState(arm, q[sl])
             jac = st.tip_jacobian(grasp.kind)
             free = self.free[arm.name]
-            twist = [sum(g_t[r][c] * pose_dot[c] for c in range(mech.object.pose_size))
-                     for r in range(len(jac))]
+            twist = [
+                sum(g_t[r][c] * pose_dot[c] for c in range(mech.object.pose_size)) for r in range(len(jac))
+            ]
             for k in range(arm.joint_count):
                 if k not in free:
                     twist = [twist[r] - jac[r][k] * q_dot[sl.start + k] for r in range(len(jac))]
-            inverse = inverse_small(ops.matrix([[jac[r][k] for k in free]
-                                                for r in range(len(jac))]))
+            inverse = inverse_small(ops.matrix([[jac[r][k] for k in free] for r in range(len(jac))]))
             solved = inverse @ ops.vector(twist)
             for i, k in enumerate(free):
                 q_dot[sl.start + k] = solved[i]
         return q_dot, pose_dot
-
-    def from_configuration(self, q: Vector, pose: Vector) -> list:
-        """Chart coordinates of a configuration: the inverse of :meth:`configuration`.
-
-        Parameters
-        ----------
-        q : sequence, shape (n_q,)
-            Joint angles, rad.
-        pose : sequence, shape (pose_size,)
-            Object pose, m [, rad].
-
-        Returns
-        -------
-        list, shape (mobility,)
-            s.
-        """
-        if self.arm is None:
-            head = list(pose)
-        else:
-            head = [q[k] for k in range(*self.mechanism.joint_slice(self.arm).indices(len(q)))]
-        return head + [q[k] for k in self.motion_indices]
-
-    def acceleration(self, q_ddot: Vector, pose_ddot: Vector) -> list:
-        """Chart accelerations from all joints' and the object's accelerations.
-
-        Parameters
-        ----------
-        q_ddot : sequence, shape (n_q,)
-            rad/s^2.
-        pose_ddot : sequence, shape (pose_size,)
-            m/s^2 [, rad/s^2].
-
-        Returns
-        -------
-        list, shape (mobility,)
-            s''.
-        """
-        return self.from_configuration(q_ddot, pose_ddot)
-
