@@ -1,21 +1,257 @@
 """Private helpers of :mod:`closedchain.analysis.sweep_engine` (the public module is the API):
-the per-process engines (one per scenario) and the warm-up of one, a run's row before its
-rollout, and the full rollout's tolerances and numpy metrics."""
+the per-process engines (one per scenario: its compiled rollouts and reference tables) and
+the warm-up of one, a run's row before its rollout, and the full rollout's tolerances and
+numpy metrics."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import threading
+from dataclasses import dataclass, field
+from types import SimpleNamespace
 from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
+from ..control import ConstantForce, TrajectoryForceController
+from ..control.augmented import integral_channel_gains
+from ..control.compiled import Scan, build_library, load_library
+from ..control.inertial import FIRST_MOMENT_PARAMETERS, INERTIAL_PARAMETERS
+from ..control.outputs import ChannelKind, ExtendedSystem
 from ..simulation.compiled_checks import tolerance_message
+from ..simulation.compiled_loop import reference_table
+from ..simulation.compiled_step import (
+    StepLayout,
+    compiled_start,
+    gain_vector,
+    start_function,
+    step_function,
+    step_library,
+    with_object_mass,
+)
+from ..simulation.plants import make_plant
+from ..simulation.reduced_plant import ReducedPlant
+from ..simulation.simulate import delay_periods
 from .metrics import FORCE_AFTER, TRACKING_AFTER
-from .sweep_spec import METRICS, RunParameters
+from .sweep_spec import METRICS, RunParameters, parameter_columns
+from .sweep_summary import summary_step_function, windows as window_table
 
 if TYPE_CHECKING:
     from .scenario import Scenario
-    from .sweep_engine import _Engine
+
+
+@dataclass
+class _Engine:
+    """Compiled rollouts and reference tables of one scenario (per process).
+
+    A worker of a distributed sweep gets the libraries and the tables that the main
+    process built (:meth:`state`, :meth:`install`), so it builds no graph and no
+    controller; the controller (whose gains need python-control, ~1 s to import) is built
+    only where a flagged run is checked against it.
+    """
+
+    scenario: Scenario
+    plant: ReducedPlant = field(init=False)
+    system: ExtendedSystem = field(init=False)
+    layout: StepLayout = field(init=False)
+    columns: tuple[str, ...] = field(init=False)  # parameter_columns, made once
+    _controller: TrajectoryForceController | None = None
+    _rollouts: dict = field(default_factory=dict)
+    #: held while a controller or a rollout is built on first use (the threaded sweep's
+    #: threads share this engine: one build, not one per thread)
+    _build_lock: threading.RLock = field(default_factory=threading.RLock, repr=False)
+    _tables: dict = field(default_factory=dict)
+    _plants: dict = field(default_factory=dict)
+    _gains: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        scenario = self.scenario
+        self.plant = make_plant(
+            "reduced",
+            scenario.mechanism,
+            torque_limit=scenario.torque_limit,
+            substeps=scenario.rk4_substeps,
+            method=scenario.method,
+        )
+        self.columns = parameter_columns(scenario)
+        self.system = ExtendedSystem(scenario.controller_model(), scenario.motion, scenario.internal_forces)
+        self.layout = StepLayout.of(
+            self.plant,
+            integral=self.system.count(ChannelKind.MOTION) if scenario.integral is not None else 0,
+            adaptation=len(self.system.third_order)
+            if scenario.adaptation is not None and not scenario.adaptation.inertial
+            else 0,
+            inertial=(
+                len(FIRST_MOMENT_PARAMETERS) if scenario.adaptation.first_moment else len(INERTIAL_PARAMETERS)
+            )
+            if scenario.adaptation is not None and scenario.adaptation.inertial
+            else 0,
+        )
+
+    @property
+    def controller(self) -> TrajectoryForceController:
+        if self._controller is None:
+            with self._build_lock:
+                if self._controller is None:
+                    self._controller = self.scenario.controller()
+        return self._controller
+
+    def layout_for(self, period: float, delay: float) -> StepLayout:
+        """The step's layout of a run at ``period`` with input ``delay`` (s): the scenario's,
+        with a queue of m + 1 pending commands for a delay of m whole periods and a
+        remainder (:func:`~closedchain.simulation.simulate.delay_periods`; one library per
+        m the sweep draws)."""
+        if not delay:
+            return self.layout
+        return dataclasses.replace(self.layout, slots=delay_periods(delay, period)[0] + 1)
+
+    def gains(self, period: float, delay: float = 0.0):
+        """The law's runtime gains (:func:`~closedchain.simulation.compiled_step.
+        gain_vector`) at control ``period`` (s): the scenario's designed outer loop
+        (:meth:`~.scenario.Scenario.designed_outer_loop`; ``gain_design = "sampled"``
+        designs it for each drawn period and input ``delay``, s), per channel of the
+        controller's system, and the integral action's gains from its poles."""
+        if (period, delay) not in self._gains:
+            loop = dataclasses.replace(
+                self.scenario, control_period=period, input_delay=delay
+            ).designed_outer_loop()
+            system, integral = self.system, self.scenario.integral
+            motion = system.count(ChannelKind.MOTION)
+            self._gains[period, delay] = gain_vector(
+                loop.channel_gains(motion, len(system.internal), system.count(ChannelKind.SELF_MOTION)),
+                None if integral is None else integral_channel_gains(integral, loop, motion),
+            )
+        return self._gains[period, delay]
+
+    def state(self) -> dict:
+        """What a worker needs (picklable): the compiled libraries' handles, the tables and
+        the gains of the periods (and delays) designed so far."""
+        return {
+            "libraries": {k: v.handle() for k, v in self._rollouts.items()},
+            "tables": dict(self._tables),
+            "gains": dict(self._gains),
+        }
+
+    def install(self, state: dict) -> None:
+        """Take the libraries (where their files are on this machine), the tables and the
+        gains (a worker then needs neither a controller nor python-control, ~1 s to import,
+        for the outer loop's design)."""
+        for key, handle in state["libraries"].items():
+            library = load_library(handle)
+            if library is not None:
+                self._rollouts.setdefault(key, library)
+        for key, table in state["tables"].items():
+            self._tables.setdefault(key, table)
+        for key, gains in state.get("gains", {}).items():
+            self._gains.setdefault(key, gains)
+
+    def summary_library(self, layout: StepLayout | None = None):
+        """The SUMMARY rollout ``summary(acc0, references, desired, p, windows) -> acc``
+        and ``start``, compiled once for every period and run length (and per ``layout``:
+        default the scenario's, :meth:`layout_for`)."""
+        layout = layout or self.layout
+        key = "summary" if not layout.slots else f"summary_{layout.slots}"
+        if key not in self._rollouts:
+            with self._build_lock:
+                if key not in self._rollouts:
+                    step = step_function(self.plant, self.controller, layout=layout)
+                    self._rollouts[key] = build_library(
+                        [
+                            summary_step_function(self.plant, self.controller, step=step, layout=layout),
+                            start_function(self.plant, self.controller),
+                        ],
+                        scans=[Scan("summary", "summary_step", keep=False)],
+                    )
+        return self._rollouts[key]
+
+    def start(self, layout: StepLayout | None = None):
+        return self.summary_library(layout).fast["start"]
+
+    def initial_state(
+        self, mass: float, pose, force, layout: StepLayout | None = None, inertia: float | None = None
+    ) -> np.ndarray:
+        """x0 (of ``layout``, default the scenario's): at rest at ``pose`` held with
+        internal coordinates ``force`` by the plant of ``mass`` (and ``inertia``, which the
+        statics do not see); raises as simulate() does."""
+        layout = layout or self.layout
+        # the controller only where the layout's estimator starts from its memory (a worker
+        # given the state builds none otherwise)
+        memory = self.controller if layout.adaptation or layout.inertial else None
+        return layout.start_of(
+            memory,
+            compiled_start(
+                self.start(layout),
+                self.plant,
+                lambda: self._start_controller(force),
+                pose,
+                self.scenario.initial_self_motion,
+                force,
+                mass=mass,
+                reference_plant=lambda: self.reference_plant(mass, inertia),
+            ),
+        )
+
+    def rollout(self, layout: StepLayout | None = None):
+        """The FULL rollout: (x0, references, p) -> (x after each step, u, cond, observed)
+        (the compiled loop's library of ``layout``, built on first use)."""
+        layout = layout or self.layout
+        key = "full" if not layout.slots else f"full_{layout.slots}"
+        if key not in self._rollouts:
+            with self._build_lock:
+                if key not in self._rollouts:
+                    self._rollouts[key] = step_library(self.plant, self.controller, layout=layout)
+        return self._rollouts[key].fast["rollout"]
+
+    def summary(self, layout: StepLayout | None = None):
+        """The SUMMARY rollout: (acc0, references, desired, p, windows) -> the final acc."""
+        return self.summary_library(layout).fast["summary"]
+
+    def table(self, period: float, samples: int):
+        """(references (k, size), desired poses (k, pose size), windows (k, 7:
+        :data:`~.sweep_summary.WINDOW`), refused): k = samples, or the first sample the
+        reference generator refused and its error
+        (:func:`~closedchain.simulation.compiled_loop.reference_table`; run_sweep checks
+        the path first, so only a direct run_one meets one)."""
+        key = (period, samples)
+        if key not in self._tables:
+            references, poses, _, refused = reference_table(self.controller, np.arange(samples) * period)
+            time = np.arange(len(references)) * period
+            self._tables[key] = (
+                references,
+                np.ascontiguousarray(poses[:, 0, :]),
+                window_table(time, (TRACKING_AFTER, FORCE_AFTER[0]), self.scenario.limits),
+                refused,
+            )
+        return self._tables[key]
+
+    def references(self, period: float, samples: int, force) -> np.ndarray:
+        """The reference table with the run's constant internal set-point ``force``."""
+        references = self.table(period, samples)[0].copy()
+        start = 4 * len(self.system.third_order)
+        references[:, start : start + len(force)] = force
+        references[:, start + len(force) : start + 2 * len(force)] = 0.0
+        return references
+
+    def reference_plant(self, mass: float, inertia: float | None = None) -> ReducedPlant:
+        """The numeric plant with object mass ``mass`` (kg) and, where given, inertia
+        (kg m^2) (for the start and the checks)."""
+        plant = self._plants.get((mass, inertia))
+        if plant is None:
+            if len(self._plants) > 64:
+                self._plants.clear()
+            plant = self._plants[mass, inertia] = with_object_mass(self.plant, mass, inertia)
+        return plant
+
+    def _start_controller(self, force):
+        """What the reference start reads of a controller: its set-point ``force`` and its
+        internal-force definition (a whole controller per drawn set-point would derive its
+        linearization again, seconds, for the same static torques)."""
+        return SimpleNamespace(
+            force_setpoint=ConstantForce(tuple(map(float, force))),
+            internal_forces=self.system.internal_forces,
+        )
+
 
 _ENGINES: dict = {}
 
@@ -26,8 +262,6 @@ def _engine(scenario: Scenario) -> _Engine:
     if key not in _ENGINES:
         if len(_ENGINES) >= 8:
             _ENGINES.clear()
-        from .sweep_engine import _Engine  # the public module's (it imports this one)
-
         _ENGINES[key] = _Engine(scenario)
     return _ENGINES[key]
 

@@ -11,38 +11,24 @@ A sweep file is a scenario file (see :mod:`.config`) with one more table::
     input_delay = {uniform = [0.0, 0.002]}                 # s, >= 0
     sensor_noise = {angle_std = 1e-4, rate_std = {uniform = [0.0, 2e-3]}}  # rad, rad/s
 
-Every key is optional (a missing one keeps the scenario's value). A value is a
-constant (a number, or a pair for the two 2-vectors) or a one-key table:
-``uniform = [low, high]``, ``normal = [mean, std]`` or ``choice = [v1, v2, ...]``
-(for the pairs, low/high/mean/std may each be a number or a pair).
-``sensor_noise`` is white Gaussian noise added to every measured joint angle
-(std ``angle_std``) and rate (std ``rate_std``) the controller sees at each
-sample; the plant itself is noise-free. Each std is drawn once per run (a
-constant or a uniform/choice distribution, >= 0).
+Every key is optional (a missing one keeps the scenario's value). A value is a constant (a
+number, or a list for the two vectors: pose_size initial coordinates, n_int set-points; a
+pair on the paper's five-bar) or a one-key table: ``uniform = [low, high]``,
+``normal = [mean, std]`` or ``choice = [v1, v2, ...]`` (for the vectors, low/high/mean/std
+may each be a number or a list). ``sensor_noise`` is white Gaussian noise added to every
+measured joint angle (std ``angle_std``) and rate (std ``rate_std``) the controller sees at
+each sample; the plant itself is noise-free. Each std is drawn once per run (a constant or a
+uniform/choice distribution, >= 0).
 
-Sampling: run ``i`` of seed ``s`` draws from ``numpy.random.default_rng([s, i])``
-in a fixed order (mass, initial position, set-point, period, angle std, rate
-std, the noise sequence, the input delay, then the inertia; a constant draws nothing),
-so a run's parameters
-and metrics do not depend on how the runs are split into chunks or on which
-worker runs them.
+Sampling: run ``i`` of seed ``s`` draws from ``numpy.random.default_rng([s, i])`` in a
+fixed order (mass, initial position, set-point, period, angle std, rate std, the noise
+sequence, the input delay, then the inertia; a constant draws nothing), so a run's
+parameters and metrics do not depend on how the runs are split into chunks or on which
+worker (or thread) runs them.
 
-Engine (:mod:`.sweep_engine`): a summary rollout (a fold that returns the run's
-metrics and its first flagged sample) and a full rollout (every sample), both
-compiled with the plant's object mass (and a rigid object's inertia), the control
-period and the sensor noise as RUNTIME inputs and a runtime run length (so one
-compilation serves every mass, inertia, period and duration; cached in-process and on
-disk). The controller keeps its nominal model (the scenario's ``nominal_mass`` and
-``nominal_inertia``); the
-force set-point enters through the per-sample force table. Failure detection
-is that of :class:`~closedchain.simulation.CompiledClosedLoop`: a run the
-cheap tests (non-finite, conditioning bound) flag anywhere is
-re-run in full and its flagged samples re-checked with the reference plant
-and controller. A start that cannot be held (unreachable, torques over the
-limit) counts as a failed run at t = 0.
-
-Per-run metrics (SI units; NaN in memory, an empty cell in sweep.csv, where a
-failed run has no samples there): see :func:`columns`.
+Engine: :mod:`.sweep_engine` (the compiled rollouts, and how a failed run is detected).
+Per-run metrics (SI units; NaN in memory, an empty cell in sweep.csv, where a failed run
+has no samples there): see :func:`columns`.
 """
 
 from __future__ import annotations
@@ -105,14 +91,33 @@ MAX_RUNS = 10**8
 
 
 def chunks(n: int, size: int = DEFAULT_CHUNK) -> list[range]:
-    """0 .. n-1 in consecutive ranges of at most ``size``."""
+    """0 .. n-1 in consecutive ranges of at most ``size``.
+
+    Parameters
+    ----------
+    n, size : int
+
+    Returns
+    -------
+    list of range
+    """
     return [range(start, min(start + size, n)) for start in range(0, n, size)]
 
 
 def warm_sweep(scenario: Scenario, spec: SweepSpec) -> dict:
     """:func:`.sweep_engine.warm` for the periods the spec can draw: compiles (or loads
     from the disk cache) what the sweep's runs call, and returns the state a worker
-    installs (``sweep_engine.install(scenario, state)``); public for the benchmarks."""
+    installs (``sweep_engine.install(scenario, state)``); public for the benchmarks.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    spec : SweepSpec
+
+    Returns
+    -------
+    dict
+    """
     return warm(scenario, spec.periods(), spec.delays())
 
 
@@ -127,14 +132,43 @@ def run_sweep(
     chunk_size: int = DEFAULT_CHUNK,
     progress: Callable[[int, int], None] | None = None,
 ) -> list[dict]:
-    """Rows of runs 0 .. n-1 (sorted by run index).
+    """Rows of runs 0 .. n-1 (sorted by run index; the same for every scheduler).
 
-    scheduler: "none" (in this process), "threads" (``workers`` threads of this process,
-    default one per core: :mod:`._sweep_threads`), "local" (a new Dask LocalCluster of
-    ``workers`` single-threaded processes, default one per core) or the address
-    of an existing Dask scheduler ("tcp://host:8786"). progress(done, total) in runs.
-    Ctrl-C raises :class:`~closedchain.errors.Interrupted` (``finished``: the rows done
-    before it, sorted; ``total``: n) once a local cluster's workers are stopped.
+    Parameters
+    ----------
+    scenario : Scenario
+        Its desired path (and a constant initial position) is checked before any run.
+    spec : SweepSpec
+    n, seed : int
+        Runs, 1 to ``MAX_RUNS`` (1e8); the seed, >= 0.
+    scheduler : str or None
+        "threads" (the default: ``workers`` threads of this process, which run the
+        compiled rollouts in parallel, as the rollout releases the GIL, and start
+        nothing: :mod:`._sweep_threads`), "none" or None (in this process, one thread),
+        "local" (a new Dask LocalCluster of ``workers`` single-threaded processes) or
+        the address of an existing Dask scheduler ("tcp://host:8786").
+    workers : int or None
+        Threads or local-cluster workers; None: one per CPU core.
+    chunk_size : int
+        Most runs of a unit of work (:func:`chunks`).
+    progress : callable or None
+        ``progress(done, total)``, in runs, from this thread.
+
+    Returns
+    -------
+    list of dict
+        One row per run (:func:`columns`), sorted by ``"run"``.
+
+    Raises
+    ------
+    ConfigError
+        ``n`` or ``seed`` not an integer in range; Dask not installed, or its scheduler
+        not reachable (``scheduler`` "local" or an address).
+    UnreachableError, SingularConfigurationError, ParameterError
+        The desired path or a constant start fails :mod:`.path_checks`.
+    Interrupted
+        Ctrl-C (``finished``: the rows done before it, sorted; ``total``: n), once the
+        threads have finished their rows or a local cluster's workers are stopped.
     """
     if isinstance(n, bool) or not isinstance(n, int) or not 1 <= n <= MAX_RUNS:
         raise ConfigError(f"--n {n!r}: expected a positive integer, at most {MAX_RUNS:.0e}")
@@ -199,7 +233,25 @@ def explained_variance(x: np.ndarray, y: np.ndarray) -> tuple[float, float]:
     in [0, 1], estimated by binning x (:func:`_bins`); and its value expected for a y
     that does not depend on x at all, (bins - 1) / (n - 1). Unlike a (rank) correlation
     it sees dependences that are not monotonic (the tracking offset grows with
-    |m - m_nominal|). x, y: (n,) finite, n >= 2, y not constant."""
+    |m - m_nominal|).
+
+    Parameters
+    ----------
+    x : array_like, shape (n,)
+        A parameter's values (any unit), finite; n >= 2.
+    y : array_like, shape (n,)
+        A metric's values (any unit), finite, not constant.
+
+    Returns
+    -------
+    s1, floor : float
+        Dimensionless, S1 in [0, 1].
+
+    Raises
+    ------
+    ParameterError
+        x and y not of one shape (n,) with n >= 2, not finite, or y constant.
+    """
     x, y = np.asarray(x, float), np.asarray(y, float)
     if x.ndim != 1 or x.shape != y.shape or len(x) < 2:
         raise ParameterError(
@@ -227,8 +279,21 @@ def noise_threshold(floor: float, runs: int, *, sigmas: float = THRESHOLD_SIGMAS
     For y independent of x (and normal), the binned estimate Var(E[y|x]) / Var(y) over
     b bins and n runs is the between-groups share of a one-way analysis of variance:
     Beta((b - 1)/2, (n - b)/2), mean (b - 1)/(n - 1) (the floor) and variance
-    a c / ((a + c)^2 (a + c + 1)) with a = (b - 1)/2, c = (n - b)/2. floor: from
-    :func:`explained_variance`; runs: n (>= 3)."""
+    a c / ((a + c)^2 (a + c + 1)) with a = (b - 1)/2, c = (n - b)/2.
+
+    Parameters
+    ----------
+    floor : float
+        From :func:`explained_variance` (dimensionless).
+    runs : int
+        n, >= 3.
+    sigmas : float
+
+    Returns
+    -------
+    float
+        The threshold S1 (dimensionless).
+    """
     a = floor * (runs - 1) / 2.0
     c = (runs - 1) / 2.0 - a
     return floor + sigmas * math.sqrt(a * c / ((a + c) ** 2 * (a + c + 1.0)))
@@ -240,9 +305,19 @@ def sensitivity(rows: Iterable[dict]) -> dict:
     :func:`explained_variance`; ``"floor"`` per parameter is the S1 expected of a metric
     that does not depend on it, and ``"threshold"`` (:func:`noise_threshold`) the S1 above
     which a dependence is an effect rather than that noise. Parameters constant over the
-    runs are left out; S1 is None
-    where fewer than 3 runs have the metric, or the metric or the parameter is constant
-    over the runs that have it.
+    runs are left out; S1 is None where fewer than 3 runs have the metric, or the metric
+    or the parameter is constant over the runs that have it.
+
+    Parameters
+    ----------
+    rows : iterable of dict
+        :func:`run_sweep`'s rows.
+
+    Returns
+    -------
+    dict
+        ``{parameter: {metric: S1 or None, "floor": float, "threshold": float}}``, all
+        dimensionless ("floor" and "threshold" where a metric has an S1).
     """
     rows = list(rows)
     good = [row for row in rows if row["status"] in COMPLETED]
@@ -277,7 +352,22 @@ def _counts(rows: list[dict]) -> dict[str, int]:
 
 def summarize(rows: Iterable[dict]) -> dict:
     """Percentiles of each metric over the completed runs (:data:`COMPLETED`), the failure
-    rate and failing runs (status "failed"), the runs out of tolerance."""
+    rate and failing runs (status "failed"), the runs out of tolerance.
+
+    Parameters
+    ----------
+    rows : iterable of dict
+        :func:`run_sweep`'s rows.
+
+    Returns
+    -------
+    dict
+        summary.json's entries: ``runs``, ``failures``, ``failure_rate``, ``failing_runs``,
+        ``failing_messages``, ``failures_by_criterion``, ``out_of_tolerance`` (and its
+        ``_rate``, ``_runs``, ``_by_criterion``), ``percentiles_over_completed_runs``
+        (``{metric: {"p5" .. "p99", "min", "max", "mean"} or None}``, in the metric's SI
+        unit) and ``sensitivity_over_completed_runs`` (:func:`sensitivity`).
+    """
     rows = list(rows)
     failed = [row for row in rows if row["status"] not in COMPLETED]
     good = [row for row in rows if row["status"] in COMPLETED]

@@ -10,12 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._checks import MAX_SAMPLES
 from ..control.outputs import ExtendedSystem
-from ..errors import ConfigError
-from ..model.mechanism import RigidObject
-from ._sweep_spec import _distribution
-from .config import parse_scenario, read_toml
+from ._sweep_spec import _parse_sweep, _rigid
+from .config import read_toml
 from .scenario import Scenario
 
 __all__ = [
@@ -59,13 +56,19 @@ def _internal_columns(scenario: Scenario) -> list[tuple[str, str]]:
     ]
 
 
-def _rigid(scenario: Scenario) -> bool:
-    return isinstance(scenario.mechanism.object, RigidObject)
-
-
 def parameter_columns(scenario: Scenario) -> tuple[str, ...]:
-    """The sampled parameters of a row (the columns a [sweep] table can vary; the object's
-    inertia for a rigid object only)."""
+    """The sampled parameters of a row (the columns a ``[sweep]`` table can vary; the
+    object's inertia for a rigid object only).
+
+    Parameters
+    ----------
+    scenario : Scenario
+
+    Returns
+    -------
+    tuple of str
+        Column names, each ending in its SI unit.
+    """
     pose = [f"initial_{name}_{unit}" for name, unit in _pose_names(scenario)]
     inertia = ("object_inertia_kg_m2",) if _rigid(scenario) else ()
     return (
@@ -81,7 +84,17 @@ def parameter_columns(scenario: Scenario) -> tuple[str, ...]:
 
 
 def columns(scenario: Scenario) -> dict[str, str]:
-    """Columns of sweep.csv for ``scenario``, in order, with their meaning (SI units)."""
+    """Columns of sweep.csv for ``scenario``, in order, with their meaning (SI units).
+
+    Parameters
+    ----------
+    scenario : Scenario
+
+    Returns
+    -------
+    dict
+        ``{column: meaning}``; the sampled ones are :func:`parameter_columns`.
+    """
     pose = {
         f"initial_{name}_{unit}": f"initial object pose {name} ({unit})"
         for name, unit in _pose_names(scenario)
@@ -125,18 +138,21 @@ METRICS = (
 PERCENTILES = (5, 25, 50, 75, 95, 99)
 DEFAULT_CHUNK = 250
 
-_PAIR_KEYS = ("initial_position", "force_setpoint")
-_SCALAR_KEYS = ("object_mass", "control_period", "input_delay")
-_NOISE_KEYS = ("angle_std", "rate_std")
-
 
 # ----------------------------------------------------------------- specification
 @dataclass(frozen=True)
 class Distribution:
     """One sampled parameter: kind "constant" | "uniform" | "normal" | "choice".
 
-    args: constant: (value,); uniform: (low, high); normal: (mean, std);
-    choice: the tuple of values. Values are floats or (2,) tuples (``size`` 2).
+    Attributes
+    ----------
+    kind : str
+    args : tuple
+        constant: (value,); uniform: (low, high); normal: (mean, std); choice: the tuple of
+        values. Values are floats, or (size,) tuples (a number is every entry), in the
+        parameter's SI unit.
+    size : int
+        1 (a scalar) or the vector's length.
     """
 
     kind: str
@@ -152,7 +168,17 @@ class Distribution:
     def sample(self, rng: np.random.Generator):
         """A float (size 1) or a (size,) array (the same draws, in the same order, as
         ``rng.uniform(low, high, size)``, ``rng.normal(mean, std, size)`` and
-        ``rng.integers(len(args))`` give)."""
+        ``rng.integers(len(args))`` give).
+
+        Parameters
+        ----------
+        rng : numpy.random.Generator
+
+        Returns
+        -------
+        float or ndarray, shape (size,)
+            A float where ``size`` is 1; the parameter's SI unit.
+        """
         arrays = self._arrays
         if self.kind in ("uniform", "normal") and self.size == 1:  # the scalar path: ~1 us
             low, high = float(arrays[0][0]), float(arrays[1][0])
@@ -170,7 +196,25 @@ class Distribution:
 
 @dataclass(frozen=True)
 class SweepSpec:
-    """The distributions of a sweep (see the module docstring)."""
+    """The distributions of a sweep (see :mod:`.sweep` for the file format).
+
+    Attributes
+    ----------
+    object_mass : Distribution
+        The plant's object mass, kg.
+    initial_position : Distribution
+        Size pose_size: m (and rad).
+    force_setpoint : Distribution
+        Size n_int: the internal-force set-point, N (N m for a moment).
+    control_period : Distribution
+        s.
+    angle_std, rate_std : Distribution
+        The measurement noise's standard deviations, rad and rad/s.
+    input_delay : Distribution
+        s.
+    object_inertia : Distribution or None
+        A rigid object's, kg m^2; None for a point mass.
+    """
 
     object_mass: Distribution
     initial_position: Distribution
@@ -182,14 +226,26 @@ class SweepSpec:
     object_inertia: Distribution | None = None  # a rigid object's (kg m^2); None: a point
 
     def periods(self) -> tuple[float, ...]:
-        """Every control period the sweep can draw (for compiling ahead)."""
+        """Every control period the sweep can draw (for compiling ahead).
+
+        Returns
+        -------
+        tuple of float
+            s; empty for a distribution over an interval.
+        """
         d = self.control_period
         if d.kind in ("constant", "choice"):
             return tuple(float(v) for v in d.args)
         return ()
 
     def delays(self) -> tuple[float, ...]:
-        """Every input delay (s) the sweep can draw (for compiling ahead)."""
+        """Every input delay (s) the sweep can draw (for compiling ahead).
+
+        Returns
+        -------
+        tuple of float
+            s; empty for a distribution over an interval.
+        """
         d = self.input_delay
         if d.kind in ("constant", "choice"):
             return tuple(float(v) for v in d.args)
@@ -197,125 +253,75 @@ class SweepSpec:
 
 
 def parse_sweep(document: dict, *, source: str = "<config>") -> tuple[Scenario, SweepSpec]:
-    """(scenario, sweep spec) of a parsed TOML document holding a ``[sweep]`` table."""
-    document = dict(document)
-    table = document.pop("sweep", None)
-    scenario = parse_scenario(document, source=source)
-    if table is None:
-        raise ConfigError(f"{source}: [sweep] missing; a sweep file needs a [sweep] table")
-    if scenario.sensor_noise is not None:
-        raise ConfigError(
-            f"{source}: [simulation] sensor_noise: a sweep draws its noise per "
-            "run; expected it in the [sweep] table (sensor_noise = {angle_std, "
-            "rate_std}) instead"
-        )
-    if scenario.friction is not None and scenario.friction.setpoint == "online":
-        raise ConfigError(
-            f"{source}: [friction] setpoint = 'online': the sweep draws a "
-            "constant force set-point per run and its compiled fold has no "
-            "per-sample QP; expected 'constant' (or run simulate)"
-        )
-    if scenario.actuator_failure is not None:
-        raise ConfigError(
-            f"{source}: [actuator_failure]: the sweep's summary rollout has "
-            "no actuator failure (simulate_compiled runs a declared one); "
-            "expected a file without it (run it with `closedchain simulate`)"
-        )
-    if not isinstance(table, dict):
-        raise ConfigError(f"{source}: [sweep] must be a table, got {table!r}")
-    known = _SCALAR_KEYS + ("object_inertia",) + _PAIR_KEYS + ("sensor_noise",)
-    for key in table:
-        if key not in known:
-            raise ConfigError(f"{source}: [sweep] {key}: unknown key; expected one of {', '.join(known)}")
-    if "object_inertia" in table and not _rigid(scenario):
-        raise ConfigError(
-            f"{source}: [sweep] object_inertia = {table['object_inertia']!r}: "
-            "the object is a point mass (no inertia); expected a rigid object "
-            '([object] kind = "rigid")'
-        )
-    defaults = {
-        "object_mass": scenario.mechanism.object.mass,
-        "control_period": scenario.control_period,
-        "input_delay": scenario.input_delay,
-        "initial_position": list(scenario.initial_position),
-        "force_setpoint": list(scenario.force_setpoint),
-    }
-    dists = {}
-    obj = scenario.mechanism.object
-    if isinstance(obj, RigidObject):
-        defaults["object_inertia"] = obj.inertia
-    for key in _SCALAR_KEYS + _PAIR_KEYS + (("object_inertia",) if _rigid(scenario) else ()):
-        try:
-            size = {
-                "initial_position": len(scenario.initial_position),
-                "force_setpoint": len(scenario.force_setpoint),
-            }.get(key, 1)
-            dists[key] = _distribution(f"[sweep] {key}", key, table.get(key, defaults[key]), size)
-        except ConfigError as error:
-            raise ConfigError(f"{source}: {error}") from None
-    noise = table.get("sensor_noise", {})
-    if not isinstance(noise, dict):
-        raise ConfigError(
-            f"{source}: [sweep] sensor_noise = {noise!r}: expected a table "
-            "{angle_std = rad, rate_std = rad/s}"
-        )
-    for key in noise:
-        if key not in _NOISE_KEYS:
-            raise ConfigError(
-                f"{source}: [sweep] sensor_noise.{key}: unknown key; expected angle_std or rate_std"
-            )
-    for key in _NOISE_KEYS:
-        try:
-            dists[key] = _distribution(f"[sweep] sensor_noise.{key}", key, noise.get(key, 0.0), 1)
-        except ConfigError as error:
-            raise ConfigError(f"{source}: {error}") from None
-    spec = SweepSpec(**dists)
-    if scenario.method != "rk4":
-        raise ConfigError(
-            f"{source}: [simulation] integrator = {scenario.method!r}: the sweep "
-            "runs the compiled loop, which needs 'rk4'"
-        )
-    if scenario.initial_torques != "equilibrium":
-        raise ConfigError(
-            f"{source}: [simulation] initial_torques = "
-            f"{scenario.initial_torques!r}: the sweep supports 'equilibrium' only"
-        )
-    d = spec.control_period
-    for period in d.args if d.kind in ("constant", "choice", "uniform") else ():
-        if period > scenario.duration:
-            raise ConfigError(
-                f"{source}: [sweep] control_period = {period!r}: expected at most "
-                f"the duration {scenario.duration:g} s"
-            )
-        samples = scenario.duration / period + 1
-        if round(samples) > MAX_SAMPLES:  # a run's rows and noise are held in memory
-            raise ConfigError(
-                f"{source}: [sweep] control_period = {period!r}: {samples:.3g} "
-                f"samples in the {scenario.duration:g} s run; expected at most "
-                f"{MAX_SAMPLES:.0e}"
-            )
-    d = spec.input_delay
-    for delay in d.args if d.kind in ("constant", "choice", "uniform") else ():
-        if delay >= scenario.duration:
-            raise ConfigError(
-                f"{source}: [sweep] input_delay = {delay!r}: expected less than "
-                f"the duration {scenario.duration:g} s (no command would reach "
-                "the plant)"
-            )
-    return scenario, spec
+    """(scenario, sweep spec) of a parsed TOML document holding a ``[sweep]`` table.
+
+    Parameters
+    ----------
+    document : dict
+        The sweep file's tables.
+    source : str
+        The file's name, in the messages.
+
+    Returns
+    -------
+    scenario : Scenario
+    spec : SweepSpec
+
+    Raises
+    ------
+    ConfigError
+        No ``[sweep]`` table, an unknown key or a bad value in it, or what the sweep
+        cannot run: sensor noise in ``[simulation]``, an online friction set-point, an
+        actuator failure, an integrator other than rk4, initial torques other than
+        "equilibrium", a period over the duration (or of too many samples), a delay not
+        below the duration; and the scenario's own errors.
+    """
+    return _parse_sweep(document, source)
 
 
 def load_sweep(path) -> tuple[Scenario, SweepSpec]:
-    """Read a sweep file; :class:`ConfigError` for a missing or malformed file."""
+    """Read a sweep file; :class:`ConfigError` for a missing or malformed file.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    scenario : Scenario
+    spec : SweepSpec
+    """
     return parse_sweep(read_toml(path, "sweep file"), source=str(path))
 
 
 # ----------------------------------------------------------------- sampling
 @dataclass(frozen=True)
 class RunParameters:
-    """The sampled values of one run (SI units) and its noise sequence (samples, 2 n_q):
-    every joint angle (rad), then every joint rate (rad/s), as the controller measures them.
-    object_inertia: kg m^2 (a rigid object's; None for a point mass)."""
+    """The sampled values of one run (SI units) and its noise sequence.
+
+    Attributes
+    ----------
+    index : int
+    object_mass : float
+        kg.
+    initial_position : ndarray, shape (pose_size,)
+        m (and rad).
+    force_setpoint : ndarray, shape (n_int,)
+        N (N m for a moment); a float where n_int is 1.
+    control_period : float
+        s.
+    samples : int
+        Control samples of the run, round(duration / period) + 1.
+    angle_std, rate_std : float
+        rad, rad/s.
+    noise : ndarray, shape (samples, 2 n_q)
+        Per sample: every joint angle's (rad), then every joint rate's (rad/s), as the
+        controller measures them.
+    input_delay : float
+        s.
+    object_inertia : float or None
+        kg m^2 (a rigid object's; None for a point mass).
+    """
 
     index: int
     object_mass: float
@@ -331,7 +337,18 @@ class RunParameters:
 
 
 def sample_run(spec: SweepSpec, scenario: Scenario, seed: int, index: int) -> RunParameters:
-    """Run ``index``'s parameters: from ``default_rng([seed, index])`` only."""
+    """Run ``index``'s parameters: from ``default_rng([seed, index])`` only.
+
+    Parameters
+    ----------
+    spec : SweepSpec
+    scenario : Scenario
+    seed, index : int
+
+    Returns
+    -------
+    RunParameters
+    """
     rng = np.random.default_rng([int(seed), int(index)])
     mass = spec.object_mass.sample(rng)
     position = spec.initial_position.sample(rng)

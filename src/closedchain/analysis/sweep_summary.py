@@ -79,6 +79,24 @@ def summary_step_function(
     coordinates) and the flag: a value that is not finite (a NaN fails every comparison),
     the conditioning bound at the limit, a divergence, or the chart arm's branch witness
     not positive (a superset of the run limits' failures; the full path decides).
+
+    Parameters
+    ----------
+    plant : ReducedPlant
+        The plant the step integrates (its chart arm gives the branch witness).
+    controller : TrajectoryForceController
+        The law the step evaluates (its channels and conditioning bound).
+    step : casadi.Function or None
+        The compiled loop's ``step(x, reference, p) -> (x_next, u, cond, observed)``;
+        default :func:`~closedchain.simulation.compiled_step.step_function`'s.
+    layout : StepLayout or None
+        The step's state and parameter layout; default ``StepLayout.of(plant)``.
+
+    Returns
+    -------
+    casadi.Function
+        ``summary_step``; ``acc`` has ``layout.state + len(SUMMARY)`` entries (x, then
+        :data:`SUMMARY`'s, whose names give their units).
     """
     layout = layout if layout is not None else StepLayout.of(plant)
     step = step if step is not None else step_function(plant, controller, layout=layout)
@@ -151,7 +169,23 @@ def summary_step_function(
 
 def windows(time: np.ndarray, metrics_after: tuple[float, float], limits: RunLimits):
     """The WINDOW rows (n, 7) of a run sampled at ``time`` (s): the metrics' windows
-    (tracking, force), the limits' windows and their divergence thresholds."""
+    (tracking, force), the limits' windows and their divergence thresholds.
+
+    Parameters
+    ----------
+    time : ndarray, shape (n,)
+        s.
+    metrics_after : tuple of float
+        s: where the metrics' tracking and force windows open.
+    limits : RunLimits
+        The run limits (their windows, tolerances and divergence factors).
+
+    Returns
+    -------
+    ndarray, shape (n, 7)
+        In :data:`WINDOW`'s order: the sample index, four window flags (1.0 inside,
+        0.0 before), the divergence thresholds (m, N).
+    """
     eps = 1e-12
     return np.column_stack(
         [
@@ -175,7 +209,27 @@ def summary_row(
     final: np.ndarray, state: int, win: np.ndarray, period: float, limits: RunLimits
 ) -> dict | None:
     """The row entries of an unflagged run from its final accumulator (None if a sample
-    was flagged): metrics, and status / message as judge() gives them."""
+    was flagged): metrics, and status / message as judge() gives them.
+
+    Parameters
+    ----------
+    final : ndarray, shape (state + 11,)
+        The summary rollout's final ``acc``: x, then :data:`SUMMARY`'s 11 entries.
+    state : int
+        The size of x.
+    win : ndarray, shape (n, 7)
+        The run's :func:`windows` (n samples).
+    period : float
+        Control period, s.
+    limits : RunLimits
+
+    Returns
+    -------
+    dict or None
+        ``samples``, ``peak_torque_Nm`` and the metrics (SI units, NaN where a window
+        holds no sample), with ``status``, ``message`` and ``criterion`` where a
+        tolerance is missed; None where a sample was flagged.
+    """
     (
         sum_sq,
         track_max,

@@ -283,7 +283,22 @@ def _view(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``closedchain`` command; returns the exit status."""
+    """Entry point of the ``closedchain`` command; returns the exit status.
+
+    Parameters
+    ----------
+    argv : list of str or None
+        The arguments after the program's name; None: ``sys.argv[1:]``, the console
+        script's (then SIGINT is ignored once a handled Ctrl-C ends the command:
+        :func:`.interrupts.sigint_guard`).
+
+    Returns
+    -------
+    int
+        0 success, 1 a run that failed (or an essential run of a study), 2 bad input (one
+        line on stderr, nothing written), 3 a tolerance missed, 130 Ctrl-C (see the
+        module docstring).
+    """
     args = _parser().parse_args(argv)
     handler = {
         "reproduce": _reproduce,

@@ -37,7 +37,20 @@ def _force_label(internal) -> str:
 def comparison_figures(comparison: Comparison, folder: Path) -> list[tuple[str, str]]:
     """Errors over time per path (where the comparison holds the runs' arrays), the
     stability map, mass robustness and, with the comparison's extras, the friction margins
-    and the actuator loss; (file, caption) pairs."""
+    and the actuator loss; (file, caption) pairs.
+
+    Parameters
+    ----------
+    comparison : Comparison
+        The controller comparison (:mod:`closedchain.analysis.comparison.study`).
+    folder : Path
+        Where the PNGs are written (it exists).
+
+    Returns
+    -------
+    list of tuple of str
+        (file name in ``folder``, caption) of each figure written.
+    """
     folder = Path(folder)
     figures = []
     names = comparison.controllers

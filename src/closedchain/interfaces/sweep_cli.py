@@ -51,7 +51,18 @@ _TEXT_COLUMNS = ("status", "criterion", "message")
 
 
 def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
-    """Add the ``sweep`` subcommand to an ``add_subparsers()`` object; returns its parser."""
+    """Add the ``sweep`` subcommand to an ``add_subparsers()`` object; returns its parser.
+
+    Parameters
+    ----------
+    subparsers : argparse._SubParsersAction
+        What ``ArgumentParser.add_subparsers()`` returned.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        The ``sweep`` parser (its ``--scheduler`` defaults to "threads").
+    """
     sweep = subparsers.add_parser("sweep", help="Monte Carlo sweep of a scenario file with a [sweep] table")
     sweep.add_argument("config", type=Path, help="scenario file (TOML) with a [sweep] table")
     sweep.add_argument("--n", type=int, required=True, help="number of rollouts")
@@ -88,7 +99,17 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
 def write_csv(path: Path, rows: list[dict], names: dict) -> None:
     """sweep.csv: the columns ``names`` (:func:`~closedchain.analysis.sweep.columns`); floats
     with repr precision. A value a run does not have (the failure time of a success, metrics
-    of a run that failed early) is an empty cell, never a NaN."""
+    of a run that failed early) is an empty cell, never a NaN.
+
+    Parameters
+    ----------
+    path : Path
+        The file written.
+    rows : list of dict
+        :func:`~closedchain.analysis.sweep.run_sweep`'s rows.
+    names : dict
+        ``{column: meaning}``, in order.
+    """
     with Path(path).open("w", newline="", encoding="utf-8") as handle:
         writer = csv.DictWriter(handle, fieldnames=list(names))
         writer.writeheader()
@@ -110,9 +131,24 @@ def _pyarrow():
 
 
 def write_parquet(path: Path, rows: list[dict], names: dict) -> None:
-    """sweep.parquet: the columns ``names``, int64 (run, samples), string (status, message)
-    or float64 (SI units); null where sweep.csv has an empty cell, never NaN. Each field's
-    metadata holds its description (meaning and unit)."""
+    """sweep.parquet: the columns ``names``, int64 (run, samples), string (status,
+    criterion, message) or float64 (SI units); null where sweep.csv has an empty cell, never
+    NaN. Each field's metadata holds its description (meaning and unit).
+
+    Parameters
+    ----------
+    path : Path
+        The file written.
+    rows : list of dict
+        :func:`~closedchain.analysis.sweep.run_sweep`'s rows.
+    names : dict
+        ``{column: meaning}``, in order.
+
+    Raises
+    ------
+    MissingDependencyError
+        pyarrow is not installed.
+    """
     pa = _pyarrow()
     fields, arrays = [], []
     for name, meaning in names.items():
@@ -251,7 +287,27 @@ def run_sweep_command(args) -> int:
     """Run the ``sweep`` subcommand; returns the exit status (ConfigError on bad input).
 
     The analysis layer and the figures are imported here, not at module level, so that
-    ``closedchain --help`` and the other commands' parsing stay light."""
+    ``closedchain --help`` and the other commands' parsing stay light.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``sweep`` command line (:func:`add_sweep_parser`).
+
+    Returns
+    -------
+    int
+        0 no run failed, 1 some runs failed, 130 Ctrl-C (the finished runs written).
+
+    Raises
+    ------
+    ConfigError
+        A bad ``--n``, ``--workers``, ``--scheduler``, ``--table``, ``--out`` or sweep file.
+    MissingDependencyError
+        ``--table parquet`` without pyarrow, before the sweep.
+    ClosedChainError
+        :func:`~closedchain.analysis.sweep.run_sweep`'s (a path the chain cannot follow).
+    """
     from ..analysis.sweep import columns, load_sweep, run_sweep, summarize
     from tqdm import tqdm
 

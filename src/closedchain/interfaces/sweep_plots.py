@@ -56,7 +56,24 @@ def _parameter_label(column: str) -> tuple[str, str, float]:
 def sweep_figure(rows: list[dict], summary: dict, path: Path, title: str = "sweep") -> Path:
     """Write a 2x2 PNG: one histogram per metric over the completed runs, with the
     50th/95th/99th percentiles marked; the title gives the failure rate and the
-    first failing run indices."""
+    first failing run indices.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`~closedchain.analysis.sweep.run_sweep`'s rows.
+    summary : dict
+        :func:`~closedchain.analysis.sweep.summarize`'s.
+    path : Path
+        The PNG written (its folder made).
+    title : str
+        The figure's title (the scenario's name).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     figure = Figure(figsize=(11, 7.5), layout="constrained")
     axes = figure.subplots(2, 2).ravel()
     good = [row for row in rows if row["status"] in COMPLETED]
@@ -108,7 +125,24 @@ def sensitivity_figure(rows: list[dict], summary: dict, path: Path, title: str =
     ``summary["sensitivity_over_completed_runs"]``), with each row's sum over the cells
     above the noise floor (at most 1 up to that bias; the rest is interactions), the cells
     at the floor greyed out;
-    right, each metric against the parameter that explains most of it, completed runs."""
+    right, each metric against the parameter that explains most of it, completed runs.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`~closedchain.analysis.sweep.run_sweep`'s rows.
+    summary : dict
+        :func:`~closedchain.analysis.sweep.summarize`'s.
+    path : Path
+        The PNG written (its folder made).
+    title : str
+        The figure's title (the scenario's name).
+
+    Returns
+    -------
+    Path
+        ``path``.
+    """
     correlation = summary["sensitivity_over_completed_runs"]
     parameters = list(correlation)
     figure = Figure(figsize=(14, 7), layout="constrained")
@@ -223,7 +257,24 @@ def sweep_figures(rows: list[dict], summary: dict, folder: Path, title: str = "s
     processes fork (Linux) the second is drawn in a child process from the start of the
     block, while the block runs and this process then draws the first (each takes
     ~0.5 s: on two cores both take the time of one). An error in the block or the first
-    figure stops the child."""
+    figure stops the child.
+
+    Parameters
+    ----------
+    rows : list of dict
+        :func:`~closedchain.analysis.sweep.run_sweep`'s rows.
+    summary : dict
+        :func:`~closedchain.analysis.sweep.summarize`'s.
+    folder : Path
+        Where the two PNGs are written (made).
+    title : str
+        The figure's title (the scenario's name).
+
+    Yields
+    ------
+    sweep, sensitivity : Path
+        The two figures' paths (written once the block has run).
+    """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     first, second = folder / "sweep.png", folder / "sensitivity.png"
