@@ -35,10 +35,10 @@ import numpy as np
 from .._checks import as_vector, instance_of, non_negative
 from ..errors import ParameterError, SingularConfigurationError
 from ..model._ops import ops_for
+from ._failure_checks import _FailureChecks, _reduced, _SelectionRecord
 from ._wrapped import _WrappedController
-from ..model.mechanism import JointRef, Mechanism
+from ..model.mechanism import JointRef
 from .controller import ControlOutput, TrajectoryForceController, condition_number, rank_loss
-from .outputs import ExtendedSystem
 
 __all__ = [
     "ActuatorFailure",
@@ -66,14 +66,30 @@ class FailureMode(str, Enum):
 
 
 @dataclass(frozen=True)
-class ActuatorFailure:
-    """One actuator lost (frozen). time: s (>= 0) from the start of the run. joint: the
-    joint ``arm.k`` (the project's joint reference, :class:`~closedchain.model.JointRef`;
-    the paper's joint 3 is ``right.1``). mode: "zero" or "stuck" (:class:`FailureMode`).
-    switch: whether the controller switches to the reduced output set at ``time`` (False:
-    it keeps commanding the dead joint, the comparison run). keep: the internal coordinates
-    to keep after the switch (names; None: the best-conditioned subset,
-    :func:`select_internal`)."""
+class ActuatorFailure(_FailureChecks):
+    """One actuator lost (frozen).
+
+    Attributes
+    ----------
+    time : float
+        s (>= 0) from the start of the run.
+    joint : str
+        ``arm.k`` (:class:`~closedchain.model.JointRef`; the paper's joint 3 is ``right.1``).
+    mode : FailureMode or str
+        "zero" or "stuck" (:class:`FailureMode`).
+    switch : bool
+        Whether the controller switches to the reduced output set at ``time`` (False: it
+        keeps commanding the dead joint, the comparison run).
+    keep : tuple of str or None
+        The internal coordinates kept after the switch (None: the best-conditioned
+        subset, :func:`select_internal`).
+
+    Raises
+    ------
+    ParameterError
+        A negative time, a joint not ``arm.k``, an unknown mode, a non-bool switch or a
+        keep that is not names.
+    """
 
     time: float
     joint: str
@@ -106,61 +122,40 @@ class ActuatorFailure:
             object.__setattr__(self, "keep", tuple(self.keep))
 
     def active(self, t: float) -> bool:
-        """Whether time ``t`` (s) is at or after the failure."""
+        """Whether time ``t`` (s, float) is at or after the failure (to
+        :data:`TIME_TOLERANCE` relative).
+
+        Parameters
+        ----------
+        t : float
+
+        Returns
+        -------
+        bool
+        """
         return t >= self.time * (1.0 - TIME_TOLERANCE) - 1e-15
-
-    def joint_index(self, mechanism: Mechanism) -> int:
-        """The dead joint's index in q (ParameterError naming it if the mechanism lacks it)."""
-        try:
-            return mechanism.joint_index(self.joint)
-        except ParameterError as error:
-            raise ParameterError(
-                f"actuator_failure joint = {self.joint!r}: not a joint of the "
-                f"mechanism ({error}); expected one of "
-                f"{', '.join(mechanism.joint_names)}"
-            ) from None
-
-    def check(self, system: ExtendedSystem, duration: float | None = None) -> int:
-        """The dead joint's index, after checking the failure against the chain's outputs
-        (enough actuators left for the third-order outputs) and the run's ``duration`` (s;
-        the failure must happen within it). Raises ParameterError with one line."""
-        index = self.joint_index(system.mechanism)
-        if duration is not None and not self.time < duration:
-            raise ParameterError(
-                f"actuator_failure time = {self.time:g} s: expected a time "
-                f"within the run, 0 <= time < duration {duration:g} s"
-            )
-        third = len(system.third_order)
-        left = system.layout.joints - 1
-        if left < third:
-            names = [system.channels[i].name for i in system.third_order]
-            raise ParameterError(
-                f"actuator_failure joint = {self.joint!r}: {left} actuators would remain for "
-                f"{third} motion outputs ({', '.join(names)}): the motion is no longer "
-                "controllable"
-            )
-        internal = [system.channels[i].name for i in system.internal]
-        if self.keep is not None and (
-            len(set(self.keep)) != len(self.keep)
-            or len(self.keep) != left - third
-            or not set(self.keep) <= set(internal)
-        ):
-            raise ParameterError(
-                f"actuator_failure keep = {list(self.keep)!r}: expected {left - third} distinct "
-                f"internal coordinates of {', '.join(internal)} (the actuators left after the "
-                "motion outputs)"
-            )
-        return index
 
 
 @dataclass(frozen=True)
-class InternalSelection:
-    """The reduced output set after ``failure``: outputs ``rows`` (indices in the
-    controller's channel order: every third-order output and the ``kept`` internal
-    coordinates), inputs ``columns`` (the live joints, indices in q). kept, dropped: the
-    internal coordinates' names. worst_cond: per candidate subset (names) the largest
-    cond(Phi_R) over the design states; the chosen one has the smallest. samples: how many
-    design states."""
+class InternalSelection(_SelectionRecord):
+    """The reduced output set after ``failure`` (frozen; :func:`select_internal`).
+
+    Attributes
+    ----------
+    failure : ActuatorFailure
+    rows : tuple of int
+        The outputs (indices in the controller's channel order): every third-order
+        output and the ``kept`` internal coordinates.
+    columns : tuple of int
+        The inputs: the live joints, indices in q.
+    kept, dropped : tuple of str
+        The internal coordinates' names.
+    worst_cond : tuple of (tuple of str, float)
+        Per candidate subset (names) the largest cond(Phi_R) over the design states; the
+        chosen one has the smallest.
+    samples : int
+        How many design states.
+    """
 
     failure: ActuatorFailure
     rows: tuple[int, ...]
@@ -170,39 +165,26 @@ class InternalSelection:
     worst_cond: tuple[tuple[tuple[str, ...], float], ...]
     samples: int
 
-    @property
-    def cond(self) -> float:
-        """The chosen subset's worst cond(Phi_R) over the design states."""
-        return dict(self.worst_cond)[self.kept]
-
-    def as_dict(self) -> dict:
-        """JSON-ready: the failure, the kept and dropped coordinates, every subset's cond."""
-        return {
-            "time_s": self.failure.time,
-            "joint": self.failure.joint,
-            "mode": self.failure.mode.value,  # type: ignore[attr-defined]  # enum after init
-            "switch": self.failure.switch,
-            "chosen_by": "cond" if self.failure.keep is None else "keep",
-            "kept_internal": list(self.kept),
-            "dropped_internal": list(self.dropped),
-            "worst_cond_by_subset": {"+".join(names) or "-": cond for names, cond in self.worst_cond},
-            "design_samples": self.samples,
-        }
-
-
-def _reduced(phi: np.ndarray, rows, columns) -> np.ndarray:
-    """Phi_R: the decoupling matrix's ``rows`` (outputs) and ``columns`` (live joints),
-    for one (n_q, n_q) matrix or a stack (m, n_q, n_q)."""
-    phi = np.asarray(phi, dtype=float)
-    return phi[..., list(rows), :][..., list(columns)]
-
 
 def reduced_rate(phi, drift, v, selection: InternalSelection):
-    """u (n_q,) N m/s of the reduced law (module docstring): ``Phi_R u_alive = v_R - b_R``
-    on the ``selection``'s rows and live columns, zero at the dead joint, from Phi (n_q,
-    n_q), the drift b (n_q,) and the outer loop's v (n_q,) at the state: numpy arrays, or
-    CasADi SX (the compiled step's reduced law; the solve by the back-end's own,
-    :mod:`closedchain.model._ops`)."""
+    """u of the reduced law (module docstring): ``Phi_R u_alive = v_R - b_R`` on the
+    ``selection``'s rows and live columns, zero at the dead joint, from Phi, the drift b
+    and the outer loop's v at the state: numpy arrays, or CasADi SX (the compiled step's
+    reduced law; the solve by the back-end's own, :mod:`closedchain.model._ops`).
+
+    Parameters
+    ----------
+    phi : ndarray or casadi.SX, shape (n_q, n_q)
+        Phi at the state.
+    drift, v : ndarray or casadi.SX, shape (n_q,)
+        b and the outer loop's v at the state (SX: columns).
+    selection : InternalSelection
+
+    Returns
+    -------
+    ndarray or casadi.SX, shape (n_q,)
+        Torque rates u, N m/s (SX: a column, (n_q, 1)).
+    """
     ops = ops_for(phi, drift, v)
     rows, columns = [int(i) for i in selection.rows], [int(j) for j in selection.columns]
     reduced = ops.matrix([[phi[i, j] for j in columns] for i in rows])
@@ -218,11 +200,28 @@ def select_internal(
 ) -> InternalSelection:
     """The internal coordinates to keep after ``failure``: of every subset of
     ``n_q - 1 - n_third`` internal coordinates, the one whose reduced decoupling matrix
-    has the smallest worst-case condition number over the design matrices ``phi`` (m, n_q,
-    n_q): the controller's Phi at the design states (e.g. ``controller.linearization.Phi(x)``
-    along the remaining desired path). Ties go to the first subset in channel order;
-    ``failure.keep`` names the subset instead (every subset's cond is still reported).
-    Raises ParameterError when no subset stays below the controller's cond limit there."""
+    has the smallest worst-case condition number over the design matrices ``phi``. Ties go
+    to the first subset in channel order; ``failure.keep`` names the subset instead (every
+    subset's cond is still reported).
+
+    Parameters
+    ----------
+    controller : TrajectoryForceController
+    failure : ActuatorFailure
+    phi : array_like, shape (m, n_q, n_q)
+        The controller's Phi at the m design states (e.g.
+        ``controller.linearization.Phi(x)`` along the remaining desired path).
+
+    Returns
+    -------
+    InternalSelection
+
+    Raises
+    ------
+    ParameterError
+        ``phi`` of another shape, a failure :meth:`ActuatorFailure.check` refuses, or no
+        subset below the controller's cond limit over the design states.
+    """
     instance_of(controller, TrajectoryForceController, "controller")
     instance_of(failure, ActuatorFailure, "failure")
     system = controller.system
@@ -268,13 +267,27 @@ def select_internal(
 @dataclass(frozen=True)
 class FailoverController(_WrappedController):
     """The paper's law until the failure, the reduced law after it (see the module
-    docstring). controller: the :class:`TrajectoryForceController` (its model, outer loop,
-    reference). failure: the :class:`ActuatorFailure`, known to the controller at its time.
-    selection: the reduced output set (:func:`select_internal`); required when
-    ``failure.switch``, ignored otherwise (the controller then keeps its full law and keeps
-    commanding the dead joint). Same protocol as the controller: ``evaluate(t, x)`` with x
+    docstring; frozen). Same protocol as the controller: ``evaluate(t, x)`` with x
     (3 n_q,) = [q, q_dot, tau] (rad, rad/s, N m); after the switch ``u`` (n_q,) N m/s is
-    zero at the dead joint and ``force_controlled`` marks the kept internal coordinates."""
+    zero at the dead joint and ``force_controlled`` marks the kept internal coordinates.
+
+    Attributes
+    ----------
+    controller : TrajectoryForceController
+        Its model, outer loop, reference.
+    failure : ActuatorFailure
+        Known to the controller at its time.
+    selection : InternalSelection or None
+        The reduced output set (:func:`select_internal`); required when
+        ``failure.switch``, ignored otherwise (the controller then keeps its full law and
+        keeps commanding the dead joint).
+
+    Raises
+    ------
+    ParameterError
+        An argument of the wrong type, a failure :meth:`ActuatorFailure.check` refuses, or
+        a selection made for another failure.
+    """
 
     controller: TrajectoryForceController
     failure: ActuatorFailure
@@ -300,13 +313,39 @@ class FailoverController(_WrappedController):
         return self.controller.cond_limit
 
     def switched(self, t: float) -> bool:
-        """Whether the reduced law is in force at time t (s)."""
+        """Whether the reduced law is in force at time t (s): switching, and t at or
+        after the failure.
+
+        Parameters
+        ----------
+        t : float
+
+        Returns
+        -------
+        bool
+        """
         return self.failure.switch and self.failure.active(t)
 
     def evaluate(self, t: float, x) -> ControlOutput:
-        """Controller output at time t (s) and state x (3 n_q,): the full law before the
-        failure (or always, without switching), the reduced law after it. Raises
-        SingularConfigurationError when the matrix it inverts has cond over the limit."""
+        """Controller output: the full law before the failure (or always, without
+        switching), the reduced law after it.
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+
+        Returns
+        -------
+        ControlOutput
+
+        Raises
+        ------
+        SingularConfigurationError
+            The matrix it inverts (Phi, or Phi_R after the switch) has cond over the limit.
+        """
         if not self.switched(t):
             return self.controller.evaluate(t, x)
         base, selection = self.controller, self.selection
@@ -339,7 +378,20 @@ class FailoverController(_WrappedController):
         )
 
     def __call__(self, t: float, x) -> np.ndarray:
-        """Torque rates u (n_q,) N m/s at time t (s) and state x (3 n_q,)."""
+        """Torque rates at a time and state.
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+
+        Returns
+        -------
+        ndarray, shape (n_q,)
+            u, N m/s.
+        """
         u = self.evaluate(t, x).u
         assert u is not None
         return u

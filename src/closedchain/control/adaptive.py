@@ -80,18 +80,37 @@ def _positive(value, name, unit):
 class MassAdaptation:
     """Options of the mass estimator (frozen).
 
-    gain: step of the normalized gradient, in (0, 2) (1 corrects the whole prediction
-    error at once; smaller is smoother). initial_mass: kg, the estimate at t = 0 (None:
-    the controller's nominal mass). mass_bounds: (min, max) kg of the projection (None:
-    0.01 and 100 times the initial mass).
-    parameters: the estimated parameters, ("mass",) (this module's law) or, on a rigid
-    object, any of :data:`.inertial.ADAPTED_PARAMETERS` with "inertia" (the least-squares
-    law of :mod:`.inertial`; ``gain`` unused; "first_moment": m c as well, and then I about
-    the frame origin, so it needs "inertia"). initial_inertia, inertia_bounds: kg m^2 (about
-    the centre of mass), as for the mass. prior_spread: the inertial law's prior relative
-    standard deviation (-). com_radius: m, the centre of mass the controller uses is clipped
-    to this distance from the object frame's origin (None: the farthest grasp point's, or
-    the nominal radius of gyration sqrt(I / m) if larger).
+    Attributes
+    ----------
+    gain : float
+        Step of the normalized gradient, in (0, 2) (1 corrects the whole prediction error
+        at once; smaller is smoother), -.
+    initial_mass : float or None
+        kg, the estimate at t = 0 (None: the controller's nominal mass).
+    mass_bounds : tuple of float or None
+        (min, max) kg of the projection (None: 0.01 and 100 times the initial mass).
+    parameters : tuple of str
+        The estimated parameters, ("mass",) (this module's law) or, on a rigid object, any
+        of :data:`.inertial.ADAPTED_PARAMETERS` with "inertia" (the least-squares law of
+        :mod:`.inertial`; ``gain`` unused; "first_moment": m c as well, and then I about
+        the frame origin, so it needs "inertia").
+    initial_inertia : float or None
+        kg m^2 (about the centre of mass), as for the mass.
+    inertia_bounds : tuple of float or None
+        (min, max) kg m^2, as for the mass.
+    prior_spread : float
+        The inertial law's prior relative standard deviation (-).
+    com_radius : float or None
+        m, the centre of mass the controller uses is clipped to this distance from the
+        object frame's origin (None: the farthest grasp point's, or the nominal radius of
+        gyration sqrt(I / m) if larger).
+
+    Raises
+    ------
+    ParameterError
+        A gain outside (0, 2), a mass, inertia, spread or radius that is not positive,
+        bounds that are not [min, max] with min < max, or parameters that are not distinct
+        names of :data:`.inertial.ADAPTED_PARAMETERS` ("first_moment" without "inertia").
     """
 
     gain: float = 0.5
@@ -128,8 +147,26 @@ class MassAdaptation:
         return "first_moment" in self.parameters
 
     def start_and_bounds(self, nominal: float, which: str = "mass") -> tuple[float, float, float]:
-        """(initial value, min, max) of ``which`` ("mass", kg, or "inertia", kg m^2) for a
-        controller of nominal value ``nominal``; raises when it lies outside the bounds."""
+        """The start and projection bounds of one estimated parameter.
+
+        Parameters
+        ----------
+        nominal : float
+            The controller's nominal value (kg or kg m^2): the start when no initial value
+            is given.
+        which : str
+            "mass" (kg) or "inertia" (kg m^2).
+
+        Returns
+        -------
+        initial, low, high : float
+            The initial value, min and max (kg or kg m^2).
+
+        Raises
+        ------
+        ParameterError
+            The initial value lies outside the bounds.
+        """
         initial, bounds = (
             (self.initial_mass, self.mass_bounds)
             if which == "mass"
@@ -193,9 +230,15 @@ def _check_parameters(options: MassAdaptation) -> None:
 @dataclass(frozen=True)
 class ParametricLinearization:
     """The controller's linearization with the object's inverse mass phi (1/kg) as a
-    parameter: ``evaluate(x, phi) -> (Phi (n_q, n_q), drift (n_q,), z, dz/dphi)`` at the
-    state x (3 n_q,). ``system``: the controller's ExtendedSystem (its mechanism's mass is
-    replaced by the symbol 1/phi; its motion and internal-force definitions are kept)."""
+    parameter (frozen): ``evaluate(x, phi) -> (Phi (n_q, n_q), drift (n_q,), z, dz/dphi)``
+    at the state x (3 n_q,).
+
+    Attributes
+    ----------
+    system : ExtendedSystem
+        The controller's (its mechanism's mass is replaced by the symbol 1/phi; its motion
+        and internal-force definitions are kept).
+    """
 
     system: ExtendedSystem
     _evaluate: FastFunction = field(init=False, repr=False, compare=False)
@@ -225,6 +268,26 @@ class ParametricLinearization:
         return self._evaluate.function
 
     def evaluate(self, x, phi: float):
+        """The linearization and dz/dphi at the state x and inverse mass phi.
+
+        Parameters
+        ----------
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+        phi : float
+            The inverse mass, 1/kg.
+
+        Returns
+        -------
+        Phi : ndarray, shape (n_q, n_q)
+            The decoupling matrix.
+        drift : ndarray, shape (n_q,)
+            b.
+        z : ndarray, shape (n_z,)
+            The normal coordinates (n_z = 3 n_third + n_int).
+        dz_dphi : ndarray, shape (n_z,)
+            dz/dphi, z's units times kg.
+        """
         phi_, drift, z, dz = self._evaluate(x, phi)
         return (np.atleast_2d(phi_), np.atleast_1d(drift), np.atleast_1d(z), np.atleast_1d(np.ravel(dz)))
 
@@ -233,9 +296,27 @@ def nlms_step(
     phi_hat: float, measured, predicted, regressor, gain: float, bounds: tuple[float, float]
 ) -> float:
     """One projected normalized-gradient step (see the module docstring): ``phi_hat``
-    (1/kg) moved by ``gain W^T (measured - predicted) / (mu + |W|^2)`` and clipped to
-    ``bounds`` (1/kg, (low, high)). measured, predicted, regressor: (n_y,) arrays (or
-    CasADi columns, with a symbolic ``phi_hat``)."""
+    moved by ``gain W^T (measured - predicted) / (mu + |W|^2)`` and clipped to ``bounds``.
+
+    Parameters
+    ----------
+    phi_hat : float or casadi.SX
+        The inverse-mass estimate, 1/kg (symbolic: the compiled step's).
+    measured, predicted : array_like, shape (n_y,)
+        The measured mean and the predicted accelerations of the motion outputs, m/s^2 or
+        rad/s^2 (or CasADi columns, with a symbolic ``phi_hat``).
+    regressor : array_like, shape (n_y,)
+        W = dy''/dphi, m kg/s^2 or rad kg/s^2.
+    gain : float
+        In (0, 2), -.
+    bounds : tuple of float
+        (low, high), 1/kg.
+
+    Returns
+    -------
+    float
+        The new estimate, 1/kg (casadi.SX with a symbolic ``phi_hat``).
+    """
     if isinstance(phi_hat, (ca.SX, ca.MX)):  # the compiled step: the same step
         error = measured - predicted
         step = gain * ca.dot(regressor, error) / (NLMS_MU + ca.dot(regressor, regressor))

@@ -20,8 +20,8 @@ import numpy as np
 
 from .._checks import as_vector, instance_of
 from ..errors import ParameterError
-from .adaptive import MassAdaptation, ParametricLinearization, nlms_step
-from .inertial import INERTIAL_PARAMETERS, InertialRegression, barycentric, estimate_in_use, rls_step
+from .adaptive import MassAdaptation, ParametricLinearization
+from .inertial import INERTIAL_PARAMETERS, InertialRegression, barycentric
 from .controller import ControlOutput, TrajectoryForceController
 from .integral import (
     SATURATION_TOLERANCE,
@@ -29,9 +29,8 @@ from .integral import (
     bumpless_integral,
     integral_in_use,
     integral_input,
-    integral_update,
-    torques_at_limit,
 )
+from ._memory_update import _MemoryUpdate
 from .outer_loop import outer_inputs
 from ..model._ops import wrap_angle
 from ..model.mechanism import RigidObject
@@ -41,8 +40,22 @@ __all__ = ["AugmentedController", "ControllerMemory", "SATURATION_TOLERANCE", "i
 
 
 def integral_channel_gains(integral: IntegralAction, outer_loop, motion: int) -> np.ndarray:
-    """(motion, 4) the integral action's gains (k0, k1, k2, k3) of each of ``motion``
-    channels: its position poles (one set, or one per channel) plus the integral pole."""
+    """The integral action's gains (k0, k1, k2, k3) of each of ``motion`` channels: the
+    outer loop's position poles (one set, or one per channel) plus the integral pole.
+
+    Parameters
+    ----------
+    integral : IntegralAction
+    outer_loop : OuterLoop
+        Its ``position_poles`` (1/s): one set of three, or one per motion channel.
+    motion : int
+        n_motion, the number of motion channels.
+
+    Returns
+    -------
+    ndarray, shape (n_motion, 4)
+        (k0, k1, k2, k3) per channel: 1/s^4, 1/s^3, 1/s^2, 1/s.
+    """
     poles = np.asarray(outer_loop.position_poles, dtype=complex).reshape(-1, 3)
     poles = np.repeat(poles, motion, axis=0) if len(poles) == 1 else poles
     return integral.gains(poles)
@@ -52,24 +65,45 @@ def integral_channel_gains(integral: IntegralAction, outer_loop, motion: int) ->
 class ControllerMemory:
     """The controller's state between samples (frozen; a new one each sample).
 
-    integral: (n_motion,) the integrators xi of the motion channels (m s, rad s; empty
-    without integral action; None at the start, where the first sample sets the value at
-    which the law equals the paper's law, :mod:`.integral`). inverse_mass: the estimate
-    phi_hat (1/kg) the next sample uses (1 / nominal mass without adaptation). rate,
-    acceleration, regressor: the previous sample's y' (n_third,), predicted y''
-    (n_third,) and dy''/dphi (n_third,), None before the first sample; inverse_mass_then:
-    the phi_hat they were computed with.
-    at_limit: (n_q,) bool, which torque states were at their limit at that sample
-    (``saturated``: any of them).
-    With the inertial law (:mod:`.inertial`): parameters (2,) the raw least-squares
-    estimate (m kg, I kg m^2), covariance (2, 2) its P, inertia (kg m^2) the clipped
-    estimate in use (inverse_mass: 1 / the clipped mass), state the previous sample's x
-    and rate its object pose rate (3,). With the first moment: parameters (4,) pi = (m kg,
-    m c_x, m c_y kg m, I_o kg m^2), covariance (4, 4), com (2,) m the centre of mass in use
-    (inertia stays about it).
-    torque_limit: (n_q,) N m; control_period: s (the run's, given by the simulator).
-    bumpless: (n_motion,) the sample's xi_b (m s, rad s; the "hold" anti-windup's reference,
-    :mod:`.integral`), None before the first sample or without integral action.
+    Attributes
+    ----------
+    integral : ndarray or None, shape (n_xi,)
+        The integrators xi of the motion channels (m s, rad s; n_xi = n_motion, or 0
+        without integral action; None at the start, where the first sample sets the value
+        at which the law equals the paper's law, :mod:`.integral`).
+    inverse_mass : float
+        The estimate phi_hat (1/kg) the next sample uses (1 / nominal mass without
+        adaptation; with the inertial law: 1 / the clipped mass).
+    torque_limit : ndarray, shape (n_q,)
+        N m (the run's, given by the simulator).
+    control_period : float
+        s (the run's, given by the simulator).
+    rate : ndarray or None, shape (n_rate,)
+        The previous sample's y' (n_rate = n_third; m/s, rad/s) with the mass law, its
+        object pose rate (n_rate = pose_size = 3; m/s, rad/s) with the inertial law; None
+        before the first sample or without adaptation.
+    acceleration, regressor : ndarray or None, shape (n_third,)
+        The mass law's: the previous sample's predicted y'' (m/s^2, rad/s^2) and
+        dy''/dphi (m kg/s^2, rad kg/s^2); None before the first sample.
+    inverse_mass_then : float or None
+        The phi_hat (1/kg) they were computed with.
+    at_limit : ndarray of bool or None, shape (n_q,)
+        Which torque states were at their limit at that sample (``saturated``: any of
+        them); None before the first sample.
+    parameters : ndarray or None, shape (p,)
+        The inertial law's raw least-squares estimate: p = 2, (m kg, I kg m^2); with the
+        first moment p = 4, pi = (m kg, m c_x, m c_y kg m, I_o kg m^2).
+    covariance : ndarray or None, shape (p, p)
+        Its P.
+    inertia : float or None
+        kg m^2, the clipped estimate in use (about the centre of mass in use).
+    state : ndarray or None, shape (3 n_q,)
+        The inertial law's previous sample's x: rad, rad/s, N m.
+    com : tuple of float or None, shape (2,)
+        With the first moment: m, the centre of mass in use (object frame).
+    bumpless : ndarray or None, shape (n_motion,)
+        The sample's xi_b (m s, rad s; the "hold" anti-windup's reference,
+        :mod:`.integral`), None before the first sample or without integral action.
     """
 
     integral: np.ndarray | None
@@ -100,10 +134,44 @@ class ControllerMemory:
 
 
 @dataclass(frozen=True)
-class AugmentedController(TrajectoryForceController):
-    """The paper's controller plus ``integral`` (an :class:`IntegralAction` or None) and
-    ``adaptation`` (a :class:`MassAdaptation` or None); see the module docstring. With
-    both None it is the paper's law (with a memory that stays at its start)."""
+class AugmentedController(TrajectoryForceController, _MemoryUpdate):
+    """The paper's controller plus integral action and/or an estimate of the object's
+    mass (and inertia); see the module docstring. With both None it is the paper's law
+    (with a memory that stays at its start).
+
+    Parameters
+    ----------
+    model, trajectory, outer_loop, force_setpoint, self_motion_setpoint, motion, internal_forces, cond_limit
+        As for :class:`~.controller.TrajectoryForceController`.
+    integral : IntegralAction or None
+        Integral action on the motion channels (:mod:`.integral`).
+    adaptation : MassAdaptation or None
+        The mass estimator (:mod:`.adaptive`) or, with "inertia" in its parameters, the
+        least-squares law (:mod:`.inertial`).
+
+    Attributes
+    ----------
+    integral_gains : ndarray or None, shape (n_motion, 4)
+        (k0, k1, k2, k3) per motion channel (:func:`integral_channel_gains`); None
+        without integral action.
+    parametric : ParametricLinearization or None
+        The mass law's linearization.
+    mass_range : tuple of float or None
+        (start, low, high) of the mass, kg.
+    inertial : InertialRegression or None
+        The inertial law's model.
+    inertial_range : ndarray or None, shape (2, 3)
+        Rows mass (kg), inertia (kg m^2); columns start, low, high.
+    com_radius : float or None
+        m, the first-moment law's clipping radius of the com.
+
+    Raises
+    ------
+    ParameterError
+        As the base controller; an integral or adaptation of the wrong type, an inertial
+        law on a point object, an initial value outside its bounds, or a com_radius below
+        the nominal com's distance.
+    """
 
     integral: IntegralAction | None = None
     adaptation: MassAdaptation | None = None
@@ -178,7 +246,20 @@ class AugmentedController(TrajectoryForceController):
     ) -> ControllerMemory:
         """The memory at the start: integrators unset (the first sample sets them), the
         estimate at its initial mass.
-        torque_limit: N m (one or one per joint); control_period: s."""
+
+        Parameters
+        ----------
+        x : array_like, shape (3 n_q,), optional
+            The start state (unused: the protocol's).
+        torque_limit : float or array_like, shape (n_q,)
+            N m (one or one per joint).
+        control_period : float
+            s.
+
+        Returns
+        -------
+        ControllerMemory
+        """
         n = self.system.layout.joints
         limit = np.broadcast_to(np.asarray(torque_limit, dtype=float), (n,)).copy()
         mass = self.mass_range[0] if self.mass_range else float(self.model.object.mass)
@@ -216,8 +297,31 @@ class AugmentedController(TrajectoryForceController):
         )
 
     def evaluate(self, t: float, x, memory: ControllerMemory | None = None) -> ControlOutput:
-        """Output at time t (s), state x (3 n_q,) and ``memory`` (default: the start's);
-        the output's ``memory`` is the next sample's."""
+        """The law's output at a time, state and memory.
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+        memory : ControllerMemory, optional
+            Default: the start's (:meth:`initial_memory`).
+
+        Returns
+        -------
+        ControlOutput
+            u (n_q,) N m/s and the rest; its ``memory`` is the next sample's.
+
+        Raises
+        ------
+        ShapeError
+            x not of 3 n_q entries.
+        ParameterError
+            A memory that is not a ControllerMemory.
+        SingularConfigurationError
+            cond(Phi) over the limit.
+        """
         x = as_vector(x, self.state_size, "x")
         if memory is None:
             memory = self.initial_memory(x)
@@ -290,70 +394,3 @@ class AugmentedController(TrajectoryForceController):
         g = self.gains
         motion = len(error)
         return bumpless_integral(g.k0[:motion], g.k1[:motion], g.k2[:motion], error, error_dot, error_ddot)
-
-    def _next_memory(self, memory: ControllerMemory, x, error, y, dz) -> ControllerMemory:
-        h = memory.control_period
-        tau = x[self.system.layout.tau]
-        at_limit = torques_at_limit(tau, memory.torque_limit)
-        saturated = bool(np.any(at_limit))
-        integral = memory.integral
-        if self.integral is not None:
-            integral = integral_update(
-                integral,
-                error,
-                h,
-                saturated=saturated,
-                anti_windup=self.integral.anti_windup,
-                bumpless=memory.bumpless,
-            )
-        changes = {"integral": integral, "at_limit": at_limit}
-        if self.inertial is not None:
-            changes.update(self._inertial_update(memory, x, at_limit))
-        if self.parametric is not None:
-            rate, acceleration = y[:, 1], y[:, 2]
-            regressor = dz[self.linearization.layout.third[:, 2]]
-            estimate = memory.inverse_mass
-            entered = memory.at_limit is not None and bool(np.any(at_limit & ~memory.at_limit))
-            if memory.rate is not None and not entered:
-                # (type: ignore: the regressor, rates and mass range are set with the adaptation)
-                earlier = memory.acceleration + memory.regressor * (  # type: ignore[operator]
-                    estimate - memory.inverse_mass_then  # type: ignore[operator]
-                )
-                low, high = self.mass_range[1:]  # type: ignore[index]  # set with its option (__post_init__)
-                estimate = nlms_step(
-                    estimate,
-                    (rate - memory.rate) / h,
-                    0.5 * (acceleration + earlier),
-                    0.5 * (regressor + memory.regressor),
-                    self.adaptation.gain,  # type: ignore[union-attr]
-                    (1.0 / high, 1.0 / low),
-                )
-            changes.update(
-                rate=rate,
-                acceleration=acceleration,
-                regressor=regressor,
-                inverse_mass_then=memory.inverse_mass,
-                inverse_mass=estimate,
-            )
-        return dataclasses.replace(memory, **changes)
-
-    def _inertial_update(self, memory: ControllerMemory, x, at_limit) -> dict:
-        """The least-squares step of :mod:`.inertial` over the period that ends at x: the
-        regression averaged over both ends at the measured mean pose acceleration."""
-        # (type: ignore[union-attr]: inertial and its range are set together, __post_init__)
-        rate = self.inertial.regression(x, np.zeros(3))[0]  # type: ignore[union-attr]
-        changes = {"rate": rate, "state": x.copy()}
-        entered = memory.at_limit is not None and bool(np.any(at_limit & ~memory.at_limit))
-        if memory.state is None or entered:
-            return changes
-        mean = (rate - memory.rate) / memory.control_period
-        _, rho_now, y_now = self.inertial.regression(x, mean)  # type: ignore[union-attr]
-        _, rho_then, y_then = self.inertial.regression(memory.state, mean)  # type: ignore[union-attr]
-        theta, covariance = rls_step(
-            memory.parameters, memory.covariance, 0.5 * (y_now + y_then), -0.5 * (rho_now + rho_then)
-        )
-        mass, inertia, com = estimate_in_use(theta, self.inertial_range, self.com_radius)
-        changes.update(
-            parameters=theta, covariance=covariance, inverse_mass=1.0 / mass, inertia=inertia, com=com
-        )
-        return changes

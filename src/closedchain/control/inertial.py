@@ -120,10 +120,20 @@ ADAPTED_PARAMETERS = ("mass", "first_moment", "inertia")
 
 
 def barycentric(obj: RigidObject) -> np.ndarray:
-    """pi (4,) = (m kg, m c_x, m c_y kg m, I_o kg m^2) of a rigid object of numbers (or of
-    CasADi entries: a (4, 1) SX, the compiled step's), read off the model's pose-space
-    inertia M_o at angle 0 (:func:`.planar.object_terms`):
-    ``M_o[0][0] = m``, ``M_o[:2][2] = m perp(c)``, ``M_o[2][2] = I_c + m |c|^2 = I_o``."""
+    """pi of a rigid object, read off the model's pose-space inertia M_o at angle 0
+    (:func:`.planar.object_terms`):
+    ``M_o[0][0] = m``, ``M_o[:2][2] = m perp(c)``, ``M_o[2][2] = I_c + m |c|^2 = I_o``.
+
+    Parameters
+    ----------
+    obj : RigidObject
+        Of numbers, or of CasADi entries (the compiled step's).
+
+    Returns
+    -------
+    ndarray, shape (4,)
+        pi = (m kg, m c_x, m c_y kg m, I_o kg m^2); a (4, 1) casadi.SX for CasADi entries.
+    """
     inertia = object_terms(obj, [0.0, 0.0, 0.0], [0.0, 0.0, 0.0], 0.0)[0]
     entries = [inertia[0][0], inertia[1][2], -inertia[0][2], inertia[2][2]]
     if any(is_symbolic(entry) for entry in entries):
@@ -132,28 +142,72 @@ def barycentric(obj: RigidObject) -> np.ndarray:
 
 
 def physical(pi) -> tuple:
-    """(m kg, (c_x, c_y) m, I_c kg m^2) of pi = (m, m c_x, m c_y, I_o): com h / m and
-    inertia about it I_o - |h|^2 / m, the inverse of :func:`barycentric`. pi: (4,) numbers
-    or CasADi entries."""
+    """The physical parameters of pi = (m, m c_x, m c_y, I_o): com h / m and inertia about
+    it I_o - |h|^2 / m, the inverse of :func:`barycentric`.
+
+    Parameters
+    ----------
+    pi : array_like, shape (4,)
+        (m kg, m c_x, m c_y kg m, I_o kg m^2): numbers or CasADi entries.
+
+    Returns
+    -------
+    mass : float
+        m, kg.
+    com : tuple of float, shape (2,)
+        (c_x, c_y), m, object frame.
+    inertia : float
+        I_c, kg m^2, about the centre of mass (CasADi entries give expressions).
+    """
     mass, first_x, first_y, origin = (pi[k] for k in range(4))
     return (mass, (first_x / mass, first_y / mass), origin - (first_x * first_x + first_y * first_y) / mass)
 
 
 def rigid_object(obj: RigidObject, pi) -> RigidObject:
-    """``obj`` with the mass, com and inertia of pi (4,) (:func:`physical`; CasADi entries:
-    the object carries the expressions)."""
+    """``obj`` with the mass, com and inertia of pi (:func:`physical`).
+
+    Parameters
+    ----------
+    obj : RigidObject
+    pi : array_like, shape (4,)
+        (m kg, m c_x, m c_y kg m, I_o kg m^2); CasADi entries: the object carries the
+        expressions.
+
+    Returns
+    -------
+    RigidObject
+    """
     mass, com, inertia = physical(pi)
     return dataclasses.replace(obj, mass=mass, com=com, inertia=inertia)
 
 
 def estimate_in_use(theta, ranges, com_radius: float | None = None) -> tuple:
-    """(m kg, I_c kg m^2, com (2,) m or None) the controller uses from the raw estimate
-    theta ((2,) = (m, I_c) or (4,) = pi): m and I_c clipped to ``ranges`` (rows mass,
-    inertia; columns start, low, high), and with pi the com h / m (m clipped) clipped to
-    the disc of radius ``com_radius`` (m) about the object frame's origin. Each clip is onto
-    a convex set of the physical (m, c, I_c) that holds the truth (A3): an estimate inside
-    is used unchanged. theta: numbers, or a CasADi SX column (the compiled step's: the same
-    clips as fmin/fmax and if_else, SX entries back)."""
+    """The (m, I_c, com) the controller uses from the raw estimate theta: m and I_c
+    clipped to ``ranges``, and with pi the com h / m (m clipped) clipped to the disc of
+    radius ``com_radius`` about the object frame's origin. Each clip is onto a convex set
+    of the physical (m, c, I_c) that holds the truth (A3): an estimate inside is used
+    unchanged.
+
+    Parameters
+    ----------
+    theta : array_like, shape (p,)
+        p = 2: (m kg, I_c kg m^2); p = 4: pi = (m kg, m c_x, m c_y kg m, I_o kg m^2).
+        Numbers, or a CasADi SX column (the compiled step's: the same clips as fmin/fmax
+        and if_else, SX entries back).
+    ranges : array_like, shape (2, 3)
+        Rows mass (kg), inertia (kg m^2); columns start, low, high.
+    com_radius : float or None
+        m (None: the com is not clipped).
+
+    Returns
+    -------
+    mass : float
+        m in use, kg.
+    inertia : float
+        I_c in use, kg m^2.
+    com : tuple of float, shape (2,), or None
+        The com in use (c_x, c_y), m, object frame; None for p = 2.
+    """
     symbolic = is_symbolic(theta)
     theta = theta if symbolic else np.asarray(theta, float)
 
@@ -181,12 +235,19 @@ def estimate_in_use(theta, ranges, com_radius: float | None = None) -> tuple:
 @dataclass(frozen=True)
 class InertialRegression:
     """The controller's model with theta = (m, I) as CasADi symbols (see the module
-    docstring). ``linearize(x, theta) -> (Phi (n_q, n_q), drift (n_q,), z)`` at the state x
-    (3 n_q,); ``regression(x, a) -> (pose rate (3,), rho_0 (3,), Y (3, p))`` with a the
-    object's pose acceleration (3,), m/s^2 and rad/s^2. ``system``: the controller's
-    ExtendedSystem on a rigid object (its mass and inertia are replaced by the symbols).
-    ``first_moment`` (keyword): theta = pi of :data:`FIRST_MOMENT_PARAMETERS` (p = 4),
-    else (m, I_c) of :data:`INERTIAL_PARAMETERS` (p = 2)."""
+    docstring; frozen). ``linearize(x, theta) -> (Phi (n_q, n_q), drift (n_q,), z)`` at the
+    state x (3 n_q,); ``regression(x, a) -> (pose rate (3,), rho_0 (3,), Y (3, p))`` with a
+    the object's pose acceleration (3,), m/s^2 and rad/s^2.
+
+    Attributes
+    ----------
+    system : ExtendedSystem
+        The controller's, on a rigid object (its mass and inertia are replaced by the
+        symbols; its motion and internal-force definitions are kept).
+    first_moment : bool
+        Keyword: theta = pi of :data:`FIRST_MOMENT_PARAMETERS` (p = 4), else (m, I_c) of
+        :data:`INERTIAL_PARAMETERS` (p = 2).
+    """
 
     system: ExtendedSystem
     first_moment: bool = field(default=False, kw_only=True)
@@ -242,10 +303,46 @@ class InertialRegression:
         object.__setattr__(self, "_regression", FastFunction(regression))
 
     def linearize(self, x, theta):
+        """The linearization at the state x with the object's parameters theta.
+
+        Parameters
+        ----------
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+        theta : array_like, shape (p,)
+            (m kg, I_c kg m^2), or pi (:data:`FIRST_MOMENT_PARAMETERS`).
+
+        Returns
+        -------
+        Phi : ndarray, shape (n_q, n_q)
+            The decoupling matrix.
+        drift : ndarray, shape (n_q,)
+            b.
+        z : ndarray, shape (n_z,)
+            The normal coordinates (n_z = 3 n_third + n_int).
+        """
         phi, drift, z = self._linearize(x, theta)
         return np.atleast_2d(phi), np.atleast_1d(drift), np.atleast_1d(z)
 
     def regression(self, x, a):
+        """The object's Newton-Euler residual as rho_0 + Y theta (module docstring).
+
+        Parameters
+        ----------
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+        a : array_like, shape (pose_size,)
+            The object's pose acceleration: m/s^2, rad/s^2.
+
+        Returns
+        -------
+        rate : ndarray, shape (pose_size,)
+            The object's pose rate from (q, q_dot): m/s, rad/s.
+        rho0 : ndarray, shape (pose_size,)
+            The residual at theta = 0 (first moment: rho(pi_ref) - Y pi_ref): N, N m.
+        Y : ndarray, shape (pose_size, p)
+            d rho / d theta: the force rows per kg (m/s^2) and so on, per entry of theta.
+        """
         rate, rho0, regressor = self._regression(x, a)
         return np.atleast_1d(rate), np.atleast_1d(rho0), np.atleast_2d(regressor)
 
@@ -257,10 +354,30 @@ class InertialRegression:
 
 
 def rls_step(theta, covariance, regressor, target) -> tuple[np.ndarray, np.ndarray]:
-    """One recursive-least-squares step (module docstring): ``(theta (p,), P (p, p))``
-    updated by the rows ``regressor`` (r, p) theta = ``target`` (r,), unit weights. numpy
-    arrays, or CasADi SX (theta and target columns): the compiled step's same step on
-    symbols (the solve by the back-end's own, :mod:`closedchain.model._ops`)."""
+    """One recursive-least-squares step (module docstring): (theta, P) updated by the rows
+    ``regressor`` theta = ``target``, unit weights. numpy arrays, or CasADi SX (theta and
+    target columns): the compiled step's same step on symbols (the solve by the back-end's
+    own, :mod:`closedchain.model._ops`).
+
+    Parameters
+    ----------
+    theta : array_like, shape (p,)
+        The estimate (the units of :data:`INERTIAL_PARAMETERS` or
+        :data:`FIRST_MOMENT_PARAMETERS`).
+    covariance : array_like, shape (p, p)
+        P, in theta's units squared.
+    regressor : array_like, shape (r, p)
+        Ybar: N or N m per unit of each entry of theta.
+    target : array_like, shape (r,)
+        -rho0bar: N, N m.
+
+    Returns
+    -------
+    theta : ndarray, shape (p,)
+        The updated estimate (SX: a column).
+    covariance : ndarray, shape (p, p)
+        The updated P, symmetrized.
+    """
     ops = ops_for(theta, covariance, regressor, target)
     if ops is NUMPY:
         theta, covariance = np.asarray(theta, float), np.asarray(covariance, float)

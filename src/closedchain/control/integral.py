@@ -82,10 +82,27 @@ QUADRUPLE_INTEGRATOR_B = np.array([[0.0], [0.0], [0.0], [1.0]])
 
 
 def quadruple_integrator_gains(poles) -> np.ndarray:
-    """Gains (k0, k1, k2, k3) placing the four poles (1/s) of the integrator chain
+    """Gains (k0, k1, k2, k3) placing the four poles of the integrator chain
     xi'''' = v (states xi, e, e', e''): ``control.place`` on (A, B), or ``control.acker``
     where place refuses (repeated poles). Checked: s^4 + k3 s^3 + ... + k0 must be
-    prod (s - p_i) to 1e-9 relative."""
+    prod (s - p_i) to 1e-9 relative.
+
+    Parameters
+    ----------
+    poles : array_like, shape (4,)
+        1/s, real or complex (conjugate pairs), each with a negative real part.
+
+    Returns
+    -------
+    ndarray, shape (4,)
+        (k0, k1, k2, k3): 1/s^4, 1/s^3, 1/s^2, 1/s.
+
+    Raises
+    ------
+    ParameterError
+        Not 4 finite poles with negative real part, or neither method places them to
+        1e-9.
+    """
     poles = np.asarray(poles, dtype=complex)
     if poles.shape != (4,) or not np.all(np.isfinite(poles)) or np.any(poles.real >= 0.0):
         raise ParameterError(f"poles = {list(poles)}: expected 4 poles with negative real part")
@@ -108,8 +125,17 @@ def quadruple_integrator_gains(poles) -> np.ndarray:
 class IntegralAction:
     """Integral action on every motion channel (frozen).
 
-    integral_pole: the added real pole (1/s, negative), see the module docstring.
-    anti_windup: one of :data:`ANTI_WINDUP`.
+    Attributes
+    ----------
+    integral_pole : float
+        The added real pole (1/s, negative), see the module docstring.
+    anti_windup : str
+        One of :data:`ANTI_WINDUP`.
+
+    Raises
+    ------
+    ParameterError
+        A pole that is not a negative number, or an unknown anti_windup.
     """
 
     integral_pole: float = DEFAULT_INTEGRAL_POLE
@@ -126,8 +152,18 @@ class IntegralAction:
             )
 
     def gains(self, position_poles) -> np.ndarray:
-        """(n_channels, 4) gains (k0, k1, k2, k3): each channel's three poles plus the
-        integral pole. ``position_poles``: one set of three or one per channel."""
+        """Gains (k0, k1, k2, k3) of each channel: its three poles plus the integral pole.
+
+        Parameters
+        ----------
+        position_poles : array_like, shape (3,) or (n_channels, 3)
+            1/s: one set of three, or one per channel.
+
+        Returns
+        -------
+        ndarray, shape (n_channels, 4)
+            (k0, k1, k2, k3) per row: 1/s^4, 1/s^3, 1/s^2, 1/s (one row for one set).
+        """
         sets = np.asarray(position_poles, dtype=complex)
         sets = sets.reshape(-1, 3)
         return np.array([quadruple_integrator_gains([*p, self.integral_pole]) for p in sets])
@@ -141,16 +177,46 @@ def _numeric(*flags) -> bool:
 
 
 def bumpless_integral(k0, k1, k2, error, error_dot, error_ddot):
-    """xi_b (n_motion,): the integrator value at which the law equals the paper's law
-    (eta = 0), ``-(e'' + k2 e' + k1 e) / k0`` with the paper's gains (1/s^3, 1/s^2, 1/s)
-    of the motion channels; e in m or rad (module docstring, "Bumpless start")."""
+    """xi_b: the integrator value at which the law equals the paper's law (eta = 0),
+    ``-(e'' + k2 e' + k1 e) / k0`` (module docstring, "Bumpless start"). numpy arrays, or
+    CasADi SX columns (the compiled step's).
+
+    Parameters
+    ----------
+    k0, k1, k2 : ndarray, shape (n_motion,)
+        The paper's gains of the motion channels: 1/s^3, 1/s^2, 1/s.
+    error, error_dot, error_ddot : ndarray, shape (n_motion,)
+        e, e', e'': m or rad, per s, per s^2.
+
+    Returns
+    -------
+    ndarray, shape (n_motion,)
+        xi_b, m s or rad s.
+    """
     return -(error_ddot + k2 * error_dot + k1 * error) / k0
 
 
 def integral_input(gains, reference_dddot, error, error_dot, error_ddot, integral):
-    """v (n_motion,) of the motion channels, ``y_d''' + k3 e'' + k2 e' + k1 e + k0 xi``
-    (the module docstring's law); ``gains``: the four columns (k0, k1, k2, k3) of
-    :meth:`IntegralAction.gains`, each (n_motion,); xi in m s or rad s."""
+    """v of the motion channels, ``y_d''' + k3 e'' + k2 e' + k1 e + k0 xi`` (the module
+    docstring's law). numpy arrays, or CasADi SX columns (the compiled step's).
+
+    Parameters
+    ----------
+    gains : array_like, shape (4, n_motion)
+        The four columns (k0, k1, k2, k3) of :meth:`IntegralAction.gains` (its transpose):
+        1/s^4, 1/s^3, 1/s^2, 1/s.
+    reference_dddot : ndarray, shape (n_motion,)
+        y_d''': m/s^3 or rad/s^3.
+    error, error_dot, error_ddot : ndarray, shape (n_motion,)
+        e, e', e'': m or rad, per s, per s^2.
+    integral : ndarray, shape (n_motion,)
+        xi: m s or rad s.
+
+    Returns
+    -------
+    ndarray, shape (n_motion,)
+        v: m/s^3 or rad/s^3.
+    """
     k0, k1, k2, k3 = gains
     return reference_dddot + k3 * error_ddot + k2 * error_dot + k1 * error + k0 * integral
 
@@ -159,7 +225,27 @@ def integral_in_use(integral, bumpless, *, started, saturated, anti_windup: str)
     """The xi the law uses at a sample: xi_b at the first one (``started`` false); while a
     torque was at its limit at the previous sample (``saturated``), xi_b with
     ``anti_windup = "bumpless"`` and xi_b plus the held offset ``integral`` with "hold";
-    else the integrator ``integral`` (module docstring, "Anti-windup")."""
+    else the integrator ``integral`` (module docstring, "Anti-windup").
+
+    Parameters
+    ----------
+    integral : ndarray or None, shape (n_motion,)
+        The memory's xi (with "hold" while saturated: the held offset xi - xi_b), m s or
+        rad s; None (numpy, not started) at the first sample.
+    bumpless : ndarray, shape (n_motion,)
+        xi_b of this sample (:func:`bumpless_integral`), m s or rad s.
+    started : bool or casadi.SX
+        Whether a sample came before.
+    saturated : bool or casadi.SX
+        Whether a torque was at its limit at the previous sample.
+    anti_windup : str
+        One of :data:`ANTI_WINDUP`.
+
+    Returns
+    -------
+    ndarray, shape (n_motion,)
+        xi in use, m s or rad s (CasADi SX with symbolic flags).
+    """
     reset, hold = anti_windup == "bumpless", anti_windup == "hold"
     if _numeric(started, saturated):
         if not started or (saturated and reset):
@@ -174,10 +260,32 @@ def integral_in_use(integral, bumpless, *, started, saturated, anti_windup: str)
 
 
 def integral_update(integral, error, period, *, saturated, anti_windup: str, bumpless=None):
-    """The integrator one ``period`` (s) later, ``xi + h e``: frozen while a torque is at
+    """The integrator one ``period`` later, ``xi + h e``: frozen while a torque is at
     its limit (``saturated``) unless ``anti_windup = "none"``; with "hold", while
     saturated, the offset ``xi - xi_b`` from this sample's ``bumpless`` xi_b (the held
-    eta / k0, which :func:`integral_in_use` adds to the next xi_b; module docstring)."""
+    eta / k0, which :func:`integral_in_use` adds to the next xi_b; module docstring).
+
+    Parameters
+    ----------
+    integral : ndarray, shape (n_motion,)
+        xi in use at this sample, m s or rad s.
+    error : ndarray, shape (n_motion,)
+        e, m or rad.
+    period : float
+        h, s.
+    saturated : bool or casadi.SX
+        Whether a torque is at its limit at this sample.
+    anti_windup : str
+        One of :data:`ANTI_WINDUP`.
+    bumpless : ndarray or None, shape (n_motion,)
+        This sample's xi_b, m s or rad s (used with "hold").
+
+    Returns
+    -------
+    ndarray, shape (n_motion,)
+        xi at the next sample (with "hold" while saturated: the offset), m s or rad s
+        (CasADi SX with a symbolic flag).
+    """
     if anti_windup == "none":
         return integral + period * error
     held = integral - bumpless if anti_windup == "hold" else integral
@@ -189,8 +297,21 @@ def integral_update(integral, error, period, *, saturated, anti_windup: str, bum
 
 
 def torques_at_limit(tau, limit):
-    """(n_q,) which torque states (N m) are at their ``limit`` (N m), within
-    :data:`SATURATION_TOLERANCE` of it (booleans, or CasADi 0/1)."""
+    """Which torque states are at their ``limit``, within :data:`SATURATION_TOLERANCE`
+    of it.
+
+    Parameters
+    ----------
+    tau : ndarray or casadi.SX, shape (n_q,)
+        Torque states, N m.
+    limit : float or ndarray, shape (n_q,)
+        N m (one, or one per joint).
+
+    Returns
+    -------
+    ndarray of bool, shape (n_q,)
+        True at a limit (CasADi 0/1 for an SX tau).
+    """
     if isinstance(tau, np.ndarray):
         return np.abs(tau) >= limit * (1.0 - SATURATION_TOLERANCE)
     import casadi as ca
