@@ -72,10 +72,30 @@ def failure_selection(scenario) -> InternalSelection | None:
 
 
 def detection_from_table(table, failure, control_period: float) -> ResidualDetection | None:
-    """The ``[actuator_failure]`` table's residual detector (None for ``detect =
-    "declared"``); a detector's key without ``detect = "residual"``, a detector that does
-    not switch, one armed after the failure, or an observer time constant over a third of
-    the window (``control_period`` s per sample) raise ParameterError with one line."""
+    """The ``[actuator_failure]`` table's residual detector.
+
+    Parameters
+    ----------
+    table : object
+        The parsed ``[actuator_failure]`` table: ``detect`` ("declared" or "residual") and
+        the detector's keys (threshold, consecutive, window, armed_after, time_constant;
+        None where not given).
+    failure : ActuatorFailure
+    control_period : float
+        s per sample.
+
+    Returns
+    -------
+    ResidualDetection or None
+        None for ``detect = "declared"``.
+
+    Raises
+    ------
+    ParameterError
+        With one line: a detector's key without ``detect = "residual"``, a detector that
+        does not switch, one armed after the failure, a bad detector option, or an
+        observer time constant over a third of the window.
+    """
     given = {key: getattr(table, key) for key in _DETECTION_KEYS if getattr(table, key) is not None}
     if table.detect == "declared":
         if given:
@@ -101,7 +121,20 @@ def detection_from_table(table, failure, control_period: float) -> ResidualDetec
 
 
 def failure_document(failure, detection) -> dict:
-    """The ``[actuator_failure]`` table of a failure and its detector (None: declared)."""
+    """The ``[actuator_failure]`` table of a failure and its detector.
+
+    Parameters
+    ----------
+    failure : ActuatorFailure
+    detection : ResidualDetection or None
+        None: declared.
+
+    Returns
+    -------
+    dict
+        time (s), joint, mode, switch, keep (when given) and, with a detector,
+        ``detect = "residual"`` and its fields.
+    """
     return {
         "time": failure.time,
         "joint": failure.joint,
@@ -113,12 +146,28 @@ def failure_document(failure, detection) -> dict:
 
 
 def failing_build(scenario, plant, controller):
-    """(plant, controller) of a scenario with an actuator failure: the plant wrapped in a
-    :class:`~closedchain.simulation.failing_plant.FailingPlant`, the controller in a
-    :class:`~closedchain.control.actuator_loss.FailoverController` (told the time) or,
-    with ``failure_detection``, a
-    :class:`~closedchain.control.failure_detection.DetectingFailoverController` (not told:
-    its alarm's failure gets the reduced set over the rest of the path, as a declared one)."""
+    """The plant and controller of a scenario with an actuator failure.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        With an ``actuator_failure`` (and optionally ``failure_detection``).
+    plant : Plant
+        The scenario's plant.
+    controller : TrajectoryForceController
+        The scenario's controller.
+
+    Returns
+    -------
+    plant : FailingPlant
+        The plant wrapped in a :class:`~closedchain.simulation.failing_plant.FailingPlant`.
+    controller : FailoverController or DetectingFailoverController
+        The controller in a :class:`~closedchain.control.actuator_loss.FailoverController`
+        (told the time) or, with ``failure_detection``, a
+        :class:`~closedchain.control.failure_detection.DetectingFailoverController` (not
+        told: its alarm's failure gets the reduced set over the rest of the path, as a
+        declared one).
+    """
     failure, detection = scenario.actuator_failure, scenario.failure_detection
     if detection is None:
         return (
@@ -136,10 +185,23 @@ def failing_build(scenario, plant, controller):
 
 
 def detection_metrics(result: SimulationResult, scenario) -> dict | None:
-    """The detector's alarm (JSON-ready; s, N m): whether it fired, its time, the delay
-    after the declared failure (s and control samples), the joint and mode identified and
-    whether they are the plant's, the dead joint's torque it assumes, the threshold; None
-    without a detector."""
+    """The detector's alarm (JSON-ready; s, N m).
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run (its last controller memory holds the alarm).
+    scenario : Scenario
+        With its ``failure_detection`` and ``actuator_failure``.
+
+    Returns
+    -------
+    dict or None
+        The detector's options, whether it fired and then its time, first-over and onset
+        times, the delay after the declared failure (s and control samples), the joint
+        and mode identified and whether they are the plant's, the dead joint's torque it
+        assumes and the statistic (N m), the misfit; None without a detector.
+    """
     detection = scenario.failure_detection
     if detection is None:
         return None
@@ -169,7 +231,22 @@ def detection_metrics(result: SimulationResult, scenario) -> dict | None:
 def judge_failure(result: SimulationResult, scenario, *, settle_s: float = SETTLE_S) -> SimulationResult:
     """A completed run with an actuator failure judged against its tolerances outside the
     ``settle_s`` after the failure (the new transient the failure starts, as the start's is
-    outside the limits' windows); failures (divergence, singularity) stand as they are."""
+    outside the limits' windows); failures (divergence, singularity) stand as they are.
+
+    Parameters
+    ----------
+    result : SimulationResult
+    scenario : Scenario
+        With its ``actuator_failure`` and ``limits``.
+    settle_s : float
+        s after the failure left out of the judgement (keyword).
+
+    Returns
+    -------
+    SimulationResult
+        ``result`` with the status, message and failure of that judgement (unchanged when
+        not completed).
+    """
     if not result.completed:
         return result
     failure = scenario.actuator_failure
@@ -203,16 +280,33 @@ def failure_metrics(
     force_after_s: float = 0.1,
 ) -> dict:
     """The run before and after its actuator failure (JSON-ready; m, N, N m, s; force
-    errors mix N and N m as the run's force error does, a dropped coordinate names its unit):
+    errors mix N and N m as the run's force error does, a dropped coordinate names its unit).
 
-    failure time, joint, mode, switch, kept and dropped internal coordinates (with every
-    candidate subset's worst cond); ``before``: max tracking error from
-    ``tracking_after_s`` and max force error (every internal coordinate) from
-    ``force_after_s`` to the failure; ``transient``: the same maxima over the ``settle_s``
-    after it; ``after``: from the failure + ``settle_s`` to the end (the force error of the
-    coordinates the law controls); ``dropped``: per internal coordinate given up, its value
-    at the failure, its range and final value after it, and its largest distance from the
-    set-point; the peak torque per joint after the failure."""
+    Parameters
+    ----------
+    result : SimulationResult
+    scenario : Scenario
+        With its ``actuator_failure`` (and ``failure_detection``, if any).
+    settle_s : float
+        s after the failure that make the ``transient`` window (keyword).
+    tracking_after_s : float
+        s, the start of the ``before`` tracking window (keyword).
+    force_after_s : float
+        s, the start of the ``before`` force window (keyword).
+
+    Returns
+    -------
+    dict
+        failure time, joint, mode, switch, kept and dropped internal coordinates (with
+        every candidate subset's worst cond); ``before``: max tracking error from
+        ``tracking_after_s`` and max force error (every internal coordinate) from
+        ``force_after_s`` to the failure; ``transient``: the same maxima over the
+        ``settle_s`` after it; ``after``: from the failure + ``settle_s`` to the end (the
+        force error of the coordinates the law controls); ``dropped``: per internal
+        coordinate given up, its value at the failure, its range and final value after
+        it, and its largest distance from the set-point; the peak torque per joint after
+        the failure; ``detection``: :func:`detection_metrics`.
+    """
     failure = scenario.actuator_failure
     selection = failure_selection(scenario)
     if scenario.failure_detection is not None:  # the alarm's own set, as the run used it

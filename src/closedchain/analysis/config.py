@@ -87,7 +87,24 @@ __all__ = [
 
 
 def parse_scenario(document: dict, *, source: str = "<config>") -> Scenario:
-    """Validate a parsed TOML ``document`` and build its :class:`Scenario`."""
+    """Validate a parsed TOML ``document`` and build its :class:`Scenario`.
+
+    Parameters
+    ----------
+    document : dict
+        The parsed TOML (tables and keys: the module docstring; SI units).
+    source : str
+        The file's name in messages (its stem: the default scenario name).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ConfigError
+        One line naming ``source``, the key and the value (3-D: :mod:`.config3d`).
+    """
     planar_only(document, source)  # a 3-D file: closedchain.analysis.config3d
     try:
         spec = ScenarioFile.model_validate(document)
@@ -209,7 +226,16 @@ def _poles_document(poles) -> list:
 
 def scenario_document(scenario: Scenario) -> dict:
     """The scenario as a TOML-ready document (SI units): what :func:`parse_scenario` reads
-    back to an equal scenario; also stored beside every run's metrics."""
+    back to an equal scenario; also stored beside every run's metrics.
+
+    Parameters
+    ----------
+    scenario : Scenario
+
+    Returns
+    -------
+    dict
+    """
     loop = scenario.outer_loop
     controller = {
         "links": scenario.controller_links,
@@ -269,7 +295,21 @@ def scenario_document(scenario: Scenario) -> dict:
 
 
 def dump_scenario(scenario: Scenario) -> str:
-    """The scenario as TOML text (see :func:`scenario_document`)."""
+    """The scenario as TOML text (see :func:`scenario_document`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+
+    Returns
+    -------
+    str
+
+    Raises
+    ------
+    ConfigError
+        A value of the document is not finite (TOML would write inf or nan).
+    """
     import tomli_w
 
     document = scenario_document(scenario)
@@ -291,7 +331,23 @@ def _numbers(value):
 
 
 def read_toml(path, what: str = "scenario file") -> dict:
-    """The parsed TOML document at ``path``; :class:`ConfigError` if missing or malformed."""
+    """The parsed TOML document at ``path`` (UTF-8; a byte-order mark is accepted).
+
+    Parameters
+    ----------
+    path : str or Path
+    what : str
+        What it is, in messages.
+
+    Returns
+    -------
+    dict
+
+    Raises
+    ------
+    ConfigError
+        ``path`` is "-", missing, unreadable, not a regular file, or not valid TOML.
+    """
     if str(path) == "-":
         raise ConfigError(
             f"-: reading the {what} from standard input is not supported; give its "
@@ -326,5 +382,19 @@ def read_toml(path, what: str = "scenario file") -> dict:
 
 
 def load_scenario(path) -> Scenario:
-    """Read and validate a scenario file; :class:`ConfigError` for a missing or malformed file."""
+    """Read and validate a scenario file.
+
+    Parameters
+    ----------
+    path : str or Path
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ConfigError
+        A missing or malformed file.
+    """
     return parse_scenario(read_toml(path), source=str(path))

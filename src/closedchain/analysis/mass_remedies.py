@@ -67,7 +67,24 @@ def remedy_scenario(scenario: Scenario, law: str) -> Scenario:
     ``unlimited``): the paper's law unchanged, with the default :class:`IntegralAction`
     (``integral_hold``: :data:`HOLD_INTEGRAL`) or :class:`MassAdaptation`
     (``inertial``: with ``parameters = ("mass", "inertia")``), or told the plant's mass (and
-    inertia; ``unlimited``: and without the torque limit)."""
+    inertia; ``unlimited``: and without the torque limit).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    law : str
+        One of :data:`LAWS` or :data:`PLANAR_LAWS`.
+
+    Returns
+    -------
+    Scenario
+        ``scenario`` itself for ``paper``, else a copy named ``{name}_{law}``.
+
+    Raises
+    ------
+    ValueError
+        An unknown law.
+    """
     if law == "paper":
         return scenario
     if law in ("integral", "integral_hold"):
@@ -99,7 +116,22 @@ def remedy_scenario(scenario: Scenario, law: str) -> Scenario:
 def remedy_plan(masses=REMEDY_MASSES, paths=REMEDY_PATHS, laws=LAWS) -> dict:
     """name -> (path, mass kg, law, Scenario): the reproduction's mass runs (its
     ``{path}_mass_{m}kg`` scenarios, and the exact-mass ``{path}``) under each law; the
-    figure-eight's (compare's path) with its plant's mass changed the same way."""
+    figure-eight's (compare's path) with its plant's mass changed the same way.
+
+    Parameters
+    ----------
+    masses : sequence of float
+        Plant object masses, kg (the exact mass, 10 kg, is added).
+    paths : sequence of str
+        Among :data:`REMEDY_PATHS`.
+    laws : sequence of str
+        Among :data:`LAWS`.
+
+    Returns
+    -------
+    dict
+        Scenario name -> (path, plant mass kg, law, Scenario).
+    """
     from .comparison.study import paths as compare_paths
 
     reproduction = dict(planned_scenarios())
@@ -131,7 +163,22 @@ PLANAR_FACTORS = (0.5, 1.5)
 def planar_plan(laws=PLANAR_LAWS, scenarios=PLANAR_SCENARIOS, factors=PLANAR_FACTORS) -> dict:
     """name -> (scenario name, error, law, Scenario): each planar scenario with the plant's
     object mass (error "mass x0.5", ...), inertia ("inertia x1.5", ...) or both ("both
-    x0.5": mass and inertia times the factor) off, per law."""
+    x0.5": mass and inertia times the factor) off, per law.
+
+    Parameters
+    ----------
+    laws : sequence of str
+        Among :data:`PLANAR_LAWS`.
+    scenarios : sequence of str
+        Shipped scenario names (:data:`PLANAR_SCENARIOS`).
+    factors : sequence of float
+        The plant's error factors, -.
+
+    Returns
+    -------
+    dict
+        Scenario name -> (scenario name, error, law, Scenario).
+    """
     from importlib import resources
     from .config import load_scenario
 
@@ -166,7 +213,16 @@ def planar_plan(laws=PLANAR_LAWS, scenarios=PLANAR_SCENARIOS, factors=PLANAR_FAC
 
 @dataclass(frozen=True)
 class MassRemedies:
-    """The runs of :func:`remedy_plan` by name, with their (path, mass, law)."""
+    """The runs of :func:`remedy_plan` (or :func:`planar_plan`) by name (frozen).
+
+    Attributes
+    ----------
+    runs : dict
+        Scenario name -> ScenarioRun.
+    keys : dict
+        Scenario name -> (path, plant mass kg, law), or (scenario, error, law) for the
+        planar runs.
+    """
 
     runs: dict[str, ScenarioRun]
     keys: dict[str, tuple]
@@ -183,7 +239,13 @@ class MassRemedies:
         path needs once the start is over), time_at_limit_s and time_at_limit_after_0.3s_s
         (samples with a torque at its limit times the period, s); on a rigid object also
         plant_inertia_kg_m2 and final_inertia_estimate_kg_m2 (the inertial law's; None
-        otherwise)."""
+        otherwise); angle_max_after_0.5s_rad (rad; None without an angle).
+
+        Returns
+        -------
+        list of dict
+            One per run, in the runs' order, with those keys.
+        """
         rows = []
         for name, run in self.runs.items():
             path, mass, law = self.keys[name]
@@ -251,7 +313,24 @@ def run_mass_remedies(
 ) -> MassRemedies:
     """Run :func:`remedy_plan` (one process per core by default), or with ``planar``
     :func:`planar_plan` (rows then hold the scenario as ``path`` and the error as
-    ``plant_mass_kg``'s neighbour ``error``)."""
+    ``plant_mass_kg``'s neighbour ``error``).
+
+    Parameters
+    ----------
+    masses, paths, laws
+        As for :func:`remedy_plan` (keyword; unused with ``planar``: :func:`planar_plan`
+        runs with its defaults).
+    workers : int or None
+        Processes (None: one per core).
+    progress : callable or None
+        As for :func:`~closedchain.analysis.batch.run_many`.
+    planar : bool
+        Run :func:`planar_plan` instead.
+
+    Returns
+    -------
+    MassRemedies
+    """
     plan = planar_plan() if planar else remedy_plan(masses, paths, laws)
     runs = run_many(
         {name: (entry[3], {}) for name, entry in plan.items()}, workers=workers, progress=progress

@@ -39,7 +39,18 @@ def render_remedies(remedies: MassRemedies) -> str:
     internal-force error after 0.1 s (N) and its ratio to the ``exact`` law's, the peak
     torque over the limit after 0.3 s and the time at the limit (all / after 0.3 s), the
     torque the path needs after 0.1 s (the ``unlimited`` law's, N m), the final mass
-    estimate (kg) and the status."""
+    estimate (kg) and the status.
+
+    Parameters
+    ----------
+    remedies : MassRemedies
+        The runs of :func:`~closedchain.analysis.mass_remedies.remedy_plan`.
+
+    Returns
+    -------
+    str
+        Markdown, ending with a newline.
+    """
     rows = remedies.rows()
     exact = {
         (r["path"], r["plant_mass_kg"]): r["force_error_max_after_0.1s_N"]
@@ -90,7 +101,18 @@ def render_planar(remedies: MassRemedies) -> str:
     """The planar runs (``--planar``) as markdown: per scenario, error and law, the max
     tracking error after 1 s (mm), max angle error after 0.5 s (rad), max internal-force
     error after 0.1 s (N) and its ratio to the exact-model run's, the final mass and
-    inertia estimates (relative to the plant's) and status."""
+    inertia estimates (relative to the plant's) and status.
+
+    Parameters
+    ----------
+    remedies : MassRemedies
+        The runs of :func:`~closedchain.analysis.mass_remedies.planar_plan`.
+
+    Returns
+    -------
+    str
+        Markdown, ending with a newline.
+    """
     rows = remedies.rows()
     exact = {(r["path"], r["error"]): r["force_error_max_after_0.1s_N"] for r in rows if r["law"] == "exact"}
     lines = [
@@ -118,7 +140,15 @@ def render_planar(remedies: MassRemedies) -> str:
 
 def inertial_estimate_figure(remedies: MassRemedies, target: Path) -> None:
     """The inertial law's estimates over the plant's values (mass, inertia) against time
-    (s): one row per scenario, one line per error, 1 dashed."""
+    (s): one row per scenario, one line per error, 1 dashed.
+
+    Parameters
+    ----------
+    remedies : MassRemedies
+        The planar runs (their ``inertial`` law's memories).
+    target : Path
+        The image file written (PNG, 100 dpi).
+    """
     scenarios = sorted({key[0] for key in remedies.keys.values()})
     fig = Figure(figsize=(10.0, 3.2 * len(scenarios)))
     for k, scenario in enumerate(scenarios):
@@ -145,7 +175,15 @@ def inertial_estimate_figure(remedies: MassRemedies, target: Path) -> None:
 
 def mass_estimate_figure(remedies: MassRemedies, target: Path) -> None:
     """The adaptive runs' mass estimate (kg) against time (s), one panel per path, with
-    each plant's true mass dashed."""
+    each plant's true mass dashed.
+
+    Parameters
+    ----------
+    remedies : MassRemedies
+        The runs (their ``adaptive`` law's memories).
+    target : Path
+        The image file written (PNG, 100 dpi).
+    """
     paths = sorted({key[0] for key in remedies.keys.values()})
     fig = Figure(figsize=(5.0 * len(paths), 3.6))
     for k, path in enumerate(paths):
@@ -169,6 +207,20 @@ def mass_estimate_figure(remedies: MassRemedies, target: Path) -> None:
 
 
 def main(argv=None) -> int:
+    """The command (module docstring): run the remedies and write the table, rows and
+    figures to ``--out``.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments (default: ``sys.argv[1:]``): ``--out DIR`` (required), ``--force``,
+        ``--jobs N``, ``--planar``.
+
+    Returns
+    -------
+    int
+        Exit status: 0, or 2 on bad input (the error on stderr, nothing written).
+    """
     parser = argparse.ArgumentParser(
         prog="python -m closedchain.interfaces.mass_remedies", description=__doc__.splitlines()[0]
     )
