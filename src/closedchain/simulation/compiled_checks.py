@@ -45,7 +45,26 @@ def suspect_samples(controller, u, cond, states, observed) -> np.ndarray:
     """Indices of the samples the cheap tests cannot clear (a superset of the reference's
     plant and controller failures): a non-finite value, or the conditioning bound at the
     limit (COND_SLACK). Near an arm's edge of reach the decoupling matrix is singular long
-    before the closure fails, so the conditioning test covers reach too."""
+    before the closure fails, so the conditioning test covers reach too.
+
+    Parameters
+    ----------
+    controller : Controller
+        Its ``cond_limit`` (dimensionless) is the limit.
+    u : ndarray, shape (n, n_q)
+        Torque rates per sample, N m/s.
+    cond : ndarray, shape (n,)
+        The bound on cond(Phi) per sample (dimensionless).
+    states : ndarray, shape (n, n_x)
+        The step's state per sample (:class:`~.compiled_step.StepLayout`).
+    observed : ndarray, shape (n, n_obs)
+        The step's observed outputs per sample.
+
+    Returns
+    -------
+    ndarray of int, shape (n_suspect,)
+        The flagged samples' indices, ascending.
+    """
     cond = np.ravel(cond)
     # a NaN or an infinity anywhere in a row makes the row's sum non-finite (so does an
     # overflow of the sum, a false alarm the reference's checks then clear)
@@ -59,7 +78,32 @@ def first_failure(
 ) -> tuple[int, str, Failure | None]:
     """(number of good samples, message, failure): the reference plant's and controller's
     checks at each suspect sample in turn (the measured state with ``noise`` (n, 2 n_q)
-    added); ``(len(states), "", None)`` where all pass."""
+    added); ``(len(states), "", None)`` where all pass.
+
+    Parameters
+    ----------
+    plant : ReducedPlant
+        The reference plant (its ``observe``).
+    controller : Controller
+        The reference controller (its ``evaluate``).
+    states : ndarray, shape (n, n_x)
+        The step's state per sample: chart state (2 mobility) then tau (n_q, N m) first.
+    suspects : array_like of int
+        The samples to check, in order (:func:`suspect_samples`).
+    period : float
+        The control period, s (sample k is at t = k period).
+    noise : ndarray, shape (n, 2 n_q), optional
+        Measurement noise on [q, q_dot] per sample (rad, rad/s); None: none.
+
+    Returns
+    -------
+    end : int
+        The first failed sample (the count of good samples), ``len(states)`` where none.
+    message : str
+        The reference's message ("" where none failed).
+    failure : Failure or None
+        Its criterion and time.
+    """
     layout = plant.chart.size, plant.model.joint_count
     chart, tau = slice(0, 2 * layout[0]), slice(2 * layout[0], 2 * layout[0] + layout[1])
     for k in suspects:
@@ -97,8 +141,31 @@ def _branch_sines(mechanism, theta: np.ndarray) -> np.ndarray | None:
 
 def limit_failure(mechanism, limits: RunLimits, time, theta, tracking, force) -> tuple[int, Failure | None]:
     """(first sample, failure) of :meth:`RunLimits.sample_failure` over all samples at
-    once (time (n,) s, theta (n, n_q), tracking and internal-force errors (n,)), in its
-    order at a sample; ``(n, None)`` where none is met (the closure error is zero)."""
+    once, in its order at a sample (an assembly mode, then the tracking, then the
+    internal-force divergence); ``(n, None)`` where none is met (the closure error is zero).
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+        Its arms' elbows (the assembly modes) and chart coordinates.
+    limits : RunLimits
+        The divergence factors, tolerances and start times.
+    time : ndarray, shape (n,)
+        s.
+    theta : ndarray, shape (n, n_q)
+        Joint angles per sample, rad.
+    tracking : ndarray, shape (n,)
+        Tracking error per sample, m.
+    force : ndarray, shape (n,)
+        Internal-force error per sample, N.
+
+    Returns
+    -------
+    k : int
+        The first sample where a criterion is met, n where none.
+    failure : Failure or None
+        That criterion, its time (s), value and limit.
+    """
     n = len(time)
     firsts = []
     sines = _branch_sines(mechanism, theta)
@@ -169,7 +236,43 @@ def check_rollout(
     (module docstring): :func:`first_failure` at the :func:`suspect_samples` and, where
     the controller's reference generator ``refused`` the next sample (a desired pose out
     of reach), at that one too (its message then the reference's); ``limits`` with
-    ``errors = (theta (n, n_q), tracking (n,), force (n,))`` by :func:`limit_failure`."""
+    ``errors = (theta (n, n_q), tracking (n,), force (n,))`` by :func:`limit_failure`.
+
+    Parameters
+    ----------
+    plant : ReducedPlant
+        The reference plant.
+    controller : Controller
+        The reference controller.
+    states : ndarray, shape (n, n_x)
+        The step's state per sample (x_0 first).
+    final : ndarray, shape (n_x,)
+        The state one period after the last sample.
+    u : ndarray, shape (n, n_q)
+        N m/s.
+    cond : ndarray, shape (n,)
+        The bound on cond(Phi).
+    observed : ndarray, shape (n, n_obs)
+        The step's observed outputs.
+    period : float
+        s.
+    refused : Exception, optional
+        The reference generator's error at sample n (None: the run's reference was whole).
+    noise : ndarray, shape (n, 2 n_q), optional
+        Measurement noise on [q, q_dot], rad, rad/s.
+    limits : RunLimits, optional
+        With ``errors``: the run limits checked (None: not checked).
+    errors : tuple of ndarray, optional
+        (theta (n, n_q) rad, tracking (n,) m, force (n,) N).
+
+    Returns
+    -------
+    end : int
+        The number of good samples (n where none failed).
+    message : str
+        "" where none failed.
+    failure : Failure or None
+    """
     suspects = suspect_samples(controller, u, cond, states, observed)
     n = len(states)
     if refused is not None:
@@ -189,7 +292,18 @@ def check_rollout(
 def tolerance_message(miss: Failure) -> str:
     """The message of a completed run that misses a tolerance (as
     :func:`~.simulate.judge` writes it: the sweep's summary rows use it without building
-    a result; a test holds the two equal)."""
+    a result; a test holds the two equal).
+
+    Parameters
+    ----------
+    miss : Failure
+        A tolerance criterion with its value and limit (m, rad or N).
+
+    Returns
+    -------
+    str
+        "out of tolerance: <kind> error <value> <unit> at t = <time> s > <limit> <unit>".
+    """
     unit = {"tolerance_tracking": "m", "tolerance_angle": "rad"}.get(miss.criterion.value, "N")
     return (
         f"out of tolerance: {miss.criterion.value.split('_')[1]} error "

@@ -53,7 +53,19 @@ class Reference3D:
 
 def reference_table_3d(controller, times) -> Reference3D:
     """:class:`Reference3D` of ``controller.reference(t)`` at ``times`` (s); raises where the
-    controller's reference does (a rotation beyond the chart's limit)."""
+    controller's reference does (a rotation beyond the chart's limit).
+
+    Parameters
+    ----------
+    controller : TrajectoryForceController3D
+    times : array_like, shape (k,)
+        s.
+
+    Returns
+    -------
+    Reference3D
+        Its arrays have k rows (class docstring).
+    """
     samples = [controller.reference(t) for t in times]
     k, n3 = len(samples), len(controller.system.third_order)
 
@@ -75,7 +87,21 @@ def reference_table_3d(controller, times) -> Reference3D:
 class Rollout3D:
     """Raw output of one compiled rollout of k samples: states (k, 3 n) x at each sample
     (x_0 first); u (k, n) N m/s; cond (k,) the bound on cond(Phi); observed (k, ·)
-    (:class:`~.compiled_step3d.StepLayout3D`); final: x one period after the last sample."""
+    (:class:`~.compiled_step3d.StepLayout3D`); final: x one period after the last sample.
+
+    Attributes
+    ----------
+    states : ndarray, shape (k, 3 n_q)
+        x = [q, q_dot, tau] at each sample (rad, rad/s, N m), x_0 first.
+    u : ndarray, shape (k, n_q)
+        Torque rates, N m/s.
+    cond : ndarray, shape (k,)
+        The bound ``||Phi||_F ||Phi^-1||_F`` on cond(Phi).
+    observed : ndarray, shape (k, n_obs)
+        :class:`~.compiled_step3d.StepLayout3D`'s observed vector per sample.
+    final : ndarray, shape (3 n_q,)
+        x one period after the last sample.
+    """
 
     states: np.ndarray
     u: np.ndarray
@@ -92,7 +118,31 @@ class CompiledClosedLoop3D:
     :class:`~closedchain.control.TrajectoryForceController3D`; control_period: s; backend:
     "auto", "c" or "vm"; flags: compiler flags (default ``$CLOSEDCHAIN_CFLAGS`` or -O2
     -march=native). The step is compiled once for every run length and period, and found
-    again by the model's key in a later process (``library.model_cache``)."""
+    again by the model's key in a later process (``library.model_cache``).
+
+    Parameters
+    ----------
+    plant : ReducedPlant3D
+    controller : TrajectoryForceController3D
+    control_period : float
+        s.
+    backend : str
+        "auto", "c" or "vm".
+    flags : tuple of str, optional
+        Compiler flags.
+
+    Attributes
+    ----------
+    layout : StepLayout3D
+        The step's slices.
+    library : Library
+        The compiled step and rollout (:func:`~.compiled_step3d.step_library_3d`).
+
+    Raises
+    ------
+    ParameterError
+        A plant or controller of another kind, or a control period that is not positive.
+    """
 
     plant: ReducedPlant3D
     controller: TrajectoryForceController3D
@@ -122,7 +172,19 @@ class CompiledClosedLoop3D:
 
     def rollout(self, x0, references) -> Rollout3D:
         """Run ``len(references)`` samples from x0 (3 n,) in one call; references (k,
-        reference size). No failure checks."""
+        reference size). No failure checks.
+
+        Parameters
+        ----------
+        x0 : array_like, shape (3 n_q,)
+            [q, q_dot, tau] at the start, rad, rad/s, N m.
+        references : array_like, shape (k, reference_size)
+            The law's reference input per sample (:attr:`Reference3D.vector`).
+
+        Returns
+        -------
+        Rollout3D
+        """
         references = np.ascontiguousarray(references, dtype=float)
         x0 = np.ascontiguousarray(x0, dtype=float)
         parameters = self.layout.parameters_of(self.control_period, self.plant.torque_limit, len(references))
@@ -134,7 +196,17 @@ class CompiledClosedLoop3D:
 
     def table(self, samples: int) -> Reference3D:
         """:func:`reference_table_3d` of ``samples`` samples (cached per trajectory,
-        set-points, period and length)."""
+        set-points, period and length).
+
+        Parameters
+        ----------
+        samples : int
+            k, at t = 0, h, ..., (k - 1) h.
+
+        Returns
+        -------
+        Reference3D
+        """
         c = self.controller
         key = (c.trajectory, c.force_setpoint, c.self_motion_setpoint, self.control_period, samples)
         times = np.arange(samples) * self.control_period
@@ -162,7 +234,36 @@ class CompiledClosedLoop3D:
 
     def simulate(self, *, q0, tau0, duration: float, exact_condition: bool = False) -> SimulationResult3D:
         """:func:`~.plant3d.simulate_3d` from rest at joints q0 (n,) rad with torques tau0
-        (n,) N m for ``duration`` s (a whole number of control periods), compiled."""
+        (n,) N m for ``duration`` s (a whole number of control periods), compiled.
+
+        Parameters
+        ----------
+        q0 : array_like, shape (n_q,)
+            rad.
+        tau0 : array_like, shape (n_q,)
+            N m.
+        duration : float
+            s, a whole number of control periods.
+        exact_condition : bool
+            Report the reference's cond_2(Phi) per sample (slow) instead of the bound.
+
+        Returns
+        -------
+        SimulationResult3D
+            duration / control_period + 1 samples.
+
+        Raises
+        ------
+        ParameterError
+            A duration that is not positive or not a whole number of periods, or a path
+            beyond the chart's limit.
+        ShapeError
+            q0 or tau0 of another length.
+        FloatingPointError
+            The plant's state became non-finite.
+        SingularConfigurationError
+            Where the reference controller raises it (its own errors likewise).
+        """
         n = self.layout.joints
         duration = positive(duration, "duration", "s")
         steps = sample_count(duration, self.control_period)

@@ -61,13 +61,32 @@ __all__ = ["StepLayout3D", "step_function_3d", "step_key_3d", "step_library_3d"]
 class StepLayout3D:
     """Named slices of the 3-D step's vectors (module docstring): joints n, constraints
     n_c; observed = [com (3), rotation (9, column-major), velocity (3), angular velocity
-    (3), wrenches (n_c), internal (n_c - 6), closure error (1), chart (3)]."""
+    (3), wrenches (n_c), internal (n_c - 6), closure error (1), chart (3)].
+
+    Attributes
+    ----------
+    joints : int
+        n (= n_q): x = [q, q_dot, tau] has 3 n entries.
+    constraints : int
+        n_c, the grasps' constraint count.
+    """
 
     joints: int
     constraints: int
 
     @classmethod
     def of(cls, plant: ReducedPlant3D) -> "StepLayout3D":
+        """The layout of a plant's step.
+
+        Parameters
+        ----------
+        plant : ReducedPlant3D
+
+        Returns
+        -------
+        StepLayout3D
+            Its model's joint and constraint counts.
+        """
         return cls(plant.model.joint_count, plant.model.constraint_count)
 
     @property
@@ -93,7 +112,22 @@ class StepLayout3D:
 
     def parameters_of(self, period: float, torque_limit, samples: int) -> np.ndarray:
         """p (samples, parameters) of a control ``period`` (s) and ``torque_limit`` (N m,
-        one or one per joint)."""
+        one or one per joint).
+
+        Parameters
+        ----------
+        period : float
+            The control period, s.
+        torque_limit : float or array_like, shape (n_q,)
+            N m.
+        samples : int
+            Rows (one per sample).
+
+        Returns
+        -------
+        ndarray, shape (samples, 1 + n_q)
+            Each row ``[period, torque limit per joint]``.
+        """
         p = np.empty((samples, self.parameters))
         p[:, 0] = period
         p[:, 1:] = np.broadcast_to(np.asarray(torque_limit, dtype=float), (self.joints,))
@@ -140,7 +174,30 @@ def step_function_3d(plant: ReducedPlant3D, controller, *, simplify: bool = True
     """``step3d(x, reference, p) -> (x_next, u, cond, observed)`` (module docstring), an MX
     function calling the law, the plant's derivative and the observation (SX);
     ``simplify=False`` skips :func:`~closedchain.control.compiled.optimize` (CSE only).
-    ``parts=True``: (step3d, law, derivative, observe), the functions it calls."""
+    ``parts=True``: (step3d, law, derivative, observe), the functions it calls.
+
+    Parameters
+    ----------
+    plant : ReducedPlant3D
+        Its model, substeps and stabilization are compiled in.
+    controller : TrajectoryForceController3D
+        Its law (:func:`~closedchain.control.compiled.law_function`).
+    simplify : bool
+        Rewrite the SX parts (:func:`~closedchain.control.compiled.optimize`).
+    parts : bool
+        Also return the functions the step calls.
+
+    Returns
+    -------
+    casadi.Function or tuple of casadi.Function
+        ``step3d`` (x (3 n_q), reference, p (1 + n_q)) -> (x_next (3 n_q), u (n_q) N m/s,
+        cond, observed); with ``parts``, (step3d, law, derivative, observe).
+
+    Raises
+    ------
+    ParameterError
+        A plant that is not a ReducedPlant3D, or a controller of another joint count.
+    """
     if not isinstance(plant, ReducedPlant3D):
         raise ParameterError(f"plant = {type(plant).__name__}: the compiled 3-D loop needs a ReducedPlant3D")
     if plant.model.joint_count != controller.system.mechanism.joint_count:
@@ -174,7 +231,20 @@ def step_key_3d(plant: ReducedPlant3D, controller, *, simplify: bool = True) -> 
     controller's law key
     (its model, outer loop, self-motion joints, chart reference), ``simplify``, the bytes of
     every URDF file of both mechanisms and closedchain's source. None where the
-    controller's law key is not hashable (then nothing is cached by model)."""
+    controller's law key is not hashable (then nothing is cached by model).
+
+    Parameters
+    ----------
+    plant : ReducedPlant3D
+    controller : TrajectoryForceController3D
+    simplify : bool
+        As :func:`step_function_3d`'s.
+
+    Returns
+    -------
+    str or None
+        24 hex characters, or None.
+    """
     law = law_key(controller)
     if law is None:
         return None
@@ -190,7 +260,25 @@ def step_library_3d(
     functions the step calls (``law``, ``derivative``, ``observe``: generated once, the
     step calls them; exported for timing and checks): one compilation
     for every run length and period, found by :func:`step_key_3d` in this process and on
-    disk (``Library.model_cache`` says whether the law was derived now)."""
+    disk (``Library.model_cache`` says whether the law was derived now).
+
+    Parameters
+    ----------
+    plant : ReducedPlant3D
+    controller : TrajectoryForceController3D
+    backend : str
+        "auto", "c" or "vm" (:func:`~closedchain.control.compiled.build_library`).
+    flags : sequence of str, optional
+        Compiler flags (default ``$CLOSEDCHAIN_CFLAGS`` or -O2 -march=native).
+    simplify : bool
+        As :func:`step_function_3d`'s.
+
+    Returns
+    -------
+    Library
+        Its functions ``step3d``, ``law``, ``derivative``, ``observe`` and the scan
+        ``rollout``.
+    """
     key = step_key_3d(plant, controller, simplify=simplify)
 
     def build() -> list:

@@ -18,12 +18,13 @@ import time
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Sequence
 
 import casadi as ca
 import numpy as np
 
 from ...errors import ParameterError, ShapeError
+from ._vm import _scans, _vm_fast
 from ._wrapper import _WRAPPER_HEAD, Scan, _binding, _wrapper_source, inline_min_max
 
 DEFAULT_FLAGS = ("-O2", "-march=native")
@@ -53,7 +54,13 @@ class CompilationWarning(UserWarning):
 
 def cache_dir() -> Path:
     """Folder of compiled libraries: $CLOSEDCHAIN_CACHE_DIR, $XDG_CACHE_HOME/closedchain or
-    ~/.cache/closedchain."""
+    ~/.cache/closedchain.
+
+    Returns
+    -------
+    Path
+        The folder (not created here).
+    """
     if os.environ.get("CLOSEDCHAIN_CACHE_DIR"):
         return Path(os.environ["CLOSEDCHAIN_CACHE_DIR"])
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
@@ -98,7 +105,13 @@ def _flags() -> tuple[str, ...]:
 
 def compiler_info() -> dict:
     """What compiles the generated code here: {"compiler": path or None, "version": its
-    first ``--version`` line, "flags": the flags used, "cpu": the CPU model name}."""
+    first ``--version`` line, "flags": the flags used, "cpu": the CPU model name}.
+
+    Returns
+    -------
+    dict
+        The four entries above ("version" "none" without a compiler).
+    """
     compiler = _compiler()
     cpu = (_cpu_identity().splitlines() or [""])[0].split(":")[-1].strip()
     return {
@@ -126,6 +139,23 @@ class Library:
     model_cache: where :func:`~._model_cache.model_library` found it: "library" (the
     shared library by the model's key: no graph built), "graph" (the serialized functions:
     no derivation), "miss" (derived now); "" when built by :func:`build_library` alone.
+
+    Attributes
+    ----------
+    kind : str
+        "c-extension", "c" or "vm".
+    functions : dict of str to casadi.Function
+    fast : dict of str to callable
+    path : Path or None
+    compile_seconds : float
+        s.
+    flags : tuple of str
+    message : str
+    cached : bool
+    scans : tuple of Scan
+        The library's runtime-length loops.
+    model_cache : str
+        "library", "graph", "miss" or "".
     """
 
     kind: str
@@ -142,73 +172,16 @@ class Library:
     def handle(self) -> tuple | None:
         """A picklable reference to this compiled library (None for the VM): another
         process of the same installation loads it with :func:`load_library` without
-        building any graph (the sweep's workers do)."""
+        building any graph (the sweep's workers do).
+
+        Returns
+        -------
+        tuple or None
+            (path, function names, scans, flags).
+        """
         if self.kind != "c-extension" or self.path is None:
             return None
         return (str(self.path), tuple(self.functions), tuple(self.scans), self.flags)
-
-
-def _vm_fast(function: ca.Function) -> Callable:
-    outputs = [function.size_out(i) for i in range(function.n_out())]
-
-    def call(*args):
-        values = function(
-            *[
-                np.asarray(a, dtype=float).reshape(-1, order="C")
-                if function.size_in(i)[1] == 1
-                else np.asarray(a, dtype=float).reshape(function.size_in(i)[::-1]).T
-                for i, a in enumerate(args)
-            ]
-        )
-        values = values if isinstance(values, (list, tuple)) else [values]
-        converted = []
-        for (rows, cols), value in zip(outputs, values):
-            array = np.asarray(value, dtype=float)
-            converted.append(
-                float(array.reshape(()))
-                if rows == cols == 1
-                else array.ravel()
-                if cols == 1
-                else np.ascontiguousarray(array.T)
-            )
-        return converted[0] if len(converted) == 1 else tuple(converted)
-
-    return call
-
-
-def _vm_scan(function: ca.Function, keep: bool) -> Callable:
-    """A :class:`Scan` without the C wrapper: CasADi's ``mapaccum`` / ``fold`` of
-    ``function``, built once per run length (no compilation: it loops over ``function``,
-    compiled or not, in CasADi's virtual machine)."""
-    built: dict[int, Callable] = {}
-    sizes = [function.numel_in(i) for i in range(function.n_in())]
-
-    def call(acc0, *sequences):
-        sequences = [np.asarray(s, dtype=float).reshape(-1, size) for s, size in zip(sequences, sizes[1:])]
-        n = sequences[0].shape[0] if sequences else 0
-        if any(s.shape[0] != n for s in sequences):
-            raise ShapeError(f"{function.name()} scan: inputs of different sample counts")
-        if n == 0:
-            acc0 = np.asarray(acc0, dtype=float).ravel().copy()
-            if not keep:
-                return acc0
-            return tuple(np.zeros((0, function.numel_out(i))) for i in range(function.n_out()))
-        if n not in built:
-            if len(built) > 16:
-                built.clear()
-            looped = function.mapaccum(f"{function.name()}_scan", n) if keep else function.fold(n)
-            built[n] = looped
-        values = built[n](np.asarray(acc0, dtype=float).ravel(), *[s.T for s in sequences])
-        values = values if isinstance(values, (list, tuple)) else [values]
-        if not keep:
-            return np.asarray(values[0], dtype=float).ravel()
-        return tuple(np.ascontiguousarray(np.asarray(v, dtype=float).T) for v in values)
-
-    return call
-
-
-def _scans(functions: dict, scans: Sequence[Scan]) -> dict:
-    return {scan.name: _vm_scan(functions[scan.function], scan.keep) for scan in scans}
 
 
 def _vm_library(functions: Sequence[ca.Function], message: str, scans: Sequence[Scan] = ()) -> Library:
@@ -266,7 +239,18 @@ _LOADED: dict[Path, Library] = {}
 
 def load_library(handle) -> Library | None:
     """The library of a :meth:`Library.handle`, or None where its file is not on this
-    machine (a remote worker: it builds its own)."""
+    machine (a remote worker: it builds its own).
+
+    Parameters
+    ----------
+    handle : tuple or None
+        :meth:`Library.handle`'s (path, function names, scans, flags).
+
+    Returns
+    -------
+    Library or None
+        Kind "c-extension", ``cached`` True.
+    """
     if handle is None:
         return None
     path, names, scans, flags = handle
@@ -301,6 +285,27 @@ def build_library(
     extension: also build the CPython wrapper (needs Python and numpy headers).
     scans: runtime-length loops over some of the functions (:class:`Scan`), in C in the
     CPython wrapper, else CasADi's ``mapaccum``/``fold`` per run length.
+
+    Parameters
+    ----------
+    functions : sequence of casadi.Function
+    backend : str
+    flags : sequence of str, optional
+    directory : str or path, optional
+    extension : bool
+    scans : sequence of Scan
+
+    Returns
+    -------
+    Library
+        Kind "c-extension", "c" or "vm" (:attr:`Library.message` says why a fallback).
+
+    Raises
+    ------
+    ParameterError
+        An unknown backend.
+    RuntimeError
+        backend "c" without a compiler or with a failed compilation.
     """
     if backend not in BACKENDS:
         raise ParameterError(f"backend = {backend!r}: expected one of {', '.join(BACKENDS)}")

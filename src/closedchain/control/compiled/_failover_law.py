@@ -18,7 +18,18 @@ __all__ = ["failover_key", "failover_law_function"]
 
 def failover_key(failover):
     """What the reduced law depends on: the base law's key (runtime gains), the failure and
-    the reduced output set; None if that is not hashable."""
+    the reduced output set; None if that is not hashable.
+
+    Parameters
+    ----------
+    failover : FailoverController
+        Its base controller, failure and reduced selection.
+
+    Returns
+    -------
+    tuple or None
+        (base law key, failure, selected rows, selected columns), or None.
+    """
     base = law_key(failover.controller, runtime_gains=True)
     selection = failover.selection
     key = (base, failover.failure, selection.rows, selection.columns)
@@ -37,7 +48,27 @@ def failover_law_function(failover, *, simplify: bool = True) -> ca.Function:
     ``failover`` (a switching FailoverController; u zero at the dead joint, N m/s;
     ``cond_phi`` = ``||Phi_R||_F ||Phi_R^-1||_F``, the bound the compiled loop's checks
     read), with the outer loop's gains a runtime input
-    (:func:`~._symbolic.symbolic_gains`). Cached per :func:`failover_key`."""
+    (:func:`~._symbolic.symbolic_gains`). Cached per :func:`failover_key`.
+
+    Parameters
+    ----------
+    failover : FailoverController
+        A switching one (``failure.switch``).
+    simplify : bool
+        Rewrite the graph (:func:`~._rewrite.optimize`).
+
+    Returns
+    -------
+    casadi.Function
+        ``failover_law(x (3 n_q), reference (reference_size), gains (3 n_third + n_int))
+        -> (u (n_q) N m/s, cond_phi (1))``.
+
+    Raises
+    ------
+    ParameterError
+        A failure that does not switch, or a base controller with integral action or
+        adaptation.
+    """
     from ..actuator_loss import reduced_rate
 
     if not failover.failure.switch:

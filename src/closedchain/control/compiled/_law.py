@@ -27,6 +27,22 @@ class CompiledLaw:
     :meth:`evaluate` returns ``(u, cond_phi)`` unchecked (see the package docstring).
 
     backend: "auto", "c" or "vm" (see :func:`build_library`); flags: compiler flags.
+
+    Parameters
+    ----------
+    controller : TrajectoryForceController
+        The reference controller (its law is compiled; it decides at the slow path).
+    backend : str
+        "auto", "c" or "vm".
+    flags : tuple of str, optional
+        Compiler flags (default ``$CLOSEDCHAIN_CFLAGS`` or :data:`DEFAULT_FLAGS`).
+
+    Attributes
+    ----------
+    function : casadi.Function
+        The compiled ``law`` (``casadi.external``, or the SX function on the VM).
+    library : Library
+        The library holding it.
     """
 
     controller: TrajectoryForceController
@@ -52,11 +68,45 @@ class CompiledLaw:
         return reference_size(self.controller)
 
     def evaluate(self, x, reference) -> tuple[np.ndarray, float]:
-        """(u (n_q,), cond_phi) without any check (inputs are not validated)."""
+        """(u (n_q,), cond_phi) without any check (inputs are not validated).
+
+        Parameters
+        ----------
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+        reference : array_like, shape (reference_size,)
+            ``ChannelReference.vector()`` (:func:`~._symbolic.reference_size`).
+
+        Returns
+        -------
+        u : ndarray, shape (n_q,)
+            Torque rates, N m/s.
+        cond_phi : float
+            ``||Phi||_F ||Phi^-1||_F`` (dimensionless).
+        """
         return self._fast(x, reference)
 
     def __call__(self, x, reference) -> np.ndarray:
-        """u (n_q,) N m/s; raises where the reference controller would (class docstring)."""
+        """u (n_q,) N m/s; raises where the reference controller would (class docstring).
+
+        Parameters
+        ----------
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+        reference : array_like, shape (reference_size,)
+            ``ChannelReference.vector()`` (:func:`~._symbolic.reference_size`).
+
+        Returns
+        -------
+        ndarray, shape (n_q,)
+            Torque rates, N m/s.
+
+        Raises
+        ------
+        SingularConfigurationError
+            cond(Phi) at the controller's ``cond_limit`` (the reference's error) or a
+            non-finite u.
+        """
         u, cond_phi = self._fast(x, reference)
         if cond_phi < self.controller.cond_limit and np.all(np.isfinite(u)):
             return u
@@ -76,6 +126,18 @@ class CompiledController:
     controller's own generator; the law is compiled. Where the cheap conditioning bound
     flags a problem, the reference controller itself is evaluated, so errors (and their
     messages) are the reference's.
+
+    Parameters
+    ----------
+    controller : TrajectoryForceController
+        The reference controller.
+    backend : str
+        "auto", "c" or "vm" (:func:`build_library`).
+
+    Attributes
+    ----------
+    law : CompiledLaw
+        The compiled law of ``controller``.
     """
 
     controller: TrajectoryForceController
@@ -89,6 +151,18 @@ class CompiledController:
     def from_controller(
         cls, controller: TrajectoryForceController, *, backend: str = "auto"
     ) -> "CompiledController":
+        """The compiled twin of ``controller``.
+
+        Parameters
+        ----------
+        controller : TrajectoryForceController
+        backend : str
+            "auto", "c" or "vm".
+
+        Returns
+        -------
+        CompiledController
+        """
         return cls(controller, backend)
 
     @property
@@ -104,6 +178,24 @@ class CompiledController:
 
         ``condition_number`` is the bound ``||Phi||_F ||Phi^-1||_F`` (between cond_2(Phi)
         and n cond_2(Phi)); v and z are not reported.
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+
+        Returns
+        -------
+        ControlOutput
+            u (n_q,) N m/s, the condition bound, the sampled reference and set-point.
+
+        Raises
+        ------
+        SingularConfigurationError
+            Where the reference controller raises it (its own errors likewise), or a
+            non-finite u.
         """
         reference = self.controller.reference.sample(t)
         u, cond_phi = self.law.evaluate(x, reference.vector())
@@ -120,5 +212,18 @@ class CompiledController:
         )
 
     def __call__(self, t: float, x) -> np.ndarray:
-        """Torque rates u (n_q,) N m/s at time t (s) and state x (3 n_q,)."""
+        """Torque rates u (n_q,) N m/s at time t (s) and state x (3 n_q,).
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q, q_dot, tau]: rad, rad/s, N m.
+
+        Returns
+        -------
+        ndarray, shape (n_q,)
+            N m/s.
+        """
         return self.evaluate(t, x).u  # type: ignore[return-value]  # u is set (not torque)

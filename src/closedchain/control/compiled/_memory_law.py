@@ -17,13 +17,32 @@ __all__ = ["inertial_size", "integral_gain_size", "memory_law_function", "memory
 
 
 def integral_gain_size(controller) -> int:
-    """Entries of the integral action's runtime gains (4 per motion channel; 0 without)."""
+    """Entries of the integral action's runtime gains (4 per motion channel; 0 without).
+
+    Parameters
+    ----------
+    controller : AugmentedController or TrajectoryForceController
+
+    Returns
+    -------
+    int
+        4 n_motion, or 0.
+    """
     gains = getattr(controller, "integral_gains", None)
     return 0 if gains is None else int(np.size(gains))
 
 
 def inertial_size(controller) -> int:
-    """p: the inertial least squares' parameters (0 without it)."""
+    """p: the inertial least squares' parameters (0 without it).
+
+    Parameters
+    ----------
+    controller : AugmentedController or TrajectoryForceController
+
+    Returns
+    -------
+    int
+    """
     inertial = getattr(controller, "inertial", None)
     return 0 if inertial is None else int(inertial.functions[0].size1_in(1))
 
@@ -32,7 +51,19 @@ def memory_size(controller) -> tuple[int, int]:
     """(integral, adaptation): the law's memory input, ``[xi (n_motion), started,
     saturated]`` with integral action (n_motion + 2) and ``[phi_hat]`` with the mass
     estimator (1) or ``theta`` (p) with the inertial least squares (the clipped estimate
-    the law linearizes with)."""
+    the law linearizes with).
+
+    Parameters
+    ----------
+    controller : AugmentedController or TrajectoryForceController
+
+    Returns
+    -------
+    integral : int
+        n_motion + 2, or 0 without integral action.
+    adaptation : int
+        1 (the mass estimator), p (the inertial least squares) or 0.
+    """
     integral = integral_gain_size(controller) // 4
     return (
         integral + 2 if integral else 0,
@@ -55,7 +86,26 @@ def memory_law_function(controller, *, simplify: bool = True) -> ca.Function:
     :mod:`..integral`), the motion channels' error e (the integrator's input) and the
     normal coordinates z at phi_hat with dz/dphi appended (the mass estimator's inputs;
     empty without it). Cached per :func:`~._symbolic.law_key` with runtime gains (the
-    anti-windup rule and the estimator's options are compiled in)."""
+    anti-windup rule and the estimator's options are compiled in).
+
+    Parameters
+    ----------
+    controller : AugmentedController
+        With integral action and/or an estimator.
+    simplify : bool
+        Rewrite the graph (:func:`~._rewrite.optimize`).
+
+    Returns
+    -------
+    casadi.Function
+        ``memory_law(x, reference, gains, memory) -> (u, cond_phi, xi, xi_b, error, z)``
+        (above).
+
+    Raises
+    ------
+    ParameterError
+        A controller with neither integral action nor adaptation.
+    """
     adaptation = getattr(controller, "adaptation", None)
     if getattr(controller, "integral", None) is None and adaptation is None:
         raise ParameterError("the compiled memory law needs integral action or [adaptation]")

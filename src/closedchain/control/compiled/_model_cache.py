@@ -65,7 +65,20 @@ def source_digest() -> str:
 def model_key(*parts, files: Sequence[str | os.PathLike] = ()) -> str:
     """A key (hex, 24 characters) of what a compiled library is made from: ``repr`` of each
     part (frozen dataclasses of numbers print every value that enters the graph), the bytes
-    of each file in ``files`` (a missing file hashes as its name) and :func:`source_digest`."""
+    of each file in ``files`` (a missing file hashes as its name) and :func:`source_digest`.
+
+    Parameters
+    ----------
+    parts : object
+        What the library is made of (by ``repr``).
+    files : sequence of str or path
+        Files whose bytes enter (URDFs).
+
+    Returns
+    -------
+    str
+        24 hex characters.
+    """
     digest = hashlib.sha256(source_digest().encode())
     for part in parts:
         digest.update(repr(part).encode())
@@ -104,7 +117,26 @@ def model_library(
     """The library of the functions ``build()`` makes, found by ``key`` (:func:`model_key`)
     where a process of this installation built it before (module docstring); otherwise
     ``build()`` runs and :func:`build_library` compiles (backend, flags, scans, directory:
-    as there)."""
+    as there).
+
+    Parameters
+    ----------
+    key : str
+        :func:`model_key` of what ``build`` makes.
+    build : callable
+        ``build() -> functions``, called only on a miss.
+    scans : sequence of Scan
+    backend : str
+        "auto", "c" or "vm".
+    flags : sequence of str, optional
+    directory : str or path, optional
+        The cache folder (its ``models`` subfolder holds the keys).
+
+    Returns
+    -------
+    Library
+        Its ``model_cache`` "library", "graph" or "miss".
+    """
     flags = tuple(flags) if flags is not None else _flags()
     compiler = _compiler() or ""
     full = hashlib.sha256(

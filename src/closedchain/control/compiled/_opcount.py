@@ -46,6 +46,16 @@ def operation_count(function: ca.Function) -> dict:
     fabs fmin fmax (divisions also separately as ``division``); ``transcendental``
     counts sin cos atan2 acos sqrt fmod ...; ``logic`` comparisons and selects;
     inputs, outputs and constants are not operations.
+
+    Parameters
+    ----------
+    function : casadi.Function
+        An SX function.
+
+    Returns
+    -------
+    dict
+        Counts (int) by kind, "other", and "by_op" (op name to count, most frequent first).
     """
     names = _op_names()
     by_op: dict[str, int] = {}

@@ -65,7 +65,26 @@ def _no_simplification():
 def optimize(function: ca.Function, rules=RULES, *, options: dict | None = None) -> ca.Function:
     """``function`` (an SX function) with ``rules`` (a subset of :data:`RULES`) applied,
     then common subexpressions merged; same inputs, outputs and names. ``options``: more
-    CasADi function options for the result (e.g. ``never_inline``)."""
+    CasADi function options for the result (e.g. ``never_inline``).
+
+    Parameters
+    ----------
+    function : casadi.Function
+        An SX function.
+    rules : iterable of str
+        Some of :data:`RULES`.
+    options : dict, optional
+        CasADi function options.
+
+    Returns
+    -------
+    casadi.Function
+
+    Raises
+    ------
+    ValueError
+        A rule not in :data:`RULES`.
+    """
     unknown = set(rules) - set(RULES)
     if unknown:
         raise ValueError(f"optimize: unknown rules {sorted(unknown)}; expected some of {RULES}")

@@ -29,20 +29,57 @@ __all__ = [
 
 def reference_size(controller) -> int:
     """Entries of the law's reference input ``[y_d, y_d', y_d'', y_d''', t_d, t_d']``:
-    4 per third-order channel, 2 per internal channel."""
+    4 per third-order channel, 2 per internal channel.
+
+    Parameters
+    ----------
+    controller : TrajectoryForceController
+        Its system's third-order and internal channels.
+
+    Returns
+    -------
+    int
+        4 n_third + 2 n_int.
+    """
     system = controller.system
     return 4 * len(system.third_order) + 2 * len(system.internal)
 
 
 def wrap_angle(angle: ca.SX) -> ca.SX:
     """``(angle + pi) % (2 pi) - pi`` with numpy's floating ``%`` (fmod, then sign fix):
-    :func:`closedchain.model._ops.wrap_angle` on a symbol."""
+    :func:`closedchain.model._ops.wrap_angle` on a symbol.
+
+    Parameters
+    ----------
+    angle : casadi.SX
+        rad.
+
+    Returns
+    -------
+    casadi.SX
+        The angle in [-pi, pi), rad, of angle's shape.
+    """
     return _wrap_angle(angle)
 
 
 def symbolic_gains(gains: ca.SX, third: int, internal: int) -> ChannelGains:
     """The outer loop's :class:`~..outer_loop.ChannelGains` as slices of a runtime gain
-    vector ``[k0, k1, k2 (third each), k_F (internal)]`` (1/s^3, 1/s^2, 1/s, 1/s)."""
+    vector ``[k0, k1, k2 (third each), k_F (internal)]`` (1/s^3, 1/s^2, 1/s, 1/s).
+
+    Parameters
+    ----------
+    gains : casadi.SX, shape (3 third + internal, 1)
+        The runtime gain vector.
+    third : int
+        n_third, the third-order channels.
+    internal : int
+        n_int, the internal channels.
+
+    Returns
+    -------
+    ChannelGains
+        k0, k1, k2 (n_third, 1) and k_F (n_int, 1), slices of ``gains``.
+    """
     k0, k1, k2 = (gains[k * third : (k + 1) * third] for k in range(3))
     # SX slices where the numpy law has arrays: the outer loop's formula is the same on both
     return ChannelGains(k0, k1, k2, gains[3 * third : 3 * third + internal])  # type: ignore[arg-type]
@@ -64,7 +101,30 @@ def law_expressions(
     ``v_motion(error, error_dot, error_ddot, reference_dddot) -> v`` of the motion
     channels, replacing the paper's there (the integral action's law); the result then
     also holds ``error`` (n_third,), the wrapped e. ``linearized``: (Phi, drift, z) at x
-    in place of the controller's own (the mass estimator's, at its estimate)."""
+    in place of the controller's own (the mass estimator's, at its estimate).
+
+    Parameters
+    ----------
+    controller : TrajectoryForceController
+        Its linearization, channels and (default) gains.
+    x : casadi.SX, shape (3 n_q, 1)
+        [q, q_dot, tau]: rad, rad/s, N m.
+    reference : casadi.SX, shape (reference_size, 1)
+        ``[y_d, y_d', y_d'', y_d''', t_d, t_d']`` (:func:`reference_size`).
+    gains : casadi.SX, shape (3 n_third + n_int, 1), optional
+        Runtime gains (:func:`symbolic_gains`); None: the controller's.
+    v_motion : callable, optional
+        ``v_motion(error, error_dot, error_ddot, reference_dddot) -> v`` of the motion
+        channels.
+    linearized : tuple of casadi.SX, optional
+        (Phi (n_q, n_q), drift (n_q, 1), z) in place of the controller's.
+
+    Returns
+    -------
+    dict of str to casadi.SX
+        "u" (n_q, 1) N m/s, "v" (n_q, 1), "z" (the normal coordinates), "cond_phi" (1, 1)
+        and "error" (n_third, 1) (m, rad).
+    """
     linearization, system = controller.linearization, controller.system
     symbolic = linearization.symbolic
     phi, drift, z = (
@@ -106,7 +166,20 @@ def law_key(controller, *, runtime_gains: bool = False):
     planar motion and internal definition, 3-D self-motion joints and chart reference; not
     its task, which enters through the reference input, nor with ``runtime_gains`` its
     outer loop), or None if that is not hashable.
-    Controllers of equal keys have the same law: built once per process."""
+    Controllers of equal keys have the same law: built once per process.
+
+    Parameters
+    ----------
+    controller : TrajectoryForceController
+    runtime_gains : bool
+        Leave the outer loop out (its gains a runtime input).
+
+    Returns
+    -------
+    tuple or None
+        (kind name, model, outer loop or None, motion, internal forces, self-motion,
+        orientation reference, integral, adaptation); None where not hashable.
+    """
     loop = None if runtime_gains else controller.outer_loop
     key = (
         type(controller).__name__,
@@ -135,7 +208,18 @@ _LAWS: dict = {}
 
 
 def gain_size(controller) -> int:
-    """Entries of the law's runtime gain vector: 3 per third-order channel, 1 per internal."""
+    """Entries of the law's runtime gain vector: 3 per third-order channel, 1 per internal.
+
+    Parameters
+    ----------
+    controller : TrajectoryForceController
+        Its system's third-order and internal channels.
+
+    Returns
+    -------
+    int
+        3 n_third + n_int.
+    """
     system = controller.system
     return 3 * len(system.third_order) + len(system.internal)
 
@@ -149,7 +233,29 @@ def law_function(
     ``simplify=False`` skips :func:`~._rewrite.optimize` (CSE only). Cached per
     :func:`law_key`. A controller with a memory (integral action, mass adaptation) is
     refused with one line: this law is a function of the state alone (the compiled step
-    carries the memory: :func:`~._memory_law.memory_law_function`)."""
+    carries the memory: :func:`~._memory_law.memory_law_function`).
+
+    Parameters
+    ----------
+    controller : TrajectoryForceController
+    simplify : bool
+        Rewrite the graph (:func:`~._rewrite.optimize`).
+    name : str
+        The function's name (the generated C symbol).
+    runtime_gains : bool
+        The outer loop's gains a third input (3 n_third + n_int, :func:`gain_size`).
+
+    Returns
+    -------
+    casadi.Function
+        ``name(x (3 n_q), reference (reference_size)[, gains]) -> (u (n_q) N m/s,
+        cond_phi (1))``.
+
+    Raises
+    ------
+    ParameterError
+        A controller with integral action or adaptation.
+    """
     if (
         getattr(controller, "integral", None) is not None
         or getattr(controller, "adaptation", None) is not None

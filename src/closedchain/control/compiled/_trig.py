@@ -106,7 +106,17 @@ class TrigRules:
 
 def simplify_trigonometry(function: ca.Function) -> ca.Function:
     """``function`` with the trig rules alone applied (see the module docstring), then
-    common subexpressions merged; inputs, outputs and their names are ``function``'s."""
+    common subexpressions merged; inputs, outputs and their names are ``function``'s.
+
+    Parameters
+    ----------
+    function : casadi.Function
+        An SX function.
+
+    Returns
+    -------
+    casadi.Function
+    """
     from ._rewrite import optimize
 
     return optimize(function, ("trig",))

@@ -38,7 +38,17 @@ class Scan:
     returns ``(acc (n, state), out_1 (n, rows_1), ...)`` (every step's accumulator after
     the step, then every output; ``keep=True``) or the final accumulator (state,)
     (``keep=False``). The first input and output of ``function`` are the accumulator and
-    must have the same size."""
+    must have the same size.
+
+    Attributes
+    ----------
+    name : str
+        The loop's name in the library.
+    function : str
+        The name of the function it loops over.
+    keep : bool
+        Return every step's outputs (else the final accumulator).
+    """
 
     name: str
     function: str
