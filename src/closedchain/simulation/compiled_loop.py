@@ -21,26 +21,24 @@ the reference's cond per sample, slow).
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
-from .._checks import non_negative, positive
 from ..control import TrajectoryForceController
 from ..control.actuator_loss import FailoverController
-from ..control.compiled import Library, inertial_size
-from ..errors import ClosedChainError, ParameterError
+from ..control.compiled import Library
+from ..errors import ClosedChainError
 from ._compiled_failure import FailureRun, unwrap
 from ._compiled_rollout import Rollout, loop_result, run_rollout
+from ._compiled_run import build_loop, checked_timing, simulate_loop
 from ._compiled_start import equilibrium_start
-from .compiled_checks import check_rollout, suspect_samples
-from .compiled_step import StepLayout, _hashable, gain_vector, step_library
+from .compiled_step import StepLayout, _hashable, gain_vector
 from .limits import RunLimits
 from .reduced_plant import ReducedPlant, ReducedPlantData
-from .result import SimulationResult, force_error, tracking_error
-from .simulate import delay_periods, judge, start_state
+from .result import SimulationResult
+from .simulate import start_state
 
 __all__ = ["CompiledClosedLoop", "Rollout", "reference_table", "simulate_compiled"]
 
@@ -52,7 +50,26 @@ def reference_table(controller, times, *, vector=None, width: int | None = None)
     generator refuses (a desired pose out of reach or singular) and ``error`` its
     :class:`~closedchain.errors.ClosedChainError` (the reference run fails there).
     ``vector``, ``width``: each sample's reference input and its size (default
-    :meth:`~closedchain.control.ChannelReference.vector`, the paper's law's)."""
+    :meth:`~closedchain.control.ChannelReference.vector`, the paper's law's).
+
+    Parameters
+    ----------
+    controller : TrajectoryForceController
+        Its reference generator and channels.
+    times : array_like, shape (n,)
+        s.
+    vector, width : callable and int, optional
+        ``vector(reference)``, an ndarray of ``width`` entries (default 4 n_third + 2 n_int).
+
+    Returns
+    -------
+    references : ndarray, shape (k, width)
+    poses : ndarray, shape (k, 2, pose_size)
+        The desired pose and its rate, m [, rad], m/s [, rad/s].
+    internal : ndarray, shape (k, n_int)
+        The internal set-points, N.
+    error : ClosedChainError or None
+    """
     mech = controller.system.mechanism
     size = mech.object.pose_size
     samples, error = [], None
@@ -94,6 +111,28 @@ class CompiledClosedLoop:
     its declared actuator failure (at a control sample) fails the plant's joint and
     switches the law there (:mod:`._compiled_failure`; :func:`simulate_compiled` takes
     the scenario's FailingPlant and FailoverController).
+
+    Parameters
+    ----------
+    plant : ReducedPlant
+    controller : TrajectoryForceController
+    control_period, input_delay : float
+        s.
+    backend : str
+    failover : FailoverController, optional
+
+    Attributes
+    ----------
+    layout : StepLayout
+    library : Library
+        The compiled step (:func:`~.compiled_step.step_library`).
+    after : Library or None
+        The step after the failure sample (with a ``failover``).
+
+    Raises
+    ------
+    ParameterError
+        Another plant or controller kind, a period or delay out of range, a foreign failover.
     """
 
     plant: ReducedPlant
@@ -113,64 +152,10 @@ class CompiledClosedLoop:
     def _checked_timing(self) -> int:
         """Check the plant, the period and the delay (one line each), keep the delay's
         remainder; the pending commands' slots the delay needs (0 without one)."""
-        if not isinstance(self.plant, ReducedPlant):
-            raise ParameterError(
-                f"plant = {type(self.plant).__name__}: the compiled closed loop needs a ReducedPlant"
-            )
-        object.__setattr__(self, "control_period", positive(self.control_period, "control_period", "s"))
-        delay = non_negative(self.input_delay, "input_delay", "s")
-        whole, remainder = delay_periods(delay, self.control_period)
-        object.__setattr__(self, "input_delay", delay)
-        object.__setattr__(self, "_remainder", remainder)
-        return whole + 1 if delay > 0 else 0
+        return checked_timing(self)
 
     def __post_init__(self):
-        if not isinstance(self.controller, TrajectoryForceController):
-            raise ParameterError(
-                f"controller = {type(self.controller).__name__}: the compiled "
-                "closed loop compiles a TrajectoryForceController"
-            )
-        slots = self._checked_timing()
-        integral = getattr(self.controller, "integral_gains", None)
-        object.__setattr__(
-            self,
-            "layout",
-            StepLayout.of(
-                self.plant,
-                slots=slots,
-                integral=0 if integral is None else len(integral),
-                adaptation=(
-                    len(self.controller.system.third_order)
-                    if getattr(self.controller, "parametric", None) is not None
-                    else 0
-                ),
-                inertial=inertial_size(self.controller),
-            ),
-        )
-        if self.failover is not None:  # checked before anything is compiled
-            if getattr(self.failover, "controller", None) is not self.controller:
-                raise ParameterError(
-                    f"failover = {type(self.failover).__name__}: expected "
-                    "the FailoverController of this loop's controller"
-                )
-            object.__setattr__(self, "_failure", FailureRun(self.failover, self.plant, self.control_period))
-        object.__setattr__(
-            self,
-            "library",
-            step_library(self.plant, self.controller, backend=self.backend, layout=self.layout),
-        )
-        if self._failure is not None:
-            object.__setattr__(
-                self,
-                "after",
-                step_library(
-                    self.plant,
-                    self._failure.law(),
-                    backend=self.backend,
-                    layout=self.layout,
-                    dead=self._failure.dead,
-                ),
-            )
+        build_loop(self)
 
     @property
     def step(self) -> ca.Function:
@@ -183,6 +168,20 @@ class CompiledClosedLoop:
         Raises as the reference does (unreachable start, singular statics, torques over the
         limit); the default "equilibrium" torques come from the compiled ``start``, other
         choices (and ill-conditioned starts) from the reference.
+
+        Parameters
+        ----------
+        initial_position : array_like, shape (pose_size,)
+            m [, rad].
+        initial_torques : str or array_like, shape (n_q,)
+            "equilibrium", "zero" or the torques, N m.
+        self_motion : array_like, shape (n_self,)
+            rad.
+
+        Returns
+        -------
+        ndarray, shape (n_x,)
+            The step's state (:attr:`StepLayout.state` entries).
         """
         plant, controller = self.plant, self.controller
         if not (isinstance(initial_torques, str) and initial_torques == "equilibrium"):
@@ -204,7 +203,19 @@ class CompiledClosedLoop:
     def parameters(self, samples: int, noise=None) -> np.ndarray:
         """p (samples, ·) of this loop's runs: the plant's mass, the period, ``noise``
         (default none), the controller's gains, the delay's remainder and the plant's
-        inertia (a rigid object's) (:meth:`~.compiled_step.StepLayout.parameters_of`)."""
+        inertia (a rigid object's) (:meth:`~.compiled_step.StepLayout.parameters_of`).
+
+        Parameters
+        ----------
+        samples : int
+        noise : ndarray, shape (samples, 2 n_q), optional
+            On [q, q_dot], rad, rad/s; None: none.
+
+        Returns
+        -------
+        ndarray, shape (samples, n_p)
+            :attr:`StepLayout.parameters` entries per row.
+        """
         obj = self.plant.model.object
         return self.layout.parameters_of(
             obj.mass,
@@ -221,7 +232,18 @@ class CompiledClosedLoop:
         size), parameters (n, ·) per sample (mass, period, noise, gains, the delay's
         remainder: see :class:`~.compiled_step.StepLayout`, :meth:`parameters`). No
         failure checks. With a ``failover``: two calls, split at the failure sample (the
-        state there with the joint's torque failed)."""
+        state there with the joint's torque failed).
+
+        Parameters
+        ----------
+        x0 : array_like, shape (n_x,)
+        references : array_like, shape (n, reference_size)
+        parameters : array_like, shape (n, n_p)
+
+        Returns
+        -------
+        Rollout
+        """
         if self._failure is None:
             return run_rollout(self.library, x0, references, parameters)
         k = min(self._failure.sample, len(references))
@@ -239,7 +261,18 @@ class CompiledClosedLoop:
 
     def table(self, samples: int):
         """:func:`reference_table` of ``samples`` samples (cached per trajectory, set-points
-        and length)."""
+        and length).
+
+        Parameters
+        ----------
+        samples : int
+            k, at t = 0, h, ..., (k - 1) h.
+
+        Returns
+        -------
+        tuple
+            :func:`reference_table`'s (its arrays read-only where cached).
+        """
         controller = self.controller
         key = (
             controller.trajectory,
@@ -274,56 +307,33 @@ class CompiledClosedLoop:
         """:func:`closedchain.simulate` of this plant and controller, compiled (same
         arguments and result: its failures and tolerances by :mod:`.compiled_checks` and
         :func:`~.simulate.judge`; bad arguments and an unreachable or singular start raise
-        before the run, as there)."""
-        limits = limits if limits is not None else RunLimits()
-        controller, period = self.failover or self.controller, self.control_period
-        duration = positive(duration, "duration", "s")
-        if period > duration:
-            raise ParameterError(
-                f"control_period = {period:g} s: expected at most the duration {duration:g} s"
-            )
-        samples = int(round(duration / period)) + 1
-        x0 = self.initial_state(initial_position, initial_torques, self_motion)
-        references, poses, internal_d, refused = self.table(samples)
-        layout = self.layout
-        if refused is not None and len(references) == 0:  # the reference's start error
-            controller.evaluate(0.0, self._measured(x0))
-        if self.input_delay >= duration:
-            raise ParameterError(
-                f"input_delay = {self.input_delay:g} s: expected less than "
-                f"the duration {duration:g} s (no command would reach the "
-                "plant)"
-            )
-        parameters = self.parameters(len(references))
-        run = self.rollout(x0, references, parameters)
-        if len(
-            suspect_samples(controller, run.u[:1], run.cond[:1], run.states[:1], run.observed[:1])
-        ):  # the reference's singular-start error
-            controller.evaluate(0.0, self._measured(x0))
-        n = len(references)
-        controlled = None if self._failure is None else self._failure.controlled(n, layout.internal)
-        errors = (
-            run.observed[:, layout.q],
-            tracking_error(run.observed[:, layout.pose_slice][:, 0:2], poses[:n, 0, 0:2]),
-            force_error(run.observed[:, layout.internal_slice], internal_d[:n], controlled),
-        )
-        end, message, failure = check_rollout(
-            self.plant,
-            controller,
-            run.states,
-            run.final,
-            run.u,
-            run.cond,
-            run.observed,
-            period,
-            refused=refused,
+        before the run, as there).
+
+        Parameters
+        ----------
+        initial_position, duration, initial_torques, self_motion, limits : see simulate
+            As :func:`closedchain.simulate`'s (m, rad, s, N m).
+        exact_condition : bool
+            The reference's cond_2(Phi) per sample (slow) instead of the bound.
+
+        Returns
+        -------
+        SimulationResult
+
+        Raises
+        ------
+        ParameterError
+            A bad duration, a period over it, a delay not under it (and the start's errors).
+        """
+        return simulate_loop(
+            self,
+            initial_position=initial_position,
+            duration=duration,
+            initial_torques=initial_torques,
+            self_motion=self_motion,
             limits=limits,
-            errors=errors,
+            exact_condition=exact_condition,
         )
-        result = self._result(run, poses, internal_d, end, message, failure, exact_condition)
-        if controlled is not None:
-            result = dataclasses.replace(result, internal_controlled=controlled[:end])
-        return judge(result, limits)
 
     def _result(self, run, poses, internal_d, end, message, failure, exact_condition) -> SimulationResult:
         """The run's result (:func:`._compiled_rollout.loop_result`); a hook that subclasses
@@ -355,7 +365,21 @@ def simulate_compiled(
 ) -> SimulationResult:
     """:func:`closedchain.simulate` through a (cached) :class:`CompiledClosedLoop`; a
     scenario's FailingPlant and FailoverController (a declared actuator failure) run as
-    its ``failover``."""
+    its ``failover``.
+
+    Parameters
+    ----------
+    plant : ReducedPlant or FailingPlant
+    controller : TrajectoryForceController or FailoverController
+    initial_position, duration, control_period, initial_torques, self_motion : see simulate
+        As :func:`closedchain.simulate`'s.
+    backend, input_delay : see CompiledClosedLoop
+    limits, exact_condition : see CompiledClosedLoop.simulate
+
+    Returns
+    -------
+    SimulationResult
+    """
     plant, controller, failover = unwrap(plant, controller)
     key = (plant, controller, float(control_period), backend, input_delay, failover)
     loop = _LOOPS.get(key) if _hashable(key) else None

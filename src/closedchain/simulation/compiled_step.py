@@ -47,23 +47,18 @@ from ..control.compiled import (
     Scan,
     build_library,
     failover_key,
-    failover_law_function,
-    law_function,
     law_key,
-    memory_law_function,
     optimize,
     reference_size,
 )
-from ._step_memory import law_memory, next_memory
+from ._step_graph import step_expressions
 from ._step_layout import StepLayout, gain_vector
 from .._checks import as_vector
 from ..errors import ParameterError
 from ..model._linalg import frobenius_condition, householder_solve
 from ..model.closure import Chart
-from ..model.internal import internal_matrix
 from ..model.mechanism import Mechanism
 from ..model.statics import STATIC_COND_LIMIT, static_system, static_target
-from .plant import rk4_period
 from .reduced_plant import ReducedPlant
 from .simulate import start_state, start_torques
 
@@ -80,137 +75,26 @@ __all__ = [
 
 def with_object_mass(plant: ReducedPlant, mass, inertia=None) -> ReducedPlant:
     """``plant`` with its object's mass replaced (a number or a CasADi symbol), and its
-    inertia (kg m^2, a rigid object's) where ``inertia`` is given."""
+    inertia (kg m^2, a rigid object's) where ``inertia`` is given.
+
+    Parameters
+    ----------
+    plant : ReducedPlant
+    mass : float or casadi.SX
+        kg.
+    inertia : float or casadi.SX, optional
+        kg m^2; None: the object's own.
+
+    Returns
+    -------
+    ReducedPlant
+        A copy (its model's object replaced).
+    """
     mech = plant.model
     changes = {"mass": mass} if inertia is None else {"mass": mass, "inertia": inertia}
     return dataclasses.replace(
         plant, model=dataclasses.replace(mech, object=dataclasses.replace(mech.object, **changes))
     )
-
-
-def _object_of(layout: StepLayout, p) -> tuple:
-    """(mass, inertia or None): the plant object's runtime parameters in p."""
-    return p[0], (p[layout.inertia] if layout.rigid else None)
-
-
-def plant_parts(plant: ReducedPlant, internal_forces, simplify: bool) -> tuple:
-    """(observe, derivative) of :func:`_parts` alone: the plant's outputs
-    ``observe(s, tau, object) -> observed`` with the internal coordinates of the
-    definition ``internal_forces``, and its right-hand side ``derivative(s, tau, object) ->
-    s'`` (``object`` = [mass (kg), inertia (kg m^2, a rigid object only)]; the
-    torque-commanding loop's too: :mod:`.compiled_torque`)."""
-    layout = StepLayout.of(plant)
-    s, tau, obj = (
-        ca.SX.sym("s", 2 * layout.mobility),
-        ca.SX.sym("tau", layout.joints),
-        ca.SX.sym("object", 1 + int(layout.rigid)),
-    )
-    splant = with_object_mass(plant, obj[0], obj[1] if layout.rigid else None)
-    q, q_dot, pose, pose_dot, wrenches = splant.outputs(s, tau)
-    internal = internal_matrix(splant.model, internal_forces, pose) @ wrenches
-    observe = ca.Function(
-        "observe", [s, tau, obj], [ca.vertcat(q, q_dot, pose, pose_dot, wrenches, internal)], {"cse": True}
-    )
-    derivative = ca.Function("derivative", [s, tau, obj], [splant.derivative(s, tau)], {"cse": True})
-    if simplify:
-        observe, derivative = optimize(observe, ("trig",)), optimize(derivative, ("trig",))
-    return observe, derivative
-
-
-def _parts(plant: ReducedPlant, controller, simplify: bool) -> tuple:
-    """(observe, derivative, law): :func:`plant_parts` (the plant's outputs and right-hand
-    side, of [mass, inertia]) and the controller's law, each rewritten once
-    (:func:`~closedchain.control.compiled.optimize`; the trig rule removes the closure's
-    angles from the plant) and then inlined where the step calls them."""
-    observe, derivative = plant_parts(plant, controller.internal_forces, simplify)
-    if isinstance(controller, FailoverController):  # its reduced law (after the switch)
-        return observe, derivative, failover_law_function(controller, simplify=simplify)
-    law = (
-        memory_law_function(controller, simplify=simplify)
-        if getattr(controller, "integral", None) is not None
-        or getattr(controller, "adaptation", None) is not None
-        else law_function(controller, simplify=simplify, runtime_gains=True)
-    )
-    return observe, derivative, law
-
-
-def _without(command, dead: int | None):
-    """The command the plant applies: ``command`` with the dead joint's rate zero (its
-    torque state then holds: :class:`~.failing_plant.FailingPlant`'s rule)."""
-    if dead is None:
-        return command
-    return ca.vertcat(command[:dead], ca.SX(1, 1), command[dead + 1 :])
-
-
-def step_expressions(
-    plant: ReducedPlant,
-    controller,
-    x,
-    reference,
-    p,
-    *,
-    simplify: bool = True,
-    layout: StepLayout | None = None,
-    dead: int | None = None,
-) -> dict:
-    """The symbolic step (see the module docstring): x_next, u, cond_phi, observed.
-    ``layout`` (default :meth:`StepLayout.of` the plant): with ``slots`` the input delay's
-    queue of pending commands. ``dead``: a failed joint's index (its actuator lost: the
-    plant applies no rate to it; u is still what the law commands). ``controller``: a
-    switching :class:`~closedchain.control.actuator_loss.FailoverController` runs its
-    reduced law (the loop after the failure sample)."""
-    layout = layout if layout is not None else StepLayout.of(plant)
-    observe, derivative, law = _parts(plant, controller, simplify)
-    mass, inertia = _object_of(layout, p)
-    obj = mass if inertia is None else ca.vertcat(mass, inertia)
-    splant = with_object_mass(plant, mass, inertia)
-    period, n, noise = p[1], layout.joints, p[layout.noise]
-    state, tau = x[layout.chart], x[layout.tau]
-    observed = observe(state, tau, obj)
-    measured = ca.vertcat(observed[layout.q] + noise[0:n], observed[layout.q_dot] + noise[n:], tau)
-    memory = []
-    if layout.integral or layout.adaptation or layout.inertial:  # its memory (_step_memory)
-        u, cond_phi, xi, xi_b, error, z = law(
-            measured, reference, p[layout.gains], law_memory(controller, layout, x)
-        )
-        memory = next_memory(
-            controller,
-            layout,
-            x,
-            tau,
-            splant.limits,
-            period,
-            {"xi": xi, "xi_b": xi_b, "error": error, "z": z, "measured": measured},
-        )
-    else:
-        u, cond_phi = law(measured, reference, p[layout.gains])
-    rhs = lambda s, t: derivative(s, t, obj)  # noqa: E731
-    if not layout.slots:
-        applied = _without(u, dead)
-        final = rk4_period(rhs, state, lambda s: splant.torque_at(tau, applied, s), period, splant.substeps)
-        return {
-            "x_next": ca.vertcat(final, splant.torque_at(tau, applied, period), *memory),
-            "u": u,
-            "cond_phi": cond_phi,
-            "observed": observed,
-        }
-    # the input delay (simulate's queue): the oldest pending command acts for the
-    # remainder r, then the next one for the rest of the period; u joins the queue's end
-    pending = x[layout.pending]
-    queue = [pending[k * n : (k + 1) * n] for k in range(layout.slots)] + [u]
-    r = p[layout.remainder]
-    first, second = _without(queue[0], dead), _without(queue[1], dead)
-    middle = rk4_period(rhs, state, lambda s: splant.torque_at(tau, first, s), r, splant.substeps)
-    tau_middle = splant.torque_at(tau, first, r)
-    final = rk4_period(
-        rhs, middle, lambda s: splant.torque_at(tau_middle, second, s), period - r, splant.substeps
-    )
-    return {
-        "x_next": ca.vertcat(final, splant.torque_at(tau_middle, second, period - r), *queue[1:], *memory),
-        "u": u,
-        "cond_phi": cond_phi,
-        "observed": observed,
-    }
 
 
 def step_function(
@@ -222,11 +106,37 @@ def step_function(
     dead: int | None = None,
 ) -> ca.Function:
     """``step(x, reference, p) -> (x_next, u, cond_phi, observed)`` (module docstring;
-    ``layout``, ``dead``: see :func:`step_expressions`);
+    ``layout``, ``dead``: see ``step_expressions`` (the private ``_step_graph``));
     ``simplify=False`` skips :func:`~closedchain.control.compiled.optimize` on its parts
     (CSE only). The whole step is not rewritten again: inlining the parts rebuilds their
     nodes (CasADi folds the law's reciprocal products back into divisions), and a second
-    walk over the step's graph cost ~1 s per build for no measured gain in run time."""
+    walk over the step's graph cost ~1 s per build for no measured gain in run time.
+
+    Parameters
+    ----------
+    plant : ReducedPlant
+        Method "rk4"; its model, torque limit and substeps are compiled in.
+    controller : TrajectoryForceController or FailoverController
+        A memory (integral action, an estimator) runs in the step's state.
+    simplify : bool
+        Rewrite the parts (:func:`~closedchain.control.compiled.optimize`).
+    layout : StepLayout, optional
+        Default :meth:`StepLayout.of` the plant (``slots``: an input delay's queue).
+    dead : int, optional
+        A failed joint's index (the plant applies no rate to it).
+
+    Returns
+    -------
+    casadi.Function
+        ``step(x (n_x), reference (reference_size), p (n_p)) -> (x_next (n_x), u (n_q)
+        N m/s, cond (1), observed (n_obs))``, n_x, n_p and n_obs :class:`StepLayout`'s
+        ``state``, ``parameters`` and ``observed``.
+
+    Raises
+    ------
+    ParameterError
+        A plant method other than "rk4".
+    """
     if plant.method != "rk4":
         raise ParameterError(f"compiled closed loop: plant method = {plant.method!r}; only 'rk4' is compiled")
     layout = layout if layout is not None else StepLayout.of(plant)
@@ -249,7 +159,20 @@ def start_function(plant: ReducedPlant, controller) -> ca.Function:
     at ``pose``, the self-motion joints at their angles, held by the static torques of the
     plant (of object ``mass``) with internal coordinates t_d (:func:`~closedchain.model.
     statics.static_system`, solved by Householder QR; ``cond`` bounds cond_2 of its matrix
-    as cond_phi does)."""
+    as cond_phi does).
+
+    Parameters
+    ----------
+    plant : ReducedPlant
+    controller : TrajectoryForceController
+        Its internal-force definition.
+
+    Returns
+    -------
+    casadi.Function
+        ``start(pose (pose_size) m [, rad], self_motion (n_self) rad, force (n_int) N,
+        mass (1) kg) -> (x0 (2 mobility + n_q), cond (1))``.
+    """
     mech = plant.model
     mass = ca.SX.sym("mass")
     smech = with_object_mass(plant, mass).model
@@ -318,7 +241,40 @@ def compiled_start(
     singular statics, torques over the limit). ``controller()`` and ``reference_plant()``
     (default ``plant``): the reference controller with set-point ``force`` and the numeric
     plant of that mass, built only where the reference must decide (an ill-conditioned
-    start)."""
+    start).
+
+    Parameters
+    ----------
+    start : callable
+        The compiled ``start`` (:func:`start_function`), as a library's fast call.
+    plant : ReducedPlant
+    controller : callable
+        ``controller()`` -> the reference controller.
+    pose : array_like, shape (pose_size,)
+        m [, rad].
+    self_motion : array_like, shape (n_self,)
+        rad.
+    force : array_like, shape (n_int,)
+        The internal set-point, N.
+    mass : float, optional
+        kg (default the plant's object's).
+    reference_plant : callable, optional
+        ``reference_plant()`` -> the numeric plant of that mass (default ``plant``).
+
+    Returns
+    -------
+    ndarray, shape (2 mobility + n_q,)
+        [chart state, tau]: rad, rad/s (or m, m/s), N m.
+
+    Raises
+    ------
+    ParameterError
+        Torques over the limit (and the reference's errors).
+    ShapeError
+        A pose or self-motion of another length.
+    UnreachableError
+        An unreachable pose.
+    """
     mech = plant.model
     mass = float(mech.object.mass) if mass is None else float(mass)
     pose = as_vector(pose, mech.object.pose_size, "initial_position")
@@ -367,7 +323,23 @@ def step_library(
     to 1, so a mass or inertia sweep builds one graph). ``layout``: the step's (default
     :meth:`StepLayout.of` the plant; its ``slots`` hold an input delay's pending
     commands). ``dead``, a FailoverController: the loop after an actuator failure
-    (:func:`step_expressions`)."""
+    (``step_expressions`` (the private ``_step_graph``)).
+
+    Parameters
+    ----------
+    plant : ReducedPlant
+    controller : TrajectoryForceController or FailoverController
+    backend : str
+        "auto", "c" or "vm".
+    layout : StepLayout, optional
+    dead : int, optional
+        As :func:`step_function`'s.
+
+    Returns
+    -------
+    Library
+        Its ``step``, ``start`` and the scan ``rollout``.
+    """
     layout = layout if layout is not None else StepLayout.of(plant)
     law = (
         failover_key(controller)

@@ -5,7 +5,7 @@ The compiled loop of the paper's law (:mod:`.compiled_loop`, :mod:`.compiled_ste
 integrates a torque rate u; the baselines of :mod:`closedchain.control.baselines` command
 the torques themselves, which replace the torque state at each sample, clipped at the
 limit, and are held over the period (:func:`closedchain.simulate`). Here that loop is one
-CasADi step, mirroring :func:`~.compiled_step.step_expressions`,
+CasADi step, mirroring the step graph of :func:`~.compiled_step.step_function`,
 
     step(x, reference, p) -> (x_next, tau_cmd, blocks, observed)
 
@@ -44,13 +44,15 @@ import casadi as ca
 import numpy as np
 
 from ..control.baselines import ComputedTorqueBase
-from ..control.compiled import Library, Scan, model_key, model_library, optimize
+from ..control.compiled import Library, Scan, model_key, model_library
 from ..errors import ParameterError
 from ..model._linalg import condition_numbers
 from .compiled_loop import CompiledClosedLoop, Rollout, reference_table
-from .compiled_step import StepLayout, _hashable, _object_of, plant_parts, with_object_mass
+from ._step_graph import _object_of, plant_parts
+from .compiled_step import StepLayout, _hashable, with_object_mass
 from .plant import clip_torque, rk4_period
 from .reduced_plant import ReducedPlant
+from ._torque_law import _block_shapes, _law, law_description
 
 __all__ = [
     "CompiledTorqueLoop",
@@ -60,42 +62,52 @@ __all__ = [
     "torque_step_library",
 ]
 
-#: Fields of a baseline that do not enter its law's graph (they enter through the
-#: reference input, or are derived from fields that are in the library's key).
-_NOT_IN_GRAPH = (
-    "trajectory",
-    "force_setpoint",
-    "self_motion_setpoint",
-    "reference",
-    "channel_map",
-    "system",
-    "_terms",
-    "cond_limit",
-)
-
 
 def compiles_torque_law(controller) -> bool:
-    """Whether ``controller`` has a law graph (a baseline whose law is algebra, not a QP)."""
+    """Whether ``controller`` has a law graph (a baseline whose law is algebra, not a QP).
+
+    Parameters
+    ----------
+    controller : Controller
+
+    Returns
+    -------
+    bool
+        A :class:`~closedchain.control.baselines.ComputedTorqueBase` overriding
+        ``torque_graph``.
+    """
     return isinstance(controller, ComputedTorqueBase) and (
         type(controller).torque_graph is not ComputedTorqueBase.torque_graph
     )
 
 
-def _law(controller, simplify: bool):
-    """``law(x, reference) -> (tau_cmd, blocks)`` and the shapes of the blocks."""
-    x = ca.SX.sym("x", controller.state_size)
-    reference = ca.SX.sym("reference", controller.torque_reference_size())
-    graph = controller.torque_graph(x, reference)
-    shapes = tuple(block.shape for block in graph.blocks)
-    flat = ca.vertcat(*[ca.vec(ca.SX(block)) for block in graph.blocks]) if graph.blocks else ca.SX(0, 1)
-    law = ca.Function("torque_law", [x, reference], [graph.tau, flat], {"cse": True})
-    return (optimize(law) if simplify else law), shapes, graph.condition
-
-
 def torque_step_function(
     plant: ReducedPlant, controller, *, simplify: bool = True, layout: StepLayout | None = None
 ) -> ca.Function:
-    """``step(x, reference, p) -> (x_next, tau_cmd, blocks, observed)`` (module docstring)."""
+    """``step(x, reference, p) -> (x_next, tau_cmd, blocks, observed)`` (module docstring).
+
+    Parameters
+    ----------
+    plant : ReducedPlant
+        Method "rk4"; its model, torque limit and substeps are compiled in.
+    controller : ComputedTorqueBase
+        A baseline with a law graph (:func:`compiles_torque_law`).
+    simplify : bool
+        Rewrite the parts (:func:`~closedchain.control.compiled.optimize`).
+    layout : StepLayout, optional
+        Default :meth:`StepLayout.of` the plant (``slots``: an input delay's queue).
+
+    Returns
+    -------
+    casadi.Function
+        ``step(x (n_x), reference (torque_reference_size), p (n_p)) -> (x_next (n_x),
+        tau (n_q) N m, blocks, observed)``.
+
+    Raises
+    ------
+    ParameterError
+        A plant method other than "rk4".
+    """
     if plant.method != "rk4":
         raise ParameterError(f"compiled closed loop: plant method = {plant.method!r}; only 'rk4' is compiled")
     layout = layout if layout is not None else StepLayout.of(plant)
@@ -139,33 +151,28 @@ def torque_step_function(
     )
 
 
-def _described(value):
-    """A field's value for the library's key: arrays by their bytes (a repr rounds them)."""
-    if isinstance(value, np.ndarray):
-        return ("array", value.dtype.str, value.shape, value.tobytes().hex())
-    return value
-
-
-def law_description(controller) -> tuple:
-    """What a baseline's law graph depends on: its class and every field but the task's
-    (:data:`_NOT_IN_GRAPH`), arrays by their bytes (for the library's key)."""
-    return (
-        type(controller).__name__,
-        *(
-            (f.name, _described(getattr(controller, f.name)))
-            for f in dataclasses.fields(controller)
-            if f.name not in _NOT_IN_GRAPH
-        ),
-    )
-
-
 def torque_step_library(
     plant: ReducedPlant, controller, *, backend: str = "auto", layout: StepLayout | None = None
 ) -> Library:
     """The compiled step, the start (:func:`~.compiled_step.start_function`) and the rollout
     scan of ``plant`` and ``controller``, as :func:`~.compiled_step.step_library` (the
     object's mass, a rigid object's inertia and the period are runtime inputs), found by
-    :func:`law_description` and the plant (mass and inertia set to 1) in the model cache."""
+    :func:`law_description` and the plant (mass and inertia set to 1) in the model cache.
+
+    Parameters
+    ----------
+    plant : ReducedPlant
+    controller : ComputedTorqueBase
+    backend : str
+        "auto", "c" or "vm".
+    layout : StepLayout, optional
+        As :func:`torque_step_function`'s.
+
+    Returns
+    -------
+    Library
+        Its ``step``, ``start`` and the scan ``rollout``.
+    """
     from .compiled_step import start_function
 
     layout = layout if layout is not None else StepLayout.of(plant)
@@ -189,7 +196,27 @@ class CompiledTorqueLoop(CompiledClosedLoop):
     baseline (:func:`compiles_torque_law`) on a :class:`ReducedPlant` (method "rk4"),
     compiled (module docstring). Same arguments, result and failure handling as
     :class:`~.compiled_loop.CompiledClosedLoop`; ``torque_rate`` is zero (the command is a
-    torque) and ``condition_number`` is the law's own."""
+    torque) and ``condition_number`` is the law's own.
+
+    Parameters
+    ----------
+    plant, controller, control_period, backend, input_delay : see CompiledClosedLoop
+        As :class:`~.compiled_loop.CompiledClosedLoop`'s; ``controller`` a baseline with a
+        law graph. ``failover`` is not read.
+
+    Attributes
+    ----------
+    layout : StepLayout
+        The step's slices (no controller memory).
+    library : Library
+        :func:`torque_step_library`'s.
+
+    Raises
+    ------
+    ParameterError
+        A controller without a law graph; the timing errors of
+        :class:`~.compiled_loop.CompiledClosedLoop`.
+    """
 
     def __post_init__(self):
         if not compiles_torque_law(self.controller):
@@ -206,7 +233,22 @@ class CompiledTorqueLoop(CompiledClosedLoop):
 
     def initial_state(self, initial_position, initial_torques="equilibrium", self_motion=()) -> np.ndarray:
         """x0 as :meth:`CompiledClosedLoop.initial_state`, the pending commands (with an
-        input delay) the start torques."""
+        input delay) the start torques.
+
+        Parameters
+        ----------
+        initial_position : array_like, shape (pose_size,)
+            m [, rad].
+        initial_torques : str or array_like, shape (n_q,)
+            "equilibrium", "zero" or the torques, N m.
+        self_motion : array_like, shape (n_self,)
+            rad.
+
+        Returns
+        -------
+        ndarray, shape (n_x,)
+            The step's state (:attr:`StepLayout.state` entries).
+        """
         x0 = super().initial_state(initial_position, initial_torques, self_motion)
         layout = self.layout
         x0[layout.pending] = np.tile(x0[layout.tau], layout.slots)
@@ -214,7 +256,19 @@ class CompiledTorqueLoop(CompiledClosedLoop):
 
     def parameters(self, samples: int, noise=None) -> np.ndarray:
         """p (samples, ·): the plant's mass, the period, ``noise``, the delay's remainder
-        and the plant's inertia (a rigid object's; the gain slots zero)."""
+        and the plant's inertia (a rigid object's; the gain slots zero).
+
+        Parameters
+        ----------
+        samples : int
+        noise : ndarray, shape (samples, 2 n_q), optional
+            On [q, q_dot], rad, rad/s; None: none.
+
+        Returns
+        -------
+        ndarray, shape (samples, n_p)
+            :attr:`StepLayout.parameters` entries per row.
+        """
         layout, obj = self.layout, self.plant.model.object
         return layout.parameters_of(
             obj.mass,
@@ -235,7 +289,18 @@ class CompiledTorqueLoop(CompiledClosedLoop):
     def rollout(self, x0, references, parameters) -> Rollout:
         """``len(references)`` samples from x0 in one call (as
         :meth:`CompiledClosedLoop.rollout`); ``u`` holds the commanded torques (N m,
-        before the clip) and ``cond`` the law's condition number."""
+        before the clip) and ``cond`` the law's condition number.
+
+        Parameters
+        ----------
+        x0 : array_like, shape (n_x,)
+        references : array_like, shape (n, torque_reference_size)
+        parameters : array_like, shape (n, n_p)
+
+        Returns
+        -------
+        Rollout
+        """
         references = np.ascontiguousarray(references, dtype=float)
         parameters = np.ascontiguousarray(parameters, dtype=float)
         x0 = np.ascontiguousarray(x0, dtype=float)
@@ -269,21 +334,6 @@ class CompiledTorqueLoop(CompiledClosedLoop):
         return dataclasses.replace(result, torque_rate=np.zeros_like(result.torque))
 
 
-_SHAPES: dict = {}
-
-
-def _block_shapes(controller) -> tuple:
-    """(shapes of the law's blocks, its constant condition number or None), per law."""
-    key = law_description(controller)
-    hashable = _hashable(key)
-    if hashable and key in _SHAPES:
-        return _SHAPES[key]
-    _, shapes, constant = _law(controller, False)
-    if hashable:
-        _SHAPES[key] = (shapes, constant)
-    return shapes, constant
-
-
 _LOOPS: dict = {}
 
 
@@ -303,7 +353,24 @@ def simulate_torque_compiled(
 ):
     """:func:`closedchain.simulate` of a torque-commanding baseline through a (cached)
     :class:`CompiledTorqueLoop` (``exact_condition``: accepted for the compiled loop's
-    signature; the condition number is always the law's own)."""
+    signature; the condition number is always the law's own).
+
+    Parameters
+    ----------
+    plant : ReducedPlant
+    controller : ComputedTorqueBase
+    initial_position, duration, control_period, initial_torques, self_motion, backend : see simulate
+        As :func:`closedchain.simulate`'s (s, m, rad, N m).
+    limits : RunLimits, optional
+    input_delay : float
+        s.
+    exact_condition : bool
+        Not read.
+
+    Returns
+    -------
+    SimulationResult
+    """
     key = (plant, controller, float(control_period), backend, input_delay)
     loop = _LOOPS.get(key) if _hashable(key) else None
     if loop is None:
