@@ -95,7 +95,23 @@ BASELINES: dict[str, Callable[..., Any]] = {
 
 
 def uses_torque_limit(name: str) -> bool:
-    """Whether the controller ``name`` takes the actuator limit (the QP and the leader-follower)."""
+    """Whether the controller ``name`` takes the actuator limit (the QP and the leader-follower).
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`BASELINES`.
+
+    Returns
+    -------
+    bool
+        Whether its factory has an init field ``torque_limit``.
+
+    Raises
+    ------
+    KeyError
+        ``name`` not a key of :data:`BASELINES` (:func:`make_controller` checks first).
+    """
     factory = BASELINES[name]
     cls = getattr(factory, "func", factory)
     return dataclasses.is_dataclass(cls) and any(
@@ -106,13 +122,32 @@ def uses_torque_limit(name: str) -> bool:
 def make_controller(name: str, model, trajectory, *, torque_limit: float | tuple | None = None, **options):
     """The controller ``name`` (a key of :data:`BASELINES`) for ``model`` and ``trajectory``.
 
-    torque_limit: N m, the plant's actuator limit, passed on to the controllers
-    that use it (:func:`uses_torque_limit`) and ignored by the others (which
-    leave the clipping to the plant); None keeps their default (150 N m).
-    ``options`` are the controller's own keyword options (``force_setpoint``,
-    ``self_motion_setpoint``, ``motion``, ``internal_forces``, ``position_poles``, ...).
-    Raises ``ParameterError`` for an unknown name, and where the controller does not
-    apply to the chain (leader-follower, see the module docstring).
+    Parameters
+    ----------
+    name : str
+        A key of :data:`BASELINES`.
+    model : Mechanism or FiveBar
+        The controller's nominal model.
+    trajectory : Trajectory
+        The object's desired motion.
+    torque_limit : float or tuple of float, optional
+        N m, the plant's actuator limit (one, or one per joint), passed on to the
+        controllers that use it (:func:`uses_torque_limit`) and ignored by the others
+        (which leave the clipping to the plant); None keeps their default (150 N m).
+    **options
+        The controller's own keyword options (``force_setpoint``,
+        ``self_motion_setpoint``, ``motion``, ``internal_forces``, ``position_poles``, ...).
+
+    Returns
+    -------
+    Controller
+        A :class:`~closedchain.TrajectoryForceController` or a baseline of this package.
+
+    Raises
+    ------
+    ParameterError
+        An unknown name, bad options, or a controller that does not apply to the chain
+        (leader-follower, see the module docstring).
     """
     from ...errors import ParameterError
 

@@ -43,21 +43,19 @@ model error is compared, also run ``position_poles=(-86.67+50j, -86.67-50j)``.
 from __future__ import annotations
 
 from dataclasses import KW_ONLY, dataclass, field
-from typing import Any, Callable, NamedTuple
+from typing import Any, Callable
 
-import casadi as ca
 import numpy as np
 
 from ..._checks import as_vector
 from ...errors import ParameterError, SingularConfigurationError
-from ...model._numeric import FastFunction
-from ...model.internal import internal_matrix
 from ...model.mechanism import Mechanism
 from ...trajectories import Trajectory
 from ..controller import DEFAULT_COND_LIMIT, ConstantForce, condition_number
 from ..outputs import ChannelKind, ExtendedSystem, as_mechanism
 from ..reference import ChannelReference, ReferenceGenerator, checked_setpoints
-from ._generic import split, vec, wrap, wrap_channels
+from ._channel_map import ChannelMap, ChannelValues, TorqueGraph, third_order
+from ._generic import wrap, wrap_channels
 
 __all__ = [
     "ChannelMap",
@@ -84,6 +82,21 @@ def pd_gains(poles) -> tuple[float, float]:
     """(Kp 1/s^2, Kd 1/s) so that ``s^2 + Kd s + Kp`` has roots ``poles`` (two, 1/s).
 
     The poles must have negative real parts and be real or a conjugate pair.
+
+    Parameters
+    ----------
+    poles : array_like, shape (2,)
+        1/s, real or complex.
+
+    Returns
+    -------
+    kp, kd : float
+        1/s^2, the product of the poles, and 1/s, minus their sum.
+
+    Raises
+    ------
+    ParameterError
+        Not two poles, a pole not finite or of real part >= 0, or not a conjugate pair.
     """
     poles = np.asarray(poles, dtype=complex)
     if poles.shape != (2,):
@@ -133,93 +146,50 @@ def torque_limits(value, joints: int):
     return values
 
 
-def third_order(system: ExtendedSystem, q, pose):
-    """The third-order outputs (motion, then self-motion) as a selection of a joint vector
-    and a pose vector: applied to positions, rates or accelerations alike."""
-    mech = system.mechanism
-    head = pose if system.motion == "object" else q[mech.joint_slice(system.motion)]
-    return ca.vertcat(head, *[q[mech.joint_index(j)] for j in mech.self_motion])
-
-
-class TorqueGraph(NamedTuple):
-    """A torque-commanding law on CasADi symbols (:meth:`ComputedTorqueBase.torque_graph`):
-    ``tau`` (n_q, 1) N m, the command before the actuators' clip; ``blocks``: the matrices
-    whose 2-norm conditioning the law checks, in its order (its ``condition_number`` is the
-    largest); ``condition``: the law's condition number where it is a constant (LQR's
-    cond(Phi0)), else None."""
-
-    tau: object
-    blocks: tuple
-    condition: float | None = None
-
-
-class ChannelValues(NamedTuple):
-    """The channel map at one state: y, y' (n_third,), A (n_third, n_q), B (n_third,),
-    D (n_int, n_q), d0 (n_int,) (see the module docstring)."""
-
-    y: np.ndarray
-    y_dot: np.ndarray
-    A: np.ndarray
-    B: np.ndarray
-    D: np.ndarray
-    offset: np.ndarray
-
-
-class ChannelMap:
-    """``values(x) -> ChannelValues`` of an :class:`ExtendedSystem`: one CasADi function
-    (one flat output: a call costs a single conversion to numpy)."""
-
-    def __init__(self, system: ExtendedSystem):
-        self.system = system
-        x = ca.SX.sym("x", system.layout.size)
-        q, q_dot, tau, pose, pose_dot, motion = system.motion_terms(x)
-        accel = third_order(system, motion.q_ddot, motion.pose_ddot)
-        internal = internal_matrix(system.mechanism, system.internal_forces, pose) @ ca.vertcat(
-            *motion.wrenches
-        )
-        zero = ca.SX.zeros(tau.shape[0])
-        parts = [
-            third_order(system, q, pose),
-            third_order(system, q_dot, pose_dot),
-            ca.jacobian(accel, tau),
-            ca.substitute(accel, tau, zero),
-            ca.jacobian(internal, tau),
-            ca.substitute(internal, tau, zero),
-        ]
-        self.shapes = [p.shape for p in parts]
-        self.function = ca.Function(
-            "channel_map", [x], [ca.vertcat(*[ca.vec(p) for p in parts])], {"cse": True}
-        )
-        self._fast = FastFunction(self.function)  # numpy buffers: no DM conversions per call
-
-    def values(self, x) -> ChannelValues:
-        """The map at a numeric state x (3 n_q,)."""
-        return self._unpack(self._fast(x)[0])
-
-    def symbolic(self, x) -> ChannelValues:
-        """The map at a CasADi state x (3 n_q, 1): its parts as SX (vectors as columns)."""
-        return self._unpack(self.function(x))
-
-    def _unpack(self, flat) -> ChannelValues:
-        parts = split(flat, self.shapes)
-        return ChannelValues(
-            *[part if cols > 1 else vec(part) for part, (_, cols) in zip(parts, self.shapes)]
-        )
-
-
 @dataclass(frozen=True)
 class ComputedTorqueBase:
     """Fields and helpers shared by the torque-commanding baselines (frozen).
 
-    model: the controller's nominal Mechanism (or the paper's FiveBar preset).
-    trajectory: desired object motion. force_setpoint: callable t -> (t_d, t_d'), one
-    value per internal coordinate (default the paper's (1.0, 1.5) N).
-    self_motion_setpoint: angles (rad) or a callable t -> (4, n_self) for the self-motion
-    joints (required where the chain has them). motion, internal_forces: the channels,
-    as for :class:`~closedchain.control.outputs.ExtendedSystem`.
-    position_poles: the two poles (1/s) of each channel's error, see the module doc.
-    cond_limit: the largest condition number accepted of the matrix a law
-        inverts (and of the motion arm's desired tip Jacobian), default 1e6.
+    Parameters
+    ----------
+    model : Mechanism or FiveBar
+        The controller's nominal model (the paper's FiveBar preset too: a Mechanism after
+        init).
+    trajectory : Trajectory
+        The object's desired motion (``sample(t)``).
+    force_setpoint : callable
+        t -> (t_d, t_d'), one value per internal coordinate, N [N m] (default the paper's
+        (1.0, 1.5) N).
+    self_motion_setpoint : callable or sequence of float, optional
+        Angles (rad) or a callable t -> (4, n_self) for the self-motion joints (required
+        where the chain has them; after init the callable).
+    motion, internal_forces : str, optional
+        The channels, as for :class:`~closedchain.control.outputs.ExtendedSystem` (after
+        init the names it chose).
+    position_poles : tuple of float or complex
+        The two poles (1/s) of each channel's error, see the module doc (default
+        :data:`DEFAULT_PD_POLES`).
+    cond_limit : float
+        The largest condition number accepted of the matrix a law inverts (and of the
+        motion arm's desired tip Jacobian), default 1e6.
+
+    Attributes
+    ----------
+    system : ExtendedSystem
+        The channels of the nominal model (set at init).
+    reference : ReferenceGenerator
+        The desired outputs, the paper's controller's (set at init).
+    channel_map : ChannelMap
+        ``y'' = A tau + B``, ``t = D tau + d0`` (set at init).
+    kp, kd : float
+        The PD gains, 1/s^2 and 1/s (:func:`pd_gains` of ``position_poles``).
+
+    Raises
+    ------
+    ParameterError
+        A trajectory without ``sample``, a force set-point that is not callable, bad
+        poles, a cond_limit that is not positive, set-points that do not match the
+        channels.
     """
 
     model: Mechanism  # (a FiveBar too: made a Mechanism at init)
@@ -283,7 +253,21 @@ class ComputedTorqueBase:
     def acceleration_command(self, reference: ChannelReference, values: ChannelValues) -> np.ndarray:
         """a_cmd = y_d'' + Kd (y_d' - y') + Kp e, e = y_d - y (angles wrapped), (n_third,).
         ``reference``: a ChannelReference, or its rows ``third`` (4, n_third) (numpy, or
-        four SX columns with ``values`` from :meth:`ChannelMap.symbolic`)."""
+        four SX columns with ``values`` from :meth:`ChannelMap.symbolic`).
+
+        Parameters
+        ----------
+        reference : ChannelReference or ndarray, shape (4, n_third)
+            The desired outputs (``self.reference.sample(t)``), or their rows y_d .. y_d'''
+            (m or rad, per s, s^2, s^3).
+        values : ChannelValues
+            The channel map at the state.
+
+        Returns
+        -------
+        ndarray, shape (n_third,)
+            m/s^2 or rad/s^2 (SX (n_third, 1) on symbols).
+        """
         third: Any = getattr(reference, "third", reference)  # (4, n_third) rows either way
         error = wrap_channels(third[0] - values.y, self.angular)
         return third[2] + self.kd * (third[1] - values.y_dot) + self.kp * error
@@ -291,19 +275,51 @@ class ComputedTorqueBase:
     def torque_reference_size(self) -> int:
         """Entries of :meth:`torque_graph`'s reference input: ``[y_d .. y_d''' (4 n_third),
         t_d, t_d' (2 n_int), the desired pose, rate and acceleration (3 pose size)]``
-        (:meth:`torque_reference`)."""
+        (:meth:`torque_reference`).
+
+        Returns
+        -------
+        int
+            4 n_third + 2 n_int + 3 pose_size.
+        """
         system = self.system
         return 4 * len(system.third_order) + 2 * len(system.internal) + 3 * system.mechanism.object.pose_size
 
     def torque_reference(self, reference: ChannelReference) -> np.ndarray:
         """A sample of the reference generator as :meth:`torque_graph`'s reference input
-        (:meth:`torque_reference_size`,)."""
+        (:meth:`torque_reference_size`,).
+
+        Parameters
+        ----------
+        reference : ChannelReference
+            ``self.reference.sample(t)``.
+
+        Returns
+        -------
+        ndarray, shape (4 n_third + 2 n_int + 3 pose_size,)
+            ``reference.vector()`` then the desired pose jet's rows (m [, rad], per s, s^2).
+        """
         size = self.system.mechanism.object.pose_size
         return np.concatenate([reference.vector(), np.ravel(reference.sample.pose_jet(size)[0:3])])
 
     def reference_parts(self, reference) -> tuple[list, object, list]:
         """(the four rows y_d .. y_d''' (n_third each), t_d (n_int), the desired pose jet's
-        three rows (pose size each)) of a :meth:`torque_reference` vector (numpy or SX)."""
+        three rows (pose size each)) of a :meth:`torque_reference` vector (numpy or SX).
+
+        Parameters
+        ----------
+        reference : ndarray or casadi.SX, shape (4 n_third + 2 n_int + 3 pose_size,)
+            A :meth:`torque_reference` vector (SX: a column).
+
+        Returns
+        -------
+        rows : list of ndarray
+            y_d, y_d', y_d'', y_d''', each (n_third,) (m or rad, per s, s^2, s^3).
+        force : ndarray, shape (n_int,)
+            t_d, N [N m].
+        jet : list of ndarray
+            The desired pose, rate and acceleration, each (pose_size,).
+        """
         system = self.system
         n3, ni = len(system.third_order), len(system.internal)
         size = system.mechanism.object.pose_size
@@ -316,11 +332,42 @@ class ComputedTorqueBase:
         """The law at a CasADi state x (3 n_q, 1) and reference (:meth:`torque_reference_size`,
         1), from the same code as ``evaluate`` (:mod:`._generic`): the graph the compiled
         closed loop runs (:mod:`closedchain.simulation.compiled_torque`). Laws that solve a
-        QP have none: NotImplementedError."""
+        QP have none: NotImplementedError.
+
+        Parameters
+        ----------
+        x : casadi.SX, shape (3 n_q, 1)
+            [q (rad), q_dot (rad/s), tau (N m)].
+        reference : casadi.SX, shape (4 n_third + 2 n_int + 3 pose_size, 1)
+            The reference input (:meth:`torque_reference`).
+
+        Returns
+        -------
+        TorqueGraph
+            ``tau`` (n_q, 1) N m, and the blocks whose conditioning the law checks.
+
+        Raises
+        ------
+        NotImplementedError
+            Here, and in the laws without a graph (the QP's).
+        """
         raise NotImplementedError(f"{type(self).__name__}: no CasADi graph of its law")
 
     def force_desired(self, t: float) -> tuple[np.ndarray, np.ndarray]:
-        """(t_d, t_d') (n_int,) at t."""
+        """(t_d, t_d') (n_int,) at t.
+
+        Parameters
+        ----------
+        t : float
+            s.
+
+        Returns
+        -------
+        force : ndarray, shape (n_int,)
+            t_d, N [N m].
+        rate : ndarray, shape (n_int,)
+            t_d', per s.
+        """
         n = self.system.count(ChannelKind.INTERNAL)
         force, rate = self.force_setpoint(t)
         return as_vector(force, n, "force set-point"), as_vector(rate, n, "force set-point rate")
@@ -332,5 +379,18 @@ class ComputedTorqueBase:
         return x[self.system.layout.q]
 
     def __call__(self, t: float, x) -> np.ndarray:
-        """Torques (n_q,) N m at time t (s) and state x (3 n_q,)."""
+        """Torques (n_q,) N m at time t (s) and state x (3 n_q,).
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q (rad), q_dot (rad/s), tau (N m)].
+
+        Returns
+        -------
+        ndarray, shape (n_q,)
+            N m (``evaluate(t, x).torque``).
+        """
         return self.evaluate(t, x).torque  # type: ignore[attr-defined]  # the subclasses'

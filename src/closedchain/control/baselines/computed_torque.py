@@ -42,10 +42,23 @@ __all__ = ["AlgebraicForceController", "MinimumNormController", "algebraic_torqu
 def least_norm_torques(a_matrix, rhs, weights=None) -> np.ndarray:
     """tau (n,) minimising tau^T W tau subject to a_matrix tau = rhs, W = diag(weights).
 
-    a_matrix (m, n) of full row rank, rhs (m,), weights (n,) positive (default ones).
     Closed form ``W^-1 A^T (A W^-1 A^T)^-1 rhs``, evaluated as a least-squares
     solve of the scaled system (numerically equivalent to the pseudo-inverse). numpy or
     CasADi SX (a_matrix and rhs symbolic: the compiled closed loop's graph, by QR).
+
+    Parameters
+    ----------
+    a_matrix : array_like, shape (m, n)
+        Of full row rank (A of ``y'' = A tau + B``: per N m).
+    rhs : array_like, shape (m,)
+        The channels' units (``a_cmd - B``: m/s^2, rad/s^2).
+    weights : array_like, shape (n,), optional
+        Positive, 1/(N m)^2 (default ones).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        N m (SX (n, 1) on symbols).
     """
     a_matrix = a_matrix if is_symbolic(a_matrix) else np.asarray(a_matrix, float)
     scale = np.ones(a_matrix.shape[1]) if weights is None else 1.0 / np.sqrt(np.asarray(weights))
@@ -58,9 +71,22 @@ def algebraic_torques(phi, motion_rhs, force_rhs) -> np.ndarray:
     """tau (n,) N m solving ``Phi tau = [motion_rhs; force_rhs]``: the algebraic force
     distribution ``[A; D] tau = [a_cmd - B; t_d - d0]`` (Yun & Kumar 1991, eq. (4) with the
     internal force channel; Phi = [A; D] their decoupling matrix, square and invertible away
-    from singularities). phi (n, n), motion_rhs (m,) (the channels' units: m/s^2, 1/s^2,
-    rad/s^2), force_rhs (n - m,) (N, N m). Any dimension: the planar and 3-D laws share it;
-    numpy or CasADi SX (Householder QR).
+    from singularities). Any dimension: the planar and 3-D laws share it; numpy or CasADi
+    SX (Householder QR).
+
+    Parameters
+    ----------
+    phi : array_like, shape (n, n)
+        ``[A; D]``, invertible.
+    motion_rhs : array_like, shape (m,)
+        ``a_cmd - B``, the channels' units: m/s^2, 1/s^2, rad/s^2.
+    force_rhs : array_like, shape (n - m,)
+        ``t_d - d0``, N (N m).
+
+    Returns
+    -------
+    ndarray, shape (n,)
+        N m (SX (n, 1) where phi is symbolic).
     """
     if is_symbolic(phi):
         return solve(phi, concat([motion_rhs, force_rhs]))
@@ -90,6 +116,20 @@ class MinimumNormController(ComputedTorqueBase):
     ``condition_number`` is cond(A W^-1/2) and the law raises
     :class:`~closedchain.errors.SingularConfigurationError` above ``cond_limit``.
     Options as in :class:`~._common.ComputedTorqueBase`.
+
+    Parameters
+    ----------
+    torque_weights : tuple of float, optional
+        W's diagonal, one positive weight per joint, 1/(N m)^2 (after init the tuple).
+    model : Mechanism or FiveBar
+    trajectory : Trajectory
+    force_setpoint, self_motion_setpoint, motion, internal_forces, position_poles, cond_limit
+        As for :class:`~._common.ComputedTorqueBase`.
+
+    Raises
+    ------
+    ParameterError
+        Weights that are not n_q positive numbers, or a bad base option.
     """
 
     torque_weights: tuple | None = None
@@ -101,7 +141,27 @@ class MinimumNormController(ComputedTorqueBase):
         )
 
     def evaluate(self, t: float, x) -> ControlOutput:
-        """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m)."""
+        """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m).
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q (rad), q_dot (rad/s), tau (N m)].
+
+        Returns
+        -------
+        ControlOutput
+            ``torque`` (n_q,) N m; ``condition_number`` cond(A W^-1/2).
+
+        Raises
+        ------
+        ShapeError
+            x not 3 n_q finite numbers.
+        SingularConfigurationError
+            cond(A W^-1/2) not below ``cond_limit``.
+        """
         x = self._state(x)
         values = self.channel_map.values(x)
         cond = condition_number(self._weighted(values.A))
@@ -127,7 +187,18 @@ class MinimumNormController(ComputedTorqueBase):
         return least_norm_torques(values.A, rhs, np.asarray(self.torque_weights))
 
     def torque_graph(self, x, reference) -> TorqueGraph:
-        """The law on CasADi symbols (:meth:`~._common.ComputedTorqueBase.torque_graph`)."""
+        """The law on CasADi symbols (:meth:`~._common.ComputedTorqueBase.torque_graph`).
+
+        Parameters
+        ----------
+        x : casadi.SX, shape (3 n_q, 1)
+        reference : casadi.SX, shape (4 n_third + 2 n_int + 3 pose_size, 1)
+
+        Returns
+        -------
+        TorqueGraph
+            ``tau`` (n_q, 1) N m; its block A W^-1/2.
+        """
         values = self.channel_map.symbolic(x)
         third, _, _ = self.reference_parts(reference)
         return TorqueGraph(self._torques(values, third), (self._weighted(values.A),))
@@ -142,10 +213,37 @@ class AlgebraicForceController(ComputedTorqueBase):
     law inverts ``Phi = [A; D]`` (the paper's decoupling matrix);
     ``condition_number`` is cond(Phi). Options as in
     :class:`~._common.ComputedTorqueBase`.
+
+    Parameters
+    ----------
+    model : Mechanism or FiveBar
+    trajectory : Trajectory
+    force_setpoint, self_motion_setpoint, motion, internal_forces, position_poles, cond_limit
+        As for :class:`~._common.ComputedTorqueBase`.
     """
 
     def evaluate(self, t: float, x) -> ControlOutput:
-        """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m)."""
+        """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m).
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q (rad), q_dot (rad/s), tau (N m)].
+
+        Returns
+        -------
+        ControlOutput
+            ``torque`` (n_q,) N m; ``condition_number`` cond(Phi).
+
+        Raises
+        ------
+        ShapeError
+            x not 3 n_q finite numbers.
+        SingularConfigurationError
+            cond(Phi) not below ``cond_limit``.
+        """
         x = self._state(x)
         values = self.channel_map.values(x)
         phi = vstack([values.A, values.D])
@@ -165,7 +263,18 @@ class AlgebraicForceController(ComputedTorqueBase):
         )
 
     def torque_graph(self, x, reference) -> TorqueGraph:
-        """The law on CasADi symbols (:meth:`~._common.ComputedTorqueBase.torque_graph`)."""
+        """The law on CasADi symbols (:meth:`~._common.ComputedTorqueBase.torque_graph`).
+
+        Parameters
+        ----------
+        x : casadi.SX, shape (3 n_q, 1)
+        reference : casadi.SX, shape (4 n_third + 2 n_int + 3 pose_size, 1)
+
+        Returns
+        -------
+        TorqueGraph
+            ``tau`` (n_q, 1) N m; its block Phi.
+        """
         values = self.channel_map.symbolic(x)
         third, force_d, _ = self.reference_parts(reference)
         phi = vstack([values.A, values.D])

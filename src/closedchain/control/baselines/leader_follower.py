@@ -84,7 +84,25 @@ __all__ = ["LeaderFollowerController", "leader_arm"]
 
 def leader_arm(mechanism, preferred: str | None = None) -> str:
     """The leader: ``preferred``, else the chain's chart arm, else the first arm whose grasp
-    alone fixes the object pose. Raises ParameterError where leader-follower does not apply."""
+    alone fixes the object pose.
+
+    Parameters
+    ----------
+    mechanism : Mechanism
+    preferred : str, optional
+        An arm's name.
+
+    Returns
+    -------
+    str
+        The leading arm's name.
+
+    Raises
+    ------
+    ParameterError
+        Where leader-follower does not apply: self-motion joints, no arm whose grasp alone
+        fixes the pose, or ``preferred`` not such an arm.
+    """
     where = f"leader_follower: mechanism {mechanism.name!r}"
     if mechanism.self_motion:
         raise ParameterError(
@@ -150,16 +168,36 @@ def _functions(mechanism, definition, followers):
 class LeaderFollowerController(ComputedTorqueBase):
     """Leader tracks the path by computed torque; followers are compliant (module doc).
 
-    leader: the leading arm's name (default: see :func:`leader_arm`; the paper's left arm).
-    follower_stiffness: K (N/m), default (m/N) Kp.  follower_damping: Bd (N s/m),
-        default (m/N) Kd (m: the nominal object mass, N: the number of arms).
-    load_share: include the followers' planned share of the object's load (default
-        True; False keeps only the internal-force push).
-    torque_limit: N m (one, or one per joint), the followers' torques are clipped there
-        before the leader compensates (set it to the plant's limit); None: no clipping.
     ``condition_number`` is the largest of cond(J_f) (the follower tip Jacobians,
     Gamma2 for the five-bar) and cond(A_L) (the leader's block of A).
     Other options as in :class:`~._common.ComputedTorqueBase`.
+
+    Parameters
+    ----------
+    leader : str, optional
+        The leading arm's name (default: see :func:`leader_arm`; the paper's left arm).
+    follower_stiffness, follower_damping : float, optional
+        K (N/m), default (m/N) Kp, and Bd (N s/m), default (m/N) Kd (m: the nominal object
+        mass, N: the number of arms); a rigid grasp's angle gets (I/m) times these.
+    load_share : bool
+        Include the followers' planned share of the object's load (default True; False
+        keeps only the internal-force push).
+    torque_limit : float or tuple of float, optional
+        N m (one, or one per joint), the followers' torques are clipped there before the
+        leader compensates (set it to the plant's limit); None: no clipping.
+
+    Attributes
+    ----------
+    followers : tuple of str
+        The other arms, in the mechanism's order (set at init).
+    stiffness, damping : float
+        K (N/m) and Bd (N s/m) in use (set at init).
+
+    Raises
+    ------
+    ParameterError
+        A chain leader-follower does not apply to (:func:`leader_arm`), a gain or torque
+        limit that is not positive, or a bad base option.
     """
 
     leader: str = None  # type: ignore[assignment]  # None: leader_arm's choice, set at init
@@ -211,7 +249,22 @@ class LeaderFollowerController(ComputedTorqueBase):
 
     def follower_wrenches(self, t: float, x, reference=None) -> list[np.ndarray]:
         """w_f,cmd per follower (:attr:`followers` order): the wrench (N [, N m]) each is
-        commanded to exert on the object."""
+        commanded to exert on the object.
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q (rad), q_dot (rad/s), tau (N m)].
+        reference : ChannelReference, optional
+            The reference at t (default ``self.reference.sample(t)``).
+
+        Returns
+        -------
+        list of ndarray
+            One per follower, (c,) for its grasp's c constraints: N [, N m].
+        """
         return self._follower_commands(t, self._state(x), reference)[0]
 
     def _follower_commands(self, t, x, reference=None):
@@ -278,7 +331,25 @@ class LeaderFollowerController(ComputedTorqueBase):
         return self._joined({**pieces, self.leader: solve(values.A[:, lead], rhs)})
 
     def evaluate(self, t: float, x) -> ControlOutput:
-        """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m)."""
+        """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m).
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q (rad), q_dot (rad/s), tau (N m)].
+
+        Returns
+        -------
+        ControlOutput
+            ``torque`` (n_q,) N m; ``condition_number`` the largest cond(J_f), cond(A_L).
+
+        Raises
+        ------
+        SingularConfigurationError
+            A cond(J_f) or cond(A_L) not below ``cond_limit`` (ShapeError: a bad x).
+        """
         x = self._state(x)
         mech = self.system.mechanism
         q = self._joints(x)
@@ -305,7 +376,18 @@ class LeaderFollowerController(ComputedTorqueBase):
 
     def torque_graph(self, x, reference) -> TorqueGraph:
         """The law on CasADi symbols (:meth:`~._common.ComputedTorqueBase.torque_graph`):
-        its blocks the followers' J_f, then A_L."""
+        its blocks the followers' J_f, then A_L.
+
+        Parameters
+        ----------
+        x : casadi.SX, shape (3 n_q, 1)
+        reference : casadi.SX, shape (4 n_third + 2 n_int + 3 pose_size, 1)
+
+        Returns
+        -------
+        TorqueGraph
+            ``tau`` (n_q, 1) N m.
+        """
         third, force_d, jet = self.reference_parts(reference)
         wrenches, jacobians, biases = self._commands(self._terms[0](x, ca.vertcat(*jet)), force_d)
         values = self.channel_map.symbolic(x)

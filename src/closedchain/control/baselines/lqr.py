@@ -81,9 +81,33 @@ def _chart(system) -> Chart:
 def linearize(system, y0, tau0) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(A_lin (2m, 2m), B_lin (2m, n_q), D_y (n_int, m), D0 (n_int, n_q)) at rest.
 
-    ``system``: an :class:`~closedchain.control.outputs.ExtendedSystem`; at ``s = (y0, 0)``
-    (y0 (m,) its third-order outputs) and torques tau0 (n_q,): d s'/d s, d s'/d tau, and
-    d t / d y, d t / d tau, by CasADi differentiation of the model.
+    At ``s = (y0, 0)`` and torques tau0: d s'/d s, d s'/d tau, and d t / d y, d t / d tau,
+    by CasADi differentiation of the model (m = n_third).
+
+    Parameters
+    ----------
+    system : ExtendedSystem
+        The channels (:class:`~closedchain.control.outputs.ExtendedSystem`).
+    y0 : array_like, shape (n_third,)
+        Its third-order outputs at the operating point: m or rad.
+    tau0 : array_like, shape (n_q,)
+        N m.
+
+    Returns
+    -------
+    a_lin : ndarray, shape (2 n_third, 2 n_third)
+        ``[[0, I], [J_y, J_rate]]``: 1/s, 1/s^2.
+    b_lin : ndarray, shape (2 n_third, n_q)
+        ``[[0], [A0]]``: (m/s^2 or rad/s^2) per N m.
+    force_jacobian : ndarray, shape (n_int, n_third)
+        D_y: N (N m) per m or rad.
+    d0 : ndarray, shape (n_int, n_q)
+        D0 = dt/dtau: N (N m) per N m.
+
+    Raises
+    ------
+    ShapeError
+        y0 or tau0 of the wrong size or not finite.
     """
     chart = _chart(system)
     mech = chart.mechanism
@@ -127,16 +151,55 @@ def _weight(value, name, shape):
 class LQRController(ComputedTorqueBase):
     """LQR state feedback on the model linearised at one operating point (see the module doc).
 
-    operating_point: the object's pose p0 at rest (2 values, or 3 for a rigid object);
-        default: the path's pose at ``operating_time``.
-    operating_time: s; default half the trajectory's ``duration`` or ``period``
-        attribute (0 if it has neither). The self-motion set-point and t_d are taken there.
-    state_weight: Q (2m, 2m) on (y, y') of the m third-order channels; default as in the
-        module doc. input_weight: R (n_q, n_q) on the torques; default I.
     Other options (position_poles, used for the default Q) as in
-    :class:`~._common.ComputedTorqueBase`. After construction: y0, q0, pose0, tau0,
-    force0, a_lin, b_lin, force_jacobian (D_y), phi0, q_matrix, r_matrix, gain (K),
-    closed_loop_poles, phi0_condition.
+    :class:`~._common.ComputedTorqueBase`.
+
+    Parameters
+    ----------
+    operating_point : sequence of float, optional
+        The object's pose p0 at rest (2 values, or 3 for a rigid object), m [, rad];
+        default: the path's pose at ``operating_time``.
+    operating_time : float, optional
+        s; default half the trajectory's ``duration`` or ``period`` attribute (0 if it
+        has neither). The self-motion set-point and t_d are taken there.
+    state_weight : array_like, shape (2 n_third, 2 n_third), optional
+        Q on (y, y') of the third-order channels; default as in the module doc.
+    input_weight : array_like, shape (n_q, n_q), optional
+        R on the torques, 1/(N m)^2; default I.
+
+    Attributes
+    ----------
+    y0 : ndarray, shape (n_third,)
+        The outputs at the operating point: m or rad.
+    q0 : ndarray, shape (n_q,)
+        rad.
+    pose0 : ndarray, shape (pose_size,)
+        m [, rad].
+    tau0 : ndarray, shape (n_q,)
+        The static torques there, N m.
+    force0 : ndarray, shape (n_int,)
+        t_d at ``operating_time``, N [N m].
+    a_lin, q_matrix : ndarray, shape (2 n_third, 2 n_third)
+        A_lin and Q (:func:`linearize`).
+    b_lin : ndarray, shape (2 n_third, n_q)
+        B_lin.
+    force_jacobian : ndarray, shape (n_int, n_third)
+        D_y.
+    phi0, r_matrix : ndarray, shape (n_q, n_q)
+        ``Phi0 = [A0; D0]`` (n_third + n_int = n_q rows) and R.
+    gain : ndarray, shape (n_q, 2 n_third)
+        K: N m per m, rad (and per m/s, rad/s).
+    closed_loop_poles : ndarray, shape (2 n_third,)
+        1/s, complex.
+    phi0_condition : float
+        cond(Phi0).
+
+    Raises
+    ------
+    ParameterError
+        A bad weight or operating point, default weights with Kd^2 < 2 Kp, a bad base option.
+    SingularConfigurationError
+        Phi0 (or the statics) singular at the operating point.
     """
 
     operating_point: tuple | None = None
@@ -231,7 +294,20 @@ class LQRController(ComputedTorqueBase):
 
     def feedforward(self, t: float, outputs_desired: np.ndarray) -> np.ndarray:
         """tau_ff (n_q,) N m: the linear model's torques for the reference (4, m) rows and
-        the force set-point at t."""
+        the force set-point at t.
+
+        Parameters
+        ----------
+        t : float
+            s.
+        outputs_desired : ndarray, shape (4, n_third)
+            y_d .. y_d''' (m or rad, per s, s^2, s^3).
+
+        Returns
+        -------
+        ndarray, shape (n_q,)
+            N m.
+        """
         return self._feedforward(outputs_desired, self.force_desired(t)[0])
 
     def _feedforward(self, desired, force_d):
@@ -252,7 +328,25 @@ class LQRController(ComputedTorqueBase):
         return self._feedforward(desired, force_d) + matvec(self.gain, error)
 
     def evaluate(self, t: float, x) -> ControlOutput:
-        """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m)."""
+        """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m).
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q (rad), q_dot (rad/s), tau (N m)].
+
+        Returns
+        -------
+        ControlOutput
+            ``torque`` (n_q,) N m; ``condition_number`` cond(Phi0).
+
+        Raises
+        ------
+        ShapeError
+            x not 3 n_q finite numbers.
+        """
         x = self._state(x)
         values = self.channel_map.values(x)
         reference = self.reference.sample(t)
@@ -268,7 +362,18 @@ class LQRController(ComputedTorqueBase):
     def torque_graph(self, x, reference) -> TorqueGraph:
         """The law on CasADi symbols (:meth:`~._common.ComputedTorqueBase.torque_graph`;
         t_d from the reference input: the reference generator's, which is ``evaluate``'s
-        force set-point at the sample)."""
+        force set-point at the sample).
+
+        Parameters
+        ----------
+        x : casadi.SX, shape (3 n_q, 1)
+        reference : casadi.SX, shape (4 n_third + 2 n_int + 3 pose_size, 1)
+
+        Returns
+        -------
+        TorqueGraph
+            ``tau`` (n_q, 1) N m; no blocks, its condition cond(Phi0).
+        """
         third, force_d, _ = self.reference_parts(reference)
         return TorqueGraph(
             self._torques(self.channel_map.symbolic(x), third, force_d), (), self.phi0_condition

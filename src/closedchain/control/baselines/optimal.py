@@ -82,9 +82,14 @@ def _qpsolvers():
 class SolverStats:
     """Per-sample QP timings (mutable; the controller itself is frozen).
 
-    solve_time: s, the solver's own time per solve (qpsolvers' ``Solution.solve_time``).
-    call_time: s, the whole call (problem set-up and qpsolvers' checks included).
-    relaxed: number of samples whose motion equation had to be softened.
+    Attributes
+    ----------
+    solve_time : list of float
+        s, the solver's own time per solve (qpsolvers' ``Solution.solve_time``, else NaN).
+    call_time : list of float
+        s, the whole call (problem set-up and qpsolvers' checks included).
+    relaxed : int
+        Number of samples whose motion equation had to be softened.
     """
 
     solve_time: list = field(default_factory=list)
@@ -97,7 +102,14 @@ class SolverStats:
         self.relaxed = 0
 
     def summary(self) -> dict:
-        """Number of solves, median / mean / max solver and call time (s), relaxed count."""
+        """Number of solves, median / mean / max solver and call time (s), relaxed count.
+
+        Returns
+        -------
+        dict
+            ``solves``, ``relaxed`` and (after a solve) ``solve_median_s``, ``solve_mean_s``,
+            ``solve_max_s``, ``call_median_s``, ``call_mean_s``, ``call_max_s`` (s).
+        """
         solve, call = np.asarray(self.solve_time), np.asarray(self.call_time)
         if solve.size == 0:
             return {"solves": 0, "relaxed": self.relaxed}
@@ -127,10 +139,29 @@ def load_distribution_qp(
 ):
     """The QP of the module doc as qpsolvers arrays: (P, q, G, h, A_eq, b_eq, lb, ub).
 
-    a_matrix (m, n), rhs (m,), d_matrix (k, n), force_low/force_high (k,) bounds on
-    ``d_matrix tau`` (the band less d0) or None (no band), torque_limit N m (one, or (n,))
-    or None. Variables: tau (n,) and, for "max_abs", s (the last one). soft_motion: the
-    motion equation goes into the cost with weight rho instead of being an equality.
+    Variables: tau (n,) and, for "max_abs", s (the last one): v of them, v = n or n + 1.
+
+    Parameters
+    ----------
+    a_matrix, rhs, d_matrix : array_like, shape (m, n), (m,) and (k, n)
+        A (per N m), r = a_cmd - B (m/s^2, rad/s^2) and D (N per N m).
+    force_low, force_high : array_like, shape (k,), or None
+        Bounds on ``d_matrix tau`` (the band less d0), N [N m]; None: no band.
+    torque_limit : float or array_like, shape (n,), or None
+        N m (one, or one per joint); None: no bounds.
+    weights : array_like, shape (n,), optional
+        W's diagonal, 1/(N m)^2 (default ones).
+    objective : str
+        "sum_squares" or "max_abs".
+    soft_motion : bool
+        The motion equation goes into the cost with weight rho, not as an equality.
+
+    Returns
+    -------
+    P, q, G, h, A_eq, b_eq, lb, ub : ndarray or None
+        P (v, v), q (v,); G (rows, v), h (rows,): the inequality rows (band, then
+        "max_abs"), None without any; A_eq ``[A, 0]`` (m, v), b_eq rhs (m,): None with
+        soft_motion; lb, ub (v,) N m (s: 0 to max(limit)): None without torque_limit.
     """
     a_matrix, rhs, d_matrix = (np.asarray(v, float) for v in (a_matrix, rhs, d_matrix))
     joints = a_matrix.shape[1]
@@ -176,16 +207,32 @@ def load_distribution_qp(
 class OptimalLoadController(ComputedTorqueBase):
     """Computed torque whose torques solve a QP at each sample (see the module doc).
 
-    objective: "sum_squares" (default) or "max_abs" (the largest |tau_i|).
-    torque_limit: N m, one or one per joint, the actuator limit in the constraints (set it
-    to the plant's); None: no limit.
-    force_tolerance: half-width(s) of the band about t_d(t): one number for every internal
-    coordinate or one per coordinate (N, N m for moments); None: no band.
-    torque_weights: (n_q,) positive, W = diag(torque_weights) (default all ones).
-    solver: a qpsolvers back-end name (default "quadprog").
     ``condition_number`` is cond(A W^-1/2) (A must have full row rank for the
-    equality to be solvable). ``stats`` holds the per-sample solver times.
-    Other options as in :class:`~._common.ComputedTorqueBase`.
+    equality to be solvable). Other options as in :class:`~._common.ComputedTorqueBase`.
+
+    Parameters
+    ----------
+    objective : str
+        "sum_squares" (default) or "max_abs" (the largest abs(tau_i)).
+    torque_limit : float or tuple of float, optional
+        N m, one or one per joint, the actuator limit in the constraints (set it to the
+        plant's); None: no limit.
+    force_tolerance : float or tuple of float, optional
+        Half-width(s) of the band about t_d(t): one number for every internal coordinate
+        or one per coordinate (N, N m for moments); None: no band. Default 5 N.
+    torque_weights : tuple of float, optional
+        (n_q,) positive, W = diag(torque_weights) (default all ones).
+    solver : str
+        A qpsolvers back-end name (default "quadprog").
+    stats : SolverStats
+        The per-sample solver times.
+
+    Raises
+    ------
+    ParameterError
+        An unknown objective, a bad limit, tolerance or weights, or a bad base option.
+    MissingDependencyError
+        qpsolvers, or the solver, not installed.
     """
 
     objective: str = "sum_squares"
@@ -226,7 +273,18 @@ class OptimalLoadController(ComputedTorqueBase):
             )
 
     def band(self, t: float):
-        """(t_low, t_high) (n_int,) of the internal-force band at t, or (None, None)."""
+        """(t_low, t_high) (n_int,) of the internal-force band at t, or (None, None).
+
+        Parameters
+        ----------
+        t : float
+            s.
+
+        Returns
+        -------
+        low, high : ndarray, shape (n_int,), or None
+            N [N m]; None without a band.
+        """
         if self.force_tolerance is None:
             return None, None
         force_d, _ = self.force_desired(t)
@@ -235,7 +293,27 @@ class OptimalLoadController(ComputedTorqueBase):
 
     def solve(self, t: float, a_matrix, rhs, d_matrix, offset=None) -> np.ndarray:
         """Torques (n_q,) N m of the QP for A = a_matrix, r = rhs, D = d_matrix and d0 =
-        offset (default zero) at time t."""
+        offset (default zero) at time t.
+
+        Parameters
+        ----------
+        t : float
+            s.
+        a_matrix, rhs : ndarray, shape (n_third, n_q) and (n_third,)
+            A (per N m) and r (m/s^2 or rad/s^2).
+        d_matrix, offset : ndarray, shape (n_int, n_q) and (n_int,)
+            D (N per N m) and d0 (N [N m]; optional).
+
+        Returns
+        -------
+        ndarray, shape (n_q,)
+            N m.
+
+        Raises
+        ------
+        InfeasibleLoadDistributionError
+            No torques within the limits keep the internal force in its band (even softened).
+        """
         low, high = self.band(t)
         if low is not None and offset is not None:
             low, high = low - offset, high - offset
@@ -277,7 +355,25 @@ class OptimalLoadController(ComputedTorqueBase):
         return np.asarray(solution.x, float)
 
     def evaluate(self, t: float, x) -> ControlOutput:
-        """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m)."""
+        """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m).
+
+        Parameters
+        ----------
+        t : float
+            s.
+        x : array_like, shape (3 n_q,)
+            [q (rad), q_dot (rad/s), tau (N m)].
+
+        Returns
+        -------
+        ControlOutput
+            ``torque`` (n_q,) N m; ``condition_number`` cond(A W^-1/2).
+
+        Raises
+        ------
+        SingularConfigurationError, InfeasibleLoadDistributionError
+            cond(A W^-1/2) not below ``cond_limit`` or D, d0 not finite; :meth:`solve`'s.
+        """
         x = self._state(x)
         values = self.channel_map.values(x)
         cond = condition_number(values.A / np.sqrt(np.asarray(self.torque_weights)))
