@@ -1,9 +1,12 @@
-"""The paper's claims about the alternatives that the nominal runs decide (private:
-:mod:`.report` is the API; :func:`~.report.comparison_claims` gathers them).
+"""The paper's claims about the alternatives (private: :mod:`.report` is the API;
+:func:`~.report.comparison_claims` gathers them).
 
-Claims A-1 to A-4: the minimum-norm and leader-follower laws leave the internal force
-uncontrolled, the QP load distribution's cost per step, and LQR away from its operating
-point, each with its criterion (the constants below). Units: N, m, s.
+Claims A-1 to A-4, which the nominal runs decide: the minimum-norm and leader-follower
+laws leave the internal force uncontrolled, the QP load distribution's cost per step, and
+LQR away from its operating point, each with its criterion (the constants below). Claim
+A-5, which the circle's period x delay map decides: the paper's force loop against the
+algebraic distribution under sampling and delay (the force-loop model of :mod:`.report`).
+Units: N, m, s.
 """
 
 from __future__ import annotations
@@ -94,4 +97,47 @@ def _claim_lqr(comparison: Comparison) -> Claim:
         f"Criterion: on the figure-eight (the largest excursion from the operating point) "
         f"the LQR's error is more than {DEGRADES:g}x the paper's.",
         {"lqr_tracking_m": lqr, "paper_tracking_m": paper},
+    )
+
+
+def _claim_delay(comparison: Comparison) -> Claim:
+    from ._render import _fmt
+    from .report import force_gains, force_loops_stable  # here: report imports this module
+
+    paper_period, paper_delay = comparison.largest_stable("paper")
+    alg_period, alg_delay = comparison.largest_stable("algebraic_force")
+    paper_cells = int(comparison.stability("paper")[2].sum())
+    alg_cells = int(comparison.stability("algebraic_force")[2].sum())
+    periods, delays, grid = comparison.stability("paper")
+    gains = force_gains("circle")
+    predicted = np.array([[force_loops_stable(gains, p, d) for d in delays] for p in periods])
+    agree = int(np.sum(predicted == grid))
+    return Claim(
+        "A-5",
+        "Sec. I.B, III, V",
+        "The first-order force loop with integrators alleviates "
+        "the instability that sampling delay causes in algebraic force distribution.",
+        f"stable cells of the period x delay map: paper {paper_cells}, algebraic {alg_cells}; "
+        f"largest stable period without delay {_fmt(paper_period, 1e3)} vs "
+        f"{_fmt(alg_period, 1e3)} ms; largest stable delay at 1 ms {_fmt(paper_delay, 1e3)} vs "
+        f"{_fmt(alg_delay, 1e3)} ms",
+        HOLDS if paper_cells > alg_cells else FAILS,
+        "Criterion: the paper's controller is stable in more cells of the map than the "
+        "algebraic distribution. It is the other way round: the integrator closes a loop "
+        f"of crossover k_F = {max(gains):g} 1/s around the force, and a sampled, delayed "
+        f"first-order loop is unstable once k_F h > 2 (h > {2e3 / max(gains):.2g} ms) or "
+        f"k_F d > pi/2 (d > {1e3 * np.pi / (2 * max(gains)):.2g} ms). The "
+        "force channel alone, e(k+1) = e(k) - k_F h (delayed e), predicts "
+        f"{agree} of the {grid.size} cells of the paper's measured map. Algebraic "
+        "distribution solves for the force at each sample and has no such loop: a delay "
+        "only makes its force lag. A lower force gain would widen the paper's region.",
+        {
+            "paper_cells": paper_cells,
+            "algebraic_cells": alg_cells,
+            "paper_largest": [paper_period, paper_delay],
+            "algebraic_largest": [alg_period, alg_delay],
+            "predicted_cells_agreeing": agree,
+            "cells": int(grid.size),
+            "force_gains": list(gains),
+        },
     )

@@ -29,7 +29,16 @@ FORCE_LIMIT = 1.0  # N, after 0.5 s
 class Comparison:
     """All case results, with the tables the report needs; ``extras``: the figures' own
     runs by name (:mod:`.extras`: the friction margins, the actuator loss), empty unless
-    :func:`~.study.run_comparison` was asked for them."""
+    :func:`~.study.run_comparison` was asked for them.
+
+    Attributes
+    ----------
+    results : list of CaseResult
+        In the cases' order.
+    extras : dict
+        Name -> :class:`~.extras.FrictionRun` or :class:`~..scenario.ScenarioRun`
+        (:data:`~.extras.EXTRA_RUNS`' names).
+    """
 
     results: list[CaseResult]
     extras: dict = dataclasses.field(default_factory=dict)
@@ -44,6 +53,28 @@ class Comparison:
         input_delay=0.0,
         plant="reduced",
     ) -> CaseResult:
+        """The result of one case, by its controller, path and condition.
+
+        Parameters
+        ----------
+        controller, path : str
+            A key of :data:`~.study.CONTROLLERS` and of :func:`~.study.paths`.
+        plant_mass : float
+            kg.
+        control_period, input_delay : float
+            s (matched to rounding: :func:`math.isclose`).
+        plant : str
+            "reduced" or "mujoco".
+
+        Returns
+        -------
+        CaseResult
+
+        Raises
+        ------
+        KeyError
+            No such case among the results.
+        """
         for r in self.results:
             c = r.case
             if (
@@ -56,7 +87,24 @@ class Comparison:
         raise KeyError((controller, path, plant_mass, control_period, input_delay))
 
     def stable(self, result: CaseResult) -> bool:
-        """The stability criterion of :mod:`.study`'s docstring."""
+        """The stability criterion of :mod:`.study`'s docstring.
+
+        Parameters
+        ----------
+        result : CaseResult
+            One of :attr:`results`.
+
+        Returns
+        -------
+        bool
+            Completed, tracking error after 0.5 s below :data:`TRACKING_LIMIT` and force
+            error after 0.5 s below the same controller's nominal one + :data:`FORCE_LIMIT`.
+
+        Raises
+        ------
+        KeyError
+            The controller's nominal case on the path is not among the results.
+        """
         m = result.metrics
         if m["status"] not in ("success", "out_of_tolerance") or m["tracking_max_after_0.5s_m"] is None:
             return False
@@ -71,11 +119,31 @@ class Comparison:
         return list(dict.fromkeys(r.case.controller for r in self.results))
 
     def rows(self) -> list[dict]:
-        """comparison.csv: one row per controller x path x condition."""
+        """comparison.csv: one row per controller x path x condition.
+
+        Returns
+        -------
+        list of dict
+            Each case's metrics (SI units, the keys' suffixes) and ``stable``.
+        """
         return [{**r.metrics, "stable": self.stable(r)} for r in self.results]
 
     def stability(self, controller: str) -> tuple[list[float], list[float], np.ndarray]:
-        """(periods, delays, stable[period, delay]) on the circle; nominal included."""
+        """(periods, delays, stable[period, delay]) on the circle; nominal included.
+
+        Parameters
+        ----------
+        controller : str
+
+        Returns
+        -------
+        periods : list of float
+            The control periods run on the circle at the nominal mass, increasing, s.
+        delays : list of float
+            The input delays, increasing, s.
+        stable : ndarray, shape (n_periods, n_delays)
+            bool, :meth:`stable` per cell (False where the cell was not run).
+        """
         periods = sorted(
             {
                 r.case.control_period
@@ -105,7 +173,17 @@ class Comparison:
 
     def ran(self, controller: str) -> np.ndarray:
         """ran[period, delay] on :meth:`stability`'s grid: whether that cell was run (the
-        remedies run only two lines of it; a cell not run is not "unstable")."""
+        remedies run only two lines of it; a cell not run is not "unstable").
+
+        Parameters
+        ----------
+        controller : str
+
+        Returns
+        -------
+        ndarray, shape (n_periods, n_delays)
+            bool.
+        """
         periods, delays, _ = self.stability(controller)
         run = {
             (round(r.case.control_period, 9), round(r.case.input_delay, 9))
@@ -119,7 +197,22 @@ class Comparison:
         ).reshape(len(periods), len(delays))
 
     def largest_stable(self, controller: str) -> tuple[float | None, float | None]:
-        """(largest period stable with no delay, largest delay stable at 1 ms), s."""
+        """(largest period stable with no delay, largest delay stable at 1 ms), s.
+
+        Parameters
+        ----------
+        controller : str
+
+        Returns
+        -------
+        period, delay : float or None
+            s; None where no cell of that line is stable.
+
+        Raises
+        ------
+        ValueError
+            The map has no zero-delay column or no 1 ms row.
+        """
         periods, delays, grid = self.stability(controller)
         no_delay = [p for i, p in enumerate(periods) if grid[i, delays.index(0.0)]]
         at_1ms = [d for j, d in enumerate(delays) if grid[periods.index(1e-3), j]]

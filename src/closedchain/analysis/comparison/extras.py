@@ -47,7 +47,19 @@ def _shipped(name: str) -> Scenario:
 class FrictionRun:
     """One friction run: setpoint ("online" | "constant"), the scenario's contacts
     (``spec``, with that set-point mode), the margins of the run (``report``, N, on the
-    plant's grasp wrenches) and the run's status (a RunStatus value)."""
+    plant's grasp wrenches) and the run's status (a RunStatus value).
+
+    Attributes
+    ----------
+    setpoint : str
+        "online" or "constant".
+    spec : FrictionSpec
+        The scenario's contacts, with that set-point mode.
+    report : FrictionReport
+        The run's friction margins, N, on the plant's grasp wrenches.
+    status : str
+        A :class:`~closedchain.simulation.RunStatus` value.
+    """
 
     setpoint: str
     spec: FrictionSpec
@@ -58,7 +70,17 @@ class FrictionRun:
 def friction_run(setpoint: str) -> FrictionRun:
     """:data:`FRICTION_SCENARIO` run on the reduced plant with the internal-force set-point
     ``setpoint`` ("online": the least squeeze solved at every sample; "constant": the
-    file's ``force_setpoint``); its friction margins at every sample."""
+    file's ``force_setpoint``); its friction margins at every sample.
+
+    Parameters
+    ----------
+    setpoint : str
+        "online" or "constant".
+
+    Returns
+    -------
+    FrictionRun
+    """
     base = _shipped(FRICTION_SCENARIO)
     assert base.friction is not None  # the shipped file has its [friction]
     spec = dataclasses.replace(base.friction, setpoint=setpoint)
@@ -76,7 +98,17 @@ def friction_run(setpoint: str) -> FrictionRun:
 
 def actuator_loss_run(switch: bool) -> ScenarioRun:
     """:data:`ACTUATOR_LOSS_SCENARIO` on the reduced plant, the controller switching to the
-    reduced output set at the failure (``switch``) or commanding the dead joint as before."""
+    reduced output set at the failure (``switch``) or commanding the dead joint as before.
+
+    Parameters
+    ----------
+    switch : bool
+
+    Returns
+    -------
+    ScenarioRun
+        Its metrics hold ``actuator_failure`` (the errors before and after the failure).
+    """
     base = _shipped(ACTUATOR_LOSS_SCENARIO)
     assert base.actuator_failure is not None  # the shipped file has its failure
     failure = dataclasses.replace(base.actuator_failure, switch=switch)
@@ -100,7 +132,18 @@ def _fmt(value, scale: float = 1.0) -> str:
 def extras_lines(extras: dict) -> list[str]:
     """comparison.md's section on the figures' runs (empty without them): the minimum
     friction margin per set-point mode and contact, and the actuator-loss run's errors
-    before and after the failure, with and without the switch."""
+    before and after the failure, with and without the switch.
+
+    Parameters
+    ----------
+    extras : dict
+        :attr:`~.study.Comparison.extras`: name (of :data:`EXTRA_RUNS`) -> its run.
+
+    Returns
+    -------
+    list of str
+        Markdown lines (N; mm and N for the actuator loss).
+    """
     lines = []
     friction = {k: extras[f"friction_{k}"] for k in ("constant", "online") if f"friction_{k}" in extras}
     if friction:

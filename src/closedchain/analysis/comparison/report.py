@@ -8,9 +8,10 @@ import dataclasses
 import numpy as np
 
 from ...control.sampled import force_loop_radius, loop_radii, sampled_outer_loop
-from ..reproduction.claims import FAILS, HOLDS, Claim
+from ..reproduction.claims import Claim
 from ._claims import (
     PATHS,
+    _claim_delay,
     _claim_leader_follower,
     _claim_lqr,
     _claim_minimum_norm,
@@ -46,12 +47,35 @@ __all__ = [
 def force_loop_stable(gain: float, period: float, delay: float) -> bool:
     """Whether one force channel of gain k_F (1/s), sampled every ``period`` s and delayed
     ``delay`` s, is stable: :func:`~closedchain.control.sampled.force_loop_radius` below 1
-    (without delay: k_F h < 2)."""
+    (without delay: k_F h < 2).
+
+    Parameters
+    ----------
+    gain : float
+        k_F, 1/s.
+    period, delay : float
+        s.
+
+    Returns
+    -------
+    bool
+    """
     return force_loop_radius(gain, period, delay) < 1.0
 
 
 def force_gains(path: str = "circle") -> tuple[float, ...]:
-    """k_F (1/s) of each internal-force channel of the paper's controller on ``path``."""
+    """k_F (1/s) of each internal-force channel of the paper's controller on ``path``.
+
+    Parameters
+    ----------
+    path : str
+        A key of :func:`~.study.paths`.
+
+    Returns
+    -------
+    tuple of float, shape (n_int,)
+        1/s.
+    """
     scenario = paths()[path]
     count = scenario.mechanism.internal_count
     gain = scenario.outer_loop.force_gain
@@ -60,14 +84,39 @@ def force_gains(path: str = "circle") -> tuple[float, ...]:
 
 def force_loops_stable(gains, period: float, delay: float) -> bool:
     """Whether every force channel (one gain each, :func:`force_loop_stable`) is stable:
-    after the linearization the channels are decoupled, so the map is their intersection."""
+    after the linearization the channels are decoupled, so the map is their intersection.
+
+    Parameters
+    ----------
+    gains : sequence of float
+        k_F per channel, 1/s (:func:`force_gains`).
+    period, delay : float
+        s.
+
+    Returns
+    -------
+    bool
+    """
     return all(force_loop_stable(k, period, delay) for k in dict.fromkeys(gains))
 
 
 def predicted_map(name: str, periods, delays) -> np.ndarray:
     """stable[period, delay] that the sampled, delayed channel models predict for the
     circle's ``paper``, ``sampled`` or ``sampled_force`` controller: every force and motion
-    loop's spectral radius below 1 (:func:`~closedchain.control.sampled.loop_radii`)."""
+    loop's spectral radius below 1 (:func:`~closedchain.control.sampled.loop_radii`).
+
+    Parameters
+    ----------
+    name : str
+        "paper", "sampled" or "sampled_force".
+    periods, delays : sequence of float
+        The map's control periods and input delays, s.
+
+    Returns
+    -------
+    ndarray, shape (n_periods, n_delays)
+        bool.
+    """
     loop = paths()["circle"].outer_loop
     grid = np.zeros((len(periods), len(delays)), bool)
     for i, p in enumerate(periods):
@@ -82,7 +131,23 @@ def predicted_map(name: str, periods, delays) -> np.ndarray:
 def sampled_design_summary(comparison: Comparison) -> dict | None:
     """The sampled-data design against the paper's law on the circle's map (None where the
     comparison has no ``sampled`` runs): stable cells by the map's criterion, completed
-    runs, the cells each model predicts, and the nominal force errors."""
+    runs, the cells each model predicts, and the nominal force errors.
+
+    Parameters
+    ----------
+    comparison : Comparison
+
+    Returns
+    -------
+    dict or None
+        Cell counts, ``unstable_cells_ms`` ((period, delay) pairs, ms) and
+        ``nominal_force_error_N`` (N, by controller); JSON-ready.
+
+    Raises
+    ------
+    KeyError
+        The ``paper`` or ``sampled`` nominal circle run is not in ``comparison``.
+    """
     if "sampled" not in comparison.controllers:
         return None
     periods, delays, grid = comparison.stability("sampled")
@@ -133,6 +198,15 @@ def comparison_claims(comparison: Comparison) -> list[Claim]:
     """The paper's claims about the alternatives (Sections I.B, III, V), measured.
 
     A claim whose runs are not all in ``comparison`` is skipped.
+
+    Parameters
+    ----------
+    comparison : Comparison
+
+    Returns
+    -------
+    list of Claim
+        A-1 to A-5, each with its measured numbers and verdict.
     """
     claims = []
     for evaluate in (_claim_minimum_norm, _claim_leader_follower, _claim_qp, _claim_lqr, _claim_delay):
@@ -143,50 +217,26 @@ def comparison_claims(comparison: Comparison) -> list[Claim]:
     return claims
 
 
-def _claim_delay(comparison: Comparison) -> Claim:
-    paper_period, paper_delay = comparison.largest_stable("paper")
-    alg_period, alg_delay = comparison.largest_stable("algebraic_force")
-    paper_cells = int(comparison.stability("paper")[2].sum())
-    alg_cells = int(comparison.stability("algebraic_force")[2].sum())
-    periods, delays, grid = comparison.stability("paper")
-    gains = force_gains("circle")
-    predicted = np.array([[force_loops_stable(gains, p, d) for d in delays] for p in periods])
-    agree = int(np.sum(predicted == grid))
-    return Claim(
-        "A-5",
-        "Sec. I.B, III, V",
-        "The first-order force loop with integrators alleviates "
-        "the instability that sampling delay causes in algebraic force distribution.",
-        f"stable cells of the period x delay map: paper {paper_cells}, algebraic {alg_cells}; "
-        f"largest stable period without delay {_fmt(paper_period, 1e3)} vs "
-        f"{_fmt(alg_period, 1e3)} ms; largest stable delay at 1 ms {_fmt(paper_delay, 1e3)} vs "
-        f"{_fmt(alg_delay, 1e3)} ms",
-        HOLDS if paper_cells > alg_cells else FAILS,
-        "Criterion: the paper's controller is stable in more cells of the map than the "
-        "algebraic distribution. It is the other way round: the integrator closes a loop "
-        f"of crossover k_F = {max(gains):g} 1/s around the force, and a sampled, delayed "
-        f"first-order loop is unstable once k_F h > 2 (h > {2e3 / max(gains):.2g} ms) or "
-        f"k_F d > pi/2 (d > {1e3 * np.pi / (2 * max(gains)):.2g} ms). The "
-        "force channel alone, e(k+1) = e(k) - k_F h (delayed e), predicts "
-        f"{agree} of the {grid.size} cells of the paper's measured map. Algebraic "
-        "distribution solves for the force at each sample and has no such loop: a delay "
-        "only makes its force lag. A lower force gain would widen the paper's region.",
-        {
-            "paper_cells": paper_cells,
-            "algebraic_cells": alg_cells,
-            "paper_largest": [paper_period, paper_delay],
-            "algebraic_largest": [alg_period, alg_delay],
-            "predicted_cells_agreeing": agree,
-            "cells": int(grid.size),
-            "force_gains": list(gains),
-        },
-    )
-
-
 def render_comparison(
     comparison: Comparison, claims: list[Claim], *, figures: list[tuple[str, str]], elapsed_s: float
 ) -> str:
-    """The whole ``comparison.md``."""
+    """The whole ``comparison.md``.
+
+    Parameters
+    ----------
+    comparison : Comparison
+    claims : list of Claim
+        :func:`comparison_claims`.
+    figures : list of tuple of str
+        (file name, caption) of each figure, in order.
+    elapsed_s : float
+        The study's wall time, s (in the header).
+
+    Returns
+    -------
+    str
+        Markdown (lengths mm, um; forces N; torques N m; times s, us).
+    """
     base = paths()["circle"]
     lines = [
         "# The paper's controller against the alternatives",

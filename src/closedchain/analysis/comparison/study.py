@@ -29,7 +29,6 @@ import dataclasses
 import functools
 import importlib.util
 import math
-from dataclasses import dataclass
 from typing import Any, Callable, cast
 
 import numpy as np
@@ -45,6 +44,20 @@ from ..metrics import SATURATION_SLACK, run_metrics
 from ..reproduction.study import paper_scenarios
 from ..path_checks import check_scenario
 from ..scenario import Scenario
+from ._plan import (
+    COMPILED,
+    CONTROLLERS,
+    DELAYS,
+    MASSES,
+    MAX_PLANT_STEP,
+    NO_MASS_SWEEP,
+    PERIODS,
+    REMEDIES,
+    TIMING_ONLY,
+    TORQUE_COMPILED,
+    Case,
+    CaseResult,
+)
 from ._runs import _python_step_times, _remedy_metrics, _Timed
 from ._tables import FORCE_LIMIT as FORCE_LIMIT  # re-exported: the report reads them here
 from ._tables import NOMINAL_MASS, Comparison
@@ -66,47 +79,6 @@ __all__ = [
     "paths",
 ]
 
-MASSES = (1.0, 5.0, 10.0, 15.0, 20.0, 30.0)  # kg, plant; the controllers assume 10 kg
-PERIODS = (0.5e-3, 1e-3, 2e-3, 5e-3, 10e-3, 20e-3)  # s
-DELAYS = (0.0, 1e-3, 2e-3, 5e-3)  # s
-MAX_PLANT_STEP = 0.25e-3  # s: RK4 step of the plant, whatever the period
-
-
-#: name (a key of closedchain.control.baselines.BASELINES) -> label
-CONTROLLERS: dict[str, str] = {
-    "paper": "paper: linearizing feedback + force integrators",
-    "minimum_norm": "computed torque, minimum-norm distribution (no force control)",
-    "algebraic_force": "computed torque, algebraic force distribution",
-    "leader_follower": "leader-follower (master/slave), impedance follower",
-    "optimal_load": "optimal load distribution: QP, least squared torques",
-    "optimal_load_minimax": "optimal load distribution: QP, least largest torque",
-    "lqr": "LQR designed at one operating point",
-    "sampled": "paper's law, outer loop re-designed for the sampled, delayed loop "
-    "(closedchain.control.sampled)",
-    "sampled_force": "paper's law, only its force gain re-designed for the sampled loop "
-    "(the motion loop's own limit)",
-    "integral": "paper's law + integral action on the motion channels, conditional "
-    "anti-windup (closedchain.control.integral)",
-    "adaptive": "paper's law + object-mass adaptation (closedchain.control.adaptive)",
-}
-#: The controllers that are the paper's law (its outer loop designed one way or another):
-#: the compiled closed loop runs them (:func:`compiles`).
-COMPILED = ("paper", "sampled", "sampled_force")
-#: The baselines whose laws are algebra (no QP): the compiled torque loop runs them
-#: (:mod:`closedchain.simulation.compiled_torque`; with input delay too).
-TORQUE_COMPILED = ("minimum_norm", "algebraic_force", "leader_follower", "lqr")
-#: Variants without the mass sweep (nominal runs and the timing grid: to keep the sweep's size).
-NO_MASS_SWEEP = ("optimal_load_minimax",)
-#: Variants run on the circle's timing grid only (and its nominal run, the map's reference).
-TIMING_ONLY = ("sampled_force",)
-#: The mass-error remedies (issue 11, :mod:`..mass_remedies`): the paper's law with a
-#: controller state (integrators; the mass estimator, mass only), which the compiled loop
-#: carries in its step's state (:func:`compiles`). Their cases: nominal (on the
-#: reduced plant only: the engines check the plant, not the law), the mass sweep, and of
-#: the timing grid the two lines the map's summary reads (the 1 ms row: every
-#: delay; the no-delay column: every period); the map shows the other cells as not run.
-REMEDIES = ("integral", "adaptive")
-
 
 def build_controller(
     name: str, scenario: Scenario, *, control_period: float | None = None, input_delay: float = 0.0
@@ -117,7 +89,28 @@ def build_controller(
     with the outer loop designed for ``control_period`` (default the scenario's) and
     ``input_delay`` s; ``integral`` and ``adaptive`` are that law with the default
     :class:`~closedchain.control.integral.IntegralAction` or
-    :class:`~closedchain.control.adaptive.MassAdaptation`, the scenario files' options)."""
+    :class:`~closedchain.control.adaptive.MassAdaptation`, the scenario files' options).
+
+    Parameters
+    ----------
+    name : str
+        A key of :data:`CONTROLLERS`.
+    scenario : Scenario
+        One of :func:`paths`.
+    control_period, input_delay : float, optional
+        s, the ``sampled`` design's (the period: default the scenario's).
+
+    Returns
+    -------
+    Controller
+        The paper's law (:class:`~closedchain.control.TrajectoryForceController`) or a baseline.
+
+    Raises
+    ------
+    ParameterError
+        An unknown name, or a baseline that does not apply to the chain
+        (:func:`~closedchain.control.baselines.make_controller`).
+    """
     if name == "paper":
         return scenario.controller()
     if name in REMEDIES:  # the mass study's own scenarios (IntegralAction(), ...)
@@ -185,35 +178,6 @@ def _checked(path: str) -> Scenario:
     return scenario
 
 
-@dataclass(frozen=True)
-class Case:
-    """One run: controller x path x condition (plant mass, control period, input delay)."""
-
-    controller: str
-    path: str
-    condition: str = "nominal"  # "nominal", "mass" or "timing"
-    plant_mass: float = NOMINAL_MASS
-    control_period: float = 1e-3
-    input_delay: float = 0.0
-    plant: str = "reduced"  # or "mujoco" (1e-3 kg links)
-
-    @property
-    def name(self) -> str:
-        return (
-            f"{self.controller}_{self.path}_{self.condition}_m{self.plant_mass:g}"
-            f"_T{1e3 * self.control_period:g}ms_d{1e3 * self.input_delay:g}ms_{self.plant}"
-        )
-
-
-@dataclass(frozen=True)
-class CaseResult:
-    """Metrics of a case (JSON-ready) and, for nominal cases, the run's arrays."""
-
-    case: Case
-    metrics: dict
-    result: object | None = None
-
-
 def compiles(case: Case) -> bool:
     """Whether ``case`` runs through the compiled closed loop
     (:class:`~closedchain.simulation.CompiledClosedLoop`): the paper's law (the controllers
@@ -225,7 +189,16 @@ def compiles(case: Case) -> bool:
     cheaper there). The baselines of :data:`TORQUE_COMPILED` run through the compiled
     torque loop (:class:`~closedchain.simulation.compiled_torque.CompiledTorqueLoop`)
     under the same conditions; the QPs (a solver with bounds) run with
-    :func:`~closedchain.simulate`."""
+    :func:`~closedchain.simulate`.
+
+    Parameters
+    ----------
+    case : Case
+
+    Returns
+    -------
+    bool
+    """
     scenario = paths()[case.path]
     return (
         (case.controller in COMPILED or case.controller in REMEDIES or case.controller in TORQUE_COMPILED)
@@ -238,7 +211,25 @@ def compiles(case: Case) -> bool:
 def run_case(case: Case, *, compiled: bool | None = None) -> CaseResult:
     """Build and simulate one case on its plant; compute its metrics. compiled: None (where
     :func:`compiles`), False (always :func:`~closedchain.simulate`) or True (the compiled
-    loop; raises where it does not apply). The row's ``loop`` says which ran."""
+    loop; raises where it does not apply). The row's ``loop`` says which ran.
+
+    Parameters
+    ----------
+    case : Case
+    compiled : bool, optional
+
+    Returns
+    -------
+    CaseResult
+        Its metrics (SI units); the run itself for a nominal case.
+
+    Raises
+    ------
+    ParameterError
+        compiled=True where the compiled loop does not apply (a QP's law, a plant not RK4).
+    UnreachableError, SingularConfigurationError
+        A path the path checks reject (:func:`~..path_checks.check_scenario`).
+    """
     scenario = _checked(case.path)
     controller = build_controller(
         case.controller, scenario, control_period=case.control_period, input_delay=case.input_delay
@@ -310,7 +301,23 @@ def plan_cases(
     engines: tuple[str, ...] | None = None,
 ) -> list[Case]:
     """Nominal cases on every path (on the reduced plant and on ``engines``, default MuJoCo
-    when installed), the mass sweep on every path, the timing grid on the circle."""
+    when installed), the mass sweep on every path, the timing grid on the circle.
+
+    Parameters
+    ----------
+    controllers : sequence of str
+        Keys of :data:`CONTROLLERS` (default all).
+    masses : sequence of float
+        Plant object masses, kg (:data:`MASSES`).
+    periods, delays : sequence of float
+        Control periods and input delays, s (:data:`PERIODS`, :data:`DELAYS`).
+    engines : tuple of str, optional
+        Plants of the nominal runs besides "reduced" (default ("mujoco",) where installed).
+
+    Returns
+    -------
+    list of Case
+    """
     if engines is None:
         engines = ("mujoco",) if importlib.util.find_spec("mujoco") is not None else ()
     cases = []
@@ -349,7 +356,27 @@ def run_comparison(
     extras: bool = False,
 ) -> Comparison:
     """Run ``cases`` (default :func:`plan_cases`) in parallel; see :mod:`.batch`. extras:
-    also the figures' own runs (:data:`.extras.EXTRA_RUNS`), in the same batch."""
+    also the figures' own runs (:data:`.extras.EXTRA_RUNS`), in the same batch.
+
+    Parameters
+    ----------
+    cases : list of Case, optional
+    workers : int, optional
+        Processes (default one per CPU core).
+    progress : callable, optional
+        ``progress(name, done, total)``, runs.
+    extras : bool
+
+    Returns
+    -------
+    Comparison
+        The results in the cases' order.
+
+    Raises
+    ------
+    Interrupted
+        Ctrl-C (:func:`~closedchain.analysis.batch.run_many_calls`).
+    """
     from .extras import EXTRA_RUNS
 
     cases = plan_cases() if cases is None else cases
