@@ -20,9 +20,11 @@ import pytest
 from closedchain.analysis.config import dump_scenario, load_scenario, parse_scenario, scenario_document
 from closedchain.analysis.scenario import run_scenario
 from closedchain.control.adaptive import MassAdaptation
-from closedchain.control.inertial import rls_step
+from closedchain.control.inertial import InertialRegression, rls_step
+from closedchain.control.outputs import ExtendedSystem
 from closedchain.errors import ConfigError, ParameterError
 from closedchain.model.dynamics import chain_dynamics, object_residual
+from closedchain.model.fivebar import FiveBar
 
 BOTH = MassAdaptation(parameters=("mass", "inertia"))
 
@@ -231,6 +233,15 @@ def _adaptation_error(name: str, table: dict) -> str:
 def test_bad_adaptation_keys_are_one_line(name, table, expected):
     message = _adaptation_error(name, table)
     assert "\n" not in message and "[adaptation]" in message and expected in message
+
+
+def test_inertial_regression_on_a_point_object_is_one_line():
+    """The public regression on a point mass (no inertia): one ParameterError line naming
+    the object, not a TypeError from inside dataclasses.replace."""
+    with pytest.raises(ParameterError) as caught:
+        InertialRegression(ExtendedSystem(FiveBar()))
+    message = str(caught.value)
+    assert "\n" not in message and "PointObject" in message and "RigidObject" in message
 
 
 def test_adaptation_keys_round_trip():

@@ -88,6 +88,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from ..errors import ParameterError
 from ..model._numeric import FastFunction
 from ..model._ops import NUMPY, is_symbolic, ops_for
 from ..model.closure import pose_from_joints, pose_rates_from_joints
@@ -200,12 +201,17 @@ class InertialRegression:
 
     def __post_init__(self):
         mech = self.system.mechanism
+        obj = mech.object
+        if not isinstance(obj, RigidObject):
+            raise ParameterError(
+                f"system.mechanism.object = {obj!r}: expected a RigidObject (a point mass has no "
+                "first moment or inertia to estimate)"
+            )
         theta = ca.SX.sym("theta", len(self.names))
-        body = (
-            rigid_object(mech.object, theta)
-            if self.first_moment
-            else dataclasses.replace(mech.object, mass=theta[0], inertia=theta[1])
-        )
+        if self.first_moment:
+            body = rigid_object(obj, theta)
+        else:  # (the fields are typed as numbers; the model accepts CasADi symbols, RigidObject's doc)
+            body = dataclasses.replace(obj, mass=theta[0], inertia=theta[1])  # type: ignore[arg-type]
         model = dataclasses.replace(mech, object=body)
         symbolic = ExtendedSystem(model, self.system.motion, self.system.internal_forces)
         x = ca.SX.sym("x", symbolic.layout.size)
@@ -225,7 +231,7 @@ class InertialRegression:
         residual = object_residual(model, q, q_dot, tau, a)
         regressor = ca.jacobian(residual, theta)
         if self.first_moment:  # rational graph, affine value: Y at pi_ref (docstring)
-            reference = ca.DM(barycentric(mech.object))
+            reference = ca.DM(barycentric(obj))
             regressor = ca.substitute(regressor, theta, reference)
             at_zero = ca.substitute(residual, theta, reference) - ca.mtimes(regressor, reference)
         else:
