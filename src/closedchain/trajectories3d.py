@@ -16,6 +16,7 @@ rest before t = 0, the profile on [0, duration), at rest at the end from t = dur
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Protocol
 
 import numpy as np
 
@@ -23,7 +24,7 @@ from ._checks import as_vector, positive, rotation_matrix
 from .errors import ParameterError
 from .trajectories import PROFILES, profile_value
 
-__all__ = ["Circle3D", "Hold3D", "LineTurn3D", "PoseSample3D", "axis_rotation", "plane_axes"]
+__all__ = ["Circle3D", "Hold3D", "LineTurn3D", "PoseSample3D", "Trajectory3D", "axis_rotation", "plane_axes"]
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,26 @@ class PoseSample3D:
             m, m/s, m/s^2, m/s^3.
         """
         return np.array([self.position, self.velocity, self.acceleration, self.jerk], float)
+
+
+class Trajectory3D(Protocol):
+    """What a 3-D trajectory provides: its sample at a time (:class:`Hold3D`,
+    :class:`LineTurn3D`, :class:`Circle3D`, or any object with this method)."""
+
+    def sample(self, t: float) -> PoseSample3D:
+        """The desired motion at time ``t`` (the value just after a jump at a jump instant).
+
+        Parameters
+        ----------
+        t : float
+            s.
+
+        Returns
+        -------
+        PoseSample3D
+            The centre of mass (3,) m, the rotation (3, 3) and their derivatives.
+        """
+        ...
 
 
 def axis_rotation(axis, angle: float) -> np.ndarray:

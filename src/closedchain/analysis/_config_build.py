@@ -19,7 +19,7 @@ from ..errors import ClosedChainError, ConfigError, ParameterError
 from ..model import FiveBar
 from ..model.mechanism import Arm, Grasp, GraspKind, Link, Mechanism, PointObject, RigidObject
 from ..simulation import RunLimits, SensorNoise
-from ..trajectories import Circle, FigureEight, Hold, Line, Turning
+from ..trajectories import Circle, FigureEight, Hold, Line, Trajectory, Turning
 from .actuator_loss import detection_from_table
 from .schema import ScenarioFile
 from .scenario import Scenario
@@ -109,6 +109,7 @@ def _outer_loop(table) -> OuterLoop:
 
 def _trajectory(table):
     kind = table.kind
+    path: Trajectory
     if kind == "line":
         path, duration = (
             Line(tuple(table.start), tuple(table.end), table.duration, table.profile),

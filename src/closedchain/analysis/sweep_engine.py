@@ -93,15 +93,18 @@ class _Engine:
 
     def __post_init__(self):
         scenario = self.scenario
-        self.plant = make_plant(
+        plant = make_plant(
             "reduced",
             scenario.mechanism,
             torque_limit=scenario.torque_limit,
             substeps=scenario.rk4_substeps,
             method=scenario.method,
         )
+        assert isinstance(plant, ReducedPlant)  # what make_plant("reduced") makes (narrows for mypy)
+        self.plant = plant
         self.columns = parameter_columns(scenario)
-        self.system = ExtendedSystem(scenario.controller_model(), scenario.motion, scenario.internal_forces)
+        # (motion None: ExtendedSystem's default; its field is typed as the value set at init)
+        self.system = ExtendedSystem(scenario.controller_model(), scenario.motion, scenario.internal_forces)  # type: ignore[arg-type]
         self.layout = StepLayout.of(
             self.plant,
             integral=self.system.count(ChannelKind.MOTION) if scenario.integral is not None else 0,

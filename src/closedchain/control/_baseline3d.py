@@ -9,6 +9,8 @@ import numpy as np
 
 from .._checks import as_vector, has_methods, positive
 from ..model._numeric import FastFunction
+from ..model.mechanism3d import Mechanism3D
+from ..trajectories3d import Trajectory3D
 from ._channels3d import ChannelMap3D, ChannelValues3D
 from .baselines._common import DEFAULT_PD_POLES, pd_gains, raise_singular
 from .controller import DEFAULT_COND_LIMIT, ControlOutput, condition_number
@@ -54,8 +56,8 @@ class Baseline3D:
         A trajectory without ``sample``, bad poles, set-points, period or limit.
     """
 
-    model: object
-    trajectory: object
+    model: Mechanism3D
+    trajectory: Trajectory3D
     _: KW_ONLY
     force_setpoint: object = None
     self_motion: tuple = ()
@@ -77,7 +79,8 @@ class Baseline3D:
             if self.orientation_reference is None
             else self.orientation_reference
         )
-        system = ExtendedSystem3D(self.model, self.self_motion, reference)
+        # (array_like: ExtendedSystem3D makes it a rotation tuple at init, its field's type)
+        system = ExtendedSystem3D(self.model, self.self_motion, reference)  # type: ignore[arg-type]
         setpoint, motion = checked_setpoints_3d(system, self.force_setpoint, self.self_motion_setpoint)
         check_chart_path(self.trajectory, system.reference_rotation, 0.0)
         for name, value in (

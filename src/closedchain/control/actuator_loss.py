@@ -285,14 +285,16 @@ class FailoverController(_WrappedController):
         instance_of(self.controller, TrajectoryForceController, "controller")
         instance_of(self.failure, ActuatorFailure, "failure")
         self.failure.check(self.controller.system)
+        system = self.controller.system
+        kept = set(system.internal)
         if self.failure.switch:
             instance_of(self.selection, InternalSelection, "selection")
+            assert self.selection is not None  # instance_of raised otherwise (this narrows for mypy)
             if self.selection.failure != self.failure:
                 raise ParameterError(
                     f"selection: made for another failure ({self.selection.failure}); expected {self.failure}"
                 )
-        system = self.controller.system
-        kept = set(self.selection.rows) if self.failure.switch else set(system.internal)
+            kept = set(self.selection.rows)
         object.__setattr__(self, "_mask", np.array([i in kept for i in system.internal]))
 
     @property

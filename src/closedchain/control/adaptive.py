@@ -203,7 +203,9 @@ class ParametricLinearization:
     def __post_init__(self):
         mech = self.system.mechanism
         phi = ca.SX.sym("phi")
-        model = dataclasses.replace(mech, object=dataclasses.replace(mech.object, mass=1.0 / phi))
+        # (the mass field is typed as a number; the model accepts a CasADi symbol, the objects' doc)
+        body = dataclasses.replace(mech.object, mass=1.0 / phi)  # type: ignore[arg-type]
+        model = dataclasses.replace(mech, object=body)
         symbolic = ExtendedSystem(model, self.system.motion, self.system.internal_forces)
         x = ca.SX.sym("x", symbolic.layout.size)
         derived = io_linearize(*symbolic.dynamics(x), x)

@@ -133,7 +133,7 @@ class AugmentedController(TrajectoryForceController):
                     "object is a point mass (no first moment or inertia); "
                     "expected a rigid object"
                 )
-            obj = self.model.object
+            obj = cast(RigidObject, self.model.object)  # a point was refused just above
             ranges = np.array(
                 [
                     self.adaptation.start_and_bounds(float(nominal), which)

@@ -197,7 +197,8 @@ class TrajectoryForceController(_MassNote):
         instance_of(self.outer_loop, OuterLoop, "outer_loop")
         callable_of_t(self.force_setpoint, "force_setpoint", "ConstantForce((1.0, 1.5))")
         object.__setattr__(self, "cond_limit", positive(self.cond_limit, "cond_limit", "-"))
-        system = ExtendedSystem(self.model, self.motion, self.internal_forces)
+        # (motion None: ExtendedSystem's default; its field is typed as the value set at init)
+        system = ExtendedSystem(self.model, self.motion, self.internal_forces)  # type: ignore[arg-type]
         linearization = LinearizingFeedback(system)
         names = [c.name for c in system.channels if c.kind is ChannelKind.INTERNAL]
         setpoint = checked_setpoints(system, self.force_setpoint, self.self_motion_setpoint)

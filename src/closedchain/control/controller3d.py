@@ -27,6 +27,8 @@ import numpy as np
 from .._checks import as_vector, has_methods, instance_of, positive
 from ..errors import SingularConfigurationError
 from ..model._numeric import FastFunction
+from ..model.mechanism3d import Mechanism3D
+from ..trajectories3d import Trajectory3D
 from .controller import DEFAULT_COND_LIMIT, ControlOutput, condition_number, rank_loss
 from .feedback import LinearizingFeedback
 from .outer_loop import ChannelGains, OuterLoop, outer_inputs
@@ -83,8 +85,8 @@ class TrajectoryForceController3D:
         reference, or a start beyond the chart's limit.
     """
 
-    model: object
-    trajectory: object
+    model: Mechanism3D
+    trajectory: Trajectory3D
     outer_loop: OuterLoop = field(default_factory=OuterLoop)
     force_setpoint: Callable | None = None
     self_motion: tuple = ()
@@ -103,7 +105,8 @@ class TrajectoryForceController3D:
             if self.orientation_reference is None
             else self.orientation_reference
         )
-        system = ExtendedSystem3D(self.model, self.self_motion, reference)
+        # (array_like: ExtendedSystem3D makes it a rotation tuple at init, its field's type)
+        system = ExtendedSystem3D(self.model, self.self_motion, reference)  # type: ignore[arg-type]
         object.__setattr__(self, "orientation_reference", system.orientation_reference)
         object.__setattr__(self, "self_motion", system.self_motion)
         setpoint, motion = checked_setpoints_3d(system, self.force_setpoint, self.self_motion_setpoint)

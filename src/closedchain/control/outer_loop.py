@@ -191,6 +191,7 @@ class OuterLoop:
         if np.ndim(self.force_gain) == 0:
             object.__setattr__(self, "force_gain", _positive_gain(self.force_gain, "force_gain"))
         else:
+            assert not isinstance(self.force_gain, float)  # ndim > 0: a sequence (narrows for mypy)
             object.__setattr__(
                 self, "force_gain", tuple(_positive_gain(k, "force_gain") for k in self.force_gain)
             )

@@ -9,11 +9,13 @@ blitting, driven by :func:`~.animate3d.animate_3d`). Units: m, N, N m, s.
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.artist import Artist
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 from matplotlib.ticker import MaxNLocator
 from mpl_toolkits.mplot3d.art3d import Line3DCollection, Poly3DCollection
+from mpl_toolkits.mplot3d.axes3d import Axes3D
 
 from ._draw3d import BOX_FACES, ArrowKind, Scene3D, arrow_scale, box_corners
 from .animate import ARROW_SHARE, _inside_factor
@@ -45,7 +47,7 @@ class _Frames:
         grid = self.fig.add_gridspec(
             len(groups) + 1, 1, left=0.655, right=0.98, top=0.91, bottom=0.08, hspace=0.45
         )
-        self.ax = self.fig.add_axes((-0.03, 0.14, 0.64, 0.8), projection="3d")
+        self.ax: Axes3D = self.fig.add_axes((-0.03, 0.14, 0.64, 0.8), projection="3d")
         low, high = scene.bounds()
         self.span = float(np.max(high - low)) or 1.0
         self.scale, phrase = arrow_scale(scene, self.span)
@@ -68,9 +70,9 @@ class _Frames:
         ax, scene = self.ax, self.scene
         ax.set_proj_type("ortho")
         ax.computed_zorder = False  # drawn in the order of animated(): arrows on top
-        for axis, lo, hi in zip("xyz", self.low, self.high):
-            getattr(ax, f"set_{axis}lim")(lo, hi)
-            getattr(ax, f"set_{axis}label")(f"{axis} (m)", fontsize="small", labelpad=-4)
+        for name, lo, hi in zip("xyz", self.low, self.high):
+            getattr(ax, f"set_{name}lim")(lo, hi)
+            getattr(ax, f"set_{name}label")(f"{name} (m)", fontsize="small", labelpad=-4)
         ax.set_box_aspect(self.high - self.low, zoom=1.12)  # equal scaling on x, y, z
         ax.view_init(*view)
         ax.tick_params(labelsize="x-small", pad=-2)
@@ -85,7 +87,7 @@ class _Frames:
         self.box = Poly3DCollection([], facecolor="0.6", edgecolor="0.15", alpha=0.35, lw=0.8, zorder=1)
         ax.add_collection3d(self.box, autolim=False)
         self.quivers = []
-        handles = [
+        handles: list[Artist] = [
             Line2D([], [], color=c, lw=2.5, marker="o", ms=3.5, label=f"arm {a.name}")
             for c, a in zip(colours, mechanism.arms)
         ]

@@ -222,8 +222,8 @@ def animate_run(run_dir: Path, out: Path, *, fps: int = 20, speed: float = 0.5) 
 
     def draw(index):
         k = frames[index]
-        for line, points in zip(lines, arm_points(model, theta[k])):
-            line.set_data(points[:, 0], points[:, 1])
+        for line, chain in zip(lines, arm_points(model, theta[k])):
+            line.set_data(chain[:, 0], chain[:, 1])
         outline = object_outline(model, pose[k])
         body.set_data(outline[:, 0], outline[:, 1])
         trace.set_data(columns["x"][: k + 1], columns["y"][: k + 1])

@@ -90,8 +90,9 @@ def ldlt_solve(matrix, rhs):
     import casadi as ca
 
     n, columns = matrix.shape[0], rhs.shape[1] if len(rhs.shape) > 1 else 1
-    lower = [[None] * n for _ in range(n)]
-    diagonal = [None] * n
+    # SX zeros hold the places not yet computed (never read: each entry is written first)
+    lower = [[ca.SX(0)] * n for _ in range(n)]
+    diagonal = [ca.SX(0)] * n
     for j in range(n):
         diagonal[j] = matrix[j, j] - sum(
             (lower[j][m] * lower[j][m] * diagonal[m] for m in range(j)), ca.SX(0)
@@ -102,10 +103,10 @@ def ldlt_solve(matrix, rhs):
             ) / diagonal[j]
     solution = []
     for c in range(columns):
-        y = []
+        y: list[ca.SX] = []
         for i in range(n):
             y.append(rhs[i, c] - sum((lower[i][m] * y[m] for m in range(i)), ca.SX(0)))
-        x = [None] * n
+        x = [ca.SX(0)] * n  # placeholders, each written (from the last) before it is read
         for i in reversed(range(n)):
             x[i] = y[i] / diagonal[i] - sum((lower[m][i] * x[m] for m in range(i + 1, n)), ca.SX(0))
         solution.append(ca.vertcat(*x))
@@ -156,7 +157,7 @@ def householder_solve(matrix, rhs):
             dot = sum(v[i - k] * y[i][c] for i in range(k, n)) * scale
             for i in range(k, n):
                 y[i][c] = y[i][c] - v[i - k] * dot
-    solution = [[None] * columns for _ in range(n)]
+    solution = [[ca.SX(0)] * columns for _ in range(n)]  # placeholders, written from the last row
     for c in range(columns):
         for i in reversed(range(n)):
             acc = y[i][c]
@@ -185,7 +186,7 @@ def householder_least_norm(matrix, rhs):
     for k in range(m):
         v, scale = _reflect(t, k, m)
         reflectors.append((k, v, scale))
-    z = []
+    z: list[ca.SX] = []
     for i in range(m):  # R^T w = rhs (R^T lower triangular)
         acc = rhs[i]
         for j in range(i):
@@ -203,7 +204,7 @@ def frobenius_condition(r):
     import casadi as ca
 
     n = r.shape[0]
-    inverse = [[None] * n for _ in range(n)]
+    inverse = [[ca.SX(0)] * n for _ in range(n)]  # its strict lower triangle is never read
     for j in range(n):
         inverse[j][j] = 1.0 / r[j, j]
         for i in reversed(range(j)):

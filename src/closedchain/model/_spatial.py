@@ -223,7 +223,7 @@ def crba(chain, q):
     placements = _placements(chain, q)
     bodies = chain.bodies
     count = len(bodies)
-    composite = [None] * count
+    composite = []  # (m, h, I) of bodies i .. count - 1 about frame i, from the tip inwards
     m, h, inertia = 0.0, [0.0] * 3, [[0.0] * 3 for _ in range(3)]
     for i in range(count - 1, -1, -1):
         if i < count - 1:  # carry the outer composite into frame i
@@ -238,7 +238,8 @@ def crba(chain, q):
         m = _sum([m, float(bodies[i].mass)])
         h = _add(h, _entries(bodies[i].first_moment, (3,)))
         inertia = [_add(a, b) for a, b in zip(inertia, _entries(bodies[i].inertia, (3, 3)))]
-        composite[i] = (m, h, inertia)
+        composite.append((m, h, inertia))
+    composite.reverse()  # composite[i] is body i's
     rows = [[None] * count for _ in range(count)]
     for i in range(count):
         m, h, inertia = composite[i]

@@ -253,7 +253,8 @@ class ComputedTorqueBase:
             tuple(complex(p) if complex(p).imag else float(complex(p).real) for p in self.position_poles),
         )
         object.__setattr__(self, "cond_limit", positive_option(self.cond_limit, "cond_limit", "-"))
-        system = ExtendedSystem(model, self.motion, self.internal_forces)
+        # (motion None: ExtendedSystem's default; its field is typed as the value set at init)
+        system = ExtendedSystem(model, self.motion, self.internal_forces)  # type: ignore[arg-type]
         setpoint = checked_setpoints(system, self.force_setpoint, self.self_motion_setpoint)
         for name, value in (
             ("model", system.mechanism),

@@ -130,7 +130,8 @@ def _functions(mechanism, definition, followers):
     pose_dot = ca.vertcat(*pose_rates_from_joints(mechanism, q, q_dot, pose))
     jet = ca.SX.sym("jet", 3 * size)
     pose_d, rate_d, accel_d = jet[0:size], jet[size : 2 * size], jet[2 * size :]
-    measured, planned = [], []
+    measured: list[ca.SX] = []
+    planned: list[ca.SX] = []
     for name in followers:
         sl, grasp = mechanism.joint_slice(name), mechanism.grasp_of(name)
         st = ArmState(mechanism.arm(name), q[sl], q_dot[sl])

@@ -178,7 +178,10 @@ class LQRController(ComputedTorqueBase):
             object.__setattr__(self, "operating_point", tuple(pose.tolist()))
         time_op = 0.0 if time_op is None else float(time_op)
         object.__setattr__(self, "operating_time", time_op)
-        angles = self.self_motion_setpoint(time_op)[0] if mech.self_motion else ()
+        angles = ()
+        if mech.self_motion:
+            assert callable(self.self_motion_setpoint)  # a callable where there is self-motion (init)
+            angles = self.self_motion_setpoint(time_op)[0]
         q0, pose0 = assemble(mech, pose, angles, what="operating_point")
         force0, _ = self.force_desired(time_op)
         tau0 = static_torques(mech, q0, pose0, force0, system.internal_forces, cond_limit=self.cond_limit)

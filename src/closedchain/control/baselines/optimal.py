@@ -155,14 +155,14 @@ def load_distribution_qp(
         inequality_rhs += [np.zeros(joints), np.zeros(joints)]
     g_matrix = np.vstack(inequality_rows) if inequality_rows else None
     h = np.concatenate(inequality_rhs) if inequality_rows else None
-    a_eq = np.hstack([a_matrix, pad])
+    equality = np.hstack([a_matrix, pad])
     if soft_motion:
         rho = SOFT_MOTION_PENALTY * w.max() / np.linalg.norm(a_matrix, 2) ** 2
-        p_matrix = p_matrix + rho * a_eq.T @ a_eq
-        q = q - rho * a_eq.T @ rhs
+        p_matrix = p_matrix + rho * equality.T @ equality
+        q = q - rho * equality.T @ rhs
         a_eq, b_eq = None, None
     else:
-        b_eq = rhs
+        a_eq, b_eq = equality, rhs
     if torque_limit is None:  # for "max_abs", -s <= tau_i <= s already gives s >= 0
         lb = ub = None
     else:

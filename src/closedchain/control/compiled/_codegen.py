@@ -183,8 +183,8 @@ def _vm_scan(function: ca.Function, keep: bool) -> Callable:
     built: dict[int, Callable] = {}
     sizes = [function.numel_in(i) for i in range(function.n_in())]
 
-    def call(acc0, *sequences):
-        sequences = [np.asarray(s, dtype=float).reshape(-1, size) for s, size in zip(sequences, sizes[1:])]
+    def call(acc0, *given):
+        sequences = [np.asarray(s, dtype=float).reshape(-1, size) for s, size in zip(given, sizes[1:])]
         n = sequences[0].shape[0] if sequences else 0
         if any(s.shape[0] != n for s in sequences):
             raise ShapeError(f"{function.name()} scan: inputs of different sample counts")
