@@ -427,6 +427,23 @@ def test_start_state_matches_reference(name):
     assert unreachable >= 10
 
 
+def test_a_start_inside_the_reach_margin_is_unreachable_as_in_the_reference():
+    """(1 - 1e-13) of the reach from the left base: inside the numeric reach margin (1e-12
+    of the reach) the compiled inverse kinematics is finite (cond ~4e7), but the start is
+    as unreachable as in :func:`start_state`, with its one line."""
+    mechanism, _, controller = controller_of("case", "five_bar")
+    plant = ReducedPlant(mechanism, torque_limit=1e6)
+    start = build_library([start_function(plant, controller)]).fast["start"]
+    direction = np.array([0.3, 1.0]) / np.linalg.norm([0.3, 1.0])
+    pose = direction * 2.0 * (1.0 - 1e-13)  # the five-bar's arms reach 2 m
+    force = np.zeros(mechanism.internal_count)
+    with pytest.raises(UnreachableError) as expected:
+        start_state(plant, controller, pose)
+    with pytest.raises(UnreachableError) as raised:
+        compiled_start(start, plant, lambda: controller, pose, [], force)
+    assert str(raised.value) == str(expected.value)
+
+
 # ------------------------------------------------------------------ the closed loop
 def _scenario(name, **changes):
     scenario = load_scenario(resources.files("closedchain") / "scenarios" / f"{name}.toml")

@@ -12,6 +12,7 @@ import argparse
 import dataclasses
 import json
 import math
+import sys
 import tomllib
 from importlib import resources
 
@@ -140,6 +141,16 @@ def test_missing_sweep_table_is_an_error():
     del document["sweep"]
     with pytest.raises(ConfigError, match=r"\[sweep\] missing"):
         parse_sweep(document)
+
+
+def test_a_one_entry_vector_is_drawn_as_an_array():
+    """A chain with one internal coordinate (or a one-entry pose) draws a (1,) set-point,
+    not a float: the row and the reference table iterate over it (a float crashed them)."""
+    scenario, spec = parse_sweep(_document(duration=0.2), source="one")
+    one = Distribution("uniform", (0.5, 1.0), size=1)
+    params = sample_run(dataclasses.replace(spec, force_setpoint=one, initial_position=one), scenario, 0, 3)
+    assert params.force_setpoint.shape == (1,) and params.initial_position.shape == (1,)
+    assert 0.5 <= params.force_setpoint[0] <= 1.0
 
 
 def test_sampling_depends_only_on_seed_and_index():
@@ -568,6 +579,69 @@ def test_an_error_in_a_thread_is_raised_in_the_caller(monkeypatch):
     monkeypatch.setattr(_sweep_threads, "run_chunk", chunk)
     with pytest.raises(ValueError, match="boom in chunk 3"):
         run_sweep(scenario, spec, 12, seed=1, scheduler="threads", workers=2, chunk_size=3)
+
+
+def test_threads_drawing_their_own_periods_give_the_in_process_rows(monkeypatch):
+    """A period drawn from a uniform distribution: no reference table is made up front, so
+    the threads make them at once through the shared evaluators of the reference generator
+    (a review found mixed rows here, cached for later sweeps: the threads ran first, so
+    nothing was cached before them). The rows are those of the in-process sweep after it."""
+    from closedchain.analysis import _sweep_engine
+    from closedchain.control import reference
+
+    document = _document(duration=1.0)
+    document["sweep"]["control_period"] = {"uniform": [0.0011, 0.0019]}
+    document["mechanism"]["object_mass"] = 10.25  # a scenario (and caches) of its own
+    scenario, spec = parse_sweep(document, source="uniform periods")
+    assert spec.periods() == ()
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-5)  # thread switches inside the table's loops: the race likely
+    try:
+        threads = run_sweep(scenario, spec, 12, seed=5, scheduler="threads", workers=2, chunk_size=1)
+    finally:
+        sys.setswitchinterval(interval)
+    # the in-process reference from scratch: no engine and no reference sample the
+    # threads made (the mixed samples were cached, and a later sweep reused them)
+    monkeypatch.setattr(reference, "_MEMOS", {})
+    monkeypatch.setattr(_sweep_engine, "_ENGINES", {})
+    here = run_sweep(scenario, spec, 12, seed=5, scheduler="none")
+    assert len({row["control_period_s"] for row in here}) == 12
+    assert all(_same(a, b) for a, b in zip(here, threads))
+
+
+def test_a_ctrl_c_in_threads_keeps_every_finished_row(monkeypatch):
+    """A Ctrl-C (here raised by the progress callback once a piece is in) stops the threads
+    at their next run and keeps every row a thread finished, also those of pieces still
+    running at the signal (a stub stands for the runs: 2 ms each)."""
+    import threading
+    import time
+
+    from closedchain.analysis import _sweep_threads
+    from closedchain.errors import Interrupted
+
+    finished, lock = [], threading.Lock()
+
+    def chunk(scenario, spec, seed, piece, *, stop):
+        rows = []
+        for i in piece:
+            if stop.is_set():
+                break
+            time.sleep(0.002)
+            rows.append({"run": i})
+            with lock:
+                finished.append(i)
+        return rows
+
+    def progress(done, total):
+        if done:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(_sweep_threads, "run_chunk", chunk)
+    with pytest.raises(Interrupted) as interrupted:
+        _sweep_threads.run_threads(None, None, 0, [range(0, 300)], 300, 2, progress, lambda: None)
+    kept = [row["run"] for row in interrupted.value.finished]
+    assert kept == sorted(finished) and len(kept) > _sweep_threads.PIECE  # a partial piece too
+    assert len(kept) < 300
 
 
 def test_existing_scheduler_address_gives_the_in_process_rows():

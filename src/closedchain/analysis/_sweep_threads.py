@@ -44,17 +44,19 @@ def run_threads(
     count = workers or os.cpu_count() or 1
     stop = threading.Event()
     rows: list[dict] = []
+    collected: set[Future] = set()
+    futures: list[Future] = []
     pool = ThreadPoolExecutor(max_workers=count, thread_name_prefix="closedchain-sweep")
     try:
         warm_state()
         if progress is not None:
             progress(0, n)
-        pending: set[Future] = {
-            pool.submit(run_chunk, scenario, spec, seed, part, stop=stop) for part in parts
-        }
+        futures = [pool.submit(run_chunk, scenario, spec, seed, piece, stop=stop) for piece in _pieces(parts)]
+        pending = set(futures)
         while pending:
             done, pending = wait(pending, timeout=_POLL_S, return_when=FIRST_COMPLETED)
             for future in done:
+                collected.add(future)
                 rows.extend(future.result())
             if done and progress is not None:
                 progress(len(rows), n)
@@ -63,6 +65,11 @@ def run_threads(
         pool.shutdown(wait=True, cancel_futures=True)
         if not is_interrupt(error):
             raise
+        # the rows the running pieces finished before they saw ``stop`` are kept too
+        for future in futures:
+            if future not in collected and future.done() and not future.cancelled():
+                if future.exception() is None:
+                    rows.extend(future.result())
         raise Interrupted(sorted(rows, key=lambda row: row["run"]), n) from None
     except BaseException:
         stop.set()
@@ -70,3 +77,17 @@ def run_threads(
         raise
     pool.shutdown(wait=True)
     return rows
+
+
+#: Most runs a thread takes at once: the progress moves every ~50 ms of a thread's work
+#: (the sweep's chunks, 250 runs, are sized for a Dask task's overhead, not a thread's).
+PIECE = 50
+
+
+def _pieces(parts: Sequence[range]) -> list[range]:
+    """``parts`` cut into consecutive ranges of at most :data:`PIECE` runs."""
+    return [
+        range(start, min(start + PIECE, part.stop))
+        for part in parts
+        for start in range(part.start, part.stop, PIECE)
+    ]

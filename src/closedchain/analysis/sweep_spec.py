@@ -307,7 +307,7 @@ class RunParameters:
     initial_position : ndarray, shape (pose_size,)
         m (and rad).
     force_setpoint : ndarray, shape (n_int,)
-        N (N m for a moment); a float where n_int is 1.
+        N (N m for a moment), also where n_int is 1.
     control_period : float
         s.
     samples : int
@@ -351,8 +351,9 @@ def sample_run(spec: SweepSpec, scenario: Scenario, seed: int, index: int) -> Ru
     """
     rng = np.random.default_rng([int(seed), int(index)])
     mass = spec.object_mass.sample(rng)
-    position = spec.initial_position.sample(rng)
-    force = spec.force_setpoint.sample(rng)
+    # (pose_size,) and (n_int,) arrays, also where a size is 1 (sample() gives a float)
+    position = np.atleast_1d(np.asarray(spec.initial_position.sample(rng), float))
+    force = np.atleast_1d(np.asarray(spec.force_setpoint.sample(rng), float))
     period = spec.control_period.sample(rng)
     angle_std, rate_std = spec.angle_std.sample(rng), spec.rate_std.sample(rng)
     samples = int(round(scenario.duration / period)) + 1

@@ -91,11 +91,9 @@ import numpy as np
 from ..errors import ParameterError
 from ..model._numeric import FastFunction
 from ..model._ops import NUMPY, is_symbolic, ops_for
-from ..model.closure import pose_from_joints, pose_rates_from_joints
-from ..model.dynamics import object_residual
 from ..model.mechanism import RigidObject
 from ..model.planar import object_terms
-from .lie import io_linearize
+from ._inertial_graphs import inertial_functions
 from .outputs import ExtendedSystem
 
 __all__ = [
@@ -248,6 +246,11 @@ class InertialRegression:
     first_moment : bool
         Keyword: theta = pi of :data:`FIRST_MOMENT_PARAMETERS` (p = 4), else (m, I_c) of
         :data:`INERTIAL_PARAMETERS` (p = 2).
+
+    Raises
+    ------
+    ParameterError
+        The system's object is a point mass (no first moment or inertia to estimate).
     """
 
     system: ExtendedSystem
@@ -268,43 +271,7 @@ class InertialRegression:
                 f"system.mechanism.object = {obj!r}: expected a RigidObject (a point mass has no "
                 "first moment or inertia to estimate)"
             )
-        theta = ca.SX.sym("theta", len(self.names))
-        if self.first_moment:
-            body = rigid_object(obj, theta)
-        else:  # (the fields are typed as numbers; the model accepts CasADi symbols, RigidObject's doc)
-            body = dataclasses.replace(obj, mass=theta[0], inertia=theta[1])  # type: ignore[arg-type]
-        model = dataclasses.replace(mech, object=body)
-        symbolic = ExtendedSystem(model, self.system.motion, self.system.internal_forces)
-        x = ca.SX.sym("x", symbolic.layout.size)
-        derived = io_linearize(*symbolic.dynamics(x), x)
-        linearize = ca.Function(
-            "inertial_linearization",
-            [x, theta],
-            [derived.Phi, derived.drift, derived.normal_coordinates],
-            ["x", "theta"],
-            ["Phi", "drift", "z"],
-            {"cse": True},
-        )
-        layout = symbolic.layout
-        q, q_dot, tau = x[layout.q], x[layout.q_dot], x[layout.tau]
-        a = ca.SX.sym("a", model.object.pose_size)
-        rate = ca.vertcat(*pose_rates_from_joints(model, q, q_dot, pose_from_joints(model, q)))
-        residual = object_residual(model, q, q_dot, tau, a)
-        regressor = ca.jacobian(residual, theta)
-        if self.first_moment:  # rational graph, affine value: Y at pi_ref (docstring)
-            reference = ca.DM(barycentric(obj))
-            regressor = ca.substitute(regressor, theta, reference)
-            at_zero = ca.substitute(residual, theta, reference) - ca.mtimes(regressor, reference)
-        else:
-            at_zero = ca.substitute(residual, theta, ca.SX.zeros(2))
-        regression = ca.Function(
-            "inertial_regression",
-            [x, a],
-            [rate, at_zero, regressor],
-            ["x", "a"],
-            ["rate", "rho0", "Y"],
-            {"cse": True},
-        )
+        linearize, regression = inertial_functions(self.system, len(self.names), self.first_moment)
         object.__setattr__(self, "_linearize", FastFunction(linearize))
         object.__setattr__(self, "_regression", FastFunction(regression))
 

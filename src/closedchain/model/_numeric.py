@@ -11,6 +11,8 @@ CasADi's virtual machine).
 
 from __future__ import annotations
 
+import threading
+
 import casadi as ca
 import numpy as np
 
@@ -21,8 +23,12 @@ class FastFunction:
     """``FastFunction(function)(*arrays) -> tuple of numpy arrays`` (one per output).
 
     Inputs are flattened column-major (CasADi's order; vectors as they are); outputs come
-    back dense with their CasADi shapes, vectors as (n,) and scalars as floats. Not
-    re-entrant (one set of buffers per instance); pickles as its CasADi function.
+    back dense with their CasADi shapes, vectors as (n,) and scalars as floats. One set of
+    buffers per instance, so a call holds the instance's lock from copying the inputs in to
+    copying the outputs out: threads that share it (the threaded sweep's, through the
+    reference generator, the controller and the plant) take turns, where unguarded one
+    thread's inputs overwrote another's between the copy and the evaluation (wrong rows,
+    then cached). Pickles as its CasADi function.
     """
 
     def __init__(self, function: ca.Function):
@@ -39,6 +45,7 @@ class FastFunction:
         self._outputs = [np.zeros(function.nnz_out(i)) for i in range(function.n_out())]
         self._shapes = [function.size_out(i) for i in range(function.n_out())]
         self._buffer, self._trigger = function.buffer()
+        self._lock = threading.Lock()
         for i, array in enumerate(self._inputs):
             # the stub wants a size (the binding takes the view's) and numpy's Buffer (3.12+)
             self._buffer.set_arg(i, memoryview(array))  # type: ignore[call-arg, arg-type]
@@ -49,15 +56,17 @@ class FastFunction:
         return (FastFunction, (self.function,))
 
     def __call__(self, *args) -> tuple:
-        for target, value in zip(self._inputs, args):
-            target[:] = np.ravel(np.asarray(value, dtype=float), order="F")
-        self._trigger()
+        values = [np.ravel(np.asarray(value, dtype=float), order="F") for value in args]
         results: list[float | np.ndarray] = []
-        for (rows, cols), array in zip(self._shapes, self._outputs):
-            if rows * cols == 1:
-                results.append(float(array[0]))
-            elif cols == 1:
-                results.append(array.copy())
-            else:
-                results.append(array.reshape((rows, cols), order="F").copy())
+        with self._lock:
+            for target, value in zip(self._inputs, values):
+                target[:] = value
+            self._trigger()
+            for (rows, cols), array in zip(self._shapes, self._outputs):
+                if rows * cols == 1:
+                    results.append(float(array[0]))
+                elif cols == 1:
+                    results.append(array.copy())
+                else:
+                    results.append(array.reshape((rows, cols), order="F").copy())
         return tuple(results)

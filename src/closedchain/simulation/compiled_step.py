@@ -224,6 +224,12 @@ def _object_chart(mechanism: Mechanism) -> Chart:
     return entry[1]
 
 
+#: cond of the compiled start above which :func:`compiled_start` runs the numpy
+#: reachability check too (a start this ill-conditioned is rare, so its cost is too; the
+#: sweep's starts are at cond ~25).
+REACH_CHECK_COND = 1e6
+
+
 def compiled_start(
     start: Callable,
     plant: ReducedPlant,
@@ -281,11 +287,15 @@ def compiled_start(
     motion = as_vector(self_motion, len(mech.self_motion), "self_motion start")
     x0, cond = start(pose, motion, np.asarray(force, float), mass)
     # An unreachable pose leaves the compiled inverse kinematics outside acos's or sqrt's
-    # domain (NaN, or a singular configuration at the reach's edge), so the numpy
-    # reachability check (~0.1 ms, most of a sweep run's start) runs only where the
-    # compiled start is not finite and well conditioned: it raises the one-line error.
-    if not (cond < STATIC_COND_LIMIT and np.all(np.isfinite(x0))):  # the reference decides
+    # domain (NaN), so the numpy reachability check (~0.1 ms, most of a sweep run's start)
+    # runs only where the compiled start is not finite, or not well conditioned: within the
+    # reach margin of its edge (1e-12 of the reach, model._closure_parts) the compiled start
+    # stays finite with cond ~4e7, and the check must still raise the one-line
+    # UnreachableError there (a review found the run blamed on a singular Phi instead).
+    well = cond < STATIC_COND_LIMIT and np.all(np.isfinite(x0))
+    if not well or cond > REACH_CHECK_COND:
         _object_chart(mech).configuration(np.concatenate([pose, motion]), what="initial_position")
+    if not well:  # the reference decides
         numeric = reference_plant() if reference_plant is not None else plant
         q, pose, tau = start_state(numeric, controller(), pose, self_motion=motion)
         data = numeric.reset(q, pose, tau)
