@@ -171,3 +171,17 @@ def test_the_api_reference_renders_every_public_module():
     assert len(modules) > 40
     missing = [m for m in modules if f"::: {m}\n" not in pages + "\n"]
     assert not missing, f"not in docs/api/*.md: {missing}"
+
+
+def test_every_public_name_has_the_numpydoc_sections_it_needs():
+    """Issue 12's API reference: docs/_gen/numpydoc_coverage.py finds no public name of any
+    public module lacking a section it needs (Parameters, Returns, Raises, Attributes); a
+    new public function without them fails here, with its name and what it lacks."""
+    path = Path(__file__).resolve().parents[1] / "docs" / "_gen" / "numpydoc_coverage.py"
+    spec = importlib.util.spec_from_file_location("numpydoc_coverage", path)
+    coverage = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(coverage)
+    lacking = [
+        (name, lacks) for _, module in coverage.modules() for name, lacks in coverage.public(module) if lacks
+    ]
+    assert not lacking, f"public names lacking numpydoc sections: {lacking}"
