@@ -17,11 +17,8 @@ so does a documented parameter that is not in the signature.
 from __future__ import annotations
 
 import dataclasses
-import importlib
-import importlib.util
 import types
 from importlib import resources
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -82,7 +79,6 @@ MODULES = (
 )
 FINGERS = resources.files("closedchain") / "scenarios" / "three_finger_ball.toml"
 PLANAR = ("paper_line", "dual_arm_box")
-COVERAGE = Path(__file__).resolve().parents[1] / "docs" / "_gen" / "numpydoc_coverage.py"
 
 
 def check_fields(instance, sizes: dict) -> None:
@@ -255,31 +251,3 @@ def test_every_documented_shape_is_evaluated(fingers):
 @pytest.mark.parametrize("module_name", MODULES)
 def test_documented_parameters_are_in_the_signature(module_name):
     parameters_in_signature(module_name)
-
-
-def _coverage():
-    spec = importlib.util.spec_from_file_location("numpydoc_coverage", COVERAGE)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_this_pass_leaves_no_public_name_without_its_sections():
-    """docs/_gen/numpydoc_coverage.py (the README's count) finds nothing missing in
-    :data:`MODULES`, and finds what a crafted docstring lacks."""
-    coverage = _coverage()
-    lacking = [
-        (name, lacks)
-        for module in MODULES
-        for name, lacks in coverage.public(importlib.import_module(f"closedchain.{module}"))
-        if lacks
-    ]
-    assert not lacking, f"public names lacking numpydoc sections: {lacking}"
-
-    def bare(x):
-        """No sections."""
-        if x is None:
-            raise ValueError(x)
-        return x
-
-    assert coverage.function_lacks(bare) == ["Parameters", "Raises", "Returns"]

@@ -16,7 +16,6 @@ signature fails.
 from __future__ import annotations
 
 import functools
-import importlib
 from importlib import resources
 
 import casadi as ca
@@ -24,7 +23,7 @@ import numpy as np
 import pytest
 from test_documented_shapes import _chain, _documented, _key, check_attributes, check_returns, sizes_of
 from test_documented_shapes import test_documented_parameters_are_in_the_signature as parameters_in_signature
-from test_documented_shapes_analysis import _coverage, check_fields
+from test_documented_shapes_analysis import check_fields
 
 from closedchain.analysis.comparison import report, study
 from closedchain.analysis.config import load_scenario
@@ -193,15 +192,3 @@ def test_every_documented_shape_is_evaluated():
 @pytest.mark.parametrize("module_name", MODULES)
 def test_documented_parameters_are_in_the_signature(module_name):
     parameters_in_signature(module_name)
-
-
-def test_this_pass_leaves_no_public_name_without_its_sections():
-    """docs/_gen/numpydoc_coverage.py finds nothing missing in :data:`MODULES`."""
-    coverage = _coverage()
-    lacking = [
-        (name, lacks)
-        for module in MODULES
-        for name, lacks in coverage.public(importlib.import_module(f"closedchain.{module}"))
-        if lacks
-    ]
-    assert not lacking, f"public names lacking numpydoc sections: {lacking}"

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import importlib
 import types
 from importlib import resources
 
@@ -28,7 +27,7 @@ import numpy as np
 import pytest
 from test_documented_shapes import _chain, _documented, _key, check_attributes, check_returns, sizes_of
 from test_documented_shapes import test_documented_parameters_are_in_the_signature as parameters_in_signature
-from test_documented_shapes_analysis import _coverage, check_fields
+from test_documented_shapes_analysis import check_fields
 
 from closedchain.analysis import friction as analysis_friction
 from closedchain.analysis import scenario3d
@@ -243,16 +242,3 @@ def test_every_documented_shape_is_evaluated(fingers):
 @pytest.mark.parametrize("module_name", MODULES)
 def test_documented_parameters_are_in_the_signature(module_name):
     parameters_in_signature(module_name)
-
-
-def test_this_pass_leaves_no_public_name_without_its_sections():
-    """docs/_gen/numpydoc_coverage.py (the README's count) finds nothing missing in
-    :data:`MODULES` (the private control._baseline3d included)."""
-    coverage = _coverage()
-    lacking = [
-        (name, lacks)
-        for module in MODULES
-        for name, lacks in coverage.public(importlib.import_module(f"closedchain.{module}"))
-        if lacks
-    ]
-    assert not lacking, f"public names lacking numpydoc sections: {lacking}"

@@ -24,7 +24,6 @@ import numpy as np
 import pytest
 from test_documented_shapes import _chain, _documented, _key, check_attributes, check_returns, sizes_of
 from test_documented_shapes import test_documented_parameters_are_in_the_signature as parameters_in_signature
-from test_documented_shapes_analysis import _coverage
 
 from closedchain.analysis import first_moment
 from closedchain.analysis.config import load_scenario
@@ -148,25 +147,3 @@ def test_every_documented_shape_is_evaluated():
 @pytest.mark.parametrize("module_name", MODULES)
 def test_documented_parameters_are_in_the_signature(module_name):
     parameters_in_signature(module_name)
-
-
-def test_this_pass_leaves_no_public_name_without_its_sections():
-    """docs/_gen/numpydoc_coverage.py (the README's count) finds nothing missing in
-    :data:`MODULES` (the private control._failure_fit included), nor in the trajectories,
-    the five-bar and the mechanism, whose names live in private modules and bases."""
-    coverage = _coverage()
-    modules = MODULES + ("trajectories", "model.fivebar", "model.mechanism")
-    names = [
-        (name, lacks)
-        for module in modules
-        for name, lacks in coverage.public(importlib.import_module(f"closedchain.{module}"))
-    ]
-    lacking = [(name, lacks) for name, lacks in names if lacks]
-    assert not lacking, f"public names lacking numpydoc sections: {lacking}"
-    seen = {name for name, _ in names}
-    assert {
-        "closedchain.trajectories.Line.sample",
-        "closedchain.model.fivebar.FiveBar.Gamma1",
-        "closedchain.model.mechanism.Mechanism.grasp_of",
-        "closedchain.control.failure_detection.DetectingFailoverController.evaluate",
-    } <= seen

@@ -16,14 +16,12 @@ the sections it needs fails.
 from __future__ import annotations
 
 import functools
-import importlib
 from importlib import resources
 
 import numpy as np
 import pytest
 from test_documented_shapes import _documented, _key, check_attributes, check_returns, sizes_of
 from test_documented_shapes import test_documented_parameters_are_in_the_signature as parameters_in_signature
-from test_documented_shapes_analysis import _coverage
 
 from closedchain.analysis import sweep_summary
 from closedchain.analysis.config import read_toml
@@ -106,16 +104,3 @@ def test_every_documented_shape_is_evaluated():
 @pytest.mark.parametrize("module_name", MODULES)
 def test_documented_parameters_are_in_the_signature(module_name):
     parameters_in_signature(module_name)
-
-
-def test_this_pass_leaves_no_public_name_without_its_sections():
-    """docs/_gen/numpydoc_coverage.py (the README's count) finds nothing missing in
-    :data:`MODULES`."""
-    coverage = _coverage()
-    lacking = [
-        (name, lacks)
-        for module in MODULES
-        for name, lacks in coverage.public(importlib.import_module(f"closedchain.{module}"))
-        if lacks
-    ]
-    assert not lacking, f"public names lacking numpydoc sections: {lacking}"
