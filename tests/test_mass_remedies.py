@@ -230,6 +230,15 @@ def test_api_options_are_checked():
         MassAdaptation(initial_mass=-1)
 
 
+def test_an_unknown_remedy_law_is_a_one_line_parameter_error():
+    from closedchain.analysis.mass_remedies import LAWS, PLANAR_LAWS, remedy_scenario
+
+    with pytest.raises(ParameterError, match="law = 'magic': expected one of") as error:
+        remedy_scenario(_paper("line"), "magic")
+    text = str(error.value)
+    assert "\n" not in text and all(repr(law) in text for law in (*LAWS, *PLANAR_LAWS))
+
+
 def test_the_stateless_compiled_law_refuses_a_controller_state():
     """CompiledLaw / law_function (u of the state alone) cannot hold integrators: one line
     (the compiled loop and the sweep carry the memory: tests/test_compiled_memory.py,

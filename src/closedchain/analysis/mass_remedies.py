@@ -23,6 +23,7 @@ import numpy as np
 
 from ..control.adaptive import MassAdaptation
 from ..control.integral import IntegralAction
+from ..errors import ParameterError
 from .batch import run_many
 from .metrics import SATURATION_SLACK
 from .reproduction.study import UNLIMITED_TORQUE, planned_scenarios
@@ -82,8 +83,8 @@ def remedy_scenario(scenario: Scenario, law: str) -> Scenario:
 
     Raises
     ------
-    ValueError
-        An unknown law.
+    ParameterError
+        An unknown law (one line naming it and the known ones).
     """
     if law == "paper":
         return scenario
@@ -108,7 +109,7 @@ def remedy_scenario(scenario: Scenario, law: str) -> Scenario:
         if law == "unlimited":
             told["torque_limit"] = UNLIMITED_TORQUE
         return dataclasses.replace(scenario, name=f"{scenario.name}_{law}", nominal_mass=obj.mass, **told)
-    raise ValueError(
+    raise ParameterError(
         f"law = {law!r}: expected one of {', '.join(map(repr, dict.fromkeys((*LAWS, *PLANAR_LAWS))))}"
     )
 
