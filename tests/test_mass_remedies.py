@@ -239,6 +239,25 @@ def test_an_unknown_remedy_law_is_a_one_line_parameter_error():
     assert "\n" not in text and all(repr(law) in text for law in (*LAWS, *PLANAR_LAWS))
 
 
+def test_planar_remedies_take_the_laws_and_refuse_masses_and_paths(monkeypatch):
+    """With ``planar``, ``laws`` choose the planar plan's laws; ``masses`` and ``paths`` (the
+    reproduction's) have no meaning there: one line each, before anything runs (run_many is
+    replaced by a stub that runs nothing)."""
+    from closedchain.analysis import mass_remedies
+
+    planned = {}
+    monkeypatch.setattr(mass_remedies, "run_many", lambda plan, **_: planned.update(plan) or {})
+    remedies = mass_remedies.run_mass_remedies(planar=True, laws=("paper", "inertial"))
+    assert planned and {key[2] for key in remedies.keys.values()} == {"paper", "inertial"}
+    assert set(remedies.keys) == set(mass_remedies.planar_plan(laws=("paper", "inertial")))
+    for option in ({"masses": (1.0,)}, {"paths": ("line",)}):
+        planned.clear()
+        (name,) = option
+        with pytest.raises(ParameterError, match=f"{name} = .*planar") as error:
+            mass_remedies.run_mass_remedies(planar=True, **option)
+        assert len(str(error.value).splitlines()) == 1 and not planned
+
+
 def test_the_stateless_compiled_law_refuses_a_controller_state():
     """CompiledLaw / law_function (u of the state alone) cannot hold integrators: one line
     (the compiled loop and the sweep carry the memory: tests/test_compiled_memory.py,

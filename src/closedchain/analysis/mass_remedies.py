@@ -305,9 +305,9 @@ class MassRemedies:
 
 def run_mass_remedies(
     *,
-    masses=REMEDY_MASSES,
-    paths=REMEDY_PATHS,
-    laws=LAWS,
+    masses=None,
+    paths=None,
+    laws=None,
     workers: int | None = None,
     progress=None,
     planar: bool = False,
@@ -318,9 +318,13 @@ def run_mass_remedies(
 
     Parameters
     ----------
-    masses, paths, laws
-        As for :func:`remedy_plan` (keyword; unused with ``planar``: :func:`planar_plan`
-        runs with its defaults).
+    masses, paths : sequence, optional
+        As for :func:`remedy_plan` (default :data:`REMEDY_MASSES`, :data:`REMEDY_PATHS`;
+        keyword). Not with ``planar``: its runs are the shipped :data:`PLANAR_SCENARIOS`
+        with the file's mass and inertia times ``PLANAR_FACTORS``.
+    laws : sequence of str, optional
+        As for :func:`remedy_plan` (default :data:`LAWS`), or with ``planar`` as for
+        :func:`planar_plan` (default :data:`PLANAR_LAWS`).
     workers : int or None
         Processes (None: one per core).
     progress : callable or None
@@ -331,8 +335,27 @@ def run_mass_remedies(
     Returns
     -------
     MassRemedies
+
+    Raises
+    ------
+    ParameterError
+        ``masses`` or ``paths`` with ``planar``; an unknown law (:func:`remedy_scenario`).
     """
-    plan = planar_plan() if planar else remedy_plan(masses, paths, laws)
+    if planar:
+        for name, value in (("masses", masses), ("paths", paths)):
+            if value is not None:
+                raise ParameterError(
+                    f"{name} = {value!r}: not used with planar=True (the planar runs are "
+                    f"{', '.join(PLANAR_SCENARIOS)} with the mass and inertia times "
+                    f"{', '.join(map(str, PLANAR_FACTORS))}); leave it out"
+                )
+        plan = planar_plan(laws=PLANAR_LAWS if laws is None else laws)
+    else:
+        plan = remedy_plan(
+            REMEDY_MASSES if masses is None else masses,
+            REMEDY_PATHS if paths is None else paths,
+            LAWS if laws is None else laws,
+        )
     runs = run_many(
         {name: (entry[3], {}) for name, entry in plan.items()}, workers=workers, progress=progress
     )
