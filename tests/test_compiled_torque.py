@@ -162,6 +162,23 @@ def test_qps_have_no_graph_and_the_study_routes_the_rest():
     assert not compiles(Case("optimal_load", "line"))
 
 
+def test_a_failover_is_refused_not_ignored():
+    """The torque loop has no failure switch (its baselines keep their law): a failover
+    (CompiledClosedLoop's field, which this loop inherits) is one line at construction,
+    before anything compiles."""
+    from importlib import resources
+
+    from closedchain.analysis.config import load_scenario
+
+    failing = load_scenario(resources.files("closedchain") / "scenarios" / "paper_circle_actuator_loss.toml")
+    _, failover = failing.build()
+    scenario = _scenario()
+    plant = make_plant("reduced", scenario.mechanism, torque_limit=scenario.torque_limit)
+    with pytest.raises(ParameterError, match="failover = FailoverController: .*torque loop") as error:
+        CompiledTorqueLoop(plant, build_controller("minimum_norm", scenario), failover=failover)
+    assert len(str(error.value).splitlines()) == 1
+
+
 def test_householder_least_norm_is_the_minimum_norm_solution():
     """x solves A x = b and lies in the row space of A (x = A^T y: the normality condition
     of the least-norm problem), for random full-row-rank A (m <= n)."""

@@ -202,7 +202,7 @@ class CompiledTorqueLoop(CompiledClosedLoop):
     ----------
     plant, controller, control_period, backend, input_delay : see CompiledClosedLoop
         As :class:`~.compiled_loop.CompiledClosedLoop`'s; ``controller`` a baseline with a
-        law graph. ``failover`` is not read.
+        law graph. ``failover`` must be None (refused: this loop has no failure switch).
 
     Attributes
     ----------
@@ -214,11 +214,17 @@ class CompiledTorqueLoop(CompiledClosedLoop):
     Raises
     ------
     ParameterError
-        A controller without a law graph; the timing errors of
+        A controller without a law graph, a ``failover``; the timing errors of
         :class:`~.compiled_loop.CompiledClosedLoop`.
     """
 
     def __post_init__(self):
+        if self.failover is not None:
+            raise ParameterError(
+                f"failover = {type(self.failover).__name__}: the compiled torque loop has no "
+                "actuator-failure switch (a failover switches the paper's law: CompiledClosedLoop); "
+                "expected None"
+            )
         if not compiles_torque_law(self.controller):
             raise ParameterError(
                 f"controller = {type(self.controller).__name__}: the compiled "
