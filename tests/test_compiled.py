@@ -223,6 +223,24 @@ def test_compiled_controller_is_a_drop_in(name):
 
 
 # ------------------------------------------------------------------ graph rewriting
+def test_reference_table_width_is_the_laws_reference_size(monkeypatch):
+    """reference_table's default width comes from reference_size (the one place of
+    4 n_third + 2 n_int), which for every mechanism is that count and the length of the
+    reference generator's own vector."""
+    from closedchain.control.compiled import reference_size
+    from closedchain.simulation import compiled_loop
+
+    asked = []
+    monkeypatch.setattr(compiled_loop, "reference_size", lambda c: asked.append(c) or reference_size(c))
+    for name in sorted(CASES):
+        _, _, controller = controller_of("case", name)
+        references, _, _, error = compiled_loop.reference_table(controller, [0.0, 0.01])
+        system = controller.system
+        width = 4 * len(system.third_order) + 2 * len(system.internal)
+        assert error is None and asked[-1] is controller, name
+        assert references.shape == (2, width) == (2, len(controller.reference.sample(0.0).vector())), name
+
+
 def test_rewrites_keep_values_and_remove_the_closure_angles():
     """optimize: same values (each rule an identity, rounding only); the plant's closure
     angles (acos, atan2 of the right arm's inverse kinematics at each of the 16 RK4 stages)

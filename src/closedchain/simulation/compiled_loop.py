@@ -28,7 +28,7 @@ import numpy as np
 
 from ..control import TrajectoryForceController
 from ..control.actuator_loss import FailoverController
-from ..control.compiled import Library
+from ..control.compiled import Library, reference_size
 from ..errors import ClosedChainError
 from ._compiled_failure import FailureRun, unwrap
 from ._compiled_rollout import Rollout, loop_result, run_rollout
@@ -59,7 +59,8 @@ def reference_table(controller, times, *, vector=None, width: int | None = None)
     times : array_like, shape (n,)
         s.
     vector, width : callable and int, optional
-        ``vector(reference)``, an ndarray of ``width`` entries (default 4 n_third + 2 n_int).
+        ``vector(reference)``, an ndarray of ``width`` entries (default
+        :func:`~closedchain.control.compiled.reference_size`: 4 n_third + 2 n_int).
 
     Returns
     -------
@@ -80,7 +81,7 @@ def reference_table(controller, times, *, vector=None, width: int | None = None)
             error = failure
             break
     if width is None:
-        width = 4 * len(controller.system.third_order) + 2 * len(controller.system.internal)
+        width = reference_size(controller)
     references = np.array([s.vector() if vector is None else vector(s) for s in samples]).reshape(
         len(samples), width
     )
