@@ -69,6 +69,35 @@ def test_shipped_3d_file_round_trips(name):
     assert is_3d_document(tomllib.loads((FOLDER / name).read_text()))
 
 
+def test_planar_and_3d_files_build_their_outer_loop_by_one_function():
+    """config3d builds [controller]'s OuterLoop with the planar reader's function (one
+    copy), which on every shipped file, planar and 3-D (its own schema's table), gives the
+    OuterLoop of the file's values written out here (poles [re, im] -> complex)."""
+    from closedchain.analysis import _config_build, config3d
+    from closedchain.analysis._schema3d import Scenario3DFile
+    from closedchain.analysis.schema import ScenarioFile
+    from closedchain.control import OuterLoop
+
+    assert config3d._outer_loop is _config_build._outer_loop
+    kinds = set()
+    for path in sorted(p for p in FOLDER.iterdir() if p.name.endswith(".toml")):
+        document = tomllib.loads(path.read_text())
+        three = is_3d_document(document)
+        kinds.add(three)
+        table = (Scenario3DFile if three else ScenarioFile).model_validate(document).controller
+        given = document.get("controller", {})
+        written = {}
+        if "position_poles" in given:
+            written["position_poles"] = tuple(complex(*pole) for pole in given["position_poles"])
+        if "force_gain" in given:
+            gain = given["force_gain"]
+            written["force_gain"] = tuple(gain) if isinstance(gain, list) else gain
+        expected = OuterLoop(**written)
+        assert "self_motion_poles" not in given  # (none ships: the expectation above omits them)
+        assert config3d._outer_loop(table) == expected, path.name
+    assert kinds == {False, True}
+
+
 def test_the_3d_rule_and_the_planar_reader():
     assert not is_3d_document(tomllib.loads((FOLDER / "dual_arm_box.toml").read_text()))
     with pytest.raises(

@@ -51,13 +51,12 @@ import numpy as np
 from pydantic import ValidationError
 
 from .._checks import rotation_matrix
-from ..control import OuterLoop
 from ..errors import ClosedChainError, ConfigError
 from ..model.internal3d import internal_names_3d
 from ..model.urdf import quaternion_matrix
 from ..simulation import RunLimits, SensorNoise
 from ..trajectories3d import Circle3D, Hold3D, LineTurn3D
-from ._config_build import _poles
+from ._config_build import _outer_loop
 from ._schema3d import Scenario3DFile
 from .config import _poles_document
 from .mechanism3d_file import is_3d_document, mechanism3d_document, parse_mechanism3d, planar_only
@@ -132,19 +131,6 @@ def _internal_setpoint(value, mechanism) -> tuple:
             f"values (N, N m), one per internal coordinate ({', '.join(names)})"
         )
     return tuple(float(v) for v in value)
-
-
-def _outer_loop(table) -> OuterLoop:
-    options = {}
-    if table.position_poles is not None:
-        options["position_poles"] = _poles(table.position_poles)
-    if table.self_motion_poles is not None:
-        options["self_motion_poles"] = _poles(table.self_motion_poles)
-    if table.force_gain is not None:
-        options["force_gain"] = (
-            table.force_gain if not isinstance(table.force_gain, list) else tuple(table.force_gain)
-        )
-    return OuterLoop(**options)
 
 
 def _seeds(table, mechanism) -> tuple:
