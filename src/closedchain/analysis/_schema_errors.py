@@ -27,11 +27,7 @@ _TABLES = {
 def _is_tag(part) -> bool:
     """A pydantic union/validator tag in an error location (not a key or an index)."""
     return isinstance(part, str) and (
-        part in ("int", "float", "str", "bool")
-        or any(c in part for c in "[](),")
-        or part.endswith("File")
-        or part in ("line", "circle", "figure_eight", "hold")
-        and False
+        part in ("int", "float", "str", "bool") or any(c in part for c in "[](),") or part.endswith("File")
     )
 
 
