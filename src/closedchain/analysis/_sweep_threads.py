@@ -56,8 +56,9 @@ def run_threads(
         while pending:
             done, pending = wait(pending, timeout=_POLL_S, return_when=FIRST_COMPLETED)
             for future in done:
+                finished = future.result()
+                rows.extend(finished)  # then marked: a Ctrl-C between the two keeps the rows
                 collected.add(future)
-                rows.extend(future.result())
             if done and progress is not None:
                 progress(len(rows), n)
     except (KeyboardInterrupt, SystemError, RuntimeError) as error:

@@ -224,12 +224,6 @@ def _object_chart(mechanism: Mechanism) -> Chart:
     return entry[1]
 
 
-#: cond of the compiled start above which :func:`compiled_start` runs the numpy
-#: reachability check too (a start this ill-conditioned is rare, so its cost is too; the
-#: sweep's starts are at cond ~25).
-REACH_CHECK_COND = 1e6
-
-
 def compiled_start(
     start: Callable,
     plant: ReducedPlant,
@@ -286,15 +280,12 @@ def compiled_start(
     pose = as_vector(pose, mech.object.pose_size, "initial_position")
     motion = as_vector(self_motion, len(mech.self_motion), "self_motion start")
     x0, cond = start(pose, motion, np.asarray(force, float), mass)
-    # An unreachable pose leaves the compiled inverse kinematics outside acos's or sqrt's
-    # domain (NaN), so the numpy reachability check (~0.1 ms, most of a sweep run's start)
-    # runs only where the compiled start is not finite, or not well conditioned: within the
-    # reach margin of its edge (1e-12 of the reach, model._closure_parts) the compiled start
-    # stays finite with cond ~4e7, and the check must still raise the one-line
-    # UnreachableError there (a review found the run blamed on a singular Phi instead).
+    # The numpy reachability check raises the reference's one-line UnreachableError. It
+    # runs for every start: a cond threshold cannot stand in for it (inside the reach
+    # margin, 1e-12 of the reach, the compiled start is finite with a cond that scales
+    # with the links: 1e7 for the paper's 1 m arms, 1e5 for 5 cm ones; a review found both).
+    _object_chart(mech).configuration(np.concatenate([pose, motion]), what="initial_position")
     well = cond < STATIC_COND_LIMIT and np.all(np.isfinite(x0))
-    if not well or cond > REACH_CHECK_COND:
-        _object_chart(mech).configuration(np.concatenate([pose, motion]), what="initial_position")
     if not well:  # the reference decides
         numeric = reference_plant() if reference_plant is not None else plant
         q, pose, tau = start_state(numeric, controller(), pose, self_motion=motion)

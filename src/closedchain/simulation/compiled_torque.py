@@ -157,7 +157,8 @@ def torque_step_library(
     """The compiled step, the start (:func:`~.compiled_step.start_function`) and the rollout
     scan of ``plant`` and ``controller``, as :func:`~.compiled_step.step_library` (the
     object's mass, a rigid object's inertia and the period are runtime inputs), found by
-    :func:`law_description` and the plant (mass and inertia set to 1) in the model cache.
+    ``law_description`` (the private ``_torque_law``) and the plant (mass and inertia set
+    to 1) in the model cache.
 
     Parameters
     ----------
