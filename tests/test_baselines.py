@@ -743,3 +743,17 @@ def test_each_general_baseline_drives_the_box(name):
         # one held period later (drift ~ |dD/dt tau| h)
         assert force_error.max() <= 5.0 + 0.05
         assert controller.stats.summary()["solves"] >= 301
+
+
+def test_qp_without_a_band_reports_an_infeasible_solve(monkeypatch):
+    """force_tolerance=None and a solver that finds nothing (the motion softened too): the
+    controller's own error, naming the limits and that there was no band (not a TypeError
+    from the band's bounds, None without a band)."""
+    from closedchain.control.baselines.optimal import InfeasibleLoadDistributionError
+
+    t, x = NEAR_PATH[0]
+    controller = OptimalLoadController(MODEL, CIRCLE, force_tolerance=None, torque_limit=50.0)
+    a_matrix, d_matrix, rhs = _qp_data(controller, t, x)
+    monkeypatch.setattr(OptimalLoadController, "_solve_once", lambda self, *args, **options: None)
+    with pytest.raises(InfeasibleLoadDistributionError, match=r"t = 0 s: .*50.* N m.*no internal-force band"):
+        controller.solve(t, a_matrix, rhs, d_matrix)

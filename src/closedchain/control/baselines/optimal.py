@@ -312,7 +312,8 @@ class OptimalLoadController(ComputedTorqueBase):
         Raises
         ------
         InfeasibleLoadDistributionError
-            No torques within the limits keep the internal force in its band (even softened).
+            No torques within the limits keep the internal force in its band (even softened);
+            without a band (``force_tolerance=None``), the solver found no solution.
         """
         low, high = self.band(t)
         if low is not None and offset is not None:
@@ -322,10 +323,14 @@ class OptimalLoadController(ComputedTorqueBase):
             self.stats.relaxed += 1
             tau = self._solve_once(a_matrix, rhs, d_matrix, low, high, soft=True)
             if tau is None:
-                shift = 0.0 if offset is None else offset
+                low, high = self.band(t)  # limits alone always hold: without a band, the solver failed
                 raise InfeasibleLoadDistributionError(
-                    f"t = {t:.6g} s: no torques within +/-{self.torque_limit} N m keep the "
-                    f"internal force in [{low + shift}, {high + shift}]"
+                    f"t = {t:.6g} s: no torques within +/-{self.torque_limit} N m "
+                    + (
+                        f"keep the internal force in [{low}, {high}]"
+                        if low is not None
+                        else f"found by {self.solver} (no internal-force band; the motion softened)"
+                    )
                 )
         return tau[: a_matrix.shape[1]]
 
