@@ -757,3 +757,10 @@ def test_qp_without_a_band_reports_an_infeasible_solve(monkeypatch):
     monkeypatch.setattr(OptimalLoadController, "_solve_once", lambda self, *args, **options: None)
     with pytest.raises(InfeasibleLoadDistributionError, match=r"t = 0 s: .*50.* N m.*no internal-force band"):
         controller.solve(t, a_matrix, rhs, d_matrix)
+
+
+def test_uses_torque_limit_refuses_an_unknown_name_in_one_line():
+    from closedchain.control.baselines import uses_torque_limit
+
+    with pytest.raises(ParameterError, match=r"^controller = 'pid': expected one of paper, .*lqr$"):
+        uses_torque_limit("pid")

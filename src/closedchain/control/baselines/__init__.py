@@ -39,6 +39,7 @@ import dataclasses
 from functools import partial
 from typing import Any, Callable
 
+from ...errors import ParameterError
 from ..controller import TrajectoryForceController
 from ._common import (
     DEFAULT_PD_POLES,
@@ -109,9 +110,11 @@ def uses_torque_limit(name: str) -> bool:
 
     Raises
     ------
-    KeyError
-        ``name`` not a key of :data:`BASELINES` (:func:`make_controller` checks first).
+    ParameterError
+        ``name`` not a key of :data:`BASELINES`.
     """
+    if name not in BASELINES:
+        raise ParameterError(f"controller = {name!r}: expected one of {', '.join(BASELINES)}")
     factory = BASELINES[name]
     cls = getattr(factory, "func", factory)
     return dataclasses.is_dataclass(cls) and any(
@@ -149,10 +152,7 @@ def make_controller(name: str, model, trajectory, *, torque_limit: float | tuple
         An unknown name, bad options, or a controller that does not apply to the chain
         (leader-follower, see the module docstring).
     """
-    from ...errors import ParameterError
-
-    if name not in BASELINES:
-        raise ParameterError(f"controller = {name!r}: expected one of {', '.join(BASELINES)}")
-    if torque_limit is not None and uses_torque_limit(name):
+    limited = uses_torque_limit(name)  # ParameterError for an unknown name
+    if torque_limit is not None and limited:
         options["torque_limit"] = torque_limit
     return BASELINES[name](model, trajectory, **options)
