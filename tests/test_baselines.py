@@ -764,3 +764,26 @@ def test_uses_torque_limit_refuses_an_unknown_name_in_one_line():
 
     with pytest.raises(ParameterError, match=r"^controller = 'pid': expected one of paper, .*lqr$"):
         uses_torque_limit("pid")
+
+
+@pytest.mark.parametrize("reported", [None, float("nan")])
+def test_qp_times_the_solver_itself_when_it_reports_no_time(monkeypatch, reported):
+    """A back-end that reports no solve time (None) or NaN: the recorded solver time is the
+    wall time around its call, finite, positive and within the whole call's time (never a
+    NaN median in a results file)."""
+    import qpsolvers
+
+    solve_problem = qpsolvers.solve_problem
+
+    def silent(problem, solver, **options):
+        solution = solve_problem(problem, solver=solver, **options)
+        solution.solve_time = reported
+        return solution
+
+    monkeypatch.setattr(qpsolvers, "solve_problem", silent)
+    t, x = NEAR_PATH[0]
+    controller = OptimalLoadController(MODEL, CIRCLE)
+    controller.evaluate(t, x)
+    solve, call = np.array(controller.stats.solve_time), np.array(controller.stats.call_time)
+    assert solve.size == 1 and np.all(np.isfinite(solve)) and np.all(solve > 0) and np.all(solve <= call)
+    assert all(np.isfinite(v) for v in controller.stats.summary().values())

@@ -10,12 +10,10 @@ as a penalty where the equality has no solution within the limits. Units: N m, N
 
 from __future__ import annotations
 
-import time
-import warnings
-
 import numpy as np
 
-from .baselines.optimal import InfeasibleLoadDistributionError, SolverStats, _qpsolvers, load_distribution_qp
+from .baselines._qp_solve import solve_timed
+from .baselines.optimal import InfeasibleLoadDistributionError, SolverStats, load_distribution_qp
 
 
 class _LoadQP3D:
@@ -101,14 +99,7 @@ class _LoadQP3D:
         return tau
 
     def _solve_once(self, a_matrix, rhs, d_matrix, offset, force_desired, *, soft):
-        qpsolvers = _qpsolvers()
-        start = time.perf_counter()
-        problem = qpsolvers.Problem(*self.problem(a_matrix, rhs, d_matrix, offset, force_desired, soft=soft))
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            solution = qpsolvers.solve_problem(problem, solver=self.solver)
-        self.stats.call_time.append(time.perf_counter() - start)
-        self.stats.solve_time.append(float(getattr(solution, "solve_time", np.nan)))
-        if not solution.found or solution.x is None or not np.all(np.isfinite(solution.x)):
-            return None
-        return np.asarray(solution.x, float)
+        def build():
+            return self.problem(a_matrix, rhs, d_matrix, offset, force_desired, soft=soft)
+
+        return solve_timed(build, self.solver, self.stats)

@@ -65,7 +65,8 @@ COLUMNS = {
     "peak_torque_ratio": "max over joints and samples of |tau| / limit (1: at the limit)",
     "saturated_time_s": "time with some joint at its limit (|tau| >= limit - 1e-9 N m), s",
     "step_time_median_s": "median wall time of one controller evaluation (one control sample), s",
-    "qp_solve_median_s": "median time of the QP solver itself per sample, s (optimal_load)",
+    "qp_solve_median_s": "median time of the QP solver itself per sample, s (optimal_load; timed "
+    "around its call where the back-end reports none)",
     "qp_relaxed_samples": "samples whose motion equality had to be softened (optimal_load)",
 }
 #: errors.csv: column -> meaning (one row per control sample of the longest run).

@@ -38,8 +38,6 @@ The solver's own time and the whole call's time per sample are recorded in
 
 from __future__ import annotations
 
-import time
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -47,6 +45,7 @@ import numpy as np
 from ...errors import ClosedChainError, MissingDependencyError, ParameterError
 from ..controller import ControlOutput
 from ._common import PAPER_TORQUE_LIMIT, ComputedTorqueBase, condition_number, raise_singular, torque_limits
+from ._qp_solve import _qpsolvers, solve_timed
 from .computed_torque import torque_weights
 
 __all__ = [
@@ -68,16 +67,6 @@ class InfeasibleLoadDistributionError(ClosedChainError, RuntimeError):
     """No torques within the limits keep the interaction force in its band."""
 
 
-def _qpsolvers():
-    try:
-        import qpsolvers
-    except ImportError as error:  # pragma: no cover - depends on the installation
-        raise MissingDependencyError(
-            "the optimal load distribution needs qpsolvers and a QP solver: pip install 'qpsolvers[quadprog]'"
-        ) from error
-    return qpsolvers
-
-
 @dataclass
 class SolverStats:
     """Per-sample QP timings (mutable; the controller itself is frozen).
@@ -85,7 +74,8 @@ class SolverStats:
     Attributes
     ----------
     solve_time : list of float
-        s, the solver's own time per solve (qpsolvers' ``Solution.solve_time``, else NaN).
+        s, the solver's own time per solve: qpsolvers' ``Solution.solve_time``, or where
+        the back-end reports none (or NaN) the wall time of its ``solve_problem`` call.
     call_time : list of float
         s, the whole call (problem set-up and qpsolvers' checks included).
     relaxed : int
@@ -335,10 +325,8 @@ class OptimalLoadController(ComputedTorqueBase):
         return tau[: a_matrix.shape[1]]
 
     def _solve_once(self, a_matrix, rhs, d_matrix, low, high, *, soft):
-        qpsolvers = _qpsolvers()
-        start = time.perf_counter()
-        problem = qpsolvers.Problem(
-            *load_distribution_qp(
+        return solve_timed(
+            lambda: load_distribution_qp(
                 a_matrix,
                 rhs,
                 d_matrix,
@@ -348,16 +336,10 @@ class OptimalLoadController(ComputedTorqueBase):
                 weights=self.torque_weights,
                 objective=self.objective,
                 soft_motion=soft,
-            )
+            ),
+            self.solver,
+            self.stats,
         )
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            solution = qpsolvers.solve_problem(problem, solver=self.solver)
-        self.stats.call_time.append(time.perf_counter() - start)
-        self.stats.solve_time.append(float(getattr(solution, "solve_time", np.nan)))
-        if not solution.found or solution.x is None or not np.all(np.isfinite(solution.x)):
-            return None
-        return np.asarray(solution.x, float)
 
     def evaluate(self, t: float, x) -> ControlOutput:
         """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m).
