@@ -787,3 +787,19 @@ def test_qp_times_the_solver_itself_when_it_reports_no_time(monkeypatch, reporte
     solve, call = np.array(controller.stats.solve_time), np.array(controller.stats.call_time)
     assert solve.size == 1 and np.all(np.isfinite(solve)) and np.all(solve > 0) and np.all(solve <= call)
     assert all(np.isfinite(v) for v in controller.stats.summary().values())
+
+
+@pytest.mark.parametrize("part, name", [("D", "D"), ("offset", "d0")])
+def test_qp_names_a_non_finite_internal_force_map_not_the_condition_number(monkeypatch, part, name):
+    """A well-conditioned A (cond(A W^-1/2) = 4.1 here) but D or d0 not finite: the error says
+    which, not "cond(A) = ... > limit" (false here)."""
+    t, x = NEAR_PATH[0]
+    controller = OptimalLoadController(MODEL, CIRCLE)
+    values = controller.channel_map.values(x)
+    spoiled = values._replace(**{part: np.full_like(getattr(values, part), np.nan)})
+    monkeypatch.setattr(type(controller.channel_map), "values", lambda self, state: spoiled)
+    with pytest.raises(
+        SingularConfigurationError, match=rf"t = 0 s: {name} is not finite at theta = "
+    ) as error:
+        controller.evaluate(t, x)
+    assert "cond(" not in str(error.value)

@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...errors import ClosedChainError, MissingDependencyError, ParameterError
+from ...errors import ClosedChainError, MissingDependencyError, ParameterError, SingularConfigurationError
 from ..controller import ControlOutput
 from ._common import PAPER_TORQUE_LIMIT, ComputedTorqueBase, condition_number, raise_singular, torque_limits
 from ._qp_solve import _qpsolvers, solve_timed
@@ -364,12 +364,15 @@ class OptimalLoadController(ComputedTorqueBase):
         x = self._state(x)
         values = self.channel_map.values(x)
         cond = condition_number(values.A / np.sqrt(np.asarray(self.torque_weights)))
-        if (
-            not cond < self.cond_limit
-            or not np.all(np.isfinite(values.D))
-            or not np.all(np.isfinite(values.offset))
-        ):
+        if not cond < self.cond_limit:
             raise_singular(t, "A", cond, self.cond_limit, self._joints(x))
+        for what, part in (("D", values.D), ("d0", values.offset)):
+            if not np.all(np.isfinite(part)):
+                raise SingularConfigurationError(
+                    f"t = {t:.6g} s: {what} is not finite at theta = "
+                    f"({', '.join(f'{a:.6g}' for a in self._joints(x))}) rad (the internal-force map "
+                    "fails there)"
+                )
         reference = self.reference.sample(t)
         rhs = self.acceleration_command(reference, values) - values.B
         tau = self.solve(t, values.A, rhs, values.D, values.offset)
