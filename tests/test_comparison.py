@@ -203,3 +203,39 @@ def test_compiled_rows_agree_with_the_python_loop():
         Case("integral", "circle", "timing", control_period=5e-3),
     ):
         assert not compiles(case)
+
+
+# ------------------------------------------------ the tables without a full run
+def _made_up(cells, controller="paper", nominal_period=1e-3):
+    """A Comparison of made-up metrics on the circle (no simulation: the tables' lookups need
+    none): ``cells`` (period, delay) s, each stable by the criterion if its nominal is there;
+    the nominal (nominal_period, no delay) is among them only where ``cells`` lists it."""
+    from closedchain.analysis.comparison.study import CaseResult, Comparison
+
+    metrics = {"status": "success", "tracking_max_after_0.5s_m": 1e-3, "force_error_max_after_0.5s_N": 0.1}
+    results = [
+        CaseResult(Case(controller, "circle", "timing", control_period=p, input_delay=d), dict(metrics))
+        for p, d in cells
+    ]
+    return Comparison(results)
+
+
+def test_stability_names_a_missing_nominal_run_instead_of_showing_unstable():
+    """Cells run, the nominal (1 ms, no delay) not: the criterion cannot be judged, so the map
+    says which run is missing rather than "unstable" everywhere; cells not run stay a
+    ran() matter (no error for them)."""
+    from closedchain.errors import ClosedChainError, MissingRunError
+
+    without_nominal = _made_up([(2e-3, 0.0), (1e-3, 2e-3)])
+    with pytest.raises(
+        MissingRunError, match=r"^no run of 'paper' on the circle at 10 kg, period 1 ms, delay 0"
+    ) as error:
+        without_nominal.stability("paper")
+    assert "nominal" in str(error.value) and "\n" not in str(error.value)
+    assert isinstance(error.value, ClosedChainError)  # the CLI's one line, exit status 2
+    assert without_nominal.ran("paper").tolist() == [[False, True], [True, False]]  # needs no nominal
+    with_nominal = _made_up([(1e-3, 0.0), (2e-3, 0.0), (1e-3, 2e-3)])  # (2 ms, 2 ms) not run
+    periods, delays, grid = with_nominal.stability("paper")
+    assert (periods, delays) == ([1e-3, 2e-3], [0.0, 2e-3])
+    assert grid.tolist() == [[True, True], [True, False]]
+    assert with_nominal.ran("paper").tolist() == [[True, True], [True, False]]

@@ -16,6 +16,7 @@ __all__ = [
     "ConfigError",
     "UrdfError",
     "MissingDependencyError",
+    "MissingRunError",
     "Interrupted",
     "is_interrupt",
 ]
@@ -52,6 +53,14 @@ class UrdfError(ClosedChainError, ValueError):
 
 class MissingDependencyError(ClosedChainError, ImportError):
     """An optional extra (MuJoCo, Pinocchio) is needed but not installed; says how to install it."""
+
+
+class MissingRunError(ClosedChainError, KeyError):
+    """A run that a table of results needs (a comparison's case) is not among them; the
+    message names it. A KeyError too: code that skips a missing case keeps doing so."""
+
+    def __str__(self) -> str:  # KeyError's would quote the message
+        return str(self.args[0]) if self.args else ""
 
 
 class Interrupted(KeyboardInterrupt):

@@ -15,6 +15,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ...errors import MissingRunError
+
 if TYPE_CHECKING:
     from .study import CaseResult
 
@@ -72,8 +74,8 @@ class Comparison:
 
         Raises
         ------
-        KeyError
-            No such case among the results.
+        MissingRunError
+            No such case among the results (a KeyError too).
         """
         for r in self.results:
             c = r.case
@@ -84,7 +86,11 @@ class Comparison:
                 and math.isclose(c.input_delay, input_delay)
             ):
                 return r
-        raise KeyError((controller, path, plant_mass, control_period, input_delay))
+        raise MissingRunError(
+            f"no run of {controller!r} on the {path} at {plant_mass:g} kg, period "
+            f"{1e3 * control_period:g} ms, delay {1e3 * input_delay:g} ms, {plant} plant among the "
+            f"{len(self.results)} results"
+        )
 
     def stable(self, result: CaseResult) -> bool:
         """The stability criterion of :mod:`.study`'s docstring.
@@ -102,13 +108,18 @@ class Comparison:
 
         Raises
         ------
-        KeyError
+        MissingRunError
             The controller's nominal case on the path is not among the results.
         """
+        try:
+            nominal = self.find(result.case.controller, result.case.path).metrics
+        except MissingRunError as missing:
+            raise MissingRunError(
+                f"{missing}: the nominal run the stability criterion compares with"
+            ) from None
         m = result.metrics
         if m["status"] not in ("success", "out_of_tolerance") or m["tracking_max_after_0.5s_m"] is None:
             return False
-        nominal = self.find(result.case.controller, result.case.path).metrics
         return bool(
             m["tracking_max_after_0.5s_m"] < TRACKING_LIMIT
             and m["force_error_max_after_0.5s_N"] < nominal["force_error_max_after_0.5s_N"] + FORCE_LIMIT
@@ -125,8 +136,24 @@ class Comparison:
         -------
         list of dict
             Each case's metrics (SI units, the keys' suffixes) and ``stable``.
+
+        Raises
+        ------
+        MissingRunError
+            A case whose nominal run (:meth:`stable`) is not among the results.
         """
         return [{**r.metrics, "stable": self.stable(r)} for r in self.results]
+
+    def _axes(self, controller: str) -> tuple[list[float], list[float]]:
+        """The periods and delays (s, increasing) run on the circle at the nominal mass."""
+        cases = [
+            r.case
+            for r in self.results
+            if r.case.controller == controller
+            and r.case.path == "circle"
+            and r.case.plant_mass == NOMINAL_MASS
+        ]
+        return sorted({c.control_period for c in cases}), sorted({c.input_delay for c in cases})
 
     def stability(self, controller: str) -> tuple[list[float], list[float], np.ndarray]:
         """(periods, delays, stable[period, delay]) on the circle; nominal included.
@@ -142,33 +169,23 @@ class Comparison:
         delays : list of float
             The input delays, increasing, s.
         stable : ndarray, shape (n_periods, n_delays)
-            bool, :meth:`stable` per cell (False where the cell was not run).
+            bool, :meth:`stable` per cell (False where the cell was not run: :meth:`ran`).
+
+        Raises
+        ------
+        MissingRunError
+            Cells were run but the controller's nominal circle run (which the criterion
+            compares with) was not.
         """
-        periods = sorted(
-            {
-                r.case.control_period
-                for r in self.results
-                if r.case.controller == controller
-                and r.case.path == "circle"
-                and r.case.plant_mass == NOMINAL_MASS
-            }
-        )
-        delays = sorted(
-            {
-                r.case.input_delay
-                for r in self.results
-                if r.case.controller == controller
-                and r.case.path == "circle"
-                and r.case.plant_mass == NOMINAL_MASS
-            }
-        )
+        periods, delays = self._axes(controller)
         grid = np.zeros((len(periods), len(delays)), bool)
         for i, p in enumerate(periods):
             for j, d in enumerate(delays):
                 try:
-                    grid[i, j] = self.stable(self.find(controller, "circle", control_period=p, input_delay=d))
-                except KeyError:
-                    grid[i, j] = False
+                    result = self.find(controller, "circle", control_period=p, input_delay=d)
+                except MissingRunError:  # a cell not run: ran() says so
+                    continue
+                grid[i, j] = self.stable(result)
         return periods, delays, grid
 
     def ran(self, controller: str) -> np.ndarray:
@@ -184,7 +201,7 @@ class Comparison:
         ndarray, shape (n_periods, n_delays)
             bool.
         """
-        periods, delays, _ = self.stability(controller)
+        periods, delays = self._axes(controller)
         run = {
             (round(r.case.control_period, 9), round(r.case.input_delay, 9))
             for r in self.results

@@ -145,7 +145,7 @@ def sampled_design_summary(comparison: Comparison) -> dict | None:
 
     Raises
     ------
-    KeyError
+    MissingRunError
         The ``paper`` or ``sampled`` nominal circle run is not in ``comparison``.
     """
     if "sampled" not in comparison.controllers:
