@@ -9,6 +9,7 @@ driven by tracking errors in leader-follower).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -239,3 +240,32 @@ def test_stability_names_a_missing_nominal_run_instead_of_showing_unstable():
     assert (periods, delays) == ([1e-3, 2e-3], [0.0, 2e-3])
     assert grid.tolist() == [[True, True], [True, False]]
     assert with_nominal.ran("paper").tolist() == [[True, True], [True, False]]
+
+
+def test_largest_stable_matches_1ms_to_rounding_and_names_a_missing_line():
+    """The 1 ms row found to rounding (a period read back as 1e-3 (1 + 1e-12), which
+    :meth:`find` matches too); a map of custom cells with no zero-delay column or no 1 ms
+    row a one-line MissingRunError naming what is missing, not list.index's ValueError;
+    nothing run on the circle: (None, None), as before."""
+    from closedchain.errors import MissingRunError
+
+    ms = 1e-3 * (1 + 1e-12)
+    rounded = _made_up([(ms, 0.0), (2e-3, 0.0), (ms, 2e-3)])
+    assert rounded.largest_stable("paper") == (2e-3, 2e-3)  # every cell stable by construction
+    assert rounded.largest_stable("lqr") == (None, None)
+    custom = _made_up([(2e-3, 1e-3), (5e-3, 1e-3)])  # no nominal: the run it needs, named
+    with pytest.raises(
+        MissingRunError, match=r"^no run of 'paper' on the circle at 10 kg, period 1 ms, delay 0"
+    ):
+        custom.largest_stable("paper")
+    # the nominal there to rounding in mass (find() matches it; the map's lines hold 10 kg exactly)
+    nominal = _made_up([(1e-3, 0.0)]).results[0]
+    custom.results.append(
+        dataclasses.replace(nominal, case=dataclasses.replace(nominal.case, plant_mass=10 + 1e-11))
+    )
+    with pytest.raises(
+        MissingRunError,
+        match=r"^controller 'paper': .* no zero-delay column and no 1 ms row \(periods 2, 5 ms",
+    ) as error:
+        custom.largest_stable("paper")
+    assert "\n" not in str(error.value)

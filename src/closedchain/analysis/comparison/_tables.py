@@ -223,14 +223,29 @@ class Comparison:
         Returns
         -------
         period, delay : float or None
-            s; None where no cell of that line is stable.
+            s; None where no cell of that line is stable (both None where nothing ran on the
+            circle).
 
         Raises
         ------
-        ValueError
-            The map has no zero-delay column or no 1 ms row.
+        MissingRunError
+            The map has no zero-delay column or no 1 ms row (periods matched to rounding,
+            :func:`math.isclose`; delays within 1e-12 s of zero); :meth:`stability`'s.
         """
         periods, delays, grid = self.stability(controller)
-        no_delay = [p for i, p in enumerate(periods) if grid[i, delays.index(0.0)]]
-        at_1ms = [d for j, d in enumerate(delays) if grid[periods.index(1e-3), j]]
+        if not periods:  # nothing run on the circle (a report's line of "-")
+            return None, None
+        zero = [j for j, d in enumerate(delays) if math.isclose(d, 0.0, abs_tol=1e-12)]  # << any delay run
+        one_ms = [i for i, p in enumerate(periods) if math.isclose(p, 1e-3)]  # as find() matches
+        missing = [
+            line for line, found in (("no zero-delay column", zero), ("no 1 ms row", one_ms)) if not found
+        ]
+        if missing:
+            raise MissingRunError(
+                f"controller {controller!r}: its stability map on the circle has {' and '.join(missing)} "
+                f"(periods {', '.join(f'{1e3 * p:g}' for p in periods)} ms; delays "
+                f"{', '.join(f'{1e3 * d:g}' for d in delays)} ms)"
+            )
+        no_delay = [p for i, p in enumerate(periods) if grid[i, zero].any()]
+        at_1ms = [d for j, d in enumerate(delays) if grid[one_ms, j].any()]
         return (max(no_delay) if no_delay else None, max(at_1ms) if at_1ms else None)
