@@ -743,3 +743,63 @@ def test_each_general_baseline_drives_the_box(name):
         # one held period later (drift ~ |dD/dt tau| h)
         assert force_error.max() <= 5.0 + 0.05
         assert controller.stats.summary()["solves"] >= 301
+
+
+def test_qp_without_a_band_reports_an_infeasible_solve(monkeypatch):
+    """force_tolerance=None and a solver that finds nothing (the motion softened too): the
+    controller's own error, naming the limits and that there was no band (not a TypeError
+    from the band's bounds, None without a band)."""
+    from closedchain.control.baselines.optimal import InfeasibleLoadDistributionError
+
+    t, x = NEAR_PATH[0]
+    controller = OptimalLoadController(MODEL, CIRCLE, force_tolerance=None, torque_limit=50.0)
+    a_matrix, d_matrix, rhs = _qp_data(controller, t, x)
+    monkeypatch.setattr(OptimalLoadController, "_solve_once", lambda self, *args, **options: None)
+    with pytest.raises(InfeasibleLoadDistributionError, match=r"t = 0 s: .*50.* N m.*no internal-force band"):
+        controller.solve(t, a_matrix, rhs, d_matrix)
+
+
+def test_uses_torque_limit_refuses_an_unknown_name_in_one_line():
+    from closedchain.control.baselines import uses_torque_limit
+
+    with pytest.raises(ParameterError, match=r"^controller = 'pid': expected one of paper, .*lqr$"):
+        uses_torque_limit("pid")
+
+
+@pytest.mark.parametrize("reported", [None, float("nan")])
+def test_qp_times_the_solver_itself_when_it_reports_no_time(monkeypatch, reported):
+    """A back-end that reports no solve time (None) or NaN: the recorded solver time is the
+    wall time around its call, finite, positive and within the whole call's time (never a
+    NaN median in a results file)."""
+    import qpsolvers
+
+    solve_problem = qpsolvers.solve_problem
+
+    def silent(problem, solver, **options):
+        solution = solve_problem(problem, solver=solver, **options)
+        solution.solve_time = reported
+        return solution
+
+    monkeypatch.setattr(qpsolvers, "solve_problem", silent)
+    t, x = NEAR_PATH[0]
+    controller = OptimalLoadController(MODEL, CIRCLE)
+    controller.evaluate(t, x)
+    solve, call = np.array(controller.stats.solve_time), np.array(controller.stats.call_time)
+    assert solve.size == 1 and np.all(np.isfinite(solve)) and np.all(solve > 0) and np.all(solve <= call)
+    assert all(np.isfinite(v) for v in controller.stats.summary().values())
+
+
+@pytest.mark.parametrize("part, name", [("D", "D"), ("offset", "d0")])
+def test_qp_names_a_non_finite_internal_force_map_not_the_condition_number(monkeypatch, part, name):
+    """A well-conditioned A (cond(A W^-1/2) = 4.1 here) but D or d0 not finite: the error says
+    which, not "cond(A) = ... > limit" (false here)."""
+    t, x = NEAR_PATH[0]
+    controller = OptimalLoadController(MODEL, CIRCLE)
+    values = controller.channel_map.values(x)
+    spoiled = values._replace(**{part: np.full_like(getattr(values, part), np.nan)})
+    monkeypatch.setattr(type(controller.channel_map), "values", lambda self, state: spoiled)
+    with pytest.raises(
+        SingularConfigurationError, match=rf"t = 0 s: {name} is not finite at theta = "
+    ) as error:
+        controller.evaluate(t, x)
+    assert "cond(" not in str(error.value)

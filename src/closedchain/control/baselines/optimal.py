@@ -38,15 +38,14 @@ The solver's own time and the whole call's time per sample are recorded in
 
 from __future__ import annotations
 
-import time
-import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from ...errors import ClosedChainError, MissingDependencyError, ParameterError
+from ...errors import ClosedChainError, MissingDependencyError, ParameterError, SingularConfigurationError
 from ..controller import ControlOutput
 from ._common import PAPER_TORQUE_LIMIT, ComputedTorqueBase, condition_number, raise_singular, torque_limits
+from ._qp_solve import _qpsolvers, solve_timed
 from .computed_torque import torque_weights
 
 __all__ = [
@@ -68,16 +67,6 @@ class InfeasibleLoadDistributionError(ClosedChainError, RuntimeError):
     """No torques within the limits keep the interaction force in its band."""
 
 
-def _qpsolvers():
-    try:
-        import qpsolvers
-    except ImportError as error:  # pragma: no cover - depends on the installation
-        raise MissingDependencyError(
-            "the optimal load distribution needs qpsolvers and a QP solver: pip install 'qpsolvers[quadprog]'"
-        ) from error
-    return qpsolvers
-
-
 @dataclass
 class SolverStats:
     """Per-sample QP timings (mutable; the controller itself is frozen).
@@ -85,7 +74,8 @@ class SolverStats:
     Attributes
     ----------
     solve_time : list of float
-        s, the solver's own time per solve (qpsolvers' ``Solution.solve_time``, else NaN).
+        s, the solver's own time per solve: qpsolvers' ``Solution.solve_time``, or where
+        the back-end reports none (or NaN) the wall time of its ``solve_problem`` call.
     call_time : list of float
         s, the whole call (problem set-up and qpsolvers' checks included).
     relaxed : int
@@ -312,7 +302,8 @@ class OptimalLoadController(ComputedTorqueBase):
         Raises
         ------
         InfeasibleLoadDistributionError
-            No torques within the limits keep the internal force in its band (even softened).
+            No torques within the limits keep the internal force in its band (even softened);
+            without a band (``force_tolerance=None``), the solver found no solution.
         """
         low, high = self.band(t)
         if low is not None and offset is not None:
@@ -322,18 +313,20 @@ class OptimalLoadController(ComputedTorqueBase):
             self.stats.relaxed += 1
             tau = self._solve_once(a_matrix, rhs, d_matrix, low, high, soft=True)
             if tau is None:
-                shift = 0.0 if offset is None else offset
+                low, high = self.band(t)  # limits alone always hold: without a band, the solver failed
                 raise InfeasibleLoadDistributionError(
-                    f"t = {t:.6g} s: no torques within +/-{self.torque_limit} N m keep the "
-                    f"internal force in [{low + shift}, {high + shift}]"
+                    f"t = {t:.6g} s: no torques within +/-{self.torque_limit} N m "
+                    + (
+                        f"keep the internal force in [{low}, {high}]"
+                        if low is not None
+                        else f"found by {self.solver} (no internal-force band; the motion softened)"
+                    )
                 )
         return tau[: a_matrix.shape[1]]
 
     def _solve_once(self, a_matrix, rhs, d_matrix, low, high, *, soft):
-        qpsolvers = _qpsolvers()
-        start = time.perf_counter()
-        problem = qpsolvers.Problem(
-            *load_distribution_qp(
+        return solve_timed(
+            lambda: load_distribution_qp(
                 a_matrix,
                 rhs,
                 d_matrix,
@@ -343,16 +336,10 @@ class OptimalLoadController(ComputedTorqueBase):
                 weights=self.torque_weights,
                 objective=self.objective,
                 soft_motion=soft,
-            )
+            ),
+            self.solver,
+            self.stats,
         )
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            solution = qpsolvers.solve_problem(problem, solver=self.solver)
-        self.stats.call_time.append(time.perf_counter() - start)
-        self.stats.solve_time.append(float(getattr(solution, "solve_time", np.nan)))
-        if not solution.found or solution.x is None or not np.all(np.isfinite(solution.x)):
-            return None
-        return np.asarray(solution.x, float)
 
     def evaluate(self, t: float, x) -> ControlOutput:
         """Torques (n_q,) N m at time ``t`` (s) and state ``x`` (3 n_q,) (rad, rad/s, N m).
@@ -377,12 +364,15 @@ class OptimalLoadController(ComputedTorqueBase):
         x = self._state(x)
         values = self.channel_map.values(x)
         cond = condition_number(values.A / np.sqrt(np.asarray(self.torque_weights)))
-        if (
-            not cond < self.cond_limit
-            or not np.all(np.isfinite(values.D))
-            or not np.all(np.isfinite(values.offset))
-        ):
+        if not cond < self.cond_limit:
             raise_singular(t, "A", cond, self.cond_limit, self._joints(x))
+        for what, part in (("D", values.D), ("d0", values.offset)):
+            if not np.all(np.isfinite(part)):
+                raise SingularConfigurationError(
+                    f"t = {t:.6g} s: {what} is not finite at theta = "
+                    f"({', '.join(f'{a:.6g}' for a in self._joints(x))}) rad (the internal-force map "
+                    "fails there)"
+                )
         reference = self.reference.sample(t)
         rhs = self.acceleration_command(reference, values) - values.B
         tau = self.solve(t, values.A, rhs, values.D, values.offset)
