@@ -18,8 +18,9 @@ time; ``common.py``'s machine information and the load average are recorded):
   process, end to end (Python start, imports, the sweep, sweep.csv, summary.json,
   the figures and the report): its wall time, and its CPU time with its children's
   (the workers: steadier than wall time on a shared machine), with the default
-  ``--scheduler threads`` and, as the baseline, ``--scheduler local`` (the Dask cluster
-  of worker processes that was the default), alternating.
+  ``--scheduler processes`` and, as the baselines, ``--scheduler threads`` (the default
+  before it) and ``--scheduler local`` (the Dask cluster of worker processes, the default
+  before that), alternating.
 
 ``--only cli`` (a comma list of ``in_process``, ``local_cluster``, ``split``, ``cli``)
 runs only those entries (the others are left out of the JSON).
@@ -184,17 +185,19 @@ def main() -> None:
         results["local_cluster_rollouts_only_s"] = rollouts
         results["parallel_efficiency"] = (summary / args.n_serial * args.n) / (args.workers * rollouts)
     if "cli" in only:
-        # the default (threads) against the local Dask cluster it replaced as the default
-        timed = _cli(args.n, args.workers, args.repeat, ("threads", "local"))
-        wall, cpu, walls = timed["threads"]
+        # the default (forked processes) against the threads it replaced as the default
+        # and the local Dask cluster before them
+        timed = _cli(args.n, args.workers, args.repeat, ("processes", "threads", "local"))
+        wall, cpu, walls = timed["processes"]
         results["cli_end_to_end_s"] = wall
         results["cli_cpu_s (with the workers')"] = cpu
         results["cli_end_to_end_each_s"] = walls
-        wall, cpu, walls = timed["local"]
-        results["cli_local_cluster_end_to_end_s (baseline)"] = wall
-        results["cli_local_cluster_cpu_s (baseline)"] = cpu
-        results["cli_local_cluster_end_to_end_each_s"] = walls
-        results["cli_speedup_over_local_cluster"] = wall / timed["threads"][0]
+        for name, label in (("threads", "threads"), ("local", "local_cluster")):
+            wall, cpu, walls = timed[name]
+            results[f"cli_{label}_end_to_end_s (baseline)"] = wall
+            results[f"cli_{label}_cpu_s (baseline)"] = cpu
+            results[f"cli_{label}_end_to_end_each_s"] = walls
+            results[f"cli_speedup_over_{label}"] = wall / timed["processes"][0]
     results["load_average_after"] = os.getloadavg()
     results["target_s"] = 8.0
     results["before_this_port"] = {

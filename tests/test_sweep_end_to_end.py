@@ -20,7 +20,14 @@ from importlib import resources
 import pytest
 
 from closedchain.analysis import scenario as scenario_module
-from closedchain.analysis.sweep import parse_sweep, run_chunk, run_sweep, summarize, warm_sweep
+from closedchain.analysis.sweep import (
+    parse_sweep,
+    run_chunk,
+    run_sweep,
+    scheduler_used,
+    summarize,
+    warm_sweep,
+)
 from closedchain.analysis.sweep_engine import _Engine, run_one
 from closedchain.interfaces import sweep_plots
 from closedchain.interfaces.sweep_cli import add_sweep_parser, run_sweep_command
@@ -49,8 +56,9 @@ def _args(*argv):
     return parser.parse_args(["sweep", *map(str, argv)])
 
 
-def test_threads_and_the_local_cluster_write_the_in_process_files(tmp_path, monkeypatch):
-    """The whole command in threads and on the local cluster against ``--scheduler none``:
+def test_processes_threads_and_the_local_cluster_write_the_in_process_files(tmp_path, monkeypatch):
+    """The whole command in forked processes, in threads and on the local cluster against
+    ``--scheduler none``:
     the same sweep.csv, byte for byte, the same summary.json but for the wall time and the
     scheduler's name, and both figures; in threads and in process the command has no thread
     of its own left when the second figure's child would be forked (the pool's threads
@@ -66,10 +74,11 @@ def test_threads_and_the_local_cluster_write_the_in_process_files(tmp_path, monk
         return real_fork(*args)
 
     monkeypatch.setattr(sweep_plots, "_fork", fork)
-    folders = {}
-    for scheduler in ("none", "threads", "local"):
+    folders, used = {}, {}
+    for scheduler in ("none", "processes", "threads", "local"):
         current = scheduler
         threads_before[scheduler] = threading.active_count()  # other tests' may still run
+        used[scheduler] = scheduler_used(scheduler)  # "threads" if another test left one
         folders[scheduler] = tmp_path / scheduler
         assert (
             run_sweep_command(
@@ -95,16 +104,16 @@ def test_threads_and_the_local_cluster_write_the_in_process_files(tmp_path, monk
 
     def summary(folder):
         data = json.loads((folder / "summary.json").read_text())
-        assert data.pop("scheduler") == folder.name
+        assert data.pop("scheduler") == used[folder.name]
         data.pop("wall_time_s")
         return data
 
-    for other in (folders["threads"], folders["local"]):
+    for other in (folders["processes"], folders["threads"], folders["local"]):
         assert (here / "sweep.csv").read_bytes() == (other / "sweep.csv").read_bytes()
         assert summary(here) == summary(other)
         for name in ("sweep.png", "sensitivity.png"):
             assert (other / "figures" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    for scheduler in ("none", "threads"):  # the command left no thread of its own running
+    for scheduler in ("none", "processes", "threads"):  # the command left no thread of its own
         assert threads_at_fork[scheduler] <= threads_before[scheduler], (threads_at_fork, threads_before)
 
 

@@ -64,6 +64,8 @@ class _Engine:
     _tables: dict = field(default_factory=dict)
     _plants: dict = field(default_factory=dict)
     _gains: dict = field(default_factory=dict)
+    #: per thread: {(layout, period, delay, samples): _RunInputs} (:meth:`run_inputs`)
+    _local: threading.local = field(default_factory=threading.local, repr=False)
 
     def __post_init__(self):
         scenario = self.scenario
@@ -229,12 +231,43 @@ class _Engine:
         return self._tables[key]
 
     def references(self, period: float, samples: int, force) -> np.ndarray:
-        """The reference table with the run's constant internal set-point ``force``."""
-        references = self.table(period, samples)[0].copy()
+        """The reference table with the run's constant internal set-point ``force`` (a new
+        array)."""
+        return self._with_force(self.table(period, samples)[0].copy(), force)
+
+    def _with_force(self, references: np.ndarray, force) -> np.ndarray:
+        """``references`` with its internal set-point columns ``force`` and their rates 0
+        (in place)."""
         start = 4 * len(self.system.third_order)
         references[:, start : start + len(force)] = force
         references[:, start + len(force) : start + 2 * len(force)] = 0.0
         return references
+
+    def run_inputs(self, layout: StepLayout, period: float, delay: float, samples: int) -> "_RunInputs":
+        """This THREAD's reusable summary-call inputs of runs of ``samples`` at ``period``
+        (s) with input ``delay`` (s) under ``layout``: the reference table and p, made once
+        and refilled by each run (:meth:`_RunInputs.references_for`,
+        :meth:`_RunInputs.parameters_for`), so a run copies neither table (~0.1 ms)."""
+        cache = self._local.__dict__.setdefault("inputs", {})
+        key = (layout, period, delay, samples)
+        inputs = cache.get(key)
+        if inputs is None:
+            if len(cache) >= 16:
+                cache.clear()
+            references = self.table(period, samples)[0].copy()
+            remainder = delay_periods(delay, period)[1] if delay else 0.0
+            rigid = layout.rigid
+            parameters = layout.parameters_of(
+                1.0,
+                period,
+                None,
+                len(references),
+                gains=self.gains(period, delay),
+                remainder=remainder,
+                inertia=1.0 if rigid else None,
+            )
+            inputs = cache[key] = _RunInputs(self, layout, references, parameters)
+        return inputs
 
     def reference_plant(self, mass: float, inertia: float | None = None) -> ReducedPlant:
         """The numeric plant with object mass ``mass`` (kg) and, where given, inertia
@@ -254,6 +287,28 @@ class _Engine:
             force_setpoint=ConstantForce(tuple(map(float, force))),
             internal_forces=self.system.internal_forces,
         )
+
+
+@dataclass(frozen=True)
+class _RunInputs:
+    """One thread's summary-call inputs for one (layout, period, delay, run length), refilled
+    run after run: the reference table (samples, reference size) and p (samples,
+    parameters) of :class:`~closedchain.simulation.compiled_step.StepLayout`. Valid until
+    the thread's next run: a call reads them and keeps nothing."""
+
+    engine: _Engine
+    layout: StepLayout
+    references: np.ndarray
+    parameters: np.ndarray
+
+    def references_for(self, force) -> np.ndarray:
+        """The table with the run's internal set-point ``force`` (N; in place)."""
+        return self.engine._with_force(self.references, force)
+
+    def parameters_for(self, mass: float, noise, inertia: float | None) -> np.ndarray:
+        """p with the run's ``mass`` (kg), ``noise`` (samples, 2 n_q) and ``inertia``
+        (kg m^2 or None; in place)."""
+        return self.layout.set_run(self.parameters, mass, noise, inertia)
 
 
 _ENGINES: dict = {}

@@ -22,7 +22,36 @@ from typing import Callable, Sequence
 from ..errors import Interrupted, is_interrupt
 from .sweep_engine import run_chunk
 
-__all__ = ["run_threads"]
+__all__ = ["run_serial", "run_threads"]
+
+
+def run_serial(
+    scenario,
+    spec,
+    seed: int,
+    parts: Sequence[range],
+    n: int,
+    progress: Callable[[int, int], None] | None,
+    warm_state: Callable[[], object],
+) -> list[dict]:
+    """Rows of the runs of ``parts`` in this thread, after ``warm_state()``;
+    ``progress(done, n)`` after each part; Ctrl-C raises
+    :class:`~closedchain.errors.Interrupted` with the rows finished before it."""
+    rows: list[dict] = []
+    try:
+        warm_state()
+        if progress is not None:
+            progress(0, n)
+        for part in parts:
+            rows.extend(run_chunk(scenario, spec, seed, part))
+            if progress is not None:
+                progress(len(rows), n)
+    except (KeyboardInterrupt, SystemError, RuntimeError) as error:
+        if not is_interrupt(error):
+            raise
+        raise Interrupted(sorted(rows, key=lambda row: row["run"]), n) from None
+    return rows
+
 
 #: Seconds the main thread waits on the chunks between looks (progress, Ctrl-C).
 _POLL_S = 0.1

@@ -38,9 +38,10 @@ from typing import Callable, Iterable
 
 import numpy as np
 
-from ..errors import ConfigError, Interrupted, ParameterError, is_interrupt
+from ..errors import ConfigError, ParameterError
 from ._sweep_dask import LOCAL_CLUSTER_CONFIG, run_dask
-from ._sweep_threads import run_threads
+from ._sweep_processes import run_processes, scheduler_used
+from ._sweep_threads import run_serial, run_threads
 from .path_checks import check_path, check_start
 from .scenario import Scenario
 from .sweep_engine import run_chunk, run_one, warm
@@ -80,6 +81,7 @@ __all__ = [
     "run_one",
     "run_sweep",
     "sample_run",
+    "scheduler_used",
     "sensitivity",
     "summarize",
     "warm_sweep",
@@ -127,7 +129,7 @@ def run_sweep(
     n: int,
     *,
     seed: int = 0,
-    scheduler: str | None = "threads",
+    scheduler: str | None = "processes",
     workers: int | None = None,
     chunk_size: int = DEFAULT_CHUNK,
     progress: Callable[[int, int], None] | None = None,
@@ -142,9 +144,11 @@ def run_sweep(
     n, seed : int
         Runs, 1 to ``MAX_RUNS`` (1e8); the seed, >= 0.
     scheduler : str or None
-        "threads" (the default: ``workers`` threads of this process, which run the
-        compiled rollouts in parallel, as the rollout releases the GIL, and start
-        nothing: :mod:`._sweep_threads`), "none" or None (in this process, one thread),
+        "processes" (the default: ``workers`` processes forked from this one after the
+        warm-up, :mod:`._sweep_processes`; "threads" where forking is not safe, see
+        :func:`scheduler_used`), "threads" (``workers`` threads of this process, which
+        run the compiled rollouts in parallel, as the rollout releases the GIL:
+        :mod:`._sweep_threads`), "none" or None (in this process, one thread),
         "local" (a new Dask LocalCluster of ``workers`` single-threaded processes) or
         the address of an existing Dask scheduler ("tcp://host:8786").
     workers : int or None
@@ -178,28 +182,14 @@ def run_sweep(
     if spec.initial_position.kind == "constant":
         check_start(scenario, spec.initial_position.args[0])
     parts = chunks(n, chunk_size)
-    rows: list[dict] = []
+    job = (scenario, spec, seed, parts, n)
     if scheduler in (None, "none"):
-        try:
-            warm_sweep(scenario, spec)
-            if progress is not None:
-                progress(0, n)
-            for part in parts:
-                rows.extend(run_chunk(scenario, spec, seed, part))
-                if progress is not None:
-                    progress(len(rows), n)
-        except (KeyboardInterrupt, SystemError, RuntimeError) as error:
-            if not is_interrupt(error):
-                raise
-            raise Interrupted(sorted(rows, key=lambda row: row["run"]), n) from None
-    elif scheduler == "threads":
-        rows = run_threads(
-            scenario, spec, seed, parts, n, workers, progress, lambda: warm_sweep(scenario, spec)
-        )
+        rows = run_serial(*job, progress, lambda: warm_sweep(scenario, spec))
+    elif scheduler in ("processes", "threads"):
+        run = run_processes if scheduler == "processes" else run_threads
+        rows = run(*job, workers, progress, lambda: warm_sweep(scenario, spec))
     else:
-        rows = run_dask(
-            scenario, spec, seed, parts, n, scheduler, workers, progress, lambda: warm_sweep(scenario, spec)
-        )
+        rows = run_dask(*job, scheduler, workers, progress, lambda: warm_sweep(scenario, spec))
     rows.sort(key=lambda row: row["run"])
     return rows
 

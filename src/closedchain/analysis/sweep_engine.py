@@ -42,7 +42,6 @@ from ..errors import ClosedChainError
 from ..simulation.compiled_checks import check_rollout
 from ..simulation.limits import Criterion
 from ..simulation.result import force_error, tracking_error
-from ..simulation.simulate import delay_periods
 from ._sweep_engine import _Engine, _engine, _judge_tolerances, _numpy_metrics, _row, _warm
 from .scenario import Scenario
 from .sweep_spec import SweepSpec, sample_run
@@ -95,7 +94,8 @@ def run_one(
     period, delay = params.control_period, params.input_delay
     layout = engine.layout_for(period, delay)
     _, desired, windows, refused = engine.table(period, params.samples)
-    references = engine.references(period, params.samples, params.force_setpoint)
+    inputs = engine.run_inputs(layout, period, delay, params.samples)  # this thread's, refilled
+    references = inputs.references_for(params.force_setpoint)
     samples = len(references)
     try:  # the start: as simulate() checks it
         x0 = engine.initial_state(
@@ -109,15 +109,7 @@ def run_one(
             criterion=Criterion.of_error(error).value,
         )
         return row
-    p = layout.parameters_of(
-        params.object_mass,
-        period,
-        params.noise[:samples],
-        samples,
-        gains=engine.gains(period, delay),
-        remainder=delay_periods(delay, period)[1] if delay else 0.0,
-        inertia=params.object_inertia,
-    )
+    p = inputs.parameters_for(params.object_mass, params.noise[:samples], params.object_inertia)
     limits = scenario.limits
     if not (full_outputs or refused is not None):
         final = engine.summary(layout)(initial_accumulator(x0), references, desired, p, windows)

@@ -16,11 +16,11 @@ Writes, all-or-nothing (see :func:`.output.staged_output`):
   sampled parameters and the strongest dependences (see :mod:`.sweep_plots`);
 * ``DIR/sweep.md``: a short report.
 
-``--scheduler``: "threads" (default: one thread of this process per core; the compiled
-rollout releases the GIL, so they run in parallel and nothing is started or pickled),
-"local" (a Dask LocalCluster, one single-threaded worker process per core), "none" (in
-this process, one thread) or the address of an existing Dask scheduler (the way beyond
-one machine). The same ``--seed`` gives the same rows on any of them.
+``--scheduler``: "processes" (default: one per core, forked once the rollouts are built;
+threads where fork is unsafe), "threads" (one per core), "local" (a Dask LocalCluster),
+"none" (this thread) or a Dask scheduler's address (beyond one machine): see
+:func:`~closedchain.analysis.sweep.run_sweep`. The same ``--seed`` gives the same rows on
+any of them; summary.json and the report name the one that ran.
 ``--force`` replaces an existing ``--out`` whole; ``--workers`` beyond the CPU cores is
 capped, with a note. Exit status: 0 no run failed (runs out of tolerance are counted in the
 report: a sweep studies them), 1 some runs failed (listed), 2 bad
@@ -61,7 +61,7 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
     Returns
     -------
     argparse.ArgumentParser
-        The ``sweep`` parser (its ``--scheduler`` defaults to "threads").
+        The ``sweep`` parser (its ``--scheduler`` defaults to "processes").
     """
     sweep = subparsers.add_parser("sweep", help="Monte Carlo sweep of a scenario file with a [sweep] table")
     sweep.add_argument("config", type=Path, help="scenario file (TOML) with a [sweep] table")
@@ -75,10 +75,11 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
     sweep.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     sweep.add_argument(
         "--scheduler",
-        default="threads",
-        help="'threads' (default: threads of this process, one per core), 'local' (a local "
-        "Dask cluster, one worker process per core), 'none' (in this process, one thread) or "
-        "a Dask scheduler address",
+        default="processes",
+        help="'processes' (default: processes forked from this one, one per core; threads "
+        "where fork is unsafe), 'threads' (threads of this process, one per core), 'local' "
+        "(a local Dask cluster, one worker process per core), 'none' (in this process, one "
+        "thread) or a Dask scheduler address",
     )
     sweep.add_argument(
         "--workers",
@@ -186,7 +187,7 @@ def _report(name: str, summary: dict, args, elapsed: float, names: dict) -> str:
     lines = [
         f"# Monte Carlo sweep: {name}",
         "",
-        f"{summary['runs']} rollouts, seed {args.seed}, scheduler `{args.scheduler}`, "
+        f"{summary['runs']} rollouts, seed {args.seed}, scheduler `{summary['scheduler']}`, "
         f"{elapsed:.1f} s wall time.",
         "",
         f"Failure rate: {100 * summary['failure_rate']:.2f} % ({summary['failures']} runs"
@@ -251,7 +252,7 @@ def _write_table(folder: Path, table: str, rows: list[dict], names: dict) -> Non
 def _interrupted(args, interrupt: Interrupted, scenario, table: str, force: bool, elapsed: float) -> int:
     """Ctrl-C: the finished runs' rows and their summary (``interrupted``, ``runs_planned``)
     written (no figures or report: they describe every run), one line, exit status 130."""
-    from ..analysis.sweep import columns, summarize
+    from ..analysis.sweep import columns, scheduler_used, summarize
 
     interrupts.clear()
     rows, total = interrupt.finished, interrupt.total
@@ -268,7 +269,7 @@ def _interrupted(args, interrupt: Interrupted, scenario, table: str, force: bool
                         "interrupted": True,
                         "runs_planned": total,
                         "seed": args.seed,
-                        "scheduler": args.scheduler,
+                        "scheduler": scheduler_used(args.scheduler),
                         "wall_time_s": elapsed,
                         "columns": names,
                         "scenario": scenario_json(scenario),
@@ -308,7 +309,7 @@ def run_sweep_command(args) -> int:
     ClosedChainError
         :func:`~closedchain.analysis.sweep.run_sweep`'s (a path the chain cannot follow).
     """
-    from ..analysis.sweep import columns, load_sweep, run_sweep, summarize
+    from ..analysis.sweep import columns, load_sweep, run_sweep, scheduler_used, summarize
     from tqdm import tqdm
 
     from .sweep_plots import sweep_figures
@@ -319,7 +320,7 @@ def run_sweep_command(args) -> int:
     workers = getattr(args, "workers", None)
     if not isinstance(args.scheduler, str) or not args.scheduler:
         raise ConfigError(
-            f"--scheduler {args.scheduler!r}: expected 'threads', 'local', 'none' or an address"
+            f"--scheduler {args.scheduler!r}: expected 'processes', 'threads', 'local', 'none' or an address"
         )
     force = getattr(args, "force", False)
     check_output(args.out, force=force)
@@ -329,6 +330,7 @@ def run_sweep_command(args) -> int:
     if table == "parquet":
         _pyarrow()  # before the sweep, not after it
     scenario, spec = load_sweep(args.config)
+    used = scheduler_used(args.scheduler)  # "threads" for "processes" where fork is unsafe
     start = time.perf_counter()
 
     class Bar(tqdm):
@@ -362,7 +364,7 @@ def run_sweep_command(args) -> int:
     except Interrupted as interrupt:
         return _interrupted(args, interrupt, scenario, table, force, time.perf_counter() - start)
     elapsed = time.perf_counter() - start
-    summary = summarize(rows)
+    summary = {**summarize(rows), "scheduler": used}
     names = columns(scenario)
     with (
         staged_output(args.out, force=force) as folder,
@@ -375,7 +377,6 @@ def run_sweep_command(args) -> int:
                 {
                     **summary,
                     "seed": args.seed,
-                    "scheduler": args.scheduler,
                     "wall_time_s": elapsed,
                     "columns": names,
                     "scenario": scenario_json(scenario),

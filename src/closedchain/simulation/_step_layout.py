@@ -245,15 +245,7 @@ class StepLayout:
         action's; (samples, ·) for gains that change per sample), the input delay's
         ``remainder`` (s, in [0, period)) and the object's ``inertia`` (kg m^2; required
         for a rigid object, None for a point mass)."""
-        if self.rigid != (inertia is not None):
-            raise ParameterError(
-                f"inertia = {inertia!r}: expected "
-                + (
-                    "the rigid object's inertia (kg m^2)"
-                    if self.rigid
-                    else "None (the object is a point mass)"
-                )
-            )
+        self._check_inertia(inertia)
         gains = gain_vector(gains) if hasattr(gains, "k0") else np.asarray(gains, float)
         if gains.shape[-1] != self.gains.stop - self.gains.start:
             raise ParameterError(
@@ -263,9 +255,30 @@ class StepLayout:
                 "motion channel with integral action)"
             )
         p = np.zeros((samples, self.parameters))
-        p[:, 0], p[:, 1], p[:, self.gains], p[:, self.remainder] = mass, period, gains, remainder
+        p[:, 1], p[:, self.gains], p[:, self.remainder] = period, gains, remainder
+        return self.set_run(p, mass, noise, inertia)
+
+    def set_run(self, p: np.ndarray, mass: float, noise=None, inertia: float | None = None) -> np.ndarray:
+        """``p`` (samples, parameters) with a run's own columns written in place: the
+        object ``mass`` (kg), the measurement ``noise`` ((samples, 2 n_q) or (2 n_q,);
+        None leaves the columns as they are) and a rigid object's ``inertia`` (kg m^2);
+        returns ``p``. (:meth:`parameters_of` makes p with it; a sweep refills one p per
+        thread with it, run after run.)"""
+        self._check_inertia(inertia)
+        p[:, 0] = mass
         if self.rigid:
             p[:, self.inertia] = inertia
         if noise is not None:
             p[:, self.noise] = noise
         return p
+
+    def _check_inertia(self, inertia) -> None:
+        if self.rigid != (inertia is not None):
+            raise ParameterError(
+                f"inertia = {inertia!r}: expected "
+                + (
+                    "the rigid object's inertia (kg m^2)"
+                    if self.rigid
+                    else "None (the object is a point mass)"
+                )
+            )

@@ -1,0 +1,153 @@
+"""The sweep in forked processes (``scheduler="processes"``, the default): the rows of the
+in-process sweep, errors and Ctrl-C as in threads, and threads where forking is unsafe.
+
+The compiled libraries are built as in test_sweep.py (``-O0`` and a fresh cache unless the
+environment chooses).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import threading
+import time
+import tomllib
+from importlib import resources
+
+import pytest
+
+from closedchain.analysis import _sweep_processes
+from closedchain.analysis._sweep_threads import PIECE
+from closedchain.analysis.sweep import parse_sweep, run_chunk, run_sweep, scheduler_used
+from closedchain.errors import Interrupted
+
+from _compile_env import compile_settings  # noqa: F401  (autouse: -O0, shared cache)
+
+SWEEP_LINE = resources.files("closedchain") / "scenarios" / "sweep_line.toml"
+
+pytestmark = pytest.mark.skipif(not _sweep_processes.fork_safe(), reason="fork is unsafe here")
+
+
+def _scenario(duration: float = 0.2, *, sweep: dict | None = None, end=None):
+    """sweep_line.toml with a shorter run, another [sweep] table and another line end."""
+    document = tomllib.loads(SWEEP_LINE.read_text())
+    document["simulation"]["duration"] = duration
+    if sweep is not None:
+        document["sweep"] = sweep
+    if end is not None:
+        document["trajectory"]["end"] = end
+    return parse_sweep(document, source="processes")
+
+
+def _same(a: dict, b: dict) -> bool:
+    return a.keys() == b.keys() and all(
+        a[k] == b[k] or (isinstance(a[k], float) and math.isnan(a[k]) and math.isnan(b[k])) for k in a
+    )
+
+
+def _tag_pid(monkeypatch):
+    """run_chunk as the workers (and threads) call it, each row tagged with the pid that made it (the
+    forked workers inherit the patched module)."""
+    from closedchain.analysis import _sweep_threads
+
+    real = _sweep_processes.run_chunk
+
+    def chunk(*args, **kwargs):
+        return [{**row, "pid": os.getpid()} for row in real(*args, **kwargs)]
+
+    for module in (_sweep_processes, _sweep_threads):
+        monkeypatch.setattr(module, "run_chunk", chunk)
+
+
+def test_processes_give_the_in_process_rows(monkeypatch):
+    """Two forked workers give the rows of the in-process sweep, in order, none of them made
+    in this process; also where every run is flagged and re-run in full (the line leaves
+    the workspace), which builds the full rollout and the controller in each worker."""
+    scenario, spec = _scenario()
+    here = run_sweep(scenario, spec, 12, seed=11, scheduler="none", chunk_size=5)
+    _tag_pid(monkeypatch)
+    forked = run_sweep(scenario, spec, 12, seed=11, scheduler="processes", workers=2, chunk_size=3)
+    assert [row["run"] for row in forked] == list(range(12))
+    assert os.getpid() not in {row.pop("pid") for row in forked}
+    assert all(_same(a, b) for a, b in zip(here, forked))
+
+    # the line leaves the workspace (run_sweep would refuse the path up front: the private
+    # entry); the test_sweep.py threads test's failing sweep, 791 samples to the failure
+    failing, failing_spec = _scenario(
+        1.0, sweep={"object_mass": 10.0, "control_period": 0.001}, end=[2.5, 0.1]
+    )
+    parts = [range(i, i + 1) for i in range(4)]
+    rows = sorted(
+        _sweep_processes.run_processes(failing, failing_spec, 0, parts, 4, 2, None, lambda: None),
+        key=lambda row: row["run"],
+    )
+    assert os.getpid() not in {row.pop("pid") for row in rows}
+    expected = run_chunk(failing, failing_spec, 0, range(4))
+    assert all(row["status"] == "failed" and row["samples"] == 791 for row in rows), rows
+    assert all(_same(a, b) for a, b in zip(expected, rows))
+
+
+def test_an_error_in_a_worker_is_raised_in_the_caller(monkeypatch):
+    """An error in one worker's piece is raised here (pickled back), not turned into rows,
+    and the pool is gone afterwards (no worker process left)."""
+    import multiprocessing
+
+    scenario, spec = _scenario()
+    real = _sweep_processes.run_chunk
+
+    def chunk(scenario, spec, seed, part):
+        if part.start == 3:
+            raise ValueError("boom in piece 3")
+        return real(scenario, spec, seed, part)
+
+    monkeypatch.setattr(_sweep_processes, "run_chunk", chunk)
+    with pytest.raises(ValueError, match="boom in piece 3"):
+        run_sweep(scenario, spec, 12, seed=1, scheduler="processes", workers=2, chunk_size=3)
+    assert multiprocessing.active_children() == []
+
+
+def test_a_ctrl_c_keeps_every_finished_row_and_stops_the_workers(monkeypatch):
+    """A Ctrl-C (here raised by the progress callback once a piece is in) stops handing out
+    pieces, lets the running ones finish and keeps every row they finished; no worker is
+    left (a stub stands for the runs: 2 ms each)."""
+    import multiprocessing
+
+    def chunk(scenario, spec, seed, piece):
+        rows = []
+        for i in piece:
+            time.sleep(0.002)
+            rows.append({"run": i})
+        return rows
+
+    def progress(done, total):
+        if done:
+            raise KeyboardInterrupt
+
+    monkeypatch.setattr(_sweep_processes, "run_chunk", chunk)
+    with pytest.raises(Interrupted) as interrupted:
+        _sweep_processes.run_processes(None, None, 0, [range(0, 2000)], 2000, 2, progress, lambda: None)
+    kept = [row["run"] for row in interrupted.value.finished]
+    assert kept == sorted(kept) and len(kept) >= PIECE and len(kept) % PIECE == 0  # whole pieces
+    assert len(kept) < 2000 and interrupted.value.total == 2000
+    assert multiprocessing.active_children() == []
+
+
+def test_with_another_thread_running_the_sweep_runs_in_threads(monkeypatch):
+    """A process with a thread of its own (a Jupyter kernel's, a server's) is not forked:
+    the rows are made in this process, by threads, and :func:`scheduler_used` says so."""
+    scenario, spec = _scenario()
+    here = run_sweep(scenario, spec, 6, seed=2, scheduler="none")
+    release = threading.Event()
+    other = threading.Thread(target=release.wait, daemon=True)
+    other.start()
+    try:
+        assert scheduler_used("processes") == "threads"
+        assert scheduler_used("local") == "local" and scheduler_used(None) is None
+        _tag_pid(monkeypatch)
+        rows = run_sweep(scenario, spec, 6, seed=2, scheduler="processes", workers=2, chunk_size=3)
+    finally:
+        release.set()
+        other.join()
+    assert {row.pop("pid") for row in rows} == {os.getpid()}
+    assert all(_same(a, b) for a, b in zip(here, rows))
+    assert scheduler_used("processes") == "processes"
