@@ -32,22 +32,17 @@ and ``runs_planned``, written; one line).
 from __future__ import annotations
 
 import argparse
-import csv
-import math
+import contextlib
 import sys
 import time
 from pathlib import Path
 
-from ..errors import ConfigError, Interrupted, MissingDependencyError
+from ..errors import ConfigError, Interrupted
 from . import interrupts
+from ._sweep_tables import TABLE_FORMATS, _json_ready, _pyarrow, write_csv, write_parquet
 from .output import check_jobs, check_output, scenario_json, staged_output, write_json
 
 __all__ = ["TABLE_FORMATS", "add_sweep_parser", "run_sweep_command", "write_csv", "write_parquet"]
-
-TABLE_FORMATS = ("csv", "parquet")
-#: Columns of the per-run table that are not float64 (SI units, see ``columns``).
-_INTEGER_COLUMNS = ("run", "samples")
-_TEXT_COLUMNS = ("status", "criterion", "message")
 
 
 def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
@@ -95,83 +90,6 @@ def add_sweep_parser(subparsers) -> argparse.ArgumentParser:
     )
     sweep.add_argument("--quiet", action="store_true", help="no progress bar")
     return sweep
-
-
-def write_csv(path: Path, rows: list[dict], names: dict) -> None:
-    """sweep.csv: the columns ``names`` (:func:`~closedchain.analysis.sweep.columns`); floats
-    with repr precision. A value a run does not have (the failure time of a success, metrics
-    of a run that failed early) is an empty cell, never a NaN.
-
-    Parameters
-    ----------
-    path : Path
-        The file written.
-    rows : list of dict
-        :func:`~closedchain.analysis.sweep.run_sweep`'s rows.
-    names : dict
-        ``{column: meaning}``, in order.
-    """
-    with Path(path).open("w", newline="", encoding="utf-8") as handle:
-        writer = csv.DictWriter(handle, fieldnames=list(names))
-        writer.writeheader()
-        for row in rows:
-            writer.writerow(
-                {k: ("" if v != v else repr(v)) if isinstance(v, float) else v for k, v in row.items()}
-            )
-
-
-def _pyarrow():
-    try:
-        import pyarrow
-        import pyarrow.parquet
-    except ImportError:
-        raise MissingDependencyError(
-            "--table parquet: pyarrow is not installed: pip install 'closedchain[parquet]'"
-        ) from None
-    return pyarrow
-
-
-def write_parquet(path: Path, rows: list[dict], names: dict) -> None:
-    """sweep.parquet: the columns ``names``, int64 (run, samples), string (status,
-    criterion, message) or float64 (SI units); null where sweep.csv has an empty cell, never
-    NaN. Each field's metadata holds its description (meaning and unit).
-
-    Parameters
-    ----------
-    path : Path
-        The file written.
-    rows : list of dict
-        :func:`~closedchain.analysis.sweep.run_sweep`'s rows.
-    names : dict
-        ``{column: meaning}``, in order.
-
-    Raises
-    ------
-    MissingDependencyError
-        pyarrow is not installed.
-    """
-    pa = _pyarrow()
-    fields, arrays = [], []
-    for name, meaning in names.items():
-        kind = (
-            pa.int64() if name in _INTEGER_COLUMNS else pa.string() if name in _TEXT_COLUMNS else pa.float64()
-        )
-        values = [row[name] for row in rows]
-        if kind == pa.float64():
-            values = [None if value != value else float(value) for value in values]
-        fields.append(pa.field(name, kind, metadata={"description": meaning}))
-        arrays.append(pa.array(values, type=kind))
-    pa.parquet.write_table(pa.Table.from_arrays(arrays, schema=pa.schema(fields)), str(path))
-
-
-def _json_ready(value):
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if isinstance(value, dict):
-        return {k: _json_ready(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_json_ready(v) for v in value]
-    return value
 
 
 def _by(counts: dict) -> str:
@@ -284,6 +202,42 @@ def _interrupted(args, interrupt: Interrupted, scenario, table: str, force: bool
     return 130
 
 
+def _write_outputs(args, scenario, rows: list[dict], summary: dict, elapsed: float, figures) -> None:
+    """The table, summary.json, the report and the figures, all or nothing; the figures
+    drawn by ``figures`` (a :class:`._figure_process.FigureProcess`) while the rest is
+    written, or here where there is none or it failed."""
+    from ..analysis.sweep import columns
+    from .sweep_plots import sweep_figures
+
+    names = columns(scenario)
+    with staged_output(args.out, force=getattr(args, "force", False)) as folder:
+        handed = figures is not None and figures.draw(rows, summary, folder / "figures", scenario.name)
+        with (
+            contextlib.nullcontext()
+            if handed
+            else sweep_figures(rows, summary, folder / "figures", scenario.name)
+        ):
+            _write_table(folder, getattr(args, "table", "csv"), rows, names)  # while figures are drawn
+            write_json(
+                folder / "summary.json",
+                _json_ready(
+                    {
+                        **summary,
+                        "seed": args.seed,
+                        "wall_time_s": elapsed,
+                        "columns": names,
+                        "scenario": scenario_json(scenario),
+                    }
+                ),
+            )
+            (folder / "sweep.md").write_text(
+                _report(scenario.name, summary, args, elapsed, names), encoding="utf-8"
+            )
+        if handed and not figures.finish():  # drawn here again, raising what they raise
+            with sweep_figures(rows, summary, folder / "figures", scenario.name):
+                pass
+
+
 def run_sweep_command(args) -> int:
     """Run the ``sweep`` subcommand; returns the exit status (ConfigError on bad input).
 
@@ -309,10 +263,10 @@ def run_sweep_command(args) -> int:
     ClosedChainError
         :func:`~closedchain.analysis.sweep.run_sweep`'s (a path the chain cannot follow).
     """
-    from ..analysis.sweep import columns, load_sweep, run_sweep, scheduler_used, summarize
+    from ..analysis.sweep import load_sweep, run_sweep, scheduler_used, summarize
     from tqdm import tqdm
 
-    from .sweep_plots import sweep_figures
+    from ._figure_process import FigureProcess
 
     if isinstance(args.n, bool) or not isinstance(args.n, int) or args.n < 1:
         raise ConfigError(f"--n {args.n!r}: expected a positive integer")
@@ -329,63 +283,49 @@ def run_sweep_command(args) -> int:
         raise ConfigError(f"--table {table!r}: expected one of {', '.join(TABLE_FORMATS)}")
     if table == "parquet":
         _pyarrow()  # before the sweep, not after it
-    scenario, spec = load_sweep(args.config)
-    used = scheduler_used(args.scheduler)  # "threads" for "processes" where fork is unsafe
-    start = time.perf_counter()
-
-    class Bar(tqdm):
-        # no monitor thread (tqdm's default starts one, alive ~10 s after the bar): the
-        # figures' child is forked only from a single-threaded process (sweep_plots._fork)
-        monitor_interval = 0
-
+    # forked before anything else runs: it imports matplotlib on the other core, then draws
+    figures = FigureProcess.start()
     try:
-        with Bar(
-            total=args.n,
-            desc=f"sweep {scenario.name}",
-            unit="run",
-            disable=args.quiet,
-            file=sys.stderr,
-            mininterval=0.2,
-        ) as bar:
+        scenario, spec = load_sweep(args.config)
+        used = scheduler_used(args.scheduler)  # "threads" for "processes" where fork is unsafe
+        start = time.perf_counter()
 
-            def progress(done, total):
-                interrupts.check()  # a Ctrl-C CasADi swallowed, again
-                bar.update(done - bar.n)
+        class Bar(tqdm):
+            # no monitor thread (tqdm's default starts one, alive ~10 s after the bar): the
+            # processes are forked only from a single-threaded process (sweep_plots._fork)
+            monitor_interval = 0
 
-            rows = run_sweep(
-                scenario,
-                spec,
-                args.n,
-                seed=args.seed,
-                scheduler=args.scheduler,
-                workers=workers,
-                progress=progress,
-            )
-    except Interrupted as interrupt:
-        return _interrupted(args, interrupt, scenario, table, force, time.perf_counter() - start)
-    elapsed = time.perf_counter() - start
-    summary = {**summarize(rows), "scheduler": used}
-    names = columns(scenario)
-    with (
-        staged_output(args.out, force=force) as folder,
-        sweep_figures(rows, summary, folder / "figures", scenario.name),
-    ):
-        _write_table(folder, table, rows, names)  # while a child draws a figure
-        write_json(
-            folder / "summary.json",
-            _json_ready(
-                {
-                    **summary,
-                    "seed": args.seed,
-                    "wall_time_s": elapsed,
-                    "columns": names,
-                    "scenario": scenario_json(scenario),
-                }
-            ),
-        )
-        (folder / "sweep.md").write_text(
-            _report(scenario.name, summary, args, elapsed, names), encoding="utf-8"
-        )
+        try:
+            with Bar(
+                total=args.n,
+                desc=f"sweep {scenario.name}",
+                unit="run",
+                disable=args.quiet,
+                file=sys.stderr,
+                mininterval=0.2,
+            ) as bar:
+
+                def progress(done, total):
+                    interrupts.check()  # a Ctrl-C CasADi swallowed, again
+                    bar.update(done - bar.n)
+
+                rows = run_sweep(
+                    scenario,
+                    spec,
+                    args.n,
+                    seed=args.seed,
+                    scheduler=args.scheduler,
+                    workers=workers,
+                    progress=progress,
+                )
+        except Interrupted as interrupt:
+            return _interrupted(args, interrupt, scenario, table, force, time.perf_counter() - start)
+        elapsed = time.perf_counter() - start
+        summary = {**summarize(rows), "scheduler": used}
+        _write_outputs(args, scenario, rows, summary, elapsed, figures)
+    finally:
+        if figures is not None:
+            figures.stop()  # no orphan: an error, a Ctrl-C (a no-op once it has finished)
     print(
         f"wrote {args.out}/sweep.md ({summary['runs']} runs, {summary['failures']} failed, "
         f"{summary['out_of_tolerance']} out of tolerance) in {elapsed:.1f} s"

@@ -13,7 +13,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from ..analysis.sweep import COMPLETED, METRICS, THRESHOLD_SIGMAS
 
@@ -74,6 +73,8 @@ def sweep_figure(rows: list[dict], summary: dict, path: Path, title: str = "swee
     Path
         ``path``.
     """
+    from matplotlib.figure import Figure  # here: importing this module stays light
+
     figure = Figure(figsize=(11, 7.5), layout="constrained")
     axes = figure.subplots(2, 2).ravel()
     good = [row for row in rows if row["status"] in COMPLETED]
@@ -145,6 +146,8 @@ def sensitivity_figure(rows: list[dict], summary: dict, path: Path, title: str =
     """
     correlation = summary["sensitivity_over_completed_runs"]
     parameters = list(correlation)
+    from matplotlib.figure import Figure  # here: importing this module stays light
+
     figure = Figure(figsize=(14, 7), layout="constrained")
     axes = figure.subplot_mosaic([["heat", "m0", "m1"], ["heat", "m2", "m3"]], width_ratios=[1.1, 1, 1])
     heat = axes["heat"]
