@@ -24,8 +24,9 @@ import casadi as ca
 import numpy as np
 
 from ...errors import ParameterError, ShapeError
+from ._inline_math import inline_min_max, inline_trigonometry
 from ._vm import _scans, _vm_fast
-from ._wrapper import _WRAPPER_HEAD, Scan, _binding, _wrapper_source, inline_min_max
+from ._wrapper import _WRAPPER_HEAD, Scan, _binding, _wrapper_source
 
 DEFAULT_FLAGS = ("-O2", "-march=native")
 #: Flags always added: position-independent code, only the API exported (so
@@ -328,7 +329,7 @@ def build_library(
     generator = ca.CodeGenerator("closedchain_generated", {"with_header": False})
     for function in functions:
         generator.add(function)
-    generated = inline_min_max(generator.dump())
+    generated = inline_trigonometry(inline_min_max(generator.dump()))
     bindings = [_binding(function) for function in functions]
     wrapper = _WRAPPER_HEAD + _wrapper_source(bindings, "_closedchain_MODULE", scans)
     identity = "\n".join(

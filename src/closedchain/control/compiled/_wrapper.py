@@ -16,6 +16,8 @@ from typing import Sequence
 
 import casadi as ca
 
+from ._inline_math import inline_min_max  # noqa: F401  (its home before _inline_math)
+
 
 @dataclass(frozen=True)
 class _Binding:
@@ -53,28 +55,6 @@ class Scan:
     name: str
     function: str
     keep: bool = True
-
-
-#: CasADi's C99 helpers ``casadi_fmax``/``casadi_fmin`` call libm's fmax/fmin, which GCC
-#: keeps as calls without -ffinite-math-only (x86's maxsd/minsd do not give C99's answer
-#: when an operand is NaN): ~80 calls per step of a compiled loop (the torque clip, the
-#: summary fold's worst values). :func:`inline_min_max` writes their C99 semantics out
-#: (a NaN operand yields the other one), which compiles to a few inlined instructions.
-_MIN_MAX_CALLS = {
-    "  return fmax(x, y);": "  return (x > y || y != y) ? x : y;  /* C99 fmax, inlined */",
-    "  return fmin(x, y);": "  return (x < y || y != y) ? x : y;  /* C99 fmin, inlined */",
-}
-
-
-def inline_min_max(generated: str) -> str:
-    """``generated`` (CasADi's C source) with the bodies of its fmax/fmin helpers written
-    as comparisons (see :data:`_MIN_MAX_CALLS`; C99 7.12.12: a NaN operand is treated as
-    missing data, the other operand is returned; which zero fmax(+0, -0) returns is
-    unspecified there and may differ from libm's). A source without them is returned as
-    it is."""
-    for call, inline in _MIN_MAX_CALLS.items():
-        generated = generated.replace(call, inline)
-    return generated
 
 
 _WRAPPER_HEAD = r"""
