@@ -309,7 +309,8 @@ def bench_operations(case: Case, rates: dict) -> dict:
     by_op = operation_count(law_function(case.controller))["by_op"]
     bound = {}
     if rates:
-        pair = min(rates.get("sincos", 0.0) / 2, rates.get("sin", 0.0), rates.get("cos", 0.0))
+        # the generated code's sin/cos are inline (_inline_math), libm's beyond 2^20 rad
+        pair = rates.get("sincos_inline", rates.get("sincos", 0.0)) / 2
         final = law["all rules (compiled)"]
         bound = {
             "arithmetic_ns": (final["arithmetic"] - final["division"]) * rates["arith"],
@@ -325,6 +326,18 @@ def bench_operations(case: Case, rates: dict) -> dict:
     return {"law": law, "step": step, "law_bound": bound}
 
 
+def _inline_trig_source(folder: str) -> str:
+    """The generated code's inline sin/cos (cc_sin, cc_cos), cut from a library's C source."""
+    import casadi as ca
+
+    x = ca.SX.sym("x")
+    library = build_library([ca.Function("trig", [x], [ca.sin(x)])], backend="c", directory=folder)
+    source = library.path.with_suffix(".c").read_text()
+    start = source.index("/* ---- inline sin/cos")
+    end = source.index("/* ---- end of inline sin/cos ---- */")
+    return source[start:end]
+
+
 def cpu_rates() -> dict:
     """ns per operation on this CPU (micro_ops.c, the generated code's compiler): the best
     of three runs, the loop's own cost subtracted."""
@@ -333,10 +346,13 @@ def cpu_rates() -> dict:
         return {}
     with tempfile.TemporaryDirectory() as folder:
         binary = Path(folder) / "micro_ops"
+        trig = Path(folder) / "cc_trig.h"
+        trig.write_text(_inline_trig_source(folder))
         subprocess.run(
             [
                 info["compiler"],
                 *info["flags"],
+                f'-DCC_TRIG_HEADER="{trig}"',
                 "-fno-math-errno",
                 "-fno-tree-vectorize",
                 "-fno-tree-slp-vectorize",

@@ -6,10 +6,15 @@
  *   arith   scalar add/mul throughput (8 independent chains of each, kept in registers)
  *   loop    the loop of the other lines alone (subtracted by the caller)
  *   div sqrt sin cos sincos atan2 acos fmod   4 independent evaluations per iteration
+ *   sincos_inline   cc_sin + cc_cos of one argument, the generated code's inline sin/cos
+ *                   (CC_TRIG_HEADER: that C, cut from a library's generated source)
  */
 #include <math.h>
 #include <stdio.h>
 #include <time.h>
+#ifdef CC_TRIG_HEADER
+#include CC_TRIG_HEADER
+#endif
 
 static double now(void) {
   struct timespec t;
@@ -63,6 +68,9 @@ int main(void) {
   TP("sin", sin(a))
   TP("cos", cos(a))
   TP("sincos", sin(a) + cos(a))
+#ifdef CC_TRIG_HEADER
+  TP("sincos_inline", cc_sin(a) + cc_cos(a))
+#endif
   TP("atan2", atan2(b, a))
   TP("acos", acos(b))
   TP("fmod", fmod(a, 6.283185307179586))

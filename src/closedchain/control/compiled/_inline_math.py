@@ -34,7 +34,7 @@ The inline sin/cos (FreeBSD msun's algorithm, fdlibm's kernels):
 
 Beyond ``|x| <= 2^20`` (:data:`TRIG_BOUND`), and for inf and NaN, libm's sin/cos are called
 (out of line, in cold helpers), so sin(inf) = NaN as before. Measured against mpmath, the
-largest error is 0.76 ulp (so at most 1 ulp from the correctly rounded value; glibc's
+largest error is 0.80 ulp (so at most 1 ulp from the correctly rounded value; glibc's
 is ~0.5), tests/test_compiled_trig.py.
 Without FMA hardware (a build without ``-march=native`` or ``-mfma``), ``fma`` is libm's
 (exact, slower).
