@@ -77,7 +77,7 @@ TRIG_BOUND = 2.0**20
 TRIG_SOURCE = r"""
 /* ---- inline sin/cos (closedchain.control.compiled._inline_math) ----
    Cody-Waite reduction by pi/2 (three-part constant, fma) and the kernels of FreeBSD msun
-   k_sin.c / k_cos.c (Sun fdlibm 1993); libm beyond |x| <= 2^20 and for inf/NaN. */
+   k_sin.c / k_cos.c (Sun fdlibm 1993); libm for |x| > 2^20 and for inf/NaN. */
 #define CC_TRIG_BOUND 0x1p20
 #define CC_INLINE __attribute__((always_inline)) /* GCC would call cc_sincos otherwise */
 static __attribute__((noinline, cold)) double cc_sin_libm(double x) { return sin(x); }
