@@ -266,6 +266,7 @@ def model_cases(name):
         (closure.pose_from_joints, (mech, q), {}),
         (closure.pose_rates_from_joints, (mech, q, q_dot, pose), {}),
         (chart.configuration, (s,), {}),
+        (chart.configuration_and_slack, (s,), {"n_solved": len(mech.arms) - (chart.arm is not None)}),
         (chart.rates, (list(q), list(pose), 0.1 * np.ones(chart.size)), {}),
         (chart.from_configuration, (list(q), list(pose)), {}),
         (chart.acceleration, (list(q_dot), list(pose_dot)), {}),

@@ -8,7 +8,7 @@ import numpy as np
 
 from .._types import Vector
 from ..errors import UnreachableError
-from ._ops import is_symbolic
+from ._ops import NUMPY, is_symbolic
 from .mechanism import Arm, Mechanism
 
 #: Relative margin inside the reachable annulus below which the inverse kinematics
@@ -38,17 +38,38 @@ def _polar(vector, ops):
     return ops.sqrt(x * x + y * y), ops.arctan2(y, x)
 
 
+def reach_bounds(l1, l2):
+    """(inner, outer): the distances |l1 - l2| and l1 + l2 (m) between which a two-link
+    chain of segment lengths l1, l2 reaches (the annulus of the module docstring)."""
+    return abs(l1 - l2), l1 + l2
+
+
+def reach_slack(r, l1, l2, ops):
+    """How far (m) a target at distance ``r`` from a two-link chain's first axis lies inside
+    what its inverse kinematics accepts: ``min(r - (inner + margin), (outer - margin) - r)``
+    (:func:`reach_bounds`, ``margin = REACH_MARGIN outer``). Positive exactly where
+    ``inner + margin < r < outer - margin`` (an IEEE difference keeps the sign of the
+    comparison); NaN where ``r`` is. Any back-end (``ops``): the numeric check decides with
+    it and the compiled start reports it (:func:`~closedchain.simulation.compiled_step.
+    start_function`)."""
+    inner, outer = reach_bounds(l1, l2)
+    margin = REACH_MARGIN * outer
+    return ops.fmin(r - (inner + margin), (outer - margin) - r)
+
+
 def _two_link(arm: Arm, origin, target, s1, s2, ops, what: str, axis: int, via=None):
-    """(A1, psi): world angle of segment 1 and the elbow angle, see the module docstring.
-    via: (the grasp point (2,), the name of the axis ``target`` is) where ``target`` is not
-    the grasp point itself but the wrist a rigid grasp puts there (for the message)."""
+    """(A1, psi, gamma1, gamma2, slack): world angle of segment 1, the elbow angle, the
+    segments' angles in their frames (see the module docstring) and the target's
+    :func:`reach_slack` (m). via: (the grasp point (2,), the name of the axis ``target``
+    is) where ``target`` is not the grasp point itself but the wrist a rigid grasp puts
+    there (for the message)."""
     (l1, g1), (l2, g2) = _polar(s1, ops), _polar(s2, ops)
     dx, dy = target[0] - origin[0], target[1] - origin[1]
     if not any(is_symbolic(v) for v in (dx, dy, l1, l2)):
         r = float(np.hypot(dx, dy))
-        inner, outer = abs(l1 - l2), l1 + l2
-        margin = REACH_MARGIN * outer
-        if not (inner + margin < r < outer - margin):
+        slack = float(reach_slack(r, l1, l2, NUMPY))
+        if not slack > 0.0:
+            inner, outer = reach_bounds(l1, l2)
             place = "base" if axis == 0 else f"joint {axis + 1} axis"
             point = f"({float(target[0]):.6g}, {float(target[1]):.6g}) m"
             subject = (
@@ -62,10 +83,12 @@ def _two_link(arm: Arm, origin, target, s1, s2, ops, what: str, axis: int, via=N
                 f"{arm.name} arm reaches only distances strictly between {inner:.6g} and "
                 f"{outer:.6g} m"
             )
+    else:
+        slack = reach_slack(ops.sqrt(dx * dx + dy * dy), l1, l2, ops)
     cos_psi = (dx * dx + dy * dy - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
     psi = arm.elbow * ops.arccos(cos_psi)
     a1 = ops.arctan2(dy, dx) - ops.arctan2(l2 * ops.sin(psi), l1 + l2 * ops.cos(psi))
-    return a1, psi, g1, g2
+    return a1, psi, g1, g2, slack
 
 
 def _pose_arm(mechanism: Mechanism) -> str | None:

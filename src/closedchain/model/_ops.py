@@ -58,6 +58,9 @@ class NumpyOps:
     def fabs(value):
         return np.abs(value)
 
+    #: the smaller of two values, NaN where either is
+    fmin = staticmethod(np.minimum)
+
 
 class CasadiOps:
     """CasADi SX/MX graphs; vectors are column matrices of shape (n, 1)."""
@@ -99,6 +102,9 @@ class CasadiOps:
     def fabs(self, value):
         return self._ca.fabs(value)
 
+    def fmin(self, a, b):
+        return self._ca.fmin(a, b)
+
 
 class SympyOps:
     """sympy expressions; vectors are column ``Matrix`` objects of shape (n, 1)."""
@@ -138,6 +144,9 @@ class SympyOps:
 
     def fabs(self, value):
         return self._sp.Abs(value)
+
+    def fmin(self, a, b):
+        return self._sp.Min(a, b)
 
 
 NUMPY = NumpyOps()

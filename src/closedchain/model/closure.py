@@ -93,6 +93,12 @@ def arm_inverse_kinematics(
     UnreachableError
         A numeric target out of reach (names the arm, the point and the reach).
     """
+    return _arm_solve(arm, kind, target, free, fixed, what)[0]
+
+
+def _arm_solve(arm: Arm, kind: GraspKind, target: Vector, free: list[int], fixed: Vector, what: str):
+    """(:func:`arm_inverse_kinematics`' angles, the two-link solve's reach slack (m,
+    :func:`~._closure_parts.reach_slack`))."""
     ops = ops_for(target, fixed)
     n = arm.joint_count
     q: list[Vector] = [fixed[k] if k not in free else None for k in range(n)]
@@ -118,7 +124,7 @@ def arm_inverse_kinematics(
         point = (target[0] - reach[0], target[1] - reach[1])
         s2, delta23 = _segment(arm, q, j2, j3, ops)
     via = None if kind is GraspKind.PIN else ((target[0], target[1]), f"joint {free[2] + 1}'s axis")
-    a1, psi, g1, g2 = _two_link(arm, origin, point, s1, s2, ops, what, j1, via)
+    a1, psi, g1, g2, slack = _two_link(arm, origin, point, s1, s2, ops, what, j1, via)
     theta1 = a1 - g1
     q[j1] = theta1 - before - arm.joint_offsets[j1]
     q[j2] = psi + g1 - g2 - delta12 - arm.joint_offsets[j2]
@@ -127,7 +133,7 @@ def arm_inverse_kinematics(
         q[j3] = theta3 - theta2 - delta23 - arm.joint_offsets[j3]
     if ops is NUMPY:
         q = [float(np.angle(np.exp(1j * v))) if k in free else float(v) for k, v in enumerate(q)]
-    return q
+    return q, slack
 
 
 def arm_branches(mechanism: Mechanism, q: Vector) -> np.ndarray:
@@ -300,11 +306,41 @@ class Chart(_ChartLayout):
         UnreachableError
             A numeric grasp point out of an arm's reach.
         """
+        q, pose, _ = self.configuration_and_slack(s, what=what)
+        return q, pose
+
+    def configuration_and_slack(self, s: Vector, *, what: str = "object pose"):
+        """:meth:`configuration` and, per arm it solves, the reach slack of its two-link
+        inverse kinematics (:func:`~._closure_parts.reach_slack`: positive exactly where
+        the numeric check accepts the point), from the same solve.
+
+        Parameters
+        ----------
+        s : array_like, shape (mobility,)
+            Chart coordinates, m, rad.
+        what : str
+            How the pose is named in error messages.
+
+        Returns
+        -------
+        q : list, shape (n_q,)
+            Joint angles, rad.
+        pose : list, shape (pose_size,)
+            Object pose, m [, rad].
+        slack : list, shape (n_solved,)
+            m, one per arm other than the chart's arm, in the mechanism's order.
+
+        Raises
+        ------
+        UnreachableError
+            A numeric grasp point out of an arm's reach.
+        """
         mech = self.mechanism
         ops = ops_for(s)
         q, pose = self._unpack(s)
         if pose is None:
             pose = pose_from_joints(mech, q)
+        slack = []
         for arm in mech.arms:
             if arm.name == self.arm:
                 continue
@@ -314,9 +350,9 @@ class Chart(_ChartLayout):
             fixed = [q[k] if q[k] is not None else 0.0 for k in range(sl.start, sl.stop)]
             # a rigid object's grasp points are not its pose: say which point is out of reach
             where = what if mech.object.pose_size == 2 else f"{what}: its {arm.name} grasp point"
-            solved = arm_inverse_kinematics(arm, grasp.kind, target, self.free[arm.name], fixed, what=where)
-            q[sl] = solved
-        return q, pose
+            q[sl], arm_slack = _arm_solve(arm, grasp.kind, target, self.free[arm.name], fixed, where)
+            slack.append(arm_slack)
+        return q, pose, slack
 
     def rates(self, q: Vector, pose: Vector, s_dot: Vector):
         """Joint and pose rates for chart rates at a configuration (any back-end).

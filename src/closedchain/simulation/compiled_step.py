@@ -155,11 +155,13 @@ def step_function(
 
 
 def start_function(plant: ReducedPlant, controller) -> ca.Function:
-    """``start(pose, self_motion, t_d, mass) -> (x0, cond)``: the chain at rest with the object
-    at ``pose``, the self-motion joints at their angles, held by the static torques of the
-    plant (of object ``mass``) with internal coordinates t_d (:func:`~closedchain.model.
+    """``start(pose, self_motion, t_d, mass) -> (x0, cond, slack)``: the chain at rest with the
+    object at ``pose``, the self-motion joints at their angles, held by the static torques of
+    the plant (of object ``mass``) with internal coordinates t_d (:func:`~closedchain.model.
     statics.static_system`, solved by Householder QR; ``cond`` bounds cond_2 of its matrix
-    as cond_phi does).
+    as cond_phi does); ``slack``: each arm's reach slack in the inverse kinematics
+    (:meth:`~closedchain.model.closure.Chart.configuration_and_slack`, the numeric reach
+    check's own quantity: positive where it accepts the pose).
 
     Parameters
     ----------
@@ -171,7 +173,7 @@ def start_function(plant: ReducedPlant, controller) -> ca.Function:
     -------
     casadi.Function
         ``start(pose (pose_size) m [, rad], self_motion (n_self) rad, force (n_int) N,
-        mass (1) kg) -> (x0 (2 mobility + n_q), cond (1))``.
+        mass (1) kg) -> (x0 (2 mobility + n_q), cond (1), slack (n_arms) m)``.
     """
     mech = plant.model
     mass = ca.SX.sym("mass")
@@ -180,7 +182,7 @@ def start_function(plant: ReducedPlant, controller) -> ca.Function:
     motion = ca.SX.sym("self_motion", len(mech.self_motion))
     force = ca.SX.sym("force", mech.internal_count)
     object_chart = Chart(dataclasses.replace(smech, coordinates=None))
-    q, _ = object_chart.configuration(ca.vertcat(pose, motion), what="initial_position")
+    q, _, slack = object_chart.configuration_and_slack(ca.vertcat(pose, motion), what="initial_position")
     columns, offset = static_system(smech, ca.vertcat(*q), pose, controller.internal_forces)
     tau, r = householder_solve(columns, static_target(smech, force) - offset)
     # the numeric inverse kinematics (the reference's start) wraps the angles it solves
@@ -195,9 +197,9 @@ def start_function(plant: ReducedPlant, controller) -> ca.Function:
     function = ca.Function(
         "start",
         [pose, motion, force, mass],
-        [x0, frobenius_condition(r)],
+        [x0, frobenius_condition(r), ca.vertcat(*slack)],
         ["pose", "self_motion", "force", "mass"],
-        ["x0", "cond"],
+        ["x0", "cond", "slack"],
         {"cse": True},
     )
     return optimize(function)
@@ -205,23 +207,29 @@ def start_function(plant: ReducedPlant, controller) -> ca.Function:
 
 _CHARTS: dict = {}
 
+#: Relative to an arm's reach (its links' lengths summed), the compiled reach slack above
+#: which the numeric reach check is skipped: the compiled and numeric slacks differ by
+#: rounding (a few ulps of the reach), 1e-9 leaves the numeric check every pose near the
+#: margin (REACH_MARGIN, 1e-12 of the reach) and the boundary.
+CLEAR_SLACK = 1e-9
 
-def _object_chart(mechanism: Mechanism) -> Chart:
-    """The chart of the object pose (and self-motion joints) of ``mechanism`` (kept per
-    mechanism object: hashing a Mechanism per run would cost more than the chart)."""
+
+def _object_chart(mechanism: Mechanism) -> tuple[Chart, np.ndarray]:
+    """The chart of the object pose (and self-motion joints) of ``mechanism`` and the
+    compiled slack (m, per arm) above which its reach check is skipped (kept per mechanism
+    object: hashing a Mechanism per run would cost more than the chart)."""
     entry = _CHARTS.get(id(mechanism))
     if entry is None or entry[0] is not mechanism:
         if len(_CHARTS) >= 64:
             _CHARTS.clear()
-        entry = _CHARTS[id(mechanism)] = (
-            mechanism,
-            Chart(
-                dataclasses.replace(mechanism, coordinates=None)
-                if mechanism.coordinates is not None
-                else mechanism
-            ),
+        chart = Chart(
+            dataclasses.replace(mechanism, coordinates=None)
+            if mechanism.coordinates is not None
+            else mechanism
         )
-    return entry[1]
+        reach = np.array([sum(link.length for link in arm.links) for arm in mechanism.arms], float)
+        entry = _CHARTS[id(mechanism)] = (mechanism, chart, CLEAR_SLACK * reach)
+    return entry[1], entry[2]
 
 
 def compiled_start(
@@ -279,12 +287,15 @@ def compiled_start(
     mass = float(mech.object.mass) if mass is None else float(mass)
     pose = as_vector(pose, mech.object.pose_size, "initial_position")
     motion = as_vector(self_motion, len(mech.self_motion), "self_motion start")
-    x0, cond = start(pose, motion, np.asarray(force, float), mass)
-    # The numpy reachability check raises the reference's one-line UnreachableError. It
-    # runs for every start: a cond threshold cannot stand in for it (inside the reach
-    # margin, 1e-12 of the reach, the compiled start is finite with a cond that scales
-    # with the links: 1e7 for the paper's 1 m arms, 1e5 for 5 cm ones; a review found both).
-    _object_chart(mech).configuration(np.concatenate([pose, motion]), what="initial_position")
+    x0, cond, slack = start(pose, motion, np.asarray(force, float), mass)
+    # The numpy reachability check raises the reference's one-line UnreachableError. A cond
+    # threshold cannot stand in for it (inside the reach margin, 1e-12 of the reach, the
+    # compiled start is finite with a cond that scales with the links: 1e7 for the paper's
+    # 1 m arms, 1e5 for 5 cm ones; a review found both); the compiled start's reach slack,
+    # the check's own quantity, can: the check runs wherever it is not clearly positive.
+    chart, clear = _object_chart(mech)
+    if not np.all(slack > clear):  # near the margin, beyond it, or NaN: the check decides
+        chart.configuration(np.concatenate([pose, motion]), what="initial_position")
     well = cond < STATIC_COND_LIMIT and np.all(np.isfinite(x0))
     if not well:  # the reference decides
         numeric = reference_plant() if reference_plant is not None else plant
