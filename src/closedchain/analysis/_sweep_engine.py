@@ -35,7 +35,7 @@ from ..simulation.reduced_plant import ReducedPlant
 from ..simulation.simulate import delay_periods
 from .metrics import FORCE_AFTER, TRACKING_AFTER
 from .sweep_spec import METRICS, RunParameters, parameter_columns
-from .sweep_summary import summary_step_function, windows as window_table
+from .sweep_summary import summary_step_function, window_counts, windows as window_table
 
 if TYPE_CHECKING:
     from .scenario import Scenario
@@ -56,12 +56,14 @@ class _Engine:
     system: ExtendedSystem = field(init=False)
     layout: StepLayout = field(init=False)
     columns: tuple[str, ...] = field(init=False)  # parameter_columns, made once
+    force_start: int = field(init=False)  # the reference's first internal set-point column
     _controller: TrajectoryForceController | None = None
     _rollouts: dict = field(default_factory=dict)
     #: held while a controller or a rollout is built on first use (the threaded sweep's
     #: threads share this engine: one build, not one per thread)
     _build_lock: threading.RLock = field(default_factory=threading.RLock, repr=False)
     _tables: dict = field(default_factory=dict)
+    _counts: dict = field(default_factory=dict)  # (period, samples) -> the windows' counts
     _plants: dict = field(default_factory=dict)
     _gains: dict = field(default_factory=dict)
     #: per thread: {(layout, period, delay, samples): _RunInputs} (:meth:`run_inputs`)
@@ -81,6 +83,7 @@ class _Engine:
         self.columns = parameter_columns(scenario)
         # (motion None: ExtendedSystem's default; its field is typed as the value set at init)
         self.system = ExtendedSystem(scenario.controller_model(), scenario.motion, scenario.internal_forces)  # type: ignore[arg-type]
+        self.force_start = 4 * len(self.system.third_order)
         self.layout = StepLayout.of(
             self.plant,
             integral=self.system.count(ChannelKind.MOTION) if scenario.integral is not None else 0,
@@ -230,6 +233,12 @@ class _Engine:
             )
         return self._tables[key]
 
+    def window_counts(self, period: float, samples: int) -> tuple[float, float]:
+        """:meth:`table`'s :func:`~.sweep_summary.window_counts`, counted once per table."""
+        if (period, samples) not in self._counts:
+            self._counts[period, samples] = window_counts(self.table(period, samples)[2])
+        return self._counts[period, samples]
+
     def references(self, period: float, samples: int, force) -> np.ndarray:
         """The reference table with the run's constant internal set-point ``force`` (a new
         array)."""
@@ -238,7 +247,7 @@ class _Engine:
     def _with_force(self, references: np.ndarray, force) -> np.ndarray:
         """``references`` with its internal set-point columns ``force`` and their rates 0
         (in place)."""
-        start = 4 * len(self.system.third_order)
+        start = self.force_start
         references[:, start : start + len(force)] = force
         references[:, start + len(force) : start + 2 * len(force)] = 0.0
         return references
@@ -254,7 +263,8 @@ class _Engine:
         if inputs is None:
             if len(cache) >= 16:
                 cache.clear()
-            references = self.table(period, samples)[0].copy()
+            # the set-point's rate columns 0 once: a run refills only the set-point
+            references = self._with_force(self.table(period, samples)[0].copy(), np.zeros(layout.internal))
             remainder = delay_periods(delay, period)[1] if delay else 0.0
             rigid = layout.rigid
             parameters = layout.parameters_of(
@@ -302,8 +312,10 @@ class _RunInputs:
     parameters: np.ndarray
 
     def references_for(self, force) -> np.ndarray:
-        """The table with the run's internal set-point ``force`` (N; in place)."""
-        return self.engine._with_force(self.references, force)
+        """The table with the run's internal set-point ``force`` (N; in place; rates 0)."""
+        start = self.engine.force_start
+        self.references[:, start : start + len(force)] = force
+        return self.references
 
     def parameters_for(self, mass: float, noise, inertia: float | None) -> np.ndarray:
         """p with the run's ``mass`` (kg), ``noise`` (samples, 2 n_q) and ``inertia``

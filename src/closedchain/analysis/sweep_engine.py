@@ -113,7 +113,8 @@ def run_one(
     limits = scenario.limits
     if not (full_outputs or refused is not None):
         final = engine.summary(layout)(initial_accumulator(x0), references, desired, p, windows)
-        decided = summary_row(final, layout.state, windows, period, limits)
+        counts = engine.window_counts(period, params.samples)
+        decided = summary_row(final, layout.state, windows, period, limits, counts=counts)
         if decided is not None:  # no sample flagged: the summary is the row
             row.update(decided)
             return row

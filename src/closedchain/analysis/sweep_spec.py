@@ -358,9 +358,11 @@ def sample_run(spec: SweepSpec, scenario: Scenario, seed: int, index: int) -> Ru
     angle_std, rate_std = spec.angle_std.sample(rng), spec.rate_std.sample(rng)
     samples = int(round(scenario.duration / period)) + 1
     joints = scenario.mechanism.joint_count
-    noise = np.zeros((samples, 2 * joints))
     if angle_std > 0 or rate_std > 0:
-        noise = rng.standard_normal((samples, 2 * joints)) * np.repeat([angle_std, rate_std], joints)
+        noise = rng.standard_normal((samples, 2 * joints))
+        noise *= np.array([angle_std] * joints + [rate_std] * joints)  # in place: the same products
+    else:
+        noise = np.zeros((samples, 2 * joints))
     delay = spec.input_delay.sample(rng)  # late: the earlier draws keep their stream
     inertia = None if spec.object_inertia is None else spec.object_inertia.sample(rng)  # last
     return RunParameters(

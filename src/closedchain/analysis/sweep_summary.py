@@ -26,7 +26,7 @@ from ..simulation.compiled_step import StepLayout, step_function
 from ..simulation.limits import Criterion, Failure, RunLimits
 from ..simulation.result import force_error, tracking_error
 
-__all__ = ["SUMMARY", "WINDOW", "summary_row", "summary_step_function", "windows"]
+__all__ = ["SUMMARY", "WINDOW", "summary_row", "summary_step_function", "window_counts", "windows"]
 
 #: The summary rollout's accumulator after the state x, in order.
 SUMMARY = (
@@ -200,13 +200,36 @@ def windows(time: np.ndarray, metrics_after: tuple[float, float], limits: RunLim
     ).astype(float)
 
 
+def window_counts(win: np.ndarray) -> tuple[float, float]:
+    """The samples inside the tracking and the force metrics' windows of a :func:`windows`
+    table: its columns 1 and 2 summed (floats, exact: sums of 0.0 and 1.0).
+
+    Parameters
+    ----------
+    win : ndarray, shape (n, 7)
+        A :func:`windows` table.
+
+    Returns
+    -------
+    tuple of float
+        (tracked, forced): sample counts.
+    """
+    return float(win[:, 1].sum()), float(win[:, 2].sum())
+
+
 def initial_accumulator(x0) -> np.ndarray:
     """[x0, SUMMARY] before the first sample (the maxima below any error)."""
     return np.concatenate([x0, [0.0, 0.0, 0.0, 0.0, math.inf, -1.0, 0.0, -1.0, 0.0, -1.0, 0.0]])
 
 
 def summary_row(
-    final: np.ndarray, state: int, win: np.ndarray, period: float, limits: RunLimits
+    final: np.ndarray,
+    state: int,
+    win: np.ndarray,
+    period: float,
+    limits: RunLimits,
+    *,
+    counts: tuple[float, float] | None = None,
 ) -> dict | None:
     """The row entries of an unflagged run from its final accumulator (None if a sample
     was flagged): metrics, and status / message as judge() gives them.
@@ -222,6 +245,10 @@ def summary_row(
     period : float
         Control period, s.
     limits : RunLimits
+    counts : tuple of float, optional
+        The samples inside the tracking and the force metrics' windows (``win``'s columns
+        1 and 2 summed: :func:`window_counts`, which a sweep computes once per table);
+        default from ``win``.
 
     Returns
     -------
@@ -242,10 +269,10 @@ def summary_row(
         tol_angle_k,
         tol_force,
         tol_force_k,
-    ) = final[state:]
+    ) = final[state:].tolist()  # Python floats: the same values, cheaper arithmetic
     if first != math.inf:
         return None
-    tracked, forced = win[:, 1].sum(), win[:, 2].sum()
+    tracked, forced = counts if counts is not None else window_counts(win)
     row: dict[str, Any] = {
         "samples": len(win),
         "peak_torque_Nm": float(peak),

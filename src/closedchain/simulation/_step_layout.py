@@ -3,6 +3,7 @@ gain vector of the law (:func:`gain_vector`). See :mod:`.compiled_step`."""
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,6 +40,9 @@ class StepLayout:
     delay's remainder
     (s: the part of the period the oldest pending command still acts), the object's
     inertia about its centre of mass (kg m^2; a ``rigid`` object only)].
+
+    The slices and sizes are cached properties (computed on first access; the layout is
+    frozen), so a sweep's per-run slicing costs an attribute lookup.
     """
 
     mobility: int
@@ -70,29 +74,29 @@ class StepLayout:
             isinstance(mech.object, RigidObject),
         )
 
-    @property
+    @functools.cached_property
     def chart(self) -> slice:
         return slice(0, 2 * self.mobility)
 
-    @property
+    @functools.cached_property
     def tau(self) -> slice:
         return slice(2 * self.mobility, 2 * self.mobility + self.joints)
 
-    @property
+    @functools.cached_property
     def pending(self) -> slice:
         start = self.tau.stop
         return slice(start, start + self.slots * self.joints)
 
-    @property
+    @functools.cached_property
     def xi(self) -> slice:
         return slice(self.pending.stop, self.pending.stop + self.integral)
 
-    @property
+    @functools.cached_property
     def memory(self) -> slice:
         """[started, saturated] of the integral action (empty without it)."""
         return slice(self.xi.stop, self.xi.stop + (2 if self.integral else 0))
 
-    @property
+    @functools.cached_property
     def estimator(self) -> slice:
         """The mass estimator's [phi_hat (1/kg), the phi_hat of the previous sample, started,
         y' (n_third), y'' (n_third), dy''/dphi (n_third) of the previous sample, its torques
@@ -100,7 +104,7 @@ class StepLayout:
         size = 3 + 3 * self.adaptation + self.joints if self.adaptation else 0
         return slice(self.memory.stop, self.memory.stop + size)
 
-    @property
+    @functools.cached_property
     def least_squares(self) -> slice:
         """The inertial least squares' memory (:mod:`closedchain.control.inertial`):
         [theta (``inertial`` = p: its raw estimate, SI units of each parameter), P (p x p,
@@ -109,37 +113,37 @@ class StepLayout:
         size = self.inertial * (self.inertial + 1) + 1 + self.pose + 4 * self.joints if self.inertial else 0
         return slice(self.estimator.stop, self.estimator.stop + size)
 
-    @property
+    @functools.cached_property
     def theta(self) -> slice:
         """theta (p,) of :attr:`least_squares` in x."""
         return slice(self.least_squares.start, self.least_squares.start + self.inertial)
 
-    @property
+    @functools.cached_property
     def covariance(self) -> slice:
         """P (p x p, column-major) of :attr:`least_squares` in x."""
         return slice(self.theta.stop, self.theta.stop + self.inertial**2)
 
-    @property
+    @functools.cached_property
     def least_squares_started(self) -> int:
         """The least squares' started flag (1 after its first sample) in x."""
         return self.covariance.stop
 
-    @property
+    @functools.cached_property
     def least_squares_rate(self) -> slice:
         """The previous sample's object pose rate (pose size) of :attr:`least_squares`."""
         return slice(self.covariance.stop + 1, self.covariance.stop + 1 + self.pose)
 
-    @property
+    @functools.cached_property
     def least_squares_state(self) -> slice:
         """The previous sample's measured state x (3 n_q) of :attr:`least_squares`."""
         return slice(self.least_squares_rate.stop, self.least_squares_rate.stop + 3 * self.joints)
 
-    @property
+    @functools.cached_property
     def least_squares_at_limit(self) -> slice:
         """The previous sample's torques at the limit (n_q, 0/1) of :attr:`least_squares`."""
         return slice(self.least_squares_state.stop, self.least_squares.stop)
 
-    @property
+    @functools.cached_property
     def state(self) -> int:
         return self.least_squares.stop
 
@@ -168,63 +172,63 @@ class StepLayout:
         )
 
     # observed = [q, q_dot, pose, pose_dot, wrenches, internal]
-    @property
+    @functools.cached_property
     def q(self) -> slice:
         return slice(0, self.joints)
 
-    @property
+    @functools.cached_property
     def q_dot(self) -> slice:
         return slice(self.joints, 2 * self.joints)
 
-    @property
+    @functools.cached_property
     def pose_slice(self) -> slice:
         return slice(2 * self.joints, 2 * self.joints + self.pose)
 
-    @property
+    @functools.cached_property
     def pose_dot(self) -> slice:
         return slice(2 * self.joints + self.pose, 2 * self.joints + 2 * self.pose)
 
-    @property
+    @functools.cached_property
     def wrenches(self) -> slice:
         start = 2 * self.joints + 2 * self.pose
         return slice(start, start + self.constraints)
 
-    @property
+    @functools.cached_property
     def internal_slice(self) -> slice:
         start = 2 * self.joints + 2 * self.pose + self.constraints
         return slice(start, start + self.internal)
 
-    @property
+    @functools.cached_property
     def observed(self) -> int:
         return 2 * self.joints + 2 * self.pose + self.constraints + self.internal
 
     # p = [mass, period, noise on q (n_q), noise on q_dot (n_q), gains, delay remainder,
     #      inertia (rigid)]
-    @property
+    @functools.cached_property
     def noise(self) -> slice:
         return slice(2, 2 + 2 * self.joints)
 
-    @property
+    @functools.cached_property
     def third(self) -> int:
         """Third-order channels of the law (motion and self-motion): n_q - n_int."""
         return self.joints - self.internal
 
-    @property
+    @functools.cached_property
     def gains(self) -> slice:
         return slice(self.noise.stop, self.noise.stop + 3 * self.third + self.internal + 4 * self.integral)
 
-    @property
+    @functools.cached_property
     def remainder(self) -> int:
         return self.gains.stop
 
-    @property
+    @functools.cached_property
     def inertia(self) -> int:
         """Index in p of the plant object's inertia (kg m^2; a rigid object only)."""
         if not self.rigid:
             raise ParameterError("inertia: the object is a point mass (no inertia in p)")
         return self.remainder + 1
 
-    @property
+    @functools.cached_property
     def parameters(self) -> int:
         return self.remainder + 1 + int(self.rigid)
 

@@ -294,9 +294,9 @@ def compiled_start(
     # 1 m arms, 1e5 for 5 cm ones; a review found both); the compiled start's reach slack,
     # the check's own quantity, can: the check runs wherever it is not clearly positive.
     chart, clear = _object_chart(mech)
-    if not np.all(slack > clear):  # near the margin, beyond it, or NaN: the check decides
+    if not (slack > clear).all():  # near the margin, beyond it, or NaN: the check decides
         chart.configuration(np.concatenate([pose, motion]), what="initial_position")
-    well = cond < STATIC_COND_LIMIT and np.all(np.isfinite(x0))
+    well = cond < STATIC_COND_LIMIT and np.isfinite(x0).all()
     if not well:  # the reference decides
         numeric = reference_plant() if reference_plant is not None else plant
         q, pose, tau = start_state(numeric, controller(), pose, self_motion=motion)

@@ -82,12 +82,13 @@ def start_torques(plant, controller, q, pose, choice="equilibrium") -> np.ndarra
             )
     else:
         tau = as_vector(choice, n, "initial_torques")
-    limits = np.broadcast_to(np.asarray(plant.torque_limit, dtype=float), (n,))
+    limits = np.asarray(plant.torque_limit, dtype=float)  # a number or (n,): broadcast
     worst = int(np.argmax(np.abs(tau) / limits))
-    if abs(tau[worst]) > limits[worst]:
+    limit = float(limits) if limits.ndim == 0 else float(limits[worst])
+    if abs(tau[worst]) > limit:
         raise ParameterError(
             f"initial torque tau{worst + 1} = {tau[worst]:.6g} N m exceeds torque_limit "
-            f"{limits[worst]:.6g} N m: the actuators cannot hold the object at the start"
+            f"{limit:.6g} N m: the actuators cannot hold the object at the start"
         )
     return tau
 
