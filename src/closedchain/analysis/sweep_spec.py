@@ -165,6 +165,11 @@ class Distribution:
         every run's values from them)."""
         return tuple(np.broadcast_to(np.asarray(a, float), (self.size,)).copy() for a in self.args)
 
+    @functools.cached_property
+    def _scalars(self) -> tuple[float, ...]:
+        """The first entry of each of ``args``' arrays, as floats (the scalar path's)."""
+        return tuple(float(a[0]) for a in self._arrays)
+
     def sample(self, rng: np.random.Generator):
         """A float (size 1) or a (size,) array (the same draws, in the same order, as
         ``rng.uniform(low, high, size)``, ``rng.normal(mean, std, size)`` and
@@ -181,17 +186,16 @@ class Distribution:
         """
         arrays = self._arrays
         if self.kind in ("uniform", "normal") and self.size == 1:  # the scalar path: ~1 us
-            low, high = float(arrays[0][0]), float(arrays[1][0])
+            low, high = self._scalars
             return float(rng.uniform(low, high) if self.kind == "uniform" else rng.normal(low, high))
-        if self.kind == "constant":
-            value = arrays[0]
-        elif self.kind == "uniform":  # numpy's own: low + (high - low) * next_double
+        if self.kind == "uniform":  # numpy's own: low + (high - low) * next_double (a new array)
             value = arrays[0] + (arrays[1] - arrays[0]) * rng.random(self.size)
-        elif self.kind == "normal":  # numpy's own: mean + std * standard normal
+            return float(value[0]) if self.size == 1 else value
+        if self.kind == "normal":  # numpy's own: mean + std * standard normal (a new array)
             value = arrays[0] + arrays[1] * rng.standard_normal(self.size)
-        else:
-            value = arrays[int(rng.integers(len(arrays)))]
-        return float(value[0]) if self.size == 1 else value.copy()
+            return float(value[0]) if self.size == 1 else value
+        value = arrays[0] if self.kind == "constant" else arrays[int(rng.integers(len(arrays)))]
+        return float(value[0]) if self.size == 1 else value.copy()  # not the kept array
 
 
 @dataclass(frozen=True)

@@ -219,7 +219,11 @@ def window_counts(win: np.ndarray) -> tuple[float, float]:
 
 def initial_accumulator(x0) -> np.ndarray:
     """[x0, SUMMARY] before the first sample (the maxima below any error)."""
-    return np.concatenate([x0, [0.0, 0.0, 0.0, 0.0, math.inf, -1.0, 0.0, -1.0, 0.0, -1.0, 0.0]])
+    return np.concatenate([x0, _SUMMARY_START])
+
+
+#: SUMMARY's entries before the first sample
+_SUMMARY_START = np.array([0.0, 0.0, 0.0, 0.0, math.inf, -1.0, 0.0, -1.0, 0.0, -1.0, 0.0])
 
 
 def summary_row(

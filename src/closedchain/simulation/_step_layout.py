@@ -153,7 +153,8 @@ class StepLayout:
         integrators and the estimators not started, the mass estimate ``inverse_mass``
         (1/kg), the least squares' ``theta`` (p,) and ``covariance`` (p, p) (their
         start: :meth:`~closedchain.control.augmented.AugmentedController.initial_memory`)."""
-        x = np.concatenate([np.asarray(x0, float), np.zeros(self.state - self.tau.stop)])
+        extra = self.state - self.tau.stop
+        x = np.concatenate([np.asarray(x0, float), np.zeros(extra)]) if extra else np.array(x0, float)
         if self.adaptation:
             x[self.estimator.start : self.estimator.start + 2] = inverse_mass
         if self.inertial:
