@@ -12,6 +12,8 @@ exactly where :func:`start_state` does, with its message, or agree with it.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -20,6 +22,8 @@ from closedchain import ConstantForce, ReducedPlant, TrajectoryForceController
 from closedchain.control.compiled import build_library
 from closedchain.errors import ClosedChainError, UnreachableError
 from closedchain.model.closure import Chart
+from closedchain.model._closure_parts import reach_slack
+from closedchain.model._ops import NUMPY
 from closedchain.model.mechanism import Arm, Grasp, Mechanism, PointObject
 from closedchain.simulation.compiled_step import compiled_start, start_function
 from closedchain.simulation.simulate import start_state
@@ -154,3 +158,20 @@ def test_compiled_slack_with_self_motion_joints_is_the_numeric_one():
         _, _, expected = chart.configuration_and_slack(s)
         _, _, slack = start(s[0:3], s[3:], force, 2.0)
         assert np.max(np.abs(np.ravel(slack) - np.array(expected))) <= SLACK_TOL * reach
+
+
+def test_the_slacks_sign_is_the_strict_reach_test():
+    """reach_slack > 0 exactly where inner + margin < r < outer - margin (the check's
+    former comparison), at distances within a few ulps of both edges and at NaN: an IEEE
+    difference of two doubles has the sign of their comparison."""
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        l1, l2 = rng.uniform(0.01, 2.0, size=2)
+        inner, outer = abs(l1 - l2), l1 + l2
+        margin = MARGIN * outer
+        for edge in (inner + margin, outer - margin):
+            for r in edge + np.arange(-4, 5) * np.spacing(edge):
+                expected = inner + margin < r < outer - margin
+                assert (reach_slack(float(r), float(l1), float(l2), NUMPY) > 0.0) == expected
+    assert np.isnan(reach_slack(math.nan, 1.0, 1.0, NUMPY))
+    assert np.isnan(NUMPY.fmin(1.0, math.nan)) and np.isnan(NUMPY.fmin(math.nan, 1.0))

@@ -67,7 +67,7 @@ def _two_link(arm: Arm, origin, target, s1, s2, ops, what: str, axis: int, via=N
     dx, dy = target[0] - origin[0], target[1] - origin[1]
     if not any(is_symbolic(v) for v in (dx, dy, l1, l2)):
         r = float(np.hypot(dx, dy))
-        slack = float(reach_slack(r, l1, l2, NUMPY))
+        slack = reach_slack(r, l1, l2, NUMPY)
         if not slack > 0.0:
             inner, outer = reach_bounds(l1, l2)
             place = "base" if axis == 0 else f"joint {axis + 1} axis"

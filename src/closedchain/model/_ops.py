@@ -58,8 +58,13 @@ class NumpyOps:
     def fabs(value):
         return np.abs(value)
 
-    #: the smaller of two values, NaN where either is
-    fmin = staticmethod(np.minimum)
+    @staticmethod
+    def fmin(a, b):
+        """The smaller of two values, NaN where either is (``np.minimum``; two floats
+        without the ufunc's call)."""
+        if isinstance(a, float) and isinstance(b, float):
+            return a if a < b or a != a else b
+        return np.minimum(a, b)
 
 
 class CasadiOps:
