@@ -58,6 +58,14 @@ class NumpyOps:
     def fabs(value):
         return np.abs(value)
 
+    @staticmethod
+    def fmin(a, b):
+        """The smaller of two values, NaN where either is (``np.minimum``; two floats
+        without the ufunc's call)."""
+        if isinstance(a, float) and isinstance(b, float):
+            return a if a < b or a != a else b
+        return np.minimum(a, b)
+
 
 class CasadiOps:
     """CasADi SX/MX graphs; vectors are column matrices of shape (n, 1)."""
@@ -99,6 +107,9 @@ class CasadiOps:
     def fabs(self, value):
         return self._ca.fabs(value)
 
+    def fmin(self, a, b):
+        return self._ca.fmin(a, b)
+
 
 class SympyOps:
     """sympy expressions; vectors are column ``Matrix`` objects of shape (n, 1)."""
@@ -138,6 +149,9 @@ class SympyOps:
 
     def fabs(self, value):
         return self._sp.Abs(value)
+
+    def fmin(self, a, b):
+        return self._sp.Min(a, b)
 
 
 NUMPY = NumpyOps()
