@@ -16,10 +16,9 @@ import numpy as np
 
 from ..control import ConstantForce, TrajectoryForceController
 from ..control.augmented import integral_channel_gains
-from ..control.compiled import Scan, build_library, load_library
+from ..control.compiled import load_library
 from ..control.inertial import FIRST_MOMENT_PARAMETERS, INERTIAL_PARAMETERS
 from ..control.outputs import ChannelKind, ExtendedSystem
-from ..simulation.compiled_checks import tolerance_message
 from ..simulation.compiled_loop import reference_table
 from ..simulation.compiled_step import (
     StepLayout,
@@ -33,6 +32,7 @@ from ..simulation.compiled_step import (
 from ..simulation.plants import make_plant
 from ..simulation.reduced_plant import ReducedPlant
 from ..simulation.simulate import delay_periods
+from ._sweep_cache import cached_reference_table, cached_summary_library
 from .metrics import FORCE_AFTER, TRACKING_AFTER
 from .sweep_spec import METRICS, RunParameters, parameter_columns
 from .sweep_summary import summary_step_function, window_counts, windows as window_table
@@ -163,14 +163,15 @@ class _Engine:
         if key not in self._rollouts:
             with self._build_lock:
                 if key not in self._rollouts:
-                    step = step_function(self.plant, self.controller, layout=layout)
-                    self._rollouts[key] = build_library(
-                        [
+
+                    def build() -> list:
+                        step = step_function(self.plant, self.controller, layout=layout)
+                        return [
                             summary_step_function(self.plant, self.controller, step=step, layout=layout),
                             start_function(self.plant, self.controller),
-                        ],
-                        scans=[Scan("summary", "summary_step", keep=False)],
-                    )
+                        ]
+
+                    self._rollouts[key] = cached_summary_library(self.scenario, layout, build)
         return self._rollouts[key]
 
     def start(self, layout: StepLayout | None = None):
@@ -223,11 +224,16 @@ class _Engine:
         the path first, so only a direct run_one meets one)."""
         key = (period, samples)
         if key not in self._tables:
-            references, poses, _, refused = reference_table(self.controller, np.arange(samples) * period)
+
+            def make() -> tuple:
+                references, poses, _, refused = reference_table(self.controller, np.arange(samples) * period)
+                return references, np.ascontiguousarray(poses[:, 0, :]), refused
+
+            references, poses, refused = cached_reference_table(self.scenario, period, samples, make)
             time = np.arange(len(references)) * period
             self._tables[key] = (
                 references,
-                np.ascontiguousarray(poses[:, 0, :]),
+                poses,
                 window_table(time, (TRACKING_AFTER, FORCE_AFTER[0]), self.scenario.limits),
                 refused,
             )
@@ -358,33 +364,6 @@ def _row(columns: Sequence[str], params: RunParameters) -> dict:
         **{name: math.nan for name in METRICS},
         "message": "",
     }
-
-
-def _judge_tolerances(row, limits, layout, observed, desired, time, tracking, force) -> None:
-    """A completed full rollout's tolerances, as :func:`~closedchain.simulation.simulate.judge`
-    decides them: ``row`` becomes "out_of_tolerance" where one is missed."""
-    pose = observed[:, layout.pose_slice]
-    angle = (
-        np.abs(np.angle(np.exp(1j * (pose[:, 2] - desired[:, 2]))))
-        if layout.pose > 2
-        else np.zeros(len(time))
-    )
-    miss = limits.tolerance_miss(time, tracking, angle, force)
-    if miss is not None:
-        row.update(status="out_of_tolerance", message=tolerance_message(miss), criterion=miss.criterion.value)
-
-
-def _numpy_metrics(row, layout, tracking, force, states, time) -> None:
-    """The summary's metrics from every sample (the full rollout's path)."""
-    after_tracking = time >= TRACKING_AFTER - 1e-12
-    after_force = time >= FORCE_AFTER[0] - 1e-12
-    if after_tracking.any():
-        row["tracking_rms_after_0.5s_m"] = float(np.sqrt(np.mean(tracking[after_tracking] ** 2)))
-        row["tracking_max_after_0.5s_m"] = float(np.max(tracking[after_tracking]))
-    if after_force.any():
-        row["force_error_max_after_0.1s_N"] = float(np.max(force[after_force]))
-    if len(time):
-        row["peak_torque_Nm"] = float(np.max(np.abs(states[:, layout.tau])))
 
 
 def _warm(scenario: Scenario, periods: Sequence[float], delays: Sequence[float]) -> dict:

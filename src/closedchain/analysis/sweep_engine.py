@@ -39,10 +39,11 @@ from typing import Sequence
 import numpy as np
 
 from ..errors import ClosedChainError
-from ..simulation.compiled_checks import check_rollout
+from ..simulation.compiled_checks import check_rollout, tolerance_message
 from ..simulation.limits import Criterion
 from ..simulation.result import force_error, tracking_error
-from ._sweep_engine import _Engine, _engine, _judge_tolerances, _numpy_metrics, _row, _warm
+from ._sweep_engine import _Engine, _engine, _row, _warm
+from .metrics import FORCE_AFTER, TRACKING_AFTER
 from .scenario import Scenario
 from .sweep_spec import SweepSpec, sample_run
 from .sweep_summary import SUMMARY, initial_accumulator, summary_row, summary_step_function
@@ -219,3 +220,30 @@ def run_chunk(
             break
         rows.append(run_one(scenario, spec, seed, int(i), engine=engine))
     return rows
+
+
+def _judge_tolerances(row, limits, layout, observed, desired, time, tracking, force) -> None:
+    """A completed full rollout's tolerances, as :func:`~closedchain.simulation.simulate.judge`
+    decides them: ``row`` becomes "out_of_tolerance" where one is missed."""
+    pose = observed[:, layout.pose_slice]
+    angle = (
+        np.abs(np.angle(np.exp(1j * (pose[:, 2] - desired[:, 2]))))
+        if layout.pose > 2
+        else np.zeros(len(time))
+    )
+    miss = limits.tolerance_miss(time, tracking, angle, force)
+    if miss is not None:
+        row.update(status="out_of_tolerance", message=tolerance_message(miss), criterion=miss.criterion.value)
+
+
+def _numpy_metrics(row, layout, tracking, force, states, time) -> None:
+    """The summary's metrics from every sample (the full rollout's path)."""
+    after_tracking = time >= TRACKING_AFTER - 1e-12
+    after_force = time >= FORCE_AFTER[0] - 1e-12
+    if after_tracking.any():
+        row["tracking_rms_after_0.5s_m"] = float(np.sqrt(np.mean(tracking[after_tracking] ** 2)))
+        row["tracking_max_after_0.5s_m"] = float(np.max(tracking[after_tracking]))
+    if after_force.any():
+        row["force_error_max_after_0.1s_N"] = float(np.max(force[after_force]))
+    if len(time):
+        row["peak_torque_Nm"] = float(np.max(np.abs(states[:, layout.tau])))
