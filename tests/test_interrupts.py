@@ -191,17 +191,29 @@ def test_sigint_stops_the_sweep_cluster_at_once(tmp_path, wait):
         assert summary["runs"] == len((tmp_path / "out" / "sweep.csv").read_text().splitlines()) - 1
 
 
-def test_sigint_stops_the_threaded_sweep_at_once(tmp_path):
-    """The default scheduler (threads of the command): once runs are finishing (the
-    progress bar moved), SIGINT ends the command within 2 s, one line, exit 130, the
-    finished runs' rows and summary written."""
-    process, chunks = _start(
-        ["sweep", str(SCENARIOS / "sweep_line.toml"), "--n", "100000", "--out", "out", "--workers", "2"],
-        tmp_path,
-    )
+@pytest.mark.parametrize(
+    "scheduler, group",
+    [("processes", False), ("processes", True), ("threads", False)],
+    ids=["processes, to the command", "processes, to its group", "threads"],
+)
+def test_sigint_stops_the_sweep_at_once(tmp_path, scheduler, group):
+    """The default scheduler (processes forked from the command) and threads of the
+    command: once runs are finishing (the progress bar moved), SIGINT to the command (or,
+    as a terminal's Ctrl-C, to its whole group: the workers ignore it) ends it within 2 s,
+    one line, exit 130, the finished runs' rows and summary written, no process of its own
+    left (the workers, the figure process)."""
+    command = ["sweep", str(SCENARIOS / "sweep_line.toml"), "--n", "100000", "--out", "out"]
+    process, chunks = _start([*command, "--workers", "2", "--scheduler", scheduler], tmp_path, group=group)
     _wait_for(lambda: re.search(r"\b[1-9]\d*/100000\b", "".join(chunks)), "finished runs on the bar")
+    children = psutil.Process(process.pid).children(recursive=True)
+    assert len(children) >= (3 if scheduler == "processes" else 1), children  # workers + figures
     sent = time.monotonic()
-    process.send_signal(signal.SIGINT)
+    if group:
+        os.killpg(process.pid, signal.SIGINT)
+    else:
+        process.send_signal(signal.SIGINT)
+    _, alive = psutil.wait_procs(children, timeout=STOP_WITHIN)
+    assert not alive, f"still running {STOP_WITHIN} s after SIGINT: {alive}"
     lines = _finish(process, chunks)
     assert time.monotonic() - sent < STOP_WITHIN + 0.5
     assert re.match(r"error: interrupted \(Ctrl-C\): \d+ of 100000 runs finished, ", lines[-1])

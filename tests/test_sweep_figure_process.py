@@ -129,3 +129,22 @@ def test_an_error_after_the_fork_kills_and_reaps_the_figure_process(tmp_path, st
     assert not out.exists()
     [(process, pid)] = processes
     assert pid is not None and process.pid is None and _gone(pid)  # killed and reaped
+
+
+def test_a_figure_process_reaped_by_another_still_counts_as_drawn(short, tmp_path, started, monkeypatch):
+    """A library that reaps every child (Dask's local cluster does) takes the figure
+    process's exit status: its report comes through the pipe, so the command neither fails
+    nor draws the figures again."""
+    processes, drawn = started
+    real_finish = _figure_process.FigureProcess.finish
+
+    def finish(self):
+        os.waitpid(self.pid, 0)  # the other reaper, first (once the process has exited)
+        return real_finish(self)
+
+    monkeypatch.setattr(_figure_process.FigureProcess, "finish", finish)
+    out = tmp_path / "out"
+    assert run_sweep_command(_args(short, "--n", 6, "--out", out, "--quiet", "--workers", 2)) == 0
+    for name in ("sweep.png", "sensitivity.png"):
+        assert (out / "figures" / name).read_bytes()[:8] == PNG
+    assert [pid for pid, _ in drawn if pid == os.getpid()] == []

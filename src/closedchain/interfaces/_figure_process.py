@@ -10,14 +10,18 @@ while the command writes the table, summary.json and the report. The command nev
 imports matplotlib then.
 
 It is forked only where :func:`.sweep_plots._fork` may fork (Linux, no other Python
-thread). It ignores Ctrl-C (the command kills it), and a failure of its figures (an
-exit status other than 0) has the command draw them itself, raising what they raise.
+thread). It ignores Ctrl-C (the command kills it). It reports "drawn" through a second
+pipe, not its exit status: a library of the command may reap every child (Dask's local
+cluster does), so the status may be gone. Where it does not report (it failed, died or
+took over :data:`~.sweep_plots.CHILD_DEADLINE` s), the command draws the figures itself,
+raising what they raise.
 """
 
 from __future__ import annotations
 
 import os
 import pickle
+import select
 import signal
 from pathlib import Path
 
@@ -25,25 +29,43 @@ from . import sweep_plots
 
 __all__ = ["FigureProcess"]
 
+#: The byte the figure process writes once both figures are drawn.
+DRAWN = b"1"
 
-def _serve(read_end: int, write_end: int) -> None:
-    """The forked process: import matplotlib, read one job from the pipe, draw it."""
-    os.close(write_end)  # the command's alone: its close is this end's EOF
+
+def _serve(job_in: int, job_out: int, status_in: int, status_out: int) -> None:
+    """The forked process: import matplotlib, read one job, draw it, report it drawn."""
+    os.close(job_out)  # the command's ends alone: their close is this process's EOF
+    os.close(status_in)
     import matplotlib.figure  # noqa: F401  (the import this process exists to do early)
 
-    with os.fdopen(read_end, "rb") as pipe:
+    with os.fdopen(job_in, "rb") as pipe:
         rows, summary, folder, title = pickle.load(pipe)  # EOF: the command drew nothing
     with sweep_plots.sweep_figures(rows, summary, Path(folder), title):
         pass
+    os.write(status_out, DRAWN)
+
+
+def _reap(pid: int) -> None:
+    try:
+        os.waitpid(pid, 0)
+    except ChildProcessError:  # reaped already (a library's child watcher)
+        pass
+
+
+def _close(descriptor: int | None) -> None:
+    if descriptor is not None:
+        os.close(descriptor)
 
 
 class FigureProcess:
     """The forked figure process of one sweep command (:meth:`start`, then :meth:`draw`
-    once, then :meth:`finish`; :meth:`stop` on any error)."""
+    once, then :meth:`finish`; :meth:`stop` on any error, a no-op after :meth:`finish`)."""
 
-    def __init__(self, pid: int, write_end: int):
+    def __init__(self, pid: int, job: int, status: int):
         self.pid: int | None = pid
-        self._write_end: int | None = write_end
+        self._job: int | None = job  # write end: the job's pickle
+        self._status: int | None = status  # read end: DRAWN, or EOF where it failed
 
     @classmethod
     def start(cls) -> "FigureProcess | None":
@@ -53,13 +75,16 @@ class FigureProcess:
         -------
         FigureProcess or None
         """
-        read_end, write_end = os.pipe()
-        pid = sweep_plots._fork(_serve, read_end, write_end)
-        os.close(read_end)
+        job_in, job_out = os.pipe()
+        status_in, status_out = os.pipe()
+        pid = sweep_plots._fork(_serve, job_in, job_out, status_in, status_out)
+        os.close(job_in)
+        os.close(status_out)
         if pid is None:
-            os.close(write_end)
+            os.close(job_out)
+            os.close(status_in)
             return None
-        return cls(pid, write_end)
+        return cls(pid, job_out, status_in)
 
     def draw(self, rows: list[dict], summary: dict, folder: Path, title: str) -> bool:
         """Send it the figures' job (``folder/sweep.png`` and ``folder/sensitivity.png`` of
@@ -77,39 +102,48 @@ class FigureProcess:
         bool
             Whether the job was handed over.
         """
-        if self._write_end is None:
+        if self._job is None:
             return False
         try:
-            with os.fdopen(self._write_end, "wb") as pipe:
+            with os.fdopen(self._job, "wb") as pipe:
                 pickle.dump((rows, summary, str(folder), title), pipe, protocol=pickle.HIGHEST_PROTOCOL)
         except (BrokenPipeError, pickle.PicklingError):
             return False
         finally:
-            self._write_end = None
+            self._job = None
         return True
 
     def finish(self) -> bool:
-        """Wait for it (at most :data:`~.sweep_plots.CHILD_DEADLINE` s); whether both figures
-        were drawn (exit status 0).
+        """Wait for its report (at most :data:`~.sweep_plots.CHILD_DEADLINE` s), then end it;
+        whether both figures were drawn.
 
         Returns
         -------
         bool
         """
-        if self.pid is None:
-            return False
-        status, self.pid = sweep_plots._wait(self.pid, sweep_plots.CHILD_DEADLINE), None
-        return status == 0
+        drawn = False
+        if self._status is not None:
+            ready, _, _ = select.select([self._status], [], [], sweep_plots.CHILD_DEADLINE)
+            drawn = bool(ready) and os.read(self._status, 1) == DRAWN
+        if drawn:  # it only has its exit left: reaped, not killed
+            _close(self._status)
+            self._status = None
+            pid, self.pid = self.pid, None
+            if pid is not None:
+                _reap(pid)
+        self.stop()
+        return drawn
 
     def stop(self) -> None:
-        """Kill it if it still runs and reap it (no orphan left: an error, a Ctrl-C)."""
-        if self._write_end is not None:
-            os.close(self._write_end)
-            self._write_end = None
+        """End it if it still runs and reap it where no one else did (no orphan, no zombie:
+        an error, a Ctrl-C); close the pipes."""
+        _close(self._job)
+        _close(self._status)
+        self._job = self._status = None
         if self.pid is not None:
+            pid, self.pid = self.pid, None
             try:
-                os.kill(self.pid, signal.SIGKILL)
+                os.kill(pid, signal.SIGKILL)
             except ProcessLookupError:
                 pass
-            os.waitpid(self.pid, 0)
-            self.pid = None
+            _reap(pid)

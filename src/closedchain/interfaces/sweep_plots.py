@@ -291,8 +291,7 @@ def sweep_figures(rows: list[dict], summary: dict, folder: Path, title: str = "s
             drawn = status == 0
     except BaseException:
         if child is not None:  # a Ctrl-C or an error: no orphan left
-            os.kill(child, signal.SIGKILL)
-            os.waitpid(child, 0)
+            _kill(child)
         raise
     if not drawn:
         sensitivity_figure(rows, summary, second, title)
@@ -308,10 +307,19 @@ def _wait(child: int, seconds: float) -> int | None:
     (then killed and reaped)."""
     deadline = time.monotonic() + seconds
     while time.monotonic() < deadline:
-        done, status = os.waitpid(child, os.WNOHANG)
+        try:
+            done, status = os.waitpid(child, os.WNOHANG)
+        except ChildProcessError:  # reaped by another (a library's child watcher): unknown
+            return None
         if done:
             return os.waitstatus_to_exitcode(status)
         time.sleep(0.01)
-    os.kill(child, signal.SIGKILL)
-    os.waitpid(child, 0)
+    _kill(child)
     return None
+
+
+def _kill(child: int) -> None:
+    """Kill and reap ``child`` (where another has not reaped it already)."""
+    with contextlib.suppress(ProcessLookupError, ChildProcessError):
+        os.kill(child, signal.SIGKILL)
+        os.waitpid(child, 0)
