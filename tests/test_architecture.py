@@ -21,6 +21,7 @@ RANKS = {
     "_checks": -1,
     "_casadi_setup": -1,
     "_types": -1,
+    "_children": -1,
     "model": 0,
     "trajectories": 0,
     "trajectories3d": 0,

@@ -268,3 +268,56 @@ def test_a_ctrl_c_inside_pydantics_schema_build_reads_as_an_interrupt():
     assert is_interrupt(wrapped)
     assert not is_interrupt(SchemaError("Error building `model` serializer: bad field"))
     assert not is_interrupt(ValueError("KeyboardInterrupt"))
+
+
+def _sweep_started(tmp_path: Path) -> tuple[subprocess.Popen, list[str], list]:
+    """The default sweep (forked workers) in a group of its own, once runs are finishing;
+    its processes (two workers, the figure process)."""
+    command = ["sweep", str(SCENARIOS / "sweep_line.toml"), "--n", "100000", "--out", "out"]
+    process, chunks = _start([*command, "--workers", "2"], tmp_path, group=True)
+    _wait_for(lambda: re.search(r"\b[1-9]\d*/100000\b", "".join(chunks)), "finished runs on the bar")
+    children = psutil.Process(process.pid).children(recursive=True)
+    assert len(children) >= 3, children
+    return process, chunks, children
+
+
+@pytest.mark.parametrize("kill", [signal.SIGKILL, signal.SIGTERM], ids=["SIGKILL", "SIGTERM"])
+def test_the_sweep_killed_alone_leaves_no_process(tmp_path, kill):
+    """A review found the workers and the figure process alive for good after the command
+    alone was killed (the OOM killer, ``timeout``), holding its output's lock: each dies
+    with it now (PR_SET_PDEATHSIG), and a new sweep may write the same folder."""
+    process, _, children = _sweep_started(tmp_path)
+    process.send_signal(kill)
+    process.wait(timeout=60)
+    _, alive = psutil.wait_procs(children, timeout=STOP_WITHIN)
+    assert not alive, f"still running {STOP_WITHIN} s after the command died: {alive}"
+
+
+def test_a_double_ctrl_c_still_ends_the_sweep_with_its_rows(tmp_path):
+    """Two Ctrl-Cs 10 ms apart (a review found the command hung after its line, the rows
+    lost): the second is held back while the workers stop; exit 130, one line, the rows."""
+    process, chunks, children = _sweep_started(tmp_path)
+    os.killpg(process.pid, signal.SIGINT)
+    time.sleep(0.01)
+    os.killpg(process.pid, signal.SIGINT)
+    _, alive = psutil.wait_procs(children, timeout=STOP_WITHIN + 2.0)
+    assert not alive, alive
+    lines = _finish(process, chunks)
+    assert re.match(r"error: interrupted \(Ctrl-C\): [1-9]\d* of 100000 runs finished, ", lines[-1])
+    assert json.loads((tmp_path / "out" / "summary.json").read_text())["interrupted"] is True
+
+
+def test_a_worker_killed_mid_sweep_is_one_line(tmp_path):
+    """A worker killed (the OOM killer's SIGKILL): one line naming it, exit 2, no traceback,
+    no process left."""
+    process, chunks, children = _sweep_started(tmp_path)
+    workers = [child for child in children if child.ppid() == process.pid]
+    os.kill(workers[-1].pid, signal.SIGKILL)
+    process.wait(timeout=60)
+    time.sleep(0.1)
+    text = "".join(chunks)
+    assert process.returncode == 2, text
+    assert "Traceback" not in text, text
+    assert re.split(r"[\r\n]", text.strip())[-1].startswith("error: a sweep worker process died"), text
+    _, alive = psutil.wait_procs(children, timeout=STOP_WITHIN)
+    assert [child for child in alive if child.pid != workers[-1].pid] == []

@@ -69,9 +69,9 @@ def test_processes_threads_and_the_local_cluster_write_the_in_process_files(tmp_
     threads_at_fork, threads_before = {}, {}
     real_fork = sweep_plots._fork
 
-    def fork(*args):
+    def fork(*args, **kwargs):
         threads_at_fork[current] = threading.active_count()
-        return real_fork(*args)
+        return real_fork(*args, **kwargs)
 
     monkeypatch.setattr(sweep_plots, "_fork", fork)
     folders, used = {}, {}

@@ -12,6 +12,7 @@ import argparse
 import os
 import sys
 from importlib import resources
+from pathlib import Path
 
 import pytest
 
@@ -53,12 +54,14 @@ def started(monkeypatch):
         processes.append((process, None if process is None else process.pid))
         return process
 
-    def fork(draw, *args):
+    def fork(draw, *args, group=False):
         pid = os.fork()
         if pid:
             return pid
         code = 1
         try:
+            if group:
+                os.setpgid(0, 0)
             draw(*args)
             code = 0
         finally:
@@ -148,3 +151,54 @@ def test_a_figure_process_reaped_by_another_still_counts_as_drawn(short, tmp_pat
     for name in ("sweep.png", "sensitivity.png"):
         assert (out / "figures" / name).read_bytes()[:8] == PNG
     assert [pid for pid, _ in drawn if pid == os.getpid()] == []
+
+
+def test_a_stalled_figure_process_does_not_stall_the_command(monkeypatch):
+    """A figure process that stops reading (here SIGSTOP; a first matplotlib import that
+    builds its font cache) while the job is bigger than the pipe's buffer: the job's write
+    gives up at the deadline and the process is killed and reaped (the command then draws
+    the figures itself)."""
+    import signal
+    import time
+
+    monkeypatch.setattr(sweep_plots, "CHILD_DEADLINE", 0.5)
+    # fork even where an earlier test left an idle thread behind (Dask's offload thread)
+    monkeypatch.setattr(sweep_plots.threading, "active_count", lambda: 1)
+    process = _figure_process.FigureProcess.start()
+    assert process is not None
+    pid = process.pid
+    os.kill(pid, signal.SIGSTOP)
+    rows = [{"run": i, "status": "success", "message": "x" * 100} for i in range(5000)]  # ~1 MB
+    start = time.monotonic()
+    assert process.draw(rows, {}, Path("/nonexistent"), "stalled") is False
+    assert time.monotonic() - start < 5.0
+    assert process.pid is None and _gone(pid)
+
+
+def test_stopping_the_figure_process_ends_its_drawing_child_too(tmp_path, monkeypatch):
+    """An error while the figures are drawn (a review: the child drawing the second figure
+    was left running and drew into the removed staging folder): the figure process's whole
+    group is killed."""
+    import time
+
+    import psutil
+
+    def slow(*args, **kwargs):
+        time.sleep(30)
+
+    monkeypatch.setattr(sweep_plots, "sensitivity_figure", slow)
+    monkeypatch.setattr(sweep_plots, "sweep_figure", slow)
+    # fork even where an earlier test left an idle thread behind (Dask's offload thread)
+    monkeypatch.setattr(sweep_plots.threading, "active_count", lambda: 1)
+    process = _figure_process.FigureProcess.start()
+    assert process is not None
+    pid = process.pid
+    assert process.draw([{"run": 0}], {}, tmp_path / "figures", "slow") is True
+    deadline = time.monotonic() + 30
+    while not psutil.Process(pid).children() and time.monotonic() < deadline:
+        time.sleep(0.05)  # the figure process imports matplotlib, then forks its child
+    [grandchild] = psutil.Process(pid).children()
+    process.stop()
+    assert _gone(pid)
+    psutil.wait_procs([grandchild], timeout=2.0)
+    assert not grandchild.is_running()

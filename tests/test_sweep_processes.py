@@ -54,6 +54,13 @@ def _same(a: dict, b: dict) -> bool:
     )
 
 
+def _children() -> set[int]:
+    """This process's child processes (alive or not yet reaped)."""
+    import psutil
+
+    return {child.pid for child in psutil.Process().children()}
+
+
 def _tag_pid(monkeypatch):
     """run_chunk as the workers (and threads) call it, each row tagged with the pid that made it (the
     forked workers inherit the patched module)."""
@@ -99,9 +106,8 @@ def test_processes_give_the_in_process_rows(monkeypatch, forking):
 def test_an_error_in_a_worker_is_raised_in_the_caller(monkeypatch, forking):
     """An error in one worker's piece is raised here (pickled back), not turned into rows,
     and the pool is gone afterwards (no worker process left)."""
-    import multiprocessing
-
     scenario, spec = _scenario()
+    before = _children()
     real = _sweep_processes.run_chunk
 
     def chunk(scenario, spec, seed, part):
@@ -112,14 +118,14 @@ def test_an_error_in_a_worker_is_raised_in_the_caller(monkeypatch, forking):
     monkeypatch.setattr(_sweep_processes, "run_chunk", chunk)
     with pytest.raises(ValueError, match="boom in piece 3"):
         run_sweep(scenario, spec, 12, seed=1, scheduler="processes", workers=2, chunk_size=3)
-    assert multiprocessing.active_children() == []
+    assert _children() <= before  # every worker stopped and reaped
 
 
 def test_a_ctrl_c_keeps_every_finished_row_and_stops_the_workers(monkeypatch, forking):
     """A Ctrl-C (here raised by the progress callback once a piece is in) stops handing out
     pieces, lets the running ones finish and keeps every row they finished; no worker is
     left (a stub stands for the runs: 2 ms each)."""
-    import multiprocessing
+    before = _children()
 
     def chunk(scenario, spec, seed, piece):
         rows = []
@@ -138,7 +144,7 @@ def test_a_ctrl_c_keeps_every_finished_row_and_stops_the_workers(monkeypatch, fo
     kept = [row["run"] for row in interrupted.value.finished]
     assert kept == sorted(kept) and len(kept) >= PIECE and len(kept) % PIECE == 0  # whole pieces
     assert len(kept) < 2000 and interrupted.value.total == 2000
-    assert multiprocessing.active_children() == []
+    assert _children() <= before
 
 
 def test_with_another_thread_running_the_sweep_runs_in_threads(monkeypatch):
@@ -161,3 +167,34 @@ def test_with_another_thread_running_the_sweep_runs_in_threads(monkeypatch):
     assert all(_same(a, b) for a, b in zip(here, rows))
     if threading.active_count() == 1:  # no other test's thread left in this process
         assert scheduler_used("processes") == "processes"
+
+
+def test_an_error_that_does_not_pickle_comes_back_as_one_named_error(monkeypatch, forking):
+    """An error a worker cannot send back as itself (a review: an attribute that does not
+    pickle arrived as a pickling error, an ``__init__`` of two arguments as a broken pool)
+    comes back as a WorkerError naming its type and message."""
+    from closedchain.errors import WorkerError
+
+    class TwoArguments(Exception):
+        def __init__(self, a, b):
+            super().__init__(f"{a} and {b}")
+
+    scenario, spec = _scenario()
+
+    def chunk(scenario, spec, seed, part):
+        raise TwoArguments("left", "right")
+
+    monkeypatch.setattr(_sweep_processes, "run_chunk", chunk)
+    with pytest.raises(WorkerError, match=r"runs 0-2: TwoArguments: left and right"):
+        run_sweep(scenario, spec, 6, seed=1, scheduler="processes", workers=2, chunk_size=3)
+
+
+def test_a_ctrl_c_during_the_warm_up_is_an_interrupt_with_no_rows(forking):
+    """As in threads: Ctrl-C before any worker is forked raises Interrupted (0 rows)."""
+
+    def warm():
+        raise KeyboardInterrupt
+
+    with pytest.raises(Interrupted) as interrupted:
+        _sweep_processes.run_processes(None, None, 0, [range(0, 10)], 10, 2, None, warm)
+    assert interrupted.value.finished == [] and interrupted.value.total == 10

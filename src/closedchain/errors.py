@@ -18,6 +18,7 @@ __all__ = [
     "MissingDependencyError",
     "MissingRunError",
     "Interrupted",
+    "WorkerError",
     "is_interrupt",
 ]
 
@@ -61,6 +62,11 @@ class MissingRunError(ClosedChainError, KeyError):
 
     def __str__(self) -> str:  # KeyError's would quote the message
         return str(self.args[0]) if self.args else ""
+
+
+class WorkerError(ClosedChainError, RuntimeError):
+    """A worker process of a batch died (killed: out of memory, a signal) or raised an
+    error that could not be sent back as itself; the message says which and why."""
 
 
 class Interrupted(KeyboardInterrupt):

@@ -9,10 +9,10 @@ before it.
 from __future__ import annotations
 
 import os
-import signal
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any, Callable, Mapping
 
+from .._children import ignore_sigint
 from ..errors import Interrupted, is_interrupt
 from .scenario import Scenario, ScenarioRun, run_scenario
 
@@ -25,10 +25,6 @@ STOP_GRACE = 0.5
 def _call(job):
     function, argument = job
     return function(argument)
-
-
-def _ignore_sigint() -> None:
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
 def _scenario_job(job: tuple[Scenario, dict]) -> ScenarioRun:
@@ -139,7 +135,8 @@ def run_many_calls(
                 raise
             raise Interrupted(runs, len(jobs)) from None
     else:
-        pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+        # the workers ignore SIGINT and die with this process (killed alone, it leaves none)
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=ignore_sigint, initargs=(os.getpid(),))
         try:
             futures = {pool.submit(_call, job): name for name, job in jobs.items()}
             for future in as_completed(futures):

@@ -10,7 +10,11 @@ while the command writes the table, summary.json and the report. The command nev
 imports matplotlib then.
 
 It is forked only where :func:`.sweep_plots._fork` may fork (Linux, no other Python
-thread). It ignores Ctrl-C (the command kills it). It reports "drawn" through a second
+thread), for at most :data:`MOST_RUNS` runs (beyond, its copy of the rows would cost more
+memory than the import costs time). It ignores Ctrl-C and dies with the command; it leads a
+process group of its own, which the command kills whole on an error (the child drawing
+the second figure with it). The job is written with the same deadline as the wait: a
+stalled figure process never stalls the command. It reports "drawn" through a second
 pipe, not its exit status: a library of the command may reap every child (Dask's local
 cluster does), so the status may be gone. Where it does not report (it failed, died or
 took over :data:`~.sweep_plots.CHILD_DEADLINE` s), the command draws the figures itself,
@@ -23,11 +27,15 @@ import os
 import pickle
 import select
 import signal
+import time
 from pathlib import Path
 
 from . import sweep_plots
 
 __all__ = ["FigureProcess"]
+
+#: Most runs whose figures the figure process draws (~0.84 MB of pickled rows per 1000).
+MOST_RUNS = 200_000
 
 #: The byte the figure process writes once both figures are drawn.
 DRAWN = b"1"
@@ -77,7 +85,7 @@ class FigureProcess:
         """
         job_in, job_out = os.pipe()
         status_in, status_out = os.pipe()
-        pid = sweep_plots._fork(_serve, job_in, job_out, status_in, status_out)
+        pid = sweep_plots._fork(_serve, job_in, job_out, status_in, status_out, group=True)
         os.close(job_in)
         os.close(status_out)
         if pid is None:
@@ -102,15 +110,35 @@ class FigureProcess:
         bool
             Whether the job was handed over.
         """
+        handed = self._send(rows, summary, folder, title)
+        if not handed:
+            self.stop()  # gone, or too slow to read: it draws nothing then
+        return handed
+
+    def _send(self, rows: list[dict], summary: dict, folder: Path, title: str) -> bool:
+        """Write the job to the pipe, within the deadline."""
         if self._job is None:
             return False
         try:
-            with os.fdopen(self._job, "wb") as pipe:
-                pickle.dump((rows, summary, str(folder), title), pipe, protocol=pickle.HIGHEST_PROTOCOL)
-        except (BrokenPipeError, pickle.PicklingError):
+            data = memoryview(pickle.dumps((rows, summary, str(folder), title), pickle.HIGHEST_PROTOCOL))
+        except pickle.PicklingError:
+            return False
+        job, self._job = self._job, None
+        os.set_blocking(job, False)  # a stalled reader must not stall the command
+        deadline = time.monotonic() + sweep_plots.CHILD_DEADLINE
+        try:
+            while data:
+                _, ready, _ = select.select([], [job], [], max(0.0, deadline - time.monotonic()))
+                if not ready:
+                    return False  # then stop() ends it
+                try:
+                    data = data[os.write(job, data[: 1 << 16]) :]
+                except BlockingIOError:
+                    continue
+        except OSError:  # BrokenPipeError: it is gone
             return False
         finally:
-            self._job = None
+            os.close(job)
         return True
 
     def finish(self) -> bool:
@@ -142,8 +170,9 @@ class FigureProcess:
         self._job = self._status = None
         if self.pid is not None:
             pid, self.pid = self.pid, None
-            try:
-                os.kill(pid, signal.SIGKILL)
-            except ProcessLookupError:
-                pass
+            for kill in (os.killpg, os.kill):  # its group (the child drawing the second figure)
+                try:
+                    kill(pid, signal.SIGKILL)
+                except ProcessLookupError:
+                    pass
             _reap(pid)

@@ -37,6 +37,7 @@ import sys
 import time
 from pathlib import Path
 
+from .._children import hold_sigint
 from ..errors import ConfigError, Interrupted
 from . import interrupts
 from ._sweep_tables import TABLE_FORMATS, _json_ready, _pyarrow, write_csv, write_parquet
@@ -211,31 +212,36 @@ def _write_outputs(args, scenario, rows: list[dict], summary: dict, elapsed: flo
 
     names = columns(scenario)
     with staged_output(args.out, force=getattr(args, "force", False)) as folder:
-        handed = figures is not None and figures.draw(rows, summary, folder / "figures", scenario.name)
-        with (
-            contextlib.nullcontext()
-            if handed
-            else sweep_figures(rows, summary, folder / "figures", scenario.name)
-        ):
-            _write_table(folder, getattr(args, "table", "csv"), rows, names)  # while figures are drawn
-            write_json(
-                folder / "summary.json",
-                _json_ready(
-                    {
-                        **summary,
-                        "seed": args.seed,
-                        "wall_time_s": elapsed,
-                        "columns": names,
-                        "scenario": scenario_json(scenario),
-                    }
-                ),
-            )
-            (folder / "sweep.md").write_text(
-                _report(scenario.name, summary, args, elapsed, names), encoding="utf-8"
-            )
-        if handed and not figures.finish():  # drawn here again, raising what they raise
-            with sweep_figures(rows, summary, folder / "figures", scenario.name):
-                pass
+        try:
+            handed = figures is not None and figures.draw(rows, summary, folder / "figures", scenario.name)
+            with (
+                contextlib.nullcontext()
+                if handed
+                else sweep_figures(rows, summary, folder / "figures", scenario.name)
+            ):
+                _write_table(folder, getattr(args, "table", "csv"), rows, names)  # while figures are drawn
+                write_json(
+                    folder / "summary.json",
+                    _json_ready(
+                        {
+                            **summary,
+                            "seed": args.seed,
+                            "wall_time_s": elapsed,
+                            "columns": names,
+                            "scenario": scenario_json(scenario),
+                        }
+                    ),
+                )
+                (folder / "sweep.md").write_text(
+                    _report(scenario.name, summary, args, elapsed, names), encoding="utf-8"
+                )
+            if handed and not figures.finish():  # drawn here again, raising what they raise
+                with sweep_figures(rows, summary, folder / "figures", scenario.name):
+                    pass
+        except BaseException:
+            if figures is not None:  # before the staging folder goes: nothing drawn into it
+                figures.stop()
+            raise
 
 
 def run_sweep_command(args) -> int:
@@ -266,7 +272,7 @@ def run_sweep_command(args) -> int:
     from ..analysis.sweep import load_sweep, run_sweep, scheduler_used, summarize
     from tqdm import tqdm
 
-    from ._figure_process import FigureProcess
+    from ._figure_process import MOST_RUNS, FigureProcess
 
     if isinstance(args.n, bool) or not isinstance(args.n, int) or args.n < 1:
         raise ConfigError(f"--n {args.n!r}: expected a positive integer")
@@ -284,7 +290,7 @@ def run_sweep_command(args) -> int:
     if table == "parquet":
         _pyarrow()  # before the sweep, not after it
     # forked before anything else runs: it imports matplotlib on the other core, then draws
-    figures = FigureProcess.start()
+    figures = FigureProcess.start() if args.n <= MOST_RUNS else None
     try:
         scenario, spec = load_sweep(args.config)
         used = scheduler_used(args.scheduler)  # "threads" for "processes" where fork is unsafe
@@ -319,7 +325,8 @@ def run_sweep_command(args) -> int:
                     progress=progress,
                 )
         except Interrupted as interrupt:
-            return _interrupted(args, interrupt, scenario, table, force, time.perf_counter() - start)
+            with hold_sigint():  # a second Ctrl-C does not cut the finished rows' writing short
+                return _interrupted(args, interrupt, scenario, table, force, time.perf_counter() - start)
         elapsed = time.perf_counter() - start
         summary = {**summarize(rows), "scheduler": used}
         _write_outputs(args, scenario, rows, summary, elapsed, figures)

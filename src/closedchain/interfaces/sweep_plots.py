@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._children import ignore_sigint
 from ..analysis.sweep import COMPLETED, METRICS, THRESHOLD_SIGMAS
 
 __all__ = ["sensitivity_figure", "sweep_figure", "sweep_figures"]
@@ -230,21 +231,29 @@ def sensitivity_figure(rows: list[dict], summary: dict, path: Path, title: str =
     return path
 
 
-def _fork(draw, *args) -> int | None:
+def _fork(draw, *args, group: bool = False) -> int | None:
     """``draw(*args)`` in a forked child (its process id), or None where this system does
     not fork or this process runs other threads. The child ignores Ctrl-C (this process
-    stops it) and leaves with os._exit: status 0 once ``draw`` has returned, 1 if it raised
-    (this process then draws again, and raises what it raises)."""
+    stops it), dies with this process (:func:`closedchain._children.die_with_parent`), is
+    the leader of a process group of its own where ``group`` (its children then die with
+    it by ``killpg``) and leaves with os._exit: status 0 once ``draw`` has returned, 1 if
+    it raised (this process then draws again, and raises what it raises)."""
     # only from a single-threaded process: a fork copies the locks other threads hold (a
     # local cluster's event loop, a progress bar's monitor), which the child could wait on
     if not hasattr(os, "fork") or not sys.platform.startswith("linux") or threading.active_count() > 1:
         return None
+    parent = os.getpid()
     pid = os.fork()
     if pid:
+        if group:  # here too: the group exists before the child has run a line
+            with contextlib.suppress(OSError):
+                os.setpgid(pid, pid)
         return pid
     code = 1
     try:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
+        if group:
+            os.setpgid(0, 0)
+        ignore_sigint(parent)
         draw(*args)
         code = 0
     except BaseException:  # noqa: BLE001 - drawn again by the parent
