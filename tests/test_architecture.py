@@ -22,6 +22,7 @@ RANKS = {
     "_casadi_setup": -1,
     "_types": -1,
     "_children": -1,
+    "_files": -1,
     "model": 0,
     "trajectories": 0,
     "trajectories3d": 0,

@@ -198,3 +198,30 @@ def test_a_ctrl_c_during_the_warm_up_is_an_interrupt_with_no_rows(forking):
     with pytest.raises(Interrupted) as interrupted:
         _sweep_processes.run_processes(None, None, 0, [range(0, 10)], 10, 2, None, warm)
     assert interrupted.value.finished == [] and interrupted.value.total == 10
+
+
+def test_a_worker_that_dies_after_its_answer_is_one_named_error(monkeypatch, forking):
+    """A review: a worker that died between its answer and its next piece (the OOM killer)
+    made the next piece's send raise a bare BrokenPipeError. It is a WorkerError naming how
+    the worker ended, and no worker is left (here each worker exits after one piece, and the
+    pool looks 0.3 s late, so the send always finds the pipe closed)."""
+    from closedchain.errors import WorkerError
+
+    before = _children()
+
+    def serve(job, connection):
+        piece = connection.recv()
+        connection.send(("rows", [{"run": i} for i in piece]))
+        os._exit(3)
+
+    real_ready = _sweep_processes._ready
+
+    def late(busy, timeout):
+        time.sleep(0.3)
+        return real_ready(busy, timeout)
+
+    monkeypatch.setattr(_sweep_processes, "_serve", serve)
+    monkeypatch.setattr(_sweep_processes, "_ready", late)
+    with pytest.raises(WorkerError, match=r"a sweep worker process died \(exit status 3"):
+        _sweep_processes.run_processes(None, None, 0, [range(0, 4 * PIECE)], 4 * PIECE, 2, None, lambda: None)
+    assert _children() <= before

@@ -8,17 +8,19 @@ periods) were made again too. Both are now found by a description of what they a
 from, :func:`~closedchain.control.compiled.model_key`: the scenario (``repr``: every
 number that enters), the step's layout (or the period and run length), closedchain's
 version and a digest of its source. A changed scenario value or source line changes the
-key; the first process derives and stores, later ones load.
+key; the first process derives and stores, later ones load. A scenario with a part that
+has no value ``repr`` (a callable trajectory: only its address prints) is never cached
+(:func:`~closedchain.control.compiled.model_key` is None). A damaged table file (a killed
+writer, a bad disk block) is made again and replaced.
 """
 
 from __future__ import annotations
 
-import os
-import tempfile
 from typing import Callable
 
 import numpy as np
 
+from .._files import store_atomic
 from ..control.compiled import Library, Scan, cache_dir, model_key, model_library
 
 __all__ = ["cached_reference_table", "cached_summary_library"]
@@ -68,19 +70,15 @@ def cached_reference_table(
         ``(references, poses, refused)``.
     """
     key = model_key("sweep reference table", scenario, float(period), int(samples))
+    if key is None:
+        return make()
     path = cache_dir() / "models" / f"{key}.npz"
     try:
         with np.load(path) as stored:
             return stored["references"], stored["poses"], None
-    except (OSError, KeyError, ValueError):
+    except Exception:  # noqa: BLE001 - missing or damaged (BadZipFile, EOFError, ...): made again
         pass
     references, poses, refused = make()
-    if refused is None:
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            with tempfile.NamedTemporaryFile(dir=path.parent, suffix=".npz", delete=False) as handle:
-                np.savez(handle, references=references, poses=poses)
-            os.replace(handle.name, path)  # concurrent writers agree
-        except OSError:
-            pass  # a read-only cache: made again next time
+    if refused is None:  # where the cache cannot be written: made again next time
+        store_atomic(path, lambda scratch: np.savez(scratch, references=references, poses=poses))
     return references, poses, refused

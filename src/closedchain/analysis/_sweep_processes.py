@@ -186,6 +186,18 @@ def run_processes(
             raise value
         rows.extend(value)
 
+    def hand(connection: Connection) -> None:
+        """The next piece to a worker (where one is left); its death named."""
+        if not pieces:
+            return
+        try:
+            connection.send(pieces.popleft())
+        except OSError:  # BrokenPipeError: it died since its last answer
+            pid = pids.pop(connection)
+            connection.close()
+            raise _died(pid) from None
+        busy.add(connection)
+
     try:
         warm_state()
         job = (scenario, spec, seed)
@@ -194,17 +206,13 @@ def run_processes(
             pids[connection] = pid
         if progress is not None:
             progress(0, n)
-        for connection in pids:
-            if pieces:
-                connection.send(pieces.popleft())
-                busy.add(connection)
+        for connection in list(pids):
+            hand(connection)
         while busy:
             ready = _ready(busy, _POLL_S)
             for connection in ready:
                 collect(connection)
-                if pieces:
-                    connection.send(pieces.popleft())
-                    busy.add(connection)
+                hand(connection)
             if ready and progress is not None:
                 progress(len(rows), n)
     except BaseException as error:

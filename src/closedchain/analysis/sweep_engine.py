@@ -123,7 +123,7 @@ def run_one(
     states = np.vstack([x0[None, :], after[:-1]])
     time = np.arange(samples) * period
     tracking = tracking_error(observed[:, layout.pose_slice][:, 0:2], desired[:, 0:2])
-    start = 4 * len(engine.system.third_order)
+    start = engine.force_start
     force = force_error(observed[:, layout.internal_slice], references[:, start : start + layout.internal])
     # the checks' outcome does not depend on the set-point (it only shifts u): the
     # scenario's own controller decides

@@ -13,14 +13,13 @@ before (nothing is raised).
 
 from __future__ import annotations
 
-import contextlib
 import json
-import os
-import tempfile
 from importlib import metadata
 from pathlib import Path
 
 import numpy as np
+
+from .._files import store_atomic
 
 __all__ = ["recall", "remember"]
 
@@ -81,16 +80,5 @@ def remember(poles, gains) -> None:
     _memory[key] = [float(g) for g in np.asarray(gains, dtype=float).ravel()]
     entries = {**_read(), key: _memory[key]}
     entries = dict(list(entries.items())[-_MAX_ENTRIES:])
-    path = _path()
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        descriptor, scratch = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-    except OSError:
-        return
-    try:
-        with os.fdopen(descriptor, "w", encoding="utf-8") as handle:
-            json.dump({"versions": _current_versions(), "gains": entries}, handle)
-        os.replace(scratch, path)  # atomic: a concurrent reader sees one file
-    except OSError:
-        with contextlib.suppress(OSError):
-            os.unlink(scratch)
+    document = {"versions": _current_versions(), "gains": entries}
+    store_atomic(_path(), lambda scratch: scratch.write_text(json.dumps(document), encoding="utf-8"))

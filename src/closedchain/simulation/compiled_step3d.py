@@ -231,7 +231,8 @@ def step_key_3d(plant: ReducedPlant3D, controller, *, simplify: bool = True) -> 
     controller's law key
     (its model, outer loop, self-motion joints, chart reference), ``simplify``, the bytes of
     every URDF file of both mechanisms and closedchain's source. None where the
-    controller's law key is not hashable (then nothing is cached by model).
+    controller's law key is not hashable or a part has no value ``repr`` (then nothing is
+    cached by model).
 
     Parameters
     ----------
@@ -284,8 +285,4 @@ def step_library_3d(
     def build() -> list:
         return list(step_function_3d(plant, controller, simplify=simplify, parts=True))
 
-    if key is None:
-        from ..control.compiled import build_library
-
-        return build_library(build(), backend=backend, flags=flags, scans=[Scan("rollout", "step3d")])
     return model_library(key, build, scans=[Scan("rollout", "step3d")], backend=backend, flags=flags)

@@ -17,6 +17,11 @@ backend, the flags, the compiler and (for -march=native) the CPU. Under that key
 The returned :class:`Library`'s ``model_cache`` says which was used: "library", "graph"
 or "miss" (derived now). A changed URDF byte, mass, option or source line changes the
 key; stale entries are never read, only left (delete the cache folder to reclaim them).
+A part without a value ``repr`` (a callable trajectory, any object printed by its memory
+address) cannot be described: :func:`model_key` is None for it and nothing is cached by
+model (the address of one process may be another's object). The entries are written
+whole (:func:`~closedchain._files.store_atomic`); a cache that cannot be written, or an
+entry that cannot be read, only costs the derivation again.
 """
 
 from __future__ import annotations
@@ -26,13 +31,16 @@ import functools
 import hashlib
 import json
 import os
-import tempfile
+import re
+import sys
 from importlib import resources
 from pathlib import Path
 from typing import Callable, Sequence
 
 import casadi as ca
+import numpy as np
 
+from ..._files import store_atomic
 from ._codegen import (
     Library,
     _compiler,
@@ -62,10 +70,16 @@ def source_digest() -> str:
     return digest.hexdigest()
 
 
-def model_key(*parts, files: Sequence[str | os.PathLike] = ()) -> str:
+#: An object printed by its memory address (``<function f at 0x7f...>``): no description.
+_ADDRESS = re.compile(r" at 0x[0-9a-fA-F]+")
+
+
+def model_key(*parts, files: Sequence[str | os.PathLike] = ()) -> str | None:
     """A key (hex, 24 characters) of what a compiled library is made from: ``repr`` of each
     part (frozen dataclasses of numbers print every value that enters the graph), the bytes
-    of each file in ``files`` (a missing file hashes as its name) and :func:`source_digest`.
+    of each file in ``files`` (a missing file hashes as its name) and :func:`source_digest`;
+    None where a part's ``repr`` holds a memory address (a callable, an object without a
+    value ``repr``): then nothing may be cached by it.
 
     Parameters
     ----------
@@ -76,12 +90,15 @@ def model_key(*parts, files: Sequence[str | os.PathLike] = ()) -> str:
 
     Returns
     -------
-    str
-        24 hex characters.
+    str or None
+        24 hex characters, or None.
     """
     digest = hashlib.sha256(source_digest().encode())
     for part in parts:
-        digest.update(repr(part).encode())
+        text = repr(part)
+        if _ADDRESS.search(text):
+            return None
+        digest.update(text.encode())
     for name in files:
         digest.update(str(name).encode())
         try:
@@ -94,19 +111,12 @@ def model_key(*parts, files: Sequence[str | os.PathLike] = ()) -> str:
 _BY_KEY: dict[str, Library] = {}
 
 
-def _write_atomic(path: Path, write: Callable[[Path], object]) -> None:
-    with tempfile.TemporaryDirectory(dir=path.parent) as scratch:
-        partial = Path(scratch) / path.name
-        write(partial)
-        os.replace(partial, path)  # concurrent builders agree
-
-
 def _scan_of(entry) -> Scan:
     return Scan(*entry) if isinstance(entry, (list, tuple)) else entry
 
 
 def model_library(
-    key: str,
+    key: str | None,
     build: Callable[[], Sequence[ca.Function]],
     *,
     scans: Sequence[Scan] = (),
@@ -117,11 +127,11 @@ def model_library(
     """The library of the functions ``build()`` makes, found by ``key`` (:func:`model_key`)
     where a process of this installation built it before (module docstring); otherwise
     ``build()`` runs and :func:`build_library` compiles (backend, flags, scans, directory:
-    as there).
+    as there). A None ``key`` (a part with no description) always builds.
 
     Parameters
     ----------
-    key : str
+    key : str or None
         :func:`model_key` of what ``build`` makes.
     build : callable
         ``build() -> functions``, called only on a miss.
@@ -137,12 +147,18 @@ def model_library(
     Library
         Its ``model_cache`` "library", "graph" or "miss".
     """
+    if key is None:
+        built = build_library(list(build()), backend=backend, flags=flags, directory=directory, scans=scans)
+        return dataclasses.replace(built, model_cache="miss")
     flags = tuple(flags) if flags is not None else _flags()
     compiler = _compiler() or ""
     full = hashlib.sha256(
         "\n".join(
             [
                 key,
+                sys.version,  # the extension module's ABI, as build_library's key
+                np.__version__,
+                ca.CasadiMeta.version(),
                 backend,
                 " ".join(flags),
                 compiler,
@@ -154,7 +170,6 @@ def model_library(
     folder = (Path(directory) if directory is not None else cache_dir()) / "models"
     if full in _BY_KEY:
         return _BY_KEY[full]
-    folder.mkdir(parents=True, exist_ok=True)
     handle_path, graph_path = folder / f"{full}.json", folder / f"{full}.casadi"
     library = None
     if backend != "vm" and handle_path.exists():
@@ -168,7 +183,7 @@ def model_library(
                     tuple(entry["flags"]),
                 )
             )
-        except (OSError, ValueError, KeyError, ImportError):
+        except Exception:  # noqa: BLE001 - a damaged or foreign entry: built again
             loaded = None
         if loaded is not None:
             library = dataclasses.replace(loaded, model_cache="library", compile_seconds=0.0)
@@ -188,7 +203,7 @@ def model_library(
                 serializer.pack(list(functions))
                 del serializer  # flushes and closes the file
 
-            _write_atomic(graph_path, write)
+            store_atomic(graph_path, write)
         library = build_library(functions, backend=backend, flags=flags, directory=directory, scans=scans)
         library = dataclasses.replace(library, model_cache=source)
         handle = library.handle()
@@ -202,7 +217,7 @@ def model_library(
                     "flags": list(used),
                 }
             )
-            _write_atomic(handle_path, lambda p: p.write_text(text))
+            store_atomic(handle_path, lambda p: p.write_text(text))
     if len(_BY_KEY) >= 32:
         _BY_KEY.clear()
     _BY_KEY[full] = library

@@ -16,8 +16,6 @@ from typing import Sequence
 
 import casadi as ca
 
-from ._inline_math import inline_min_max  # noqa: F401  (its home before _inline_math)
-
 
 @dataclass(frozen=True)
 class _Binding:
