@@ -70,7 +70,7 @@ def source_digest() -> str:
     return digest.hexdigest()
 
 
-#: An object printed by its memory address (``<function f at 0x7f...>``): no description.
+# An object printed by its memory address (a function: "<function f at 0x7f...>"): no description.
 _ADDRESS = re.compile(r" at 0x[0-9a-fA-F]+")
 
 
