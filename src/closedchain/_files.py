@@ -1,4 +1,4 @@
-"""Cache files written whole or not at all (private: the compile, model and gain caches).
+"""Cache files written whole or not at all (private: the model, reference-table and gain caches).
 
 A cache file is read by later processes, perhaps while another writes it: each is written
 to a scratch folder beside it and moved into place (``os.replace``, atomic on one file
